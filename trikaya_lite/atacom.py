@@ -1,0 +1,213 @@
+"""ATACOM: acting on the tangent space of the constraint manifold (Algorithm 2.1, Eqs. 3.26-3.33).
+
+Each control step turns the policy's tangent coordinates alpha in [-1, 1]^(n-F) into a joint
+acceleration that keeps the viability constraint c(q, q_dot, mu) = 0 (Eq. 3.28) attractive:
+
+    [q_ddot; mu_dot] = -J_c^+ (K_c c + psi) + N_c (a_max alpha)          (Algorithm 2.1, line 8)
+
+then truncates q_ddot so joint speeds stay within v_max (line 9) and integrates the slack mu
+(line 10). ``csm=False`` is the unconstrained variant of Section 5.7: the action is the ambient
+acceleration itself, scaled by a_max, with no projection and no truncation.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .constraints import ConstraintSet, check_vector
+
+__all__ = ["Atacom", "rcef", "truncate_acceleration"]
+
+
+def rcef(N: np.ndarray, tol: float = 0.05) -> np.ndarray:
+    """Reduced column echelon form of a basis N (columns span the null space), Algorithm 2.1 line 7.
+
+    Column operations only (N -> N A with A invertible), so the span is unchanged. Pivots are
+    chosen by partial pivoting with tolerance ``tol`` as in the ATACOM reference code. The result
+    depends only on the subspace, not on the basis that came in: this is what fixes the sign
+    and rotation freedom of an SVD basis (until the pivot row changes).
+    """
+    R = np.array(N, dtype=np.float64, copy=True).T  # row operations on N^T = column ops on N
+    rows, cols = R.shape
+    lead = 0
+    for col in range(cols):
+        if lead >= rows:
+            break
+        pivot = lead + int(np.argmax(np.abs(R[lead:, col])))
+        if abs(R[pivot, col]) <= tol:
+            R[lead:, col] = 0.0
+            continue
+        R[[lead, pivot]] = R[[pivot, lead]]
+        R[lead] /= R[lead, col]
+        others = np.arange(rows) != lead
+        R[others] -= np.outer(R[others, col], R[lead])
+        lead += 1
+    return R.T
+
+
+def truncate_acceleration(ddq: np.ndarray, dq: np.ndarray, a_max: np.ndarray, v_max: np.ndarray,
+                          K_q: np.ndarray) -> np.ndarray:
+    """Clip q_ddot to [a_l, a_u] so that |q_dot| stays below v_max (Algorithm 2.1, line 9).
+
+    a_u = max(min(a_max, -K_q (q_dot - v_max)), -a_max),
+    a_l = min(max(-a_max, -K_q (q_dot + v_max)), a_max)   (the reference code's truncation).
+    """
+    upper = np.maximum(np.minimum(a_max, -K_q * (dq - v_max)), -a_max)
+    lower = np.minimum(np.maximum(-a_max, -K_q * (dq + v_max)), a_max)
+    return np.minimum(np.maximum(ddq, lower), upper)
+
+
+class Atacom:
+    """The ATACOM controller of Algorithm 2.1 for one :class:`ConstraintSet`.
+
+    Parameters
+    ----------
+    constraints : ConstraintSet
+    dt : control period Delta T, used to integrate the slack mu.
+    acc_max : a_max, scalar or per joint; alpha is scaled by max(a_max).
+    vel_max : v_max, scalar or per joint, enforced by truncation.
+    K_c : error-correction gain, scalar or one per constraint row (F + G).
+    K_q : truncation gain, scalar or per joint.
+    K_f, K_g : viability gains of Eqs. 3.26-3.27, scalar or one per row.
+    basis : "svd" (orthonormal, continuously oriented) or "rcef" (Algorithm 2.1, line 7).
+    csm : False gives the unconstrained variant (Section 5.7).
+    """
+
+    def __init__(self, constraints: ConstraintSet, dt: float, acc_max, vel_max, K_c, K_q,
+                 K_f=1.0, K_g=1.0, basis: str = "svd", csm: bool = True, rcef_tol: float = 0.05):
+        if basis not in ("svd", "rcef"):
+            raise ValueError(f"basis must be 'svd' or 'rcef', got {basis!r}")
+        if not (np.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a positive number, got {dt!r}")
+        cs = constraints
+        self.constraints = cs
+        self.n, self.F, self.G = cs.n, cs.F, cs.G
+        self.dt = float(dt)
+        self.a_max = _positive("acc_max", acc_max, self.n)
+        self.v_max = _positive("vel_max", vel_max, self.n)
+        self.K_c = _positive("K_c", K_c, self.F + self.G)
+        self.K_q = _positive("K_q", K_q, self.n)
+        self.alpha_scale = float(self.a_max.max())
+        self.basis_kind = basis
+        self.rcef_tol = rcef_tol
+        self.csm = bool(csm)
+        self.action_dim = self.n - self.F if self.csm else self.n
+        self.viability = cs.viability_function(K_f, K_g)
+        self.mu = np.zeros(self.G)
+        self._square = np.zeros((self.n + self.G, self.n + self.G))  # [J_c; N_c^T], for the orientation
+        self.reference_basis = np.eye(self.n + self.G, self.n - self.F)  # T_0: the first joint axes
+        self.last_basis: np.ndarray | None = None     # N_c of the last step, (n+G, n-F)
+        self.last_ddq_untruncated: np.ndarray | None = None
+        self.last_dmu: np.ndarray | None = None
+
+    # ------------------------------------------------------------------ episode state
+    def reset(self, q, dq) -> np.ndarray:
+        """Start an episode at (q, q_dot): mu_0 = sqrt(max(-2 c_g(q, q_dot, 0), 0)) (Algorithm 2.1, line 2)."""
+        q = check_vector("q", q, self.n)
+        dq = check_vector("dq", dq, self.n)
+        self.viability(q, dq, np.zeros(self.G))
+        c_g = self.viability.c[self.F:]
+        self.mu = np.sqrt(np.maximum(-2.0 * c_g, 0.0))
+        return self.mu.copy()
+
+    # ------------------------------------------------------------------ the projection
+    def project(self, q: np.ndarray, dq: np.ndarray, alpha: np.ndarray, mu: np.ndarray | None = None):
+        """[q_ddot; mu_dot] of Eq. 3.32 with error correction (Algorithm 2.1, line 8), untruncated.
+
+        Returns (q_ddot, mu_dot, N_c). Pure: the controller's state is not changed.
+        """
+        mu = self.mu if mu is None else mu
+        v = self.viability
+        v(q, dq, mu)
+        J_pinv, N = self._pinv_and_null_space(v.J_c)
+        drift = -J_pinv @ (self.K_c * v.c + v.psi)
+        out = drift + N @ (self.alpha_scale * alpha)
+        return out[:self.n], out[self.n:], N
+
+    def acceleration(self, q, dq, alpha) -> np.ndarray:
+        """One control step: alpha -> q_ddot, integrating mu (Algorithm 2.1, lines 6-10).
+
+        With ``csm=False`` the action is the ambient acceleration, a_max * clip(alpha, -1, 1).
+        """
+        return self.step(check_vector("q", q, self.n), check_vector("dq", dq, self.n),
+                         check_vector("alpha", alpha, self.action_dim))
+
+    def step(self, q: np.ndarray, dq: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+        """:meth:`acceleration` without the input checks, for callers that validated already."""
+        alpha = np.minimum(np.maximum(alpha, -1.0), 1.0)
+        if not self.csm:
+            return self.a_max * alpha
+        ddq, dmu, N = self.project(q, dq, alpha)
+        self.last_basis, self.last_ddq_untruncated, self.last_dmu = N, ddq, dmu
+        self.mu = self.mu + dmu * self.dt  # explicit Euler on the untruncated mu_dot, as the reference
+        return truncate_acceleration(ddq, dq, self.a_max, self.v_max, self.K_q)
+
+    def alpha_for(self, q, dq, ddq_desired) -> np.ndarray:
+        """The alpha in [-1, 1] whose q_ddot is closest (least squares) to a desired acceleration.
+
+        Useful for scripted reference policies: they think in joint accelerations, the agent in
+        tangent coordinates. Uses the current slack; does not change the controller state.
+        """
+        q = check_vector("q", q, self.n)
+        dq = check_vector("dq", dq, self.n)
+        ddq_desired = check_vector("ddq_desired", ddq_desired, self.n)
+        if not self.csm:
+            return np.clip(ddq_desired / self.a_max, -1.0, 1.0)
+        drift, _, N = self.project(q, dq, np.zeros(self.action_dim))
+        alpha = np.linalg.lstsq(N[:self.n] * self.alpha_scale, ddq_desired - drift, rcond=None)[0]
+        return np.clip(alpha, -1.0, 1.0)
+
+    # ------------------------------------------------------------------ linear algebra
+    def _pinv_and_null_space(self, J_c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """J_c^+ and a tangent basis N_c (n+G, n-F) from one SVD (Eqs. 3.22-3.23).
+
+        A rank-deficient J_c (a degenerate state) gives the minimum-norm pseudo-inverse and a
+        larger null space, from which the n-F directions closest to T_0 are kept: the result
+        stays finite.
+        """
+        m, width = J_c.shape
+        k = self.n - self.F
+        U, s, Vh = np.linalg.svd(J_c)
+        tol = np.finfo(float).eps * max(m, width) * (s[0] if s.size else 0.0)
+        rank = int((s > tol).sum())
+        J_pinv = (Vh[:rank].T / s[:rank]) @ U[:, :rank].T
+        null = Vh[rank:].T  # (width, width - rank), orthonormal
+        if self.basis_kind == "rcef":
+            N = rcef(null, self.rcef_tol)[:, :k]
+            if N.shape[1] < k or not np.abs(N).sum(axis=0).all():
+                N = null[:, :k]  # every pivot below tolerance: keep the orthonormal basis
+        else:
+            N = self._oriented(null, k, J_c)
+        return J_pinv, N
+
+    def _oriented(self, null: np.ndarray, k: int, J_c: np.ndarray) -> np.ndarray:
+        """Orient an SVD null-space basis as a continuous function of the state.
+
+        An SVD basis is defined only up to sign (and rotation when k > 1), so alpha could flip its
+        meaning between two steps. The rotation is fixed by aligning with a fixed reference T_0
+        (orthogonal Procrustes: the orthonormal basis of the null space closest to T_0), and the
+        orientation by requiring det([J_c; N_c^T]) > 0. The determinant never vanishes while J_c
+        has full rank, so the orientation cannot flip along a smooth trajectory; a fixed vector
+        alone would not do: on the Circular Track the tangent turns through 240 degrees, so any
+        fixed direction is orthogonal to it somewhere on the track.
+        """
+        d = null.shape[1]
+        if d == 1 and k == 1:
+            N = null
+        else:
+            W, s, Vh = np.linalg.svd(null.T @ self.reference_basis, full_matrices=False)
+            N = null @ (W @ Vh) if s.size and s[-1] > 1e-9 else null[:, :k]
+        if d == k:
+            square = self._square
+            square[:J_c.shape[0]] = J_c
+            square[J_c.shape[0]:] = N.T
+            if np.linalg.det(square) < 0:
+                N = N.copy()
+                N[:, -1] *= -1.0
+        return N
+
+
+def _positive(name: str, value, size: int) -> np.ndarray:
+    array = np.broadcast_to(np.asarray(value, dtype=np.float64), (size,)).copy()
+    if not (np.isfinite(array).all() and (array > 0).all()):
+        raise ValueError(f"{name} must be strictly positive and finite, got {value!r}")
+    return array

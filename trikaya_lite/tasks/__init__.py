@@ -1,0 +1,34 @@
+"""The course's tasks and :func:`make`, which composes a Task, an engine and ATACOM into an env."""
+from __future__ import annotations
+
+from typing import Callable
+
+from .base import AtacomGains, ManifoldEnv, Physics, State, Task
+from .circular_track import CircularTrack
+
+__all__ = ["TASKS", "BACKENDS", "make", "register_task", "ManifoldEnv", "Task", "Physics", "State",
+           "AtacomGains", "CircularTrack"]
+
+BACKENDS = ("pymunk", "mujoco")
+TASKS: dict[str, Callable[..., Task]] = {"circular_track": CircularTrack}
+
+
+def register_task(name: str, factory: Callable[..., Task]) -> None:
+    """Make a task available to :func:`make` under ``name``."""
+    TASKS[name] = factory
+
+
+def make(task: str, backend: str = "pymunk", csm: bool = True, seed: int | None = None,
+         render_mode: str | None = None, basis: str = "svd", **config) -> ManifoldEnv:
+    """Build a task as a ``gymnasium.Env``: ``make("circular_track", backend="mujoco", csm=True)``.
+
+    ``config`` goes to the task (e.g. ``dt``, ``duration``, gains); ``seed`` seeds the first reset.
+    """
+    if task not in TASKS:
+        raise ValueError(f"unknown task {task!r}; choose one of {sorted(TASKS)}")
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    env = ManifoldEnv(TASKS[task](**config), backend=backend, csm=csm, render_mode=render_mode, basis=basis)
+    if seed is not None:
+        env.reset(seed=seed)
+    return env

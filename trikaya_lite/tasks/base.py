@@ -1,0 +1,230 @@
+"""A task is defined once; an engine only moves bodies.
+
+:class:`Task` holds everything a task *means*: its configuration q, its CasADi constraint set,
+its ATACOM gains, observation, reward, termination, outcome measures, reset distribution and
+reference policies. :class:`Physics` (pymunk or MuJoCo) only receives an acceleration q_ddot each
+control step and reports the state back. :class:`ManifoldEnv` is the one place where they meet:
+
+    step(alpha) -> Atacom.acceleration(q, q_dot, alpha) -> Physics.step(q_ddot) -> Task.observe/reward/done
+"""
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import gymnasium as gym
+import numpy as np
+
+from ..atacom import Atacom
+from ..constraints import ConstraintSet
+
+__all__ = ["State", "AtacomGains", "Task", "Physics", "ManifoldEnv"]
+
+
+@dataclass
+class State:
+    """The state a physics engine reports: joint positions/velocities plus task extras (a puck)."""
+
+    q: np.ndarray
+    dq: np.ndarray
+    extra: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class AtacomGains:
+    """ATACOM gains and limits of one task (reference facts §2; thesis Eqs. 3.26-3.32)."""
+
+    K_f: Any
+    K_g: Any
+    K_c: Any
+    K_q: Any
+    acc_max: Any
+    vel_max: Any
+
+
+class Physics(ABC):
+    """One engine adapter: state in, q_ddot in, state out. Knows nothing about rewards."""
+
+    @abstractmethod
+    def reset(self, state: State) -> None: ...
+
+    @abstractmethod
+    def step(self, ddq: np.ndarray) -> State:
+        """Advance one control period with the joint acceleration held at ``ddq``."""
+
+    def render(self, width: int, height: int) -> np.ndarray | None:
+        """An RGB frame from the engine's own renderer, or None when it has none."""
+        return None
+
+    def close(self) -> None:
+        pass
+
+
+class Task(ABC):
+    """Everything a task means, independent of the engine that moves its bodies."""
+
+    name: str
+    dt: float            # control period (s)
+    horizon: int         # control steps per episode
+    gamma: float         # discount factor per control step
+    constraints: ConstraintSet
+    gains: AtacomGains
+    observation_low: np.ndarray   # bounds used for min-max normalisation (Algorithm 4.1, line 4)
+    observation_high: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return self.constraints.n
+
+    def observation_limits(self, csm: bool) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds of the gymnasium observation space: every observation the env can produce."""
+        low = np.asarray(self.observation_low, float)
+        return np.full(low.shape, -np.inf), np.full(low.shape, np.inf)
+
+    @abstractmethod
+    def initial_state(self, rng: np.random.Generator) -> State: ...
+
+    @abstractmethod
+    def observe(self, state: State) -> np.ndarray: ...
+
+    @abstractmethod
+    def reward(self, state: State, action: np.ndarray) -> float: ...
+
+    def terminated(self, state: State) -> bool:
+        return False
+
+    def step_info(self, state: State) -> dict[str, Any]:
+        """Task-specific measures recorded at every step (beside the constraint values)."""
+        return {}
+
+    def episode_info(self) -> dict[str, Any]:
+        """Outcome measures reported in ``info`` when an episode ends."""
+        return {}
+
+    def on_reset(self, state: State) -> None:
+        """Clear per-episode bookkeeping (e.g. time near the goal, whether the puck was hit)."""
+
+    def after_step(self, state: State) -> None:
+        """Update per-episode bookkeeping after each control step."""
+
+    @abstractmethod
+    def make_physics(self, backend: str) -> Physics: ...
+
+    def draw(self, ax, state: State) -> None:
+        """Draw the task in a matplotlib axes (used by ``render`` and the course's animations)."""
+        raise NotImplementedError
+
+    def reference_policies(self, env: "ManifoldEnv") -> dict[str, Callable[[np.ndarray], np.ndarray]]:
+        """Baseline policies obs -> action for this env: at least 'zero' and 'random'."""
+        rng = np.random.default_rng(0)
+        shape = env.action_space.shape
+        return {"zero": lambda obs: np.zeros(shape),
+                "random": lambda obs: rng.uniform(-1.0, 1.0, size=shape)}
+
+
+class ManifoldEnv(gym.Env):
+    """A :class:`Task` moved by a :class:`Physics` engine, acting through ATACOM (Algorithm 2.1).
+
+    With ``csm=True`` the action is the tangent coordinate alpha in [-1, 1]^(n-F); with
+    ``csm=False`` it is the ambient acceleration in [-1, 1]^n scaled by a_max (Section 5.7).
+    Actions outside [-1, 1] are clipped; NaN, inf or a wrong shape raise ``ValueError``.
+
+    ``info`` at every step holds ``f`` and ``g`` (the constraint values), ``c`` = max(|f|, g)
+    and ``c_dq`` = max(|q_dot| - v_max), the per-step violations the metrics use, and the task's
+    own measures; at the end of an episode also its outcome measures.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+
+    def __init__(self, task: Task, backend: str = "pymunk", csm: bool = True, render_mode: str | None = None,
+                 basis: str = "svd", render_size: tuple[int, int] = (480, 480)):
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.task = task
+        self.backend = backend
+        self.csm = bool(csm)
+        self.render_mode = render_mode
+        self.render_size = render_size
+        g = task.gains
+        self.controller = Atacom(task.constraints, dt=task.dt, acc_max=g.acc_max, vel_max=g.vel_max,
+                                 K_c=g.K_c, K_q=g.K_q, K_f=g.K_f, K_g=g.K_g, basis=basis, csm=csm)
+        self.physics = task.make_physics(backend)
+        k = self.controller.action_dim
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(k,), dtype=np.float32)
+        low, high = np.asarray(task.observation_low, float), np.asarray(task.observation_high, float)
+        self.observation_space = gym.spaces.Box(*task.observation_limits(csm), dtype=np.float64)
+        self.observation_low, self.observation_high = low, high
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / task.dt)}
+        self._v_max = self.controller.v_max
+        self.state: State | None = None
+        self.steps = 0
+        self._figure = None
+
+    # ------------------------------------------------------------------ gymnasium API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self.state = self.task.initial_state(self.np_random)
+        self.physics.reset(self.state)
+        self.controller.reset(self.state.q, self.state.dq)
+        self.task.on_reset(self.state)
+        self.steps = 0
+        return self.task.observe(self.state), self._info(self.state)
+
+    def step(self, action):
+        if self.state is None:
+            raise RuntimeError("call reset() before step()")
+        action = self._checked_action(action)
+        state = self.state
+        ddq = self.controller.step(state.q, state.dq, action)
+        self.state = state = self.physics.step(ddq)
+        self.steps += 1
+        self.task.after_step(state)
+        reward = self.task.reward(state, action)
+        terminated = self.task.terminated(state)
+        truncated = not terminated and self.steps >= self.task.horizon
+        info = self._info(state)
+        if terminated or truncated:
+            info.update(self.task.episode_info())
+        return self.task.observe(state), reward, terminated, truncated, info
+
+    def _checked_action(self, action) -> np.ndarray:
+        action = np.asarray(action, dtype=np.float64)
+        shape = self.action_space.shape
+        if action.shape != shape:
+            if action.size == shape[0] and action.ndim <= 1:
+                action = action.reshape(shape)
+            else:
+                raise ValueError(f"action must have shape {shape}, got shape {action.shape}: {action!r}")
+        if not np.isfinite(action).all():
+            raise ValueError(f"action must be finite, got {action}")
+        return np.minimum(np.maximum(action, -1.0), 1.0)
+
+    def _info(self, state: State) -> dict[str, Any]:
+        f, g = self.task.constraints.values(state.q)
+        c = max(np.abs(f).max(initial=-np.inf), g.max(initial=-np.inf))
+        c_dq = float((np.abs(state.dq) - self._v_max).max())
+        return {"f": f, "g": g, "c": float(c), "c_dq": c_dq, **self.task.step_info(state)}
+
+    # ------------------------------------------------------------------ rendering
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        if self.state is None:
+            raise RuntimeError("call reset() before render()")
+        width, height = self.render_size
+        frame = self.physics.render(width, height)
+        return frame if frame is not None else self.render_matplotlib()
+
+    def render_matplotlib(self) -> np.ndarray:
+        """The task drawn with matplotlib (always available, no display needed)."""
+        from ..render import draw_frame
+        self._figure, frame = draw_frame(self.task, self.state, self.render_size, self._figure)
+        return frame
+
+    def close(self):
+        self.physics.close()
+        if self._figure is not None:
+            import matplotlib.pyplot as plt
+            plt.close(self._figure)
+            self._figure = None

@@ -1,0 +1,5 @@
+"""Engine adapters: each receives q_ddot per control step and reports the state back."""
+from .mujoco_joints import MujocoJoints
+from .pymunk_point import PymunkPointMass
+
+__all__ = ["MujocoJoints", "PymunkPointMass"]
