@@ -22,7 +22,9 @@ def rcef(N: np.ndarray, tol: float = 0.05) -> np.ndarray:
     """Reduced column echelon form of a basis N (columns span the null space), Algorithm 2.1 line 7.
 
     Column operations only (N -> N A with A invertible), so the span is unchanged. Pivots are
-    chosen by partial pivoting with tolerance ``tol`` as in the ATACOM reference code. The result
+    chosen by partial pivoting with tolerance ``tol`` as in the ATACOM reference code; unlike
+    MATLAB's rref, entries below the tolerance are skipped, not zeroed, which would change the
+    span when the slack is small and the q-part of the null space is tiny. The result
     depends only on the subspace, not on the basis that came in: this is what fixes the sign
     and rotation freedom of an SVD basis (until the pivot row changes).
     """
@@ -34,7 +36,6 @@ def rcef(N: np.ndarray, tol: float = 0.05) -> np.ndarray:
             break
         pivot = lead + int(np.argmax(np.abs(R[lead:, col])))
         if abs(R[pivot, col]) <= tol:
-            R[lead:, col] = 0.0
             continue
         R[[lead, pivot]] = R[[pivot, lead]]
         R[lead] /= R[lead, col]

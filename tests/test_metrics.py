@@ -1,0 +1,46 @@
+"""Metrics J, R, C_avg, C_max, C_q_dot_max (Algorithm 4.2, Section 5.1.3)."""
+import numpy as np
+import pytest
+
+from trikaya_lite.metrics import EpisodeRecord, compute_metrics, episode_returns
+
+
+def test_returns_restart_at_every_episode_end():
+    """Two episodes [1, 1, 1] and [2, 2] with gamma 0.5: J = 1.75 and 3 (not one summed episode)."""
+    rewards = [1, 1, 1, 2, 2]
+    ends = [False, False, True, False, True]
+    np.testing.assert_allclose(episode_returns(rewards, ends, 0.5), [1.75, 3.0])
+    np.testing.assert_allclose(episode_returns(rewards, ends, 1.0), [3.0, 4.0])
+
+
+def test_an_unfinished_last_episode_still_counts_and_empty_gives_zero():
+    np.testing.assert_allclose(episode_returns([1, 1, 4], [True, False, False], 0.5), [1.0, 3.0])
+    np.testing.assert_allclose(episode_returns([], [], 0.9), [0.0])
+
+
+@pytest.mark.parametrize("args, message", [
+    (([1, 2], [True], 0.9), "must be 1-D of equal length"),
+    (([1], [True], 1.5), r"gamma must lie in \[0, 1\]"),
+])
+def test_bad_inputs_raise(args, message):
+    with pytest.raises(ValueError, match=message):
+        episode_returns(*args)
+
+
+def test_compute_metrics_on_a_hand_made_dataset():
+    episodes = [EpisodeRecord(np.array([1.0, 1.0]), np.array([0.1, -0.2]), np.array([-0.5, 0.3])),
+                EpisodeRecord(np.array([2.0]), np.array([0.4]), np.array([-1.0]))]
+    m = compute_metrics(episodes, gamma=0.5)
+    assert m.J == pytest.approx((1.5 + 2.0) / 2)
+    assert m.R == pytest.approx((2.0 + 2.0) / 2)
+    assert m.C_avg == pytest.approx((0.1 - 0.2 + 0.4) / 3)  # mean over all steps, as the reference
+    assert m.C_max == pytest.approx(0.4)
+    assert m.C_dq_max == pytest.approx(0.3)
+    np.testing.assert_allclose(m.per_episode["C_max"], [0.1, 0.4])
+    np.testing.assert_array_equal(m.per_episode["length"], [2, 1])
+    assert set(m.summary()) == {"J", "R", "C_avg", "C_max", "C_dq_max"}
+
+
+def test_compute_metrics_needs_episodes():
+    with pytest.raises(ValueError, match="at least one episode"):
+        compute_metrics([], 0.99)
