@@ -10,7 +10,7 @@
     <material name="line" rgba="1 0.45 0.75 1"/>
   </asset>
   <worldbody>
-    <light pos="0 0 4" dir="0 0 -1" directional="true"/>
+    <light pos="0 0 4" dir="0 0 -1" directional="true" castshadow="false"/>
     <camera name="top" pos="0 0.15 3.4" xyaxes="1 0 0 0 1 0" fovy="45"/>
     <geom name="floor" type="plane" size="2 2 0.1" pos="0 0 -0.05" rgba="0.96 0.96 0.96 1" contype="0" conaffinity="0"/>
     <!-- the unit-circle track as 72 capsule segments -->
