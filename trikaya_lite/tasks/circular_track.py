@@ -120,14 +120,18 @@ class CircularTrack(Task):
 
     # ------------------------------------------------------------------ baselines
     def reference_policies(self, env: ManifoldEnv) -> dict:
-        """'zero', 'random', 'constant' (alpha = -0.5, the prototype's best constant) and 'tracker'.
+        """'zero', 'random', 'constant' and 'tracker' baselines for this env.
+
+        'constant' is alpha = +0.5: with the SVD basis oriented by det([J_c; N_c^T]) > 0, positive
+        alpha drives the point clockwise, towards the goal from the upper arc where most episodes
+        start (without CSM: a constant push of +0.5 a_max along x and y).
 
         The tracker is a hand-written controller that drives the point along the track to the
         goal: a speed profile along the tangent, turned into alpha with ``Atacom.alpha_for``.
         """
         policies = super().reference_policies(env)
         shape = env.action_space.shape
-        policies["constant"] = lambda obs: np.full(shape, -0.5)
+        policies["constant"] = lambda obs: np.full(shape, 0.5)
         policies["tracker"] = lambda obs: self._tracker(env, obs)
         return policies
 
