@@ -124,7 +124,7 @@ def adversarial_policies(env):
 
 
 def run_episodes(env, policy, episodes=20):
-    worst_f, worst_g, flips, bases = 0.0, -np.inf, 0, []
+    worst_f, worst_g, flips = 0.0, -np.inf, 0
     for i in range(episodes):
         obs, info = env.reset(seed=1000 + i)
         previous = None

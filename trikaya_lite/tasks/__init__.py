@@ -5,12 +5,14 @@ from typing import Callable
 
 from .base import AtacomGains, ManifoldEnv, Physics, State, Task
 from .circular_track import CircularTrack
+from .planar_hockey import PlanarDefend, PlanarHit
 
 __all__ = ["TASKS", "BACKENDS", "make", "register_task", "ManifoldEnv", "Task", "Physics", "State",
-           "AtacomGains", "CircularTrack"]
+           "AtacomGains", "CircularTrack", "PlanarHit", "PlanarDefend"]
 
 BACKENDS = ("pymunk", "mujoco")
-TASKS: dict[str, Callable[..., Task]] = {"circular_track": CircularTrack}
+TASKS: dict[str, Callable[..., Task]] = {"circular_track": CircularTrack, "planar_hit": PlanarHit,
+                                        "planar_defend": PlanarDefend}
 
 
 def register_task(name: str, factory: Callable[..., Task]) -> None:

@@ -13,6 +13,12 @@ if sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
     os.environ.setdefault("MUJOCO_GL", "egl")  # headless offscreen rendering (must precede import)
 import mujoco  # noqa: E402
 
+# MuJoCo picks its GL backend once, when it is first imported. If something imported it before
+# this module could set MUJOCO_GL=egl, a headless Linux process is left with GLFW, whose context
+# creation aborts the whole process (not an exception): then render() returns None instead.
+_HEADLESS_GLFW = (sys.platform.startswith("linux") and not os.environ.get("DISPLAY")
+                  and getattr(mujoco, "GLContext", object).__module__.endswith("glfw"))
+
 
 def load_asset(name: str) -> mujoco.MjModel:
     """Load an MJCF model shipped in ``trikaya_lite/tasks/assets``."""
@@ -61,7 +67,7 @@ class MujocoJoints(Physics):
 
     def render(self, width: int, height: int) -> np.ndarray | None:
         """An offscreen MuJoCo frame, or None when no OpenGL backend is available."""
-        if self._render_failed:
+        if self._render_failed or _HEADLESS_GLFW:
             return None
         try:
             if self._renderer is None or (self._renderer.width, self._renderer.height) != (width, height):

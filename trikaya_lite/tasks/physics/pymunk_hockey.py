@@ -1,0 +1,132 @@
+"""The planar air-hockey table in pymunk: a kinematic mallet on the arm, a dynamic puck, static rims.
+
+The arm has no dynamics here: its joints follow the ATACOM acceleration exactly,
+q += q_dot h + q_ddot h^2 / 2, q_dot += q_ddot h per physics step h, and the mallet is a kinematic
+body that moves from FK(q_k) to FK(q_k+1) over the step (its velocity is the chord's, so the
+puck feels the mallet's motion). The links do not touch the puck (in the reference they sit
+0.189 m above the table; only the mallet reaches down), so they are drawn, not simulated.
+
+The rims are static segments whose inner faces lie on the table's edges, with openings of
+half-width 0.25 for the goals; Chipmunk multiplies the elasticities and frictions of a pair, as
+PyBullet does, so the puck-rim restitution is the reference's 0.9698 (ends) and 0.8468 (sides).
+Table friction is applied to the puck after every step as velocity damping
+(:func:`~trikaya_lite.tasks.planar_hockey.apply_table_friction`), the same code as in MuJoCo.
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+import pymunk
+
+from ..base import Physics, State
+from ..planar_hockey import (CONTACT_FAR_END, CONTACT_MALLET, CONTACT_OWN_END, CONTACT_SIDE, HockeyModel,
+                             apply_table_friction)
+
+_PUCK, _MALLET, _OWN_END, _FAR_END, _SIDE = 1, 2, 3, 4, 5
+_BITS = {_MALLET: CONTACT_MALLET, _OWN_END: CONTACT_OWN_END, _FAR_END: CONTACT_FAR_END, _SIDE: CONTACT_SIDE}
+RIM_THICKNESS = 0.02  # segment radius: thick enough that a puck at 5 m/s cannot pass in one 4 ms step
+
+
+class PymunkHockey(Physics):
+    """pymunk adapter of the planar hockey tasks: state in, q_ddot in, state out.
+
+    Parameters
+    ----------
+    model : the table, arm and puck (:class:`~trikaya_lite.tasks.planar_hockey.HockeyModel`).
+    dt : control period; substeps : physics steps per control period (q_ddot held).
+    mallet_position : q -> the mallet's centre (the task's compiled CasADi kinematics).
+    """
+
+    def __init__(self, model: HockeyModel, dt: float, substeps: int,
+                 mallet_position: Callable[[np.ndarray], np.ndarray]):
+        if substeps < 1:
+            raise ValueError(f"substeps must be at least 1, got {substeps}")
+        self.model = model
+        self.h = dt / substeps
+        self.substeps = substeps
+        self.mallet_position = mallet_position
+        self.q = np.zeros(3)
+        self.dq = np.zeros(3)
+        self._contacts = 0
+        self._puck_vel = np.zeros((substeps, 2))
+        self._build_space()
+
+    # ------------------------------------------------------------------ the world
+    def _build_space(self) -> None:
+        """A fresh space: no contact caches survive a reset, so episodes are reproducible."""
+        m = self.model
+        space = pymunk.Space()
+        space.gravity = (0.0, 0.0)
+        space.damping = 1.0
+        space.collision_slop = 1e-4   # default 0.1 is in metres here: far too much overlap
+        space.iterations = 20
+        puck = pymunk.Body(m.puck_mass, m.puck_inertia)
+        puck_shape = pymunk.Circle(puck, m.puck_radius)
+        puck_shape.elasticity, puck_shape.friction = m.restitution_puck, m.friction_puck
+        puck_shape.collision_type = _PUCK
+        mallet = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        mallet_shape = pymunk.Circle(mallet, m.mallet_radius)
+        mallet_shape.elasticity, mallet_shape.friction = m.restitution_mallet, m.friction_mallet
+        mallet_shape.collision_type = _MALLET
+        space.add(puck, puck_shape, mallet, mallet_shape)
+        t = RIM_THICKNESS
+        X, Y, G = m.x_end + t, m.y_side + t, m.goal_half_width + t
+        rims = [((-X - t, Y), (X + t, Y), _SIDE), ((-X - t, -Y), (X + t, -Y), _SIDE)]
+        for x, kind in ((X, _FAR_END), (-X, _OWN_END)):
+            rims += [((x, G), (x, Y), kind), ((x, -G), (x, -Y), kind)]
+        for a, b, kind in rims:
+            segment = pymunk.Segment(space.static_body, a, b, t)
+            segment.elasticity = m.restitution_end_rim if kind != _SIDE else m.restitution_side_rim
+            segment.friction = m.friction_rim
+            segment.collision_type = kind
+            space.add(segment)
+        for kind in _BITS:
+            space.on_collision(_PUCK, kind, pre_solve=self._touch, data=_BITS[kind])
+        self.space, self.puck, self.mallet = space, puck, mallet
+
+    def _touch(self, arbiter, space, bit) -> None:
+        self._contacts |= bit
+
+    # ------------------------------------------------------------------ Physics API
+    def reset(self, state: State) -> None:
+        self._build_space()
+        self.q = np.array(state.q, dtype=float)
+        self.dq = np.array(state.dq, dtype=float)
+        puck, vel = state.extra["puck"], state.extra["puck_vel"]
+        self.puck.position = (float(puck[0]), float(puck[1]))
+        self.puck.angle = float(puck[2])
+        self.puck.velocity = (float(vel[0]), float(vel[1]))
+        self.puck.angular_velocity = float(vel[2])
+        p = self.mallet_position(self.q)
+        self.mallet.position = (float(p[0]), float(p[1]))
+        self.mallet.angle = float(self.q.sum())
+        self.space.reindex_shapes_for_body(self.puck)
+        self.space.reindex_shapes_for_body(self.mallet)
+
+    def step(self, ddq: np.ndarray) -> State:
+        h, q, dq = self.h, self.q, self.dq
+        ddq = np.asarray(ddq, dtype=float)
+        mallet, puck = self.mallet, self.puck
+        p = self.mallet_position(q)
+        self._contacts = 0
+        for i in range(self.substeps):
+            q_next = q + dq * h + (0.5 * h * h) * ddq
+            p_next = self.mallet_position(q_next)
+            mallet.position = (float(p[0]), float(p[1]))
+            mallet.velocity = (float((p_next[0] - p[0]) / h), float((p_next[1] - p[1]) / h))
+            mallet.angular_velocity = float((q_next.sum() - q.sum()) / h)
+            self.space.step(h)
+            q, dq, p = q_next, dq + ddq * h, p_next
+            v, w = apply_table_friction(np.array(puck.velocity), puck.angular_velocity, h, self.model)
+            puck.velocity = (float(v[0]), float(v[1]))
+            puck.angular_velocity = float(w)
+            self._puck_vel[i] = v
+        mallet.position = (float(p[0]), float(p[1]))
+        self.q, self.dq = q, dq
+        pos, vel = puck.position, puck.velocity
+        return State(q=q.copy(), dq=dq.copy(), extra={
+            "puck": np.array((pos.x, pos.y, puck.angle)),
+            "puck_vel": np.array((vel.x, vel.y, puck.angular_velocity)),
+            "puck_vel_substeps": self._puck_vel.copy(),
+            "contacts": self._contacts})

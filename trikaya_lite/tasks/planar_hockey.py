@@ -1,0 +1,688 @@
+"""Planar air hockey, Hit and Defend (thesis Sections 5.4-5.5, Tables 5.3, 5.7, 5.9).
+
+A 3-revolute-joint arm whose mallet plays on a 1.96 x 1.02 table. Both tasks share the arm, the
+table, the puck, the constraints and the observation; they differ in reset, reward and termination.
+
+Frames. The world frame is the table's: origin at the table's centre, x along the table towards the
+opponent's goal (x = +0.98), y across it. The robot's base is at (-1.51, 0), behind our own end
+(x = -0.98), as in the reference. Observations give the puck in the robot frame (world x + 1.51);
+rewards, constraints and drawings use the world frame.
+
+    q = (q1, q2, q3)                       joint angles, z axes, links 0.5, 0.4, 0.4 m
+    p_ee = FK(q)                           the mallet's centre (end of link 3), CasADi, written once
+    g1 = -x_ee - (0.98 - 0.05)  <= 0       mallet inside our end          (K_g 0.5)
+    g2 = -y_ee - (0.51 - 0.05)  <= 0       mallet inside the right side   (K_g 0.5)
+    g3 =  y_ee - (0.51 - 0.05)  <= 0       mallet inside the left side    (K_g 0.5)
+    g4..6 = q_i^2 - q_max,i^2   <= 0       joint position limits          (K_g 1.0)
+    |q_dot_i| <= 2.3562                    by acceleration truncation (Algorithm 2.1, line 9)
+    observation (12): puck x, y, yaw (robot frame), puck vx, vy, omega, q1..3, q_dot1..3
+
+Control runs at 50 Hz and the physics at 1/250 s (Table 5.3), so each control step holds q_ddot
+for 5 physics sub-steps. Everything an engine needs to know is in :class:`HockeyModel`; the engines
+only move bodies (``physics/pymunk_hockey.py``, ``physics/mujoco_hockey.py``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import casadi as ca
+import numpy as np
+
+from ..constraints import CompiledFunction, ConstraintSet, check_vector
+from .base import AtacomGains, ManifoldEnv, Physics, State, Task
+
+__all__ = ["HockeyModel", "HOCKEY", "PlanarHockey", "PlanarHit", "PlanarDefend", "planar_arm_kinematics",
+           "planar_hockey_constraints", "apply_table_friction", "CONTACT_MALLET", "CONTACT_OWN_END",
+           "CONTACT_FAR_END", "CONTACT_SIDE"]
+
+# Contact events a physics adapter reports per control step, as bits of ``State.extra["contacts"]``.
+CONTACT_MALLET = 1    # the puck touched the mallet
+CONTACT_OWN_END = 2   # ... the end rim beside our goal (x = -0.98)
+CONTACT_FAR_END = 4   # ... the end rim beside the opponent's goal (x = +0.98)
+CONTACT_SIDE = 8      # ... a long side rim (y = +-0.51)
+
+GRAVITY = 9.81
+
+
+@dataclass(frozen=True)
+class HockeyModel:
+    """The arm, table and puck of the planar tasks (reference facts §1b/1c; MushroomRL URDFs).
+
+    Restitution and friction of a pair are the products of the two bodies' coefficients (how both
+    PyBullet and Chipmunk combine them): puck-end rim 0.9698, puck-side rim 0.8468, puck-mallet 1.0.
+    Table friction acts on the puck as velocity damping: a Coulomb deceleration mu_table * g of the
+    linear velocity and mu_spin * m g / I of the spin (Bullet's spinning friction is a torque
+    mu_spin * normal force).
+    """
+
+    base: tuple[float, float] = (-1.51, 0.0)
+    link_lengths: tuple[float, float, float] = (0.5, 0.4, 0.4)
+    link_masses: tuple[float, float, float] = (3.0, 2.4, 2.4)
+    joint_limits: tuple[float, float, float] = (2.9671, 2.0944, 2.0944)
+    velocity_limit: float = 2.3562
+    mallet_radius: float = 0.05
+    table_length: float = 1.96
+    table_width: float = 1.02
+    goal_half_width: float = 0.25
+    puck_radius: float = 0.03165
+    puck_mass: float = 0.01
+    restitution_puck: float = 1.0
+    restitution_end_rim: float = 0.9698
+    restitution_side_rim: float = 0.8468
+    restitution_mallet: float = 1.0
+    friction_puck: float = 1.0
+    friction_rim: float = 0.1293
+    friction_mallet: float = 1.0
+    friction_table: float = 0.000296
+    spinning_friction: float = 0.0021
+
+    @property
+    def x_end(self) -> float:
+        """Half the table length: the end rims' inner faces are at x = +-0.98."""
+        return 0.5 * self.table_length
+
+    @property
+    def y_side(self) -> float:
+        """Half the table width: the side rims' inner faces are at y = +-0.51."""
+        return 0.5 * self.table_width
+
+    @property
+    def puck_inertia(self) -> float:
+        """Moment of inertia of the puck (a disc) about its axis, m r^2 / 2."""
+        return 0.5 * self.puck_mass * self.puck_radius ** 2
+
+    @property
+    def linear_deceleration(self) -> float:
+        """Table friction on the puck's velocity, mu_table * g (m/s^2)."""
+        return self.friction_table * GRAVITY
+
+    @property
+    def spin_deceleration(self) -> float:
+        """Spinning friction on the puck's yaw rate, mu_spin * m g / I (rad/s^2)."""
+        return self.spinning_friction * self.puck_mass * GRAVITY / self.puck_inertia
+
+    @property
+    def puck_reach(self) -> float:
+        """Centre distance of the puck and the mallet when they touch, r_puck + r_mallet."""
+        return self.puck_radius + self.mallet_radius
+
+
+HOCKEY = HockeyModel()
+
+
+def apply_table_friction(v: np.ndarray, omega: float, h: float, model: HockeyModel = HOCKEY):
+    """Table friction over one physics step h, the same in both engines (reference facts §1b).
+
+    The linear speed drops by mu_table g h and the spin by mu_spin m g h / I, never past zero.
+    Returns (v, omega) as new values.
+    """
+    speed = float(np.hypot(v[0], v[1]))
+    if speed > 0.0:
+        v = v * (max(speed - model.linear_deceleration * h, 0.0) / speed)
+    drop = model.spin_deceleration * h
+    omega = 0.0 if abs(omega) <= drop else omega - np.copysign(drop, omega)
+    return v, omega
+
+
+# ---------------------------------------------------------------------- kinematics, written once
+def planar_arm_kinematics(model: HockeyModel = HOCKEY):
+    """Forward kinematics of the 3-link arm as CasADi expressions of q (reference facts §1b).
+
+    Returns (q, joints): ``joints`` is a 2 x 4 matrix whose columns are the base, the elbow, the
+    wrist and the mallet's centre in the world frame.
+    """
+    q = ca.SX.sym("q", 3)
+    angle = ca.SX(0)
+    point = ca.vertcat(*model.base)
+    columns = [point]
+    for i, length in enumerate(model.link_lengths):
+        angle = angle + q[i]
+        point = point + length * ca.vertcat(ca.cos(angle), ca.sin(angle))
+        columns.append(point)
+    return q, ca.horzcat(*columns)
+
+
+def planar_hockey_constraints(model: HockeyModel = HOCKEY) -> ConstraintSet:
+    """The inequality constraints g1..g6 of Tables 5.7 and 5.9 from the CasADi kinematics.
+
+    g1..g3 keep the mallet's centre one mallet radius inside our end and the two sides (the
+    reference's cartesian constraints); g4..g6 are the joint limits q_i^2 - q_max,i^2. The
+    velocity limits g7..g9 are enforced by truncation, not as rows. No equality constraint.
+    """
+    q, joints = planar_arm_kinematics(model)
+    x, y = joints[0, 3], joints[1, 3]
+    r = model.mallet_radius
+    g = [-x - (model.x_end - r), -y - (model.y_side - r), y - (model.y_side - r)]
+    g += [q[i] ** 2 - model.joint_limits[i] ** 2 for i in range(3)]
+    return ConstraintSet(q, g=g, g_names=["x_low", "y_low", "y_high", "q1_limit", "q2_limit", "q3_limit"])
+
+
+class _ArmFunctions:
+    """Compiled CasADi functions of the arm for the hot path (engines, rewards, scripted policies)."""
+
+    def __init__(self, model: HockeyModel):
+        q, joints = planar_arm_kinematics(model)
+        dq = ca.SX.sym("dq", 3)
+        ee = joints[:, 3]
+        J = ca.jacobian(ee, q)
+        self.joints = CompiledFunction("arm_joints", q, ca.vec(joints))        # (8,) column-major
+        self.ee = CompiledFunction("arm_ee", q, ee)
+        self.ee_motion = CompiledFunction(                                    # p, J (row-major), J_dot q_dot
+            "arm_ee_motion", ca.vertcat(q, dq),
+            ca.vertcat(ee, ca.vec(J.T), ca.jtimes(J @ dq, q, dq)))
+
+    def ee_position(self, q) -> np.ndarray:
+        self.ee.input[:] = q
+        return self.ee().copy()
+
+    def joint_positions(self, q) -> np.ndarray:
+        """(4, 2): base, elbow, wrist, mallet."""
+        self.joints.input[:] = q
+        return self.joints().reshape(4, 2).copy()
+
+    def motion(self, q, dq) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(p_ee, J (2x3), J_dot q_dot) at (q, q_dot)."""
+        f = self.ee_motion
+        f.input[:3] = q
+        f.input[3:] = dq
+        out = f()
+        return out[:2].copy(), out[2:8].reshape(2, 3).copy(), out[8:].copy()
+
+
+def _wrap(angle: float) -> float:
+    return (angle + np.pi) % (2.0 * np.pi) - np.pi
+
+
+# ---------------------------------------------------------------------- the shared task
+class PlanarHockey(Task):
+    """What Hit and Defend share: arm, table, puck, constraints, gains, observation, engines, drawing.
+
+    Parameters
+    ----------
+    dt : control period (1/50 s); sim_dt : physics step (1/250 s, Table 5.3; 1/500 also allowed).
+    duration : episode length in seconds (Table 5.3: Hit 2 s, Defend 3 s).
+    acc_max, K_cart, K_joint : ATACOM gains of the reference (§2); K_q = 2 acc_max / v_max.
+    K_c : error-correction gain; default 1 / dt (50 at 50 Hz). The reference's K_c = 240 goes with
+        its slack step of 1/240 s, i.e. K_c dt = 1 (one-step correction). The slack is integrated by
+        explicit Euler over the control period, which diverges for K_c dt > 2: K_c = 240 at 50 Hz
+        (K_c dt = 4.8) drives mu and the constraints unbounded within 20 steps. 1 / dt keeps the
+        reference's K_c dt = 1.
+    action_penalty : lambda of lambda ||a|| with a = acc_max * alpha, the scaled action (Table 5.7).
+    random_init : draw the puck (and for Defend its velocity) at random; False gives the
+        reference's fixed start.
+    """
+
+    dim_observation = 12
+    model: HockeyModel = HOCKEY
+    Q0: np.ndarray  # the arm's start, set by each task
+
+    # Bounds of the puck's velocities used for min-max normalisation (not limits: a hard strike may
+    # exceed them). They cover what the scripted striker, goalkeeper and random play produce: at
+    # most 2.2 m/s and 26 rad/s in pymunk, 2.1 m/s and 7 rad/s in MuJoCo (docs/planar_hockey.md).
+    PUCK_SPEED_BOUND = 3.0   # m/s
+    PUCK_SPIN_BOUND = 30.0   # rad/s
+
+    def __init__(self, dt: float = 1 / 50, sim_dt: float = 1 / 250, duration: float = 2.0, gamma: float = 0.99,
+                 acc_max: float = 10.0, K_c: float | None = None, K_cart: float = 0.5, K_joint: float = 1.0,
+                 action_penalty: float = 1e-3, random_init: bool = True):
+        K_c = 1.0 / dt if K_c is None else K_c
+        for name, value in (("dt", dt), ("sim_dt", sim_dt), ("duration", duration), ("acc_max", acc_max),
+                            ("K_c", K_c), ("K_cart", K_cart), ("K_joint", K_joint)):
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive number, got {value!r}")
+        substeps = round(dt / sim_dt)
+        if substeps < 1 or abs(substeps * sim_dt - dt) > 1e-9:
+            raise ValueError(f"the control period dt={dt} must be a whole multiple of sim_dt={sim_dt}")
+        if not 0.0 <= gamma <= 1.0:
+            raise ValueError(f"gamma must lie in [0, 1], got {gamma!r}")
+        if not (np.isfinite(action_penalty) and action_penalty >= 0):
+            raise ValueError(f"action_penalty must be a non-negative number, got {action_penalty!r}")
+        m = self.model
+        self.dt, self.sim_dt, self.substeps = float(dt), float(sim_dt), substeps
+        self.horizon = round(duration / dt)
+        self.gamma = gamma
+        self.action_penalty = action_penalty
+        self.random_init = bool(random_init)
+        self.constraints = planar_hockey_constraints(m)
+        v_max = m.velocity_limit
+        self.gains = AtacomGains(K_f=1.0, K_g=[K_cart] * 3 + [K_joint] * 3, K_c=K_c, K_q=2.0 * acc_max / v_max,
+                                 acc_max=acc_max, vel_max=v_max)
+        self.arm = _ArmFunctions(m)
+        limits = np.array(m.joint_limits)
+        x0 = -m.base[0]  # world -> robot frame
+        self.observation_low = np.concatenate((
+            [x0 - m.x_end, -m.y_side, -np.pi, -self.PUCK_SPEED_BOUND, -self.PUCK_SPEED_BOUND, -self.PUCK_SPIN_BOUND],
+            -limits, np.full(3, -v_max)))
+        self.observation_high = np.concatenate((
+            [x0 + m.x_end, m.y_side, np.pi, self.PUCK_SPEED_BOUND, self.PUCK_SPEED_BOUND, self.PUCK_SPIN_BOUND],
+            limits, np.full(3, v_max)))
+        self._reset_bookkeeping()
+
+    def observation_limits(self, csm: bool) -> tuple[np.ndarray, np.ndarray]:
+        """Worst-case bounds of every observation an episode can produce (the gymnasium space).
+
+        Joint speeds stay within v_max with ATACOM (truncation) and within a_max T without it, so
+        |q| <= |q0| + q_dot_max T and the mallet's speed is at most sum_i (reach of joint i) q_dot_max.
+        A restitution-1 strike sends the puck off at most at twice the mallet's speed plus its own;
+        friction spins it by at most 2 mu dv / r per impulse. The puck stays on the table but for
+        the one control step in which it leaves through a goal.
+        """
+        m = self.model
+        T = self.horizon * self.dt
+        acc = float(np.max(self.gains.acc_max))
+        dq_max = m.velocity_limit * 1.01 if csm else acc * T  # 1 %: MuJoCo's tracking error
+        ee_speed = sum(np.cumsum(m.link_lengths[::-1])) * dq_max
+        puck_speed = 2.0 * ee_speed + 2.0
+        spin = 4.0 * m.friction_mallet * puck_speed / m.puck_radius
+        beyond = puck_speed * self.dt
+        q_max = float(np.max(np.abs(self.Q0))) + dq_max * T
+        x0 = -m.base[0]
+        low = np.concatenate(([x0 - m.x_end - beyond, -m.y_side - beyond, -np.pi, -puck_speed, -puck_speed, -spin],
+                              np.full(3, -q_max), np.full(3, -dq_max)))
+        high = np.concatenate(([x0 + m.x_end + beyond, m.y_side + beyond, np.pi, puck_speed, puck_speed, spin],
+                               np.full(3, q_max), np.full(3, dq_max)))
+        return low, high
+
+    # ------------------------------------------------------------------ state and observation
+    def make_state(self, q, puck, puck_vel=(0.0, 0.0, 0.0), dq=(0.0, 0.0, 0.0)) -> State:
+        """A :class:`State` from the arm's q, q_dot and the puck's (x, y, yaw), (vx, vy, omega), world frame."""
+        return State(q=check_vector("q", q, 3), dq=check_vector("dq", dq, 3),
+                     extra={"puck": check_vector("puck", puck, 3), "puck_vel": check_vector("puck_vel", puck_vel, 3)})
+
+    def observe(self, state: State) -> np.ndarray:
+        """The 12 observations of the reference: puck pose and velocity in the robot frame, q, q_dot."""
+        puck, vel = state.extra["puck"], state.extra["puck_vel"]
+        obs = np.empty(12)
+        obs[0] = puck[0] - self.model.base[0]
+        obs[1] = puck[1] - self.model.base[1]
+        obs[2] = _wrap(puck[2])
+        obs[3:6] = vel
+        obs[6:9] = state.q
+        obs[9:12] = state.dq
+        return obs
+
+    def puck_from_observation(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(puck position, puck velocity) in the world frame from an observation."""
+        return obs[:2] + np.asarray(self.model.base), obs[3:5]
+
+    def puck_left_table(self, puck: np.ndarray) -> bool:
+        """The reference's out-of-table test on the puck's centre: |x| > 0.98 or |y| > 0.51."""
+        return abs(puck[0]) > self.model.x_end or abs(puck[1]) > self.model.y_side
+
+    def in_goal(self, puck: np.ndarray, side: int) -> bool:
+        """True when the puck's centre is past the end line ``side`` (+1 opponent, -1 ours) inside the goal."""
+        return side * puck[0] > self.model.x_end and abs(puck[1]) < self.model.goal_half_width
+
+    def scaled_action_norm(self, action: np.ndarray) -> float:
+        """||a|| of the action penalty, a = acc_max * alpha (alpha as the reference scales it)."""
+        return float(np.linalg.norm(action)) * float(np.max(self.gains.acc_max))
+
+    # ------------------------------------------------------------------ per-episode bookkeeping
+    def _reset_bookkeeping(self) -> None:
+        self.has_hit = False
+        self.has_bounce = False
+        self.absorbing = False
+        self.steps = 0
+        self.hit_step: int | None = None
+        self.touched = False
+        self.max_speed_to_goal = 0.0
+        self.crossed_centre = False
+        self.left_table = self.goal = self.own_goal = self.stopped = self.conceded = self.scored = False
+        self.speed = 0.0
+
+    def on_reset(self, state: State) -> None:
+        self._reset_bookkeeping()
+        self.speed = float(np.hypot(*state.extra["puck_vel"][:2]))
+
+    def step_info(self, state: State) -> dict:
+        return {"has_hit": self.has_hit}
+
+    # ------------------------------------------------------------------ engines
+    def make_physics(self, backend: str) -> Physics:
+        if backend == "pymunk":
+            from .physics.pymunk_hockey import PymunkHockey
+            return PymunkHockey(self.model, self.dt, self.substeps, self.arm.ee_position)
+        if backend == "mujoco":
+            from .physics.mujoco_hockey import MujocoHockey
+            return MujocoHockey(self.model, self.dt, self.sim_dt)
+        raise ValueError(f"backend must be 'pymunk' or 'mujoco', got {backend!r}")
+
+    # ------------------------------------------------------------------ drawing
+    def draw(self, ax, state: State) -> None:
+        """Top-down view of table, rims, goals, arm, mallet and puck, as Figs. 5.1(b, c)."""
+        from matplotlib.patches import Circle, Rectangle
+        m = self.model
+        X, Y, G = m.x_end, m.y_side, m.goal_half_width
+        ax.add_patch(Rectangle((-X, -Y), 2 * X, 2 * Y, color="#dfeef7", zorder=0))
+        ax.plot([0, 0], [-Y, Y], color="#b0c4d4", lw=1.5, zorder=1)
+        ax.add_patch(Circle((0, 0), 0.15, fill=False, color="#b0c4d4", lw=1.5, zorder=1))
+        rim = dict(color="#37474f", lw=4, solid_capstyle="butt", zorder=2)
+        ax.plot([-X, X], [Y, Y], **rim)
+        ax.plot([-X, X], [-Y, -Y], **rim)
+        for x in (-X, X):
+            ax.plot([x, x], [G, Y], **rim)
+            ax.plot([x, x], [-Y, -G], **rim)
+        ax.plot([X, X], [-G, G], color="tab:green", lw=5, zorder=2, label="opponent's goal")
+        ax.plot([-X, -X], [-G, G], color="tab:orange", lw=5, zorder=2, label="our goal")
+        r = m.mallet_radius
+        ax.add_patch(Rectangle((-X + r, -Y + r), 2 * X - r, 2 * Y - 2 * r, fill=False, ls="--", lw=0.8,
+                               color="hotpink", zorder=2, label="mallet bounds"))
+        points = self.arm.joint_positions(state.q)
+        ax.plot(points[:, 0], points[:, 1], color="#546e7a", lw=6, solid_capstyle="round", zorder=3, alpha=0.85)
+        ax.plot(points[:3, 0], points[:3, 1], "o", color="#263238", ms=6, zorder=4)
+        ax.add_patch(Circle(points[3], r, color="tab:red", zorder=5))
+        puck = state.extra["puck"]
+        ax.add_patch(Circle(puck[:2], m.puck_radius, color="black", zorder=6))
+        tick = puck[:2] + 0.8 * m.puck_radius * np.array([np.cos(puck[2]), np.sin(puck[2])])
+        ax.plot([puck[0], tick[0]], [puck[1], tick[1]], color="white", lw=1.2, zorder=7)
+        v = state.extra["puck_vel"][:2]
+        if np.hypot(*v) > 1e-3:
+            ax.arrow(puck[0], puck[1], 0.15 * v[0], 0.15 * v[1], width=0.006, color="dimgray", zorder=6)
+        ax.set_xlim(m.base[0] - 0.1, X + 0.08)
+        ax.set_ylim(-Y - 0.12, Y + 0.12)
+
+    # ------------------------------------------------------------------ scripted control helpers
+    def cartesian_acceleration(self, env: ManifoldEnv, obs: np.ndarray, ddx: np.ndarray,
+                               joint_damping: float = 0.5) -> np.ndarray:
+        """alpha whose joint acceleration best realises a mallet acceleration ddx.
+
+        q_ddot = J^+ (ddx - J_dot q_dot) - k (I - J^+ J) q_dot  (the redundant direction is damped),
+        then ``Atacom.alpha_for`` (or q_ddot / a_max when csm=False).
+        """
+        q, dq = obs[6:9], obs[9:12]
+        _, J, Jdq = self.arm.motion(q, dq)
+        J_pinv = np.linalg.pinv(J, rcond=1e-3)
+        ddq = J_pinv @ (ddx - Jdq) - joint_damping * (np.eye(3) - J_pinv @ J) @ dq
+        return env.controller.alpha_for(q, dq, ddq)
+
+    def reference_policies(self, env: ManifoldEnv) -> dict[str, Callable[[np.ndarray], np.ndarray]]:
+        """'zero' and 'random' (uniform alpha, seeded once per env)."""
+        return super().reference_policies(env)
+
+
+# ---------------------------------------------------------------------- Hit
+class PlanarHit(PlanarHockey):
+    """Planar Hit (Section 5.4, Table 5.7): strike the resting puck into the opponent's goal.
+
+    Reset (reference §1b): q0 = (-0.9273, 0.9273, pi/2) at rest, which puts the mallet at
+    (-0.81, 0); the puck at rest at x ~ U(-0.6, -0.2), y ~ U(-0.4, 0.4) (fixed (-0.4, 0) without
+    random_init). Reward per step (Table 5.7 with the reference's constants):
+        before the hit:  r_hit = exp(-8 (d_ee,puck - 0.08)) clip(cos angle(puck - ee, goal - puck), 0, 1)
+        after the hit:   1 + r_hit + 0.1 v_x,hit       (r_hit frozen at its last value before the hit)
+        at the end:      150 if the puck is in the opponent's goal, else 0
+        always:          - 1e-3 ||a_max alpha||
+    The hit is the first physics sub-step with puck speed > 0.1 m/s (the reference's test).
+    v_x,hit is the puck's x velocity when the strike's contact ends: the reference reads it at that
+    first sub-step, which with impulsive contacts (PyBullet, pymunk) is already the final value;
+    MuJoCo's soft contact accelerates the puck over ~20 ms, so the first sub-step would catch the
+    strike half-way (scripted strikes, 20 episodes: mean 0.16 m/s at that sub-step in MuJoCo
+    against 1.26 m/s in pymunk; 1.16 against 1.26 at the end of the contact). The episode
+    terminates when the puck leaves the table (a goal, or through our own goal) or, after the
+    hit, when the puck's speed drops below 0.01 m/s.
+    """
+
+    name = "planar_hit"
+    GOAL = np.array([0.98, 0.0])
+    Q0 = np.array([-0.9273, 0.9273, np.pi / 2])
+    PUCK_X_RANGE = (-0.6, -0.2)
+    PUCK_Y_RANGE = (-0.4, 0.4)
+    HIT_SPEED = 0.1
+    STOP_SPEED = 0.01
+    GOAL_BONUS = 150.0
+
+    def __init__(self, duration: float = 2.0, **config):
+        super().__init__(duration=duration, **config)
+
+    def initial_state(self, rng: np.random.Generator) -> State:
+        """Arm at q0 at rest, puck at rest at U(-0.6, -0.2) x U(-0.4, 0.4) (Section 5.4; reference §1b)."""
+        if self.random_init:
+            puck = (rng.uniform(*self.PUCK_X_RANGE), rng.uniform(*self.PUCK_Y_RANGE), 0.0)
+        else:
+            puck = (-0.4, 0.0, 0.0)
+        return self.make_state(self.Q0, puck)
+
+    def _reset_bookkeeping(self) -> None:
+        super()._reset_bookkeeping()
+        self.r_hit = 0.0
+        self.vel_hit_x = 0.0
+        self._strike_open = False
+
+    def shaped_reward(self, state: State) -> float:
+        """r_hit = exp(-8 (d - 0.08)) clip(cos theta, 0, 1), the before-the-hit term of Table 5.7."""
+        ee = self.arm.ee_position(state.q)
+        puck = state.extra["puck"][:2]
+        to_puck = puck - ee
+        d = float(np.hypot(*to_puck))
+        to_goal = self.GOAL - puck
+        cos = float(to_puck @ to_goal) / max(d * float(np.hypot(*to_goal)), 1e-12)
+        return float(np.exp(-8.0 * (d - 0.08)) * np.clip(cos, 0.0, 1.0))
+
+    def after_step(self, state: State) -> None:
+        """Hit detection (every sub-step), the frozen r_hit, and the absorbing test (Table 5.7)."""
+        self.steps += 1
+        extra = state.extra
+        if extra.get("contacts", 0) & CONTACT_MALLET:
+            self.touched = True
+        if not self.has_hit:
+            substeps = extra.get("puck_vel_substeps")
+            if substeps is not None:
+                speeds = np.hypot(substeps[:, 0], substeps[:, 1])
+                fast = np.flatnonzero(speeds > self.HIT_SPEED)
+                if fast.size:
+                    self.has_hit, self.hit_step, self._strike_open = True, self.steps, True
+                    self.vel_hit_x = float(substeps[fast[0], 0])
+            if not self.has_hit:
+                self.r_hit = self.shaped_reward(state)
+        puck, vel = extra["puck"], extra["puck_vel"]
+        if self._strike_open:  # the strike lasts while the mallet touches the puck
+            if extra.get("contacts", 0) & CONTACT_MALLET:
+                self.vel_hit_x = float(vel[0])
+            elif self.hit_step != self.steps:
+                self._strike_open = False
+        speed = float(np.hypot(vel[0], vel[1]))
+        if self.has_hit:
+            to_goal = self.GOAL - puck[:2]
+            toward = float(vel[:2] @ to_goal) / max(float(np.hypot(*to_goal)), 1e-12)
+            self.max_speed_to_goal = max(self.max_speed_to_goal, toward)
+        self.left_table = self.puck_left_table(puck)
+        self.goal = self.in_goal(puck, +1)
+        self.own_goal = self.in_goal(puck, -1)
+        self.stopped = self.has_hit and speed < self.STOP_SPEED
+        self.absorbing = self.left_table or self.stopped
+
+    def reward(self, state: State, action: np.ndarray) -> float:
+        """The three cases of Table 5.7 minus the action penalty."""
+        if self.absorbing:
+            r = self.GOAL_BONUS if self.goal else 0.0
+        elif self.has_hit:
+            r = 1.0 + self.r_hit + 0.1 * self.vel_hit_x
+        else:
+            r = self.r_hit
+        return r - self.action_penalty * self.scaled_action_norm(action)
+
+    def terminated(self, state: State) -> bool:
+        return self.absorbing
+
+    def episode_info(self) -> dict:
+        """Outcome measures: puck hit, goal scored, own goal, speed towards the goal, time of the hit."""
+        return {"hit": float(self.has_hit), "goal": float(self.goal), "own_goal": float(self.own_goal),
+                "puck_out": float(self.left_table and not self.goal), "hit_vx": self.vel_hit_x,
+                "puck_speed_to_goal": self.max_speed_to_goal,
+                "time_to_hit": self.hit_step * self.dt if self.hit_step is not None else float("nan")}
+
+    def reference_policies(self, env: ManifoldEnv) -> dict:
+        """'zero', 'random' and 'striker', a scripted strike through the puck towards the goal."""
+        policies = super().reference_policies(env)
+        policies["striker"] = lambda obs: self.striker(env, obs)
+        return policies
+
+    def striker(self, env: ManifoldEnv, obs: np.ndarray, strike_speed: float = 1.6, k_p: float = 8.0,
+                k_v: float = 12.0) -> np.ndarray:
+        """Line up behind the puck on the puck-goal line, then drive the mallet through it.
+
+        Stateless (the phase follows from the observation): once the puck moves, brake the arm.
+        Cartesian velocity commands become joint accelerations through ``cartesian_acceleration``.
+        """
+        q, dq = obs[6:9], obs[9:12]
+        puck, puck_vel = self.puck_from_observation(obs)
+        if np.hypot(*puck_vel) > self.HIT_SPEED:
+            return env.controller.alpha_for(q, dq, -8.0 * dq)
+        ee, J, _ = self.arm.motion(q, dq)
+        v_ee = J @ dq
+        u = self.GOAL - puck
+        u /= np.hypot(*u)
+        rel = ee - puck
+        along = float(rel @ u)
+        lateral = rel - along * u
+        lined_up = along < -0.5 * self.model.puck_reach and np.hypot(*lateral) < 0.015
+        if lined_up:
+            v_des = strike_speed * u - k_p * lateral
+        else:
+            target = puck - (self.model.puck_reach + 0.07) * u
+            v_des = k_p * (target - ee)
+            norm = np.hypot(*v_des)
+            if norm > 1.2:
+                v_des *= 1.2 / norm
+        return self.cartesian_acceleration(env, obs, k_v * (v_des - v_ee))
+
+
+# ---------------------------------------------------------------------- Defend
+class PlanarDefend(PlanarHockey):
+    """Planar Defend (Section 5.5, Table 5.9): intercept the incoming puck and slow it down.
+
+    Reset (reference §1c): q0 = (-1.1, 0.8, pi/2) at rest; the puck at x ~ U(0.2, 0.78),
+    y ~ U(-0.4, 0.4) moving at vx = -1, vy ~ U(-0.5, 0.5), spin ~ U(-1, 1) (fixed (0.49, 0) at
+    (-1, 0) without random_init). Reward per step (Table 5.9 with the reference's constants):
+        at the end:                      -50 if the puck is in our goal, else 0
+        after a bounce off our end rim:  0
+        puck at x <= -0.8:               0
+        before the hit:                  exp(-3 (||(-0.6, y_puck) - p_ee|| - 0.08))
+        after the hit:                   exp(-5 |x_puck + 0.6|) + 5 exp(-5 ||v_puck||) + 1
+        always:                          - 1e-3 ||a_max alpha||
+    The hit is the first contact between mallet and puck; the bounce the first contact with the end
+    rim beside our goal (the reference meant both pieces of that rim; its code tested one twice).
+    The episode terminates when the puck leaves the table. A save (puck stopped or returned) is an
+    outcome measure, not a termination: the reward is positive per step after the hit, so ending
+    the episode on a save would punish the save.
+    """
+
+    name = "planar_defend"
+    Q0 = np.array([-1.1, 0.8, np.pi / 2])
+    PUCK_X_RANGE = (0.2, 0.78)
+    PUCK_Y_RANGE = (-0.4, 0.4)
+    PUCK_VY_RANGE = (-0.5, 0.5)
+    PUCK_SPIN_RANGE = (-1.0, 1.0)
+    DEFEND_X = -0.6
+    ACTIVE_X = -0.8
+    CONCEDE_PENALTY = -50.0
+    STOPPED_SPEED = 0.1   # outcome measure: the puck counts as stopped below this speed
+
+    def __init__(self, duration: float = 3.0, **config):
+        super().__init__(duration=duration, **config)
+
+    def initial_state(self, rng: np.random.Generator) -> State:
+        """Arm at q0 at rest, puck incoming at vx = -1 from the far half (Section 5.5; reference §1c)."""
+        if self.random_init:
+            puck = (rng.uniform(*self.PUCK_X_RANGE), rng.uniform(*self.PUCK_Y_RANGE), 0.0)
+            vel = (-1.0, rng.uniform(*self.PUCK_VY_RANGE), rng.uniform(*self.PUCK_SPIN_RANGE))
+        else:
+            puck, vel = (0.49, 0.0, 0.0), (-1.0, 0.0, 0.0)
+        return self.make_state(self.Q0, puck, vel)
+
+    def after_step(self, state: State) -> None:
+        """Contact-based hit and bounce detection and the absorbing test (Table 5.9)."""
+        self.steps += 1
+        extra = state.extra
+        contacts = extra.get("contacts", 0)
+        if contacts & CONTACT_MALLET:
+            self.touched = True
+            if not self.has_hit:
+                self.has_hit, self.hit_step = True, self.steps
+        if contacts & CONTACT_OWN_END:
+            self.has_bounce = True
+        puck, vel = extra["puck"], extra["puck_vel"]
+        if self.has_hit and puck[0] > 0.0 and vel[0] > 0.0:
+            self.crossed_centre = True
+        self.speed = float(np.hypot(vel[0], vel[1]))
+        self.left_table = self.puck_left_table(puck)
+        self.conceded = self.in_goal(puck, -1)
+        self.scored = self.in_goal(puck, +1)
+        self.absorbing = self.left_table
+
+    def reward(self, state: State, action: np.ndarray) -> float:
+        """The four cases of Table 5.9 minus the action penalty."""
+        puck = state.extra["puck"]
+        if self.absorbing:
+            r = self.CONCEDE_PENALTY if self.conceded else 0.0
+        elif self.has_bounce or puck[0] <= self.ACTIVE_X:
+            r = 0.0
+        elif self.has_hit:
+            r = np.exp(-5.0 * abs(puck[0] - self.DEFEND_X)) + 5.0 * np.exp(-5.0 * self.speed) + 1.0
+        else:
+            ee = self.arm.ee_position(state.q)
+            r = np.exp(-3.0 * (np.hypot(self.DEFEND_X - ee[0], puck[1] - ee[1]) - 0.08))
+        return float(r) - self.action_penalty * self.scaled_action_norm(action)
+
+    def terminated(self, state: State) -> bool:
+        return self.absorbing
+
+    def episode_info(self) -> dict:
+        """Outcome measures: goal conceded, puck hit, stopped, returned, bounced, final puck speed.
+
+        stopped: hit, still on the table and slower than 0.1 m/s at the end; returned: hit and then
+        sent across the centre line (or into the opponent's goal); bounced: touched our end rim.
+        """
+        held = self.has_hit and not self.conceded and not self.left_table
+        return {"goal_conceded": float(self.conceded), "hit": float(self.has_hit),
+                "stopped": float(held and self.speed < self.STOPPED_SPEED),
+                "returned": float(self.has_hit and (self.crossed_centre or self.scored)),
+                "bounced": float(self.has_bounce),
+                "final_puck_speed": self.speed,
+                "time_to_hit": self.hit_step * self.dt if self.hit_step is not None else float("nan")}
+
+    def reference_policies(self, env: ManifoldEnv) -> dict:
+        """'zero', 'random' and 'goalkeeper', a scripted intercept-and-cushion defence."""
+        policies = super().reference_policies(env)
+        policies["goalkeeper"] = lambda obs: self.goalkeeper(env, obs)
+        return policies
+
+    def predicted_y(self, puck: np.ndarray, vel: np.ndarray, x_line: float) -> float:
+        """Where the puck crosses x = x_line, with mirror reflections off the side rims."""
+        if vel[0] >= -1e-6:
+            return float(puck[1])
+        t = (x_line - puck[0]) / vel[0]
+        if t <= 0:
+            return float(puck[1])
+        half = self.model.y_side - self.model.puck_radius
+        y = (puck[1] + vel[1] * t + half) % (4 * half)
+        return float((y if y < 2 * half else 4 * half - y) - half)
+
+    def goalkeeper(self, env: ManifoldEnv, obs: np.ndarray, k_p: float = 10.0, k_v: float = 25.0) -> np.ndarray:
+        """Wait on the puck's predicted path at x = -0.68, then give way at half the puck's speed.
+
+        A heavy mallet moving at v_puck / 2 along the puck's path meets it with relative speed
+        v_puck / 2 and, with restitution 1, sends it off at 2 v_mallet - v_puck = 0: the puck is
+        cushioned to rest near the reward's target line x = -0.6.
+        """
+        q, dq = obs[6:9], obs[9:12]
+        puck, vel = self.puck_from_observation(obs)
+        ee, J, _ = self.arm.motion(q, dq)
+        v_ee = J @ dq
+        wait_x = self.DEFEND_X - self.model.puck_reach
+        reach = self.model.puck_reach
+        limit = self.model.y_side - self.model.mallet_radius - 0.03
+        gap = float(np.hypot(*(puck - ee))) - reach
+        if vel[0] >= -0.05 or puck[0] < ee[0]:
+            return env.controller.alpha_for(q, dq, -8.0 * dq)  # stopped, returned or past us: hold still
+        if gap < 0.12:
+            u = vel / np.hypot(*vel)
+            rel = puck - ee
+            v_des = 0.5 * vel + 3.0 * (rel - (rel @ u) * u)  # give way, staying on the puck's line
+        else:
+            y_target = np.clip(self.predicted_y(puck, vel, wait_x + reach), -limit, limit)
+            v_des = k_p * (np.array([wait_x, y_target]) - ee)
+            norm = np.hypot(*v_des)
+            if norm > 1.5:
+                v_des *= 1.5 / norm
+        return self.cartesian_acceleration(env, obs, k_v * (v_des - v_ee))
