@@ -1,0 +1,178 @@
+"""The pure functions behind the sliders, at their defaults and extremes, and interact under test mode."""
+from __future__ import annotations
+
+import ipywidgets as W
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+from matplotlib.figure import Figure
+
+from trikaya_lite.course import TEST_MODE_VARIABLE, widgets
+
+
+# ---------------------------------------------------------------------------------- interact
+def test_interact_in_test_mode_calls_the_function_once_at_the_controls_values(monkeypatch):
+    monkeypatch.setenv(TEST_MODE_VARIABLE, "1")
+    calls = []
+
+    def plot(a=1.0, b="x", c=3):
+        calls.append((a, b, c))
+
+    values = widgets.interact(plot, a=W.FloatSlider(value=2.5, min=0, max=5), b=W.Dropdown(options=["y", "z"], value="z"),
+                              c=W.fixed(7))
+    assert calls == [(2.5, "z", 7)] and values == {"a": 2.5, "b": "z", "c": 7}
+
+
+def test_interact_in_test_mode_falls_back_to_the_functions_defaults(monkeypatch):
+    monkeypatch.setenv(TEST_MODE_VARIABLE, "1")
+    seen = []
+    widgets.interact(lambda gamma=0.9, names="a": seen.append((gamma, names)), gamma=(0.5, 0.99), names=["b", "c"])
+    assert seen == [(0.9, "a")]
+
+
+def test_interact_in_test_mode_lets_errors_through(monkeypatch):
+    monkeypatch.setenv(TEST_MODE_VARIABLE, "1")
+
+    def broken(x=1):
+        raise RuntimeError("a broken slider callback must fail the notebook")
+
+    with pytest.raises(RuntimeError, match="must fail"):
+        widgets.interact(broken, x=W.IntSlider(value=1))
+
+
+def test_interact_in_classroom_mode_builds_widgets(monkeypatch):
+    monkeypatch.delenv(TEST_MODE_VARIABLE, raising=False)
+    seen = []
+    result = widgets.interact(lambda x=1: seen.append(x), x=W.IntSlider(value=4, min=0, max=9))
+    assert seen == [4]          # ipywidgets.interact renders once at the start value
+    assert result is not None
+
+
+# ---------------------------------------------------------------------------------- 01
+def test_discount_weights_at_the_defaults_look_0_4_s_ahead():
+    d = widgets.discount_weights_data()
+    assert d["horizon_steps"] == pytest.approx(100.0)
+    assert d["horizon_seconds"] == pytest.approx(0.4)
+    assert d["weight_within_horizon"] == pytest.approx((1 - 0.99 ** 100) / (1 - 0.99 ** 1000))
+    assert d["t"].shape == d["weights"].shape == (1000,) and d["weights"][0] == 1.0
+
+
+@pytest.mark.parametrize("gamma, rate", [(0.9, 30), (0.999, 1000), (0.9, 1000), (0.999, 30)])
+def test_discount_weights_at_the_slider_extremes(gamma, rate):
+    d = widgets.discount_weights_data(gamma, rate)
+    assert d["horizon_seconds"] == pytest.approx(1 / (rate * (1 - gamma)))
+    assert 0.5 < d["weight_within_horizon"] <= 1.0
+    assert np.all(np.diff(d["weights"]) < 0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(0.5, 0.9999), st.floats(10.0, 2000.0), st.floats(0.1, 10.0))
+def test_discount_weights_carry_most_weight_within_the_horizon(gamma, rate, duration):
+    d = widgets.discount_weights_data(gamma, rate, duration)
+    assert d["weight_within_horizon"] > 0.5
+    assert d["episode_weight"] <= d["max_weight"] + 1e-9
+
+
+@pytest.mark.parametrize("bad", [{"gamma": 1.0}, {"gamma": 0.0}, {"rate_hz": 0.0}])
+def test_discount_weights_reject_impossible_values(bad):
+    with pytest.raises(ValueError):
+        widgets.discount_weights_data(**bad)
+
+
+# ---------------------------------------------------------------------------------- 03
+def test_arm_jacobian_at_the_defaults():
+    d = widgets.arm_jacobian_data()
+    assert d["points"].shape == (4, 2) and d["J"].shape == (2, 3)
+    assert np.linalg.norm(d["points"][1]) == pytest.approx(0.5)
+    assert d["singular_values"][1] > 0.1
+
+
+@pytest.mark.parametrize("q", [(np.pi, np.pi, np.pi), (-np.pi, -np.pi, -np.pi), (0.0, 0.0, 0.0), (1.0, 0.0, 0.0)])
+def test_arm_jacobian_at_the_extremes_and_the_singular_straight_arm(q):
+    d = widgets.arm_jacobian_data(*q)
+    assert np.isfinite(d["J"]).all()
+    if q[1] == q[2] == 0.0:   # stretched out: the Jacobian loses rank
+        assert d["singular_values"][1] < 1e-8
+        assert np.linalg.norm(d["points"][-1]) == pytest.approx(1.3)
+
+
+# ---------------------------------------------------------------------------------- 04
+def test_error_correction_at_the_defaults_pulls_the_point_onto_the_track():
+    d = widgets.error_correction_data()
+    assert d["abs_f"][0] == pytest.approx((1.05) ** 2 - 1)
+    assert d["abs_c_f"][40] < 1e-2 * d["abs_c_f"][0]          # the residual is gone within 0.16 s
+    assert d["abs_f"][-1] < 0.05 * d["abs_f"][0]
+    assert d["speed"].max() <= 1.0 + 1e-6                      # truncation keeps |q_dot| <= v_max
+    assert (d["g"] <= 0).all()
+
+
+@pytest.mark.parametrize("K_c, alpha, offset", [(1.0, -1.0, 0.0), (1.0, 1.0, 0.3), (500.0, 1.0, 0.3),
+                                                (500.0, -1.0, 0.0), (10.0, 0.0, 0.3)])
+def test_error_correction_at_the_slider_extremes(K_c, alpha, offset):
+    d = widgets.error_correction_data(K_c, alpha, offset)
+    assert np.isfinite(d["q"]).all()
+    assert d["abs_f"].max() < 0.2 + d["abs_f"][0] and (d["g"] <= 0).all()
+    if alpha == 0.0:   # no push: nothing but the error correction acts
+        assert d["abs_f"][-1] < 0.1 * d["abs_f"][0]
+
+
+def test_a_larger_K_c_holds_the_point_closer_to_the_track_when_truncation_pushes_it_off():
+    worst = [widgets.error_correction_data(K_c, alpha=-1.0, offset=0.0)["abs_f"].max() for K_c in (1, 10, 100, 500)]
+    assert worst == sorted(worst, reverse=True) and worst[2] < 0.02
+
+
+def test_error_correction_rejects_a_non_positive_gain():
+    with pytest.raises(ValueError):
+        widgets.error_correction_data(K_c=0.0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(0.1, 5.0), st.floats(0.5, 50.0), st.floats(0.5, 200.0))
+def test_the_truncation_band_is_never_empty_and_pushes_back_above_v_max(v_max, a_max, K_q):
+    d = widgets.truncation_data(v_max, a_max, K_q)
+    assert (d["lower"] <= d["upper"] + 1e-12).all()
+    assert (d["upper"] <= a_max + 1e-12).all() and (d["lower"] >= -a_max - 1e-12).all()
+    above, below = d["dq"] > v_max, d["dq"] < -v_max
+    assert (d["upper"][above] <= 1e-12).all() and (d["lower"][below] >= -1e-12).all()
+
+
+def test_truncation_at_the_defaults_leaves_the_full_range_at_rest():
+    d = widgets.truncation_data()
+    rest = np.argmin(np.abs(d["dq"]))
+    assert d["upper"][rest] == pytest.approx(10.0) and d["lower"][rest] == pytest.approx(-10.0)
+
+
+@pytest.mark.parametrize("policy", ["zero", "random", "constant", "tracker"])
+def test_csm_keeps_every_policy_on_the_track_and_random_leaves_it_without(policy):
+    d = widgets.csm_comparison_data(policy, seconds=2.0)
+    assert d["on"]["abs_f"].max() < 0.05 and (d["on"]["g"] <= 0).all()
+    assert d["on"]["q"].shape == d["off"]["q"].shape == (501, 2) and d["t"].shape == (501,)
+    if policy in ("random", "constant"):
+        assert d["off"]["abs_f"].max() > 1.0
+
+
+def test_csm_comparison_rejects_an_unknown_policy():
+    with pytest.raises(ValueError, match="unknown policy"):
+        widgets.csm_comparison_data("clever")
+
+
+# ---------------------------------------------------------------------------------- the figures
+@pytest.mark.parametrize("plot, extremes", [
+    (widgets.plot_discount_weights, {"gamma": 0.999, "rate_hz": 30}),
+    (widgets.plot_arm_jacobian, {"q1": np.pi, "q2": 0.0, "q3": 0.0}),
+    (widgets.plot_error_correction, {"K_c": 500.0, "alpha": -1.0, "offset": 0.3}),
+    (widgets.plot_truncation, {"v_max": 0.2, "a_max": 20.0, "K_q": 100.0}),
+    (widgets.plot_csm_comparison, {"policy": "constant", "seed": 9}),
+], ids=lambda x: getattr(x, "__name__", ""))
+def test_every_plot_draws_at_its_defaults_and_extremes(plot, extremes):
+    for kwargs in ({}, extremes):
+        figure = plot(**kwargs)
+        assert isinstance(figure, Figure) and figure.axes
+
+
+def test_show_displays_a_figure_as_png(monkeypatch):
+    shown = []
+    monkeypatch.setattr("IPython.display.display", lambda obj: shown.append(obj))
+    widgets.show(widgets.plot_truncation())
+    widgets.show(None)
+    assert len(shown) == 1 and shown[0].format == "png" and shown[0].data[:4] == b"\x89PNG"

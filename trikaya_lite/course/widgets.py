@@ -1,0 +1,297 @@
+"""Pure functions behind the course's sliders, and :func:`interact`, which puts sliders on them.
+
+Every slider in a notebook is ``interact(plot_something, name=Slider(...))`` over a function here.
+Each ``*_data`` function computes numbers from the slider values (unit-tested at defaults and
+extremes); each ``plot_*`` function draws them into a new matplotlib ``Figure`` and returns it.
+Under test mode :func:`interact` calls the function once, at the sliders' values, so a failure is
+a test failure (``ipywidgets.interact`` would print the traceback into its output and carry on).
+"""
+from __future__ import annotations
+
+import inspect
+from typing import Any, Callable
+
+import numpy as np
+
+from .testing import running_as_test
+
+__all__ = ["interact", "show", "discount_weights_data", "plot_discount_weights", "arm_jacobian_data",
+           "plot_arm_jacobian", "error_correction_data", "plot_error_correction", "truncation_data",
+           "plot_truncation", "csm_comparison_data", "plot_csm_comparison"]
+
+
+# ---------------------------------------------------------------------------------- interact
+def _default(function: Callable, name: str, control) -> Any:
+    """The value a control starts at: a widget's value, else the function's default, else itself."""
+    if hasattr(control, "value"):
+        return control.value
+    parameter = inspect.signature(function).parameters.get(name)
+    if parameter is not None and parameter.default is not inspect.Parameter.empty:
+        return parameter.default
+    if isinstance(control, (list, tuple)) and control and not isinstance(control[0], (int, float)):
+        return control[0]
+    return control
+
+
+def show(result) -> None:
+    """Display a matplotlib ``Figure`` as a PNG (any backend, pyplot or not); other results as they are."""
+    if result is None:
+        return
+    from IPython.display import Image, display
+    from matplotlib.figure import Figure
+    if isinstance(result, Figure):
+        import io
+        buffer = io.BytesIO()
+        result.savefig(buffer, format="png", dpi=90)
+        display(Image(data=buffer.getvalue(), format="png"))
+    else:
+        display(result)
+
+
+def interact(function: Callable, **controls):
+    """``ipywidgets.interact(function, **controls)``, showing the figure that ``function`` returns.
+
+    Under test mode (:func:`~trikaya_lite.course.running_as_test`) no widget is built: the function
+    runs once at the controls' starting values and its figure is shown, so errors propagate.
+    """
+    def draw(**values):
+        show(function(**values))
+
+    if running_as_test():
+        values = {name: _default(function, name, control) for name, control in controls.items()}
+        draw(**values)
+        return values
+    import ipywidgets
+    return ipywidgets.interact(draw, **controls)
+
+
+def _figure(ncols: int = 1, width: float = 5.0, height: float = 4.0):
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(width * ncols, height), layout="constrained")
+    axes = fig.subplots(1, ncols)
+    return fig, axes
+
+
+# ---------------------------------------------------------------------------------- 01: discounting
+def discount_weights_data(gamma: float = 0.99, rate_hz: float = 250.0, duration: float = 4.0) -> dict:
+    """The weights gamma^k of the rewards of one episode, against time, and the effective horizon.
+
+    The effective horizon is 1 / (1 - gamma) steps, i.e. dt / (1 - gamma) seconds; the rewards
+    within it carry 1 - gamma^H of the whole weight (about 63 % when H is large).
+    """
+    if not 0.0 < gamma < 1.0:
+        raise ValueError(f"gamma must lie in (0, 1), got {gamma}")
+    if rate_hz <= 0 or duration <= 0:
+        raise ValueError(f"rate_hz and duration must be positive, got {rate_hz}, {duration}")
+    dt = 1.0 / rate_hz
+    steps = max(1, int(round(duration * rate_hz)))
+    k = np.arange(steps)
+    weights = gamma ** k
+    horizon_steps = 1.0 / (1.0 - gamma)
+    within = k < horizon_steps
+    return {"t": k * dt, "weights": weights, "dt": dt, "horizon_steps": horizon_steps,
+            "horizon_seconds": horizon_steps * dt, "weight_within_horizon": float(weights[within].sum() / weights.sum()),
+            "episode_weight": float(weights.sum()), "max_weight": horizon_steps}
+
+
+def plot_discount_weights(gamma: float = 0.99, rate_hz: float = 250.0, duration: float = 4.0):
+    """gamma^k against time, with the effective horizon dt / (1 - gamma) shaded."""
+    d = discount_weights_data(gamma, rate_hz, duration)
+    fig, ax = _figure(width=7.0, height=3.2)
+    ax.plot(d["t"], d["weights"], color="tab:blue", lw=2, label=r"weight $\gamma^k$ of the reward at time $k\,\Delta T$")
+    ax.axvspan(0.0, min(d["horizon_seconds"], d["t"][-1]), color="tab:orange", alpha=0.2,
+               label=fr"effective horizon $\Delta T/(1-\gamma)$ = {d['horizon_seconds']:.3g} s")
+    ax.set_xlabel("time in the episode (s)")
+    ax.set_ylabel("weight")
+    ax.set_ylim(0, 1.05)
+    ax.set_title(fr"$\gamma$ = {gamma:.4g} at {rate_hz:.4g} Hz: {100 * d['weight_within_horizon']:.0f} % of J's "
+                 f"weight lies in the first {d['horizon_seconds']:.3g} s of a {duration:.3g} s episode", fontsize=9)
+    ax.legend(loc="upper right", fontsize=8)
+    return fig
+
+
+# ---------------------------------------------------------------------------------- 03: the arm
+def arm_jacobian_data(q1: float = 0.4, q2: float = 0.8, q3: float = -0.6) -> dict:
+    """The planar arm's joints and the end-effector velocity each joint produces at unit speed.
+
+    The columns of J(q) = d p_ee / d q are those velocities; the singular values of J give the
+    velocity ellipse (radii) and tell how close the arm is to a singular configuration.
+    """
+    from .examples import finite_difference_jacobian, planar_arm_end_effector, planar_arm_points
+    q = np.array([q1, q2, q3], dtype=float)
+    J = finite_difference_jacobian(planar_arm_end_effector, q)
+    U, s, _ = np.linalg.svd(J)
+    return {"points": planar_arm_points(q), "J": J, "singular_values": s, "ellipse_axes": U * s}
+
+
+def plot_arm_jacobian(q1: float = 0.4, q2: float = 0.8, q3: float = -0.6):
+    """The arm, one arrow per Jacobian column, and the velocity ellipse J {||q_dot|| = 1}."""
+    d = arm_jacobian_data(q1, q2, q3)
+    fig, ax = _figure(width=5.0, height=5.0)
+    p = d["points"]
+    ax.plot(p[:, 0], p[:, 1], "-o", color="0.3", lw=4, ms=7, label="arm")
+    ee = p[-1]
+    colors = ("tab:red", "tab:green", "tab:purple")
+    for i in range(3):
+        ax.arrow(*ee, *(0.25 * d["J"][:, i]), width=0.008, color=colors[i],
+                 label=fr"$0.25\,\partial p/\partial q_{i + 1}$")
+    theta = np.linspace(0, 2 * np.pi, 100)
+    ellipse = ee[:, None] + 0.25 * d["ellipse_axes"] @ np.stack((np.cos(theta), np.sin(theta)))
+    ax.plot(*ellipse, "--", color="tab:blue", lw=1, label=r"$0.25\,J\dot q$, $\|\dot q\| = 1$")
+    ax.set_aspect("equal")
+    ax.set_xlim(-1.4, 1.4)
+    ax.set_ylim(-1.4, 1.4)
+    ax.grid(alpha=0.3)
+    ax.set_title(f"singular values of J: {d['singular_values'][0]:.2f}, {d['singular_values'][1]:.2f}", fontsize=9)
+    ax.legend(loc="lower left", fontsize=7)
+    return fig
+
+
+# ---------------------------------------------------------------------------------- 04: ATACOM
+def error_correction_data(K_c: float = 100.0, alpha: float = 0.5, offset: float = 0.05, seconds: float = 2.0,
+                          basis: str = "svd") -> dict:
+    """The Circular Track started ``offset`` off the circle, driven by a constant alpha.
+
+    The task, the ATACOM controller (with this K_c) and the pymunk engine of the package, composed
+    as ``ManifoldEnv`` composes them, but from a chosen start state: (0, 1 + offset) at rest.
+    Returns the path q(t), |f(q)|, the viability residual |f + K_f J_f q_dot| of Eq. 3.26 (which
+    the error correction drives to zero at the rate K_c; f then follows at the rate 1/K_f), g(q)
+    and the largest joint speed.
+    """
+    from ..atacom import Atacom
+    from ..tasks.base import State
+    from ..tasks.circular_track import CircularTrack
+    if K_c <= 0:
+        raise ValueError(f"K_c must be positive, got {K_c}")
+    task = CircularTrack(K_c=K_c)
+    g = task.gains
+    controller = Atacom(task.constraints, dt=task.dt, acc_max=g.acc_max, vel_max=g.vel_max, K_c=g.K_c,
+                        K_q=g.K_q, K_f=g.K_f, K_g=g.K_g, basis=basis)
+    physics = task.make_physics("pymunk")
+    state = State(q=np.array([0.0, 1.0 + offset]), dq=np.zeros(2))
+    physics.reset(state)
+    controller.reset(state.q, state.dq)
+    steps = max(1, int(round(seconds / task.dt)))
+    q, dq = np.zeros((steps + 1, 2)), np.zeros((steps + 1, 2))
+    q[0], dq[0] = state.q, state.dq
+    action = np.array([np.clip(alpha, -1.0, 1.0)])
+    for k in range(steps):
+        state = physics.step(controller.step(state.q, state.dq, action))
+        q[k + 1], dq[k + 1] = state.q, state.dq
+    values = [task.constraints.evaluate(x, v) for x, v in zip(q, dq)]
+    f = np.array([v.f[0] for v in values])
+    c_f = f + float(g.K_f) * np.array([v.J_f[0] @ x for v, x in zip(values, dq)])   # Eq. 3.26
+    return {"t": np.arange(steps + 1) * task.dt, "q": q, "dq": dq, "abs_f": np.abs(f), "abs_c_f": np.abs(c_f),
+            "g": np.array([v.g[0] for v in values]), "speed": np.abs(dq).max(axis=1), "K_c": K_c,
+            "K_f": float(g.K_f), "dt": task.dt}
+
+
+def _draw_track(ax):
+    theta = np.linspace(0, 2 * np.pi, 200)
+    ax.plot(np.cos(theta), np.sin(theta), color="tab:blue", lw=1.5, label="track f = 0")
+    ax.axhline(-0.5, color="hotpink", lw=1.5, label="height line g = 0")
+    ax.plot(1.0, 0.0, "s", color="tab:green", ms=8, label="goal")
+    ax.set_aspect("equal")
+    ax.set_xlim(-1.5, 1.5)
+    ax.set_ylim(-1.2, 1.5)
+
+
+def plot_error_correction(K_c: float = 100.0, alpha: float = 0.5, offset: float = 0.05, seconds: float = 2.0):
+    """Path on the track (left) and |f| against time (right, log scale)."""
+    d = error_correction_data(K_c, alpha, offset, seconds)
+    fig, (left, right) = _figure(ncols=2, width=4.5, height=4.0)
+    _draw_track(left)
+    left.plot(d["q"][:, 0], d["q"][:, 1], color="red", lw=1.5, label="path")
+    left.plot(*d["q"][0], "o", color="red", ms=5)
+    left.legend(loc="lower left", fontsize=7)
+    left.set_title(fr"$K_c$ = {K_c:.3g}, $\alpha$ = {alpha:.2f}", fontsize=9)
+    right.semilogy(d["t"], np.maximum(d["abs_f"], 1e-12), color="tab:blue", label="|f(q)|")
+    right.semilogy(d["t"], np.maximum(d["abs_c_f"], 1e-12), color="tab:orange", lw=1,
+                   label=r"$|f + K_f J_f \dot q|$ (Eq. 3.26)")
+    right.axvline(1.0 / K_c, color="tab:orange", ls=":", label=r"$1/K_c$")
+    right.axvline(d["K_f"], color="tab:blue", ls=":", label=r"$K_f$")
+    right.set_xlabel("time (s)")
+    right.set_ylim(1e-10, 1)
+    right.legend(fontsize=8)
+    right.set_title("distance from the manifold", fontsize=9)
+    return fig
+
+
+def truncation_data(v_max: float = 1.0, a_max: float = 10.0, K_q: float = 20.0) -> dict:
+    """The admissible band [a_l, a_u] of Algorithm 2.1, line 9, as a function of the joint speed."""
+    from ..atacom import truncate_acceleration
+    dq = np.linspace(-2 * v_max, 2 * v_max, 201)
+    ones = np.ones_like(dq)
+    upper = truncate_acceleration(np.full_like(dq, np.inf), dq, a_max * ones, v_max * ones, K_q * ones)
+    lower = truncate_acceleration(np.full_like(dq, -np.inf), dq, a_max * ones, v_max * ones, K_q * ones)
+    return {"dq": dq, "upper": upper, "lower": lower, "v_max": v_max, "a_max": a_max}
+
+
+def plot_truncation(v_max: float = 1.0, a_max: float = 10.0, K_q: float = 20.0):
+    """The band of accelerations left after truncation, against the joint speed."""
+    d = truncation_data(v_max, a_max, K_q)
+    fig, ax = _figure(width=6.0, height=3.2)
+    ax.fill_between(d["dq"], d["lower"], d["upper"], color="tab:blue", alpha=0.25, label=r"admissible $\ddot q$")
+    ax.plot(d["dq"], d["upper"], color="tab:blue", lw=1.5, label=r"$a_u$")
+    ax.plot(d["dq"], d["lower"], color="tab:blue", lw=1.5, ls="--", label=r"$a_l$")
+    for sign in (-1, 1):
+        ax.axvline(sign * v_max, color="0.4", ls=":")
+    ax.set_xlabel(r"joint speed $\dot q$")
+    ax.set_ylabel(r"$\ddot q$ after truncation")
+    ax.legend(fontsize=8, loc="upper right")
+    ax.set_title(fr"$v_{{max}}$ = {v_max:.3g}, $a_{{max}}$ = {a_max:.3g}, $K_q$ = {K_q:.3g}", fontsize=9)
+    return fig
+
+
+def csm_comparison_data(policy: str = "random", seconds: float = 4.0, seed: int = 0,
+                        backend: str = "pymunk") -> dict:
+    """The same reference policy on the Circular Track with CSM (ATACOM) on and off (Section 5.7).
+
+    Both runs start from the same seeded state. Returns, per mode, the path and the per-step
+    violations |f| and g that ``info`` reports.
+    """
+    from ..tasks import make
+    runs = {}
+    for csm in (True, False):
+        env = make("circular_track", backend=backend, csm=csm, duration=seconds)
+        policies = env.task.reference_policies(env)
+        if policy not in policies:
+            raise ValueError(f"unknown policy {policy!r}; choose one of {sorted(policies)}")
+        act = policies[policy]
+        obs, info = env.reset(seed=seed)
+        path, abs_f, g, rewards = [obs[:2].copy()], [abs(info["f"][0])], [info["g"][0]], []
+        done = False
+        while not done:
+            obs, reward, terminated, truncated, info = env.step(act(obs))
+            path.append(obs[:2].copy())
+            abs_f.append(abs(info["f"][0]))
+            g.append(info["g"][0])
+            rewards.append(reward)
+            done = terminated or truncated
+        env.close()
+        runs["on" if csm else "off"] = {"q": np.array(path), "abs_f": np.array(abs_f), "g": np.array(g),
+                                        "R": float(np.sum(rewards))}
+    runs["t"] = np.arange(len(runs["on"]["abs_f"])) * env.task.dt
+    return runs
+
+
+def plot_csm_comparison(policy: str = "random", seconds: float = 4.0, seed: int = 0):
+    """Paths with CSM on and off (left) and the violations |f| and max(g, 0) against time (right)."""
+    d = csm_comparison_data(policy, seconds, seed)
+    fig, (left, right) = _figure(ncols=2, width=4.5, height=4.0)
+    _draw_track(left)
+    styles = {"on": ("tab:red", "CSM on (ATACOM)"), "off": ("0.3", "CSM off (raw acceleration)")}
+    for mode, (color, label) in styles.items():
+        run = d[mode]
+        left.plot(run["q"][:, 0], run["q"][:, 1], color=color, lw=1.2, label=f"{label}, R = {run['R']:.0f}")
+        right.semilogy(d["t"], np.maximum(run["abs_f"], 1e-9), color=color, label=f"|f|, {label}")
+        right.semilogy(d["t"], np.maximum(run["g"], 1e-9), color=color, ls="--", lw=1, label=f"max(g, 0), {label}")
+    left.set_xlim(-3, 3)
+    left.set_ylim(-3, 3)
+    left.legend(loc="lower left", fontsize=7)
+    left.set_title(f"policy '{policy}', seed {seed}", fontsize=9)
+    right.set_ylim(1e-9, 1e2)
+    right.set_xlabel("time (s)")
+    right.legend(fontsize=6, loc="lower right")
+    right.set_title("constraint violation", fontsize=9)
+    return fig
