@@ -71,10 +71,13 @@ class Atacom:
     K_f, K_g : viability gains of Eqs. 3.26-3.27, scalar or one per row.
     basis : "svd" (orthonormal, continuously oriented) or "rcef" (Algorithm 2.1, line 7).
     csm : False gives the unconstrained variant (Section 5.7).
+    reference_basis : T_0 of the SVD orientation, shape (n + G, n - F); None: the first n - F
+        joint axes. A task whose constraints make those axes degenerate at its start gives its own.
     """
 
     def __init__(self, constraints: ConstraintSet, dt: float, acc_max, vel_max, K_c, K_q,
-                 K_f=1.0, K_g=1.0, basis: str = "svd", csm: bool = True, rcef_tol: float = 0.05):
+                 K_f=1.0, K_g=1.0, basis: str = "svd", csm: bool = True, rcef_tol: float = 0.05,
+                 reference_basis=None):
         if basis not in ("svd", "rcef"):
             raise ValueError(f"basis must be 'svd' or 'rcef', got {basis!r}")
         if not (np.isfinite(dt) and dt > 0):
@@ -95,7 +98,13 @@ class Atacom:
         self.viability = cs.viability_function(K_f, K_g)
         self.mu = np.zeros(self.G)
         self._square = np.zeros((self.n + self.G, self.n + self.G))  # [J_c; N_c^T], for the orientation
-        self.reference_basis = np.eye(self.n + self.G, self.n - self.F)  # T_0: the first joint axes
+        shape = (self.n + self.G, self.n - self.F)
+        if reference_basis is None:
+            reference_basis = np.eye(*shape)  # T_0: the first joint axes
+        self.reference_basis = np.asarray(reference_basis, dtype=np.float64)
+        if self.reference_basis.shape != shape or not np.isfinite(self.reference_basis).all():
+            raise ValueError(f"reference_basis must be a finite array of shape {shape}, "
+                             f"got shape {self.reference_basis.shape}")
         self.last_basis: np.ndarray | None = None     # N_c of the last step, (n+G, n-F)
         self.last_ddq_untruncated: np.ndarray | None = None
         self.last_dmu: np.ndarray | None = None

@@ -5,14 +5,15 @@ from typing import Callable
 
 from .base import AtacomGains, ManifoldEnv, Physics, State, Task
 from .circular_track import CircularTrack
+from .iiwa_hit import IiwaHit
 from .planar_hockey import PlanarDefend, PlanarHit
 
 __all__ = ["TASKS", "BACKENDS", "make", "register_task", "ManifoldEnv", "Task", "Physics", "State",
-           "AtacomGains", "CircularTrack", "PlanarHit", "PlanarDefend"]
+           "AtacomGains", "CircularTrack", "PlanarHit", "PlanarDefend", "IiwaHit"]
 
 BACKENDS = ("pymunk", "mujoco")
 TASKS: dict[str, Callable[..., Task]] = {"circular_track": CircularTrack, "planar_hit": PlanarHit,
-                                        "planar_defend": PlanarDefend}
+                                        "planar_defend": PlanarDefend, "iiwa_hit": IiwaHit}
 
 
 def register_task(name: str, factory: Callable[..., Task]) -> None:

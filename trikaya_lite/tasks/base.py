@@ -108,6 +108,16 @@ class Task(ABC):
     def after_step(self, state: State) -> None:
         """Update per-episode bookkeeping after each control step."""
 
+    def tangent_reference(self) -> np.ndarray | None:
+        """T_0, the fixed reference that orients ATACOM's tangent basis (``Atacom.reference_basis``).
+
+        None keeps the controller's default, the first n - F joint axes. A task whose equality
+        constraint lies in the span of those axes at its start (IIWA Hit) must give its own: the
+        orientation is then undefined there, and alpha means something else at every reset.
+        Shape (n + G, n - F).
+        """
+        return None
+
     @abstractmethod
     def make_physics(self, backend: str) -> Physics: ...
 
@@ -148,7 +158,8 @@ class ManifoldEnv(gym.Env):
         self.render_size = render_size
         g = task.gains
         self.controller = Atacom(task.constraints, dt=task.dt, acc_max=g.acc_max, vel_max=g.vel_max,
-                                 K_c=g.K_c, K_q=g.K_q, K_f=g.K_f, K_g=g.K_g, basis=basis, csm=csm)
+                                 K_c=g.K_c, K_q=g.K_q, K_f=g.K_f, K_g=g.K_g, basis=basis, csm=csm,
+                                 reference_basis=task.tangent_reference())
         self.physics = task.make_physics(backend)
         k = self.controller.action_dim
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(k,), dtype=np.float32)

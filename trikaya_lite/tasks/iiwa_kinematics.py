@@ -11,6 +11,12 @@ checks both agree to 1e-6 m.
 Frames (positions in the robot base frame): ``joint1`` ... ``joint7`` (the joint origins),
 ``elbow`` (= joint 4, link_4 in the reference), ``wrist`` (= joint 7, link_7), ``flange``, ``tip``
 (the striker rod tip, which the on-table constraint keeps at the mallet height).
+
+The striker (IIWA Hit): a universal joint at the rod tip, two hinges about link 7's x axis and then
+the new y axis, carries the mallet. :func:`striker_angles` gives the two angles that keep the mallet
+flat (its axis along the world's -z) whenever the rod points downwards, and :func:`striker_rotation`
+the mallet's orientation; the rod tip itself does not depend on q7 (joint 7 turns the rod about its
+own axis).
 """
 from __future__ import annotations
 
@@ -19,7 +25,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-__all__ = ["IIWA14", "iiwa_forward_kinematics", "inverse_kinematics", "rotation_error"]
+__all__ = ["IIWA14", "iiwa_forward_kinematics", "inverse_kinematics", "rotation_error", "striker_angles",
+           "striker_rotation"]
 
 
 @dataclass(frozen=True)
@@ -44,6 +51,8 @@ def _rotation(axis: str, angle) -> ca.SX:
         return ca.vertcat(ca.horzcat(c, -s, 0), ca.horzcat(s, c, 0), ca.horzcat(0, 0, 1))
     if axis.endswith("y"):
         return ca.vertcat(ca.horzcat(c, 0, s), ca.horzcat(0, 1, 0), ca.horzcat(-s, 0, c))
+    if axis.endswith("x"):
+        return ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, c, -s), ca.horzcat(0, s, c))
     raise ValueError(f"unsupported joint axis {axis!r}")
 
 
@@ -66,6 +75,23 @@ def iiwa_forward_kinematics(q: ca.SX, robot: IIWA14 = IIWA14()) -> dict[str, ca.
     frames["tip"] = p + R @ ca.vertcat(0, 0, robot.rod)
     frames["R7"] = R
     return frames
+
+
+def striker_angles(R7: ca.SX) -> ca.SX:
+    """Universal-joint angles (u1 about link 7's x, then u2 about the new y) that keep the mallet flat.
+
+    The mallet is flat when its axis (its frame's z, which at u = 0 is the rod's) points along the
+    world's -z: Rx(u1) Ry(u2) e_z = d with d = R7^T (0, 0, -1), i.e. u2 = asin(d_x) and
+    u1 = atan2(-d_y, d_z). Smooth while the rod points downwards (d_z > 0); this is the job of the
+    reference's ``_compute_universal_joint``, written for two hinges instead of one.
+    """
+    d = R7.T @ ca.vertcat(0, 0, -1)
+    return ca.vertcat(ca.atan2(-d[1], d[2]), ca.asin(d[0]))
+
+
+def striker_rotation(R7: ca.SX, u: ca.SX) -> ca.SX:
+    """Orientation of the mallet, R7 Rx(u1) Ry(u2), in the base frame."""
+    return R7 @ _rotation("x", u[0]) @ _rotation("y", u[1])
 
 
 def rotation_error(R: ca.SX, R_target) -> ca.SX:

@@ -238,12 +238,20 @@ class PlanarHockey(Task):
             raise ValueError(f"gamma must lie in [0, 1], got {gamma!r}")
         if not (np.isfinite(action_penalty) and action_penalty >= 0):
             raise ValueError(f"action_penalty must be a non-negative number, got {action_penalty!r}")
-        m = self.model
         self.dt, self.sim_dt, self.substeps = float(dt), float(sim_dt), substeps
         self.horizon = round(duration / dt)
         self.gamma = gamma
         self.action_penalty = action_penalty
         self.random_init = bool(random_init)
+        self._build_arm(acc_max=acc_max, K_c=K_c, K_cart=K_cart, K_joint=K_joint)
+        self._reset_bookkeeping()
+
+    def _build_arm(self, acc_max: float, K_c: float, K_cart: float, K_joint: float) -> None:
+        """The arm's constraints, ATACOM gains, compiled kinematics and normalisation bounds.
+
+        The one place that knows the 3-link arm; a task on another arm (IIWA Hit) overrides it.
+        """
+        m = self.model
         self.constraints = planar_hockey_constraints(m)
         v_max = m.velocity_limit
         self.gains = AtacomGains(K_f=1.0, K_g=[K_cart] * 3 + [K_joint] * 3, K_c=K_c, K_q=2.0 * acc_max / v_max,
@@ -257,7 +265,6 @@ class PlanarHockey(Task):
         self.observation_high = np.concatenate((
             [x0 + m.x_end, m.y_side, np.pi, self.PUCK_SPEED_BOUND, self.PUCK_SPEED_BOUND, self.PUCK_SPIN_BOUND],
             limits, np.full(3, v_max)))
-        self._reset_bookkeeping()
 
     def observation_limits(self, csm: bool) -> tuple[np.ndarray, np.ndarray]:
         """Worst-case bounds of every observation an episode can produce (the gymnasium space).
@@ -285,22 +292,32 @@ class PlanarHockey(Task):
         return low, high
 
     # ------------------------------------------------------------------ state and observation
-    def make_state(self, q, puck, puck_vel=(0.0, 0.0, 0.0), dq=(0.0, 0.0, 0.0)) -> State:
-        """A :class:`State` from the arm's q, q_dot and the puck's (x, y, yaw), (vx, vy, omega), world frame."""
-        return State(q=check_vector("q", q, 3), dq=check_vector("dq", dq, 3),
+    def make_state(self, q, puck, puck_vel=(0.0, 0.0, 0.0), dq=None) -> State:
+        """A :class:`State` from the arm's q, q_dot (default: at rest) and the puck's (x, y, yaw), (vx, vy, omega).
+
+        World frame.
+        """
+        n = self.n
+        return State(q=check_vector("q", q, n), dq=check_vector("dq", np.zeros(n) if dq is None else dq, n),
                      extra={"puck": check_vector("puck", puck, 3), "puck_vel": check_vector("puck_vel", puck_vel, 3)})
 
     def observe(self, state: State) -> np.ndarray:
-        """The 12 observations of the reference: puck pose and velocity in the robot frame, q, q_dot."""
+        """The 6 + 2n observations of the reference: puck pose and velocity in the robot frame, q, q_dot."""
         puck, vel = state.extra["puck"], state.extra["puck_vel"]
-        obs = np.empty(12)
+        n = state.q.shape[0]
+        obs = np.empty(6 + 2 * n)
         obs[0] = puck[0] - self.model.base[0]
         obs[1] = puck[1] - self.model.base[1]
         obs[2] = _wrap(puck[2])
         obs[3:6] = vel
-        obs[6:9] = state.q
-        obs[9:12] = state.dq
+        obs[6:6 + n] = state.q
+        obs[6 + n:] = state.dq
         return obs
+
+    def joints_from_observation(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(q, q_dot) of the arm from an observation."""
+        n = self.n
+        return obs[6:6 + n], obs[6 + n:6 + 2 * n]
 
     def puck_from_observation(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(puck position, puck velocity) in the world frame from an observation."""
@@ -351,6 +368,14 @@ class PlanarHockey(Task):
     # ------------------------------------------------------------------ drawing
     def draw(self, ax, state: State) -> None:
         """Top-down view of table, rims, goals, arm, mallet and puck, as Figs. 5.1(b, c)."""
+        self.draw_table(ax)
+        self.draw_arm(ax, state)
+        self.draw_puck(ax, state)
+        ax.set_xlim(self.model.base[0] - 0.1, self.model.x_end + 0.08)
+        ax.set_ylim(-self.model.y_side - 0.12, self.model.y_side + 0.12)
+
+    def draw_table(self, ax) -> None:
+        """The table, its rims, both goals and the mallet's bounds (dashed), top-down, world frame."""
         from matplotlib.patches import Circle, Rectangle
         m = self.model
         X, Y, G = m.x_end, m.y_side, m.goal_half_width
@@ -368,10 +393,19 @@ class PlanarHockey(Task):
         r = m.mallet_radius
         ax.add_patch(Rectangle((-X + r, -Y + r), 2 * X - r, 2 * Y - 2 * r, fill=False, ls="--", lw=0.8,
                                color="hotpink", zorder=2, label="mallet bounds"))
+
+    def draw_arm(self, ax, state: State) -> None:
+        """The 3-link arm and its mallet, top-down."""
+        from matplotlib.patches import Circle
         points = self.arm.joint_positions(state.q)
         ax.plot(points[:, 0], points[:, 1], color="#546e7a", lw=6, solid_capstyle="round", zorder=3, alpha=0.85)
         ax.plot(points[:3, 0], points[:3, 1], "o", color="#263238", ms=6, zorder=4)
-        ax.add_patch(Circle(points[3], r, color="tab:red", zorder=5))
+        ax.add_patch(Circle(points[3], self.model.mallet_radius, color="tab:red", zorder=5))
+
+    def draw_puck(self, ax, state: State) -> None:
+        """The puck with its yaw tick and, when it moves, its velocity arrow."""
+        from matplotlib.patches import Circle
+        m = self.model
         puck = state.extra["puck"]
         ax.add_patch(Circle(puck[:2], m.puck_radius, color="black", zorder=6))
         tick = puck[:2] + 0.8 * m.puck_radius * np.array([np.cos(puck[2]), np.sin(puck[2])])
@@ -379,8 +413,6 @@ class PlanarHockey(Task):
         v = state.extra["puck_vel"][:2]
         if np.hypot(*v) > 1e-3:
             ax.arrow(puck[0], puck[1], 0.15 * v[0], 0.15 * v[1], width=0.006, color="dimgray", zorder=6)
-        ax.set_xlim(m.base[0] - 0.1, X + 0.08)
-        ax.set_ylim(-Y - 0.12, Y + 0.12)
 
     # ------------------------------------------------------------------ scripted control helpers
     def cartesian_acceleration(self, env: ManifoldEnv, obs: np.ndarray, ddx: np.ndarray,
@@ -390,10 +422,10 @@ class PlanarHockey(Task):
         q_ddot = J^+ (ddx - J_dot q_dot) - k (I - J^+ J) q_dot  (the redundant direction is damped),
         then ``Atacom.alpha_for`` (or q_ddot / a_max when csm=False).
         """
-        q, dq = obs[6:9], obs[9:12]
+        q, dq = self.joints_from_observation(obs)
         _, J, Jdq = self.arm.motion(q, dq)
         J_pinv = np.linalg.pinv(J, rcond=1e-3)
-        ddq = J_pinv @ (ddx - Jdq) - joint_damping * (np.eye(3) - J_pinv @ J) @ dq
+        ddq = J_pinv @ (ddx - Jdq) - joint_damping * (np.eye(len(q)) - J_pinv @ J) @ dq
         return env.controller.alpha_for(q, dq, ddq)
 
     def reference_policies(self, env: ManifoldEnv) -> dict[str, Callable[[np.ndarray], np.ndarray]]:
@@ -524,7 +556,7 @@ class PlanarHit(PlanarHockey):
         Stateless (the phase follows from the observation): once the puck moves, brake the arm.
         Cartesian velocity commands become joint accelerations through ``cartesian_acceleration``.
         """
-        q, dq = obs[6:9], obs[9:12]
+        q, dq = self.joints_from_observation(obs)
         puck, puck_vel = self.puck_from_observation(obs)
         if np.hypot(*puck_vel) > self.HIT_SPEED:
             return env.controller.alpha_for(q, dq, -8.0 * dq)
@@ -665,7 +697,7 @@ class PlanarDefend(PlanarHockey):
         v_puck / 2 and, with restitution 1, sends it off at 2 v_mallet - v_puck = 0: the puck is
         cushioned to rest near the reward's target line x = -0.6.
         """
-        q, dq = obs[6:9], obs[9:12]
+        q, dq = self.joints_from_observation(obs)
         puck, vel = self.puck_from_observation(obs)
         ee, J, _ = self.arm.motion(q, dq)
         v_ee = J @ dq

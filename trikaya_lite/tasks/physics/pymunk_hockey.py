@@ -14,6 +14,7 @@ Table friction is applied to the puck after every step as velocity damping
 """
 from __future__ import annotations
 
+import math
 from typing import Callable
 
 import numpy as np
@@ -98,31 +99,41 @@ class PymunkHockey(Physics):
         self.puck.angle = float(puck[2])
         self.puck.velocity = (float(vel[0]), float(vel[1]))
         self.puck.angular_velocity = float(vel[2])
-        p = self.mallet_position(self.q)
-        self.mallet.position = (float(p[0]), float(p[1]))
-        self.mallet.angle = float(self.q.sum())
+        pose = self.mallet_pose(self.q)
+        self.mallet.position = (pose[0], pose[1])
+        self.mallet.angle = pose[2]
         self.space.reindex_shapes_for_body(self.puck)
         self.space.reindex_shapes_for_body(self.mallet)
+
+    def mallet_pose(self, q: np.ndarray) -> tuple:
+        """(x, y, heading) of the mallet at q; the planar arm's mallet turns with link 3 (q1 + q2 + q3)."""
+        p = self.mallet_position(q)
+        return float(p[0]), float(p[1]), float(q.sum())
+
+    def drive_mallet(self, pose: tuple, pose_next: tuple, h: float) -> None:
+        """Put the kinematic mallet at ``pose``, moving to ``pose_next`` over h (the chord's velocity)."""
+        mallet = self.mallet
+        mallet.position = (pose[0], pose[1])
+        mallet.velocity = ((pose_next[0] - pose[0]) / h, (pose_next[1] - pose[1]) / h)
+        mallet.angular_velocity = math.remainder(pose_next[2] - pose[2], 2.0 * math.pi) / h
 
     def step(self, ddq: np.ndarray) -> State:
         h, q, dq = self.h, self.q, self.dq
         ddq = np.asarray(ddq, dtype=float)
         mallet, puck = self.mallet, self.puck
-        p = self.mallet_position(q)
+        pose = self.mallet_pose(q)
         self._contacts = 0
         for i in range(self.substeps):
             q_next = q + dq * h + (0.5 * h * h) * ddq
-            p_next = self.mallet_position(q_next)
-            mallet.position = (float(p[0]), float(p[1]))
-            mallet.velocity = (float((p_next[0] - p[0]) / h), float((p_next[1] - p[1]) / h))
-            mallet.angular_velocity = float((q_next.sum() - q.sum()) / h)
+            pose_next = self.mallet_pose(q_next)
+            self.drive_mallet(pose, pose_next, h)
             self.space.step(h)
-            q, dq, p = q_next, dq + ddq * h, p_next
+            q, dq, pose = q_next, dq + ddq * h, pose_next
             v, w = apply_table_friction(np.array(puck.velocity), puck.angular_velocity, h, self.model)
             puck.velocity = (float(v[0]), float(v[1]))
             puck.angular_velocity = float(w)
             self._puck_vel[i] = v
-        mallet.position = (float(p[0]), float(p[1]))
+        mallet.position = (pose[0], pose[1])
         self.q, self.dq = q, dq
         pos, vel = puck.position, puck.velocity
         return State(q=q.copy(), dq=dq.copy(), extra={
