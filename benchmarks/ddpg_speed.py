@@ -1,0 +1,132 @@
+"""DDPG speed on one core, side by side: update cost, env steps/s, seconds per thesis epoch.
+
+    python benchmarks/ddpg_speed.py            # full run (about 1.5 minutes)
+    python benchmarks/ddpg_speed.py --quick    # a smoke run (seconds)
+
+Prints, in one process and with ``torch.set_num_threads(1)``:
+  * microseconds per DDPG update (batch 64: critic + actor step + Polyak) for hidden [100,100],
+    [9,9], [1,1], with parameter counts;
+  * environment steps per second end to end (Circular Track, pymunk, ATACOM) for a zero action,
+    for evaluation (frozen deterministic policy) and for training (noisy action + store + update);
+  * seconds per ``thesis`` epoch: 5,000 training steps + 25 evaluation episodes (the thesis reports
+    7.4 min per epoch for the full agent, Table 5.6; target here <= 15 s).
+"""
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+
+import numpy as np
+import torch
+
+import trikaya_lite as tl
+from trikaya_lite.agents import DDPG
+from trikaya_lite.experiment import RunSpec, Trainer, preset_config
+
+HIDDEN = ((100, 100), (9, 9), (1, 1))
+
+
+def machine() -> str:
+    model = platform.processor() or "unknown CPU"
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import os
+    return f"{model}, {os.cpu_count()} logical cores, torch {torch.__version__}, {torch.get_num_threads()} thread"
+
+
+def filled_agent(env, hidden, n=2000) -> DDPG:
+    agent = DDPG.for_env(env, preset_config("thesis", hidden=hidden, warmup=1000), seed=0)
+    obs, _ = env.reset(seed=0)
+    for _ in range(n):
+        action = env.action_space.sample()
+        next_obs, reward, terminated, truncated, _ = env.step(action)
+        agent.store(obs, action, reward, next_obs, terminated)
+        obs = env.reset()[0] if terminated or truncated else next_obs
+    return agent
+
+
+def timed(fn, repeats: int) -> float:
+    """Seconds per call (best of three rounds, to damp noise from other processes)."""
+    best = float("inf")
+    for _ in range(3):
+        t = time.perf_counter()
+        for _ in range(repeats):
+            fn()
+        best = min(best, (time.perf_counter() - t) / repeats)
+    return best
+
+
+def env_steps_per_second(env, policy, steps: int) -> float:
+    obs, _ = env.reset(seed=1)
+    t = time.perf_counter()
+    for _ in range(steps):
+        obs, _, terminated, truncated, _ = env.step(policy(obs))
+        if terminated or truncated:
+            obs, _ = env.reset()
+    return steps / (time.perf_counter() - t)
+
+
+def thesis_epoch_seconds(hidden, steps: int, episodes: int) -> tuple[float, float, float]:
+    config = preset_config("thesis", hidden=hidden, warmup=1000, steps_per_epoch=steps, episodes_per_test=episodes)
+    trainer = Trainer(RunSpec(config), None, quiet=True)
+    trainer.collect(config.warmup, learn=False, desc="")
+    t0 = time.perf_counter()
+    trainer.collect(steps, learn=True, desc="")
+    t1 = time.perf_counter()
+    trainer.evaluate()
+    t2 = time.perf_counter()
+    return t1 - t0, t2 - t1, t2 - t0
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="small repeat counts (a smoke test)")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    updates, steps, epoch_steps, episodes = (50, 1000, 500, 2) if args.quick else (500, 10_000, 5000, 25)
+    print(f"machine: {machine()}")
+    env = tl.make("circular_track", backend="pymunk", csm=True)
+
+    print("\nDDPG update, batch 64 (critic + actor + Polyak), one thread")
+    print(f"{'hidden':>10} {'actor params':>13} {'critic params':>14} {'us/update':>10} {'us/act':>8} {'us/act frozen':>14}")
+    obs = np.array([0.5, 0.5, 0.1, -0.1])
+    for hidden in HIDDEN:
+        agent = filled_agent(env, hidden)
+        agent.update()
+        per_update = timed(agent.update, updates) * 1e6
+        per_act = timed(lambda: agent.act(obs), 2000) * 1e6
+        frozen = agent.frozen_policy()
+        per_frozen = timed(lambda: frozen(obs), 2000) * 1e6
+        print(f"{str(list(hidden)):>10} {agent.actor.parameter_count():>13} {agent.critic.parameter_count():>14} "
+              f"{per_update:>10.0f} {per_act:>8.1f} {per_frozen:>14.1f}")
+
+    print("\nenvironment steps per second, Circular Track, pymunk, ATACOM")
+    agent = filled_agent(env, (100, 100))
+    zero = np.zeros(env.action_space.shape)
+    frozen = agent.frozen_policy()
+    rates = {"env alone (zero action)": env_steps_per_second(env, lambda o: zero, steps),
+             "evaluation ([100,100] frozen policy)": env_steps_per_second(env, frozen, steps)}
+    trainer = Trainer(RunSpec(preset_config("thesis", warmup=1000)), None, quiet=True)
+    trainer.collect(1000, learn=False, desc="")
+    t = time.perf_counter()
+    trainer.collect(epoch_steps // 5, learn=True, desc="")
+    rates["training ([100,100]: explore + store + update)"] = (epoch_steps // 5) / (time.perf_counter() - t)
+    for name, rate in rates.items():
+        print(f"{name:>48}: {rate:9.0f} steps/s")
+
+    print(f"\nseconds per thesis epoch ({epoch_steps} training steps + {episodes} evaluation episodes)")
+    print(f"{'hidden':>10} {'train s':>8} {'eval s':>7} {'epoch s':>8}")
+    for hidden in HIDDEN:
+        train_s, eval_s, total = thesis_epoch_seconds(hidden, epoch_steps, episodes)
+        print(f"{str(list(hidden)):>10} {train_s:>8.1f} {eval_s:>7.1f} {total:>8.1f}")
+    print("thesis (Table 5.6, MacBook i5): 7.4 min per epoch for [100,100]; target here <= 15 s")
+
+
+if __name__ == "__main__":
+    main()

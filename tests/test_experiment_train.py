@@ -1,0 +1,186 @@
+"""The training loop (Algorithms 4.1/4.3) on the `test` preset: logs, checkpoints, resume, refusals."""
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from trikaya_lite.agents import DDPG
+from trikaya_lite.experiment import (COLUMNS, VOLATILE_COLUMNS, PRESETS, RunSpec, Trainer, latest_state,
+                                     load_run_agent, preset_config, read_log, train)
+from trikaya_lite.experiment.checkpoints import checkpoint_exists
+
+torch.set_num_threads(1)
+
+ATACOM_TOLERANCE = 0.05  # C_max of every ATACOM evaluation so far stays below 0.016 (docs)
+
+
+def stable(rows):
+    """The reproducible columns of log rows (all but wall time, CPU load and memory)."""
+    return [{k: v for k, v in row.items() if k not in VOLATILE_COLUMNS} for row in rows]
+
+
+def params(agent):
+    return torch.cat([p.detach().flatten() for net in (agent.actor, agent.critic, agent.actor_target,
+                                                       agent.critic_target) for p in net.parameters()])
+
+
+@pytest.fixture(scope="module")
+def finished_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs") / "full"
+    return out, train("test", out, seed=0, quiet=True)
+
+
+def test_presets_are_data_and_thesis_is_table_5_2():
+    assert set(PRESETS) == {"thesis", "classroom", "test"}
+    thesis = preset_config("thesis")
+    assert (thesis.epochs, thesis.steps_per_epoch, thesis.episodes_per_test, thesis.warmup) == (50, 5000, 25, 5000)
+    assert preset_config("test", epochs=3).epochs == 3
+    with pytest.raises(ValueError, match="unknown preset"):
+        preset_config("huge")
+    with pytest.raises(ValueError, match="unknown DDPGConfig fields"):
+        preset_config("test", learning_rate=1.0)
+
+
+def test_run_writes_one_log_row_per_epoch(finished_run):
+    out, result = finished_run
+    rows = read_log(out)
+    assert [r["epoch"] for r in rows] == [0, 1, 2]
+    assert [r["env_steps"] for r in rows] == [100, 300, 500] and [r["updates"] for r in rows] == [0, 200, 400]
+    with open(out / "log.csv") as f:
+        table = list(csv.DictReader(f))
+    assert tuple(table[0]) == COLUMNS
+    assert [float(r["J"]) for r in table] == [r["J"] for r in rows] == [r["J"] for r in result.history]
+    for row in rows:
+        assert row["C_max"] < ATACOM_TOLERANCE
+        assert row["wall_time_s"] > 0 and row["peak_rss_mb"] > 0 and row["cpu_percent"] >= 0
+
+
+def test_checkpoints_for_rewinding_best_and_last(finished_run):
+    out, result = finished_run
+    ckpt = out / "checkpoints"
+    for stem in ("epoch_000", "epoch_001", "epoch_002", "best", "last_epoch_0002"):
+        assert checkpoint_exists(ckpt / stem), stem
+    assert sorted(p.name for p in ckpt.glob("last_epoch_*.json")) == ["last_epoch_0002.json"]
+    spec = RunSpec(preset_config("test"))
+    fresh = DDPG.for_env(Trainer(spec).env, spec.config, seed=0)
+    assert torch.equal(params(load_run_agent(out, 0)), params(fresh))  # epoch 0 = initial weights
+    assert torch.equal(params(load_run_agent(out, "last")), params(result.agent))
+    best_epoch = max(result.history, key=lambda r: r["J"])["epoch"]
+    assert result.best["epoch"] == best_epoch
+    assert torch.equal(params(load_run_agent(out, "best")), params(load_run_agent(out, best_epoch)))
+    with pytest.raises(ValueError, match="which"):
+        load_run_agent(out, "first")
+
+
+def test_same_command_on_a_finished_run_returns_its_history(finished_run):
+    out, result = finished_run
+    mtimes = {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()}
+    again = train("test", out, seed=0, quiet=True)
+    assert {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()} == mtimes  # nothing rewritten
+    assert again.history == result.history
+    assert torch.equal(params(again.agent), params(result.agent))
+
+
+def test_a_different_run_in_the_same_out_is_refused(finished_run):
+    out, _ = finished_run
+    with pytest.raises(ValueError, match="seed: 0 there, 1 now"):
+        train("test", out, seed=1, quiet=True)
+
+
+def test_crash_mid_epoch_then_resume_gives_the_same_log_and_agent(tmp_path, finished_run, monkeypatch):
+    _, reference = finished_run
+    calls = {"n": 0}
+    original_update = DDPG.update
+
+    def crashing_update(self, batch=None):
+        calls["n"] += 1
+        if calls["n"] == 300:  # in the middle of epoch 2
+            raise RuntimeError("simulated crash")
+        return original_update(self, batch)
+
+    monkeypatch.setattr(DDPG, "update", crashing_update)
+    with pytest.raises(RuntimeError, match="simulated crash"):
+        train("test", tmp_path / "run", seed=0, quiet=True)
+    assert [r["epoch"] for r in read_log(tmp_path / "run")] == [0, 1]
+    monkeypatch.setattr(DDPG, "update", original_update)
+    resumed = train("test", tmp_path / "run", seed=0, quiet=True)
+    assert stable(read_log(tmp_path / "run")) == stable(reference.history)
+    assert torch.equal(params(resumed.agent), params(reference.agent))
+
+
+def test_initialize_hook_changes_the_fresh_agent_before_epoch_0(tmp_path):
+    calls = []
+
+    def mask_half(agent):
+        calls.append(agent)
+        mask = torch.ones(100)
+        mask[50:] = 0
+        agent.actor.set_row_masks(mask, torch.ones(100))
+
+    train(preset_config("test", epochs=1), tmp_path / "run", seed=0, quiet=True, initialize=mask_half)
+    assert len(calls) == 1 and isinstance(calls[0], DDPG)
+    assert load_run_agent(tmp_path / "run", 0).actor.mask1.sum() == 50
+
+
+def test_terminated_transitions_are_stored_as_terminal_truncated_ones_are_not():
+    trainer = Trainer(RunSpec(preset_config("test", warmup=0)))
+    env, step = trainer.env, trainer.env.step
+    horizon = env.task.horizon
+
+    def step_with_terminations(action):
+        obs, reward, terminated, truncated, info = step(action)
+        return obs, reward, terminated or env.steps == 50, truncated and env.steps != 50, info
+
+    env.step = step_with_terminations
+    trainer.collect(260, learn=False, desc="")
+    flags = trainer.agent.replay.terminated[:trainer.agent.replay.size]
+    assert np.flatnonzero(flags).tolist() == [49, 99, 149, 199, 249]  # every episode terminates at step 50...
+    trainer2 = Trainer(RunSpec(preset_config("test", warmup=0)))
+    trainer2.collect(horizon + 5, learn=False, desc="")
+    assert trainer2.agent.replay.terminated[:horizon + 5].sum() == 0  # ...a time limit is not terminal
+
+
+def test_latest_state_skips_a_corrupt_last_checkpoint(finished_run, tmp_path):
+    out, _ = finished_run
+    copy = tmp_path / "copy"
+    (copy / "checkpoints").mkdir(parents=True)
+    for p in (out / "checkpoints").glob("last_epoch_0002.*"):
+        (copy / "checkpoints" / p.name).write_bytes(p.read_bytes())
+    assert latest_state(copy) == copy / "checkpoints" / "last_epoch_0002"
+    (copy / "checkpoints" / "last_epoch_0002.pt").write_bytes(b"garbage")
+    assert latest_state(copy) is None
+
+
+def test_sigkill_mid_run_and_the_same_command_resumes_with_an_identical_log(tmp_path):
+    """A real process killed with SIGKILL in the middle of epoch 2, then restarted with the same command."""
+    out, ref = tmp_path / "killed", tmp_path / "reference"
+    budget = ["--preset", "test", "--epochs", "4", "--steps-per-epoch", "300", "--seed", "5", "--quiet"]
+    command = [sys.executable, "-m", "trikaya_lite", "train", *budget, "--out", str(out)]
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    proc = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    marker, deadline = out / "checkpoints" / "last_epoch_0001.json", time.time() + 120
+    while not marker.exists() and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.01)
+    time.sleep(0.3)  # into epoch 2's training steps
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert proc.returncode == -signal.SIGKILL, proc.stderr.read().decode()
+    assert not (out / "checkpoints" / "last_epoch_0004.json").exists(), "the run finished before the kill"
+    completed_before = [r["epoch"] for r in read_log(out)]
+    assert 1 in completed_before and 4 not in completed_before
+    subprocess.run(command, env=env, check=True, stdout=subprocess.DEVNULL)
+    reference = train(preset_config("test", epochs=4, steps_per_epoch=300), ref, seed=5, quiet=True)
+    assert [r["epoch"] for r in read_log(out)] == [0, 1, 2, 3, 4]
+    assert stable(read_log(out)) == stable(reference.history) == stable(read_log(ref))
+    drop = [COLUMNS.index(c) for c in VOLATILE_COLUMNS]
+    with open(out / "log.csv") as a, open(ref / "log.csv") as b:
+        rows_a, rows_b = list(csv.reader(a)), list(csv.reader(b))
+    assert [[c for i, c in enumerate(r) if i not in drop] for r in rows_a] == \
+           [[c for i, c in enumerate(r) if i not in drop] for r in rows_b]

@@ -1,0 +1,80 @@
+"""The three-branch pipeline end to end with the tiny 'test' budget (shapes and files, not outcomes)."""
+import json
+
+import numpy as np
+import pytest
+
+from trikaya_lite import pruning
+from trikaya_lite.experiment.logs import read_log
+from trikaya_lite.experiment.pipeline import PipelineSpec, default_sparsity, run_pipeline
+from trikaya_lite.experiment.train import load_run_agent
+
+
+@pytest.fixture(scope="module")
+def osmp_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("pipeline_osmp")
+    spec = PipelineSpec(task="circular_track", preset="test", seeds=(0,))
+    return out, spec, run_pipeline(spec, out, quiet=True)
+
+
+def test_pipeline_writes_every_branch_summary_and_figure(osmp_run):
+    out, spec, summary = osmp_run
+    for branch in ("full", "ticket", "random_short"):
+        rows = read_log(out / "seed_0" / branch)
+        assert [r["epoch"] for r in rows] == list(range(spec.full_config().epochs + 1))
+    assert (out / "figures" / "returns.png").stat().st_size > 10_000
+    assert (out / "figures" / "constraint_violation.png").exists()
+    assert json.loads((out / "summary.json").read_text())["branches"].keys() == summary["branches"].keys()
+    text = (out / "summary.md").read_text()
+    assert "LTH (Trikaya)" in text and "Reference policies" in text and "tracker" in text
+    assert "Random Short" in summary["verdict"]
+
+
+def test_ticket_is_the_rewind_agent_sliced_to_the_osmp_survivors(osmp_run):
+    out, spec, summary = osmp_run
+    found = json.loads((out / "seed_0" / "pruning.json").read_text())
+    assert found["method"] == "osmp" and found["actor_hidden"] == [1, 1]
+    assert summary["branches"]["ticket"]["actor_hidden"] == [1, 1]
+    assert summary["branches"]["random_short"]["actor_hidden"] == [1, 1]
+    assert summary["branches"]["ticket"]["critic_hidden"] == [100, 100]  # the critic is not pruned by default
+    rewind = load_run_agent(out / "seed_0" / "full", 1)
+    ticket_start = load_run_agent(out / "seed_0" / "ticket", 0)
+    expected = pruning.slice_ticket(rewind.actor, found["actor_survivors"])
+    for name in ("l1", "l2", "l3"):
+        np.testing.assert_allclose(getattr(ticket_start.actor, name).weight.detach(),
+                                   getattr(expected, name).weight.detach(), atol=1e-6)
+    assert summary["branches"]["full"]["parameters"] > 50 * summary["branches"]["ticket"]["actor_flops"] / 2 / 10
+
+
+def test_rerunning_a_finished_pipeline_skips_every_stage(osmp_run):
+    out, spec, summary = osmp_run
+    before = {p: p.stat().st_mtime_ns for p in out.rglob("log.jsonl")}
+    again = run_pipeline(spec, out, quiet=True)
+    assert {p: p.stat().st_mtime_ns for p in out.rglob("log.jsonl")} == before
+    assert again["branches"]["ticket"]["J"] == summary["branches"]["ticket"]["J"]
+
+
+def test_a_different_pipeline_in_the_same_folder_is_refused(osmp_run):
+    out, spec, _ = osmp_run
+    with pytest.raises(ValueError, match="different pipeline"):
+        run_pipeline(PipelineSpec(task="circular_track", preset="test", seeds=(0,), sparsity=0.9), out, quiet=True)
+
+
+def test_imp_pipeline_prunes_in_rounds_and_can_prune_the_critic(tmp_path):
+    spec = PipelineSpec(task="circular_track", preset="test", method="imp", sparsity=0.9, rounds=2,
+                        epochs_between=1, prune_critic=True, hidden=(20, 20), seeds=(1,))
+    summary = run_pipeline(spec, tmp_path, quiet=True)
+    found = json.loads((tmp_path / "seed_1" / "pruning.json").read_text())
+    assert found["rounds_run"] == 2 and len(found["rho_history"]) == 2
+    assert found["actor_hidden"] == [2, 2] == found["critic_hidden"]
+    assert summary["branches"]["ticket"]["critic_hidden"] == [2, 2]
+
+
+def test_defaults_follow_tables_5_1_and_5_4():
+    assert default_sparsity("circular_track") == ((100, 100), 0.99)
+    assert default_sparsity("circular_track", csm=False) == ((200, 200), 0.90)
+    assert PipelineSpec(task="circular_track").method == "osmp"
+    with pytest.raises(ValueError, match=r"zeta must lie in \(0, 1\)"):
+        PipelineSpec(sparsity=1.5)
+    with pytest.raises(ValueError, match="method must be"):
+        PipelineSpec(method="random")

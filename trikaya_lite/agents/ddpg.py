@@ -1,0 +1,363 @@
+"""DDPG on the constraint manifold, in one file (thesis Sections 3.1.4 and 3.2.3).
+
+The actor outputs the tangent coordinate alpha = pi_theta(s) (Eq. 3.39); ATACOM turns it into a
+feasible acceleration inside the environment (Eq. 3.40), so to the agent the manifold is simply
+part of the dynamics and DDPG is unchanged:
+
+    critic:  L(phi)   = E[(Q_phi(s, alpha) - y)^2]                                 (Eq. 3.44)
+             y        = r + gamma (1 - terminated) Q_phi'(s_k, pi_theta'(s_k))     (Eq. 3.45)
+    actor:   L(theta) = -E[Q_phi(s, pi_theta(s))]                                  (Eqs. 3.42-3.43)
+    targets: phi' <- tau phi + (1 - tau) phi',  theta' <- tau theta + (1 - tau) theta'   (Eq. 3.10)
+
+Observations are min-max normalised to [-1, 1] with the environment's finite bounds before
+they enter either network (Algorithm 4.1, line 4); the replay buffer keeps them raw.
+
+Every hyper-parameter lives in :class:`DDPGConfig`, whose defaults are Table 5.2 (the budget
+fields there are read by :func:`trikaya_lite.experiment.train`).
+"""
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+import torch
+
+from .networks import Actor, Critic, check_hidden
+from .noise import make_noise
+from .replay import ReplayBuffer
+
+__all__ = ["DDPGConfig", "DDPG"]
+
+LEARNING_RATES = (5e-3, 1e-3, 5e-4)  # the set of Table 5.2
+
+
+@dataclass
+class DDPGConfig:
+    """DDPG and training hyper-parameters; defaults are Table 5.2 (Full Dense column).
+
+    ``critic_hidden=None`` gives the critic the actor's sizes. ``warmup_actions`` says how the
+    first ``warmup`` transitions (before epoch 0, no updates) are collected: 'uniform' random
+    actions or the untrained 'policy' with noise. ``steps_per_fit`` env steps are followed by
+    ``steps_per_fit`` gradient steps, so there is always one update per environment step.
+    Two options are not in Table 5.2 and are off (0) there: ``actor_delay`` lets the critic make
+    that many updates before the actor's first step, and ``preactivation_penalty`` lambda adds
+    lambda * mean(z^2) on the actor's pre-tanh output z to L_actor, which keeps tanh out of its
+    float32 saturation (where its gradient is exactly 0); docs/ddpg_and_experiments.md says why.
+    """
+
+    # networks (Table 5.1 / 5.2)
+    hidden: tuple[int, int] = (100, 100)
+    critic_hidden: tuple[int, int] | None = None
+    critic_action_layer: int = 2
+    # optimisation
+    actor_lr: float = 1e-3
+    critic_lr: float = 1e-3
+    batch_size: int = 64
+    gamma: float = 0.99
+    tau: float = 1e-3
+    actor_delay: int = 0
+    preactivation_penalty: float = 0.0
+    # replay
+    replay_capacity: int = 200_000
+    warmup: int = 5000
+    warmup_actions: str = "uniform"
+    # exploration
+    noise: str = "gaussian"
+    noise_sigma: float = 0.2
+    ou_theta: float = 0.15
+    ou_dt: float = 0.01
+    # budget (Algorithm 4.1)
+    epochs: int = 50
+    steps_per_epoch: int = 5000
+    steps_per_fit: int = 1
+    episodes_per_test: int = 25
+
+    def __post_init__(self):
+        self.hidden = check_hidden(self.hidden, "hidden")
+        if self.critic_hidden is not None:
+            self.critic_hidden = check_hidden(self.critic_hidden, "critic_hidden")
+        for name in ("actor_lr", "critic_lr", "noise_sigma", "ou_dt"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+                if not (name == "noise_sigma" and value == 0):
+                    raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+        for name in ("batch_size", "replay_capacity", "epochs", "steps_per_epoch", "steps_per_fit",
+                     "episodes_per_test"):
+            _check_int(name, getattr(self, name), minimum=0 if name == "epochs" else 1)
+        _check_int("warmup", self.warmup, minimum=0)
+        _check_int("actor_delay", self.actor_delay, minimum=0)
+        if not (isinstance(self.preactivation_penalty, (int, float)) and math.isfinite(self.preactivation_penalty)
+                and self.preactivation_penalty >= 0):
+            raise ValueError(f"preactivation_penalty must be a finite number >= 0, got {self.preactivation_penalty!r}")
+        if not (isinstance(self.gamma, (int, float)) and 0.0 <= self.gamma <= 1.0):
+            raise ValueError(f"gamma must lie in [0, 1], got {self.gamma!r}")
+        if not (isinstance(self.tau, (int, float)) and 0.0 < self.tau <= 1.0):
+            raise ValueError(f"tau must lie in (0, 1], got {self.tau!r}")
+        if self.critic_action_layer not in (1, 2):
+            raise ValueError(f"critic_action_layer must be 1 or 2, got {self.critic_action_layer!r}")
+        if self.noise not in ("gaussian", "ou"):
+            raise ValueError(f"noise must be 'gaussian' or 'ou', got {self.noise!r}")
+        if self.warmup_actions not in ("uniform", "policy"):
+            raise ValueError(f"warmup_actions must be 'uniform' or 'policy', got {self.warmup_actions!r}")
+        if self.warmup > self.replay_capacity:
+            raise ValueError(f"warmup ({self.warmup}) exceeds replay_capacity ({self.replay_capacity})")
+
+    @property
+    def critic_sizes(self) -> tuple[int, int]:
+        return self.hidden if self.critic_hidden is None else self.critic_hidden
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["hidden"] = list(self.hidden)
+        d["critic_hidden"] = None if self.critic_hidden is None else list(self.critic_hidden)
+        return d
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "DDPGConfig":
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"unknown DDPGConfig fields {unknown}; known: {sorted(known)}")
+        data = dict(data)
+        for key in ("hidden", "critic_hidden"):
+            if data.get(key) is not None:
+                data[key] = tuple(data[key])
+        return cls(**data)
+
+
+def _check_int(name: str, value, minimum: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+
+
+class DDPG:
+    """Actor, critic, their targets, two Adam optimisers, the replay buffer and the noise.
+
+    ``seed`` fixes the network initialisation, the replay sampling and the noise (three
+    independent streams from one ``numpy.random.SeedSequence``). Single-threaded, the same seed
+    gives bit-identical parameters after any number of updates.
+    """
+
+    def __init__(self, obs_dim: int, action_dim: int, obs_low, obs_high, config: DDPGConfig | None = None,
+                 seed: int = 0, action_scale: float = 1.0):
+        self.config = cfg = config if config is not None else DDPGConfig()
+        self.obs_dim, self.action_dim, self.seed = int(obs_dim), int(action_dim), int(seed)
+        self.action_scale = float(action_scale)
+        self.obs_low, self.obs_high = _check_bounds(obs_low, obs_high, self.obs_dim)
+        init_seed, replay_seed, noise_seed = np.random.SeedSequence(self.seed).spawn(3)
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(int(init_seed.generate_state(1)[0]))
+            self.actor = Actor(obs_dim, action_dim, cfg.hidden, action_scale)
+            self.critic = Critic(obs_dim, action_dim, cfg.critic_sizes, cfg.critic_action_layer)
+        self.set_networks(self.actor, self.critic)
+        self.replay = ReplayBuffer(cfg.replay_capacity, obs_dim, action_dim, seed=replay_seed)
+        self.noise = make_noise(cfg.noise, action_dim, cfg.noise_sigma, seed=noise_seed,
+                                **({"theta": cfg.ou_theta, "dt": cfg.ou_dt} if cfg.noise == "ou" else {}))
+        self.updates = 0
+        self.last_losses: dict[str, torch.Tensor] = {}
+        # Algorithm 4.1, line 4: s_norm = (s - centre) / half_range lies in [-1, 1] on the bounds
+        self._centre = torch.as_tensor((self.obs_high + self.obs_low) / 2, dtype=torch.float32)
+        self._half_range = torch.as_tensor((self.obs_high - self.obs_low) / 2, dtype=torch.float32)
+
+    def set_networks(self, actor: Actor, critic: Critic, actor_target: Actor | None = None,
+                     critic_target: Critic | None = None) -> None:
+        """Install (new) networks, e.g. a sliced ticket: targets default to copies, Adam starts fresh."""
+        cfg = self.config
+        self.actor, self.critic = actor, critic
+        self.actor_target = (copy.deepcopy(actor) if actor_target is None else actor_target).requires_grad_(False)
+        self.critic_target = (copy.deepcopy(critic) if critic_target is None else critic_target).requires_grad_(False)
+        self.actor_optim = torch.optim.Adam(actor.parameters(), lr=cfg.actor_lr, fused=True)
+        self.critic_optim = torch.optim.Adam(critic.parameters(), lr=cfg.critic_lr, fused=True)
+        self._actor_params = list(actor.parameters())
+        self._polyak_pairs = self._parameter_pairs()
+
+    @classmethod
+    def for_env(cls, env, config: DDPGConfig | None = None, seed: int = 0) -> "DDPG":
+        """An agent sized for a :class:`~trikaya_lite.tasks.ManifoldEnv` (its finite observation bounds)."""
+        env = env.unwrapped
+        return cls(env.observation_space.shape[0], env.action_space.shape[0], env.observation_low,
+                   env.observation_high, config, seed, action_scale=float(env.action_space.high.max()))
+
+    def spec(self) -> dict:
+        """Everything needed to rebuild this agent (JSON-able)."""
+        return {"obs_dim": self.obs_dim, "action_dim": self.action_dim, "obs_low": self.obs_low.tolist(),
+                "obs_high": self.obs_high.tolist(), "config": self.config.to_dict(), "seed": self.seed,
+                "action_scale": self.action_scale}
+
+    @classmethod
+    def from_spec(cls, spec: dict) -> "DDPG":
+        return cls(spec["obs_dim"], spec["action_dim"], spec["obs_low"], spec["obs_high"],
+                   DDPGConfig.from_dict(spec["config"]), spec["seed"], spec["action_scale"])
+
+    # ------------------------------------------------------------------ acting
+    def normalize(self, obs: torch.Tensor) -> torch.Tensor:
+        """Min-max preprocessing P_minmax of Algorithm 4.1, line 4: the bounds map to [-1, 1]."""
+        return (obs - self._centre) / self._half_range
+
+    def act(self, obs) -> np.ndarray:
+        """The deterministic policy alpha = pi_theta(s) (Eq. 3.39), for evaluation."""
+        obs = np.asarray(obs, dtype=np.float32)
+        if obs.shape != (self.obs_dim,) or not np.isfinite(obs).all():
+            raise ValueError(f"observation must be a finite vector of shape ({self.obs_dim},), got {obs!r}")
+        with torch.inference_mode():
+            return self.actor(self.normalize(torch.from_numpy(obs))).numpy().astype(np.float64)
+
+    def frozen_policy(self):
+        """A numpy copy of the current deterministic policy, obs -> alpha (Eqs. 3.39 and 4.10).
+
+        Same float32 arithmetic as :meth:`act` (agrees to ~1e-6) at a fraction of the per-call
+        cost; evaluation uses it, since the weights do not change during an evaluation.
+        """
+        a = self.actor
+        W = [layer.weight.detach().numpy().copy() for layer in (a.l1, a.l2, a.l3)]
+        b = [layer.bias.detach().numpy().copy() for layer in (a.l1, a.l2, a.l3)]
+        m1, m2 = a.mask1.numpy().copy(), a.mask2.numpy().copy()
+        centre, half, scale = self._centre.numpy().copy(), self._half_range.numpy().copy(), np.float32(a.action_scale)
+
+        def policy(obs) -> np.ndarray:
+            s = (np.asarray(obs, dtype=np.float32) - centre) / half
+            h1 = np.maximum(W[0] @ s + b[0], 0.0) * m1
+            h2 = np.maximum(W[1] @ h1 + b[1], 0.0) * m2
+            return (scale * np.tanh(W[2] @ h2 + b[2])).astype(np.float64)
+        return policy
+
+    def explore(self, obs) -> np.ndarray:
+        """Behaviour action alpha_k = clip(pi(s_k) + eps_k) (Algorithm 4.3, line 9)."""
+        return np.clip(self.act(obs) + self.noise(), -self.action_scale, self.action_scale)
+
+    def store(self, obs, action, reward: float, next_obs, terminated: bool) -> None:
+        """Put one transition into D; a non-finite value raises ValueError."""
+        for name, value in (("obs", obs), ("action", action), ("reward", reward), ("next_obs", next_obs)):
+            if not np.isfinite(value).all():
+                raise ValueError(f"transition {name} must be finite, got {value!r}")
+        self.replay.add(obs, action, reward, next_obs, terminated)
+
+    def ready(self) -> bool:
+        """True once D holds the warm-up (and at least one batch): updates may start."""
+        return len(self.replay) >= max(self.config.warmup, self.config.batch_size, 1)
+
+    # ------------------------------------------------------------------ learning
+    def bellman_target(self, reward, next_obs_n, terminated) -> torch.Tensor:
+        """y = r + gamma (1 - terminated) Q_phi'(s_k, pi_theta'(s_k)) (Eqs. 3.12 and 3.45).
+
+        A terminated transition has no successor value; a truncated one (time limit) keeps it.
+        ``next_obs_n`` is normalised.
+        """
+        with torch.no_grad():
+            next_q = self.critic_target(next_obs_n, self.actor_target(next_obs_n))
+            return reward + self.config.gamma * (1.0 - terminated) * next_q
+
+    def critic_loss(self, obs_n, action, target) -> torch.Tensor:
+        """L_critic(phi) = mean (Q_phi(s, alpha) - y)^2 (Eqs. 3.11 and 3.44)."""
+        return torch.mean((self.critic(obs_n, action) - target) ** 2)
+
+    def actor_loss(self, obs_n) -> torch.Tensor:
+        """L_actor(theta) = -mean Q_phi(s, pi_theta(s)) (Eqs. 3.14 and 3.42) [+ lambda mean z^2].
+
+        z is the pre-tanh output of Eq. 4.10c; the penalty term is there only when
+        ``preactivation_penalty`` lambda > 0 (not in the thesis).
+        """
+        z = self.actor.pre_activation(obs_n)
+        loss = -torch.mean(self.critic(obs_n, self.actor.squash(z)))
+        penalty = self.config.preactivation_penalty
+        return loss + penalty * torch.mean(z ** 2) if penalty else loss
+
+    def update(self, batch: dict[str, torch.Tensor] | None = None) -> None:
+        """One DDPG update on a minibatch from D: critic, then actor, then targets.
+
+        Critic step on Eq. 3.44 with the target of Eq. 3.45, actor step on Eq. 3.42 (its gradient
+        is Eq. 3.43) following the freshly updated critic, then the Polyak step of Eq. 3.10.
+        During the first ``actor_delay`` updates only the critic learns.
+        """
+        batch = self.replay.sample(self.config.batch_size) if batch is None else batch
+        obs_n, next_obs_n = self.normalize(batch["obs"]), self.normalize(batch["next_obs"])
+        critic_loss = self.update_critic(obs_n, batch["action"], batch["reward"], next_obs_n, batch["terminated"])
+        actor_loss = self.update_actor(obs_n) if self.updates >= self.config.actor_delay else None
+        self.polyak_update()
+        self.updates += 1
+        self.last_losses = {"critic": critic_loss} if actor_loss is None else {"critic": critic_loss, "actor": actor_loss}
+
+    def update_critic(self, obs_n, action, reward, next_obs_n, terminated) -> torch.Tensor:
+        """One Adam step on L_critic (Eqs. 3.44-3.45); returns the loss before the step."""
+        loss = self.critic_loss(obs_n, action, self.bellman_target(reward, next_obs_n, terminated))
+        self.critic_optim.zero_grad(set_to_none=True)
+        loss.backward()
+        self.critic_optim.step()
+        return loss.detach()
+
+    def update_actor(self, obs_n) -> torch.Tensor:
+        """One Adam step on L_actor (Eq. 3.42) with the gradient of Eq. 3.43, actor parameters only."""
+        loss = self.actor_loss(obs_n)
+        for p, g in zip(self._actor_params, torch.autograd.grad(loss, self._actor_params)):
+            p.grad = g
+        self.actor_optim.step()
+        return loss.detach()
+
+    def polyak_update(self, tau: float | None = None) -> None:
+        """phi' <- tau phi + (1 - tau) phi' and theta' likewise (Eq. 3.10)."""
+        tau = self.config.tau if tau is None else tau
+        targets, sources = self._polyak_pairs
+        with torch.no_grad():
+            torch._foreach_lerp_(targets, sources, tau)
+
+    def _parameter_pairs(self) -> tuple[list[torch.Tensor], list[torch.Tensor]]:
+        targets = list(self.actor_target.parameters()) + list(self.critic_target.parameters())
+        sources = list(self.actor.parameters()) + list(self.critic.parameters())
+        return targets, sources
+
+    # ------------------------------------------------------------------ state
+    NETWORKS = ("actor", "critic", "actor_target", "critic_target")
+
+    def state_dict(self, optimizers: bool = True) -> dict:
+        """Network (and optionally optimiser) state as tensors: safe for ``torch.load(weights_only=True)``."""
+        state = {name: getattr(self, name).state_dict() for name in self.NETWORKS}
+        state["updates"] = self.updates
+        if optimizers:
+            state["actor_optim"] = self.actor_optim.state_dict()
+            state["critic_optim"] = self.critic_optim.state_dict()
+        return state
+
+    def load_state_dict(self, state: dict) -> None:
+        """Load :meth:`state_dict` output; a different architecture raises a ValueError naming the shapes."""
+        for name in self.NETWORKS:
+            if name not in state:
+                raise ValueError(f"checkpoint has no {name!r} state (keys: {sorted(state)})")
+            _check_shapes(name, state[name], getattr(self, name).state_dict())
+        for name in self.NETWORKS:
+            getattr(self, name).load_state_dict(state[name])
+        if "actor_optim" in state:
+            self.actor_optim.load_state_dict(state["actor_optim"])
+            self.critic_optim.load_state_dict(state["critic_optim"])
+        self.updates = int(state.get("updates", 0))
+
+    def rng_state(self) -> dict:
+        """Replay-sampling and noise state (JSON-able)."""
+        return {"replay": self.replay.rng_state(), "noise": self.noise.get_state()}
+
+    def set_rng_state(self, state: dict) -> None:
+        self.replay.set_rng_state(state["replay"])
+        self.noise.set_state(state["noise"])
+
+    def parameters_finite(self) -> bool:
+        return all(torch.isfinite(p).all() for name in self.NETWORKS for p in getattr(self, name).parameters())
+
+
+def _check_shapes(name: str, loaded: dict, expected: dict) -> None:
+    missing, extra = sorted(set(expected) - set(loaded)), sorted(set(loaded) - set(expected))
+    if missing or extra:
+        raise ValueError(f"architecture mismatch in {name}: missing {missing}, unexpected {extra}")
+    wrong = [f"{name}.{key} has shape {tuple(loaded[key].shape)} in the checkpoint but {tuple(t.shape)} in the agent"
+             for key, t in expected.items() if tuple(loaded[key].shape) != tuple(t.shape)]
+    if wrong:
+        raise ValueError("architecture mismatch: " + "; ".join(sorted(wrong, key=lambda w: "mask" in w)))
+
+
+def _check_bounds(low, high, obs_dim: int) -> tuple[np.ndarray, np.ndarray]:
+    low, high = np.asarray(low, dtype=np.float64), np.asarray(high, dtype=np.float64)
+    if low.shape != (obs_dim,) or high.shape != (obs_dim,):
+        raise ValueError(f"observation bounds must have shape ({obs_dim},), got {low.shape} and {high.shape}")
+    if not (np.isfinite(low).all() and np.isfinite(high).all() and (high > low).all()):
+        raise ValueError(f"observation bounds must be finite with high > low, got low={low}, high={high}")
+    return low, high

@@ -1,0 +1,176 @@
+"""A DDPG update for small networks in numpy with analytic gradients and preallocated buffers.
+
+In eager PyTorch a DDPG update of a [9, 9] ticket costs about as much as one of [100, 100]: the
+time goes to dispatch, not to arithmetic. This module does the same update (Eqs. 3.10, 3.42-3.45:
+critic step on the Bellman target, actor step through the freshly updated critic, Polyak
+averaging; Adam as ``torch.optim.Adam``) with a few dozen numpy calls on float32 arrays that *are*
+the torch parameters (``tensor.numpy()`` shares memory), so the cost follows the network's size.
+
+Forward pass of both networks (Eq. 4.10), with row masks m1, m2:
+    h1 = relu(W1 x1 + b1) m1,  h2 = relu(W2 x2 + b2) m2,  out = W3 h2 + b3
+    actor: x1 = s, x2 = h1, alpha = sc_a tanh(out);  critic: x1 = s, x2 = [h1, alpha] (action at
+    layer 2, the reference) or x1 = [s, alpha], x2 = h1 (action at layer 1); Q = out.
+"""
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+__all__ = ["NumpyDDPGUpdate"]
+
+
+class _Net:
+    """numpy views on an Actor or Critic's parameters, plus gradient and Adam buffers."""
+
+    def __init__(self, net, lr: float, kind: str):
+        self.kind, self.action_dim = kind, net.action_dim
+        self.action_layer = getattr(net, "action_layer", None)
+        tensors = [net.l1.weight, net.l1.bias, net.l2.weight, net.l2.bias, net.l3.weight, net.l3.bias]
+        # one contiguous buffer per network: the torch parameters become views of it, so Adam and
+        # Polyak cost a handful of numpy calls whatever the number of layers
+        self.flat = np.concatenate([t.detach().numpy().ravel() for t in tensors]).astype(np.float32)
+        self.flat_grad = np.zeros_like(self.flat)
+        self.params, self.grads, offset = [], [], 0
+        for t in tensors:
+            size = t.numel()
+            view = self.flat[offset:offset + size].reshape(t.shape)
+            t.data = torch.from_numpy(view)
+            self.params.append(view)
+            self.grads.append(self.flat_grad[offset:offset + size].reshape(t.shape))
+            offset += size
+        self.m1, self.m2 = net.mask1.numpy(), net.mask2.numpy()
+        self.scale = np.float32(getattr(net, "action_scale", 1.0))
+        self.n1 = net.l1.out_features
+        self.adam_m, self.adam_v = np.zeros_like(self.flat), np.zeros_like(self.flat)
+        self._scratch = np.zeros_like(self.flat)
+        self.lr, self.step = lr, 0
+
+    def forward(self, x1: np.ndarray, alpha: np.ndarray | None = None):
+        """Output and the intermediate values the backward pass needs."""
+        W1, b1, W2, b2, W3, b3 = self.params
+        if self.action_layer == 1:
+            x1 = np.concatenate((x1, alpha), axis=1)
+        z1 = x1 @ W1.T + b1
+        h1 = np.maximum(z1, 0.0) * self.m1
+        x2 = np.concatenate((h1, alpha), axis=1) if self.action_layer == 2 else h1
+        z2 = x2 @ W2.T + b2
+        h2 = np.maximum(z2, 0.0) * self.m2
+        out = h2 @ W3.T + b3
+        if self.kind == "actor":
+            squashed = np.tanh(out)
+            return self.scale * squashed, (x1, z1, x2, z2, h2, squashed, out)
+        return out[:, 0], (x1, z1, x2, z2, h2, None, out)
+
+    def backward(self, d_out: np.ndarray, cache, want_input_grad: bool = False,
+                 penalty: float = 0.0) -> np.ndarray | None:
+        """Gradients of sum(d_out * output) [+ penalty mean(u^2), u pre-tanh] into ``self.grads``.
+
+        Optionally returns d/d alpha (critics).
+        """
+        W1, _, W2, _, W3, _ = self.params
+        x1, z1, x2, z2, h2, squashed, pre = cache
+        if self.kind == "actor":
+            d_out = d_out * self.scale * (1.0 - squashed * squashed)  # through sc_a tanh(u)
+            if penalty:
+                d_out = d_out + (2.0 * penalty / pre.size) * pre
+        else:
+            d_out = d_out[:, None]
+        g = self.grads
+        np.matmul(d_out.T, h2, out=g[4])
+        g[5][:] = d_out.sum(0)
+        dz2 = (d_out @ W3) * (z2 > 0) * self.m2
+        np.matmul(dz2.T, x2, out=g[2])
+        g[3][:] = dz2.sum(0)
+        dx2 = dz2 @ W2
+        dz1 = dx2[:, :self.n1] * (z1 > 0) * self.m1
+        np.matmul(dz1.T, x1, out=g[0])
+        g[1][:] = dz1.sum(0)
+        if not want_input_grad:
+            return None
+        if self.action_layer == 2:
+            return dx2[:, self.n1:]
+        return (dz1 @ W1)[:, -self.action_dim:]  # x1 = [s, alpha]: the last columns
+
+    def adam(self, beta1: float = 0.9, beta2: float = 0.999, eps: float = 1e-8) -> None:
+        """One ``torch.optim.Adam`` step (default betas, no weight decay) on the flat gradient."""
+        self.step += 1
+        bias1, bias2 = 1.0 - beta1 ** self.step, 1.0 - beta2 ** self.step
+        g, m, v, tmp = self.flat_grad, self.adam_m, self.adam_v, self._scratch
+        m *= beta1
+        m += (1.0 - beta1) * g
+        v *= beta2
+        np.multiply(g, g, out=tmp)
+        v += (1.0 - beta2) * tmp
+        np.sqrt(v, out=tmp)
+        tmp *= 1.0 / np.sqrt(bias2)
+        tmp += eps
+        np.divide(m, tmp, out=tmp)
+        tmp *= self.lr / bias1
+        self.flat -= tmp
+
+
+class NumpyDDPGUpdate:
+    """The update of :meth:`trikaya_lite.agents.DDPG.update` for an agent's networks, in numpy.
+
+    Works in place on the agent's torch parameters, which become views of one contiguous numpy
+    buffer per network (their values are unchanged); keeps its own Adam moments (starting from
+    zero, as a freshly built agent or one just pruned). Use :meth:`update` with a batch from
+    ``agent.replay``.
+    """
+
+    def __init__(self, agent):
+        cfg = agent.config
+        self.gamma, self.tau = np.float32(cfg.gamma), np.float32(cfg.tau)
+        self.penalty, self.actor_delay = float(cfg.preactivation_penalty), int(cfg.actor_delay)
+        self.actor = _Net(agent.actor, cfg.actor_lr, "actor")
+        self.critic = _Net(agent.critic, cfg.critic_lr, "critic")
+        self.actor_target = _Net(agent.actor_target, 0.0, "actor")
+        self.critic_target = _Net(agent.critic_target, 0.0, "critic")
+        self.centre = agent._centre.numpy()
+        self.half_range = agent._half_range.numpy()
+        self.agent = agent
+
+    def normalize(self, obs: np.ndarray) -> np.ndarray:
+        """P_minmax of Algorithm 4.1, line 4, as :meth:`DDPG.normalize`."""
+        return (obs - self.centre) / self.half_range
+
+    def update(self, batch: dict | None = None) -> dict[str, float]:
+        """Critic step (Eqs. 3.44-3.45), actor step (Eqs. 3.42-3.43), Polyak step (Eq. 3.10)."""
+        agent = self.agent
+        if batch is None:
+            idx = agent.replay.sample_indices(agent.config.batch_size)
+            r = agent.replay
+            batch = {"obs": r.obs[idx], "action": r.action[idx], "reward": r.reward[idx],
+                     "next_obs": r.next_obs[idx], "terminated": r.terminated[idx]}
+        batch = {k: v.numpy() if isinstance(v, torch.Tensor) else v for k, v in batch.items()}
+        s, s_next = self.normalize(batch["obs"]), self.normalize(batch["next_obs"])
+        size = np.float32(s.shape[0])
+        # critic: y = r + gamma (1 - d) Q'(s', pi'(s')), L = mean (Q(s, a) - y)^2
+        next_alpha, _ = self.actor_target.forward(s_next)
+        next_q, _ = self.critic_target.forward(s_next, next_alpha)
+        y = batch["reward"] + self.gamma * (1.0 - batch["terminated"]) * next_q
+        q, cache = self.critic.forward(s, batch["action"])
+        critic_loss = float(np.mean((q - y) ** 2))
+        self.critic.backward(2.0 * (q - y) / size, cache)
+        self.critic.adam()
+        losses = {"critic": critic_loss}
+        if agent.updates >= self.actor_delay:  # the critic alone learns during the first actor_delay updates
+            losses["actor"] = self.actor_step(s, size)
+        # targets: theta' <- theta' + tau (theta - theta')
+        for target, source in ((self.actor_target, self.actor), (self.critic_target, self.critic)):
+            np.subtract(source.flat, target.flat, out=target._scratch)
+            target._scratch *= self.tau
+            target.flat += target._scratch
+        agent.updates += 1
+        return losses
+
+    def actor_step(self, s: np.ndarray, size: np.float32) -> float:
+        """L = -mean Q(s, pi(s)) [+ lambda mean u^2] through the updated critic; actor only (Eqs. 3.42-3.43)."""
+        alpha, actor_cache = self.actor.forward(s)
+        q_pi, critic_cache = self.critic.forward(s, alpha)
+        # the critic's parameter gradients computed on the way are scratch: only d/d alpha is used
+        d_alpha = self.critic.backward(np.full_like(q_pi, -1.0 / size), critic_cache, want_input_grad=True)
+        self.actor.backward(d_alpha, actor_cache, penalty=self.penalty)
+        self.actor.adam()
+        pre = actor_cache[-1]
+        return float(-np.mean(q_pi) + (self.penalty * np.mean(pre * pre) if self.penalty else 0.0))

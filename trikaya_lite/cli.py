@@ -1,0 +1,142 @@
+"""The command line: ``python -m trikaya_lite <command> ...`` (the headless main job).
+
+    python -m trikaya_lite train --task circular_track --backend pymunk --hidden 100 100 \\
+        --preset classroom --seed 0 --out runs/circ_full
+
+Each command is a pair (add its arguments, run it) in ``COMMANDS``; later commands (pipeline,
+sweep, export, grade) register themselves there the same way. A run killed at any moment and
+restarted with the same command resumes from its last complete epoch. Bad arguments print one
+line and exit with status 2.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Callable
+
+__all__ = ["main", "build_parser", "COMMANDS"]
+
+
+class OneLineErrors(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are a single line: ``trikaya train: error: ...``."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def _non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive finite number, got {text!r}")
+    return value
+
+
+# ---------------------------------------------------------------------- train
+def add_train_arguments(p: argparse.ArgumentParser) -> None:
+    from .experiment.presets import PRESETS
+    from .tasks import BACKENDS, TASKS
+    p.add_argument("--task", default="circular_track", choices=sorted(TASKS), help="task (default: %(default)s)")
+    p.add_argument("--backend", default="pymunk", choices=BACKENDS, help="physics engine (default: %(default)s)")
+    p.add_argument("--no-csm", dest="csm", action="store_false",
+                   help="train without ATACOM (ambient actions, Section 5.7)")
+    p.add_argument("--hidden", nargs=2, type=_positive_int, metavar=("N1", "N2"),
+                   help="hidden sizes of the actor (and critic); default: the preset's, 100 100")
+    p.add_argument("--critic-hidden", nargs=2, type=_positive_int, metavar=("N1", "N2"),
+                   help="hidden sizes of the critic if different from --hidden")
+    p.add_argument("--preset", default="classroom", choices=sorted(PRESETS),
+                   help="budget: thesis (Tables 5.2/5.3), classroom (minutes), test (seconds); default %(default)s")
+    p.add_argument("--seed", type=_non_negative_int, default=0, help="seed of agent, noise and training env")
+    p.add_argument("--eval-seed", type=_non_negative_int, default=12345,
+                   help="evaluation episode i starts from reset(seed=eval_seed + i) (default %(default)s)")
+    p.add_argument("--out", required=True, help="run directory: logs, checkpoints; an existing run there resumes")
+    p.add_argument("--epochs", type=_non_negative_int, help="override the preset's number of epochs")
+    p.add_argument("--steps-per-epoch", type=_positive_int, help="override the preset's steps per epoch")
+    p.add_argument("--episodes-per-test", type=_positive_int, help="override the preset's evaluation episodes")
+    p.add_argument("--warmup", type=_non_negative_int, help="override the replay warm-up size")
+    p.add_argument("--lr", type=_positive_float, help="actor and critic learning rate (Table 5.2: 5e-3, 1e-3, 5e-4)")
+    p.add_argument("--actor-lr", type=_positive_float, help="actor learning rate (overrides --lr)")
+    p.add_argument("--critic-lr", type=_positive_float, help="critic learning rate (overrides --lr)")
+    p.add_argument("--tau", type=_positive_float, help="soft-update coefficient (Table 5.2: 1e-3)")
+    p.add_argument("--preactivation-penalty", type=float, metavar="LAMBDA",
+                   help="lambda * mean z^2 on the actor's pre-tanh output (not in Table 5.2; classroom 1e-3)")
+    p.add_argument("--actor-delay", type=_non_negative_int, metavar="UPDATES",
+                   help="critic-only updates before the actor's first step (not in Table 5.2; default 0)")
+    p.add_argument("--noise", choices=("gaussian", "ou"), help="exploration noise (default gaussian, sigma 0.2)")
+    p.add_argument("--sigma", type=float, help="exploration noise sigma (Table 5.2: 0.2)")
+    p.add_argument("--threads", type=_positive_int, default=1, help="torch threads (default %(default)s)")
+    p.add_argument("--overwrite", action="store_true", help="delete an existing run in --out and start afresh")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+
+
+def run_train(args: argparse.Namespace) -> int:
+    import torch
+
+    from .experiment import preset_config, train
+    torch.set_num_threads(args.threads)
+    config = preset_config(
+        args.preset, hidden=tuple(args.hidden) if args.hidden else None,
+        critic_hidden=tuple(args.critic_hidden) if args.critic_hidden else None, epochs=args.epochs,
+        steps_per_epoch=args.steps_per_epoch, episodes_per_test=args.episodes_per_test, warmup=args.warmup,
+        actor_lr=args.actor_lr or args.lr, critic_lr=args.critic_lr or args.lr, tau=args.tau, noise=args.noise,
+        noise_sigma=args.sigma, preactivation_penalty=args.preactivation_penalty, actor_delay=args.actor_delay)
+    result = train(config, args.out, task=args.task, backend=args.backend, csm=args.csm, seed=args.seed,
+                   eval_seed=args.eval_seed, quiet=args.quiet, overwrite=args.overwrite)
+    best, final = result.best, result.final
+    print(f"done: {len(result.history) - 1} epochs in {args.out}; final J {final['J']:.2f} R {final['R']:.1f} "
+          f"C_max {final['C_max']:.2e}; best J {best['J']:.2f} at epoch {best['epoch']}")
+    return 0
+
+
+COMMANDS: dict[str, tuple[str, Callable, Callable]] = {
+    "train": ("train DDPG with ATACOM (Algorithm 4.1), resumable", add_train_arguments, run_train),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = OneLineErrors(prog="trikaya", description="Trikaya course: DDPG on constraint manifolds and "
+                                                       "lottery-ticket networks.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineErrors)
+    sub.required = True
+    for name, (help_text, add_arguments, _) in COMMANDS.items():
+        add_arguments(sub.add_parser(name, help=help_text, description=help_text))
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return COMMANDS[args.command][2](args)
+    except ValueError as error:  # a bad value found past argparse (hidden sizes, a different run in --out)
+        print(f"trikaya {args.command}: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"trikaya {args.command}: interrupted; rerun the same command to resume", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

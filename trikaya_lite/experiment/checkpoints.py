@@ -1,0 +1,127 @@
+"""One checkpoint format: ``<stem>.pt`` (tensors, read with ``torch.load(weights_only=True)``) plus
+``<stem>.json`` (metadata: kind, config, package versions, seed, epoch, sha256 of the ``.pt``).
+
+Writes are atomic (temporary file, then ``os.replace``) and the JSON is written **last**: it is
+the commit marker. A ``.pt`` without its JSON, or whose sha256 differs from the one recorded,
+is refused with a ValueError; so is a file that ``torch.load`` cannot read.
+
+Agent checkpoints (Algorithm 4.1, lines 7, 14 and 16) hold the four networks and both Adam
+states; :func:`load_agent` rebuilds the agent from the JSON and checks the architecture.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import platform
+import sys
+from importlib import metadata as importlib_metadata
+from pathlib import Path
+
+import torch
+
+from ..agents import DDPG
+
+__all__ = ["save_checkpoint", "load_checkpoint", "save_agent", "load_agent", "checkpoint_exists",
+           "package_versions", "sha256_of", "FORMAT_VERSION"]
+
+FORMAT_VERSION = 1
+PACKAGES = ("trikaya-lite", "torch", "numpy", "gymnasium", "casadi", "pymunk", "mujoco")
+
+
+def package_versions() -> dict[str, str]:
+    versions = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            versions[name] = importlib_metadata.version(name)
+        except importlib_metadata.PackageNotFoundError:
+            versions[name] = "not installed"
+    return versions
+
+
+def sha256_of(path: str | Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def _paths(stem: str | Path) -> tuple[Path, Path]:
+    stem = Path(stem)
+    return stem.with_name(stem.name + ".pt"), stem.with_name(stem.name + ".json")
+
+
+def _atomic_write(path: Path, write) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as f:
+        write(f)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def checkpoint_exists(stem: str | Path) -> bool:
+    return all(p.exists() for p in _paths(stem))
+
+
+def save_checkpoint(stem: str | Path, tensors: dict, metadata: dict) -> Path:
+    """Write ``tensors`` to ``<stem>.pt`` and ``metadata`` (+ sha256, versions) to ``<stem>.json``."""
+    pt, js = _paths(stem)
+    pt.parent.mkdir(parents=True, exist_ok=True)
+    _atomic_write(pt, lambda f: torch.save(tensors, f))
+    meta = {"format": FORMAT_VERSION, **metadata, "weights_file": pt.name, "sha256": sha256_of(pt),
+            "versions": package_versions()}
+    text = json.dumps(meta, indent=1, sort_keys=True)
+    _atomic_write(js, lambda f: f.write(text.encode()))
+    return js
+
+
+def load_checkpoint(stem: str | Path) -> tuple[dict, dict]:
+    """Read ``<stem>.pt`` and ``<stem>.json``; a missing, mismatched or corrupt file raises ValueError."""
+    pt, js = _paths(stem)
+    if not js.exists() or not pt.exists():
+        raise ValueError(f"no complete checkpoint at {stem}: need both {pt.name} and {js.name}")
+    try:
+        meta = json.loads(js.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise ValueError(f"checkpoint metadata {js} is corrupt: {error}") from None
+    if not isinstance(meta, dict) or "sha256" not in meta:
+        raise ValueError(f"checkpoint metadata {js} has no sha256 entry")
+    actual = sha256_of(pt)
+    if actual != meta["sha256"]:
+        raise ValueError(f"checkpoint {pt} is corrupt or was replaced: sha256 {actual[:16]}... does not match "
+                         f"{meta['sha256'][:16]}... recorded in {js.name}")
+    try:
+        tensors = torch.load(pt, map_location="cpu", weights_only=True)
+    except Exception as error:  # noqa: BLE001 - any unpickling failure means a bad file
+        raise ValueError(f"checkpoint {pt} cannot be read safely: {type(error).__name__}: {error}") from None
+    return tensors, meta
+
+
+def save_agent(stem: str | Path, agent: DDPG, optimizers: bool = True, **metadata) -> Path:
+    """An agent checkpoint: networks (+ Adam states) and the agent's spec in the JSON."""
+    return save_checkpoint(stem, {"agent": agent.state_dict(optimizers)},
+                           {"kind": "agent", "agent": agent.spec(), "architecture": architecture(agent),
+                            **metadata})
+
+
+def load_agent(stem: str | Path, agent: DDPG | None = None) -> DDPG:
+    """Rebuild the agent of a checkpoint (or load into ``agent``, checking its architecture)."""
+    tensors, meta = load_checkpoint(stem)
+    if "agent" not in tensors or "agent" not in meta:
+        raise ValueError(f"checkpoint {stem} holds no agent (kind {meta.get('kind')!r})")
+    if agent is None:
+        agent = DDPG.from_spec(meta["agent"])
+    agent.load_state_dict(tensors["agent"])
+    return agent
+
+
+def architecture(agent: DDPG) -> dict:
+    """Layer shapes of every network, for humans reading the JSON."""
+    return {name: {key: list(t.shape) for key, t in getattr(agent, name).state_dict().items()}
+            for name in ("actor", "critic")}
+
+
+if __name__ == "__main__":  # pragma: no cover - print a checkpoint's metadata
+    print(json.dumps(load_checkpoint(sys.argv[1])[1], indent=1))

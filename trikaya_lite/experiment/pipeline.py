@@ -1,0 +1,190 @@
+"""The three branches of Chapter 5 as one resumable pipeline (Section 5.1.1).
+
+For every seed, in ``out/seed_<s>/``:
+
+1. ``full/``          Baseline-Full: dense DDPG trained by Algorithm 4.1.
+2. ``pruning.json``   the survivors S_1, S_2 found by OSMP (Algorithm 3.2, structured) or IMP
+                      (Algorithm 4.4, lines 9-24) on the best full agent.
+3. ``ticket/``        the ticket: the late-rewind agent (epoch 1, Eq. 4.8) sliced to the survivors
+                      (Eq. 4.11), trained by Algorithm 4.4, lines 25-38.
+4. ``random_short/``  Baseline-Short: the same shape, fresh random initialisation (Algorithm 4.5).
+
+All branches share the seed, the hyper-parameters and the evaluation start states. Each stage is
+resumable: the training runs resume from their last complete epoch, and a stage whose output
+exists is skipped, so re-running the same command finishes an interrupted pipeline. IMP itself
+restarts from the best full agent if it was interrupted (its result is written only at the end).
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from .. import pruning
+from ..agents import DDPG, DDPGConfig
+from .presets import preset_config
+from .train import REWIND_EPOCHS, Trainer, RunSpec, load_run_agent, train
+
+__all__ = ["PipelineSpec", "default_sparsity", "default_method", "run_pipeline", "BRANCHES"]
+
+BRANCHES = ("full", "ticket", "random_short")
+
+# Table 5.1 (CSM on) and Table 5.4 (CSM off): full sizes and target sparsities
+TABLE_5_1 = {"circular_track": 0.99, "planar_hit": 0.97, "planar_defend": 0.95, "iiwa_hit": 0.91}
+TABLE_5_4_OFF = {"circular_track": ((200, 200), 0.90), "planar_hit": ((1024, 1024), 0.90)}
+
+
+def default_sparsity(task: str, csm: bool = True) -> tuple[tuple[int, int], float]:
+    """(full hidden sizes, zeta) of Table 5.1 with CSM, of Table 5.4 without (Section 5.7)."""
+    if not csm:
+        if task not in TABLE_5_4_OFF:
+            raise ValueError(f"Table 5.4 gives CSM-off sizes only for {sorted(TABLE_5_4_OFF)}, not {task!r}")
+        return TABLE_5_4_OFF[task]
+    return (100, 100), TABLE_5_1.get(task, 0.99)
+
+
+def default_method(task: str) -> str:
+    """OSMP for the Circular Track, IMP elsewhere, as the thesis does (Section 3.4)."""
+    return "osmp" if task == "circular_track" else "imp"
+
+
+@dataclass
+class PipelineSpec:
+    """Everything that defines a pipeline run; the same spec in the same folder resumes it."""
+
+    task: str = "circular_track"
+    backend: str = "pymunk"
+    csm: bool = True
+    preset: str = "classroom"
+    hidden: tuple[int, int] | None = None     # None: Table 5.1 / 5.4
+    sparsity: float | None = None             # zeta; None: Table 5.1 / 5.4
+    method: str | None = None                 # 'osmp' | 'imp'; None: default_method(task)
+    rounds: int = 3                           # R (IMP)
+    epochs_between: int = 1                   # K (IMP)
+    prune_critic: bool = False
+    include_bias: bool = True                 # fold the bias into the row score (Algorithm 4.4 line 17)
+    rewind_epoch: int = 1                     # late rewinding to epoch 1 (Eq. 4.8)
+    seeds: tuple[int, ...] = (0,)
+    eval_seed: int = 12345
+    overrides: dict = field(default_factory=dict)   # DDPGConfig fields, e.g. {"actor_lr": 5e-4}
+
+    def __post_init__(self):
+        full_hidden, zeta = default_sparsity(self.task, self.csm)
+        self.hidden = tuple(self.hidden) if self.hidden is not None else full_hidden
+        self.sparsity = float(self.sparsity) if self.sparsity is not None else zeta
+        pruning.per_round_fraction(self.sparsity, self.rounds)  # validates zeta and R
+        self.method = self.method or default_method(self.task)
+        if self.method not in ("osmp", "imp"):
+            raise ValueError(f"method must be 'osmp' or 'imp', got {self.method!r}")
+        if self.rewind_epoch not in REWIND_EPOCHS:
+            raise ValueError(f"rewind_epoch must be one of the saved epochs {REWIND_EPOCHS}, got {self.rewind_epoch}")
+        if not self.seeds:
+            raise ValueError("seeds must name at least one seed")
+        self.seeds = tuple(int(s) for s in self.seeds)
+        self.full_config()  # validates preset and overrides
+
+    def full_config(self) -> DDPGConfig:
+        return preset_config(self.preset, hidden=self.hidden, **self.overrides)
+
+    def small_config(self, actor_hidden, critic_hidden) -> DDPGConfig:
+        return replace(self.full_config(), hidden=tuple(actor_hidden), critic_hidden=tuple(critic_hidden))
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["hidden"], d["seeds"] = list(self.hidden), list(self.seeds)
+        return d
+
+
+# ---------------------------------------------------------------------- stages
+def _train(spec: PipelineSpec, config: DDPGConfig, out: Path, seed: int, quiet: bool, initialize=None):
+    return train(config, out, task=spec.task, backend=spec.backend, csm=spec.csm, seed=seed,
+                 eval_seed=spec.eval_seed, quiet=quiet, initialize=initialize)
+
+
+def find_survivors(spec: PipelineSpec, full_dir: Path, seed: int, quiet: bool) -> dict:
+    """Prune the best full agent: OSMP in one step, or IMP with K epochs of training per round."""
+    agent = load_run_agent(full_dir, "best")
+    if spec.method == "osmp":
+        pruning.osmp(agent.actor, spec.sparsity, include_bias=spec.include_bias)
+        if spec.prune_critic:
+            pruning.osmp(agent.critic, spec.sparsity, include_bias=spec.include_bias)
+        history, rounds = [pruning.alive_fraction(agent.actor)], 1
+    else:
+        trainer = Trainer(RunSpec(agent.config, spec.task, spec.backend, spec.csm, seed, spec.eval_seed), quiet=True)
+        trainer.agent = agent
+        trainer.collect(agent.config.warmup, learn=False, desc="IMP warm-up")  # the loaded agent has no replay
+        result = pruning.imp(agent, spec.sparsity, spec.rounds, spec.epochs_between,
+                             lambda: trainer.collect(agent.config.steps_per_epoch, learn=True, desc="IMP epoch"),
+                             prune_critic=spec.prune_critic, include_bias=spec.include_bias)
+        history, rounds = result.rho_history, result.rounds_run
+    actor = pruning.survivors(agent.actor)
+    critic = pruning.survivors(agent.critic) if spec.prune_critic else None
+    return {"method": spec.method, "sparsity": spec.sparsity, "rounds_run": rounds, "rho_history": history,
+            "actor_survivors": actor, "critic_survivors": critic,
+            "actor_hidden": [len(s) for s in actor],
+            "critic_hidden": [len(s) for s in critic] if critic else list(agent.critic.hidden)}
+
+
+def install_ticket(agent: DDPG, rewind: DDPG, found: dict) -> None:
+    """Overwrite a fresh agent of the ticket's shape with the sliced rewind networks (Alg. 4.4 lines 26-28).
+
+    Actor, critic and both targets are sliced from the late-rewind agent with the same survivor
+    sets (Eq. 4.11); the optimisers start fresh.
+    """
+    def sliced(net, survivor_sets):
+        return pruning.slice_ticket(net, survivor_sets) if survivor_sets else _copy(net)
+    actor_sets, critic_sets = found["actor_survivors"], found["critic_survivors"]
+    agent.set_networks(sliced(rewind.actor, actor_sets), sliced(rewind.critic, critic_sets),
+                       sliced(rewind.actor_target, actor_sets), sliced(rewind.critic_target, critic_sets))
+
+
+def _copy(net):
+    import copy
+    return copy.deepcopy(net)
+
+
+def run_seed(spec: PipelineSpec, out: Path, seed: int, quiet: bool = False) -> None:
+    """The three branches for one seed; completed stages are skipped, interrupted ones resumed."""
+    seed_dir = out / f"seed_{seed}"
+    full_dir = seed_dir / "full"
+    _train(spec, spec.full_config(), full_dir, seed, quiet)
+    pruning_file = seed_dir / "pruning.json"
+    if pruning_file.exists():
+        found = json.loads(pruning_file.read_text())
+    else:
+        found = find_survivors(spec, full_dir, seed, quiet)
+        _write_json(pruning_file, found)
+    small = spec.small_config(found["actor_hidden"], found["critic_hidden"])
+    rewind = load_run_agent(full_dir, spec.rewind_epoch)
+    _train(spec, small, seed_dir / "ticket", seed, quiet, initialize=lambda agent: install_ticket(agent, rewind, found))
+    _train(spec, small, seed_dir / "random_short", seed, quiet)
+
+
+def run_pipeline(spec: PipelineSpec, out: str | Path, quiet: bool = False) -> dict:
+    """Full -> pruning -> Ticket -> Random Short for every seed, then the summary and figures."""
+    from .report import write_report
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    spec_file = out / "pipeline.json"
+    if spec_file.exists() and json.loads(spec_file.read_text()) != spec.to_dict():
+        raise ValueError(f"{out} holds a different pipeline; use another --out or remove it")
+    _write_json(spec_file, spec.to_dict())
+    for seed in spec.seeds:
+        run_seed(spec, out, seed, quiet)
+    return write_report(out, spec)
+
+
+def _write_json(path: Path, data) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=1, default=_jsonable))
+    tmp.replace(path)
+
+
+def _jsonable(value):
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"cannot write {type(value).__name__} as JSON")

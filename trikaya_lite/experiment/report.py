@@ -1,0 +1,225 @@
+"""Summaries and figures of a pipeline run: the columns of Tables 5.6-5.12 and Figs. 5.2 and 5.4.
+
+Everything here is computed from the run's own logs and checkpoints; nothing is pasted in.
+J alone says little on the Circular Track (gamma = 0.99 per 1/250 s step looks 0.4 s ahead), so
+every summary also shows R, the task's reference policies on the same start states and a
+dead-unit diagnostic of the small networks.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from .. import make, pruning
+from .evaluate import evaluate
+from .logs import read_log
+from .train import load_run_agent
+
+__all__ = ["branch_summary", "dead_units", "reference_table", "write_report", "moving_average"]
+
+BRANCH_LABELS = {"full": "Baseline (Full)", "ticket": "LTH (Trikaya)", "random_short": "Baseline (Short)"}
+
+
+def moving_average(values, window: int = 10) -> np.ndarray:
+    """The trailing moving mean over ``window`` epochs (shorter at the start), as in Section 5.2.1.1."""
+    values = np.asarray(values, dtype=float)
+    return np.array([values[max(0, i - window + 1):i + 1].mean() for i in range(len(values))])
+
+
+def _quartiles(values) -> dict:
+    v = np.asarray(values, dtype=float)
+    q1, median, q3 = np.percentile(v, [25, 50, 75])
+    return {"median": float(median), "iqr": float(q3 - q1), "max": float(v.max())}
+
+
+def branch_summary(rows_per_seed: list[list[dict]], agent) -> dict:
+    """One branch over its seeds: J/R statistics over all trained epochs, costs and sizes."""
+    trained = [row for rows in rows_per_seed for row in rows if row["epoch"] >= 1]
+    final = [rows[-1] for rows in rows_per_seed]
+    epoch_time = [row["train_time_s"] + row["eval_time_s"] for row in trained]
+    return {"J": _quartiles([r["J"] for r in trained]), "R": _quartiles([r["R"] for r in trained]),
+            "final_J_median": float(np.median([r["J"] for r in final])),
+            "final_R_median": float(np.median([r["R"] for r in final])),
+            "C_max_median": float(np.median([r["C_max"] for r in trained])),
+            "time_per_epoch_s": float(np.mean(epoch_time)), "train_time_per_epoch_s":
+                float(np.mean([r["train_time_s"] for r in trained])),
+            "total_time_s": float(sum(r["wall_time_s"] for rows in rows_per_seed for r in rows) / len(rows_per_seed)),
+            "cpu_percent": float(np.mean([r["cpu_percent"] for r in trained])),
+            "peak_rss_mb": float(max(r["peak_rss_mb"] for r in trained)),
+            "actor_hidden": list(agent.actor.hidden), "critic_hidden": list(agent.critic.hidden),
+            "parameters": pruning.parameter_count(agent.actor) + pruning.parameter_count(agent.critic),
+            "actor_flops": pruning.flops(agent.actor), "seeds": len(rows_per_seed), "epochs": len(rows_per_seed[0]) - 1}
+
+
+def dead_units(agent, env, episodes: int = 2, seed: int = 777) -> dict:
+    """How often each hidden unit is active on visited states, and whether the policy is constant.
+
+    A prototype found that sliced [1, 1] networks collapse: their single second-layer unit is dead
+    on every state, so the actor outputs the constant tanh(b3).
+    """
+    policy, observations, actions = agent.frozen_policy(), [], []
+    for i in range(episodes):
+        obs, _ = env.reset(seed=seed + i)
+        while True:
+            action = policy(obs)
+            observations.append(obs)
+            actions.append(action)
+            obs, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                break
+    s = agent.normalize(torch.as_tensor(np.array(observations), dtype=torch.float32))
+    a = torch.as_tensor(np.array(actions), dtype=torch.float32)
+    with torch.no_grad():
+        actor_h1 = torch.relu(agent.actor.l1(s)) * agent.actor.mask1
+        actor_h2 = torch.relu(agent.actor.l2(actor_h1)) * agent.actor.mask2
+        critic = agent.critic
+        critic_in = torch.cat((s, a), -1) if critic.action_layer == 1 else s
+        critic_h1 = torch.relu(critic.l1(critic_in)) * critic.mask1
+        h1_in = critic_h1 if critic.action_layer == 1 else torch.cat((critic_h1, a), -1)
+        critic_h2 = torch.relu(critic.l2(h1_in)) * critic.mask2
+    active = {name: (h > 0).float().mean(0).tolist() for name, h in
+              (("actor_l1", actor_h1), ("actor_l2", actor_h2), ("critic_l1", critic_h1), ("critic_l2", critic_h2))}
+    actions = np.array(actions)
+    return {"active_fraction": active,
+            "dead_units": {k: int(sum(f == 0.0 for f in v)) for k, v in active.items()},
+            "action_std": float(actions.std(axis=0).max()), "constant_policy": bool(actions.std(axis=0).max() < 1e-6),
+            "saturated_fraction": float((np.abs(actions) > 0.999).mean())}
+
+
+def reference_table(task: str, backend: str, csm: bool, episodes: int, seed: int) -> dict:
+    """The task's reference policies on the evaluation start states of the branches."""
+    env = make(task, backend=backend, csm=csm)
+    return {name: evaluate(env, policy, episodes, seed=seed).summary()
+            for name, policy in env.task.reference_policies(env).items()}
+
+
+def write_report(out: str | Path, spec) -> dict:
+    """``summary.json``, ``summary.md`` and ``figures/*.png`` for a finished pipeline folder."""
+    out = Path(out)
+    logs = {b: [read_log(out / f"seed_{s}" / b) for s in spec.seeds] for b in ("full", "ticket", "random_short")}
+    agents = {b: load_run_agent(out / f"seed_{spec.seeds[0]}" / b, "last") for b in logs}
+    summary = {"spec": spec.to_dict(), "branches": {b: branch_summary(logs[b], agents[b]) for b in logs}}
+    full_time = summary["branches"]["full"]["time_per_epoch_s"]
+    for b in logs:
+        row = summary["branches"][b]
+        row["relative_speed_up_percent"] = 100.0 * (full_time / row["time_per_epoch_s"] - 1.0)
+        row["parameter_reduction_percent"] = 100.0 * (1 - row["parameters"] / summary["branches"]["full"]["parameters"])
+    env = make(spec.task, backend=spec.backend, csm=spec.csm)
+    summary["dead_units"] = {b: dead_units(agents[b], env) for b in ("ticket", "random_short")}
+    config = spec.full_config()
+    summary["reference_policies"] = reference_table(spec.task, spec.backend, spec.csm, config.episodes_per_test,
+                                                    spec.eval_seed)
+    summary["pruning"] = [json.loads((out / f"seed_{s}" / "pruning.json").read_text()) for s in spec.seeds]
+    summary["verdict"] = verdict(summary)
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    (out / "summary.md").write_text(markdown(summary))
+    plot_figures(out, logs)
+    return summary
+
+
+def verdict(summary: dict) -> str:
+    """A plain sentence on whether the ticket beat the random short network, and by how much."""
+    b = summary["branches"]
+    ticket, short, full = (b[k]["final_J_median"] for k in ("ticket", "random_short", "full"))
+    random_J = summary["reference_policies"].get("random", {}).get("J", float("nan"))
+    seeds = b["ticket"]["seeds"]
+    if ticket > short:
+        head = f"The ticket ended above Random Short (median final J {ticket:.2f} vs {short:.2f})"
+    else:
+        head = f"The ticket did NOT beat Random Short (median final J {ticket:.2f} vs {short:.2f})"
+    return (f"{head}; Full ended at {full:.2f} and a random policy scores {random_J:.2f} on the same start "
+            f"states ({seeds} seed{'s' if seeds != 1 else ''}; with this few seeds, differences of a few J "
+            f"are within epoch-to-epoch noise).")
+
+
+def markdown(summary: dict) -> str:
+    b = summary["branches"]
+    lines = [f"# Pipeline summary: {summary['spec']['task']} ({summary['spec']['backend']}, "
+             f"CSM {'on' if summary['spec']['csm'] else 'off'})", "", summary["verdict"], "",
+             "| branch | hidden (actor / critic) | J median [IQR] | J max | final J | R median | C_max median | "
+             "s / epoch | CPU % | peak MB | params | speed-up | param. reduction |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for key, label in BRANCH_LABELS.items():
+        r = b[key]
+        lines.append(f"| {label} | {r['actor_hidden']} / {r['critic_hidden']} | {r['J']['median']:.2f} "
+                     f"[{r['J']['iqr']:.2f}] | {r['J']['max']:.2f} | {r['final_J_median']:.2f} | "
+                     f"{r['R']['median']:.1f} | {r['C_max_median']:.2e} | {r['time_per_epoch_s']:.2f} | "
+                     f"{r['cpu_percent']:.0f} | {r['peak_rss_mb']:.0f} | {r['parameters']} | "
+                     f"{r['relative_speed_up_percent']:+.0f}% | {r['parameter_reduction_percent']:.1f}% |")
+    lines += ["", "Reference policies on the same start states:", "", "| policy | J | R | C_max |", "|---|---|---|---|"]
+    for name, m in summary["reference_policies"].items():
+        lines.append(f"| {name} | {m['J']:.2f} | {m['R']:.1f} | {m['C_max']:.2e} |")
+    lines += ["", "Dead-unit diagnostic of the small networks (units never active on visited states):", ""]
+    for key, d in summary["dead_units"].items():
+        lines.append(f"- {BRANCH_LABELS[key]}: dead units {d['dead_units']}, action std {d['action_std']:.3g}, "
+                     f"constant policy: {d['constant_policy']}, saturated {100 * d['saturated_fraction']:.0f}%")
+    return "\n".join(lines) + "\n"
+
+
+def plot_figures(out: Path, logs: dict) -> None:
+    """Box plots of J and C_max per branch and 10-epoch moving averages with a band over seeds (Figs. 5.2, 5.4)."""
+    from matplotlib.figure import Figure
+    figures = out / "figures"
+    figures.mkdir(exist_ok=True)
+    colours = {"full": "tab:green", "ticket": "tab:blue", "random_short": "tab:orange"}
+    fig = Figure(figsize=(11, 4))
+    box, curve = fig.subplots(1, 2)
+    box.boxplot([[r["J"] for rows in logs[b] for r in rows if r["epoch"] >= 1] for b in logs],
+                tick_labels=[BRANCH_LABELS[b] for b in logs])
+    box.set_ylabel("discounted return J (all epochs, all seeds)")
+    for b, runs in logs.items():
+        curves = np.array([moving_average([r["J"] for r in rows]) for rows in runs])
+        epochs = np.arange(curves.shape[1])
+        mean, std = curves.mean(0), curves.std(0)
+        curve.plot(epochs, mean, color=colours[b], label=BRANCH_LABELS[b])
+        curve.fill_between(epochs, mean - std, mean + std, color=colours[b], alpha=0.2)
+        for rows in runs:
+            curve.scatter(epochs, [r["J"] for r in rows], color=colours[b], s=6, alpha=0.4)
+    curve.set_xlabel("epoch")
+    curve.set_ylabel("J, 10-epoch moving mean (band: ±1 sd over seeds)")
+    curve.legend()
+    fig.tight_layout()
+    fig.savefig(figures / "returns.png", dpi=110)
+    fig = Figure(figsize=(6, 4))
+    ax = fig.subplots()
+    ax.boxplot([[r["C_max"] for rows in logs[b] for r in rows if r["epoch"] >= 1] for b in logs],
+               tick_labels=[BRANCH_LABELS[b] for b in logs])
+    ax.set_ylabel("C_max per epoch")
+    fig.tight_layout()
+    fig.savefig(figures / "constraint_violation.png", dpi=110)
+
+
+def plot_csm_comparison(csm_on: str | Path, csm_off: str | Path, path: str | Path) -> dict:
+    """Full vs Ticket with CSM on and off side by side, as Figs. 5.14-5.15 (Section 5.7, Table 5.4).
+
+    Returns, per setting, the median final J of Full and Ticket and their gap, so the verdict on
+    Hypothesis 1 (tickets work better on the manifold) is read off the numbers, not the picture.
+    """
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(11, 4))
+    axes = fig.subplots(1, 2, sharey=False)
+    result = {}
+    for ax, (name, folder) in zip(axes, (("CSM on (ATACOM)", Path(csm_on)), ("CSM off", Path(csm_off)))):
+        spec = json.loads((folder / "pipeline.json").read_text())
+        finals = {}
+        for branch, colour in (("full", "tab:green"), ("ticket", "tab:blue")):
+            runs = [read_log(folder / f"seed_{s}" / branch) for s in spec["seeds"]]
+            curves = np.array([moving_average([r["J"] for r in rows]) for rows in runs])
+            epochs = np.arange(curves.shape[1])
+            ax.plot(epochs, curves.mean(0), color=colour, label=BRANCH_LABELS[branch])
+            ax.fill_between(epochs, curves.mean(0) - curves.std(0), curves.mean(0) + curves.std(0),
+                            color=colour, alpha=0.2)
+            finals[branch] = float(np.median([rows[-1]["J"] for rows in runs]))
+        hidden = spec["hidden"]
+        ax.set_title(f"{name}: full {hidden}, zeta = {spec['sparsity']}")
+        ax.set_xlabel("epoch")
+        ax.set_ylabel("J, 10-epoch moving mean")
+        ax.legend()
+        result[name] = {**finals, "gap_full_minus_ticket": finals["full"] - finals["ticket"],
+                        "seeds": len(spec["seeds"])}
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    return result

@@ -1,0 +1,311 @@
+"""The training loop: Algorithm 4.1 (epochs, evaluation, checkpoints) around Algorithm 4.3 (LEARN).
+
+    warm-up      fill the replay buffer with ``warmup`` transitions, no updates
+    epoch 0      evaluate the untrained agent; checkpoint epoch 0            (Alg. 4.1, lines 5-7)
+    epoch i>=1   LEARN: ``steps_per_epoch`` env steps, one update per step  (Alg. 4.1 line 10, Alg. 4.3)
+                 evaluate the deterministic policy on ``episodes_per_test`` episodes
+                 checkpoint epochs 1, 2 (late rewinding) and the best J        (Alg. 4.1, lines 11-16)
+
+Each epoch's LEARN starts a fresh training episode (as MushroomRL's ``Core.learn`` does), so
+the only state carried between epochs is the agent, its replay buffer, the optimiser states
+and the random generators. They are all saved with every epoch in ``last_epoch_NNNN``; a run
+killed at any moment and restarted with the same arguments continues from the last complete
+epoch and writes the same log as an uninterrupted run (apart from the machine columns).
+
+Files in ``out``::
+
+    run.json                       what was asked for (task, backend, seed, config)
+    log.csv, log.jsonl             one row per epoch (:mod:`.logs`)
+    checkpoints/epoch_000 ... 002  agents for late rewinding
+    checkpoints/best               the agent with the best J so far
+    checkpoints/last_epoch_NNNN    agent + replay + RNG states + history: resume point
+"""
+from __future__ import annotations
+
+import json
+import shutil
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import torch
+
+from .. import make
+from ..agents import DDPG, DDPGConfig
+from .checkpoints import load_agent, load_checkpoint, save_agent, save_checkpoint
+from .evaluate import evaluate
+from .logs import EpochLog, ResourceMeter
+from .presets import preset_config
+
+__all__ = ["RunSpec", "TrainResult", "Trainer", "train", "latest_state", "load_run_agent", "REWIND_EPOCHS"]
+
+REWIND_EPOCHS = (0, 1, 2)
+
+
+@dataclass
+class RunSpec:
+    """What a run is: the same spec in the same ``out`` resumes, a different one is refused."""
+
+    config: DDPGConfig = field(default_factory=DDPGConfig)
+    task: str = "circular_track"
+    backend: str = "pymunk"
+    csm: bool = True
+    seed: int = 0
+    eval_seed: int = 12345
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["config"] = self.config.to_dict()
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "RunSpec":
+        return cls(**{**d, "config": DDPGConfig.from_dict(d["config"])})
+
+
+@dataclass
+class TrainResult:
+    agent: DDPG
+    history: list[dict]
+    best: dict
+    out: Path | None
+
+    @property
+    def final(self) -> dict:
+        return self.history[-1]
+
+
+class Trainer:
+    """The pieces of one run and the steps of Algorithm 4.1; :func:`train` strings them together."""
+
+    def __init__(self, spec: RunSpec, out: str | Path | None = None, quiet: bool = False):
+        self.spec, self.quiet = spec, quiet
+        self.out = Path(out) if out is not None else None
+        self.env = make(spec.task, backend=spec.backend, csm=spec.csm)
+        self.eval_env = make(spec.task, backend=spec.backend, csm=spec.csm)
+        self.agent = DDPG.for_env(self.env, spec.config, seed=spec.seed)
+        env_seed, warmup_seed = np.random.SeedSequence([spec.seed, 1]).spawn(2)
+        self.env.reset(seed=int(env_seed.generate_state(1)[0]))
+        self.warmup_rng = np.random.default_rng(warmup_seed)
+        self.history: list[dict] = []
+        self.best: dict | None = None
+        self.env_steps = 0
+        self.log = EpochLog(self.out) if self.out is not None else None
+        self.meter = ResourceMeter()
+
+    # ------------------------------------------------------------------ Algorithm 4.3
+    def collect(self, steps: int, learn: bool, desc: str) -> None:
+        """LEARN (Algorithm 4.3, lines 6-19): run ``steps`` env steps from a fresh episode.
+
+        Actions: the noisy policy (line 9), or uniform random ones in a uniform warm-up. ATACOM
+        (lines 10-17) happens inside ``env.step``. Each transition goes to the replay buffer
+        (line 19); with ``learn``, every ``steps_per_fit`` steps are followed by as many updates.
+        """
+        cfg, agent, env = self.spec.config, self.agent, self.env
+        uniform = not learn and cfg.warmup_actions == "uniform"
+        low, high = env.action_space.low.astype(np.float64), env.action_space.high.astype(np.float64)
+        obs, _ = env.reset()
+        agent.noise.reset()
+        bar = _progress(steps, desc, self.quiet, leave=False)
+        for t in range(1, steps + 1):
+            action = self.warmup_rng.uniform(low, high) if uniform else agent.explore(obs)
+            next_obs, reward, terminated, truncated, _ = env.step(action)
+            agent.store(obs, action, reward, next_obs, terminated)
+            obs = next_obs
+            if terminated or truncated:
+                obs, _ = env.reset()
+                agent.noise.reset()
+            if learn and t % cfg.steps_per_fit == 0 and agent.ready():
+                for _ in range(cfg.steps_per_fit):
+                    agent.update()
+            if t % 250 == 0 or t == steps:
+                bar.update(t - bar.n)
+        bar.close()
+        self.env_steps += steps
+
+    # ------------------------------------------------------------------ Algorithm 4.1
+    def evaluate(self):
+        """J, R, C_avg, C_max, C_dq_max of the deterministic policy (Algorithm 4.1 lines 5 and 11, Alg. 4.2)."""
+        return evaluate(self.eval_env, self.agent.frozen_policy(), self.spec.config.episodes_per_test,
+                        seed=self.spec.eval_seed)
+
+    def run_epoch(self, epoch: int) -> dict:
+        """Epoch 0: warm-up and the untrained agent's metrics; epoch i: LEARN, then metrics."""
+        cfg = self.spec.config
+        self.meter.start()
+        t0 = time.perf_counter()
+        if epoch == 0:
+            if cfg.warmup:
+                self.collect(cfg.warmup, learn=False, desc="warm-up")
+        else:
+            self.collect(cfg.steps_per_epoch, learn=True, desc=f"epoch {epoch}")
+            if not self.agent.parameters_finite():
+                raise ValueError(f"training diverged: non-finite network parameters after epoch {epoch}")
+        t1 = time.perf_counter()
+        metrics = self.evaluate()
+        t2 = time.perf_counter()
+        losses = {k: float(v) for k, v in self.agent.last_losses.items()}
+        row = {"epoch": epoch, **metrics.summary(), "env_steps": self.env_steps, "updates": self.agent.updates,
+               "critic_loss": losses.get("critic"), "actor_loss": losses.get("actor"),
+               **self.meter.stop(), "train_time_s": t1 - t0, "eval_time_s": t2 - t1}
+        return row
+
+    def end_epoch(self, row: dict) -> None:
+        """Record the row; save rewind, best-J and resume checkpoints (Algorithm 4.1, lines 7 and 12-16)."""
+        epoch = row["epoch"]
+        self.history.append(row)
+        improved = self.best is None or row["J"] > self.best["J"]
+        if improved:
+            self.best = row
+        if self.out is None:
+            return
+        ckpt = self.out / "checkpoints"
+        meta = {"epoch": epoch, "metrics": row, "run": self.spec.to_dict()}
+        if epoch in REWIND_EPOCHS:
+            save_agent(ckpt / f"epoch_{epoch:03d}", self.agent, **meta)
+        if improved:
+            save_agent(ckpt / "best", self.agent, **meta)
+        self.save_state(epoch)
+        self.log.append(row)
+
+    # ------------------------------------------------------------------ resume
+    def save_state(self, epoch: int) -> None:
+        """Everything needed to continue after ``epoch``: written first, older states removed after."""
+        ckpt = self.out / "checkpoints"
+        tensors = {"agent": self.agent.state_dict(), "replay": self.agent.replay.state_dict(),
+                   "torch_rng": torch.get_rng_state()}
+        meta = {"kind": "resume", "epoch": epoch, "run": self.spec.to_dict(), "agent": self.agent.spec(),
+                "history": self.history, "best": self.best, "env_steps": self.env_steps,
+                "rng": {"agent": self.agent.rng_state(), "env": self.env.np_random.bit_generator.state,
+                        "warmup": self.warmup_rng.bit_generator.state}}
+        save_checkpoint(ckpt / f"last_epoch_{epoch:04d}", tensors, meta)
+        for old in ckpt.glob("last_epoch_*.json"):
+            if old.stem != f"last_epoch_{epoch:04d}":
+                old.unlink()
+                old.with_suffix(".pt").unlink(missing_ok=True)
+
+    def restore(self, stem: Path) -> int:
+        """Load a ``last_epoch_NNNN`` state; returns its epoch. The log files are rewritten to match."""
+        tensors, meta = load_checkpoint(stem)
+        self.agent.load_state_dict(tensors["agent"])
+        self.agent.replay.load_state_dict(tensors["replay"])
+        torch.set_rng_state(tensors["torch_rng"])
+        rng = meta["rng"]
+        self.agent.set_rng_state(rng["agent"])
+        self.env.np_random.bit_generator.state = rng["env"]
+        self.warmup_rng.bit_generator.state = rng["warmup"]
+        self.history, self.best, self.env_steps = meta["history"], meta["best"], meta["env_steps"]
+        if self.log is not None:
+            self.log.rewrite(self.history)
+        return int(meta["epoch"])
+
+
+def latest_state(out: str | Path) -> Path | None:
+    """The newest complete ``last_epoch_NNNN`` checkpoint in ``out`` (sha256 verified), or None."""
+    ckpt = Path(out) / "checkpoints"
+    for js in sorted(ckpt.glob("last_epoch_*.json"), reverse=True):
+        stem = js.with_suffix("")
+        try:
+            load_checkpoint(stem)
+        except ValueError:
+            continue
+        return stem
+    return None
+
+
+def _prepare_out(out: Path, spec: RunSpec, overwrite: bool) -> None:
+    """Create ``out`` or check that it holds the same run; ``overwrite`` starts it afresh."""
+    run_file = out / "run.json"
+    if overwrite and out.exists():
+        for name in ("checkpoints", "log.csv", "log.jsonl", "run.json"):
+            target = out / name
+            shutil.rmtree(target) if target.is_dir() else target.unlink(missing_ok=True)
+    if run_file.exists():
+        saved = json.loads(run_file.read_text())
+        if saved != spec.to_dict():
+            raise ValueError(f"{out} holds a different run ({_differences(saved, spec.to_dict())}); "
+                             f"use another out directory or overwrite=True (--overwrite)")
+        return
+    out.mkdir(parents=True, exist_ok=True)
+    run_file.write_text(json.dumps(spec.to_dict(), indent=1, sort_keys=True))
+
+
+def _differences(saved: dict, wanted: dict, prefix: str = "") -> str:
+    diffs = []
+    for key in sorted(set(saved) | set(wanted)):
+        a, b = saved.get(key), wanted.get(key)
+        if isinstance(a, dict) and isinstance(b, dict):
+            inner = _differences(a, b, f"{prefix}{key}.")
+            if inner:
+                diffs.append(inner)
+        elif a != b:
+            diffs.append(f"{prefix}{key}: {a!r} there, {b!r} now")
+    return "; ".join(diffs)
+
+
+def _progress(total: int, desc: str, quiet: bool, leave: bool = True, initial: int = 0):
+    from tqdm.auto import tqdm
+    return tqdm(total=total, desc=desc, disable=quiet, leave=leave, initial=initial, dynamic_ncols=True)
+
+
+def train(config: DDPGConfig | str | None = None, out: str | Path | None = None, *, task: str = "circular_track",
+          backend: str = "pymunk", csm: bool = True, seed: int = 0, eval_seed: int = 12345,
+          quiet: bool | None = None, overwrite: bool = False, resume: bool = True,
+          initialize: Callable[[DDPG], None] | None = None) -> TrainResult:
+    """Train DDPG with ATACOM: Algorithm 4.1 (with Algorithm 4.3 as LEARN), resumable.
+
+    ``config`` is a :class:`DDPGConfig` or a preset name ('thesis', 'classroom', 'test');
+    None picks 'test' under the test suite and 'classroom' otherwise. With ``out`` every epoch
+    is logged and checkpointed there, and a run found there is resumed (``resume=False``
+    refuses to). ``quiet`` (default: under the test suite) hides the progress bars.
+    ``initialize(agent)`` may change the fresh agent before epoch 0 (e.g. install a sliced
+    ticket); it runs on resume too, before the checkpoint's state is loaded over it.
+    Returns the agent of the last epoch, the per-epoch history and the best-J row.
+    """
+    from ..course import running_as_test
+    from .presets import default_preset
+    if config is None or isinstance(config, str):
+        config = preset_config(config or default_preset())
+    if not isinstance(config, DDPGConfig):
+        raise ValueError(f"config must be a DDPGConfig or a preset name, got {type(config).__name__}")
+    quiet = running_as_test() if quiet is None else quiet
+    spec = RunSpec(config, task, backend, bool(csm), int(seed), int(eval_seed))
+    trainer = Trainer(spec, out, quiet)
+    if initialize is not None:
+        initialize(trainer.agent)
+    start = 0
+    if out is not None:
+        _prepare_out(Path(out), spec, overwrite)
+        state = latest_state(out)
+        if state is not None:
+            if not resume:
+                raise ValueError(f"{out} already holds a run; pass resume=True or overwrite=True")
+            start = trainer.restore(state) + 1
+    bar = _progress(config.epochs + 1, "epochs", quiet, initial=start)
+    for epoch in range(start, config.epochs + 1):
+        row = trainer.run_epoch(epoch)
+        trainer.end_epoch(row)
+        bar.set_postfix(J=f"{row['J']:.2f}", R=f"{row['R']:.0f}", C_max=f"{row['C_max']:.1e}")
+        bar.update(1)
+    bar.close()
+    return TrainResult(trainer.agent, trainer.history, trainer.best, Path(out) if out is not None else None)
+
+
+def load_run_agent(out: str | Path, which: str | int = "best") -> DDPG:
+    """An agent saved by a run: ``'best'``, ``'last'`` or a rewind epoch 0, 1, 2."""
+    ckpt = Path(out) / "checkpoints"
+    if which == "last":
+        stem = latest_state(out)
+        if stem is None:
+            raise ValueError(f"{out} has no complete epoch checkpoint")
+        return load_agent(stem)
+    if isinstance(which, int):
+        if which not in REWIND_EPOCHS:
+            raise ValueError(f"epoch checkpoints exist for epochs {REWIND_EPOCHS}, got {which}")
+        return load_agent(ckpt / f"epoch_{which:03d}")
+    if which == "best":
+        return load_agent(ckpt / "best")
+    raise ValueError(f"which must be 'best', 'last' or one of {REWIND_EPOCHS}, got {which!r}")
+
