@@ -78,3 +78,18 @@ def test_defaults_follow_tables_5_1_and_5_4():
         PipelineSpec(sparsity=1.5)
     with pytest.raises(ValueError, match="method must be"):
         PipelineSpec(method="random")
+
+
+def test_cli_pipeline_without_csm_uses_table_5_4_and_compares_with_csm_on(osmp_run, tmp_path, capsys):
+    from trikaya_lite.cli import main
+    from trikaya_lite.experiment.report import plot_csm_comparison
+    off = tmp_path / "off"
+    assert main(["pipeline", "--preset", "test", "--no-csm", "--out", str(off), "--quiet"]) == 0
+    assert "Random Short" in capsys.readouterr().out
+    summary = json.loads((off / "summary.json").read_text())
+    assert summary["branches"]["full"]["actor_hidden"] == [200, 200]
+    assert summary["branches"]["ticket"]["actor_hidden"] == [20, 20]
+    result = plot_csm_comparison(osmp_run[0], off, tmp_path / "csm.png")
+    assert (tmp_path / "csm.png").stat().st_size > 10_000
+    assert set(result) == {"CSM on (ATACOM)", "CSM off"}
+    assert all(np.isfinite(r["gap_full_minus_ticket"]) for r in result.values())

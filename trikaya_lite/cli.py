@@ -110,8 +110,69 @@ def run_train(args: argparse.Namespace) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------- pipeline
+def _sparsity(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a sparsity in (0, 1), got {text!r}") from None
+    if not 0.0 < value < 1.0:
+        raise argparse.ArgumentTypeError(f"sparsity must lie in (0, 1), got {text!r}")
+    return value
+
+
+def add_pipeline_arguments(p: argparse.ArgumentParser) -> None:
+    from .experiment.presets import PRESETS
+    from .tasks import BACKENDS, TASKS
+    p.add_argument("--task", default="circular_track", choices=sorted(TASKS), help="task (default: %(default)s)")
+    p.add_argument("--backend", default="pymunk", choices=BACKENDS, help="physics engine (default: %(default)s)")
+    p.add_argument("--no-csm", dest="csm", action="store_false",
+                   help="the unconstrained variant; sizes default to Table 5.4 (Section 5.7)")
+    p.add_argument("--hidden", nargs=2, type=_positive_int, metavar=("N1", "N2"),
+                   help="full hidden sizes (default: Table 5.1, or Table 5.4 with --no-csm)")
+    p.add_argument("--sparsity", type=_sparsity, metavar="ZETA", help="target sparsity (default: Table 5.1 / 5.4)")
+    p.add_argument("--method", choices=("osmp", "imp"), help="OSMP (default for the Circular Track) or IMP")
+    p.add_argument("--rounds", type=_positive_int, default=3, help="IMP rounds R (default %(default)s)")
+    p.add_argument("--epochs-between", type=_non_negative_int, default=1, help="IMP epochs K between prunes")
+    p.add_argument("--prune-critic", action="store_true", help="prune the critic too (default: actor only)")
+    p.add_argument("--seeds", nargs="+", type=_non_negative_int, default=[0], help="seeds (default 0)")
+    p.add_argument("--preset", default="classroom", choices=sorted(PRESETS), help="budget (default %(default)s)")
+    p.add_argument("--threads", type=_positive_int, default=1, help="torch threads (default %(default)s)")
+    p.add_argument("--out", required=True, help="results folder; an interrupted pipeline there resumes")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+
+
+def run_pipeline_command(args: argparse.Namespace) -> int:
+    import torch
+
+    from .experiment.pipeline import PipelineSpec, run_pipeline
+    torch.set_num_threads(args.threads)
+    spec = PipelineSpec(task=args.task, backend=args.backend, csm=args.csm, preset=args.preset,
+                        hidden=tuple(args.hidden) if args.hidden else None, sparsity=args.sparsity,
+                        method=args.method, rounds=args.rounds, epochs_between=args.epochs_between,
+                        prune_critic=args.prune_critic, seeds=tuple(args.seeds))
+    summary = run_pipeline(spec, args.out, quiet=args.quiet)
+    print(summary["verdict"])
+    print(f"summary: {args.out}/summary.md, figures: {args.out}/figures/")
+    return 0
+
+
+# ---------------------------------------------------------------------- grade
+def add_grade_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("notebook", help="an exercise notebook, e.g. exercises/03_constraints.ipynb")
+    p.add_argument("--details", action="store_true", help="show the full message of every failed exercise")
+
+
+def run_grade(args: argparse.Namespace) -> int:
+    from .course.__main__ import main as course_main
+    return course_main(["grade", args.notebook] + (["--details"] if args.details else []))
+
+
 COMMANDS: dict[str, tuple[str, Callable, Callable]] = {
     "train": ("train DDPG with ATACOM (Algorithm 4.1), resumable", add_train_arguments, run_train),
+    "pipeline": ("Full -> pruning -> Ticket -> Random Short (Algorithms 4.1, 4.4, 4.5), resumable",
+                 add_pipeline_arguments, run_pipeline_command),
+    "grade": ("grade an exercise notebook (wraps pytest --nbval-lax)", add_grade_arguments, run_grade),
 }
 
 
