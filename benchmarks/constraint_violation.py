@@ -14,21 +14,7 @@ import numpy as np
 
 
 def policies(env):
-    rng = np.random.default_rng(7)
-
-    def push(direction_of):
-        def policy(obs):
-            q, dq = obs[:2], obs[2:]
-            if not env.csm:
-                return direction_of(q)
-            _, _, N = env.controller.project(q, dq, np.zeros(1))
-            return np.sign(N[:2, 0] @ direction_of(q)) * np.ones(1)
-        return policy
-
-    return {"random": lambda obs: rng.uniform(-1, 1, env.action_space.shape),
-            "outward": push(lambda q: q / np.linalg.norm(q)),
-            "down": push(lambda q: np.array([0.0, -1.0])),
-            "tracker": env.task.reference_policies(env)["tracker"]}
+    return {**env.task.adversarial_policies(env), "tracker": env.task.reference_policies(env)["tracker"]}
 
 
 def worst_case(env, policy, episodes: int):

@@ -7,7 +7,7 @@ from hypothesis.extra.numpy import arrays
 
 import trikaya_lite as tl
 from trikaya_lite.atacom import Atacom, rcef, truncate_acceleration
-from trikaya_lite.tasks.circular_track import circular_track_constraints
+from trikaya_lite.tasks.circular_track import CircularTrack, circular_track_constraints
 
 from test_constraints import sphere_with_planes
 
@@ -108,19 +108,7 @@ def test_truncation_keeps_speeds_within_the_limit():
 
 
 def adversarial_policies(env):
-    """alpha pushing the point outward or downward as hard as the tangent space allows."""
-    def push(direction_of):
-        def policy(obs):
-            q, dq = obs[:2], obs[2:]
-            if not env.csm:
-                return direction_of(q)
-            _, _, N = env.controller.project(q, dq, np.zeros(1))
-            return np.sign(N[:2, 0] @ direction_of(q)) * np.ones(1)
-        return policy
-    rng = np.random.default_rng(7)
-    return {"random": lambda obs: rng.uniform(-1, 1, env.action_space.shape),
-            "outward": push(lambda q: q / np.linalg.norm(q)),
-            "down": push(lambda q: np.array([0.0, -1.0]))}
+    return CircularTrack.adversarial_policies(env)
 
 
 def run_episodes(env, policy, episodes=20):

@@ -136,6 +136,27 @@ class CircularTrack(Task):
         return policies
 
     @staticmethod
+    def adversarial_policies(env: ManifoldEnv, seed: int = 7) -> dict:
+        """'random', 'outward' and 'down': actions that push against the constraints.
+
+        With CSM, alpha has the sign that moves the point outward (or down) as hard as the tangent
+        space allows; without CSM, the ambient acceleration points straight outward (or down).
+        Used to test that ATACOM keeps f and g satisfied whatever the policy does.
+        """
+        def push(direction_of):
+            def policy(obs):
+                q, dq = obs[:2], obs[2:]
+                if not env.csm:
+                    return direction_of(q)
+                _, _, N = env.controller.project(q, dq, np.zeros(1))
+                return np.sign(N[:2, 0] @ direction_of(q)) * np.ones(1)
+            return policy
+        rng = np.random.default_rng(seed)
+        return {"random": lambda obs: rng.uniform(-1, 1, env.action_space.shape),
+                "outward": push(lambda q: q / np.linalg.norm(q)),
+                "down": push(lambda q: np.array([0.0, -1.0]))}
+
+    @staticmethod
     def _tracker(env: ManifoldEnv, obs: np.ndarray, k_p: float = 3.0, k_v: float = 10.0) -> np.ndarray:
         q, dq = obs[:2], obs[2:]
         theta = np.arctan2(q[1], q[0])
