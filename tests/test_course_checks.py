@@ -117,3 +117,86 @@ def test_a_correct_answer_that_overwrites_its_inputs_still_passes(capsys):
 
 def test_exercise_notebooks_exist_for_every_solution():
     assert [p.name for p in EXERCISES] == [p.name for p in SOLUTIONS]
+
+
+# ---------------------------------------------------------------------------------- the torch checkers (02, 05)
+def test_importing_the_checkers_does_not_import_torch():
+    import subprocess
+    import sys
+    code = "import sys, trikaya_lite.course.checks; print('torch' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip() == "False"
+
+
+def test_other_correct_soft_updates_pass(capsys):
+    import torch
+
+    def with_lerp(target, source, tau):
+        with torch.no_grad():
+            for t, s in zip(target.parameters(), source.parameters()):
+                t.lerp_(s, tau)
+
+    def via_state_dict(target, source, tau):
+        mixed = {k: tau * v + (1 - tau) * target.state_dict()[k] for k, v in source.state_dict().items()}
+        target.load_state_dict(mixed)
+
+    checks.check_soft_update(with_lerp)
+    checks.check_soft_update(via_state_dict)
+    assert capsys.readouterr().out.count("passed") == 2
+
+
+def test_a_bellman_target_may_come_back_as_numpy(capsys):
+    import torch
+
+    def as_numpy(reward, next_obs_n, terminated, truncated, actor_target, critic_target, gamma):
+        with torch.no_grad():
+            q = critic_target(next_obs_n, actor_target(next_obs_n))
+        return (reward + gamma * (1 - terminated) * q).numpy()
+
+    checks.check_bellman_target(as_numpy)
+    assert "passed" in capsys.readouterr().out
+
+
+def test_an_actor_loss_that_is_only_a_number_is_rejected_for_its_gradient():
+    def number(actor, critic, obs_n):
+        return -critic(obs_n, actor(obs_n)).mean().detach().item()
+
+    with pytest.raises(AssertionError, match="without a gradient"):
+        checks.check_actor_loss(number)
+
+
+def test_an_actor_loss_that_was_already_backpropagated_is_explained():
+    def backward_inside(actor, critic, obs_n):
+        loss = -critic(obs_n, actor(obs_n)).mean()
+        loss.backward()
+        return loss
+
+    with pytest.raises(AssertionError, match="return the loss"):
+        checks.check_actor_loss(backward_inside)
+
+
+def test_a_sliced_ticket_must_be_six_arrays():
+    with pytest.raises(AssertionError, match=r"expected 6 arrays .* got tuple of length 4"):
+        checks.check_slice_ticket(lambda W1, b1, W2, b2, W3, b3, keep1, keep2: (W1, b1, W2, b2))
+
+
+def test_a_prune_mask_that_edits_the_mask_in_place_still_passes(capsys):
+    import math
+
+    import torch
+
+    def in_place(scores, mask, q):
+        alive = int(mask.sum())
+        k = min(math.ceil(q * alive), alive - 1)
+        order = torch.argsort(torch.where(mask > 0, scores, torch.full_like(scores, math.inf)))
+        mask[order[:k]] = 0.0        # edits the checker's copy, which is fine
+        return mask
+
+    checks.check_prune_mask(in_place)
+    assert "passed" in capsys.readouterr().out
+
+
+def test_the_torch_checkers_keep_the_inputs_of_the_last_failure():
+    with pytest.raises(AssertionError):
+        checks.check_slice_ticket(mutants.m05_pruning.slice_rows_only)
+    assert checks.last_failure["function"] == "slice_ticket"
+    assert set(checks.last_failure["args"]) == {"W1", "b1", "W2", "b2", "W3", "b3", "keep1", "keep2"}

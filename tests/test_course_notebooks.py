@@ -28,7 +28,7 @@ def test_the_first_cell_states_the_measured_time_budget(path):
 
 def test_the_lecture_notebooks_are_there():
     names = {p.name[:2] for p in LECTURES}
-    assert {"00", "01", "03", "04"} <= names
+    assert {"00", "01", "02", "03", "04", "05"} <= names
 
 
 @pytest.mark.parametrize("path", SOLUTIONS, ids=[p.name for p in SOLUTIONS])

@@ -156,6 +156,101 @@ def test_csm_comparison_rejects_an_unknown_policy():
         widgets.csm_comparison_data("clever")
 
 
+# ---------------------------------------------------------------------------------- 02
+def test_polyak_at_the_defaults_averages_over_1000_updates_4_s():
+    d = widgets.polyak_data()
+    assert d["time_constant_updates"] == pytest.approx(1000.0) and d["time_constant_seconds"] == pytest.approx(4.0)
+    assert d["t"].shape == d["online"].shape == d["target"].shape == (2001,)
+    jump = int(round(d["jump_at"] * 250))
+    covered = (d["target"][jump + 1000] - d["target"][jump]) / (d["online"][jump] - d["online"][jump - 1])
+    assert 0.5 < covered < 0.75                   # about 1 - 1/e of the jump after 1/tau updates
+
+
+@pytest.mark.parametrize("tau, rate", [(1e-4, 30.0), (1.0, 1000.0), (1e-4, 1000.0), (1.0, 30.0)])
+def test_polyak_at_the_slider_extremes(tau, rate):
+    d = widgets.polyak_data(tau, rate)
+    assert np.isfinite(d["target"]).all()
+    assert d["time_constant_seconds"] == pytest.approx(1 / (tau * rate))
+    if tau == 1.0:                                # a hard copy: the target is the online parameter
+        np.testing.assert_allclose(d["target"], d["online"])
+    else:                                         # the target stays within the range the online value visited
+        assert d["online"].min() - 1e-12 <= d["target"].min() and d["target"].max() <= d["online"].max() + 1e-12
+
+
+@pytest.mark.parametrize("bad", [{"tau": 0.0}, {"tau": 1.5}, {"rate_hz": 0.0}])
+def test_polyak_rejects_impossible_values(bad):
+    with pytest.raises(ValueError):
+        widgets.polyak_data(**bad)
+
+
+# ---------------------------------------------------------------------------------- 05
+def test_sparsity_at_the_defaults_gives_the_table_5_1_ticket():
+    d = widgets.sparsity_data()                   # zeta 0.99, R = 3 on a [100, 100] actor
+    assert d["q"] == pytest.approx(1 - 0.01 ** (1 / 3))
+    assert d["alive"].tolist() == [[100, 100], [21, 21], [4, 4], [1, 1]] and d["rounds_run"] == 3
+    assert d["ticket_hidden"] == d["short_hidden"] == (1, 1)
+    assert [len(s) for s in d["survivors"]] == [1, 1]
+    # actor 4 -> 100 -> 100 -> 1: 500 + 10,100 + 101 = 10,701 parameters; the ticket 5 + 2 + 2 = 9
+    assert d["report"]["parameters"] == {"full": 10_701, "ticket": 9, "removed": pytest.approx(1 - 9 / 10_701)}
+    assert d["report"]["flops"]["full"] == 2 * (400 + 10_000 + 100) and d["report"]["flops"]["ticket"] == 2 * 6
+    for layer in range(2):                        # the survivor is the unit with the best score (no retraining)
+        assert d["survivors"][layer] == [int(np.argmax(d["scores"][layer]))]
+        assert (d["removed_in"][layer] == 0).sum() == 1 and d["removed_in"][layer].max() == 3
+
+
+@pytest.mark.parametrize("zeta, rounds", [(0.5, 1), (0.5, 10), (0.99, 1), (0.99, 10)])
+def test_sparsity_at_the_slider_extremes_reaches_the_target_shape(zeta, rounds):
+    d = widgets.sparsity_data(zeta, rounds)
+    target = tuple(d["target"])
+    assert d["ticket_hidden"] == target == d["short_hidden"]
+    assert tuple(d["alive"][-1]) == target and d["rounds_run"] <= rounds
+    assert np.all(np.diff(d["alive"], axis=0) <= 0)      # units are only ever removed
+    assert d["alive"][-1].min() >= 1
+    for layer in range(2):                               # every removed unit scored below every survivor
+        removed = d["removed_in"][layer] > 0
+        assert d["scores"][layer][removed].max() <= d["scores"][layer][~removed].min()
+        assert set(np.flatnonzero(~removed)) == set(d["survivors"][layer])
+
+
+def test_sparsity_without_retraining_ends_where_one_shot_pruning_ends():
+    """K = 0: IMP's survivors equal OSMP's whatever R, since the scores never change."""
+    from trikaya_lite import pruning
+    net = widgets._default_actor()
+    pruning.osmp(net, 0.9)
+    for rounds in (1, 3, 7):
+        assert widgets.sparsity_data(0.9, rounds)["survivors"] == pruning.survivors(net)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.floats(0.05, 0.99), st.integers(1, 10))
+def test_sparsity_never_prunes_below_the_target_and_counts_consistently(zeta, rounds):
+    """Unequal layers: pruning stops when the first layer reaches 1 - zeta (rho_min, Eq. 4.9), so the
+    other may stay a unit or two above its target size (e.g. zeta 0.75, R 4 on [20, 12] ends at [6, 3])."""
+    d = widgets.sparsity_data(zeta, rounds, widgets._default_actor((20, 12), seed=3))
+    final, n = d["alive"][-1], np.array(d["hidden"])
+    assert (final >= d["target"]).all() and tuple(final) == d["ticket_hidden"]
+    assert (final / n).min() <= 1 - zeta + 1e-12 or d["rounds_run"] == rounds
+    rep = d["report"]
+    assert rep["parameters"]["ticket"] <= rep["parameters"]["full"] and rep["flops"]["ticket"] <= rep["flops"]["full"]
+
+
+def test_sparsity_leaves_the_given_network_untouched():
+    net = widgets._default_actor()
+    before = [p.detach().clone() for p in net.parameters()]
+    widgets.sparsity_data(0.9, 3, net)
+    assert all(torch_equal(a, b) for a, b in zip(before, net.parameters())) and net.mask1.sum() == 100
+
+
+def torch_equal(a, b) -> bool:
+    return bool((a == b).all())
+
+
+@pytest.mark.parametrize("bad", [{"zeta": 0.0}, {"zeta": 1.0}, {"rounds": 0}])
+def test_sparsity_rejects_impossible_values(bad):
+    with pytest.raises(ValueError):
+        widgets.sparsity_data(**bad)
+
+
 # ---------------------------------------------------------------------------------- the figures
 @pytest.mark.parametrize("plot, extremes", [
     (widgets.plot_discount_weights, {"gamma": 0.999, "rate_hz": 30}),
@@ -163,6 +258,8 @@ def test_csm_comparison_rejects_an_unknown_policy():
     (widgets.plot_error_correction, {"K_c": 500.0, "alpha": -1.0, "offset": 0.3}),
     (widgets.plot_truncation, {"v_max": 0.2, "a_max": 20.0, "K_q": 100.0}),
     (widgets.plot_csm_comparison, {"policy": "constant", "seed": 9}),
+    (widgets.plot_polyak, {"tau": 1.0, "rate_hz": 30.0}),
+    (widgets.plot_sparsity, {"zeta": 0.5, "rounds": 10}),
 ], ids=lambda x: getattr(x, "__name__", ""))
 def test_every_plot_draws_at_its_defaults_and_extremes(plot, extremes):
     for kwargs in ({}, extremes):

@@ -139,7 +139,9 @@ def prune_round(net: nn.Module, q: float, zeta: float, p: float = 2.0, include_b
     """One structured prune of both hidden layers (Algorithm 4.4, lines 15-20).
 
     Each layer loses k_l = ceil(q |A_l|) of its lowest-scoring alive units, but never drops below
-    the target size (1 - zeta) n_l, so ticket and random short share the shape of Algorithm 4.5.
+    the target size (1 - zeta) n_l, so with equal layers ticket and random short share the shape
+    of Algorithm 4.5. (With unequal layers IMP's stop rule, rho_min <= 1 - zeta, can end with the
+    larger layer above its target; the pipeline then sizes the random short from the ticket.)
     """
     for layer, mask in HIDDEN:
         m = getattr(net, mask)

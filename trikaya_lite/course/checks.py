@@ -6,8 +6,10 @@ when everything matches and raises ``AssertionError`` otherwise, with a hint: wh
 was expected, what came back, and, for the usual mistakes, what probably went wrong. It never
 shows the solution's code.
 
-Conventions: arrays are numpy float arrays (CasADi ``DM`` and lists are accepted and converted),
-Jacobians have one row per constraint and one column per coordinate, vectors are 1-D.
+Conventions: arrays are numpy float arrays (CasADi ``DM``, torch tensors and lists are accepted
+and converted), Jacobians have one row per constraint and one column per coordinate, vectors are
+1-D. The checkers of notebooks 02 (DDPG) and 05 (pruning) pass torch tensors and networks and
+import ``torch`` inside the checker, so that importing this module stays cheap.
 """
 from __future__ import annotations
 
@@ -18,7 +20,9 @@ import numpy as np
 
 __all__ = ["CHECKERS", "check_discounted_returns", "check_bellman_backup", "check_horizon_seconds",
            "check_circle_jacobian", "check_circle_curvature", "check_planar_arm_jacobian",
-           "check_constraint_jacobian", "check_null_space", "check_tangent_acceleration"]
+           "check_constraint_jacobian", "check_null_space", "check_tangent_acceleration", "check_bellman_target",
+           "check_soft_update", "check_actor_loss", "check_per_round_fraction", "check_row_scores",
+           "check_prune_mask", "check_slice_ticket"]
 
 CHECKERS: dict[str, Callable] = {}
 """Every checker by name, with its ``title`` (used by the grade table and the tests)."""
@@ -44,7 +48,19 @@ def checker(title: str):
 
 
 # ---------------------------------------------------------------------------------- machinery
+def _is_tensor(value) -> bool:
+    return type(value).__module__.startswith("torch") and hasattr(value, "detach")
+
+
+def _is_network(value) -> bool:
+    return hasattr(value, "parameters") and hasattr(value, "state_dict") and not _is_tensor(value)
+
+
 def _fmt(value) -> str:
+    if _is_tensor(value):
+        value = value.detach().cpu().numpy()
+    if _is_network(value):
+        return _fmt_network(value)
     if isinstance(value, np.ndarray):
         if value.ndim >= 2 and value.size > 16:
             return f"<{'x'.join(map(str, value.shape))} array>"
@@ -72,7 +88,8 @@ def _call(student, name: str, args: dict):
     """Call the student's function positionally; turn every failure into a readable AssertionError."""
     last_failure.clear()
     last_failure.update(function=name, args=args)
-    copies = [np.array(v, copy=True) if isinstance(v, np.ndarray) else v for v in args.values()]
+    copies = [np.array(v, copy=True) if isinstance(v, np.ndarray) else v.detach().clone() if _is_tensor(v) else v
+              for v in args.values()]
     try:
         return student(*copies)
     except NotImplementedError:
@@ -83,6 +100,8 @@ def _call(student, name: str, args: dict):
 
 
 def _as_array(value, call: str) -> np.ndarray:
+    if _is_tensor(value):
+        value = value.detach().cpu().numpy()
     try:
         array = np.array(value, dtype=float)  # also takes casadi.DM, lists and numpy scalars
     except (TypeError, ValueError):
@@ -411,4 +430,397 @@ def check_tangent_acceleration(tangent_acceleration) -> int:
                  (lambda got: _close(got, -J_pinv @ (K_c * c + psi)),
                   "the learned part N_c (a_max alpha) is missing.")]
         _expect(call, _call(tangent_acceleration, "tangent_acceleration", args), expected, atol=1e-7, hints=hints)
+    return len(cases)
+
+
+# ---------------------------------------------------------------------------------- torch helpers (02, 05)
+def _fmt_network(net) -> str:
+    """A one-line description of an Actor or Critic (their parameters are not printed)."""
+    hidden, name = getattr(net, "hidden", None), type(net).__name__
+    if hidden is None:
+        return f"<{name}>"
+    if hasattr(net, "action_layer"):
+        return (f"<{name}: state {net.obs_dim} + action {net.action_dim} (joins layer {net.action_layer}) "
+                f"-> hidden {list(hidden)} -> Q>")
+    return f"<{name}: state {net.obs_dim} -> hidden {list(hidden)} -> action {net.action_dim}>"
+
+
+def _numpy(tensor) -> np.ndarray:
+    return tensor.detach().cpu().numpy().astype(float)
+
+
+def _ddpg_case(seed: int, action_dim: int = 1, hidden=(8, 6), gamma: float = 0.99, critic_action_layer: int = 2,
+               action_scale: float = 1.0, obs_dim: int = 4):
+    """A small DDPG agent whose four networks all differ and whose outputs are of order 1.
+
+    A fresh agent's targets are copies of its networks and its output layers are U(+-3e-3), which
+    would hide most mistakes; every parameter is therefore moved by N(0, 0.3^2) noise.
+    """
+    import torch
+
+    from ..agents import DDPG, DDPGConfig
+    config = DDPGConfig(hidden=hidden, gamma=gamma, warmup=0, batch_size=8, replay_capacity=64,
+                        critic_action_layer=critic_action_layer)
+    agent = DDPG(obs_dim, action_dim, -np.ones(obs_dim), np.ones(obs_dim), config, seed=seed,
+                 action_scale=action_scale)
+    generator = torch.Generator().manual_seed(1000 + seed)
+    with torch.no_grad():
+        for net in (agent.actor, agent.critic, agent.actor_target, agent.critic_target):
+            for parameter in net.parameters():
+                parameter.add_(0.3 * torch.randn(parameter.shape, generator=generator))
+    return agent
+
+
+# ---------------------------------------------------------------------------------- 02: DDPG
+@checker("Exercise: the Bellman target with terminal masking (Eq. 3.45)")
+def check_bellman_target(bellman_target) -> int:
+    """``bellman_target(reward, next_obs_n, terminated, truncated, actor_target, critic_target, gamma)`` -> y (batch,).
+
+    Compared with ``DDPG.bellman_target``: y = r + gamma (1 - terminated) Q'(s_k, pi'(s_k)); a
+    truncated transition (time limit) keeps its bootstrap.
+    """
+    import torch
+
+    rng = torch.Generator().manual_seed(21)
+    flags16 = (torch.rand(16, generator=rng) < 0.3).float(), (torch.rand(16, generator=rng) < 0.3).float()
+    cases = [  # (seed, terminated, truncated, gamma, action_dim, critic_action_layer)
+        (0, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], 0.99, 1, 2),            # no episode ends here
+        (1, [0.0, 1.0, 0.0, 1.0], [0.0, 0.0, 0.0, 0.0], 0.9, 1, 2),   # two terminal transitions
+        (2, [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], 0.99, 1, 2),  # one time limit
+        (3, flags16[0], torch.maximum(flags16[1] - flags16[0], torch.zeros(16)), 0.95, 2, 1),
+        (4, [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], 0.0, 1, 2),             # gamma = 0: y = r
+    ]
+    for seed, terminated, truncated, gamma, action_dim, layer in cases:
+        agent = _ddpg_case(seed, action_dim=action_dim, gamma=gamma, critic_action_layer=layer)
+        terminated = torch.as_tensor(terminated, dtype=torch.float32)
+        truncated = torch.as_tensor(truncated, dtype=torch.float32)
+        batch = terminated.numel()
+        generator = torch.Generator().manual_seed(100 + seed)
+        reward = torch.rand(batch, generator=generator)
+        next_obs_n = 2 * torch.rand(batch, 4, generator=generator) - 1
+        expected = _numpy(agent.bellman_target(reward, next_obs_n, terminated))
+        with torch.no_grad():
+            next_q = _numpy(agent.critic_target(next_obs_n, agent.actor_target(next_obs_n)))
+        r, d, t = _numpy(reward), _numpy(terminated), _numpy(truncated)
+        args = {"reward": reward, "next_obs_n": next_obs_n, "terminated": terminated, "truncated": truncated,
+                "actor_target": agent.actor_target, "critic_target": agent.critic_target, "gamma": gamma}
+        call = _describe("bellman_target", args)
+        hints = [
+            (lambda got: d.any() and _close(got, r + gamma * next_q, atol=1e-5),
+             "a terminated transition has no successor state, so it gets no bootstrap: multiply "
+             "gamma Q'(s_k, pi'(s_k)) by (1 - terminated)."),
+            (lambda got: t.any() and _close(got, r + gamma * (1 - np.maximum(d, t)) * next_q, atol=1e-5),
+             "truncated is not terminal: the time limit cut the episode off, but s_k still has a future, so its "
+             "bootstrap stays. Only terminated masks it (the replay buffer does not even store truncated)."),
+            (lambda got: _close(got, (1 - d) * (r + gamma * next_q), atol=1e-5),
+             "the reward of the last step still counts: the mask multiplies only the bootstrap term, not r."),
+            (lambda got: _close(got, r + gamma * d * next_q, atol=1e-5),
+             "the mask is inverted: (1 - terminated) is 1 for an ordinary transition and 0 for a terminal one."),
+            (lambda got: _close(got, r + (1 - d) * next_q, atol=1e-5), "the discount factor gamma is missing."),
+            (lambda got: _close(got, gamma * (1 - d) * next_q, atol=1e-5), "the reward r is missing."),
+        ]
+        _expect(call, _call(bellman_target, "bellman_target", args), expected, atol=1e-5, rtol=1e-5, hints=hints)
+    return len(cases)
+
+
+@checker("Exercise: the soft (Polyak) update of a target network (Eq. 3.10)")
+def check_soft_update(soft_update) -> int:
+    """``soft_update(target, source, tau)`` moves every parameter of ``target`` a fraction tau towards ``source``.
+
+    In place; compared with ``DDPG.polyak_update``. The source must not change.
+    """
+    import copy
+
+    cases = [(0, "actor", 0.1, 2), (1, "critic", 0.005, 2), (2, "actor", 1.0, 2), (3, "critic", 0.25, 1)]
+    for seed, which, tau, layer in cases:
+        agent = _ddpg_case(seed, critic_action_layer=layer)
+        reference = copy.deepcopy(agent)
+        reference.polyak_update(tau)
+        expected = {n: _numpy(p) for n, p in getattr(reference, f"{which}_target").named_parameters()}
+        target, source = getattr(agent, f"{which}_target"), getattr(agent, which)
+        target_before = {n: _numpy(p) for n, p in target.named_parameters()}
+        source_before = {n: _numpy(p) for n, p in source.named_parameters()}
+        args = {"target": target, "source": source, "tau": tau}
+        call = _describe("soft_update", args)
+        _call(soft_update, "soft_update", args)
+        for name, parameter in source.named_parameters():
+            if not np.array_equal(_numpy(parameter), source_before[name]):
+                raise AssertionError(f"{call}\n  expected the source (online) network to stay as it was, got a "
+                                     f"changed source.{name}\n  hint: only the target moves; the online network "
+                                     f"is trained by its optimiser.")
+        for name, parameter in target.named_parameters():
+            theta, theta_target = source_before[name].ravel(), target_before[name].ravel()
+            hints = [
+                (lambda got: _close(got, (1 - tau) * theta + tau * theta_target, atol=1e-6),
+                 "tau is on the wrong side: tau is the (small) weight of the online parameters, so the target "
+                 "keeps 1 - tau of itself and moves only a little each update."),
+                (lambda got: _close(got, theta, atol=1e-6),
+                 "that is a hard copy of the online parameters (tau = 1): the target should only move a "
+                 "fraction tau of the way."),
+                (lambda got: _close(got, theta_target, atol=1e-7),
+                 "this parameter of the target did not change. Change the target's own tensors in place (under "
+                 "torch.no_grad()); binding a new tensor to a loop variable leaves the network as it was. "
+                 "Biases are parameters too."),
+            ]
+            _expect(f"{call}\n  then target.{name} (flattened)", _numpy(parameter).ravel(), expected[name].ravel(),
+                    atol=1e-6, rtol=1e-5, hints=hints)
+    return len(cases)
+
+
+@checker("Exercise: the actor loss (Eq. 3.42)")
+def check_actor_loss(actor_loss) -> int:
+    """``actor_loss(actor, critic, obs_n)`` -> L = -mean_s Q(s, pi(s)), a scalar tensor the actor can be trained on.
+
+    Compared with ``DDPG.actor_loss``: the value, then the gradient for every actor parameter (Eq. 3.43).
+    """
+    import torch
+
+    cases = [(0, 1, 1, 2, 1.0), (1, 8, 1, 2, 1.0), (2, 32, 2, 1, 1.0), (3, 16, 1, 2, 2.0)]
+    for seed, batch, action_dim, layer, scale in cases:   # seed, batch, action_dim, critic_action_layer, sc_a
+        agent = _ddpg_case(seed, action_dim=action_dim, critic_action_layer=layer, action_scale=scale)
+        obs_n = 2 * torch.rand(batch, 4, generator=torch.Generator().manual_seed(200 + seed)) - 1
+        reference = agent.actor_loss(obs_n)
+        names, params = zip(*agent.actor.named_parameters())
+        expected_grads = [_numpy(g) for g in torch.autograd.grad(reference, params)]
+        expected = float(reference.detach())
+        args = {"actor": agent.actor, "critic": agent.critic, "obs_n": obs_n}
+        call = _describe("actor_loss", args)
+        got = _call(actor_loss, "actor_loss", args)
+        hints = [
+            (lambda value: _close(value, -expected) and abs(expected) > 1e-9,
+             "the sign is flipped: the actor maximises Q, so its loss (which the optimiser minimises) is -Q."),
+            (lambda value: batch > 1 and _close(value, expected * batch),
+             "that is the sum over the batch: L_actor is an expectation over s ~ D, the mean."),
+            (lambda value: value.size == batch > 1,
+             "return one number: the mean over the batch (one value per state is the critic's Q, not the loss)."),
+        ]
+        _expect(call, got, np.array(expected), atol=1e-6, rtol=1e-5, vector=True, hints=hints)
+        if not (_is_tensor(got) and got.requires_grad):
+            raise AssertionError(f"{call}\n  expected a torch tensor that the actor's parameters can be "
+                                 f"differentiated through, got {type(got).__name__} without a gradient\n  hint: "
+                                 f"compute it with torch operations on the networks' outputs (no .item(), "
+                                 f"numpy or torch.no_grad()).")
+        try:
+            grads = torch.autograd.grad(got.sum(), params, allow_unused=True)
+        except RuntimeError as error:
+            raise AssertionError(f"{call}\n  expected a loss that can still be differentiated, got an error when "
+                                 f"differentiating it: {error}\n  hint: return the loss; the update calls "
+                                 f"backward on it.") from None
+        for name, grad, expected_grad in zip(names, grads, expected_grads):
+            value = np.zeros_like(expected_grad) if grad is None else _numpy(grad)
+            _expect(f"{call}\n  the gradient of the loss with respect to actor.{name} (Eq. 3.43, flattened)",
+                    value.ravel(), expected_grad.ravel(), atol=1e-6, rtol=1e-4,
+                    hints=[(lambda g: not np.any(g),
+                            "no gradient reaches the actor: the action the critic scores must be the actor's own "
+                            "output, still attached to the actor (not detached, not converted to numpy)."),
+                           (lambda g, e=expected_grad.ravel(): _close(g, -e, atol=1e-6),
+                            "the gradient points the wrong way.")])
+    return len(cases)
+
+
+# ---------------------------------------------------------------------------------- 05: pruning
+@checker("Exercise: the IMP per-round fraction q (Eq. 3.60)")
+def check_per_round_fraction(per_round_fraction) -> int:
+    """``per_round_fraction(zeta, rounds)`` -> q = 1 - (1 - zeta)^(1/R), compared with ``pruning.per_round_fraction``."""
+    from ..pruning import per_round_fraction as reference
+
+    cases = [(0.75, 2), (0.5, 1), (0.99, 5), (0.9, 3), (0.97, 10), (0.2, 4)]
+    for zeta, rounds in cases:
+        args = {"zeta": zeta, "rounds": rounds}
+        call = _describe("per_round_fraction", args)
+        hints = [
+            (lambda got: np.isclose(got, 1 - (1 - zeta) ** rounds),
+             "the exponent is 1/R, not R: R rounds that each keep 1 - q leave (1 - q)^R, and that must equal "
+             "1 - zeta; solve for q."),
+            (lambda got: np.isclose(got, zeta / rounds),
+             "pruning compounds: each round removes a fraction q of what is still alive, so the surviving "
+             "fractions multiply, they do not add."),
+            (lambda got: np.isclose(got, (1 - zeta) ** (1 / rounds)),
+             "that is 1 - q, the fraction that survives a round; q is the fraction removed."),
+            (lambda got: np.isclose(got, zeta ** (1 / rounds)),
+             "(1 - q)^R must equal the surviving fraction 1 - zeta, not zeta."),
+        ]
+        _expect(call, _call(per_round_fraction, "per_round_fraction", args), np.array(reference(zeta, rounds)),
+                vector=True, hints=hints)
+    return len(cases)
+
+
+@checker("Exercise: row scores with the bias folded in (Eq. 3.59, Algorithm 4.4 line 17)")
+def check_row_scores(row_scores) -> int:
+    """``row_scores(weight, bias)`` -> s (n,), s_i = sqrt(||W[i, :]||_2^2 + b_i^2), compared with ``pruning.row_scores``."""
+    import torch
+
+    from ..pruning import row_scores as reference
+
+    generator = torch.Generator().manual_seed(5)
+    cases = [(torch.tensor([[3.0, 4.0], [1.0, -1.0]]), torch.tensor([12.0, 0.0])),
+             (torch.randn(5, 3, generator=generator), torch.randn(5, generator=generator)),
+             (torch.randn(3, 6, generator=generator), torch.randn(3, generator=generator)),
+             (torch.randn(8, 8, generator=generator), torch.randn(8, generator=generator))]
+    for weight, bias in cases:
+        layer = torch.nn.Linear(weight.shape[1], weight.shape[0])
+        with torch.no_grad():
+            layer.weight.copy_(weight)
+            layer.bias.copy_(bias)
+        expected = _numpy(reference(layer, p=2.0, include_bias=True))
+        W, b = _numpy(weight), _numpy(bias)
+        rows = np.linalg.norm(W, axis=1)
+        args = {"weight": weight, "bias": bias}
+        call = _describe("row_scores", args)
+        hints = [
+            (lambda got: got.shape != expected.shape and got.size in (W.shape[1], W.shape[1] + 1),
+             "one score per row: row i of W holds the weights into unit i, so reduce over the columns (dim=1); "
+             "this has one score per column (per input)."),
+            (lambda got: _close(got, np.linalg.norm(W, axis=0)) or _close(got, np.sqrt((W ** 2).sum(0) + b ** 2)),
+             "these are column norms: row i of W holds the weights into unit i, so reduce over dim=1."),
+            (lambda got: _close(got, rows), "the bias is part of a unit's score here: s_i = sqrt(||W_i||^2 + b_i^2)."),
+            (lambda got: _close(got, expected ** 2), "take the square root: the score is a norm, not its square."),
+            (lambda got: _close(got, rows + np.abs(b)),
+             "combine in quadrature: the score is the L2 norm of the row [W_i, b_i], sqrt(||W_i||^2 + b_i^2)."),
+            (lambda got: _close(got, np.abs(W).sum(1) + np.abs(b)) or _close(got, np.abs(W).sum(1)),
+             "that is the L1 norm; Eq. 3.59 uses the L2 norm."),
+        ]
+        _expect(call, _call(row_scores, "row_scores", args), expected, atol=1e-6, rtol=1e-5, hints=hints)
+    return len(cases)
+
+
+@checker("Exercise: the mask after one pruning round (Section 4.3)")
+def check_prune_mask(prune_mask) -> int:
+    """``prune_mask(scores, mask, q)`` -> the new 0/1 mask without the k lowest-scoring alive units,
+
+    k = min(ceil(q |A|), |A| - 1) for |A| alive units; compared with ``pruning.prune_rows`` / ``prune_count``.
+    """
+    import math
+
+    import torch
+
+    from ..pruning import per_round_fraction, prune_count, prune_rows
+
+    generator = torch.Generator().manual_seed(9)
+    cases = [
+        (torch.tensor([0.1, 5.0, 0.2, 3.0, 0.05, 4.0]), torch.ones(6), 0.5),
+        (torch.tensor([0.1, 5.0, 0.2, 3.0, 0.05, 4.0, 2.5, 0.3]), torch.tensor([1.0, 1, 1, 1, 0, 1, 1, 0]), 0.5),
+        (torch.tensor([0.1, 5.0, 0.2, 3.0, 0.05, 4.0, 2.5, 0.3]), torch.tensor([1.0, 1, 1, 1, 0, 1, 1, 0]), 0.4),
+        (3 * torch.rand(100, generator=generator), torch.ones(100), per_round_fraction(0.99, 5)),
+        (torch.tensor([0.7, 0.2, 0.9, 0.4, 0.1]), torch.tensor([1.0, 0, 1, 1, 0]), 0.9),
+        (torch.tensor([0.3, 0.8, 0.5]), torch.tensor([0.0, 1, 0]), 0.6),
+    ]
+    for scores, mask, q in cases:
+        alive = int(mask.sum())
+        k = min(prune_count(alive, q), alive - 1)
+        expected = _numpy(prune_rows(scores, mask, k))
+        m = _numpy(mask)
+
+        def removing(count, order=None):
+            """The mask with ``count`` alive units removed, lowest scores first (or in ``order``)."""
+            ranking = np.argsort(np.where(m > 0, _numpy(scores), np.inf), kind="stable") if order is None else order
+            out = m.copy()
+            out[[i for i in ranking if m[i] > 0][:count]] = 0.0
+            return out
+
+        highest_first = np.argsort(-_numpy(scores), kind="stable")
+        args = {"scores": scores, "mask": mask, "q": q}
+        call = _describe("prune_mask", args)
+        hints = [
+            (lambda got: np.any(got[m == 0] != 0),
+             "a pruned unit stays pruned: where the mask is 0 the new mask must be 0 too."),
+            (lambda got: alive > 1 and not got.any(),
+             "at least one unit must survive: remove at most |A| - 1 units."),
+            (lambda got: _close(got, removing(min(math.floor(q * alive), alive - 1))),
+             f"round the count up: k = ceil(q |A|) (here ceil({q:.4g} x {alive}) = {k}), so a round never "
+             f"removes fewer units than the schedule asks for."),
+            (lambda got: _close(got, removing(min(math.ceil(q * m.size), alive - 1))),
+             f"q is a fraction of the {alive} alive units |A|, not of all {m.size} units."),
+            (lambda got: _close(got, removing(k, highest_first)),
+             "that removed the highest scores: magnitude pruning removes the units with the lowest scores."),
+            (lambda got: got.sum() > alive - k and np.isin(np.argsort(_numpy(scores), kind="stable")[:k],
+                                                            np.flatnonzero(m == 0)).any(),
+             "rank only the alive units: an already pruned unit may still have a low score, and counting it "
+             "again leaves fewer units removed than k."),
+            (lambda got: got.shape == m.shape and got.sum() != alive - k,
+             f"the number of units removed is off: of the {alive} alive units this round removes k = {k}."),
+        ]
+        _expect(call, _call(prune_mask, "prune_mask", args), expected, hints=hints)
+    return len(cases)
+
+
+@checker("Exercise: slice a ticket that computes what its masked network computes (Eq. 4.11)")
+def check_slice_ticket(slice_ticket) -> int:
+    """``slice_ticket(W1, b1, W2, b2, W3, b3, keep1, keep2)`` -> (W1', b1', W2', b2', W3', b3') of Eq. 4.11.
+
+    The inputs are a masked actor's parameters (pruned rows zeroed, Eq. 3.58); compared with
+    ``pruning.slice_ticket``, then the actor built from the answer must act like the masked one.
+    """
+    import torch
+
+    from ..agents.networks import Actor
+    from ..pruning import apply_masks, osmp, slice_ticket as reference
+
+    cases = [(2, 1, (3, 3), [0, 2], [1]), (4, 2, (6, 5), [1, 2, 4], [0, 3]), (3, 1, (5, 5), [0, 1, 3], [1, 2, 4]),
+             (4, 1, (100, 100), None, None)]   # the last: OSMP to zeta = 0.99, the [1, 1] ticket of Table 5.1
+    names = ("W1'", "b1'", "W2'", "b2'", "W3'", "b3'")
+    for seed, (obs_dim, action_dim, hidden, keep1, keep2) in enumerate(cases):
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(300 + seed)
+            net = Actor(obs_dim, action_dim, hidden)
+            with torch.no_grad():   # output weights of order 1, so that every unit shows in the actions
+                net.l3.weight.uniform_(-1.0, 1.0)
+                net.l3.bias.uniform_(-0.5, 0.5)
+        if keep1 is None:
+            osmp(net, 0.99)
+            keep1, keep2 = net.alive()
+        else:
+            masks = [torch.zeros(n) for n in hidden]
+            masks[0][keep1], masks[1][keep2] = 1.0, 1.0
+            net.set_row_masks(*masks)
+            apply_masks(net)
+        ticket = reference(net, (keep1, keep2))
+        layers = (net.l1, net.l2, net.l3)
+        inputs = [t.detach().clone() for layer in layers for t in (layer.weight, layer.bias)]
+        expected = [_numpy(t) for layer in (ticket.l1, ticket.l2, ticket.l3) for t in (layer.weight, layer.bias)]
+        W1, b1, W2, b2, W3, b3 = (_numpy(t) for t in inputs)
+        k1, k2 = np.array(keep1), np.array(keep2)
+        args = {"W1": inputs[0], "b1": inputs[1], "W2": inputs[2], "b2": inputs[3], "W3": inputs[4], "b3": inputs[5],
+                "keep1": list(keep1), "keep2": list(keep2)}
+        call = _describe("slice_ticket", args)
+        got = _call(slice_ticket, "slice_ticket", args)
+        if not isinstance(got, (tuple, list)) or len(got) != 6:
+            size = f" of length {len(got)}" if hasattr(got, "__len__") else ""
+            raise AssertionError(f"{call}\n  expected 6 arrays (W1', b1', W2', b2', W3', b3'), got "
+                                 f"{type(got).__name__}{size}")
+        hints = {
+            "W1'": [(lambda g: g.shape == W1.shape, "W1' keeps only the rows of the surviving units of layer 1.")],
+            "b1'": [(lambda g: g.shape == b1.shape, "slice the biases like the rows: a removed unit takes its bias "
+                                                     "with it."),
+                    (lambda g: not g.any(), "the surviving units keep their biases.")],
+            "W2'": [(lambda g: _close(g, W2[k1][:, k2]),
+                     "rows and columns are swapped: row i of W2 holds the weights into unit i of layer 2, column j "
+                     "the weights out of unit j of layer 1."),
+                    (lambda g: g.shape == (len(k1), W2.shape[1]),
+                     "that selected rows of W2 by layer 1's survivors: the units of layer 1 are W2's columns "
+                     "(their outgoing weights); W2's rows are layer 2's units."),
+                    (lambda g: g.shape == (len(k2), W2.shape[1]),
+                     "the columns of W2 that come from removed layer-1 units must go too: a unit is removed from "
+                     "the rows of its own layer and from the columns of the next."),
+                    (lambda g: g.shape == (W2.shape[0], len(k1)),
+                     "W2' keeps only the rows of layer 2's surviving units.")],
+            "b2'": [(lambda g: g.shape == b2.shape, "slice the biases like the rows: a removed unit takes its bias "
+                                                     "with it."),
+                    (lambda g: not g.any(), "the surviving units keep their biases.")],
+            "W3'": [(lambda g: g.shape == W3.shape,
+                     "the columns of W3 belong to the units of layer 2: keep only the survivors' columns "
+                     "(the output layer loses no rows).")],
+            "b3'": [(lambda g: not g.any() and b3.any(), "b3' = b3: the output layer loses no units, so its bias "
+                                                          "stays as it is.")],
+        }
+        for name, answer, want in zip(names, got, expected):
+            _expect(f"{call}\n  returned {name}", answer, want, atol=1e-7, rtol=1e-6, hints=hints[name])
+        small = Actor(obs_dim, action_dim, (len(keep1), len(keep2)))
+        with torch.no_grad():
+            for parameter, answer in zip([t for layer in (small.l1, small.l2, small.l3)
+                                          for t in (layer.weight, layer.bias)], got):
+                parameter.copy_(torch.as_tensor(_as_array(answer, call), dtype=parameter.dtype))
+            states = 2 * torch.rand(64, obs_dim, generator=torch.Generator().manual_seed(seed)) - 1
+            _expect(f"{call}\n  the actions of the actor built from your slices on 64 random states",
+                    _numpy(small(states)), _numpy(net(states)), atol=1e-6)
     return len(cases)

@@ -17,7 +17,8 @@ from .testing import running_as_test
 
 __all__ = ["interact", "show", "discount_weights_data", "plot_discount_weights", "arm_jacobian_data",
            "plot_arm_jacobian", "error_correction_data", "plot_error_correction", "truncation_data",
-           "plot_truncation", "csm_comparison_data", "plot_csm_comparison"]
+           "plot_truncation", "csm_comparison_data", "plot_csm_comparison", "polyak_data", "plot_polyak",
+           "sparsity_data", "plot_sparsity"]
 
 
 # ---------------------------------------------------------------------------------- interact
@@ -294,4 +295,170 @@ def plot_csm_comparison(policy: str = "random", seconds: float = 4.0, seed: int 
     right.set_xlabel("time (s)")
     right.legend(fontsize=6, loc="lower right")
     right.set_title("constraint violation", fontsize=9)
+    return fig
+
+
+# ---------------------------------------------------------------------------------- 02: Polyak averaging
+def polyak_data(tau: float = 1e-3, rate_hz: float = 250.0, seconds: float = 8.0, jump_at: float = 1.0) -> dict:
+    """A target parameter following an online one by Eq. 3.10, one update per control step.
+
+    The online parameter theta jumps from 0 to 1 at ``jump_at`` seconds and then wobbles (a
+    seeded random walk, as SGD moves it); the target follows theta' <- tau theta + (1 - tau) theta'.
+    After a jump the target has covered 1 - (1 - tau)^k of it after k updates: 63 % after the time
+    constant 1 / tau updates, i.e. 1 / (tau rate_hz) seconds at one update per step.
+    """
+    if not 0.0 < tau <= 1.0:
+        raise ValueError(f"tau must lie in (0, 1], got {tau}")
+    if rate_hz <= 0 or seconds <= 0:
+        raise ValueError(f"rate_hz and seconds must be positive, got {rate_hz}, {seconds}")
+    steps = max(1, int(round(seconds * rate_hz)))
+    t = np.arange(steps + 1) / rate_hz
+    wobble = np.cumsum(np.random.default_rng(0).normal(0.0, 0.003, steps + 1))
+    online = np.where(t >= jump_at, 1.0, 0.0) + wobble
+    target = np.empty_like(online)
+    target[0] = online[0]
+    for k in range(steps):
+        target[k + 1] = tau * online[k + 1] + (1.0 - tau) * target[k]
+    return {"t": t, "online": online, "target": target, "time_constant_updates": 1.0 / tau,
+            "time_constant_seconds": 1.0 / (tau * rate_hz), "jump_at": jump_at, "tau": tau}
+
+
+def plot_polyak(tau: float = 1e-3, rate_hz: float = 250.0, seconds: float = 8.0):
+    """The online parameter and its Polyak-averaged target against time, with the time constant marked."""
+    d = polyak_data(tau, rate_hz, seconds)
+    fig, ax = _figure(width=7.0, height=3.2)
+    ax.plot(d["t"], d["online"], color="0.5", lw=1, label=r"online $\theta$ (jumps, then wobbles)")
+    ax.plot(d["t"], d["target"], color="tab:red", lw=2, label=r"target $\theta'$ (Eq. 3.10)")
+    end = d["jump_at"] + d["time_constant_seconds"]
+    if end <= d["t"][-1]:
+        ax.axvline(end, color="tab:red", ls=":", label=fr"jump + $1/(\tau f)$ = {d['time_constant_seconds']:.3g} s")
+    ax.set_xlabel("time (s), one update per control step")
+    ax.set_ylabel("parameter value")
+    ax.set_title(fr"$\tau$ = {tau:.3g} at {rate_hz:.4g} updates/s: the target averages over about "
+                 f"{d['time_constant_updates']:.0f} updates = {d['time_constant_seconds']:.3g} s", fontsize=9)
+    ax.legend(fontsize=8, loc="lower right")
+    return fig
+
+
+# ---------------------------------------------------------------------------------- 05: sparsity
+def _default_actor(hidden=(100, 100), seed: int = 0):
+    import torch
+
+    from ..agents.networks import Actor
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        return Actor(4, 1, hidden)   # the Circular Track's actor: state (x, y, x_dot, y_dot) -> alpha
+
+
+def sparsity_data(zeta: float = 0.99, rounds: int = 3, net=None, include_bias: bool = True) -> dict:
+    """What structured magnitude pruning to sparsity zeta in R rounds leaves of an actor.
+
+    Each round removes k_l = ceil(q |A_l|) of the lowest-scoring alive units of each hidden layer
+    (scores with the bias folded in, Eq. 3.59 and Algorithm 4.4 line 17; q of Eq. 3.60), never
+    going below the target size (1 - zeta) n_l, and stops once rho_min <= 1 - zeta (Eq. 4.9):
+    ``trikaya_lite.pruning.prune_round``, round after round. There is no training between the
+    rounds here (K = 0), so the scores do not change and IMP ends with OSMP's survivors; only
+    retraining between rounds (notebook 05) can change which units survive.
+
+    ``net`` is an Actor (copied, masks reset to dense); the default is a seeded [100, 100] actor of
+    the Circular Track. Returns the schedule, the survivors, the round each unit was removed in
+    (0 for survivors), and neurons, parameters and FLOPs of the full network and the ticket.
+    """
+    import copy
+
+    import torch
+
+    from .. import pruning
+    q = pruning.per_round_fraction(zeta, rounds)   # validates zeta and R
+    net = _default_actor() if net is None else copy.deepcopy(net)
+    net.set_row_masks(torch.ones(net.hidden[0]), torch.ones(net.hidden[1]))
+    n = np.array(net.hidden)
+    scores = [pruning.row_scores(layer, include_bias=include_bias).numpy().copy() for layer in (net.l1, net.l2)]
+    removed_in = [np.zeros(size, dtype=int) for size in n]
+    alive = [n.copy()]
+    rounds_run = 0
+    for r in range(1, rounds + 1):
+        before = [net.mask1.numpy().copy(), net.mask2.numpy().copy()]
+        pruning.prune_round(net, q, zeta, include_bias=include_bias)
+        after = [net.mask1.numpy(), net.mask2.numpy()]
+        for layer in range(2):
+            removed_in[layer][(before[layer] > 0) & (after[layer] == 0)] = r
+        alive.append(np.array([int(m.sum()) for m in after]))
+        rounds_run = r
+        if min(pruning.alive_fraction(net)) <= 1.0 - zeta + 1e-12:
+            break
+    keep = pruning.survivors(net)
+    ticket = pruning.slice_ticket(net, keep)
+    report = pruning.sparsity_report(net, ticket)
+    return {"zeta": zeta, "rounds": rounds, "q": q, "rounds_run": rounds_run, "hidden": tuple(int(v) for v in n),
+            "alive": np.array(alive), "ideal": n[None, :] * (1.0 - q) ** np.arange(rounds + 1)[:, None],
+            "target": np.array(pruning.short_hidden(tuple(int(v) for v in n), zeta)), "scores": scores,
+            "survivors": keep, "removed_in": removed_in, "ticket_hidden": ticket.hidden,
+            "short_hidden": pruning.short_hidden(tuple(int(v) for v in n), zeta), "report": report,
+            "obs_dim": net.obs_dim, "action_dim": net.action_dim}
+
+
+def plot_sparsity(zeta: float = 0.99, rounds: int = 3, net=None):
+    """The schedule (left), what the ticket saves (middle) and which neurons survive (right)."""
+    from matplotlib import colormaps
+    d = sparsity_data(zeta, rounds, net)
+    fig, (left, middle, right) = _figure(ncols=3, width=4.2, height=4.2)
+    # the schedule
+    r = np.arange(len(d["alive"]))
+    for layer, color, style, size in ((0, "tab:blue", "-", 9), (1, "tab:orange", "--", 5)):
+        left.plot(r, d["alive"][:, layer], style, color=color, lw=2, marker="o", ms=size,
+                  label=f"layer {layer + 1}: alive units")
+    ideal_r = np.arange(rounds + 1)
+    left.plot(ideal_r, d["ideal"][:, 0], ls="--", color="0.4", lw=1, label=r"$(1-q)^r\,n_1$ (Eq. 3.60)")
+    left.axhline(d["target"][0], color="tab:red", ls=":", lw=1, label=fr"target $(1-\zeta)\,n$ = {d['target'][0]}")
+    left.set_yscale("log")
+    left.set_xlabel("pruning round r")
+    left.set_ylabel("alive units")
+    left.set_xticks(ideal_r)
+    left.set_title(fr"$\zeta$ = {zeta:.3g}, R = {rounds}: q = {d['q']:.3f} per round; stops after round "
+                   f"{d['rounds_run']}", fontsize=9)
+    left.legend(fontsize=7)
+    # the savings
+    rep = d["report"]
+    kinds = ["neurons", "parameters", "FLOPs"]
+    full = [sum(v["full"] for v in rep["neurons"].values()), rep["parameters"]["full"], rep["flops"]["full"]]
+    small = [sum(v["ticket"] for v in rep["neurons"].values()), rep["parameters"]["ticket"], rep["flops"]["ticket"]]
+    x = np.arange(3)
+    middle.bar(x - 0.2, full, 0.4, color="0.6", label=f"full {list(d['hidden'])}")
+    middle.bar(x + 0.2, small, 0.4, color="tab:green", label=f"ticket {list(d['ticket_hidden'])}")
+    for i in range(3):
+        middle.text(x[i] + 0.2, small[i], f"-{100 * (1 - small[i] / full[i]):.1f} %", ha="center", va="bottom",
+                    fontsize=8)
+    middle.set_yscale("log")
+    middle.set_xticks(x, kinds)
+    middle.set_title("actor: hidden neurons, parameters, FLOPs per forward", fontsize=9)
+    middle.legend(fontsize=7, loc="upper right")
+    # which neurons survive
+    cmap = colormaps["viridis"]
+    n_in, n_out = d["obs_dim"], d["action_dim"]
+    columns = [(n_in, None), (d["hidden"][0], 0), (d["hidden"][1], 1), (n_out, None)]
+    ys = [np.linspace(0.05, 0.95, size) if size > 1 else np.array([0.5]) for size, _ in columns]
+    keep1, keep2 = d["survivors"]
+    edges = n_in * len(keep1) + len(keep1) * len(keep2) + len(keep2) * n_out
+    alpha, big = min(0.7, 40.0 / edges), 50 if max(len(keep1), len(keep2)) <= 12 else 12
+    for (a, ka), (b, kb) in (((0, range(n_in)), (1, keep1)), ((1, keep1), (2, keep2)), ((2, keep2), (3, range(n_out)))):
+        for i in ka:
+            for j in kb:
+                right.plot([a, b], [ys[a][i], ys[b][j]], color="tab:green", lw=0.6, alpha=alpha)
+    for column, (size, layer) in enumerate(columns):
+        if layer is None:
+            right.scatter(np.full(size, column), ys[column], s=30, color="0.2", zorder=3)
+            continue
+        removed = d["removed_in"][layer]
+        dead = removed > 0
+        right.scatter(np.full(dead.sum(), column), ys[column][dead], s=6,
+                      color=cmap(0.15 + 0.7 * (removed[dead] - 1) / max(d["rounds_run"] - 1, 1)), zorder=3)
+        right.scatter(np.full((~dead).sum(), column), ys[column][~dead], s=big, color="tab:red", edgecolor="k",
+                      lw=0.5, zorder=4)
+    right.set_xticks(range(4), ["state", f"layer 1\n{len(keep1)}/{d['hidden'][0]}", f"layer 2\n{len(keep2)}/{d['hidden'][1]}",
+                                "action"])
+    right.set_yticks([])
+    right.set_xlim(-0.4, 3.4)
+    right.set_title("survivors (red) and their connections; small dots: pruned,\ncoloured by round "
+                    "(dark = first)", fontsize=9)
     return fig
