@@ -116,7 +116,7 @@ def write_report(out: str | Path, spec) -> dict:
     summary["verdict"] = verdict(summary)
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     (out / "summary.md").write_text(markdown(summary))
-    plot_figures(out, logs)
+    plot_figures(out, logs, summary["reference_policies"])
     return summary
 
 
@@ -159,17 +159,28 @@ def markdown(summary: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot_figures(out: Path, logs: dict) -> None:
-    """Box plots of J and C_max per branch and 10-epoch moving averages with a band over seeds (Figs. 5.2, 5.4)."""
+def plot_figures(out: Path, logs: dict, references: dict | None = None) -> None:
+    """Box plots of J and C_max per branch and 10-epoch moving averages with a band over seeds (Figs. 5.2, 5.4).
+
+    The reference policies' J on the same start states are drawn as dashed lines, so a reader sees
+    whether a branch's J means anything.
+    """
     from matplotlib.figure import Figure
     figures = out / "figures"
     figures.mkdir(exist_ok=True)
     colours = {"full": "tab:green", "ticket": "tab:blue", "random_short": "tab:orange"}
     fig = Figure(figsize=(11, 4))
     box, curve = fig.subplots(1, 2)
-    box.boxplot([[r["J"] for rows in logs[b] for r in rows if r["epoch"] >= 1] for b in logs],
-                tick_labels=[BRANCH_LABELS[b] for b in logs])
+    parts = box.boxplot([[r["J"] for rows in logs[b] for r in rows if r["epoch"] >= 1] for b in logs],
+                        tick_labels=[BRANCH_LABELS[b] for b in logs], patch_artist=True)
+    for patch, b in zip(parts["boxes"], logs):
+        patch.set_facecolor(colours[b])
+        patch.set_alpha(0.5)
     box.set_ylabel("discounted return J (all epochs, all seeds)")
+    for name, metrics in (references or {}).items():
+        for ax in (box, curve):
+            ax.axhline(metrics["J"], color="gray", ls="--", lw=0.8)
+        curve.annotate(name, (0, metrics["J"]), color="gray", fontsize=8, va="bottom")
     for b, runs in logs.items():
         curves = np.array([moving_average([r["J"] for r in rows]) for rows in runs])
         epochs = np.arange(curves.shape[1])
