@@ -222,7 +222,7 @@ def free_flight(backend, puck, vel, steps_after_contact=1):
     env = tl.make("planar_hit", backend=backend)
     task = env.unwrapped.task
     env.physics.reset(task.make_state(task.Q0, (*puck, 0.0), (*vel, 0.0)))
-    seen, after = 0, None
+    seen = 0
     for _ in range(200):
         state = env.physics.step(np.zeros(3))
         seen |= state.extra["contacts"]

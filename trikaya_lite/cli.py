@@ -86,6 +86,9 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
                    help="critic-only updates before the actor's first step (not in Table 5.2; default 0)")
     p.add_argument("--noise", choices=("gaussian", "ou"), help="exploration noise (default gaussian, sigma 0.2)")
     p.add_argument("--sigma", type=float, help="exploration noise sigma (Table 5.2: 0.2)")
+    p.add_argument("--update-backend", choices=("torch", "numpy"),
+                   help="implementation of the DDPG update: torch (autograd, default) or numpy (analytic "
+                        "gradients, same result to ~1e-6, much faster for small networks)")
     p.add_argument("--threads", type=_positive_int, default=1, help="torch threads (default %(default)s)")
     p.add_argument("--overwrite", action="store_true", help="delete an existing run in --out and start afresh")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
@@ -101,7 +104,8 @@ def run_train(args: argparse.Namespace) -> int:
         critic_hidden=tuple(args.critic_hidden) if args.critic_hidden else None, epochs=args.epochs,
         steps_per_epoch=args.steps_per_epoch, episodes_per_test=args.episodes_per_test, warmup=args.warmup,
         actor_lr=args.actor_lr or args.lr, critic_lr=args.critic_lr or args.lr, tau=args.tau, noise=args.noise,
-        noise_sigma=args.sigma, preactivation_penalty=args.preactivation_penalty, actor_delay=args.actor_delay)
+        noise_sigma=args.sigma, preactivation_penalty=args.preactivation_penalty, actor_delay=args.actor_delay,
+        update_backend=args.update_backend)
     result = train(config, args.out, task=args.task, backend=args.backend, csm=args.csm, seed=args.seed,
                    eval_seed=args.eval_seed, quiet=args.quiet, overwrite=args.overwrite)
     best, final = result.best, result.final
@@ -157,6 +161,38 @@ def run_pipeline_command(args: argparse.Namespace) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------- export
+def _which(text: str):
+    if text in ("best", "last"):
+        return text
+    if text in ("0", "1", "2"):
+        return int(text)
+    raise argparse.ArgumentTypeError(f"expected best, last, 0, 1 or 2, got {text!r}")
+
+
+def add_export_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("run_dir", metavar="RUN_DIR", help="a training run directory (from `train`)")
+    p.add_argument("--out", required=True, help="the .npz file to write")
+    p.add_argument("--which", type=_which, default="best",
+                   help="checkpoint: best (default), last, or rewind epoch 0, 1, 2")
+    p.add_argument("--onnx", metavar="PATH", help="also write an ONNX model (needs the onnx package)")
+
+
+def run_export(args: argparse.Namespace) -> int:
+    from .deploy import export_onnx, export_run, load_policy
+    from .experiment.train import load_run_agent
+    path = export_run(args.run_dir, args.out, args.which)
+    meta = load_policy(path).meta
+    print(f"wrote {path}: actor {meta['obs_dim']} -> {meta['hidden']} -> {meta['action_dim']} "
+          f"(checkpoint {args.which}); load with trikaya_lite.deploy.load_policy")
+    if args.onnx:
+        try:
+            print(f"wrote {export_onnx(load_run_agent(args.run_dir, args.which), args.onnx)}")
+        except ImportError as error:
+            print(f"trikaya export: {error}", file=sys.stderr)
+    return 0
+
+
 # ---------------------------------------------------------------------- grade
 def add_grade_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("notebook", help="an exercise notebook, e.g. exercises/03_constraints.ipynb")
@@ -172,6 +208,8 @@ COMMANDS: dict[str, tuple[str, Callable, Callable]] = {
     "train": ("train DDPG with ATACOM (Algorithm 4.1), resumable", add_train_arguments, run_train),
     "pipeline": ("Full -> pruning -> Ticket -> Random Short (Algorithms 4.1, 4.4, 4.5), resumable",
                  add_pipeline_arguments, run_pipeline_command),
+    "export": ("write a run's actor and observation normalisation as plain numpy arrays (.npz)",
+               add_export_arguments, run_export),
     "grade": ("grade an exercise notebook (wraps pytest --nbval-lax)", add_grade_arguments, run_grade),
 }
 

@@ -31,6 +31,7 @@ from .replay import ReplayBuffer
 __all__ = ["DDPGConfig", "DDPG"]
 
 LEARNING_RATES = (5e-3, 1e-3, 5e-4)  # the set of Table 5.2
+UPDATE_BACKENDS = ("torch", "numpy")
 
 
 @dataclass
@@ -45,6 +46,10 @@ class DDPGConfig:
     that many updates before the actor's first step, and ``preactivation_penalty`` lambda adds
     lambda * mean(z^2) on the actor's pre-tanh output z to L_actor, which keeps tanh out of its
     float32 saturation (where its gradient is exactly 0); docs/ddpg_and_experiments.md says why.
+    ``update_backend`` picks the implementation of the update (Eqs. 3.10, 3.42-3.45): 'torch'
+    (autograd + ``torch.optim.Adam``) or 'numpy' (:mod:`trikaya_lite.agents.fast`: analytic
+    gradients, the same Adam; agrees with 'torch' to ~1e-6 per update and is much cheaper for
+    small networks). Checkpoints have the same format for both.
     """
 
     # networks (Table 5.1 / 5.2)
@@ -73,6 +78,8 @@ class DDPGConfig:
     steps_per_epoch: int = 5000
     steps_per_fit: int = 1
     episodes_per_test: int = 25
+    # implementation (not in the thesis)
+    update_backend: str = "torch"
 
     def __post_init__(self):
         self.hidden = check_hidden(self.hidden, "hidden")
@@ -101,6 +108,8 @@ class DDPGConfig:
             raise ValueError(f"noise must be 'gaussian' or 'ou', got {self.noise!r}")
         if self.warmup_actions not in ("uniform", "policy"):
             raise ValueError(f"warmup_actions must be 'uniform' or 'policy', got {self.warmup_actions!r}")
+        if self.update_backend not in UPDATE_BACKENDS:
+            raise ValueError(f"update_backend must be one of {UPDATE_BACKENDS}, got {self.update_backend!r}")
         if self.warmup > self.replay_capacity:
             raise ValueError(f"warmup ({self.warmup}) exceeds replay_capacity ({self.replay_capacity})")
 
@@ -147,6 +156,9 @@ class DDPG:
         self.action_scale = float(action_scale)
         self.obs_low, self.obs_high = _check_bounds(obs_low, obs_high, self.obs_dim)
         init_seed, replay_seed, noise_seed = np.random.SeedSequence(self.seed).spawn(3)
+        # Algorithm 4.1, line 4: s_norm = (s - centre) / half_range lies in [-1, 1] on the bounds
+        self._centre = torch.as_tensor((self.obs_high + self.obs_low) / 2, dtype=torch.float32)
+        self._half_range = torch.as_tensor((self.obs_high - self.obs_low) / 2, dtype=torch.float32)
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(int(init_seed.generate_state(1)[0]))
             self.actor = Actor(obs_dim, action_dim, cfg.hidden, action_scale)
@@ -156,10 +168,7 @@ class DDPG:
         self.noise = make_noise(cfg.noise, action_dim, cfg.noise_sigma, seed=noise_seed,
                                 **({"theta": cfg.ou_theta, "dt": cfg.ou_dt} if cfg.noise == "ou" else {}))
         self.updates = 0
-        self.last_losses: dict[str, torch.Tensor] = {}
-        # Algorithm 4.1, line 4: s_norm = (s - centre) / half_range lies in [-1, 1] on the bounds
-        self._centre = torch.as_tensor((self.obs_high + self.obs_low) / 2, dtype=torch.float32)
-        self._half_range = torch.as_tensor((self.obs_high - self.obs_low) / 2, dtype=torch.float32)
+        self.last_losses: dict[str, torch.Tensor | float] = {}
 
     def set_networks(self, actor: Actor, critic: Critic, actor_target: Actor | None = None,
                      critic_target: Critic | None = None) -> None:
@@ -172,6 +181,33 @@ class DDPG:
         self.critic_optim = torch.optim.Adam(critic.parameters(), lr=cfg.critic_lr, fused=True)
         self._actor_params = list(actor.parameters())
         self._polyak_pairs = self._parameter_pairs()
+        self._build_fast()
+
+    def _build_fast(self) -> None:
+        """With ``update_backend='numpy'``: the numpy update, its Adam state read from the torch optimisers.
+
+        The four networks' parameters become views of one numpy buffer each (values unchanged).
+        """
+        self._fast = None
+        if self.config.update_backend == "numpy":
+            from .fast import NumpyDDPGUpdate
+            self._fast = NumpyDDPGUpdate(self)
+            self._fast.load_optimizer_state(self.actor_optim, self.critic_optim)
+
+    def _sync_optimizers(self) -> None:
+        """Numpy backend: write its Adam moments and step counts into the torch optimisers' state."""
+        if getattr(self, "_fast", None) is not None:
+            self._fast.save_optimizer_state(self.actor_optim, self.critic_optim)
+
+    def __getstate__(self) -> dict:
+        # copy.deepcopy and pickle: a copied tensor no longer shares the numpy buffer, so the numpy
+        # update is rebuilt on the copy from the (synchronised) torch optimiser state
+        self._sync_optimizers()
+        return {**self.__dict__, "_fast": None}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._build_fast()
 
     @classmethod
     def for_env(cls, env, config: DDPGConfig | None = None, seed: int = 0) -> "DDPG":
@@ -271,6 +307,9 @@ class DDPG:
         is Eq. 3.43) following the freshly updated critic, then the Polyak step of Eq. 3.10.
         During the first ``actor_delay`` updates only the critic learns.
         """
+        if self._fast is not None:  # update_backend='numpy': the same update in numpy (agents/fast.py)
+            self.last_losses = self._fast.update(batch)
+            return
         batch = self.replay.sample(self.config.batch_size) if batch is None else batch
         obs_n, next_obs_n = self.normalize(batch["obs"]), self.normalize(batch["next_obs"])
         critic_loss = self.update_critic(obs_n, batch["action"], batch["reward"], next_obs_n, batch["terminated"])
@@ -315,6 +354,7 @@ class DDPG:
         state = {name: getattr(self, name).state_dict() for name in self.NETWORKS}
         state["updates"] = self.updates
         if optimizers:
+            self._sync_optimizers()
             state["actor_optim"] = self.actor_optim.state_dict()
             state["critic_optim"] = self.critic_optim.state_dict()
         return state
@@ -330,6 +370,8 @@ class DDPG:
         if "actor_optim" in state:
             self.actor_optim.load_state_dict(state["actor_optim"])
             self.critic_optim.load_state_dict(state["critic_optim"])
+            if self._fast is not None:
+                self._fast.load_optimizer_state(self.actor_optim, self.critic_optim)
         self.updates = int(state.get("updates", 0))
 
     def rng_state(self) -> dict:

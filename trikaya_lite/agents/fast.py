@@ -16,7 +16,18 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-__all__ = ["NumpyDDPGUpdate"]
+__all__ = ["NumpyDDPGUpdate", "single_threaded_blas"]
+
+def single_threaded_blas() -> bool:
+    """Run numpy's BLAS on one thread, as ``torch.set_num_threads(1)`` does for the torch path.
+
+    At these matrix sizes a second BLAS thread only adds synchronisation, and on a loaded machine
+    it costs 25x (17 ms instead of 0.66 ms per [100, 100] update, measured; docs/speed.md).
+    Uses threadpoolctl; returns False when no BLAS pool was found to limit.
+    """
+    from threadpoolctl import threadpool_limits
+    threadpool_limits(limits=1, user_api="blas")
+    return any(info["user_api"] == "blas" for info in __import__("threadpoolctl").threadpool_info())
 
 
 class _Net:
@@ -30,6 +41,7 @@ class _Net:
         # Polyak cost a handful of numpy calls whatever the number of layers
         self.flat = np.concatenate([t.detach().numpy().ravel() for t in tensors]).astype(np.float32)
         self.flat_grad = np.zeros_like(self.flat)
+        self.tensors = tensors
         self.params, self.grads, offset = [], [], 0
         for t in tensors:
             size = t.numel()
@@ -62,10 +74,10 @@ class _Net:
         return out[:, 0], (x1, z1, x2, z2, h2, None, out)
 
     def backward(self, d_out: np.ndarray, cache, want_input_grad: bool = False,
-                 penalty: float = 0.0) -> np.ndarray | None:
+                 penalty: float = 0.0, param_grads: bool = True) -> np.ndarray | None:
         """Gradients of sum(d_out * output) [+ penalty mean(u^2), u pre-tanh] into ``self.grads``.
 
-        Optionally returns d/d alpha (critics).
+        Optionally returns d/d alpha (critics); ``param_grads=False`` computes only that.
         """
         W1, _, W2, _, W3, _ = self.params
         x1, z1, x2, z2, h2, squashed, pre = cache
@@ -76,20 +88,69 @@ class _Net:
         else:
             d_out = d_out[:, None]
         g = self.grads
-        np.matmul(d_out.T, h2, out=g[4])
-        g[5][:] = d_out.sum(0)
+        if param_grads:
+            np.matmul(d_out.T, h2, out=g[4])
+            g[5][:] = d_out.sum(0)
         dz2 = (d_out @ W3) * (z2 > 0) * self.m2
-        np.matmul(dz2.T, x2, out=g[2])
-        g[3][:] = dz2.sum(0)
+        if param_grads:
+            np.matmul(dz2.T, x2, out=g[2])
+            g[3][:] = dz2.sum(0)
         dx2 = dz2 @ W2
+        if not param_grads and self.action_layer == 2:
+            return dx2[:, self.n1:]
         dz1 = dx2[:, :self.n1] * (z1 > 0) * self.m1
-        np.matmul(dz1.T, x1, out=g[0])
-        g[1][:] = dz1.sum(0)
+        if param_grads:
+            np.matmul(dz1.T, x1, out=g[0])
+            g[1][:] = dz1.sum(0)
         if not want_input_grad:
             return None
         if self.action_layer == 2:
             return dx2[:, self.n1:]
         return (dz1 @ W1)[:, -self.action_dim:]  # x1 = [s, alpha]: the last columns
+
+    def save_adam(self, optimizer: torch.optim.Optimizer) -> None:
+        """Write the Adam moments and step count into ``optimizer`` (a torch Adam over these parameters).
+
+        Its ``state_dict()`` is then what the torch path would save after the same steps; no
+        state at all before the first step, as in torch.
+        """
+        params = self._check_optimizer(optimizer)
+        optimizer.state.clear()
+        if self.step == 0:
+            return
+        offset = 0
+        for p in params:
+            n = p.numel()
+            optimizer.state[p] = {
+                "step": torch.tensor(float(self.step), dtype=torch.float32),
+                "exp_avg": torch.from_numpy(self.adam_m[offset:offset + n].reshape(p.shape).copy()),
+                "exp_avg_sq": torch.from_numpy(self.adam_v[offset:offset + n].reshape(p.shape).copy())}
+            offset += n
+
+    def load_adam(self, optimizer: torch.optim.Optimizer) -> None:
+        """Take the Adam moments and step count from ``optimizer`` (torch format, e.g. a checkpoint's)."""
+        params = self._check_optimizer(optimizer)
+        states = [optimizer.state.get(p) or {} for p in params]
+        if not any(states):
+            self.adam_m[:], self.adam_v[:], self.step = 0.0, 0.0, 0
+            return
+        steps = {float(st["step"]) for st in states if st}
+        if len(steps) != 1 or not all(states):
+            raise ValueError(f"Adam state must cover every {self.kind} parameter with one step count, "
+                             f"got steps {sorted(steps)} for {sum(bool(st) for st in states)} of {len(params)}")
+        offset = 0
+        for p, st in zip(params, states):
+            n = p.numel()
+            self.adam_m[offset:offset + n] = st["exp_avg"].detach().reshape(-1).numpy()
+            self.adam_v[offset:offset + n] = st["exp_avg_sq"].detach().reshape(-1).numpy()
+            offset += n
+        self.step = int(steps.pop())
+
+    def _check_optimizer(self, optimizer) -> list:
+        params = [p for group in optimizer.param_groups for p in group["params"]]
+        if len(params) != len(self.tensors) or any(a is not b for a, b in zip(params, self.tensors)):
+            raise ValueError(f"the optimizer does not hold this {self.kind}'s parameters in layer order")
+        return params
 
     def adam(self, beta1: float = 0.9, beta2: float = 0.999, eps: float = 1e-8) -> None:
         """One ``torch.optim.Adam`` step (default betas, no weight decay) on the flat gradient."""
@@ -115,10 +176,14 @@ class NumpyDDPGUpdate:
     Works in place on the agent's torch parameters, which become views of one contiguous numpy
     buffer per network (their values are unchanged); keeps its own Adam moments (starting from
     zero, as a freshly built agent or one just pruned). Use :meth:`update` with a batch from
-    ``agent.replay``.
+    ``agent.replay``. ``DDPGConfig(update_backend='numpy')`` makes :meth:`DDPG.update` use it;
+    :meth:`save_optimizer_state` / :meth:`load_optimizer_state` move the Adam state to and from
+    the agent's torch optimisers, so checkpoints keep the torch format. Building it sets numpy's
+    BLAS to one thread (:func:`single_threaded_blas`).
     """
 
     def __init__(self, agent):
+        single_threaded_blas()
         cfg = agent.config
         self.gamma, self.tau = np.float32(cfg.gamma), np.float32(cfg.tau)
         self.penalty, self.actor_delay = float(cfg.preactivation_penalty), int(cfg.actor_delay)
@@ -129,6 +194,16 @@ class NumpyDDPGUpdate:
         self.centre = agent._centre.numpy()
         self.half_range = agent._half_range.numpy()
         self.agent = agent
+
+    def save_optimizer_state(self, actor_optim, critic_optim) -> None:
+        """Adam moments and steps of actor and critic into the torch optimisers (for ``state_dict``)."""
+        self.actor.save_adam(actor_optim)
+        self.critic.save_adam(critic_optim)
+
+    def load_optimizer_state(self, actor_optim, critic_optim) -> None:
+        """Adam moments and steps of actor and critic from the torch optimisers (after ``load_state_dict``)."""
+        self.actor.load_adam(actor_optim)
+        self.critic.load_adam(critic_optim)
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
         """P_minmax of Algorithm 4.1, line 4, as :meth:`DDPG.normalize`."""
@@ -168,8 +243,9 @@ class NumpyDDPGUpdate:
         """L = -mean Q(s, pi(s)) [+ lambda mean u^2] through the updated critic; actor only (Eqs. 3.42-3.43)."""
         alpha, actor_cache = self.actor.forward(s)
         q_pi, critic_cache = self.critic.forward(s, alpha)
-        # the critic's parameter gradients computed on the way are scratch: only d/d alpha is used
-        d_alpha = self.critic.backward(np.full_like(q_pi, -1.0 / size), critic_cache, want_input_grad=True)
+        # only d/d alpha is needed from the critic: its parameter gradients are not computed
+        d_alpha = self.critic.backward(np.full_like(q_pi, -1.0 / size), critic_cache, want_input_grad=True,
+                                       param_grads=False)
         self.actor.backward(d_alpha, actor_cache, penalty=self.penalty)
         self.actor.adam()
         pre = actor_cache[-1]

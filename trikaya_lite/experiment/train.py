@@ -224,6 +224,10 @@ def _prepare_out(out: Path, spec: RunSpec, overwrite: bool) -> None:
             shutil.rmtree(target) if target.is_dir() else target.unlink(missing_ok=True)
     if run_file.exists():
         saved = json.loads(run_file.read_text())
+        try:  # a run.json from before a config field existed compares with that field's default
+            saved = RunSpec.from_dict(saved).to_dict()
+        except (TypeError, ValueError, KeyError):
+            pass
         if saved != spec.to_dict():
             raise ValueError(f"{out} holds a different run ({_differences(saved, spec.to_dict())}); "
                              f"use another out directory or overwrite=True (--overwrite)")

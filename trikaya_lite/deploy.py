@@ -1,0 +1,143 @@
+"""A trained actor as plain arrays: export to ``.npz`` and a numpy-only policy (issue 9, section 3).
+
+The exported policy is Eq. 4.10 after the min-max preprocessing of Algorithm 4.1, line 4:
+
+    s  = (obs - centre) / half_range
+    h1 = relu(W1 s + b1),  h2 = relu(W2 h1 + b2),  alpha = sc_a tanh(W3 h2 + b3)      (Eq. 4.10)
+
+A masked (ticket) actor is exported at its ticket size: the pruned units are sliced away
+(Eq. 4.11), which changes the output only by float32 rounding. :func:`forward` needs nothing but
+numpy; :func:`load_policy` checks the file first, so a corrupt or mismatched export is refused
+with a ValueError instead of giving wrong actions.
+
+    python -m trikaya_lite export runs/circ_ticket --out ticket.npz [--which best|last|0|1|2]
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["FORMAT", "export_actor", "export_run", "forward", "load_arrays", "load_policy"]
+
+FORMAT = "trikaya-actor-npz-1"
+ARRAYS = ("W1", "b1", "W2", "b2", "W3", "b3", "centre", "half_range", "action_scale")
+
+
+def forward(p: dict, obs: np.ndarray) -> np.ndarray:
+    """alpha = sc_a tanh(W3 relu(W2 relu(W1 s + b1) + b2) + b3), s = (obs - centre) / half_range (Eq. 4.10).
+
+    ``p`` holds float32 arrays as written by :func:`export_actor`; ``obs`` is one observation
+    (obs_dim,) or a batch (n, obs_dim). Only numpy is needed.
+    """
+    s = (np.asarray(obs, dtype=np.float32) - p["centre"]) / p["half_range"]
+    h1 = np.maximum(s @ p["W1"].T + p["b1"], 0.0)
+    h2 = np.maximum(h1 @ p["W2"].T + p["b2"], 0.0)
+    return p["action_scale"] * np.tanh(h2 @ p["W3"].T + p["b3"])
+
+
+def export_actor(agent, path: str | Path, **metadata) -> Path:
+    """Write ``agent``'s actor (sliced to its surviving units) and observation normalisation to ``path``."""
+    actor = agent.actor
+    keep1, keep2 = actor.alive()
+    if keep1 and keep2 and (len(keep1), len(keep2)) != tuple(actor.hidden):
+        actor = actor.sliced(keep1, keep2)  # Eq. 4.11: the ticket's own size
+    elif not (keep1 and keep2):  # a layer pruned away entirely: keep the shape, fold the masks in
+        actor = _masks_folded(actor)
+    layers = (actor.l1, actor.l2, actor.l3)
+    arrays = {f"W{i + 1}": layer.weight.detach().numpy().astype(np.float32) for i, layer in enumerate(layers)}
+    arrays.update({f"b{i + 1}": layer.bias.detach().numpy().astype(np.float32) for i, layer in enumerate(layers)})
+    arrays.update(centre=agent._centre.numpy().astype(np.float32),
+                  half_range=agent._half_range.numpy().astype(np.float32),
+                  action_scale=np.float32(actor.action_scale))
+    meta = {"format": FORMAT, "obs_dim": agent.obs_dim, "action_dim": agent.action_dim,
+            "hidden": list(actor.hidden), "full_hidden": list(agent.actor.hidden), **metadata}
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "wb") as f:  # an explicit file: np.savez would append '.npz' to other names
+        np.savez(f, **arrays, meta=np.array(json.dumps(meta)))
+    return path
+
+
+def export_run(run_dir: str | Path, out: str | Path, which: str | int = "best") -> Path:
+    """Export the actor of a training run's checkpoint ``which`` ('best', 'last', 0, 1, 2)."""
+    from .experiment.train import load_run_agent
+    agent = load_run_agent(run_dir, which)
+    return export_actor(agent, out, run=str(run_dir), which=which)
+
+
+def load_arrays(path: str | Path) -> tuple[dict, dict]:
+    """The arrays and metadata of an export, checked: a corrupt or inconsistent file raises ValueError."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            contents = {key: data[key] for key in data.files}
+    except (OSError, ValueError, EOFError) as error:
+        raise ValueError(f"{path} is not a readable actor export: {type(error).__name__}: {error}") from None
+    except Exception as error:  # noqa: BLE001 - zipfile errors of a truncated or garbled file
+        raise ValueError(f"{path} is not a readable actor export: {type(error).__name__}: {error}") from None
+    missing = [key for key in (*ARRAYS, "meta") if key not in contents]
+    if missing:
+        raise ValueError(f"{path} is not an actor export: missing arrays {missing}")
+    try:
+        meta = json.loads(str(contents.pop("meta")))
+    except json.JSONDecodeError as error:
+        raise ValueError(f"{path}: metadata is corrupt: {error}") from None
+    if meta.get("format") != FORMAT:
+        raise ValueError(f"{path}: format {meta.get('format')!r}, expected {FORMAT!r}")
+    p = {key: np.asarray(contents[key], dtype=np.float32) for key in ARRAYS}
+    d, a = int(meta["obs_dim"]), int(meta["action_dim"])
+    n1, n2 = p["W1"].shape[0], p["W2"].shape[0]
+    expected = {"W1": (n1, d), "b1": (n1,), "W2": (n2, n1), "b2": (n2,), "W3": (a, n2), "b3": (a,),
+                "centre": (d,), "half_range": (d,), "action_scale": ()}
+    wrong = [f"{key} has shape {p[key].shape}, expected {shape}" for key, shape in expected.items()
+             if p[key].shape != shape]
+    if wrong:
+        raise ValueError(f"{path}: inconsistent arrays: " + "; ".join(wrong))
+    bad = [key for key in ARRAYS if not np.isfinite(p[key]).all()]
+    if bad or not (p["half_range"] > 0).all():
+        raise ValueError(f"{path}: non-finite arrays {bad} or a non-positive half_range")
+    return p, meta
+
+
+def load_policy(path: str | Path):
+    """A callable obs -> alpha (float64, like :meth:`DDPG.act`) from an export; checks the observation shape."""
+    p, meta = load_arrays(path)
+    obs_dim = int(meta["obs_dim"])
+    p = {key: np.ascontiguousarray(v) for key, v in p.items()}
+
+    def policy(obs) -> np.ndarray:
+        obs = np.asarray(obs, dtype=np.float32)
+        if obs.shape[-1:] != (obs_dim,) or obs.ndim > 2:
+            raise ValueError(f"observation must have shape ({obs_dim},) or (n, {obs_dim}), got {obs.shape}")
+        return forward(p, obs).astype(np.float64)
+    policy.meta = meta
+    return policy
+
+
+def export_onnx(agent, path: str | Path) -> Path:
+    """The actor with its normalisation as ONNX (obs -> alpha); needs the ``onnx`` package."""
+    import importlib.util
+    if importlib.util.find_spec("onnx") is None:
+        raise ImportError("the onnx package is not installed: ONNX export skipped (pip install onnx)")
+    import torch
+
+    class Policy(torch.nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.actor = agent.actor
+
+        def forward(self, obs):
+            return self.actor(agent.normalize(obs))
+    torch.onnx.export(Policy(), (torch.zeros(1, agent.obs_dim),), str(path), input_names=["obs"],
+                      output_names=["alpha"], dynamic_axes={"obs": {0: "batch"}, "alpha": {0: "batch"}})
+    return Path(path)
+
+
+def _masks_folded(actor):
+    import copy
+
+    from .pruning import apply_masks
+    actor = copy.deepcopy(actor)
+    apply_masks(actor)  # pruned rows and biases become 0: relu(0) = 0 is the masked output
+    return actor
