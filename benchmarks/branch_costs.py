@@ -27,7 +27,7 @@ import numpy as np
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import pin_to_one_core
+from _common import pin_to_one_core, timed
 
 import trikaya_lite as tl
 from trikaya_lite import deploy, pruning
@@ -36,17 +36,6 @@ from trikaya_lite.experiment import RunSpec, Trainer, preset_config
 
 BRANCHES = (("Full", (100, 100)), ("Ticket", (9, 9)), ("Ticket", (1, 1)))
 THESIS_MIN_PER_EPOCH = {"Full": 7.4, "Random Short": 2.5, "LTH ticket": 2.6}  # Table 5.6
-
-
-def timed(fn, repeats: int) -> float:
-    """Seconds per call, best of three rounds (damps noise from other processes)."""
-    best = float("inf")
-    for _ in range(3):
-        t = time.perf_counter()
-        for _ in range(repeats):
-            fn()
-        best = min(best, (time.perf_counter() - t) / repeats)
-    return best
 
 
 def filled_agent(env, hidden, backend: str, n: int = 2000) -> DDPG:

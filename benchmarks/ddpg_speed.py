@@ -19,6 +19,7 @@ import time
 
 import numpy as np
 import torch
+from _common import timed
 
 import trikaya_lite as tl
 from trikaya_lite.agents import DDPG
@@ -49,17 +50,6 @@ def filled_agent(env, hidden, n=2000) -> DDPG:
         agent.store(obs, action, reward, next_obs, terminated)
         obs = env.reset()[0] if terminated or truncated else next_obs
     return agent
-
-
-def timed(fn, repeats: int) -> float:
-    """Seconds per call (best of three rounds, to damp noise from other processes)."""
-    best = float("inf")
-    for _ in range(3):
-        t = time.perf_counter()
-        for _ in range(repeats):
-            fn()
-        best = min(best, (time.perf_counter() - t) / repeats)
-    return best
 
 
 def env_steps_per_second(env, policy, steps: int) -> float:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import argparse
 
-from _common import pin_to_one_core
+from _common import pin_to_one_core, reference_gain_at_50_hz, restitution
 
 import numpy as np
 
@@ -56,47 +56,6 @@ def random_alpha_violations(backends, episodes: int) -> None:
             print(f"  {task:<14} {backend:<7} " + "   ".join(row))
 
 
-def restitution(backends) -> None:
-    import trikaya_lite as tl
-    print("\nrestitution, puck sent head-on at the arm at rest (reference: side 0.8468, end 0.9698, mallet 1.0)")
-    cases = {"side": ((0.0, 0.3), (0.0, 1.0), 1), "end": ((0.6, -0.38), (1.0, 0.0), 0),
-             "mallet": ((-0.6, 0.0), (-1.0, 0.0), 0)}
-    for backend in backends:
-        for speed in (0.5, 1.0, 2.0, 3.0):
-            out = []
-            for name, (puck, direction, axis) in cases.items():
-                env = tl.make("planar_hit", backend=backend)
-                task = env.unwrapped.task
-                vel = np.array(direction) * speed
-                env.physics.reset(task.make_state(task.Q0, (*puck, 0.0), (*vel, 0.0)))
-                seen = 0
-                for _ in range(200):
-                    state = env.physics.step(np.zeros(3))
-                    seen |= state.extra["contacts"]
-                    if seen and not state.extra["contacts"]:
-                        break
-                out.append(f"{name} {-state.extra['puck_vel'][axis] / vel[axis]:.4f}")
-            print(f"  {backend:<7} {speed:.1f} m/s: " + "  ".join(out))
-
-
-def reference_gain_at_50_hz() -> None:
-    import trikaya_lite as tl
-    print("\nK_c at 50 Hz, uniform random alpha, 5 Hit episodes: C_max and max |mu|")
-    for K_c in (240.0, 100.0, 50.0):
-        env = tl.make("planar_hit", K_c=K_c)
-        rng = np.random.default_rng(0)
-        c_max, mu_max = -np.inf, 0.0
-        for episode in range(5):
-            env.reset(seed=episode)
-            while True:
-                _, _, terminated, truncated, info = env.step(rng.uniform(-1, 1, 3))
-                c_max, mu_max = max(c_max, info["c"]), max(mu_max, float(np.abs(env.controller.mu).max()))
-                if terminated or truncated:
-                    break
-        product = K_c * env.unwrapped.task.dt
-        print(f"  K_c = {K_c:5.0f} (K_c dt = {product:.1f}): C_max {c_max:+.4f}, max |mu| {mu_max:.3g}")
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=20)
@@ -105,8 +64,8 @@ def main() -> None:
     print(f"machine: {pin_to_one_core()} (pinned to one core)")
     policy_table(args.backends, args.episodes)
     random_alpha_violations(args.backends, args.episodes)
-    restitution(args.backends)
-    reference_gain_at_50_hz()
+    restitution("planar_hit", args.backends)
+    reference_gain_at_50_hz("planar_hit")
 
 
 if __name__ == "__main__":
