@@ -161,6 +161,28 @@ def run_pipeline_command(args: argparse.Namespace) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------- sweep
+def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("sweep_file", metavar="SWEEP_FILE",
+                   help="the grid as YAML or JSON: preset, tasks, seeds, sparsities, csm, backend, out "
+                        "(docs/sweeps.md)")
+    p.add_argument("--workers", type=_positive_int,
+                   help="local worker processes, one (cell, seed) run each (default: one per core)")
+    p.add_argument("--ray", metavar="auto|ADDRESS",
+                   help="submit the runs as Ray tasks to a Ray cluster instead (needs Ray installed)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+
+
+def run_sweep_command(args: argparse.Namespace) -> int:
+    from .experiment.sweep import load_sweep, run_sweep
+    sweep = load_sweep(args.sweep_file)
+    summary = run_sweep(sweep, workers=args.workers, ray=args.ray, quiet=args.quiet)
+    runs = summary["runs"]
+    print(f"sweep: {runs['ran']} run(s) done, {runs['skipped']} already complete, {runs['failed']} failed; "
+          f"summary: {sweep.out}/sweep_summary.md")
+    return 1 if runs["failed"] else 0
+
+
 # ---------------------------------------------------------------------- export
 def _which(text: str):
     if text in ("best", "last"):
@@ -208,6 +230,8 @@ COMMANDS: dict[str, tuple[str, Callable, Callable]] = {
     "train": ("train DDPG with ATACOM (Algorithm 4.1), resumable", add_train_arguments, run_train),
     "pipeline": ("Full -> pruning -> Ticket -> Random Short (Algorithms 4.1, 4.4, 4.5), resumable",
                  add_pipeline_arguments, run_pipeline_command),
+    "sweep": ("a grid of pipelines (tasks x seeds x sparsities x CSM) on a process pool, with statistics",
+              add_sweep_arguments, run_sweep_command),
     "export": ("write a run's actor and observation normalisation as plain numpy arrays (.npz)",
                add_export_arguments, run_export),
     "grade": ("grade an exercise notebook (wraps pytest --nbval-lax)", add_grade_arguments, run_grade),

@@ -1,0 +1,221 @@
+"""Sweeps (issue 10 §1): a tiny grid on the process pool, resuming, the statistics, bad sweep files."""
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from trikaya_lite.cli import main
+from trikaya_lite.experiment import stats
+from trikaya_lite.experiment.logs import read_log
+from trikaya_lite.experiment.sweep import load_sweep, run_is_complete, run_sweep
+
+CELL = "circular_track_csm-on_z0.99"
+
+
+@pytest.fixture(scope="module")
+def tiny_sweep(tmp_path_factory):
+    root = tmp_path_factory.mktemp("sweep")
+    path = root / "sweep.json"
+    path.write_text(json.dumps({"preset": "test", "tasks": ["circular_track"], "seeds": [0, 1],
+                                "sparsities": [0.99], "csm": [True], "backend": "pymunk",
+                                "out": str(root / "out"), "n_boot": 2000}))
+    sweep = load_sweep(path)
+    return path, sweep, run_sweep(sweep, workers=2, quiet=True)
+
+
+def test_tiny_sweep_writes_every_run_and_the_summaries(tiny_sweep):
+    _, sweep, summary = tiny_sweep
+    out = sweep.out
+    spec = sweep.cells()[CELL]
+    assert summary["runs"] == {"skipped": 0, "ran": 2, "failed": 0}
+    for seed in (0, 1):
+        assert run_is_complete(spec, f"{out}/{CELL}", seed)
+        for branch in ("full", "ticket", "random_short"):
+            assert [r["epoch"] for r in read_log(f"{out}/{CELL}/seed_{seed}/{branch}")] == [0, 1, 2]
+    written = json.loads(Path(f"{out}/sweep_summary.json").read_text())
+    cell = written["cells"][CELL]
+    assert cell["complete_seeds"] == [0, 1] and set(cell["branches"]) == {"full", "ticket", "random_short"}
+    ticket = cell["branches"]["ticket"]
+    assert ticket["n"] == 2 and ticket["ci95_mean"][0] <= ticket["mean"] <= ticket["ci95_mean"][1]
+    finals = [read_log(f"{out}/{CELL}/seed_{s}/ticket")[-1]["J"] for s in (0, 1)]
+    assert ticket["values"] == finals and ticket["median"] == pytest.approx(np.median(finals))
+    assert 0.0 <= cell["p_ticket_beats_short"]["pairs"] <= 1.0
+    text = Path(f"{out}/sweep_summary.md").read_text()
+    assert CELL in text and "LTH (Trikaya)" in text and "Ticket beats Random Short" in text
+    # the cell is an ordinary pipeline folder with its own report
+    assert json.loads(Path(f"{out}/{CELL}/pipeline.json").read_text())["seeds"] == [0, 1]
+    assert "Random Short" in json.loads(Path(f"{out}/{CELL}/summary.json").read_text())["verdict"]
+
+
+def test_rerunning_the_sweep_skips_everything(tiny_sweep, capsys):
+    path, sweep, summary = tiny_sweep
+    out = Path(sweep.out)
+    before = {p: p.stat().st_mtime_ns for p in [*out.rglob("log.jsonl"), out / CELL / "summary.json"]}
+    assert main(["sweep", str(path), "--quiet"]) == 0
+    assert "0 run(s) done, 2 already complete, 0 failed" in capsys.readouterr().out
+    assert {p: p.stat().st_mtime_ns for p in before} == before
+    again = json.loads((out / "sweep_summary.json").read_text())
+    assert again["cells"] == summary["cells"]
+
+
+def test_an_interrupted_run_is_resumed_in_process(tiny_sweep, tmp_path):
+    """A run cut after its full branch: only the missing stages run (workers=1, in this process)."""
+    import shutil
+    _, sweep, _ = tiny_sweep
+    out = tmp_path / "out"
+    shutil.copytree(f"{sweep.out}/{CELL}/seed_0/full", out / CELL / "seed_0" / "full")
+    full_log = out / CELL / "seed_0" / "full" / "log.jsonl"
+    mtime = full_log.stat().st_mtime_ns
+    data = {**sweep.to_dict(), "seeds": [0], "out": str(out), "cell_reports": False}
+    summary = run_sweep(load_sweep(data), workers=1, quiet=True)
+    assert summary["runs"]["ran"] == 1 and full_log.stat().st_mtime_ns == mtime
+    assert (out / CELL / "seed_0" / "ticket" / "log.jsonl").exists()
+
+
+def test_a_failing_run_is_reported_and_the_others_still_count(tiny_sweep, tmp_path, monkeypatch, capsys):
+    import shutil
+
+    from trikaya_lite.experiment import sweep as sweep_module
+    _, sweep, _ = tiny_sweep
+    out = tmp_path / "out"
+    shutil.copytree(f"{sweep.out}/{CELL}/seed_0", out / CELL / "seed_0")  # seed 0 complete, seed 2 not
+
+    def crash(spec, out, seed, quiet=False):
+        raise RuntimeError(f"worker died on seed {seed}")
+    monkeypatch.setattr(sweep_module, "run_seed", crash)
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps({**sweep.to_dict(), "seeds": [0, 2], "out": str(out)}))
+    assert main(["sweep", str(path), "--workers", "1"]) == 1
+    text = capsys.readouterr().out
+    assert "FAILED circular_track_csm-on_z0.99/seed_2: RuntimeError: worker died on seed 2" in text
+    assert "0 run(s) done, 1 already complete, 1 failed" in text
+    summary = json.loads((out / "sweep_summary.json").read_text())
+    assert summary["cells"][CELL]["complete_seeds"] == [0] and "seed_2" in "".join(summary["failed"])
+    assert "Failed runs" in (out / "sweep_summary.md").read_text()
+    assert not (out / CELL / "summary.json").exists()           # no cell report until every seed is done
+
+
+# ---------------------------------------------------------------------- statistics
+def test_median_iqr_and_iqm_by_hand():
+    x = [8, 1, 7, 2, 6, 3, 5, 4]
+    assert stats.median(x) == 4.5
+    assert stats.iqr(x) == pytest.approx(6.25 - 2.75)    # numpy linear percentiles of 1..8
+    assert stats.iqm(x) == 4.5                            # mean of 3, 4, 5, 6
+    assert stats.iqm([0, 0, 1, 2, 100]) == 1.0           # cut one from each end: mean(0, 1, 2)
+    assert stats.iqm([3, 5]) == 4.0                       # nothing cut below four values
+    assert stats.iqm([1, 2, 3, 4, 5, 6, 7, 8, 9, 1000]) == pytest.approx(np.mean([3, 4, 5, 6, 7, 8]))
+
+
+def test_bootstrap_ci_contains_the_mean_of_a_normal_sample_and_is_reproducible():
+    sample = np.random.default_rng(42).normal(loc=3.0, scale=1.0, size=50)
+    lo, hi = stats.bootstrap_ci(sample, seed=7)
+    assert lo < sample.mean() < hi and lo < 3.0 < hi
+    assert 0.3 < hi - lo < 0.8                            # about 2 * 1.96 / sqrt(50) = 0.55
+    assert stats.bootstrap_ci(sample, seed=7) == (lo, hi)
+    assert stats.bootstrap_ci([2.5], seed=0) == (2.5, 2.5)
+    lo_m, hi_m = stats.bootstrap_ci(sample, statistic=np.median, seed=7)
+    assert lo_m < np.median(sample) < hi_m
+    lo_i, hi_i = stats.bootstrap_ci(sample, statistic=stats.iqm, n_boot=500, seed=7)  # no axis argument
+    assert lo_i < stats.iqm(sample) < hi_i
+
+
+def test_probability_that_ticket_beats_short_on_constructed_data():
+    assert stats.prob_greater([3, 4], [1, 2]) == 1.0
+    assert stats.prob_greater([1, 2], [3, 4]) == 0.0
+    assert stats.prob_greater([1, 3], [2, 2]) == 0.5      # pairs: 1<2, 1<2, 3>2, 3>2
+    assert stats.prob_greater([2, 5], [2, 3, 4]) == pytest.approx((0.5 + 3) / 6)
+    assert stats.paired_prob_greater([5, 1, 3], [4, 2, 3]) == pytest.approx((1 + 0 + 0.5) / 3)
+    assert stats.bootstrap_prob_greater([10, 11, 12], [0, 1, 2], seed=1) == 1.0
+    assert stats.bootstrap_prob_greater([1, 1], [1, 1]) == 0.5
+    p = stats.bootstrap_prob_greater([1.0, 2.0, 3.0], [1.5, 2.5, 3.5], n_boot=4000, seed=3)
+    assert 0.1 < p < 0.5
+
+
+@pytest.mark.parametrize("call, fragment", [
+    (lambda: stats.iqm([]), "values is empty"),
+    (lambda: stats.median([1, float("nan")]), "non-finite"),
+    (lambda: stats.prob_greater([1], []), "b is empty"),
+    (lambda: stats.paired_prob_greater([1, 2], [1]), "equal lengths"),
+    (lambda: stats.bootstrap_ci([1, 2], n_boot=0), "n_boot"),
+    (lambda: stats.bootstrap_ci([1, 2], confidence=1.5), "confidence"),
+    (lambda: stats.iqr([[1, 2], [3, 4]]), "one-dimensional"),
+])
+def test_statistics_reject_bad_input(call, fragment):
+    with pytest.raises(ValueError, match=fragment):
+        call()
+
+
+# ---------------------------------------------------------------------- sweep files
+GOOD = {"preset": "test", "tasks": ["circular_track"], "seeds": [0, 1], "sparsities": [0.99], "csm": [True],
+        "backend": "pymunk", "out": "runs/sweep"}
+
+
+@pytest.mark.parametrize("change, fragment", [
+    ({"colour": "red"}, "unknown sweep key 'colour'"),
+    ({"out": None}, "sweep key 'out' must be a str"),
+    ({"seeds": [0, -1]}, "'seeds'.*-1"),
+    ({"seeds": []}, "'seeds' must be a non-empty list"),
+    ({"seeds": [1, 1]}, "'seeds' has repeated entries"),
+    ({"tasks": ["flying"]}, "unknown task 'flying'"),
+    ({"sparsities": [1.5]}, "'sparsities'.*1.5"),
+    ({"csm": ["maybe"]}, "'csm'.*'maybe'"),
+    ({"backend": "bullet"}, "'backend'.*'bullet'"),
+    ({"preset": "huge"}, "unknown preset 'huge'"),
+    ({"csm": [False], "tasks": ["planar_defend"]}, "csm=False.*Table 5.4"),
+])
+def test_bad_sweep_values_name_the_key(change, fragment):
+    with pytest.raises(ValueError, match=fragment):
+        load_sweep({**GOOD, **change})
+
+
+def test_missing_keys_and_bad_files(tmp_path):
+    with pytest.raises(ValueError, match="missing sweep key 'seeds'"):
+        load_sweep({k: v for k, v in GOOD.items() if k != "seeds"})
+    with pytest.raises(ValueError, match="does not exist"):
+        load_sweep(tmp_path / "nope.yaml")
+    (tmp_path / "bad.json").write_text("{not json")
+    with pytest.raises(ValueError, match="not valid JSON"):
+        load_sweep(tmp_path / "bad.json")
+    (tmp_path / "list.json").write_text("[1, 2]")
+    with pytest.raises(ValueError, match="must be a mapping"):
+        load_sweep(tmp_path / "list.json")
+    assert load_sweep({**GOOD, "tasks": "circular_track", "seeds": 3}).seeds == [3]  # scalars are lists of one
+
+
+def test_yaml_sweep_file(tmp_path):
+    yaml = pytest.importorskip("yaml", reason="PyYAML is not installed; sweep files must be JSON")
+    path = tmp_path / "sweep.yaml"
+    path.write_text(yaml.safe_dump(GOOD))
+    assert load_sweep(path).to_dict() == load_sweep(GOOD).to_dict()
+    path.write_text("tasks: [circular_track\nseeds: 0")
+    with pytest.raises(ValueError, match="not valid YAML"):
+        load_sweep(path)
+
+
+def test_cli_sweep_errors_are_one_line(tmp_path, capsys):
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps({**GOOD, "seeds": ["zero"]}))
+    assert main(["sweep", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "'seeds'" in err and "'zero'" in err
+
+
+def test_ray_without_ray_installed_is_a_clear_error(tmp_path, capsys):
+    try:
+        import ray  # noqa: F401
+    except ImportError:
+        path = tmp_path / "s.json"
+        path.write_text(json.dumps({**GOOD, "out": str(tmp_path / "out")}))
+        assert main(["sweep", str(path), "--ray", "auto"]) == 2
+        assert "Ray, which is not installed" in capsys.readouterr().err
+        assert not (tmp_path / "out").exists()                 # nothing started
+    else:
+        pytest.skip("Ray is installed; test_ray_sweep covers it")
+
+
+def test_ray_sweep(tmp_path):
+    pytest.importorskip("ray", reason="Ray is not installed (optional extra); the local process pool is the default")
+    data = {**GOOD, "seeds": [0], "out": str(tmp_path / "out"), "cell_reports": False}
+    summary = run_sweep(load_sweep(data), ray="local", quiet=True)
+    assert summary["runs"] == {"skipped": 0, "ran": 1, "failed": 0}

@@ -1,0 +1,366 @@
+"""Sweeps (issue 10 §1): a grid of pipeline runs on a local process pool, aggregated over seeds.
+
+A sweep file (YAML or JSON) names the grid::
+
+    {"preset": "test", "tasks": ["circular_track"], "seeds": [0, 1], "sparsities": [0.99],
+     "csm": [true], "backend": "pymunk", "out": "runs/sweep"}
+
+Every cell (task x sparsity x CSM on/off) is one pipeline folder ``<out>/<task>_csm-<on|off>_z<zeta>/``
+laid out exactly as :func:`~trikaya_lite.experiment.pipeline.run_pipeline` lays it out (so
+``python -m trikaya_lite pipeline`` can finish or inspect it), and each of its seeds is one run:
+:func:`~trikaya_lite.experiment.pipeline.run_seed`, which trains the three branches (Full, Ticket,
+Random Short; Section 5.1.1). The runs go to a ``concurrent.futures.ProcessPoolExecutor`` (one
+worker per core by default, each with ``torch.set_num_threads(1)``; no service to start), or, with
+``ray="auto"`` or an address, to a Ray cluster as Ray tasks.
+
+Resumable: a run whose three branch logs reach the last epoch is complete and is not submitted
+again; any other run is handed to ``run_seed``, which skips its finished stages and resumes an
+interrupted training run from its last complete epoch (a crashed worker's run restarts there).
+
+The aggregate, ``<out>/sweep_summary.json`` and ``<out>/sweep_summary.md``, gives per cell and
+branch the final J over seeds (median, IQR, IQM, bootstrap 95 % CI of the mean; see
+:mod:`~trikaya_lite.experiment.stats`) and the probability that the Ticket beats Random Short.
+"""
+from __future__ import annotations
+
+import json
+import os
+import time
+import traceback
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from . import stats
+from .logs import read_log
+from .pipeline import BRANCHES, PipelineSpec, _write_json, run_seed
+
+__all__ = ["SWEEP_KEYS", "SweepSpec", "aggregate", "load_sweep", "run_is_complete", "run_sweep"]
+
+SWEEP_KEYS = {"preset": str, "tasks": list, "seeds": list, "sparsities": list, "csm": list, "backend": str,
+              "out": str, "method": str, "n_boot": int, "cell_reports": bool}
+REQUIRED_KEYS = ("tasks", "seeds", "out")
+BRANCH_LABELS = {"full": "Baseline (Full)", "ticket": "LTH (Trikaya)", "random_short": "Baseline (Short)"}
+
+
+@dataclass
+class SweepSpec:
+    """The grid: tasks x sparsities x CSM on/off cells, each run for every seed.
+
+    ``sparsities`` entries may be None (Table 5.1 / 5.4 default of the task); ``method`` None
+    picks the pipeline's default (OSMP on the Circular Track, IMP elsewhere).
+    """
+
+    tasks: list
+    seeds: list
+    out: str
+    preset: str = "classroom"
+    sparsities: list = field(default_factory=lambda: [None])
+    csm: list = field(default_factory=lambda: [True])
+    backend: str = "pymunk"
+    method: str | None = None
+    n_boot: int = 10_000
+    cell_reports: bool = True
+
+    def __post_init__(self):
+        for key in ("tasks", "seeds", "sparsities", "csm"):
+            value = getattr(self, key)
+            if not isinstance(value, (list, tuple)) or not value:
+                raise ValueError(f"sweep key {key!r} must be a non-empty list, got {value!r}")
+            if len(set(map(repr, value))) != len(value):
+                raise ValueError(f"sweep key {key!r} has repeated entries: {list(value)!r}")
+        for seed in self.seeds:
+            if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+                raise ValueError(f"sweep key 'seeds': every seed must be an integer >= 0, got {seed!r}")
+        for csm in self.csm:
+            if not isinstance(csm, bool):
+                raise ValueError(f"sweep key 'csm': entries must be true or false, got {csm!r}")
+        for task in self.tasks:
+            if not isinstance(task, str):
+                raise ValueError(f"sweep key 'tasks': entries must be task names, got {task!r}")
+        for zeta in self.sparsities:
+            if zeta is not None and (isinstance(zeta, bool) or not isinstance(zeta, (int, float))
+                                     or not 0.0 < zeta < 1.0):
+                raise ValueError(f"sweep key 'sparsities': entries must lie in (0, 1) or be null, got {zeta!r}")
+        if not isinstance(self.n_boot, int) or self.n_boot < 1:
+            raise ValueError(f"sweep key 'n_boot' must be a positive integer, got {self.n_boot!r}")
+        from ..tasks import BACKENDS, TASKS
+        bad = [t for t in self.tasks if t not in TASKS]
+        if bad:
+            raise ValueError(f"sweep key 'tasks': unknown task {bad[0]!r}; choose from {sorted(TASKS)}")
+        if self.backend not in BACKENDS:
+            raise ValueError(f"sweep key 'backend': unknown backend {self.backend!r}; choose from {list(BACKENDS)}")
+        self.seeds = [int(s) for s in self.seeds]
+        self.cells()  # validates every cell's PipelineSpec (preset, method, CSM-off sizes)
+
+    def cells(self) -> dict[str, PipelineSpec]:
+        """Cell folder name -> the cell's PipelineSpec (all seeds), in grid order."""
+        cells = {}
+        for task in self.tasks:
+            for csm in self.csm:
+                for zeta in self.sparsities:
+                    try:
+                        spec = PipelineSpec(task=task, backend=self.backend, csm=csm, preset=self.preset,
+                                            sparsity=zeta, method=self.method, seeds=tuple(self.seeds))
+                    except ValueError as error:
+                        raise ValueError(f"sweep cell (task={task!r}, csm={csm}, sparsity={zeta}): {error}") from None
+                    cells[cell_name(spec)] = spec
+        return cells
+
+    def to_dict(self) -> dict:
+        return {k: getattr(self, k) for k in SWEEP_KEYS}
+
+
+def cell_name(spec: PipelineSpec) -> str:
+    """The folder of a cell: ``<task>_csm-<on|off>_z<zeta>``, e.g. ``circular_track_csm-on_z0.99``."""
+    return f"{spec.task}_csm-{'on' if spec.csm else 'off'}_z{spec.sparsity:g}"
+
+
+def _parse(text: str, path: Path) -> object:
+    if path.suffix.lower() in (".yaml", ".yml"):
+        try:
+            import yaml
+        except ImportError:
+            raise ValueError(f"{path}: reading YAML needs PyYAML; install it or write the sweep as JSON") from None
+        try:
+            return yaml.safe_load(text)
+        except yaml.YAMLError as error:
+            raise ValueError(f"{path}: not valid YAML: {error}") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as error:
+        raise ValueError(f"{path}: not valid JSON: {error}") from None
+
+
+def load_sweep(source: str | Path | dict) -> SweepSpec:
+    """A :class:`SweepSpec` from a ``.yaml``/``.yml`` (needs PyYAML) or ``.json`` file, or a dict.
+
+    Unknown keys, missing keys and values of the wrong type raise ValueError naming the key.
+    """
+    if isinstance(source, dict):
+        data, where = dict(source), "sweep"
+    else:
+        path = Path(source)
+        if not path.is_file():
+            raise ValueError(f"sweep file {str(path)!r} does not exist")
+        data, where = _parse(path.read_text(), path), str(path)
+    if not isinstance(data, dict):
+        raise ValueError(f"{where}: a sweep must be a mapping of keys {sorted(SWEEP_KEYS)}, got {type(data).__name__}")
+    unknown = sorted(set(data) - set(SWEEP_KEYS))
+    if unknown:
+        raise ValueError(f"{where}: unknown sweep key {unknown[0]!r}; allowed keys are {sorted(SWEEP_KEYS)}")
+    missing = [k for k in REQUIRED_KEYS if k not in data]
+    if missing:
+        raise ValueError(f"{where}: missing sweep key {missing[0]!r}")
+    for key, value in data.items():
+        kind = SWEEP_KEYS[key]
+        if key == "method" and value is None:
+            continue
+        if kind is list and not isinstance(value, list):
+            value = data[key] = [value]  # a single value stands for a one-entry list
+        if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
+            raise ValueError(f"{where}: sweep key {key!r} must be a {kind.__name__}, got {value!r}")
+    return SweepSpec(**data)
+
+
+# ---------------------------------------------------------------------- runs
+def run_is_complete(spec: PipelineSpec, cell_dir: Path, seed: int) -> bool:
+    """True if the pruning result exists and all three branch logs of ``seed`` reach the last epoch."""
+    seed_dir = Path(cell_dir) / f"seed_{seed}"
+    if not (seed_dir / "pruning.json").exists():
+        return False
+    last = spec.full_config().epochs
+    for branch in BRANCHES:
+        try:
+            rows = read_log(seed_dir / branch)
+        except (FileNotFoundError, json.JSONDecodeError):
+            return False
+        if not rows or rows[-1]["epoch"] < last:
+            return False
+    return True
+
+
+def _run_one(spec_dict: dict, cell_dir: str, seed: int) -> float:
+    """One (cell, seed) run in a worker: ``run_seed`` with one torch thread. Returns its wall time."""
+    import torch
+    torch.set_num_threads(1)
+    t0 = time.perf_counter()
+    run_seed(PipelineSpec(**spec_dict), Path(cell_dir), seed, quiet=True)
+    return time.perf_counter() - t0
+
+
+def _prepare_cell(spec: PipelineSpec, cell_dir: Path) -> None:
+    """Write the cell's ``pipeline.json``; refuse a folder holding a different pipeline (seeds may grow)."""
+    cell_dir.mkdir(parents=True, exist_ok=True)
+    spec_file = cell_dir / "pipeline.json"
+    wanted = spec.to_dict()
+    if spec_file.exists():
+        held = json.loads(spec_file.read_text())
+        if {k: v for k, v in held.items() if k != "seeds"} != {k: v for k, v in wanted.items() if k != "seeds"}:
+            raise ValueError(f"{cell_dir} holds a different pipeline; use another 'out' or remove it")
+        if held == wanted:
+            return
+    _write_json(spec_file, wanted)
+
+
+def _import_ray():
+    """The ``ray`` module, or ValueError saying that Ray is not installed."""
+    try:
+        import ray
+    except ImportError:
+        raise ValueError("--ray needs Ray, which is not installed (pip install 'ray[default]'); "
+                         "without --ray the sweep runs on a local process pool") from None
+    return ray
+
+
+def _submit_ray(jobs: list, ray_address: str, log) -> dict:
+    """Run the jobs as Ray tasks (one CPU each) on the cluster at ``ray_address`` ('auto' or host:port)."""
+    ray = _import_ray()
+    ray.init(address=ray_address, ignore_reinit_error=True)
+    remote = ray.remote(num_cpus=1)(_run_one)
+    futures = {remote.remote(spec.to_dict(), str(cell_dir), seed): (name, seed) for name, spec, cell_dir, seed in jobs}
+    failures = {}
+    for future, (name, seed) in futures.items():
+        try:
+            log(f"done {name} seed {seed} in {ray.get(future):.1f} s (ray)")
+        except Exception as error:  # noqa: BLE001 - a failed run is reported, the others still count
+            failures[f"{name}/seed_{seed}"] = repr(error)
+    return failures
+
+
+def run_sweep(sweep: SweepSpec, workers: int | None = None, ray: str | None = None, quiet: bool = False) -> dict:
+    """Run every incomplete (cell, seed) of ``sweep``, then write and return the aggregate summary.
+
+    ``workers`` processes (default: one per core, at most the number of runs) each run one
+    (cell, seed) at a time; ``workers=1`` runs them in this process. A run that raises is reported
+    in ``summary['failed']`` and left for the next invocation to resume; the others still finish.
+    """
+    if workers is not None and (not isinstance(workers, int) or workers < 1):
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    if ray:
+        _import_ray()
+    log = (lambda message: None) if quiet else (lambda message: print(f"sweep: {message}", flush=True))
+    out = Path(sweep.out)
+    out.mkdir(parents=True, exist_ok=True)
+    cells = sweep.cells()
+    jobs, skipped = [], []
+    for name, spec in cells.items():
+        _prepare_cell(spec, out / name)
+        for seed in spec.seeds:
+            (skipped if run_is_complete(spec, out / name, seed) else jobs).append((name, spec, out / name, seed))
+    _write_json(out / "sweep.json", sweep.to_dict())
+    log(f"{len(cells)} cell(s) x {len(sweep.seeds)} seed(s): {len(skipped)} complete, {len(jobs)} to run")
+    failures: dict[str, str] = {}
+    if jobs and ray:
+        failures = _submit_ray(jobs, ray, log)
+    elif jobs:
+        workers = min(workers or os.cpu_count() or 1, len(jobs))
+        if workers == 1:
+            import torch
+            threads = torch.get_num_threads()
+            try:
+                for name, spec, cell_dir, seed in jobs:
+                    try:
+                        log(f"done {name} seed {seed} in {_run_one(spec.to_dict(), str(cell_dir), seed):.1f} s")
+                    except Exception as error:  # noqa: BLE001
+                        failures[f"{name}/seed_{seed}"] = "".join(traceback.format_exception_only(error)).strip()
+            finally:
+                torch.set_num_threads(threads)
+        else:
+            import multiprocessing
+            # spawn: a fresh interpreter per worker; forking a process that already ran torch's
+            # thread pool can deadlock
+            with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+                futures = {pool.submit(_run_one, spec.to_dict(), str(cell_dir), seed): (name, seed)
+                           for name, spec, cell_dir, seed in jobs}
+                for future in as_completed(futures):
+                    name, seed = futures[future]
+                    try:
+                        log(f"done {name} seed {seed} in {future.result():.1f} s")
+                    except Exception as error:  # noqa: BLE001
+                        failures[f"{name}/seed_{seed}"] = "".join(traceback.format_exception_only(error)).strip()
+    for key, message in failures.items():
+        log(f"FAILED {key}: {message} (rerun the sweep to resume it)")
+    summary = aggregate(sweep, failures)
+    summary["runs"] = {"skipped": len(skipped), "ran": len(jobs) - len(failures), "failed": len(failures)}
+    _write_json(out / "sweep_summary.json", summary)
+    (out / "sweep_summary.md").write_text(markdown(summary))
+    if sweep.cell_reports:
+        from .report import write_report
+        for name, spec in cells.items():
+            if all(run_is_complete(spec, out / name, s) for s in spec.seeds) and _report_stale(out / name):
+                write_report(out / name, spec)
+    return summary
+
+
+def _report_stale(cell_dir: Path) -> bool:
+    """True unless the cell's ``summary.json`` is newer than its ``pipeline.json`` and every log."""
+    report = cell_dir / "summary.json"
+    if not report.exists():
+        return True
+    inputs = [cell_dir / "pipeline.json", *cell_dir.glob("seed_*/*/log.jsonl")]
+    return report.stat().st_mtime_ns < max(p.stat().st_mtime_ns for p in inputs)
+
+
+# ---------------------------------------------------------------------- aggregate
+def aggregate(sweep: SweepSpec, failures: dict | None = None) -> dict:
+    """Per cell and branch: final J over the complete seeds (median, IQR, IQM, bootstrap CI) and P(Ticket > Short).
+
+    The final J of a run is the J of its last epoch's evaluation. Branches of a cell share seeds
+    and evaluation start states, so P(Ticket > Short) is given over all seed pairs, over seeds
+    paired, and as a bootstrap probability of the mean.
+    """
+    out = Path(sweep.out)
+    result = {"sweep": sweep.to_dict(), "cells": {}, "failed": dict(failures or {})}
+    for name, spec in sweep.cells().items():
+        done = [s for s in spec.seeds if run_is_complete(spec, out / name, s)]
+        cell = {"task": spec.task, "csm": spec.csm, "sparsity": spec.sparsity, "method": spec.method,
+                "hidden": list(spec.hidden), "seeds": list(spec.seeds), "complete_seeds": done, "branches": {}}
+        if done:
+            finals = {}
+            for branch in BRANCHES:
+                last = [read_log(out / name / f"seed_{s}" / branch)[-1] for s in done]
+                finals[branch] = [row["J"] for row in last]
+                row = stats.describe(finals[branch], sweep.n_boot, seed=0)
+                row["final_R_median"] = stats.median([r["R"] for r in last])
+                row["final_C_max_median"] = stats.median([r["C_max"] for r in last])
+                cell["branches"][branch] = row
+            for s in done:
+                found = json.loads((out / name / f"seed_{s}" / "pruning.json").read_text())
+                cell.setdefault("ticket_actor_hidden", {})[str(s)] = found["actor_hidden"]
+            ticket, short = finals["ticket"], finals["random_short"]
+            cell["p_ticket_beats_short"] = {
+                "pairs": stats.prob_greater(ticket, short),
+                "paired_seeds": stats.paired_prob_greater(ticket, short),
+                "bootstrap": stats.bootstrap_prob_greater(ticket, short, sweep.n_boot, seed=0)}
+        result["cells"][name] = cell
+    return result
+
+
+def markdown(summary: dict) -> str:
+    """``sweep_summary.md``: one table of final J per cell and branch, then P(Ticket > Short)."""
+    lines = ["# Sweep summary", "",
+             (f"Preset `{summary['sweep']['preset']}`, backend `{summary['sweep']['backend']}`, seeds "
+             f"{summary['sweep']['seeds']}. Final J = J of the last epoch's evaluation, over the complete seeds; "
+             "CI = percentile bootstrap 95 % interval of the mean (too narrow below about five seeds; "
+             "see docs/sweeps.md)."), "",
+             ("| cell | branch | seeds | final J median [IQR] | IQM | mean | 95 % CI of mean | final R median | "
+              "C_max median |"), "|---|---|---|---|---|---|---|---|---|"]
+    for name, cell in summary["cells"].items():
+        if not cell["branches"]:
+            lines.append(f"| {name} | (no complete seed) | 0 | | | | | | |")
+        for branch, r in cell["branches"].items():
+            lo, hi = r["ci95_mean"]
+            lines.append(f"| {name} | {BRANCH_LABELS[branch]} | {r['n']} | {r['median']:.2f} [{r['iqr']:.2f}] | "
+                         f"{r['iqm']:.2f} | {r['mean']:.2f} | [{lo:.2f}, {hi:.2f}] | {r['final_R_median']:.1f} | "
+                         f"{r['final_C_max_median']:.2e} |")
+    lines += ["", "Probability that the Ticket beats Random Short (final J):", "",
+              "| cell | all seed pairs | paired seeds | bootstrap of the mean |", "|---|---|---|---|"]
+    for name, cell in summary["cells"].items():
+        p = cell.get("p_ticket_beats_short")
+        if p:
+            lines.append(f"| {name} | {p['pairs']:.2f} | {p['paired_seeds']:.2f} | {p['bootstrap']:.2f} |")
+    if summary.get("failed"):
+        lines += ["", "Failed runs (rerun the sweep to resume them):", ""]
+        lines += [f"- {key}: {message}" for key, message in summary["failed"].items()]
+    return "\n".join(lines) + "\n"
