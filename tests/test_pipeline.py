@@ -93,3 +93,13 @@ def test_cli_pipeline_without_csm_uses_table_5_4_and_compares_with_csm_on(osmp_r
     assert (tmp_path / "csm.png").stat().st_size > 10_000
     assert set(result) == {"CSM on (ATACOM)", "CSM off"}
     assert all(np.isfinite(r["gap_full_minus_ticket"]) for r in result.values())
+
+
+def test_cli_pipeline_can_use_the_numpy_update(tmp_path):
+    from trikaya_lite.cli import main
+    out = tmp_path / "numpy"
+    assert main(["pipeline", "--preset", "test", "--update-backend", "numpy", "--out", str(out), "--quiet"]) == 0
+    spec = json.loads((out / "pipeline.json").read_text())
+    assert spec["overrides"] == {"update_backend": "numpy"}
+    run = json.loads((out / "seed_0" / "ticket" / "run.json").read_text())
+    assert run["config"]["update_backend"] == "numpy"

@@ -139,6 +139,8 @@ def add_pipeline_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rounds", type=_positive_int, default=3, help="IMP rounds R (default %(default)s)")
     p.add_argument("--epochs-between", type=_non_negative_int, default=1, help="IMP epochs K between prunes")
     p.add_argument("--prune-critic", action="store_true", help="prune the critic too (default: actor only)")
+    p.add_argument("--update-backend", choices=("torch", "numpy"),
+                   help="DDPG update in torch (default) or in numpy (much cheaper for tiny tickets)")
     p.add_argument("--seeds", nargs="+", type=_non_negative_int, default=[0], help="seeds (default 0)")
     p.add_argument("--preset", default="classroom", choices=sorted(PRESETS), help="budget (default %(default)s)")
     p.add_argument("--threads", type=_positive_int, default=1, help="torch threads (default %(default)s)")
@@ -154,7 +156,8 @@ def run_pipeline_command(args: argparse.Namespace) -> int:
     spec = PipelineSpec(task=args.task, backend=args.backend, csm=args.csm, preset=args.preset,
                         hidden=tuple(args.hidden) if args.hidden else None, sparsity=args.sparsity,
                         method=args.method, rounds=args.rounds, epochs_between=args.epochs_between,
-                        prune_critic=args.prune_critic, seeds=tuple(args.seeds))
+                        prune_critic=args.prune_critic, seeds=tuple(args.seeds),
+                        overrides={"update_backend": args.update_backend} if args.update_backend else {})
     summary = run_pipeline(spec, args.out, quiet=args.quiet)
     print(summary["verdict"])
     print(f"summary: {args.out}/summary.md, figures: {args.out}/figures/")
