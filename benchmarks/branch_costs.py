@@ -27,26 +27,14 @@ import numpy as np
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import pin_to_one_core, timed
+from _common import filled_agent, pin_to_one_core, timed
 
 import trikaya_lite as tl
 from trikaya_lite import deploy, pruning
-from trikaya_lite.agents import DDPG
 from trikaya_lite.experiment import RunSpec, Trainer, preset_config
 
 BRANCHES = (("Full", (100, 100)), ("Ticket", (9, 9)), ("Ticket", (1, 1)))
 THESIS_MIN_PER_EPOCH = {"Full": 7.4, "Random Short": 2.5, "LTH ticket": 2.6}  # Table 5.6
-
-
-def filled_agent(env, hidden, backend: str, n: int = 2000) -> DDPG:
-    agent = DDPG.for_env(env, preset_config("thesis", hidden=hidden, warmup=1000, update_backend=backend), seed=0)
-    obs, _ = env.reset(seed=0)
-    for _ in range(n):
-        action = env.action_space.sample()
-        next_obs, reward, terminated, truncated, _ = env.step(action)
-        agent.store(obs, action, reward, next_obs, terminated)
-        obs = env.reset()[0] if terminated or truncated else next_obs
-    return agent
 
 
 def epoch_seconds(hidden, backend: str, steps: int, episodes: int) -> float:

@@ -19,10 +19,9 @@ import time
 
 import numpy as np
 import torch
-from _common import timed
+from _common import filled_agent, timed
 
 import trikaya_lite as tl
-from trikaya_lite.agents import DDPG
 from trikaya_lite.experiment import RunSpec, Trainer, preset_config
 
 HIDDEN = ((100, 100), (9, 9), (1, 1))
@@ -39,17 +38,6 @@ def machine() -> str:
         pass
     import os
     return f"{model}, {os.cpu_count()} logical cores, torch {torch.__version__}, {torch.get_num_threads()} thread"
-
-
-def filled_agent(env, hidden, n=2000) -> DDPG:
-    agent = DDPG.for_env(env, preset_config("thesis", hidden=hidden, warmup=1000), seed=0)
-    obs, _ = env.reset(seed=0)
-    for _ in range(n):
-        action = env.action_space.sample()
-        next_obs, reward, terminated, truncated, _ = env.step(action)
-        agent.store(obs, action, reward, next_obs, terminated)
-        obs = env.reset()[0] if terminated or truncated else next_obs
-    return agent
 
 
 def env_steps_per_second(env, policy, steps: int) -> float:
