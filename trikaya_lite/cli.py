@@ -48,6 +48,8 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
     from .tasks import BACKENDS, TASKS
     p.add_argument("--task", default="circular_track", choices=sorted(TASKS), help="task (default: %(default)s)")
     p.add_argument("--backend", default="pymunk", choices=BACKENDS, help="physics engine (default: %(default)s)")
+    p.add_argument("--algo", default="ddpg", choices=("ddpg", "sac"),
+                   help="DDPG (default) or SAC (thesis Appendix A; logs the entropy E and the temperature)")
     p.add_argument("--no-csm", dest="csm", action="store_false",
                    help="train without ATACOM (ambient actions, Section 5.7)")
     p.add_argument("--hidden", nargs=2, type=_positive_int, metavar=("N1", "N2"),
@@ -57,6 +59,11 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--preset", default="classroom", choices=sorted(PRESETS),
                    help="budget: thesis (Tables 5.2/5.3), classroom (minutes), test (seconds); default %(default)s")
     p.add_argument("--seed", type=_non_negative_int, default=0, help="seed of agent, noise and training env")
+    p.add_argument("--seeds", nargs="+", type=_non_negative_int, metavar="S",
+                   help="several seeds instead of --seed: one run each in OUT/seed_<S>, one after another")
+    p.add_argument("--lockstep", action="store_true",
+                   help="train the --seeds together in one process, networks batched (numpy update; same results "
+                        "as separate runs with --update-backend numpy)")
     p.add_argument("--eval-seed", type=_non_negative_int, default=12345,
                    help="evaluation episode i starts from reset(seed=eval_seed + i) (default %(default)s)")
     p.add_argument("--out", required=True, help="run directory: logs, checkpoints; an existing run there resumes")
@@ -85,20 +92,50 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
 def run_train(args: argparse.Namespace) -> int:
     import torch
 
-    from .experiment import preset_config, train
+    from .experiment import train
+    from .experiment.train import config_for
     torch.set_num_threads(args.threads)
-    config = preset_config(
-        args.preset, hidden=tuple(args.hidden) if args.hidden else None,
+    config = config_for(
+        args.algo, args.preset, hidden=tuple(args.hidden) if args.hidden else None,
         critic_hidden=tuple(args.critic_hidden) if args.critic_hidden else None, epochs=args.epochs,
         steps_per_epoch=args.steps_per_epoch, episodes_per_test=args.episodes_per_test, warmup=args.warmup,
         actor_lr=args.actor_lr or args.lr, critic_lr=args.critic_lr or args.lr, tau=args.tau, noise=args.noise,
         noise_sigma=args.sigma, preactivation_penalty=args.preactivation_penalty, actor_delay=args.actor_delay,
         update_backend=args.update_backend)
+    if args.seeds or args.lockstep:
+        return _train_seeds(args, config)
     result = train(config, args.out, task=args.task, backend=args.backend, csm=args.csm, seed=args.seed,
                    eval_seed=args.eval_seed, quiet=args.quiet, overwrite=args.overwrite)
     best, final = result.best, result.final
     print(f"done: {len(result.history) - 1} epochs in {args.out}; final J {final['J']:.2f} R {final['R']:.1f} "
           f"C_max {final['C_max']:.2e}; best J {best['J']:.2f} at epoch {best['epoch']}")
+    return 0
+
+
+def _train_seeds(args: argparse.Namespace, config) -> int:
+    """--seeds: one run per seed in OUT/seed_<S>, one after another, or all at once with --lockstep."""
+    from dataclasses import replace
+    from pathlib import Path
+
+    from .experiment import train
+    from .experiment.lockstep import check_seeds, train_lockstep
+    if not args.seeds:
+        raise ValueError("--lockstep needs --seeds S [S ...]: the seeds to train together")
+    seeds = check_seeds(args.seeds)
+    options = {"task": args.task, "backend": args.backend, "csm": args.csm, "eval_seed": args.eval_seed,
+               "quiet": args.quiet, "overwrite": args.overwrite}
+    if args.lockstep:
+        if getattr(args, "algo", "ddpg") != "ddpg":
+            raise ValueError(f"--lockstep supports DDPG only, got --algo {args.algo}")
+        if args.update_backend is None:  # lockstep computes the numpy update for all seeds at once
+            config = replace(config, update_backend="numpy")
+        results = train_lockstep(config, args.out, seeds, **options)
+    else:
+        results = {seed: train(config, Path(args.out) / f"seed_{seed}", seed=seed, **options) for seed in seeds}
+    for seed, result in results.items():
+        best, final = result.best, result.final
+        print(f"done: seed {seed}, {len(result.history) - 1} epochs in {result.out}; final J {final['J']:.2f} "
+              f"R {final['R']:.1f} C_max {final['C_max']:.2e}; best J {best['J']:.2f} at epoch {best['epoch']}")
     return 0
 
 
@@ -127,6 +164,8 @@ def add_pipeline_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rounds", type=_positive_int, default=3, help="IMP rounds R (default %(default)s)")
     p.add_argument("--epochs-between", type=_non_negative_int, default=1, help="IMP epochs K between prunes")
     p.add_argument("--prune-critic", action="store_true", help="prune the critic too (default: actor only)")
+    p.add_argument("--algo", default="ddpg", choices=("ddpg", "sac"),
+                   help="DDPG (default) or SAC (Appendix A; --prune-critic prunes both twin critics)")
     p.add_argument("--update-backend", choices=("torch", "numpy"),
                    help="DDPG update in torch (default) or in numpy (much cheaper for tiny tickets)")
     p.add_argument("--seeds", nargs="+", type=_non_negative_int, default=[0], help="seeds (default 0)")
@@ -144,7 +183,7 @@ def run_pipeline_command(args: argparse.Namespace) -> int:
     spec = PipelineSpec(task=args.task, backend=args.backend, csm=args.csm, preset=args.preset,
                         hidden=tuple(args.hidden) if args.hidden else None, sparsity=args.sparsity,
                         method=args.method, rounds=args.rounds, epochs_between=args.epochs_between,
-                        prune_critic=args.prune_critic, seeds=tuple(args.seeds),
+                        prune_critic=args.prune_critic, seeds=tuple(args.seeds), algo=args.algo,
                         overrides={"update_backend": args.update_backend} if args.update_backend else {})
     summary = run_pipeline(spec, args.out, quiet=args.quiet)
     print(summary["verdict"])
@@ -218,7 +257,7 @@ def run_grade(args: argparse.Namespace) -> int:
 
 
 COMMANDS: dict[str, tuple[str, Callable, Callable]] = {
-    "train": ("train DDPG with ATACOM (Algorithm 4.1), resumable", add_train_arguments, run_train),
+    "train": ("train DDPG (or SAC, --algo sac) with ATACOM (Algorithm 4.1), resumable", add_train_arguments, run_train),
     "pipeline": ("Full -> pruning -> Ticket -> Random Short (Algorithms 4.1, 4.4, 4.5), resumable",
                  add_pipeline_arguments, run_pipeline_command),
     "sweep": ("a grid of pipelines (tasks x seeds x sparsities x CSM) on a process pool, with statistics",

@@ -124,8 +124,12 @@ def enforce_masks(agent) -> None:
 
     Targets take the masks of their online networks; all four are re-projected; the optimisers
     are rebuilt (optimizer hygiene: no stale momentum on zeroed rows, Algorithm 4.4 line 21) and
-    re-project the online networks after every step (``register_step_post_hook``).
+    re-project the online networks after every step (``register_step_post_hook``). An agent with
+    other networks (SAC: twin critics, no target actor) does the same in its own ``enforce_masks``.
     """
+    if hasattr(agent, "enforce_masks"):
+        agent.enforce_masks()
+        return
     for online, target in ((agent.actor, agent.actor_target), (agent.critic, agent.critic_target)):
         target.set_row_masks(online.mask1, online.mask2)
         for net in (online, target):
@@ -174,14 +178,15 @@ def imp(agent, zeta: float, rounds: int, epochs_between: int, train_epoch: Calla
     """Iterative magnitude pruning of a trained agent (Algorithm 4.4, lines 9-24).
 
     For r = 1..R: train K = ``epochs_between`` epochs (``train_epoch()``), prune a fraction q
-    (Eq. 3.60) of each hidden layer of the actor (and of the critic with ``prune_critic``), keep
-    targets consistent and reset the optimisers, then stop once rho_min <= 1 - zeta (Eq. 4.9;
-    Algorithm 4.4 line 23 prints "<= zeta", a slip). Masks stay on the agent's networks.
+    (Eq. 3.60) of each hidden layer of the actor (and of the critic, or both of SAC's ``critics``,
+    with ``prune_critic``), keep targets consistent and reset the optimisers, then stop once
+    rho_min <= 1 - zeta (Eq. 4.9; Algorithm 4.4 line 23 prints "<= zeta", a slip). Masks stay on
+    the agent's networks.
     """
     q = per_round_fraction(zeta, rounds)
     if not (isinstance(epochs_between, int) and epochs_between >= 0):
         raise ValueError(f"epochs between prunes K must be an integer >= 0, got {epochs_between!r}")
-    nets = [agent.actor] + ([agent.critic] if prune_critic else [])
+    nets = [agent.actor] + (list(getattr(agent, "critics", [agent.critic])) if prune_critic else [])
     history, r = [], 0
     enforce_masks(agent)
     for r in range(1, rounds + 1):

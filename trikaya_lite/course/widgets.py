@@ -4,16 +4,21 @@ Every slider in a notebook is ``interact(plot_something, name=Slider(...))`` ove
 Each ``*_data`` function computes numbers from the slider values (unit-tested at defaults and
 extremes); each ``plot_*`` function draws them into a new matplotlib ``Figure`` and returns it.
 Under test mode :func:`interact` calls the function once, at the sliders' values, so a failure is
-a test failure (``ipywidgets.interact`` would print the traceback into its output and carry on).
+a test failure (``ipywidgets.interact`` would print the traceback into its output and carry on),
+unless ``TRIKAYA_LIVE_WIDGETS=1`` asks for the real sliders (the browser test moves them, with the
+small budgets of test mode).
 """
 from __future__ import annotations
 
 import inspect
+import os
 from typing import Any, Callable
 
 import numpy as np
 
 from .testing import running_as_test
+
+LIVE_WIDGETS_VARIABLE = "TRIKAYA_LIVE_WIDGETS"
 
 __all__ = ["interact", "show", "discount_weights_data", "plot_discount_weights", "arm_jacobian_data",
            "plot_arm_jacobian", "error_correction_data", "plot_error_correction", "truncation_data",
@@ -35,13 +40,16 @@ def _default(function: Callable, name: str, control) -> Any:
 
 
 def show(result) -> None:
-    """Display a matplotlib ``Figure`` as a PNG (any backend, pyplot or not); other results as they are."""
+    """Display a matplotlib ``Figure`` as a PNG (any backend, pyplot or not), below its label if it has one
+    (a caption as text, which a reader can copy); other results as they are."""
     if result is None:
         return
     from IPython.display import Image, display
     from matplotlib.figure import Figure
     if isinstance(result, Figure):
         import io
+        if result.get_label():
+            print(result.get_label())
         buffer = io.BytesIO()
         result.savefig(buffer, format="png", dpi=90)
         display(Image(data=buffer.getvalue(), format="png"))
@@ -53,12 +61,13 @@ def interact(function: Callable, **controls):
     """``ipywidgets.interact(function, **controls)``, showing the figure that ``function`` returns.
 
     Under test mode (:func:`~trikaya_lite.course.running_as_test`) no widget is built: the function
-    runs once at the controls' starting values and its figure is shown, so errors propagate.
+    runs once at the controls' starting values and its figure is shown, so errors propagate;
+    ``TRIKAYA_LIVE_WIDGETS=1`` builds the widgets all the same.
     """
     def draw(**values):
         show(function(**values))
 
-    if running_as_test():
+    if running_as_test() and os.environ.get(LIVE_WIDGETS_VARIABLE, "") in ("", "0"):
         values = {name: _default(function, name, control) for name, control in controls.items()}
         draw(**values)
         return values
@@ -403,6 +412,9 @@ def plot_sparsity(zeta: float = 0.99, rounds: int = 3, net=None):
     from matplotlib import colormaps
     d = sparsity_data(zeta, rounds, net)
     fig, (left, middle, right) = _figure(ncols=3, width=4.2, height=4.2)
+    parameters = d["report"]["parameters"]
+    fig.set_label(f"zeta = {zeta:.3g}, R = {rounds}: ticket {list(d['ticket_hidden'])} of the full "
+                  f"{list(d['hidden'])}, parameters {parameters['full']:,} -> {parameters['ticket']:,}")
     # the schedule
     r = np.arange(len(d["alive"]))
     for layer, color, style, size in ((0, "tab:blue", "-", 9), (1, "tab:orange", "--", 5)):

@@ -21,6 +21,7 @@ from pathlib import Path
 import torch
 
 from ..agents import DDPG
+from ..agents.sac import SAC
 
 __all__ = ["save_checkpoint", "load_checkpoint", "save_agent", "load_agent", "checkpoint_exists",
            "package_versions", "sha256_of", "FORMAT_VERSION"]
@@ -99,28 +100,31 @@ def load_checkpoint(stem: str | Path) -> tuple[dict, dict]:
     return tensors, meta
 
 
-def save_agent(stem: str | Path, agent: DDPG, optimizers: bool = True, **metadata) -> Path:
+def save_agent(stem: str | Path, agent: DDPG | SAC, optimizers: bool = True, **metadata) -> Path:
     """An agent checkpoint: networks (+ Adam states) and the agent's spec in the JSON."""
     return save_checkpoint(stem, {"agent": agent.state_dict(optimizers)},
                            {"kind": "agent", "agent": agent.spec(), "architecture": architecture(agent),
                             **metadata})
 
 
-def load_agent(stem: str | Path, agent: DDPG | None = None) -> DDPG:
-    """Rebuild the agent of a checkpoint (or load into ``agent``, checking its architecture)."""
+def load_agent(stem: str | Path, agent: DDPG | SAC | None = None) -> DDPG | SAC:
+    """Rebuild the agent of a checkpoint (or load into ``agent``, checking its architecture).
+
+    A spec with ``algo: 'sac'`` is a SAC agent; any other (DDPG specs name no algo) a DDPG.
+    """
     tensors, meta = load_checkpoint(stem)
     if "agent" not in tensors or "agent" not in meta:
         raise ValueError(f"checkpoint {stem} holds no agent (kind {meta.get('kind')!r})")
     if agent is None:
-        agent = DDPG.from_spec(meta["agent"])
+        agent = (SAC if meta["agent"].get("algo") == "sac" else DDPG).from_spec(meta["agent"])
     agent.load_state_dict(tensors["agent"])
     return agent
 
 
-def architecture(agent: DDPG) -> dict:
+def architecture(agent: DDPG | SAC) -> dict:
     """Layer shapes of every network, for humans reading the JSON."""
-    return {name: {key: list(t.shape) for key, t in getattr(agent, name).state_dict().items()}
-            for name in ("actor", "critic")}
+    names = ("actor", "critic", "critic2") if isinstance(agent, SAC) else ("actor", "critic")
+    return {name: {key: list(t.shape) for key, t in getattr(agent, name).state_dict().items()} for name in names}
 
 
 if __name__ == "__main__":  # pragma: no cover - print a checkpoint's metadata

@@ -20,11 +20,14 @@ try:
 except ImportError:  # Windows
     resource = None
 
-__all__ = ["COLUMNS", "VOLATILE_COLUMNS", "EpochLog", "ResourceMeter", "read_log"]
+__all__ = ["COLUMNS", "SAC_COLUMNS", "VOLATILE_COLUMNS", "EpochLog", "ResourceMeter", "read_log"]
 
 METRIC_COLUMNS = ("J", "R", "C_avg", "C_max", "C_dq_max")
 COLUMNS = ("epoch", *METRIC_COLUMNS, "env_steps", "updates", "critic_loss", "actor_loss",
            "wall_time_s", "train_time_s", "eval_time_s", "cpu_percent", "system_cpu_percent", "peak_rss_mb")
+# SAC runs add the entropy metric E (Section 5.1.3, absent for DDPG) and the temperature alpha (Appendix A)
+SAC_COLUMNS = ("epoch", *METRIC_COLUMNS, "E", "env_steps", "updates", "critic_loss", "actor_loss", "alpha",
+               "wall_time_s", "train_time_s", "eval_time_s", "cpu_percent", "system_cpu_percent", "peak_rss_mb")
 VOLATILE_COLUMNS = ("wall_time_s", "train_time_s", "eval_time_s", "cpu_percent", "system_cpu_percent",
                     "peak_rss_mb")
 
@@ -38,8 +41,8 @@ def _cell(value) -> str:
 class EpochLog:
     """Appends rows to ``<out>/log.csv`` and ``<out>/log.jsonl``; :meth:`rewrite` restores them on resume."""
 
-    def __init__(self, out: str | Path):
-        self.out = Path(out)
+    def __init__(self, out: str | Path, columns: tuple[str, ...] = COLUMNS):
+        self.out, self.columns = Path(out), tuple(columns)
         self.csv_path, self.jsonl_path = self.out / "log.csv", self.out / "log.jsonl"
 
     def rewrite(self, rows: list[dict]) -> None:
@@ -64,17 +67,14 @@ class EpochLog:
         with open(self.jsonl_path, "a") as f:
             f.write(self._json_line(row))
 
-    @staticmethod
-    def _csv_header() -> str:
-        return ",".join(COLUMNS) + "\n"
+    def _csv_header(self) -> str:
+        return ",".join(self.columns) + "\n"
 
-    @staticmethod
-    def _csv_line(row: dict) -> str:
-        return ",".join(_cell(row.get(c)) for c in COLUMNS) + "\n"
+    def _csv_line(self, row: dict) -> str:
+        return ",".join(_cell(row.get(c)) for c in self.columns) + "\n"
 
-    @staticmethod
-    def _json_line(row: dict) -> str:
-        return json.dumps({c: row.get(c) for c in COLUMNS}) + "\n"
+    def _json_line(self, row: dict) -> str:
+        return json.dumps({c: row.get(c) for c in self.columns}) + "\n"
 
 
 def read_log(out: str | Path) -> list[dict]:

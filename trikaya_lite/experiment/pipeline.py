@@ -9,6 +9,9 @@ For every seed, in ``out/seed_<s>/``:
                       (Eq. 4.11), trained by Algorithm 4.4, lines 25-38.
 4. ``random_short/``  Baseline-Short: the same shape, fresh random initialisation (Algorithm 4.5).
 
+With ``algo='sac'`` every branch is the SAC agent of Appendix A: the actor is pruned as DDPG's, and
+with ``prune_critic`` both twin critics are pruned alike (each by its own row scores).
+
 All branches share the seed, the hyper-parameters and the evaluation start states. Each stage is
 resumable: the training runs resume from their last complete epoch, and a stage whose output
 exists is skipped, so re-running the same command finishes an interrupted pipeline. IMP itself
@@ -24,8 +27,8 @@ import numpy as np
 
 from .. import pruning
 from ..agents import DDPG, DDPGConfig
-from .presets import preset_config
-from .train import REWIND_EPOCHS, Trainer, RunSpec, load_run_agent, train
+from ..agents.sac import SAC, SACConfig
+from .train import ALGORITHMS, REWIND_EPOCHS, Trainer, RunSpec, config_for, load_run_agent, train
 
 __all__ = ["PipelineSpec", "default_sparsity", "default_method", "run_pipeline", "BRANCHES"]
 
@@ -69,8 +72,11 @@ class PipelineSpec:
     seeds: tuple[int, ...] = (0,)
     eval_seed: int = 12345
     overrides: dict = field(default_factory=dict)   # DDPGConfig fields, e.g. {"actor_lr": 5e-4}
+    algo: str = "ddpg"                        # 'ddpg' | 'sac' (Appendix A; overrides are then SACConfig fields)
 
     def __post_init__(self):
+        if self.algo not in ALGORITHMS:
+            raise ValueError(f"algo must be one of {sorted(ALGORITHMS)}, got {self.algo!r}")
         full_hidden, zeta = default_sparsity(self.task, self.csm)
         self.hidden = tuple(self.hidden) if self.hidden is not None else full_hidden
         self.sparsity = float(self.sparsity) if self.sparsity is not None else zeta
@@ -85,31 +91,37 @@ class PipelineSpec:
         self.seeds = tuple(int(s) for s in self.seeds)
         self.full_config()  # validates preset and overrides
 
-    def full_config(self) -> DDPGConfig:
-        return preset_config(self.preset, hidden=self.hidden, **self.overrides)
+    def full_config(self) -> DDPGConfig | SACConfig:
+        return config_for(self.algo, self.preset, hidden=self.hidden, **self.overrides)
 
-    def small_config(self, actor_hidden, critic_hidden) -> DDPGConfig:
+    def small_config(self, actor_hidden, critic_hidden) -> DDPGConfig | SACConfig:
         return replace(self.full_config(), hidden=tuple(actor_hidden), critic_hidden=tuple(critic_hidden))
 
     def to_dict(self) -> dict:
         d = asdict(self)
         d["hidden"], d["seeds"] = list(self.hidden), list(self.seeds)
+        if self.algo == "ddpg":  # a DDPG pipeline.json stays as it was before SAC existed
+            del d["algo"]
         return d
 
 
 # ---------------------------------------------------------------------- stages
-def _train(spec: PipelineSpec, config: DDPGConfig, out: Path, seed: int, quiet: bool, initialize=None):
+def _train(spec: PipelineSpec, config: DDPGConfig | SACConfig, out: Path, seed: int, quiet: bool, initialize=None):
     return train(config, out, task=spec.task, backend=spec.backend, csm=spec.csm, seed=seed,
                  eval_seed=spec.eval_seed, quiet=quiet, initialize=initialize)
 
 
 def find_survivors(spec: PipelineSpec, full_dir: Path, seed: int, quiet: bool) -> dict:
-    """Prune the best full agent: OSMP in one step, or IMP with K epochs of training per round."""
+    """Prune the best full agent: OSMP in one step, or IMP with K epochs of training per round.
+
+    With ``prune_critic``, SAC's two critics are pruned alike; ``critic2_survivors`` records Q_phi_2's.
+    """
     agent = load_run_agent(full_dir, "best")
     if spec.method == "osmp":
         pruning.osmp(agent.actor, spec.sparsity, include_bias=spec.include_bias)
         if spec.prune_critic:
-            pruning.osmp(agent.critic, spec.sparsity, include_bias=spec.include_bias)
+            for critic in getattr(agent, "critics", [agent.critic]):
+                pruning.osmp(critic, spec.sparsity, include_bias=spec.include_bias)
         history, rounds = [pruning.alive_fraction(agent.actor)], 1
     else:
         trainer = Trainer(RunSpec(agent.config, spec.task, spec.backend, spec.csm, seed, spec.eval_seed), quiet=True)
@@ -121,21 +133,31 @@ def find_survivors(spec: PipelineSpec, full_dir: Path, seed: int, quiet: bool) -
         history, rounds = result.rho_history, result.rounds_run
     actor = pruning.survivors(agent.actor)
     critic = pruning.survivors(agent.critic) if spec.prune_critic else None
-    return {"method": spec.method, "sparsity": spec.sparsity, "rounds_run": rounds, "rho_history": history,
-            "actor_survivors": actor, "critic_survivors": critic,
-            "actor_hidden": [len(s) for s in actor],
-            "critic_hidden": [len(s) for s in critic] if critic else list(agent.critic.hidden)}
+    found = {"method": spec.method, "sparsity": spec.sparsity, "rounds_run": rounds, "rho_history": history,
+             "actor_survivors": actor, "critic_survivors": critic,
+             "actor_hidden": [len(s) for s in actor],
+             "critic_hidden": [len(s) for s in critic] if critic else list(agent.critic.hidden)}
+    if isinstance(agent, SAC):
+        found["critic2_survivors"] = pruning.survivors(agent.critic2) if spec.prune_critic else None
+    return found
 
 
-def install_ticket(agent: DDPG, rewind: DDPG, found: dict) -> None:
+def install_ticket(agent: DDPG | SAC, rewind: DDPG | SAC, found: dict) -> None:
     """Overwrite a fresh agent of the ticket's shape with the sliced rewind networks (Alg. 4.4 lines 26-28).
 
     Actor, critic and both targets are sliced from the late-rewind agent with the same survivor
-    sets (Eq. 4.11); the optimisers start fresh.
+    sets (Eq. 4.11); the optimisers start fresh. SAC: the actor, both critics and their targets
+    (each critic pair with its own survivors); its temperature starts afresh, as Random Short's.
     """
     def sliced(net, survivor_sets):
         return pruning.slice_ticket(net, survivor_sets) if survivor_sets else _copy(net)
     actor_sets, critic_sets = found["actor_survivors"], found["critic_survivors"]
+    if isinstance(agent, SAC):
+        critic2_sets = found.get("critic2_survivors")
+        agent.set_networks(sliced(rewind.actor, actor_sets), sliced(rewind.critic, critic_sets),
+                           sliced(rewind.critic2, critic2_sets), sliced(rewind.critic_target, critic_sets),
+                           sliced(rewind.critic2_target, critic2_sets))
+        return
     agent.set_networks(sliced(rewind.actor, actor_sets), sliced(rewind.critic, critic_sets),
                        sliced(rewind.actor_target, actor_sets), sliced(rewind.critic_target, critic_sets))
 

@@ -5,8 +5,9 @@ A sweep file (YAML or JSON) names the grid::
     {"preset": "test", "tasks": ["circular_track"], "seeds": [0, 1], "sparsities": [0.99],
      "csm": [true], "backend": "pymunk", "out": "runs/sweep"}
 
-Every cell (task x sparsity x CSM on/off) is one pipeline folder ``<out>/<task>_csm-<on|off>_z<zeta>/``
-laid out exactly as :func:`~trikaya_lite.experiment.pipeline.run_pipeline` lays it out (so
+Every cell (task x sparsity x CSM on/off x algorithm) is one pipeline folder
+``<out>/<task>_csm-<on|off>_z<zeta>/`` (``..._z<zeta>_sac/`` for SAC cells, key ``algorithm``, default
+``["ddpg"]``) laid out exactly as :func:`~trikaya_lite.experiment.pipeline.run_pipeline` lays it out (so
 ``python -m trikaya_lite pipeline`` can finish or inspect it), and each of its seeds is one run:
 :func:`~trikaya_lite.experiment.pipeline.run_seed`, which trains the three branches (Full, Ticket,
 Random Short; Section 5.1.1). The runs go to a ``concurrent.futures.ProcessPoolExecutor`` (one
@@ -38,7 +39,7 @@ from .pipeline import BRANCHES, PipelineSpec, _write_json, run_seed
 __all__ = ["SWEEP_KEYS", "SweepSpec", "aggregate", "load_sweep", "run_is_complete", "run_sweep"]
 
 SWEEP_KEYS = {"preset": str, "tasks": list, "seeds": list, "sparsities": list, "csm": list, "backend": str,
-              "out": str, "method": str, "n_boot": int, "cell_reports": bool}
+              "out": str, "method": str, "n_boot": int, "cell_reports": bool, "overrides": dict, "algorithm": list}
 REQUIRED_KEYS = ("tasks", "seeds", "out")
 BRANCH_LABELS = {"full": "Baseline (Full)", "ticket": "LTH (Trikaya)", "random_short": "Baseline (Short)"}
 
@@ -61,9 +62,11 @@ class SweepSpec:
     method: str | None = None
     n_boot: int = 10_000
     cell_reports: bool = True
+    overrides: dict = field(default_factory=dict)   # DDPGConfig fields for every run, e.g. {"gamma": 0.95}
+    algorithm: list = field(default_factory=lambda: ["ddpg"])   # 'ddpg' and/or 'sac' (Appendix A)
 
     def __post_init__(self):
-        for key in ("tasks", "seeds", "sparsities", "csm"):
+        for key in ("tasks", "seeds", "sparsities", "csm", "algorithm"):
             value = getattr(self, key)
             if not isinstance(value, (list, tuple)) or not value:
                 raise ValueError(f"sweep key {key!r} must be a non-empty list, got {value!r}")
@@ -72,6 +75,9 @@ class SweepSpec:
         for seed in self.seeds:
             if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
                 raise ValueError(f"sweep key 'seeds': every seed must be an integer >= 0, got {seed!r}")
+        for algo in self.algorithm:
+            if algo not in ("ddpg", "sac"):
+                raise ValueError(f"sweep key 'algorithm': entries must be 'ddpg' or 'sac', got {algo!r}")
         for csm in self.csm:
             if not isinstance(csm, bool):
                 raise ValueError(f"sweep key 'csm': entries must be true or false, got {csm!r}")
@@ -99,12 +105,15 @@ class SweepSpec:
         for task in self.tasks:
             for csm in self.csm:
                 for zeta in self.sparsities:
-                    try:
-                        spec = PipelineSpec(task=task, backend=self.backend, csm=csm, preset=self.preset,
-                                            sparsity=zeta, method=self.method, seeds=tuple(self.seeds))
-                    except ValueError as error:
-                        raise ValueError(f"sweep cell (task={task!r}, csm={csm}, sparsity={zeta}): {error}") from None
-                    cells[cell_name(spec)] = spec
+                    for algo in self.algorithm:
+                        try:
+                            spec = PipelineSpec(task=task, backend=self.backend, csm=csm, preset=self.preset,
+                                                sparsity=zeta, method=self.method, seeds=tuple(self.seeds),
+                                                overrides=dict(self.overrides), algo=algo)
+                        except ValueError as error:
+                            raise ValueError(f"sweep cell (task={task!r}, csm={csm}, sparsity={zeta}, "
+                                             f"algorithm={algo!r}): {error}") from None
+                        cells[cell_name(spec)] = spec
         return cells
 
     def to_dict(self) -> dict:
@@ -112,8 +121,12 @@ class SweepSpec:
 
 
 def cell_name(spec: PipelineSpec) -> str:
-    """The folder of a cell: ``<task>_csm-<on|off>_z<zeta>``, e.g. ``circular_track_csm-on_z0.99``."""
-    return f"{spec.task}_csm-{'on' if spec.csm else 'off'}_z{spec.sparsity:g}"
+    """The folder of a cell: ``<task>_csm-<on|off>_z<zeta>``, e.g. ``circular_track_csm-on_z0.99``.
+
+    A SAC cell adds ``_sac``; DDPG cells keep the names they had before SAC existed.
+    """
+    name = f"{spec.task}_csm-{'on' if spec.csm else 'off'}_z{spec.sparsity:g}"
+    return name if spec.algo == "ddpg" else f"{name}_{spec.algo}"
 
 
 def _parse(text: str, path: Path) -> object:
@@ -246,7 +259,9 @@ def run_sweep(sweep: SweepSpec, workers: int | None = None, ray: str | None = No
     jobs, skipped = [], []
     for name, spec in cells.items():
         _prepare_cell(spec, out / name)
-        for seed in spec.seeds:
+    # seed-major: every cell's first seed runs before any cell's second, so a stopped sweep has breadth
+    for seed in sweep.seeds:
+        for name, spec in cells.items():
             (skipped if run_is_complete(spec, out / name, seed) else jobs).append((name, spec, out / name, seed))
     _write_json(out / "sweep.json", sweep.to_dict())
     log(f"{len(cells)} cell(s) x {len(sweep.seeds)} seed(s): {len(skipped)} complete, {len(jobs)} to run")
@@ -314,7 +329,7 @@ def aggregate(sweep: SweepSpec, failures: dict | None = None) -> dict:
     result = {"sweep": sweep.to_dict(), "cells": {}, "failed": dict(failures or {})}
     for name, spec in sweep.cells().items():
         done = [s for s in spec.seeds if run_is_complete(spec, out / name, s)]
-        cell = {"task": spec.task, "csm": spec.csm, "sparsity": spec.sparsity, "method": spec.method,
+        cell = {"task": spec.task, "csm": spec.csm, "sparsity": spec.sparsity, "method": spec.method, "algo": spec.algo,
                 "hidden": list(spec.hidden), "seeds": list(spec.seeds), "complete_seeds": done, "branches": {}}
         if done:
             finals = {}

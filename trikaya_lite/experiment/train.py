@@ -12,6 +12,10 @@ and the random generators. They are all saved with every epoch in ``last_epoch_N
 killed at any moment and restarted with the same arguments continues from the last complete
 epoch and writes the same log as an uninterrupted run (apart from the machine columns).
 
+``algo='sac'`` runs the same loop with the SAC agent of Appendix A (:mod:`trikaya_lite.agents.sac`):
+its log adds the entropy metric E and the temperature alpha, and its run.json names ``algo``
+(a run.json without it is a DDPG run).
+
 Files in ``out``::
 
     run.json                       what was asked for (task, backend, seed, config)
@@ -34,40 +38,76 @@ import torch
 
 from .. import make
 from ..agents import DDPG, DDPGConfig
+from ..agents.sac import SAC, SACConfig
 from .checkpoints import load_agent, load_checkpoint, save_agent, save_checkpoint
 from .evaluate import evaluate
-from .logs import EpochLog, ResourceMeter
-from .presets import preset_config
+from .logs import COLUMNS, SAC_COLUMNS, EpochLog, ResourceMeter
+from .presets import PRESETS, preset_config
 
-__all__ = ["RunSpec", "TrainResult", "Trainer", "train", "latest_state", "load_run_agent", "REWIND_EPOCHS"]
+__all__ = ["RunSpec", "TrainResult", "Trainer", "train", "latest_state", "load_run_agent", "REWIND_EPOCHS",
+           "ALGORITHMS", "config_for"]
 
 REWIND_EPOCHS = (0, 1, 2)
+# algo -> (agent class, config class, log columns)
+ALGORITHMS = {"ddpg": (DDPG, DDPGConfig, COLUMNS), "sac": (SAC, SACConfig, SAC_COLUMNS)}
+
+
+def _check_algo(algo: str) -> str:
+    if algo not in ALGORITHMS:
+        raise ValueError(f"algo must be one of {sorted(ALGORITHMS)}, got {algo!r}")
+    return algo
+
+
+def config_for(algo: str, preset: str, **overrides) -> DDPGConfig | SACConfig:
+    """The config of ``algo`` for preset ``name`` with ``overrides`` (None values ignored).
+
+    SAC shares the preset's budget and Table 5.2 entries, not its DDPG-only ones (noise, pre-tanh penalty).
+    """
+    if _check_algo(algo) == "ddpg":
+        return preset_config(preset, **overrides)
+    if preset not in PRESETS:
+        raise ValueError(f"unknown preset {preset!r}; choose one of {sorted(PRESETS)}")
+    return SACConfig.from_preset(PRESETS[preset], **overrides)
+
+
+def _algo_of(config) -> str:
+    return "sac" if isinstance(config, SACConfig) else "ddpg"
 
 
 @dataclass
 class RunSpec:
     """What a run is: the same spec in the same ``out`` resumes, a different one is refused."""
 
-    config: DDPGConfig = field(default_factory=DDPGConfig)
+    config: DDPGConfig | SACConfig = field(default_factory=DDPGConfig)
     task: str = "circular_track"
     backend: str = "pymunk"
     csm: bool = True
     seed: int = 0
     eval_seed: int = 12345
+    algo: str | None = None     # 'ddpg' | 'sac'; None: the config's
+
+    def __post_init__(self):
+        self.algo = _algo_of(self.config) if self.algo is None else _check_algo(self.algo)
+        if not isinstance(self.config, ALGORITHMS[self.algo][1]):
+            raise ValueError(f"algo {self.algo!r} needs a {ALGORITHMS[self.algo][1].__name__}, "
+                             f"got a {type(self.config).__name__}")
 
     def to_dict(self) -> dict:
         d = asdict(self)
         d["config"] = self.config.to_dict()
+        if self.algo == "ddpg":  # DDPG's run.json stays as it was before SAC existed
+            del d["algo"]
         return d
 
     @classmethod
     def from_dict(cls, d: dict) -> "RunSpec":
-        return cls(**{**d, "config": DDPGConfig.from_dict(d["config"])})
+        algo = _check_algo(d.get("algo", "ddpg"))
+        return cls(**{**d, "algo": algo, "config": ALGORITHMS[algo][1].from_dict(d["config"])})
 
 
 @dataclass
 class TrainResult:
-    agent: DDPG
+    agent: DDPG | SAC
     history: list[dict]
     best: dict
     out: Path | None
@@ -85,14 +125,15 @@ class Trainer:
         self.out = Path(out) if out is not None else None
         self.env = make(spec.task, backend=spec.backend, csm=spec.csm)
         self.eval_env = make(spec.task, backend=spec.backend, csm=spec.csm)
-        self.agent = DDPG.for_env(self.env, spec.config, seed=spec.seed)
+        agent_class, _, columns = ALGORITHMS[spec.algo]
+        self.agent = agent_class.for_env(self.env, spec.config, seed=spec.seed)
         env_seed, warmup_seed = np.random.SeedSequence([spec.seed, 1]).spawn(2)
         self.env.reset(seed=int(env_seed.generate_state(1)[0]))
         self.warmup_rng = np.random.default_rng(warmup_seed)
         self.history: list[dict] = []
         self.best: dict | None = None
         self.env_steps = 0
-        self.log = EpochLog(self.out) if self.out is not None else None
+        self.log = EpochLog(self.out, columns) if self.out is not None else None
         self.meter = ResourceMeter()
 
     # ------------------------------------------------------------------ Algorithm 4.3
@@ -126,10 +167,27 @@ class Trainer:
         self.env_steps += steps
 
     # ------------------------------------------------------------------ Algorithm 4.1
-    def evaluate(self):
-        """J, R, C_avg, C_max, C_dq_max of the deterministic policy (Algorithm 4.1 lines 5 and 11, Alg. 4.2)."""
-        return evaluate(self.eval_env, self.agent.frozen_policy(), self.spec.config.episodes_per_test,
-                        seed=self.spec.eval_seed)
+    def evaluate(self, visited: list | None = None):
+        """J, R, C_avg, C_max, C_dq_max of the deterministic policy (Algorithm 4.1 lines 5 and 11, Alg. 4.2).
+
+        With a list ``visited``, every observation the policy is asked about is appended to it.
+        """
+        frozen = self.agent.frozen_policy()
+
+        def recording(obs):
+            visited.append(obs)
+            return frozen(obs)
+        policy = frozen if visited is None else recording
+        return evaluate(self.eval_env, policy, self.spec.config.episodes_per_test, seed=self.spec.eval_seed)
+
+    def entropy_metrics(self, visited: list) -> dict:
+        """SAC: the entropy metric E over the evaluation's states (Section 5.1.3) and the temperature alpha.
+
+        E's action samples come from a generator seeded by ``eval_seed`` alone, so E changes from
+        epoch to epoch only through the policy, and training's random streams are untouched.
+        """
+        rng = np.random.default_rng(self.spec.eval_seed)
+        return {"E": self.agent.entropy(np.array(visited), rng), "alpha": self.agent.alpha}
 
     def run_epoch(self, epoch: int) -> dict:
         """Epoch 0: warm-up and the untrained agent's metrics; epoch i: LEARN, then metrics."""
@@ -144,11 +202,13 @@ class Trainer:
             if not self.agent.parameters_finite():
                 raise ValueError(f"training diverged: non-finite network parameters after epoch {epoch}")
         t1 = time.perf_counter()
-        metrics = self.evaluate()
+        visited = [] if self.spec.algo == "sac" else None
+        metrics = self.evaluate(visited)
+        extra = self.entropy_metrics(visited) if visited is not None else {}
         t2 = time.perf_counter()
         losses = {k: float(v) for k, v in self.agent.last_losses.items()}
-        row = {"epoch": epoch, **metrics.summary(), "env_steps": self.env_steps, "updates": self.agent.updates,
-               "critic_loss": losses.get("critic"), "actor_loss": losses.get("actor"),
+        row = {"epoch": epoch, **metrics.summary(), **extra, "env_steps": self.env_steps,
+               "updates": self.agent.updates, "critic_loss": losses.get("critic"), "actor_loss": losses.get("actor"),
                **self.meter.stop(), "train_time_s": t1 - t0, "eval_time_s": t2 - t1}
         return row
 
@@ -254,14 +314,15 @@ def _progress(total: int, desc: str, quiet: bool, leave: bool = True, initial: i
     return tqdm(total=total, desc=desc, disable=quiet, leave=leave, initial=initial, dynamic_ncols=True)
 
 
-def train(config: DDPGConfig | str | None = None, out: str | Path | None = None, *, task: str = "circular_track",
-          backend: str = "pymunk", csm: bool = True, seed: int = 0, eval_seed: int = 12345,
-          quiet: bool | None = None, overwrite: bool = False, resume: bool = True,
-          initialize: Callable[[DDPG], None] | None = None) -> TrainResult:
-    """Train DDPG with ATACOM: Algorithm 4.1 (with Algorithm 4.3 as LEARN), resumable.
+def train(config: DDPGConfig | SACConfig | str | None = None, out: str | Path | None = None, *,
+          task: str = "circular_track", backend: str = "pymunk", csm: bool = True, seed: int = 0,
+          eval_seed: int = 12345, quiet: bool | None = None, overwrite: bool = False, resume: bool = True,
+          initialize: Callable[[DDPG | SAC], None] | None = None, algo: str | None = None) -> TrainResult:
+    """Train DDPG (or SAC, Appendix A) with ATACOM: Algorithm 4.1 (with Algorithm 4.3 as LEARN), resumable.
 
-    ``config`` is a :class:`DDPGConfig` or a preset name ('thesis', 'classroom', 'test');
-    None picks 'test' under the test suite and 'classroom' otherwise. With ``out`` every epoch
+    ``config`` is a :class:`DDPGConfig` / :class:`SACConfig` or a preset name ('thesis',
+    'classroom', 'test'); None picks 'test' under the test suite and 'classroom' otherwise.
+    ``algo`` ('ddpg' or 'sac') defaults to the config's kind, 'ddpg' for a preset name. With ``out`` every epoch
     is logged and checkpointed there, and a run found there is resumed (``resume=False``
     refuses to). ``quiet`` (default: under the test suite) hides the progress bars.
     ``initialize(agent)`` may change the fresh agent before epoch 0 (e.g. install a sliced
@@ -271,11 +332,11 @@ def train(config: DDPGConfig | str | None = None, out: str | Path | None = None,
     from ..course import running_as_test
     from .presets import default_preset
     if config is None or isinstance(config, str):
-        config = preset_config(config or default_preset())
-    if not isinstance(config, DDPGConfig):
-        raise ValueError(f"config must be a DDPGConfig or a preset name, got {type(config).__name__}")
+        config = config_for(_check_algo(algo or "ddpg"), config or default_preset())
+    if not isinstance(config, (DDPGConfig, SACConfig)):
+        raise ValueError(f"config must be a DDPGConfig, a SACConfig or a preset name, got {type(config).__name__}")
     quiet = running_as_test() if quiet is None else quiet
-    spec = RunSpec(config, task, backend, bool(csm), int(seed), int(eval_seed))
+    spec = RunSpec(config, task, backend, bool(csm), int(seed), int(eval_seed), algo)
     trainer = Trainer(spec, out, quiet)
     if initialize is not None:
         initialize(trainer.agent)
@@ -297,8 +358,8 @@ def train(config: DDPGConfig | str | None = None, out: str | Path | None = None,
     return TrainResult(trainer.agent, trainer.history, trainer.best, Path(out) if out is not None else None)
 
 
-def load_run_agent(out: str | Path, which: str | int = "best") -> DDPG:
-    """An agent saved by a run: ``'best'``, ``'last'`` or a rewind epoch 0, 1, 2."""
+def load_run_agent(out: str | Path, which: str | int = "best") -> DDPG | SAC:
+    """An agent saved by a run (a DDPG or a SAC): ``'best'``, ``'last'`` or a rewind epoch 0, 1, 2."""
     ckpt = Path(out) / "checkpoints"
     if which == "last":
         stem = latest_state(out)

@@ -1,0 +1,192 @@
+"""Lockstep multi-seed training (issue 9, section 1): K seeds at once equal K plain runs, folders, resume, errors."""
+import json
+
+import pytest
+import torch
+
+from trikaya_lite.agents import DDPG, Actor, Critic
+from trikaya_lite.cli import main
+from trikaya_lite.experiment import VOLATILE_COLUMNS, Trainer, load_run_agent, preset_config, read_log, train
+from trikaya_lite.experiment.lockstep import BatchedDDPG, Lockstep, train_lockstep
+
+torch.set_num_threads(1)
+
+CONFIG = preset_config("test", steps_per_epoch=150, update_backend="numpy")  # 2 epochs: 300 updates, [100, 100]
+SEEDS = (0, 3, 5)
+
+
+def stable(rows):
+    return [{k: v for k, v in row.items() if k not in VOLATILE_COLUMNS} for row in rows]
+
+
+def params(agent):
+    return torch.cat([p.detach().flatten() for net in DDPG.NETWORKS for p in getattr(agent, net).parameters()])
+
+
+def adam_state(agent):
+    state = agent.state_dict()
+    return [t for name in ("actor_optim", "critic_optim") for entry in state[name]["state"].values()
+            for t in (entry["exp_avg"], entry["exp_avg_sq"], entry["step"])]
+
+
+def files(out):
+    return sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file())
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """Three seeds in lockstep, and each seed's plain run (numpy update) in its own folder."""
+    root = tmp_path_factory.mktemp("lockstep")
+    lockstep = train_lockstep(CONFIG, root / "lockstep", SEEDS, quiet=True)
+    plain = {seed: train(CONFIG, root / "plain" / f"seed_{seed}", seed=seed, quiet=True) for seed in SEEDS}
+    return root, lockstep, plain
+
+
+def test_one_seed_in_lockstep_is_the_plain_run(runs):
+    ours, plain = train_lockstep(CONFIG, None, [SEEDS[2]], quiet=True)[SEEDS[2]], runs[2][SEEDS[2]]
+    assert ours.agent.updates == plain.agent.updates == 300
+    torch.testing.assert_close(params(ours.agent), params(plain.agent), atol=1e-6, rtol=0)
+    assert torch.equal(params(ours.agent), params(plain.agent))  # in fact bit for bit
+    assert stable(ours.history) == stable(plain.history)
+
+
+def test_each_seed_in_lockstep_follows_its_own_plain_run(runs):
+    """The proof that batching does not mix seeds: seed k of K = 3 is seed k's plain run, every epoch."""
+    _, lockstep, plain = runs
+    assert set(lockstep) == set(SEEDS)
+    for seed in SEEDS:
+        assert torch.equal(params(lockstep[seed].agent), params(plain[seed].agent)), seed
+        assert all(torch.equal(a, b) for a, b in zip(adam_state(lockstep[seed].agent), adam_state(plain[seed].agent)))
+        assert stable(lockstep[seed].history) == stable(plain[seed].history), seed
+        assert lockstep[seed].best["epoch"] == plain[seed].best["epoch"]
+    finals = [params(lockstep[seed].agent) for seed in SEEDS]
+    assert not torch.equal(finals[0], finals[1]) and not torch.equal(finals[1], finals[2])  # seeds do differ
+
+
+def test_per_seed_folders_hold_what_plain_runs_write(runs):
+    root, lockstep, _ = runs
+    assert sorted(p.name for p in (root / "lockstep").iterdir()) == [f"seed_{seed}" for seed in SEEDS]
+    for seed in SEEDS:
+        ours, theirs = root / "lockstep" / f"seed_{seed}", root / "plain" / f"seed_{seed}"
+        assert files(ours) == files(theirs)
+        assert json.loads((ours / "run.json").read_text()) == json.loads((theirs / "run.json").read_text())
+        assert (ours / "log.csv").read_text().splitlines()[0] == (theirs / "log.csv").read_text().splitlines()[0]
+        assert stable(read_log(ours)) == stable(read_log(theirs)) == stable(lockstep[seed].history)
+        for which in ("best", "last", 0, 1, 2):
+            agent = load_run_agent(ours, which)
+            assert agent.seed == seed and agent.config.update_backend == "numpy"
+            assert torch.equal(params(agent), params(load_run_agent(theirs, which))), (seed, which)
+
+
+def test_a_finished_lockstep_run_is_complete_for_plain_train_and_for_lockstep(runs):
+    root, lockstep, _ = runs
+    out = root / "lockstep"
+    mtimes = {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()}
+    again = train(CONFIG, out / f"seed_{SEEDS[1]}", seed=SEEDS[1], quiet=True)
+    assert again.history == lockstep[SEEDS[1]].history
+    assert torch.equal(params(again.agent), params(lockstep[SEEDS[1]].agent))
+    all_again = train_lockstep(CONFIG, out, SEEDS, quiet=True)
+    assert {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()} == mtimes  # nothing rewritten
+    assert all(all_again[seed].history == lockstep[seed].history for seed in SEEDS)
+
+
+def test_a_crash_mid_epoch_resumes_exactly(tmp_path, runs, monkeypatch):
+    _, reference, _ = runs
+    calls, original = {"n": 0}, BatchedDDPG.update
+
+    def crashing_update(self):
+        calls["n"] += 1
+        if calls["n"] == 200:  # in the middle of epoch 2 (updates 151-300)
+            raise RuntimeError("simulated crash")
+        return original(self)
+
+    monkeypatch.setattr(BatchedDDPG, "update", crashing_update)
+    with pytest.raises(RuntimeError, match="simulated crash"):
+        train_lockstep(CONFIG, tmp_path, SEEDS[:2], quiet=True)
+    assert all([r["epoch"] for r in read_log(tmp_path / f"seed_{seed}")] == [0, 1] for seed in SEEDS[:2])
+    monkeypatch.setattr(BatchedDDPG, "update", original)
+    resumed = train_lockstep(CONFIG, tmp_path, SEEDS[:2], quiet=True)
+    for seed in SEEDS[:2]:
+        assert stable(read_log(tmp_path / f"seed_{seed}")) == stable(reference[seed].history)
+        assert torch.equal(params(resumed[seed].agent), params(reference[seed].agent))
+
+
+def test_seeds_left_behind_by_a_crash_between_checkpoints_catch_up_exactly(tmp_path, runs, monkeypatch):
+    """Killed while writing epoch 1's checkpoints: seed 0 has them, seed 3 resumes from epoch 0 and catches up."""
+    _, reference, _ = runs
+    original = Trainer.end_epoch
+
+    def crashing_end_epoch(self, row):
+        if row["epoch"] == 1 and self.spec.seed == SEEDS[1]:
+            raise KeyboardInterrupt
+        return original(self, row)
+
+    monkeypatch.setattr(Trainer, "end_epoch", crashing_end_epoch)
+    with pytest.raises(KeyboardInterrupt):
+        train_lockstep(CONFIG, tmp_path, SEEDS[:2], quiet=True)
+    assert [len(read_log(tmp_path / f"seed_{seed}")) for seed in SEEDS[:2]] == [2, 1]
+    monkeypatch.setattr(Trainer, "end_epoch", original)
+    groups, original_init = [], Lockstep.__init__
+
+    def recording_init(self, trainers):
+        groups.append([t.spec.seed for t in trainers])
+        original_init(self, trainers)
+
+    monkeypatch.setattr(Lockstep, "__init__", recording_init)
+    resumed = train_lockstep(CONFIG, tmp_path, SEEDS[:2], quiet=True)
+    assert groups == [[3], [0, 3]]  # epoch 1 for the seed behind alone, then both
+    for seed in SEEDS[:2]:
+        assert stable(read_log(tmp_path / f"seed_{seed}")) == stable(reference[seed].history), seed
+        assert torch.equal(params(resumed[seed].agent), params(reference[seed].agent)), seed
+
+
+@pytest.mark.parametrize("seeds, fragment", [
+    ([], "seeds is empty"),
+    ([0, 1, 1], "distinct, got [1]"),
+    ([0, -2], "integers >= 0, got [-2]"),
+    (3, "list of integers"),
+])
+def test_bad_seeds_are_refused_by_name(seeds, fragment):
+    with pytest.raises(ValueError) as error:
+        train_lockstep(CONFIG, None, seeds, quiet=True)
+    assert fragment in str(error.value)
+
+
+def test_a_torch_update_config_or_another_algorithm_is_refused():
+    with pytest.raises(ValueError, match="update_backend must be 'numpy', got 'torch'"):
+        train_lockstep(preset_config("test"), None, [0], quiet=True)
+    sac = pytest.importorskip("trikaya_lite.agents.sac")
+    with pytest.raises(ValueError, match="lockstep supports DDPG only"):
+        train_lockstep(sac.SACConfig(), None, [0], quiet=True)
+
+
+def test_agents_of_different_shapes_are_refused_before_anything_is_written(tmp_path):
+    def shrink_seed_1(seed, agent):
+        if seed == 1:
+            agent.set_networks(Actor(4, 1, (9, 9)), Critic(4, 1, (9, 9)))
+
+    with pytest.raises(ValueError, match=r"one shape.*seed 1.*\(9, 4\)"):
+        train_lockstep(CONFIG, tmp_path / "run", [0, 1], quiet=True, initialize=shrink_seed_1)
+    assert not (tmp_path / "run").exists()
+    with pytest.raises(ValueError, match="needs at least one agent"):
+        BatchedDDPG([])
+
+
+def test_cli_lockstep_trains_the_seeds_and_needs_them(tmp_path, capsys):
+    out = tmp_path / "runs"
+    argv = ["train", "--preset", "test", "--hidden", "9", "9", "--epochs", "1", "--quiet", "--out", str(out)]
+    assert main(argv + ["--seeds", "2", "4", "--lockstep"]) == 0
+    text = capsys.readouterr().out
+    assert "done: seed 2" in text and "done: seed 4" in text
+    assert [r["epoch"] for r in read_log(out / "seed_4")] == [0, 1]
+    assert load_run_agent(out / "seed_2", "last").config.update_backend == "numpy"
+    # the same seeds one after another, plain path and numpy update: the same numbers
+    assert main(argv[:-1] + [str(tmp_path / "plain"), "--seeds", "2", "4", "--update-backend", "numpy"]) == 0
+    capsys.readouterr()
+    assert stable(read_log(tmp_path / "plain" / "seed_4")) == stable(read_log(out / "seed_4"))
+    for extra, fragment in ((["--lockstep"], "--lockstep needs --seeds"),
+                            (["--lockstep", "--seeds", "1", "--update-backend", "torch"], "got 'torch'"),
+                            (["--lockstep", "--seeds", "1", "1"], "distinct")):
+        assert main(argv + extra) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and fragment in err, err

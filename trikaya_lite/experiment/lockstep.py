@@ -1,0 +1,599 @@
+"""Lockstep multi-seed training: K seeds of one branch in one process (issue 9, section 1).
+
+``train_lockstep(config, out, seeds=[0, ..., 7])`` runs Algorithm 4.1 (with Algorithm 4.3 as LEARN)
+for K agents of the same shape at once: the K environments step together, and the K networks are
+stacked along a leading axis, so one numpy call does the work of K. Each seed keeps everything
+the plain :class:`~trikaya_lite.experiment.train.Trainer` gives it (its agent and its seed's
+initialisation, replay buffer, noise, warm-up generator and training environment; built by a
+``Trainer``, so the random streams are the plain path's, not re-invented ones), and its folder
+``out/seed_<k>`` receives what ``train(config, out/seed_<k>, seed=k)`` writes: run.json,
+log.csv/log.jsonl, checkpoints epoch_000..002, best and last_epoch_NNNN.
+
+The update is the numpy update of :mod:`trikaya_lite.agents.fast` (Eqs. 3.10, 3.42-3.45) with a
+leading seed axis: the matrix products go through ``np.matmul`` on [K, ...] stacks, which calls
+the same BLAS routine per seed as the single-seed update does, and Adam and Polyak are
+elementwise. Exploration uses the torch operations of ``DDPG.act`` seed by seed, evaluation the
+arithmetic of ``DDPG.frozen_policy`` batched. So a seed's numbers are those of the plain
+``update_backend='numpy'`` run bit for bit, whatever K and whichever seeds share the batch;
+``benchmarks/lockstep_speed.py`` measured this against ``torch.func.vmap`` and batched torch
+matmuls with autograd (docs/speed.md). A torch-backend run cannot be reproduced this way (torch
+and numpy round differently, and training amplifies it: 7e-4 apart after 400 updates of
+[100, 100]), so lockstep asks for ``update_backend='numpy'``.
+
+Resume: every seed restarts from its own last complete epoch; seeds that are behind (an
+interruption while the K checkpoints of an epoch were being written) run alone in lockstep until
+they catch up, which gives the same numbers because a seed's arithmetic does not depend on K.
+"""
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..agents import DDPG, DDPGConfig
+from ..agents.fast import single_threaded_blas
+from ..metrics import EpisodeRecord, compute_metrics
+from .logs import ResourceMeter
+from .train import RunSpec, Trainer, TrainResult, _prepare_out, _progress, latest_state
+
+__all__ = ["BatchedDDPG", "Lockstep", "check_alike", "check_seeds", "lockstep_config", "train_lockstep"]
+
+LAYERS = ("l1.weight", "l1.bias", "l2.weight", "l2.bias", "l3.weight", "l3.bias")
+REPLAY_FIELDS = ("obs", "action", "reward", "next_obs", "terminated")
+
+
+class _StackedNet:
+    """K Actors or K Critics of one shape as numpy stacks: one [K, P] parameter buffer, layer views.
+
+    The arithmetic is :class:`trikaya_lite.agents.fast._Net`'s with a leading seed axis (Eq. 4.10):
+        h1 = relu(W1 x1 + b1) m1,  h2 = relu(W2 x2 + b2) m2,  out = W3 h2 + b3
+    """
+
+    def __init__(self, nets: list, kind: str):
+        first = nets[0]
+        self.kind, self.action_dim = kind, first.action_dim
+        self.action_layer = getattr(first, "action_layer", None)
+        self.scale = np.float32(getattr(first, "action_scale", 1.0))
+        self.n1 = first.l1.out_features
+        shapes = [tuple(_layer(first, name).shape) for name in LAYERS]
+        self.flat = np.stack([np.concatenate([_layer(net, name).detach().numpy().ravel() for name in LAYERS])
+                              for net in nets]).astype(np.float32)
+        self.flat_grad = np.zeros_like(self.flat)
+        self.params, self.grads, offset = [], [], 0
+        K = len(nets)
+        for shape in shapes:
+            size = int(np.prod(shape))
+            self.params.append(self.flat[:, offset:offset + size].reshape(K, *shape))
+            self.grads.append(self.flat_grad[:, offset:offset + size].reshape(K, *shape))
+            offset += size
+        self.m1 = np.stack([net.mask1.numpy() for net in nets])[:, None, :]
+        self.m2 = np.stack([net.mask2.numpy() for net in nets])[:, None, :]
+        self.adam_m, self.adam_v = np.zeros_like(self.flat), np.zeros_like(self.flat)
+        self._scratch = np.zeros_like(self.flat)
+        self.lr, self.step = 0.0, 0
+
+    def forward(self, x1: np.ndarray, alpha: np.ndarray | None = None):
+        """Output [K, B, a] (actor) or [K, B] (critic) and what the backward pass needs (Eq. 4.10)."""
+        W1, b1, W2, b2, W3, b3 = self.params
+        if self.action_layer == 1:
+            x1 = np.concatenate((x1, alpha), axis=2)
+        z1 = x1 @ W1.transpose(0, 2, 1) + b1[:, None, :]
+        h1 = np.maximum(z1, 0.0) * self.m1
+        x2 = np.concatenate((h1, alpha), axis=2) if self.action_layer == 2 else h1
+        z2 = x2 @ W2.transpose(0, 2, 1) + b2[:, None, :]
+        h2 = np.maximum(z2, 0.0) * self.m2
+        out = h2 @ W3.transpose(0, 2, 1) + b3[:, None, :]
+        if self.kind == "actor":
+            squashed = np.tanh(out)
+            return self.scale * squashed, (x1, z1, x2, z2, h2, squashed, out)
+        return out[:, :, 0], (x1, z1, x2, z2, h2, None, out)
+
+    def backward(self, d_out: np.ndarray, cache, want_input_grad: bool = False, penalty: float = 0.0,
+                 param_grads: bool = True) -> np.ndarray | None:
+        """Gradients of sum(d_out * output) [+ penalty mean(u^2), u pre-tanh], per seed, into ``grads``."""
+        W1, _, W2, _, W3, _ = self.params
+        x1, z1, x2, z2, h2, squashed, pre = cache
+        if self.kind == "actor":
+            d_out = d_out * self.scale * (1.0 - squashed * squashed)  # through sc_a tanh(u)
+            if penalty:
+                d_out = d_out + (2.0 * penalty / pre[0].size) * pre
+        else:
+            d_out = d_out[:, :, None]
+        g = self.grads
+        if param_grads:
+            np.matmul(d_out.transpose(0, 2, 1), h2, out=g[4])
+            g[5][:] = d_out.sum(1)
+        dz2 = (d_out @ W3) * (z2 > 0) * self.m2
+        if param_grads:
+            np.matmul(dz2.transpose(0, 2, 1), x2, out=g[2])
+            g[3][:] = dz2.sum(1)
+        dx2 = dz2 @ W2
+        if not param_grads and self.action_layer == 2:
+            return dx2[:, :, self.n1:]
+        dz1 = dx2[:, :, :self.n1] * (z1 > 0) * self.m1
+        if param_grads:
+            np.matmul(dz1.transpose(0, 2, 1), x1, out=g[0])
+            g[1][:] = dz1.sum(1)
+        if not want_input_grad:
+            return None
+        if self.action_layer == 2:
+            return dx2[:, :, self.n1:]
+        return (dz1 @ W1)[:, :, -self.action_dim:]  # x1 = [s, alpha]: the last columns
+
+    def adam(self, beta1: float = 0.9, beta2: float = 0.999, eps: float = 1e-8) -> None:
+        """One ``torch.optim.Adam`` step per seed, elementwise on the [K, P] buffers (as agents/fast.py)."""
+        self.step += 1
+        bias1, bias2 = 1.0 - beta1 ** self.step, 1.0 - beta2 ** self.step
+        g, m, v, tmp = self.flat_grad, self.adam_m, self.adam_v, self._scratch
+        m *= beta1
+        m += (1.0 - beta1) * g
+        v *= beta2
+        np.multiply(g, g, out=tmp)
+        v += (1.0 - beta2) * tmp
+        np.sqrt(v, out=tmp)
+        tmp *= 1.0 / np.sqrt(bias2)
+        tmp += eps
+        np.divide(m, tmp, out=tmp)
+        tmp *= self.lr / bias1
+        self.flat -= tmp
+
+    def soft_update_from(self, source: _StackedNet, tau: np.float32) -> None:
+        """theta' <- theta' + tau (theta - theta') for every seed (Eq. 3.10)."""
+        np.subtract(source.flat, self.flat, out=self._scratch)
+        self._scratch *= tau
+        self.flat += self._scratch
+
+    # ------------------------------------------------------------------ to and from the agents
+    def load_adam(self, optimizers: list[dict], lr: float) -> None:
+        """Adam moments and the step count from K torch ``Adam.state_dict()`` (no state: step 0)."""
+        self.lr = lr
+        steps = set()
+        for k, state in enumerate(optimizers):
+            entries = [state["state"].get(i) for i in range(len(LAYERS))]
+            if not any(entries):
+                steps.add(0)
+                continue
+            if not all(entries):
+                raise ValueError(f"seed #{k}: Adam state covers only some {self.kind} parameters")
+            steps.add(int(float(entries[0]["step"])))
+            self.adam_m[k] = np.concatenate([e["exp_avg"].reshape(-1).numpy() for e in entries])
+            self.adam_v[k] = np.concatenate([e["exp_avg_sq"].reshape(-1).numpy() for e in entries])
+        if len(steps) != 1:
+            raise ValueError(f"lockstep needs one {self.kind} Adam step count for all seeds, got {sorted(steps)}")
+        self.step = steps.pop()
+
+    def adam_state(self, k: int, template: dict) -> dict:
+        """Seed k's Adam state in ``torch.optim.Adam.state_dict()`` format (``template``: its param_groups)."""
+        if self.step == 0:
+            return {"state": {}, "param_groups": template["param_groups"]}
+        state, offset = {}, 0
+        for i, view in enumerate(self.params):
+            n = view[k].size
+            state[i] = {"step": torch.tensor(float(self.step), dtype=torch.float32),
+                        "exp_avg": torch.from_numpy(self.adam_m[k, offset:offset + n].reshape(view[k].shape).copy()),
+                        "exp_avg_sq": torch.from_numpy(self.adam_v[k, offset:offset + n].reshape(view[k].shape).copy())}
+            offset += n
+        return {"state": state, "param_groups": template["param_groups"]}
+
+    def network_state(self, k: int, template: dict) -> dict:
+        """Seed k's network ``state_dict`` (masks from ``template``, the agent's own)."""
+        return {**template, **{name: torch.from_numpy(view[k].copy()) for name, view in zip(LAYERS, self.params)}}
+
+
+def _layer(net, name: str) -> torch.Tensor:
+    layer, kind = name.split(".")
+    return getattr(getattr(net, layer), kind)
+
+
+def _spec_without_seed(agent: DDPG) -> dict:
+    spec = agent.spec()
+    del spec["seed"]
+    return spec
+
+
+def _shapes(agent: DDPG) -> dict:
+    return {net: {k: tuple(t.shape) for k, t in getattr(agent, net).state_dict().items()} for net in DDPG.NETWORKS}
+
+
+def check_alike(agents: list[DDPG]) -> None:
+    """Lockstep needs DDPG agents of one shape and one config (seeds aside), or this ValueError says who differs."""
+    if not agents:
+        raise ValueError("lockstep needs at least one agent")
+    if not all(isinstance(a, DDPG) for a in agents):
+        raise ValueError(f"lockstep supports DDPG agents only, got {[type(a).__name__ for a in agents]}")
+    first = agents[0]
+    for k, agent in enumerate(agents[1:], start=1):
+        if _shapes(agent) != _shapes(first):
+            raise ValueError(f"lockstep needs agents of one shape: agent #{k} (seed {agent.seed}) has actor "
+                             f"{_shapes(agent)['actor']}, agent #0 (seed {first.seed}) {_shapes(first)['actor']}; "
+                             f"critics {_shapes(agent)['critic']} and {_shapes(first)['critic']}")
+        if _spec_without_seed(agent) != _spec_without_seed(first):
+            raise ValueError(f"lockstep needs agents of one config: agent #{k} (seed {agent.seed}) has "
+                             f"{_spec_without_seed(agent)}, agent #0 (seed {first.seed}) {_spec_without_seed(first)}")
+
+
+class BatchedDDPG:
+    """K DDPG agents of one shape trained as one: stacked networks, Adam states and replay buffers.
+
+    Built from the agents (their parameters, Adam states, replay contents and update counts are
+    read), it takes over their replay buffers (``agent.replay`` arrays become views of one [K, ...]
+    buffer; each buffer keeps its own sampling generator) and works on its own copies of the
+    networks; :meth:`write_back` puts the networks, Adam states, update counts and last losses
+    into the agents, which are then what K separate runs would hold (for evaluation, checkpoints).
+    """
+
+    def __init__(self, agents: list[DDPG]):
+        check_alike(agents)
+        single_threaded_blas()
+        first = agents[0]
+        self.agents, self.config = list(agents), first.config
+        cfg = self.config
+        self.gamma, self.tau = np.float32(cfg.gamma), np.float32(cfg.tau)
+        self.penalty, self.actor_delay = float(cfg.preactivation_penalty), int(cfg.actor_delay)
+        self.centre, self.half_range = first._centre.numpy(), first._half_range.numpy()
+        self.action_scale = first.action_scale
+        states = [agent.state_dict() for agent in agents]  # numpy backend: syncs its Adam state first
+        self.nets = {name: _StackedNet([getattr(a, name) for a in agents], "actor" if "actor" in name else "critic")
+                     for name in DDPG.NETWORKS}
+        self.nets["actor"].load_adam([s["actor_optim"] for s in states], cfg.actor_lr)
+        self.nets["critic"].load_adam([s["critic_optim"] for s in states], cfg.critic_lr)
+        updates = {agent.updates for agent in agents}
+        if len(updates) != 1:
+            raise ValueError(f"lockstep needs agents with one update count, got {sorted(updates)}")
+        self.updates = updates.pop()
+        self.last_losses = [{k: float(v) for k, v in agent.last_losses.items()} for agent in agents]
+        self._share_replay()
+        # torch views of each seed's actor (they follow the in-place updates) for exact exploration
+        actor = self.nets["actor"]
+        self._actor_views = [[torch.from_numpy(p[k]) for p in actor.params]
+                             + [torch.from_numpy(actor.m1[k, 0]), torch.from_numpy(actor.m2[k, 0])]
+                             for k in range(len(agents))]
+        self._centre_t, self._half_range_t = first._centre, first._half_range
+        self._explore_out = torch.zeros(len(agents), first.action_dim)
+
+    def _share_replay(self) -> None:
+        """One [K, capacity, ...] array per replay field; each agent's buffer becomes a view of row k."""
+        replays = [agent.replay for agent in self.agents]
+        where = {(r.position, r.size) for r in replays}
+        if len(where) != 1:
+            raise ValueError(f"lockstep needs replay buffers filled alike, got (position, size) {sorted(where)}")
+        self.replays = replays
+        for name in REPLAY_FIELDS:
+            shared = np.stack([getattr(r, name) for r in replays])
+            setattr(self, name, shared)
+            for k, r in enumerate(replays):
+                setattr(r, name, shared[k])
+        self._rows = np.arange(len(replays))[:, None]
+
+    @property
+    def size(self) -> int:
+        return len(self.agents)
+
+    # ------------------------------------------------------------------ acting and storing
+    def policy(self, obs: np.ndarray) -> np.ndarray:
+        """alpha_k = pi_theta_k(s_k) for all seeds at once (Eq. 3.39): obs [K, d] -> [K, a] float64.
+
+        The arithmetic of :meth:`DDPG.frozen_policy` (matrix-vector products per seed), bit for bit.
+        """
+        W1, b1, W2, b2, W3, b3 = self.nets["actor"].params
+        net = self.nets["actor"]
+        s = ((np.asarray(obs, dtype=np.float32) - self.centre) / self.half_range)[:, :, None]
+        h1 = np.maximum(W1 @ s + b1[:, :, None], 0.0) * net.m1.transpose(0, 2, 1)
+        h2 = np.maximum(W2 @ h1 + b2[:, :, None], 0.0) * net.m2.transpose(0, 2, 1)
+        return (net.scale * np.tanh(W3 @ h2 + b3[:, :, None]))[:, :, 0].astype(np.float64)
+
+    def explore(self, obs: np.ndarray) -> np.ndarray:
+        """Behaviour actions clip(pi_k(s_k) + eps_k) with each seed's own noise (Algorithm 4.3, line 9).
+
+        pi_k(s_k) is computed seed by seed with the torch operations of ``DDPG.act`` on views of the
+        stacked parameters, so the actions are the plain path's bit for bit. A batched numpy forward
+        (:meth:`policy`) is ~10x cheaper but differs in the last float32 bit, and training amplifies
+        that: 1.7e-3 apart in the parameters after 300 updates of [100, 100], measured.
+        """
+        x = (torch.from_numpy(np.asarray(obs, dtype=np.float32)) - self._centre_t) / self._half_range_t
+        out, scale = self._explore_out, self.action_scale
+        with torch.inference_mode():
+            for k, (W1, b1, W2, b2, W3, b3, m1, m2) in enumerate(self._actor_views):
+                h1 = torch.mv(W1, x[k]).add_(b1).relu_().mul_(m1)
+                h2 = torch.mv(W2, h1).add_(b2).relu_().mul_(m2)
+                out[k] = torch.mv(W3, h2).add_(b3).tanh_().mul_(scale)
+        noise = np.stack([agent.noise() for agent in self.agents])
+        return np.clip(out.numpy().astype(np.float64) + noise, -scale, scale)
+
+    def store(self, obs, action, reward, next_obs, terminated) -> None:
+        """Put transition k into replay buffer k (Algorithm 4.3, line 19), as ``DDPG.store`` does."""
+        values = (("obs", obs), ("action", action), ("reward", reward), ("next_obs", next_obs))
+        if not all(np.isfinite(value).all() for _, value in values):
+            for name, value in values:
+                bad = ~np.isfinite(np.reshape(value, (self.size, -1))).all(axis=1)
+                if bad.any():
+                    k = int(np.argmax(bad))
+                    raise ValueError(f"transition {name} of seed {self.agents[k].seed} must be finite, "
+                                     f"got {value[k]!r}")
+        i = self.replays[0].position
+        self.obs[:, i], self.action[:, i], self.reward[:, i] = obs, action, reward
+        self.next_obs[:, i], self.terminated[:, i] = next_obs, terminated
+        for r in self.replays:
+            r.position = (i + 1) % r.capacity
+            r.size = min(r.size + 1, r.capacity)
+
+    def ready(self) -> bool:
+        return self.agents[0].ready()
+
+    # ------------------------------------------------------------------ learning
+    def update(self) -> None:
+        """One DDPG update per seed (Algorithm 4.3, lines 20-24): critic, actor, targets.
+
+        Critic step on Eq. 3.44 with the target of Eq. 3.45, actor step on Eq. 3.42 through the
+        updated critic (gradient Eq. 3.43; not during the first ``actor_delay`` updates), Polyak
+        step of Eq. 3.10. Each seed draws its minibatch from its own buffer with its own generator.
+        """
+        idx = np.stack([r.sample_indices(self.config.batch_size) for r in self.replays])
+        batch = {name: getattr(self, name)[self._rows, idx] for name in REPLAY_FIELDS}
+        s, s_next = self._normalize(batch["obs"]), self._normalize(batch["next_obs"])
+        size = np.float32(s.shape[1])
+        nets = self.nets
+        next_alpha, _ = nets["actor_target"].forward(s_next)
+        next_q, _ = nets["critic_target"].forward(s_next, next_alpha)
+        y = batch["reward"] + self.gamma * (1.0 - batch["terminated"]) * next_q
+        q, cache = nets["critic"].forward(s, batch["action"])
+        critic_losses = np.mean((q - y) ** 2, axis=1)
+        nets["critic"].backward(2.0 * (q - y) / size, cache)
+        nets["critic"].adam()
+        actor_losses = self._actor_step(s, size) if self.updates >= self.actor_delay else None
+        nets["actor_target"].soft_update_from(nets["actor"], self.tau)
+        nets["critic_target"].soft_update_from(nets["critic"], self.tau)
+        self.updates += 1
+        if actor_losses is None:
+            self.last_losses = [{"critic": float(c)} for c in critic_losses]
+        else:
+            self.last_losses = [{"critic": float(c), "actor": a} for c, a in zip(critic_losses, actor_losses)]
+
+    def _actor_step(self, s: np.ndarray, size: np.float32) -> list[float]:
+        """L = -mean Q(s, pi(s)) [+ lambda mean u^2] per seed through the updated critic (Eqs. 3.42-3.43)."""
+        actor, critic = self.nets["actor"], self.nets["critic"]
+        alpha, actor_cache = actor.forward(s)
+        q_pi, critic_cache = critic.forward(s, alpha)
+        d_alpha = critic.backward(np.full_like(q_pi, -1.0 / size), critic_cache, want_input_grad=True,
+                                  param_grads=False)
+        actor.backward(d_alpha, actor_cache, penalty=self.penalty)
+        actor.adam()
+        pre = actor_cache[-1].reshape(self.size, -1)
+        q_mean = np.mean(q_pi, axis=1)
+        if not self.penalty:
+            return [float(-q) for q in q_mean]
+        return [float(-q + self.penalty * p) for q, p in zip(q_mean, np.mean(pre * pre, axis=1))]
+
+    def _normalize(self, obs: np.ndarray) -> np.ndarray:
+        """P_minmax of Algorithm 4.1, line 4, as :meth:`DDPG.normalize`."""
+        return (obs - self.centre) / self.half_range
+
+    def write_back(self) -> None:
+        """Networks, Adam states, update counts and last losses into the K agents."""
+        for k, agent in enumerate(self.agents):
+            state = agent.state_dict(optimizers=False)
+            for name in DDPG.NETWORKS:
+                state[name] = self.nets[name].network_state(k, state[name])
+            state["actor_optim"] = self.nets["actor"].adam_state(k, agent.actor_optim.state_dict())
+            state["critic_optim"] = self.nets["critic"].adam_state(k, agent.critic_optim.state_dict())
+            state["updates"] = self.updates
+            agent.load_state_dict(state)
+            agent.last_losses = dict(self.last_losses[k])
+
+    def parameters_finite(self) -> list[bool]:
+        return [all(np.isfinite(net.flat[k]).all() for net in self.nets.values()) for k in range(self.size)]
+
+
+class Lockstep:
+    """The trainers of K seeds and the steps of Algorithm 4.1 for all of them at once.
+
+    Each step is its :class:`~trikaya_lite.experiment.train.Trainer` counterpart with a loop over
+    seeds where a seed has its own random stream (warm-up actions, noise, replay draws, resets)
+    and one batched call where it has not (policy, update).
+    """
+
+    def __init__(self, trainers: list[Trainer]):
+        self.trainers = list(trainers)
+        specs = {json.dumps({**t.spec.to_dict(), "seed": None}, sort_keys=True) for t in self.trainers}
+        if len(specs) > 1:
+            raise ValueError(f"lockstep needs one run spec apart from the seed, got {len(specs)}: {sorted(specs)}")
+        self.batched = BatchedDDPG([t.agent for t in self.trainers])
+        self.config: DDPGConfig = self.trainers[0].spec.config
+        self.quiet = self.trainers[0].quiet
+        self.meter = ResourceMeter()
+
+    def collect(self, steps: int, learn: bool, desc: str) -> None:
+        """LEARN (Algorithm 4.3, lines 6-19) for every seed, as ``Trainer.collect``: ``steps`` env steps each.
+
+        Actions: each seed's noisy policy (line 9, :meth:`BatchedDDPG.explore`) or its uniform warm-up draws;
+        ATACOM (lines 10-17) runs inside each ``env.step``; transition k goes to replay buffer k
+        (line 19); with ``learn``, every ``steps_per_fit`` steps are followed by as many updates.
+        """
+        cfg, batched = self.config, self.batched
+        envs, agents = [t.env for t in self.trainers], batched.agents
+        uniform = not learn and cfg.warmup_actions == "uniform"
+        space = envs[0].action_space
+        low, high = space.low.astype(np.float64), space.high.astype(np.float64)
+        obs = np.stack([env.reset()[0] for env in envs])
+        for agent in agents:
+            agent.noise.reset()
+        next_obs, reward = np.empty_like(obs), np.empty(len(envs))
+        terminated, truncated = np.zeros(len(envs), bool), np.zeros(len(envs), bool)
+        bar = _progress(steps, desc, self.quiet, leave=False)
+        for t in range(1, steps + 1):
+            if uniform:
+                action = np.stack([trainer.warmup_rng.uniform(low, high) for trainer in self.trainers])
+            else:
+                action = batched.explore(obs)
+            for k, env in enumerate(envs):
+                next_obs[k], reward[k], terminated[k], truncated[k], _ = env.step(action[k])
+            batched.store(obs, action, reward, next_obs, terminated)
+            obs, next_obs = next_obs, obs
+            for k in np.flatnonzero(terminated | truncated):
+                obs[k] = envs[k].reset()[0]
+                agents[k].noise.reset()
+            if learn and t % cfg.steps_per_fit == 0 and batched.ready():
+                for _ in range(cfg.steps_per_fit):
+                    batched.update()
+            if t % 250 == 0 or t == steps:
+                bar.update(t - bar.n)
+        bar.close()
+        for trainer in self.trainers:
+            trainer.env_steps += steps
+
+    def evaluate(self) -> list:
+        """Algorithm 4.2 for every seed: the deterministic policy on ``episodes_per_test`` episodes.
+
+        Episode i of every seed starts from ``eval_env.reset(seed=eval_seed + i)``, the start states
+        of :func:`trikaya_lite.experiment.evaluate`; the K rollouts step together, with one batched
+        policy call (bit for bit ``DDPG.frozen_policy``) per step.
+        """
+        envs = [t.eval_env for t in self.trainers]
+        seed = self.trainers[0].spec.eval_seed
+        records = [[] for _ in envs]
+        for i in range(self.config.episodes_per_test):
+            obs = np.stack([env.reset(seed=seed + i)[0] for env in envs])
+            steps = [([], [], []) for _ in envs]  # rewards, c, c_dq
+            running = list(range(len(envs)))
+            while running:
+                action = self.batched.policy(obs)  # finished seeds' rows are computed and ignored
+                still = []
+                for k in running:
+                    obs[k], reward, terminated, truncated, info = envs[k].step(action[k])
+                    for log, value in zip(steps[k], (reward, info["c"], info["c_dq"])):
+                        log.append(value)
+                    if terminated or truncated:
+                        outcome = {key: v for key, v in info.items() if key not in ("f", "g", "c", "c_dq")}
+                        records[k].append(EpisodeRecord(*map(np.array, steps[k]), outcome))
+                    else:
+                        still.append(k)
+                running = still
+        gamma = envs[0].unwrapped.task.gamma
+        return [compute_metrics(episodes, gamma) for episodes in records]
+
+    def run_epoch(self, epoch: int) -> list[dict]:
+        """Epoch 0: warm-up and the untrained agents' metrics; epoch i: LEARN, then metrics (Algorithm 4.1).
+
+        One log row per seed, as ``Trainer.run_epoch`` writes it; the machine columns (wall time,
+        CPU, memory) are those of the whole lockstep epoch.
+        """
+        cfg = self.config
+        self.meter.start()
+        t0 = time.perf_counter()
+        if epoch == 0:
+            if cfg.warmup:
+                self.collect(cfg.warmup, learn=False, desc="warm-up")
+        else:
+            self.collect(cfg.steps_per_epoch, learn=True, desc=f"epoch {epoch}")
+            self.batched.write_back()
+            for agent, finite in zip(self.batched.agents, self.batched.parameters_finite()):
+                if not finite:
+                    raise ValueError(f"training diverged: non-finite network parameters after epoch {epoch} "
+                                     f"(seed {agent.seed})")
+        t1 = time.perf_counter()
+        metrics = self.evaluate()
+        t2 = time.perf_counter()
+        machine = self.meter.stop()
+        rows = []
+        for trainer, result in zip(self.trainers, metrics):
+            losses = {k: float(v) for k, v in trainer.agent.last_losses.items()}
+            rows.append({"epoch": epoch, **result.summary(), "env_steps": trainer.env_steps,
+                         "updates": trainer.agent.updates, "critic_loss": losses.get("critic"),
+                         "actor_loss": losses.get("actor"), **machine, "train_time_s": t1 - t0,
+                         "eval_time_s": t2 - t1})
+        return rows
+
+
+def lockstep_config(config: DDPGConfig | str | None = None) -> DDPGConfig:
+    """The config of a lockstep run: a DDPGConfig with ``update_backend='numpy'``.
+
+    A preset name (None: the default preset) gets the numpy backend; a DDPGConfig must have it
+    already. Lockstep computes the numpy update, and a torch-backend run's rounding differs.
+    """
+    from .presets import default_preset, preset_config
+    if config is None or isinstance(config, str):
+        return preset_config(config or default_preset(), update_backend="numpy")
+    if not isinstance(config, DDPGConfig):
+        what = f"config must be a DDPGConfig or a preset name, got {type(config).__name__}"
+        raise ValueError(f"lockstep supports DDPG only: {what}")  # noqa: TRY004 - the CLI reports ValueErrors
+    if config.update_backend != "numpy":
+        raise ValueError(f"lockstep trains with the numpy update (agents/fast.py) batched over seeds, so "
+                         f"config.update_backend must be 'numpy', got {config.update_backend!r}; the torch "
+                         f"update rounds differently and a lockstep run could not reproduce it")
+    return config
+
+
+def check_seeds(seeds) -> list[int]:
+    """``seeds`` as a list of distinct integers >= 0, or a ValueError naming what is wrong."""
+    try:
+        seeds = list(seeds)
+    except TypeError:
+        raise ValueError(f"seeds must be a list of integers >= 0, got {seeds!r}") from None
+    if not seeds:
+        raise ValueError("seeds is empty: lockstep needs at least one seed")
+    bad = [s for s in seeds if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0]
+    if bad:
+        raise ValueError(f"seeds must be integers >= 0, got {bad!r} in {seeds!r}")
+    twice = sorted({int(s) for s in seeds if seeds.count(s) > 1})
+    if twice:
+        raise ValueError(f"seeds must be distinct, got {twice} more than once in {seeds!r}")
+    return [int(s) for s in seeds]
+
+
+def _start_epoch(trainer: Trainer, overwrite: bool, resume: bool) -> int:
+    """Prepare ``trainer.out`` as ``train`` does and restore its last complete epoch; the next epoch to run."""
+    if trainer.out is None:
+        return 0
+    _prepare_out(trainer.out, trainer.spec, overwrite)
+    state = latest_state(trainer.out)
+    if state is None:
+        return 0
+    if not resume:
+        raise ValueError(f"{trainer.out} already holds a run; pass resume=True or overwrite=True")
+    return trainer.restore(state) + 1
+
+
+def train_lockstep(config: DDPGConfig | str | None = None, out: str | Path | None = None,
+                   seeds=(0,), *, task: str = "circular_track", backend: str = "pymunk", csm: bool = True,
+                   eval_seed: int = 12345, quiet: bool | None = None, overwrite: bool = False,
+                   resume: bool = True, initialize: Callable[[int, DDPG], None] | None = None
+                   ) -> dict[int, TrainResult]:
+    """Train DDPG with ATACOM for several seeds in lockstep: Algorithm 4.1 (LEARN: Algorithm 4.3), resumable.
+
+    Seed k's run is ``train(config, out / f"seed_{k}", seed=k, ...)``: the same files and, bit for
+    bit, the same numbers (apart from the machine columns of the log, which are those of the
+    whole lockstep epoch); ``config`` as in :func:`lockstep_config`.
+    ``initialize(seed, agent)`` may change each fresh agent before epoch 0 (e.g. install that
+    seed's ticket), also on resume; all agents must end up with one shape. Every seed resumes
+    from its own last complete epoch. Returns {seed: TrainResult}.
+    """
+    from ..course import running_as_test
+    seeds = check_seeds(seeds)
+    config = lockstep_config(config)
+    quiet = running_as_test() if quiet is None else quiet
+    trainers = []
+    for seed in seeds:
+        spec = RunSpec(config=config, task=task, backend=backend, csm=bool(csm), seed=seed, eval_seed=int(eval_seed))
+        trainer = Trainer(spec, None if out is None else Path(out) / f"seed_{seed}", quiet)
+        if initialize is not None:
+            initialize(seed, trainer.agent)
+        trainers.append(trainer)
+    check_alike([t.agent for t in trainers])  # before anything is written
+    starts = [_start_epoch(trainer, overwrite, resume) for trainer in trainers]
+    bar = _progress(config.epochs + 1, f"epochs, {len(seeds)} seeds in lockstep", quiet, initial=min(starts))
+    group = None
+    for epoch in range(min(starts), config.epochs + 1):
+        active = [trainer for trainer, start in zip(trainers, starts) if start <= epoch]
+        if group is None or group.trainers != active:  # seeds that were behind have caught up
+            group = Lockstep(active)
+        rows = group.run_epoch(epoch)
+        for trainer, row in zip(active, rows):
+            trainer.end_epoch(row)
+        bar.set_postfix(J=f"{np.mean([r['J'] for r in rows]):.2f}", C_max=f"{max(r['C_max'] for r in rows):.1e}")
+        bar.update(1)
+    bar.close()
+    return {seed: TrainResult(t.agent, t.history, t.best, t.out) for seed, t in zip(seeds, trainers)}
