@@ -824,3 +824,433 @@ def check_slice_ticket(slice_ticket) -> int:
             _expect(f"{call}\n  the actions of the actor built from your slices on 64 random states",
                     _numpy(small(states)), _numpy(net(states)), atol=1e-6)
     return len(cases)
+
+
+# ---- notebook 06
+# The Circular Track study: the resource columns of Tables 5.6-5.12 from the shipped logs and agents, and
+# reading Fig. 5.2's box plot. Each checker recomputes its answers from the data it passes (the shipped
+# pretrained runs of all four tasks and hand-made cases), never from stored numbers.
+__all__ += ["check_relative_speed_up", "check_parameter_reduction", "check_read_box_plot"]
+
+_STUDY_TASKS = ("circular_track", "planar_hit", "planar_defend", "iiwa_hit")
+
+
+def _epoch_seconds(seeds: dict) -> float:
+    """Mean train_time_s + eval_time_s over the trained epochs (epoch >= 1) of every seed."""
+    return float(np.mean([r["train_time_s"] + r["eval_time_s"] for rows in seeds.values() for r in rows
+                          if r["epoch"] >= 1]))
+
+
+def _mean_of(seeds: dict, key, first: int = 1) -> float:
+    """Mean of ``key(row)`` over the epochs >= ``first`` of every seed (the usual mistakes' versions)."""
+    return float(np.mean([key(r) for rows in seeds.values() for r in rows if r["epoch"] >= first]))
+
+
+def _synthetic_logs() -> dict:
+    """Hand-made logs in which each usual mistake gives a different number: an expensive epoch 0 (the
+    untrained evaluation), evaluation as long as training, and a wall time with a fixed overhead."""
+    def rows(train: float, evaluate: float, epochs: int = 3, seed: int = 0) -> list[dict]:
+        jitter = np.random.default_rng(seed).uniform(-0.05, 0.05, epochs + 1)
+        out = [{"epoch": 0, "train_time_s": 0.0, "eval_time_s": 5.0, "wall_time_s": 5.5}]
+        for epoch in range(1, epochs + 1):
+            t, e = train + jitter[epoch], evaluate
+            out.append({"epoch": epoch, "train_time_s": t, "eval_time_s": e, "wall_time_s": t + e + 0.5})
+        return out
+    return {"full": {0: rows(2.0, 1.0, seed=0), 1: rows(2.2, 1.0, seed=1)},
+            "ticket": {0: rows(0.5, 1.0, seed=2), 1: rows(0.6, 1.0, seed=3)},
+            "random_short": {0: rows(0.4, 1.1, seed=4), 1: rows(0.45, 1.1, seed=5)}}
+
+
+@checker("Exercise: the relative speed-up per epoch (Tables 5.6-5.12)")
+def check_relative_speed_up(relative_speed_up) -> int:
+    """``relative_speed_up(logs, branch)`` -> 100 (t_full / t_branch - 1), t = mean seconds per trained epoch.
+
+    Checked on hand-made logs and on the shipped logs of all four tasks, recomputed here from the rows.
+    """
+    import copy
+
+    from ..pretrained import load_logs
+
+    cases = [("hand-made logs", _synthetic_logs())] + [(f"pretrained.load_logs({t!r})", load_logs(t))
+                                                       for t in _STUDY_TASKS]
+    count = 0
+    for name, logs in cases:
+        for branch in ("ticket", "random_short", "full"):
+            call = f"relative_speed_up(logs=<{name}>, branch={branch!r})"
+            full, mine = logs["full"], logs[branch]
+            t_full, t_branch = _epoch_seconds(full), _epoch_seconds(mine)
+            expected = 100.0 * (t_full / t_branch - 1.0)
+
+            def speed_up(key, first=1, f=full, b=mine):
+                return 100.0 * (_mean_of(f, key, first) / _mean_of(b, key, first) - 1.0)
+            hints = [
+                (lambda got: branch != "full" and np.isclose(got, 100.0 * (t_branch / t_full - 1.0)),
+                 "the ratio is upside down: a branch that needs less time per epoch than Full has a positive "
+                 "speed-up, 100 (t_full / t_branch - 1)."),
+                (lambda got: np.isclose(got, 100.0 * t_full / t_branch),
+                 "that is the ratio t_full / t_branch in percent; the speed-up is the change, "
+                 "100 (t_full / t_branch - 1), so Full itself scores 0 %."),
+                (lambda got: branch != "full" and np.isclose(got, 100.0 * (1.0 - t_branch / t_full)),
+                 "that is the share of time saved, 100 (1 - t_branch / t_full); Table 5.6's speed-up is "
+                 "100 (t_full / t_branch - 1) (7.4 min vs 2.5 min per epoch: +197 %)."),
+                (lambda got: branch != "full" and np.isclose(got, expected / 100.0),
+                 "return a percentage, not a fraction."),
+                (lambda got: np.isclose(got, speed_up(lambda r: r["train_time_s"])),
+                 "an epoch of Algorithm 4.1 ends with its evaluation: its time is train_time_s + eval_time_s."),
+                (lambda got: np.isclose(got, speed_up(lambda r: r["train_time_s"] + r["eval_time_s"], first=0)),
+                 "row 0 is the evaluation of the untrained agent, not a training epoch: average over the rows "
+                 "with epoch >= 1."),
+                (lambda got: np.isclose(got, speed_up(lambda r: r["wall_time_s"])),
+                 "use train_time_s + eval_time_s (the time of the epoch's work); wall_time_s also counts "
+                 "checkpoints and logging."),
+            ]
+            got = _call(relative_speed_up, "relative_speed_up", {"logs": copy.deepcopy(logs), "branch": branch})
+            _expect(call, got, np.array(expected), vector=True, hints=hints)
+            count += 1
+    return count
+
+
+def _synthetic_agents() -> list[tuple[str, object, object]]:
+    """(name, full agent, small agent) pairs in which the critic is pruned too, so that counting only the
+    actor, only weights, or hidden units gives a different number from counting every parameter."""
+    from ..agents import DDPG, DDPGConfig
+
+    def agent(obs_dim, action_dim, hidden, critic_hidden):
+        config = DDPGConfig(hidden=hidden, critic_hidden=critic_hidden, replay_capacity=10, warmup=10)
+        return DDPG(obs_dim, action_dim, -np.ones(obs_dim), np.ones(obs_dim), config)
+    return [("DDPG(obs 4, action 1, actor [20, 10], critic [30, 30])", agent(4, 1, (20, 10), (30, 30)),
+             "DDPG(obs 4, action 1, actor [2, 1], critic [6, 3])", agent(4, 1, (2, 1), (6, 3))),
+            ("DDPG(obs 12, action 3, actor [50, 40], critic [60, 50])", agent(12, 3, (50, 40), (60, 50)),
+             "DDPG(obs 12, action 3, actor [5, 4], critic [60, 50])", agent(12, 3, (5, 4), (60, 50)))]
+
+
+def _count(net, weights_only: bool = False) -> int:
+    return sum(p.numel() for name, p in net.named_parameters() if not (weights_only and name.endswith("bias")))
+
+
+@checker("Exercise: the parameter reduction against Full (Tables 5.6-5.12)")
+def check_parameter_reduction(parameter_reduction) -> int:
+    """``parameter_reduction(full_agent, branch_agent)`` -> 100 (1 - N_branch / N_full), N = actor + critic parameters.
+
+    Checked on hand-made agents (critic pruned too) and on the shipped agents of all four tasks.
+    """
+    from ..pretrained import load_agent
+
+    cases = []
+    for full_name, full, small_name, small in _synthetic_agents():
+        cases += [(full_name, full, small_name, small), (full_name, full, full_name, full)]
+    for task in _STUDY_TASKS:
+        full = load_agent(task, "full")
+        cases += [(f"pretrained.load_agent({task!r}, 'full')", full, f"pretrained.load_agent({task!r}, {b!r})",
+                   load_agent(task, b)) for b in ("ticket", "random_short")]
+    for full_name, full, small_name, small in cases:
+        call = f"parameter_reduction(full_agent=<{full_name}>, branch_agent=<{small_name}>)"
+        n_full, n_small = _count(full.actor) + _count(full.critic), _count(small.actor) + _count(small.critic)
+        expected = 100.0 * (1.0 - n_small / n_full)
+        same = small is full
+        units = sum(small.actor.hidden) / sum(full.actor.hidden)
+        hints = [
+            (lambda got: not same and np.isclose(got, 100.0 * (1.0 - _count(small.actor) / _count(full.actor))),
+             "that counts the actor only; the agent trains its critic too: count the parameters of actor and "
+             "critic (the pipeline's 'parameters' column)."),
+            (lambda got: not same and np.isclose(got, 100.0 * (1.0 - units)),
+             "that is the reduction in hidden units (Table 5.1's layer sizes); count the parameters, weights "
+             "and biases of every layer of actor and critic."),
+            (lambda got: not same and np.isclose(got, 100.0 * (1.0 - (_count(small.actor, True)
+                                                                      + _count(small.critic, True))
+                                                               / (_count(full.actor, True)
+                                                                  + _count(full.critic, True)))),
+             "the biases are parameters too."),
+            (lambda got: np.isclose(got, 100.0 * n_small / n_full),
+             "that is the share that is kept; the reduction is the share removed, 100 (1 - N_branch / N_full)."),
+            (lambda got: not same and np.isclose(got, 100.0 * (n_full / n_small - 1.0)),
+             "the reduction compares with Full's count: 100 (1 - N_branch / N_full), at most 100 %."),
+            (lambda got: not same and np.isclose(got, expected / 100.0), "return a percentage, not a fraction."),
+        ]
+        got = _call(parameter_reduction, "parameter_reduction", {"full_agent": full, "branch_agent": small})
+        _expect(call, got, np.array(expected), vector=True, hints=hints)
+    return len(cases)
+
+
+def _box(values) -> tuple[float, float]:
+    """(median, IQR) as a box plot draws them (numpy's linear-interpolation percentiles, as matplotlib)."""
+    q1, median, q3 = np.percentile(np.asarray(values, dtype=float), [25, 50, 75])
+    return float(median), float(q3 - q1)
+
+
+def _box_cases() -> list[tuple[str, dict]]:
+    """Hand-made boxes (mean and median disagree; range and IQR disagree; the ticket far below) and the final
+    J per seed of the shipped runs of all four tasks."""
+    from ..pretrained import load_logs
+
+    cases = [
+        ("hand-made: one outlier lifts Full's mean", {"full": np.array([1.0, 2.0, 3.0, 100.0]),
+                                                     "ticket": np.array([10.0, 11.0, 12.0, 13.0, 14.0]),
+                                                     "random_short": np.array([9.0, 9.5, 10.0, 30.0])}),
+        ("hand-made: narrow boxes, long whiskers", {"full": np.array([15.0, 16.0, 18.0]),
+                                                   "ticket": np.array([20.0, 21.0, 21.5, 22.0, 40.0]),
+                                                   "random_short": np.array([0.0, 17.0, 17.5, 18.0, 19.0])}),
+        ("hand-made: the ticket far below", {"full": np.array([5.0, 6.0, 7.0]), "ticket": np.array([1.0, 2.0, 3.0]),
+                                            "random_short": np.array([10.0, 11.0, 12.0])}),
+    ]
+    for task in _STUDY_TASKS:
+        logs = load_logs(task)
+        cases.append((f"final J per seed of pretrained.load_logs({task!r})",
+                      {b: np.array([seeds[s][-1]["J"] for s in sorted(seeds)]) for b, seeds in logs.items()}))
+    return cases
+
+
+@checker("Exercise: read Fig. 5.2's box plot (median, gap, IQR)")
+def check_read_box_plot(read_box_plot) -> int:
+    """``read_box_plot(values)`` -> (branch with the highest median, median gap ticket - random short,
+    whether that gap is larger than the larger of the two boxes' IQRs)."""
+    cases = _box_cases()
+    for name, values in cases:
+        call = f"read_box_plot(values=<{name}: " + ", ".join(f"{b}={_fmt(v)}" for b, v in values.items()) + ">)"
+        got = _call(read_box_plot, "read_box_plot", {"values": values})
+        if not isinstance(got, (tuple, list)) or len(got) != 3:
+            raise AssertionError(f"{call}\n  expected a tuple (branch, gap, gap_exceeds_iqr), got "
+                                 f"{type(got).__name__} {got!r}")
+        best, gap, exceeds = got
+        medians = {b: _box(v)[0] for b, v in values.items()}
+        means = {b: float(np.mean(v)) for b, v in values.items()}
+        top = max(medians.values())
+        winners = sorted(b for b, m in medians.items() if np.isclose(m, top, rtol=0, atol=1e-12))
+        if best not in winners:
+            hint = ("\n  hint: that branch has the highest mean; the box's middle line is the median."
+                    if best == max(means, key=means.get) else "")
+            raise AssertionError(f"{call} returned the branch {best!r} first\n  expected {' or '.join(map(repr, winners))}"
+                                 f" (the highest median line: {', '.join(f'{b} {m:.4g}' for b, m in medians.items())})"
+                                 f"\n  got      {best!r}{hint}")
+        (m_t, iqr_t), (m_s, iqr_s) = _box(values["ticket"]), _box(values["random_short"])
+        expected_gap = m_t - m_s
+        t, s = values["ticket"], values["random_short"]
+        _expect(f"{call}\n  returned the gap (second item)", gap, np.array(expected_gap), vector=True, hints=[
+            (lambda g: np.isclose(g, -expected_gap) and expected_gap != 0,
+             "the gap is ticket minus random short: positive when the ticket's median is higher."),
+            (lambda g: np.isclose(g, np.mean(t) - np.mean(s)), "compare the medians (the boxes' middle lines), "
+                                                               "not the means."),
+        ])
+        expected_exceeds = bool(abs(expected_gap) > max(iqr_t, iqr_s))
+        if not isinstance(exceeds, (bool, np.bool_)) or bool(exceeds) != expected_exceeds:
+            spans = {b: float(np.ptp(v)) for b, v in (("ticket", t), ("random_short", s))}
+            if not isinstance(exceeds, (bool, np.bool_)):
+                hint = "\n  hint: the third item is True or False."
+            elif bool(exceeds) == (abs(expected_gap) > min(iqr_t, iqr_s)):
+                hint = "\n  hint: compare with the larger of the two IQRs: the gap must clear the wider box."
+            elif bool(exceeds) == (abs(expected_gap) > max(spans.values())):
+                hint = ("\n  hint: the IQR is the height of the box, Q3 - Q1, not the span of the whiskers or "
+                        "of all values.")
+            elif bool(exceeds) == (expected_gap > max(iqr_t, iqr_s)):
+                hint = "\n  hint: a gap counts whichever branch is ahead: compare its size, |gap|."
+            else:
+                hint = ""
+            raise AssertionError(f"{call} returned gap_exceeds_iqr (third item)\n  expected {expected_exceeds} "
+                                 f"(|gap| {abs(expected_gap):.4g}, IQR ticket {iqr_t:.4g}, random short "
+                                 f"{iqr_s:.4g})\n  got      {exceeds!r}{hint}")
+    return len(cases)
+
+
+# ---- notebook 09
+# A controlled comparison (practice 09, Section 5.7): the design of two arms that differ in exactly one
+# factor, the paired differences of their final J, and the percentile bootstrap CI of their mean. The
+# design checker compares every run with the base it was made from; the statistics are recomputed here
+# (``experiment.stats.bootstrap_ci``) from the same inputs.
+__all__ += ["check_design_comparison", "check_paired_differences", "check_bootstrap_ci"]
+
+_RUN_FACTORS = ("task", "backend", "csm")
+
+
+def _design_cases() -> list[tuple]:
+    """(base RunSpec, factor, value_a, value_b, seeds): a RunSpec factor, config factors, unsorted seeds."""
+    from dataclasses import replace
+
+    from ..experiment import RunSpec, preset_config
+    small = preset_config("test", hidden=(4, 4), update_backend="numpy")
+    return [(RunSpec(small, "circular_track", "pymunk", True, 0, 777), "csm", True, False, [0, 1, 2]),
+            (RunSpec(replace(small, tau=2e-3), "circular_track", "pymunk", True, 0, 12345), "tau", 1e-3, 1e-2,
+             [3, 1, 4]),
+            (RunSpec(small, "planar_hit", "pymunk", True, 5, 99), "hidden", (100, 100), (4, 4), [0, 1]),
+            (RunSpec(small, "circular_track", "pymunk", False, 0, 5), "backend", "pymunk", "mujoco", [7])]
+
+
+def _settings(spec) -> dict:
+    """Everything a run is, but its seed: the RunSpec's fields and its config's, in one flat dict."""
+    from dataclasses import fields
+    flat = {name: getattr(spec, name) for name in (*_RUN_FACTORS, "eval_seed", "algo")}
+    flat.update({f.name: getattr(spec.config, f.name) for f in fields(spec.config)})
+    return flat
+
+
+def _spec_text(spec) -> str:
+    c = spec.config
+    return (f"RunSpec(task={spec.task!r}, backend={spec.backend!r}, csm={spec.csm}, seed={spec.seed}, "
+            f"eval_seed={spec.eval_seed}, config=<hidden {tuple(c.hidden)}, tau {c.tau:g}, {c.epochs} epochs>)")
+
+
+def _check_arm(call: str, name: str, arm, base, factor: str, value, seeds: list, other_seeds) -> None:
+    """One arm of a design: RunSpecs, exactly the given seeds, the base's eval_seed, only ``factor`` changed."""
+    from ..experiment import RunSpec
+    if not isinstance(arm, (list, tuple)) or not arm or not all(isinstance(s, RunSpec) for s in arm):
+        raise AssertionError(f"{call}\n  expected arm {name} as a list of RunSpec, one per seed, got "
+                             f"{type(arm).__name__} {arm!r:.200}")
+    got_seeds = [s.seed for s in arm]
+    if sorted(got_seeds) != sorted(seeds):
+        hint = ("the two arms must run the same seeds: run s of arm A and run s of arm B then draw from the same "
+                "random streams (initialisation, exploration noise, start states), so what differs between them is "
+                "the factor, not the luck of the draw (and exercise 2 pairs them by seed)."
+                if name == "B" and sorted(other_seeds) == sorted(seeds) else
+                "one run per seed in `seeds`, each seed once.")
+        raise AssertionError(f"{call}\n  expected arm {name} to run the seeds {sorted(seeds)}, got seeds "
+                             f"{got_seeds}\n  hint: {hint}")
+    eval_seeds = sorted({s.eval_seed for s in arm})
+    if eval_seeds != [base.eval_seed]:
+        raise AssertionError(f"{call}\n  expected every run of arm {name} to evaluate with eval_seed "
+                             f"{base.eval_seed} (the base's), got eval seeds {eval_seeds}\n  hint: eval_seed picks "
+                             f"the start states of the evaluation episodes that give J; keep the base's in every "
+                             f"run of both arms, so that both arms are scored on the same start states.")
+    wanted = {**_settings(base), factor: value}
+    for spec in arm:
+        have = _settings(spec)
+        if have[factor] != value:
+            raise AssertionError(f"{call}\n  expected arm {name}'s runs to have {factor} = {value!r}, got "
+                                 f"{factor} = {have[factor]!r} (seed {spec.seed})\n  hint: arm A takes value_a, "
+                                 f"arm B value_b. If both arms ended with the same value, they share one object: "
+                                 f"build a new RunSpec (and a new config) for each arm instead of changing one.")
+        others = {k: (wanted[k], have[k]) for k in wanted if k != factor and have[k] != wanted[k]}
+        if others:
+            changes = ", ".join(f"{k}: base {a!r}, this run {b!r}" for k, (a, b) in others.items())
+            hint = ("exactly one factor may differ from the base, or a difference between the arms could come from "
+                    "any of them.")
+            if factor == "csm" and "hidden" in others:
+                hint = ("that is how Table 5.4 compares CSM on and off (larger networks without the manifold): "
+                        "a second factor, so a difference could come from either. Change the CSM only.")
+            raise AssertionError(f"{call}\n  expected arm {name}'s run of seed {spec.seed} to differ from base in "
+                                 f"{factor} only, got other changes: {changes}\n  hint: {hint}")
+
+
+@checker("Exercise: a controlled design, one factor changed (Section 5.7)")
+def check_design_comparison(design_comparison) -> int:
+    """``design_comparison(base, factor, value_a, value_b, seeds)`` -> (arm A, arm B), lists of RunSpec.
+
+    Controlled: both arms run exactly ``seeds`` with the base's eval_seed (the same evaluation start
+    states), arm A has ``factor`` = value_a and arm B value_b, and nothing else differs from ``base``;
+    ``base`` itself stays as it was.
+    """
+    import copy
+
+    cases = _design_cases()
+    for base, factor, value_a, value_b, seeds in cases:
+        args = {"base": copy.deepcopy(base), "factor": factor, "value_a": value_a, "value_b": value_b,
+                "seeds": list(seeds)}
+        call = (f"design_comparison(base={_spec_text(base)}, factor={factor!r}, value_a={value_a!r}, "
+                f"value_b={value_b!r}, seeds={seeds})")
+        got = _call(design_comparison, "design_comparison", args)
+        if _settings(args["base"]) != _settings(base) or args["base"].seed != base.seed:
+            raise AssertionError(f"{call}\n  expected base to stay as it was, got it changed to "
+                                 f"{_spec_text(args['base'])}\n  hint: the arms are new RunSpecs made from base; "
+                                 f"changing base (or its config) in place changes every spec that shares it.")
+        if not isinstance(got, (tuple, list)) or len(got) != 2:
+            raise AssertionError(f"{call}\n  expected a pair (arm_a, arm_b), got {type(got).__name__} {got!r:.200}")
+        arm_a, arm_b = got
+        _check_arm(call, "A", arm_a, base, factor, value_a, seeds, seeds)
+        _check_arm(call, "B", arm_b, base, factor, value_b, seeds, [s.seed for s in arm_a])
+    return len(cases)
+
+
+def _paired_cases() -> list[tuple[dict, dict]]:
+    rng = np.random.default_rng(9)
+    return [({0: 50.0, 1: 52.0, 2: 47.5}, {0: 55.0, 1: 51.0, 2: 49.5}),
+            ({2: 41.0, 0: 44.5, 1: 39.0}, {1: 47.0, 2: 40.0, 0: 52.0}),        # the same seeds, other orders
+            (dict(zip([11, 3, 7, 5], rng.normal(50, 5, 4).tolist())),
+             dict(zip([5, 7, 3, 11], rng.normal(53, 5, 4).tolist()))),
+            ({4: 60.0}, {4: 58.5})]
+
+
+@checker("Exercise: the paired differences B - A, seed by seed")
+def check_paired_differences(paired_differences) -> int:
+    """``paired_differences(final_a, final_b)`` -> [b[s] - a[s] for s in sorted seeds] as an array; ValueError when
+    the arms ran different seeds."""
+    cases = _paired_cases()
+    for a, b in cases:
+        args = {"final_a": dict(a), "final_b": dict(b)}
+        call = _describe("paired_differences", args)
+        expected = np.array([b[s] - a[s] for s in sorted(a)])
+        by_position = np.array(list(b.values())) - np.array(list(a.values()))
+        hints = [
+            (lambda got: expected.any() and _close(got, -expected), "that is A - B: the effect of the factor is "
+                                                                    "arm B minus arm A."),
+            (lambda got: _close(got, by_position) and not _close(by_position, expected),
+             "the two dictionaries list their seeds in different orders: pair the values by seed, b[s] - a[s] for "
+             "the same s, not by position."),
+            (lambda got: got.size == expected.size > 1 and _close(np.sort(got), np.sort(expected)),
+             "the differences are right, but not in increasing seed order; exercise 3 resamples them by "
+             "position, so the order is fixed: sorted seeds."),
+            (lambda got: got.size == 1 and expected.size > 1 and _close(got.ravel(), [expected.mean()]),
+             "return one difference per seed (an array), not their mean: exercise 3 resamples them."),
+        ]
+        _expect(call, _call(paired_differences, "paired_differences", args), expected, vector=True, hints=hints)
+    a, b = {0: 1.0, 1: 2.0, 2: 3.0}, {0: 1.5, 1: 2.5, 3: 3.5}
+    call = _describe("paired_differences", {"final_a": a, "final_b": b})
+    try:
+        got = paired_differences(dict(a), dict(b))
+    except ValueError:
+        return len(cases) + 1
+    except Exception as error:
+        raise AssertionError(f"{call}\n  expected a ValueError naming the seeds that differ, got "
+                             f"{type(error).__name__}: {error}") from error
+    raise AssertionError(f"{call}\n  expected a ValueError (arm A ran the seeds [0, 1, 2], arm B [0, 1, 3]: they are "
+                         f"not paired), got {_fmt(got)}\n  hint: differences of the common seeds only would hide "
+                         f"that the design was not controlled; raise ValueError instead.")
+
+
+def _symmetric(got: np.ndarray, centre: float, scale: float, z: float) -> bool:
+    """True for centre +- k scale with k within 0.1 of z (so 1.96 for any confidence near 95 % counts too)."""
+    half = (got[1] - got[0]) / 2
+    return bool(scale > 0 and np.isclose((got[0] + got[1]) / 2, centre, atol=1e-9) and abs(half / scale - z) < 0.1)
+
+
+def _bootstrap_means(d: np.ndarray, n_boot: int, seed: int) -> np.ndarray:
+    return d[np.random.default_rng(seed).integers(0, d.size, size=(n_boot, d.size))].mean(axis=1)
+
+
+@checker("Exercise: the percentile bootstrap CI of the mean difference")
+def check_bootstrap_ci(bootstrap_ci) -> int:
+    """``bootstrap_ci(differences, n_boot, confidence, seed)`` -> (lower, upper), compared with
+    ``experiment.stats.bootstrap_ci(differences, np.mean, confidence, n_boot, seed)``."""
+    from statistics import NormalDist
+
+    from ..experiment.stats import bootstrap_ci as reference
+
+    rng = np.random.default_rng(13)
+    cases = [(np.array([5.0, -1.0, 2.0]), 1000, 0.95, 0), (rng.normal(1.0, 2.0, 5), 10_000, 0.95, 7),
+             (rng.normal(-0.5, 1.0, 8), 2000, 0.9, 3), (np.array([4.2]), 500, 0.95, 1),
+             (rng.normal(0.0, 3.0, 4), 5000, 0.8, 11)]
+    for d, n_boot, confidence, seed in cases:
+        args = {"differences": d, "n_boot": n_boot, "confidence": confidence, "seed": seed}
+        call = _describe("bootstrap_ci", args)
+        expected = np.array(reference(d, np.mean, confidence, n_boot, seed))
+        means = _bootstrap_means(d, n_boot, seed)
+        z = NormalDist().inv_cdf((1 + confidence) / 2)
+        tail = 100 * (1 - confidence) / 2
+        hints = [
+            (lambda got: d.size > 1 and _close(got, expected[::-1]), "return (lower, upper), the lower end first."),
+            (lambda got: d.size > 1 and _symmetric(got, means.mean(), means.std(), z),
+             "that is mean +- z std of the resampled means (a normal approximation); the percentile bootstrap "
+             "takes the percentiles of the resampled means themselves."),
+            (lambda got: d.size > 1 and _symmetric(got, d.mean(), d.std(ddof=1) / np.sqrt(d.size), z),
+             "that is the normal-theory interval mean +- z s / sqrt(n), not the bootstrap."),
+            (lambda got: _close(got, np.percentile(means, [100 * (1 - confidence), 100 * confidence])),
+             f"the interval leaves (1 - confidence) / 2 on each side: for {confidence:.0%} the {tail:g}th and "
+             f"{100 - tail:g}th percentiles."),
+            (lambda got: d.size > 1 and _close(got, np.percentile(d, [tail, 100 - tail])),
+             "these are percentiles of the differences themselves; take them of the n_boot resampled means."),
+            (lambda got: d.size > 1 and _close(got, [d.mean(), d.mean()]),
+             "resample with replacement: a resample that holds every value once always has the same mean."),
+            (lambda got: d.size > 1 and got[0] <= d.mean() <= got[1],
+             "the interval is plausible but comes from other draws: one generator numpy.random.default_rng(seed), "
+             "one call of its integers(0, n, size=(n_boot, n)) for the indices, the mean of each row, then "
+             "numpy.percentile."),
+        ]
+        _expect(call, _call(bootstrap_ci, "bootstrap_ci", args), expected, atol=1e-9, rtol=1e-9, hints=hints)
+    return len(cases)

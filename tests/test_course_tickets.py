@@ -1,0 +1,322 @@
+"""The helpers of notebooks 09 and 10 (trikaya_lite.course.tickets), on the shipped data and on synthetic input."""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+
+import ipywidgets as W
+import numpy as np
+import pytest
+import torch
+from matplotlib.figure import Figure
+
+from trikaya_lite import deploy, pretrained, pruning
+from trikaya_lite.agents import DDPG, DDPGConfig
+from trikaya_lite.agents.networks import Actor
+from trikaya_lite.course import TEST_MODE_VARIABLE, tickets, widgets
+from trikaya_lite.experiment import RunSpec, preset_config
+
+torch.set_num_threads(1)
+TASK = "circular_track"
+
+
+# ---------------------------------------------------------------------------------- sizes
+@pytest.mark.parametrize("obs_dim, action_dim, hidden", [(4, 1, (100, 100)), (12, 3, (3, 3)), (4, 2, (20, 7)),
+                                                         (17, 5, (1, 1))])
+def test_actor_parameters_count_what_the_actor_holds(obs_dim, action_dim, hidden):
+    assert tickets.actor_parameters(obs_dim, action_dim, hidden) == pruning.parameter_count(
+        Actor(obs_dim, action_dim, hidden))
+
+
+@pytest.mark.parametrize("bad", [(0, 1, (4, 4)), (4, 1, (0, 4)), (4, 0, (4, 4))])
+def test_actor_parameters_reject_empty_layers(bad):
+    with pytest.raises(ValueError, match="positive"):
+        tickets.actor_parameters(*bad)
+
+
+# ---------------------------------------------------------------------------------- the sparsity slider
+def test_the_default_zeta_is_table_5_1_when_shipped():
+    from trikaya_lite.experiment.pipeline import TABLE_5_1
+    zetas = tickets.sweep_zetas(TASK)
+    assert zetas == sorted(pretrained.load_sparsity_sweep(TASK)) and len(zetas) >= 2
+    expected = TABLE_5_1[TASK] if any(math.isclose(z, TABLE_5_1[TASK]) for z in zetas) else zetas[-1]
+    assert tickets.default_zeta(TASK) == pytest.approx(expected)
+
+
+@pytest.mark.parametrize("which", ["first", "last"])
+def test_sweep_data_at_the_extreme_zetas_is_the_shipped_data(which):
+    zeta = tickets.sweep_zetas(TASK)[0 if which == "first" else -1]
+    d = tickets.sparsity_sweep_data(TASK, zeta)
+    cell = pretrained.load_sparsity_sweep(TASK)[zeta]
+    assert d["zeta"] == zeta and d["seeds"] == sorted(cell["ticket"])
+    for branch in ("ticket", "random_short"):
+        assert d["curves"][branch].shape == (len(d["seeds"]), len(d["epochs"]))
+        np.testing.assert_array_equal(d["final"][branch], [cell[branch][s][-1]["J"] for s in d["seeds"]])
+    assert d["ticket_hidden"] == {s: tuple(cell["ticket_hidden"][s]) for s in d["seeds"]}
+    n1, n2 = d["full_hidden"]
+    assert d["short_hidden"] == (max(1, round((1 - zeta) * n1)), max(1, round((1 - zeta) * n2)))
+    assert d["parameters"]["random_short"] <= d["parameters"]["full"]
+    for seed, size in d["ticket_hidden"].items():
+        assert f"{list(size)}" in d["sizes_text"] and str(seed) in d["sizes_text"]
+    np.testing.assert_allclose(d["overview"]["ticket"][d["zetas"].index(zeta)],
+                               np.median([cell["ticket"][s][-1]["J"] for s in cell["ticket"]]))
+
+
+def test_sweep_data_in_R_reads_R():
+    d = tickets.sparsity_sweep_data(TASK, metric="R")
+    cell = pretrained.load_sparsity_sweep(TASK)[d["zeta"]]
+    np.testing.assert_array_equal(d["final"]["ticket"], [cell["ticket"][s][-1]["R"] for s in d["seeds"]])
+
+
+@pytest.mark.parametrize("kwargs, match", [({"zeta": 0.123}, "0.123 is not in the shipped sweep"),
+                                           ({"metric": "C_max"}, "metric must be one of"),
+                                           ({"task": "no_such_task"}, "no sparsity sweep for task")])
+def test_sweep_data_rejects_what_is_not_shipped(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        tickets.sparsity_sweep_data(**{"task": TASK, **kwargs})
+
+
+def test_the_sweep_plot_draws_at_every_zeta_and_names_the_layer_sizes():
+    for zeta in tickets.sweep_zetas(TASK):
+        fig = tickets.plot_sparsity_sweep(TASK, zeta)
+        d = tickets.sparsity_sweep_data(TASK, zeta)
+        assert isinstance(fig, Figure) and len(fig.axes) == 3
+        assert f"zeta = {zeta:g}" in fig.get_label() and d["sizes_text"] in fig.get_label()
+        assert str(list(d["short_hidden"])) in fig.get_label()
+
+
+def test_sweep_comparison_pairs_ticket_and_random_short_by_seed():
+    from trikaya_lite.experiment import stats
+    found = tickets.sweep_comparison(TASK)
+    assert sorted(found) == tickets.sweep_zetas(TASK)
+    sweep = pretrained.load_sparsity_sweep(TASK)
+    for zeta, row in found.items():
+        seeds = sorted(sweep[zeta]["ticket"])
+        diff = [sweep[zeta]["ticket"][s][-1]["J"] - sweep[zeta]["random_short"][s][-1]["J"] for s in seeds]
+        assert row["n"] == len(seeds) and row["mean"] == pytest.approx(np.mean(diff))
+        assert row["ci"] == pytest.approx(stats.bootstrap_ci(diff, np.mean, 0.95, 10_000, 0))
+        lo, hi = row["ci"]
+        ahead = len(seeds) >= 3 and (lo > 0 or hi < 0)
+        assert row["verdict"].startswith("no difference shown") != ahead
+
+
+def test_the_slider_offers_the_shipped_zetas_and_starts_at_the_default():
+    slider = tickets.zeta_slider(TASK)
+    assert isinstance(slider, W.SelectionSlider)
+    assert [value for _, value in slider.options] == tickets.sweep_zetas(TASK)
+    assert slider.value == tickets.default_zeta(TASK)
+    with pytest.raises(ValueError, match="not in the shipped sweep"):
+        tickets.zeta_slider(TASK, value=0.123)
+
+
+def test_interact_in_test_mode_draws_the_sweep_at_the_sliders_value(monkeypatch):
+    monkeypatch.setenv(TEST_MODE_VARIABLE, "1")
+    shown = []
+    monkeypatch.setattr("IPython.display.display", lambda obj: shown.append(obj))
+    zeta = tickets.sweep_zetas(TASK)[0]
+    values = widgets.interact(tickets.plot_sparsity_sweep, task=W.fixed(TASK), zeta=tickets.zeta_slider(TASK, zeta))
+    assert values == {"task": TASK, "zeta": zeta}
+    assert len(shown) == 1 and shown[0].format == "png"
+
+
+def test_interact_in_classroom_mode_builds_the_slider(monkeypatch):
+    monkeypatch.delenv(TEST_MODE_VARIABLE, raising=False)
+    monkeypatch.setattr("IPython.display.display", lambda obj: None)
+    result = widgets.interact(tickets.plot_sparsity_sweep, task=W.fixed(TASK), zeta=tickets.zeta_slider(TASK))
+    assert any(isinstance(child, W.SelectionSlider) for child in result.widget.children)
+
+
+# ---------------------------------------------------------------------------------- the CSM toggle
+@pytest.fixture(scope="module")
+def toggle():
+    return tickets.csm_toggle_data(TASK)
+
+
+def test_csm_toggle_gaps_are_full_minus_ticket_of_the_same_seed(toggle):
+    shipped = pretrained.load_csm_comparison(TASK)
+    for side, s in toggle["sides"].items():
+        logs = shipped[side]["logs"]
+        assert s["csm"] == (side == "on") and s["hidden"] == tuple(shipped[side]["hidden"])
+        expected = [logs["full"][seed][-1]["J"] - logs["ticket"][seed][-1]["J"] for seed in s["seeds"]]
+        np.testing.assert_allclose(s["gap"], expected)
+        assert s["short_hidden"] == pruning.short_hidden(s["hidden"], s["zeta"])
+
+
+def test_csm_toggle_counts_parameters_of_the_actors_that_ran_and_of_table_5_4(toggle):
+    for side, s in toggle["sides"].items():
+        net = Actor(s["obs_dim"], s["action_dim"], s["hidden"])
+        assert s["parameters"]["full"] == pruning.parameter_count(net)
+        for seed, size in s["ticket_hidden"].items():
+            small = Actor(s["obs_dim"], s["action_dim"], size)
+            assert s["parameters"]["ticket"][seed] == pruning.parameter_count(small)
+        table = tickets.TABLE_5_4[TASK][side]
+        assert s["table_5_4"]["ticket"] == table[1]
+        assert s["table_5_4"]["parameters"]["ticket"] == pruning.parameter_count(
+            Actor(s["obs_dim"], s["action_dim"], table[1]))
+    assert toggle["sides"]["off"]["action_dim"] == 2 and toggle["sides"]["on"]["action_dim"] == 1  # alpha vs q_ddot
+
+
+def test_differing_factors_name_every_difference_of_the_two_sides(toggle):
+    factors = tickets.differing_factors(TASK)
+    on, off = toggle["sides"]["on"], toggle["sides"]["off"]
+    assert factors["csm"] == (True, False)
+    assert ("full hidden" in factors) == (on["hidden"] != off["hidden"])
+    assert ("zeta" in factors) == (on["zeta"] != off["zeta"])
+    assert all(a != b for a, b in factors.values())
+
+
+def test_the_csm_plots_draw():
+    for plot in (tickets.plot_csm_curves, tickets.plot_csm_toggle):
+        fig = plot(TASK)
+        assert isinstance(fig, Figure) and len(fig.axes) >= 2 and TASK in fig.get_label()
+
+
+def test_csm_tasks_are_those_with_both_sides():
+    found = tickets.csm_tasks()
+    assert TASK in found
+    for task in found:
+        assert set(pretrained.load_csm_comparison(task)) == {"on", "off"}
+
+
+# ---------------------------------------------------------------------------------- the verdict
+def test_bootstrap_difference_ci_shifts_with_the_data_and_is_degenerate_for_constants():
+    rng = np.random.default_rng(1)
+    a, b = rng.normal(0, 1, 6), rng.normal(0, 1, 4)
+    lo, hi = tickets.bootstrap_difference_ci(a, b)
+    lo2, hi2 = tickets.bootstrap_difference_ci(a + 3.0, b)       # the same draws, shifted by 3
+    assert lo < a.mean() - b.mean() < hi
+    assert (lo2, hi2) == pytest.approx((lo + 3.0, hi + 3.0))
+    assert tickets.bootstrap_difference_ci([2.0, 2.0], [0.5, 0.5, 0.5]) == pytest.approx((1.5, 1.5))
+    with pytest.raises(ValueError):
+        tickets.bootstrap_difference_ci(a, b, confidence=1.0)
+
+
+def _gaps(off_mean, on_mean, n, spread=1.0, seed=0):
+    rng = np.random.default_rng(seed)
+    return on_mean + spread * rng.standard_normal(n), off_mean + spread * rng.standard_normal(n)
+
+
+@pytest.mark.parametrize("off_mean, on_mean, n, expected", [
+    (10.0, 0.0, 5, "supported"),               # tickets fall behind only without the manifold
+    (0.0, 10.0, 5, "not supported"),           # ... only with it
+    (0.3, 0.0, 5, "inconclusive at 5 seeds"),  # a difference well inside the noise
+    (10.0, 0.0, 2, "inconclusive at 2 seeds"),  # too few seeds to say
+])
+def test_the_verdict_follows_its_rule(off_mean, on_mean, n, expected):
+    on, off = _gaps(off_mean, on_mean, n)
+    v = tickets.hypothesis_1_verdict(on, off)
+    assert v["verdict"] == expected and v["sentence"].startswith(f"Hypothesis 1 is {expected}")
+    assert v["D"] == pytest.approx(off.mean() - on.mean())
+    assert v["ci"] == pytest.approx(tickets.bootstrap_difference_ci(off, on))
+    assert v["n_on"] == v["n_off"] == n
+
+
+def test_the_verdict_rejects_bad_input():
+    with pytest.raises(ValueError, match="gap_on"):
+        tickets.hypothesis_1_verdict([], [1.0, 2.0, 3.0])
+    with pytest.raises(ValueError, match="min_seeds"):
+        tickets.hypothesis_1_verdict([1.0, 2.0, 3.0], [1.0, 2.0, 3.0], min_seeds=1)
+
+
+def test_the_shipped_verdict_is_the_rule_applied_to_the_shipped_gaps(toggle):
+    v = tickets.csm_verdict(TASK)
+    on, off = toggle["sides"]["on"], toggle["sides"]["off"]
+    assert v == {**tickets.hypothesis_1_verdict(on["gap"], off["gap"]), "task": TASK, "metric": "J",
+                 "gaps": {"on": dict(zip(on["seeds"], on["gap"].tolist())),
+                          "off": dict(zip(off["seeds"], off["gap"].tolist()))}}
+
+
+# ---------------------------------------------------------------------------------- deployment
+def _masked_agent():
+    agent = DDPG(4, 2, -np.ones(4), np.ones(4), DDPGConfig(hidden=(12, 10)), seed=3)
+    with torch.no_grad():
+        agent.actor.l3.weight.normal_(0, 1.0, generator=torch.Generator().manual_seed(0))
+    masks = [torch.zeros(12), torch.zeros(10)]
+    masks[0][[1, 5, 7]], masks[1][[0, 9]] = 1.0, 1.0
+    agent.actor.set_row_masks(*masks)
+    return agent
+
+
+def test_deployment_costs_count_the_ticket_at_its_own_size(tmp_path):
+    agent = _masked_agent()
+    costs = tickets.deployment_costs(agent, tmp_path / "ticket.npz")
+    sliced = agent.actor.sliced(*agent.actor.alive())
+    assert costs["hidden"] == (3, 2) and costs["full_hidden"] == (12, 10)
+    assert costs["parameters"] == pruning.parameter_count(sliced) < pruning.parameter_count(agent.actor)
+    assert costs["flops"] == pruning.flops(sliced)
+    assert costs["weight_bytes"] == 4 * costs["parameters"]             # float32
+    assert costs["activation_floats"] == 3 + 2 + 2
+    assert costs["file_bytes"] == (tmp_path / "ticket.npz").stat().st_size > costs["weight_bytes"]
+
+
+def test_deployment_costs_of_the_shipped_agents_shrink_with_the_ticket(tmp_path):
+    full, ticket = (tickets.deployment_costs(pretrained.load_agent(TASK, b), tmp_path / f"{b}.npz")
+                    for b in ("full", "ticket"))
+    assert ticket["hidden"] == tuple(pretrained.manifest()["agents"][TASK]["ticket"]["actor_hidden"])
+    for key in ("parameters", "flops", "weight_bytes"):
+        assert ticket[key] < full[key]
+
+
+def test_the_standalone_policy_needs_only_numpy_and_acts_like_the_torch_actor(tmp_path):
+    agent = _masked_agent()
+    deploy.export_actor(agent, tmp_path / "policy.npz")
+    (tmp_path / "policy.py").write_text(tickets.standalone_script("policy.npz"))
+    obs = np.array([0.3, -0.2, 0.9, -0.7], dtype=np.float32)
+    with torch.no_grad():
+        expected = agent.actor(agent.normalize(torch.as_tensor(obs))).numpy()
+    np.testing.assert_allclose(tickets.run_standalone(tmp_path, obs), expected, atol=1e-6)
+
+
+def test_the_standalone_run_refuses_a_policy_that_imports_torch(tmp_path):
+    (tmp_path / "policy.py").write_text("import torch\n")
+    with pytest.raises(RuntimeError, match="policy.py failed"):
+        tickets.run_standalone(tmp_path, [0.0])
+    with pytest.raises(ValueError, match="no policy.py"):
+        tickets.run_standalone(tmp_path / "missing", [0.0])
+
+
+def test_the_deployment_plots_draw():
+    cost = {"parameters": 10, "flops": 20, "weight_bytes": 40, "hidden": (1, 1)}
+    costs = {"a": {"full": {**cost, "parameters": 1000, "hidden": (9, 9)}, "ticket": cost},
+             "b": {"full": {**cost, "flops": 5000}, "ticket": cost}}
+    latency = {"a": {"full": {"torch": 40.0, "numpy": 8.0}, "ticket": {"torch": 39.0, "numpy": 7.0}}}
+    assert isinstance(tickets.plot_deployment_costs(costs), Figure)
+    assert "full [9, 9]" in tickets.plot_deployment_costs(costs).get_label()
+    assert isinstance(tickets.plot_latency(latency), Figure)
+    assert len(tickets.plot_latency(latency, atacom={"a": 120.0}).axes[0].patches) == 5
+
+
+# ---------------------------------------------------------------------------------- practice 09: running a design
+def _spec(seed, csm=True):
+    config = preset_config("test", hidden=(2, 2), epochs=0, episodes_per_test=1, update_backend="numpy")
+    return RunSpec(config, TASK, "pymunk", csm, seed, 777)
+
+
+def test_run_design_returns_the_final_J_of_every_run_and_runs_each_spec_once(monkeypatch):
+    from trikaya_lite.experiment import train
+    arms = {"A": [_spec(0), _spec(1)], "B": [_spec(0, csm=False)]}
+    finals = tickets.run_design(arms)
+    assert set(finals) == {"A", "B"} and set(finals["A"]) == {0, 1} and set(finals["B"]) == {0}
+    s = arms["B"][0]
+    direct = train(s.config, task=s.task, backend=s.backend, csm=s.csm, seed=s.seed, eval_seed=s.eval_seed, quiet=True)
+    assert finals["B"][0] == direct.final["J"]
+
+    def no_training(*args, **kwargs):
+        raise AssertionError("a spec that already ran was trained again")
+    monkeypatch.setattr("trikaya_lite.experiment.train", no_training)
+    assert tickets.run_design(arms) == finals
+
+
+@pytest.mark.parametrize("arms", [{"A": []}, {"A": [json.dumps({"seed": 0})]}])
+def test_run_design_rejects_arms_that_are_not_lists_of_specs(arms):
+    with pytest.raises(ValueError, match="non-empty list of RunSpec"):
+        tickets.run_design(arms)
+
+
+def test_run_design_keys_runs_by_their_whole_spec():
+    """Two specs that differ in one field only are two runs (the memo must not merge them)."""
+    a, b = _spec(4), _spec(4)
+    b = replace(b, config=replace(b.config, hidden=(3, 3)))
+    finals = tickets.run_design({"A": [a], "B": [b]})
+    assert finals["A"][4] != finals["B"][4]

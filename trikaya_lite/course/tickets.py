@@ -1,0 +1,618 @@
+"""Helpers of notebooks 09 and 10: the sparsity slider, the CSM toggle of Section 5.7, deployment costs.
+
+Everything reads the shipped runs of :mod:`trikaya_lite.pretrained`, so no number is typed into a
+notebook: the figures and the verdict change by themselves when the data are rebuilt.
+
+* The sparsity slider (issue 8): :func:`sparsity_sweep_data` / :func:`plot_sparsity_sweep` at one
+  shipped zeta, :func:`zeta_slider` a ``SelectionSlider`` over the shipped zetas, for
+  ``course.widgets.interact``.
+* The CSM toggle (Section 5.7, Table 5.4): :func:`csm_toggle_data`, :func:`plot_csm_curves`,
+  :func:`plot_csm_toggle` and the verdict on Hypothesis 1, :func:`hypothesis_1_verdict` (the rule is
+  in its docstring).
+* Deployment (Section 4.2.1, Eqs. 4.4-4.5): :func:`deployment_costs` of an exported actor,
+  :func:`plot_deployment_costs`, :func:`plot_latency`, and :func:`standalone_script`, a numpy-only
+  policy file.
+* The controlled comparison of practice 09: :func:`run_design` trains the runs of two arms and
+  returns their final J.
+"""
+from __future__ import annotations
+
+import inspect
+import json
+import math
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["BRANCHES", "BRANCH_LABELS", "BRANCH_COLOURS", "TABLE_5_4", "actor_parameters", "sweep_zetas",
+           "default_zeta", "sparsity_sweep_data", "plot_sparsity_sweep", "sweep_comparison", "zeta_slider", "csm_tasks",
+           "csm_toggle_data", "plot_csm_curves", "plot_csm_toggle", "bootstrap_difference_ci",
+           "hypothesis_1_verdict", "csm_verdict", "differing_factors", "deployment_costs",
+           "plot_deployment_costs", "plot_latency", "standalone_script", "run_standalone", "run_design"]
+
+BRANCHES = ("full", "ticket", "random_short")
+BRANCH_LABELS = {"full": "Full", "ticket": "Ticket (LTH)", "random_short": "Random Short"}
+BRANCH_COLOURS = {"full": "tab:green", "ticket": "tab:blue", "random_short": "tab:orange"}
+METRICS = ("J", "R")
+
+TABLE_5_4 = {   # Table 5.4: (full actor, ticket actor) hidden sizes of the CSM toggle models
+    "circular_track": {"on": ((100, 100), (4, 4)), "off": ((200, 200), (20, 20))},
+    "planar_hit": {"on": ((100, 100), (3, 3)), "off": ((1024, 1024), (102, 102))},
+}
+
+
+# ---------------------------------------------------------------------------------- shared
+def _figure(nrows: int = 1, ncols: int = 1, width: float = 5.0, height: float = 4.0):
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(width * ncols, height * nrows), layout="constrained")
+    return fig, fig.subplots(nrows, ncols, squeeze=False)
+
+
+def actor_parameters(obs_dim: int, action_dim: int, hidden) -> int:
+    """Weights and biases of the actor d_s -> n_1 -> n_2 -> d_a (Section 4.3), as ``pruning.parameter_count``."""
+    n1, n2 = (int(n) for n in hidden)
+    if min(obs_dim, action_dim, n1, n2) < 1:
+        raise ValueError(f"sizes must be positive, got obs_dim {obs_dim}, action_dim {action_dim}, hidden {hidden}")
+    return (obs_dim + 1) * n1 + (n1 + 1) * n2 + (n2 + 1) * action_dim
+
+
+@cache
+def _dims(task: str, csm: bool) -> tuple[int, int]:
+    """(obs_dim, action_dim) of a task with CSM on or off (off: the ambient acceleration is the action)."""
+    from .. import make
+    env = make(task, csm=csm)
+    dims = (int(env.observation_space.shape[0]), int(env.action_space.shape[0]))
+    env.close()
+    return dims
+
+
+def _check_metric(metric: str) -> str:
+    if metric not in METRICS:
+        raise ValueError(f"metric must be one of {METRICS}, got {metric!r}")
+    return metric
+
+
+def _curves(per_seed: dict, seeds: list[int], metric: str) -> tuple[np.ndarray, np.ndarray]:
+    """(epochs, (n_seeds, n_epochs) values) of logged runs, cut to the shortest run."""
+    length = min(len(per_seed[s]) for s in seeds)
+    epochs = np.array([row["epoch"] for row in per_seed[seeds[0]][:length]])
+    return epochs, np.array([[row[metric] for row in per_seed[s][:length]] for s in seeds], dtype=float)
+
+
+def _band(ax, epochs, values, colour: str, label: str) -> None:
+    """The median over seeds as a line, their range as a shaded band."""
+    from matplotlib.ticker import MaxNLocator
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.plot(epochs, np.median(values, axis=0), color=colour, lw=2, label=label)
+    if len(values) > 1:
+        ax.fill_between(epochs, values.min(axis=0), values.max(axis=0), color=colour, alpha=0.2)
+
+
+def _dots_and_boxes(ax, samples: list[np.ndarray], positions, colours, width: float = 0.6) -> None:
+    """A box plot per sample with every seed drawn on top (with two or three seeds the dots are the data)."""
+    boxes = ax.boxplot(samples, positions=positions, widths=width, showfliers=False, patch_artist=True,
+                       medianprops={"color": "k"})
+    jitter = np.random.default_rng(0)
+    for box, x, sample, colour in zip(boxes["boxes"], positions, samples, colours):
+        box.set(facecolor=colour, alpha=0.25)
+        ax.scatter(x + jitter.uniform(-0.12, 0.12, len(sample)), sample, color=colour, edgecolor="k", lw=0.5,
+                   s=28, zorder=3)
+
+
+def _sizes_text(hidden_per_seed: dict) -> str:
+    """'[4, 4] (seeds 0, 1), [5, 4] (seed 2)': the sizes that occur, with the seeds that have them."""
+    groups: dict = {}
+    for seed in sorted(hidden_per_seed):
+        groups.setdefault(tuple(int(n) for n in hidden_per_seed[seed]), []).append(seed)
+    return ", ".join(f"{list(size)} (seed{'s' if len(s) > 1 else ''} {', '.join(map(str, s))})"
+                     for size, s in groups.items())
+
+
+# ---------------------------------------------------------------------------------- the sparsity slider
+def sweep_zetas(task: str = "circular_track") -> list[float]:
+    """The sparsities zeta of the shipped sweep of ``task``, increasing."""
+    from .. import pretrained
+    return sorted(pretrained.load_sparsity_sweep(task))
+
+
+def default_zeta(task: str = "circular_track") -> float:
+    """Table 5.1's zeta of ``task`` if the sweep has it, else the sweep's largest zeta."""
+    from ..experiment.pipeline import TABLE_5_1
+    zetas = sweep_zetas(task)
+    table = TABLE_5_1.get(task)
+    return next((z for z in zetas if table is not None and math.isclose(z, table)), zetas[-1])
+
+
+def _full_hidden(task: str) -> tuple[int, int]:
+    from .. import pretrained
+    return tuple(pretrained.manifest()["agents"][task]["full"]["actor_hidden"])
+
+
+def sparsity_sweep_data(task: str = "circular_track", zeta: float | None = None, metric: str = "J") -> dict:
+    """The shipped sweep at one sparsity zeta: learning curves, final scores and layer sizes.
+
+    For the Ticket and the Random-Short branch (and the Full network they come from) at ``zeta``
+    (None: :func:`default_zeta`): the epochs, the per-seed curves of ``metric`` (J or R, Algorithm
+    4.2) as a (seeds, epochs) array, the final value of each seed, the ticket's hidden sizes per seed
+    and the random short's (1 - zeta) [n_1, n_2] (Algorithm 4.5, line 2), their actor parameters,
+    and the median final value at every shipped zeta (for the overview panel).
+    """
+    from .. import pretrained
+    from ..pruning import short_hidden
+    _check_metric(metric)
+    sweep = pretrained.load_sparsity_sweep(task)
+    zetas = sorted(sweep)
+    zeta = default_zeta(task) if zeta is None else zeta
+    found = [z for z in zetas if math.isclose(z, float(zeta), abs_tol=1e-9)]
+    if not found:
+        raise ValueError(f"zeta {zeta!r} is not in the shipped sweep of {task!r}; shipped: {zetas}")
+    cell = sweep[found[0]]
+    branches = [b for b in BRANCHES if b in cell]
+    seeds = sorted(set.intersection(*(set(cell[b]) for b in branches)))
+    curves, final = {}, {}
+    for b in branches:
+        epochs, curves[b] = _curves(cell[b], seeds, metric)
+        final[b] = curves[b][:, -1]
+    full_hidden = _full_hidden(task)
+    obs_dim, action_dim = _dims(task, True)
+    ticket_hidden = {s: tuple(cell["ticket_hidden"][s]) for s in seeds}
+    short = short_hidden(full_hidden, found[0])
+    overview = {b: np.array([np.median([sweep[z][b][s][-1][metric] for s in sweep[z][b]]) for z in zetas])
+                for b in ("ticket", "random_short")}
+    return {"task": task, "zeta": found[0], "zetas": zetas, "metric": metric, "seeds": seeds, "epochs": epochs,
+            "curves": curves, "final": final, "full_hidden": full_hidden, "ticket_hidden": ticket_hidden,
+            "short_hidden": short, "sizes_text": _sizes_text(ticket_hidden),
+            "parameters": {"full": actor_parameters(obs_dim, action_dim, full_hidden),
+                           "ticket": {s: actor_parameters(obs_dim, action_dim, h) for s, h in ticket_hidden.items()},
+                           "random_short": actor_parameters(obs_dim, action_dim, short)},
+            "overview": overview}
+
+
+def plot_sparsity_sweep(task: str = "circular_track", zeta: float | None = None, metric: str = "J"):
+    """Curves at zeta (left), final values at zeta (middle), median final value against zeta (right).
+
+    The figure's label (printed above it by ``widgets.show``) names the layer sizes at this zeta.
+    """
+    d = sparsity_sweep_data(task, zeta, metric)
+    fig, ((left, middle, right),) = _figure(1, 3, width=4.3, height=3.8)
+    n = len(d["seeds"])
+    fig.set_label(f"zeta = {d['zeta']:g}: ticket {d['sizes_text']}, random short {list(d['short_hidden'])}, "
+                  f"of the full {list(d['full_hidden'])}; {n} seed{'s' if n > 1 else ''}")
+    shown = [b for b in ("ticket", "random_short") if b in d["curves"]]
+    if "full" in d["curves"]:
+        left.plot(d["epochs"], np.median(d["curves"]["full"], axis=0), color=BRANCH_COLOURS["full"], lw=1, ls="--",
+                  label=f"{BRANCH_LABELS['full']} {list(d['full_hidden'])}")
+    for b in shown:
+        _band(left, d["epochs"], d["curves"][b], BRANCH_COLOURS[b], BRANCH_LABELS[b])
+    left.set_xlabel("epoch")
+    left.set_ylabel(metric)
+    left.set_title(f"{metric} per epoch: median, band = range over {n} seeds", fontsize=9)
+    left.legend(fontsize=7)
+    _dots_and_boxes(middle, [d["final"][b] for b in shown], range(len(shown)), [BRANCH_COLOURS[b] for b in shown])
+    middle.set_xticks(range(len(shown)), [f"{BRANCH_LABELS[b]}\n{_short_sizes(d, b)}" for b in shown], fontsize=8)
+    middle.set_title(f"final {metric} at zeta = {d['zeta']:g}", fontsize=9)
+    for b in ("ticket", "random_short"):
+        right.plot(d["zetas"], d["overview"][b], "-o", color=BRANCH_COLOURS[b], lw=1.5, ms=4, label=BRANCH_LABELS[b])
+    right.axvline(d["zeta"], color="0.4", ls=":", lw=1)
+    right.set_xlabel(r"sparsity $\zeta$")
+    right.set_title(f"median final {metric} at every shipped zeta", fontsize=9)
+    right.legend(fontsize=7)
+    return fig
+
+
+def _short_sizes(d: dict, branch: str) -> str:
+    if branch == "random_short":
+        return str(list(d["short_hidden"]))
+    sizes = sorted({tuple(h) for h in d["ticket_hidden"].values()})
+    return ", ".join(str(list(s)) for s in sizes)
+
+
+def sweep_comparison(task: str = "circular_track", metric: str = "J", confidence: float = 0.95,
+                     n_boot: int = 10_000, seed: int = 0, min_seeds: int = 3) -> dict:
+    """Ticket vs Random Short at every shipped zeta: the paired difference of their final values and a verdict.
+
+    Per zeta, d_s = final ticket - final random short of seed s (both start from seed s: the ticket
+    from the full run of seed s, Algorithm 4.4; the random short from a fresh seed-s initialisation,
+    Algorithm 4.5), the mean of d, its percentile bootstrap CI (``experiment.stats.bootstrap_ci``)
+    and the verdict by the rule of :func:`hypothesis_1_verdict`: "ticket ahead" if the CI lies
+    above 0, "random short ahead" if below, "no difference shown at n seeds" otherwise or with
+    fewer than ``min_seeds`` seeds.
+    """
+    from ..experiment import stats
+    out = {}
+    for zeta in sweep_zetas(task):
+        d = sparsity_sweep_data(task, zeta, metric)
+        diff = d["final"]["ticket"] - d["final"]["random_short"]
+        lo, hi = stats.bootstrap_ci(diff, np.mean, confidence, n_boot, seed)
+        if diff.size >= min_seeds and lo > 0:
+            verdict = "ticket ahead"
+        elif diff.size >= min_seeds and hi < 0:
+            verdict = "random short ahead"
+        else:
+            verdict = f"no difference shown at {diff.size} seeds"
+        out[zeta] = {"n": int(diff.size), "mean": float(diff.mean()), "ci": (lo, hi), "verdict": verdict,
+                     "ticket_hidden": d["sizes_text"], "short_hidden": d["short_hidden"]}
+    return out
+
+
+def zeta_slider(task: str = "circular_track", value: float | None = None):
+    """An ``ipywidgets.SelectionSlider`` over the shipped zetas of ``task`` (value: :func:`default_zeta`)."""
+    import ipywidgets as W
+    zetas = sweep_zetas(task)
+    value = default_zeta(task) if value is None else value
+    if value not in zetas:
+        raise ValueError(f"zeta {value!r} is not in the shipped sweep of {task!r}; shipped: {zetas}")
+    return W.SelectionSlider(options=[(f"{z:g}", z) for z in zetas], value=value, description="zeta",
+                             continuous_update=False)
+
+
+# ---------------------------------------------------------------------------------- the CSM toggle (Section 5.7)
+def csm_tasks() -> list[str]:
+    """The tasks whose CSM-on and CSM-off runs are shipped."""
+    from .. import pretrained
+    found = []
+    for task in pretrained.tasks():
+        try:
+            pretrained.load_csm_comparison(task)
+        except ValueError:
+            continue
+        found.append(task)
+    return found
+
+
+def csm_toggle_data(task: str = "circular_track", metric: str = "J") -> dict:
+    """Section 5.7 from the shipped runs: per side ("on", "off"), curves, final values and sizes.
+
+    Per side: the full hidden sizes and zeta that were run, the seeds (those with all three
+    branches), per branch the (seeds, epochs) curves of ``metric`` and the final values, the
+    ticket's sizes per seed, the random short's (Algorithm 4.5, line 2), the actor parameters of
+    all of them (Section 4.3), and Table 5.4's sizes with their parameter counts where the thesis
+    gives them. The ticket gap full - ticket per seed (paired: the ticket of seed s is pruned from
+    the full run of seed s) is what :func:`hypothesis_1_verdict` compares.
+    """
+    from .. import pretrained
+    from ..pruning import short_hidden
+    _check_metric(metric)
+    comparison = pretrained.load_csm_comparison(task)
+    sides = {}
+    for side in ("on", "off"):
+        cell = comparison[side]
+        seeds = sorted(set.intersection(*(set(cell["logs"][b]) for b in BRANCHES)))
+        if not seeds:
+            raise ValueError(f"{task}, CSM {side}: no seed has all three branches {BRANCHES}")
+        obs_dim, action_dim = _dims(task, side == "on")
+        full, zeta = tuple(cell["hidden"]), float(cell["sparsity"])
+        curves, final = {}, {}
+        for b in BRANCHES:
+            epochs, curves[b] = _curves(cell["logs"][b], seeds, metric)
+            final[b] = curves[b][:, -1]
+        ticket_hidden = {s: tuple(cell["ticket_hidden"][s]) for s in seeds}
+        short = short_hidden(full, zeta)
+        table = TABLE_5_4.get(task, {}).get(side)
+        sides[side] = {
+            "csm": side == "on", "hidden": full, "zeta": zeta, "seeds": seeds, "epochs": epochs, "curves": curves,
+            "final": final, "gap": final["full"] - final["ticket"], "ticket_hidden": ticket_hidden,
+            "short_hidden": short, "sizes_text": _sizes_text(ticket_hidden), "obs_dim": obs_dim,
+            "action_dim": action_dim,
+            "parameters": {"full": actor_parameters(obs_dim, action_dim, full),
+                           "ticket": {s: actor_parameters(obs_dim, action_dim, h) for s, h in ticket_hidden.items()},
+                           "random_short": actor_parameters(obs_dim, action_dim, short)},
+            "table_5_4": None if table is None else {
+                "full": table[0], "ticket": table[1],
+                "parameters": {"full": actor_parameters(obs_dim, action_dim, table[0]),
+                               "ticket": actor_parameters(obs_dim, action_dim, table[1])}}}
+    return {"task": task, "metric": metric, "sides": sides}
+
+
+SIDE_LABELS = {"on": "CSM on (ATACOM)", "off": "CSM off"}
+
+
+def plot_csm_curves(task: str = "circular_track", metric: str = "J"):
+    """Learning curves of Full, Ticket and Random Short with CSM on and off, as Figs. 5.14-5.15."""
+    d = csm_toggle_data(task, metric)
+    fig, axes = _figure(1, 2, width=5.2, height=3.6)
+    for ax, (side, s) in zip(axes[0], d["sides"].items()):
+        sizes = {"full": str(list(s["hidden"])), "random_short": str(list(s["short_hidden"])),
+                 "ticket": ", ".join(str(list(h)) for h in sorted(set(s["ticket_hidden"].values())))}
+        for b in BRANCHES:
+            _band(ax, s["epochs"], s["curves"][b], BRANCH_COLOURS[b], f"{BRANCH_LABELS[b]} {sizes[b]}")
+        ax.set_xlabel("epoch")
+        ax.set_ylabel(metric)
+        n = len(s["seeds"])
+        ax.set_title(f"{SIDE_LABELS[side]}: full {list(s['hidden'])}, zeta = {s['zeta']:g}\nmedian, band = range "
+                     f"over {n} seed{'s' if n > 1 else ''}", fontsize=9)
+        ax.legend(fontsize=7)
+    fig.set_label(f"{task}: {metric} per epoch with CSM on and off (Section 5.7)")
+    return fig
+
+
+def plot_csm_toggle(task: str = "circular_track", metric: str = "J"):
+    """Final values CSM on vs off (left), the ticket gaps behind the verdict (middle), actor parameters (right).
+
+    Middle: per seed, the gap full - ticket that :func:`hypothesis_1_verdict` compares. Right: the
+    parameters of the actors that were run, next to those of Table 5.4's sizes.
+    """
+    d = csm_toggle_data(task, metric)
+    fig, ((left, middle, right),) = _figure(1, 3, width=4.4, height=3.8)
+    samples, positions, colours = [], [], []
+    for i, side in enumerate(("on", "off")):
+        for j, b in enumerate(BRANCHES):
+            samples.append(d["sides"][side]["final"][b])
+            positions.append(4 * i + j)
+            colours.append(BRANCH_COLOURS[b])
+    _dots_and_boxes(left, samples, positions, colours, width=0.7)
+    left.set_xticks([1, 5], [SIDE_LABELS["on"], SIDE_LABELS["off"]])
+    for b in BRANCHES:
+        left.scatter([], [], color=BRANCH_COLOURS[b], edgecolor="k", lw=0.5, label=BRANCH_LABELS[b])
+    left.legend(fontsize=7, loc="best")
+    left.set_ylabel(f"final {metric}")
+    left.set_title(f"final {metric}: one dot per seed", fontsize=9)
+    gaps = [d["sides"][side]["gap"] for side in ("on", "off")]
+    _dots_and_boxes(middle, gaps, [0, 1], ["tab:purple", "tab:purple"], width=0.5)
+    middle.axhline(0.0, color="0.4", lw=1, ls=":")
+    middle.set_xticks([0, 1], [SIDE_LABELS["on"], SIDE_LABELS["off"]])
+    middle.set_ylabel(f"{metric} full - {metric} ticket (same seed)")
+    middle.set_title("the ticket gap per seed (Hypothesis 1:\nsmaller with CSM than without)", fontsize=9)
+    _plot_parameters(right, d)
+    fig.set_label(f"{task}: final {metric}, CSM on vs off, the ticket gaps and the actor parameters (Table 5.4)")
+    return fig
+
+
+def _plot_parameters(ax, d: dict) -> None:
+    names, run, thesis = [], [], []
+    for side in ("on", "off"):
+        s = d["sides"][side]
+        tickets = sorted(set(s["parameters"]["ticket"].values()))
+        table = s["table_5_4"]
+        names += [f"{side}: full", f"{side}: ticket"]
+        run += [s["parameters"]["full"], tickets[0]]
+        thesis += [np.nan, np.nan] if table is None else [table["parameters"]["full"], table["parameters"]["ticket"]]
+    x = np.arange(len(names))
+    ax.bar(x - 0.2, run, 0.4, color="0.3", label="run here (shipped data)")
+    ax.bar(x + 0.2, thesis, 0.4, color="0.75", label="Table 5.4 sizes")
+    for xi, value, other in zip(x, run, thesis):
+        ax.text(xi - 0.2, value, f"{value:,}", ha="center", va="bottom", fontsize=6)
+        if np.isfinite(other):
+            ax.text(xi + 0.2, other, f"{int(other):,}", ha="center", va="bottom", fontsize=6, color="0.4")
+    ax.set_yscale("log")
+    ax.set_xticks(x, names, fontsize=8)
+    ax.set_ylabel("actor parameters")
+    ax.set_title("actor parameters (weights + biases)", fontsize=9)
+    ax.legend(fontsize=7, loc="upper left")
+
+
+def bootstrap_difference_ci(a, b, confidence: float = 0.95, n_boot: int = 10_000, seed: int = 0) -> tuple[float, float]:
+    """Percentile bootstrap CI of mean(a) - mean(b) for two independent samples.
+
+    a and b are resampled independently (first a, then b) with replacement from
+    ``numpy.random.default_rng(seed)``, as ``experiment.stats.bootstrap_ci`` resamples one sample.
+    """
+    from ..experiment import stats
+    x, y = stats.as_sample(a, "a"), stats.as_sample(b, "b")
+    if not 0.0 < confidence < 1.0 or not (isinstance(n_boot, (int, np.integer)) and n_boot >= 1):
+        raise ValueError(f"need 0 < confidence < 1 and n_boot >= 1, got {confidence!r}, {n_boot!r}")
+    rng = np.random.default_rng(seed)
+    mx = x[rng.integers(0, x.size, size=(n_boot, x.size))].mean(axis=1)
+    my = y[rng.integers(0, y.size, size=(n_boot, y.size))].mean(axis=1)
+    alpha = (1.0 - confidence) / 2.0
+    lo, hi = np.percentile(mx - my, [100 * alpha, 100 * (1 - alpha)])
+    return float(lo), float(hi)
+
+
+def hypothesis_1_verdict(gap_on, gap_off, confidence: float = 0.95, n_boot: int = 10_000, seed: int = 0,
+                         min_seeds: int = 3) -> dict:
+    """The verdict on Hypothesis 1 (Sections 4.1, 5.7) from the ticket gaps with CSM on and off.
+
+    Hypothesis 1: lottery tickets are found more effectively when the action space is the tangent
+    space of the constraint manifold (ATACOM). Section 5.7 tests it by the ticket's gap to the full
+    network it was pruned from: with CSM the ticket should match the full network, without CSM it
+    should fall behind. So, per seed s, the gap g_s = J_full,s - J_ticket,s (final epoch; same seed,
+    hence paired), and the statistic
+
+        D = mean(g | CSM off) - mean(g | CSM on)            (H1 predicts D > 0)
+
+    with its percentile bootstrap CI (``confidence``, ``n_boot`` resamples, seeds resampled
+    independently per side, :func:`bootstrap_difference_ci`). The rule:
+
+    * fewer than ``min_seeds`` seeds on either side: "inconclusive at n seeds" (a bootstrap over
+      one or two values cannot show its own uncertainty);
+    * the whole CI above 0: "supported";
+    * the whole CI below 0: "not supported" (the tickets fall further behind *with* the manifold);
+    * otherwise (the CI contains 0): "inconclusive at n seeds".
+
+    Returns the verdict, a one-line sentence, D, the CI, the seeds per side and the mean gaps.
+    """
+    from ..experiment import stats
+    on, off = stats.as_sample(gap_on, "gap_on"), stats.as_sample(gap_off, "gap_off")
+    if not (isinstance(min_seeds, int) and min_seeds >= 2):
+        raise ValueError(f"min_seeds must be an integer >= 2, got {min_seeds!r}")
+    effect = float(off.mean() - on.mean())
+    lo, hi = bootstrap_difference_ci(off, on, confidence, n_boot, seed)
+    n = min(on.size, off.size)
+    seeds = f"{on.size} seed{'s' if on.size > 1 else ''} with CSM, {off.size} without"
+    if n < min_seeds:
+        verdict, why = f"inconclusive at {n} seeds", f"fewer than {min_seeds} seeds on a side"
+    elif lo > 0:
+        verdict, why = "supported", "the tickets fall further behind their full networks without the manifold"
+    elif hi < 0:
+        verdict, why = "not supported", "the tickets fall further behind their full networks with the manifold"
+    else:
+        verdict, why = f"inconclusive at {n} seeds", f"the {confidence:.0%} CI of D contains 0"
+    sentence = (f"Hypothesis 1 is {verdict}: D = mean gap off - mean gap on = {effect:.3g}, {confidence:.0%} "
+                f"bootstrap CI [{lo:.3g}, {hi:.3g}] ({seeds}); {why}.")
+    return {"verdict": verdict, "sentence": sentence, "D": effect, "ci": (lo, hi), "confidence": confidence,
+            "n_on": int(on.size), "n_off": int(off.size), "mean_gap_on": float(on.mean()),
+            "mean_gap_off": float(off.mean())}
+
+
+def csm_verdict(task: str = "circular_track", metric: str = "J", **options) -> dict:
+    """:func:`hypothesis_1_verdict` on the shipped CSM toggle of ``task`` (``options`` go to it)."""
+    d = csm_toggle_data(task, metric)
+    result = hypothesis_1_verdict(d["sides"]["on"]["gap"], d["sides"]["off"]["gap"], **options)
+    return {**result, "task": task, "metric": metric,
+            "gaps": {side: dict(zip(s["seeds"], s["gap"].tolist())) for side, s in d["sides"].items()}}
+
+
+def differing_factors(task: str = "circular_track") -> dict:
+    """What differs between the shipped CSM-on and CSM-off runs, besides the CSM itself: {factor: (on, off)}."""
+    d = csm_toggle_data(task)
+    on, off = d["sides"]["on"], d["sides"]["off"]
+    candidates = {"csm": (True, False), "full hidden": (on["hidden"], off["hidden"]), "zeta": (on["zeta"], off["zeta"]),
+                  "action dimension": (on["action_dim"], off["action_dim"]),
+                  "ticket hidden": (on["sizes_text"], off["sizes_text"]), "seeds": (on["seeds"], off["seeds"]),
+                  "epochs": (int(on["epochs"][-1]), int(off["epochs"][-1]))}
+    return {name: pair for name, pair in candidates.items() if pair[0] != pair[1]}
+
+
+# ---------------------------------------------------------------------------------- deployment (notebook 10)
+def deployment_costs(agent, path: str | Path) -> dict:
+    """What deploying ``agent``'s actor costs: export it to ``path`` (.npz) and count from the file.
+
+    Parameters (weights + biases at the ticket's own size, Eq. 4.11), FLOPs of one forward pass (2 per
+    weight, as ``pruning.flops``), bytes of the float32 weights (M_parameters of Eq. 4.4 for the
+    actor, 4 bytes each), bytes of the normalisation arrays, floats of activations held during a
+    forward pass (n_1 + n_2 + d_a, Eq. 4.5a's activation part) and the file's size on disk.
+    """
+    from .. import deploy
+    path = deploy.export_actor(agent, path)
+    p, meta = deploy.load_arrays(path)
+    weights = [p[k] for k in ("W1", "b1", "W2", "b2", "W3", "b3")]
+    return {"hidden": tuple(meta["hidden"]), "full_hidden": tuple(meta["full_hidden"]),
+            "parameters": int(sum(w.size for w in weights)),
+            "flops": int(2 * sum(p[k].size for k in ("W1", "W2", "W3"))),
+            "weight_bytes": int(sum(w.nbytes for w in weights)),
+            "normalisation_bytes": int(sum(p[k].nbytes for k in ("centre", "half_range", "action_scale"))),
+            "activation_floats": int(p["b1"].size + p["b2"].size + p["b3"].size),
+            "file_bytes": int(Path(path).stat().st_size), "path": Path(path)}
+
+
+def plot_deployment_costs(costs: dict):
+    """Parameters, FLOPs and weight bytes of full vs ticket per task, log scale, with the ratio full / ticket.
+
+    ``costs`` is {task: {"full": deployment_costs(...), "ticket": deployment_costs(...)}}.
+    """
+    fig, axes = _figure(1, 3, width=4.2, height=3.6)
+    tasks = list(costs)
+    x = np.arange(len(tasks))
+    for ax, (key, title) in zip(axes[0], (("parameters", "actor parameters"), ("flops", "FLOPs per forward pass"),
+                                          ("weight_bytes", "bytes of float32 weights"))):
+        for offset, b in ((-0.2, "full"), (0.2, "ticket")):
+            values = [costs[t][b][key] for t in tasks]
+            ax.bar(x + offset, values, 0.4, color=BRANCH_COLOURS[b], label=BRANCH_LABELS[b])
+        for xi, t in zip(x, tasks):
+            ratio = costs[t]["full"][key] / costs[t]["ticket"][key]
+            ax.text(xi + 0.2, costs[t]["ticket"][key], f"÷{ratio:,.0f}", ha="center", va="bottom", fontsize=7)
+        ax.set_yscale("log")
+        ax.set_ylim(top=20 * max(costs[t]["full"][key] for t in tasks))   # room for the legend
+        ax.set_xticks(x, [t.replace("_", "\n") for t in tasks], fontsize=8)
+        ax.set_title(title, fontsize=9)
+    axes[0][0].legend(fontsize=7, loc="upper right")
+    fig.set_label("actor sizes: " + "; ".join(f"{t} full {list(c['full']['hidden'])}, ticket "
+                                              f"{list(c['ticket']['hidden'])}" for t, c in costs.items()))
+    return fig
+
+
+def plot_latency(latency: dict, atacom: dict | None = None):
+    """Measured microseconds per step, torch actor vs numpy export, full vs ticket, per task.
+
+    ``latency`` is {task: {"full": {"torch": us, "numpy": us}, "ticket": {...}}} (the minimum over
+    ``timeit`` repeats, divided by the calls per repeat); ``atacom`` ({task: us}, optional) adds one
+    step of the ATACOM controller (Algorithm 2.1), which a CSM deployment runs after the actor.
+    """
+    fig, ((ax,),) = _figure(1, 1, width=8.5, height=3.8)
+    tasks = list(latency)
+    x = np.arange(len(tasks))
+    bars = [("full", "torch", "///"), ("full", "numpy", ""), ("ticket", "torch", "///"), ("ticket", "numpy", "")]
+    width = 0.8 / (len(bars) + (atacom is not None))
+    series = [(f"{BRANCH_LABELS[b]}, {'torch actor (DDPG.act)' if path == 'torch' else 'numpy export'}",
+               [latency[t][b][path] for t in tasks], BRANCH_COLOURS[b], hatch) for b, path, hatch in bars]
+    if atacom is not None:
+        series.append(("ATACOM controller step (Algorithm 2.1)", [atacom[t] for t in tasks], "0.6", ".."))
+    for i, (label, values, colour, hatch) in enumerate(series):
+        offset = (i - (len(series) - 1) / 2) * width
+        ax.bar(x + offset, values, width, color=colour, hatch=hatch, edgecolor="k", lw=0.5, label=label)
+        for xi, value in zip(x, values):
+            ax.text(xi + offset, value, f"{value:.0f}" if value >= 10 else f"{value:.1f}", ha="center",
+                    va="bottom", fontsize=6)
+    ax.set_ylim(0, 1.5 * max(max(values) for _, values, _, _ in series))
+    ax.set_xticks(x, tasks, fontsize=8)
+    ax.set_ylabel("µs per step (one observation)")
+    ax.set_title("time per control step: min over timeit repeats", fontsize=9)
+    ax.legend(fontsize=7, ncols=2, loc="upper left")
+    return fig
+
+
+def standalone_script(npz_name: str = "policy.npz") -> str:
+    """A policy program that needs Python and numpy only: ``deploy.forward`` and a loader of ``npz_name``.
+
+    Run as ``python policy.py '[x, y, x_dot, y_dot]'``: prints the action as JSON. The observation
+    normalisation and Eq. 4.10 are in the file (``forward``), the weights in the .npz beside it.
+    """
+    from .. import deploy
+    return "\n".join([
+        '"""A Trikaya actor with numpy only: python policy.py \'[obs...]\' prints the action (Eq. 4.10)."""',
+        "import json", "import sys", "from pathlib import Path", "", "import numpy as np", "", "",
+        inspect.getsource(deploy.forward).rstrip(), "", "",
+        "def load(path):",
+        "    with np.load(path, allow_pickle=False) as data:",
+        "        arrays = {key: data[key] for key in data.files}",
+        "    meta = json.loads(str(arrays.pop('meta')))",
+        "    return {key: value.astype(np.float32) for key, value in arrays.items()}, meta",
+        "", "",
+        "if __name__ == '__main__':",
+        f"    p, meta = load(Path(__file__).with_name({npz_name!r}))",
+        "    obs = np.array(json.loads(sys.argv[1]), dtype=np.float32)",
+        "    print(json.dumps(forward(p, obs).tolist()))", ""])
+
+
+def run_standalone(folder: str | Path, obs, blocked=("torch", "trikaya_lite")) -> np.ndarray:
+    """Run ``folder/policy.py`` (from :func:`standalone_script`) in a fresh, isolated Python on ``obs``.
+
+    The modules ``blocked`` are made unimportable in that process (``sys.modules[name] = None``), so
+    the run fails if the policy needs anything but numpy. Returns the printed action.
+    """
+    import subprocess
+    import sys
+    folder = Path(folder)
+    if not (folder / "policy.py").exists():
+        raise ValueError(f"no policy.py in {folder}: write standalone_script() there first")
+    code = ("import runpy, sys\n" + "".join(f"sys.modules[{name!r}] = None\n" for name in blocked)
+            + f"sys.argv = ['policy.py', {json.dumps(np.asarray(obs, dtype=float).tolist())!r}]\n"
+            + "runpy.run_path('policy.py', run_name='__main__')\n")
+    done = subprocess.run([sys.executable, "-I", "-c", code], cwd=folder, capture_output=True, text=True,
+                          timeout=60, check=False)
+    if done.returncode != 0:
+        raise RuntimeError(f"policy.py failed in {folder}: {done.stderr.strip()[-800:]}")
+    return np.array(json.loads(done.stdout), dtype=float)
+
+
+# ---------------------------------------------------------------------------------- practice 09
+def _spec_key(spec) -> str:
+    return json.dumps(spec.to_dict(), sort_keys=True, default=str)
+
+
+_RUNS: dict[str, float] = {}
+
+
+def run_design(arms: dict, metric: str = "J") -> dict:
+    """Train every run of every arm and return {arm: {seed: final metric}} (the last epoch's evaluation).
+
+    ``arms`` is {name: [RunSpec, ...]}. Training is seeded and deterministic, so a spec that was
+    already run in this process is not run again (the grader and the notebook share the runs).
+    """
+    from ..experiment import RunSpec, train
+    _check_metric(metric)
+    finals: dict = {}
+    for name, specs in arms.items():
+        if not specs or not all(isinstance(s, RunSpec) for s in specs):
+            raise ValueError(f"arm {name!r} must be a non-empty list of RunSpec, got {specs!r}")
+        finals[name] = {}
+        for spec in specs:
+            key = f"{metric}:{_spec_key(spec)}"
+            if key not in _RUNS:
+                result = train(spec.config, task=spec.task, backend=spec.backend, csm=spec.csm, seed=spec.seed,
+                               eval_seed=spec.eval_seed, quiet=True, algo=spec.algo)
+                _RUNS[key] = float(result.final[metric])
+            finals[name][spec.seed] = _RUNS[key]
+    return finals

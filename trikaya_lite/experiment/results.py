@@ -1,0 +1,248 @@
+"""``docs/RESULTS.md``: every Chapter 5 claim of the thesis next to what this project measures (issue 10 §2).
+
+::
+
+    python -m trikaya_lite.experiment.results --main runs/main --csm-off runs/csm_off --gamma runs/gamma \\
+        --sparsity runs/sparsity [--sac runs/sac] --out docs/RESULTS.md
+
+Every number on the page is read from finished sweep folders (``python -m trikaya_lite sweep``);
+the thesis's numbers are the only constants here (:data:`THESIS`, quoted with their table or
+section). Per seed a run contributes its **final J** (the last epoch's evaluation), its **best J**
+(the highest evaluation, the thesis's "maximum" markers), and its J over all trained epochs (the
+thesis's box plots). Comparisons are paired by seed (branches of one seed share the seed and the
+evaluation start states) and judged by one rule, :func:`judge`.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from . import stats
+from .logs import read_log
+from .presets import preset_config
+from .sweep import load_sweep, run_is_complete
+
+__all__ = ["THESIS", "cell_data", "judge", "main", "render"]
+
+BRANCHES = ("full", "ticket", "random_short")
+LABEL = {"full": "Full", "ticket": "Ticket (LTH)", "random_short": "Random Short"}
+TASK_LABEL = {"circular_track": "Circular Track", "planar_hit": "Planar Hit", "planar_defend": "Planar Defend",
+              "iiwa_hit": "IIWA Hit"}
+N_BOOT = 10_000
+
+# The thesis's numbers (Chapter 5): box-plot medians of J, maxima, minutes per epoch (Tables 5.6-5.12).
+THESIS = {
+    "circular_track": {"median_J": {"ticket": 21.0, "random_short": 17.8}, "max_J": {},
+                       "minutes_per_epoch": {"full": 7.4, "random_short": 2.5, "ticket": 2.6},
+                       "speed_up": {"random_short": 197, "ticket": 186}, "size_reduction": 99,
+                       "where": "Sec. 5.3, Fig. 5.2, Table 5.6"},
+    "planar_hit": {"median_J": {"ticket": 40.0, "random_short": 9.0}, "max_J": {"ticket": 77.2, "random_short": 35.0},
+                   "minutes_per_epoch": {"full": 12.9, "random_short": 4.4, "ticket": 4.8},
+                   "speed_up": {"random_short": 190, "ticket": 180}, "size_reduction": 97,
+                   "where": "Sec. 5.4, Fig. 5.5, Table 5.8"},
+    "planar_defend": {"median_J": {"ticket": 52.0, "random_short": 30.0},
+                      "max_J": {"ticket": 74.68, "full": 79.99, "random_short": 39.91},
+                      "minutes_per_epoch": {"full": 14.0, "random_short": 4.9, "ticket": 5.1},
+                      "speed_up": {"random_short": 204, "ticket": 196}, "size_reduction": 95,
+                      "where": "Sec. 5.5, Fig. 5.8, Table 5.10"},
+    "iiwa_hit": {"median_J": {"random_short": 38.0}, "max_J": {"ticket": 89.57, "full": 89.48, "random_short": 40.79},
+                 "minutes_per_epoch": {"full": 26.4, "random_short": 9.0, "ticket": 9.2},
+                 "speed_up": {"random_short": 192, "ticket": 184}, "size_reduction": 91,
+                 "where": "Sec. 5.6, Fig. 5.11, Table 5.12"},
+}
+
+
+def judge(a, b, claim: str) -> tuple[str, dict]:
+    """The verdict on a paired claim about per-seed scores ``a`` vs ``b`` (seed i of both shares start states).
+
+    ``claim`` is ``"greater"`` (the thesis says A > B) or ``"parity"`` (A is on par with B). With the
+    percentile bootstrap 95 % CI [lo, hi] of the mean paired difference A - B:
+    greater: reproduced if lo > 0, contradicted if hi < 0, else inconclusive;
+    parity: contradicted if the CI excludes 0 (either way: name the side), else "not contradicted"
+    (few seeds cannot show equality, only fail to show a difference).
+    """
+    diff = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
+    lo, hi = stats.bootstrap_ci(diff, np.mean, 0.95, N_BOOT, seed=0)
+    detail = {"mean_diff": float(diff.mean()), "ci95": [lo, hi], "n": int(diff.size),
+              "p_paired": stats.paired_prob_greater(a, b)}
+    if claim == "greater":
+        verdict = "reproduced" if lo > 0 else "contradicted" if hi < 0 else "inconclusive"
+    elif claim == "parity":
+        verdict = ("contradicted (lower)" if hi < 0 else "contradicted (higher)" if lo > 0
+                   else "not contradicted")
+    else:
+        raise ValueError(f"claim must be 'greater' or 'parity', got {claim!r}")
+    return verdict, detail
+
+
+def cell_data(cell_dir: Path, seeds: list[int]) -> dict:
+    """Per branch: per-seed final J, best J, final C_max, all trained-epoch J, mean seconds per epoch."""
+    data = {}
+    for branch in BRANCHES:
+        logs = [read_log(cell_dir / f"seed_{s}" / branch) for s in seeds]
+        trained = [[r for r in rows if r["epoch"] >= 1] for rows in logs]
+        data[branch] = {
+            "final_J": [rows[-1]["J"] for rows in logs], "best_J": [max(r["J"] for r in t) for t in trained],
+            "final_R": [rows[-1]["R"] for rows in logs], "final_C_max": [rows[-1]["C_max"] for rows in logs],
+            "all_J": [r["J"] for t in trained for r in t],
+            "epoch_s": float(np.mean([r["train_time_s"] + r["eval_time_s"] for t in trained for r in t]))}
+    data["hidden"] = {s: json.loads((cell_dir / f"seed_{s}" / "pruning.json").read_text())["actor_hidden"]
+                      for s in seeds}
+    summary = cell_dir / "summary.json"
+    data["reference"] = json.loads(summary.read_text())["reference_policies"] if summary.exists() else {}
+    return data
+
+
+def _cells(sweep_dir: Path) -> list[tuple]:
+    sweep = load_sweep(json.loads((sweep_dir / "sweep.json").read_text()) | {"out": str(sweep_dir)})
+    found = []
+    for name, spec in sweep.cells().items():
+        seeds = [s for s in spec.seeds if run_is_complete(spec, sweep_dir / name, s)]
+        if seeds:
+            found.append((spec, cell_data(sweep_dir / name, seeds), seeds))
+    return found
+
+
+# ---------------------------------------------------------------------- rendering
+def _ci(values) -> str:
+    d = stats.describe(values, N_BOOT, seed=0)
+    return f"{d['median']:.1f} (mean {d['mean']:.1f} [{d['ci95_mean'][0]:.1f}, {d['ci95_mean'][1]:.1f}])"
+
+
+def _diff(verdict: str, detail: dict, fmt: str = "+.1f") -> str:
+    lo, hi = detail["ci95"]
+    return (f"{detail['mean_diff']:{fmt}} [{lo:{fmt}}, {hi:{fmt}}], wins {detail['p_paired'] * detail['n']:.0f}/"
+            f"{detail['n']} → **{verdict}**")
+
+
+def _reference(ref: dict) -> str:
+    return ", ".join(f"{name} {m['J']:.1f}" for name, m in ref.items()) or "(not computed)"
+
+
+def _task_section(spec, data: dict, seeds: list[int], command: str) -> list[str]:
+    thesis = THESIS[spec.task]
+    t, f, s = data["ticket"], data["full"], data["random_short"]
+    sizes = sorted({tuple(v) for v in data["hidden"].values()})
+    lines = [f"### {TASK_LABEL[spec.task]} ({thesis['where']})", "",
+             (f"Full {list(spec.hidden)}, ticket/short {', '.join(map(str, map(list, sizes)))} "
+              f"(ζ = {spec.sparsity:g}, {spec.method.upper()}); seeds {seeds}; reference policies on the same "
+              f"start states: {_reference(data['reference'])}. Regenerate: `{command}`."), "",
+             "| claim | thesis | measured | paired difference, 95 % CI → verdict |", "|---|---|---|---|"]
+    med = thesis["median_J"]
+    lines.append(f"| Ticket beats Random Short (final J) | median J {med.get('ticket', '—')} vs "
+                 f"{med.get('random_short', '—')} | {_ci(t['final_J'])} vs {_ci(s['final_J'])} | "
+                 f"{_diff(*judge(t['final_J'], s['final_J'], 'greater'))} |")
+    lines.append(f"| Ticket beats Random Short (best J) | max {thesis['max_J'].get('ticket', '—')} vs "
+                 f"{thesis['max_J'].get('random_short', '—')} | {_ci(t['best_J'])} vs {_ci(s['best_J'])} | "
+                 f"{_diff(*judge(t['best_J'], s['best_J'], 'greater'))} |")
+    lines.append(f"| Ticket on par with Full (final J) | on par | {_ci(t['final_J'])} vs {_ci(f['final_J'])} | "
+                 f"{_diff(*judge(t['final_J'], f['final_J'], 'parity'))} |")
+    lines.append(f"| Ticket C_max not above Full's (final epoch) | lower or similar | "
+                 f"{np.median(t['final_C_max']):.2e} vs {np.median(f['final_C_max']):.2e} (medians) | "
+                 f"{_diff(*judge(f['final_C_max'], t['final_C_max'], 'greater'), fmt='+.1e')} (Full − Ticket) |")
+    speed = {b: 100.0 * (f["epoch_s"] / data[b]["epoch_s"] - 1.0) for b in ("ticket", "random_short")}
+    lines.append(f"| Relative speed-up per epoch vs Full | Ticket +{thesis['speed_up']['ticket']} %, Short "
+                 f"+{thesis['speed_up']['random_short']} % ({thesis['minutes_per_epoch']['full']} min/epoch Full) | "
+                 f"Ticket {speed['ticket']:+.0f} %, Short {speed['random_short']:+.0f} % "
+                 f"({f['epoch_s']:.1f} s/epoch Full) | measured, not judged (shared cores) |")
+    lines.append(f"| Layer-size reduction | −{thesis['size_reduction']} % | "
+                 f"−{100 * (1 - sum(sizes[0]) / sum(spec.hidden)):.0f} % | by construction |")
+    lines += ["", "J over all trained epochs and seeds (the thesis's box plots): " + "; ".join(
+        f"{LABEL[b]} median {np.median(data[b]['all_J']):.1f}, IQR "
+        f"{np.subtract(*np.percentile(data[b]['all_J'], [75, 25])):.1f}" for b in BRANCHES) + ".", ""]
+    return lines
+
+
+def _two_cells(title: str, rows: list[tuple[str, dict]], note: str) -> list[str]:
+    """A table of final J per branch for a few cells, plus Ticket − Short and Ticket − Full verdicts."""
+    lines = [title, "", note, "", "| setting | seeds | Full | Ticket | Random Short | Ticket − Short | Ticket − Full |",
+             "|---|---|---|---|---|---|---|"]
+    for label, data in rows:
+        t, f, s = (data[b]["final_J"] for b in ("ticket", "full", "random_short"))
+        lines.append(f"| {label} | {len(t)} | {_ci(f)} | {_ci(t)} | {_ci(s)} | {_diff(*judge(t, s, 'greater'))} | "
+                     f"{_diff(*judge(t, f, 'parity'))} |")
+    return [*lines, ""]
+
+
+def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, sparsity: Path | None = None,
+           sac: Path | None = None, machine: str = "") -> str:
+    """The whole page as markdown."""
+    main_cells = _cells(main)
+    sweep = json.loads((main / "sweep.json").read_text())
+    budget = preset_config(sweep["preset"])
+    lines = ["# Results: the thesis side by side with what this project measures", "",
+             "Generated by `python -m trikaya_lite.experiment.results` from finished sweeps; do not edit by hand.",
+             (f"Machine: {machine or 'see docs/speed.md'}. Budget: preset `{sweep['preset']}` "
+              f"({budget.epochs} epochs × {budget.steps_per_epoch:,} steps, {budget.episodes_per_test} evaluation "
+              "episodes; the thesis used 50 × 5,000 and 25) with the numpy update path (equal to the torch update "
+              "to 1e-6). Two runs shared the two cores with other work, so seconds per epoch are indicative only."),
+             "",
+             ("**How to read a row.** Per seed, *final J* is the last epoch's evaluation and *best J* the highest "
+             "one. `median (mean [95 % CI])` over seeds; the CI is a percentile bootstrap of the mean. The "
+             "paired difference is over seeds (each seed's branches share their seed and evaluation start "
+             "states), with its bootstrap 95 % CI and how many seeds the first branch won. Verdicts: a claim "
+             "'A beats B' is **reproduced** when the CI lies above 0, **contradicted** below 0, "
+             "**inconclusive** otherwise; 'A on par with B' is **not contradicted** when the CI holds 0 — five "
+             "seeds cannot prove equality, only fail to find a difference. J uses the task's γ = 0.99 per "
+             "step, so on the Circular Track it looks only 0.4 s ahead: compare every J with the reference "
+             "policies of the same row."), "", "## Table 5.1 branches on the four tasks (ATACOM on)", ""]
+    for spec, data, seeds in main_cells:
+        if spec.csm:
+            lines += _task_section(spec, data, seeds, "python -m trikaya_lite sweep "
+                                   "trikaya_lite/pretrained/sweeps/main.yaml")
+    by_task = {spec.task: data for spec, data, _ in main_cells if spec.csm}
+    if csm_off is not None and "circular_track" in by_task:
+        off = [(spec, data) for spec, data, _ in _cells(csm_off) if not spec.csm]
+        rows = [("Circular Track, ATACOM on, [100, 100] → Table 5.1 ticket", by_task["circular_track"])]
+        rows += [(f"{TASK_LABEL[spec.task]}, CSM off, {list(spec.hidden)}, ζ {spec.sparsity:g}", data)
+                 for spec, data in off]
+        lines += _two_cells("## Section 5.7: does the manifold make tickets? (Hypothesis 1)", rows,
+                            "The thesis: without CSM the ticket fails to learn (stays near its initial return) while "
+                            "Full converges; with CSM the ticket matches Full. Regenerate: `python -m trikaya_lite "
+                            "sweep trikaya_lite/pretrained/sweeps/csm_off.yaml`. Table 5.4 lists the CSM-on ticket "
+                            "as [4, 4], Table 5.1 as [1, 1]; the CSM-on row uses Table 5.1's.")
+    if gamma is not None and "circular_track" in by_task:
+        rows = [("γ = 0.99 per 1/250 s step (thesis; 0.4 s horizon)", by_task["circular_track"])]
+        rows += [(f"γ = {spec.full_config().gamma:g} per step (critic)", data) for spec, data, _ in _cells(gamma)
+                 if spec.task == "circular_track"]
+        lines += _two_cells("## Discount study (Circular Track)", rows,
+                            "The critic's γ changes; J is still scored with the task's γ = 0.99 per step so the "
+                            "columns stay comparable. Does the branch ranking change? Regenerate: "
+                            "`python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/gamma.yaml`.")
+    if sparsity is not None:
+        cells = [(spec.sparsity, data) for spec, data, _ in _cells(sparsity)
+                 if spec.csm and spec.task == "circular_track"]
+        cells += [(spec.sparsity, data) for spec, data, _ in main_cells if spec.csm and spec.task == "circular_track"]
+        rows = [(f"Circular Track, ζ = {zeta:g}", data) for zeta, data in sorted(cells, key=lambda c: c[0])]
+        lines += _two_cells("## Sparsity sweep (Circular Track, the notebooks' slider)", rows,
+                            "Full is the same run at every ζ (same seed and budget). Regenerate: `python -m "
+                            "trikaya_lite sweep trikaya_lite/pretrained/sweeps/sparsity.yaml`.")
+    if sac is not None:
+        rows = [(f"{TASK_LABEL[spec.task]}, SAC", data) for spec, data, _ in _cells(sac)]
+        rows += [(f"{TASK_LABEL[t]}, DDPG", by_task[t]) for t in ("circular_track", "planar_hit", "iiwa_hit")
+                 if t in by_task]
+        lines += _two_cells("## Appendix A: SAC instead of DDPG", rows,
+                            "Regenerate: `python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/sac.yaml`.")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m trikaya_lite.experiment.results", description=__doc__.split("\n")[0])
+    parser.add_argument("--main", required=True, help="the main sweep folder (four tasks, Table 5.1)")
+    for name in ("csm-off", "gamma", "sparsity", "sac"):
+        parser.add_argument(f"--{name}", help=f"the {name} sweep folder (optional)")
+    parser.add_argument("--machine", default="", help="machine description for the header")
+    parser.add_argument("--out", default="docs/RESULTS.md")
+    args = parser.parse_args(argv)
+    folders = {k: Path(v) if v else None for k, v in
+               (("csm_off", args.csm_off), ("gamma", args.gamma), ("sparsity", args.sparsity), ("sac", args.sac))}
+    Path(args.out).write_text(render(Path(args.main), machine=args.machine, **folders))
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

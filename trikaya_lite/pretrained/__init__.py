@@ -1,0 +1,125 @@
+"""Pretrained Full, Ticket and Random-Short agents of all four tasks, their learning logs and a sparsity sweep.
+
+Everything here was produced by the project's own commands (``manifest.json`` names them, with the
+seeds, preset and package versions) and is loaded, never recomputed, so a notebook can plot the
+thesis's figures in a second. Loading an agent checks its sha256 against the manifest and reads the
+tensors with ``torch.load(weights_only=True)``::
+
+    from trikaya_lite import pretrained
+    agent = pretrained.load_agent("planar_hit", "ticket")      # a DDPG, ready to act
+    logs = pretrained.load_logs("planar_hit")                  # {branch: {seed: [epoch rows]}}
+    sweep = pretrained.load_sparsity_sweep("circular_track")   # {zeta: {branch: {seed: rows}}}
+    csm = pretrained.load_csm_comparison("circular_track")     # {"on"|"off": {..., "logs": ...}}
+
+Which agent is shipped: the ``best`` checkpoint (highest J at an evaluation epoch) of seed 0 of each
+branch, whatever its rank among the seeds; the logs of every seed are shipped beside it.
+"""
+from __future__ import annotations
+
+import json
+from functools import lru_cache
+from pathlib import Path
+
+from ..experiment.checkpoints import load_agent as _load_checkpoint_agent
+from ..experiment.checkpoints import sha256_of
+
+__all__ = ["DATA", "BRANCHES", "manifest", "tasks", "load_agent", "load_logs", "load_summary",
+           "load_sparsity_sweep", "load_csm_comparison", "verify"]
+
+DATA = Path(__file__).with_name("data")
+BRANCHES = ("full", "ticket", "random_short")
+
+
+@lru_cache(maxsize=1)
+def manifest() -> dict:
+    """The parsed ``data/manifest.json``; a missing or unreadable manifest is a ValueError."""
+    path = DATA / "manifest.json"
+    if not path.exists():
+        raise ValueError(f"no pretrained data: {path} is missing (build it with python -m trikaya_lite.pretrained)")
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as error:
+        raise ValueError(f"{path} is corrupt: {error}") from None
+
+
+def tasks() -> list[str]:
+    """The tasks with shipped agents."""
+    return sorted(manifest()["agents"])
+
+
+def _entry(task: str, branch: str) -> dict:
+    agents = manifest()["agents"]
+    if task not in agents:
+        raise ValueError(f"no pretrained agents for task {task!r}; shipped: {sorted(agents)}")
+    if branch not in agents[task]:
+        raise ValueError(f"unknown branch {branch!r}; choose one of {list(BRANCHES)}")
+    return agents[task][branch]
+
+
+def _checked(relative: str) -> Path:
+    """The data file ``relative``, after checking its sha256 against the manifest."""
+    path = DATA / relative
+    files = manifest()["files"]
+    if relative not in files:
+        raise ValueError(f"{relative} is not listed in the manifest")
+    if not path.exists():
+        raise ValueError(f"pretrained file {path} is missing")
+    actual = sha256_of(path)
+    if actual != files[relative]["sha256"]:
+        raise ValueError(f"pretrained file {path} is corrupt or was replaced: sha256 {actual[:16]}... differs from "
+                         f"the manifest's {files[relative]['sha256'][:16]}...")
+    return path
+
+
+def load_agent(task: str, branch: str):
+    """The shipped agent (actor, critic and their targets) of ``task`` and ``branch``, hash-checked."""
+    entry = _entry(task, branch)
+    for relative in entry["files"]:
+        _checked(relative)
+    return _load_checkpoint_agent(DATA / entry["stem"])
+
+
+def _json(relative: str):
+    return json.loads(_checked(relative).read_text())
+
+
+def load_logs(task: str) -> dict:
+    """Learning logs of every seed: ``{branch: {seed: [row per epoch]}}`` (epoch 0 = untrained)."""
+    logs = _json(f"{task}/logs.json")
+    return {branch: {int(s): rows for s, rows in seeds.items()} for branch, seeds in logs.items()}
+
+
+def load_summary(task: str) -> dict:
+    """The pipeline report of the task's sweep cell (Tables 5.6-5.12 columns, reference policies, dead units)."""
+    return _json(f"{task}/summary.json")
+
+
+def load_sparsity_sweep(task: str) -> dict:
+    """``{zeta: {"ticket_hidden": {seed: [n1, n2]}, branch: {seed: rows}}}`` for the sparsity slider."""
+    sweep = _json("sparsity_sweep.json")
+    if task not in sweep:
+        raise ValueError(f"no sparsity sweep for task {task!r}; shipped: {sorted(sweep)}")
+    return {float(z): {key: {int(s): v for s, v in per_seed.items()} for key, per_seed in cell.items()}
+            for z, cell in sweep[task].items()}
+
+
+def load_csm_comparison(task: str) -> dict:
+    """Section 5.7: ``{"on"|"off": {"hidden", "sparsity", "ticket_hidden": {seed: sizes}, "logs": {branch: {seed: rows}}}}``."""
+    comparison = _json("csm_comparison.json")
+    if task not in comparison:
+        raise ValueError(f"no CSM comparison for task {task!r}; shipped: {sorted(comparison)}")
+    return {side: {**cell, "ticket_hidden": {int(s): v for s, v in cell["ticket_hidden"].items()},
+                   "logs": {b: {int(s): rows for s, rows in seeds.items()} for b, seeds in cell["logs"].items()}}
+            for side, cell in comparison[task].items()}
+
+
+def verify(task: str, branch: str) -> tuple[float, float]:
+    """Re-evaluate a shipped agent on the manifest's start states: (J now, J recorded at build time)."""
+    from .. import make
+    from ..experiment import evaluate
+    entry = _entry(task, branch)
+    check = entry["check"]
+    env = make(task, backend=check["backend"], csm=check["csm"])
+    metrics = evaluate(env, load_agent(task, branch).frozen_policy(), check["episodes"],
+                       seed=check["eval_seed"])
+    return float(metrics.J), float(check["J"])

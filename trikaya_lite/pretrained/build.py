@@ -1,0 +1,175 @@
+"""Package finished sweeps into ``trikaya_lite/pretrained/data`` with a manifest (issue 8 §1).
+
+::
+
+    python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/main.yaml          # the four tasks, 5 seeds
+    python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/sparsity.yaml      # several zeta per task
+    python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/csm_off.yaml       # Section 5.7, Table 5.4
+    python -m trikaya_lite.pretrained runs/main --sparsity runs/sparsity --csm-off runs/csm_off
+
+For each task of the main sweep, the ``best`` checkpoint of seed 0 of every branch (networks only,
+no optimiser state) is re-saved with :func:`~trikaya_lite.experiment.checkpoints.save_agent`, and
+re-evaluated on a few fixed start states; that J goes into the manifest so a test can check that the
+shipped file still plays the way it did. Logs are trimmed to the metric and time columns.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import shutil
+import subprocess
+from pathlib import Path
+
+from .. import make
+from ..experiment.checkpoints import package_versions, save_agent, sha256_of
+from ..experiment.evaluate import evaluate
+from ..experiment.logs import read_log
+from ..experiment.pipeline import PipelineSpec
+from ..experiment.sweep import load_sweep, run_is_complete
+from ..experiment.train import load_run_agent
+from . import BRANCHES, DATA
+
+__all__ = ["build", "LOG_COLUMNS", "MAX_BYTES"]
+
+LOG_COLUMNS = ("epoch", "J", "R", "C_avg", "C_max", "C_dq_max", "env_steps", "updates", "critic_loss", "actor_loss",
+               "wall_time_s", "train_time_s", "eval_time_s", "peak_rss_mb")
+MAX_BYTES = 20 * 1024 * 1024     # issue 8: at most 20 MB in all
+CHECK_EPISODES = 3
+SWEEPS = "trikaya_lite/pretrained/sweeps"
+
+
+def _trim(rows: list[dict]) -> list[dict]:
+    return [{k: row[k] for k in LOG_COLUMNS if k in row} for row in rows]
+
+
+def _cells(sweep_dir: Path) -> list[tuple[str, PipelineSpec, Path, list[int]]]:
+    """(cell name, spec, folder, complete seeds) of a finished (or partly finished) sweep folder."""
+    sweep = load_sweep(json.loads((sweep_dir / "sweep.json").read_text()) | {"out": str(sweep_dir)})
+    cells = []
+    for name, spec in sweep.cells().items():
+        done = [s for s in spec.seeds if run_is_complete(spec, sweep_dir / name, s)]
+        cells.append((name, spec, sweep_dir / name, done))
+    return cells
+
+
+def _branch_logs(cell_dir: Path, seeds: list[int]) -> dict:
+    return {b: {str(s): _trim(read_log(cell_dir / f"seed_{s}" / b)) for s in seeds} for b in BRANCHES}
+
+
+def _ship_agent(task: str, branch: str, spec: PipelineSpec, cell_dir: Path, seed: int, out: Path) -> dict:
+    """Re-save seed ``seed``'s best agent of ``branch`` under ``out/task/`` and describe it."""
+    run_dir = cell_dir / f"seed_{seed}" / branch
+    agent = load_run_agent(run_dir, "best")
+    rows = read_log(run_dir)
+    best = json.loads((run_dir / "checkpoints" / "best.json").read_text())
+    stem = out / task / branch
+    save_agent(stem, agent, optimizers=False, task=task, branch=branch, seed=seed, preset=spec.preset,
+               best_epoch=best.get("epoch"))
+    env = make(task, backend=spec.backend, csm=spec.csm)
+    check = evaluate(env, agent.frozen_policy(), CHECK_EPISODES, seed=spec.eval_seed)
+    final = rows[-1]
+    return {"stem": f"{task}/{branch}", "files": [f"{task}/{branch}.pt", f"{task}/{branch}.json"],
+            "seed": seed, "preset": spec.preset, "backend": spec.backend, "csm": spec.csm,
+            "checkpoint": "best", "best_epoch": best.get("epoch"),
+            "actor_hidden": list(agent.actor.hidden), "critic_hidden": list(agent.critic.hidden),
+            "config": best["run"]["config"],
+            "run_metrics": {"best_J": best["metrics"]["J"], "final_J": final["J"], "final_R": final["R"],
+                            "final_C_max": final["C_max"], "epochs": final["epoch"]},
+            "check": {"episodes": CHECK_EPISODES, "eval_seed": spec.eval_seed, "backend": spec.backend,
+                      "csm": spec.csm, "J": float(check.J), "R": float(check.R), "C_max": float(check.C_max)}}
+
+
+def _sparsity_sweep(sweep_dir: Path, main_cells: list) -> dict:
+    """{task: {zeta: {"ticket_hidden": {seed: sizes}, branch: {seed: rows}}}} over the sparsity and main sweeps."""
+    result: dict = {}
+    for _, spec, cell_dir, seeds in [*main_cells, *_cells(sweep_dir)]:
+        if not seeds or not spec.csm:
+            continue
+        cell = _branch_logs(cell_dir, seeds)
+        cell["ticket_hidden"] = {str(s): json.loads((cell_dir / f"seed_{s}" / "pruning.json").read_text())
+                                 ["actor_hidden"] for s in seeds}
+        result.setdefault(spec.task, {})[f"{spec.sparsity:g}"] = cell
+    return result
+
+
+def _csm_comparison(sweep_dir: Path, main_cells: list) -> dict:
+    """{task: {"on"|"off": {"hidden", "sparsity", "ticket_hidden", "logs"}}} for Section 5.7 (CSM toggle)."""
+    result: dict = {}
+    for _, spec, cell_dir, seeds in [*main_cells, *_cells(sweep_dir)]:
+        if not seeds:
+            continue
+        side = {"hidden": list(spec.hidden), "sparsity": spec.sparsity, "logs": _branch_logs(cell_dir, seeds),
+                "ticket_hidden": {str(s): json.loads((cell_dir / f"seed_{s}" / "pruning.json").read_text())
+                                  ["actor_hidden"] for s in seeds}}
+        result.setdefault(spec.task, {})["on" if spec.csm else "off"] = side
+    return {task: sides for task, sides in result.items() if len(sides) == 2}
+
+
+def _git_commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
+                              cwd=Path(__file__).parent).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def _write(path: Path, data) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data, indent=1, sort_keys=True))
+
+
+def build(main: str | Path, sparsity: str | Path | None = None, csm_off: str | Path | None = None,
+          out: str | Path = DATA, seed: int = 0) -> dict:
+    """Write agents, logs, summaries, the sparsity sweep, the CSM comparison and ``manifest.json`` to ``out``."""
+    main, out = Path(main), Path(out)
+    if out.exists():
+        shutil.rmtree(out)
+    cells = [c for c in _cells(main) if c[1].csm]
+    agents, tasks_seeds = {}, {}
+    for _, spec, cell_dir, seeds in cells:
+        if seed not in seeds:
+            raise ValueError(f"{cell_dir}: seed {seed} is not complete; finish the sweep first")
+        agents[spec.task] = {b: _ship_agent(spec.task, b, spec, cell_dir, seed, out) for b in BRANCHES}
+        _write(out / spec.task / "logs.json", _branch_logs(cell_dir, seeds))
+        if (cell_dir / "summary.json").exists():
+            shutil.copy(cell_dir / "summary.json", out / spec.task / "summary.json")
+        tasks_seeds[spec.task] = seeds
+    if sparsity is not None:
+        _write(out / "sparsity_sweep.json", _sparsity_sweep(Path(sparsity), cells))
+    if csm_off is not None:
+        _write(out / "csm_comparison.json", _csm_comparison(Path(csm_off), cells))
+    files = {str(p.relative_to(out)): {"sha256": sha256_of(p), "bytes": p.stat().st_size}
+             for p in sorted(out.rglob("*")) if p.is_file()}
+    total = sum(f["bytes"] for f in files.values())
+    if total > MAX_BYTES:
+        raise ValueError(f"pretrained data is {total / 2**20:.1f} MB, over the {MAX_BYTES / 2**20:.0f} MB limit")
+    regenerate = [f"python -m trikaya_lite sweep {SWEEPS}/main.yaml",
+                  *([f"python -m trikaya_lite sweep {SWEEPS}/sparsity.yaml"] if sparsity is not None else []),
+                  *([f"python -m trikaya_lite sweep {SWEEPS}/csm_off.yaml"] if csm_off is not None else []),
+                  "python -m trikaya_lite.pretrained runs/main" + (" --sparsity runs/sparsity" if sparsity else "")
+                  + (" --csm-off runs/csm_off" if csm_off else "")]
+    manifest = {"built": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+                "git_commit": _git_commit(), "versions": package_versions(), "regenerate": regenerate,
+                "shipped_seed": seed, "seeds_in_logs": tasks_seeds, "total_bytes": total,
+                "agents": agents, "files": files}
+    _write(out / "manifest.json", manifest)
+    return manifest
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m trikaya_lite.pretrained", description=__doc__.split("\n")[0])
+    parser.add_argument("main", help="folder of the finished main sweep (all four tasks)")
+    parser.add_argument("--sparsity", help="folder of the finished sparsity sweep")
+    parser.add_argument("--csm-off", help="folder of the finished CSM-off sweep (Section 5.7)")
+    parser.add_argument("--out", default=str(DATA), help="where to write (default: the package's data folder)")
+    parser.add_argument("--seed", type=int, default=0, help="the seed whose agents are shipped (default 0)")
+    args = parser.parse_args(argv)
+    try:
+        manifest = build(args.main, args.sparsity, args.csm_off, args.out, args.seed)
+    except ValueError as error:
+        parser.exit(2, f"error: {error}\n")
+    for task, branches in manifest["agents"].items():
+        print(task, {b: round(e["check"]["J"], 3) for b, e in branches.items()})
+    print(f"{len(manifest['files'])} files, {manifest['total_bytes'] / 2**20:.2f} MB -> {args.out}")
+    return 0
