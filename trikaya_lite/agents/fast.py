@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-__all__ = ["NumpyDDPGUpdate", "single_threaded_blas"]
+__all__ = ["NumpyDDPGUpdate", "adam_step", "single_threaded_blas"]
 
 def single_threaded_blas() -> bool:
     """Run numpy's BLAS on one thread, as ``torch.set_num_threads(1)`` does for the torch path.
@@ -29,6 +29,26 @@ def single_threaded_blas() -> bool:
     threadpool_limits(limits=1, user_api="blas")
     return any(info["user_api"] == "blas" for info in __import__("threadpoolctl").threadpool_info())
 
+
+def adam_step(flat, grad, m, v, scratch, step: int, lr, beta1: float = 0.9, beta2: float = 0.999,
+              eps: float = 1e-8) -> None:
+    """``torch.optim.Adam``'s update, elementwise and in place on arrays of any shape (one seed or [K, P]).
+
+    m <- b1 m + (1 - b1) g,  v <- b2 v + (1 - b2) g^2,
+    flat <- flat - lr / (1 - b1^t) * m / (sqrt(v) / sqrt(1 - b2^t) + eps)      (torch's operation order)
+    """
+    bias1, bias2 = 1.0 - beta1 ** step, 1.0 - beta2 ** step
+    m *= beta1
+    m += (1.0 - beta1) * grad
+    v *= beta2
+    np.multiply(grad, grad, out=scratch)
+    v += (1.0 - beta2) * scratch
+    np.sqrt(v, out=scratch)
+    scratch *= 1.0 / np.sqrt(bias2)
+    scratch += eps
+    np.divide(m, scratch, out=scratch)
+    scratch *= lr / bias1
+    flat -= scratch
 
 class _Net:
     """numpy views on an Actor or Critic's parameters, plus gradient and Adam buffers."""
@@ -155,19 +175,8 @@ class _Net:
     def adam(self, beta1: float = 0.9, beta2: float = 0.999, eps: float = 1e-8) -> None:
         """One ``torch.optim.Adam`` step (default betas, no weight decay) on the flat gradient."""
         self.step += 1
-        bias1, bias2 = 1.0 - beta1 ** self.step, 1.0 - beta2 ** self.step
-        g, m, v, tmp = self.flat_grad, self.adam_m, self.adam_v, self._scratch
-        m *= beta1
-        m += (1.0 - beta1) * g
-        v *= beta2
-        np.multiply(g, g, out=tmp)
-        v += (1.0 - beta2) * tmp
-        np.sqrt(v, out=tmp)
-        tmp *= 1.0 / np.sqrt(bias2)
-        tmp += eps
-        np.divide(m, tmp, out=tmp)
-        tmp *= self.lr / bias1
-        self.flat -= tmp
+        adam_step(self.flat, self.flat_grad, self.adam_m, self.adam_v, self._scratch, self.step, self.lr,
+                  beta1, beta2, eps)
 
 
 class NumpyDDPGUpdate:

@@ -35,7 +35,7 @@ import numpy as np
 import torch
 
 from ..agents import DDPG, DDPGConfig
-from ..agents.fast import single_threaded_blas
+from ..agents.fast import adam_step, single_threaded_blas
 from ..metrics import EpisodeRecord, compute_metrics
 from .logs import ResourceMeter
 from .train import RunSpec, Trainer, TrainResult, _prepare_out, _progress, latest_state
@@ -127,19 +127,8 @@ class _StackedNet:
     def adam(self, beta1: float = 0.9, beta2: float = 0.999, eps: float = 1e-8) -> None:
         """One ``torch.optim.Adam`` step per seed, elementwise on the [K, P] buffers (as agents/fast.py)."""
         self.step += 1
-        bias1, bias2 = 1.0 - beta1 ** self.step, 1.0 - beta2 ** self.step
-        g, m, v, tmp = self.flat_grad, self.adam_m, self.adam_v, self._scratch
-        m *= beta1
-        m += (1.0 - beta1) * g
-        v *= beta2
-        np.multiply(g, g, out=tmp)
-        v += (1.0 - beta2) * tmp
-        np.sqrt(v, out=tmp)
-        tmp *= 1.0 / np.sqrt(bias2)
-        tmp += eps
-        np.divide(m, tmp, out=tmp)
-        tmp *= self.lr / bias1
-        self.flat -= tmp
+        adam_step(self.flat, self.flat_grad, self.adam_m, self.adam_v, self._scratch, self.step, self.lr,
+                  beta1, beta2, eps)
 
     def soft_update_from(self, source: _StackedNet, tau: np.float32) -> None:
         """theta' <- theta' + tau (theta - theta') for every seed (Eq. 3.10)."""
