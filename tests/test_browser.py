@@ -314,8 +314,15 @@ def _parse_caption(caption: str) -> tuple[float, list[int], tuple[int, ...]]:
 
 
 def _saved_code_cells(server: Server) -> list[nbformat.NotebookNode] | None:
-    """The code cells of the notebook as JupyterLab saved it, once every one has an execution count."""
-    cells = [cell for cell in nbformat.read(server.root / NOTEBOOK, as_version=4).cells if cell.cell_type == "code"]
+    """The code cells of the notebook as JupyterLab saved it, once every one has an execution count.
+
+    None while the file is being written (JupyterLab truncates it, then writes), so the wait retries.
+    """
+    try:
+        notebook = nbformat.read(server.root / NOTEBOOK, as_version=4)
+    except (nbformat.reader.NotJSONError, ValueError):
+        return None
+    cells = [cell for cell in notebook.cells if cell.cell_type == "code"]
     return cells if all(cell.execution_count for cell in cells) else None
 
 

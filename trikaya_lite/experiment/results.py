@@ -167,6 +167,35 @@ def _two_cells(title: str, rows: list[tuple[str, dict]], note: str) -> list[str]
     return [*lines, ""]
 
 
+CLAIMS = (("Ticket > Random Short, final J", "ticket", "random_short", "final_J", "greater"),
+          ("Ticket > Random Short, best J", "ticket", "random_short", "best_J", "greater"),
+          ("Ticket on par with Full, final J", "ticket", "full", "final_J", "parity"),
+          ("Ticket C_max ≤ Full's", "full", "ticket", "final_C_max", "greater"))
+
+
+def _glance(by_task: dict) -> list[str]:
+    """One row per task: the verdict on each judged claim (details in the task's section)."""
+    lines = ["| task | " + " | ".join(c[0] for c in CLAIMS) + " |", "|---" * (len(CLAIMS) + 1) + "|"]
+    for task, data in by_task.items():
+        verdicts = [judge(data[a][key], data[b][key], claim)[0] for _, a, b, key, claim in CLAIMS]
+        lines.append(f"| {TASK_LABEL[task]} | " + " | ".join(verdicts) + " |")
+    return [*lines, ""]
+
+
+def _gap_difference(on: dict, off: dict) -> str:
+    """Hypothesis 1 as a number: mean (Full − Ticket) gap without CSM minus with, two-sample bootstrap 95 % CI."""
+    gaps = {side: np.subtract(d["full"]["final_J"], d["ticket"]["final_J"]) for side, d in (("on", on), ("off", off))}
+    rng = np.random.default_rng(0)
+    boot = [rng.choice(gaps["off"], gaps["off"].size).mean() - rng.choice(gaps["on"], gaps["on"].size).mean()
+            for _ in range(N_BOOT)]
+    lo, hi = np.percentile(boot, [2.5, 97.5])
+    d = gaps["off"].mean() - gaps["on"].mean()
+    verdict = "supported" if lo > 0 else "not supported (the opposite)" if hi < 0 else "inconclusive"
+    return (f"Gap Full − Ticket (final J): with CSM {gaps['on'].mean():+.1f}, without {gaps['off'].mean():+.1f}; "
+            f"Hypothesis 1 predicts a larger gap without: D = {d:+.1f}, 95 % CI [{lo:+.1f}, {hi:+.1f}] → "
+            f"**{verdict}** ({gaps['on'].size} and {gaps['off'].size} seeds).")
+
+
 def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, sparsity: Path | None = None,
            sac: Path | None = None, machine: str = "") -> str:
     """The whole page as markdown."""
@@ -188,18 +217,22 @@ def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, s
              "**inconclusive** otherwise; 'A on par with B' is **not contradicted** when the CI holds 0 — five "
              "seeds cannot prove equality, only fail to find a difference. J uses the task's γ = 0.99 per "
              "step, so on the Circular Track it looks only 0.4 s ahead: compare every J with the reference "
-             "policies of the same row."), "", "## Table 5.1 branches on the four tasks (ATACOM on)", ""]
+             "policies of the same row."), ""]
+    by_task = {spec.task: data for spec, data, _ in main_cells if spec.csm}
+    lines += ["## At a glance", "", *_glance(by_task), "## Table 5.1 branches on the four tasks (ATACOM on)", ""]
     for spec, data, seeds in main_cells:
         if spec.csm:
             lines += _task_section(spec, data, seeds, "python -m trikaya_lite sweep "
                                    "trikaya_lite/pretrained/sweeps/main.yaml")
-    by_task = {spec.task: data for spec, data, _ in main_cells if spec.csm}
     if csm_off is not None and "circular_track" in by_task:
         off = [(spec, data) for spec, data, _ in _cells(csm_off) if not spec.csm]
         rows = [("Circular Track, ATACOM on, [100, 100] → Table 5.1 ticket", by_task["circular_track"])]
         rows += [(f"{TASK_LABEL[spec.task]}, CSM off, {list(spec.hidden)}, ζ {spec.sparsity:g}", data)
                  for spec, data in off]
-        lines += _two_cells("## Section 5.7: does the manifold make tickets? (Hypothesis 1)", rows,
+        if off:
+            lines += ["## Section 5.7: does the manifold make tickets? (Hypothesis 1)", "",
+                      _gap_difference(by_task["circular_track"], off[0][1]), ""]
+        lines += _two_cells("### CSM on and off, per branch", rows,
                             "The thesis: without CSM the ticket fails to learn (stays near its initial return) while "
                             "Full converges; with CSM the ticket matches Full. Regenerate: `python -m trikaya_lite "
                             "sweep trikaya_lite/pretrained/sweeps/csm_off.yaml`. Table 5.4 lists the CSM-on ticket "

@@ -1,7 +1,7 @@
 # Appendix A: the same pipeline with SAC (twin critics, squashed Gaussian, learned temperature) instead of DDPG,
-# on the three tasks the appendix shows. Torch update (SAC has no numpy path); three seeds for the time it costs.
+# on the three tasks the appendix shows. Torch update (SAC has no numpy path); two seeds for the time it costs (one session).
 preset: classroom
 tasks: [circular_track, planar_hit, iiwa_hit]
-seeds: [0, 1, 2]
+seeds: [0, 1]
 algorithm: [sac]
 out: runs/sac
