@@ -21,6 +21,11 @@ def test_judge_parity_names_the_side_of_a_detected_difference():
         results.judge([1, 2], [2, 1], "bigger")
 
 
+def test_judge_gives_no_verdict_below_three_seeds():
+    assert results.judge([5, 6], [1, 2], "greater")[0] == "too few seeds (2)"
+    assert results.judge([5], [1], "parity")[0] == "too few seeds (1)"
+
+
 def test_judge_pairs_by_seed():
     # every seed's A exceeds its own B by 1 although the samples overlap unpaired
     a, b = [10, 20, 30, 40, 50], [9, 19, 29, 39, 49]

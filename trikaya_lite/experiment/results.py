@@ -32,6 +32,7 @@ LABEL = {"full": "Full", "ticket": "Ticket (LTH)", "random_short": "Random Short
 TASK_LABEL = {"circular_track": "Circular Track", "planar_hit": "Planar Hit", "planar_defend": "Planar Defend",
               "iiwa_hit": "IIWA Hit"}
 N_BOOT = 10_000
+MIN_SEEDS = 3
 
 # The thesis's numbers (Chapter 5): box-plot medians of J, maxima, minutes per epoch (Tables 5.6-5.12).
 THESIS = {
@@ -62,19 +63,23 @@ def judge(a, b, claim: str) -> tuple[str, dict]:
     percentile bootstrap 95 % CI [lo, hi] of the mean paired difference A - B:
     greater: reproduced if lo > 0, contradicted if hi < 0, else inconclusive;
     parity: contradicted if the CI excludes 0 (either way: name the side), else "not contradicted"
-    (few seeds cannot show equality, only fail to show a difference).
+    (few seeds cannot show equality, only fail to show a difference). Below ``MIN_SEEDS`` seeds the
+    bootstrap is falsely confident (two values give a CI that excludes 0 whenever they agree in sign),
+    so the verdict is "too few seeds (n)" whatever the numbers say.
     """
     diff = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
     lo, hi = stats.bootstrap_ci(diff, np.mean, 0.95, N_BOOT, seed=0)
     detail = {"mean_diff": float(diff.mean()), "ci95": [lo, hi], "n": int(diff.size),
               "p_paired": stats.paired_prob_greater(a, b)}
-    if claim == "greater":
+    if claim not in ("greater", "parity"):
+        raise ValueError(f"claim must be 'greater' or 'parity', got {claim!r}")
+    if diff.size < MIN_SEEDS:
+        verdict = f"too few seeds ({diff.size})"
+    elif claim == "greater":
         verdict = "reproduced" if lo > 0 else "contradicted" if hi < 0 else "inconclusive"
     elif claim == "parity":
         verdict = ("contradicted (lower)" if hi < 0 else "contradicted (higher)" if lo > 0
                    else "not contradicted")
-    else:
-        raise ValueError(f"claim must be 'greater' or 'parity', got {claim!r}")
     return verdict, detail
 
 
@@ -158,12 +163,13 @@ def _task_section(spec, data: dict, seeds: list[int], command: str) -> list[str]
 
 def _two_cells(title: str, rows: list[tuple[str, dict]], note: str) -> list[str]:
     """A table of final J per branch for a few cells, plus Ticket − Short and Ticket − Full verdicts."""
-    lines = [title, "", note, "", "| setting | seeds | Full | Ticket | Random Short | Ticket − Short | Ticket − Full |",
-             "|---|---|---|---|---|---|---|"]
+    header = ("| setting | seeds | Full | Ticket | Random Short | Ticket − Short | Ticket − Full | "
+              "reference policies (J, same start states) |")
+    lines = [title, "", note, "", header, "|---|---|---|---|---|---|---|---|"]
     for label, data in rows:
         t, f, s = (data[b]["final_J"] for b in ("ticket", "full", "random_short"))
         lines.append(f"| {label} | {len(t)} | {_ci(f)} | {_ci(t)} | {_ci(s)} | {_diff(*judge(t, s, 'greater'))} | "
-                     f"{_diff(*judge(t, f, 'parity'))} |")
+                     f"{_diff(*judge(t, f, 'parity'))} | {_reference(data['reference'])} |")
     return [*lines, ""]
 
 
@@ -190,7 +196,8 @@ def _gap_difference(on: dict, off: dict) -> str:
             for _ in range(N_BOOT)]
     lo, hi = np.percentile(boot, [2.5, 97.5])
     d = gaps["off"].mean() - gaps["on"].mean()
-    verdict = "supported" if lo > 0 else "not supported (the opposite)" if hi < 0 else "inconclusive"
+    verdict = ("too few seeds" if min(g.size for g in gaps.values()) < MIN_SEEDS else
+               "supported" if lo > 0 else "not supported (the opposite)" if hi < 0 else "inconclusive")
     return (f"Gap Full − Ticket (final J): with CSM {gaps['on'].mean():+.1f}, without {gaps['off'].mean():+.1f}; "
             f"Hypothesis 1 predicts a larger gap without: D = {d:+.1f}, 95 % CI [{lo:+.1f}, {hi:+.1f}] → "
             f"**{verdict}** ({gaps['on'].size} and {gaps['off'].size} seeds).")
@@ -215,7 +222,7 @@ def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, s
              "states), with its bootstrap 95 % CI and how many seeds the first branch won. Verdicts: a claim "
              "'A beats B' is **reproduced** when the CI lies above 0, **contradicted** below 0, "
              "**inconclusive** otherwise; 'A on par with B' is **not contradicted** when the CI holds 0 — five "
-             "seeds cannot prove equality, only fail to find a difference. J uses the task's γ = 0.99 per "
+             "seeds cannot prove equality, only fail to find a difference. Below three seeds no verdict is given. J uses the task's γ = 0.99 per "
              "step, so on the Circular Track it looks only 0.4 s ahead: compare every J with the reference "
              "policies of the same row."), ""]
     by_task = {spec.task: data for spec, data, _ in main_cells if spec.csm}

@@ -1,0 +1,113 @@
+"""The shipped pretrained agents (issue 8 §1): provenance, integrity, and that they still play as recorded."""
+import json
+import shutil
+
+import pytest
+
+from trikaya_lite import pretrained
+from trikaya_lite.experiment.checkpoints import sha256_of
+from trikaya_lite.experiment.sweep import load_sweep, run_sweep
+from trikaya_lite.pretrained.build import MAX_BYTES, build
+from trikaya_lite.tasks import TASKS
+
+# Re-evaluation runs the same code on the same start states, so J matches to float noise on this
+# machine; the tolerance leaves room for another CPU's last bits growing over a few hundred steps.
+J_TOLERANCE = 1e-3
+
+
+@pytest.fixture(autouse=True)
+def fresh_manifest():
+    pretrained.manifest.cache_clear()
+    yield
+    pretrained.manifest.cache_clear()
+
+
+def test_manifest_covers_every_task_and_branch_with_provenance():
+    manifest = pretrained.manifest()
+    assert sorted(manifest["agents"]) == sorted(TASKS)
+    assert manifest["total_bytes"] <= MAX_BYTES
+    assert any("trikaya_lite sweep" in command for command in manifest["regenerate"])
+    for task, branches in manifest["agents"].items():
+        assert sorted(branches) == sorted(pretrained.BRANCHES)
+        for entry in branches.values():
+            assert entry["seed"] == manifest["shipped_seed"] and entry["preset"]
+            assert {"best_J", "final_J"} <= set(entry["run_metrics"])
+        assert len(manifest["seeds_in_logs"][task]) >= 1
+
+
+def test_every_listed_file_matches_its_hash():
+    for relative, meta in pretrained.manifest()["files"].items():
+        assert sha256_of(pretrained.DATA / relative) == meta["sha256"], relative
+
+
+def test_tickets_are_smaller_than_full_agents():
+    for task in pretrained.tasks():
+        full, ticket = (pretrained.load_agent(task, b) for b in ("full", "ticket"))
+        assert sum(ticket.actor.hidden) < sum(full.actor.hidden)
+        assert list(ticket.actor.hidden) == pretrained.manifest()["agents"][task]["ticket"]["actor_hidden"]
+
+
+@pytest.mark.parametrize("task", sorted(TASKS))
+@pytest.mark.parametrize("branch", pretrained.BRANCHES)
+def test_shipped_agent_replays_its_recorded_return(task, branch):
+    now, recorded = pretrained.verify(task, branch)
+    assert now == pytest.approx(recorded, rel=J_TOLERANCE, abs=J_TOLERANCE)
+
+
+def test_logs_and_summary_load_for_every_task():
+    for task in pretrained.tasks():
+        logs = pretrained.load_logs(task)
+        assert sorted(logs) == sorted(pretrained.BRANCHES)
+        for seeds in logs.values():
+            for rows in seeds.values():
+                assert [r["epoch"] for r in rows] == list(range(len(rows)))
+        assert "reference_policies" in pretrained.load_summary(task)
+
+
+def test_sparsity_sweep_has_several_zetas_with_both_small_branches():
+    sweep = pretrained.load_sparsity_sweep("circular_track")
+    assert len(sweep) >= 3
+    for cell in sweep.values():
+        assert cell["ticket"] and cell["random_short"] and cell["ticket_hidden"]
+
+
+def _copy_data(tmp_path, monkeypatch):
+    data = tmp_path / "data"
+    shutil.copytree(pretrained.DATA, data)
+    monkeypatch.setattr(pretrained, "DATA", data)
+    pretrained.manifest.cache_clear()
+    return data
+
+
+def test_a_corrupt_agent_file_is_refused_naming_it(tmp_path, monkeypatch):
+    data = _copy_data(tmp_path, monkeypatch)
+    weights = data / "circular_track" / "ticket.pt"
+    blob = bytearray(weights.read_bytes())
+    blob[len(blob) // 2] ^= 0xFF
+    weights.write_bytes(bytes(blob))
+    with pytest.raises(ValueError, match="ticket.pt is corrupt"):
+        pretrained.load_agent("circular_track", "ticket")
+
+
+def test_unknown_names_and_missing_data_are_clear_errors(tmp_path, monkeypatch):
+    with pytest.raises(ValueError, match="'pendulum'"):
+        pretrained.load_agent("pendulum", "full")
+    with pytest.raises(ValueError, match="'winner'"):
+        pretrained.load_agent("circular_track", "winner")
+    monkeypatch.setattr(pretrained, "DATA", tmp_path / "nowhere")
+    pretrained.manifest.cache_clear()
+    with pytest.raises(ValueError, match="manifest.json is missing"):
+        pretrained.manifest()
+
+
+def test_build_packages_a_sweep_and_records_what_it_measured(tmp_path):
+    sweep = load_sweep({"preset": "test", "tasks": ["circular_track"], "seeds": [0], "out": str(tmp_path / "s"),
+                        "cell_reports": False})
+    run_sweep(sweep, workers=1, quiet=True)
+    manifest = build(tmp_path / "s", sparsity=tmp_path / "s", out=tmp_path / "data")
+    entry = manifest["agents"]["circular_track"]["ticket"]
+    assert entry["preset"] == "test" and entry["check"]["episodes"] >= 1
+    assert json.loads((tmp_path / "data" / "manifest.json").read_text())["files"] == manifest["files"]
+    assert (tmp_path / "data" / "circular_track" / "ticket.pt").exists()
+    with pytest.raises(ValueError, match="seed 3 is not complete"):
+        build(tmp_path / "s", out=tmp_path / "other", seed=3)
