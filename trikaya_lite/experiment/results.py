@@ -252,6 +252,9 @@ def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, s
                             "The critic's γ changes; J is still scored with the task's γ = 0.99 per step so the "
                             "columns stay comparable. Does the branch ranking change? Regenerate: "
                             "`python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/gamma.yaml`.")
+        lines += ["Final R (undiscounted return, the task's own score), median over seeds: " + "; ".join(
+            f"{label.split(' (')[0]}: " + ", ".join(f"{LABEL[b]} {np.median(data[b]['final_R']):.0f}" for b in BRANCHES)
+            for label, data in rows) + ".", ""]
     if sparsity is not None:
         cells = [(spec.sparsity, data) for spec, data, _ in _cells(sparsity)
                  if spec.csm and spec.task == "circular_track"]
@@ -265,7 +268,11 @@ def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, s
         rows += [(f"{TASK_LABEL[t]}, DDPG", by_task[t]) for t in ("circular_track", "planar_hit", "iiwa_hit")
                  if t in by_task]
         lines += _two_cells("## Appendix A: SAC instead of DDPG", rows,
-                            "Regenerate: `python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/sac.yaml`.")
+                            "The thesis: SAC tickets track the full SAC agent as DDPG's do, at a higher cost. SAC and "
+                            "DDPG rows of a task share the evaluation start states, so the DDPG row's reference "
+                            "policies hold for the SAC row (a SAC cell's own report is written once all its seeds "
+                            "are done). Regenerate: `python -m trikaya_lite sweep "
+                            "trikaya_lite/pretrained/sweeps/sac.yaml` (it resumes).")
     return "\n".join(lines) + "\n"
 
 
