@@ -82,36 +82,18 @@ class DDPGConfig:
     update_backend: str = "torch"
 
     def __post_init__(self):
-        self.hidden = check_hidden(self.hidden, "hidden")
-        if self.critic_hidden is not None:
-            self.critic_hidden = check_hidden(self.critic_hidden, "critic_hidden")
-        for name in ("actor_lr", "critic_lr", "noise_sigma", "ou_dt"):
+        check_shared_fields(self)
+        for name in ("noise_sigma", "ou_dt"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-                if not (name == "noise_sigma" and value == 0):
-                    raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-        for name in ("batch_size", "replay_capacity", "epochs", "steps_per_epoch", "steps_per_fit",
-                     "episodes_per_test"):
-            _check_int(name, getattr(self, name), minimum=0 if name == "epochs" else 1)
-        _check_int("warmup", self.warmup, minimum=0)
-        _check_int("actor_delay", self.actor_delay, minimum=0)
+            if not (name == "noise_sigma" and value == 0):
+                _check_positive(name, value)
         if not (isinstance(self.preactivation_penalty, (int, float)) and math.isfinite(self.preactivation_penalty)
                 and self.preactivation_penalty >= 0):
             raise ValueError(f"preactivation_penalty must be a finite number >= 0, got {self.preactivation_penalty!r}")
-        if not (isinstance(self.gamma, (int, float)) and 0.0 <= self.gamma <= 1.0):
-            raise ValueError(f"gamma must lie in [0, 1], got {self.gamma!r}")
-        if not (isinstance(self.tau, (int, float)) and 0.0 < self.tau <= 1.0):
-            raise ValueError(f"tau must lie in (0, 1], got {self.tau!r}")
-        if self.critic_action_layer not in (1, 2):
-            raise ValueError(f"critic_action_layer must be 1 or 2, got {self.critic_action_layer!r}")
         if self.noise not in ("gaussian", "ou"):
             raise ValueError(f"noise must be 'gaussian' or 'ou', got {self.noise!r}")
-        if self.warmup_actions not in ("uniform", "policy"):
-            raise ValueError(f"warmup_actions must be 'uniform' or 'policy', got {self.warmup_actions!r}")
         if self.update_backend not in UPDATE_BACKENDS:
             raise ValueError(f"update_backend must be one of {UPDATE_BACKENDS}, got {self.update_backend!r}")
-        if self.warmup > self.replay_capacity:
-            raise ValueError(f"warmup ({self.warmup}) exceeds replay_capacity ({self.replay_capacity})")
 
     @property
     def critic_sizes(self) -> tuple[int, int]:
@@ -134,6 +116,34 @@ class DDPGConfig:
             if data.get(key) is not None:
                 data[key] = tuple(data[key])
         return cls(**data)
+
+
+def check_shared_fields(config) -> None:
+    """Validate the fields DDPGConfig and SACConfig share (networks, Table 5.2's optimisation, replay, budget)."""
+    config.hidden = check_hidden(config.hidden, "hidden")
+    if config.critic_hidden is not None:
+        config.critic_hidden = check_hidden(config.critic_hidden, "critic_hidden")
+    for name in ("actor_lr", "critic_lr"):
+        _check_positive(name, getattr(config, name))
+    for name in ("batch_size", "replay_capacity", "epochs", "steps_per_epoch", "steps_per_fit", "episodes_per_test"):
+        _check_int(name, getattr(config, name), minimum=0 if name == "epochs" else 1)
+    _check_int("warmup", config.warmup, minimum=0)
+    _check_int("actor_delay", config.actor_delay, minimum=0)
+    if not (isinstance(config.gamma, (int, float)) and 0.0 <= config.gamma <= 1.0):
+        raise ValueError(f"gamma must lie in [0, 1], got {config.gamma!r}")
+    if not (isinstance(config.tau, (int, float)) and 0.0 < config.tau <= 1.0):
+        raise ValueError(f"tau must lie in (0, 1], got {config.tau!r}")
+    if config.critic_action_layer not in (1, 2):
+        raise ValueError(f"critic_action_layer must be 1 or 2, got {config.critic_action_layer!r}")
+    if config.warmup_actions not in ("uniform", "policy"):
+        raise ValueError(f"warmup_actions must be 'uniform' or 'policy', got {config.warmup_actions!r}")
+    if config.warmup > config.replay_capacity:
+        raise ValueError(f"warmup ({config.warmup}) exceeds replay_capacity ({config.replay_capacity})")
+
+
+def _check_positive(name: str, value) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
 
 
 def _check_int(name: str, value, minimum: int) -> None:

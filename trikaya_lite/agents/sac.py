@@ -38,8 +38,8 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from .ddpg import _check_bounds, _check_int, _check_shapes
-from .networks import Actor, Critic, check_hidden
+from .ddpg import _check_bounds, _check_positive, _check_shapes, check_shared_fields
+from .networks import Actor, Critic
 from .noise import GaussianNoise
 from .replay import ReplayBuffer
 
@@ -97,18 +97,9 @@ class SACConfig:
     update_backend: str = "torch"
 
     def __post_init__(self):
-        self.hidden = check_hidden(self.hidden, "hidden")
-        if self.critic_hidden is not None:
-            self.critic_hidden = check_hidden(self.critic_hidden, "critic_hidden")
-        for name in ("actor_lr", "critic_lr", "alpha", "alpha_lr"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-                raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-        for name in ("batch_size", "replay_capacity", "epochs", "steps_per_epoch", "steps_per_fit",
-                     "episodes_per_test"):
-            _check_int(name, getattr(self, name), minimum=0 if name == "epochs" else 1)
-        _check_int("warmup", self.warmup, minimum=0)
-        _check_int("actor_delay", self.actor_delay, minimum=0)
+        check_shared_fields(self)
+        for name in ("alpha", "alpha_lr"):
+            _check_positive(name, getattr(self, name))
         if not isinstance(self.learn_alpha, bool):
             raise ValueError(f"learn_alpha must be True or False, got {self.learn_alpha!r}")
         if self.target_entropy is not None and (isinstance(self.target_entropy, bool) or not isinstance(
@@ -119,19 +110,9 @@ class SACConfig:
                 and self.log_std_min < self.log_std_max):
             raise ValueError(f"log_std_min < log_std_max must be finite numbers, got {self.log_std_min!r} "
                              f"and {self.log_std_max!r}")
-        if not (isinstance(self.gamma, (int, float)) and 0.0 <= self.gamma <= 1.0):
-            raise ValueError(f"gamma must lie in [0, 1], got {self.gamma!r}")
-        if not (isinstance(self.tau, (int, float)) and 0.0 < self.tau <= 1.0):
-            raise ValueError(f"tau must lie in (0, 1], got {self.tau!r}")
-        if self.critic_action_layer not in (1, 2):
-            raise ValueError(f"critic_action_layer must be 1 or 2, got {self.critic_action_layer!r}")
-        if self.warmup_actions not in ("uniform", "policy"):
-            raise ValueError(f"warmup_actions must be 'uniform' or 'policy', got {self.warmup_actions!r}")
         if self.update_backend != "torch":
             raise ValueError(f"SAC has the torch update only; update_backend must be 'torch', "
                              f"got {self.update_backend!r} (the numpy backend is DDPG's)")
-        if self.warmup > self.replay_capacity:
-            raise ValueError(f"warmup ({self.warmup}) exceeds replay_capacity ({self.replay_capacity})")
 
     @property
     def critic_sizes(self) -> tuple[int, int]:

@@ -23,7 +23,7 @@ import numpy as np
 from . import stats
 from .logs import read_log
 from .presets import preset_config
-from .sweep import load_sweep, run_is_complete
+from .sweep import complete_cells
 
 __all__ = ["THESIS", "cell_data", "judge", "main", "render"]
 
@@ -102,13 +102,9 @@ def cell_data(cell_dir: Path, seeds: list[int]) -> dict:
 
 
 def _cells(sweep_dir: Path) -> list[tuple]:
-    sweep = load_sweep(json.loads((sweep_dir / "sweep.json").read_text()) | {"out": str(sweep_dir)})
-    found = []
-    for name, spec in sweep.cells().items():
-        seeds = [s for s in spec.seeds if run_is_complete(spec, sweep_dir / name, s)]
-        if seeds:
-            found.append((spec, cell_data(sweep_dir / name, seeds), seeds))
-    return found
+    """(spec, :func:`cell_data`, complete seeds) of the cells of a sweep folder with at least one complete seed."""
+    return [(spec, cell_data(cell_dir, seeds), seeds)
+            for _, spec, cell_dir, seeds in complete_cells(sweep_dir) if seeds]
 
 
 # ---------------------------------------------------------------------- rendering
@@ -222,9 +218,9 @@ def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, s
              "states), with its bootstrap 95 % CI and how many seeds the first branch won. Verdicts: a claim "
              "'A beats B' is **reproduced** when the CI lies above 0, **contradicted** below 0, "
              "**inconclusive** otherwise; 'A on par with B' is **not contradicted** when the CI holds 0 — five "
-             "seeds cannot prove equality, only fail to find a difference. Below three seeds no verdict is given. J uses the task's γ = 0.99 per "
-             "step, so on the Circular Track it looks only 0.4 s ahead: compare every J with the reference "
-             "policies of the same row."), ""]
+             "seeds cannot prove equality, only fail to find a difference. Below three seeds no verdict is "
+             "given. J uses the task's γ = 0.99 per step, so on the Circular Track it looks only 0.4 s "
+             "ahead: compare every J with the reference policies of the same row."), ""]
     by_task = {spec.task: data for spec, data, _ in main_cells if spec.csm}
     lines += ["## At a glance", "", *_glance(by_task), "## Table 5.1 branches on the four tasks (ATACOM on)", ""]
     for spec, data, seeds in main_cells:
@@ -277,7 +273,8 @@ def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, s
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m trikaya_lite.experiment.results", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m trikaya_lite.experiment.results",
+                                     description=__doc__.split("\n")[0])
     parser.add_argument("--main", required=True, help="the main sweep folder (four tasks, Table 5.1)")
     for name in ("csm-off", "gamma", "sparsity", "sac"):
         parser.add_argument(f"--{name}", help=f"the {name} sweep folder (optional)")

@@ -36,7 +36,7 @@ from . import stats
 from .logs import read_log
 from .pipeline import BRANCHES, PipelineSpec, _write_json, run_seed
 
-__all__ = ["SWEEP_KEYS", "SweepSpec", "aggregate", "load_sweep", "run_is_complete", "run_sweep"]
+__all__ = ["SWEEP_KEYS", "SweepSpec", "aggregate", "complete_cells", "load_sweep", "run_is_complete", "run_sweep"]
 
 SWEEP_KEYS = {"preset": str, "tasks": list, "seeds": list, "sparsities": list, "csm": list, "backend": str,
               "out": str, "method": str, "n_boot": int, "cell_reports": bool, "overrides": dict, "algorithm": list}
@@ -191,6 +191,14 @@ def run_is_complete(spec: PipelineSpec, cell_dir: Path, seed: int) -> bool:
         if not rows or rows[-1]["epoch"] < last:
             return False
     return True
+
+
+def complete_cells(sweep_dir: str | Path) -> list[tuple[str, PipelineSpec, Path, list[int]]]:
+    """(cell name, spec, folder, complete seeds) of every cell of a (finished or partly finished) sweep folder."""
+    sweep_dir = Path(sweep_dir)
+    sweep = load_sweep(json.loads((sweep_dir / "sweep.json").read_text()) | {"out": str(sweep_dir)})
+    return [(name, spec, sweep_dir / name, [s for s in spec.seeds if run_is_complete(spec, sweep_dir / name, s)])
+            for name, spec in sweep.cells().items()]
 
 
 def _run_one(spec_dict: dict, cell_dir: str, seed: int) -> float:

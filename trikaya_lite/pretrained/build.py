@@ -26,7 +26,7 @@ from ..experiment.checkpoints import package_versions, save_agent, sha256_of
 from ..experiment.evaluate import evaluate
 from ..experiment.logs import read_log
 from ..experiment.pipeline import PipelineSpec
-from ..experiment.sweep import load_sweep, run_is_complete
+from ..experiment.sweep import complete_cells
 from ..experiment.train import load_run_agent
 from . import BRANCHES, DATA
 
@@ -41,16 +41,6 @@ SWEEPS = "trikaya_lite/pretrained/sweeps"
 
 def _trim(rows: list[dict]) -> list[dict]:
     return [{k: row[k] for k in LOG_COLUMNS if k in row} for row in rows]
-
-
-def _cells(sweep_dir: Path) -> list[tuple[str, PipelineSpec, Path, list[int]]]:
-    """(cell name, spec, folder, complete seeds) of a finished (or partly finished) sweep folder."""
-    sweep = load_sweep(json.loads((sweep_dir / "sweep.json").read_text()) | {"out": str(sweep_dir)})
-    cells = []
-    for name, spec in sweep.cells().items():
-        done = [s for s in spec.seeds if run_is_complete(spec, sweep_dir / name, s)]
-        cells.append((name, spec, sweep_dir / name, done))
-    return cells
 
 
 def _branch_logs(cell_dir: Path, seeds: list[int]) -> dict:
@@ -83,7 +73,7 @@ def _ship_agent(task: str, branch: str, spec: PipelineSpec, cell_dir: Path, seed
 def _sparsity_sweep(sweep_dir: Path, main_cells: list) -> dict:
     """{task: {zeta: {"ticket_hidden": {seed: sizes}, branch: {seed: rows}}}} over the sparsity and main sweeps."""
     result: dict = {}
-    for _, spec, cell_dir, seeds in [*main_cells, *_cells(sweep_dir)]:
+    for _, spec, cell_dir, seeds in [*main_cells, *complete_cells(sweep_dir)]:
         if not seeds or not spec.csm:
             continue
         cell = _branch_logs(cell_dir, seeds)
@@ -96,7 +86,7 @@ def _sparsity_sweep(sweep_dir: Path, main_cells: list) -> dict:
 def _csm_comparison(sweep_dir: Path, main_cells: list) -> dict:
     """{task: {"on"|"off": {"hidden", "sparsity", "ticket_hidden", "logs"}}} for Section 5.7 (CSM toggle)."""
     result: dict = {}
-    for _, spec, cell_dir, seeds in [*main_cells, *_cells(sweep_dir)]:
+    for _, spec, cell_dir, seeds in [*main_cells, *complete_cells(sweep_dir)]:
         if not seeds:
             continue
         side = {"hidden": list(spec.hidden), "sparsity": spec.sparsity, "logs": _branch_logs(cell_dir, seeds),
@@ -125,7 +115,7 @@ def build(main: str | Path, sparsity: str | Path | None = None, csm_off: str | P
     main, out = Path(main), Path(out)
     if out.exists():
         shutil.rmtree(out)
-    cells = [c for c in _cells(main) if c[1].csm]
+    cells = [c for c in complete_cells(main) if c[1].csm]
     agents, tasks_seeds = {}, {}
     for _, spec, cell_dir, seeds in cells:
         if seed not in seeds:
