@@ -10,8 +10,9 @@ ATACOM), hidden [100, 100], [9, 9] and [1, 1]:
      agents, a loop over K numpy agents (agents/fast.py), torch.func (stack_module_state +
      functional_call + vmap of grad), batched torch matmuls (baddbmm on [K, ...] stacks, autograd,
      one fused Adam) and the batched numpy update that lockstep uses;
-  2. seconds per thesis epoch (measured on 1,000 env steps with one update each + 5 evaluation
-     episodes and scaled x5 to 5,000 + 25; ``--full`` measures the whole epoch) for one seed on
+  2. seconds per thesis epoch (1,000 env steps with one update each, scaled x5 to 5,000, and the
+     whole evaluation of 25 episodes, which the vectorised env runs side by side, so it does not
+     scale with the episode count; ``--full`` measures all 5,000 steps) for one seed on
      the plain path (numpy and torch update) and for K seeds in lockstep, with the ratio against
      the issue's target (8 seeds <= 2.5x one seed);
   3. where those seconds go: env steps (of which ATACOM), updates, exploration, evaluation ("store,
@@ -205,18 +206,32 @@ class Clock:
         return timed_call
 
 
-def instrument(clock: Clock, trainers, updater) -> None:
-    """Time env steps, ATACOM (inside env.step), updates and exploration of these trainers."""
-    for trainer in trainers:
-        for env, label in ((trainer.env, "train"), (trainer.eval_env, "eval")):
-            env.step = clock.wrap(f"{label} env.step", env.step)
-            env.controller.step = clock.wrap(f"{label} ATACOM", env.controller.step)
+def instrument(clock: Clock, labelled_envs, updater) -> None:
+    """Time env steps, ATACOM (inside env.step), updates and exploration; envs plain or vectorised."""
+    for env, label in labelled_envs:
+        env.step = clock.wrap(f"{label} env.step", env.step)
+        step = "step_batch" if hasattr(env, "num_envs") else "step"
+        setattr(env.controller, step, clock.wrap(f"{label} ATACOM", getattr(env.controller, step)))
     updater.update = clock.wrap("update", updater.update)
     updater.explore = clock.wrap("explore", updater.explore)
 
 
-def epoch_seconds(hidden, seeds: int, steps: int, episodes: int, backend: str = "numpy", lockstep: bool = True):
-    """CPU (train s, eval s, parts), wall s: ``steps`` training steps + ``episodes`` episodes after a warm-up."""
+def envs_of(runner, trainers) -> list:
+    """The envs a plain Trainer or a Lockstep steps, labelled: the vectorised ones where the task has them."""
+    if isinstance(runner, Lockstep):
+        train = [runner.train_vector] if runner.train_vector is not None else [t.env for t in trainers]
+        evaluation = [runner.eval_vector] if runner.eval_vector is not None else [t.eval_env for t in trainers]
+    else:
+        train, evaluation = [runner.env], [runner.eval_vector if runner.eval_vector is not None else runner.eval_env]
+    return [(env, "train") for env in train] + [(env, "eval") for env in evaluation]
+
+
+def epoch_seconds(hidden, seeds: int, steps: int, episodes: int, backend: str = "numpy", lockstep: bool = True,
+                  scale: float = 1.0):
+    """CPU (train s, eval s, parts), wall s: ``steps`` training steps (x ``scale``) + ``episodes`` episodes.
+
+    Training times (and their parts) are scaled by ``scale``, evaluation times are not.
+    """
     config = preset_config("thesis", hidden=hidden, warmup=1000, steps_per_epoch=steps, episodes_per_test=episodes,
                            update_backend=backend)
     trainers = [Trainer(RunSpec(config, seed=seed), None, quiet=True) for seed in range(seeds)]
@@ -224,18 +239,20 @@ def epoch_seconds(hidden, seeds: int, steps: int, episodes: int, backend: str = 
     if lockstep:
         runner = Lockstep(trainers)
         runner.collect(config.warmup, learn=False, desc="")
-        instrument(clock, trainers, runner.batched)
+        instrument(clock, envs_of(runner, trainers), runner.batched)
         collect, evaluate = runner.collect, runner.evaluate
     else:
         (runner,) = trainers
         runner.collect(config.warmup, learn=False, desc="")
-        instrument(clock, trainers, runner.agent)
+        instrument(clock, envs_of(runner, trainers), runner.agent)
         collect, evaluate = runner.collect, runner.evaluate
     wall, t0 = time.perf_counter(), time.thread_time()
     collect(steps, learn=True, desc="")
-    t1 = time.thread_time()
+    t1, wall_train = time.thread_time(), time.perf_counter()
     evaluate()
-    return t1 - t0, time.thread_time() - t1, clock.seconds, time.perf_counter() - wall
+    parts = {name: value * (scale if not name.startswith("eval") else 1.0) for name, value in clock.seconds.items()}
+    wall = (wall_train - wall) * scale + time.perf_counter() - wall_train
+    return (t1 - t0) * scale, time.thread_time() - t1, parts, wall
 
 
 def main() -> None:
@@ -249,10 +266,10 @@ def main() -> None:
     described = pin_to_one_core()
     torch.set_num_threads(1)
     if args.quick:
-        steps, episodes, repeats, args.rounds = 200, 1, 20, 1
+        steps, episodes, repeats, args.rounds = 200, 2, 20, 1
     else:
-        steps, episodes, repeats = (THESIS_STEPS, THESIS_EPISODES, 300) if args.full else (1000, 5, 300)
-    scale = THESIS_STEPS / steps  # the eval fraction is the same: episodes / 25 = steps / 5000
+        steps, episodes, repeats = (THESIS_STEPS if args.full else 1000), THESIS_EPISODES, 300
+    scale = THESIS_STEPS / steps  # training scaled to 5,000 steps; the evaluation is measured whole
     k = args.seeds
     print(f"machine: {described}; torch {torch.__version__}, 1 thread; nice {os.nice(0)}; "
           f"load average at start {os.getloadavg()[0]:.2f}")
@@ -266,29 +283,28 @@ def main() -> None:
         single = update_costs(env, hidden, 1, repeats)["loop numpy"]
         print(f"{list(hidden)!s:>10} " + " ".join(f"{costs[n]:>15.0f}" for n in names) + f" {single:>13.0f}")
 
-    print(f"\n2. Circular Track thesis epoch: {steps} steps (1 update each) + {episodes} evaluation episodes, "
-          f"times scaled x{scale:g} to 5,000 + 25")
+    print(f"\n2. Circular Track thesis epoch: {steps} steps (1 update each, times scaled x{scale:g} to 5,000) + "
+          f"{episodes} evaluation episodes")
     print(f"{'hidden':>10} {'1 seed torch s':>15} {'1 seed numpy s':>15} {f'{k} seeds lockstep s':>20} "
           f"{'ratio':>7} {'target':>7} {f'vs {k} plain runs':>18}   wall s: torch, numpy, lockstep")
     profiles = {}
     for hidden in HIDDEN:
-        *torch_cpu, _, torch_wall = epoch_seconds(hidden, 1, steps, episodes, "torch", lockstep=False)
+        *torch_cpu, _, torch_wall = epoch_seconds(hidden, 1, steps, episodes, "torch", lockstep=False, scale=scale)
         runs = []
         for _ in range(args.rounds):  # interleaved, so that both see the same neighbours on the core
-            runs.append((epoch_seconds(hidden, 1, steps, episodes, "numpy", lockstep=False),
-                         epoch_seconds(hidden, k, steps, episodes)))
+            runs.append((epoch_seconds(hidden, 1, steps, episodes, "numpy", lockstep=False, scale=scale),
+                         epoch_seconds(hidden, k, steps, episodes, scale=scale)))
         *plain, plain_wall = min((run[0] for run in runs), key=lambda r: r[0] + r[1])
         *lock, lock_wall = min((run[1] for run in runs), key=lambda r: r[0] + r[1])
-        torch_s, numpy_s, lock_s = sum(torch_cpu) * scale, sum(plain[:2]) * scale, sum(lock[:2]) * scale
+        torch_s, numpy_s, lock_s = sum(torch_cpu), sum(plain[:2]), sum(lock[:2])
         ratio = lock_s / numpy_s
         verdict = "met" if ratio <= TARGET_RATIO else f"missed by {ratio / TARGET_RATIO:.2f}x"
         print(f"{list(hidden)!s:>10} {torch_s:>15.2f} {numpy_s:>15.2f} {lock_s:>20.2f} {ratio:>6.2f}x "
-              f"{TARGET_RATIO:>6.1f}x {numpy_s * k / lock_s:>10.2f}x faster   {torch_wall * scale:.1f}, "
-              f"{plain_wall * scale:.1f}, {lock_wall * scale:.1f}  {verdict}")
+              f"{TARGET_RATIO:>6.1f}x {numpy_s * k / lock_s:>10.2f}x faster   {torch_wall:.1f}, "
+              f"{plain_wall:.1f}, {lock_wall:.1f}  {verdict}")
         profiles[hidden] = (plain, lock)
 
-    print(f"\n3. where the time goes (seconds per thesis epoch, scaled x{scale:g}): 1 seed plain numpy | "
-          f"{k} seeds lockstep")
+    print(f"\n3. where the time goes (seconds per thesis epoch): 1 seed plain numpy | {k} seeds lockstep")
     print(f"{'hidden':>10} {'part':>26} {'1 seed':>8} {f'{k} seeds':>9} {'x':>6}")
     for hidden, runs in profiles.items():
         parts = {}
@@ -300,7 +316,7 @@ def main() -> None:
                       "eval: env.step": clock["eval env.step"], "eval: ATACOM in env.step": clock["eval ATACOM"],
                       "eval: policy, loop": eval_s - clock["eval env.step"], "total": train_s + eval_s}
             for name, value in values.items():
-                parts.setdefault(name, [0.0, 0.0])[i] = value * scale
+                parts.setdefault(name, [0.0, 0.0])[i] = value
         for name, (one, many) in parts.items():
             print(f"{list(hidden)!s:>10} {name:>26} {one:>8.2f} {many:>9.2f} {many / one if one else 0:>5.1f}x")
     print(f"target (issue 9): {k} seeds in <= {TARGET_RATIO}x the wall time of one seed, for [100, 100] and the "

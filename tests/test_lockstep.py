@@ -190,3 +190,14 @@ def test_cli_lockstep_trains_the_seeds_and_needs_them(tmp_path, capsys):
         assert main(argv + extra) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and fragment in err, err
+
+
+def test_a_task_without_a_vectorised_env_steps_its_plain_envs_alike(tmp_path):
+    """Planar Hit has no vectorised version: lockstep loops over the seeds' own envs, with the same result."""
+    config = preset_config("test", epochs=1, steps_per_epoch=80, warmup=64, batch_size=32, update_backend="numpy",
+                           hidden=[9, 9])
+    ours = train_lockstep(config, None, [1, 2], task="planar_hit", quiet=True)
+    for seed in (1, 2):
+        plain = train(config, None, seed=seed, task="planar_hit", quiet=True)
+        assert torch.equal(params(ours[seed].agent), params(plain.agent)), seed
+        assert stable(ours[seed].history) == stable(plain.history), seed

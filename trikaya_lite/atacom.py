@@ -108,6 +108,7 @@ class Atacom:
         self.last_basis: np.ndarray | None = None     # N_c of the last step, (n+G, n-F)
         self.last_ddq_untruncated: np.ndarray | None = None
         self.last_dmu: np.ndarray | None = None
+        self._batched_viability: dict = {}  # K -> the viability function mapped over K states
 
     # ------------------------------------------------------------------ episode state
     def reset(self, q, dq) -> np.ndarray:
@@ -150,6 +151,69 @@ class Atacom:
         self.last_basis, self.last_ddq_untruncated, self.last_dmu = N, ddq, dmu
         self.mu = self.mu + dmu * self.dt  # explicit Euler on the untruncated mu_dot, as the reference
         return truncate_acceleration(ddq, dq, self.a_max, self.v_max, self.K_q)
+
+    # ------------------------------------------------------------------ K states at once
+    def reset_batch(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """mu_0 of Algorithm 2.1, line 2, for K states q, q_dot [K, n]: [K, G], row k as :meth:`reset`."""
+        v = self._viability_for(q.shape[0])
+        v(q, dq, np.zeros((q.shape[0], self.G)))
+        return np.sqrt(np.maximum(-2.0 * v.c[:, self.F:], 0.0))
+
+    def step_batch(self, q: np.ndarray, dq: np.ndarray, alpha: np.ndarray, mu: np.ndarray):
+        """Algorithm 2.1, lines 6-10, for K states at once: (q_ddot [K, n], mu_next [K, G]).
+
+        q, q_dot [K, n], alpha [K, n - F], mu [K, G]; row k is bit for bit what :meth:`step`
+        returns (and leaves in ``self.mu``) for state k: the CasADi map, the stacked SVDs and
+        determinants and the matrix products per row are the single-state operations, one call
+        for all rows. Inputs are trusted (the vector env checks actions). ``self.mu`` is untouched.
+        """
+        alpha = np.minimum(np.maximum(alpha, -1.0), 1.0)
+        if not self.csm:
+            return self.a_max * alpha, mu
+        v = self._viability_for(q.shape[0])
+        v(q, dq, mu)
+        J_pinv, N = self._pinv_and_null_space_batch(v.J_c)
+        drift = -J_pinv @ (self.K_c * v.c + v.psi)[:, :, None]
+        out = (drift + N @ (self.alpha_scale * alpha)[:, :, None])[:, :, 0]
+        ddq, dmu = out[:, :self.n], out[:, self.n:]
+        return truncate_acceleration(ddq, dq, self.a_max, self.v_max, self.K_q), mu + dmu * self.dt
+
+    def _viability_for(self, K: int):
+        batched = self._batched_viability.get(K)
+        if batched is None:
+            v = self.viability
+            batched = self._batched_viability[K] = self.constraints.viability_function(v.K_f, v.K_g, batch=K)
+        return batched
+
+    def _pinv_and_null_space_batch(self, J_c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_pinv_and_null_space` for a stack J_c [K, F+G, n+G] (Eqs. 3.22-3.23).
+
+        Full-rank rows go through stacked SVDs; rank-deficient rows (degenerate states) and the
+        RCEF basis take the single-state function row by row.
+        """
+        K, m, width = J_c.shape
+        U, s, Vh = np.linalg.svd(J_c)
+        tol = np.finfo(float).eps * max(m, width) * s[:, :1]
+        with np.errstate(divide="ignore", invalid="ignore"):  # rank-deficient rows are redone below
+            J_pinv = (Vh[:, :m].transpose(0, 2, 1) / s[:, None, :]) @ U.transpose(0, 2, 1)
+            N = self._oriented_batch(Vh[:, m:].transpose(0, 2, 1), J_c)
+        for k in np.flatnonzero(~(s > tol).all(axis=1) | (self.basis_kind == "rcef")):
+            J_pinv[k], N[k] = self._pinv_and_null_space(J_c[k])
+        return J_pinv, N
+
+    def _oriented_batch(self, null: np.ndarray, J_c: np.ndarray) -> np.ndarray:
+        """:meth:`_oriented` for full-rank rows: null [K, n+G, n-F] -> N_c [K, n+G, n-F]."""
+        k = self.n - self.F
+        if k == 1:
+            N = null.copy()
+        else:
+            W, s, Vh = np.linalg.svd(null.transpose(0, 2, 1) @ self.reference_basis, full_matrices=False)
+            N = null @ (W @ Vh)
+            flat = s[:, -1] <= 1e-9
+            N[flat] = null[flat, :, :k]
+        flip = np.linalg.det(np.concatenate((J_c, N.transpose(0, 2, 1)), axis=1)) < 0
+        N[flip, :, -1] *= -1.0
+        return N
 
     def alpha_for(self, q, dq, ddq_desired) -> np.ndarray:
         """The alpha in [-1, 1] whose q_ddot is closest (least squares) to a desired acceleration.

@@ -53,13 +53,23 @@ class CompiledFunction:
     ``input`` and ``output`` are numpy arrays bound to CasADi's buffer interface: write the
     input in place, call, read the output in place. This removes the ~15 µs of argument
     conversion of a plain ``Function.__call__``, which would dominate the per-step cost.
+
+    With ``batch=K`` the function is CasADi's ``map`` over K states: ``input`` is [K, n_in] and
+    ``output`` [K, n_out] (row k is state k; C order is CasADi's column-major layout of its
+    (n, K) matrices), and each row is computed by the same code as the single call, bit for bit.
     """
 
-    def __init__(self, name: str, inputs: ca.SX, outputs: ca.SX):
+    def __init__(self, name: str, inputs: ca.SX, outputs: ca.SX, batch: int | None = None):
         self.function = ca.Function(name, [inputs], [ca.densify(outputs)])
-        self.input = np.zeros(inputs.numel())
-        self.output = np.zeros(outputs.numel())
-        self._buffer, self._evaluate = self.function.buffer()
+        evaluated = self.function
+        if batch is None:
+            self.input, self.output = np.zeros(inputs.numel()), np.zeros(outputs.numel())
+        else:
+            if isinstance(batch, bool) or not isinstance(batch, (int, np.integer)) or batch < 1:
+                raise ValueError(f"batch must be a positive integer (the number of states), got {batch!r}")
+            evaluated = self.function.map(int(batch))
+            self.input, self.output = np.zeros((int(batch), inputs.numel())), np.zeros((int(batch), outputs.numel()))
+        self._buffer, self._evaluate = evaluated.buffer()
         self._buffer.set_arg(0, memoryview(self.input))
         self._buffer.set_res(0, memoryview(self.output))
 
@@ -123,6 +133,7 @@ class ConstraintSet:
             self.f_expr, self.g_expr, _row_major(self.J_f_expr), _row_major(self.J_g_expr),
             self.b_f_expr, self.b_g_expr))
         self._values = CompiledFunction("constraint_f_g", q, ca.vertcat(self.f_expr, self.g_expr))
+        self._batched_values: dict[int, CompiledFunction] = {}
 
     def _check_depends_only_on_q(self, name: str, expression: ca.SX) -> None:
         allowed = {s.name() for s in ca.symvar(self.q)}
@@ -159,9 +170,23 @@ class ConstraintSet:
         f, g = self.values(q)
         return float(max(np.abs(f).max(initial=-np.inf), g.max(initial=-np.inf)))
 
-    def viability_function(self, K_f, K_g) -> "ViabilityFunction":
-        """Compile c, J_c and psi of the viability constraints (Eqs. 3.28, 3.30, 3.31) for ATACOM."""
-        return ViabilityFunction(self, K_f, K_g)
+    def values_batch(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(f, g) of K configurations q [K, n] at once: [K, F], [K, G] (copies; trusted input, the hot path)."""
+        K = q.shape[0]
+        fn = self._batched_values.get(K)
+        if fn is None:
+            fn = self._batched_values[K] = CompiledFunction("constraint_f_g", self.q,
+                                                            ca.vertcat(self.f_expr, self.g_expr), batch=K)
+        fn.input[:] = q
+        out = fn().copy()
+        return out[:, :self.F], out[:, self.F:]
+
+    def viability_function(self, K_f, K_g, batch: int | None = None) -> "ViabilityFunction":
+        """Compile c, J_c and psi of the viability constraints (Eqs. 3.28, 3.30, 3.31) for ATACOM.
+
+        ``batch=K``: for K states at once (see :class:`ViabilityFunction`).
+        """
+        return ViabilityFunction(self, K_f, K_g, batch)
 
 
 def _row_major(matrix: ca.SX) -> ca.SX:
@@ -184,9 +209,11 @@ class ViabilityFunction:
         J_c  = [[K_f J_f, 0], [K_g J_g, diag(mu)]]                    (Eq. 3.30)
         psi  = [J_f q_dot + K_f b_f ; J_g q_dot + K_g b_g]            (Eq. 3.31)
     The arrays ``c``, ``J_c`` and ``psi`` are views on the output buffer, overwritten by each call.
+    With ``batch=K`` it evaluates K states at once (CasADi ``map``): inputs [K, n], [K, n], [K, G];
+    ``c`` [K, F+G], ``J_c`` [K, F+G, n+G], ``psi`` [K, F+G], row k bit for bit the single call's.
     """
 
-    def __init__(self, constraints: ConstraintSet, K_f, K_g):
+    def __init__(self, constraints: ConstraintSet, K_f, K_g, batch: int | None = None):
         cs = constraints
         self.n, self.F, self.G = cs.n, cs.F, cs.G
         self.K_f = _gain("K_f", K_f, cs.F)
@@ -200,12 +227,13 @@ class ViabilityFunction:
                            [Kg @ cs.J_g_expr, ca.diag(mu) if cs.G else ca.SX(0, 0)]])
         psi = ca.vertcat(cs.J_f_expr @ dq + Kf @ cs.b_f_expr,
                          cs.J_g_expr @ dq + Kg @ cs.b_g_expr)
-        self._fn = CompiledFunction("viability", ca.vertcat(cs.q, dq, mu), ca.vertcat(c, _row_major(J_c), psi))
+        self._fn = CompiledFunction("viability", ca.vertcat(cs.q, dq, mu), ca.vertcat(c, _row_major(J_c), psi),
+                                    batch=batch)
         m, width = cs.F + cs.G, cs.n + cs.G
         out = self._fn.output
-        self.c = out[:m]
-        self.J_c = out[m:m + m * width].reshape(m, width)
-        self.psi = out[m + m * width:]
+        self.c = out[..., :m]
+        self.J_c = out[..., m:m + m * width].reshape(*out.shape[:-1], m, width)
+        self.psi = out[..., m + m * width:]
         self._input = self._fn.input
 
     def __call__(self, q: np.ndarray, dq: np.ndarray, mu: np.ndarray) -> None:
@@ -214,7 +242,7 @@ class ViabilityFunction:
         Inputs are trusted here (the hot path); :class:`~trikaya_lite.atacom.Atacom` checks them.
         """
         n = self.n
-        self._input[:n] = q
-        self._input[n:2 * n] = dq
-        self._input[2 * n:] = mu
+        self._input[..., :n] = q
+        self._input[..., n:2 * n] = dq
+        self._input[..., 2 * n:] = mu
         self._fn()

@@ -24,6 +24,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 import torch
 
+from .fast import numpy_policy
 from .networks import Actor, Critic, check_hidden
 from .noise import make_noise
 from .replay import ReplayBuffer
@@ -254,20 +255,14 @@ class DDPG:
         """A numpy copy of the current deterministic policy, obs -> alpha (Eqs. 3.39 and 4.10).
 
         Same float32 arithmetic as :meth:`act` (agrees to ~1e-6) at a fraction of the per-call
-        cost; evaluation uses it, since the weights do not change during an evaluation.
+        cost; evaluation uses it, since the weights do not change during an evaluation. Takes one
+        observation [d] or a batch [B, d] (row b bit for bit the policy of obs[b]).
         """
         a = self.actor
-        W = [layer.weight.detach().numpy().copy() for layer in (a.l1, a.l2, a.l3)]
-        b = [layer.bias.detach().numpy().copy() for layer in (a.l1, a.l2, a.l3)]
-        m1, m2 = a.mask1.numpy().copy(), a.mask2.numpy().copy()
-        centre, half, scale = self._centre.numpy().copy(), self._half_range.numpy().copy(), np.float32(a.action_scale)
-
-        def policy(obs) -> np.ndarray:
-            s = (np.asarray(obs, dtype=np.float32) - centre) / half
-            h1 = np.maximum(W[0] @ s + b[0], 0.0) * m1
-            h2 = np.maximum(W[1] @ h1 + b[1], 0.0) * m2
-            return (scale * np.tanh(W[2] @ h2 + b[2])).astype(np.float64)
-        return policy
+        return numpy_policy([layer.weight.detach().numpy() for layer in (a.l1, a.l2, a.l3)],
+                            [layer.bias.detach().numpy() for layer in (a.l1, a.l2, a.l3)],
+                            a.mask1.numpy(), a.mask2.numpy(), self._centre.numpy(), self._half_range.numpy(),
+                            a.action_scale)
 
     def explore(self, obs) -> np.ndarray:
         """Behaviour action alpha_k = clip(pi(s_k) + eps_k) (Algorithm 4.3, line 9)."""

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-__all__ = ["NumpyDDPGUpdate", "adam_step", "single_threaded_blas"]
+__all__ = ["NumpyDDPGUpdate", "adam_step", "numpy_policy", "single_threaded_blas", "stacked_policy"]
 
 def single_threaded_blas() -> bool:
     """Run numpy's BLAS on one thread, as ``torch.set_num_threads(1)`` does for the torch path.
@@ -49,6 +49,41 @@ def adam_step(flat, grad, m, v, scratch, step: int, lr, beta1: float = 0.9, beta
     np.divide(m, scratch, out=scratch)
     scratch *= lr / bias1
     flat -= scratch
+
+def numpy_policy(W: list, b: list, m1, m2, centre, half_range, scale):
+    """A numpy copy of an actor's deterministic policy s -> sc_a tanh(W3 h2 + b3) (Eqs. 3.39 and 4.10).
+
+    ``W``, ``b``: the three layers' float32 weights and biases (copied); m1, m2 the row masks;
+    observations are min-max normalised with ``centre`` and ``half_range`` (Algorithm 4.1, line 4).
+    The policy takes one observation [d] or a batch [B, d]; a batch is computed with one
+    matrix-vector product per row (:func:`stacked_policy`), so row b is bit for bit the policy of
+    obs[b] (one matrix product for the batch would round differently).
+    """
+    W, b = [np.array(w, dtype=np.float32) for w in W], [np.array(v, dtype=np.float32) for v in b]
+    m1, m2 = np.array(m1, dtype=np.float32), np.array(m2, dtype=np.float32)
+    centre, half_range, scale = np.array(centre), np.array(half_range), np.float32(scale)
+
+    def policy(obs) -> np.ndarray:
+        s = (np.asarray(obs, dtype=np.float32) - centre) / half_range
+        if s.ndim == 2:
+            return stacked_policy(s, W, b, m1, m2, scale)
+        h1 = np.maximum(W[0] @ s + b[0], 0.0) * m1
+        h2 = np.maximum(W[1] @ h1 + b[1], 0.0) * m2
+        return (scale * np.tanh(W[2] @ h2 + b[2])).astype(np.float64)
+    return policy
+
+
+def stacked_policy(s: np.ndarray, W: list, b: list, m1, m2, scale) -> np.ndarray:
+    """sc_a tanh(W3 h2 + b3) for R normalised observations s [R, d] -> [R, a] float64 (Eq. 4.10).
+
+    One matrix-vector product per row, on stacks: weights [R, out, in] (one network per row, as in
+    lockstep) or [out, in] (one network for all rows), biases and masks [R, out] or [out].
+    """
+    x = s[:, :, None]
+    h1 = np.maximum(W[0] @ x + b[0][..., None], 0.0) * m1[..., None]
+    h2 = np.maximum(W[1] @ h1 + b[1][..., None], 0.0) * m2[..., None]
+    return (scale * np.tanh(W[2] @ h2 + b[2][..., None]))[:, :, 0].astype(np.float64)
+
 
 class _Net:
     """numpy views on an Actor or Critic's parameters, plus gradient and Adam buffers."""

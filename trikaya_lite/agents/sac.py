@@ -39,6 +39,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from .ddpg import _check_bounds, _check_positive, _check_shapes, check_shared_fields
+from .fast import numpy_policy
 from .networks import Actor, Critic
 from .noise import GaussianNoise
 from .replay import ReplayBuffer
@@ -337,18 +338,11 @@ class SAC:
     def frozen_policy(self):
         """A numpy copy of the deterministic policy sc_a tanh(mu_theta(s)) (Eq. 4.10 with the mean rows of l3)."""
         a, k = self.actor, self.action_dim
-        W = [layer.weight.detach().numpy().copy() for layer in (a.l1, a.l2, a.l3)]
-        b = [layer.bias.detach().numpy().copy() for layer in (a.l1, a.l2, a.l3)]
-        W[2], b[2] = W[2][:k], b[2][:k]
-        m1, m2 = a.mask1.numpy().copy(), a.mask2.numpy().copy()
-        centre, half, scale = self._centre.numpy().copy(), self._half_range.numpy().copy(), np.float32(a.action_scale)
-
-        def policy(obs) -> np.ndarray:
-            s = (np.asarray(obs, dtype=np.float32) - centre) / half
-            h1 = np.maximum(W[0] @ s + b[0], 0.0) * m1
-            h2 = np.maximum(W[1] @ h1 + b[1], 0.0) * m2
-            return (scale * np.tanh(W[2] @ h2 + b[2])).astype(np.float64)
-        return policy
+        W = [layer.weight.detach().numpy() for layer in (a.l1, a.l2, a.l3)]
+        b = [layer.bias.detach().numpy() for layer in (a.l1, a.l2, a.l3)]
+        return numpy_policy(W[:2] + [W[2][:k]], b[:2] + [b[2][:k]],
+                            a.mask1.numpy(), a.mask2.numpy(), self._centre.numpy(), self._half_range.numpy(),
+                            a.action_scale)
 
     def explore(self, obs) -> np.ndarray:
         """Behaviour action a ~ pi_theta(.|s) (Eq. A.2), with eps from ``noise``."""

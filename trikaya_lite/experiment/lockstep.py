@@ -35,10 +35,12 @@ import numpy as np
 import torch
 
 from ..agents import DDPG, DDPGConfig
-from ..agents.fast import adam_step, single_threaded_blas
+from ..agents.fast import adam_step, single_threaded_blas, stacked_policy
 from ..metrics import EpisodeRecord, compute_metrics
+from ..tasks.vector import VectorManifoldEnv, supports_vector
+from .evaluate import rollout_vector
 from .logs import ResourceMeter
-from .train import RunSpec, Trainer, TrainResult, _prepare_out, _progress, latest_state
+from .train import RunSpec, Trainer, TrainResult, _prepare_out, _progress, latest_state, vector_eval_env
 
 __all__ = ["BatchedDDPG", "Lockstep", "check_alike", "check_seeds", "lockstep_config", "train_lockstep"]
 
@@ -268,12 +270,21 @@ class BatchedDDPG:
 
         The arithmetic of :meth:`DDPG.frozen_policy` (matrix-vector products per seed), bit for bit.
         """
-        W1, b1, W2, b2, W3, b3 = self.nets["actor"].params
+        return self.frozen_policy()(obs)
+
+    def frozen_policy(self, repeats: int = 1):
+        """Every seed's deterministic policy, each for ``repeats`` consecutive rows: obs [K r, d] -> [K r, a].
+
+        For the evaluation (the weights do not change during it): seed k acts on rows k r ... k r + r - 1.
+        """
         net = self.nets["actor"]
-        s = ((np.asarray(obs, dtype=np.float32) - self.centre) / self.half_range)[:, :, None]
-        h1 = np.maximum(W1 @ s + b1[:, :, None], 0.0) * net.m1.transpose(0, 2, 1)
-        h2 = np.maximum(W2 @ h1 + b2[:, :, None], 0.0) * net.m2.transpose(0, 2, 1)
-        return (net.scale * np.tanh(W3 @ h2 + b3[:, :, None]))[:, :, 0].astype(np.float64)
+        W1, b1, W2, b2, W3, b3 = [np.repeat(p, repeats, axis=0) if repeats > 1 else p for p in net.params]
+        m1, m2 = (np.repeat(m[:, 0], repeats, axis=0) for m in (net.m1, net.m2))
+
+        def policy(obs):
+            s = (np.asarray(obs, dtype=np.float32) - self.centre) / self.half_range
+            return stacked_policy(s, [W1, W2, W3], [b1, b2, b3], m1, m2, net.scale)
+        return policy
 
     def explore(self, obs: np.ndarray) -> np.ndarray:
         """Behaviour actions clip(pi_k(s_k) + eps_k) with each seed's own noise (Algorithm 4.3, line 9).
@@ -394,6 +405,14 @@ class Lockstep:
         self.config: DDPGConfig = self.trainers[0].spec.config
         self.quiet = self.trainers[0].quiet
         self.meter = ResourceMeter()
+        # the task's vectorised env when it has one (K training copies drawing from the seeds' own
+        # generators, K x episodes_per_test evaluation copies): the same numbers, one call per step
+        spec, task = self.trainers[0].spec, self.trainers[0].env.task
+        self.train_vector = self.eval_vector = None
+        if supports_vector(task, spec.backend):
+            self.train_vector = VectorManifoldEnv(task, len(self.trainers), spec.backend, spec.csm,
+                                                  generators=[t.env.np_random for t in self.trainers])
+            self.eval_vector = vector_eval_env(spec, copies=len(self.trainers))
 
     def collect(self, steps: int, learn: bool, desc: str) -> None:
         """LEARN (Algorithm 4.3, lines 6-19) for every seed, as ``Trainer.collect``: ``steps`` env steps each.
@@ -403,28 +422,28 @@ class Lockstep:
         (line 19); with ``learn``, every ``steps_per_fit`` steps are followed by as many updates.
         """
         cfg, batched = self.config, self.batched
-        envs, agents = [t.env for t in self.trainers], batched.agents
+        envs = self.train_vector if self.train_vector is not None else _EnvLoop([t.env for t in self.trainers])
+        agents = batched.agents
         uniform = not learn and cfg.warmup_actions == "uniform"
-        space = envs[0].action_space
+        space = self.trainers[0].env.action_space
         low, high = space.low.astype(np.float64), space.high.astype(np.float64)
-        obs = np.stack([env.reset()[0] for env in envs])
+        obs, _ = envs.reset()
         for agent in agents:
             agent.noise.reset()
-        next_obs, reward = np.empty_like(obs), np.empty(len(envs))
-        terminated, truncated = np.zeros(len(envs), bool), np.zeros(len(envs), bool)
         bar = _progress(steps, desc, self.quiet, leave=False)
         for t in range(1, steps + 1):
             if uniform:
                 action = np.stack([trainer.warmup_rng.uniform(low, high) for trainer in self.trainers])
             else:
                 action = batched.explore(obs)
-            for k, env in enumerate(envs):
-                next_obs[k], reward[k], terminated[k], truncated[k], _ = env.step(action[k])
+            next_obs, reward, terminated, truncated, _ = envs.step(action)
             batched.store(obs, action, reward, next_obs, terminated)
-            obs, next_obs = next_obs, obs
-            for k in np.flatnonzero(terminated | truncated):
-                obs[k] = envs[k].reset()[0]
-                agents[k].noise.reset()
+            obs = next_obs
+            done = terminated | truncated
+            if done.any():
+                obs[done] = envs.reset(options={"reset_mask": done})[0][done]
+                for k in np.flatnonzero(done):
+                    agents[k].noise.reset()
             if learn and t % cfg.steps_per_fit == 0 and batched.ready():
                 for _ in range(cfg.steps_per_fit):
                     batched.update()
@@ -441,8 +460,12 @@ class Lockstep:
         of :func:`trikaya_lite.experiment.evaluate`; the K rollouts step together, with one batched
         policy call (bit for bit ``DDPG.frozen_policy``) per step.
         """
+        seed, gamma = self.trainers[0].spec.eval_seed, self.trainers[0].eval_env.task.gamma
+        if self.eval_vector is not None:  # every seed's episodes side by side
+            E = self.config.episodes_per_test
+            records = rollout_vector(self.eval_vector, self.batched.frozen_policy(repeats=E), seed, episodes=E)
+            return [compute_metrics(records[k * E:(k + 1) * E], gamma) for k in range(len(self.trainers))]
         envs = [t.eval_env for t in self.trainers]
-        seed = self.trainers[0].spec.eval_seed
         records = [[] for _ in envs]
         for i in range(self.config.episodes_per_test):
             obs = np.stack([env.reset(seed=seed + i)[0] for env in envs])
@@ -461,7 +484,6 @@ class Lockstep:
                     else:
                         still.append(k)
                 running = still
-        gamma = envs[0].unwrapped.task.gamma
         return [compute_metrics(episodes, gamma) for episodes in records]
 
     def run_epoch(self, epoch: int) -> list[dict]:
@@ -495,6 +517,24 @@ class Lockstep:
                          "actor_loss": losses.get("actor"), **machine, "train_time_s": t1 - t0,
                          "eval_time_s": t2 - t1})
         return rows
+
+
+class _EnvLoop:
+    """K plain envs behind the calls of a ``VectorManifoldEnv`` (for tasks without a vectorised version)."""
+
+    def __init__(self, envs: list):
+        self.envs = envs
+
+    def reset(self, options: dict | None = None):
+        mask = np.ones(len(self.envs), bool) if options is None else options["reset_mask"]
+        obs = np.stack([env.reset()[0] if reset else np.zeros(env.observation_space.shape)
+                        for env, reset in zip(self.envs, mask)])
+        return obs, {}
+
+    def step(self, actions: np.ndarray):
+        results = [env.step(action) for env, action in zip(self.envs, actions)]
+        obs, reward, terminated, truncated, _ = zip(*results)
+        return np.stack(obs), np.array(reward), np.array(terminated), np.array(truncated), {}
 
 
 def lockstep_config(config: DDPGConfig | str | None = None) -> DDPGConfig:

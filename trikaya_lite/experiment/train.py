@@ -39,8 +39,11 @@ import torch
 from .. import make
 from ..agents import DDPG, DDPGConfig
 from ..agents.sac import SAC, SACConfig
+from ..metrics import compute_metrics
+from ..tasks import TASKS
+from ..tasks.vector import VectorManifoldEnv, supports_vector
 from .checkpoints import load_agent, load_checkpoint, save_agent, save_checkpoint
-from .evaluate import evaluate
+from .evaluate import evaluate, rollout_vector
 from .logs import COLUMNS, SAC_COLUMNS, EpochLog, ResourceMeter
 from .presets import PRESETS, preset_config
 
@@ -117,6 +120,14 @@ class TrainResult:
         return self.history[-1]
 
 
+def vector_eval_env(spec: RunSpec, copies: int = 1) -> VectorManifoldEnv | None:
+    """``copies`` x ``episodes_per_test`` copies of the evaluation env side by side, or None when the task has none."""
+    task = TASKS[spec.task]()
+    if not supports_vector(task, spec.backend):
+        return None
+    return VectorManifoldEnv(task, copies * spec.config.episodes_per_test, backend=spec.backend, csm=spec.csm)
+
+
 class Trainer:
     """The pieces of one run and the steps of Algorithm 4.1; :func:`train` strings them together."""
 
@@ -125,6 +136,7 @@ class Trainer:
         self.out = Path(out) if out is not None else None
         self.env = make(spec.task, backend=spec.backend, csm=spec.csm)
         self.eval_env = make(spec.task, backend=spec.backend, csm=spec.csm)
+        self.eval_vector = vector_eval_env(spec)
         agent_class, _, columns = ALGORITHMS[spec.algo]
         self.agent = agent_class.for_env(self.env, spec.config, seed=spec.seed)
         env_seed, warmup_seed = np.random.SeedSequence([spec.seed, 1]).spawn(2)
@@ -173,6 +185,9 @@ class Trainer:
         With a list ``visited``, every observation the policy is asked about is appended to it.
         """
         frozen = self.agent.frozen_policy()
+        if self.eval_vector is not None:  # the episodes side by side: the same numbers, far fewer Python calls
+            records = rollout_vector(self.eval_vector, frozen, seed=self.spec.eval_seed, visited=visited)
+            return compute_metrics(records, self.eval_env.task.gamma)
 
         def recording(obs):
             visited.append(obs)

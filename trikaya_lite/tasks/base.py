@@ -19,7 +19,7 @@ import numpy as np
 from ..atacom import Atacom
 from ..constraints import ConstraintSet
 
-__all__ = ["State", "AtacomGains", "Task", "Physics", "ManifoldEnv"]
+__all__ = ["State", "AtacomGains", "Task", "Physics", "ManifoldEnv", "make_controller"]
 
 
 @dataclass
@@ -121,6 +121,38 @@ class Task(ABC):
     @abstractmethod
     def make_physics(self, backend: str) -> Physics: ...
 
+    # ------------------------------------------------------------------ K copies at once (tasks/vector.py)
+    # A task that implements these runs in :class:`~trikaya_lite.tasks.vector.VectorManifoldEnv`. Each
+    # takes q, q_dot of shape [K, n] (or [n] for one state) and must compute, row by row, exactly what
+    # the single-state methods compute; the simplest way to be sure is to write those with these.
+    def make_vector_physics(self, backend: str, num_envs: int):
+        """An engine for ``num_envs`` copies, stepped as arrays: ``reset(k, state)``, ``step(q_ddot) -> (q, q_dot)``."""
+        raise NotImplementedError(f"the {self.name} task has no vectorised version (backend {backend!r})")
+
+    def observe_batch(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        raise NotImplementedError(f"the {self.name} task has no vectorised version")
+
+    def reward_batch(self, q: np.ndarray, dq: np.ndarray, action: np.ndarray) -> np.ndarray:
+        raise NotImplementedError(f"the {self.name} task has no vectorised version")
+
+    def terminated_batch(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        return np.zeros(q.shape[:-1], dtype=bool)
+
+    def step_info_batch(self, q: np.ndarray, dq: np.ndarray) -> dict[str, np.ndarray]:
+        """:meth:`step_info` for K states: one array of K values per measure."""
+        return {}
+
+    def new_counters(self, shape=()) -> dict[str, np.ndarray]:
+        """Per-episode bookkeeping for copies of ``shape`` (() for one env): arrays, zeroed at reset."""
+        return {}
+
+    def count_batch(self, counters: dict[str, np.ndarray], q: np.ndarray, dq: np.ndarray) -> None:
+        """Update ``counters`` after a control step of K copies (:meth:`after_step` for arrays)."""
+
+    def episode_info_of(self, counters: dict[str, np.ndarray], k=()) -> dict[str, Any]:
+        """The outcome measures of copy ``k`` from its counters (:meth:`episode_info` for arrays)."""
+        return {}
+
     def draw(self, ax, state: State) -> None:
         """Draw the task in a matplotlib axes (used by ``render`` and the course's animations)."""
         raise NotImplementedError
@@ -131,6 +163,13 @@ class Task(ABC):
         shape = env.action_space.shape
         return {"zero": lambda obs: np.zeros(shape),
                 "random": lambda obs: rng.uniform(-1.0, 1.0, size=shape)}
+
+
+def make_controller(task: Task, csm: bool = True, basis: str = "svd") -> Atacom:
+    """The task's ATACOM controller (Algorithm 2.1) with its gains; ``csm=False``: the raw acceleration."""
+    g = task.gains
+    return Atacom(task.constraints, dt=task.dt, acc_max=g.acc_max, vel_max=g.vel_max, K_c=g.K_c, K_q=g.K_q,
+                  K_f=g.K_f, K_g=g.K_g, basis=basis, csm=csm, reference_basis=task.tangent_reference())
 
 
 class ManifoldEnv(gym.Env):
@@ -156,10 +195,7 @@ class ManifoldEnv(gym.Env):
         self.csm = bool(csm)
         self.render_mode = render_mode
         self.render_size = render_size
-        g = task.gains
-        self.controller = Atacom(task.constraints, dt=task.dt, acc_max=g.acc_max, vel_max=g.vel_max,
-                                 K_c=g.K_c, K_q=g.K_q, K_f=g.K_f, K_g=g.K_g, basis=basis, csm=csm,
-                                 reference_basis=task.tangent_reference())
+        self.controller = make_controller(task, csm, basis)
         self.physics = task.make_physics(backend)
         k = self.controller.action_dim
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(k,), dtype=np.float32)

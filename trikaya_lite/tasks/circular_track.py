@@ -28,6 +28,11 @@ def circular_track_constraints() -> ConstraintSet:
                          g_names=["height"])
 
 
+def distance_to_goal(q: np.ndarray) -> np.ndarray:
+    """||p - (1, 0)|| for positions q of shape [..., 2] (the reward's distance, Table 5.5)."""
+    return np.hypot(q[..., 0] - GOAL[0], q[..., 1] - GOAL[1])
+
+
 class CircularTrack(Task):
     """Table 5.5 with the reference gains K_f 0.1, K_g 2, K_c 100, K_q 20, a_max 10, v_max 1."""
 
@@ -43,7 +48,7 @@ class CircularTrack(Task):
         self.gains = AtacomGains(K_f=K_f, K_g=K_g, K_c=K_c, K_q=K_q, acc_max=acc_max, vel_max=vel_max)
         self.observation_low = np.array([-1.0, HEIGHT_LINE, -vel_max, -vel_max])
         self.observation_high = np.array([1.0, 1.0, vel_max, vel_max])
-        self._near_goal_steps = 0
+        self._counters = self.new_counters()
 
     def observation_limits(self, csm: bool) -> tuple[np.ndarray, np.ndarray]:
         """What the point can reach in one episode, from |p| = 1 and |v| <= v_max at the start.
@@ -73,26 +78,51 @@ class CircularTrack(Task):
             if -y + HEIGHT_LINE + K_g * (-dq[1]) <= 0.0:
                 return State(q=np.array([x, y]), dq=dq)
 
+    # One definition per rule, on arrays of any leading shape: [2] for the env, [K, 2] for the vector env.
+    def observe_batch(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        return np.concatenate((q, dq), axis=-1)
+
+    def reward_batch(self, q: np.ndarray, dq: np.ndarray, action: np.ndarray) -> np.ndarray:
+        return np.exp(-distance_to_goal(q))
+
+    def step_info_batch(self, q: np.ndarray, dq: np.ndarray) -> dict[str, np.ndarray]:
+        return {"distance": distance_to_goal(q)}
+
+    def new_counters(self, shape=()) -> dict[str, np.ndarray]:
+        return {"near_goal_steps": np.zeros(shape, dtype=np.int64)}
+
+    def count_batch(self, counters: dict[str, np.ndarray], q: np.ndarray, dq: np.ndarray) -> None:
+        counters["near_goal_steps"] += distance_to_goal(q) < NEAR_GOAL
+
+    def episode_info_of(self, counters: dict[str, np.ndarray], k=()) -> dict:
+        return {"time_near_goal": float(counters["near_goal_steps"][k] * self.dt)}
+
     def observe(self, state: State) -> np.ndarray:
-        return np.concatenate((state.q, state.dq))
+        return self.observe_batch(state.q, state.dq)
 
     def reward(self, state: State, action: np.ndarray) -> float:
-        return float(np.exp(-np.hypot(state.q[0] - GOAL[0], state.q[1] - GOAL[1])))
+        return float(self.reward_batch(state.q, state.dq, action))
 
     def on_reset(self, state: State) -> None:
-        self._near_goal_steps = 0
+        self._counters = self.new_counters()
 
     def after_step(self, state: State) -> None:
-        if np.hypot(state.q[0] - GOAL[0], state.q[1] - GOAL[1]) < NEAR_GOAL:
-            self._near_goal_steps += 1
+        self.count_batch(self._counters, state.q, state.dq)
 
     def step_info(self, state: State) -> dict:
-        return {"distance": float(np.hypot(state.q[0] - GOAL[0], state.q[1] - GOAL[1]))}
+        return {"distance": float(distance_to_goal(state.q))}
 
     def episode_info(self) -> dict:
-        return {"time_near_goal": self._near_goal_steps * self.dt}
+        return self.episode_info_of(self._counters)
 
     # ------------------------------------------------------------------ engines and drawing
+    def make_vector_physics(self, backend: str, num_envs: int):
+        """K point masses as arrays, bit for bit the pymunk engine (the only vectorised backend)."""
+        if backend != "pymunk":
+            return super().make_vector_physics(backend, num_envs)
+        from .physics.pymunk_point import PymunkPointMasses
+        return PymunkPointMasses(self.dt, num_envs)
+
     def make_physics(self, backend: str) -> Physics:
         if backend == "pymunk":
             from .physics.pymunk_point import PymunkPointMass

@@ -45,3 +45,34 @@ def _exact_position_update(body: pymunk.Body, dt: float) -> None:
     half = 0.5 * dt * dt / body.mass
     p, v, f = body.position, body.velocity, body.force
     body.position = (p.x + v.x * dt + f.x * half, p.y + v.y * dt + f.y * half)
+
+
+class PymunkPointMasses:
+    """K copies of :class:`PymunkPointMass` stepped as [K, 2] arrays, for the vectorised env.
+
+    One chipmunk step of a lone body without gravity or damping (``cpSpaceStep``: the position
+    callback above, then ``cpBodyUpdateVelocity``), written out in the same double-precision
+    operations in the same order, for K bodies per numpy call:
+
+        p <- (p + v dt) + F (dt^2 / 2 / m)        v <- v * 1 + (0 + F m^-1) dt,    F = m q_ddot
+
+    Nothing collides with a free point mass, so this is the whole step, and row k equals
+    ``PymunkPointMass`` bit for bit (``tests/test_vector_env.py`` steps both side by side).
+    """
+
+    def __init__(self, dt: float, num_envs: int, substeps: int = 1, mass: float = 1.0):
+        self.dt, self.substeps, self.mass = dt / substeps, substeps, float(mass)
+        self.inverse_mass = 1.0 / self.mass  # chipmunk's m_inv
+        self.q, self.dq = np.zeros((num_envs, 2)), np.zeros((num_envs, 2))
+
+    def reset(self, k: int, state: State) -> None:
+        self.q[k], self.dq[k] = state.q, state.dq
+
+    def step(self, ddq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Advance every body one control period with q_ddot [K, 2] held; returns (q, q_dot), copies."""
+        dt, half = self.dt, 0.5 * self.dt * self.dt / self.mass
+        force = self.mass * ddq
+        for _ in range(self.substeps):
+            self.q = self.q + self.dq * dt + force * half
+            self.dq = self.dq * 1.0 + (0.0 + force * self.inverse_mass) * dt
+        return self.q.copy(), self.dq.copy()

@@ -1,0 +1,155 @@
+"""The vectorised env (issue 9): K copies stepping on arrays compute what K plain envs compute, bit for bit."""
+import numpy as np
+import pytest
+
+from trikaya_lite.agents import DDPG, DDPGConfig
+from trikaya_lite.agents.sac import SAC, SACConfig
+from trikaya_lite.experiment.evaluate import rollout, rollout_vector
+from trikaya_lite.tasks import CircularTrack, make
+from trikaya_lite.tasks.base import State
+from trikaya_lite.tasks.physics.pymunk_point import PymunkPointMass, PymunkPointMasses
+from trikaya_lite.tasks.vector import VectorManifoldEnv, make_vector, supports_vector
+
+
+@pytest.mark.parametrize("mass, substeps", [(1.0, 1), (0.7, 3)])
+def test_point_masses_equal_pymunk_bit_for_bit(mass, substeps):
+    rng = np.random.default_rng(1)
+    K = 4
+    singles = [PymunkPointMass(1 / 250, substeps, mass) for _ in range(K)]
+    batch = PymunkPointMasses(1 / 250, K, substeps, mass)
+    for k, single in enumerate(singles):
+        state = State(q=rng.normal(size=2), dq=rng.normal(size=2))
+        single.reset(state)
+        batch.reset(k, state)
+    for _ in range(300):
+        ddq = rng.normal(scale=10.0, size=(K, 2))
+        q, dq = batch.step(ddq)
+        for k, single in enumerate(singles):
+            state = single.step(ddq[k])
+            assert np.array_equal(state.q, q[k]) and np.array_equal(state.dq, dq[k])
+
+
+@pytest.mark.parametrize("task", ["circular_track", "planar_hit", "iiwa_hit"])
+def test_step_batch_equals_step_on_every_row(task):
+    env = make(task)
+    controller, rng, K = env.controller, np.random.default_rng(0), 6
+    states = []
+    for k in range(K):
+        env.reset(seed=k)
+        for _ in range(int(rng.integers(0, 20))):
+            env.step(env.action_space.sample())
+        states.append((env.state.q.copy(), env.state.dq.copy()))
+    q, dq = (np.stack(x) for x in zip(*states))
+    mu = rng.uniform(0.0, 0.5, size=(K, controller.G))
+    alpha = rng.uniform(-1.2, 1.2, size=(K, controller.action_dim))
+    ddq, mu_next = controller.step_batch(q, dq, alpha, mu)
+    for k in range(K):
+        controller.mu = mu[k].copy()
+        assert np.array_equal(controller.step(q[k], dq[k], alpha[k]), ddq[k])
+        assert np.array_equal(controller.mu, mu_next[k])
+    assert np.array_equal(controller.reset_batch(q, dq)[2], controller.reset(q[2], dq[2]))
+
+
+def test_step_batch_handles_a_rank_deficient_row_as_step_does():
+    controller = make("circular_track").controller
+    q = np.array([[0.0, 0.0], [0.6, 0.8]])  # the centre: J_f = 0, J_c loses a rank
+    dq, mu, alpha = np.zeros((2, 2)), np.zeros((2, 1)), np.array([[0.5], [0.5]])
+    ddq, _ = controller.step_batch(q, dq, alpha, mu)
+    controller.mu = np.zeros(1)
+    assert np.isfinite(ddq).all()
+    assert np.array_equal(controller.step(q[0], dq[0], alpha[0]), ddq[0])
+
+
+@pytest.mark.parametrize("csm", [True, False])
+def test_vector_env_equals_plain_envs_across_resets(csm):
+    K, seeds = 3, [7, 8, 9]
+    envs = [make("circular_track", csm=csm) for _ in range(K)]
+    venv = make_vector("circular_track", K, csm=csm)
+    obs = np.stack([env.reset(seed=s)[0] for env, s in zip(envs, seeds)])
+    vobs, _ = venv.reset(seed=seeds)
+    assert np.array_equal(obs, vobs)
+    rng, ended = np.random.default_rng(2), 0
+    horizon = venv.task.horizon
+    for t in range(horizon + 300):  # past one episode end, then on from the generators' next draws
+        actions = rng.uniform(-1.3, 1.3, size=venv.action_space.shape)  # outside [-1, 1]: clipped alike
+        vobs, vreward, vterm, vtrunc, vinfo = venv.step(actions)
+        for k, env in enumerate(envs):
+            obs, reward, terminated, truncated, info = env.step(actions[k])
+            assert np.array_equal(obs, vobs[k]) and reward == vreward[k]
+            assert (terminated, truncated) == (vterm[k], vtrunc[k])
+            for key in ("c", "c_dq", "distance"):
+                assert info[key] == vinfo[key][k], key
+            assert np.array_equal(info["f"], vinfo["f"][k]) and np.array_equal(info["g"], vinfo["g"][k])
+            if truncated:
+                assert vinfo["_time_near_goal"][k] and info["time_near_goal"] == vinfo["time_near_goal"][k]
+                env.reset()
+                ended += 1
+        if vtrunc.any():
+            venv.reset(options={"reset_mask": vtrunc})
+    assert ended == K
+    assert venv.observation_space.contains(vobs)
+
+
+def _ddpg_policy(env, hidden):
+    return DDPG.for_env(env, DDPGConfig(hidden=hidden), seed=3).frozen_policy()
+
+
+@pytest.mark.parametrize("make_policy", [lambda env: _ddpg_policy(env, [9, 9]), lambda env: _ddpg_policy(env, [100, 100]),
+                                         lambda env: SAC.for_env(env, SACConfig(hidden=[16, 16]), seed=1).frozen_policy()])
+def test_batched_frozen_policy_rows_equal_single_calls(make_policy):
+    policy = make_policy(make("circular_track"))
+    obs = np.random.default_rng(0).normal(size=(12, 4))
+    assert np.array_equal(policy(obs), np.stack([policy(o) for o in obs]))
+
+
+def test_rollout_vector_equals_rollout():
+    env = make("circular_track", duration=0.4)
+    venv = VectorManifoldEnv(CircularTrack(duration=0.4), 5)
+    policy = _ddpg_policy(env, [9, 9])
+    plain, visited_plain = [], []
+
+    def recording(obs):
+        visited_plain.append(obs)
+        return policy(obs)
+    plain = rollout(env, recording, 5, seed=40)
+    visited = []
+    vector = rollout_vector(venv, policy, seed=40, visited=visited)
+    for a, b in zip(plain, vector):
+        assert np.array_equal(a.rewards, b.rewards) and np.array_equal(a.c, b.c) and np.array_equal(a.c_dq, b.c_dq)
+        assert a.outcome == b.outcome
+    assert len(visited) == len(visited_plain) and all(np.array_equal(a, b) for a, b in zip(visited, visited_plain))
+
+
+def test_rollout_vector_groups_repeat_the_start_states():
+    venv = VectorManifoldEnv(CircularTrack(duration=0.2), 6)
+    records = rollout_vector(venv, lambda obs: np.zeros((len(obs), 1)), seed=3, episodes=3)
+    for i in range(3):
+        assert np.array_equal(records[i].rewards, records[i + 3].rewards)
+    assert not np.array_equal(records[0].rewards, records[1].rewards)
+
+
+def test_bad_input_is_named():
+    venv = make_vector("circular_track", 3)
+    with pytest.raises(RuntimeError, match="reset"):
+        venv.step(np.zeros((3, 1)))
+    venv.reset(seed=0)
+    with pytest.raises(ValueError, match=r"shape \(3, 1\)"):
+        venv.step(np.zeros((2, 1)))
+    actions = np.zeros((3, 1))
+    actions[1] = np.nan
+    with pytest.raises(ValueError, match="copy 1"):
+        venv.step(actions)
+    with pytest.raises(ValueError, match="reset_mask"):
+        venv.reset(options={"reset_mask": [True]})
+    with pytest.raises(ValueError, match="one seed per copy"):
+        venv.reset(seed=[1, 2])
+    with pytest.raises(ValueError, match="num_envs"):
+        make_vector("circular_track", 0)
+
+
+def test_tasks_without_a_vectorised_version_say_so():
+    assert supports_vector(CircularTrack(), "pymunk")
+    assert not supports_vector(CircularTrack(), "mujoco")
+    assert not supports_vector(make("planar_hit").task, "pymunk")
+    with pytest.raises(NotImplementedError, match="planar_hit"):
+        make_vector("planar_hit", 2)

@@ -1,0 +1,163 @@
+"""K copies of a task's env stepping together on [K, ...] arrays (issue 9: envs, not networks, cost the time).
+
+:class:`VectorManifoldEnv` is a ``gymnasium.vector.VectorEnv`` of K copies of
+``ManifoldEnv(task, backend, csm)``: one CasADi call (``Function.map``), one stack of SVDs and
+one engine call per control step for all copies (``Atacom.step_batch``), instead of K of each.
+Copy k draws its start states from its own generator, as a plain env does, and computes, bit for
+bit, what a plain env would: the same operations row by row. ``tests/test_vector_env.py`` steps
+K plain envs beside it and compares every observation, reward and info value for equality.
+
+Autoreset is ``DISABLED`` (gymnasium 1.x): a finished copy is restarted with
+``reset(options={"reset_mask": mask})``, so training loops and evaluations decide when.
+Only tasks that implement the batch hooks of :class:`~trikaya_lite.tasks.base.Task` can be
+vectorised (today the Circular Track with pymunk); :func:`supports_vector` tells.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode
+from gymnasium.vector.utils import batch_space
+
+from .base import State, Task, make_controller
+
+__all__ = ["VectorManifoldEnv", "make_vector", "supports_vector"]
+
+
+def supports_vector(task: Task, backend: str = "pymunk") -> bool:
+    """True when ``task`` has a vectorised version for ``backend``."""
+    try:
+        task.make_vector_physics(backend, 1)
+    except NotImplementedError:
+        return False
+    return True
+
+
+def make_vector(name: str, num_envs: int, backend: str = "pymunk", csm: bool = True, generators=None,
+                **task_kwargs) -> "VectorManifoldEnv":
+    """``num_envs`` copies of ``make(name, backend, csm)`` as one :class:`VectorManifoldEnv`."""
+    from . import TASKS
+    if name not in TASKS:
+        raise ValueError(f"unknown task {name!r}; choose one of {sorted(TASKS)}")
+    return VectorManifoldEnv(TASKS[name](**task_kwargs), num_envs, backend=backend, csm=csm, generators=generators)
+
+
+class VectorManifoldEnv(gym.vector.VectorEnv):
+    """``num_envs`` copies of ``ManifoldEnv(task, backend, csm)`` stepping together (Algorithm 2.1 on arrays).
+
+    ``step(actions)`` takes actions [K, n - F] (or [K, n] without CSM), clipped to [-1, 1] as a
+    plain env clips them, and returns obs [K, d], rewards [K], terminations [K], truncations [K]
+    and infos: ``f`` [K, F], ``g`` [K, G], ``c`` [K], ``c_dq`` [K], the task's step measures [K]
+    and, for the copies whose episode ended at this step, the outcome measures, with gymnasium's
+    ``_name`` masks. A finished copy keeps stepping until it is reset; its rows mean nothing.
+
+    ``generators``: one ``numpy.random.Generator`` per copy for its start states (e.g. the
+    ``np_random`` of K plain envs, which then see the same draws); default: seeded by ``reset``.
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.DISABLED}
+
+    def __init__(self, task: Task, num_envs: int, backend: str = "pymunk", csm: bool = True,
+                 basis: str = "svd", generators=None):
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        self.task, self.num_envs, self.backend, self.csm = task, int(num_envs), backend, bool(csm)
+        self.physics = task.make_vector_physics(backend, self.num_envs)
+        self.controller = make_controller(task, csm, basis)
+        k = self.controller.action_dim
+        self.single_action_space = gym.spaces.Box(-1.0, 1.0, shape=(k,), dtype=np.float32)
+        self.single_observation_space = gym.spaces.Box(*task.observation_limits(csm), dtype=np.float64)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.generators = [None] * self.num_envs if generators is None else list(generators)
+        if len(self.generators) != self.num_envs:
+            raise ValueError(f"need one generator per copy: {len(self.generators)} for num_envs={self.num_envs}")
+        K, n = self.num_envs, task.n
+        self.q, self.dq = np.zeros((K, n)), np.zeros((K, n))
+        self.mu = np.zeros((K, self.controller.G))
+        self.steps = np.zeros(K, dtype=np.int64)
+        self.counters = task.new_counters(K)
+        self._v_max = self.controller.v_max
+        self._started = False
+
+    # ------------------------------------------------------------------ gymnasium VectorEnv API
+    def reset(self, *, seed=None, options: dict | None = None):
+        """Start new episodes in the copies of ``options["reset_mask"]`` (default: all).
+
+        ``seed``: None, an int (copy k is seeded with seed + k, as gymnasium's vector envs do) or
+        a list with one int or None per copy; a seeded copy draws as ``env.reset(seed=...)`` would.
+        """
+        mask = np.ones(self.num_envs, bool) if not options or "reset_mask" not in options else \
+            np.asarray(options["reset_mask"], dtype=bool)
+        if mask.shape != (self.num_envs,):
+            raise ValueError(f"reset_mask must have shape ({self.num_envs},), got {mask.shape}")
+        seeds = self._seeds(seed)
+        for k in np.flatnonzero(mask):
+            if seeds[k] is not None or self.generators[k] is None:
+                self.generators[k] = seeding.np_random(seeds[k])[0]
+            state = self.task.initial_state(self.generators[k])
+            self.physics.reset(k, state)
+            self.q[k], self.dq[k] = state.q, state.dq
+        self.mu[mask] = self.controller.reset_batch(self.q, self.dq)[mask]
+        self.steps[mask] = 0
+        for counter in self.counters.values():
+            counter[mask] = 0
+        self._started = True
+        return self.task.observe_batch(self.q, self.dq), {}
+
+    def step(self, actions):
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        actions = self._checked_actions(actions)
+        ddq, self.mu = self.controller.step_batch(self.q, self.dq, actions, self.mu)
+        self.q, self.dq = q, dq = self.physics.step(ddq)
+        self.steps += 1
+        task = self.task
+        task.count_batch(self.counters, q, dq)
+        reward = task.reward_batch(q, dq, actions)
+        terminated = task.terminated_batch(q, dq)
+        truncated = ~terminated & (self.steps >= task.horizon)
+        info = self._info(q, dq)
+        ended = np.flatnonzero(terminated | truncated)
+        if ended.size:
+            for e in ended:
+                for name, value in task.episode_info_of(self.counters, e).items():
+                    info.setdefault(name, np.zeros(self.num_envs, dtype=type(value)))[e] = value
+                    info.setdefault(f"_{name}", np.zeros(self.num_envs, dtype=bool))[e] = True
+        return task.observe_batch(q, dq), reward, terminated, truncated, info
+
+    def state_of(self, k: int) -> State:
+        """Copy k's current state (for drawing it)."""
+        return State(q=self.q[k].copy(), dq=self.dq[k].copy())
+
+    # ------------------------------------------------------------------ helpers
+    def _seeds(self, seed) -> list:
+        if seed is None:
+            return [None] * self.num_envs
+        if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            return [int(seed) + k for k in range(self.num_envs)]
+        seeds = list(seed)
+        if len(seeds) != self.num_envs:
+            raise ValueError(f"need one seed per copy: got {len(seeds)} seeds for num_envs={self.num_envs}")
+        return seeds
+
+    def _checked_actions(self, actions) -> np.ndarray:
+        actions = np.asarray(actions, dtype=np.float64)
+        shape = self.action_space.shape
+        if actions.shape != shape:
+            raise ValueError(f"actions must have shape {shape} (num_envs, action_dim), got {actions.shape}")
+        bad = ~np.isfinite(actions).all(axis=1)
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise ValueError(f"actions must be finite, got {actions[k]} for copy {k}")
+        return np.minimum(np.maximum(actions, -1.0), 1.0)
+
+    def _info(self, q: np.ndarray, dq: np.ndarray) -> dict[str, Any]:
+        """What ``ManifoldEnv._info`` reports, one row per copy."""
+        f, g = self.task.constraints.values_batch(q)
+        c = np.maximum(np.abs(f).max(axis=1, initial=-np.inf), g.max(axis=1, initial=-np.inf))
+        c_dq = (np.abs(dq) - self._v_max).max(axis=1)
+        return {"f": f, "g": g, "c": c, "c_dq": c_dq, **self.task.step_info_batch(q, dq)}
