@@ -1,8 +1,10 @@
 """Control steps per second and microseconds per ATACOM projection, per task, backend and CSM.
 
-    python benchmarks/env_throughput.py [--steps 20000] [--tasks circular_track ...]
+    python benchmarks/env_throughput.py [--steps 20000] [--tasks circular_track ...] [--copies 1 8 25 200]
 
-Runs on one core. Steps/s is end to end: ``env.step`` with random actions, resets included.
+Runs on one core. Steps/s is end to end: ``env.step`` with random actions, resets included. For tasks
+with a vectorised version (``trikaya_lite.tasks.vector``) a second table gives copy-steps per second
+of K copies in one ``VectorManifoldEnv`` next to the plain env, in the same process.
 """
 from __future__ import annotations
 
@@ -44,6 +46,35 @@ def microseconds_per_projection(env, calls: int = 20000) -> tuple[float, float]:
     return project, (time.perf_counter() - start) / calls * 1e6
 
 
+def copy_steps_per_second(venv, steps: int, seed: int = 0) -> float:
+    """K copies stepped together: K * steps / seconds, random actions, finished copies restarted."""
+    rng = np.random.default_rng(seed)
+    actions = rng.uniform(-1, 1, (steps,) + venv.action_space.shape)
+    venv.reset(seed=seed)
+    start = time.perf_counter()
+    for action in actions:
+        _, _, terminated, truncated, _ = venv.step(action)
+        done = terminated | truncated
+        if done.any():
+            venv.reset(options={"reset_mask": done})
+    return venv.num_envs * steps / (time.perf_counter() - start)
+
+
+def vector_table(tasks, copies, steps: int) -> None:
+    import trikaya_lite as tl
+    from trikaya_lite.tasks.vector import make_vector, supports_vector
+    print(f"\n{'task':<16} {'csm':<5} {'copies':>6} {'copy-steps/s':>13} {'x plain env':>12}")
+    for task in tasks:
+        for csm in (True, False):
+            env = tl.make(task, csm=csm)
+            if not supports_vector(env.task):
+                break
+            plain = steps_per_second(env, steps)
+            for k in copies:
+                rate = copy_steps_per_second(make_vector(task, k, csm=csm), max(steps // k, 200))
+                print(f"{task:<16} {str(csm):<5} {k:>6} {rate:>13.0f} {rate / plain:>11.1f}x")
+
+
 def main() -> None:
     import trikaya_lite as tl
     from trikaya_lite.tasks import TASKS
@@ -51,6 +82,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=20000)
     parser.add_argument("--tasks", nargs="*", default=sorted(TASKS))
+    parser.add_argument("--copies", nargs="*", type=int, default=[1, 8, 25, 200],
+                        help="K for the vectorised env's table (default %(default)s)")
     args = parser.parse_args()
     print(f"machine: {pin_to_one_core()} (pinned to one core)")
     print(f"{'task':<16} {'backend':<8} {'csm':<5} {'steps/s':>9} {'µs/projection':>14} {'µs/controller':>14}")
@@ -62,6 +95,7 @@ def main() -> None:
                 project, step = microseconds_per_projection(env) if csm else (float("nan"), float("nan"))
                 print(f"{task:<16} {backend:<8} {str(csm):<5} {rate:>9.0f} {project:>14.1f} {step:>14.1f}")
                 env.close()
+    vector_table(args.tasks, args.copies, args.steps)
 
 
 if __name__ == "__main__":

@@ -120,3 +120,16 @@ def test_onnx_export_without_onnx_says_so(run_dir, tmp_path, capsys):
     assert main(["export", str(run_dir), "--out", str(tmp_path / "t.npz"), "--onnx", str(tmp_path / "t.onnx")]) == 0
     assert "onnx package is not installed" in capsys.readouterr().err
     assert (tmp_path / "t.npz").exists() and not (tmp_path / "t.onnx").exists()
+
+
+def test_one_step_path_agrees_with_forward_and_leaves_no_shared_state(tmp_path):
+    agent = trained_looking_agent()
+    path = deploy.export_actor(agent, tmp_path / "a.npz")
+    policy, (p, _) = deploy.load_policy(path), deploy.load_arrays(path)
+    obs = observations(agent).astype(np.float64)
+    first = policy(obs[0])
+    singles = np.stack([policy(o) for o in obs])
+    np.testing.assert_allclose(singles, deploy.forward(p, obs), atol=1e-6, rtol=0)
+    np.testing.assert_allclose(singles, policy(list(map(list, obs))), atol=1e-6, rtol=0)  # lists: forward's path
+    assert np.array_equal(first, singles[0]) and first.dtype == np.float64  # a new array per call
+    assert np.abs(singles).max() > 0.5

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["FORMAT", "export_actor", "export_run", "forward", "load_arrays", "load_policy"]
+__all__ = ["FORMAT", "export_actor", "export_run", "forward", "load_arrays", "load_policy", "one_step_policy"]
 
 FORMAT = "trikaya-actor-npz-1"
 ARRAYS = ("W1", "b1", "W2", "b2", "W3", "b3", "centre", "half_range", "action_scale")
@@ -101,17 +101,55 @@ def load_arrays(path: str | Path) -> tuple[dict, dict]:
 
 
 def load_policy(path: str | Path):
-    """A callable obs -> alpha (float64, like :meth:`DDPG.act`) from an export; checks the observation shape."""
+    """A callable obs -> alpha (float64, like :meth:`DDPG.act`) from an export; checks the observation shape.
+
+    One observation as an array of shape (obs_dim,) takes :func:`one_step_policy`'s path (a few
+    microseconds); lists and batches (n, obs_dim) go through :func:`forward`.
+    """
     p, meta = load_arrays(path)
     obs_dim = int(meta["obs_dim"])
     p = {key: np.ascontiguousarray(v) for key, v in p.items()}
+    one, shape = one_step_policy(p), (obs_dim,)
 
     def policy(obs) -> np.ndarray:
+        if getattr(obs, "shape", None) == shape:
+            return one(obs)
         obs = np.asarray(obs, dtype=np.float32)
         if obs.shape[-1:] != (obs_dim,) or obs.ndim > 2:
             raise ValueError(f"observation must have shape ({obs_dim},) or (n, {obs_dim}), got {obs.shape}")
         return forward(p, obs).astype(np.float64)
     policy.meta = meta
+    return policy
+
+
+def one_step_policy(p: dict):
+    """:func:`forward` for one observation with the per-call work cut to eight numpy calls.
+
+    The normalisation is folded into layer 1 (W1' = W1 / half_range, b1' = b1 - W1' centre) and
+    each bias into its matrix as a last column that meets a constant 1 in preallocated buffers, so
+    a call is: copy obs in, then dot, relu, dot, relu, dot, tanh, scale. Agrees with
+    :func:`forward` to float32 rounding (~1e-7). The buffers make it unsafe to share between
+    threads; the returned array is new each call.
+    """
+    W1 = p["W1"].astype(np.float64) / p["half_range"]
+    b1 = p["b1"] - W1 @ p["centre"]
+    pairs = ((W1, b1), (p["W2"], p["b2"]), (p["W3"], p["b3"]))
+    layers = [np.hstack((W, b[:, None])).astype(np.float32) for W, b in pairs]
+    (n1, d), n2 = p["W1"].shape, p["W2"].shape[0]
+    x, h1, h2 = np.ones(d + 1, np.float32), np.ones(n1 + 1, np.float32), np.ones(n2 + 1, np.float32)
+    x_in, h1_out, h2_out = x[:d], h1[:n1], h2[:n2]  # the trailing 1 of each buffer stays 1
+    z, scale = np.empty(layers[2].shape[0], np.float32), np.float32(p["action_scale"])
+    dot, relu, tanh, multiply = np.dot, np.maximum, np.tanh, np.multiply
+
+    def policy(obs) -> np.ndarray:
+        x_in[...] = obs
+        dot(layers[0], x, out=h1_out)
+        relu(h1, 0.0, out=h1)
+        dot(layers[1], h1, out=h2_out)
+        relu(h2, 0.0, out=h2)
+        dot(layers[2], h2, out=z)
+        tanh(z, out=z)
+        return multiply(z, scale, dtype=np.float64)
     return policy
 
 

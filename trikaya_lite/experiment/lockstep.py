@@ -409,7 +409,7 @@ class Lockstep:
         # generators, K x episodes_per_test evaluation copies): the same numbers, one call per step
         spec, task = self.trainers[0].spec, self.trainers[0].env.task
         self.train_vector = self.eval_vector = None
-        if supports_vector(task, spec.backend):
+        if len(self.trainers) > 1 and supports_vector(task, spec.backend):  # one copy: a plain env is faster
             self.train_vector = VectorManifoldEnv(task, len(self.trainers), spec.backend, spec.csm,
                                                   generators=[t.env.np_random for t in self.trainers])
             self.eval_vector = vector_eval_env(spec, copies=len(self.trainers))

@@ -121,9 +121,12 @@ class TrainResult:
 
 
 def vector_eval_env(spec: RunSpec, copies: int = 1) -> VectorManifoldEnv | None:
-    """``copies`` x ``episodes_per_test`` copies of the evaluation env side by side, or None when the task has none."""
+    """``copies`` x ``episodes_per_test`` copies of the evaluation env side by side, or None.
+
+    None when the task has no vectorised version, or for a single copy (a plain env is faster there).
+    """
     task = TASKS[spec.task]()
-    if not supports_vector(task, spec.backend):
+    if copies * spec.config.episodes_per_test < 2 or not supports_vector(task, spec.backend):
         return None
     return VectorManifoldEnv(task, copies * spec.config.episodes_per_test, backend=spec.backend, csm=spec.csm)
 
