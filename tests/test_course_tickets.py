@@ -320,3 +320,114 @@ def test_run_design_keys_runs_by_their_whole_spec():
     b = replace(b, config=replace(b.config, hidden=(3, 3)))
     finals = tickets.run_design({"A": [a], "B": [b]})
     assert finals["A"][4] != finals["B"][4]
+
+
+# ---------------------------------------------------------------------------------- what a ticket does not save
+@pytest.fixture(scope="module")
+def shipped_ticket():
+    return pretrained.load_agent(TASK, "ticket")
+
+
+def test_evaluation_step_costs_are_positive_and_add_up(shipped_ticket):
+    costs = tickets.evaluation_step_costs(shipped_ticket, TASK, steps=60, repeats=2)
+    us = costs["us"]
+    assert set(us) == set(tickets.STEP_PARTS) and all(value > 0 for value in us.values())
+    assert costs["env_step"] == pytest.approx(us["atacom"] + us["env_rest"])
+    assert costs["total"] == pytest.approx(us["policy"] + costs["env_step"])
+    assert costs["loop"] >= costs["total"]                 # the whole loop holds every timed call
+    assert sum(costs["share"].values()) == pytest.approx(1.0)
+    assert costs["max_speed_up"] == pytest.approx(costs["total"] / costs["env_step"]) and costs["max_speed_up"] > 1
+    assert costs["hidden"] == tuple(shipped_ticket.actor.hidden) and (costs["steps"], costs["repeats"]) == (60, 2)
+
+
+def test_evaluation_step_costs_put_each_delay_where_it_happens(monkeypatch, shipped_ticket):
+    """A 2 ms pause inside the ATACOM step counts as ATACOM, not as the rest of env.step; one in the policy as policy."""
+    import time
+
+    from trikaya_lite.atacom import Atacom
+    pause = 2e-3
+    untimed = Atacom.step
+
+    def slow_step(self, *args, **kwargs):
+        time.sleep(pause)
+        return untimed(self, *args, **kwargs)
+
+    monkeypatch.setattr(Atacom, "step", slow_step)
+    costs = tickets.evaluation_step_costs(shipped_ticket, TASK, steps=5, repeats=1)
+    assert costs["us"]["atacom"] >= 1e6 * pause > costs["us"]["env_rest"]
+    assert costs["us"]["policy"] < 1e6 * pause
+    monkeypatch.setattr(Atacom, "step", untimed)
+
+    fast_policy = shipped_ticket.frozen_policy()
+
+    def slow_policy(obs):
+        time.sleep(pause)
+        return fast_policy(obs)
+
+    monkeypatch.setattr(shipped_ticket, "frozen_policy", lambda: slow_policy)
+    costs = tickets.evaluation_step_costs(shipped_ticket, TASK, steps=5, repeats=1)
+    assert costs["us"]["policy"] >= 1e6 * pause > costs["us"]["atacom"]
+
+
+@pytest.mark.parametrize("kwargs, match", [({"steps": 0}, "steps must be a positive integer, got 0"),
+                                           ({"steps": 2.5}, "steps must be a positive integer, got 2.5"),
+                                           ({"repeats": -1}, "repeats must be a positive integer, got -1")])
+def test_evaluation_step_costs_reject_bad_counts(kwargs, match, shipped_ticket):
+    with pytest.raises(ValueError, match=match):
+        tickets.evaluation_step_costs(shipped_ticket, TASK, **kwargs)
+
+
+def test_evaluation_step_costs_reject_an_agent_of_another_env():
+    with pytest.raises(ValueError, match=r"acts on \(obs_dim, action_dim\) = \(4, 2\)"):
+        tickets.evaluation_step_costs(_masked_agent(), TASK, steps=5)
+
+
+def test_vector_evaluation_gives_rollouts_returns_bit_for_bit(shipped_ticket):
+    import trikaya_lite as tl
+    from trikaya_lite.experiment.evaluate import rollout
+    from trikaya_lite.metrics import compute_metrics
+    speed = tickets.vector_evaluation_speed(shipped_ticket, TASK, episodes=3, duration=0.2, repeats=1, seed=40)
+    env = tl.make(TASK, duration=0.2)
+    expected = compute_metrics(rollout(env, shipped_ticket.frozen_policy(), 3, seed=40), env.task.gamma).per_episode
+    assert speed["identical"] and speed["steps_per_episode"] == 50 and speed["episodes"] == 3
+    for way in ("one_by_one", "side_by_side"):
+        np.testing.assert_array_equal(speed["R"][way], expected["R"])
+        np.testing.assert_array_equal(speed["J"][way], expected["J"])
+        assert speed["seconds"][way] > 0
+    assert speed["speed_up"] == pytest.approx(speed["seconds"]["one_by_one"] / speed["seconds"]["side_by_side"])
+
+
+def test_identical_records_differ_at_the_last_bit_of_one_reward():
+    from trikaya_lite.metrics import EpisodeRecord
+    a = [EpisodeRecord(np.array([0.5, 0.25]), np.zeros(2), np.zeros(2), {"time_near_goal": 0.0})]
+    b = [EpisodeRecord(np.array([0.5, np.nextafter(0.25, 1.0)]), np.zeros(2), np.zeros(2), {"time_near_goal": 0.0})]
+    c = [EpisodeRecord(a[0].rewards.copy(), np.zeros(2), np.zeros(2), {"time_near_goal": 0.004})]
+    assert tickets._identical(a, [EpisodeRecord(a[0].rewards.copy(), np.zeros(2), np.zeros(2), dict(a[0].outcome))])
+    assert not tickets._identical(a, b) and not tickets._identical(a, c) and not tickets._identical(a, a + a)
+
+
+@pytest.mark.parametrize("kwargs, match", [({"episodes": 0}, "episodes must be a positive integer, got 0"),
+                                           ({"duration": -1.0}, "duration must be a positive number"),
+                                           ({"duration": True}, "duration must be a positive number"),
+                                           ({"repeats": 0}, "repeats must be a positive integer, got 0"),
+                                           ({"backend": "mujoco"}, "no vectorised version"),
+                                           ({"task": "planar_hit"}, "'planar_hit' with backend 'pymunk' has no")])
+def test_vector_evaluation_speed_rejects_bad_input(kwargs, match, shipped_ticket):
+    with pytest.raises(ValueError, match=match):
+        tickets.vector_evaluation_speed(shipped_ticket, **{"task": TASK, "episodes": 2, "duration": 0.1, **kwargs})
+
+
+def test_the_environment_plots_draw():
+    step = {"task": TASK, "hidden": (1, 1), "steps": 10, "repeats": 2,
+            "us": {"policy": 5.0, "atacom": 30.0, "env_rest": 25.0}, "share": {"policy": 1 / 12, "atacom": 0.5,
+                                                                              "env_rest": 5 / 12}}
+    fig = tickets.plot_evaluation_step_costs({"full": {**step, "hidden": (100, 100)}, "ticket": step})
+    assert isinstance(fig, Figure) and len(fig.axes[0].patches) == 2 * len(tickets.STEP_PARTS)
+    assert "full [100, 100]" in fig.get_label() and "ticket [1, 1]" in fig.get_label()
+    with pytest.raises(ValueError, match="at least one branch"):
+        tickets.plot_evaluation_step_costs({})
+    speed = {"task": TASK, "hidden": (1, 1), "episodes": 3, "steps_per_episode": 50, "speed_up": 4.0,
+             "seconds": {"one_by_one": 0.4, "side_by_side": 0.1}, "identical": True,
+             "R": {"one_by_one": np.ones(3), "side_by_side": np.ones(3)}}
+    fig = tickets.plot_vector_evaluation_speed(speed)
+    assert isinstance(fig, Figure) and len(fig.axes) == 2 and "side by side 0.1 s" in fig.get_label()
