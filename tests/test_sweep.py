@@ -163,6 +163,7 @@ GOOD = {"preset": "test", "tasks": ["circular_track"], "seeds": [0, 1], "sparsit
     ({"backend": "bullet"}, "'backend'.*'bullet'"),
     ({"preset": "huge"}, "unknown preset 'huge'"),
     ({"csm": [False], "tasks": ["planar_defend"]}, "csm=False.*Table 5.4"),
+    ({"prune_critic": "yes"}, "'prune_critic'"),
 ])
 def test_bad_sweep_values_name_the_key(change, fragment):
     with pytest.raises(ValueError, match=fragment):
@@ -219,3 +220,10 @@ def test_ray_sweep(tmp_path):
     data = {**GOOD, "seeds": [0], "out": str(tmp_path / "out"), "cell_reports": False}
     summary = run_sweep(load_sweep(data), ray="local", quiet=True)
     assert summary["runs"] == {"skipped": 0, "ran": 1, "failed": 0}
+
+
+def test_prune_critic_reaches_every_cell_and_names_it():
+    cells = load_sweep({**GOOD, "prune_critic": True}).cells()
+    assert list(cells) == ["circular_track_csm-on_z0.99_critic-pruned"]
+    assert all(spec.prune_critic for spec in cells.values())
+    assert list(load_sweep(GOOD).cells()) == ["circular_track_csm-on_z0.99"]

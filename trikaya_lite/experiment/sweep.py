@@ -39,7 +39,8 @@ from .pipeline import BRANCHES, PipelineSpec, _write_json, run_seed
 __all__ = ["SWEEP_KEYS", "SweepSpec", "aggregate", "complete_cells", "load_sweep", "run_is_complete", "run_sweep"]
 
 SWEEP_KEYS = {"preset": str, "tasks": list, "seeds": list, "sparsities": list, "csm": list, "backend": str,
-              "out": str, "method": str, "n_boot": int, "cell_reports": bool, "overrides": dict, "algorithm": list}
+              "out": str, "method": str, "n_boot": int, "cell_reports": bool, "overrides": dict, "algorithm": list,
+              "prune_critic": bool}
 REQUIRED_KEYS = ("tasks", "seeds", "out")
 BRANCH_LABELS = {"full": "Baseline (Full)", "ticket": "LTH (Trikaya)", "random_short": "Baseline (Short)"}
 
@@ -64,6 +65,7 @@ class SweepSpec:
     cell_reports: bool = True
     overrides: dict = field(default_factory=dict)   # DDPGConfig fields for every run, e.g. {"gamma": 0.95}
     algorithm: list = field(default_factory=lambda: ["ddpg"])   # 'ddpg' and/or 'sac' (Appendix A)
+    prune_critic: bool = False   # the critic pruned to the ticket's size too (Algorithm 4.4 builds Agent(pi, Q) at it)
 
     def __post_init__(self):
         for key in ("tasks", "seeds", "sparsities", "csm", "algorithm"):
@@ -88,6 +90,8 @@ class SweepSpec:
             if zeta is not None and (isinstance(zeta, bool) or not isinstance(zeta, (int, float))
                                      or not 0.0 < zeta < 1.0):
                 raise ValueError(f"sweep key 'sparsities': entries must lie in (0, 1) or be null, got {zeta!r}")
+        if not isinstance(self.prune_critic, bool):
+            raise ValueError(f"sweep key 'prune_critic' must be true or false, got {self.prune_critic!r}")
         if not isinstance(self.n_boot, int) or self.n_boot < 1:
             raise ValueError(f"sweep key 'n_boot' must be a positive integer, got {self.n_boot!r}")
         from ..tasks import BACKENDS, TASKS
@@ -109,7 +113,8 @@ class SweepSpec:
                         try:
                             spec = PipelineSpec(task=task, backend=self.backend, csm=csm, preset=self.preset,
                                                 sparsity=zeta, method=self.method, seeds=tuple(self.seeds),
-                                                overrides=dict(self.overrides), algo=algo)
+                                                overrides=dict(self.overrides), algo=algo,
+                                                prune_critic=self.prune_critic)
                         except ValueError as error:
                             raise ValueError(f"sweep cell (task={task!r}, csm={csm}, sparsity={zeta}, "
                                              f"algorithm={algo!r}): {error}") from None
@@ -123,10 +128,12 @@ class SweepSpec:
 def cell_name(spec: PipelineSpec) -> str:
     """The folder of a cell: ``<task>_csm-<on|off>_z<zeta>``, e.g. ``circular_track_csm-on_z0.99``.
 
-    A SAC cell adds ``_sac``; DDPG cells keep the names they had before SAC existed.
+    A SAC cell adds ``_sac``, a cell whose critic is pruned too ``_critic-pruned``; other DDPG cells keep
+    the names they had before either existed.
     """
     name = f"{spec.task}_csm-{'on' if spec.csm else 'off'}_z{spec.sparsity:g}"
-    return name if spec.algo == "ddpg" else f"{name}_{spec.algo}"
+    name = name if spec.algo == "ddpg" else f"{name}_{spec.algo}"
+    return f"{name}_critic-pruned" if spec.prune_critic else name
 
 
 def _parse(text: str, path: Path) -> object:
