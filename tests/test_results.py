@@ -1,7 +1,10 @@
 """docs/RESULTS.md generator (issue 10 §2): the verdict rule and a page rendered from a real (tiny) sweep."""
+import json
+
 import pytest
 
 from trikaya_lite.experiment import results
+from trikaya_lite.experiment.presets import preset_config
 from trikaya_lite.experiment.sweep import load_sweep, run_sweep
 
 
@@ -46,3 +49,130 @@ def test_page_is_rendered_from_the_sweep_logs(tmp_path):
     assert f"{(median[0] + median[1]) / 2:.1f} (mean" in page
     assert "median J 21.0 vs 17.8" in page     # the thesis's Fig. 5.2 medians, quoted
     assert set(data["reference"]) >= {"zero", "random"}
+
+
+# ---------------------------------------------------------------------- synthetic sweep folders
+FULL = [50.0, 52.0, 54.0, 56.0, 58.0]
+KEPT = {"full": FULL, "ticket": [j + 2 for j in FULL], "random_short": [j - 2 for j in FULL]}
+# the critic-pruned ticket loses ~5 J per seed, its random short moves by noise only
+PRUNED = {"full": FULL, "ticket": [j - 3 + e for j, e in zip(FULL, [0, 0.5, -0.5, 0, 0])],
+          "random_short": [j - 2 + e for j, e in zip(FULL, [0.3, -0.3, 0.1, 0, 0])]}
+SECONDS = {"full": 4.0, "ticket": 2.0, "random_short": 1.8}
+
+
+def fake_sweep(root, finals, sizes, seconds, incomplete=(), prune_critic=False, tasks=("circular_track",)):
+    """A sweep folder laid out as run_sweep leaves it, whose seed k of branch b ends at J finals[b][k]; no training.
+
+    Only circular_track cells get seeds; seeds in ``incomplete`` stop one epoch short of the budget.
+    """
+    sweep = load_sweep({"preset": "test", "tasks": list(tasks), "seeds": [0, 1, 2, 3, 4], "out": str(root),
+                        "prune_critic": prune_critic})
+    root.mkdir(parents=True)
+    (root / "sweep.json").write_text(json.dumps(sweep.to_dict()))
+    last = preset_config("test").epochs
+    for name, spec in sweep.cells().items():
+        if spec.task != "circular_track":
+            continue
+        for seed in spec.seeds:
+            seed_dir = root / name / f"seed_{seed}"
+            for branch, per_seed in finals.items():
+                rows = [{"epoch": e, "J": per_seed[seed] - 10.0 * (e < last), "R": 0.0, "C_max": 0.0,
+                         "train_time_s": seconds[branch], "eval_time_s": 0.0}
+                        for e in range(last + (seed not in incomplete))]
+                (seed_dir / branch).mkdir(parents=True)
+                (seed_dir / branch / "log.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+            (seed_dir / "pruning.json").write_text(json.dumps({"actor_hidden": sizes[0], "critic_hidden": sizes[1]}))
+    return root
+
+
+@pytest.fixture
+def sweeps(tmp_path):
+    """Main sweep: seeds 0-3 complete, critic kept; critic-pruned sweep: seeds 0, 1, 2 and 4 complete."""
+    main = fake_sweep(tmp_path / "main", KEPT, ([2, 1], [100, 100]), SECONDS, incomplete=(4,))
+    pruned = fake_sweep(tmp_path / "prune_critic", PRUNED, ([2, 1], [2, 1]), {**SECONDS, "ticket": 1.5},
+                        incomplete=(3,), prune_critic=True, tasks=("circular_track", "planar_hit"))
+    return main, pruned
+
+
+def test_the_page_says_only_the_actor_is_pruned_with_the_sizes_of_pruning_json(sweeps, tmp_path):
+    main, _ = sweeps
+    page = results.render(main)
+    # near the top (before the first table) and in the task section's first line
+    top = page[:page.index("## At a glance")]
+    assert "In the main sweep only the actor is pruned" in top
+    assert "Circular Track actor [2, 1], critic [100, 100]" in top
+    section = page[page.index("### Circular Track"):].split("\n")[2]
+    assert section.startswith("Only the actor is pruned: Ticket and Random Short have actor [2, 1], critic [100, 100]")
+    assert results.CRITIC_TITLE not in page and "`--prune-critic` adds a section" in top
+    # a critic of another size in pruning.json is reported as pruned, not assumed kept
+    other = fake_sweep(tmp_path / "other", KEPT, ([2, 1], [7, 7]), SECONDS)
+    page = results.render(other)
+    assert "In the main sweep actor and critic are pruned" in page and "actor [2, 1], critic [7, 7]" in page
+    assert "Actor and critic are pruned: Ticket and Random Short have actor [2, 1], critic [7, 7]" in page
+
+
+def test_critic_pruned_section_pairs_the_seeds_complete_in_both_sweeps(sweeps):
+    main, pruned = sweeps
+    page = results.render(main, prune_critic=pruned)
+    section = page[page.index(results.CRITIC_TITLE):]
+    both = [0, 1, 2]      # seed 3 is incomplete in the critic-pruned sweep, seed 4 in the main sweep
+    row = next(line for line in section.splitlines() if line.startswith("| Circular Track | [0, 1, 2] |"))
+    ticket = results.judge([PRUNED["ticket"][s] for s in both], [KEPT["ticket"][s] for s in both], "parity")
+    short = results.judge([PRUNED["random_short"][s] for s in both], [KEPT["random_short"][s] for s in both], "parity")
+    assert ticket[0] == "contradicted (lower)" and short[0] == "not contradicted"
+    assert f"| {results._diff(*ticket)} | {results._diff(*short)} |" in row
+    # the branch order by median final J flips: Ticket > Full > Short with the critic kept, Full first without
+    assert "Ticket (LTH) > Full > Random Short → Full > Random Short > Ticket (LTH): **changed**" in row
+    assert "Full 4.0; Ticket 2.0 → 1.5; Short 1.8 → 1.8" in row
+    # per-branch rows: sizes from pruning.json, Ticket − Short judged 'greater' over the same seeds
+    pruned_row = next(line for line in section.splitlines() if "| pruned (this sweep) |" in line)
+    gap = results.judge([PRUNED["ticket"][s] for s in both], [PRUNED["random_short"][s] for s in both], "greater")
+    assert gap[0] == "contradicted"
+    assert (f"| [2, 1] / [2, 1] | {results._ci([FULL[s] for s in both])} | "
+            f"{results._ci([PRUNED['ticket'][s] for s in both])} |") in pruned_row
+    assert pruned_row.endswith(f"| {results._diff(*gap)} |")
+    assert "| kept (main sweep) | [0, 1, 2] | [2, 1] / [100, 100] |" in section
+    assert "seed(s) [4] complete here but not in the main sweep, left out" in section
+    assert "No complete seed yet: Planar Hit" in section and "Full was retrained" not in section
+    assert f"python -m trikaya_lite sweep {results.CRITIC_SWEEP}" in section
+    # the at-a-glance line carries the same verdicts
+    glance = next(line for line in page.splitlines() if line.startswith("**Critic pruned too**"))
+    assert page.index(glance) < page.index("## Table 5.1 branches")
+    assert ("Circular Track (seeds [0, 1, 2]): Ticket > Short contradicted; critic pruned vs kept: Ticket "
+            "contradicted (lower), Short not contradicted; branch order **changed**") in glance
+
+
+def test_critic_pruned_section_withholds_the_order_verdict_below_three_seeds(tmp_path):
+    main = fake_sweep(tmp_path / "main", KEPT, ([2, 1], [100, 100]), SECONDS, incomplete=(2, 3, 4))
+    pruned = fake_sweep(tmp_path / "pc", PRUNED, ([2, 1], [2, 1]), SECONDS, prune_critic=True)
+    page = results.render(main, prune_critic=pruned)
+    assert "→ Full > Random Short > Ticket (LTH): too few seeds (2)" in page and "**changed**" not in page
+    assert "Circular Track (seeds [0, 1]): too few seeds (2) for a verdict" in page
+    # a retrained Full (final J off the main sweep's) is named
+    retrained = fake_sweep(tmp_path / "pc2", {**PRUNED, "full": [j + 1 for j in FULL]}, ([2, 1], [2, 1]), SECONDS,
+                           prune_critic=True)
+    assert "Circular Track: Full's final J differs" in results.render(main, prune_critic=retrained)
+
+
+def test_critic_pruned_section_of_a_missing_or_empty_folder_says_no_seed_is_complete(sweeps, tmp_path):
+    main, _ = sweeps
+    page = results.render(main, prune_critic=tmp_path / "not_started")
+    assert results.CRITIC_TITLE in page and "No seed is complete yet in" in page and "no sweep.json" in page
+    empty = fake_sweep(tmp_path / "empty", PRUNED, ([2, 1], [2, 1]), SECONDS, incomplete=(0, 1, 2, 3, 4),
+                       prune_critic=True)
+    page = results.render(main, prune_critic=empty)
+    assert f"**Critic pruned too:** No seed is complete yet in `{empty}`." in page
+    assert "| pruned (this sweep) |" not in page
+
+
+def test_critic_pruned_section_refuses_a_sweep_that_keeps_the_critic(sweeps):
+    main, _ = sweeps
+    with pytest.raises(ValueError, match="not a prune_critic sweep: its cell 'circular_track_csm-on_z0.99'"):
+        results.render(main, prune_critic=main)
+
+
+def test_cli_takes_the_critic_pruned_folder(sweeps, tmp_path):
+    main, pruned = sweeps
+    out = tmp_path / "RESULTS.md"
+    assert results.main(["--main", str(main), "--prune-critic", str(pruned), "--out", str(out)]) == 0
+    assert results.CRITIC_TITLE in out.read_text()

@@ -3,7 +3,7 @@
 ::
 
     python -m trikaya_lite.experiment.results --main runs/main --csm-off runs/csm_off --gamma runs/gamma \\
-        --sparsity runs/sparsity [--sac runs/sac] --out docs/RESULTS.md
+        --sparsity runs/sparsity [--sac runs/sac] [--prune-critic runs/prune_critic] --out docs/RESULTS.md
 
 Every number on the page is read from finished sweep folders (``python -m trikaya_lite sweep``);
 the thesis's numbers are the only constants here (:data:`THESIS`, quoted with their table or
@@ -84,7 +84,11 @@ def judge(a, b, claim: str) -> tuple[str, dict]:
 
 
 def cell_data(cell_dir: Path, seeds: list[int]) -> dict:
-    """Per branch: per-seed final J, best J, final C_max, all trained-epoch J, mean seconds per epoch."""
+    """Per branch: per-seed final J, best J, final C_max, all trained-epoch J, mean seconds per epoch.
+
+    Per seed, from its ``pruning.json``: the small branches' actor (``hidden``) and critic
+    (``critic_hidden``) sizes; Ticket and Random Short share both (``PipelineSpec.small_config``).
+    """
     data = {}
     for branch in BRANCHES:
         logs = [read_log(cell_dir / f"seed_{s}" / branch) for s in seeds]
@@ -94,8 +98,9 @@ def cell_data(cell_dir: Path, seeds: list[int]) -> dict:
             "final_R": [rows[-1]["R"] for rows in logs], "final_C_max": [rows[-1]["C_max"] for rows in logs],
             "all_J": [r["J"] for t in trained for r in t],
             "epoch_s": float(np.mean([r["train_time_s"] + r["eval_time_s"] for t in trained for r in t]))}
-    data["hidden"] = {s: json.loads((cell_dir / f"seed_{s}" / "pruning.json").read_text())["actor_hidden"]
-                      for s in seeds}
+    found = {s: json.loads((cell_dir / f"seed_{s}" / "pruning.json").read_text()) for s in seeds}
+    data["hidden"] = {s: found[s]["actor_hidden"] for s in seeds}
+    data["critic_hidden"] = {s: found[s]["critic_hidden"] for s in seeds}
     summary = cell_dir / "summary.json"
     data["reference"] = json.loads(summary.read_text())["reference_policies"] if summary.exists() else {}
     return data
@@ -123,13 +128,48 @@ def _reference(ref: dict) -> str:
     return ", ".join(f"{name} {m['J']:.1f}" for name, m in ref.items()) or "(not computed)"
 
 
+def _sizes(data: dict, key: str) -> str:
+    """The distinct per-seed sizes of ``data[key]`` (``hidden``: actor, ``critic_hidden``), e.g. ``[1, 1]``."""
+    return ", ".join(str(list(size)) for size in sorted({tuple(v) for v in data[key].values()}))
+
+
+def _critic_kept(spec, data: dict) -> bool:
+    """True if every seed's Ticket / Random Short critic has the Full critic's size: only the actor was pruned."""
+    full = list(spec.full_config().critic_sizes)
+    return all(list(size) == full for size in data["critic_hidden"].values())
+
+
+def _what_is_pruned(spec, data: dict) -> str:
+    """Which networks of Ticket and Random Short are pruned, with the sizes of each seed's ``pruning.json``."""
+    sizes = f"actor {_sizes(data, 'hidden')}, critic {_sizes(data, 'critic_hidden')}"
+    if _critic_kept(spec, data):
+        return f"Only the actor is pruned: Ticket and Random Short have {sizes} (Table 5.1 gives one size per agent)"
+    return f"Actor and critic are pruned: Ticket and Random Short have {sizes}"
+
+
+def _pruning_note(cells: list[tuple], critic_section: bool) -> str:
+    """The page's top statement of what the main sweep prunes (Table 5.1 vs Algorithm 4.4, line 3)."""
+    if not cells:
+        return "**What is pruned.** (no complete seed in the main sweep yet)"
+    kept = [_critic_kept(spec, data) for spec, data, _ in cells]
+    lead = ("only the actor is pruned: Ticket and Random Short keep Full's critic size" if all(kept) else
+            "actor and critic are pruned" if not any(kept) else "the critic is pruned in some tasks only")
+    sizes = "; ".join(f"{TASK_LABEL[spec.task]} actor {_sizes(data, 'hidden')}, critic {_sizes(data, 'critic_hidden')}"
+                      for spec, data, _ in cells)
+    then = (f"The section *{CRITIC_TITLE[3:]}* trains that reading." if critic_section else
+            f"`--prune-critic` adds a section that trains that reading (`{CRITIC_SWEEP}`).")
+    return (f"**What is pruned.** In the main sweep {lead} (each seed's `pruning.json`: {sizes}). The thesis's "
+            "Table 5.1 gives one hidden size per agent, and Algorithm 4.4 (line 3) builds the ticket agent Ω(π, Q) "
+            f"at that size, its critic included. {then}")
+
+
 def _task_section(spec, data: dict, seeds: list[int], command: str) -> list[str]:
     thesis = THESIS[spec.task]
     t, f, s = data["ticket"], data["full"], data["random_short"]
     sizes = sorted({tuple(v) for v in data["hidden"].values()})
     lines = [f"### {TASK_LABEL[spec.task]} ({thesis['where']})", "",
-             (f"Full {list(spec.hidden)}, ticket/short {', '.join(map(str, map(list, sizes)))} "
-              f"(ζ = {spec.sparsity:g}, {spec.method.upper()}); seeds {seeds}; reference policies on the same "
+             (f"{_what_is_pruned(spec, data)}. Full {list(spec.hidden)} (ζ = {spec.sparsity:g}, "
+              f"{spec.method.upper()}); seeds {seeds}; reference policies on the same "
               f"start states: {_reference(data['reference'])}. Regenerate: `{command}`."), "",
              "| claim | thesis | measured | paired difference, 95 % CI → verdict |", "|---|---|---|---|"]
     med = thesis["median_J"]
@@ -199,10 +239,110 @@ def _gap_difference(on: dict, off: dict) -> str:
             f"**{verdict}** ({gaps['on'].size} and {gaps['off'].size} seeds).")
 
 
+CRITIC_TITLE = "## Table 5.1 read literally: the critic pruned too"
+CRITIC_SWEEP = "trikaya_lite/pretrained/sweeps/prune_critic.yaml"
+CRITIC_INTRO = (
+    "Table 5.1 gives one hidden size per agent, and Algorithm 4.4 (line 3) builds the ticket agent Ω(π, Q) at it. "
+    "Here the critic is pruned too, by its own row scores with the same ζ and method, and Random Short gets a "
+    "critic of the same size; the *kept* rows are the main sweep's runs, whose critic keeps the size shown. Budget, "
+    "seeds and evaluation start states are the main sweep's, so a seed's critic-pruned runs pair with its "
+    "critic-kept ones; Full is the main sweep's run unless a note below says otherwise. Seconds per epoch come "
+    "from sweep runs that shared the two cores with other work (the two sweeps at different times), so they "
+    "are indicative only; "
+    "`benchmarks/branch_costs.py` times both critic sizes on a quiet core. Regenerate: `python -m trikaya_lite "
+    f"sweep {CRITIC_SWEEP}` (it resumes); the Full branch is the main sweep's (same seeds, budget and backend): "
+    "copy `runs/main/<cell>/seed_k/full` to `runs/prune_critic/<cell>_critic-pruned/seed_k/full` first to skip "
+    "retraining it.")
+
+CRITIC_ROWS_HEADER = ("| task | critic | seeds | Ticket & Short: actor / critic | Full | Ticket | Random Short | "
+                      "Ticket − Short, 95 % CI → verdict |")
+CRITIC_PAIRS_HEADER = ("| task | seeds | Ticket: critic pruned − kept | Random Short: critic pruned − kept | "
+                       "order by median final J, critic kept → pruned | s/epoch (indicative): Full; critic kept → "
+                       "pruned |")
+
+
+def _twin_key(spec) -> str:
+    """A cell's spec without its seeds and ``prune_critic``: a critic-pruned cell and its critic-kept twin agree."""
+    return json.dumps({k: v for k, v in spec.to_dict().items() if k not in ("seeds", "prune_critic")}, sort_keys=True)
+
+
+def _order(data: dict) -> str:
+    """The three branches by median final J, best first."""
+    return " > ".join(LABEL[b] for b in sorted(BRANCHES, key=lambda b: -np.median(data[b]["final_J"])))
+
+
+def _critic_row(task: str, critic: str, data: dict, seeds: list[int]) -> str:
+    t, f, s = (data[b]["final_J"] for b in ("ticket", "full", "random_short"))
+    return (f"| {task} | {critic} | {seeds} | {_sizes(data, 'hidden')} / {_sizes(data, 'critic_hidden')} | {_ci(f)} | "
+            f"{_ci(t)} | {_ci(s)} | {_diff(*judge(t, s, 'greater'))} |")
+
+
+def _critic_pruned(folder: Path, main: Path) -> tuple[list[str], str]:
+    """The section on tickets whose critic is pruned too (Table 5.1, Algorithm 4.4 line 3), and its glance line.
+
+    Each cell of ``folder`` (a ``prune_critic: true`` sweep) is paired by seed with its critic-kept
+    twin of the main sweep (the same spec but ``prune_critic``), over the seeds complete in both.
+    A folder without ``sweep.json`` (not started) or without a complete seed gives a section saying so.
+    """
+    started = (folder / "sweep.json").is_file()
+    cells = complete_cells(folder) if started else []
+    for name, spec, _, _ in cells:
+        if not spec.prune_critic:
+            raise ValueError(f"{folder} is not a prune_critic sweep: its cell {name!r} keeps the critic")
+    done = [(spec, cell_dir, seeds) for _, spec, cell_dir, seeds in cells if seeds]
+    lines = [CRITIC_TITLE, "", CRITIC_INTRO, ""]
+    if not done:
+        note = f"No seed is complete yet in `{folder}`{'' if started else ' (no sweep.json: not started)'}."
+        return [*lines, note, ""], f"**Critic pruned too:** {note}"
+    twins = {_twin_key(spec): (cell_dir, seeds) for _, spec, cell_dir, seeds in complete_cells(main)}
+    rows, pairs, notes, glance = [], [], [], []
+    for spec, cell_dir, seeds in done:
+        task = TASK_LABEL[spec.task]
+        twin_dir, twin_seeds = twins.get(_twin_key(spec), (None, []))
+        both = [s for s in seeds if s in twin_seeds]
+        pruned = cell_data(cell_dir, both or seeds)
+        rows.append(_critic_row(task, "pruned (this sweep)", pruned, both or seeds))
+        if len(both) < len(seeds):
+            notes.append(f"{task}: seed(s) {[s for s in seeds if s not in both]} complete here but not in the main "
+                         f"sweep{', left out' if both else ''}.")
+        if not both:
+            glance.append(f"{task}: nothing paired yet")
+            continue
+        kept = cell_data(twin_dir, both)
+        rows.append(_critic_row(task, "kept (main sweep)", kept, both))
+        if pruned["full"]["final_J"] != kept["full"]["final_J"]:
+            notes.append(f"{task}: Full's final J differs from the main sweep's in the same seeds: Full was retrained.")
+        verdict = {b: judge(pruned[b]["final_J"], kept[b]["final_J"], "parity") for b in ("ticket", "random_short")}
+        order = (f"too few seeds ({len(both)})" if len(both) < MIN_SEEDS else
+                 "unchanged" if _order(kept) == _order(pruned) else "**changed**")
+        seconds = (f"Full {kept['full']['epoch_s']:.1f}; Ticket {kept['ticket']['epoch_s']:.1f} → "
+                   f"{pruned['ticket']['epoch_s']:.1f}; Short {kept['random_short']['epoch_s']:.1f} → "
+                   f"{pruned['random_short']['epoch_s']:.1f}")
+        pairs.append(f"| {task} | {both} | {_diff(*verdict['ticket'])} | {_diff(*verdict['random_short'])} | "
+                     f"{_order(kept)} → {_order(pruned)}: {order} | {seconds} |")
+        beats = judge(pruned["ticket"]["final_J"], pruned["random_short"]["final_J"], "greater")[0]
+        outcome = (f"too few seeds ({len(both)}) for a verdict" if len(both) < MIN_SEEDS
+                   else f"Ticket > Short {beats}; critic pruned vs kept: Ticket {verdict['ticket'][0]}, Short "
+                        f"{verdict['random_short'][0]}; branch order {order}")
+        glance.append(f"{task} (seeds {both}): {outcome}")
+    waiting = [TASK_LABEL[spec.task] for _, spec, _, seeds in cells if not seeds]
+    if waiting:
+        notes.append(f"No complete seed yet: {', '.join(waiting)}.")
+        glance.append(f"no complete seed yet: {', '.join(waiting)}")
+    sizes_note = ("Final J per branch over the seeds listed (Ticket and Random Short share their actor and critic "
+                  "sizes, read from each seed's `pruning.json`):")
+    pairs_note = ("Pruning the critic, paired by seed over the seeds complete in both sweeps (critic pruned − critic "
+                  "kept, final J; the claim is 'on par'), and whether it changes the branches' order:")
+    lines += [sizes_note, "", CRITIC_ROWS_HEADER, "|---" * 8 + "|", *rows, "",
+              pairs_note, "", CRITIC_PAIRS_HEADER, "|---" * 6 + "|", *pairs, "", *(f"- {note}" for note in notes)]
+    return [*lines, ""], "**Critic pruned too** (Table 5.1 read literally): " + "; ".join(glance) + "."
+
+
 def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, sparsity: Path | None = None,
-           sac: Path | None = None, machine: str = "") -> str:
+           sac: Path | None = None, prune_critic: Path | None = None, machine: str = "") -> str:
     """The whole page as markdown."""
     main_cells = _cells(main)
+    critic_lines, critic_glance = _critic_pruned(prune_critic, main) if prune_critic is not None else ([], "")
     sweep = json.loads((main / "sweep.json").read_text())
     budget = preset_config(sweep["preset"])
     lines = ["# Results: the thesis side by side with what this project measures", "",
@@ -211,7 +351,7 @@ def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, s
               f"({budget.epochs} epochs × {budget.steps_per_epoch:,} steps, {budget.episodes_per_test} evaluation "
               "episodes; the thesis used 50 × 5,000 and 25) with the numpy update path (equal to the torch update "
               "to 1e-6). Two runs shared the two cores with other work, so seconds per epoch are indicative only."),
-             "",
+             "", _pruning_note([c for c in main_cells if c[0].csm], prune_critic is not None), "",
              ("**How to read a row.** Per seed, *final J* is the last epoch's evaluation and *best J* the highest "
              "one. `median (mean [95 % CI])` over seeds; the CI is a percentile bootstrap of the mean. The "
              "paired difference is over seeds (each seed's branches share their seed and evaluation start "
@@ -222,11 +362,13 @@ def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, s
              "given. J uses the task's γ = 0.99 per step, so on the Circular Track it looks only 0.4 s "
              "ahead: compare every J with the reference policies of the same row."), ""]
     by_task = {spec.task: data for spec, data, _ in main_cells if spec.csm}
-    lines += ["## At a glance", "", *_glance(by_task), "## Table 5.1 branches on the four tasks (ATACOM on)", ""]
+    lines += ["## At a glance", "", *_glance(by_task), *([critic_glance, ""] if critic_glance else []),
+              "## Table 5.1 branches on the four tasks (ATACOM on)", ""]
     for spec, data, seeds in main_cells:
         if spec.csm:
             lines += _task_section(spec, data, seeds, "python -m trikaya_lite sweep "
                                    "trikaya_lite/pretrained/sweeps/main.yaml")
+    lines += critic_lines
     if csm_off is not None and "circular_track" in by_task:
         off = [(spec, data) for spec, data, _ in _cells(csm_off) if not spec.csm]
         rows = [("Circular Track, ATACOM on, [100, 100] → Table 5.1 ticket", by_task["circular_track"])]
@@ -276,13 +418,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m trikaya_lite.experiment.results",
                                      description=__doc__.split("\n")[0])
     parser.add_argument("--main", required=True, help="the main sweep folder (four tasks, Table 5.1)")
-    for name in ("csm-off", "gamma", "sparsity", "sac"):
+    for name in ("csm-off", "gamma", "sparsity", "sac", "prune-critic"):
         parser.add_argument(f"--{name}", help=f"the {name} sweep folder (optional)")
     parser.add_argument("--machine", default="", help="machine description for the header")
     parser.add_argument("--out", default="docs/RESULTS.md")
     args = parser.parse_args(argv)
-    folders = {k: Path(v) if v else None for k, v in
-               (("csm_off", args.csm_off), ("gamma", args.gamma), ("sparsity", args.sparsity), ("sac", args.sac))}
+    folders = {k: Path(getattr(args, k)) if getattr(args, k) else None
+               for k in ("csm_off", "gamma", "sparsity", "sac", "prune_critic")}
     Path(args.out).write_text(render(Path(args.main), machine=args.machine, **folders))
     print(f"wrote {args.out}")
     return 0
