@@ -121,8 +121,8 @@ def test_critic_pruned_section_pairs_the_seeds_complete_in_both_sweeps(sweeps):
     short = results.judge([PRUNED["random_short"][s] for s in both], [KEPT["random_short"][s] for s in both], "parity")
     assert ticket[0] == "contradicted (lower)" and short[0] == "not contradicted"
     assert f"| {results._diff(*ticket)} | {results._diff(*short)} |" in row
-    # the branch order by median final J flips: Ticket > Full > Short with the critic kept, Full first without
-    assert "Ticket (LTH) > Full > Random Short → Full > Random Short > Ticket (LTH): **changed**" in row
+    # the order of the medians flips: Ticket > Full > Short with the critic kept, Full first without (descriptive)
+    assert "Ticket (LTH) > Full > Random Short → Full > Random Short > Ticket (LTH): different" in row
     assert "Full 4.0; Ticket 2.0 → 1.5; Short 1.8 → 1.8" in row
     # per-branch rows: sizes from pruning.json, Ticket − Short judged 'greater' over the same seeds
     pruned_row = next(line for line in section.splitlines() if "| pruned (this sweep) |" in line)
@@ -139,14 +139,15 @@ def test_critic_pruned_section_pairs_the_seeds_complete_in_both_sweeps(sweeps):
     glance = next(line for line in page.splitlines() if line.startswith("**Critic pruned too**"))
     assert page.index(glance) < page.index("## Table 5.1 branches")
     assert ("Circular Track (seeds [0, 1, 2]): Ticket > Short contradicted; critic pruned vs kept: Ticket "
-            "contradicted (lower), Short not contradicted; branch order **changed**") in glance
+            "contradicted (lower), Short not contradicted") in glance
+    assert "order" not in glance  # the order of medians is described in the section, not given as a verdict
 
 
 def test_critic_pruned_section_withholds_the_order_verdict_below_three_seeds(tmp_path):
     main = fake_sweep(tmp_path / "main", KEPT, ([2, 1], [100, 100]), SECONDS, incomplete=(2, 3, 4))
     pruned = fake_sweep(tmp_path / "pc", PRUNED, ([2, 1], [2, 1]), SECONDS, prune_critic=True)
     page = results.render(main, prune_critic=pruned)
-    assert "→ Full > Random Short > Ticket (LTH): too few seeds (2)" in page and "**changed**" not in page
+    assert "→ Full > Random Short > Ticket (LTH): too few seeds (2)" in page and ": different" not in page
     assert "Circular Track (seeds [0, 1]): too few seeds (2) for a verdict" in page
     # a retrained Full (final J off the main sweep's) is named
     retrained = fake_sweep(tmp_path / "pc2", {**PRUNED, "full": [j + 1 for j in FULL]}, ([2, 1], [2, 1]), SECONDS,

@@ -257,8 +257,8 @@ CRITIC_INTRO = (
 CRITIC_ROWS_HEADER = ("| task | critic | seeds | Ticket & Short: actor / critic | Full | Ticket | Random Short | "
                       "Ticket − Short, 95 % CI → verdict |")
 CRITIC_PAIRS_HEADER = ("| task | seeds | Ticket: critic pruned − kept | Random Short: critic pruned − kept | "
-                       "order by median final J, critic kept → pruned | s/epoch (indicative): Full; critic kept → "
-                       "pruned |")
+                       "order of the medians, critic kept → pruned (descriptive: medians a point apart swap with "
+                       "noise) | s/epoch (indicative): Full; critic kept → pruned |")
 
 
 def _twin_key(spec) -> str:
@@ -314,7 +314,7 @@ def _critic_pruned(folder: Path, main: Path) -> tuple[list[str], str]:
             notes.append(f"{task}: Full's final J differs from the main sweep's in the same seeds: Full was retrained.")
         verdict = {b: judge(pruned[b]["final_J"], kept[b]["final_J"], "parity") for b in ("ticket", "random_short")}
         order = (f"too few seeds ({len(both)})" if len(both) < MIN_SEEDS else
-                 "unchanged" if _order(kept) == _order(pruned) else "**changed**")
+                 "same" if _order(kept) == _order(pruned) else "different")  # medians: descriptive, not judged
         seconds = (f"Full {kept['full']['epoch_s']:.1f}; Ticket {kept['ticket']['epoch_s']:.1f} → "
                    f"{pruned['ticket']['epoch_s']:.1f}; Short {kept['random_short']['epoch_s']:.1f} → "
                    f"{pruned['random_short']['epoch_s']:.1f}")
@@ -323,7 +323,7 @@ def _critic_pruned(folder: Path, main: Path) -> tuple[list[str], str]:
         beats = judge(pruned["ticket"]["final_J"], pruned["random_short"]["final_J"], "greater")[0]
         outcome = (f"too few seeds ({len(both)}) for a verdict" if len(both) < MIN_SEEDS
                    else f"Ticket > Short {beats}; critic pruned vs kept: Ticket {verdict['ticket'][0]}, Short "
-                        f"{verdict['random_short'][0]}; branch order {order}")
+                        f"{verdict['random_short'][0]}")
         glance.append(f"{task} (seeds {both}): {outcome}")
     waiting = [TASK_LABEL[spec.task] for _, spec, _, seeds in cells if not seeds]
     if waiting:
