@@ -123,7 +123,7 @@ def load_policy(path: str | Path):
 
 
 def one_step_policy(p: dict):
-    """:func:`forward` for one observation with the per-call work cut to eight numpy calls.
+    """:func:`forward` (Eq. 4.10 after the min-max preprocessing) for one observation, in eight numpy calls.
 
     The normalisation is folded into layer 1 (W1' = W1 / half_range, b1' = b1 - W1' centre) and
     each bias into its matrix as a last column that meets a constant 1 in preallocated buffers, so

@@ -38,14 +38,15 @@ def rollout(env, policy: Policy, episodes: int, seed: int = 12345) -> list[Episo
 
 def rollout_vector(venv, policy: Policy, seed: int = 12345, visited: list | None = None,
                    episodes: int | None = None) -> list[EpisodeRecord]:
-    """:func:`rollout` with the episodes side by side: episode i is copy i of a ``VectorManifoldEnv``.
+    """:func:`rollout` (the evaluation of Algorithm 4.2) with the episodes side by side: episode i is copy i of a
+    ``VectorManifoldEnv``.
 
     ``policy`` maps observations [E, d] to actions [E, a]; copy i starts from ``reset(seed=seed + i)``,
     or, with ``episodes``, from ``reset(seed=seed + i % episodes)``: groups of copies that start
     alike, for several policies at once (lockstep evaluates K seeds' policies in K groups).
     When row i of the policy is what the single-observation policy computes for obs[i] (true for
     ``frozen_policy()`` of DDPG and SAC), the records are those of ``rollout(env, policy,
-    venv.num_envs, seed)`` bit for bit, ten to a hundred times faster. With a list ``visited``,
+    venv.num_envs, seed)`` bit for bit (measured: 7x faster for 10 episodes, 10x for 25). With a list ``visited``,
     the observations the policy acted on are appended episode by episode, as :func:`rollout` sees them.
     """
     E, horizon = venv.num_envs, venv.task.horizon
