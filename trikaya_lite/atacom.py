@@ -6,7 +6,7 @@ acceleration that keeps the viability constraint c(q, q_dot, mu) = 0 (Eq. 3.28) 
     [q_ddot; mu_dot] = -J_c^+ (K_c c + psi) + N_c (a_max alpha)          (Algorithm 2.1, line 8)
 
 then truncates q_ddot so joint speeds stay within v_max (line 9) and integrates the slack mu
-(line 10). ``csm=False`` is the unconstrained variant of Section 5.7: the action is the ambient
+(line 10), keeping it canonical (mu >= 0, see :func:`integrate_slack`). ``csm=False`` is the unconstrained variant of Section 5.7: the action is the ambient
 acceleration itself, scaled by a_max, with no projection and no truncation.
 """
 from __future__ import annotations
@@ -15,7 +15,9 @@ import numpy as np
 
 from .constraints import ConstraintSet, check_vector
 
-__all__ = ["Atacom", "rcef", "truncate_acceleration"]
+__all__ = ["Atacom", "SLACK_RULES", "integrate_slack", "rcef", "truncate_acceleration"]
+
+SLACK_RULES = ("canonical", "signed")
 
 
 def rcef(N: np.ndarray, tol: float = 0.05) -> np.ndarray:
@@ -57,6 +59,26 @@ def truncate_acceleration(ddq: np.ndarray, dq: np.ndarray, a_max: np.ndarray, v_
     return np.minimum(np.maximum(ddq, lower), upper)
 
 
+def integrate_slack(mu: np.ndarray, dmu: np.ndarray, dt: float, rule: str = "canonical") -> np.ndarray:
+    """mu_{k+1} from mu_k and mu_dot_k: Algorithm 2.1, line 10, with the canonical sign by default.
+
+    ``"signed"`` is line 10 as printed, mu_{k+1} = mu_k + mu_dot_k Delta T with mu in R^G: explicit
+    Euler lets mu cross zero. ``"canonical"`` (the default) reflects it, mu_{k+1} = |mu_k + mu_dot_k
+    Delta T|, a deviation from the thesis. Why: only mu^2 / 2 enters c (Eq. 3.28), so mu and -mu are
+    the same constraint state, but J_c has diag(mu) in its slack block (Eq. 3.30) and the oriented
+    null space N_c then changes the sign of its q-part with mu's (on the Circular Track the q-part
+    is proportional to mu (y, -x)). The observation does not show mu, so with the signed slack the
+    same observed state sends the same alpha in opposite directions: the MDP the agent sees is not
+    Markov. Reflecting keeps the representative mu >= 0 that the reset (line 2) chooses, and
+    changes neither c nor its derivative along the trajectory (both depend on mu^2 and mu mu_dot,
+    which the reflection preserves). Measured (docs/ddpg_and_experiments.md): a constant alpha = +1
+    on the Circular Track reverses mid-track with the signed slack and never with the canonical one;
+    DDPG at the classroom budget reaches the tracker's J only with the canonical slack.
+    """
+    mu = mu + dmu * dt
+    return np.abs(mu) if rule == "canonical" else mu
+
+
 class Atacom:
     """The ATACOM controller of Algorithm 2.1 for one :class:`ConstraintSet`.
 
@@ -71,15 +93,19 @@ class Atacom:
     K_f, K_g : viability gains of Eqs. 3.26-3.27, scalar or one per row.
     basis : "svd" (orthonormal, continuously oriented) or "rcef" (Algorithm 2.1, line 7).
     csm : False gives the unconstrained variant (Section 5.7).
+    slack : "canonical" (mu kept >= 0 after every step, the default) or "signed" (Algorithm 2.1,
+        line 10 as printed; mu may change sign and flip alpha's meaning): :func:`integrate_slack`.
     reference_basis : T_0 of the SVD orientation, shape (n + G, n - F); None: the first n - F
         joint axes. A task whose constraints make those axes degenerate at its start gives its own.
     """
 
     def __init__(self, constraints: ConstraintSet, dt: float, acc_max, vel_max, K_c, K_q,
                  K_f=1.0, K_g=1.0, basis: str = "svd", csm: bool = True, rcef_tol: float = 0.05,
-                 reference_basis=None):
+                 reference_basis=None, slack: str = "canonical"):
         if basis not in ("svd", "rcef"):
             raise ValueError(f"basis must be 'svd' or 'rcef', got {basis!r}")
+        if slack not in SLACK_RULES:
+            raise ValueError(f"slack must be one of {SLACK_RULES}, got {slack!r}")
         if not (np.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be a positive number, got {dt!r}")
         cs = constraints
@@ -92,6 +118,7 @@ class Atacom:
         self.K_q = _positive("K_q", K_q, self.n)
         self.alpha_scale = float(self.a_max.max())
         self.basis_kind = basis
+        self.slack = slack
         self.rcef_tol = rcef_tol
         self.csm = bool(csm)
         self.action_dim = self.n - self.F if self.csm else self.n
@@ -149,7 +176,7 @@ class Atacom:
             return self.a_max * alpha
         ddq, dmu, N = self.project(q, dq, alpha)
         self.last_basis, self.last_ddq_untruncated, self.last_dmu = N, ddq, dmu
-        self.mu = self.mu + dmu * self.dt  # explicit Euler on the untruncated mu_dot, as the reference
+        self.mu = integrate_slack(self.mu, dmu, self.dt, self.slack)  # on the untruncated mu_dot, as the reference
         return truncate_acceleration(ddq, dq, self.a_max, self.v_max, self.K_q)
 
     # ------------------------------------------------------------------ K states at once
@@ -176,7 +203,8 @@ class Atacom:
         drift = -J_pinv @ (self.K_c * v.c + v.psi)[:, :, None]
         out = (drift + N @ (self.alpha_scale * alpha)[:, :, None])[:, :, 0]
         ddq, dmu = out[:, :self.n], out[:, self.n:]
-        return truncate_acceleration(ddq, dq, self.a_max, self.v_max, self.K_q), mu + dmu * self.dt
+        return (truncate_acceleration(ddq, dq, self.a_max, self.v_max, self.K_q),
+                integrate_slack(mu, dmu, self.dt, self.slack))
 
     def _viability_for(self, K: int):
         batched = self._batched_viability.get(K)

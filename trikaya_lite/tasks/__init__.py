@@ -22,16 +22,19 @@ def register_task(name: str, factory: Callable[..., Task]) -> None:
 
 
 def make(task: str, backend: str = "pymunk", csm: bool = True, seed: int | None = None,
-         render_mode: str | None = None, basis: str = "svd", **config) -> ManifoldEnv:
+         render_mode: str | None = None, basis: str = "svd", slack: str = "canonical",
+         **config) -> ManifoldEnv:
     """Build a task as a ``gymnasium.Env``: ``make("circular_track", backend="mujoco", csm=True)``.
 
-    ``config`` goes to the task (e.g. ``dt``, ``duration``, gains); ``seed`` seeds the first reset.
+    ``config`` goes to the task (e.g. ``dt``, ``duration``, gains); ``seed`` seeds the first reset;
+    ``slack="signed"`` integrates ATACOM's slack as Algorithm 2.1 prints it (see ``atacom.integrate_slack``).
     """
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; choose one of {sorted(TASKS)}")
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
-    env = ManifoldEnv(TASKS[task](**config), backend=backend, csm=csm, render_mode=render_mode, basis=basis)
+    env = ManifoldEnv(TASKS[task](**config), backend=backend, csm=csm, render_mode=render_mode, basis=basis,
+                     slack=slack)
     if seed is not None:
         env.reset(seed=seed)
     return env

@@ -37,12 +37,13 @@ def supports_vector(task: Task, backend: str = "pymunk") -> bool:
 
 
 def make_vector(name: str, num_envs: int, backend: str = "pymunk", csm: bool = True, generators=None,
-                **task_kwargs) -> "VectorManifoldEnv":
+                slack: str = "canonical", **task_kwargs) -> "VectorManifoldEnv":
     """``num_envs`` copies of ``make(name, backend, csm)`` as one :class:`VectorManifoldEnv`."""
     from . import TASKS
     if name not in TASKS:
         raise ValueError(f"unknown task {name!r}; choose one of {sorted(TASKS)}")
-    return VectorManifoldEnv(TASKS[name](**task_kwargs), num_envs, backend=backend, csm=csm, generators=generators)
+    return VectorManifoldEnv(TASKS[name](**task_kwargs), num_envs, backend=backend, csm=csm, generators=generators,
+                             slack=slack)
 
 
 class VectorManifoldEnv(gym.vector.VectorEnv):
@@ -61,12 +62,12 @@ class VectorManifoldEnv(gym.vector.VectorEnv):
     metadata = {"autoreset_mode": AutoresetMode.DISABLED}
 
     def __init__(self, task: Task, num_envs: int, backend: str = "pymunk", csm: bool = True,
-                 basis: str = "svd", generators=None):
+                 basis: str = "svd", generators=None, slack: str = "canonical"):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         self.task, self.num_envs, self.backend, self.csm = task, int(num_envs), backend, bool(csm)
         self.physics = task.make_vector_physics(backend, self.num_envs)
-        self.controller = make_controller(task, csm, basis)
+        self.controller = make_controller(task, csm, basis, slack)
         k = self.controller.action_dim
         self.single_action_space = gym.spaces.Box(-1.0, 1.0, shape=(k,), dtype=np.float32)
         self.single_observation_space = gym.spaces.Box(*task.observation_limits(csm), dtype=np.float64)
