@@ -148,3 +148,21 @@ def test_observation_space_contains_every_observation():
         for _ in range(1000):
             obs, *_ = env.step(policy(obs))
             assert env.observation_space.contains(obs)
+
+
+# The largest |normalised input| over 5 episodes per policy (seed 999), measured with the bounds of
+# CircularTrack.normalisation_bounds: CSM on 1.001 for every policy (ATACOM holds the track to ~1e-3);
+# CSM off 0.60 (zero), 0.95 (random), 0.28 (tracker), 8.6 (constant push). With the track's own box,
+# CSM off gave 3.7, 4.8, 1.0 and 57.
+INPUT_RANGE = {"zero": 1.01, "random": 1.01, "tracker": 1.01, "constant": 10.0}
+
+
+@pytest.mark.parametrize("csm", [True, False])
+def test_normalised_inputs_stay_in_a_stated_range_under_the_reference_policies(csm):
+    env = tl.make("circular_track", csm=csm)
+    low, high = env.observation_low, env.observation_high
+    for name, policy in env.task.reference_policies(env).items():
+        seen = []
+        rollout(env, lambda obs: (seen.append(obs), policy(obs))[1], 5, seed=999)
+        z = 2.0 * (np.array(seen) - low) / (high - low) - 1.0
+        assert np.abs(z).max() <= INPUT_RANGE[name], (name, np.abs(z).max(axis=0))

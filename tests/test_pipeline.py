@@ -3,6 +3,7 @@ import json
 
 import numpy as np
 import pytest
+import torch
 
 from trikaya_lite import pruning
 from trikaya_lite.experiment.logs import read_log
@@ -44,6 +45,31 @@ def test_ticket_is_the_rewind_agent_sliced_to_the_osmp_survivors(osmp_run):
         np.testing.assert_allclose(getattr(ticket_start.actor, name).weight.detach(),
                                    getattr(expected, name).weight.detach(), atol=1e-6)
     assert summary["branches"]["full"]["parameters"] > 50 * summary["branches"]["ticket"]["actor_flops"] / 2 / 10
+
+
+def _same_networks(a, b) -> bool:
+    return all(torch.equal(x, y) for x, y in zip(a.state_dict().values(), b.state_dict().values()))
+
+
+def test_random_short_starts_from_the_tickets_critic_and_its_own_actor(osmp_run):
+    """Algorithm 4.5: the actor's initialisation is the one difference between Ticket and Random Short."""
+    out, spec, summary = osmp_run
+    assert spec.random_short_critic == "ticket"
+    ticket, short = (load_run_agent(out / "seed_0" / b, 0) for b in ("ticket", "random_short"))
+    assert _same_networks(ticket.critic, short.critic) and _same_networks(ticket.critic_target, short.critic_target)
+    assert not _same_networks(ticket.actor, short.actor)
+    assert _same_networks(short.actor, short.actor_target)
+    assert "the ticket's critic" in (out / "summary.md").read_text()
+
+
+def test_random_short_with_a_fresh_critic_is_the_named_ablation(tmp_path):
+    spec = PipelineSpec(task="circular_track", preset="test", seeds=(0,), random_short_critic="fresh")
+    run_pipeline(spec, tmp_path, quiet=True)
+    ticket, short = (load_run_agent(tmp_path / "seed_0" / b, 0) for b in ("ticket", "random_short"))
+    assert not _same_networks(ticket.critic, short.critic)
+    assert "fresh critic of its own" in (tmp_path / "summary.md").read_text()
+    with pytest.raises(ValueError, match="random_short_critic must be one of .*'rewound'"):
+        PipelineSpec(random_short_critic="rewound")
 
 
 def test_rerunning_a_finished_pipeline_skips_every_stage(osmp_run):

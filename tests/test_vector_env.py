@@ -29,9 +29,10 @@ def test_point_masses_equal_pymunk_bit_for_bit(mass, substeps):
             assert np.array_equal(state.q, q[k]) and np.array_equal(state.dq, dq[k])
 
 
+@pytest.mark.parametrize("slack", ["canonical", "signed"])
 @pytest.mark.parametrize("task", ["circular_track", "planar_hit", "iiwa_hit"])
-def test_step_batch_equals_step_on_every_row(task):
-    env = make(task)
+def test_step_batch_equals_step_on_every_row(task, slack):
+    env = make(task, slack=slack)
     controller, rng, K = env.controller, np.random.default_rng(0), 6
     states = []
     for k in range(K):
@@ -41,6 +42,7 @@ def test_step_batch_equals_step_on_every_row(task):
         states.append((env.state.q.copy(), env.state.dq.copy()))
     q, dq = (np.stack(x) for x in zip(*states))
     mu = rng.uniform(0.0, 0.5, size=(K, controller.G))
+    mu[0] = 1e-4  # small enough for one Euler step to cross zero: the rule (reflect or not) must agree too
     alpha = rng.uniform(-1.2, 1.2, size=(K, controller.action_dim))
     ddq, mu_next = controller.step_batch(q, dq, alpha, mu)
     for k in range(K):
@@ -60,11 +62,11 @@ def test_step_batch_handles_a_rank_deficient_row_as_step_does():
     assert np.array_equal(controller.step(q[0], dq[0], alpha[0]), ddq[0])
 
 
-@pytest.mark.parametrize("csm", [True, False])
-def test_vector_env_equals_plain_envs_across_resets(csm):
+@pytest.mark.parametrize("csm, slack", [(True, "canonical"), (True, "signed"), (False, "canonical")])
+def test_vector_env_equals_plain_envs_across_resets(csm, slack):
     K, seeds = 3, [7, 8, 9]
-    envs = [make("circular_track", csm=csm) for _ in range(K)]
-    venv = make_vector("circular_track", K, csm=csm)
+    envs = [make("circular_track", csm=csm, slack=slack) for _ in range(K)]
+    venv = make_vector("circular_track", K, csm=csm, slack=slack)
     obs = np.stack([env.reset(seed=s)[0] for env, s in zip(envs, seeds)])
     vobs, _ = venv.reset(seed=seeds)
     assert np.array_equal(obs, vobs)

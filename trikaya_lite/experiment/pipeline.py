@@ -7,7 +7,14 @@ For every seed, in ``out/seed_<s>/``:
                       (Algorithm 4.4, lines 9-24) on the best full agent.
 3. ``ticket/``        the ticket: the late-rewind agent (epoch 1, Eq. 4.8) sliced to the survivors
                       (Eq. 4.11), trained by Algorithm 4.4, lines 25-38.
-4. ``random_short/``  Baseline-Short: the same shape, fresh random initialisation (Algorithm 4.5).
+4. ``random_short/``  Baseline-Short: the same shape, a fresh random actor (Algorithm 4.5).
+
+**Fair branches.** Algorithm 4.5 makes the actor's initialisation the one difference between the
+ticket and Random Short. By default (``random_short_critic="ticket"``) Random Short therefore starts
+from the very critic and critic target the ticket starts from (Full's late-rewind critic, sliced when
+``prune_critic``); only its actor (and actor target) is fresh. ``random_short_critic="fresh"`` gives
+Random Short a freshly initialised critic too, the arrangement before issue 15, for an ablation: any
+gap then mixes the actor's initialisation with the critic's head start.
 
 With ``algo='sac'`` every branch is the SAC agent of Appendix A: the actor is pruned as DDPG's, and
 with ``prune_critic`` both twin critics are pruned alike (each by its own row scores).
@@ -30,9 +37,10 @@ from ..agents import DDPG, DDPGConfig
 from ..agents.sac import SAC, SACConfig
 from .train import ALGORITHMS, REWIND_EPOCHS, Trainer, RunSpec, config_for, load_run_agent, train
 
-__all__ = ["PipelineSpec", "default_sparsity", "default_method", "run_pipeline", "BRANCHES"]
+__all__ = ["PipelineSpec", "default_sparsity", "default_method", "run_pipeline", "BRANCHES", "RANDOM_SHORT_CRITICS"]
 
 BRANCHES = ("full", "ticket", "random_short")
+RANDOM_SHORT_CRITICS = ("ticket", "fresh")   # Random Short's critic: the ticket's (default) or its own fresh one
 
 # Table 5.1 (CSM on) and Table 5.4 (CSM off): full sizes and target sparsities
 TABLE_5_1 = {"circular_track": 0.99, "planar_hit": 0.97, "planar_defend": 0.95, "iiwa_hit": 0.91}
@@ -73,8 +81,12 @@ class PipelineSpec:
     eval_seed: int = 12345
     overrides: dict = field(default_factory=dict)   # DDPGConfig fields, e.g. {"actor_lr": 5e-4}
     algo: str = "ddpg"                        # 'ddpg' | 'sac' (Appendix A; overrides are then SACConfig fields)
+    random_short_critic: str = "ticket"       # 'ticket': the ticket's starting critic; 'fresh': its own
 
     def __post_init__(self):
+        if self.random_short_critic not in RANDOM_SHORT_CRITICS:
+            raise ValueError(f"random_short_critic must be one of {RANDOM_SHORT_CRITICS}, "
+                             f"got {self.random_short_critic!r}")
         if self.algo not in ALGORITHMS:
             raise ValueError(f"algo must be one of {sorted(ALGORITHMS)}, got {self.algo!r}")
         full_hidden, zeta = default_sparsity(self.task, self.csm)
@@ -142,24 +154,27 @@ def find_survivors(spec: PipelineSpec, full_dir: Path, seed: int, quiet: bool) -
     return found
 
 
-def install_ticket(agent: DDPG | SAC, rewind: DDPG | SAC, found: dict) -> None:
+def install_ticket(agent: DDPG | SAC, rewind: DDPG | SAC, found: dict, actor: bool = True) -> None:
     """Overwrite a fresh agent of the ticket's shape with the sliced rewind networks (Alg. 4.4 lines 26-28).
 
     Actor, critic and both targets are sliced from the late-rewind agent with the same survivor
     sets (Eq. 4.11); the optimisers start fresh. SAC: the actor, both critics and their targets
     (each critic pair with its own survivors); its temperature starts afresh, as Random Short's.
+    ``actor=False`` installs only the critics and keeps the agent's own fresh actor: Random Short
+    starting from the ticket's critic (Algorithm 4.5 with the actor as the one difference).
     """
     def sliced(net, survivor_sets):
         return pruning.slice_ticket(net, survivor_sets) if survivor_sets else _copy(net)
     actor_sets, critic_sets = found["actor_survivors"], found["critic_survivors"]
     if isinstance(agent, SAC):
         critic2_sets = found.get("critic2_survivors")
-        agent.set_networks(sliced(rewind.actor, actor_sets), sliced(rewind.critic, critic_sets),
-                           sliced(rewind.critic2, critic2_sets), sliced(rewind.critic_target, critic_sets),
-                           sliced(rewind.critic2_target, critic2_sets))
+        agent.set_networks(sliced(rewind.actor, actor_sets) if actor else agent.actor,
+                           sliced(rewind.critic, critic_sets), sliced(rewind.critic2, critic2_sets),
+                           sliced(rewind.critic_target, critic_sets), sliced(rewind.critic2_target, critic2_sets))
         return
-    agent.set_networks(sliced(rewind.actor, actor_sets), sliced(rewind.critic, critic_sets),
-                       sliced(rewind.actor_target, actor_sets), sliced(rewind.critic_target, critic_sets))
+    pi, pi_target = ((sliced(rewind.actor, actor_sets), sliced(rewind.actor_target, actor_sets)) if actor
+                     else (agent.actor, None))  # None: the fresh actor's own copy as its target
+    agent.set_networks(pi, sliced(rewind.critic, critic_sets), pi_target, sliced(rewind.critic_target, critic_sets))
 
 
 def _copy(net):
@@ -181,7 +196,9 @@ def run_seed(spec: PipelineSpec, out: Path, seed: int, quiet: bool = False) -> N
     small = spec.small_config(found["actor_hidden"], found["critic_hidden"])
     rewind = load_run_agent(full_dir, spec.rewind_epoch)
     _train(spec, small, seed_dir / "ticket", seed, quiet, initialize=lambda agent: install_ticket(agent, rewind, found))
-    _train(spec, small, seed_dir / "random_short", seed, quiet)
+    _train(spec, small, seed_dir / "random_short", seed, quiet,
+           initialize=(lambda agent: install_ticket(agent, rewind, found, actor=False))
+           if spec.random_short_critic == "ticket" else None)
 
 
 def run_pipeline(spec: PipelineSpec, out: str | Path, quiet: bool = False) -> dict:

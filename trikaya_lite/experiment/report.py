@@ -135,10 +135,20 @@ def verdict(summary: dict) -> str:
             f"are within epoch-to-epoch noise).")
 
 
+def random_short_start(spec: dict) -> str:
+    """Which critic Random Short started from (a pipeline.json before issue 15 has no field: 'fresh')."""
+    if spec.get("random_short_critic", "fresh") == "ticket":
+        return ("Random Short started from the ticket's critic (Full's late-rewind critic and target), so the "
+                "actor's initialisation is the one difference between the two small branches.")
+    return ("Random Short started from a fresh critic of its own, the ticket from Full's late-rewind critic: "
+            "a gap between them mixes the actor's initialisation with the critic's head start.")
+
+
 def markdown(summary: dict) -> str:
     b = summary["branches"]
     lines = [f"# Pipeline summary: {summary['spec']['task']} ({summary['spec']['backend']}, "
              f"CSM {'on' if summary['spec']['csm'] else 'off'})", "", summary["verdict"], "",
+             random_short_start(summary["spec"]), "",
              "| branch | hidden (actor / critic) | J median [IQR] | J max | final J | R median | C_max median | "
              "s / epoch | CPU % | peak MB | params | speed-up | param. reduction |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]

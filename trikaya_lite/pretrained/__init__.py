@@ -119,7 +119,9 @@ def verify(task: str, branch: str) -> tuple[float, float]:
     from ..experiment import evaluate
     entry = _entry(task, branch)
     check = entry["check"]
-    env = make(task, backend=check["backend"], csm=check["csm"])
+    # Agents built before the canonical slack (issue 15) were trained and recorded with the signed one,
+    # and their check says nothing about it: they replay their recorded J only with that controller.
+    env = make(task, backend=check["backend"], csm=check["csm"], slack=check.get("slack", "signed"))
     metrics = evaluate(env, load_agent(task, branch).frozen_policy(), check["episodes"],
                        seed=check["eval_seed"])
     return float(metrics.J), float(check["J"])

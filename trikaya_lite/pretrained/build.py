@@ -67,7 +67,7 @@ def _ship_agent(task: str, branch: str, spec: PipelineSpec, cell_dir: Path, seed
             "run_metrics": {"best_J": best["metrics"]["J"], "final_J": final["J"], "final_R": final["R"],
                             "final_C_max": final["C_max"], "epochs": final["epoch"]},
             "check": {"episodes": CHECK_EPISODES, "eval_seed": spec.eval_seed, "backend": spec.backend,
-                      "csm": spec.csm, "J": float(check.J), "R": float(check.R), "C_max": float(check.C_max)}}
+                      "csm": spec.csm, "slack": env.controller.slack, "J": float(check.J), "R": float(check.R), "C_max": float(check.C_max)}}
 
 
 def _sparsity_sweep(sweep_dir: Path, main_cells: list) -> dict:

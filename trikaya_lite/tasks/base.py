@@ -70,8 +70,8 @@ class Task(ABC):
     gamma: float         # discount factor per control step
     constraints: ConstraintSet
     gains: AtacomGains
-    observation_low: np.ndarray   # bounds used for min-max normalisation (Algorithm 4.1, line 4)
-    observation_high: np.ndarray
+    observation_low: np.ndarray   # bounds of the states near the manifold, for min-max normalisation
+    observation_high: np.ndarray  # (Algorithm 4.1, line 4); see normalisation_bounds
 
     @property
     def n(self) -> int:
@@ -81,6 +81,15 @@ class Task(ABC):
         """Bounds of the gymnasium observation space: every observation the env can produce."""
         low = np.asarray(self.observation_low, float)
         return np.full(low.shape, -np.inf), np.full(low.shape, np.inf)
+
+    def normalisation_bounds(self, csm: bool) -> tuple[np.ndarray, np.ndarray]:
+        """The (low, high) the agent min-max maps to [-1, 1] (Algorithm 4.1, line 4) for this CSM setting.
+
+        Default: ``observation_low/high`` for both. A task whose states leave those bounds far behind
+        when ATACOM is off (the Circular Track: nothing holds the point on the track) gives wider
+        ones for ``csm=False``, so that the agent's inputs keep the same scale in both settings.
+        """
+        return np.asarray(self.observation_low, float), np.asarray(self.observation_high, float)
 
     @abstractmethod
     def initial_state(self, rng: np.random.Generator) -> State: ...
@@ -204,9 +213,8 @@ class ManifoldEnv(gym.Env):
         self.physics = task.make_physics(backend)
         k = self.controller.action_dim
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(k,), dtype=np.float32)
-        low, high = np.asarray(task.observation_low, float), np.asarray(task.observation_high, float)
         self.observation_space = gym.spaces.Box(*task.observation_limits(csm), dtype=np.float64)
-        self.observation_low, self.observation_high = low, high
+        self.observation_low, self.observation_high = task.normalisation_bounds(self.csm)  # for the agent
         self.metadata = {**self.metadata, "render_fps": round(1.0 / task.dt)}
         self._v_max = self.controller.v_max
         self.state: State | None = None

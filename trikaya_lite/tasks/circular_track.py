@@ -61,6 +61,25 @@ class CircularTrack(Task):
         high = np.array([p_max, p_max, v_max, v_max])
         return -high, high
 
+    def normalisation_bounds(self, csm: bool) -> tuple[np.ndarray, np.ndarray]:
+        """With ATACOM: the track's box (Table 5.5). Without it: what the point reaches unpushed.
+
+        Without CSM nothing holds the point on the track, and with the track's box a constant push
+        fed the agent inputs of about 110 (issue 15). The bounds here are what an episode of T s
+        reaches without a sustained push: coasting at the largest start speed v_0 = v_max gives
+        |p| <= 1 + v_0 T (exact for the zero policy), and a uniform random acceleration in
+        [-a_max, a_max] (the warm-up's actions) moves the velocity as a random walk whose
+        three-sigma spread after T s is a_max sqrt(3 T dt), so |v| <= v_0 + a_max sqrt(3 T dt).
+        For T = 4 s, dt = 1/250: |p| <= 5, |v| <= 3.19. Measured (tests/test_circular_track.py):
+        the zero, random and tracker policies stay within [-1, 1] after normalisation, a constant
+        push of a_max / 2 within [-10, 10] (it drives the point 40 away from the track).
+        """
+        if csm:
+            return super().normalisation_bounds(csm)
+        v0, a, T = float(self.gains.vel_max), float(self.gains.acc_max), self.horizon * self.dt
+        p, v = 1.0 + v0 * T, v0 + a * np.sqrt(3.0 * T * self.dt)
+        return np.array([-p, -p, -v, -v]), np.array([p, p, v, v])
+
     # ------------------------------------------------------------------ the MDP
     def initial_state(self, rng: np.random.Generator) -> State:
         """A random point on the arc y > -0.5 with a tangent velocity of speed U(0, 1).
