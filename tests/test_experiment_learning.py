@@ -1,43 +1,60 @@
-"""Learning really happens (issue 3, section 4): DDPG + ATACOM on the Circular Track, [100, 100], seed 0,
-``classroom`` preset (5,000 warm-up + 15 epochs x 2,000 steps, tau 1e-2, pre-tanh penalty 1e-3).
+"""Learning really happens (issue 15, section 3): DDPG + ATACOM at the ``classroom`` preset, [100, 100],
+numpy update, scored on 25 held-out start states (``reset(seed=54321 + i)``, never used in training).
 
-What was measured (2-core Intel Xeon, torch 2.13 CPU, one thread, seed 0), on 25 held-out start
-states (``evaluate(..., episodes=25, seed=54321)``, not the states used to pick the best epoch):
+What was measured (2-core Intel Xeon, torch 2.13 CPU, one thread; docs/learning.md has the table and
+the command ``python -m trikaya_lite.experiment.learning``), seeds 0 / 1 / 2:
 
-    agent                                   J       R       C_max
-    best-J agent of the run (epoch 14)    37.87   291.8   0.0153
-    last agent (epoch 15)                 37.93   283.0   0.0152
-    untrained agent (epoch 0)             35.69   329.5
-    random policy (uniform alpha)         35.96   346.7
-    zero / constant +0.5 / tracker        35.71 / 38.88 / 42.52 (R 330.9 / 310.3 / 698.3)
+    Circular Track   best-J agent  J 43.1 / 42.8 / 43.1   R 727 / 680 / 729
+                     tracker J 42.5 (R 698), constant 41.1, random 36.0 (R 346), zero 35.7
+    Planar Hit       best-J agent  J 68.4 / 67.0 / 29.3   (last agent 52.2 / 44.5 / 8.3)
+                     scripted striker J 82.9, random 3.9, zero 2.4
 
-Seed 1 of the same preset: best 38.08 (R 343.7), last 34.82 (R 318.5). So within this budget J
-rises about 2 above the random policy and the untrained agent, about as far as a constant push
-towards the goal, and far short of the hand-written tracker; R does not improve (the agent has
-not learned to brake at the goal). The thresholds below are half the measured gain; R is not
-asserted because it did not separate. The run takes about 70-95 s on one core.
+Before the canonical slack (issue 15) the same preset ended at J 37.9 on these start states, about a
+constant push, with R below the random policy's. The assertions take about half of the measured
+margins: Full's J within 1 of the tracker's (measured: 0.3 to 0.6 above it), R at least 85 % of the
+tracker's (measured 97-104 %), J at least 3.5 above the random policy (measured 6.8-7.1). On Planar
+Hit, J at least 12 above the random policy (the weakest seed measured +25.4) and at least 15 % of the
+striker's (weakest seed 35 %). One run each (seed 0); about 2 and 4 minutes on a quiet core.
 """
+import pytest
 import torch
 
-import trikaya_lite as tl
-from trikaya_lite.experiment import evaluate, load_run_agent, train
+from trikaya_lite.experiment import train
+from trikaya_lite.experiment.learning import held_out_scores, reference_scores
+from trikaya_lite.experiment.presets import preset_config
 
 torch.set_num_threads(1)
 
-HELD_OUT = {"episodes": 25, "seed": 54321}
-J_MARGIN = 1.0            # measured gain over random: +1.91 (seed 0), +2.12 (seed 1)
 ATACOM_TOLERANCE = 0.025  # measured C_max in every ATACOM evaluation: <= 0.0154
 
 
-def test_ddpg_with_atacom_beats_random_and_untrained_on_held_out_starts(tmp_path):
-    result = train("classroom", tmp_path / "run", seed=0, quiet=True)
-    assert result.agent.config.hidden == (100, 100) and len(result.history) == 16
-    env = tl.make("circular_track", backend="pymunk", csm=True)
-    best = evaluate(env, load_run_agent(tmp_path / "run", "best").frozen_policy(), **HELD_OUT)
-    untrained = evaluate(env, load_run_agent(tmp_path / "run", 0).frozen_policy(), **HELD_OUT)
-    random = evaluate(env, env.task.reference_policies(env)["random"], **HELD_OUT)
-    report = f"best J {best.J:.2f} (R {best.R:.1f}), untrained J {untrained.J:.2f}, random J {random.J:.2f}"
-    assert best.J > random.J + J_MARGIN, report
-    assert best.J > untrained.J + J_MARGIN, report
-    assert best.C_max < ATACOM_TOLERANCE
+@pytest.fixture(scope="module")
+def circular_track_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("learning") / "circular_track"
+    result = train(preset_config("classroom", update_backend="numpy"), out, task="circular_track", seed=0, quiet=True)
+    return result, held_out_scores(out, "circular_track"), reference_scores("circular_track")
+
+
+def test_full_reaches_the_trackers_return_on_the_circular_track(circular_track_run):
+    result, scores, refs = circular_track_run
+    best, tracker, random = scores["best"], refs["tracker"], refs["random"]
+    report = f"best J {best['J']:.2f} R {best['R']:.0f}; tracker J {tracker['J']:.2f} R {tracker['R']:.0f}"
+    assert best["J"] > tracker["J"] - 1.0, report
+    assert best["R"] >= 0.85 * tracker["R"], report
+    assert best["J"] > random["J"] + 3.5, report
+
+
+def test_atacom_holds_the_track_throughout_training(circular_track_run):
+    result, scores, _ = circular_track_run
+    assert scores["best"]["C_max"] < ATACOM_TOLERANCE
     assert max(row["C_max"] for row in result.history) < ATACOM_TOLERANCE
+
+
+def test_full_learns_planar_hit_well_above_random_and_towards_the_striker(tmp_path):
+    out = tmp_path / "planar_hit"
+    train(preset_config("classroom", update_backend="numpy"), out, task="planar_hit", seed=0, quiet=True)
+    best = held_out_scores(out, "planar_hit")["best"]
+    refs = reference_scores("planar_hit")
+    report = f"best J {best['J']:.1f}; striker {refs['striker']['J']:.1f}, random {refs['random']['J']:.1f}"
+    assert best["J"] > refs["random"]["J"] + 12.0, report
+    assert best["J"] >= 0.15 * refs["striker"]["J"], report

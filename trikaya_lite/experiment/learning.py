@@ -1,7 +1,7 @@
 """Does Full learn? Train dense agents and score them on start states the training never saw (issue 15).
 
     python -m trikaya_lite.experiment.learning --task circular_track --seeds 0 1 2 --preset classroom \\
-        --set update_backend=numpy --out runs/learning
+        --set update_backend=numpy --out runs/learning          # --lockstep: the seeds in one process
 
 For each seed: Algorithm 4.1 at the preset (resumable, in ``OUT/<task>/seed_<s>``), then the best-J
 and the last agent are evaluated (Algorithm 4.2) on ``--episodes`` held-out start states
@@ -72,6 +72,8 @@ def main(argv=None) -> int:
     parser.add_argument("--episodes", type=int, default=25)
     parser.add_argument("--held-out-seed", type=int, default=HELD_OUT_SEED)
     parser.add_argument("--out", required=True)
+    parser.add_argument("--lockstep", action="store_true",
+                        help="train the seeds together (experiment.lockstep: the same runs, numpy update, cheaper)")
     parser.add_argument("--markdown", action="store_true", help="print the table of OUT/<task>/held_out.json")
     args = parser.parse_args(argv)
     overrides = {}
@@ -91,12 +93,19 @@ def main(argv=None) -> int:
               "overrides": " ".join(args.set), "episodes": args.episodes, "held_out_seed": args.held_out_seed,
               "reference": reference_scores(args.task, args.backend, args.csm, args.episodes, args.held_out_seed),
               "seeds": {}}
+    if args.lockstep:
+        from .lockstep import train_lockstep
+        t0 = time.perf_counter()
+        train_lockstep(config, out, args.seeds, task=args.task, backend=args.backend, csm=args.csm, quiet=True)
+        seconds = (time.perf_counter() - t0) / len(args.seeds)   # per seed, for the "s per run" column
     for seed in args.seeds:
         run_dir = out / f"seed_{seed}"
         t0 = time.perf_counter()
-        train(config, run_dir, task=args.task, backend=args.backend, csm=args.csm, seed=seed, quiet=True)
+        if not args.lockstep:
+            train(config, run_dir, task=args.task, backend=args.backend, csm=args.csm, seed=seed, quiet=True)
+            seconds = time.perf_counter() - t0
         result["seeds"][str(seed)] = {**held_out_scores(run_dir, args.task, args.backend, args.csm, args.episodes,
-                                                        args.held_out_seed), "seconds": time.perf_counter() - t0}
+                                                        args.held_out_seed), "seconds": seconds}
         out.mkdir(parents=True, exist_ok=True)
         summary_file.write_text(json.dumps(result, indent=1))
     print(learning_table(result))
