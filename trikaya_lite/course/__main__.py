@@ -44,7 +44,7 @@ def _grade(args) -> int:
     for notebook in args.notebooks:
         try:
             report = grade(notebook, timeout=args.timeout, test_mode=not args.classroom)
-        except FileNotFoundError as error:
+        except (FileNotFoundError, ValueError) as error:  # missing, corrupt or not a notebook
             print(f"error: {error}", file=sys.stderr)
             return 2
         print(format_report(report, details=args.details))
@@ -66,7 +66,18 @@ def _clean(args) -> int:
     return 0
 
 
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+    if not 0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
+    return value
+
+
 def main(argv=None) -> int:
+    from .grade import TIMEOUT_HELP
     parser = argparse.ArgumentParser(prog="python -m trikaya_lite.course", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     commands = parser.add_subparsers(dest="command", required=True)
@@ -79,7 +90,7 @@ def main(argv=None) -> int:
     g.add_argument("notebooks", nargs="+")
     g.add_argument("--details", action="store_true", help="print each failing checker's full message")
     g.add_argument("--classroom", action="store_true", help="run with the classroom budgets, not test mode")
-    g.add_argument("--timeout", type=float, default=600.0, help="seconds allowed per cell (default 600)")
+    g.add_argument("--timeout", type=_seconds, metavar="SECONDS", help=TIMEOUT_HELP)
     g.set_defaults(run=_grade)
     c = commands.add_parser("clean", help="strip outputs and execution counts from notebooks in place")
     c.add_argument("notebooks", nargs="+")

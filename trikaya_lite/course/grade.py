@@ -5,11 +5,27 @@
 instead of pytest's report it prints one row per graded cell (a cell that calls a checker):
 passed, failed with the checker's first line, or not reached. Cells that are not graded but
 failed are listed too, since a broken earlier cell makes later exercises fail.
+
+What grading guards against (docs/course.md states it for instructors):
+
+* **Replaced checkers.** The notebook that runs is a copy whose graded cells first rebind
+  ``checks`` to a fresh copy of :mod:`trikaya_lite.course.checks`, executed from the package's
+  own file at that moment, so ``checks.check_x = lambda *a: 0`` in an earlier cell (or on the
+  module in ``sys.modules``) grades nothing.
+* **Hangs and dead kernels.** ``timeout`` bounds the whole notebook, kernel start included
+  (default: five times the test-mode budget its first cell states, at least 60 s); a kernel that
+  exits or crashes is noticed within a second. The report names the cell either way, and the
+  cells after it are "not run".
+
+It is not a sandbox: a student's code runs with the student's rights and can read
+``solutions/``, import the reference implementations or subvert the kernel on purpose.
 """
 from __future__ import annotations
 
 import json
 import os
+import re
+import signal
 import subprocess
 import sys
 import tempfile
@@ -22,7 +38,58 @@ import nbformat
 from .build import graded_cells
 from .testing import TEST_MODE_VARIABLE
 
-__all__ = ["ExerciseResult", "GradeReport", "grade", "format_report"]
+__all__ = ["ExerciseResult", "GradeReport", "grade", "format_report", "default_timeout", "fresh_checks",
+           "TIMEOUT_HELP"]
+
+TIMEOUT_HELP = ("seconds allowed for the whole notebook, kernel start included (default: 5 times the budget "
+                "its first cell states for the mode, at least 60 s; 600 s if it states none)")
+_BUDGET = {True: re.compile(r"about (\d+(?:\.\d+)?) s in test mode"),
+           False: re.compile(r"about (\d+(?:\.\d+)?) s to run in classroom mode")}
+# the first line of every graded cell in the graded copy: the checkers as the package defines them now
+_FRESH_CHECKS = 'checks = __import__("trikaya_lite.course.grade", fromlist=["fresh_checks"]).fresh_checks()\n'
+# seconds past the deadline before the grader kills pytest and the kernel itself (nbval could not stop the cell)
+_KILL_GRACE = 20.0
+
+
+def fresh_checks():
+    """A new module object executed from ``checks.py`` of the installed package, untouched by notebook code."""
+    import importlib.util
+    source = Path(__file__).with_name("checks.py")
+    spec = importlib.util.spec_from_file_location("trikaya_lite.course._checks_for_grading", source)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def default_timeout(nb, test_mode: bool = True) -> float:
+    """Five times the notebook's stated budget for the mode (first cell: "about N s in test mode"), >= 60 s.
+
+    A notebook that states none gets 600 s. Five times leaves room for a loaded or slower machine.
+    """
+    first = nb.cells[0].source if nb.cells else ""
+    match = _BUDGET[bool(test_mode)].search(first)
+    return max(60.0, 5.0 * float(match.group(1))) if match else 600.0
+
+
+def read_notebook(notebook: Path):
+    """The notebook, or a ValueError naming it when it is missing JSON or not a valid notebook."""
+    try:
+        return nbformat.read(notebook, as_version=4)
+    except Exception as error:  # noqa: BLE001 - NotJSONError, jsonschema's ValidationError, a decoding error...
+        first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        raise ValueError(f"{notebook} is not a readable notebook ({type(error).__name__}: {first[:160]})") from None
+
+
+def _graded_copy(nb, graded, original_dir: Path):
+    """The notebook to run: graded cells resolve ``checks`` afresh; the first code cell enters the notebook's folder."""
+    import copy
+    nb = copy.deepcopy(nb)
+    code = [cell for cell in nb.cells if cell.cell_type == "code"]
+    for _, code_index, _ in graded:
+        code[code_index].source = _FRESH_CHECKS + code[code_index].source
+    if code:  # the copy lives in a scratch folder; relative paths must mean what they mean beside the original
+        code[0].source = f"import os as _os; _os.chdir({str(original_dir)!r}); del _os\n" + code[0].source
+    return nb
 
 
 @dataclass
@@ -43,6 +110,8 @@ class GradeReport:
     seconds: float = 0.0
     pytest_output: str = ""
     returncode: int = 0
+    stopped: tuple[int, str] | None = None   # (code cell, "timed out" | "kernel died"): grading ended there
+    timeout: float = 0.0
 
     @property
     def passed(self) -> int:
@@ -59,25 +128,38 @@ def _title(checker: str) -> str:
     return title.removeprefix("Exercise: ")
 
 
-def grade(notebook, timeout: float = 600.0, test_mode: bool = True) -> GradeReport:
-    """Run ``notebook`` through ``pytest --nbval-lax`` in a subprocess and collect each exercise's outcome."""
+def grade(notebook, timeout: float | None = None, test_mode: bool = True) -> GradeReport:
+    """Run ``notebook`` through ``pytest --nbval-lax`` in a subprocess and collect each exercise's outcome.
+
+    ``timeout``: seconds for the whole notebook (None: :func:`default_timeout`). A corrupt or
+    non-notebook file is a ValueError naming it.
+    """
     notebook = Path(notebook)
     if not notebook.is_file():
         raise FileNotFoundError(f"no notebook at {notebook}")
-    nb = nbformat.read(notebook, as_version=4)
+    nb = read_notebook(notebook)
     graded = graded_cells(nb)
+    timeout = default_timeout(nb, test_mode) if timeout is None else float(timeout)
+    if not timeout > 0:
+        raise ValueError(f"timeout must be a positive number of seconds, got {timeout!r}")
     with tempfile.TemporaryDirectory(prefix="trikaya-grade-") as scratch:
-        report_path = Path(scratch) / "cells.json"
+        report_path, copy_path = Path(scratch) / "cells.json", Path(scratch) / notebook.name
+        nbformat.write(_graded_copy(nb, graded, notebook.resolve().parent), copy_path)
+        start = time.perf_counter()
         # explicit either way: the repository's conftest.py only sets the variable when it is unset
         env = {**os.environ, "TRIKAYA_GRADE_REPORT": str(report_path), "MPLBACKEND": "Agg",
-               TEST_MODE_VARIABLE: "1" if test_mode else "0"}
-        command = [sys.executable, "-m", "pytest", str(notebook.resolve()), "--nbval-lax", "--nbval-current-env",
+               "TRIKAYA_GRADE_DEADLINE": repr(time.time() + timeout), TEST_MODE_VARIABLE: "1" if test_mode else "0"}
+        command = [sys.executable, "-m", "pytest", str(copy_path), "--nbval-lax", "--nbval-current-env",
                    "--nbval-cell-timeout", str(timeout), "-p", "trikaya_lite.course._grade_plugin",
                    "-p", "no:cacheprovider", "-o", "addopts=", "-q", "--no-header", "-rN"]
-        start = time.perf_counter()
-        done = subprocess.run(command, env=env, capture_output=True, text=True, cwd=notebook.resolve().parent)
+        done = _run(command, env, notebook.resolve().parent, timeout + _KILL_GRACE, report_path)
         seconds = time.perf_counter() - start
-        cells = json.loads(report_path.read_text()) if report_path.exists() else []
+        state = json.loads(report_path.read_text()) if report_path.exists() else {}
+    cells, stopped = state.get("cells", []), state.get("stopped")
+    if stopped is None and state.get("running") is not None and done.returncode is None:  # killed by _run
+        stopped = [state["running"], "timed out"]
+        cells.append({"cell_num": state["running"], "outcome": "timed out",
+                      "error": f"grading was stopped after {timeout:g} s (--timeout)"})
     by_cell = {c["cell_num"]: c for c in cells}
     exercises = []
     for number, (_, code_index, checker) in enumerate(graded, start=1):
@@ -88,7 +170,32 @@ def grade(notebook, timeout: float = 600.0, test_mode: bool = True) -> GradeRepo
     graded_indices = {code_index for _, code_index, _ in graded}
     others = [(c["cell_num"], c["error"]) for c in cells
               if c["outcome"] != "passed" and c["cell_num"] not in graded_indices]
-    return GradeReport(notebook, exercises, others, len(cells), seconds, done.stdout + done.stderr, done.returncode)
+    return GradeReport(notebook, exercises, others, len(cells), seconds, done.stdout + done.stderr,
+                       done.returncode if done.returncode is not None else -signal.SIGKILL,
+                       tuple(stopped) if stopped else None, timeout)
+
+
+def _run(command: list, env: dict, cwd: Path, limit: float, report_path: Path) -> subprocess.CompletedProcess:
+    """Run pytest; past ``limit`` seconds kill it and its kernel (returncode None).
+
+    The kernel runs in a session of its own (jupyter_client), so killing pytest's process group
+    would leave a looping kernel behind: the plugin records its pid for this.
+    """
+    proc = subprocess.Popen(command, env=env, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        stdout, stderr = proc.communicate(timeout=limit)
+        return subprocess.CompletedProcess(command, proc.returncode, stdout, stderr)
+    except subprocess.TimeoutExpired:
+        kernel = json.loads(report_path.read_text()).get("kernel_pid") if report_path.exists() else None
+        for pid, kill in ((kernel, os.kill), (proc.pid, os.killpg)):
+            if pid:
+                try:
+                    kill(pid, signal.SIGKILL)
+                except (ProcessLookupError, PermissionError):
+                    pass
+        stdout, stderr = proc.communicate()
+        return subprocess.CompletedProcess(command, None, stdout, stderr)
 
 
 def _first_line(error: str, width: int = 90) -> str:
@@ -107,7 +214,8 @@ def format_report(report: GradeReport, details: bool = False) -> str:
     width = max([len(e.title) for e in report.exercises] + [8])
     rows.append(f"  {'#':>2}  {'exercise':<{width}}  result")
     for e in report.exercises:
-        mark = {"passed": "passed", "failed": "FAILED", "not run": "not run"}.get(e.outcome, e.outcome)
+        mark = {"passed": "passed", "failed": "FAILED", "not run": "not run", "timed out": "TIMED OUT",
+                "kernel died": "KERNEL DIED"}.get(e.outcome, e.outcome)
         rows.append(f"  {e.number:>2}  {e.title:<{width}}  {mark}")
         if details and e.error:
             rows.extend("        " + x for x in e.error.splitlines())
@@ -115,6 +223,11 @@ def format_report(report: GradeReport, details: bool = False) -> str:
             rows.append(f"      {_first_line(e.error, max(width + 10, 96))}")
     rows.append("")
     rows.append(f"  {report.passed} of {len(report.exercises)} exercises passed.")
+    if report.stopped:
+        cell, what = report.stopped
+        rows.append(f"  Grading stopped at cell {cell}: " + (
+            f"it timed out ({report.timeout:g} s allowed for the notebook; --timeout changes it)."
+            if what == "timed out" else "the kernel died (os._exit, a crash or out of memory) while it ran."))
     for cell, error in report.other_failures:
         rows.append(f"  Cell {cell} (not graded) failed: {_first_line(error)}")
     if report.other_failures:
