@@ -183,3 +183,131 @@ def test_sigkill_mid_run_and_the_same_command_resumes_with_an_identical_log(tmp_
         rows_a, rows_b = list(csv.reader(a)), list(csv.reader(b))
     assert [[c for i, c in enumerate(r) if i not in drop] for r in rows_a] == \
            [[c for i, c in enumerate(r) if i not in drop] for r in rows_b]
+
+
+# ---------------------------------------------------------------------- issue 19: resume that never throws work away
+def _copy_run(out, to):
+    import shutil
+    shutil.copytree(out, to, ignore=shutil.ignore_patterns(".lock"))
+    return to
+
+
+def _truncate(path):
+    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+
+
+def test_an_unreadable_newest_state_falls_back_to_the_newest_readable_one(tmp_path, finished_run, monkeypatch,
+                                                                          capsys):
+    """§1: a truncated last_epoch_0002.pt used to restart the run at epoch 0 (log 0 1 2 0 1 2)."""
+    _, reference = finished_run
+    out = tmp_path / "run"
+    monkeypatch.setattr(Trainer, "remove_older_states", lambda self, epoch: None)  # as if killed before removal
+    train("test", out, seed=0, quiet=True)
+    monkeypatch.undo()
+    assert len(list((out / "checkpoints").glob("last_epoch_*.json"))) == 3
+    _truncate(out / "checkpoints" / "last_epoch_0002.pt")
+    capsys.readouterr()
+    resumed = train("test", out, seed=0, quiet=True)
+    err = capsys.readouterr().err
+    assert "from last_epoch_0001" in err and "last_epoch_0002.pt" in err
+    assert [r["epoch"] for r in read_log(out)] == [0, 1, 2]
+    assert stable(read_log(out)) == stable(reference.history)
+    assert torch.equal(params(resumed.agent), params(reference.agent))
+    assert sorted(p.name for p in (out / "checkpoints").glob("last_epoch_*.json")) == ["last_epoch_0002.json"]
+
+
+def test_with_no_readable_state_the_run_is_refused_naming_the_file(tmp_path, finished_run):
+    out = _copy_run(finished_run[0], tmp_path / "run")
+    _truncate(out / "checkpoints" / "last_epoch_0002.pt")
+    log_before = (out / "log.csv").read_text()
+    with pytest.raises(ValueError, match=r"cannot resume .*last_epoch_0002\.pt"):
+        train("test", out, seed=0, quiet=True)
+    assert (out / "log.csv").read_text() == log_before  # nothing appended
+
+
+def test_a_log_with_epochs_and_no_resume_state_is_never_appended_to(tmp_path, finished_run):
+    import shutil
+    out = _copy_run(finished_run[0], tmp_path / "run")
+    shutil.rmtree(out / "checkpoints")
+    with pytest.raises(ValueError, match=r"log\.jsonl already holds epochs"):
+        train("test", out, seed=0, quiet=True)
+    assert [r["epoch"] for r in read_log(out)] == [0, 1, 2]
+
+
+def test_a_new_state_that_does_not_read_back_keeps_the_older_one(tmp_path, monkeypatch):
+    import importlib
+    train_module = importlib.import_module("trikaya_lite.experiment.train")
+    original = train_module.load_checkpoint
+
+    def unreadable_epoch_1(stem, *args):
+        if str(stem).endswith("last_epoch_0001"):
+            raise ValueError(f"checkpoint {stem}.pt cannot be read safely: simulated")
+        return original(stem, *args)
+    monkeypatch.setattr(train_module, "load_checkpoint", unreadable_epoch_1)
+    with pytest.raises(ValueError, match="simulated"):
+        train(preset_config("test", epochs=1), tmp_path / "run", seed=0, quiet=True)
+    assert (tmp_path / "run" / "checkpoints" / "last_epoch_0000.json").exists()
+
+
+# ---------------------------------------------------------------------- issue 19: one writer, sane folders
+def test_a_locked_run_folder_is_refused_and_pipeline_and_sweep_folders_too(tmp_path):
+    from trikaya_lite.experiment.folders import FolderInUse, locked
+    from trikaya_lite.experiment.pipeline import PipelineSpec, run_pipeline
+    from trikaya_lite.experiment.sweep import load_sweep, run_sweep
+    out = tmp_path / "run"
+    out.mkdir()
+    with locked(out):
+        with pytest.raises(FolderInUse, match="is in use by another process"):
+            train("test", out, seed=0, quiet=True)
+        with pytest.raises(FolderInUse, match="pipeline folder .* is in use"):
+            run_pipeline(PipelineSpec(preset="test"), out, quiet=True)
+        sweep = load_sweep({"preset": "test", "tasks": ["circular_track"], "seeds": [0], "out": str(out)})
+        with pytest.raises(FolderInUse, match="sweep folder .* is in use"):
+            run_sweep(sweep, workers=1, quiet=True)
+    assert not (out / "run.json").exists() and not (out / "pipeline.json").exists()
+    sweep = load_sweep({"preset": "test", "tasks": ["circular_track"], "seeds": [0], "out": str(tmp_path / "s")})
+    cell = tmp_path / "s" / next(iter(sweep.cells()))
+    cell.mkdir(parents=True)
+    with locked(cell):  # e.g. `trikaya pipeline --out` on one of the sweep's cells
+        with pytest.raises(FolderInUse, match="sweep cell .* is in use"):
+            run_sweep(sweep, workers=1, quiet=True)
+
+
+@pytest.mark.parametrize("out", ["", "   "])
+def test_an_empty_out_is_refused(out, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ValueError, match="must name a folder"):
+        train("test", out, seed=0, quiet=True)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_corrupt_run_json_is_named(tmp_path, finished_run):
+    out = _copy_run(finished_run[0], tmp_path / "run")
+    (out / "run.json").write_text('{"task": "circular')
+    with pytest.raises(ValueError, match=r"run\.json is corrupt"):
+        train("test", out, seed=0, quiet=True)
+    with pytest.raises(ValueError, match=r"run\.json is corrupt"):
+        load_run_agent(out, "best")
+
+
+def test_a_checkpoint_from_another_run_is_refused_naming_both(tmp_path, finished_run):
+    """§6: export wrote a [5, 5] actor out of a [100, 100] run when its best pair had been swapped."""
+    out = _copy_run(finished_run[0], tmp_path / "run")
+    small = tmp_path / "small"
+    train(preset_config("test", epochs=0, hidden=(5, 5)), small, seed=0, quiet=True)
+    for suffix in (".pt", ".json"):
+        (out / "checkpoints" / f"best{suffix}").write_bytes((small / "checkpoints" / f"best{suffix}").read_bytes())
+    with pytest.raises(ValueError, match=r"best\.json does not belong to the run in .*run\.json: hidden \[5, 5\] "
+                                         r"there, \[100, 100\] in run\.json"):
+        load_run_agent(out, "best")
+    from trikaya_lite.experiment.train import _check_belongs_to_run
+    agent = load_run_agent(out, 1)
+    with pytest.raises(ValueError, match=r"task 'planar_hit' there, 'circular_track' in run\.json"):
+        _check_belongs_to_run(out, out / "checkpoints" / "epoch_001", agent, {"run": {"task": "planar_hit"}})
+
+
+def test_a_diverging_run_says_so(tmp_path):
+    """§12: --lr 1e9 reported 'action must be finite' from inside the environment."""
+    with pytest.raises(ValueError, match=r"training diverged at epoch 1 \(non-finite parameters\); lower the "
+                                         r"learning rate"):
+        train(preset_config("test", epochs=2, actor_lr=1e9, critic_lr=1e9), tmp_path / "run", seed=0, quiet=True)

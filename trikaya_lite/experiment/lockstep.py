@@ -29,6 +29,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable
+from contextlib import ExitStack
 from pathlib import Path
 
 import numpy as np
@@ -39,8 +40,9 @@ from ..agents.fast import adam_step, single_threaded_blas, stacked_policy
 from ..metrics import EpisodeRecord, compute_metrics
 from ..tasks.vector import VectorManifoldEnv, supports_vector
 from .evaluate import rollout_vector
+from .folders import checked_dir, locked
 from .logs import ResourceMeter
-from .train import RunSpec, Trainer, TrainResult, _prepare_out, _progress, latest_state, vector_eval_env
+from .train import RunSpec, Trainer, TrainResult, _progress, diverged, vector_eval_env
 
 __all__ = ["BatchedDDPG", "Lockstep", "check_alike", "check_seeds", "lockstep_config", "train_lockstep"]
 
@@ -436,6 +438,9 @@ class Lockstep:
                 action = np.stack([trainer.warmup_rng.uniform(low, high) for trainer in self.trainers])
             else:
                 action = batched.explore(obs)
+                finite = np.isfinite(action).all(axis=1)
+                if not finite.all():  # a seed's actor diverged: say so, not "actions must be finite"
+                    raise diverged(self.epoch, agents[int(np.argmin(finite))].seed)
             next_obs, reward, terminated, truncated, _ = envs.step(action)
             batched.store(obs, action, reward, next_obs, terminated)
             obs = next_obs
@@ -493,6 +498,7 @@ class Lockstep:
         CPU, memory) are those of the whole lockstep epoch.
         """
         cfg = self.config
+        self.epoch = epoch  # for error messages
         self.meter.start()
         t0 = time.perf_counter()
         if epoch == 0:
@@ -503,8 +509,7 @@ class Lockstep:
             self.batched.write_back()
             for agent, finite in zip(self.batched.agents, self.batched.parameters_finite()):
                 if not finite:
-                    raise ValueError(f"training diverged: non-finite network parameters after epoch {epoch} "
-                                     f"(seed {agent.seed})")
+                    raise diverged(epoch, agent.seed)
         t1 = time.perf_counter()
         metrics = self.evaluate()
         t2 = time.perf_counter()
@@ -573,19 +578,6 @@ def check_seeds(seeds) -> list[int]:
     return [int(s) for s in seeds]
 
 
-def _start_epoch(trainer: Trainer, overwrite: bool, resume: bool) -> int:
-    """Prepare ``trainer.out`` as ``train`` does and restore its last complete epoch; the next epoch to run."""
-    if trainer.out is None:
-        return 0
-    _prepare_out(trainer.out, trainer.spec, overwrite)
-    state = latest_state(trainer.out)
-    if state is None:
-        return 0
-    if not resume:
-        raise ValueError(f"{trainer.out} already holds a run; pass resume=True or overwrite=True")
-    return trainer.restore(state) + 1
-
-
 def train_lockstep(config: DDPGConfig | str | None = None, out: str | Path | None = None,
                    seeds=(0,), *, task: str = "circular_track", backend: str = "pymunk", csm: bool = True,
                    eval_seed: int = 12345, quiet: bool | None = None, overwrite: bool = False,
@@ -606,23 +598,27 @@ def train_lockstep(config: DDPGConfig | str | None = None, out: str | Path | Non
     quiet = running_as_test() if quiet is None else quiet
     trainers = []
     for seed in seeds:
-        spec = RunSpec(config=config, task=task, backend=backend, csm=bool(csm), seed=seed, eval_seed=int(eval_seed))
+        spec = RunSpec(config=config, task=task, backend=backend, csm=csm, seed=seed, eval_seed=int(eval_seed))
         trainer = Trainer(spec, None if out is None else Path(out) / f"seed_{seed}", quiet)
         if initialize is not None:
             initialize(seed, trainer.agent)
         trainers.append(trainer)
     check_alike([t.agent for t in trainers])  # before anything is written
-    starts = [_start_epoch(trainer, overwrite, resume) for trainer in trainers]
-    bar = _progress(config.epochs + 1, f"epochs, {len(seeds)} seeds in lockstep", quiet, initial=min(starts))
-    group = None
-    for epoch in range(min(starts), config.epochs + 1):
-        active = [trainer for trainer, start in zip(trainers, starts) if start <= epoch]
-        if group is None or group.trainers != active:  # seeds that were behind have caught up
-            group = Lockstep(active)
-        rows = group.run_epoch(epoch)
-        for trainer, row in zip(active, rows):
-            trainer.end_epoch(row)
-        bar.set_postfix(J=f"{np.mean([r['J'] for r in rows]):.2f}", C_max=f"{max(r['C_max'] for r in rows):.1e}")
-        bar.update(1)
-    bar.close()
+    with ExitStack() as stack:
+        for trainer in trainers:  # each seed folder has one writer, as a plain run's
+            if trainer.out is not None:
+                stack.enter_context(locked(checked_dir(trainer.out, "out"), "run folder"))
+        starts = [trainer.start(overwrite, resume) for trainer in trainers]
+        bar = _progress(config.epochs + 1, f"epochs, {len(seeds)} seeds in lockstep", quiet, initial=min(starts))
+        group = None
+        for epoch in range(min(starts), config.epochs + 1):
+            active = [trainer for trainer, start in zip(trainers, starts) if start <= epoch]
+            if group is None or group.trainers != active:  # seeds that were behind have caught up
+                group = Lockstep(active)
+            rows = group.run_epoch(epoch)
+            for trainer, row in zip(active, rows):
+                trainer.end_epoch(row)
+            bar.set_postfix(J=f"{np.mean([r['J'] for r in rows]):.2f}", C_max=f"{max(r['C_max'] for r in rows):.1e}")
+            bar.update(1)
+        bar.close()
     return {seed: TrainResult(t.agent, t.history, t.best, t.out) for seed, t in zip(seeds, trainers)}

@@ -186,16 +186,17 @@ def run_seed(spec: PipelineSpec, out: Path, seed: int, quiet: bool = False) -> N
 
 def run_pipeline(spec: PipelineSpec, out: str | Path, quiet: bool = False) -> dict:
     """Full -> pruning -> Ticket -> Random Short for every seed, then the summary and figures."""
+    from .folders import checked_dir, locked
     from .report import write_report
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    spec_file = out / "pipeline.json"
-    if spec_file.exists() and json.loads(spec_file.read_text()) != spec.to_dict():
-        raise ValueError(f"{out} holds a different pipeline; use another --out or remove it")
-    _write_json(spec_file, spec.to_dict())
-    for seed in spec.seeds:
-        run_seed(spec, out, seed, quiet)
-    return write_report(out, spec)
+    out = checked_dir(out)
+    with locked(out, "pipeline folder"):  # one writer per pipeline folder (and none while a sweep holds it)
+        spec_file = out / "pipeline.json"
+        if spec_file.exists() and json.loads(spec_file.read_text()) != spec.to_dict():
+            raise ValueError(f"{out} holds a different pipeline; use another --out or remove it")
+        _write_json(spec_file, spec.to_dict())
+        for seed in spec.seeds:
+            run_seed(spec, out, seed, quiet)
+        return write_report(out, spec)
 
 
 def _write_json(path: Path, data) -> None:

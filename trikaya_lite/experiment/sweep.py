@@ -29,10 +29,13 @@ import os
 import time
 import traceback
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
 
+
 from . import stats
+from .folders import checked_dir, locked
 from .logs import read_log
 from .pipeline import BRANCHES, PipelineSpec, _write_json, run_seed
 
@@ -42,6 +45,7 @@ SWEEP_KEYS = {"preset": str, "tasks": list, "seeds": list, "sparsities": list, "
               "out": str, "method": str, "n_boot": int, "cell_reports": bool, "overrides": dict, "algorithm": list,
               "prune_critic": bool}
 REQUIRED_KEYS = ("tasks", "seeds", "out")
+PIPELINE_SETS = {"hidden"}   # DDPGConfig fields the pipeline passes itself, so not allowed in 'overrides'
 BRANCH_LABELS = {"full": "Baseline (Full)", "ticket": "LTH (Trikaya)", "random_short": "Baseline (Short)"}
 
 
@@ -92,6 +96,15 @@ class SweepSpec:
                 raise ValueError(f"sweep key 'sparsities': entries must lie in (0, 1) or be null, got {zeta!r}")
         if not isinstance(self.prune_critic, bool):
             raise ValueError(f"sweep key 'prune_critic' must be true or false, got {self.prune_critic!r}")
+        if not str(self.out).strip():
+            raise ValueError(f"sweep key 'out' must name a folder, got {self.out!r}")
+        # the pipeline sets hidden itself (Table 5.1 / 5.4, then the ticket's sizes): an override would collide
+        clash = sorted(set(self.overrides) & PIPELINE_SETS)
+        if clash:
+            key = clash[0]
+            raise ValueError(f"sweep key 'overrides' may not set {key!r} (got {self.overrides[key]!r}): the "
+                             f"pipeline sets it (Table 5.1 / 5.4 for Full, the ticket's sizes after pruning); "
+                             f"run `python -m trikaya_lite pipeline --hidden N1 N2` for other full sizes")
         if not isinstance(self.n_boot, int) or self.n_boot < 1:
             raise ValueError(f"sweep key 'n_boot' must be a positive integer, got {self.n_boot!r}")
         from ..tasks import BACKENDS, TASKS
@@ -268,9 +281,18 @@ def run_sweep(sweep: SweepSpec, workers: int | None = None, ray: str | None = No
     if ray:
         _import_ray()
     log = (lambda message: None) if quiet else (lambda message: print(f"sweep: {message}", flush=True))
-    out = Path(sweep.out)
-    out.mkdir(parents=True, exist_ok=True)
-    cells = sweep.cells()
+    out = checked_dir(sweep.out, "sweep key 'out'")
+    with ExitStack() as stack:
+        # one sweep per folder, and no `pipeline` command on its cells meanwhile (the workers' runs lock their own)
+        stack.enter_context(locked(out, "sweep folder"))
+        cells = sweep.cells()
+        for name in cells:
+            stack.enter_context(locked(checked_dir(out / name, "sweep cell"), "sweep cell"))
+        return _run_locked(sweep, out, cells, workers, ray, log)
+
+
+def _run_locked(sweep: SweepSpec, out: Path, cells: dict, workers: int | None, ray: str | None, log) -> dict:
+    """:func:`run_sweep` once the sweep folder and its cells are locked."""
     jobs, skipped = [], []
     for name, spec in cells.items():
         _prepare_cell(spec, out / name)

@@ -11,6 +11,10 @@ the only state carried between epochs is the agent, its replay buffer, the optim
 and the random generators. They are all saved with every epoch in ``last_epoch_NNNN``; a run
 killed at any moment and restarted with the same arguments continues from the last complete
 epoch and writes the same log as an uninterrupted run (apart from the machine columns).
+If the newest resume state is unreadable (truncated, edited), the run resumes from the newest
+readable one and says so on stderr; with none readable it refuses, naming the files, rather than
+start again over a log that holds finished epochs. One process at a time may write to ``out``
+(:func:`~trikaya_lite.experiment.folders.locked`).
 
 ``algo='sac'`` runs the same loop with the SAC agent of Appendix A (:mod:`trikaya_lite.agents.sac`):
 its log adds the entropy metric E and the temperature alpha, and its run.json names ``algo``
@@ -28,7 +32,9 @@ from __future__ import annotations
 
 import json
 import shutil
+import sys
 import time
+from contextlib import ExitStack
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -42,13 +48,14 @@ from ..agents.sac import SAC, SACConfig
 from ..metrics import compute_metrics
 from ..tasks import TASKS
 from ..tasks.vector import VectorManifoldEnv, supports_vector
-from .checkpoints import load_agent, load_checkpoint, save_agent, save_checkpoint
+from .checkpoints import load_agent_with_metadata, load_checkpoint, save_agent, save_checkpoint
+from .folders import checked_dir, locked
 from .evaluate import evaluate, rollout_vector
 from .logs import COLUMNS, SAC_COLUMNS, EpochLog, ResourceMeter
 from .presets import PRESETS, preset_config
 
-__all__ = ["RunSpec", "TrainResult", "Trainer", "train", "latest_state", "load_run_agent", "REWIND_EPOCHS",
-           "ALGORITHMS", "config_for"]
+__all__ = ["RunSpec", "TrainResult", "Trainer", "train", "latest_state", "resume_point", "load_run_agent",
+           "read_run_spec", "diverged", "REWIND_EPOCHS", "ALGORITHMS", "config_for"]
 
 REWIND_EPOCHS = (0, 1, 2)
 # algo -> (agent class, config class, log columns)
@@ -73,6 +80,12 @@ def config_for(algo: str, preset: str, **overrides) -> DDPGConfig | SACConfig:
     return SACConfig.from_preset(PRESETS[preset], **overrides)
 
 
+def diverged(epoch: int, seed: int | None = None) -> ValueError:
+    """The error of a run whose networks became non-finite during ``epoch`` (e.g. a learning rate of 1e9)."""
+    which = "" if seed is None else f" (seed {seed})"
+    return ValueError(f"training diverged at epoch {epoch}{which} (non-finite parameters); lower the learning rate")
+
+
 def _algo_of(config) -> str:
     return "sac" if isinstance(config, SACConfig) else "ddpg"
 
@@ -90,6 +103,8 @@ class RunSpec:
     algo: str | None = None     # 'ddpg' | 'sac'; None: the config's
 
     def __post_init__(self):
+        from ..tasks.base import check_flag
+        check_flag("csm", self.csm)
         self.algo = _algo_of(self.config) if self.algo is None else _check_algo(self.algo)
         if not isinstance(self.config, ALGORITHMS[self.algo][1]):
             raise ValueError(f"algo {self.algo!r} needs a {ALGORITHMS[self.algo][1].__name__}, "
@@ -150,6 +165,7 @@ class Trainer:
         self.env_steps = 0
         self.log = EpochLog(self.out, columns) if self.out is not None else None
         self.meter = ResourceMeter()
+        self.epoch = 0  # the epoch being run, for error messages
 
     # ------------------------------------------------------------------ Algorithm 4.3
     def collect(self, steps: int, learn: bool, desc: str) -> None:
@@ -167,6 +183,8 @@ class Trainer:
         bar = _progress(steps, desc, self.quiet, leave=False)
         for t in range(1, steps + 1):
             action = self.warmup_rng.uniform(low, high) if uniform else agent.explore(obs)
+            if not np.isfinite(action).all():  # the actor's parameters are: say so, not "action must be finite"
+                raise diverged(self.epoch)
             next_obs, reward, terminated, truncated, _ = env.step(action)
             agent.store(obs, action, reward, next_obs, terminated)
             obs = next_obs
@@ -210,6 +228,7 @@ class Trainer:
     def run_epoch(self, epoch: int) -> dict:
         """Epoch 0: warm-up and the untrained agent's metrics; epoch i: LEARN, then metrics."""
         cfg = self.spec.config
+        self.epoch = epoch
         self.meter.start()
         t0 = time.perf_counter()
         if epoch == 0:
@@ -218,7 +237,7 @@ class Trainer:
         else:
             self.collect(cfg.steps_per_epoch, learn=True, desc=f"epoch {epoch}")
             if not self.agent.parameters_finite():
-                raise ValueError(f"training diverged: non-finite network parameters after epoch {epoch}")
+                raise diverged(epoch)
         t1 = time.perf_counter()
         visited = [] if self.spec.algo == "sac" else None
         metrics = self.evaluate(visited)
@@ -250,7 +269,10 @@ class Trainer:
 
     # ------------------------------------------------------------------ resume
     def save_state(self, epoch: int) -> None:
-        """Everything needed to continue after ``epoch``: written first, older states removed after."""
+        """Everything needed to continue after ``epoch``: written and read back first, older states removed after.
+
+        Until the new state has been verified, the older one stays the resume point.
+        """
         ckpt = self.out / "checkpoints"
         tensors = {"agent": self.agent.state_dict(), "replay": self.agent.replay.state_dict(),
                    "torch_rng": torch.get_rng_state()}
@@ -259,6 +281,12 @@ class Trainer:
                 "rng": {"agent": self.agent.rng_state(), "env": self.env.np_random.bit_generator.state,
                         "warmup": self.warmup_rng.bit_generator.state}}
         save_checkpoint(ckpt / f"last_epoch_{epoch:04d}", tensors, meta)
+        load_checkpoint(ckpt / f"last_epoch_{epoch:04d}")  # raises (older states kept) if it does not read back
+        self.remove_older_states(epoch)
+
+    def remove_older_states(self, epoch: int) -> None:
+        """Delete every resume state but ``last_epoch_<epoch>`` (which has been verified)."""
+        ckpt = self.out / "checkpoints"
         for old in ckpt.glob("last_epoch_*.json"):
             if old.stem != f"last_epoch_{epoch:04d}":
                 old.unlink()
@@ -279,18 +307,76 @@ class Trainer:
             self.log.rewrite(self.history)
         return int(meta["epoch"])
 
+    def start(self, overwrite: bool = False, resume: bool = True) -> int:
+        """Prepare ``out`` (which the caller has locked) and restore its resume point: the next epoch to run.
 
-def latest_state(out: str | Path) -> Path | None:
-    """The newest complete ``last_epoch_NNNN`` checkpoint in ``out`` (sha256 verified), or None."""
-    ckpt = Path(out) / "checkpoints"
-    for js in sorted(ckpt.glob("last_epoch_*.json"), reverse=True):
+        A log that holds epochs with no resume state to continue them is refused: appending
+        epoch 0 after them would corrupt it (``0 1 2 0 1 2``).
+        """
+        if self.out is None:
+            return 0
+        _prepare_out(self.out, self.spec, overwrite)
+        state = resume_point(self.out)
+        if state is None:
+            logged = self.log.jsonl_path.exists() and self.log.jsonl_path.read_text().strip()
+            if logged:
+                raise ValueError(f"{self.log.jsonl_path} already holds epochs but {self.out / 'checkpoints'} has no "
+                                 f"resume state to continue them; pass overwrite=True (--overwrite) to start afresh")
+            return 0
+        if not resume:
+            raise ValueError(f"{self.out} already holds a run; pass resume=True or overwrite=True")
+        return self.restore(state) + 1
+
+
+def _states(out: str | Path):
+    """(stem, None) for each readable ``last_epoch_NNNN`` of ``out``, newest first, or (stem, error message)."""
+    for js in sorted((Path(out) / "checkpoints").glob("last_epoch_*.json"), reverse=True):
         stem = js.with_suffix("")
         try:
             load_checkpoint(stem)
-        except ValueError:
+        except ValueError as error:
+            yield stem, str(error)
             continue
-        return stem
+        yield stem, None
+
+
+def latest_state(out: str | Path) -> Path | None:
+    """The newest readable ``last_epoch_NNNN`` checkpoint in ``out`` (sha256 verified), or None."""
+    return next((stem for stem, error in _states(out) if error is None), None)
+
+
+def resume_point(out: str | Path) -> Path | None:
+    """Where a run in ``out`` resumes: its newest readable resume state, or None if it has none at all.
+
+    Newer unreadable states are skipped with a message on stderr; if there are resume states
+    but none is readable, a ValueError names them (restarting would throw the finished epochs away).
+    """
+    problems = []
+    for stem, error in _states(out):
+        if error is None:
+            if problems:
+                print(f"trikaya: resuming {out} from {stem.name}, the newest readable resume state; skipped "
+                      f"{'; '.join(problems)}", file=sys.stderr)
+            return stem
+        problems.append(error)
+    if problems:
+        raise ValueError(f"cannot resume {out}: no readable resume state ({'; '.join(problems)}); move the "
+                         f"checkpoints away or pass overwrite=True (--overwrite) to start afresh")
     return None
+
+
+def read_run_spec(out: str | Path) -> dict:
+    """The parsed ``<out>/run.json``; an unreadable one is a ValueError naming the file."""
+    run_file = Path(out) / "run.json"
+    try:
+        saved = json.loads(run_file.read_text())
+    except FileNotFoundError:
+        raise ValueError(f"{out} is not a training run: it has no run.json") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise ValueError(f"{run_file} is corrupt: {error}") from None
+    if not isinstance(saved, dict):
+        raise ValueError(f"{run_file} is corrupt: expected a JSON object, got {type(saved).__name__}")
+    return saved
 
 
 def _prepare_out(out: Path, spec: RunSpec, overwrite: bool) -> None:
@@ -301,7 +387,7 @@ def _prepare_out(out: Path, spec: RunSpec, overwrite: bool) -> None:
             target = out / name
             shutil.rmtree(target) if target.is_dir() else target.unlink(missing_ok=True)
     if run_file.exists():
-        saved = json.loads(run_file.read_text())
+        saved = read_run_spec(out)
         try:  # a run.json from before a config field existed compares with that field's default
             saved = RunSpec.from_dict(saved).to_dict()
         except (TypeError, ValueError, KeyError):
@@ -354,41 +440,69 @@ def train(config: DDPGConfig | SACConfig | str | None = None, out: str | Path | 
     if not isinstance(config, (DDPGConfig, SACConfig)):
         raise ValueError(f"config must be a DDPGConfig, a SACConfig or a preset name, got {type(config).__name__}")
     quiet = running_as_test() if quiet is None else quiet
-    spec = RunSpec(config, task, backend, bool(csm), int(seed), int(eval_seed), algo)
-    trainer = Trainer(spec, out, quiet)
-    if initialize is not None:
-        initialize(trainer.agent)
-    start = 0
-    if out is not None:
-        _prepare_out(Path(out), spec, overwrite)
-        state = latest_state(out)
-        if state is not None:
-            if not resume:
-                raise ValueError(f"{out} already holds a run; pass resume=True or overwrite=True")
-            start = trainer.restore(state) + 1
-    bar = _progress(config.epochs + 1, "epochs", quiet, initial=start)
-    for epoch in range(start, config.epochs + 1):
-        row = trainer.run_epoch(epoch)
-        trainer.end_epoch(row)
-        bar.set_postfix(J=f"{row['J']:.2f}", R=f"{row['R']:.0f}", C_max=f"{row['C_max']:.1e}")
-        bar.update(1)
-    bar.close()
-    return TrainResult(trainer.agent, trainer.history, trainer.best, Path(out) if out is not None else None)
+    spec = RunSpec(config, task, backend, csm, int(seed), int(eval_seed), algo)
+    with ExitStack() as stack:
+        if out is not None:
+            out = checked_dir(out, "out")
+            stack.enter_context(locked(out, "run folder"))  # one writer per run, until training ends
+        trainer = Trainer(spec, out, quiet)
+        if initialize is not None:
+            initialize(trainer.agent)
+        start = trainer.start(overwrite, resume)
+        bar = _progress(config.epochs + 1, "epochs", quiet, initial=start)
+        for epoch in range(start, config.epochs + 1):
+            row = trainer.run_epoch(epoch)
+            trainer.end_epoch(row)
+            bar.set_postfix(J=f"{row['J']:.2f}", R=f"{row['R']:.0f}", C_max=f"{row['C_max']:.1e}")
+            bar.update(1)
+        bar.close()
+    return TrainResult(trainer.agent, trainer.history, trainer.best, out)
 
 
 def load_run_agent(out: str | Path, which: str | int = "best") -> DDPG | SAC:
-    """An agent saved by a run (a DDPG or a SAC): ``'best'``, ``'last'`` or a rewind epoch 0, 1, 2."""
+    """An agent saved by a run (a DDPG or a SAC): ``'best'``, ``'last'`` or a rewind epoch 0, 1, 2.
+
+    The checkpoint must belong to the run: its task, observation size and hidden sizes are
+    checked against ``run.json`` (a ``best`` pair copied from another run is refused).
+    """
     ckpt = Path(out) / "checkpoints"
     if which == "last":
         stem = latest_state(out)
         if stem is None:
             raise ValueError(f"{out} has no complete epoch checkpoint")
-        return load_agent(stem)
-    if isinstance(which, int):
+    elif isinstance(which, int) and not isinstance(which, bool):
         if which not in REWIND_EPOCHS:
             raise ValueError(f"epoch checkpoints exist for epochs {REWIND_EPOCHS}, got {which}")
-        return load_agent(ckpt / f"epoch_{which:03d}")
-    if which == "best":
-        return load_agent(ckpt / "best")
-    raise ValueError(f"which must be 'best', 'last' or one of {REWIND_EPOCHS}, got {which!r}")
+        stem = ckpt / f"epoch_{which:03d}"
+    elif which == "best":
+        stem = ckpt / "best"
+    else:
+        raise ValueError(f"which must be 'best', 'last' or one of {REWIND_EPOCHS}, got {which!r}")
+    agent, meta = load_agent_with_metadata(stem)
+    _check_belongs_to_run(out, stem, agent, meta)
+    return agent
+
+
+def _check_belongs_to_run(out: str | Path, stem: Path, agent: DDPG | SAC, meta: dict) -> None:
+    """ValueError naming both files if the checkpoint ``stem`` was not written by the run of ``out``."""
+    saved = read_run_spec(out)
+    config = saved.get("config", {}) if isinstance(saved.get("config"), dict) else {}
+    task = saved.get("task")
+    expected = {"task": task, "hidden": config.get("hidden"),
+                "critic hidden": config.get("critic_hidden") or config.get("hidden")}
+    found = {"task": meta.get("run", {}).get("task", task), "hidden": list(agent.actor.hidden),
+             "critic hidden": list(agent.critic.hidden)}
+    if task in TASKS:
+        expected["observation size"] = len(TASKS[task]().observation_low)
+        found["observation size"] = agent.obs_dim
+    wrong = [f"{key} {found[key]!r} there, {expected[key]!r} in run.json" for key in expected
+             if expected[key] is not None and _comparable(found[key]) != _comparable(expected[key])]
+    if wrong:
+        raise ValueError(f"checkpoint {stem}.json does not belong to the run in {Path(out) / 'run.json'}: "
+                         + "; ".join(wrong))
+
+
+def _comparable(value):
+    """Tuples and lists compare alike (JSON has only lists)."""
+    return list(value) if isinstance(value, (list, tuple)) else value
 
