@@ -61,3 +61,83 @@ def test_parser_has_room_for_later_commands():
     from trikaya_lite import cli
     assert set(cli.COMMANDS) >= {"train"}
     assert build_parser().prog == "trikaya"
+
+
+# ---------------------------------------------------------------------- issue 19: one line, exit 2
+TINY = ["train", "--preset", "test", "--epochs", "0", "--quiet"]
+
+
+def _one_line_error(capsys, fragment):
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and fragment in err and "error:" in err, err
+    return err
+
+
+def test_a_second_process_on_the_same_out_is_refused_until_the_first_is_killed(tmp_path, capsys):
+    """§2: two identical trainings both exited 0 and logged every epoch twice. SIGKILL must release the lock."""
+    import os
+    import signal
+    out = tmp_path / "run"
+    out.mkdir()
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import sys, time\nfrom trikaya_lite.experiment.folders import locked\n"
+         "with locked(sys.argv[1]):\n    print('locked', flush=True)\n    time.sleep(120)", str(out)],
+        stdout=subprocess.PIPE, text=True, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        assert main(TINY + ["--out", str(out)]) == 2
+        _one_line_error(capsys, "is in use by another process")
+        assert not (out / "run.json").exists()
+    finally:
+        holder.send_signal(signal.SIGKILL)
+        holder.wait()
+    assert main(TINY + ["--out", str(out)]) == 0
+    assert [r["epoch"] for r in read_log(out)] == [0]
+
+
+def test_an_empty_out_is_refused(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(TINY + ["--out", ""])
+    assert exit_info.value.code == 2
+    _one_line_error(capsys, "argument --out: expected a path, got ''")
+
+
+def test_bad_out_folders_are_one_line_errors(tmp_path, capsys, monkeypatch):
+    """§9: FileExistsError, NotADirectoryError and PermissionError tracebacks before."""
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    assert main(TINY + ["--out", str(afile)]) == 2
+    _one_line_error(capsys, "afile' is a file, not a folder")
+    assert main(TINY + ["--out", str(afile / "run")]) == 2
+    _one_line_error(capsys, "lies under")
+    assert main(TINY + ["--seeds", "0", "1", "--out", str(afile)]) == 2
+    _one_line_error(capsys, "lies under")
+    from pathlib import Path
+
+    def refuse(self, *args, **kwargs):
+        raise PermissionError(13, "Permission denied", str(self))
+    monkeypatch.setattr(Path, "mkdir", refuse)  # the suite may run as root, for whom nothing is refused
+    assert main(TINY + ["--out", str(tmp_path / "locked_away")]) == 2
+    _one_line_error(capsys, "cannot create out")
+
+
+def test_export_to_a_bad_place_is_a_one_line_error(tmp_path, capsys):
+    run = tmp_path / "run"
+    assert main(TINY + ["--hidden", "5", "5", "--out", str(run)]) == 0
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    capsys.readouterr()
+    assert main(["export", str(run), "--out", str(afile / "policy.npz")]) == 2
+    _one_line_error(capsys, "policy.npz': its folder")
+    assert main(["export", str(run), "--out", str(tmp_path)]) == 2
+    _one_line_error(capsys, "is a folder")
+    (run / "run.json").write_text("{")
+    assert main(["export", str(run), "--out", str(tmp_path / "p.npz")]) == 2
+    _one_line_error(capsys, "run.json is corrupt")
+
+
+def test_a_huge_learning_rate_says_training_diverged(tmp_path, capsys):
+    """§12: --lr 1e9 reported 'action must be finite'."""
+    argv = ["train", "--preset", "test", "--epochs", "2", "--lr", "1e9", "--quiet", "--out", str(tmp_path / "r")]
+    assert main(argv) == 2
+    _one_line_error(capsys, "training diverged at epoch 1 (non-finite parameters); lower the learning rate")

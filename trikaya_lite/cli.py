@@ -37,6 +37,13 @@ def _number(kind, accept, what: str) -> Callable[[str], float]:
     return parse
 
 
+def _path(text: str) -> str:
+    """An argparse type for --out: an empty name would write a whole run into the current directory."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"expected a path, got {text!r}")
+    return text
+
+
 _positive_int = _number(int, lambda v: v >= 1, "a positive integer")
 _non_negative_int = _number(int, lambda v: v >= 0, "an integer >= 0")
 _positive_float = _number(float, lambda v: 0 < v < float("inf"), "a positive finite number")
@@ -66,7 +73,8 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
                         "as separate runs with --update-backend numpy)")
     p.add_argument("--eval-seed", type=_non_negative_int, default=12345,
                    help="evaluation episode i starts from reset(seed=eval_seed + i) (default %(default)s)")
-    p.add_argument("--out", required=True, help="run directory: logs, checkpoints; an existing run there resumes")
+    p.add_argument("--out", required=True, type=_path,
+                   help="run directory: logs, checkpoints; an existing run there resumes")
     p.add_argument("--epochs", type=_non_negative_int, help="override the preset's number of epochs")
     p.add_argument("--steps-per-epoch", type=_positive_int, help="override the preset's steps per epoch")
     p.add_argument("--episodes-per-test", type=_positive_int, help="override the preset's evaluation episodes")
@@ -171,7 +179,7 @@ def add_pipeline_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seeds", nargs="+", type=_non_negative_int, default=[0], help="seeds (default 0)")
     p.add_argument("--preset", default="classroom", choices=sorted(PRESETS), help="budget (default %(default)s)")
     p.add_argument("--threads", type=_positive_int, default=1, help="torch threads (default %(default)s)")
-    p.add_argument("--out", required=True, help="results folder; an interrupted pipeline there resumes")
+    p.add_argument("--out", required=True, type=_path, help="results folder; an interrupted pipeline there resumes")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
@@ -224,7 +232,7 @@ def _which(text: str):
 
 def add_export_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("run_dir", metavar="RUN_DIR", help="a training run directory (from `train`)")
-    p.add_argument("--out", required=True, help="the .npz file to write")
+    p.add_argument("--out", required=True, type=_path, help="the .npz file to write")
     p.add_argument("--which", type=_which, default="best",
                    help="checkpoint: best (default), last, or rewind epoch 0, 1, 2")
     p.add_argument("--onnx", metavar="PATH", help="also write an ONNX model (needs the onnx package)")
@@ -247,13 +255,16 @@ def run_export(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------- grade
 def add_grade_arguments(p: argparse.ArgumentParser) -> None:
+    from .course.grade import TIMEOUT_HELP
     p.add_argument("notebook", help="an exercise notebook, e.g. exercises/03_constraints.ipynb")
     p.add_argument("--details", action="store_true", help="show the full message of every failed exercise")
+    p.add_argument("--timeout", type=_positive_float, metavar="SECONDS", help=TIMEOUT_HELP)
 
 
 def run_grade(args: argparse.Namespace) -> int:
     from .course.__main__ import main as course_main
-    return course_main(["grade", args.notebook] + (["--details"] if args.details else []))
+    return course_main(["grade", args.notebook] + (["--details"] if args.details else [])
+                       + (["--timeout", repr(args.timeout)] if args.timeout else []))
 
 
 COMMANDS: dict[str, tuple[str, Callable, Callable]] = {
@@ -285,6 +296,9 @@ def main(argv: list[str] | None = None) -> int:
         return COMMANDS[args.command][2](args)
     except ValueError as error:  # a bad value found past argparse (hidden sizes, a different run in --out)
         print(f"trikaya {args.command}: error: {error}", file=sys.stderr)
+        return 2
+    except OSError as error:  # a file system refusal no check foresaw: still one line naming the file
+        print(f"trikaya {args.command}: error: {error.strerror or error}: {error.filename or ''}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"trikaya {args.command}: interrupted; rerun the same command to resume", file=sys.stderr)

@@ -53,10 +53,20 @@ def export_actor(agent, path: str | Path, **metadata) -> Path:
                   action_scale=np.float32(actor.action_scale))
     meta = {"format": FORMAT, "obs_dim": agent.obs_dim, "action_dim": agent.action_dim,
             "hidden": list(actor.hidden), "full_hidden": list(agent.actor.hidden), **metadata}
+    from .experiment.folders import checked_dir
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "wb") as f:  # an explicit file: np.savez would append '.npz' to other names
-        np.savez(f, **arrays, meta=np.array(json.dumps(meta)))
+    if not path.name or path.is_dir():
+        raise ValueError(f"export --out {str(path)!r} is a folder; name the .npz file to write")
+    try:
+        checked_dir(path.parent, "its folder")
+    except ValueError as error:
+        raise ValueError(f"export --out {str(path)!r}: {error}") from None
+    try:
+        with open(path, "wb") as f:  # an explicit file: np.savez would append '.npz' to other names
+            np.savez(f, **arrays, meta=np.array(json.dumps(meta)))
+    except OSError as error:  # disk full, permission: no half-written export left behind
+        path.unlink(missing_ok=True)
+        raise ValueError(f"cannot write {path}: {error.strerror or error}") from None
     return path
 
 
