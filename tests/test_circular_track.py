@@ -6,7 +6,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import trikaya_lite as tl
-from trikaya_lite.experiment import evaluate, rollout
+from trikaya_lite.experiment import evaluate, rollout, train
 
 BACKENDS = ["pymunk", "mujoco"]
 
@@ -148,3 +148,63 @@ def test_observation_space_contains_every_observation():
         for _ in range(1000):
             obs, *_ = env.step(policy(obs))
             assert env.observation_space.contains(obs)
+
+
+# ---------------------------------------------------------------------- issue 19: gymnasium's order, real booleans
+def test_stepping_after_the_episode_ended_raises_until_reset():
+    """§4: after a termination every step returned the goal reward again; after truncation steps went on.
+
+    gymnasium's OrderEnforcing raises ResetNeeded for a step before reset, and Env.step calls a
+    step after terminated/truncated undefined: both are EpisodeOver (a ResetNeeded and a RuntimeError).
+    """
+    from gymnasium.error import ResetNeeded
+
+    from trikaya_lite.tasks.base import EpisodeOver
+    env = tl.make("circular_track", duration=0.02, seed=0)  # a horizon of 5 steps
+    for _ in range(4):
+        assert env.step([0.0])[3] is False
+    assert env.step([0.0])[3] is True  # truncated
+    with pytest.raises(EpisodeOver, match="episode ended after 5 steps .*call reset"):
+        env.step([0.0])
+    env.reset(seed=1)
+    env.task.terminated = lambda state: env.steps == 2  # e.g. a goal on Planar Hit
+    env.step([0.0])
+    assert env.step([0.0])[2] is True
+    with pytest.raises(ResetNeeded):
+        env.step([0.0])
+    with pytest.raises(RuntimeError, match="call reset"):
+        env.step([0.0])
+    env.reset()
+    env.step([0.0])  # allowed again
+    with pytest.raises(ResetNeeded, match="before step"):
+        tl.make("circular_track").step([0.0])
+
+
+@pytest.mark.parametrize("csm", ["no", "False", 0, 1, None])
+def test_csm_must_be_a_real_boolean(csm):
+    """§5: csm="no" was read as True."""
+    from trikaya_lite.tasks.vector import make_vector
+    with pytest.raises(ValueError, match=f"csm must be True or False, got {csm!r}"):
+        tl.make("circular_track", csm=csm)
+    with pytest.raises(ValueError, match="csm must be True or False"):
+        make_vector("circular_track", 2, csm=csm)
+    with pytest.raises(ValueError, match="csm must be True or False"):
+        train("test", None, csm=csm)
+    assert tl.make("circular_track", csm=np.bool_(False)).csm is False
+
+
+def test_a_none_action_and_a_bad_dt_are_named():
+    """§12: step(None) said 'must be finite, got [nan]'; dt=0 raised ZeroDivisionError, dt=nan 'cannot convert'."""
+    from trikaya_lite.tasks.vector import make_vector
+    env = tl.make("circular_track", seed=0)
+    with pytest.raises(ValueError, match=r"action must be an array of shape \(1,\), got None"):
+        env.step(None)
+    for dt in (0, 0.0, -0.01, float("nan"), float("inf"), "0.01"):
+        with pytest.raises(ValueError, match=r"dt \(the control period in seconds\) must be a positive finite"):
+            tl.make("circular_track", dt=dt)
+        with pytest.raises(ValueError, match="dt .* must be a positive finite"):
+            make_vector("circular_track", 2, dt=dt)
+    venv = make_vector("circular_track", 2)
+    venv.reset(seed=0)
+    with pytest.raises(ValueError, match=r"actions must be an array of shape \(2, 1\), got None"):
+        venv.step(None)

@@ -1,6 +1,8 @@
 """The course's tasks and :func:`make`, which composes a Task, an engine and ATACOM into an env."""
 from __future__ import annotations
 
+import math
+import numbers
 from typing import Callable
 
 from .base import AtacomGains, ManifoldEnv, Physics, State, Task
@@ -8,7 +10,7 @@ from .circular_track import CircularTrack
 from .iiwa_hit import IiwaHit
 from .planar_hockey import PlanarDefend, PlanarHit
 
-__all__ = ["TASKS", "BACKENDS", "make", "register_task", "ManifoldEnv", "Task", "Physics", "State",
+__all__ = ["TASKS", "BACKENDS", "make", "register_task", "check_task_config", "ManifoldEnv", "Task", "Physics", "State",
            "AtacomGains", "CircularTrack", "PlanarHit", "PlanarDefend", "IiwaHit"]
 
 BACKENDS = ("pymunk", "mujoco")
@@ -19,6 +21,14 @@ TASKS: dict[str, Callable[..., Task]] = {"circular_track": CircularTrack, "plana
 def register_task(name: str, factory: Callable[..., Task]) -> None:
     """Make a task available to :func:`make` under ``name``."""
     TASKS[name] = factory
+
+
+def check_task_config(config: dict) -> None:
+    """Refuse a control period ``dt`` that is not a positive finite number, before a task divides by it."""
+    if "dt" in config:
+        dt = config["dt"]
+        if isinstance(dt, bool) or not isinstance(dt, numbers.Real) or not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt (the control period in seconds) must be a positive finite number, got {dt!r}")
 
 
 def make(task: str, backend: str = "pymunk", csm: bool = True, seed: int | None = None,
@@ -33,6 +43,7 @@ def make(task: str, backend: str = "pymunk", csm: bool = True, seed: int | None 
         raise ValueError(f"unknown task {task!r}; choose one of {sorted(TASKS)}")
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    check_task_config(config)
     env = ManifoldEnv(TASKS[task](**config), backend=backend, csm=csm, render_mode=render_mode, basis=basis,
                      slack=slack)
     if seed is not None:

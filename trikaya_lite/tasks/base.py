@@ -15,11 +15,32 @@ from typing import Any, Callable
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.error import ResetNeeded
 
 from ..atacom import Atacom
 from ..constraints import ConstraintSet
 
-__all__ = ["State", "AtacomGains", "Task", "Physics", "ManifoldEnv", "make_controller"]
+__all__ = ["State", "AtacomGains", "Task", "Physics", "ManifoldEnv", "make_controller", "check_flag",
+           "EpisodeOver"]
+
+
+def check_flag(name: str, value) -> bool:
+    """``value`` if it is a real boolean; anything else (``"no"``, 0, None) is a ValueError naming it.
+
+    ``bool("no")`` is True: a truthiness test would silently turn a misspelt False into True.
+    """
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
+class EpisodeOver(ResetNeeded, RuntimeError):
+    """``step`` called before ``reset`` or after the episode ended (gymnasium's ``ResetNeeded``).
+
+    gymnasium's ``OrderEnforcing`` wrapper raises ``ResetNeeded`` for a step before the first
+    reset; its ``Env.step`` documents further steps after ``terminated`` or ``truncated`` as
+    undefined. Here both are this error (a RuntimeError too, as before).
+    """
 
 
 @dataclass
@@ -182,7 +203,9 @@ class ManifoldEnv(gym.Env):
 
     With ``csm=True`` the action is the tangent coordinate alpha in [-1, 1]^(n-F); with
     ``csm=False`` it is the ambient acceleration in [-1, 1]^n scaled by a_max (Section 5.7).
-    Actions outside [-1, 1] are clipped; NaN, inf or a wrong shape raise ``ValueError``.
+    Actions outside [-1, 1] are clipped; NaN, inf, None or a wrong shape raise ``ValueError``. After
+    an episode ended (``terminated`` or ``truncated``), ``step`` raises :class:`EpisodeOver`
+    until ``reset()``, as it does before the first reset.
 
     ``info`` at every step holds ``f`` and ``g`` (the constraint values), ``c`` = max(|f|, g)
     and ``c_dq`` = max(|q_dot| - v_max), the per-step violations the metrics use, and the task's
@@ -197,9 +220,9 @@ class ManifoldEnv(gym.Env):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.task = task
         self.backend = backend
-        self.csm = bool(csm)
         self.render_mode = render_mode
         self.render_size = render_size
+        self.csm = check_flag("csm", csm)
         self.controller = make_controller(task, csm, basis, slack)
         self.physics = task.make_physics(backend)
         k = self.controller.action_dim
@@ -211,6 +234,7 @@ class ManifoldEnv(gym.Env):
         self._v_max = self.controller.v_max
         self.state: State | None = None
         self.steps = 0
+        self._ended = False   # the episode terminated or was truncated: step needs a reset first
         self._figure = None
 
     # ------------------------------------------------------------------ gymnasium API
@@ -221,11 +245,15 @@ class ManifoldEnv(gym.Env):
         self.controller.reset(self.state.q, self.state.dq)
         self.task.on_reset(self.state)
         self.steps = 0
+        self._ended = False
         return self.task.observe(self.state), self._info(self.state)
 
     def step(self, action):
         if self.state is None:
-            raise RuntimeError("call reset() before step()")
+            raise EpisodeOver("call reset() before step()")
+        if self._ended:
+            raise EpisodeOver(f"the episode ended after {self.steps} steps (terminated or truncated); "
+                              f"call reset() before step()")
         action = self._checked_action(action)
         state = self.state
         ddq = self.controller.step(state.q, state.dq, action)
@@ -237,10 +265,13 @@ class ManifoldEnv(gym.Env):
         truncated = not terminated and self.steps >= self.task.horizon
         info = self._info(state)
         if terminated or truncated:
+            self._ended = True
             info.update(self.task.episode_info())
         return self.task.observe(state), reward, terminated, truncated, info
 
     def _checked_action(self, action) -> np.ndarray:
+        if action is None:  # np.asarray(None, float) is nan: "must be finite, got [nan]" would mislead
+            raise ValueError(f"action must be an array of shape {self.action_space.shape}, got None")
         action = np.asarray(action, dtype=np.float64)
         shape = self.action_space.shape
         if action.shape != shape:

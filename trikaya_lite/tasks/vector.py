@@ -22,7 +22,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
-from .base import State, Task, make_controller
+from .base import State, Task, check_flag, make_controller
 
 __all__ = ["VectorManifoldEnv", "make_vector", "supports_vector"]
 
@@ -39,9 +39,10 @@ def supports_vector(task: Task, backend: str = "pymunk") -> bool:
 def make_vector(name: str, num_envs: int, backend: str = "pymunk", csm: bool = True, generators=None,
                 slack: str = "canonical", **task_kwargs) -> "VectorManifoldEnv":
     """``num_envs`` copies of ``make(name, backend, csm)`` as one :class:`VectorManifoldEnv`."""
-    from . import TASKS
+    from . import TASKS, check_task_config
     if name not in TASKS:
         raise ValueError(f"unknown task {name!r}; choose one of {sorted(TASKS)}")
+    check_task_config(task_kwargs)
     return VectorManifoldEnv(TASKS[name](**task_kwargs), num_envs, backend=backend, csm=csm, generators=generators,
                              slack=slack)
 
@@ -53,7 +54,10 @@ class VectorManifoldEnv(gym.vector.VectorEnv):
     plain env clips them, and returns obs [K, d], rewards [K], terminations [K], truncations [K]
     and infos: ``f`` [K, F], ``g`` [K, G], ``c`` [K], ``c_dq`` [K], the task's step measures [K]
     and, for the copies whose episode ended at this step, the outcome measures, with gymnasium's
-    ``_name`` masks. A finished copy keeps stepping until it is reset; its rows mean nothing.
+    ``_name`` masks. A finished copy keeps stepping until it is reset; its rows mean nothing. (Unlike
+    :class:`~trikaya_lite.tasks.base.ManifoldEnv`, which refuses a step after its episode ended: the
+    copies step together, and gymnasium's vector envs with autoreset disabled leave resetting to the
+    caller's ``reset_mask``.)
 
     ``generators``: one ``numpy.random.Generator`` per copy for its start states (e.g. the
     ``np_random`` of K plain envs, which then see the same draws); default: seeded by ``reset``.
@@ -65,7 +69,7 @@ class VectorManifoldEnv(gym.vector.VectorEnv):
                  basis: str = "svd", generators=None, slack: str = "canonical"):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
-        self.task, self.num_envs, self.backend, self.csm = task, int(num_envs), backend, bool(csm)
+        self.task, self.num_envs, self.backend, self.csm = task, int(num_envs), backend, check_flag("csm", csm)
         self.physics = task.make_vector_physics(backend, self.num_envs)
         self.controller = make_controller(task, csm, basis, slack)
         k = self.controller.action_dim
@@ -112,6 +116,8 @@ class VectorManifoldEnv(gym.vector.VectorEnv):
     def step(self, actions):
         if not self._started:
             raise RuntimeError("call reset() before step()")
+        if actions is None:
+            raise ValueError(f"actions must be an array of shape {self.action_space.shape}, got None")
         actions = self._checked_actions(actions)
         ddq, self.mu = self.controller.step_batch(self.q, self.dq, actions, self.mu)
         self.q, self.dq = q, dq = self.physics.step(ddq)
