@@ -111,3 +111,16 @@ def test_build_packages_a_sweep_and_records_what_it_measured(tmp_path):
     assert (tmp_path / "data" / "circular_track" / "ticket.pt").exists()
     with pytest.raises(ValueError, match="seed 3 is not complete"):
         build(tmp_path / "s", out=tmp_path / "other", seed=3)
+
+
+def test_a_manifest_without_files_is_a_clear_error(tmp_path, monkeypatch):
+    """Issue 19 §12: KeyError: 'files' before."""
+    data = tmp_path / "data"
+    data.mkdir()
+    manifest = json.loads((pretrained.DATA / "manifest.json").read_text())
+    del manifest["files"]
+    (data / "manifest.json").write_text(json.dumps(manifest))
+    monkeypatch.setattr(pretrained, "DATA", data)
+    pretrained.manifest.cache_clear()
+    with pytest.raises(ValueError, match=r"manifest\.json is incomplete: no 'files' mapping"):
+        pretrained.load_agent("circular_track", "ticket")

@@ -164,6 +164,8 @@ GOOD = {"preset": "test", "tasks": ["circular_track"], "seeds": [0, 1], "sparsit
     ({"preset": "huge"}, "unknown preset 'huge'"),
     ({"csm": [False], "tasks": ["planar_defend"]}, "csm=False.*Table 5.4"),
     ({"prune_critic": "yes"}, "'prune_critic'"),
+    ({"overrides": {"hidden": [0, 5]}}, r"'overrides' may not set 'hidden' \(got \[0, 5\]\): the pipeline sets it"),
+    ({"out": ""}, "sweep key 'out' must name a folder"),
 ])
 def test_bad_sweep_values_name_the_key(change, fragment):
     with pytest.raises(ValueError, match=fragment):
@@ -227,3 +229,24 @@ def test_prune_critic_reaches_every_cell_and_names_it():
     assert list(cells) == ["circular_track_csm-on_z0.99_critic-pruned"]
     assert all(spec.prune_critic for spec in cells.values())
     assert list(load_sweep(GOOD).cells()) == ["circular_track_csm-on_z0.99"]
+
+
+def test_a_sweep_out_that_is_a_file_is_a_one_line_error(tmp_path, capsys):
+    """Issue 19 §9: FileExistsError traceback before."""
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    path = tmp_path / "s.json"
+    for out in (afile, afile / "sweep"):
+        path.write_text(json.dumps({**GOOD, "out": str(out)}))
+        assert main(["sweep", str(path), "--workers", "1", "--quiet"]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "sweep key 'out'" in err and "a file" in err
+
+
+def test_overrides_with_hidden_are_one_line_from_the_cli(tmp_path, capsys):
+    """Issue 19 §10: TypeError: config_for() got multiple values for keyword argument 'hidden'."""
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps({**GOOD, "overrides": {"hidden": [0, 5]}}))
+    assert main(["sweep", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "may not set 'hidden'" in err

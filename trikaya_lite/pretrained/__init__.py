@@ -28,18 +28,24 @@ __all__ = ["DATA", "BRANCHES", "manifest", "tasks", "load_agent", "load_logs", "
 
 DATA = Path(__file__).with_name("data")
 BRANCHES = ("full", "ticket", "random_short")
+MANIFEST_KEYS = ("agents", "files")   # what loading needs: the entries and the sha256 of every file
 
 
 @lru_cache(maxsize=1)
 def manifest() -> dict:
-    """The parsed ``data/manifest.json``; a missing or unreadable manifest is a ValueError."""
+    """The parsed ``data/manifest.json``; a missing, unreadable or incomplete manifest is a ValueError."""
     path = DATA / "manifest.json"
     if not path.exists():
         raise ValueError(f"no pretrained data: {path} is missing (build it with python -m trikaya_lite.pretrained)")
     try:
-        return json.loads(path.read_text())
-    except json.JSONDecodeError as error:
+        data = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
         raise ValueError(f"{path} is corrupt: {error}") from None
+    missing = [key for key in MANIFEST_KEYS if not isinstance(data, dict) or not isinstance(data.get(key), dict)]
+    if missing:
+        raise ValueError(f"{path} is incomplete: no {missing[0]!r} mapping (rebuild it with "
+                         f"python -m trikaya_lite.pretrained)")
+    return data
 
 
 def tasks() -> list[str]:
@@ -76,7 +82,8 @@ def load_agent(task: str, branch: str):
     entry = _entry(task, branch)
     for relative in entry["files"]:
         _checked(relative)
-    return _load_checkpoint_agent(DATA / entry["stem"])
+    # vouched: the manifest's sha256 covers the .json too, so a format-1 file needs no metadata hash
+    return _load_checkpoint_agent(DATA / entry["stem"], vouched=True)
 
 
 def _json(relative: str):
