@@ -1,5 +1,17 @@
-"""Lockstep multi-seed training (issue 9, section 1): K seeds at once equal K plain runs, folders, resume, errors."""
+"""Lockstep multi-seed training (issue 9, section 1): K seeds at once equal K plain runs, folders, resume, errors.
+
+Bit for bit or to a tolerance (issue 19): seed k of a K-seed batch runs the same operations as its plain
+run, but on stacked arrays, and OpenBLAS (DYNAMIC_ARCH) may pick another kernel for a stacked matmul than
+for a single one, with another summation order. On Intel Xeon the two agree bit for bit; on an AMD EPYC
+(measured 2026-12-18, this file's CONFIG, seeds 0, 3, 5) seed 3 of K = 3 ends 300 updates with parameters
+5.6e-6 from its plain run (max |difference|; 8.6e-7 for seed 5, 0 for seed 0) and log values within 7e-8
+(R), 2e-8 (J), 3e-8 (losses); Planar Hit (no vectorised env) 7.5e-9 and logs equal. So comparisons across
+different shapes use PARAM_ATOL and LOG_RTOL/LOG_ATOL (about 20x the measured spread); counters, epochs
+and files stay exact. Where both sides take the same shapes in one process (a resumed run against an
+uninterrupted one, see test_experiment_train.py) the suite still asserts equality bit for bit.
+"""
 import json
+import math
 
 import pytest
 import torch
@@ -15,8 +27,30 @@ CONFIG = preset_config("test", steps_per_epoch=150, update_backend="numpy")  # 2
 SEEDS = (0, 3, 5)
 
 
+PARAM_ATOL = 1e-4            # measured 5.6e-6 after 300 updates on AMD EPYC, 0 on Intel Xeon
+LOG_RTOL, LOG_ATOL = 1e-6, 1e-6   # measured 7e-8 absolute on R (|R| ~ 10-100), 3e-8 on the losses
+
+
 def stable(rows):
     return [{k: v for k, v in row.items() if k not in VOLATILE_COLUMNS} for row in rows]
+
+
+def assert_logs_close(ours, theirs, what=""):
+    """The reproducible columns: integers (epoch, steps, updates) exact, floats to LOG_RTOL / LOG_ATOL."""
+    ours, theirs = stable(ours), stable(theirs)
+    assert [sorted(r) for r in ours] == [sorted(r) for r in theirs], what
+    for a, b in zip(ours, theirs):
+        for key, value in a.items():
+            other = b[key]
+            if isinstance(value, float) and isinstance(other, float):
+                assert math.isclose(value, other, rel_tol=LOG_RTOL, abs_tol=LOG_ATOL), (what, a["epoch"], key,
+                                                                                         value, other)
+            else:
+                assert value == other, (what, a["epoch"], key, value, other)
+
+
+def assert_params_close(ours, theirs, what=""):
+    torch.testing.assert_close(params(ours), params(theirs), atol=PARAM_ATOL, rtol=0, msg=lambda m: f"{what}: {m}")
 
 
 def params(agent):
@@ -45,9 +79,8 @@ def runs(tmp_path_factory):
 def test_one_seed_in_lockstep_is_the_plain_run(runs):
     ours, plain = train_lockstep(CONFIG, None, [SEEDS[2]], quiet=True)[SEEDS[2]], runs[2][SEEDS[2]]
     assert ours.agent.updates == plain.agent.updates == 300
-    torch.testing.assert_close(params(ours.agent), params(plain.agent), atol=1e-6, rtol=0)
-    assert torch.equal(params(ours.agent), params(plain.agent))  # in fact bit for bit
-    assert stable(ours.history) == stable(plain.history)
+    assert_params_close(ours.agent, plain.agent)  # bit for bit on the machines measured, but shapes differ
+    assert_logs_close(ours.history, plain.history)
 
 
 def test_each_seed_in_lockstep_follows_its_own_plain_run(runs):
@@ -55,9 +88,10 @@ def test_each_seed_in_lockstep_follows_its_own_plain_run(runs):
     _, lockstep, plain = runs
     assert set(lockstep) == set(SEEDS)
     for seed in SEEDS:
-        assert torch.equal(params(lockstep[seed].agent), params(plain[seed].agent)), seed
-        assert all(torch.equal(a, b) for a, b in zip(adam_state(lockstep[seed].agent), adam_state(plain[seed].agent)))
-        assert stable(lockstep[seed].history) == stable(plain[seed].history), seed
+        assert_params_close(lockstep[seed].agent, plain[seed].agent, f"seed {seed}")
+        for a, b in zip(adam_state(lockstep[seed].agent), adam_state(plain[seed].agent)):
+            torch.testing.assert_close(a, b, atol=PARAM_ATOL ** 2, rtol=1e-3)  # moments of gradients that differ so
+        assert_logs_close(lockstep[seed].history, plain[seed].history, f"seed {seed}")
         assert lockstep[seed].best["epoch"] == plain[seed].best["epoch"]
     finals = [params(lockstep[seed].agent) for seed in SEEDS]
     assert not torch.equal(finals[0], finals[1]) and not torch.equal(finals[1], finals[2])  # seeds do differ
@@ -71,11 +105,12 @@ def test_per_seed_folders_hold_what_plain_runs_write(runs):
         assert files(ours) == files(theirs)
         assert json.loads((ours / "run.json").read_text()) == json.loads((theirs / "run.json").read_text())
         assert (ours / "log.csv").read_text().splitlines()[0] == (theirs / "log.csv").read_text().splitlines()[0]
-        assert stable(read_log(ours)) == stable(read_log(theirs)) == stable(lockstep[seed].history)
+        assert stable(read_log(ours)) == stable(lockstep[seed].history)  # the same process wrote both: exact
+        assert_logs_close(read_log(ours), read_log(theirs), f"seed {seed}")
         for which in ("best", "last", 0, 1, 2):
             agent = load_run_agent(ours, which)
             assert agent.seed == seed and agent.config.update_backend == "numpy"
-            assert torch.equal(params(agent), params(load_run_agent(theirs, which))), (seed, which)
+            assert_params_close(agent, load_run_agent(theirs, which), f"seed {seed}, {which}")
 
 
 def test_a_finished_lockstep_run_is_complete_for_plain_train_and_for_lockstep(runs):
@@ -106,9 +141,9 @@ def test_a_crash_mid_epoch_resumes_exactly(tmp_path, runs, monkeypatch):
     assert all([r["epoch"] for r in read_log(tmp_path / f"seed_{seed}")] == [0, 1] for seed in SEEDS[:2])
     monkeypatch.setattr(BatchedDDPG, "update", original)
     resumed = train_lockstep(CONFIG, tmp_path, SEEDS[:2], quiet=True)
-    for seed in SEEDS[:2]:
-        assert stable(read_log(tmp_path / f"seed_{seed}")) == stable(reference[seed].history)
-        assert torch.equal(params(resumed[seed].agent), params(reference[seed].agent))
+    for seed in SEEDS[:2]:  # K = 2 here, 3 in the reference: other shapes, so to the tolerance
+        assert_logs_close(read_log(tmp_path / f"seed_{seed}"), reference[seed].history, f"seed {seed}")
+        assert_params_close(resumed[seed].agent, reference[seed].agent, f"seed {seed}")
 
 
 def test_seeds_left_behind_by_a_crash_between_checkpoints_catch_up_exactly(tmp_path, runs, monkeypatch):
@@ -135,9 +170,9 @@ def test_seeds_left_behind_by_a_crash_between_checkpoints_catch_up_exactly(tmp_p
     monkeypatch.setattr(Lockstep, "__init__", recording_init)
     resumed = train_lockstep(CONFIG, tmp_path, SEEDS[:2], quiet=True)
     assert groups == [[3], [0, 3]]  # epoch 1 for the seed behind alone, then both
-    for seed in SEEDS[:2]:
-        assert stable(read_log(tmp_path / f"seed_{seed}")) == stable(reference[seed].history), seed
-        assert torch.equal(params(resumed[seed].agent), params(reference[seed].agent)), seed
+    for seed in SEEDS[:2]:  # groups of 1 and 2 against a reference of 3: to the tolerance
+        assert_logs_close(read_log(tmp_path / f"seed_{seed}"), reference[seed].history, f"seed {seed}")
+        assert_params_close(resumed[seed].agent, reference[seed].agent, f"seed {seed}")
 
 
 @pytest.mark.parametrize("seeds, fragment", [
@@ -183,7 +218,7 @@ def test_cli_lockstep_trains_the_seeds_and_needs_them(tmp_path, capsys):
     # the same seeds one after another, plain path and numpy update: the same numbers
     assert main(argv[:-1] + [str(tmp_path / "plain"), "--seeds", "2", "4", "--update-backend", "numpy"]) == 0
     capsys.readouterr()
-    assert stable(read_log(tmp_path / "plain" / "seed_4")) == stable(read_log(out / "seed_4"))
+    assert_logs_close(read_log(tmp_path / "plain" / "seed_4"), read_log(out / "seed_4"))
     for extra, fragment in ((["--lockstep"], "--lockstep needs --seeds"),
                             (["--lockstep", "--seeds", "1", "--update-backend", "torch"], "got 'torch'"),
                             (["--lockstep", "--seeds", "1", "1"], "distinct")):
@@ -199,5 +234,5 @@ def test_a_task_without_a_vectorised_env_steps_its_plain_envs_alike(tmp_path):
     ours = train_lockstep(config, None, [1, 2], task="planar_hit", quiet=True)
     for seed in (1, 2):
         plain = train(config, None, seed=seed, task="planar_hit", quiet=True)
-        assert torch.equal(params(ours[seed].agent), params(plain.agent)), seed
-        assert stable(ours[seed].history) == stable(plain.history), seed
+        assert_params_close(ours[seed].agent, plain.agent, f"seed {seed}")  # measured 7.5e-9 on AMD EPYC
+        assert_logs_close(ours[seed].history, plain.history, f"seed {seed}")
