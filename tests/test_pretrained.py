@@ -10,9 +10,16 @@ from trikaya_lite.experiment.sweep import load_sweep, run_sweep
 from trikaya_lite.pretrained.build import MAX_BYTES, build
 from trikaya_lite.tasks import TASKS
 
-# Re-evaluation runs the same code on the same start states, so J matches to float noise on this
-# machine; the tolerance leaves room for another CPU's last bits growing over a few hundred steps.
-J_TOLERANCE = 1e-3
+# Re-evaluation runs the same code on the same start states, but on another CPU (another OpenBLAS
+# kernel, another libm) the last bits differ and the dynamics amplify them over a few hundred steps.
+# Measured 2026-12-18 on an AMD EPYC against the recordings made on Intel Xeon (3 episodes each,
+# ATACOM with the slack the agents were recorded with, slack="signed"): the Circular Track (no
+# contacts) agrees to 2e-10 relative; the hockey tasks to 2.3e-5, except IIWA Hit's Full agent,
+# 29.86 against 30.96 (-3.5 %): a contact (the hit) is a discontinuity, a last-bit difference can
+# move it by a step, and one of three episodes then returns a few percent less. Hence a tolerance
+# per kind of task, about 1.4x the worst spread measured where there are contacts.
+J_TOLERANCE = {"circular_track": 1e-3}      # smooth dynamics
+CONTACT_J_TOLERANCE = 5e-2                  # planar_hit, planar_defend, iiwa_hit: puck contacts
 
 
 @pytest.fixture(autouse=True)
@@ -51,7 +58,8 @@ def test_tickets_are_smaller_than_full_agents():
 @pytest.mark.parametrize("branch", pretrained.BRANCHES)
 def test_shipped_agent_replays_its_recorded_return(task, branch):
     now, recorded = pretrained.verify(task, branch)
-    assert now == pytest.approx(recorded, rel=J_TOLERANCE, abs=J_TOLERANCE)
+    tolerance = J_TOLERANCE.get(task, CONTACT_J_TOLERANCE)
+    assert now == pytest.approx(recorded, rel=tolerance, abs=1e-3)
 
 
 def test_logs_and_summary_load_for_every_task():
