@@ -72,6 +72,7 @@ def _error_text(excinfo) -> str:
     return text[match[-1].start():] if match else text.splitlines()[-1]
 
 
+@pytest.hookimpl(trylast=True)  # after pytest's own setup, which starts the kernel for the first cell
 def pytest_runtest_setup(item):
     if not hasattr(item, "cell_num"):
         return
