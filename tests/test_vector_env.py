@@ -153,3 +153,13 @@ def test_tasks_without_a_vectorised_version_say_so():
     assert not supports_vector(make("planar_hit").task, "pymunk")
     with pytest.raises(NotImplementedError, match="planar_hit"):
         make_vector("planar_hit", 2)
+
+
+def test_finished_copies_keep_stepping_until_reset_mask_resets_them():
+    """Documented (issue 19 §4): unlike a plain env, which raises after its episode ended, the copies step on."""
+    venv = make_vector("circular_track", 2, duration=0.02)  # a horizon of 5 steps
+    venv.reset(seed=0)
+    truncated = [venv.step(np.zeros((2, 1)))[3] for _ in range(7)]
+    assert [t.tolist() for t in truncated[4:]] == [[True, True]] * 3
+    venv.reset(options={"reset_mask": np.array([True, False])})
+    assert venv.step(np.zeros((2, 1)))[3].tolist() == [False, True]

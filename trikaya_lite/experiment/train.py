@@ -49,8 +49,8 @@ from ..metrics import compute_metrics
 from ..tasks import TASKS
 from ..tasks.vector import VectorManifoldEnv, supports_vector
 from .checkpoints import load_agent_with_metadata, load_checkpoint, save_agent, save_checkpoint
-from .folders import checked_dir, locked
 from .evaluate import evaluate, rollout_vector
+from .folders import checked_dir, locked
 from .logs import COLUMNS, SAC_COLUMNS, EpochLog, ResourceMeter
 from .presets import PRESETS, preset_config
 
