@@ -14,15 +14,18 @@ leading seed axis: the matrix products go through ``np.matmul`` on [K, ...] stac
 the same BLAS routine per seed as the single-seed update does, and Adam and Polyak are
 elementwise. Exploration uses the torch operations of ``DDPG.act`` seed by seed, evaluation the
 arithmetic of ``DDPG.frozen_policy`` batched. So a seed's numbers are those of the plain
-``update_backend='numpy'`` run bit for bit, whatever K and whichever seeds share the batch;
-``benchmarks/lockstep_speed.py`` measured this against ``torch.func.vmap`` and batched torch
+``update_backend='numpy'`` run, whatever K and whichever seeds share the batch: bit for bit where
+BLAS takes the same kernel for a stacked and a single product (Intel Xeon), to ~1e-6 after 300
+updates where it does not (OpenBLAS DYNAMIC_ARCH on AMD EPYC: 5.6e-6, logs 7e-8; see
+``tests/test_lockstep.py`` and docs/reliability.md); ``benchmarks/lockstep_speed.py`` measured this against ``torch.func.vmap`` and batched torch
 matmuls with autograd (docs/speed.md). A torch-backend run cannot be reproduced this way (torch
 and numpy round differently, and training amplifies it: 7e-4 apart after 400 updates of
 [100, 100]), so lockstep asks for ``update_backend='numpy'``.
 
 Resume: every seed restarts from its own last complete epoch; seeds that are behind (an
 interruption while the K checkpoints of an epoch were being written) run alone in lockstep until
-they catch up, which gives the same numbers because a seed's arithmetic does not depend on K.
+they catch up, which gives the same numbers (to the same proviso) because a seed's arithmetic does
+not depend on K.
 """
 from __future__ import annotations
 
