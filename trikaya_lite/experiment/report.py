@@ -57,8 +57,9 @@ def branch_summary(rows_per_seed: list[list[dict]], agent) -> dict:
 def dead_units(agent, env, episodes: int = 2, seed: int = 777) -> dict:
     """How often each hidden unit is active on visited states, and whether the policy is constant.
 
-    A prototype found that sliced [1, 1] networks collapse: their single second-layer unit is dead
-    on every state, so the actor outputs the constant tanh(b3).
+    A unit that is dead on every visited state makes the actor constant there (with one second-layer
+    unit, tanh(b3)). The prototype's constant [1, 1] policies were a symptom of the signed slack, not of
+    the size (docs/learning.md): with the canonical slack, [1, 1] tickets learn the Circular Track.
     """
     policy, observations, actions = agent.frozen_policy(), [], []
     for i in range(episodes):
