@@ -1,7 +1,7 @@
 """Notebook 05 in a real browser: JupyterLab on loopback, headless Chromium, Run All, the sparsity slider moved.
 
-Issue 8, section 4. The notebook runs in test mode (small budgets) with ``TRIKAYA_LIVE_WIDGETS=1``, so
-``widgets.interact`` builds the real ipywidgets sliders instead of drawing once. JupyterLab serves a temporary
+Issue 8, section 4. The notebook runs in test mode (small budgets); ``widgets.interact`` builds the same
+sliders in every mode (issue 20). JupyterLab serves a temporary
 copy of ``notebooks/`` with its own settings, workspaces and runtime folders, so nothing is written into the
 repository or the user's Jupyter set-up. Chromium is Debian's (``.ci/run`` installs it); playwright only drives
 it and never downloads a browser of its own. Without Chromium or playwright the browser test is skipped.
@@ -74,14 +74,14 @@ class Server:
 
 
 # ---------------------------------------------------------------------------------- the two switches it relies on
-def test_interact_builds_live_widgets_in_test_mode_when_asked(monkeypatch):
+def test_interact_builds_live_widgets_in_test_mode(monkeypatch):
     import ipywidgets as W
     monkeypatch.setenv("TRIKAYA_TEST_MODE", "1")
-    monkeypatch.setenv(widgets.LIVE_WIDGETS_VARIABLE, "1")
-    monkeypatch.setattr("ipywidgets.widgets.interaction.display", lambda *objects, **kwargs: None)
+    monkeypatch.setattr("IPython.display.display", lambda *objects, **kwargs: None)
+    monkeypatch.setattr("IPython.display.DisplayHandle.display", lambda self, obj, **kwargs: None)
     result = widgets.interact(lambda x=1: None, x=W.IntSlider(value=4, min=0, max=9))
-    assert not isinstance(result, dict)               # test mode alone returns the values it drew with
     assert [child.description for child in result.widget.children if hasattr(child, "value")] == ["x"]
+    assert "widget-interact" in result.widget._dom_classes
 
 
 def test_the_sparsity_figure_is_shown_below_its_layer_sizes_as_text(monkeypatch, capsys):
@@ -117,7 +117,7 @@ def jupyterlab(chromium, tmp_path) -> Server:
         path.parent.mkdir(parents=True)
         path.write_text(json.dumps(settings))
     port, token = _free_port(), secrets.token_hex(16)
-    env = {**os.environ, "TRIKAYA_TEST_MODE": "1", widgets.LIVE_WIDGETS_VARIABLE: "1",
+    env = {**os.environ, "TRIKAYA_TEST_MODE": "1",
            "MPLBACKEND": "module://matplotlib_inline.backend_inline",   # the root conftest sets Agg
            "JUPYTER_CONFIG_DIR": str(home / "config"), "JUPYTER_RUNTIME_DIR": str(home / "runtime"),
            "IPYTHONDIR": str(home / "ipython")}
@@ -292,17 +292,20 @@ def _menu(page, menu: str, command: str) -> None:
 
 
 def _sparsity_interact(page):
-    """The interact box whose slider is labelled 'zeta' (notebook 05, section 4)."""
+    """The code cell whose interact box has a slider labelled 'zeta' (notebook 05, section 4)."""
     zeta_row = page.locator(".widget-slider").filter(has=page.locator(".widget-label", has_text=re.compile(r"^zeta$")))
     box = page.locator(".widget-interact").filter(has=zeta_row)
-    return box, zeta_row
+    return page.locator(".jp-CodeCell").filter(has=box), zeta_row
 
 
-def _shown(box) -> tuple[str, str]:
-    """The caption (stdout) and the figure (the img's data URL) in the interact's output."""
-    output = box.locator(".widget-output")
-    caption = " ".join(output.locator("[data-mime-type='application/vnd.jupyter.stdout']").all_inner_texts()).strip()
-    images = output.locator("img")
+def _shown(cell) -> tuple[str, str]:
+    """The caption (a text/plain output) and the figure (the img's data URL) below the interact's controls.
+
+    ``widgets.interact`` shows both as plain outputs of the cell and replaces them through their display ids
+    when a slider moves (no Output widget: issue 20, section 1)."""
+    outputs = cell.locator(".jp-OutputArea-output")
+    caption = " ".join(outputs.locator("[data-mime-type='text/plain']").all_inner_texts()).strip()
+    images = outputs.locator("img")
     return caption, images.first.get_attribute("src") if images.count() == 1 else ""
 
 
@@ -347,7 +350,7 @@ def test_notebook_05_runs_in_jupyterlab_and_its_sparsity_slider_redraws(jupyterl
         assert not errors, f"error outputs in the saved notebook: {[(o.ename, o.evalue) for o in errors]}"
 
         box, zeta_row = _sparsity_interact(page)
-        assert box.count() == 1, f"expected one interact box with a 'zeta' slider, found {box.count()}"
+        assert box.count() == 1, f"expected one cell with a 'zeta' slider, found {box.count()}"
         readout = zeta_row.locator(".widget-readout")
         zeta_before = float(readout.inner_text())
         caption_before, image_before = _wait_for(page, lambda: _shown(box) if all(_shown(box)) else None,

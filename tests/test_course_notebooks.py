@@ -59,3 +59,31 @@ def test_an_exercise_notebook_fails_exactly_at_its_graded_cells(path):
     for i in graded:
         error = next(o for o in code_cells(nb)[i].outputs if o.output_type == "error")
         assert error.ename == "AssertionError" and "not implemented yet" in error.evalue
+
+
+WIDGET_NOTEBOOK = ROOT / "notebooks" / "09_does_the_manifold_make_tickets.ipynb"   # trains nothing: cheap in classroom mode
+CELL_TIMEOUT_S = 120        # a stalled widget cell fails here (nbclient's CellTimeoutError) instead of waiting forever
+
+
+def test_a_widget_notebook_executes_headless_within_a_hard_timeout():
+    """Issue 20, section 1: 09 stalled at its slider cell under `jupyter nbconvert --execute` in classroom mode, and
+    with store_widget_state=False crashed with a KeyError in nbclient/output_widget.py (nbclient's mimic of an
+    Output widget). Executed through nbclient, in classroom mode, with that setting and a per-cell timeout, every
+    cell finishes and the slider cell shows its figure as a plain output."""
+    nb = read(WIDGET_NOTEBOOK)
+    previous = os.environ.copy()
+    os.environ.pop("TRIKAYA_TEST_MODE", None)       # classroom mode: the kernel inherits this environment
+    os.environ["MPLBACKEND"] = "Agg"
+    try:
+        NotebookClient(nb, timeout=CELL_TIMEOUT_S, startup_timeout=CELL_TIMEOUT_S, kernel_name="python3",
+                       store_widget_state=False, resources={"metadata": {"path": str(WIDGET_NOTEBOOK.parent)}}).execute()
+    finally:
+        os.environ.clear()
+        os.environ.update(previous)
+    sliders = [cell for cell in code_cells(nb) if "interact(" in cell.source and "import" not in cell.source]
+    assert sliders, "the widget notebook has no interact cell"
+    for cell in sliders:
+        kinds = [output.output_type for output in cell.outputs]
+        assert "error" not in kinds
+        assert any("image/png" in output.get("data", {}) for output in cell.outputs), kinds
+        assert any("application/vnd.jupyter.widget-view+json" in output.get("data", {}) for output in cell.outputs)

@@ -11,28 +11,69 @@ from trikaya_lite.course import TEST_MODE_VARIABLE, widgets
 
 
 # ---------------------------------------------------------------------------------- interact
-def test_interact_in_test_mode_calls_the_function_once_at_the_controls_values(monkeypatch):
-    monkeypatch.setenv(TEST_MODE_VARIABLE, "1")
+@pytest.fixture
+def displayed(monkeypatch):
+    """What interact displays and updates, in order: ('display' | 'update', object)."""
+    log = []
+    monkeypatch.setattr("IPython.display.display", lambda *objs, **kw: log.extend(("display", o) for o in objs))
+    monkeypatch.setattr("IPython.display.DisplayHandle.display", lambda self, obj, **kw: log.append(("display", obj)))
+    monkeypatch.setattr("IPython.display.DisplayHandle.update", lambda self, obj, **kw: log.append(("update", obj)))
+    return log
+
+
+@pytest.fixture
+def no_output_widget(monkeypatch):
+    """An Output widget is what made headless runs stall (issue 20): interact must never build one."""
+    def refuse(*args, **kwargs):
+        raise AssertionError("interact built an ipywidgets.Output")
+    monkeypatch.setattr(W, "Output", refuse)
+    monkeypatch.setattr(W.widgets.interaction, "Output", refuse)
+
+
+@pytest.mark.parametrize("test_mode", ["1", ""])
+def test_interact_builds_the_same_widgets_and_draws_once_in_every_mode(monkeypatch, displayed, no_output_widget,
+                                                                       test_mode):
+    monkeypatch.setenv(TEST_MODE_VARIABLE, test_mode)
     calls = []
 
     def plot(a=1.0, b="x", c=3):
         calls.append((a, b, c))
+        print("drawn at", a)
 
-    values = widgets.interact(plot, a=W.FloatSlider(value=2.5, min=0, max=5), b=W.Dropdown(options=["y", "z"], value="z"),
-                              c=W.fixed(7))
-    assert calls == [(2.5, "z", 7)] and values == {"a": 2.5, "b": "z", "c": 7}
+    live = widgets.interact(plot, a=W.FloatSlider(value=2.5, min=0, max=5), b=W.Dropdown(options=["y", "z"], value="z"),
+                            c=W.fixed(7))
+    assert calls == [(2.5, "z", 7)] and live.values == {"a": 2.5, "b": "z", "c": 7}
+    assert [child.description for child in live.widget.children] == ["a", "b"]
+    assert live.text == "drawn at 2.5\n"                 # the printed caption is captured, not lost
+    assert displayed[0] == ("display", live.widget) and [kind for kind, _ in displayed] == ["display"] * 3
 
 
-def test_interact_in_test_mode_falls_back_to_the_functions_defaults(monkeypatch):
-    monkeypatch.setenv(TEST_MODE_VARIABLE, "1")
+def test_moving_a_slider_redraws_in_place_through_the_display_ids(displayed, no_output_widget):
+    live = widgets.interact(widgets.plot_truncation, v_max=W.FloatSlider(value=1.0, min=0.2, max=2.0),
+                            a_max=W.fixed(10.0), K_q=W.fixed(20.0))
+    first = displayed[-1][1]
+    live.controls["v_max"].value = 0.5
+    assert live.values["v_max"] == 0.5 and live.draws == 2
+    kinds = [kind for kind, _ in displayed]
+    assert kinds == ["display"] * 3 + ["update"] * 2       # no new output: the caption and figure are replaced
+    figure = displayed[-1][1]
+    assert figure.format == "png" and figure.data[:4] == b"\x89PNG" and figure.data != first.data
+
+
+def test_a_figures_label_is_part_of_the_caption(displayed):
+    live = widgets.interact(widgets.plot_sparsity, zeta=W.FloatSlider(value=0.9, min=0.5, max=0.99),
+                            rounds=W.fixed(3))
+    assert live.text.startswith("zeta = 0.9, R = 3: ticket")
+
+
+def test_interact_falls_back_to_the_functions_defaults_like_ipywidgets(displayed):
     seen = []
-    widgets.interact(lambda gamma=0.9, names="a": seen.append((gamma, names)), gamma=(0.5, 0.99), names=["b", "c"])
-    assert seen == [(0.9, "a")]
+    live = widgets.interact(lambda gamma=0.9, names="b": seen.append((gamma, names)), gamma=(0.5, 0.99),
+                            names=["b", "c"])
+    assert seen == [(0.9, "b")] and isinstance(live.controls["gamma"], W.FloatSlider)
 
 
-def test_interact_in_test_mode_lets_errors_through(monkeypatch):
-    monkeypatch.setenv(TEST_MODE_VARIABLE, "1")
-
+def test_interact_lets_errors_of_the_first_drawing_through(displayed):
     def broken(x=1):
         raise RuntimeError("a broken slider callback must fail the notebook")
 
@@ -40,12 +81,14 @@ def test_interact_in_test_mode_lets_errors_through(monkeypatch):
         widgets.interact(broken, x=W.IntSlider(value=1))
 
 
-def test_interact_in_classroom_mode_builds_widgets(monkeypatch):
-    monkeypatch.delenv(TEST_MODE_VARIABLE, raising=False)
-    seen = []
-    result = widgets.interact(lambda x=1: seen.append(x), x=W.IntSlider(value=4, min=0, max=9))
-    assert seen == [4]          # ipywidgets.interact renders once at the start value
-    assert result is not None
+def test_a_failing_redraw_shows_its_traceback_instead_of_raising(displayed):
+    def fragile(x=1):
+        if x > 1:
+            raise RuntimeError("x too large")
+
+    live = widgets.interact(fragile, x=W.IntSlider(value=1, min=0, max=3))
+    live.controls["x"].value = 3
+    assert "RuntimeError: x too large" in live.error and displayed[-2] == ("update", {"text/plain": live.error.rstrip()})
 
 
 # ---------------------------------------------------------------------------------- 01

@@ -3,27 +3,34 @@
 Every slider in a notebook is ``interact(plot_something, name=Slider(...))`` over a function here.
 Each ``*_data`` function computes numbers from the slider values (unit-tested at defaults and
 extremes); each ``plot_*`` function draws them into a new matplotlib ``Figure`` and returns it.
-Under test mode :func:`interact` calls the function once, at the sliders' values, so a failure is
-a test failure (``ipywidgets.interact`` would print the traceback into its output and carry on),
-unless ``TRIKAYA_LIVE_WIDGETS=1`` asks for the real sliders (the browser test moves them, with the
-small budgets of test mode).
+
+:func:`interact` builds the same widgets in test mode and in classroom mode, so nbval (which runs
+the lectures through a kernel) executes the code a classroom run executes. It does not use
+``ipywidgets.interact``: that captures the figure in an ``Output`` widget, and a headless client
+(nbclient, under ``jupyter nbconvert --execute`` and nbval) has to mimic that widget by sending
+state updates back to the kernel while the cell runs. That mimic is where headless runs of 04, 05
+and 09 stalled at their slider cells (issue 20; nbclient issue 312 and nbconvert issue 2029 report
+the same stall with ``interact``), and with ``store_widget_state=False`` it raises ``KeyError`` in
+``nbclient/output_widget.py``. Here the first figure is a plain output, drawn while the cell runs
+(errors propagate, so a broken slider fails the notebook), and a slider move replaces it through
+its display id (``update_display_data``): no ``Output`` widget, no message from the client back to
+the kernel.
 """
 from __future__ import annotations
 
+import contextlib
 import inspect
-import os
+import io
+import traceback
 from typing import Any, Callable
 
 import numpy as np
 
-from .testing import running_as_test
 
-LIVE_WIDGETS_VARIABLE = "TRIKAYA_LIVE_WIDGETS"
-
-__all__ = ["interact", "show", "discount_weights_data", "plot_discount_weights", "arm_jacobian_data",
+__all__ = ["interact", "Interactive", "show", "discount_weights_data", "plot_discount_weights", "arm_jacobian_data",
            "plot_arm_jacobian", "error_correction_data", "plot_error_correction", "truncation_data",
            "plot_truncation", "csm_comparison_data", "plot_csm_comparison", "polyak_data", "plot_polyak",
-           "sparsity_data", "plot_sparsity"]
+           "sparsity_data", "plot_sparsity", "slack_sign_data", "plot_slack_sign"]
 
 
 # ---------------------------------------------------------------------------------- interact
@@ -39,6 +46,12 @@ def _default(function: Callable, name: str, control) -> Any:
     return control
 
 
+def _png(figure) -> bytes:
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=90)
+    return buffer.getvalue()
+
+
 def show(result) -> None:
     """Display a matplotlib ``Figure`` as a PNG (any backend, pyplot or not), below its label if it has one
     (a caption as text, which a reader can copy); other results as they are."""
@@ -47,32 +60,114 @@ def show(result) -> None:
     from IPython.display import Image, display
     from matplotlib.figure import Figure
     if isinstance(result, Figure):
-        import io
         if result.get_label():
             print(result.get_label())
-        buffer = io.BytesIO()
-        result.savefig(buffer, format="png", dpi=90)
-        display(Image(data=buffer.getvalue(), format="png"))
+        display(Image(data=_png(result), format="png"))
     else:
         display(result)
 
 
-def interact(function: Callable, **controls):
-    """``ipywidgets.interact(function, **controls)``, showing the figure that ``function`` returns.
+def _rendered(result, printed: str) -> tuple[str, Any]:
+    """(caption text, displayable) for what a plot function printed and returned."""
+    from IPython.display import Image
+    from matplotlib.figure import Figure
+    if isinstance(result, Figure):
+        label = result.get_label()
+        return printed + (label + "\n" if label else ""), Image(data=_png(result), format="png")
+    return printed, result
 
-    Under test mode (:func:`~trikaya_lite.course.running_as_test`) no widget is built: the function
-    runs once at the controls' starting values and its figure is shown, so errors propagate;
-    ``TRIKAYA_LIVE_WIDGETS=1`` builds the widgets all the same.
+
+class Interactive:
+    """What :func:`interact` returns: the controls (``widget``, a ``VBox``), the values drawn last
+    (``values``), their caption (``text``: what the function printed, then the figure's label) and
+    ``error`` (the traceback of the last failed redraw, or None)."""
+
+    def __init__(self, function: Callable, controls: dict, fixed: dict):
+        import ipywidgets
+        self.function, self.controls, self.fixed = function, controls, fixed
+        self.widget = ipywidgets.VBox(list(controls.values()))
+        self.widget.add_class("widget-interact")      # the class ipywidgets.interact gives its box
+        self.widget.add_class("trikaya-interact")
+        self.values: dict = {}
+        self.text, self.result, self.error = "", None, None
+        self.draws = 0
+        self._text_handle = self._figure_handle = None
+
+    def current_values(self) -> dict:
+        return {**{name: w.value for name, w in self.controls.items()}, **self.fixed}
+
+    def _draw(self) -> tuple[str, Any]:
+        values = self.current_values()
+        printed = io.StringIO()
+        with contextlib.redirect_stdout(printed):
+            result = self.function(**values)
+        self.values, self.draws = values, self.draws + 1
+        self.text, self.result = _rendered(result, printed.getvalue())
+        return self.text, self.result
+
+    @staticmethod
+    def _text(text: str) -> dict:
+        return {"text/plain": text.rstrip("\n")}
+
+    def display(self) -> None:
+        """Show the controls, then the first drawing as plain outputs (errors propagate)."""
+        from IPython.display import DisplayHandle, display
+        display(self.widget)
+        text, result = self._draw()
+        self._text_handle, self._figure_handle = DisplayHandle(), DisplayHandle()
+        self._text_handle.display(self._text(text), raw=True)
+        if result is None:
+            self._figure_handle.display(self._text(""), raw=True)
+        else:
+            self._figure_handle.display(result)
+        for control in self.controls.values():
+            control.observe(self.redraw, names="value")
+
+    def redraw(self, change=None) -> None:
+        """Draw at the controls' current values and replace the shown caption and figure (a slider moved).
+
+        Runs from a widget callback, where nothing should raise: a failure shows its traceback instead."""
+        try:
+            text, result = self._draw()
+            self.error = None
+        except Exception:                       # noqa: BLE001  (shown to the reader instead)
+            self.error = traceback.format_exc()
+            text, result = self.error, None
+        if self._text_handle is not None:
+            self._text_handle.update(self._text(text), raw=True)
+            if result is None:
+                self._figure_handle.update(self._text(""), raw=True)
+            else:
+                self._figure_handle.update(result)
+
+
+def interact(function: Callable, **controls) -> Interactive:
+    """Sliders over ``function`` (a ``plot_*`` function returning a ``Figure``), the same in every mode.
+
+    ``controls`` are what ``ipywidgets.interact`` takes: widgets, ``ipywidgets.fixed`` values and
+    abbreviations (a tuple for a slider, a list for a dropdown). The controls are displayed, the
+    figure at their starting values is drawn at once as a plain output (so an executed copy shows
+    it, and an error fails the cell), and moving a control redraws it in place through its display
+    id. Nothing is captured by an ``Output`` widget (see the module docstring for why).
     """
-    def draw(**values):
-        show(function(**values))
-
-    if running_as_test() and os.environ.get(LIVE_WIDGETS_VARIABLE, "") in ("", "0"):
-        values = {name: _default(function, name, control) for name, control in controls.items()}
-        draw(**values)
-        return values
     import ipywidgets
-    return ipywidgets.interact(draw, **controls)
+    widgets, fixed = {}, {}
+    for name, control in controls.items():
+        if isinstance(control, ipywidgets.fixed):
+            fixed[name] = control.value
+            continue
+        widget = ipywidgets.interactive.widget_from_abbrev(control, _default(function, name, control))
+        if widget is None:
+            raise ValueError(f"{name}={control!r} cannot be turned into a control")
+        if isinstance(widget, ipywidgets.fixed):
+            fixed[name] = widget.value
+            continue
+        if not widget.description:
+            widget.description = name
+        widgets[name] = widget
+    live = Interactive(function, widgets, fixed)
+    live.display()
+    return live
 
 
 def _figure(ncols: int = 1, width: float = 5.0, height: float = 4.0):
