@@ -200,3 +200,27 @@ def test_the_torch_checkers_keep_the_inputs_of_the_last_failure():
         checks.check_slice_ticket(mutants.m05_pruning.slice_rows_only)
     assert checks.last_failure["function"] == "slice_ticket"
     assert set(checks.last_failure["args"]) == {"W1", "b1", "W2", "b2", "W3", "b3", "keep1", "keep2"}
+
+
+# ---------------------------------------------------------------------------------- 04: the canonical slack step
+def test_the_canonical_slack_grader_rejects_the_stub_and_names_line_10_for_the_signed_slack():
+    """Issue 20, section 4: the stub is 'not implemented yet'; Algorithm 2.1's line 10 as printed (mu may turn
+    negative) and a clamp at 0 are rejected with hints that say why."""
+    from mutants.m04_atacom import slack_clamped, slack_signed
+
+    def stub(mu, mu_dot, dt):
+        raise NotImplementedError()
+
+    with pytest.raises(AssertionError, match="not implemented yet"):
+        checks.check_canonical_slack_step(stub)
+    with pytest.raises(AssertionError, match=r"line 10 as printed: mu crossed zero") as signed:
+        checks.check_canonical_slack_step(slack_signed)
+    assert "mu=[0.05]" in str(signed.value) and "expected [0.15]" in str(signed.value)
+    with pytest.raises(AssertionError, match="clamping at 0 is not reflecting"):
+        checks.check_canonical_slack_step(slack_clamped)
+
+
+def test_the_canonical_slack_grader_accepts_the_packages_rule(capsys):
+    from trikaya_lite.atacom import integrate_slack
+    checks.check_canonical_slack_step(lambda mu, mu_dot, dt: integrate_slack(mu, mu_dot, dt))
+    assert "passed (6 cases)" in capsys.readouterr().out

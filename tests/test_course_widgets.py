@@ -316,3 +316,45 @@ def test_show_displays_a_figure_as_png(monkeypatch):
     widgets.show(widgets.plot_truncation())
     widgets.show(None)
     assert len(shown) == 1 and shown[0].format == "png" and shown[0].data[:4] == b"\x89PNG"
+
+
+# ---------------------------------------------------------------------------------- 04: the slack's sign
+def test_reversal_steps_ignore_standing_still_and_count_every_turn():
+    assert widgets.reversal_steps([0.0, 0.5, 0.2, 0.0, -0.1, -0.3, 0.0, 0.4]) == [4, 7]
+    assert widgets.reversal_steps([0.0, 0.0]) == [] and widgets.reversal_steps([-1.0, -2.0]) == []
+
+
+@pytest.fixture(scope="module")
+def slack_runs():
+    return widgets.slack_sign_data(alpha=1.0, seed=0)
+
+
+def test_a_constant_alpha_turns_round_mid_track_only_with_the_signed_slack(slack_runs):
+    """Issue 15's reproduction: with Algorithm 2.1's line 10 as printed, alpha = +1 from seed 0 turns the point
+    round near (-0.68, 0.74) at step ~546 and near (0.68, 0.74) at ~930 (mu down to about -2.6); kept canonical,
+    mu >= 0 and the point never turns."""
+    signed, canonical = slack_runs["signed"], slack_runs["canonical"]
+    assert signed["mu"].min() < -2.0 and canonical["mu"].min() >= 0.0
+    assert canonical["reversals"] == []
+    far = [(k, at) for k, at in zip(signed["reversals"], signed["at"]) if k > 300]
+    assert [k for k, _ in far] == pytest.approx([546, 930], abs=5)
+    np.testing.assert_allclose([at for _, at in far], [[-0.68, 0.74], [0.68, 0.74]], atol=0.02)
+    # what alpha does along the tangent has the opposite sign of mu, step for step (the q-part of N_c ~ mu (y, -x))
+    mu, push = signed["mu"][:-1], signed["tangential"][1:]
+    moving = np.abs(mu) > 1e-3
+    assert (np.sign(push[moving]) == -np.sign(mu[moving])).all()
+    assert slack_runs["t"].shape == signed["mu"].shape == canonical["mu"].shape
+
+
+def test_the_slack_figure_and_its_animation_draw(slack_runs):
+    from trikaya_lite.render_animation import animate_side_by_side
+    from trikaya_lite.tasks.circular_track import CircularTrack
+    figure = widgets.plot_slack_sign(slack_runs)
+    assert isinstance(figure, Figure) and len(figure.axes) == 3
+    animation = animate_side_by_side(CircularTrack(), {r: slack_runs[r]["states"] for r in ("signed", "canonical")},
+                                     slack_runs["dt"], traces={r: slack_runs[r]["mu"] for r in ("signed", "canonical")},
+                                     trace_label="mu", max_frames=3)
+    html = animation.to_html()
+    assert html.count("data:image/png;base64") >= 3 and len(animation.figure.axes) == 3
+    with pytest.raises(ValueError, match="empty"):
+        animate_side_by_side(CircularTrack(), {}, 0.004)

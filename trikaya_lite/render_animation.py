@@ -16,7 +16,8 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-__all__ = ["record_episode", "Animation", "animate_states", "animate_frames", "episode_animation"]
+__all__ = ["record_episode", "Animation", "animate_states", "animate_frames", "animate_side_by_side",
+           "episode_animation"]
 
 
 def record_episode(env, policy: Callable[[np.ndarray], np.ndarray], seed: int | None = None,
@@ -113,6 +114,68 @@ def animate_frames(frames: Sequence[np.ndarray], fps: float = 25.0, every: int =
         return [image]
 
     return Animation(FuncAnimation(fig, draw, frames=len(frames), interval=1000.0 / fps, blit=False), fig, fps)
+
+
+def animate_side_by_side(task, episodes: dict, dt: float, traces: dict | None = None, trace_label: str = "",
+                         max_frames: int = 60, size: tuple[int, int] = (260, 240), colours: dict | None = None,
+                         marks: dict | None = None) -> Animation:
+    """Several episodes of ``task`` side by side (``task.draw``), with a time series of each beside them.
+
+    ``episodes`` maps a title to its states (one per control step, ``dt`` apart); ``traces`` maps the
+    same titles to one value per state (e.g. ATACOM's slack mu), drawn in a last panel whose cursor
+    follows the clock; ``marks`` maps titles to steps to mark on the trace (e.g. where the point
+    turned round). At most ``max_frames`` evenly spaced steps are drawn; the player plays at real time.
+    """
+    from matplotlib.animation import FuncAnimation
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    if not episodes:
+        raise ValueError("episodes is empty: nothing to animate")
+    for title, states in episodes.items():
+        _check_items(f"the states of {title!r}", states)
+    titles = list(episodes)
+    length = max(len(states) for states in episodes.values())
+    frames = np.unique(np.linspace(0, length - 1, max(1, min(max_frames, length))).round().astype(int))
+    panels = len(titles) + (1 if traces else 0)
+    width, height = size
+    fig = Figure(figsize=(panels * width / 100, (height + 40) / 100), dpi=100)
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, panels, squeeze=False)[0]
+    fig.subplots_adjust(left=0.02, right=0.98, bottom=0.14, top=0.86, wspace=0.12)   # fixed: no layout per frame
+    colours = colours or {}
+    cursor = None
+    if traces:
+        trace_ax = axes[-1]
+        t = np.arange(length) * dt
+        for title in titles:
+            values = np.asarray(traces[title], float)
+            trace_ax.plot(t[:len(values)], values, color=colours.get(title), lw=1.5, label=title)
+            for k in (marks or {}).get(title, []):
+                trace_ax.axvline(k * dt, color=colours.get(title), ls="--", lw=0.8)
+        trace_ax.axhline(0, color="k", lw=0.5)
+        trace_ax.set_xlabel("time (s)", fontsize=8)
+        trace_ax.set_title(trace_label, fontsize=8)
+        trace_ax.tick_params(labelsize=7)
+        trace_ax.legend(fontsize=7, loc="best")
+        cursor = trace_ax.axvline(0.0, color="0.3", lw=1)
+
+    def draw(i):
+        k = frames[i]
+        for ax, title in zip(axes, titles):
+            states = episodes[title]
+            ax.clear()
+            task.draw(ax, states[min(k, len(states) - 1)])
+            ax.set_aspect("equal")
+            ax.set_xticks([])
+            ax.set_yticks([])
+            ax.set_title(f"{title}\nt = {k * dt:.2f} s (step {k})", fontsize=8, color=colours.get(title, "k"))
+        if cursor is not None:
+            cursor.set_xdata([k * dt, k * dt])
+        return []
+
+    stride = frames[1] - frames[0] if len(frames) > 1 else 1
+    return Animation(FuncAnimation(fig, draw, frames=len(frames), interval=1000.0 * dt * stride, blit=False), fig,
+                     1.0 / (dt * stride))
 
 
 def episode_animation(env, policy: Callable[[np.ndarray], np.ndarray], seed: int | None = 0,

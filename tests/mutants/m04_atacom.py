@@ -1,4 +1,4 @@
-"""Mutants of notebook 04: J_c, the null-space basis, the tangent-space acceleration."""
+"""Mutants of notebook 04: J_c, the null-space basis, the tangent-space acceleration, the canonical slack."""
 import numpy as np
 
 
@@ -68,10 +68,31 @@ def acceleration_unscaled_alpha(J_c, c, psi, N_c, alpha, K_c, a_max):
     return -np.linalg.pinv(J_c) @ (K_c * c + psi) + N_c @ alpha
 
 
+def slack_signed(mu, mu_dot, dt):
+    """Algorithm 2.1, line 10 as printed: mu may cross zero."""
+    return mu + mu_dot * dt
+
+
+def slack_clamped(mu, mu_dot, dt):
+    """Clamps at zero instead of reflecting (mu^2 / 2, so c, jumps)."""
+    return np.maximum(mu + mu_dot * dt, 0.0)
+
+
+def slack_reflected_before_the_step(mu, mu_dot, dt):
+    """Takes |mu| of the old slack, then steps: the new one can still be negative."""
+    return np.abs(mu) + mu_dot * dt
+
+
+def slack_without_dt(mu, mu_dot, dt):
+    """Adds the rate itself, not rate times the control period."""
+    return np.abs(mu + mu_dot)
+
+
 MUTANTS = {
     "check_constraint_jacobian": [jacobian_without_gains, jacobian_slack_squared, jacobian_slack_on_equalities,
                                   jacobian_gains_on_columns],
     "check_null_space": [null_space_row_space, null_space_not_transposed, null_space_unnormalised],
     "check_tangent_acceleration": [acceleration_drift_sign, acceleration_no_error_correction,
                                    acceleration_transpose_not_pinv, acceleration_unscaled_alpha],
+    "check_canonical_slack_step": [slack_signed, slack_clamped, slack_reflected_before_the_step, slack_without_dt],
 }

@@ -20,7 +20,8 @@ import numpy as np
 
 __all__ = ["CHECKERS", "check_discounted_returns", "check_bellman_backup", "check_horizon_seconds",
            "check_circle_jacobian", "check_circle_curvature", "check_planar_arm_jacobian",
-           "check_constraint_jacobian", "check_null_space", "check_tangent_acceleration", "check_bellman_target",
+           "check_constraint_jacobian", "check_null_space", "check_tangent_acceleration",
+           "check_canonical_slack_step", "check_bellman_target",
            "check_soft_update", "check_actor_loss", "check_per_round_fraction", "check_row_scores",
            "check_prune_mask", "check_slice_ticket"]
 
@@ -430,6 +431,45 @@ def check_tangent_acceleration(tangent_acceleration) -> int:
                  (lambda got: _close(got, -J_pinv @ (K_c * c + psi)),
                   "the learned part N_c (a_max alpha) is missing.")]
         _expect(call, _call(tangent_acceleration, "tangent_acceleration", args), expected, atol=1e-7, hints=hints)
+    return len(cases)
+
+
+@checker("Exercise: the canonical slack step (Algorithm 2.1, line 10; Eqs. 3.28, 3.30)")
+def check_canonical_slack_step(canonical_slack_step) -> int:
+    """``canonical_slack_step(mu, mu_dot, dt)`` -> mu_{k+1} = |mu_k + mu_dot_k dt| (G,).
+
+    Line 10 of Algorithm 2.1 as printed (mu in R^G) lets mu cross zero; only mu^2 / 2 enters c
+    (Eq. 3.28) but J_c holds diag(mu) (Eq. 3.30), so the sign would flip alpha's meaning unseen.
+    The cases cross zero in both directions, stay positive, start at 0, and have G = 0.
+    """
+    from ..atacom import integrate_slack
+
+    cases = [
+        (np.array([0.5]), np.array([-1.0]), 0.1),             # stays positive: the plain Euler step
+        (np.array([0.05]), np.array([-2.0]), 0.1),            # crosses zero: reflected to 0.15
+        (np.array([0.3, 0.02, 1.2]), np.array([0.5, -0.9, -20.0]), 0.1),
+        (np.array([0.0]), np.array([-3.0]), 0.004),           # starts on the boundary
+        (np.array([0.0, 0.4]), np.array([2.0, -150.0]), 0.004),
+        (np.zeros(0), np.zeros(0), 0.004),                    # no inequality constraints
+    ]
+    for mu, dmu, dt in cases:
+        args = {"mu": mu, "mu_dot": dmu, "dt": dt}
+        call = _describe("canonical_slack_step", args)
+        expected = integrate_slack(mu, dmu, dt, "canonical")
+        euler = mu + dmu * dt
+        hints = [(lambda got: (euler < 0).any() and _close(got, euler),
+                  "this is line 10 as printed: mu crossed zero and stayed negative. Only mu^2 / 2 enters c, so "
+                  "reflect it to |mu|: the same constraint state, with the sign the reset (line 2) chose."),
+                 (lambda got: (euler < 0).any() and _close(got, np.maximum(euler, 0.0)),
+                  "clamping at 0 is not reflecting: mu^2 / 2 changes, so c jumps (Eq. 3.28). Take |mu| instead."),
+                 (lambda got: _close(got, np.abs(mu) + dmu * dt),
+                  "the absolute value goes on the new slack, after the Euler step, not on the old one."),
+                 (lambda got: _close(got, np.abs(mu - dmu * dt)),
+                  "the Euler step adds mu_dot dt (the slack moves with its rate)."),
+                 (lambda got: _close(got, np.abs(mu + dmu)),
+                  "mu_dot is a rate: multiply it by the control period dt.")]
+        _expect(call, _call(canonical_slack_step, "canonical_slack_step", args), expected, vector=True,
+                hints=hints)
     return len(cases)
 
 

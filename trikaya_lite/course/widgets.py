@@ -30,7 +30,7 @@ import numpy as np
 __all__ = ["interact", "Interactive", "show", "discount_weights_data", "plot_discount_weights", "arm_jacobian_data",
            "plot_arm_jacobian", "error_correction_data", "plot_error_correction", "truncation_data",
            "plot_truncation", "csm_comparison_data", "plot_csm_comparison", "polyak_data", "plot_polyak",
-           "sparsity_data", "plot_sparsity", "slack_sign_data", "plot_slack_sign"]
+           "sparsity_data", "plot_sparsity", "reversal_steps", "slack_sign_data", "plot_slack_sign"]
 
 
 # ---------------------------------------------------------------------------------- interact
@@ -399,6 +399,100 @@ def plot_csm_comparison(policy: str = "random", seconds: float = 4.0, seed: int 
     right.set_xlabel("time (s)")
     right.legend(fontsize=6, loc="lower right")
     right.set_title("constraint violation", fontsize=9)
+    return fig
+
+
+# ---------------------------------------------------------------------------------- 04: the slack's sign
+SLACK_RULES_SHOWN = ("signed", "canonical")
+
+
+def reversal_steps(omega: np.ndarray, tol: float = 1e-6) -> list[int]:
+    """The steps k at which the point turns round: omega[k] has the opposite sign of the last omega
+    before it that was not ~0 (|omega| <= tol counts as standing still)."""
+    steps, last = [], 0.0
+    for k, w in enumerate(np.asarray(omega, float)):
+        if abs(w) <= tol:
+            continue
+        if last and np.sign(w) != np.sign(last):
+            steps.append(k)
+        last = w
+    return steps
+
+
+def slack_sign_data(alpha: float = 1.0, seed: int = 0, steps: int | None = None, backend: str = "pymunk") -> dict:
+    """A constant alpha on the Circular Track with the signed and the canonical slack, from the same start.
+
+    ``slack="signed"`` integrates mu as Algorithm 2.1, line 10 prints it (mu in R^G, it may cross
+    zero); ``"canonical"`` reflects it to |mu| after each step (``atacom.integrate_slack``). Only
+    mu^2 / 2 enters c (Eq. 3.28), but J_c holds diag(mu) (Eq. 3.30), so the q-part of N_c scales
+    with mu. Per rule: the states (for an animation), q, q_dot, mu, the angular velocity
+    omega = x y_dot - y x_dot (> 0: counter-clockwise), ``tangential`` = the q-part of N_c alpha
+    along the counter-clockwise tangent (-y, x) (what the action does, step by step), the steps at
+    which the point turns round (:func:`reversal_steps`) and where it was then.
+    """
+    import copy
+
+    from ..tasks import make
+    runs = {}
+    for rule in SLACK_RULES_SHOWN:
+        env = make("circular_track", backend=backend, slack=rule)
+        base, controller = env.unwrapped, env.unwrapped.controller
+        horizon = base.task.horizon if steps is None else int(steps)
+        env.reset(seed=seed)
+        states, mu, tangential = [copy.deepcopy(base.state)], [controller.mu.copy()], [np.nan]
+        action = np.array([float(np.clip(alpha, -1.0, 1.0))])
+        for _ in range(horizon):
+            _, _, terminated, truncated, _ = env.step(action)
+            states.append(copy.deepcopy(base.state))
+            mu.append(controller.mu.copy())
+            tangential.append(float((controller.last_basis[:2] @ (controller.alpha_scale * action))
+                                    @ np.array([-states[-2].q[1], states[-2].q[0]])))
+            if terminated or truncated:
+                break
+        env.close()
+        q = np.array([s.q for s in states])
+        dq = np.array([s.dq for s in states])
+        omega = q[:, 0] * dq[:, 1] - q[:, 1] * dq[:, 0]
+        turns = reversal_steps(omega)
+        runs[rule] = {"states": states, "q": q, "dq": dq, "mu": np.array(mu)[:, 0], "omega": omega,
+                      "tangential": np.array(tangential), "reversals": turns, "at": [q[k] for k in turns]}
+    dt = base.task.dt
+    runs["t"] = np.arange(len(runs["signed"]["mu"])) * dt
+    runs["dt"], runs["alpha"], runs["seed"] = dt, float(alpha), seed
+    return runs
+
+
+SLACK_COLOURS = {"signed": "tab:purple", "canonical": "tab:red"}
+SLACK_LABELS = {"signed": "signed (Algorithm 2.1, line 10)", "canonical": "canonical (mu <- |mu|)"}
+
+
+def plot_slack_sign(data: dict | None = None, alpha: float = 1.0, seed: int = 0):
+    """The two paths on the track with their turning points (left), mu (middle) and what alpha does
+    along the tangent (right), against time, turning points dashed."""
+    d = slack_sign_data(alpha, seed) if data is None else data
+    fig, (left, middle, right) = _figure(ncols=3, width=4.2, height=3.8)
+    _draw_track(left)
+    for rule in SLACK_RULES_SHOWN:
+        run, colour = d[rule], SLACK_COLOURS[rule]
+        left.plot(run["q"][:, 0], run["q"][:, 1], color=colour, lw=1.5, label=SLACK_LABELS[rule])
+        for x, y in run["at"]:
+            left.plot(x, y, "x", color=colour, ms=9, mew=2)
+        middle.plot(d["t"], run["mu"], color=colour, lw=1.5, label=SLACK_LABELS[rule])
+        right.plot(d["t"], run["tangential"], color=colour, lw=1.5, label=SLACK_LABELS[rule])
+        for k in run["reversals"]:
+            for axis in (middle, right):
+                axis.axvline(d["t"][k], color=colour, ls="--", lw=0.8)
+    left.plot(*d["signed"]["q"][0], "o", color="k", ms=5, label="start")
+    left.legend(loc="lower left", fontsize=6)
+    left.set_title(f"constant alpha = {d['alpha']:+.2g}, seed {d['seed']}: x = turning point", fontsize=9)
+    for axis in (middle, right):
+        axis.axhline(0, color="k", lw=0.5)
+        axis.set_xlabel("time (s)")
+    middle.set_ylabel(r"slack $\mu$")
+    middle.set_title(r"$\mu$ (only $\mu^2/2$ enters $c$)", fontsize=9)
+    right.set_ylabel(r"q-part of $N_c\,a_{max}\alpha$ along the tangent")
+    right.set_title("what alpha does (> 0: counter-clockwise)", fontsize=9)
+    right.legend(fontsize=7, loc="lower right")
     return fig
 
 
