@@ -290,3 +290,21 @@ def test_a_live_run_runs_the_pipeline_into_a_folder_and_reads_its_logs(tmp_path,
 def test_reading_logs_needs_a_pipeline_folder(tmp_path):
     with pytest.raises(ValueError, match="pipeline.json"):
         studies.read_pipeline_logs(tmp_path)
+
+
+def test_close_reference_lines_are_named_without_overlapping_labels():
+    """Issue 20, section 5: Fig. 5.2's 'random policy' and 'zero policy' labels were drawn on top of each other."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(6, 4))
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    ax.plot([0, 10], [40, 60])
+    studies._references(ax, {"zero": {"J": 47.9}, "random": {"J": 47.5}, "tracker": {"J": 54.6},
+                             "a": {"J": 44.0}, "b": {"J": 44.1}, "c": {"J": 44.2}})
+    fig.canvas.draw()
+    texts = [t for t in ax.texts]
+    assert sorted(t.get_text() for t in texts) == ["c / b / a policies", "random policy", "tracker policy",
+                                                    "zero policy"]
+    boxes = [t.get_window_extent() for t in texts]
+    assert not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1:])

@@ -222,14 +222,38 @@ def _boxes(ax, values: dict, points: bool = False) -> None:
 
 def _references(ax, references: dict | None, metric: str = "J", label: bool = True, ls: str = "--",
                 suffix: str = "") -> None:
-    """The reference policies' ``metric`` on the same start states, as dashed lines named at the right edge."""
-    for name, m in (references or {}).items():
-        if metric not in m:
-            continue
-        ax.axhline(m[metric], color="0.45", ls=ls, lw=0.9, zorder=1)
-        if label:
-            ax.annotate(f"{name} policy{suffix}", (1.0, m[metric]), xycoords=("axes fraction", "data"),
-                        xytext=(-3, 2), textcoords="offset points", ha="right", va="bottom", fontsize=7, color="0.35")
+    """The reference policies' ``metric`` on the same start states, as dashed lines named at the right edge.
+
+    Lines closer than about a label's height share their labels without overlapping them (issue 20, section 5:
+    Fig. 5.2's "random policy" and "zero policy" were drawn on top of each other): of two, the lower is named below
+    its line and the upper above; three or more get one label above the highest."""
+    lines = sorted(((float(m[metric]), name) for name, m in (references or {}).items() if metric in m))
+    for value, _ in lines:
+        ax.axhline(value, color="0.45", ls=ls, lw=0.9, zorder=1)
+    if not label or not lines:
+        return
+    low, high = ax.get_ylim()
+    close = 0.05 * max(high - low, 1e-12)
+    clusters = [[lines[0]]]
+    for value, name in lines[1:]:
+        if value - clusters[-1][-1][0] < close:
+            clusters[-1].append((value, name))
+        else:
+            clusters.append([(value, name)])
+
+    def name_at(text: str, value: float, above: bool = True) -> None:
+        ax.annotate(text, (1.0, value), xycoords=("axes fraction", "data"), xytext=(-3, 2 if above else -2),
+                    textcoords="offset points", ha="right", va="bottom" if above else "top", fontsize=7, color="0.35")
+
+    for cluster in clusters:
+        if len(cluster) == 2:
+            (lower, lower_name), (upper, upper_name) = cluster
+            name_at(f"{lower_name} policy{suffix}", lower, above=False)
+            name_at(f"{upper_name} policy{suffix}", upper)
+        elif len(cluster) > 2:
+            name_at(" / ".join(name for _, name in reversed(cluster)) + f" policies{suffix}", cluster[-1][0])
+        else:
+            name_at(f"{cluster[0][1]} policy{suffix}", cluster[0][0])
 
 
 def plot_returns(logs, references: dict | None = None, metric: str = "J", window: int = 10,
