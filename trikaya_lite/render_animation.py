@@ -159,15 +159,21 @@ def animate_side_by_side(task, episodes: dict, dt: float, traces: dict | None = 
         trace_ax.legend(fontsize=7, loc="best")
         cursor = trace_ax.axvline(0.0, color="0.3", lw=1)
 
+    drawn: dict = {}          # the artists task.draw added to each panel last frame (cheaper than ax.clear())
+    for ax in axes[:len(titles)]:
+        ax.set_aspect("equal")
+        ax.set_xticks([])
+        ax.set_yticks([])
+
     def draw(i):
         k = frames[i]
         for ax, title in zip(axes, titles):
             states = episodes[title]
-            ax.clear()
+            for artist in drawn.get(title, []):
+                artist.remove()
+            before = set(ax.get_children())
             task.draw(ax, states[min(k, len(states) - 1)])
-            ax.set_aspect("equal")
-            ax.set_xticks([])
-            ax.set_yticks([])
+            drawn[title] = [artist for artist in ax.get_children() if artist not in before]
             ax.set_title(f"{title}\nt = {k * dt:.2f} s (step {k})", fontsize=8, color=colours.get(title, "k"))
         if cursor is not None:
             cursor.set_xdata([k * dt, k * dt])
