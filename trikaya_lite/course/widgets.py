@@ -7,14 +7,15 @@ extremes); each ``plot_*`` function draws them into a new matplotlib ``Figure`` 
 :func:`interact` builds the same widgets in test mode and in classroom mode, so nbval (which runs
 the lectures through a kernel) executes the code a classroom run executes. It does not use
 ``ipywidgets.interact``: that captures the figure in an ``Output`` widget, and a headless client
-(nbclient, under ``jupyter nbconvert --execute`` and nbval) has to mimic that widget by sending
-state updates back to the kernel while the cell runs. That mimic is where headless runs of 04, 05
-and 09 stalled at their slider cells (issue 20; nbclient issue 312 and nbconvert issue 2029 report
-the same stall with ``interact``), and with ``store_widget_state=False`` it raises ``KeyError`` in
-``nbclient/output_widget.py``. Here the first figure is a plain output, drawn while the cell runs
-(errors propagate, so a broken slider fails the notebook), and a slider move replaces it through
-its display id (``update_display_data``): no ``Output`` widget, no message from the client back to
-the kernel.
+(nbclient, under ``jupyter nbconvert --execute`` and nbval) has to mimic that widget: it registers
+an output hook from the widget's state messages and sends every captured output back to the
+kernel as a comm message while the cell runs. Headless runs of 04, 05 and 09 stalled at exactly
+these cells (issue 20); nbclient issue 312 and nbconvert issue 2029 report the same intermittent
+stall with ``interact``. With ``store_widget_state=False`` the mimic raises ``KeyError`` in
+``nbclient/output_widget.py`` (it writes to widget state it never stored), reproducibly. Here the
+first figure is a plain output, drawn while the cell runs (errors propagate, so a broken slider
+fails the notebook), and a slider move replaces it through its display id
+(``update_display_data``): no ``Output`` widget, no message from the client back to the kernel.
 """
 from __future__ import annotations
 
