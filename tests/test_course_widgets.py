@@ -11,28 +11,69 @@ from trikaya_lite.course import TEST_MODE_VARIABLE, widgets
 
 
 # ---------------------------------------------------------------------------------- interact
-def test_interact_in_test_mode_calls_the_function_once_at_the_controls_values(monkeypatch):
-    monkeypatch.setenv(TEST_MODE_VARIABLE, "1")
+@pytest.fixture
+def displayed(monkeypatch):
+    """What interact displays and updates, in order: ('display' | 'update', object)."""
+    log = []
+    monkeypatch.setattr("IPython.display.display", lambda *objs, **kw: log.extend(("display", o) for o in objs))
+    monkeypatch.setattr("IPython.display.DisplayHandle.display", lambda self, obj, **kw: log.append(("display", obj)))
+    monkeypatch.setattr("IPython.display.DisplayHandle.update", lambda self, obj, **kw: log.append(("update", obj)))
+    return log
+
+
+@pytest.fixture
+def no_output_widget(monkeypatch):
+    """An Output widget is what made headless runs stall (issue 20): interact must never build one."""
+    def refuse(*args, **kwargs):
+        raise AssertionError("interact built an ipywidgets.Output")
+    monkeypatch.setattr(W, "Output", refuse)
+    monkeypatch.setattr(W.widgets.interaction, "Output", refuse)
+
+
+@pytest.mark.parametrize("test_mode", ["1", ""])
+def test_interact_builds_the_same_widgets_and_draws_once_in_every_mode(monkeypatch, displayed, no_output_widget,
+                                                                       test_mode):
+    monkeypatch.setenv(TEST_MODE_VARIABLE, test_mode)
     calls = []
 
     def plot(a=1.0, b="x", c=3):
         calls.append((a, b, c))
+        print("drawn at", a)
 
-    values = widgets.interact(plot, a=W.FloatSlider(value=2.5, min=0, max=5), b=W.Dropdown(options=["y", "z"], value="z"),
-                              c=W.fixed(7))
-    assert calls == [(2.5, "z", 7)] and values == {"a": 2.5, "b": "z", "c": 7}
+    live = widgets.interact(plot, a=W.FloatSlider(value=2.5, min=0, max=5), b=W.Dropdown(options=["y", "z"], value="z"),
+                            c=W.fixed(7))
+    assert calls == [(2.5, "z", 7)] and live.values == {"a": 2.5, "b": "z", "c": 7}
+    assert [child.description for child in live.widget.children] == ["a", "b"]
+    assert live.text == "drawn at 2.5\n"                 # the printed caption is captured, not lost
+    assert displayed[0] == ("display", live.widget) and [kind for kind, _ in displayed] == ["display"] * 3
 
 
-def test_interact_in_test_mode_falls_back_to_the_functions_defaults(monkeypatch):
-    monkeypatch.setenv(TEST_MODE_VARIABLE, "1")
+def test_moving_a_slider_redraws_in_place_through_the_display_ids(displayed, no_output_widget):
+    live = widgets.interact(widgets.plot_truncation, v_max=W.FloatSlider(value=1.0, min=0.2, max=2.0),
+                            a_max=W.fixed(10.0), K_q=W.fixed(20.0))
+    first = displayed[-1][1]
+    live.controls["v_max"].value = 0.5
+    assert live.values["v_max"] == 0.5 and live.draws == 2
+    kinds = [kind for kind, _ in displayed]
+    assert kinds == ["display"] * 3 + ["update"] * 2       # no new output: the caption and figure are replaced
+    figure = displayed[-1][1]
+    assert figure.format == "png" and figure.data[:4] == b"\x89PNG" and figure.data != first.data
+
+
+def test_a_figures_label_is_part_of_the_caption(displayed):
+    live = widgets.interact(widgets.plot_sparsity, zeta=W.FloatSlider(value=0.9, min=0.5, max=0.99),
+                            rounds=W.fixed(3))
+    assert live.text.startswith("zeta = 0.9, R = 3: ticket")
+
+
+def test_interact_falls_back_to_the_functions_defaults_like_ipywidgets(displayed):
     seen = []
-    widgets.interact(lambda gamma=0.9, names="a": seen.append((gamma, names)), gamma=(0.5, 0.99), names=["b", "c"])
-    assert seen == [(0.9, "a")]
+    live = widgets.interact(lambda gamma=0.9, names="b": seen.append((gamma, names)), gamma=(0.5, 0.99),
+                            names=["b", "c"])
+    assert seen == [(0.9, "b")] and isinstance(live.controls["gamma"], W.FloatSlider)
 
 
-def test_interact_in_test_mode_lets_errors_through(monkeypatch):
-    monkeypatch.setenv(TEST_MODE_VARIABLE, "1")
-
+def test_interact_lets_errors_of_the_first_drawing_through(displayed):
     def broken(x=1):
         raise RuntimeError("a broken slider callback must fail the notebook")
 
@@ -40,12 +81,14 @@ def test_interact_in_test_mode_lets_errors_through(monkeypatch):
         widgets.interact(broken, x=W.IntSlider(value=1))
 
 
-def test_interact_in_classroom_mode_builds_widgets(monkeypatch):
-    monkeypatch.delenv(TEST_MODE_VARIABLE, raising=False)
-    seen = []
-    result = widgets.interact(lambda x=1: seen.append(x), x=W.IntSlider(value=4, min=0, max=9))
-    assert seen == [4]          # ipywidgets.interact renders once at the start value
-    assert result is not None
+def test_a_failing_redraw_shows_its_traceback_instead_of_raising(displayed):
+    def fragile(x=1):
+        if x > 1:
+            raise RuntimeError("x too large")
+
+    live = widgets.interact(fragile, x=W.IntSlider(value=1, min=0, max=3))
+    live.controls["x"].value = 3
+    assert "RuntimeError: x too large" in live.error and displayed[-2] == ("update", {"text/plain": live.error.rstrip()})
 
 
 # ---------------------------------------------------------------------------------- 01
@@ -273,3 +316,45 @@ def test_show_displays_a_figure_as_png(monkeypatch):
     widgets.show(widgets.plot_truncation())
     widgets.show(None)
     assert len(shown) == 1 and shown[0].format == "png" and shown[0].data[:4] == b"\x89PNG"
+
+
+# ---------------------------------------------------------------------------------- 04: the slack's sign
+def test_reversal_steps_ignore_standing_still_and_count_every_turn():
+    assert widgets.reversal_steps([0.0, 0.5, 0.2, 0.0, -0.1, -0.3, 0.0, 0.4]) == [4, 7]
+    assert widgets.reversal_steps([0.0, 0.0]) == [] and widgets.reversal_steps([-1.0, -2.0]) == []
+
+
+@pytest.fixture(scope="module")
+def slack_runs():
+    return widgets.slack_sign_data(alpha=1.0, seed=0)
+
+
+def test_a_constant_alpha_turns_round_mid_track_only_with_the_signed_slack(slack_runs):
+    """Issue 15's reproduction: with Algorithm 2.1's line 10 as printed, alpha = +1 from seed 0 turns the point
+    round near (-0.68, 0.74) at step ~546 and near (0.68, 0.74) at ~930 (mu down to about -2.6); kept canonical,
+    mu >= 0 and the point never turns."""
+    signed, canonical = slack_runs["signed"], slack_runs["canonical"]
+    assert signed["mu"].min() < -2.0 and canonical["mu"].min() >= 0.0
+    assert canonical["reversals"] == []
+    far = [(k, at) for k, at in zip(signed["reversals"], signed["at"]) if k > 300]
+    assert [k for k, _ in far] == pytest.approx([546, 930], abs=5)
+    np.testing.assert_allclose([at for _, at in far], [[-0.68, 0.74], [0.68, 0.74]], atol=0.02)
+    # what alpha does along the tangent has the opposite sign of mu, step for step (the q-part of N_c ~ mu (y, -x))
+    mu, push = signed["mu"][:-1], signed["tangential"][1:]
+    moving = np.abs(mu) > 1e-3
+    assert (np.sign(push[moving]) == -np.sign(mu[moving])).all()
+    assert slack_runs["t"].shape == signed["mu"].shape == canonical["mu"].shape
+
+
+def test_the_slack_figure_and_its_animation_draw(slack_runs):
+    from trikaya_lite.render_animation import animate_side_by_side
+    from trikaya_lite.tasks.circular_track import CircularTrack
+    figure = widgets.plot_slack_sign(slack_runs)
+    assert isinstance(figure, Figure) and len(figure.axes) == 3
+    animation = animate_side_by_side(CircularTrack(), {r: slack_runs[r]["states"] for r in ("signed", "canonical")},
+                                     slack_runs["dt"], traces={r: slack_runs[r]["mu"] for r in ("signed", "canonical")},
+                                     trace_label="mu", max_frames=3)
+    html = animation.to_html()
+    assert html.count("data:image/png;base64") >= 3 and len(animation.figure.axes) == 3
+    with pytest.raises(ValueError, match="empty"):
+        animate_side_by_side(CircularTrack(), {}, 0.004)

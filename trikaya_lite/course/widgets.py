@@ -3,27 +3,35 @@
 Every slider in a notebook is ``interact(plot_something, name=Slider(...))`` over a function here.
 Each ``*_data`` function computes numbers from the slider values (unit-tested at defaults and
 extremes); each ``plot_*`` function draws them into a new matplotlib ``Figure`` and returns it.
-Under test mode :func:`interact` calls the function once, at the sliders' values, so a failure is
-a test failure (``ipywidgets.interact`` would print the traceback into its output and carry on),
-unless ``TRIKAYA_LIVE_WIDGETS=1`` asks for the real sliders (the browser test moves them, with the
-small budgets of test mode).
+
+:func:`interact` builds the same widgets in test mode and in classroom mode, so nbval (which runs
+the lectures through a kernel) executes the code a classroom run executes. It does not use
+``ipywidgets.interact``: that captures the figure in an ``Output`` widget, and a headless client
+(nbclient, under ``jupyter nbconvert --execute`` and nbval) has to mimic that widget: it registers
+an output hook from the widget's state messages and sends every captured output back to the
+kernel as a comm message while the cell runs. Headless runs of 04, 05 and 09 stalled at exactly
+these cells (issue 20); nbclient issue 312 and nbconvert issue 2029 report the same intermittent
+stall with ``interact``. With ``store_widget_state=False`` the mimic raises ``KeyError`` in
+``nbclient/output_widget.py`` (it writes to widget state it never stored), reproducibly. Here the
+first figure is a plain output, drawn while the cell runs (errors propagate, so a broken slider
+fails the notebook), and a slider move replaces it through its display id
+(``update_display_data``): no ``Output`` widget, no message from the client back to the kernel.
 """
 from __future__ import annotations
 
+import contextlib
 import inspect
-import os
+import io
+import traceback
 from typing import Any, Callable
 
 import numpy as np
 
-from .testing import running_as_test
 
-LIVE_WIDGETS_VARIABLE = "TRIKAYA_LIVE_WIDGETS"
-
-__all__ = ["interact", "show", "discount_weights_data", "plot_discount_weights", "arm_jacobian_data",
+__all__ = ["interact", "Interactive", "show", "discount_weights_data", "plot_discount_weights", "arm_jacobian_data",
            "plot_arm_jacobian", "error_correction_data", "plot_error_correction", "truncation_data",
            "plot_truncation", "csm_comparison_data", "plot_csm_comparison", "polyak_data", "plot_polyak",
-           "sparsity_data", "plot_sparsity"]
+           "sparsity_data", "plot_sparsity", "reversal_steps", "slack_sign_data", "plot_slack_sign"]
 
 
 # ---------------------------------------------------------------------------------- interact
@@ -39,6 +47,12 @@ def _default(function: Callable, name: str, control) -> Any:
     return control
 
 
+def _png(figure) -> bytes:
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=90)
+    return buffer.getvalue()
+
+
 def show(result) -> None:
     """Display a matplotlib ``Figure`` as a PNG (any backend, pyplot or not), below its label if it has one
     (a caption as text, which a reader can copy); other results as they are."""
@@ -47,32 +61,114 @@ def show(result) -> None:
     from IPython.display import Image, display
     from matplotlib.figure import Figure
     if isinstance(result, Figure):
-        import io
         if result.get_label():
             print(result.get_label())
-        buffer = io.BytesIO()
-        result.savefig(buffer, format="png", dpi=90)
-        display(Image(data=buffer.getvalue(), format="png"))
+        display(Image(data=_png(result), format="png"))
     else:
         display(result)
 
 
-def interact(function: Callable, **controls):
-    """``ipywidgets.interact(function, **controls)``, showing the figure that ``function`` returns.
+def _rendered(result, printed: str) -> tuple[str, Any]:
+    """(caption text, displayable) for what a plot function printed and returned."""
+    from IPython.display import Image
+    from matplotlib.figure import Figure
+    if isinstance(result, Figure):
+        label = result.get_label()
+        return printed + (label + "\n" if label else ""), Image(data=_png(result), format="png")
+    return printed, result
 
-    Under test mode (:func:`~trikaya_lite.course.running_as_test`) no widget is built: the function
-    runs once at the controls' starting values and its figure is shown, so errors propagate;
-    ``TRIKAYA_LIVE_WIDGETS=1`` builds the widgets all the same.
+
+class Interactive:
+    """What :func:`interact` returns: the controls (``widget``, a ``VBox``), the values drawn last
+    (``values``), their caption (``text``: what the function printed, then the figure's label) and
+    ``error`` (the traceback of the last failed redraw, or None)."""
+
+    def __init__(self, function: Callable, controls: dict, fixed: dict):
+        import ipywidgets
+        self.function, self.controls, self.fixed = function, controls, fixed
+        self.widget = ipywidgets.VBox(list(controls.values()))
+        self.widget.add_class("widget-interact")      # the class ipywidgets.interact gives its box
+        self.widget.add_class("trikaya-interact")
+        self.values: dict = {}
+        self.text, self.result, self.error = "", None, None
+        self.draws = 0
+        self._text_handle = self._figure_handle = None
+
+    def current_values(self) -> dict:
+        return {**{name: w.value for name, w in self.controls.items()}, **self.fixed}
+
+    def _draw(self) -> tuple[str, Any]:
+        values = self.current_values()
+        printed = io.StringIO()
+        with contextlib.redirect_stdout(printed):
+            result = self.function(**values)
+        self.values, self.draws = values, self.draws + 1
+        self.text, self.result = _rendered(result, printed.getvalue())
+        return self.text, self.result
+
+    @staticmethod
+    def _text(text: str) -> dict:
+        return {"text/plain": text.rstrip("\n")}
+
+    def display(self) -> None:
+        """Show the controls, then the first drawing as plain outputs (errors propagate)."""
+        from IPython.display import DisplayHandle, display
+        display(self.widget)
+        text, result = self._draw()
+        self._text_handle, self._figure_handle = DisplayHandle(), DisplayHandle()
+        self._text_handle.display(self._text(text), raw=True)
+        if result is None:
+            self._figure_handle.display(self._text(""), raw=True)
+        else:
+            self._figure_handle.display(result)
+        for control in self.controls.values():
+            control.observe(self.redraw, names="value")
+
+    def redraw(self, change=None) -> None:
+        """Draw at the controls' current values and replace the shown caption and figure (a slider moved).
+
+        Runs from a widget callback, where nothing should raise: a failure shows its traceback instead."""
+        try:
+            text, result = self._draw()
+            self.error = None
+        except Exception:                       # noqa: BLE001  (shown to the reader instead)
+            self.error = traceback.format_exc()
+            text, result = self.error, None
+        if self._text_handle is not None:
+            self._text_handle.update(self._text(text), raw=True)
+            if result is None:
+                self._figure_handle.update(self._text(""), raw=True)
+            else:
+                self._figure_handle.update(result)
+
+
+def interact(function: Callable, **controls) -> Interactive:
+    """Sliders over ``function`` (a ``plot_*`` function returning a ``Figure``), the same in every mode.
+
+    ``controls`` are what ``ipywidgets.interact`` takes: widgets, ``ipywidgets.fixed`` values and
+    abbreviations (a tuple for a slider, a list for a dropdown). The controls are displayed, the
+    figure at their starting values is drawn at once as a plain output (so an executed copy shows
+    it, and an error fails the cell), and moving a control redraws it in place through its display
+    id. Nothing is captured by an ``Output`` widget (see the module docstring for why).
     """
-    def draw(**values):
-        show(function(**values))
-
-    if running_as_test() and os.environ.get(LIVE_WIDGETS_VARIABLE, "") in ("", "0"):
-        values = {name: _default(function, name, control) for name, control in controls.items()}
-        draw(**values)
-        return values
     import ipywidgets
-    return ipywidgets.interact(draw, **controls)
+    widgets, fixed = {}, {}
+    for name, control in controls.items():
+        if isinstance(control, ipywidgets.fixed):
+            fixed[name] = control.value
+            continue
+        widget = ipywidgets.interactive.widget_from_abbrev(control, _default(function, name, control))
+        if widget is None:
+            raise ValueError(f"{name}={control!r} cannot be turned into a control")
+        if isinstance(widget, ipywidgets.fixed):
+            fixed[name] = widget.value
+            continue
+        if not widget.description:
+            widget.description = name
+        widgets[name] = widget
+    live = Interactive(function, widgets, fixed)
+    live.display()
+    return live
 
 
 def _figure(ncols: int = 1, width: float = 5.0, height: float = 4.0):
@@ -304,6 +400,100 @@ def plot_csm_comparison(policy: str = "random", seconds: float = 4.0, seed: int 
     right.set_xlabel("time (s)")
     right.legend(fontsize=6, loc="lower right")
     right.set_title("constraint violation", fontsize=9)
+    return fig
+
+
+# ---------------------------------------------------------------------------------- 04: the slack's sign
+SLACK_RULES_SHOWN = ("signed", "canonical")
+
+
+def reversal_steps(omega: np.ndarray, tol: float = 1e-6) -> list[int]:
+    """The steps k at which the point turns round: omega[k] has the opposite sign of the last omega
+    before it that was not ~0 (|omega| <= tol counts as standing still)."""
+    steps, last = [], 0.0
+    for k, w in enumerate(np.asarray(omega, float)):
+        if abs(w) <= tol:
+            continue
+        if last and np.sign(w) != np.sign(last):
+            steps.append(k)
+        last = w
+    return steps
+
+
+def slack_sign_data(alpha: float = 1.0, seed: int = 0, steps: int | None = None, backend: str = "pymunk") -> dict:
+    """A constant alpha on the Circular Track with the signed and the canonical slack, from the same start.
+
+    ``slack="signed"`` integrates mu as Algorithm 2.1, line 10 prints it (mu in R^G, it may cross
+    zero); ``"canonical"`` reflects it to |mu| after each step (``atacom.integrate_slack``). Only
+    mu^2 / 2 enters c (Eq. 3.28), but J_c holds diag(mu) (Eq. 3.30), so the q-part of N_c scales
+    with mu. Per rule: the states (for an animation), q, q_dot, mu, the angular velocity
+    omega = x y_dot - y x_dot (> 0: counter-clockwise), ``tangential`` = the q-part of N_c alpha
+    along the counter-clockwise tangent (-y, x) (what the action does, step by step), the steps at
+    which the point turns round (:func:`reversal_steps`) and where it was then.
+    """
+    import copy
+
+    from ..tasks import make
+    runs = {}
+    for rule in SLACK_RULES_SHOWN:
+        env = make("circular_track", backend=backend, slack=rule)
+        base, controller = env.unwrapped, env.unwrapped.controller
+        horizon = base.task.horizon if steps is None else int(steps)
+        env.reset(seed=seed)
+        states, mu, tangential = [copy.deepcopy(base.state)], [controller.mu.copy()], [np.nan]
+        action = np.array([float(np.clip(alpha, -1.0, 1.0))])
+        for _ in range(horizon):
+            _, _, terminated, truncated, _ = env.step(action)
+            states.append(copy.deepcopy(base.state))
+            mu.append(controller.mu.copy())
+            tangential.append(float((controller.last_basis[:2] @ (controller.alpha_scale * action))
+                                    @ np.array([-states[-2].q[1], states[-2].q[0]])))
+            if terminated or truncated:
+                break
+        env.close()
+        q = np.array([s.q for s in states])
+        dq = np.array([s.dq for s in states])
+        omega = q[:, 0] * dq[:, 1] - q[:, 1] * dq[:, 0]
+        turns = reversal_steps(omega)
+        runs[rule] = {"states": states, "q": q, "dq": dq, "mu": np.array(mu)[:, 0], "omega": omega,
+                      "tangential": np.array(tangential), "reversals": turns, "at": [q[k] for k in turns]}
+    dt = base.task.dt
+    runs["t"] = np.arange(len(runs["signed"]["mu"])) * dt
+    runs["dt"], runs["alpha"], runs["seed"] = dt, float(alpha), seed
+    return runs
+
+
+SLACK_COLOURS = {"signed": "tab:purple", "canonical": "tab:red"}
+SLACK_LABELS = {"signed": "signed (Algorithm 2.1, line 10)", "canonical": "canonical (mu <- |mu|)"}
+
+
+def plot_slack_sign(data: dict | None = None, alpha: float = 1.0, seed: int = 0):
+    """The two paths on the track with their turning points (left), mu (middle) and what alpha does
+    along the tangent (right), against time, turning points dashed."""
+    d = slack_sign_data(alpha, seed) if data is None else data
+    fig, (left, middle, right) = _figure(ncols=3, width=4.2, height=3.8)
+    _draw_track(left)
+    for rule in SLACK_RULES_SHOWN:
+        run, colour = d[rule], SLACK_COLOURS[rule]
+        left.plot(run["q"][:, 0], run["q"][:, 1], color=colour, lw=1.5, label=SLACK_LABELS[rule])
+        for x, y in run["at"]:
+            left.plot(x, y, "x", color=colour, ms=9, mew=2)
+        middle.plot(d["t"], run["mu"], color=colour, lw=1.5, label=SLACK_LABELS[rule])
+        right.plot(d["t"], run["tangential"], color=colour, lw=1.5, label=SLACK_LABELS[rule])
+        for k in run["reversals"]:
+            for axis in (middle, right):
+                axis.axvline(d["t"][k], color=colour, ls="--", lw=0.8)
+    left.plot(*d["signed"]["q"][0], "o", color="k", ms=5, label="start")
+    left.legend(loc="lower left", fontsize=6)
+    left.set_title(f"constant alpha = {d['alpha']:+.2g}, seed {d['seed']}: x = turning point", fontsize=9)
+    for axis in (middle, right):
+        axis.axhline(0, color="k", lw=0.5)
+        axis.set_xlabel("time (s)")
+    middle.set_ylabel(r"slack $\mu$")
+    middle.set_title(r"$\mu$ (only $\mu^2/2$ enters $c$)", fontsize=9)
+    right.set_ylabel(r"q-part of $N_c\,a_{max}\alpha$ along the tangent")
+    right.set_title("what alpha does (> 0: counter-clockwise)", fontsize=9)
+    right.legend(fontsize=7, loc="lower right")
     return fig
 
 
