@@ -303,8 +303,8 @@ def _shown(cell) -> tuple[str, str]:
 
     ``widgets.interact`` shows both as plain outputs of the cell and replaces them through their display ids
     when a slider moves (no Output widget: issue 20, section 1)."""
-    outputs = cell.locator(".jp-OutputArea-output")
-    caption = " ".join(outputs.locator("[data-mime-type='text/plain']").all_inner_texts()).strip()
+    outputs = cell.locator(".jp-OutputArea-output")   # each carries its mime type as data-mime-type
+    caption = " ".join(cell.locator(".jp-OutputArea-output[data-mime-type='text/plain']").all_inner_texts()).strip()
     images = outputs.locator("img")
     return caption, images.first.get_attribute("src") if images.count() == 1 else ""
 

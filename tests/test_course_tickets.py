@@ -110,21 +110,17 @@ def test_the_slider_offers_the_shipped_zetas_and_starts_at_the_default():
         tickets.zeta_slider(TASK, value=0.123)
 
 
-def test_interact_in_test_mode_draws_the_sweep_at_the_sliders_value(monkeypatch):
-    monkeypatch.setenv(TEST_MODE_VARIABLE, "1")
-    shown = []
-    monkeypatch.setattr("IPython.display.display", lambda obj: shown.append(obj))
+@pytest.mark.parametrize("test_mode", ["1", ""])
+def test_interact_builds_the_zeta_slider_and_draws_the_sweep_at_its_value(monkeypatch, test_mode):
+    """The same slider and the same first figure in test and classroom mode (issue 20: no Output widget)."""
+    monkeypatch.setenv(TEST_MODE_VARIABLE, test_mode)
+    for target in ("IPython.display.display", "IPython.display.DisplayHandle.display",
+                   "IPython.display.DisplayHandle.update"):
+        monkeypatch.setattr(target, lambda *args, **kwargs: None)
     zeta = tickets.sweep_zetas(TASK)[0]
-    values = widgets.interact(tickets.plot_sparsity_sweep, task=W.fixed(TASK), zeta=tickets.zeta_slider(TASK, zeta))
-    assert values == {"task": TASK, "zeta": zeta}
-    assert len(shown) == 1 and shown[0].format == "png"
-
-
-def test_interact_in_classroom_mode_builds_the_slider(monkeypatch):
-    monkeypatch.delenv(TEST_MODE_VARIABLE, raising=False)
-    monkeypatch.setattr("IPython.display.display", lambda obj: None)
-    result = widgets.interact(tickets.plot_sparsity_sweep, task=W.fixed(TASK), zeta=tickets.zeta_slider(TASK))
-    assert any(isinstance(child, W.SelectionSlider) for child in result.widget.children)
+    live = widgets.interact(tickets.plot_sparsity_sweep, task=W.fixed(TASK), zeta=tickets.zeta_slider(TASK, zeta))
+    assert live.values == {"task": TASK, "zeta": zeta} and live.draws == 1
+    assert any(isinstance(child, W.SelectionSlider) for child in live.widget.children)
 
 
 # ---------------------------------------------------------------------------------- the CSM toggle

@@ -2,10 +2,11 @@
 
 * ``thesis``: Tables 5.2/5.3 as printed: 50 epochs x 5,000 steps, 25 test episodes, warm-up 5,000.
 * ``classroom``: a budget that shows learning on the Circular Track in a few minutes on one core:
-  15 epochs x 2,000 steps, 10 test episodes, and two changes to Table 5.2 that the measurements
-  in docs/ddpg_and_experiments.md motivate: tau 1e-2 (the critic's values propagate ten times
-  faster) and a pre-tanh penalty 1e-3 on the actor (keeps tanh out of its float32 saturation,
-  where the actor's gradient is exactly zero and it stays a constant policy for good).
+  15 epochs x 2,000 steps, 10 test episodes, and two changes to Table 5.2, each measured on its own
+  in docs/learning.md (section 3, three seeds): a pre-tanh penalty 1e-3 on the actor keeps tanh out
+  of its float32 saturation, where the actor's gradient is exactly zero and it stays a constant
+  policy for good (3 of 6 runs without it, 0 of 6 with it); tau 1e-2 lets the critic's values
+  propagate ten times faster (the tracker's J by epoch 4-12 instead of 9 to not within 15).
 * ``test``: tiny, for the test suite and for notebooks in test mode (about a second).
 """
 from __future__ import annotations
