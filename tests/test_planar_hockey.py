@@ -60,7 +60,8 @@ def test_passes_the_gymnasium_checker_without_warnings(task, backend, csm):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         check_env(env, skip_render_check=True)
-    assert env.action_space.shape == (3,) and env.observation_space.shape == (12,)
+    dim = 14 if task == "planar_defend" else 12   # Defend observes (has_hit, has_bounce)
+    assert env.action_space.shape == (3,) and env.observation_space.shape == (dim,)
 
 
 def test_timing_gains_and_normalisation_bounds():
@@ -72,7 +73,7 @@ def test_timing_gains_and_normalisation_bounds():
         assert list(g.K_g) == [0.5] * 3 + [1.0] * 3 and g.acc_max == 10 and g.vel_max == 2.3562
         assert task.constraints.n == 3 and task.constraints.F == 0 and task.constraints.G == 6
         low, high = task.observation_low, task.observation_high
-        assert low.shape == high.shape == (12,) and (low < high).all()
+        assert low.shape == high.shape == (12 + len(task.MEMORY_LOW) * task.observe_memory,) and (low < high).all()
         np.testing.assert_allclose(high[6:9], HOCKEY.joint_limits)
         np.testing.assert_allclose(high[:2], [1.51 + 0.98, 0.51])
         np.testing.assert_allclose(low[:2], [1.51 - 0.98, -0.51])
@@ -454,3 +455,66 @@ def test_episode_animation_as_html_and_gif(tmp_path):
         animate_states(env.unwrapped.task, [])
     with pytest.raises(ValueError, match="rgb_array"):
         episode_animation(tl.make("planar_hit"), zero, engine=True)
+
+
+# ---------------------------------------------------------------------- the observation holds what the reward needs
+def defend_reward_from_observation(task, obs, action):
+    """Table 5.9's reward computed from the observation alone (and the action), written independently."""
+    puck = obs[:2] + np.array(HOCKEY.base)
+    speed = np.hypot(obs[3], obs[4])
+    has_hit, has_bounce = obs[12], obs[13]
+    ee = numpy_fk(obs[6:9])[3]
+    if abs(puck[0]) > 0.98 or abs(puck[1]) > 0.51:
+        r = -50.0 if puck[0] < -0.98 and abs(puck[1]) < 0.25 else 0.0
+    elif has_bounce or puck[0] <= -0.8:
+        r = 0.0
+    elif has_hit:
+        r = np.exp(-5 * abs(puck[0] + 0.6)) + 5 * np.exp(-5 * speed) + 1
+    else:
+        r = np.exp(-3 * (np.hypot(-0.6 - ee[0], puck[1] - ee[1]) - 0.08))
+    return r - 1e-3 * 10 * np.linalg.norm(action)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_defend_reward_is_a_function_of_the_observation(backend):
+    """The MDP the agent sees is Markov in the reward: (has_hit, has_bounce) are observed (Table 5.9).
+
+    Without them (observe_memory=False, the reference's 12 values) a returned puck (reward >= 1 per
+    step) and a puck that bounced off our end (0 for the rest of the episode) look alike.
+    """
+    env = tl.make("planar_defend", backend=backend)
+    task = env.unwrapped.task
+    assert task.observe_memory and env.observation_space.shape == (14,)
+    policies = task.reference_policies(env)
+    events = {"hit": 0, "bounce": 0, "steps": 0}
+    for name, seeds in (("goalkeeper", range(4)), ("zero", range(4)), ("random", range(4))):
+        for seed in seeds:
+            observations, actions, rewards, _, _ = run(env, policies[name], seed=seed)
+            for obs, action, reward in zip(observations[1:], actions, rewards):
+                assert reward == pytest.approx(defend_reward_from_observation(task, obs, action), abs=1e-9)
+            events["hit"] += observations[-1, 12] == 1
+            events["bounce"] += observations[-1, 13] == 1
+            events["steps"] += len(rewards)
+            assert set(np.unique(observations[:, 12:])) <= {0.0, 1.0}
+            assert (np.diff(observations[:, 12:], axis=0) >= 0).all()   # events are remembered, never forgotten
+            assert (observations[0, 12:] == 0).all()
+    assert events["hit"] >= 4 and events["bounce"] >= 2   # both branches of the reward were exercised
+    lean = tl.make("planar_defend", backend=backend, observe_memory=False)
+    assert lean.observation_space.shape == (12,) and lean.unwrapped.observation_low.shape == (12,)
+
+
+def test_without_the_memory_one_observation_has_two_rewards():
+    """The failure the memory cures, shown: a puck moving away from our end after a bounce (reward 0 for
+    good) and one returned by the mallet (reward >= 1) are the same 12 physical values."""
+    env = tl.make("planar_defend", backend="pymunk")
+    task = env.unwrapped.task
+    start_from(env, puck=(-0.5, 0.0, 0.0), puck_vel=(0.5, 0.0, 0.0))
+    env.reset(seed=0)
+    task.has_hit = True      # the mallet returned it
+    returned, r_returned, _, _, _ = env.step(np.zeros(3))
+    env.reset(seed=0)
+    task.has_bounce = True   # it bounced off our end
+    bounced, r_bounced, _, _, _ = env.step(np.zeros(3))
+    np.testing.assert_allclose(returned[:12], bounced[:12])
+    assert r_returned > 1.0 and r_bounced == pytest.approx(0.0, abs=1e-9)
+    assert list(returned[12:]) == [1.0, 0.0] and list(bounced[12:]) == [0.0, 1.0]

@@ -39,7 +39,8 @@ five joint axes, is singular at the start pose.
 
 Start (reference §1d): the rod tip at (0.65, 0, 0.1505) in the robot frame with link 7 at
 diag(-1, 1, -1) (rod straight down), by damped least squares; the puck as in Planar Hit.
-Observation (18): puck x, y, yaw (robot frame), puck vx, vy, omega, q1..6, q_dot1..6.
+Observation (18): puck x, y, yaw (robot frame), puck vx, vy, omega, q1..6, q_dot1..6; then the reward's
+memory (has_hit, r_hit, v_x,hit), which the after-the-hit reward depends on (``observe_memory``, default on).
 Episode 3 s, control at 50 Hz, physics at 1/500 s (Table 5.3; 1/1000 s also allowed).
 """
 from __future__ import annotations
@@ -236,8 +237,9 @@ class IiwaHit(PlanarHit):
     """
 
     name = "iiwa_hit"
-    dim_observation = 18
+    dim_observation = 18   # the physical part; + 3 (has_hit, r_hit, v_x,hit) with observe_memory
     GOAL_BONUS = 80.0
+    OBSERVE_MEMORY = True  # see PlanarHockey: the after-the-hit reward depends on the hit's r_hit and v_x
     iiwa: IiwaHitModel = IIWA_HIT
     robot: IIWA14 = IIWA14()
 
@@ -293,8 +295,8 @@ class IiwaHit(PlanarHit):
         T_0[:n] = Q * np.sign(np.diag(R))
         return T_0
 
-    def observation_limits(self, csm: bool) -> tuple[np.ndarray, np.ndarray]:
-        """Worst-case bounds of every observation an episode can produce (the gymnasium space).
+    def physical_observation_limits(self, csm: bool) -> tuple[np.ndarray, np.ndarray]:
+        """Worst-case bounds of every physical observation an episode can produce.
 
         As for the planar arm: joint speeds within v_max (1 % for MuJoCo's tracking) with ATACOM and
         within a_max T without; the mallet is at most the whole chain (offsets + rod) from any joint

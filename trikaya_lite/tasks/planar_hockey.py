@@ -16,6 +16,7 @@ rewards, constraints and drawings use the world frame.
     g4..6 = q_i^2 - q_max,i^2   <= 0       joint position limits          (K_g 1.0)
     |q_dot_i| <= 2.3562                    by acceleration truncation (Algorithm 2.1, line 9)
     observation (12): puck x, y, yaw (robot frame), puck vx, vy, omega, q1..3, q_dot1..3
+                 + the reward's memory (Defend: has_hit, has_bounce; Hit: has_hit, r_hit, v_x,hit)
 
 Control runs at 50 Hz and the physics at 1/250 s (Table 5.3), so each control step holds q_ddot
 for 5 physics sub-steps. Everything an engine needs to know is in :class:`HockeyModel`; the engines
@@ -211,9 +212,19 @@ class PlanarHockey(Task):
     action_penalty : lambda of lambda ||a|| with a = acc_max * alpha, the scaled action (Table 5.7).
     random_init : draw the puck (and for Defend its velocity) at random; False gives the
         reference's fixed start.
+    observe_memory : append the reward's memory (:meth:`memory_features`) to the observation;
+        None takes the task's default ``OBSERVE_MEMORY``. The rewards of Tables 5.7, 5.9 and 5.11
+        depend on events of the past (was the puck hit, did it bounce off our end, how well was it
+        struck), not on the 12 (18) physical values alone; without them the same observation has
+        different rewards and values, and the MDP the agent sees is not Markov. MushroomRL added
+        exactly these flags to the observation of its later air-hockey tasks (PR #94, b74559a5:
+        ``number_flags``); docs/learning_hockey_iiwa.md has the measurements.
     """
 
-    dim_observation = 12
+    dim_observation = 12   # the physical part; an instance adds len(memory_features()) when observe_memory
+    OBSERVE_MEMORY = True
+    MEMORY_LOW = np.zeros(0)
+    MEMORY_HIGH = np.zeros(0)
     model: HockeyModel = HOCKEY
     Q0: np.ndarray  # the arm's start, set by each task
 
@@ -225,7 +236,7 @@ class PlanarHockey(Task):
 
     def __init__(self, dt: float = 1 / 50, sim_dt: float = 1 / 250, duration: float = 2.0, gamma: float = 0.99,
                  acc_max: float = 10.0, K_c: float | None = None, K_cart: float = 0.5, K_joint: float = 1.0,
-                 action_penalty: float = 1e-3, random_init: bool = True):
+                 action_penalty: float = 1e-3, random_init: bool = True, observe_memory: bool | None = None):
         K_c = 1.0 / dt if K_c is None else K_c
         for name, value in (("dt", dt), ("sim_dt", sim_dt), ("duration", duration), ("acc_max", acc_max),
                             ("K_c", K_c), ("K_cart", K_cart), ("K_joint", K_joint)):
@@ -243,7 +254,13 @@ class PlanarHockey(Task):
         self.gamma = gamma
         self.action_penalty = action_penalty
         self.random_init = bool(random_init)
+        self.observe_memory = self.OBSERVE_MEMORY if observe_memory is None else bool(observe_memory)
         self._build_arm(acc_max=acc_max, K_c=K_c, K_cart=K_cart, K_joint=K_joint)
+        self.dim_observation = self.observation_low.shape[0]
+        if self.observe_memory:
+            self.observation_low = np.concatenate((self.observation_low, self.MEMORY_LOW))
+            self.observation_high = np.concatenate((self.observation_high, self.MEMORY_HIGH))
+            self.dim_observation += len(self.MEMORY_LOW)
         self._reset_bookkeeping()
 
     def _build_arm(self, acc_max: float, K_c: float, K_cart: float, K_joint: float) -> None:
@@ -267,7 +284,14 @@ class PlanarHockey(Task):
             limits, np.full(3, v_max)))
 
     def observation_limits(self, csm: bool) -> tuple[np.ndarray, np.ndarray]:
-        """Worst-case bounds of every observation an episode can produce (the gymnasium space).
+        """Worst-case bounds of every observation (the gymnasium space): the physical part's, then the memory's."""
+        low, high = self.physical_observation_limits(csm)
+        if not self.observe_memory:
+            return low, high
+        return np.concatenate((low, self.MEMORY_LOW)), np.concatenate((high, self.MEMORY_HIGH))
+
+    def physical_observation_limits(self, csm: bool) -> tuple[np.ndarray, np.ndarray]:
+        """Worst-case bounds of every physical observation an episode can produce.
 
         Joint speeds stay within v_max with ATACOM (truncation) and within a_max T without it, so
         |q| <= |q0| + q_dot_max T and the mallet's speed is at most sum_i (reach of joint i) q_dot_max.
@@ -302,7 +326,8 @@ class PlanarHockey(Task):
                      extra={"puck": check_vector("puck", puck, 3), "puck_vel": check_vector("puck_vel", puck_vel, 3)})
 
     def observe(self, state: State) -> np.ndarray:
-        """The 6 + 2n observations of the reference: puck pose and velocity in the robot frame, q, q_dot."""
+        """The 6 + 2n observations of the reference (puck pose and velocity in the robot frame, q, q_dot),
+        then, with ``observe_memory``, :meth:`memory_features` (the task's state after ``after_step``)."""
         puck, vel = state.extra["puck"], state.extra["puck_vel"]
         n = state.q.shape[0]
         obs = np.empty(6 + 2 * n)
@@ -312,7 +337,13 @@ class PlanarHockey(Task):
         obs[3:6] = vel
         obs[6:6 + n] = state.q
         obs[6 + n:] = state.dq
+        if self.observe_memory:
+            return np.concatenate((obs, self.memory_features()))
         return obs
+
+    def memory_features(self) -> np.ndarray:
+        """What the reward remembers of the episode so far (appended to the observation with observe_memory)."""
+        return np.zeros(0)
 
     def joints_from_observation(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(q, q_dot) of the arm from an observation."""
@@ -462,6 +493,11 @@ class PlanarHit(PlanarHockey):
     HIT_SPEED = 0.1
     STOP_SPEED = 0.01
     GOAL_BONUS = 150.0
+    # Planar Hit keeps the reference's 12 observations by default (its learning is measured elsewhere);
+    # IIWA Hit, which shares the reward, observes the memory (docs/learning_hockey_iiwa.md).
+    OBSERVE_MEMORY = False
+    MEMORY_LOW = np.array([0.0, 0.0, -PlanarHockey.PUCK_SPEED_BOUND])
+    MEMORY_HIGH = np.array([1.0, 1.0, PlanarHockey.PUCK_SPEED_BOUND])
 
     def __init__(self, duration: float = 2.0, **config):
         super().__init__(duration=duration, **config)
@@ -479,6 +515,13 @@ class PlanarHit(PlanarHockey):
         self.r_hit = 0.0
         self.vel_hit_x = 0.0
         self._strike_open = False
+
+    def memory_features(self) -> np.ndarray:
+        """(has_hit, r_hit, v_x,hit), the last two 0 before the hit: the after-the-hit reward of Table 5.7
+        (1 + r_hit + 0.1 v_x,hit, with r_hit frozen at the hit) is a function of these, not of the puck's state."""
+        if not self.has_hit:
+            return np.zeros(3)
+        return np.array([1.0, self.r_hit, self.vel_hit_x])
 
     def shaped_reward(self, state: State) -> float:
         """r_hit = exp(-8 (d - 0.08)) clip(cos theta, 0, 1), the before-the-hit term of Table 5.7."""
@@ -609,6 +652,8 @@ class PlanarDefend(PlanarHockey):
     ACTIVE_X = -0.8
     CONCEDE_PENALTY = -50.0
     STOPPED_SPEED = 0.1   # outcome measure: the puck counts as stopped below this speed
+    MEMORY_LOW = np.zeros(2)
+    MEMORY_HIGH = np.ones(2)
 
     def __init__(self, duration: float = 3.0, **config):
         super().__init__(duration=duration, **config)
@@ -621,6 +666,13 @@ class PlanarDefend(PlanarHockey):
         else:
             puck, vel = (0.49, 0.0, 0.0), (-1.0, 0.0, 0.0)
         return self.make_state(self.Q0, puck, vel)
+
+    def memory_features(self) -> np.ndarray:
+        """(has_hit, has_bounce) as 0/1: Table 5.9's reward switches on them (the before-the-hit term, the
+        after-the-hit term, 0 forever after a bounce off our end), and the puck's state does not show them:
+        a puck moving away from our end may have been returned (reward >= 1 per step) or have bounced
+        (reward 0 for the rest of the episode)."""
+        return np.array([float(self.has_hit), float(self.has_bounce)])
 
     def after_step(self, state: State) -> None:
         """Contact-based hit and bounce detection and the absorbing test (Table 5.9)."""
