@@ -120,6 +120,9 @@ def verify(task: str, branch: str) -> tuple[float, float]:
     entry = _entry(task, branch)
     check = entry["check"]
     env = make(task, backend=check["backend"], csm=check["csm"])
-    metrics = evaluate(env, load_agent(task, branch).frozen_policy(), check["episodes"],
-                       seed=check["eval_seed"])
+    agent = load_agent(task, branch)
+    if agent.obs_dim != env.observation_space.shape[0]:
+        # shipped before the hockey tasks observed their reward's memory (docs/learning_hockey_iiwa.md)
+        env = make(task, backend=check["backend"], csm=check["csm"], observe_memory=False)
+    metrics = evaluate(env, agent.frozen_policy(), check["episodes"], seed=check["eval_seed"])
     return float(metrics.J), float(check["J"])
