@@ -1,8 +1,8 @@
 import sys, numpy as np, trikaya_lite as tl
 from trikaya_lite.experiment.train import load_run_agent
-env = tl.make("planar_defend", backend="pymunk"); t = env.unwrapped.task
+env = tl.make("planar_defend", backend="pymunk", observe_memory=False)  # the reference's 12 values; t = env.unwrapped.task
 pols = t.reference_policies(env)
-pols["ddpg"] = load_run_agent("runs/def_base_s0", "best").frozen_policy()
+pols["ddpg"] = load_run_agent(sys.argv[1] if len(sys.argv) > 1 else "runs/def_base_s0", "best")  # a run trained on 12 values.frozen_policy()
 for name in ("random", "goalkeeper", "ddpg"):
     pol = pols[name]; rows = []
     for i in range(40):
