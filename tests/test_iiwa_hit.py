@@ -62,7 +62,7 @@ def test_passes_the_gymnasium_checker_without_warnings(backend, csm):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         check_env(env, skip_render_check=True)
-    assert env.action_space.shape == ((5,) if csm else (6,)) and env.observation_space.shape == (21,)
+    assert env.action_space.shape == ((5,) if csm else (6,)) and env.observation_space.shape == (18,)
 
 
 def test_timing_gains_and_bad_input():
@@ -79,11 +79,13 @@ def test_timing_gains_and_bad_input():
     assert (cs.n, cs.F, cs.G) == (6, 1, 11) and task.GOAL_BONUS == 80.0
     assert cs.g_names[:5] == ["x_low", "y_low", "y_high", "elbow_z", "wrist_z"]
     low, high = task.observation_low, task.observation_high
-    assert low.shape == high.shape == (21,) and (low < high).all()   # 18 physical + (has_hit, r_hit, v_x,hit)
+    assert low.shape == high.shape == (18,) and (low < high).all()
     np.testing.assert_allclose(high[6:12], IIWA14().q_max[:6])
     np.testing.assert_allclose(high[12:18], v_max)
-    np.testing.assert_allclose([low[18:], high[18:]], [[0, 0, -3], [1, 1, 3]])
-    assert IiwaHit(observe_memory=False).observation_low.shape == (18,)
+    memory = IiwaHit(observe_memory=True)   # 18 physical + (has_hit, r_hit, v_x,hit)
+    assert memory.observation_low.shape == (21,)
+    np.testing.assert_allclose([memory.observation_low[18:], memory.observation_high[18:]], [[0, 0, -3], [1, 1, 3]])
+    np.testing.assert_allclose(memory.observation_high[:18], high)
     for bad, match in (({"K_f": -0.1}, "K_f"), ({"K_height": 0.0}, "K_height"), ({"sim_dt": 0.003}, "sim_dt"),
                        ({"K_c": np.nan}, "K_c")):
         with pytest.raises(ValueError, match=match):
@@ -383,8 +385,9 @@ def test_after_the_hit_the_reward_is_a_function_of_the_observation(backend):
     """Table 5.11 (= 5.7): after the hit r = 1 + r_hit + 0.1 v_x,hit with r_hit and v_x,hit frozen at the
     strike. The puck's state does not show them, so they are observed (obs[18:21] = has_hit, r_hit,
     v_x,hit); without them two post-hit states with the same puck and arm earn different rewards."""
-    env = tl.make("iiwa_hit", backend=backend)
+    env = tl.make("iiwa_hit", backend=backend, observe_memory=True)
     task = env.unwrapped.task
+    assert env.observation_space.shape == (21,)
     policies = task.reference_policies(env)
     hits = 0
     for seed in range(3):

@@ -39,8 +39,9 @@ five joint axes, is singular at the start pose.
 
 Start (reference §1d): the rod tip at (0.65, 0, 0.1505) in the robot frame with link 7 at
 diag(-1, 1, -1) (rod straight down), by damped least squares; the puck as in Planar Hit.
-Observation (18): puck x, y, yaw (robot frame), puck vx, vy, omega, q1..6, q_dot1..6; then the reward's
-memory (has_hit, r_hit, v_x,hit), which the after-the-hit reward depends on (``observe_memory``, default on).
+Observation (18): puck x, y, yaw (robot frame), puck vx, vy, omega, q1..6, q_dot1..6; with
+``observe_memory=True`` then the reward's memory (has_hit, r_hit, v_x,hit), which the after-the-hit reward
+depends on (off by default: measured, it made DDPG learn worse here; docs/learning_hockey_iiwa.md).
 Episode 3 s, control at 50 Hz, physics at 1/500 s (Table 5.3; 1/1000 s also allowed).
 """
 from __future__ import annotations
@@ -239,7 +240,10 @@ class IiwaHit(PlanarHit):
     name = "iiwa_hit"
     dim_observation = 18   # the physical part; + 3 (has_hit, r_hit, v_x,hit) with observe_memory
     GOAL_BONUS = 80.0
-    OBSERVE_MEMORY = True  # see PlanarHockey: the after-the-hit reward depends on the hit's r_hit and v_x
+    # Off by default although the after-the-hit reward depends on r_hit and v_x,hit: measured at the
+    # classroom budget (3 seeds each, docs/learning_hockey_iiwa.md) DDPG learned worse with them
+    # (final J 24.0 / 16.9 / 8.5) than without (58.2 / 52.3 / 26.4).
+    OBSERVE_MEMORY = False
     iiwa: IiwaHitModel = IIWA_HIT
     robot: IIWA14 = IIWA14()
 

@@ -16,7 +16,8 @@ rewards, constraints and drawings use the world frame.
     g4..6 = q_i^2 - q_max,i^2   <= 0       joint position limits          (K_g 1.0)
     |q_dot_i| <= 2.3562                    by acceleration truncation (Algorithm 2.1, line 9)
     observation (12): puck x, y, yaw (robot frame), puck vx, vy, omega, q1..3, q_dot1..3
-                 + the reward's memory (Defend: has_hit, has_bounce; Hit: has_hit, r_hit, v_x,hit)
+                 + with observe_memory the reward's memory (Defend, default: has_hit, has_bounce;
+                   Hit, off by default: has_hit, r_hit, v_x,hit)
 
 Control runs at 50 Hz and the physics at 1/250 s (Table 5.3), so each control step holds q_ddot
 for 5 physics sub-steps. Everything an engine needs to know is in :class:`HockeyModel`; the engines
@@ -493,8 +494,8 @@ class PlanarHit(PlanarHockey):
     HIT_SPEED = 0.1
     STOP_SPEED = 0.01
     GOAL_BONUS = 150.0
-    # Planar Hit keeps the reference's 12 observations by default (its learning is measured elsewhere);
-    # IIWA Hit, which shares the reward, observes the memory (docs/learning_hockey_iiwa.md).
+    # Off by default, for Planar Hit (not measured here) and IIWA Hit (which shares the reward): on IIWA
+    # Hit DDPG learned worse with the memory at the classroom budget (docs/learning_hockey_iiwa.md).
     OBSERVE_MEMORY = False
     MEMORY_LOW = np.array([0.0, 0.0, -PlanarHockey.PUCK_SPEED_BOUND])
     MEMORY_HIGH = np.array([1.0, 1.0, PlanarHockey.PUCK_SPEED_BOUND])
