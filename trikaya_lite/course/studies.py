@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from ..experiment.report import BRANCH_LABELS, moving_average
+from ..pretrained import make_for
 from .testing import budget, running_as_test
 
 __all__ = [
@@ -420,7 +421,7 @@ def record_branches(task: str, agents: dict, seed: int = 0, backend: str = "pymu
         raise ValueError("agents must map at least one branch name to an agent or a policy")
     episodes = {}
     for branch, agent in agents.items():
-        env = make(task, backend=backend, csm=csm)
+        env = make_for(task, agent, backend=backend, csm=csm)
         states, ret = record_episode(env, _policy(agent), seed=seed, max_steps=max_steps)
         base = env.unwrapped
         finished = base.steps >= base.task.horizon or base.task.terminated(base.state)
@@ -568,7 +569,7 @@ def backend_comparison(task: str, agent, seed: int = 0, backends: tuple[str, str
     policy = _policy(agent)
     runs, task_object = {}, None
     for backend in backends:
-        env = make(task, backend=backend, csm=csm)
+        env = make_for(task, agent, backend=backend, csm=csm)
         task_object = task_object or env.unwrapped.task
         runs[backend] = _run(env, policy, seed, max_steps)
         env.close()
@@ -639,7 +640,7 @@ def outcomes(task: str, agents: dict, episodes: int, seed: int = 12345, backend:
         env.close()
         return {"J": metrics.J, "R": metrics.R, **{k: _nan_mean([r.outcome[k] for r in records]) for k in keys}}
 
-    table = {name: score(make(task, backend=backend, csm=csm), _policy(agent)) for name, agent in agents.items()}
+    table = {name: score(make_for(task, agent, backend=backend, csm=csm), _policy(agent)) for name, agent in agents.items()}
     if references:
         probe = make(task, backend=backend, csm=csm)
         for name in probe.task.reference_policies(probe):

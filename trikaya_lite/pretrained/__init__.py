@@ -113,16 +113,29 @@ def load_csm_comparison(task: str) -> dict:
             for side, cell in comparison[task].items()}
 
 
+def make_for(task: str, agent, **kwargs):
+    """``make(task, **kwargs)`` with the observation ``agent`` was trained on.
+
+    Agents shipped before Planar Defend observed its reward's memory (docs/learning_hockey_iiwa.md) take
+    the reference's 12 values: for them the env is made with ``observe_memory=False``. Anything without
+    an ``obs_dim`` (a plain policy) gets the default env.
+    """
+    from .. import make
+    env = make(task, **kwargs)
+    dim = getattr(agent, "obs_dim", None)
+    if dim is not None and dim != env.observation_space.shape[0] and hasattr(env.unwrapped.task, "observe_memory"):
+        env.close()
+        env = make(task, observe_memory=False, **kwargs)
+    return env
+
+
 def verify(task: str, branch: str) -> tuple[float, float]:
     """Re-evaluate a shipped agent on the manifest's start states: (J now, J recorded at build time)."""
     from .. import make
     from ..experiment import evaluate
     entry = _entry(task, branch)
     check = entry["check"]
-    env = make(task, backend=check["backend"], csm=check["csm"])
     agent = load_agent(task, branch)
-    if agent.obs_dim != env.observation_space.shape[0]:
-        # shipped before the hockey tasks observed their reward's memory (docs/learning_hockey_iiwa.md)
-        env = make(task, backend=check["backend"], csm=check["csm"], observe_memory=False)
+    env = make_for(task, agent, backend=check["backend"], csm=check["csm"])
     metrics = evaluate(env, agent.frozen_policy(), check["episodes"], seed=check["eval_seed"])
     return float(metrics.J), float(check["J"])
