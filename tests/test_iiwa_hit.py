@@ -81,7 +81,11 @@ def test_timing_gains_and_bad_input():
     low, high = task.observation_low, task.observation_high
     assert low.shape == high.shape == (18,) and (low < high).all()
     np.testing.assert_allclose(high[6:12], IIWA14().q_max[:6])
-    np.testing.assert_allclose(high[12:], v_max)
+    np.testing.assert_allclose(high[12:18], v_max)
+    memory = IiwaHit(observe_memory=True)   # 18 physical + (has_hit, r_hit, v_x,hit)
+    assert memory.observation_low.shape == (21,)
+    np.testing.assert_allclose([memory.observation_low[18:], memory.observation_high[18:]], [[0, 0, -3], [1, 1, 3]])
+    np.testing.assert_allclose(memory.observation_high[:18], high)
     for bad, match in (({"K_f": -0.1}, "K_f"), ({"K_height": 0.0}, "K_height"), ({"sim_dt": 0.003}, "sim_dt"),
                        ({"K_c": np.nan}, "K_c")):
         with pytest.raises(ValueError, match=match):
@@ -373,3 +377,31 @@ def test_render_gives_the_3d_view_or_the_top_down_fallback(backend):
         animation = episode_animation(env, zero, engine=True, every=2, max_steps=4)
         assert "<script" in animation.to_html()
     env.close()
+
+
+# ---------------------------------------------------------------------- the observation holds what the reward needs
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_after_the_hit_the_reward_is_a_function_of_the_observation(backend):
+    """Table 5.11 (= 5.7): after the hit r = 1 + r_hit + 0.1 v_x,hit with r_hit and v_x,hit frozen at the
+    strike. The puck's state does not show them, so they are observed (obs[18:21] = has_hit, r_hit,
+    v_x,hit); without them two post-hit states with the same puck and arm earn different rewards."""
+    env = tl.make("iiwa_hit", backend=backend, observe_memory=True)
+    task = env.unwrapped.task
+    assert env.observation_space.shape == (21,)
+    policies = task.reference_policies(env)
+    hits = 0
+    for seed in range(3):
+        observations, actions, rewards, terminated, _ = run(env, policies["striker"], seed=seed)
+        memory = observations[:, 18:]
+        assert (memory[0] == 0).all()
+        assert (np.diff(memory[:, 0]) >= 0).all() and set(np.unique(memory[:, 0])) <= {0.0, 1.0}
+        hits += memory[-1, 0] == 1
+        for t, (obs, action, reward) in enumerate(zip(observations[1:], actions, rewards)):
+            if terminated and t == len(rewards) - 1:
+                continue   # the last step pays the goal bonus (or 0) instead
+            penalty = 1e-3 * 10 * np.linalg.norm(action)
+            if obs[18] == 1:
+                assert reward == pytest.approx(1 + obs[19] + 0.1 * obs[20] - penalty, abs=1e-9)
+            else:
+                assert obs[19] == obs[20] == 0
+    assert hits >= 2
