@@ -236,3 +236,10 @@ def test_a_task_without_a_vectorised_env_steps_its_plain_envs_alike(tmp_path):
         plain = train(config, None, seed=seed, task="planar_hit", quiet=True)
         assert_params_close(ours[seed].agent, plain.agent, f"seed {seed}")  # measured 7.5e-9 on AMD EPYC
         assert_logs_close(ours[seed].history, plain.history, f"seed {seed}")
+
+
+def test_a_diverging_seed_in_lockstep_is_named():
+    """A learning rate of 1e9 makes the actors non-finite: the error says training diverged, not 'actions must be finite'."""
+    config = preset_config("test", actor_lr=1e9, critic_lr=1e9, update_backend="numpy")
+    with pytest.raises(ValueError, match=r"training diverged at epoch 1 \(seed [01]\)"):
+        train_lockstep(config, None, [0, 1], quiet=True)

@@ -441,10 +441,13 @@ class Lockstep:
                 action = np.stack([trainer.warmup_rng.uniform(low, high) for trainer in self.trainers])
             else:
                 action = batched.explore(obs)
+            try:
+                next_obs, reward, terminated, truncated, _ = envs.step(action)
+            except ValueError:  # the envs refuse non-finite actions: a seed's actor diverged, so say that
                 finite = np.isfinite(action).all(axis=1)
-                if not finite.all():  # a seed's actor diverged: say so, not "actions must be finite"
-                    raise diverged(self.epoch, agents[int(np.argmin(finite))].seed)
-            next_obs, reward, terminated, truncated, _ = envs.step(action)
+                if not finite.all():
+                    raise diverged(self.epoch, agents[int(np.argmin(finite))].seed) from None
+                raise
             batched.store(obs, action, reward, next_obs, terminated)
             obs = next_obs
             done = terminated | truncated

@@ -33,7 +33,6 @@ from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
 
-
 from . import stats
 from .folders import checked_dir, locked
 from .logs import read_log

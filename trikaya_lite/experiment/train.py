@@ -183,9 +183,12 @@ class Trainer:
         bar = _progress(steps, desc, self.quiet, leave=False)
         for t in range(1, steps + 1):
             action = self.warmup_rng.uniform(low, high) if uniform else agent.explore(obs)
-            if not np.isfinite(action).all():  # the actor's parameters are: say so, not "action must be finite"
-                raise diverged(self.epoch)
-            next_obs, reward, terminated, truncated, _ = env.step(action)
+            try:
+                next_obs, reward, terminated, truncated, _ = env.step(action)
+            except ValueError:  # the env refuses a non-finite action: the actor diverged, so say that
+                if not np.isfinite(action).all():
+                    raise diverged(self.epoch) from None
+                raise
             agent.store(obs, action, reward, next_obs, terminated)
             obs = next_obs
             if terminated or truncated:
