@@ -1,0 +1,90 @@
+"""Wall time of each lecture notebook, executed headless in a fresh kernel (kernel start included).
+
+    python benchmarks/notebook_times.py [--mode classroom|test] [--out docs/notebook_times.json] [NN ...]
+
+Runs each notebook through nbclient exactly as `jupyter nbconvert --to notebook --execute` does, with
+``store_widget_state=False`` (the setting under which widget cells used to stall or crash, docs/course.md), and
+prints one line per notebook: the wall seconds from kernel start to the last cell, the load average before and
+after, and every cell that took more than 60 s. With ``--out`` the figures are merged into a JSON file keyed by
+notebook and mode, with the machine, the commit and the load; `tests/test_lecture_claims.py` checks that each
+lecture's first cell states a budget at least as large as its recorded time.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from datetime import datetime
+from pathlib import Path
+
+import nbformat
+from nbclient import NotebookClient
+
+from _common import machine
+
+ROOT = Path(__file__).resolve().parents[1]
+LONG_CELL_SECONDS = 60.0
+
+
+def cell_seconds(cell) -> float:
+    """Seconds between a cell's execute_input and its execute_reply, from nbclient's recorded timing."""
+    timing = cell.get("metadata", {}).get("execution", {})
+    start, end = timing.get("iopub.execute_input"), timing.get("shell.execute_reply")
+    if not (start and end):
+        return 0.0
+    parse = lambda stamp: datetime.fromisoformat(stamp.replace("Z", "+00:00"))  # noqa: E731
+    return (parse(end) - parse(start)).total_seconds()
+
+
+def run(path: Path, mode: str) -> dict:
+    env_backup = os.environ.get("TRIKAYA_TEST_MODE")
+    if mode == "test":
+        os.environ["TRIKAYA_TEST_MODE"] = "1"
+    else:
+        os.environ.pop("TRIKAYA_TEST_MODE", None)
+    try:
+        nb = nbformat.read(path, as_version=4)
+        client = NotebookClient(nb, timeout=1800, kernel_name="python3", record_timing=True,
+                                store_widget_state=False, resources={"metadata": {"path": str(path.parent)}})
+        load_before = os.getloadavg()[0]
+        start = time.perf_counter()
+        client.execute()
+        seconds = time.perf_counter() - start
+    finally:
+        if env_backup is None:
+            os.environ.pop("TRIKAYA_TEST_MODE", None)
+        else:
+            os.environ["TRIKAYA_TEST_MODE"] = env_backup
+    long_cells = {i: round(cell_seconds(c), 1) for i, c in enumerate(nb.cells)
+                  if c.cell_type == "code" and cell_seconds(c) > LONG_CELL_SECONDS}
+    return {"seconds": round(seconds, 1), "load_before": round(load_before, 2),
+            "load_after": round(os.getloadavg()[0], 2), "long_cells": long_cells}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("notebooks", nargs="*", help="two-digit prefixes, e.g. 02 05 (default: all lectures)")
+    parser.add_argument("--mode", choices=("classroom", "test"), default="classroom")
+    parser.add_argument("--out", type=Path, help="merge the figures into this JSON file")
+    args = parser.parse_args()
+    paths = sorted((ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb"))
+    if args.notebooks:
+        paths = [p for p in paths if p.name[:2] in args.notebooks]
+    commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
+                            capture_output=True, text=True).stdout.strip()
+    print(f"# {machine()}, commit {commit}, mode {args.mode}", flush=True)
+    record = json.loads(args.out.read_text()) if args.out and args.out.exists() else {}
+    for path in paths:
+        result = run(path, args.mode)
+        print(f"{path.stem:40s} {result['seconds']:7.1f} s   load {result['load_before']:.1f} -> "
+              f"{result['load_after']:.1f}   cells > 60 s: {result['long_cells'] or '-'}", flush=True)
+        if args.out:
+            record.setdefault(path.stem, {})[args.mode] = dict(result, machine=machine(), commit=commit)
+            args.out.write_text(json.dumps(record, indent=1, sort_keys=True) + "\n")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
