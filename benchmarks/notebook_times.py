@@ -64,12 +64,28 @@ def run(path: Path, mode: str) -> dict:
             "load_after": round(os.getloadavg()[0], 2), "long_cells": long_cells}
 
 
+def markdown_table(record: dict) -> str:
+    """The recorded times as the table of docs/course.md."""
+    rows = ["| notebook | classroom | load | cells > 60 s | test mode | load | commit |", "|---|---|---|---|---|---|---|"]
+    for stem in sorted(record):
+        c, t = record[stem].get("classroom", {}), record[stem].get("test", {})
+        long_cells = ", ".join(f"cell {i}: {s:.0f} s" for i, s in c.get("long_cells", {}).items()) or "—"
+        fmt = lambda r, key: f"{r[key]:.0f} s" if key in r else "—"  # noqa: E731
+        rows.append(f"| `{stem}` | {fmt(c, 'seconds')} | {c.get('load_before', '—')} | {long_cells} | "
+                    f"{fmt(t, 'seconds')} | {t.get('load_before', '—')} | {c.get('commit', t.get('commit', '—'))} |")
+    return "\n".join(rows)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("notebooks", nargs="*", help="two-digit prefixes, e.g. 02 05 (default: all lectures)")
     parser.add_argument("--mode", choices=("classroom", "test"), default="classroom")
     parser.add_argument("--out", type=Path, help="merge the figures into this JSON file")
+    parser.add_argument("--markdown", type=Path, metavar="JSON", help="print the recorded figures as a table and stop")
     args = parser.parse_args()
+    if args.markdown:
+        print(markdown_table(json.loads(args.markdown.read_text())))
+        return
     paths = sorted((ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb"))
     if args.notebooks:
         paths = [p for p in paths if p.name[:2] in args.notebooks]

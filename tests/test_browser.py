@@ -1,7 +1,10 @@
-"""Notebook 05 in a real browser: JupyterLab on loopback, headless Chromium, Run All, the sparsity slider moved.
+"""The slider notebooks in a real browser: JupyterLab on loopback, headless Chromium, Run All, one slider moved.
 
-Issue 8, section 4. The notebook runs in test mode (small budgets); ``widgets.interact`` builds the same
-sliders in every mode (issue 20). JupyterLab serves a temporary
+Every lecture with a slider (01, 02, 03, 04, 05, 09; 06 has none) is opened, run top to bottom, saved, and one
+slider is moved with the keyboard: the cell's figure must be redrawn and no traceback may appear. Notebook 05's
+sparsity slider is checked in depth (the layer sizes in its caption follow Eq. 3.60). The notebooks run in test
+mode (small budgets); ``widgets.interact`` builds the same sliders in every mode (docs/course.md). One JupyterLab
+server serves a temporary
 copy of ``notebooks/`` with its own settings, workspaces and runtime folders, so nothing is written into the
 repository or the user's Jupyter set-up. Chromium is Debian's (``.ci/run`` installs it); playwright only drives
 it and never downloads a browser of its own. Without Chromium or playwright the browser test is skipped.
@@ -33,7 +36,22 @@ from trikaya_lite import pruning
 from trikaya_lite.course import widgets
 
 REPO = Path(__file__).resolve().parents[1]
-NOTEBOOK = "05_pruning_lottery_tickets.ipynb"
+SPARSITY_NOTEBOOK = "05_pruning_lottery_tickets.ipynb"
+
+
+@dataclass(frozen=True)
+class SliderCase:
+    """A lecture and the slider the browser test moves in it (by its description label)."""
+    notebook: str
+    slider: str
+    key: str = "ArrowRight"
+
+
+SLIDER_CASES = [SliderCase("01_mdps_returns_bellman.ipynb", "gamma", "ArrowLeft"),
+                SliderCase("02_ddpg.ipynb", "tau"),
+                SliderCase("03_constraint_manifolds_casadi.ipynb", "q1"),
+                SliderCase("04_atacom.ipynb", "K_c", "ArrowLeft"),
+                SliderCase("09_does_the_manifold_make_tickets.ipynb", "zeta", "ArrowLeft")]
 
 
 @dataclass(frozen=True)
@@ -46,7 +64,7 @@ class BrowserTestConfig:
     save_s: float = 60.0                # the saved notebook shows every cell's outputs
     action_ms: int = 60_000             # any single click, key press or element lookup
     shutdown_s: float = 30.0            # JupyterLab stops after /api/shutdown, then its group is killed
-    slider_presses: int = 3             # ArrowLeft presses on the zeta handle: 0.99 -> 0.96
+    slider_presses: int = 3             # key presses on a slider handle (notebook 05's zeta: 0.99 -> 0.96)
     viewport: tuple[int, int] = (1400, 1000)
 
 
@@ -95,7 +113,7 @@ def test_the_sparsity_figure_is_shown_below_its_layer_sizes_as_text(monkeypatch,
 
 
 # ---------------------------------------------------------------------------------- fixtures
-@pytest.fixture
+@pytest.fixture(scope="module")
 def chromium() -> str:
     """Debian's Chromium, or the test is skipped (with playwright missing too)."""
     candidates = [path for path in ("/usr/bin/chromium", shutil.which("chromium")) if path]
@@ -106,9 +124,10 @@ def chromium() -> str:
     return executable
 
 
-@pytest.fixture
-def jupyterlab(chromium, tmp_path) -> Server:
+@pytest.fixture(scope="module")
+def jupyterlab(chromium, tmp_path_factory) -> Server:
     """JupyterLab on a free loopback port with a random token, serving a temporary copy of notebooks/."""
+    tmp_path = tmp_path_factory.mktemp("jupyterlab")
     root = tmp_path / "notebooks"
     shutil.copytree(REPO / "notebooks", root)
     home = tmp_path / "jupyter"
@@ -138,6 +157,17 @@ def jupyterlab(chromium, tmp_path) -> Server:
         yield server
     finally:
         _stop(server)
+
+
+@pytest.fixture(autouse=True)
+def _one_kernel_at_a_time(request):
+    """After each browser test, shut the server's kernels down: the next notebook gets the cores to itself."""
+    yield
+    if "jupyterlab" in request.fixturenames:
+        server = request.getfixturevalue("jupyterlab")
+        with contextlib.suppress(OSError, ValueError):
+            for session in json.loads(_api(server, "/api/sessions")):
+                _api(server, f"/api/sessions/{session['id']}", method="DELETE")
 
 
 @pytest.fixture
@@ -254,14 +284,14 @@ def _errors_shown(page) -> list[str]:
     return [text[:2000] for text in _output_texts(page) if ERROR_LINE.search(text)]
 
 
-def _kernel_connected_and_idle(server: Server) -> bool:
+def _kernel_connected_and_idle(server: Server, notebook: str) -> bool:
     """The server's view: the notebook has a session whose kernel is idle, with the page connected to it.
 
     Before the page is connected the execution indicator also reads 'idle', and Run All then opens the
     'Select Kernel' dialog instead of running anything.
     """
     sessions = json.loads(_api(server, "/api/sessions"))
-    return any(s["path"].endswith(NOTEBOOK) and s["kernel"]["execution_state"] == "idle"
+    return any(s["path"].endswith(notebook) and s["kernel"]["execution_state"] == "idle"
                and s["kernel"].get("connections", 1) > 0 for s in sessions)
 
 
@@ -277,11 +307,12 @@ def _run_state(page, code_cells: int) -> str | None:
     return "done" if numbered and _kernel_status(page) == "idle" else None
 
 
-def _open_notebook(page, server: Server) -> None:
-    page.goto(f"{server.url}/lab/tree/{NOTEBOOK}?token={server.token}")
+def _open_notebook(page, server: Server, notebook: str) -> None:
+    # a workspace of its own, reset: the page shows this notebook alone, whatever the server opened before
+    page.goto(f"{server.url}/lab/workspaces/{Path(notebook).stem}/tree/{notebook}?reset&token={server.token}")
     page.locator(".jp-NotebookPanel .jp-Notebook").wait_for(state="visible")
     _wait_for(page, lambda: page.locator(".jp-Dialog").count() == 0 and _kernel_status(page) == "idle"
-              and _kernel_connected_and_idle(server), CONFIG.kernel_ready_s,
+              and _kernel_connected_and_idle(server, notebook), CONFIG.kernel_ready_s,
               "the notebook's kernel to start, idle and connected to the page, with no dialog open")
 
 
@@ -291,11 +322,11 @@ def _menu(page, menu: str, command: str) -> None:
     page.locator(f".lm-Menu-item[data-command='{command}']").click()
 
 
-def _sparsity_interact(page):
-    """The code cell whose interact box has a slider labelled 'zeta' (notebook 05, section 4)."""
-    zeta_row = page.locator(".widget-slider").filter(has=page.locator(".widget-label", has_text=re.compile(r"^zeta$")))
-    box = page.locator(".widget-interact").filter(has=zeta_row)
-    return page.locator(".jp-CodeCell").filter(has=box), zeta_row
+def _slider_interact(page, label: str):
+    """The code cell whose interact box has a slider labelled ``label``, and that slider's row."""
+    row = page.locator(".widget-slider").filter(has=page.locator(".widget-label", has_text=re.compile(rf"^{label}$")))
+    box = page.locator(".widget-interact").filter(has=row)
+    return page.locator(".jp-CodeCell").filter(has=box), row
 
 
 def _shown(cell) -> tuple[str, str]:
@@ -316,40 +347,74 @@ def _parse_caption(caption: str) -> tuple[float, list[int], tuple[int, ...]]:
             tuple(int(v) for v in match.group(4).split(",")))
 
 
-def _saved_code_cells(server: Server) -> list[nbformat.NotebookNode] | None:
+def _saved_code_cells(server: Server, notebook: str) -> list[nbformat.NotebookNode] | None:
     """The code cells of the notebook as JupyterLab saved it, once every one has an execution count.
 
     None while the file is being written (JupyterLab truncates it, then writes), so the wait retries.
     """
     try:
-        notebook = nbformat.read(server.root / NOTEBOOK, as_version=4)
+        saved = nbformat.read(server.root / notebook, as_version=4)
     except (nbformat.reader.NotJSONError, ValueError):
         return None
-    cells = [cell for cell in notebook.cells if cell.cell_type == "code"]
+    cells = [cell for cell in saved.cells if cell.cell_type == "code"]
     return cells if all(cell.execution_count for cell in cells) else None
 
 
-# ---------------------------------------------------------------------------------- the test
+# ---------------------------------------------------------------------------------- the tests
+def _run_all_and_save(page, server: Server, notebook: str) -> None:
+    """Open ``notebook``, Run All, wait for every cell, save; no cell may show or store an error."""
+    code_cells = sum(cell.cell_type == "code" for cell in nbformat.read(REPO / "notebooks" / notebook, as_version=4).cells)
+    started = time.monotonic()
+    _open_notebook(page, server, notebook)
+    _menu(page, "Run", "runmenu:run-all")                      # Run > Run All Cells
+    state = _wait_for(page, lambda: _run_state(page, code_cells), CONFIG.run_all_s, f"Run All of {notebook} to finish")
+    assert state != "dialog", f"JupyterLab opened a dialog: {page.locator('.jp-Dialog').first.inner_text()!r}"
+    assert state == "done", f"a cell of {notebook} shows a traceback:\n" + "\n---\n".join(_errors_shown(page))
+    print(f"{notebook}: Run All took {time.monotonic() - started:.0f} s from opening the page")
+    # the server's view of the run: save, and every code cell of the saved copy ran without an error output
+    _menu(page, "File", "docmanager:save")
+    saved = _wait_for(page, lambda: _saved_code_cells(server, notebook), CONFIG.save_s,
+                      f"the saved {notebook} to hold every cell's execution count")
+    errors = [o for cell in saved for o in cell.outputs if o.output_type == "error"]
+    assert not errors, f"error outputs in the saved {notebook}: {[(o.ename, o.evalue) for o in errors]}"
+
+
+def _move(row, key: str):
+    """Press ``key`` on the slider handle of ``row``; return the readout before and once it has changed."""
+    readout = row.locator(".widget-readout")
+    before = readout.inner_text().strip()
+    handle = row.get_by_role("slider")
+    handle.focus()
+    for _ in range(CONFIG.slider_presses):
+        handle.press(key)
+    after = _wait_for(row.page, lambda: (readout.inner_text().strip() != before) and readout.inner_text().strip(),
+                      CONFIG.action_ms / 1000, f"the readout of the slider to move from {before}")
+    return before, after
+
+
+@pytest.mark.browser
+@pytest.mark.parametrize("case", SLIDER_CASES, ids=lambda case: case.notebook[:2])
+def test_a_lecture_runs_in_jupyterlab_and_its_slider_redraws_the_figure(jupyterlab, page, tmp_path, case):
+    with _screenshot_on_failure(page, jupyterlab, tmp_path):
+        _run_all_and_save(page, jupyterlab, case.notebook)
+        cell, row = _slider_interact(page, case.slider)
+        assert cell.count() == 1, f"expected one cell with a {case.slider!r} slider in {case.notebook}, found {cell.count()}"
+        _, image_before = _wait_for(page, lambda: _shown(cell) if _shown(cell)[1] else None, CONFIG.slider_redraw_s,
+                                    f"the figure below the {case.slider!r} slider")
+        before, after = _move(row, case.key)
+        _, image_after = _wait_for(page, lambda: _shown(cell)[1] not in ("", image_before) and _shown(cell),
+                                   CONFIG.slider_redraw_s, f"the figure to be redrawn at {case.slider} = {after}")
+        assert image_after.startswith("data:image/png;base64,")
+        assert not _errors_shown(page), "a traceback after moving the slider:\n" + "\n---\n".join(_errors_shown(page))
+        print(f"{case.notebook}: {case.slider} {before} -> {after}, figure redrawn")
+
+
 @pytest.mark.browser
 def test_notebook_05_runs_in_jupyterlab_and_its_sparsity_slider_redraws(jupyterlab, page, tmp_path):
-    code_cells = sum(cell.cell_type == "code" for cell in nbformat.read(REPO / "notebooks" / NOTEBOOK, as_version=4).cells)
     started = time.monotonic()
     with _screenshot_on_failure(page, jupyterlab, tmp_path):
-        _open_notebook(page, jupyterlab)
-        _menu(page, "Run", "runmenu:run-all")                      # Run > Run All Cells
-        state = _wait_for(page, lambda: _run_state(page, code_cells), CONFIG.run_all_s, "Run All to finish")
-        assert state != "dialog", f"JupyterLab opened a dialog: {page.locator('.jp-Dialog').first.inner_text()!r}"
-        assert state == "done", "a cell shows a traceback:\n" + "\n---\n".join(_errors_shown(page))
-        print(f"Run All took {time.monotonic() - started:.0f} s from opening the page")
-
-        # the server's view of the run: save, and every code cell of the saved copy ran without an error output
-        _menu(page, "File", "docmanager:save")
-        saved = _wait_for(page, lambda: _saved_code_cells(jupyterlab), CONFIG.save_s,
-                          "the saved notebook to hold every cell's execution count")
-        errors = [o for cell in saved for o in cell.outputs if o.output_type == "error"]
-        assert not errors, f"error outputs in the saved notebook: {[(o.ename, o.evalue) for o in errors]}"
-
-        box, zeta_row = _sparsity_interact(page)
+        _run_all_and_save(page, jupyterlab, SPARSITY_NOTEBOOK)
+        box, zeta_row = _slider_interact(page, "zeta")
         assert box.count() == 1, f"expected one cell with a 'zeta' slider, found {box.count()}"
         readout = zeta_row.locator(".widget-readout")
         zeta_before = float(readout.inner_text())
@@ -358,12 +423,9 @@ def test_notebook_05_runs_in_jupyterlab_and_its_sparsity_slider_redraws(jupyterl
         shown_zeta, ticket_before, full = _parse_caption(caption_before)
         assert shown_zeta == pytest.approx(zeta_before, abs=5e-3)
 
-        handle = zeta_row.get_by_role("slider")
-        handle.focus()
-        for _ in range(CONFIG.slider_presses):
-            handle.press("ArrowLeft")
-        zeta_after = _wait_for(page, lambda: float(readout.inner_text()) < zeta_before and float(readout.inner_text()),
-                               CONFIG.action_ms / 1000, "the zeta readout to move left")
+        _, zeta_after = _move(zeta_row, "ArrowLeft")
+        zeta_after = float(zeta_after)
+        assert zeta_after < zeta_before
 
         def redrawn_at_the_new_zeta():
             caption, image = _shown(box)
