@@ -147,3 +147,23 @@ def test_a_corrupt_notebook_is_one_line_and_exit_2_from_both_entry_points(tmp_pa
     assert trikaya(["grade", str(path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "broken.ipynb is not a readable notebook" in err
+
+
+def test_the_fresh_checkers_are_a_new_copy_of_every_module_of_the_package(monkeypatch, capsys):
+    """The graders are a package (framework + one module per notebook): tampering with a submodule, or with an
+    earlier fresh copy, must not reach the next fresh copy."""
+    import sys
+
+    from trikaya_lite.course import checks
+    from trikaya_lite.course.grade import fresh_checks
+    monkeypatch.setattr(sys.modules["trikaya_lite.course.checks.nb01_returns_bellman"], "check_horizon_seconds",
+                        lambda *a: 0)
+    monkeypatch.setattr(sys.modules["trikaya_lite.course.checks.framework"], "_expect", lambda *a, **k: None)
+    first = fresh_checks()
+    first.framework.CHECKERS.clear()
+    second = fresh_checks()
+    assert second is not first and second.CHECKERS is not checks.CHECKERS
+    assert sorted(second.CHECKERS) == sorted(checks.CHECKERS)
+    assert second.nb01_returns_bellman.__name__ == "trikaya_lite.course._checks_for_grading.nb01_returns_bellman"
+    with pytest.raises(AssertionError, match="expected"):
+        second.check_horizon_seconds(lambda gamma, dt: 0.0)

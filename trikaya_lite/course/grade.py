@@ -9,9 +9,10 @@ failed are listed too, since a broken earlier cell makes later exercises fail.
 What grading guards against (docs/course.md states it for instructors):
 
 * **Replaced checkers.** The notebook that runs is a copy whose graded cells first rebind
-  ``checks`` to a fresh copy of :mod:`trikaya_lite.course.checks`, executed from the package's
-  own file at that moment, so ``checks.check_x = lambda *a: 0`` in an earlier cell (or on the
-  module in ``sys.modules``) grades nothing.
+  ``checks`` to a fresh copy of the package :mod:`trikaya_lite.course.checks`, every module of it
+  executed from the package's own files at that moment (:func:`fresh_checks`), so
+  ``checks.check_x = lambda *a: 0`` in an earlier cell (or on a module in ``sys.modules``)
+  grades nothing.
 * **Hangs and dead kernels.** ``timeout`` bounds the whole notebook, kernel start included
   (default: five times the test-mode budget its first cell states, at least 60 s); a kernel that
   exits or crashes is noticed within a second. The report names the cell either way, and the
@@ -52,12 +53,27 @@ _KILL_GRACE = 20.0
 
 
 def fresh_checks():
-    """A new module object executed from ``checks.py`` of the installed package, untouched by notebook code."""
+    """A new copy of the package :mod:`trikaya_lite.course.checks`, executed from the installed package's files.
+
+    Every module of the copy (framework and graders) is executed anew, under the name
+    ``trikaya_lite.course._checks_for_grading``, after the previous copy's modules have been dropped
+    from ``sys.modules``: nothing notebook code did to ``checks``, to its submodules or to an earlier
+    copy survives.
+    """
     import importlib.util
-    source = Path(__file__).with_name("checks.py")
-    spec = importlib.util.spec_from_file_location("trikaya_lite.course._checks_for_grading", source)
+    name = "trikaya_lite.course._checks_for_grading"
+    for stale in [key for key in sys.modules if key == name or key.startswith(name + ".")]:
+        del sys.modules[stale]
+    package = Path(__file__).with_name("checks")
+    spec = importlib.util.spec_from_file_location(name, package / "__init__.py",
+                                                  submodule_search_locations=[str(package)])
     module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    sys.modules[name] = module  # the relative imports of its submodules resolve to this copy
+    try:
+        spec.loader.exec_module(module)
+    except BaseException:
+        del sys.modules[name]
+        raise
     return module
 
 
