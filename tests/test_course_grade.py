@@ -167,3 +167,72 @@ def test_the_fresh_checkers_are_a_new_copy_of_every_module_of_the_package(monkey
     assert second.nb01_returns_bellman.__name__ == "trikaya_lite.course._checks_for_grading.nb01_returns_bellman"
     with pytest.raises(AssertionError, match="expected"):
         second.check_horizon_seconds(lambda gamma, dt: 0.0)
+
+
+# ---------------------------------------------------------------------- issue 20 §3: graders that explain
+from trikaya_lite.course.grade import reason, shorten  # noqa: E402
+
+
+def test_shortening_cuts_at_a_word_boundary_and_never_inside_a_word():
+    text = "horizon_seconds is not implemented yet (it still raises NotImplementedError): replace that line"
+    for width in range(len("horizon_seconds") + 2, len(text)):
+        short = shorten(text, width)
+        assert len(short) <= width and short.endswith("\u2026")
+        kept = short.removesuffix("\u2026")
+        assert text.startswith(kept) and text[len(kept):][:1] in (" ", ",", ":", ";"), (width, short)
+    assert shorten(text, len(text)) == text
+    assert shorten("  two\n   lines  ", 40) == "two lines"
+    assert shorten("a_very_long_identifier_without_spaces and more", 10) == "a_very_long_identifier_without_spaces\u2026"
+    with pytest.raises(ValueError, match="width must be at least 2"):
+        shorten("x", 1)
+
+
+def test_the_reason_is_the_hint_else_what_differs_else_the_first_line():
+    hinted = "AssertionError: f(x=1)\n  expected 2.\n  got      1.\n  differs by 1\n  hint: a factor 2 is missing."
+    assert reason(hinted) == "hint: a factor 2 is missing."
+    unhinted = "AssertionError: f(x=[1. 0.])\n  expected [2. 0.]\n  got      [2. 1.]\n  differs at 1 of 2 entries (1), by up to 1"
+    assert reason(unhinted) == "expected [2. 0.], got [2. 1.]; differs at 1 of 2 entries (1), by up to 1"
+    shape = "AssertionError: f(q=[1. 0.])\n  expected an array of shape (1, 2), got shape (2,): [2. 0.]"
+    assert reason(shape) == "expected an array of shape (1, 2), got shape (2,): [2. 0.]"
+    assert reason("AssertionError: f is not implemented yet (it still raises NotImplementedError): replace "
+                  "that line with your code, run its cell, then this one again.", 60) == \
+        "f is not implemented yet (it still raises NotImplementedError)\u2026"
+
+
+@pytest.fixture(scope="module")
+def practice_01(tmp_path_factory):
+    """The real exercise notebook 01: two stubs left as they are, one answer that is wrong without a known hint."""
+    nb = nbformat.read(ROOT / "exercises" / "01_returns_bellman.ipynb", as_version=4)
+    cell = next(c for c in nb.cells if c.cell_type == "code" and c.source.startswith("def horizon_seconds"))
+    cell.source = "def horizon_seconds(gamma, dt):\n    return dt / (1 - gamma) + 0.1"
+    path = tmp_path_factory.mktemp("practice") / "01_returns_bellman.ipynb"
+    nbformat.write(nb, path)
+    return grade(path)
+
+
+def test_the_table_gives_each_failure_a_one_line_reason_and_the_full_messages_below(practice_01):
+    report = practice_01
+    assert [e.outcome for e in report.exercises] == ["failed"] * 3
+    table = format_report(report)
+    lines = table.splitlines()
+    why = [line for line in lines if line.startswith("      why: ")]
+    assert len(why) == 3 and all(len(line) <= 100 for line in why)
+    assert why[0].startswith("      why: discounted_returns is not implemented yet") and why[0].endswith("\u2026")
+    assert why[2] == "      why: expected 0.4, got 0.5; differs by 0.1"
+    full = table.index("Full messages (from this run):")
+    assert table.index("3 exercises passed") < full   # below the table
+    assert "replace that line with your code, run its cell, then this one again." in table[full:]
+    assert "horizon_seconds(gamma=0.99, dt=0.004)" in table[full:]
+    assert "--details" not in table
+
+
+def test_the_command_prints_the_reasons_without_details_and_can_write_the_report(practice_01, tmp_path, capsys,
+                                                                                  monkeypatch):
+    monkeypatch.setattr("trikaya_lite.course.grade.grade", lambda *args, **kwargs: practice_01)  # no second run
+    out_file = tmp_path / "report.txt"
+    assert main(["grade", str(practice_01.notebook), "--output", str(out_file)]) == 1
+    out = capsys.readouterr().out
+    assert "why: expected 0.4, got 0.5; differs by 0.1" in out and "Full messages (from this run):" in out
+    assert out_file.read_text().strip() in out
+    assert main(["grade", str(practice_01.notebook), "--details"]) == 1   # kept as an alias
+    assert "why: expected 0.4" in capsys.readouterr().out

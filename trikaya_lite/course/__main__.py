@@ -2,6 +2,7 @@
 
     build [--check]            exercises/NN_name.ipynb from solutions/NN_name.ipynb
     grade NOTEBOOK...          run notebooks with nbval in test mode, print a table of exercises
+                               (a one-line reason per failure, the full messages below it)
     clean NOTEBOOK...          remove outputs and execution counts in place (before committing)
 """
 from __future__ import annotations
@@ -40,16 +41,21 @@ def _build(args) -> int:
 
 def _grade(args) -> int:
     from .grade import format_report, grade
-    ok = True
+    ok, texts = True, []
     for notebook in args.notebooks:
         try:
             report = grade(notebook, timeout=args.timeout, test_mode=not args.classroom)
         except (FileNotFoundError, ValueError) as error:  # missing, corrupt or not a notebook
             print(f"error: {error}", file=sys.stderr)
             return 2
-        print(format_report(report, details=args.details))
+        text = format_report(report)
+        print(text)
         print()
+        texts.append(text)
         ok = ok and report.ok
+    if args.output:
+        Path(args.output).write_text("\n\n".join(texts) + "\n", encoding="utf-8")
+        print(f"the report is also in {args.output}")
     return 0 if ok else 1
 
 
@@ -88,7 +94,9 @@ def main(argv=None) -> int:
     b.set_defaults(run=_build)
     g = commands.add_parser("grade", help="run exercise notebooks and print which exercises pass")
     g.add_argument("notebooks", nargs="+")
-    g.add_argument("--details", action="store_true", help="print each failing checker's full message")
+    g.add_argument("--details", action="store_true",
+                   help="kept for compatibility: the table and the checkers' full messages are always printed")
+    g.add_argument("--output", metavar="FILE", help="also write the report (table and full messages) to FILE")
     g.add_argument("--classroom", action="store_true", help="run with the classroom budgets, not test mode")
     g.add_argument("--timeout", type=_seconds, metavar="SECONDS", help=TIMEOUT_HELP)
     g.set_defaults(run=_grade)

@@ -3,7 +3,8 @@
 ``python -m trikaya_lite.course grade exercises/03_constraints.ipynb`` is the same as
 ``pytest --nbval-lax exercises/03_constraints.ipynb``, run in test mode in a fresh kernel, but
 instead of pytest's report it prints one row per graded cell (a cell that calls a checker):
-passed, failed with the checker's first line, or not reached. Cells that are not graded but
+passed, failed with a one-line reason (the checker's hint, or what differs), or not reached;
+below the table, the checkers' full messages from the same run. Cells that are not graded but
 failed are listed too, since a broken earlier cell makes later exercises fail.
 
 What grading guards against (docs/course.md states it for instructors):
@@ -39,8 +40,8 @@ import nbformat
 from .build import graded_cells
 from .testing import TEST_MODE_VARIABLE
 
-__all__ = ["ExerciseResult", "GradeReport", "grade", "format_report", "default_timeout", "fresh_checks",
-           "TIMEOUT_HELP"]
+__all__ = ["ExerciseResult", "GradeReport", "grade", "format_report", "reason", "shorten", "default_timeout",
+           "fresh_checks", "TIMEOUT_HELP"]
 
 TIMEOUT_HELP = ("seconds allowed for the whole notebook, kernel start included (default: 5 times the budget "
                 "its first cell states for the mode, at least 60 s; 600 s if it states none)")
@@ -214,16 +215,64 @@ def _run(command: list, env: dict, cwd: Path, limit: float, report_path: Path) -
         return subprocess.CompletedProcess(command, None, stdout, stderr)
 
 
-def _first_line(error: str, width: int = 90) -> str:
+def shorten(text: str, width: int = 96) -> str:
+    """``text`` on one line, at most ``width`` characters, cut at a word boundary ("…" marks the cut).
+
+    Runs of white space become one space. A cut never splits a word: the text ends at the last
+    complete word that fits (and loses a trailing comma or colon); only a first word longer than
+    ``width`` is kept whole, so the line may then be longer.
+    """
+    if width < 2:
+        raise ValueError(f"width must be at least 2 characters, got {width!r}")
+    text = " ".join(text.split())
+    if len(text) <= width:
+        return text
+    cut = text.rfind(" ", 0, width)   # the space before the word that does not fit, leaving room for "…"
+    if cut <= 0:
+        return text.split(" ", 1)[0] + "\u2026"
+    return text[:cut].rstrip(",;:-\u2013 ") + "\u2026"
+
+
+def _message(error: str) -> list[str]:
+    """The non-empty lines of an error, without the ``AssertionError:`` prefix."""
     lines = [line.strip() for line in error.splitlines() if line.strip()]
+    if lines:
+        lines[0] = lines[0].removeprefix("AssertionError: ")
+    return lines
+
+
+def reason(error: str, width: int = 96) -> str:
+    """One line that says why an exercise failed, from its checker's message.
+
+    In order: the checker's hint (a known mistake); which entries differ and by how much (every
+    value mismatch says so, ``checks.framework._expect``) with the expected value and what came
+    back when they are short; a wrong shape; otherwise the message's first line (e.g. "... is not
+    implemented yet"). Shortened with :func:`shorten`.
+    """
+    lines = _message(error)
     if not lines:
         return ""
-    text = lines[0].removeprefix("AssertionError: ")
-    return text if len(text) <= width else text[:width - 1] + "\u2026"
+    found = {key: next((line for line in lines if line.startswith(key)), None)
+             for key in ("hint:", "differ", "expected", "got")}
+    if found["hint:"]:
+        return shorten(found["hint:"], width)
+    if found["differ"]:
+        short = ""
+        if found["expected"] and found["got"]:
+            expected = found["expected"].removeprefix("expected").strip()
+            got = found["got"].removeprefix("got").strip()
+            short = f"expected {expected}, got {got}; "
+        return shorten(short + found["differ"], width) if len(short) < width // 2 else shorten(found["differ"], width)
+    shape = next((line for line in lines if line.startswith("expected an array of shape")), None)
+    return shorten(shape or lines[0], width)
 
 
-def format_report(report: GradeReport, details: bool = False) -> str:
-    """The table the grade command prints."""
+def format_report(report: GradeReport, details: bool = True) -> str:
+    """The table the grade command prints, then the full message of every failure of the same run.
+
+    Each failed exercise has a one-line reason under its row (:func:`reason`); the full messages
+    follow the table. ``details`` is kept for compatibility: ``details=False`` leaves them out.
+    """
     rows = [f"Grading {report.notebook} ({report.cells_run} cells run in {report.seconds:.1f} s)", ""]
     if not report.exercises:
         rows.append("  This notebook has no graded cells (cells that call checks.check_...).")
@@ -233,10 +282,8 @@ def format_report(report: GradeReport, details: bool = False) -> str:
         mark = {"passed": "passed", "failed": "FAILED", "not run": "not run", "timed out": "TIMED OUT",
                 "kernel died": "KERNEL DIED"}.get(e.outcome, e.outcome)
         rows.append(f"  {e.number:>2}  {e.title:<{width}}  {mark}")
-        if details and e.error:
-            rows.extend("        " + x for x in e.error.splitlines())
-        elif e.error:
-            rows.append(f"      {_first_line(e.error, max(width + 10, 96))}")
+        if e.error:
+            rows.append(f"      why: {reason(e.error, max(width + 5, 91))}")
     rows.append("")
     rows.append(f"  {report.passed} of {len(report.exercises)} exercises passed.")
     if report.stopped:
@@ -245,12 +292,16 @@ def format_report(report: GradeReport, details: bool = False) -> str:
             f"it timed out ({report.timeout:g} s allowed for the notebook; --timeout changes it)."
             if what == "timed out" else "the kernel died (os._exit, a crash or out of memory) while it ran."))
     for cell, error in report.other_failures:
-        rows.append(f"  Cell {cell} (not graded) failed: {_first_line(error)}")
+        rows.append(f"  Cell {cell} (not graded) failed: {shorten((_message(error) or [''])[0], 90)}")
     if report.other_failures:
         rows.append("  Fix the first failing cell first: later cells depend on it.")
-    if not report.ok and not details:
-        rows.append("  Run with --details for the checkers' full messages.")
     if not report.cells_run:
         rows.append("  No cell ran. pytest said:")
         rows.extend("    " + x for x in report.pytest_output.strip().splitlines()[-15:])
+    failures = [e for e in report.exercises if e.error]
+    if details and failures:
+        rows += ["", "Full messages (from this run):"]
+        for e in failures:
+            rows += ["", f"  {e.number}. {e.title} (code cell {e.cell}): {e.outcome}"]
+            rows.extend("      " + line for line in e.error.rstrip().splitlines())
     return "\n".join(rows)

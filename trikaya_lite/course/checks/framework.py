@@ -127,7 +127,20 @@ def _expect(call: str, got, expected: np.ndarray, *, atol: float = 1e-8, rtol: f
     if not np.isfinite(got).all():
         raise AssertionError(f"{call}\n  expected {_fmt(expected)}\n  got      {_fmt(got)} (not finite)")
     if not np.allclose(got, expected, atol=atol, rtol=rtol):
-        raise AssertionError(f"{call}\n  expected {_fmt(expected)}\n  got      {_fmt(got)}" + _first_hint(hints, got))
+        raise AssertionError(f"{call}\n  expected {_fmt(expected)}\n  got      {_fmt(got)}"
+                             + _difference(got, expected, atol, rtol) + _first_hint(hints, got))
+
+
+def _difference(got: np.ndarray, expected: np.ndarray, atol: float, rtol: float) -> str:
+    """A line saying which entries differ and by how much (useful when no hint recognises the mistake)."""
+    wrong = ~np.isclose(got, expected, atol=atol, rtol=rtol)
+    gap = float(np.abs(got - expected).max())
+    if expected.ndim == 0 or expected.size == 1:
+        return f"\n  differs by {gap:.3g}"
+    where = [str(tuple(int(i) for i in index)) if expected.ndim > 1 else str(int(index[0]))
+             for index in np.argwhere(wrong)[:4]]
+    more = ", ..." if wrong.sum() > 4 else ""
+    return f"\n  differs at {int(wrong.sum())} of {wrong.size} entries ({', '.join(where)}{more}), by up to {gap:.3g}"
 
 
 def _first_hint(hints: Iterable[Hint], got: np.ndarray) -> str:
