@@ -195,7 +195,7 @@ def test_the_reason_is_the_hint_else_what_differs_else_the_first_line():
     shape = "AssertionError: f(q=[1. 0.])\n  expected an array of shape (1, 2), got shape (2,): [2. 0.]"
     assert reason(shape) == "expected an array of shape (1, 2), got shape (2,): [2. 0.]"
     assert reason("AssertionError: f is not implemented yet (it still raises NotImplementedError): replace "
-                  "that line with your code, run its cell, then this one again.", 60) == \
+                  "that line with your code, run its cell, then this one again.", 70) == \
         "f is not implemented yet (it still raises NotImplementedError)\u2026"
 
 
