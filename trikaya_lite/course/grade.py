@@ -262,7 +262,7 @@ def reason(error: str, width: int = 96) -> str:
             expected = found["expected"].removeprefix("expected").strip()
             got = found["got"].removeprefix("got").strip()
             short = f"expected {expected}, got {got}; "
-        return shorten(short + found["differ"], width) if len(short) < width // 2 else shorten(found["differ"], width)
+        return shorten(short + found["differ"], width) if len(short) < 2 * width // 3 else shorten(found["differ"], width)
     shape = next((line for line in lines if line.startswith("expected an array of shape")), None)
     return shorten(shape or lines[0], width)
 
@@ -283,7 +283,7 @@ def format_report(report: GradeReport, details: bool = True) -> str:
                 "kernel died": "KERNEL DIED"}.get(e.outcome, e.outcome)
         rows.append(f"  {e.number:>2}  {e.title:<{width}}  {mark}")
         if e.error:
-            rows.append(f"      why: {reason(e.error, max(width + 5, 91))}")
+            rows.append(f"      why: {reason(e.error, max(width + 6, 85))}")  # as wide as the table
     rows.append("")
     rows.append(f"  {report.passed} of {len(report.exercises)} exercises passed.")
     if report.stopped:
