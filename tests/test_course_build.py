@@ -128,3 +128,11 @@ def test_exercises_are_up_to_date_with_solutions():
     report = build(ROOT / "solutions", ROOT / "exercises", check=True)
     assert report.ok, (f"out of date: {report.written}, stale: {report.stale}, solutions with outputs: "
                        f"{report.dirty_solutions}; run `python -m trikaya_lite.course build`")
+
+
+def test_build_counts_the_graded_exercises(capsys):
+    """Issue 20 §4: the course has at least 33 graded exercises, and `build` says how many."""
+    report = build(ROOT / "solutions", ROOT / "exercises", check=True)
+    assert sum(report.graded.values()) >= 33 and len(report.graded) == 10
+    assert main(["build", "--check", "--solutions", str(ROOT / "solutions"), "--exercises", str(ROOT / "exercises")]) == 0
+    assert f"{sum(report.graded.values())} graded exercises in 10 practice notebooks" in capsys.readouterr().out

@@ -21,6 +21,7 @@ def _build(args) -> int:
         return 2
     for path in report.dirty_solutions:
         print(f"{path}: has outputs; run `python -m trikaya_lite.course clean {path}`")
+    print(f"{sum(report.graded.values())} graded exercises in {len(report.graded)} practice notebooks")
     if args.check:
         for path in report.written:
             print(f"{path}: out of date with {args.solutions}/")

@@ -142,6 +142,7 @@ class BuildReport:
     up_to_date: list[Path] = field(default_factory=list)
     stale: list[Path] = field(default_factory=list)      # exercises without a solution (removed unless check)
     dirty_solutions: list[Path] = field(default_factory=list)  # solutions committed with outputs
+    graded: dict[Path, int] = field(default_factory=dict)      # graded exercises of each solution notebook
 
     @property
     def ok(self) -> bool:
@@ -175,6 +176,7 @@ def build(solutions_dir="solutions", exercises_dir="exercises", check: bool = Fa
         report.written.append(target)
         if not check:
             target.write_text(text, encoding="utf-8")
+    report.graded = {source: len(graded_cells(nbformat.read(source, as_version=4))) for source in sources}
     wanted = {s.name for s in sources}
     for existing in sorted(exercises_dir.glob(NOTEBOOK_PATTERN)) if exercises_dir.is_dir() else []:
         if existing.name not in wanted:
