@@ -257,13 +257,16 @@ def run_export(args: argparse.Namespace) -> int:
 def add_grade_arguments(p: argparse.ArgumentParser) -> None:
     from .course.grade import TIMEOUT_HELP
     p.add_argument("notebook", help="an exercise notebook, e.g. exercises/03_constraints.ipynb")
-    p.add_argument("--details", action="store_true", help="show the full message of every failed exercise")
+    p.add_argument("--details", action="store_true",
+                   help="kept for compatibility: the table and the checkers' full messages are always printed")
+    p.add_argument("--output", metavar="FILE", help="also write the report (table and full messages) to FILE")
     p.add_argument("--timeout", type=_positive_float, metavar="SECONDS", help=TIMEOUT_HELP)
 
 
 def run_grade(args: argparse.Namespace) -> int:
     from .course.__main__ import main as course_main
     return course_main(["grade", args.notebook] + (["--details"] if args.details else [])
+                       + (["--output", args.output] if args.output else [])
                        + (["--timeout", repr(args.timeout)] if args.timeout else []))
 
 
