@@ -2,8 +2,9 @@
 r_hit, hit detection from the engine's sub-steps, a scripted policy's alpha (``Atacom.alpha_for``) and the
 goalkeeper's prediction of where the puck crosses its line (``PlanarDefend.predicted_y``).
 
-Each checker builds the task or environment of the package and compares with its own method
-(``PlanarHit.shaped_reward``, ``PlanarHit.after_step``, ``Atacom.alpha_for``) on the same inputs.
+Each checker uses the package's environment of the task and compares with its own method
+(``PlanarHit.shaped_reward``, ``PlanarHit.after_step``, ``Atacom.alpha_for``, ``PlanarDefend.predicted_y``) on
+the same inputs.
 """
 from __future__ import annotations
 
