@@ -15,7 +15,7 @@ from trikaya_lite import deploy, pretrained, pruning
 from trikaya_lite.agents import DDPG, DDPGConfig
 from trikaya_lite.agents.networks import Actor
 from trikaya_lite.course import TEST_MODE_VARIABLE, tickets, widgets
-from trikaya_lite.experiment import RunSpec, preset_config
+from trikaya_lite.experiment import RunSpec, analysis, preset_config, stats
 
 torch.set_num_threads(1)
 TASK = "circular_track"
@@ -177,15 +177,16 @@ def test_csm_tasks_are_those_with_both_sides():
 
 # ---------------------------------------------------------------------------------- the verdict
 def test_bootstrap_difference_ci_shifts_with_the_data_and_is_degenerate_for_constants():
+    from trikaya_lite.experiment.stats import bootstrap_difference_ci
     rng = np.random.default_rng(1)
     a, b = rng.normal(0, 1, 6), rng.normal(0, 1, 4)
-    lo, hi = tickets.bootstrap_difference_ci(a, b)
-    lo2, hi2 = tickets.bootstrap_difference_ci(a + 3.0, b)       # the same draws, shifted by 3
+    lo, hi = bootstrap_difference_ci(a, b)
+    lo2, hi2 = bootstrap_difference_ci(a + 3.0, b)       # the same draws, shifted by 3
     assert lo < a.mean() - b.mean() < hi
     assert (lo2, hi2) == pytest.approx((lo + 3.0, hi + 3.0))
-    assert tickets.bootstrap_difference_ci([2.0, 2.0], [0.5, 0.5, 0.5]) == pytest.approx((1.5, 1.5))
+    assert bootstrap_difference_ci([2.0, 2.0], [0.5, 0.5, 0.5]) == pytest.approx((1.5, 1.5))
     with pytest.raises(ValueError):
-        tickets.bootstrap_difference_ci(a, b, confidence=1.0)
+        bootstrap_difference_ci(a, b, confidence=1.0)
 
 
 def _gaps(off_mean, on_mean, n, spread=1.0, seed=0):
@@ -195,16 +196,16 @@ def _gaps(off_mean, on_mean, n, spread=1.0, seed=0):
 
 @pytest.mark.parametrize("off_mean, on_mean, n, expected", [
     (10.0, 0.0, 5, "supported"),               # tickets fall behind only without the manifold
-    (0.0, 10.0, 5, "not supported"),           # ... only with it
-    (0.3, 0.0, 5, "inconclusive at 5 seeds"),  # a difference well inside the noise
-    (10.0, 0.0, 2, "inconclusive at 2 seeds"),  # too few seeds to say
+    (0.0, 10.0, 5, "not supported (the opposite)"),   # ... only with it
+    (0.3, 0.0, 5, "inconclusive"),             # a difference well inside the noise
+    (10.0, 0.0, 2, "too few seeds"),           # too few seeds to say
 ])
 def test_the_verdict_follows_its_rule(off_mean, on_mean, n, expected):
     on, off = _gaps(off_mean, on_mean, n)
     v = tickets.hypothesis_1_verdict(on, off)
     assert v["verdict"] == expected and v["sentence"].startswith(f"Hypothesis 1 is {expected}")
     assert v["D"] == pytest.approx(off.mean() - on.mean())
-    assert v["ci"] == pytest.approx(tickets.bootstrap_difference_ci(off, on))
+    assert v["ci"] == pytest.approx(stats.bootstrap_difference_ci(off, on))
     assert v["n_on"] == v["n_off"] == n
 
 
@@ -236,7 +237,7 @@ def _masked_agent():
 
 def test_deployment_costs_count_the_ticket_at_its_own_size(tmp_path):
     agent = _masked_agent()
-    costs = tickets.deployment_costs(agent, tmp_path / "ticket.npz")
+    costs = deploy.deployment_costs(agent, tmp_path / "ticket.npz")
     sliced = agent.actor.sliced(*agent.actor.alive())
     assert costs["hidden"] == (3, 2) and costs["full_hidden"] == (12, 10)
     assert costs["parameters"] == pruning.parameter_count(sliced) < pruning.parameter_count(agent.actor)
@@ -247,7 +248,7 @@ def test_deployment_costs_count_the_ticket_at_its_own_size(tmp_path):
 
 
 def test_deployment_costs_of_the_shipped_agents_shrink_with_the_ticket(tmp_path):
-    full, ticket = (tickets.deployment_costs(pretrained.load_agent(TASK, b), tmp_path / f"{b}.npz")
+    full, ticket = (deploy.deployment_costs(pretrained.load_agent(TASK, b), tmp_path / f"{b}.npz")
                     for b in ("full", "ticket"))
     assert ticket["hidden"] == tuple(pretrained.manifest()["agents"][TASK]["ticket"]["actor_hidden"])
     for key in ("parameters", "flops", "weight_bytes"):
@@ -257,19 +258,23 @@ def test_deployment_costs_of_the_shipped_agents_shrink_with_the_ticket(tmp_path)
 def test_the_standalone_policy_needs_only_numpy_and_acts_like_the_torch_actor(tmp_path):
     agent = _masked_agent()
     deploy.export_actor(agent, tmp_path / "policy.npz")
-    (tmp_path / "policy.py").write_text(tickets.standalone_script("policy.npz"))
+    (tmp_path / "policy.py").write_text(deploy.standalone_script("policy.npz"))
     obs = np.array([0.3, -0.2, 0.9, -0.7], dtype=np.float32)
     with torch.no_grad():
         expected = agent.actor(agent.normalize(torch.as_tensor(obs))).numpy()
-    np.testing.assert_allclose(tickets.run_standalone(tmp_path, obs), expected, atol=1e-6)
+    np.testing.assert_allclose(deploy.run_standalone(tmp_path, obs), expected, atol=1e-6)
+    # the script checks the export with deploy.load_arrays itself: a corrupt file is refused, not played
+    (tmp_path / "policy.npz").write_bytes(b"not an npz")
+    with pytest.raises(RuntimeError, match="not a readable actor export"):
+        deploy.run_standalone(tmp_path, obs)
 
 
 def test_the_standalone_run_refuses_a_policy_that_imports_torch(tmp_path):
     (tmp_path / "policy.py").write_text("import torch\n")
     with pytest.raises(RuntimeError, match="policy.py failed"):
-        tickets.run_standalone(tmp_path, [0.0])
+        deploy.run_standalone(tmp_path, [0.0])
     with pytest.raises(ValueError, match="no policy.py"):
-        tickets.run_standalone(tmp_path / "missing", [0.0])
+        deploy.run_standalone(tmp_path / "missing", [0.0])
 
 
 def test_the_deployment_plots_draw():
@@ -427,3 +432,17 @@ def test_the_environment_plots_draw():
              "R": {"one_by_one": np.ones(3), "side_by_side": np.ones(3)}}
     fig = tickets.plot_vector_evaluation_speed(speed)
     assert isinstance(fig, Figure) and len(fig.axes) == 2 and "side by side 0.1 s" in fig.get_label()
+
+
+def test_notebook_09_and_the_results_page_judge_hypothesis_1_with_one_function(toggle):
+    """The same gaps give the same D, CI and verdict here and on docs/RESULTS.md (results._gap_difference)."""
+    from trikaya_lite.experiment import results
+    on, off = toggle["sides"]["on"], toggle["sides"]["off"]
+    v = tickets.csm_verdict(TASK)
+    cells = {side: {b: {"final_J": list(s["final"][b])} for b in ("full", "ticket")} for side, s in (("on", on),
+                                                                                                ("off", off))}
+    page = results._gap_difference(cells["on"], cells["off"])
+    lo, hi = v["ci"]
+    assert f"D = {v['D']:+.1f}, 95 % CI [{lo:+.1f}, {hi:+.1f}] → **{v['verdict']}**" in page
+    assert {k: v[k] for k in ("D", "ci", "verdict")} == {k: analysis.hypothesis_1(on["gap"], off["gap"])[k]
+                                                         for k in ("D", "ci", "verdict")}

@@ -27,7 +27,7 @@ def test_pipeline_writes_every_branch_summary_and_figure(osmp_run):
     assert (out / "figures" / "constraint_violation.png").exists()
     assert json.loads((out / "summary.json").read_text())["branches"].keys() == summary["branches"].keys()
     text = (out / "summary.md").read_text()
-    assert "LTH (Trikaya)" in text and "Reference policies" in text and "tracker" in text
+    assert "Ticket (LTH)" in text and "Reference policies" in text and "tracker" in text
     assert "Random Short" in summary["verdict"]
 
 
@@ -108,17 +108,19 @@ def test_defaults_follow_tables_5_1_and_5_4():
 
 def test_cli_pipeline_without_csm_uses_table_5_4_and_compares_with_csm_on(osmp_run, tmp_path, capsys):
     from trikaya_lite.cli import main
-    from trikaya_lite.experiment.report import plot_csm_comparison
+    from trikaya_lite.experiment.analysis import branch_logs, hypothesis_1
     off = tmp_path / "off"
     assert main(["pipeline", "--preset", "test", "--no-csm", "--out", str(off), "--quiet"]) == 0
     assert "Random Short" in capsys.readouterr().out
     summary = json.loads((off / "summary.json").read_text())
     assert summary["branches"]["full"]["actor_hidden"] == [200, 200]
     assert summary["branches"]["ticket"]["actor_hidden"] == [20, 20]
-    result = plot_csm_comparison(osmp_run[0], off, tmp_path / "csm.png")
-    assert (tmp_path / "csm.png").stat().st_size > 10_000
-    assert set(result) == {"CSM on (ATACOM)", "CSM off"}
-    assert all(np.isfinite(r["gap_full_minus_ticket"]) for r in result.values())
+    gaps = {}
+    for side, folder in (("on", osmp_run[0]), ("off", off)):
+        logs = branch_logs(folder, json.loads((folder / "pipeline.json").read_text())["seeds"])
+        gaps[side] = [logs["full"][s][-1]["J"] - logs["ticket"][s][-1]["J"] for s in logs["full"]]
+    h = hypothesis_1(gaps["on"], gaps["off"])   # Section 5.7's comparison of the two folders
+    assert h["D"] == pytest.approx(gaps["off"][0] - gaps["on"][0]) and h["verdict"] == "too few seeds"
 
 
 def test_cli_pipeline_can_use_the_numpy_update(tmp_path):

@@ -1,38 +1,38 @@
-"""docs/RESULTS.md generator (issue 10 §2): the verdict rule and a page rendered from a real (tiny) sweep."""
+"""docs/RESULTS.md generator: the verdict rule of the analysis layer and a page rendered from a real (tiny) sweep."""
 import json
 
 import pytest
 
-from trikaya_lite.experiment import results
+from trikaya_lite.experiment import analysis, results
 from trikaya_lite.experiment.presets import preset_config
 from trikaya_lite.experiment.sweep import load_sweep, run_sweep
 
 
 def test_judge_greater_follows_the_sign_of_the_confidence_interval():
-    assert results.judge([5, 6, 7, 8, 9], [1, 2, 3, 4, 5], "greater")[0] == "reproduced"
-    assert results.judge([1, 2, 3, 4, 5], [5, 6, 7, 8, 9], "greater")[0] == "contradicted"
-    verdict, detail = results.judge([1, 5, 2, 6, 3], [4, 2, 5, 1, 4], "greater")
+    assert analysis.judge([5, 6, 7, 8, 9], [1, 2, 3, 4, 5], "greater")[0] == "reproduced"
+    assert analysis.judge([1, 2, 3, 4, 5], [5, 6, 7, 8, 9], "greater")[0] == "contradicted"
+    verdict, detail = analysis.judge([1, 5, 2, 6, 3], [4, 2, 5, 1, 4], "greater")
     assert verdict == "inconclusive"
     assert detail["ci95"][0] < 0 < detail["ci95"][1] and detail["n"] == 5
 
 
 def test_judge_parity_names_the_side_of_a_detected_difference():
-    assert results.judge([1, 2, 3, 4, 5], [5, 6, 7, 8, 9], "parity")[0] == "contradicted (lower)"
-    assert results.judge([5, 6, 7, 8, 9], [1, 2, 3, 4, 5], "parity")[0] == "contradicted (higher)"
-    assert results.judge([1, 5, 2, 6, 3], [4, 2, 5, 1, 4], "parity")[0] == "not contradicted"
+    assert analysis.judge([1, 2, 3, 4, 5], [5, 6, 7, 8, 9], "parity")[0] == "contradicted (lower)"
+    assert analysis.judge([5, 6, 7, 8, 9], [1, 2, 3, 4, 5], "parity")[0] == "contradicted (higher)"
+    assert analysis.judge([1, 5, 2, 6, 3], [4, 2, 5, 1, 4], "parity")[0] == "not contradicted"
     with pytest.raises(ValueError, match="'bigger'"):
-        results.judge([1, 2], [2, 1], "bigger")
+        analysis.judge([1, 2], [2, 1], "bigger")
 
 
 def test_judge_gives_no_verdict_below_three_seeds():
-    assert results.judge([5, 6], [1, 2], "greater")[0] == "too few seeds (2)"
-    assert results.judge([5], [1], "parity")[0] == "too few seeds (1)"
+    assert analysis.judge([5, 6], [1, 2], "greater")[0] == "too few seeds (2)"
+    assert analysis.judge([5], [1], "parity")[0] == "too few seeds (1)"
 
 
 def test_judge_pairs_by_seed():
     # every seed's A exceeds its own B by 1 although the samples overlap unpaired
     a, b = [10, 20, 30, 40, 50], [9, 19, 29, 39, 49]
-    verdict, detail = results.judge(a, b, "greater")
+    verdict, detail = analysis.judge(a, b, "greater")
     assert verdict == "reproduced" and detail["mean_diff"] == pytest.approx(1.0) and detail["p_paired"] == 1.0
 
 
@@ -40,7 +40,7 @@ def test_page_is_rendered_from_the_sweep_logs(tmp_path):
     out = tmp_path / "main"
     run_sweep(load_sweep({"preset": "test", "tasks": ["circular_track"], "seeds": [0, 1], "out": str(out)}),
               workers=1, quiet=True)
-    data = results.cell_data(out / "circular_track_csm-on_z0.99", [0, 1])
+    data = analysis.cell_data(out / "circular_track_csm-on_z0.99", [0, 1])
     page = results.render(out, sparsity=out, machine="test machine")
     assert "### Circular Track" in page and "test machine" in page
     assert "## Sparsity sweep" in page and "ζ = 0.99" in page
@@ -117,8 +117,8 @@ def test_critic_pruned_section_pairs_the_seeds_complete_in_both_sweeps(sweeps):
     section = page[page.index(results.CRITIC_TITLE):]
     both = [0, 1, 2]      # seed 3 is incomplete in the critic-pruned sweep, seed 4 in the main sweep
     row = next(line for line in section.splitlines() if line.startswith("| Circular Track | [0, 1, 2] |"))
-    ticket = results.judge([PRUNED["ticket"][s] for s in both], [KEPT["ticket"][s] for s in both], "parity")
-    short = results.judge([PRUNED["random_short"][s] for s in both], [KEPT["random_short"][s] for s in both], "parity")
+    ticket = analysis.judge([PRUNED["ticket"][s] for s in both], [KEPT["ticket"][s] for s in both], "parity")
+    short = analysis.judge([PRUNED["random_short"][s] for s in both], [KEPT["random_short"][s] for s in both], "parity")
     assert ticket[0] == "contradicted (lower)" and short[0] == "not contradicted"
     assert f"| {results._diff(*ticket)} | {results._diff(*short)} |" in row
     # the order of the medians flips: Ticket > Full > Short with the critic kept, Full first without (descriptive)
@@ -126,7 +126,7 @@ def test_critic_pruned_section_pairs_the_seeds_complete_in_both_sweeps(sweeps):
     assert "Full 4.0; Ticket 2.0 → 1.5; Short 1.8 → 1.8" in row
     # per-branch rows: sizes from pruning.json, Ticket − Short judged 'greater' over the same seeds
     pruned_row = next(line for line in section.splitlines() if "| pruned (this sweep) |" in line)
-    gap = results.judge([PRUNED["ticket"][s] for s in both], [PRUNED["random_short"][s] for s in both], "greater")
+    gap = analysis.judge([PRUNED["ticket"][s] for s in both], [PRUNED["random_short"][s] for s in both], "greater")
     assert gap[0] == "contradicted"
     assert (f"| [2, 1] / [2, 1] | {results._ci([FULL[s] for s in both])} | "
             f"{results._ci([PRUNED['ticket'][s] for s in both])} |") in pruned_row

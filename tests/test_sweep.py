@@ -42,7 +42,7 @@ def test_tiny_sweep_writes_every_run_and_the_summaries(tiny_sweep):
     assert ticket["values"] == finals and ticket["median"] == pytest.approx(np.median(finals))
     assert 0.0 <= cell["p_ticket_beats_short"]["pairs"] <= 1.0
     text = Path(f"{out}/sweep_summary.md").read_text()
-    assert CELL in text and "LTH (Trikaya)" in text and "Ticket beats Random Short" in text
+    assert CELL in text and "Ticket (LTH)" in text and "Ticket beats Random Short" in text
     # the cell is an ordinary pipeline folder with its own report
     assert json.loads(Path(f"{out}/{CELL}/pipeline.json").read_text())["seeds"] == [0, 1]
     assert "Random Short" in json.loads(Path(f"{out}/{CELL}/summary.json").read_text())["verdict"]

@@ -1,4 +1,4 @@
-"""A trained actor as plain arrays: export to ``.npz`` and a numpy-only policy (issue 9, section 3).
+"""A trained actor as plain arrays: export to ``.npz`` and a numpy-only policy (Section 4.2.1, Eqs. 4.4-4.5).
 
 The exported policy is Eq. 4.10 after the min-max preprocessing of Algorithm 4.1, line 4:
 
@@ -8,7 +8,9 @@ The exported policy is Eq. 4.10 after the min-max preprocessing of Algorithm 4.1
 A masked (ticket) actor is exported at its ticket size: the pruned units are sliced away
 (Eq. 4.11), which changes the output only by float32 rounding. :func:`forward` needs nothing but
 numpy; :func:`load_policy` checks the file first, so a corrupt or mismatched export is refused
-with a ValueError instead of giving wrong actions.
+with a ValueError instead of giving wrong actions. :func:`deployment_costs` counts what an export
+costs; :func:`standalone_script` writes a policy program that needs numpy alone and
+:func:`run_standalone` runs it with torch and this package blocked.
 
     python -m trikaya_lite export runs/circ_ticket --out ticket.npz [--which best|last|0|1|2]
 """
@@ -19,7 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["FORMAT", "export_actor", "export_run", "forward", "load_arrays", "load_policy", "one_step_policy"]
+__all__ = ["FORMAT", "deployment_costs", "export_actor", "export_run", "forward", "load_arrays", "load_policy",
+           "one_step_policy", "run_standalone", "standalone_script"]
 
 FORMAT = "trikaya-actor-npz-1"
 ARRAYS = ("W1", "b1", "W2", "b2", "W3", "b3", "centre", "half_range", "action_scale")
@@ -189,3 +192,65 @@ def _masks_folded(actor):
     actor = copy.deepcopy(actor)
     apply_masks(actor)  # pruned rows and biases become 0: relu(0) = 0 is the masked output
     return actor
+
+
+# ---------------------------------------------------------------------- what deploying costs, and numpy alone
+def deployment_costs(agent, path: str | Path) -> dict:
+    """What deploying ``agent``'s actor costs: export it to ``path`` (.npz) and count from the file.
+
+    Parameters (weights + biases at the ticket's own size, Eq. 4.11), FLOPs of one forward pass (2 per
+    weight, as ``pruning.flops``), bytes of the float32 weights (M_parameters of Eq. 4.4 for the
+    actor, 4 bytes each), bytes of the normalisation arrays, floats of activations held during a
+    forward pass (n_1 + n_2 + d_a, Eq. 4.5a's activation part) and the file's size on disk.
+    """
+    path = export_actor(agent, path)
+    p, meta = load_arrays(path)
+    weights = [p[k] for k in ("W1", "b1", "W2", "b2", "W3", "b3")]
+    return {"hidden": tuple(meta["hidden"]), "full_hidden": tuple(meta["full_hidden"]),
+            "parameters": int(sum(w.size for w in weights)),
+            "flops": int(2 * sum(p[k].size for k in ("W1", "W2", "W3"))),
+            "weight_bytes": int(sum(w.nbytes for w in weights)),
+            "normalisation_bytes": int(sum(p[k].nbytes for k in ("centre", "half_range", "action_scale"))),
+            "activation_floats": int(p["b1"].size + p["b2"].size + p["b3"].size),
+            "file_bytes": int(Path(path).stat().st_size), "path": Path(path)}
+
+
+def standalone_script(npz_name: str = "policy.npz") -> str:
+    """A policy program that needs Python and numpy only: this module's :func:`load_arrays` and :func:`forward`.
+
+    Run as ``python policy.py '[x, y, x_dot, y_dot]'``: prints the action as JSON. The file carries
+    the very source of :func:`load_arrays` (so the export is checked as :func:`load_policy` checks
+    it) and of :func:`forward` (the observation normalisation and Eq. 4.10); the weights are in the
+    .npz beside it.
+    """
+    import inspect
+    return "\n".join([
+        '"""A Trikaya actor with numpy only: python policy.py \'[obs...]\' prints the action (Eq. 4.10)."""',
+        "import json", "import sys", "from pathlib import Path", "", "import numpy as np", "",
+        f"FORMAT = {FORMAT!r}", f"ARRAYS = {ARRAYS!r}", "", "",
+        inspect.getsource(forward).rstrip(), "", "", inspect.getsource(load_arrays).rstrip(), "", "",
+        "if __name__ == '__main__':",
+        f"    p, meta = load_arrays(Path(__file__).with_name({npz_name!r}))",
+        "    obs = np.array(json.loads(sys.argv[1]), dtype=np.float32)",
+        "    print(json.dumps(forward(p, obs).tolist()))", ""])
+
+
+def run_standalone(folder: str | Path, obs, blocked=("torch", "trikaya_lite")) -> np.ndarray:
+    """Run ``folder/policy.py`` (from :func:`standalone_script`) in a fresh, isolated Python on ``obs``.
+
+    The modules ``blocked`` are made unimportable in that process (``sys.modules[name] = None``), so
+    the run fails if the policy needs anything but numpy. Returns the printed action.
+    """
+    import subprocess
+    import sys
+    folder = Path(folder)
+    if not (folder / "policy.py").exists():
+        raise ValueError(f"no policy.py in {folder}: write standalone_script() there first")
+    code = ("import runpy, sys\n" + "".join(f"sys.modules[{name!r}] = None\n" for name in blocked)
+            + f"sys.argv = ['policy.py', {json.dumps(np.asarray(obs, dtype=float).tolist())!r}]\n"
+            + "runpy.run_path('policy.py', run_name='__main__')\n")
+    done = subprocess.run([sys.executable, "-I", "-c", code], cwd=folder, capture_output=True, text=True,
+                          timeout=60, check=False)
+    if done.returncode != 0:
+        raise RuntimeError(f"policy.py failed in {folder}: {done.stderr.strip()[-800:]}")
+    return np.array(json.loads(done.stdout), dtype=float)

@@ -27,7 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..experiment.report import BRANCH_LABELS, moving_average
+from ..experiment.analysis import BRANCH_COLOURS, BRANCH_LABELS, BRANCHES, branch_logs, epoch_seconds
+from ..experiment.analysis import reduction_percent, relative_speed_up
+from ..experiment.report import moving_average
 from ..pretrained import make_for
 from .testing import budget, running_as_test
 
@@ -66,9 +68,8 @@ __all__ = [
     "trained_values",
 ]
 
-BRANCHES = ("full", "ticket", "random_short")
-LABELS = BRANCH_LABELS
-COLOURS = {"full": "tab:green", "ticket": "tab:blue", "random_short": "tab:orange"}   # the thesis's colours
+LABELS = BRANCH_LABELS       # the analysis layer's branches, labels and colours, under the names notebooks use
+COLOURS = BRANCH_COLOURS
 WHISKER = 1.5   # matplotlib's default: whiskers reach the furthest point within 1.5 IQR of the box
 
 
@@ -144,13 +145,10 @@ def learning_curves(logs, metric: str = "J", window: int = 10) -> dict[str, dict
 def time_per_epoch(rows_by_seed) -> float:
     """Mean seconds per trained epoch (training plus its evaluation, epochs >= 1, all seeds pooled).
 
-    The "Avg. Time per Epoch" column of Tables 5.6-5.12, computed as ``report.branch_summary`` does.
+    The "Avg. Time per Epoch" column of Tables 5.6-5.12: :func:`.analysis.epoch_seconds`, as the
+    pipeline summary computes it.
     """
-    runs = list(rows_by_seed.values()) if isinstance(rows_by_seed, dict) else list(rows_by_seed)
-    times = [r["train_time_s"] + r["eval_time_s"] for rows in runs for r in rows if r["epoch"] >= 1]
-    if not times:
-        raise ValueError("no trained epochs (epoch >= 1) in these rows")
-    return float(np.mean(times))
+    return epoch_seconds(rows_by_seed)
 
 
 def compare(values: dict, a: str = "ticket", b: str = "random_short") -> dict:
@@ -332,13 +330,13 @@ def resource_rows(summary: dict) -> list[dict]:
         if b not in branches:
             continue
         r = branches[b]
-        layer = 100.0 * (1.0 - sum(r["actor_hidden"]) / sum(full["actor_hidden"]))
+        layer = reduction_percent(sum(r["actor_hidden"]), sum(full["actor_hidden"]))
         rows.append({"branch": b, "label": LABELS[b], "actor_hidden": list(r["actor_hidden"]),
                      "critic_hidden": list(r["critic_hidden"]), "parameters": int(r["parameters"]),
                      "total_time_s": float(r["total_time_s"]), "time_per_epoch_s": float(r["time_per_epoch_s"]),
                      "cpu_percent": r.get("cpu_percent"), "peak_rss_mb": r.get("peak_rss_mb"),
-                     "speed_up_percent": 100.0 * (full["time_per_epoch_s"] / r["time_per_epoch_s"] - 1.0),
-                     "parameter_reduction_percent": 100.0 * (1.0 - r["parameters"] / full["parameters"]),
+                     "speed_up_percent": relative_speed_up(full["time_per_epoch_s"], r["time_per_epoch_s"]),
+                     "parameter_reduction_percent": reduction_percent(r["parameters"], full["parameters"]),
                      "layer_size_reduction_percent": layer})
     return rows
 
@@ -748,14 +746,11 @@ def live_spec(task: str, seed: int = 0, preset: str | None = None):
 def read_pipeline_logs(out) -> dict:
     """``{branch: {seed: rows}}`` of a pipeline folder, like ``pretrained.load_logs``."""
     import json
-
-    from ..experiment.logs import read_log
     out = Path(out)
     spec_file = out / "pipeline.json"
     if not spec_file.exists():
         raise ValueError(f"{out} is not a pipeline folder (no pipeline.json)")
-    seeds = json.loads(spec_file.read_text())["seeds"]
-    return {b: {int(s): read_log(out / f"seed_{s}" / b) for s in seeds} for b in BRANCHES}
+    return branch_logs(out, json.loads(spec_file.read_text())["seeds"])
 
 
 def live_pipeline(task: str, seed: int = 0, preset: str | None = None, out=None, quiet: bool | None = None) -> LiveRun:

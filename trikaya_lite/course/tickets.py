@@ -9,9 +9,8 @@ notebook: the figures and the verdict change by themselves when the data are reb
 * The CSM toggle (Section 5.7, Table 5.4): :func:`csm_toggle_data`, :func:`plot_csm_curves`,
   :func:`plot_csm_toggle` and the verdict on Hypothesis 1, :func:`hypothesis_1_verdict` (the rule is
   in its docstring).
-* Deployment (Section 4.2.1, Eqs. 4.4-4.5): :func:`deployment_costs` of an exported actor,
-  :func:`plot_deployment_costs`, :func:`plot_latency`, and :func:`standalone_script`, a numpy-only
-  policy file.
+* Deployment (Section 4.2.1, Eqs. 4.4-4.5): the figures of ``deploy.deployment_costs``
+  (:func:`plot_deployment_costs`) and of measured latencies (:func:`plot_latency`).
 * What a ticket does not save (notebook 10, section 4): :func:`evaluation_step_costs` splits one
   evaluation step into the policy call, the ATACOM step and the rest of ``env.step``
   (:func:`plot_evaluation_step_costs`); :func:`vector_evaluation_speed` times E episodes one by one
@@ -22,7 +21,6 @@ notebook: the figures and the verdict change by themselves when the data are reb
 """
 from __future__ import annotations
 
-import inspect
 import json
 import math
 from functools import cache
@@ -30,16 +28,15 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["BRANCHES", "BRANCH_COLOURS", "BRANCH_LABELS", "TABLE_5_4", "actor_parameters", "bootstrap_difference_ci",
-           "csm_tasks", "csm_toggle_data", "csm_verdict", "default_zeta", "deployment_costs", "differing_factors",
+from ..experiment.analysis import BRANCH_COLOURS, BRANCH_LABELS, BRANCHES, hypothesis_1, judge
+
+__all__ = ["BRANCHES", "BRANCH_COLOURS", "BRANCH_LABELS", "TABLE_5_4", "actor_parameters",
+           "csm_tasks", "csm_toggle_data", "csm_verdict", "default_zeta", "differing_factors",
            "evaluation_step_costs", "hypothesis_1_verdict", "plot_csm_curves", "plot_csm_toggle",
            "plot_deployment_costs", "plot_evaluation_step_costs", "plot_latency", "plot_sparsity_sweep",
-           "plot_vector_evaluation_speed", "run_design", "run_standalone", "sparsity_sweep_data",
-           "standalone_script", "sweep_comparison", "sweep_zetas", "vector_evaluation_speed", "zeta_slider"]
+           "plot_vector_evaluation_speed", "run_design", "sparsity_sweep_data",
+           "sweep_comparison", "sweep_zetas", "vector_evaluation_speed", "zeta_slider"]
 
-BRANCHES = ("full", "ticket", "random_short")
-BRANCH_LABELS = {"full": "Full", "ticket": "Ticket (LTH)", "random_short": "Random Short"}
-BRANCH_COLOURS = {"full": "tab:green", "ticket": "tab:blue", "random_short": "tab:orange"}
 METRICS = ("J", "R")
 
 TABLE_5_4 = {   # Table 5.4: (full actor, ticket actor) hidden sizes of the CSM toggle models
@@ -214,30 +211,25 @@ def _short_sizes(d: dict, branch: str) -> str:
     return ", ".join(str(list(s)) for s in sizes)
 
 
-def sweep_comparison(task: str = "circular_track", metric: str = "J", confidence: float = 0.95,
-                     n_boot: int = 10_000, seed: int = 0, min_seeds: int = 3) -> dict:
+SWEEP_VERDICTS = {"reproduced": "ticket ahead", "contradicted": "random short ahead"}
+
+
+def sweep_comparison(task: str = "circular_track", metric: str = "J") -> dict:
     """Ticket vs Random Short at every shipped zeta: the paired difference of their final values and a verdict.
 
     Per zeta, d_s = final ticket - final random short of seed s (both start from seed s: the ticket
-    from the full run of seed s, Algorithm 4.4; the random short from a fresh seed-s initialisation,
-    Algorithm 4.5), the mean of d, its percentile bootstrap CI (``experiment.stats.bootstrap_ci``)
-    and the verdict by the rule of :func:`hypothesis_1_verdict`: "ticket ahead" if the CI lies
-    above 0, "random short ahead" if below, "no difference shown at n seeds" otherwise or with
-    fewer than ``min_seeds`` seeds.
+    from the full run of seed s, Algorithm 4.4; the random short from a seed-s initialisation,
+    Algorithm 4.5), judged by the results page's rule (``experiment.analysis.judge``, claim "ticket
+    beats random short"): "ticket ahead" if the 95 % bootstrap CI of the mean of d lies above 0,
+    "random short ahead" if below, "no difference shown at n seeds" otherwise or below three seeds.
     """
-    from ..experiment import stats
     out = {}
     for zeta in sweep_zetas(task):
         d = sparsity_sweep_data(task, zeta, metric)
-        diff = d["final"]["ticket"] - d["final"]["random_short"]
-        lo, hi = stats.bootstrap_ci(diff, np.mean, confidence, n_boot, seed)
-        if diff.size >= min_seeds and lo > 0:
-            verdict = "ticket ahead"
-        elif diff.size >= min_seeds and hi < 0:
-            verdict = "random short ahead"
-        else:
-            verdict = f"no difference shown at {diff.size} seeds"
-        out[zeta] = {"n": int(diff.size), "mean": float(diff.mean()), "ci": (lo, hi), "verdict": verdict,
+        verdict, detail = judge(d["final"]["ticket"], d["final"]["random_short"], "greater")
+        lo, hi = detail["ci95"]
+        out[zeta] = {"n": detail["n"], "mean": detail["mean_diff"], "ci": (lo, hi),
+                     "verdict": SWEEP_VERDICTS.get(verdict, f"no difference shown at {detail['n']} seeds"),
                      "ticket_hidden": d["sizes_text"], "short_hidden": d["short_hidden"]}
     return out
 
@@ -388,68 +380,34 @@ def _plot_parameters(ax, d: dict) -> None:
     ax.legend(fontsize=7, loc="upper left")
 
 
-def bootstrap_difference_ci(a, b, confidence: float = 0.95, n_boot: int = 10_000, seed: int = 0) -> tuple[float, float]:
-    """Percentile bootstrap CI of mean(a) - mean(b) for two independent samples.
+def hypothesis_1_verdict(gap_on, gap_off, n_boot: int = 10_000, seed: int = 0, min_seeds: int = 3) -> dict:
+    """The verdict on Hypothesis 1 (Sections 4.1, 5.7) from the ticket gaps with CSM on and off, in a sentence.
 
-    a and b are resampled independently (first a, then b) with replacement from
-    ``numpy.random.default_rng(seed)``, as ``experiment.stats.bootstrap_ci`` resamples one sample.
-    """
-    from ..experiment import stats
-    x, y = stats.as_sample(a, "a"), stats.as_sample(b, "b")
-    if not 0.0 < confidence < 1.0 or not (isinstance(n_boot, (int, np.integer)) and n_boot >= 1):
-        raise ValueError(f"need 0 < confidence < 1 and n_boot >= 1, got {confidence!r}, {n_boot!r}")
-    rng = np.random.default_rng(seed)
-    mx = x[rng.integers(0, x.size, size=(n_boot, x.size))].mean(axis=1)
-    my = y[rng.integers(0, y.size, size=(n_boot, y.size))].mean(axis=1)
-    alpha = (1.0 - confidence) / 2.0
-    lo, hi = np.percentile(mx - my, [100 * alpha, 100 * (1 - alpha)])
-    return float(lo), float(hi)
+    Per seed s the gap g_s = J_full,s - J_ticket,s (final epoch; same seed, hence paired), and
+    D = mean(g | CSM off) - mean(g | CSM on), which Hypothesis 1 predicts to be > 0. D, its 95 %
+    bootstrap CI and the verdict are those of ``experiment.analysis.hypothesis_1``, the function the
+    results page calls, so the notebook and ``docs/RESULTS.md`` print the same numbers:
 
-
-def hypothesis_1_verdict(gap_on, gap_off, confidence: float = 0.95, n_boot: int = 10_000, seed: int = 0,
-                         min_seeds: int = 3) -> dict:
-    """The verdict on Hypothesis 1 (Sections 4.1, 5.7) from the ticket gaps with CSM on and off.
-
-    Hypothesis 1: lottery tickets are found more effectively when the action space is the tangent
-    space of the constraint manifold (ATACOM). Section 5.7 tests it by the ticket's gap to the full
-    network it was pruned from: with CSM the ticket should match the full network, without CSM it
-    should fall behind. So, per seed s, the gap g_s = J_full,s - J_ticket,s (final epoch; same seed,
-    hence paired), and the statistic
-
-        D = mean(g | CSM off) - mean(g | CSM on)            (H1 predicts D > 0)
-
-    with its percentile bootstrap CI (``confidence``, ``n_boot`` resamples, seeds resampled
-    independently per side, :func:`bootstrap_difference_ci`). The rule:
-
-    * fewer than ``min_seeds`` seeds on either side: "inconclusive at n seeds" (a bootstrap over
-      one or two values cannot show its own uncertainty);
+    * fewer than ``min_seeds`` seeds on either side: "too few seeds" (a bootstrap over one or two
+      values cannot show its own uncertainty);
     * the whole CI above 0: "supported";
-    * the whole CI below 0: "not supported" (the tickets fall further behind *with* the manifold);
-    * otherwise (the CI contains 0): "inconclusive at n seeds".
+    * the whole CI below 0: "not supported (the opposite)" (the tickets fall further behind *with*
+      the manifold);
+    * otherwise (the CI contains 0): "inconclusive".
 
     Returns the verdict, a one-line sentence, D, the CI, the seeds per side and the mean gaps.
     """
-    from ..experiment import stats
-    on, off = stats.as_sample(gap_on, "gap_on"), stats.as_sample(gap_off, "gap_off")
-    if not (isinstance(min_seeds, int) and min_seeds >= 2):
-        raise ValueError(f"min_seeds must be an integer >= 2, got {min_seeds!r}")
-    effect = float(off.mean() - on.mean())
-    lo, hi = bootstrap_difference_ci(off, on, confidence, n_boot, seed)
-    n = min(on.size, off.size)
-    seeds = f"{on.size} seed{'s' if on.size > 1 else ''} with CSM, {off.size} without"
-    if n < min_seeds:
-        verdict, why = f"inconclusive at {n} seeds", f"fewer than {min_seeds} seeds on a side"
-    elif lo > 0:
-        verdict, why = "supported", "the tickets fall further behind their full networks without the manifold"
-    elif hi < 0:
-        verdict, why = "not supported", "the tickets fall further behind their full networks with the manifold"
-    else:
-        verdict, why = f"inconclusive at {n} seeds", f"the {confidence:.0%} CI of D contains 0"
-    sentence = (f"Hypothesis 1 is {verdict}: D = mean gap off - mean gap on = {effect:.3g}, {confidence:.0%} "
+    result = hypothesis_1(gap_on, gap_off, n_boot, seed, min_seeds)
+    lo, hi = result["ci"]
+    why = {"too few seeds": f"fewer than {min_seeds} seeds on a side",
+           "supported": "the tickets fall further behind their full networks without the manifold",
+           "not supported (the opposite)": "the tickets fall further behind their full networks with the manifold",
+           "inconclusive": "the 95% CI of D contains 0"}[result["verdict"]]
+    n_on, n_off = result["n_on"], result["n_off"]
+    seeds = f"{n_on} seed{'s' if n_on > 1 else ''} with CSM, {n_off} without"
+    sentence = (f"Hypothesis 1 is {result['verdict']}: D = mean gap off - mean gap on = {result['D']:.3g}, 95% "
                 f"bootstrap CI [{lo:.3g}, {hi:.3g}] ({seeds}); {why}.")
-    return {"verdict": verdict, "sentence": sentence, "D": effect, "ci": (lo, hi), "confidence": confidence,
-            "n_on": int(on.size), "n_off": int(off.size), "mean_gap_on": float(on.mean()),
-            "mean_gap_off": float(off.mean())}
+    return {**result, "sentence": sentence, "confidence": 0.95}
 
 
 def csm_verdict(task: str = "circular_track", metric: str = "J", **options) -> dict:
@@ -472,27 +430,6 @@ def differing_factors(task: str = "circular_track") -> dict:
 
 
 # ---------------------------------------------------------------------------------- deployment (notebook 10)
-def deployment_costs(agent, path: str | Path) -> dict:
-    """What deploying ``agent``'s actor costs: export it to ``path`` (.npz) and count from the file.
-
-    Parameters (weights + biases at the ticket's own size, Eq. 4.11), FLOPs of one forward pass (2 per
-    weight, as ``pruning.flops``), bytes of the float32 weights (M_parameters of Eq. 4.4 for the
-    actor, 4 bytes each), bytes of the normalisation arrays, floats of activations held during a
-    forward pass (n_1 + n_2 + d_a, Eq. 4.5a's activation part) and the file's size on disk.
-    """
-    from .. import deploy
-    path = deploy.export_actor(agent, path)
-    p, meta = deploy.load_arrays(path)
-    weights = [p[k] for k in ("W1", "b1", "W2", "b2", "W3", "b3")]
-    return {"hidden": tuple(meta["hidden"]), "full_hidden": tuple(meta["full_hidden"]),
-            "parameters": int(sum(w.size for w in weights)),
-            "flops": int(2 * sum(p[k].size for k in ("W1", "W2", "W3"))),
-            "weight_bytes": int(sum(w.nbytes for w in weights)),
-            "normalisation_bytes": int(sum(p[k].nbytes for k in ("centre", "half_range", "action_scale"))),
-            "activation_floats": int(p["b1"].size + p["b2"].size + p["b3"].size),
-            "file_bytes": int(Path(path).stat().st_size), "path": Path(path)}
-
-
 def plot_deployment_costs(costs: dict):
     """Parameters, FLOPs and weight bytes of full vs ticket per task, log scale, with the ratio full / ticket.
 
@@ -547,50 +484,6 @@ def plot_latency(latency: dict, atacom: dict | None = None):
     ax.set_title("time per control step: min over timeit repeats", fontsize=9)
     ax.legend(fontsize=7, ncols=2, loc="upper left")
     return fig
-
-
-def standalone_script(npz_name: str = "policy.npz") -> str:
-    """A policy program that needs Python and numpy only: ``deploy.forward`` and a loader of ``npz_name``.
-
-    Run as ``python policy.py '[x, y, x_dot, y_dot]'``: prints the action as JSON. The observation
-    normalisation and Eq. 4.10 are in the file (``forward``), the weights in the .npz beside it.
-    """
-    from .. import deploy
-    return "\n".join([
-        '"""A Trikaya actor with numpy only: python policy.py \'[obs...]\' prints the action (Eq. 4.10)."""',
-        "import json", "import sys", "from pathlib import Path", "", "import numpy as np", "", "",
-        inspect.getsource(deploy.forward).rstrip(), "", "",
-        "def load(path):",
-        "    with np.load(path, allow_pickle=False) as data:",
-        "        arrays = {key: data[key] for key in data.files}",
-        "    meta = json.loads(str(arrays.pop('meta')))",
-        "    return {key: value.astype(np.float32) for key, value in arrays.items()}, meta",
-        "", "",
-        "if __name__ == '__main__':",
-        f"    p, meta = load(Path(__file__).with_name({npz_name!r}))",
-        "    obs = np.array(json.loads(sys.argv[1]), dtype=np.float32)",
-        "    print(json.dumps(forward(p, obs).tolist()))", ""])
-
-
-def run_standalone(folder: str | Path, obs, blocked=("torch", "trikaya_lite")) -> np.ndarray:
-    """Run ``folder/policy.py`` (from :func:`standalone_script`) in a fresh, isolated Python on ``obs``.
-
-    The modules ``blocked`` are made unimportable in that process (``sys.modules[name] = None``), so
-    the run fails if the policy needs anything but numpy. Returns the printed action.
-    """
-    import subprocess
-    import sys
-    folder = Path(folder)
-    if not (folder / "policy.py").exists():
-        raise ValueError(f"no policy.py in {folder}: write standalone_script() there first")
-    code = ("import runpy, sys\n" + "".join(f"sys.modules[{name!r}] = None\n" for name in blocked)
-            + f"sys.argv = ['policy.py', {json.dumps(np.asarray(obs, dtype=float).tolist())!r}]\n"
-            + "runpy.run_path('policy.py', run_name='__main__')\n")
-    done = subprocess.run([sys.executable, "-I", "-c", code], cwd=folder, capture_output=True, text=True,
-                          timeout=60, check=False)
-    if done.returncode != 0:
-        raise RuntimeError(f"policy.py failed in {folder}: {done.stderr.strip()[-800:]}")
-    return np.array(json.loads(done.stdout), dtype=float)
 
 
 # ---------------------------------------------------------------------------------- what a ticket does not save

@@ -37,9 +37,8 @@ from ..agents import DDPG, DDPGConfig
 from ..agents.sac import SAC, SACConfig
 from .train import ALGORITHMS, REWIND_EPOCHS, Trainer, RunSpec, config_for, load_run_agent, train
 
-__all__ = ["PipelineSpec", "default_sparsity", "default_method", "run_pipeline", "BRANCHES", "RANDOM_SHORT_CRITICS"]
+__all__ = ["PipelineSpec", "default_sparsity", "default_method", "run_pipeline", "RANDOM_SHORT_CRITICS"]
 
-BRANCHES = ("full", "ticket", "random_short")
 RANDOM_SHORT_CRITICS = ("ticket", "fresh")   # Random Short's critic: the ticket's (default) or its own fresh one
 
 # Table 5.1 (CSM on) and Table 5.4 (CSM off): full sizes and target sparsities

@@ -14,14 +14,13 @@ import numpy as np
 import torch
 
 from .. import make, pruning
+from .analysis import (BRANCH_COLOURS, BRANCH_LABELS, BRANCHES, branch_logs, epoch_seconds, reduction_percent,
+                       relative_speed_up, trained_rows)
 from .evaluate import evaluate
-from .logs import read_log
 from .train import load_run_agent
 
 __all__ = ["branch_summary", "dead_units", "reference_table", "write_report", "moving_average"]
-
-BRANCH_LABELS = {"full": "Baseline (Full)", "ticket": "LTH (Trikaya)", "random_short": "Baseline (Short)"}
-
+# The branches, their labels and every statistic of a branch's logs live in .analysis; this module lays them out.
 
 def moving_average(values, window: int = 10) -> np.ndarray:
     """The trailing moving mean over ``window`` epochs (shorter at the start), as in Section 5.2.1.1."""
@@ -37,14 +36,13 @@ def _quartiles(values) -> dict:
 
 def branch_summary(rows_per_seed: list[list[dict]], agent) -> dict:
     """One branch over its seeds: J/R statistics over all trained epochs, costs and sizes."""
-    trained = [row for rows in rows_per_seed for row in rows if row["epoch"] >= 1]
+    trained = [row for rows in rows_per_seed for row in trained_rows(rows)]
     final = [rows[-1] for rows in rows_per_seed]
-    epoch_time = [row["train_time_s"] + row["eval_time_s"] for row in trained]
     return {"J": _quartiles([r["J"] for r in trained]), "R": _quartiles([r["R"] for r in trained]),
             "final_J_median": float(np.median([r["J"] for r in final])),
             "final_R_median": float(np.median([r["R"] for r in final])),
             "C_max_median": float(np.median([r["C_max"] for r in trained])),
-            "time_per_epoch_s": float(np.mean(epoch_time)), "train_time_per_epoch_s":
+            "time_per_epoch_s": epoch_seconds(rows_per_seed), "train_time_per_epoch_s":
                 float(np.mean([r["train_time_s"] for r in trained])),
             "total_time_s": float(sum(r["wall_time_s"] for rows in rows_per_seed for r in rows) / len(rows_per_seed)),
             "cpu_percent": float(np.mean([r["cpu_percent"] for r in trained])),
@@ -100,14 +98,14 @@ def reference_table(task: str, backend: str, csm: bool, episodes: int, seed: int
 def write_report(out: str | Path, spec) -> dict:
     """``summary.json``, ``summary.md`` and ``figures/*.png`` for a finished pipeline folder."""
     out = Path(out)
-    logs = {b: [read_log(out / f"seed_{s}" / b) for s in spec.seeds] for b in ("full", "ticket", "random_short")}
+    logs = {b: list(per_seed.values()) for b, per_seed in branch_logs(out, spec.seeds).items()}
     agents = {b: load_run_agent(out / f"seed_{spec.seeds[0]}" / b, "last") for b in logs}
     summary = {"spec": spec.to_dict(), "branches": {b: branch_summary(logs[b], agents[b]) for b in logs}}
     full_time = summary["branches"]["full"]["time_per_epoch_s"]
     for b in logs:
         row = summary["branches"][b]
-        row["relative_speed_up_percent"] = 100.0 * (full_time / row["time_per_epoch_s"] - 1.0)
-        row["parameter_reduction_percent"] = 100.0 * (1 - row["parameters"] / summary["branches"]["full"]["parameters"])
+        row["relative_speed_up_percent"] = relative_speed_up(full_time, row["time_per_epoch_s"])
+        row["parameter_reduction_percent"] = reduction_percent(row["parameters"], summary["branches"]["full"]["parameters"])
     env = make(spec.task, backend=spec.backend, csm=spec.csm)
     summary["dead_units"] = {b: dead_units(agents[b], env) for b in ("ticket", "random_short")}
     config = spec.full_config()
@@ -153,8 +151,8 @@ def markdown(summary: dict) -> str:
              "| branch | hidden (actor / critic) | J median [IQR] | J max | final J | R median | C_max median | "
              "s / epoch | CPU % | peak MB | params | speed-up | param. reduction |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for key, label in BRANCH_LABELS.items():
-        r = b[key]
+    for key in BRANCHES:
+        r, label = b[key], BRANCH_LABELS[key]
         lines.append(f"| {label} | {r['actor_hidden']} / {r['critic_hidden']} | {r['J']['median']:.2f} "
                      f"[{r['J']['iqr']:.2f}] | {r['J']['max']:.2f} | {r['final_J_median']:.2f} | "
                      f"{r['R']['median']:.1f} | {r['C_max_median']:.2e} | {r['time_per_epoch_s']:.2f} | "
@@ -179,7 +177,7 @@ def plot_figures(out: Path, logs: dict, references: dict | None = None) -> None:
     from matplotlib.figure import Figure
     figures = out / "figures"
     figures.mkdir(exist_ok=True)
-    colours = {"full": "tab:green", "ticket": "tab:blue", "random_short": "tab:orange"}
+    colours = BRANCH_COLOURS
     fig = Figure(figsize=(11, 4))
     box, curve = fig.subplots(1, 2)
     parts = box.boxplot([[r["J"] for rows in logs[b] for r in rows if r["epoch"] >= 1] for b in logs],
@@ -212,36 +210,3 @@ def plot_figures(out: Path, logs: dict, references: dict | None = None) -> None:
     ax.set_ylabel("C_max per epoch")
     fig.tight_layout()
     fig.savefig(figures / "constraint_violation.png", dpi=110)
-
-
-def plot_csm_comparison(csm_on: str | Path, csm_off: str | Path, path: str | Path) -> dict:
-    """Full vs Ticket with CSM on and off side by side, as Figs. 5.14-5.15 (Section 5.7, Table 5.4).
-
-    Returns, per setting, the median final J of Full and Ticket and their gap, so the verdict on
-    Hypothesis 1 (tickets work better on the manifold) is read off the numbers, not the picture.
-    """
-    from matplotlib.figure import Figure
-    fig = Figure(figsize=(11, 4))
-    axes = fig.subplots(1, 2, sharey=False)
-    result = {}
-    for ax, (name, folder) in zip(axes, (("CSM on (ATACOM)", Path(csm_on)), ("CSM off", Path(csm_off)))):
-        spec = json.loads((folder / "pipeline.json").read_text())
-        finals = {}
-        for branch, colour in (("full", "tab:green"), ("ticket", "tab:blue")):
-            runs = [read_log(folder / f"seed_{s}" / branch) for s in spec["seeds"]]
-            curves = np.array([moving_average([r["J"] for r in rows]) for rows in runs])
-            epochs = np.arange(curves.shape[1])
-            ax.plot(epochs, curves.mean(0), color=colour, label=BRANCH_LABELS[branch])
-            ax.fill_between(epochs, curves.mean(0) - curves.std(0), curves.mean(0) + curves.std(0),
-                            color=colour, alpha=0.2)
-            finals[branch] = float(np.median([rows[-1]["J"] for rows in runs]))
-        hidden = spec["hidden"]
-        ax.set_title(f"{name}: full {hidden}, zeta = {spec['sparsity']}")
-        ax.set_xlabel("epoch")
-        ax.set_ylabel("J, 10-epoch moving mean")
-        ax.legend()
-        result[name] = {**finals, "gap_full_minus_ticket": finals["full"] - finals["ticket"],
-                        "seeds": len(spec["seeds"])}
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    return result

@@ -1,4 +1,4 @@
-"""``docs/RESULTS.md``: every Chapter 5 claim of the thesis next to what this project measures (issue 10 §2).
+"""``docs/RESULTS.md``: every Chapter 5 claim of the thesis next to what this project measures.
 
 ::
 
@@ -10,7 +10,8 @@ the thesis's numbers are the only constants here (:data:`THESIS`, quoted with th
 section). Per seed a run contributes its **final J** (the last epoch's evaluation), its **best J**
 (the highest evaluation, the thesis's "maximum" markers), and its J over all trained epochs (the
 thesis's box plots). Comparisons are paired by seed (branches of one seed share the seed and the
-evaluation start states) and judged by one rule, :func:`judge`.
+evaluation start states) and judged by one rule, :func:`.analysis.judge`; every statistic comes from
+:mod:`.analysis`, this module only lays the page out.
 """
 from __future__ import annotations
 
@@ -21,19 +22,15 @@ from pathlib import Path
 import numpy as np
 
 from . import stats
-from .logs import read_log
+from .analysis import (BRANCH_LABELS, BRANCHES, MIN_SEEDS, N_BOOT, cell_data, hypothesis_1, judge, reduction_percent,
+                       relative_speed_up)
 from .presets import preset_config
 from .sweep import complete_cells
 
-__all__ = ["THESIS", "cell_data", "judge", "main", "render"]
+__all__ = ["THESIS", "main", "render"]
 
-BRANCHES = ("full", "ticket", "random_short")
-LABEL = {"full": "Full", "ticket": "Ticket (LTH)", "random_short": "Random Short"}
 TASK_LABEL = {"circular_track": "Circular Track", "planar_hit": "Planar Hit", "planar_defend": "Planar Defend",
               "iiwa_hit": "IIWA Hit"}
-N_BOOT = 10_000
-MIN_SEEDS = 3
-
 # The thesis's numbers (Chapter 5): box-plot medians of J, maxima, minutes per epoch (Tables 5.6-5.12).
 THESIS = {
     "circular_track": {"median_J": {"ticket": 21.0, "random_short": 17.8}, "max_J": {},
@@ -54,56 +51,6 @@ THESIS = {
                  "speed_up": {"random_short": 192, "ticket": 184}, "size_reduction": 91,
                  "where": "Sec. 5.6, Fig. 5.11, Table 5.12"},
 }
-
-
-def judge(a, b, claim: str) -> tuple[str, dict]:
-    """The verdict on a paired claim about per-seed scores ``a`` vs ``b`` (seed i of both shares start states).
-
-    ``claim`` is ``"greater"`` (the thesis says A > B) or ``"parity"`` (A is on par with B). With the
-    percentile bootstrap 95 % CI [lo, hi] of the mean paired difference A - B:
-    greater: reproduced if lo > 0, contradicted if hi < 0, else inconclusive;
-    parity: contradicted if the CI excludes 0 (either way: name the side), else "not contradicted"
-    (few seeds cannot show equality, only fail to show a difference). Below ``MIN_SEEDS`` seeds the
-    bootstrap is falsely confident (two values give a CI that excludes 0 whenever they agree in sign),
-    so the verdict is "too few seeds (n)" whatever the numbers say.
-    """
-    diff = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
-    lo, hi = stats.bootstrap_ci(diff, np.mean, 0.95, N_BOOT, seed=0)
-    detail = {"mean_diff": float(diff.mean()), "ci95": [lo, hi], "n": int(diff.size),
-              "p_paired": stats.paired_prob_greater(a, b)}
-    if claim not in ("greater", "parity"):
-        raise ValueError(f"claim must be 'greater' or 'parity', got {claim!r}")
-    if diff.size < MIN_SEEDS:
-        verdict = f"too few seeds ({diff.size})"
-    elif claim == "greater":
-        verdict = "reproduced" if lo > 0 else "contradicted" if hi < 0 else "inconclusive"
-    elif claim == "parity":
-        verdict = ("contradicted (lower)" if hi < 0 else "contradicted (higher)" if lo > 0
-                   else "not contradicted")
-    return verdict, detail
-
-
-def cell_data(cell_dir: Path, seeds: list[int]) -> dict:
-    """Per branch: per-seed final J, best J, final C_max, all trained-epoch J, mean seconds per epoch.
-
-    Per seed, from its ``pruning.json``: the small branches' actor (``hidden``) and critic
-    (``critic_hidden``) sizes; Ticket and Random Short share both (``PipelineSpec.small_config``).
-    """
-    data = {}
-    for branch in BRANCHES:
-        logs = [read_log(cell_dir / f"seed_{s}" / branch) for s in seeds]
-        trained = [[r for r in rows if r["epoch"] >= 1] for rows in logs]
-        data[branch] = {
-            "final_J": [rows[-1]["J"] for rows in logs], "best_J": [max(r["J"] for r in t) for t in trained],
-            "final_R": [rows[-1]["R"] for rows in logs], "final_C_max": [rows[-1]["C_max"] for rows in logs],
-            "all_J": [r["J"] for t in trained for r in t],
-            "epoch_s": float(np.mean([r["train_time_s"] + r["eval_time_s"] for t in trained for r in t]))}
-    found = {s: json.loads((cell_dir / f"seed_{s}" / "pruning.json").read_text()) for s in seeds}
-    data["hidden"] = {s: found[s]["actor_hidden"] for s in seeds}
-    data["critic_hidden"] = {s: found[s]["critic_hidden"] for s in seeds}
-    summary = cell_dir / "summary.json"
-    data["reference"] = json.loads(summary.read_text())["reference_policies"] if summary.exists() else {}
-    return data
 
 
 def _cells(sweep_dir: Path) -> list[tuple]:
@@ -184,15 +131,15 @@ def _task_section(spec, data: dict, seeds: list[int], command: str) -> list[str]
     lines.append(f"| Ticket C_max not above Full's (final epoch) | lower or similar | "
                  f"{np.median(t['final_C_max']):.2e} vs {np.median(f['final_C_max']):.2e} (medians) | "
                  f"{_diff(*judge(f['final_C_max'], t['final_C_max'], 'greater'), fmt='+.1e')} (Full − Ticket) |")
-    speed = {b: 100.0 * (f["epoch_s"] / data[b]["epoch_s"] - 1.0) for b in ("ticket", "random_short")}
+    speed = {b: relative_speed_up(f["epoch_s"], data[b]["epoch_s"]) for b in ("ticket", "random_short")}
     lines.append(f"| Relative speed-up per epoch vs Full | Ticket +{thesis['speed_up']['ticket']} %, Short "
                  f"+{thesis['speed_up']['random_short']} % ({thesis['minutes_per_epoch']['full']} min/epoch Full) | "
                  f"Ticket {speed['ticket']:+.0f} %, Short {speed['random_short']:+.0f} % "
                  f"({f['epoch_s']:.1f} s/epoch Full) | measured, not judged (shared cores) |")
     lines.append(f"| Layer-size reduction | −{thesis['size_reduction']} % | "
-                 f"−{100 * (1 - sum(sizes[0]) / sum(spec.hidden)):.0f} % | by construction |")
+                 f"−{reduction_percent(sum(sizes[0]), sum(spec.hidden)):.0f} % | by construction |")
     lines += ["", "J over all trained epochs and seeds (the thesis's box plots): " + "; ".join(
-        f"{LABEL[b]} median {np.median(data[b]['all_J']):.1f}, IQR "
+        f"{BRANCH_LABELS[b]} median {np.median(data[b]['all_J']):.1f}, IQR "
         f"{np.subtract(*np.percentile(data[b]['all_J'], [75, 25])):.1f}" for b in BRANCHES) + ".", ""]
     return lines
 
@@ -225,18 +172,13 @@ def _glance(by_task: dict) -> list[str]:
 
 
 def _gap_difference(on: dict, off: dict) -> str:
-    """Hypothesis 1 as a number: mean (Full − Ticket) gap without CSM minus with, two-sample bootstrap 95 % CI."""
+    """Hypothesis 1 as a sentence: the (Full − Ticket) gaps with and without CSM and :func:`.analysis.hypothesis_1`."""
     gaps = {side: np.subtract(d["full"]["final_J"], d["ticket"]["final_J"]) for side, d in (("on", on), ("off", off))}
-    rng = np.random.default_rng(0)
-    boot = [rng.choice(gaps["off"], gaps["off"].size).mean() - rng.choice(gaps["on"], gaps["on"].size).mean()
-            for _ in range(N_BOOT)]
-    lo, hi = np.percentile(boot, [2.5, 97.5])
-    d = gaps["off"].mean() - gaps["on"].mean()
-    verdict = ("too few seeds" if min(g.size for g in gaps.values()) < MIN_SEEDS else
-               "supported" if lo > 0 else "not supported (the opposite)" if hi < 0 else "inconclusive")
-    return (f"Gap Full − Ticket (final J): with CSM {gaps['on'].mean():+.1f}, without {gaps['off'].mean():+.1f}; "
-            f"Hypothesis 1 predicts a larger gap without: D = {d:+.1f}, 95 % CI [{lo:+.1f}, {hi:+.1f}] → "
-            f"**{verdict}** ({gaps['on'].size} and {gaps['off'].size} seeds).")
+    h = hypothesis_1(gaps["on"], gaps["off"])
+    lo, hi = h["ci"]
+    return (f"Gap Full − Ticket (final J): with CSM {h['mean_gap_on']:+.1f}, without {h['mean_gap_off']:+.1f}; "
+            f"Hypothesis 1 predicts a larger gap without: D = {h['D']:+.1f}, 95 % CI [{lo:+.1f}, {hi:+.1f}] → "
+            f"**{h['verdict']}** ({h['n_on']} and {h['n_off']} seeds).")
 
 
 CRITIC_TITLE = "## Table 5.1 read literally: the critic pruned too"
@@ -268,7 +210,7 @@ def _twin_key(spec) -> str:
 
 def _order(data: dict) -> str:
     """The three branches by median final J, best first."""
-    return " > ".join(LABEL[b] for b in sorted(BRANCHES, key=lambda b: -np.median(data[b]["final_J"])))
+    return " > ".join(BRANCH_LABELS[b] for b in sorted(BRANCHES, key=lambda b: -np.median(data[b]["final_J"])))
 
 
 def _critic_row(task: str, critic: str, data: dict, seeds: list[int]) -> str:
@@ -391,7 +333,7 @@ def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, s
                             "columns stay comparable. Does the branch ranking change? Regenerate: "
                             "`python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/gamma.yaml`.")
         lines += ["Final R (undiscounted return, the task's own score), median over seeds: " + "; ".join(
-            f"{label.split(' (')[0]}: " + ", ".join(f"{LABEL[b]} {np.median(data[b]['final_R']):.0f}" for b in BRANCHES)
+            f"{label.split(' (')[0]}: " + ", ".join(f"{BRANCH_LABELS[b]} {np.median(data[b]['final_R']):.0f}" for b in BRANCHES)
             for label, data in rows) + ".", ""]
     if sparsity is not None:
         cells = [(spec.sparsity, data) for spec, data, _ in _cells(sparsity)

@@ -8,7 +8,8 @@ reports, per cell and branch,
   ``floor(n / 4)`` values cut from each end (``scipy.stats.trim_mean(x, 0.25)``; Agarwal et al.,
   "Deep RL at the edge of the statistical precipice", 2021),
 * a percentile bootstrap 95 % confidence interval of a statistic (the mean by default) over the
-  seeds, from a seeded numpy generator so that it is reproducible,
+  seeds, from a seeded numpy generator so that it is reproducible, and of the difference of two
+  independent samples' means,
 * the probability that one branch beats another, P(X > Y): over all pairs of seeds (the
   Mann-Whitney U statistic divided by n m, ties counted one half), over seeds paired by index, and
   as the bootstrap probability that the resampled mean of X exceeds that of Y.
@@ -24,6 +25,7 @@ import numpy as np
 __all__ = [
     "as_sample",
     "bootstrap_ci",
+    "bootstrap_difference_ci",
     "bootstrap_prob_greater",
     "describe",
     "iqm",
@@ -101,6 +103,21 @@ def bootstrap_ci(values, statistic: Callable = np.mean, confidence: float = 0.95
         stats = np.array([statistic(row) for row in samples], dtype=float)
     alpha = (1.0 - confidence) / 2.0
     lo, hi = np.percentile(stats, [100 * alpha, 100 * (1 - alpha)])
+    return float(lo), float(hi)
+
+
+def bootstrap_difference_ci(a, b, confidence: float = 0.95, n_boot: int = 10_000,
+                            seed: int = 0) -> tuple[float, float]:
+    """Percentile bootstrap confidence interval of mean(A) - mean(B) for two independent samples.
+
+    Each of the ``n_boot`` rounds draws a resample of A, then one of B (``Generator.choice`` with
+    replacement, from ``numpy.random.default_rng(seed)``), and takes the difference of their means.
+    """
+    x, y = as_sample(a, "a"), as_sample(b, "b")
+    _check_bootstrap(n_boot, confidence)
+    rng = np.random.default_rng(seed)
+    diffs = [rng.choice(x, x.size).mean() - rng.choice(y, y.size).mean() for _ in range(n_boot)]
+    lo, hi = np.percentile(diffs, [(100 - 100 * confidence) / 2, (100 + 100 * confidence) / 2])
     return float(lo), float(hi)
 
 

@@ -35,8 +35,9 @@ from pathlib import Path
 
 from . import stats
 from .folders import checked_dir, locked
+from .analysis import BRANCH_LABELS, BRANCHES
 from .logs import read_log
-from .pipeline import BRANCHES, PipelineSpec, _write_json, run_seed
+from .pipeline import PipelineSpec, _write_json, run_seed
 
 __all__ = ["SWEEP_KEYS", "SweepSpec", "aggregate", "complete_cells", "load_sweep", "run_is_complete", "run_sweep"]
 
@@ -45,7 +46,6 @@ SWEEP_KEYS = {"preset": str, "tasks": list, "seeds": list, "sparsities": list, "
               "prune_critic": bool}
 REQUIRED_KEYS = ("tasks", "seeds", "out")
 PIPELINE_SETS = {"hidden"}   # DDPGConfig fields the pipeline passes itself, so not allowed in 'overrides'
-BRANCH_LABELS = {"full": "Baseline (Full)", "ticket": "LTH (Trikaya)", "random_short": "Baseline (Short)"}
 
 
 @dataclass

@@ -20,6 +20,7 @@ import json
 from functools import lru_cache
 from pathlib import Path
 
+from ..experiment.analysis import BRANCHES
 from ..experiment.checkpoints import load_agent as _load_checkpoint_agent
 from ..experiment.checkpoints import sha256_of
 
@@ -27,7 +28,6 @@ __all__ = ["DATA", "BRANCHES", "manifest", "tasks", "load_agent", "load_logs", "
            "load_sparsity_sweep", "load_csm_comparison", "verify"]
 
 DATA = Path(__file__).with_name("data")
-BRANCHES = ("full", "ticket", "random_short")
 MANIFEST_KEYS = ("agents", "files")   # what loading needs: the entries and the sha256 of every file
 
 
