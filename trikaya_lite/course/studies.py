@@ -223,9 +223,9 @@ def _references(ax, references: dict | None, metric: str = "J", label: bool = Tr
                 suffix: str = "") -> None:
     """The reference policies' ``metric`` on the same start states, as dashed lines named at the right edge.
 
-    Lines closer than about a label's height share their labels without overlapping them (issue 20, section 5:
-    Fig. 5.2's "random policy" and "zero policy" were drawn on top of each other): of two, the lower is named below
-    its line and the upper above; three or more get one label above the highest."""
+    Lines closer than about a label's height share their labels without overlapping them (Fig. 5.2's "random
+    policy" and "zero policy" were once drawn on top of each other): of two, the lower is named below its line and
+    the upper above; three or more get one label above the highest."""
     lines = sorted(((float(m[metric]), name) for name, m in (references or {}).items() if metric in m))
     for value, _ in lines:
         ax.axhline(value, color="0.45", ls=ls, lw=0.9, zorder=1)

@@ -1,19 +1,13 @@
-"""Test mode: the test suite sets one environment variable, and budgets shrink accordingly."""
+"""Budgets of the course's notebooks: small under test mode (``trikaya_lite.run_mode``), full in class."""
 from __future__ import annotations
 
-import os
 from typing import TypeVar
 
-TEST_MODE_VARIABLE = "TRIKAYA_TEST_MODE"
+from ..run_mode import TEST_MODE_VARIABLE, running_as_test
 
 __all__ = ["TEST_MODE_VARIABLE", "running_as_test", "budget"]
 
 T = TypeVar("T")
-
-
-def running_as_test() -> bool:
-    """True when the test suite (or nbval through it) runs this code: use the small budgets."""
-    return os.environ.get(TEST_MODE_VARIABLE, "") not in ("", "0", "false", "False")
 
 
 def budget(test: T, classroom: T) -> T:

@@ -3,7 +3,7 @@
 Everything reads the shipped runs of :mod:`trikaya_lite.pretrained`, so no number is typed into a
 notebook: the figures and the verdict change by themselves when the data are rebuilt.
 
-* The sparsity slider (issue 8): :func:`sparsity_sweep_data` / :func:`plot_sparsity_sweep` at one
+* The sparsity slider (docs/pretrained.md): :func:`sparsity_sweep_data` / :func:`plot_sparsity_sweep` at one
   shipped zeta, :func:`zeta_slider` a ``SelectionSlider`` over the shipped zetas, for
   ``course.widgets.interact``.
 * The CSM toggle (Section 5.7, Table 5.4): :func:`csm_toggle_data`, :func:`plot_csm_curves`,

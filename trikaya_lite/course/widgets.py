@@ -10,7 +10,7 @@ the lectures through a kernel) executes the code a classroom run executes. It do
 (nbclient, under ``jupyter nbconvert --execute`` and nbval) has to mimic that widget: it registers
 an output hook from the widget's state messages and sends every captured output back to the
 kernel as a comm message while the cell runs. Headless runs of 04, 05 and 09 stalled at exactly
-these cells (issue 20); nbclient issue 312 and nbconvert issue 2029 report the same intermittent
+these cells (docs/course.md); nbclient issue 312 and nbconvert issue 2029 report the same intermittent
 stall with ``interact``. With ``store_widget_state=False`` the mimic raises ``KeyError`` in
 ``nbclient/output_widget.py`` (it writes to widget state it never stored), reproducibly. Here the
 first figure is a plain output, drawn while the cell runs (errors propagate, so a broken slider
@@ -264,15 +264,13 @@ def error_correction_data(K_c: float = 100.0, alpha: float = 0.5, offset: float 
     the error correction drives to zero at the rate K_c; f then follows at the rate 1/K_f), g(q)
     and the largest joint speed.
     """
-    from ..atacom import Atacom
-    from ..tasks.base import State
+    from ..tasks.base import State, make_controller
     from ..tasks.circular_track import CircularTrack
     if K_c <= 0:
         raise ValueError(f"K_c must be positive, got {K_c}")
     task = CircularTrack(K_c=K_c)
     g = task.gains
-    controller = Atacom(task.constraints, dt=task.dt, acc_max=g.acc_max, vel_max=g.vel_max, K_c=g.K_c,
-                        K_q=g.K_q, K_f=g.K_f, K_g=g.K_g, basis=basis)
+    controller = make_controller(task, basis=basis)
     physics = task.make_physics("pymunk")
     state = State(q=np.array([0.0, 1.0 + offset]), dq=np.zeros(2))
     physics.reset(state)

@@ -1,4 +1,4 @@
-"""Output folders: checked before anything is written into them, and one writer at a time (issue 19).
+"""Output folders: checked before anything is written into them, and one writer at a time (docs/reliability.md).
 
 :func:`checked_dir` turns a bad ``--out`` (empty, a file, under a file, not writable) into one
 ValueError naming it, instead of a traceback half-way through a run. :func:`locked` holds an

@@ -1,4 +1,4 @@
-"""Does Full learn? Train dense agents and score them on start states the training never saw (issue 15).
+"""Does Full learn? Train dense agents and score them on start states the training never saw (docs/learning.md).
 
     python -m trikaya_lite.experiment.learning --task circular_track --seeds 0 1 2 --preset classroom \\
         --set update_backend=numpy --out runs/learning          # --lockstep: the seeds in one process

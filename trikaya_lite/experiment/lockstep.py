@@ -598,7 +598,7 @@ def train_lockstep(config: DDPGConfig | str | None = None, out: str | Path | Non
     seed's ticket), also on resume; all agents must end up with one shape. Every seed resumes
     from its own last complete epoch. Returns {seed: TrainResult}.
     """
-    from ..course import running_as_test
+    from ..run_mode import running_as_test
     seeds = check_seeds(seeds)
     config = lockstep_config(config)
     quiet = running_as_test() if quiet is None else quiet

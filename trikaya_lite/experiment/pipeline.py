@@ -13,7 +13,7 @@ For every seed, in ``out/seed_<s>/``:
 ticket and Random Short. By default (``random_short_critic="ticket"``) Random Short therefore starts
 from the very critic and critic target the ticket starts from (Full's late-rewind critic, sliced when
 ``prune_critic``); only its actor (and actor target) is fresh. ``random_short_critic="fresh"`` gives
-Random Short a freshly initialised critic too, the arrangement before issue 15, for an ablation: any
+Random Short a freshly initialised critic too, the arrangement before docs/learning.md's fixes, for an ablation: any
 gap then mixes the actor's initialisation with the critic's head start.
 
 With ``algo='sac'`` every branch is the SAC agent of Appendix A: the actor is pruned as DDPG's, and

@@ -40,5 +40,5 @@ def preset_config(name: str, **overrides) -> DDPGConfig:
 
 def default_preset() -> str:
     """'test' when the test suite runs (notebooks in test mode), else 'classroom'."""
-    from ..course import running_as_test
+    from ..run_mode import running_as_test
     return "test" if running_as_test() else "classroom"

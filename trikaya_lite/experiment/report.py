@@ -135,7 +135,7 @@ def verdict(summary: dict) -> str:
 
 
 def random_short_start(spec: dict) -> str:
-    """Which critic Random Short started from (a pipeline.json before issue 15 has no field: 'fresh')."""
+    """Which critic Random Short started from (a pipeline.json written before Random Short shared the ticket's critic has no field: 'fresh'; docs/learning.md)."""
     if spec.get("random_short_critic", "fresh") == "ticket":
         return ("Random Short started from the ticket's critic (Full's late-rewind critic and target), so the "
                 "actor's initialisation is the one difference between the two small branches.")

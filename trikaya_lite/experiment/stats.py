@@ -1,4 +1,4 @@
-"""Statistics for few seeds (issue 10 §1): robust location, spread and uncertainty of a final score.
+"""Statistics for few seeds (docs/sweeps.md): robust location, spread and uncertainty of a final score.
 
 With three to ten seeds per cell the mean and the standard deviation say little, so a sweep
 reports, per cell and branch,

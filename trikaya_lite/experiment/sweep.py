@@ -1,4 +1,4 @@
-"""Sweeps (issue 10 §1): a grid of pipeline runs on a local process pool, aggregated over seeds.
+"""Sweeps (docs/sweeps.md): a grid of pipeline runs on a local process pool, aggregated over seeds.
 
 A sweep file (YAML or JSON) names the grid::
 

@@ -436,7 +436,7 @@ def train(config: DDPGConfig | SACConfig | str | None = None, out: str | Path | 
     ticket); it runs on resume too, before the checkpoint's state is loaded over it.
     Returns the agent of the last epoch, the per-epoch history and the best-J row.
     """
-    from ..course import running_as_test
+    from ..run_mode import running_as_test
     from .presets import default_preset
     if config is None or isinstance(config, str):
         config = config_for(_check_algo(algo or "ddpg"), config or default_preset())

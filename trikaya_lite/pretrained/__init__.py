@@ -141,7 +141,7 @@ def verify(task: str, branch: str) -> tuple[float, float]:
     from ..experiment import evaluate
     entry = _entry(task, branch)
     check = entry["check"]
-    # Agents built before the canonical slack (issue 15) were trained and recorded with the signed one,
+    # Agents built before the canonical slack (docs/learning.md) were trained and recorded with the signed one,
     # and their check says nothing about it: they replay their recorded J only with that controller.
     agent = load_agent(task, branch)
     env = make_for(task, agent, backend=check["backend"], csm=check["csm"], slack=check.get("slack", "signed"))

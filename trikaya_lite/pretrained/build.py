@@ -1,4 +1,4 @@
-"""Package finished sweeps into ``trikaya_lite/pretrained/data`` with a manifest (issue 8 §1).
+"""Package finished sweeps into ``trikaya_lite/pretrained/data`` with a manifest (docs/pretrained.md).
 
 ::
 
@@ -34,7 +34,7 @@ __all__ = ["build", "LOG_COLUMNS", "MAX_BYTES"]
 
 LOG_COLUMNS = ("epoch", "J", "R", "C_avg", "C_max", "C_dq_max", "env_steps", "updates", "critic_loss", "actor_loss",
                "wall_time_s", "train_time_s", "eval_time_s", "peak_rss_mb")
-MAX_BYTES = 20 * 1024 * 1024     # issue 8: at most 20 MB in all
+MAX_BYTES = 20 * 1024 * 1024     # docs/pretrained.md: at most 20 MB in all
 CHECK_EPISODES = 3
 SWEEPS = "trikaya_lite/pretrained/sweeps"
 
