@@ -162,10 +162,19 @@ def test_differing_factors_name_every_difference_of_the_two_sides(toggle):
     assert all(a != b for a, b in factors.values())
 
 
-def test_the_csm_plots_draw():
-    for plot in (tickets.plot_csm_curves, tickets.plot_csm_toggle):
-        fig = plot(TASK)
-        assert isinstance(fig, Figure) and len(fig.axes) >= 2 and TASK in fig.get_label()
+def test_the_csm_plots_draw_the_shipped_curves_and_gaps(toggle):
+    fig = tickets.plot_csm_curves(TASK)
+    assert TASK in fig.get_label()
+    for ax, side in zip(fig.axes, ("on", "off")):   # Figs. 5.14-5.15: each branch's median over the seeds
+        s = toggle["sides"][side]
+        lines = {line.get_label(): line.get_ydata() for line in ax.get_lines()}
+        for b in tickets.BRANCHES:
+            drawn = [y for label, y in lines.items() if label.startswith(tickets.BRANCH_LABELS[b])]
+            assert len(drawn) == 1 and np.array_equal(drawn[0], np.median(s["curves"][b], axis=0))
+    fig = tickets.plot_csm_toggle(TASK)
+    middle = fig.axes[1]                       # one dot per seed: the gaps the verdict compares
+    dots = [c.get_offsets()[:, 1] for c in middle.collections if len(c.get_offsets())]
+    assert [sorted(d) for d in dots] == [sorted(toggle["sides"][side]["gap"]) for side in ("on", "off")]
 
 
 def test_csm_tasks_are_those_with_both_sides():
@@ -282,8 +291,10 @@ def test_the_deployment_plots_draw():
     costs = {"a": {"full": {**cost, "parameters": 1000, "hidden": (9, 9)}, "ticket": cost},
              "b": {"full": {**cost, "flops": 5000}, "ticket": cost}}
     latency = {"a": {"full": {"torch": 40.0, "numpy": 8.0}, "ticket": {"torch": 39.0, "numpy": 7.0}}}
-    assert isinstance(tickets.plot_deployment_costs(costs), Figure)
-    assert "full [9, 9]" in tickets.plot_deployment_costs(costs).get_label()
+    fig = tickets.plot_deployment_costs(costs)
+    assert "full [9, 9]" in fig.get_label()
+    heights = sorted(p.get_height() for p in fig.axes[0].patches)   # the parameters panel: one bar per value
+    assert heights == sorted([1000, 10, 10, 10])
     assert isinstance(tickets.plot_latency(latency), Figure)
     assert len(tickets.plot_latency(latency, atacom={"a": 120.0}).axes[0].patches) == 5
 

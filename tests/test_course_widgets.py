@@ -305,9 +305,26 @@ def test_sparsity_rejects_impossible_values(bad):
     (widgets.plot_sparsity, {"zeta": 0.5, "rounds": 10}),
 ], ids=lambda x: getattr(x, "__name__", ""))
 def test_every_plot_draws_at_its_defaults_and_extremes(plot, extremes):
+    drawn = []
     for kwargs in ({}, extremes):
         figure = plot(**kwargs)
         assert isinstance(figure, Figure) and figure.axes
+        data = _drawn_data(figure)
+        assert data.size and np.isfinite(data).any()
+        drawn.append(data)
+    # the slider values reach the figure: the extremes draw other data than the defaults
+    assert drawn[0].shape != drawn[1].shape or not np.allclose(drawn[0], drawn[1], equal_nan=True)
+
+
+def _drawn_data(figure) -> np.ndarray:
+    """Everything a figure plots, flattened: lines' y data, scatter points, bar heights and images."""
+    parts = []
+    for ax in figure.axes:
+        parts += [np.asarray(line.get_ydata(), float).ravel() for line in ax.get_lines()]
+        parts += [np.asarray(c.get_offsets(), float).ravel() for c in ax.collections]
+        parts += [np.array([p.get_height() for p in ax.patches if hasattr(p, "get_height")], float)]
+        parts += [np.asarray(im.get_array(), float).ravel() for im in ax.get_images()]
+    return np.concatenate([p for p in parts if p.size]) if any(p.size for p in parts) else np.array([])
 
 
 def test_show_displays_a_figure_as_png(monkeypatch):

@@ -11,6 +11,7 @@ import pytest
 import torch
 
 from trikaya_lite.agents import DDPG
+from trikaya_lite.agents.sac import SAC
 from trikaya_lite.experiment import (COLUMNS, VOLATILE_COLUMNS, PRESETS, RunSpec, Trainer, latest_state,
                                      load_run_agent, preset_config, read_log, train)
 from trikaya_lite.experiment.checkpoints import checkpoint_exists
@@ -93,10 +94,27 @@ def test_a_different_run_in_the_same_out_is_refused(finished_run):
         train("test", out, seed=1, quiet=True)
 
 
-def test_crash_mid_epoch_then_resume_gives_the_same_log_and_agent(tmp_path, finished_run, monkeypatch):
-    _, reference = finished_run
+@pytest.fixture(scope="module")
+def uninterrupted(finished_run, tmp_path_factory):
+    """An uninterrupted `test`-preset run of seed 0 per algorithm (DDPG: the module's finished run)."""
+    sac = tmp_path_factory.mktemp("runs") / "sac"
+    return {"ddpg": finished_run[1], "sac": train("test", sac, seed=0, quiet=True, algo="sac")}
+
+
+def learned_tensors(agent):
+    """Every learned tensor of a DDPG or SAC agent: its networks and targets, and SAC's temperature."""
+    tensors = [p.detach().flatten() for _, net in sorted(vars(agent).items()) if isinstance(net, torch.nn.Module)
+               for p in net.parameters()]
+    alpha = getattr(agent, "log_alpha", None)
+    return torch.cat(tensors + ([alpha.detach().reshape(1)] if alpha is not None else []))
+
+
+@pytest.mark.parametrize("algo, agent_class", [("ddpg", DDPG), ("sac", SAC)])
+def test_crash_mid_epoch_then_resume_gives_the_same_log_and_agent(algo, agent_class, tmp_path, uninterrupted,
+                                                                   monkeypatch):
+    reference = uninterrupted[algo]
     calls = {"n": 0}
-    original_update = DDPG.update
+    original_update = agent_class.update
 
     def crashing_update(self, batch=None):
         calls["n"] += 1
@@ -104,14 +122,15 @@ def test_crash_mid_epoch_then_resume_gives_the_same_log_and_agent(tmp_path, fini
             raise RuntimeError("simulated crash")
         return original_update(self, batch)
 
-    monkeypatch.setattr(DDPG, "update", crashing_update)
+    monkeypatch.setattr(agent_class, "update", crashing_update)
     with pytest.raises(RuntimeError, match="simulated crash"):
-        train("test", tmp_path / "run", seed=0, quiet=True)
+        train("test", tmp_path / "run", seed=0, quiet=True, algo=algo)
     assert [r["epoch"] for r in read_log(tmp_path / "run")] == [0, 1]
-    monkeypatch.setattr(DDPG, "update", original_update)
-    resumed = train("test", tmp_path / "run", seed=0, quiet=True)
+    monkeypatch.setattr(agent_class, "update", original_update)
+    resumed = train("test", tmp_path / "run", seed=0, quiet=True, algo=algo)
+    assert isinstance(resumed.agent, agent_class)
     assert stable(read_log(tmp_path / "run")) == stable(reference.history)
-    assert torch.equal(params(resumed.agent), params(reference.agent))
+    assert torch.equal(learned_tensors(resumed.agent), learned_tensors(reference.agent))
 
 
 def test_initialize_hook_changes_the_fresh_agent_before_epoch_0(tmp_path):

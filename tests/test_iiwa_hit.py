@@ -14,30 +14,10 @@ from trikaya_lite.tasks.iiwa_kinematics import IIWA14, inverse_kinematics
 from trikaya_lite.tasks.physics.mujoco_joints import mujoco  # chooses the headless GL backend first
 from trikaya_lite.tasks.planar_hockey import CONTACT_MALLET, CONTACT_SIDE, HOCKEY
 
+from episodes import run, start_from
+
 BACKENDS = ["pymunk", "mujoco"]
 BASE = np.array([-1.51, 0.0, -0.1])
-
-
-def start_from(env, puck, puck_vel=(0.0, 0.0, 0.0), q=None):
-    """Make the next resets of ``env`` start from this puck state (and the task's q0)."""
-    task = env.unwrapped.task
-    q0 = task.Q0 if q is None else q
-    task.initial_state = lambda rng: task.make_state(q0, puck, puck_vel)
-    return env
-
-
-def run(env, policy, seed=0):
-    """One episode: observations (incl. the first), actions, rewards, whether it terminated, the last info."""
-    obs, info = env.reset(seed=seed)
-    observations, actions, rewards = [obs], [], []
-    while True:
-        action = policy(obs)
-        obs, reward, terminated, truncated, info = env.step(action)
-        observations.append(obs)
-        actions.append(np.asarray(action, float))
-        rewards.append(reward)
-        if terminated or truncated:
-            return np.array(observations), np.array(actions), np.array(rewards), terminated, info
 
 
 def zero(obs):

@@ -86,10 +86,16 @@ def test_a_different_pipeline_in_the_same_folder_is_refused(osmp_run):
         run_pipeline(PipelineSpec(task="circular_track", preset="test", seeds=(0,), sparsity=0.9), out, quiet=True)
 
 
-def test_imp_pipeline_prunes_in_rounds_and_can_prune_the_critic(tmp_path):
+def test_imp_pipeline_prunes_in_rounds_and_can_prune_the_critic(tmp_path, monkeypatch):
+    from trikaya_lite.experiment.train import Trainer
     spec = PipelineSpec(task="circular_track", preset="test", method="imp", sparsity=0.9, rounds=2,
                         epochs_between=1, prune_critic=True, hidden=(20, 20), seeds=(1,))
+    bars, collect = [], Trainer.collect
+    monkeypatch.setattr(Trainer, "collect", lambda self, steps, learn, desc: (bars.append(desc),
+                                                                              collect(self, steps, learn, desc)))
     summary = run_pipeline(spec, tmp_path, quiet=True)
+    # the IMP epochs' bars name their pruning round (Algorithm 4.4, lines 9-24)
+    assert [d for d in bars if "pruning round" in d] == ["seed 1: pruning round 1", "seed 1: pruning round 2"]
     found = json.loads((tmp_path / "seed_1" / "pruning.json").read_text())
     assert found["rounds_run"] == 2 and len(found["rho_history"]) == 2
     assert found["actor_hidden"] == [2, 2] == found["critic_hidden"]
@@ -131,3 +137,28 @@ def test_cli_pipeline_can_use_the_numpy_update(tmp_path):
     assert spec["overrides"] == {"update_backend": "numpy"}
     run = json.loads((out / "seed_0" / "ticket" / "run.json").read_text())
     assert run["config"]["update_backend"] == "numpy"
+
+
+def test_the_progress_bars_name_the_branch_or_pruning_round_they_train():
+    from trikaya_lite.experiment.pipeline import progress_label
+    assert progress_label(0, branch="full") == "seed 0: Full"
+    assert progress_label(3, branch="ticket") == "seed 3: Ticket (LTH)"
+    assert progress_label(1, branch="random_short") == "seed 1: Random Short"
+    assert progress_label(2, pruning_round=4) == "seed 2: pruning round 4"
+    with pytest.raises(ValueError, match="unknown branch 'short'"):
+        progress_label(0, branch="short")
+    with pytest.raises(ValueError, match="either a branch or a pruning round"):
+        progress_label(0)
+
+
+def test_run_seed_gives_each_branch_bar_its_name(tmp_path, monkeypatch):
+    """The bar of each training run of one seed, in order: Full, Ticket, Random Short (Section 5.1.1)."""
+    from trikaya_lite.experiment import pipeline
+    labels = []
+    monkeypatch.setattr(pipeline, "train", lambda *args, desc, **kwargs: labels.append(desc))
+    monkeypatch.setattr(pipeline, "load_run_agent", lambda *args: None)
+    seed_dir = tmp_path / "seed_5"
+    seed_dir.mkdir()
+    (seed_dir / "pruning.json").write_text(json.dumps({"actor_hidden": [1, 1], "critic_hidden": [100, 100]}))
+    pipeline.run_seed(PipelineSpec(preset="test"), tmp_path, 5, quiet=True)
+    assert labels == ["seed 5: Full", "seed 5: Ticket (LTH)", "seed 5: Random Short"]

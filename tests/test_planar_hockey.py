@@ -12,6 +12,8 @@ from trikaya_lite.tasks.physics.mujoco_joints import mujoco  # chooses the headl
 from trikaya_lite.tasks.planar_hockey import (CONTACT_FAR_END, CONTACT_MALLET, CONTACT_OWN_END, CONTACT_SIDE, HOCKEY,
                                               PlanarDefend, PlanarHit, apply_table_friction)
 
+from episodes import run, start_from
+
 TASKS = ["planar_hit", "planar_defend"]
 BACKENDS = ["pymunk", "mujoco"]
 
@@ -23,28 +25,6 @@ def numpy_fk(q):
     for length, angle in zip(HOCKEY.link_lengths, angles):
         points.append(points[-1] + length * np.array([np.cos(angle), np.sin(angle)]))
     return np.array(points)
-
-
-def start_from(env, puck, puck_vel=(0.0, 0.0, 0.0), q=None):
-    """Make the next resets of ``env`` start from this puck state (and the task's q0)."""
-    task = env.unwrapped.task
-    q0 = task.Q0 if q is None else q
-    task.initial_state = lambda rng: task.make_state(q0, puck, puck_vel)
-    return env
-
-
-def run(env, policy, seed=0):
-    """One episode: observations (incl. the first), actions, rewards, the last info."""
-    obs, info = env.reset(seed=seed)
-    observations, actions, rewards = [obs], [], []
-    while True:
-        action = policy(obs)
-        obs, reward, terminated, truncated, info = env.step(action)
-        observations.append(obs)
-        actions.append(np.asarray(action, float))
-        rewards.append(reward)
-        if terminated or truncated:
-            return np.array(observations), np.array(actions), np.array(rewards), terminated, info
 
 
 def zero(obs):

@@ -299,25 +299,7 @@ def test_train_sac_logs_entropy_and_temperature_and_checkpoints(sac_run):
     assert isinstance(load_run_agent(out, 0), SAC)
 
 
-def test_sac_crash_mid_epoch_then_resume_equals_an_uninterrupted_run(tmp_path, sac_run, monkeypatch):
-    _, reference = sac_run
-    calls = {"n": 0}
-    original_update = SAC.update
-
-    def crashing_update(self, batch=None):
-        calls["n"] += 1
-        if calls["n"] == 300:  # in the middle of epoch 2
-            raise RuntimeError("simulated crash")
-        return original_update(self, batch)
-
-    monkeypatch.setattr(SAC, "update", crashing_update)
-    with pytest.raises(RuntimeError, match="simulated crash"):
-        train("test", tmp_path / "run", seed=0, quiet=True, algo="sac")
-    assert [r["epoch"] for r in read_log(tmp_path / "run")] == [0, 1]
-    monkeypatch.setattr(SAC, "update", original_update)
-    resumed = train("test", tmp_path / "run", seed=0, quiet=True, algo="sac")
-    assert stable(read_log(tmp_path / "run")) == stable(reference.history)
-    assert torch.equal(params(resumed.agent), params(reference.agent))
+# the crash-and-resume test of SAC is test_experiment_train.py::test_crash_mid_epoch_then_resume_gives_the_same_log_and_agent
 
 
 def test_run_specs_without_algo_are_ddpg_and_algorithms_do_not_mix(sac_run):

@@ -1,15 +1,17 @@
-"""Helpers of notebooks 09 and 10: the sparsity slider, the CSM toggle of Section 5.7, deployment costs.
+"""The figures and shipped-data views of notebooks 09 and 10 (tickets with and without the manifold, deployed).
 
 Everything reads the shipped runs of :mod:`trikaya_lite.pretrained`, so no number is typed into a
-notebook: the figures and the verdict change by themselves when the data are rebuilt.
+notebook: the figures and the verdict change by themselves when the data are rebuilt. Statistics and
+verdicts are the analysis layer's (:mod:`trikaya_lite.experiment.analysis`), the ones the results
+page prints; deployment itself is :mod:`trikaya_lite.deploy`. What is here:
 
 * The sparsity slider (docs/pretrained.md): :func:`sparsity_sweep_data` / :func:`plot_sparsity_sweep` at one
   shipped zeta, :func:`zeta_slider` a ``SelectionSlider`` over the shipped zetas, for
-  ``course.widgets.interact``.
-* The CSM toggle (Section 5.7, Table 5.4): :func:`csm_toggle_data`, :func:`plot_csm_curves`,
-  :func:`plot_csm_toggle` and the verdict on Hypothesis 1, :func:`hypothesis_1_verdict` (the rule is
-  in its docstring).
-* Deployment (Section 4.2.1, Eqs. 4.4-4.5): the figures of ``deploy.deployment_costs``
+  ``course.widgets.interact``; :func:`sweep_comparison` reads Ticket vs Random Short off it.
+* The CSM toggle (Section 5.7, Table 5.4): :func:`csm_toggle_data`, :func:`plot_csm_curves` (Figs.
+  5.14-5.15), :func:`plot_csm_toggle` and the verdict on Hypothesis 1 in a sentence,
+  :func:`hypothesis_1_verdict` / :func:`csm_verdict`.
+* Deployment figures (Section 4.2.1, Eqs. 4.4-4.5): of ``deploy.deployment_costs``
   (:func:`plot_deployment_costs`) and of measured latencies (:func:`plot_latency`).
 * What a ticket does not save (notebook 10, section 4): :func:`evaluation_step_costs` splits one
   evaluation step into the policy call, the ATACOM step and the rest of ``env.step``

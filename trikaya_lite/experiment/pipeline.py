@@ -26,6 +26,7 @@ restarts from the best full agent if it was interrupted (its result is written o
 """
 from __future__ import annotations
 
+import itertools
 import json
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -35,9 +36,10 @@ import numpy as np
 from .. import pruning
 from ..agents import DDPG, DDPGConfig
 from ..agents.sac import SAC, SACConfig
+from .analysis import BRANCH_LABELS
 from .train import ALGORITHMS, REWIND_EPOCHS, Trainer, RunSpec, config_for, load_run_agent, train
 
-__all__ = ["PipelineSpec", "default_sparsity", "default_method", "run_pipeline", "RANDOM_SHORT_CRITICS"]
+__all__ = ["PipelineSpec", "default_sparsity", "default_method", "progress_label", "run_pipeline", "RANDOM_SHORT_CRITICS"]
 
 RANDOM_SHORT_CRITICS = ("ticket", "fresh")   # Random Short's critic: the ticket's (default) or its own fresh one
 
@@ -117,9 +119,19 @@ class PipelineSpec:
 
 
 # ---------------------------------------------------------------------- stages
+def progress_label(seed: int, branch: str | None = None, pruning_round: int | None = None) -> str:
+    """What a progress bar of the pipeline trains: "seed 0: Full", "seed 0: pruning round 2", "seed 0: Ticket (LTH)"."""
+    if (branch is None) == (pruning_round is None):
+        raise ValueError(f"name either a branch or a pruning round, got branch={branch!r}, round={pruning_round!r}")
+    if branch is not None and branch not in BRANCH_LABELS:
+        raise ValueError(f"unknown branch {branch!r}; choose one of {list(BRANCH_LABELS)}")
+    return f"seed {seed}: " + (BRANCH_LABELS[branch] if branch is not None else f"pruning round {pruning_round}")
+
+
 def _train(spec: PipelineSpec, config: DDPGConfig | SACConfig, out: Path, seed: int, quiet: bool, initialize=None):
     return train(config, out, task=spec.task, backend=spec.backend, csm=spec.csm, seed=seed,
-                 eval_seed=spec.eval_seed, quiet=quiet, initialize=initialize)
+                 eval_seed=spec.eval_seed, quiet=quiet, initialize=initialize,
+                 desc=progress_label(seed, branch=out.name))
 
 
 def find_survivors(spec: PipelineSpec, full_dir: Path, seed: int, quiet: bool) -> dict:
@@ -137,9 +149,13 @@ def find_survivors(spec: PipelineSpec, full_dir: Path, seed: int, quiet: bool) -
     else:
         trainer = Trainer(RunSpec(agent.config, spec.task, spec.backend, spec.csm, seed, spec.eval_seed), quiet=True)
         trainer.agent = agent
-        trainer.collect(agent.config.warmup, learn=False, desc="IMP warm-up")  # the loaded agent has no replay
-        result = pruning.imp(agent, spec.sparsity, spec.rounds, spec.epochs_between,
-                             lambda: trainer.collect(agent.config.steps_per_epoch, learn=True, desc="IMP epoch"),
+        trainer.collect(agent.config.warmup, learn=False, desc=f"seed {seed}: IMP warm-up")  # no replay loaded
+        epochs = itertools.count()
+
+        def train_epoch():   # Algorithm 4.4, lines 9-24: K epochs of training before each pruning round
+            label = progress_label(seed, pruning_round=next(epochs) // spec.epochs_between + 1)
+            trainer.collect(agent.config.steps_per_epoch, learn=True, desc=label)
+        result = pruning.imp(agent, spec.sparsity, spec.rounds, spec.epochs_between, train_epoch,
                              prune_critic=spec.prune_critic, include_bias=spec.include_bias)
         history, rounds = result.rho_history, result.rounds_run
     actor = pruning.survivors(agent.actor)

@@ -424,7 +424,8 @@ def _progress(total: int, desc: str, quiet: bool, leave: bool = True, initial: i
 def train(config: DDPGConfig | SACConfig | str | None = None, out: str | Path | None = None, *,
           task: str = "circular_track", backend: str = "pymunk", csm: bool = True, seed: int = 0,
           eval_seed: int = 12345, quiet: bool | None = None, overwrite: bool = False, resume: bool = True,
-          initialize: Callable[[DDPG | SAC], None] | None = None, algo: str | None = None) -> TrainResult:
+          initialize: Callable[[DDPG | SAC], None] | None = None, algo: str | None = None,
+          desc: str = "epochs") -> TrainResult:
     """Train DDPG (or SAC, Appendix A) with ATACOM: Algorithm 4.1 (with Algorithm 4.3 as LEARN), resumable.
 
     ``config`` is a :class:`DDPGConfig` / :class:`SACConfig` or a preset name ('thesis',
@@ -452,7 +453,7 @@ def train(config: DDPGConfig | SACConfig | str | None = None, out: str | Path | 
         if initialize is not None:
             initialize(trainer.agent)
         start = trainer.start(overwrite, resume)
-        bar = _progress(config.epochs + 1, "epochs", quiet, initial=start)
+        bar = _progress(config.epochs + 1, desc, quiet, initial=start)   # desc: what the bar trains
         for epoch in range(start, config.epochs + 1):
             row = trainer.run_epoch(epoch)
             trainer.end_epoch(row)
