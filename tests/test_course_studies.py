@@ -300,7 +300,7 @@ def test_close_reference_lines_are_named_without_overlapping_labels():
     FigureCanvasAgg(fig)
     ax = fig.subplots()
     ax.plot([0, 10], [40, 60])
-    studies._references(ax, {"zero": {"J": 47.9}, "random": {"J": 47.5}, "tracker": {"J": 54.6},
+    studies.draw_references(ax, {"zero": {"J": 47.9}, "random": {"J": 47.5}, "tracker": {"J": 54.6},
                              "a": {"J": 44.0}, "b": {"J": 44.1}, "c": {"J": 44.2}})
     fig.canvas.draw()
     texts = [t for t in ax.texts]

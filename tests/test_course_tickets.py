@@ -457,3 +457,20 @@ def test_notebook_09_and_the_results_page_judge_hypothesis_1_with_one_function(t
     assert f"D = {v['D']:+.1f}, 95 % CI [{lo:+.1f}, {hi:+.1f}] → **{v['verdict']}**" in page
     assert {k: v[k] for k in ("D", "ci", "verdict")} == {k: analysis.hypothesis_1(on["gap"], off["gap"])[k]
                                                          for k in ("D", "ci", "verdict")}
+
+
+def test_the_sparsity_plot_shows_the_random_policy_the_cis_and_an_honest_range():
+    fig = tickets.plot_sparsity_sweep(TASK)
+    d = tickets.sparsity_sweep_data(TASK)
+    random_J = pretrained.load_summary(TASK)["reference_policies"]["random"]["J"]
+    for ax in fig.axes:
+        flat = [line.get_ydata()[0] for line in ax.get_lines() if len(set(line.get_ydata())) == 1]
+        assert random_J in flat                                   # the random policy, on the same start states
+        low, high = ax.get_ylim()
+        assert low <= 0.0 <= high and low <= random_J <= high     # a gap of a few J is not blown up
+    right = fig.axes[2]
+    for container, b in zip(right.containers, ("ticket", "random_short")):
+        finals = [[rows[-1]["J"] for rows in pretrained.load_sparsity_sweep(TASK)[z][b].values()] for z in d["zetas"]]
+        ci = np.array([stats.describe(f)["ci95_mean"] for f in finals])
+        segments = container.lines[2][0].get_segments()             # the error bars: [lo, hi] per zeta
+        np.testing.assert_array_equal(np.array([[s[0][1], s[1][1]] for s in segments]), ci)

@@ -47,6 +47,7 @@ __all__ = [
     "compare",
     "constraint_trace",
     "describe_comparison",
+    "draw_references",
     "final_values",
     "learning_curves",
     "live_pipeline",
@@ -219,7 +220,7 @@ def _boxes(ax, values: dict, points: bool = False) -> None:
             ax.scatter(i + 0.36 + offsets, v, s=14, color=COLOURS[b], edgecolor="black", lw=0.4, zorder=3)
 
 
-def _references(ax, references: dict | None, metric: str = "J", label: bool = True, ls: str = "--",
+def draw_references(ax, references: dict | None, metric: str = "J", label: bool = True, ls: str = "--",
                 suffix: str = "") -> None:
     """The reference policies' ``metric`` on the same start states, as dashed lines named at the right edge.
 
@@ -261,7 +262,7 @@ def plot_returns(logs, references: dict | None = None, metric: str = "J", window
     moving means, mean over seeds with a +-1 sd band and the raw evaluations as dots (right)."""
     fig, (box, curve) = _figure(11.0, 4.0, ncols=2)
     _boxes(box, trained_values(logs, metric))
-    _references(box, references, metric)
+    draw_references(box, references, metric)
     box.set_ylabel(f"{metric} per evaluation (all trained epochs)")
     box.set_title("every trained epoch of every seed (box: IQR, line: median)", fontsize=9)
     curves = learning_curves(logs, metric, window)
@@ -270,7 +271,7 @@ def plot_returns(logs, references: dict | None = None, metric: str = "J", window
         curve.fill_between(c["epochs"], c["mean"] - c["std"], c["mean"] + c["std"], color=COLOURS[b], alpha=0.2)
         for run in c["raw"]:
             curve.scatter(c["epochs"], run, color=COLOURS[b], s=7, alpha=0.45)
-    _references(curve, references, metric)
+    draw_references(curve, references, metric)
     curve.xaxis.get_major_locator().set_params(integer=True)
     curve.set_xlabel("epoch (0: before training)")
     curve.set_ylabel(f"{metric}, {window}-epoch moving mean")
@@ -285,7 +286,7 @@ def plot_final_returns(logs, references: dict | None = None, metric: str = "J", 
     """Box plots of the final epoch's ``metric``, one value per seed, every value drawn beside its box."""
     fig, ax = _figure(6.2, 4.0)
     _boxes(ax, final_values(logs, metric), points=True)
-    _references(ax, references, metric)
+    draw_references(ax, references, metric)
     ax.set_ylabel(f"final {metric} (last epoch), one dot per seed")
     ax.set_title(title or f"final {metric} per seed", fontsize=9)
     return fig
@@ -786,10 +787,10 @@ def plot_run_comparison(shipped: dict, live: dict, names: tuple[str, str] = ("sh
                   color=[COLOURS[r] for r in BRANCHES], alpha=0.6, edgecolor="black")
         times.bar([0], [0], 0, hatch="" if k == 0 else "//", color="0.85", edgecolor="black", label=label)
     first, second = shipped.get("reference_policies", {}), live.get("reference_policies", {})
-    _references(returns, first)
+    draw_references(returns, first)
     differ = any(abs(first[k]["J"] - second[k]["J"]) > 1e-9 for k in first.keys() & second.keys())
     if differ:   # another preset evaluates on another number of start states: its own reference values
-        _references(returns, second, ls=":", suffix=f" ({names[1]})")
+        draw_references(returns, second, ls=":", suffix=f" ({names[1]})")
     for ax in (returns, times):
         ax.set_xticks(x, [LABELS[b] for b in BRANCHES], fontsize=8)
         ax.legend(fontsize=7, loc="best")

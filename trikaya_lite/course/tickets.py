@@ -30,7 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..experiment.analysis import BRANCH_COLOURS, BRANCH_LABELS, BRANCHES, hypothesis_1, judge
+from ..experiment import stats
+from ..experiment.analysis import BRANCH_COLOURS, BRANCH_LABELS, BRANCHES, N_BOOT, hypothesis_1, judge
 
 __all__ = ["BRANCHES", "BRANCH_COLOURS", "BRANCH_LABELS", "TABLE_5_4", "actor_parameters",
            "csm_tasks", "csm_toggle_data", "csm_verdict", "default_zeta", "differing_factors",
@@ -165,21 +166,52 @@ def sparsity_sweep_data(task: str = "circular_track", zeta: float | None = None,
     short = short_hidden(full_hidden, found[0])
     overview = {b: np.array([np.median([sweep[z][b][s][-1][metric] for s in sweep[z][b]]) for z in zetas])
                 for b in ("ticket", "random_short")}
+    described = {b: [stats.describe([sweep[z][b][s][-1][metric] for s in sweep[z][b]], N_BOOT, seed=0) for z in zetas]
+                 for b in ("ticket", "random_short")}
     return {"task": task, "zeta": found[0], "zetas": zetas, "metric": metric, "seeds": seeds, "epochs": epochs,
             "curves": curves, "final": final, "full_hidden": full_hidden, "ticket_hidden": ticket_hidden,
             "short_hidden": short, "sizes_text": _sizes_text(ticket_hidden),
             "parameters": {"full": actor_parameters(obs_dim, action_dim, full_hidden),
                            "ticket": {s: actor_parameters(obs_dim, action_dim, h) for s, h in ticket_hidden.items()},
                            "random_short": actor_parameters(obs_dim, action_dim, short)},
-            "overview": overview}
+            "overview": overview, "overview_mean": {b: np.array([d["mean"] for d in v]) for b, v in described.items()},
+            "overview_ci": {b: np.array([d["ci95_mean"] for d in v]) for b, v in described.items()},
+            "references": _shipped_references(task, metric)}
+
+
+def _shipped_references(task: str, metric: str) -> dict:
+    """The reference policies' ``metric`` on the sweep's start states (the main sweep's summary of ``task``).
+
+    The sparsity sweep shares the main sweep's preset, backend and evaluation seed, hence its start
+    states. {} if the task has no shipped summary.
+    """
+    from .. import pretrained
+    try:
+        references = pretrained.load_summary(task)["reference_policies"]
+    except ValueError:
+        return {}
+    return {name: {metric: float(m[metric])} for name, m in references.items() if metric in m}
+
+
+def _honest_range(ax, values, references: dict, metric: str) -> None:
+    """A y-range holding zero, every value drawn and the random and zero policies: a gap of a few J stays small."""
+    marks = [float(m[metric]) for name, m in references.items() if name in ("random", "zero")]
+    low, high = min(0.0, *values, *marks), max(0.0, *values, *marks)
+    pad = 0.05 * (high - low or 1.0)
+    ax.set_ylim(low - pad, high + pad)
 
 
 def plot_sparsity_sweep(task: str = "circular_track", zeta: float | None = None, metric: str = "J"):
-    """Curves at zeta (left), final values at zeta (middle), median final value against zeta (right).
+    """Curves at zeta (left), final values at zeta (middle), mean final value and its 95 % CI against zeta (right).
 
-    The figure's label (printed above it by ``widgets.show``) names the layer sizes at this zeta.
+    Every panel draws the random and zero policies on the same start states (dashed) and a y-range
+    that holds zero and them, so a gap of a few J between the branches looks as small as it is next
+    to what doing nothing scores. The figure's label (printed above it by ``widgets.show``) names the
+    layer sizes at this zeta.
     """
+    from .studies import draw_references
     d = sparsity_sweep_data(task, zeta, metric)
+    baselines = {name: m for name, m in d["references"].items() if name in ("random", "zero")}
     fig, ((left, middle, right),) = _figure(1, 3, width=4.3, height=3.8)
     n = len(d["seeds"])
     fig.set_label(f"zeta = {d['zeta']:g}: ticket {d['sizes_text']}, random short {list(d['short_hidden'])}, "
@@ -193,16 +225,26 @@ def plot_sparsity_sweep(task: str = "circular_track", zeta: float | None = None,
     left.set_xlabel("epoch")
     left.set_ylabel(metric)
     left.set_title(f"{metric} per epoch: median, band = range over {n} seeds", fontsize=9)
-    left.legend(fontsize=7)
+    left.legend(fontsize=7, loc="lower right")
     _dots_and_boxes(middle, [d["final"][b] for b in shown], range(len(shown)), [BRANCH_COLOURS[b] for b in shown])
     middle.set_xticks(range(len(shown)), [f"{BRANCH_LABELS[b]}\n{_short_sizes(d, b)}" for b in shown], fontsize=8)
     middle.set_title(f"final {metric} at zeta = {d['zeta']:g}", fontsize=9)
-    for b in ("ticket", "random_short"):
-        right.plot(d["zetas"], d["overview"][b], "-o", color=BRANCH_COLOURS[b], lw=1.5, ms=4, label=BRANCH_LABELS[b])
+    for k, b in enumerate(("ticket", "random_short")):
+        ci = d["overview_ci"][b]
+        mean = d["overview_mean"][b]
+        shift = (k - 0.5) * 0.004   # the two branches side by side at each zeta
+        right.errorbar(np.array(d["zetas"]) + shift, mean, yerr=[mean - ci[:, 0], ci[:, 1] - mean], fmt="-o",
+                       color=BRANCH_COLOURS[b], lw=1.5, ms=4, capsize=3, label=f"{BRANCH_LABELS[b]}: mean, 95 % CI")
     right.axvline(d["zeta"], color="0.4", ls=":", lw=1)
     right.set_xlabel(r"sparsity $\zeta$")
-    right.set_title(f"median final {metric} at every shipped zeta", fontsize=9)
-    right.legend(fontsize=7)
+    right.set_title(f"mean final {metric} over {n} seeds, bootstrap 95 % CI", fontsize=9)
+    right.legend(fontsize=7, loc="lower right")
+    drawn = {left: np.concatenate([c.ravel() for c in d["curves"].values()]),
+             middle: np.concatenate([d["final"][b] for b in shown]),
+             right: np.concatenate([d["overview_ci"][b].ravel() for b in ("ticket", "random_short")])}
+    for ax, values in drawn.items():
+        _honest_range(ax, values, baselines, metric)
+        draw_references(ax, baselines, metric)
     return fig
 
 
