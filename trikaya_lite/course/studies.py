@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..experiment.analysis import BRANCH_COLOURS, BRANCH_LABELS, BRANCHES, branch_logs, epoch_seconds
+from ..experiment.analysis import BRANCH_COLOURS, BRANCH_LABELS, BRANCHES, branch_logs, box_stats, epoch_seconds
 from ..experiment.analysis import reduction_percent, relative_speed_up
 from ..experiment.report import moving_average
 from ..pretrained import make_for
@@ -71,7 +71,6 @@ __all__ = [
 
 LABELS = BRANCH_LABELS       # the analysis layer's branches, labels and colours, under the names notebooks use
 COLOURS = BRANCH_COLOURS
-WHISKER = 1.5   # matplotlib's default: whiskers reach the furthest point within 1.5 IQR of the box
 
 
 # ---------------------------------------------------------------------------------- logs
@@ -107,22 +106,6 @@ def trained_values(logs, metric: str = "J") -> dict[str, np.ndarray]:
     """``metric`` of every trained epoch (epoch >= 1) of every seed, per branch: what Fig. 5.2's boxes summarise."""
     return {b: np.array([_value(r, metric) for s in sorted(seeds) for r in seeds[s] if r["epoch"] >= 1])
             for b, seeds in _checked_logs(logs).items()}
-
-
-def box_stats(values) -> dict:
-    """What a box of a box plot shows: quartiles (numpy's linear percentiles, as matplotlib), IQR, whiskers.
-
-    The whiskers end at the furthest values within 1.5 IQR of the box (matplotlib's default, Section 5.2.1.2).
-    """
-    v = np.asarray(values, dtype=float).ravel()
-    if v.size == 0 or not np.isfinite(v).all():
-        raise ValueError(f"box_stats needs finite values, got {v!r}")
-    q1, median, q3 = np.percentile(v, [25, 50, 75])
-    iqr = q3 - q1
-    inside = v[(v >= q1 - WHISKER * iqr) & (v <= q3 + WHISKER * iqr)]
-    return {"n": int(v.size), "q1": float(q1), "median": float(median), "q3": float(q3), "iqr": float(iqr),
-            "whisker_low": float(inside.min()), "whisker_high": float(inside.max()), "mean": float(v.mean()),
-            "outliers": v[(v < inside.min()) | (v > inside.max())].tolist()}
 
 
 def learning_curves(logs, metric: str = "J", window: int = 10) -> dict[str, dict]:

@@ -24,7 +24,8 @@ import numpy as np
 from . import stats
 from .logs import read_log
 
-__all__ = ["BRANCHES", "BRANCH_COLOURS", "BRANCH_LABELS", "MIN_SEEDS", "N_BOOT", "branch_logs", "cell_data",
+__all__ = ["BRANCHES", "BRANCH_COLOURS", "BRANCH_LABELS", "MIN_SEEDS", "N_BOOT", "box_stats", "branch_logs",
+           "cell_data",
            "epoch_seconds", "hypothesis_1", "judge", "reduction_percent", "relative_speed_up",
            "trained_rows"]
 
@@ -33,6 +34,7 @@ BRANCH_LABELS = {"full": "Full", "ticket": "Ticket (LTH)", "random_short": "Rand
 BRANCH_COLOURS = {"full": "tab:green", "ticket": "tab:blue", "random_short": "tab:orange"}   # the thesis's colours
 N_BOOT = 10_000
 MIN_SEEDS = 3
+WHISKER = 1.5   # matplotlib's default: whiskers reach the furthest point within 1.5 IQR of the box
 
 
 def trained_rows(rows: list[dict]) -> list[dict]:
@@ -71,6 +73,22 @@ def branch_logs(folder: str | Path, seeds) -> dict:
     """``{branch: {seed: rows}}`` of a pipeline folder (``seed_<s>/<branch>/log.jsonl``), like ``pretrained.load_logs``."""
     folder = Path(folder)
     return {b: {int(s): read_log(folder / f"seed_{s}" / b) for s in seeds} for b in BRANCHES}
+
+
+def box_stats(values) -> dict:
+    """What a box of a box plot shows: quartiles (numpy's linear percentiles, as matplotlib), IQR, whiskers.
+
+    The whiskers end at the furthest values within 1.5 IQR of the box (matplotlib's default, Section 5.2.1.2).
+    """
+    v = np.asarray(values, dtype=float).ravel()
+    if v.size == 0 or not np.isfinite(v).all():
+        raise ValueError(f"box_stats needs finite values, got {v!r}")
+    q1, median, q3 = np.percentile(v, [25, 50, 75])
+    iqr = q3 - q1
+    inside = v[(v >= q1 - WHISKER * iqr) & (v <= q3 + WHISKER * iqr)]
+    return {"n": int(v.size), "q1": float(q1), "median": float(median), "q3": float(q3), "iqr": float(iqr),
+            "whisker_low": float(inside.min()), "whisker_high": float(inside.max()), "mean": float(v.mean()),
+            "outliers": v[(v < inside.min()) | (v > inside.max())].tolist()}
 
 
 def judge(a, b, claim: str) -> tuple[str, dict]:

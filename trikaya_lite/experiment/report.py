@@ -14,8 +14,8 @@ import numpy as np
 import torch
 
 from .. import make, pruning
-from .analysis import (BRANCH_COLOURS, BRANCH_LABELS, BRANCHES, branch_logs, epoch_seconds, reduction_percent,
-                       relative_speed_up, trained_rows)
+from .analysis import (BRANCH_COLOURS, BRANCH_LABELS, BRANCHES, box_stats, branch_logs, epoch_seconds,
+                       reduction_percent, relative_speed_up, trained_rows)
 from .evaluate import evaluate
 from .train import load_run_agent
 
@@ -29,9 +29,8 @@ def moving_average(values, window: int = 10) -> np.ndarray:
 
 
 def _quartiles(values) -> dict:
-    v = np.asarray(values, dtype=float)
-    q1, median, q3 = np.percentile(v, [25, 50, 75])
-    return {"median": float(median), "iqr": float(q3 - q1), "max": float(v.max())}
+    box = box_stats(values)
+    return {"median": box["median"], "iqr": box["iqr"], "max": float(np.max(values))}
 
 
 def branch_summary(rows_per_seed: list[list[dict]], agent) -> dict:
