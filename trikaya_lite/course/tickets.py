@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from ..experiment import stats
-from ..experiment.analysis import BRANCH_COLOURS, BRANCH_LABELS, BRANCHES, N_BOOT, hypothesis_1, judge
+from ..experiment.analysis import BRANCH_COLOURS, BRANCH_LABELS, BRANCHES, MIN_SEEDS, N_BOOT, hypothesis_1, judge
 
 __all__ = ["BRANCHES", "BRANCH_COLOURS", "BRANCH_LABELS", "TABLE_5_4", "actor_parameters",
            "csm_tasks", "csm_toggle_data", "csm_verdict", "default_zeta", "differing_factors",
@@ -424,7 +424,7 @@ def _plot_parameters(ax, d: dict) -> None:
     ax.legend(fontsize=7, loc="upper left")
 
 
-def hypothesis_1_verdict(gap_on, gap_off, n_boot: int = 10_000, seed: int = 0, min_seeds: int = 3) -> dict:
+def hypothesis_1_verdict(gap_on, gap_off, n_boot: int = N_BOOT, seed: int = 0, min_seeds: int = MIN_SEEDS) -> dict:
     """The verdict on Hypothesis 1 (Sections 4.1, 5.7) from the ticket gaps with CSM on and off, in a sentence.
 
     Per seed s the gap g_s = J_full,s - J_ticket,s (final epoch; same seed, hence paired), and

@@ -70,7 +70,10 @@ def reduction_percent(part: float, whole: float) -> float:
 
 
 def branch_logs(folder: str | Path, seeds) -> dict:
-    """``{branch: {seed: rows}}`` of a pipeline folder (``seed_<s>/<branch>/log.jsonl``), like ``pretrained.load_logs``."""
+    """``{branch: {seed: rows}}`` of a pipeline folder (``seed_<s>/<branch>/log.jsonl``).
+
+    The same layout as ``pretrained.load_logs`` returns for the shipped runs.
+    """
     folder = Path(folder)
     return {b: {int(s): read_log(folder / f"seed_{s}" / b) for s in seeds} for b in BRANCHES}
 

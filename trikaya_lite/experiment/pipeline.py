@@ -39,7 +39,8 @@ from ..agents.sac import SAC, SACConfig
 from .analysis import BRANCH_LABELS
 from .train import ALGORITHMS, REWIND_EPOCHS, Trainer, RunSpec, config_for, load_run_agent, train
 
-__all__ = ["PipelineSpec", "default_sparsity", "default_method", "progress_label", "run_pipeline", "RANDOM_SHORT_CRITICS"]
+__all__ = ["PipelineSpec", "default_sparsity", "default_method", "progress_label", "run_pipeline",
+           "RANDOM_SHORT_CRITICS"]
 
 RANDOM_SHORT_CRITICS = ("ticket", "fresh")   # Random Short's critic: the ticket's (default) or its own fresh one
 

@@ -104,7 +104,8 @@ def write_report(out: str | Path, spec) -> dict:
     for b in logs:
         row = summary["branches"][b]
         row["relative_speed_up_percent"] = relative_speed_up(full_time, row["time_per_epoch_s"])
-        row["parameter_reduction_percent"] = reduction_percent(row["parameters"], summary["branches"]["full"]["parameters"])
+        row["parameter_reduction_percent"] = reduction_percent(row["parameters"],
+                                                               summary["branches"]["full"]["parameters"])
     env = make(spec.task, backend=spec.backend, csm=spec.csm)
     summary["dead_units"] = {b: dead_units(agents[b], env) for b in ("ticket", "random_short")}
     config = spec.full_config()

@@ -172,7 +172,7 @@ def _glance(by_task: dict) -> list[str]:
 
 
 def _gap_difference(on: dict, off: dict) -> str:
-    """Hypothesis 1 as a sentence: the (Full − Ticket) gaps with and without CSM and :func:`.analysis.hypothesis_1`."""
+    """Hypothesis 1 as a sentence: the (Full − Ticket) gaps with and without CSM, :func:`.analysis.hypothesis_1`."""
     gaps = {side: np.subtract(d["full"]["final_J"], d["ticket"]["final_J"]) for side, d in (("on", on), ("off", off))}
     h = hypothesis_1(gaps["on"], gaps["off"])
     lo, hi = h["ci"]
