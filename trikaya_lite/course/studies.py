@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..experiment.analysis import BRANCH_COLOURS, BRANCH_LABELS, BRANCHES, branch_logs, box_stats, epoch_seconds
+from ..experiment.analysis import BRANCH_COLOURS, BRANCH_LABELS, BRANCHES, WHISKER, branch_logs, box_stats, epoch_seconds
 from ..experiment.analysis import reduction_percent, relative_speed_up
 from ..experiment.report import moving_average
 from ..pretrained import make_for

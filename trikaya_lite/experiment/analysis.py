@@ -25,7 +25,7 @@ from . import stats
 from .logs import read_log
 
 __all__ = ["BRANCHES", "BRANCH_COLOURS", "BRANCH_LABELS", "MIN_SEEDS", "N_BOOT", "box_stats", "branch_logs",
-           "cell_data",
+           "cell_data", "WHISKER",
            "epoch_seconds", "hypothesis_1", "judge", "reduction_percent", "relative_speed_up",
            "trained_rows"]
 
