@@ -9,7 +9,9 @@ One home per number. The results page (:mod:`.results`), the pipeline and sweep 
 * Per run: its trained epochs (epoch >= 1; epoch 0 is the untrained evaluation), its final and best
   J, and the mean seconds per trained epoch (:func:`epoch_seconds`, the "Avg. Time per Epoch" of
   Tables 5.6-5.12: training plus its evaluation, Algorithm 4.1 ends every epoch with one).
-* Per cell of a sweep folder: :func:`cell_data`.
+* Relative speed-up and size reductions (Tables 5.6-5.12): :func:`relative_speed_up`,
+  :func:`reduction_percent`; the quartiles and whiskers of a box (:func:`box_stats`, Section 5.2.1.2).
+* Per pipeline folder and sweep cell: :func:`branch_logs`, :func:`cell_data`.
 * Verdicts: :func:`judge` for a paired claim about two branches of the same seeds (Sections 5.3-5.6),
   :func:`hypothesis_1` for Section 5.7's comparison of the ticket gap with and without the
   constraint manifold. The bootstraps are :mod:`.stats`'s.
@@ -24,10 +26,9 @@ import numpy as np
 from . import stats
 from .logs import read_log
 
-__all__ = ["BRANCHES", "BRANCH_COLOURS", "BRANCH_LABELS", "MIN_SEEDS", "N_BOOT", "box_stats", "branch_logs",
-           "cell_data", "WHISKER",
-           "epoch_seconds", "hypothesis_1", "judge", "reduction_percent", "relative_speed_up",
-           "trained_rows"]
+__all__ = ["BRANCHES", "BRANCH_COLOURS", "BRANCH_LABELS", "MIN_SEEDS", "N_BOOT", "WHISKER", "box_stats",
+           "branch_logs", "cell_data", "epoch_seconds", "hypothesis_1", "judge", "reduction_percent",
+           "relative_speed_up", "trained_rows"]
 
 BRANCHES = ("full", "ticket", "random_short")
 BRANCH_LABELS = {"full": "Full", "ticket": "Ticket (LTH)", "random_short": "Random Short"}
