@@ -27,7 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..experiment.report import BRANCH_LABELS, moving_average
+from ..experiment.analysis import BRANCH_COLOURS, BRANCH_LABELS, BRANCHES, WHISKER, branch_logs, box_stats, epoch_seconds
+from ..experiment.analysis import reduction_percent, relative_speed_up
+from ..experiment.report import moving_average
 from ..pretrained import make_for
 from .testing import budget, running_as_test
 
@@ -45,6 +47,7 @@ __all__ = [
     "compare",
     "constraint_trace",
     "describe_comparison",
+    "draw_references",
     "final_values",
     "learning_curves",
     "live_pipeline",
@@ -66,10 +69,8 @@ __all__ = [
     "trained_values",
 ]
 
-BRANCHES = ("full", "ticket", "random_short")
-LABELS = BRANCH_LABELS
-COLOURS = {"full": "tab:green", "ticket": "tab:blue", "random_short": "tab:orange"}   # the thesis's colours
-WHISKER = 1.5   # matplotlib's default: whiskers reach the furthest point within 1.5 IQR of the box
+LABELS = BRANCH_LABELS       # the analysis layer's branches, labels and colours, under the names notebooks use
+COLOURS = BRANCH_COLOURS
 
 
 # ---------------------------------------------------------------------------------- logs
@@ -107,22 +108,6 @@ def trained_values(logs, metric: str = "J") -> dict[str, np.ndarray]:
             for b, seeds in _checked_logs(logs).items()}
 
 
-def box_stats(values) -> dict:
-    """What a box of a box plot shows: quartiles (numpy's linear percentiles, as matplotlib), IQR, whiskers.
-
-    The whiskers end at the furthest values within 1.5 IQR of the box (matplotlib's default, Section 5.2.1.2).
-    """
-    v = np.asarray(values, dtype=float).ravel()
-    if v.size == 0 or not np.isfinite(v).all():
-        raise ValueError(f"box_stats needs finite values, got {v!r}")
-    q1, median, q3 = np.percentile(v, [25, 50, 75])
-    iqr = q3 - q1
-    inside = v[(v >= q1 - WHISKER * iqr) & (v <= q3 + WHISKER * iqr)]
-    return {"n": int(v.size), "q1": float(q1), "median": float(median), "q3": float(q3), "iqr": float(iqr),
-            "whisker_low": float(inside.min()), "whisker_high": float(inside.max()), "mean": float(v.mean()),
-            "outliers": v[(v < inside.min()) | (v > inside.max())].tolist()}
-
-
 def learning_curves(logs, metric: str = "J", window: int = 10) -> dict[str, dict]:
     """Per branch: every seed's ``window``-epoch trailing moving mean, their mean and sd over seeds (Fig. 5.2, right)."""
     if window < 1:
@@ -144,13 +129,10 @@ def learning_curves(logs, metric: str = "J", window: int = 10) -> dict[str, dict
 def time_per_epoch(rows_by_seed) -> float:
     """Mean seconds per trained epoch (training plus its evaluation, epochs >= 1, all seeds pooled).
 
-    The "Avg. Time per Epoch" column of Tables 5.6-5.12, computed as ``report.branch_summary`` does.
+    The "Avg. Time per Epoch" column of Tables 5.6-5.12: :func:`.analysis.epoch_seconds`, as the
+    pipeline summary computes it.
     """
-    runs = list(rows_by_seed.values()) if isinstance(rows_by_seed, dict) else list(rows_by_seed)
-    times = [r["train_time_s"] + r["eval_time_s"] for rows in runs for r in rows if r["epoch"] >= 1]
-    if not times:
-        raise ValueError("no trained epochs (epoch >= 1) in these rows")
-    return float(np.mean(times))
+    return epoch_seconds(rows_by_seed)
 
 
 def compare(values: dict, a: str = "ticket", b: str = "random_short") -> dict:
@@ -221,13 +203,13 @@ def _boxes(ax, values: dict, points: bool = False) -> None:
             ax.scatter(i + 0.36 + offsets, v, s=14, color=COLOURS[b], edgecolor="black", lw=0.4, zorder=3)
 
 
-def _references(ax, references: dict | None, metric: str = "J", label: bool = True, ls: str = "--",
+def draw_references(ax, references: dict | None, metric: str = "J", label: bool = True, ls: str = "--",
                 suffix: str = "") -> None:
     """The reference policies' ``metric`` on the same start states, as dashed lines named at the right edge.
 
-    Lines closer than about a label's height share their labels without overlapping them (issue 20, section 5:
-    Fig. 5.2's "random policy" and "zero policy" were drawn on top of each other): of two, the lower is named below
-    its line and the upper above; three or more get one label above the highest."""
+    Lines closer than about a label's height share their labels without overlapping them (Fig. 5.2's "random
+    policy" and "zero policy" were once drawn on top of each other): of two, the lower is named below its line and
+    the upper above; three or more get one label above the highest."""
     lines = sorted(((float(m[metric]), name) for name, m in (references or {}).items() if metric in m))
     for value, _ in lines:
         ax.axhline(value, color="0.45", ls=ls, lw=0.9, zorder=1)
@@ -263,7 +245,7 @@ def plot_returns(logs, references: dict | None = None, metric: str = "J", window
     moving means, mean over seeds with a +-1 sd band and the raw evaluations as dots (right)."""
     fig, (box, curve) = _figure(11.0, 4.0, ncols=2)
     _boxes(box, trained_values(logs, metric))
-    _references(box, references, metric)
+    draw_references(box, references, metric)
     box.set_ylabel(f"{metric} per evaluation (all trained epochs)")
     box.set_title("every trained epoch of every seed (box: IQR, line: median)", fontsize=9)
     curves = learning_curves(logs, metric, window)
@@ -272,7 +254,7 @@ def plot_returns(logs, references: dict | None = None, metric: str = "J", window
         curve.fill_between(c["epochs"], c["mean"] - c["std"], c["mean"] + c["std"], color=COLOURS[b], alpha=0.2)
         for run in c["raw"]:
             curve.scatter(c["epochs"], run, color=COLOURS[b], s=7, alpha=0.45)
-    _references(curve, references, metric)
+    draw_references(curve, references, metric)
     curve.xaxis.get_major_locator().set_params(integer=True)
     curve.set_xlabel("epoch (0: before training)")
     curve.set_ylabel(f"{metric}, {window}-epoch moving mean")
@@ -287,7 +269,7 @@ def plot_final_returns(logs, references: dict | None = None, metric: str = "J", 
     """Box plots of the final epoch's ``metric``, one value per seed, every value drawn beside its box."""
     fig, ax = _figure(6.2, 4.0)
     _boxes(ax, final_values(logs, metric), points=True)
-    _references(ax, references, metric)
+    draw_references(ax, references, metric)
     ax.set_ylabel(f"final {metric} (last epoch), one dot per seed")
     ax.set_title(title or f"final {metric} per seed", fontsize=9)
     return fig
@@ -332,13 +314,13 @@ def resource_rows(summary: dict) -> list[dict]:
         if b not in branches:
             continue
         r = branches[b]
-        layer = 100.0 * (1.0 - sum(r["actor_hidden"]) / sum(full["actor_hidden"]))
+        layer = reduction_percent(sum(r["actor_hidden"]), sum(full["actor_hidden"]))
         rows.append({"branch": b, "label": LABELS[b], "actor_hidden": list(r["actor_hidden"]),
                      "critic_hidden": list(r["critic_hidden"]), "parameters": int(r["parameters"]),
                      "total_time_s": float(r["total_time_s"]), "time_per_epoch_s": float(r["time_per_epoch_s"]),
                      "cpu_percent": r.get("cpu_percent"), "peak_rss_mb": r.get("peak_rss_mb"),
-                     "speed_up_percent": 100.0 * (full["time_per_epoch_s"] / r["time_per_epoch_s"] - 1.0),
-                     "parameter_reduction_percent": 100.0 * (1.0 - r["parameters"] / full["parameters"]),
+                     "speed_up_percent": relative_speed_up(full["time_per_epoch_s"], r["time_per_epoch_s"]),
+                     "parameter_reduction_percent": reduction_percent(r["parameters"], full["parameters"]),
                      "layer_size_reduction_percent": layer})
     return rows
 
@@ -748,14 +730,11 @@ def live_spec(task: str, seed: int = 0, preset: str | None = None):
 def read_pipeline_logs(out) -> dict:
     """``{branch: {seed: rows}}`` of a pipeline folder, like ``pretrained.load_logs``."""
     import json
-
-    from ..experiment.logs import read_log
     out = Path(out)
     spec_file = out / "pipeline.json"
     if not spec_file.exists():
         raise ValueError(f"{out} is not a pipeline folder (no pipeline.json)")
-    seeds = json.loads(spec_file.read_text())["seeds"]
-    return {b: {int(s): read_log(out / f"seed_{s}" / b) for s in seeds} for b in BRANCHES}
+    return branch_logs(out, json.loads(spec_file.read_text())["seeds"])
 
 
 def live_pipeline(task: str, seed: int = 0, preset: str | None = None, out=None, quiet: bool | None = None) -> LiveRun:
@@ -791,10 +770,10 @@ def plot_run_comparison(shipped: dict, live: dict, names: tuple[str, str] = ("sh
                   color=[COLOURS[r] for r in BRANCHES], alpha=0.6, edgecolor="black")
         times.bar([0], [0], 0, hatch="" if k == 0 else "//", color="0.85", edgecolor="black", label=label)
     first, second = shipped.get("reference_policies", {}), live.get("reference_policies", {})
-    _references(returns, first)
+    draw_references(returns, first)
     differ = any(abs(first[k]["J"] - second[k]["J"]) > 1e-9 for k in first.keys() & second.keys())
     if differ:   # another preset evaluates on another number of start states: its own reference values
-        _references(returns, second, ls=":", suffix=f" ({names[1]})")
+        draw_references(returns, second, ls=":", suffix=f" ({names[1]})")
     for ax in (returns, times):
         ax.set_xticks(x, [LABELS[b] for b in BRANCHES], fontsize=8)
         ax.legend(fontsize=7, loc="best")
