@@ -55,7 +55,8 @@ import numpy as np
 from ..constraints import CompiledFunction, ConstraintSet
 from .base import AtacomGains, ManifoldEnv, Physics, State
 from .iiwa_kinematics import IIWA14, iiwa_forward_kinematics, inverse_kinematics, striker_angles, striker_rotation
-from .planar_hockey import HOCKEY, HockeyModel, PlanarHit
+from .hockey_table import HOCKEY, HockeyModel
+from .planar_hockey import PlanarHit
 
 __all__ = ["IiwaHitModel", "IIWA_HIT", "IiwaHit", "iiwa_hit_kinematics", "iiwa_hit_constraints",
            "start_configuration"]

@@ -45,8 +45,8 @@ import numpy as np
 
 from ..base import State
 from ..iiwa_kinematics import IIWA14
-from ..planar_hockey import (CONTACT_FAR_END, CONTACT_MALLET, CONTACT_OWN_END, CONTACT_SIDE, HockeyModel,
-                             apply_table_friction)
+from ..hockey_table import (CONTACT_FAR_END, CONTACT_MALLET, CONTACT_OWN_END, CONTACT_SIDE, HockeyModel,
+                            apply_table_friction)
 from .mujoco_joints import MujocoJoints, mujoco  # mujoco_joints picks the headless GL first
 
 _GEOM_BITS = {"iiwa/mallet": CONTACT_MALLET, "rim_own_left": CONTACT_OWN_END, "rim_own_right": CONTACT_OWN_END,

@@ -10,7 +10,7 @@ The rims are static segments whose inner faces lie on the table's edges, with op
 half-width 0.25 for the goals; Chipmunk multiplies the elasticities and frictions of a pair, as
 PyBullet does, so the puck-rim restitution is the reference's 0.9698 (ends) and 0.8468 (sides).
 Table friction is applied to the puck after every step as velocity damping
-(:func:`~trikaya_lite.tasks.planar_hockey.apply_table_friction`), the same code as in MuJoCo.
+(:func:`~trikaya_lite.tasks.hockey_table.apply_table_friction`), the same code as in MuJoCo.
 """
 from __future__ import annotations
 
@@ -21,8 +21,8 @@ import numpy as np
 import pymunk
 
 from ..base import Physics, State
-from ..planar_hockey import (CONTACT_FAR_END, CONTACT_MALLET, CONTACT_OWN_END, CONTACT_SIDE, HockeyModel,
-                             apply_table_friction)
+from ..hockey_table import (CONTACT_FAR_END, CONTACT_MALLET, CONTACT_OWN_END, CONTACT_SIDE, HockeyModel,
+                            apply_table_friction)
 
 _PUCK, _MALLET, _OWN_END, _FAR_END, _SIDE = 1, 2, 3, 4, 5
 _BITS = {_MALLET: CONTACT_MALLET, _OWN_END: CONTACT_OWN_END, _FAR_END: CONTACT_FAR_END, _SIDE: CONTACT_SIDE}
@@ -34,7 +34,7 @@ class PymunkHockey(Physics):
 
     Parameters
     ----------
-    model : the table, arm and puck (:class:`~trikaya_lite.tasks.planar_hockey.HockeyModel`).
+    model : the table, arm and puck (:class:`~trikaya_lite.tasks.hockey_table.HockeyModel`).
     dt : control period; substeps : physics steps per control period (q_ddot held).
     mallet_position : q -> the mallet's centre (the task's compiled CasADi kinematics).
     """

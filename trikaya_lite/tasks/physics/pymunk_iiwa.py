@@ -22,7 +22,7 @@ import math
 import pymunk
 
 from ..base import State
-from ..planar_hockey import HockeyModel
+from ..hockey_table import HockeyModel
 from .pymunk_hockey import PymunkHockey
 
 _ALL = pymunk.ShapeFilter()
