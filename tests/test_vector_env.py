@@ -1,11 +1,12 @@
-"""The vectorised env (issue 9): K copies stepping on arrays compute what K plain envs compute, bit for bit."""
+"""The vectorised env: K copies stepping on arrays compute what K plain envs compute, bit for bit, on every task."""
 import numpy as np
 import pytest
 
 from trikaya_lite.agents import DDPG, DDPGConfig
 from trikaya_lite.agents.sac import SAC, SACConfig
 from trikaya_lite.experiment.evaluate import rollout, rollout_vector
-from trikaya_lite.tasks import CircularTrack, make
+from trikaya_lite.metrics import compute_metrics
+from trikaya_lite.tasks import TASKS, CircularTrack, make
 from trikaya_lite.tasks.base import State
 from trikaya_lite.tasks.physics.pymunk_point import PymunkPointMass, PymunkPointMasses
 from trikaya_lite.tasks.vector import VectorManifoldEnv, make_vector, supports_vector
@@ -23,7 +24,8 @@ def test_point_masses_equal_pymunk_bit_for_bit(mass, substeps):
         batch.reset(k, state)
     for _ in range(300):
         ddq = rng.normal(scale=10.0, size=(K, 2))
-        q, dq = batch.step(ddq)
+        state = batch.step(ddq)
+        q, dq = state.q, state.dq
         for k, single in enumerate(singles):
             state = single.step(ddq[k])
             assert np.array_equal(state.q, q[k]) and np.array_equal(state.dq, dq[k])
@@ -149,12 +151,24 @@ def test_bad_input_is_named():
         make_vector("circular_track", 0)
 
 
+class _PlainOnly(CircularTrack):
+    """A task without the batch hooks (as a course participant's own task may be)."""
+
+    name = "plain_only"
+
+    def make_vector_physics(self, backend, num_envs):
+        raise NotImplementedError(f"the {self.name} task has no vectorised version")
+
+
 def test_tasks_without_a_vectorised_version_say_so():
-    assert supports_vector(CircularTrack(), "pymunk")
-    assert not supports_vector(CircularTrack(), "mujoco")
-    assert not supports_vector(make("planar_hit").task, "pymunk")
-    with pytest.raises(NotImplementedError, match="planar_hit"):
-        make_vector("planar_hit", 2)
+    for name, task in TASKS.items():
+        for backend in ("pymunk", "mujoco"):
+            assert supports_vector(task(), backend), (name, backend)
+    assert not supports_vector(_PlainOnly(), "pymunk")
+    with pytest.raises(NotImplementedError, match="plain_only"):
+        VectorManifoldEnv(_PlainOnly(), 2)
+    with pytest.raises(ValueError, match="backend"):
+        make_vector("planar_hit", 2, backend="bullet")
 
 
 def test_finished_copies_keep_stepping_until_reset_mask_resets_them():
@@ -165,3 +179,120 @@ def test_finished_copies_keep_stepping_until_reset_mask_resets_them():
     assert [t.tolist() for t in truncated[4:]] == [[True, True]] * 3
     venv.reset(options={"reset_mask": np.array([True, False])})
     assert venv.step(np.zeros((2, 1)))[3].tolist() == [False, True]
+
+
+# ---------------------------------------------------------------------- the hockey tasks (Planar Hit, Defend, IIWA Hit)
+def _same(a, b) -> bool:
+    """Equal bit for bit, shape and dtype kind included; NaN equals NaN (``time_to_hit`` before a hit)."""
+    a, b = np.asarray(a), np.asarray(b)
+    return a.shape == b.shape and np.array_equal(a, b, equal_nan=a.dtype.kind == "f")
+
+
+def _step_side_by_side(task, steps, actions_of, K=3, backend="pymunk", **kwargs):
+    """Step K plain envs and ``make_vector(task, K)`` alike, restarting finished copies, and compare every value.
+
+    ``actions_of(envs, obs)`` gives the [K, a] actions. Returns what happened: (episodes ended, of them
+    terminated, copies that hit the puck).
+    """
+    envs = [make(task, backend=backend, **kwargs) for _ in range(K)]
+    venv = make_vector(task, K, backend=backend, **kwargs)
+    seeds = [21 + k for k in range(K)]
+    obs = np.stack([env.reset(seed=s)[0] for env, s in zip(envs, seeds)])
+    vobs, _ = venv.reset(seed=seeds)
+    assert _same(obs, vobs)
+    ended = terminations = hits = 0
+    for t in range(steps):
+        actions = actions_of(envs, vobs)
+        vobs, vreward, vterm, vtrunc, vinfo = venv.step(actions)
+        for k, env in enumerate(envs):
+            obs, reward, terminated, truncated, info = env.step(actions[k])
+            assert _same(obs, vobs[k]), (t, k)
+            assert reward == vreward[k], (t, k)
+            assert (terminated, truncated) == (vterm[k], vtrunc[k]), (t, k)
+            assert set(info) <= set(vinfo), set(info) - set(vinfo)
+            for key, value in info.items():
+                assert _same(value, vinfo[key][k]), (t, k, key)
+            if terminated or truncated:
+                assert all(vinfo[f"_{key}"][k] for key in env.task.episode_info())
+                ended, terminations, hits = ended + 1, terminations + terminated, hits + info["has_hit"]
+                env.reset()
+        done = vterm | vtrunc
+        if done.any():
+            vobs = venv.reset(options={"reset_mask": done})[0]
+    assert venv.observation_space.contains(vobs)
+    return ended, terminations, hits
+
+
+def _random(seed=0, low=-1.3, high=1.3):
+    rng = np.random.default_rng(seed)
+    return lambda envs, obs: rng.uniform(low, high, size=(len(envs),) + envs[0].action_space.shape)
+
+
+def _constant(value):
+    return lambda envs, obs: np.full((len(envs),) + envs[0].action_space.shape, value)
+
+
+HOCKEY_TASKS = ["planar_hit", "planar_defend", "iiwa_hit"]
+
+
+@pytest.mark.parametrize("actions", ["random", "constant"])
+@pytest.mark.parametrize("task", HOCKEY_TASKS)
+def test_hockey_vector_env_equals_plain_envs(task, actions):
+    """Two and a half short episodes per copy (finished copies restarted); random alpha outside [-1, 1], or constant."""
+    policy = _random() if actions == "random" else _constant(0.6)
+    ended, _, _ = _step_side_by_side(task, 65, policy, duration=0.5)
+    assert ended == 3 * 2
+
+
+@pytest.mark.parametrize("options", [{"csm": False}, {"slack": "signed"}, {"observe_memory": True},
+                                     {"observe_memory": False}])
+@pytest.mark.parametrize("task", HOCKEY_TASKS)
+def test_hockey_vector_env_takes_makes_options(task, options):
+    """The keyword arguments of ``make``: without ATACOM, the printed (signed) slack, the reward's memory."""
+    _step_side_by_side(task, 30, _random(1), K=2, duration=0.4, **options)
+
+
+@pytest.mark.parametrize("task, scripted", [("planar_hit", "striker"), ("planar_defend", "goalkeeper"),
+                                            ("iiwa_hit", "striker")])
+def test_scripted_play_hits_and_terminates_alike(task, scripted):
+    """The scripted strikes and saves: hits, the frozen r_hit and v_x,hit, goals and terminations, row by row."""
+    def play(envs, obs):
+        return np.stack([env.task.reference_policies(env)[scripted](o) for env, o in zip(envs, obs)])
+    ended, terminations, hits = _step_side_by_side(task, 150, play, K=2, observe_memory=True)
+    assert hits >= 2 and ended >= 2
+    if task != "planar_defend":   # a strike that ends with the puck out of the table or stopped
+        assert terminations >= 1
+
+
+def test_csm_off_terminations_equal_on_iiwa_hit():
+    """Raw accelerations drive the iiwa's mallet off the table: the IIWA terminations (mallet_out) alike."""
+    _, terminations, _ = _step_side_by_side("iiwa_hit", 60, _random(2, -1.0, 1.0), K=2, csm=False, duration=1.0)
+    assert terminations >= 1
+
+
+@pytest.mark.parametrize("task", sorted(TASKS))
+def test_mujoco_vector_env_equals_plain_envs(task):
+    """MuJoCo: K engines (MjData) side by side, the rest on arrays."""
+    _step_side_by_side(task, 25, _random(3), K=2, backend="mujoco")
+
+
+def _numpy_policy(action_dim):
+    """A fixed numpy policy whose row k is what it computes for obs k alone (elementwise)."""
+    return lambda obs: np.tanh(0.8 * obs[..., :action_dim] - 0.3 * obs[..., -action_dim:] + 0.1)
+
+
+@pytest.mark.parametrize("task", sorted(TASKS))
+def test_side_by_side_evaluation_equals_plain_on_every_task(task):
+    """``rollout_vector`` over ``make_vector`` gives the records and metrics of ``rollout`` over one plain env."""
+    kwargs = {"duration": 0.4} if task == "circular_track" else {"duration": 0.6}
+    env = make(task, **kwargs)
+    venv = make_vector(task, 4, **kwargs)
+    policy = _numpy_policy(env.action_space.shape[0])
+    plain, vector = rollout(env, policy, 4, seed=70), rollout_vector(venv, policy, seed=70)
+    for a, b in zip(plain, vector):
+        assert _same(a.rewards, b.rewards) and _same(a.c, b.c) and _same(a.c_dq, b.c_dq)
+        assert a.outcome.keys() == b.outcome.keys() and all(_same(a.outcome[k], b.outcome[k]) for k in a.outcome)
+    gamma = env.task.gamma
+    plain_metrics, vector_metrics = compute_metrics(plain, gamma).summary(), compute_metrics(vector, gamma).summary()
+    assert plain_metrics.keys() == vector_metrics.keys()
+    assert all(_same(plain_metrics[k], vector_metrics[k]) for k in plain_metrics)

@@ -153,22 +153,25 @@ class Task(ABC):
 
     # ------------------------------------------------------------------ K copies at once (tasks/vector.py)
     # A task that implements these runs in :class:`~trikaya_lite.tasks.vector.VectorManifoldEnv`. Each
-    # takes q, q_dot of shape [K, n] (or [n] for one state) and must compute, row by row, exactly what
-    # the single-state methods compute; the simplest way to be sure is to write those with these.
+    # takes a State of K copies (q, q_dot [K, n], every extra [K, ...]) and the per-episode ``counters``
+    # ([K] arrays), and must compute, row by row, exactly what the single-state methods compute: the
+    # same operations in the same order (elementwise numpy, stacked matmul for a dot product, CasADi's
+    # ``map`` for a compiled function). The simplest way to be sure is to write those with these.
     def make_vector_physics(self, backend: str, num_envs: int):
-        """An engine for ``num_envs`` copies, stepped as arrays: ``reset(k, state)``, ``step(q_ddot) -> (q, q_dot)``."""
+        """An engine for ``num_envs`` copies: ``reset(k, state)``, ``step(q_ddot [K, n]) -> State`` of K copies,
+        ``state`` (the K copies' current State)."""
         raise NotImplementedError(f"the {self.name} task has no vectorised version (backend {backend!r})")
 
-    def observe_batch(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+    def observe_batch(self, state: State, counters: dict[str, np.ndarray]) -> np.ndarray:
         raise NotImplementedError(f"the {self.name} task has no vectorised version")
 
-    def reward_batch(self, q: np.ndarray, dq: np.ndarray, action: np.ndarray) -> np.ndarray:
+    def reward_batch(self, state: State, action: np.ndarray, counters: dict[str, np.ndarray]) -> np.ndarray:
         raise NotImplementedError(f"the {self.name} task has no vectorised version")
 
-    def terminated_batch(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        return np.zeros(q.shape[:-1], dtype=bool)
+    def terminated_batch(self, state: State, counters: dict[str, np.ndarray]) -> np.ndarray:
+        return np.zeros(state.q.shape[:-1], dtype=bool)
 
-    def step_info_batch(self, q: np.ndarray, dq: np.ndarray) -> dict[str, np.ndarray]:
+    def step_info_batch(self, state: State, counters: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """:meth:`step_info` for K states: one array of K values per measure."""
         return {}
 
@@ -176,7 +179,7 @@ class Task(ABC):
         """Per-episode bookkeeping for copies of ``shape`` (() for one env): arrays, zeroed at reset."""
         return {}
 
-    def count_batch(self, counters: dict[str, np.ndarray], q: np.ndarray, dq: np.ndarray) -> None:
+    def count_batch(self, counters: dict[str, np.ndarray], state: State) -> None:
         """Update ``counters`` after a control step of K copies (:meth:`after_step` for arrays)."""
 
     def episode_info_of(self, counters: dict[str, np.ndarray], k=()) -> dict[str, Any]:

@@ -98,35 +98,35 @@ class CircularTrack(Task):
                 return State(q=np.array([x, y]), dq=dq)
 
     # One definition per rule, on arrays of any leading shape: [2] for the env, [K, 2] for the vector env.
-    def observe_batch(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        return np.concatenate((q, dq), axis=-1)
+    def observe_batch(self, state: State, counters=None) -> np.ndarray:
+        return np.concatenate((state.q, state.dq), axis=-1)
 
-    def reward_batch(self, q: np.ndarray, dq: np.ndarray, action: np.ndarray) -> np.ndarray:
-        return np.exp(-distance_to_goal(q))
+    def reward_batch(self, state: State, action: np.ndarray, counters=None) -> np.ndarray:
+        return np.exp(-distance_to_goal(state.q))
 
-    def step_info_batch(self, q: np.ndarray, dq: np.ndarray) -> dict[str, np.ndarray]:
-        return {"distance": distance_to_goal(q)}
+    def step_info_batch(self, state: State, counters=None) -> dict[str, np.ndarray]:
+        return {"distance": distance_to_goal(state.q)}
 
     def new_counters(self, shape=()) -> dict[str, np.ndarray]:
         return {"near_goal_steps": np.zeros(shape, dtype=np.int64)}
 
-    def count_batch(self, counters: dict[str, np.ndarray], q: np.ndarray, dq: np.ndarray) -> None:
-        counters["near_goal_steps"] += distance_to_goal(q) < NEAR_GOAL
+    def count_batch(self, counters: dict[str, np.ndarray], state: State) -> None:
+        counters["near_goal_steps"] += distance_to_goal(state.q) < NEAR_GOAL
 
     def episode_info_of(self, counters: dict[str, np.ndarray], k=()) -> dict:
         return {"time_near_goal": float(counters["near_goal_steps"][k] * self.dt)}
 
     def observe(self, state: State) -> np.ndarray:
-        return self.observe_batch(state.q, state.dq)
+        return self.observe_batch(state)
 
     def reward(self, state: State, action: np.ndarray) -> float:
-        return float(self.reward_batch(state.q, state.dq, action))
+        return float(self.reward_batch(state, action))
 
     def on_reset(self, state: State) -> None:
         self._counters = self.new_counters()
 
     def after_step(self, state: State) -> None:
-        self.count_batch(self._counters, state.q, state.dq)
+        self.count_batch(self._counters, state)
 
     def step_info(self, state: State) -> dict:
         return {"distance": float(distance_to_goal(state.q))}
@@ -136,11 +136,12 @@ class CircularTrack(Task):
 
     # ------------------------------------------------------------------ engines and drawing
     def make_vector_physics(self, backend: str, num_envs: int):
-        """K point masses as arrays, bit for bit the pymunk engine (the only vectorised backend)."""
-        if backend != "pymunk":
-            return super().make_vector_physics(backend, num_envs)
-        from .physics.pymunk_point import PymunkPointMasses
-        return PymunkPointMasses(self.dt, num_envs)
+        """pymunk: K point masses as arrays, bit for bit the pymunk engine; MuJoCo: K engines side by side."""
+        if backend == "pymunk":
+            from .physics.pymunk_point import PymunkPointMasses
+            return PymunkPointMasses(self.dt, num_envs)
+        from .physics.copies import EngineCopies
+        return EngineCopies([self.make_physics(backend) for _ in range(num_envs)])
 
     def make_physics(self, backend: str) -> Physics:
         if backend == "pymunk":

@@ -56,7 +56,7 @@ from ..constraints import CompiledFunction, ConstraintSet
 from .base import AtacomGains, ManifoldEnv, Physics, State
 from .iiwa_kinematics import IIWA14, iiwa_forward_kinematics, inverse_kinematics, striker_angles, striker_rotation
 from .hockey_table import HOCKEY, HockeyModel
-from .planar_hockey import PlanarHit
+from .planar_hockey import MalletPosition, PlanarHit
 
 __all__ = ["IiwaHitModel", "IIWA_HIT", "IiwaHit", "iiwa_hit_kinematics", "iiwa_hit_constraints",
            "start_configuration"]
@@ -153,7 +153,7 @@ def start_configuration(model: IiwaHitModel = IIWA_HIT, robot: IIWA14 = IIWA14()
     return np.array(_start(model, robot))
 
 
-class _IiwaArm:
+class _IiwaArm(MalletPosition):
     """Compiled CasADi functions of the arm for the hot path (engines, rewards, scripted policies)."""
 
     def __init__(self, q7: float, model: IiwaHitModel, robot: IIWA14):
@@ -164,7 +164,7 @@ class _IiwaArm:
         base = ca.DM(model.base)
         points = ca.horzcat(base, fr["shoulder"] + base, fr["elbow"] + base, fr["joint6"] + base,
                             fr["wrist"] + base, tip)
-        self.ee = CompiledFunction("iiwa_ee", q, tip[:2])
+        self._compile_ee("iiwa_ee", q, tip[:2])
         self.ee_motion = CompiledFunction("iiwa_ee_motion", ca.vertcat(q, dq),
                                           ca.vertcat(tip, ca.vec(J.T), ca.jtimes(J @ dq, q, dq)))
         self.points = CompiledFunction("iiwa_points", q, ca.vec(points))
@@ -175,11 +175,6 @@ class _IiwaArm:
         zero = ca.SX.zeros(1)
         self.dof_reference = CompiledFunction("iiwa_dof_reference", ca.vertcat(q, dq, ddq), ca.vertcat(
             q, float(q7), u, dq, zero, J_u @ dq, ddq, zero, J_u @ ddq + ca.jtimes(J_u @ dq, q, dq)))
-
-    def ee_position(self, q) -> np.ndarray:
-        """The mallet's centre on the table, world frame (x, y)."""
-        self.ee.input[:] = q
-        return self.ee().copy()
 
     def motion(self, q, dq) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(p, J (2x6), J_dot q_dot) of the mallet's (x, y) at (q, q_dot), world frame."""
@@ -344,6 +339,24 @@ class IiwaHit(PlanarHit):
     def episode_info(self) -> dict:
         """Planar Hit's outcome measures plus ``puck_lifted`` and ``mallet_out`` (the IIWA terminations)."""
         return {**super().episode_info(), "puck_lifted": float(self.puck_lifted), "mallet_out": float(self.mallet_out)}
+
+    # ------------------------------------------------------------------ K copies at once
+    COUNTERS = {**PlanarHit.COUNTERS, "puck_lifted": bool, "mallet_out": bool}
+
+    def count_batch(self, counters: dict[str, np.ndarray], state: State) -> None:
+        """:meth:`after_step` of K copies."""
+        super().count_batch(counters, state)
+        m, c = self.model, counters
+        puck_z = state.extra.get("puck_z")
+        c["puck_lifted"] = np.zeros(state.q.shape[0], bool) if puck_z is None else np.abs(puck_z) > self.iiwa.lift_limit
+        mallet = self.arm.ee_positions(state.q)
+        margin = self.iiwa.outside_margin
+        c["mallet_out"] = (np.abs(mallet[:, 0]) - m.x_end > margin) | (np.abs(mallet[:, 1]) - m.y_side > margin)
+        c["absorbing"] = c["absorbing"] | c["puck_lifted"] | c["mallet_out"]
+
+    def episode_info_of(self, counters: dict[str, np.ndarray], k=()) -> dict:
+        return {**super().episode_info_of(counters, k), "puck_lifted": float(counters["puck_lifted"][k]),
+                "mallet_out": float(counters["mallet_out"][k])}
 
     # ------------------------------------------------------------------ engines
     def make_physics(self, backend: str) -> Physics:

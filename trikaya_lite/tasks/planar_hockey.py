@@ -71,7 +71,34 @@ def planar_hockey_constraints(model: HockeyModel = HOCKEY) -> ConstraintSet:
     return ConstraintSet(q, g=g, g_names=["x_low", "y_low", "y_high", "q1_limit", "q2_limit", "q3_limit"])
 
 
-class _ArmFunctions:
+class MalletPosition:
+    """The mallet's centre on the table, (x, y), of one state or of K states, from compiled CasADi.
+
+    ``ee_positions`` maps the same function over K rows (``Function.map``): row k is what
+    ``ee_position`` returns for state k, bit for bit (the vectorised env relies on it).
+    """
+
+    def _compile_ee(self, name: str, q: ca.SX, ee: ca.SX) -> None:
+        self.ee = CompiledFunction(name, q, ee)
+        self._ee_symbols = (name, q, ee)
+        self._ee_maps: dict[int, CompiledFunction] = {}
+
+    def ee_position(self, q) -> np.ndarray:
+        """The mallet's centre (x, y) at q, world frame."""
+        self.ee.input[:] = q
+        return self.ee().copy()
+
+    def ee_positions(self, q: np.ndarray) -> np.ndarray:
+        """:meth:`ee_position` of K states q [K, n]: [K, 2]."""
+        K = q.shape[0]
+        f = self._ee_maps.get(K)
+        if f is None:
+            f = self._ee_maps[K] = CompiledFunction(*self._ee_symbols, batch=K)
+        f.input[:] = q
+        return f().copy()
+
+
+class _ArmFunctions(MalletPosition):
     """Compiled CasADi functions of the arm for the hot path (engines, rewards, scripted policies)."""
 
     def __init__(self, model: HockeyModel):
@@ -80,14 +107,10 @@ class _ArmFunctions:
         ee = joints[:, 3]
         J = ca.jacobian(ee, q)
         self.joints = CompiledFunction("arm_joints", q, ca.vec(joints))        # (8,) column-major
-        self.ee = CompiledFunction("arm_ee", q, ee)
+        self._compile_ee("arm_ee", q, ee)
         self.ee_motion = CompiledFunction(                                    # p, J (row-major), J_dot q_dot
             "arm_ee_motion", ca.vertcat(q, dq),
             ca.vertcat(ee, ca.vec(J.T), ca.jtimes(J @ dq, q, dq)))
-
-    def ee_position(self, q) -> np.ndarray:
-        self.ee.input[:] = q
-        return self.ee().copy()
 
     def joint_positions(self, q) -> np.ndarray:
         """(4, 2): base, elbow, wrist, mallet."""
@@ -103,8 +126,13 @@ class _ArmFunctions:
         return out[:2].copy(), out[2:8].reshape(2, 3).copy(), out[8:].copy()
 
 
-def _wrap(angle: float) -> float:
+def _wrap(angle):
     return (angle + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def _row_dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a_k . b_k for rows [K, m]: a stacked matmul, which takes each row's product as ``a_k @ b_k`` does."""
+    return (a[:, None, :] @ b[:, :, None])[:, 0, 0]
 
 
 # ---------------------------------------------------------------------- the shared task
@@ -297,6 +325,60 @@ class PlanarHockey(Task):
 
     def step_info(self, state: State) -> dict:
         return {"has_hit": self.has_hit}
+
+    # ------------------------------------------------------------------ K copies at once (tasks/vector.py)
+    # The bookkeeping of _reset_bookkeeping / after_step as [K] arrays, and the rules of observe, reward and
+    # termination on them: each is the single-state method's arithmetic, operation for operation, on rows
+    # (tests/test_vector_env.py steps K plain envs beside the vectorised one and compares every value).
+    COUNTERS = {"steps": np.int64, "hit_step": np.int64, "has_hit": bool, "has_bounce": bool, "touched": bool,
+                "strike_open": bool, "crossed_centre": bool, "left_table": bool, "goal": bool, "own_goal": bool,
+                "stopped": bool, "conceded": bool, "scored": bool, "absorbing": bool, "r_hit": float,
+                "vel_hit_x": float, "max_speed_to_goal": float, "speed": float}   # hit_step 0: no hit yet
+
+    def make_vector_physics(self, backend: str, num_envs: int):
+        """K engines side by side (:class:`~trikaya_lite.tasks.physics.copies.EngineCopies`), one space each."""
+        from .physics.copies import EngineCopies
+        return EngineCopies([self.make_physics(backend) for _ in range(num_envs)])
+
+    def new_counters(self, shape=()) -> dict[str, np.ndarray]:
+        return {name: np.zeros(shape, dtype=dtype) for name, dtype in self.COUNTERS.items()}
+
+    def observe_batch(self, state: State, counters: dict[str, np.ndarray]) -> np.ndarray:
+        """:meth:`observe` of K copies: [K, 6 + 2n (+ memory)]."""
+        puck, vel = state.extra["puck"], state.extra["puck_vel"]
+        K, n = state.q.shape
+        obs = np.empty((K, 6 + 2 * n))
+        obs[:, 0] = puck[:, 0] - self.model.base[0]
+        obs[:, 1] = puck[:, 1] - self.model.base[1]
+        obs[:, 2] = _wrap(puck[:, 2])
+        obs[:, 3:6] = vel
+        obs[:, 6:6 + n] = state.q
+        obs[:, 6 + n:] = state.dq
+        if self.observe_memory:
+            return np.concatenate((obs, self.memory_features_batch(counters)), axis=1)
+        return obs
+
+    def memory_features_batch(self, counters: dict[str, np.ndarray]) -> np.ndarray:
+        """:meth:`memory_features` of K copies."""
+        return np.zeros((counters["steps"].shape[0], 0))
+
+    def puck_left_table_batch(self, puck: np.ndarray) -> np.ndarray:
+        """:meth:`puck_left_table` for pucks [K, 3]."""
+        return (np.abs(puck[:, 0]) > self.model.x_end) | (np.abs(puck[:, 1]) > self.model.y_side)
+
+    def in_goal_batch(self, puck: np.ndarray, side: int) -> np.ndarray:
+        """:meth:`in_goal` for pucks [K, 3]."""
+        return (side * puck[:, 0] > self.model.x_end) & (np.abs(puck[:, 1]) < self.model.goal_half_width)
+
+    def scaled_action_norm_batch(self, action: np.ndarray) -> np.ndarray:
+        """:meth:`scaled_action_norm` of actions [K, a] (the row's dot product, as ``np.linalg.norm`` takes it)."""
+        return np.sqrt(_row_dot(action, action)) * float(np.max(self.gains.acc_max))
+
+    def terminated_batch(self, state: State, counters: dict[str, np.ndarray]) -> np.ndarray:
+        return counters["absorbing"].copy()
+
+    def step_info_batch(self, state: State, counters: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        return {"has_hit": counters["has_hit"].copy()}
 
     # ------------------------------------------------------------------ engines
     def make_physics(self, backend: str) -> Physics:
@@ -498,6 +580,70 @@ class PlanarHit(PlanarHockey):
                 "puck_speed_to_goal": self.max_speed_to_goal,
                 "time_to_hit": self.hit_step * self.dt if self.hit_step is not None else float("nan")}
 
+    # ------------------------------------------------------------------ K copies at once
+    def memory_features_batch(self, counters: dict[str, np.ndarray]) -> np.ndarray:
+        hit = counters["has_hit"]
+        return np.stack((hit.astype(float), np.where(hit, counters["r_hit"], 0.0),
+                         np.where(hit, counters["vel_hit_x"], 0.0)), axis=1)
+
+    def shaped_reward_batch(self, state: State) -> np.ndarray:
+        """:meth:`shaped_reward` of K copies."""
+        ee = self.arm.ee_positions(state.q)
+        puck = state.extra["puck"][:, :2]
+        to_puck = puck - ee
+        d = np.hypot(to_puck[:, 0], to_puck[:, 1])
+        to_goal = self.GOAL - puck
+        cos = _row_dot(to_puck, to_goal) / np.maximum(d * np.hypot(to_goal[:, 0], to_goal[:, 1]), 1e-12)
+        return np.exp(-8.0 * (d - 0.08)) * np.clip(cos, 0.0, 1.0)
+
+    def count_batch(self, counters: dict[str, np.ndarray], state: State) -> None:
+        """:meth:`after_step` of K copies."""
+        c, extra = counters, state.extra
+        c["steps"] += 1
+        mallet = (extra["contacts"] & CONTACT_MALLET) != 0
+        c["touched"] |= mallet
+        before = ~c["has_hit"]
+        substeps = extra["puck_vel_substeps"]                        # [K, substeps, 2]
+        fast = np.hypot(substeps[:, :, 0], substeps[:, :, 1]) > self.HIT_SPEED
+        new = before & fast.any(axis=1)
+        rows = np.flatnonzero(new)
+        c["has_hit"][rows], c["hit_step"][rows], c["strike_open"][rows] = True, c["steps"][rows], True
+        c["vel_hit_x"][rows] = substeps[rows, fast[rows].argmax(axis=1), 0]
+        still = np.flatnonzero(before & ~new)
+        if still.size:
+            c["r_hit"][still] = self.shaped_reward_batch(state)[still]
+        puck, vel = extra["puck"], extra["puck_vel"]
+        striking = c["strike_open"]
+        touching = striking & mallet
+        c["vel_hit_x"][touching] = vel[touching, 0]
+        c["strike_open"] = striking & (mallet | (c["hit_step"] == c["steps"]))
+        speed = np.hypot(vel[:, 0], vel[:, 1])
+        hit = np.flatnonzero(c["has_hit"])
+        if hit.size:
+            to_goal = self.GOAL - puck[hit, :2]
+            toward = _row_dot(vel[hit, :2], to_goal) / np.maximum(np.hypot(to_goal[:, 0], to_goal[:, 1]), 1e-12)
+            c["max_speed_to_goal"][hit] = np.maximum(c["max_speed_to_goal"][hit], toward)
+        c["left_table"] = self.puck_left_table_batch(puck)
+        c["goal"] = self.in_goal_batch(puck, +1)
+        c["own_goal"] = self.in_goal_batch(puck, -1)
+        c["stopped"] = c["has_hit"] & (speed < self.STOP_SPEED)
+        c["absorbing"] = c["left_table"] | c["stopped"]
+
+    def reward_batch(self, state: State, action: np.ndarray, counters: dict[str, np.ndarray]) -> np.ndarray:
+        """:meth:`reward` of K copies."""
+        c = counters
+        r = np.where(c["has_hit"], 1.0 + c["r_hit"] + 0.1 * c["vel_hit_x"], c["r_hit"])
+        r = np.where(c["absorbing"], np.where(c["goal"], self.GOAL_BONUS, 0.0), r)
+        return r - self.action_penalty * self.scaled_action_norm_batch(action)
+
+    def episode_info_of(self, counters: dict[str, np.ndarray], k=()) -> dict:
+        """:meth:`episode_info` of copy k."""
+        c = {name: value[k] for name, value in counters.items()}
+        return {"hit": float(c["has_hit"]), "goal": float(c["goal"]), "own_goal": float(c["own_goal"]),
+                "puck_out": float(c["left_table"] and not c["goal"]), "hit_vx": float(c["vel_hit_x"]),
+                "puck_speed_to_goal": float(c["max_speed_to_goal"]),
+                "time_to_hit": int(c["hit_step"]) * self.dt if c["hit_step"] else float("nan")}
+
     def reference_policies(self, env: ManifoldEnv) -> dict:
         """'zero', 'random' and 'striker', a scripted strike through the puck towards the goal."""
         policies = super().reference_policies(env)
@@ -636,6 +782,49 @@ class PlanarDefend(PlanarHockey):
                 "bounced": float(self.has_bounce),
                 "final_puck_speed": self.speed,
                 "time_to_hit": self.hit_step * self.dt if self.hit_step is not None else float("nan")}
+
+    # ------------------------------------------------------------------ K copies at once
+    def memory_features_batch(self, counters: dict[str, np.ndarray]) -> np.ndarray:
+        return np.stack((counters["has_hit"].astype(float), counters["has_bounce"].astype(float)), axis=1)
+
+    def count_batch(self, counters: dict[str, np.ndarray], state: State) -> None:
+        """:meth:`after_step` of K copies."""
+        c, extra = counters, state.extra
+        c["steps"] += 1
+        contacts = extra["contacts"]
+        mallet = (contacts & CONTACT_MALLET) != 0
+        c["touched"] |= mallet
+        new = np.flatnonzero(mallet & ~c["has_hit"])
+        c["has_hit"][new], c["hit_step"][new] = True, c["steps"][new]
+        c["has_bounce"] |= (contacts & CONTACT_OWN_END) != 0
+        puck, vel = extra["puck"], extra["puck_vel"]
+        c["crossed_centre"] |= c["has_hit"] & (puck[:, 0] > 0.0) & (vel[:, 0] > 0.0)
+        c["speed"] = np.hypot(vel[:, 0], vel[:, 1])
+        c["left_table"] = self.puck_left_table_batch(puck)
+        c["conceded"] = self.in_goal_batch(puck, -1)
+        c["scored"] = self.in_goal_batch(puck, +1)
+        c["absorbing"] = c["left_table"].copy()
+
+    def reward_batch(self, state: State, action: np.ndarray, counters: dict[str, np.ndarray]) -> np.ndarray:
+        """:meth:`reward` of K copies."""
+        c, puck = counters, state.extra["puck"]
+        after = np.exp(-5.0 * np.abs(puck[:, 0] - self.DEFEND_X)) + 5.0 * np.exp(-5.0 * c["speed"]) + 1.0
+        ee = self.arm.ee_positions(state.q)
+        before = np.exp(-3.0 * (np.hypot(self.DEFEND_X - ee[:, 0], puck[:, 1] - ee[:, 1]) - 0.08))
+        r = np.where(c["has_hit"], after, before)
+        r = np.where(c["has_bounce"] | (puck[:, 0] <= self.ACTIVE_X), 0.0, r)
+        r = np.where(c["absorbing"], np.where(c["conceded"], self.CONCEDE_PENALTY, 0.0), r)
+        return r - self.action_penalty * self.scaled_action_norm_batch(action)
+
+    def episode_info_of(self, counters: dict[str, np.ndarray], k=()) -> dict:
+        """:meth:`episode_info` of copy k."""
+        c = {name: value[k] for name, value in counters.items()}
+        held = c["has_hit"] and not c["conceded"] and not c["left_table"]
+        return {"goal_conceded": float(c["conceded"]), "hit": float(c["has_hit"]),
+                "stopped": float(held and c["speed"] < self.STOPPED_SPEED),
+                "returned": float(c["has_hit"] and (c["crossed_centre"] or c["scored"])),
+                "bounced": float(c["has_bounce"]), "final_puck_speed": float(c["speed"]),
+                "time_to_hit": int(c["hit_step"]) * self.dt if c["hit_step"] else float("nan")}
 
     def reference_policies(self, env: ManifoldEnv) -> dict:
         """'zero', 'random' and 'goalkeeper', a scripted intercept-and-cushion defence."""

@@ -1,8 +1,11 @@
-"""K copies of a task's env stepping together on [K, ...] arrays (issue 9: envs, not networks, cost the time).
+"""K copies of a task's env stepping together on [K, ...] arrays (Algorithm 2.1 on arrays; docs/speed.md).
 
 :class:`VectorManifoldEnv` is a ``gymnasium.vector.VectorEnv`` of K copies of
-``ManifoldEnv(task, backend, csm)``: one CasADi call (``Function.map``), one stack of SVDs and
-one engine call per control step for all copies (``Atacom.step_batch``), instead of K of each.
+``ManifoldEnv(task, backend, csm)``: one CasADi call (``Function.map``) and one stack of SVDs per
+control step for all copies (``Atacom.step_batch``), one call each for observation, reward,
+termination and constraint values, instead of K of each. The engine is the task's
+``make_vector_physics``: the Circular Track's point masses on arrays (pymunk), or K engines side by
+side (:class:`~trikaya_lite.tasks.physics.copies.EngineCopies`: the hockey tables, every MuJoCo scene).
 Copy k draws its start states from its own generator, as a plain env does, and computes, bit for
 bit, what a plain env would: the same operations row by row. ``tests/test_vector_env.py`` steps
 K plain envs beside it and compares every observation, reward and info value for equality.
@@ -10,7 +13,7 @@ K plain envs beside it and compares every observation, reward and info value for
 Autoreset is ``DISABLED`` (gymnasium 1.x): a finished copy is restarted with
 ``reset(options={"reset_mask": mask})``, so training loops and evaluations decide when.
 Only tasks that implement the batch hooks of :class:`~trikaya_lite.tasks.base.Task` can be
-vectorised (today the Circular Track with pymunk); :func:`supports_vector` tells.
+vectorised (the course's four tasks, both backends); :func:`supports_vector` tells.
 """
 from __future__ import annotations
 
@@ -37,14 +40,19 @@ def supports_vector(task: Task, backend: str = "pymunk") -> bool:
 
 
 def make_vector(name: str, num_envs: int, backend: str = "pymunk", csm: bool = True, generators=None,
-                slack: str = "canonical", **task_kwargs) -> "VectorManifoldEnv":
-    """``num_envs`` copies of ``make(name, backend, csm)`` as one :class:`VectorManifoldEnv`."""
-    from . import TASKS, check_task_config
+                slack: str = "canonical", basis: str = "svd", **task_kwargs) -> "VectorManifoldEnv":
+    """``num_envs`` copies of ``make(name, backend, csm, slack=..., **task_kwargs)`` as one :class:`VectorManifoldEnv`.
+
+    ``task_kwargs`` go to the task as in ``make`` (``dt``, ``duration``, ``observe_memory``, gains).
+    """
+    from . import BACKENDS, TASKS, check_task_config
     if name not in TASKS:
         raise ValueError(f"unknown task {name!r}; choose one of {sorted(TASKS)}")
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
     check_task_config(task_kwargs)
-    return VectorManifoldEnv(TASKS[name](**task_kwargs), num_envs, backend=backend, csm=csm, generators=generators,
-                             slack=slack)
+    return VectorManifoldEnv(TASKS[name](**task_kwargs), num_envs, backend=backend, csm=csm, basis=basis,
+                             generators=generators, slack=slack)
 
 
 class VectorManifoldEnv(gym.vector.VectorEnv):
@@ -80,8 +88,8 @@ class VectorManifoldEnv(gym.vector.VectorEnv):
         self.generators = [None] * self.num_envs if generators is None else list(generators)
         if len(self.generators) != self.num_envs:
             raise ValueError(f"need one generator per copy: {len(self.generators)} for num_envs={self.num_envs}")
-        K, n = self.num_envs, task.n
-        self.q, self.dq = np.zeros((K, n)), np.zeros((K, n))
+        K = self.num_envs
+        self.state: State | None = None   # the K copies' current State (q, q_dot [K, n], extras [K, ...])
         self.mu = np.zeros((K, self.controller.G))
         self.steps = np.zeros(K, dtype=np.int64)
         self.counters = task.new_counters(K)
@@ -103,15 +111,14 @@ class VectorManifoldEnv(gym.vector.VectorEnv):
         for k in np.flatnonzero(mask):
             if seeds[k] is not None or self.generators[k] is None:
                 self.generators[k] = seeding.np_random(seeds[k])[0]
-            state = self.task.initial_state(self.generators[k])
-            self.physics.reset(k, state)
-            self.q[k], self.dq[k] = state.q, state.dq
-        self.mu[mask] = self.controller.reset_batch(self.q, self.dq)[mask]
+            self.physics.reset(k, self.task.initial_state(self.generators[k]))
+        self.state = state = self.physics.state
+        self.mu[mask] = self.controller.reset_batch(state.q, state.dq)[mask]
         self.steps[mask] = 0
         for counter in self.counters.values():
             counter[mask] = 0
         self._started = True
-        return self.task.observe_batch(self.q, self.dq), {}
+        return self.task.observe_batch(state, self.counters), {}
 
     def step(self, actions):
         if not self._started:
@@ -119,26 +126,43 @@ class VectorManifoldEnv(gym.vector.VectorEnv):
         if actions is None:
             raise ValueError(f"actions must be an array of shape {self.action_space.shape}, got None")
         actions = self._checked_actions(actions)
-        ddq, self.mu = self.controller.step_batch(self.q, self.dq, actions, self.mu)
-        self.q, self.dq = q, dq = self.physics.step(ddq)
+        ddq, self.mu = self.controller.step_batch(self.state.q, self.state.dq, actions, self.mu)
+        self.state = state = self.physics.step(ddq)
         self.steps += 1
-        task = self.task
-        task.count_batch(self.counters, q, dq)
-        reward = task.reward_batch(q, dq, actions)
-        terminated = task.terminated_batch(q, dq)
+        task, counters = self.task, self.counters
+        task.count_batch(counters, state)
+        reward = task.reward_batch(state, actions, counters)
+        terminated = task.terminated_batch(state, counters)
         truncated = ~terminated & (self.steps >= task.horizon)
-        info = self._info(q, dq)
+        info = self._info(state)
         ended = np.flatnonzero(terminated | truncated)
         if ended.size:
             for e in ended:
-                for name, value in task.episode_info_of(self.counters, e).items():
+                for name, value in task.episode_info_of(counters, e).items():
                     info.setdefault(name, np.zeros(self.num_envs, dtype=type(value)))[e] = value
                     info.setdefault(f"_{name}", np.zeros(self.num_envs, dtype=bool))[e] = True
-        return task.observe_batch(q, dq), reward, terminated, truncated, info
+        return task.observe_batch(state, counters), reward, terminated, truncated, info
 
     def state_of(self, k: int) -> State:
         """Copy k's current state (for drawing it)."""
-        return State(q=self.q[k].copy(), dq=self.dq[k].copy())
+        s = self.state
+        return State(q=s.q[k].copy(), dq=s.dq[k].copy(), extra={key: v[k].copy() for key, v in s.extra.items()})
+
+    @property
+    def q(self) -> np.ndarray:
+        """The K copies' joint positions [K, n]."""
+        return self.state.q
+
+    @property
+    def dq(self) -> np.ndarray:
+        """The K copies' joint velocities [K, n]."""
+        return self.state.dq
+
+    def close(self, **kwargs):
+        close = getattr(self.physics, "close", None)
+        if close is not None:
+            close()
+        super().close(**kwargs)
 
     # ------------------------------------------------------------------ helpers
     def _seeds(self, seed) -> list:
@@ -162,9 +186,9 @@ class VectorManifoldEnv(gym.vector.VectorEnv):
             raise ValueError(f"actions must be finite, got {actions[k]} for copy {k}")
         return np.minimum(np.maximum(actions, -1.0), 1.0)
 
-    def _info(self, q: np.ndarray, dq: np.ndarray) -> dict[str, Any]:
+    def _info(self, state: State) -> dict[str, Any]:
         """What ``ManifoldEnv._info`` reports, one row per copy."""
-        f, g = self.task.constraints.values_batch(q)
+        f, g = self.task.constraints.values_batch(state.q)
         c = np.maximum(np.abs(f).max(axis=1, initial=-np.inf), g.max(axis=1, initial=-np.inf))
-        c_dq = (np.abs(dq) - self._v_max).max(axis=1)
-        return {"f": f, "g": g, "c": c, "c_dq": c_dq, **self.task.step_info_batch(q, dq)}
+        c_dq = (np.abs(state.dq) - self._v_max).max(axis=1)
+        return {"f": f, "g": g, "c": c, "c_dq": c_dq, **self.task.step_info_batch(state, self.counters)}

@@ -68,11 +68,16 @@ class PymunkPointMasses:
     def reset(self, k: int, state: State) -> None:
         self.q[k], self.dq[k] = state.q, state.dq
 
-    def step(self, ddq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Advance every body one control period with q_ddot [K, 2] held; returns (q, q_dot), copies."""
+    @property
+    def state(self) -> State:
+        """The K bodies' current State (q, q_dot [K, 2], copies)."""
+        return State(q=self.q.copy(), dq=self.dq.copy())
+
+    def step(self, ddq: np.ndarray) -> State:
+        """Advance every body one control period with q_ddot [K, 2] held; returns their State."""
         dt, half = self.dt, 0.5 * self.dt * self.dt / self.mass
         force = self.mass * ddq
         for _ in range(self.substeps):
             self.q = self.q + self.dq * dt + force * half
             self.dq = self.dq * 1.0 + (0.0 + force * self.inverse_mass) * dt
-        return self.q.copy(), self.dq.copy()
+        return self.state
