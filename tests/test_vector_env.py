@@ -296,3 +296,13 @@ def test_side_by_side_evaluation_equals_plain_on_every_task(task):
     plain_metrics, vector_metrics = compute_metrics(plain, gamma).summary(), compute_metrics(vector, gamma).summary()
     assert plain_metrics.keys() == vector_metrics.keys()
     assert all(_same(plain_metrics[k], vector_metrics[k]) for k in plain_metrics)
+
+
+@pytest.mark.parametrize("task", sorted(TASKS))
+def test_training_evaluates_every_task_side_by_side(task):
+    """``Trainer.evaluate`` takes the side-by-side path (``rollout_vector``) on every task, plain and lockstep."""
+    from trikaya_lite.experiment import preset_config
+    from trikaya_lite.experiment.train import RunSpec, vector_eval_env
+    spec = RunSpec(config=preset_config("test"), task=task)
+    venv = vector_eval_env(spec, copies=2)
+    assert isinstance(venv, VectorManifoldEnv) and venv.num_envs == 2 * spec.config.episodes_per_test
