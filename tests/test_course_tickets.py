@@ -406,8 +406,8 @@ def test_identical_records_differ_at_the_last_bit_of_one_reward():
                                            ({"duration": -1.0}, "duration must be a positive number"),
                                            ({"duration": True}, "duration must be a positive number"),
                                            ({"repeats": 0}, "repeats must be a positive integer, got 0"),
-                                           ({"backend": "mujoco"}, "no vectorised version"),
-                                           ({"task": "planar_hit"}, "'planar_hit' with backend 'pymunk' has no")])
+                                           ({"backend": "bullet"}, "backend must be"),
+                                           ({"task": "planar_hitt"}, "unknown task 'planar_hitt'")])
 def test_vector_evaluation_speed_rejects_bad_input(kwargs, match, shipped_ticket):
     with pytest.raises(ValueError, match=match):
         tickets.vector_evaluation_speed(shipped_ticket, **{"task": TASK, "episodes": 2, "duration": 0.1, **kwargs})
