@@ -244,11 +244,12 @@ def test_hockey_vector_env_equals_plain_envs(task, actions):
     assert ended == 3 * 2
 
 
-@pytest.mark.parametrize("options", [{"csm": False}, {"slack": "signed"}, {"observe_memory": True},
-                                     {"observe_memory": False}])
+@pytest.mark.parametrize("option", ["csm off", "signed slack", "memory not as default"])
 @pytest.mark.parametrize("task", HOCKEY_TASKS)
-def test_hockey_vector_env_takes_makes_options(task, options):
+def test_hockey_vector_env_takes_makes_options(task, option):
     """The keyword arguments of ``make``: without ATACOM, the printed (signed) slack, the reward's memory."""
+    options = {"csm off": {"csm": False}, "signed slack": {"slack": "signed"},
+               "memory not as default": {"observe_memory": not TASKS[task].OBSERVE_MEMORY}}[option]
     _step_side_by_side(task, 30, _random(1), K=2, duration=0.4, **options)
 
 
