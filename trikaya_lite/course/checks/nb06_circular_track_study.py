@@ -14,12 +14,6 @@ __all__ = ["check_relative_speed_up", "check_parameter_reduction", "check_read_b
 _STUDY_TASKS = ("circular_track", "planar_hit", "planar_defend", "iiwa_hit")
 
 
-def _epoch_seconds(seeds: dict) -> float:
-    """Mean train_time_s + eval_time_s over the trained epochs (epoch >= 1) of every seed."""
-    return float(np.mean([r["train_time_s"] + r["eval_time_s"] for rows in seeds.values() for r in rows
-                          if r["epoch"] >= 1]))
-
-
 def _mean_of(seeds: dict, key, first: int = 1) -> float:
     """Mean of ``key(row)`` over the epochs >= ``first`` of every seed (the usual mistakes' versions)."""
     return float(np.mean([key(r) for rows in seeds.values() for r in rows if r["epoch"] >= first]))
@@ -48,6 +42,7 @@ def check_relative_speed_up(relative_speed_up) -> int:
     """
     import copy
 
+    from ...experiment import analysis
     from ...pretrained import load_logs
 
     cases = [("hand-made logs", _synthetic_logs())] + [(f"pretrained.load_logs({t!r})", load_logs(t))
@@ -57,7 +52,7 @@ def check_relative_speed_up(relative_speed_up) -> int:
         for branch in ("ticket", "random_short", "full"):
             call = f"relative_speed_up(logs=<{name}>, branch={branch!r})"
             full, mine = logs["full"], logs[branch]
-            t_full, t_branch = _epoch_seconds(full), _epoch_seconds(mine)
+            t_full, t_branch = analysis.epoch_seconds(full), analysis.epoch_seconds(mine)
             expected = 100.0 * (t_full / t_branch - 1.0)
 
             def speed_up(key, first=1, f=full, b=mine):
