@@ -65,7 +65,7 @@ class CircularTrack(Task):
         """With ATACOM: the track's box (Table 5.5). Without it: what the point reaches unpushed.
 
         Without CSM nothing holds the point on the track, and with the track's box a constant push
-        fed the agent inputs of about 110 (issue 15). The bounds here are what an episode of T s
+        fed the agent inputs of about 110 (docs/learning.md). The bounds here are what an episode of T s
         reaches without a sustained push: coasting at the largest start speed v_0 = v_max gives
         |p| <= 1 + v_0 T (exact for the zero policy), and a uniform random acceleration in
         [-a_max, a_max] (the warm-up's actions) moves the velocity as a random walk whose
