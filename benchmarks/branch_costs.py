@@ -8,7 +8,7 @@
 Prints for circular_track, planar_hit, planar_defend and iiwa_hit (pymunk, ATACOM), on one pinned
 core with one torch thread and one BLAS thread:
   * actor / critic parameters and FLOPs per forward (trikaya_lite.pruning.parameter_count, flops);
-  * microseconds per DDPG update (batch 64) on the torch path and on the numpy path (agents/fast.py);
+  * microseconds per DDPG update (batch 64) on the torch path and on the numpy path (agents/numpy_update.py);
   * seconds per thesis epoch (training steps + evaluation episodes, through ``Trainer``, after an untimed
     1,000-step warm-up) with either path. An episode lasts each task's ``horizon`` (the header prints it);
     ``Trainer.evaluate`` runs the Circular Track's episodes side by side in the vectorised env
@@ -42,7 +42,7 @@ from _common import filled_agent, pin_to_one_core, timed
 
 import trikaya_lite as tl
 from trikaya_lite import deploy, pruning
-from trikaya_lite.agents.fast import single_threaded_blas
+from trikaya_lite.agents.numpy_update import single_threaded_blas
 from trikaya_lite.experiment import RunSpec, Trainer, preset_config
 from trikaya_lite.experiment.pipeline import TABLE_5_1, PipelineSpec, default_sparsity
 from trikaya_lite.experiment.results import THESIS

@@ -7,7 +7,7 @@
 On one pinned core with one torch thread and one BLAS thread, for the Circular Track (pymunk,
 ATACOM), hidden [100, 100], [9, 9] and [1, 1]:
   1. microseconds for one DDPG update of K seeds (batch 64 each), five ways: a loop over K torch
-     agents, a loop over K numpy agents (agents/fast.py), torch.func (stack_module_state +
+     agents, a loop over K numpy agents (agents/numpy_update.py), torch.func (stack_module_state +
      functional_call + vmap of grad), batched torch matmuls (baddbmm on [K, ...] stacks, autograd,
      one fused Adam) and the batched numpy update that lockstep uses;
   2. seconds per thesis epoch (1,000 env steps with one update each, scaled x5 to 5,000, and the
@@ -42,7 +42,8 @@ from _common import filled_agent, pin_to_one_core
 import trikaya_lite as tl
 from trikaya_lite.agents import DDPG
 from trikaya_lite.experiment import RunSpec, Trainer, preset_config
-from trikaya_lite.experiment.lockstep import LAYERS, BatchedDDPG, Lockstep
+from trikaya_lite.agents.numpy_update import LAYERS
+from trikaya_lite.experiment.lockstep import BatchedDDPG, Lockstep
 
 HIDDEN = ((100, 100), (9, 9), (1, 1))
 THESIS_STEPS, THESIS_EPISODES = 5000, 25

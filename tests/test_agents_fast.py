@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from trikaya_lite.agents.ddpg import DDPG, DDPGConfig
-from trikaya_lite.agents.fast import NumpyDDPGUpdate
+from trikaya_lite.agents.numpy_update import NumpyDDPGUpdate
 
 
 def filled_agent(hidden, action_layer=2, seed=0, obs_dim=4, action_dim=2, **options):

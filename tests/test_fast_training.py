@@ -50,7 +50,7 @@ def test_bad_backend_is_refused_by_name():
 def test_agent_update_with_numpy_backend_follows_the_torch_backend():
     """Same seed, same replay: the replay draws are the same and so are the first updates (to 1e-6)."""
     ref, fast = filled("torch", actor_delay=2), filled("numpy", actor_delay=2)
-    assert fast._fast is not None and ref._fast is None
+    assert fast._numpy_update is not None and ref._numpy_update is None
     for _ in range(6):
         ref.update()
         fast.update()
@@ -85,7 +85,7 @@ def test_numpy_adam_state_is_saved_in_torch_format_and_resumes_bit_exactly():
         fast.update()
         again.update()
     assert torch.equal(params(again), params(fast))
-    assert again._fast.actor.step == fast._fast.actor.step == 10
+    assert again._numpy_update.actor.step == fast._numpy_update.actor.step == 10
 
 
 def test_deepcopy_and_pickle_give_independent_agents_that_continue_identically():
@@ -94,9 +94,9 @@ def test_deepcopy_and_pickle_give_independent_agents_that_continue_identically()
         fast.update()
     for twin in (copy.deepcopy(fast), pickle.loads(pickle.dumps(fast))):
         # the copy's parameters are views of its own numpy buffers, not of the original's
-        assert twin.actor.l1.weight.data_ptr() == twin._fast.actor.flat.ctypes.data
+        assert twin.actor.l1.weight.data_ptr() == twin._numpy_update.actor.flat.ctypes.data
         assert twin.actor.l1.weight.data_ptr() != fast.actor.l1.weight.data_ptr()
-        assert twin._fast.critic.step == 3 and np.array_equal(twin._fast.critic.adam_v, fast._fast.critic.adam_v)
+        assert twin._numpy_update.critic.step == 3 and np.array_equal(twin._numpy_update.critic.adam_v, fast._numpy_update.critic.adam_v)
     twin, before = copy.deepcopy(fast), params(fast)
     for _ in range(4):
         twin.update()
@@ -111,10 +111,10 @@ def test_load_state_dict_keeps_parameters_views_of_the_numpy_buffer():
     for _ in range(2):
         other.update()
     fast.load_state_dict(other.state_dict())
-    assert np.array_equal(fast._fast.actor.flat, params(other)[:fast._fast.actor.flat.size].numpy())
+    assert np.array_equal(fast._numpy_update.actor.flat[0], params(other)[:fast._numpy_update.actor.flat.size].numpy())
     fast.update()  # the update moves the torch parameters: they are still the buffer
     assert not torch.equal(fast.actor.l3.weight, other.actor.l3.weight)
-    assert np.array_equal(fast._fast.actor.params[4], fast.actor.l3.weight.detach().numpy())
+    assert np.array_equal(fast._numpy_update.actor.params[4][0], fast.actor.l3.weight.detach().numpy())
 
 
 @pytest.mark.parametrize("how", ["slice", "masks"])
@@ -132,7 +132,7 @@ def test_set_networks_rebuilds_the_numpy_update(how):
         for _ in range(4):
             agent.update()
     fast = agents["numpy"]
-    assert fast._fast.actor.tensors[0] is fast.actor.l1.weight  # the new networks are the ones updated
+    assert fast._numpy_update.actor.tensors[0] is fast.actor.l1.weight  # the new networks are the ones updated
     torch.testing.assert_close(params(fast), params(agents["torch"]), atol=1e-6, rtol=1e-5)
     if how == "masks":  # pruned rows stay exactly zero on the numpy path too
         assert torch.count_nonzero(fast.actor.l1.weight[1::2]) == 0
@@ -191,7 +191,7 @@ def test_numpy_backend_runs_blas_on_one_thread():
     """A second OpenBLAS thread made a [100, 100] numpy update 25x slower on a loaded machine."""
     from threadpoolctl import threadpool_info
 
-    from trikaya_lite.agents.fast import single_threaded_blas
+    from trikaya_lite.agents.numpy_update import single_threaded_blas
     assert single_threaded_blas() is True
     assert all(pool["num_threads"] == 1 for pool in threadpool_info() if pool["user_api"] == "blas")
 

@@ -24,9 +24,9 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 import torch
 
-from .fast import numpy_policy
 from .networks import Actor, Critic, check_hidden
 from .noise import make_noise
+from .numpy_update import NumpyDDPGUpdate, numpy_policy
 from .replay import ReplayBuffer
 
 __all__ = ["DDPGConfig", "DDPG"]
@@ -48,7 +48,7 @@ class DDPGConfig:
     lambda * mean(z^2) on the actor's pre-tanh output z to L_actor, which keeps tanh out of its
     float32 saturation (where its gradient is exactly 0); docs/ddpg_and_experiments.md says why.
     ``update_backend`` picks the implementation of the update (Eqs. 3.10, 3.42-3.45): 'torch'
-    (autograd + ``torch.optim.Adam``) or 'numpy' (:mod:`trikaya_lite.agents.fast`: analytic
+    (autograd + ``torch.optim.Adam``) or 'numpy' (:mod:`trikaya_lite.agents.numpy_update`: analytic
     gradients, the same Adam; agrees with 'torch' to ~1e-6 per update and is much cheaper for
     small networks). Checkpoints have the same format for both.
     """
@@ -192,33 +192,32 @@ class DDPG:
         self.critic_optim = torch.optim.Adam(critic.parameters(), lr=cfg.critic_lr, fused=True)
         self._actor_params = list(actor.parameters())
         self._polyak_pairs = self._parameter_pairs()
-        self._build_fast()
+        self._build_numpy_update()
 
-    def _build_fast(self) -> None:
-        """With ``update_backend='numpy'``: the numpy update, its Adam state read from the torch optimisers.
+    def _build_numpy_update(self) -> None:
+        """With ``update_backend='numpy'``: the numpy update (K = 1), its Adam state read from the torch optimisers.
 
         The four networks' parameters become views of one numpy buffer each (values unchanged).
         """
-        self._fast = None
-        if self.config.update_backend == "numpy":
-            from .fast import NumpyDDPGUpdate
-            self._fast = NumpyDDPGUpdate(self)
-            self._fast.load_optimizer_state(self.actor_optim, self.critic_optim)
+        self._numpy_update = NumpyDDPGUpdate(self) if self.config.update_backend == "numpy" else None
 
     def _sync_optimizers(self) -> None:
         """Numpy backend: write its Adam moments and step counts into the torch optimisers' state."""
-        if getattr(self, "_fast", None) is not None:
-            self._fast.save_optimizer_state(self.actor_optim, self.critic_optim)
+        if getattr(self, "_numpy_update", None) is not None:
+            actor, critic = self._numpy_update.optimizer_states(0, self.actor_optim.state_dict(),
+                                                                self.critic_optim.state_dict())
+            self.actor_optim.load_state_dict(actor)
+            self.critic_optim.load_state_dict(critic)
 
     def __getstate__(self) -> dict:
         # copy.deepcopy and pickle: a copied tensor no longer shares the numpy buffer, so the numpy
         # update is rebuilt on the copy from the (synchronised) torch optimiser state
         self._sync_optimizers()
-        return {**self.__dict__, "_fast": None}
+        return {**self.__dict__, "_numpy_update": None}
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
-        self._build_fast()
+        self._build_numpy_update()
 
     @classmethod
     def for_env(cls, env, config: DDPGConfig | None = None, seed: int = 0) -> "DDPG":
@@ -243,11 +242,15 @@ class DDPG:
         """Min-max preprocessing P_minmax of Algorithm 4.1, line 4: the bounds map to [-1, 1]."""
         return (obs - self._centre) / self._half_range
 
-    def act(self, obs) -> np.ndarray:
-        """The deterministic policy alpha = pi_theta(s) (Eq. 3.39), for evaluation."""
+    def _check_obs(self, obs) -> np.ndarray:
         obs = np.asarray(obs, dtype=np.float32)
         if obs.shape != (self.obs_dim,) or not np.isfinite(obs).all():
             raise ValueError(f"observation must be a finite vector of shape ({self.obs_dim},), got {obs!r}")
+        return obs
+
+    def act(self, obs) -> np.ndarray:
+        """The deterministic policy alpha = pi_theta(s) (Eq. 3.39), for evaluation."""
+        obs = self._check_obs(obs)
         with torch.inference_mode():
             return self.actor(self.normalize(torch.from_numpy(obs))).numpy().astype(np.float64)
 
@@ -312,8 +315,8 @@ class DDPG:
         is Eq. 3.43) following the freshly updated critic, then the Polyak step of Eq. 3.10.
         During the first ``actor_delay`` updates only the critic learns.
         """
-        if self._fast is not None:  # update_backend='numpy': the same update in numpy (agents/fast.py)
-            self.last_losses = self._fast.update(batch)
+        if self._numpy_update is not None:  # update_backend='numpy': the same update in numpy (numpy_update.py)
+            self.last_losses = self._numpy_update.update(batch)
             return
         batch = self.replay.sample(self.config.batch_size) if batch is None else batch
         obs_n, next_obs_n = self.normalize(batch["obs"]), self.normalize(batch["next_obs"])
@@ -375,8 +378,9 @@ class DDPG:
         if "actor_optim" in state:
             self.actor_optim.load_state_dict(state["actor_optim"])
             self.critic_optim.load_state_dict(state["critic_optim"])
-            if self._fast is not None:
-                self._fast.load_optimizer_state(self.actor_optim, self.critic_optim)
+            if self._numpy_update is not None:
+                self._numpy_update.load_optimizer_states([self.actor_optim.state_dict()],
+                                                         [self.critic_optim.state_dict()])
         self.updates = int(state.get("updates", 0))
 
     def rng_state(self) -> dict:

@@ -39,7 +39,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from .ddpg import _check_bounds, _check_positive, _check_shapes, check_shared_fields
-from .fast import numpy_policy
+from .numpy_update import numpy_policy
 from .networks import Actor, Critic
 from .noise import GaussianNoise
 from .replay import ReplayBuffer

@@ -9,11 +9,11 @@ initialisation, replay buffer, noise, warm-up generator and training environment
 ``out/seed_<k>`` receives what ``train(config, out/seed_<k>, seed=k)`` writes: run.json,
 log.csv/log.jsonl, checkpoints epoch_000..002, best and last_epoch_NNNN.
 
-The update is the numpy update of :mod:`trikaya_lite.agents.fast` (Eqs. 3.10, 3.42-3.45) with a
-leading seed axis: the matrix products go through ``np.matmul`` on [K, ...] stacks, which calls
-the same BLAS routine per seed as the single-seed update does, and Adam and Polyak are
-elementwise. Exploration uses the torch operations of ``DDPG.act`` seed by seed, evaluation the
-arithmetic of ``DDPG.frozen_policy`` batched. So a seed's numbers are those of the plain
+The update is :class:`trikaya_lite.agents.numpy_update.NumpyDDPGUpdate` (Eqs. 3.10, 3.42-3.45)
+over the K agents, the update a plain ``update_backend='numpy'`` run makes with K = 1: the matrix
+products go through ``np.matmul`` on [K, ...] stacks, and Adam and Polyak are elementwise. This
+module keeps only the loop: sharing the replay buffers, exploring, storing, writing back.
+Exploration uses the torch operations of ``DDPG.act`` seed by seed, evaluation the arithmetic of ``DDPG.frozen_policy`` batched. So a seed's numbers are those of the plain
 ``update_backend='numpy'`` run, whatever K and whichever seeds share the batch: bit for bit where
 BLAS takes the same kernel for a stacked and a single product (Intel Xeon), to ~1e-6 after 300
 updates where it does not (OpenBLAS DYNAMIC_ARCH on AMD EPYC: 5.6e-6, logs 7e-8; see
@@ -21,6 +21,15 @@ updates where it does not (OpenBLAS DYNAMIC_ARCH on AMD EPYC: 5.6e-6, logs 7e-8;
 matmuls with autograd (docs/speed.md). A torch-backend run cannot be reproduced this way (torch
 and numpy round differently, and training amplifies it: 7e-4 apart after 400 updates of
 [100, 100]), so lockstep asks for ``update_backend='numpy'``.
+
+Why two epoch loops (``Trainer.collect``/``run_epoch`` and :class:`Lockstep`), not one over K >= 1:
+the plain loop serves every run, SAC and torch-backend DDPG included, with one gymnasium env; the
+lockstep loop needs K numpy-backend DDPG agents (stacked networks, shared replay arrays) and a
+vectorised env. One loop over K would either force plain runs through :class:`BatchedDDPG` (which
+cannot hold SAC or the torch update) or keep a per-agent branch inside it, i.e. the same two paths
+in one function. So :class:`Lockstep` mirrors ``Trainer`` step for step and reuses its pieces (the
+seeds' ``Trainer`` objects build the agents, envs and random streams and write the folders), and the
+tests check that one seed in lockstep is the plain run.
 
 Resume: every seed restarts from its own last complete epoch; seeds that are behind (an
 interruption while the K checkpoints of an epoch were being written) run alone in lockstep until
@@ -39,7 +48,7 @@ import numpy as np
 import torch
 
 from ..agents import DDPG, DDPGConfig
-from ..agents.fast import adam_step, single_threaded_blas, stacked_policy
+from ..agents.numpy_update import NumpyDDPGUpdate, actor_forward
 from ..metrics import EpisodeRecord, compute_metrics
 from ..tasks.vector import VectorManifoldEnv, supports_vector
 from .evaluate import rollout_vector
@@ -49,140 +58,7 @@ from .train import RunSpec, Trainer, TrainResult, _progress, diverged, vector_ev
 
 __all__ = ["BatchedDDPG", "Lockstep", "check_alike", "check_seeds", "lockstep_config", "train_lockstep"]
 
-LAYERS = ("l1.weight", "l1.bias", "l2.weight", "l2.bias", "l3.weight", "l3.bias")
 REPLAY_FIELDS = ("obs", "action", "reward", "next_obs", "terminated")
-
-
-class _StackedNet:
-    """K Actors or K Critics of one shape as numpy stacks: one [K, P] parameter buffer, layer views.
-
-    The arithmetic is :class:`trikaya_lite.agents.fast._Net`'s with a leading seed axis (Eq. 4.10):
-        h1 = relu(W1 x1 + b1) m1,  h2 = relu(W2 x2 + b2) m2,  out = W3 h2 + b3
-    """
-
-    def __init__(self, nets: list, kind: str):
-        first = nets[0]
-        self.kind, self.action_dim = kind, first.action_dim
-        self.action_layer = getattr(first, "action_layer", None)
-        self.scale = np.float32(getattr(first, "action_scale", 1.0))
-        self.n1 = first.l1.out_features
-        shapes = [tuple(_layer(first, name).shape) for name in LAYERS]
-        self.flat = np.stack([np.concatenate([_layer(net, name).detach().numpy().ravel() for name in LAYERS])
-                              for net in nets]).astype(np.float32)
-        self.flat_grad = np.zeros_like(self.flat)
-        self.params, self.grads, offset = [], [], 0
-        K = len(nets)
-        for shape in shapes:
-            size = int(np.prod(shape))
-            self.params.append(self.flat[:, offset:offset + size].reshape(K, *shape))
-            self.grads.append(self.flat_grad[:, offset:offset + size].reshape(K, *shape))
-            offset += size
-        self.m1 = np.stack([net.mask1.numpy() for net in nets])[:, None, :]
-        self.m2 = np.stack([net.mask2.numpy() for net in nets])[:, None, :]
-        self.adam_m, self.adam_v = np.zeros_like(self.flat), np.zeros_like(self.flat)
-        self._scratch = np.zeros_like(self.flat)
-        self.lr, self.step = 0.0, 0
-
-    def forward(self, x1: np.ndarray, alpha: np.ndarray | None = None):
-        """Output [K, B, a] (actor) or [K, B] (critic) and what the backward pass needs (Eq. 4.10)."""
-        W1, b1, W2, b2, W3, b3 = self.params
-        if self.action_layer == 1:
-            x1 = np.concatenate((x1, alpha), axis=2)
-        z1 = x1 @ W1.transpose(0, 2, 1) + b1[:, None, :]
-        h1 = np.maximum(z1, 0.0) * self.m1
-        x2 = np.concatenate((h1, alpha), axis=2) if self.action_layer == 2 else h1
-        z2 = x2 @ W2.transpose(0, 2, 1) + b2[:, None, :]
-        h2 = np.maximum(z2, 0.0) * self.m2
-        out = h2 @ W3.transpose(0, 2, 1) + b3[:, None, :]
-        if self.kind == "actor":
-            squashed = np.tanh(out)
-            return self.scale * squashed, (x1, z1, x2, z2, h2, squashed, out)
-        return out[:, :, 0], (x1, z1, x2, z2, h2, None, out)
-
-    def backward(self, d_out: np.ndarray, cache, want_input_grad: bool = False, penalty: float = 0.0,
-                 param_grads: bool = True) -> np.ndarray | None:
-        """Gradients of sum(d_out * output) [+ penalty mean(u^2), u pre-tanh], per seed, into ``grads``."""
-        W1, _, W2, _, W3, _ = self.params
-        x1, z1, x2, z2, h2, squashed, pre = cache
-        if self.kind == "actor":
-            d_out = d_out * self.scale * (1.0 - squashed * squashed)  # through sc_a tanh(u)
-            if penalty:
-                d_out = d_out + (2.0 * penalty / pre[0].size) * pre
-        else:
-            d_out = d_out[:, :, None]
-        g = self.grads
-        if param_grads:
-            np.matmul(d_out.transpose(0, 2, 1), h2, out=g[4])
-            g[5][:] = d_out.sum(1)
-        dz2 = (d_out @ W3) * (z2 > 0) * self.m2
-        if param_grads:
-            np.matmul(dz2.transpose(0, 2, 1), x2, out=g[2])
-            g[3][:] = dz2.sum(1)
-        dx2 = dz2 @ W2
-        if not param_grads and self.action_layer == 2:
-            return dx2[:, :, self.n1:]
-        dz1 = dx2[:, :, :self.n1] * (z1 > 0) * self.m1
-        if param_grads:
-            np.matmul(dz1.transpose(0, 2, 1), x1, out=g[0])
-            g[1][:] = dz1.sum(1)
-        if not want_input_grad:
-            return None
-        if self.action_layer == 2:
-            return dx2[:, :, self.n1:]
-        return (dz1 @ W1)[:, :, -self.action_dim:]  # x1 = [s, alpha]: the last columns
-
-    def adam(self, beta1: float = 0.9, beta2: float = 0.999, eps: float = 1e-8) -> None:
-        """One ``torch.optim.Adam`` step per seed, elementwise on the [K, P] buffers (as agents/fast.py)."""
-        self.step += 1
-        adam_step(self.flat, self.flat_grad, self.adam_m, self.adam_v, self._scratch, self.step, self.lr,
-                  beta1, beta2, eps)
-
-    def soft_update_from(self, source: _StackedNet, tau: np.float32) -> None:
-        """theta' <- theta' + tau (theta - theta') for every seed (Eq. 3.10)."""
-        np.subtract(source.flat, self.flat, out=self._scratch)
-        self._scratch *= tau
-        self.flat += self._scratch
-
-    # ------------------------------------------------------------------ to and from the agents
-    def load_adam(self, optimizers: list[dict], lr: float) -> None:
-        """Adam moments and the step count from K torch ``Adam.state_dict()`` (no state: step 0)."""
-        self.lr = lr
-        steps = set()
-        for k, state in enumerate(optimizers):
-            entries = [state["state"].get(i) for i in range(len(LAYERS))]
-            if not any(entries):
-                steps.add(0)
-                continue
-            if not all(entries):
-                raise ValueError(f"seed #{k}: Adam state covers only some {self.kind} parameters")
-            steps.add(int(float(entries[0]["step"])))
-            self.adam_m[k] = np.concatenate([e["exp_avg"].reshape(-1).numpy() for e in entries])
-            self.adam_v[k] = np.concatenate([e["exp_avg_sq"].reshape(-1).numpy() for e in entries])
-        if len(steps) != 1:
-            raise ValueError(f"lockstep needs one {self.kind} Adam step count for all seeds, got {sorted(steps)}")
-        self.step = steps.pop()
-
-    def adam_state(self, k: int, template: dict) -> dict:
-        """Seed k's Adam state in ``torch.optim.Adam.state_dict()`` format (``template``: its param_groups)."""
-        if self.step == 0:
-            return {"state": {}, "param_groups": template["param_groups"]}
-        state, offset = {}, 0
-        for i, view in enumerate(self.params):
-            n = view[k].size
-            state[i] = {"step": torch.tensor(float(self.step), dtype=torch.float32),
-                        "exp_avg": torch.from_numpy(self.adam_m[k, offset:offset + n].reshape(view[k].shape).copy()),
-                        "exp_avg_sq": torch.from_numpy(self.adam_v[k, offset:offset + n].reshape(view[k].shape).copy())}
-            offset += n
-        return {"state": state, "param_groups": template["param_groups"]}
-
-    def network_state(self, k: int, template: dict) -> dict:
-        """Seed k's network ``state_dict`` (masks from ``template``, the agent's own)."""
-        return {**template, **{name: torch.from_numpy(view[k].copy()) for name, view in zip(LAYERS, self.params)}}
-
-
-def _layer(net, name: str) -> torch.Tensor:
-    layer, kind = name.split(".")
-    return getattr(getattr(net, layer), kind)
 
 
 def _spec_without_seed(agent: DDPG) -> dict:
@@ -213,43 +89,28 @@ def check_alike(agents: list[DDPG]) -> None:
 
 
 class BatchedDDPG:
-    """K DDPG agents of one shape trained as one: stacked networks, Adam states and replay buffers.
+    """K DDPG agents of one shape trained as one: the loop's side of lockstep (replay, exploration, write-back).
 
-    Built from the agents (their parameters, Adam states, replay contents and update counts are
-    read), it takes over their replay buffers (``agent.replay`` arrays become views of one [K, ...]
-    buffer; each buffer keeps its own sampling generator) and works on its own copies of the
-    networks; :meth:`write_back` puts the networks, Adam states, update counts and last losses
-    into the agents, which are then what K separate runs would hold (for evaluation, checkpoints).
+    The update is :class:`~trikaya_lite.agents.numpy_update.NumpyDDPGUpdate` over the K agents
+    (stacked copies of their networks and Adam states). This class takes over the agents'
+    replay buffers (``agent.replay`` arrays become views of one [K, ...] buffer; each buffer keeps
+    its own sampling generator), draws each seed's minibatch, explores with each seed's noise,
+    and :meth:`write_back` puts the networks, Adam states, update counts and last losses into the
+    agents, which are then what K separate runs would hold (for evaluation, checkpoints).
     """
 
     def __init__(self, agents: list[DDPG]):
         check_alike(agents)
-        single_threaded_blas()
         first = agents[0]
         self.agents, self.config = list(agents), first.config
-        cfg = self.config
-        self.gamma, self.tau = np.float32(cfg.gamma), np.float32(cfg.tau)
-        self.penalty, self.actor_delay = float(cfg.preactivation_penalty), int(cfg.actor_delay)
-        self.centre, self.half_range = first._centre.numpy(), first._half_range.numpy()
         self.action_scale = first.action_scale
-        states = [agent.state_dict() for agent in agents]  # numpy backend: syncs its Adam state first
-        self.nets = {name: _StackedNet([getattr(a, name) for a in agents], "actor" if "actor" in name else "critic")
-                     for name in DDPG.NETWORKS}
-        self.nets["actor"].load_adam([s["actor_optim"] for s in states], cfg.actor_lr)
-        self.nets["critic"].load_adam([s["critic_optim"] for s in states], cfg.critic_lr)
         updates = {agent.updates for agent in agents}
         if len(updates) != 1:
             raise ValueError(f"lockstep needs agents with one update count, got {sorted(updates)}")
+        self.numpy_update = NumpyDDPGUpdate(self.agents)  # reads each agent's (synchronised) Adam state
         self.updates = updates.pop()
         self.last_losses = [{k: float(v) for k, v in agent.last_losses.items()} for agent in agents]
         self._share_replay()
-        # torch views of each seed's actor (they follow the in-place updates) for exact exploration
-        actor = self.nets["actor"]
-        self._actor_views = [[torch.from_numpy(p[k]) for p in actor.params]
-                             + [torch.from_numpy(actor.m1[k, 0]), torch.from_numpy(actor.m2[k, 0])]
-                             for k in range(len(agents))]
-        self._centre_t, self._half_range_t = first._centre, first._half_range
-        self._explore_out = torch.zeros(len(agents), first.action_dim)
 
     def _share_replay(self) -> None:
         """One [K, capacity, ...] array per replay field; each agent's buffer becomes a view of row k."""
@@ -271,38 +132,35 @@ class BatchedDDPG:
 
     # ------------------------------------------------------------------ acting and storing
     def policy(self, obs: np.ndarray) -> np.ndarray:
-        """alpha_k = pi_theta_k(s_k) for all seeds at once (Eq. 3.39): obs [K, d] -> [K, a] float64.
-
-        The arithmetic of :meth:`DDPG.frozen_policy` (matrix-vector products per seed), bit for bit.
-        """
-        return self.frozen_policy()(obs)
+        """alpha_k = pi_theta_k(s_k) for all seeds at once (Eq. 3.39): obs [K, d] -> [K, a] float64."""
+        return self.numpy_update.policy(obs)
 
     def frozen_policy(self, repeats: int = 1):
         """Every seed's deterministic policy, each for ``repeats`` consecutive rows: obs [K r, d] -> [K r, a].
 
         For the evaluation (the weights do not change during it): seed k acts on rows k r ... k r + r - 1.
         """
-        net = self.nets["actor"]
-        W1, b1, W2, b2, W3, b3 = [np.repeat(p, repeats, axis=0) if repeats > 1 else p for p in net.params]
-        m1, m2 = (np.repeat(m[:, 0], repeats, axis=0) for m in (net.m1, net.m2))
+        update = self.numpy_update
+        arrays = update.policy_arrays(repeats)
 
         def policy(obs):
-            s = (np.asarray(obs, dtype=np.float32) - self.centre) / self.half_range
-            return stacked_policy(s, [W1, W2, W3], [b1, b2, b3], m1, m2, net.scale)
+            return actor_forward(update.normalize(np.asarray(obs, dtype=np.float32)), *arrays)
         return policy
 
     def explore(self, obs: np.ndarray) -> np.ndarray:
         """Behaviour actions clip(pi_k(s_k) + eps_k) with each seed's own noise (Algorithm 4.3, line 9).
 
         pi_k(s_k) is computed seed by seed with the torch operations of ``DDPG.act`` on views of the
-        stacked parameters, so the actions are the plain path's bit for bit. A batched numpy forward
-        (:meth:`policy`) is ~10x cheaper but differs in the last float32 bit, and training amplifies
-        that: 1.7e-3 apart in the parameters after 300 updates of [100, 100], measured.
+        stacked parameters, so the actions are the plain path's bit for bit.
         """
-        x = (torch.from_numpy(np.asarray(obs, dtype=np.float32)) - self._centre_t) / self._half_range_t
-        out, scale = self._explore_out, self.action_scale
+        actor = self.numpy_update.actor
+        first = self.agents[0]
+        x = (torch.from_numpy(np.asarray(obs, dtype=np.float32)) - first._centre) / first._half_range
+        out, scale = torch.zeros(self.size, first.action_dim), self.action_scale
         with torch.inference_mode():
-            for k, (W1, b1, W2, b2, W3, b3, m1, m2) in enumerate(self._actor_views):
+            for k in range(self.size):
+                W1, b1, W2, b2, W3, b3 = (torch.from_numpy(p[k]) for p in actor.params)
+                m1, m2 = torch.from_numpy(actor.m1[k, 0]), torch.from_numpy(actor.m2[k, 0])
                 h1 = torch.mv(W1, x[k]).add_(b1).relu_().mul_(m1)
                 h2 = torch.mv(W2, h1).add_(b2).relu_().mul_(m2)
                 out[k] = torch.mv(W3, h2).add_(b3).tanh_().mul_(scale)
@@ -331,66 +189,32 @@ class BatchedDDPG:
 
     # ------------------------------------------------------------------ learning
     def update(self) -> None:
-        """One DDPG update per seed (Algorithm 4.3, lines 20-24): critic, actor, targets.
+        """One DDPG update per seed (Algorithm 4.3, lines 20-24), each on a minibatch from its own buffer.
 
-        Critic step on Eq. 3.44 with the target of Eq. 3.45, actor step on Eq. 3.42 through the
-        updated critic (gradient Eq. 3.43; not during the first ``actor_delay`` updates), Polyak
-        step of Eq. 3.10. Each seed draws its minibatch from its own buffer with its own generator.
+        Each seed draws its minibatch with its own generator; the update itself (Eqs. 3.10,
+        3.42-3.45) is :meth:`NumpyDDPGUpdate.update_stacked`.
         """
         idx = np.stack([r.sample_indices(self.config.batch_size) for r in self.replays])
         batch = {name: getattr(self, name)[self._rows, idx] for name in REPLAY_FIELDS}
-        s, s_next = self._normalize(batch["obs"]), self._normalize(batch["next_obs"])
-        size = np.float32(s.shape[1])
-        nets = self.nets
-        next_alpha, _ = nets["actor_target"].forward(s_next)
-        next_q, _ = nets["critic_target"].forward(s_next, next_alpha)
-        y = batch["reward"] + self.gamma * (1.0 - batch["terminated"]) * next_q
-        q, cache = nets["critic"].forward(s, batch["action"])
-        critic_losses = np.mean((q - y) ** 2, axis=1)
-        nets["critic"].backward(2.0 * (q - y) / size, cache)
-        nets["critic"].adam()
-        actor_losses = self._actor_step(s, size) if self.updates >= self.actor_delay else None
-        nets["actor_target"].soft_update_from(nets["actor"], self.tau)
-        nets["critic_target"].soft_update_from(nets["critic"], self.tau)
+        self.last_losses = self.numpy_update.update_stacked(batch, self.updates)
         self.updates += 1
-        if actor_losses is None:
-            self.last_losses = [{"critic": float(c)} for c in critic_losses]
-        else:
-            self.last_losses = [{"critic": float(c), "actor": a} for c, a in zip(critic_losses, actor_losses)]
-
-    def _actor_step(self, s: np.ndarray, size: np.float32) -> list[float]:
-        """L = -mean Q(s, pi(s)) [+ lambda mean u^2] per seed through the updated critic (Eqs. 3.42-3.43)."""
-        actor, critic = self.nets["actor"], self.nets["critic"]
-        alpha, actor_cache = actor.forward(s)
-        q_pi, critic_cache = critic.forward(s, alpha)
-        d_alpha = critic.backward(np.full_like(q_pi, -1.0 / size), critic_cache, want_input_grad=True,
-                                  param_grads=False)
-        actor.backward(d_alpha, actor_cache, penalty=self.penalty)
-        actor.adam()
-        pre = actor_cache[-1].reshape(self.size, -1)
-        q_mean = np.mean(q_pi, axis=1)
-        if not self.penalty:
-            return [float(-q) for q in q_mean]
-        return [float(-q + self.penalty * p) for q, p in zip(q_mean, np.mean(pre * pre, axis=1))]
-
-    def _normalize(self, obs: np.ndarray) -> np.ndarray:
-        """P_minmax of Algorithm 4.1, line 4, as :meth:`DDPG.normalize`."""
-        return (obs - self.centre) / self.half_range
 
     def write_back(self) -> None:
         """Networks, Adam states, update counts and last losses into the K agents."""
+        nets = self.numpy_update.nets
         for k, agent in enumerate(self.agents):
             state = agent.state_dict(optimizers=False)
             for name in DDPG.NETWORKS:
-                state[name] = self.nets[name].network_state(k, state[name])
-            state["actor_optim"] = self.nets["actor"].adam_state(k, agent.actor_optim.state_dict())
-            state["critic_optim"] = self.nets["critic"].adam_state(k, agent.critic_optim.state_dict())
+                state[name] = nets[name].network_state(k, state[name])
+            state["actor_optim"], state["critic_optim"] = self.numpy_update.optimizer_states(
+                k, agent.actor_optim.state_dict(), agent.critic_optim.state_dict())
             state["updates"] = self.updates
             agent.load_state_dict(state)
             agent.last_losses = dict(self.last_losses[k])
 
     def parameters_finite(self) -> list[bool]:
-        return [all(np.isfinite(net.flat[k]).all() for net in self.nets.values()) for k in range(self.size)]
+        nets = self.numpy_update.nets.values()
+        return [all(np.isfinite(net.flat[k]).all() for net in nets) for k in range(self.size)]
 
 
 class Lockstep:
@@ -561,7 +385,7 @@ def lockstep_config(config: DDPGConfig | str | None = None) -> DDPGConfig:
         what = f"config must be a DDPGConfig or a preset name, got {type(config).__name__}"
         raise ValueError(f"lockstep supports DDPG only: {what}")  # noqa: TRY004 - the CLI reports ValueErrors
     if config.update_backend != "numpy":
-        raise ValueError(f"lockstep trains with the numpy update (agents/fast.py) batched over seeds, so "
+        raise ValueError(f"lockstep trains with the numpy update (agents/numpy_update.py) batched over seeds, so "
                          f"config.update_backend must be 'numpy', got {config.update_backend!r}; the torch "
                          f"update rounds differently and a lockstep run could not reproduce it")
     return config

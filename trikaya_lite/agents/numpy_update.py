@@ -1,0 +1,400 @@
+"""The DDPG update and the actor's forward pass in numpy, for K >= 1 agents of one shape at once.
+
+In eager PyTorch a DDPG update of a [9, 9] ticket costs about as much as one of [100, 100]: the
+time goes to dispatch, not to arithmetic. This module does the update of
+:meth:`trikaya_lite.agents.DDPG.update` with analytic gradients on float32 arrays, so the cost
+follows the network's size. It is the one numpy implementation of DDPG's equations:
+
+    :meth:`NumpyDDPGUpdate.bellman_target`  y = r + gamma (1 - d) Q'(s', pi'(s'))           (Eq. 3.45)
+    :meth:`NumpyDDPGUpdate.critic_step`     Adam step on mean (Q(s, a) - y)^2              (Eq. 3.44)
+    :meth:`NumpyDDPGUpdate.actor_step`      Adam step on -mean Q(s, pi(s)) via the new critic (Eqs. 3.42-3.43)
+    :meth:`NumpyDDPGUpdate.polyak_step`     theta' <- theta' + tau (theta - theta')          (Eq. 3.10)
+    :func:`actor_forward`                   sc_a tanh(W3 h2 + b3) of Eq. 4.10, for acting (evaluation,
+                                            exploration, lockstep); :func:`numpy_policy` wraps it
+
+Adam is ``torch.optim.Adam``'s (:func:`adam_step`). The networks of K agents live in
+:class:`StackedNetworks`: one [K, P] float32 buffer per network kind with layer views [K, out, in],
+so every matrix product is ``np.matmul`` on a [K, ...] stack. With K = 1 (``DDPG(update_backend=
+'numpy')``) the agent's torch parameters *are* row 0 of that buffer (``tensor.numpy()`` shares
+memory); with K > 1 (:mod:`trikaya_lite.experiment.lockstep`) the stacks are copies, written back
+to the agents after each epoch. Seed k's arithmetic is the same whatever K, so a seed trained with
+others is its plain run (bit for bit where BLAS takes the same kernel for each slice of a stack).
+
+Forward pass of both networks (Eq. 4.10), with row masks m1, m2:
+    h1 = relu(W1 x1 + b1) m1,  h2 = relu(W2 x2 + b2) m2,  out = W3 h2 + b3
+    actor: x1 = s, x2 = h1, alpha = sc_a tanh(out);  critic: x1 = s, x2 = [h1, alpha] (action at
+    layer 2, the reference) or x1 = [s, alpha], x2 = h1 (action at layer 1); Q = out.
+"""
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+__all__ = ["LAYERS", "NumpyDDPGUpdate", "StackedNetworks", "actor_forward", "adam_step", "numpy_policy",
+           "single_threaded_blas"]
+
+LAYERS = ("l1.weight", "l1.bias", "l2.weight", "l2.bias", "l3.weight", "l3.bias")
+REPLAY_FIELDS = ("obs", "action", "reward", "next_obs", "terminated")
+
+
+def single_threaded_blas() -> bool:
+    """Run numpy's BLAS on one thread, as ``torch.set_num_threads(1)`` does for the torch path.
+
+    At these matrix sizes a second BLAS thread only adds synchronisation, and on a loaded machine
+    it costs 25x (17 ms instead of 0.66 ms per [100, 100] update, measured; docs/speed.md).
+    Uses threadpoolctl; returns False when no BLAS pool was found to limit.
+    """
+    from threadpoolctl import threadpool_info, threadpool_limits
+    threadpool_limits(limits=1, user_api="blas")
+    return any(info["user_api"] == "blas" for info in threadpool_info())
+
+
+def adam_step(flat, grad, m, v, scratch, step: int, lr, beta1: float = 0.9, beta2: float = 0.999,
+              eps: float = 1e-8) -> None:
+    """``torch.optim.Adam``'s update, elementwise and in place on arrays of any shape ([P] or [K, P]).
+
+    m <- b1 m + (1 - b1) g,  v <- b2 v + (1 - b2) g^2,
+    flat <- flat - lr / (1 - b1^t) * m / (sqrt(v) / sqrt(1 - b2^t) + eps)      (torch's operation order)
+    """
+    bias1, bias2 = 1.0 - beta1 ** step, 1.0 - beta2 ** step
+    m *= beta1
+    m += (1.0 - beta1) * grad
+    v *= beta2
+    np.multiply(grad, grad, out=scratch)
+    v += (1.0 - beta2) * scratch
+    np.sqrt(v, out=scratch)
+    scratch *= 1.0 / np.sqrt(bias2)
+    scratch += eps
+    np.divide(m, scratch, out=scratch)
+    scratch *= lr / bias1
+    flat -= scratch
+
+
+# ---------------------------------------------------------------------------------------------- acting
+def actor_forward(s: np.ndarray, W: list, b: list, m1, m2, scale) -> np.ndarray:
+    """The actor's policy sc_a tanh(W3 h2 + b3) on normalised observations (Eqs. 3.39 and 4.10), float64.
+
+    ``s`` is one observation [d] (one matrix-vector product per layer) or R of them [R, d] (one
+    matrix-vector product per row, so row r is bit for bit the policy of s[r]; one matrix product
+    for the batch would round differently). For a stack the weights are [R, out, in] (one network
+    per row, as in lockstep) or [out, in] (one network for all rows), biases and masks [R, out] or [out].
+    """
+    if s.ndim == 1:
+        h1 = np.maximum(W[0] @ s + b[0], 0.0) * m1
+        h2 = np.maximum(W[1] @ h1 + b[1], 0.0) * m2
+        return (scale * np.tanh(W[2] @ h2 + b[2])).astype(np.float64)
+    x = s[:, :, None]
+    h1 = np.maximum(W[0] @ x + b[0][..., None], 0.0) * m1[..., None]
+    h2 = np.maximum(W[1] @ h1 + b[1][..., None], 0.0) * m2[..., None]
+    return (scale * np.tanh(W[2] @ h2 + b[2][..., None]))[:, :, 0].astype(np.float64)
+
+
+def numpy_policy(W: list, b: list, m1, m2, centre, half_range, scale):
+    """A numpy copy of an actor's deterministic policy obs -> alpha (Eqs. 3.39 and 4.10): :func:`actor_forward`.
+
+    ``W``, ``b``: the three layers' float32 weights and biases (copied); m1, m2 the row masks;
+    observations are min-max normalised with ``centre`` and ``half_range`` (Algorithm 4.1, line 4).
+    Takes one observation [d] or a batch [B, d] (row b bit for bit the policy of obs[b]).
+    """
+    W, b = [np.array(w, dtype=np.float32) for w in W], [np.array(v, dtype=np.float32) for v in b]
+    m1, m2 = np.array(m1, dtype=np.float32), np.array(m2, dtype=np.float32)
+    centre, half_range, scale = np.array(centre), np.array(half_range), np.float32(scale)
+
+    def policy(obs) -> np.ndarray:
+        return actor_forward((np.asarray(obs, dtype=np.float32) - centre) / half_range, W, b, m1, m2, scale)
+    return policy
+
+
+# ---------------------------------------------------------------------------------------------- networks
+def _layer(net, name: str) -> torch.Tensor:
+    layer, kind = name.split(".")
+    return getattr(getattr(net, layer), kind)
+
+
+class StackedNetworks:
+    """K Actors or K Critics of one shape as numpy stacks: one [K, P] buffer, layer views [K, out, in].
+
+    ``share=True`` (K = 1 only) makes the torch parameters of ``nets[0]`` views of row 0, so an
+    update here is an update of the torch network; otherwise the stacks are copies. Gradient and
+    Adam buffers have the parameters' layout; ``lr`` is Adam's learning rate (0 for targets).
+    """
+
+    def __init__(self, nets: list, kind: str, lr: float = 0.0, share: bool = False):
+        if share and len(nets) != 1:
+            raise ValueError(f"only one network can share its parameters with the stack, got {len(nets)}")
+        first = nets[0]
+        self.kind, self.action_dim = kind, first.action_dim
+        self.action_layer = getattr(first, "action_layer", None)
+        self.scale = np.float32(getattr(first, "action_scale", 1.0))
+        self.n1 = first.l1.out_features
+        K = len(nets)
+        self.flat = np.stack([np.concatenate([_layer(net, name).detach().numpy().ravel() for name in LAYERS])
+                              for net in nets]).astype(np.float32)
+        self.flat_grad = np.zeros_like(self.flat)
+        self.tensors = [_layer(first, name) for name in LAYERS] if share else None
+        self.params, self.grads, offset = [], [], 0
+        for i, name in enumerate(LAYERS):
+            shape = tuple(_layer(first, name).shape)
+            size = int(np.prod(shape))
+            self.params.append(self.flat[:, offset:offset + size].reshape(K, *shape))
+            self.grads.append(self.flat_grad[:, offset:offset + size].reshape(K, *shape))
+            if share:
+                self.tensors[i].data = torch.from_numpy(self.params[i][0])
+            offset += size
+        self.m1 = np.stack([net.mask1.numpy() for net in nets])[:, None, :]
+        self.m2 = np.stack([net.mask2.numpy() for net in nets])[:, None, :]
+        self.adam_m, self.adam_v = np.zeros_like(self.flat), np.zeros_like(self.flat)
+        self._scratch = np.zeros_like(self.flat)
+        self.lr, self.step = lr, 0
+
+    @property
+    def size(self) -> int:
+        return self.flat.shape[0]
+
+    def forward(self, x1: np.ndarray, alpha: np.ndarray | None = None):
+        """Output [K, B, a] (actor) or [K, B] (critic) and what the backward pass needs (Eq. 4.10)."""
+        W1, b1, W2, b2, W3, b3 = self.params
+        if self.action_layer == 1:
+            x1 = np.concatenate((x1, alpha), axis=2)
+        z1 = x1 @ W1.transpose(0, 2, 1) + b1[:, None, :]
+        h1 = np.maximum(z1, 0.0) * self.m1
+        x2 = np.concatenate((h1, alpha), axis=2) if self.action_layer == 2 else h1
+        z2 = x2 @ W2.transpose(0, 2, 1) + b2[:, None, :]
+        h2 = np.maximum(z2, 0.0) * self.m2
+        out = h2 @ W3.transpose(0, 2, 1) + b3[:, None, :]
+        if self.kind == "actor":
+            squashed = np.tanh(out)
+            return self.scale * squashed, (x1, z1, x2, z2, h2, squashed, out)
+        return out[:, :, 0], (x1, z1, x2, z2, h2, None, out)
+
+    def backward(self, d_out: np.ndarray, cache, want_input_grad: bool = False, penalty: float = 0.0,
+                 param_grads: bool = True) -> np.ndarray | None:
+        """Gradients of sum(d_out * output) [+ penalty mean(u^2), u pre-tanh], per network, into ``grads``.
+
+        Optionally returns d/d alpha (critics); ``param_grads=False`` computes only that.
+        """
+        W1, _, W2, _, W3, _ = self.params
+        x1, z1, x2, z2, h2, squashed, pre = cache
+        if self.kind == "actor":
+            d_out = d_out * self.scale * (1.0 - squashed * squashed)  # through sc_a tanh(u)
+            if penalty:
+                d_out = d_out + (2.0 * penalty / pre[0].size) * pre
+        else:
+            d_out = d_out[:, :, None]
+        g = self.grads
+        if param_grads:
+            np.matmul(d_out.transpose(0, 2, 1), h2, out=g[4])
+            g[5][:] = d_out.sum(1)
+        dz2 = (d_out @ W3) * (z2 > 0) * self.m2
+        if param_grads:
+            np.matmul(dz2.transpose(0, 2, 1), x2, out=g[2])
+            g[3][:] = dz2.sum(1)
+        dx2 = dz2 @ W2
+        if not param_grads and self.action_layer == 2:
+            return dx2[:, :, self.n1:]
+        dz1 = dx2[:, :, :self.n1] * (z1 > 0) * self.m1
+        if param_grads:
+            np.matmul(dz1.transpose(0, 2, 1), x1, out=g[0])
+            g[1][:] = dz1.sum(1)
+        if not want_input_grad:
+            return None
+        if self.action_layer == 2:
+            return dx2[:, :, self.n1:]
+        return (dz1 @ W1)[:, :, -self.action_dim:]  # x1 = [s, alpha]: the last columns
+
+    def adam(self, beta1: float = 0.9, beta2: float = 0.999, eps: float = 1e-8) -> None:
+        """One ``torch.optim.Adam`` step (default betas, no weight decay) per network, on the flat gradients."""
+        self.step += 1
+        adam_step(self.flat, self.flat_grad, self.adam_m, self.adam_v, self._scratch, self.step, self.lr,
+                  beta1, beta2, eps)
+
+    # ------------------------------------------------------------------ Adam state in torch's format
+    def load_adam(self, optimizers: list[dict]) -> None:
+        """Adam moments and the step count from K ``torch.optim.Adam.state_dict()`` (no state: step 0)."""
+        steps = set()
+        for k, state in enumerate(optimizers):
+            entries = [state["state"].get(i) for i in range(len(LAYERS))]
+            if not any(entries):
+                self.adam_m[k], self.adam_v[k] = 0.0, 0.0
+                steps.add(0)
+                continue
+            if not all(entries):
+                raise ValueError(f"network #{k}: the Adam state covers only some {self.kind} parameters")
+            steps.add(int(float(entries[0]["step"])))
+            self.adam_m[k] = np.concatenate([e["exp_avg"].detach().reshape(-1).numpy() for e in entries])
+            self.adam_v[k] = np.concatenate([e["exp_avg_sq"].detach().reshape(-1).numpy() for e in entries])
+        if len(steps) != 1:
+            raise ValueError(f"the {self.kind}s need one Adam step count, got {sorted(steps)}")
+        self.step = steps.pop()
+
+    def adam_state(self, k: int, template: dict) -> dict:
+        """Network k's Adam state in ``torch.optim.Adam.state_dict()`` format (``template``: its param_groups).
+
+        No state at all before the first step, as in torch.
+        """
+        if self.step == 0:
+            return {"state": {}, "param_groups": template["param_groups"]}
+        state, offset = {}, 0
+        for i, view in enumerate(self.params):
+            n = view[k].size
+            state[i] = {"step": torch.tensor(float(self.step), dtype=torch.float32),
+                        "exp_avg": torch.from_numpy(self.adam_m[k, offset:offset + n].reshape(view[k].shape).copy()),
+                        "exp_avg_sq": torch.from_numpy(self.adam_v[k, offset:offset + n].reshape(view[k].shape).copy())}
+            offset += n
+        return {"state": state, "param_groups": template["param_groups"]}
+
+    def network_state(self, k: int, template: dict) -> dict:
+        """Network k's ``state_dict`` (masks from ``template``, the agent's own)."""
+        return {**template, **{name: torch.from_numpy(view[k].copy()) for name, view in zip(LAYERS, self.params)}}
+
+
+# ---------------------------------------------------------------------------------------------- the update
+NETWORKS = ("actor", "critic", "actor_target", "critic_target")
+
+
+class NumpyDDPGUpdate:
+    """DDPG's update (Algorithm 4.3, lines 20-24) for K >= 1 agents of one shape and one config.
+
+    ``NumpyDDPGUpdate(agent)``: K = 1, working in place on the agent's torch parameters (which
+    become views of the stacks, values unchanged), with its own Adam moments read from the
+    agent's optimisers; :meth:`update` is what ``DDPG(update_backend='numpy').update`` does.
+    ``NumpyDDPGUpdate([agent_1, ..., agent_K])``: copies of the K agents' networks and Adam
+    states; :meth:`update_stacked` takes [K, B, ...] minibatches; :meth:`adam_state` and
+    :meth:`network_state` give seed k's state back in torch format. Building it sets numpy's BLAS
+    to one thread (:func:`single_threaded_blas`).
+    """
+
+    def __init__(self, agents):
+        single_threaded_blas()
+        share = not isinstance(agents, (list, tuple))
+        agents = [agents] if share else list(agents)
+        first = agents[0]
+        cfg = self.config = first.config
+        self.gamma, self.tau = np.float32(cfg.gamma), np.float32(cfg.tau)
+        self.penalty, self.actor_delay = float(cfg.preactivation_penalty), int(cfg.actor_delay)
+        self.centre, self.half_range = first._centre.numpy(), first._half_range.numpy()
+        lrs = {"actor": cfg.actor_lr, "critic": cfg.critic_lr}
+        self.nets = {name: StackedNetworks([getattr(a, name) for a in agents], "critic" if "critic" in name else "actor",
+                                           lrs.get(name, 0.0), share) for name in NETWORKS}
+        self.actor, self.critic = self.nets["actor"], self.nets["critic"]
+        self.actor_target, self.critic_target = self.nets["actor_target"], self.nets["critic_target"]
+        self.agent = first if share else None
+        states = [(a.actor_optim.state_dict(), a.critic_optim.state_dict()) if share else
+                  (lambda s: (s["actor_optim"], s["critic_optim"]))(a.state_dict()) for a in agents]
+        self.load_optimizer_states([s[0] for s in states], [s[1] for s in states])
+
+    @property
+    def size(self) -> int:
+        return self.actor.size
+
+    def load_optimizer_states(self, actor_states: list[dict], critic_states: list[dict]) -> None:
+        """Adam moments and steps from the K actor and K critic ``torch.optim.Adam.state_dict()``."""
+        self.actor.load_adam(actor_states)
+        self.critic.load_adam(critic_states)
+
+    def optimizer_states(self, k: int, actor_template: dict, critic_template: dict) -> tuple[dict, dict]:
+        """Agent k's actor and critic Adam ``state_dict()`` (templates: the agent's own, for param_groups)."""
+        return self.actor.adam_state(k, actor_template), self.critic.adam_state(k, critic_template)
+
+    def normalize(self, obs: np.ndarray) -> np.ndarray:
+        """P_minmax of Algorithm 4.1, line 4, as :meth:`DDPG.normalize`."""
+        return (obs - self.centre) / self.half_range
+
+    # ------------------------------------------------------------------ the steps, top to bottom
+    def update(self, batch: dict | None = None) -> dict[str, float]:
+        """K = 1: one update of the shared agent on ``batch`` ([B, ...]; None: drawn from its replay buffer)."""
+        agent = self.agent
+        if agent is None:
+            raise ValueError(f"update() is the one-agent update; this one holds {self.size} agents: "
+                             f"use update_stacked")
+        if batch is None:
+            idx = agent.replay.sample_indices(self.config.batch_size)
+            batch = {name: getattr(agent.replay, name)[idx] for name in REPLAY_FIELDS}
+        batch = {k: (v.numpy() if isinstance(v, torch.Tensor) else v)[None] for k, v in batch.items()}
+        losses = self.update_stacked(batch, agent.updates)[0]
+        agent.updates += 1
+        return losses
+
+    def update_stacked(self, batch: dict, updates: int) -> list[dict[str, float]]:
+        """One update of each of the K agents on its minibatch (arrays [K, B, ...]) after ``updates`` updates.
+
+        Critic step on Eq. 3.44 with the target of Eq. 3.45, actor step on Eq. 3.42 through the
+        updated critic (gradient Eq. 3.43; not during the first ``actor_delay`` updates), Polyak
+        step of Eq. 3.10. Returns each agent's losses.
+        """
+        s, s_next = self.normalize(batch["obs"]), self.normalize(batch["next_obs"])
+        y = self.bellman_target(batch["reward"], s_next, batch["terminated"])
+        critic_losses = self.critic_step(s, batch["action"], y)
+        actor_losses = self.actor_step(s) if updates >= self.actor_delay else None
+        self.polyak_step()
+        if actor_losses is None:
+            return [{"critic": float(c)} for c in critic_losses]
+        return [{"critic": float(c), "actor": float(a)} for c, a in zip(critic_losses, actor_losses)]
+
+    def bellman_target(self, reward, s_next, terminated) -> np.ndarray:
+        """y = r + gamma (1 - terminated) Q_phi'(s', pi_theta'(s')) (Eqs. 3.12 and 3.45), [K, B].
+
+        A terminated transition has no successor value; a truncated one (time limit) keeps it.
+        ``s_next`` is normalised.
+        """
+        next_alpha, _ = self.actor_target.forward(s_next)
+        next_q, _ = self.critic_target.forward(s_next, next_alpha)
+        return reward + self.gamma * (1.0 - terminated) * next_q
+
+    def critic_step(self, s, action, y) -> np.ndarray:
+        """One Adam step on L_critic(phi) = mean (Q_phi(s, alpha) - y)^2 (Eqs. 3.11 and 3.44); losses [K] before it."""
+        size = np.float32(s.shape[1])
+        q, cache = self.critic.forward(s, action)
+        losses = np.mean((q - y) ** 2, axis=1)
+        self.critic.backward(2.0 * (q - y) / size, cache)
+        self.critic.adam()
+        return losses
+
+    def actor_step(self, s) -> np.ndarray:
+        """One Adam step on L_actor = -mean Q_phi(s, pi_theta(s)) [+ lambda mean z^2] (Eqs. 3.42-3.43); losses [K].
+
+        The gradient (Eq. 3.43) flows through the freshly updated critic into the actor only: of
+        the critic only d Q / d alpha is computed. z is the pre-tanh output of Eq. 4.10c; the
+        penalty term is there only when ``preactivation_penalty`` lambda > 0 (not in the thesis).
+        """
+        size = np.float32(s.shape[1])
+        alpha, actor_cache = self.actor.forward(s)
+        q_pi, critic_cache = self.critic.forward(s, alpha)
+        d_alpha = self.critic.backward(np.full_like(q_pi, -1.0 / size), critic_cache, want_input_grad=True,
+                                       param_grads=False)
+        self.actor.backward(d_alpha, actor_cache, penalty=self.penalty)
+        self.actor.adam()
+        q_mean = np.mean(q_pi, axis=1)
+        if not self.penalty:
+            return -q_mean
+        pre = actor_cache[-1].reshape(self.size, -1)
+        return -q_mean + self.penalty * np.mean(pre * pre, axis=1)
+
+    def polyak_step(self) -> None:
+        """phi' <- phi' + tau (phi - phi') and theta' likewise, for every agent (Eq. 3.10)."""
+        for target, source in ((self.actor_target, self.actor), (self.critic_target, self.critic)):
+            np.subtract(source.flat, target.flat, out=target._scratch)
+            target._scratch *= self.tau
+            target.flat += target._scratch
+
+    # ------------------------------------------------------------------ acting
+    def policy_arrays(self, repeats: int = 1) -> tuple[list, list, np.ndarray, np.ndarray, np.float32]:
+        """The actors' (W, b, m1, m2, sc_a) for :func:`actor_forward`, each agent's for ``repeats`` rows.
+
+        Views of the live parameters when ``repeats == 1`` (they follow the updates), copies otherwise.
+        """
+        net = self.actor
+        p = [np.repeat(q, repeats, axis=0) if repeats > 1 else q for q in net.params]
+        m1, m2 = (np.repeat(m[:, 0], repeats, axis=0) for m in (net.m1, net.m2))
+        return [p[0], p[2], p[4]], [p[1], p[3], p[5]], m1, m2, net.scale
+
+    def policy(self, obs: np.ndarray, repeats: int = 1) -> np.ndarray:
+        """alpha = pi_theta_k(s) for rows of observations (Eqs. 3.39, 4.10): agent k acts on rows k r ... k r + r - 1.
+
+        ``obs`` [K r, d] raw; returns [K r, a] float64. With K = 1 and r = 1 a single observation
+        [d] may be passed (as a row: the same arithmetic as lockstep's).
+        """
+        s = self.normalize(np.asarray(obs, dtype=np.float32))
+        single = s.ndim == 1
+        out = actor_forward(s[None] if single else s, *self.policy_arrays(repeats))
+        return out[0] if single else out
