@@ -268,8 +268,17 @@ class DDPG:
                             a.action_scale)
 
     def explore(self, obs) -> np.ndarray:
-        """Behaviour action alpha_k = clip(pi(s_k) + eps_k) (Algorithm 4.3, line 9)."""
-        return np.clip(self.act(obs) + self.noise(), -self.action_scale, self.action_scale)
+        """Behaviour action alpha_k = clip(pi(s_k) + eps_k) (Algorithm 4.3, line 9).
+
+        With ``update_backend='numpy'`` pi(s_k) is the numpy forward pass of Eq. 4.10
+        (:meth:`NumpyDDPGUpdate.policy`, the one lockstep uses), which equals :meth:`act` to ~1e-6
+        (float32 rounding) at a tenth of torch's per-call cost; with 'torch' it is :meth:`act`.
+        """
+        if self._numpy_update is None:
+            policy = self.act(obs)
+        else:
+            policy = self._numpy_update.policy(self._check_obs(obs))
+        return np.clip(policy + self.noise(), -self.action_scale, self.action_scale)
 
     def store(self, obs, action, reward: float, next_obs, terminated: bool) -> None:
         """Put one transition into D; a non-finite value raises ValueError."""

@@ -141,8 +141,11 @@ class StackedNetworks:
             if share:
                 self.tensors[i].data = torch.from_numpy(self.params[i][0])
             offset += size
-        self.m1 = np.stack([net.mask1.numpy() for net in nets])[:, None, :]
-        self.m2 = np.stack([net.mask2.numpy() for net in nets])[:, None, :]
+        if share:  # views of the torch buffers: masks set later (set_row_masks, a pruning round) count here too
+            self.m1, self.m2 = first.mask1.numpy()[None, None, :], first.mask2.numpy()[None, None, :]
+        else:
+            self.m1 = np.stack([net.mask1.numpy() for net in nets])[:, None, :]
+            self.m2 = np.stack([net.mask2.numpy() for net in nets])[:, None, :]
         self.adam_m, self.adam_v = np.zeros_like(self.flat), np.zeros_like(self.flat)
         self._scratch = np.zeros_like(self.flat)
         self.lr, self.step = lr, 0

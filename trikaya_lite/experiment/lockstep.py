@@ -13,7 +13,8 @@ The update is :class:`trikaya_lite.agents.numpy_update.NumpyDDPGUpdate` (Eqs. 3.
 over the K agents, the update a plain ``update_backend='numpy'`` run makes with K = 1: the matrix
 products go through ``np.matmul`` on [K, ...] stacks, and Adam and Polyak are elementwise. This
 module keeps only the loop: sharing the replay buffers, exploring, storing, writing back.
-Exploration uses the torch operations of ``DDPG.act`` seed by seed, evaluation the arithmetic of ``DDPG.frozen_policy`` batched. So a seed's numbers are those of the plain
+Exploration is the numpy forward pass of ``DDPG.explore`` (numpy backend) for all seeds at once,
+evaluation the arithmetic of ``DDPG.frozen_policy`` batched. So a seed's numbers are those of the plain
 ``update_backend='numpy'`` run, whatever K and whichever seeds share the batch: bit for bit where
 BLAS takes the same kernel for a stacked and a single product (Intel Xeon), to ~1e-6 after 300
 updates where it does not (OpenBLAS DYNAMIC_ARCH on AMD EPYC: 5.6e-6, logs 7e-8; see
@@ -45,7 +46,6 @@ from contextlib import ExitStack
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from ..agents import DDPG, DDPGConfig
 from ..agents.numpy_update import NumpyDDPGUpdate, actor_forward
@@ -150,22 +150,11 @@ class BatchedDDPG:
     def explore(self, obs: np.ndarray) -> np.ndarray:
         """Behaviour actions clip(pi_k(s_k) + eps_k) with each seed's own noise (Algorithm 4.3, line 9).
 
-        pi_k(s_k) is computed seed by seed with the torch operations of ``DDPG.act`` on views of the
-        stacked parameters, so the actions are the plain path's bit for bit.
+        pi_k(s_k) is :meth:`policy`, the numpy forward pass ``DDPG.explore`` uses on the numpy backend.
         """
-        actor = self.numpy_update.actor
-        first = self.agents[0]
-        x = (torch.from_numpy(np.asarray(obs, dtype=np.float32)) - first._centre) / first._half_range
-        out, scale = torch.zeros(self.size, first.action_dim), self.action_scale
-        with torch.inference_mode():
-            for k in range(self.size):
-                W1, b1, W2, b2, W3, b3 = (torch.from_numpy(p[k]) for p in actor.params)
-                m1, m2 = torch.from_numpy(actor.m1[k, 0]), torch.from_numpy(actor.m2[k, 0])
-                h1 = torch.mv(W1, x[k]).add_(b1).relu_().mul_(m1)
-                h2 = torch.mv(W2, h1).add_(b2).relu_().mul_(m2)
-                out[k] = torch.mv(W3, h2).add_(b3).tanh_().mul_(scale)
+        scale = self.action_scale
         noise = np.stack([agent.noise() for agent in self.agents])
-        return np.clip(out.numpy().astype(np.float64) + noise, -scale, scale)
+        return np.clip(self.policy(obs) + noise, -scale, scale)
 
     def store(self, obs, action, reward, next_obs, terminated) -> None:
         """Put transition k into replay buffer k (Algorithm 4.3, line 19), as ``DDPG.store`` does."""
