@@ -117,9 +117,11 @@ class StackedNetworks:
     ``share=True`` (K = 1 only) makes the torch parameters of ``nets[0]`` views of row 0, so an
     update here is an update of the torch network; otherwise the stacks are copies. Gradient and
     Adam buffers have the parameters' layout; ``lr`` is Adam's learning rate (0 for targets).
+    ``buffer``, a float32 [K, P] view, receives the parameters (so that :class:`NumpyDDPGUpdate` can keep
+    actor and critic side by side in one array and average both targets with one call).
     """
 
-    def __init__(self, nets: list, kind: str, lr: float = 0.0, share: bool = False):
+    def __init__(self, nets: list, kind: str, lr: float = 0.0, share: bool = False, buffer: np.ndarray | None = None):
         if share and len(nets) != 1:
             raise ValueError(f"only one network can share its parameters with the stack, got {len(nets)}")
         first = nets[0]
@@ -128,8 +130,14 @@ class StackedNetworks:
         self.scale = np.float32(getattr(first, "action_scale", 1.0))
         self.n1 = first.l1.out_features
         K = len(nets)
-        self.flat = np.stack([np.concatenate([_layer(net, name).detach().numpy().ravel() for name in LAYERS])
-                              for net in nets]).astype(np.float32)
+        values = np.stack([np.concatenate([_layer(net, name).detach().numpy().ravel() for name in LAYERS])
+                           for net in nets]).astype(np.float32)
+        if buffer is not None:
+            if buffer.shape != values.shape or buffer.dtype != np.float32:
+                raise ValueError(f"the {kind} buffer must be float32 of shape {values.shape}, got "
+                                 f"{buffer.dtype} {buffer.shape}")
+            buffer[:] = values
+        self.flat = values if buffer is None else buffer
         self.flat_grad = np.zeros_like(self.flat)
         self.tensors = [_layer(first, name) for name in LAYERS] if share else None
         self.params, self.grads, offset = [], [], 0
@@ -149,6 +157,9 @@ class StackedNetworks:
         self.adam_m, self.adam_v = np.zeros_like(self.flat), np.zeros_like(self.flat)
         self._scratch = np.zeros_like(self.flat)
         self.lr, self.step = lr, 0
+        # views made once (they follow the in-place updates): W^T [K, in, out], biases [K, 1, out]
+        self._WT = [w.transpose(0, 2, 1) for w in self.params[0::2]]
+        self._bias = [b[:, None, :] for b in self.params[1::2]]
 
     @property
     def size(self) -> int:
@@ -156,15 +167,20 @@ class StackedNetworks:
 
     def forward(self, x1: np.ndarray, alpha: np.ndarray | None = None):
         """Output [K, B, a] (actor) or [K, B] (critic) and what the backward pass needs (Eq. 4.10)."""
-        W1, b1, W2, b2, W3, b3 = self.params
+        (W1T, W2T, W3T), (b1, b2, b3) = self._WT, self._bias
         if self.action_layer == 1:
             x1 = np.concatenate((x1, alpha), axis=2)
-        z1 = x1 @ W1.transpose(0, 2, 1) + b1[:, None, :]
-        h1 = np.maximum(z1, 0.0) * self.m1
+        z1 = x1 @ W1T
+        z1 += b1
+        h1 = np.maximum(z1, 0.0)
+        h1 *= self.m1
         x2 = np.concatenate((h1, alpha), axis=2) if self.action_layer == 2 else h1
-        z2 = x2 @ W2.transpose(0, 2, 1) + b2[:, None, :]
-        h2 = np.maximum(z2, 0.0) * self.m2
-        out = h2 @ W3.transpose(0, 2, 1) + b3[:, None, :]
+        z2 = x2 @ W2T
+        z2 += b2
+        h2 = np.maximum(z2, 0.0)
+        h2 *= self.m2
+        out = h2 @ W3T
+        out += b3
         if self.kind == "actor":
             squashed = np.tanh(out)
             return self.scale * squashed, (x1, z1, x2, z2, h2, squashed, out)
@@ -187,18 +203,21 @@ class StackedNetworks:
         g = self.grads
         if param_grads:
             np.matmul(d_out.transpose(0, 2, 1), h2, out=g[4])
-            g[5][:] = d_out.sum(1)
-        dz2 = (d_out @ W3) * (z2 > 0) * self.m2
+            np.sum(d_out, axis=1, out=g[5])
+        dz2 = d_out @ W3  # through relu and the mask: in place, no temporaries
+        dz2 *= z2 > 0
+        dz2 *= self.m2
         if param_grads:
             np.matmul(dz2.transpose(0, 2, 1), x2, out=g[2])
-            g[3][:] = dz2.sum(1)
+            np.sum(dz2, axis=1, out=g[3])
         dx2 = dz2 @ W2
         if not param_grads and self.action_layer == 2:
             return dx2[:, :, self.n1:]
-        dz1 = dx2[:, :, :self.n1] * (z1 > 0) * self.m1
+        dz1 = dx2[:, :, :self.n1] * (z1 > 0)
+        dz1 *= self.m1
         if param_grads:
             np.matmul(dz1.transpose(0, 2, 1), x1, out=g[0])
-            g[1][:] = dz1.sum(1)
+            np.sum(dz1, axis=1, out=g[1])
         if not want_input_grad:
             return None
         if self.action_layer == 2:
@@ -277,8 +296,15 @@ class NumpyDDPGUpdate:
         self.penalty, self.actor_delay = float(cfg.preactivation_penalty), int(cfg.actor_delay)
         self.centre, self.half_range = first._centre.numpy(), first._half_range.numpy()
         lrs = {"actor": cfg.actor_lr, "critic": cfg.critic_lr}
+        # actor and critic side by side in one [K, P_actor + P_critic] array, the targets in another
+        n_actor = sum(p.numel() for p in first.actor.parameters())
+        n_total = n_actor + sum(p.numel() for p in first.critic.parameters())
+        self._online = np.empty((len(agents), n_total), np.float32)
+        self._targets, self._polyak_scratch = np.empty_like(self._online), np.empty_like(self._online)
+        buffers = {"actor": self._online[:, :n_actor], "critic": self._online[:, n_actor:],
+                   "actor_target": self._targets[:, :n_actor], "critic_target": self._targets[:, n_actor:]}
         self.nets = {name: StackedNetworks([getattr(a, name) for a in agents], "critic" if "critic" in name else "actor",
-                                           lrs.get(name, 0.0), share) for name in NETWORKS}
+                                           lrs.get(name, 0.0), share, buffers[name]) for name in NETWORKS}
         self.actor, self.critic = self.nets["actor"], self.nets["critic"]
         self.actor_target, self.critic_target = self.nets["actor_target"], self.nets["critic_target"]
         self.agent = first if share else None
@@ -311,9 +337,11 @@ class NumpyDDPGUpdate:
             raise ValueError(f"update() is the one-agent update; this one holds {self.size} agents: "
                              f"use update_stacked")
         if batch is None:
-            idx = agent.replay.sample_indices(self.config.batch_size)
-            batch = {name: getattr(agent.replay, name)[idx] for name in REPLAY_FIELDS}
-        batch = {k: (v.numpy() if isinstance(v, torch.Tensor) else v)[None] for k, v in batch.items()}
+            replay = agent.replay
+            idx = replay.sample_indices(self.config.batch_size)[None]  # [1, B]: the stack of one agent
+            batch = {name: getattr(replay, name)[idx] for name in REPLAY_FIELDS}
+        else:
+            batch = {k: (v.numpy() if isinstance(v, torch.Tensor) else np.asarray(v))[None] for k, v in batch.items()}
         losses = self.update_stacked(batch, agent.updates)[0]
         agent.updates += 1
         return losses
@@ -375,10 +403,10 @@ class NumpyDDPGUpdate:
 
     def polyak_step(self) -> None:
         """phi' <- phi' + tau (phi - phi') and theta' likewise, for every agent (Eq. 3.10)."""
-        for target, source in ((self.actor_target, self.actor), (self.critic_target, self.critic)):
-            np.subtract(source.flat, target.flat, out=target._scratch)
-            target._scratch *= self.tau
-            target.flat += target._scratch
+        scratch = self._polyak_scratch  # actor and critic in one array (the targets in another): three calls
+        np.subtract(self._online, self._targets, out=scratch)
+        scratch *= self.tau
+        self._targets += scratch
 
     # ------------------------------------------------------------------ acting
     def policy_arrays(self, repeats: int = 1) -> tuple[list, list, np.ndarray, np.ndarray, np.float32]:
