@@ -24,6 +24,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 import torch
 
+from .actor_critic import ActorCriticAgent
 from .networks import Actor, Critic, check_hidden
 from .noise import make_noise
 from .numpy_update import NumpyDDPGUpdate, numpy_policy
@@ -152,12 +153,16 @@ def _check_int(name: str, value, minimum: int) -> None:
         raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
 
 
-class DDPG:
+class DDPG(ActorCriticAgent):
     """Actor, critic, their targets, two Adam optimisers, the replay buffer and the noise.
 
     ``seed`` fixes the network initialisation, the replay sampling and the noise (three
     independent streams from one ``numpy.random.SeedSequence``). Single-threaded, the same seed
     gives bit-identical parameters after any number of updates.
+    
+    Shared with the other algorithm (:class:`~trikaya_lite.agents.actor_critic.ActorCriticAgent`):
+    ``for_env``, ``normalize`` (Algorithm 4.1, line 4), ``store``, ``ready``, ``polyak_update``
+    (Eq. 3.10) and ``rng_state``/``set_rng_state``.
     """
 
     def __init__(self, obs_dim: int, action_dim: int, obs_low, obs_high, config: DDPGConfig | None = None,
@@ -219,13 +224,6 @@ class DDPG:
         self.__dict__.update(state)
         self._build_numpy_update()
 
-    @classmethod
-    def for_env(cls, env, config: DDPGConfig | None = None, seed: int = 0) -> "DDPG":
-        """An agent sized for a :class:`~trikaya_lite.tasks.ManifoldEnv` (its finite observation bounds)."""
-        env = env.unwrapped
-        return cls(env.observation_space.shape[0], env.action_space.shape[0], env.observation_low,
-                   env.observation_high, config, seed, action_scale=float(env.action_space.high.max()))
-
     def spec(self) -> dict:
         """Everything needed to rebuild this agent (JSON-able)."""
         return {"obs_dim": self.obs_dim, "action_dim": self.action_dim, "obs_low": self.obs_low.tolist(),
@@ -238,16 +236,6 @@ class DDPG:
                    DDPGConfig.from_dict(spec["config"]), spec["seed"], spec["action_scale"])
 
     # ------------------------------------------------------------------ acting
-    def normalize(self, obs: torch.Tensor) -> torch.Tensor:
-        """Min-max preprocessing P_minmax of Algorithm 4.1, line 4: the bounds map to [-1, 1]."""
-        return (obs - self._centre) / self._half_range
-
-    def _check_obs(self, obs) -> np.ndarray:
-        obs = np.asarray(obs, dtype=np.float32)
-        if obs.shape != (self.obs_dim,) or not np.isfinite(obs).all():
-            raise ValueError(f"observation must be a finite vector of shape ({self.obs_dim},), got {obs!r}")
-        return obs
-
     def act(self, obs) -> np.ndarray:
         """The deterministic policy alpha = pi_theta(s) (Eq. 3.39), for evaluation."""
         obs = self._check_obs(obs)
@@ -279,17 +267,6 @@ class DDPG:
         else:
             policy = self._numpy_update.policy(self._check_obs(obs))
         return np.clip(policy + self.noise(), -self.action_scale, self.action_scale)
-
-    def store(self, obs, action, reward: float, next_obs, terminated: bool) -> None:
-        """Put one transition into D; a non-finite value raises ValueError."""
-        for name, value in (("obs", obs), ("action", action), ("reward", reward), ("next_obs", next_obs)):
-            if not np.isfinite(value).all():
-                raise ValueError(f"transition {name} must be finite, got {value!r}")
-        self.replay.add(obs, action, reward, next_obs, terminated)
-
-    def ready(self) -> bool:
-        """True once D holds the warm-up (and at least one batch): updates may start."""
-        return len(self.replay) >= max(self.config.warmup, self.config.batch_size, 1)
 
     # ------------------------------------------------------------------ learning
     def bellman_target(self, reward, next_obs_n, terminated) -> torch.Tensor:
@@ -351,13 +328,6 @@ class DDPG:
         self.actor_optim.step()
         return loss.detach()
 
-    def polyak_update(self, tau: float | None = None) -> None:
-        """phi' <- tau phi + (1 - tau) phi' and theta' likewise (Eq. 3.10)."""
-        tau = self.config.tau if tau is None else tau
-        targets, sources = self._polyak_pairs
-        with torch.no_grad():
-            torch._foreach_lerp_(targets, sources, tau)
-
     def _parameter_pairs(self) -> tuple[list[torch.Tensor], list[torch.Tensor]]:
         targets = list(self.actor_target.parameters()) + list(self.critic_target.parameters())
         sources = list(self.actor.parameters()) + list(self.critic.parameters())
@@ -391,14 +361,6 @@ class DDPG:
                 self._numpy_update.load_optimizer_states([self.actor_optim.state_dict()],
                                                          [self.critic_optim.state_dict()])
         self.updates = int(state.get("updates", 0))
-
-    def rng_state(self) -> dict:
-        """Replay-sampling and noise state (JSON-able)."""
-        return {"replay": self.replay.rng_state(), "noise": self.noise.get_state()}
-
-    def set_rng_state(self, state: dict) -> None:
-        self.replay.set_rng_state(state["replay"])
-        self.noise.set_state(state["noise"])
 
     def parameters_finite(self) -> bool:
         return all(torch.isfinite(p).all() for name in self.NETWORKS for p in getattr(self, name).parameters())

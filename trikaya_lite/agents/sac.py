@@ -40,6 +40,7 @@ from torch.nn import functional as F
 
 from .ddpg import _check_bounds, _check_positive, _check_shapes, check_shared_fields
 from .numpy_update import numpy_policy
+from .actor_critic import ActorCriticAgent
 from .networks import Actor, Critic
 from .noise import GaussianNoise
 from .replay import ReplayBuffer
@@ -213,7 +214,7 @@ class SquashedGaussianActor(Actor):
 
 
 # ---------------------------------------------------------------------- the agent
-class SAC:
+class SAC(ActorCriticAgent):
     """Actor, twin critics and their targets, three Adam optimisers (actor, critics, alpha), replay.
 
     The same interface as :class:`~trikaya_lite.agents.DDPG` (``for_env``, ``act``,
@@ -222,6 +223,10 @@ class SAC:
     ``critic`` / ``critic2`` are Q_phi_1 / Q_phi_2; ``critics`` lists both (pruning treats them alike).
     ``noise`` is the N(0, I) source of the reparameterisation eps, for acting and for the updates;
     ``seed`` fixes it, the initialisation and the replay sampling (three streams, as DDPG).
+    
+    Shared with the other algorithm (:class:`~trikaya_lite.agents.actor_critic.ActorCriticAgent`):
+    ``for_env``, ``normalize`` (Algorithm 4.1, line 4), ``store``, ``ready``, ``polyak_update``
+    (Eq. 3.10) and ``rng_state``/``set_rng_state``.
     """
 
     NETWORKS = ("actor", "critic", "critic2", "critic_target", "critic2_target")
@@ -293,13 +298,6 @@ class SAC:
         self.actor_optim.register_step_post_hook(lambda *_: apply_masks(self.actor))
         self.critic_optim.register_step_post_hook(lambda *_: (apply_masks(self.critic), apply_masks(self.critic2)))
 
-    @classmethod
-    def for_env(cls, env, config: SACConfig | None = None, seed: int = 0) -> SAC:
-        """An agent sized for a :class:`~trikaya_lite.tasks.ManifoldEnv` (its finite observation bounds)."""
-        env = env.unwrapped
-        return cls(env.observation_space.shape[0], env.action_space.shape[0], env.observation_low,
-                   env.observation_high, config, seed, action_scale=float(env.action_space.high.max()))
-
     def spec(self) -> dict:
         """Everything needed to rebuild this agent (JSON-able); ``algo`` tells it from a DDPG spec."""
         return {"algo": self.ALGO, "obs_dim": self.obs_dim, "action_dim": self.action_dim,
@@ -318,16 +316,6 @@ class SAC:
     def alpha(self) -> float:
         """The entropy temperature alpha of Eqs. A.1-A.5."""
         return float(torch.exp(self.log_alpha.detach()))
-
-    def normalize(self, obs: torch.Tensor) -> torch.Tensor:
-        """Min-max preprocessing P_minmax of Algorithm 4.1, line 4: the bounds map to [-1, 1]."""
-        return (obs - self._centre) / self._half_range
-
-    def _check_obs(self, obs) -> np.ndarray:
-        obs = np.asarray(obs, dtype=np.float32)
-        if obs.shape != (self.obs_dim,) or not np.isfinite(obs).all():
-            raise ValueError(f"observation must be a finite vector of shape ({self.obs_dim},), got {obs!r}")
-        return obs
 
     def act(self, obs) -> np.ndarray:
         """The deterministic evaluation policy alpha = sc_a tanh(mu_theta(s))."""
@@ -366,17 +354,6 @@ class SAC:
         with torch.inference_mode():
             _, log_prob = self.actor.sample(self.normalize(torch.from_numpy(obs)), eps)
         return float(-log_prob.mean())
-
-    def store(self, obs, action, reward: float, next_obs, terminated: bool) -> None:
-        """Put one transition into D; a non-finite value raises ValueError."""
-        for name, value in (("obs", obs), ("action", action), ("reward", reward), ("next_obs", next_obs)):
-            if not np.isfinite(value).all():
-                raise ValueError(f"transition {name} must be finite, got {value!r}")
-        self.replay.add(obs, action, reward, next_obs, terminated)
-
-    def ready(self) -> bool:
-        """True once D holds the warm-up (and at least one batch): updates may start."""
-        return len(self.replay) >= max(self.config.warmup, self.config.batch_size, 1)
 
     # ------------------------------------------------------------------ learning
     def sample_eps(self, n: int) -> torch.Tensor:
@@ -462,13 +439,6 @@ class SAC:
         self.alpha_optim.step()
         return loss.detach()
 
-    def polyak_update(self, tau: float | None = None) -> None:
-        """phi'_i <- tau phi_i + (1 - tau) phi'_i for both critics (Eq. 3.10)."""
-        tau = self.config.tau if tau is None else tau
-        targets, sources = self._polyak_pairs
-        with torch.no_grad():
-            torch._foreach_lerp_(targets, sources, tau)
-
     # ------------------------------------------------------------------ state
     def state_dict(self, optimizers: bool = True) -> dict:
         """Network, temperature (and optionally optimiser) state as tensors: ``torch.load(weights_only=True)``."""
@@ -499,14 +469,6 @@ class SAC:
             if self.alpha_optim is not None:
                 self.alpha_optim.load_state_dict(state["alpha_optim"])
         self.updates = int(state.get("updates", 0))
-
-    def rng_state(self) -> dict:
-        """Replay-sampling and eps-generator state (JSON-able)."""
-        return {"replay": self.replay.rng_state(), "noise": self.noise.get_state()}
-
-    def set_rng_state(self, state: dict) -> None:
-        self.replay.set_rng_state(state["replay"])
-        self.noise.set_state(state["noise"])
 
     def parameters_finite(self) -> bool:
         return bool(torch.isfinite(self.log_alpha).all()) and all(
