@@ -24,9 +24,10 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 import torch
 
-from .fast import numpy_policy
+from .actor_critic import ActorCriticAgent
 from .networks import Actor, Critic, check_hidden
 from .noise import make_noise
+from .numpy_update import NumpyDDPGUpdate, numpy_policy
 from .replay import ReplayBuffer
 
 __all__ = ["DDPGConfig", "DDPG"]
@@ -48,7 +49,7 @@ class DDPGConfig:
     lambda * mean(z^2) on the actor's pre-tanh output z to L_actor, which keeps tanh out of its
     float32 saturation (where its gradient is exactly 0); docs/ddpg_and_experiments.md says why.
     ``update_backend`` picks the implementation of the update (Eqs. 3.10, 3.42-3.45): 'torch'
-    (autograd + ``torch.optim.Adam``) or 'numpy' (:mod:`trikaya_lite.agents.fast`: analytic
+    (autograd + ``torch.optim.Adam``) or 'numpy' (:mod:`trikaya_lite.agents.numpy_update`: analytic
     gradients, the same Adam; agrees with 'torch' to ~1e-6 per update and is much cheaper for
     small networks). Checkpoints have the same format for both.
     """
@@ -152,12 +153,16 @@ def _check_int(name: str, value, minimum: int) -> None:
         raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
 
 
-class DDPG:
+class DDPG(ActorCriticAgent):
     """Actor, critic, their targets, two Adam optimisers, the replay buffer and the noise.
 
     ``seed`` fixes the network initialisation, the replay sampling and the noise (three
     independent streams from one ``numpy.random.SeedSequence``). Single-threaded, the same seed
     gives bit-identical parameters after any number of updates.
+    
+    Shared with the other algorithm (:class:`~trikaya_lite.agents.actor_critic.ActorCriticAgent`):
+    ``for_env``, ``normalize`` (Algorithm 4.1, line 4), ``store``, ``ready``, ``polyak_update``
+    (Eq. 3.10) and ``rng_state``/``set_rng_state``.
     """
 
     def __init__(self, obs_dim: int, action_dim: int, obs_low, obs_high, config: DDPGConfig | None = None,
@@ -192,40 +197,32 @@ class DDPG:
         self.critic_optim = torch.optim.Adam(critic.parameters(), lr=cfg.critic_lr, fused=True)
         self._actor_params = list(actor.parameters())
         self._polyak_pairs = self._parameter_pairs()
-        self._build_fast()
+        self._build_numpy_update()
 
-    def _build_fast(self) -> None:
-        """With ``update_backend='numpy'``: the numpy update, its Adam state read from the torch optimisers.
+    def _build_numpy_update(self) -> None:
+        """With ``update_backend='numpy'``: the numpy update (K = 1), its Adam state read from the torch optimisers.
 
         The four networks' parameters become views of one numpy buffer each (values unchanged).
         """
-        self._fast = None
-        if self.config.update_backend == "numpy":
-            from .fast import NumpyDDPGUpdate
-            self._fast = NumpyDDPGUpdate(self)
-            self._fast.load_optimizer_state(self.actor_optim, self.critic_optim)
+        self._numpy_update = NumpyDDPGUpdate(self) if self.config.update_backend == "numpy" else None
 
     def _sync_optimizers(self) -> None:
         """Numpy backend: write its Adam moments and step counts into the torch optimisers' state."""
-        if getattr(self, "_fast", None) is not None:
-            self._fast.save_optimizer_state(self.actor_optim, self.critic_optim)
+        if getattr(self, "_numpy_update", None) is not None:
+            actor, critic = self._numpy_update.optimizer_states(0, self.actor_optim.state_dict(),
+                                                                self.critic_optim.state_dict())
+            self.actor_optim.load_state_dict(actor)
+            self.critic_optim.load_state_dict(critic)
 
     def __getstate__(self) -> dict:
         # copy.deepcopy and pickle: a copied tensor no longer shares the numpy buffer, so the numpy
         # update is rebuilt on the copy from the (synchronised) torch optimiser state
         self._sync_optimizers()
-        return {**self.__dict__, "_fast": None}
+        return {**self.__dict__, "_numpy_update": None}
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
-        self._build_fast()
-
-    @classmethod
-    def for_env(cls, env, config: DDPGConfig | None = None, seed: int = 0) -> "DDPG":
-        """An agent sized for a :class:`~trikaya_lite.tasks.ManifoldEnv` (its finite observation bounds)."""
-        env = env.unwrapped
-        return cls(env.observation_space.shape[0], env.action_space.shape[0], env.observation_low,
-                   env.observation_high, config, seed, action_scale=float(env.action_space.high.max()))
+        self._build_numpy_update()
 
     def spec(self) -> dict:
         """Everything needed to rebuild this agent (JSON-able)."""
@@ -239,15 +236,9 @@ class DDPG:
                    DDPGConfig.from_dict(spec["config"]), spec["seed"], spec["action_scale"])
 
     # ------------------------------------------------------------------ acting
-    def normalize(self, obs: torch.Tensor) -> torch.Tensor:
-        """Min-max preprocessing P_minmax of Algorithm 4.1, line 4: the bounds map to [-1, 1]."""
-        return (obs - self._centre) / self._half_range
-
     def act(self, obs) -> np.ndarray:
         """The deterministic policy alpha = pi_theta(s) (Eq. 3.39), for evaluation."""
-        obs = np.asarray(obs, dtype=np.float32)
-        if obs.shape != (self.obs_dim,) or not np.isfinite(obs).all():
-            raise ValueError(f"observation must be a finite vector of shape ({self.obs_dim},), got {obs!r}")
+        obs = self._check_obs(obs)
         with torch.inference_mode():
             return self.actor(self.normalize(torch.from_numpy(obs))).numpy().astype(np.float64)
 
@@ -265,19 +256,17 @@ class DDPG:
                             a.action_scale)
 
     def explore(self, obs) -> np.ndarray:
-        """Behaviour action alpha_k = clip(pi(s_k) + eps_k) (Algorithm 4.3, line 9)."""
-        return np.clip(self.act(obs) + self.noise(), -self.action_scale, self.action_scale)
+        """Behaviour action alpha_k = clip(pi(s_k) + eps_k) (Algorithm 4.3, line 9).
 
-    def store(self, obs, action, reward: float, next_obs, terminated: bool) -> None:
-        """Put one transition into D; a non-finite value raises ValueError."""
-        for name, value in (("obs", obs), ("action", action), ("reward", reward), ("next_obs", next_obs)):
-            if not np.isfinite(value).all():
-                raise ValueError(f"transition {name} must be finite, got {value!r}")
-        self.replay.add(obs, action, reward, next_obs, terminated)
-
-    def ready(self) -> bool:
-        """True once D holds the warm-up (and at least one batch): updates may start."""
-        return len(self.replay) >= max(self.config.warmup, self.config.batch_size, 1)
+        With ``update_backend='numpy'`` pi(s_k) is the numpy forward pass of Eq. 4.10
+        (:meth:`NumpyDDPGUpdate.policy`, the one lockstep uses), which equals :meth:`act` to ~1e-6
+        (float32 rounding) at a tenth of torch's per-call cost; with 'torch' it is :meth:`act`.
+        """
+        if self._numpy_update is None:
+            policy = self.act(obs)
+        else:
+            policy = self._numpy_update.policy(self._check_obs(obs))
+        return np.clip(policy + self.noise(), -self.action_scale, self.action_scale)
 
     # ------------------------------------------------------------------ learning
     def bellman_target(self, reward, next_obs_n, terminated) -> torch.Tensor:
@@ -312,8 +301,8 @@ class DDPG:
         is Eq. 3.43) following the freshly updated critic, then the Polyak step of Eq. 3.10.
         During the first ``actor_delay`` updates only the critic learns.
         """
-        if self._fast is not None:  # update_backend='numpy': the same update in numpy (agents/fast.py)
-            self.last_losses = self._fast.update(batch)
+        if self._numpy_update is not None:  # update_backend='numpy': the same update in numpy (numpy_update.py)
+            self.last_losses = self._numpy_update.update(batch)
             return
         batch = self.replay.sample(self.config.batch_size) if batch is None else batch
         obs_n, next_obs_n = self.normalize(batch["obs"]), self.normalize(batch["next_obs"])
@@ -338,13 +327,6 @@ class DDPG:
             p.grad = g
         self.actor_optim.step()
         return loss.detach()
-
-    def polyak_update(self, tau: float | None = None) -> None:
-        """phi' <- tau phi + (1 - tau) phi' and theta' likewise (Eq. 3.10)."""
-        tau = self.config.tau if tau is None else tau
-        targets, sources = self._polyak_pairs
-        with torch.no_grad():
-            torch._foreach_lerp_(targets, sources, tau)
 
     def _parameter_pairs(self) -> tuple[list[torch.Tensor], list[torch.Tensor]]:
         targets = list(self.actor_target.parameters()) + list(self.critic_target.parameters())
@@ -375,17 +357,10 @@ class DDPG:
         if "actor_optim" in state:
             self.actor_optim.load_state_dict(state["actor_optim"])
             self.critic_optim.load_state_dict(state["critic_optim"])
-            if self._fast is not None:
-                self._fast.load_optimizer_state(self.actor_optim, self.critic_optim)
+            if self._numpy_update is not None:
+                self._numpy_update.load_optimizer_states([self.actor_optim.state_dict()],
+                                                         [self.critic_optim.state_dict()])
         self.updates = int(state.get("updates", 0))
-
-    def rng_state(self) -> dict:
-        """Replay-sampling and noise state (JSON-able)."""
-        return {"replay": self.replay.rng_state(), "noise": self.noise.get_state()}
-
-    def set_rng_state(self, state: dict) -> None:
-        self.replay.set_rng_state(state["replay"])
-        self.noise.set_state(state["noise"])
 
     def parameters_finite(self) -> bool:
         return all(torch.isfinite(p).all() for name in self.NETWORKS for p in getattr(self, name).parameters())
