@@ -1,11 +1,11 @@
-"""Lockstep multi-seed training (issue 9, section 1): K seeds at once equal K plain runs, folders, resume, errors.
+"""Lockstep multi-seed training (docs/speed.md): K seeds at once equal K plain runs, folders, resume, errors.
 
-Bit for bit or to a tolerance (issue 19): seed k of a K-seed batch runs the same operations as its plain
+Bit for bit or to a tolerance (docs/reliability.md): seed k of a K-seed batch runs the same operations as its plain
 run, but on stacked arrays, and OpenBLAS (DYNAMIC_ARCH) may pick another kernel for a stacked matmul than
 for a single one, with another summation order. On Intel Xeon the two agree bit for bit; on an AMD EPYC
 (measured 2026-12-18, this file's CONFIG, seeds 0, 3, 5) seed 3 of K = 3 ends 300 updates with parameters
 5.6e-6 from its plain run (max |difference|; 8.6e-7 for seed 5, 0 for seed 0) and log values within 7e-8
-(R), 2e-8 (J), 3e-8 (losses); Planar Hit (no vectorised env) 7.5e-9 and logs equal. So comparisons across
+(R), 2e-8 (J), 3e-8 (losses); Planar Hit through its own envs 7.5e-9 and logs equal. So comparisons across
 different shapes use PARAM_ATOL and LOG_RTOL/LOG_ATOL (about 20x the measured spread); counters, epochs
 and files stay exact. Where both sides take the same shapes in one process (a resumed run against an
 uninterrupted one, see test_experiment_train.py) the suite still asserts equality bit for bit.
@@ -19,6 +19,7 @@ import torch
 from trikaya_lite.agents import DDPG, Actor, Critic
 from trikaya_lite.cli import main
 from trikaya_lite.experiment import VOLATILE_COLUMNS, Trainer, load_run_agent, preset_config, read_log, train
+from trikaya_lite.experiment import lockstep
 from trikaya_lite.experiment.lockstep import BatchedDDPG, Lockstep, train_lockstep
 
 torch.set_num_threads(1)
@@ -227,8 +228,12 @@ def test_cli_lockstep_trains_the_seeds_and_needs_them(tmp_path, capsys):
         assert err.count("\n") == 1 and fragment in err, err
 
 
-def test_a_task_without_a_vectorised_env_steps_its_plain_envs_alike(tmp_path):
-    """Planar Hit has no vectorised version: lockstep loops over the seeds' own envs, with the same result."""
+@pytest.mark.parametrize("vectorised", [True, False], ids=["vector env", "plain envs"])
+def test_planar_hit_in_lockstep_is_its_plain_runs(tmp_path, monkeypatch, vectorised):
+    """Planar Hit in lockstep through its vectorised env, and through the seeds' own envs (the path of a task
+    without a vectorised version, forced here), gives each seed its plain run."""
+    if not vectorised:
+        monkeypatch.setattr(lockstep, "supports_vector", lambda task, backend: False)
     config = preset_config("test", epochs=1, steps_per_epoch=80, warmup=64, batch_size=32, update_backend="numpy",
                            hidden=[9, 9])
     ours = train_lockstep(config, None, [1, 2], task="planar_hit", quiet=True)

@@ -35,7 +35,7 @@ from ..agents.sac import SAC
 __all__ = ["save_checkpoint", "load_checkpoint", "save_agent", "load_agent", "load_agent_with_metadata",
            "checkpoint_exists", "metadata_digest", "package_versions", "sha256_of", "FORMAT_VERSION"]
 
-FORMAT_VERSION = 2  # 2: metadata_sha256 (issue 19); 1: the .pt hash only
+FORMAT_VERSION = 2  # 2: metadata_sha256 (docs/reliability.md); 1: the .pt hash only
 PACKAGES = ("trikaya-lite", "torch", "numpy", "gymnasium", "casadi", "pymunk", "mujoco")
 
 

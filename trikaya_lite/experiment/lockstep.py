@@ -1,4 +1,4 @@
-"""Lockstep multi-seed training: K seeds of one branch in one process (issue 9, section 1).
+"""Lockstep multi-seed training: K seeds of one branch in one process (docs/speed.md, "Lockstep").
 
 ``train_lockstep(config, out, seeds=[0, ..., 7])`` runs Algorithm 4.1 (with Algorithm 4.3 as LEARN)
 for K agents of the same shape at once: the K environments step together, and the K networks are
