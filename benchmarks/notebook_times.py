@@ -5,7 +5,7 @@
 Runs each notebook through nbclient exactly as `jupyter nbconvert --to notebook --execute` does, with
 ``store_widget_state=False`` (the setting under which widget cells used to stall or crash, docs/course.md), and
 prints one line per notebook: the wall seconds from kernel start to the last cell, the load average before and
-after, and every cell that took more than 60 s. With ``--out`` the figures are merged into a JSON file keyed by
+after, and every cell that took more than 60 s (by its cell id). With ``--out`` the figures are merged into a JSON file keyed by
 notebook and mode, with the machine, the commit and the load; `tests/test_lecture_claims.py` checks that each
 lecture's first cell states a budget at least as large as its recorded time.
 """
@@ -58,7 +58,7 @@ def run(path: Path, mode: str) -> dict:
             os.environ.pop("TRIKAYA_TEST_MODE", None)
         else:
             os.environ["TRIKAYA_TEST_MODE"] = env_backup
-    long_cells = {i: round(cell_seconds(c), 1) for i, c in enumerate(nb.cells)
+    long_cells = {c.get("id", str(i)): round(cell_seconds(c), 1) for i, c in enumerate(nb.cells)
                   if c.cell_type == "code" and cell_seconds(c) > LONG_CELL_SECONDS}
     return {"seconds": round(seconds, 1), "load_before": round(load_before, 2),
             "load_after": round(os.getloadavg()[0], 2), "long_cells": long_cells}
@@ -69,7 +69,7 @@ def markdown_table(record: dict) -> str:
     rows = ["| notebook | classroom | load | cells > 60 s | test mode | load | commit |", "|---|---|---|---|---|---|---|"]
     for stem in sorted(record):
         c, t = record[stem].get("classroom", {}), record[stem].get("test", {})
-        long_cells = ", ".join(f"cell {i}: {s:.0f} s" for i, s in c.get("long_cells", {}).items()) or "—"
+        long_cells = ", ".join(f"`{i}`: {s:.0f} s" for i, s in c.get("long_cells", {}).items()) or "—"
         fmt = lambda r, key: f"{r[key]:.0f} s" if key in r else "—"  # noqa: E731
         rows.append(f"| `{stem}` | {fmt(c, 'seconds')} | {c.get('load_before', '—')} | {long_cells} | "
                     f"{fmt(t, 'seconds')} | {t.get('load_before', '—')} | {c.get('commit', t.get('commit', '—'))} |")

@@ -36,6 +36,7 @@ _REFERENCE = re.compile(
     r"(?:\d+(?:\.\d+)*[a-z]?(?:\s*(?:[–/-]|,|and|to|or)\s*)?)+")
 _NUMBER = re.compile(r"(?<![\w.\-])[−+-]?(\d{1,3}(?:,\d{3})+|\d+(?:\.\d+)?)(?![\w.]\d)")
 _BUDGET = re.compile(r"about\s+([\d,]+)\s*s\s+in\s+(classroom|test)\s+mode")
+_CELL_BUDGET = re.compile(r"takes about\s+([\d,]+)\s*s\b")
 
 
 def _literals(source: str) -> set[float]:
@@ -60,6 +61,7 @@ def _prose(markdown: str) -> str:
     text = re.sub(r"(?m)^\s*>?\s*\d+\.\s", " ", text)
     text = re.sub(r"(?<=[;:.]\s)\d+\.\s(?=\*\*|[A-Za-z])", " ", text)   # inline enumerations "…; 2. the actor"
     text = _BUDGET.sub(" ", text)
+    text = _CELL_BUDGET.sub(" ", text)
     return _REFERENCE.sub(" ", text)
 
 
@@ -137,6 +139,22 @@ def test_the_stated_budget_covers_the_recorded_measurement(path):
         assert stated[mode] >= figures["seconds"], (
             f"{path.name} states about {stated[mode]:.0f} s in {mode} mode, measured {figures['seconds']} s "
             f"(load {figures['load_before']}, commit {figures['commit']})")
+
+
+@pytest.mark.parametrize("path", LECTURES, ids=lambda p: p.stem)
+def test_a_cell_longer_than_a_minute_says_so_above_itself(path):
+    """A recorded cell of more than 60 s (classroom mode) has, in the markdown right above it, "takes about N s"
+    with N at least the measured time, and a quick path (the shipped run, or a smaller run)."""
+    cells = read(path).cells
+    by_id = {cell.get("id"): index for index, cell in enumerate(cells)}
+    for cell_id, seconds in TIMES.get(path.stem, {}).get("classroom", {}).get("long_cells", {}).items():
+        assert cell_id in by_id, f"{path.name}: recorded long cell {cell_id!r} is gone; re-measure the notebook"
+        above = cells[by_id[cell_id] - 1]
+        stated = _CELL_BUDGET.search(above.source) if above.cell_type == "markdown" else None
+        assert stated, f"{path.name}: the markdown above cell {cell_id} ({seconds:.0f} s) must say 'takes about N s'"
+        assert _value(stated.group(1)) >= seconds, (
+            f"{path.name}: above cell {cell_id} it says {stated.group(0)!r}, measured {seconds:.0f} s")
+        assert "quick" in above.source.lower(), f"{path.name}: above cell {cell_id}: offer a quick path"
 
 
 def test_the_scan_finds_a_typed_measurement():
