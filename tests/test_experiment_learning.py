@@ -1,4 +1,4 @@
-"""Learning really happens (issue 15, section 3): DDPG + ATACOM at the ``classroom`` preset, [100, 100],
+"""Learning really happens (docs/learning.md), on the Circular Track: DDPG + ATACOM at the ``classroom`` preset, [100, 100],
 numpy update, scored on 25 held-out start states (``reset(seed=54321 + i)``, never used in training).
 
 What was measured (2-core Intel Xeon, torch 2.13 CPU, one thread; docs/learning.md has the table and
@@ -9,12 +9,12 @@ the command ``python -m trikaya_lite.experiment.learning``), seeds 0 / 1 / 2:
     Planar Hit       best-J agent  J 68.4 / 67.0 / 29.3   (last agent 52.2 / 44.5 / 8.3)
                      scripted striker J 82.9, random 3.9, zero 2.4
 
-Before the canonical slack (issue 15) the same preset ended at J 37.9 on these start states, about a
+Before the canonical slack (docs/learning.md) the same preset ended at J 37.9 on these start states, about a
 constant push, with R below the random policy's. The assertions take about half of the measured
 margins: Full's J within 1 of the tracker's (measured: 0.3 to 0.6 above it), R at least 85 % of the
-tracker's (measured 97-104 %), J at least 3.5 above the random policy (measured 6.8-7.1). On Planar
-Hit, J at least 12 above the random policy (the weakest seed measured +25.4) and at least 15 % of the
-striker's (weakest seed 35 %). One run each (seed 0); about 2 and 4 minutes on a quiet core.
+tracker's (measured 97-104 %), J at least 3.5 above the random policy (measured 6.8-7.1). One run
+(seed 0), about 2 minutes on a quiet core; Planar Hit's run is test_experiment_learning_planar_hit.py (a
+module of its own, so that pytest-xdist gives the two runs to different workers).
 """
 import pytest
 import torch
@@ -49,12 +49,3 @@ def test_atacom_holds_the_track_throughout_training(circular_track_run):
     assert scores["best"]["C_max"] < ATACOM_TOLERANCE
     assert max(row["C_max"] for row in result.history) < ATACOM_TOLERANCE
 
-
-def test_full_learns_planar_hit_well_above_random_and_towards_the_striker(tmp_path):
-    out = tmp_path / "planar_hit"
-    train(preset_config("classroom", update_backend="numpy"), out, task="planar_hit", seed=0, quiet=True)
-    best = held_out_scores(out, "planar_hit")["best"]
-    refs = reference_scores("planar_hit")
-    report = f"best J {best['J']:.1f}; striker {refs['striker']['J']:.1f}, random {refs['random']['J']:.1f}"
-    assert best["J"] > refs["random"]["J"] + 12.0, report
-    assert best["J"] >= 0.15 * refs["striker"]["J"], report
