@@ -29,7 +29,6 @@
   "0.97": {convention: "a sparsity to try on the slider"}
 
 06_trikaya_circular_track:
-  "2": {convention: "2-core: the machine of the time budget"}
   "10": {value: "trikaya_lite.experiment.report: inspect.signature(moving_average).parameters['window'].default"}
   "1.5": {value: "trikaya_lite.course.studies: WHISKER"}
   "250": {value: "trikaya_lite.tasks.circular_track: 1 / CircularTrack().dt", rel: 1e-9}
@@ -69,7 +68,6 @@
   "91": {thesis: "Table 5.12, model-size reduction"}
 
 09_does_the_manifold_make_tickets:
-  "2": {convention: "2-core: the machine of the time budget"}
   "100": {thesis: "Table 5.4: [100, 100] CSM-on networks"}
   "4": {thesis: "Table 5.4: the Circular Track's [4, 4] CSM-on ticket"}
   "200": {thesis: "Table 5.4: [200, 200] CSM-off network of the Circular Track"}

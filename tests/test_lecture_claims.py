@@ -36,7 +36,7 @@ _REFERENCE = re.compile(
     r"(?:\d+(?:\.\d+)*[a-z]?(?:\s*(?:[–/-]|,|and|to|or)\s*)?)+")
 _NUMBER = re.compile(r"(?<![\w.\-])[−+-]?(\d{1,3}(?:,\d{3})+|\d+(?:\.\d+)?)(?![\w.]\d)")
 _BUDGET = re.compile(r"about\s+([\d,]+)\s*s\s+in\s+(classroom|test)\s+mode")
-_CELL_BUDGET = re.compile(r"takes about\s+([\d,]+)\s*s\b")
+_CELL_BUDGET = re.compile(r"takes about\s+([\d,]+)\s*s\b")   # "The next cell takes about 90 s …"
 
 
 def _literals(source: str) -> set[float]:
@@ -51,7 +51,8 @@ def _literals(source: str) -> set[float]:
 
 def _prose(markdown: str) -> str:
     """The markdown without math, code, references, headings' and lists' numbers, links and notebook names."""
-    text = re.sub(r"\$\$.*?\$\$", " ", markdown, flags=re.S)
+    text = re.sub(r"\n>\s?", "\n", markdown)                               # blockquotes read as their text
+    text = re.sub(r"\$\$.*?\$\$", " ", text, flags=re.S)
     text = re.sub(r"\$[^$]*\$", " ", text)
     text = re.sub(r"`[^`]*`", " ", text)
     text = re.sub(r"\]\([^)]*\)", "]", text)
@@ -60,6 +61,7 @@ def _prose(markdown: str) -> str:
     text = re.sub(r"(?m)^\s*#+\s*\d+(?:\.|\s·)", " ", text)
     text = re.sub(r"(?m)^\s*>?\s*\d+\.\s", " ", text)
     text = re.sub(r"(?<=[;:.]\s)\d+\.\s(?=\*\*|[A-Za-z])", " ", text)   # inline enumerations "…; 2. the actor"
+    text = re.sub(r"\*\*Time budget\*\*\s*\([^)]*\)", " ", text)   # the machine the budget was measured on
     text = _BUDGET.sub(" ", text)
     text = _CELL_BUDGET.sub(" ", text)
     return _REFERENCE.sub(" ", text)
@@ -129,7 +131,8 @@ def test_a_declared_number_is_still_used_by_its_lecture():
 
 @pytest.mark.parametrize("path", LECTURES, ids=lambda p: p.stem)
 def test_the_stated_budget_covers_the_recorded_measurement(path):
-    stated = {mode: _value(seconds) for seconds, mode in _BUDGET.findall(read(path).cells[0].source)}
+    first = re.sub(r"\n>\s?", "\n", read(path).cells[0].source)         # a budget may wrap inside the blockquote
+    stated = {mode: _value(seconds) for seconds, mode in _BUDGET.findall(first)}
     assert set(stated) == {"classroom", "test"}, (
         f"{path.name}: the first cell must say 'about N s in classroom mode' and 'about M s in test mode'")
     recorded = TIMES.get(path.stem, {})
