@@ -243,6 +243,7 @@ def test_planar_hit_in_lockstep_is_its_plain_runs(tmp_path, monkeypatch, vectori
         assert_logs_close(ours[seed].history, plain.history, f"seed {seed}")
 
 
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning", "ignore:invalid value encountered:RuntimeWarning")
 def test_a_diverging_seed_in_lockstep_is_named():
     """A learning rate of 1e9 makes the actors non-finite: the error says training diverged, not 'actions must be finite'."""
     config = preset_config("test", actor_lr=1e9, critic_lr=1e9, update_backend="numpy")
