@@ -48,4 +48,3 @@ def test_atacom_holds_the_track_throughout_training(circular_track_run):
     result, scores, _ = circular_track_run
     assert scores["best"]["C_max"] < ATACOM_TOLERANCE
     assert max(row["C_max"] for row in result.history) < ATACOM_TOLERANCE
-

@@ -159,7 +159,7 @@ class DDPG(ActorCriticAgent):
     ``seed`` fixes the network initialisation, the replay sampling and the noise (three
     independent streams from one ``numpy.random.SeedSequence``). Single-threaded, the same seed
     gives bit-identical parameters after any number of updates.
-    
+
     Shared with the other algorithm (:class:`~trikaya_lite.agents.actor_critic.ActorCriticAgent`):
     ``for_env``, ``normalize`` (Algorithm 4.1, line 4), ``store``, ``ready``, ``polyak_update``
     (Eq. 3.10) and ``rng_state``/``set_rng_state``.

@@ -223,7 +223,7 @@ class SAC(ActorCriticAgent):
     ``critic`` / ``critic2`` are Q_phi_1 / Q_phi_2; ``critics`` lists both (pruning treats them alike).
     ``noise`` is the N(0, I) source of the reparameterisation eps, for acting and for the updates;
     ``seed`` fixes it, the initialisation and the replay sampling (three streams, as DDPG).
-    
+
     Shared with the other algorithm (:class:`~trikaya_lite.agents.actor_critic.ActorCriticAgent`):
     ``for_env``, ``normalize`` (Algorithm 4.1, line 4), ``store``, ``ready``, ``polyak_update``
     (Eq. 3.10) and ``rng_state``/``set_rng_state``.

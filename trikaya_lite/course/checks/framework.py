@@ -195,4 +195,3 @@ def _ddpg_case(seed: int, action_dim: int = 1, hidden=(8, 6), gamma: float = 0.9
             for parameter in net.parameters():
                 parameter.add_(0.3 * torch.randn(parameter.shape, generator=generator))
     return agent
-
