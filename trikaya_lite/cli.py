@@ -209,12 +209,14 @@ def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ray", metavar="auto|ADDRESS",
                    help="submit the runs as Ray tasks to a Ray cluster instead (needs Ray installed)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.add_argument("--commit", action="store_true",
+                   help="git-commit each finished run's logs and pruning result as it completes (docs/sweeps.md)")
 
 
 def run_sweep_command(args: argparse.Namespace) -> int:
     from .experiment.sweep import load_sweep, run_sweep
     sweep = load_sweep(args.sweep_file)
-    summary = run_sweep(sweep, workers=args.workers, ray=args.ray, quiet=args.quiet)
+    summary = run_sweep(sweep, workers=args.workers, ray=args.ray, quiet=args.quiet, commit=args.commit)
     runs = summary["runs"]
     print(f"sweep: {runs['ran']} run(s) done, {runs['skipped']} already complete, {runs['failed']} failed; "
           f"summary: {sweep.out}/sweep_summary.md")

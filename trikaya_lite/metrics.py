@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["EpisodeRecord", "Metrics", "episode_returns", "compute_metrics"]
+__all__ = ["EpisodeRecord", "Metrics", "episode_returns", "compute_metrics", "outcome_means"]
 
 
 @dataclass
@@ -34,6 +34,7 @@ class Metrics:
     C_max: float
     C_dq_max: float
     per_episode: dict[str, np.ndarray]
+    outcomes: dict[str, float] = field(default_factory=dict)   # :func:`outcome_means`, e.g. the hit rate
 
     def summary(self) -> dict[str, float]:
         return {"J": self.J, "R": self.R, "C_avg": self.C_avg, "C_max": self.C_max, "C_dq_max": self.C_dq_max}
@@ -77,7 +78,27 @@ def compute_metrics(episodes: list[EpisodeRecord], gamma: float) -> Metrics:
                    "C_dq_max": np.array([np.max(e.c_dq) for e in episodes]),
                    "length": np.array([len(e.rewards) for e in episodes])}
     return Metrics(J=float(J.mean()), R=float(R.mean()), C_avg=float(c_all.mean()), C_max=float(c_all.max()),
-                   C_dq_max=float(np.max(per_episode["C_dq_max"])), per_episode=per_episode)
+                   C_dq_max=float(np.max(per_episode["C_dq_max"])), per_episode=per_episode,
+                   outcomes=outcome_means(episodes))
+
+
+def outcome_means(episodes: list[EpisodeRecord]) -> dict[str, float]:
+    """The mean over episodes of every numeric outcome measure all episodes report (Section 5.1.3's behaviour).
+
+    A 0/1 measure such as ``hit``, ``goal`` or ``goal_conceded`` becomes its rate; ``distance`` (the Circular
+    Track's final distance to the goal) its mean. A measure undefined in some episodes (NaN, e.g. the time to
+    the hit of an episode without one) is averaged over the others, and left out when no episode defines it,
+    as are keys some episode lacks.
+    """
+    keys = set.intersection(*(set(e.outcome) for e in episodes)) if episodes else set()
+    means = {}
+    for key in sorted(keys):
+        values = [e.outcome[key] for e in episodes]
+        if all(isinstance(v, (bool, int, float, np.number)) for v in values):
+            values = np.asarray(values, dtype=np.float64)
+            if np.isfinite(values).any():
+                means[key] = float(np.mean(values[np.isfinite(values)]))
+    return means
 
 
 def _last_only(rewards: np.ndarray) -> np.ndarray:

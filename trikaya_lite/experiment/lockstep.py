@@ -339,7 +339,7 @@ class Lockstep:
             rows.append({"epoch": epoch, **result.summary(), "env_steps": trainer.env_steps,
                          "updates": trainer.agent.updates, "critic_loss": losses.get("critic"),
                          "actor_loss": losses.get("actor"), **machine, "train_time_s": t1 - t0,
-                         "eval_time_s": t2 - t1})
+                         "eval_time_s": t2 - t1, "outcomes": result.outcomes})
         return rows
 
 

@@ -74,7 +74,9 @@ class EpochLog:
         return ",".join(_cell(row.get(c)) for c in self.columns) + "\n"
 
     def _json_line(self, row: dict) -> str:
-        return json.dumps({c: row.get(c) for c in self.columns}) + "\n"
+        # log.jsonl alone also keeps the evaluation's outcome means (hit, goal, save rates; a dict, not a column)
+        outcomes = {"outcomes": row["outcomes"]} if row.get("outcomes") else {}
+        return json.dumps({c: row.get(c) for c in self.columns} | outcomes) + "\n"
 
 
 def read_log(out: str | Path) -> list[dict]:

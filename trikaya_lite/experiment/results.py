@@ -29,6 +29,8 @@ from .sweep import complete_cells
 
 __all__ = ["THESIS", "main", "render"]
 
+# where trikaya_lite/pretrained/sweeps/*.yaml write, and git keeps each finished run (docs/sweeps.md)
+RESULTS_DIR = Path(__file__).resolve().parent.parent / "pretrained" / "results"
 TASK_LABEL = {"circular_track": "Circular Track", "planar_hit": "Planar Hit", "planar_defend": "Planar Defend",
               "iiwa_hit": "IIWA Hit"}
 # The thesis's numbers (Chapter 5): box-plot medians of J, maxima, minutes per epoch (Tables 5.6-5.12).
@@ -359,9 +361,12 @@ def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, s
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m trikaya_lite.experiment.results",
                                      description=__doc__.split("\n")[0])
-    parser.add_argument("--main", required=True, help="the main sweep folder (four tasks, Table 5.1)")
+    parser.add_argument("--main", default=str(RESULTS_DIR / "main"),
+                        help="the main sweep folder (four tasks, Table 5.1; default: the committed one)")
     for name in ("csm-off", "gamma", "sparsity", "sac", "prune-critic"):
-        parser.add_argument(f"--{name}", help=f"the {name} sweep folder (optional)")
+        default = RESULTS_DIR / name.replace("-", "_")
+        parser.add_argument(f"--{name}", default=str(default) if (default / "sweep.json").exists() else None,
+                            help=f"the {name} sweep folder (default: the committed one, if any)")
     parser.add_argument("--machine", default="", help="machine description for the header")
     parser.add_argument("--out", default="docs/RESULTS.md")
     args = parser.parse_args(argv)

@@ -39,7 +39,8 @@ from .analysis import BRANCH_LABELS, BRANCHES
 from .logs import read_log
 from .pipeline import PipelineSpec, _write_json, run_seed
 
-__all__ = ["SWEEP_KEYS", "SweepSpec", "aggregate", "complete_cells", "load_sweep", "run_is_complete", "run_sweep"]
+__all__ = ["SWEEP_KEYS", "SweepSpec", "aggregate", "commit_paths", "complete_cells", "load_sweep", "run_is_complete",
+           "run_sweep"]
 
 SWEEP_KEYS = {"preset": str, "tasks": list, "seeds": list, "sparsities": list, "csm": list, "backend": str,
               "out": str, "method": str, "n_boot": int, "cell_reports": bool, "overrides": dict, "algorithm": list,
@@ -220,6 +221,53 @@ def complete_cells(sweep_dir: str | Path) -> list[tuple[str, PipelineSpec, Path,
             for name, spec in sweep.cells().items()]
 
 
+# ---------------------------------------------------------------------- committing finished runs
+RUN_RECORD = ("pruning.json", "*/log.jsonl", "*/log.csv", "*/run.json")   # a run's compact record, no checkpoints
+CELL_RECORD = ("pipeline.json", "summary.json", "summary.md")
+SWEEP_RECORD = ("sweep.json", "sweep_summary.json", "sweep_summary.md")
+
+
+def commit_paths(out: Path, name: str | None = None, seed: int | None = None) -> list[Path]:
+    """The files that record a finished run (``name``, ``seed``), its cell, or (no name) the sweep's summary.
+
+    Logs, ``pruning.json``, the cell's spec and report: what :func:`complete_cells` and the results page read,
+    a few kB per run. Checkpoints and replay buffers stay out (a committed run is complete, so nothing resumes
+    from them).
+    """
+    out = Path(out)
+    if name is None:
+        where = [(out, SWEEP_RECORD)]
+    elif seed is None:
+        where = [(out / name, CELL_RECORD)]
+    else:
+        where = [(out / name, CELL_RECORD[:1]), (out / name / f"seed_{seed}", RUN_RECORD)]
+    return [path for folder, patterns in where for pattern in patterns for path in sorted(folder.glob(pattern))]
+
+
+def git_commit(paths: list[Path], message: str, log) -> None:
+    """``git add`` and ``git commit`` exactly ``paths`` (other staged work is left alone); a failure is logged.
+
+    A sweep longer than a session commits each finished run, so that a later session on a fresh machine
+    resumes from the committed runs (docs/sweeps.md, *Committing as it goes*).
+    """
+    import subprocess
+    if not paths:
+        return
+    where = paths[0].resolve().parent
+    names = [str(p.resolve()) for p in paths]
+    try:
+        subprocess.run(["git", "add", "--", *names], cwd=where, check=True, capture_output=True, text=True)
+        changed = subprocess.run(["git", "diff", "--cached", "--quiet", "--", *names], cwd=where)
+        if changed.returncode == 0:
+            return  # already committed as it is
+        subprocess.run(["git", "commit", "--quiet", "-m", message, "--", *names], cwd=where, check=True,
+                       capture_output=True, text=True)
+        log(f"committed: {message}")
+    except (OSError, subprocess.CalledProcessError) as error:
+        detail = getattr(error, "stderr", "") or error
+        log(f"could not commit {message!r}: {str(detail).strip()}")
+
+
 def _run_one(spec_dict: dict, cell_dir: str, seed: int) -> float:
     """One (cell, seed) run in a worker: ``run_seed`` with one torch thread. Returns its wall time."""
     import torch
@@ -253,7 +301,7 @@ def _import_ray():
     return ray
 
 
-def _submit_ray(jobs: list, ray_address: str, log) -> dict:
+def _submit_ray(jobs: list, ray_address: str, log, done=lambda name, seed: None) -> dict:
     """Run the jobs as Ray tasks (one CPU each) on the cluster at ``ray_address`` ('auto' or host:port)."""
     ray = _import_ray()
     ray.init(address=ray_address, ignore_reinit_error=True)
@@ -263,17 +311,21 @@ def _submit_ray(jobs: list, ray_address: str, log) -> dict:
     for future, (name, seed) in futures.items():
         try:
             log(f"done {name} seed {seed} in {ray.get(future):.1f} s (ray)")
+            done(name, seed)
         except Exception as error:  # noqa: BLE001 - a failed run is reported, the others still count
             failures[f"{name}/seed_{seed}"] = repr(error)
     return failures
 
 
-def run_sweep(sweep: SweepSpec, workers: int | None = None, ray: str | None = None, quiet: bool = False) -> dict:
+def run_sweep(sweep: SweepSpec, workers: int | None = None, ray: str | None = None, quiet: bool = False,
+              commit: bool = False) -> dict:
     """Run every incomplete (cell, seed) of ``sweep``, then write and return the aggregate summary.
 
     ``workers`` processes (default: one per core, at most the number of runs) each run one
     (cell, seed) at a time; ``workers=1`` runs them in this process. A run that raises is reported
     in ``summary['failed']`` and left for the next invocation to resume; the others still finish.
+    With ``commit``, each finished run's compact record (:func:`commit_paths`) is committed to the git
+    repository holding ``out`` as it completes, and the cell reports and summary at the end.
     """
     if workers is not None and (not isinstance(workers, int) or workers < 1):
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
@@ -287,11 +339,16 @@ def run_sweep(sweep: SweepSpec, workers: int | None = None, ray: str | None = No
         cells = sweep.cells()
         for name in cells:
             stack.enter_context(locked(checked_dir(out / name, "sweep cell"), "sweep cell"))
-        return _run_locked(sweep, out, cells, workers, ray, log)
+        return _run_locked(sweep, out, cells, workers, ray, log, commit)
 
 
-def _run_locked(sweep: SweepSpec, out: Path, cells: dict, workers: int | None, ray: str | None, log) -> dict:
+def _run_locked(sweep: SweepSpec, out: Path, cells: dict, workers: int | None, ray: str | None, log,
+                commit: bool = False) -> dict:
     """:func:`run_sweep` once the sweep folder and its cells are locked."""
+    def done(name: str, seed: int) -> None:
+        if commit and run_is_complete(cells[name], out / name, seed):
+            git_commit(commit_paths(out, name, seed), f"sweep {out.name}: {name} seed {seed}", log)
+
     jobs, skipped = [], []
     for name, spec in cells.items():
         _prepare_cell(spec, out / name)
@@ -303,7 +360,7 @@ def _run_locked(sweep: SweepSpec, out: Path, cells: dict, workers: int | None, r
     log(f"{len(cells)} cell(s) x {len(sweep.seeds)} seed(s): {len(skipped)} complete, {len(jobs)} to run")
     failures: dict[str, str] = {}
     if jobs and ray:
-        failures = _submit_ray(jobs, ray, log)
+        failures = _submit_ray(jobs, ray, log, done)
     elif jobs:
         workers = min(workers or os.cpu_count() or 1, len(jobs))
         if workers == 1:
@@ -313,6 +370,7 @@ def _run_locked(sweep: SweepSpec, out: Path, cells: dict, workers: int | None, r
                 for name, spec, cell_dir, seed in jobs:
                     try:
                         log(f"done {name} seed {seed} in {_run_one(spec.to_dict(), str(cell_dir), seed):.1f} s")
+                        done(name, seed)
                     except Exception as error:  # noqa: BLE001
                         failures[f"{name}/seed_{seed}"] = "".join(traceback.format_exception_only(error)).strip()
             finally:
@@ -328,6 +386,7 @@ def _run_locked(sweep: SweepSpec, out: Path, cells: dict, workers: int | None, r
                     name, seed = futures[future]
                     try:
                         log(f"done {name} seed {seed} in {future.result():.1f} s")
+                        done(name, seed)
                     except Exception as error:  # noqa: BLE001
                         failures[f"{name}/seed_{seed}"] = "".join(traceback.format_exception_only(error)).strip()
     for key, message in failures.items():
@@ -341,6 +400,10 @@ def _run_locked(sweep: SweepSpec, out: Path, cells: dict, workers: int | None, r
         for name, spec in cells.items():
             if all(run_is_complete(spec, out / name, s) for s in spec.seeds) and _report_stale(out / name):
                 write_report(out / name, spec)
+                if commit:
+                    git_commit(commit_paths(out, name), f"sweep {out.name}: {name} report", log)
+    if commit:
+        git_commit(commit_paths(out), f"sweep {out.name}: summary", log)
     return summary
 
 

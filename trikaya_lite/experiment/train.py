@@ -249,7 +249,8 @@ class Trainer:
         losses = {k: float(v) for k, v in self.agent.last_losses.items()}
         row = {"epoch": epoch, **metrics.summary(), **extra, "env_steps": self.env_steps,
                "updates": self.agent.updates, "critic_loss": losses.get("critic"), "actor_loss": losses.get("actor"),
-               **self.meter.stop(), "train_time_s": t1 - t0, "eval_time_s": t2 - t1}
+               **self.meter.stop(), "train_time_s": t1 - t0, "eval_time_s": t2 - t1,
+               "outcomes": metrics.outcomes}
         return row
 
     def end_epoch(self, row: dict) -> None:

@@ -5,4 +5,4 @@ preset: classroom
 tasks: [circular_track]
 seeds: [0, 1, 2, 3, 4]
 overrides: {update_backend: numpy, gamma: 0.998}
-out: runs/gamma
+out: trikaya_lite/pretrained/results/gamma

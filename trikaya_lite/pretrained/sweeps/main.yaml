@@ -4,4 +4,4 @@ preset: classroom
 tasks: [circular_track, planar_hit, planar_defend, iiwa_hit]
 seeds: [0, 1, 2, 3, 4]
 overrides: {update_backend: numpy}
-out: runs/main
+out: trikaya_lite/pretrained/results/main

@@ -7,4 +7,4 @@ tasks: [circular_track, planar_hit, planar_defend, iiwa_hit]
 seeds: [0, 1, 2, 3, 4]
 overrides: {update_backend: numpy}
 prune_critic: true
-out: runs/prune_critic
+out: trikaya_lite/pretrained/results/prune_critic

@@ -4,4 +4,4 @@ preset: classroom
 tasks: [circular_track, planar_hit, iiwa_hit]
 seeds: [0, 1, 2, 3, 4]
 algorithm: [sac]
-out: runs/sac
+out: trikaya_lite/pretrained/results/sac

@@ -4,4 +4,4 @@ tasks: [circular_track]
 seeds: [0, 1, 2, 3, 4]
 sparsities: [0.5, 0.8, 0.9, 0.95]
 overrides: {update_backend: numpy}
-out: runs/sparsity
+out: trikaya_lite/pretrained/results/sparsity
