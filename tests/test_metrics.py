@@ -44,3 +44,17 @@ def test_compute_metrics_on_a_hand_made_dataset():
 def test_compute_metrics_needs_episodes():
     with pytest.raises(ValueError, match="at least one episode"):
         compute_metrics([], 0.99)
+
+
+def test_outcome_means_give_rates_skip_undefined_values_and_keys_some_episode_lacks():
+    from trikaya_lite.metrics import EpisodeRecord, outcome_means
+    step = dict(rewards=np.ones(2), c=np.zeros(2), c_dq=np.zeros(2))
+    episodes = [EpisodeRecord(**step, outcome={"hit": 1.0, "goal": True, "time_to_hit": 0.5, "only_here": 1.0,
+                                               "name": "a"}),
+                EpisodeRecord(**step, outcome={"hit": 0.0, "goal": False, "time_to_hit": float("nan"), "name": "b"}),
+                EpisodeRecord(**step, outcome={"hit": 1.0, "goal": False, "time_to_hit": 1.5, "name": "c"})]
+    means = outcome_means(episodes)
+    assert means == {"hit": pytest.approx(2 / 3), "goal": pytest.approx(1 / 3), "time_to_hit": 1.0}
+    assert compute_metrics(episodes, 0.99).outcomes == means
+    never = [EpisodeRecord(**step, outcome={"time_to_hit": float("nan")})]
+    assert outcome_means(never) == {} and outcome_means([]) == {}

@@ -1,6 +1,7 @@
 """docs/RESULTS.md generator: the verdict rule of the analysis layer and a page rendered from a real (tiny) sweep."""
 import json
 
+import numpy as np
 import pytest
 
 from trikaya_lite.experiment import analysis, results
@@ -49,6 +50,64 @@ def test_page_is_rendered_from_the_sweep_logs(tmp_path):
     assert f"{(median[0] + median[1]) / 2:.1f} (mean" in page
     assert "median J 21.0 vs 17.8" in page     # the thesis's Fig. 5.2 medians, quoted
     assert set(data["reference"]) >= {"zero", "random"}
+    # the further claims of Chapter 5 (issue 18 §3), each from the analysis layer
+    for title in ("## Learning dynamics", "## Resources", "## Behaviour", "## The thesis's budget", "## Which engine"):
+        assert title in page
+    dynamics = next(line for line in page.splitlines() if line.startswith("| Circular Track | ") and "(Full − Ticket)" in line)
+    plateau = " / ".join(f"{np.median(data[b]['plateau_epoch']):.0f}" for b in analysis.BRANCHES)
+    assert dynamics.startswith(f"| Circular Track | {plateau} | ")
+    # whole agents: actor + critic of the report (the live networks' count) and their two targets
+    summary = json.loads((out / "circular_track_csm-on_z0.99" / "summary.json").read_text())
+    full = 2 * summary["branches"]["full"]["parameters"]
+    assert f"| {full:,} | 100.0 % |" in page and "Chapter 6's claim on whole agents" in page
+    # Circular Track's final distance per branch: the last evaluation's outcome means
+    distance = " / ".join(f"{np.mean([o['distance'] for o in data[b]['final_outcomes']]):.2f}"
+                          for b in analysis.BRANCHES)
+    assert f"final distance to the goal: {distance}" in page
+    assert "No run is complete yet; the page gives no thesis-budget verdict." in page
+    assert "mujoco.yaml --commit`. Until then the backends' agreement on learning is assumed" in page
+
+
+def _rows(J, start=0.0, wall=2.0, cpu=50.0, rss=100.0):
+    """Log rows of one run: the untrained evaluation (epoch 0, J = start), then one row per J."""
+    return [{"epoch": e, "J": j, "wall_time_s": wall, "cpu_percent": cpu, "peak_rss_mb": rss + e}
+            for e, j in enumerate([start, *J])]
+
+
+def test_plateau_epoch_is_the_first_epoch_90_percent_of_the_way_to_the_late_level():
+    # late window of 10 trained epochs: 5 (half); plateau level 10, 90 % of the way from 0 is 9
+    assert analysis.late_window(10) == 5 and analysis.late_window(50) == 10 and analysis.late_window(3) == 2
+    assert analysis.plateau_epoch(_rows([2, 5, 8.9, 9.0, 10, 10, 10, 10, 10, 10])) == 4
+    # relative to the untrained J: starting at 8, the plateau 10 is reached at 9.8
+    assert analysis.plateau_epoch(_rows([9.0, 9.7, 9.85, 10, 10, 10, 10, 10], start=8.0)) == 3
+    # a run that falls below its start "plateaus" at once (read it with its J)
+    assert analysis.plateau_epoch(_rows([4, 3, 2, 1, 1, 1], start=5.0)) == 1
+    with pytest.raises(ValueError, match="epoch 0"):
+        analysis.plateau_epoch(_rows([1, 2, 3])[1:])
+    with pytest.raises(ValueError, match="fraction must lie in"):
+        analysis.plateau_epoch(_rows([1, 2, 3]), fraction=1.5)
+    with pytest.raises(ValueError, match="at least 2 trained epochs, got 1"):
+        analysis.late_window(1)
+
+
+def test_late_std_and_the_gap_between_two_trajectories():
+    steady, shaky = _rows([0, 0, 0, 0, 5, 5, 5, 5]), _rows([0, 0, 0, 0, 4, 6, 4, 6])
+    assert analysis.late_std(steady) == 0.0 and analysis.late_std(shaky) == pytest.approx(1.0)
+    # epochs >= 11 only: before it the curves differ by 3, after it by 1
+    a, b = _rows([3.0] * 10 + [1.0] * 5), _rows([0.0] * 15)
+    assert analysis.trajectory_gap(a, b) == pytest.approx(1.0)
+    # a budget shorter than 11 epochs: the last half of training
+    assert analysis.trajectory_gap(_rows([9, 9, 1, 1]), _rows([0, 0, 0, 0])) == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="share no trained epoch"):
+        analysis.trajectory_gap(_rows([1, 2]), _rows([])[:1])
+
+
+def test_run_resources_sum_the_log_and_weight_the_cpu_load_by_wall_time():
+    rows = _rows([1, 2, 3], wall=2.0, cpu=50.0)
+    rows[0]["wall_time_s"], rows[0]["cpu_percent"] = 4.0, 100.0   # a long warm-up at full load
+    r = analysis.run_resources(rows)
+    assert r["total_time_s"] == 10.0 and r["cpu_time_s"] == 7.0 and r["cpu_percent"] == pytest.approx(70.0)
+    assert r["peak_rss_mb"] == 103.0
 
 
 # ---------------------------------------------------------------------- synthetic sweep folders
@@ -77,7 +136,8 @@ def fake_sweep(root, finals, sizes, seconds, incomplete=(), prune_critic=False, 
             seed_dir = root / name / f"seed_{seed}"
             for branch, per_seed in finals.items():
                 rows = [{"epoch": e, "J": per_seed[seed] - 10.0 * (e < last), "R": 0.0, "C_max": 0.0,
-                         "train_time_s": seconds[branch], "eval_time_s": 0.0}
+                         "train_time_s": seconds[branch], "eval_time_s": 0.0, "wall_time_s": seconds[branch],
+                         "cpu_percent": 50.0, "peak_rss_mb": 300.0 + seed}
                         for e in range(last + (seed not in incomplete))]
                 (seed_dir / branch).mkdir(parents=True)
                 (seed_dir / branch / "log.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))

@@ -73,6 +73,48 @@ def test_an_interrupted_run_is_resumed_in_process(tiny_sweep, tmp_path):
     assert (out / CELL / "seed_0" / "ticket" / "log.jsonl").exists()
 
 
+def _git(repo, *args) -> str:
+    import subprocess
+    return subprocess.run(["git", *args], cwd=repo, check=True, capture_output=True, text=True).stdout
+
+
+def test_commit_records_each_finished_run_compactly_and_a_fresh_clone_resumes_from_it(tiny_sweep, tmp_path):
+    """--commit: a finished run's logs and pruning.json are committed as it completes; checkpoints stay out."""
+    import shutil
+    _, sweep, _ = tiny_sweep
+    repo = tmp_path / "repo"
+    repo.mkdir()
+    _git(repo, "init", "-q")
+    _git(repo, "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "--allow-empty", "-m", "start")
+    _git(repo, "config", "user.name", "t")
+    _git(repo, "config", "user.email", "t@t")
+    out = repo / "results"
+    # seed 0 complete; seed 1 cut after its full branch, so this invocation finishes (and commits) it
+    shutil.copytree(f"{sweep.out}/{CELL}/seed_0", out / CELL / "seed_0")
+    shutil.copytree(f"{sweep.out}/{CELL}/seed_1/full", out / CELL / "seed_1" / "full")
+    (repo / "untouched.txt").write_text("staged work of someone else")
+    _git(repo, "add", "untouched.txt")
+    data = {**sweep.to_dict(), "out": str(out)}
+    summary = run_sweep(load_sweep(data), workers=1, quiet=True, commit=True)
+    assert summary["runs"] == {"skipped": 1, "ran": 1, "failed": 0}
+    subjects = _git(repo, "log", "--format=%s").splitlines()
+    assert subjects[:3] == ["sweep results: summary", f"sweep results: {CELL} report", f"sweep results: {CELL} seed 1"]
+    tracked = _git(repo, "ls-tree", "-r", "--name-only", "HEAD").split()   # committed, not just staged
+    seed_1 = [f for f in tracked if f.startswith(f"results/{CELL}/seed_1/")]
+    assert f"results/{CELL}/seed_1/pruning.json" in seed_1
+    assert {f"results/{CELL}/seed_1/{b}/log.jsonl" for b in ("full", "ticket", "random_short")} <= set(seed_1)
+    assert not [f for f in tracked if "checkpoints" in f or f.endswith(".pt")]
+    assert "untouched.txt" not in tracked and "untouched.txt" in _git(repo, "diff", "--cached", "--name-only")
+    # seed 0 was complete before, so it is not committed run by run (only its cell's report and the summary)
+    assert f"results/{CELL}/seed_0/pruning.json" not in tracked
+    # a fresh clone holds only the committed record, and finds seed 1 complete
+    clone = tmp_path / "clone"
+    _git(tmp_path, "clone", "-q", str(repo), str(clone))
+    spec = load_sweep({**data, "out": str(clone / "results")}).cells()[CELL]
+    assert run_is_complete(spec, clone / "results" / CELL, 1)
+    assert not (clone / "results" / CELL / "seed_1" / "full" / "checkpoints").exists()
+
+
 def test_a_failing_run_is_reported_and_the_others_still_count(tiny_sweep, tmp_path, monkeypatch, capsys):
     import shutil
 

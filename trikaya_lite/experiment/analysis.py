@@ -12,6 +12,10 @@ One home per number. The results page (:mod:`.results`), the pipeline and sweep 
 * Relative speed-up and size reductions (Tables 5.6-5.12): :func:`relative_speed_up`,
   :func:`reduction_percent`; the quartiles and whiskers of a box (:func:`box_stats`, Section 5.2.1.2).
 * Per pipeline folder and sweep cell: :func:`branch_logs`, :func:`cell_data`.
+* Learning dynamics (Section 5.2.1.1's sample efficiency and convergence stability, Section 5.3's coinciding
+  trajectories): :func:`plateau_epoch`, :func:`late_std`, :func:`trajectory_gap`; the costs of a run
+  (Tables 5.6-5.12): :func:`run_resources`; what the agent does (hit, goal, save rates): the evaluation's
+  outcome means, logged per epoch (:func:`trikaya_lite.metrics.outcome_means`).
 * Verdicts: :func:`judge` for a paired claim about two branches of the same seeds (Sections 5.3-5.6),
   :func:`hypothesis_1` for Section 5.7's comparison of the ticket gap with and without the
   constraint manifold. The bootstraps are :mod:`.stats`'s.
@@ -26,9 +30,10 @@ import numpy as np
 from . import stats
 from .logs import read_log
 
-__all__ = ["BRANCHES", "BRANCH_COLOURS", "BRANCH_LABELS", "MIN_SEEDS", "N_BOOT", "WHISKER", "box_stats",
-           "branch_logs", "cell_data", "epoch_seconds", "hypothesis_1", "judge", "reduction_percent",
-           "relative_speed_up", "trained_rows"]
+__all__ = ["BRANCHES", "BRANCH_COLOURS", "BRANCH_LABELS", "COINCIDE_FROM", "LATE_EPOCHS", "MIN_SEEDS", "N_BOOT",
+           "PLATEAU_FRACTION", "WHISKER", "box_stats", "branch_logs", "cell_data", "epoch_seconds", "hypothesis_1",
+           "judge", "late_std", "late_window", "plateau_epoch", "reduction_percent", "relative_speed_up",
+           "run_resources", "trained_rows", "trajectory_gap"]
 
 BRANCHES = ("full", "ticket", "random_short")
 BRANCH_LABELS = {"full": "Full", "ticket": "Ticket (LTH)", "random_short": "Random Short"}
@@ -36,6 +41,9 @@ BRANCH_COLOURS = {"full": "tab:green", "ticket": "tab:blue", "random_short": "ta
 N_BOOT = 10_000
 MIN_SEEDS = 3
 WHISKER = 1.5   # matplotlib's default: whiskers reach the furthest point within 1.5 IQR of the box
+PLATEAU_FRACTION = 0.9   # "reaches its plateau": 90 % of the way from the untrained J to the late level
+LATE_EPOCHS = 10         # the late window of convergence stability: the thesis's 10-epoch moving window ...
+COINCIDE_FROM = 11       # Section 5.3: "after about 11 epochs, the Baseline (Full) and Ticket branches" coincide
 
 
 def trained_rows(rows: list[dict]) -> list[dict]:
@@ -68,6 +76,72 @@ def reduction_percent(part: float, whole: float) -> float:
     "size reduction" of Table 5.1 and the resource tables: 99 % for [1, 1] out of [100, 100]).
     """
     return 100.0 * (1.0 - part / whole)
+
+
+def late_window(n_trained: int) -> int:
+    """How many last trained epochs form the late window: :data:`LATE_EPOCHS`, at most half of training.
+
+    ... capped so that a 15-epoch classroom run's window (7) leaves out its first rise, as 10 of the
+    thesis's 50 epochs do.
+    """
+    if n_trained < 2:
+        raise ValueError(f"a late window needs at least 2 trained epochs, got {n_trained}")
+    return max(2, min(LATE_EPOCHS, n_trained // 2))
+
+
+def plateau_epoch(rows: list[dict], fraction: float = PLATEAU_FRACTION) -> int:
+    """Sample efficiency (Section 5.2.1.1): the first trained epoch whose J reaches its plateau.
+
+    The plateau is the mean J over the late window (:func:`late_window`); the run reaches it at the
+    first trained epoch with J >= J_0 + fraction (plateau - J_0), J_0 the untrained agent's J (epoch 0).
+    A run that never rises above J_0 reaches its "plateau" at epoch 1: read the number with the J it
+    plateaus at.
+    """
+    if not 0.0 < fraction <= 1.0:
+        raise ValueError(f"fraction must lie in (0, 1], got {fraction!r}")
+    trained = trained_rows(rows)
+    start = [row["J"] for row in rows if row["epoch"] == 0]
+    if not start:
+        raise ValueError("plateau_epoch needs the untrained evaluation (epoch 0) in the rows")
+    J = np.array([row["J"] for row in trained])
+    plateau = J[-late_window(len(J)):].mean()
+    target = start[0] + fraction * (plateau - start[0])
+    return int(trained[int(np.argmax(J >= target))]["epoch"]) if (J >= target).any() else int(trained[-1]["epoch"])
+
+
+def late_std(rows: list[dict]) -> float:
+    """Convergence stability (Section 5.2.1.1): the standard deviation of J over the late window."""
+    J = np.array([row["J"] for row in trained_rows(rows)])
+    return float(J[-late_window(len(J)):].std())
+
+
+def trajectory_gap(rows_a: list[dict], rows_b: list[dict], start: int = COINCIDE_FROM) -> float:
+    """How far two runs' J trajectories lie apart: mean |J_a,e - J_b,e| over the epochs e >= ``start`` both have.
+
+    Section 5.3 reads coinciding curves of Full and Ticket as winning-ticket behaviour; with a budget
+    shorter than ``start`` epochs, the last half of training is used instead.
+    """
+    a = {row["epoch"]: row["J"] for row in trained_rows(rows_a)}
+    b = {row["epoch"]: row["J"] for row in trained_rows(rows_b)}
+    common = sorted(set(a) & set(b))
+    if not common:
+        raise ValueError("the two runs share no trained epoch")
+    epochs = [e for e in common if e >= start] or common[len(common) // 2:]
+    return float(np.mean([abs(a[e] - b[e]) for e in epochs]))
+
+
+def run_resources(rows: list[dict]) -> dict:
+    """A run's costs as Tables 5.6-5.12 report them, from its log (every epoch, the warm-up's included).
+
+    total_time_s: the sum of the epochs' wall times; cpu_time_s: the process's CPU seconds over them;
+    cpu_percent: their ratio (this process's share of one core, the tables' "Avg. CPU Load");
+    peak_rss_mb: the process's peak memory.
+    """
+    wall = np.array([row["wall_time_s"] for row in rows])
+    cpu = wall * np.array([row["cpu_percent"] for row in rows]) / 100.0
+    return {"total_time_s": float(wall.sum()), "cpu_time_s": float(cpu.sum()),
+            "cpu_percent": float(100.0 * cpu.sum() / wall.sum()) if wall.sum() > 0 else 0.0,
+            "peak_rss_mb": float(max(row["peak_rss_mb"] for row in rows))}
 
 
 def branch_logs(folder: str | Path, seeds) -> dict:
@@ -148,7 +222,9 @@ def hypothesis_1(gap_on, gap_off, n_boot: int = N_BOOT, seed: int = 0, min_seeds
 
 
 def cell_data(cell_dir: Path, seeds: list[int]) -> dict:
-    """Per branch: per-seed final J, best J, final R and C_max, all trained-epoch J, mean seconds per epoch.
+    """Per branch: per-seed final J, best J, final R and C_max, all trained-epoch J, mean seconds per epoch,
+    the learning dynamics (:func:`plateau_epoch`, :func:`late_std`, :func:`trajectory_gap` to Full), the
+    run's costs (:func:`run_resources`) and the last evaluation's outcome means (``final_outcomes``).
 
     Per seed, from its ``pruning.json``: the small branches' actor (``hidden``) and critic
     (``critic_hidden``) sizes; Ticket and Random Short share both (``PipelineSpec.small_config``).
@@ -156,16 +232,24 @@ def cell_data(cell_dir: Path, seeds: list[int]) -> dict:
     """
     cell_dir = Path(cell_dir)
     data = {}
-    for branch, per_seed in branch_logs(cell_dir, seeds).items():
+    all_logs = branch_logs(cell_dir, seeds)
+    full_logs = list(all_logs["full"].values())
+    for branch, per_seed in all_logs.items():
         logs = list(per_seed.values())
         trained = [trained_rows(rows) for rows in logs]
         data[branch] = {
             "final_J": [rows[-1]["J"] for rows in logs], "best_J": [max(r["J"] for r in t) for t in trained],
             "final_R": [rows[-1]["R"] for rows in logs], "final_C_max": [rows[-1]["C_max"] for rows in logs],
-            "all_J": [r["J"] for t in trained for r in t], "epoch_s": epoch_seconds(logs)}
+            "all_J": [r["J"] for t in trained for r in t], "epoch_s": epoch_seconds(logs),
+            "plateau_epoch": [plateau_epoch(rows) for rows in logs], "late_std": [late_std(rows) for rows in logs],
+            "gap_to_full": [trajectory_gap(rows, full) for rows, full in zip(logs, full_logs)],
+            "resources": [run_resources(rows) for rows in logs],
+            "final_outcomes": [rows[-1].get("outcomes", {}) for rows in logs]}
     found = {s: json.loads((cell_dir / f"seed_{s}" / "pruning.json").read_text()) for s in seeds}
     data["hidden"] = {s: found[s]["actor_hidden"] for s in seeds}
     data["critic_hidden"] = {s: found[s]["critic_hidden"] for s in seeds}
-    summary = cell_dir / "summary.json"
-    data["reference"] = json.loads(summary.read_text())["reference_policies"] if summary.exists() else {}
+    summary = json.loads((cell_dir / "summary.json").read_text()) if (cell_dir / "summary.json").exists() else {}
+    data["reference"] = summary.get("reference_policies", {})
+    # actor + critic of the report's agents (report.branch_summary counts the live networks' tensors)
+    data["parameters"] = {b: row["parameters"] for b, row in summary.get("branches", {}).items()}
     return data

@@ -15,7 +15,7 @@ import torch
 
 from .. import make, pruning
 from .analysis import (BRANCH_COLOURS, BRANCH_LABELS, BRANCHES, box_stats, branch_logs, epoch_seconds,
-                       reduction_percent, relative_speed_up, trained_rows)
+                       reduction_percent, relative_speed_up, run_resources, trained_rows)
 from .evaluate import evaluate
 from .train import load_run_agent
 
@@ -37,15 +37,16 @@ def branch_summary(rows_per_seed: list[list[dict]], agent) -> dict:
     """One branch over its seeds: J/R statistics over all trained epochs, costs and sizes."""
     trained = [row for rows in rows_per_seed for row in trained_rows(rows)]
     final = [rows[-1] for rows in rows_per_seed]
+    costs = [run_resources(rows) for rows in rows_per_seed]
     return {"J": _quartiles([r["J"] for r in trained]), "R": _quartiles([r["R"] for r in trained]),
             "final_J_median": float(np.median([r["J"] for r in final])),
             "final_R_median": float(np.median([r["R"] for r in final])),
             "C_max_median": float(np.median([r["C_max"] for r in trained])),
             "time_per_epoch_s": epoch_seconds(rows_per_seed), "train_time_per_epoch_s":
                 float(np.mean([r["train_time_s"] for r in trained])),
-            "total_time_s": float(sum(r["wall_time_s"] for rows in rows_per_seed for r in rows) / len(rows_per_seed)),
-            "cpu_percent": float(np.mean([r["cpu_percent"] for r in trained])),
-            "peak_rss_mb": float(max(r["peak_rss_mb"] for r in trained)),
+            "total_time_s": float(np.mean([r["total_time_s"] for r in costs])),
+            "cpu_percent": float(np.mean([r["cpu_percent"] for r in costs])),
+            "peak_rss_mb": float(max(r["peak_rss_mb"] for r in costs)),
             "actor_hidden": list(agent.actor.hidden), "critic_hidden": list(agent.critic.hidden),
             "parameters": pruning.parameter_count(agent.actor) + pruning.parameter_count(agent.critic),
             "actor_flops": pruning.flops(agent.actor), "seeds": len(rows_per_seed), "epochs": len(rows_per_seed[0]) - 1}

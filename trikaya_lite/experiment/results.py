@@ -2,8 +2,12 @@
 
 ::
 
-    python -m trikaya_lite.experiment.results --main runs/main --csm-off runs/csm_off --gamma runs/gamma \\
-        --sparsity runs/sparsity [--sac runs/sac] [--prune-critic runs/prune_critic] --out docs/RESULTS.md
+    python -m trikaya_lite.experiment.results [--out docs/RESULTS.md]
+
+reads the sweeps committed under ``trikaya_lite/pretrained/results/<name>`` (``main``, ``csm_off``, ``gamma``,
+``sparsity``, ``sac``, ``prune_critic``, ``thesis_budget``, ``mujoco``; each written by
+``python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/<name>.yaml --commit``); ``--main DIR``,
+``--csm-off DIR`` ... point elsewhere.
 
 Every number on the page is read from finished sweep folders (``python -m trikaya_lite sweep``);
 the thesis's numbers are the only constants here (:data:`THESIS`, quoted with their table or
@@ -22,8 +26,8 @@ from pathlib import Path
 import numpy as np
 
 from . import stats
-from .analysis import (BRANCH_LABELS, BRANCHES, MIN_SEEDS, N_BOOT, cell_data, hypothesis_1, judge, reduction_percent,
-                       relative_speed_up)
+from .analysis import (BRANCH_LABELS, BRANCHES, MIN_SEEDS, N_BOOT, PLATEAU_FRACTION, cell_data, hypothesis_1, judge,
+                       late_window, reduction_percent, relative_speed_up)
 from .presets import preset_config
 from .sweep import complete_cells
 
@@ -38,19 +42,27 @@ THESIS = {
     "circular_track": {"median_J": {"ticket": 21.0, "random_short": 17.8}, "max_J": {},
                        "minutes_per_epoch": {"full": 7.4, "random_short": 2.5, "ticket": 2.6},
                        "speed_up": {"random_short": 197, "ticket": 186}, "size_reduction": 99,
+                       "total_time": {"full": "6 h 12 m", "random_short": "2 h 05 m", "ticket": "2 h 10 m"},
+                       "cpu_load": {"full": 86, "random_short": 78, "ticket": 79},
                        "where": "Sec. 5.3, Fig. 5.2, Table 5.6"},
     "planar_hit": {"median_J": {"ticket": 40.0, "random_short": 9.0}, "max_J": {"ticket": 77.2, "random_short": 35.0},
                    "minutes_per_epoch": {"full": 12.9, "random_short": 4.4, "ticket": 4.8},
                    "speed_up": {"random_short": 190, "ticket": 180}, "size_reduction": 97,
+                   "total_time": {"full": "10 h 48 m", "random_short": "3 h 45 m", "ticket": "4 h 05 m"},
+                   "cpu_load": {"full": 88, "random_short": 82, "ticket": 83},
                    "where": "Sec. 5.4, Fig. 5.5, Table 5.8"},
     "planar_defend": {"median_J": {"ticket": 52.0, "random_short": 30.0},
                       "max_J": {"ticket": 74.68, "full": 79.99, "random_short": 39.91},
                       "minutes_per_epoch": {"full": 14.0, "random_short": 4.9, "ticket": 5.1},
                       "speed_up": {"random_short": 204, "ticket": 196}, "size_reduction": 95,
+                      "total_time": {"full": "11 h 45 m", "random_short": "4 h 15 m", "ticket": "4 h 30 m"},
+                      "cpu_load": {"full": 85, "random_short": 78, "ticket": 79},
                       "where": "Sec. 5.5, Fig. 5.8, Table 5.10"},
     "iiwa_hit": {"median_J": {"random_short": 38.0}, "max_J": {"ticket": 89.57, "full": 89.48, "random_short": 40.79},
                  "minutes_per_epoch": {"full": 26.4, "random_short": 9.0, "ticket": 9.2},
                  "speed_up": {"random_short": 192, "ticket": 184}, "size_reduction": 91,
+                 "total_time": {"full": "22 h 07 m", "random_short": "7 h 30 m", "ticket": "7 h 45 m"},
+                 "cpu_load": {"full": 89, "random_short": 82, "ticket": 83},
                  "where": "Sec. 5.6, Fig. 5.11, Table 5.12"},
 }
 
@@ -282,8 +294,186 @@ def _critic_pruned(folder: Path, main: Path) -> tuple[list[str], str]:
     return [*lines, ""], "**Critic pruned too** (Table 5.1 read literally): " + "; ".join(glance) + "."
 
 
+# ---------------------------------------------------------------------- Chapter 5's further claims (issue 18 §3)
+DYNAMICS_INTRO = (
+    "Section 5.2.1.1 reads the learning curves for *sample efficiency* (the ticket reaches its plateau earlier: "
+    "\"well before epoch 20\" on the Circular Track, Full later) and *convergence stability* (a steadier late "
+    "plateau), and Section 5.3 sees Full's and the Ticket's curves coincide \"after about 11 epochs\". Measured per "
+    "seed (`trikaya_lite.experiment.analysis`): the **plateau epoch**, the first trained epoch whose J gets "
+    f"{PLATEAU_FRACTION:.0%} of the way from the untrained J to the mean J of the late window; the **late std**, the "
+    "standard deviation of J over the late window (the last 10 trained epochs, at most half of training: "
+    "{window} here); the **gap to Full**, the mean |J − J_Full| over the epochs from 11 on (the last half of "
+    "training when the budget is shorter). Each claim is judged paired by seed, as above.")
+
+OUTCOMES = {  # the outcome means shown per task: (key in the log, label, scale); save = 1 - goal conceded
+    "circular_track": (("distance", "final distance to the goal", 1.0), ("time_near_goal", "s near the goal", 1.0)),
+    "planar_hit": (("hit", "hit rate", 100.0), ("goal", "goal rate", 100.0), ("puck_out", "puck off the table", 100.0)),
+    "planar_defend": (("save", "save rate", 100.0), ("hit", "hit rate", 100.0), ("stopped", "stopped", 100.0)),
+    "iiwa_hit": (("hit", "hit rate", 100.0), ("goal", "goal rate", 100.0), ("mallet_out", "mallet off the table",
+                                                                            100.0)),
+}
+BEHAVIOUR_CLAIMS = {  # (the thesis's qualitative claim, outcome key, branch a, branch b): judged "a > b"
+    "circular_track": ("Random Short \"struggles to develop a sufficiently adequate policy to accomplish the target "
+                       "task\" (Sec. 5.3): it ends farther from the goal than the Ticket", "distance", "random_short",
+                       "ticket"),
+    "iiwa_hit": ("Random Short reward-hacks, \"occasionally contacting the puck\", while Ticket and Full \"even "
+                 "successfully [score] goals\" (Sec. 5.6): the Ticket's goal rate above Random Short's", "goal",
+                 "ticket", "random_short"),
+}
+
+
+def _outcome(data: dict, branch: str, key: str) -> list[float]:
+    """Per seed, the last evaluation's outcome mean ``key`` (``save``: 1 - the rate of conceded goals)."""
+    finals = data[branch]["final_outcomes"]
+    if key == "save":
+        return [1.0 - o["goal_conceded"] for o in finals if "goal_conceded" in o]
+    return [o[key] for o in finals if key in o]
+
+
+def _dynamics(main_cells: list[tuple]) -> list[str]:
+    """Learning dynamics: plateau epoch, late std and the gap to Full, per task, judged paired by seed."""
+    if not main_cells:
+        return []
+    n_trained = len(main_cells[0][1]["full"]["all_J"]) // len(main_cells[0][2])
+    lines = ["## Learning dynamics: sample efficiency, stability, coinciding curves", "",
+             DYNAMICS_INTRO.format(window=late_window(n_trained)), "",
+             ("| task | plateau epoch, median: Full / Ticket / Short | Ticket plateaus before Full | late std of J, "
+              "median: Full / Ticket / Short | Ticket steadier than Full | gap to Full: Ticket / Short | "
+              "Ticket's curve closer to Full's than Short's |"), "|---" * 7 + "|"]
+    for spec, data, _ in main_cells:
+        f, t, r = (data[b] for b in BRANCHES)
+        med = lambda key, fmt: " / ".join(f"{np.median(x[key]):{fmt}}" for x in (f, t, r))  # noqa: E731
+        gaps = f"{np.median(t['gap_to_full']):.2f} / {np.median(r['gap_to_full']):.2f}"
+        lines.append(f"| {TASK_LABEL[spec.task]} | {med('plateau_epoch', '.0f')} | "
+                     f"{_diff(*judge(f['plateau_epoch'], t['plateau_epoch'], 'greater'))} (Full − Ticket) | "
+                     f"{med('late_std', '.2f')} | "
+                     f"{_diff(*judge(f['late_std'], t['late_std'], 'greater'), fmt='+.2f')} (Full − Ticket) | {gaps} | "
+                     f"{_diff(*judge(r['gap_to_full'], t['gap_to_full'], 'greater'), fmt='+.2f')} (Short − Ticket) |")
+    return [*lines, ""]
+
+
+def _parameters(data: dict) -> dict:
+    """Whole-agent parameters per branch: actor + critic (the cell report's count) and their two target copies."""
+    return {b: 2 * n for b, n in data["parameters"].items()}
+
+
+def _hours(seconds: float) -> str:
+    return f"{seconds / 3600:.1f} h" if seconds >= 3600 else f"{seconds / 60:.1f} min"
+
+
+def _resources(main_cells: list[tuple]) -> list[str]:
+    """Tables 5.6-5.12 side by side: costs per branch, whole-agent parameters, and Chapter 6's "5-10 %" claim."""
+    if not main_cells:
+        return []
+    lines = ["## Resources (Tables 5.6, 5.8, 5.10, 5.12)", "",
+             ("Per branch, median over seeds of each run's log (`analysis.run_resources`): total training time (all "
+              "epochs, the warm-up's included), CPU time and its ratio to the wall time (the process's share of one "
+              "core, the tables' \"Avg. CPU Load\"), peak memory. The sweep ran two runs at a time on two shared "
+              "cores, so times are indicative. *Parameters* count the whole agent: actor, critic and both target "
+              "networks (Algorithm 4.1 keeps the targets in memory and updates them every step). Chapter 6 says "
+              "the sub-networks \"operate with as little as 5–10% of the original parameter count\"."), "",
+             ("| task | branch | total training time (thesis) | s per epoch (thesis) | CPU time | CPU load % (thesis) | "
+              "peak memory MB | parameters, whole agent | % of Full |"), "|---" * 9 + "|"]
+    claims = []
+    for spec, data, _ in main_cells:
+        thesis, params = THESIS[spec.task], _parameters(data)
+        for b in BRANCHES:
+            res = data[b]["resources"]
+            median = lambda key: float(np.median([r[key] for r in res]))  # noqa: E731
+            count = f"{params[b]:,} | {100 * params[b] / params['full']:.1f} %" if params else "— | —"
+            lines.append(f"| {TASK_LABEL[spec.task] if b == 'full' else ''} | {BRANCH_LABELS[b]} | "
+                         f"{_hours(median('total_time_s'))} ({thesis['total_time'][b]}) | {data[b]['epoch_s']:.1f} "
+                         f"({thesis['minutes_per_epoch'][b] * 60:.0f}) | {_hours(median('cpu_time_s'))} | "
+                         f"{median('cpu_percent'):.0f} ({thesis['cpu_load'][b]}) | {median('peak_rss_mb'):.0f} | "
+                         f"{count} |")
+        if params:
+            share = 100 * params["ticket"] / params["full"]
+            claims.append(f"{TASK_LABEL[spec.task]} {share:.1f} % ({'within' if share <= 10 else 'above'} 10 %)")
+    if claims:
+        lines += ["", "Chapter 6's claim on whole agents (the Ticket's parameters as a share of Full's): "
+                  + "; ".join(claims) + ". With the critic kept at Full's size the claim cannot hold: the critic "
+                  "carries most of the parameters; see the critic-pruned section for agents pruned whole."]
+    return [*lines, ""]
+
+
+def _behaviour(main_cells: list[tuple]) -> list[str]:
+    """What the agents do at the last evaluation: outcome rates per branch, and the thesis's qualitative claims."""
+    rows, claims = [], []
+    for spec, data, _ in main_cells:
+        cells = []
+        for key, label, scale in OUTCOMES.get(spec.task, ()):
+            values = [_outcome(data, b, key) for b in BRANCHES]
+            if all(values):
+                digits = 0 if scale > 1 else 2
+                cells.append(f"{label}: " + " / ".join(f"{scale * np.mean(v):.{digits}f}" for v in values))
+        if cells:
+            rows.append(f"| {TASK_LABEL[spec.task]} | " + "; ".join(cells) + " |")
+        if spec.task in BEHAVIOUR_CLAIMS:
+            text, key, a, b = BEHAVIOUR_CLAIMS[spec.task]
+            va, vb = _outcome(data, a, key), _outcome(data, b, key)
+            if va and len(va) == len(vb):
+                claims.append(f"- {TASK_LABEL[spec.task]}: {text}: {_diff(*judge(va, vb, 'greater'), fmt='+.2f')} "
+                              f"({BRANCH_LABELS[a]} − {BRANCH_LABELS[b]}).")
+    if not rows:
+        return []
+    return ["## Behaviour: what the agents do", "",
+            ("The last evaluation's outcome means per branch (mean over seeds; per seed, the mean over its evaluation "
+             "episodes, `metrics.outcome_means`): rates in % of episodes, the Circular Track's final distance in "
+             "the task's units. The thesis's qualitative claims, where a number can test them, are judged paired "
+             "by seed."), "", "| task | Full / Ticket / Random Short |", "|---|---|", *rows, "", *claims, ""]
+
+
+ENGINES = {"circular_track": "pymunk: a point mass in 2-D, the plane of Table 5.5",
+           "planar_hit": "pymunk: the 3-link planar arm and the puck in 2-D (Table 5.7)",
+           "planar_defend": "pymunk: the 3-link planar arm and the puck in 2-D (Table 5.9)",
+           "iiwa_hit": ("pymunk's projected mallet: the iiwa14's 7 joints by CasADi kinematics, the mallet's "
+                        "contact with the puck in the table's plane (docs/iiwa_hit.md); MuJoCo runs the full 3-D "
+                        "robot")}
+
+
+def _engines(main: Path, mujoco: Path | None) -> list[str]:
+    """Which engine each task's numbers come from, and the MuJoCo cells (``mujoco.yaml``) beside pymunk's."""
+    backend = json.loads((main / "sweep.json").read_text()).get("backend", "pymunk")
+    lines = ["## Which engine", "", f"Every row above comes from the `{backend}` backend:", ""]
+    lines += [f"- {TASK_LABEL[t]}: {ENGINES[t]}." for t in TASK_LABEL]
+    command = "python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/mujoco.yaml --commit"
+    done = _cells(mujoco) if mujoco is not None and (mujoco / "sweep.json").is_file() else []
+    if not done:
+        return [*lines, "", (f"The same cells on MuJoCo (three seeds per task) are not run yet: `{command}`. Until "
+                             "then the backends' agreement on learning is assumed, not measured (their agreement "
+                             "on single steps is tested: `tests/test_vector_env.py`, `tests/test_iiwa_hit.py`)."), ""]
+    main_by_task = {spec.task: data for spec, data, _ in _cells(main)}
+    lines += ["", "Final J on MuJoCo beside pymunk's, the same seeds (`" + command + "`):", "",
+              "| task | seeds | MuJoCo: Full / Ticket / Short | pymunk: Full / Ticket / Short |", "|---|---|---|---|"]
+    for spec, data, seeds in done:
+        ref = main_by_task.get(spec.task)
+        mj = " / ".join(f"{np.median(data[b]['final_J']):.1f}" for b in BRANCHES)
+        pm = " / ".join(f"{np.median(ref[b]['final_J']):.1f}" for b in BRANCHES) if ref else "—"
+        lines.append(f"| {TASK_LABEL[spec.task]} | {seeds} | {mj} | {pm} |")
+    return [*lines, ""]
+
+
+def _thesis_budget(folder: Path | None) -> list[str]:
+    """The thesis-budget cells (Table 5.2 as printed), judged as the main rows, with the seeds each rests on."""
+    command = "python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/thesis_budget.yaml --commit"
+    lines = ["## The thesis's budget (Table 5.2 as printed)", "",
+             ("50 epochs × 5,000 steps, 25 test episodes, on the Circular Track and Planar Hit, all three branches. "
+              f"Hours per run: it is committed run by run as it finishes (`{command}` resumes)."), ""]
+    started = folder is not None and (folder / "sweep.json").is_file()
+    cells = complete_cells(folder) if started else []
+    done = [(spec, cell_data(cell_dir, seeds), seeds) for _, spec, cell_dir, seeds in cells if seeds]
+    if not done:
+        return [*lines, "No run is complete yet; the page gives no thesis-budget verdict.", ""]
+    by_task = {spec.task: data for spec, data, _ in done}
+    seeds = {spec.task: seeds for spec, _, seeds in done}
+    lines += ["Seeds each verdict rests on: " + "; ".join(f"{TASK_LABEL[t]} {s}" for t, s in seeds.items())
+              + f" (below {MIN_SEEDS} seeds no verdict is given).", "", *_glance(by_task)]
+    return lines
+
+
 def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, sparsity: Path | None = None,
-           sac: Path | None = None, prune_critic: Path | None = None, machine: str = "") -> str:
+           sac: Path | None = None, prune_critic: Path | None = None, thesis_budget: Path | None = None,
+           mujoco: Path | None = None, machine: str = "") -> str:
     """The whole page as markdown."""
     main_cells = _cells(main)
     critic_lines, critic_glance = _critic_pruned(prune_critic, main) if prune_critic is not None else ([], "")
@@ -312,15 +502,19 @@ def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, s
         if spec.csm:
             lines += _task_section(spec, data, seeds, "python -m trikaya_lite sweep "
                                    "trikaya_lite/pretrained/sweeps/main.yaml")
-    lines += critic_lines
-    if csm_off is not None and "circular_track" in by_task:
-        off = [(spec, data) for spec, data, _ in _cells(csm_off) if not spec.csm]
-        rows = [("Circular Track, ATACOM on, [100, 100] → Table 5.1 ticket", by_task["circular_track"])]
-        rows += [(f"{TASK_LABEL[spec.task]}, CSM off, {list(spec.hidden)}, ζ {spec.sparsity:g}", data)
-                 for spec, data in off]
-        if off:
-            lines += ["## Section 5.7: does the manifold make tickets? (Hypothesis 1)", "",
-                      _gap_difference(by_task["circular_track"], off[0][1]), ""]
+    on_cells = [c for c in main_cells if c[0].csm]
+    lines += [*_dynamics(on_cells), *_resources(on_cells), *_behaviour(on_cells), *critic_lines]
+    off = [(spec, data) for spec, data, _ in _cells(csm_off) if not spec.csm] if csm_off is not None else []
+    off = [(spec, data) for spec, data in off if spec.task in by_task]
+    if off:
+        rows = []
+        for spec, data in off:
+            rows += [(f"{TASK_LABEL[spec.task]}, ATACOM on, {list(spec.full_config().hidden)} → Table 5.1 ticket",
+                      by_task[spec.task]),
+                     (f"{TASK_LABEL[spec.task]}, CSM off, {list(spec.hidden)}, ζ {spec.sparsity:g}", data)]
+        lines += ["## Section 5.7: does the manifold make tickets? (Hypothesis 1)", "",
+                  *(f"- {TASK_LABEL[spec.task]}: {_gap_difference(by_task[spec.task], data)}" for spec, data in off),
+                  ""]
         lines += _two_cells("### CSM on and off, per branch", rows,
                             "The thesis: without CSM the ticket fails to learn (stays near its initial return) while "
                             "Full converges; with CSM the ticket matches Full. Regenerate: `python -m trikaya_lite "
@@ -355,7 +549,11 @@ def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, s
                             "policies hold for the SAC row (a SAC cell's own report is written once all its seeds "
                             "are done). Regenerate: `python -m trikaya_lite sweep "
                             "trikaya_lite/pretrained/sweeps/sac.yaml` (it resumes).")
+    lines += [*_thesis_budget(thesis_budget), *_engines(main, mujoco)]
     return "\n".join(lines) + "\n"
+
+
+SWEEPS = ("csm-off", "gamma", "sparsity", "sac", "prune-critic", "thesis-budget", "mujoco")   # besides main
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -363,15 +561,14 @@ def main(argv: list[str] | None = None) -> int:
                                      description=__doc__.split("\n")[0])
     parser.add_argument("--main", default=str(RESULTS_DIR / "main"),
                         help="the main sweep folder (four tasks, Table 5.1; default: the committed one)")
-    for name in ("csm-off", "gamma", "sparsity", "sac", "prune-critic"):
+    for name in SWEEPS:
         default = RESULTS_DIR / name.replace("-", "_")
         parser.add_argument(f"--{name}", default=str(default) if (default / "sweep.json").exists() else None,
                             help=f"the {name} sweep folder (default: the committed one, if any)")
     parser.add_argument("--machine", default="", help="machine description for the header")
     parser.add_argument("--out", default="docs/RESULTS.md")
     args = parser.parse_args(argv)
-    folders = {k: Path(getattr(args, k)) if getattr(args, k) else None
-               for k in ("csm_off", "gamma", "sparsity", "sac", "prune_critic")}
+    folders = {k: Path(getattr(args, k)) if getattr(args, k) else None for k in (n.replace("-", "_") for n in SWEEPS)}
     Path(args.out).write_text(render(Path(args.main), machine=args.machine, **folders))
     print(f"wrote {args.out}")
     return 0
