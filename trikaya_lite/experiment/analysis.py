@@ -31,7 +31,8 @@ from . import stats
 from .logs import read_log
 
 __all__ = ["BRANCHES", "BRANCH_COLOURS", "BRANCH_LABELS", "COINCIDE_FROM", "LATE_EPOCHS", "MIN_SEEDS", "N_BOOT",
-           "PLATEAU_FRACTION", "WHISKER", "box_stats", "branch_logs", "cell_data", "epoch_seconds", "hypothesis_1",
+           "PLATEAU_FRACTION", "WHISKER", "box_stats", "branch_logs", "cell_data", "epoch_cpu_seconds", "epoch_seconds",
+           "hypothesis_1",
            "judge", "late_std", "late_window", "plateau_epoch", "reduction_percent", "relative_speed_up",
            "run_resources", "trained_rows", "trajectory_gap"]
 
@@ -59,6 +60,19 @@ def epoch_seconds(runs) -> float:
     """
     runs = list(runs.values()) if isinstance(runs, dict) else list(runs)
     times = [row["train_time_s"] + row["eval_time_s"] for rows in runs for row in trained_rows(rows)]
+    if not times:
+        raise ValueError("no trained epochs (epoch >= 1) in these rows")
+    return float(np.mean(times))
+
+
+def epoch_cpu_seconds(runs) -> float:
+    """Mean CPU seconds per trained epoch (the process's CPU time, all runs pooled), like :func:`epoch_seconds`.
+
+    On shared cores the wall time of an epoch measures the neighbours as much as the run; its CPU time
+    (wall time x the process's CPU share, both logged per epoch) is the cost of the run's own work.
+    """
+    runs = list(runs.values()) if isinstance(runs, dict) else list(runs)
+    times = [row["wall_time_s"] * row["cpu_percent"] / 100.0 for rows in runs for row in trained_rows(rows)]
     if not times:
         raise ValueError("no trained epochs (epoch >= 1) in these rows")
     return float(np.mean(times))
@@ -241,6 +255,7 @@ def cell_data(cell_dir: Path, seeds: list[int]) -> dict:
             "final_J": [rows[-1]["J"] for rows in logs], "best_J": [max(r["J"] for r in t) for t in trained],
             "final_R": [rows[-1]["R"] for rows in logs], "final_C_max": [rows[-1]["C_max"] for rows in logs],
             "all_J": [r["J"] for t in trained for r in t], "epoch_s": epoch_seconds(logs),
+            "epoch_cpu_s": epoch_cpu_seconds(logs),
             "plateau_epoch": [plateau_epoch(rows) for rows in logs], "late_std": [late_std(rows) for rows in logs],
             "gap_to_full": [trajectory_gap(rows, full) for rows, full in zip(logs, full_logs)],
             "resources": [run_resources(rows) for rows in logs],

@@ -146,10 +146,13 @@ def _task_section(spec, data: dict, seeds: list[int], command: str) -> list[str]
                  f"{np.median(t['final_C_max']):.2e} vs {np.median(f['final_C_max']):.2e} (medians) | "
                  f"{_diff(*judge(f['final_C_max'], t['final_C_max'], 'greater'), fmt='+.1e')} (Full − Ticket) |")
     speed = {b: relative_speed_up(f["epoch_s"], data[b]["epoch_s"]) for b in ("ticket", "random_short")}
+    cpu = {b: relative_speed_up(f["epoch_cpu_s"], data[b]["epoch_cpu_s"]) for b in ("ticket", "random_short")}
     lines.append(f"| Relative speed-up per epoch vs Full | Ticket +{thesis['speed_up']['ticket']} %, Short "
                  f"+{thesis['speed_up']['random_short']} % ({thesis['minutes_per_epoch']['full']} min/epoch Full) | "
-                 f"Ticket {speed['ticket']:+.0f} %, Short {speed['random_short']:+.0f} % "
-                 f"({f['epoch_s']:.1f} s/epoch Full) | measured, not judged (shared cores) |")
+                 f"CPU time: Ticket {cpu['ticket']:+.0f} %, Short {cpu['random_short']:+.0f} % "
+                 f"({f['epoch_cpu_s']:.1f} CPU s/epoch Full); wall time: Ticket {speed['ticket']:+.0f} %, Short "
+                 f"{speed['random_short']:+.0f} % ({f['epoch_s']:.1f} s/epoch Full) | measured, not judged: wall "
+                 "times on shared cores measure the neighbours too |")
     lines.append(f"| Layer-size reduction | −{thesis['size_reduction']} % | "
                  f"−{reduction_percent(sum(sizes[0]), sum(spec.hidden)):.0f} % | by construction |")
     lines += ["", "J over all trained epochs and seeds (the thesis's box plots): " + "; ".join(
@@ -173,7 +176,9 @@ def _two_cells(title: str, rows: list[tuple[str, dict]], note: str) -> list[str]
 CLAIMS = (("Ticket > Random Short, final J", "ticket", "random_short", "final_J", "greater"),
           ("Ticket > Random Short, best J", "ticket", "random_short", "best_J", "greater"),
           ("Ticket on par with Full, final J", "ticket", "full", "final_J", "parity"),
-          ("Ticket C_max ≤ Full's", "full", "ticket", "final_C_max", "greater"))
+          ("Ticket C_max ≤ Full's", "full", "ticket", "final_C_max", "greater"),
+          ("Ticket plateaus before Full", "full", "ticket", "plateau_epoch", "greater"),
+          ("Ticket steadier late than Full", "full", "ticket", "late_std", "greater"))
 
 
 def _glance(by_task: dict) -> list[str]:
@@ -550,6 +555,15 @@ def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, s
                             "are done). Regenerate: `python -m trikaya_lite sweep "
                             "trikaya_lite/pretrained/sweeps/sac.yaml` (it resumes).")
     lines += [*_thesis_budget(thesis_budget), *_engines(main, mujoco)]
+    given = {"csm_off": csm_off, "gamma": gamma, "sparsity": sparsity, "sac": sac, "prune_critic": prune_critic}
+    missing = [name for name, folder in given.items() if folder is None or not (folder / "sweep.json").is_file()]
+    if missing:
+        lines += ["## Not yet measured with the fixed controller", "",
+                  ("These sweeps have no committed runs yet, so the page has no section for them. Their earlier figures "
+                   "came from the controller whose slack flipped α's meaning (docs/learning.md) and were removed "
+                   "rather than shown beside the new ones; git history keeps them. Each resumes where it stops:"), "",
+                  *(f"- `python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/{name}.yaml --commit`"
+                    for name in missing), ""]
     return "\n".join(lines) + "\n"
 
 
