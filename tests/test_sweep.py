@@ -73,6 +73,19 @@ def test_an_interrupted_run_is_resumed_in_process(tiny_sweep, tmp_path):
     assert (out / CELL / "seed_0" / "ticket" / "log.jsonl").exists()
 
 
+def test_report_only_runs_nothing_and_reports_the_complete_seeds(tiny_sweep, tmp_path):
+    """A stopped sweep: --report-only writes the cell report over the seeds that are complete, and runs none."""
+    import shutil
+    _, sweep, _ = tiny_sweep
+    out = tmp_path / "out"
+    shutil.copytree(f"{sweep.out}/{CELL}/seed_0", out / CELL / "seed_0")
+    summary = run_sweep(load_sweep({**sweep.to_dict(), "out": str(out)}), workers=1, quiet=True, report_only=True)
+    assert summary["runs"] == {"skipped": 1, "ran": 0, "failed": 0}
+    assert not (out / CELL / "seed_1").exists()
+    report = json.loads((out / CELL / "summary.json").read_text())
+    assert report["spec"]["seeds"] == [0] and "reference_policies" in report
+
+
 def _git(repo, *args) -> str:
     import subprocess
     return subprocess.run(["git", *args], cwd=repo, check=True, capture_output=True, text=True).stdout

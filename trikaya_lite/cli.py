@@ -211,12 +211,15 @@ def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.add_argument("--commit", action="store_true",
                    help="git-commit each finished run's logs and pruning result as it completes (docs/sweeps.md)")
+    p.add_argument("--report-only", action="store_true",
+                   help="run nothing: bring the cell reports (over their complete seeds) and the summary up to date")
 
 
 def run_sweep_command(args: argparse.Namespace) -> int:
     from .experiment.sweep import load_sweep, run_sweep
     sweep = load_sweep(args.sweep_file)
-    summary = run_sweep(sweep, workers=args.workers, ray=args.ray, quiet=args.quiet, commit=args.commit)
+    summary = run_sweep(sweep, workers=args.workers, ray=args.ray, quiet=args.quiet, commit=args.commit,
+                        report_only=args.report_only)
     runs = summary["runs"]
     print(f"sweep: {runs['ran']} run(s) done, {runs['skipped']} already complete, {runs['failed']} failed; "
           f"summary: {sweep.out}/sweep_summary.md")

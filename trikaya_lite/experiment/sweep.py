@@ -30,7 +30,7 @@ import time
 import traceback
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import ExitStack
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from . import stats
@@ -318,7 +318,7 @@ def _submit_ray(jobs: list, ray_address: str, log, done=lambda name, seed: None)
 
 
 def run_sweep(sweep: SweepSpec, workers: int | None = None, ray: str | None = None, quiet: bool = False,
-              commit: bool = False) -> dict:
+              commit: bool = False, report_only: bool = False) -> dict:
     """Run every incomplete (cell, seed) of ``sweep``, then write and return the aggregate summary.
 
     ``workers`` processes (default: one per core, at most the number of runs) each run one
@@ -326,6 +326,8 @@ def run_sweep(sweep: SweepSpec, workers: int | None = None, ray: str | None = No
     in ``summary['failed']`` and left for the next invocation to resume; the others still finish.
     With ``commit``, each finished run's compact record (:func:`commit_paths`) is committed to the git
     repository holding ``out`` as it completes, and the cell reports and summary at the end.
+    A cell report covers the cell's complete seeds (it is rewritten as more complete). ``report_only``
+    runs nothing: it only brings the reports and the summary up to date, e.g. after a stopped sweep.
     """
     if workers is not None and (not isinstance(workers, int) or workers < 1):
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
@@ -339,11 +341,11 @@ def run_sweep(sweep: SweepSpec, workers: int | None = None, ray: str | None = No
         cells = sweep.cells()
         for name in cells:
             stack.enter_context(locked(checked_dir(out / name, "sweep cell"), "sweep cell"))
-        return _run_locked(sweep, out, cells, workers, ray, log, commit)
+        return _run_locked(sweep, out, cells, workers, ray, log, commit, report_only)
 
 
 def _run_locked(sweep: SweepSpec, out: Path, cells: dict, workers: int | None, ray: str | None, log,
-                commit: bool = False) -> dict:
+                commit: bool = False, report_only: bool = False) -> dict:
     """:func:`run_sweep` once the sweep folder and its cells are locked."""
     def done(name: str, seed: int) -> None:
         if commit and run_is_complete(cells[name], out / name, seed):
@@ -357,7 +359,10 @@ def _run_locked(sweep: SweepSpec, out: Path, cells: dict, workers: int | None, r
         for name, spec in cells.items():
             (skipped if run_is_complete(spec, out / name, seed) else jobs).append((name, spec, out / name, seed))
     _write_json(out / "sweep.json", sweep.to_dict())
-    log(f"{len(cells)} cell(s) x {len(sweep.seeds)} seed(s): {len(skipped)} complete, {len(jobs)} to run")
+    log(f"{len(cells)} cell(s) x {len(sweep.seeds)} seed(s): {len(skipped)} complete, {len(jobs)} to run"
+        + (" (report only: none runs)" if report_only and jobs else ""))
+    if report_only:
+        jobs = []
     failures: dict[str, str] = {}
     if jobs and ray:
         failures = _submit_ray(jobs, ray, log, done)
@@ -398,8 +403,9 @@ def _run_locked(sweep: SweepSpec, out: Path, cells: dict, workers: int | None, r
     if sweep.cell_reports:
         from .report import write_report
         for name, spec in cells.items():
-            if all(run_is_complete(spec, out / name, s) for s in spec.seeds) and _report_stale(out / name):
-                write_report(out / name, spec)
+            done_seeds = tuple(s for s in spec.seeds if run_is_complete(spec, out / name, s))
+            if done_seeds and _report_stale(out / name, done_seeds):
+                write_report(out / name, replace(spec, seeds=done_seeds))
                 if commit:
                     git_commit(commit_paths(out, name), f"sweep {out.name}: {name} report", log)
     if commit:
@@ -407,11 +413,13 @@ def _run_locked(sweep: SweepSpec, out: Path, cells: dict, workers: int | None, r
     return summary
 
 
-def _report_stale(cell_dir: Path) -> bool:
-    """True unless the cell's ``summary.json`` is newer than its ``pipeline.json`` and every log."""
+def _report_stale(cell_dir: Path, seeds: tuple = ()) -> bool:
+    """True unless the cell's ``summary.json`` covers ``seeds`` and is newer than its ``pipeline.json`` and logs."""
     report = cell_dir / "summary.json"
     if not report.exists():
         return True
+    if seeds and tuple(json.loads(report.read_text())["spec"]["seeds"]) != tuple(seeds):
+        return True   # written for other seeds (e.g. before more of them completed, or on another machine)
     inputs = [cell_dir / "pipeline.json", *cell_dir.glob("seed_*/*/log.jsonl")]
     return report.stat().st_mtime_ns < max(p.stat().st_mtime_ns for p in inputs)
 
