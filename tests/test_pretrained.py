@@ -121,6 +121,31 @@ def test_build_packages_a_sweep_and_records_what_it_measured(tmp_path):
         build(tmp_path / "s", out=tmp_path / "other", seed=3)
 
 
+def test_a_partial_rebuild_carries_the_other_sweeps_over_and_says_where_they_came_from(tmp_path, monkeypatch):
+    sweep = load_sweep({"preset": "test", "tasks": ["circular_track"], "seeds": [0], "out": str(tmp_path / "s"),
+                        "cell_reports": False})
+    run_sweep(sweep, workers=1, quiet=True)
+    first = build(tmp_path / "s", sparsity=tmp_path / "s", out=tmp_path / "data")
+    assert first["carried_over"] == {}
+    shipped = (tmp_path / "data" / "sparsity_sweep.json").read_text()
+    second = build(tmp_path / "s", out=tmp_path / "data")   # the sparsity sweep not given this time
+    assert (tmp_path / "data" / "sparsity_sweep.json").read_text() == shipped
+    assert "sparsity_sweep.json" in second["files"] and "csm_comparison.json" not in second["files"]
+    kept = second["carried_over"]["sparsity_sweep.json"]
+    assert kept["built"] == first["built"] and kept["git_commit"] == first["git_commit"]
+    assert kept["slack"] == "canonical"
+    # a third build keeps the first provenance, not the second build's
+    assert build(tmp_path / "s", out=tmp_path / "data")["carried_over"]["sparsity_sweep.json"] == kept
+    monkeypatch.setattr(pretrained, "DATA", tmp_path / "data")
+    pretrained.manifest.cache_clear()
+    try:
+        note = pretrained.provenance_note("sparsity_sweep.json")
+        assert f"build of {first['built']}" in note and "signed slack" not in note
+        assert pretrained.provenance_note("csm_comparison.json") == ""
+    finally:
+        pretrained.manifest.cache_clear()
+
+
 def test_a_manifest_without_files_is_a_clear_error(tmp_path, monkeypatch):
     """Issue 19 §12: KeyError: 'files' before."""
     data = tmp_path / "data"

@@ -25,7 +25,7 @@ from ..experiment.checkpoints import load_agent as _load_checkpoint_agent
 from ..experiment.checkpoints import sha256_of
 
 __all__ = ["DATA", "BRANCHES", "manifest", "tasks", "load_agent", "load_logs", "load_summary",
-           "load_sparsity_sweep", "load_csm_comparison", "verify"]
+           "load_sparsity_sweep", "load_csm_comparison", "provenance_note", "verify"]
 
 DATA = Path(__file__).with_name("data")
 MANIFEST_KEYS = ("agents", "files")   # what loading needs: the entries and the sha256 of every file
@@ -118,6 +118,24 @@ def load_csm_comparison(task: str) -> dict:
     return {side: {**cell, "ticket_hidden": {int(s): v for s, v in cell["ticket_hidden"].items()},
                    "logs": {b: {int(s): rows for s, rows in seeds.items()} for b, seeds in cell["logs"].items()}}
             for side, cell in comparison[task].items()}
+
+
+def provenance_note(name: str) -> str:
+    """A sentence for a notebook if the shipped ``name`` (e.g. ``"sparsity_sweep.json"``) predates the agents.
+
+    Empty when ``name`` was built with the agents; otherwise it names the build and commit it was carried
+    over from (``manifest["carried_over"]``, written by a partial rebuild) and the command that renews it.
+    """
+    earlier = manifest().get("carried_over", {}).get(name)
+    if not earlier:
+        return ""
+    commit = (earlier.get("git_commit") or "unknown")[:10]
+    again = "; ".join(f"`{c}`" for c in earlier.get("regenerate", [])) or "its sweep"
+    flipped = (" with the controller whose signed slack flipped α's meaning (docs/learning.md); read its numbers "
+               "as a record of that controller" if earlier.get("slack") == "signed" else "")
+    return (f"**Earlier data.** `{name}` was not rebuilt with the agents: it comes from the build of "
+            f"{earlier.get('built', 'an earlier date')} (commit {commit}){flipped}. Renew it with {again}, then "
+            f"`python -m trikaya_lite.pretrained`.")
 
 
 def make_for(task: str, agent, **kwargs):

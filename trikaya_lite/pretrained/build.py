@@ -5,7 +5,10 @@
     python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/main.yaml          # the four tasks, 5 seeds
     python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/sparsity.yaml      # several zeta per task
     python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/csm_off.yaml       # Section 5.7, Table 5.4
-    python -m trikaya_lite.pretrained runs/main --sparsity runs/sparsity --csm-off runs/csm_off
+    python -m trikaya_lite.pretrained [MAIN] [--sparsity DIR] [--csm-off DIR]   # default MAIN: the committed sweep
+
+A sweep not given keeps its earlier file (the sparsity sweep, the CSM comparison), and the manifest's
+``carried_over`` names the build and commit it comes from.
 
 For each task of the main sweep, the ``best`` checkpoint of seed 0 of every branch (networks only,
 no optimiser state) is re-saved with :func:`~trikaya_lite.experiment.checkpoints.save_agent`, and
@@ -37,6 +40,7 @@ LOG_COLUMNS = ("epoch", "J", "R", "C_avg", "C_max", "C_dq_max", "env_steps", "up
 MAX_BYTES = 20 * 1024 * 1024     # docs/pretrained.md: at most 20 MB in all
 CHECK_EPISODES = 3
 SWEEPS = "trikaya_lite/pretrained/sweeps"
+RESULTS = Path(__file__).with_name("results") / "main"   # where sweeps/main.yaml writes (and git keeps its runs)
 
 
 def _trim(rows: list[dict]) -> list[dict]:
@@ -96,6 +100,31 @@ def _csm_comparison(sweep_dir: Path, main_cells: list) -> dict:
     return {task: sides for task, sides in result.items() if len(sides) == 2}
 
 
+def _carry_over(out: Path, rebuilt: dict) -> dict:
+    """The files of sweeps not rebuilt this time (``rebuilt[name]`` None), kept with where they came from.
+
+    A partial rebuild (say, the main sweep re-run, the sparsity sweep not yet) keeps the earlier sparsity
+    and CSM files rather than dropping them, and the manifest says which build and commit they are from
+    (``carried_over``), so a notebook reading them can say so. ``{name: (text, provenance)}``.
+    """
+    old = out / "manifest.json"
+    if not old.exists():
+        return {}
+    earlier = json.loads(old.read_text())
+    carried = {}
+    for name, source in rebuilt.items():
+        if source is None and (out / name).exists():
+            slacks = {e["check"].get("slack") for branches in earlier.get("agents", {}).values()
+                      for e in branches.values()}
+            provenance = earlier.get("carried_over", {}).get(name) or {
+                "built": earlier.get("built"), "git_commit": earlier.get("git_commit"),
+                # builds before the slack option existed ran the thesis-literal signed slack
+                "slack": ", ".join(sorted(str(x) for x in slacks if x)) or "signed",
+                "regenerate": [c for c in earlier.get("regenerate", []) if "sweep" in c]}
+            carried[name] = ((out / name).read_text(), provenance)
+    return carried
+
+
 def _git_commit() -> str:
     try:
         return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
@@ -113,8 +142,12 @@ def build(main: str | Path, sparsity: str | Path | None = None, csm_off: str | P
           out: str | Path = DATA, seed: int = 0) -> dict:
     """Write agents, logs, summaries, the sparsity sweep, the CSM comparison and ``manifest.json`` to ``out``."""
     main, out = Path(main), Path(out)
+    carried = _carry_over(out, {"sparsity_sweep.json": sparsity, "csm_comparison.json": csm_off})
     if out.exists():
         shutil.rmtree(out)
+    for name, (text, provenance) in carried.items():
+        out.mkdir(parents=True, exist_ok=True)
+        (out / name).write_text(text)
     cells = [c for c in complete_cells(main) if c[1].csm]
     agents, tasks_seeds = {}, {}
     for _, spec, cell_dir, seeds in cells:
@@ -137,10 +170,11 @@ def build(main: str | Path, sparsity: str | Path | None = None, csm_off: str | P
     regenerate = [f"python -m trikaya_lite sweep {SWEEPS}/main.yaml",
                   *([f"python -m trikaya_lite sweep {SWEEPS}/sparsity.yaml"] if sparsity is not None else []),
                   *([f"python -m trikaya_lite sweep {SWEEPS}/csm_off.yaml"] if csm_off is not None else []),
-                  "python -m trikaya_lite.pretrained runs/main" + (" --sparsity runs/sparsity" if sparsity else "")
-                  + (" --csm-off runs/csm_off" if csm_off else "")]
+                  "python -m trikaya_lite.pretrained " + str(main) + (f" --sparsity {sparsity}" if sparsity else "")
+                  + (f" --csm-off {csm_off}" if csm_off else "")]
     manifest = {"built": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
                 "git_commit": _git_commit(), "versions": package_versions(), "regenerate": regenerate,
+                "carried_over": {name: provenance for name, (_, provenance) in carried.items()},
                 "shipped_seed": seed, "seeds_in_logs": tasks_seeds, "total_bytes": total,
                 "agents": agents, "files": files}
     _write(out / "manifest.json", manifest)
@@ -149,7 +183,8 @@ def build(main: str | Path, sparsity: str | Path | None = None, csm_off: str | P
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m trikaya_lite.pretrained", description=__doc__.split("\n")[0])
-    parser.add_argument("main", help="folder of the finished main sweep (all four tasks)")
+    parser.add_argument("main", nargs="?", default=str(RESULTS), help="folder of the finished main sweep (all four "
+                        "tasks; default: the committed one, trikaya_lite/pretrained/results/main)")
     parser.add_argument("--sparsity", help="folder of the finished sparsity sweep")
     parser.add_argument("--csm-off", help="folder of the finished CSM-off sweep (Section 5.7)")
     parser.add_argument("--out", default=str(DATA), help="where to write (default: the package's data folder)")
