@@ -177,6 +177,9 @@ def add_pipeline_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--update-backend", choices=("torch", "numpy"),
                    help="DDPG update in torch (default) or in numpy (much cheaper for tiny tickets)")
     p.add_argument("--seeds", nargs="+", type=_non_negative_int, default=[0], help="seeds (default 0)")
+    p.add_argument("--lockstep", action="store_true",
+                   help="train each branch's seeds together in one process (DDPG, numpy update: the default "
+                        "with it); the same folders and numbers as without")
     p.add_argument("--preset", default="classroom", choices=sorted(PRESETS), help="budget (default %(default)s)")
     p.add_argument("--threads", type=_positive_int, default=1, help="torch threads (default %(default)s)")
     p.add_argument("--out", required=True, type=_path, help="results folder; an interrupted pipeline there resumes")
@@ -188,12 +191,15 @@ def run_pipeline_command(args: argparse.Namespace) -> int:
 
     from .experiment.pipeline import PipelineSpec, run_pipeline
     torch.set_num_threads(args.threads)
+    backend = args.update_backend
+    if args.lockstep and backend is None and args.algo == "ddpg":  # lockstep computes the numpy update
+        backend = "numpy"
     spec = PipelineSpec(task=args.task, backend=args.backend, csm=args.csm, preset=args.preset,
                         hidden=tuple(args.hidden) if args.hidden else None, sparsity=args.sparsity,
                         method=args.method, rounds=args.rounds, epochs_between=args.epochs_between,
                         prune_critic=args.prune_critic, seeds=tuple(args.seeds), algo=args.algo,
-                        overrides={"update_backend": args.update_backend} if args.update_backend else {})
-    summary = run_pipeline(spec, args.out, quiet=args.quiet)
+                        overrides={"update_backend": backend} if backend else {})
+    summary = run_pipeline(spec, args.out, quiet=args.quiet, lockstep=args.lockstep)
     print(summary["verdict"])
     print(f"summary: {args.out}/summary.md, figures: {args.out}/figures/")
     return 0

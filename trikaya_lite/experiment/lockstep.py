@@ -400,8 +400,8 @@ def check_seeds(seeds) -> list[int]:
 def train_lockstep(config: DDPGConfig | str | None = None, out: str | Path | None = None,
                    seeds=(0,), *, task: str = "circular_track", backend: str = "pymunk", csm: bool = True,
                    eval_seed: int = 12345, quiet: bool | None = None, overwrite: bool = False,
-                   resume: bool = True, initialize: Callable[[int, DDPG], None] | None = None
-                   ) -> dict[int, TrainResult]:
+                   resume: bool = True, initialize: Callable[[int, DDPG], None] | None = None,
+                   folder: str = "seed_{seed}", desc: str | None = None) -> dict[int, TrainResult]:
     """Train DDPG with ATACOM for several seeds in lockstep: Algorithm 4.1 (LEARN: Algorithm 4.3), resumable.
 
     Seed k's run is ``train(config, out / f"seed_{k}", seed=k, ...)``: the same files and, bit for
@@ -409,7 +409,9 @@ def train_lockstep(config: DDPGConfig | str | None = None, out: str | Path | Non
     whole lockstep epoch); ``config`` as in :func:`lockstep_config`.
     ``initialize(seed, agent)`` may change each fresh agent before epoch 0 (e.g. install that
     seed's ticket), also on resume; all agents must end up with one shape. Every seed resumes
-    from its own last complete epoch. Returns {seed: TrainResult}.
+    from its own last complete epoch. ``folder`` names seed k's run folder inside ``out``
+    (``folder.format(seed=k)``; the pipeline's ``"seed_{seed}/ticket"``), ``desc`` the progress bar.
+    Returns {seed: TrainResult}.
     """
     from ..run_mode import running_as_test
     seeds = check_seeds(seeds)
@@ -418,7 +420,7 @@ def train_lockstep(config: DDPGConfig | str | None = None, out: str | Path | Non
     trainers = []
     for seed in seeds:
         spec = RunSpec(config=config, task=task, backend=backend, csm=csm, seed=seed, eval_seed=int(eval_seed))
-        trainer = Trainer(spec, None if out is None else Path(out) / f"seed_{seed}", quiet)
+        trainer = Trainer(spec, None if out is None else Path(out) / folder.format(seed=seed), quiet)
         if initialize is not None:
             initialize(seed, trainer.agent)
         trainers.append(trainer)
@@ -428,7 +430,8 @@ def train_lockstep(config: DDPGConfig | str | None = None, out: str | Path | Non
             if trainer.out is not None:
                 stack.enter_context(locked(checked_dir(trainer.out, "out"), "run folder"))
         starts = [trainer.start(overwrite, resume) for trainer in trainers]
-        bar = _progress(config.epochs + 1, f"epochs, {len(seeds)} seeds in lockstep", quiet, initial=min(starts))
+        bar = _progress(config.epochs + 1, desc or f"epochs, {len(seeds)} seeds in lockstep", quiet,
+                        initial=min(starts))
         group = None
         for epoch in range(min(starts), config.epochs + 1):
             active = [trainer for trainer, start in zip(trainers, starts) if start <= epoch]

@@ -23,6 +23,14 @@ All branches share the seed, the hyper-parameters and the evaluation start state
 resumable: the training runs resume from their last complete epoch, and a stage whose output
 exists is skipped, so re-running the same command finishes an interrupted pipeline. IMP itself
 restarts from the best full agent if it was interrupted (its result is written only at the end).
+
+**Lockstep** (``run_pipeline(..., lockstep=True)``, ``pipeline --lockstep``; :func:`run_lockstep`):
+the seeds go through each stage together, Full of all seeds in one
+:func:`~trikaya_lite.experiment.lockstep.train_lockstep`, then the pruning of each, then the
+tickets and the Random Shorts of all seeds together (grouped by shape when their sizes differ). The
+folders, files and resume points are the plain pipeline's, and so are the numbers, to the proviso
+of :mod:`~trikaya_lite.experiment.lockstep` (bit for bit where BLAS takes one kernel for stacked
+and single products, ~1e-6 otherwise). Lockstep needs DDPG with ``update_backend='numpy'``.
 """
 from __future__ import annotations
 
@@ -39,8 +47,8 @@ from ..agents.sac import SAC, SACConfig
 from .analysis import BRANCH_LABELS
 from .train import ALGORITHMS, REWIND_EPOCHS, Trainer, RunSpec, config_for, load_run_agent, train
 
-__all__ = ["PipelineSpec", "default_sparsity", "default_method", "progress_label", "run_pipeline",
-           "RANDOM_SHORT_CRITICS"]
+__all__ = ["PipelineSpec", "check_lockstep", "default_sparsity", "default_method", "progress_label", "run_lockstep",
+           "run_pipeline", "RANDOM_SHORT_CRITICS"]
 
 RANDOM_SHORT_CRITICS = ("ticket", "fresh")   # Random Short's critic: the ticket's (default) or its own fresh one
 
@@ -198,17 +206,22 @@ def _copy(net):
     return copy.deepcopy(net)
 
 
+def _pruning_stage(spec: PipelineSpec, seed_dir: Path, seed: int, quiet: bool) -> dict:
+    """``seed_dir/pruning.json``: read if it exists, else found on the best full agent and written."""
+    pruning_file = seed_dir / "pruning.json"
+    if pruning_file.exists():
+        return json.loads(pruning_file.read_text())
+    found = find_survivors(spec, seed_dir / "full", seed, quiet)
+    _write_json(pruning_file, found)
+    return found
+
+
 def run_seed(spec: PipelineSpec, out: Path, seed: int, quiet: bool = False) -> None:
     """The three branches for one seed; completed stages are skipped, interrupted ones resumed."""
     seed_dir = out / f"seed_{seed}"
     full_dir = seed_dir / "full"
     _train(spec, spec.full_config(), full_dir, seed, quiet)
-    pruning_file = seed_dir / "pruning.json"
-    if pruning_file.exists():
-        found = json.loads(pruning_file.read_text())
-    else:
-        found = find_survivors(spec, full_dir, seed, quiet)
-        _write_json(pruning_file, found)
+    found = _pruning_stage(spec, seed_dir, seed, quiet)
     small = spec.small_config(found["actor_hidden"], found["critic_hidden"])
     rewind = load_run_agent(full_dir, spec.rewind_epoch)
     _train(spec, small, seed_dir / "ticket", seed, quiet, initialize=lambda agent: install_ticket(agent, rewind, found))
@@ -217,8 +230,69 @@ def run_seed(spec: PipelineSpec, out: Path, seed: int, quiet: bool = False) -> N
            if spec.random_short_critic == "ticket" else None)
 
 
-def run_pipeline(spec: PipelineSpec, out: str | Path, quiet: bool = False) -> dict:
-    """Full -> pruning -> Ticket -> Random Short for every seed, then the summary and figures."""
+def check_lockstep(spec: PipelineSpec) -> None:
+    """A ValueError naming the setting unless ``spec`` can run in lockstep: DDPG with ``update_backend='numpy'``.
+
+    Lockstep stacks K numpy-backend DDPG agents (:func:`~trikaya_lite.experiment.lockstep.lockstep_config`);
+    a torch-backend run rounds differently, so lockstep could not reproduce the plain pipeline's numbers.
+    """
+    if spec.algo != "ddpg":
+        raise ValueError(f"lockstep trains DDPG only (stacked numpy DDPG updates), got algo={spec.algo!r}; "
+                         f"run this pipeline without --lockstep")
+    backend = spec.full_config().update_backend
+    if backend != "numpy":
+        raise ValueError(f"lockstep needs update_backend='numpy' (overrides {{'update_backend': 'numpy'}}, "
+                         f"--update-backend numpy), got update_backend={backend!r}: the torch update rounds "
+                         f"differently, so lockstep could not reproduce it")
+
+
+def _train_together(spec: PipelineSpec, config: DDPGConfig, out: Path, seeds: list[int], branch: str,
+                    quiet: bool, initialize=None) -> None:
+    from .lockstep import train_lockstep
+    train_lockstep(config, out, seeds, task=spec.task, backend=spec.backend, csm=spec.csm, eval_seed=spec.eval_seed,
+                   quiet=quiet, initialize=initialize, folder=f"seed_{{seed}}/{branch}",
+                   desc=f"seeds {', '.join(map(str, seeds))}: {BRANCH_LABELS[branch]}, in lockstep")
+
+
+def run_lockstep(spec: PipelineSpec, out: Path, seeds, quiet: bool = False) -> None:
+    """:func:`run_seed` for ``seeds`` stage by stage, each branch's seeds trained together (lockstep).
+
+    Full of all seeds in one lockstep run; then each seed's pruning; then the tickets (Algorithm 4.4,
+    lines 25-38) and the Random Shorts (Algorithm 4.5) of all seeds in lockstep, one group per ticket
+    shape (seeds whose survivor counts differ cannot be stacked). Folders, files and resume are
+    :func:`run_seed`'s, so an interrupted run resumes under either function.
+
+    The pruning stage runs per seed. OSMP (Algorithm 3.2) is one shot, with nothing to train. IMP's
+    training rounds (Algorithm 4.4, lines 9-24) start from each seed's best-J agent with that
+    epoch's update count and Adam step, which differ between seeds, while the stacked update takes
+    one step count for all K (``NumpyDDPGUpdate`` refuses mixed counts); each round also changes the
+    seed's masks and resets its optimisers.
+    """
+    from .lockstep import check_seeds
+    check_lockstep(spec)
+    seeds = check_seeds(seeds)
+    _train_together(spec, spec.full_config(), out, seeds, "full", quiet)
+    found = {seed: _pruning_stage(spec, out / f"seed_{seed}", seed, quiet) for seed in seeds}
+    shapes: dict[tuple, list[int]] = {}
+    for seed in seeds:
+        shapes.setdefault((tuple(found[seed]["actor_hidden"]), tuple(found[seed]["critic_hidden"])), []).append(seed)
+    for (actor_hidden, critic_hidden), group in shapes.items():
+        small = spec.small_config(actor_hidden, critic_hidden)
+        rewind = {seed: load_run_agent(out / f"seed_{seed}" / "full", spec.rewind_epoch) for seed in group}
+        _train_together(spec, small, out, group, "ticket", quiet,
+                        initialize=lambda seed, agent: install_ticket(agent, rewind[seed], found[seed]))
+        _train_together(spec, small, out, group, "random_short", quiet,
+                        initialize=(lambda seed, agent: install_ticket(agent, rewind[seed], found[seed], actor=False))
+                        if spec.random_short_critic == "ticket" else None)
+
+
+def run_pipeline(spec: PipelineSpec, out: str | Path, quiet: bool = False, lockstep: bool = False) -> dict:
+    """Full -> pruning -> Ticket -> Random Short for every seed, then the summary and figures.
+
+    ``lockstep``: each stage for all seeds together (:func:`run_lockstep`), the same folders and numbers.
+    """
+    if lockstep:
+        check_lockstep(spec)  # before anything is written
     from .folders import checked_dir, locked
     from .report import write_report
     out = checked_dir(out)
@@ -227,8 +301,11 @@ def run_pipeline(spec: PipelineSpec, out: str | Path, quiet: bool = False) -> di
         if spec_file.exists() and json.loads(spec_file.read_text()) != spec.to_dict():
             raise ValueError(f"{out} holds a different pipeline; use another --out or remove it")
         _write_json(spec_file, spec.to_dict())
-        for seed in spec.seeds:
-            run_seed(spec, out, seed, quiet)
+        if lockstep:
+            run_lockstep(spec, out, spec.seeds, quiet)
+        else:
+            for seed in spec.seeds:
+                run_seed(spec, out, seed, quiet)
         return write_report(out, spec)
 
 
