@@ -162,3 +162,158 @@ def test_run_seed_gives_each_branch_bar_its_name(tmp_path, monkeypatch):
     (seed_dir / "pruning.json").write_text(json.dumps({"actor_hidden": [1, 1], "critic_hidden": [100, 100]}))
     pipeline.run_seed(PipelineSpec(preset="test"), tmp_path, 5, quiet=True)
     assert labels == ["seed 5: Full", "seed 5: Ticket (LTH)", "seed 5: Random Short"]
+
+
+# ---------------------------------------------------------------------- lockstep (issue 17 §6)
+# The lockstep pipeline against the plain one: every seed's stage is the plain run's arithmetic on
+# stacked arrays, so logs and agents are compared with test_lockstep.py's helpers and tolerances
+# (bit for bit where BLAS takes one kernel for stacked and single products; on this AMD EPYC the
+# two pipelines below agreed bit for bit, 2026-12-18). pruning.json is compared exactly: OSMP keeps
+# the top rows by score, which a ~1e-6 difference would change only for a near tie at the cut.
+from test_lockstep import assert_logs_close, assert_params_close, files, stable  # noqa: E402
+
+LOCKSTEP_SPEC = PipelineSpec(task="circular_track", preset="test", seeds=(0, 1),
+                             overrides={"update_backend": "numpy", "steps_per_epoch": 100})
+BRANCHES = ("full", "ticket", "random_short")
+
+
+@pytest.fixture(scope="module")
+def lockstep_runs(tmp_path_factory):
+    """Two seeds through run_pipeline(lockstep=True), and the same seeds through the plain run_seed."""
+    from trikaya_lite.experiment.pipeline import run_seed
+    root = tmp_path_factory.mktemp("pipeline_lockstep")
+    run_pipeline(LOCKSTEP_SPEC, root / "lockstep", quiet=True, lockstep=True)
+    for seed in LOCKSTEP_SPEC.seeds:
+        run_seed(LOCKSTEP_SPEC, root / "plain", seed, quiet=True)
+    return root / "lockstep", root / "plain"
+
+
+def _assert_seed_like(ours, theirs, seed, branches=BRANCHES):
+    assert (ours / "pruning.json").read_text() == (theirs / "pruning.json").read_text()
+    for branch in branches:
+        assert_logs_close(read_log(ours / branch), read_log(theirs / branch), f"seed {seed} {branch}")
+        for which in ("best", "last", 0):
+            assert_params_close(load_run_agent(ours / branch, which), load_run_agent(theirs / branch, which),
+                                f"seed {seed} {branch} {which}")
+
+
+def test_the_lockstep_pipeline_is_the_plain_pipeline(lockstep_runs):
+    lock, plain = lockstep_runs
+    for seed in LOCKSTEP_SPEC.seeds:
+        ours, theirs = lock / f"seed_{seed}", plain / f"seed_{seed}"
+        assert files(ours) == files(theirs)  # the layout: branches, checkpoints, logs, pruning.json
+        for branch in BRANCHES:
+            assert (json.loads((ours / branch / "run.json").read_text())
+                    == json.loads((theirs / branch / "run.json").read_text()))
+        _assert_seed_like(ours, theirs, seed)
+    found = [json.loads((lock / f"seed_{s}" / "pruning.json").read_text()) for s in LOCKSTEP_SPEC.seeds]
+    assert found[0]["actor_hidden"] == [1, 1] and found[0]["actor_survivors"] != found[1]["actor_survivors"]
+    assert json.loads((lock / "pipeline.json").read_text()) == LOCKSTEP_SPEC.to_dict()
+    assert "Random Short" in json.loads((lock / "summary.json").read_text())["verdict"]
+
+
+def test_an_interrupted_lockstep_pipeline_resumes(lockstep_runs, tmp_path, monkeypatch):
+    """Seed 1's ticket deleted, seed 0's Random Short killed at epoch 2: rerunning finishes both, only them."""
+    import shutil
+
+    from trikaya_lite.experiment.pipeline import run_lockstep
+    from trikaya_lite.experiment.sweep import run_is_complete
+    from trikaya_lite.experiment.train import Trainer
+    lock, _ = lockstep_runs
+    out = tmp_path / "out"
+    shutil.copytree(lock, out)
+    shutil.rmtree(out / "seed_1" / "ticket")
+    shutil.rmtree(out / "seed_0" / "random_short")
+    kept = {p: p.stat().st_mtime_ns for p in out.rglob("log.jsonl")}
+    original = Trainer.end_epoch
+
+    def killed(self, row):
+        if self.out == out / "seed_0" / "random_short" and row["epoch"] == 2:
+            raise KeyboardInterrupt
+        return original(self, row)
+
+    monkeypatch.setattr(Trainer, "end_epoch", killed)
+    with pytest.raises(KeyboardInterrupt):
+        run_lockstep(LOCKSTEP_SPEC, out, LOCKSTEP_SPEC.seeds, quiet=True)
+    assert [r["epoch"] for r in read_log(out / "seed_0" / "random_short")] == [0, 1]
+    assert not run_is_complete(LOCKSTEP_SPEC, out, 0)
+    monkeypatch.setattr(Trainer, "end_epoch", original)
+    run_lockstep(LOCKSTEP_SPEC, out, LOCKSTEP_SPEC.seeds, quiet=True)
+    assert {p: p.stat().st_mtime_ns for p in kept} == kept  # the finished runs were not touched
+    for seed in LOCKSTEP_SPEC.seeds:
+        assert run_is_complete(LOCKSTEP_SPEC, out, seed)
+        assert files(out / f"seed_{seed}") == files(lock / f"seed_{seed}")
+        _assert_seed_like(out / f"seed_{seed}", lock / f"seed_{seed}", seed)
+
+
+def test_a_lockstep_sweep_runs_a_cell_as_one_job_and_commits_each_seed(lockstep_runs, tmp_path, monkeypatch):
+    import shutil
+
+    from trikaya_lite.experiment import sweep as sweep_module
+    lock, _ = lockstep_runs
+    out = tmp_path / "sweep"
+    cell = out / "circular_track_csm-on_z0.99"
+    for seed in LOCKSTEP_SPEC.seeds:
+        shutil.copytree(lock / f"seed_{seed}", cell / f"seed_{seed}")
+    shutil.rmtree(cell / "seed_0" / "random_short")   # both seeds incomplete: one job for the two
+    shutil.rmtree(cell / "seed_1" / "ticket")
+    jobs, commits = [], []
+    run_lockstep = sweep_module.run_lockstep
+    monkeypatch.setattr(sweep_module, "run_lockstep",
+                        lambda spec, cell_dir, seeds, quiet: (jobs.append(list(seeds)),
+                                                              run_lockstep(spec, cell_dir, seeds, quiet)))
+    monkeypatch.setattr(sweep_module, "run_seed", lambda *args, **kwargs: pytest.fail("a per-seed job ran"))
+    monkeypatch.setattr(sweep_module, "git_commit", lambda paths, message, log: commits.append(message))
+    sweep = sweep_module.load_sweep({"preset": "test", "tasks": ["circular_track"], "seeds": [0, 1],
+                                     "overrides": dict(LOCKSTEP_SPEC.overrides), "out": str(out),
+                                     "cell_reports": False, "lockstep": True})
+    summary = sweep_module.run_sweep(sweep, workers=1, quiet=True, commit=True)
+    assert jobs == [[0, 1]]
+    assert summary["runs"] == {"skipped": 0, "ran": 2, "failed": 0}
+    assert summary["cells"][cell.name]["complete_seeds"] == [0, 1]
+    assert [m for m in commits if "seed" in m] == [f"sweep sweep: {cell.name} seed {s}" for s in (0, 1)]
+    assert json.loads((out / "sweep.json").read_text())["lockstep"] is True
+    for seed in LOCKSTEP_SPEC.seeds:
+        _assert_seed_like(cell / f"seed_{seed}", lock / f"seed_{seed}", seed)
+
+
+def test_lockstep_groups_the_seeds_by_ticket_shape(tmp_path, monkeypatch):
+    """Seeds whose tickets differ in size cannot be stacked: each shape trains as its own lockstep group."""
+    from trikaya_lite.experiment import pipeline
+    calls = []
+    monkeypatch.setattr(pipeline, "_train_together", lambda spec, config, out, seeds, branch, quiet, initialize=None:
+                        calls.append((branch, list(seeds), config.hidden)))
+    monkeypatch.setattr(pipeline, "load_run_agent", lambda *args: None)
+    for seed, hidden in ((0, [1, 1]), (1, [2, 1]), (2, [1, 1])):
+        (tmp_path / f"seed_{seed}").mkdir()
+        (tmp_path / f"seed_{seed}" / "pruning.json").write_text(
+            json.dumps({"actor_hidden": hidden, "critic_hidden": [100, 100]}))
+    spec = PipelineSpec(preset="test", seeds=(0, 1, 2), overrides={"update_backend": "numpy"})
+    pipeline.run_lockstep(spec, tmp_path, spec.seeds, quiet=True)
+    assert calls == [("full", [0, 1, 2], (100, 100)),
+                     ("ticket", [0, 2], (1, 1)), ("random_short", [0, 2], (1, 1)),
+                     ("ticket", [1], (2, 1)), ("random_short", [1], (2, 1))]
+
+
+def test_lockstep_needs_ddpg_with_the_numpy_update_and_says_which_setting(tmp_path, capsys):
+    from trikaya_lite.cli import main
+    from trikaya_lite.experiment.sweep import load_sweep
+    with pytest.raises(ValueError, match="update_backend='numpy'.*got update_backend='torch'"):
+        run_pipeline(PipelineSpec(preset="test"), tmp_path / "torch", quiet=True, lockstep=True)
+    with pytest.raises(ValueError, match="DDPG only.*algo='sac'"):
+        run_pipeline(PipelineSpec(preset="test", algo="sac"), tmp_path / "sac", quiet=True, lockstep=True)
+    assert not (tmp_path / "torch").exists() and not (tmp_path / "sac").exists()  # refused before writing
+    argv = ["pipeline", "--preset", "test", "--lockstep", "--quiet"]
+    for extra, fragment in ((["--update-backend", "torch"], "got update_backend='torch'"),
+                            (["--algo", "sac"], "algo='sac'")):
+        assert main(argv + extra + ["--out", str(tmp_path / "cli")]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and fragment in err, err
+    sweep = {"preset": "test", "tasks": ["circular_track"], "seeds": [0], "out": str(tmp_path / "s"), "lockstep": True}
+    with pytest.raises(ValueError, match="got update_backend='torch'"):
+        load_sweep(sweep)
+    with pytest.raises(ValueError, match="algo='sac'"):
+        load_sweep({**sweep, "algorithm": ["sac"]})
+    with pytest.raises(ValueError, match="sweep key 'lockstep' must be a bool, got 'yes'"):
+        load_sweep({**sweep, "lockstep": "yes"})
+    assert "lockstep" not in load_sweep({**sweep, "lockstep": False}).to_dict()  # old sweep.json files unchanged

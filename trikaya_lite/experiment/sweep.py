@@ -17,6 +17,9 @@ worker per core by default, each with ``torch.set_num_threads(1)``; no service t
 Resumable: a run whose three branch logs reach the last epoch is complete and is not submitted
 again; any other run is handed to ``run_seed``, which skips its finished stages and resumes an
 interrupted training run from its last complete epoch (a crashed worker's run restarts there).
+With the key ``lockstep: true`` a job is a whole cell instead: its incomplete seeds go through
+:func:`~trikaya_lite.experiment.pipeline.run_lockstep` together (DDPG with the numpy update), into the same
+folders.
 
 The aggregate, ``<out>/sweep_summary.json`` and ``<out>/sweep_summary.md``, gives per cell and
 branch the final J over seeds (median, IQR, IQM, bootstrap 95 % CI of the mean; see
@@ -37,14 +40,14 @@ from . import stats
 from .folders import checked_dir, locked
 from .analysis import BRANCH_LABELS, BRANCHES
 from .logs import read_log
-from .pipeline import PipelineSpec, _write_json, run_seed
+from .pipeline import PipelineSpec, _write_json, check_lockstep, run_lockstep, run_seed
 
 __all__ = ["SWEEP_KEYS", "SweepSpec", "aggregate", "commit_paths", "complete_cells", "load_sweep", "run_is_complete",
            "run_sweep"]
 
 SWEEP_KEYS = {"preset": str, "tasks": list, "seeds": list, "sparsities": list, "csm": list, "backend": str,
               "out": str, "method": str, "n_boot": int, "cell_reports": bool, "overrides": dict, "algorithm": list,
-              "prune_critic": bool}
+              "prune_critic": bool, "lockstep": bool}
 REQUIRED_KEYS = ("tasks", "seeds", "out")
 PIPELINE_SETS = {"hidden"}   # DDPGConfig fields the pipeline passes itself, so not allowed in 'overrides'
 
@@ -70,6 +73,7 @@ class SweepSpec:
     overrides: dict = field(default_factory=dict)   # DDPGConfig fields for every run, e.g. {"gamma": 0.95}
     algorithm: list = field(default_factory=lambda: ["ddpg"])   # 'ddpg' and/or 'sac' (Appendix A)
     prune_critic: bool = False   # the critic pruned to the ticket's size too (Algorithm 4.4 builds Agent(pi, Q) at it)
+    lockstep: bool = False       # one job per cell, its seeds in lockstep (run_lockstep), not one per (cell, seed)
 
     def __post_init__(self):
         for key in ("tasks", "seeds", "sparsities", "csm", "algorithm"):
@@ -96,6 +100,8 @@ class SweepSpec:
                 raise ValueError(f"sweep key 'sparsities': entries must lie in (0, 1) or be null, got {zeta!r}")
         if not isinstance(self.prune_critic, bool):
             raise ValueError(f"sweep key 'prune_critic' must be true or false, got {self.prune_critic!r}")
+        if not isinstance(self.lockstep, bool):
+            raise ValueError(f"sweep key 'lockstep' must be true or false, got {self.lockstep!r}")
         if not str(self.out).strip():
             raise ValueError(f"sweep key 'out' must name a folder, got {self.out!r}")
         # the pipeline sets hidden itself (Table 5.1 / 5.4, then the ticket's sizes): an override would collide
@@ -128,6 +134,8 @@ class SweepSpec:
                                                 sparsity=zeta, method=self.method, seeds=tuple(self.seeds),
                                                 overrides=dict(self.overrides), algo=algo,
                                                 prune_critic=self.prune_critic)
+                            if self.lockstep:
+                                check_lockstep(spec)
                         except ValueError as error:
                             raise ValueError(f"sweep cell (task={task!r}, csm={csm}, sparsity={zeta}, "
                                              f"algorithm={algo!r}): {error}") from None
@@ -135,7 +143,10 @@ class SweepSpec:
         return cells
 
     def to_dict(self) -> dict:
-        return {k: getattr(self, k) for k in SWEEP_KEYS}
+        d = {k: getattr(self, k) for k in SWEEP_KEYS}
+        if not self.lockstep:  # a sweep.json without lockstep stays as it was before the key existed
+            del d["lockstep"]
+        return d
 
 
 def cell_name(spec: PipelineSpec) -> str:
@@ -268,13 +279,34 @@ def git_commit(paths: list[Path], message: str, log) -> None:
         log(f"could not commit {message!r}: {str(detail).strip()}")
 
 
-def _run_one(spec_dict: dict, cell_dir: str, seed: int) -> float:
-    """One (cell, seed) run in a worker: ``run_seed`` with one torch thread. Returns its wall time."""
+def _run_one(spec_dict: dict, cell_dir: str, seed: int | list[int]) -> float:
+    """One job in a worker, with one torch thread: ``run_seed`` for a seed, ``run_lockstep`` for a list of seeds.
+
+    Returns its wall time.
+    """
     import torch
     torch.set_num_threads(1)
     t0 = time.perf_counter()
-    run_seed(PipelineSpec(**spec_dict), Path(cell_dir), seed, quiet=True)
+    if isinstance(seed, list):  # sweep key lockstep: the cell's seeds together
+        run_lockstep(PipelineSpec(**spec_dict), Path(cell_dir), seed, quiet=True)
+    else:
+        run_seed(PipelineSpec(**spec_dict), Path(cell_dir), seed, quiet=True)
     return time.perf_counter() - t0
+
+
+def _job_seeds(seed: int | list[int]) -> list[int]:
+    """The seeds of a job: one, or a lockstep job's list."""
+    return list(seed) if isinstance(seed, list) else [seed]
+
+
+def _job_label(seed: int | list[int]) -> str:
+    return f"seeds {seed} in lockstep" if isinstance(seed, list) else f"seed {seed}"
+
+
+def _job_failed(failures: dict, name: str, seed: int | list[int], message: str) -> None:
+    """Record a failed job as a failure of each of its (cell, seed) runs."""
+    for s in _job_seeds(seed):
+        failures[f"{name}/seed_{s}"] = message
 
 
 def _prepare_cell(spec: PipelineSpec, cell_dir: Path) -> None:
@@ -310,10 +342,11 @@ def _submit_ray(jobs: list, ray_address: str, log, done=lambda name, seed: None)
     failures = {}
     for future, (name, seed) in futures.items():
         try:
-            log(f"done {name} seed {seed} in {ray.get(future):.1f} s (ray)")
-            done(name, seed)
+            log(f"done {name} {_job_label(seed)} in {ray.get(future):.1f} s (ray)")
+            for s in _job_seeds(seed):
+                done(name, s)
         except Exception as error:  # noqa: BLE001 - a failed run is reported, the others still count
-            failures[f"{name}/seed_{seed}"] = repr(error)
+            _job_failed(failures, name, seed, repr(error))
     return failures
 
 
@@ -322,7 +355,8 @@ def run_sweep(sweep: SweepSpec, workers: int | None = None, ray: str | None = No
     """Run every incomplete (cell, seed) of ``sweep``, then write and return the aggregate summary.
 
     ``workers`` processes (default: one per core, at most the number of runs) each run one
-    (cell, seed) at a time; ``workers=1`` runs them in this process. A run that raises is reported
+    (cell, seed) at a time (with the sweep key ``lockstep``: one cell, its incomplete seeds together);
+    ``workers=1`` runs them in this process. A run that raises is reported
     in ``summary['failed']`` and left for the next invocation to resume; the others still finish.
     With ``commit``, each finished run's compact record (:func:`commit_paths`) is committed to the git
     repository holding ``out`` as it completes, and the cell reports and summary at the end.
@@ -356,8 +390,15 @@ def _run_locked(sweep: SweepSpec, out: Path, cells: dict, workers: int | None, r
     for seed in sweep.seeds:
         for name, spec in cells.items():
             (skipped if run_is_complete(spec, out / name, seed) else jobs).append((name, spec, out / name, seed))
+    runs = len(jobs)
+    if sweep.lockstep:  # one job per cell: the cell's incomplete seeds together
+        by_cell = {}
+        for name, spec, cell_dir, seed in jobs:
+            by_cell.setdefault(name, (name, spec, cell_dir, []))[3].append(seed)
+        jobs = list(by_cell.values())
     _write_json(out / "sweep.json", sweep.to_dict())
-    log(f"{len(cells)} cell(s) x {len(sweep.seeds)} seed(s): {len(skipped)} complete, {len(jobs)} to run")
+    log(f"{len(cells)} cell(s) x {len(sweep.seeds)} seed(s): {len(skipped)} complete, {runs} to run"
+        + (f" in {len(jobs)} lockstep job(s)" if sweep.lockstep else ""))
     failures: dict[str, str] = {}
     if jobs and ray:
         failures = _submit_ray(jobs, ray, log, done)
@@ -369,10 +410,12 @@ def _run_locked(sweep: SweepSpec, out: Path, cells: dict, workers: int | None, r
             try:
                 for name, spec, cell_dir, seed in jobs:
                     try:
-                        log(f"done {name} seed {seed} in {_run_one(spec.to_dict(), str(cell_dir), seed):.1f} s")
-                        done(name, seed)
+                        log(f"done {name} {_job_label(seed)} in "
+                            f"{_run_one(spec.to_dict(), str(cell_dir), seed):.1f} s")
+                        for s in _job_seeds(seed):
+                            done(name, s)
                     except Exception as error:  # noqa: BLE001
-                        failures[f"{name}/seed_{seed}"] = "".join(traceback.format_exception_only(error)).strip()
+                        _job_failed(failures, name, seed, "".join(traceback.format_exception_only(error)).strip())
             finally:
                 torch.set_num_threads(threads)
         else:
@@ -385,14 +428,15 @@ def _run_locked(sweep: SweepSpec, out: Path, cells: dict, workers: int | None, r
                 for future in as_completed(futures):
                     name, seed = futures[future]
                     try:
-                        log(f"done {name} seed {seed} in {future.result():.1f} s")
-                        done(name, seed)
+                        log(f"done {name} {_job_label(seed)} in {future.result():.1f} s")
+                        for s in _job_seeds(seed):
+                            done(name, s)
                     except Exception as error:  # noqa: BLE001
-                        failures[f"{name}/seed_{seed}"] = "".join(traceback.format_exception_only(error)).strip()
+                        _job_failed(failures, name, seed, "".join(traceback.format_exception_only(error)).strip())
     for key, message in failures.items():
         log(f"FAILED {key}: {message} (rerun the sweep to resume it)")
     summary = aggregate(sweep, failures)
-    summary["runs"] = {"skipped": len(skipped), "ran": len(jobs) - len(failures), "failed": len(failures)}
+    summary["runs"] = {"skipped": len(skipped), "ran": runs - len(failures), "failed": len(failures)}
     _write_json(out / "sweep_summary.json", summary)
     (out / "sweep_summary.md").write_text(markdown(summary))
     if sweep.cell_reports:
