@@ -277,6 +277,29 @@ def test_a_lockstep_sweep_runs_a_cell_as_one_job_and_commits_each_seed(lockstep_
         _assert_seed_like(cell / f"seed_{seed}", lock / f"seed_{seed}", seed)
 
 
+def test_imp_in_lockstep_prunes_each_seed_as_its_plain_run(tmp_path, monkeypatch):
+    """IMP's training rounds in lockstep find the survivors the plain find_survivors finds on the same full runs.
+
+    Seeds 1 and 2 peak at the same epoch (2; seed 0 at epoch 0), so they form one group of K = 2.
+    Exactly: the unit scores would have to nearly tie at the cut for a ~1e-6 difference to matter.
+    """
+    from trikaya_lite.experiment import pipeline
+    spec = PipelineSpec(task="circular_track", preset="test", method="imp", sparsity=0.9, rounds=2,
+                        epochs_between=1, prune_critic=True, hidden=(20, 20), seeds=(1, 2),
+                        overrides={"update_backend": "numpy", "steps_per_epoch": 100})
+    groups, imp_together = [], pipeline._imp_together
+    monkeypatch.setattr(pipeline, "_imp_together",
+                        lambda spec, agents: (groups.append(list(agents)), imp_together(spec, agents))[1])
+    pipeline.run_lockstep(spec, tmp_path, spec.seeds, quiet=True)
+    assert groups == [[1, 2]]
+    for seed in spec.seeds:
+        plain = pipeline.find_survivors(spec, tmp_path / f"seed_{seed}" / "full", seed, quiet=True)
+        found = json.loads((tmp_path / f"seed_{seed}" / "pruning.json").read_text())
+        assert found == json.loads(json.dumps(plain, default=pipeline._jsonable)), f"seed {seed}"
+        assert found["rounds_run"] == 2 and found["actor_hidden"] == [2, 2] == found["critic_hidden"]
+        assert [r["epoch"] for r in read_log(tmp_path / f"seed_{seed}" / "ticket")] == [0, 1, 2]
+
+
 def test_lockstep_groups_the_seeds_by_ticket_shape(tmp_path, monkeypatch):
     """Seeds whose tickets differ in size cannot be stacked: each shape trains as its own lockstep group."""
     from trikaya_lite.experiment import pipeline

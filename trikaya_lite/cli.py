@@ -211,7 +211,8 @@ def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
                    help="the grid as YAML or JSON: preset, tasks, seeds, sparsities, csm, backend, out "
                         "(docs/sweeps.md)")
     p.add_argument("--workers", type=_positive_int,
-                   help="local worker processes, one (cell, seed) run each (default: one per core)")
+                   help="local worker processes, one (cell, seed) run each, or one cell with the sweep key "
+                        "lockstep (default: one per core)")
     p.add_argument("--ray", metavar="auto|ADDRESS",
                    help="submit the runs as Ray tasks to a Ray cluster instead (needs Ray installed)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")

@@ -26,8 +26,9 @@ restarts from the best full agent if it was interrupted (its result is written o
 
 **Lockstep** (``run_pipeline(..., lockstep=True)``, ``pipeline --lockstep``; :func:`run_lockstep`):
 the seeds go through each stage together, Full of all seeds in one
-:func:`~trikaya_lite.experiment.lockstep.train_lockstep`, then the pruning of each, then the
-tickets and the Random Shorts of all seeds together (grouped by shape when their sizes differ). The
+:func:`~trikaya_lite.experiment.lockstep.train_lockstep`, then the pruning (IMP's training rounds
+in lockstep too), then the tickets and the Random Shorts of all seeds together (grouped by shape
+when their sizes differ). The
 folders, files and resume points are the plain pipeline's, and so are the numbers, to the proviso
 of :mod:`~trikaya_lite.experiment.lockstep` (bit for bit where BLAS takes one kernel for stacked
 and single products, ~1e-6 otherwise). Lockstep needs DDPG with ``update_backend='numpy'``.
@@ -167,6 +168,11 @@ def find_survivors(spec: PipelineSpec, full_dir: Path, seed: int, quiet: bool) -
         result = pruning.imp(agent, spec.sparsity, spec.rounds, spec.epochs_between, train_epoch,
                              prune_critic=spec.prune_critic, include_bias=spec.include_bias)
         history, rounds = result.rho_history, result.rounds_run
+    return _found(spec, agent, history, rounds)
+
+
+def _found(spec: PipelineSpec, agent: DDPG | SAC, history: list, rounds: int) -> dict:
+    """What ``pruning.json`` records of a pruned agent: its survivor sets, sizes and the rho history."""
     actor = pruning.survivors(agent.actor)
     critic = pruning.survivors(agent.critic) if spec.prune_critic else None
     found = {"method": spec.method, "sparsity": spec.sparsity, "rounds_run": rounds, "rho_history": history,
@@ -254,24 +260,86 @@ def _train_together(spec: PipelineSpec, config: DDPGConfig, out: Path, seeds: li
                    desc=f"seeds {', '.join(map(str, seeds))}: {BRANCH_LABELS[branch]}, in lockstep")
 
 
+def _imp_together(spec: PipelineSpec, agents: dict) -> dict[int, dict]:
+    """:func:`find_survivors` by IMP (Algorithm 4.4, lines 9-24) for K seeds, their training epochs in lockstep.
+
+    ``agents``: {seed: its best full agent}, all with one update count. Each seed runs
+    :func:`pruning.imp` unchanged in a thread of its own, whose ``train_epoch`` is a barrier: when
+    all K have reached it, one lockstep epoch trains the K agents (rebuilt from the agents each
+    time, since a pruning round changes masks and resets the optimisers), then each thread prunes
+    its own agent. The K seeds have one shape, so IMP's stop rule (on unit counts) ends them in the
+    same round. Returns {seed: pruning.json's dict}.
+    """
+    import threading
+
+    from .lockstep import BatchedDDPG, Lockstep
+    seeds = list(agents)
+    trainers = []
+    for seed, agent in agents.items():
+        trainer = Trainer(RunSpec(agent.config, spec.task, spec.backend, spec.csm, seed, spec.eval_seed), quiet=True)
+        trainer.agent = agent
+        trainers.append(trainer)
+    group = Lockstep(trainers)
+    config = trainers[0].agent.config
+    names = ", ".join(map(str, seeds))
+    group.collect(config.warmup, learn=False, desc=f"seeds {names}: IMP warm-up")  # no replay loaded
+    epochs = itertools.count()
+
+    def train_epoch():  # run by the last thread to reach the barrier, while the others wait
+        group.batched = BatchedDDPG([t.agent for t in trainers])
+        round_ = next(epochs) // spec.epochs_between + 1
+        group.collect(config.steps_per_epoch, learn=True, desc=f"seeds {names}: pruning round {round_}")
+        group.batched.write_back()
+    barrier = threading.Barrier(len(seeds), action=train_epoch)
+    results, errors = {}, {}
+
+    def prune(seed, agent):
+        try:
+            result = pruning.imp(agent, spec.sparsity, spec.rounds, spec.epochs_between, barrier.wait,
+                                 prune_critic=spec.prune_critic, include_bias=spec.include_bias)
+            results[seed] = _found(spec, agent, result.rho_history, result.rounds_run)
+        except BaseException as error:  # noqa: BLE001 - re-raised below, in the caller's thread
+            errors[seed] = error
+        finally:
+            barrier.abort()  # a seed that has finished takes no more epochs: a waiting seed would be a bug
+    threads = [threading.Thread(target=prune, args=(seed, agent), daemon=True) for seed, agent in agents.items()]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    if errors:  # the real error first: the other threads see only the broken barrier
+        raise next((e for e in errors.values() if not isinstance(e, threading.BrokenBarrierError)),
+                   next(iter(errors.values())))
+    return results
+
+
 def run_lockstep(spec: PipelineSpec, out: Path, seeds, quiet: bool = False) -> None:
     """:func:`run_seed` for ``seeds`` stage by stage, each branch's seeds trained together (lockstep).
 
-    Full of all seeds in one lockstep run; then each seed's pruning; then the tickets (Algorithm 4.4,
+    Full of all seeds in one lockstep run; then the pruning; then the tickets (Algorithm 4.4,
     lines 25-38) and the Random Shorts (Algorithm 4.5) of all seeds in lockstep, one group per ticket
     shape (seeds whose survivor counts differ cannot be stacked). Folders, files and resume are
     :func:`run_seed`'s, so an interrupted run resumes under either function.
 
-    The pruning stage runs per seed. OSMP (Algorithm 3.2) is one shot, with nothing to train. IMP's
-    training rounds (Algorithm 4.4, lines 9-24) start from each seed's best-J agent with that
-    epoch's update count and Adam step, which differ between seeds, while the stacked update takes
-    one step count for all K (``NumpyDDPGUpdate`` refuses mixed counts); each round also changes the
-    seed's masks and resets its optimisers.
+    Pruning: OSMP (Algorithm 3.2) is one shot, with nothing to train, so it runs per seed. IMP's
+    training rounds run in lockstep (:func:`_imp_together`) for the seeds whose best-J agents have
+    one update count (their best epoch): the stacked update takes one Adam step count for all K, so
+    seeds whose best epochs differ form separate groups.
     """
     from .lockstep import check_seeds
     check_lockstep(spec)
     seeds = check_seeds(seeds)
     _train_together(spec, spec.full_config(), out, seeds, "full", quiet)
+    todo = [seed for seed in seeds if not (out / f"seed_{seed}" / "pruning.json").exists()]
+    if spec.method == "imp" and todo:
+        best = {seed: load_run_agent(out / f"seed_{seed}" / "full", "best") for seed in todo}
+        by_updates: dict[int, list[int]] = {}
+        for seed in todo:
+            by_updates.setdefault(best[seed].updates, []).append(seed)
+        for group in by_updates.values():
+            results = _imp_together(spec, {seed: best[seed] for seed in group})
+            for seed in group:
+                _write_json(out / f"seed_{seed}" / "pruning.json", results[seed])
     found = {seed: _pruning_stage(spec, out / f"seed_{seed}", seed, quiet) for seed in seeds}
     shapes: dict[tuple, list[int]] = {}
     for seed in seeds:
