@@ -300,6 +300,25 @@ def test_imp_in_lockstep_prunes_each_seed_as_its_plain_run(tmp_path, monkeypatch
         assert [r["epoch"] for r in read_log(tmp_path / f"seed_{seed}" / "ticket")] == [0, 1, 2]
 
 
+def test_a_failing_imp_epoch_in_lockstep_raises_its_own_error(monkeypatch):
+    """The seeds' IMP threads wait at a barrier: a crash in the shared epoch surfaces as itself, nothing hangs."""
+    from trikaya_lite.experiment import pipeline
+    from trikaya_lite.experiment.lockstep import Lockstep
+    from trikaya_lite.experiment.train import RunSpec, Trainer
+    spec = PipelineSpec(preset="test", method="imp", sparsity=0.9, rounds=2, hidden=(20, 20), seeds=(0, 1),
+                        overrides={"update_backend": "numpy"})
+    agents = {seed: Trainer(RunSpec(spec.full_config(), seed=seed)).agent for seed in spec.seeds}
+    collect = Lockstep.collect
+
+    def crashing(self, steps, learn, desc):
+        if learn:
+            raise RuntimeError("simulated crash in round 1")
+        return collect(self, steps, learn, desc)
+    monkeypatch.setattr(Lockstep, "collect", crashing)
+    with pytest.raises(RuntimeError, match="simulated crash in round 1"):
+        pipeline._imp_together(spec, agents)
+
+
 def test_lockstep_groups_the_seeds_by_ticket_shape(tmp_path, monkeypatch):
     """Seeds whose tickets differ in size cannot be stacked: each shape trains as its own lockstep group."""
     from trikaya_lite.experiment import pipeline
