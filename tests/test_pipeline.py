@@ -359,3 +359,17 @@ def test_lockstep_needs_ddpg_with_the_numpy_update_and_says_which_setting(tmp_pa
     with pytest.raises(ValueError, match="sweep key 'lockstep' must be a bool, got 'yes'"):
         load_sweep({**sweep, "lockstep": "yes"})
     assert "lockstep" not in load_sweep({**sweep, "lockstep": False}).to_dict()  # old sweep.json files unchanged
+
+
+def test_cli_pipeline_lockstep_picks_the_numpy_update(tmp_path, monkeypatch, capsys):
+    from trikaya_lite.cli import main
+    from trikaya_lite.experiment import pipeline
+    calls = []
+    monkeypatch.setattr(pipeline, "run_pipeline",
+                        lambda spec, out, quiet, lockstep: calls.append((spec, lockstep)) or {"verdict": "ok"})
+    assert main(["pipeline", "--preset", "test", "--seeds", "0", "1", "--lockstep", "--out", str(tmp_path)]) == 0
+    assert main(["pipeline", "--preset", "test", "--out", str(tmp_path)]) == 0
+    capsys.readouterr()
+    (spec, lockstep), (plain_spec, plain_lockstep) = calls
+    assert lockstep and spec.overrides == {"update_backend": "numpy"} and spec.seeds == (0, 1)
+    assert not plain_lockstep and plain_spec.overrides == {}  # without --lockstep the default (torch) stays
