@@ -23,6 +23,15 @@ All branches share the seed, the hyper-parameters and the evaluation start state
 resumable: the training runs resume from their last complete epoch, and a stage whose output
 exists is skipped, so re-running the same command finishes an interrupted pipeline. IMP itself
 restarts from the best full agent if it was interrupted (its result is written only at the end).
+
+**Lockstep** (``run_pipeline(..., lockstep=True)``, ``pipeline --lockstep``; :func:`run_lockstep`):
+the seeds go through each stage together, Full of all seeds in one
+:func:`~trikaya_lite.experiment.lockstep.train_lockstep`, then the pruning (IMP's training rounds
+in lockstep too), then the tickets and the Random Shorts of all seeds together (grouped by shape
+when their sizes differ). The
+folders, files and resume points are the plain pipeline's, and so are the numbers, to the proviso
+of :mod:`~trikaya_lite.experiment.lockstep` (bit for bit where BLAS takes one kernel for stacked
+and single products, ~1e-6 otherwise). Lockstep needs DDPG with ``update_backend='numpy'``.
 """
 from __future__ import annotations
 
@@ -39,8 +48,8 @@ from ..agents.sac import SAC, SACConfig
 from .analysis import BRANCH_LABELS
 from .train import ALGORITHMS, REWIND_EPOCHS, Trainer, RunSpec, config_for, load_run_agent, train
 
-__all__ = ["PipelineSpec", "default_sparsity", "default_method", "progress_label", "run_pipeline",
-           "RANDOM_SHORT_CRITICS"]
+__all__ = ["PipelineSpec", "check_lockstep", "default_sparsity", "default_method", "progress_label", "run_lockstep",
+           "run_pipeline", "RANDOM_SHORT_CRITICS"]
 
 RANDOM_SHORT_CRITICS = ("ticket", "fresh")   # Random Short's critic: the ticket's (default) or its own fresh one
 
@@ -159,6 +168,11 @@ def find_survivors(spec: PipelineSpec, full_dir: Path, seed: int, quiet: bool) -
         result = pruning.imp(agent, spec.sparsity, spec.rounds, spec.epochs_between, train_epoch,
                              prune_critic=spec.prune_critic, include_bias=spec.include_bias)
         history, rounds = result.rho_history, result.rounds_run
+    return _found(spec, agent, history, rounds)
+
+
+def _found(spec: PipelineSpec, agent: DDPG | SAC, history: list, rounds: int) -> dict:
+    """What ``pruning.json`` records of a pruned agent: its survivor sets, sizes and the rho history."""
     actor = pruning.survivors(agent.actor)
     critic = pruning.survivors(agent.critic) if spec.prune_critic else None
     found = {"method": spec.method, "sparsity": spec.sparsity, "rounds_run": rounds, "rho_history": history,
@@ -198,17 +212,22 @@ def _copy(net):
     return copy.deepcopy(net)
 
 
+def _pruning_stage(spec: PipelineSpec, seed_dir: Path, seed: int, quiet: bool) -> dict:
+    """``seed_dir/pruning.json``: read if it exists, else found on the best full agent and written."""
+    pruning_file = seed_dir / "pruning.json"
+    if pruning_file.exists():
+        return json.loads(pruning_file.read_text())
+    found = find_survivors(spec, seed_dir / "full", seed, quiet)
+    _write_json(pruning_file, found)
+    return found
+
+
 def run_seed(spec: PipelineSpec, out: Path, seed: int, quiet: bool = False) -> None:
     """The three branches for one seed; completed stages are skipped, interrupted ones resumed."""
     seed_dir = out / f"seed_{seed}"
     full_dir = seed_dir / "full"
     _train(spec, spec.full_config(), full_dir, seed, quiet)
-    pruning_file = seed_dir / "pruning.json"
-    if pruning_file.exists():
-        found = json.loads(pruning_file.read_text())
-    else:
-        found = find_survivors(spec, full_dir, seed, quiet)
-        _write_json(pruning_file, found)
+    found = _pruning_stage(spec, seed_dir, seed, quiet)
     small = spec.small_config(found["actor_hidden"], found["critic_hidden"])
     rewind = load_run_agent(full_dir, spec.rewind_epoch)
     _train(spec, small, seed_dir / "ticket", seed, quiet, initialize=lambda agent: install_ticket(agent, rewind, found))
@@ -217,8 +236,131 @@ def run_seed(spec: PipelineSpec, out: Path, seed: int, quiet: bool = False) -> N
            if spec.random_short_critic == "ticket" else None)
 
 
-def run_pipeline(spec: PipelineSpec, out: str | Path, quiet: bool = False) -> dict:
-    """Full -> pruning -> Ticket -> Random Short for every seed, then the summary and figures."""
+def check_lockstep(spec: PipelineSpec) -> None:
+    """A ValueError naming the setting unless ``spec`` can run in lockstep: DDPG with ``update_backend='numpy'``.
+
+    Lockstep stacks K numpy-backend DDPG agents (:func:`~trikaya_lite.experiment.lockstep.lockstep_config`);
+    a torch-backend run rounds differently, so lockstep could not reproduce the plain pipeline's numbers.
+    """
+    if spec.algo != "ddpg":
+        raise ValueError(f"lockstep trains DDPG only (stacked numpy DDPG updates), got algo={spec.algo!r}; "
+                         f"run this pipeline without --lockstep")
+    backend = spec.full_config().update_backend
+    if backend != "numpy":
+        raise ValueError(f"lockstep needs update_backend='numpy' (overrides {{'update_backend': 'numpy'}}, "
+                         f"--update-backend numpy), got update_backend={backend!r}: the torch update rounds "
+                         f"differently, so lockstep could not reproduce it")
+
+
+def _train_together(spec: PipelineSpec, config: DDPGConfig, out: Path, seeds: list[int], branch: str,
+                    quiet: bool, initialize=None) -> None:
+    from .lockstep import train_lockstep
+    train_lockstep(config, out, seeds, task=spec.task, backend=spec.backend, csm=spec.csm, eval_seed=spec.eval_seed,
+                   quiet=quiet, initialize=initialize, folder=f"seed_{{seed}}/{branch}",
+                   desc=f"seeds {', '.join(map(str, seeds))}: {BRANCH_LABELS[branch]}, in lockstep")
+
+
+def _imp_together(spec: PipelineSpec, agents: dict) -> dict[int, dict]:
+    """:func:`find_survivors` by IMP (Algorithm 4.4, lines 9-24) for K seeds, their training epochs in lockstep.
+
+    ``agents``: {seed: its best full agent}, all with one update count. Each seed runs
+    :func:`pruning.imp` unchanged in a thread of its own, whose ``train_epoch`` is a barrier: when
+    all K have reached it, one lockstep epoch trains the K agents (rebuilt from the agents each
+    time, since a pruning round changes masks and resets the optimisers), then each thread prunes
+    its own agent. The K seeds have one shape, so IMP's stop rule (on unit counts) ends them in the
+    same round. Returns {seed: pruning.json's dict}.
+    """
+    import threading
+
+    from .lockstep import BatchedDDPG, Lockstep
+    seeds = list(agents)
+    trainers = []
+    for seed, agent in agents.items():
+        trainer = Trainer(RunSpec(agent.config, spec.task, spec.backend, spec.csm, seed, spec.eval_seed), quiet=True)
+        trainer.agent = agent
+        trainers.append(trainer)
+    group = Lockstep(trainers)
+    config = trainers[0].agent.config
+    names = ", ".join(map(str, seeds))
+    group.collect(config.warmup, learn=False, desc=f"seeds {names}: IMP warm-up")  # no replay loaded
+    epochs = itertools.count()
+
+    def train_epoch():  # run by the last thread to reach the barrier, while the others wait
+        group.batched = BatchedDDPG([t.agent for t in trainers])
+        round_ = next(epochs) // spec.epochs_between + 1
+        group.collect(config.steps_per_epoch, learn=True, desc=f"seeds {names}: pruning round {round_}")
+        group.batched.write_back()
+    barrier = threading.Barrier(len(seeds), action=train_epoch)
+    results, errors = {}, {}
+
+    def prune(seed, agent):
+        try:
+            result = pruning.imp(agent, spec.sparsity, spec.rounds, spec.epochs_between, barrier.wait,
+                                 prune_critic=spec.prune_critic, include_bias=spec.include_bias)
+            results[seed] = _found(spec, agent, result.rho_history, result.rounds_run)
+        except BaseException as error:  # noqa: BLE001 - re-raised below, in the caller's thread
+            errors[seed] = error
+        finally:
+            barrier.abort()  # a seed that has finished takes no more epochs: a waiting seed would be a bug
+    threads = [threading.Thread(target=prune, args=(seed, agent), daemon=True) for seed, agent in agents.items()]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    if errors:  # the real error first: the other threads see only the broken barrier
+        raise next((e for e in errors.values() if not isinstance(e, threading.BrokenBarrierError)),
+                   next(iter(errors.values())))
+    return results
+
+
+def run_lockstep(spec: PipelineSpec, out: Path, seeds, quiet: bool = False) -> None:
+    """:func:`run_seed` for ``seeds`` stage by stage, each branch's seeds trained together (lockstep).
+
+    Full of all seeds in one lockstep run; then the pruning; then the tickets (Algorithm 4.4,
+    lines 25-38) and the Random Shorts (Algorithm 4.5) of all seeds in lockstep, one group per ticket
+    shape (seeds whose survivor counts differ cannot be stacked). Folders, files and resume are
+    :func:`run_seed`'s, so an interrupted run resumes under either function.
+
+    Pruning: OSMP (Algorithm 3.2) is one shot, with nothing to train, so it runs per seed. IMP's
+    training rounds run in lockstep (:func:`_imp_together`) for the seeds whose best-J agents have
+    one update count (their best epoch): the stacked update takes one Adam step count for all K, so
+    seeds whose best epochs differ form separate groups.
+    """
+    from .lockstep import check_seeds
+    check_lockstep(spec)
+    seeds = check_seeds(seeds)
+    _train_together(spec, spec.full_config(), out, seeds, "full", quiet)
+    todo = [seed for seed in seeds if not (out / f"seed_{seed}" / "pruning.json").exists()]
+    if spec.method == "imp" and todo:
+        best = {seed: load_run_agent(out / f"seed_{seed}" / "full", "best") for seed in todo}
+        by_updates: dict[int, list[int]] = {}
+        for seed in todo:
+            by_updates.setdefault(best[seed].updates, []).append(seed)
+        for group in by_updates.values():
+            results = _imp_together(spec, {seed: best[seed] for seed in group})
+            for seed in group:
+                _write_json(out / f"seed_{seed}" / "pruning.json", results[seed])
+    found = {seed: _pruning_stage(spec, out / f"seed_{seed}", seed, quiet) for seed in seeds}
+    shapes: dict[tuple, list[int]] = {}
+    for seed in seeds:
+        shapes.setdefault((tuple(found[seed]["actor_hidden"]), tuple(found[seed]["critic_hidden"])), []).append(seed)
+    for (actor_hidden, critic_hidden), group in shapes.items():
+        small = spec.small_config(actor_hidden, critic_hidden)
+        rewind = {seed: load_run_agent(out / f"seed_{seed}" / "full", spec.rewind_epoch) for seed in group}
+        _train_together(spec, small, out, group, "ticket", quiet,
+                        initialize=lambda seed, agent: install_ticket(agent, rewind[seed], found[seed]))
+        _train_together(spec, small, out, group, "random_short", quiet,
+                        initialize=(lambda seed, agent: install_ticket(agent, rewind[seed], found[seed], actor=False))
+                        if spec.random_short_critic == "ticket" else None)
+
+
+def run_pipeline(spec: PipelineSpec, out: str | Path, quiet: bool = False, lockstep: bool = False) -> dict:
+    """Full -> pruning -> Ticket -> Random Short for every seed, then the summary and figures.
+
+    ``lockstep``: each stage for all seeds together (:func:`run_lockstep`), the same folders and numbers.
+    """
+    if lockstep:
+        check_lockstep(spec)  # before anything is written
     from .folders import checked_dir, locked
     from .report import write_report
     out = checked_dir(out)
@@ -227,8 +369,11 @@ def run_pipeline(spec: PipelineSpec, out: str | Path, quiet: bool = False) -> di
         if spec_file.exists() and json.loads(spec_file.read_text()) != spec.to_dict():
             raise ValueError(f"{out} holds a different pipeline; use another --out or remove it")
         _write_json(spec_file, spec.to_dict())
-        for seed in spec.seeds:
-            run_seed(spec, out, seed, quiet)
+        if lockstep:
+            run_lockstep(spec, out, spec.seeds, quiet)
+        else:
+            for seed in spec.seeds:
+                run_seed(spec, out, seed, quiet)
         return write_report(out, spec)
 
 
