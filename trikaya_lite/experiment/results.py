@@ -428,6 +428,31 @@ def _behaviour(main_cells: list[tuple]) -> list[str]:
              "by seed."), "", "| task | Full / Ticket / Random Short |", "|---|---|", *rows, "", *claims, ""]
 
 
+def _j_scale(main_cells: list[tuple]) -> list[str]:
+    """Why the Circular Track's J here and the thesis's 21 vs 17.8 are not on one scale (docs/j_scale.md)."""
+    from ..tasks import TASKS
+    data = next((d for spec, d, _ in main_cells if spec.task == "circular_track"), None)
+    if data is None:
+        return []
+    task = TASKS["circular_track"]()
+    ceiling = float(np.sum(task.gamma ** np.arange(task.horizon)))   # r = 1 at every step (Algorithm 4.2)
+    floor = float(np.exp(-2.0)) * ceiling                            # r = exp(-2): the point at (-1, 0) throughout
+    zero = data["reference"].get("zero", {}).get("J")
+    standing = f"; standing still scores {zero:.1f} on this page's start states" if zero is not None else ""
+    return ["## The J scale (Circular Track)", "",
+            (f"The thesis's Circular Track medians (Ticket {THESIS['circular_track']['median_J']['ticket']}, Random "
+             f"Short {THESIS['circular_track']['median_J']['random_short']}) and this page's J are **not on one "
+             f"scale**. Under Tables 5.3 and 5.5 as printed (γ = {task.gamma:g} per 1/{round(1 / task.dt)} s step, "
+             f"{task.horizon} steps, r = exp(−‖q − (1, 0)‖) ≥ e⁻² on the track), every policy's J lies between "
+             f"{floor:.1f} (the point parked opposite the goal) and {ceiling:.1f}{standing}, so both thesis medians "
+             "sit near the floor, below what doing nothing scores. `docs/j_scale.md` "
+             "(`python -m trikaya_lite.experiment.j_scale`) scores the reference policies under each reading of "
+             "the thesis's setting it can name (control periods, normalisations, Algorithm 4.2 as printed, start "
+             "states): none that the text supports puts random near the one median and a loop-completing policy "
+             "near the other; only a reward rescaled to fit does, a fit rather than an explanation. Compare a branch here "
+             "with the reference policies of its own row, not with the thesis's number.")]
+
+
 ENGINES = {"circular_track": "pymunk: a point mass in 2-D, the plane of Table 5.5",
            "planar_hit": "pymunk: the 3-link planar arm and the puck in 2-D (Table 5.7)",
            "planar_defend": "pymunk: the 3-link planar arm and the puck in 2-D (Table 5.9)",
@@ -508,7 +533,8 @@ def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, s
             lines += _task_section(spec, data, seeds, "python -m trikaya_lite sweep "
                                    "trikaya_lite/pretrained/sweeps/main.yaml")
     on_cells = [c for c in main_cells if c[0].csm]
-    lines += [*_dynamics(on_cells), *_resources(on_cells), *_behaviour(on_cells), *critic_lines]
+    lines += [*_j_scale(on_cells), "", *_dynamics(on_cells), *_resources(on_cells), *_behaviour(on_cells),
+              *critic_lines]
     off = [(spec, data) for spec, data, _ in _cells(csm_off) if not spec.csm] if csm_off is not None else []
     off = [(spec, data) for spec, data in off if spec.task in by_task]
     if off:
