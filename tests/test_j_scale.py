@@ -8,7 +8,7 @@ from trikaya_lite.experiment.j_scale import (POLICIES, as_printed_return, held, 
                                              per_period_returns, period_rewards, record, shifted_returns)
 from trikaya_lite.metrics import EpisodeRecord, compute_metrics
 
-FAST = dict(episodes=2, duration=0.2)   # 2 episodes of 50 steps: a few seconds in all
+FAST = dict(episodes=2, duration=0.1)   # 2 episodes of 25 steps: seconds in all
 
 
 def _episodes(*rewards):
@@ -21,10 +21,10 @@ def rows():
 
 
 def test_reading_a_is_compute_metrics_on_the_same_episodes_exactly(rows):
-    env = make("circular_track", backend="pymunk", duration=0.2)
+    env = make("circular_track", backend="pymunk", duration=0.1)
     for name in POLICIES:
         policy = env.task.reference_policies(env)[name]   # fresh, as the study builds it: same random draws
-        expected = compute_metrics(rollout(env, policy, 2, seed=54321), env.task.gamma).J
+        expected = compute_metrics(rollout(env, policy, FAST["episodes"], seed=54321), env.task.gamma).J
         assert rows[0][name] == expected, name
 
 
@@ -36,9 +36,9 @@ def test_a_control_period_of_one_step_is_reading_a(rows):
 
 def test_a_longer_control_period_changes_j_and_its_ceiling(rows):
     period_5 = next(r for r in rows if r["reading"].startswith("control period 5 steps (1/50 s)"))
-    assert period_5["max_J"] == pytest.approx((1 - 0.99 ** 10) / 0.01)   # 50 steps = 10 periods
+    assert period_5["max_J"] == pytest.approx((1 - 0.99 ** 5) / 0.01)   # 25 steps = 5 periods
     assert all(0 < period_5[n] <= period_5["max_J"] for n in POLICIES)
-    assert all(period_5[n] < rows[0][n] for n in POLICIES)   # 10 terms instead of 50, each at most 1
+    assert all(period_5[n] < rows[0][n] for n in POLICIES)   # 5 terms instead of 25, each at most 1
 
 
 def test_the_scale_row_puts_random_at_17_8_and_the_table_prints(rows):
@@ -49,8 +49,8 @@ def test_the_scale_row_puts_random_at_17_8_and_the_table_prints(rows):
 
 def test_an_obs_independent_policy_held_or_not_gives_the_same_rewards():
     """Holding a constant action changes nothing, so the held rollout is the unheld one sampled per period."""
-    every_step, _ = record(episodes=2, period=1, duration=0.2)
-    per_5, _ = record(episodes=2, period=5, duration=0.2)
+    every_step, _ = record(episodes=2, period=1, duration=0.1)
+    per_5, _ = record(episodes=2, period=5, duration=0.1)
     for name in ("zero", "constant"):
         for a, b in zip(every_step[name], per_5[name]):
             np.testing.assert_array_equal(a.rewards, b.rewards)
@@ -90,7 +90,7 @@ def test_algorithm_4_2_as_printed_runs_one_return_over_all_episodes():
 
 def test_the_reference_start_keeps_the_zero_policy_at_minus_one():
     """At rest at (-1, 0) with alpha = 0 the point stays: r = exp(-2) at every step, in every episode."""
-    recorded, task = record(episodes=2, start="reference", duration=0.2)
+    recorded, _ = record(episodes=2, start="reference", duration=0.1)
     for e in recorded["zero"]:
         np.testing.assert_allclose(e.rewards, np.exp(-2.0), rtol=1e-9)
 
@@ -100,9 +100,9 @@ def test_the_reference_start_keeps_the_zero_policy_at_minus_one():
     (lambda: period_rewards(np.ones(4), -2), "period must be an integer of at least 1, got -2"),
     (lambda: period_rewards(np.ones(5), 2), "an episode of 5 steps is not a whole number of periods of 2"),
     (lambda: period_rewards(np.ones(4), 2, "mean"), "how must be 'end' or 'sum', got 'mean'"),
-    (lambda: record(episodes=0, duration=0.2), "episodes must be an integer of at least 1, got 0"),
-    (lambda: record(episodes=1, period=7, duration=0.2), "period 7 does not divide the horizon of 50 steps"),
-    (lambda: record(episodes=1, start="left", duration=0.2), "start must be 'random' or 'reference', got 'left'"),
+    (lambda: record(episodes=0, duration=0.1), "episodes must be an integer of at least 1, got 0"),
+    (lambda: record(episodes=1, period=7, duration=0.1), "period 7 does not divide the horizon of 25 steps"),
+    (lambda: record(episodes=1, start="left", duration=0.1), "start must be 'random' or 'reference', got 'left'"),
     (lambda: j_scale_rows(episodes=0), "episodes must be an integer of at least 1, got 0"),
     (lambda: j_scale_rows(episodes=1, periods=(0,)), "period must be an integer of at least 1, got 0"),
     (lambda: shifted_returns(_episodes([1.0]), 0.9, scale=float("nan")), "scale and offset must be finite"),
@@ -110,3 +110,14 @@ def test_the_reference_start_keeps_the_zero_policy_at_minus_one():
 def test_bad_arguments_raise_naming_the_value(call, message):
     with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)")):
         call()
+
+
+def test_the_out_file_keeps_its_text_around_the_measured_block(tmp_path):
+    from trikaya_lite.experiment.j_scale import BEGIN, END, _write_block
+    page = tmp_path / "page.md"
+    page.write_text(f"intro\n{BEGIN}\nold table\n{END}\nconclusion\n")
+    _write_block(page, "new table")
+    assert page.read_text() == f"intro\n{BEGIN}\nnew table\n{END}\nconclusion\n"
+    page.write_text("no markers")
+    with pytest.raises(ValueError, match="lacks the markers"):
+        _write_block(page, "x")

@@ -1,6 +1,6 @@
 """On what scale are the thesis's Circular Track J figures? (issue 18 §3, docs/j_scale.md)
 
-    python -m trikaya_lite.experiment.j_scale [--episodes 25] [--seed 54321] [--out docs/j_scale.md]
+    python -m trikaya_lite.experiment.j_scale [--episodes 25] [--seed 54321] [--out docs/j_scale.md] [--json F]
 
 Fig. 5.2 puts the Ticket's median J at about 21 and Random Short's at 17.8; this project's J (Algorithm 4.2,
 gamma 0.99 per 1/250 s step, 4 s episodes, Tables 5.3 and 5.5) gives a zero or random policy about 36 on the
@@ -26,7 +26,9 @@ policies do, so they are new rollouts. :func:`j_scale_rows` returns the table as
 from __future__ import annotations
 
 import argparse
+import json
 import math
+import os
 import platform
 import time
 from pathlib import Path
@@ -45,7 +47,7 @@ __all__ = ["THESIS_MEDIANS", "NEAR", "POLICIES", "held", "period_rewards", "per_
 THESIS_MEDIANS = {"ticket": 21.0, "random_short": 17.8}   # Fig. 5.2's box plots, as Section 5.3 reads them
 NEAR = 0.10             # "near": within 10 % of the thesis figure, which is itself read off a box plot
 POLICIES = ("zero", "random", "constant", "tracker")
-DEFAULT_PERIODS = (5, 10, 25, 50)   # 1/50, 1/25, 1/10 and 1/5 s at the thesis's 1/250 s step
+DEFAULT_PERIODS = (5, 10, 20, 25, 50)   # 1/50, 1/25, 1/12.5, 1/10 and 1/5 s at the 1/250 s step
 REFERENCE_START = State(q=np.array([-1.0, 0.0]), dq=np.zeros(2))   # rl_on_manifold's CircularMotion default
 
 Policy = Callable[[np.ndarray], np.ndarray]
@@ -255,19 +257,32 @@ def main(argv: list[str] | None = None) -> int:
                         help="control periods N, in 1/250 s simulation steps")
     parser.add_argument("--backend", default="pymunk")
     parser.add_argument("--out", type=Path, help="also write the table into this markdown file's measured block")
+    parser.add_argument("--json", type=Path, help='also write {"j_scale": {"command", "rows"}} to this file')
     args = parser.parse_args(argv)
     start = time.time()
-    table = markdown_table(j_scale_rows(args.episodes, args.seed, tuple(args.periods), args.backend))
+    rows = j_scale_rows(args.episodes, args.seed, tuple(args.periods), args.backend)
+    table = markdown_table(rows)
     stamp = (f"Measured by `python -m trikaya_lite.experiment.j_scale --episodes {args.episodes} --seed {args.seed}"
-             f" --periods {' '.join(map(str, args.periods))}` ({args.backend}; {platform.machine()}, "
-             f"{platform.processor() or platform.system()}, Python {platform.python_version()}, "
-             f"numpy {np.__version__}; {time.time() - start:.0f} s).")
+             f" --periods {' '.join(map(str, args.periods))}` ({args.backend}; {_machine()}, "
+             f"Python {platform.python_version()}, numpy {np.__version__}; {time.time() - start:.0f} s).")
     print(table)
     print()
     print(stamp)
     if args.out is not None:
         _write_block(args.out, table + "\n\n" + stamp)
+    if args.json is not None:
+        args.json.write_text(json.dumps({"j_scale": {"command": stamp, "rows": rows}}, indent=1) + "\n")
     return 0
+
+
+def _machine() -> str:
+    """The CPU's model name and core count, for the table's stamp."""
+    try:
+        names = [line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
+                 if line.startswith("model name")]
+    except OSError:
+        names = []
+    return f"{names[0] if names else platform.processor() or platform.machine()}, {os.cpu_count()} cores"
 
 
 BEGIN, END = "<!-- j_scale table: begin -->", "<!-- j_scale table: end -->"
