@@ -174,12 +174,12 @@ def _row(group: str, reading: str, J: dict[str, float], max_J: float) -> dict:
 
 def j_scale_rows(episodes: int = 25, seed: int = HELD_OUT_SEED, periods=DEFAULT_PERIODS, backend: str = "pymunk",
                  duration: float = 4.0, reference_rows: bool = True) -> list[dict]:
-    """The study's table: one plain dict per reading of the thesis's J, for the reference policies.
+    """The study's table: one plain dict per reading of the thesis's J (Algorithm 4.2), for the reference policies.
 
     Keys: ``group`` (a-e, as the module docstring), ``reading``, the mean J of ``zero``, ``random``,
     ``constant`` and ``tracker`` over ``episodes`` start states ``reset(seed=seed + i)`` (except the
-    median and as-printed rows, which say so), ``max_J`` (the J of a reward of 1 at every step, NaN where
-    unbounded), ``random_near_17_8`` and ``tracker_near_21`` (within :data:`NEAR` of Fig. 5.2's medians).
+    median and as-printed rows, which say so), ``max_J`` (the J of a reward of 1 at every step, the reading's
+    ceiling), ``random_near_17_8`` and ``tracker_near_21`` (within :data:`NEAR` of Fig. 5.2's medians).
     ``duration`` shortens episodes for quick checks; ``reference_rows=False`` leaves out group (e)'s
     reference-code rows (three more rollouts of every policy).
     """
@@ -193,7 +193,7 @@ def j_scale_rows(episodes: int = 25, seed: int = HELD_OUT_SEED, periods=DEFAULT_
     def mean_J(recorded, fn):
         return {name: float(np.mean(fn(recorded[name]))) for name in POLICIES}
 
-    # (a) this project's J, and Algorithm 4.2 with N = 1 for the same numbers by another path
+    # (a) this project's J; a period N = 1 in (b) gives the same numbers by another path (tests)
     rows.append(_row("a", f"this project: gamma {gamma} per {step} step, {T} steps, mean over episodes",
                      {n: compute_metrics(base[n], gamma).J for n in POLICIES}, _weights(gamma, T)))
     # (b) control periods of N simulation steps
