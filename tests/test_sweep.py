@@ -148,7 +148,8 @@ def test_a_failing_run_is_reported_and_the_others_still_count(tiny_sweep, tmp_pa
     summary = json.loads((out / "sweep_summary.json").read_text())
     assert summary["cells"][CELL]["complete_seeds"] == [0] and "seed_2" in "".join(summary["failed"])
     assert "Failed runs" in (out / "sweep_summary.md").read_text()
-    assert not (out / CELL / "summary.json").exists()           # no cell report until every seed is done
+    # the cell report covers the complete seeds only (rewritten when seed 2 completes)
+    assert json.loads((out / CELL / "summary.json").read_text())["spec"]["seeds"] == [0]
 
 
 # ---------------------------------------------------------------------- statistics

@@ -577,8 +577,7 @@ def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, s
         lines += _two_cells("## Appendix A: SAC instead of DDPG", rows,
                             "The thesis: SAC tickets track the full SAC agent as DDPG's do, at a higher cost. SAC and "
                             "DDPG rows of a task share the evaluation start states, so the DDPG row's reference "
-                            "policies hold for the SAC row (a SAC cell's own report is written once all its seeds "
-                            "are done). Regenerate: `python -m trikaya_lite sweep "
+                            "policies hold for the SAC row. Regenerate: `python -m trikaya_lite sweep "
                             "trikaya_lite/pretrained/sweeps/sac.yaml` (it resumes).")
     lines += [*_thesis_budget(thesis_budget), *_engines(main, mujoco)]
     given = {"csm_off": csm_off, "gamma": gamma, "sparsity": sparsity, "sac": sac, "prune_critic": prune_critic}
