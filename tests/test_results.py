@@ -53,7 +53,8 @@ def test_page_is_rendered_from_the_sweep_logs(tmp_path):
     # the further claims of Chapter 5 (issue 18 §3), each from the analysis layer
     for title in ("## Learning dynamics", "## Resources", "## Behaviour", "## The thesis's budget", "## Which engine"):
         assert title in page
-    dynamics = next(line for line in page.splitlines() if line.startswith("| Circular Track | ") and "(Full − Ticket)" in line)
+    dynamics = next(line for line in page.splitlines()
+                    if line.startswith("| Circular Track | ") and "(Full − Ticket)" in line)
     plateau = " / ".join(f"{np.median(data[b]['plateau_epoch']):.0f}" for b in analysis.BRANCHES)
     assert dynamics.startswith(f"| Circular Track | {plateau} | ")
     # whole agents: actor + critic of the report (the live networks' count) and their two targets

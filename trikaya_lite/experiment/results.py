@@ -212,7 +212,8 @@ CRITIC_INTRO = (
     "are indicative only; "
     "`benchmarks/branch_costs.py` times both critic sizes on a quiet core. Regenerate: `python -m trikaya_lite "
     f"sweep {CRITIC_SWEEP}` (it resumes); the Full branch is the main sweep's (same seeds, budget and backend): "
-    "copy `trikaya_lite/pretrained/results/main/<cell>/seed_k/full` to `trikaya_lite/pretrained/results/prune_critic/<cell>_critic-pruned/seed_k/full` first to skip "
+    "copy `trikaya_lite/pretrained/results/main/<cell>/seed_k/full` to "
+    "`trikaya_lite/pretrained/results/prune_critic/<cell>_critic-pruned/seed_k/full` first to skip "
     "retraining it.")
 
 CRITIC_ROWS_HEADER = ("| task | critic | seeds | Ticket & Short: actor / critic | Full | Ticket | Random Short | "
