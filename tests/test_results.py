@@ -120,13 +120,14 @@ PRUNED = {"full": FULL, "ticket": [j - 3 + e for j, e in zip(FULL, [0, 0.5, -0.5
 SECONDS = {"full": 4.0, "ticket": 2.0, "random_short": 1.8}
 
 
-def fake_sweep(root, finals, sizes, seconds, incomplete=(), prune_critic=False, tasks=("circular_track",)):
+def fake_sweep(root, finals, sizes, seconds, incomplete=(), prune_critic=False, tasks=("circular_track",),
+               csm=(True,)):
     """A sweep folder laid out as run_sweep leaves it, whose seed k of branch b ends at J finals[b][k]; no training.
 
     Only circular_track cells get seeds; seeds in ``incomplete`` stop one epoch short of the budget.
     """
     sweep = load_sweep({"preset": "test", "tasks": list(tasks), "seeds": [0, 1, 2, 3, 4], "out": str(root),
-                        "prune_critic": prune_critic})
+                        "prune_critic": prune_critic, "csm": list(csm)})
     root.mkdir(parents=True)
     (root / "sweep.json").write_text(json.dumps(sweep.to_dict()))
     last = preset_config("test").epochs
@@ -238,3 +239,19 @@ def test_cli_takes_the_critic_pruned_folder(sweeps, tmp_path):
     out = tmp_path / "RESULTS.md"
     assert results.main(["--main", str(main), "--prune-critic", str(pruned), "--out", str(out)]) == 0
     assert results.CRITIC_TITLE in out.read_text()
+
+
+def test_hypothesis_1_pairs_each_csm_off_cell_with_its_task_in_the_main_sweep(tmp_path):
+    """Section 5.7 per task: the ticket gap with CSM (main sweep) against the gap without (the csm_off sweep)."""
+    main = fake_sweep(tmp_path / "main", KEPT, ([2, 1], [100, 100]), SECONDS)
+    behind = {"full": FULL, "ticket": [j - 6 + e for j, e in zip(FULL, [0, 1, -1, 0.5, 0])],
+              "random_short": [j - 7 for j in FULL]}   # without CSM the ticket falls ~6 behind Full
+    off = fake_sweep(tmp_path / "csm_off", behind, ([20, 20], [200, 200]), SECONDS, csm=(False,))
+    page = results.render(main, csm_off=off)
+    section = page[page.index("## Section 5.7"):]
+    h = analysis.hypothesis_1(np.subtract(KEPT["full"], KEPT["ticket"]), np.subtract(behind["full"], behind["ticket"]))
+    assert h["verdict"] == "supported"
+    line = next(line for line in section.splitlines() if line.startswith("- Circular Track: Gap Full − Ticket"))
+    assert f"D = {h['D']:+.1f}, 95 % CI [{h['ci'][0]:+.1f}, {h['ci'][1]:+.1f}] → **supported**" in line
+    assert "| Circular Track, CSM off, [200, 200], ζ 0.9 |" in section
+    assert "csm_off.yaml --commit" not in page   # not listed as missing once it has runs
