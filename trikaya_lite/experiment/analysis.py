@@ -31,10 +31,9 @@ from . import stats
 from .logs import read_log
 
 __all__ = ["BRANCHES", "BRANCH_COLOURS", "BRANCH_LABELS", "COINCIDE_FROM", "LATE_EPOCHS", "MIN_SEEDS", "N_BOOT",
-           "PLATEAU_FRACTION", "WHISKER", "box_stats", "branch_logs", "cell_data", "epoch_cpu_seconds", "epoch_seconds",
-           "hypothesis_1",
-           "judge", "late_std", "late_window", "plateau_epoch", "reduction_percent", "relative_speed_up",
-           "run_resources", "trained_rows", "trajectory_gap"]
+           "PLATEAU_FRACTION", "WHISKER", "box_stats", "branch_logs", "cell_data", "epoch_cpu_seconds",
+           "epoch_seconds", "hypothesis_1", "judge", "late_std", "late_window", "plateau_epoch", "reduction_percent",
+           "relative_speed_up", "run_resources", "trained_rows", "trajectory_gap"]
 
 BRANCHES = ("full", "ticket", "random_short")
 BRANCH_LABELS = {"full": "Full", "ticket": "Ticket (LTH)", "random_short": "Random Short"}
@@ -43,7 +42,7 @@ N_BOOT = 10_000
 MIN_SEEDS = 3
 WHISKER = 1.5   # matplotlib's default: whiskers reach the furthest point within 1.5 IQR of the box
 PLATEAU_FRACTION = 0.9   # "reaches its plateau": 90 % of the way from the untrained J to the late level
-LATE_EPOCHS = 10         # the late window of convergence stability: the thesis's 10-epoch moving window ...
+LATE_EPOCHS = 10         # the late window of convergence stability: the thesis's 10-epoch moving window
 COINCIDE_FROM = 11       # Section 5.3: "after about 11 epochs, the Baseline (Full) and Ticket branches" coincide
 
 
@@ -95,8 +94,8 @@ def reduction_percent(part: float, whole: float) -> float:
 def late_window(n_trained: int) -> int:
     """How many last trained epochs form the late window: :data:`LATE_EPOCHS`, at most half of training.
 
-    ... capped so that a 15-epoch classroom run's window (7) leaves out its first rise, as 10 of the
-    thesis's 50 epochs do.
+    The cap keeps a 15-epoch classroom run's window (7) clear of its first rise, as 10 of the thesis's
+    50 epochs are.
     """
     if n_trained < 2:
         raise ValueError(f"a late window needs at least 2 trained epochs, got {n_trained}")
@@ -108,8 +107,8 @@ def plateau_epoch(rows: list[dict], fraction: float = PLATEAU_FRACTION) -> int:
 
     The plateau is the mean J over the late window (:func:`late_window`); the run reaches it at the
     first trained epoch with J >= J_0 + fraction (plateau - J_0), J_0 the untrained agent's J (epoch 0).
-    A run that never rises above J_0 reaches its "plateau" at epoch 1: read the number with the J it
-    plateaus at.
+    A run that ends below J_0 may "reach" it at epoch 1 (or, if no epoch does, at its last): read the
+    number with the J it plateaus at.
     """
     if not 0.0 < fraction <= 1.0:
         raise ValueError(f"fraction must lie in (0, 1], got {fraction!r}")
