@@ -254,4 +254,5 @@ def test_hypothesis_1_pairs_each_csm_off_cell_with_its_task_in_the_main_sweep(tm
     line = next(line for line in section.splitlines() if line.startswith("- Circular Track: Gap Full − Ticket"))
     assert f"D = {h['D']:+.1f}, 95 % CI [{h['ci'][0]:+.1f}, {h['ci'][1]:+.1f}] → **supported**" in line
     assert "| Circular Track, CSM off, [200, 200], ζ 0.9 |" in section
+    assert "| Circular Track, ATACOM on, [100, 100] → Table 5.1 ticket |" in section
     assert "csm_off.yaml --commit" not in page   # not listed as missing once it has runs

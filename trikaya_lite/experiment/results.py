@@ -534,6 +534,7 @@ def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, s
             lines += _task_section(spec, data, seeds, "python -m trikaya_lite sweep "
                                    "trikaya_lite/pretrained/sweeps/main.yaml")
     on_cells = [c for c in main_cells if c[0].csm]
+    on_specs = {spec.task: spec for spec, _, _ in on_cells}
     lines += [*_j_scale(on_cells), "", *_dynamics(on_cells), *_resources(on_cells), *_behaviour(on_cells),
               *critic_lines]
     off = [(spec, data) for spec, data, _ in _cells(csm_off) if not spec.csm] if csm_off is not None else []
@@ -541,7 +542,7 @@ def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, s
     if off:
         rows = []
         for spec, data in off:
-            rows += [(f"{TASK_LABEL[spec.task]}, ATACOM on, {list(spec.full_config().hidden)} → Table 5.1 ticket",
+            rows += [(f"{TASK_LABEL[spec.task]}, ATACOM on, {list(on_specs[spec.task].hidden)} → Table 5.1 ticket",
                       by_task[spec.task]),
                      (f"{TASK_LABEL[spec.task]}, CSM off, {list(spec.hidden)}, ζ {spec.sparsity:g}", data)]
         lines += ["## Section 5.7: does the manifold make tickets? (Hypothesis 1)", "",
