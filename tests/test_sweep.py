@@ -115,6 +115,9 @@ def test_commit_records_each_finished_run_compactly_and_a_fresh_clone_resumes_fr
     tracked = _git(repo, "ls-tree", "-r", "--name-only", "HEAD").split()   # committed, not just staged
     seed_1 = [f for f in tracked if f.startswith(f"results/{CELL}/seed_1/")]
     assert f"results/{CELL}/seed_1/pruning.json" in seed_1
+    # the run's commit alone holds what complete_cells needs (the sweep's and the cell's specs)
+    in_run = _git(repo, "show", "--name-only", "--format=", "HEAD~2").split()
+    assert {"results/sweep.json", f"results/{CELL}/pipeline.json", f"results/{CELL}/seed_1/pruning.json"} <= set(in_run)
     assert {f"results/{CELL}/seed_1/{b}/log.jsonl" for b in ("full", "ticket", "random_short")} <= set(seed_1)
     assert not [f for f in tracked if "checkpoints" in f or f.endswith(".pt")]
     assert "untouched.txt" not in tracked and "untouched.txt" in _git(repo, "diff", "--cached", "--name-only")

@@ -251,7 +251,8 @@ def commit_paths(out: Path, name: str | None = None, seed: int | None = None) ->
     elif seed is None:
         where = [(out / name, CELL_RECORD)]
     else:
-        where = [(out / name, CELL_RECORD[:1]), (out / name / f"seed_{seed}", RUN_RECORD)]
+        # with the sweep's and the cell's spec, so that a sweep stopped before its summary still reads back
+        where = [(out, SWEEP_RECORD[:1]), (out / name, CELL_RECORD[:1]), (out / name / f"seed_{seed}", RUN_RECORD)]
     return [path for folder, patterns in where for pattern in patterns for path in sorted(folder.glob(pattern))]
 
 
