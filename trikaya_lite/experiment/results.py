@@ -398,7 +398,8 @@ def _resources(main_cells: list[tuple]) -> list[str]:
     if claims:
         lines += ["", "Chapter 6's claim on whole agents (the Ticket's parameters as a share of Full's): "
                   + "; ".join(claims) + ". With the critic kept at Full's size the claim cannot hold: the critic "
-                  "carries most of the parameters; see the critic-pruned section for agents pruned whole."]
+                  "carries most of the parameters; the critic-pruned sweep (`prune_critic.yaml`) trains agents "
+                  "pruned whole."]
     return [*lines, ""]
 
 
@@ -462,7 +463,7 @@ ENGINES = {"circular_track": "pymunk: a point mass in 2-D, the plane of Table 5.
                         "robot")}
 
 
-def _engines(main: Path, mujoco: Path | None) -> list[str]:
+def _engines(main: Path, mujoco: Path | None, main_cells: list[tuple]) -> list[str]:
     """Which engine each task's numbers come from, and the MuJoCo cells (``mujoco.yaml``) beside pymunk's."""
     backend = json.loads((main / "sweep.json").read_text()).get("backend", "pymunk")
     lines = ["## Which engine", "", f"Every row above comes from the `{backend}` backend:", ""]
@@ -473,7 +474,7 @@ def _engines(main: Path, mujoco: Path | None) -> list[str]:
         return [*lines, "", (f"The same cells on MuJoCo (three seeds per task) are not run yet: `{command}`. Until "
                              "then the backends' agreement on learning is assumed, not measured (their agreement "
                              "on single steps is tested: `tests/test_vector_env.py`, `tests/test_iiwa_hit.py`)."), ""]
-    main_by_task = {spec.task: data for spec, data, _ in _cells(main)}
+    main_by_task = {spec.task: data for spec, data, _ in main_cells if spec.csm}
     lines += ["", "Final J on MuJoCo beside pymunk's, the same seeds (`" + command + "`):", "",
               "| task | seeds | MuJoCo: Full / Ticket / Short | pymunk: Full / Ticket / Short |", "|---|---|---|---|"]
     for spec, data, seeds in done:
@@ -581,7 +582,7 @@ def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, s
                             "DDPG rows of a task share the evaluation start states, so the DDPG row's reference "
                             "policies hold for the SAC row. Regenerate: `python -m trikaya_lite sweep "
                             "trikaya_lite/pretrained/sweeps/sac.yaml` (it resumes).")
-    lines += [*_thesis_budget(thesis_budget), *_engines(main, mujoco)]
+    lines += [*_thesis_budget(thesis_budget), *_engines(main, mujoco, main_cells)]
     given = {"csm_off": csm_off, "gamma": gamma, "sparsity": sparsity, "sac": sac, "prune_critic": prune_critic}
     missing = [name for name, folder in given.items() if folder is None or not (folder / "sweep.json").is_file()]
     if missing:
