@@ -1,14 +1,15 @@
-"""Microseconds per DDPG update at batch 64, torch and numpy side by side, tiny tickets to Full (issue 17, section 3).
+"""Microseconds per DDPG update at batch 64, torch, numpy and compiled side by side, tiny tickets to Full.
 
     python benchmarks/update_speed.py              # 2,000 updates per row, best of three rounds
     python benchmarks/update_speed.py --quick      # 300 updates per row
 
 Per row (actor and critic of the same hidden sizes; Circular Track's observation and action sizes;
 thesis preset, replay holding 2,000 random transitions): microseconds per ``DDPG.update`` on the torch
-path and on the numpy path (``agents/numpy_update.py``), as wall time and as this process's CPU time
+path, on the numpy path (``agents/numpy_update.py``) and on the compiled path (``agents/compiled_update.py``,
+numba; compiled before timing), as wall time and as this process's CPU time
 (``time.process_time``: on a shared, loaded machine the wall time also counts the waiting), and for
 Full the arithmetic floor: FLOPs of one update (actor 4 forward passes' worth, critic 6, times the
-batch; ``pruning.flops``) and the GFLOP/s the numpy path reaches. Target: <= 100 us for [1, 1] ... [9, 9].
+batch; ``pruning.flops``) and the GFLOP/s the numpy and compiled paths reach. Target: <= 100 us for [1, 1] ... [9, 9].
 """
 from __future__ import annotations
 
@@ -55,17 +56,19 @@ def main() -> None:
     print(f"machine: {described}; torch {torch.__version__}, 1 thread, 1 BLAS thread; "
           f"load average at start {os.getloadavg()[0]:.2f}")
     env = tl.make("circular_track")
-    print(f"{'hidden':<11}{'torch wall':>11}{'torch cpu':>10}{'numpy wall':>11}{'numpy cpu':>10}"
-          f"{'MFLOP':>7}{'GFLOP/s':>8}")
+    backends = ("torch", "numpy", "compiled")
+    print(f"{'hidden':<11}" + "".join(f"{b + ' wall':>14}{b + ' cpu':>13}" for b in backends)
+          + f"{'MFLOP':>7}{'GFLOP/s numpy':>14}{'compiled':>9}")
     for hidden in SIZES:
         row = {}
-        for backend in ("torch", "numpy"):
+        for backend in backends:
             agent = filled_agent(env, hidden, backend)
-            agent.update()
+            agent.update()  # the compiled kernel compiles (or loads its cache) here, untimed
             row[backend] = per_update(agent, updates)
         flops = update_flops(agent)
-        print(f"{str(list(hidden)):<11}{row['torch'][0]:>11.0f}{row['torch'][1]:>10.0f}{row['numpy'][0]:>11.0f}"
-              f"{row['numpy'][1]:>10.0f}{flops / 1e6:>7.2f}{flops / row['numpy'][1] / 1e3:>8.2f}", flush=True)
+        print(f"{str(list(hidden)):<11}" + "".join(f"{row[b][0]:>14.0f}{row[b][1]:>13.0f}" for b in backends)
+              + f"{flops / 1e6:>7.2f}{flops / row['numpy'][1] / 1e3:>14.2f}{flops / row['compiled'][1] / 1e3:>9.2f}",
+              flush=True)
     print(f"us per update (batch 64); load average at end {os.getloadavg()[0]:.2f}")
 
 

@@ -1,4 +1,4 @@
-"""The numpy fast path computes the same DDPG update as the torch one (issue: small networks fast)."""
+"""The numpy update and its compiled kernel compute the same DDPG update as the torch one (Eqs. 3.10, 3.42-3.45)."""
 import copy
 
 import numpy as np
@@ -28,12 +28,13 @@ def parameters(agent):
 @pytest.mark.parametrize("hidden", [(1, 1), (9, 9), (100, 100), (7, 3)])
 @pytest.mark.parametrize("action_layer", [1, 2])
 @pytest.mark.parametrize("options", [{}, {"preactivation_penalty": 1e-2, "actor_delay": 2}])
-def test_numpy_updates_match_the_torch_updates(hidden, action_layer, options):
+@pytest.mark.parametrize("kernel", ["numpy", "compiled"])
+def test_numpy_updates_match_the_torch_updates(hidden, action_layer, options, kernel):
     """Five updates on the same batches: every parameter of all four networks agrees to 1e-6."""
     torch.set_num_threads(1)
     reference = filled_agent(hidden, action_layer, **options)
     fast_agent = copy.deepcopy(reference)
-    fast = NumpyDDPGUpdate(fast_agent)
+    fast = NumpyDDPGUpdate(fast_agent, kernel=kernel)
     rng = np.random.default_rng(1)
     for _ in range(5):
         idx = rng.integers(0, len(reference.replay), 32)
@@ -48,11 +49,12 @@ def test_numpy_updates_match_the_torch_updates(hidden, action_layer, options):
     assert fast_agent.updates == reference.updates == 5
 
 
-def test_masked_units_stay_silent_on_the_fast_path():
+@pytest.mark.parametrize("kernel", ["numpy", "compiled"])
+def test_masked_units_stay_silent_on_the_fast_path(kernel):
     agent = filled_agent((6, 6))
     agent.actor.set_row_masks([1, 0, 1, 1, 0, 1], [1, 1, 0, 1, 1, 1])
     before = agent.actor.l1.weight.detach().clone()
-    fast = NumpyDDPGUpdate(agent)
+    fast = NumpyDDPGUpdate(agent, kernel=kernel)
     for _ in range(10):
         fast.update()
     changed = (agent.actor.l1.weight.detach() != before).any(dim=1)

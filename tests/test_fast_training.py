@@ -47,9 +47,10 @@ def test_bad_backend_is_refused_by_name():
         DDPGConfig(update_backend="jax")
 
 
-def test_agent_update_with_numpy_backend_follows_the_torch_backend():
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
+def test_agent_update_with_numpy_backend_follows_the_torch_backend(backend):
     """Same seed, same replay: the replay draws are the same and so are the first updates (to 1e-6)."""
-    ref, fast = filled("torch", actor_delay=2), filled("numpy", actor_delay=2)
+    ref, fast = filled("torch", actor_delay=2), filled(backend, actor_delay=2)
     assert fast._numpy_update is not None and ref._numpy_update is None
     for _ in range(6):
         ref.update()
@@ -62,8 +63,9 @@ def test_agent_update_with_numpy_backend_follows_the_torch_backend():
     assert fast.replay.rng_state() == ref.replay.rng_state()
 
 
-def test_numpy_adam_state_is_saved_in_torch_format_and_resumes_bit_exactly():
-    fast = filled("numpy")
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
+def test_numpy_adam_state_is_saved_in_torch_format_and_resumes_bit_exactly(backend):
+    fast = filled(backend)
     for _ in range(5):
         fast.update()
     state = fast.state_dict()
@@ -77,7 +79,7 @@ def test_numpy_adam_state_is_saved_in_torch_format_and_resumes_bit_exactly():
             assert float(entry["step"]) == float(reference[name]["state"][i]["step"]) == 5.0
             torch.testing.assert_close(entry["exp_avg"], reference[name]["state"][i]["exp_avg"], atol=1e-6, rtol=1e-4)
     # a fresh numpy agent loaded from the state continues exactly as the original
-    again = filled("numpy", seed=3)
+    again = filled(backend, seed=3)
     again.load_state_dict(state)
     again.set_rng_state(fast.rng_state())
     again.replay.load_state_dict(fast.replay.state_dict())
@@ -118,9 +120,10 @@ def test_load_state_dict_keeps_parameters_views_of_the_numpy_buffer():
 
 
 @pytest.mark.parametrize("how", ["slice", "masks"])
-def test_set_networks_rebuilds_the_numpy_update(how):
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
+def test_set_networks_rebuilds_the_numpy_update(how, backend):
     """After slicing a ticket (set_networks) or enforcing masks, numpy and torch updates still agree."""
-    agents = {backend: filled(backend, hidden=(10, 10)) for backend in ("torch", "numpy")}
+    agents = {"torch": filled("torch", hidden=(10, 10)), "numpy": filled(backend, hidden=(10, 10))}
     for agent in agents.values():
         if how == "slice":
             keep = ([0, 3, 4], [1, 2, 5, 9])
@@ -140,18 +143,21 @@ def test_set_networks_rebuilds_the_numpy_update(how):
 
 def test_short_training_run_logs_the_same_with_both_backends():
     """The `test` preset (400 updates): float32 rounding differs, the logged metrics agree to 1e-4."""
-    runs = {b: train(preset_config("test", update_backend=b), None, seed=0, quiet=True) for b in ("torch", "numpy")}
-    for row_t, row_n in zip(runs["torch"].history, runs["numpy"].history):
-        assert row_t["updates"] == row_n["updates"] and row_t["env_steps"] == row_n["env_steps"]
-        for key in LOGGED:
-            if row_t[key] is None:
-                assert row_n[key] is None
-            else:
-                assert row_n[key] == pytest.approx(row_t[key], rel=1e-4, abs=1e-7), key
+    backends = ("torch", "numpy", "compiled")
+    runs = {b: train(preset_config("test", update_backend=b), None, seed=0, quiet=True) for b in backends}
+    for other in backends[1:]:
+        for row_t, row_n in zip(runs["torch"].history, runs[other].history):
+            assert row_t["updates"] == row_n["updates"] and row_t["env_steps"] == row_n["env_steps"]
+            for key in LOGGED:
+                if row_t[key] is None:
+                    assert row_n[key] is None
+                else:
+                    assert row_n[key] == pytest.approx(row_t[key], rel=1e-4, abs=1e-7), (other, key)
 
 
-def test_crash_then_resume_with_numpy_backend_is_exact(tmp_path, monkeypatch):
-    config = preset_config("test", update_backend="numpy")
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
+def test_crash_then_resume_with_numpy_backend_is_exact(tmp_path, monkeypatch, backend):
+    config = preset_config("test", update_backend=backend)
     reference = train(config, tmp_path / "reference", seed=0, quiet=True)
     calls, original = {"n": 0}, DDPG.update
 
@@ -168,7 +174,7 @@ def test_crash_then_resume_with_numpy_backend_is_exact(tmp_path, monkeypatch):
     resumed = train(config, tmp_path / "run", seed=0, quiet=True)
     assert stable(read_log(tmp_path / "run")) == stable(reference.history)
     assert torch.equal(params(resumed.agent), params(reference.agent))
-    assert load_run_agent(tmp_path / "run", "last").config.update_backend == "numpy"
+    assert load_run_agent(tmp_path / "run", "last").config.update_backend == backend
 
 
 def test_cli_update_backend_option_and_old_run_json(tmp_path, capsys):
@@ -196,7 +202,8 @@ def test_numpy_backend_runs_blas_on_one_thread():
     assert all(pool["num_threads"] == 1 for pool in threadpool_info() if pool["user_api"] == "blas")
 
 
-@pytest.mark.parametrize("source, target", [("torch", "numpy"), ("numpy", "torch")])
+@pytest.mark.parametrize("source, target", [("torch", "numpy"), ("numpy", "torch"), ("numpy", "compiled"),
+                                            ("compiled", "torch")])
 def test_a_checkpoint_of_one_backend_continues_on_the_other(source, target):
     saved, loaded = filled(source), filled(target, seed=5)
     for _ in range(5):
@@ -227,9 +234,10 @@ def test_numpy_exploration_forward_equals_the_torch_actor(hidden, action_dim):
         agent.explore(np.array([0.0, np.nan, 0.0, 0.0]))
 
 
-def test_masks_set_after_the_agent_is_built_hold_in_the_numpy_update():
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
+def test_masks_set_after_the_agent_is_built_hold_in_the_numpy_update(backend):
     """``initialize`` installs a ticket's masks on a built agent: pruned rows get no gradient on the numpy path."""
-    agent = filled("numpy", hidden=(6, 6))
+    agent = filled(backend, hidden=(6, 6))
     agent.actor.set_row_masks([1, 0, 1, 1, 0, 1], [1] * 6)
     before = agent.actor.l1.weight.detach().clone()
     for _ in range(5):

@@ -189,7 +189,7 @@ def test_bad_seeds_are_refused_by_name(seeds, fragment):
 
 
 def test_a_torch_update_config_or_another_algorithm_is_refused():
-    with pytest.raises(ValueError, match="update_backend must be 'numpy', got 'torch'"):
+    with pytest.raises(ValueError, match="update_backend must be 'numpy' or 'compiled', got 'torch'"):
         train_lockstep(preset_config("test"), None, [0], quiet=True)
     sac = pytest.importorskip("trikaya_lite.agents.sac")
     with pytest.raises(ValueError, match="lockstep supports DDPG only"):
@@ -249,3 +249,17 @@ def test_a_diverging_seed_in_lockstep_is_named():
     config = preset_config("test", actor_lr=1e9, critic_lr=1e9, update_backend="numpy")
     with pytest.raises(ValueError, match=r"training diverged at epoch 1 \(seed [01]\)"):
         train_lockstep(config, None, [0, 1], quiet=True)
+
+
+def test_compiled_kernel_in_lockstep_is_its_plain_runs():
+    """With update_backend='compiled' each seed's update is its own loop iteration (no stacked BLAS product), so
+    seeds trained together equal their plain runs: parameters, Adam moments and logs exactly."""
+    config = preset_config("test", epochs=1, steps_per_epoch=80, warmup=64, batch_size=32,
+                           update_backend="compiled", hidden=[9, 9])
+    ours = train_lockstep(config, None, [1, 2], task="planar_hit", quiet=True)
+    for seed in (1, 2):
+        plain = train(config, None, seed=seed, task="planar_hit", quiet=True)
+        assert ours[seed].agent.updates == plain.agent.updates > 0
+        assert torch.equal(params(ours[seed].agent), params(plain.agent)), f"seed {seed}"
+        assert all(torch.equal(a, b) for a, b in zip(adam_state(ours[seed].agent), adam_state(plain.agent)))
+        assert stable(ours[seed].history) == stable(plain.history)

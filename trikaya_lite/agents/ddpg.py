@@ -33,7 +33,7 @@ from .replay import ReplayBuffer
 __all__ = ["DDPGConfig", "DDPG"]
 
 LEARNING_RATES = (5e-3, 1e-3, 5e-4)  # the set of Table 5.2
-UPDATE_BACKENDS = ("torch", "numpy")
+UPDATE_BACKENDS = ("torch", "numpy", "compiled")
 
 
 @dataclass
@@ -49,9 +49,11 @@ class DDPGConfig:
     lambda * mean(z^2) on the actor's pre-tanh output z to L_actor, which keeps tanh out of its
     float32 saturation (where its gradient is exactly 0); docs/ddpg_and_experiments.md says why.
     ``update_backend`` picks the implementation of the update (Eqs. 3.10, 3.42-3.45): 'torch'
-    (autograd + ``torch.optim.Adam``) or 'numpy' (:mod:`trikaya_lite.agents.numpy_update`: analytic
+    (autograd + ``torch.optim.Adam``), 'numpy' (:mod:`trikaya_lite.agents.numpy_update`: analytic
     gradients, the same Adam; agrees with 'torch' to ~1e-6 per update and is much cheaper for
-    small networks). Checkpoints have the same format for both.
+    small networks) or 'compiled' (the numpy update's steps as one numba-compiled loop,
+    :mod:`trikaya_lite.agents.compiled_update`: for tiny tickets several times cheaper still,
+    for [100, 100] slower than numpy's BLAS). Checkpoints have the same format for all three.
     """
 
     # networks (Table 5.1 / 5.2)
@@ -204,7 +206,8 @@ class DDPG(ActorCriticAgent):
 
         The four networks' parameters become views of one numpy buffer each (values unchanged).
         """
-        self._numpy_update = NumpyDDPGUpdate(self) if self.config.update_backend == "numpy" else None
+        backend = self.config.update_backend
+        self._numpy_update = NumpyDDPGUpdate(self, kernel=backend) if backend in ("numpy", "compiled") else None
 
     def _sync_optimizers(self) -> None:
         """Numpy backend: write its Adam moments and step counts into the torch optimisers' state."""

@@ -35,6 +35,7 @@ __all__ = ["LAYERS", "NumpyDDPGUpdate", "StackedNetworks", "actor_forward", "ada
 
 LAYERS = ("l1.weight", "l1.bias", "l2.weight", "l2.bias", "l3.weight", "l3.bias")
 REPLAY_FIELDS = ("obs", "action", "reward", "next_obs", "terminated")
+KERNELS = ("numpy", "compiled")  # the numpy calls below, or agents/compiled_update.py's numba loop
 
 
 def single_threaded_blas() -> bool:
@@ -283,10 +284,15 @@ class NumpyDDPGUpdate:
     ``NumpyDDPGUpdate([agent_1, ..., agent_K])``: copies of the K agents' networks and Adam
     states; :meth:`update_stacked` takes [K, B, ...] minibatches; :meth:`adam_state` and
     :meth:`network_state` give seed k's state back in torch format. Building it sets numpy's BLAS
-    to one thread (:func:`single_threaded_blas`).
+    to one thread (:func:`single_threaded_blas`). ``kernel='compiled'`` runs :meth:`update_stacked`
+    as one numba-compiled loop (:mod:`trikaya_lite.agents.compiled_update`): the same equations,
+    a cost that follows the networks' size.
     """
 
-    def __init__(self, agents):
+    def __init__(self, agents, kernel: str = "numpy"):
+        if kernel not in KERNELS:
+            raise ValueError(f"kernel must be one of {KERNELS}, got {kernel!r}")
+        self.kernel = kernel
         single_threaded_blas()
         share = not isinstance(agents, (list, tuple))
         agents = [agents] if share else list(agents)
@@ -306,6 +312,11 @@ class NumpyDDPGUpdate:
         self.nets = {name: StackedNetworks([getattr(a, name) for a in agents], "critic" if "critic" in name else "actor",
                                            lrs.get(name, 0.0), share, buffers[name]) for name in NETWORKS}
         self.actor, self.critic = self.nets["actor"], self.nets["critic"]
+        # what the compiled kernel needs: (d, a, actor n1, n2, critic n1, n2, action layer), (gamma, tau, lrs, lambda, sc_a)
+        self.shape = np.array([first.actor.obs_dim, first.actor.action_dim, first.actor.l1.out_features,
+                               first.actor.l2.out_features, first.critic.l1.out_features,
+                               first.critic.l2.out_features, first.critic.action_layer], np.int64)
+        self.hyper = np.array([cfg.gamma, cfg.tau, cfg.critic_lr, cfg.actor_lr, self.penalty, self.actor.scale])
         self.actor_target, self.critic_target = self.nets["actor_target"], self.nets["critic_target"]
         self.agent = first if share else None
         states = [(a.actor_optim.state_dict(), a.critic_optim.state_dict()) if share else
@@ -339,12 +350,24 @@ class NumpyDDPGUpdate:
         if batch is None:
             replay = agent.replay
             idx = replay.sample_indices(self.config.batch_size)[None]  # [1, B]: the stack of one agent
-            batch = {name: getattr(replay, name)[idx] for name in REPLAY_FIELDS}
+            losses = self.update_indexed({name: getattr(replay, name)[None] for name in REPLAY_FIELDS}, idx,
+                                         agent.updates)[0]
         else:
             batch = {k: (v.numpy() if isinstance(v, torch.Tensor) else np.asarray(v))[None] for k, v in batch.items()}
-        losses = self.update_stacked(batch, agent.updates)[0]
+            losses = self.update_stacked(batch, agent.updates)[0]
         agent.updates += 1
         return losses
+
+    def update_indexed(self, sources: dict, idx: np.ndarray, updates: int) -> list[dict[str, float]]:
+        """One update of each agent k on rows ``idx[k]`` [B] of its replay arrays ``sources[name][k]`` ([K, N, ...]).
+
+        The compiled kernel gathers the rows itself; the numpy kernel gathers, then :meth:`update_stacked`.
+        """
+        if self.kernel == "compiled":
+            from .compiled_update import update_compiled
+            return update_compiled(self, sources, idx, updates)
+        rows = np.arange(idx.shape[0])[:, None]
+        return self.update_stacked({name: sources[name][rows, idx] for name in REPLAY_FIELDS}, updates)
 
     def update_stacked(self, batch: dict, updates: int) -> list[dict[str, float]]:
         """One update of each of the K agents on its minibatch (arrays [K, B, ...]) after ``updates`` updates.
@@ -353,6 +376,10 @@ class NumpyDDPGUpdate:
         updated critic (gradient Eq. 3.43; not during the first ``actor_delay`` updates), Polyak
         step of Eq. 3.10. Returns each agent's losses.
         """
+        if self.kernel == "compiled":  # the same steps as one compiled loop (compiled_update.py)
+            K, B = batch["reward"].shape
+            return self.update_indexed({name: np.ascontiguousarray(batch[name], np.float32) for name in REPLAY_FIELDS},
+                                       np.tile(np.arange(B), (K, 1)), updates)
         s, s_next = self.normalize(batch["obs"]), self.normalize(batch["next_obs"])
         y = self.bellman_target(batch["reward"], s_next, batch["terminated"])
         critic_losses = self.critic_step(s, batch["action"], y)

@@ -21,7 +21,9 @@ updates where it does not (OpenBLAS DYNAMIC_ARCH on AMD EPYC: 5.6e-6, logs 7e-8;
 ``tests/test_lockstep.py`` and docs/reliability.md); ``benchmarks/lockstep_speed.py`` measured this against ``torch.func.vmap`` and batched torch
 matmuls with autograd (docs/speed.md). A torch-backend run cannot be reproduced this way (torch
 and numpy round differently, and training amplifies it: 7e-4 apart after 400 updates of
-[100, 100]), so lockstep asks for ``update_backend='numpy'``.
+[100, 100]), so lockstep asks for ``update_backend='numpy'``, or 'compiled'
+(:mod:`trikaya_lite.agents.compiled_update`, whose loop over K keeps every seed's arithmetic its own on
+every machine).
 
 Why two epoch loops (``Trainer.collect``/``run_epoch`` and :class:`Lockstep`), not one over K >= 1:
 the plain loop serves every run, SAC and torch-backend DDPG included, with one gymnasium env; the
@@ -59,6 +61,7 @@ from .train import RunSpec, Trainer, TrainResult, _progress, diverged, vector_ev
 __all__ = ["BatchedDDPG", "Lockstep", "check_alike", "check_seeds", "lockstep_config", "train_lockstep"]
 
 REPLAY_FIELDS = ("obs", "action", "reward", "next_obs", "terminated")
+LOCKSTEP_BACKENDS = ("numpy", "compiled")  # the update backends whose K-agent update lockstep can stack
 
 
 def _spec_without_seed(agent: DDPG) -> dict:
@@ -107,7 +110,8 @@ class BatchedDDPG:
         updates = {agent.updates for agent in agents}
         if len(updates) != 1:
             raise ValueError(f"lockstep needs agents with one update count, got {sorted(updates)}")
-        self.numpy_update = NumpyDDPGUpdate(self.agents)  # reads each agent's (synchronised) Adam state
+        # reads each agent's (synchronised) Adam state; the kernel is the config's: numpy or compiled
+        self.numpy_update = NumpyDDPGUpdate(self.agents, kernel=self.config.update_backend)
         self.updates = updates.pop()
         self.last_losses = [{k: float(v) for k, v in agent.last_losses.items()} for agent in agents]
         self._share_replay()
@@ -124,7 +128,6 @@ class BatchedDDPG:
             setattr(self, name, shared)
             for k, r in enumerate(replays):
                 setattr(r, name, shared[k])
-        self._rows = np.arange(len(replays))[:, None]
 
     @property
     def size(self) -> int:
@@ -184,8 +187,8 @@ class BatchedDDPG:
         3.42-3.45) is :meth:`NumpyDDPGUpdate.update_stacked`.
         """
         idx = np.stack([r.sample_indices(self.config.batch_size) for r in self.replays])
-        batch = {name: getattr(self, name)[self._rows, idx] for name in REPLAY_FIELDS}
-        self.last_losses = self.numpy_update.update_stacked(batch, self.updates)
+        sources = {name: getattr(self, name) for name in REPLAY_FIELDS}
+        self.last_losses = self.numpy_update.update_indexed(sources, idx, self.updates)
         self.updates += 1
 
     def write_back(self) -> None:
@@ -362,10 +365,10 @@ class _EnvLoop:
 
 
 def lockstep_config(config: DDPGConfig | str | None = None) -> DDPGConfig:
-    """The config of a lockstep run: a DDPGConfig with ``update_backend='numpy'``.
+    """The config of a lockstep run: a DDPGConfig with ``update_backend='numpy'`` (or 'compiled').
 
     A preset name (None: the default preset) gets the numpy backend; a DDPGConfig must have it
-    already. Lockstep computes the numpy update, and a torch-backend run's rounding differs.
+    (or the compiled kernel, agents/compiled_update.py) already. Lockstep computes the numpy update, and a torch-backend run's rounding differs.
     """
     from .presets import default_preset, preset_config
     if config is None or isinstance(config, str):
@@ -373,10 +376,10 @@ def lockstep_config(config: DDPGConfig | str | None = None) -> DDPGConfig:
     if not isinstance(config, DDPGConfig):
         what = f"config must be a DDPGConfig or a preset name, got {type(config).__name__}"
         raise ValueError(f"lockstep supports DDPG only: {what}")  # noqa: TRY004 - the CLI reports ValueErrors
-    if config.update_backend != "numpy":
+    if config.update_backend not in LOCKSTEP_BACKENDS:
         raise ValueError(f"lockstep trains with the numpy update (agents/numpy_update.py) batched over seeds, so "
-                         f"config.update_backend must be 'numpy', got {config.update_backend!r}; the torch "
-                         f"update rounds differently and a lockstep run could not reproduce it")
+                         f"config.update_backend must be 'numpy' or 'compiled', got {config.update_backend!r}; "
+                         f"the torch update rounds differently and a lockstep run could not reproduce it")
     return config
 
 

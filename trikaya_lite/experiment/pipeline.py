@@ -237,7 +237,7 @@ def run_seed(spec: PipelineSpec, out: Path, seed: int, quiet: bool = False) -> N
 
 
 def check_lockstep(spec: PipelineSpec) -> None:
-    """A ValueError naming the setting unless ``spec`` can run in lockstep: DDPG with ``update_backend='numpy'``.
+    """A ValueError naming the setting unless ``spec`` can run in lockstep: DDPG, ``update_backend`` numpy or compiled.
 
     Lockstep stacks K numpy-backend DDPG agents (:func:`~trikaya_lite.experiment.lockstep.lockstep_config`);
     a torch-backend run rounds differently, so lockstep could not reproduce the plain pipeline's numbers.
@@ -246,10 +246,10 @@ def check_lockstep(spec: PipelineSpec) -> None:
         raise ValueError(f"lockstep trains DDPG only (stacked numpy DDPG updates), got algo={spec.algo!r}; "
                          f"run this pipeline without --lockstep")
     backend = spec.full_config().update_backend
-    if backend != "numpy":
-        raise ValueError(f"lockstep needs update_backend='numpy' (overrides {{'update_backend': 'numpy'}}, "
-                         f"--update-backend numpy), got update_backend={backend!r}: the torch update rounds "
-                         f"differently, so lockstep could not reproduce it")
+    if backend not in ("numpy", "compiled"):
+        raise ValueError(f"lockstep needs update_backend='numpy' or 'compiled' (overrides {{'update_backend': "
+                         f"'numpy'}}, --update-backend numpy), got update_backend={backend!r}: the torch update "
+                         f"rounds differently, so lockstep could not reproduce it")
 
 
 def _train_together(spec: PipelineSpec, config: DDPGConfig, out: Path, seeds: list[int], branch: str,
