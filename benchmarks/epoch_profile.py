@@ -4,6 +4,7 @@ checkpoints, logging (issue 17, section 1).
     python benchmarks/epoch_profile.py                        # every task, Full and both tickets, numpy update
     python benchmarks/epoch_profile.py --quick                # 500 steps + 3 episodes (a smoke run)
     python benchmarks/epoch_profile.py --tasks circular_track --update-backend torch
+    python benchmarks/epoch_profile.py --update-backend numpy compiled   # before / after, side by side
 
 One epoch as every training run has it: ``Trainer.run_epoch`` (LEARN: ``steps_per_epoch`` env steps,
 one update each, then ``episodes_per_test`` evaluation episodes) followed by ``Trainer.end_epoch`` (log
@@ -138,7 +139,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="500 training steps + 3 episodes")
     parser.add_argument("--tasks", nargs="+", choices=TASKS, default=list(TASKS), help="default: all four")
-    parser.add_argument("--update-backend", choices=("numpy", "torch"), default="numpy")
+    parser.add_argument("--update-backend", nargs="+", choices=("numpy", "compiled", "torch"), default=["numpy"],
+                        help="one or more: each branch is profiled with each, side by side in this process")
     parser.add_argument("--critic", choices=("kept", "pruned", "both"), default="both")
     args = parser.parse_args()
     described = pin_to_one_core()
@@ -149,23 +151,28 @@ def main() -> None:
     print(f"machine: {described}; torch {torch.__version__}, 1 thread, 1 BLAS thread; "
           f"load average at start {os.getloadavg()[0]:.2f}")
     print(f"epoch = {steps} training steps (1 update each, batch 64) + {episodes} evaluation episodes + "
-          f"end_epoch (log, best, resume state); pymunk, ATACOM, {args.update_backend} update; seconds")
+          f"end_epoch (log, best, resume state); pymunk, ATACOM, {' / '.join(args.update_backend)} update; "
+          f"seconds; speed-ups against Full with the same update")
     short = ("upd", "smpl", "store", "x-fwd", "noise", "phys", "ATAC", "env+", "loop", "eval", "ckpt", "log")
-    header = f"{'task':<15}{'branch':<8}{'actor':<11}{'critic':<11}" + "".join(f"{s:>7}" for s in short)
+    header = f"{'task':<15}{'branch':<8}{'actor':<11}{'critic':<11}{'update':<9}" + "".join(f"{s:>7}" for s in short)
     print(header + f"{'sum':>7}{'wall':>7}{'resid':>7}")
     root = Path(tempfile.mkdtemp())
+    if "compiled" in args.update_backend:  # compile (or load) the kernel before anything is timed
+        from trikaya_lite.agents.compiled_update import compile_kernel
+        compile_kernel()
     for task in args.tasks:
-        full_row = None
+        full_rows = {}
         for label, hidden, critic_hidden in branches(task, args.critic):
             name = "Full" if label == "Full" else "ticket"
-            r = profile_epoch(task, hidden, critic_hidden, args.update_backend, steps, episodes,
-                              root / f"{task}_{name}_{critic_hidden[0]}")
-            parts = sum(r[k] for k in PARTS)
-            full_row = full_row or r
-            print(f"{task:<15}{name:<8}{str(list(hidden)):<11}{str(list(critic_hidden)):<11}"
-                  + "".join(f"{r[k]:>7.2f}" for k in PARTS)
-                  + f"{parts:>7.2f}{r['wall']:>7.2f}{100 * (r['wall'] - parts) / r['wall']:>6.1f}%"
-                  + ("" if r is full_row else f"  {full_row['wall'] / r['wall']:.2f}x faster than Full"), flush=True)
+            for backend in args.update_backend:
+                r = profile_epoch(task, hidden, critic_hidden, backend, steps, episodes,
+                                  root / f"{task}_{name}_{critic_hidden[0]}_{backend}")
+                parts = sum(r[k] for k in PARTS)
+                full = full_rows.setdefault(backend, r)
+                print(f"{task:<15}{name:<8}{str(list(hidden)):<11}{str(list(critic_hidden)):<11}{backend:<9}"
+                      + "".join(f"{r[k]:>7.2f}" for k in PARTS)
+                      + f"{parts:>7.2f}{r['wall']:>7.2f}{100 * (r['wall'] - parts) / r['wall']:>6.1f}%"
+                      + ("" if r is full else f"  {full['wall'] / r['wall']:.2f}x faster than Full"), flush=True)
         full_s = full_replay_write(task, branches(task, args.critic)[0][1], root / f"{task}_full_replay")
         print(f"{task:<15}resume-state write with a full replay buffer (200,000 transitions): {full_s:.2f} s")
     print(f"load average at end {os.getloadavg()[0]:.2f}; wall time {time.perf_counter() - started:.0f} s")

@@ -27,10 +27,12 @@ file (``cache=True``), so later processes load it in well under a second.
 """
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from numba import njit
 
-__all__ = ["ddpg_update_kernel", "update_compiled"]
+__all__ = ["compile_kernel", "ddpg_update_kernel", "update_compiled"]
 
 
 @njit(cache=True)
@@ -297,6 +299,30 @@ def ddpg_update_kernel(online, targets, actor_grad, critic_grad, actor_m, actor_
         for i in range(online.shape[1]):
             targets[k, i] += tau * (online[k, i] - targets[k, i])
     return losses
+
+
+def compile_kernel() -> float:
+    """Compile :func:`ddpg_update_kernel` now (or load it from numba's cache), once per process; the seconds taken.
+
+    :class:`~trikaya_lite.agents.numpy_update.NumpyDDPGUpdate` calls it when it is built, so the
+    compilation never lands inside a timed epoch. One call on a [1, 1] problem compiles the kernel
+    for every size: the compiled code depends on the arrays' types, not their shapes.
+    """
+    if ddpg_update_kernel.signatures:
+        return 0.0
+    start = time.perf_counter()
+    K, B, N, d, a = 1, 2, 3, 1, 1
+    n_actor, n_critic = 6, 7  # [1, 1] actor: 2 + 2 + 2 parameters; critic with the action at layer 2: 2 + 3 + 2
+    f32 = np.float32
+    ddpg_update_kernel(np.zeros((K, n_actor + n_critic), f32), np.zeros((K, n_actor + n_critic), f32),
+                       np.zeros((K, n_actor), f32), np.zeros((K, n_critic), f32), np.zeros((K, n_actor), f32),
+                       np.zeros((K, n_actor), f32), np.zeros((K, n_critic), f32), np.zeros((K, n_critic), f32),
+                       *(np.ones((K, 1), f32) for _ in range(4)), np.zeros((K, N, d), f32), np.zeros((K, N, a), f32),
+                       np.zeros((K, N), f32), np.zeros((K, N, d), f32), np.zeros((K, N), f32),
+                       np.zeros((K, B), np.int64), np.zeros(d, f32), np.ones(d, f32),
+                       np.array([d, a, 1, 1, 1, 1, 2], np.int64), 1, 1, np.array([0.99, 1e-3, 1e-3, 1e-3, 0.0, 1.0]),
+                       np.zeros((K, 2)))
+    return time.perf_counter() - start
 
 
 def update_compiled(update, sources: dict, idx: np.ndarray, updates: int) -> list[dict[str, float]]:

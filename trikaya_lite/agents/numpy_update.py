@@ -293,6 +293,9 @@ class NumpyDDPGUpdate:
         if kernel not in KERNELS:
             raise ValueError(f"kernel must be one of {KERNELS}, got {kernel!r}")
         self.kernel = kernel
+        if kernel == "compiled":  # compile (or load) now, never inside a timed epoch
+            from .compiled_update import compile_kernel
+            compile_kernel()
         single_threaded_blas()
         share = not isinstance(agents, (list, tuple))
         agents = [agents] if share else list(agents)
