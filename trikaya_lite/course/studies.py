@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from ..experiment.analysis import BRANCH_COLOURS, BRANCH_LABELS, BRANCHES, WHISKER, branch_logs, box_stats, epoch_seconds
-from ..experiment.analysis import reduction_percent, relative_speed_up
+from ..experiment.analysis import compare_boxes, reduction_percent, relative_speed_up
 from ..experiment.report import moving_average
 from ..pretrained import make_for
 from .testing import budget, running_as_test
@@ -71,6 +71,7 @@ __all__ = [
 
 LABELS = BRANCH_LABELS       # the analysis layer's branches, labels and colours, under the names notebooks use
 COLOURS = BRANCH_COLOURS
+compare = compare_boxes      # the analysis layer's comparison of two boxes, under the notebooks' name
 
 
 # ---------------------------------------------------------------------------------- logs
@@ -135,32 +136,13 @@ def time_per_epoch(rows_by_seed) -> float:
     return epoch_seconds(rows_by_seed)
 
 
-def compare(values: dict, a: str = "ticket", b: str = "random_short") -> dict:
-    """Branch ``a`` against ``b`` as their boxes show it: medians, gap, IQRs, and paired wins.
-
-    ``exceeds_iqr`` is True when the gap between the medians is larger than the larger of the two IQRs;
-    ``wins`` counts the seeds (paired by position) where ``a`` beat ``b``.
-    """
-    for name in (a, b):
-        if name not in values:
-            raise ValueError(f"no values for branch {name!r}; have {sorted(values)}")
-    sa, sb = box_stats(values[a]), box_stats(values[b])
-    gap = sa["median"] - sb["median"]
-    paired = len(values[a]) == len(values[b])
-    wins = int(np.sum(np.asarray(values[a]) > np.asarray(values[b]))) if paired else None
-    return {"a": a, "b": b, "median_a": sa["median"], "median_b": sb["median"], "gap": gap,
-            "iqr_a": sa["iqr"], "iqr_b": sb["iqr"], "larger_iqr": max(sa["iqr"], sb["iqr"]),
-            "exceeds_iqr": bool(abs(gap) > max(sa["iqr"], sb["iqr"])), "n_a": sa["n"], "n_b": sb["n"],
-            "wins": wins}
-
-
 def describe_comparison(values: dict, a: str = "ticket", b: str = "random_short", what: str = "final J",
                         pairs: str = "paired seeds") -> str:
     """One sentence comparing two boxes, worded from the numbers (true whichever way they come out).
 
     ``pairs`` names what position i of the two arrays shares (the seed; for pooled epochs, seed and epoch).
     """
-    c = compare(values, a, b)
+    c = compare_boxes(values, a, b)
     name_a, name_b = LABELS.get(a, a), LABELS.get(b, b)
     if c["gap"] > 0:
         head = f"{name_a}'s median {what} ({c['median_a']:.2f}) is above {name_b}'s ({c['median_b']:.2f}) by {c['gap']:.2f}"

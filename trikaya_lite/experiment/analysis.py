@@ -31,7 +31,7 @@ from . import stats
 from .logs import read_log
 
 __all__ = ["BRANCHES", "BRANCH_COLOURS", "BRANCH_LABELS", "COINCIDE_FROM", "LATE_EPOCHS", "MIN_SEEDS", "N_BOOT",
-           "PLATEAU_FRACTION", "WHISKER", "box_stats", "branch_logs", "cell_data", "epoch_cpu_seconds",
+           "PLATEAU_FRACTION", "WHISKER", "box_stats", "branch_logs", "cell_data", "compare_boxes", "epoch_cpu_seconds",
            "epoch_seconds", "hypothesis_1", "judge", "late_std", "late_window", "plateau_epoch", "reduction_percent",
            "relative_speed_up", "run_resources", "trained_rows", "trajectory_gap"]
 
@@ -180,6 +180,25 @@ def box_stats(values) -> dict:
     return {"n": int(v.size), "q1": float(q1), "median": float(median), "q3": float(q3), "iqr": float(iqr),
             "whisker_low": float(inside.min()), "whisker_high": float(inside.max()), "mean": float(v.mean()),
             "outliers": v[(v < inside.min()) | (v > inside.max())].tolist()}
+
+
+def compare_boxes(values: dict, a: str = "ticket", b: str = "random_short") -> dict:
+    """Branch ``a`` against ``b`` as their boxes show it: medians, gap, IQRs, and paired wins.
+
+    ``exceeds_iqr`` is True when the gap between the medians is larger than the larger of the two IQRs;
+    ``wins`` counts the seeds (paired by position) where ``a`` beat ``b``.
+    """
+    for name in (a, b):
+        if name not in values:
+            raise ValueError(f"no values for branch {name!r}; have {sorted(values)}")
+    sa, sb = box_stats(values[a]), box_stats(values[b])
+    gap = sa["median"] - sb["median"]
+    paired = len(values[a]) == len(values[b])
+    wins = int(np.sum(np.asarray(values[a]) > np.asarray(values[b]))) if paired else None
+    return {"a": a, "b": b, "median_a": sa["median"], "median_b": sb["median"], "gap": gap,
+            "iqr_a": sa["iqr"], "iqr_b": sb["iqr"], "larger_iqr": max(sa["iqr"], sb["iqr"]),
+            "exceeds_iqr": bool(abs(gap) > max(sa["iqr"], sb["iqr"])), "n_a": sa["n"], "n_b": sb["n"],
+            "wins": wins}
 
 
 def judge(a, b, claim: str) -> tuple[str, dict]:
