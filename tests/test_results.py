@@ -25,6 +25,16 @@ def test_judge_parity_names_the_side_of_a_detected_difference():
         analysis.judge([1, 2], [2, 1], "bigger")
 
 
+def test_judge_calls_branches_that_agree_on_every_seed_a_tie():
+    """Measured (critic-pruned Circular Track, [1, 1] actor and critic): Ticket and Random Short end at the same
+    saturated policies, J equal to 5e-4; the bootstrap CI [+0.0001, +0.0004] alone would call that 'reproduced'."""
+    ticket, short = [48.3533, 54.3276, 54.3078, 54.2989, 48.3532], [48.3533, 54.3274, 54.3033, 54.2970, 48.3533]
+    assert analysis.judge(ticket, short, "greater")[0] == "contradicted (a tie)"
+    assert analysis.judge(ticket, short, "parity")[0] == "not contradicted"
+    wider = [t + 0.1 for t in ticket]  # 0.1 J on every seed is 0.2 % of J: a difference, not a tie
+    assert analysis.judge(wider, short, "greater")[0] == "reproduced"
+
+
 def test_judge_gives_no_verdict_below_three_seeds():
     assert analysis.judge([5, 6], [1, 2], "greater")[0] == "too few seeds (2)"
     assert analysis.judge([5], [1], "parity")[0] == "too few seeds (1)"

@@ -31,7 +31,7 @@ from . import stats
 from .logs import read_log
 
 __all__ = ["BRANCHES", "BRANCH_COLOURS", "BRANCH_LABELS", "COINCIDE_FROM", "LATE_EPOCHS", "MIN_SEEDS", "N_BOOT",
-           "PLATEAU_FRACTION", "WHISKER", "box_stats", "branch_logs", "cell_data", "compare_boxes", "epoch_cpu_seconds",
+           "PLATEAU_FRACTION", "TIE_RELATIVE", "WHISKER", "box_stats", "branch_logs", "cell_data", "compare_boxes", "epoch_cpu_seconds",
            "epoch_seconds", "hypothesis_1", "judge", "late_std", "late_window", "plateau_epoch", "reduction_percent",
            "relative_speed_up", "run_resources", "trained_rows", "trajectory_gap"]
 
@@ -40,6 +40,7 @@ BRANCH_LABELS = {"full": "Full", "ticket": "Ticket (LTH)", "random_short": "Rand
 BRANCH_COLOURS = {"full": "tab:green", "ticket": "tab:blue", "random_short": "tab:orange"}   # the thesis's colours
 N_BOOT = 10_000
 MIN_SEEDS = 3
+TIE_RELATIVE = 1e-3      # A and B within 0.1 % of their size on every seed: a tie (judge)
 WHISKER = 1.5   # matplotlib's default: whiskers reach the furthest point within 1.5 IQR of the box
 PLATEAU_FRACTION = 0.9   # "reaches its plateau": 90 % of the way from the untrained J to the late level
 LATE_EPOCHS = 10         # the late window of convergence stability: the thesis's 10-epoch moving window
@@ -210,9 +211,14 @@ def judge(a, b, claim: str) -> tuple[str, dict]:
     parity: contradicted if the CI excludes 0 (either way: name the side), else "not contradicted"
     (few seeds cannot show equality, only fail to show a difference). Below ``MIN_SEEDS`` seeds the
     bootstrap is falsely confident (two values give a CI that excludes 0 whenever they agree in sign),
-    so the verdict is "too few seeds (n)" whatever the numbers say.
+    so the verdict is "too few seeds (n)" whatever the numbers say. When A and B agree on every seed
+    to ``TIE_RELATIVE`` of their size (e.g. two tiny networks ending at the same saturated policy,
+    J 48.3533 vs 48.3536), a CI of width 0.001 would still exclude 0: that is a tie, not a
+    difference, so "greater" is "contradicted (a tie)" and "parity" is "not contradicted".
     """
     diff = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
+    scale = max(1.0, float(np.max(np.abs(a), initial=0.0)), float(np.max(np.abs(b), initial=0.0)))
+    tie = diff.size > 0 and bool(np.all(np.abs(diff) <= TIE_RELATIVE * scale))
     lo, hi = stats.bootstrap_ci(diff, np.mean, 0.95, N_BOOT, seed=0)
     detail = {"mean_diff": float(diff.mean()), "ci95": [lo, hi], "n": int(diff.size),
               "p_paired": stats.paired_prob_greater(a, b)}
@@ -220,6 +226,8 @@ def judge(a, b, claim: str) -> tuple[str, dict]:
         raise ValueError(f"claim must be 'greater' or 'parity', got {claim!r}")
     if diff.size < MIN_SEEDS:
         verdict = f"too few seeds ({diff.size})"
+    elif tie:
+        verdict = "contradicted (a tie)" if claim == "greater" else "not contradicted"
     elif claim == "greater":
         verdict = "reproduced" if lo > 0 else "contradicted" if hi < 0 else "inconclusive"
     elif claim == "parity":

@@ -257,13 +257,17 @@ def _critic_pruned(folder: Path, main: Path) -> tuple[list[str], str]:
         note = f"No seed is complete yet in `{folder}`{'' if started else ' (no sweep.json: not started)'}."
         return [*lines, note, ""], f"**Critic pruned too:** {note}"
     twins = {_twin_key(spec): (cell_dir, seeds) for _, spec, cell_dir, seeds in complete_cells(main)}
-    rows, pairs, notes, glance = [], [], [], []
+    rows, pairs, notes, glance, shares = [], [], [], [], []
     for spec, cell_dir, seeds in done:
         task = TASK_LABEL[spec.task]
         twin_dir, twin_seeds = twins.get(_twin_key(spec), (None, []))
         both = [s for s in seeds if s in twin_seeds]
         pruned = cell_data(cell_dir, both or seeds)
         rows.append(_critic_row(task, "pruned (this sweep)", pruned, both or seeds))
+        params = _parameters(pruned)
+        if params:
+            share = 100 * params["ticket"] / params["full"]
+            shares.append(f"{task} {share:.1f} % ({'within' if share <= 10 else 'above'} 10 %)")
         if len(both) < len(seeds):
             notes.append(f"{task}: seed(s) {[s for s in seeds if s not in both]} complete here but not in the main "
                          f"sweep{', left out' if both else ''}.")
@@ -297,6 +301,9 @@ def _critic_pruned(folder: Path, main: Path) -> tuple[list[str], str]:
                   "kept, final J; the claim is 'on par'), and whether it changes the branches' order:")
     lines += [sizes_note, "", CRITIC_ROWS_HEADER, "|---" * 8 + "|", *rows, "",
               pairs_note, "", CRITIC_PAIRS_HEADER, "|---" * 6 + "|", *pairs, "", *(f"- {note}" for note in notes)]
+    if shares:
+        lines += ["", "Chapter 6's \"5–10 % of the original parameter count\" on these whole agents (actor, critic, both "
+                  "targets; the Ticket's share of Full's): " + "; ".join(shares) + "."]
     return [*lines, ""], "**Critic pruned too** (Table 5.1 read literally): " + "; ".join(glance) + "."
 
 
@@ -524,7 +531,9 @@ def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, s
              "states), with its bootstrap 95 % CI and how many seeds the first branch won. Verdicts: a claim "
              "'A beats B' is **reproduced** when the CI lies above 0, **contradicted** below 0, "
              "**inconclusive** otherwise; 'A on par with B' is **not contradicted** when the CI holds 0 — five "
-             "seeds cannot prove equality, only fail to find a difference. Below three seeds no verdict is "
+             "seeds cannot prove equality, only fail to find a difference. Branches that agree on every seed "
+             "to 0.1 % (tiny networks ending at the same saturated policy) are a **tie**: 'A beats B' is then "
+             "**contradicted (a tie)** however narrow the CI. Below three seeds no verdict is "
              "given. J uses the task's γ = 0.99 per step, so on the Circular Track it looks only 0.4 s "
              "ahead: compare every J with the reference policies of the same row."), ""]
     by_task = {spec.task: data for spec, data, _ in main_cells if spec.csm}
