@@ -261,6 +261,8 @@ def main() -> None:
     parser.add_argument("--full", action="store_true", help="whole thesis epochs (5,000 steps + 25 episodes)")
     parser.add_argument("--quick", action="store_true", help="a smoke run: 200 steps + 1 episode, few repeats")
     parser.add_argument("--seeds", type=int, default=8, help="K, seeds in lockstep (default %(default)s)")
+    parser.add_argument("--update-backend", choices=("numpy", "compiled"), default="numpy",
+                        help="section 2's update, for the plain seed and the lockstep seeds (default %(default)s)")
     parser.add_argument("--rounds", type=int, default=3,
                         help="interleaved repetitions of section 2, the fastest kept (default %(default)s)")
     args = parser.parse_args()
@@ -286,15 +288,16 @@ def main() -> None:
 
     print(f"\n2. Circular Track thesis epoch: {steps} steps (1 update each, times scaled x{scale:g} to 5,000) + "
           f"{episodes} evaluation episodes")
-    print(f"{'hidden':>10} {'1 seed torch s':>15} {'1 seed numpy s':>15} {f'{k} seeds lockstep s':>20} "
+    backend = args.update_backend
+    print(f"{'hidden':>10} {'1 seed torch s':>15} {f'1 seed {backend} s':>15} {f'{k} seeds lockstep s':>20} "
           f"{'ratio':>7} {'target':>7} {f'vs {k} plain runs':>18}   wall s: torch, numpy, lockstep")
     profiles = {}
     for hidden in HIDDEN:
         *torch_cpu, _, torch_wall = epoch_seconds(hidden, 1, steps, episodes, "torch", lockstep=False, scale=scale)
         runs = []
         for _ in range(args.rounds):  # interleaved, so that both see the same neighbours on the core
-            runs.append((epoch_seconds(hidden, 1, steps, episodes, "numpy", lockstep=False, scale=scale),
-                         epoch_seconds(hidden, k, steps, episodes, scale=scale)))
+            runs.append((epoch_seconds(hidden, 1, steps, episodes, backend, lockstep=False, scale=scale),
+                         epoch_seconds(hidden, k, steps, episodes, backend, scale=scale)))
         *plain, plain_wall = min((run[0] for run in runs), key=lambda r: r[0] + r[1])
         *lock, lock_wall = min((run[1] for run in runs), key=lambda r: r[0] + r[1])
         torch_s, numpy_s, lock_s = sum(torch_cpu), sum(plain[:2]), sum(lock[:2])
@@ -305,7 +308,7 @@ def main() -> None:
               f"{plain_wall:.1f}, {lock_wall:.1f}  {verdict}")
         profiles[hidden] = (plain, lock)
 
-    print(f"\n3. where the time goes (seconds per thesis epoch): 1 seed plain numpy | {k} seeds lockstep")
+    print(f"\n3. where the time goes (seconds per thesis epoch): 1 seed plain {backend} | {k} seeds lockstep")
     print(f"{'hidden':>10} {'part':>26} {'1 seed':>8} {f'{k} seeds':>9} {'x':>6}")
     for hidden, runs in profiles.items():
         parts = {}
