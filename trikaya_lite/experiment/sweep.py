@@ -280,6 +280,22 @@ def git_commit(paths: list[Path], message: str, log) -> None:
         log(f"could not commit {message!r}: {str(detail).strip()}")
 
 
+def _exit_with_parent(parent_pid: int, period_s: float = 1.0) -> None:
+    """Pool initializer: end this worker when the sweep process that started it is gone.
+
+    A killed sweep (SIGKILL, a closed terminal) would otherwise leave its workers training on, orphaned,
+    writing into the run folders that the next invocation resumes from. A daemon thread checks the
+    parent's pid every ``period_s`` seconds; an interrupted run resumes from its last complete epoch.
+    """
+    import threading
+
+    def watch():
+        while os.getppid() == parent_pid:
+            time.sleep(period_s)
+        os._exit(1)
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
 def _run_one(spec_dict: dict, cell_dir: str, seed: int | list[int]) -> float:
     """One job in a worker, with one torch thread: ``run_seed`` for a seed, ``run_lockstep`` for a list of seeds.
 
@@ -428,7 +444,8 @@ def _run_locked(sweep: SweepSpec, out: Path, cells: dict, workers: int | None, r
             import multiprocessing
             # spawn: a fresh interpreter per worker; forking a process that already ran torch's
             # thread pool can deadlock
-            with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+            with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                                     initializer=_exit_with_parent, initargs=(os.getpid(),)) as pool:
                 futures = {pool.submit(_run_one, spec.to_dict(), str(cell_dir), seed): (name, seed)
                            for name, spec, cell_dir, seed in jobs}
                 for future in as_completed(futures):
