@@ -104,8 +104,54 @@ def _forward(p, x1, extra, m1, m2, n2, n_out, z1, x2, z2, h2, out):
 
 
 @njit(cache=True)
+def _policy(p, s, no_extra, m1, m2, n2, z1, x2, z2, h2, pre, squashed, alpha, scale):
+    """alpha = sc_a tanh(W3 h2 + b3) of Eq. 4.10 on a batch; keeps the pre-activation and tanh for the backward pass."""
+    _forward(p, s, no_extra, m1, m2, n2, alpha.shape[1], z1, x2, z2, h2, pre)
+    for r in range(pre.shape[0]):
+        for j in range(pre.shape[1]):
+            squashed[r, j] = np.tanh(pre[r, j])
+            alpha[r, j] = scale * squashed[r, j]
+
+
+@njit(cache=True)
+def _q_value(p, s_state, s_joint, action, action_layer, no_extra, m1, m2, n2, z1, x2, z2, h2, q):
+    """Q_phi(s, alpha) of Eq. 4.10 on a batch: the action joins layer 1 (``s_joint`` = [s, alpha]) or layer 2."""
+    if action_layer == 1:
+        s_joint[:, s_state.shape[1]:] = action
+        _forward(p, s_joint, no_extra, m1, m2, n2, 1, z1, x2, z2, h2, q)
+    else:
+        _forward(p, s_state, action, m1, m2, n2, 1, z1, x2, z2, h2, q)
+
+
+@njit(cache=True)
+def _dense_backward(dz, x, W, gW, gb, dx, param_grads, input_grad):
+    """For one affine layer out = x W^T + b with upstream gradient dz [B, out]: gW += dz^T x and gb += the column
+    sums of dz (``param_grads``), dx = dz W (``input_grad``); every sum runs over rows, then units, in order."""
+    if input_grad:
+        dx[:] = 0.0
+    for r in range(dz.shape[0]):
+        for j in range(W.shape[0]):
+            d = dz[r, j]
+            if param_grads:
+                gb[j] += d
+                for i in range(W.shape[1]):
+                    gW[j, i] += d * x[r, i]
+            if input_grad:
+                for i in range(W.shape[1]):
+                    dx[r, i] += d * W[j, i]
+
+
+@njit(cache=True)
+def _relu_backward(dh, z, m, dz):
+    """dz = dh [:, :n] * (z > 0) * m: through relu(z) m (dh may be wider than z: its first columns are used)."""
+    for r in range(z.shape[0]):
+        for j in range(z.shape[1]):
+            dz[r, j] = (dh[r, j] if z[r, j] > 0 else np.float32(0.0)) * m[j]
+
+
+@njit(cache=True)
 def _backward(p, g, x1, z1, x2, z2, h2, d_out, m1, m2, dx2, dx1, param_grads, input_grad):
-    """The gradients of sum(d_out * out) for :func:`_forward`'s network.
+    """The gradients of sum(d_out * out) for :func:`_forward`'s network, layer by layer from the output.
 
     ``param_grads``: into ``g`` (the flat gradient, the parameters' layout). ``input_grad``: also
     d/dx1 into ``dx1`` (needed when the action is in x1). d/dx2 is always left in ``dx2`` (its
@@ -117,48 +163,15 @@ def _backward(p, g, x1, z1, x2, z2, h2, d_out, m1, m2, dx2, dx1, param_grads, in
     gW1, gb1, gW2, gb2, gW3, gb3 = _views(g, n_in1, n1, n_in2, n2, n_out)
     if param_grads:
         g[:] = 0.0
-    dz2 = np.zeros((B, n2), np.float32)
-    for r in range(B):
-        for j in range(n_out):
-            d = d_out[r, j]
-            if param_grads:
-                gb3[j] += d
-                for i in range(n2):
-                    gW3[j, i] += d * h2[r, i]
-            for i in range(n2):
-                dz2[r, i] += d * W3[j, i]
-        for i in range(n2):  # through relu and the mask
-            if not z2[r, i] > 0:
-                dz2[r, i] = 0.0
-            dz2[r, i] *= m2[i]
-    dx2[:] = 0.0
-    for r in range(B):
-        for j in range(n2):
-            d = dz2[r, j]
-            if param_grads:
-                gb2[j] += d
-                for i in range(n_in2):
-                    gW2[j, i] += d * x2[r, i]
-            for i in range(n_in2):
-                dx2[r, i] += d * W2[j, i]
+    dh2, dz2 = np.empty((B, n2), np.float32), np.empty((B, n2), np.float32)
+    _dense_backward(d_out, h2, W3, gW3, gb3, dh2, param_grads, True)
+    _relu_backward(dh2, z2, m2, dz2)
+    _dense_backward(dz2, x2, W2, gW2, gb2, dx2, param_grads, True)
     if not (param_grads or input_grad):
         return
-    dz1 = np.zeros((B, n1), np.float32)
-    for r in range(B):
-        for j in range(n1):
-            dz1[r, j] = (dx2[r, j] if z1[r, j] > 0 else np.float32(0.0)) * m1[j]
-    if input_grad:
-        dx1[:] = 0.0
-    for r in range(B):
-        for j in range(n1):
-            d = dz1[r, j]
-            if param_grads:
-                gb1[j] += d
-                for i in range(n_in1):
-                    gW1[j, i] += d * x1[r, i]
-            if input_grad:
-                for i in range(n_in1):
-                    dx1[r, i] += d * W1[j, i]
+    dz1 = np.empty((B, n1), np.float32)
+    _relu_backward(dx2, z1, m1, dz1)
+    _dense_backward(dz1, x1, W1, gW1, gb1, dx1, param_grads, input_grad)
 
 
 @njit(cache=True)
@@ -235,53 +248,38 @@ def ddpg_update_kernel(online, targets, actor_grad, critic_grad, actor_m, actor_
         if layer1:
             _normalise(obs, centre, half_range, s, 0)
             _normalise(next_obs, centre, half_range, s_next, 0)
+        cm1, cm2 = critic_m1[k], critic_m2[k]
         # Eq. 3.45: y = r + gamma (1 - d) Q'(s', pi'(s'))
-        _forward(actor_t, s_next_actor, no_extra, actor_m1[k], actor_m2[k], na2, a, az1, ax2, az2, ah2, pre)
-        for r in range(B):
-            for j in range(a):
-                squashed[r, j] = np.tanh(pre[r, j])
-                alpha[r, j] = sc * squashed[r, j]
-        if layer1:
-            s_next[:, d:] = alpha
-            _forward(critic_t, s_next, no_extra, critic_m1[k], critic_m2[k], nc2, 1, cz1, cx2_buf, cz2, ch2, q)
-        else:
-            _forward(critic_t, s_next_actor, alpha, critic_m1[k], critic_m2[k], nc2, 1, cz1, cx2_buf, cz2, ch2, q)
+        _policy(actor_t, s_next_actor, no_extra, actor_m1[k], actor_m2[k], na2, az1, ax2, az2, ah2, pre, squashed,
+                alpha, sc)
+        _q_value(critic_t, s_next_actor, s_next, alpha, critic_action_layer, no_extra, cm1, cm2, nc2, cz1, cx2_buf,
+                 cz2, ch2, q)
         y = np.empty(B, np.float32)
         for r in range(B):
             y[r] = reward[r] + gamma * (np.float32(1.0) - terminated[r]) * q[r, 0]
         # Eq. 3.44: one Adam step on mean (Q(s, alpha) - y)^2
-        if layer1:
-            s[:, d:] = action
-            _forward(critic_p, s, no_extra, critic_m1[k], critic_m2[k], nc2, 1, cz1, cx2_buf, cz2, ch2, q)
-        else:
-            _forward(critic_p, s_actor, action, critic_m1[k], critic_m2[k], nc2, 1, cz1, cx2_buf, cz2, ch2, q)
+        _q_value(critic_p, s_actor, s, action, critic_action_layer, no_extra, cm1, cm2, nc2, cz1, cx2_buf, cz2, ch2, q)
         loss = 0.0
         for r in range(B):
             diff = q[r, 0] - y[r]
             loss += diff * diff
             d_q[r, 0] = np.float32(2.0) * diff / np.float32(B)
         losses[k, 0] = loss / B
-        _backward(critic_p, critic_grad[k], s if layer1 else s_actor, cz1, cx2_buf, cz2, ch2, d_q,
-                  critic_m1[k], critic_m2[k], dx2, dx1, True, False)
+        _backward(critic_p, critic_grad[k], s if layer1 else s_actor, cz1, cx2_buf, cz2, ch2, d_q, cm1, cm2, dx2, dx1,
+                  True, False)
         _adam(critic_p, critic_grad[k], critic_m[k], critic_v[k], critic_step, critic_lr, 0.9, 0.999, 1e-8)
         # Eqs. 3.42-3.43: one Adam step on -mean Q(s, pi(s)) through the updated critic
         if actor_step > 0:
-            _forward(actor_p, s_actor, no_extra, actor_m1[k], actor_m2[k], na2, a, az1, ax2, az2, ah2, pre)
-            for r in range(B):
-                for j in range(a):
-                    squashed[r, j] = np.tanh(pre[r, j])
-                    alpha[r, j] = sc * squashed[r, j]
-            if layer1:
-                s[:, d:] = alpha
-                _forward(critic_p, s, no_extra, critic_m1[k], critic_m2[k], nc2, 1, cz1, cx2_buf, cz2, ch2, q)
-            else:
-                _forward(critic_p, s_actor, alpha, critic_m1[k], critic_m2[k], nc2, 1, cz1, cx2_buf, cz2, ch2, q)
+            _policy(actor_p, s_actor, no_extra, actor_m1[k], actor_m2[k], na2, az1, ax2, az2, ah2, pre, squashed,
+                    alpha, sc)
+            _q_value(critic_p, s_actor, s, alpha, critic_action_layer, no_extra, cm1, cm2, nc2, cz1, cx2_buf, cz2,
+                     ch2, q)
             q_sum, pre_sq = 0.0, 0.0
             for r in range(B):
                 q_sum += q[r, 0]
                 d_q[r, 0] = -inv_b
-            _backward(critic_p, critic_grad[k], s if layer1 else s_actor, cz1, cx2_buf, cz2, ch2, d_q,
-                      critic_m1[k], critic_m2[k], dx2, dx1, False, layer1)
+            _backward(critic_p, critic_grad[k], s if layer1 else s_actor, cz1, cx2_buf, cz2, ch2, d_q, cm1, cm2, dx2,
+                      dx1, False, layer1)
             pen = np.float32(2.0 * penalty / (B * a))
             for r in range(B):
                 for j in range(a):
