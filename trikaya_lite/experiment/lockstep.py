@@ -184,7 +184,7 @@ class BatchedDDPG:
         """One DDPG update per seed (Algorithm 4.3, lines 20-24), each on a minibatch from its own buffer.
 
         Each seed draws its minibatch with its own generator; the update itself (Eqs. 3.10,
-        3.42-3.45) is :meth:`NumpyDDPGUpdate.update_stacked`.
+        3.42-3.45) is :meth:`NumpyDDPGUpdate.update_indexed` on the shared replay arrays.
         """
         idx = np.stack([r.sample_indices(self.config.batch_size) for r in self.replays])
         sources = {name: getattr(self, name) for name in REPLAY_FIELDS}
@@ -368,7 +368,8 @@ def lockstep_config(config: DDPGConfig | str | None = None) -> DDPGConfig:
     """The config of a lockstep run: a DDPGConfig with ``update_backend='numpy'`` (or 'compiled').
 
     A preset name (None: the default preset) gets the numpy backend; a DDPGConfig must have it
-    (or the compiled kernel, agents/compiled_update.py) already. Lockstep computes the numpy update, and a torch-backend run's rounding differs.
+    (or the compiled kernel, agents/compiled_update.py) already. Lockstep computes the numpy
+    update, and a torch-backend run's rounding differs.
     """
     from .presets import default_preset, preset_config
     if config is None or isinstance(config, str):
