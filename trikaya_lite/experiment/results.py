@@ -481,14 +481,17 @@ def _engines(main: Path, mujoco: Path | None, main_cells: list[tuple]) -> list[s
         return [*lines, "", (f"The same cells on MuJoCo (three seeds per task) are not run yet: `{command}`. Until "
                              "then the backends' agreement on learning is assumed, not measured (their agreement "
                              "on single steps is tested: `tests/test_vector_env.py`, `tests/test_iiwa_hit.py`)."), ""]
-    main_by_task = {spec.task: data for spec, data, _ in main_cells if spec.csm}
-    lines += ["", "Final J on MuJoCo beside pymunk's, the same seeds (`" + command + "`):", "",
+    main_by_task = {spec.task: (data, seeds) for spec, data, seeds in main_cells if spec.csm}
+    lines += ["", "Final J on MuJoCo beside pymunk's, median over the same seeds (`" + command + "`):", "",
               "| task | seeds | MuJoCo: Full / Ticket / Short | pymunk: Full / Ticket / Short |", "|---|---|---|---|"]
     for spec, data, seeds in done:
-        ref = main_by_task.get(spec.task)
-        mj = " / ".join(f"{np.median(data[b]['final_J']):.1f}" for b in BRANCHES)
-        pm = " / ".join(f"{np.median(ref[b]['final_J']):.1f}" for b in BRANCHES) if ref else "—"
-        lines.append(f"| {TASK_LABEL[spec.task]} | {seeds} | {mj} | {pm} |")
+        ref, ref_seeds = main_by_task.get(spec.task, (None, []))
+        shared = [s for s in seeds if s in ref_seeds]
+        mj = " / ".join(f"{np.median([data[b]['final_J'][seeds.index(s)] for s in shared or seeds]):.1f}"
+                        for b in BRANCHES)
+        pm = (" / ".join(f"{np.median([ref[b]['final_J'][ref_seeds.index(s)] for s in shared]):.1f}" for b in BRANCHES)
+              if shared else "—")
+        lines.append(f"| {TASK_LABEL[spec.task]} | {shared or seeds} | {mj} | {pm} |")
     return [*lines, ""]
 
 
