@@ -3,15 +3,134 @@
 :class:`ActorCriticAgent` holds only the plumbing both algorithms use unchanged: building an agent for
 an environment, the observation preprocessing of Algorithm 4.1 (line 4), storing transitions in the
 replay buffer D, the warm-up test, the Polyak step of Eq. 3.10 on the agent's (target, source) pairs,
-and the random-stream state for exact resume. Each algorithm, its losses and its update order, still
+and the random-stream state for exact resume. :class:`ActorCriticConfig` holds the hyper-parameters
+both share (Table 5.2's networks, optimisation, replay and budget) and their validation. Each algorithm, its losses and its update order, still
 reads top to bottom in its own file (:mod:`.ddpg`, :mod:`.sac`).
 """
 from __future__ import annotations
 
+import math
+from dataclasses import asdict, dataclass, fields
+
 import numpy as np
 import torch
 
-__all__ = ["ActorCriticAgent"]
+from .networks import check_hidden
+
+__all__ = ["ActorCriticAgent", "ActorCriticConfig", "check_bounds", "check_positive", "check_shapes"]
+
+
+@dataclass
+class ActorCriticConfig:
+    """The hyper-parameters DDPG and SAC share; defaults are Table 5.2 (Full Dense column).
+
+    ``critic_hidden=None`` gives the critic the actor's sizes. ``warmup_actions`` says how the
+    first ``warmup`` transitions (before epoch 0, no updates) are collected: 'uniform' random
+    actions or the untrained 'policy'. ``steps_per_fit`` env steps are followed by
+    ``steps_per_fit`` gradient steps, so there is always one update per environment step.
+    ``actor_delay`` (not in Table 5.2; 0 there) lets the critic make that many updates before the
+    actor's first step. ``update_backend`` picks the update's implementation; each algorithm says
+    which it has. :class:`~trikaya_lite.agents.DDPGConfig` and
+    :class:`~trikaya_lite.agents.sac.SACConfig` add their own fields after these.
+    """
+
+    # networks (Table 5.1 / 5.2)
+    hidden: tuple[int, int] = (100, 100)
+    critic_hidden: tuple[int, int] | None = None
+    critic_action_layer: int = 2
+    # optimisation
+    actor_lr: float = 1e-3
+    critic_lr: float = 1e-3
+    batch_size: int = 64
+    gamma: float = 0.99
+    tau: float = 1e-3
+    actor_delay: int = 0
+    # replay
+    replay_capacity: int = 200_000
+    warmup: int = 5000
+    warmup_actions: str = "uniform"
+    # budget (Algorithm 4.1)
+    epochs: int = 50
+    steps_per_epoch: int = 5000
+    steps_per_fit: int = 1
+    episodes_per_test: int = 25
+    # implementation (not in the thesis)
+    update_backend: str = "torch"
+
+    def __post_init__(self):
+        self.hidden = check_hidden(self.hidden, "hidden")
+        if self.critic_hidden is not None:
+            self.critic_hidden = check_hidden(self.critic_hidden, "critic_hidden")
+        for name in ("actor_lr", "critic_lr"):
+            check_positive(name, getattr(self, name))
+        for name in ("batch_size", "replay_capacity", "epochs", "steps_per_epoch", "steps_per_fit",
+                     "episodes_per_test"):
+            _check_int(name, getattr(self, name), minimum=0 if name == "epochs" else 1)
+        _check_int("warmup", self.warmup, minimum=0)
+        _check_int("actor_delay", self.actor_delay, minimum=0)
+        if not (isinstance(self.gamma, (int, float)) and 0.0 <= self.gamma <= 1.0):
+            raise ValueError(f"gamma must lie in [0, 1], got {self.gamma!r}")
+        if not (isinstance(self.tau, (int, float)) and 0.0 < self.tau <= 1.0):
+            raise ValueError(f"tau must lie in (0, 1], got {self.tau!r}")
+        if self.critic_action_layer not in (1, 2):
+            raise ValueError(f"critic_action_layer must be 1 or 2, got {self.critic_action_layer!r}")
+        if self.warmup_actions not in ("uniform", "policy"):
+            raise ValueError(f"warmup_actions must be 'uniform' or 'policy', got {self.warmup_actions!r}")
+        if self.warmup > self.replay_capacity:
+            raise ValueError(f"warmup ({self.warmup}) exceeds replay_capacity ({self.replay_capacity})")
+
+    @property
+    def critic_sizes(self) -> tuple[int, int]:
+        return self.hidden if self.critic_hidden is None else self.critic_hidden
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["hidden"] = list(self.hidden)
+        d["critic_hidden"] = None if self.critic_hidden is None else list(self.critic_hidden)
+        return d
+
+    @classmethod
+    def from_dict(cls, data: dict):
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"unknown {cls.__name__} fields {unknown}; known: {sorted(known)}")
+        data = dict(data)
+        for key in ("hidden", "critic_hidden"):
+            if data.get(key) is not None:
+                data[key] = tuple(data[key])
+        return cls(**data)
+
+
+def check_positive(name: str, value) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+
+
+def _check_int(name: str, value, minimum: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+
+
+def check_shapes(name: str, loaded: dict, expected: dict) -> None:
+    """A ValueError naming every tensor whose checkpoint shape differs from the agent's (a mismatched checkpoint)."""
+    missing, extra = sorted(set(expected) - set(loaded)), sorted(set(loaded) - set(expected))
+    if missing or extra:
+        raise ValueError(f"architecture mismatch in {name}: missing {missing}, unexpected {extra}")
+    wrong = [f"{name}.{key} has shape {tuple(loaded[key].shape)} in the checkpoint but {tuple(t.shape)} in the agent"
+             for key, t in expected.items() if tuple(loaded[key].shape) != tuple(t.shape)]
+    if wrong:
+        raise ValueError("architecture mismatch: " + "; ".join(sorted(wrong, key=lambda w: "mask" in w)))
+
+
+def check_bounds(low, high, obs_dim: int) -> tuple[np.ndarray, np.ndarray]:
+    """The observation bounds as float64 arrays of shape (obs_dim,), finite with high > low, else a ValueError."""
+    low, high = np.asarray(low, dtype=np.float64), np.asarray(high, dtype=np.float64)
+    if low.shape != (obs_dim,) or high.shape != (obs_dim,):
+        raise ValueError(f"observation bounds must have shape ({obs_dim},), got {low.shape} and {high.shape}")
+    if not (np.isfinite(low).all() and np.isfinite(high).all() and (high > low).all()):
+        raise ValueError(f"observation bounds must be finite with high > low, got low={low}, high={high}")
+    return low, high
 
 
 class ActorCriticAgent:

@@ -19,13 +19,14 @@ from __future__ import annotations
 
 import copy
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 import torch
 
-from .actor_critic import ActorCriticAgent
-from .networks import Actor, Critic, check_hidden
+from .actor_critic import (ActorCriticAgent, ActorCriticConfig, check_bounds, check_positive,
+                           check_shapes)
+from .networks import Actor, Critic
 from .noise import make_noise
 from .numpy_update import NumpyDDPGUpdate, numpy_policy
 from .replay import ReplayBuffer
@@ -37,17 +38,15 @@ UPDATE_BACKENDS = ("torch", "numpy", "compiled")
 
 
 @dataclass
-class DDPGConfig:
+class DDPGConfig(ActorCriticConfig):
     """DDPG and training hyper-parameters; defaults are Table 5.2 (Full Dense column).
 
-    ``critic_hidden=None`` gives the critic the actor's sizes. ``warmup_actions`` says how the
-    first ``warmup`` transitions (before epoch 0, no updates) are collected: 'uniform' random
-    actions or the untrained 'policy' with noise. ``steps_per_fit`` env steps are followed by
-    ``steps_per_fit`` gradient steps, so there is always one update per environment step.
-    Two options are not in Table 5.2 and are off (0) there: ``actor_delay`` lets the critic make
-    that many updates before the actor's first step, and ``preactivation_penalty`` lambda adds
-    lambda * mean(z^2) on the actor's pre-tanh output z to L_actor, which keeps tanh out of its
-    float32 saturation (where its gradient is exactly 0); docs/ddpg_and_experiments.md says why.
+    The shared fields (networks, optimisation, replay, budget) and their meaning are
+    :class:`~trikaya_lite.agents.actor_critic.ActorCriticConfig`'s; DDPG's 'policy' warm-up adds the
+    exploration noise. DDPG's own fields: the exploration ``noise`` ('gaussian' with ``noise_sigma``,
+    or 'ou' with ``ou_theta``, ``ou_dt``) and ``preactivation_penalty`` lambda (not in Table 5.2, 0
+    there), which adds lambda * mean(z^2) on the actor's pre-tanh output z to L_actor and keeps tanh
+    out of its float32 saturation (where its gradient is exactly 0); docs/ddpg_and_experiments.md says why.
     ``update_backend`` picks the implementation of the update (Eqs. 3.10, 3.42-3.45): 'torch'
     (autograd + ``torch.optim.Adam``), 'numpy' (:mod:`trikaya_lite.agents.numpy_update`: analytic
     gradients, the same Adam; agrees with 'torch' to ~1e-6 per update and is much cheaper for
@@ -56,41 +55,20 @@ class DDPGConfig:
     for [100, 100] slower than numpy's BLAS). Checkpoints have the same format for all three.
     """
 
-    # networks (Table 5.1 / 5.2)
-    hidden: tuple[int, int] = (100, 100)
-    critic_hidden: tuple[int, int] | None = None
-    critic_action_layer: int = 2
-    # optimisation
-    actor_lr: float = 1e-3
-    critic_lr: float = 1e-3
-    batch_size: int = 64
-    gamma: float = 0.99
-    tau: float = 1e-3
-    actor_delay: int = 0
+    # optimisation (not in Table 5.2; 0 there)
     preactivation_penalty: float = 0.0
-    # replay
-    replay_capacity: int = 200_000
-    warmup: int = 5000
-    warmup_actions: str = "uniform"
     # exploration
     noise: str = "gaussian"
     noise_sigma: float = 0.2
     ou_theta: float = 0.15
     ou_dt: float = 0.01
-    # budget (Algorithm 4.1)
-    epochs: int = 50
-    steps_per_epoch: int = 5000
-    steps_per_fit: int = 1
-    episodes_per_test: int = 25
-    # implementation (not in the thesis)
-    update_backend: str = "torch"
 
     def __post_init__(self):
-        check_shared_fields(self)
+        super().__post_init__()
         for name in ("noise_sigma", "ou_dt"):
             value = getattr(self, name)
             if not (name == "noise_sigma" and value == 0):
-                _check_positive(name, value)
+                check_positive(name, value)
         if not (isinstance(self.preactivation_penalty, (int, float)) and math.isfinite(self.preactivation_penalty)
                 and self.preactivation_penalty >= 0):
             raise ValueError(f"preactivation_penalty must be a finite number >= 0, got {self.preactivation_penalty!r}")
@@ -98,61 +76,6 @@ class DDPGConfig:
             raise ValueError(f"noise must be 'gaussian' or 'ou', got {self.noise!r}")
         if self.update_backend not in UPDATE_BACKENDS:
             raise ValueError(f"update_backend must be one of {UPDATE_BACKENDS}, got {self.update_backend!r}")
-
-    @property
-    def critic_sizes(self) -> tuple[int, int]:
-        return self.hidden if self.critic_hidden is None else self.critic_hidden
-
-    def to_dict(self) -> dict:
-        d = asdict(self)
-        d["hidden"] = list(self.hidden)
-        d["critic_hidden"] = None if self.critic_hidden is None else list(self.critic_hidden)
-        return d
-
-    @classmethod
-    def from_dict(cls, data: dict) -> "DDPGConfig":
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValueError(f"unknown DDPGConfig fields {unknown}; known: {sorted(known)}")
-        data = dict(data)
-        for key in ("hidden", "critic_hidden"):
-            if data.get(key) is not None:
-                data[key] = tuple(data[key])
-        return cls(**data)
-
-
-def check_shared_fields(config) -> None:
-    """Validate the fields DDPGConfig and SACConfig share (networks, Table 5.2's optimisation, replay, budget)."""
-    config.hidden = check_hidden(config.hidden, "hidden")
-    if config.critic_hidden is not None:
-        config.critic_hidden = check_hidden(config.critic_hidden, "critic_hidden")
-    for name in ("actor_lr", "critic_lr"):
-        _check_positive(name, getattr(config, name))
-    for name in ("batch_size", "replay_capacity", "epochs", "steps_per_epoch", "steps_per_fit", "episodes_per_test"):
-        _check_int(name, getattr(config, name), minimum=0 if name == "epochs" else 1)
-    _check_int("warmup", config.warmup, minimum=0)
-    _check_int("actor_delay", config.actor_delay, minimum=0)
-    if not (isinstance(config.gamma, (int, float)) and 0.0 <= config.gamma <= 1.0):
-        raise ValueError(f"gamma must lie in [0, 1], got {config.gamma!r}")
-    if not (isinstance(config.tau, (int, float)) and 0.0 < config.tau <= 1.0):
-        raise ValueError(f"tau must lie in (0, 1], got {config.tau!r}")
-    if config.critic_action_layer not in (1, 2):
-        raise ValueError(f"critic_action_layer must be 1 or 2, got {config.critic_action_layer!r}")
-    if config.warmup_actions not in ("uniform", "policy"):
-        raise ValueError(f"warmup_actions must be 'uniform' or 'policy', got {config.warmup_actions!r}")
-    if config.warmup > config.replay_capacity:
-        raise ValueError(f"warmup ({config.warmup}) exceeds replay_capacity ({config.replay_capacity})")
-
-
-def _check_positive(name: str, value) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-
-
-def _check_int(name: str, value, minimum: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
 
 
 class DDPG(ActorCriticAgent):
@@ -172,7 +95,7 @@ class DDPG(ActorCriticAgent):
         self.config = cfg = config if config is not None else DDPGConfig()
         self.obs_dim, self.action_dim, self.seed = int(obs_dim), int(action_dim), int(seed)
         self.action_scale = float(action_scale)
-        self.obs_low, self.obs_high = _check_bounds(obs_low, obs_high, self.obs_dim)
+        self.obs_low, self.obs_high = check_bounds(obs_low, obs_high, self.obs_dim)
         init_seed, replay_seed, noise_seed = np.random.SeedSequence(self.seed).spawn(3)
         # Algorithm 4.1, line 4: s_norm = (s - centre) / half_range lies in [-1, 1] on the bounds
         self._centre = torch.as_tensor((self.obs_high + self.obs_low) / 2, dtype=torch.float32)
@@ -354,7 +277,7 @@ class DDPG(ActorCriticAgent):
         for name in self.NETWORKS:
             if name not in state:
                 raise ValueError(f"checkpoint has no {name!r} state (keys: {sorted(state)})")
-            _check_shapes(name, state[name], getattr(self, name).state_dict())
+            check_shapes(name, state[name], getattr(self, name).state_dict())
         for name in self.NETWORKS:
             getattr(self, name).load_state_dict(state[name])
         if "actor_optim" in state:
@@ -367,22 +290,3 @@ class DDPG(ActorCriticAgent):
 
     def parameters_finite(self) -> bool:
         return all(torch.isfinite(p).all() for name in self.NETWORKS for p in getattr(self, name).parameters())
-
-
-def _check_shapes(name: str, loaded: dict, expected: dict) -> None:
-    missing, extra = sorted(set(expected) - set(loaded)), sorted(set(loaded) - set(expected))
-    if missing or extra:
-        raise ValueError(f"architecture mismatch in {name}: missing {missing}, unexpected {extra}")
-    wrong = [f"{name}.{key} has shape {tuple(loaded[key].shape)} in the checkpoint but {tuple(t.shape)} in the agent"
-             for key, t in expected.items() if tuple(loaded[key].shape) != tuple(t.shape)]
-    if wrong:
-        raise ValueError("architecture mismatch: " + "; ".join(sorted(wrong, key=lambda w: "mask" in w)))
-
-
-def _check_bounds(low, high, obs_dim: int) -> tuple[np.ndarray, np.ndarray]:
-    low, high = np.asarray(low, dtype=np.float64), np.asarray(high, dtype=np.float64)
-    if low.shape != (obs_dim,) or high.shape != (obs_dim,):
-        raise ValueError(f"observation bounds must have shape ({obs_dim},), got {low.shape} and {high.shape}")
-    if not (np.isfinite(low).all() and np.isfinite(high).all() and (high > low).all()):
-        raise ValueError(f"observation bounds must be finite with high > low, got low={low}, high={high}")
-    return low, high

@@ -31,16 +31,15 @@ from __future__ import annotations
 import copy
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass, fields
 
 import numpy as np
 import torch
 from torch import nn
 from torch.nn import functional as F
 
-from .ddpg import _check_bounds, _check_positive, _check_shapes, check_shared_fields
 from .numpy_update import numpy_policy
-from .actor_critic import ActorCriticAgent
+from .actor_critic import ActorCriticAgent, ActorCriticConfig, check_bounds, check_positive, check_shapes
 from .networks import Actor, Critic
 from .noise import GaussianNoise
 from .replay import ReplayBuffer
@@ -55,11 +54,11 @@ DDPG_ONLY_FIELDS = ("noise", "noise_sigma", "ou_theta", "ou_dt", "preactivation_
 
 
 @dataclass
-class SACConfig:
+class SACConfig(ActorCriticConfig):
     """SAC and training hyper-parameters.
 
-    Shared with DDPGConfig, with its defaults (Table 5.2): networks, learning rates, batch, gamma,
-    tau, replay, warm-up and the budget; ``actor_delay`` (critic-only updates before the actor's
+    The shared fields (networks, learning rates, batch, gamma, tau, replay, warm-up, budget; Table
+    5.2's defaults) are :class:`~trikaya_lite.agents.actor_critic.ActorCriticConfig`'s; ``actor_delay`` (critic-only updates before the actor's
     first step) plays the role of MushroomRL's ``warmup_transitions``. The temperature alpha of
     Eqs. A.1-A.5 is learned when ``learn_alpha`` (starting at ``alpha``, Adam with ``alpha_lr``,
     towards ``target_entropy``; None means -dim(A)), else fixed at ``alpha``. ``log_std_min`` /
@@ -68,17 +67,6 @@ class SACConfig:
     ``update_backend`` exists for the CLI's sake: SAC has the torch update only.
     """
 
-    # networks (Table 5.1 / 5.2)
-    hidden: tuple[int, int] = (100, 100)
-    critic_hidden: tuple[int, int] | None = None
-    critic_action_layer: int = 2
-    # optimisation
-    actor_lr: float = 1e-3
-    critic_lr: float = 1e-3
-    batch_size: int = 64
-    gamma: float = 0.99
-    tau: float = 1e-3
-    actor_delay: int = 0
     # entropy temperature (Eq. A.1; Haarnoja et al. 2018b)
     alpha: float = 1.0
     learn_alpha: bool = True
@@ -86,22 +74,11 @@ class SACConfig:
     target_entropy: float | None = None
     log_std_min: float = -20.0
     log_std_max: float = 2.0
-    # replay
-    replay_capacity: int = 200_000
-    warmup: int = 5000
-    warmup_actions: str = "uniform"
-    # budget (Algorithm 4.1)
-    epochs: int = 50
-    steps_per_epoch: int = 5000
-    steps_per_fit: int = 1
-    episodes_per_test: int = 25
-    # implementation
-    update_backend: str = "torch"
 
     def __post_init__(self):
-        check_shared_fields(self)
+        super().__post_init__()
         for name in ("alpha", "alpha_lr"):
-            _check_positive(name, getattr(self, name))
+            check_positive(name, getattr(self, name))
         if not isinstance(self.learn_alpha, bool):
             raise ValueError(f"learn_alpha must be True or False, got {self.learn_alpha!r}")
         if self.target_entropy is not None and (isinstance(self.target_entropy, bool) or not isinstance(
@@ -115,28 +92,6 @@ class SACConfig:
         if self.update_backend != "torch":
             raise ValueError(f"SAC has the torch update only; update_backend must be 'torch', "
                              f"got {self.update_backend!r} (the numpy backend is DDPG's)")
-
-    @property
-    def critic_sizes(self) -> tuple[int, int]:
-        return self.hidden if self.critic_hidden is None else self.critic_hidden
-
-    def to_dict(self) -> dict:
-        d = asdict(self)
-        d["hidden"] = list(self.hidden)
-        d["critic_hidden"] = None if self.critic_hidden is None else list(self.critic_hidden)
-        return d
-
-    @classmethod
-    def from_dict(cls, data: dict) -> SACConfig:
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValueError(f"unknown SACConfig fields {unknown}; known: {sorted(known)}")
-        data = dict(data)
-        for key in ("hidden", "critic_hidden"):
-            if data.get(key) is not None:
-                data[key] = tuple(data[key])
-        return cls(**data)
 
     @classmethod
     def from_preset(cls, preset: dict, **overrides) -> SACConfig:
@@ -239,7 +194,7 @@ class SAC(ActorCriticAgent):
             raise ValueError(f"SAC needs a SACConfig, got {type(cfg).__name__}")
         self.obs_dim, self.action_dim, self.seed = int(obs_dim), int(action_dim), int(seed)
         self.action_scale = float(action_scale)
-        self.obs_low, self.obs_high = _check_bounds(obs_low, obs_high, self.obs_dim)
+        self.obs_low, self.obs_high = check_bounds(obs_low, obs_high, self.obs_dim)
         self.target_entropy = float(-self.action_dim if cfg.target_entropy is None else cfg.target_entropy)
         init_seed, replay_seed, noise_seed = np.random.SeedSequence(self.seed).spawn(3)
         self._centre = torch.as_tensor((self.obs_high + self.obs_low) / 2, dtype=torch.float32)
@@ -458,7 +413,7 @@ class SAC(ActorCriticAgent):
             if name not in state:
                 raise ValueError(f"checkpoint has no {name!r} state (keys: {sorted(state)})")
         for name in self.NETWORKS:
-            _check_shapes(name, state[name], getattr(self, name).state_dict())
+            check_shapes(name, state[name], getattr(self, name).state_dict())
         for name in self.NETWORKS:
             getattr(self, name).load_state_dict(state[name])
         with torch.no_grad():
