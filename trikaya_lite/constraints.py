@@ -77,6 +77,22 @@ class CompiledFunction:
         self._evaluate()
         return self.output
 
+    def at(self, *parts) -> np.ndarray:
+        """Write ``parts`` one after another into ``input`` (along its last axis) and evaluate.
+
+        ``f.at(q, dq)`` is f(q, q_dot) for an input [q; q_dot]. Returns the output buffer itself,
+        overwritten by the next call: copy what must outlive it.
+        """
+        start = 0
+        for part in parts:
+            stop = start + np.shape(part)[-1]
+            self.input[..., start:stop] = part
+            start = stop
+        if start != self.input.shape[-1]:
+            raise ValueError(f"{self.function.name()} takes {self.input.shape[-1]} inputs, got {start}")
+        self._evaluate()
+        return self.output
+
 
 @dataclass(frozen=True)
 class ConstraintValues:

@@ -2,8 +2,8 @@
 
 :class:`ActorCriticAgent` holds only the plumbing both algorithms use unchanged: building an agent for
 an environment, the observation preprocessing of Algorithm 4.1 (line 4), storing transitions in the
-replay buffer D, the warm-up test, the Polyak step of Eq. 3.10 on the agent's (target, source) pairs,
-and the random-stream state for exact resume. :class:`ActorCriticConfig` holds the hyper-parameters
+replay buffer D, the warm-up test, one optimiser step on a loss, the Polyak step of Eq. 3.10 on the
+agent's (target, source) pairs, and the random-stream state for exact resume. :class:`ActorCriticConfig` holds the hyper-parameters
 both share (Table 5.2's networks, optimisation, replay and budget) and their validation. Each algorithm, its losses and its update order, still
 reads top to bottom in its own file (:mod:`.ddpg`, :mod:`.sac`).
 """
@@ -136,8 +136,8 @@ def check_bounds(low, high, obs_dim: int) -> tuple[np.ndarray, np.ndarray]:
 class ActorCriticAgent:
     """Base of :class:`~trikaya_lite.agents.DDPG` and :class:`~trikaya_lite.agents.sac.SAC`.
 
-    A subclass sets ``obs_dim``, ``config``, ``replay``, ``noise``, ``_centre``, ``_half_range`` and
-    ``_polyak_pairs`` (lists of target and source parameters) and takes the constructor arguments
+    A subclass sets ``obs_dim``, ``config``, ``replay``, ``noise``, ``_centre``, ``_half_range``,
+    ``_polyak_pairs`` (lists of target and source parameters), ``_actor_params`` and ``actor_optim`` and takes the constructor arguments
     ``(obs_dim, action_dim, obs_low, obs_high, config, seed, action_scale)``.
     """
 
@@ -176,6 +176,24 @@ class ActorCriticAgent:
         targets, sources = self._polyak_pairs
         with torch.no_grad():
             torch._foreach_lerp_(targets, sources, tau)
+
+    @staticmethod
+    def optimize(optimizer: torch.optim.Optimizer, loss: torch.Tensor) -> torch.Tensor:
+        """One step of ``optimizer`` on ``loss`` over all its parameters; returns the loss before the step."""
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+        return loss.detach()
+
+    def optimize_actor_parameters(self, loss: torch.Tensor) -> None:
+        """One actor optimiser step on ``loss`` (MushroomRL's ``_optimize_actor_parameters``).
+
+        The gradient is taken with respect to the actor's parameters only (``torch.autograd.grad``),
+        so the critic, through which L_actor is computed, keeps its own gradients untouched.
+        """
+        for p, g in zip(self._actor_params, torch.autograd.grad(loss, self._actor_params)):
+            p.grad = g
+        self.actor_optim.step()
 
     def rng_state(self) -> dict:
         """Replay-sampling and noise (DDPG: exploration noise; SAC: eps generator) state, JSON-able."""

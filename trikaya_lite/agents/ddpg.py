@@ -86,8 +86,9 @@ class DDPG(ActorCriticAgent):
     gives bit-identical parameters after any number of updates.
 
     Shared with the other algorithm (:class:`~trikaya_lite.agents.actor_critic.ActorCriticAgent`):
-    ``for_env``, ``normalize`` (Algorithm 4.1, line 4), ``store``, ``ready``, ``polyak_update``
-    (Eq. 3.10) and ``rng_state``/``set_rng_state``.
+    ``for_env``, ``normalize`` (Algorithm 4.1, line 4), ``store``, ``ready``, ``optimize`` /
+    ``optimize_actor_parameters`` (one optimiser step), ``polyak_update`` (Eq. 3.10) and
+    ``rng_state``/``set_rng_state``.
     """
 
     def __init__(self, obs_dim: int, action_dim: int, obs_low, obs_high, config: DDPGConfig | None = None,
@@ -240,18 +241,13 @@ class DDPG(ActorCriticAgent):
 
     def update_critic(self, obs_n, action, reward, next_obs_n, terminated) -> torch.Tensor:
         """One Adam step on L_critic (Eqs. 3.44-3.45); returns the loss before the step."""
-        loss = self.critic_loss(obs_n, action, self.bellman_target(reward, next_obs_n, terminated))
-        self.critic_optim.zero_grad(set_to_none=True)
-        loss.backward()
-        self.critic_optim.step()
-        return loss.detach()
+        return self.optimize(self.critic_optim,
+                             self.critic_loss(obs_n, action, self.bellman_target(reward, next_obs_n, terminated)))
 
     def update_actor(self, obs_n) -> torch.Tensor:
         """One Adam step on L_actor (Eq. 3.42) with the gradient of Eq. 3.43, actor parameters only."""
         loss = self.actor_loss(obs_n)
-        for p, g in zip(self._actor_params, torch.autograd.grad(loss, self._actor_params)):
-            p.grad = g
-        self.actor_optim.step()
+        self.optimize_actor_parameters(loss)
         return loss.detach()
 
     def _parameter_pairs(self) -> tuple[list[torch.Tensor], list[torch.Tensor]]:

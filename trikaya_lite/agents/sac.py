@@ -372,27 +372,18 @@ class SAC(ActorCriticAgent):
 
     def update_critics(self, obs_n, action, reward, next_obs_n, terminated) -> torch.Tensor:
         """One Adam step on L(phi_1) + L(phi_2) with the target of Eq. A.4; returns the loss before the step."""
-        loss = self.critic_loss(obs_n, action, self.soft_bellman_target(reward, next_obs_n, terminated))
-        self.critic_optim.zero_grad(set_to_none=True)
-        loss.backward()
-        self.critic_optim.step()
-        return loss.detach()
+        return self.optimize(self.critic_optim,
+                             self.critic_loss(obs_n, action, self.soft_bellman_target(reward, next_obs_n, terminated)))
 
     def update_actor(self, obs_n) -> tuple[torch.Tensor, torch.Tensor]:
         """One Adam step on L_actor (Eq. A.5), actor parameters only; returns the loss and log pi."""
         loss, log_prob = self.actor_loss(obs_n)
-        for p, g in zip(self._actor_params, torch.autograd.grad(loss, self._actor_params)):
-            p.grad = g
-        self.actor_optim.step()
+        self.optimize_actor_parameters(loss)
         return loss.detach(), log_prob.detach()
 
     def update_temperature(self, log_prob: torch.Tensor) -> torch.Tensor:
         """One Adam step of log alpha on the temperature loss; returns the loss before the step."""
-        loss = self.temperature_loss(log_prob)
-        self.alpha_optim.zero_grad(set_to_none=True)
-        loss.backward()
-        self.alpha_optim.step()
-        return loss.detach()
+        return self.optimize(self.alpha_optim, self.temperature_loss(log_prob))
 
     # ------------------------------------------------------------------ state
     def state_dict(self, optimizers: bool = True) -> dict:

@@ -148,8 +148,21 @@ class Task(ABC):
         """
         return None
 
+    def make_physics(self, backend: str) -> Physics:
+        """The engine adapter that moves this task's bodies: :meth:`pymunk_physics` or :meth:`mujoco_physics`."""
+        if backend == "pymunk":
+            return self.pymunk_physics()
+        if backend == "mujoco":
+            return self.mujoco_physics()
+        raise ValueError(f"backend must be 'pymunk' or 'mujoco', got {backend!r}")
+
     @abstractmethod
-    def make_physics(self, backend: str) -> Physics: ...
+    def pymunk_physics(self) -> Physics:
+        """The planar (pymunk) engine adapter; imported lazily, so a task loads without its engine."""
+
+    @abstractmethod
+    def mujoco_physics(self) -> Physics:
+        """The MuJoCo engine adapter; imported lazily."""
 
     # ------------------------------------------------------------------ K copies at once (tasks/vector.py)
     # A task that implements these runs in :class:`~trikaya_lite.tasks.vector.VectorManifoldEnv`. Each

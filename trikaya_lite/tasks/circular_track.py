@@ -143,16 +143,15 @@ class CircularTrack(Task):
         from .physics.copies import EngineCopies
         return EngineCopies([self.make_physics(backend) for _ in range(num_envs)])
 
-    def make_physics(self, backend: str) -> Physics:
-        if backend == "pymunk":
-            from .physics.pymunk_point import PymunkPointMass
-            return PymunkPointMass(self.dt)
-        if backend == "mujoco":
-            from .physics.mujoco_joints import MujocoJoints, load_asset
-            model = load_asset("circular_track.xml")
-            model.opt.timestep = self.dt
-            return MujocoJoints(model, self.dt, n=2, camera="top")
-        raise ValueError(f"backend must be 'pymunk' or 'mujoco', got {backend!r}")
+    def pymunk_physics(self) -> Physics:
+        from .physics.pymunk_point import PymunkPointMass
+        return PymunkPointMass(self.dt)
+
+    def mujoco_physics(self) -> Physics:
+        from .physics.mujoco_joints import MujocoJoints, load_asset
+        model = load_asset("circular_track.xml")
+        model.opt.timestep = self.dt
+        return MujocoJoints(model, self.dt, n=2, camera="top")
 
     def draw(self, ax, state: State) -> None:
         """Track, height line, goal, point and its velocity arrows, as Fig. 5.1(a)."""

@@ -183,10 +183,7 @@ class _IiwaArm(MalletPosition):
 
     def motion3(self, q, dq) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(p, J (3x6), J_dot q_dot) of the rod tip at (q, q_dot), world frame."""
-        f = self.ee_motion
-        f.input[:6] = q
-        f.input[6:] = dq
-        out = f()
+        out = self.ee_motion.at(q, dq)
         return out[:3].copy(), out[3:21].reshape(3, 6).copy(), out[21:].copy()
 
     def joint_positions(self, q) -> np.ndarray:
@@ -207,11 +204,7 @@ class _IiwaArm(MalletPosition):
         keep the mallet flat, with u_dot = J_u q_dot and u_ddot = J_u q_ddot + J_u_dot q_dot.
         Returns a view on the output buffer, overwritten by the next call.
         """
-        f = self.dof_reference
-        f.input[:6] = q
-        f.input[6:12] = dq
-        f.input[12:] = ddq
-        return f()
+        return self.dof_reference.at(q, dq, ddq)
 
 
 # ---------------------------------------------------------------------- the task
@@ -359,23 +352,18 @@ class IiwaHit(PlanarHit):
                 "mallet_out": float(counters["mallet_out"][k])}
 
     # ------------------------------------------------------------------ engines
-    def make_physics(self, backend: str) -> Physics:
-        if backend == "pymunk":
-            from .physics.pymunk_iiwa import PymunkIiwa
-            return PymunkIiwa(self.model, self.dt, self.substeps, self.arm)
-        if backend == "mujoco":
-            from .physics.mujoco_iiwa import MujocoIiwa
-            return MujocoIiwa(self.model, self.iiwa, self.robot, self.dt, self.sim_dt, self.arm)
-        raise ValueError(f"backend must be 'pymunk' or 'mujoco', got {backend!r}")
+    def pymunk_physics(self) -> Physics:
+        from .physics.pymunk_iiwa import PymunkIiwa
+        return PymunkIiwa(self.model, self.dt, self.substeps, self.arm)
+
+    def mujoco_physics(self) -> Physics:
+        from .physics.mujoco_iiwa import MujocoIiwa
+        return MujocoIiwa(self.model, self.iiwa, self.robot, self.dt, self.sim_dt, self.arm)
 
     # ------------------------------------------------------------------ drawing
-    def draw(self, ax, state: State) -> None:
-        """Top-down view of the table, the arm (projected), the mallet and the puck: the fallback for Fig. 5.1(d)."""
-        self.draw_table(ax)
-        self.draw_arm(ax, state)
-        self.draw_puck(ax, state)
-        ax.set_xlim(self.iiwa.base[0] - 0.15, self.model.x_end + 0.08)
-        ax.set_ylim(-self.model.y_side - 0.12, self.model.y_side + 0.12)
+    def view_left(self) -> float:
+        """The top-down drawing (the fallback for Fig. 5.1(d), arm projected) starts behind the iiwa's base."""
+        return float(self.iiwa.base[0]) - 0.15
 
     def draw_arm(self, ax, state: State) -> None:
         """The arm projected on the table (base, shoulder, elbow, joint 6, wrist, rod tip) and the mallet."""

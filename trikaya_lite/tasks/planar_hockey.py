@@ -119,10 +119,7 @@ class _ArmFunctions(MalletPosition):
 
     def motion(self, q, dq) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(p_ee, J (2x3), J_dot q_dot) at (q, q_dot)."""
-        f = self.ee_motion
-        f.input[:3] = q
-        f.input[3:] = dq
-        out = f()
+        out = self.ee_motion.at(q, dq)
         return out[:2].copy(), out[2:8].reshape(2, 3).copy(), out[8:].copy()
 
 
@@ -381,14 +378,13 @@ class PlanarHockey(Task):
         return {"has_hit": counters["has_hit"].copy()}
 
     # ------------------------------------------------------------------ engines
-    def make_physics(self, backend: str) -> Physics:
-        if backend == "pymunk":
-            from .physics.pymunk_hockey import PymunkHockey
-            return PymunkHockey(self.model, self.dt, self.substeps, self.arm.ee_position)
-        if backend == "mujoco":
-            from .physics.mujoco_hockey import MujocoHockey
-            return MujocoHockey(self.model, self.dt, self.sim_dt)
-        raise ValueError(f"backend must be 'pymunk' or 'mujoco', got {backend!r}")
+    def pymunk_physics(self) -> Physics:
+        from .physics.pymunk_hockey import PymunkHockey
+        return PymunkHockey(self.model, self.dt, self.substeps, self.arm.ee_position)
+
+    def mujoco_physics(self) -> Physics:
+        from .physics.mujoco_hockey import MujocoHockey
+        return MujocoHockey(self.model, self.dt, self.sim_dt)
 
     # ------------------------------------------------------------------ drawing
     def draw(self, ax, state: State) -> None:
@@ -396,8 +392,12 @@ class PlanarHockey(Task):
         self.draw_table(ax)
         self.draw_arm(ax, state)
         self.draw_puck(ax, state)
-        ax.set_xlim(self.model.base[0] - 0.1, self.model.x_end + 0.08)
+        ax.set_xlim(self.view_left(), self.model.x_end + 0.08)
         ax.set_ylim(-self.model.y_side - 0.12, self.model.y_side + 0.12)
+
+    def view_left(self) -> float:
+        """The top-down drawing's left edge (world x): just behind the arm's base."""
+        return float(self.model.base[0]) - 0.1
 
     def draw_table(self, ax) -> None:
         """The table, its rims, both goals and the mallet's bounds (dashed), top-down, world frame."""
