@@ -14,6 +14,8 @@ import argparse
 import sys
 from typing import Callable
 
+from .argtypes import number_between
+
 __all__ = ["main", "build_parser", "COMMANDS"]
 
 
@@ -149,16 +151,6 @@ def _train_seeds(args: argparse.Namespace, config) -> int:
 
 
 # ---------------------------------------------------------------------- pipeline
-def _sparsity(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a sparsity in (0, 1), got {text!r}") from None
-    if not 0.0 < value < 1.0:
-        raise argparse.ArgumentTypeError(f"sparsity must lie in (0, 1), got {text!r}")
-    return value
-
-
 def add_pipeline_arguments(p: argparse.ArgumentParser) -> None:
     from .experiment.presets import PRESETS
     from .tasks import BACKENDS, TASKS
@@ -168,7 +160,7 @@ def add_pipeline_arguments(p: argparse.ArgumentParser) -> None:
                    help="the unconstrained variant; sizes default to Table 5.4 (Section 5.7)")
     p.add_argument("--hidden", nargs=2, type=_positive_int, metavar=("N1", "N2"),
                    help="full hidden sizes (default: Table 5.1, or Table 5.4 with --no-csm)")
-    p.add_argument("--sparsity", type=_sparsity, metavar="ZETA", help="target sparsity (default: Table 5.1 / 5.4)")
+    p.add_argument("--sparsity", type=number_between("sparsity", 0.0, 1.0), metavar="ZETA", help="target sparsity (default: Table 5.1 / 5.4)")
     p.add_argument("--method", choices=("osmp", "imp"), help="OSMP (default for the Circular Track) or IMP")
     p.add_argument("--rounds", type=_positive_int, default=3, help="IMP rounds R (default %(default)s)")
     p.add_argument("--epochs-between", type=_non_negative_int, default=1, help="IMP epochs K between prunes")

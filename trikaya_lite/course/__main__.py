@@ -11,6 +11,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..argtypes import number_between
+
 
 def _build(args) -> int:
     from .build import SolutionMarkerError, build
@@ -73,16 +75,6 @@ def _clean(args) -> int:
     return 0
 
 
-def _seconds(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
-    if not 0 < value < float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
-    return value
-
-
 def main(argv=None) -> int:
     from .grade import TIMEOUT_HELP
     parser = argparse.ArgumentParser(prog="python -m trikaya_lite.course", description=__doc__,
@@ -99,7 +91,7 @@ def main(argv=None) -> int:
                    help="kept for compatibility: the table and the checkers' full messages are always printed")
     g.add_argument("--output", metavar="FILE", help="also write the report (table and full messages) to FILE")
     g.add_argument("--classroom", action="store_true", help="run with the classroom budgets, not test mode")
-    g.add_argument("--timeout", type=_seconds, metavar="SECONDS", help=TIMEOUT_HELP)
+    g.add_argument("--timeout", type=number_between("timeout in seconds", 0.0, float("inf")), metavar="SECONDS", help=TIMEOUT_HELP)
     g.set_defaults(run=_grade)
     c = commands.add_parser("clean", help="strip outputs and execution counts from notebooks in place")
     c.add_argument("notebooks", nargs="+")

@@ -56,7 +56,7 @@ from ..tasks.vector import VectorManifoldEnv, supports_vector
 from .evaluate import rollout_vector
 from .folders import checked_dir, locked
 from .logs import ResourceMeter
-from .train import RunSpec, Trainer, TrainResult, _progress, diverged, vector_eval_env
+from .train import RunSpec, Trainer, TrainResult, _progress, diverged, epoch_row, fit, learn_phase, vector_eval_env
 
 __all__ = ["BatchedDDPG", "Lockstep", "check_alike", "check_seeds", "lockstep_config", "train_lockstep"]
 
@@ -271,9 +271,8 @@ class Lockstep:
                 obs[done] = envs.reset(options={"reset_mask": done})[0][done]
                 for k in np.flatnonzero(done):
                     agents[k].noise.reset()
-            if learn and t % cfg.steps_per_fit == 0 and batched.ready():
-                for _ in range(cfg.steps_per_fit):
-                    batched.update()
+            if learn:
+                fit(batched, t, cfg.steps_per_fit)
             if t % 250 == 0 or t == steps:
                 bar.update(t - bar.n)
         bar.close()
@@ -319,15 +318,11 @@ class Lockstep:
         One log row per seed, as ``Trainer.run_epoch`` writes it; the machine columns (wall time,
         CPU, memory) are those of the whole lockstep epoch.
         """
-        cfg = self.config
         self.epoch = epoch  # for error messages
         self.meter.start()
         t0 = time.perf_counter()
-        if epoch == 0:
-            if cfg.warmup:
-                self.collect(cfg.warmup, learn=False, desc="warm-up")
-        else:
-            self.collect(cfg.steps_per_epoch, learn=True, desc=f"epoch {epoch}")
+        learn_phase(self, epoch, self.config)
+        if epoch > 0:
             self.batched.write_back()
             for agent, finite in zip(self.batched.agents, self.batched.parameters_finite()):
                 if not finite:
@@ -336,14 +331,8 @@ class Lockstep:
         metrics = self.evaluate()
         t2 = time.perf_counter()
         machine = self.meter.stop()
-        rows = []
-        for trainer, result in zip(self.trainers, metrics):
-            losses = {k: float(v) for k, v in trainer.agent.last_losses.items()}
-            rows.append({"epoch": epoch, **result.summary(), "env_steps": trainer.env_steps,
-                         "updates": trainer.agent.updates, "critic_loss": losses.get("critic"),
-                         "actor_loss": losses.get("actor"), **machine, "train_time_s": t1 - t0,
-                         "eval_time_s": t2 - t1, "outcomes": result.outcomes})
-        return rows
+        return [epoch_row(epoch, result, trainer, machine, (t0, t1, t2))
+                for trainer, result in zip(self.trainers, metrics)]
 
 
 class _EnvLoop:

@@ -86,6 +86,40 @@ def diverged(epoch: int, seed: int | None = None) -> ValueError:
     return ValueError(f"training diverged at epoch {epoch}{which} (non-finite parameters); lower the learning rate")
 
 
+def fit(learner, t: int, steps_per_fit: int) -> None:
+    """Algorithm 4.3, line 19: after every ``steps_per_fit`` env steps (``t`` counts them), as many
+    updates of the actor-critic from D, once D holds the warm-up. ``learner`` is an agent or the
+    lockstep's :class:`~trikaya_lite.experiment.lockstep.BatchedDDPG` (``ready()``, ``update()``)."""
+    if t % steps_per_fit == 0 and learner.ready():
+        for _ in range(steps_per_fit):
+            learner.update()
+
+
+def learn_phase(runner, epoch: int, config) -> None:
+    """The training half of an epoch (Algorithm 4.1): epoch 0 collects the warm-up without updates,
+    epoch i runs LEARN (Algorithm 4.3), ``steps_per_epoch`` steps each followed by its update.
+
+    ``runner`` is a :class:`Trainer` or a :class:`~trikaya_lite.experiment.lockstep.Lockstep`
+    (anything with ``collect(steps, learn, desc)``).
+    """
+    if epoch == 0:
+        if config.warmup:
+            runner.collect(config.warmup, learn=False, desc="warm-up")
+    else:
+        runner.collect(config.steps_per_epoch, learn=True, desc=f"epoch {epoch}")
+
+
+def epoch_row(epoch: int, metrics, trainer: "Trainer", machine: dict, times: tuple[float, float, float],
+              extra: dict | None = None) -> dict:
+    """One row of ``log.csv``/``log.jsonl``: the evaluation's metrics (Algorithm 4.2), the counters and losses
+    of ``trainer``'s agent, the machine columns and the seconds spent training (t0..t1) and evaluating (t1..t2)."""
+    t0, t1, t2 = times
+    losses = {k: float(v) for k, v in trainer.agent.last_losses.items()}
+    return {"epoch": epoch, **metrics.summary(), **(extra or {}), "env_steps": trainer.env_steps,
+            "updates": trainer.agent.updates, "critic_loss": losses.get("critic"), "actor_loss": losses.get("actor"),
+            **machine, "train_time_s": t1 - t0, "eval_time_s": t2 - t1, "outcomes": metrics.outcomes}
+
+
 def _algo_of(config) -> str:
     return "sac" if isinstance(config, SACConfig) else "ddpg"
 
@@ -194,9 +228,8 @@ class Trainer:
             if terminated or truncated:
                 obs, _ = env.reset()
                 agent.noise.reset()
-            if learn and t % cfg.steps_per_fit == 0 and agent.ready():
-                for _ in range(cfg.steps_per_fit):
-                    agent.update()
+            if learn:
+                fit(agent, t, cfg.steps_per_fit)
             if t % 250 == 0 or t == steps:
                 bar.update(t - bar.n)
         bar.close()
@@ -234,24 +267,15 @@ class Trainer:
         self.epoch = epoch
         self.meter.start()
         t0 = time.perf_counter()
-        if epoch == 0:
-            if cfg.warmup:
-                self.collect(cfg.warmup, learn=False, desc="warm-up")
-        else:
-            self.collect(cfg.steps_per_epoch, learn=True, desc=f"epoch {epoch}")
-            if not self.agent.parameters_finite():
-                raise diverged(epoch)
+        learn_phase(self, epoch, cfg)
+        if epoch > 0 and not self.agent.parameters_finite():
+            raise diverged(epoch)
         t1 = time.perf_counter()
         visited = [] if self.spec.algo == "sac" else None
         metrics = self.evaluate(visited)
         extra = self.entropy_metrics(visited) if visited is not None else {}
         t2 = time.perf_counter()
-        losses = {k: float(v) for k, v in self.agent.last_losses.items()}
-        row = {"epoch": epoch, **metrics.summary(), **extra, "env_steps": self.env_steps,
-               "updates": self.agent.updates, "critic_loss": losses.get("critic"), "actor_loss": losses.get("actor"),
-               **self.meter.stop(), "train_time_s": t1 - t0, "eval_time_s": t2 - t1,
-               "outcomes": metrics.outcomes}
-        return row
+        return epoch_row(epoch, metrics, self, self.meter.stop(), (t0, t1, t2), extra)
 
     def end_epoch(self, row: dict) -> None:
         """Record the row; save rewind, best-J and resume checkpoints (Algorithm 4.1, lines 7 and 12-16)."""
