@@ -336,29 +336,6 @@ def test_the_scripted_strike_scores_and_stays_on_the_manifold(backend):
     assert evaluate(env, policies["striker"], episodes=4, seed=0).J > random.J + 40
 
 
-# ---------------------------------------------------------------------- rendering
-@pytest.mark.parametrize("backend", BACKENDS)
-def test_render_gives_the_3d_view_or_the_top_down_fallback(backend):
-    env = tl.make("iiwa_hit", backend=backend, render_mode="rgb_array", seed=0)
-    frame = env.render()
-    assert frame.shape == (480, 480, 3) and frame.dtype == np.uint8 and frame.std() > 10
-    drawn = env.unwrapped.render_matplotlib()
-    assert drawn.shape == (480, 480, 3) and len(np.unique(drawn.reshape(-1, 3), axis=0)) > 10
-    engine = env.unwrapped.physics.render(320, 240)
-    if backend == "pymunk":
-        assert engine is None and (frame == drawn).all()
-    elif engine is None:
-        pytest.skip("MuJoCo has no headless GL context here (imported before MUJOCO_GL=egl was set?)")
-    else:
-        assert engine.shape == (240, 320, 3) and not (frame == drawn).all()
-        for _ in range(5):
-            env.step(np.ones(5))
-        assert (env.render() != frame).any()   # the arm moved
-        animation = episode_animation(env, zero, engine=True, every=2, max_steps=4)
-        assert "<script" in animation.to_html()
-    env.close()
-
-
 # ---------------------------------------------------------------------- the observation holds what the reward needs
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_after_the_hit_the_reward_is_a_function_of_the_observation(backend):

@@ -400,26 +400,7 @@ def test_goalkeeper_saves_where_doing_nothing_concedes(backend):
     assert all(r.outcome["hit"] for r in keeper) and max(r.c.max() for r in keeper) <= 1e-2
 
 
-# ---------------------------------------------------------------------- rendering
-@pytest.mark.parametrize("backend", BACKENDS)
-def test_render_gives_a_top_down_frame(backend):
-    env = tl.make("planar_hit", backend=backend, render_mode="rgb_array", seed=0)
-    frame = env.render()
-    assert frame.shape == (480, 480, 3) and frame.dtype == np.uint8 and frame.std() > 10
-    drawn = env.unwrapped.render_matplotlib()
-    assert drawn.shape == (480, 480, 3) and len(np.unique(drawn.reshape(-1, 3), axis=0)) > 10
-    engine = env.unwrapped.physics.render(320, 240)
-    if backend == "pymunk":
-        assert engine is None and (frame == drawn).all()
-    elif engine is None:
-        pytest.skip("MuJoCo has no headless GL context here (imported before MUJOCO_GL=egl was set?)")
-    else:
-        assert engine.shape == (240, 320, 3) and not (frame == drawn).all()
-        env.step(np.ones(3))
-        assert (env.render() != frame).any()  # the arm moved
-    env.close()
-
-
+# ---------------------------------------------------------------------- rendering (the frame itself: tests/test_render.py)
 def test_episode_animation_as_html_and_gif(tmp_path):
     env = tl.make("planar_defend", render_mode="rgb_array")
     animation = episode_animation(env, zero, seed=0, every=2, max_steps=6)

@@ -50,7 +50,7 @@ from pathlib import Path
 import numpy as np
 
 from ..agents import DDPG, DDPGConfig
-from ..agents.numpy_update import NumpyDDPGUpdate, actor_forward
+from ..agents.numpy_update import KERNELS, NumpyDDPGUpdate, actor_forward
 from ..metrics import EpisodeRecord, compute_metrics
 from ..tasks.vector import VectorManifoldEnv, supports_vector
 from .evaluate import rollout_vector
@@ -61,7 +61,7 @@ from .train import RunSpec, Trainer, TrainResult, _progress, diverged, epoch_row
 __all__ = ["BatchedDDPG", "Lockstep", "check_alike", "check_seeds", "lockstep_config", "train_lockstep"]
 
 REPLAY_FIELDS = ("obs", "action", "reward", "next_obs", "terminated")
-LOCKSTEP_BACKENDS = ("numpy", "compiled")  # the update backends whose K-agent update lockstep can stack
+LOCKSTEP_BACKENDS = KERNELS  # the update backends whose K-agent update lockstep can stack: NumpyDDPGUpdate's kernels
 
 
 def _spec_without_seed(agent: DDPG) -> dict:

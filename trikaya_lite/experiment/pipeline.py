@@ -245,9 +245,10 @@ def check_lockstep(spec: PipelineSpec) -> None:
     if spec.algo != "ddpg":
         raise ValueError(f"lockstep trains DDPG only (stacked numpy DDPG updates), got algo={spec.algo!r}; "
                          f"run this pipeline without --lockstep")
+    from .lockstep import LOCKSTEP_BACKENDS
     backend = spec.full_config().update_backend
-    if backend not in ("numpy", "compiled"):
-        raise ValueError(f"lockstep needs update_backend='numpy' or 'compiled' (overrides {{'update_backend': "
+    if backend not in LOCKSTEP_BACKENDS:
+        raise ValueError(f"lockstep needs update_backend={' or '.join(map(repr, LOCKSTEP_BACKENDS))} (overrides {{'update_backend': "
                          f"'numpy'}}, --update-backend numpy), got update_backend={backend!r}: the torch update "
                          f"rounds differently, so lockstep could not reproduce it")
 
