@@ -1,4 +1,4 @@
-"""On what scale are the thesis's Circular Track J figures? (issue 18 §3, docs/j_scale.md)
+"""On what scale are the thesis's Circular Track J figures? (Section 5.3, Table 5.5; docs/j_scale.md)
 
     python -m trikaya_lite.experiment.j_scale [--episodes 25] [--seed 54321] [--out docs/j_scale.md] [--json F]
 

@@ -307,7 +307,7 @@ def _critic_pruned(folder: Path, main: Path) -> tuple[list[str], str]:
     return [*lines, ""], "**Critic pruned too** (Table 5.1 read literally): " + "; ".join(glance) + "."
 
 
-# ---------------------------------------------------------------------- Chapter 5's further claims (issue 18 §3)
+# ---------------------------------------------------------------------- Chapter 5's further claims (Sections 5.2-5.7)
 DYNAMICS_INTRO = (
     "Section 5.2.1.1 reads the learning curves for *sample efficiency* (the ticket reaches its plateau earlier: "
     "\"well before epoch 20\" on the Circular Track, Full later) and *convergence stability* (a steadier late "
