@@ -86,6 +86,31 @@ def test_report_only_runs_nothing_and_reports_the_complete_seeds(tiny_sweep, tmp
     assert report["spec"]["seeds"] == [0] and "reference_policies" in report
 
 
+def test_a_fresh_machine_reports_from_the_seed_whose_checkpoints_are_here(tiny_sweep, tmp_path, capsys):
+    """Committed runs carry logs only: the report describes the first seed with checkpoints; with none, the
+    sweep says which cell it could not report and why, and still writes its summary."""
+    import shutil
+    _, sweep, _ = tiny_sweep
+    out = tmp_path / "out"
+    shutil.copytree(f"{sweep.out}/{CELL}", out / CELL)
+    for ckpt in (out / CELL / "seed_0").glob("*/checkpoints"):
+        shutil.rmtree(ckpt)  # seed 0 as a fresh clone has it
+    (out / CELL / "summary.json").unlink()
+    again = load_sweep({**sweep.to_dict(), "out": str(out)})
+    run_sweep(again, workers=1, quiet=True, report_only=True)
+    report = json.loads((out / CELL / "summary.json").read_text())
+    assert report["agent_seed"] == 1 and report["spec"]["seeds"] == [0, 1]
+    for ckpt in (out / CELL / "seed_1").glob("*/checkpoints"):
+        shutil.rmtree(ckpt)
+    (out / CELL / "summary.json").unlink()
+    capsys.readouterr()
+    summary = run_sweep(again, workers=1, quiet=False, report_only=True)
+    printed = capsys.readouterr()
+    assert f"report of {CELL} not written: no seed [0, 1]" in printed.out + printed.err
+    assert not (out / CELL / "summary.json").exists() and summary["cells"][CELL]["complete_seeds"] == [0, 1]
+    assert (out / "sweep_summary.json").exists()
+
+
 def _git(repo, *args) -> str:
     import subprocess
     return subprocess.run(["git", *args], cwd=repo, check=True, capture_output=True, text=True).stdout

@@ -17,7 +17,7 @@ from .. import make, pruning
 from .analysis import (BRANCH_COLOURS, BRANCH_LABELS, BRANCHES, box_stats, branch_logs, epoch_seconds,
                        reduction_percent, relative_speed_up, run_resources, trained_rows)
 from .evaluate import evaluate
-from .train import load_run_agent
+from .train import latest_state, load_run_agent
 
 __all__ = ["branch_summary", "dead_units", "reference_table", "write_report", "moving_average"]
 # The branches, their labels and every statistic of a branch's logs live in .analysis; this module lays them out.
@@ -95,12 +95,33 @@ def reference_table(task: str, backend: str, csm: bool, episodes: int, seed: int
             for name, policy in env.task.reference_policies(env).items()}
 
 
+def seed_with_agents(out: Path, seeds, branches) -> int:
+    """The first of ``seeds`` whose runs of every branch have their checkpoints in ``out``.
+
+    The sizes, parameter counts and dead units of a report describe that seed's agents. A sweep
+    commits logs, not checkpoints, so on another machine a seed trained elsewhere has none; a
+    ValueError says so when no seed has them.
+    """
+    for seed in seeds:
+        if all(latest_state(out / f"seed_{seed}" / b) is not None for b in branches):
+            return seed
+    raise ValueError(f"no seed {list(seeds)} of {out} has the checkpoints of every branch on this machine (a "
+                     f"committed run carries its logs only): the report's sizes and dead units need one seed's "
+                     f"agents; train one seed here, or keep the report written where they were trained")
+
+
 def write_report(out: str | Path, spec) -> dict:
-    """``summary.json``, ``summary.md`` and ``figures/*.png`` for a finished pipeline folder."""
+    """``summary.json``, ``summary.md`` and ``figures/*.png`` for a finished pipeline folder.
+
+    Sizes, parameters and dead units are those of the agents of one seed (``agent_seed``,
+    :func:`seed_with_agents`); the statistics cover all ``spec.seeds``.
+    """
     out = Path(out)
     logs = {b: list(per_seed.values()) for b, per_seed in branch_logs(out, spec.seeds).items()}
-    agents = {b: load_run_agent(out / f"seed_{spec.seeds[0]}" / b, "last") for b in logs}
-    summary = {"spec": spec.to_dict(), "branches": {b: branch_summary(logs[b], agents[b]) for b in logs}}
+    agent_seed = seed_with_agents(out, spec.seeds, logs)
+    agents = {b: load_run_agent(out / f"seed_{agent_seed}" / b, "last") for b in logs}
+    summary = {"spec": spec.to_dict(), "agent_seed": agent_seed,
+               "branches": {b: branch_summary(logs[b], agents[b]) for b in logs}}
     full_time = summary["branches"]["full"]["time_per_epoch_s"]
     for b in logs:
         row = summary["branches"][b]
@@ -162,7 +183,9 @@ def markdown(summary: dict) -> str:
     lines += ["", "Reference policies on the same start states:", "", "| policy | J | R | C_max |", "|---|---|---|---|"]
     for name, m in summary["reference_policies"].items():
         lines.append(f"| {name} | {m['J']:.2f} | {m['R']:.1f} | {m['C_max']:.2e} |")
-    lines += ["", "Dead-unit diagnostic of the small networks (units never active on visited states):", ""]
+    seed = summary.get("agent_seed", summary["spec"]["seeds"][0])
+    lines += ["", f"Hidden sizes, parameters and this diagnostic describe the agents of seed {seed}.", "",
+              "Dead-unit diagnostic of the small networks (units never active on visited states):", ""]
     for key, d in summary["dead_units"].items():
         lines.append(f"- {BRANCH_LABELS[key]}: dead units {d['dead_units']}, action std {d['action_std']:.3g}, "
                      f"constant policy: {d['constant_policy']}, saturated {100 * d['saturated_fraction']:.0f}%")

@@ -467,7 +467,11 @@ def _run_locked(sweep: SweepSpec, out: Path, cells: dict, workers: int | None, r
         for name, spec in cells.items():
             done_seeds = tuple(s for s in spec.seeds if run_is_complete(spec, out / name, s))
             if done_seeds and _report_stale(out / name, done_seeds):
-                write_report(out / name, replace(spec, seeds=done_seeds))
+                try:
+                    write_report(out / name, replace(spec, seeds=done_seeds))
+                except ValueError as error:  # e.g. no seed's checkpoints here: the other cells' reports still come
+                    log(f"report of {name} not written: {error}")
+                    continue
                 if commit:
                     git_commit(commit_paths(out, name), f"sweep {out.name}: {name} report", log)
     if commit:
