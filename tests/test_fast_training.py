@@ -217,19 +217,20 @@ def test_a_checkpoint_of_one_backend_continues_on_the_other(source, target):
     torch.testing.assert_close(params(loaded), params(saved), atol=1e-6, rtol=1e-5)
 
 
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
 @pytest.mark.parametrize("hidden, action_dim", [((1, 1), 2), ((9, 9), 1), ((100, 100), 3)])
-def test_numpy_exploration_forward_equals_the_torch_actor(hidden, action_dim):
-    """DDPG.explore on the numpy backend: its numpy forward pass is the torch actor's pi(s) to 1e-6 (Eq. 4.10)."""
-    config = DDPGConfig(hidden=hidden, update_backend="numpy", noise_sigma=0.3)
+def test_numpy_exploration_forward_equals_the_torch_actor(hidden, action_dim, backend):
+    """DDPG.explore on the numpy and compiled backends: its forward pass is the torch actor's pi(s) to 1e-6
+    (Eq. 4.10), with the masks set after the agent was built, and the noise and clip of Algorithm 4.3, line 9."""
+    config = DDPGConfig(hidden=hidden, update_backend=backend, noise_sigma=0.3)
     agent = DDPG(4, action_dim, -2 * np.ones(4), 2 * np.ones(4), config, seed=3, action_scale=2.0)
     agent.actor.set_row_masks([1] * (hidden[0] - 1) + [0] if hidden[0] > 1 else [1], [1] * hidden[1])
     rng = np.random.default_rng(0)
+    twin = copy.deepcopy(agent)  # same noise stream: explore = clip(pi(s) + eps) with the same eps
     for obs in rng.uniform(-3, 3, (50, 4)):  # also beyond the bounds, where tanh saturates
         np.testing.assert_allclose(agent._numpy_update.policy(obs), agent.act(obs), rtol=0, atol=1e-6)
-    twin = copy.deepcopy(agent)  # same noise stream: explore = clip(pi(s) + eps) with the same eps
-    obs = rng.uniform(-2, 2, 4)
-    expected = np.clip(twin.act(obs) + twin.noise(), -2.0, 2.0)
-    np.testing.assert_allclose(agent.explore(obs), expected, rtol=0, atol=1e-6)
+        expected = np.clip(twin.act(obs) + twin.noise(), -2.0, 2.0)
+        np.testing.assert_allclose(agent.explore(obs), expected, rtol=0, atol=1e-6)
     with pytest.raises(ValueError, match="finite vector of shape"):
         agent.explore(np.array([0.0, np.nan, 0.0, 0.0]))
 

@@ -32,7 +32,7 @@ import time
 import numpy as np
 from numba import njit
 
-__all__ = ["compile_kernel", "ddpg_update_kernel", "update_compiled"]
+__all__ = ["compile_kernel", "ddpg_update_kernel", "explore_kernel", "update_compiled"]
 
 
 @njit(cache=True)
@@ -299,6 +299,34 @@ def ddpg_update_kernel(online, targets, actor_grad, critic_grad, actor_m, actor_
     return losses
 
 
+@njit(cache=True)
+def explore_kernel(online, actor_m1, actor_m2, obs, noise, centre, half_range, shape, scale, out):
+    """Behaviour actions clip(pi_theta_k(s_k) + eps_k, -sc_a, sc_a) of K agents (Algorithm 4.3, line 9).
+
+    ``online`` [K, P] as in :func:`ddpg_update_kernel` (each actor's parameters first), ``obs`` [K, d]
+    raw float32 (row k is agent k's observation), ``noise`` [K, a] float64 (eps_k, drawn by the
+    caller), ``out`` [K, a] float64, ``scale`` sc_a (float64). pi is Eq. 4.10 after P_minmax
+    (:func:`_normalise`, :func:`_policy`), computed in float32 like the update's forward pass; the
+    sum with the noise and the clip are float64, as numpy's ``np.clip(policy + noise, -sc_a, sc_a)``.
+    """
+    K, d, a, na1, na2 = obs.shape[0], shape[0], shape[1], shape[2], shape[3]
+    n_actor = d * na1 + na1 + na1 * na2 + na2 + na2 * a + a
+    s = np.empty((1, d), np.float32)
+    z1, x2 = np.empty((1, na1), np.float32), np.empty((1, na1), np.float32)
+    z2, h2 = np.empty((1, na2), np.float32), np.empty((1, na2), np.float32)
+    pre, squashed, alpha = np.empty((1, a), np.float32), np.empty((1, a), np.float32), np.empty((1, a), np.float32)
+    no_extra = np.empty((1, 0), np.float32)
+    sc = np.float32(scale)
+    for k in range(K):
+        _normalise(obs[k:k + 1], centre, half_range, s, 0)
+        _policy(online[k, :n_actor], s, no_extra, actor_m1[k], actor_m2[k], na2, z1, x2, z2, h2, pre, squashed,
+                alpha, sc)
+        for j in range(a):
+            v = np.float64(alpha[0, j]) + noise[k, j]
+            out[k, j] = min(max(v, -scale), scale)
+    return out
+
+
 def compile_kernel() -> float:
     """Compile :func:`ddpg_update_kernel` now (or load it from numba's cache), once per process; the seconds taken.
 
@@ -306,7 +334,7 @@ def compile_kernel() -> float:
     compilation never lands inside a timed epoch. One call on a [1, 1] problem compiles the kernel
     for every size: the compiled code depends on the arrays' types, not their shapes.
     """
-    if ddpg_update_kernel.signatures:
+    if ddpg_update_kernel.signatures and explore_kernel.signatures:
         return 0.0
     start = time.perf_counter()
     K, B, N, d, a = 1, 2, 3, 1, 1
@@ -320,6 +348,9 @@ def compile_kernel() -> float:
                        np.zeros((K, B), np.int64), np.zeros(d, f32), np.ones(d, f32),
                        np.array([d, a, 1, 1, 1, 1, 2], np.int64), 1, 1, np.array([0.99, 1e-3, 1e-3, 1e-3, 0.0, 1.0]),
                        np.zeros((K, 2)))
+    explore_kernel(np.zeros((K, n_actor + n_critic), f32), np.ones((K, 1), f32), np.ones((K, 1), f32),
+                   np.zeros((K, d), f32), np.zeros((K, a)), np.zeros(d, f32), np.ones(d, f32),
+                   np.array([d, a, 1, 1, 1, 1, 2], np.int64), 1.0, np.zeros((K, a)))
     return time.perf_counter() - start
 
 

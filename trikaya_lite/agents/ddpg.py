@@ -185,15 +185,13 @@ class DDPG(ActorCriticAgent):
     def explore(self, obs) -> np.ndarray:
         """Behaviour action alpha_k = clip(pi(s_k) + eps_k) (Algorithm 4.3, line 9).
 
-        With ``update_backend='numpy'`` pi(s_k) is the numpy forward pass of Eq. 4.10
-        (:meth:`NumpyDDPGUpdate.policy`, the one lockstep uses), which equals :meth:`act` to ~1e-6
-        (float32 rounding) at a tenth of torch's per-call cost; with 'torch' it is :meth:`act`.
+        With ``update_backend='numpy'`` or 'compiled' it is :meth:`NumpyDDPGUpdate.explore` (the call
+        lockstep makes): the numpy forward pass of Eq. 4.10, or the compiled one, each equal to
+        :meth:`act` to ~1e-6 (float32 rounding) at a fraction of torch's per-call cost; with 'torch' pi is :meth:`act`.
         """
         if self._numpy_update is None:
-            policy = self.act(obs)
-        else:
-            policy = self._numpy_update.policy(self._check_obs(obs))
-        return np.clip(policy + self.noise(), -self.action_scale, self.action_scale)
+            return np.clip(self.act(obs) + self.noise(), -self.action_scale, self.action_scale)
+        return self._numpy_update.explore(self._check_obs(obs)[None], self.noise()[None], self.action_scale)[0]
 
     # ------------------------------------------------------------------ learning
     def bellman_target(self, reward, next_obs_n, terminated) -> torch.Tensor:

@@ -321,6 +321,9 @@ class NumpyDDPGUpdate:
                                first.critic.l2.out_features, first.critic.action_layer], np.int64)
         self.hyper = np.array([cfg.gamma, cfg.tau, cfg.critic_lr, cfg.actor_lr, self.penalty, self.actor.scale])
         self.actor_target, self.critic_target = self.nets["actor_target"], self.nets["critic_target"]
+        if kernel == "compiled":  # what explore() hands the kernel: views, so they follow updates and masks
+            from .compiled_update import explore_kernel
+            self._explore_kernel, self._actor_masks = explore_kernel, (self.actor.m1[:, 0], self.actor.m2[:, 0])
         self.agent = first if share else None
         states = [(a.actor_optim.state_dict(), a.critic_optim.state_dict()) if share else
                   (lambda s: (s["actor_optim"], s["critic_optim"]))(a.state_dict()) for a in agents]
@@ -448,6 +451,19 @@ class NumpyDDPGUpdate:
         p = [np.repeat(q, repeats, axis=0) if repeats > 1 else q for q in net.params]
         m1, m2 = (np.repeat(m[:, 0], repeats, axis=0) for m in (net.m1, net.m2))
         return [p[0], p[2], p[4]], [p[1], p[3], p[5]], m1, m2, net.scale
+
+    def explore(self, obs: np.ndarray, noise: np.ndarray, bound: float) -> np.ndarray:
+        """Behaviour actions clip(pi_theta_k(s_k) + eps_k, -bound, bound) (Algorithm 4.3, line 9), one row per agent.
+
+        ``obs`` [K, d] raw, ``noise`` [K, a]. The numpy kernel computes :meth:`policy`; the compiled one
+        runs the same forward pass as one numba call (``compiled_update.explore_kernel``), which for a
+        tiny actor costs a few microseconds instead of the numpy calls' tens.
+        """
+        if self.kernel == "compiled":
+            noise = np.asarray(noise, dtype=np.float64)
+            return self._explore_kernel(self._online, *self._actor_masks, np.asarray(obs, dtype=np.float32), noise,
+                                        self.centre, self.half_range, self.shape, float(bound), np.empty(noise.shape))
+        return np.clip(self.policy(obs) + noise, -bound, bound)
 
     def policy(self, obs: np.ndarray, repeats: int = 1) -> np.ndarray:
         """alpha = pi_theta_k(s) for rows of observations (Eqs. 3.39, 4.10): agent k acts on rows k r ... k r + r - 1.

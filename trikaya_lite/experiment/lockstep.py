@@ -153,11 +153,10 @@ class BatchedDDPG:
     def explore(self, obs: np.ndarray) -> np.ndarray:
         """Behaviour actions clip(pi_k(s_k) + eps_k) with each seed's own noise (Algorithm 4.3, line 9).
 
-        pi_k(s_k) is :meth:`policy`, the numpy forward pass ``DDPG.explore`` uses on the numpy backend.
+        ``NumpyDDPGUpdate.explore``, the call ``DDPG.explore`` makes on the numpy and compiled backends.
         """
-        scale = self.action_scale
         noise = np.stack([agent.noise() for agent in self.agents])
-        return np.clip(self.policy(obs) + noise, -scale, scale)
+        return self.numpy_update.explore(obs, noise, self.action_scale)
 
     def store(self, obs, action, reward, next_obs, terminated) -> None:
         """Put transition k into replay buffer k (Algorithm 4.3, line 19), as ``DDPG.store`` does."""
