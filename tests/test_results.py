@@ -266,3 +266,22 @@ def test_hypothesis_1_pairs_each_csm_off_cell_with_its_task_in_the_main_sweep(tm
     assert "| Circular Track, CSM off, [200, 200], ζ 0.9 |" in section
     assert "| Circular Track, ATACOM on, [100, 100] → Table 5.1 ticket |" in section
     assert "csm_off.yaml --commit" not in page   # not listed as missing once it has runs
+
+
+def test_engine_section_pairs_mujoco_and_pymunk_by_seed_over_the_seeds_both_completed(tmp_path):
+    """MuJoCo cells beside pymunk's: medians over the seeds both sweeps completed, each branch's MuJoCo − pymunk
+    difference judged as parity, and Ticket > Short judged on each engine over those seeds."""
+    main = fake_sweep(tmp_path / "main", KEPT, ([2, 1], [100, 100]), SECONDS, incomplete=(4,))  # seeds 0-3
+    moved = {"full": [j + 1.0 for j in KEPT["full"]], "ticket": KEPT["ticket"],
+             "random_short": [j + 5.0 for j in KEPT["random_short"]]}
+    mujoco = fake_sweep(tmp_path / "mujoco", moved, ([2, 1], [100, 100]), SECONDS, incomplete=(3, 4))  # 0-2
+    page = results.render(main, mujoco=mujoco)
+    # medians over seeds 0-2 only: Full 51, 53, 55 on MuJoCo; 50, 52, 54 on pymunk
+    assert "| Circular Track | [0, 1, 2] | 53.0 / 54.0 / 55.0 | 52.0 / 54.0 / 50.0 |" in page
+    row = next(line for line in page.splitlines() if line.startswith("| Circular Track | +"))
+    full, ticket, short, on_mujoco, on_pymunk = row.split(" | ")[1:6]
+    assert full.startswith("+1.0 [+1.0, +1.0]") and full.endswith("**contradicted (higher)**")
+    assert ticket.endswith("**not contradicted**")  # the same J on every seed: a tie
+    assert short.startswith("+5.0") and short.endswith("**contradicted (higher)**")
+    assert on_mujoco.startswith("-1.0") and on_mujoco.endswith("**contradicted**")  # 54 - 55 on every seed
+    assert on_pymunk.startswith("+4.0") and on_pymunk.rstrip(" |").endswith("**reproduced**")

@@ -492,6 +492,22 @@ def _engines(main: Path, mujoco: Path | None, main_cells: list[tuple]) -> list[s
         pm = (" / ".join(f"{np.median([ref[b]['final_J'][ref_seeds.index(s)] for s in shared]):.1f}" for b in BRANCHES)
               if shared else "—")
         lines.append(f"| {TASK_LABEL[spec.task]} | {shared or seeds} | {mj} | {pm} |")
+    lines += ["", ("Do the engines agree on learning? Per branch, MuJoCo − pymunk final J paired by seed (the same "
+                   "seed gives both engines the same initial networks, noise and start states, so a difference is "
+                   "the engine's), judged as a parity claim; and the page's main claim, Ticket > Random Short, "
+                   "judged on each engine over the same seeds:"), "",
+              "| task | Full: MuJoCo − pymunk | Ticket: MuJoCo − pymunk | Short: MuJoCo − pymunk | "
+              "Ticket > Short on MuJoCo | on pymunk |", "|---|---|---|---|---|---|"]
+    for spec, data, seeds in done:
+        ref, ref_seeds = main_by_task.get(spec.task, (None, []))
+        shared = [s for s in seeds if s in ref_seeds]
+        if not shared:
+            continue
+        mj = {b: [data[b]["final_J"][seeds.index(s)] for s in shared] for b in BRANCHES}
+        pm = {b: [ref[b]["final_J"][ref_seeds.index(s)] for s in shared] for b in BRANCHES}
+        cells = [_diff(*judge(mj[b], pm[b], "parity")) for b in BRANCHES]
+        cells += [_diff(*judge(side["ticket"], side["random_short"], "greater")) for side in (mj, pm)]
+        lines.append(f"| {TASK_LABEL[spec.task]} | " + " | ".join(cells) + " |")
     return [*lines, ""]
 
 
