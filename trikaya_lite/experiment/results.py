@@ -29,12 +29,13 @@ from . import stats
 from .analysis import (BRANCH_LABELS, BRANCHES, MIN_SEEDS, N_BOOT, PLATEAU_FRACTION, cell_data, hypothesis_1, judge,
                        late_window, reduction_percent, relative_speed_up)
 from .presets import preset_config
-from .sweep import complete_cells
+from .sweep import complete_cells, load_sweep, run_is_complete
 
 __all__ = ["THESIS", "main", "render"]
 
 # where trikaya_lite/pretrained/sweeps/*.yaml write, and git keeps each finished run (docs/sweeps.md)
 RESULTS_DIR = Path(__file__).resolve().parent.parent / "pretrained" / "results"
+SWEEP_FILES = RESULTS_DIR.parent / "sweeps"   # the grids the results were (or are to be) run on
 TASK_LABEL = {"circular_track": "Circular Track", "planar_hit": "Planar Hit", "planar_defend": "Planar Defend",
               "iiwa_hit": "IIWA Hit"}
 # The thesis's numbers (Chapter 5): box-plot medians of J, maxima, minutes per epoch (Tables 5.6-5.12).
@@ -613,14 +614,40 @@ def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, s
     lines += [*_thesis_budget(thesis_budget), *_engines(main, mujoco, main_cells)]
     given = {"csm_off": csm_off, "gamma": gamma, "sparsity": sparsity, "sac": sac, "prune_critic": prune_critic}
     missing = [name for name, folder in given.items() if folder is None or not (folder / "sweep.json").is_file()]
+    partial = _partial_cells({**given, "mujoco": mujoco, "thesis_budget": thesis_budget})
+    if missing or partial:
+        lines += ["## Not yet measured with the fixed controller", ""]
     if missing:
-        lines += ["## Not yet measured with the fixed controller", "",
-                  ("These sweeps have no committed runs yet, so the page has no section for them. Their earlier figures "
-                   "came from the controller whose slack flipped α's meaning (docs/learning.md) and were removed "
-                   "rather than shown beside the new ones; git history keeps them. Each resumes where it stops:"), "",
+        lines += [("These sweeps have no committed runs yet, so the page has no section for them. Their earlier "
+                   "figures came from the controller whose slack flipped α's meaning (docs/learning.md) and were "
+                   "removed rather than shown beside the new ones; git history keeps them. Each resumes where it "
+                   "stops:"), "",
                   *(f"- `python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/{name}.yaml --commit`"
                     for name in missing), ""]
+    if partial:
+        lines += ["Started sweeps whose cells are not all complete (the sections above use the complete seeds):", "",
+                  *partial, ""]
     return "\n".join(lines) + "\n"
+
+
+def _partial_cells(folders: dict) -> list[str]:
+    """One line per cell of a started sweep with fewer complete seeds than its sweep file asks for.
+
+    The grid is the sweep file's (``pretrained/sweeps/<name>.yaml``), not the folder's ``sweep.json``:
+    a sweep started on part of its grid records only that part.
+    """
+    lines = []
+    for name, folder in folders.items():
+        grid = SWEEP_FILES / f"{name}.yaml"
+        if folder is None or not (folder / "sweep.json").is_file() or not grid.is_file():
+            continue
+        for cell, spec in load_sweep(grid).cells().items():
+            seeds = [s for s in spec.seeds if run_is_complete(spec, folder / cell, s)]
+            if len(seeds) < len(spec.seeds):
+                lines.append(f"- `{name}`, {cell}: {len(seeds)} of {len(spec.seeds)} seeds complete "
+                             f"(`python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/{name}.yaml --commit` "
+                             f"resumes)")
+    return lines
 
 
 SWEEPS = ("csm-off", "gamma", "sparsity", "sac", "prune-critic", "thesis-budget", "mujoco")   # besides main
