@@ -285,3 +285,6 @@ def test_engine_section_pairs_mujoco_and_pymunk_by_seed_over_the_seeds_both_comp
     assert short.startswith("+5.0") and short.endswith("**contradicted (higher)**")
     assert on_mujoco.startswith("-1.0") and on_mujoco.endswith("**contradicted**")  # 54 - 55 on every seed
     assert on_pymunk.startswith("+4.0") and on_pymunk.rstrip(" |").endswith("**reproduced**")
+    # both sweeps stopped short of their five seeds: the page lists each cell with its count
+    assert "- `main`, circular_track_csm-on_z0.99: 4 of 5 seeds complete" in page
+    assert "- `mujoco`, circular_track_csm-on_z0.99: 3 of 5 seeds complete" in page

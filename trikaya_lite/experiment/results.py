@@ -614,7 +614,7 @@ def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, s
     lines += [*_thesis_budget(thesis_budget), *_engines(main, mujoco, main_cells)]
     given = {"csm_off": csm_off, "gamma": gamma, "sparsity": sparsity, "sac": sac, "prune_critic": prune_critic}
     missing = [name for name, folder in given.items() if folder is None or not (folder / "sweep.json").is_file()]
-    partial = _partial_cells({**given, "mujoco": mujoco, "thesis_budget": thesis_budget})
+    partial = _partial_cells({"main": main, **given, "mujoco": mujoco, "thesis_budget": thesis_budget})
     if missing or partial:
         lines += ["## Not yet measured with the fixed controller", ""]
     if missing:
@@ -631,22 +631,26 @@ def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, s
 
 
 def _partial_cells(folders: dict) -> list[str]:
-    """One line per cell of a started sweep with fewer complete seeds than its sweep file asks for.
+    """One line per cell of a started sweep with fewer complete seeds than the sweep asks for.
 
-    The grid is the sweep file's (``pretrained/sweeps/<name>.yaml``), not the folder's ``sweep.json``:
-    a sweep started on part of its grid records only that part.
+    The cells are those the folder's ``sweep.json`` records and, for a sweep started on part of its
+    grid (it records only that part), the rest of its sweep file's (``pretrained/sweeps/<name>.yaml``)
+    when both use the same preset.
     """
     lines = []
     for name, folder in folders.items():
-        grid = SWEEP_FILES / f"{name}.yaml"
-        if folder is None or not (folder / "sweep.json").is_file() or not grid.is_file():
+        if folder is None or not (folder / "sweep.json").is_file():
             continue
-        for cell, spec in load_sweep(grid).cells().items():
+        recorded = load_sweep(json.loads((folder / "sweep.json").read_text()) | {"out": str(folder)})
+        grid = SWEEP_FILES / f"{name}.yaml"
+        wanted = load_sweep(grid) if grid.is_file() else None
+        cells = {**(wanted.cells() if wanted is not None and wanted.preset == recorded.preset else {}),
+                 **recorded.cells()}
+        for cell, spec in cells.items():
             seeds = [s for s in spec.seeds if run_is_complete(spec, folder / cell, s)]
             if len(seeds) < len(spec.seeds):
                 lines.append(f"- `{name}`, {cell}: {len(seeds)} of {len(spec.seeds)} seeds complete "
-                             f"(`python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/{name}.yaml --commit` "
-                             f"resumes)")
+                             f"(`{name}.yaml` resumes it)")
     return lines
 
 
