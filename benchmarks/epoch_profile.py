@@ -15,7 +15,8 @@ by wrapping the calls it makes (exclusive times: a wrapped call inside another i
     updates            DDPG.update minus the replay sampling inside it (Eqs. 3.10, 3.42-3.45)
     replay sample      ReplayBuffer.sample_indices + the minibatch gather is in updates
     replay store       DDPG.store (checks + ring-buffer write)
-    exploration fwd    DDPG.act / the numpy actor forward used by DDPG.explore (Eq. 4.10)
+    exploration fwd    DDPG.act / the numpy actor forward used by DDPG.explore (Eq. 4.10); on the compiled
+                       backend the one kernel call (forward, + noise, clip: explore_kernel)
     exploration noise  the noise draw + clip (rest of DDPG.explore)
     env physics        Physics.step (pymunk)
     ATACOM             controller.step (Eq. 3.40 and the slack dynamics)
@@ -98,7 +99,9 @@ def profile_epoch(task: str, hidden, critic_hidden, backend: str, steps: int, ep
     p.wrap(agent, "store", "replay store")
     p.wrap(agent, "explore", "exploration noise")
     numpy_update = getattr(agent, "_numpy_update", None)
-    if numpy_update is not None:  # DDPG.explore's numpy forward pass
+    if numpy_update is not None and numpy_update.kernel == "compiled":  # one call: forward, + noise, clip
+        p.wrap(numpy_update, "_explore_kernel", "exploration fwd")
+    elif numpy_update is not None:  # DDPG.explore's numpy forward pass
         p.wrap(numpy_update, "policy", "exploration fwd")
     else:
         p.wrap(agent, "act", "exploration fwd")

@@ -14,7 +14,7 @@ from trikaya_lite.tasks.iiwa_kinematics import IIWA14, inverse_kinematics
 from trikaya_lite.tasks.physics.mujoco_joints import mujoco  # chooses the headless GL backend first
 from trikaya_lite.tasks.planar_hockey import CONTACT_MALLET, CONTACT_SIDE, HOCKEY
 
-from episodes import run, start_from
+from episodes import free_flight, run, start_from
 
 BACKENDS = ["pymunk", "mujoco"]
 BASE = np.array([-1.51, 0.0, -0.1])
@@ -244,15 +244,7 @@ def test_the_mujoco_mallet_stays_flat_on_the_table_under_atacom():
 def test_the_puck_bounces_off_mallet_and_rim_with_the_reference_restitution(backend):
     for puck, vel, axis, bit, e in (((-0.6, 0.0), (-1.0, 0.0), 0, CONTACT_MALLET, 1.0),
                                     ((0.0, 0.3), (0.0, 1.0), 1, CONTACT_SIDE, HOCKEY.restitution_side_rim)):
-        env = tl.make("iiwa_hit", backend=backend)
-        task = env.unwrapped.task
-        env.physics.reset(task.make_state(task.Q0, (*puck, 0.0), (*vel, 0.0)))
-        seen = 0
-        for _ in range(100):
-            state = env.physics.step(np.zeros(6))
-            seen |= state.extra["contacts"]
-            if seen and not state.extra["contacts"]:
-                break
+        seen, state = free_flight("iiwa_hit", backend, puck, vel, max_steps=100)
         assert seen == bit
         assert abs(-state.extra["puck_vel"][axis] / vel[axis] - e) <= 0.05 * e
         assert abs(state.extra["puck_z"]) < 1e-4   # the puck stays on the table

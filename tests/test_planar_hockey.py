@@ -12,7 +12,7 @@ from trikaya_lite.tasks.physics.mujoco_joints import mujoco  # chooses the headl
 from trikaya_lite.tasks.planar_hockey import (CONTACT_FAR_END, CONTACT_MALLET, CONTACT_OWN_END, CONTACT_SIDE, HOCKEY,
                                               PlanarDefend, PlanarHit, apply_table_friction)
 
-from episodes import run, start_from
+from episodes import free_flight, run, start_from
 
 TASKS = ["planar_hit", "planar_defend"]
 BACKENDS = ["pymunk", "mujoco"]
@@ -198,22 +198,6 @@ def test_arm_kinematics_agree_between_backends(csm):
 
 
 # ---------------------------------------------------------------------- puck physics
-def free_flight(backend, puck, vel, steps_after_contact=1):
-    """Move the puck with the arm at rest; return (contact bits seen, velocity once contact has ended)."""
-    env = tl.make("planar_hit", backend=backend)
-    task = env.unwrapped.task
-    env.physics.reset(task.make_state(task.Q0, (*puck, 0.0), (*vel, 0.0)))
-    seen = 0
-    for _ in range(200):
-        state = env.physics.step(np.zeros(3))
-        seen |= state.extra["contacts"]
-        if seen and not state.extra["contacts"]:
-            steps_after_contact -= 1
-            if steps_after_contact == 0:
-                return seen, state.extra["puck_vel"]
-    raise AssertionError("the puck never left the contact")
-
-
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("case", ["side", "far_end", "own_end", "mallet"])
 def test_the_puck_bounces_with_the_reference_restitution(backend, case):
@@ -223,7 +207,8 @@ def test_the_puck_bounces_with_the_reference_restitution(backend, case):
         "far_end": ((0.6, -0.38), (1.0, 0.0), 0, CONTACT_FAR_END, HOCKEY.restitution_end_rim),
         "own_end": ((-0.6, 0.38), (-1.0, 0.0), 0, CONTACT_OWN_END, HOCKEY.restitution_end_rim),
         "mallet": ((-0.6, 0.0), (-1.0, 0.0), 0, CONTACT_MALLET, HOCKEY.restitution_mallet)}[case]
-    seen, after = free_flight(backend, puck, vel)
+    seen, state = free_flight("planar_hit", backend, puck, vel)
+    after = state.extra["puck_vel"]
     assert seen == bit
     measured = -after[axis] / vel[axis]
     assert abs(measured - e) <= 0.1 * e, f"restitution {measured:.4f}, reference {e}"
