@@ -2,10 +2,12 @@
 
     nice -n 10 python benchmarks/lockstep_speed.py            # 1/5 of a thesis epoch per row (minutes)
     nice -n 10 python benchmarks/lockstep_speed.py --full     # whole thesis epochs: 5,000 steps + 25 episodes
+    python benchmarks/lockstep_speed.py --skip-updates --tasks planar_hit iiwa_hit --update-backend compiled
     python benchmarks/lockstep_speed.py --quick               # a smoke run (seconds)
 
 On one pinned core with one torch thread and one BLAS thread, for the Circular Track (pymunk,
-ATACOM), hidden [100, 100], [9, 9] and [1, 1]:
+ATACOM), hidden [100, 100], [9, 9] and [1, 1] (``--tasks``: sections 2 and 3 for other tasks too, at
+[100, 100], their Table 5.1 ticket size and [1, 1]):
   1. microseconds for one DDPG update of K seeds (batch 64 each), five ways: a loop over K torch
      agents, a loop over K numpy agents (agents/numpy_update.py), torch.func (stack_module_state +
      functional_call + vmap of grad), batched torch matmuls (baddbmm on [K, ...] stacks, autograd,
@@ -40,10 +42,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import filled_agent, pin_to_one_core
 
 import trikaya_lite as tl
+from trikaya_lite import pruning
 from trikaya_lite.agents import DDPG
 from trikaya_lite.experiment import RunSpec, Trainer, preset_config
 from trikaya_lite.agents.numpy_update import LAYERS
 from trikaya_lite.experiment.lockstep import BatchedDDPG, Lockstep
+from trikaya_lite.experiment.pipeline import default_sparsity
+from trikaya_lite.tasks import TASKS as TASK_CLASSES
 
 HIDDEN = ((100, 100), (9, 9), (1, 1))
 THESIS_STEPS, THESIS_EPISODES = 5000, 25
@@ -228,14 +233,14 @@ def envs_of(runner, trainers) -> list:
 
 
 def epoch_seconds(hidden, seeds: int, steps: int, episodes: int, backend: str = "numpy", lockstep: bool = True,
-                  scale: float = 1.0):
+                  scale: float = 1.0, task: str = "circular_track"):
     """CPU (train s, eval s, parts), wall s: ``steps`` training steps (x ``scale``) + ``episodes`` episodes.
 
     Training times (and their parts) are scaled by ``scale``, evaluation times are not.
     """
     config = preset_config("thesis", hidden=hidden, warmup=1000, steps_per_epoch=steps, episodes_per_test=episodes,
                            update_backend=backend)
-    trainers = [Trainer(RunSpec(config, seed=seed), None, quiet=True) for seed in range(seeds)]
+    trainers = [Trainer(RunSpec(config, task=task, seed=seed), None, quiet=True) for seed in range(seeds)]
     clock = Clock()
     if lockstep:
         runner = Lockstep(trainers)
@@ -256,48 +261,28 @@ def epoch_seconds(hidden, seeds: int, steps: int, episodes: int, backend: str = 
     return (t1 - t0) * scale, time.thread_time() - t1, parts, wall
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--full", action="store_true", help="whole thesis epochs (5,000 steps + 25 episodes)")
-    parser.add_argument("--quick", action="store_true", help="a smoke run: 200 steps + 1 episode, few repeats")
-    parser.add_argument("--seeds", type=int, default=8, help="K, seeds in lockstep (default %(default)s)")
-    parser.add_argument("--update-backend", choices=("numpy", "compiled"), default="numpy",
-                        help="section 2's update, for the plain seed and the lockstep seeds (default %(default)s)")
-    parser.add_argument("--rounds", type=int, default=3,
-                        help="interleaved repetitions of section 2, the fastest kept (default %(default)s)")
-    args = parser.parse_args()
-    described = pin_to_one_core()
-    torch.set_num_threads(1)
-    if args.quick:
-        steps, episodes, repeats, args.rounds = 200, 2, 20, 1
-    else:
-        steps, episodes, repeats = (THESIS_STEPS if args.full else 1000), THESIS_EPISODES, 300
-    scale = THESIS_STEPS / steps  # training scaled to 5,000 steps; the evaluation is measured whole
-    k = args.seeds
-    print(f"machine: {described}; torch {torch.__version__}, 1 thread; nice {os.nice(0)}; "
-          f"load average at start {os.getloadavg()[0]:.2f}")
-    env = tl.make("circular_track", backend="pymunk", csm=True)
+def task_hidden(task: str) -> tuple:
+    """[100, 100], the task's Table 5.1 ticket size and [1, 1]; the Circular Track (ticket [1, 1]) adds [9, 9]."""
+    if task == "circular_track":
+        return HIDDEN
+    return (100, 100), tuple(pruning.short_hidden(*default_sparsity(task, True))), (1, 1)
 
-    print(f"\n1. one DDPG update of K = {k} seeds (batch 64 each: critic + actor + Polyak, replay draws included), us")
-    names = ("loop torch", "loop numpy", "torch.func vmap", "torch bmm", "numpy batched")
-    print(f"{'hidden':>10} " + " ".join(f"{n:>15}" for n in names) + f" {'1 seed numpy':>13}")
-    for hidden in HIDDEN:
-        costs = update_costs(env, hidden, k, repeats)
-        single = update_costs(env, hidden, 1, repeats)["loop numpy"]
-        print(f"{list(hidden)!s:>10} " + " ".join(f"{costs[n]:>15.0f}" for n in names) + f" {single:>13.0f}")
 
-    print(f"\n2. Circular Track thesis epoch: {steps} steps (1 update each, times scaled x{scale:g} to 5,000) + "
+def section_2_and_3(task: str, hiddens, k: int, steps: int, episodes: int, backend: str, scale: float,
+                    rounds: int) -> None:
+    """Sections 2 and 3 of the module docstring for one task."""
+    print(f"\n2. {task} thesis epoch: {steps} steps (1 update each, times scaled x{scale:g} to 5,000) + "
           f"{episodes} evaluation episodes")
-    backend = args.update_backend
     print(f"{'hidden':>10} {'1 seed torch s':>15} {f'1 seed {backend} s':>15} {f'{k} seeds lockstep s':>20} "
           f"{'ratio':>7} {'target':>7} {f'vs {k} plain runs':>18}   wall s: torch, numpy, lockstep")
     profiles = {}
-    for hidden in HIDDEN:
-        *torch_cpu, _, torch_wall = epoch_seconds(hidden, 1, steps, episodes, "torch", lockstep=False, scale=scale)
+    for hidden in hiddens:
+        *torch_cpu, _, torch_wall = epoch_seconds(hidden, 1, steps, episodes, "torch", lockstep=False, scale=scale,
+                                                  task=task)
         runs = []
-        for _ in range(args.rounds):  # interleaved, so that both see the same neighbours on the core
-            runs.append((epoch_seconds(hidden, 1, steps, episodes, backend, lockstep=False, scale=scale),
-                         epoch_seconds(hidden, k, steps, episodes, backend, scale=scale)))
+        for _ in range(rounds):  # interleaved, so that both see the same neighbours on the core
+            runs.append((epoch_seconds(hidden, 1, steps, episodes, backend, lockstep=False, scale=scale, task=task),
+                         epoch_seconds(hidden, k, steps, episodes, backend, scale=scale, task=task)))
         *plain, plain_wall = min((run[0] for run in runs), key=lambda r: r[0] + r[1])
         *lock, lock_wall = min((run[1] for run in runs), key=lambda r: r[0] + r[1])
         torch_s, numpy_s, lock_s = sum(torch_cpu), sum(plain[:2]), sum(lock[:2])
@@ -323,6 +308,47 @@ def main() -> None:
                 parts.setdefault(name, [0.0, 0.0])[i] = value
         for name, (one, many) in parts.items():
             print(f"{list(hidden)!s:>10} {name:>26} {one:>8.2f} {many:>9.2f} {many / one if one else 0:>5.1f}x")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--full", action="store_true", help="whole thesis epochs (5,000 steps + 25 episodes)")
+    parser.add_argument("--quick", action="store_true", help="a smoke run: 200 steps + 1 episode, few repeats")
+    parser.add_argument("--seeds", type=int, default=8, help="K, seeds in lockstep (default %(default)s)")
+    parser.add_argument("--update-backend", choices=("numpy", "compiled"), default="numpy",
+                        help="section 2's update, for the plain seed and the lockstep seeds (default %(default)s)")
+    parser.add_argument("--tasks", nargs="+", default=["circular_track"], choices=sorted(TASK_CLASSES),
+                        help="section 2's tasks; a task other than the Circular Track adds its Table 5.1 ticket size")
+    parser.add_argument("--skip-updates", action="store_true", help="leave out section 1 (the Circular Track's "
+                        "update costs, five ways)")
+    parser.add_argument("--rounds", type=int, default=3,
+                        help="interleaved repetitions of section 2, the fastest kept (default %(default)s)")
+    args = parser.parse_args()
+    described = pin_to_one_core()
+    torch.set_num_threads(1)
+    if args.quick:
+        steps, episodes, repeats, args.rounds = 200, 2, 20, 1
+    else:
+        steps, episodes, repeats = (THESIS_STEPS if args.full else 1000), THESIS_EPISODES, 300
+    scale = THESIS_STEPS / steps  # training scaled to 5,000 steps; the evaluation is measured whole
+    k = args.seeds
+    print(f"machine: {described}; torch {torch.__version__}, 1 thread; nice {os.nice(0)}; "
+          f"load average at start {os.getloadavg()[0]:.2f}")
+    env = tl.make("circular_track", backend="pymunk", csm=True)
+
+    if not args.skip_updates:
+        print(f"\n1. one DDPG update of K = {k} seeds (batch 64 each: critic + actor + Polyak, replay draws "
+              f"included), us")
+        names = ("loop torch", "loop numpy", "torch.func vmap", "torch bmm", "numpy batched")
+        print(f"{'hidden':>10} " + " ".join(f"{n:>15}" for n in names) + f" {'1 seed numpy':>13}")
+        for hidden in HIDDEN:
+            costs = update_costs(env, hidden, k, repeats)
+            single = update_costs(env, hidden, 1, repeats)["loop numpy"]
+            print(f"{list(hidden)!s:>10} " + " ".join(f"{costs[n]:>15.0f}" for n in names) + f" {single:>13.0f}")
+
+    backend = args.update_backend
+    for task in args.tasks:
+        section_2_and_3(task, task_hidden(task), k, steps, episodes, backend, scale, args.rounds)
     print(f"target (issue 9): {k} seeds in <= {TARGET_RATIO}x the wall time of one seed, for [100, 100] and the "
           f"ticket size; load average at end {os.getloadavg()[0]:.2f}")
 
