@@ -244,3 +244,20 @@ def test_masks_set_after_the_agent_is_built_hold_in_the_numpy_update(backend):
     for _ in range(5):
         agent.update()
     assert (agent.actor.l1.weight.detach() != before).any(dim=1).tolist() == [True, False, True, True, False, True]
+
+
+@pytest.mark.parametrize("hidden, critic_hidden, kernel", [((1, 1), (100, 100), "compiled"), ((9, 9), (9, 9), "compiled"),
+                                                           ((100, 100), (100, 100), "numpy"), ((64, 64), (33, 40), "numpy")])
+def test_auto_backend_is_the_compiled_update_for_small_networks_and_numpy_for_large(hidden, critic_hidden, kernel):
+    """update_backend='auto' resolves by the networks' widths (AUTO_COMPILED_WIDTH) and then is that update, bit for
+    bit: the same parameters after the same updates as an agent configured with the resolved backend."""
+    auto = filled("auto", hidden=hidden, critic_hidden=critic_hidden)
+    chosen = filled(kernel, hidden=hidden, critic_hidden=critic_hidden)
+    assert auto.update_kernel == kernel and auto._numpy_update.kernel == kernel
+    for _ in range(5):
+        auto.update()
+        chosen.update()
+    assert torch.equal(params(auto), params(chosen))
+    actor, critic = auto.actor.sliced([0], [0]), auto.critic  # a ticket installed later: re-resolved
+    auto.set_networks(actor, critic)
+    assert auto.update_kernel == "compiled"

@@ -251,11 +251,13 @@ def test_a_diverging_seed_in_lockstep_is_named():
         train_lockstep(config, None, [0, 1], quiet=True)
 
 
-def test_compiled_kernel_in_lockstep_is_its_plain_runs():
-    """With update_backend='compiled' each seed's update is its own loop iteration (no stacked BLAS product), so
-    seeds trained together equal their plain runs: parameters, Adam moments and logs exactly."""
+@pytest.mark.parametrize("backend", ["compiled", "auto"])
+def test_compiled_kernel_in_lockstep_is_its_plain_runs(backend):
+    """With update_backend='compiled' (or 'auto', which takes it for [9, 9] networks) each seed's update is its own
+    loop iteration (no stacked BLAS product), so seeds trained together equal their plain runs: parameters, Adam
+    moments and logs exactly."""
     config = preset_config("test", epochs=1, steps_per_epoch=80, warmup=64, batch_size=32,
-                           update_backend="compiled", hidden=[9, 9])
+                           update_backend=backend, hidden=[9, 9])
     ours = train_lockstep(config, None, [1, 2], task="planar_hit", quiet=True)
     for seed in (1, 2):
         plain = train(config, None, seed=seed, task="planar_hit", quiet=True)

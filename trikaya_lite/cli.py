@@ -91,10 +91,11 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
                    help="critic-only updates before the actor's first step (not in Table 5.2; default 0)")
     p.add_argument("--noise", choices=("gaussian", "ou"), help="exploration noise (default gaussian, sigma 0.2)")
     p.add_argument("--sigma", type=float, help="exploration noise sigma (Table 5.2: 0.2)")
-    p.add_argument("--update-backend", choices=("torch", "numpy", "compiled"),
+    p.add_argument("--update-backend", choices=("torch", "numpy", "compiled", "auto"),
                    help="implementation of the DDPG update: torch (autograd, default), numpy (analytic "
-                        "gradients, same result to ~1e-6, much faster for small networks) or compiled (the "
-                        "numpy update as one numba loop: fastest for tiny tickets)")
+                        "gradients, same result to ~1e-6, much faster for small networks), compiled (the "
+                        "numpy update as one numba loop: fastest for tiny tickets) or auto (compiled for small "
+                        "networks, numpy for large)")
     p.add_argument("--threads", type=_positive_int, default=1, help="torch threads (default %(default)s)")
     p.add_argument("--overwrite", action="store_true", help="delete an existing run in --out and start afresh")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
@@ -167,9 +168,9 @@ def add_pipeline_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--prune-critic", action="store_true", help="prune the critic too (default: actor only)")
     p.add_argument("--algo", default="ddpg", choices=("ddpg", "sac"),
                    help="DDPG (default) or SAC (Appendix A; --prune-critic prunes both twin critics)")
-    p.add_argument("--update-backend", choices=("torch", "numpy", "compiled"),
-                   help="DDPG update in torch (default), numpy (much cheaper for tiny tickets) or compiled "
-                        "(one numba loop: cheaper still)")
+    p.add_argument("--update-backend", choices=("torch", "numpy", "compiled", "auto"),
+                   help="DDPG update in torch (default), numpy (much cheaper for tiny tickets), compiled "
+                        "(one numba loop: cheaper still) or auto (compiled for tickets, numpy for Full)")
     p.add_argument("--seeds", nargs="+", type=_non_negative_int, default=[0], help="seeds (default 0)")
     p.add_argument("--lockstep", action="store_true",
                    help="train each branch's seeds together in one process (DDPG, numpy update: the default "

@@ -34,7 +34,23 @@ from .replay import ReplayBuffer
 __all__ = ["DDPGConfig", "DDPG"]
 
 LEARNING_RATES = (5e-3, 1e-3, 5e-4)  # the set of Table 5.2
-UPDATE_BACKENDS = ("torch", "numpy", "compiled")
+UPDATE_BACKENDS = ("torch", "numpy", "compiled", "auto")
+# 'auto' takes the compiled kernel when the actor or the critic is at most this wide (docs/speed.md: from [1, 1] to
+# [9, 9] it is 5-7x cheaper than numpy's, and with a [100, 100] critic beside a small actor still cheaper), numpy's
+# BLAS otherwise (Full [100, 100]: numpy 1.44 ms per update, compiled 1.60 ms)
+AUTO_COMPILED_WIDTH = 32
+
+
+def resolve_update_backend(backend: str, actor_hidden, critic_hidden) -> str:
+    """The update a config's ``update_backend`` selects for networks of these hidden sizes.
+
+    'auto' is 'compiled' when the actor's or the critic's widest layer has at most
+    ``AUTO_COMPILED_WIDTH`` units (a ticket, a random short network), else 'numpy' (Full, IMP's
+    masked rounds: masks do not shrink the arrays); every other value is itself.
+    """
+    if backend != "auto":
+        return backend
+    return "compiled" if min(max(actor_hidden), max(critic_hidden)) <= AUTO_COMPILED_WIDTH else "numpy"
 
 
 @dataclass
@@ -50,9 +66,11 @@ class DDPGConfig(ActorCriticConfig):
     ``update_backend`` picks the implementation of the update (Eqs. 3.10, 3.42-3.45): 'torch'
     (autograd + ``torch.optim.Adam``), 'numpy' (:mod:`trikaya_lite.agents.numpy_update`: analytic
     gradients, the same Adam; agrees with 'torch' to ~1e-6 per update and is much cheaper for
-    small networks) or 'compiled' (the numpy update's steps as one numba-compiled loop,
+    small networks), 'compiled' (the numpy update's steps as one numba-compiled loop,
     :mod:`trikaya_lite.agents.compiled_update`: for tiny tickets several times cheaper still,
-    for [100, 100] slower than numpy's BLAS). Checkpoints have the same format for all three.
+    for [100, 100] slower than numpy's BLAS) or 'auto' (compiled for small networks, numpy for
+    large ones: :func:`resolve_update_backend`, decided whenever networks are installed).
+    Checkpoints have the same format for all of them.
     """
 
     # optimisation (not in Table 5.2; 0 there)
@@ -126,12 +144,18 @@ class DDPG(ActorCriticAgent):
         self._build_numpy_update()
 
     def _build_numpy_update(self) -> None:
-        """With ``update_backend='numpy'``: the numpy update (K = 1), its Adam state read from the torch optimisers.
+        """With ``update_backend`` 'numpy', 'compiled' (or 'auto' resolving to one): the numpy update (K = 1),
+        its Adam state read from the torch optimisers.
 
         The four networks' parameters become views of one numpy buffer each (values unchanged).
         """
-        backend = self.config.update_backend
+        backend = self.update_kernel
         self._numpy_update = NumpyDDPGUpdate(self, kernel=backend) if backend in ("numpy", "compiled") else None
+
+    @property
+    def update_kernel(self) -> str:
+        """The update this agent's networks get: 'torch', 'numpy' or 'compiled' (``update_backend`` resolved)."""
+        return resolve_update_backend(self.config.update_backend, self.actor.hidden, self.critic.hidden)
 
     def _sync_optimizers(self) -> None:
         """Numpy backend: write its Adam moments and step counts into the torch optimisers' state."""

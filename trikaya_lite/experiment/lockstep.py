@@ -61,7 +61,7 @@ from .train import RunSpec, Trainer, TrainResult, _progress, diverged, epoch_row
 __all__ = ["BatchedDDPG", "Lockstep", "check_alike", "check_seeds", "lockstep_config", "train_lockstep"]
 
 REPLAY_FIELDS = ("obs", "action", "reward", "next_obs", "terminated")
-LOCKSTEP_BACKENDS = KERNELS  # the update backends whose K-agent update lockstep can stack: NumpyDDPGUpdate's kernels
+LOCKSTEP_BACKENDS = (*KERNELS, "auto")  # backends whose K-agent update lockstep can stack: NumpyDDPGUpdate's kernels
 
 
 def _spec_without_seed(agent: DDPG) -> dict:
@@ -110,8 +110,8 @@ class BatchedDDPG:
         updates = {agent.updates for agent in agents}
         if len(updates) != 1:
             raise ValueError(f"lockstep needs agents with one update count, got {sorted(updates)}")
-        # reads each agent's (synchronised) Adam state; the kernel is the config's: numpy or compiled
-        self.numpy_update = NumpyDDPGUpdate(self.agents, kernel=self.config.update_backend)
+        # reads each agent's (synchronised) Adam state; the kernel is the config's (numpy, compiled, auto resolved)
+        self.numpy_update = NumpyDDPGUpdate(self.agents, kernel=first.update_kernel)
         self.updates = updates.pop()
         self.last_losses = [{k: float(v) for k, v in agent.last_losses.items()} for agent in agents]
         self._share_replay()
@@ -367,7 +367,7 @@ def lockstep_config(config: DDPGConfig | str | None = None) -> DDPGConfig:
         raise ValueError(f"lockstep supports DDPG only: {what}")  # noqa: TRY004 - the CLI reports ValueErrors
     if config.update_backend not in LOCKSTEP_BACKENDS:
         raise ValueError(f"lockstep trains with the numpy update (agents/numpy_update.py) batched over seeds, so "
-                         f"config.update_backend must be 'numpy' or 'compiled', got {config.update_backend!r}; "
+                         f"config.update_backend must be one of {LOCKSTEP_BACKENDS}, got {config.update_backend!r}; "
                          f"the torch update rounds differently and a lockstep run could not reproduce it")
     return config
 
