@@ -189,7 +189,7 @@ def test_bad_seeds_are_refused_by_name(seeds, fragment):
 
 
 def test_a_torch_update_config_or_another_algorithm_is_refused():
-    with pytest.raises(ValueError, match="update_backend must be 'numpy' or 'compiled', got 'torch'"):
+    with pytest.raises(ValueError, match=r"update_backend must be one of \('numpy', 'compiled', 'auto'\), got 'torch'"):
         train_lockstep(preset_config("test"), None, [0], quiet=True)
     sac = pytest.importorskip("trikaya_lite.agents.sac")
     with pytest.raises(ValueError, match="lockstep supports DDPG only"):
