@@ -288,3 +288,22 @@ def test_engine_section_pairs_mujoco_and_pymunk_by_seed_over_the_seeds_both_comp
     # both sweeps stopped short of their five seeds: the page lists each cell with its count
     assert "- `main`, circular_track_csm-on_z0.99: 4 of 5 seeds complete" in page
     assert "- `mujoco`, circular_track_csm-on_z0.99: 3 of 5 seeds complete" in page
+
+
+def test_arithmetic_section_names_identical_runs_and_counts_the_differences_rounding_made(tmp_path):
+    """main_auto beside main: Full is the same run (identical, not judged as a difference); a branch that moves by
+    the same amount on every seed is counted as a difference the rounding made; one that moves by noise is not."""
+    main = fake_sweep(tmp_path / "main", KEPT, ([2, 1], [100, 100]), SECONDS)
+    moved = {"full": KEPT["full"], "ticket": [j + e for j, e in zip(KEPT["ticket"], [0.5, -0.5, 0.3, -0.3, 0.0])],
+             "random_short": [j + 3.0 for j in KEPT["random_short"]]}
+    auto = fake_sweep(tmp_path / "main_auto", moved, ([2, 1], [100, 100]), SECONDS)
+    assert "## How robust the verdicts are to arithmetic" not in results.render(main)
+    page = results.render(main, main_auto=auto)
+    section = page[page.index("## How robust the verdicts are to arithmetic"):]
+    row = next(line for line in section.splitlines() if line.startswith("| Circular Track | identical"))
+    full, ticket, short, on_auto, on_numpy = row.split(" | ")[1:6]
+    assert full == "identical on all 5 seeds → **not contradicted**"
+    assert ticket.endswith("**not contradicted**") and short.startswith("+3.0 [+3.0, +3.0]")
+    assert on_auto.startswith("+1.0") and on_auto.endswith("**reproduced**")  # (J + 2 + noise) − (J − 2 + 3)
+    assert on_numpy.startswith("+4.0") and on_numpy.rstrip(" |").endswith("**reproduced**")
+    assert "Of the 2 branch comparisons whose runs differ, 1 finds a difference" in section

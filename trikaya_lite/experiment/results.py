@@ -5,7 +5,7 @@
     python -m trikaya_lite.experiment.results [--out docs/RESULTS.md]
 
 reads the sweeps committed under ``trikaya_lite/pretrained/results/<name>`` (``main``, ``csm_off``, ``gamma``,
-``sparsity``, ``sac``, ``prune_critic``, ``thesis_budget``, ``mujoco``; each written by
+``sparsity``, ``sac``, ``prune_critic``, ``thesis_budget``, ``mujoco``, ``main_auto``; each written by
 ``python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/<name>.yaml --commit``); ``--main DIR``,
 ``--csm-off DIR`` ... point elsewhere.
 
@@ -482,34 +482,77 @@ def _engines(main: Path, mujoco: Path | None, main_cells: list[tuple]) -> list[s
         return [*lines, "", (f"The same cells on MuJoCo (three seeds per task) are not run yet: `{command}`. Until "
                              "then the backends' agreement on learning is assumed, not measured (their agreement "
                              "on single steps is tested: `tests/test_vector_env.py`, `tests/test_iiwa_hit.py`)."), ""]
-    main_by_task = {spec.task: (data, seeds) for spec, data, seeds in main_cells if spec.csm}
-    lines += ["", "Final J on MuJoCo beside pymunk's, median over the same seeds (`" + command + "`):", "",
-              "| task | seeds | MuJoCo: Full / Ticket / Short | pymunk: Full / Ticket / Short |", "|---|---|---|---|"]
+    table, _ = _side_by_side(done, main_cells, ("MuJoCo", "pymunk"), command, (
+        "Do the engines agree on learning? Per branch, MuJoCo − pymunk final J paired by seed (the same "
+        "seed gives both engines the same initial networks, noise and start states, so a difference is "
+        "the engine's), judged as a parity claim; and the page's main claim, Ticket > Random Short, "
+        "judged on each engine over the same seeds:"))
+    return [*lines, "", *table]
+
+
+def _arithmetic(auto: Path | None, main_cells: list[tuple]) -> list[str]:
+    """The main sweep re-run on ``update_backend='auto'`` (``main_auto``) beside the page's numpy runs."""
+    command = "python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/main_auto.yaml --commit"
+    done = _cells(auto) if auto is not None and (auto / "sweep.json").is_file() else []
+    if not done:
+        return []
+    table, verdicts = _side_by_side(done, main_cells, ("auto", "numpy"), command, (
+        "Per branch, auto − numpy final J paired by seed, judged as a parity claim; and Ticket > Random "
+        "Short judged on each over the same seeds:"))
+    moved = sum(v.startswith("contradicted") for v in verdicts)
+    return ["## How robust the verdicts are to arithmetic", "",
+            ("The main sweep ran a second time with `update_backend='auto'`: Full and IMP's rounds on numpy as "
+             "above (so Full is the same run), Ticket and Random Short on the compiled update "
+             "(`agents/compiled_update.py`), which computes the same equations and differs from numpy's only in "
+             "float32 rounding (≈ 1e-7 per update, tested to 1e-6 against torch). Over thousands of updates a "
+             "last-bit difference grows into a different trajectory, as a different seed would. A verdict that "
+             "changes between the two is one that five seeds do not settle."), "", *table,
+            (f"Of the {len(verdicts)} branch comparisons whose runs differ, {moved} "
+             f"{'finds' if moved == 1 else 'find'} a difference (a 95 % CI that excludes 0) that only the "
+             "rounding made" + (": there the bootstrap CI over five seeds is narrower than the spread a last-bit "
+                                "change produces. Read the page's verdicts with that in mind." if moved else ".")),
+            ""]
+
+
+def _cell_key(spec) -> tuple:
+    """What makes two sweeps' cells the same experiment: the task, the sparsity and the manifold."""
+    return spec.task, spec.sparsity, spec.csm
+
+
+def _side_by_side(done: list[tuple], reference: list[tuple], names: tuple[str, str], command: str,
+                  question: str) -> tuple[list[str], list[str]]:
+    """The cells of one sweep (``done``) beside the same cells of another (``reference``), over the seeds both
+    completed: medians per branch; each branch's difference paired by seed, judged as parity; Ticket > Short
+    on each side. ``names`` labels the two sides, e.g. ("MuJoCo", "pymunk"). Returns the lines and the parity
+    verdicts of the branches whose runs are not identical on every seed."""
+    a, b = names
+    ref = {_cell_key(spec): (data, seeds) for spec, data, seeds in reference}
+    lines = [f"Final J on {a} beside {b}, median over the same seeds (`{command}`):", "",
+             f"| task | seeds | {a}: Full / Ticket / Short | {b}: Full / Ticket / Short |", "|---|---|---|---|"]
+    judged, verdicts = [], []
     for spec, data, seeds in done:
-        ref, ref_seeds = main_by_task.get(spec.task, (None, []))
+        ref_data, ref_seeds = ref.get(_cell_key(spec), (None, []))
         shared = [s for s in seeds if s in ref_seeds]
-        mj = " / ".join(f"{np.median([data[b]['final_J'][seeds.index(s)] for s in shared or seeds]):.1f}"
-                        for b in BRANCHES)
-        pm = (" / ".join(f"{np.median([ref[b]['final_J'][ref_seeds.index(s)] for s in shared]):.1f}" for b in BRANCHES)
-              if shared else "—")
-        lines.append(f"| {TASK_LABEL[spec.task]} | {shared or seeds} | {mj} | {pm} |")
-    lines += ["", ("Do the engines agree on learning? Per branch, MuJoCo − pymunk final J paired by seed (the same "
-                   "seed gives both engines the same initial networks, noise and start states, so a difference is "
-                   "the engine's), judged as a parity claim; and the page's main claim, Ticket > Random Short, "
-                   "judged on each engine over the same seeds:"), "",
-              "| task | Full: MuJoCo − pymunk | Ticket: MuJoCo − pymunk | Short: MuJoCo − pymunk | "
-              "Ticket > Short on MuJoCo | on pymunk |", "|---|---|---|---|---|---|"]
-    for spec, data, seeds in done:
-        ref, ref_seeds = main_by_task.get(spec.task, (None, []))
-        shared = [s for s in seeds if s in ref_seeds]
+        ours = {br: [data[br]["final_J"][seeds.index(s)] for s in shared or seeds] for br in BRANCHES}
+        theirs = {br: [ref_data[br]["final_J"][ref_seeds.index(s)] for s in shared] for br in BRANCHES}
+        medians = " / ".join(f"{np.median(ours[br]):.1f}" for br in BRANCHES)
+        ref_medians = " / ".join(f"{np.median(theirs[br]):.1f}" for br in BRANCHES) if shared else "—"
+        lines.append(f"| {TASK_LABEL[spec.task]} | {shared or seeds} | {medians} | {ref_medians} |")
         if not shared:
             continue
-        mj = {b: [data[b]["final_J"][seeds.index(s)] for s in shared] for b in BRANCHES}
-        pm = {b: [ref[b]["final_J"][ref_seeds.index(s)] for s in shared] for b in BRANCHES}
-        cells = [_diff(*judge(mj[b], pm[b], "parity")) for b in BRANCHES]
-        cells += [_diff(*judge(side["ticket"], side["random_short"], "greater")) for side in (mj, pm)]
-        lines.append(f"| {TASK_LABEL[spec.task]} | " + " | ".join(cells) + " |")
-    return [*lines, ""]
+        cells = []
+        for br in BRANCHES:
+            verdict, detail = judge(ours[br], theirs[br], "parity")
+            if ours[br] == theirs[br]:  # the same run on both sides: no difference to judge
+                cells.append(f"identical on all {len(shared)} seeds → **{verdict}**")
+            else:
+                cells.append(_diff(verdict, detail))
+                verdicts.append(verdict)
+        cells += [_diff(*judge(side["ticket"], side["random_short"], "greater")) for side in (ours, theirs)]
+        judged.append(f"| {TASK_LABEL[spec.task]} | " + " | ".join(cells) + " |")
+    return [*lines, "", question, "",
+            f"| task | Full: {a} − {b} | Ticket: {a} − {b} | Short: {a} − {b} | Ticket > Short on {a} | on {b} |",
+            "|---|---|---|---|---|---|", *judged, ""], verdicts
 
 
 def _thesis_budget(folder: Path | None) -> list[str]:
@@ -532,7 +575,7 @@ def _thesis_budget(folder: Path | None) -> list[str]:
 
 def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, sparsity: Path | None = None,
            sac: Path | None = None, prune_critic: Path | None = None, thesis_budget: Path | None = None,
-           mujoco: Path | None = None, machine: str = "") -> str:
+           mujoco: Path | None = None, main_auto: Path | None = None, machine: str = "") -> str:
     """The whole page as markdown."""
     main_cells = _cells(main)
     critic_lines, critic_glance = _critic_pruned(prune_critic, main) if prune_critic is not None else ([], "")
@@ -611,10 +654,11 @@ def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, s
                             "DDPG rows of a task share the evaluation start states, so the DDPG row's reference "
                             "policies hold for the SAC row. Regenerate: `python -m trikaya_lite sweep "
                             "trikaya_lite/pretrained/sweeps/sac.yaml` (it resumes).")
-    lines += [*_thesis_budget(thesis_budget), *_engines(main, mujoco, main_cells)]
+    lines += [*_thesis_budget(thesis_budget), *_engines(main, mujoco, main_cells), *_arithmetic(main_auto, main_cells)]
     given = {"csm_off": csm_off, "gamma": gamma, "sparsity": sparsity, "sac": sac, "prune_critic": prune_critic}
     missing = [name for name, folder in given.items() if folder is None or not (folder / "sweep.json").is_file()]
-    partial = _partial_cells({"main": main, **given, "mujoco": mujoco, "thesis_budget": thesis_budget})
+    partial = _partial_cells({"main": main, **given, "mujoco": mujoco, "thesis_budget": thesis_budget,
+                              "main_auto": main_auto})
     if missing or partial:
         lines += ["## Not yet measured with the fixed controller", ""]
     if missing:
@@ -654,7 +698,7 @@ def _partial_cells(folders: dict) -> list[str]:
     return lines
 
 
-SWEEPS = ("csm-off", "gamma", "sparsity", "sac", "prune-critic", "thesis-budget", "mujoco")   # besides main
+SWEEPS = ("csm-off", "gamma", "sparsity", "sac", "prune-critic", "thesis-budget", "mujoco", "main-auto")   # besides main
 
 
 def main(argv: list[str] | None = None) -> int:
