@@ -307,3 +307,20 @@ def test_arithmetic_section_names_identical_runs_and_counts_the_differences_roun
     assert on_auto.startswith("+1.0") and on_auto.endswith("**reproduced**")  # (J + 2 + noise) − (J − 2 + 3)
     assert on_numpy.startswith("+4.0") and on_numpy.rstrip(" |").endswith("**reproduced**")
     assert "Of the 2 branch comparisons whose runs differ, 1 finds a difference" in section
+
+
+def test_thesis_budget_rows_stand_beside_the_classroom_rows_and_name_their_seeds(tmp_path):
+    """Two of five thesis-budget seeds done: its glance row names them and gives no verdict; the classroom row of
+    the same task keeps its verdicts; the final-J table holds both budgets."""
+    main = fake_sweep(tmp_path / "main", KEPT, ([2, 1], [100, 100]), SECONDS)
+    budget = fake_sweep(tmp_path / "thesis_budget", KEPT, ([2, 1], [100, 100]), SECONDS, incomplete=(2, 3, 4))
+    assert "No run is complete yet" in results.render(main, thesis_budget=tmp_path / "not_started")
+    page = results.render(main, thesis_budget=budget)
+    section = page[page.index("## The thesis's budget"):page.index("## Which engine")]
+    classroom = next(line for line in section.splitlines() if line.startswith("| Circular Track, classroom |"))
+    assert classroom.split(" | ")[1] == "reproduced"   # Ticket = Full + 2 > Short = Full − 2 on all five seeds
+    thesis = next(line for line in section.splitlines() if line.startswith("| Circular Track, thesis budget (seeds"))
+    assert thesis.startswith("| Circular Track, thesis budget (seeds [0, 1]) | too few seeds (2) |")
+    assert "| Circular Track, classroom budget | 5 |" in section
+    assert f"| Circular Track, thesis budget ({preset_config('test').epochs} × " in section
+    assert "- `thesis_budget`, circular_track_csm-on_z0.99: 2 of 5 seeds complete" in page

@@ -182,12 +182,13 @@ CLAIMS = (("Ticket > Random Short, final J", "ticket", "random_short", "final_J"
           ("Ticket steadier late than Full", "full", "ticket", "late_std", "greater"))
 
 
-def _glance(by_task: dict) -> list[str]:
-    """One row per task: the verdict on each judged claim (details in the task's section)."""
+def _glance(rows: dict) -> list[str]:
+    """One row per task (``rows``: its label, or a task name, to its cell data): the verdict on each judged claim
+    (details in the task's section)."""
     lines = ["| task | " + " | ".join(c[0] for c in CLAIMS) + " |", "|---" * (len(CLAIMS) + 1) + "|"]
-    for task, data in by_task.items():
+    for label, data in rows.items():
         verdicts = [judge(data[a][key], data[b][key], claim)[0] for _, a, b, key, claim in CLAIMS]
-        lines.append(f"| {TASK_LABEL[task]} | " + " | ".join(verdicts) + " |")
+        lines.append(f"| {TASK_LABEL.get(label, label)} | " + " | ".join(verdicts) + " |")
     return [*lines, ""]
 
 
@@ -555,22 +556,31 @@ def _side_by_side(done: list[tuple], reference: list[tuple], names: tuple[str, s
             "|---|---|---|---|---|---|", *judged, ""], verdicts
 
 
-def _thesis_budget(folder: Path | None) -> list[str]:
-    """The thesis-budget cells (Table 5.2 as printed), judged as the main rows, with the seeds each rests on."""
+def _thesis_budget(folder: Path | None, classroom: dict) -> list[str]:
+    """The thesis-budget cells (Table 5.2 as printed) beside the classroom cells of the same tasks (``classroom``:
+    task to cell data), judged as the main rows, with the seeds each rests on."""
     command = "python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/thesis_budget.yaml --commit"
     lines = ["## The thesis's budget (Table 5.2 as printed)", "",
-             ("50 epochs × 5,000 steps, 25 test episodes, on the Circular Track and Planar Hit, all three branches. "
+             ("50 epochs × 5,000 steps, 25 test episodes, on the Circular Track and Planar Hit, all three branches, "
+              "Full and IMP on numpy, Ticket and Random Short on the compiled update (`update_backend='auto'`). "
               f"Hours per run: it is committed run by run as it finishes (`{command}` resumes)."), ""]
     started = folder is not None and (folder / "sweep.json").is_file()
-    cells = complete_cells(folder) if started else []
-    done = [(spec, cell_data(cell_dir, seeds), seeds) for _, spec, cell_dir, seeds in cells if seeds]
+    done = _cells(folder) if started else []
     if not done:
         return [*lines, "No run is complete yet; the page gives no thesis-budget verdict.", ""]
-    by_task = {spec.task: data for spec, data, _ in done}
-    seeds = {spec.task: seeds for spec, _, seeds in done}
-    lines += ["Seeds each verdict rests on: " + "; ".join(f"{TASK_LABEL[t]} {s}" for t, s in seeds.items())
-              + f" (below {MIN_SEEDS} seeds no verdict is given).", "", *_glance(by_task)]
-    return lines
+    budget = preset_config(json.loads((folder / "sweep.json").read_text())["preset"])
+    glance, rows = {}, []
+    for spec, data, seeds in done:
+        label = TASK_LABEL[spec.task]
+        if spec.task in classroom:
+            glance[f"{label}, classroom"] = classroom[spec.task]
+            rows.append((f"{label}, classroom budget", classroom[spec.task]))
+        glance[f"{label}, thesis budget (seeds {seeds})"] = data
+        rows.append((f"{label}, thesis budget ({budget.epochs} × {budget.steps_per_epoch:,})", data))
+    lines += [f"Below {MIN_SEEDS} seeds no verdict is given; each row names its seeds.", "", *_glance(glance)]
+    return [*lines, *_two_cells("### Final J per branch, both budgets", rows,
+                                "Each row's reference policies are scored on its own evaluation episodes (25 at "
+                                "the thesis budget, 10 at the classroom's).")]
 
 
 def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, sparsity: Path | None = None,
@@ -654,7 +664,7 @@ def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, s
                             "DDPG rows of a task share the evaluation start states, so the DDPG row's reference "
                             "policies hold for the SAC row. Regenerate: `python -m trikaya_lite sweep "
                             "trikaya_lite/pretrained/sweeps/sac.yaml` (it resumes).")
-    lines += [*_thesis_budget(thesis_budget), *_engines(main, mujoco, main_cells), *_arithmetic(main_auto, main_cells)]
+    lines += [*_thesis_budget(thesis_budget, by_task), *_engines(main, mujoco, main_cells), *_arithmetic(main_auto, main_cells)]
     given = {"csm_off": csm_off, "gamma": gamma, "sparsity": sparsity, "sac": sac, "prune_critic": prune_critic}
     missing = [name for name, folder in given.items() if folder is None or not (folder / "sweep.json").is_file()]
     partial = _partial_cells({"main": main, **given, "mujoco": mujoco, "thesis_budget": thesis_budget,
