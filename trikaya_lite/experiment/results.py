@@ -563,6 +563,9 @@ def _thesis_budget(folder: Path | None, classroom: dict) -> list[str]:
     lines = ["## The thesis's budget (Table 5.2 as printed)", "",
              ("50 epochs × 5,000 steps, 25 test episodes, on the Circular Track and Planar Hit, all three branches, "
               "Full and IMP on numpy, Ticket and Random Short on the compiled update (`update_backend='auto'`). "
+              "Table 5.2 as printed also means τ = 0.001 and no pre-tanh penalty, the two settings the classroom "
+              "preset changes (τ 0.01, penalty 1e-3; `experiment/presets.py`, measured in docs/learning.md), so "
+              "the two budgets differ in those too, not only in length. "
               f"Hours per run: it is committed run by run as it finishes (`{command}` resumes)."), ""]
     started = folder is not None and (folder / "sweep.json").is_file()
     done = _cells(folder) if started else []
