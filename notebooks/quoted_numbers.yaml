@@ -51,6 +51,7 @@
   "55": {thesis: "Fig. 5.5: Full and ticket at the end of training"}
   "20": {thesis: "Fig. 5.5: Random Short's plateau"}
   "180": {thesis: "Table 5.8, relative speed-up of the ticket"}
+  "95": {value: "trikaya_lite.experiment.stats: 100 * inspect.signature(bootstrap_ci).parameters['confidence'].default"}
   "190": {thesis: "Table 5.8, relative speed-up of Random Short"}
   "97": {thesis: "Table 5.8, model-size reduction"}
   "196": {thesis: "Table 5.10, relative speed-up of the ticket"}

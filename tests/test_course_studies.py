@@ -308,3 +308,35 @@ def test_close_reference_lines_are_named_without_overlapping_labels():
                                                     "zero policy"]
     boxes = [t.get_window_extent() for t in texts]
     assert not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1:])
+
+
+# ---------------------------------------------------------------------------------- the same seeds, two runs
+def test_rerun_final_values_reads_both_committed_sweeps_over_their_shared_seeds():
+    from trikaya_lite.experiment.analysis import cell_data
+    from trikaya_lite.experiment.results import RESULTS_DIR
+    runs = studies.rerun_final_values("planar_hit")
+    seeds = runs["seeds"]
+    for name in ("main", "main_auto"):
+        expected = cell_data(RESULTS_DIR / name / "planar_hit_csm-on_z0.97", seeds)
+        for branch in studies.BRANCHES:
+            np.testing.assert_array_equal(runs[name][branch], expected[branch]["final_J"])
+    np.testing.assert_array_equal(runs["main"]["full"], runs["main_auto"]["full"])  # Full is numpy in both
+
+
+def test_rerun_final_values_names_a_missing_sweep_or_task(tmp_path):
+    with pytest.raises(FileNotFoundError):
+        studies.rerun_final_values("planar_hit", sweeps=("main", "no_such_sweep"))
+    with pytest.raises(ValueError, match="'planar_hit'"):
+        studies.rerun_final_values("planar_hit", sweeps=("main", "sparsity"))   # the sparsity sweep: Circular Track
+
+
+def test_plot_paired_gaps_labels_each_run_with_its_verdict():
+    from trikaya_lite.experiment.analysis import judge
+    runs = {"a": {"ticket": np.array([5.0, 6, 7]), "random_short": np.array([1.0, 2, 3])},
+            "b": {"ticket": np.array([1.0, 2, 3]), "random_short": np.array([5.0, 6, 7])}, "seeds": [0, 1, 2]}
+    fig = studies.plot_paired_gaps(runs)
+    ax = fig.axes[0]
+    labels = [t.get_text() for t in ax.get_xticklabels()]
+    assert labels[0].endswith(judge([5, 6, 7], [1, 2, 3], "greater")[0]) and labels[0].endswith("reproduced")
+    assert labels[1].startswith("b\nmean -4.0") and labels[1].endswith("contradicted")
+    np.testing.assert_array_equal(ax.lines[0].get_ydata(), [4.0, -4.0])   # seed 0 in run a, then in run b

@@ -9,7 +9,9 @@
   side (:func:`branch_animation`);
 * notebook 07: one agent in pymunk and in MuJoCo (:func:`backend_comparison`); notebook 08: the constraint
   values along an episode (:func:`constraint_trace`);
-* a live pipeline run with the shipped run's settings (:func:`live_pipeline`).
+* a live pipeline run with the shipped run's settings (:func:`live_pipeline`);
+* how firm a verdict is: the same seeds run twice on two arithmetic paths (:func:`rerun_final_values`,
+  :func:`plot_paired_gaps`).
 
 Logs are ``{branch: {seed: [epoch rows]}}``, as ``pretrained.load_logs`` returns them (row 0 is the
 untrained agent's evaluation); a summary is a pipeline's ``summary.json`` (``pretrained.load_summary``).
@@ -28,8 +30,10 @@ from pathlib import Path
 import numpy as np
 
 from ..experiment.analysis import BRANCH_COLOURS, BRANCH_LABELS, BRANCHES, WHISKER, branch_logs, box_stats, epoch_seconds
-from ..experiment.analysis import compare_boxes, reduction_percent, relative_speed_up
+from ..experiment.analysis import cell_data, compare_boxes, judge, reduction_percent, relative_speed_up
 from ..experiment.report import moving_average
+from ..experiment.results import RESULTS_DIR
+from ..experiment.sweep import complete_cells
 from ..pretrained import make_for
 from .testing import budget, running_as_test
 
@@ -254,6 +258,48 @@ def plot_final_returns(logs, references: dict | None = None, metric: str = "J", 
     draw_references(ax, references, metric)
     ax.set_ylabel(f"final {metric} (last epoch), one dot per seed")
     ax.set_title(title or f"final {metric} per seed", fontsize=9)
+    return fig
+
+
+def rerun_final_values(task: str, sweeps: tuple[str, ...] = ("main", "main_auto"), results_dir=None) -> dict:
+    """Per committed sweep (default: the main sweep on the numpy update and its re-run on
+    ``update_backend='auto'``), the task's final J per branch over the seeds every sweep completed:
+    ``{sweep: {branch: array over seeds}}``, plus ``"seeds"``. Read from ``pretrained/results``."""
+    root = Path(results_dir) if results_dir is not None else RESULTS_DIR
+    cells = {}
+    for name in sweeps:
+        found = [(cell_dir, seeds) for _, spec, cell_dir, seeds in complete_cells(root / name)
+                 if spec.task == task and spec.csm and seeds]
+        if not found:
+            raise ValueError(f"sweep {name!r} under {root} has no complete run of task {task!r}")
+        cells[name] = found[0]
+    seeds = sorted(set.intersection(*(set(s) for _, s in cells.values())))
+    if not seeds:
+        raise ValueError(f"the sweeps {list(sweeps)} share no complete seed of task {task!r}")
+    out = {name: {b: np.array(v["final_J"]) for b, v in cell_data(cell_dir, seeds).items() if b in BRANCHES}
+           for name, (cell_dir, _) in cells.items()}
+    return {**out, "seeds": seeds}
+
+
+def plot_paired_gaps(runs: dict, a: str = "ticket", b: str = "random_short", title: str | None = None):
+    """Each seed's final-J gap a − b in several runs of the same seeds (``runs``: as :func:`rerun_final_values`
+    returns), one line per seed across the runs, with each run's verdict on 'a beats b' (:func:`judge`)."""
+    names = [k for k in runs if k != "seeds"]
+    gaps = np.array([runs[n][a] - runs[n][b] for n in names])     # [run, seed]
+    fig, ax = _figure(6.2, 4.0)
+    x = np.arange(len(names))
+    for k, seed in enumerate(runs["seeds"]):
+        ax.plot(x, gaps[:, k], "o-", alpha=0.7, label=f"seed {seed}")
+    ax.axhline(0.0, color="0.5", lw=1)
+    labels = []
+    for n in names:
+        verdict, detail = judge(list(runs[n][a]), list(runs[n][b]), "greater")
+        lo, hi = detail["ci95"]
+        labels.append(f"{n}\nmean {detail['mean_diff']:+.1f} [{lo:+.1f}, {hi:+.1f}]\n{verdict}")
+    ax.set_xticks(x, labels, fontsize=8)
+    ax.set_ylabel(f"final J: {LABELS.get(a, a)} − {LABELS.get(b, b)}, per seed")
+    ax.legend(fontsize=7, ncols=2)
+    ax.set_title(title or f"{LABELS.get(a, a)} − {LABELS.get(b, b)} in each run of the same seeds", fontsize=9)
     return fig
 
 
