@@ -204,6 +204,21 @@ def test_bootstrap_ci_contains_the_mean_of_a_normal_sample_and_is_reproducible()
     assert lo_i < stats.iqm(sample) < hi_i
 
 
+def test_bootstrap_coverage_falls_short_of_its_nominal_level_with_few_values():
+    """Measured (2,000 trials, seed 0): 0.76 at n = 3, 0.83 at n = 5, 0.90 at n = 10. With 1,000 trials the
+    binomial sd of a coverage near 0.85 is 0.011, so each bound below sits > 4 sd from the measured value (and the
+    nominal-50 % case, measured 0.447, 3 sd below 0.5). The draws are seeded, so the figures repeat on any machine."""
+    three, five, ten = (stats.bootstrap_coverage(n, trials=1000, n_boot=1000) for n in (3, 5, 10))
+    assert three < five < ten < 0.95
+    assert 0.70 < three < 0.82 and 0.78 < five < 0.89 and 0.85 < ten < 0.94
+    # at a nominal 50 % the same shortfall: the interval is narrower, so it holds the mean less often still
+    assert stats.bootstrap_coverage(5, trials=1000, confidence=0.5, n_boot=1000) < 0.5
+    with pytest.raises(ValueError, match="n must be an integer of at least 2, got 1"):
+        stats.bootstrap_coverage(1)
+    with pytest.raises(ValueError, match="trials must be a positive integer, got 0"):
+        stats.bootstrap_coverage(5, trials=0)
+
+
 def test_probability_that_ticket_beats_short_on_constructed_data():
     assert stats.prob_greater([3, 4], [1, 2]) == 1.0
     assert stats.prob_greater([1, 2], [3, 4]) == 0.0

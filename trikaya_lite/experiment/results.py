@@ -20,6 +20,7 @@ evaluation start states) and judged by one rule, :func:`.analysis.judge`; every 
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 from pathlib import Path
 
@@ -510,9 +511,8 @@ def _arithmetic(auto: Path | None, main_cells: list[tuple]) -> list[str]:
              "changes between the two is one that five seeds do not settle."), "", *table,
             (f"Of the {len(verdicts)} branch comparisons whose runs differ, {moved} "
              f"{'finds' if moved == 1 else 'find'} a difference (a 95 % CI that excludes 0) that only the "
-             "rounding made" + (": there the bootstrap CI over five seeds is narrower than the spread a last-bit "
-                                "change produces. Read the page's verdicts with that in mind." if moved else ".")),
-            ""]
+             f"rounding made; with the coverage of five seeds (*How much a verdict says*, above) about "
+             f"{len(verdicts) * (1 - _coverage(5)):.1f} would come out so by chance alone."), ""]
 
 
 def _cell_key(spec) -> tuple:
@@ -586,6 +586,23 @@ def _thesis_budget(folder: Path | None, classroom: dict) -> list[str]:
                                 "the thesis budget, 10 at the classroom's).")]
 
 
+@functools.lru_cache(maxsize=None)
+def _coverage(n: int) -> float:
+    return stats.bootstrap_coverage(n)
+
+
+def _coverage_note() -> str:
+    """How often the page's 95 % intervals hold the truth at its seed counts (:func:`.stats.bootstrap_coverage`)."""
+    three, five = _coverage(3), _coverage(5)
+    return (f"**How much a verdict says.** A percentile bootstrap over few seeds is narrower than its nominal 95 %: "
+            f"on normally distributed values it holds the true mean in {100 * three:.0f} % of samples of three and "
+            f"{100 * five:.0f} % of samples of five (`stats.bootstrap_coverage`, 2,000 simulated samples each). So "
+            "when two branches do not differ, a five-seed claim 'A beats B' comes out **reproduced** about "
+            f"{50 * (1 - five):.0f} % of the time, not 2.5 %, and a parity claim is contradicted about "
+            f"{100 * (1 - five):.0f} % of the time, not 5 %. Read a single verdict as a pointer, and the section *How "
+            "robust the verdicts are to arithmetic* for how much five seeds move.")
+
+
 def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, sparsity: Path | None = None,
            sac: Path | None = None, prune_critic: Path | None = None, thesis_budget: Path | None = None,
            mujoco: Path | None = None, main_auto: Path | None = None, machine: str = "") -> str:
@@ -611,7 +628,7 @@ def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, s
              "to 0.1 % (tiny networks ending at the same saturated policy) are a **tie**: 'A beats B' is then "
              "**contradicted (a tie)** however narrow the CI. Below three seeds no verdict is "
              "given. J uses the task's γ = 0.99 per step, so on the Circular Track it looks only 0.4 s "
-             "ahead: compare every J with the reference policies of the same row."), ""]
+             "ahead: compare every J with the reference policies of the same row."), "", _coverage_note(), ""]
     by_task = {spec.task: data for spec, data, _ in main_cells if spec.csm}
     lines += ["## At a glance", "", *_glance(by_task), *([critic_glance, ""] if critic_glance else []),
               "## Table 5.1 branches on the four tasks (ATACOM on)", ""]

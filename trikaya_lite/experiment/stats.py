@@ -12,7 +12,9 @@ reports, per cell and branch,
   independent samples' means,
 * the probability that one branch beats another, P(X > Y): over all pairs of seeds (the
   Mann-Whitney U statistic divided by n m, ties counted one half), over seeds paired by index, and
-  as the bootstrap probability that the resampled mean of X exceeds that of Y.
+  as the bootstrap probability that the resampled mean of X exceeds that of Y,
+* how often the percentile bootstrap's interval holds the true mean at a given number of seeds
+  (:func:`bootstrap_coverage`): with few seeds it is narrower than its nominal level.
 
 All functions are pure: they take array-likes and return floats; bad input raises ValueError.
 """
@@ -25,6 +27,7 @@ import numpy as np
 __all__ = [
     "as_sample",
     "bootstrap_ci",
+    "bootstrap_coverage",
     "bootstrap_difference_ci",
     "bootstrap_prob_greater",
     "describe",
@@ -104,6 +107,28 @@ def bootstrap_ci(values, statistic: Callable = np.mean, confidence: float = 0.95
     alpha = (1.0 - confidence) / 2.0
     lo, hi = np.percentile(stats, [100 * alpha, 100 * (1 - alpha)])
     return float(lo), float(hi)
+
+
+def bootstrap_coverage(n: int, trials: int = 2000, confidence: float = 0.95, n_boot: int = 2000,
+                       seed: int = 0) -> float:
+    """The fraction of ``trials`` samples of ``n`` standard-normal values whose :func:`bootstrap_ci` of the
+    mean holds the true mean 0: the interval's actual coverage, against its nominal ``confidence``.
+
+    The percentile bootstrap resamples the sample's own spread (the plug-in standard deviation, divisor n)
+    and ignores the t distribution's wider tails at n - 1 degrees of freedom, so with few values it is too
+    narrow: on normal data it covers about three samples in four at n = 3 and five in six at n = 5 for a
+    nominal 95 %.
+    """
+    if not (isinstance(n, (int, np.integer)) and n >= 2):
+        raise ValueError(f"n must be an integer of at least 2, got {n!r}")
+    if not (isinstance(trials, (int, np.integer)) and trials >= 1):
+        raise ValueError(f"trials must be a positive integer, got {trials!r}")
+    rng = np.random.default_rng(seed)
+    held = 0
+    for trial in range(trials):
+        lo, hi = bootstrap_ci(rng.standard_normal(n), np.mean, confidence, n_boot, seed=trial)
+        held += lo <= 0.0 <= hi
+    return held / trials
 
 
 def bootstrap_difference_ci(a, b, confidence: float = 0.95, n_boot: int = 10_000,
