@@ -474,3 +474,14 @@ def test_the_sparsity_plot_shows_the_random_policy_the_cis_and_an_honest_range()
         ci = np.array([stats.describe(f)["ci95_mean"] for f in finals])
         segments = container.lines[2][0].get_segments()             # the error bars: [lo, hi] per zeta
         np.testing.assert_array_equal(np.array([[s[0][1], s[1][1]] for s in segments]), ci)
+
+
+def test_plot_bootstrap_coverage_draws_the_simulated_coverage_against_the_nominal_level():
+    from trikaya_lite.experiment import stats
+    fig = tickets.plot_bootstrap_coverage(ns=(3, 5), trials=200)
+    expected = [stats.bootstrap_coverage(n, trials=200, n_boot=1000) for n in (3, 5)]
+    ax = fig.axes[0]
+    curve, nominal = ax.lines[0], ax.lines[1]
+    np.testing.assert_allclose(curve.get_ydata(), [100 * c for c in expected])
+    assert list(curve.get_xdata()) == [3, 5] and set(nominal.get_ydata()) == {95.0}
+    assert fig.get_label() == f"coverage: n=3 {expected[0]:.3f}, n=5 {expected[1]:.3f}"

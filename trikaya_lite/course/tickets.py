@@ -11,6 +11,7 @@ page prints; deployment itself is :mod:`trikaya_lite.deploy`. What is here:
 * The CSM toggle (Section 5.7, Table 5.4): :func:`csm_toggle_data`, :func:`plot_csm_curves` (Figs.
   5.14-5.15), :func:`plot_csm_toggle` and the verdict on Hypothesis 1 in a sentence,
   :func:`hypothesis_1_verdict` / :func:`csm_verdict`.
+* How often a five-seed interval holds the truth: :func:`plot_bootstrap_coverage`.
 * Deployment figures (Section 4.2.1, Eqs. 4.4-4.5): of ``deploy.deployment_costs``
   (:func:`plot_deployment_costs`) and of measured latencies (:func:`plot_latency`).
 * What a ticket does not save (notebook 10, section 4): :func:`evaluation_step_costs` splits one
@@ -36,8 +37,8 @@ from ..experiment.analysis import BRANCH_COLOURS, BRANCH_LABELS, BRANCHES, MIN_S
 __all__ = ["BRANCHES", "BRANCH_COLOURS", "BRANCH_LABELS", "TABLE_5_4", "actor_parameters",
            "csm_tasks", "csm_toggle_data", "csm_verdict", "default_zeta", "differing_factors",
            "evaluation_step_costs", "hypothesis_1_verdict", "plot_csm_curves", "plot_csm_toggle",
-           "plot_deployment_costs", "plot_evaluation_step_costs", "plot_latency", "plot_sparsity_sweep",
-           "plot_vector_evaluation_speed", "run_design", "sparsity_sweep_data",
+           "plot_bootstrap_coverage", "plot_deployment_costs", "plot_evaluation_step_costs", "plot_latency",
+           "plot_sparsity_sweep", "plot_vector_evaluation_speed", "run_design", "sparsity_sweep_data",
            "sweep_comparison", "sweep_zetas", "vector_evaluation_speed", "zeta_slider"]
 
 METRICS = ("J", "R")
@@ -471,6 +472,28 @@ def differing_factors(task: str = "circular_track") -> dict:
                   "ticket hidden": (on["sizes_text"], off["sizes_text"]), "seeds": (on["seeds"], off["seeds"]),
                   "epochs": (int(on["epochs"][-1]), int(off["epochs"][-1]))}
     return {name: pair for name, pair in candidates.items() if pair[0] != pair[1]}
+
+
+# ---------------------------------------------------------------------------------- how much a verdict says
+def plot_bootstrap_coverage(ns=(3, 4, 5, 6, 8, 10), trials: int = 1000, confidence: float = 0.95):
+    """How often the verdicts' percentile bootstrap interval holds the true mean, per number of seeds n
+    (:func:`~trikaya_lite.experiment.stats.bootstrap_coverage` on normal samples), against its nominal level."""
+    ns = [int(n) for n in ns]
+    coverage = [stats.bootstrap_coverage(n, trials=trials, confidence=confidence, n_boot=1000) for n in ns]
+    fig, ((ax,),) = _figure(1, 1, width=5.6, height=3.6)
+    ax.plot(ns, [100 * c for c in coverage], "o-", color="C0", label="percentile bootstrap (simulated)")
+    ax.axhline(100 * confidence, color="0.4", ls="--", label=f"nominal {100 * confidence:.0f} %")
+    for n, c in zip(ns, coverage):
+        ax.annotate(f"{100 * c:.0f} %", (n, 100 * c), textcoords="offset points", xytext=(0, -12), ha="center",
+                    fontsize=7)
+    ax.set_ylim(100 * min(coverage) - 5, 100)   # room for the labels under the points
+    ax.set_xlabel("seeds n")
+    ax.set_ylabel("intervals that hold the true mean (%)")
+    ax.set_xticks(ns)
+    ax.legend(fontsize=7, loc="lower right")
+    ax.set_title(f"{trials} normal samples per n; the page's verdicts use n = 3 (MuJoCo) and 5", fontsize=9)
+    fig.set_label("coverage: " + ", ".join(f"n={n} {c:.3f}" for n, c in zip(ns, coverage)))
+    return fig
 
 
 # ---------------------------------------------------------------------------------- deployment (notebook 10)
