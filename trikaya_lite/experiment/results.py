@@ -684,7 +684,8 @@ def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, s
                             "DDPG rows of a task share the evaluation start states, so the DDPG row's reference "
                             "policies hold for the SAC row. Regenerate: `python -m trikaya_lite sweep "
                             "trikaya_lite/pretrained/sweeps/sac.yaml` (it resumes).")
-    lines += [*_thesis_budget(thesis_budget, by_task), *_engines(main, mujoco, main_cells), *_arithmetic(main_auto, main_cells)]
+    lines += [*_thesis_budget(thesis_budget, by_task), *_engines(main, mujoco, main_cells),
+              *_arithmetic(main_auto, main_cells)]
     given = {"csm_off": csm_off, "gamma": gamma, "sparsity": sparsity, "sac": sac, "prune_critic": prune_critic}
     missing = [name for name, folder in given.items() if folder is None or not (folder / "sweep.json").is_file()]
     partial = _partial_cells({"main": main, **given, "mujoco": mujoco, "thesis_budget": thesis_budget,
@@ -728,7 +729,8 @@ def _partial_cells(folders: dict) -> list[str]:
     return lines
 
 
-SWEEPS = ("csm-off", "gamma", "sparsity", "sac", "prune-critic", "thesis-budget", "mujoco", "main-auto")   # besides main
+SWEEPS = ("csm-off", "gamma", "sparsity", "sac", "prune-critic", "thesis-budget", "mujoco",   # besides main
+          "main-auto")
 
 
 def main(argv: list[str] | None = None) -> int:
