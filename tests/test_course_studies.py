@@ -323,7 +323,7 @@ def test_rerun_final_values_reads_both_committed_sweeps_over_their_shared_seeds(
     np.testing.assert_array_equal(runs["main"]["full"], runs["main_auto"]["full"])  # Full is numpy in both
 
 
-def test_rerun_final_values_names_a_missing_sweep_or_task(tmp_path):
+def test_rerun_final_values_names_a_missing_sweep_or_task():
     with pytest.raises(FileNotFoundError):
         studies.rerun_final_values("planar_hit", sweeps=("main", "no_such_sweep"))
     with pytest.raises(ValueError, match="'planar_hit'"):
