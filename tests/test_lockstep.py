@@ -265,3 +265,44 @@ def test_compiled_kernel_in_lockstep_is_its_plain_runs(backend):
         assert torch.equal(params(ours[seed].agent), params(plain.agent)), f"seed {seed}"
         assert all(torch.equal(a, b) for a, b in zip(adam_state(ours[seed].agent), adam_state(plain.agent)))
         assert stable(ours[seed].history) == stable(plain.history)
+
+
+# ---------------------------------------------------------------- jobs that share their epochs
+def test_jobs_in_lockstep_share_every_epoch_and_finish_cleanly():
+    """300 times over: a job that finishes right after its last epoch must not break the others' release
+    (breaking the barrier on finishing failed 300 of 300 such runs, and 1 in ~7 real IMP runs under load)."""
+    from trikaya_lite.experiment.lockstep import run_jobs_in_lockstep
+    for _ in range(300):
+        epochs = []
+
+        def job(wait, name):
+            for _ in range(3):
+                wait()
+            return name
+        results = run_jobs_in_lockstep({k: (lambda wait, k=k: job(wait, k)) for k in range(3)},
+                                       lambda: epochs.append(1))
+        assert results == {0: 0, 1: 1, 2: 2} and len(epochs) == 3
+
+
+def test_a_job_that_wants_more_epochs_than_the_others_is_named_not_left_waiting():
+    from trikaya_lite.experiment.lockstep import run_jobs_in_lockstep
+
+    def job(wait, epochs):
+        for _ in range(epochs):
+            wait()
+    with pytest.raises(RuntimeError, match=r"jobs \['long'\] waited for another epoch after jobs \['short'\]"):
+        run_jobs_in_lockstep({"short": lambda wait: job(wait, 1), "long": lambda wait: job(wait, 2)}, lambda: None)
+
+
+def test_a_failing_job_raises_its_own_error_and_releases_the_others():
+    from trikaya_lite.experiment.lockstep import run_jobs_in_lockstep
+
+    def failing(wait):
+        wait()
+        raise ValueError("job 'bad' failed after one epoch")
+
+    def waiting(wait):
+        for _ in range(3):
+            wait()
+    with pytest.raises(ValueError, match="job 'bad' failed"):
+        run_jobs_in_lockstep({"bad": failing, "good": waiting}, lambda: None)

@@ -58,7 +58,8 @@ from .folders import checked_dir, locked
 from .logs import ResourceMeter
 from .train import RunSpec, Trainer, TrainResult, _progress, diverged, epoch_row, fit, learn_phase, vector_eval_env
 
-__all__ = ["BatchedDDPG", "Lockstep", "check_alike", "check_seeds", "lockstep_config", "train_lockstep"]
+__all__ = ["BatchedDDPG", "Lockstep", "check_alike", "check_seeds", "lockstep_config", "run_jobs_in_lockstep",
+           "train_lockstep"]
 
 REPLAY_FIELDS = ("obs", "action", "reward", "next_obs", "terminated")
 LOCKSTEP_BACKENDS = (*KERNELS, "auto")  # backends whose K-agent update lockstep can stack: NumpyDDPGUpdate's kernels
@@ -370,6 +371,52 @@ def lockstep_config(config: DDPGConfig | str | None = None) -> DDPGConfig:
                          f"config.update_backend must be one of {LOCKSTEP_BACKENDS}, got {config.update_backend!r}; "
                          f"the torch update rounds differently and a lockstep run could not reproduce it")
     return config
+
+
+def run_jobs_in_lockstep(jobs: dict, epoch: Callable[[], None]) -> dict:
+    """Run every ``job(wait)`` in a thread of its own; each ``wait()`` is one shared ``epoch()``.
+
+    ``wait()`` blocks until every job has called it; then ``epoch()`` runs once (in the last thread
+    to arrive) and all go on. The jobs must call ``wait`` equally often (IMP of K seeds of one shape
+    does: its stop rule reads unit counts). Returns {key: the job's result}. A job's own error is
+    raised here first (the others then see only a broken barrier); jobs that wait for another epoch
+    after the others finished raise a RuntimeError naming them instead of waiting forever.
+
+    A finishing job does not break the barrier itself: a job just released from its last ``wait``
+    may not have woken yet, and breaking the barrier then would fail it. This thread watches instead.
+    """
+    import threading
+    barrier = threading.Barrier(len(jobs), action=epoch)
+    results, errors, finished = {}, {}, []
+
+    def run(key, job):
+        try:
+            results[key] = job(barrier.wait)
+            finished.append(key)
+        except BaseException as error:  # noqa: BLE001 - re-raised below, in the caller's thread
+            errors[key] = error
+            barrier.abort()  # the others must not wait for a job that has failed
+    threads = {key: threading.Thread(target=run, args=(key, job), daemon=True) for key, job in jobs.items()}
+    for thread in threads.values():
+        thread.start()
+    stranded = []
+    while True:
+        alive = [key for key, thread in threads.items() if thread.is_alive()]
+        if not alive:
+            break
+        if finished and not stranded and barrier.n_waiting == len(alive):
+            stranded = alive  # they wait for an epoch that the finished jobs will never join
+            barrier.abort()
+        threads[alive[0]].join(timeout=0.05)
+    own = [e for e in errors.values() if not isinstance(e, threading.BrokenBarrierError)]
+    if own:
+        raise own[0]
+    if stranded:
+        raise RuntimeError(f"jobs {stranded} waited for another epoch after jobs {finished} had finished: "
+                           f"they called wait() unequally often")
+    if errors:
+        raise next(iter(errors.values()))
+    return results
 
 
 def check_seeds(seeds) -> list[int]:

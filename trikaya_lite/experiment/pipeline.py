@@ -35,6 +35,7 @@ and single products, ~1e-6 otherwise). Lockstep needs DDPG with ``update_backend
 """
 from __future__ import annotations
 
+import functools
 import itertools
 import json
 from dataclasses import asdict, dataclass, field, replace
@@ -265,15 +266,13 @@ def _imp_together(spec: PipelineSpec, agents: dict) -> dict[int, dict]:
     """:func:`find_survivors` by IMP (Algorithm 4.4, lines 9-24) for K seeds, their training epochs in lockstep.
 
     ``agents``: {seed: its best full agent}, all with one update count. Each seed runs
-    :func:`pruning.imp` unchanged in a thread of its own, whose ``train_epoch`` is a barrier: when
-    all K have reached it, one lockstep epoch trains the K agents (rebuilt from the agents each
+    :func:`pruning.imp` unchanged in a thread of its own (:func:`~.lockstep.run_jobs_in_lockstep`),
+    whose ``train_epoch`` waits for the others: when all K have asked, one lockstep epoch trains the K agents (rebuilt from the agents each
     time, since a pruning round changes masks and resets the optimisers), then each thread prunes
     its own agent. The K seeds have one shape, so IMP's stop rule (on unit counts) ends them in the
     same round. Returns {seed: pruning.json's dict}.
     """
-    import threading
-
-    from .lockstep import BatchedDDPG, Lockstep
+    from .lockstep import BatchedDDPG, Lockstep, run_jobs_in_lockstep
     seeds = list(agents)
     trainers = []
     for seed, agent in agents.items():
@@ -286,32 +285,18 @@ def _imp_together(spec: PipelineSpec, agents: dict) -> dict[int, dict]:
     group.collect(config.warmup, learn=False, desc=f"seeds {names}: IMP warm-up")  # no replay loaded
     epochs = itertools.count()
 
-    def train_epoch():  # run by the last thread to reach the barrier, while the others wait
+    def train_epoch():  # one lockstep epoch, run when every seed's IMP asks for it
         group.batched = BatchedDDPG([t.agent for t in trainers])
         round_ = next(epochs) // spec.epochs_between + 1
         group.collect(config.steps_per_epoch, learn=True, desc=f"seeds {names}: pruning round {round_}")
         group.batched.write_back()
-    barrier = threading.Barrier(len(seeds), action=train_epoch)
-    results, errors = {}, {}
 
-    def prune(seed, agent):
-        try:
-            result = pruning.imp(agent, spec.sparsity, spec.rounds, spec.epochs_between, barrier.wait,
-                                 prune_critic=spec.prune_critic, include_bias=spec.include_bias)
-            results[seed] = _found(spec, agent, result.rho_history, result.rounds_run)
-        except BaseException as error:  # noqa: BLE001 - re-raised below, in the caller's thread
-            errors[seed] = error
-        finally:
-            barrier.abort()  # a seed that has finished takes no more epochs: a waiting seed would be a bug
-    threads = [threading.Thread(target=prune, args=(seed, agent), daemon=True) for seed, agent in agents.items()]
-    for thread in threads:
-        thread.start()
-    for thread in threads:
-        thread.join()
-    if errors:  # the real error first: the other threads see only the broken barrier
-        raise next((e for e in errors.values() if not isinstance(e, threading.BrokenBarrierError)),
-                   next(iter(errors.values())))
-    return results
+    def prune(agent, wait_for_epoch):
+        result = pruning.imp(agent, spec.sparsity, spec.rounds, spec.epochs_between, wait_for_epoch,
+                             prune_critic=spec.prune_critic, include_bias=spec.include_bias)
+        return _found(spec, agent, result.rho_history, result.rounds_run)
+    return run_jobs_in_lockstep({seed: functools.partial(prune, agent) for seed, agent in agents.items()},
+                                train_epoch)
 
 
 def run_lockstep(spec: PipelineSpec, out: Path, seeds, quiet: bool = False) -> None:
