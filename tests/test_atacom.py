@@ -187,3 +187,32 @@ def test_bad_alpha_raises(alpha, message):
     atacom.reset([1.0, 0.0], [0.0, 0.0])
     with pytest.raises(ValueError, match=message):
         atacom.acceleration([1.0, 0.0], [0.0, 0.0], alpha)
+
+
+# ---------------------------------------------------------------- the unwrapped LAPACK calls
+# atacom.svd / atacom.det call the gufuncs np.linalg.svd / np.linalg.det call, so they are the same
+# arithmetic on every machine: bit-for-bit equality is portable here.
+@pytest.mark.parametrize("shape", [(1, 3), (2, 3), (6, 9), (9, 3), (4, 2, 3), (5, 6, 9)])
+@pytest.mark.parametrize("full_matrices", [True, False])
+def test_svd_is_numpys_svd_bit_for_bit(shape, full_matrices):
+    from trikaya_lite.atacom import svd
+    a = np.random.default_rng(sum(shape)).normal(size=shape)
+    for ours, numpys in zip(svd(a, full_matrices), np.linalg.svd(a, full_matrices=full_matrices)):
+        assert ours.shape == numpys.shape
+        assert np.array_equal(ours, numpys)
+
+
+@pytest.mark.parametrize("shape", [(3, 3), (9, 9), (7, 4, 4)])
+def test_det_is_numpys_det_bit_for_bit(shape):
+    from trikaya_lite.atacom import det
+    a = np.random.default_rng(shape[-1]).normal(size=shape)
+    assert np.array_equal(det(a), np.linalg.det(a))
+
+
+def test_svd_of_a_non_finite_matrix_raises_as_numpy_does():
+    from trikaya_lite.atacom import svd
+    a = np.array([[1.0, np.nan, 0.0]])
+    with pytest.raises(np.linalg.LinAlgError, match="SVD did not converge"):
+        np.linalg.svd(a)
+    with pytest.raises(np.linalg.LinAlgError, match="SVD did not converge"):
+        svd(a)

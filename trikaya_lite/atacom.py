@@ -18,6 +18,36 @@ from .constraints import ConstraintSet, check_vector
 __all__ = ["Atacom", "SLACK_RULES", "integrate_slack", "rcef", "truncate_acceleration"]
 
 SLACK_RULES = ("canonical", "signed")
+_EPS = float(np.finfo(np.float64).eps)  # the rank tolerance's unit (numpy's matrix_rank rule)
+
+try:  # the LAPACK gufuncs behind np.linalg.svd and np.linalg.det (numpy >= 2.0)
+    from numpy.linalg._umath_linalg import det as _det_gufunc, svd_f as _svd_full, svd_s as _svd_thin
+except ImportError:  # pragma: no cover - older numpy: the public functions
+    _det_gufunc = _svd_full = _svd_thin = None
+
+
+def _svd_did_not_converge(err, flag):
+    raise np.linalg.LinAlgError("SVD did not converge")
+
+
+@np.errstate(call=_svd_did_not_converge, invalid="call", over="ignore", divide="ignore", under="ignore")
+def svd(a: np.ndarray, full_matrices: bool = True):
+    """``np.linalg.svd`` of a float64 matrix or stack: (U, s, Vh), bit for bit the same.
+
+    It calls the LAPACK gufunc ``np.linalg.svd`` calls, under the same error state, without the
+    wrapper's checks and conversions: those cost 2-3 times the decomposition of ATACOM's 1x3 ... 6x9
+    Jacobians. The caller guarantees a float64 array of at least two dimensions.
+    """
+    if _svd_full is None:  # pragma: no cover
+        return np.linalg.svd(a, full_matrices=full_matrices)
+    return (_svd_full if full_matrices else _svd_thin)(a, signature="d->ddd")
+
+
+def det(a: np.ndarray):
+    """``np.linalg.det`` of a float64 square matrix or stack, bit for bit (the same gufunc, unwrapped)."""
+    if _det_gufunc is None:  # pragma: no cover
+        return np.linalg.det(a)
+    return _det_gufunc(a, signature="d->d")
 
 
 def rcef(N: np.ndarray, tol: float = 0.05) -> np.ndarray:
@@ -220,8 +250,8 @@ class Atacom:
         RCEF basis take the single-state function row by row.
         """
         K, m, width = J_c.shape
-        U, s, Vh = np.linalg.svd(J_c)
-        tol = np.finfo(float).eps * max(m, width) * s[:, :1]
+        U, s, Vh = svd(J_c)
+        tol = _EPS * max(m, width) * s[:, :1]
         with np.errstate(divide="ignore", invalid="ignore"):  # rank-deficient rows are redone below
             J_pinv = (Vh[:, :m].transpose(0, 2, 1) / s[:, None, :]) @ U.transpose(0, 2, 1)
             N = self._oriented_batch(Vh[:, m:].transpose(0, 2, 1), J_c)
@@ -235,11 +265,11 @@ class Atacom:
         if k == 1:
             N = null.copy()
         else:
-            W, s, Vh = np.linalg.svd(null.transpose(0, 2, 1) @ self.reference_basis, full_matrices=False)
+            W, s, Vh = svd(null.transpose(0, 2, 1) @ self.reference_basis, full_matrices=False)
             N = null @ (W @ Vh)
             flat = s[:, -1] <= 1e-9
             N[flat] = null[flat, :, :k]
-        flip = np.linalg.det(np.concatenate((J_c, N.transpose(0, 2, 1)), axis=1)) < 0
+        flip = det(np.concatenate((J_c, N.transpose(0, 2, 1)), axis=1)) < 0
         N[flip, :, -1] *= -1.0
         return N
 
@@ -268,9 +298,9 @@ class Atacom:
         """
         m, width = J_c.shape
         k = self.n - self.F
-        U, s, Vh = np.linalg.svd(J_c)
-        tol = np.finfo(float).eps * max(m, width) * (s[0] if s.size else 0.0)
-        rank = int((s > tol).sum())
+        U, s, Vh = svd(J_c)
+        tol = _EPS * max(m, width) * (s[0] if s.size else 0.0)
+        rank = s.size if s.size and s[-1] > tol else int(np.count_nonzero(s > tol))  # s descends
         J_pinv = (Vh[:rank].T / s[:rank]) @ U[:, :rank].T
         null = Vh[rank:].T  # (width, width - rank), orthonormal
         if self.basis_kind == "rcef":
@@ -296,13 +326,13 @@ class Atacom:
         if d == 1 and k == 1:
             N = null
         else:
-            W, s, Vh = np.linalg.svd(null.T @ self.reference_basis, full_matrices=False)
+            W, s, Vh = svd(null.T @ self.reference_basis, full_matrices=False)
             N = null @ (W @ Vh) if s.size and s[-1] > 1e-9 else null[:, :k]
         if d == k:
             square = self._square
             square[:J_c.shape[0]] = J_c
             square[J_c.shape[0]:] = N.T
-            if np.linalg.det(square) < 0:
+            if det(square) < 0:
                 N = N.copy()
                 N[:, -1] *= -1.0
         return N

@@ -4,16 +4,17 @@ What the engine adapters (``physics/pymunk_hockey.py``, ``physics/mujoco_hockey.
 ones) need to know of the table, and nothing of a task: the dimensions and contact coefficients
 (:class:`HockeyModel`), the contact events they report (``CONTACT_*``, bits of
 ``State.extra["contacts"]``) and the table friction applied after each physics step
-(:func:`apply_table_friction`). The tasks (``planar_hockey.py``, ``iiwa_hit.py``) import it too, so
+(:func:`table_friction`). The tasks (``planar_hockey.py``, ``iiwa_hit.py``) import it too, so
 the engines never import a task.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["HockeyModel", "HOCKEY", "apply_table_friction", "GRAVITY", "CONTACT_MALLET", "CONTACT_OWN_END",
+__all__ = ["HockeyModel", "HOCKEY", "apply_table_friction", "table_friction", "GRAVITY", "CONTACT_MALLET", "CONTACT_OWN_END",
            "CONTACT_FAR_END", "CONTACT_SIDE"]
 
 # Contact events a physics adapter reports per control step, as bits of ``State.extra["contacts"]``.
@@ -91,15 +92,22 @@ class HockeyModel:
 HOCKEY = HockeyModel()
 
 
-def apply_table_friction(v: np.ndarray, omega: float, h: float, model: HockeyModel = HOCKEY):
+def table_friction(vx: float, vy: float, omega: float, h: float, model: HockeyModel = HOCKEY):
     """Table friction over one physics step h, the same in both engines (reference facts §1b).
 
     The linear speed drops by mu_table g h and the spin by mu_spin m g h / I, never past zero.
-    Returns (v, omega) as new values.
+    Returns the new (vx, vy, omega) as floats.
     """
-    speed = float(np.hypot(v[0], v[1]))
+    speed = float(np.hypot(vx, vy))
     if speed > 0.0:
-        v = v * (max(speed - model.linear_deceleration * h, 0.0) / speed)
+        scale = max(speed - model.linear_deceleration * h, 0.0) / speed
+        vx, vy = vx * scale, vy * scale
     drop = model.spin_deceleration * h
-    omega = 0.0 if abs(omega) <= drop else omega - np.copysign(drop, omega)
-    return v, omega
+    omega = 0.0 if abs(omega) <= drop else omega - math.copysign(drop, omega)
+    return float(vx), float(vy), float(omega)
+
+
+def apply_table_friction(v: np.ndarray, omega: float, h: float, model: HockeyModel = HOCKEY):
+    """:func:`table_friction` of a velocity array v = (vx, vy): returns (v, omega) as new values."""
+    vx, vy, omega = table_friction(float(v[0]), float(v[1]), omega, h, model)
+    return np.array((vx, vy)), omega

@@ -194,8 +194,8 @@ class _IiwaArm(MalletPosition):
     def mallet_pose(self, q) -> tuple[float, float, float, float]:
         """(x, y, heading, height error f) of the mallet, for the planar engine."""
         self.pose.input[:] = q
-        out = self.pose()
-        return float(out[0]), float(out[1]), float(out[2]), float(out[3])
+        x, y, heading, f = self.pose().tolist()
+        return x, y, heading, f
 
     def reference(self, q, dq, ddq) -> np.ndarray:
         """Positions, velocities and accelerations (27 values) of the 9 DoFs of the arm in MuJoCo.

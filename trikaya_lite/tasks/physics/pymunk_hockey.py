@@ -10,7 +10,7 @@ The rims are static segments whose inner faces lie on the table's edges, with op
 half-width 0.25 for the goals; Chipmunk multiplies the elasticities and frictions of a pair, as
 PyBullet does, so the puck-rim restitution is the reference's 0.9698 (ends) and 0.8468 (sides).
 Table friction is applied to the puck after every step as velocity damping
-(:func:`~trikaya_lite.tasks.hockey_table.apply_table_friction`), the same code as in MuJoCo.
+(:func:`~trikaya_lite.tasks.hockey_table.table_friction`), the same code as in MuJoCo.
 """
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ import pymunk
 
 from ..base import Physics, State
 from ..hockey_table import (CONTACT_FAR_END, CONTACT_MALLET, CONTACT_OWN_END, CONTACT_SIDE, HockeyModel,
-                            apply_table_friction)
+                            table_friction)
 
 _PUCK, _MALLET, _OWN_END, _FAR_END, _SIDE = 1, 2, 3, 4, 5
 _BITS = {_MALLET: CONTACT_MALLET, _OWN_END: CONTACT_OWN_END, _FAR_END: CONTACT_FAR_END, _SIDE: CONTACT_SIDE}
@@ -107,8 +107,8 @@ class PymunkHockey(Physics):
 
     def mallet_pose(self, q: np.ndarray) -> tuple:
         """(x, y, heading) of the mallet at q; the planar arm's mallet turns with link 3 (q1 + q2 + q3)."""
-        p = self.mallet_position(q)
-        return float(p[0]), float(p[1]), float(q.sum())
+        x, y = self.mallet_position(q).tolist()
+        return x, y, float(q.sum())
 
     def drive_mallet(self, pose: tuple, pose_next: tuple, h: float) -> None:
         """Put the kinematic mallet at ``pose``, moving to ``pose_next`` over h (the chord's velocity)."""
@@ -120,24 +120,26 @@ class PymunkHockey(Physics):
     def step(self, ddq: np.ndarray) -> State:
         h, q, dq = self.h, self.q, self.dq
         ddq = np.asarray(ddq, dtype=float)
-        mallet, puck = self.mallet, self.puck
+        ddq_h, ddq_hh = ddq * h, (0.5 * h * h) * ddq  # q_ddot is held over the substeps
+        space, mallet, puck, model, puck_vel = self.space, self.mallet, self.puck, self.model, self._puck_vel
         pose = self.mallet_pose(q)
         self._contacts = 0
         for i in range(self.substeps):
-            q_next = q + dq * h + (0.5 * h * h) * ddq
+            q_next = q + dq * h + ddq_hh
             pose_next = self.mallet_pose(q_next)
             self.drive_mallet(pose, pose_next, h)
-            self.space.step(h)
-            q, dq, pose = q_next, dq + ddq * h, pose_next
-            v, w = apply_table_friction(np.array(puck.velocity), puck.angular_velocity, h, self.model)
-            puck.velocity = (float(v[0]), float(v[1]))
-            puck.angular_velocity = float(w)
-            self._puck_vel[i] = v
+            space.step(h)
+            q, dq, pose = q_next, dq + ddq_h, pose_next
+            vx, vy = puck.velocity
+            vx, vy, w = table_friction(vx, vy, puck.angular_velocity, h, model)
+            puck.velocity = (vx, vy)
+            puck.angular_velocity = w
+            puck_vel[i] = vx, vy
         mallet.position = (pose[0], pose[1])
         self.q, self.dq = q, dq
         pos, vel = puck.position, puck.velocity
         return State(q=q.copy(), dq=dq.copy(), extra={
             "puck": np.array((pos.x, pos.y, puck.angle)),
             "puck_vel": np.array((vel.x, vel.y, puck.angular_velocity)),
-            "puck_vel_substeps": self._puck_vel.copy(),
+            "puck_vel_substeps": puck_vel.copy(),
             "contacts": self._contacts})
