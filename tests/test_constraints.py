@@ -110,3 +110,20 @@ def test_a_set_without_constraints_of_one_kind_works():
     only_g = ConstraintSet(q, g=[q[0] - 1]).evaluate([0.5, 0.0], [1.0, 0.0])
     assert only_g.f.shape == (0,) and only_g.J_f.shape == (0, 2)
     np.testing.assert_allclose(only_g.g, [-0.5])
+
+
+def test_rowwise_function_rows_are_the_single_calls_for_any_row_count():
+    """The map is rebuilt per row count K and kept; each row is the single compiled call, bit for bit
+    (the same generated code per row, so exact equality holds on every machine)."""
+    from trikaya_lite.constraints import CompiledFunction, RowwiseFunction
+    q = ca.SX.sym("q", 3)
+    out = ca.vertcat(ca.sin(q[0]) * q[1] ** 2, ca.exp(q[2]) - q[0] * q[1])
+    single, rows = CompiledFunction("f", q, out), RowwiseFunction("f", q, out)
+    rng = np.random.default_rng(0)
+    for K in (1, 6, 48, 6):
+        x = rng.normal(size=(K, 3))
+        result = rows(x)
+        assert result.shape == (K, 2)
+        for k in range(K):
+            single.input[:] = x[k]
+            assert np.array_equal(result[k], single())

@@ -18,7 +18,7 @@ from typing import Sequence
 import casadi as ca
 import numpy as np
 
-__all__ = ["ConstraintSet", "ConstraintValues", "CompiledFunction", "check_vector"]
+__all__ = ["ConstraintSet", "ConstraintValues", "CompiledFunction", "RowwiseFunction", "check_vector"]
 
 
 def check_vector(name: str, value, size: int) -> np.ndarray:
@@ -94,6 +94,26 @@ class CompiledFunction:
         return self.output
 
 
+class RowwiseFunction:
+    """A CasADi function of one flat vector, evaluated on every row of a [K, n_in] array: [K, n_out].
+
+    The map over K rows (:class:`CompiledFunction` with ``batch=K``) is built on the first call with
+    K rows and kept, so any K may come; row k is, bit for bit, the single call at row k.
+    """
+
+    def __init__(self, name: str, inputs: ca.SX, outputs: ca.SX):
+        self._symbols = (name, inputs, outputs)
+        self._maps: dict[int, CompiledFunction] = {}
+
+    def __call__(self, rows: np.ndarray) -> np.ndarray:
+        K = rows.shape[0]
+        f = self._maps.get(K)
+        if f is None:
+            f = self._maps[K] = CompiledFunction(*self._symbols, batch=K)
+        f.input[:] = rows
+        return f().copy()
+
+
 @dataclass(frozen=True)
 class ConstraintValues:
     """Everything a control step needs from the constraints at one state (q, q_dot)."""
@@ -149,7 +169,7 @@ class ConstraintSet:
             self.f_expr, self.g_expr, _row_major(self.J_f_expr), _row_major(self.J_g_expr),
             self.b_f_expr, self.b_g_expr))
         self._values = CompiledFunction("constraint_f_g", q, ca.vertcat(self.f_expr, self.g_expr))
-        self._batched_values: dict[int, CompiledFunction] = {}
+        self._values_rows = RowwiseFunction("constraint_f_g", self.q, ca.vertcat(self.f_expr, self.g_expr))
 
     def _check_depends_only_on_q(self, name: str, expression: ca.SX) -> None:
         allowed = {s.name() for s in ca.symvar(self.q)}
@@ -188,13 +208,7 @@ class ConstraintSet:
 
     def values_batch(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(f, g) of K configurations q [K, n] at once: [K, F], [K, G] (copies; trusted input, the hot path)."""
-        K = q.shape[0]
-        fn = self._batched_values.get(K)
-        if fn is None:
-            fn = self._batched_values[K] = CompiledFunction("constraint_f_g", self.q,
-                                                            ca.vertcat(self.f_expr, self.g_expr), batch=K)
-        fn.input[:] = q
-        out = fn().copy()
+        out = self._values_rows(q)
         return out[:, :self.F], out[:, self.F:]
 
     def viability_function(self, K_f, K_g, batch: int | None = None) -> "ViabilityFunction":

@@ -52,7 +52,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from ..constraints import CompiledFunction, ConstraintSet
+from ..constraints import CompiledFunction, ConstraintSet, RowwiseFunction
 from .base import AtacomGains, ManifoldEnv, Physics, State
 from .iiwa_kinematics import IIWA14, iiwa_forward_kinematics, inverse_kinematics, striker_angles, striker_rotation
 from .hockey_table import HOCKEY, HockeyModel
@@ -168,7 +168,8 @@ class _IiwaArm(MalletPosition):
         self.ee_motion = CompiledFunction("iiwa_ee_motion", ca.vertcat(q, dq),
                                           ca.vertcat(tip, ca.vec(J.T), ca.jtimes(J @ dq, q, dq)))
         self.points = CompiledFunction("iiwa_points", q, ca.vec(points))
-        self.pose = CompiledFunction("iiwa_mallet_pose", q, ca.vertcat(
+        # (x, y, heading, height error f) of the mallet at K states [K, 6]: [K, 4], for the planar engine
+        self.mallet_poses = RowwiseFunction("iiwa_mallet_pose", q, ca.vertcat(
             tip[:2], fr["heading"], fr["tip"][2] - model.universal_height))
         u = fr["u"]
         J_u = ca.jacobian(u, q)
@@ -190,12 +191,6 @@ class _IiwaArm(MalletPosition):
         """(6, 3) world positions: base, shoulder (joint 2), elbow (joint 4), joint 6, wrist (joint 7), rod tip."""
         self.points.input[:] = q
         return self.points().reshape(6, 3).copy()
-
-    def mallet_pose(self, q) -> tuple[float, float, float, float]:
-        """(x, y, heading, height error f) of the mallet, for the planar engine."""
-        self.pose.input[:] = q
-        x, y, heading, f = self.pose().tolist()
-        return x, y, heading, f
 
     def reference(self, q, dq, ddq) -> np.ndarray:
         """Positions, velocities and accelerations (27 values) of the 9 DoFs of the arm in MuJoCo.

@@ -31,7 +31,7 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from ..constraints import CompiledFunction, ConstraintSet, check_vector
+from ..constraints import CompiledFunction, ConstraintSet, RowwiseFunction, check_vector
 from .base import AtacomGains, ManifoldEnv, Physics, State, Task
 from .hockey_table import (CONTACT_FAR_END, CONTACT_MALLET, CONTACT_OWN_END, CONTACT_SIDE, HOCKEY,  # noqa: F401
                            HockeyModel, apply_table_friction)
@@ -80,22 +80,12 @@ class MalletPosition:
 
     def _compile_ee(self, name: str, q: ca.SX, ee: ca.SX) -> None:
         self.ee = CompiledFunction(name, q, ee)
-        self._ee_symbols = (name, q, ee)
-        self._ee_maps: dict[int, CompiledFunction] = {}
+        self.ee_positions = RowwiseFunction(name, q, ee)  # ee_position of K states q [K, n]: [K, 2]
 
     def ee_position(self, q) -> np.ndarray:
         """The mallet's centre (x, y) at q, world frame."""
         self.ee.input[:] = q
         return self.ee().copy()
-
-    def ee_positions(self, q: np.ndarray) -> np.ndarray:
-        """:meth:`ee_position` of K states q [K, n]: [K, 2]."""
-        K = q.shape[0]
-        f = self._ee_maps.get(K)
-        if f is None:
-            f = self._ee_maps[K] = CompiledFunction(*self._ee_symbols, batch=K)
-        f.input[:] = q
-        return f().copy()
 
 
 class _ArmFunctions(MalletPosition):
@@ -333,9 +323,14 @@ class PlanarHockey(Task):
                 "vel_hit_x": float, "max_speed_to_goal": float, "speed": float}   # hit_step 0: no hit yet
 
     def make_vector_physics(self, backend: str, num_envs: int):
-        """K engines side by side (:class:`~trikaya_lite.tasks.physics.copies.EngineCopies`), one space each."""
+        """K engines side by side, one space (or ``MjData``) each: :class:`~.physics.copies.EngineCopies`, whose
+        pymunk version computes the K arms' paths together (:class:`~.physics.pymunk_hockey.PymunkHockeyCopies`)."""
+        engines = [self.make_physics(backend) for _ in range(num_envs)]
+        if backend == "pymunk":
+            from .physics.pymunk_hockey import PymunkHockeyCopies
+            return PymunkHockeyCopies(engines)
         from .physics.copies import EngineCopies
-        return EngineCopies([self.make_physics(backend) for _ in range(num_envs)])
+        return EngineCopies(engines)
 
     def new_counters(self, shape=()) -> dict[str, np.ndarray]:
         return {name: np.zeros(shape, dtype=dtype) for name, dtype in self.COUNTERS.items()}
@@ -380,7 +375,7 @@ class PlanarHockey(Task):
     # ------------------------------------------------------------------ engines
     def pymunk_physics(self) -> Physics:
         from .physics.pymunk_hockey import PymunkHockey
-        return PymunkHockey(self.model, self.dt, self.substeps, self.arm.ee_position)
+        return PymunkHockey(self.model, self.dt, self.substeps, self.arm.ee_positions)
 
     def mujoco_physics(self) -> Physics:
         from .physics.mujoco_hockey import MujocoHockey

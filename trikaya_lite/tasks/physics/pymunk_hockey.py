@@ -21,6 +21,7 @@ import numpy as np
 import pymunk
 
 from ..base import Physics, State
+from .copies import EngineCopies, stack_states
 from ..hockey_table import (CONTACT_FAR_END, CONTACT_MALLET, CONTACT_OWN_END, CONTACT_SIDE, HockeyModel,
                             table_friction)
 
@@ -36,17 +37,22 @@ class PymunkHockey(Physics):
     ----------
     model : the table, arm and puck (:class:`~trikaya_lite.tasks.hockey_table.HockeyModel`).
     dt : control period; substeps : physics steps per control period (q_ddot held).
-    mallet_position : q -> the mallet's centre (the task's compiled CasADi kinematics).
+    mallet_positions : q [M, n] -> the mallet's centres [M, 2] (the task's compiled CasADi kinematics,
+        mapped over rows: :class:`~trikaya_lite.constraints.RowwiseFunction`).
+
+    A step is two parts, so that K copies can share the first (:class:`PymunkHockeyCopies`): the arm's
+    path over the substeps (:func:`arm_path`, :meth:`mallet_poses`), computed on arrays, and
+    :meth:`advance`, which drives the kinematic mallet along it through pymunk's substeps.
     """
 
     def __init__(self, model: HockeyModel, dt: float, substeps: int,
-                 mallet_position: Callable[[np.ndarray], np.ndarray]):
+                 mallet_positions: Callable[[np.ndarray], np.ndarray]):
         if substeps < 1:
             raise ValueError(f"substeps must be at least 1, got {substeps}")
         self.model = model
         self.h = dt / substeps
         self.substeps = substeps
-        self.mallet_position = mallet_position
+        self.mallet_positions = mallet_positions
         self.q = np.zeros(3)
         self.dq = np.zeros(3)
         self._contacts = 0
@@ -105,10 +111,16 @@ class PymunkHockey(Physics):
         self.space.reindex_shapes_for_body(self.puck)
         self.space.reindex_shapes_for_body(self.mallet)
 
+    def mallet_poses(self, q: np.ndarray) -> np.ndarray:
+        """(x, y, heading) of the mallet at states q [..., n]: [..., 3]. The planar arm's mallet turns
+        with link 3 (heading q1 + q2 + q3)."""
+        rows = q.reshape(-1, q.shape[-1])
+        poses = np.concatenate((self.mallet_positions(rows), rows.sum(axis=-1, keepdims=True)), axis=-1)
+        return poses.reshape(*q.shape[:-1], poses.shape[-1])
+
     def mallet_pose(self, q: np.ndarray) -> tuple:
-        """(x, y, heading) of the mallet at q; the planar arm's mallet turns with link 3 (q1 + q2 + q3)."""
-        x, y = self.mallet_position(q).tolist()
-        return x, y, float(q.sum())
+        """:meth:`mallet_poses` of one state q, as a tuple of floats."""
+        return tuple(self.mallet_poses(q[None])[0].tolist())
 
     def drive_mallet(self, pose: tuple, pose_next: tuple, h: float) -> None:
         """Put the kinematic mallet at ``pose``, moving to ``pose_next`` over h (the chord's velocity)."""
@@ -118,28 +130,59 @@ class PymunkHockey(Physics):
         mallet.angular_velocity = math.remainder(pose_next[2] - pose[2], 2.0 * math.pi) / h
 
     def step(self, ddq: np.ndarray) -> State:
-        h, q, dq = self.h, self.q, self.dq
-        ddq = np.asarray(ddq, dtype=float)
-        ddq_h, ddq_hh = ddq * h, (0.5 * h * h) * ddq  # q_ddot is held over the substeps
-        space, mallet, puck, model, puck_vel = self.space, self.mallet, self.puck, self.model, self._puck_vel
-        pose = self.mallet_pose(q)
+        qs, dq = arm_path(self.q, self.dq, np.asarray(ddq, dtype=float), self.h, self.substeps)
+        return self.advance(self.mallet_poses(qs).tolist(), qs[-1], dq)
+
+    def advance(self, poses: list, q: np.ndarray, dq: np.ndarray) -> State:
+        """Drive the mallet through the substeps' poses (S + 1 tuples, :meth:`mallet_poses`), ending at (q, q_dot)."""
+        h, space, mallet, puck, model, puck_vel = self.h, self.space, self.mallet, self.puck, self.model, self._puck_vel
         self._contacts = 0
         for i in range(self.substeps):
-            q_next = q + dq * h + ddq_hh
-            pose_next = self.mallet_pose(q_next)
-            self.drive_mallet(pose, pose_next, h)
+            self.drive_mallet(poses[i], poses[i + 1], h)
             space.step(h)
-            q, dq, pose = q_next, dq + ddq_h, pose_next
             vx, vy = puck.velocity
             vx, vy, w = table_friction(vx, vy, puck.angular_velocity, h, model)
             puck.velocity = (vx, vy)
             puck.angular_velocity = w
             puck_vel[i] = vx, vy
-        mallet.position = (pose[0], pose[1])
-        self.q, self.dq = q, dq
+        mallet.position = (poses[-1][0], poses[-1][1])
+        self.q, self.dq = q.copy(), dq.copy()
         pos, vel = puck.position, puck.velocity
         return State(q=q.copy(), dq=dq.copy(), extra={
             "puck": np.array((pos.x, pos.y, puck.angle)),
             "puck_vel": np.array((vel.x, vel.y, puck.angular_velocity)),
             "puck_vel_substeps": puck_vel.copy(),
             "contacts": self._contacts})
+
+
+def arm_path(q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, h: float, substeps: int):
+    """The arm's exact motion under a held q_ddot: q += q_dot h + q_ddot h^2 / 2, q_dot += q_ddot h per substep.
+
+    q, q_dot, q_ddot [..., n] (one state or K); returns (q at the S + 1 substep boundaries [..., S + 1, n],
+    q_dot at the end [..., n]). Elementwise, so row k of K states is the single state's path bit for bit.
+    """
+    ddq_h, ddq_hh = ddq * h, (0.5 * h * h) * ddq
+    path = [q]
+    for _ in range(substeps):
+        q = q + dq * h + ddq_hh
+        dq = dq + ddq_h
+        path.append(q)
+    return np.stack(path, axis=-2), dq
+
+
+class PymunkHockeyCopies(EngineCopies):
+    """K :class:`PymunkHockey` engines whose arm paths and mallet poses are computed together, on arrays.
+
+    :func:`arm_path` of the K arms in one pass, the mallet poses of all K (S + 1) states in one
+    CasADi map; then each copy's pymunk space is advanced as the plain engine's is. Copy k moves, bit
+    for bit, as a plain engine (tests/test_vector_env.py).
+    """
+
+    def step(self, ddq: np.ndarray) -> State:
+        engines = self.engines
+        first = engines[0]
+        q, dq = np.stack([e.q for e in engines]), np.stack([e.dq for e in engines])
+        qs, dq = arm_path(q, dq, np.asarray(ddq, dtype=float), first.h, first.substeps)
+        poses = first.mallet_poses(qs).tolist()
+        self._states = [engine.advance(poses[k], qs[k, -1], dq[k]) for k, engine in enumerate(engines)]
+        return stack_states(self._states)

@@ -32,12 +32,12 @@ _NONE = pymunk.ShapeFilter(categories=0, mask=0)
 class PymunkIiwa(PymunkHockey):
     """pymunk adapter of IIWA Hit: state in (q = q1..q6), q_ddot in, state out.
 
-    ``arm`` is the task's compiled kinematics; ``arm.mallet_pose(q)`` gives (x, y, heading, f).
+    ``arm`` is the task's compiled kinematics; ``arm.mallet_poses(q)`` gives (x, y, heading, f) of K states.
     """
 
     def __init__(self, model: HockeyModel, dt: float, substeps: int, arm):
         self.arm = arm
-        super().__init__(model, dt, substeps, arm.ee_position)
+        super().__init__(model, dt, substeps, arm.ee_positions)
         self._mallet_shape = next(iter(self.mallet.shapes))
         self._reach = model.mallet_radius + model.puck_radius
 
@@ -47,9 +47,11 @@ class PymunkIiwa(PymunkHockey):
         self._radius = self.model.mallet_radius
         self._active = True
 
-    def mallet_pose(self, q) -> tuple:
-        """(x, y, heading, f): the mallet's centre and heading on the table and its height error."""
-        return self.arm.mallet_pose(q)
+    def mallet_poses(self, q):
+        """(x, y, heading, f) at states q [..., 6]: [..., 4], the mallet's centre and heading on the table
+        and its height error."""
+        rows = q.reshape(-1, q.shape[-1])
+        return self.arm.mallet_poses(rows).reshape(*q.shape[:-1], 4)
 
     def drive_mallet(self, pose: tuple, pose_next: tuple, h: float) -> None:
         """Move the kinematic mallet (chord velocity) and size its contact circle by its height (module doc)."""
