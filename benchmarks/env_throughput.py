@@ -1,15 +1,22 @@
 """Control steps per second and microseconds per ATACOM projection, per task, backend and CSM.
 
     python benchmarks/env_throughput.py [--steps 20000] [--tasks circular_track ...] [--copies 1 8 25 200]
+                                        [--backends pymunk] [--cpu-time]
 
 Runs on one core. Steps/s is end to end: ``env.step`` with random actions, resets included. For tasks
 with a vectorised version (``trikaya_lite.tasks.vector``) a second table gives copy-steps per second
-of K copies in one ``VectorManifoldEnv`` next to the plain env, in the same process.
+of K copies in one ``VectorManifoldEnv`` next to the plain env, in the same process. ``--cpu-time``
+counts this thread's CPU seconds instead of wall seconds, which other processes on a shared machine
+inflate less. Two checkouts compare by running this file with each on ``PYTHONPATH`` in turn
+(docs/speed.md, "The environment step without arithmetic changes").
 """
 from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
+
+clock = time.perf_counter  # --cpu-time: time.thread_time
 
 from _common import pin_to_one_core
 
@@ -20,12 +27,12 @@ def steps_per_second(env, steps: int, seed: int = 0) -> float:
     rng = np.random.default_rng(seed)
     actions = rng.uniform(-1, 1, (steps,) + env.action_space.shape)
     env.reset(seed=seed)
-    start = time.perf_counter()
+    start = clock()
     for action in actions:
         _, _, terminated, truncated, _ = env.step(action)
         if terminated or truncated:
             env.reset()
-    return steps / (time.perf_counter() - start)
+    return steps / (clock() - start)
 
 
 def microseconds_per_projection(env, calls: int = 20000) -> tuple[float, float]:
@@ -35,15 +42,15 @@ def microseconds_per_projection(env, calls: int = 20000) -> tuple[float, float]:
     q, dq = state.q.copy(), state.dq.copy()
     alpha = np.full(controller.action_dim, 0.3)
     mu = controller.mu.copy()
-    start = time.perf_counter()
+    start = clock()
     for _ in range(calls):
         controller.project(q, dq, alpha)
-    project = (time.perf_counter() - start) / calls * 1e6
-    start = time.perf_counter()
+    project = (clock() - start) / calls * 1e6
+    start = clock()
     for _ in range(calls):
         controller.mu[:] = mu
         controller.step(q, dq, alpha)
-    return project, (time.perf_counter() - start) / calls * 1e6
+    return project, (clock() - start) / calls * 1e6
 
 
 def copy_steps_per_second(venv, steps: int, seed: int = 0) -> float:
@@ -51,13 +58,13 @@ def copy_steps_per_second(venv, steps: int, seed: int = 0) -> float:
     rng = np.random.default_rng(seed)
     actions = rng.uniform(-1, 1, (steps,) + venv.action_space.shape)
     venv.reset(seed=seed)
-    start = time.perf_counter()
+    start = clock()
     for action in actions:
         _, _, terminated, truncated, _ = venv.step(action)
         done = terminated | truncated
         if done.any():
             venv.reset(options={"reset_mask": done})
-    return venv.num_envs * steps / (time.perf_counter() - start)
+    return venv.num_envs * steps / (clock() - start)
 
 
 def vector_table(tasks, copies, steps: int) -> None:
@@ -84,11 +91,16 @@ def main() -> None:
     parser.add_argument("--tasks", nargs="*", default=sorted(TASKS))
     parser.add_argument("--copies", nargs="*", type=int, default=[1, 8, 25, 200],
                         help="K for the vectorised env's table (default %(default)s)")
+    parser.add_argument("--backends", nargs="*", default=["pymunk", "mujoco"], choices=["pymunk", "mujoco"])
+    parser.add_argument("--cpu-time", action="store_true", help="time this thread's CPU seconds, not wall seconds")
     args = parser.parse_args()
-    print(f"machine: {pin_to_one_core()} (pinned to one core)")
+    global clock
+    clock = time.thread_time if args.cpu_time else time.perf_counter
+    print(f"machine: {pin_to_one_core()} (pinned to one core); {'thread CPU' if args.cpu_time else 'wall'} time; "
+          f"trikaya_lite from {Path(tl.__file__).parent}")
     print(f"{'task':<16} {'backend':<8} {'csm':<5} {'steps/s':>9} {'µs/projection':>14} {'µs/controller':>14}")
     for task in args.tasks:
-        for backend in ("pymunk", "mujoco"):
+        for backend in args.backends:
             for csm in (True, False):
                 env = tl.make(task, backend=backend, csm=csm)
                 rate = steps_per_second(env, args.steps)
