@@ -14,8 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["HockeyModel", "HOCKEY", "apply_table_friction", "table_friction", "GRAVITY", "CONTACT_MALLET", "CONTACT_OWN_END",
-           "CONTACT_FAR_END", "CONTACT_SIDE"]
+__all__ = ["HockeyModel", "HOCKEY", "apply_table_friction", "table_friction", "GRAVITY", "CONTACT_MALLET",
+           "CONTACT_OWN_END", "CONTACT_FAR_END", "CONTACT_SIDE"]
 
 # Contact events a physics adapter reports per control step, as bits of ``State.extra["contacts"]``.
 CONTACT_MALLET = 1    # the puck touched the mallet

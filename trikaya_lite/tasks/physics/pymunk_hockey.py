@@ -21,9 +21,9 @@ import numpy as np
 import pymunk
 
 from ..base import Physics, State
-from .copies import EngineCopies, stack_states
 from ..hockey_table import (CONTACT_FAR_END, CONTACT_MALLET, CONTACT_OWN_END, CONTACT_SIDE, HockeyModel,
                             table_friction)
+from .copies import EngineCopies, stack_states
 
 _PUCK, _MALLET, _OWN_END, _FAR_END, _SIDE = 1, 2, 3, 4, 5
 _BITS = {_MALLET: CONTACT_MALLET, _OWN_END: CONTACT_OWN_END, _FAR_END: CONTACT_FAR_END, _SIDE: CONTACT_SIDE}
@@ -134,7 +134,7 @@ class PymunkHockey(Physics):
         return self.advance(self.mallet_poses(qs).tolist(), qs[-1], dq)
 
     def advance(self, poses: list, q: np.ndarray, dq: np.ndarray) -> State:
-        """Drive the mallet through the substeps' poses (S + 1 tuples, :meth:`mallet_poses`), ending at (q, q_dot)."""
+        """Drive the mallet through the substeps' S + 1 poses (:meth:`mallet_poses`); the arm ends at (q, q_dot)."""
         h, space, mallet, puck, model, puck_vel = self.h, self.space, self.mallet, self.puck, self.model, self._puck_vel
         self._contacts = 0
         for i in range(self.substeps):
