@@ -146,7 +146,7 @@ class PymunkHockey(Physics):
             puck.angular_velocity = w
             puck_vel[i] = vx, vy
         mallet.position = (poses[-1][0], poses[-1][1])
-        self.q, self.dq = q.copy(), dq.copy()
+        self.q, self.dq = q, dq  # never written in place: arm_path makes new arrays
         pos, vel = puck.position, puck.velocity
         return State(q=q.copy(), dq=dq.copy(), extra={
             "puck": np.array((pos.x, pos.y, puck.angle)),
