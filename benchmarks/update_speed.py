@@ -2,6 +2,7 @@
 
     python benchmarks/update_speed.py              # 2,000 updates per row, best of three rounds
     python benchmarks/update_speed.py --quick      # 300 updates per row
+    python benchmarks/update_speed.py --sizes 100,100 1024,1024 --backends numpy   # other rows, one backend
 
 Per row (actor and critic of the same hidden sizes; Circular Track's observation and action sizes;
 thesis preset, replay holding 2,000 random transitions): microseconds per ``DDPG.update`` on the torch
@@ -48,6 +49,10 @@ def update_flops(agent) -> int:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--sizes", nargs="+", type=lambda text: tuple(int(n) for n in text.split(",")),
+                        default=SIZES, help="hidden sizes of actor and critic, e.g. 9,9 1024,1024")
+    parser.add_argument("--backends", nargs="+", choices=("torch", "numpy", "compiled"),
+                        default=("torch", "numpy", "compiled"))
     args = parser.parse_args()
     described = pin_to_one_core()
     torch.set_num_threads(1)
@@ -56,10 +61,10 @@ def main() -> None:
     print(f"machine: {described}; torch {torch.__version__}, 1 thread, 1 BLAS thread; "
           f"load average at start {os.getloadavg()[0]:.2f}")
     env = tl.make("circular_track")
-    backends = ("torch", "numpy", "compiled")
+    backends = tuple(args.backends)
     print(f"{'hidden':<11}" + "".join(f"{b + ' wall':>14}{b + ' cpu':>13}" for b in backends)
-          + f"{'MFLOP':>7}{'GFLOP/s numpy':>14}{'compiled':>9}")
-    for hidden in SIZES:
+          + f"{'MFLOP':>7}" + "".join(f"{'GFLOP/s ' + b:>18}" for b in backends))
+    for hidden in args.sizes:
         row = {}
         for backend in backends:
             agent = filled_agent(env, hidden, backend)
@@ -67,8 +72,7 @@ def main() -> None:
             row[backend] = per_update(agent, updates)
         flops = update_flops(agent)
         print(f"{str(list(hidden)):<11}" + "".join(f"{row[b][0]:>14.0f}{row[b][1]:>13.0f}" for b in backends)
-              + f"{flops / 1e6:>7.2f}{flops / row['numpy'][1] / 1e3:>14.2f}{flops / row['compiled'][1] / 1e3:>9.2f}",
-              flush=True)
+              + f"{flops / 1e6:>7.2f}" + "".join(f"{flops / row[b][1] / 1e3:>18.2f}" for b in backends), flush=True)
     print(f"us per update (batch 64); load average at end {os.getloadavg()[0]:.2f}")
 
 

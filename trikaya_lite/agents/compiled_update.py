@@ -32,7 +32,8 @@ import time
 import numpy as np
 from numba import njit
 
-__all__ = ["compile_kernel", "ddpg_update_kernel", "explore_kernel", "update_compiled"]
+__all__ = ["adam_elementwise", "adam_rows", "compile_elementwise", "compile_kernel", "ddpg_update_kernel",
+           "explore_kernel", "polyak_rows", "update_compiled"]
 
 
 @njit(cache=True)
@@ -174,18 +175,55 @@ def _backward(p, g, x1, z1, x2, z2, h2, d_out, m1, m2, dx2, dx1, param_grads, in
     _dense_backward(dz1, x1, W1, gW1, gb1, dx1, param_grads, input_grad)
 
 
-@njit(cache=True)
-def _adam(p, g, m, v, step, lr, beta1, beta2, eps):
-    """``torch.optim.Adam``'s step (no weight decay), elementwise: the order of :func:`numpy_update.adam_step`."""
-    bias1, bias2 = 1.0 - beta1 ** step, 1.0 - beta2 ** step
-    inv_sqrt_bias2, step_size = 1.0 / np.sqrt(bias2), np.float32(lr / bias1)
-    b1, b2 = np.float32(beta1), np.float32(beta2)
-    c1, c2 = np.float32(1.0 - beta1), np.float32(1.0 - beta2)
+@njit(cache=True, error_model="numpy")
+def adam_elementwise(p, g, m, v, b1, b2, c1, c2, inv_sqrt_bias2, step_size, eps):
+    """``torch.optim.Adam``'s step (no weight decay) on one network's flat arrays, in place (1-D, one pass).
+
+    m <- b1 m + c1 g,  v <- b2 v + c2 g^2,  p <- p - (m / (sqrt(v) inv_sqrt_bias2 + eps)) step_size,
+    with c1 = 1 - b1, c2 = 1 - b2, inv_sqrt_bias2 = 1 / sqrt(1 - beta2^t), step_size = lr / (1 - beta1^t).
+    Every operation rounds to float32 but the product with ``inv_sqrt_bias2`` (float64, then rounded),
+    which is the sequence of numpy calls the numpy update made: bit for bit the same (no FMA: numba
+    leaves multiplications and additions unfused without ``fastmath``). ``error_model='numpy'``: no
+    ZeroDivisionError check (the denominator is >= eps > 0), so the loop vectorises.
+    """
     for i in range(p.shape[0]):
         m[i] = b1 * m[i] + c1 * g[i]
         v[i] = b2 * v[i] + c2 * (g[i] * g[i])
-        denom = np.float32(np.float32(np.sqrt(v[i])) * inv_sqrt_bias2) + np.float32(eps)
+        denom = np.float32(np.float32(np.sqrt(v[i])) * inv_sqrt_bias2) + eps
         p[i] -= (m[i] / denom) * step_size
+
+
+@njit(cache=True)
+def _adam(p, g, m, v, step, lr, beta1, beta2, eps):
+    """``torch.optim.Adam``'s step at step number ``step``: :func:`adam_elementwise` with its factors.
+
+    The bias corrections are computed here, in compiled code (numba's ``beta ** step`` can differ from
+    Python's in the last bit: the numpy update computes them in Python).
+    """
+    bias1, bias2 = 1.0 - beta1 ** step, 1.0 - beta2 ** step
+    adam_elementwise(p, g, m, v, np.float32(beta1), np.float32(beta2), np.float32(1.0 - beta1),
+                     np.float32(1.0 - beta2), 1.0 / np.sqrt(bias2), np.float32(lr / bias1), np.float32(eps))
+
+
+@njit(cache=True, error_model="numpy")
+def adam_rows(flat, grad, m, v, b1, b2, c1, c2, inv_sqrt_bias2, step_size, eps):
+    """:func:`adam_elementwise` on each row of [K, P] arrays (K networks of one shape, one step number)."""
+    for k in range(flat.shape[0]):
+        adam_elementwise(flat[k], grad[k], m[k], v[k], b1, b2, c1, c2, inv_sqrt_bias2, step_size, eps)
+
+
+@njit(cache=True)
+def _polyak(online, targets, tau):
+    """theta' <- theta' + tau (theta - theta') on one agent's flat parameters, in float32 (Eq. 3.10)."""
+    for i in range(online.shape[0]):
+        targets[i] += tau * (online[i] - targets[i])
+
+
+@njit(cache=True)
+def polyak_rows(online, targets, tau):
+    """:func:`_polyak` on each row of [K, P] arrays (K agents), ``tau`` a float32."""
+    for k in range(online.shape[0]):
+        _polyak(online[k], targets[k], tau)
 
 
 @njit(cache=True)
@@ -294,8 +332,7 @@ def ddpg_update_kernel(online, targets, actor_grad, critic_grad, actor_m, actor_
             _adam(actor_p, actor_grad[k], actor_m[k], actor_v[k], actor_step, actor_lr, 0.9, 0.999, 1e-8)
             losses[k, 1] = -q_sum / B + penalty * pre_sq / (B * a)
         # Eq. 3.10: the targets follow, every update
-        for i in range(online.shape[1]):
-            targets[k, i] += tau * (online[k, i] - targets[k, i])
+        _polyak(online[k], targets[k], tau)
     return losses
 
 
@@ -352,6 +389,17 @@ def compile_kernel() -> float:
                    np.zeros((K, d), f32), np.zeros((K, a)), np.zeros(d, f32), np.ones(d, f32),
                    np.array([d, a, 1, 1, 1, 1, 2], np.int64), 1.0, np.zeros((K, a)))
     return time.perf_counter() - start
+
+
+def compile_elementwise() -> None:
+    """Compile (or load from numba's cache) :func:`adam_rows` and :func:`polyak_rows`, which the numpy update
+    calls, for both layouts it passes: contiguous rows (one agent) and row views of a wider array (K agents)."""
+    f32 = np.float32
+    for wide in (np.zeros((1, 2), f32), np.zeros((2, 3), f32)):  # a [1, 2] slice is C-contiguous, a [2, 2] one not
+        view = wide[:, :2]
+        adam_rows(view, np.zeros((len(wide), 2), f32), np.zeros((len(wide), 2), f32), np.zeros((len(wide), 2), f32),
+                  f32(0.9), f32(0.999), f32(0.1), f32(0.001), 1.0, f32(0.0), f32(1e-8))
+        polyak_rows(wide, np.zeros_like(wide), f32(0.0))
 
 
 def update_compiled(update, sources: dict, idx: np.ndarray, updates: int) -> list[dict[str, float]]:

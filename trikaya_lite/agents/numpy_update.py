@@ -50,25 +50,23 @@ def single_threaded_blas() -> bool:
     return any(info["user_api"] == "blas" for info in threadpool_info())
 
 
-def adam_step(flat, grad, m, v, scratch, step: int, lr, beta1: float = 0.9, beta2: float = 0.999,
+def adam_step(flat, grad, m, v, step: int, lr: float, beta1: float = 0.9, beta2: float = 0.999,
               eps: float = 1e-8) -> None:
-    """``torch.optim.Adam``'s update, elementwise and in place on arrays of any shape ([P] or [K, P]).
+    """``torch.optim.Adam``'s update, elementwise and in place on [K, P] float32 arrays (K networks).
 
     m <- b1 m + (1 - b1) g,  v <- b2 v + (1 - b2) g^2,
     flat <- flat - lr / (1 - b1^t) * m / (sqrt(v) / sqrt(1 - b2^t) + eps)      (torch's operation order)
+
+    The bias corrections are computed here in Python; the elementwise pass is one compiled loop
+    (:func:`~trikaya_lite.agents.compiled_update.adam_rows`), bit for bit the nine numpy calls this
+    function used to make (float32 per operation; the 1 / sqrt(1 - b2^t) product in float64), at a
+    fraction of their cost (docs/speed.md).
     """
+    from .compiled_update import adam_rows
     bias1, bias2 = 1.0 - beta1 ** step, 1.0 - beta2 ** step
-    m *= beta1
-    m += (1.0 - beta1) * grad
-    v *= beta2
-    np.multiply(grad, grad, out=scratch)
-    v += (1.0 - beta2) * scratch
-    np.sqrt(v, out=scratch)
-    scratch *= 1.0 / np.sqrt(bias2)
-    scratch += eps
-    np.divide(m, scratch, out=scratch)
-    scratch *= lr / bias1
-    flat -= scratch
+    f32 = np.float32
+    adam_rows(flat, grad, m, v, f32(beta1), f32(beta2), f32(1.0 - beta1), f32(1.0 - beta2), 1.0 / np.sqrt(bias2),
+              f32(lr / bias1), f32(eps))
 
 
 # ---------------------------------------------------------------------------------------------- acting
@@ -156,7 +154,6 @@ class StackedNetworks:
             self.m1 = np.stack([net.mask1.numpy() for net in nets])[:, None, :]
             self.m2 = np.stack([net.mask2.numpy() for net in nets])[:, None, :]
         self.adam_m, self.adam_v = np.zeros_like(self.flat), np.zeros_like(self.flat)
-        self._scratch = np.zeros_like(self.flat)
         self.lr, self.step = lr, 0
         # views made once (they follow the in-place updates): W^T [K, in, out], biases [K, 1, out]
         self._WT = [w.transpose(0, 2, 1) for w in self.params[0::2]]
@@ -228,8 +225,7 @@ class StackedNetworks:
     def adam(self, beta1: float = 0.9, beta2: float = 0.999, eps: float = 1e-8) -> None:
         """One ``torch.optim.Adam`` step (default betas, no weight decay) per network, on the flat gradients."""
         self.step += 1
-        adam_step(self.flat, self.flat_grad, self.adam_m, self.adam_v, self._scratch, self.step, self.lr,
-                  beta1, beta2, eps)
+        adam_step(self.flat, self.flat_grad, self.adam_m, self.adam_v, self.step, self.lr, beta1, beta2, eps)
 
     # ------------------------------------------------------------------ Adam state in torch's format
     def load_adam(self, optimizers: list[dict]) -> None:
@@ -293,8 +289,9 @@ class NumpyDDPGUpdate:
         if kernel not in KERNELS:
             raise ValueError(f"kernel must be one of {KERNELS}, got {kernel!r}")
         self.kernel = kernel
-        if kernel == "compiled":  # compile (or load) now, never inside a timed epoch
-            from .compiled_update import compile_kernel
+        from .compiled_update import compile_elementwise, compile_kernel
+        compile_elementwise()  # Adam's and Polyak's passes: compile (or load) now, never inside a timed epoch
+        if kernel == "compiled":
             compile_kernel()
         single_threaded_blas()
         share = not isinstance(agents, (list, tuple))
@@ -309,7 +306,7 @@ class NumpyDDPGUpdate:
         n_actor = sum(p.numel() for p in first.actor.parameters())
         n_total = n_actor + sum(p.numel() for p in first.critic.parameters())
         self._online = np.empty((len(agents), n_total), np.float32)
-        self._targets, self._polyak_scratch = np.empty_like(self._online), np.empty_like(self._online)
+        self._targets = np.empty_like(self._online)
         buffers = {"actor": self._online[:, :n_actor], "critic": self._online[:, n_actor:],
                    "actor_target": self._targets[:, :n_actor], "critic_target": self._targets[:, n_actor:]}
         self.nets = {name: StackedNetworks([getattr(a, name) for a in agents], "critic" if "critic" in name else "actor",
@@ -436,10 +433,8 @@ class NumpyDDPGUpdate:
 
     def polyak_step(self) -> None:
         """phi' <- phi' + tau (phi - phi') and theta' likewise, for every agent (Eq. 3.10)."""
-        scratch = self._polyak_scratch  # actor and critic in one array (the targets in another): three calls
-        np.subtract(self._online, self._targets, out=scratch)
-        scratch *= self.tau
-        self._targets += scratch
+        from .compiled_update import polyak_rows
+        polyak_rows(self._online, self._targets, self.tau)  # actor and critic in one array, the targets in another
 
     # ------------------------------------------------------------------ acting
     def policy_arrays(self, repeats: int = 1) -> tuple[list, list, np.ndarray, np.ndarray, np.float32]:
