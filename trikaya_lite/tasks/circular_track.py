@@ -29,7 +29,14 @@ def circular_track_constraints() -> ConstraintSet:
 
 
 def distance_to_goal(q: np.ndarray) -> np.ndarray:
-    """||p - (1, 0)|| for positions q of shape [..., 2] (the reward's distance, Table 5.5)."""
+    """||p - (1, 0)|| for positions q of shape [..., 2] (the reward's distance, Table 5.5).
+
+    One position [2] takes numpy scalars instead of 0-d arrays: the same C hypot on the same
+    differences (the same numbers), at half the cost; the reward, the ``info`` and the counters
+    each ask for it once per step.
+    """
+    if q.ndim == 1:
+        return np.hypot(q[0] - GOAL[0], q[1] - GOAL[1])
     return np.hypot(q[..., 0] - GOAL[0], q[..., 1] - GOAL[1])
 
 
