@@ -18,28 +18,10 @@ import os
 import statistics
 import time
 
-import numpy as np
 from _common import filled_agent, pin_to_one_core
 
 import trikaya_lite as tl
 from trikaya_lite.agents import numpy_update
-
-
-def adam_as_numpy_calls(flat, grad, m, v, step, lr, beta1=0.9, beta2=0.999, eps=1e-8):
-    """Adam's step as the numpy update made it before: nine whole-array numpy calls."""
-    scratch = np.empty_like(flat)
-    bias1, bias2 = 1.0 - beta1 ** step, 1.0 - beta2 ** step
-    m *= beta1
-    m += (1.0 - beta1) * grad
-    v *= beta2
-    np.multiply(grad, grad, out=scratch)
-    v += (1.0 - beta2) * scratch
-    np.sqrt(v, out=scratch)
-    scratch *= 1.0 / np.sqrt(bias2)
-    scratch += eps
-    np.divide(m, scratch, out=scratch)
-    scratch *= lr / bias1
-    flat -= scratch
 
 
 def polyak_as_numpy_calls(self):
@@ -66,7 +48,7 @@ def main() -> None:
     env = tl.make("planar_hit", csm=False)
     compiled_adam, compiled_polyak = numpy_update.adam_step, numpy_update.NumpyDDPGUpdate.polyak_step
     modes = {"compiled passes": (compiled_adam, compiled_polyak),
-             "numpy calls": (adam_as_numpy_calls, polyak_as_numpy_calls)}
+             "numpy calls": (numpy_update.adam_step_as_numpy_calls, polyak_as_numpy_calls)}
     print(f"{'hidden':<14}{'parameters':>11}{'compiled passes us':>20}{'numpy calls us':>16}{'ratio':>7}")
     for hidden in args.sizes:
         agent = filled_agent(env, hidden, "numpy")
@@ -79,7 +61,7 @@ def main() -> None:
                 times[mode].append(cpu_us_per_update(agent, updates))
         numpy_update.adam_step, numpy_update.NumpyDDPGUpdate.polyak_step = compiled_adam, compiled_polyak
         fast, slow = (statistics.median(times[mode]) for mode in modes)
-        parameters = sum(p.numel() for p in agent.actor.parameters()) + sum(p.numel() for p in agent.critic.parameters())
+        parameters = sum(p.numel() for net in (agent.actor, agent.critic) for p in net.parameters())
         print(f"{str(list(hidden)):<14}{parameters:>11,}{fast:>20.0f}{slow:>16.0f}{slow / fast:>7.2f}", flush=True)
     print(f"thread CPU us per DDPG update (batch 64), median of {args.rounds} rounds; "
           f"load average at end {os.getloadavg()[0]:.2f}")

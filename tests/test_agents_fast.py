@@ -61,33 +61,16 @@ def test_masked_units_stay_silent_on_the_fast_path(kernel):
     assert changed.tolist() == [True, False, True, True, False, True]  # pruned rows get no gradient
 
 
-def _adam_as_numpy_calls(flat, grad, m, v, step, lr, beta1=0.9, beta2=0.999, eps=1e-8):
-    """The nine numpy calls the numpy update's Adam made before its elementwise pass was compiled."""
-    scratch = np.empty_like(flat)
-    bias1, bias2 = 1.0 - beta1 ** step, 1.0 - beta2 ** step
-    m *= beta1
-    m += (1.0 - beta1) * grad
-    v *= beta2
-    np.multiply(grad, grad, out=scratch)
-    v += (1.0 - beta2) * scratch
-    np.sqrt(v, out=scratch)
-    scratch *= 1.0 / np.sqrt(bias2)
-    scratch += eps
-    np.divide(m, scratch, out=scratch)
-    scratch *= lr / bias1
-    flat -= scratch
-
-
 @pytest.mark.parametrize("rows, width", [(1, 1029), (3, 517)])
 def test_compiled_adam_and_polyak_are_the_numpy_calls_bit_for_bit(rows, width):
-    """adam_step and polyak_rows (one compiled pass each) equal the numpy sequences they replace, bit for bit.
+    """adam_step and polyak_rows (one compiled pass each) equal the numpy calls they replaced, bit for bit.
 
     Bit for bit is portable here: every operation is one IEEE-rounded float32 (or float64) operation,
     never fused. Gradients span 1e-8 ... 1e2, steps 1 ... 300 (bias corrections far from 1 and near it);
     the arrays are row views of a wider buffer, as in lockstep (and contiguous rows, as for one agent).
     """
     from trikaya_lite.agents.compiled_update import polyak_rows
-    from trikaya_lite.agents.numpy_update import adam_step
+    from trikaya_lite.agents.numpy_update import adam_step, adam_step_as_numpy_calls
     rng = np.random.default_rng(7)
     wide = rng.standard_normal((rows, width + 3)).astype(np.float32)
     fast, slow = wide.copy()[:, :width], wide.copy()[:, :width]
@@ -98,7 +81,7 @@ def test_compiled_adam_and_polyak_are_the_numpy_calls_bit_for_bit(rows, width):
     for step in range(1, 301):
         grad = (rng.standard_normal((rows, width)) * 10.0 ** rng.uniform(-8, 2)).astype(np.float32)
         adam_step(fast, grad, m_fast, v_fast, step, 5e-3)
-        _adam_as_numpy_calls(slow, grad, m_slow, v_slow, step, 5e-3)
+        adam_step_as_numpy_calls(slow, grad, m_slow, v_slow, step, 5e-3)
         polyak_rows(fast, targets_fast, tau)
         targets_slow += (slow - targets_slow) * tau
     for a, b in ((fast, slow), (m_fast, m_slow), (v_fast, v_slow), (targets_fast, targets_slow)):

@@ -30,8 +30,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-__all__ = ["LAYERS", "NumpyDDPGUpdate", "StackedNetworks", "actor_forward", "adam_step", "numpy_policy",
-           "single_threaded_blas"]
+__all__ = ["LAYERS", "NumpyDDPGUpdate", "StackedNetworks", "actor_forward", "adam_step", "adam_step_as_numpy_calls",
+           "numpy_policy", "single_threaded_blas"]
 
 LAYERS = ("l1.weight", "l1.bias", "l2.weight", "l2.bias", "l3.weight", "l3.bias")
 REPLAY_FIELDS = ("obs", "action", "reward", "next_obs", "terminated")
@@ -68,6 +68,28 @@ def adam_step(flat, grad, m, v, step: int, lr: float, beta1: float = 0.9, beta2:
     adam_rows(flat, grad, m, v, f32(beta1), f32(beta2), f32(1.0 - beta1), f32(1.0 - beta2), 1.0 / np.sqrt(bias2),
               f32(lr / bias1), f32(eps))
 
+
+
+def adam_step_as_numpy_calls(flat, grad, m, v, step: int, lr: float, beta1: float = 0.9, beta2: float = 0.999,
+                             eps: float = 1e-8) -> None:
+    """:func:`adam_step` as the nine whole-array numpy calls it made before its pass was compiled.
+
+    Kept as the specification of its rounding: tests/test_agents_fast.py checks the compiled pass against it bit
+    for bit, and benchmarks/elementwise_passes.py times the two side by side.
+    """
+    scratch = np.empty_like(flat)
+    bias1, bias2 = 1.0 - beta1 ** step, 1.0 - beta2 ** step
+    m *= beta1
+    m += (1.0 - beta1) * grad
+    v *= beta2
+    np.multiply(grad, grad, out=scratch)
+    v += (1.0 - beta2) * scratch
+    np.sqrt(v, out=scratch)
+    scratch *= 1.0 / np.sqrt(bias2)
+    scratch += eps
+    np.divide(m, scratch, out=scratch)
+    scratch *= lr / bias1
+    flat -= scratch
 
 # ---------------------------------------------------------------------------------------------- acting
 def actor_forward(s: np.ndarray, W: list, b: list, m1, m2, scale) -> np.ndarray:
