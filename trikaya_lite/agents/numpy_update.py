@@ -69,7 +69,6 @@ def adam_step(flat, grad, m, v, step: int, lr: float, beta1: float = 0.9, beta2:
               f32(lr / bias1), f32(eps))
 
 
-
 def adam_step_as_numpy_calls(flat, grad, m, v, step: int, lr: float, beta1: float = 0.9, beta2: float = 0.999,
                              eps: float = 1e-8) -> None:
     """:func:`adam_step` as the nine whole-array numpy calls it made before its pass was compiled.
@@ -90,6 +89,7 @@ def adam_step_as_numpy_calls(flat, grad, m, v, step: int, lr: float, beta1: floa
     np.divide(m, scratch, out=scratch)
     scratch *= lr / bias1
     flat -= scratch
+
 
 # ---------------------------------------------------------------------------------------------- acting
 def actor_forward(s: np.ndarray, W: list, b: list, m1, m2, scale) -> np.ndarray:
