@@ -4,6 +4,7 @@
     PYTHONPATH=/path/to/old python benchmarks/arithmetic_fingerprint.py > old.txt
     diff old.txt new.txt                                                       # empty: the same numbers
     ... --pipeline                                                             # also train (a few minutes)
+    ... --atacom-kernel numpy                                                  # rollouts on ATACOM's numpy path
 
 A change that is meant to make a step cheaper without changing its numbers (docs/speed.md, "The environment step
 without arithmetic changes") must leave every line equal on one machine. Rollouts: every task, both engines, CSM on
@@ -40,14 +41,14 @@ def _feed(digest, *values) -> None:
             digest.update(np.asarray(value, dtype=np.float64).tobytes())
 
 
-def rollout_fingerprints(steps: int) -> None:
+def rollout_fingerprints(steps: int, env_kwargs: dict) -> None:
     import trikaya_lite as tl
     from trikaya_lite.tasks import TASKS
     from trikaya_lite.tasks.vector import make_vector, supports_vector
     for task in sorted(TASKS):
         for backend in ("pymunk", "mujoco"):
             for csm in (True, False):
-                env = tl.make(task, backend=backend, csm=csm)
+                env = tl.make(task, backend=backend, csm=csm, **env_kwargs)
                 rng = np.random.default_rng(1)
                 digest = hashlib.sha256()
                 _feed(digest, *env.reset(seed=3))
@@ -58,7 +59,7 @@ def rollout_fingerprints(steps: int) -> None:
                         _feed(digest, *env.reset())
                 print(f"rollout  {task:<15} {backend:<7} csm={csm!s:<5} plain     {digest.hexdigest()[:16]}", flush=True)
                 if backend == "pymunk" and supports_vector(env.task):
-                    venv = make_vector(task, 3, csm=csm)
+                    venv = make_vector(task, 3, csm=csm, **env_kwargs)
                     digest = hashlib.sha256()
                     _feed(digest, venv.reset(seed=3)[0])
                     for action in rng.uniform(-1.2, 1.2, (steps // 3,) + venv.action_space.shape):
@@ -95,10 +96,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=1500, help="random-action steps per rollout (default %(default)s)")
     parser.add_argument("--pipeline", action="store_true", help="also hash test-preset pipeline logs (minutes)")
+    parser.add_argument("--atacom-kernel", choices=("compiled", "numpy"),
+                        help="the rollouts' ATACOM kernel (default: make()'s; a checkout older than the kernel "
+                             "has only the numpy path, so compare it against --atacom-kernel numpy)")
     args = parser.parse_args()
     import trikaya_lite
     print(f"trikaya_lite from {Path(trikaya_lite.__file__).parent}", file=sys.stderr)  # not in the diffed output
-    rollout_fingerprints(args.steps)
+    rollout_fingerprints(args.steps, {"atacom_kernel": args.atacom_kernel} if args.atacom_kernel else {})
     if args.pipeline:
         pipeline_fingerprints()
 

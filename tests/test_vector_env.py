@@ -31,10 +31,11 @@ def test_point_masses_equal_pymunk_bit_for_bit(mass, substeps):
             assert np.array_equal(state.q, q[k]) and np.array_equal(state.dq, dq[k])
 
 
+@pytest.mark.parametrize("kernel", ["compiled", "numpy"])
 @pytest.mark.parametrize("slack", ["canonical", "signed"])
 @pytest.mark.parametrize("task", ["circular_track", "planar_hit", "iiwa_hit"])
-def test_step_batch_equals_step_on_every_row(task, slack):
-    env = make(task, slack=slack)
+def test_step_batch_equals_step_on_every_row(task, slack, kernel):
+    env = make(task, slack=slack, atacom_kernel=kernel)
     controller, rng, K = env.controller, np.random.default_rng(0), 6
     states = []
     for k in range(K):
@@ -54,8 +55,9 @@ def test_step_batch_equals_step_on_every_row(task, slack):
     assert np.array_equal(controller.reset_batch(q, dq)[2], controller.reset(q[2], dq[2]))
 
 
-def test_step_batch_handles_a_rank_deficient_row_as_step_does():
-    controller = make("circular_track").controller
+@pytest.mark.parametrize("kernel", ["compiled", "numpy"])
+def test_step_batch_handles_a_rank_deficient_row_as_step_does(kernel):
+    controller = make("circular_track", atacom_kernel=kernel).controller
     q = np.array([[0.0, 0.0], [0.6, 0.8]])  # the centre: J_f = 0, J_c loses a rank
     dq, mu, alpha = np.zeros((2, 2)), np.zeros((2, 1)), np.array([[0.5], [0.5]])
     ddq, _ = controller.step_batch(q, dq, alpha, mu)

@@ -33,11 +33,13 @@ def check_task_config(config: dict) -> None:
 
 def make(task: str, backend: str = "pymunk", csm: bool = True, seed: int | None = None,
          render_mode: str | None = None, basis: str = "svd", slack: str = "canonical",
-         **config) -> ManifoldEnv:
+         atacom_kernel: str = "compiled", **config) -> ManifoldEnv:
     """Build a task as a ``gymnasium.Env``: ``make("circular_track", backend="mujoco", csm=True)``.
 
     ``config`` goes to the task (e.g. ``dt``, ``duration``, gains); ``seed`` seeds the first reset;
-    ``slack="signed"`` integrates ATACOM's slack as Algorithm 2.1 prints it (see ``atacom.integrate_slack``).
+    ``slack="signed"`` integrates ATACOM's slack as Algorithm 2.1 prints it (see ``atacom.integrate_slack``);
+    ``atacom_kernel="numpy"`` computes ATACOM's step as numpy calls, as the runs committed before 2026-12-24
+    did (the compiled default agrees with it to rounding: ``Atacom``'s ``kernel``).
     """
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; choose one of {sorted(TASKS)}")
@@ -45,7 +47,7 @@ def make(task: str, backend: str = "pymunk", csm: bool = True, seed: int | None 
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
     check_task_config(config)
     env = ManifoldEnv(TASKS[task](**config), backend=backend, csm=csm, render_mode=render_mode, basis=basis,
-                     slack=slack)
+                     slack=slack, atacom_kernel=atacom_kernel)
     if seed is not None:
         env.reset(seed=seed)
     return env

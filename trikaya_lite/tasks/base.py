@@ -211,16 +211,17 @@ class Task(ABC):
                 "random": lambda obs: rng.uniform(-1.0, 1.0, size=shape)}
 
 
-def make_controller(task: Task, csm: bool = True, basis: str = "svd", slack: str = "canonical") -> Atacom:
+def make_controller(task: Task, csm: bool = True, basis: str = "svd", slack: str = "canonical",
+                    kernel: str = "compiled") -> Atacom:
     """The task's ATACOM controller (Algorithm 2.1) with its gains; ``csm=False``: the raw acceleration.
 
     ``slack``: "canonical" (mu >= 0) or "signed" (Algorithm 2.1 line 10 as printed), see
-    :func:`~trikaya_lite.atacom.integrate_slack`.
+    :func:`~trikaya_lite.atacom.integrate_slack`. ``kernel``: "compiled" or "numpy" (``Atacom``'s).
     """
     g = task.gains
     return Atacom(task.constraints, dt=task.dt, acc_max=g.acc_max, vel_max=g.vel_max, K_c=g.K_c, K_q=g.K_q,
                   K_f=g.K_f, K_g=g.K_g, basis=basis, csm=csm, reference_basis=task.tangent_reference(),
-                  slack=slack)
+                  slack=slack, kernel=kernel)
 
 
 class ManifoldEnv(gym.Env):
@@ -240,7 +241,8 @@ class ManifoldEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
 
     def __init__(self, task: Task, backend: str = "pymunk", csm: bool = True, render_mode: str | None = None,
-                 basis: str = "svd", render_size: tuple[int, int] = (480, 480), slack: str = "canonical"):
+                 basis: str = "svd", render_size: tuple[int, int] = (480, 480), slack: str = "canonical",
+                 atacom_kernel: str = "compiled"):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.task = task
@@ -248,7 +250,7 @@ class ManifoldEnv(gym.Env):
         self.render_mode = render_mode
         self.render_size = render_size
         self.csm = check_flag("csm", csm)
-        self.controller = make_controller(task, csm, basis, slack)
+        self.controller = make_controller(task, csm, basis, slack, atacom_kernel)
         self.physics = task.make_physics(backend)
         k = self.controller.action_dim
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(k,), dtype=np.float32)

@@ -40,7 +40,8 @@ def supports_vector(task: Task, backend: str = "pymunk") -> bool:
 
 
 def make_vector(name: str, num_envs: int, backend: str = "pymunk", csm: bool = True, generators=None,
-                slack: str = "canonical", basis: str = "svd", **task_kwargs) -> "VectorManifoldEnv":
+                slack: str = "canonical", basis: str = "svd", atacom_kernel: str = "compiled",
+                **task_kwargs) -> "VectorManifoldEnv":
     """``num_envs`` copies of ``make(name, backend, csm, slack=..., **task_kwargs)`` as one :class:`VectorManifoldEnv`.
 
     ``task_kwargs`` go to the task as in ``make`` (``dt``, ``duration``, ``observe_memory``, gains).
@@ -52,7 +53,7 @@ def make_vector(name: str, num_envs: int, backend: str = "pymunk", csm: bool = T
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
     check_task_config(task_kwargs)
     return VectorManifoldEnv(TASKS[name](**task_kwargs), num_envs, backend=backend, csm=csm, basis=basis,
-                             generators=generators, slack=slack)
+                             generators=generators, slack=slack, atacom_kernel=atacom_kernel)
 
 
 class VectorManifoldEnv(gym.vector.VectorEnv):
@@ -74,12 +75,12 @@ class VectorManifoldEnv(gym.vector.VectorEnv):
     metadata = {"autoreset_mode": AutoresetMode.DISABLED}
 
     def __init__(self, task: Task, num_envs: int, backend: str = "pymunk", csm: bool = True,
-                 basis: str = "svd", generators=None, slack: str = "canonical"):
+                 basis: str = "svd", generators=None, slack: str = "canonical", atacom_kernel: str = "compiled"):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         self.task, self.num_envs, self.backend, self.csm = task, int(num_envs), backend, check_flag("csm", csm)
         self.physics = task.make_vector_physics(backend, self.num_envs)
-        self.controller = make_controller(task, csm, basis, slack)
+        self.controller = make_controller(task, csm, basis, slack, atacom_kernel)
         k = self.controller.action_dim
         self.single_action_space = gym.spaces.Box(-1.0, 1.0, shape=(k,), dtype=np.float32)
         self.single_observation_space = gym.spaces.Box(*task.observation_limits(csm), dtype=np.float64)

@@ -1,0 +1,106 @@
+"""ATACOM's control step after the CasADi call, compiled (numba): Algorithm 2.1, lines 7-10, in one call.
+
+:class:`~trikaya_lite.atacom.Atacom` evaluates c, J_c and psi with CasADi (Eqs. 3.28, 3.30, 3.31), then
+does a few dozen numpy calls on arrays of 2-9 elements: the SVD of J_c, its pseudo-inverse and null
+space (Eqs. 3.22-3.23), the null space's orientation, the projection (Eq. 3.32 with error correction),
+the slack's integration and the truncation. Each call does almost nothing, so on the Circular Track
+that chain costs ~110 us per step, nearly all of it Python and numpy dispatch. :func:`tangent_step` is
+the same chain, step by step, as one compiled function (``Atacom(kernel='compiled')``, the default).
+
+Same algorithm, not the same bits: the SVD and the determinant are LAPACK's (``gesdd``, ``getrf``
+through numba's binding to SciPy's LAPACK, not numpy's), and the small products are summed in loops
+where numpy calls BLAS, so a step agrees with ``kernel='numpy'`` to rounding (1e-15 relative,
+measured in tests/test_atacom_kernel.py), and a trajectory to what its dynamics make of that.
+``kernel='numpy'`` stays, and is what every run committed before 2026-12-24 used.
+
+Rank-deficient Jacobians (degenerate states) and the RCEF basis are not handled here: the kernel
+says so and the caller takes :class:`Atacom`'s numpy path for that state.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["tangent_step", "tangent_step_rows"]
+
+_EPS = float(np.finfo(np.float64).eps)  # the rank tolerance's unit, as Atacom's (numpy's matrix_rank rule)
+_FLAT = 1e-9                            # Atacom._oriented: below it the Procrustes alignment is undefined
+
+
+@njit(cache=True)
+def tangent_step(J_c, c, psi, alpha, dq, mu, K_c, alpha_scale, a_max, v_max, K_q, T0, dt, canonical,
+                 ddq, mu_next, N, raw):
+    """One ATACOM control step from the viability terms of one state (Algorithm 2.1, lines 7-10).
+
+    In:  J_c [m, w], c [m], psi [m] (Eqs. 3.28-3.31, m = F + G, w = n + G), alpha [n - F], q_dot [n],
+         mu [G]; the gains K_c [m], a_max, v_max, K_q [n]; T_0 [w, n - F]; Delta T; ``canonical``.
+    Out: q_ddot [n] (truncated, line 9), mu_{k+1} [G] (line 10, :func:`~trikaya_lite.atacom.integrate_slack`),
+         N_c [w, n - F] and the untruncated [q_ddot; mu_dot] [w], written in place. Returns False, writing nothing, if J_c is rank deficient
+         (numpy's rank rule, as ``Atacom._pinv_and_null_space``): the caller takes the numpy path.
+
+        [q_ddot; mu_dot] = -J_c^+ (K_c c + psi) + N_c (a_max alpha)          (line 8, Eq. 3.32)
+
+    J_c^+ = V S^-1 U^T and N_c's columns from one SVD of J_c (Eqs. 3.22-3.23), N_c aligned with T_0
+    (orthogonal Procrustes) and oriented by det([J_c; N_c^T]) > 0, as ``Atacom._oriented``.
+    """
+    m, w = J_c.shape
+    n = dq.shape[0]
+    k = w - m
+    U, s, Vh = np.linalg.svd(J_c)  # full: Vh [w, w], its last k rows span the null space
+    if not s[m - 1] > _EPS * max(m, w) * s[0]:
+        return False
+    # the drift -J_c^+ (K_c c + psi) = -V_m S^-1 U^T e, without forming J_c^+
+    e = K_c * c + psi
+    y = np.zeros(m)
+    for r in range(m):
+        acc = 0.0
+        for i in range(m):
+            acc += U[i, r] * e[i]
+        y[r] = acc / s[r]
+    # the null-space basis, aligned with T_0 (Procrustes: null W Vh2 with W S2 Vh2 = svd(null^T T_0))
+    null = Vh[m:].T.copy()
+    if k == 1:
+        N[:, :] = null
+    else:
+        W, s2, Vh2 = np.linalg.svd(null.T @ T0)
+        if s2[k - 1] > _FLAT:
+            N[:, :] = null @ (W @ Vh2)
+        else:
+            N[:, :] = null
+    square = np.empty((w, w))
+    square[:m] = J_c
+    square[m:] = N.T
+    if np.linalg.det(square) < 0.0:
+        for i in range(w):
+            N[i, k - 1] = -N[i, k - 1]
+    # line 8, then line 10 on the untruncated mu_dot (as the reference), then line 9
+    for i in range(w):
+        drift = 0.0
+        for r in range(m):
+            drift -= Vh[r, i] * y[r]
+        tangent = 0.0
+        for j in range(k):
+            a = min(max(alpha[j], -1.0), 1.0)
+            tangent += N[i, j] * (alpha_scale * a)
+        out = drift + tangent
+        raw[i] = out
+        if i < n:
+            upper = max(min(a_max[i], -K_q[i] * (dq[i] - v_max[i])), -a_max[i])
+            lower = min(max(-a_max[i], -K_q[i] * (dq[i] + v_max[i])), a_max[i])
+            ddq[i] = min(max(out, lower), upper)
+        else:
+            nxt = mu[i - n] + out * dt
+            mu_next[i - n] = abs(nxt) if canonical else nxt
+    return True
+
+
+@njit(cache=True)
+def tangent_step_rows(J_c, c, psi, alpha, dq, mu, K_c, alpha_scale, a_max, v_max, K_q, T0, dt, canonical,
+                      ddq, mu_next, N, raw, ok):
+    """:func:`tangent_step` for K states (J_c [K, m, w], ...; out ddq [K, n], mu_next [K, G], N [K, w, k], raw [K, w]).
+
+    ``ok[k]`` is False for a rank-deficient row, which is left for the caller's numpy path.
+    """
+    for row in range(J_c.shape[0]):
+        ok[row] = tangent_step(J_c[row], c[row], psi[row], alpha[row], dq[row], mu[row], K_c, alpha_scale,
+                               a_max, v_max, K_q, T0, dt, canonical, ddq[row], mu_next[row], N[row], raw[row])
