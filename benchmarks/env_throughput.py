@@ -27,6 +27,8 @@ def steps_per_second(env, steps: int, seed: int = 0) -> float:
     rng = np.random.default_rng(seed)
     actions = rng.uniform(-1, 1, (steps,) + env.action_space.shape)
     env.reset(seed=seed)
+    env.step(actions[0])  # warm-up, untimed: the first step loads compiled kernels (numba's cache, ~1 s)
+    env.reset(seed=seed)
     start = clock()
     for action in actions:
         _, _, terminated, truncated, _ = env.step(action)
@@ -57,6 +59,8 @@ def copy_steps_per_second(venv, steps: int, seed: int = 0) -> float:
     """K copies stepped together: K * steps / seconds, random actions, finished copies restarted."""
     rng = np.random.default_rng(seed)
     actions = rng.uniform(-1, 1, (steps,) + venv.action_space.shape)
+    venv.reset(seed=seed)
+    venv.step(actions[0])  # warm-up, untimed (as steps_per_second)
     venv.reset(seed=seed)
     start = clock()
     for action in actions:
