@@ -34,9 +34,10 @@ def tangent_step(J_c, c, psi, alpha, dq, mu, K_c, alpha_scale, a_max, v_max, K_q
 
     In:  J_c [m, w], c [m], psi [m] (Eqs. 3.28-3.31, m = F + G, w = n + G), alpha [n - F], q_dot [n],
          mu [G]; the gains K_c [m], a_max, v_max, K_q [n]; T_0 [w, n - F]; Delta T; ``canonical``.
-    Out: q_ddot [n] (truncated, line 9), mu_{k+1} [G] (line 10, :func:`~trikaya_lite.atacom.integrate_slack`),
-         N_c [w, n - F] and the untruncated [q_ddot; mu_dot] [w], written in place. Returns False, writing nothing, if J_c is rank deficient
-         (numpy's rank rule, as ``Atacom._pinv_and_null_space``): the caller takes the numpy path.
+    Out: q_ddot [n] (line 9, as :func:`~trikaya_lite.atacom.truncate_acceleration`), mu_{k+1} [G] (line 10, as
+         :func:`~trikaya_lite.atacom.integrate_slack`), N_c [w, n - F] and the untruncated [q_ddot; mu_dot] [w],
+         written in place. Returns False, writing nothing, if J_c is rank deficient (numpy's rank rule, as
+         ``Atacom._pinv_and_null_space``): the caller takes the numpy path.
 
         [q_ddot; mu_dot] = -J_c^+ (K_c c + psi) + N_c (a_max alpha)          (line 8, Eq. 3.32)
 
@@ -97,7 +98,7 @@ def tangent_step(J_c, c, psi, alpha, dq, mu, K_c, alpha_scale, a_max, v_max, K_q
 @njit(cache=True)
 def tangent_step_rows(J_c, c, psi, alpha, dq, mu, K_c, alpha_scale, a_max, v_max, K_q, T0, dt, canonical,
                       ddq, mu_next, N, raw, ok):
-    """:func:`tangent_step` for K states (J_c [K, m, w], ...; out ddq [K, n], mu_next [K, G], N [K, w, k], raw [K, w]).
+    """:func:`tangent_step` for K states: J_c [K, m, w], ...; out ddq [K, n], mu_next [K, G], N [K, w, k], raw [K, w].
 
     ``ok[k]`` is False for a rank-deficient row, which is left for the caller's numpy path.
     """
