@@ -62,6 +62,14 @@ def test_versions_lists_every_package_without_importing_mujoco():
     assert set(setup_check.PACKAGES) <= set(found) and found["trikaya_lite"] != "missing"
 
 
+def test_compile_kernels_compiles_atacom_and_the_update_and_times_each():
+    from trikaya_lite.agents.compiled_update import ddpg_update_kernel
+    from trikaya_lite.atacom_kernel import tangent_step, tangent_step_rows
+    seconds = setup_check.compile_kernels()
+    assert len(seconds) == 3 and all(s >= 0.0 for s in seconds.values())
+    assert tangent_step.signatures and tangent_step_rows.signatures and ddpg_update_kernel.signatures
+
+
 def test_an_unknown_mujoco_backend_is_reported_not_raised():
     result = setup_check.mujoco_backends(backends=("no-such-backend",))
     assert result["no-such-backend"] != "works"

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["versions", "mujoco_backends", "TaskFrame", "task_frames", "plot_task_frames"]
+__all__ = ["versions", "compile_kernels", "mujoco_backends", "TaskFrame", "task_frames", "plot_task_frames"]
 
 PACKAGES = ("trikaya_lite", "numpy", "torch", "casadi", "mujoco", "pymunk", "gymnasium", "matplotlib",
             "ipywidgets", "tqdm", "nbval", "pytest")
@@ -44,6 +44,38 @@ def versions() -> dict[str, str]:
         except PackageNotFoundError:
             found[name] = "missing"
     return found
+
+
+def compile_kernels() -> dict[str, float]:
+    """Compile, or load from numba's cache, the course's numba kernels now: seconds per kernel.
+
+    ATACOM's step (:mod:`trikaya_lite.atacom_kernel`, compiled on the first ``env.step`` of a task with
+    CSM, and for K copies on the first step of a vector env) and the compiled DDPG update with its Adam and
+    Polyak passes (:mod:`trikaya_lite.agents.compiled_update`). numba keeps the machine code beside the
+    package (or in its user cache), so the first run on a machine compiles for tens of seconds and every
+    later process loads it in about a second. Stepping a real env and vector env compiles exactly the
+    argument types the tasks pass.
+    """
+    import time
+
+    from ..agents.compiled_update import compile_elementwise, compile_kernel
+    from ..tasks import make
+    from ..tasks.vector import make_vector
+    seconds = {}
+    start = time.perf_counter()
+    env = make("circular_track", seed=0)
+    env.step(np.zeros(env.action_space.shape))
+    seconds["ATACOM step (first env.step)"] = time.perf_counter() - start
+    start = time.perf_counter()
+    copies = make_vector("circular_track", 2)
+    copies.reset(seed=0)
+    copies.step(np.zeros(copies.action_space.shape))
+    seconds["ATACOM on K copies (first vector env step)"] = time.perf_counter() - start
+    start = time.perf_counter()
+    compile_kernel()
+    compile_elementwise()
+    seconds["DDPG update, Adam and Polyak (update_backend='compiled')"] = time.perf_counter() - start
+    return seconds
 
 
 def mujoco_backends(backends=MUJOCO_GL_BACKENDS, timeout: float = 30.0) -> dict[str, str]:
