@@ -13,14 +13,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from .atacom_kernel import tangent_step, tangent_step_rows
+from .atacom_kernel import FLAT, RANK_EPS, tangent_step, tangent_step_rows
 from .constraints import ConstraintSet, check_vector
 
 __all__ = ["Atacom", "KERNELS", "SLACK_RULES", "integrate_slack", "rcef", "truncate_acceleration"]
 
 SLACK_RULES = ("canonical", "signed")
 KERNELS = ("compiled", "numpy")  # how a step after the CasADi call is computed (trikaya_lite.atacom_kernel)
-_EPS = float(np.finfo(np.float64).eps)  # the rank tolerance's unit (numpy's matrix_rank rule)
 
 try:  # the LAPACK gufuncs behind np.linalg.svd and np.linalg.det (numpy >= 2.0)
     from numpy.linalg._umath_linalg import det as _det_gufunc, svd_f as _svd_full, svd_s as _svd_thin
@@ -289,7 +288,7 @@ class Atacom:
         """
         K, m, width = J_c.shape
         U, s, Vh = svd(J_c)
-        tol = _EPS * max(m, width) * s[:, :1]
+        tol = RANK_EPS * max(m, width) * s[:, :1]
         with np.errstate(divide="ignore", invalid="ignore"):  # rank-deficient rows are redone below
             J_pinv = (Vh[:, :m].transpose(0, 2, 1) / s[:, None, :]) @ U.transpose(0, 2, 1)
             N = self._oriented_batch(Vh[:, m:].transpose(0, 2, 1), J_c)
@@ -305,7 +304,7 @@ class Atacom:
         else:
             W, s, Vh = svd(null.transpose(0, 2, 1) @ self.reference_basis, full_matrices=False)
             N = null @ (W @ Vh)
-            flat = s[:, -1] <= 1e-9
+            flat = s[:, -1] <= FLAT
             N[flat] = null[flat, :, :k]
         flip = det(np.concatenate((J_c, N.transpose(0, 2, 1)), axis=1)) < 0
         N[flip, :, -1] *= -1.0
@@ -337,7 +336,7 @@ class Atacom:
         m, width = J_c.shape
         k = self.n - self.F
         U, s, Vh = svd(J_c)
-        tol = _EPS * max(m, width) * (s[0] if s.size else 0.0)
+        tol = RANK_EPS * max(m, width) * (s[0] if s.size else 0.0)
         rank = s.size if s.size and s[-1] > tol else int(np.count_nonzero(s > tol))  # s descends
         J_pinv = (Vh[:rank].T / s[:rank]) @ U[:, :rank].T
         null = Vh[rank:].T  # (width, width - rank), orthonormal
@@ -365,7 +364,7 @@ class Atacom:
             N = null
         else:
             W, s, Vh = svd(null.T @ self.reference_basis, full_matrices=False)
-            N = null @ (W @ Vh) if s.size and s[-1] > 1e-9 else null[:, :k]
+            N = null @ (W @ Vh) if s.size and s[-1] > FLAT else null[:, :k]
         if d == k:
             square = self._square
             square[:J_c.shape[0]] = J_c

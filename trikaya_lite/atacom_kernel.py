@@ -21,10 +21,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["tangent_step", "tangent_step_rows"]
+__all__ = ["FLAT", "RANK_EPS", "tangent_step", "tangent_step_rows"]
 
-_EPS = float(np.finfo(np.float64).eps)  # the rank tolerance's unit, as Atacom's (numpy's matrix_rank rule)
-_FLAT = 1e-9                            # Atacom._oriented: below it the Procrustes alignment is undefined
+RANK_EPS = float(np.finfo(np.float64).eps)  # the rank tolerance's unit (numpy's matrix_rank rule), both paths
+FLAT = 1e-9                                 # below it the Procrustes alignment with T_0 is undefined, both paths
 
 
 @njit(cache=True)
@@ -32,7 +32,8 @@ def tangent_step(J_c, c, psi, alpha, dq, mu, K_c, alpha_scale, a_max, v_max, K_q
                  ddq, mu_next, N, raw):
     """One ATACOM control step from the viability terms of one state (Algorithm 2.1, lines 7-10).
 
-    In:  J_c [m, w], c [m], psi [m] (Eqs. 3.28-3.31, m = F + G, w = n + G), alpha [n - F], q_dot [n],
+    In:  J_c [m, w], c [m], psi [m] (Eqs. 3.28-3.31, m = F + G, w = n + G), alpha [n - F] clipped to [-1, 1]
+         by the caller (as ``Atacom.step`` does), q_dot [n],
          mu [G]; the gains K_c [m], a_max, v_max, K_q [n]; T_0 [w, n - F]; Delta T; ``canonical``.
     Out: q_ddot [n] (line 9, as :func:`~trikaya_lite.atacom.truncate_acceleration`), mu_{k+1} [G] (line 10, as
          :func:`~trikaya_lite.atacom.integrate_slack`), N_c [w, n - F] and the untruncated [q_ddot; mu_dot] [w],
@@ -48,7 +49,7 @@ def tangent_step(J_c, c, psi, alpha, dq, mu, K_c, alpha_scale, a_max, v_max, K_q
     n = dq.shape[0]
     k = w - m
     U, s, Vh = np.linalg.svd(J_c)  # full: Vh [w, w], its last k rows span the null space
-    if not s[m - 1] > _EPS * max(m, w) * s[0]:
+    if not s[m - 1] > RANK_EPS * max(m, w) * s[0]:
         return False
     # the drift -J_c^+ (K_c c + psi) = -V_m S^-1 U^T e, without forming J_c^+
     e = K_c * c + psi
@@ -64,7 +65,7 @@ def tangent_step(J_c, c, psi, alpha, dq, mu, K_c, alpha_scale, a_max, v_max, K_q
         N[:, :] = null
     else:
         W, s2, Vh2 = np.linalg.svd(null.T @ T0)
-        if s2[k - 1] > _FLAT:
+        if s2[k - 1] > FLAT:
             N[:, :] = null @ (W @ Vh2)
         else:
             N[:, :] = null
@@ -74,6 +75,7 @@ def tangent_step(J_c, c, psi, alpha, dq, mu, K_c, alpha_scale, a_max, v_max, K_q
     if np.linalg.det(square) < 0.0:
         for i in range(w):
             N[i, k - 1] = -N[i, k - 1]
+    scaled = alpha_scale * alpha
     # line 8, then line 10 on the untruncated mu_dot (as the reference), then line 9
     for i in range(w):
         drift = 0.0
@@ -81,8 +83,7 @@ def tangent_step(J_c, c, psi, alpha, dq, mu, K_c, alpha_scale, a_max, v_max, K_q
             drift -= Vh[r, i] * y[r]
         tangent = 0.0
         for j in range(k):
-            a = min(max(alpha[j], -1.0), 1.0)
-            tangent += N[i, j] * (alpha_scale * a)
+            tangent += N[i, j] * scaled[j]
         out = drift + tangent
         raw[i] = out
         if i < n:
