@@ -7,7 +7,7 @@ import pytest
 from trikaya_lite import pretrained
 from trikaya_lite.experiment.checkpoints import sha256_of
 from trikaya_lite.experiment.sweep import load_sweep, run_sweep
-from trikaya_lite.pretrained.build import MAX_BYTES, build
+from trikaya_lite.pretrained.build import MAX_BYTES, build, refresh
 from trikaya_lite.tasks import TASKS
 
 # Re-evaluation runs the same code on the same start states, but on another CPU (another OpenBLAS
@@ -144,6 +144,32 @@ def test_a_partial_rebuild_carries_the_other_sweeps_over_and_says_where_they_cam
         assert pretrained.provenance_note("csm_comparison.json") == ""
     finally:
         pretrained.manifest.cache_clear()
+
+
+def test_keep_agents_rewrites_only_the_sweep_file_and_its_hash(tmp_path, monkeypatch):
+    """``--keep-agents``: the CSM comparison rebuilt from logs alone, the agents and their records untouched."""
+    sweep = load_sweep({"preset": "test", "tasks": ["circular_track"], "seeds": [0], "csm": [True, False],
+                        "out": str(tmp_path / "s"), "cell_reports": False})
+    run_sweep(sweep, workers=1, quiet=True)
+    first = build(tmp_path / "s", sparsity=tmp_path / "s", out=tmp_path / "data")
+    assert "csm_comparison.json" not in first["files"]
+    agent_file = (tmp_path / "data" / "circular_track" / "ticket.pt").read_bytes()
+    for checkpoints in (tmp_path / "s").rglob("checkpoints"):   # as on a machine that did not train them
+        shutil.rmtree(checkpoints)
+    refreshed = refresh(tmp_path / "s", csm_off=tmp_path / "s", out=tmp_path / "data")
+    assert refreshed["agents"] == first["agents"]
+    assert (tmp_path / "data" / "circular_track" / "ticket.pt").read_bytes() == agent_file
+    assert refreshed["refreshed"]["csm_comparison.json"]["from"] == str(tmp_path / "s")
+    assert set(refreshed["files"]) == set(first["files"]) | {"csm_comparison.json"}
+    monkeypatch.setattr(pretrained, "DATA", tmp_path / "data")
+    pretrained.manifest.cache_clear()
+    try:
+        sides = pretrained.load_csm_comparison("circular_track")   # checks the renewed sha256
+        assert set(sides) == {"on", "off"} and set(sides["off"]["logs"]["ticket"]) == {0}
+    finally:
+        pretrained.manifest.cache_clear()
+    with pytest.raises(ValueError, match="nothing to refresh"):
+        refresh(tmp_path / "s", out=tmp_path / "data")
 
 
 def test_a_manifest_without_files_is_a_clear_error(tmp_path, monkeypatch):

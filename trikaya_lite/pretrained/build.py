@@ -6,9 +6,12 @@
     python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/sparsity.yaml      # several zeta per task
     python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/csm_off.yaml       # Section 5.7, Table 5.4
     python -m trikaya_lite.pretrained [MAIN] [--sparsity DIR] [--csm-off DIR]   # default MAIN: the committed sweep
+    python -m trikaya_lite.pretrained --keep-agents --csm-off DIR               # only the sweep files, from logs
 
 A sweep not given keeps its earlier file (the sparsity sweep, the CSM comparison), and the manifest's
-``carried_over`` names the build and commit it comes from.
+``carried_over`` names the build and commit it comes from. ``--keep-agents`` (:func:`refresh`) rewrites only the
+sweep files it is given, from committed logs, and keeps the shipped agents: their checkpoints stay on the machine
+that trained them, the logs are in git.
 
 For each task of the main sweep, the ``best`` checkpoint of seed 0 of every branch (networks only,
 no optimiser state) is re-saved with :func:`~trikaya_lite.experiment.checkpoints.save_agent`, and
@@ -33,7 +36,7 @@ from ..experiment.sweep import complete_cells
 from ..experiment.train import load_run_agent
 from . import BRANCHES, DATA
 
-__all__ = ["build", "LOG_COLUMNS", "MAX_BYTES"]
+__all__ = ["build", "refresh", "LOG_COLUMNS", "MAX_BYTES"]
 
 LOG_COLUMNS = ("epoch", "J", "R", "C_avg", "C_max", "C_dq_max", "env_steps", "updates", "critic_loss", "actor_loss",
                "wall_time_s", "train_time_s", "eval_time_s", "peak_rss_mb")
@@ -133,6 +136,16 @@ def _git_commit() -> str:
         return "unknown"
 
 
+def _file_table(out: Path) -> tuple[dict, int]:
+    """``({relative path: {"sha256", "bytes"}}, total bytes)`` of every data file but the manifest, within MAX_BYTES."""
+    files = {str(p.relative_to(out)): {"sha256": sha256_of(p), "bytes": p.stat().st_size}
+             for p in sorted(out.rglob("*")) if p.is_file() and p.name != "manifest.json"}
+    total = sum(f["bytes"] for f in files.values())
+    if total > MAX_BYTES:
+        raise ValueError(f"pretrained data is {total / 2**20:.1f} MB, over the {MAX_BYTES / 2**20:.0f} MB limit")
+    return files, total
+
+
 def _write(path: Path, data) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(data, indent=1, sort_keys=True))
@@ -162,11 +175,7 @@ def build(main: str | Path, sparsity: str | Path | None = None, csm_off: str | P
         _write(out / "sparsity_sweep.json", _sparsity_sweep(Path(sparsity), cells))
     if csm_off is not None:
         _write(out / "csm_comparison.json", _csm_comparison(Path(csm_off), cells))
-    files = {str(p.relative_to(out)): {"sha256": sha256_of(p), "bytes": p.stat().st_size}
-             for p in sorted(out.rglob("*")) if p.is_file()}
-    total = sum(f["bytes"] for f in files.values())
-    if total > MAX_BYTES:
-        raise ValueError(f"pretrained data is {total / 2**20:.1f} MB, over the {MAX_BYTES / 2**20:.0f} MB limit")
+    files, total = _file_table(out)
     regenerate = [f"python -m trikaya_lite sweep {SWEEPS}/main.yaml",
                   *([f"python -m trikaya_lite sweep {SWEEPS}/sparsity.yaml"] if sparsity is not None else []),
                   *([f"python -m trikaya_lite sweep {SWEEPS}/csm_off.yaml"] if csm_off is not None else []),
@@ -181,6 +190,37 @@ def build(main: str | Path, sparsity: str | Path | None = None, csm_off: str | P
     return manifest
 
 
+def refresh(main: str | Path, sparsity: str | Path | None = None, csm_off: str | Path | None = None,
+            out: str | Path = DATA) -> dict:
+    """Rewrite only the sweep files given (sparsity sweep, CSM comparison) in ``out``; keep the shipped agents.
+
+    What :func:`build` would write for them, from the committed logs of ``main`` (the CSM-on sides and the
+    ζ of the main sweep) and the given sweep. The agents, their logs and checks are untouched, so their
+    checkpoints need not be on this machine. The manifest's file table is renewed, and ``refreshed`` records
+    per file when, from which commit and from which sweep it was rewritten; a ``carried_over`` entry for it
+    is dropped.
+    """
+    main, out = Path(main), Path(out)
+    if sparsity is None and csm_off is None:
+        raise ValueError("nothing to refresh: give --sparsity and/or --csm-off")
+    manifest_path = out / "manifest.json"
+    if not manifest_path.exists():
+        raise ValueError(f"{manifest_path} is missing: build the data first (python -m trikaya_lite.pretrained)")
+    manifest = json.loads(manifest_path.read_text())
+    cells = [c for c in complete_cells(main) if c[1].csm]
+    now = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+    for name, source, make_file in (("sparsity_sweep.json", sparsity, _sparsity_sweep),
+                                    ("csm_comparison.json", csm_off, _csm_comparison)):
+        if source is None:
+            continue
+        _write(out / name, make_file(Path(source), cells))
+        manifest.setdefault("refreshed", {})[name] = {"built": now, "git_commit": _git_commit(), "from": str(source)}
+        manifest.get("carried_over", {}).pop(name, None)
+    manifest["files"], manifest["total_bytes"] = _file_table(out)
+    _write(manifest_path, manifest)
+    return manifest
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m trikaya_lite.pretrained", description=__doc__.split("\n")[0])
     parser.add_argument("main", nargs="?", default=str(RESULTS), help="folder of the finished main sweep (all four "
@@ -189,9 +229,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--csm-off", help="folder of the finished CSM-off sweep (Section 5.7)")
     parser.add_argument("--out", default=str(DATA), help="where to write (default: the package's data folder)")
     parser.add_argument("--seed", type=int, default=0, help="the seed whose agents are shipped (default 0)")
+    parser.add_argument("--keep-agents", action="store_true", help="rewrite only the sweep files given, from "
+                        "committed logs, and keep the shipped agents (no checkpoints needed)")
     args = parser.parse_args(argv)
     try:
-        manifest = build(args.main, args.sparsity, args.csm_off, args.out, args.seed)
+        if args.keep_agents:
+            manifest = refresh(args.main, args.sparsity, args.csm_off, args.out)
+        else:
+            manifest = build(args.main, args.sparsity, args.csm_off, args.out, args.seed)
     except ValueError as error:
         parser.exit(2, f"error: {error}\n")
     for task, branches in manifest["agents"].items():
