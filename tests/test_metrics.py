@@ -2,7 +2,12 @@
 import numpy as np
 import pytest
 
-from trikaya_lite.metrics import EpisodeRecord, compute_metrics, episode_returns
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from trikaya_lite.metrics import (EpisodeRecord, compute_metrics, episode_returns, step_violations,
+                                  step_violations_rows)
 
 
 def test_returns_restart_at_every_episode_end():
@@ -58,3 +63,40 @@ def test_outcome_means_give_rates_skip_undefined_values_and_keys_some_episode_la
     assert compute_metrics(episodes, 0.99).outcomes == means
     never = [EpisodeRecord(**step, outcome={"time_to_hit": float("nan")})]
     assert outcome_means(never) == {} and outcome_means([]) == {}
+
+
+def _numpy_violations(f, g, dq, v_max):
+    """The definitions as numpy reductions (what ManifoldEnv._info computed before the compiled loop)."""
+    c = max(np.abs(f).max(initial=-np.inf), g.max(initial=-np.inf))
+    return float(c), float((np.abs(dq) - v_max).max())
+
+
+finite = st.floats(-1e6, 1e6, allow_nan=False)
+
+
+@settings(max_examples=200, deadline=None)
+@given(arrays(np.float64, st.integers(0, 2), elements=finite), arrays(np.float64, st.integers(0, 12), elements=finite),
+       arrays(np.float64, 7, elements=finite), arrays(np.float64, 7, elements=st.floats(0.1, 10)))
+def test_step_violations_equal_the_numpy_reductions_bit_for_bit(f, g, dq, v_max):
+    """max, abs and a subtraction are exact: the compiled loop must give numpy's values, not approximately."""
+    c, c_dq = step_violations(f, g, dq, v_max)
+    got, expected = np.array([c, c_dq]), np.array(_numpy_violations(f, g, dq, v_max))
+    same_bits = got.view(np.int64) == expected.view(np.int64)
+    assert (same_bits | ((got == 0.0) & (expected == 0.0))).all(), (got, expected)  # a max of +0.0 and -0.0 may pick either
+    rows = step_violations_rows(np.stack([f, f]), np.stack([g, -g]), np.stack([dq, dq]), v_max)
+    assert rows[0][0] == c and rows[1].tolist() == [c_dq, c_dq]
+    assert rows[0][1] == _numpy_violations(f, -g, dq, v_max)[0]
+
+
+@pytest.mark.parametrize("where", ["f", "g", "dq"])
+def test_a_nan_anywhere_makes_the_violation_nan_as_numpy_max_does(where):
+    """Python's max and C's fmax would drop a NaN and report a diverged state as feasible."""
+    f, g, dq, v_max = np.array([0.1]), np.array([-0.5, 0.2, -0.1]), np.array([0.3, -2.0]), np.ones(2)
+    {"f": f, "g": g, "dq": dq}[where][-1] = np.nan
+    c, c_dq = step_violations(f, g, dq, v_max)
+    assert np.isnan(c) == (where != "dq") and np.isnan(c_dq) == (where == "dq")
+
+
+def test_no_constraints_of_a_kind_gives_minus_infinity():
+    assert step_violations(np.zeros(0), np.zeros(0), np.zeros(1), np.ones(1))[0] == -np.inf
+    assert step_violations(np.zeros(0), np.array([-0.3]), np.zeros(1), np.ones(1)) == (-0.3, -1.0)

@@ -18,6 +18,8 @@ from typing import Sequence
 import casadi as ca
 import numpy as np
 
+from .metrics import step_violations
+
 __all__ = ["ConstraintSet", "ConstraintValues", "CompiledFunction", "RowwiseFunction", "check_vector"]
 
 
@@ -29,6 +31,9 @@ def check_vector(name: str, value, size: int) -> np.ndarray:
     if not np.isfinite(array).all():
         raise ValueError(f"{name} must be finite, got {array}")
     return array
+
+
+_NO_SPEEDS = np.zeros(0)   # violation() asks for c alone
 
 
 def _as_column(name: str, expressions) -> ca.SX:
@@ -204,7 +209,7 @@ class ConstraintSet:
     def violation(self, q) -> float:
         """max(|f(q)|, g(q)) over all rows: the per-step constraint violation c_i of Section 5.1.3."""
         f, g = self.values(q)
-        return float(max(np.abs(f).max(initial=-np.inf), g.max(initial=-np.inf)))
+        return step_violations(f, g, _NO_SPEEDS, _NO_SPEEDS)[0]
 
     def values_batch(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(f, g) of K configurations q [K, n] at once: [K, F], [K, G] (copies; trusted input, the hot path)."""

@@ -50,7 +50,8 @@ def compile_kernels() -> dict[str, float]:
     """Compile, or load from numba's cache, the course's numba kernels now: seconds per kernel.
 
     ATACOM's step (:mod:`trikaya_lite.atacom_kernel`, compiled on the first ``env.step`` of a task with
-    CSM, and for K copies on the first step of a vector env) and the compiled DDPG update with its Adam and
+    CSM, and for K copies on the first step of a vector env), with the step's constraint violations
+    (:func:`trikaya_lite.metrics.step_violations`, every env), and the compiled DDPG update with its Adam and
     Polyak passes (:mod:`trikaya_lite.agents.compiled_update`). numba keeps the machine code beside the
     package (or in its user cache), so the first run on a machine compiles for tens of seconds and every
     later process loads it in about a second. Stepping a real env and vector env compiles exactly the
@@ -65,12 +66,12 @@ def compile_kernels() -> dict[str, float]:
     start = time.perf_counter()
     env = make("circular_track", seed=0)
     env.step(np.zeros(env.action_space.shape))
-    seconds["ATACOM step (first env.step)"] = time.perf_counter() - start
+    seconds["ATACOM step and violations (first env.step)"] = time.perf_counter() - start
     start = time.perf_counter()
     copies = make_vector("circular_track", 2)
     copies.reset(seed=0)
     copies.step(np.zeros(copies.action_space.shape))
-    seconds["ATACOM on K copies (first vector env step)"] = time.perf_counter() - start
+    seconds["the same for K copies (first vector env step)"] = time.perf_counter() - start
     start = time.perf_counter()
     compile_kernel()
     compile_elementwise()

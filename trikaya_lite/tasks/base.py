@@ -19,6 +19,7 @@ from gymnasium.error import ResetNeeded
 
 from ..atacom import Atacom
 from ..constraints import ConstraintSet
+from ..metrics import step_violations
 
 __all__ = ["State", "AtacomGains", "Task", "Physics", "ManifoldEnv", "make_controller", "check_flag",
            "EpisodeOver"]
@@ -311,9 +312,8 @@ class ManifoldEnv(gym.Env):
 
     def _info(self, state: State) -> dict[str, Any]:
         f, g = self.task.constraints.values(state.q)
-        c = max(np.abs(f).max(initial=-np.inf), g.max(initial=-np.inf))
-        c_dq = float((np.abs(state.dq) - self._v_max).max())
-        return {"f": f, "g": g, "c": float(c), "c_dq": c_dq, **self.task.step_info(state)}
+        c, c_dq = step_violations(f, g, state.dq, self._v_max)
+        return {"f": f, "g": g, "c": c, "c_dq": c_dq, **self.task.step_info(state)}
 
     # ------------------------------------------------------------------ rendering
     def render(self):

@@ -25,6 +25,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
+from ..metrics import step_violations_rows
 from .base import State, Task, check_flag, make_controller
 
 __all__ = ["VectorManifoldEnv", "make_vector", "supports_vector"]
@@ -190,6 +191,5 @@ class VectorManifoldEnv(gym.vector.VectorEnv):
     def _info(self, state: State) -> dict[str, Any]:
         """What ``ManifoldEnv._info`` reports, one row per copy."""
         f, g = self.task.constraints.values_batch(state.q)
-        c = np.maximum(np.abs(f).max(axis=1, initial=-np.inf), g.max(axis=1, initial=-np.inf))
-        c_dq = (np.abs(state.dq) - self._v_max).max(axis=1)
+        c, c_dq = step_violations_rows(f, g, state.dq, self._v_max)
         return {"f": f, "g": g, "c": c, "c_dq": c_dq, **self.task.step_info_batch(state, self.counters)}
