@@ -273,7 +273,7 @@ class ManifoldEnv(gym.Env):
         self.task.on_reset(self.state)
         self.steps = 0
         self._ended = False
-        return self.task.observe(self.state), self._info(self.state)
+        return self._observation(self.state), self._info(self.state)
 
     def step(self, action):
         if self.state is None:
@@ -287,14 +287,18 @@ class ManifoldEnv(gym.Env):
         self.state = state = self.physics.step(ddq)
         self.steps += 1
         self.task.after_step(state)
-        reward = self.task.reward(state, action)
-        terminated = self.task.terminated(state)
+        reward = float(self.task.reward(state, action))  # Python float and bools, as gymnasium's API
+        terminated = bool(self.task.terminated(state))   # and SB3's check_env require (not numpy scalars)
         truncated = not terminated and self.steps >= self.task.horizon
         info = self._info(state)
         if terminated or truncated:
             self._ended = True
             info.update(self.task.episode_info())
-        return self.task.observe(state), reward, terminated, truncated, info
+        return self._observation(state), reward, terminated, truncated, info
+
+    def _observation(self, state: State) -> np.ndarray:
+        """The task's observation in the observation space's dtype (a no-op when it already is)."""
+        return np.asarray(self.task.observe(state), dtype=self.observation_space.dtype)
 
     def _checked_action(self, action) -> np.ndarray:
         if action is None:  # np.asarray(None, float) is nan: "must be finite, got [nan]" would mislead
