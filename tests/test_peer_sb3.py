@@ -1,0 +1,47 @@
+"""benchmarks/peer_sb3.py runs end to end on a tiny budget: every algorithm gets the preset's env steps and updates,
+is scored on the held-out states, and its records give the same table again with --report."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("stable_baselines3", reason="stable-baselines3 is not installed (pip install -r environment.txt)")
+
+SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "peer_sb3.py"
+
+
+def run(*args, check=True):
+    return subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True, check=check,
+                          cwd=SCRIPT.parents[1])
+
+
+def test_tiny_budget_end_to_end(tmp_path):
+    from trikaya_lite.experiment import preset_config
+    out = tmp_path / "runs.jsonl"
+    result = run("--test", "--tasks", "circular_track", "--seeds", "3", "--out", str(out))
+    items = [json.loads(line) for line in out.read_text().splitlines()]
+    runs = [item for item in items if item["kind"] == "run"]
+    assert [r["algo"] for r in runs] == ["ddpg", "sb3-td3", "sb3-sac"]
+    test = preset_config("test")
+    for r in runs:
+        assert r["env_steps"] == test.warmup + test.epochs * test.steps_per_epoch, r["algo"]
+        assert r["updates"] == test.epochs * test.steps_per_epoch, r["algo"]
+        assert len(r["curve"]) == test.epochs and len(r["heldout_J"]) == min(5, test.epochs)
+        assert r["score"] == pytest.approx(sum(r["heldout_J"]) / len(r["heldout_J"]))
+        assert r["last"] == r["heldout_J"][-1] and r["best_epoch_J"] == max(r["curve"])
+        assert r["train_s"] > 0 and 0 < r["cpu_share"]
+    table = result.stdout
+    for algo in ("ddpg", "sb3-td3", "sb3-sac"):
+        assert f"| circular_track (400 steps) | {algo} | 3 |" in table
+    assert "reference policies on the same held-out states, circular_track: zero" in table
+    assert "machine: " in table and "commit " in table
+    again = run("--report", str(out)).stdout
+    assert again.strip() == table.strip()
+
+
+def test_bad_budget_is_refused_naming_it():
+    result = run("--steps", "1234", "--tasks", "circular_track", check=False)
+    assert result.returncode != 0
+    assert "1234" in result.stderr and "steps_per_epoch 2000" in result.stderr
