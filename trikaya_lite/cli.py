@@ -215,10 +215,16 @@ def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
                    help="git-commit each finished run's logs and pruning result as it completes (docs/sweeps.md)")
     p.add_argument("--report-only", action="store_true",
                    help="run nothing: bring the cell reports (over their complete seeds) and the summary up to date")
+    p.add_argument("--dry-run", action="store_true",
+                   help="run nothing: print the plan, per cell the runs to do and their expected wall time on "
+                        "--workers from the committed runs' costs (experiment/planner.py)")
 
 
 def run_sweep_command(args: argparse.Namespace) -> int:
     from .experiment.sweep import load_sweep, run_sweep
+    if args.dry_run:
+        from .experiment.planner import print_plan
+        return print_plan(args.sweep_file, args.workers)
     sweep = load_sweep(args.sweep_file)
     summary = run_sweep(sweep, workers=args.workers, ray=args.ray, quiet=args.quiet, commit=args.commit,
                         report_only=args.report_only)

@@ -265,7 +265,7 @@ def sweep_comparison(task: str = "circular_track", metric: str = "J") -> dict:
     Per zeta, d_s = final ticket - final random short of seed s (both start from seed s: the ticket
     from the full run of seed s, Algorithm 4.4; the random short from a seed-s initialisation,
     Algorithm 4.5), judged by the results page's rule (``experiment.analysis.judge``, claim "ticket
-    beats random short"): "ticket ahead" if the 95 % bootstrap CI of the mean of d lies above 0,
+    beats random short"): "ticket ahead" if the 95 % paired t interval of the mean of d lies above 0,
     "random short ahead" if below, "no difference shown at n seeds" otherwise or below three seeds.
     """
     out = {}
@@ -425,33 +425,32 @@ def _plot_parameters(ax, d: dict) -> None:
     ax.legend(fontsize=7, loc="upper left")
 
 
-def hypothesis_1_verdict(gap_on, gap_off, n_boot: int = N_BOOT, seed: int = 0, min_seeds: int = MIN_SEEDS) -> dict:
+def hypothesis_1_verdict(gap_on, gap_off, min_seeds: int = MIN_SEEDS) -> dict:
     """The verdict on Hypothesis 1 (Sections 4.1, 5.7) from the ticket gaps with CSM on and off, in a sentence.
 
     Per seed s the gap g_s = J_full,s - J_ticket,s (final epoch; same seed, hence paired), and
     D = mean(g | CSM off) - mean(g | CSM on), which Hypothesis 1 predicts to be > 0. D, its 95 %
-    bootstrap CI and the verdict are those of ``experiment.analysis.hypothesis_1``, the function the
+    Welch t interval and the verdict are those of ``experiment.analysis.hypothesis_1``, the function the
     results page calls, so the notebook and ``docs/RESULTS.md`` print the same numbers:
 
-    * fewer than ``min_seeds`` seeds on either side: "too few seeds" (a bootstrap over one or two
-      values cannot show its own uncertainty);
-    * the whole CI above 0: "supported";
-    * the whole CI below 0: "not supported (the opposite)" (the tickets fall further behind *with*
+    * fewer than ``min_seeds`` seeds on either side: "too few seeds";
+    * the whole interval above 0: "supported";
+    * the whole interval below 0: "not supported (the opposite)" (the tickets fall further behind *with*
       the manifold);
-    * otherwise (the CI contains 0): "inconclusive".
+    * otherwise (the interval contains 0): "inconclusive".
 
-    Returns the verdict, a one-line sentence, D, the CI, the seeds per side and the mean gaps.
+    Returns the verdict, a one-line sentence, D, the interval, the seeds per side and the mean gaps.
     """
-    result = hypothesis_1(gap_on, gap_off, n_boot, seed, min_seeds)
+    result = hypothesis_1(gap_on, gap_off, min_seeds)
     lo, hi = result["ci"]
     why = {"too few seeds": f"fewer than {min_seeds} seeds on a side",
            "supported": "the tickets fall further behind their full networks without the manifold",
            "not supported (the opposite)": "the tickets fall further behind their full networks with the manifold",
-           "inconclusive": "the 95% CI of D contains 0"}[result["verdict"]]
+           "inconclusive": "the 95% interval of D contains 0"}[result["verdict"]]
     n_on, n_off = result["n_on"], result["n_off"]
     seeds = f"{n_on} seed{'s' if n_on > 1 else ''} with CSM, {n_off} without"
     sentence = (f"Hypothesis 1 is {result['verdict']}: D = mean gap off - mean gap on = {result['D']:.3g}, 95% "
-                f"bootstrap CI [{lo:.3g}, {hi:.3g}] ({seeds}); {why}.")
+                f"Welch t interval [{lo:.3g}, {hi:.3g}] ({seeds}); {why}.")
     return {**result, "sentence": sentence, "confidence": 0.95}
 
 

@@ -18,7 +18,8 @@ One home per number. The results page (:mod:`.results`), the pipeline and sweep 
   outcome means, logged per epoch (:func:`trikaya_lite.metrics.outcome_means`).
 * Verdicts: :func:`judge` for a paired claim about two branches of the same seeds (Sections 5.3-5.6),
   :func:`hypothesis_1` for Section 5.7's comparison of the ticket gap with and without the
-  constraint manifold. The bootstraps are :mod:`.stats`'s.
+  constraint manifold, both on t intervals (:mod:`.stats`); :func:`decide` and :func:`decide_family` for the
+  claims of the protocol (docs/protocol.md), corrected within their family.
 """
 from __future__ import annotations
 
@@ -31,8 +32,9 @@ from . import stats
 from .logs import read_log
 
 __all__ = ["BRANCHES", "BRANCH_COLOURS", "BRANCH_LABELS", "COINCIDE_FROM", "LATE_EPOCHS", "MIN_SEEDS", "N_BOOT",
-           "PLATEAU_FRACTION", "TIE_RELATIVE", "WHISKER", "box_stats", "branch_logs", "cell_data", "compare_boxes", "epoch_cpu_seconds",
-           "epoch_seconds", "hypothesis_1", "judge", "late_std", "late_window", "plateau_epoch", "reduction_percent",
+           "PLATEAU_FRACTION", "TIE_RELATIVE", "WHISKER", "box_stats", "branch_logs", "cell_data", "compare_boxes",
+           "csm_off_full_gain", "decide", "decide_family", "epoch_cpu_seconds", "epoch_seconds", "hypothesis_1",
+           "judge", "last_k_mean", "late_std", "late_window", "plateau_epoch", "reduction_percent",
            "relative_speed_up", "run_resources", "trained_rows", "trajectory_gap"]
 
 BRANCHES = ("full", "ticket", "random_short")
@@ -202,67 +204,203 @@ def compare_boxes(values: dict, a: str = "ticket", b: str = "random_short") -> d
             "wins": wins}
 
 
-def judge(a, b, claim: str) -> tuple[str, dict]:
+def judge(a, b, claim: str, margin: float | None = None, confidence: float = 0.95) -> tuple[str, dict]:
     """The verdict on a paired claim about per-seed scores ``a`` vs ``b`` (seed i of both shares start states).
 
-    ``claim`` is ``"greater"`` (the thesis says A > B) or ``"parity"`` (A is on par with B). With the
-    percentile bootstrap 95 % CI [lo, hi] of the mean paired difference A - B:
+    ``claim`` is ``"greater"`` (the thesis says A > B) or ``"parity"`` (A is on par with B). The interval is the
+    paired Student t interval of the mean difference A - B (:func:`.stats.t_test`), which holds its nominal
+    level at any n on normal data; a percentile bootstrap over five seeds holds about 84 % for a nominal 95 %
+    (:func:`.stats.interval_coverage`). With the t interval [lo, hi] at ``confidence``:
     greater: reproduced if lo > 0, contradicted if hi < 0, else inconclusive;
-    parity: contradicted if the CI excludes 0 (either way: name the side), else "not contradicted"
-    (few seeds cannot show equality, only fail to show a difference). Below ``MIN_SEEDS`` seeds the
-    bootstrap is falsely confident (two values give a CI that excludes 0 whenever they agree in sign),
-    so the verdict is "too few seeds (n)" whatever the numbers say. When A and B agree on every seed
-    to ``TIE_RELATIVE`` of their size (e.g. two tiny networks ending at the same saturated policy,
-    J 48.3533 vs 48.3536), a CI of width 0.001 would still exclude 0: that is a tie, not a
-    difference, so "greater" is "contradicted (a tie)" and "parity" is "not contradicted".
+    parity without a ``margin``: contradicted if the interval excludes 0 (either way: name the side), else "not
+    contradicted" (few seeds cannot show equality, only fail to show a difference); parity with a ``margin``:
+    two one-sided tests at alpha = (1 - confidence) / 2 (:func:`.stats.tost`): "equivalent" if the (1 - 2 alpha)
+    interval lies inside (-margin, margin), "not equivalent" if it lies wholly outside, else "undecided".
+    Below ``MIN_SEEDS`` seeds the verdict is "too few seeds (n)" whatever the numbers say. When A and B agree on
+    every seed to ``TIE_RELATIVE`` of their size (e.g. two tiny networks ending at the same saturated policy,
+    J 48.3533 vs 48.3536), an interval of width 0.001 would still exclude 0: that is a tie, not a difference, so
+    "greater" is "contradicted (a tie)" and margin-free "parity" is "not contradicted".
+    The detail also gives the exact sign-flip p (:func:`.stats.sign_flip_p`) and the t test's p.
     """
+    if claim not in ("greater", "parity"):
+        raise ValueError(f"claim must be 'greater' or 'parity', got {claim!r}")
     diff = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
     scale = max(1.0, float(np.max(np.abs(a), initial=0.0)), float(np.max(np.abs(b), initial=0.0)))
     tie = diff.size > 0 and bool(np.all(np.abs(diff) <= TIE_RELATIVE * scale))
-    lo, hi = stats.bootstrap_ci(diff, np.mean, 0.95, N_BOOT, seed=0)
-    detail = {"mean_diff": float(diff.mean()), "ci95": [lo, hi], "n": int(diff.size),
-              "p_paired": stats.paired_prob_greater(a, b)}
-    if claim not in ("greater", "parity"):
-        raise ValueError(f"claim must be 'greater' or 'parity', got {claim!r}")
+    detail = {"mean_diff": float(diff.mean()) if diff.size else float("nan"), "n": int(diff.size),
+              "p_paired": stats.paired_prob_greater(a, b), "ci95": [float("nan"), float("nan")], "p": float("nan"),
+              "p_sign_flip": float("nan"), "margin": margin}
     if diff.size < MIN_SEEDS:
-        verdict = f"too few seeds ({diff.size})"
+        return f"too few seeds ({diff.size})", detail
+    t = stats.t_test(diff, confidence)
+    lo, hi = t["ci"]
+    detail.update(ci95=[lo, hi], p=t["p"], sd=t["sd"], p_sign_flip=stats.sign_flip_p(diff))
+    if claim == "parity" and margin is not None:
+        test = stats.tost(diff, margin, (1 - confidence) / 2)
+        tlo, thi = test["ci"]
+        detail.update(p_tost=test["p"], ci_tost=[tlo, thi])
+        verdict = ("equivalent" if test["p"] < (1 - confidence) / 2 else
+                   "not equivalent" if tlo > margin or thi < -margin else "undecided")
     elif tie:
         verdict = "contradicted (a tie)" if claim == "greater" else "not contradicted"
     elif claim == "greater":
         verdict = "reproduced" if lo > 0 else "contradicted" if hi < 0 else "inconclusive"
-    elif claim == "parity":
+    else:
         verdict = ("contradicted (lower)" if hi < 0 else "contradicted (higher)" if lo > 0
                    else "not contradicted")
     return verdict, detail
 
 
-def hypothesis_1(gap_on, gap_off, n_boot: int = N_BOOT, seed: int = 0, min_seeds: int = MIN_SEEDS) -> dict:
+def hypothesis_1(gap_on, gap_off, min_seeds: int = MIN_SEEDS, confidence: float = 0.95) -> dict:
     """Hypothesis 1 (Sections 4.1, 5.7) as a number: D = mean ticket gap without CSM - mean gap with it.
 
     Hypothesis 1: lottery tickets are found more effectively when the action space is the tangent
     space of the constraint manifold (ATACOM). Section 5.7 tests it by the ticket's gap to the full
-    network it was pruned from: per seed s, g_s = J_full,s - J_ticket,s (final epoch; same seed,
-    hence paired), and
+    network it was pruned from: per seed s, g_s = J_full,s - J_ticket,s (same seed, hence paired), and
 
         D = mean(g | CSM off) - mean(g | CSM on)            (H1 predicts D > 0)
 
-    with the two-sample percentile bootstrap 95 % CI of :func:`.stats.bootstrap_difference_ci`
-    (the sides resampled independently). The rule: fewer than ``min_seeds`` seeds on a side:
-    "too few seeds"; the CI above 0: "supported"; below 0: "not supported (the opposite)";
-    otherwise "inconclusive".
+    with Welch's two-sample t interval at ``confidence`` (:func:`.stats.welch_test`; the two sides are separate
+    runs) and the exact two-sample permutation p (:func:`.stats.permutation_p`). The rule: fewer than
+    ``min_seeds`` seeds on a side: "too few seeds"; the interval above 0: "supported"; below 0: "not supported
+    (the opposite)"; otherwise "inconclusive".
     """
     on, off = stats.as_sample(gap_on, "gap_on"), stats.as_sample(gap_off, "gap_off")
     if not (isinstance(min_seeds, int) and min_seeds >= 2):
         raise ValueError(f"min_seeds must be an integer >= 2, got {min_seeds!r}")
-    lo, hi = stats.bootstrap_difference_ci(off, on, 0.95, n_boot, seed)
-    verdict = ("too few seeds" if min(on.size, off.size) < min_seeds else
-               "supported" if lo > 0 else "not supported (the opposite)" if hi < 0 else "inconclusive")
-    return {"verdict": verdict, "D": float(off.mean() - on.mean()), "ci": (lo, hi), "n_on": int(on.size),
-            "n_off": int(off.size), "mean_gap_on": float(on.mean()), "mean_gap_off": float(off.mean())}
+    out = {"D": float(off.mean() - on.mean()), "n_on": int(on.size), "n_off": int(off.size),
+           "mean_gap_on": float(on.mean()), "mean_gap_off": float(off.mean())}
+    if min(on.size, off.size) < min_seeds:
+        return {**out, "verdict": "too few seeds", "ci": (float("nan"), float("nan")), "p": float("nan"),
+                "p_permutation": float("nan")}
+    w = stats.welch_test(off, on, confidence)
+    lo, hi = w["ci"]
+    verdict = "supported" if lo > 0 else "not supported (the opposite)" if hi < 0 else "inconclusive"
+    return {**out, "verdict": verdict, "ci": (lo, hi), "p": w["p"], "p_permutation": stats.permutation_p(off, on)}
+
+
+def last_k_mean(rows: list[dict], key: str = "J", k: int | None = None) -> float:
+    """The protocol's score of a run (docs/protocol.md) on what its log holds: the mean of ``key`` over its last
+    ``k`` trained epochs' evaluations (``k``: the protocol's ``last_k``). The protocol evaluates those agents on
+    held-out start states; a log's rows are their evaluations on the training's own start states, the pilot's
+    stand-in. A run of fewer than ``k`` trained epochs (the test preset's two) scores over all of them."""
+    if k is None:
+        from .protocol import load_protocol
+        k = load_protocol().last_k
+    trained = trained_rows(rows)
+    if not trained or k < 1:
+        raise ValueError(f"a last-{k} score needs k >= 1 and a trained epoch, the log has {len(trained)}")
+    return float(np.mean([row[key] for row in trained[-k:]]))
+
+
+def csm_off_full_gain(off: dict) -> float:
+    """Hypothesis 1's effect as the thesis describes it (Sec. 5.7, Fig. 5.14): without CSM the ticket stays at its
+    initial return while Full learns, and with CSM the ticket matches Full, so D = mean over seeds of Full's
+    (CSM off) score minus its untrained J. ``off``: :func:`cell_data` of the CSM-off cell."""
+    return float(np.mean(np.subtract(off["full"]["score_J"], off["full"]["initial_J"])))
+
+
+def _claim_values(data: dict, arm: str, metric: str) -> list:
+    return data[arm][f"score_{metric}" if metric in ("J", "R", "C_max") else metric]
+
+
+def decide(a, b, claim, task: str, protocol=None, reference: dict | None = None, thesis_delta: float | None = None,
+           paired: bool = True) -> dict:
+    """One claim of the protocol (:class:`.protocol.Claim`) on one task, before the family's correction.
+
+    ``a``, ``b``: per-seed values of the claim's two arms (paired by seed, or two independent groups if
+    ``paired`` is False, as Hypothesis 1's CSM-on and CSM-off gaps). 'greater': the two-sided t test of
+    mean(a - b) = 0 (paired t, or Welch); 'parity': TOST of |mean(a - b)| < margin; 'noninferior': the one-sided
+    t test of mean(a - b) < margin (margins: :meth:`.protocol.Protocol.margin`, ``reference`` the task's
+    reference policies). Gives the t interval (1 - alpha for 'greater', the (1 - 2 alpha) interval the one-sided
+    tests use otherwise), the exact sign-flip (paired) or permutation p, the BCa interval from
+    ``bootstrap_min_n`` seeds on, and ``thesis_excluded``: the 95 % t interval excludes the thesis's effect
+    ``thesis_delta`` (default: :meth:`.protocol.Protocol.thesis_delta`), at 1 - alpha. :func:`decide_family` turns the p-values
+    into verdicts.
+    """
+    from .protocol import load_protocol
+    protocol = protocol or load_protocol()
+    x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if paired and x.size != y.size:
+        raise ValueError(f"{claim.name} on {task}: paired values need equal lengths, got {x.size} and {y.size}")
+    n = int(min(x.size, y.size))
+    delta = protocol.thesis_delta(claim, task) if thesis_delta is None else thesis_delta
+    margin = protocol.margin(claim, task, reference)
+    out = {"claim": claim.name, "task": task, "kind": claim.kind, "n": n, "margin": margin, "thesis_delta": delta,
+           "paired": paired, "mean": float(x.mean() - y.mean()) if n else float("nan")}
+    if n < protocol.min_seeds:
+        return {**out, "p": float("nan"), "ci": (float("nan"), float("nan")), "ci95": (float("nan"), float("nan")),
+                "p_exact": float("nan"), "bca": None, "thesis_excluded": False, "tie": False}
+    alpha = protocol.alpha
+    if paired:
+        d = x - y
+        t95, t2a = stats.t_test(d, 1 - alpha), stats.t_test(d, 1 - 2 * alpha)
+        ci95, p_t = t95["ci"], t95["p"]
+        p_exact = stats.sign_flip_p(d)
+        bca = stats.bca_ci(d) if n >= protocol.bootstrap_min_n else None
+        scale = max(1.0, float(np.abs(x).max()), float(np.abs(y).max()))
+        tie = bool(np.all(np.abs(d) <= TIE_RELATIVE * scale))
+        sd = t95["sd"]
+    else:
+        w95, w2a = stats.welch_test(x, y, 1 - alpha), stats.welch_test(x, y, 1 - 2 * alpha)
+        t2a, ci95, p_t = w2a, w95["ci"], w95["p"]
+        p_exact, bca, tie = stats.permutation_p(x, y), None, False
+        sd = float(np.sqrt(x.var(ddof=1) + y.var(ddof=1)))
+        d = None
+    if claim.kind == "greater":
+        p, ci = p_t, ci95
+    elif claim.kind == "parity":
+        p, ci = stats.tost(d, margin, alpha)["p"], t2a["ci"]
+    else:
+        p, ci = stats.noninferiority_p(d, margin), t2a["ci"]
+    excluded = delta is not None and (ci95[1] < delta if delta > 0 else ci95[0] > delta)
+    return {**out, "p": float(p), "ci": tuple(ci), "ci95": tuple(ci95), "p_exact": p_exact, "bca": bca,
+            "thesis_excluded": bool(excluded), "tie": tie, "sd": sd}
+
+
+def decide_family(decisions: list[dict], protocol=None) -> list[dict]:
+    """The verdicts of one family of :func:`decide` results, their p-values corrected together (the protocol's
+    ``correction``: Holm, :func:`.stats.holm`; claims below ``min_seeds`` seeds are left out of it).
+
+    greater: "reproduced" (adjusted p < alpha, a - b > 0), "contradicted" (adjusted p < alpha, a - b < 0; a tie,
+    every seed equal to 0.1 %, is "contradicted (a tie)"), else "inconclusive". parity: "equivalent" (adjusted
+    TOST p < alpha), "not equivalent" (the (1 - 2 alpha) interval wholly outside the margins), else "undecided".
+    noninferior: "not above" (adjusted p < alpha), "above" (the interval wholly above the margin), else
+    "undecided". Each verdict adds "thesis-sized effect excluded" when the 95 % interval excludes the thesis's
+    effect (the ``thesis_excluded`` key, at 1 - alpha); exact p (sign-flip / permutation) above alpha while t decides is flagged in
+    ``exact_agrees``.
+    """
+    from .protocol import load_protocol
+    protocol = protocol or load_protocol()
+    alpha = protocol.alpha
+    judged = [i for i, d in enumerate(decisions) if d["n"] >= protocol.min_seeds]
+    p = np.array([decisions[i]["p"] for i in judged])
+    adjusted = stats.holm(p) if (protocol.correction == "holm" and p.size) else p
+    out = []
+    for i, d in enumerate(decisions):
+        d = dict(d)
+        if i not in judged:
+            out.append({**d, "p_adjusted": float("nan"), "verdict": f"too few seeds ({d['n']})", "exact_agrees": None})
+            continue
+        q = float(adjusted[judged.index(i)])
+        lo, hi = d["ci"]
+        if d["kind"] == "greater":
+            verdict = ("contradicted (a tie)" if d["tie"] else "inconclusive" if q >= alpha else
+                       "reproduced" if d["mean"] > 0 else "contradicted")
+        elif d["kind"] == "parity":
+            m = d["margin"]
+            verdict = "equivalent" if q < alpha else "not equivalent" if (lo > m or hi < -m) else "undecided"
+        else:
+            verdict = "not above" if q < alpha else "above" if lo > d["margin"] else "undecided"
+        decided = q < alpha and not d["tie"]
+        agrees = None if d["kind"] != "greater" else (not decided) or d["p_exact"] < alpha
+        out.append({**d, "p_adjusted": q, "verdict": verdict, "exact_agrees": agrees})
+    return out
 
 
 def cell_data(cell_dir: Path, seeds: list[int]) -> dict:
-    """Per branch: per-seed final J, best J, final R and C_max, all trained-epoch J, mean seconds per epoch,
+    """Per branch: per-seed final J, best J, final R and C_max, the protocol's last-k score of J, R and C_max
+    (``score_J`` ..., :func:`last_k_mean`), the untrained J, all trained-epoch J, mean seconds per epoch,
     the learning dynamics (:func:`plateau_epoch`, :func:`late_std`, :func:`trajectory_gap` to Full), the
     run's costs (:func:`run_resources`) and the last evaluation's outcome means (``final_outcomes``).
 
@@ -270,8 +408,10 @@ def cell_data(cell_dir: Path, seeds: list[int]) -> dict:
     (``critic_hidden``) sizes; Ticket and Random Short share both (``PipelineSpec.small_config``).
     ``reference``: the cell's reference policies (its ``summary.json``), if the cell has a report.
     """
+    from .protocol import load_protocol
     cell_dir = Path(cell_dir)
     data = {}
+    k = load_protocol().last_k
     all_logs = branch_logs(cell_dir, seeds)
     full_logs = list(all_logs["full"].values())
     for branch, per_seed in all_logs.items():
@@ -285,7 +425,9 @@ def cell_data(cell_dir: Path, seeds: list[int]) -> dict:
             "plateau_epoch": [plateau_epoch(rows) for rows in logs], "late_std": [late_std(rows) for rows in logs],
             "gap_to_full": [trajectory_gap(rows, full) for rows, full in zip(logs, full_logs)],
             "resources": [run_resources(rows) for rows in logs],
-            "final_outcomes": [rows[-1].get("outcomes", {}) for rows in logs]}
+            "final_outcomes": [rows[-1].get("outcomes", {}) for rows in logs],
+            "initial_J": [rows[0]["J"] for rows in logs],
+            **{f"score_{key}": [last_k_mean(rows, key, k) for rows in logs] for key in ("J", "R", "C_max")}}
     found = {s: json.loads((cell_dir / f"seed_{s}" / "pruning.json").read_text()) for s in seeds}
     data["hidden"] = {s: found[s]["actor_hidden"] for s in seeds}
     data["critic_hidden"] = {s: found[s]["critic_hidden"] for s in seeds}

@@ -19,11 +19,12 @@ from pathlib import Path
 from .. import make
 from ..tasks import TASKS
 from .evaluate import evaluate
+from .protocol import load_protocol
 from .train import config_for, load_run_agent, train
 
 __all__ = ["HELD_OUT_SEED", "held_out_scores", "reference_scores", "learning_table", "main"]
 
-HELD_OUT_SEED = 54321   # far from the default eval_seed 12345 + i
+HELD_OUT_SEED = load_protocol().start_seed   # the protocol's held-out states, disjoint from eval_seed 12345 + i
 
 
 def _scores(metrics) -> dict:

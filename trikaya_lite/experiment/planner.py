@@ -1,0 +1,196 @@
+"""The sweep planner (docs/sweeps.md): what a sweep file will cost, per cell, before anything runs.
+
+::
+
+    python -m trikaya_lite sweep SWEEP_FILE --dry-run [--workers N]
+    python -m trikaya_lite.experiment.planner SWEEP_FILE [--workers N] [--seeds N]
+
+A run (one cell, one seed: Full, the pruning, Ticket, Random Short) costs what the committed runs of the same cell
+cost: per seed, the wall time of its three branch logs (every epoch, the warm-up's included) plus the pruning,
+which IMP spends training Full for ``rounds_run x epochs_between`` epochs (estimated at Full's mean training
+seconds per epoch; OSMP prunes in one step and costs nothing here). A cell is "the same" when everything but its
+seeds matches (:func:`cell_key`); without such a cell, one of the same network and task at another budget is scaled
+by the ratio of environment steps (epochs x steps per epoch + warm-up), and said so; else the cell is "not measured".
+The runs still to do (the sweep resumes: complete runs are skipped) go to ``workers`` processes longest first
+(the LPT rule); with more workers than cores each run slows by workers / cores. The committed runs were timed two
+at a time on two shared cores, which is what the estimate assumes.
+"""
+from __future__ import annotations
+
+import argparse
+import functools
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .analysis import BRANCHES, run_resources, trained_rows
+from .logs import read_log
+from .sweep import SweepSpec, complete_cells, load_sweep, run_is_complete
+
+__all__ = ["CellPlan", "cell_key", "measured_costs", "per_seed_cost", "plan", "print_plan", "main"]
+
+RESULTS_DIR = Path(__file__).resolve().parent.parent / "pretrained" / "results"
+
+
+def cell_key(spec) -> str:
+    """What makes two cells the same experiment for their cost: the spec without its seeds."""
+    return json.dumps({k: v for k, v in spec.to_dict().items() if k != "seeds"}, sort_keys=True)
+
+
+def _shape_key(spec) -> str:
+    """The same network on the same task, at any budget: the spec without seeds, preset and budget overrides."""
+    budget = {"epochs", "steps_per_epoch", "warmup", "episodes_per_test"}
+    d = {k: v for k, v in spec.to_dict().items() if k not in ("seeds", "preset")}
+    d["overrides"] = {k: v for k, v in d.get("overrides", {}).items() if k not in budget}
+    return json.dumps(d, sort_keys=True)
+
+
+def _steps(spec) -> int:
+    c = spec.full_config()
+    return c.epochs * c.steps_per_epoch + c.warmup
+
+
+def per_seed_cost(spec, cell_dir: Path, seed: int) -> float:
+    """Wall seconds of one complete run of a cell: its three branch logs plus IMP's training rounds (estimated)."""
+    seed_dir = Path(cell_dir) / f"seed_{seed}"
+    logs = {b: read_log(seed_dir / b) for b in BRANCHES}
+    total = sum(run_resources(rows)["total_time_s"] for rows in logs.values())
+    found = json.loads((seed_dir / "pruning.json").read_text())
+    if found.get("method") == "imp":
+        train = [row["train_time_s"] for row in trained_rows(logs["full"])]
+        total += found.get("rounds_run", spec.rounds) * spec.epochs_between * float(np.mean(train))
+    return float(total)
+
+
+@dataclass
+class Measured:
+    seconds: float      # mean wall seconds per seed
+    seeds: int          # how many committed runs it rests on
+    source: str         # the sweep folder and cell it comes from
+    steps: int          # the cell's environment steps per branch (for scaling)
+
+
+@functools.lru_cache(maxsize=4)
+def _measured(results_dir: str) -> tuple[dict, dict]:
+    exact, shape = {}, {}
+    for sweep_json in sorted(Path(results_dir).glob("*/sweep.json")):
+        folder = sweep_json.parent
+        for name, spec, cell_dir, seeds in complete_cells(folder):
+            if not seeds:
+                continue
+            seconds = [per_seed_cost(spec, cell_dir, s) for s in seeds]
+            m = Measured(float(np.mean(seconds)), len(seeds), f"{folder.name}/{name}", _steps(spec))
+            for table, key in ((exact, cell_key(spec)), (shape, _shape_key(spec))):
+                if key not in table or table[key].seeds < m.seeds:
+                    table[key] = m
+    return exact, shape
+
+
+def measured_costs(results_dir: str | Path = RESULTS_DIR) -> tuple[dict, dict]:
+    """The committed runs' costs: ({cell_key: Measured}, {shape key: Measured}), the cell with most seeds kept."""
+    return _measured(str(Path(results_dir).resolve()))
+
+
+def cost_of(spec, results_dir: str | Path = RESULTS_DIR) -> tuple[float | None, str]:
+    """(wall seconds per seed, where the number comes from) for a cell's PipelineSpec; (None, why) if unmeasured."""
+    exact, shape = measured_costs(results_dir)
+    if cell_key(spec) in exact:
+        m = exact[cell_key(spec)]
+        return m.seconds, f"{m.source} ({m.seeds} runs)"
+    if _shape_key(spec) in shape:
+        m = shape[_shape_key(spec)]
+        factor = _steps(spec) / m.steps
+        return m.seconds * factor, f"{m.source} ({m.seeds} runs) x {factor:.2f} (environment steps)"
+    return None, "not measured: no committed cell of this task and network"
+
+
+@dataclass
+class CellPlan:
+    name: str
+    seeds: int          # seeds in the sweep
+    to_run: int         # seeds not yet complete
+    per_seed_s: float | None
+    source: str
+
+    @property
+    def cpu_s(self) -> float | None:
+        return None if self.per_seed_s is None else self.per_seed_s * self.to_run
+
+
+def _makespan(jobs: list[float], workers: int) -> float:
+    """The wall time of ``jobs`` (seconds each) on ``workers`` processes, longest first to the least loaded."""
+    loads = np.zeros(workers)
+    for job in sorted(jobs, reverse=True):
+        loads[np.argmin(loads)] += job
+    return float(loads.max()) if jobs else 0.0
+
+
+def plan(sweep: SweepSpec | str | Path, workers: int | None = None, cores: int | None = None,
+         results_dir: str | Path = RESULTS_DIR, seeds: int | None = None) -> dict:
+    """Per cell of ``sweep`` its seconds per seed, seeds to run and the runs' total; and the sweep's expected
+    wall time on ``workers`` processes (default: one per core) of ``cores``. ``seeds``: plan that many seeds per
+    cell instead of the file's (0..seeds-1, the committed ones counted as done)."""
+    sweep = load_sweep(sweep) if not isinstance(sweep, SweepSpec) else sweep
+    cores = cores or os.cpu_count() or 1
+    workers = workers or cores
+    out = Path(sweep.out)
+    cells, jobs = [], []
+    for name, spec in sweep.cells().items():
+        wanted = list(range(seeds)) if seeds is not None else list(spec.seeds)
+        todo = [s for s in wanted if not run_is_complete(spec, out / name, s)]
+        seconds, source = cost_of(spec, results_dir)
+        cells.append(CellPlan(name, len(wanted), len(todo), seconds, source))
+        if seconds is not None:
+            if sweep.lockstep and todo:
+                jobs.append(seconds * len(todo))   # one job per cell; lockstep's saving is not counted
+            else:
+                jobs += [seconds] * len(todo)
+    slowdown = max(1.0, workers / cores)
+    wall = _makespan([j * slowdown for j in jobs], workers)
+    unmeasured = [c.name for c in cells if c.per_seed_s is None and c.to_run]
+    return {"cells": cells, "workers": workers, "cores": cores, "wall_s": wall, "unmeasured": unmeasured,
+            "runs": sum(c.to_run for c in cells), "cpu_s": float(sum(c.cpu_s or 0.0 for c in cells))}
+
+
+def _duration(seconds: float | None) -> str:
+    if seconds is None:
+        return "—"
+    return f"{seconds / 3600:.1f} h" if seconds >= 3600 else f"{seconds / 60:.1f} min"
+
+
+def format_plan(p: dict, title: str = "") -> str:
+    """The plan as a markdown table and a closing line."""
+    lines = [f"Plan{f' of {title}' if title else ''}: {p['runs']} run(s) to do on {p['workers']} worker(s), "
+             f"{p['cores']} core(s)", "",
+             "| cell | seeds | to run | per seed | runs' total | measured on |", "|---|---|---|---|---|---|"]
+    for c in p["cells"]:
+        lines.append(f"| {c.name} | {c.seeds} | {c.to_run} | {_duration(c.per_seed_s)} | {_duration(c.cpu_s)} | "
+                     f"{c.source} |")
+    lines += ["", f"Expected wall time: {_duration(p['wall_s'])}"
+              + (f" (without the unmeasured cells: {', '.join(p['unmeasured'])})" if p["unmeasured"] else "") + "."]
+    return "\n".join(lines)
+
+
+def print_plan(sweep_file: str | Path, workers: int | None = None, seeds: int | None = None) -> int:
+    """The ``sweep --dry-run`` hook: print the plan of ``sweep_file``; nothing runs."""
+    print(format_plan(plan(sweep_file, workers, seeds=seeds), str(sweep_file)))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m trikaya_lite.experiment.planner",
+                                     description=__doc__.split("\n")[0])
+    parser.add_argument("sweep_file", nargs="+", help="one or more sweep files (YAML or JSON)")
+    parser.add_argument("--workers", type=int, default=None, help="worker processes (default: one per core)")
+    parser.add_argument("--seeds", type=int, default=None, help="plan this many seeds per cell instead of the file's")
+    args = parser.parse_args(argv)
+    for path in args.sweep_file:
+        print(format_plan(plan(path, args.workers, seeds=args.seeds), path), end="\n\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
