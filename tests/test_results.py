@@ -199,7 +199,7 @@ def test_critic_pruned_section_pairs_the_seeds_complete_in_both_sweeps(sweeps):
     # per-branch rows: sizes from pruning.json, Ticket − Short judged 'greater' over the same seeds
     pruned_row = next(line for line in section.splitlines() if "| pruned (this sweep) |" in line)
     gap = analysis.judge([PRUNED["ticket"][s] for s in both], [PRUNED["random_short"][s] for s in both], "greater")
-    assert gap[0] == "contradicted"
+    assert gap[0] == "inconclusive"   # three seeds: the t interval (4.30 x se) holds 0
     assert (f"| [2, 1] / [2, 1] | {results._ci([FULL[s] for s in both])} | "
             f"{results._ci([PRUNED['ticket'][s] for s in both])} |") in pruned_row
     assert pruned_row.endswith(f"| {results._diff(*gap)} |")
@@ -210,7 +210,7 @@ def test_critic_pruned_section_pairs_the_seeds_complete_in_both_sweeps(sweeps):
     # the at-a-glance line carries the same verdicts
     glance = next(line for line in page.splitlines() if line.startswith("**Critic pruned too**"))
     assert page.index(glance) < page.index("## Table 5.1 branches")
-    assert ("Circular Track (seeds [0, 1, 2]): Ticket > Short contradicted; critic pruned vs kept: Ticket "
+    assert ("Circular Track (seeds [0, 1, 2]): Ticket > Short inconclusive; critic pruned vs kept: Ticket "
             "contradicted (lower), Short not contradicted") in glance
     assert "order" not in glance  # the order of medians is described in the section, not given as a verdict
 
@@ -262,7 +262,8 @@ def test_hypothesis_1_pairs_each_csm_off_cell_with_its_task_in_the_main_sweep(tm
     h = analysis.hypothesis_1(np.subtract(KEPT["full"], KEPT["ticket"]), np.subtract(behind["full"], behind["ticket"]))
     assert h["verdict"] == "supported"
     line = next(line for line in section.splitlines() if line.startswith("- Circular Track: Gap Full − Ticket"))
-    assert f"D = {h['D']:+.1f}, 95 % CI [{h['ci'][0]:+.1f}, {h['ci'][1]:+.1f}] → **supported**" in line
+    assert (f"D = {h['D']:+.1f}, Welch t 95 % CI [{h['ci'][0]:+.1f}, {h['ci'][1]:+.1f}], p = {h['p']:.3f} "
+            f"(permutation p = {h['p_permutation']:.3f}) → **supported**") in line
     assert "| Circular Track, CSM off, [200, 200], ζ 0.9 |" in section
     assert "| Circular Track, ATACOM on, [100, 100] → Table 5.1 ticket |" in section
     assert "csm_off.yaml --commit" not in page   # not listed as missing once it has runs
@@ -324,3 +325,24 @@ def test_thesis_budget_rows_stand_beside_the_classroom_rows_and_name_their_seeds
     assert "| Circular Track, classroom budget | 5 |" in section
     assert f"| Circular Track, thesis budget ({preset_config('test').epochs} × " in section
     assert "- `thesis_budget`, circular_track_csm-on_z0.99: 2 of 5 seeds complete" in page
+
+
+def test_the_protocol_section_corrects_the_claims_and_says_the_re_runs_are_pending(sweeps):
+    """The section applies the protocol's rule (analysis.decide + decide_family) to the logs' last-k scores."""
+    from trikaya_lite.experiment.protocol import load_protocol
+    main, _ = sweeps
+    protocol = load_protocol()
+    page = results.render(main)
+    section = page[page.index("## Under the protocol"):page.index("### Across tasks")]
+    assert "**The final re-runs under the protocol are pending.**" in section
+    assert f"version {protocol.version}, fixed in commit `" in section
+    seeds = [0, 1, 2, 3]
+    data = analysis.cell_data(main / "circular_track_csm-on_z0.99", seeds)
+    claims = [c for c in protocol.family("chapter_5") if c.kind == "greater"]   # parity needs reference policies
+    decided = analysis.decide_family([analysis.decide(analysis._claim_values(data, c.a, c.metric),
+                                                      analysis._claim_values(data, c.b, c.metric), c,
+                                                      "circular_track", protocol) for c in claims], protocol)
+    for claim, d in zip(claims, decided):
+        row = next(line for line in section.splitlines() if line.startswith(f"| {claim.label} | Circular Track |"))
+        assert f"| {d['p']:.3f} → {d['p_adjusted']:.3f} |" in row and f"**{d['verdict']}**" in row
+    assert "no CSM-off cell committed" in section      # Hypothesis 1 without a csm_off sweep

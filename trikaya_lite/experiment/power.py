@@ -132,8 +132,11 @@ def power_rows(main: Path = RESULTS_DIR / "main", csm_off: Path | None = RESULTS
                 label = (f"thesis {protocol.thesis_delta_source(claim, task)}" if effect is not None
                          else "no number in the thesis")
             else:
-                effect = protocol.margin(claim, task, data["reference"])
-                label = "margin"
+                try:
+                    effect = protocol.margin(claim, task, data["reference"])
+                except ValueError:   # a cell without reference policies has no J range for a margin
+                    effect = None
+                label = "margin" if effect is not None else "no reference policies for the margin"
             rows.append(_row(protocol, claim, task, diffs, sd, diffs.size, [cost_of(spec)[0]], effect, label, False))
     return rows
 

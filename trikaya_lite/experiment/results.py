@@ -27,9 +27,11 @@ from pathlib import Path
 import numpy as np
 
 from . import stats
-from .analysis import (BRANCH_LABELS, BRANCHES, MIN_SEEDS, N_BOOT, PLATEAU_FRACTION, cell_data, hypothesis_1, judge,
-                       late_window, reduction_percent, relative_speed_up)
+from .analysis import (BRANCH_LABELS, BRANCHES, MIN_SEEDS, N_BOOT, PLATEAU_FRACTION, _claim_values, cell_data,
+                       csm_off_full_gain, decide, decide_family, hypothesis_1, judge, late_window, reduction_percent,
+                       relative_speed_up)
 from .presets import preset_config
+from .protocol import PROTOCOL_FILE, load_protocol
 from .sweep import complete_cells, load_sweep, run_is_complete
 
 __all__ = ["THESIS", "main", "render"]
@@ -199,8 +201,9 @@ def _gap_difference(on: dict, off: dict) -> str:
     h = hypothesis_1(gaps["on"], gaps["off"])
     lo, hi = h["ci"]
     return (f"Gap Full − Ticket (final J): with CSM {h['mean_gap_on']:+.1f}, without {h['mean_gap_off']:+.1f}; "
-            f"Hypothesis 1 predicts a larger gap without: D = {h['D']:+.1f}, 95 % CI [{lo:+.1f}, {hi:+.1f}] → "
-            f"**{h['verdict']}** ({h['n_on']} and {h['n_off']} seeds).")
+            f"Hypothesis 1 predicts a larger gap without: D = {h['D']:+.1f}, Welch t 95 % CI [{lo:+.1f}, {hi:+.1f}], "
+            f"p = {h['p']:.3f} (permutation p = {h['p_permutation']:.3f}) → **{h['verdict']}** ({h['n_on']} and "
+            f"{h['n_off']} seeds).")
 
 
 CRITIC_TITLE = "## Table 5.1 read literally: the critic pruned too"
@@ -510,9 +513,9 @@ def _arithmetic(auto: Path | None, main_cells: list[tuple]) -> list[str]:
              "last-bit difference grows into a different trajectory, as a different seed would. A verdict that "
              "changes between the two is one that five seeds do not settle."), "", *table,
             (f"Of the {len(verdicts)} branch comparisons whose runs differ, {moved} "
-             f"{'finds' if moved == 1 else 'find'} a difference (a 95 % CI that excludes 0) that only the "
-             f"rounding made; with the coverage of five seeds (*How much a verdict says*, above) about "
-             f"{len(verdicts) * (1 - _coverage(5)):.1f} would come out so by chance alone."), ""]
+             f"{'finds' if moved == 1 else 'find'} a difference (a 95 % t interval that excludes 0) that only the "
+             f"rounding made; with the coverage of the t interval at five seeds (*How much a verdict says*, above) "
+             f"about {len(verdicts) * (1 - _coverage('t', 5)):.1f} would come out so by chance alone."), ""]
 
 
 def _cell_key(spec) -> tuple:
@@ -586,21 +589,131 @@ def _thesis_budget(folder: Path | None, classroom: dict) -> list[str]:
                                 "the thesis budget, 10 at the classroom's).")]
 
 
+def _protocol_commit() -> str:
+    """The commit that last changed the protocol file, as git knows it ("uncommitted" if it has changes)."""
+    import subprocess
+    where = {"cwd": PROTOCOL_FILE.parent, "capture_output": True, "text": True}
+    try:
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", PROTOCOL_FILE.name], **where).stdout.strip()
+        commit = subprocess.run(["git", "log", "-1", "--format=%h", "--", PROTOCOL_FILE.name], **where).stdout.strip()
+    except OSError:
+        return "unknown (no git)"
+    return "uncommitted" if dirty or not commit else commit
+
+
+def _verdict_text(d: dict) -> str:
+    text = f"**{d['verdict']}**"
+    if d["thesis_excluded"]:
+        text += "; thesis-sized effect excluded"
+    if d["exact_agrees"] is False:
+        text += f" (t only: exact p {d['p_exact']:.3f})"
+    return text
+
+
+def _protocol_row(protocol, d: dict, label: str, task: str, fmt: str) -> str:
+    claim = protocol.claims[d["claim"]]
+    if d["n"] < protocol.min_seeds:
+        return f"| {label} | {TASK_LABEL[task]} | {d['n']} | — | — | — | — | {d['verdict']} |"
+    lo, hi = d["ci"]
+    level = "95 %" if claim.kind == "greater" else f"{100 * (1 - 2 * protocol.alpha):.0f} %"
+    margin = f", margin ±{d['margin']:{fmt}}" if claim.kind == "parity" else (
+        f", margin {d['margin']:{fmt}}" if claim.kind == "noninferior" else "")
+    delta = "—" if d["thesis_delta"] is None else f"{d['thesis_delta']:+{fmt}}"
+    exact = (f"{d['p_exact']:.3f} ({'sign-flip' if d['paired'] else 'permutation'})" if claim.kind == "greater"
+             else "—")   # the exact tests test a zero difference, not a margin
+    return (f"| {label} | {TASK_LABEL[task]} | {d['n']} | {d['mean']:+{fmt}} [{lo:+{fmt}}, {hi:+{fmt}}] ({level}"
+            f"{margin}) | {delta} | {d['p']:.3f} → {d['p_adjusted']:.3f} | {exact} | {_verdict_text(d)} |")
+
+
+def _protocol_section(main: Path, by_task: dict, off_cells: dict, csm_off: Path | None) -> list[str]:
+    """The claims of the protocol (docs/protocol.md) on the committed runs: t / TOST / non-inferiority with the
+    exact p, Holm within each family, the thesis-effect exclusion; the cross-task aggregates; the seeds needed."""
+    from . import aggregates, power
+    protocol = load_protocol()
+    if not by_task:
+        return []
+    sweep = json.loads((main / "sweep.json").read_text())
+    config = preset_config(sweep["preset"])
+    n_seeds = sorted({len(d["full"]["final_J"]) for d in by_task.values()})
+    under = sweep.get("protocol") == protocol.version
+    status = ("These are the runs under the protocol." if under else
+              f"**The final re-runs under the protocol are pending.** Below, its inference is applied to the "
+              f"committed pilot runs ({', '.join(map(str, n_seeds))} seeds per task), each scored by the mean of "
+              f"its last {protocol.last_k} logged evaluations on the training's own {config.episodes_per_test} "
+              f"start states, not by its last {protocol.last_k} agents on the protocol's {protocol.episodes} "
+              "held-out states, which the pilot did not keep.")
+    lines = ["## Under the protocol", "",
+             (f"The protocol (`trikaya_lite/pretrained/sweeps/protocol.yaml`, version {protocol.version}, fixed in "
+              f"commit `{_protocol_commit()}`; docs/protocol.md) scores a run by its last-k mean, never by best J. "
+              "It tests each claim as it states it: paired t for 'A beats B', TOST against ± "
+              f"{100 * protocol.parity_margin:.0f} % of the task's zero-to-scripted J range for 'on par', a "
+              f"one-sided t against {protocol.c_max_margin:g} for C_max, Welch t for Hypothesis 1, each at "
+              f"alpha = {protocol.alpha:g} with Holm's correction within its family. The exact p (sign-flip, "
+              f"permutation) is shown beside; at five paired seeds it cannot fall below 2/32 = 0.0625. "
+              f"{status}"), "",
+             "| claim | task | n | a − b [t interval] | thesis Δ | p → Holm | exact p | verdict |",
+             "|---|---|---|---|---|---|---|---|"]
+    for family in dict.fromkeys(c.family for c in protocol.claims.values()):
+        decided, labels, missing = [], [], []
+        for claim in protocol.family(family):
+            for task in claim.tasks:
+                if claim.a.startswith("csm_"):
+                    if task not in by_task or task not in off_cells:
+                        missing.append(f"{claim.label} on {TASK_LABEL[task]}: no CSM-off cell committed")
+                        continue
+                    gaps = {side: np.subtract(d["full"][f"score_{claim.metric}"], d["ticket"][f"score_{claim.metric}"])
+                            for side, d in (("on", by_task[task]), ("off", off_cells[task]))}
+                    d = decide(gaps["off"], gaps["on"], claim, task, protocol, paired=False,
+                               thesis_delta=csm_off_full_gain(off_cells[task]))
+                elif task in by_task:
+                    data = by_task[task]
+                    try:
+                        protocol.margin(claim, task, data["reference"])
+                    except ValueError as error:
+                        missing.append(f"{claim.label} on {TASK_LABEL[task]}: {error}")
+                        continue
+                    d = decide(_claim_values(data, claim.a, claim.metric), _claim_values(data, claim.b, claim.metric),
+                               claim, task, protocol, reference=data["reference"])
+                else:
+                    continue
+                decided.append(d)
+                labels.append((claim.label, task, ".1e" if claim.metric == "C_max" else ".1f"))
+        for d, (label, task, fmt) in zip(decide_family(decided, protocol), labels):
+            lines.append(_protocol_row(protocol, d, label, task, fmt))
+        lines += [f"| {m} | | | | | | | |" for m in missing]
+    lines += ["", ("Hypothesis 1's tasks: Table 5.4 lists the Circular Track and Planar Hit, while the thesis's Figs. "
+                   "5.14–5.15 show it on the Circular Track and Planar Defend; the protocol names all three. Its "
+                   "thesis Δ is Full's gain without CSM (the thesis: the ticket stays at its initial return while "
+                   "Full learns), measured on the CSM-off runs."), ""]
+    lines += ["### Across tasks (rliable's aggregates)", "",
+              (f"Each run's last-{protocol.last_k} score normalised to zero policy = 0 and scripted policy = 1 "
+               "(`experiment/aggregates.py`; the figure: `aggregates.plot_aggregates`)."), "",
+              *aggregates.aggregate_table(by_task, protocol=protocol)]
+    lines += ["### How many seeds (`python -m trikaya_lite.experiment.power`)", "",
+              power.format_rows(power.power_rows(main, csm_off, protocol), protocol), ""]
+    return lines
+
+
 @functools.lru_cache(maxsize=None)
-def _coverage(n: int) -> float:
-    return stats.bootstrap_coverage(n)
+def _coverage(method: str, n: int) -> float:
+    return stats.interval_coverage(method, n, trials=COVERAGE_TRIALS)
+
+
+COVERAGE_TRIALS = 4000
 
 
 def _coverage_note() -> str:
-    """How often the page's 95 % intervals hold the truth at its seed counts (:func:`.stats.bootstrap_coverage`)."""
-    three, five = _coverage(3), _coverage(5)
-    return (f"**How much a verdict says.** A percentile bootstrap over few seeds is narrower than its nominal 95 %: "
-            f"on normally distributed values it holds the true mean in {100 * three:.0f} % of samples of three and "
-            f"{100 * five:.0f} % of samples of five (`stats.bootstrap_coverage`, 2,000 simulated samples each). So "
-            "when two branches do not differ, a five-seed claim 'A beats B' comes out **reproduced** about "
-            f"{50 * (1 - five):.0f} % of the time, not 2.5 %, and a parity claim is contradicted about "
-            f"{100 * (1 - five):.0f} % of the time, not 5 %. Read a single verdict as a pointer, and the section *How "
-            "robust the verdicts are to arithmetic* for how much five seeds move.")
+    """How often 95 % intervals hold the truth at few seeds (:func:`.stats.interval_coverage`), and why t decides."""
+    cov = {(m, n): 100 * _coverage(m, n) for m in ("t", "percentile", "bca") for n in (5, 20)}
+    return (f"**How much a verdict says.** On normally distributed values a nominal 95 % interval of the mean holds "
+            f"the true mean in this share of samples ({COVERAGE_TRIALS:,} simulated samples each, "
+            f"`stats.interval_coverage`): the paired Student t interval {cov['t', 5]:.0f} % at five seeds and "
+            f"{cov['t', 20]:.0f} % at twenty; the percentile bootstrap {cov['percentile', 5]:.0f} % and "
+            f"{cov['percentile', 20]:.0f} %; BCa {cov['bca', 5]:.0f} % and {cov['bca', 20]:.0f} %. So the page "
+            "judges with t intervals: with a bootstrap over five seeds a claim 'A beats B' between two equal "
+            f"branches would come out reproduced about {(100 - cov['percentile', 5]) / 2:.0f} % of the time instead "
+            "of 2.5 %. Five seeds still decide little: the section *Under the protocol* says how many each claim "
+            "needs, and *How robust the verdicts are to arithmetic* how much five seeds move.")
 
 
 def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, sparsity: Path | None = None,
@@ -619,18 +732,22 @@ def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, s
               "to 1e-6). Two runs shared the two cores with other work, so seconds per epoch are indicative only."),
              "", _pruning_note([c for c in main_cells if c[0].csm], prune_critic is not None), "",
              ("**How to read a row.** Per seed, *final J* is the last epoch's evaluation and *best J* the highest "
-             "one. `median (mean [95 % CI])` over seeds; the CI is a percentile bootstrap of the mean. The "
-             "paired difference is over seeds (each seed's branches share their seed and evaluation start "
-             "states), with its bootstrap 95 % CI and how many seeds the first branch won. Verdicts: a claim "
-             "'A beats B' is **reproduced** when the CI lies above 0, **contradicted** below 0, "
-             "**inconclusive** otherwise; 'A on par with B' is **not contradicted** when the CI holds 0 — five "
+             "one. `median (mean [95 % CI])` over seeds; the CI is a percentile bootstrap of the mean (descriptive). "
+             "The paired difference is over seeds (each seed's branches share their seed and evaluation start "
+             "states), with its paired Student t 95 % interval and how many seeds the first branch won. Verdicts "
+             "(uncorrected; the section *Under the protocol* corrects them): a claim "
+             "'A beats B' is **reproduced** when the interval lies above 0, **contradicted** below 0, "
+             "**inconclusive** otherwise; 'A on par with B' is **not contradicted** when the interval holds 0 — five "
              "seeds cannot prove equality, only fail to find a difference. Branches that agree on every seed "
              "to 0.1 % (tiny networks ending at the same saturated policy) are a **tie**: 'A beats B' is then "
              "**contradicted (a tie)** however narrow the CI. Below three seeds no verdict is "
              "given. J uses the task's γ = 0.99 per step, so on the Circular Track it looks only 0.4 s "
              "ahead: compare every J with the reference policies of the same row."), "", _coverage_note(), ""]
     by_task = {spec.task: data for spec, data, _ in main_cells if spec.csm}
+    off_cells = ({spec.task: data for spec, data, _ in _cells(csm_off) if not spec.csm}
+                 if csm_off is not None and (csm_off / "sweep.json").is_file() else {})
     lines += ["## At a glance", "", *_glance(by_task), *([critic_glance, ""] if critic_glance else []),
+              *_protocol_section(main, by_task, off_cells, csm_off),
               "## Table 5.1 branches on the four tasks (ATACOM on)", ""]
     for spec, data, seeds in main_cells:
         if spec.csm:
