@@ -95,7 +95,7 @@ def test_sweep_comparison_pairs_ticket_and_random_short_by_seed():
         seeds = sorted(sweep[zeta]["ticket"])
         diff = [sweep[zeta]["ticket"][s][-1]["J"] - sweep[zeta]["random_short"][s][-1]["J"] for s in seeds]
         assert row["n"] == len(seeds) and row["mean"] == pytest.approx(np.mean(diff))
-        assert row["ci"] == pytest.approx(stats.bootstrap_ci(diff, np.mean, 0.95, 10_000, 0))
+        assert row["ci"] == pytest.approx(stats.t_test(diff)["ci"])      # the paired t interval, as the page
         lo, hi = row["ci"]
         ahead = len(seeds) >= 3 and (lo > 0 or hi < 0)
         assert row["verdict"].startswith("no difference shown") != ahead
@@ -214,7 +214,8 @@ def test_the_verdict_follows_its_rule(off_mean, on_mean, n, expected):
     v = tickets.hypothesis_1_verdict(on, off)
     assert v["verdict"] == expected and v["sentence"].startswith(f"Hypothesis 1 is {expected}")
     assert v["D"] == pytest.approx(off.mean() - on.mean())
-    assert v["ci"] == pytest.approx(stats.bootstrap_difference_ci(off, on))
+    if n >= 3:
+        assert v["ci"] == pytest.approx(stats.welch_test(off, on)["ci"])   # Welch's t interval, as the page
     assert v["n_on"] == v["n_off"] == n
 
 
@@ -454,7 +455,7 @@ def test_notebook_09_and_the_results_page_judge_hypothesis_1_with_one_function(t
                                                                                                 ("off", off))}
     page = results._gap_difference(cells["on"], cells["off"])
     lo, hi = v["ci"]
-    assert f"D = {v['D']:+.1f}, 95 % CI [{lo:+.1f}, {hi:+.1f}] → **{v['verdict']}**" in page
+    assert f"D = {v['D']:+.1f}, Welch t 95 % CI [{lo:+.1f}, {hi:+.1f}]" in page and f"**{v['verdict']}**" in page
     assert {k: v[k] for k in ("D", "ci", "verdict")} == {k: analysis.hypothesis_1(on["gap"], off["gap"])[k]
                                                          for k in ("D", "ci", "verdict")}
 

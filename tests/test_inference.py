@@ -190,3 +190,36 @@ def test_noninferiority_of_c_max():
     below = analysis.decide(full - 0.002, full, claim, "planar_hit", P)
     above = analysis.decide(full + np.array([0.03, 0.031, 0.029, 0.032, 0.03]), full, claim, "planar_hit", P)
     assert [v["verdict"] for v in analysis.decide_family([below, above], P)] == ["not above", "above"]
+
+
+def test_last_k_mean_is_the_mean_of_the_last_trained_evaluations():
+    rows = [{"epoch": e, "J": float(e * e)} for e in range(8)]        # epoch 0 is the untrained evaluation
+    assert analysis.last_k_mean(rows, "J", 3) == pytest.approx(np.mean([25, 36, 49]))
+    assert analysis.last_k_mean(rows[:3], "J", 5) == pytest.approx(np.mean([1, 4]))   # fewer epochs than k
+    with pytest.raises(ValueError, match="trained epoch"):
+        analysis.last_k_mean(rows[:1], "J", 3)
+
+
+def test_aggregates_normalise_each_task_by_its_own_reference_policies():
+    import matplotlib
+    matplotlib.use("Agg")
+    from trikaya_lite.experiment import aggregates
+    cells = {"circular_track": {"reference": {"zero": {"J": 40.0}, "tracker": {"J": 60.0}},
+                                "full": {"score_J": [60.0, 50.0, 55.0]}, "ticket": {"score_J": [50.0, 45.0, 60.0]},
+                                "random_short": {"score_J": [40.0, 42.0, 44.0]}},
+             "planar_hit": {"reference": {"zero": {"J": 0.0}, "striker": {"J": 80.0}},
+                            "full": {"score_J": [40.0, 80.0, 20.0]}, "ticket": {"score_J": [60.0, 20.0, 40.0]},
+                            "random_short": {"score_J": [0.0, 8.0, 16.0]}}}
+    scores = aggregates.normalised_scores(cells, protocol=P)
+    assert scores["full"]["circular_track"].tolist() == [1.0, 0.5, 0.75]
+    assert scores["ticket"]["planar_hit"].tolist() == [0.75, 0.25, 0.5]
+    s = aggregates.summary(cells, protocol=P)
+    assert s["iqm"]["random_short"][0] == pytest.approx(stats.aggregate_iqm([[0, 0.1, 0.2], [0, 0.1, 0.2]])[0])
+    assert s["poi"][("ticket", "random_short")] == pytest.approx(1.0)
+    table = "\n".join(aggregates.aggregate_table(cells, protocol=P))
+    assert "| Random Short | 0.10 [" in table and "P(Ticket (LTH) > Random Short) = 1.00" in table
+    fig = aggregates.plot_aggregates(cells, protocol=P)
+    assert len(fig.axes) == 3
+    no_reference = {**cells, "planar_defend": {**cells["planar_hit"], "reference": {}}}
+    assert "Left out (no reference policies to normalise by): planar_defend" in "\n".join(
+        aggregates.aggregate_table(no_reference, protocol=P))
