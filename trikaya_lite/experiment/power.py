@@ -164,6 +164,17 @@ def format_rows(rows: list[PowerRow], protocol: Protocol | None = None) -> str:
         lines.append(f"| {protocol.claims[r.claim].label} | {LABEL.get(r.task, r.task)} | {r.n_pilot} | "
                      f"{r.sd:.3g} ({r.sd_bound:.3g}) | {effect} | {_n(r.needed['full'])} / {_n(r.needed['half'])} "
                      f"| {_duration(r.cost_s['full'])} / {_duration(r.cost_s['half'])} | {budget} |")
+    for claim in protocol.claims.values():   # the whole main sweep at the counts of each claim sized on the thesis
+        sized = [r for r in rows if r.claim == claim.name and isinstance(claim.thesis_delta, tuple)
+                 and r.seconds_per_seed is not None and None not in r.needed.values()]
+        if not sized:
+            continue
+        walls = {key: _wall([r.seconds_per_seed for r in sized for _ in range(r.needed[key])],
+                            protocol.budget_workers) for key in ("full", "half")}
+        counts = {key: ", ".join(f"{LABEL.get(r.task, r.task)} {r.needed[key]}" for r in sized) for key in walls}
+        lines += ["", (f"The main sweep at the seeds that size '{claim.label}' at the thesis's effect ({counts['full']}) "
+                       f"takes {_duration(walls['full'])} on {protocol.budget_workers} workers; at half of it "
+                       f"({counts['half']}) {_duration(walls['half'])}.")]
     return "\n".join(lines)
 
 

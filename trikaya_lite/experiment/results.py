@@ -141,9 +141,11 @@ def _task_section(spec, data: dict, seeds: list[int], command: str) -> list[str]
     lines.append(f"| Ticket beats Random Short (final J) | median J {med.get('ticket', '—')} vs "
                  f"{med.get('random_short', '—')} | {_ci(t['final_J'])} vs {_ci(s['final_J'])} | "
                  f"{_diff(*judge(t['final_J'], s['final_J'], 'greater'))} |")
+    best = judge(t["best_J"], s["best_J"], "greater")[1]
     lines.append(f"| Ticket beats Random Short (best J) | max {thesis['max_J'].get('ticket', '—')} vs "
                  f"{thesis['max_J'].get('random_short', '—')} | {_ci(t['best_J'])} vs {_ci(s['best_J'])} | "
-                 f"{_diff(*judge(t['best_J'], s['best_J'], 'greater'))} |")
+                 f"{_diff('not judged', best).replace('**not judged**', 'not judged')}: best J is picked on the "
+                 "evaluation states it is scored on, a learning-curve statistic (docs/protocol.md) |")
     lines.append(f"| Ticket on par with Full (final J) | on par | {_ci(t['final_J'])} vs {_ci(f['final_J'])} | "
                  f"{_diff(*judge(t['final_J'], f['final_J'], 'parity'))} |")
     lines.append(f"| Ticket C_max not above Full's (final epoch) | lower or similar | "
@@ -178,7 +180,6 @@ def _two_cells(title: str, rows: list[tuple[str, dict]], note: str) -> list[str]
 
 
 CLAIMS = (("Ticket > Random Short, final J", "ticket", "random_short", "final_J", "greater"),
-          ("Ticket > Random Short, best J", "ticket", "random_short", "best_J", "greater"),
           ("Ticket on par with Full, final J", "ticket", "full", "final_J", "parity"),
           ("Ticket C_max ≤ Full's", "full", "ticket", "final_C_max", "greater"),
           ("Ticket plateaus before Full", "full", "ticket", "plateau_epoch", "greater"),
@@ -681,6 +682,12 @@ def _protocol_section(main: Path, by_task: dict, off_cells: dict, csm_off: Path 
         for d, (label, task, fmt) in zip(decide_family(decided, protocol), labels):
             lines.append(_protocol_row(protocol, d, label, task, fmt))
         lines += [f"| {m} | | | | | | | |" for m in missing]
+    sources = [f"{TASK_LABEL[t]} {protocol.thesis_delta_source(c, t)}" for c in protocol.claims.values()
+               if isinstance(c.thesis_delta, tuple) for t in c.tasks if t in by_task]
+    lines += ["", (f"Thesis Δ read from the thesis's numbers ({', '.join(sources)}): `max_J` where it gives no median, a "
+                   "larger effect than the medians', so the seeds it asks for are a floor. On the Circular Track the "
+                   "thesis's J is not on this page's scale (*The J scale*, below), so there its Δ, and whether an "
+                   "interval excludes it, compare numbers from two scales.")]
     lines += ["", ("Hypothesis 1's tasks: Table 5.4 lists the Circular Track and Planar Hit, while the thesis's Figs. "
                    "5.14–5.15 show it on the Circular Track and Planar Defend; the protocol names all three. Its "
                    "thesis Δ is Full's gain without CSM (the thesis: the ticket stays at its initial return while "
