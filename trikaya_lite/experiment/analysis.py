@@ -204,7 +204,7 @@ def compare_boxes(values: dict, a: str = "ticket", b: str = "random_short") -> d
             "wins": wins}
 
 
-def judge(a, b, claim: str, margin: float | None = None, confidence: float = 0.95) -> tuple[str, dict]:
+def judge(a, b, claim: str, confidence: float = 0.95) -> tuple[str, dict]:
     """The verdict on a paired claim about per-seed scores ``a`` vs ``b`` (seed i of both shares start states).
 
     ``claim`` is ``"greater"`` (the thesis says A > B) or ``"parity"`` (A is on par with B). The interval is the
@@ -212,14 +212,12 @@ def judge(a, b, claim: str, margin: float | None = None, confidence: float = 0.9
     level at any n on normal data; a percentile bootstrap over five seeds holds about 84 % for a nominal 95 %
     (:func:`.stats.interval_coverage`). With the t interval [lo, hi] at ``confidence``:
     greater: reproduced if lo > 0, contradicted if hi < 0, else inconclusive;
-    parity without a ``margin``: contradicted if the interval excludes 0 (either way: name the side), else "not
-    contradicted" (few seeds cannot show equality, only fail to show a difference); parity with a ``margin``:
-    two one-sided tests at alpha = (1 - confidence) / 2 (:func:`.stats.tost`): "equivalent" if the (1 - 2 alpha)
-    interval lies inside (-margin, margin), "not equivalent" if it lies wholly outside, else "undecided".
-    Below ``MIN_SEEDS`` seeds the verdict is "too few seeds (n)" whatever the numbers say. When A and B agree on
+    parity: contradicted if the interval excludes 0 (either way: name the side), else "not contradicted" (few
+    seeds cannot show equality, only fail to show a difference; the protocol's claims test parity against a
+    margin, :func:`decide`). Below ``MIN_SEEDS`` seeds the verdict is "too few seeds (n)" whatever the numbers say. When A and B agree on
     every seed to ``TIE_RELATIVE`` of their size (e.g. two tiny networks ending at the same saturated policy,
     J 48.3533 vs 48.3536), an interval of width 0.001 would still exclude 0: that is a tie, not a difference, so
-    "greater" is "contradicted (a tie)" and margin-free "parity" is "not contradicted".
+    "greater" is "contradicted (a tie)" and "parity" is "not contradicted".
     The detail also gives the exact sign-flip p (:func:`.stats.sign_flip_p`) and the t test's p.
     """
     if claim not in ("greater", "parity"):
@@ -229,19 +227,13 @@ def judge(a, b, claim: str, margin: float | None = None, confidence: float = 0.9
     tie = diff.size > 0 and bool(np.all(np.abs(diff) <= TIE_RELATIVE * scale))
     detail = {"mean_diff": float(diff.mean()) if diff.size else float("nan"), "n": int(diff.size),
               "p_paired": stats.paired_prob_greater(a, b), "ci95": [float("nan"), float("nan")], "p": float("nan"),
-              "p_sign_flip": float("nan"), "margin": margin}
+              "p_sign_flip": float("nan")}
     if diff.size < MIN_SEEDS:
         return f"too few seeds ({diff.size})", detail
     t = stats.t_test(diff, confidence)
     lo, hi = t["ci"]
     detail.update(ci95=[lo, hi], p=t["p"], sd=t["sd"], p_sign_flip=stats.sign_flip_p(diff))
-    if claim == "parity" and margin is not None:
-        test = stats.tost(diff, margin, (1 - confidence) / 2)
-        tlo, thi = test["ci"]
-        detail.update(p_tost=test["p"], ci_tost=[tlo, thi])
-        verdict = ("equivalent" if test["p"] < (1 - confidence) / 2 else
-                   "not equivalent" if tlo > margin or thi < -margin else "undecided")
-    elif tie:
+    if tie:
         verdict = "contradicted (a tie)" if claim == "greater" else "not contradicted"
     elif claim == "greater":
         verdict = "reproduced" if lo > 0 else "contradicted" if hi < 0 else "inconclusive"
