@@ -375,3 +375,20 @@ def test_the_slack_figure_and_its_animation_draw(slack_runs):
     assert html.count("data:image/png;base64") >= 3 and len(animation.figure.axes) == 3
     with pytest.raises(ValueError, match="empty"):
         animate_side_by_side(CircularTrack(), {}, 0.004)
+
+
+@pytest.mark.parametrize("zeta, rounds", [(0.99, 3), (0.5, 1), (0.99, 10), (0.05, 1)])
+def test_the_sparsity_legend_covers_no_bar_and_no_label(zeta, rounds):
+    """Notebook 05's savings panel: the legend sits above every bar and every "-x %" label."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    fig = widgets.plot_sparsity(zeta, rounds)
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    middle = fig.axes[1]
+    legend = middle.get_legend().get_window_extent(renderer)
+    drawn = [bar.get_window_extent(renderer) for bar in middle.patches]
+    drawn += [text.get_window_extent(renderer) for text in middle.texts]
+    assert len(drawn) == 9
+    overlapping = [box for box in drawn if box.overlaps(legend)]
+    assert not overlapping, f"legend {legend} overlaps {overlapping}"

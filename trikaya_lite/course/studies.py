@@ -53,6 +53,7 @@ __all__ = [
     "describe_comparison",
     "draw_references",
     "final_values",
+    "format_outcome",
     "learning_curves",
     "live_pipeline",
     "live_spec",
@@ -403,9 +404,21 @@ def outcome_table(table: dict[str, dict], keys: list[str] | None = None, caption
     if not table:
         raise ValueError("outcome_table needs at least one row")
     keys = list(next(iter(table.values()))) if keys is None else keys
-    rows = [[LABELS.get(name, name)] + [f"{values.get(k, float('nan')):.3g}" for k in keys]
+    rows = [[LABELS.get(name, name)] + [format_outcome(k, values.get(k, float("nan"))) for k in keys]
             for name, values in table.items()]
     return Table(["policy"] + keys, rows, caption)
+
+
+NO_HIT = ("time_to_hit",)    # outcome measures defined only for an episode with a hit (NaN otherwise)
+
+
+def format_outcome(key: str, value) -> str:
+    """One outcome measure for a reader: ``"no hit"`` where a hit-only measure is undefined, "–" for another
+    missing value, else three significant digits (never the string ``nan``)."""
+    value = float(value)
+    if np.isfinite(value):
+        return f"{value:.3g}"
+    return "no hit" if key in NO_HIT else "–"
 
 
 # ---------------------------------------------------------------------------------- episodes and animations

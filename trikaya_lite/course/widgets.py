@@ -632,7 +632,9 @@ def plot_sparsity(zeta: float = 0.99, rounds: int = 3, net=None):
     middle.set_yscale("log")
     middle.set_xticks(x, kinds)
     middle.set_title("actor: hidden neurons, parameters, FLOPs per forward", fontsize=9)
-    middle.legend(fontsize=7, loc="upper right")
+    low = min(small) / 3.0
+    middle.set_ylim(low, max(full) * (max(full) / low) ** 0.4)   # the top 30 % of the log axis free for the legend
+    middle.legend(fontsize=7, loc="upper left")
     # which neurons survive
     cmap = colormaps["viridis"]
     n_in, n_out = d["obs_dim"], d["action_dim"]
