@@ -11,3 +11,26 @@ os.environ.setdefault("TRIKAYA_TEST_MODE", "1")
 os.environ.setdefault("MPLBACKEND", "Agg")
 if sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
     os.environ.setdefault("MUJOCO_GL", "egl")
+
+
+def _is_lecture_cell(item) -> bool:
+    path = getattr(item, "path", None)
+    return (type(item).__name__ == "IPyNbCell" and path is not None and path.parent.name == "notebooks"
+            and path.name[:2].isdigit())
+
+
+import pytest  # noqa: E402
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_call(item):
+    """A lecture cell run by nbval fails when its outputs show a warning, a stderr stream, ``nan`` or a machine
+    path (``trikaya_lite.course.outputs``): what a student would see in a headless or a classroom run."""
+    outcome = yield
+    if outcome.excinfo is not None or not _is_lecture_cell(item):
+        return
+    from trikaya_lite.course.outputs import output_problems
+    problems = output_problems(getattr(item, "test_outputs", None) or [])
+    if problems:
+        outcome.force_exception(AssertionError(f"{item.path.name}, cell {item.name}: outputs a student should "
+                                               "not see:\n  " + "\n  ".join(problems)))
