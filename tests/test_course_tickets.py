@@ -459,21 +459,47 @@ def test_notebook_09_and_the_results_page_judge_hypothesis_1_with_one_function(t
                                                          for k in ("D", "ci", "verdict")}
 
 
-def test_the_sparsity_plot_shows_the_random_policy_the_cis_and_an_honest_range():
-    fig = tickets.plot_sparsity_sweep(TASK)
-    d = tickets.sparsity_sweep_data(TASK)
-    random_J = pretrained.load_summary(TASK)["reference_policies"]["random"]["J"]
-    for ax in fig.axes:
-        flat = [line.get_ydata()[0] for line in ax.get_lines() if len(set(line.get_ydata())) == 1]
-        assert random_J in flat                                   # the random policy, on the same start states
+@pytest.mark.parametrize("which", [0, -1])
+def test_the_sparsity_plot_draws_the_differences_its_verdicts_are_about(which):
+    """Issue 37: the verdicts rest on differences of about 1 J; the figure plots those differences, with the
+    analysis layer's CIs, on their own scale, and keeps the returns and reference policies as context."""
+    zeta = tickets.sweep_zetas(TASK)[which]
+    fig = tickets.plot_sparsity_sweep(TASK, zeta)
+    sweep = pretrained.load_sparsity_sweep(TASK)
+    left, middle, right = fig.axes
+    for k, (other, claim) in enumerate((("full", "parity"), ("random_short", "greater"))):
+        seeds = sorted(sweep[zeta]["ticket"])
+        ticket = [sweep[zeta]["ticket"][s][-1]["J"] for s in seeds]
+        rest = [sweep[zeta][other][s][-1]["J"] for s in seeds]
+        verdict, detail = analysis.judge(ticket, rest, claim)
+        from matplotlib.collections import PathCollection
+        dots = [c for c in left.collections if isinstance(c, PathCollection)][k].get_offsets()[:, 1]
+        np.testing.assert_allclose(sorted(dots), sorted(np.subtract(ticket, rest)))
+        bars = left.containers[k].lines[2][0].get_segments()[0]
+        np.testing.assert_allclose([bars[0][1], bars[1][1]], detail["ci95"])
+        assert verdict in left.get_xticklabels()[k].get_text()
+        over = middle.containers[k].lines[2][0].get_segments()
+        at = tickets.sweep_zetas(TASK).index(zeta)
+        np.testing.assert_allclose([over[at][0][1], over[at][1][1]], detail["ci95"])
+    for ax in (left, middle):
         low, high = ax.get_ylim()
-        assert low <= 0.0 <= high and low <= random_J <= high     # a gap of a few J is not blown up
-    right = fig.axes[2]
-    for container, b in zip(right.containers, ("ticket", "random_short")):
-        finals = [[rows[-1]["J"] for rows in pretrained.load_sparsity_sweep(TASK)[z][b].values()] for z in d["zetas"]]
-        ci = np.array([stats.describe(f)["ci95_mean"] for f in finals])
-        segments = container.lines[2][0].get_segments()             # the error bars: [lo, hi] per zeta
-        np.testing.assert_array_equal(np.array([[s[0][1], s[1][1]] for s in segments]), ci)
+        assert low <= 0.0 <= high
+        assert any(set(line.get_ydata()) == {0.0} for line in ax.get_lines())   # the no-difference line
+    references = pretrained.load_summary(TASK)["reference_policies"]
+    span = np.ptp([m["J"] for m in references.values()])
+    assert np.ptp(left.get_ylim()) < span        # the differences, not the returns, set the scale
+    flat = {line.get_ydata()[0] for line in right.get_lines() if len(set(line.get_ydata())) == 1}
+    assert {references["random"]["J"], references["tracker"]["J"]} <= flat     # context on the same start states
+
+
+def test_the_sweep_comparison_judges_ticket_against_full_too():
+    found = tickets.sweep_comparison(TASK)
+    sweep = pretrained.load_sparsity_sweep(TASK)
+    for zeta, row in found.items():
+        seeds = sorted(sweep[zeta]["ticket"])
+        verdict, detail = analysis.judge([sweep[zeta]["ticket"][s][-1]["J"] for s in seeds],
+                                         [sweep[zeta]["full"][s][-1]["J"] for s in seeds], "parity")
+        assert row["vs_full"]["verdict"] == verdict and row["vs_full"]["mean"] == pytest.approx(detail["mean_diff"])
 
 
 def test_plot_bootstrap_coverage_draws_the_simulated_coverage_against_the_nominal_level():

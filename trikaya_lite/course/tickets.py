@@ -143,7 +143,10 @@ def sparsity_sweep_data(task: str = "circular_track", zeta: float | None = None,
     (None: :func:`default_zeta`): the epochs, the per-seed curves of ``metric`` (J or R, Algorithm
     4.2) as a (seeds, epochs) array, the final value of each seed, the ticket's hidden sizes per seed
     and the random short's (1 - zeta) [n_1, n_2] (Algorithm 4.5, line 2), their actor parameters,
-    and the median final value at every shipped zeta (for the overview panel).
+    the median final value at every shipped zeta (``overview``), and what the verdicts are about:
+    ``differences`` at ``zeta`` (``ticket_vs_full``, ``ticket_vs_short``: the paired per-seed difference
+    of the final values, its mean, 95 % CI and verdict, ``analysis.judge``) and ``differences_over_zeta``
+    (their means, CIs and verdicts at every shipped zeta).
     """
     from .. import pretrained
     from ..pruning import short_hidden
@@ -167,17 +170,45 @@ def sparsity_sweep_data(task: str = "circular_track", zeta: float | None = None,
     short = short_hidden(full_hidden, found[0])
     overview = {b: np.array([np.median([sweep[z][b][s][-1][metric] for s in sweep[z][b]]) for z in zetas])
                 for b in ("ticket", "random_short")}
-    described = {b: [stats.describe([sweep[z][b][s][-1][metric] for s in sweep[z][b]], N_BOOT, seed=0) for z in zetas]
-                 for b in ("ticket", "random_short")}
+    differences = {name: _paired(final["ticket"], final[other], claim)
+                   for name, (other, claim) in COMPARISONS.items() if other in final}
+    over_zeta = {name: [_paired(*_finals(sweep[z], other, metric), claim) for z in zetas]
+                 for name, (other, claim) in COMPARISONS.items() if all(other in sweep[z] for z in zetas)}
     return {"task": task, "zeta": found[0], "zetas": zetas, "metric": metric, "seeds": seeds, "epochs": epochs,
+            "differences": differences,
+            "differences_over_zeta": {name: {"mean": np.array([r["mean"] for r in rows]),
+                                             "ci": np.array([r["ci"] for r in rows]),
+                                             "verdict": [r["verdict"] for r in rows]}
+                                      for name, rows in over_zeta.items()},
             "curves": curves, "final": final, "full_hidden": full_hidden, "ticket_hidden": ticket_hidden,
             "short_hidden": short, "sizes_text": _sizes_text(ticket_hidden),
             "parameters": {"full": actor_parameters(obs_dim, action_dim, full_hidden),
                            "ticket": {s: actor_parameters(obs_dim, action_dim, h) for s, h in ticket_hidden.items()},
                            "random_short": actor_parameters(obs_dim, action_dim, short)},
-            "overview": overview, "overview_mean": {b: np.array([d["mean"] for d in v]) for b, v in described.items()},
-            "overview_ci": {b: np.array([d["ci95_mean"] for d in v]) for b, v in described.items()},
+            "overview": overview,
             "references": _shipped_references(task, metric)}
+
+
+COMPARISONS = {   # what the sparsity slider's verdicts are about: Ticket - X per seed, and the claim about it
+    "ticket_vs_full": ("full", "parity"),              # the ticket matches the network it came from
+    "ticket_vs_short": ("random_short", "greater"),    # the ticket beats a fresh network of its shape
+}
+COMPARISON_LABELS = {"ticket_vs_full": "Ticket − Full", "ticket_vs_short": "Ticket − Random Short"}
+COMPARISON_COLOURS = {"ticket_vs_full": BRANCH_COLOURS["full"], "ticket_vs_short": BRANCH_COLOURS["random_short"]}
+
+
+def _finals(cell: dict, other: str, metric: str) -> tuple[np.ndarray, np.ndarray]:
+    """(final ticket, final ``other``) of one sweep cell over the seeds both have, paired by seed."""
+    seeds = sorted(set(cell["ticket"]) & set(cell[other]))
+    return (np.array([cell["ticket"][s][-1][metric] for s in seeds], dtype=float),
+            np.array([cell[other][s][-1][metric] for s in seeds], dtype=float))
+
+
+def _paired(ticket, other, claim: str) -> dict:
+    """The paired difference ticket - other per seed, its mean, 95 % CI and verdict (``analysis.judge``)."""
+    verdict, detail = judge(ticket, other, claim)
+    return {"per_seed": np.asarray(ticket) - np.asarray(other), "mean": detail["mean_diff"],
+            "ci": tuple(detail["ci95"]), "n": detail["n"], "verdict": verdict, "claim": claim}
 
 
 def _shipped_references(task: str, metric: str) -> dict:
@@ -203,49 +234,62 @@ def _honest_range(ax, values, references: dict, metric: str) -> None:
 
 
 def plot_sparsity_sweep(task: str = "circular_track", zeta: float | None = None, metric: str = "J"):
-    """Curves at zeta (left), final values at zeta (middle), mean final value and its 95 % CI against zeta (right).
+    """What the sweep's verdicts are about (left, middle) and the runs they come from (right).
 
-    Every panel draws the random and zero policies on the same start states (dashed) and a y-range
-    that holds zero and them, so a gap of a few J between the branches looks as small as it is next
-    to what doing nothing scores. The figure's label (printed above it by ``widgets.show``) names the
-    layer sizes at this zeta.
+    Left: at ``zeta``, the paired differences Ticket - Full and Ticket - Random Short of every seed (dots),
+    their mean and its 95 % bootstrap CI (``analysis.judge``, the verdict in the tick label). Middle: the
+    same means and CIs at every shipped zeta, the selected one marked. Both are drawn on the scale of the
+    differences, with 0 (no difference) as a line, so a gap of 1 J is as visible as the verdict it decides.
+    Right, for context: the learning curves at ``zeta`` (median and range over seeds; Full dashed) and the
+    reference policies on the same start states, on the scale of the returns. The figure's label (printed
+    above it by ``widgets.show``) names the layer sizes at this zeta.
     """
     from .studies import draw_references
     d = sparsity_sweep_data(task, zeta, metric)
-    baselines = {name: m for name, m in d["references"].items() if name in ("random", "zero")}
-    fig, ((left, middle, right),) = _figure(1, 3, width=4.3, height=3.8)
+    fig, ((left, middle, right),) = _figure(1, 3, width=4.3, height=3.9)
     n = len(d["seeds"])
     fig.set_label(f"zeta = {d['zeta']:g}: ticket {d['sizes_text']}, random short {list(d['short_hidden'])}, "
                   f"of the full {list(d['full_hidden'])}; {n} seed{'s' if n > 1 else ''}")
-    shown = [b for b in ("ticket", "random_short") if b in d["curves"]]
+    names = list(d["differences"])
+    jitter = np.random.default_rng(0)
+    for k, name in enumerate(names):
+        diff = d["differences"][name]
+        colour = COMPARISON_COLOURS[name]
+        left.scatter(k + jitter.uniform(-0.1, 0.1, len(diff["per_seed"])), diff["per_seed"], color=colour,
+                     edgecolor="k", lw=0.5, s=26, zorder=3, alpha=0.8)
+        lo, hi = diff["ci"]
+        left.errorbar([k + 0.28], [diff["mean"]], yerr=[[diff["mean"] - lo], [hi - diff["mean"]]], fmt="D",
+                      color=colour, mec="k", ms=6, capsize=5, lw=2, zorder=4)
+    left.axhline(0.0, color="black", lw=0.8)
+    claims = {"parity": "on par?", "greater": "ticket ahead?"}
+    left.set_xticks(range(len(names)), [f"{COMPARISON_LABELS[m]}\n{claims[d['differences'][m]['claim']]} "
+                                        f"{d['differences'][m]['verdict']}" for m in names], fontsize=8)
+    left.set_xlim(-0.5, len(names) - 0.3)
+    left.set_ylabel(f"paired difference of final {metric}")
+    left.set_title(f"zeta = {d['zeta']:g}: per seed (dots), mean and 95 % CI", fontsize=9)
+    for k, (name, over) in enumerate(d["differences_over_zeta"].items()):
+        shift = (k - 0.5) * 0.004   # the two comparisons side by side at each zeta
+        mean, ci = over["mean"], over["ci"]
+        middle.errorbar(np.array(d["zetas"]) + shift, mean, yerr=[mean - ci[:, 0], ci[:, 1] - mean], fmt="-o",
+                        color=COMPARISON_COLOURS[name], lw=1.5, ms=4, capsize=3,
+                        label=f"{COMPARISON_LABELS[name]}: mean, 95 % CI")
+    middle.axhline(0.0, color="black", lw=0.8)
+    middle.axvline(d["zeta"], color="0.4", ls=":", lw=1)
+    middle.set_xlabel(r"sparsity $\zeta$")
+    middle.set_title(f"the same differences at every zeta ({n} seeds)", fontsize=9)
+    middle.legend(fontsize=7, loc="best")
     if "full" in d["curves"]:
-        left.plot(d["epochs"], np.median(d["curves"]["full"], axis=0), color=BRANCH_COLOURS["full"], lw=1, ls="--",
-                  label=f"{BRANCH_LABELS['full']} {list(d['full_hidden'])}")
-    for b in shown:
-        _band(left, d["epochs"], d["curves"][b], BRANCH_COLOURS[b], BRANCH_LABELS[b])
-    left.set_xlabel("epoch")
-    left.set_ylabel(metric)
-    left.set_title(f"{metric} per epoch: median, band = range over {n} seeds", fontsize=9)
-    left.legend(fontsize=7, loc="lower right")
-    _dots_and_boxes(middle, [d["final"][b] for b in shown], range(len(shown)), [BRANCH_COLOURS[b] for b in shown])
-    middle.set_xticks(range(len(shown)), [f"{BRANCH_LABELS[b]}\n{_short_sizes(d, b)}" for b in shown], fontsize=8)
-    middle.set_title(f"final {metric} at zeta = {d['zeta']:g}", fontsize=9)
-    for k, b in enumerate(("ticket", "random_short")):
-        ci = d["overview_ci"][b]
-        mean = d["overview_mean"][b]
-        shift = (k - 0.5) * 0.004   # the two branches side by side at each zeta
-        right.errorbar(np.array(d["zetas"]) + shift, mean, yerr=[mean - ci[:, 0], ci[:, 1] - mean], fmt="-o",
-                       color=BRANCH_COLOURS[b], lw=1.5, ms=4, capsize=3, label=f"{BRANCH_LABELS[b]}: mean, 95 % CI")
-    right.axvline(d["zeta"], color="0.4", ls=":", lw=1)
-    right.set_xlabel(r"sparsity $\zeta$")
-    right.set_title(f"mean final {metric} over {n} seeds, bootstrap 95 % CI", fontsize=9)
-    right.legend(fontsize=7, loc="lower right")
-    drawn = {left: np.concatenate([c.ravel() for c in d["curves"].values()]),
-             middle: np.concatenate([d["final"][b] for b in shown]),
-             right: np.concatenate([d["overview_ci"][b].ravel() for b in ("ticket", "random_short")])}
-    for ax, values in drawn.items():
-        _honest_range(ax, values, baselines, metric)
-        draw_references(ax, baselines, metric)
+        right.plot(d["epochs"], np.median(d["curves"]["full"], axis=0), color=BRANCH_COLOURS["full"], lw=1, ls="--",
+                   label=f"{BRANCH_LABELS['full']} {list(d['full_hidden'])}")
+    for b in ("ticket", "random_short"):
+        if b in d["curves"]:
+            _band(right, d["epochs"], d["curves"][b], BRANCH_COLOURS[b], f"{BRANCH_LABELS[b]} {_short_sizes(d, b)}")
+    right.set_xlabel("epoch")
+    right.set_ylabel(metric)
+    right.set_title(f"context: {metric} per epoch at zeta = {d['zeta']:g}", fontsize=9)
+    _honest_range(right, np.concatenate([c.ravel() for c in d["curves"].values()]), d["references"], metric)
+    draw_references(right, d["references"], metric)
+    right.legend(fontsize=6, loc="lower right")
     return fig
 
 
@@ -260,22 +304,24 @@ SWEEP_VERDICTS = {"reproduced": "ticket ahead", "contradicted": "random short ah
 
 
 def sweep_comparison(task: str = "circular_track", metric: str = "J") -> dict:
-    """Ticket vs Random Short at every shipped zeta: the paired difference of their final values and a verdict.
+    """Ticket vs Random Short and Ticket vs Full at every shipped zeta: paired differences and verdicts.
 
     Per zeta, d_s = final ticket - final random short of seed s (both start from seed s: the ticket
     from the full run of seed s, Algorithm 4.4; the random short from a seed-s initialisation,
     Algorithm 4.5), judged by the results page's rule (``experiment.analysis.judge``, claim "ticket
     beats random short"): "ticket ahead" if the 95 % bootstrap CI of the mean of d lies above 0,
-    "random short ahead" if below, "no difference shown at n seeds" otherwise or below three seeds.
+    "random short ahead" if below, "no difference shown at n seeds" otherwise or below three seeds
+    (``n``, ``mean``, ``ci``, ``verdict``). ``vs_full`` holds the same for ticket - full under the claim
+    "the ticket is on par with its full network" (``judge``'s parity verdict).
     """
     out = {}
     for zeta in sweep_zetas(task):
         d = sparsity_sweep_data(task, zeta, metric)
-        verdict, detail = judge(d["final"]["ticket"], d["final"]["random_short"], "greater")
-        lo, hi = detail["ci95"]
-        out[zeta] = {"n": detail["n"], "mean": detail["mean_diff"], "ci": (lo, hi),
-                     "verdict": SWEEP_VERDICTS.get(verdict, f"no difference shown at {detail['n']} seeds"),
-                     "ticket_hidden": d["sizes_text"], "short_hidden": d["short_hidden"]}
+        short, full = d["differences"]["ticket_vs_short"], d["differences"].get("ticket_vs_full")
+        out[zeta] = {"n": short["n"], "mean": short["mean"], "ci": short["ci"],
+                     "verdict": SWEEP_VERDICTS.get(short["verdict"], f"no difference shown at {short['n']} seeds"),
+                     "ticket_hidden": d["sizes_text"], "short_hidden": d["short_hidden"],
+                     "vs_full": None if full is None else {k: full[k] for k in ("n", "mean", "ci", "verdict")}}
     return out
 
 
