@@ -340,3 +340,21 @@ def test_plot_paired_gaps_labels_each_run_with_its_verdict():
     assert labels[0].endswith(judge([5, 6, 7], [1, 2, 3], "greater")[0]) and labels[0].endswith("reproduced")
     assert labels[1].startswith("b\nmean -4.0") and labels[1].endswith("contradicted")
     np.testing.assert_array_equal(ax.lines[0].get_ydata(), [4.0, -4.0])   # seed 0 in run a, then in run b
+
+
+def test_the_final_returns_figure_draws_the_tickets_paired_differences_on_their_own_scale():
+    """Issue 37: a verdict that lives in a difference far smaller than the returns' axis gets its own panel."""
+    from matplotlib.collections import PathCollection
+    from trikaya_lite.experiment import analysis
+    logs = _logs()
+    found = studies.final_differences(logs)
+    assert list(found) == ["full", "random_short"]
+    # seeds 0, 1: ticket 5, 6; full 7, 9; random short 2, 3
+    np.testing.assert_array_equal(found["full"]["per_seed"], [-2.0, -3.0])
+    np.testing.assert_array_equal(found["random_short"]["per_seed"], [3.0, 3.0])
+    assert found["random_short"]["verdict"] == analysis.judge([5, 6], [2, 3], "greater")[0] == "too few seeds (2)"
+    right = studies.plot_final_returns(logs).axes[1]
+    dots = [c.get_offsets()[:, 1] for c in right.collections if isinstance(c, PathCollection)]
+    np.testing.assert_array_equal(sorted(dots[0]), [-3.0, -2.0])
+    assert right.get_ylim()[0] < -3.0 and right.get_ylim()[1] < 5.0      # the differences' scale, not J's
+    assert "too few seeds" in right.get_xticklabels()[1].get_text()

@@ -51,7 +51,9 @@ __all__ = [
     "compare",
     "constraint_trace",
     "describe_comparison",
+    "draw_paired_differences",
     "draw_references",
+    "final_differences",
     "final_values",
     "format_outcome",
     "learning_curves",
@@ -60,6 +62,7 @@ __all__ = [
     "mujoco_frames",
     "outcome_table",
     "outcomes",
+    "paired_difference",
     "plot_backend_comparison",
     "plot_constraint",
     "plot_constraint_traces",
@@ -252,13 +255,64 @@ def plot_returns(logs, references: dict | None = None, metric: str = "J", window
     return fig
 
 
+PAIRED_CLAIMS = {   # the ticket's two claims, as paired differences of a seed's final score (analysis.judge)
+    "full": ("Ticket − Full", "parity", "on par?"),                     # it matches the network it came from
+    "random_short": ("Ticket − Random Short", "greater", "ticket ahead?"),   # it beats a fresh network of its shape
+}
+
+
+def paired_difference(ticket, other, claim: str) -> dict:
+    """Ticket - other per seed (paired by position), its mean, 95 % CI and verdict under ``claim``
+    (``analysis.judge``: "greater" or "parity")."""
+    verdict, detail = judge(ticket, other, claim)
+    return {"per_seed": np.asarray(ticket, dtype=float) - np.asarray(other, dtype=float), "mean": detail["mean_diff"],
+            "ci": tuple(detail["ci95"]), "n": detail["n"], "verdict": verdict, "claim": claim}
+
+
+def draw_paired_differences(ax, differences: dict, metric: str = "J") -> None:
+    """Every seed's difference (dots), the mean and its 95 % CI (a diamond with bars) per comparison
+    (``{"full" | "random_short": paired_difference(...)}``), on the differences' own scale with 0 as a line."""
+    jitter = np.random.default_rng(0)
+    names = list(differences)
+    for k, other in enumerate(names):
+        diff, colour = differences[other], COLOURS[other]
+        ax.scatter(k + jitter.uniform(-0.1, 0.1, len(diff["per_seed"])), diff["per_seed"], color=colour,
+                   edgecolor="k", lw=0.5, s=26, zorder=3, alpha=0.8)
+        lo, hi = diff["ci"]
+        ax.errorbar([k + 0.28], [diff["mean"]], yerr=[[diff["mean"] - lo], [hi - diff["mean"]]], fmt="D",
+                    color=colour, mec="k", ms=6, capsize=5, lw=2, zorder=4)
+    ax.axhline(0.0, color="black", lw=0.8)
+    ax.set_xticks(range(len(names)), [f"{PAIRED_CLAIMS[o][0]}\n{PAIRED_CLAIMS[o][2]} {differences[o]['verdict']}"
+                                      for o in names], fontsize=8)
+    ax.set_xlim(-0.5, len(names) - 0.3)
+    ax.set_ylabel(f"paired difference of final {metric}")
+
+
+def final_differences(logs, metric: str = "J") -> dict:
+    """:func:`paired_difference` of the final ``metric``: Ticket against Full and against Random Short, over the
+    seeds both branches have."""
+    logs = _checked_logs(logs)
+    out = {}
+    for other, (_, claim, _) in PAIRED_CLAIMS.items():
+        if "ticket" in logs and other in logs:
+            seeds = sorted(set(logs["ticket"]) & set(logs[other]))
+            out[other] = paired_difference([_value(logs["ticket"][s][-1], metric) for s in seeds],
+                                           [_value(logs[other][s][-1], metric) for s in seeds], claim)
+    return out
+
+
 def plot_final_returns(logs, references: dict | None = None, metric: str = "J", title: str | None = None):
-    """Box plots of the final epoch's ``metric``, one value per seed, every value drawn beside its box."""
-    fig, ax = _figure(6.2, 4.0)
+    """Left: box plots of the final epoch's ``metric``, one value per seed, every value drawn beside its box,
+    with the reference policies. Right: what a verdict on the ticket is about, the paired differences Ticket −
+    Full and Ticket − Random Short per seed with their mean and 95 % CI (:func:`final_differences`), on their
+    own scale: a gap of a fraction of a point is invisible on the left and readable here."""
+    fig, (ax, right) = _figure(11.0, 4.0, ncols=2)
     _boxes(ax, final_values(logs, metric), points=True)
     draw_references(ax, references, metric)
     ax.set_ylabel(f"final {metric} (last epoch), one dot per seed")
     ax.set_title(title or f"final {metric} per seed", fontsize=9)
+    draw_paired_differences(right, final_differences(logs, metric), metric)
+    right.set_title("the ticket's paired differences: per seed, mean and 95 % CI", fontsize=9)
     return fig
 
 

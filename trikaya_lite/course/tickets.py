@@ -170,10 +170,11 @@ def sparsity_sweep_data(task: str = "circular_track", zeta: float | None = None,
     short = short_hidden(full_hidden, found[0])
     overview = {b: np.array([np.median([sweep[z][b][s][-1][metric] for s in sweep[z][b]]) for z in zetas])
                 for b in ("ticket", "random_short")}
-    differences = {name: _paired(final["ticket"], final[other], claim)
-                   for name, (other, claim) in COMPARISONS.items() if other in final}
-    over_zeta = {name: [_paired(*_finals(sweep[z], other, metric), claim) for z in zetas]
-                 for name, (other, claim) in COMPARISONS.items() if all(other in sweep[z] for z in zetas)}
+    from .studies import PAIRED_CLAIMS, paired_difference
+    differences = {name: paired_difference(final["ticket"], final[other], PAIRED_CLAIMS[other][1])
+                   for name, other in COMPARISONS.items() if other in final}
+    over_zeta = {name: [paired_difference(*_finals(sweep[z], other, metric), PAIRED_CLAIMS[other][1]) for z in zetas]
+                 for name, other in COMPARISONS.items() if all(other in sweep[z] for z in zetas)}
     return {"task": task, "zeta": found[0], "zetas": zetas, "metric": metric, "seeds": seeds, "epochs": epochs,
             "differences": differences,
             "differences_over_zeta": {name: {"mean": np.array([r["mean"] for r in rows]),
@@ -189,11 +190,7 @@ def sparsity_sweep_data(task: str = "circular_track", zeta: float | None = None,
             "references": _shipped_references(task, metric)}
 
 
-COMPARISONS = {   # what the sparsity slider's verdicts are about: Ticket - X per seed, and the claim about it
-    "ticket_vs_full": ("full", "parity"),              # the ticket matches the network it came from
-    "ticket_vs_short": ("random_short", "greater"),    # the ticket beats a fresh network of its shape
-}
-COMPARISON_LABELS = {"ticket_vs_full": "Ticket − Full", "ticket_vs_short": "Ticket − Random Short"}
+COMPARISONS = {"ticket_vs_full": "full", "ticket_vs_short": "random_short"}   # Ticket - X: studies.PAIRED_CLAIMS
 COMPARISON_COLOURS = {"ticket_vs_full": BRANCH_COLOURS["full"], "ticket_vs_short": BRANCH_COLOURS["random_short"]}
 
 
@@ -202,13 +199,6 @@ def _finals(cell: dict, other: str, metric: str) -> tuple[np.ndarray, np.ndarray
     seeds = sorted(set(cell["ticket"]) & set(cell[other]))
     return (np.array([cell["ticket"][s][-1][metric] for s in seeds], dtype=float),
             np.array([cell[other][s][-1][metric] for s in seeds], dtype=float))
-
-
-def _paired(ticket, other, claim: str) -> dict:
-    """The paired difference ticket - other per seed, its mean, 95 % CI and verdict (``analysis.judge``)."""
-    verdict, detail = judge(ticket, other, claim)
-    return {"per_seed": np.asarray(ticket) - np.asarray(other), "mean": detail["mean_diff"],
-            "ci": tuple(detail["ci95"]), "n": detail["n"], "verdict": verdict, "claim": claim}
 
 
 def _shipped_references(task: str, metric: str) -> dict:
@@ -244,35 +234,20 @@ def plot_sparsity_sweep(task: str = "circular_track", zeta: float | None = None,
     reference policies on the same start states, on the scale of the returns. The figure's label (printed
     above it by ``widgets.show``) names the layer sizes at this zeta.
     """
-    from .studies import draw_references
+    from .studies import PAIRED_CLAIMS, draw_paired_differences, draw_references
     d = sparsity_sweep_data(task, zeta, metric)
     fig, ((left, middle, right),) = _figure(1, 3, width=4.3, height=3.9)
     n = len(d["seeds"])
     fig.set_label(f"zeta = {d['zeta']:g}: ticket {d['sizes_text']}, random short {list(d['short_hidden'])}, "
                   f"of the full {list(d['full_hidden'])}; {n} seed{'s' if n > 1 else ''}")
-    names = list(d["differences"])
-    jitter = np.random.default_rng(0)
-    for k, name in enumerate(names):
-        diff = d["differences"][name]
-        colour = COMPARISON_COLOURS[name]
-        left.scatter(k + jitter.uniform(-0.1, 0.1, len(diff["per_seed"])), diff["per_seed"], color=colour,
-                     edgecolor="k", lw=0.5, s=26, zorder=3, alpha=0.8)
-        lo, hi = diff["ci"]
-        left.errorbar([k + 0.28], [diff["mean"]], yerr=[[diff["mean"] - lo], [hi - diff["mean"]]], fmt="D",
-                      color=colour, mec="k", ms=6, capsize=5, lw=2, zorder=4)
-    left.axhline(0.0, color="black", lw=0.8)
-    claims = {"parity": "on par?", "greater": "ticket ahead?"}
-    left.set_xticks(range(len(names)), [f"{COMPARISON_LABELS[m]}\n{claims[d['differences'][m]['claim']]} "
-                                        f"{d['differences'][m]['verdict']}" for m in names], fontsize=8)
-    left.set_xlim(-0.5, len(names) - 0.3)
-    left.set_ylabel(f"paired difference of final {metric}")
+    draw_paired_differences(left, {COMPARISONS[name]: diff for name, diff in d["differences"].items()}, metric)
     left.set_title(f"zeta = {d['zeta']:g}: per seed (dots), mean and 95 % CI", fontsize=9)
     for k, (name, over) in enumerate(d["differences_over_zeta"].items()):
         shift = (k - 0.5) * 0.004   # the two comparisons side by side at each zeta
         mean, ci = over["mean"], over["ci"]
         middle.errorbar(np.array(d["zetas"]) + shift, mean, yerr=[mean - ci[:, 0], ci[:, 1] - mean], fmt="-o",
                         color=COMPARISON_COLOURS[name], lw=1.5, ms=4, capsize=3,
-                        label=f"{COMPARISON_LABELS[name]}: mean, 95 % CI")
+                        label=f"{PAIRED_CLAIMS[COMPARISONS[name]][0]}: mean, 95 % CI")
     middle.axhline(0.0, color="black", lw=0.8)
     middle.axvline(d["zeta"], color="0.4", ls=":", lw=1)
     middle.set_xlabel(r"sparsity $\zeta$")
