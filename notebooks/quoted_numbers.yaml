@@ -30,7 +30,7 @@
 
 06_trikaya_circular_track:
   "10": {value: "trikaya_lite.experiment.report: inspect.signature(moving_average).parameters['window'].default"}
-  "1.5": {value: "trikaya_lite.course.studies: WHISKER"}
+  "1.5": {value: "trikaya_lite.course.returns: WHISKER"}
   "250": {value: "trikaya_lite.tasks.circular_track: 1 / CircularTrack().dt", rel: 1e-9}
   "0.4": {value: "trikaya_lite.tasks.circular_track: CircularTrack().dt / (1 - CircularTrack().gamma)", rel: 0.001}
   "21": {thesis: "Fig. 5.2 as the thesis reads it: the ticket's box median"}

@@ -9,7 +9,7 @@ from matplotlib import cbook
 from matplotlib.figure import Figure
 
 from trikaya_lite import make, pretrained
-from trikaya_lite.course import studies
+from trikaya_lite.course import replays, studies
 from trikaya_lite.experiment.report import moving_average
 
 TASKS = ("circular_track", "planar_hit", "planar_defend", "iiwa_hit")
@@ -173,11 +173,11 @@ def test_two_summaries_compare_side_by_side_with_each_runs_reference_policies():
 # ---------------------------------------------------------------------------------- episodes and animations
 def test_frame_indices_keep_the_first_and_last_and_respect_the_bound():
     for length, bound in ((1000, 6), (7, 60), (2, 2), (101, 11)):
-        indices = studies._frame_indices(length, bound)
+        indices = replays._frame_indices(length, bound)
         assert indices[0] == 0 and indices[-1] == length - 1 and len(indices) <= bound + 1
         assert indices == sorted(set(indices))
     with pytest.raises(ValueError, match="max_frames"):
-        studies._frame_indices(10, 1)
+        replays._frame_indices(10, 1)
 
 
 @pytest.fixture(scope="module")
@@ -203,7 +203,7 @@ def test_a_mujoco_animation_uses_mujoco_frames_or_says_why_not(circle_agents, mo
     animation = studies.branch_animation("circular_track", circle_agents, backend="mujoco", max_frames=2, max_steps=3)
     works, _ = studies.mujoco_frames(make("circular_track", backend="mujoco"), (32, 32))
     assert animation.renderer == ("MuJoCo offscreen" if works else "matplotlib drawing")
-    monkeypatch.setattr(studies, "mujoco_frames", lambda env, size: (False, "no OpenGL in this test"))
+    monkeypatch.setattr(replays, "mujoco_frames", lambda env, size: (False, "no OpenGL in this test"))
     fallback = studies.branch_animation("circular_track", circle_agents, backend="mujoco", max_frames=2, max_steps=3)
     assert fallback.renderer == "matplotlib drawing" and "no OpenGL in this test" in capsys.readouterr().out
     for player in (animation, fallback):

@@ -14,7 +14,7 @@ from matplotlib.figure import Figure
 from trikaya_lite import deploy, pretrained, pruning
 from trikaya_lite.agents import DDPG, DDPGConfig
 from trikaya_lite.agents.networks import Actor
-from trikaya_lite.course import TEST_MODE_VARIABLE, tickets, widgets
+from trikaya_lite.course import TEST_MODE_VARIABLE, deployment, tickets, widgets
 from trikaya_lite.experiment import RunSpec, analysis, preset_config, stats
 
 torch.set_num_threads(1)
@@ -414,8 +414,8 @@ def test_identical_records_differ_at_the_last_bit_of_one_reward():
     a = [EpisodeRecord(np.array([0.5, 0.25]), np.zeros(2), np.zeros(2), {"time_near_goal": 0.0})]
     b = [EpisodeRecord(np.array([0.5, np.nextafter(0.25, 1.0)]), np.zeros(2), np.zeros(2), {"time_near_goal": 0.0})]
     c = [EpisodeRecord(a[0].rewards.copy(), np.zeros(2), np.zeros(2), {"time_near_goal": 0.004})]
-    assert tickets._identical(a, [EpisodeRecord(a[0].rewards.copy(), np.zeros(2), np.zeros(2), dict(a[0].outcome))])
-    assert not tickets._identical(a, b) and not tickets._identical(a, c) and not tickets._identical(a, a + a)
+    assert deployment._identical(a, [EpisodeRecord(a[0].rewards.copy(), np.zeros(2), np.zeros(2), dict(a[0].outcome))])
+    assert not deployment._identical(a, b) and not deployment._identical(a, c) and not deployment._identical(a, a + a)
 
 
 @pytest.mark.parametrize("kwargs, match", [({"episodes": 0}, "episodes must be a positive integer, got 0"),

@@ -18,11 +18,10 @@ saturated, whether truncation changed q_ddot); :func:`plot_violation_causes` dra
 """
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 
 from ..atacom import truncate_acceleration
+from .replays import _policy
 
 __all__ = ["VARIANTS", "describe_causes", "plot_violation_causes", "violation_causes", "violation_trace"]
 
@@ -30,14 +29,6 @@ SATURATED = 0.999       # |alpha_i| at or above this counts as saturated
 NO_TRUNCATION_SCALE = 100.0
 VARIANTS = ("as trained", "ATACOM faster", "no velocity truncation")
 VARIANT_COLOURS = {"as trained": "tab:red", "ATACOM faster": "tab:blue", "no velocity truncation": "tab:purple"}
-
-
-def _policy(agent) -> Callable:
-    if hasattr(agent, "frozen_policy"):
-        return agent.frozen_policy()
-    if callable(agent):
-        return agent
-    raise ValueError(f"expected an agent with frozen_policy() or a policy obs -> action, got {type(agent).__name__}")
 
 
 def violation_trace(env, policy, seed: int = 0, hold: int = 1, max_steps: int | None = None) -> dict:
