@@ -71,3 +71,22 @@ def test_the_shipped_iiwa_agent_stays_closer_to_the_manifold_when_atacom_runs_fa
     result = violations.violation_causes(pretrained.load_agent("iiwa_hit", "full"), seeds=(0,))
     trained, faster = result["summary"]["as trained"][0], result["summary"]["ATACOM faster"][0]
     assert faster["max_g"] < trained["max_g"]
+
+
+def _result(trained, faster, free):
+    summary = {name: {s: {"max_g": g, "worst": "elbow_z", "saturated": 0.5, "truncated": 0.25} for s, g in enumerate(v)}
+               for name, v in (("as trained", trained), ("ATACOM faster", faster), ("no velocity truncation", free))}
+    return {"summary": summary, "dt": 0.02, "atacom_dt": 0.004, "faster": 5}
+
+
+@pytest.mark.parametrize("trained, faster, free, says", [
+    ([0.05, 0.02], [-0.01, -0.01], [0.01, 0.03], ["violate nothing", "lower in 1 of 2", "in some episodes"]),
+    ([0.05, 0.02], [0.01, -0.01], [0.06, 0.03], ["some of the violations", "lower in 0 of 2", "not what drives"]),
+    ([0.05, 0.02], [0.06, 0.03], [0.01, 0.01], ["does not remove", "lower in 2 of 2", "adds to it."]),
+    ([-0.05, -0.02], [-0.06, -0.03], [-0.01, -0.01], ["violates nothing"]),
+])
+def test_the_sentences_follow_the_numbers(trained, faster, free, says):
+    text = violations.describe_causes(_result(trained, faster, free))
+    for phrase in says:
+        assert phrase in text, (phrase, text)
+    assert "50 %" in text and "25 %" in text

@@ -189,8 +189,9 @@ def describe_causes(result: dict) -> str:
     else:
         lines.append("On these start states the trained agent violates nothing.")
     if bad_trained:
-        fewer = len(bad_free) < len(bad_trained) or max(summary["no velocity truncation"][s]["max_g"] for s in seeds) \
-            < max(trained[s]["max_g"] for s in seeds)
-        lines.append("Without truncation the largest violation is " + ("smaller" if fewer else "not smaller") +
-                     ": truncation " + ("adds to it." if fewer else "is not what drives it."))
+        lower = sum(summary["no velocity truncation"][s]["max_g"] < trained[s]["max_g"] for s in seeds)
+        role = ("adds to it" if lower == n else "is not what drives it" if lower == 0 else
+                "adds to it in some episodes and not in others")
+        lines.append(f"Without velocity truncation the largest g is lower in {lower} of {n} episodes: truncation "
+                     f"{role}.")
     return "\n".join(lines)
