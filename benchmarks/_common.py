@@ -85,13 +85,14 @@ def reference_gain_at_50_hz(task: str) -> None:
 
 
 def filled_agent(env, hidden, update_backend: str = "torch", n: int = 2000, critic_hidden=None):
-    """A DDPG agent (thesis preset, given sizes; critic_hidden None: the actor's) whose replay holds n random
-    transitions of env."""
+    """A DDPG agent (thesis preset, given sizes; critic_hidden None: the actor's) on ``update_backend``
+    (``trikaya_lite.fast.accelerate``) whose replay holds n random transitions of env."""
     from trikaya_lite.agents import DDPG
     from trikaya_lite.experiment import preset_config
+    from trikaya_lite.fast import accelerate
     config = preset_config("thesis", hidden=hidden, critic_hidden=critic_hidden, warmup=1000,
                            update_backend=update_backend)
-    agent = DDPG.for_env(env, config, seed=0)
+    agent = accelerate(DDPG.for_env(env, config, seed=0))
     obs, _ = env.reset(seed=0)
     for _ in range(n):
         action = env.action_space.sample()

@@ -44,7 +44,7 @@ def _feed(digest, *values) -> None:
 def rollout_fingerprints(steps: int, env_kwargs: dict) -> None:
     import trikaya_lite as tl
     from trikaya_lite.tasks import TASKS
-    from trikaya_lite.tasks.vector import make_vector, supports_vector
+    from trikaya_lite.fast.vector import make_vector, supports_vector
     for task in sorted(TASKS):
         for backend in ("pymunk", "mujoco"):
             for csm in (True, False):

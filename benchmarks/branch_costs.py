@@ -8,11 +8,11 @@
 Prints for circular_track, planar_hit, planar_defend and iiwa_hit (pymunk, ATACOM), on one pinned
 core with one torch thread and one BLAS thread:
   * actor / critic parameters and FLOPs per forward (trikaya_lite.pruning.parameter_count, flops);
-  * microseconds per DDPG update (batch 64) on the torch path and on the numpy path (agents/numpy_update.py);
+  * microseconds per DDPG update (batch 64) on the torch path and on the numpy path (fast/numpy_update.py);
   * seconds per thesis epoch (training steps + evaluation episodes, through ``Trainer``, after an untimed
     1,000-step warm-up) with either path. An episode lasts each task's ``horizon`` (the header prints it);
     ``Trainer.evaluate`` runs the Circular Track's episodes side by side in the vectorised env
-    (tasks/vector.py) and the other tasks' episode by episode, as every training run does;
+    (fast/vector.py) and the other tasks' episode by episode, as every training run does;
   * inference microseconds per step: torch actor (DDPG.act), DDPG.frozen_policy, the numpy export;
   * the ratios against Full, next to the thesis's Full/Ticket and Full/Random-Short epoch ratios
     (``trikaya_lite.experiment.results.THESIS``: Tables 5.6, 5.8, 5.10, 5.12).
@@ -42,12 +42,12 @@ from _common import filled_agent, pin_to_one_core, timed
 
 import trikaya_lite as tl
 from trikaya_lite import deploy, pruning
-from trikaya_lite.agents.numpy_update import single_threaded_blas
+from trikaya_lite.fast.numpy_update import single_threaded_blas
 from trikaya_lite.experiment import RunSpec, Trainer, preset_config
 from trikaya_lite.experiment.pipeline import TABLE_5_1, PipelineSpec, default_sparsity
 from trikaya_lite.experiment.results import THESIS
 from trikaya_lite.tasks import TASKS as TASK_CLASSES
-from trikaya_lite.tasks.vector import supports_vector
+from trikaya_lite.fast.vector import supports_vector
 
 TASKS = tuple(TABLE_5_1)
 BACKEND, CSM = "pymunk", True
@@ -165,7 +165,7 @@ def describe_tasks(tasks, episodes: int) -> None:
     for task in tasks:
         definition = TASK_CLASSES[task]()
         side_by_side = episodes >= 2 and supports_vector(definition, BACKEND)
-        how = ("side by side in the vectorised env (tasks/vector.py)" if side_by_side else "episode by episode")
+        how = ("side by side in the vectorised env (fast/vector.py)" if side_by_side else "episode by episode")
         full, zeta = default_sparsity(task, CSM)
         horizon, dt = definition.horizon, definition.dt
         print(f"  {task:<15}horizon {horizon} steps ({horizon * dt:g} s at dt {dt:g}); "

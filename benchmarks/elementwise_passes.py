@@ -21,7 +21,7 @@ import time
 from _common import filled_agent, pin_to_one_core
 
 import trikaya_lite as tl
-from trikaya_lite.agents import numpy_update
+from trikaya_lite.fast import numpy_update
 
 
 def polyak_as_numpy_calls(self):

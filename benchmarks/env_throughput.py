@@ -4,7 +4,7 @@
                                         [--backends pymunk] [--cpu-time]
 
 Runs on one core. Steps/s is end to end: ``env.step`` with random actions, resets included. For tasks
-with a vectorised version (``trikaya_lite.tasks.vector``) a second table gives copy-steps per second
+with a vectorised version (``trikaya_lite.fast.vector``) a second table gives copy-steps per second
 of K copies in one ``VectorManifoldEnv`` next to the plain env, in the same process. ``--cpu-time``
 counts this thread's CPU seconds instead of wall seconds, which other processes on a shared machine
 inflate less. Two checkouts compare by running this file with each on ``PYTHONPATH`` in turn
@@ -73,7 +73,7 @@ def copy_steps_per_second(venv, steps: int, seed: int = 0) -> float:
 
 def vector_table(tasks, copies, steps: int) -> None:
     import trikaya_lite as tl
-    from trikaya_lite.tasks.vector import make_vector, supports_vector
+    from trikaya_lite.fast.vector import make_vector, supports_vector
     print(f"\n{'task':<16} {'csm':<5} {'copies':>6} {'copy-steps/s':>13} {'x plain env':>12}")
     for task in tasks:
         for csm in (True, False):

@@ -44,7 +44,7 @@ import torch
 from _common import pin_to_one_core
 from branch_costs import TASKS, branches
 
-from trikaya_lite.agents.numpy_update import single_threaded_blas
+from trikaya_lite.fast.numpy_update import single_threaded_blas
 from trikaya_lite.experiment import RunSpec, Trainer, preset_config
 
 PARTS = ("updates", "replay sample", "replay store", "exploration fwd", "exploration noise", "env physics",
@@ -161,7 +161,7 @@ def main() -> None:
     print(header + f"{'sum':>7}{'wall':>7}{'resid':>7}")
     root = Path(tempfile.mkdtemp())
     if "compiled" in args.update_backend:  # compile (or load) the kernel before anything is timed
-        from trikaya_lite.agents.compiled_update import compile_kernel
+        from trikaya_lite.fast.compiled_update import compile_kernel
         compile_kernel()
     for task in args.tasks:
         full_rows = {}

@@ -9,7 +9,7 @@ On one pinned core with one torch thread and one BLAS thread, for the Circular T
 ATACOM), hidden [100, 100], [9, 9] and [1, 1] (``--tasks``: sections 2 and 3 for other tasks too, at
 [100, 100], their Table 5.1 ticket size and [1, 1]):
   1. microseconds for one DDPG update of K seeds (batch 64 each), five ways: a loop over K torch
-     agents, a loop over K numpy agents (agents/numpy_update.py), torch.func (stack_module_state +
+     agents, a loop over K numpy agents (fast/numpy_update.py), torch.func (stack_module_state +
      functional_call + vmap of grad), batched torch matmuls (baddbmm on [K, ...] stacks, autograd,
      one fused Adam) and the batched numpy update that lockstep uses;
   2. seconds per thesis epoch (1,000 env steps with one update each, scaled x5 to 5,000, and the
@@ -45,9 +45,10 @@ import trikaya_lite as tl
 from trikaya_lite import pruning
 from trikaya_lite.agents import DDPG
 from trikaya_lite.experiment import RunSpec, Trainer, preset_config
-from trikaya_lite.agents.numpy_update import LAYERS
 from trikaya_lite.experiment.lockstep import BatchedDDPG, Lockstep
 from trikaya_lite.experiment.pipeline import default_sparsity
+from trikaya_lite.fast import accelerate
+from trikaya_lite.fast.numpy_update import LAYERS
 from trikaya_lite.tasks import TASKS as TASK_CLASSES
 
 HIDDEN = ((100, 100), (9, 9), (1, 1))
@@ -160,7 +161,7 @@ def _tensor(net, layer: str) -> torch.Tensor:
 def filled_agents(filled: DDPG, env, k: int, backend: str) -> list[DDPG]:
     """k agents (seeds 0..k-1) with copies of ``filled``'s replay buffer."""
     config = preset_config("thesis", hidden=filled.config.hidden, warmup=1000, update_backend=backend)
-    agents = [DDPG.for_env(env, config, seed=seed) for seed in range(k)]
+    agents = [accelerate(DDPG.for_env(env, config, seed=seed)) for seed in range(k)]
     for agent in agents:
         agent.replay = copy.deepcopy(filled.replay)
     return agents

@@ -54,7 +54,7 @@ def main() -> None:
     cells = sweep.cells()
     print(f"machine: {machine()}; load average at start {os.getloadavg()[0]:.2f}")
     print(f"sweep {Path(args.sweep).name}: {len(cells)} cells x {len(sweep.seeds)} seeds, update "
-          f"{data.get('overrides', {}).get('update_backend', 'torch')}, lockstep {args.lockstep}, "
+          f"{data.get('overrides', {}).get('update_backend', 'auto')}, lockstep {args.lockstep}, "
           f"{args.workers} workers, into {sweep.out}")
     start = time.perf_counter()
     summary = run_sweep(sweep, workers=args.workers, quiet=True)

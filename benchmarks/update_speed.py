@@ -6,7 +6,7 @@
 
 Per row (actor and critic of the same hidden sizes; Circular Track's observation and action sizes;
 thesis preset, replay holding 2,000 random transitions): microseconds per ``DDPG.update`` on the torch
-path, on the numpy path (``agents/numpy_update.py``) and on the compiled path (``agents/compiled_update.py``,
+path, on the numpy path (``fast/numpy_update.py``) and on the compiled path (``fast/compiled_update.py``,
 numba; compiled before timing), as wall time and as this process's CPU time
 (``time.process_time``: on a shared, loaded machine the wall time also counts the waiting), and for
 Full the arithmetic floor: FLOPs of one update (actor 4 forward passes' worth, critic 6, times the
@@ -23,7 +23,7 @@ from _common import filled_agent, pin_to_one_core
 
 import trikaya_lite as tl
 from trikaya_lite import pruning
-from trikaya_lite.agents.numpy_update import single_threaded_blas
+from trikaya_lite.fast.numpy_update import single_threaded_blas
 
 SIZES = ((1, 1), (3, 3), (5, 5), (9, 9), (100, 100))
 

@@ -46,7 +46,7 @@ def vector_rate(venv, actions) -> float:
 def main() -> None:
     import trikaya_lite as tl
     from trikaya_lite.tasks import TASKS
-    from trikaya_lite.tasks.vector import make_vector
+    from trikaya_lite.fast.vector import make_vector
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=3000, help="copy-steps per measurement (default %(default)s)")

@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from trikaya_lite.agents.ddpg import DDPG, DDPGConfig
-from trikaya_lite.agents.numpy_update import NumpyDDPGUpdate
+from trikaya_lite.fast.numpy_update import NumpyDDPGUpdate
 
 
 def filled_agent(hidden, action_layer=2, seed=0, obs_dim=4, action_dim=2, **options):
@@ -69,8 +69,8 @@ def test_compiled_adam_and_polyak_are_the_numpy_calls_bit_for_bit(rows, width):
     never fused. Gradients span 1e-8 ... 1e2, steps 1 ... 300 (bias corrections far from 1 and near it);
     the arrays are row views of a wider buffer, as in lockstep (and contiguous rows, as for one agent).
     """
-    from trikaya_lite.agents.compiled_update import polyak_rows
-    from trikaya_lite.agents.numpy_update import adam_step, adam_step_as_numpy_calls
+    from trikaya_lite.fast.compiled_update import polyak_rows
+    from trikaya_lite.fast.numpy_update import adam_step, adam_step_as_numpy_calls
     rng = np.random.default_rng(7)
     wide = rng.standard_normal((rows, width + 3)).astype(np.float32)
     fast, slow = wide.copy()[:, :width], wide.copy()[:, :width]

@@ -1,15 +1,16 @@
-"""ATACOM's compiled step (trikaya_lite.atacom_kernel) against the numpy path it replaces.
+"""ATACOM's compiled step (trikaya_lite.fast.atacom_kernel.CompiledAtacom) against Atacom's numpy path.
 
 Same algorithm, other LAPACK calls and summation orders, so the two agree to rounding, not bit for
-bit. Measured on AMD EPYC (2026-12-24): 4.4e-16 relative on q_ddot, 8.9e-16 on N_c and mu over 300
+bit. Measured on AMD EPYC: 4.4e-16 relative on q_ddot, 8.9e-16 on N_c and mu over 300
 random steps per task; the tolerance 1e-12 leaves room for another LAPACK build. Where the kernel
 declines (rank-deficient J_c, the RCEF basis) both paths are the same numpy code, bit for bit.
 """
 import numpy as np
 import pytest
 
+from trikaya_lite import make
 from trikaya_lite.atacom import Atacom
-from trikaya_lite.tasks import make
+from trikaya_lite.fast import CompiledAtacom
 from trikaya_lite.tasks.circular_track import circular_track_constraints
 
 STEP_RTOL = 1e-12
@@ -74,8 +75,8 @@ def test_a_rank_deficient_state_takes_the_numpy_path_bit_for_bit():
 
 def test_the_rcef_basis_is_always_the_numpy_path():
     kwargs = dict(dt=1 / 250, acc_max=10.0, vel_max=1.0, K_c=100.0, K_q=20.0, basis="rcef")
-    compiled = Atacom(circular_track_constraints(), kernel="compiled", **kwargs)
-    numpy_path = Atacom(circular_track_constraints(), kernel="numpy", **kwargs)
+    compiled = CompiledAtacom(circular_track_constraints(), **kwargs)
+    numpy_path = Atacom(circular_track_constraints(), **kwargs)
     q, dq = np.array([0.6, 0.8]), np.array([0.4, -0.3])
     for controller in (compiled, numpy_path):
         controller.reset(q, dq)
@@ -83,8 +84,10 @@ def test_the_rcef_basis_is_always_the_numpy_path():
     assert np.array_equal(compiled.mu, numpy_path.mu)
 
 
-def test_an_unknown_kernel_is_named():
-    with pytest.raises(ValueError, match="kernel must be one of .*'fortran'"):
-        Atacom(circular_track_constraints(), dt=0.004, acc_max=1, vel_max=1, K_c=1, K_q=1, kernel="fortran")
-    with pytest.raises(ValueError, match="'fortran'"):
+def test_make_picks_the_controller_by_kernel_and_names_an_unknown_one():
+    assert type(make("circular_track").controller) is CompiledAtacom  # trikaya_lite.make's default
+    assert type(make("circular_track", atacom_kernel="numpy").controller) is Atacom
+    from trikaya_lite.tasks import make as make_reference
+    assert type(make_reference("circular_track").controller) is Atacom  # the reference env: Algorithm 2.1 in numpy
+    with pytest.raises(ValueError, match=r"atacom_kernel must be one of \('compiled', 'numpy'\), got 'fortran'"):
         make("circular_track", atacom_kernel="fortran")

@@ -201,7 +201,7 @@ def test_stepping_after_the_episode_ended_raises_until_reset():
 @pytest.mark.parametrize("csm", ["no", "False", 0, 1, None])
 def test_csm_must_be_a_real_boolean(csm):
     """§5: csm="no" was read as True."""
-    from trikaya_lite.tasks.vector import make_vector
+    from trikaya_lite.fast.vector import make_vector
     with pytest.raises(ValueError, match=f"csm must be True or False, got {csm!r}"):
         tl.make("circular_track", csm=csm)
     with pytest.raises(ValueError, match="csm must be True or False"):
@@ -213,7 +213,7 @@ def test_csm_must_be_a_real_boolean(csm):
 
 def test_a_none_action_and_a_bad_dt_are_named():
     """§12: step(None) said 'must be finite, got [nan]'; dt=0 raised ZeroDivisionError, dt=nan 'cannot convert'."""
-    from trikaya_lite.tasks.vector import make_vector
+    from trikaya_lite.fast.vector import make_vector
     env = tl.make("circular_track", seed=0)
     with pytest.raises(ValueError, match=r"action must be an array of shape \(1,\), got None"):
         env.step(None)

@@ -5,8 +5,10 @@ from pathlib import Path
 
 import pytest
 
-TABLE = Path(__file__).resolve().parents[1] / "docs" / "equations.md"
+ROOT = Path(__file__).resolve().parents[1]
+TABLE = ROOT / "docs" / "equations.md"
 _NAME = re.compile(r"`([A-Za-z_]\w*(?:\.[A-Za-z_]\w*)+)`")
+_TEST = re.compile(r"`(tests/[\w/]+\.py)(?:::(\w+))?`")
 
 
 def _resolve(dotted: str, row_modules: list[str]):
@@ -46,3 +48,13 @@ def test_every_function_the_equation_table_names_exists(equation, names):
             module = getattr(found, "__module__", None) or found.__name__
             modules.append(module if not hasattr(found, "__file__") else found.__name__)
     assert not missing, f"docs/equations.md, {equation}: no such function {missing}"
+
+
+def test_every_test_the_equation_table_cites_exists():
+    """The last column names the tests that hold two paths equal: each file (and test function) is there."""
+    cited = [match for line in TABLE.read_text().splitlines() if line.count("|") >= 6
+             for match in _TEST.findall(line.split("|")[5])]
+    assert len(cited) > 10
+    for path, name in cited:
+        assert (ROOT / path).is_file(), f"docs/equations.md cites {path}, which does not exist"
+        assert not name or f"def {name}(" in (ROOT / path).read_text(), f"{path} has no test {name}"

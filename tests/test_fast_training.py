@@ -1,4 +1,4 @@
-"""The numpy update wired into training: ``DDPGConfig(update_backend='numpy')`` (issue 9, section 2)."""
+"""The numpy and compiled updates attached to DDPG (``trikaya_lite.fast.accelerate``) and wired into training."""
 import copy
 import json
 import pickle
@@ -10,6 +10,7 @@ import torch
 from trikaya_lite import pruning
 from trikaya_lite.agents import DDPG, DDPGConfig
 from trikaya_lite.cli import main
+from trikaya_lite.fast import FastDDPG, accelerate
 from trikaya_lite.experiment import (
     VOLATILE_COLUMNS,
     load_run_agent,
@@ -26,7 +27,7 @@ LOGGED = ("J", "R", "C_avg", "C_max", "critic_loss", "actor_loss")
 def filled(backend, hidden=(8, 6), seed=0, **options):
     config = DDPGConfig(hidden=hidden, warmup=64, batch_size=32, replay_capacity=500, actor_lr=5e-3,
                         critic_lr=5e-3, tau=0.05, update_backend=backend, **options)
-    agent = DDPG(4, 2, -2 * np.ones(4), 2 * np.ones(4), config, seed=seed)
+    agent = accelerate(DDPG(4, 2, -2 * np.ones(4), 2 * np.ones(4), config, seed=seed))
     rng = np.random.default_rng(seed)
     for _ in range(300):
         agent.store(rng.uniform(-2, 2, 4), rng.uniform(-1, 1, 2), float(rng.normal()), rng.uniform(-2, 2, 4),
@@ -51,7 +52,7 @@ def test_bad_backend_is_refused_by_name():
 def test_agent_update_with_numpy_backend_follows_the_torch_backend(backend):
     """Same seed, same replay: the replay draws are the same and so are the first updates (to 1e-6)."""
     ref, fast = filled("torch", actor_delay=2), filled(backend, actor_delay=2)
-    assert fast._numpy_update is not None and ref._numpy_update is None
+    assert isinstance(fast, FastDDPG) and type(ref) is DDPG
     for _ in range(6):
         ref.update()
         fast.update()
@@ -159,7 +160,7 @@ def test_short_training_run_logs_the_same_with_both_backends():
 def test_crash_then_resume_with_numpy_backend_is_exact(tmp_path, monkeypatch, backend):
     config = preset_config("test", update_backend=backend)
     reference = train(config, tmp_path / "reference", seed=0, quiet=True)
-    calls, original = {"n": 0}, DDPG.update
+    calls, original = {"n": 0}, FastDDPG.update
 
     def crashing_update(self, batch=None):
         calls["n"] += 1
@@ -167,10 +168,10 @@ def test_crash_then_resume_with_numpy_backend_is_exact(tmp_path, monkeypatch, ba
             raise RuntimeError("simulated crash")
         return original(self, batch)
 
-    monkeypatch.setattr(DDPG, "update", crashing_update)
+    monkeypatch.setattr(FastDDPG, "update", crashing_update)
     with pytest.raises(RuntimeError, match="simulated crash"):
         train(config, tmp_path / "run", seed=0, quiet=True)
-    monkeypatch.setattr(DDPG, "update", original)
+    monkeypatch.setattr(FastDDPG, "update", original)
     resumed = train(config, tmp_path / "run", seed=0, quiet=True)
     assert stable(read_log(tmp_path / "run")) == stable(reference.history)
     assert torch.equal(params(resumed.agent), params(reference.agent))
@@ -182,22 +183,25 @@ def test_cli_update_backend_option_and_old_run_json(tmp_path, capsys):
     base = ["train", "--preset", "test", "--epochs", "0", "--out", str(out), "--quiet"]
     assert main(base + ["--update-backend", "numpy"]) == 0
     assert json.loads((out / "run.json").read_text())["config"]["update_backend"] == "numpy"
-    assert main(base) == 2  # torch now: a different run
-    assert "update_backend: 'numpy' there, 'torch' now" in capsys.readouterr().err
-    # a run.json written before the field existed still resumes with the default backend
+    assert main(base) == 2  # the default (auto) now: a different run
+    assert "update_backend: 'numpy' there, 'auto' now" in capsys.readouterr().err
+    # a run.json written before the field existed ran the torch update: it resumes on torch, and only on torch
     old = tmp_path / "old"
-    assert main(["train", "--preset", "test", "--epochs", "0", "--out", str(old), "--quiet"]) == 0
+    old_run = ["train", "--preset", "test", "--epochs", "0", "--out", str(old), "--quiet"]
+    assert main(old_run + ["--update-backend", "torch"]) == 0
     spec = json.loads((old / "run.json").read_text())
     del spec["config"]["update_backend"]
     (old / "run.json").write_text(json.dumps(spec))
-    assert main(["train", "--preset", "test", "--epochs", "0", "--out", str(old), "--quiet"]) == 0
+    assert main(old_run) == 2
+    assert "update_backend: 'torch' there, 'auto' now" in capsys.readouterr().err
+    assert main(old_run + ["--update-backend", "torch"]) == 0
 
 
 def test_numpy_backend_runs_blas_on_one_thread():
     """A second OpenBLAS thread made a [100, 100] numpy update 25x slower on a loaded machine."""
     from threadpoolctl import threadpool_info
 
-    from trikaya_lite.agents.numpy_update import single_threaded_blas
+    from trikaya_lite.fast.numpy_update import single_threaded_blas
     assert single_threaded_blas() is True
     assert all(pool["num_threads"] == 1 for pool in threadpool_info() if pool["user_api"] == "blas")
 
@@ -223,7 +227,7 @@ def test_numpy_exploration_forward_equals_the_torch_actor(hidden, action_dim, ba
     """DDPG.explore on the numpy and compiled backends: its forward pass is the torch actor's pi(s) to 1e-6
     (Eq. 4.10), with the masks set after the agent was built, and the noise and clip of Algorithm 4.3, line 9."""
     config = DDPGConfig(hidden=hidden, update_backend=backend, noise_sigma=0.3)
-    agent = DDPG(4, action_dim, -2 * np.ones(4), 2 * np.ones(4), config, seed=3, action_scale=2.0)
+    agent = accelerate(DDPG(4, action_dim, -2 * np.ones(4), 2 * np.ones(4), config, seed=3, action_scale=2.0))
     agent.actor.set_row_masks([1] * (hidden[0] - 1) + [0] if hidden[0] > 1 else [1], [1] * hidden[1])
     rng = np.random.default_rng(0)
     twin = copy.deepcopy(agent)  # same noise stream: explore = clip(pi(s) + eps) with the same eps

@@ -2,14 +2,15 @@
 import numpy as np
 import pytest
 
+from trikaya_lite import make
 from trikaya_lite.agents import DDPG, DDPGConfig
 from trikaya_lite.agents.sac import SAC, SACConfig
 from trikaya_lite.experiment.evaluate import rollout, rollout_vector
+from trikaya_lite.fast.vector import VectorManifoldEnv, make_vector, supports_vector
 from trikaya_lite.metrics import compute_metrics
-from trikaya_lite.tasks import TASKS, CircularTrack, make
+from trikaya_lite.tasks import TASKS, CircularTrack
 from trikaya_lite.tasks.base import State
 from trikaya_lite.tasks.physics.pymunk_point import PymunkPointMass, PymunkPointMasses
-from trikaya_lite.tasks.vector import VectorManifoldEnv, make_vector, supports_vector
 
 
 @pytest.mark.parametrize("mass, substeps", [(1.0, 1), (0.7, 3)])

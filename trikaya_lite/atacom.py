@@ -13,13 +13,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from .atacom_kernel import FLAT, RANK_EPS, tangent_step, tangent_step_rows
 from .constraints import ConstraintSet, check_vector
 
-__all__ = ["Atacom", "KERNELS", "SLACK_RULES", "integrate_slack", "rcef", "truncate_acceleration"]
+__all__ = ["Atacom", "FLAT", "RANK_EPS", "SLACK_RULES", "integrate_slack", "rcef", "truncate_acceleration"]
 
 SLACK_RULES = ("canonical", "signed")
-KERNELS = ("compiled", "numpy")  # how a step after the CasADi call is computed (trikaya_lite.atacom_kernel)
+RANK_EPS = float(np.finfo(np.float64).eps)  # the rank tolerance's unit (numpy's matrix_rank rule)
+FLAT = 1e-9                                 # below it the Procrustes alignment with T_0 is undefined
 
 try:  # the LAPACK gufuncs behind np.linalg.svd and np.linalg.det (numpy >= 2.0)
     from numpy.linalg._umath_linalg import det as _det_gufunc, svd_f as _svd_full, svd_s as _svd_thin
@@ -128,21 +128,18 @@ class Atacom:
         line 10 as printed; mu may change sign and flip alpha's meaning): :func:`integrate_slack`.
     reference_basis : T_0 of the SVD orientation, shape (n + G, n - F); None: the first n - F
         joint axes. A task whose constraints make those axes degenerate at its start gives its own.
-    kernel : "compiled" (the default: lines 7-10 of a step as one numba call,
-        :func:`~trikaya_lite.atacom_kernel.tangent_step`) or "numpy" (the same algorithm as numpy calls,
-        what the runs committed before 2026-12-24 used). They agree to rounding; the RCEF basis and
-        rank-deficient states always take the numpy path.
+
+    :class:`trikaya_lite.fast.atacom_kernel.CompiledAtacom` is this controller with lines 7-10 of a
+    step as one compiled call (the default of ``trikaya_lite.make``); they agree to rounding.
     """
 
     def __init__(self, constraints: ConstraintSet, dt: float, acc_max, vel_max, K_c, K_q,
                  K_f=1.0, K_g=1.0, basis: str = "svd", csm: bool = True, rcef_tol: float = 0.05,
-                 reference_basis=None, slack: str = "canonical", kernel: str = "compiled"):
+                 reference_basis=None, slack: str = "canonical"):
         if basis not in ("svd", "rcef"):
             raise ValueError(f"basis must be 'svd' or 'rcef', got {basis!r}")
         if slack not in SLACK_RULES:
             raise ValueError(f"slack must be one of {SLACK_RULES}, got {slack!r}")
-        if kernel not in KERNELS:
-            raise ValueError(f"kernel must be one of {KERNELS}, got {kernel!r}")
         if not (np.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be a positive number, got {dt!r}")
         cs = constraints
@@ -156,8 +153,6 @@ class Atacom:
         self.alpha_scale = float(self.a_max.max())
         self.basis_kind = basis
         self.slack = slack
-        self.kernel = kernel
-        self._compiled = kernel == "compiled" and basis == "svd"
         self.rcef_tol = rcef_tol
         self.csm = bool(csm)
         self.action_dim = self.n - self.F if self.csm else self.n
@@ -213,17 +208,6 @@ class Atacom:
         alpha = np.minimum(np.maximum(alpha, -1.0), 1.0)
         if not self.csm:
             return self.a_max * alpha
-        if self._compiled:
-            v = self.viability
-            v(q, dq, self.mu)
-            ddq, mu_next = np.empty(self.n), np.empty(self.G)
-            N, raw = np.empty((self.n + self.G, self.action_dim)), np.empty(self.n + self.G)
-            if tangent_step(v.J_c, v.c, v.psi, alpha, dq, self.mu, self.K_c, self.alpha_scale, self.a_max,
-                            self.v_max, self.K_q, self.reference_basis, self.dt, self.slack == "canonical",
-                            ddq, mu_next, N, raw):
-                self.last_basis, self.last_ddq_untruncated, self.last_dmu = N, raw[:self.n], raw[self.n:]
-                self.mu = mu_next
-                return ddq
         ddq, dmu, N = self.project(q, dq, alpha)
         self.last_basis, self.last_ddq_untruncated, self.last_dmu = N, ddq, dmu
         self.mu = integrate_slack(self.mu, dmu, self.dt, self.slack)  # on the untruncated mu_dot, as the reference
@@ -249,29 +233,12 @@ class Atacom:
             return self.a_max * alpha, mu
         v = self._viability_for(q.shape[0])
         v(q, dq, mu)
-        if self._compiled:
-            return self._step_rows_compiled(v, q, dq, alpha, mu)
         J_pinv, N = self._pinv_and_null_space_batch(v.J_c)
         drift = -J_pinv @ (self.K_c * v.c + v.psi)[:, :, None]
         out = (drift + N @ (self.alpha_scale * alpha)[:, :, None])[:, :, 0]
         ddq, dmu = out[:, :self.n], out[:, self.n:]
         return (truncate_acceleration(ddq, dq, self.a_max, self.v_max, self.K_q),
                 integrate_slack(mu, dmu, self.dt, self.slack))
-
-    def _step_rows_compiled(self, v, q, dq, alpha, mu):
-        """:meth:`step_batch` on the compiled kernel: row k is bit for bit :meth:`step` of state k."""
-        K = q.shape[0]
-        ddq, mu_next = np.empty((K, self.n)), np.empty((K, self.G))
-        N, raw = np.empty((K, self.n + self.G, self.action_dim)), np.empty((K, self.n + self.G))
-        ok = np.empty(K, dtype=np.bool_)
-        tangent_step_rows(v.J_c, v.c, v.psi, alpha, dq, mu, self.K_c, self.alpha_scale, self.a_max, self.v_max,
-                          self.K_q, self.reference_basis, self.dt, self.slack == "canonical", ddq, mu_next, N,
-                          raw, ok)
-        for k in np.flatnonzero(~ok):  # rank-deficient rows: the numpy path, as step takes it
-            ddq_k, dmu_k, _ = self.project(q[k], dq[k], alpha[k], mu[k])
-            mu_next[k] = integrate_slack(mu[k], dmu_k, self.dt, self.slack)
-            ddq[k] = truncate_acceleration(ddq_k, dq[k], self.a_max, self.v_max, self.K_q)
-        return ddq, mu_next
 
     def _viability_for(self, K: int):
         batched = self._batched_viability.get(K)

@@ -71,8 +71,8 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seeds", nargs="+", type=_non_negative_int, metavar="S",
                    help="several seeds instead of --seed: one run each in OUT/seed_<S>, one after another")
     p.add_argument("--lockstep", action="store_true",
-                   help="train the --seeds together in one process, networks batched (numpy update; same results "
-                        "as separate runs with --update-backend numpy)")
+                   help="train the --seeds together in one process, networks batched (numpy or compiled update; "
+                        "the same results as separate runs with the same --update-backend)")
     p.add_argument("--eval-seed", type=_non_negative_int, default=12345,
                    help="evaluation episode i starts from reset(seed=eval_seed + i) (default %(default)s)")
     p.add_argument("--out", required=True, type=_path,
@@ -92,10 +92,10 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--noise", choices=("gaussian", "ou"), help="exploration noise (default gaussian, sigma 0.2)")
     p.add_argument("--sigma", type=float, help="exploration noise sigma (Table 5.2: 0.2)")
     p.add_argument("--update-backend", choices=("torch", "numpy", "compiled", "auto"),
-                   help="implementation of the DDPG update: torch (autograd, default), numpy (analytic "
-                        "gradients, same result to ~1e-6, much faster for small networks), compiled (the "
-                        "numpy update as one numba loop: fastest for tiny tickets) or auto (compiled for small "
-                        "networks, numpy for large)")
+                   help="implementation of the DDPG update: auto (default: compiled for small networks, numpy "
+                        "for large), torch (autograd, the reference: agents/ddpg.py), numpy (analytic gradients, "
+                        "same result to ~1e-6, much faster for small networks) or compiled (the numpy update as "
+                        "one numba loop: fastest for tiny tickets)")
     p.add_argument("--threads", type=_positive_int, default=1, help="torch threads (default %(default)s)")
     p.add_argument("--overwrite", action="store_true", help="delete an existing run in --out and start afresh")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
@@ -126,7 +126,6 @@ def run_train(args: argparse.Namespace) -> int:
 
 def _train_seeds(args: argparse.Namespace, config) -> int:
     """--seeds: one run per seed in OUT/seed_<S>, one after another, or all at once with --lockstep."""
-    from dataclasses import replace
     from pathlib import Path
 
     from .experiment import train
@@ -139,8 +138,6 @@ def _train_seeds(args: argparse.Namespace, config) -> int:
     if args.lockstep:
         if getattr(args, "algo", "ddpg") != "ddpg":
             raise ValueError(f"--lockstep supports DDPG only, got --algo {args.algo}")
-        if args.update_backend is None:  # lockstep computes the numpy update for all seeds at once
-            config = replace(config, update_backend="numpy")
         results = train_lockstep(config, args.out, seeds, **options)
     else:
         results = {seed: train(config, Path(args.out) / f"seed_{seed}", seed=seed, **options) for seed in seeds}
@@ -169,12 +166,12 @@ def add_pipeline_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--algo", default="ddpg", choices=("ddpg", "sac"),
                    help="DDPG (default) or SAC (Appendix A; --prune-critic prunes both twin critics)")
     p.add_argument("--update-backend", choices=("torch", "numpy", "compiled", "auto"),
-                   help="DDPG update in torch (default), numpy (much cheaper for tiny tickets), compiled "
-                        "(one numba loop: cheaper still) or auto (compiled for tickets, numpy for Full)")
+                   help="DDPG update: auto (default: compiled for tickets, numpy for Full), torch (the reference), "
+                        "numpy (much cheaper for tiny tickets) or compiled (one numba loop: cheaper still)")
     p.add_argument("--seeds", nargs="+", type=_non_negative_int, default=[0], help="seeds (default 0)")
     p.add_argument("--lockstep", action="store_true",
-                   help="train each branch's seeds together in one process (DDPG, numpy update: the default "
-                        "with it); the same folders and numbers as without")
+                   help="train each branch's seeds together in one process (DDPG, numpy or compiled update); "
+                        "the same folders and numbers as without")
     p.add_argument("--preset", default="classroom", choices=sorted(PRESETS), help="budget (default %(default)s)")
     p.add_argument("--threads", type=_positive_int, default=1, help="torch threads (default %(default)s)")
     p.add_argument("--out", required=True, type=_path, help="results folder; an interrupted pipeline there resumes")
@@ -187,8 +184,6 @@ def run_pipeline_command(args: argparse.Namespace) -> int:
     from .experiment.pipeline import PipelineSpec, run_pipeline
     torch.set_num_threads(args.threads)
     backend = args.update_backend
-    if args.lockstep and backend is None and args.algo == "ddpg":  # lockstep computes the numpy update
-        backend = "numpy"
     spec = PipelineSpec(task=args.task, backend=args.backend, csm=args.csm, preset=args.preset,
                         hidden=tuple(args.hidden) if args.hidden else None, sparsity=args.sparsity,
                         method=args.method, rounds=args.rounds, epochs_between=args.epochs_between,

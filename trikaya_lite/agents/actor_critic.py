@@ -17,7 +17,10 @@ import torch
 
 from .networks import check_hidden
 
-__all__ = ["ActorCriticAgent", "ActorCriticConfig", "check_bounds", "check_positive", "check_shapes"]
+__all__ = ["ActorCriticAgent", "ActorCriticConfig", "UPDATE_BACKENDS", "check_bounds", "check_positive",
+           "check_shapes"]
+
+UPDATE_BACKENDS = ("torch", "numpy", "compiled", "auto")  # the values of ``update_backend`` (trikaya_lite.fast)
 
 
 @dataclass
@@ -29,8 +32,8 @@ class ActorCriticConfig:
     actions or the untrained 'policy'. ``steps_per_fit`` env steps are followed by
     ``steps_per_fit`` gradient steps, so there is always one update per environment step.
     ``actor_delay`` (not in Table 5.2; 0 there) lets the critic make that many updates before the
-    actor's first step. ``update_backend`` picks the update's implementation; each algorithm says
-    which it has. :class:`~trikaya_lite.agents.DDPGConfig` and
+    actor's first step. ``update_backend`` names the update's implementation, which the training
+    harness attaches (:func:`trikaya_lite.fast.accelerate`); each algorithm says which it has. :class:`~trikaya_lite.agents.DDPGConfig` and
     :class:`~trikaya_lite.agents.sac.SACConfig` add their own fields after these.
     """
 
@@ -76,6 +79,8 @@ class ActorCriticConfig:
             raise ValueError(f"critic_action_layer must be 1 or 2, got {self.critic_action_layer!r}")
         if self.warmup_actions not in ("uniform", "policy"):
             raise ValueError(f"warmup_actions must be 'uniform' or 'policy', got {self.warmup_actions!r}")
+        if self.update_backend not in UPDATE_BACKENDS:
+            raise ValueError(f"update_backend must be one of {UPDATE_BACKENDS}, got {self.update_backend!r}")
         if self.warmup > self.replay_capacity:
             raise ValueError(f"warmup ({self.warmup}) exceeds replay_capacity ({self.replay_capacity})")
 
@@ -96,6 +101,7 @@ class ActorCriticConfig:
         if unknown:
             raise ValueError(f"unknown {cls.__name__} fields {unknown}; known: {sorted(known)}")
         data = dict(data)
+        data.setdefault("update_backend", "torch")  # a config saved without the field ran the torch update
         for key in ("hidden", "critic_hidden"):
             if data.get(key) is not None:
                 data[key] = tuple(data[key])

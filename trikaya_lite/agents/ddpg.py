@@ -26,31 +26,13 @@ import torch
 
 from .actor_critic import (ActorCriticAgent, ActorCriticConfig, check_bounds, check_positive,
                            check_shapes)
-from .networks import Actor, Critic
+from .networks import Actor, Critic, numpy_policy
 from .noise import make_noise
-from .numpy_update import NumpyDDPGUpdate, numpy_policy
 from .replay import ReplayBuffer
 
 __all__ = ["DDPGConfig", "DDPG"]
 
 LEARNING_RATES = (5e-3, 1e-3, 5e-4)  # the set of Table 5.2
-UPDATE_BACKENDS = ("torch", "numpy", "compiled", "auto")
-# 'auto' takes the compiled kernel when the actor or the critic is at most this wide (docs/speed.md: from [1, 1] to
-# [9, 9] it is 5-7x cheaper than numpy's, and with a [100, 100] critic beside a small actor still cheaper), numpy's
-# BLAS otherwise (Full [100, 100]: numpy 1.44 ms per update, compiled 1.60 ms)
-AUTO_COMPILED_WIDTH = 32
-
-
-def resolve_update_backend(backend: str, actor_hidden, critic_hidden) -> str:
-    """The update a config's ``update_backend`` selects for networks of these hidden sizes.
-
-    'auto' is 'compiled' when the actor's or the critic's widest layer has at most
-    ``AUTO_COMPILED_WIDTH`` units (a ticket, a random short network), else 'numpy' (Full, IMP's
-    masked rounds: masks do not shrink the arrays); every other value is itself.
-    """
-    if backend != "auto":
-        return backend
-    return "compiled" if min(max(actor_hidden), max(critic_hidden)) <= AUTO_COMPILED_WIDTH else "numpy"
 
 
 @dataclass
@@ -63,14 +45,10 @@ class DDPGConfig(ActorCriticConfig):
     or 'ou' with ``ou_theta``, ``ou_dt``) and ``preactivation_penalty`` lambda (not in Table 5.2, 0
     there), which adds lambda * mean(z^2) on the actor's pre-tanh output z to L_actor and keeps tanh
     out of its float32 saturation (where its gradient is exactly 0); docs/ddpg_and_experiments.md says why.
-    ``update_backend`` picks the implementation of the update (Eqs. 3.10, 3.42-3.45): 'torch'
-    (autograd + ``torch.optim.Adam``), 'numpy' (:mod:`trikaya_lite.agents.numpy_update`: analytic
-    gradients, the same Adam; agrees with 'torch' to ~1e-6 per update and is much cheaper for
-    small networks), 'compiled' (the numpy update's steps as one numba-compiled loop,
-    :mod:`trikaya_lite.agents.compiled_update`: for tiny tickets several times cheaper still,
-    for [100, 100] slower than numpy's BLAS) or 'auto' (compiled for small networks, numpy for
-    large ones: :func:`resolve_update_backend`, decided whenever networks are installed).
-    Checkpoints have the same format for all of them.
+    ``update_backend`` names the implementation of the update (Eqs. 3.10, 3.42-3.45) that the training
+    harness attaches (:func:`trikaya_lite.fast.accelerate`): 'auto' (the default: the tested-equal numpy
+    or compiled update, whichever is cheaper for the networks' size), 'numpy', 'compiled', or 'torch',
+    this file's :meth:`DDPG.update`. A DDPG built by hand runs this file's update.
     """
 
     # optimisation (not in Table 5.2; 0 there)
@@ -80,6 +58,8 @@ class DDPGConfig(ActorCriticConfig):
     noise_sigma: float = 0.2
     ou_theta: float = 0.15
     ou_dt: float = 0.01
+    # implementation (not in the thesis): the fastest tested update, which the harness attaches
+    update_backend: str = "auto"
 
     def __post_init__(self):
         super().__post_init__()
@@ -92,8 +72,6 @@ class DDPGConfig(ActorCriticConfig):
             raise ValueError(f"preactivation_penalty must be a finite number >= 0, got {self.preactivation_penalty!r}")
         if self.noise not in ("gaussian", "ou"):
             raise ValueError(f"noise must be 'gaussian' or 'ou', got {self.noise!r}")
-        if self.update_backend not in UPDATE_BACKENDS:
-            raise ValueError(f"update_backend must be one of {UPDATE_BACKENDS}, got {self.update_backend!r}")
 
 
 class DDPG(ActorCriticAgent):
@@ -141,39 +119,6 @@ class DDPG(ActorCriticAgent):
         self.critic_optim = torch.optim.Adam(critic.parameters(), lr=cfg.critic_lr, fused=True)
         self._actor_params = list(actor.parameters())
         self._polyak_pairs = self._parameter_pairs()
-        self._build_numpy_update()
-
-    def _build_numpy_update(self) -> None:
-        """With ``update_backend`` 'numpy', 'compiled' (or 'auto' resolving to one): the numpy update (K = 1),
-        its Adam state read from the torch optimisers.
-
-        The four networks' parameters become views of one numpy buffer each (values unchanged).
-        """
-        backend = self.update_kernel
-        self._numpy_update = NumpyDDPGUpdate(self, kernel=backend) if backend in ("numpy", "compiled") else None
-
-    @property
-    def update_kernel(self) -> str:
-        """The update this agent's networks get: 'torch', 'numpy' or 'compiled' (``update_backend`` resolved)."""
-        return resolve_update_backend(self.config.update_backend, self.actor.hidden, self.critic.hidden)
-
-    def _sync_optimizers(self) -> None:
-        """Numpy backend: write its Adam moments and step counts into the torch optimisers' state."""
-        if getattr(self, "_numpy_update", None) is not None:
-            actor, critic = self._numpy_update.optimizer_states(0, self.actor_optim.state_dict(),
-                                                                self.critic_optim.state_dict())
-            self.actor_optim.load_state_dict(actor)
-            self.critic_optim.load_state_dict(critic)
-
-    def __getstate__(self) -> dict:
-        # copy.deepcopy and pickle: a copied tensor no longer shares the numpy buffer, so the numpy
-        # update is rebuilt on the copy from the (synchronised) torch optimiser state
-        self._sync_optimizers()
-        return {**self.__dict__, "_numpy_update": None}
-
-    def __setstate__(self, state: dict) -> None:
-        self.__dict__.update(state)
-        self._build_numpy_update()
 
     def spec(self) -> dict:
         """Everything needed to rebuild this agent (JSON-able)."""
@@ -207,15 +152,8 @@ class DDPG(ActorCriticAgent):
                             a.action_scale)
 
     def explore(self, obs) -> np.ndarray:
-        """Behaviour action alpha_k = clip(pi(s_k) + eps_k) (Algorithm 4.3, line 9).
-
-        With ``update_backend='numpy'`` or 'compiled' it is :meth:`NumpyDDPGUpdate.explore` (the call
-        lockstep makes): the numpy forward pass of Eq. 4.10, or the compiled one, each equal to
-        :meth:`act` to ~1e-6 (float32 rounding) at a fraction of torch's per-call cost; with 'torch' pi is :meth:`act`.
-        """
-        if self._numpy_update is None:
-            return np.clip(self.act(obs) + self.noise(), -self.action_scale, self.action_scale)
-        return self._numpy_update.explore(self._check_obs(obs)[None], self.noise()[None], self.action_scale)[0]
+        """Behaviour action alpha_k = clip(pi(s_k) + eps_k) (Algorithm 4.3, line 9)."""
+        return np.clip(self.act(obs) + self.noise(), -self.action_scale, self.action_scale)
 
     # ------------------------------------------------------------------ learning
     def bellman_target(self, reward, next_obs_n, terminated) -> torch.Tensor:
@@ -250,9 +188,6 @@ class DDPG(ActorCriticAgent):
         is Eq. 3.43) following the freshly updated critic, then the Polyak step of Eq. 3.10.
         During the first ``actor_delay`` updates only the critic learns.
         """
-        if self._numpy_update is not None:  # update_backend='numpy': the same update in numpy (numpy_update.py)
-            self.last_losses = self._numpy_update.update(batch)
-            return
         batch = self.replay.sample(self.config.batch_size) if batch is None else batch
         obs_n, next_obs_n = self.normalize(batch["obs"]), self.normalize(batch["next_obs"])
         critic_loss = self.update_critic(obs_n, batch["action"], batch["reward"], next_obs_n, batch["terminated"])
@@ -285,7 +220,6 @@ class DDPG(ActorCriticAgent):
         state = {name: getattr(self, name).state_dict() for name in self.NETWORKS}
         state["updates"] = self.updates
         if optimizers:
-            self._sync_optimizers()
             state["actor_optim"] = self.actor_optim.state_dict()
             state["critic_optim"] = self.critic_optim.state_dict()
         return state
@@ -301,9 +235,6 @@ class DDPG(ActorCriticAgent):
         if "actor_optim" in state:
             self.actor_optim.load_state_dict(state["actor_optim"])
             self.critic_optim.load_state_dict(state["critic_optim"])
-            if self._numpy_update is not None:
-                self._numpy_update.load_optimizer_states([self.actor_optim.state_dict()],
-                                                         [self.critic_optim.state_dict()])
         self.updates = int(state.get("updates", 0))
 
     def parameters_finite(self) -> bool:

@@ -28,11 +28,12 @@ from __future__ import annotations
 
 from typing import Sequence
 
+import numpy as np
 import torch
 from torch import nn
 from torch.nn import functional as F
 
-__all__ = ["check_hidden", "Actor", "Critic", "OUTPUT_INIT"]
+__all__ = ["check_hidden", "Actor", "Critic", "OUTPUT_INIT", "actor_forward", "numpy_policy"]
 
 OUTPUT_INIT = 3e-3
 
@@ -170,3 +171,38 @@ class Critic(_TwoHiddenLayers):
         small = Critic(self.obs_dim, self.action_dim, (len(keep1), len(keep2)), self.action_layer)
         self._sliced_into(small, keep1, keep2)
         return small
+
+
+# ---------------------------------------------------------------------------------------------- acting in numpy
+def actor_forward(s: np.ndarray, W: list, b: list, m1, m2, scale) -> np.ndarray:
+    """The actor's policy sc_a tanh(W3 h2 + b3) on normalised observations (Eqs. 3.39 and 4.10), float64.
+
+    ``s`` is one observation [d] (one matrix-vector product per layer) or R of them [R, d] (one
+    matrix-vector product per row, so row r is bit for bit the policy of s[r]; one matrix product
+    for the batch would round differently). For a stack the weights are [R, out, in] (one network
+    per row, as in lockstep) or [out, in] (one network for all rows), biases and masks [R, out] or [out].
+    """
+    if s.ndim == 1:
+        h1 = np.maximum(W[0] @ s + b[0], 0.0) * m1
+        h2 = np.maximum(W[1] @ h1 + b[1], 0.0) * m2
+        return (scale * np.tanh(W[2] @ h2 + b[2])).astype(np.float64)
+    x = s[:, :, None]
+    h1 = np.maximum(W[0] @ x + b[0][..., None], 0.0) * m1[..., None]
+    h2 = np.maximum(W[1] @ h1 + b[1][..., None], 0.0) * m2[..., None]
+    return (scale * np.tanh(W[2] @ h2 + b[2][..., None]))[:, :, 0].astype(np.float64)
+
+
+def numpy_policy(W: list, b: list, m1, m2, centre, half_range, scale):
+    """A numpy copy of an actor's deterministic policy obs -> alpha (Eqs. 3.39 and 4.10): :func:`actor_forward`.
+
+    ``W``, ``b``: the three layers' float32 weights and biases (copied); m1, m2 the row masks;
+    observations are min-max normalised with ``centre`` and ``half_range`` (Algorithm 4.1, line 4).
+    Takes one observation [d] or a batch [B, d] (row b bit for bit the policy of obs[b]).
+    """
+    W, b = [np.array(w, dtype=np.float32) for w in W], [np.array(v, dtype=np.float32) for v in b]
+    m1, m2 = np.array(m1, dtype=np.float32), np.array(m2, dtype=np.float32)
+    centre, half_range, scale = np.array(centre), np.array(half_range), np.float32(scale)
+
+    def policy(obs) -> np.ndarray:
+        return actor_forward((np.asarray(obs, dtype=np.float32) - centre) / half_range, W, b, m1, m2, scale)
+    return policy

@@ -38,9 +38,8 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from .numpy_update import numpy_policy
 from .actor_critic import ActorCriticAgent, ActorCriticConfig, check_bounds, check_positive, check_shapes
-from .networks import Actor, Critic
+from .networks import Actor, Critic, numpy_policy
 from .noise import GaussianNoise
 from .replay import ReplayBuffer
 

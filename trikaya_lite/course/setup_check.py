@@ -49,19 +49,18 @@ def versions() -> dict[str, str]:
 def compile_kernels() -> dict[str, float]:
     """Compile, or load from numba's cache, the course's numba kernels now: seconds per kernel.
 
-    ATACOM's step (:mod:`trikaya_lite.atacom_kernel`, compiled on the first ``env.step`` of a task with
+    ATACOM's step (:mod:`trikaya_lite.fast.atacom_kernel`, compiled on the first ``env.step`` of a task with
     CSM, and for K copies on the first step of a vector env), with the step's constraint violations
     (:func:`trikaya_lite.metrics.step_violations`, every env), and the compiled DDPG update with its Adam and
-    Polyak passes (:mod:`trikaya_lite.agents.compiled_update`). numba keeps the machine code beside the
+    Polyak passes (:mod:`trikaya_lite.fast.compiled_update`). numba keeps the machine code beside the
     package (or in its user cache), so the first run on a machine compiles for tens of seconds and every
     later process loads it in about a second. Stepping a real env and vector env compiles exactly the
     argument types the tasks pass.
     """
     import time
 
-    from ..agents.compiled_update import compile_elementwise, compile_kernel
-    from ..tasks import make
-    from ..tasks.vector import make_vector
+    from ..fast import make, make_vector
+    from ..fast.compiled_update import compile_elementwise, compile_kernel
     seconds = {}
     start = time.perf_counter()
     env = make("circular_track", seed=0)
@@ -119,7 +118,8 @@ def task_frames(tasks=None, backends=None, size: tuple[int, int] = (320, 320), s
     to the task's matplotlib drawing otherwise (as ``env.render()`` does); the pymunk backend is
     always drawn with matplotlib. A task that cannot be built in a backend is reported, not raised.
     """
-    from ..tasks import BACKENDS, TASKS, make
+    from .. import make
+    from ..tasks import BACKENDS, TASKS
     frames = []
     for name in (sorted(TASKS) if tasks is None else tasks):
         for backend in (BACKENDS if backends is None else backends):

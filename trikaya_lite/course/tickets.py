@@ -710,13 +710,13 @@ def vector_evaluation_speed(agent, task: str = "circular_track", episodes: int =
     from ..experiment.evaluate import rollout, rollout_vector
     from ..metrics import compute_metrics
     from ..tasks import TASKS
-    from ..tasks.vector import make_vector, supports_vector
+    from ..fast import make_vector, supports_vector
     episodes, repeats = _positive_int("episodes", episodes), _positive_int("repeats", repeats)
     if duration is not None and (isinstance(duration, bool) or not isinstance(duration, (int, float))
                                  or not math.isfinite(duration) or duration <= 0):
         raise ValueError(f"duration must be a positive number of seconds or None, got {duration!r}")
     if task in TASKS and not supports_vector(TASKS[task](), backend):
-        raise ValueError(f"{task!r} with backend {backend!r} has no vectorised version (see tasks.vector)")
+        raise ValueError(f"{task!r} with backend {backend!r} has no vectorised version (see fast.vector)")
     task_kwargs = {} if duration is None else {"duration": float(duration)}
     env = _eval_env(agent, task, backend, csm, **task_kwargs)
     venv = make_vector(task, episodes, backend=backend, csm=csm, **task_kwargs)

@@ -354,7 +354,7 @@ def csm_comparison_data(policy: str = "random", seconds: float = 4.0, seed: int 
     Both runs start from the same seeded state. Returns, per mode, the path and the per-step
     violations |f| and g that ``info`` reports.
     """
-    from ..tasks import make
+    from .. import make
     runs = {}
     for csm in (True, False):
         env = make("circular_track", backend=backend, csm=csm, duration=seconds)
@@ -431,7 +431,7 @@ def slack_sign_data(alpha: float = 1.0, seed: int = 0, steps: int | None = None,
     """
     import copy
 
-    from ..tasks import make
+    from .. import make
     runs = {}
     for rule in SLACK_RULES_SHOWN:
         env = make("circular_track", backend=backend, slack=rule)

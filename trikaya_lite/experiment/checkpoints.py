@@ -31,6 +31,7 @@ import torch
 
 from ..agents import DDPG
 from ..agents.sac import SAC
+from ..fast import accelerate
 
 __all__ = ["save_checkpoint", "load_checkpoint", "save_agent", "load_agent", "load_agent_with_metadata",
            "checkpoint_exists", "metadata_digest", "package_versions", "sha256_of", "FORMAT_VERSION"]
@@ -155,8 +156,8 @@ def load_agent_with_metadata(stem: str | Path, agent: DDPG | SAC | None = None,
     tensors, meta = load_checkpoint(stem, vouched)
     if "agent" not in tensors or "agent" not in meta:
         raise ValueError(f"checkpoint {stem} holds no agent (kind {meta.get('kind')!r})")
-    if agent is None:
-        agent = (SAC if meta["agent"].get("algo") == "sac" else DDPG).from_spec(meta["agent"])
+    if agent is None:  # on the update its config names (trikaya_lite.fast.accelerate), as training ran it
+        agent = accelerate((SAC if meta["agent"].get("algo") == "sac" else DDPG).from_spec(meta["agent"]))
     agent.load_state_dict(tensors["agent"])
     return agent, meta
 

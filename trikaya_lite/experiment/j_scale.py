@@ -36,8 +36,10 @@ from typing import Callable
 
 import numpy as np
 
+from .. import make
+from ..fast import CompiledAtacom
 from ..metrics import EpisodeRecord, compute_metrics, episode_returns
-from ..tasks import CircularTrack, ManifoldEnv, State, make
+from ..tasks import CircularTrack, ManifoldEnv, State
 from .evaluate import rollout
 from .learning import HELD_OUT_SEED
 
@@ -141,7 +143,7 @@ def _env(start: str, backend: str, **task_config) -> ManifoldEnv:
     if start == "random":
         return make("circular_track", backend=backend, **task_config)
     if start == "reference":
-        return ManifoldEnv(_ReferenceStart(**task_config), backend=backend)
+        return ManifoldEnv(_ReferenceStart(**task_config), backend=backend, controller_class=CompiledAtacom)
     raise ValueError(f"start must be 'random' or 'reference', got {start!r}")
 
 

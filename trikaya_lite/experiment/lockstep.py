@@ -9,7 +9,7 @@ initialisation, replay buffer, noise, warm-up generator and training environment
 ``out/seed_<k>`` receives what ``train(config, out/seed_<k>, seed=k)`` writes: run.json,
 log.csv/log.jsonl, checkpoints epoch_000..002, best and last_epoch_NNNN.
 
-The update is :class:`trikaya_lite.agents.numpy_update.NumpyDDPGUpdate` (Eqs. 3.10, 3.42-3.45)
+The update is :class:`trikaya_lite.fast.numpy_update.NumpyDDPGUpdate` (Eqs. 3.10, 3.42-3.45)
 over the K agents, the update a plain ``update_backend='numpy'`` run makes with K = 1: the matrix
 products go through ``np.matmul`` on [K, ...] stacks, and Adam and Polyak are elementwise. This
 module keeps only the loop: sharing the replay buffers, exploring, storing, writing back.
@@ -21,9 +21,9 @@ updates where it does not (OpenBLAS DYNAMIC_ARCH on AMD EPYC: 5.6e-6, logs 7e-8;
 ``tests/test_lockstep.py`` and docs/reliability.md); ``benchmarks/lockstep_speed.py`` measured this against ``torch.func.vmap`` and batched torch
 matmuls with autograd (docs/speed.md). A torch-backend run cannot be reproduced this way (torch
 and numpy round differently, and training amplifies it: 7e-4 apart after 400 updates of
-[100, 100]), so lockstep asks for ``update_backend='numpy'``, or 'compiled'
-(:mod:`trikaya_lite.agents.compiled_update`, whose loop over K keeps every seed's arithmetic its own on
-every machine).
+[100, 100]), so lockstep asks for ``update_backend='numpy'``, 'compiled'
+(:mod:`trikaya_lite.fast.compiled_update`, whose loop over K keeps every seed's arithmetic its own on
+every machine) or 'auto' (the default: compiled for small networks, numpy for large ones).
 
 Why two epoch loops (``Trainer.collect``/``run_epoch`` and :class:`Lockstep`), not one over K >= 1:
 the plain loop serves every run, SAC and torch-backend DDPG included, with one gymnasium env; the
@@ -50,9 +50,10 @@ from pathlib import Path
 import numpy as np
 
 from ..agents import DDPG, DDPGConfig
-from ..agents.numpy_update import KERNELS, NumpyDDPGUpdate, actor_forward
+from ..agents.networks import actor_forward
+from ..fast import VectorManifoldEnv, resolve_update_backend, supports_vector
+from ..fast.numpy_update import KERNELS, NumpyDDPGUpdate
 from ..metrics import EpisodeRecord, compute_metrics
-from ..tasks.vector import VectorManifoldEnv, supports_vector
 from .evaluate import rollout_vector
 from .folders import checked_dir, locked
 from .logs import ResourceMeter
@@ -95,7 +96,7 @@ def check_alike(agents: list[DDPG]) -> None:
 class BatchedDDPG:
     """K DDPG agents of one shape trained as one: the loop's side of lockstep (replay, exploration, write-back).
 
-    The update is :class:`~trikaya_lite.agents.numpy_update.NumpyDDPGUpdate` over the K agents
+    The update is :class:`~trikaya_lite.fast.numpy_update.NumpyDDPGUpdate` over the K agents
     (stacked copies of their networks and Adam states). This class takes over the agents'
     replay buffers (``agent.replay`` arrays become views of one [K, ...] buffer; each buffer keeps
     its own sampling generator), draws each seed's minibatch, explores with each seed's noise,
@@ -112,7 +113,8 @@ class BatchedDDPG:
         if len(updates) != 1:
             raise ValueError(f"lockstep needs agents with one update count, got {sorted(updates)}")
         # reads each agent's (synchronised) Adam state; the kernel is the config's (numpy, compiled, auto resolved)
-        self.numpy_update = NumpyDDPGUpdate(self.agents, kernel=first.update_kernel)
+        kernel = resolve_update_backend(self.config.update_backend, first.actor.hidden, first.critic.hidden)
+        self.numpy_update = NumpyDDPGUpdate(self.agents, kernel=kernel)
         self.updates = updates.pop()
         self.last_losses = [{k: float(v) for k, v in agent.last_losses.items()} for agent in agents]
         self._share_replay()
@@ -354,20 +356,20 @@ class _EnvLoop:
 
 
 def lockstep_config(config: DDPGConfig | str | None = None) -> DDPGConfig:
-    """The config of a lockstep run: a DDPGConfig with ``update_backend='numpy'`` (or 'compiled').
+    """The config of a lockstep run: a DDPGConfig with ``update_backend`` 'auto' (the default), 'numpy' or 'compiled'.
 
-    A preset name (None: the default preset) gets the numpy backend; a DDPGConfig must have it
-    (or the compiled kernel, agents/compiled_update.py) already. Lockstep computes the numpy
-    update, and a torch-backend run's rounding differs.
+    A preset name (None: the default preset) is that preset's config; a DDPGConfig must name one of
+    them. Lockstep computes the numpy update (or its compiled loop, fast/compiled_update.py) for K
+    agents at once, and a torch-backend run's rounding differs.
     """
     from .presets import default_preset, preset_config
     if config is None or isinstance(config, str):
-        return preset_config(config or default_preset(), update_backend="numpy")
+        return preset_config(config or default_preset())
     if not isinstance(config, DDPGConfig):
         what = f"config must be a DDPGConfig or a preset name, got {type(config).__name__}"
         raise ValueError(f"lockstep supports DDPG only: {what}")  # noqa: TRY004 - the CLI reports ValueErrors
     if config.update_backend not in LOCKSTEP_BACKENDS:
-        raise ValueError(f"lockstep trains with the numpy update (agents/numpy_update.py) batched over seeds, so "
+        raise ValueError(f"lockstep trains with the numpy update (fast/numpy_update.py) batched over seeds, so "
                          f"config.update_backend must be one of {LOCKSTEP_BACKENDS}, got {config.update_backend!r}; "
                          f"the torch update rounds differently and a lockstep run could not reproduce it")
     return config

@@ -31,7 +31,8 @@ in lockstep too), then the tickets and the Random Shorts of all seeds together (
 when their sizes differ). The
 folders, files and resume points are the plain pipeline's, and so are the numbers, to the proviso
 of :mod:`~trikaya_lite.experiment.lockstep` (bit for bit where BLAS takes one kernel for stacked
-and single products, ~1e-6 otherwise). Lockstep needs DDPG with ``update_backend='numpy'``.
+and single products, ~1e-6 otherwise). Lockstep needs DDPG with ``update_backend`` 'auto' (the default),
+'numpy' or 'compiled'.
 """
 from __future__ import annotations
 
@@ -238,7 +239,7 @@ def run_seed(spec: PipelineSpec, out: Path, seed: int, quiet: bool = False) -> N
 
 
 def check_lockstep(spec: PipelineSpec) -> None:
-    """A ValueError naming the setting unless ``spec`` can run in lockstep: DDPG, ``update_backend`` numpy or compiled.
+    """A ValueError naming the setting unless ``spec`` can run in lockstep: DDPG, ``update_backend`` not torch.
 
     Lockstep stacks K numpy-backend DDPG agents (:func:`~trikaya_lite.experiment.lockstep.lockstep_config`);
     a torch-backend run rounds differently, so lockstep could not reproduce the plain pipeline's numbers.

@@ -505,7 +505,7 @@ def _arithmetic(auto: Path | None, main_cells: list[tuple]) -> list[str]:
     return ["## How robust the verdicts are to arithmetic", "",
             ("The main sweep ran a second time with `update_backend='auto'`: Full and IMP's rounds on numpy as "
              "above (so Full is the same run), Ticket and Random Short on the compiled update "
-             "(`agents/compiled_update.py`), which computes the same equations and differs from numpy's only in "
+             "(`fast/compiled_update.py`), which computes the same equations and differs from numpy's only in "
              "float32 rounding (≈ 1e-7 per update, tested to 1e-6 against torch). Over thousands of updates a "
              "last-bit difference grows into a different trajectory, as a different seed would. A verdict that "
              "changes between the two is one that five seeds do not settle."), "", *table,

@@ -45,9 +45,9 @@ import torch
 from .. import make
 from ..agents import DDPG, DDPGConfig
 from ..agents.sac import SAC, SACConfig
+from ..fast import VectorManifoldEnv, accelerate, supports_vector
 from ..metrics import compute_metrics
 from ..tasks import TASKS
-from ..tasks.vector import VectorManifoldEnv, supports_vector
 from .checkpoints import load_agent_with_metadata, load_checkpoint, save_agent, save_checkpoint
 from .evaluate import evaluate, rollout_vector
 from .folders import checked_dir, locked
@@ -190,7 +190,8 @@ class Trainer:
         self.eval_env = make(spec.task, backend=spec.backend, csm=spec.csm)
         self.eval_vector = vector_eval_env(spec)
         agent_class, _, columns = ALGORITHMS[spec.algo]
-        self.agent = agent_class.for_env(self.env, spec.config, seed=spec.seed)
+        # the config's update_backend: the numpy or compiled update attached (trikaya_lite.fast), or torch's
+        self.agent = accelerate(agent_class.for_env(self.env, spec.config, seed=spec.seed))
         env_seed, warmup_seed = np.random.SeedSequence([spec.seed, 1]).spawn(2)
         self.env.reset(seed=int(env_seed.generate_state(1)[0]))
         self.warmup_rng = np.random.default_rng(warmup_seed)

@@ -5,6 +5,7 @@ import math
 import numbers
 from typing import Callable
 
+from ..atacom import Atacom
 from .base import AtacomGains, ManifoldEnv, Physics, State, Task
 from .circular_track import CircularTrack
 from .iiwa_hit import IiwaHit
@@ -33,13 +34,14 @@ def check_task_config(config: dict) -> None:
 
 def make(task: str, backend: str = "pymunk", csm: bool = True, seed: int | None = None,
          render_mode: str | None = None, basis: str = "svd", slack: str = "canonical",
-         atacom_kernel: str = "compiled", **config) -> ManifoldEnv:
+         controller_class: type[Atacom] = Atacom, **config) -> ManifoldEnv:
     """Build a task as a ``gymnasium.Env``: ``make("circular_track", backend="mujoco", csm=True)``.
 
     ``config`` goes to the task (e.g. ``dt``, ``duration``, gains); ``seed`` seeds the first reset;
     ``slack="signed"`` integrates ATACOM's slack as Algorithm 2.1 prints it (see ``atacom.integrate_slack``);
-    ``atacom_kernel="numpy"`` computes ATACOM's step as numpy calls, as the runs committed before 2026-12-24
-    did (the compiled default agrees with it to rounding: ``Atacom``'s ``kernel``).
+    ``controller_class`` is :class:`~trikaya_lite.atacom.Atacom` (Algorithm 2.1 in numpy) or a subclass
+    with the same arithmetic. ``trikaya_lite.make`` is this function with ATACOM's compiled step
+    (:func:`trikaya_lite.fast.make`).
     """
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; choose one of {sorted(TASKS)}")
@@ -47,7 +49,7 @@ def make(task: str, backend: str = "pymunk", csm: bool = True, seed: int | None 
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
     check_task_config(config)
     env = ManifoldEnv(TASKS[task](**config), backend=backend, csm=csm, render_mode=render_mode, basis=basis,
-                     slack=slack, atacom_kernel=atacom_kernel)
+                     slack=slack, controller_class=controller_class)
     if seed is not None:
         env.reset(seed=seed)
     return env

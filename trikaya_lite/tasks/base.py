@@ -165,15 +165,16 @@ class Task(ABC):
     def mujoco_physics(self) -> Physics:
         """The MuJoCo engine adapter; imported lazily."""
 
-    # ------------------------------------------------------------------ K copies at once (tasks/vector.py)
-    # A task that implements these runs in :class:`~trikaya_lite.tasks.vector.VectorManifoldEnv`. Each
+    # ------------------------------------------------------------------ K copies at once (fast/vector.py)
+    # A task that implements these runs in :class:`~trikaya_lite.fast.vector.VectorManifoldEnv`. Each
     # takes a State of K copies (q, q_dot [K, n], every extra [K, ...]) and the per-episode ``counters``
     # ([K] arrays), and must compute, row by row, exactly what the single-state methods compute: the
     # same operations in the same order (elementwise numpy, stacked matmul for a dot product, CasADi's
     # ``map`` for a compiled function). The simplest way to be sure is to write those with these.
     def make_vector_physics(self, backend: str, num_envs: int):
         """An engine for ``num_envs`` copies: ``reset(k, state)``, ``step(q_ddot [K, n]) -> State`` of K copies,
-        ``state`` (the K copies' current State)."""
+        ``state`` (the K copies' current State); or None, and the vectorised env steps ``num_envs`` engines of
+        :meth:`make_physics` side by side."""
         raise NotImplementedError(f"the {self.name} task has no vectorised version (backend {backend!r})")
 
     def observe_batch(self, state: State, counters: dict[str, np.ndarray]) -> np.ndarray:
@@ -213,16 +214,17 @@ class Task(ABC):
 
 
 def make_controller(task: Task, csm: bool = True, basis: str = "svd", slack: str = "canonical",
-                    kernel: str = "compiled") -> Atacom:
+                    controller_class: type[Atacom] = Atacom) -> Atacom:
     """The task's ATACOM controller (Algorithm 2.1) with its gains; ``csm=False``: the raw acceleration.
 
     ``slack``: "canonical" (mu >= 0) or "signed" (Algorithm 2.1 line 10 as printed), see
-    :func:`~trikaya_lite.atacom.integrate_slack`. ``kernel``: "compiled" or "numpy" (``Atacom``'s).
+    :func:`~trikaya_lite.atacom.integrate_slack`. ``controller_class``: :class:`~trikaya_lite.atacom.Atacom`
+    or a subclass with the same arithmetic (``trikaya_lite.fast.atacom_kernel.CompiledAtacom``).
     """
     g = task.gains
-    return Atacom(task.constraints, dt=task.dt, acc_max=g.acc_max, vel_max=g.vel_max, K_c=g.K_c, K_q=g.K_q,
-                  K_f=g.K_f, K_g=g.K_g, basis=basis, csm=csm, reference_basis=task.tangent_reference(),
-                  slack=slack, kernel=kernel)
+    return controller_class(task.constraints, dt=task.dt, acc_max=g.acc_max, vel_max=g.vel_max, K_c=g.K_c,
+                            K_q=g.K_q, K_f=g.K_f, K_g=g.K_g, basis=basis, csm=csm,
+                            reference_basis=task.tangent_reference(), slack=slack)
 
 
 class ManifoldEnv(gym.Env):
@@ -243,7 +245,7 @@ class ManifoldEnv(gym.Env):
 
     def __init__(self, task: Task, backend: str = "pymunk", csm: bool = True, render_mode: str | None = None,
                  basis: str = "svd", render_size: tuple[int, int] = (480, 480), slack: str = "canonical",
-                 atacom_kernel: str = "compiled"):
+                 controller_class: type[Atacom] = Atacom):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.task = task
@@ -251,7 +253,7 @@ class ManifoldEnv(gym.Env):
         self.render_mode = render_mode
         self.render_size = render_size
         self.csm = check_flag("csm", csm)
-        self.controller = make_controller(task, csm, basis, slack, atacom_kernel)
+        self.controller = make_controller(task, csm, basis, slack, controller_class)
         self.physics = task.make_physics(backend)
         k = self.controller.action_dim
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(k,), dtype=np.float32)

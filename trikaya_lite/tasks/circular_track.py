@@ -143,12 +143,11 @@ class CircularTrack(Task):
 
     # ------------------------------------------------------------------ engines and drawing
     def make_vector_physics(self, backend: str, num_envs: int):
-        """pymunk: K point masses as arrays, bit for bit the pymunk engine; MuJoCo: K engines side by side."""
+        """pymunk: K point masses as arrays, bit for bit the pymunk engine; MuJoCo: None (K engines side by side)."""
         if backend == "pymunk":
             from .physics.pymunk_point import PymunkPointMasses
             return PymunkPointMasses(self.dt, num_envs)
-        from .physics.copies import EngineCopies
-        return EngineCopies([self.make_physics(backend) for _ in range(num_envs)])
+        return None
 
     def pymunk_physics(self) -> Physics:
         from .physics.pymunk_point import PymunkPointMass

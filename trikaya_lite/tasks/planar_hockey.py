@@ -313,7 +313,7 @@ class PlanarHockey(Task):
     def step_info(self, state: State) -> dict:
         return {"has_hit": self.has_hit}
 
-    # ------------------------------------------------------------------ K copies at once (tasks/vector.py)
+    # ------------------------------------------------------------------ K copies at once (fast/vector.py)
     # The bookkeeping of _reset_bookkeeping / after_step as [K] arrays, and the rules of observe, reward and
     # termination on them: each is the single-state method's arithmetic, operation for operation, on rows
     # (tests/test_vector_env.py steps K plain envs beside the vectorised one and compares every value).
@@ -323,14 +323,8 @@ class PlanarHockey(Task):
                 "vel_hit_x": float, "max_speed_to_goal": float, "speed": float}   # hit_step 0: no hit yet
 
     def make_vector_physics(self, backend: str, num_envs: int):
-        """K engines side by side, one space (or ``MjData``) each: :class:`~.physics.copies.EngineCopies`, whose
-        pymunk version computes the K arms' paths together (:class:`~.physics.pymunk_hockey.PymunkHockeyCopies`)."""
-        engines = [self.make_physics(backend) for _ in range(num_envs)]
-        if backend == "pymunk":
-            from .physics.pymunk_hockey import PymunkHockeyCopies
-            return PymunkHockeyCopies(engines)
-        from .physics.copies import EngineCopies
-        return EngineCopies(engines)
+        """None: K engines side by side, one space (or ``MjData``) each (the vectorised env's engine copies)."""
+        return None
 
     def new_counters(self, shape=()) -> dict[str, np.ndarray]:
         return {name: np.zeros(shape, dtype=dtype) for name, dtype in self.COUNTERS.items()}

@@ -23,7 +23,6 @@ import pymunk
 from ..base import Physics, State
 from ..hockey_table import (CONTACT_FAR_END, CONTACT_MALLET, CONTACT_OWN_END, CONTACT_SIDE, HockeyModel,
                             table_friction)
-from .copies import EngineCopies, stack_states
 
 _PUCK, _MALLET, _OWN_END, _FAR_END, _SIDE = 1, 2, 3, 4, 5
 _BITS = {_MALLET: CONTACT_MALLET, _OWN_END: CONTACT_OWN_END, _FAR_END: CONTACT_FAR_END, _SIDE: CONTACT_SIDE}
@@ -40,7 +39,7 @@ class PymunkHockey(Physics):
     mallet_positions : q [M, n] -> the mallet's centres [M, 2] (the task's compiled CasADi kinematics,
         mapped over rows: :class:`~trikaya_lite.constraints.RowwiseFunction`).
 
-    A step is two parts, so that K copies can share the first (:class:`PymunkHockeyCopies`): the arm's
+    A step is two parts, so that K copies can share the first (``trikaya_lite.fast.copies.PymunkHockeyCopies``): the arm's
     path over the substeps (:func:`arm_path`, :meth:`mallet_poses`), computed on arrays, and
     :meth:`advance`, which drives the kinematic mallet along it through pymunk's substeps.
     """
@@ -168,21 +167,3 @@ def arm_path(q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, h: float, substeps:
         dq = dq + ddq_h
         path.append(q)
     return np.stack(path, axis=-2), dq
-
-
-class PymunkHockeyCopies(EngineCopies):
-    """K :class:`PymunkHockey` engines whose arm paths and mallet poses are computed together, on arrays.
-
-    :func:`arm_path` of the K arms in one pass, the mallet poses of all K (S + 1) states in one
-    CasADi map; then each copy's pymunk space is advanced as the plain engine's is. Copy k moves, bit
-    for bit, as a plain engine (tests/test_vector_env.py).
-    """
-
-    def step(self, ddq: np.ndarray) -> State:
-        engines = self.engines
-        first = engines[0]
-        q, dq = np.stack([e.q for e in engines]), np.stack([e.dq for e in engines])
-        qs, dq = arm_path(q, dq, np.asarray(ddq, dtype=float), first.h, first.substeps)
-        poses = first.mallet_poses(qs).tolist()
-        self._states = [engine.advance(poses[k], qs[k, -1], dq[k]) for k, engine in enumerate(engines)]
-        return stack_states(self._states)

@@ -1,12 +1,12 @@
 """DDPG's update for K >= 1 agents as one compiled loop (numba): what a tiny ticket's update costs.
 
-The numpy update (:mod:`trikaya_lite.agents.numpy_update`) makes about 150 numpy calls per update;
+The numpy update (:mod:`trikaya_lite.fast.numpy_update`) makes about 150 numpy calls per update;
 for a [1, 1] ... [9, 9] ticket each call does almost nothing, so the update costs the same ~300 us
 whatever the network's size (docs/speed.md). Here the same update is one call into a function
 compiled by numba: loops over the batch and the units, no temporaries beyond a few buffers, so the
-cost follows the arithmetic. ``DDPG(update_backend='compiled')`` selects it; everything around the
-update (the stacked parameter buffers shared with torch, Adam state in torch's format, checkpoints,
-lockstep's stacks) is :class:`~trikaya_lite.agents.numpy_update.NumpyDDPGUpdate`'s.
+cost follows the arithmetic. ``fast.accelerate(agent, 'compiled')`` (``update_backend='compiled'``)
+selects it; everything around the update (the stacked parameter buffers shared with torch, Adam state
+in torch's format, checkpoints, lockstep's stacks) is :class:`~trikaya_lite.fast.numpy_update.NumpyDDPGUpdate`'s.
 
 The equations are those of the numpy update, step by step in :func:`ddpg_update_kernel`:
 
@@ -19,8 +19,8 @@ with the forward pass of Eq. 4.10 (:func:`_forward`) and its analytic backward p
 (:func:`_backward`). Sums run over the batch in row order and over units in index order, in
 float32 like the numpy update; only the summation order inside matrix products differs from BLAS's,
 so the two agree to float32 rounding (~1e-7 relative per update), and each agrees with torch to
-1e-6 (tests/test_compiled_update.py). A seed's arithmetic does not depend on K or on the other
-agents, so lockstep with this backend is bit for bit the plain run on every machine.
+1e-6 (tests/test_agents_fast.py, tests/test_fast_training.py). A seed's arithmetic does not depend on K
+or on the other agents, so lockstep with this backend is bit for bit the plain run on every machine.
 
 The first call compiles the kernels (a few seconds); numba caches the machine code beside this
 file (``cache=True``), so later processes load it in well under a second.

@@ -4,8 +4,9 @@
 ``ManifoldEnv(task, backend, csm)``: one CasADi call (``Function.map``) and one stack of SVDs per
 control step for all copies (``Atacom.step_batch``), one call each for observation, reward,
 termination and constraint values, instead of K of each. The engine is the task's
-``make_vector_physics``: the Circular Track's point masses on arrays (pymunk), or K engines side by
-side (:class:`~trikaya_lite.tasks.physics.copies.EngineCopies`: the hockey tables, every MuJoCo scene).
+``make_vector_physics`` (the Circular Track's point masses on arrays, pymunk) or, where that gives
+None, K engines side by side (:func:`~trikaya_lite.fast.copies.engine_copies`: the hockey tables,
+every MuJoCo scene).
 Copy k draws its start states from its own generator, as a plain env does, and computes, bit for
 bit, what a plain env would: the same operations row by row. ``tests/test_vector_env.py`` steps
 K plain envs beside it and compares every observation, reward and info value for equality.
@@ -26,9 +27,11 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from ..metrics import step_violations_rows
-from .base import State, Task, check_flag, make_controller
+from ..tasks.base import State, Task, check_flag, make_controller
+from .atacom_kernel import controller_class
+from .copies import engine_copies
 
-__all__ = ["VectorManifoldEnv", "make_vector", "supports_vector"]
+__all__ = ["VectorManifoldEnv", "make_vector", "supports_vector", "vector_physics"]
 
 
 def supports_vector(task: Task, backend: str = "pymunk") -> bool:
@@ -40,14 +43,23 @@ def supports_vector(task: Task, backend: str = "pymunk") -> bool:
     return True
 
 
+def vector_physics(task: Task, backend: str, num_envs: int):
+    """The engine of ``num_envs`` copies: the task's own (``make_vector_physics``) or its engines side by side."""
+    physics = task.make_vector_physics(backend, num_envs)
+    if physics is None:
+        physics = engine_copies([task.make_physics(backend) for _ in range(num_envs)])
+    return physics
+
+
 def make_vector(name: str, num_envs: int, backend: str = "pymunk", csm: bool = True, generators=None,
                 slack: str = "canonical", basis: str = "svd", atacom_kernel: str = "compiled",
                 **task_kwargs) -> "VectorManifoldEnv":
     """``num_envs`` copies of ``make(name, backend, csm, slack=..., **task_kwargs)`` as one :class:`VectorManifoldEnv`.
 
-    ``task_kwargs`` go to the task as in ``make`` (``dt``, ``duration``, ``observe_memory``, gains).
+    ``task_kwargs`` go to the task as in ``make`` (``dt``, ``duration``, ``observe_memory``, gains);
+    ``atacom_kernel`` as in :func:`trikaya_lite.fast.make`.
     """
-    from . import BACKENDS, TASKS, check_task_config
+    from ..tasks import BACKENDS, TASKS, check_task_config
     if name not in TASKS:
         raise ValueError(f"unknown task {name!r}; choose one of {sorted(TASKS)}")
     if backend not in BACKENDS:
@@ -80,8 +92,8 @@ class VectorManifoldEnv(gym.vector.VectorEnv):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         self.task, self.num_envs, self.backend, self.csm = task, int(num_envs), backend, check_flag("csm", csm)
-        self.physics = task.make_vector_physics(backend, self.num_envs)
-        self.controller = make_controller(task, csm, basis, slack, atacom_kernel)
+        self.physics = vector_physics(task, backend, self.num_envs)
+        self.controller = make_controller(task, csm, basis, slack, controller_class(atacom_kernel))
         k = self.controller.action_dim
         self.single_action_space = gym.spaces.Box(-1.0, 1.0, shape=(k,), dtype=np.float32)
         self.single_observation_space = gym.spaces.Box(*task.observation_limits(csm), dtype=np.float64)

@@ -9,14 +9,14 @@ follows the network's size. It is the one numpy implementation of DDPG's equatio
     :meth:`NumpyDDPGUpdate.critic_step`     Adam step on mean (Q(s, a) - y)^2              (Eq. 3.44)
     :meth:`NumpyDDPGUpdate.actor_step`      Adam step on -mean Q(s, pi(s)) via the new critic (Eqs. 3.42-3.43)
     :meth:`NumpyDDPGUpdate.polyak_step`     theta' <- theta' + tau (theta - theta')          (Eq. 3.10)
-    :func:`actor_forward`                   sc_a tanh(W3 h2 + b3) of Eq. 4.10, for acting (evaluation,
-                                            exploration, lockstep); :func:`numpy_policy` wraps it
+    :func:`~trikaya_lite.agents.networks.actor_forward`  sc_a tanh(W3 h2 + b3) of Eq. 4.10, for acting
+                                            (exploration, lockstep; evaluation's ``numpy_policy`` wraps it)
 
 Adam is ``torch.optim.Adam``'s (:func:`adam_step`). The networks of K agents live in
 :class:`StackedNetworks`: one [K, P] float32 buffer per network kind with layer views [K, out, in],
-so every matrix product is ``np.matmul`` on a [K, ...] stack. With K = 1 (``DDPG(update_backend=
-'numpy')``) the agent's torch parameters *are* row 0 of that buffer (``tensor.numpy()`` shares
-memory); with K > 1 (:mod:`trikaya_lite.experiment.lockstep`) the stacks are copies, written back
+so every matrix product is ``np.matmul`` on a [K, ...] stack. With K = 1 (an agent accelerated by
+:func:`trikaya_lite.fast.accelerate`) the agent's torch parameters *are* row 0 of that buffer
+(``tensor.numpy()`` shares memory); with K > 1 (:mod:`trikaya_lite.experiment.lockstep`) the stacks are copies, written back
 to the agents after each epoch. Seed k's arithmetic is the same whatever K, so a seed trained with
 others is its plain run (bit for bit where BLAS takes the same kernel for each slice of a stack).
 
@@ -30,12 +30,14 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from ..agents.networks import actor_forward, numpy_policy
+
 __all__ = ["LAYERS", "NumpyDDPGUpdate", "StackedNetworks", "actor_forward", "adam_step", "adam_step_as_numpy_calls",
            "numpy_policy", "single_threaded_blas"]
 
 LAYERS = ("l1.weight", "l1.bias", "l2.weight", "l2.bias", "l3.weight", "l3.bias")
 REPLAY_FIELDS = ("obs", "action", "reward", "next_obs", "terminated")
-KERNELS = ("numpy", "compiled")  # the numpy calls below, or agents/compiled_update.py's numba loop
+KERNELS = ("numpy", "compiled")  # the numpy calls below, or fast/compiled_update.py's numba loop
 
 
 def single_threaded_blas() -> bool:
@@ -58,8 +60,8 @@ def adam_step(flat, grad, m, v, step: int, lr: float, beta1: float = 0.9, beta2:
     flat <- flat - lr / (1 - b1^t) * m / (sqrt(v) / sqrt(1 - b2^t) + eps)      (torch's operation order)
 
     The bias corrections are computed here in Python; the elementwise pass is one compiled loop
-    (:func:`~trikaya_lite.agents.compiled_update.adam_rows`), bit for bit the nine numpy calls this
-    function used to make (float32 per operation; the 1 / sqrt(1 - b2^t) product in float64), at a
+    (:func:`~trikaya_lite.fast.compiled_update.adam_rows`), bit for bit the nine numpy calls of
+    :func:`adam_step_as_numpy_calls` (float32 per operation; the 1 / sqrt(1 - b2^t) product in float64), at a
     fraction of their cost (docs/speed.md).
     """
     from .compiled_update import adam_rows
@@ -71,10 +73,10 @@ def adam_step(flat, grad, m, v, step: int, lr: float, beta1: float = 0.9, beta2:
 
 def adam_step_as_numpy_calls(flat, grad, m, v, step: int, lr: float, beta1: float = 0.9, beta2: float = 0.999,
                              eps: float = 1e-8) -> None:
-    """:func:`adam_step` as the nine whole-array numpy calls it made before its pass was compiled.
+    """:func:`adam_step` as nine whole-array numpy calls: the specification of the compiled pass's rounding.
 
-    Kept as the specification of its rounding: tests/test_agents_fast.py checks the compiled pass against it bit
-    for bit, and benchmarks/elementwise_passes.py times the two side by side.
+    tests/test_agents_fast.py checks the compiled pass against it bit for bit, and
+    benchmarks/elementwise_passes.py times the two side by side.
     """
     scratch = np.empty_like(flat)
     bias1, bias2 = 1.0 - beta1 ** step, 1.0 - beta2 ** step
@@ -89,41 +91,6 @@ def adam_step_as_numpy_calls(flat, grad, m, v, step: int, lr: float, beta1: floa
     np.divide(m, scratch, out=scratch)
     scratch *= lr / bias1
     flat -= scratch
-
-
-# ---------------------------------------------------------------------------------------------- acting
-def actor_forward(s: np.ndarray, W: list, b: list, m1, m2, scale) -> np.ndarray:
-    """The actor's policy sc_a tanh(W3 h2 + b3) on normalised observations (Eqs. 3.39 and 4.10), float64.
-
-    ``s`` is one observation [d] (one matrix-vector product per layer) or R of them [R, d] (one
-    matrix-vector product per row, so row r is bit for bit the policy of s[r]; one matrix product
-    for the batch would round differently). For a stack the weights are [R, out, in] (one network
-    per row, as in lockstep) or [out, in] (one network for all rows), biases and masks [R, out] or [out].
-    """
-    if s.ndim == 1:
-        h1 = np.maximum(W[0] @ s + b[0], 0.0) * m1
-        h2 = np.maximum(W[1] @ h1 + b[1], 0.0) * m2
-        return (scale * np.tanh(W[2] @ h2 + b[2])).astype(np.float64)
-    x = s[:, :, None]
-    h1 = np.maximum(W[0] @ x + b[0][..., None], 0.0) * m1[..., None]
-    h2 = np.maximum(W[1] @ h1 + b[1][..., None], 0.0) * m2[..., None]
-    return (scale * np.tanh(W[2] @ h2 + b[2][..., None]))[:, :, 0].astype(np.float64)
-
-
-def numpy_policy(W: list, b: list, m1, m2, centre, half_range, scale):
-    """A numpy copy of an actor's deterministic policy obs -> alpha (Eqs. 3.39 and 4.10): :func:`actor_forward`.
-
-    ``W``, ``b``: the three layers' float32 weights and biases (copied); m1, m2 the row masks;
-    observations are min-max normalised with ``centre`` and ``half_range`` (Algorithm 4.1, line 4).
-    Takes one observation [d] or a batch [B, d] (row b bit for bit the policy of obs[b]).
-    """
-    W, b = [np.array(w, dtype=np.float32) for w in W], [np.array(v, dtype=np.float32) for v in b]
-    m1, m2 = np.array(m1, dtype=np.float32), np.array(m2, dtype=np.float32)
-    centre, half_range, scale = np.array(centre), np.array(half_range), np.float32(scale)
-
-    def policy(obs) -> np.ndarray:
-        return actor_forward((np.asarray(obs, dtype=np.float32) - centre) / half_range, W, b, m1, m2, scale)
-    return policy
 
 
 # ---------------------------------------------------------------------------------------------- networks
@@ -298,12 +265,12 @@ class NumpyDDPGUpdate:
 
     ``NumpyDDPGUpdate(agent)``: K = 1, working in place on the agent's torch parameters (which
     become views of the stacks, values unchanged), with its own Adam moments read from the
-    agent's optimisers; :meth:`update` is what ``DDPG(update_backend='numpy').update`` does.
+    agent's optimisers; :meth:`update` is the update of an agent accelerated with ``'numpy'``.
     ``NumpyDDPGUpdate([agent_1, ..., agent_K])``: copies of the K agents' networks and Adam
     states; :meth:`update_stacked` takes [K, B, ...] minibatches; :meth:`adam_state` and
     :meth:`network_state` give seed k's state back in torch format. Building it sets numpy's BLAS
     to one thread (:func:`single_threaded_blas`). ``kernel='compiled'`` runs :meth:`update_stacked`
-    as one numba-compiled loop (:mod:`trikaya_lite.agents.compiled_update`): the same equations,
+    as one numba-compiled loop (:mod:`trikaya_lite.fast.compiled_update`): the same equations,
     a cost that follows the networks' size.
     """
 

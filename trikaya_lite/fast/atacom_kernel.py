@@ -1,30 +1,82 @@
 """ATACOM's control step after the CasADi call, compiled (numba): Algorithm 2.1, lines 7-10, in one call.
 
-:class:`~trikaya_lite.atacom.Atacom` evaluates c, J_c and psi with CasADi (Eqs. 3.28, 3.30, 3.31), then
+:class:`~trikaya_lite.atacom.Atacom` (Algorithm 2.1 in numpy) evaluates c, J_c and psi with CasADi (Eqs. 3.28, 3.30, 3.31), then
 does a few dozen numpy calls on arrays of 2-9 elements: the SVD of J_c, its pseudo-inverse and null
 space (Eqs. 3.22-3.23), the null space's orientation, the projection (Eq. 3.32 with error correction),
 the slack's integration and the truncation. Each call does almost nothing, so on the Circular Track
 that chain costs ~110 us per step, nearly all of it Python and numpy dispatch. :func:`tangent_step` is
-the same chain, step by step, as one compiled function (``Atacom(kernel='compiled')``, the default).
+the same chain, step by step, as one compiled function; :class:`CompiledAtacom` is ``Atacom`` taking it
+(``trikaya_lite.make(..., atacom_kernel='compiled')``, the default).
 
 Same algorithm, not the same bits: the SVD and the determinant are LAPACK's (``gesdd``, ``getrf``
 through numba's binding to SciPy's LAPACK, not numpy's), and the small products are summed in loops
-where numpy calls BLAS, so a step agrees with ``kernel='numpy'`` to rounding (1e-15 relative,
+where numpy calls BLAS, so a step agrees with ``Atacom``'s (``atacom_kernel='numpy'``) to rounding (1e-15 relative,
 measured in tests/test_atacom_kernel.py), and a trajectory to what its dynamics make of that.
-``kernel='numpy'`` stays, and is what every run committed before 2026-12-24 used.
 
 Rank-deficient Jacobians (degenerate states) and the RCEF basis are not handled here: the kernel
-says so and the caller takes :class:`Atacom`'s numpy path for that state.
+says so and :class:`CompiledAtacom` takes :class:`Atacom`'s numpy path for that state.
 """
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
 
-__all__ = ["FLAT", "RANK_EPS", "tangent_step", "tangent_step_rows"]
+from ..atacom import FLAT, RANK_EPS, Atacom, integrate_slack, truncate_acceleration
 
-RANK_EPS = float(np.finfo(np.float64).eps)  # the rank tolerance's unit (numpy's matrix_rank rule), both paths
-FLAT = 1e-9                                 # below it the Procrustes alignment with T_0 is undefined, both paths
+__all__ = ["ATACOM_KERNELS", "CompiledAtacom", "controller_class", "tangent_step", "tangent_step_rows"]
+
+ATACOM_KERNELS = ("compiled", "numpy")  # CompiledAtacom, or Atacom's own numpy calls
+
+
+def controller_class(kernel: str) -> type[Atacom]:
+    """The ATACOM controller of ``kernel``: :class:`CompiledAtacom` ('compiled') or :class:`Atacom` ('numpy')."""
+    if kernel not in ATACOM_KERNELS:
+        raise ValueError(f"atacom_kernel must be one of {ATACOM_KERNELS}, got {kernel!r}")
+    return CompiledAtacom if kernel == "compiled" else Atacom
+
+
+class CompiledAtacom(Atacom):
+    """:class:`~trikaya_lite.atacom.Atacom` whose steps after the CasADi call are :func:`tangent_step` (one call).
+
+    The SVD basis only: with ``basis='rcef'``, without CSM, and for a rank-deficient J_c the step is
+    ``Atacom``'s own. ``step_batch`` row k is bit for bit ``step`` of state k, as ``Atacom``'s is.
+    """
+
+    def step(self, q: np.ndarray, dq: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+        """Algorithm 2.1, lines 6-10, lines 7-10 compiled (:func:`tangent_step`)."""
+        if self.csm and self.basis_kind == "svd":
+            alpha = np.minimum(np.maximum(alpha, -1.0), 1.0)
+            v = self.viability
+            v(q, dq, self.mu)
+            ddq, mu_next = np.empty(self.n), np.empty(self.G)
+            N, raw = np.empty((self.n + self.G, self.action_dim)), np.empty(self.n + self.G)
+            if tangent_step(v.J_c, v.c, v.psi, alpha, dq, self.mu, self.K_c, self.alpha_scale, self.a_max,
+                            self.v_max, self.K_q, self.reference_basis, self.dt, self.slack == "canonical",
+                            ddq, mu_next, N, raw):
+                self.last_basis, self.last_ddq_untruncated, self.last_dmu = N, raw[:self.n], raw[self.n:]
+                self.mu = mu_next
+                return ddq
+        return super().step(q, dq, alpha)  # a rank-deficient state: the numpy path (clipping twice changes nothing)
+
+    def step_batch(self, q: np.ndarray, dq: np.ndarray, alpha: np.ndarray, mu: np.ndarray):
+        """:meth:`Atacom.step_batch` on :func:`tangent_step_rows`: row k is bit for bit :meth:`step` of state k."""
+        if not (self.csm and self.basis_kind == "svd"):
+            return super().step_batch(q, dq, alpha, mu)
+        alpha = np.minimum(np.maximum(alpha, -1.0), 1.0)
+        v = self._viability_for(q.shape[0])
+        v(q, dq, mu)
+        K = q.shape[0]
+        ddq, mu_next = np.empty((K, self.n)), np.empty((K, self.G))
+        N, raw = np.empty((K, self.n + self.G, self.action_dim)), np.empty((K, self.n + self.G))
+        ok = np.empty(K, dtype=np.bool_)
+        tangent_step_rows(v.J_c, v.c, v.psi, alpha, dq, mu, self.K_c, self.alpha_scale, self.a_max, self.v_max,
+                          self.K_q, self.reference_basis, self.dt, self.slack == "canonical", ddq, mu_next, N,
+                          raw, ok)
+        for k in np.flatnonzero(~ok):  # rank-deficient rows: the numpy path, as step takes it
+            ddq_k, dmu_k, _ = self.project(q[k], dq[k], alpha[k], mu[k])
+            mu_next[k] = integrate_slack(mu[k], dmu_k, self.dt, self.slack)
+            ddq[k] = truncate_acceleration(ddq_k, dq[k], self.a_max, self.v_max, self.K_q)
+        return ddq, mu_next
 
 
 @njit(cache=True)

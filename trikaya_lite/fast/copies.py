@@ -1,4 +1,4 @@
-"""K engine adapters of one task side by side, their states stacked, for the vectorised env.
+"""K engine adapters of one task side by side, their states stacked, for the vectorised env (:mod:`.vector`).
 
 A contact-rich engine (the hockey table in pymunk, any MuJoCo scene) cannot be written out on arrays
 as the free point mass is (:class:`~trikaya_lite.tasks.physics.pymunk_point.PymunkPointMasses`): each
@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..base import Physics, State
+from ..tasks.base import Physics, State
 
-__all__ = ["EngineCopies", "stack_states"]
+__all__ = ["EngineCopies", "PymunkHockeyCopies", "engine_copies", "stack_states"]
 
 
 def stack_states(states: list[State]) -> State:
@@ -54,3 +54,35 @@ class EngineCopies:
     def close(self) -> None:
         for engine in self.engines:
             engine.close()
+
+
+class PymunkHockeyCopies(EngineCopies):
+    """K :class:`~trikaya_lite.tasks.physics.pymunk_hockey.PymunkHockey` engines whose arm paths and mallet poses
+    are computed together, on arrays.
+
+    :func:`~trikaya_lite.tasks.physics.pymunk_hockey.arm_path` of the K arms in one pass, the mallet poses of
+    all K (S + 1) states in one CasADi map; then each copy's pymunk space is advanced as the plain engine's is. Copy k moves, bit
+    for bit, as a plain engine (tests/test_vector_env.py).
+    """
+
+    def __init__(self, engines: list[Physics]):
+        from ..tasks.physics.pymunk_hockey import arm_path
+        super().__init__(engines)
+        self._arm_path = arm_path
+
+    def step(self, ddq: np.ndarray) -> State:
+        engines = self.engines
+        first = engines[0]
+        q, dq = np.stack([e.q for e in engines]), np.stack([e.dq for e in engines])
+        qs, dq = self._arm_path(q, dq, np.asarray(ddq, dtype=float), first.h, first.substeps)
+        poses = first.mallet_poses(qs).tolist()
+        self._states = [engine.advance(poses[k], qs[k, -1], dq[k]) for k, engine in enumerate(engines)]
+        return stack_states(self._states)
+
+
+def engine_copies(engines: list[Physics]) -> EngineCopies:
+    """K engines side by side: :class:`PymunkHockeyCopies` for the pymunk hockey tables, else :class:`EngineCopies`."""
+    from ..tasks.physics.pymunk_hockey import PymunkHockey  # pymunk only where a hockey table is asked for
+    if engines and all(isinstance(engine, PymunkHockey) for engine in engines):
+        return PymunkHockeyCopies(engines)
+    return EngineCopies(engines)
