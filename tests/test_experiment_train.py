@@ -15,6 +15,7 @@ from trikaya_lite.agents.sac import SAC
 from trikaya_lite.experiment import (COLUMNS, VOLATILE_COLUMNS, PRESETS, RunSpec, Trainer, latest_state,
                                      load_run_agent, preset_config, read_log, train)
 from trikaya_lite.experiment.checkpoints import checkpoint_exists
+from trikaya_lite.fast import FastDDPG
 
 torch.set_num_threads(1)
 
@@ -109,7 +110,7 @@ def learned_tensors(agent):
     return torch.cat(tensors + ([alpha.detach().reshape(1)] if alpha is not None else []))
 
 
-@pytest.mark.parametrize("algo, agent_class", [("ddpg", DDPG), ("sac", SAC)])
+@pytest.mark.parametrize("algo, agent_class", [("ddpg", FastDDPG), ("sac", SAC)])  # DDPG on its default update
 def test_crash_mid_epoch_then_resume_gives_the_same_log_and_agent(algo, agent_class, tmp_path, uninterrupted,
                                                                    monkeypatch):
     reference = uninterrupted[algo]

@@ -190,7 +190,7 @@ def test_bad_seeds_are_refused_by_name(seeds, fragment):
 
 def test_a_torch_update_config_or_another_algorithm_is_refused():
     with pytest.raises(ValueError, match=r"update_backend must be one of \('numpy', 'compiled', 'auto'\), got 'torch'"):
-        train_lockstep(preset_config("test"), None, [0], quiet=True)
+        train_lockstep(preset_config("test", update_backend="torch"), None, [0], quiet=True)
     sac = pytest.importorskip("trikaya_lite.agents.sac")
     with pytest.raises(ValueError, match="lockstep supports DDPG only"):
         train_lockstep(sac.SACConfig(), None, [0], quiet=True)
@@ -215,9 +215,9 @@ def test_cli_lockstep_trains_the_seeds_and_needs_them(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "done: seed 2" in text and "done: seed 4" in text
     assert [r["epoch"] for r in read_log(out / "seed_4")] == [0, 1]
-    assert load_run_agent(out / "seed_2", "last").config.update_backend == "numpy"
-    # the same seeds one after another, plain path and numpy update: the same numbers
-    assert main(argv[:-1] + [str(tmp_path / "plain"), "--seeds", "2", "4", "--update-backend", "numpy"]) == 0
+    assert load_run_agent(out / "seed_2", "last").config.update_backend == "auto"  # the default: compiled for [9, 9]
+    # the same seeds one after another, plain path and the same (default) update: the same numbers
+    assert main(argv[:-1] + [str(tmp_path / "plain"), "--seeds", "2", "4"]) == 0
     capsys.readouterr()
     assert_logs_close(read_log(tmp_path / "plain" / "seed_4"), read_log(out / "seed_4"))
     for extra, fragment in ((["--lockstep"], "--lockstep needs --seeds"),

@@ -340,8 +340,9 @@ def test_lockstep_groups_the_seeds_by_ticket_shape(tmp_path, monkeypatch):
 def test_lockstep_needs_ddpg_with_the_numpy_update_and_says_which_setting(tmp_path, capsys):
     from trikaya_lite.cli import main
     from trikaya_lite.experiment.sweep import load_sweep
+    torch_update = {"update_backend": "torch"}
     with pytest.raises(ValueError, match="update_backend='numpy'.*got update_backend='torch'"):
-        run_pipeline(PipelineSpec(preset="test"), tmp_path / "torch", quiet=True, lockstep=True)
+        run_pipeline(PipelineSpec(preset="test", overrides=torch_update), tmp_path / "torch", quiet=True, lockstep=True)
     with pytest.raises(ValueError, match="DDPG only.*algo='sac'"):
         run_pipeline(PipelineSpec(preset="test", algo="sac"), tmp_path / "sac", quiet=True, lockstep=True)
     assert not (tmp_path / "torch").exists() and not (tmp_path / "sac").exists()  # refused before writing
@@ -353,7 +354,8 @@ def test_lockstep_needs_ddpg_with_the_numpy_update_and_says_which_setting(tmp_pa
         assert err.count("\n") == 1 and fragment in err, err
     sweep = {"preset": "test", "tasks": ["circular_track"], "seeds": [0], "out": str(tmp_path / "s"), "lockstep": True}
     with pytest.raises(ValueError, match="got update_backend='torch'"):
-        load_sweep(sweep)
+        load_sweep({**sweep, "overrides": torch_update})
+    assert load_sweep(sweep).lockstep  # the default update ('auto') runs in lockstep
     with pytest.raises(ValueError, match="algo='sac'"):
         load_sweep({**sweep, "algorithm": ["sac"]})
     with pytest.raises(ValueError, match="sweep key 'lockstep' must be a bool, got 'yes'"):
@@ -361,7 +363,7 @@ def test_lockstep_needs_ddpg_with_the_numpy_update_and_says_which_setting(tmp_pa
     assert "lockstep" not in load_sweep({**sweep, "lockstep": False}).to_dict()  # old sweep.json files unchanged
 
 
-def test_cli_pipeline_lockstep_picks_the_numpy_update(tmp_path, monkeypatch, capsys):
+def test_cli_pipeline_lockstep_keeps_the_default_update(tmp_path, monkeypatch, capsys):
     from trikaya_lite.cli import main
     from trikaya_lite.experiment import pipeline
     calls = []
@@ -371,5 +373,6 @@ def test_cli_pipeline_lockstep_picks_the_numpy_update(tmp_path, monkeypatch, cap
     assert main(["pipeline", "--preset", "test", "--out", str(tmp_path)]) == 0
     capsys.readouterr()
     (spec, lockstep), (plain_spec, plain_lockstep) = calls
-    assert lockstep and spec.overrides == {"update_backend": "numpy"} and spec.seeds == (0, 1)
-    assert not plain_lockstep and plain_spec.overrides == {}  # without --lockstep the default (torch) stays
+    assert lockstep and spec.overrides == {} and spec.seeds == (0, 1)  # the default ('auto') can run in lockstep
+    assert not plain_lockstep and plain_spec.overrides == {}
+    assert spec.full_config().update_backend == plain_spec.full_config().update_backend == "auto"

@@ -40,7 +40,7 @@ class EpisodeOver(ResetNeeded, RuntimeError):
 
     gymnasium's ``OrderEnforcing`` wrapper raises ``ResetNeeded`` for a step before the first
     reset; its ``Env.step`` documents further steps after ``terminated`` or ``truncated`` as
-    undefined. Here both are this error (a RuntimeError too, as before).
+    undefined. Here both are this error (a RuntimeError too).
     """
 
 
