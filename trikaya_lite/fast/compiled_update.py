@@ -367,7 +367,7 @@ def explore_kernel(online, actor_m1, actor_m2, obs, noise, centre, half_range, s
 def compile_kernel() -> float:
     """Compile :func:`ddpg_update_kernel` now (or load it from numba's cache), once per process; the seconds taken.
 
-    :class:`~trikaya_lite.agents.numpy_update.NumpyDDPGUpdate` calls it when it is built, so the
+    :class:`~trikaya_lite.fast.numpy_update.NumpyDDPGUpdate` calls it when it is built, so the
     compilation never lands inside a timed epoch. One call on a [1, 1] problem compiles the kernel
     for every size: the compiled code depends on the arrays' types, not their shapes.
     """
