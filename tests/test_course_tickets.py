@@ -357,19 +357,20 @@ def test_evaluation_step_costs_put_each_delay_where_it_happens(monkeypatch, ship
     """A 2 ms pause inside the ATACOM step counts as ATACOM, not as the rest of env.step; one in the policy as policy."""
     import time
 
-    from trikaya_lite.atacom import Atacom
+    from trikaya_lite import make
     pause = 2e-3
-    untimed = Atacom.step
+    controller_class = type(make(TASK).controller)  # the default env's controller (the compiled ATACOM step)
+    untimed = controller_class.step
 
     def slow_step(self, *args, **kwargs):
         time.sleep(pause)
         return untimed(self, *args, **kwargs)
 
-    monkeypatch.setattr(Atacom, "step", slow_step)
+    monkeypatch.setattr(controller_class, "step", slow_step)
     costs = tickets.evaluation_step_costs(shipped_ticket, TASK, steps=5, repeats=1)
     assert costs["us"]["atacom"] >= 1e6 * pause > costs["us"]["env_rest"]
     assert costs["us"]["policy"] < 1e6 * pause
-    monkeypatch.setattr(Atacom, "step", untimed)
+    monkeypatch.setattr(controller_class, "step", untimed)
 
     fast_policy = shipped_ticket.frozen_policy()
 
