@@ -41,7 +41,13 @@ def forward(p: dict, obs: np.ndarray) -> np.ndarray:
 
 
 def export_actor(agent, path: str | Path, **metadata) -> Path:
-    """Write ``agent``'s actor (sliced to its surviving units) and observation normalisation to ``path``."""
+    """Write ``agent``'s actor (sliced to its surviving units) and observation normalisation to ``path``.
+
+    DDPG agents only: a SAC agent (a Gaussian policy, Appendix A) is refused before anything is written.
+    """
+    if getattr(agent, "ALGO", None) == "sac":
+        raise ValueError("export writes the deterministic DDPG actor of Eq. 4.10; a SAC agent's actor is a Gaussian "
+                         "policy (Appendix A): nothing was written")
     actor = agent.actor
     keep1, keep2 = actor.alive()
     if keep1 and keep2 and (len(keep1), len(keep2)) != tuple(actor.hidden):
@@ -74,14 +80,34 @@ def export_actor(agent, path: str | Path, **metadata) -> Path:
 
 
 def export_run(run_dir: str | Path, out: str | Path, which: str | int = "best") -> Path:
-    """Export the actor of a training run's checkpoint ``which`` ('best', 'last', 0, 1, 2)."""
-    from .experiment.train import load_run_agent
+    """Export the actor of a DDPG training run's checkpoint ``which`` ('best', 'last', 0, 1, 2).
+
+    Refused before anything is written: a folder that is not a training run (a pipeline or a sweep folder:
+    the error names its runs, ``seed_N/<branch>``) and a SAC run (its actor is a Gaussian policy, Appendix A,
+    not the deterministic Eq. 4.10 this format holds).
+    """
+    from .experiment.folders import folder_kinds
+    from .experiment.train import load_run_agent, read_run_spec
+    run_dir = Path(run_dir)
+    kinds = folder_kinds(run_dir)
+    if "run" not in kinds and ("pipeline" in kinds or "sweep" in kinds):
+        runs = sorted(str(p.parent.relative_to(run_dir)) for p in run_dir.glob("**/run.json"))
+        example = f"e.g. {run_dir / runs[0]}" if runs else "none has started yet"
+        where = "seed_N/<branch>" if "pipeline" in kinds else "<cell>/seed_N/<branch>"
+        raise ValueError(f"{run_dir} is a {'pipeline' if 'pipeline' in kinds else 'sweep'} folder, not a training "
+                         f"run: export one of its runs, {run_dir / where} (branches full, ticket, random_short), "
+                         f"{example}")
+    if read_run_spec(run_dir).get("algo", "ddpg") != "ddpg":
+        raise ValueError(f"{run_dir} is a SAC run: its actor is a Gaussian policy (Appendix A), and export writes "
+                         f"the deterministic DDPG actor of Eq. 4.10; nothing was written")
     agent = load_run_agent(run_dir, which)
     return export_actor(agent, out, run=str(run_dir), which=which)
 
 
 def load_arrays(path: str | Path) -> tuple[dict, dict]:
     """The arrays and metadata of an export, checked: a corrupt or inconsistent file raises ValueError."""
+    if Path(path).exists() and not Path(path).is_file():  # a named pipe or a device would block or never end
+        raise ValueError(f"{path} is not a readable actor export: not a regular file")
     try:
         with np.load(path, allow_pickle=False) as data:
             contents = {key: data[key] for key in data.files}

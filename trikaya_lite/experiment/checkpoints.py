@@ -12,6 +12,8 @@ Writes are atomic (temporary file, then ``os.replace``) and the JSON is written 
 the commit marker. A ``.pt`` without its JSON, or whose sha256 differs from the one recorded,
 is refused with a ValueError; so is a file that ``torch.load`` cannot read. A write that fails
 (disk full, permission) removes its temporary file and raises a ValueError naming the file.
+Both files are read only if they are regular files under a size cap (``JSON_LIMIT``, ``PT_LIMIT``): a named
+pipe or a link to ``/dev/zero`` in their place is refused by name instead of hanging.
 
 Agent checkpoints (Algorithm 4.1, lines 7, 14 and 16) hold the four networks and both Adam
 states; :func:`load_agent` rebuilds the agent from the JSON and checks the architecture.
@@ -19,8 +21,8 @@ states; :func:`load_agent` rebuilds the agent from the JSON and checks the archi
 from __future__ import annotations
 
 import hashlib
+import io
 import json
-import os
 import platform
 import sys
 import warnings
@@ -31,11 +33,14 @@ import torch
 
 from ..agents import DDPG
 from ..agents.sac import SAC
+from .folders import read_regular, write_atomic
 
 __all__ = ["save_checkpoint", "load_checkpoint", "save_agent", "load_agent", "load_agent_with_metadata",
            "checkpoint_exists", "metadata_digest", "package_versions", "sha256_of", "FORMAT_VERSION"]
 
 FORMAT_VERSION = 2  # 2: metadata_sha256 (docs/reliability.md); 1: the .pt hash only
+JSON_LIMIT = 256 * 1024 * 1024        # a checkpoint's metadata (a resume state's history included)
+PT_LIMIT = 4 * 1024 * 1024 * 1024     # its tensors (a resume state's replay buffer included)
 PACKAGES = ("trikaya-lite", "torch", "numpy", "gymnasium", "casadi", "pymunk", "mujoco")
 
 
@@ -62,20 +67,6 @@ def _paths(stem: str | Path) -> tuple[Path, Path]:
     return stem.with_name(stem.name + ".pt"), stem.with_name(stem.name + ".json")
 
 
-def _atomic_write(path: Path, write) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        with open(tmp, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except (OSError, RuntimeError) as error:  # torch.save reports a full disk as RuntimeError 'unexpected pos'
-        tmp.unlink(missing_ok=True)
-        reason = error.strerror if isinstance(error, OSError) and error.strerror else str(error).splitlines()[0]
-        raise ValueError(f"cannot write {path}: {reason} (disk full or not writable?)") from None
-
-
 def metadata_digest(meta: dict) -> str:
     """sha256 of a checkpoint's metadata as written (every key but ``metadata_sha256`` itself)."""
     body = {key: value for key, value in meta.items() if key != "metadata_sha256"}
@@ -90,13 +81,17 @@ def save_checkpoint(stem: str | Path, tensors: dict, metadata: dict) -> Path:
     """Write ``tensors`` to ``<stem>.pt`` and ``metadata`` (+ sha256, versions) to ``<stem>.json``."""
     pt, js = _paths(stem)
     pt.parent.mkdir(parents=True, exist_ok=True)
-    _atomic_write(pt, lambda f: torch.save(tensors, f))
+    def write(f):
+        buffer = io.BytesIO()
+        torch.save(tensors, buffer)  # in memory first: a full disk is then the write's ENOSPC, not 'unexpected pos'
+        f.write(buffer.getbuffer())
+    write_atomic(pt, b"", write)
     meta = {"format": FORMAT_VERSION, **metadata, "weights_file": pt.name, "sha256": sha256_of(pt),
             "versions": package_versions()}
     meta = json.loads(json.dumps(meta))  # the digest is of what a reader gets back (tuples become lists)
     meta["metadata_sha256"] = metadata_digest(meta)
     text = json.dumps(meta, indent=1, sort_keys=True)
-    _atomic_write(js, lambda f: f.write(text.encode()))
+    write_atomic(js, text)
     return js
 
 
@@ -110,7 +105,7 @@ def load_checkpoint(stem: str | Path, vouched: bool = False) -> tuple[dict, dict
     if not js.exists() or not pt.exists():
         raise ValueError(f"no complete checkpoint at {stem}: need both {pt.name} and {js.name}")
     try:
-        meta = json.loads(js.read_text())
+        meta = json.loads(read_regular(js, JSON_LIMIT, "checkpoint metadata"))
     except (json.JSONDecodeError, UnicodeDecodeError) as error:
         raise ValueError(f"checkpoint metadata {js} is corrupt: {error}") from None
     if not isinstance(meta, dict) or "sha256" not in meta:
@@ -122,12 +117,13 @@ def load_checkpoint(stem: str | Path, vouched: bool = False) -> tuple[dict, dict
     elif not vouched:
         warnings.warn(f"{js} is a format-1 checkpoint (written before metadata hashing): its .pt is verified, "
                       f"its metadata is not", stacklevel=2)
-    actual = sha256_of(pt)
+    weights = read_regular(pt, PT_LIMIT, "checkpoint")
+    actual = hashlib.sha256(weights).hexdigest()
     if actual != meta["sha256"]:
         raise ValueError(f"checkpoint {pt} is corrupt or was replaced: sha256 {actual[:16]}... does not match "
                          f"{meta['sha256'][:16]}... recorded in {js.name}")
     try:
-        tensors = torch.load(pt, map_location="cpu", weights_only=True)
+        tensors = torch.load(io.BytesIO(weights), map_location="cpu", weights_only=True)
     except Exception as error:  # noqa: BLE001 - any unpickling failure means a bad file
         raise ValueError(f"checkpoint {pt} cannot be read safely: {type(error).__name__}: {error}") from None
     return tensors, meta
@@ -157,8 +153,22 @@ def load_agent_with_metadata(stem: str | Path, agent: DDPG | SAC | None = None,
         raise ValueError(f"checkpoint {stem} holds no agent (kind {meta.get('kind')!r})")
     if agent is None:
         agent = (SAC if meta["agent"].get("algo") == "sac" else DDPG).from_spec(meta["agent"])
-    agent.load_state_dict(tensors["agent"])
+    try:
+        agent.load_state_dict(tensors["agent"])
+    except ValueError as error:  # another task or size: say which checkpoint holds what, and what was asked for
+        raise ValueError(f"checkpoint {_paths(stem)[0]} holds {_described(meta)}; the agent to load it into has "
+                         f"observation size {agent.obs_dim}, actor hidden {list(agent.actor.hidden)}, critic hidden "
+                         f"{list(agent.critic.hidden)} ({error})") from None
     return agent, meta
+
+
+def _described(meta: dict) -> str:
+    """What a checkpoint's metadata says its agent is: task, observation size and actor hidden sizes."""
+    run = meta.get("run") if isinstance(meta.get("run"), dict) else {}
+    spec = meta.get("agent") if isinstance(meta.get("agent"), dict) else {}
+    config = spec.get("config") if isinstance(spec.get("config"), dict) else {}
+    return (f"an agent of task {run.get('task', meta.get('task', 'unknown'))!r} (observation size "
+            f"{spec.get('obs_dim')}, actor hidden {config.get('hidden')})")
 
 
 def architecture(agent: DDPG | SAC) -> dict:

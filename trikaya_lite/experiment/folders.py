@@ -6,10 +6,20 @@ exclusive ``fcntl.flock`` on ``<folder>/.lock`` while a run, a pipeline or a swe
 second process on the same folder stops at once with a clear error instead of logging every
 epoch twice. The kernel drops the lock when the holder exits, however it exits (SIGKILL too), so
 a stale lock file never blocks a resume. On Windows (no ``fcntl``) folders are not locked.
+
+A folder's kind (a training run, a pipeline, a sweep) is recorded by the spec file each kind writes
+first (``run.json``, ``pipeline.json``, ``sweep.json``; a run that lost its ``run.json`` is still known by
+its log and checkpoints): :func:`check_kind` refuses output of another kind.
+
+:func:`read_regular` reads regular files only, up to a size cap (a named pipe, ``/dev/zero`` or a
+folder in place of a file is refused by name instead of hanging or filling the memory), and
+:func:`write_atomic` writes a file whole or not at all (temporary file, ``fsync``, ``os.replace``;
+a full disk leaves the old file, names the new one and removes the temporary file).
 """
 from __future__ import annotations
 
 import os
+import stat
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -18,9 +28,17 @@ try:
 except ImportError:  # Windows
     fcntl = None
 
-__all__ = ["LOCK_NAME", "FolderInUse", "checked_dir", "locked"]
+__all__ = ["KIND_FILES", "LOCK_NAME", "FolderInUse", "check_kind", "checked_dir", "folder_kinds", "locked",
+           "read_regular", "write_atomic"]
 
 LOCK_NAME = ".lock"
+# kind -> the spec file it writes first; a run is also known by its log and checkpoints (its run.json may be lost)
+KIND_FILES = {"run": "run.json", "pipeline": "pipeline.json", "sweep": "sweep.json"}
+RUN_TRACES = ("log.jsonl", "log.csv", "checkpoints")
+KIND_HINTS = {"pipeline": "a pipeline's training runs are its seed_N/<branch> folders (branches full, ticket, "
+                          "random_short)",
+              "sweep": "a sweep's pipelines are its cell folders",
+              "run": "give it a folder of its own"}
 
 
 class FolderInUse(ValueError):
@@ -70,3 +88,92 @@ def locked(folder, what: str = "folder"):
         yield path
     finally:
         os.close(fd)  # closing the descriptor releases the lock
+
+
+def folder_kinds(folder) -> dict[str, str]:
+    """{kind: the file that shows it} for every kind of output found in ``folder`` (empty for a new folder)."""
+    folder = Path(folder)
+    found = {kind: name for kind, name in KIND_FILES.items() if (folder / name).exists()}
+    if "run" not in found:
+        trace = next((name for name in RUN_TRACES if (folder / name).exists()), None)
+        if trace is not None:
+            found["run"] = trace
+    return found
+
+
+def check_kind(folder, kind: str, what: str = "--out") -> None:
+    """A ValueError naming the evidence if ``folder`` holds output of a kind other than ``kind``."""
+    if kind not in KIND_FILES:
+        raise ValueError(f"kind must be one of {sorted(KIND_FILES)}, got {kind!r}")
+    other = {k: name for k, name in folder_kinds(folder).items() if k != kind}
+    if other:
+        found, name = next(iter(other.items()))
+        raise ValueError(f"{what} {str(folder)!r} is a {found} folder (it holds {name}), not a {kind} folder; "
+                         f"write the {kind} elsewhere ({KIND_HINTS[found]})")
+
+
+def _file_type(mode: int) -> str:
+    for test, name in ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a named pipe"), (stat.S_ISCHR, "a character "
+                       "device"), (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def read_regular(path, limit: int, what: str = "file") -> bytes:
+    """The bytes of the regular file ``path`` (a symlink to one is fine), at most ``limit`` of them.
+
+    A named pipe, a device (``/dev/zero``), a socket or a folder is a ValueError naming it, before anything is
+    read (opening a pipe would block, reading ``/dev/zero`` would never end); so is a file over ``limit`` bytes.
+    A missing file raises FileNotFoundError, as ``open`` does.
+    """
+    path = Path(path)
+    mode = os.stat(path).st_mode
+
+    def refuse(mode):
+        raise ValueError(f"{what} {path} is {_file_type(mode)}, not a regular file; refusing to read it")
+    if not stat.S_ISREG(mode):
+        refuse(mode)
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))  # replaced by a pipe meanwhile: no blocking
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            refuse(info.st_mode)
+        chunks, size = [], 0
+        while size <= limit:
+            chunk = os.read(fd, min(1 << 20, limit + 1 - size))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+    finally:
+        os.close(fd)
+    if size > limit:
+        raise ValueError(f"{what} {path} is larger than {limit:,} bytes, the most allowed for it; refusing to read it")
+    return b"".join(chunks)
+
+
+def write_atomic(path, data: bytes | str, write=None) -> None:
+    """Write ``data`` (or call ``write(file)``) to ``path`` whole or not at all: temporary file, fsync, rename.
+
+    A failure (disk full, permission) removes the temporary file, leaves any older ``path`` as it was and raises
+    a ValueError naming ``path``.
+    """
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        with open(tmp, "wb") as f:
+            if write is not None:
+                write(f)
+            else:
+                f.write(data.encode() if isinstance(data, str) else data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except (OSError, RuntimeError) as error:  # torch.save reports a full disk as RuntimeError 'unexpected pos'
+        try:
+            tmp.unlink(missing_ok=True)
+        except OSError:
+            pass
+        reason = error.strerror if isinstance(error, OSError) and error.strerror else str(error).splitlines()[0]
+        raise ValueError(f"cannot write {path}: {reason} (disk full or not writable?)") from None

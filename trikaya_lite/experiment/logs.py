@@ -3,7 +3,8 @@
 Columns: the metrics of Algorithm 4.2 / Section 5.1.3 (J, R, C_avg, C_max, C_dq_max), counters
 and the last losses (all reproducible), then the machine columns listed in ``VOLATILE_COLUMNS``
 (wall time per epoch, CPU load, peak memory), which differ from run to run. Floats are written
-with ``repr`` so they read back bit-exactly.
+with ``repr`` so they read back bit-exactly. A row that cannot be written whole (a full disk) is taken back
+from both files, and the error names the file.
 """
 from __future__ import annotations
 
@@ -14,6 +15,8 @@ import time
 from pathlib import Path
 
 import psutil
+
+from .folders import read_regular, write_atomic
 
 try:
     import resource
@@ -28,6 +31,7 @@ COLUMNS = ("epoch", *METRIC_COLUMNS, "env_steps", "updates", "critic_loss", "act
 # SAC runs add the entropy metric E (Section 5.1.3, absent for DDPG) and the temperature alpha (Appendix A)
 SAC_COLUMNS = ("epoch", *METRIC_COLUMNS, "E", "env_steps", "updates", "critic_loss", "actor_loss", "alpha",
                "wall_time_s", "train_time_s", "eval_time_s", "cpu_percent", "system_cpu_percent", "peak_rss_mb")
+LOG_LIMIT = 256 * 1024 * 1024
 VOLATILE_COLUMNS = ("wall_time_s", "train_time_s", "eval_time_s", "cpu_percent", "system_cpu_percent",
                     "peak_rss_mb")
 
@@ -55,17 +59,26 @@ class EpochLog:
                            (self.jsonl_path, "".join(map(self._json_line, rows)))):
             if path.exists() and path.read_text() == text:
                 continue
-            tmp = path.with_name(path.name + ".tmp")
-            tmp.write_text(text)
-            os.replace(tmp, path)
+            write_atomic(path, text)
 
     def append(self, row: dict) -> None:
+        """Append ``row`` to both files; if either write fails, both are cut back to where they ended."""
         if not self.csv_path.exists():
             self.rewrite([])
-        with open(self.csv_path, "a") as f:
-            f.write(self._csv_line(row))
-        with open(self.jsonl_path, "a") as f:
-            f.write(self._json_line(row))
+        ends = {path: path.stat().st_size if path.exists() else 0 for path in (self.csv_path, self.jsonl_path)}
+        path = self.csv_path
+        try:
+            for path, line in ((self.csv_path, self._csv_line(row)), (self.jsonl_path, self._json_line(row))):
+                with open(path, "a") as f:
+                    f.write(line)
+                    f.flush()
+        except OSError as error:
+            for written, size in ends.items():
+                try:
+                    os.truncate(written, size)
+                except OSError:
+                    pass
+            raise ValueError(f"cannot write {path}: {error.strerror or error} (disk full or not writable?)") from None
 
     def _csv_header(self) -> str:
         return ",".join(self.columns) + "\n"
@@ -82,7 +95,8 @@ class EpochLog:
 def read_log(out: str | Path) -> list[dict]:
     """The rows of ``<out>/log.jsonl``."""
     path = Path(out) / "log.jsonl"
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    text = read_regular(path, LOG_LIMIT, "log").decode()
+    return [json.loads(line) for line in text.splitlines() if line.strip()]
 
 
 class ResourceMeter:

@@ -347,10 +347,11 @@ def run_pipeline(spec: PipelineSpec, out: str | Path, quiet: bool = False, locks
     """
     if lockstep:
         check_lockstep(spec)  # before anything is written
-    from .folders import checked_dir, locked
+    from .folders import check_kind, checked_dir, locked
     from .report import write_report
     out = checked_dir(out)
     with locked(out, "pipeline folder"):  # one writer per pipeline folder (and none while a sweep holds it)
+        check_kind(out, "pipeline")  # not into a training run or a sweep folder
         spec_file = out / "pipeline.json"
         if spec_file.exists() and json.loads(spec_file.read_text()) != spec.to_dict():
             raise ValueError(f"{out} holds a different pipeline; use another --out or remove it")
@@ -364,9 +365,8 @@ def run_pipeline(spec: PipelineSpec, out: str | Path, quiet: bool = False, locks
 
 
 def _write_json(path: Path, data) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=1, default=_jsonable))
-    tmp.replace(path)
+    from .folders import write_atomic
+    write_atomic(path, json.dumps(data, indent=1, default=_jsonable))  # whole or not at all; a failure names path
 
 
 def _jsonable(value):

@@ -14,7 +14,10 @@ epoch and writes the same log as an uninterrupted run (apart from the machine co
 If the newest resume state is unreadable (truncated, edited), the run resumes from the newest
 readable one and says so on stderr; with none readable it refuses, naming the files, rather than
 start again over a log that holds finished epochs. One process at a time may write to ``out``
-(:func:`~trikaya_lite.experiment.folders.locked`).
+(:func:`~trikaya_lite.experiment.folders.locked`). A run knows what it is: the resume state records the
+run's spec, and a command that asks for another run (another seed, learning rate, task) is refused,
+whether or not ``run.json`` is still there; ``run.json`` is written atomically after that check.
+A folder holding a pipeline or a sweep is refused as ``out``.
 
 ``algo='sac'`` runs the same loop with the SAC agent of Appendix A (:mod:`trikaya_lite.agents.sac`):
 its log adds the entropy metric E and the temperature alpha, and its run.json names ``algo``
@@ -50,7 +53,7 @@ from ..tasks import TASKS
 from ..tasks.vector import VectorManifoldEnv, supports_vector
 from .checkpoints import load_agent_with_metadata, load_checkpoint, save_agent, save_checkpoint
 from .evaluate import evaluate, rollout_vector
-from .folders import checked_dir, locked
+from .folders import check_kind, checked_dir, locked, read_regular, write_atomic
 from .logs import COLUMNS, SAC_COLUMNS, EpochLog, ResourceMeter
 from .presets import PRESETS, preset_config
 
@@ -58,6 +61,7 @@ __all__ = ["RunSpec", "TrainResult", "Trainer", "train", "latest_state", "resume
            "read_run_spec", "diverged", "REWIND_EPOCHS", "ALGORITHMS", "config_for"]
 
 REWIND_EPOCHS = (0, 1, 2)
+RUN_JSON_LIMIT = 16 * 1024 * 1024
 # algo -> (agent class, config class, log columns)
 ALGORITHMS = {"ddpg": (DDPG, DDPGConfig, COLUMNS), "sac": (SAC, SACConfig, SAC_COLUMNS)}
 
@@ -321,8 +325,12 @@ class Trainer:
                 old.with_suffix(".pt").unlink(missing_ok=True)
 
     def restore(self, stem: Path) -> int:
-        """Load a ``last_epoch_NNNN`` state; returns its epoch. The log files are rewritten to match."""
+        """Load a ``last_epoch_NNNN`` state; returns its epoch. The log files are rewritten to match.
+
+        The state must be one of this run's: the spec it records is checked against ``self.spec``.
+        """
         tensors, meta = load_checkpoint(stem)
+        _check_state_spec(stem, meta, self.spec)
         self.agent.load_state_dict(tensors["agent"])
         self.agent.replay.load_state_dict(tensors["replay"])
         torch.set_rng_state(tensors["torch_rng"])
@@ -343,17 +351,22 @@ class Trainer:
         """
         if self.out is None:
             return 0
-        _prepare_out(self.out, self.spec, overwrite)
+        check_kind(self.out, "run", "out")
+        missing_spec = _prepare_out(self.out, self.spec, overwrite)
         state = resume_point(self.out)
         if state is None:
             logged = self.log.jsonl_path.exists() and self.log.jsonl_path.read_text().strip()
             if logged:
                 raise ValueError(f"{self.log.jsonl_path} already holds epochs but {self.out / 'checkpoints'} has no "
                                  f"resume state to continue them; pass overwrite=True (--overwrite) to start afresh")
-            return 0
-        if not resume:
+            start = 0
+        elif not resume:
             raise ValueError(f"{self.out} already holds a run; pass resume=True or overwrite=True")
-        return self.restore(state) + 1
+        else:
+            start = self.restore(state) + 1   # refuses a state of another run
+        if missing_spec:
+            write_atomic(self.out / "run.json", json.dumps(self.spec.to_dict(), indent=1, sort_keys=True))
+        return start
 
 
 def _states(out: str | Path):
@@ -397,7 +410,7 @@ def read_run_spec(out: str | Path) -> dict:
     """The parsed ``<out>/run.json``; an unreadable one is a ValueError naming the file."""
     run_file = Path(out) / "run.json"
     try:
-        saved = json.loads(run_file.read_text())
+        saved = json.loads(read_regular(run_file, RUN_JSON_LIMIT, "run spec"))
     except FileNotFoundError:
         raise ValueError(f"{out} is not a training run: it has no run.json") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as error:
@@ -407,8 +420,11 @@ def read_run_spec(out: str | Path) -> dict:
     return saved
 
 
-def _prepare_out(out: Path, spec: RunSpec, overwrite: bool) -> None:
-    """Create ``out`` or check that it holds the same run; ``overwrite`` starts it afresh."""
+def _prepare_out(out: Path, spec: RunSpec, overwrite: bool) -> bool:
+    """Create ``out`` or check that its ``run.json`` holds the same run; ``overwrite`` starts it afresh.
+
+    True if ``run.json`` is missing: the caller writes it once the resume state (if any) is known to be this run's.
+    """
     run_file = out / "run.json"
     if overwrite and out.exists():
         for name in ("checkpoints", "log.csv", "log.jsonl", "run.json"):
@@ -423,9 +439,23 @@ def _prepare_out(out: Path, spec: RunSpec, overwrite: bool) -> None:
         if saved != spec.to_dict():
             raise ValueError(f"{out} holds a different run ({_differences(saved, spec.to_dict())}); "
                              f"use another out directory or overwrite=True (--overwrite)")
-        return
+        return False
     out.mkdir(parents=True, exist_ok=True)
-    run_file.write_text(json.dumps(spec.to_dict(), indent=1, sort_keys=True))
+    return True
+
+
+def _check_state_spec(stem: Path, meta: dict, spec: RunSpec) -> None:
+    """A ValueError naming the state file unless the resume state ``stem`` was written by the run ``spec``."""
+    saved = meta.get("run")
+    try:  # a state from before a config field existed compares with that field's default
+        saved = RunSpec.from_dict(saved).to_dict()
+    except (TypeError, ValueError, KeyError, AttributeError):
+        pass
+    wanted = spec.to_dict()
+    if saved != wanted:
+        what = _differences(saved, wanted) if isinstance(saved, dict) else f"no run spec: {saved!r}"
+        raise ValueError(f"{stem.parent.parent} holds a different run: its resume state {stem.name}.json records "
+                         f"{what}; use another out directory or overwrite=True (--overwrite)")
 
 
 def _differences(saved: dict, wanted: dict, prefix: str = "") -> str:

@@ -11,24 +11,31 @@ tensors with ``torch.load(weights_only=True)``::
     sweep = pretrained.load_sparsity_sweep("circular_track")   # {zeta: {branch: {seed: rows}}}
     csm = pretrained.load_csm_comparison("circular_track")     # {"on"|"off": {..., "logs": ...}}
 
+The manifest's sha256 covers every data file; an agent is loaded from the files its entry lists (the pair
+``<stem>.pt``, ``<stem>.json``, whose ``stem`` must agree), never from a path the manifest names elsewhere, and
+only from inside ``data/``. Every file is read only if it is a regular file under a size cap.
+
 Which agent is shipped: the ``best`` checkpoint (highest J at an evaluation epoch) of seed 0 of each
 branch, whatever its rank among the seeds; the logs of every seed are shipped beside it.
 """
 from __future__ import annotations
 
+import hashlib
 import json
 from functools import lru_cache
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 
 from ..experiment.analysis import BRANCHES
 from ..experiment.checkpoints import load_agent as _load_checkpoint_agent
-from ..experiment.checkpoints import sha256_of
+from ..experiment.folders import read_regular
 
 __all__ = ["DATA", "BRANCHES", "manifest", "tasks", "load_agent", "load_logs", "load_summary",
            "load_sparsity_sweep", "load_csm_comparison", "provenance_note", "verify"]
 
 DATA = Path(__file__).with_name("data")
 MANIFEST_KEYS = ("agents", "files")   # what loading needs: the entries and the sha256 of every file
+MANIFEST_LIMIT = 16 * 1024 * 1024     # bytes of manifest.json (a few hundred kB)
+FILE_LIMIT = 64 * 1024 * 1024         # bytes of one data file (docs/pretrained.md: 20 MB in all)
 
 
 @lru_cache(maxsize=1)
@@ -38,7 +45,7 @@ def manifest() -> dict:
     if not path.exists():
         raise ValueError(f"no pretrained data: {path} is missing (build it with python -m trikaya_lite.pretrained)")
     try:
-        data = json.loads(path.read_text())
+        data = json.loads(read_regular(path, MANIFEST_LIMIT, "pretrained manifest"))
     except (json.JSONDecodeError, UnicodeDecodeError) as error:
         raise ValueError(f"{path} is corrupt: {error}") from None
     missing = [key for key in MANIFEST_KEYS if not isinstance(data, dict) or not isinstance(data.get(key), dict)]
@@ -57,48 +64,89 @@ def _entry(task: str, branch: str) -> dict:
     agents = manifest()["agents"]
     if task not in agents:
         raise ValueError(f"no pretrained agents for task {task!r}; shipped: {sorted(agents)}")
-    if branch not in agents[task]:
+    if not isinstance(agents[task], dict) or branch not in agents[task]:
         raise ValueError(f"unknown branch {branch!r}; choose one of {list(BRANCHES)}")
-    return agents[task][branch]
+    entry = agents[task][branch]
+    if not isinstance(entry, dict):
+        raise ValueError(f"{DATA / 'manifest.json'}: the entry of {task}/{branch} is not a mapping: {entry!r}")
+    return entry
 
 
-def _checked(relative: str) -> Path:
-    """The data file ``relative``, after checking its sha256 against the manifest."""
-    path = DATA / relative
+def _inside(relative, what: str) -> Path:
+    """``DATA / relative`` for a relative path that stays inside ``data/``, else a ValueError naming it."""
+    if not isinstance(relative, str) or not relative:
+        raise ValueError(f"{DATA / 'manifest.json'}: {what} must be a file name inside data/, got {relative!r}")
+    parts = PurePosixPath(relative)
+    if parts.is_absolute() or ".." in parts.parts or "\\" in relative:
+        raise ValueError(f"{DATA / 'manifest.json'}: {what} {relative!r} lies outside {DATA}; refusing it")
+    return DATA / relative
+
+
+def _stem(task: str, branch: str, entry: dict) -> str:
+    """The agent's stem, derived from the hashed files its entry lists (``X.pt`` and ``X.json``)."""
+    where = f"{DATA / 'manifest.json'}: the entry of {task}/{branch}"
+    files = entry.get("files")
+    if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
+        raise ValueError(f"{where} must list its files as a list of names, got 'files': {files!r}")
+    stems = {f[:-len(suffix)] for f in files for suffix in (".pt", ".json") if f.endswith(suffix)}
+    if len(files) != 2 or len(stems) != 1:
+        raise ValueError(f"{where} must list exactly the pair X.pt, X.json of one checkpoint, got 'files': {files!r}")
+    stem = stems.pop()
+    if entry.get("stem", stem) != stem:
+        raise ValueError(f"{where} names the stem {entry['stem']!r}, but its hashed files are {files!r}; the "
+                         f"manifest was edited (rebuild it with python -m trikaya_lite.pretrained)")
+    _inside(stem, "an agent's stem")
+    return stem
+
+
+def _checked(relative: str) -> bytes:
+    """The bytes of the data file ``relative``, after checking its sha256 against the manifest."""
+    path = _inside(relative, "a data file")
     files = manifest()["files"]
     if relative not in files:
-        raise ValueError(f"{relative} is not listed in the manifest")
+        raise ValueError(f"{relative} is not listed in the manifest's files")
     if not path.exists():
         raise ValueError(f"pretrained file {path} is missing")
-    actual = sha256_of(path)
-    if actual != files[relative]["sha256"]:
+    data = read_regular(path, FILE_LIMIT, "pretrained file")
+    actual = hashlib.sha256(data).hexdigest()
+    expected = files[relative].get("sha256") if isinstance(files[relative], dict) else None
+    if actual != expected:
         raise ValueError(f"pretrained file {path} is corrupt or was replaced: sha256 {actual[:16]}... differs from "
-                         f"the manifest's {files[relative]['sha256'][:16]}...")
-    return path
+                         f"the manifest's {str(expected)[:16]}...")
+    return data
 
 
 def load_agent(task: str, branch: str):
     """The shipped agent (actor, critic and their targets) of ``task`` and ``branch``, hash-checked."""
     entry = _entry(task, branch)
+    stem = _stem(task, branch, entry)
     for relative in entry["files"]:
         _checked(relative)
     # vouched: the manifest's sha256 covers the .json too, so a format-1 file needs no metadata hash
-    return _load_checkpoint_agent(DATA / entry["stem"], vouched=True)
+    return _load_checkpoint_agent(DATA / stem, vouched=True)
 
 
 def _json(relative: str):
-    return json.loads(_checked(relative).read_text())
+    return json.loads(_checked(relative))
+
+
+def _task_json(task: str, name: str):
+    """``<task>/<name>`` of the data; an unknown task is a ValueError naming the shipped ones."""
+    shipped = sorted({f.split("/")[0] for f in manifest()["files"] if f.endswith(f"/{name}")})
+    if task not in shipped:
+        raise ValueError(f"unknown task {task!r} for pretrained {name}; choose one of {shipped}")
+    return _json(f"{task}/{name}")
 
 
 def load_logs(task: str) -> dict:
     """Learning logs of every seed: ``{branch: {seed: [row per epoch]}}`` (epoch 0 = untrained)."""
-    logs = _json(f"{task}/logs.json")
+    logs = _task_json(task, "logs.json")
     return {branch: {int(s): rows for s, rows in seeds.items()} for branch, seeds in logs.items()}
 
 
 def load_summary(task: str) -> dict:
     """The pipeline report of the task's sweep cell (Tables 5.6-5.12 columns, reference policies, dead units)."""
-    return _json(f"{task}/summary.json")
+    return _task_json(task, "summary.json")
 
 
 def load_sparsity_sweep(task: str) -> dict:
