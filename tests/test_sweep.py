@@ -140,20 +140,122 @@ def test_commit_records_each_finished_run_compactly_and_a_fresh_clone_resumes_fr
     tracked = _git(repo, "ls-tree", "-r", "--name-only", "HEAD").split()   # committed, not just staged
     seed_1 = [f for f in tracked if f.startswith(f"results/{CELL}/seed_1/")]
     assert f"results/{CELL}/seed_1/pruning.json" in seed_1
-    # the run's commit alone holds what complete_cells needs (the sweep's and the cell's specs)
-    in_run = _git(repo, "show", "--name-only", "--format=", "HEAD~2").split()
-    assert {"results/sweep.json", f"results/{CELL}/pipeline.json", f"results/{CELL}/seed_1/pruning.json"} <= set(in_run)
+    # the first run's commit alone holds what complete_cells needs (the sweep's and the cell's specs)
+    in_run = _git(repo, "show", "--name-only", "--format=", "HEAD~3").split()
+    assert {"results/sweep.json", f"results/{CELL}/pipeline.json", f"results/{CELL}/seed_0/pruning.json"} <= set(in_run)
+    assert f"results/{CELL}/seed_1/pruning.json" in _git(repo, "show", "--name-only", "--format=", "HEAD~2").split()
     assert {f"results/{CELL}/seed_1/{b}/log.jsonl" for b in ("full", "ticket", "random_short")} <= set(seed_1)
     assert not [f for f in tracked if "checkpoints" in f or f.endswith(".pt")]
     assert "untouched.txt" not in tracked and "untouched.txt" in _git(repo, "diff", "--cached", "--name-only")
-    # seed 0 was complete before, so it is not committed run by run (only its cell's report and the summary)
-    assert f"results/{CELL}/seed_0/pruning.json" not in tracked
+    # seed 0 was complete but not committed (issue 36 §2): it is committed too, before anything runs
+    assert f"results/{CELL}/seed_0/pruning.json" in tracked and subjects[3] == f"sweep results: {CELL} seed 0"
     # a fresh clone holds only the committed record, and finds seed 1 complete
     clone = tmp_path / "clone"
     _git(tmp_path, "clone", "-q", str(repo), str(clone))
     spec = load_sweep({**data, "out": str(clone / "results")}).cells()[CELL]
     assert run_is_complete(spec, clone / "results" / CELL, 1)
     assert not (clone / "results" / CELL / "seed_1" / "full" / "checkpoints").exists()
+
+
+def _repo(path: Path) -> Path:
+    path.mkdir()
+    _git(path, "init", "-q")
+    _git(path, "config", "user.name", "t")
+    _git(path, "config", "user.email", "t@t")
+    _git(path, "commit", "-q", "--allow-empty", "-m", "start")
+    return path
+
+
+def _killing_git(folder: Path, trigger: str) -> dict:
+    """An environment whose `git` SIGKILLs its caller (the sweep) when asked to commit a message ending in
+    ``trigger``: a real kill at the moment before that commit. Any other git command runs the real git."""
+    import os
+    import shutil
+    import sys
+    real = shutil.which("git")
+    folder.mkdir()
+    fake = folder / "git"
+    fake.write_text(f"""#!{sys.executable}
+import os, signal, sys
+if "commit" in sys.argv[1:2] and any(a.endswith({trigger!r}) for a in sys.argv):
+    os.kill(os.getppid(), signal.SIGKILL)
+    sys.exit(1)
+os.execv({real!r}, [{real!r}, *sys.argv[1:]])
+""")
+    fake.chmod(0o755)
+    return {**os.environ, "PATH": f"{folder}{os.pathsep}{os.environ['PATH']}", "OMP_NUM_THREADS": "1"}
+
+
+@pytest.mark.parametrize("trigger", [f"{CELL} seed 1", f"{CELL} report"])
+def test_a_sweep_killed_before_a_commit_has_that_record_committed_by_the_next_commit_run(tiny_sweep, tmp_path,
+                                                                                          trigger):
+    """Issue 36 §2: a run complete on disk but killed (SIGKILL, a real second process) just before its commit,
+    or before its cell report's commit, was never committed by a later --commit run."""
+    import shutil
+    import signal
+    import subprocess
+    import sys
+    path, sweep, _ = tiny_sweep
+    repo = _repo(tmp_path / "repo")
+    out = repo / "results"
+    # seed 1 cut before its Random Short branch: the killed invocation runs it, then dies at the commit
+    shutil.copytree(f"{sweep.out}/{CELL}/seed_1", out / CELL / "seed_1", ignore=shutil.ignore_patterns(".lock"))
+    shutil.rmtree(out / CELL / "seed_1" / "random_short")
+    sweep_file = tmp_path / "s.json"
+    sweep_file.write_text(json.dumps({**sweep.to_dict(), "seeds": [1], "out": str(out)}))
+    command = [sys.executable, "-m", "trikaya_lite", "sweep", str(sweep_file), "--commit", "--workers", "1", "--quiet"]
+    killed = subprocess.run(command, env=_killing_git(tmp_path / "bin", trigger), capture_output=True, text=True,
+                            timeout=600)
+    assert killed.returncode == -signal.SIGKILL, killed.stderr
+    spec = load_sweep(sweep_file).cells()[CELL]
+    assert run_is_complete(spec, out / CELL, 1)
+    record = f"results/{CELL}/seed_1/random_short/log.jsonl"
+    before = _git(repo, "ls-tree", "-r", "--name-only", "HEAD").split()
+    assert f"results/{CELL}/summary.json" not in before
+    again = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0, again.stderr
+    tracked = _git(repo, "ls-tree", "-r", "--name-only", "HEAD").split()
+    assert {record, f"results/{CELL}/seed_1/pruning.json", f"results/{CELL}/summary.json",
+            "results/sweep_summary.json"} <= set(tracked)
+    assert _git(repo, "status", "--porcelain", "--", "results/sweep.json", f"results/{CELL}/seed_1/pruning.json",
+                record, f"results/{CELL}/summary.json") == ""
+    subjects = _git(repo, "log", "--format=%s").splitlines()
+    assert len(subjects) == len(set(subjects))   # no record committed twice
+
+
+def test_a_stale_index_lock_fails_the_sweep_loudly_quiet_or_not_and_the_next_run_commits(tiny_sweep, tmp_path,
+                                                                                         capsys):
+    """Issue 36 §2: with a stale .git/index.lock every commit failed; --quiet said nothing and exited 0."""
+    import shutil
+    path, sweep, _ = tiny_sweep
+    repo = _repo(tmp_path / "repo")
+    out = repo / "results"
+    shutil.copytree(f"{sweep.out}/{CELL}", out / CELL, ignore=shutil.ignore_patterns(".lock"))
+    sweep_file = tmp_path / "s.json"
+    sweep_file.write_text(json.dumps({**sweep.to_dict(), "out": str(out)}))
+    (repo / ".git" / "index.lock").write_text("")
+    for quiet in (["--quiet"], []):
+        assert main(["sweep", str(sweep_file), "--commit", "--workers", "1", *quiet]) == 1
+        err = capsys.readouterr().err
+        assert "index.lock" in err and "commit(s) failed" in err and f"{CELL} seed 0" in err
+    assert _git(repo, "ls-tree", "-r", "--name-only", "HEAD").split() == []
+    (repo / ".git" / "index.lock").unlink()
+    assert main(["sweep", str(sweep_file), "--commit", "--workers", "1", "--quiet"]) == 0
+    tracked = _git(repo, "ls-tree", "-r", "--name-only", "HEAD").split()
+    for seed in (0, 1):
+        assert f"results/{CELL}/seed_{seed}/pruning.json" in tracked
+    assert f"results/{CELL}/summary.json" in tracked and "results/sweep_summary.md" in tracked
+
+
+def test_commit_outside_a_git_repository_is_refused_before_anything_runs(tmp_path, capsys):
+    """Issue 36 §2: outside a repository --commit said nothing (with --quiet) and exited 0."""
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps({**GOOD, "out": str(tmp_path / "out")}))
+    for quiet in (["--quiet"], []):
+        assert main(["sweep", str(path), "--commit", *quiet]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "is not inside a git repository" in err
+    assert not list((tmp_path / "out").glob("*/seed_*"))
 
 
 def test_a_failing_run_is_reported_and_the_others_still_count(tiny_sweep, tmp_path, monkeypatch, capsys):
@@ -293,6 +395,59 @@ def test_yaml_sweep_file(tmp_path):
     path.write_text("tasks: [circular_track\nseeds: 0")
     with pytest.raises(ValueError, match="not valid YAML"):
         load_sweep(path)
+
+
+@pytest.mark.parametrize("sparsities, first, second", [([0.9, 0.9000001], "0.9", "0.9000001"),
+                                                       ([0.3, 0.30000000000000004], "0.3", "0.30000000000000004"),
+                                                       ([None, 0.99], "None", "0.99")])
+def test_cells_that_would_share_a_folder_are_refused_naming_both(sparsities, first, second):
+    """Issue 36 §4: both made the folder ..._z0.9, so one requested cell silently disappeared."""
+    with pytest.raises(ValueError, match=rf"sparsity={first}, .* and .*sparsity={second}, .* would share the "
+                                         rf"folder 'circular_track_csm-on_z"):
+        load_sweep({**GOOD, "sparsities": sparsities})
+
+
+@pytest.mark.parametrize("name, text", [("s.yaml", "tasks: [circular_track]\nseeds: [0]\nout: o\nseeds: [1]\n"),
+                                        ("f.yaml", "{tasks: [circular_track], seeds: [0], out: o, seeds: [1]}"),
+                                        ("s.json", '{"tasks": ["circular_track"], "seeds": [0], "out": "o", '
+                                                   '"seeds": [1]}')])
+def test_a_key_given_twice_is_refused(tmp_path, name, text):
+    """Issue 36 §4: YAML (and JSON) kept the last `seeds:` without a word."""
+    pytest.importorskip("yaml")
+    (tmp_path / name).write_text(text)
+    with pytest.raises(ValueError, match="sweep key 'seeds' is given twice"):
+        load_sweep(tmp_path / name)
+
+
+def _bomb(levels: int = 9) -> str:
+    """A billion-laughs list: level k holds 9 aliases of level k - 1 (9 ** levels strings once expanded)."""
+    names = "abcdefghijklmnop"
+    parts = ["&a [" + ", ".join(["x"] * 9) + "]"]
+    parts += [f"&{names[k]} [" + ", ".join([f"*{names[k - 1]}"] * 9) + "]" for k in range(1, levels)]
+    return "[" + ", ".join(parts) + "]"
+
+
+@pytest.mark.parametrize("text", [f"bomb: {_bomb()}\n", f"tasks: {_bomb()}\nseeds: [0]\nout: o\n"])
+def test_a_yaml_alias_bomb_is_refused_by_size_at_once(tmp_path, text):
+    """Issue 36 §4 and §8: a billion-laughs file under `tasks` was a MemoryError after 27 s."""
+    import time
+    pytest.importorskip("yaml")
+    (tmp_path / "bomb.yaml").write_text(text)
+    t0 = time.perf_counter()
+    with pytest.raises(ValueError, match=r"bomb\.yaml: the sweep expands to more than 100,000 values"):
+        load_sweep(tmp_path / "bomb.yaml")
+    assert time.perf_counter() - t0 < 5.0
+
+
+def test_a_sweep_file_that_is_a_folder_or_a_pipe_is_named(tmp_path):
+    """Issue 36 §9: a folder "does not exist"; a named pipe would hang the read."""
+    import os
+    (tmp_path / "d.yaml").mkdir()
+    with pytest.raises(ValueError, match=r"d\.yaml' is a folder; name the \.yaml or \.json file of the sweep"):
+        load_sweep(tmp_path / "d.yaml")
+    os.mkfifo(tmp_path / "p.json")
+    with pytest.raises(ValueError, match=r"p\.json is a named pipe, not a regular file"):
+        load_sweep(tmp_path / "p.json")
 
 
 def test_cli_sweep_errors_are_one_line(tmp_path, capsys):

@@ -225,7 +225,11 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     runs = summary["runs"]
     print(f"sweep: {runs['ran']} run(s) done, {runs['skipped']} already complete, {runs['failed']} failed; "
           f"summary: {sweep.out}/sweep_summary.md")
-    return 1 if runs["failed"] else 0
+    unsaved = summary.get("commit_failed")
+    if unsaved:
+        print(f"trikaya sweep: error: {len(unsaved)} commit(s) failed, first {unsaved[0]}; the records are complete "
+              f"on disk, and the next `sweep --commit` commits them", file=sys.stderr)
+    return 1 if runs["failed"] or unsaved else 0
 
 
 # ---------------------------------------------------------------------- export

@@ -21,6 +21,15 @@ With the key ``lockstep: true`` a job is a whole cell instead: its incomplete se
 :func:`~trikaya_lite.experiment.pipeline.run_lockstep` together (DDPG with the numpy update), into the same
 folders.
 
+Cell folder names are unique by construction: a grid whose cells would share a folder (``sparsities:
+[0.9, 0.9000001]``, or ``null`` beside the task's Table 5.1 value) is refused, naming both. A sweep file is
+read only if it is a regular file of at most ``MAX_FILE_BYTES``; a key given twice is refused, and so is a
+file that expands (YAML aliases) to more than ``MAX_VALUES`` values.
+
+With ``commit``, every complete run's record that git does not hold yet is committed, whatever stopped
+an earlier invocation (a kill before its commit, a stale ``.git/index.lock``); a commit that fails is
+reported on stderr, quiet or not, and makes ``summary['commit_failed']`` (the command exits 1).
+
 The aggregate, ``<out>/sweep_summary.json`` and ``<out>/sweep_summary.md``, gives per cell and
 branch the final J over seeds (median, IQR, IQM, bootstrap 95 % CI of the mean; see
 :mod:`~trikaya_lite.experiment.stats`) and the probability that the Ticket beats Random Short.
@@ -29,6 +38,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import time
 import traceback
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -37,7 +47,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from . import stats
-from .folders import checked_dir, locked
+from .folders import check_kind, checked_dir, locked, read_regular, write_atomic
 from .analysis import BRANCH_LABELS, BRANCHES
 from .logs import read_log
 from .pipeline import PipelineSpec, _write_json, check_lockstep, run_lockstep, run_seed
@@ -49,6 +59,8 @@ SWEEP_KEYS = {"preset": str, "tasks": list, "seeds": list, "sparsities": list, "
               "out": str, "method": str, "n_boot": int, "cell_reports": bool, "overrides": dict, "algorithm": list,
               "prune_critic": bool, "lockstep": bool}
 REQUIRED_KEYS = ("tasks", "seeds", "out")
+MAX_FILE_BYTES = 1024 * 1024   # a sweep file is a few hundred bytes
+MAX_VALUES = 100_000            # values in a sweep once YAML aliases are expanded (an alias bomb has billions)
 PIPELINE_SETS = {"hidden"}   # DDPGConfig fields the pipeline passes itself, so not allowed in 'overrides'
 
 
@@ -124,7 +136,7 @@ class SweepSpec:
 
     def cells(self) -> dict[str, PipelineSpec]:
         """Cell folder name -> the cell's PipelineSpec (all seeds), in grid order."""
-        cells = {}
+        cells, made_by = {}, {}
         for task in self.tasks:
             for csm in self.csm:
                 for zeta in self.sparsities:
@@ -139,7 +151,13 @@ class SweepSpec:
                         except ValueError as error:
                             raise ValueError(f"sweep cell (task={task!r}, csm={csm}, sparsity={zeta}, "
                                              f"algorithm={algo!r}): {error}") from None
-                        cells[cell_name(spec)] = spec
+                        name = cell_name(spec)
+                        if name in made_by:
+                            raise ValueError(f"sweep cells {made_by[name]} and {_cell_label(task, csm, zeta, algo)} "
+                                             f"would share the folder {name!r}: sparsities must differ in their "
+                                             f"first 6 significant digits (and null stands for the task's "
+                                             f"default, {spec.sparsity:g} here)")
+                        cells[name], made_by[name] = spec, _cell_label(task, csm, zeta, algo)
         return cells
 
     def to_dict(self) -> dict:
@@ -147,6 +165,10 @@ class SweepSpec:
         if not self.lockstep:  # a sweep.json without lockstep stays as it was before the key existed
             del d["lockstep"]
         return d
+
+
+def _cell_label(task: str, csm: bool, zeta, algo: str) -> str:
+    return f"(task={task!r}, csm={csm}, sparsity={zeta!r}, algorithm={algo!r})"
 
 
 def cell_name(spec: PipelineSpec) -> str:
@@ -160,6 +182,55 @@ def cell_name(spec: PipelineSpec) -> str:
     return f"{name}_critic-pruned" if spec.prune_critic else name
 
 
+def _unique_keys(pairs: list, where: str) -> dict:
+    """A JSON object's pairs as a dict; a key given twice is a ValueError (json keeps the last silently)."""
+    seen = {}
+    for key, value in pairs:
+        if key in seen:
+            raise ValueError(f"{where}: sweep key {key!r} is given twice; give each key once")
+        seen[key] = value
+    return seen
+
+
+def _yaml_load(yaml, text: str, where: str):
+    """``yaml.safe_load`` refusing a mapping key given twice (PyYAML keeps the last silently)."""
+    class UniqueKeyLoader(yaml.SafeLoader):
+        def construct_mapping(self, node, deep=False):
+            seen = {}
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue
+                key, line = self.construct_object(key_node, deep=deep), key_node.start_mark.line + 1
+                try:
+                    if key in seen:
+                        raise ValueError(f"{where}: sweep key {key!r} is given twice (lines {seen[key]} and "
+                                         f"{line}); give each key once")
+                    seen[key] = line
+                except TypeError:  # an unhashable key: SafeLoader names it
+                    continue
+            return super().construct_mapping(node, deep)
+    return yaml.load(text, Loader=UniqueKeyLoader)
+
+
+def _check_size(data, where: str) -> None:
+    """A ValueError if ``data`` holds more than ``MAX_VALUES`` values, shared ones (YAML aliases) counted each time.
+
+    The walk stops at the limit, so an alias bomb is refused in milliseconds, before anything expands it.
+    """
+    count, stack = 0, [data]
+    while stack:
+        item = stack.pop()
+        count += 1
+        if count > MAX_VALUES:
+            raise ValueError(f"{where}: the sweep expands to more than {MAX_VALUES:,} values (YAML aliases "
+                             f"repeated?); a sweep names a few dozen")
+        if isinstance(item, dict):
+            stack.extend(item.keys())
+            stack.extend(item.values())
+        elif isinstance(item, (list, tuple)):
+            stack.extend(item)
+
+
 def _parse(text: str, path: Path) -> object:
     if path.suffix.lower() in (".yaml", ".yml"):
         try:
@@ -167,30 +238,45 @@ def _parse(text: str, path: Path) -> object:
         except ImportError:
             raise ValueError(f"{path}: reading YAML needs PyYAML; install it or write the sweep as JSON") from None
         try:
-            return yaml.safe_load(text)
+            return _yaml_load(yaml, text, str(path))
         except yaml.YAMLError as error:
             raise ValueError(f"{path}: not valid YAML: {error}") from None
     try:
-        return json.loads(text)
+        return json.loads(text, object_pairs_hook=lambda pairs: _unique_keys(pairs, str(path)))
     except json.JSONDecodeError as error:
         raise ValueError(f"{path}: not valid JSON: {error}") from None
+
+
+def _read_sweep_file(path: Path) -> str:
+    """The text of a sweep file: a regular file of at most ``MAX_FILE_BYTES``, else a ValueError naming it."""
+    if path.is_dir():
+        raise ValueError(f"sweep file {str(path)!r} is a folder; name the .yaml or .json file of the sweep")
+    try:
+        data = read_regular(path, MAX_FILE_BYTES, "sweep file")
+    except FileNotFoundError:
+        raise ValueError(f"sweep file {str(path)!r} does not exist") from None
+    except OSError as error:
+        raise ValueError(f"cannot read sweep file {str(path)!r}: {error.strerror or error}") from None
+    try:
+        return data.decode()
+    except UnicodeDecodeError as error:
+        raise ValueError(f"sweep file {str(path)!r} is not text: {error}") from None
 
 
 def load_sweep(source: str | Path | dict) -> SweepSpec:
     """A :class:`SweepSpec` from a ``.yaml``/``.yml`` (needs PyYAML) or ``.json`` file, or a dict.
 
-    Unknown keys, missing keys and values of the wrong type raise ValueError naming the key.
+    Unknown keys, keys given twice, missing keys and values of the wrong type raise ValueError naming the key.
     """
     if isinstance(source, dict):
         data, where = dict(source), "sweep"
     else:
         path = Path(source)
-        if not path.is_file():
-            raise ValueError(f"sweep file {str(path)!r} does not exist")
-        data, where = _parse(path.read_text(), path), str(path)
+        data, where = _parse(_read_sweep_file(path), path), str(path)
+    _check_size(data, where)
     if not isinstance(data, dict):
         raise ValueError(f"{where}: a sweep must be a mapping of keys {sorted(SWEEP_KEYS)}, got {type(data).__name__}")
-    unknown = sorted(set(data) - set(SWEEP_KEYS))
+    unknown = sorted(set(map(str, data)) - set(SWEEP_KEYS))
     if unknown:
         raise ValueError(f"{where}: unknown sweep key {unknown[0]!r}; allowed keys are {sorted(SWEEP_KEYS)}")
     missing = [k for k in REQUIRED_KEYS if k not in data]
@@ -217,7 +303,7 @@ def run_is_complete(spec: PipelineSpec, cell_dir: Path, seed: int) -> bool:
     for branch in BRANCHES:
         try:
             rows = read_log(seed_dir / branch)
-        except (FileNotFoundError, json.JSONDecodeError):
+        except (FileNotFoundError, ValueError):  # unreadable, corrupt, not a regular file
             return False
         if not rows or rows[-1]["epoch"] < last:
             return False
@@ -256,28 +342,66 @@ def commit_paths(out: Path, name: str | None = None, seed: int | None = None) ->
     return [path for folder, patterns in where for pattern in patterns for path in sorted(folder.glob(pattern))]
 
 
-def git_commit(paths: list[Path], message: str, log) -> None:
-    """``git add`` and ``git commit`` exactly ``paths`` (other staged work is left alone); a failure is logged.
-
-    A sweep longer than a session commits each finished run, so that a later session on a fresh machine
-    resumes from the committed runs (docs/sweeps.md, *Committing as it goes*).
-    """
+def _git(args: list[str], where: Path):
     import subprocess
+    return subprocess.run(["git", *args], cwd=where, capture_output=True, text=True)
+
+
+def git_repository(out: str | Path) -> Path:
+    """The top folder of the git repository that holds (or will hold) ``out``; a ValueError if there is none."""
+    out = Path(out).absolute()
+    where = next(p for p in (out, *out.parents) if p.is_dir())
+    try:
+        found = _git(["rev-parse", "--show-toplevel"], where)
+    except OSError as error:
+        raise ValueError(f"--commit needs git, which cannot be run: {error.strerror or error}") from None
+    if found.returncode != 0:
+        raise ValueError(f"--commit: sweep key 'out' {str(out)!r} is not inside a git repository "
+                         f"({found.stderr.strip() or 'git rev-parse failed'}); run `git init` above it or leave "
+                         f"out --commit")
+    return Path(found.stdout.strip())
+
+
+def git_commit(paths: list[Path], message: str, log) -> str | None:
+    """``git add`` and ``git commit`` exactly ``paths`` (other staged work is left alone).
+
+    Returns None when they are committed (now, or already as they are), else git's reason: the caller
+    reports it, quiet or not. A sweep longer than a session commits each finished run, so that a later
+    session on a fresh machine resumes from the committed runs (docs/sweeps.md, *Committing as it goes*).
+    """
     if not paths:
-        return
+        return None
     where = paths[0].resolve().parent
     names = [str(p.resolve()) for p in paths]
     try:
-        subprocess.run(["git", "add", "--", *names], cwd=where, check=True, capture_output=True, text=True)
-        changed = subprocess.run(["git", "diff", "--cached", "--quiet", "--", *names], cwd=where)
-        if changed.returncode == 0:
-            return  # already committed as it is
-        subprocess.run(["git", "commit", "--quiet", "-m", message, "--", *names], cwd=where, check=True,
-                       capture_output=True, text=True)
-        log(f"committed: {message}")
-    except (OSError, subprocess.CalledProcessError) as error:
-        detail = getattr(error, "stderr", "") or error
-        log(f"could not commit {message!r}: {str(detail).strip()}")
+        added = _git(["add", "--", *names], where)
+        if added.returncode != 0:
+            return added.stderr.strip() or f"git add exited with status {added.returncode}"
+        if _git(["diff", "--cached", "--quiet", "--", *names], where).returncode == 0:
+            return None  # already committed as it is
+        done = _git(["commit", "--quiet", "-m", message, "--", *names], where)
+        if done.returncode != 0:
+            return (done.stderr.strip() or done.stdout.strip()
+                    or f"git commit exited with status {done.returncode}")
+    except OSError as error:
+        return f"git cannot be run: {error.strerror or error}"
+    log(f"committed: {message}")
+    return None
+
+
+class _Records:
+    """Commits records as :func:`run_sweep` asks, and remembers each commit that failed."""
+
+    def __init__(self, enabled: bool, log):
+        self.enabled, self.log, self.failures = enabled, log, []
+
+    def commit(self, paths: list[Path], message: str) -> None:
+        if not self.enabled:
+            return
+        error = git_commit(paths, message, self.log)
+        if error:
+            self.failures.append(f"{message}: {error}")
+            print(f"sweep: could not commit {message!r}: {error}", file=sys.stderr, flush=True)
 
 
 def _exit_with_parent(parent_pid: int, period_s: float = 1.0) -> None:
@@ -329,6 +453,7 @@ def _job_failed(failures: dict, name: str, seed: int | list[int], message: str) 
 def _prepare_cell(spec: PipelineSpec, cell_dir: Path) -> None:
     """Write the cell's ``pipeline.json``; refuse a folder holding a different pipeline (seeds may grow)."""
     cell_dir.mkdir(parents=True, exist_ok=True)
+    check_kind(cell_dir, "pipeline", "sweep cell")
     spec_file = cell_dir / "pipeline.json"
     wanted = spec.to_dict()
     if spec_file.exists():
@@ -376,7 +501,10 @@ def run_sweep(sweep: SweepSpec, workers: int | None = None, ray: str | None = No
     ``workers=1`` runs them in this process. A run that raises is reported
     in ``summary['failed']`` and left for the next invocation to resume; the others still finish.
     With ``commit``, each finished run's compact record (:func:`commit_paths`) is committed to the git
-    repository holding ``out`` as it completes, and the cell reports and summary at the end.
+    repository holding ``out`` as it completes, every complete run's record not yet committed (by an earlier,
+    stopped invocation) before anything runs, and the cell reports and summary at the end; a commit that
+    fails is printed on stderr and listed in ``summary['commit_failed']``. An ``out`` outside a git
+    repository is refused before anything runs.
     A cell report covers the cell's complete seeds (it is rewritten as more complete). ``report_only``
     runs nothing: it only brings the reports and the summary up to date, e.g. after a stopped sweep.
     """
@@ -386,9 +514,12 @@ def run_sweep(sweep: SweepSpec, workers: int | None = None, ray: str | None = No
         _import_ray()
     log = (lambda message: None) if quiet else (lambda message: print(f"sweep: {message}", flush=True))
     out = checked_dir(sweep.out, "sweep key 'out'")
+    if commit:
+        git_repository(out)
     with ExitStack() as stack:
         # one sweep per folder, and no `pipeline` command on its cells meanwhile (the workers' runs lock their own)
         stack.enter_context(locked(out, "sweep folder"))
+        check_kind(out, "sweep", "sweep key 'out'")
         cells = sweep.cells()
         for name in cells:
             stack.enter_context(locked(checked_dir(out / name, "sweep cell"), "sweep cell"))
@@ -398,9 +529,11 @@ def run_sweep(sweep: SweepSpec, workers: int | None = None, ray: str | None = No
 def _run_locked(sweep: SweepSpec, out: Path, cells: dict, workers: int | None, ray: str | None, log,
                 commit: bool = False, report_only: bool = False) -> dict:
     """:func:`run_sweep` once the sweep folder and its cells are locked."""
+    records = _Records(commit, log)
+
     def done(name: str, seed: int) -> None:
         if commit and run_is_complete(cells[name], out / name, seed):
-            git_commit(commit_paths(out, name, seed), f"sweep {out.name}: {name} seed {seed}", log)
+            records.commit(commit_paths(out, name, seed), f"sweep {out.name}: {name} seed {seed}")
 
     jobs, skipped = [], []
     for name, spec in cells.items():
@@ -416,6 +549,8 @@ def _run_locked(sweep: SweepSpec, out: Path, cells: dict, workers: int | None, r
             by_cell.setdefault(name, (name, spec, cell_dir, []))[3].append(seed)
         jobs = list(by_cell.values())
     _write_json(out / "sweep.json", sweep.to_dict())
+    for name, spec, _, seed in skipped:  # complete records that a stopped invocation may have left uncommitted
+        done(name, seed)
     log(f"{len(cells)} cell(s) x {len(sweep.seeds)} seed(s): {len(skipped)} complete, {runs} to run"
         + (f" in {len(jobs)} lockstep job(s)" if sweep.lockstep else "")
         + (" (report only: none runs)" if report_only and jobs else ""))
@@ -461,7 +596,7 @@ def _run_locked(sweep: SweepSpec, out: Path, cells: dict, workers: int | None, r
     summary = aggregate(sweep, failures)
     summary["runs"] = {"skipped": len(skipped), "ran": runs - len(failures), "failed": len(failures)}
     _write_json(out / "sweep_summary.json", summary)
-    (out / "sweep_summary.md").write_text(markdown(summary))
+    write_atomic(out / "sweep_summary.md", markdown(summary))
     if sweep.cell_reports:
         from .report import write_report
         for name, spec in cells.items():
@@ -472,10 +607,11 @@ def _run_locked(sweep: SweepSpec, out: Path, cells: dict, workers: int | None, r
                 except ValueError as error:  # e.g. no seed's checkpoints here: the other cells' reports still come
                     log(f"report of {name} not written: {error}")
                     continue
-                if commit:
-                    git_commit(commit_paths(out, name), f"sweep {out.name}: {name} report", log)
+            if done_seeds and (out / name / "summary.json").exists():  # rewritten now, or left uncommitted before
+                records.commit(commit_paths(out, name), f"sweep {out.name}: {name} report")
+    records.commit(commit_paths(out), f"sweep {out.name}: summary")
     if commit:
-        git_commit(commit_paths(out), f"sweep {out.name}: summary", log)
+        summary["commit_failed"] = records.failures
     return summary
 
 
