@@ -183,8 +183,11 @@ def test_sigkill_mid_run_and_the_same_command_resumes_with_an_identical_log(tmp_
     command = [sys.executable, "-m", "trikaya_lite", "train", *budget, "--out", str(out)]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     proc = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    marker, deadline = out / "checkpoints" / "last_epoch_0001.json", time.time() + 120
-    while not marker.exists() and proc.poll() is None and time.time() < deadline:
+    log, deadline = out / "log.jsonl", time.time() + 120
+
+    def epoch_1_logged():  # its resume state and its log row are written (the row last)
+        return log.exists() and len(log.read_text().splitlines()) >= 2
+    while not epoch_1_logged() and proc.poll() is None and time.time() < deadline:
         time.sleep(0.01)
     time.sleep(0.3)  # into epoch 2's training steps
     proc.send_signal(signal.SIGKILL)

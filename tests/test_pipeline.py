@@ -263,7 +263,8 @@ def test_a_lockstep_sweep_runs_a_cell_as_one_job_and_commits_each_seed(lockstep_
                         lambda spec, cell_dir, seeds, quiet: (jobs.append(list(seeds)),
                                                               run_lockstep(spec, cell_dir, seeds, quiet)))
     monkeypatch.setattr(sweep_module, "run_seed", lambda *args, **kwargs: pytest.fail("a per-seed job ran"))
-    monkeypatch.setattr(sweep_module, "git_commit", lambda paths, message, log: commits.append(message))
+    from trikaya_lite.experiment import sweep_records
+    monkeypatch.setattr(sweep_records, "git_commit", lambda paths, message, log: commits.append(message))
     monkeypatch.setattr(sweep_module, "git_repository", lambda out: out)   # tmp_path is no git repository
     sweep = sweep_module.load_sweep({"preset": "test", "tasks": ["circular_track"], "seeds": [0, 1],
                                      "overrides": dict(LOCKSTEP_SPEC.overrides), "out": str(out),
