@@ -18,6 +18,21 @@ from typing import Callable, Iterable
 
 import numpy as np
 
+# The reference arithmetic of every comparison, bound when this module is executed (before any notebook code
+# when ``grade`` runs it, :func:`trikaya_lite.course.grade.fresh_checks`): a notebook that rebinds
+# ``np.allclose``, ``np.isclose`` or ``np.abs`` afterwards does not change what the checkers compare.
+_asarray, _absolute, _isfinite, _argwhere = np.asarray, np.absolute, np.isfinite, np.argwhere
+_array, _squeeze, _float = np.array, np.squeeze, float
+
+
+def _isclose(got: np.ndarray, expected: np.ndarray, atol: float, rtol: float) -> np.ndarray:
+    """Entry-wise |got - expected| <= atol + rtol |expected| (numpy's ``isclose`` rule, NaN never close)."""
+    return _absolute(got - expected) <= atol + rtol * _absolute(expected)
+
+
+def _allclose(got: np.ndarray, expected: np.ndarray, atol: float, rtol: float) -> bool:
+    return bool(_isclose(got, expected, atol, rtol).all())
+
 
 CHECKERS: dict[str, Callable] = {}
 """Every checker by name, with its ``title`` (used by the grade table and the tests)."""
@@ -83,7 +98,7 @@ def _call(student, name: str, args: dict):
     """Call the student's function positionally; turn every failure into a readable AssertionError."""
     last_failure.clear()
     last_failure.update(function=name, args=args)
-    copies = [np.array(v, copy=True) if isinstance(v, np.ndarray) else v.detach().clone() if _is_tensor(v) else v
+    copies = [_array(v, copy=True) if isinstance(v, np.ndarray) else v.detach().clone() if _is_tensor(v) else v
               for v in args.values()]
     try:
         return student(*copies)
@@ -98,7 +113,7 @@ def _as_array(value, call: str) -> np.ndarray:
     if _is_tensor(value):
         value = value.detach().cpu().numpy()
     try:
-        array = np.array(value, dtype=float)  # also takes casadi.DM, lists and numpy scalars
+        array = _array(value, dtype=_float)  # also takes casadi.DM, lists and numpy scalars
     except (TypeError, ValueError):
         raise AssertionError(f"{call} returned {type(value).__name__} {value!r}, "
                              f"which is not an array of numbers") from None
@@ -113,8 +128,8 @@ def _expect(call: str, got, expected: np.ndarray, *, atol: float = 1e-8, rtol: f
     exactly the expected shape, so a transposed Jacobian is never accepted.
     """
     got = _as_array(got, call)
-    expected = np.asarray(expected, dtype=float)
-    if vector and got.size == expected.size and got.ndim != expected.ndim and np.squeeze(got).ndim <= 1:
+    expected = _asarray(expected, dtype=_float)
+    if vector and got.size == expected.size and got.ndim != expected.ndim and _squeeze(got).ndim <= 1:
         got = got.reshape(expected.shape)
     if got.shape != expected.shape:
         message = f"{call}\n  expected an array of shape {expected.shape}, got shape {got.shape}: {_fmt(got)}"
@@ -124,21 +139,21 @@ def _expect(call: str, got, expected: np.ndarray, *, atol: float = 1e-8, rtol: f
         else:
             message += _first_hint(hints, got)
         raise AssertionError(message)
-    if not np.isfinite(got).all():
+    if not _isfinite(got).all():
         raise AssertionError(f"{call}\n  expected {_fmt(expected)}\n  got      {_fmt(got)} (not finite)")
-    if not np.allclose(got, expected, atol=atol, rtol=rtol):
+    if not _allclose(got, expected, atol, rtol):
         raise AssertionError(f"{call}\n  expected {_fmt(expected)}\n  got      {_fmt(got)}"
                              + _difference(got, expected, atol, rtol) + _first_hint(hints, got))
 
 
 def _difference(got: np.ndarray, expected: np.ndarray, atol: float, rtol: float) -> str:
     """A line saying which entries differ and by how much (useful when no hint recognises the mistake)."""
-    wrong = ~np.isclose(got, expected, atol=atol, rtol=rtol)
-    gap = float(np.abs(got - expected).max())
+    wrong = ~_isclose(got, expected, atol, rtol)
+    gap = float(_absolute(got - expected).max())
     if expected.ndim == 0 or expected.size == 1:
         return f"\n  differs by {gap:.3g}"
     where = [str(tuple(int(i) for i in index)) if expected.ndim > 1 else str(int(index[0]))
-             for index in np.argwhere(wrong)[:4]]
+             for index in _argwhere(wrong)[:4]]
     more = ", ..." if wrong.sum() > 4 else ""
     return f"\n  differs at {int(wrong.sum())} of {wrong.size} entries ({', '.join(where)}{more}), by up to {gap:.3g}"
 
@@ -155,8 +170,8 @@ def _first_hint(hints: Iterable[Hint], got: np.ndarray) -> str:
 
 
 def _close(a, b, atol=1e-8, rtol=1e-6) -> bool:
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    return a.shape == b.shape and np.allclose(a, b, atol=atol, rtol=rtol)
+    a, b = _asarray(a, _float), _asarray(b, _float)
+    return a.shape == b.shape and _allclose(a, b, atol, rtol)
 
 
 

@@ -84,7 +84,7 @@ def check_soft_update(soft_update) -> int:
         call = _describe("soft_update", args)
         _call(soft_update, "soft_update", args)
         for name, parameter in source.named_parameters():
-            if not np.array_equal(_numpy(parameter), source_before[name]):
+            if not _close(_numpy(parameter), source_before[name], atol=0.0, rtol=0.0):
                 raise AssertionError(f"{call}\n  expected the source (online) network to stay as it was, got a "
                                      f"changed source.{name}\n  hint: only the target moves; the online network "
                                      f"is trained by its optimiser.")

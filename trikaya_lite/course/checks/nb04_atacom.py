@@ -84,7 +84,7 @@ def check_null_space(null_space) -> int:
                                  "\n  hint: the null space is spanned by the right-singular vectors whose singular "
                                  "values are zero: the rows of V^T after the first rank(J_c).")
         gram = got.T @ got
-        if not np.allclose(gram, np.eye(k), atol=1e-8):
+        if not _close(gram, np.eye(k), atol=1e-8, rtol=0.0):
             raise AssertionError(f"{call}\n  expected orthonormal columns, N^T N = I, got N^T N =\n{_fmt(gram)}")
     return len(matrices)
 
