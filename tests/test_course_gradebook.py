@@ -106,6 +106,8 @@ def test_a_crash_a_hang_a_corrupt_file_and_a_missing_notebook_are_rows(graded_cl
     assert [r["result"] for r in finn] == ["not run"] * 3 and "kernel died" in finn[0]["reason"]
     gia = [row for row in rows if row["student"] == "gia"]
     assert [r["result"] for r in gia] == ["passed", "timed out", "not run"], gia
+    assert gia[1]["reason"] == f"the notebook's {TIMEOUT} s (--timeout) ran out while this cell ran"
+    assert gia[2]["reason"] == "not reached: grading stopped at cell 4 (timed out)"
     hal = [row for row in rows if row["student"] == "hal"]
     assert [r["result"] for r in hal] == ["unreadable"] * 3 and "is not a readable notebook" in hal[0]["reason"]
     lea = [row for row in rows if row["student"] == "lea"]

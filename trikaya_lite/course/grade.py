@@ -343,6 +343,10 @@ def grade(notebook, timeout: float | None = None, test_mode: bool = True, assign
         outcome, error = (cell["outcome"], cell["error"]) if cell else ("not run", "")
         if outcome == "skipped":
             outcome = "not run"
+        elif outcome == "timed out":   # nbval's KeyboardInterrupt says nothing to a student
+            error = f"the notebook's {timeout:g} s (--timeout) ran out while this cell ran"
+        elif outcome == "kernel died":
+            error = "the kernel died while this cell ran (os._exit, a crash or out of memory)"
         if exercise.problem:
             outcome, error = "failed", exercise.problem
         elif void:

@@ -23,7 +23,7 @@ module                                    practice notebook
 Every checker registers itself in ``CHECKERS`` (by function name, with its ``title``) when its
 module is imported; this package imports them all, so ``checks.check_x`` and ``checks.CHECKERS``
 name every grader. ``grade`` executes a fresh copy of this package per graded cell
-(:func:`trikaya_lite.course.grade.fresh_checks`), so the imports below are relative.
+(:func:`trikaya_lite.course._grade_kernel.fresh_checks`), so the imports below are relative.
 """
 from __future__ import annotations
 

@@ -19,7 +19,7 @@ from typing import Callable, Iterable
 import numpy as np
 
 # The reference arithmetic of every comparison, bound when this module is executed (before any notebook code
-# when ``grade`` runs it, :func:`trikaya_lite.course.grade.fresh_checks`): a notebook that rebinds
+# when ``grade`` runs it, :func:`trikaya_lite.course._grade_kernel.fresh_checks`): a notebook that rebinds
 # ``np.allclose``, ``np.isclose`` or ``np.abs`` afterwards does not change what the checkers compare.
 _asarray, _absolute, _isfinite, _argwhere = np.asarray, np.absolute, np.isfinite, np.argwhere
 _array, _squeeze, _float = np.array, np.squeeze, float
