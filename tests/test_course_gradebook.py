@@ -127,3 +127,8 @@ def test_a_gradebook_needs_a_folder_and_a_writable_file(tmp_path, capsys):
     assert "it is a folder" in capsys.readouterr().err
     assert main(["grade", str(tmp_path / "empty")]) == 2
     assert "add --gradebook" in capsys.readouterr().err
+    assert main(["grade", str(tmp_path / "empty"), "--gradebook", str(tmp_path / "g.csv"), "--assignments",
+                 str(tmp_path / "nowhere")]) == 2
+    assert "no folder of assignments at" in capsys.readouterr().err
+    assert main(["grade", "x.ipynb", "--jobs", "2"]) == 2
+    assert "needs --gradebook" in capsys.readouterr().err

@@ -105,6 +105,9 @@ def _write(path, text: str) -> str | None:
 
 def _grade(args) -> int:
     from .grade import format_report, grade
+    if args.assignments and not Path(args.assignments).is_dir():
+        print(f"error: no folder of assignments at {args.assignments} (--assignments)", file=sys.stderr)
+        return 2
     if args.gradebook:
         return _gradebook(args)
     if args.jobs != 1:
