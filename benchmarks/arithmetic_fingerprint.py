@@ -6,8 +6,8 @@
     ... --pipeline                                                             # also train (a few minutes)
     ... --atacom-kernel numpy                                                  # rollouts on ATACOM's numpy path
 
-A change that is meant to make a step cheaper without changing its numbers (docs/speed.md, "The environment step
-without arithmetic changes") must leave every line equal on one machine. Rollouts: every task, both engines, CSM on
+A change that is meant to make a step cheaper without changing its numbers (docs/speed.md, "How the fast paths
+keep the numbers") must leave every line equal on one machine. Rollouts: every task, both engines, CSM on
 and off, random actions in [-1.2, 1.2] (so clipping is exercised) with resets, hashing observations, rewards, flags
 and every numeric ``info`` entry; for the tasks with a vectorised env also 3 copies with masked resets.
 ``--pipeline`` adds the test-preset pipeline per task, plain (``update_backend='auto'``) and two seeds in lockstep

@@ -8,7 +8,7 @@ with a vectorised version (``trikaya_lite.tasks.vector``) a second table gives c
 of K copies in one ``VectorManifoldEnv`` next to the plain env, in the same process. ``--cpu-time``
 counts this thread's CPU seconds instead of wall seconds, which other processes on a shared machine
 inflate less. Two checkouts compare by running this file with each on ``PYTHONPATH`` in turn
-(docs/speed.md, "The environment step without arithmetic changes").
+(docs/speed.md, "The environment step").
 """
 from __future__ import annotations
 

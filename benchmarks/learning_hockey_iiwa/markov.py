@@ -1,8 +1,14 @@
 import sys, numpy as np, trikaya_lite as tl
 from trikaya_lite.experiment.train import load_run_agent
-env = tl.make("planar_defend", backend="pymunk", observe_memory=False)  # the reference's 12 values; t = env.unwrapped.task
+from trikaya_lite.tasks.planar_hockey import PlanarDefend, PlanarHockey
+
+for cls in (PlanarHockey, PlanarDefend):  # runs of train_without_memory.py: their run.json builds the env without memory
+    cls.OBSERVE_MEMORY = False
+env = tl.make("planar_defend", backend="pymunk", observe_memory=False)  # the reference's 12 values
+t = env.unwrapped.task
 pols = t.reference_policies(env)
-pols["ddpg"] = load_run_agent(sys.argv[1] if len(sys.argv) > 1 else "runs/def_base_s0", "best")  # a run trained on 12 values.frozen_policy()
+run = sys.argv[1] if len(sys.argv) > 1 else "runs/def_base_s0"  # a run trained on the 12 values
+pols["ddpg"] = load_run_agent(run, "best").frozen_policy()
 for name in ("random", "goalkeeper", "ddpg"):
     pol = pols[name]; rows = []
     for i in range(40):

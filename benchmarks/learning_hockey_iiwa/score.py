@@ -26,7 +26,6 @@ def main():
             res[name] = score(env, pol, keys)
     else:
         for out in outs:
-            run = json.load(open(f"{out}/log.jsonl".replace("log.jsonl", "run.json")))
             for which in ("best", "last"):
                 pol = load_run_agent(out, which).frozen_policy()
                 res[f"{out}:{which}"] = score(env, pol, keys)
