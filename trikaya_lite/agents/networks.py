@@ -9,7 +9,7 @@ Both networks follow Eq. 4.10 of the thesis,
 with per-hidden-layer **row masks** ``m1``, ``m2`` (buffers ``mask1``, ``mask2``, all ones for a
 dense network). Multiplying a hidden unit's output by 0 is the same as zeroing its row of W and
 its bias, so a masked unit emits exactly 0 (no ``relu(b)`` leaks through) and gets no gradient.
-The lottery-ticket issue sets these masks (:meth:`set_row_masks`) and slices the survivors into a
+The pruning layer (``trikaya_lite.pruning``) sets these masks (:meth:`set_row_masks`) and slices the survivors into a
 smaller dense network (:meth:`sliced`); its result equals the masked network's output.
 
 Layout of the weights, which pruning relies on:

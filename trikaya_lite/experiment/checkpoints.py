@@ -5,7 +5,7 @@
 The metadata hash matters because the JSON is not just a label: an agent is rebuilt from it
 (``obs_low``/``obs_high`` normalise the observations, ``action_scale`` scales the actions), so an
 edited JSON would silently change the policy; an edit is refused like a corrupt ``.pt``. Format-1
-files (written before the hash existed) load with a warning, unless the caller vouches for them
+files (which carry no hash) load with a warning, unless the caller vouches for them
 (the pretrained agents, whose JSON the manifest's sha256 covers).
 
 Writes are atomic (temporary file, then ``os.replace``) and the JSON is written **last**: it is

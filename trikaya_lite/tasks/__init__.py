@@ -38,8 +38,8 @@ def make(task: str, backend: str = "pymunk", csm: bool = True, seed: int | None 
 
     ``config`` goes to the task (e.g. ``dt``, ``duration``, gains); ``seed`` seeds the first reset;
     ``slack="signed"`` integrates ATACOM's slack as Algorithm 2.1 prints it (see ``atacom.integrate_slack``);
-    ``atacom_kernel="numpy"`` computes ATACOM's step as numpy calls, as the runs committed before 2026-12-24
-    did (the compiled default agrees with it to rounding: ``Atacom``'s ``kernel``).
+    ``atacom_kernel="numpy"`` computes ATACOM's step as numpy calls, the path the committed sweeps were
+    trained on (the compiled default agrees with it to rounding: ``Atacom``'s ``kernel``).
     """
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; choose one of {sorted(TASKS)}")

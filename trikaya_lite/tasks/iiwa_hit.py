@@ -269,7 +269,7 @@ class IiwaHit(PlanarHit):
         q after one step by 2e-3 rad. Here T_0 is the joint axes without the one J_f leans on most
         (joint 2), projected on the tangent space of f at q0 and orthonormalised in joint order
         (Gram-Schmidt): alpha = (joint 1, joint 3, joints 2+4 along the table, joint 5, joint 6) at
-        the start, with zero slack components. Measured: the same 1e-6 change now moves q by at
+        the start, with zero slack components. Measured: the same 1e-6 change moves q by at
         most 5e-6 rad over an episode.
         """
         cs = self.constraints
