@@ -19,7 +19,7 @@ with the forward pass of Eq. 4.10 (:func:`_forward`) and its analytic backward p
 (:func:`_backward`). Sums run over the batch in row order and over units in index order, in
 float32 like the numpy update; only the summation order inside matrix products differs from BLAS's,
 so the two agree to float32 rounding (~1e-7 relative per update), and each agrees with torch to
-1e-6 (tests/test_compiled_update.py). A seed's arithmetic does not depend on K or on the other
+1e-6 (tests/test_agents_fast.py). A seed's arithmetic does not depend on K or on the other
 agents, so lockstep with this backend is bit for bit the plain run on every machine.
 
 The first call compiles the kernels (a few seconds); numba caches the machine code beside this
