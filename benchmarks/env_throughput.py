@@ -16,11 +16,10 @@ import argparse
 import time
 from pathlib import Path
 
-clock = time.perf_counter  # --cpu-time: time.thread_time
-
+import numpy as np
 from _common import pin_to_one_core
 
-import numpy as np
+clock = time.perf_counter  # --cpu-time: time.thread_time
 
 
 def steps_per_second(env, steps: int, seed: int = 0) -> float:

@@ -57,7 +57,7 @@ def test_info_holds_constraints_violations_and_outcomes():
     env = tl.make("circular_track", seed=0)
     _, info = env.reset(seed=0)
     assert set(info) >= {"f", "g", "c", "c_dq", "distance"}
-    for step in range(1000):
+    for step in range(1000):  # noqa: B007 - the last step is checked after the loop
         obs, reward, terminated, truncated, info = env.step([0.0])
         assert not terminated
         assert reward == pytest.approx(np.exp(-info["distance"]))
@@ -143,7 +143,8 @@ def test_make_rejects_unknown_names():
 def test_observation_space_contains_every_observation():
     for csm in (True, False):
         env = tl.make("circular_track", csm=csm, seed=0)
-        policy = (lambda obs: np.ones(env.action_space.shape))
+        def policy(obs, env=env):
+            return np.ones(env.action_space.shape)
         obs, _ = env.reset(seed=1)
         for _ in range(1000):
             obs, *_ = env.step(policy(obs))

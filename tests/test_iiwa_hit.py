@@ -7,7 +7,6 @@ from gymnasium.utils.env_checker import check_env
 
 import trikaya_lite as tl
 from trikaya_lite.experiment import evaluate, rollout
-from trikaya_lite.render_animation import episode_animation
 from trikaya_lite.tasks.base import ManifoldEnv
 from trikaya_lite.tasks.iiwa_hit import IIWA_HIT, IiwaHit, start_configuration
 from trikaya_lite.tasks.iiwa_kinematics import IIWA14, inverse_kinematics

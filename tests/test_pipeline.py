@@ -170,7 +170,7 @@ def test_run_seed_gives_each_branch_bar_its_name(tmp_path, monkeypatch):
 # (bit for bit where BLAS takes one kernel for stacked and single products; on this AMD EPYC the
 # two pipelines below agreed bit for bit, 2026-12-18). pruning.json is compared exactly: OSMP keeps
 # the top rows by score, which a ~1e-6 difference would change only for a near tie at the cut.
-from test_lockstep import assert_logs_close, assert_params_close, files, stable  # noqa: E402
+from test_lockstep import assert_logs_close, assert_params_close, files  # noqa: E402
 
 LOCKSTEP_SPEC = PipelineSpec(task="circular_track", preset="test", seeds=(0, 1),
                              overrides={"update_backend": "numpy", "steps_per_epoch": 100})

@@ -188,7 +188,7 @@ def test_arm_kinematics_agree_between_backends(csm):
         rng = np.random.default_rng(seed)
         for env in envs:
             env.reset(seed=seed)
-        for step in range(100):
+        for _ in range(100):
             action = rng.uniform(-1, 1, 3)
             results = [env.step(action) for env in envs]
             worst = max(worst, np.abs(results[0][0][6:9] - results[1][0][6:9]).max())

@@ -76,7 +76,7 @@ def test_vector_env_equals_plain_envs_across_resets(csm, slack):
     assert np.array_equal(obs, vobs)
     rng, ended = np.random.default_rng(2), 0
     horizon = venv.task.horizon
-    for t in range(horizon + 300):  # past one episode end, then on from the generators' next draws
+    for _ in range(horizon + 300):  # past one episode end, then on from the generators' next draws
         actions = rng.uniform(-1.3, 1.3, size=venv.action_space.shape)  # outside [-1, 1]: clipped alike
         vobs, vreward, vterm, vtrunc, vinfo = venv.step(actions)
         for k, env in enumerate(envs):

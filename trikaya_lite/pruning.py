@@ -189,7 +189,7 @@ def imp(agent, zeta: float, rounds: int, epochs_between: int, train_epoch: Calla
     nets = [agent.actor] + (list(getattr(agent, "critics", [agent.critic])) if prune_critic else [])
     history, r = [], 0
     enforce_masks(agent)
-    for r in range(1, rounds + 1):
+    for r in range(1, rounds + 1):  # noqa: B007 - the rounds run are returned
         for _ in range(epochs_between):
             train_epoch()
         for net in nets:

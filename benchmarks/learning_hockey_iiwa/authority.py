@@ -1,5 +1,7 @@
 """How much one action moves the mallet: alpha = +e_i vs -e_i for one step, then zero; mallet gap after 1 and 25 steps."""
-import copy, sys, numpy as np, trikaya_lite as tl
+import sys
+import numpy as np
+import trikaya_lite as tl
 task = sys.argv[1] if len(sys.argv) > 1 else "planar_defend"
 env = tl.make(task, backend="pymunk"); k = env.action_space.shape[0]; t = env.unwrapped.task
 gaps1, gaps25, full = [], [], []

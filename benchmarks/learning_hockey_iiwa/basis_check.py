@@ -1,5 +1,7 @@
 """Does alpha mean the same joint direction step to step? cos between consecutive q-parts of N_c e_i."""
-import sys, numpy as np, trikaya_lite as tl
+import sys
+import numpy as np
+import trikaya_lite as tl
 task = sys.argv[1]
 env = tl.make(task, backend="pymunk"); c = env.unwrapped.controller; n = c.n
 rng = np.random.default_rng(0)
@@ -8,7 +10,7 @@ worst = []; flips = 0; total = 0; qnorm_min = []
 for ep in range(10):
     o, _ = env.reset(seed=100 + ep); prev = None
     pol = env.unwrapped.task.reference_policies(env)["random"]
-    for t in range(150):
+    for _ in range(150):
         o, r, te, tr, _ = env.step(pol(o))
         N = c.last_basis[:n]
         qnorm_min.append(np.linalg.norm(N, axis=0).min())

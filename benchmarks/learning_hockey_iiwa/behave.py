@@ -1,4 +1,6 @@
-import sys, numpy as np, trikaya_lite as tl
+import sys
+import numpy as np
+import trikaya_lite as tl
 from trikaya_lite.experiment.train import load_run_agent
 env = tl.make("planar_defend", backend="pymunk"); t = env.unwrapped.task
 pol = load_run_agent(sys.argv[1], sys.argv[2] if len(sys.argv) > 2 else "last").frozen_policy()

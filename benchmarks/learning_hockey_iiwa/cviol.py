@@ -1,4 +1,6 @@
-import sys, numpy as np, trikaya_lite as tl
+import sys
+import numpy as np
+import trikaya_lite as tl
 from trikaya_lite.experiment.evaluate import rollout
 from trikaya_lite.metrics import compute_metrics
 from trikaya_lite.experiment.train import load_run_agent

@@ -3,8 +3,13 @@
 Written from the textbook algorithm (Lillicrap et al. 2016), sharing no code with trikaya_lite.agents.
 Observations are min-max normalised with env.observation_low/high. Scored on seed 777 x 25.
 """
-import argparse, copy, json, time
-import numpy as np, torch, torch.nn as nn
+import argparse
+import copy
+import json
+import time
+import numpy as np
+import torch
+import torch.nn as nn
 import trikaya_lite as tl
 from trikaya_lite.experiment.evaluate import rollout
 from trikaya_lite.metrics import compute_metrics
@@ -20,7 +25,7 @@ torch.set_num_threads(1); torch.manual_seed(a.seed); rng = np.random.default_rng
 env = tl.make(a.task, backend="pymunk"); u = env.unwrapped
 lo, hi = u.observation_low, u.observation_high
 c, h = torch.tensor((hi + lo) / 2, dtype=torch.float32), torch.tensor((hi - lo) / 2, dtype=torch.float32)
-nz = lambda o: (torch.as_tensor(o, dtype=torch.float32) - c) / h
+def nz(o): return (torch.as_tensor(o, dtype=torch.float32) - c) / h
 d, k = env.observation_space.shape[0], env.action_space.shape[0]
 def mlp(i, o): return nn.Sequential(nn.Linear(i, 100), nn.ReLU(), nn.Linear(100, 100), nn.ReLU(), nn.Linear(100, o))
 actor, critic = nn.Sequential(mlp(d, k), nn.Tanh()), mlp(d + k, 1)

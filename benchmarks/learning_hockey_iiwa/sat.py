@@ -1,4 +1,6 @@
-import sys, numpy as np, trikaya_lite as tl
+import sys
+import numpy as np
+import trikaya_lite as tl
 from trikaya_lite.experiment.train import load_run_agent
 task = sys.argv[1]
 env = tl.make(task, backend="pymunk"); t = env.unwrapped.task

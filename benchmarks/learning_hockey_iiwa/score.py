@@ -1,5 +1,6 @@
 """Score runs on 25 held-out start states (seed 777) next to the reference policies."""
-import sys, json, time
+import sys
+import json
 import numpy as np
 import trikaya_lite as tl
 from trikaya_lite.experiment.evaluate import rollout

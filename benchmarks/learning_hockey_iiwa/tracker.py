@@ -1,4 +1,5 @@
-import numpy as np, trikaya_lite as tl
+import numpy as np
+import trikaya_lite as tl
 from trikaya_lite.experiment.evaluate import rollout
 from trikaya_lite.metrics import compute_metrics
 env = tl.make("planar_defend", backend="pymunk"); t = env.unwrapped.task

@@ -449,7 +449,6 @@ def mujoco_frames(env, size: tuple[int, int]) -> tuple[bool, str]:
 def record_branches(task: str, agents: dict, seed: int = 0, backend: str = "pymunk", max_steps: int | None = None,
                     csm: bool = True) -> dict[str, Episode]:
     """One evaluation episode per branch, every one from the same start state (``env.reset(seed=seed)``)."""
-    from .. import make
     from ..render_animation import record_episode
     if not agents:
         raise ValueError("agents must map at least one branch name to an agent or a policy")
@@ -597,7 +596,6 @@ def backend_comparison(task: str, agent, seed: int = 0, backends: tuple[str, str
     engine, so every difference is the engines'. ``difference`` holds, over the steps both episodes lasted,
     the distance between the joint configurations, the end effectors and the pucks.
     """
-    from .. import make
     if len(backends) != 2 or backends[0] == backends[1]:
         raise ValueError(f"backends must name two different engines, got {backends!r}")
     policy = _policy(agent)

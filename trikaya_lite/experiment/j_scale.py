@@ -227,7 +227,7 @@ def j_scale_rows(episodes: int = 25, seed: int = HELD_OUT_SEED, periods=DEFAULT_
     # (e) start states and the reference code's timing (not the thesis's setting)
     if reference_rows:
         fixed = record(episodes, seed, 1, "reference", backend, duration=duration)[0]
-        rows.append(_row("e", f"reference code's start (-1, 0) at rest (thesis: 'varies randomly'), as (a)",
+        rows.append(_row("e", "reference code's start (-1, 0) at rest (thesis: 'varies randomly'), as (a)",
                          mean_J(fixed, lambda e: shifted_returns(e, gamma)), _weights(gamma, T)))
         ref_T = round(5.0 * duration / 4.0 / 0.01)
         for start, what in (("random", "random starts"), ("reference", "start (-1, 0) at rest")):

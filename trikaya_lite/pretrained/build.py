@@ -158,7 +158,7 @@ def build(main: str | Path, sparsity: str | Path | None = None, csm_off: str | P
     carried = _carry_over(out, {"sparsity_sweep.json": sparsity, "csm_comparison.json": csm_off})
     if out.exists():
         shutil.rmtree(out)
-    for name, (text, provenance) in carried.items():
+    for name, (text, _provenance) in carried.items():
         out.mkdir(parents=True, exist_ok=True)
         (out / name).write_text(text)
     cells = [c for c in complete_cells(main) if c[1].csm]

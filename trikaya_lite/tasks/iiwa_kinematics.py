@@ -100,7 +100,7 @@ def rotation_error(R: ca.SX, R_target) -> ca.SX:
     return 0.5 * sum(ca.cross(R[:, i], R_target[:, i]) for i in range(3))
 
 
-def inverse_kinematics(position, rotation=np.diag([-1.0, 1.0, -1.0]), q_start=None, robot: IIWA14 = IIWA14(),
+def inverse_kinematics(position, rotation=None, q_start=None, robot: IIWA14 = IIWA14(),
                        damping: float = 1e-3, tolerance: float = 1e-9, max_iterations: int = 500) -> np.ndarray:
     """Joint angles putting the rod tip at ``position`` with link 7 at ``rotation`` (damped least squares).
 
@@ -109,6 +109,7 @@ def inverse_kinematics(position, rotation=np.diag([-1.0, 1.0, -1.0]), q_start=No
     step. Raises ValueError when the pose is not reached to 1e-6 (unreachable or a bad start).
     The default rotation points the rod straight down, as the reference's CLIK target diag(-1, 1, -1).
     """
+    rotation = np.diag([-1.0, 1.0, -1.0]) if rotation is None else rotation
     target = np.asarray(position, dtype=float)
     if target.shape != (3,) or not np.isfinite(target).all():
         raise ValueError(f"position must be a finite 3-vector, got {position!r}")

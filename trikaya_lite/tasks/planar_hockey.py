@@ -33,8 +33,10 @@ import numpy as np
 
 from ..constraints import CompiledFunction, ConstraintSet, RowwiseFunction, check_vector
 from .base import AtacomGains, ManifoldEnv, Physics, State, Task
-from .hockey_table import (CONTACT_FAR_END, CONTACT_MALLET, CONTACT_OWN_END, CONTACT_SIDE, HOCKEY,  # noqa: F401
-                           HockeyModel, apply_table_friction)
+from .hockey_table import (HOCKEY, CONTACT_MALLET, CONTACT_OWN_END, HockeyModel,
+                           # re-exported: the tests import these from here ("X as X" keeps the formatter and F401 apart)
+                           CONTACT_FAR_END as CONTACT_FAR_END, CONTACT_SIDE as CONTACT_SIDE,
+                           apply_table_friction as apply_table_friction)
 
 __all__ = ["PlanarHockey", "PlanarHit", "PlanarDefend", "planar_arm_kinematics", "planar_hockey_constraints"]
 

@@ -123,7 +123,7 @@ def _alpha_cases() -> tuple:
     for task in ("planar_hit", "planar_defend"):
         env = _env(task)
         q0 = env.unwrapped.state.q.copy()
-        for scale, clip in ((0.5, False), (2.0, False), (40.0, True)):
+        for scale, _clips in ((0.5, False), (2.0, False), (40.0, True)):
             q = q0 + rng.uniform(-0.1, 0.1, q0.size)
             dq = rng.uniform(-scale / 4, scale / 4, q0.size)
             cases.append((env.controller, q, dq, rng.uniform(-scale, scale, q0.size)))
