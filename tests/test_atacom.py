@@ -129,6 +129,7 @@ def run_episodes(env, policy, episodes=20):
     return worst_f, worst_g, flips
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", ["pymunk", "mujoco"])
 def test_atacom_keeps_the_circular_track_feasible_and_csm_off_does_not(backend):
     """20 episodes each of random and adversarial alpha: |f| <= 2e-2 and g <= 2e-2 at every step."""

@@ -11,6 +11,7 @@ from trikaya_lite.experiment import read_log
 torch.set_num_threads(1)
 
 
+@pytest.mark.slow
 def test_module_entry_point_lists_the_commands():
     out = subprocess.run([sys.executable, "-m", "trikaya_lite", "--help"], capture_output=True, text=True, check=True)
     assert "train" in out.stdout and "usage: trikaya" in out.stdout
@@ -45,6 +46,7 @@ def test_bad_arguments_give_one_line_errors(capsys, argv, fragment):
     assert err.count("\n") == 1 and fragment in err and "error:" in err
 
 
+@pytest.mark.slow
 def test_train_command_runs_and_a_changed_command_on_the_same_out_is_a_one_line_error(tmp_path, capsys):
     out = str(tmp_path / "run")
     argv = ["train", "--preset", "test", "--hidden", "9", "9", "--seed", "2", "--epochs", "1", "--quiet", "--out", out]
@@ -73,6 +75,7 @@ def _one_line_error(capsys, fragment):
     return err
 
 
+@pytest.mark.slow
 def test_a_second_process_on_the_same_out_is_refused_until_the_first_is_killed(tmp_path, capsys):
     """§2: two identical trainings both exited 0 and logged every epoch twice. SIGKILL must release the lock."""
     import os

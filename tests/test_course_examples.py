@@ -62,6 +62,7 @@ def test_versions_lists_every_package_without_importing_mujoco():
     assert set(setup_check.PACKAGES) <= set(found) and found["trikaya_lite"] != "missing"
 
 
+@pytest.mark.slow
 def test_compile_kernels_compiles_atacom_and_the_update_and_times_each():
     from trikaya_lite.agents.compiled_update import ddpg_update_kernel
     from trikaya_lite.atacom_kernel import tangent_step, tangent_step_rows

@@ -31,6 +31,7 @@ def attempt(tmp_path_factory):
     return path, grade(path)
 
 
+@pytest.mark.slow
 def test_each_graded_cell_gets_its_outcome(attempt):
     _, report = attempt
     assert [e.outcome for e in report.exercises] == ["passed", "failed", "failed"]
@@ -66,6 +67,7 @@ def test_the_command_exits_1_unless_everything_passed(attempt, capsys, monkeypat
     assert main(["grade", str(path.parent / "missing.ipynb")]) == 2
 
 
+@pytest.mark.slow
 def test_the_reference_solutions_pass():
     report = grade(ROOT / "solutions" / "01_returns_bellman.ipynb")
     assert report.ok and report.passed == len(report.exercises) == 3
@@ -81,6 +83,7 @@ def _notebook(tmp_path, name, *sources):
     return path
 
 
+@pytest.mark.slow
 def test_replacing_the_checkers_from_the_notebook_grades_nothing(tmp_path):
     """Issue 19 §7: `checks.check_* = lambda *a: 0` (or on the module in sys.modules) used to give a full pass."""
     path = _notebook(
@@ -97,6 +100,7 @@ def test_replacing_the_checkers_from_the_notebook_grades_nothing(tmp_path):
     assert "0 of 2 exercises passed" in format_report(report)
 
 
+@pytest.mark.slow
 def test_a_dead_kernel_is_noticed_at_once_and_named(tmp_path):
     """Issue 19 §8: os._exit in a cell used to wait out the 600 s cell timeout."""
     path = _notebook(tmp_path, "dies.ipynb", "x = 1", "import os\nos._exit(0)",
@@ -107,6 +111,7 @@ def test_a_dead_kernel_is_noticed_at_once_and_named(tmp_path):
     assert "Grading stopped at cell 1: the kernel died" in format_report(report)
 
 
+@pytest.mark.slow
 def test_the_timeout_bounds_the_whole_notebook_and_names_the_cell(tmp_path, capsys):
     path = _notebook(tmp_path, "loops.ipynb", "x = 1", "while True:\n    pass",
                      "from trikaya_lite.course import checks\nchecks.check_horizon_seconds(lambda g, dt: dt / (1 - g))")
@@ -210,6 +215,7 @@ def practice_01(tmp_path_factory):
     return grade(path)
 
 
+@pytest.mark.slow
 def test_the_table_gives_each_failure_a_one_line_reason_and_the_full_messages_below(practice_01):
     report = practice_01
     assert [e.outcome for e in report.exercises] == ["failed"] * 3

@@ -41,6 +41,7 @@ def test_each_practice_notebook_has_two_to_four_graded_exercises(path):
         assert has_solution(cells[code_index - 1]), f"{checker}: the cell before a graded cell must hold the solution"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", EXERCISES, ids=[p.name for p in EXERCISES])
 def test_an_exercise_notebook_fails_exactly_at_its_graded_cells(path):
     nb = read(path)
@@ -65,6 +66,7 @@ WIDGET_NOTEBOOK = ROOT / "notebooks" / "09_does_the_manifold_make_tickets.ipynb"
 CELL_TIMEOUT_S = 120        # a stalled widget cell fails here (nbclient's CellTimeoutError) instead of waiting forever
 
 
+@pytest.mark.slow
 def test_a_widget_notebook_executes_headless_within_a_hard_timeout():
     """Issue 20, section 1: 09 stalled at its slider cell under `jupyter nbconvert --execute` in classroom mode, and
     with store_widget_state=False crashed with a KeyError in nbclient/output_widget.py (nbclient's mimic of an

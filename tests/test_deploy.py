@@ -44,6 +44,7 @@ def run_dir(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("which", ["best", "last", "0"])
 def test_cli_export_matches_the_run_agent(run_dir, tmp_path, which, capsys):
     path = tmp_path / "ticket.npz"

@@ -24,6 +24,7 @@ from trikaya_lite.experiment.learning import held_out_scores, reference_scores
 from trikaya_lite.experiment.presets import preset_config
 
 torch.set_num_threads(1)
+pytestmark = pytest.mark.slow  # a classroom-budget training run
 
 ATACOM_TOLERANCE = 0.025  # measured C_max in every ATACOM evaluation: <= 0.0154
 

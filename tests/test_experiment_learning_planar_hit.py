@@ -6,6 +6,7 @@ striker J 82.9, random 3.9, zero 2.4. The assertions take about half of the meas
 12 above the random policy (the weakest seed measured +25.4) and at least 15 % of the striker's (weakest
 seed 35 %). One run (seed 0), about 4 minutes on a quiet core.
 """
+import pytest
 import torch
 
 from trikaya_lite.experiment import train
@@ -13,6 +14,7 @@ from trikaya_lite.experiment.learning import held_out_scores, reference_scores
 from trikaya_lite.experiment.presets import preset_config
 
 torch.set_num_threads(1)
+pytestmark = pytest.mark.slow  # a classroom-budget training run
 
 
 def test_full_learns_planar_hit_well_above_random_and_towards_the_striker(tmp_path):

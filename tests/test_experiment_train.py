@@ -48,6 +48,7 @@ def test_presets_are_data_and_thesis_is_table_5_2():
         preset_config("test", learning_rate=1.0)
 
 
+@pytest.mark.slow
 def test_run_writes_one_log_row_per_epoch(finished_run):
     out, result = finished_run
     rows = read_log(out)
@@ -109,6 +110,7 @@ def learned_tensors(agent):
     return torch.cat(tensors + ([alpha.detach().reshape(1)] if alpha is not None else []))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo, agent_class", [("ddpg", DDPG), ("sac", SAC)])
 def test_crash_mid_epoch_then_resume_gives_the_same_log_and_agent(algo, agent_class, tmp_path, uninterrupted,
                                                                    monkeypatch):
@@ -176,6 +178,7 @@ def test_latest_state_skips_a_corrupt_last_checkpoint(finished_run, tmp_path):
     assert latest_state(copy) is None
 
 
+@pytest.mark.slow
 def test_sigkill_mid_run_and_the_same_command_resumes_with_an_identical_log(tmp_path):
     """A real process killed with SIGKILL in the middle of epoch 2, then restarted with the same command."""
     out, ref = tmp_path / "killed", tmp_path / "reference"
@@ -215,6 +218,7 @@ def _truncate(path):
     path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
 
 
+@pytest.mark.slow
 def test_an_unreadable_newest_state_falls_back_to_the_newest_readable_one(tmp_path, finished_run, monkeypatch,
                                                                           capsys):
     """§1: a truncated last_epoch_0002.pt used to restart the run at epoch 0 (log 0 1 2 0 1 2)."""
