@@ -141,6 +141,7 @@ def test_set_networks_rebuilds_the_numpy_update(how, backend):
         assert torch.count_nonzero(fast.actor.l1.weight[1::2]) == 0
 
 
+@pytest.mark.slow
 def test_short_training_run_logs_the_same_with_both_backends():
     """The `test` preset (400 updates): float32 rounding differs, the logged metrics agree to 1e-4."""
     backends = ("torch", "numpy", "compiled")
@@ -155,6 +156,7 @@ def test_short_training_run_logs_the_same_with_both_backends():
                     assert row_n[key] == pytest.approx(row_t[key], rel=1e-4, abs=1e-7), (other, key)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", ["numpy", "compiled"])
 def test_crash_then_resume_with_numpy_backend_is_exact(tmp_path, monkeypatch, backend):
     config = preset_config("test", update_backend=backend)

@@ -208,6 +208,7 @@ def test_agents_of_different_shapes_are_refused_before_anything_is_written(tmp_p
         BatchedDDPG([])
 
 
+@pytest.mark.slow
 def test_cli_lockstep_trains_the_seeds_and_needs_them(tmp_path, capsys):
     out = tmp_path / "runs"
     argv = ["train", "--preset", "test", "--hidden", "9", "9", "--epochs", "1", "--quiet", "--out", str(out)]

@@ -10,6 +10,8 @@ from trikaya_lite.experiment.logs import read_log
 from trikaya_lite.experiment.pipeline import PipelineSpec, default_sparsity, run_pipeline
 from trikaya_lite.experiment.train import load_run_agent
 
+pytestmark = pytest.mark.slow  # every test here runs pipelines: three training runs each
+
 
 @pytest.fixture(scope="module")
 def osmp_run(tmp_path_factory):

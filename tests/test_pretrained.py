@@ -108,6 +108,7 @@ def test_unknown_names_and_missing_data_are_clear_errors(tmp_path, monkeypatch):
         pretrained.manifest()
 
 
+@pytest.mark.slow
 def test_build_packages_a_sweep_and_records_what_it_measured(tmp_path):
     sweep = load_sweep({"preset": "test", "tasks": ["circular_track"], "seeds": [0], "out": str(tmp_path / "s"),
                         "cell_reports": False})
@@ -121,6 +122,7 @@ def test_build_packages_a_sweep_and_records_what_it_measured(tmp_path):
         build(tmp_path / "s", out=tmp_path / "other", seed=3)
 
 
+@pytest.mark.slow
 def test_a_partial_rebuild_carries_the_other_sweeps_over_and_says_where_they_came_from(tmp_path, monkeypatch):
     sweep = load_sweep({"preset": "test", "tasks": ["circular_track"], "seeds": [0], "out": str(tmp_path / "s"),
                         "cell_reports": False})
@@ -146,6 +148,7 @@ def test_a_partial_rebuild_carries_the_other_sweeps_over_and_says_where_they_cam
         pretrained.manifest.cache_clear()
 
 
+@pytest.mark.slow
 def test_keep_agents_rewrites_only_the_sweep_file_and_its_hash(tmp_path, monkeypatch):
     """``--keep-agents``: the CSM comparison rebuilt from logs alone, the agents and their records untouched."""
     sweep = load_sweep({"preset": "test", "tasks": ["circular_track"], "seeds": [0], "csm": [True, False],

@@ -47,6 +47,7 @@ def test_judge_pairs_by_seed():
     assert verdict == "reproduced" and detail["mean_diff"] == pytest.approx(1.0) and detail["p_paired"] == 1.0
 
 
+@pytest.mark.slow
 def test_page_is_rendered_from_the_sweep_logs(tmp_path):
     out = tmp_path / "main"
     run_sweep(load_sweep({"preset": "test", "tasks": ["circular_track"], "seeds": [0, 1], "out": str(out)}),

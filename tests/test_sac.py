@@ -318,6 +318,7 @@ def test_run_specs_without_algo_are_ddpg_and_algorithms_do_not_mix(sac_run):
 
 
 # ---------------------------------------------------------------------- pipeline, CLI, sweep
+@pytest.mark.slow
 def test_sac_pipeline_ticket_is_the_masked_rewind_agent_sliced(tmp_path):
     spec = PipelineSpec(task="circular_track", preset="test", seeds=(0,), algo="sac", prune_critic=True,
                         sparsity=0.9)

@@ -24,6 +24,7 @@ def tiny_sweep(tmp_path_factory):
     return path, sweep, run_sweep(sweep, workers=2, quiet=True)
 
 
+@pytest.mark.slow
 def test_tiny_sweep_writes_every_run_and_the_summaries(tiny_sweep):
     _, sweep, summary = tiny_sweep
     out = sweep.out
@@ -48,6 +49,7 @@ def test_tiny_sweep_writes_every_run_and_the_summaries(tiny_sweep):
     assert "Random Short" in json.loads(Path(f"{out}/{CELL}/summary.json").read_text())["verdict"]
 
 
+@pytest.mark.slow
 def test_rerunning_the_sweep_skips_everything(tiny_sweep, capsys):
     path, sweep, summary = tiny_sweep
     out = Path(sweep.out)
@@ -59,6 +61,7 @@ def test_rerunning_the_sweep_skips_everything(tiny_sweep, capsys):
     assert again["cells"] == summary["cells"]
 
 
+@pytest.mark.slow
 def test_an_interrupted_run_is_resumed_in_process(tiny_sweep, tmp_path):
     """A run cut after its full branch: only the missing stages run (workers=1, in this process)."""
     import shutil
@@ -73,6 +76,7 @@ def test_an_interrupted_run_is_resumed_in_process(tiny_sweep, tmp_path):
     assert (out / CELL / "seed_0" / "ticket" / "log.jsonl").exists()
 
 
+@pytest.mark.slow
 def test_report_only_runs_nothing_and_reports_the_complete_seeds(tiny_sweep, tmp_path):
     """A stopped sweep: --report-only writes the cell report over the seeds that are complete, and runs none."""
     import shutil
@@ -86,6 +90,7 @@ def test_report_only_runs_nothing_and_reports_the_complete_seeds(tiny_sweep, tmp
     assert report["spec"]["seeds"] == [0] and "reference_policies" in report
 
 
+@pytest.mark.slow
 def test_a_fresh_machine_reports_from_the_seed_whose_checkpoints_are_here(tiny_sweep, tmp_path, capsys):
     """Committed runs carry logs only: the report describes the first seed with checkpoints; with none, the
     sweep says which cell it could not report and why, and still writes its summary."""
@@ -116,6 +121,7 @@ def _git(repo, *args) -> str:
     return subprocess.run(["git", *args], cwd=repo, check=True, capture_output=True, text=True).stdout
 
 
+@pytest.mark.slow
 def test_commit_records_each_finished_run_compactly_and_a_fresh_clone_resumes_from_it(tiny_sweep, tmp_path):
     """--commit: a finished run's logs and pruning.json are committed as it completes; checkpoints stay out."""
     import shutil
@@ -156,6 +162,7 @@ def test_commit_records_each_finished_run_compactly_and_a_fresh_clone_resumes_fr
     assert not (clone / "results" / CELL / "seed_1" / "full" / "checkpoints").exists()
 
 
+@pytest.mark.slow
 def test_a_failing_run_is_reported_and_the_others_still_count(tiny_sweep, tmp_path, monkeypatch, capsys):
     import shutil
 
@@ -351,6 +358,7 @@ def test_overrides_with_hidden_are_one_line_from_the_cli(tmp_path, capsys):
     assert err.count("\n") == 1 and "may not set 'hidden'" in err
 
 
+@pytest.mark.slow
 def test_pool_workers_end_when_the_sweep_process_is_killed(tmp_path):
     """A SIGKILLed sweep must not leave workers training on into the folders the next run resumes from."""
     import os
