@@ -8,7 +8,7 @@ with a vectorised version (``trikaya_lite.fast.vector``) a second table gives co
 of K copies in one ``VectorManifoldEnv`` next to the plain env, in the same process. ``--cpu-time``
 counts this thread's CPU seconds instead of wall seconds, which other processes on a shared machine
 inflate less. Two checkouts compare by running this file with each on ``PYTHONPATH`` in turn
-(docs/speed.md, "The environment step without arithmetic changes").
+(docs/speed.md, "The environment step").
 """
 from __future__ import annotations
 
@@ -16,11 +16,10 @@ import argparse
 import time
 from pathlib import Path
 
-clock = time.perf_counter  # --cpu-time: time.thread_time
-
+import numpy as np
 from _common import pin_to_one_core
 
-import numpy as np
+clock = time.perf_counter  # --cpu-time: time.thread_time
 
 
 def steps_per_second(env, steps: int, seed: int = 0) -> float:
