@@ -7,7 +7,7 @@ What counts as a cited path, chosen so that prose does not trip it:
 - a token that starts with a top-level folder of the repository (``trikaya_lite/``, ``docs/``, ``tests/``,
   ``benchmarks/``, ``notebooks/``, ``solutions/``, ``exercises/``, ``.ci/``) and is not part of a longer word or path
   (``/tmp/docs/x`` and ``my_tests/x`` are not citations);
-- or one that starts with a subpackage of ``trikaya_lite`` (``agents/ddpg.py``, ``tasks/physics/copies.py``) and
+- or one that starts with a subpackage of ``trikaya_lite`` (``agents/ddpg.py``, ``tasks/physics/pymunk_hockey.py``) and
   names a ``.py`` file: docstrings cite modules relative to the package; it is looked up under ``trikaya_lite/``.
 A token stops at a character no path of this repository has (space, backtick, quote, bracket, comma, ``:``, so
 ``tests/test_atacom.py::test_name`` is checked as ``tests/test_atacom.py``); trailing dots are dropped. Templates and globs
