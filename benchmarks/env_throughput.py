@@ -4,11 +4,11 @@
                                         [--backends pymunk] [--cpu-time]
 
 Runs on one core. Steps/s is end to end: ``env.step`` with random actions, resets included. For tasks
-with a vectorised version (``trikaya_lite.tasks.vector``) a second table gives copy-steps per second
+with a vectorised version (``trikaya_lite.fast.vector``) a second table gives copy-steps per second
 of K copies in one ``VectorManifoldEnv`` next to the plain env, in the same process. ``--cpu-time``
 counts this thread's CPU seconds instead of wall seconds, which other processes on a shared machine
 inflate less. Two checkouts compare by running this file with each on ``PYTHONPATH`` in turn
-(docs/speed.md, "The environment step without arithmetic changes").
+(docs/speed.md, "The environment step").
 """
 from __future__ import annotations
 
@@ -16,11 +16,10 @@ import argparse
 import time
 from pathlib import Path
 
-clock = time.perf_counter  # --cpu-time: time.thread_time
-
+import numpy as np
 from _common import pin_to_one_core
 
-import numpy as np
+clock = time.perf_counter  # --cpu-time: time.thread_time
 
 
 def steps_per_second(env, steps: int, seed: int = 0) -> float:
@@ -73,7 +72,7 @@ def copy_steps_per_second(venv, steps: int, seed: int = 0) -> float:
 
 def vector_table(tasks, copies, steps: int) -> None:
     import trikaya_lite as tl
-    from trikaya_lite.tasks.vector import make_vector, supports_vector
+    from trikaya_lite.fast.vector import make_vector, supports_vector
     print(f"\n{'task':<16} {'csm':<5} {'copies':>6} {'copy-steps/s':>13} {'x plain env':>12}")
     for task in tasks:
         for csm in (True, False):

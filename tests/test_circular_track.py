@@ -57,7 +57,7 @@ def test_info_holds_constraints_violations_and_outcomes():
     env = tl.make("circular_track", seed=0)
     _, info = env.reset(seed=0)
     assert set(info) >= {"f", "g", "c", "c_dq", "distance"}
-    for step in range(1000):
+    for step in range(1000):  # noqa: B007 - the last step is checked after the loop
         obs, reward, terminated, truncated, info = env.step([0.0])
         assert not terminated
         assert reward == pytest.approx(np.exp(-info["distance"]))
@@ -143,7 +143,8 @@ def test_make_rejects_unknown_names():
 def test_observation_space_contains_every_observation():
     for csm in (True, False):
         env = tl.make("circular_track", csm=csm, seed=0)
-        policy = (lambda obs: np.ones(env.action_space.shape))
+        def policy(obs, env=env):
+            return np.ones(env.action_space.shape)
         obs, _ = env.reset(seed=1)
         for _ in range(1000):
             obs, *_ = env.step(policy(obs))
@@ -201,7 +202,7 @@ def test_stepping_after_the_episode_ended_raises_until_reset():
 @pytest.mark.parametrize("csm", ["no", "False", 0, 1, None])
 def test_csm_must_be_a_real_boolean(csm):
     """§5: csm="no" was read as True."""
-    from trikaya_lite.tasks.vector import make_vector
+    from trikaya_lite.fast.vector import make_vector
     with pytest.raises(ValueError, match=f"csm must be True or False, got {csm!r}"):
         tl.make("circular_track", csm=csm)
     with pytest.raises(ValueError, match="csm must be True or False"):
@@ -213,7 +214,7 @@ def test_csm_must_be_a_real_boolean(csm):
 
 def test_a_none_action_and_a_bad_dt_are_named():
     """§12: step(None) said 'must be finite, got [nan]'; dt=0 raised ZeroDivisionError, dt=nan 'cannot convert'."""
-    from trikaya_lite.tasks.vector import make_vector
+    from trikaya_lite.fast.vector import make_vector
     env = tl.make("circular_track", seed=0)
     with pytest.raises(ValueError, match=r"action must be an array of shape \(1,\), got None"):
         env.step(None)

@@ -15,6 +15,7 @@ from trikaya_lite.agents.sac import SAC
 from trikaya_lite.experiment import (COLUMNS, VOLATILE_COLUMNS, PRESETS, RunSpec, Trainer, latest_state,
                                      load_run_agent, preset_config, read_log, train)
 from trikaya_lite.experiment.checkpoints import checkpoint_exists
+from trikaya_lite.fast import FastDDPG
 
 torch.set_num_threads(1)
 
@@ -48,6 +49,7 @@ def test_presets_are_data_and_thesis_is_table_5_2():
         preset_config("test", learning_rate=1.0)
 
 
+@pytest.mark.slow
 def test_run_writes_one_log_row_per_epoch(finished_run):
     out, result = finished_run
     rows = read_log(out)
@@ -109,7 +111,8 @@ def learned_tensors(agent):
     return torch.cat(tensors + ([alpha.detach().reshape(1)] if alpha is not None else []))
 
 
-@pytest.mark.parametrize("algo, agent_class", [("ddpg", DDPG), ("sac", SAC)])
+@pytest.mark.slow
+@pytest.mark.parametrize("algo, agent_class", [("ddpg", FastDDPG), ("sac", SAC)])  # DDPG on its default update
 def test_crash_mid_epoch_then_resume_gives_the_same_log_and_agent(algo, agent_class, tmp_path, uninterrupted,
                                                                    monkeypatch):
     reference = uninterrupted[algo]
@@ -176,6 +179,7 @@ def test_latest_state_skips_a_corrupt_last_checkpoint(finished_run, tmp_path):
     assert latest_state(copy) is None
 
 
+@pytest.mark.slow
 def test_sigkill_mid_run_and_the_same_command_resumes_with_an_identical_log(tmp_path):
     """A real process killed with SIGKILL in the middle of epoch 2, then restarted with the same command."""
     out, ref = tmp_path / "killed", tmp_path / "reference"
@@ -183,8 +187,11 @@ def test_sigkill_mid_run_and_the_same_command_resumes_with_an_identical_log(tmp_
     command = [sys.executable, "-m", "trikaya_lite", "train", *budget, "--out", str(out)]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     proc = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    marker, deadline = out / "checkpoints" / "last_epoch_0001.json", time.time() + 120
-    while not marker.exists() and proc.poll() is None and time.time() < deadline:
+    log, deadline = out / "log.jsonl", time.time() + 120
+
+    def epoch_1_logged():  # its resume state and its log row are written (the row last)
+        return log.exists() and len(log.read_text().splitlines()) >= 2
+    while not epoch_1_logged() and proc.poll() is None and time.time() < deadline:
         time.sleep(0.01)
     time.sleep(0.3)  # into epoch 2's training steps
     proc.send_signal(signal.SIGKILL)
@@ -215,6 +222,7 @@ def _truncate(path):
     path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
 
 
+@pytest.mark.slow
 def test_an_unreadable_newest_state_falls_back_to_the_newest_readable_one(tmp_path, finished_run, monkeypatch,
                                                                           capsys):
     """§1: a truncated last_epoch_0002.pt used to restart the run at epoch 0 (log 0 1 2 0 1 2)."""

@@ -2,14 +2,15 @@
 import numpy as np
 import pytest
 
+from trikaya_lite import make
 from trikaya_lite.agents import DDPG, DDPGConfig
 from trikaya_lite.agents.sac import SAC, SACConfig
 from trikaya_lite.experiment.evaluate import rollout, rollout_vector
+from trikaya_lite.fast.vector import VectorManifoldEnv, make_vector, supports_vector
 from trikaya_lite.metrics import compute_metrics
-from trikaya_lite.tasks import TASKS, CircularTrack, make
+from trikaya_lite.tasks import TASKS, CircularTrack
 from trikaya_lite.tasks.base import State
 from trikaya_lite.tasks.physics.pymunk_point import PymunkPointMass, PymunkPointMasses
-from trikaya_lite.tasks.vector import VectorManifoldEnv, make_vector, supports_vector
 
 
 @pytest.mark.parametrize("mass, substeps", [(1.0, 1), (0.7, 3)])
@@ -76,7 +77,7 @@ def test_vector_env_equals_plain_envs_across_resets(csm, slack):
     assert np.array_equal(obs, vobs)
     rng, ended = np.random.default_rng(2), 0
     horizon = venv.task.horizon
-    for t in range(horizon + 300):  # past one episode end, then on from the generators' next draws
+    for _ in range(horizon + 300):  # past one episode end, then on from the generators' next draws
         actions = rng.uniform(-1.3, 1.3, size=venv.action_space.shape)  # outside [-1, 1]: clipped alike
         vobs, vreward, vterm, vtrunc, vinfo = venv.step(actions)
         for k, env in enumerate(envs):

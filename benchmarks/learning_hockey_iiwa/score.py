@@ -1,5 +1,6 @@
 """Score runs on 25 held-out start states (seed 777) next to the reference policies."""
-import sys, json, time
+import sys
+import json
 import numpy as np
 import trikaya_lite as tl
 from trikaya_lite.experiment.evaluate import rollout
@@ -26,7 +27,6 @@ def main():
             res[name] = score(env, pol, keys)
     else:
         for out in outs:
-            run = json.load(open(f"{out}/log.jsonl".replace("log.jsonl", "run.json")))
             for which in ("best", "last"):
                 pol = load_run_agent(out, which).frozen_policy()
                 res[f"{out}:{which}"] = score(env, pol, keys)

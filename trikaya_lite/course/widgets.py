@@ -354,7 +354,7 @@ def csm_comparison_data(policy: str = "random", seconds: float = 4.0, seed: int 
     Both runs start from the same seeded state. Returns, per mode, the path and the per-step
     violations |f| and g that ``info`` reports.
     """
-    from ..tasks import make
+    from .. import make
     runs = {}
     for csm in (True, False):
         env = make("circular_track", backend=backend, csm=csm, duration=seconds)
@@ -431,7 +431,7 @@ def slack_sign_data(alpha: float = 1.0, seed: int = 0, steps: int | None = None,
     """
     import copy
 
-    from ..tasks import make
+    from .. import make
     runs = {}
     for rule in SLACK_RULES_SHOWN:
         env = make("circular_track", backend=backend, slack=rule)
@@ -632,7 +632,9 @@ def plot_sparsity(zeta: float = 0.99, rounds: int = 3, net=None):
     middle.set_yscale("log")
     middle.set_xticks(x, kinds)
     middle.set_title("actor: hidden neurons, parameters, FLOPs per forward", fontsize=9)
-    middle.legend(fontsize=7, loc="upper right")
+    low = min(small) / 3.0
+    middle.set_ylim(low, max(full) * (max(full) / low) ** 0.4)   # the top 30 % of the log axis free for the legend
+    middle.legend(fontsize=7, loc="upper left")
     # which neurons survive
     cmap = colormaps["viridis"]
     n_in, n_out = d["obs_dim"], d["action_dim"]

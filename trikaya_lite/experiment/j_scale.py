@@ -36,8 +36,10 @@ from typing import Callable
 
 import numpy as np
 
+from .. import make
+from ..fast import CompiledAtacom
 from ..metrics import EpisodeRecord, compute_metrics, episode_returns
-from ..tasks import CircularTrack, ManifoldEnv, State, make
+from ..tasks import CircularTrack, ManifoldEnv, State
 from .evaluate import rollout
 from .learning import HELD_OUT_SEED
 
@@ -141,7 +143,7 @@ def _env(start: str, backend: str, **task_config) -> ManifoldEnv:
     if start == "random":
         return make("circular_track", backend=backend, **task_config)
     if start == "reference":
-        return ManifoldEnv(_ReferenceStart(**task_config), backend=backend)
+        return ManifoldEnv(_ReferenceStart(**task_config), backend=backend, controller_class=CompiledAtacom)
     raise ValueError(f"start must be 'random' or 'reference', got {start!r}")
 
 
@@ -227,7 +229,7 @@ def j_scale_rows(episodes: int = 25, seed: int = HELD_OUT_SEED, periods=DEFAULT_
     # (e) start states and the reference code's timing (not the thesis's setting)
     if reference_rows:
         fixed = record(episodes, seed, 1, "reference", backend, duration=duration)[0]
-        rows.append(_row("e", f"reference code's start (-1, 0) at rest (thesis: 'varies randomly'), as (a)",
+        rows.append(_row("e", "reference code's start (-1, 0) at rest (thesis: 'varies randomly'), as (a)",
                          mean_J(fixed, lambda e: shifted_returns(e, gamma)), _weights(gamma, T)))
         ref_T = round(5.0 * duration / 4.0 / 0.01)
         for start, what in (("random", "random starts"), ("reference", "start (-1, 0) at rest")):

@@ -31,7 +31,8 @@ in lockstep too), then the tickets and the Random Shorts of all seeds together (
 when their sizes differ). The
 folders, files and resume points are the plain pipeline's, and so are the numbers, to the proviso
 of :mod:`~trikaya_lite.experiment.lockstep` (bit for bit where BLAS takes one kernel for stacked
-and single products, ~1e-6 otherwise). Lockstep needs DDPG with ``update_backend='numpy'``.
+and single products, ~1e-6 otherwise). Lockstep needs DDPG with ``update_backend`` 'auto' (the default),
+'numpy' or 'compiled'.
 """
 from __future__ import annotations
 
@@ -238,7 +239,7 @@ def run_seed(spec: PipelineSpec, out: Path, seed: int, quiet: bool = False) -> N
 
 
 def check_lockstep(spec: PipelineSpec) -> None:
-    """A ValueError naming the setting unless ``spec`` can run in lockstep: DDPG, ``update_backend`` numpy or compiled.
+    """A ValueError naming the setting unless ``spec`` can run in lockstep: DDPG, ``update_backend`` not torch.
 
     Lockstep stacks K numpy-backend DDPG agents (:func:`~trikaya_lite.experiment.lockstep.lockstep_config`);
     a torch-backend run rounds differently, so lockstep could not reproduce the plain pipeline's numbers.
@@ -347,10 +348,11 @@ def run_pipeline(spec: PipelineSpec, out: str | Path, quiet: bool = False, locks
     """
     if lockstep:
         check_lockstep(spec)  # before anything is written
-    from .folders import checked_dir, locked
+    from .folders import check_kind, checked_dir, locked
     from .report import write_report
     out = checked_dir(out)
     with locked(out, "pipeline folder"):  # one writer per pipeline folder (and none while a sweep holds it)
+        check_kind(out, "pipeline")  # not into a training run or a sweep folder
         spec_file = out / "pipeline.json"
         if spec_file.exists() and json.loads(spec_file.read_text()) != spec.to_dict():
             raise ValueError(f"{out} holds a different pipeline; use another --out or remove it")
@@ -364,9 +366,8 @@ def run_pipeline(spec: PipelineSpec, out: str | Path, quiet: bool = False, locks
 
 
 def _write_json(path: Path, data) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=1, default=_jsonable))
-    tmp.replace(path)
+    from .folders import write_atomic
+    write_atomic(path, json.dumps(data, indent=1, default=_jsonable))  # whole or not at all; a failure names path
 
 
 def _jsonable(value):
