@@ -17,6 +17,7 @@ def run(*args, check=True):
                           cwd=SCRIPT.parents[1])
 
 
+@pytest.mark.slow
 def test_tiny_budget_end_to_end(tmp_path):
     from trikaya_lite.experiment import preset_config
     out = tmp_path / "runs.jsonl"
