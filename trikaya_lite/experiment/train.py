@@ -27,6 +27,7 @@ Files in ``out``::
     checkpoints/epoch_000 ... 002  agents for late rewinding
     checkpoints/best               the agent with the best J so far
     checkpoints/last_epoch_NNNN    agent + replay + RNG states + history: resume point
+    actors/epoch_NNNN.pt           with ``keep_last_actors=K``: the actor state_dicts of the last K epochs
 """
 from __future__ import annotations
 
@@ -55,7 +56,7 @@ from .logs import COLUMNS, SAC_COLUMNS, EpochLog, ResourceMeter
 from .presets import PRESETS, preset_config
 
 __all__ = ["RunSpec", "TrainResult", "Trainer", "train", "latest_state", "resume_point", "load_run_agent",
-           "read_run_spec", "diverged", "REWIND_EPOCHS", "ALGORITHMS", "config_for"]
+           "read_run_spec", "diverged", "REWIND_EPOCHS", "ALGORITHMS", "config_for", "kept_actors"]
 
 REWIND_EPOCHS = (0, 1, 2)
 # algo -> (agent class, config class, log columns)
@@ -200,6 +201,7 @@ class Trainer:
         self.log = EpochLog(self.out, columns) if self.out is not None else None
         self.meter = ResourceMeter()
         self.epoch = 0  # the epoch being run, for error messages
+        self.keep_last_actors = 0  # > 0: keep the actors of the last K epochs in out/actors (:meth:`keep_actor`)
 
     # ------------------------------------------------------------------ Algorithm 4.3
     def collect(self, steps: int, learn: bool, desc: str) -> None:
@@ -294,6 +296,16 @@ class Trainer:
             save_agent(ckpt / "best", self.agent, **meta)
         self.save_state(epoch)
         self.log.append(row)
+        if self.keep_last_actors:
+            self.keep_actor(epoch)
+
+    def keep_actor(self, epoch: int) -> None:
+        """Write the actor's state_dict to ``actors/epoch_NNNN.pt``; keep only the newest ``keep_last_actors``."""
+        folder = self.out / "actors"
+        folder.mkdir(exist_ok=True)
+        torch.save(self.agent.actor.state_dict(), folder / f"epoch_{epoch:04d}.pt")
+        for old in sorted(folder.glob("epoch_*.pt"))[:-self.keep_last_actors]:
+            old.unlink()
 
     # ------------------------------------------------------------------ resume
     def save_state(self, epoch: int) -> None:
@@ -450,7 +462,7 @@ def train(config: DDPGConfig | SACConfig | str | None = None, out: str | Path | 
           task: str = "circular_track", backend: str = "pymunk", csm: bool = True, seed: int = 0,
           eval_seed: int = 12345, quiet: bool | None = None, overwrite: bool = False, resume: bool = True,
           initialize: Callable[[DDPG | SAC], None] | None = None, algo: str | None = None,
-          desc: str = "epochs") -> TrainResult:
+          desc: str = "epochs", keep_last_actors: int = 0) -> TrainResult:
     """Train DDPG (or SAC, Appendix A) with ATACOM: Algorithm 4.1 (with Algorithm 4.3 as LEARN), resumable.
 
     ``config`` is a :class:`DDPGConfig` / :class:`SACConfig` or a preset name ('thesis',
@@ -460,6 +472,8 @@ def train(config: DDPGConfig | SACConfig | str | None = None, out: str | Path | 
     refuses to). ``quiet`` (default: under the test suite) hides the progress bars.
     ``initialize(agent)`` may change the fresh agent before epoch 0 (e.g. install a sliced
     ticket); it runs on resume too, before the checkpoint's state is loaded over it.
+    ``keep_last_actors=K`` (with ``out``) also keeps the actor state_dicts of the last K epochs in
+    ``out/actors`` (:func:`kept_actors` reads them back), e.g. to score a run by its last epochs' agents.
     Returns the agent of the last epoch, the per-epoch history and the best-J row.
     """
     from ..run_mode import running_as_test
@@ -475,6 +489,11 @@ def train(config: DDPGConfig | SACConfig | str | None = None, out: str | Path | 
             out = checked_dir(out, "out")
             stack.enter_context(locked(out, "run folder"))  # one writer per run, until training ends
         trainer = Trainer(spec, out, quiet)
+        if isinstance(keep_last_actors, bool) or not isinstance(keep_last_actors, int) or keep_last_actors < 0:
+            raise ValueError(f"keep_last_actors must be an integer >= 0, got {keep_last_actors!r}")
+        if keep_last_actors and out is None:
+            raise ValueError("keep_last_actors needs a run folder: pass out")
+        trainer.keep_last_actors = keep_last_actors
         if initialize is not None:
             initialize(trainer.agent)
         start = trainer.start(overwrite, resume)
@@ -486,6 +505,23 @@ def train(config: DDPGConfig | SACConfig | str | None = None, out: str | Path | 
             bar.update(1)
         bar.close()
     return TrainResult(trainer.agent, trainer.history, trainer.best, out)
+
+
+def kept_actors(out: str | Path) -> dict[int, DDPG | SAC]:
+    """epoch -> the run's agent with the actor kept at that epoch (``train(..., keep_last_actors=K)``).
+
+    Each agent is the run's final agent (same config, normalisation and critic) with that epoch's
+    actor loaded, so its ``frozen_policy()`` is the epoch's deterministic policy.
+    """
+    files = sorted((Path(out) / "actors").glob("epoch_*.pt"))
+    if not files:
+        raise ValueError(f"{Path(out) / 'actors'} holds no kept actors; train with keep_last_actors=K")
+    agents = {}
+    for path in files:
+        agent = load_run_agent(out, "last")
+        agent.actor.load_state_dict(torch.load(path, weights_only=True))
+        agents[int(path.stem.split("_")[1])] = agent
+    return agents
 
 
 def load_run_agent(out: str | Path, which: str | int = "best") -> DDPG | SAC:
