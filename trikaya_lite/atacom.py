@@ -16,9 +16,11 @@ import numpy as np
 from .atacom_kernel import FLAT, RANK_EPS, tangent_step, tangent_step_rows
 from .constraints import ConstraintSet, check_vector
 
-__all__ = ["Atacom", "KERNELS", "SLACK_RULES", "integrate_slack", "rcef", "truncate_acceleration"]
+__all__ = ["Atacom", "BASES", "KERNELS", "SLACK_RULES", "integrate_slack", "oriented_procrustes", "rcef",
+           "state_slack", "truncate_acceleration"]
 
-SLACK_RULES = ("canonical", "signed")
+SLACK_RULES = ("canonical", "signed", "state")
+BASES = ("svd", "rcef", "oriented")
 KERNELS = ("compiled", "numpy")  # how a step after the CasADi call is computed (trikaya_lite.atacom_kernel)
 
 try:  # the LAPACK gufuncs behind np.linalg.svd and np.linalg.det (numpy >= 2.0)
@@ -107,7 +109,52 @@ def integrate_slack(mu: np.ndarray, dmu: np.ndarray, dt: float, rule: str = "can
     DDPG at the classroom budget reaches the tracker's J only with the canonical slack.
     """
     mu = mu + dmu * dt
-    return np.abs(mu) if rule == "canonical" else mu
+    return mu if rule == "signed" else np.abs(mu)
+
+
+def state_slack(c_g: np.ndarray) -> np.ndarray:
+    """mu = sqrt(max(-2 c_g(q, q_dot, 0), 0)): Algorithm 2.1's line 2, the slack that makes c_g = 0 (Eq. 3.28).
+
+    ``slack="state"`` recomputes it from the state at every control step instead of integrating
+    mu_dot (line 10), a deviation from the thesis. Why (measured, benchmarks/learning_hockey/basis_turn.py,
+    docs/learning_hockey.md): N_c depends on mu through J_c's diag(mu) block (Eq. 3.30), and near an
+    active constraint the tangent column that moves mu has q-part ~ mu and mu-part ~ 1, so alpha along it
+    moves mu by ~ a_max Delta T = 0.2 per step: the integrated slack overshoots zero, is reflected, and
+    zig-zags (0.28, 0.02, 0.34, 0.10, ... on Planar Hit under the scripted striker), turning whole
+    columns of N_c by 15-45 degrees every step. A slack that is a function of (q, q_dot), which the
+    observation holds, makes N_c a function of the observed state (the Markov property of alpha's
+    meaning) and cannot zig-zag. c_g(q, q_dot, mu) = c_g(q, q_dot, 0) + mu^2 / 2 for every row.
+    """
+    return np.sqrt(np.maximum(-2.0 * c_g, 0.0))
+
+
+def oriented_procrustes(null: np.ndarray, reference: np.ndarray, J_c: np.ndarray) -> np.ndarray:
+    """The oriented orthonormal basis of span(null) closest to T_0 (``basis="oriented"``; Eq. 3.23's N_c).
+
+    ``null`` [w, k] is first oriented so that det([J_c; null^T]) > 0, then rotated by the closest
+    *proper* rotation to null^T T_0 (Kabsch: W diag(1, ..., 1, d) V^T with d = det(W V^T) from the SVD
+    W S V^T of null^T T_0), which keeps the orientation. The default ``"svd"`` rule instead takes the
+    closest rotation or reflection and then negates column k when the orientation comes out wrong,
+    which negates a column that is not the one the reflection acted on, and falls back to the raw SVD
+    basis when null^T T_0 is singular (a slack at exactly zero makes it singular: the mu_i axis is in
+    the null space and orthogonal to T_0). This one is unique and continuous while the second-smallest
+    singular value of null^T T_0 is positive, so a slack reaching zero does not turn alpha's axes.
+    """
+    w, k = null.shape
+    square = np.empty((w, w))
+    square[:J_c.shape[0]] = J_c
+    square[J_c.shape[0]:] = null.T
+    if det(square) < 0:
+        null = null.copy()
+        null[:, -1] *= -1.0
+    if k == 1:
+        return null
+    W, s, Vh = svd(null.T @ reference, full_matrices=False)
+    if s[-2] <= FLAT:   # two directions of T_0 orthogonal to the tangent space: no unique closest basis
+        return null
+    W = W.copy()
+    W[:, -1] *= np.sign(det(W @ Vh)) or 1.0
+    return null @ (W @ Vh)
 
 
 class Atacom:
@@ -122,10 +169,12 @@ class Atacom:
     K_c : error-correction gain, scalar or one per constraint row (F + G).
     K_q : truncation gain, scalar or per joint.
     K_f, K_g : viability gains of Eqs. 3.26-3.27, scalar or one per row.
-    basis : "svd" (orthonormal, continuously oriented) or "rcef" (Algorithm 2.1, line 7).
+    basis : "svd" (orthonormal, continuously oriented), "rcef" (Algorithm 2.1, line 7) or "oriented"
+        (:func:`oriented_procrustes`: also continuous where a slack is zero; numpy path).
     csm : False gives the unconstrained variant (Section 5.7).
     slack : "canonical" (mu kept >= 0 after every step, the default) or "signed" (Algorithm 2.1,
-        line 10 as printed; mu may change sign and flip alpha's meaning): :func:`integrate_slack`.
+        line 10 as printed; mu may change sign and flip alpha's meaning): :func:`integrate_slack`; or
+        "state" (mu recomputed from (q, q_dot) every step, line 2, instead of line 10: :func:`state_slack`).
     reference_basis : T_0 of the SVD orientation, shape (n + G, n - F); None: the first n - F
         joint axes. A task whose constraints make those axes degenerate at its start gives its own.
     kernel : "compiled" (the default: lines 7-10 of a step as one numba call,
@@ -137,8 +186,8 @@ class Atacom:
     def __init__(self, constraints: ConstraintSet, dt: float, acc_max, vel_max, K_c, K_q,
                  K_f=1.0, K_g=1.0, basis: str = "svd", csm: bool = True, rcef_tol: float = 0.05,
                  reference_basis=None, slack: str = "canonical", kernel: str = "compiled"):
-        if basis not in ("svd", "rcef"):
-            raise ValueError(f"basis must be 'svd' or 'rcef', got {basis!r}")
+        if basis not in BASES:
+            raise ValueError(f"basis must be one of {BASES}, got {basis!r}")
         if slack not in SLACK_RULES:
             raise ValueError(f"slack must be one of {SLACK_RULES}, got {slack!r}")
         if kernel not in KERNELS:
@@ -182,8 +231,7 @@ class Atacom:
         q = check_vector("q", q, self.n)
         dq = check_vector("dq", dq, self.n)
         self.viability(q, dq, np.zeros(self.G))
-        c_g = self.viability.c[self.F:]
-        self.mu = np.sqrt(np.maximum(-2.0 * c_g, 0.0))
+        self.mu = state_slack(self.viability.c[self.F:])
         return self.mu.copy()
 
     # ------------------------------------------------------------------ the projection
@@ -213,6 +261,9 @@ class Atacom:
         alpha = np.minimum(np.maximum(alpha, -1.0), 1.0)
         if not self.csm:
             return self.a_max * alpha
+        if self.slack == "state":
+            self.viability(q, dq, np.zeros(self.G))
+            self.mu = state_slack(self.viability.c[self.F:])
         if self._compiled:
             v = self.viability
             v(q, dq, self.mu)
@@ -234,7 +285,7 @@ class Atacom:
         """mu_0 of Algorithm 2.1, line 2, for K states q, q_dot [K, n]: [K, G], row k as :meth:`reset`."""
         v = self._viability_for(q.shape[0])
         v(q, dq, np.zeros((q.shape[0], self.G)))
-        return np.sqrt(np.maximum(-2.0 * v.c[:, self.F:], 0.0))
+        return state_slack(v.c[:, self.F:])
 
     def step_batch(self, q: np.ndarray, dq: np.ndarray, alpha: np.ndarray, mu: np.ndarray):
         """Algorithm 2.1, lines 6-10, for K states at once: (q_ddot [K, n], mu_next [K, G]).
@@ -247,6 +298,8 @@ class Atacom:
         alpha = np.minimum(np.maximum(alpha, -1.0), 1.0)
         if not self.csm:
             return self.a_max * alpha, mu
+        if self.slack == "state":
+            mu = self.reset_batch(q, dq)
         v = self._viability_for(q.shape[0])
         v(q, dq, mu)
         if self._compiled:
@@ -292,7 +345,7 @@ class Atacom:
         with np.errstate(divide="ignore", invalid="ignore"):  # rank-deficient rows are redone below
             J_pinv = (Vh[:, :m].transpose(0, 2, 1) / s[:, None, :]) @ U.transpose(0, 2, 1)
             N = self._oriented_batch(Vh[:, m:].transpose(0, 2, 1), J_c)
-        for k in np.flatnonzero(~(s > tol).all(axis=1) | (self.basis_kind == "rcef")):
+        for k in np.flatnonzero(~(s > tol).all(axis=1) | (self.basis_kind != "svd")):
             J_pinv[k], N[k] = self._pinv_and_null_space(J_c[k])
         return J_pinv, N
 
@@ -344,6 +397,8 @@ class Atacom:
             N = rcef(null, self.rcef_tol)[:, :k]
             if N.shape[1] < k or not np.abs(N).sum(axis=0).all():
                 N = null[:, :k]  # every pivot below tolerance: keep the orthonormal basis
+        elif self.basis_kind == "oriented" and null.shape[1] == k:
+            N = oriented_procrustes(null, self.reference_basis, J_c)
         else:
             N = self._oriented(null, k, J_c)
         return J_pinv, N
