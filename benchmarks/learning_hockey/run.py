@@ -56,6 +56,20 @@ def with_env_options(options: dict):
                                                                      options)
 
 
+def violation_bound(task) -> float:
+    """The C_max bound stated for a task: a_max Delta T^2, what one control period's zero-order hold of the
+    largest acceleration moves a point by (twice the a Delta T^2 / 2 of one step): ATACOM keeps c = 0 only at
+    the instants it computes, so this is the discretisation error the manifold allows."""
+    return float(np.max(task.gains.acc_max)) * task.dt ** 2
+
+
+def summary(m, task) -> dict:
+    """J, R, C_max, outcome means, and the fraction of episodes whose C_max exceeds :func:`violation_bound`."""
+    bound = violation_bound(task)
+    return {"J": m.J, "R": m.R, "C_max": m.C_max, "outcomes": m.outcomes, "bound": bound,
+            "violating": float(np.mean(m.per_episode["C_max"] > bound))}
+
+
 def score_run(out: Path, task: str, options: dict, which: str) -> dict:
     """Mean J (and per-epoch J, R, C_max, outcomes) of the run's kept actors on ``which`` start states."""
     episodes, seed = states(which)
@@ -64,7 +78,7 @@ def score_run(out: Path, task: str, options: dict, which: str) -> dict:
     per_epoch = {}
     for epoch, agent in sorted(train_module.kept_actors(out).items()):
         m = compute_metrics(rollout_vector(venv, agent.frozen_policy(), seed=seed), gamma)
-        per_epoch[epoch] = {"J": m.J, "R": m.R, "C_max": m.C_max, "outcomes": m.outcomes}
+        per_epoch[epoch] = summary(m, venv.task)
     log = [json.loads(line) for line in (out / "log.jsonl").read_text().splitlines()]
     result = {"which": which, "score": float(np.mean([e["J"] for e in per_epoch.values()])),
               "per_epoch": per_epoch, "best_train_J": max(r["J"] for r in log),
@@ -92,7 +106,9 @@ def main(argv=None):
     t0 = time.perf_counter()
     train_module.train(cfg, a.out, task=a.task, seed=a.seed, quiet=True, keep_last_actors=5)
     wall = time.perf_counter() - t0
-    if a.score != "none":
+    if a.score == "heldout":   # written to OUT/score_heldout.json, not printed: read by final_check.py only
+        score_run(a.out, a.task, a.env, a.score)
+    elif a.score == "dev":
         r = score_run(a.out, a.task, a.env, a.score)
         print(json.dumps({"task": a.task, "seed": a.seed, "env": a.env, "config": a.config, "steps": a.steps,
                           "train_wall_s": round(wall, 1), "score": round(r["score"], 2),
