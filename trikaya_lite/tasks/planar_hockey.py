@@ -693,6 +693,13 @@ class PlanarDefend(PlanarHockey):
     The episode terminates when the puck leaves the table. A save (puck stopped or returned) is an
     outcome measure, not a termination: the reward is positive per step after the hit, so ending
     the episode on a save would punish the save.
+
+    ``end_at_bounce=True`` also terminates at the bounce (absorbing, value 0), a deviation from the
+    thesis as MushroomRL's later ``AirHockeyDefend`` does. Why: after a bounce Table 5.9 pays 0 for the
+    rest of the episode without ending it, so those transitions carry no reward and only a possible
+    later -50; measured (benchmarks/learning_hockey/bounce_tail.py, 30 development states): the
+    zero-reward tail after a bounce is docs/learning_hockey.md's "bounce tail" figure of the
+    transitions a uniform-random warm-up and the zero policy produce. Default False (the thesis).
     """
 
     name = "planar_defend"
@@ -708,7 +715,9 @@ class PlanarDefend(PlanarHockey):
     MEMORY_LOW = np.zeros(2)
     MEMORY_HIGH = np.ones(2)
 
-    def __init__(self, duration: float = 3.0, **config):
+    def __init__(self, duration: float = 3.0, end_at_bounce: bool = False, **config):
+        from .base import check_flag
+        self.end_at_bounce = check_flag("end_at_bounce", end_at_bounce)
         super().__init__(duration=duration, **config)
 
     def initial_state(self, rng: np.random.Generator) -> State:
@@ -745,7 +754,7 @@ class PlanarDefend(PlanarHockey):
         self.left_table = self.puck_left_table(puck)
         self.conceded = self.in_goal(puck, -1)
         self.scored = self.in_goal(puck, +1)
-        self.absorbing = self.left_table
+        self.absorbing = self.left_table or (self.end_at_bounce and self.has_bounce)
 
     def reward(self, state: State, action: np.ndarray) -> float:
         """The four cases of Table 5.9 minus the action penalty."""
@@ -798,7 +807,7 @@ class PlanarDefend(PlanarHockey):
         c["left_table"] = self.puck_left_table_batch(puck)
         c["conceded"] = self.in_goal_batch(puck, -1)
         c["scored"] = self.in_goal_batch(puck, +1)
-        c["absorbing"] = c["left_table"].copy()
+        c["absorbing"] = c["left_table"] | (c["has_bounce"] if self.end_at_bounce else False)
 
     def reward_batch(self, state: State, action: np.ndarray, counters: dict[str, np.ndarray]) -> np.ndarray:
         """:meth:`reward` of K copies."""
