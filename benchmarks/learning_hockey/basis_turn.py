@@ -99,7 +99,8 @@ def summarise(rows, names):
            "q_turn_p50_p99_max": [round(float(x), 2) for x in np.nanpercentile(q, [50, 99, 100])],
            "col_turn_p50_p99_max": [round(float(x), 2) for x in np.nanpercentile(col, [50, 99, 100])],
            "ee_turn_p50_p99_max": [round(float(x), 2) for x in np.nanpercentile(ee, [50, 99, 100])],
-           "frac_q_turn_gt30": round(float(big.mean()), 4)}
+           "frac_q_turn_gt30": round(float(big.mean()), 4),
+           "saturated_share": round(float(np.mean([r["sat"] for r in rows])), 3)}
     if big.any():
         j_big = np.nanargmax(q[big], axis=1)
         out["big_steps"] = {
@@ -126,7 +127,16 @@ def main(argv=None):
     p.add_argument("--slack", default="canonical")
     p.add_argument("--tasks", nargs="*", default=list(TASKS))
     p.add_argument("--policies", nargs="*", default=["scripted", "random"])
+    p.add_argument("--agent", nargs="*", default=[], help="run folders: their final agents instead")
     a = p.parse_args(argv)
+    for run in a.agent:
+        from trikaya_lite.experiment.train import load_run_agent, read_run_spec
+        task = read_run_spec(run)["task"]
+        rows, names = record(task, None, a.episodes, {"basis": a.basis, "slack": a.slack}, load_run_agent(run, "last"))
+        print(json.dumps({"task": task, "policy": f"final agent of {run}", "basis": a.basis, "slack": a.slack,
+                          **summarise(rows, names)}), flush=True)
+    if a.agent:
+        return
     for task in a.tasks:
         for pol in a.policies:
             name = TASKS[task] if pol == "scripted" else pol
