@@ -124,6 +124,10 @@ def state_slack(c_g: np.ndarray) -> np.ndarray:
     columns of N_c by 15-45 degrees every step. A slack that is a function of (q, q_dot), which the
     observation holds, makes N_c a function of the observed state (the Markov property of alpha's
     meaning) and cannot zig-zag. c_g(q, q_dot, mu) = c_g(q, q_dot, 0) + mu^2 / 2 for every row.
+    Measured against it: mu is then exactly 0 wherever c_g(q, q_dot, 0) > 0, on two rows at once at
+    the table's corners, where null^T T_0 has two zero singular values and no closest basis is
+    unique (columns turn by up to 180 degrees there); on Planar Hit (one seed) DDPG learned worse with
+    it (score 28 against 69) but stayed on the manifold (C_max 0.0017 against 0.097).
     """
     return np.sqrt(np.maximum(-2.0 * c_g, 0.0))
 

@@ -697,9 +697,10 @@ class PlanarDefend(PlanarHockey):
     ``end_at_bounce=True`` also terminates at the bounce (absorbing, value 0), a deviation from the
     thesis as MushroomRL's later ``AirHockeyDefend`` does. Why: after a bounce Table 5.9 pays 0 for the
     rest of the episode without ending it, so those transitions carry no reward and only a possible
-    later -50; measured (benchmarks/learning_hockey/bounce_tail.py, 30 development states): the
-    zero-reward tail after a bounce is docs/learning_hockey.md's "bounce tail" figure of the
-    transitions a uniform-random warm-up and the zero policy produce. Default False (the thesis).
+    later -50; measured (benchmarks/learning_hockey/bounce_tail.py, 30 start states): under the zero
+    policy 57 % of episodes bounce and run on for 44 steps on average, 34 % of all its steps (random
+    alpha: 60 %, 46 steps, 36 %, i.e. a third of a uniform warm-up), one goal in 30 episodes came
+    after a bounce; the goalkeeper never bounces. Default False (the thesis).
     """
 
     name = "planar_defend"
