@@ -170,7 +170,7 @@ def test_alpha_for_recovers_the_alpha_that_produced_an_acceleration():
 
 
 @pytest.mark.parametrize("kwargs, message", [
-    (dict(basis="qr"), "basis must be 'svd' or 'rcef'"),
+    (dict(basis="qr"), "basis must be one of"),
     (dict(dt=0.0), "dt must be a positive number"),
     (dict(K_c=-1.0), "K_c must be strictly positive"),
     (dict(vel_max=[1.0, np.nan]), "vel_max must be strictly positive"),

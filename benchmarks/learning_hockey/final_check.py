@@ -25,7 +25,9 @@ from run import PROTOCOL, states, summary, vector_env  # noqa: E402
 from _common import machine  # noqa: E402
 
 import trikaya_lite  # noqa: E402
-from trikaya_lite.experiment.evaluate import evaluate  # noqa: E402
+from trikaya_lite.experiment.evaluate import evaluate, rollout_vector  # noqa: E402
+from trikaya_lite.experiment.train import load_run_agent  # noqa: E402
+from trikaya_lite.metrics import compute_metrics  # noqa: E402
 
 SCRIPTED = {"planar_hit": "striker", "planar_defend": "goalkeeper", "iiwa_hit": "striker"}
 TARGET = {"planar_hit": 0.6, "planar_defend": 0.5, "iiwa_hit": 0.5}
@@ -45,12 +47,24 @@ def reference(task: str, cache: Path) -> dict:
     return data[task]
 
 
+def best_rescored(run: Path, task: str) -> float | None:
+    """J of the run's best-J checkpoint (chosen on the 10-episode training evaluation) on the held-out states.
+
+    The held-out runs use the default ATACOM and task (run.py without --env)."""
+    if not (run / "checkpoints" / "best.json").exists():
+        return None
+    episodes, seed = states("heldout")
+    venv = vector_env(task, episodes, {})
+    return compute_metrics(rollout_vector(venv, load_run_agent(run, "best").frozen_policy(), seed=seed), venv.task.gamma).J
+
+
 def table(runs: Path) -> str:
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     lines = [f"Machine: {machine()}; commit {commit}. Held-out protocol: `benchmarks/learning_hockey/heldout.yaml` "
              f"(training seeds {PROTOCOL['training_seeds']}, {PROTOCOL['evaluation']['episodes']} start states "
              f"`reset(seed={PROTOCOL['evaluation']['first_seed']} + i)`); a run's score is the mean J of its last 5 "
-             f"epochs' actors on them. Steady: score >= 0.8 x the run's best training-evaluation J. Unsafe: episodes "
+             f"epochs' actors on them. Steady: score >= 0.8 x the run's best training-evaluation J (10 episodes, biased up "
+             f"by the maximum over epochs; 'best re-scored' is that checkpoint on the held-out states). Unsafe: episodes "
              f"whose C_max exceeds the bound a_max dT^2 (per cent), and for IIWA Hit the episodes ended by the mallet "
              f"leaving the table or the puck lifting.", ""]
     for task in SCRIPTED:
@@ -62,8 +76,8 @@ def table(runs: Path) -> str:
                   f"{100 * s_ref['violating']:.0f} %"
                   + "".join(f", {k} {100 * s_ref['outcomes'].get(k, 0):.0f} %" for k in UNSAFE.get(task, ()))
                   + f"), zero J {z_ref['J']:.1f}; target {TARGET[task]} x {SCRIPTED[task]} = {goal:.1f}.", "",
-                  "| seed | score (last 5) | per-epoch J | best training J | steady | >= target | C_max | unsafe % |",
-                  "|---|---|---|---|---|---|---|---|"]
+                  "| seed | score (last 5) | per-epoch J | best training J | best re-scored | steady | >= target | C_max "
+                  "| unsafe % |", "|---|---|---|---|---|---|---|---|---|"]
         n_goal = n_steady = 0
         for path in scores:
             r = json.loads(path.read_text())
@@ -75,8 +89,10 @@ def table(runs: Path) -> str:
             extra = "".join(f", {k} {100 * np.mean([e['outcomes'].get(k, 0) for e in epochs]):.0f} %"
                             for k in UNSAFE.get(task, ()))
             per_epoch = " / ".join(f"{e['J']:.0f}" for e in epochs)
+            rescored = best_rescored(path.parent, task)
+            rescored = "—" if rescored is None else f"{rescored:.1f}"
             lines.append(f"| {seed} | **{r['score']:.1f}** | {per_epoch} | "
-                         f"{r['best_train_J']:.1f} | {'yes' if steady else 'no'} | {'yes' if ok else 'no'} | "
+                         f"{r['best_train_J']:.1f} | {rescored} | {'yes' if steady else 'no'} | {'yes' if ok else 'no'} | "
                          f"{max(e['C_max'] for e in epochs):.3f} | {unsafe:.0f}{extra} |")
         lines += ["", f"{task}: target on {n_goal}/{len(scores)} seeds, steady on {n_steady}/{len(scores)}.", ""]
     return "\n".join(lines)
