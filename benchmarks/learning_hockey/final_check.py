@@ -1,5 +1,7 @@
 """Issue 32's final check: score the held-out runs and write the tables of docs/learning_hockey.md.
 
+Also writes the budget block (training J against env steps of ``RUNS/base100k_*``).
+
     python benchmarks/learning_hockey/final_check.py [--runs runs] [--doc docs/learning_hockey.md]
 
 Reads every ``RUNS/heldout_<task>_s<seed>/score_heldout.json`` (written by ``run.py ... --score heldout``),
@@ -98,18 +100,40 @@ def table(runs: Path) -> str:
     return "\n".join(lines)
 
 
+def budget(runs: Path) -> str:
+    """Training J against env steps of the long runs ``RUNS/base100k_<task>_s<seed>`` (10-episode evaluations)."""
+    lines = []
+    for log in sorted(runs.glob("base100k_*/log.jsonl")):
+        rows = [json.loads(line) for line in log.read_text().splitlines()]
+        marks = [r for r in rows if r["epoch"] and r["epoch"] % 5 == 0]
+        header = " | ".join(f"{2 * r['epoch']}k" for r in marks)
+        lines += [f"`{log.parent.name}` ({len(rows) - 1} epochs of 2,000 steps after the 5,000-step warm-up; training J, 10 episodes; "
+                  f"mean of each block of 5 epochs in brackets):", "", f"| {header} |",
+                  "|" + "---|" * len(marks),
+                  "| " + " | ".join(f"{r['J']:.0f} ({np.mean([x['J'] for x in rows[r['epoch'] - 4:r['epoch'] + 1]]):.0f})"
+                                    for r in marks) + " |", ""]
+        score = log.parent / "score_dev.json"
+        if score.exists():
+            lines.append(f"Score (last 5 epochs' actors, 30 development states): {json.loads(score.read_text())['score']:.1f}.")
+    return "\n".join(lines)
+
+
+def replace_block(text: str, name: str, body: str) -> str:
+    begin, end = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
+    if begin not in text or end not in text:
+        raise SystemExit(f"the doc has no {begin} ... {end} block to replace")
+    head, rest = text.split(begin, 1)
+    return head + begin + "\n" + body + "\n" + end + rest.split(end, 1)[1]
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--runs", type=Path, default=Path("runs"))
     p.add_argument("--doc", type=Path, default=Path("docs/learning_hockey.md"))
     a = p.parse_args(argv)
-    text = a.doc.read_text()
-    begin, end = "<!-- heldout:begin -->", "<!-- heldout:end -->"
-    if begin not in text or end not in text:
-        raise SystemExit(f"{a.doc} has no {begin} ... {end} block to replace")
-    head, rest = text.split(begin, 1)
-    a.doc.write_text(head + begin + "\n" + table(a.runs) + "\n" + end + rest.split(end, 1)[1])
-    print(f"wrote the held-out tables into {a.doc}")
+    text = replace_block(a.doc.read_text(), "budget100k", budget(a.runs))
+    a.doc.write_text(replace_block(text, "heldout", table(a.runs)))
+    print(f"wrote the budget and held-out tables into {a.doc}")
 
 
 if __name__ == "__main__":
