@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..atacom import FLAT, RANK_EPS, Atacom, integrate_slack, truncate_acceleration
+from ..atacom import FLAT, RANK_EPS, Atacom, integrate_slack, state_slack, truncate_acceleration
 
 __all__ = ["ATACOM_KERNELS", "CompiledAtacom", "controller_class", "tangent_step", "tangent_step_rows"]
 
@@ -46,6 +46,9 @@ class CompiledAtacom(Atacom):
         """Algorithm 2.1, lines 6-10, lines 7-10 compiled (:func:`tangent_step`)."""
         if self.csm and self.basis_kind == "svd":
             alpha = np.minimum(np.maximum(alpha, -1.0), 1.0)
+            if self.slack == "state":  # line 2 instead of line 10, as Atacom.step
+                self.viability(q, dq, np.zeros(self.G))
+                self.mu = state_slack(self.viability.c[self.F:])
             v = self.viability
             v(q, dq, self.mu)
             ddq, mu_next = np.empty(self.n), np.empty(self.G)
@@ -63,6 +66,8 @@ class CompiledAtacom(Atacom):
         if not (self.csm and self.basis_kind == "svd"):
             return super().step_batch(q, dq, alpha, mu)
         alpha = np.minimum(np.maximum(alpha, -1.0), 1.0)
+        if self.slack == "state":  # line 2 instead of line 10, as Atacom.step_batch
+            mu = self.reset_batch(q, dq)
         v = self._viability_for(q.shape[0])
         v(q, dq, mu)
         K = q.shape[0]
