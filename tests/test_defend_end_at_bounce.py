@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 import trikaya_lite as tl
-from trikaya_lite.tasks.vector import VectorManifoldEnv
+from trikaya_lite.fast.vector import VectorManifoldEnv
 from trikaya_lite.tasks import PlanarDefend
 
 

@@ -26,7 +26,7 @@ train_module = importlib.import_module("trikaya_lite.experiment.train")
 from trikaya_lite.experiment.evaluate import rollout_vector
 from trikaya_lite.metrics import compute_metrics
 from trikaya_lite.tasks import TASKS
-from trikaya_lite.tasks.vector import VectorManifoldEnv
+from trikaya_lite.fast.vector import VectorManifoldEnv
 from trikaya_lite.experiment.presets import preset_config
 
 HERE = Path(__file__).parent
