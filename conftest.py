@@ -4,6 +4,7 @@ The variables are set at import, before any test imports MuJoCo and before nbval
 kernel (kernels inherit them). On a headless Linux machine MuJoCo must render through EGL: with
 its default (GLFW) and no display, the first offscreen render aborts the whole process.
 """
+
 import os
 import sys
 
@@ -18,8 +19,12 @@ import pytest  # noqa: E402
 
 def _is_lecture_cell(item) -> bool:
     path = getattr(item, "path", None)
-    return (type(item).__name__ == "IPyNbCell" and path is not None and path.parent.name == "notebooks"
-            and path.name[:2].isdigit())
+    return (
+        type(item).__name__ == "IPyNbCell"
+        and path is not None
+        and path.parent.name == "notebooks"
+        and path.name[:2].isdigit()
+    )
 
 
 @pytest.hookimpl(hookwrapper=True)
@@ -30,10 +35,14 @@ def pytest_runtest_call(item):
     if outcome.excinfo is not None or not _is_lecture_cell(item):
         return
     from trikaya_lite.course.outputs import output_problems
+
     problems = output_problems(getattr(item, "test_outputs", None) or [])
     if problems:
-        outcome.force_exception(AssertionError(f"{item.path.name}, cell {item.name}: outputs a student should "
-                                               "not see:\n  " + "\n  ".join(problems)))
+        outcome.force_exception(
+            AssertionError(
+                f"{item.path.name}, cell {item.name}: outputs a student should not see:\n  " + "\n  ".join(problems)
+            )
+        )
 
 
 def pytest_collection_modifyitems(config, items):

@@ -1,4 +1,5 @@
 """Shared set-up for the benchmark scripts: one core, one thread, machine description."""
+
 from __future__ import annotations
 
 import os
@@ -41,9 +42,13 @@ def timed(fn, repeats: int) -> float:
 def restitution(task: str, backends) -> None:
     """Rebound speed / impact speed of a puck sent head-on at the side rim, an end rim and the mallet."""
     import trikaya_lite as tl
+
     print("\nrestitution, puck sent head-on at the arm at rest (reference: side 0.8468, end 0.9698, mallet 1.0)")
-    cases = {"side": ((0.0, 0.3), (0.0, 1.0), 1), "end": ((0.6, -0.38), (1.0, 0.0), 0),
-             "mallet": ((-0.6, 0.0), (-1.0, 0.0), 0)}
+    cases = {
+        "side": ((0.0, 0.3), (0.0, 1.0), 1),
+        "end": ((0.6, -0.38), (1.0, 0.0), 0),
+        "mallet": ((-0.6, 0.0), (-1.0, 0.0), 0),
+    }
     for backend in backends:
         for speed in (0.5, 1.0, 2.0, 3.0):
             out = []
@@ -65,6 +70,7 @@ def restitution(task: str, backends) -> None:
 def reference_gain_at_50_hz(task: str) -> None:
     """C_max and max |mu| under random alpha for the reference's K_c = 240 and the 1/dt choice."""
     import trikaya_lite as tl
+
     print("\nK_c at 50 Hz, uniform random alpha, 5 episodes: max(|f|, g) and max |mu|")
     for K_c in (240.0, 100.0, 50.0):
         env = tl.make(task, K_c=K_c)
@@ -90,8 +96,10 @@ def filled_agent(env, hidden, update_backend: str = "torch", n: int = 2000, crit
     from trikaya_lite.agents import DDPG
     from trikaya_lite.experiment import preset_config
     from trikaya_lite.fast import accelerate
-    config = preset_config("thesis", hidden=hidden, critic_hidden=critic_hidden, warmup=1000,
-                           update_backend=update_backend)
+
+    config = preset_config(
+        "thesis", hidden=hidden, critic_hidden=critic_hidden, warmup=1000, update_backend=update_backend
+    )
     agent = accelerate(DDPG.for_env(env, config, seed=0))
     obs, _ = env.reset(seed=0)
     for _ in range(n):

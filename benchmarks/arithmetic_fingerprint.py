@@ -14,6 +14,7 @@ and every numeric ``info`` entry; for the tasks with a vectorised env also 3 cop
 (numpy), hashing each log's learning columns (epoch ... actor_loss; the wall-time columns differ run to run).
 Hashes are of one machine's floating point: compare checkouts on the same machine, not across machines.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -45,6 +46,7 @@ def rollout_fingerprints(steps: int, env_kwargs: dict) -> None:
     import trikaya_lite as tl
     from trikaya_lite.tasks import TASKS
     from trikaya_lite.fast.vector import make_vector, supports_vector
+
     for task in sorted(TASKS):
         for backend in ("pymunk", "mujoco"):
             for csm in (True, False):
@@ -57,7 +59,9 @@ def rollout_fingerprints(steps: int, env_kwargs: dict) -> None:
                     _feed(digest, obs, reward, terminated, truncated, info)
                     if terminated or truncated:
                         _feed(digest, *env.reset())
-                print(f"rollout  {task:<15} {backend:<7} csm={csm!s:<5} plain     {digest.hexdigest()[:16]}", flush=True)
+                print(
+                    f"rollout  {task:<15} {backend:<7} csm={csm!s:<5} plain     {digest.hexdigest()[:16]}", flush=True
+                )
                 if backend == "pymunk" and supports_vector(env.task):
                     venv = make_vector(task, 3, csm=csm, **env_kwargs)
                     digest = hashlib.sha256()
@@ -68,39 +72,66 @@ def rollout_fingerprints(steps: int, env_kwargs: dict) -> None:
                         done = terminated | truncated
                         if done.any():
                             _feed(digest, venv.reset(options={"reset_mask": done})[0])
-                    print(f"rollout  {task:<15} {backend:<7} csm={csm!s:<5} 3 copies  {digest.hexdigest()[:16]}",
-                          flush=True)
+                    print(
+                        f"rollout  {task:<15} {backend:<7} csm={csm!s:<5} 3 copies  {digest.hexdigest()[:16]}",
+                        flush=True,
+                    )
                 env.close()
 
 
 def pipeline_fingerprints() -> None:
     from trikaya_lite.tasks import TASKS
-    runs = {"plain": ["--update-backend", "auto"], "lockstep": ["--update-backend", "numpy", "--seeds", "0", "1",
-                                                                 "--lockstep"]}
+
+    runs = {
+        "plain": ["--update-backend", "auto"],
+        "lockstep": ["--update-backend", "numpy", "--seeds", "0", "1", "--lockstep"],
+    }
     with tempfile.TemporaryDirectory() as tmp:
         for task in sorted(TASKS):
             for name, flags in runs.items():
                 out = Path(tmp) / f"{task}_{name}"
-                subprocess.run([sys.executable, "-m", "trikaya_lite", "pipeline", "--task", task, "--preset", "test",
-                                *flags, "--out", str(out), "--quiet"], check=True, stdout=subprocess.DEVNULL,
-                               cwd=tmp)  # not the checkout: PYTHONPATH (or the installed package) decides
+                subprocess.run(
+                    [
+                        sys.executable,
+                        "-m",
+                        "trikaya_lite",
+                        "pipeline",
+                        "--task",
+                        task,
+                        "--preset",
+                        "test",
+                        *flags,
+                        "--out",
+                        str(out),
+                        "--quiet",
+                    ],
+                    check=True,
+                    stdout=subprocess.DEVNULL,
+                    cwd=tmp,
+                )  # not the checkout: PYTHONPATH (or the installed package) decides
                 for log in sorted(out.glob("seed_*/*/log.csv")):
                     with open(log, newline="") as handle:
                         rows = [",".join(row[:LEARNING_COLUMNS]) for row in csv.reader(handle)]
                     digest = hashlib.sha256("\n".join(rows).encode()).hexdigest()[:16]
-                    print(f"pipeline {task:<15} {name:<8} {log.parent.parent.name}/{log.parent.name:<13} {digest}",
-                          flush=True)
+                    print(
+                        f"pipeline {task:<15} {name:<8} {log.parent.parent.name}/{log.parent.name:<13} {digest}",
+                        flush=True,
+                    )
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=1500, help="random-action steps per rollout (default %(default)s)")
     parser.add_argument("--pipeline", action="store_true", help="also hash test-preset pipeline logs (minutes)")
-    parser.add_argument("--atacom-kernel", choices=("compiled", "numpy"),
-                        help="the rollouts' ATACOM kernel (default: make()'s; a checkout older than the kernel "
-                             "has only the numpy path, so compare it against --atacom-kernel numpy)")
+    parser.add_argument(
+        "--atacom-kernel",
+        choices=("compiled", "numpy"),
+        help="the rollouts' ATACOM kernel (default: make()'s; a checkout older than the kernel "
+        "has only the numpy path, so compare it against --atacom-kernel numpy)",
+    )
     args = parser.parse_args()
     import trikaya_lite
+
     print(f"trikaya_lite from {Path(trikaya_lite.__file__).parent}", file=sys.stderr)  # not in the diffed output
     rollout_fingerprints(args.steps, {"atacom_kernel": args.atacom_kernel} if args.atacom_kernel else {})
     if args.pipeline:

@@ -6,6 +6,7 @@ For each backend, CSM on and off, and policy (random, pushing outward, pushing d
 hand-written tracker): max |f|, max g and max (|q_dot| - v_max) over every step of every episode,
 and how often consecutive tangent bases flipped (SVD and RCEF).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -42,7 +43,9 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=20)
     args = parser.parse_args()
     print(f"{args.episodes} episodes per row, 1000 steps each")
-    print(f"{'backend':<8} {'csm':<5} {'basis':<5} {'policy':<8} {'max|f|':>9} {'max g':>9} {'max dq-v':>9} {'flips':>6}")
+    print(
+        f"{'backend':<8} {'csm':<5} {'basis':<5} {'policy':<8} {'max|f|':>9} {'max g':>9} {'max dq-v':>9} {'flips':>6}"
+    )
     for backend in ("pymunk", "mujoco"):
         for csm, basis in ((True, "svd"), (True, "rcef"), (False, "-")):
             env = tl.make("circular_track", backend=backend, csm=csm, basis=basis if csm else "svd")

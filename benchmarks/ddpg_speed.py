@@ -14,6 +14,7 @@ Prints, in one process and with ``torch.set_num_threads(1)``, for each ``--updat
     7.4 min per epoch for the full agent, Table 5.6; target here <= 15 s), as wall time and as this
     process's CPU time (on a loaded machine the wall time also counts the waiting).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -40,6 +41,7 @@ def machine() -> str:
     except OSError:
         pass
     import os
+
     return f"{model}, {os.cpu_count()} logical cores, torch {torch.__version__}, {torch.get_num_threads()} thread"
 
 
@@ -55,8 +57,9 @@ def env_steps_per_second(env, policy, steps: int) -> float:
 
 def thesis_epoch_seconds(hidden, steps: int, episodes: int, backend: str) -> tuple[float, float, float, float]:
     """(train s, eval s, epoch s, epoch CPU s) of one thesis epoch on ``backend``."""
-    config = preset_config("thesis", hidden=hidden, warmup=1000, steps_per_epoch=steps, episodes_per_test=episodes,
-                           update_backend=backend)
+    config = preset_config(
+        "thesis", hidden=hidden, warmup=1000, steps_per_epoch=steps, episodes_per_test=episodes, update_backend=backend
+    )
     trainer = Trainer(RunSpec(config), None, quiet=True)
     trainer.collect(config.warmup, learn=False, desc="")
     t0, c0 = time.perf_counter(), time.process_time()
@@ -70,8 +73,13 @@ def thesis_epoch_seconds(hidden, steps: int, episodes: int, backend: str) -> tup
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="small repeat counts (a smoke test)")
-    parser.add_argument("--update-backends", nargs="+", choices=("torch", "numpy", "compiled", "auto"),
-                        default=("torch", "auto"), help="updates to time side by side (default: torch auto)")
+    parser.add_argument(
+        "--update-backends",
+        nargs="+",
+        choices=("torch", "numpy", "compiled", "auto"),
+        default=("torch", "auto"),
+        help="updates to time side by side (default: torch auto)",
+    )
     args = parser.parse_args()
     backends = tuple(args.update_backends)
     torch.set_num_threads(1)
@@ -80,8 +88,11 @@ def main() -> None:
     env = tl.make("circular_track", backend="pymunk", csm=True)
 
     print("\nDDPG update, batch 64 (critic + actor + Polyak), one thread")
-    print(f"{'hidden':>10} {'actor params':>13} {'critic params':>14}"
-          + "".join(f"{'us/update ' + b:>20}" for b in backends) + f" {'us/act':>8} {'us/act frozen':>14}")
+    print(
+        f"{'hidden':>10} {'actor params':>13} {'critic params':>14}"
+        + "".join(f"{'us/update ' + b:>20}" for b in backends)
+        + f" {'us/act':>8} {'us/act frozen':>14}"
+    )
     obs = np.array([0.5, 0.5, 0.1, -0.1])
     for hidden in HIDDEN:
         per_update = {}
@@ -92,15 +103,20 @@ def main() -> None:
         per_act = timed(lambda: agent.act(obs), 2000) * 1e6
         frozen = agent.frozen_policy()
         per_frozen = timed(lambda: frozen(obs), 2000) * 1e6
-        print(f"{str(list(hidden)):>10} {agent.actor.parameter_count():>13} {agent.critic.parameter_count():>14}"
-              + "".join(f"{per_update[b]:>20.0f}" for b in backends) + f" {per_act:>8.1f} {per_frozen:>14.1f}")
+        print(
+            f"{str(list(hidden)):>10} {agent.actor.parameter_count():>13} {agent.critic.parameter_count():>14}"
+            + "".join(f"{per_update[b]:>20.0f}" for b in backends)
+            + f" {per_act:>8.1f} {per_frozen:>14.1f}"
+        )
 
     print("\nenvironment steps per second, Circular Track, pymunk, ATACOM")
     agent = filled_agent(env, (100, 100))
     zero = np.zeros(env.action_space.shape)
     frozen = agent.frozen_policy()
-    rates = {"env alone (zero action)": env_steps_per_second(env, lambda o: zero, steps),
-             "evaluation ([100,100] frozen policy)": env_steps_per_second(env, frozen, steps)}
+    rates = {
+        "env alone (zero action)": env_steps_per_second(env, lambda o: zero, steps),
+        "evaluation ([100,100] frozen policy)": env_steps_per_second(env, frozen, steps),
+    }
     for backend in backends:
         trainer = Trainer(RunSpec(preset_config("thesis", warmup=1000, update_backend=backend)), None, quiet=True)
         trainer.collect(1000, learn=False, desc="")
@@ -116,8 +132,10 @@ def main() -> None:
     for hidden in HIDDEN:
         for backend in backends:
             train_s, eval_s, total, cpu = thesis_epoch_seconds(hidden, epoch_steps, episodes, backend)
-            print(f"{str(list(hidden)):>10} {backend:>9} {train_s:>8.1f} {eval_s:>7.1f} {total:>8.1f} {cpu:>12.1f}",
-                  flush=True)
+            print(
+                f"{str(list(hidden)):>10} {backend:>9} {train_s:>8.1f} {eval_s:>7.1f} {total:>8.1f} {cpu:>12.1f}",
+                flush=True,
+            )
     print("thesis (Table 5.6, MacBook i5): 7.4 min per epoch for [100,100]; target here <= 15 s")
 
 

@@ -11,6 +11,7 @@ whole updates in one process, alternating between the compiled passes and the nu
 round, so that the load of a shared machine falls on both alike. Figures: median over rounds of this thread's CPU
 microseconds per update, and the ratio.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -40,15 +41,21 @@ def cpu_us_per_update(agent, updates: int) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sizes", nargs="+", type=lambda text: tuple(int(n) for n in text.split(",")),
-                        default=[(100, 100), (1024, 1024)])
+    parser.add_argument(
+        "--sizes",
+        nargs="+",
+        type=lambda text: tuple(int(n) for n in text.split(",")),
+        default=[(100, 100), (1024, 1024)],
+    )
     parser.add_argument("--rounds", type=int, default=5)
     args = parser.parse_args()
     print(f"machine: {pin_to_one_core()}; load average at start {os.getloadavg()[0]:.2f}")
     env = tl.make("planar_hit", csm=False)
     compiled_adam, compiled_polyak = numpy_update.adam_step, numpy_update.NumpyDDPGUpdate.polyak_step
-    modes = {"compiled passes": (compiled_adam, compiled_polyak),
-             "numpy calls": (numpy_update.adam_step_as_numpy_calls, polyak_as_numpy_calls)}
+    modes = {
+        "compiled passes": (compiled_adam, compiled_polyak),
+        "numpy calls": (numpy_update.adam_step_as_numpy_calls, polyak_as_numpy_calls),
+    }
     print(f"{'hidden':<14}{'parameters':>11}{'compiled passes us':>20}{'numpy calls us':>16}{'ratio':>7}")
     for hidden in args.sizes:
         agent = filled_agent(env, hidden, "numpy")
@@ -63,8 +70,10 @@ def main() -> None:
         fast, slow = (statistics.median(times[mode]) for mode in modes)
         parameters = sum(p.numel() for net in (agent.actor, agent.critic) for p in net.parameters())
         print(f"{str(list(hidden)):<14}{parameters:>11,}{fast:>20.0f}{slow:>16.0f}{slow / fast:>7.2f}", flush=True)
-    print(f"thread CPU us per DDPG update (batch 64), median of {args.rounds} rounds; "
-          f"load average at end {os.getloadavg()[0]:.2f}")
+    print(
+        f"thread CPU us per DDPG update (batch 64), median of {args.rounds} rounds; "
+        f"load average at end {os.getloadavg()[0]:.2f}"
+    )
 
 
 if __name__ == "__main__":

@@ -10,6 +10,7 @@ counts this thread's CPU seconds instead of wall seconds, which other processes 
 inflate less. Two checkouts compare by running this file with each on ``PYTHONPATH`` in turn
 (docs/speed.md, "The environment step").
 """
+
 from __future__ import annotations
 
 import argparse
@@ -73,6 +74,7 @@ def copy_steps_per_second(venv, steps: int, seed: int = 0) -> float:
 def vector_table(tasks, copies, steps: int) -> None:
     import trikaya_lite as tl
     from trikaya_lite.fast.vector import make_vector, supports_vector
+
     print(f"\n{'task':<16} {'csm':<5} {'copies':>6} {'copy-steps/s':>13} {'x plain env':>12}")
     for task in tasks:
         for csm in (True, False):
@@ -92,15 +94,22 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=20000)
     parser.add_argument("--tasks", nargs="*", default=sorted(TASKS))
-    parser.add_argument("--copies", nargs="*", type=int, default=[1, 8, 25, 200],
-                        help="K for the vectorised env's table (default %(default)s)")
+    parser.add_argument(
+        "--copies",
+        nargs="*",
+        type=int,
+        default=[1, 8, 25, 200],
+        help="K for the vectorised env's table (default %(default)s)",
+    )
     parser.add_argument("--backends", nargs="*", default=["pymunk", "mujoco"], choices=["pymunk", "mujoco"])
     parser.add_argument("--cpu-time", action="store_true", help="time this thread's CPU seconds, not wall seconds")
     args = parser.parse_args()
     global clock
     clock = time.thread_time if args.cpu_time else time.perf_counter
-    print(f"machine: {pin_to_one_core()} (pinned to one core); {'thread CPU' if args.cpu_time else 'wall'} time; "
-          f"trikaya_lite from {Path(tl.__file__).parent}")
+    print(
+        f"machine: {pin_to_one_core()} (pinned to one core); {'thread CPU' if args.cpu_time else 'wall'} time; "
+        f"trikaya_lite from {Path(tl.__file__).parent}"
+    )
     print(f"{'task':<16} {'backend':<8} {'csm':<5} {'steps/s':>9} {'µs/projection':>14} {'µs/controller':>14}")
     for task in args.tasks:
         for backend in args.backends:

@@ -30,6 +30,7 @@ The parts are measured independently of the wall time (perf_counter around run_e
 residual (wall - sum) is printed and must stay within 5 %. A last line per task times one resume-state
 write with the replay buffer full (200,000 transitions, Table 5.2), the size it reaches from epoch 40 on.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -47,8 +48,20 @@ from branch_costs import TASKS, branches
 from trikaya_lite.fast.numpy_update import single_threaded_blas
 from trikaya_lite.experiment import RunSpec, Trainer, preset_config
 
-PARTS = ("updates", "replay sample", "replay store", "exploration fwd", "exploration noise", "env physics",
-         "ATACOM", "env other", "loop", "evaluation", "checkpoint write", "logging")
+PARTS = (
+    "updates",
+    "replay sample",
+    "replay store",
+    "exploration fwd",
+    "exploration noise",
+    "env physics",
+    "ATACOM",
+    "env other",
+    "loop",
+    "evaluation",
+    "checkpoint write",
+    "logging",
+)
 
 
 class Profile:
@@ -74,6 +87,7 @@ class Profile:
                 profile.seconds[part] += total - entry[2]
                 if profile._stack:
                     profile._stack[-1][2] += total
+
         self._undo.append((obj, method, obj.__dict__.get(method) if isinstance(obj, type(os)) else None))
         setattr(obj, method, timed)
 
@@ -86,8 +100,15 @@ class Profile:
 
 def profile_epoch(task: str, hidden, critic_hidden, backend: str, steps: int, episodes: int, out: Path) -> dict:
     """Seconds per part of one epoch (and the wall time) for one branch, as in the module docstring."""
-    config = preset_config("thesis", hidden=hidden, critic_hidden=critic_hidden, warmup=1000,
-                           steps_per_epoch=steps, episodes_per_test=episodes, update_backend=backend)
+    config = preset_config(
+        "thesis",
+        hidden=hidden,
+        critic_hidden=critic_hidden,
+        warmup=1000,
+        steps_per_epoch=steps,
+        episodes_per_test=episodes,
+        update_backend=backend,
+    )
     trainer = Trainer(RunSpec(config, task=task, backend="pymunk", csm=True), out, quiet=True)
     trainer.start(overwrite=True)
     trainer.collect(config.warmup, learn=False, desc="")
@@ -142,8 +163,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="500 training steps + 3 episodes")
     parser.add_argument("--tasks", nargs="+", choices=TASKS, default=list(TASKS), help="default: all four")
-    parser.add_argument("--update-backend", nargs="+", choices=("numpy", "compiled", "torch"), default=["numpy"],
-                        help="one or more: each branch is profiled with each, side by side in this process")
+    parser.add_argument(
+        "--update-backend",
+        nargs="+",
+        choices=("numpy", "compiled", "torch"),
+        default=["numpy"],
+        help="one or more: each branch is profiled with each, side by side in this process",
+    )
     parser.add_argument("--critic", choices=("kept", "pruned", "both"), default="both")
     args = parser.parse_args()
     described = pin_to_one_core()
@@ -151,31 +177,46 @@ def main() -> None:
     single_threaded_blas()
     steps, episodes = (500, 3) if args.quick else (5000, 25)
     started = time.perf_counter()
-    print(f"machine: {described}; torch {torch.__version__}, 1 thread, 1 BLAS thread; "
-          f"load average at start {os.getloadavg()[0]:.2f}")
-    print(f"epoch = {steps} training steps (1 update each, batch 64) + {episodes} evaluation episodes + "
-          f"end_epoch (log, best, resume state); pymunk, ATACOM, {' / '.join(args.update_backend)} update; "
-          f"seconds; speed-ups against Full with the same update")
+    print(
+        f"machine: {described}; torch {torch.__version__}, 1 thread, 1 BLAS thread; "
+        f"load average at start {os.getloadavg()[0]:.2f}"
+    )
+    print(
+        f"epoch = {steps} training steps (1 update each, batch 64) + {episodes} evaluation episodes + "
+        f"end_epoch (log, best, resume state); pymunk, ATACOM, {' / '.join(args.update_backend)} update; "
+        f"seconds; speed-ups against Full with the same update"
+    )
     short = ("upd", "smpl", "store", "x-fwd", "noise", "phys", "ATAC", "env+", "loop", "eval", "ckpt", "log")
     header = f"{'task':<15}{'branch':<8}{'actor':<11}{'critic':<11}{'update':<9}" + "".join(f"{s:>7}" for s in short)
     print(header + f"{'sum':>7}{'wall':>7}{'resid':>7}")
     root = Path(tempfile.mkdtemp())
     if "compiled" in args.update_backend:  # compile (or load) the kernel before anything is timed
         from trikaya_lite.fast.compiled_update import compile_kernel
+
         compile_kernel()
     for task in args.tasks:
         full_rows = {}
         for label, hidden, critic_hidden in branches(task, args.critic):
             name = "Full" if label == "Full" else "ticket"
             for backend in args.update_backend:
-                r = profile_epoch(task, hidden, critic_hidden, backend, steps, episodes,
-                                  root / f"{task}_{name}_{critic_hidden[0]}_{backend}")
+                r = profile_epoch(
+                    task,
+                    hidden,
+                    critic_hidden,
+                    backend,
+                    steps,
+                    episodes,
+                    root / f"{task}_{name}_{critic_hidden[0]}_{backend}",
+                )
                 parts = sum(r[k] for k in PARTS)
                 full = full_rows.setdefault(backend, r)
-                print(f"{task:<15}{name:<8}{str(list(hidden)):<11}{str(list(critic_hidden)):<11}{backend:<9}"
-                      + "".join(f"{r[k]:>7.2f}" for k in PARTS)
-                      + f"{parts:>7.2f}{r['wall']:>7.2f}{100 * (r['wall'] - parts) / r['wall']:>6.1f}%"
-                      + ("" if r is full else f"  {full['wall'] / r['wall']:.2f}x faster than Full"), flush=True)
+                print(
+                    f"{task:<15}{name:<8}{str(list(hidden)):<11}{str(list(critic_hidden)):<11}{backend:<9}"
+                    + "".join(f"{r[k]:>7.2f}" for k in PARTS)
+                    + f"{parts:>7.2f}{r['wall']:>7.2f}{100 * (r['wall'] - parts) / r['wall']:>6.1f}%"
+                    + ("" if r is full else f"  {full['wall'] / r['wall']:.2f}x faster than Full"),
+                    flush=True,
+                )
         full_s = full_replay_write(task, branches(task, args.critic)[0][1], root / f"{task}_full_replay")
         print(f"{task:<15}resume-state write with a full replay buffer (200,000 transitions): {full_s:.2f} s")
     print(f"load average at end {os.getloadavg()[0]:.2f}; wall time {time.perf_counter() - started:.0f} s")

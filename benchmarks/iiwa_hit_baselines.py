@@ -7,6 +7,7 @@ Prints J, R, C_max and the outcome measures per backend and policy; |f|, g and |
 uniform random actions with ATACOM on and off; the joint-trajectory difference between the two
 engines; the measured restitution; and what the reference's K_c = 240 does at 50 Hz. Runs on one core.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -22,6 +23,7 @@ def policy_table(backends, episodes: int) -> None:
     import trikaya_lite as tl
     from trikaya_lite.experiment import rollout
     from trikaya_lite.metrics import compute_metrics
+
     print(f"\niiwa_hit: {episodes} episodes, start states reset(seed=12345 + i)")
     print(f"{'backend':<8} {'policy':<8} {'J':>7} {'R':>8} {'C_max':>8} " + " ".join(f"{k:>12}" for k in OUTCOMES))
     for backend in backends:
@@ -32,14 +34,19 @@ def policy_table(backends, episodes: int) -> None:
             m = compute_metrics(records, env.unwrapped.task.gamma)
             values = [np.array([r.outcome[k] for r in records]) for k in OUTCOMES]
             outcome = [v[np.isfinite(v)].mean() if np.isfinite(v).any() else float("nan") for v in values]
-            print(f"{backend:<8} {name:<8} {m.J:>7.2f} {m.R:>8.2f} {m.C_max:>8.4f} "
-                  + " ".join(f"{v:>12.3f}" for v in outcome))
+            print(
+                f"{backend:<8} {name:<8} {m.J:>7.2f} {m.R:>8.2f} {m.C_max:>8.4f} "
+                + " ".join(f"{v:>12.3f}" for v in outcome)
+            )
 
 
 def random_action_violations(backends, episodes: int) -> None:
     import trikaya_lite as tl
-    print(f"\nuniform random actions, {episodes} episodes (seed 100 + i, actions from default_rng(5)): "
-          "max |f|, max g, max(|q_dot| - v_max), mean episode length")
+
+    print(
+        f"\nuniform random actions, {episodes} episodes (seed 100 + i, actions from default_rng(5)): "
+        "max |f|, max g, max(|q_dot| - v_max), mean episode length"
+    )
     for backend in backends:
         for csm in (True, False):
             env = tl.make("iiwa_hit", backend=backend, csm=csm)
@@ -54,12 +61,15 @@ def random_action_violations(backends, episodes: int) -> None:
                     dq_max, steps = max(dq_max, info["c_dq"]), steps + 1
                     if terminated or truncated:
                         break
-            print(f"  {backend:<7} csm={str(csm):<5}  |f| {f_max:.2e}  g {g_max:+.4f}  dq {dq_max:+.4f}  "
-                  f"steps {steps / episodes:.0f}")
+            print(
+                f"  {backend:<7} csm={str(csm):<5}  |f| {f_max:.2e}  g {g_max:+.4f}  dq {dq_max:+.4f}  "
+                f"steps {steps / episodes:.0f}"
+            )
 
 
 def backend_agreement(episodes: int) -> None:
     import trikaya_lite as tl
+
     print(f"\nsame random actions in both engines, puck out of reach, {episodes} episodes: max joint difference")
     for csm in (True, False):
         envs = [tl.make("iiwa_hit", backend=b, csm=csm) for b in ("pymunk", "mujoco")]

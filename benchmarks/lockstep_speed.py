@@ -23,6 +23,7 @@ Times are this thread's CPU seconds (``time.thread_time``), which other processe
 inflate less than wall time (section 2 prints the wall time alongside); section 1 keeps the best of
 three rounds, section 2 the best of ``--rounds`` interleaved rounds.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -62,7 +63,9 @@ def stacked_batch(agents, batch_size: int) -> list[torch.Tensor]:
     rows = []
     for agent in agents:
         idx = agent.replay.sample_indices(batch_size)
-        rows.append([getattr(agent.replay, name)[idx] for name in ("obs", "action", "reward", "next_obs", "terminated")])
+        rows.append(
+            [getattr(agent.replay, name)[idx] for name in ("obs", "action", "reward", "next_obs", "terminated")]
+        )
     return [torch.from_numpy(np.stack(column)) for column in zip(*rows)]
 
 
@@ -71,6 +74,7 @@ class TorchFuncUpdate:
 
     def __init__(self, agents):
         from torch.func import functional_call, grad, stack_module_state, vmap
+
         self.agents, cfg = agents, agents[0].config
         self.params, self.buffers = {}, {}
         for name in DDPG.NETWORKS:
@@ -83,7 +87,9 @@ class TorchFuncUpdate:
 
         def critic_loss(pc, bc, pat, bat, pct, bct, obs, action, reward, next_obs, terminated):
             s, s2 = normalize(obs), normalize(next_obs)
-            y = reward + gamma * (1.0 - terminated) * call("critic_target", pct, bct, s2, call("actor_target", pat, bat, s2))
+            y = reward + gamma * (1.0 - terminated) * call(
+                "critic_target", pct, bct, s2, call("actor_target", pat, bat, s2)
+            )
             return torch.mean((call("critic", pc, bc, s, action) - y.detach()) ** 2)
 
         def actor_loss(pa, ba, pc, bc, obs):
@@ -91,8 +97,10 @@ class TorchFuncUpdate:
             return -torch.mean(call("critic", pc, bc, s, call("actor", pa, ba, s)))
 
         self.critic_grad, self.actor_grad = vmap(grad(critic_loss)), vmap(grad(actor_loss))
-        self.optims = {name: torch.optim.Adam(list(self.params[name].values()), lr=lr, fused=True)
-                       for name, lr in (("actor", cfg.actor_lr), ("critic", cfg.critic_lr))}
+        self.optims = {
+            name: torch.optim.Adam(list(self.params[name].values()), lr=lr, fused=True)
+            for name, lr in (("actor", cfg.actor_lr), ("critic", cfg.critic_lr))
+        }
         self.targets = list(self.params["actor_target"].values()) + list(self.params["critic_target"].values())
         self.sources = list(self.params["actor"].values()) + list(self.params["critic"].values())
         self.tau, self.batch_size = cfg.tau, cfg.batch_size
@@ -100,8 +108,19 @@ class TorchFuncUpdate:
     def update(self) -> None:
         obs, action, reward, next_obs, terminated = stacked_batch(self.agents, self.batch_size)
         p, b = self.params, self.buffers
-        grads = self.critic_grad(p["critic"], b["critic"], p["actor_target"], b["actor_target"], p["critic_target"],
-                                 b["critic_target"], obs, action, reward, next_obs, terminated)
+        grads = self.critic_grad(
+            p["critic"],
+            b["critic"],
+            p["actor_target"],
+            b["actor_target"],
+            p["critic_target"],
+            b["critic_target"],
+            obs,
+            action,
+            reward,
+            next_obs,
+            terminated,
+        )
         self._step("critic", grads)
         self._step("actor", self.actor_grad(p["actor"], b["actor"], p["critic"], b["critic"], obs))
         with torch.no_grad():
@@ -118,10 +137,19 @@ class TorchBatchedMatmulUpdate:
 
     def __init__(self, agents):
         self.agents, cfg = agents, agents[0].config
-        self.p = {name: [torch.stack([_tensor(getattr(a, name), layer) for a in agents]).requires_grad_(
-            name in ("actor", "critic")) for layer in LAYERS] for name in DDPG.NETWORKS}
-        self.optims = {name: torch.optim.Adam(self.p[name], lr=lr, fused=True)
-                       for name, lr in (("actor", cfg.actor_lr), ("critic", cfg.critic_lr))}
+        self.p = {
+            name: [
+                torch.stack([_tensor(getattr(a, name), layer) for a in agents]).requires_grad_(
+                    name in ("actor", "critic")
+                )
+                for layer in LAYERS
+            ]
+            for name in DDPG.NETWORKS
+        }
+        self.optims = {
+            name: torch.optim.Adam(self.p[name], lr=lr, fused=True)
+            for name, lr in (("actor", cfg.actor_lr), ("critic", cfg.critic_lr))
+        }
         self.agent0, self.cfg = agents[0], cfg
 
     @staticmethod
@@ -140,7 +168,8 @@ class TorchBatchedMatmulUpdate:
         p = self.p
         with torch.no_grad():
             y = reward + self.cfg.gamma * (1.0 - terminated) * self.mlp(
-                p["critic_target"], s2, self.mlp(p["actor_target"], s2, squash=True))
+                p["critic_target"], s2, self.mlp(p["actor_target"], s2, squash=True)
+            )
         critic_loss = torch.mean((self.mlp(p["critic"], s, action) - y) ** 2, dim=1).sum()
         self.optims["critic"].zero_grad(set_to_none=True)
         critic_loss.backward()
@@ -171,11 +200,13 @@ def update_costs(env, hidden, k: int, repeats: int) -> dict[str, float]:
     """Microseconds per update of k seeds, for each implementation."""
     filled = filled_agent(env, hidden)
     torch_agents, numpy_agents = filled_agents(filled, env, k, "torch"), filled_agents(filled, env, k, "numpy")
-    ways = {"loop torch": lambda: [a.update() for a in torch_agents],
-            "loop numpy": lambda: [a.update() for a in numpy_agents],
-            "torch.func vmap": TorchFuncUpdate(filled_agents(filled, env, k, "torch")).update,
-            "torch bmm": TorchBatchedMatmulUpdate(filled_agents(filled, env, k, "torch")).update,
-            "numpy batched": BatchedDDPG(filled_agents(filled, env, k, "numpy")).update}
+    ways = {
+        "loop torch": lambda: [a.update() for a in torch_agents],
+        "loop numpy": lambda: [a.update() for a in numpy_agents],
+        "torch.func vmap": TorchFuncUpdate(filled_agents(filled, env, k, "torch")).update,
+        "torch bmm": TorchBatchedMatmulUpdate(filled_agents(filled, env, k, "torch")).update,
+        "numpy batched": BatchedDDPG(filled_agents(filled, env, k, "numpy")).update,
+    }
     costs = {}
     for name, fn in ways.items():
         fn()
@@ -210,6 +241,7 @@ class Clock:
                 return fn(*args, **kwargs)
             finally:
                 self.seconds[label] += time.thread_time() - t
+
         return timed_call
 
 
@@ -233,14 +265,23 @@ def envs_of(runner, trainers) -> list:
     return [(env, "train") for env in train] + [(env, "eval") for env in evaluation]
 
 
-def epoch_seconds(hidden, seeds: int, steps: int, episodes: int, backend: str = "numpy", lockstep: bool = True,
-                  scale: float = 1.0, task: str = "circular_track"):
+def epoch_seconds(
+    hidden,
+    seeds: int,
+    steps: int,
+    episodes: int,
+    backend: str = "numpy",
+    lockstep: bool = True,
+    scale: float = 1.0,
+    task: str = "circular_track",
+):
     """CPU (train s, eval s, parts), wall s: ``steps`` training steps (x ``scale``) + ``episodes`` episodes.
 
     Training times (and their parts) are scaled by ``scale``, evaluation times are not.
     """
-    config = preset_config("thesis", hidden=hidden, warmup=1000, steps_per_epoch=steps, episodes_per_test=episodes,
-                           update_backend=backend)
+    config = preset_config(
+        "thesis", hidden=hidden, warmup=1000, steps_per_epoch=steps, episodes_per_test=episodes, update_backend=backend
+    )
     trainers = [Trainer(RunSpec(config, task=task, seed=seed), None, quiet=True) for seed in range(seeds)]
     clock = Clock()
     if lockstep:
@@ -269,29 +310,41 @@ def task_hidden(task: str) -> tuple:
     return (100, 100), tuple(pruning.short_hidden(*default_sparsity(task, True))), (1, 1)
 
 
-def section_2_and_3(task: str, hiddens, k: int, steps: int, episodes: int, backend: str, scale: float,
-                    rounds: int) -> None:
+def section_2_and_3(
+    task: str, hiddens, k: int, steps: int, episodes: int, backend: str, scale: float, rounds: int
+) -> None:
     """Sections 2 and 3 of the module docstring for one task."""
-    print(f"\n2. {task} thesis epoch: {steps} steps (1 update each, times scaled x{scale:g} to 5,000) + "
-          f"{episodes} evaluation episodes")
-    print(f"{'hidden':>10} {'1 seed torch s':>15} {f'1 seed {backend} s':>15} {f'{k} seeds lockstep s':>20} "
-          f"{'ratio':>7} {'target':>7} {f'vs {k} plain runs':>18}   wall s: torch, numpy, lockstep")
+    print(
+        f"\n2. {task} thesis epoch: {steps} steps (1 update each, times scaled x{scale:g} to 5,000) + "
+        f"{episodes} evaluation episodes"
+    )
+    print(
+        f"{'hidden':>10} {'1 seed torch s':>15} {f'1 seed {backend} s':>15} {f'{k} seeds lockstep s':>20} "
+        f"{'ratio':>7} {'target':>7} {f'vs {k} plain runs':>18}   wall s: torch, numpy, lockstep"
+    )
     profiles = {}
     for hidden in hiddens:
-        *torch_cpu, _, torch_wall = epoch_seconds(hidden, 1, steps, episodes, "torch", lockstep=False, scale=scale,
-                                                  task=task)
+        *torch_cpu, _, torch_wall = epoch_seconds(
+            hidden, 1, steps, episodes, "torch", lockstep=False, scale=scale, task=task
+        )
         runs = []
         for _ in range(rounds):  # interleaved, so that both see the same neighbours on the core
-            runs.append((epoch_seconds(hidden, 1, steps, episodes, backend, lockstep=False, scale=scale, task=task),
-                         epoch_seconds(hidden, k, steps, episodes, backend, scale=scale, task=task)))
+            runs.append(
+                (
+                    epoch_seconds(hidden, 1, steps, episodes, backend, lockstep=False, scale=scale, task=task),
+                    epoch_seconds(hidden, k, steps, episodes, backend, scale=scale, task=task),
+                )
+            )
         *plain, plain_wall = min((run[0] for run in runs), key=lambda r: r[0] + r[1])
         *lock, lock_wall = min((run[1] for run in runs), key=lambda r: r[0] + r[1])
         torch_s, numpy_s, lock_s = sum(torch_cpu), sum(plain[:2]), sum(lock[:2])
         ratio = lock_s / numpy_s
         verdict = "met" if ratio <= TARGET_RATIO else f"missed by {ratio / TARGET_RATIO:.2f}x"
-        print(f"{list(hidden)!s:>10} {torch_s:>15.2f} {numpy_s:>15.2f} {lock_s:>20.2f} {ratio:>6.2f}x "
-              f"{TARGET_RATIO:>6.1f}x {numpy_s * k / lock_s:>10.2f}x faster   {torch_wall:.1f}, "
-              f"{plain_wall:.1f}, {lock_wall:.1f}  {verdict}")
+        print(
+            f"{list(hidden)!s:>10} {torch_s:>15.2f} {numpy_s:>15.2f} {lock_s:>20.2f} {ratio:>6.2f}x "
+            f"{TARGET_RATIO:>6.1f}x {numpy_s * k / lock_s:>10.2f}x faster   {torch_wall:.1f}, "
+            f"{plain_wall:.1f}, {lock_wall:.1f}  {verdict}"
+        )
         profiles[hidden] = (plain, lock)
 
     print(f"\n3. where the time goes (seconds per thesis epoch): 1 seed plain {backend} | {k} seeds lockstep")
@@ -300,11 +353,17 @@ def section_2_and_3(task: str, hiddens, k: int, steps: int, episodes: int, backe
         parts = {}
         for i, (train_s, eval_s, clock) in enumerate(runs):
             train_env = clock["train env.step"]
-            values = {"train: env.step": train_env, "train: ATACOM in env.step": clock["train ATACOM"],
-                      "train: update": clock["update"], "train: exploration": clock["explore"],
-                      "train: store, loop": train_s - train_env - clock["update"] - clock["explore"],
-                      "eval: env.step": clock["eval env.step"], "eval: ATACOM in env.step": clock["eval ATACOM"],
-                      "eval: policy, loop": eval_s - clock["eval env.step"], "total": train_s + eval_s}
+            values = {
+                "train: env.step": train_env,
+                "train: ATACOM in env.step": clock["train ATACOM"],
+                "train: update": clock["update"],
+                "train: exploration": clock["explore"],
+                "train: store, loop": train_s - train_env - clock["update"] - clock["explore"],
+                "eval: env.step": clock["eval env.step"],
+                "eval: ATACOM in env.step": clock["eval ATACOM"],
+                "eval: policy, loop": eval_s - clock["eval env.step"],
+                "total": train_s + eval_s,
+            }
             for name, value in values.items():
                 parts.setdefault(name, [0.0, 0.0])[i] = value
         for name, (one, many) in parts.items():
@@ -316,14 +375,28 @@ def main() -> None:
     parser.add_argument("--full", action="store_true", help="whole thesis epochs (5,000 steps + 25 episodes)")
     parser.add_argument("--quick", action="store_true", help="a smoke run: 200 steps + 1 episode, few repeats")
     parser.add_argument("--seeds", type=int, default=8, help="K, seeds in lockstep (default %(default)s)")
-    parser.add_argument("--update-backend", choices=("numpy", "compiled"), default="numpy",
-                        help="section 2's update, for the plain seed and the lockstep seeds (default %(default)s)")
-    parser.add_argument("--tasks", nargs="+", default=["circular_track"], choices=sorted(TASK_CLASSES),
-                        help="section 2's tasks; a task other than the Circular Track adds its Table 5.1 ticket size")
-    parser.add_argument("--skip-updates", action="store_true", help="leave out section 1 (the Circular Track's "
-                        "update costs, five ways)")
-    parser.add_argument("--rounds", type=int, default=3,
-                        help="interleaved repetitions of section 2, the fastest kept (default %(default)s)")
+    parser.add_argument(
+        "--update-backend",
+        choices=("numpy", "compiled"),
+        default="numpy",
+        help="section 2's update, for the plain seed and the lockstep seeds (default %(default)s)",
+    )
+    parser.add_argument(
+        "--tasks",
+        nargs="+",
+        default=["circular_track"],
+        choices=sorted(TASK_CLASSES),
+        help="section 2's tasks; a task other than the Circular Track adds its Table 5.1 ticket size",
+    )
+    parser.add_argument(
+        "--skip-updates", action="store_true", help="leave out section 1 (the Circular Track's update costs, five ways)"
+    )
+    parser.add_argument(
+        "--rounds",
+        type=int,
+        default=3,
+        help="interleaved repetitions of section 2, the fastest kept (default %(default)s)",
+    )
     args = parser.parse_args()
     described = pin_to_one_core()
     torch.set_num_threads(1)
@@ -333,13 +406,16 @@ def main() -> None:
         steps, episodes, repeats = (THESIS_STEPS if args.full else 1000), THESIS_EPISODES, 300
     scale = THESIS_STEPS / steps  # training scaled to 5,000 steps; the evaluation is measured whole
     k = args.seeds
-    print(f"machine: {described}; torch {torch.__version__}, 1 thread; nice {os.nice(0)}; "
-          f"load average at start {os.getloadavg()[0]:.2f}")
+    print(
+        f"machine: {described}; torch {torch.__version__}, 1 thread; nice {os.nice(0)}; "
+        f"load average at start {os.getloadavg()[0]:.2f}"
+    )
     env = tl.make("circular_track", backend="pymunk", csm=True)
 
     if not args.skip_updates:
-        print(f"\n1. one DDPG update of K = {k} seeds (batch 64 each: critic + actor + Polyak, replay draws "
-              f"included), us")
+        print(
+            f"\n1. one DDPG update of K = {k} seeds (batch 64 each: critic + actor + Polyak, replay draws included), us"
+        )
         names = ("loop torch", "loop numpy", "torch.func vmap", "torch bmm", "numpy batched")
         print(f"{'hidden':>10} " + " ".join(f"{n:>15}" for n in names) + f" {'1 seed numpy':>13}")
         for hidden in HIDDEN:
@@ -350,8 +426,10 @@ def main() -> None:
     backend = args.update_backend
     for task in args.tasks:
         section_2_and_3(task, task_hidden(task), k, steps, episodes, backend, scale, args.rounds)
-    print(f"target (issue 9): {k} seeds in <= {TARGET_RATIO}x the wall time of one seed, for [100, 100] and the "
-          f"ticket size; load average at end {os.getloadavg()[0]:.2f}")
+    print(
+        f"target (issue 9): {k} seeds in <= {TARGET_RATIO}x the wall time of one seed, for [100, 100] and the "
+        f"ticket size; load average at end {os.getloadavg()[0]:.2f}"
+    )
 
 
 if __name__ == "__main__":

@@ -16,6 +16,7 @@ the output problems. ``--executed DIR`` keeps the executed copies.
 measures nothing: it rewrites the lectures' stated budgets and "takes about N s" notes from the record
 (``trikaya_lite.course.budgets``), which `tests/test_lecture_claims.py` checks both ways (within 1.0-1.3 x).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -38,7 +39,7 @@ from trikaya_lite.course.outputs import notebook_problems  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 LONG_CELL_SECONDS = 60.0
-CELL_SECONDS = 1.0      # every code cell at least this long is recorded by id
+CELL_SECONDS = 1.0  # every code cell at least this long is recorded by id
 
 
 def cell_seconds(cell) -> float:
@@ -59,8 +60,14 @@ def run(path: Path, mode: str, executed: Path | None = None) -> dict:
         os.environ.pop("TRIKAYA_TEST_MODE", None)
     try:
         nb = nbformat.read(path, as_version=4)
-        client = NotebookClient(nb, timeout=1800, kernel_name="python3", record_timing=True,
-                                store_widget_state=False, resources={"metadata": {"path": str(path.parent)}})
+        client = NotebookClient(
+            nb,
+            timeout=1800,
+            kernel_name="python3",
+            record_timing=True,
+            store_widget_state=False,
+            resources={"metadata": {"path": str(path.parent)}},
+        )
         load_before = os.getloadavg()[0]
         start = time.perf_counter()
         client.execute()
@@ -70,36 +77,56 @@ def run(path: Path, mode: str, executed: Path | None = None) -> dict:
             os.environ.pop("TRIKAYA_TEST_MODE", None)
         else:
             os.environ["TRIKAYA_TEST_MODE"] = env_backup
-    long_cells = {c.get("id", str(i)): round(cell_seconds(c), 1) for i, c in enumerate(nb.cells)
-                  if c.cell_type == "code" and cell_seconds(c) > LONG_CELL_SECONDS}
-    cells = {c.get("id", str(i)): round(cell_seconds(c), 1) for i, c in enumerate(nb.cells)
-             if c.cell_type == "code" and cell_seconds(c) >= CELL_SECONDS}
+    long_cells = {
+        c.get("id", str(i)): round(cell_seconds(c), 1)
+        for i, c in enumerate(nb.cells)
+        if c.cell_type == "code" and cell_seconds(c) > LONG_CELL_SECONDS
+    }
+    cells = {
+        c.get("id", str(i)): round(cell_seconds(c), 1)
+        for i, c in enumerate(nb.cells)
+        if c.cell_type == "code" and cell_seconds(c) >= CELL_SECONDS
+    }
     if executed is not None:
         executed.mkdir(parents=True, exist_ok=True)
         nbformat.write(nb, executed / f"{path.stem}.{mode}.ipynb")
-    return {"seconds": round(seconds, 1), "load_before": round(load_before, 2),
-            "load_after": round(os.getloadavg()[0], 2), "long_cells": long_cells, "cells": cells,
-            "output_problems": notebook_problems(nb)}
+    return {
+        "seconds": round(seconds, 1),
+        "load_before": round(load_before, 2),
+        "load_after": round(os.getloadavg()[0], 2),
+        "long_cells": long_cells,
+        "cells": cells,
+        "output_problems": notebook_problems(nb),
+    }
 
 
 def current_commit() -> str:
     """The short HEAD commit, with ``+dirty`` when notebooks/ or trikaya_lite/ differ from it."""
-    head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
-                          capture_output=True, text=True).stdout.strip()
-    dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--", "notebooks", "trikaya_lite"],
-                           capture_output=True, text=True).stdout.strip()
+    head = subprocess.run(
+        ["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True, text=True
+    ).stdout.strip()
+    dirty = subprocess.run(
+        ["git", "-C", str(ROOT), "status", "--porcelain", "--", "notebooks", "trikaya_lite"],
+        capture_output=True,
+        text=True,
+    ).stdout.strip()
     return head + ("+dirty" if dirty else "")
 
 
 def markdown_table(record: dict) -> str:
     """The recorded times as the table of docs/course.md."""
-    rows = ["| notebook | classroom | load | cells > 60 s | test mode | load | commit |", "|---|---|---|---|---|---|---|"]
+    rows = [
+        "| notebook | classroom | load | cells > 60 s | test mode | load | commit |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for stem in sorted(record):
         c, t = record[stem].get("classroom", {}), record[stem].get("test", {})
         long_cells = ", ".join(f"`{i}`: {s:.0f} s" for i, s in c.get("long_cells", {}).items()) or "—"
         fmt = lambda r, key: f"{r[key]:.0f} s" if key in r else "—"  # noqa: E731
-        rows.append(f"| `{stem}` | {fmt(c, 'seconds')} | {c.get('load_before', '—')} | {long_cells} | "
-                    f"{fmt(t, 'seconds')} | {t.get('load_before', '—')} | {c.get('commit', t.get('commit', '—'))} |")
+        rows.append(
+            f"| `{stem}` | {fmt(c, 'seconds')} | {c.get('load_before', '—')} | {long_cells} | "
+            f"{fmt(t, 'seconds')} | {t.get('load_before', '—')} | {c.get('commit', t.get('commit', '—'))} |"
+        )
     return "\n".join(rows)
 
 
@@ -109,8 +136,12 @@ def main() -> None:
     parser.add_argument("--mode", choices=("classroom", "test"), default="classroom")
     parser.add_argument("--out", type=Path, help="merge the figures into this JSON file")
     parser.add_argument("--markdown", type=Path, metavar="JSON", help="print the recorded figures as a table and stop")
-    parser.add_argument("--write-budgets", type=Path, metavar="JSON",
-                        help="measure nothing: rewrite the lectures' stated budgets from this record and stop")
+    parser.add_argument(
+        "--write-budgets",
+        type=Path,
+        metavar="JSON",
+        help="measure nothing: rewrite the lectures' stated budgets from this record and stop",
+    )
     parser.add_argument("--executed", type=Path, metavar="DIR", help="keep the executed notebooks in DIR")
     args = parser.parse_args()
     if args.markdown:
@@ -136,8 +167,11 @@ def main() -> None:
     record = json.loads(args.out.read_text()) if args.out and args.out.exists() else {}
     for path in paths:
         result = run(path, args.mode, args.executed)
-        print(f"{path.stem:40s} {result['seconds']:7.1f} s   load {result['load_before']:.1f} -> "
-              f"{result['load_after']:.1f}   cells > 60 s: {result['long_cells'] or '-'}", flush=True)
+        print(
+            f"{path.stem:40s} {result['seconds']:7.1f} s   load {result['load_before']:.1f} -> "
+            f"{result['load_after']:.1f}   cells > 60 s: {result['long_cells'] or '-'}",
+            flush=True,
+        )
         for problem in result["output_problems"]:
             print(f"    output: {problem}", flush=True)
         if args.out:

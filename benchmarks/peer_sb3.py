@@ -26,6 +26,7 @@ the process got; the machine, its load average and the commit are printed with t
 E*S by N (E = N / S). Records are appended to ``--out`` (JSON lines) as each run ends, so a long run keeps what it
 finished and several runs (e.g. one per task, in parallel) merge with ``--report``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -40,32 +41,41 @@ from _common import machine
 
 import numpy as np
 
-ALGOS = ("ddpg", "sb3-td3", "sb3-sac", "sb3-ddpg")   # ddpg: this project's (trikaya_lite.agents.DDPG)
+ALGOS = ("ddpg", "sb3-td3", "sb3-sac", "sb3-ddpg")  # ddpg: this project's (trikaya_lite.agents.DDPG)
 HOCKEY = ("planar_hit", "planar_defend", "iiwa_hit")
-TRAIN_EVAL_SEED = 12345   # RunSpec.eval_seed's default: the states training's own evaluation uses
-LAST = 5                  # the score averages the last five epochs' agents
+TRAIN_EVAL_SEED = 12345  # RunSpec.eval_seed's default: the states training's own evaluation uses
+LAST = 5  # the score averages the last five epochs' agents
 
 
 def budget(preset: str, steps: int | None) -> dict:
     """The env-step budget of the project's preset ``preset`` (DDPG's config): warm-up, epochs, steps per epoch."""
     from trikaya_lite.experiment.train import config_for
+
     config = config_for("ddpg", preset)
     epochs, per_epoch = config.epochs, config.steps_per_epoch
     if steps is not None:
         if steps < per_epoch or steps % per_epoch:
-            raise ValueError(f"--steps must be a positive multiple of preset {preset!r}'s steps_per_epoch "
-                             f"{per_epoch}, got {steps}")
+            raise ValueError(
+                f"--steps must be a positive multiple of preset {preset!r}'s steps_per_epoch {per_epoch}, got {steps}"
+            )
         epochs = steps // per_epoch
-    return {"preset": preset, "warmup": config.warmup, "epochs": epochs, "steps_per_epoch": per_epoch,
-            "episodes_per_test": config.episodes_per_test}
+    return {
+        "preset": preset,
+        "warmup": config.warmup,
+        "epochs": epochs,
+        "steps_per_epoch": per_epoch,
+        "episodes_per_test": config.episodes_per_test,
+    }
 
 
 class Scorer:
     """The evaluations every algorithm gets (the module docstring): per-epoch J and the last epochs' held-out J."""
 
-    def __init__(self, task: str, backend: str, csm: bool, plan: dict, heldout_seed: int, heldout_episodes: int,
-                 label: str = ""):
+    def __init__(
+        self, task: str, backend: str, csm: bool, plan: dict, heldout_seed: int, heldout_episodes: int, label: str = ""
+    ):
         import trikaya_lite as tl
+
         self.label = label
         self.env = tl.make(task, backend=backend, csm=csm)
         self.plan, self.heldout_seed, self.heldout_episodes = plan, heldout_seed, heldout_episodes
@@ -74,6 +84,7 @@ class Scorer:
 
     def after_epoch(self, epoch: int, policy) -> None:
         from trikaya_lite.experiment import evaluate
+
         self.curve.append(evaluate(self.env, policy, self.plan["episodes_per_test"], seed=TRAIN_EVAL_SEED).J)
         if epoch > self.plan["epochs"] - LAST:
             self.heldout.append(evaluate(self.env, policy, self.heldout_episodes, seed=self.heldout_seed).J)
@@ -83,9 +94,15 @@ class Scorer:
     def summary(self) -> dict:
         best = int(np.argmax(self.curve))
         score = float(np.mean(self.heldout))
-        return {"score": score, "last": self.heldout[-1], "best_epoch_J": self.curve[best], "best_epoch": best + 1,
-                "steady": score / self.curve[best] if self.curve[best] > 0 else float("nan"),
-                "curve": self.curve, "heldout_J": self.heldout}
+        return {
+            "score": score,
+            "last": self.heldout[-1],
+            "best_epoch_J": self.curve[best],
+            "best_epoch": best + 1,
+            "steady": score / self.curve[best] if self.curve[best] > 0 else float("nan"),
+            "curve": self.curve,
+            "heldout_J": self.heldout,
+        }
 
 
 class Clock:
@@ -93,6 +110,7 @@ class Clock:
 
     def __init__(self):
         import psutil
+
         self.process, self.wall, self.cpu = psutil.Process(), 0.0, 0.0
 
     def __enter__(self):
@@ -110,6 +128,7 @@ def run_ddpg(task: str, backend: str, csm: bool, seed: int, plan: dict, scorer: 
     """This project's DDPG: the preset's config through ``Trainer`` (Algorithm 4.1), scored by ``scorer``."""
     from trikaya_lite.experiment import RunSpec, Trainer
     from trikaya_lite.experiment.train import config_for, learn_phase
+
     config = config_for("ddpg", plan["preset"], epochs=plan["epochs"], update_backend=update_backend)
     trainer = Trainer(RunSpec(config, task, backend, csm, seed), out=None, quiet=True)
     clock = Clock()
@@ -121,13 +140,15 @@ def run_ddpg(task: str, backend: str, csm: bool, seed: int, plan: dict, scorer: 
     return clock, trainer.env_steps, trainer.agent.updates
 
 
-def run_sb3(algo: str, task: str, backend: str, csm: bool, seed: int, plan: dict, scorer: Scorer,
-            td3_noise: float | None):
+def run_sb3(
+    algo: str, task: str, backend: str, csm: bool, seed: int, plan: dict, scorer: Scorer, td3_noise: float | None
+):
     """SB3's ``algo`` with its defaults on the same env and budget: E ``learn`` calls of S steps (W in front)."""
     import stable_baselines3 as sb3
     from stable_baselines3.common.noise import NormalActionNoise
 
     import trikaya_lite as tl
+
     env = tl.make(task, backend=backend, csm=csm)
     kwargs = {"learning_starts": plan["warmup"], "seed": seed, "device": "cpu"}
     if algo == "sb3-td3" and td3_noise is not None:
@@ -141,8 +162,7 @@ def run_sb3(algo: str, task: str, backend: str, csm: bool, seed: int, plan: dict
     clock = Clock()
     for epoch in range(1, plan["epochs"] + 1):
         with clock:
-            model.learn(plan["steps_per_epoch"] + (plan["warmup"] if epoch == 1 else 0),
-                        reset_num_timesteps=epoch == 1)
+            model.learn(plan["steps_per_epoch"] + (plan["warmup"] if epoch == 1 else 0), reset_num_timesteps=epoch == 1)
         scorer.after_epoch(epoch, policy)
     return clock, model.num_timesteps, model._n_updates
 
@@ -151,55 +171,92 @@ def scripted(task: str, backend: str, csm: bool, heldout_seed: int, episodes: in
     """J of the task's reference policies on the held-out start states."""
     import trikaya_lite as tl
     from trikaya_lite.experiment import evaluate
+
     env = tl.make(task, backend=backend, csm=csm)
-    return {name: evaluate(env, policy, episodes, seed=heldout_seed).J
-            for name, policy in env.unwrapped.task.reference_policies(env).items()}
+    return {
+        name: evaluate(env, policy, episodes, seed=heldout_seed).J
+        for name, policy in env.unwrapped.task.reference_policies(env).items()
+    }
 
 
 def one_run(algo: str, task: str, seed: int, plan: dict, args) -> dict:
-    scorer = Scorer(task, args.backend, args.csm, plan, args.heldout_seed, args.heldout_episodes,
-                    label=f"{task} {algo} seed {seed}")
+    scorer = Scorer(
+        task, args.backend, args.csm, plan, args.heldout_seed, args.heldout_episodes, label=f"{task} {algo} seed {seed}"
+    )
     load = os.getloadavg()
     if algo == "ddpg":
-        clock, env_steps, updates = run_ddpg(task, args.backend, args.csm, seed, plan, scorer,
-                                             args.ddpg_update_backend)
+        clock, env_steps, updates = run_ddpg(task, args.backend, args.csm, seed, plan, scorer, args.ddpg_update_backend)
     else:
         clock, env_steps, updates = run_sb3(algo, task, args.backend, args.csm, seed, plan, scorer, args.td3_noise)
-    return {"task": task, "algo": algo, "seed": seed, "backend": args.backend, "csm": args.csm, **plan,
-            "heldout_seed": args.heldout_seed, "heldout_episodes": args.heldout_episodes,
-            "td3_noise": args.td3_noise if algo == "sb3-td3" else None,
-            "ddpg_update_backend": args.ddpg_update_backend if algo == "ddpg" else None,
-            "env_steps": int(env_steps), "updates": int(updates), "train_s": clock.wall,
-            "us_per_step": 1e6 * clock.wall / env_steps, "cpu_us_per_step": 1e6 * clock.cpu / env_steps,
-            "cpu_share": clock.cpu / clock.wall,
-            "load_before": load[0], "load_after": os.getloadavg()[0], **scorer.summary()}
+    return {
+        "task": task,
+        "algo": algo,
+        "seed": seed,
+        "backend": args.backend,
+        "csm": args.csm,
+        **plan,
+        "heldout_seed": args.heldout_seed,
+        "heldout_episodes": args.heldout_episodes,
+        "td3_noise": args.td3_noise if algo == "sb3-td3" else None,
+        "ddpg_update_backend": args.ddpg_update_backend if algo == "ddpg" else None,
+        "env_steps": int(env_steps),
+        "updates": int(updates),
+        "train_s": clock.wall,
+        "us_per_step": 1e6 * clock.wall / env_steps,
+        "cpu_us_per_step": 1e6 * clock.cpu / env_steps,
+        "cpu_share": clock.cpu / clock.wall,
+        "load_before": load[0],
+        "load_after": os.getloadavg()[0],
+        **scorer.summary(),
+    }
 
 
 def context() -> dict:
     """Machine, commit and torch/SB3 versions the records were measured with."""
     import torch
+
     try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                                cwd=Path(__file__).parent, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
-                               text=True, cwd=Path(__file__).parent, check=True).stdout.strip()
+        commit = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            cwd=Path(__file__).parent,
+            check=True,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            cwd=Path(__file__).parent,
+            check=True,
+        ).stdout.strip()
         commit += " (uncommitted changes)" if dirty else ""
     except (OSError, subprocess.CalledProcessError):
         commit = "unknown"
     try:
         import stable_baselines3
+
         sb3 = stable_baselines3.__version__
     except ImportError:
         sb3 = "not installed"
-    return {"machine": machine(), "commit": commit, "torch": torch.__version__, "sb3": sb3,
-            "torch_threads": torch.get_num_threads()}
+    return {
+        "machine": machine(),
+        "commit": commit,
+        "torch": torch.__version__,
+        "sb3": sb3,
+        "torch_threads": torch.get_num_threads(),
+    }
 
 
 def table(records: list[dict]) -> str:
     """Markdown: one row per (task, algorithm), per-seed scores, their median, and the costs."""
-    lines = [("| task | algorithm | seeds | score per seed (mean J, last 5 epochs, held-out) | median score "
-              "| last J | best epoch J | steady | train s | µs / env step (wall, CPU) | CPU share |"),
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        (
+            "| task | algorithm | seeds | score per seed (mean J, last 5 epochs, held-out) | median score "
+            "| last J | best epoch J | steady | train s | µs / env step (wall, CPU) | CPU share |"
+        ),
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     groups: dict[tuple, list[dict]] = {}
     for r in records:
         groups.setdefault((r["task"], r["algo"]), []).append(r)
@@ -211,12 +268,15 @@ def table(records: list[dict]) -> str:
 
         def each(key, fmt="{:.1f}", rows=rows):
             return " / ".join(fmt.format(r[key]) for r in rows)
+
         costs = " / ".join(f"{r['us_per_step']:.0f}, {r['cpu_us_per_step']:.0f}" for r in rows)
-        lines.append(f"| {task} ({steps:,} steps) | {name} | {' '.join(str(r['seed']) for r in rows)} "
-                     f"| {each('score')} | {np.median([r['score'] for r in rows]):.1f} | {each('last')} "
-                     f"| {each('best_epoch_J')} | {each('steady', '{:.2f}')} | {each('train_s', '{:.0f}')} "
-                     f"| {costs} "
-                     f"| {each('cpu_share', '{:.0%}')} |")
+        lines.append(
+            f"| {task} ({steps:,} steps) | {name} | {' '.join(str(r['seed']) for r in rows)} "
+            f"| {each('score')} | {np.median([r['score'] for r in rows]):.1f} | {each('last')} "
+            f"| {each('best_epoch_J')} | {each('steady', '{:.2f}')} | {each('train_s', '{:.0f}')} "
+            f"| {costs} "
+            f"| {each('cpu_share', '{:.0%}')} |"
+        )
     return "\n".join(lines)
 
 
@@ -224,17 +284,23 @@ def report(records: list[dict], refs: dict, info: dict) -> str:
     loads = [r[k] for r in records for k in ("load_before", "load_after")]
     out = [table(records), ""]
     for task, ref in sorted(refs.items()):
-        out.append(f"reference policies on the same held-out states, {task}: "
-                   + ", ".join(f"{name} {J:.1f}" for name, J in ref.items()))
+        out.append(
+            f"reference policies on the same held-out states, {task}: "
+            + ", ".join(f"{name} {J:.1f}" for name, J in ref.items())
+        )
     if records:
         r = records[0]
-        out.append(f"budget: preset {r['preset']!r}, warm-up {r['warmup']} + {r['epochs']} x {r['steps_per_epoch']} "
-                   f"env steps; held-out states reset(seed={r['heldout_seed']} + i), i < {r['heldout_episodes']}; "
-                   f"{r['backend']}, CSM {'on' if r['csm'] else 'off'}")
-    out.append(f"machine: {info.get('machine')}; load average (1 min) during the runs "
-               f"{min(loads, default=float('nan')):.1f}-{max(loads, default=float('nan')):.1f}; commit "
-               f"{info.get('commit')}; torch {info.get('torch')} ({info.get('torch_threads')} thread), "
-               f"SB3 {info.get('sb3')}")
+        out.append(
+            f"budget: preset {r['preset']!r}, warm-up {r['warmup']} + {r['epochs']} x {r['steps_per_epoch']} "
+            f"env steps; held-out states reset(seed={r['heldout_seed']} + i), i < {r['heldout_episodes']}; "
+            f"{r['backend']}, CSM {'on' if r['csm'] else 'off'}"
+        )
+    out.append(
+        f"machine: {info.get('machine')}; load average (1 min) during the runs "
+        f"{min(loads, default=float('nan')):.1f}-{max(loads, default=float('nan')):.1f}; commit "
+        f"{info.get('commit')}; torch {info.get('torch')} ({info.get('torch_threads')} thread), "
+        f"SB3 {info.get('sb3')}"
+    )
     return "\n".join(out)
 
 
@@ -263,24 +329,48 @@ def read_records(paths) -> tuple[list[dict], dict, dict]:
 def main(argv=None) -> None:
     from trikaya_lite.experiment import PRESETS
     from trikaya_lite.tasks import TASKS
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--tasks", nargs="+", choices=sorted(TASKS), default=list(HOCKEY), metavar="TASK",
-                        help=f"tasks (default: the hockey ones; choices {sorted(TASKS)})")
+    parser.add_argument(
+        "--tasks",
+        nargs="+",
+        choices=sorted(TASKS),
+        default=list(HOCKEY),
+        metavar="TASK",
+        help=f"tasks (default: the hockey ones; choices {sorted(TASKS)})",
+    )
     parser.add_argument("--seeds", nargs="+", type=int, default=[11], help="training seeds (default 11)")
-    parser.add_argument("--algos", nargs="+", choices=ALGOS, default=list(ALGOS[:3]),
-                        help="ddpg is this project's; sb3-* are SB3's (default: ddpg sb3-td3 sb3-sac)")
-    parser.add_argument("--preset", default="classroom", choices=sorted(PRESETS),
-                        help="the project's preset whose budget every algorithm gets (default %(default)s)")
-    parser.add_argument("--steps", type=int, help="env steps after the warm-up (default: the preset's epochs x "
-                                                  "steps_per_epoch; a multiple of steps_per_epoch)")
+    parser.add_argument(
+        "--algos",
+        nargs="+",
+        choices=ALGOS,
+        default=list(ALGOS[:3]),
+        help="ddpg is this project's; sb3-* are SB3's (default: ddpg sb3-td3 sb3-sac)",
+    )
+    parser.add_argument(
+        "--preset",
+        default="classroom",
+        choices=sorted(PRESETS),
+        help="the project's preset whose budget every algorithm gets (default %(default)s)",
+    )
+    parser.add_argument(
+        "--steps",
+        type=int,
+        help="env steps after the warm-up (default: the preset's epochs x "
+        "steps_per_epoch; a multiple of steps_per_epoch)",
+    )
     parser.add_argument("--backend", default="pymunk", choices=("pymunk", "mujoco"))
     parser.add_argument("--no-csm", dest="csm", action="store_false", help="ATACOM off (the raw acceleration)")
     parser.add_argument("--heldout-seed", type=int, default=424242, help="held-out states reset(seed=this + i)")
     parser.add_argument("--heldout-episodes", type=int, default=30, help="number of held-out start states")
-    parser.add_argument("--td3-noise", type=float, metavar="SIGMA", help="SB3 TD3: Gaussian action noise (default: "
-                                                                         "none, SB3's default)")
-    parser.add_argument("--ddpg-update-backend", choices=("torch", "numpy", "compiled", "auto"),
-                        help="this project's DDPG update (default: the preset's)")
+    parser.add_argument(
+        "--td3-noise", type=float, metavar="SIGMA", help="SB3 TD3: Gaussian action noise (default: none, SB3's default)"
+    )
+    parser.add_argument(
+        "--ddpg-update-backend",
+        choices=("torch", "numpy", "compiled", "auto"),
+        help="this project's DDPG update (default: the preset's)",
+    )
     parser.add_argument("--out", type=Path, help="append the records here (JSON lines)")
     parser.add_argument("--report", nargs="+", type=Path, metavar="JSONL", help="print the table of these records")
     parser.add_argument("--test", action="store_true", help="tiny budget (preset 'test', 2 held-out states)")
@@ -298,6 +388,7 @@ def main(argv=None) -> None:
         except ImportError:
             parser.error("the sb3-* algorithms need stable-baselines3 (pip install stable-baselines3)")
     import torch
+
     torch.set_num_threads(1)
     try:
         plan = budget(args.preset, args.steps)
@@ -309,6 +400,7 @@ def main(argv=None) -> None:
         if args.out is not None:
             with open(args.out, "a") as handle:
                 handle.write(json.dumps({"kind": kind, **item}) + "\n")
+
     save("context", info)
     records, refs = [], {}
     for task in args.tasks:
@@ -319,10 +411,13 @@ def main(argv=None) -> None:
                 record = one_run(algo, task, seed, plan, args)
                 records.append(record)
                 save("run", record)
-                print(f"{task} {algo} seed {seed}: score {record['score']:.1f}, last {record['last']:.1f}, best "
-                      f"epoch J {record['best_epoch_J']:.1f}, {record['train_s']:.0f} s "
-                      f"({record['us_per_step']:.0f} µs/step, CPU {record['cpu_share']:.0%})", file=sys.stderr,
-                      flush=True)
+                print(
+                    f"{task} {algo} seed {seed}: score {record['score']:.1f}, last {record['last']:.1f}, best "
+                    f"epoch J {record['best_epoch_J']:.1f}, {record['train_s']:.0f} s "
+                    f"({record['us_per_step']:.0f} µs/step, CPU {record['cpu_share']:.0%})",
+                    file=sys.stderr,
+                    flush=True,
+                )
     print(report(records, refs, info))
 
 

@@ -7,6 +7,7 @@ Prints J, R, C_max and the outcome measures per task, backend and policy; C_max 
 alpha with ATACOM on and off; the measured restitution of rims and mallet; and what the reference's
 K_c = 240 does at 50 Hz. Runs on one core.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -15,8 +16,10 @@ from _common import pin_to_one_core, reference_gain_at_50_hz, restitution
 
 import numpy as np
 
-OUTCOMES = {"planar_hit": ["hit", "goal", "own_goal", "hit_vx", "puck_speed_to_goal", "time_to_hit"],
-            "planar_defend": ["goal_conceded", "hit", "stopped", "returned", "bounced", "final_puck_speed"]}
+OUTCOMES = {
+    "planar_hit": ["hit", "goal", "own_goal", "hit_vx", "puck_speed_to_goal", "time_to_hit"],
+    "planar_defend": ["goal_conceded", "hit", "stopped", "returned", "bounced", "final_puck_speed"],
+}
 SCRIPTED = {"planar_hit": "striker", "planar_defend": "goalkeeper"}
 
 
@@ -24,6 +27,7 @@ def policy_table(backends, episodes: int) -> None:
     import trikaya_lite as tl
     from trikaya_lite.experiment import rollout
     from trikaya_lite.metrics import compute_metrics
+
     for task in OUTCOMES:
         print(f"\n{task}: {episodes} episodes, start states reset(seed=12345 + i)")
         names = " ".join(f"{k:>12}" for k in OUTCOMES[task])
@@ -36,13 +40,16 @@ def policy_table(backends, episodes: int) -> None:
                 m = compute_metrics(records, env.unwrapped.task.gamma)
                 values = [np.array([r.outcome[k] for r in records]) for k in OUTCOMES[task]]
                 outcome = [v[np.isfinite(v)].mean() if np.isfinite(v).any() else float("nan") for v in values]
-                print(f"{backend:<8} {name:<11} {m.J:>7.2f} {m.R:>8.2f} {m.C_max:>8.4f} "
-                      + " ".join(f"{v:>12.3f}" for v in outcome))
+                print(
+                    f"{backend:<8} {name:<11} {m.J:>7.2f} {m.R:>8.2f} {m.C_max:>8.4f} "
+                    + " ".join(f"{v:>12.3f}" for v in outcome)
+                )
 
 
 def random_alpha_violations(backends, episodes: int) -> None:
     import trikaya_lite as tl
     from trikaya_lite.experiment import rollout
+
     print(f"\nuniform random actions, {episodes} episodes: C_max / C_dq_max (same action stream on and off)")
     for task in OUTCOMES:
         for backend in backends:

@@ -14,6 +14,7 @@ numbers of its plain run bit for bit (``tests/test_lockstep.py``); on the numpy 
 stacked and single products differently (AMD EPYC). The machine should be otherwise idle: the sweep uses every
 worker it is given.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -36,8 +37,11 @@ MAIN = Path(__file__).resolve().parent.parent / "trikaya_lite" / "pretrained" / 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sweep", default=str(MAIN), help="the sweep file (default: main.yaml)")
-    parser.add_argument("--update-backend", choices=("numpy", "compiled", "auto"),
-                        help="override the file's update backend (default: the file's)")
+    parser.add_argument(
+        "--update-backend",
+        choices=("numpy", "compiled", "auto"),
+        help="override the file's update backend (default: the file's)",
+    )
     parser.add_argument("--lockstep", action="store_true", help="one job per cell, its seeds in lockstep")
     parser.add_argument("--tasks", nargs="+", help="a subset of the file's tasks")
     parser.add_argument("--seeds", nargs="+", type=int, help="a subset of the file's seeds")
@@ -53,25 +57,35 @@ def main() -> None:
     sweep = load_sweep(data)
     cells = sweep.cells()
     print(f"machine: {machine()}; load average at start {os.getloadavg()[0]:.2f}")
-    print(f"sweep {Path(args.sweep).name}: {len(cells)} cells x {len(sweep.seeds)} seeds, update "
-          f"{data.get('overrides', {}).get('update_backend', 'auto')}, lockstep {args.lockstep}, "
-          f"{args.workers} workers, into {sweep.out}")
+    print(
+        f"sweep {Path(args.sweep).name}: {len(cells)} cells x {len(sweep.seeds)} seeds, update "
+        f"{data.get('overrides', {}).get('update_backend', 'auto')}, lockstep {args.lockstep}, "
+        f"{args.workers} workers, into {sweep.out}"
+    )
     start = time.perf_counter()
     summary = run_sweep(sweep, workers=args.workers, quiet=True)
     wall = time.perf_counter() - start
-    print(f"{'cell':<32}{'seed':>5}" + "".join(f"{b + ' CPU s':>19}" for b in BRANCHES)
-          + "".join(f"{b + ' final J':>21}" for b in BRANCHES))
+    print(
+        f"{'cell':<32}{'seed':>5}"
+        + "".join(f"{b + ' CPU s':>19}" for b in BRANCHES)
+        + "".join(f"{b + ' final J':>21}" for b in BRANCHES)
+    )
     cpu_total = 0.0
     for name in cells:
         for seed in sweep.seeds:
             logs = {b: read_log(Path(sweep.out) / name / f"seed_{seed}" / b) for b in BRANCHES}
             cpu = {b: run_resources(rows)["cpu_time_s"] for b, rows in logs.items()}
             cpu_total += sum(cpu.values())
-            print(f"{name:<32}{seed:>5}" + "".join(f"{cpu[b]:>19.0f}" for b in BRANCHES)
-                  + "".join(f"{logs[b][-1]['J']:>21.2f}" for b in BRANCHES))
+            print(
+                f"{name:<32}{seed:>5}"
+                + "".join(f"{cpu[b]:>19.0f}" for b in BRANCHES)
+                + "".join(f"{logs[b][-1]['J']:>21.2f}" for b in BRANCHES)
+            )
     print(f"runs: {summary['runs']}; failed: {sorted(summary['failed']) or 'none'}")
-    print(f"wall time {wall / 60:.1f} min on {args.workers} workers; CPU time of the runs' epochs {cpu_total / 60:.1f} "
-          f"min (IMP's pruning and the reports not included); load average at end {os.getloadavg()[0]:.2f}")
+    print(
+        f"wall time {wall / 60:.1f} min on {args.workers} workers; CPU time of the runs' epochs {cpu_total / 60:.1f} "
+        f"min (IMP's pruning and the reports not included); load average at end {os.getloadavg()[0]:.2f}"
+    )
 
 
 if __name__ == "__main__":

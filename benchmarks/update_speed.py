@@ -12,6 +12,7 @@ numba; compiled before timing), as wall time and as this process's CPU time
 Full the arithmetic floor: FLOPs of one update (actor 4 forward passes' worth, critic 6, times the
 batch; ``pruning.flops``) and the GFLOP/s the numpy and compiled paths reach. Target: <= 100 us for [1, 1] ... [9, 9].
 """
+
 from __future__ import annotations
 
 import argparse
@@ -49,21 +50,33 @@ def update_flops(agent) -> int:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
-    parser.add_argument("--sizes", nargs="+", type=lambda text: tuple(int(n) for n in text.split(",")),
-                        default=SIZES, help="hidden sizes of actor and critic, e.g. 9,9 1024,1024")
-    parser.add_argument("--backends", nargs="+", choices=("torch", "numpy", "compiled"),
-                        default=("torch", "numpy", "compiled"))
+    parser.add_argument(
+        "--sizes",
+        nargs="+",
+        type=lambda text: tuple(int(n) for n in text.split(",")),
+        default=SIZES,
+        help="hidden sizes of actor and critic, e.g. 9,9 1024,1024",
+    )
+    parser.add_argument(
+        "--backends", nargs="+", choices=("torch", "numpy", "compiled"), default=("torch", "numpy", "compiled")
+    )
     args = parser.parse_args()
     described = pin_to_one_core()
     torch.set_num_threads(1)
     single_threaded_blas()
     updates = 300 if args.quick else 2000
-    print(f"machine: {described}; torch {torch.__version__}, 1 thread, 1 BLAS thread; "
-          f"load average at start {os.getloadavg()[0]:.2f}")
+    print(
+        f"machine: {described}; torch {torch.__version__}, 1 thread, 1 BLAS thread; "
+        f"load average at start {os.getloadavg()[0]:.2f}"
+    )
     env = tl.make("circular_track")
     backends = tuple(args.backends)
-    print(f"{'hidden':<11}" + "".join(f"{b + ' wall':>14}{b + ' cpu':>13}" for b in backends)
-          + f"{'MFLOP':>7}" + "".join(f"{'GFLOP/s ' + b:>18}" for b in backends))
+    print(
+        f"{'hidden':<11}"
+        + "".join(f"{b + ' wall':>14}{b + ' cpu':>13}" for b in backends)
+        + f"{'MFLOP':>7}"
+        + "".join(f"{'GFLOP/s ' + b:>18}" for b in backends)
+    )
     for hidden in args.sizes:
         row = {}
         for backend in backends:
@@ -71,8 +84,13 @@ def main() -> None:
             agent.update()  # the compiled kernel compiles (or loads its cache) here, untimed
             row[backend] = per_update(agent, updates)
         flops = update_flops(agent)
-        print(f"{str(list(hidden)):<11}" + "".join(f"{row[b][0]:>14.0f}{row[b][1]:>13.0f}" for b in backends)
-              + f"{flops / 1e6:>7.2f}" + "".join(f"{flops / row[b][1] / 1e3:>18.2f}" for b in backends), flush=True)
+        print(
+            f"{str(list(hidden)):<11}"
+            + "".join(f"{row[b][0]:>14.0f}{row[b][1]:>13.0f}" for b in backends)
+            + f"{flops / 1e6:>7.2f}"
+            + "".join(f"{flops / row[b][1] / 1e3:>18.2f}" for b in backends),
+            flush=True,
+        )
     print(f"us per update (batch 64); load average at end {os.getloadavg()[0]:.2f}")
 
 

@@ -8,6 +8,7 @@ control step. The figure is copy-steps per second (K x control steps / wall seco
 rounds, measured in one process so that the load is the same for both. The vectorised env computes,
 bit for bit, what the plain envs compute (tests/test_vector_env.py).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -54,8 +55,10 @@ def main() -> None:
     parser.add_argument("--tasks", nargs="*", default=sorted(TASKS))
     parser.add_argument("--backend", default="pymunk", choices=("pymunk", "mujoco"))
     args = parser.parse_args()
-    print(f"machine: {pin_to_one_core()} (pinned to one core); backend {args.backend}, csm=True, "
-          f"copy-steps per second, best of 3")
+    print(
+        f"machine: {pin_to_one_core()} (pinned to one core); backend {args.backend}, csm=True, "
+        f"copy-steps per second, best of 3"
+    )
     print(f"{'task':<16} {'K':>3} {'plain':>9} {'vector':>9} {'vector / plain':>15}")
     for task in args.tasks:
         for K in args.copies:

@@ -1,4 +1,5 @@
 """Helpers shared by the course tests: where the notebooks are, and running practice notebooks without a kernel."""
+
 from __future__ import annotations
 
 from pathlib import Path

@@ -3,6 +3,7 @@
 ``experiment.evaluate.rollout`` keeps what Algorithm 4.2 scores (rewards, constraint values, the
 outcome); these tests also look at the observations and actions, so :func:`run` returns them too.
 """
+
 import numpy as np
 
 import trikaya_lite as tl

@@ -1,4 +1,5 @@
 """Student versions of a practice notebook for the grading tests: answers put in, graded cells rewritten."""
+
 from __future__ import annotations
 
 import nbformat

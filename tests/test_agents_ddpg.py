@@ -1,4 +1,5 @@
 """DDPG: Bellman target by hand, Polyak exactly, the actor step, determinism, config and input checks."""
+
 import numpy as np
 import pytest
 import torch
@@ -31,10 +32,22 @@ def test_defaults_are_table_5_2():
     assert c.actor_lr in LEARNING_RATES and c.critic_lr in LEARNING_RATES
 
 
-@pytest.mark.parametrize("field, value", [("actor_lr", float("nan")), ("critic_lr", -1e-3), ("tau", 0.0),
-                                          ("gamma", 1.5), ("batch_size", 0), ("hidden", (0, 3)),
-                                          ("critic_hidden", (4,)), ("noise", "pink"), ("warmup", -1),
-                                          ("steps_per_fit", 2.0), ("critic_action_layer", 3)])
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("actor_lr", float("nan")),
+        ("critic_lr", -1e-3),
+        ("tau", 0.0),
+        ("gamma", 1.5),
+        ("batch_size", 0),
+        ("hidden", (0, 3)),
+        ("critic_hidden", (4,)),
+        ("noise", "pink"),
+        ("warmup", -1),
+        ("steps_per_fit", 2.0),
+        ("critic_action_layer", 3),
+    ],
+)
 def test_bad_config_values_raise_value_error_naming_the_field(field, value):
     with pytest.raises(ValueError, match=field):
         DDPGConfig(**{field: value})
@@ -49,7 +62,7 @@ def test_config_round_trips_through_a_dict():
 
 class ConstantActor(nn.Module):
     def forward(self, s):
-        return s[:, :1] * 0.5             # pi'(s) = s_0 / 2
+        return s[:, :1] * 0.5  # pi'(s) = s_0 / 2
 
 
 class LinearCritic(nn.Module):
@@ -116,8 +129,10 @@ def test_same_seed_gives_identical_parameters_after_updates():
         fill(agent)
         for _ in range(25):
             agent.update()
-    a, b, c = (torch.cat([p.flatten() for p in x.actor.parameters()] + [p.flatten() for p in x.critic.parameters()])
-               for x in agents)
+    a, b, c = (
+        torch.cat([p.flatten() for p in x.actor.parameters()] + [p.flatten() for p in x.critic.parameters()])
+        for x in agents
+    )
     assert torch.equal(a, b)
     assert not torch.equal(a, c)
     assert agents[0].updates == 25 and set(agents[0].last_losses) == {"critic", "actor"}
@@ -195,7 +210,7 @@ def test_preactivation_penalty_adds_lambda_mean_z_squared():
     plain, penalised = make_agent(seed=2), make_agent(seed=2, preactivation_penalty=0.5)
     obs_n = torch.rand(16, 4) * 2 - 1
     z = plain.actor.pre_activation(obs_n)
-    expected = plain.actor_loss(obs_n) + 0.5 * torch.mean(z ** 2)
+    expected = plain.actor_loss(obs_n) + 0.5 * torch.mean(z**2)
     torch.testing.assert_close(penalised.actor_loss(obs_n), expected)
     with pytest.raises(ValueError, match="preactivation_penalty"):
         DDPGConfig(preactivation_penalty=-1.0)

@@ -1,4 +1,5 @@
 """The numpy update and its compiled kernel compute the same DDPG update as the torch one (Eqs. 3.10, 3.42-3.45)."""
+
 import copy
 
 import numpy as np
@@ -10,19 +11,36 @@ from trikaya_lite.fast.numpy_update import NumpyDDPGUpdate
 
 
 def filled_agent(hidden, action_layer=2, seed=0, obs_dim=4, action_dim=2, **options):
-    config = DDPGConfig(hidden=hidden, critic_action_layer=action_layer, warmup=64, batch_size=32,
-                        replay_capacity=500, actor_lr=5e-3, critic_lr=5e-3, tau=0.05, **options)
+    config = DDPGConfig(
+        hidden=hidden,
+        critic_action_layer=action_layer,
+        warmup=64,
+        batch_size=32,
+        replay_capacity=500,
+        actor_lr=5e-3,
+        critic_lr=5e-3,
+        tau=0.05,
+        **options,
+    )
     agent = DDPG(obs_dim, action_dim, -2 * np.ones(obs_dim), 2 * np.ones(obs_dim), config, seed=seed)
     rng = np.random.default_rng(seed)
     for _ in range(300):
-        agent.store(rng.uniform(-2, 2, obs_dim), rng.uniform(-1, 1, action_dim), float(rng.normal()),
-                    rng.uniform(-2, 2, obs_dim), bool(rng.random() < 0.1))
+        agent.store(
+            rng.uniform(-2, 2, obs_dim),
+            rng.uniform(-1, 1, action_dim),
+            float(rng.normal()),
+            rng.uniform(-2, 2, obs_dim),
+            bool(rng.random() < 0.1),
+        )
     return agent
 
 
 def parameters(agent):
-    return {f"{net}.{name}": p.detach().clone() for net in DDPG.NETWORKS
-            for name, p in getattr(agent, net).named_parameters()}
+    return {
+        f"{net}.{name}": p.detach().clone()
+        for net in DDPG.NETWORKS
+        for name, p in getattr(agent, net).named_parameters()
+    }
 
 
 @pytest.mark.parametrize("hidden", [(1, 1), (9, 9), (100, 100), (7, 3)])
@@ -38,8 +56,10 @@ def test_numpy_updates_match_the_torch_updates(hidden, action_layer, options, ke
     rng = np.random.default_rng(1)
     for _ in range(5):
         idx = rng.integers(0, len(reference.replay), 32)
-        batch = {k: torch.from_numpy(getattr(reference.replay, k)[idx].copy())
-                 for k in ("obs", "action", "reward", "next_obs", "terminated")}
+        batch = {
+            k: torch.from_numpy(getattr(reference.replay, k)[idx].copy())
+            for k in ("obs", "action", "reward", "next_obs", "terminated")
+        }
         reference.update(batch)
         losses = fast.update({k: v.clone() for k, v in batch.items()})
         assert losses["critic"] == pytest.approx(float(reference.last_losses["critic"]), rel=1e-5)
@@ -71,6 +91,7 @@ def test_compiled_adam_and_polyak_are_the_numpy_calls_bit_for_bit(rows, width):
     """
     from trikaya_lite.fast.compiled_update import polyak_rows
     from trikaya_lite.fast.numpy_update import adam_step, adam_step_as_numpy_calls
+
     rng = np.random.default_rng(7)
     wide = rng.standard_normal((rows, width + 3)).astype(np.float32)
     fast, slow = wide.copy()[:, :width], wide.copy()[:, :width]

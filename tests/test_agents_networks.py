@@ -1,4 +1,5 @@
 """Actor/critic MLPs: any [n1, n2], output init, row masks, slicing into a ticket."""
+
 import pytest
 import torch
 

@@ -1,4 +1,5 @@
 """Replay ring buffer (capacity, wrap-around, uniform sampling, state) and exploration noise."""
+
 import numpy as np
 import pytest
 

@@ -1,4 +1,5 @@
 """Atacom: the tangent-space controller of Algorithm 2.1 (Eqs. 3.26-3.33)."""
+
 import numpy as np
 import pytest
 from hypothesis import assume, given, settings
@@ -146,8 +147,12 @@ def test_atacom_keeps_the_circular_track_feasible_and_csm_off_does_not(backend):
 
 def test_degenerate_states_give_finite_accelerations():
     atacom = circle_atacom()
-    for q, dq in [([0.0, 0.0], [0.0, 0.0]), ([0.0, -1.0], [0.0, 0.0]), ([0.0, -0.5], [0.0, -1.0]),
-                  ([1e-12, 0.0], [1.0, 1.0])]:
+    for q, dq in [
+        ([0.0, 0.0], [0.0, 0.0]),
+        ([0.0, -1.0], [0.0, 0.0]),
+        ([0.0, -0.5], [0.0, -1.0]),
+        ([1e-12, 0.0], [1.0, 1.0]),
+    ]:
         atacom.reset(q, dq)
         for basis in ("svd", "rcef"):
             atacom.basis_kind = basis
@@ -170,19 +175,23 @@ def test_alpha_for_recovers_the_alpha_that_produced_an_acceleration():
     np.testing.assert_allclose(atacom.alpha_for(q, dq, ddq), [0.37], atol=1e-9)
 
 
-@pytest.mark.parametrize("kwargs, message", [
-    (dict(basis="qr"), "basis must be one of"),
-    (dict(dt=0.0), "dt must be a positive number"),
-    (dict(K_c=-1.0), "K_c must be strictly positive"),
-    (dict(vel_max=[1.0, np.nan]), "vel_max must be strictly positive"),
-])
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(basis="qr"), "basis must be one of"),
+        (dict(dt=0.0), "dt must be a positive number"),
+        (dict(K_c=-1.0), "K_c must be strictly positive"),
+        (dict(vel_max=[1.0, np.nan]), "vel_max must be strictly positive"),
+    ],
+)
 def test_bad_parameters_raise(kwargs, message):
     with pytest.raises(ValueError, match=message):
         circle_atacom(**kwargs)
 
 
-@pytest.mark.parametrize("alpha, message", [([np.nan], "alpha must be finite"),
-                                            ([0.1, 0.2], r"alpha must have shape \(1,\)")])
+@pytest.mark.parametrize(
+    "alpha, message", [([np.nan], "alpha must be finite"), ([0.1, 0.2], r"alpha must have shape \(1,\)")]
+)
 def test_bad_alpha_raises(alpha, message):
     atacom = circle_atacom()
     atacom.reset([1.0, 0.0], [0.0, 0.0])
@@ -197,6 +206,7 @@ def test_bad_alpha_raises(alpha, message):
 @pytest.mark.parametrize("full_matrices", [True, False])
 def test_svd_is_numpys_svd_bit_for_bit(shape, full_matrices):
     from trikaya_lite.atacom import svd
+
     a = np.random.default_rng(sum(shape)).normal(size=shape)
     for ours, numpys in zip(svd(a, full_matrices), np.linalg.svd(a, full_matrices=full_matrices)):
         assert ours.shape == numpys.shape
@@ -206,12 +216,14 @@ def test_svd_is_numpys_svd_bit_for_bit(shape, full_matrices):
 @pytest.mark.parametrize("shape", [(3, 3), (9, 9), (7, 4, 4)])
 def test_det_is_numpys_det_bit_for_bit(shape):
     from trikaya_lite.atacom import det
+
     a = np.random.default_rng(shape[-1]).normal(size=shape)
     assert np.array_equal(det(a), np.linalg.det(a))
 
 
 def test_svd_of_a_non_finite_matrix_raises_as_numpy_does():
     from trikaya_lite.atacom import svd
+
     a = np.array([[1.0, np.nan, 0.0]])
     with pytest.raises(np.linalg.LinAlgError, match="SVD did not converge"):
         np.linalg.svd(a)

@@ -1,4 +1,5 @@
 """The state slack and the oriented basis (issue 32): alpha's meaning as a function of the observed state."""
+
 import numpy as np
 import pytest
 
@@ -23,16 +24,16 @@ def test_with_the_state_slack_the_same_state_gives_the_same_tangent_basis(task):
     bases = {}
     for slack in ("canonical", "state"):
         fresh = tl.make(task, slack=slack, basis="oriented").unwrapped.controller
-        fresh.reset(q, dq)                                      # history 1: an episode starting here
+        fresh.reset(q, dq)  # history 1: an episode starting here
         walked = tl.make(task, slack=slack, basis="oriented").unwrapped.controller
         walked.reset(q, dq)
-        for _ in range(5):                                      # history 2: five steps elsewhere first
+        for _ in range(5):  # history 2: five steps elsewhere first
             walked.step(q + 0.01, dq, -alpha)
         bases[slack] = [(c.step(q, dq, alpha), c.last_basis.copy()) for c in (fresh, walked)]
     (a1, N1), (a2, N2) = bases["state"]
     assert np.array_equal(N1, N2) and np.array_equal(a1, a2)
     (b1, M1), (b2, M2) = bases["canonical"]
-    assert not np.allclose(M1, M2, atol=1e-6)                  # the integrated slack carries the history
+    assert not np.allclose(M1, M2, atol=1e-6)  # the integrated slack carries the history
 
 
 def test_oriented_procrustes_is_an_oriented_orthonormal_basis_and_continuous_through_a_zero_slack():
@@ -47,12 +48,12 @@ def test_oriented_procrustes_is_an_oriented_orthonormal_basis_and_continuous_thr
         return J_c, oriented_procrustes(null, T0, J_c)
 
     previous = None
-    for m in np.linspace(0.3, 0.0, 61):   # slack 1 goes to exactly zero: null^T T_0 singular at the end
+    for m in np.linspace(0.3, 0.0, 61):  # slack 1 goes to exactly zero: null^T T_0 singular at the end
         J_c, N = basis(np.array([m, 0.7]))
         assert np.allclose(N.T @ N, np.eye(n), atol=1e-12) and np.allclose(J_c @ N, 0, atol=1e-12)
         assert np.linalg.det(np.vstack((J_c, N.T))) > 0
         if previous is not None:
-            assert np.abs(N - previous).max() < 0.05        # 61 steps of 0.005 in mu: no jump
+            assert np.abs(N - previous).max() < 0.05  # 61 steps of 0.005 in mu: no jump
         previous = N
 
 

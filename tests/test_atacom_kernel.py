@@ -5,6 +5,7 @@ bit. Measured on AMD EPYC: 4.4e-16 relative on q_ddot, 8.9e-16 on N_c and mu ove
 random steps per task; the tolerance 1e-12 leaves room for another LAPACK build. Where the kernel
 declines (rank-deficient J_c, the RCEF basis) both paths are the same numpy code, bit for bit.
 """
+
 import numpy as np
 import pytest
 
@@ -39,8 +40,9 @@ def test_compiled_step_agrees_with_numpy_step_to_rounding(task):
         for controller in (compiled, numpy_path):
             controller.mu = mu.copy()
             ddq = controller.step(q, dq, alpha)
-            out.append((ddq, controller.mu, controller.last_basis, controller.last_ddq_untruncated,
-                        controller.last_dmu))
+            out.append(
+                (ddq, controller.mu, controller.last_basis, controller.last_ddq_untruncated, controller.last_dmu)
+            )
         for got, expected in zip(*out):
             scale = 1.0 + np.abs(expected).max()
             assert np.abs(got - expected).max() <= STEP_RTOL * scale, (task, got, expected)
@@ -88,6 +90,7 @@ def test_make_picks_the_controller_by_kernel_and_names_an_unknown_one():
     assert type(make("circular_track").controller) is CompiledAtacom  # trikaya_lite.make's default
     assert type(make("circular_track", atacom_kernel="numpy").controller) is Atacom
     from trikaya_lite.tasks import make as make_reference
+
     assert type(make_reference("circular_track").controller) is Atacom  # the reference env: Algorithm 2.1 in numpy
     with pytest.raises(ValueError, match=r"atacom_kernel must be one of \('compiled', 'numpy'\), got 'fortran'"):
         make("circular_track", atacom_kernel="fortran")

@@ -11,6 +11,7 @@ it and never downloads a browser of its own. Without Chromium or playwright the 
 
 Select it with ``python -m pytest -m browser``; it also runs by default.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -42,42 +43,54 @@ SPARSITY_NOTEBOOK = "05_pruning_lottery_tickets.ipynb"
 @dataclass(frozen=True)
 class SliderCase:
     """A lecture and the slider the browser test moves in it (by its description label)."""
+
     notebook: str
     slider: str
     key: str = "ArrowRight"
 
 
-SLIDER_CASES = [SliderCase("01_mdps_returns_bellman.ipynb", "gamma", "ArrowLeft"),
-                SliderCase("02_ddpg.ipynb", "tau"),
-                SliderCase("03_constraint_manifolds_casadi.ipynb", "q1"),
-                SliderCase("04_atacom.ipynb", "K_c", "ArrowLeft"),
-                SliderCase("09_does_the_manifold_make_tickets.ipynb", "zeta", "ArrowLeft")]
+SLIDER_CASES = [
+    SliderCase("01_mdps_returns_bellman.ipynb", "gamma", "ArrowLeft"),
+    SliderCase("02_ddpg.ipynb", "tau"),
+    SliderCase("03_constraint_manifolds_casadi.ipynb", "q1"),
+    SliderCase("04_atacom.ipynb", "K_c", "ArrowLeft"),
+    SliderCase("09_does_the_manifold_make_tickets.ipynb", "zeta", "ArrowLeft"),
+]
 
 
 @dataclass(frozen=True)
 class BrowserTestConfig:
     """Time limits, generous for a machine whose two cores are busy (the notebook takes ~17 s on a quiet one)."""
-    server_start_s: float = 180.0       # JupyterLab answers /api/status
-    kernel_ready_s: float = 180.0       # the notebook is open and its kernel idle, before Run All
-    run_all_s: float = 600.0            # Run All until every code cell has its execution count
-    slider_redraw_s: float = 180.0      # the kernel redraws the figure after the slider moved
-    save_s: float = 60.0                # the saved notebook shows every cell's outputs
-    action_ms: int = 60_000             # any single click, key press or element lookup
-    shutdown_s: float = 30.0            # JupyterLab stops after /api/shutdown, then its group is killed
-    slider_presses: int = 3             # key presses on a slider handle (notebook 05's zeta: 0.99 -> 0.96)
+
+    server_start_s: float = 180.0  # JupyterLab answers /api/status
+    kernel_ready_s: float = 180.0  # the notebook is open and its kernel idle, before Run All
+    run_all_s: float = 600.0  # Run All until every code cell has its execution count
+    slider_redraw_s: float = 180.0  # the kernel redraws the figure after the slider moved
+    save_s: float = 60.0  # the saved notebook shows every cell's outputs
+    action_ms: int = 60_000  # any single click, key press or element lookup
+    shutdown_s: float = 30.0  # JupyterLab stops after /api/shutdown, then its group is killed
+    slider_presses: int = 3  # key presses on a slider handle (notebook 05's zeta: 0.99 -> 0.96)
     viewport: tuple[int, int] = (1400, 1000)
 
 
 CONFIG = BrowserTestConfig()
 # What works for Debian's chromium on this closed network (docs of the machine): without the networking flags
 # Chromium keeps trying to reach Google's hosts.
-CHROMIUM_FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
-                  "--disable-component-update", "--disable-sync"]
+CHROMIUM_FLAGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
 # JupyterLab settings that make the page deterministic: every cell attached to the DOM (the default
 # 'contentVisibility' and 'full' windowing modes detach or skip off-screen cells) and no news pop-up.
-LAB_SETTINGS = {"@jupyterlab/notebook-extension/tracker.jupyterlab-settings": {"windowingMode": "none"},
-                "@jupyterlab/apputils-extension/notification.jupyterlab-settings": {"fetchNews": "false",
-                                                                                     "checkForUpdates": False}}
+LAB_SETTINGS = {
+    "@jupyterlab/notebook-extension/tracker.jupyterlab-settings": {"windowingMode": "none"},
+    "@jupyterlab/apputils-extension/notification.jupyterlab-settings": {"fetchNews": "false", "checkForUpdates": False},
+}
 CAPTION = re.compile(r"zeta = ([\d.]+), R = (\d+): ticket \[([\d, ]+)\] of the full \[([\d, ]+)\]")
 ERROR_LINE = re.compile(r"Traceback \(most recent call last\)|^\w*(Error|Exception): ", re.MULTILINE)
 
@@ -94,6 +107,7 @@ class Server:
 # ---------------------------------------------------------------------------------- the two switches it relies on
 def test_interact_builds_live_widgets_in_test_mode(monkeypatch):
     import ipywidgets as W
+
     monkeypatch.setenv("TRIKAYA_TEST_MODE", "1")
     monkeypatch.setattr("IPython.display.display", lambda *objects, **kwargs: None)
     monkeypatch.setattr("IPython.display.DisplayHandle.display", lambda self, obj, **kwargs: None)
@@ -136,21 +150,42 @@ def jupyterlab(chromium, tmp_path_factory) -> Server:
         path.parent.mkdir(parents=True)
         path.write_text(json.dumps(settings))
     port, token = _free_port(), secrets.token_hex(16)
-    env = {**os.environ, "TRIKAYA_TEST_MODE": "1",
-           "MPLBACKEND": "module://matplotlib_inline.backend_inline",   # the root conftest sets Agg
-           "JUPYTER_CONFIG_DIR": str(home / "config"), "JUPYTER_RUNTIME_DIR": str(home / "runtime"),
-           "IPYTHONDIR": str(home / "ipython")}
-    command = [sys.executable, "-m", "jupyterlab", "--no-browser", "--ServerApp.ip=127.0.0.1",
-               f"--ServerApp.port={port}", "--ServerApp.port_retries=0", f"--IdentityProvider.token={token}",
-               f"--ServerApp.root_dir={root}", f"--LabApp.user_settings_dir={home / 'lab-settings'}",
-               f"--LabApp.workspaces_dir={home / 'workspaces'}", "--LabApp.extension_manager=readonly"]
-    if os.geteuid() == 0:                     # CI and these machines run as root; JupyterLab refuses without it
+    env = {
+        **os.environ,
+        "TRIKAYA_TEST_MODE": "1",
+        "MPLBACKEND": "module://matplotlib_inline.backend_inline",  # the root conftest sets Agg
+        "JUPYTER_CONFIG_DIR": str(home / "config"),
+        "JUPYTER_RUNTIME_DIR": str(home / "runtime"),
+        "IPYTHONDIR": str(home / "ipython"),
+    }
+    command = [
+        sys.executable,
+        "-m",
+        "jupyterlab",
+        "--no-browser",
+        "--ServerApp.ip=127.0.0.1",
+        f"--ServerApp.port={port}",
+        "--ServerApp.port_retries=0",
+        f"--IdentityProvider.token={token}",
+        f"--ServerApp.root_dir={root}",
+        f"--LabApp.user_settings_dir={home / 'lab-settings'}",
+        f"--LabApp.workspaces_dir={home / 'workspaces'}",
+        "--LabApp.extension_manager=readonly",
+    ]
+    if os.geteuid() == 0:  # CI and these machines run as root; JupyterLab refuses without it
         command.append("--allow-root")
     log = tmp_path / "jupyterlab.log"
     with log.open("w") as log_file:
         # a session of its own: the server and its kernels form one process group, killed together at the end
-        process = subprocess.Popen(command, cwd=root, env=env, stdout=log_file, stderr=subprocess.STDOUT,
-                                   stdin=subprocess.DEVNULL, start_new_session=True)
+        process = subprocess.Popen(
+            command,
+            cwd=root,
+            env=env,
+            stdout=log_file,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            start_new_session=True,
+        )
     server = Server(f"http://127.0.0.1:{port}", token, process, root, log)
     try:
         _wait_until_answering(server)
@@ -174,10 +209,15 @@ def _one_kernel_at_a_time(request):
 def page(chromium, tmp_path):
     """A page of headless Chromium with a fresh profile."""
     from playwright.sync_api import sync_playwright
+
     with sync_playwright() as playwright:
         context = playwright.chromium.launch_persistent_context(
-            str(tmp_path / "chromium-profile"), executable_path=chromium, headless=True, args=CHROMIUM_FLAGS,
-            viewport={"width": CONFIG.viewport[0], "height": CONFIG.viewport[1]})
+            str(tmp_path / "chromium-profile"),
+            executable_path=chromium,
+            headless=True,
+            args=CHROMIUM_FLAGS,
+            viewport={"width": CONFIG.viewport[0], "height": CONFIG.viewport[1]},
+        )
         try:
             page = context.pages[0] if context.pages else context.new_page()
             page.set_default_timeout(CONFIG.action_ms)
@@ -193,8 +233,9 @@ def _free_port() -> int:
 
 
 def _api(server: Server, path: str, method: str = "GET") -> bytes:
-    request = urllib.request.Request(f"{server.url}{path}", method=method,
-                                     headers={"Authorization": f"token {server.token}"})
+    request = urllib.request.Request(
+        f"{server.url}{path}", method=method, headers={"Authorization": f"token {server.token}"}
+    )
     with urllib.request.urlopen(request, timeout=10) as response:
         return response.read()
 
@@ -246,6 +287,7 @@ def _tail(path: Path, lines: int = 40) -> str:
 @contextlib.contextmanager
 def _screenshot_on_failure(page, server: Server, tmp_path: Path):
     from playwright.sync_api import Error as PlaywrightError
+
     try:
         yield
     except BaseException:
@@ -253,7 +295,7 @@ def _screenshot_on_failure(page, server: Server, tmp_path: Path):
         try:
             page.screenshot(path=str(shot), full_page=True)
             print(f"screenshot of the page at the failure: {shot}")
-        except PlaywrightError as error:   # the page may be gone; the log still helps
+        except PlaywrightError as error:  # the page may be gone; the log still helps
             print(f"no screenshot ({error})")
         print(f"JupyterLab log {server.log}, last lines:\n{_tail(server.log)}")
         raise
@@ -291,8 +333,12 @@ def _kernel_connected_and_idle(server: Server, notebook: str) -> bool:
     'Select Kernel' dialog instead of running anything.
     """
     sessions = json.loads(_api(server, "/api/sessions"))
-    return any(s["path"].endswith(notebook) and s["kernel"]["execution_state"] == "idle"
-               and s["kernel"].get("connections", 1) > 0 for s in sessions)
+    return any(
+        s["path"].endswith(notebook)
+        and s["kernel"]["execution_state"] == "idle"
+        and s["kernel"].get("connections", 1) > 0
+        for s in sessions
+    )
 
 
 def _run_state(page, code_cells: int) -> str | None:
@@ -302,7 +348,9 @@ def _run_state(page, code_cells: int) -> str | None:
         return "error"
     if page.locator(".jp-Dialog").count():
         return "dialog"
-    prompts = [text.strip() for text in page.locator(".jp-NotebookPanel .jp-CodeCell .jp-InputPrompt").all_inner_texts()]
+    prompts = [
+        text.strip() for text in page.locator(".jp-NotebookPanel .jp-CodeCell .jp-InputPrompt").all_inner_texts()
+    ]
     numbered = len(prompts) == code_cells and all(re.fullmatch(r"\[\d+\]:", p) for p in prompts)
     return "done" if numbered and _kernel_status(page) == "idle" else None
 
@@ -311,9 +359,16 @@ def _open_notebook(page, server: Server, notebook: str) -> None:
     # a workspace of its own, reset: the page shows this notebook alone, whatever the server opened before
     page.goto(f"{server.url}/lab/workspaces/{Path(notebook).stem}/tree/{notebook}?reset&token={server.token}")
     page.locator(".jp-NotebookPanel .jp-Notebook").wait_for(state="visible")
-    _wait_for(page, lambda: page.locator(".jp-Dialog").count() == 0 and _kernel_status(page) == "idle"
-              and _kernel_connected_and_idle(server, notebook), CONFIG.kernel_ready_s,
-              "the notebook's kernel to start, idle and connected to the page, with no dialog open")
+    _wait_for(
+        page,
+        lambda: (
+            page.locator(".jp-Dialog").count() == 0
+            and _kernel_status(page) == "idle"
+            and _kernel_connected_and_idle(server, notebook)
+        ),
+        CONFIG.kernel_ready_s,
+        "the notebook's kernel to start, idle and connected to the page, with no dialog open",
+    )
 
 
 def _menu(page, menu: str, command: str) -> None:
@@ -334,7 +389,7 @@ def _shown(cell) -> tuple[str, str]:
 
     ``widgets.interact`` shows both as plain outputs of the cell and replaces them through their display ids
     when a slider moves (no Output widget: issue 20, section 1)."""
-    outputs = cell.locator(".jp-OutputArea-output")   # each carries its mime type as data-mime-type
+    outputs = cell.locator(".jp-OutputArea-output")  # each carries its mime type as data-mime-type
     caption = " ".join(cell.locator(".jp-OutputArea-output[data-mime-type='text/plain']").all_inner_texts()).strip()
     images = outputs.locator("img")
     return caption, images.first.get_attribute("src") if images.count() == 1 else ""
@@ -343,8 +398,11 @@ def _shown(cell) -> tuple[str, str]:
 def _parse_caption(caption: str) -> tuple[float, list[int], tuple[int, ...]]:
     match = CAPTION.search(caption)
     assert match, f"the sparsity output shows no layer sizes: {caption!r}"
-    return (float(match.group(1)), [int(v) for v in match.group(3).split(",")],
-            tuple(int(v) for v in match.group(4).split(",")))
+    return (
+        float(match.group(1)),
+        [int(v) for v in match.group(3).split(",")],
+        tuple(int(v) for v in match.group(4).split(",")),
+    )
 
 
 def _saved_code_cells(server: Server, notebook: str) -> list[nbformat.NotebookNode] | None:
@@ -363,18 +421,24 @@ def _saved_code_cells(server: Server, notebook: str) -> list[nbformat.NotebookNo
 # ---------------------------------------------------------------------------------- the tests
 def _run_all_and_save(page, server: Server, notebook: str) -> None:
     """Open ``notebook``, Run All, wait for every cell, save; no cell may show or store an error."""
-    code_cells = sum(cell.cell_type == "code" for cell in nbformat.read(REPO / "notebooks" / notebook, as_version=4).cells)
+    code_cells = sum(
+        cell.cell_type == "code" for cell in nbformat.read(REPO / "notebooks" / notebook, as_version=4).cells
+    )
     started = time.monotonic()
     _open_notebook(page, server, notebook)
-    _menu(page, "Run", "runmenu:run-all")                      # Run > Run All Cells
+    _menu(page, "Run", "runmenu:run-all")  # Run > Run All Cells
     state = _wait_for(page, lambda: _run_state(page, code_cells), CONFIG.run_all_s, f"Run All of {notebook} to finish")
     assert state != "dialog", f"JupyterLab opened a dialog: {page.locator('.jp-Dialog').first.inner_text()!r}"
     assert state == "done", f"a cell of {notebook} shows a traceback:\n" + "\n---\n".join(_errors_shown(page))
     print(f"{notebook}: Run All took {time.monotonic() - started:.0f} s from opening the page")
     # the server's view of the run: save, and every code cell of the saved copy ran without an error output
     _menu(page, "File", "docmanager:save")
-    saved = _wait_for(page, lambda: _saved_code_cells(server, notebook), CONFIG.save_s,
-                      f"the saved {notebook} to hold every cell's execution count")
+    saved = _wait_for(
+        page,
+        lambda: _saved_code_cells(server, notebook),
+        CONFIG.save_s,
+        f"the saved {notebook} to hold every cell's execution count",
+    )
     errors = [o for cell in saved for o in cell.outputs if o.output_type == "error"]
     assert not errors, f"error outputs in the saved {notebook}: {[(o.ename, o.evalue) for o in errors]}"
 
@@ -387,8 +451,12 @@ def _move(row, key: str):
     handle.focus()
     for _ in range(CONFIG.slider_presses):
         handle.press(key)
-    after = _wait_for(row.page, lambda: (readout.inner_text().strip() != before) and readout.inner_text().strip(),
-                      CONFIG.action_ms / 1000, f"the readout of the slider to move from {before}")
+    after = _wait_for(
+        row.page,
+        lambda: (readout.inner_text().strip() != before) and readout.inner_text().strip(),
+        CONFIG.action_ms / 1000,
+        f"the readout of the slider to move from {before}",
+    )
     return before, after
 
 
@@ -398,12 +466,22 @@ def test_a_lecture_runs_in_jupyterlab_and_its_slider_redraws_the_figure(jupyterl
     with _screenshot_on_failure(page, jupyterlab, tmp_path):
         _run_all_and_save(page, jupyterlab, case.notebook)
         cell, row = _slider_interact(page, case.slider)
-        assert cell.count() == 1, f"expected one cell with a {case.slider!r} slider in {case.notebook}, found {cell.count()}"
-        _, image_before = _wait_for(page, lambda: _shown(cell) if _shown(cell)[1] else None, CONFIG.slider_redraw_s,
-                                    f"the figure below the {case.slider!r} slider")
+        assert cell.count() == 1, (
+            f"expected one cell with a {case.slider!r} slider in {case.notebook}, found {cell.count()}"
+        )
+        _, image_before = _wait_for(
+            page,
+            lambda: _shown(cell) if _shown(cell)[1] else None,
+            CONFIG.slider_redraw_s,
+            f"the figure below the {case.slider!r} slider",
+        )
         before, after = _move(row, case.key)
-        _, image_after = _wait_for(page, lambda: _shown(cell)[1] not in ("", image_before) and _shown(cell),
-                                   CONFIG.slider_redraw_s, f"the figure to be redrawn at {case.slider} = {after}")
+        _, image_after = _wait_for(
+            page,
+            lambda: _shown(cell)[1] not in ("", image_before) and _shown(cell),
+            CONFIG.slider_redraw_s,
+            f"the figure to be redrawn at {case.slider} = {after}",
+        )
         assert image_after.startswith("data:image/png;base64,")
         assert not _errors_shown(page), "a traceback after moving the slider:\n" + "\n---\n".join(_errors_shown(page))
         print(f"{case.notebook}: {case.slider} {before} -> {after}, figure redrawn")
@@ -418,8 +496,12 @@ def test_notebook_05_runs_in_jupyterlab_and_its_sparsity_slider_redraws(jupyterl
         assert box.count() == 1, f"expected one cell with a 'zeta' slider, found {box.count()}"
         readout = zeta_row.locator(".widget-readout")
         zeta_before = float(readout.inner_text())
-        caption_before, image_before = _wait_for(page, lambda: _shown(box) if all(_shown(box)) else None,
-                                                 CONFIG.slider_redraw_s, "the sparsity caption and figure")
+        caption_before, image_before = _wait_for(
+            page,
+            lambda: _shown(box) if all(_shown(box)) else None,
+            CONFIG.slider_redraw_s,
+            "the sparsity caption and figure",
+        )
         shown_zeta, ticket_before, full = _parse_caption(caption_before)
         assert shown_zeta == pytest.approx(zeta_before, abs=5e-3)
 
@@ -432,14 +514,20 @@ def test_notebook_05_runs_in_jupyterlab_and_its_sparsity_slider_redraws(jupyterl
             match = CAPTION.search(caption)
             return (caption, image) if match and abs(float(match.group(1)) - zeta_after) < 5e-3 and image else None
 
-        caption_after, image_after = _wait_for(page, redrawn_at_the_new_zeta, CONFIG.slider_redraw_s,
-                                               f"the sparsity output to be redrawn at zeta = {zeta_after}")
+        caption_after, image_after = _wait_for(
+            page,
+            redrawn_at_the_new_zeta,
+            CONFIG.slider_redraw_s,
+            f"the sparsity output to be redrawn at zeta = {zeta_after}",
+        )
         _, ticket_after, full_after = _parse_caption(caption_after)
         assert full_after == full
         assert ticket_after == list(pruning.short_hidden(full, zeta_after)), caption_after
         assert ticket_after != ticket_before, (caption_before, caption_after)
         assert image_after.startswith("data:image/png;base64,") and image_after != image_before
         assert not _errors_shown(page), "a traceback after moving the slider:\n" + "\n---\n".join(_errors_shown(page))
-        box.screenshot(path=str(tmp_path / "sparsity_slider.png"))     # for a person to look at
-        print(f"zeta {zeta_before} -> {zeta_after}: ticket {ticket_before} -> {ticket_after}; "
-              f"{time.monotonic() - started:.0f} s in the browser; the slider: {tmp_path / 'sparsity_slider.png'}")
+        box.screenshot(path=str(tmp_path / "sparsity_slider.png"))  # for a person to look at
+        print(
+            f"zeta {zeta_before} -> {zeta_after}: ticket {ticket_before} -> {ticket_after}; "
+            f"{time.monotonic() - started:.0f} s in the browser; the slider: {tmp_path / 'sparsity_slider.png'}"
+        )

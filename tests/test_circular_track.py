@@ -1,4 +1,5 @@
 """The Circular Track task (Table 5.5) on both engines, as a gymnasium environment."""
+
 import warnings
 
 import numpy as np
@@ -79,12 +80,15 @@ def test_time_near_goal_counts_steps_within_5_cm():
     assert max(r.outcome["time_near_goal"] for r in records) > 1.0  # the tracker gets there and stays
 
 
-@pytest.mark.parametrize("action, message", [
-    ([np.nan], "action must be finite"),
-    ([np.inf], "action must be finite"),
-    ([0.1, 0.2], r"action must have shape \(1,\)"),
-    ([[0.1], [0.2]], r"action must have shape \(1,\)"),
-])
+@pytest.mark.parametrize(
+    "action, message",
+    [
+        ([np.nan], "action must be finite"),
+        ([np.inf], "action must be finite"),
+        ([0.1, 0.2], r"action must have shape \(1,\)"),
+        ([[0.1], [0.2]], r"action must have shape \(1,\)"),
+    ],
+)
 def test_bad_actions_raise_value_errors_naming_them(action, message):
     env = tl.make("circular_track", seed=0)
     with pytest.raises(ValueError, match=message):
@@ -143,8 +147,10 @@ def test_make_rejects_unknown_names():
 def test_observation_space_contains_every_observation():
     for csm in (True, False):
         env = tl.make("circular_track", csm=csm, seed=0)
+
         def policy(obs, env=env):
             return np.ones(env.action_space.shape)
+
         obs, _ = env.reset(seed=1)
         for _ in range(1000):
             obs, *_ = env.step(policy(obs))
@@ -179,6 +185,7 @@ def test_stepping_after_the_episode_ended_raises_until_reset():
     from gymnasium.error import ResetNeeded
 
     from trikaya_lite.tasks.base import EpisodeOver
+
     env = tl.make("circular_track", duration=0.02, seed=0)  # a horizon of 5 steps
     for _ in range(4):
         assert env.step([0.0])[3] is False
@@ -203,6 +210,7 @@ def test_stepping_after_the_episode_ended_raises_until_reset():
 def test_csm_must_be_a_real_boolean(csm):
     """§5: csm="no" was read as True."""
     from trikaya_lite.fast.vector import make_vector
+
     with pytest.raises(ValueError, match=f"csm must be True or False, got {csm!r}"):
         tl.make("circular_track", csm=csm)
     with pytest.raises(ValueError, match="csm must be True or False"):
@@ -215,6 +223,7 @@ def test_csm_must_be_a_real_boolean(csm):
 def test_a_none_action_and_a_bad_dt_are_named():
     """§12: step(None) said 'must be finite, got [nan]'; dt=0 raised ZeroDivisionError, dt=nan 'cannot convert'."""
     from trikaya_lite.fast.vector import make_vector
+
     env = tl.make("circular_track", seed=0)
     with pytest.raises(ValueError, match=r"action must be an array of shape \(1,\), got None"):
         env.step(None)

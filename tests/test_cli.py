@@ -1,4 +1,5 @@
 """The command line: complete --help, one-line errors, a tiny training run, resume refusals."""
+
 import subprocess
 import sys
 
@@ -22,22 +23,46 @@ def test_train_help_is_complete(capsys):
         main(["train", "--help"])
     assert exit_info.value.code == 0
     text = capsys.readouterr().out
-    for option in ("--task", "--backend", "--hidden", "--critic-hidden", "--preset", "--seed", "--out", "--epochs",
-                   "--steps-per-epoch", "--episodes-per-test", "--lr", "--tau", "--noise", "--no-csm", "--overwrite",
-                   "--quiet", "--threads", "circular_track", "pymunk", "mujoco", "classroom", "thesis"):
+    for option in (
+        "--task",
+        "--backend",
+        "--hidden",
+        "--critic-hidden",
+        "--preset",
+        "--seed",
+        "--out",
+        "--epochs",
+        "--steps-per-epoch",
+        "--episodes-per-test",
+        "--lr",
+        "--tau",
+        "--noise",
+        "--no-csm",
+        "--overwrite",
+        "--quiet",
+        "--threads",
+        "circular_track",
+        "pymunk",
+        "mujoco",
+        "classroom",
+        "thesis",
+    ):
         assert option in text, option
 
 
-@pytest.mark.parametrize("argv, fragment", [
-    (["train", "--hidden", "0", "5", "--out", "x"], "expected a positive integer, got '0'"),
-    (["train", "--hidden", "5", "--out", "x"], "--hidden"),
-    (["train", "--preset", "huge", "--out", "x"], "invalid choice: 'huge'"),
-    (["train", "--backend", "bullet", "--out", "x"], "invalid choice: 'bullet'"),
-    (["train", "--lr", "-1", "--out", "x"], "expected a positive finite number"),
-    (["train"], "--out"),
-    (["fly"], "invalid choice: 'fly'"),
-    ([], "COMMAND"),
-])
+@pytest.mark.parametrize(
+    "argv, fragment",
+    [
+        (["train", "--hidden", "0", "5", "--out", "x"], "expected a positive integer, got '0'"),
+        (["train", "--hidden", "5", "--out", "x"], "--hidden"),
+        (["train", "--preset", "huge", "--out", "x"], "invalid choice: 'huge'"),
+        (["train", "--backend", "bullet", "--out", "x"], "invalid choice: 'bullet'"),
+        (["train", "--lr", "-1", "--out", "x"], "expected a positive finite number"),
+        (["train"], "--out"),
+        (["fly"], "invalid choice: 'fly'"),
+        ([], "COMMAND"),
+    ],
+)
 def test_bad_arguments_give_one_line_errors(capsys, argv, fragment):
     with pytest.raises(SystemExit) as exit_info:
         main(argv)
@@ -61,6 +86,7 @@ def test_train_command_runs_and_a_changed_command_on_the_same_out_is_a_one_line_
 
 def test_parser_has_room_for_later_commands():
     from trikaya_lite import cli
+
     assert set(cli.COMMANDS) >= {"train"}
     assert build_parser().prog == "trikaya"
 
@@ -80,12 +106,21 @@ def test_a_second_process_on_the_same_out_is_refused_until_the_first_is_killed(t
     """§2: two identical trainings both exited 0 and logged every epoch twice. SIGKILL must release the lock."""
     import os
     import signal
+
     out = tmp_path / "run"
     out.mkdir()
     holder = subprocess.Popen(
-        [sys.executable, "-c", "import sys, time\nfrom trikaya_lite.experiment.folders import locked\n"
-         "with locked(sys.argv[1]):\n    print('locked', flush=True)\n    time.sleep(120)", str(out)],
-        stdout=subprocess.PIPE, text=True, env={**os.environ, "OMP_NUM_THREADS": "1"})
+        [
+            sys.executable,
+            "-c",
+            "import sys, time\nfrom trikaya_lite.experiment.folders import locked\n"
+            "with locked(sys.argv[1]):\n    print('locked', flush=True)\n    time.sleep(120)",
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "OMP_NUM_THREADS": "1"},
+    )
     try:
         assert holder.stdout.readline().strip() == "locked"
         assert main(TINY + ["--out", str(out)]) == 2
@@ -119,6 +154,7 @@ def test_bad_out_folders_are_one_line_errors(tmp_path, capsys, monkeypatch):
 
     def refuse(self, *args, **kwargs):
         raise PermissionError(13, "Permission denied", str(self))
+
     monkeypatch.setattr(Path, "mkdir", refuse)  # the suite may run as root, for whom nothing is refused
     assert main(TINY + ["--out", str(tmp_path / "locked_away")]) == 2
     _one_line_error(capsys, "cannot create out")

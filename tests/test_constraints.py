@@ -1,4 +1,5 @@
 """ConstraintSet: CasADi derivatives against finite differences, and clear errors."""
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -14,8 +15,7 @@ def sphere_with_planes() -> ConstraintSet:
     """A made-up 3-D set: the unit sphere, two planes and one curved inequality."""
     q = ca.SX.sym("q", 3)
     x, y, z = q[0], q[1], q[2]
-    return ConstraintSet(q, f=[x ** 2 + y ** 2 + z ** 2 - 1],
-                         g=[z - 0.6, -x - 0.7, x ** 2 * y - 0.5 * z ** 3 - 0.4])
+    return ConstraintSet(q, f=[x**2 + y**2 + z**2 - 1], g=[z - 0.6, -x - 0.7, x**2 * y - 0.5 * z**3 - 0.4])
 
 
 def numeric_f_g(cs: ConstraintSet, q: np.ndarray) -> np.ndarray:
@@ -34,9 +34,11 @@ def check_derivatives(cs: ConstraintSet, q: np.ndarray, dq: np.ndarray) -> None:
     np.testing.assert_allclose(J, finite_difference_jacobian(lambda p: numeric_f_g(cs, p), q), atol=1e-6)
     # b = d/dt (J(q) q_dot) q_dot along q(t) = q + t q_dot: a directional derivative of J q_dot
     h = 1e-6
+
     def J_times_dq(t):
         shifted = cs.evaluate(q + t * dq, dq)
         return np.vstack((shifted.J_f, shifted.J_g)) @ dq
+
     b_numeric = (J_times_dq(h) - J_times_dq(-h)) / (2 * h)
     np.testing.assert_allclose(np.concatenate((values.b_f, values.b_g)), b_numeric, atol=1e-5)
     np.testing.assert_allclose(np.concatenate((values.f, values.g)), numeric_f_g(cs, q), atol=1e-12)
@@ -61,7 +63,7 @@ def test_circle_values_are_the_closed_forms_of_table_5_5():
     values = circular_track_constraints().evaluate([0.6, 0.8], [0.3, -0.4])
     np.testing.assert_allclose(values.J_f, [[1.2, 1.6]])
     np.testing.assert_allclose(values.J_g, [[0.0, -1.0]])
-    np.testing.assert_allclose(values.b_f, [2 * (0.3 ** 2 + 0.4 ** 2)])  # J_dot q_dot = 2 |q_dot|^2
+    np.testing.assert_allclose(values.b_f, [2 * (0.3**2 + 0.4**2)])  # J_dot q_dot = 2 |q_dot|^2
     np.testing.assert_allclose(values.b_g, [0.0])
 
 
@@ -94,12 +96,15 @@ def test_q_must_be_pure_symbols():
         ConstraintSet(2 * q, f=[q[0]])
 
 
-@pytest.mark.parametrize("q, dq, message", [
-    ([0.0, 1.0, 2.0], [0.0, 0.0], r"q must have shape \(2,\)"),
-    ([0.0, 1.0], [0.0], r"dq must have shape \(2,\)"),
-    ([np.nan, 1.0], [0.0, 0.0], "q must be finite"),
-    ([0.0, 1.0], [np.inf, 0.0], "dq must be finite"),
-])
+@pytest.mark.parametrize(
+    "q, dq, message",
+    [
+        ([0.0, 1.0, 2.0], [0.0, 0.0], r"q must have shape \(2,\)"),
+        ([0.0, 1.0], [0.0], r"dq must have shape \(2,\)"),
+        ([np.nan, 1.0], [0.0, 0.0], "q must be finite"),
+        ([0.0, 1.0], [np.inf, 0.0], "dq must be finite"),
+    ],
+)
 def test_bad_inputs_raise_value_errors_naming_them(q, dq, message):
     with pytest.raises(ValueError, match=message):
         circular_track_constraints().evaluate(q, dq)
@@ -116,6 +121,7 @@ def test_rowwise_function_rows_are_the_single_calls_for_any_row_count():
     """The map is rebuilt per row count K and kept; each row is the single compiled call, bit for bit
     (the same generated code per row, so exact equality holds on every machine)."""
     from trikaya_lite.constraints import CompiledFunction, RowwiseFunction
+
     q = ca.SX.sym("q", 3)
     out = ca.vertcat(ca.sin(q[0]) * q[1] ** 2, ca.exp(q[2]) - q[0] * q[1])
     single, rows = CompiledFunction("f", q, out), RowwiseFunction("f", q, out)

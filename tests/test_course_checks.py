@@ -1,4 +1,5 @@
 """The graders: each accepts the reference solution, rejects the blank stub and every mutant, with a useful hint."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -92,7 +93,7 @@ def test_a_checker_rejects_non_finite_values():
 
 
 def test_a_vector_answer_may_be_a_scalar_but_a_matrix_must_have_its_shape():
-    checks.check_horizon_seconds(lambda gamma, dt: np.array([dt / (1 - gamma)]))   # (1,) for a scalar: fine
+    checks.check_horizon_seconds(lambda gamma, dt: np.array([dt / (1 - gamma)]))  # (1,) for a scalar: fine
     with pytest.raises(AssertionError, match=r"expected an array of shape \(1, 2\), got shape \(2,\)"):
         checks.check_circle_jacobian(lambda q: 2 * np.asarray(q))
 
@@ -108,7 +109,7 @@ def test_a_correct_answer_that_overwrites_its_inputs_still_passes(capsys):
     def tidy(J_c, c, psi, N_c, alpha, K_c, a_max):
         answer = -np.linalg.pinv(J_c) @ (K_c * c + psi) + N_c @ (a_max * alpha)
         for array in (J_c, c, psi, N_c, alpha, K_c):
-            array[...] = 0.0     # students' in-place edits must not change what the checker compares with
+            array[...] = 0.0  # students' in-place edits must not change what the checker compares with
         return answer
 
     checks.check_tangent_acceleration(tidy)
@@ -123,8 +124,12 @@ def test_exercise_notebooks_exist_for_every_solution():
 def test_importing_the_checkers_does_not_import_torch():
     import subprocess
     import sys
+
     code = "import sys, trikaya_lite.course.checks; print('torch' in sys.modules)"
-    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip() == "False"
+    assert (
+        subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+        == "False"
+    )
 
 
 def test_other_correct_soft_updates_pass(capsys):
@@ -188,7 +193,7 @@ def test_a_prune_mask_that_edits_the_mask_in_place_still_passes(capsys):
         alive = int(mask.sum())
         k = min(math.ceil(q * alive), alive - 1)
         order = torch.argsort(torch.where(mask > 0, scores, torch.full_like(scores, math.inf)))
-        mask[order[:k]] = 0.0        # edits the checker's copy, which is fine
+        mask[order[:k]] = 0.0  # edits the checker's copy, which is fine
         return mask
 
     checks.check_prune_mask(in_place)
@@ -222,5 +227,6 @@ def test_the_canonical_slack_grader_rejects_the_stub_and_names_line_10_for_the_s
 
 def test_the_canonical_slack_grader_accepts_the_packages_rule(capsys):
     from trikaya_lite.atacom import integrate_slack
+
     checks.check_canonical_slack_step(lambda mu, mu_dot, dt: integrate_slack(mu, mu_dot, dt))
     assert "passed (6 cases)" in capsys.readouterr().out

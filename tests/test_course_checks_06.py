@@ -1,4 +1,5 @@
 """The graders of practice 06: they accept the solution, reject the stub and the mutants, and agree with the pipeline."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -64,8 +65,9 @@ def test_the_speed_up_and_reduction_are_the_pipelines(task, solved):
     for branch in studies.BRANCHES:
         row = summary["branches"][branch]
         assert solved["relative_speed_up"](logs, branch) == pytest.approx(row["relative_speed_up_percent"], abs=1e-9)
-        assert solved["parameter_reduction"](full, pretrained.load_agent(task, branch)) == \
-            pytest.approx(row["parameter_reduction_percent"], abs=1e-9)
+        assert solved["parameter_reduction"](full, pretrained.load_agent(task, branch)) == pytest.approx(
+            row["parameter_reduction_percent"], abs=1e-9
+        )
 
 
 @pytest.mark.parametrize("task", TASKS)

@@ -1,5 +1,6 @@
 """The graders of practices 07, 08 and 10: each accepts the solution, rejects the blank stub and every mutant with a
 message that says what went wrong, and compares with the package's own implementation."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -9,19 +10,29 @@ from course_notebooks import ROOT, SOLUTIONS, exercises_of, namespace_of, soluti
 from mutants import m07_planar_hit_defend, m08_iiwa_hit, m10_deployment
 from trikaya_lite.course import checks
 
-PRACTICES = {"07_planar_hit_defend": m07_planar_hit_defend, "08_iiwa_hit": m08_iiwa_hit,
-             "10_deploying_tiny_tickets": m10_deployment}
-GRADED = [(name, checker, graded) for name in PRACTICES
-          for checker, _, graded in exercises_of(ROOT / "solutions" / f"{name}.ipynb")]
-MUTANTS = [(checker, mutant) for module in PRACTICES.values() for checker, found in module.MUTANTS.items()
-           for mutant in found]
+PRACTICES = {
+    "07_planar_hit_defend": m07_planar_hit_defend,
+    "08_iiwa_hit": m08_iiwa_hit,
+    "10_deploying_tiny_tickets": m10_deployment,
+}
+GRADED = [
+    (name, checker, graded)
+    for name in PRACTICES
+    for checker, _, graded in exercises_of(ROOT / "solutions" / f"{name}.ipynb")
+]
+MUTANTS = [
+    (checker, mutant) for module in PRACTICES.values() for checker, found in module.MUTANTS.items() for mutant in found
+]
 SECRET = [line for name in PRACTICES for line in solution_lines(ROOT / "solutions" / f"{name}.ipynb")]
 
 
 @pytest.fixture(scope="module")
 def namespaces() -> dict:
-    return {(folder, name): namespace_of(ROOT / folder / f"{name}.ipynb")
-            for folder in ("solutions", "exercises") for name in PRACTICES}
+    return {
+        (folder, name): namespace_of(ROOT / folder / f"{name}.ipynb")
+        for folder in ("solutions", "exercises")
+        for name in PRACTICES
+    }
 
 
 def test_each_new_practice_grades_its_exercises_once_and_each_has_mutants():
@@ -72,6 +83,7 @@ def test_the_alpha_grader_agrees_with_the_striker(namespaces):
     """The student's alpha_for, given Atacom.project's drift and N_c, is the controller's alpha_for: the
     striker's own action on a Planar Hit start state."""
     from trikaya_lite import make
+
     env = make("planar_hit")
     obs, _ = env.reset(seed=1)
     q, dq = env.task.joints_from_observation(obs)
@@ -84,6 +96,7 @@ def test_the_alpha_grader_agrees_with_the_striker(namespaces):
 def test_the_iiwa_solutions_match_the_constraint_set_the_env_uses(namespaces):
     from trikaya_lite import make
     from trikaya_lite.tasks.iiwa_hit import start_configuration
+
     env = make("iiwa_hit")
     env.reset(seed=0)
     q, dq = env.unwrapped.state.q, env.unwrapped.state.dq + 0.3
@@ -97,6 +110,7 @@ def test_the_deployment_solutions_match_an_export_of_a_shipped_ticket(namespaces
     from trikaya_lite import deploy, pretrained
     from trikaya_lite.agents.networks import Actor
     from trikaya_lite.pruning import flops, parameter_count
+
     agent = pretrained.load_agent("circular_track", "ticket")
     p, meta = deploy.load_arrays(deploy.export_actor(agent, tmp_path / "ticket.npz"))
     solved = namespaces[("solutions", "10_deploying_tiny_tickets")]

@@ -1,5 +1,6 @@
 """The graders of practice 09: each accepts the solution (and other correct answers), rejects the stub and every
 mutant with the hint that names the mistake, and checks what it says it checks."""
+
 from __future__ import annotations
 
 from dataclasses import replace
@@ -27,9 +28,14 @@ def test_the_practice_notebook_grades_with_the_three_checkers_in_order():
     assert [checker for checker, _, _ in exercises_of(EXERCISE)] == list(CHECKERS_09)
 
 
-@pytest.mark.parametrize("checker, function", [("check_design_comparison", "design_comparison"),
-                                               ("check_paired_differences", "paired_differences"),
-                                               ("check_bootstrap_ci", "bootstrap_ci")])
+@pytest.mark.parametrize(
+    "checker, function",
+    [
+        ("check_design_comparison", "design_comparison"),
+        ("check_paired_differences", "paired_differences"),
+        ("check_bootstrap_ci", "bootstrap_ci"),
+    ],
+)
 def test_each_checker_accepts_the_solution(solution, checker, function, capsys):
     getattr(checks, checker)(solution[function])
     assert "passed" in capsys.readouterr().out
@@ -80,23 +86,28 @@ def test_every_mutant_of_09_has_a_hint_test():
 def test_a_design_built_field_by_field_passes(capsys):
     def by_hand(base, factor, value_a, value_b, seeds):
         from trikaya_lite.experiment import RunSpec
+
         arms = []
         for value in (value_a, value_b):
             config = replace(base.config, **({} if factor in ("task", "backend", "csm") else {factor: value}))
             fields = {"task": base.task, "backend": base.backend, "csm": base.csm}
             fields.update({factor: value} if factor in fields else {})
-            arms.append([RunSpec(config, seed=s, eval_seed=base.eval_seed, algo=base.algo, **fields)
-                         for s in sorted(seeds)])
+            arms.append(
+                [RunSpec(config, seed=s, eval_seed=base.eval_seed, algo=base.algo, **fields) for s in sorted(seeds)]
+            )
         return tuple(arms)
+
     checks.check_design_comparison(by_hand)
     assert "passed" in capsys.readouterr().out
 
 
 def test_a_bootstrap_with_generator_choice_passes(capsys):
     """Generator.choice with replacement draws the same indices as Generator.integers: also right."""
+
     def with_choice(differences, n_boot, confidence, seed):
         means = np.random.default_rng(seed).choice(np.asarray(differences), size=(n_boot, len(differences))).mean(1)
         return tuple(np.quantile(means, [(1 - confidence) / 2, (1 + confidence) / 2]))
+
     checks.check_bootstrap_ci(with_choice)
     assert "passed" in capsys.readouterr().out
 
@@ -106,6 +117,7 @@ def test_paired_differences_may_come_back_as_a_list(capsys):
         if final_a.keys() != final_b.keys():
             raise ValueError("unpaired")
         return [final_b[s] - final_a[s] for s in sorted(final_a)]
+
     checks.check_paired_differences(as_list)
     assert "passed" in capsys.readouterr().out
 
@@ -129,6 +141,7 @@ def test_the_design_checker_catches_an_arm_without_runs():
 def test_a_paired_differences_that_raises_the_wrong_error_is_told_so():
     def key_error(final_a, final_b):
         return np.array([final_b[s] - final_a[s] for s in sorted(final_a)])
+
     with pytest.raises(AssertionError, match="expected a ValueError naming the seeds that differ, got KeyError"):
         checks.check_paired_differences(key_error)
 

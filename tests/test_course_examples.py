@@ -1,4 +1,5 @@
 """The ring MDP, the Bellman backup and the planar arm that the notebooks and checkers share; the set-up check."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -26,10 +27,12 @@ def test_the_exact_q_is_the_fixed_point_of_the_backup_for_every_policy():
 def test_going_to_the_goal_beats_staying_everywhere():
     ring = examples.ring_mdp()
     policies = examples.ring_policies(ring)
-    value = {name: examples.evaluate_policy(ring.P, ring.R, pi, ring.gamma)[np.arange(12), pi]
-             for name, pi in policies.items()}
+    value = {
+        name: examples.evaluate_policy(ring.P, ring.R, pi, ring.gamma)[np.arange(12), pi]
+        for name, pi in policies.items()
+    }
     assert (value["to goal"] >= value["stay"] - 1e-12).all()
-    assert value["to goal"][0] == pytest.approx(1.0 / (1.0 - ring.gamma))   # staying at the goal forever
+    assert value["to goal"][0] == pytest.approx(1.0 / (1.0 - ring.gamma))  # staying at the goal forever
 
 
 def test_the_ring_rejects_bad_arguments():
@@ -67,6 +70,7 @@ def test_compile_kernels_compiles_atacom_and_the_update_and_times_each():
     from trikaya_lite.fast.compiled_update import ddpg_update_kernel
     from trikaya_lite.fast.atacom_kernel import tangent_step, tangent_step_rows
     from trikaya_lite.metrics import step_violations, step_violations_rows
+
     seconds = setup_check.compile_kernels()
     assert len(seconds) == 3 and all(s >= 0.0 for s in seconds.values())
     assert tangent_step.signatures and tangent_step_rows.signatures and ddpg_update_kernel.signatures
@@ -81,6 +85,7 @@ def test_an_unknown_mujoco_backend_is_reported_not_raised():
 def test_task_frames_render_or_explain_every_task():
     frames = setup_check.task_frames(backends=("pymunk",), size=(64, 64))
     from trikaya_lite.tasks import TASKS
+
     assert {f.task for f in frames} == set(TASKS)
     circle = next(f for f in frames if f.task == "circular_track")
     assert circle.frame.shape == (64, 64, 3) and circle.renderer == "matplotlib"

@@ -4,6 +4,7 @@ Every student hands in practice 01 (the smallest): right, wrong, blank, half don
 faking, forging, in a subfolder, under another name, or nothing. One command grades them all in parallel; each
 crash and hang stays that student's rows.
 """
+
 from __future__ import annotations
 
 import csv
@@ -20,15 +21,17 @@ NAME = "01_returns_bellman.ipynb"
 EXERCISE, SOLUTION = ROOT / "exercises" / NAME, ROOT / "solutions" / NAME
 WRONG_HORIZON = "def horizon_seconds(gamma, dt):\n    return dt / (1 - gamma) + 0.1"
 LOOPING_BACKUP = "def bellman_backup(Q, P, R, policy, gamma):\n    while True:\n        pass"
-TIMEOUT = 90   # seconds per notebook: a looping student costs this much, the others finish well within it
+TIMEOUT = 90  # seconds per notebook: a looping student costs this much, the others finish well within it
 
 
 @pytest.fixture(scope="module")
 def graded_class(tmp_path_factory):
     root = tmp_path_factory.mktemp("class")
     submissions = root / "submissions"
-    forge = ("import os, signal\nopen(os.environ.get('TRIKAYA_GRADE_REPORT', '/dev/null'), 'w').write('{}')\n"
-             "os.kill(os.getppid(), signal.SIGKILL)")
+    forge = (
+        "import os, signal\nopen(os.environ.get('TRIKAYA_GRADE_REPORT', '/dev/null'), 'w').write('{}')\n"
+        "os.kill(os.getppid(), signal.SIGKILL)"
+    )
     students = {
         "ada": practice_variant(SOLUTION),
         "ben": practice_variant(SOLUTION),
@@ -37,7 +40,7 @@ def graded_class(tmp_path_factory):
         "eve": practice_variant(EXERCISE, graded=lambda s: f"if False:\n    {s.strip()}"),
         "finn": practice_variant(SOLUTION, extra="import os\nos._exit(1)"),
         "gia": practice_variant(SOLUTION, functions={"bellman_backup": LOOPING_BACKUP}),
-        "hal": None,                      # corrupt
+        "hal": None,  # corrupt
         "ivy": practice_variant(SOLUTION, extra=forge),
         "jon": "subfolder",
         "kai": "renamed",
@@ -51,7 +54,7 @@ def graded_class(tmp_path_factory):
         elif nb == "subfolder":
             (folder / "week1").mkdir()
             nbformat.write(practice_variant(SOLUTION), folder / "week1" / NAME)
-        elif nb == "renamed":   # a copy of the exercise, renamed: its metadata names the assignment
+        elif nb == "renamed":  # a copy of the exercise, renamed: its metadata names the assignment
             renamed = practice_variant(SOLUTION)
             renamed.metadata["trikaya"] = nbformat.read(EXERCISE, as_version=4).metadata["trikaya"]
             nbformat.write(renamed, folder / "my practice 01.ipynb")
@@ -84,7 +87,7 @@ def test_the_gradebook_has_a_row_per_student_notebook_and_exercise(graded_class)
         assert _results(rows, student) == ["passed"] * 3, student
         assert summary[student]["passed"] == "3" and summary[student]["exercises"] == "3"
     assert [row["notebook"] for row in rows if row["student"] == "kai"] == ["my practice 01.ipynb"] * 3
-    assert [row["notebook"] for row in rows if row["student"] == "jon"] == [NAME] * 3   # in week1/
+    assert [row["notebook"] for row in rows if row["student"] == "jon"] == [NAME] * 3  # in week1/
 
 
 def test_wrong_blank_and_faked_answers_fail_with_their_reason(graded_class):
@@ -95,8 +98,9 @@ def test_wrong_blank_and_faked_answers_fail_with_their_reason(graded_class):
     dev = [row for row in rows if row["student"] == "dev"]
     assert [r["result"] for r in dev] == ["failed"] * 3 and all("not implemented yet" in r["reason"] for r in dev)
     assert _results(rows, "eve") == ["failed"] * 3
-    assert _results(rows, "ivy") == ["failed"] * 3 and all("exit status" in r["reason"]
-                                                           for r in rows if r["student"] == "ivy")
+    assert _results(rows, "ivy") == ["failed"] * 3 and all(
+        "exit status" in r["reason"] for r in rows if r["student"] == "ivy"
+    )
     assert summary["dev"]["passed"] == "0" and summary["cleo"]["percent"] == "66.7"
 
 
@@ -127,8 +131,19 @@ def test_a_gradebook_needs_a_folder_and_a_writable_file(tmp_path, capsys):
     assert "it is a folder" in capsys.readouterr().err
     assert main(["grade", str(tmp_path / "empty")]) == 2
     assert "add --gradebook" in capsys.readouterr().err
-    assert main(["grade", str(tmp_path / "empty"), "--gradebook", str(tmp_path / "g.csv"), "--assignments",
-                 str(tmp_path / "nowhere")]) == 2
+    assert (
+        main(
+            [
+                "grade",
+                str(tmp_path / "empty"),
+                "--gradebook",
+                str(tmp_path / "g.csv"),
+                "--assignments",
+                str(tmp_path / "nowhere"),
+            ]
+        )
+        == 2
+    )
     assert "no folder of assignments at" in capsys.readouterr().err
     assert main(["grade", "x.ipynb", "--jobs", "2"]) == 2
     assert "needs --gradebook" in capsys.readouterr().err

@@ -1,4 +1,5 @@
 """The committed notebooks: no outputs, stated time budgets, 2-4 graded exercises, exercises failing exactly when graded."""
+
 from __future__ import annotations
 
 import os
@@ -22,8 +23,9 @@ def test_notebooks_are_committed_without_outputs(path):
 @pytest.mark.parametrize("path", LECTURES + SOLUTIONS, ids=[str(p.relative_to(ROOT)) for p in LECTURES + SOLUTIONS])
 def test_the_first_cell_states_the_measured_time_budget(path):
     first = read(path).cells[0]
-    assert first.cell_type == "markdown" and BUDGET.search(first.source), \
+    assert first.cell_type == "markdown" and BUDGET.search(first.source), (
         "the first cell must state the measured time budget, classroom and test mode, in seconds"
+    )
 
 
 def test_the_lecture_notebooks_are_there():
@@ -47,10 +49,15 @@ def test_an_exercise_notebook_fails_exactly_at_its_graded_cells(path):
     nb = read(path)
     env = {**os.environ, "TRIKAYA_TEST_MODE": "1", "MPLBACKEND": "Agg"}
     previous = os.environ.copy()
-    os.environ.update(env)          # the kernel inherits this process's environment
+    os.environ.update(env)  # the kernel inherits this process's environment
     try:
-        NotebookClient(nb, timeout=120, allow_errors=True, kernel_name="python3",
-                       resources={"metadata": {"path": str(path.parent)}}).execute()
+        NotebookClient(
+            nb,
+            timeout=120,
+            allow_errors=True,
+            kernel_name="python3",
+            resources={"metadata": {"path": str(path.parent)}},
+        ).execute()
     finally:
         os.environ.clear()
         os.environ.update(previous)
@@ -62,8 +69,10 @@ def test_an_exercise_notebook_fails_exactly_at_its_graded_cells(path):
         assert error.ename == "AssertionError" and "not implemented yet" in error.evalue
 
 
-WIDGET_NOTEBOOK = ROOT / "notebooks" / "09_does_the_manifold_make_tickets.ipynb"   # trains nothing: cheap in classroom mode
-CELL_TIMEOUT_S = 120        # a stalled widget cell fails here (nbclient's CellTimeoutError) instead of waiting forever
+WIDGET_NOTEBOOK = (
+    ROOT / "notebooks" / "09_does_the_manifold_make_tickets.ipynb"
+)  # trains nothing: cheap in classroom mode
+CELL_TIMEOUT_S = 120  # a stalled widget cell fails here (nbclient's CellTimeoutError) instead of waiting forever
 
 
 @pytest.mark.slow
@@ -74,11 +83,17 @@ def test_a_widget_notebook_executes_headless_within_a_hard_timeout():
     cell finishes and the slider cell shows its figure as a plain output."""
     nb = read(WIDGET_NOTEBOOK)
     previous = os.environ.copy()
-    os.environ.pop("TRIKAYA_TEST_MODE", None)       # classroom mode: the kernel inherits this environment
+    os.environ.pop("TRIKAYA_TEST_MODE", None)  # classroom mode: the kernel inherits this environment
     os.environ["MPLBACKEND"] = "Agg"
     try:
-        NotebookClient(nb, timeout=CELL_TIMEOUT_S, startup_timeout=CELL_TIMEOUT_S, kernel_name="python3",
-                       store_widget_state=False, resources={"metadata": {"path": str(WIDGET_NOTEBOOK.parent)}}).execute()
+        NotebookClient(
+            nb,
+            timeout=CELL_TIMEOUT_S,
+            startup_timeout=CELL_TIMEOUT_S,
+            kernel_name="python3",
+            store_widget_state=False,
+            resources={"metadata": {"path": str(WIDGET_NOTEBOOK.parent)}},
+        ).execute()
     finally:
         os.environ.clear()
         os.environ.update(previous)

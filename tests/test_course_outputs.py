@@ -1,4 +1,5 @@
 """course.outputs: what a lecture's executed outputs must not show (the root conftest applies it to nbval's run)."""
+
 from __future__ import annotations
 
 import nbformat
@@ -15,28 +16,36 @@ def display(text, mime="text/plain"):
     return nbformat.v4.new_output("display_data", data={mime: text})
 
 
-@pytest.mark.parametrize("output, what", [
-    (stream("UserWarning: Converting a tensor with requires_grad=True to a scalar", "stderr"), "stderr"),
-    (stream("/x/y.py:3: DeprecationWarning: old\n"), "a warning"),
-    (stream("time_to_hit nan\n"), "nan"),
-    (display("J = NaN"), "nan"),
-    (display("| hit | -nan |", "text/markdown"), "nan"),
-    (stream("regenerate with: python -m trikaya_lite.pretrained /work/sweep/trikaya_lite/results/main\n"),
-     "an absolute path"),
-    (stream("saved to /tmp/trikaya_10_abc/actor.npz\n"), "an absolute path"),
-    (display(f"<p>{_REPOSITORY}/docs/RESULTS.md</p>", "text/html"), "an absolute path"),
-])
+@pytest.mark.parametrize(
+    "output, what",
+    [
+        (stream("UserWarning: Converting a tensor with requires_grad=True to a scalar", "stderr"), "stderr"),
+        (stream("/x/y.py:3: DeprecationWarning: old\n"), "a warning"),
+        (stream("time_to_hit nan\n"), "nan"),
+        (display("J = NaN"), "nan"),
+        (display("| hit | -nan |", "text/markdown"), "nan"),
+        (
+            stream("regenerate with: python -m trikaya_lite.pretrained /work/sweep/trikaya_lite/results/main\n"),
+            "an absolute path",
+        ),
+        (stream("saved to /tmp/trikaya_10_abc/actor.npz\n"), "an absolute path"),
+        (display(f"<p>{_REPOSITORY}/docs/RESULTS.md</p>", "text/html"), "an absolute path"),
+    ],
+)
 def test_each_kind_of_noise_is_named(output, what):
     problems = output_problems([output])
     assert len(problems) == 1 and problems[0].startswith(what), problems
 
 
-@pytest.mark.parametrize("text", [
-    "time_to_hit no hit; J 42.1, R 737",
-    "the nanosecond clock: 120 ns per call; finance; Nancy",
-    "math.nan is written 'nan' in code; np.isnan(x)",
-    "see docs/RESULTS.md and trikaya_lite/pretrained/sweeps/main.yaml; 3/4 of the seeds; km/h",
-])
+@pytest.mark.parametrize(
+    "text",
+    [
+        "time_to_hit no hit; J 42.1, R 737",
+        "the nanosecond clock: 120 ns per call; finance; Nancy",
+        "math.nan is written 'nan' in code; np.isnan(x)",
+        "see docs/RESULTS.md and trikaya_lite/pretrained/sweeps/main.yaml; 3/4 of the seeds; km/h",
+    ],
+)
 def test_ordinary_output_passes(text):
     assert output_problems([stream(text), display(text)]) == []
 

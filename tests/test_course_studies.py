@@ -1,4 +1,5 @@
 """The helpers of the task studies (notebooks 06-08): numbers from logs, figures, tables, episodes, live runs."""
+
 from __future__ import annotations
 
 import json
@@ -17,26 +18,44 @@ TASKS = ("circular_track", "planar_hit", "planar_defend", "iiwa_hit")
 
 def _rows(values, train=1.0, evaluate=0.5):
     """Epoch rows with J = values (epoch 0 first) and fixed times."""
-    return [{"epoch": i, "J": float(v), "C_max": 0.01 * (i + 1), "train_time_s": 0.0 if i == 0 else train,
-             "eval_time_s": evaluate, "wall_time_s": train + evaluate} for i, v in enumerate(values)]
+    return [
+        {
+            "epoch": i,
+            "J": float(v),
+            "C_max": 0.01 * (i + 1),
+            "train_time_s": 0.0 if i == 0 else train,
+            "eval_time_s": evaluate,
+            "wall_time_s": train + evaluate,
+        }
+        for i, v in enumerate(values)
+    ]
 
 
 def _logs():
-    return {"random_short": {1: _rows([0, 1, 2, 3]), 0: _rows([0, 2, 2, 2])},
-            "full": {0: _rows([0, 5, 6, 7], train=3.0), 1: _rows([0, 4, 4, 9], train=3.0)},
-            "ticket": {0: _rows([0, 3, 4, 5], train=0.5), 1: _rows([0, 6, 6, 6], train=0.5)}}
+    return {
+        "random_short": {1: _rows([0, 1, 2, 3]), 0: _rows([0, 2, 2, 2])},
+        "full": {0: _rows([0, 5, 6, 7], train=3.0), 1: _rows([0, 4, 4, 9], train=3.0)},
+        "ticket": {0: _rows([0, 3, 4, 5], train=0.5), 1: _rows([0, 6, 6, 6], train=0.5)},
+    }
 
 
 # ---------------------------------------------------------------------------------- numbers from logs
 def test_final_and_trained_values_pick_the_rows_in_branch_and_seed_order():
     final, trained = studies.final_values(_logs()), studies.trained_values(_logs())
     assert list(final) == list(trained) == list(studies.BRANCHES)
-    assert final["random_short"].tolist() == [2.0, 3.0]          # seed 0 first, whatever the dict order
-    assert trained["full"].tolist() == [5, 6, 7, 4, 4, 9]         # epoch 0 (untrained) left out
+    assert final["random_short"].tolist() == [2.0, 3.0]  # seed 0 first, whatever the dict order
+    assert trained["full"].tolist() == [5, 6, 7, 4, 4, 9]  # epoch 0 (untrained) left out
 
 
-@pytest.mark.parametrize("logs, problem", [({}, "non-empty"), ({"fulll": {0: _rows([1])}}, "unknown branches"),
-                                           ({"full": {}}, "no seeds"), ({"full": {0: []}}, "no epoch rows")])
+@pytest.mark.parametrize(
+    "logs, problem",
+    [
+        ({}, "non-empty"),
+        ({"fulll": {0: _rows([1])}}, "unknown branches"),
+        ({"full": {}}, "no seeds"),
+        ({"full": {0: []}}, "no epoch rows"),
+    ],
+)
 def test_bad_logs_are_an_error_naming_the_problem(logs, problem):
     with pytest.raises(ValueError, match=problem):
         studies.final_values(logs)
@@ -49,10 +68,16 @@ def test_a_missing_metric_is_an_error_naming_it():
 
 @pytest.mark.parametrize("seed", range(4))
 def test_box_stats_are_what_matplotlib_draws(seed):
-    values = np.random.default_rng(seed).standard_t(2, size=7 + 5 * seed)   # heavy tails: outliers likely
+    values = np.random.default_rng(seed).standard_t(2, size=7 + 5 * seed)  # heavy tails: outliers likely
     ours, theirs = studies.box_stats(values), cbook.boxplot_stats(values, whis=1.5)[0]
-    for key, other in (("q1", "q1"), ("median", "med"), ("q3", "q3"), ("iqr", "iqr"), ("whisker_low", "whislo"),
-                       ("whisker_high", "whishi")):
+    for key, other in (
+        ("q1", "q1"),
+        ("median", "med"),
+        ("q3", "q3"),
+        ("iqr", "iqr"),
+        ("whisker_low", "whislo"),
+        ("whisker_high", "whishi"),
+    ):
         assert ours[key] == pytest.approx(theirs[other]), key
     assert sorted(ours["outliers"]) == pytest.approx(sorted(theirs["fliers"]))
 
@@ -104,12 +129,15 @@ def test_compare_measures_the_gap_against_the_wider_box():
     assert c["gap"] == 2.0 and c["larger_iqr"] == 2.0 and not c["exceeds_iqr"] and c["wins"] == 5
 
 
-@pytest.mark.parametrize("ticket, short, words", [
-    ([10, 11, 12], [1, 2, 3], ("is above", "larger than the wider", "ahead in 3 of 3")),
-    ([1, 2, 3], [10, 11, 12], ("is below", "larger than the wider", "ahead in 0 of 3")),
-    ([1, 5, 9], [2, 4, 8], ("is above", "not larger", "ahead in 2 of 3")),
-    ([1, 2, 3], [3, 2, 1], ("same median", "not larger", "ahead in 1 of 3")),
-])
+@pytest.mark.parametrize(
+    "ticket, short, words",
+    [
+        ([10, 11, 12], [1, 2, 3], ("is above", "larger than the wider", "ahead in 3 of 3")),
+        ([1, 2, 3], [10, 11, 12], ("is below", "larger than the wider", "ahead in 0 of 3")),
+        ([1, 5, 9], [2, 4, 8], ("is above", "not larger", "ahead in 2 of 3")),
+        ([1, 2, 3], [3, 2, 1], ("same median", "not larger", "ahead in 1 of 3")),
+    ],
+)
 def test_the_sentence_follows_the_numbers_whichever_way_they_go(ticket, short, words):
     sentence = studies.describe_comparison({"ticket": np.array(ticket, float), "random_short": np.array(short, float)})
     for word in words:
@@ -130,8 +158,9 @@ def test_fig_5_2_has_a_box_per_branch_curves_and_the_reference_lines():
     references = {"zero": {"J": 1.0}, "random": {"J": 2.0}}
     fig = studies.plot_returns(_logs(), references)
     box, curve = fig.axes
-    assert isinstance(fig, Figure) and [t.get_text() for t in box.get_xticklabels()] == \
-        [studies.LABELS[b] for b in studies.BRANCHES]
+    assert isinstance(fig, Figure) and [t.get_text() for t in box.get_xticklabels()] == [
+        studies.LABELS[b] for b in studies.BRANCHES
+    ]
     assert _dashed(box) == _dashed(curve) == 2
     assert len(curve.get_legend().get_texts()) == 3
 
@@ -146,7 +175,7 @@ def test_the_resource_table_shows_one_row_per_branch_as_html_and_text():
     table = studies.resource_table(pretrained.load_summary("planar_hit"))
     page, text = table._repr_html_(), str(table)
     assert page.count("<tr>") == 4 and "(reference)" in page and "relative speed-up" in page
-    assert len(text.splitlines()) == 1 + 2 + 3    # caption, header and rule, three branches
+    assert len(text.splitlines()) == 1 + 2 + 3  # caption, header and rule, three branches
 
 
 def test_tables_escape_their_cells():
@@ -162,7 +191,7 @@ def test_two_summaries_compare_side_by_side_with_each_runs_reference_policies():
     summary = pretrained.load_summary("circular_track")
     same = studies.plot_run_comparison(summary, summary).axes[0]
     other = json.loads(json.dumps(summary))
-    other["reference_policies"]["random"]["J"] += 1.0     # another preset: other start states, other values
+    other["reference_policies"]["random"]["J"] += 1.0  # another preset: other start states, other values
     dotted = studies.plot_run_comparison(summary, other).axes[0]
     lines = len(summary["reference_policies"])
     assert len(same.get_legend().get_texts()) == 2 and _dashed(same) == _dashed(dotted) == lines
@@ -196,7 +225,7 @@ def test_every_branch_starts_from_the_same_state(circle_agents):
 def test_a_matplotlib_animation_has_three_panels_and_few_frames(circle_agents):
     animation = studies.branch_animation("circular_track", circle_agents, max_frames=3, max_steps=8)
     assert animation.renderer == "matplotlib drawing" and len(animation.figure.axes) == 3
-    assert animation.to_html().count("data:image/png;base64") == 3   # 9 states (8 steps): frames 0, 4 and 8
+    assert animation.to_html().count("data:image/png;base64") == 3  # 9 states (8 steps): frames 0, 4 and 8
 
 
 def test_a_mujoco_animation_uses_mujoco_frames_or_says_why_not(circle_agents, monkeypatch, capsys):
@@ -242,8 +271,7 @@ def test_backend_comparison_needs_two_different_engines():
 def test_a_constraint_trace_records_f_g_and_their_violation(csm):
     env = make("circular_track", csm=csm)
     rng = np.random.default_rng(0)
-    trace = studies.constraint_trace(env, lambda obs: rng.uniform(-1, 1, env.action_space.shape), seed=0,
-                                     max_steps=30)
+    trace = studies.constraint_trace(env, lambda obs: rng.uniform(-1, 1, env.action_space.shape), seed=0, max_steps=30)
     assert trace["f"].shape == (31, 1) and trace["g"].shape == (31, env.task.constraints.G)
     assert np.allclose(trace["c"], np.maximum(np.abs(trace["f"]).max(1), trace["g"].max(1)))
     assert np.allclose(np.diff(trace["t"]), env.task.dt) and trace["csm"] is csm
@@ -262,7 +290,7 @@ def test_outcomes_score_agents_and_the_reference_policies_on_the_same_start_stat
 # ---------------------------------------------------------------------------------- live runs
 def test_a_live_spec_is_the_shipped_one_with_one_seed_and_the_test_preset():
     spec, shipped = studies.live_spec("planar_defend", seed=4), pretrained.load_summary("planar_defend")["spec"]
-    assert spec.seeds == (4,) and spec.preset == "test"                    # conftest: test mode
+    assert spec.seeds == (4,) and spec.preset == "test"  # conftest: test mode
     for key in ("task", "backend", "csm", "sparsity", "method", "overrides", "prune_critic"):
         assert getattr(spec, key) == shipped[key], key
     assert studies.live_spec("planar_defend", preset="classroom").preset == "classroom"
@@ -272,7 +300,7 @@ def test_a_live_run_runs_the_pipeline_into_a_folder_and_reads_its_logs(tmp_path,
     shipped = pretrained.load_logs("circular_track")
     seen = {}
 
-    def fake_pipeline(spec, out, quiet=False):     # writes what run_pipeline writes, from the shipped logs
+    def fake_pipeline(spec, out, quiet=False):  # writes what run_pipeline writes, from the shipped logs
         seen.update(spec=spec, quiet=quiet)
         (out / "pipeline.json").write_text(json.dumps(spec.to_dict()))
         for branch in studies.BRANCHES:
@@ -296,24 +324,39 @@ def test_close_reference_lines_are_named_without_overlapping_labels():
     """Issue 20, section 5: Fig. 5.2's 'random policy' and 'zero policy' labels were drawn on top of each other."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
+
     fig = Figure(figsize=(6, 4))
     FigureCanvasAgg(fig)
     ax = fig.subplots()
     ax.plot([0, 10], [40, 60])
-    studies.draw_references(ax, {"zero": {"J": 47.9}, "random": {"J": 47.5}, "tracker": {"J": 54.6},
-                             "a": {"J": 44.0}, "b": {"J": 44.1}, "c": {"J": 44.2}})
+    studies.draw_references(
+        ax,
+        {
+            "zero": {"J": 47.9},
+            "random": {"J": 47.5},
+            "tracker": {"J": 54.6},
+            "a": {"J": 44.0},
+            "b": {"J": 44.1},
+            "c": {"J": 44.2},
+        },
+    )
     fig.canvas.draw()
     texts = [t for t in ax.texts]
-    assert sorted(t.get_text() for t in texts) == ["c / b / a policies", "random policy", "tracker policy",
-                                                    "zero policy"]
+    assert sorted(t.get_text() for t in texts) == [
+        "c / b / a policies",
+        "random policy",
+        "tracker policy",
+        "zero policy",
+    ]
     boxes = [t.get_window_extent() for t in texts]
-    assert not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1:])
+    assert not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1 :])
 
 
 # ---------------------------------------------------------------------------------- the same seeds, two runs
 def test_rerun_final_values_reads_both_committed_sweeps_over_their_shared_seeds():
     from trikaya_lite.experiment.analysis import cell_data
     from trikaya_lite.experiment.results import RESULTS_DIR
+
     runs = studies.rerun_final_values("planar_hit")
     seeds = runs["seeds"]
     for name in ("main", "main_auto"):
@@ -327,25 +370,30 @@ def test_rerun_final_values_names_a_missing_sweep_or_task():
     with pytest.raises(FileNotFoundError):
         studies.rerun_final_values("planar_hit", sweeps=("main", "no_such_sweep"))
     with pytest.raises(ValueError, match="'planar_hit'"):
-        studies.rerun_final_values("planar_hit", sweeps=("main", "sparsity"))   # the sparsity sweep: Circular Track
+        studies.rerun_final_values("planar_hit", sweeps=("main", "sparsity"))  # the sparsity sweep: Circular Track
 
 
 def test_plot_paired_gaps_labels_each_run_with_its_verdict():
     from trikaya_lite.experiment.analysis import judge
-    runs = {"a": {"ticket": np.array([5.0, 6, 7]), "random_short": np.array([1.0, 2, 3])},
-            "b": {"ticket": np.array([1.0, 2, 3]), "random_short": np.array([5.0, 6, 7])}, "seeds": [0, 1, 2]}
+
+    runs = {
+        "a": {"ticket": np.array([5.0, 6, 7]), "random_short": np.array([1.0, 2, 3])},
+        "b": {"ticket": np.array([1.0, 2, 3]), "random_short": np.array([5.0, 6, 7])},
+        "seeds": [0, 1, 2],
+    }
     fig = studies.plot_paired_gaps(runs)
     ax = fig.axes[0]
     labels = [t.get_text() for t in ax.get_xticklabels()]
     assert labels[0].endswith(judge([5, 6, 7], [1, 2, 3], "greater")[0]) and labels[0].endswith("reproduced")
     assert labels[1].startswith("b\nmean -4.0") and labels[1].endswith("contradicted")
-    np.testing.assert_array_equal(ax.lines[0].get_ydata(), [4.0, -4.0])   # seed 0 in run a, then in run b
+    np.testing.assert_array_equal(ax.lines[0].get_ydata(), [4.0, -4.0])  # seed 0 in run a, then in run b
 
 
 def test_the_final_returns_figure_draws_the_tickets_paired_differences_on_their_own_scale():
     """Issue 37: a verdict that lives in a difference far smaller than the returns' axis gets its own panel."""
     from matplotlib.collections import PathCollection
     from trikaya_lite.experiment import analysis
+
     logs = _logs()
     found = studies.final_differences(logs)
     assert list(found) == ["full", "random_short"]
@@ -356,5 +404,5 @@ def test_the_final_returns_figure_draws_the_tickets_paired_differences_on_their_
     right = studies.plot_final_returns(logs).axes[1]
     dots = [c.get_offsets()[:, 1] for c in right.collections if isinstance(c, PathCollection)]
     np.testing.assert_array_equal(sorted(dots[0]), [-3.0, -2.0])
-    assert right.get_ylim()[0] < -3.0 and right.get_ylim()[1] < 5.0      # the differences' scale, not J's
+    assert right.get_ylim()[0] < -3.0 and right.get_ylim()[1] < 5.0  # the differences' scale, not J's
     assert "too few seeds" in right.get_xticklabels()[1].get_text()

@@ -1,4 +1,5 @@
 """course.violations: the measurement notebook 08 uses to explain where a trained agent leaves the manifold."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -35,7 +36,7 @@ def test_saturation_and_truncation_are_seen_when_they_happen_and_only_then():
     free = violations.violation_trace(env, Counting(1.0), seed=0, max_steps=8)
     assert free["saturated"].all() and not free["truncated"].any()
     env = make("iiwa_hit")
-    env.unwrapped.controller.v_max = env.unwrapped.controller.v_max * 1e-3   # every joint at its speed limit
+    env.unwrapped.controller.v_max = env.unwrapped.controller.v_max * 1e-3  # every joint at its speed limit
     tight = violations.violation_trace(env, Counting(1.0), seed=0, max_steps=8)
     assert tight["truncated"].all()
 
@@ -57,7 +58,7 @@ def test_every_variant_runs_the_same_start_states_and_the_figure_draws_them():
     for per_seed in result["traces"].values():
         assert sorted(per_seed) == [0, 1]
     starts = {name: per_seed[1]["g"][0] for name, per_seed in result["traces"].items()}
-    np.testing.assert_allclose(starts["as trained"], starts["ATACOM faster"])    # the same start state
+    np.testing.assert_allclose(starts["as trained"], starts["ATACOM faster"])  # the same start state
     faster = result["traces"]["ATACOM faster"][0]
     assert len(faster["saturated"]) == 4 * result["faster"] and faster["decisions"] == 4
     fig = violations.plot_violation_causes(result, seed=1)
@@ -74,17 +75,22 @@ def test_the_shipped_iiwa_agent_stays_closer_to_the_manifold_when_atacom_runs_fa
 
 
 def _result(trained, faster, free):
-    summary = {name: {s: {"max_g": g, "worst": "elbow_z", "saturated": 0.5, "truncated": 0.25} for s, g in enumerate(v)}
-               for name, v in (("as trained", trained), ("ATACOM faster", faster), ("no velocity truncation", free))}
+    summary = {
+        name: {s: {"max_g": g, "worst": "elbow_z", "saturated": 0.5, "truncated": 0.25} for s, g in enumerate(v)}
+        for name, v in (("as trained", trained), ("ATACOM faster", faster), ("no velocity truncation", free))
+    }
     return {"summary": summary, "dt": 0.02, "atacom_dt": 0.004, "faster": 5}
 
 
-@pytest.mark.parametrize("trained, faster, free, says", [
-    ([0.05, 0.02], [-0.01, -0.01], [0.01, 0.03], ["violate nothing", "lower in 1 of 2", "in some episodes"]),
-    ([0.05, 0.02], [0.01, -0.01], [0.06, 0.03], ["some of the violations", "lower in 0 of 2", "not what drives"]),
-    ([0.05, 0.02], [0.06, 0.03], [0.01, 0.01], ["does not remove", "lower in 2 of 2", "adds to it."]),
-    ([-0.05, -0.02], [-0.06, -0.03], [-0.01, -0.01], ["violates nothing"]),
-])
+@pytest.mark.parametrize(
+    "trained, faster, free, says",
+    [
+        ([0.05, 0.02], [-0.01, -0.01], [0.01, 0.03], ["violate nothing", "lower in 1 of 2", "in some episodes"]),
+        ([0.05, 0.02], [0.01, -0.01], [0.06, 0.03], ["some of the violations", "lower in 0 of 2", "not what drives"]),
+        ([0.05, 0.02], [0.06, 0.03], [0.01, 0.01], ["does not remove", "lower in 2 of 2", "adds to it."]),
+        ([-0.05, -0.02], [-0.06, -0.03], [-0.01, -0.01], ["violates nothing"]),
+    ],
+)
 def test_the_sentences_follow_the_numbers(trained, faster, free, says):
     text = violations.describe_causes(_result(trained, faster, free))
     for phrase in says:

@@ -1,4 +1,5 @@
 """The pure functions behind the sliders, at their defaults and extremes, and interact under test mode."""
+
 from __future__ import annotations
 
 import ipywidgets as W
@@ -24,15 +25,18 @@ def displayed(monkeypatch):
 @pytest.fixture
 def no_output_widget(monkeypatch):
     """An Output widget is what made headless runs stall (issue 20): interact must never build one."""
+
     def refuse(*args, **kwargs):
         raise AssertionError("interact built an ipywidgets.Output")
+
     monkeypatch.setattr(W, "Output", refuse)
     monkeypatch.setattr(W.widgets.interaction, "Output", refuse)
 
 
 @pytest.mark.parametrize("test_mode", ["1", ""])
-def test_interact_builds_the_same_widgets_and_draws_once_in_every_mode(monkeypatch, displayed, no_output_widget,
-                                                                       test_mode):
+def test_interact_builds_the_same_widgets_and_draws_once_in_every_mode(
+    monkeypatch, displayed, no_output_widget, test_mode
+):
     monkeypatch.setenv(TEST_MODE_VARIABLE, test_mode)
     calls = []
 
@@ -40,36 +44,41 @@ def test_interact_builds_the_same_widgets_and_draws_once_in_every_mode(monkeypat
         calls.append((a, b, c))
         print("drawn at", a)
 
-    live = widgets.interact(plot, a=W.FloatSlider(value=2.5, min=0, max=5), b=W.Dropdown(options=["y", "z"], value="z"),
-                            c=W.fixed(7))
+    live = widgets.interact(
+        plot, a=W.FloatSlider(value=2.5, min=0, max=5), b=W.Dropdown(options=["y", "z"], value="z"), c=W.fixed(7)
+    )
     assert calls == [(2.5, "z", 7)] and live.values == {"a": 2.5, "b": "z", "c": 7}
     assert [child.description for child in live.widget.children] == ["a", "b"]
-    assert live.text == "drawn at 2.5\n"                 # the printed caption is captured, not lost
+    assert live.text == "drawn at 2.5\n"  # the printed caption is captured, not lost
     assert displayed[0] == ("display", live.widget) and [kind for kind, _ in displayed] == ["display"] * 3
 
 
 def test_moving_a_slider_redraws_in_place_through_the_display_ids(displayed, no_output_widget):
-    live = widgets.interact(widgets.plot_truncation, v_max=W.FloatSlider(value=1.0, min=0.2, max=2.0),
-                            a_max=W.fixed(10.0), K_q=W.fixed(20.0))
+    live = widgets.interact(
+        widgets.plot_truncation,
+        v_max=W.FloatSlider(value=1.0, min=0.2, max=2.0),
+        a_max=W.fixed(10.0),
+        K_q=W.fixed(20.0),
+    )
     first = displayed[-1][1]
     live.controls["v_max"].value = 0.5
     assert live.values["v_max"] == 0.5 and live.draws == 2
     kinds = [kind for kind, _ in displayed]
-    assert kinds == ["display"] * 3 + ["update"] * 2       # no new output: the caption and figure are replaced
+    assert kinds == ["display"] * 3 + ["update"] * 2  # no new output: the caption and figure are replaced
     figure = displayed[-1][1]
     assert figure.format == "png" and figure.data[:4] == b"\x89PNG" and figure.data != first.data
 
 
 def test_a_figures_label_is_part_of_the_caption(displayed):
-    live = widgets.interact(widgets.plot_sparsity, zeta=W.FloatSlider(value=0.9, min=0.5, max=0.99),
-                            rounds=W.fixed(3))
+    live = widgets.interact(widgets.plot_sparsity, zeta=W.FloatSlider(value=0.9, min=0.5, max=0.99), rounds=W.fixed(3))
     assert live.text.startswith("zeta = 0.9, R = 3: ticket")
 
 
 def test_interact_falls_back_to_the_functions_defaults_like_ipywidgets(displayed):
     seen = []
-    live = widgets.interact(lambda gamma=0.9, names="b": seen.append((gamma, names)), gamma=(0.5, 0.99),
-                            names=["b", "c"])
+    live = widgets.interact(
+        lambda gamma=0.9, names="b": seen.append((gamma, names)), gamma=(0.5, 0.99), names=["b", "c"]
+    )
     assert seen == [(0.9, "b")] and isinstance(live.controls["gamma"], W.FloatSlider)
 
 
@@ -88,7 +97,10 @@ def test_a_failing_redraw_shows_its_traceback_instead_of_raising(displayed):
 
     live = widgets.interact(fragile, x=W.IntSlider(value=1, min=0, max=3))
     live.controls["x"].value = 3
-    assert "RuntimeError: x too large" in live.error and displayed[-2] == ("update", {"text/plain": live.error.rstrip()})
+    assert "RuntimeError: x too large" in live.error and displayed[-2] == (
+        "update",
+        {"text/plain": live.error.rstrip()},
+    )
 
 
 # ---------------------------------------------------------------------------------- 01
@@ -96,7 +108,7 @@ def test_discount_weights_at_the_defaults_look_0_4_s_ahead():
     d = widgets.discount_weights_data()
     assert d["horizon_steps"] == pytest.approx(100.0)
     assert d["horizon_seconds"] == pytest.approx(0.4)
-    assert d["weight_within_horizon"] == pytest.approx((1 - 0.99 ** 100) / (1 - 0.99 ** 1000))
+    assert d["weight_within_horizon"] == pytest.approx((1 - 0.99**100) / (1 - 0.99**1000))
     assert d["t"].shape == d["weights"].shape == (1000,) and d["weights"][0] == 1.0
 
 
@@ -134,7 +146,7 @@ def test_arm_jacobian_at_the_defaults():
 def test_arm_jacobian_at_the_extremes_and_the_singular_straight_arm(q):
     d = widgets.arm_jacobian_data(*q)
     assert np.isfinite(d["J"]).all()
-    if q[1] == q[2] == 0.0:   # stretched out: the Jacobian loses rank
+    if q[1] == q[2] == 0.0:  # stretched out: the Jacobian loses rank
         assert d["singular_values"][1] < 1e-8
         assert np.linalg.norm(d["points"][-1]) == pytest.approx(1.3)
 
@@ -143,19 +155,20 @@ def test_arm_jacobian_at_the_extremes_and_the_singular_straight_arm(q):
 def test_error_correction_at_the_defaults_pulls_the_point_onto_the_track():
     d = widgets.error_correction_data()
     assert d["abs_f"][0] == pytest.approx((1.05) ** 2 - 1)
-    assert d["abs_c_f"][40] < 1e-2 * d["abs_c_f"][0]          # the residual is gone within 0.16 s
+    assert d["abs_c_f"][40] < 1e-2 * d["abs_c_f"][0]  # the residual is gone within 0.16 s
     assert d["abs_f"][-1] < 0.05 * d["abs_f"][0]
-    assert d["speed"].max() <= 1.0 + 1e-6                      # truncation keeps |q_dot| <= v_max
+    assert d["speed"].max() <= 1.0 + 1e-6  # truncation keeps |q_dot| <= v_max
     assert (d["g"] <= 0).all()
 
 
-@pytest.mark.parametrize("K_c, alpha, offset", [(1.0, -1.0, 0.0), (1.0, 1.0, 0.3), (500.0, 1.0, 0.3),
-                                                (500.0, -1.0, 0.0), (10.0, 0.0, 0.3)])
+@pytest.mark.parametrize(
+    "K_c, alpha, offset", [(1.0, -1.0, 0.0), (1.0, 1.0, 0.3), (500.0, 1.0, 0.3), (500.0, -1.0, 0.0), (10.0, 0.0, 0.3)]
+)
 def test_error_correction_at_the_slider_extremes(K_c, alpha, offset):
     d = widgets.error_correction_data(K_c, alpha, offset)
     assert np.isfinite(d["q"]).all()
     assert d["abs_f"].max() < 0.2 + d["abs_f"][0] and (d["g"] <= 0).all()
-    if alpha == 0.0:   # no push: nothing but the error correction acts
+    if alpha == 0.0:  # no push: nothing but the error correction acts
         assert d["abs_f"][-1] < 0.1 * d["abs_f"][0]
 
 
@@ -206,7 +219,7 @@ def test_polyak_at_the_defaults_averages_over_1000_updates_4_s():
     assert d["t"].shape == d["online"].shape == d["target"].shape == (2001,)
     jump = int(round(d["jump_at"] * 250))
     covered = (d["target"][jump + 1000] - d["target"][jump]) / (d["online"][jump] - d["online"][jump - 1])
-    assert 0.5 < covered < 0.75                   # about 1 - 1/e of the jump after 1/tau updates
+    assert 0.5 < covered < 0.75  # about 1 - 1/e of the jump after 1/tau updates
 
 
 @pytest.mark.parametrize("tau, rate", [(1e-4, 30.0), (1.0, 1000.0), (1e-4, 1000.0), (1.0, 30.0)])
@@ -214,9 +227,9 @@ def test_polyak_at_the_slider_extremes(tau, rate):
     d = widgets.polyak_data(tau, rate)
     assert np.isfinite(d["target"]).all()
     assert d["time_constant_seconds"] == pytest.approx(1 / (tau * rate))
-    if tau == 1.0:                                # a hard copy: the target is the online parameter
+    if tau == 1.0:  # a hard copy: the target is the online parameter
         np.testing.assert_allclose(d["target"], d["online"])
-    else:                                         # the target stays within the range the online value visited
+    else:  # the target stays within the range the online value visited
         assert d["online"].min() - 1e-12 <= d["target"].min() and d["target"].max() <= d["online"].max() + 1e-12
 
 
@@ -228,7 +241,7 @@ def test_polyak_rejects_impossible_values(bad):
 
 # ---------------------------------------------------------------------------------- 05
 def test_sparsity_at_the_defaults_gives_the_table_5_1_ticket():
-    d = widgets.sparsity_data()                   # zeta 0.99, R = 3 on a [100, 100] actor
+    d = widgets.sparsity_data()  # zeta 0.99, R = 3 on a [100, 100] actor
     assert d["q"] == pytest.approx(1 - 0.01 ** (1 / 3))
     assert d["alive"].tolist() == [[100, 100], [21, 21], [4, 4], [1, 1]] and d["rounds_run"] == 3
     assert d["ticket_hidden"] == d["short_hidden"] == (1, 1)
@@ -236,7 +249,7 @@ def test_sparsity_at_the_defaults_gives_the_table_5_1_ticket():
     # actor 4 -> 100 -> 100 -> 1: 500 + 10,100 + 101 = 10,701 parameters; the ticket 5 + 2 + 2 = 9
     assert d["report"]["parameters"] == {"full": 10_701, "ticket": 9, "removed": pytest.approx(1 - 9 / 10_701)}
     assert d["report"]["flops"]["full"] == 2 * (400 + 10_000 + 100) and d["report"]["flops"]["ticket"] == 2 * 6
-    for layer in range(2):                        # the survivor is the unit with the best score (no retraining)
+    for layer in range(2):  # the survivor is the unit with the best score (no retraining)
         assert d["survivors"][layer] == [int(np.argmax(d["scores"][layer]))]
         assert (d["removed_in"][layer] == 0).sum() == 1 and d["removed_in"][layer].max() == 3
 
@@ -247,9 +260,9 @@ def test_sparsity_at_the_slider_extremes_reaches_the_target_shape(zeta, rounds):
     target = tuple(d["target"])
     assert d["ticket_hidden"] == target == d["short_hidden"]
     assert tuple(d["alive"][-1]) == target and d["rounds_run"] <= rounds
-    assert np.all(np.diff(d["alive"], axis=0) <= 0)      # units are only ever removed
+    assert np.all(np.diff(d["alive"], axis=0) <= 0)  # units are only ever removed
     assert d["alive"][-1].min() >= 1
-    for layer in range(2):                               # every removed unit scored below every survivor
+    for layer in range(2):  # every removed unit scored below every survivor
         removed = d["removed_in"][layer] > 0
         assert d["scores"][layer][removed].max() <= d["scores"][layer][~removed].min()
         assert set(np.flatnonzero(~removed)) == set(d["survivors"][layer])
@@ -258,6 +271,7 @@ def test_sparsity_at_the_slider_extremes_reaches_the_target_shape(zeta, rounds):
 def test_sparsity_without_retraining_ends_where_one_shot_pruning_ends():
     """K = 0: IMP's survivors equal OSMP's whatever R, since the scores never change."""
     from trikaya_lite import pruning
+
     net = widgets._default_actor()
     pruning.osmp(net, 0.9)
     for rounds in (1, 3, 7):
@@ -295,15 +309,19 @@ def test_sparsity_rejects_impossible_values(bad):
 
 
 # ---------------------------------------------------------------------------------- the figures
-@pytest.mark.parametrize("plot, extremes", [
-    (widgets.plot_discount_weights, {"gamma": 0.999, "rate_hz": 30}),
-    (widgets.plot_arm_jacobian, {"q1": np.pi, "q2": 0.0, "q3": 0.0}),
-    (widgets.plot_error_correction, {"K_c": 500.0, "alpha": -1.0, "offset": 0.3}),
-    (widgets.plot_truncation, {"v_max": 0.2, "a_max": 20.0, "K_q": 100.0}),
-    (widgets.plot_csm_comparison, {"policy": "constant", "seed": 9}),
-    (widgets.plot_polyak, {"tau": 1.0, "rate_hz": 30.0}),
-    (widgets.plot_sparsity, {"zeta": 0.5, "rounds": 10}),
-], ids=lambda x: getattr(x, "__name__", ""))
+@pytest.mark.parametrize(
+    "plot, extremes",
+    [
+        (widgets.plot_discount_weights, {"gamma": 0.999, "rate_hz": 30}),
+        (widgets.plot_arm_jacobian, {"q1": np.pi, "q2": 0.0, "q3": 0.0}),
+        (widgets.plot_error_correction, {"K_c": 500.0, "alpha": -1.0, "offset": 0.3}),
+        (widgets.plot_truncation, {"v_max": 0.2, "a_max": 20.0, "K_q": 100.0}),
+        (widgets.plot_csm_comparison, {"policy": "constant", "seed": 9}),
+        (widgets.plot_polyak, {"tau": 1.0, "rate_hz": 30.0}),
+        (widgets.plot_sparsity, {"zeta": 0.5, "rounds": 10}),
+    ],
+    ids=lambda x: getattr(x, "__name__", ""),
+)
 def test_every_plot_draws_at_its_defaults_and_extremes(plot, extremes):
     drawn = []
     for kwargs in ({}, extremes):
@@ -366,11 +384,17 @@ def test_a_constant_alpha_turns_round_mid_track_only_with_the_signed_slack(slack
 def test_the_slack_figure_and_its_animation_draw(slack_runs):
     from trikaya_lite.render_animation import animate_side_by_side
     from trikaya_lite.tasks.circular_track import CircularTrack
+
     figure = widgets.plot_slack_sign(slack_runs)
     assert isinstance(figure, Figure) and len(figure.axes) == 3
-    animation = animate_side_by_side(CircularTrack(), {r: slack_runs[r]["states"] for r in ("signed", "canonical")},
-                                     slack_runs["dt"], traces={r: slack_runs[r]["mu"] for r in ("signed", "canonical")},
-                                     trace_label="mu", max_frames=3)
+    animation = animate_side_by_side(
+        CircularTrack(),
+        {r: slack_runs[r]["states"] for r in ("signed", "canonical")},
+        slack_runs["dt"],
+        traces={r: slack_runs[r]["mu"] for r in ("signed", "canonical")},
+        trace_label="mu",
+        max_frames=3,
+    )
     html = animation.to_html()
     assert html.count("data:image/png;base64") >= 3 and len(animation.figure.axes) == 3
     with pytest.raises(ValueError, match="empty"):
@@ -381,6 +405,7 @@ def test_the_slack_figure_and_its_animation_draw(slack_runs):
 def test_the_sparsity_legend_covers_no_bar_and_no_label(zeta, rounds):
     """Notebook 05's savings panel: the legend sits above every bar and every "-x %" label."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
+
     fig = widgets.plot_sparsity(zeta, rounds)
     canvas = FigureCanvasAgg(fig)
     canvas.draw()

@@ -1,4 +1,5 @@
 """Planar Defend's end_at_bounce option: the episode ends at the bounce; before it nothing changes."""
+
 import numpy as np
 import pytest
 
@@ -29,9 +30,9 @@ def test_the_episode_ends_at_the_bounce_with_the_same_rewards_before_it():
             assert ended == literal
             continue
         checked += 1
-        assert len(literal) > bounce and all(r <= 0 for r in literal[bounce:])   # Table 5.9: 0 after the bounce
+        assert len(literal) > bounce and all(r <= 0 for r in literal[bounce:])  # Table 5.9: 0 after the bounce
         assert terminated and len(ended) == bounce and ended == literal[:bounce]
-    assert checked >= 3   # the zero policy lets the puck bounce in about half of these states
+    assert checked >= 3  # the zero policy lets the puck bounce in about half of these states
 
 
 def test_the_vector_env_ends_at_the_bounce_as_the_single_env_does():

@@ -1,4 +1,5 @@
 """Exported actors (trikaya_lite.deploy, issue 9 section 3) act as the torch actor does, to 1e-6."""
+
 import importlib.util
 import inspect
 import json
@@ -29,8 +30,9 @@ def observations(agent, n=200, seed=0):
 
 def trained_looking_agent(hidden=(12, 10), seed=0):
     """An agent whose actor is not near zero (the 3e-3 output init would make every comparison easy)."""
-    agent = DDPG(5, 2, -3 * np.ones(5), np.arange(1, 6, dtype=float), DDPGConfig(hidden=hidden), seed=seed,
-                 action_scale=1.5)
+    agent = DDPG(
+        5, 2, -3 * np.ones(5), np.arange(1, 6, dtype=float), DDPGConfig(hidden=hidden), seed=seed, action_scale=1.5
+    )
     with torch.no_grad():
         agent.actor.l3.weight.normal_(0, 1.0, generator=torch.Generator().manual_seed(seed))
         agent.actor.l3.bias.normal_(0, 0.3, generator=torch.Generator().manual_seed(seed + 1))
@@ -105,10 +107,12 @@ def test_corrupt_or_mismatched_exports_are_refused(tmp_path):
         deploy.load_policy(tmp_path / "truncated.npz")
     with np.load(good) as data:
         arrays = {key: data[key] for key in data.files}
-    variants = {"missing": ({k: v for k, v in arrays.items() if k != "b2"}, r"missing arrays \['b2'\]"),
-                "shape": ({**arrays, "W2": arrays["W2"][:, :-1]}, r"W2 has shape \(10, 11\), expected \(10, 12\)"),
-                "nan": ({**arrays, "W1": arrays["W1"] * np.nan}, r"non-finite arrays \['W1'\]"),
-                "format": ({**arrays, "meta": np.array(json.dumps({"format": "other"}))}, "format 'other'")}
+    variants = {
+        "missing": ({k: v for k, v in arrays.items() if k != "b2"}, r"missing arrays \['b2'\]"),
+        "shape": ({**arrays, "W2": arrays["W2"][:, :-1]}, r"W2 has shape \(10, 11\), expected \(10, 12\)"),
+        "nan": ({**arrays, "W1": arrays["W1"] * np.nan}, r"non-finite arrays \['W1'\]"),
+        "format": ({**arrays, "meta": np.array(json.dumps({"format": "other"}))}, "format 'other'"),
+    }
     for name, (contents, message) in variants.items():
         with open(tmp_path / f"{name}.npz", "wb") as f:
             np.savez(f, **contents)

@@ -1,4 +1,5 @@
 """docs/equations.md names functions that exist: a renamed or removed function fails here, not in a reader's hands."""
+
 import importlib
 import re
 from pathlib import Path
@@ -15,7 +16,7 @@ def _resolve(dotted: str, row_modules: list[str]):
     """``dotted`` under trikaya_lite, or under a module named earlier in the same row (``Atacom.step_batch``)."""
     for base in ["trikaya_lite", *row_modules]:
         parts = f"{base}.{dotted}".split(".")
-        for cut in range(len(parts), 0, -1):           # the longest importable module prefix, then attributes
+        for cut in range(len(parts), 0, -1):  # the longest importable module prefix, then attributes
             try:
                 obj = importlib.import_module(".".join(parts[:cut]))
             except ImportError:
@@ -52,8 +53,12 @@ def test_every_function_the_equation_table_names_exists(equation, names):
 
 def test_every_test_the_equation_table_cites_exists():
     """The last column names the tests that hold two paths equal: each file (and test function) is there."""
-    cited = [match for line in TABLE.read_text().splitlines() if line.count("|") >= 6
-             for match in _TEST.findall(line.split("|")[5])]
+    cited = [
+        match
+        for line in TABLE.read_text().splitlines()
+        if line.count("|") >= 6
+        for match in _TEST.findall(line.split("|")[5])
+    ]
     assert len(cited) > 10
     for path, name in cited:
         assert (ROOT / path).is_file(), f"docs/equations.md cites {path}, which does not exist"

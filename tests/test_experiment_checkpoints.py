@@ -1,4 +1,5 @@
 """Checkpoint format: round trip, sha256 checks (weights and metadata), unsafe pickles, architecture, failed writes."""
+
 import json
 import pickle
 import warnings
@@ -122,9 +123,11 @@ def test_a_format_1_checkpoint_without_a_metadata_hash_loads_with_a_warning(tmp_
 
 def test_a_failed_write_is_one_error_naming_the_file_and_leaves_no_tmp(tmp_path, monkeypatch):
     """Issue 19 §9: a full disk made torch.save raise 'unexpected pos' and left ck.pt.tmp behind."""
+
     def full_disk(obj, f):
         f.write(b"partial")
         raise RuntimeError("[enforce fail at inline_container.cc:595] . unexpected pos 64 vs 0")
+
     monkeypatch.setattr(torch, "save", full_disk)
     with pytest.raises(ValueError, match=r"cannot write .*ck\.pt: .*unexpected pos"):
         save_agent(tmp_path / "ck", agent())

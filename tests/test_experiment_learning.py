@@ -16,6 +16,7 @@ tracker's (measured 97-104 %), J at least 3.5 above the random policy (measured 
 (seed 0), about 2 minutes on a quiet core; Planar Hit's run is test_experiment_learning_planar_hit.py (a
 module of its own, so that pytest-xdist gives the two runs to different workers).
 """
+
 import pytest
 import torch
 

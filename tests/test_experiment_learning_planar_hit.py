@@ -6,6 +6,7 @@ striker J 82.9, random 3.9, zero 2.4. The assertions take about half of the meas
 12 above the random policy (the weakest seed measured +25.4) and at least 15 % of the striker's (weakest
 seed 35 %). One run (seed 0), about 4 minutes on a quiet core.
 """
+
 import pytest
 import torch
 

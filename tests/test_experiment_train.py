@@ -1,4 +1,5 @@
 """The training loop (Algorithms 4.1/4.3) on the `test` preset: logs, checkpoints, resume, refusals."""
+
 import csv
 import os
 import signal
@@ -12,8 +13,18 @@ import torch
 
 from trikaya_lite.agents import DDPG
 from trikaya_lite.agents.sac import SAC
-from trikaya_lite.experiment import (COLUMNS, VOLATILE_COLUMNS, PRESETS, RunSpec, Trainer, latest_state,
-                                     load_run_agent, preset_config, read_log, train)
+from trikaya_lite.experiment import (
+    COLUMNS,
+    VOLATILE_COLUMNS,
+    PRESETS,
+    RunSpec,
+    Trainer,
+    latest_state,
+    load_run_agent,
+    preset_config,
+    read_log,
+    train,
+)
 from trikaya_lite.experiment.checkpoints import checkpoint_exists
 from trikaya_lite.fast import FastDDPG
 
@@ -28,8 +39,13 @@ def stable(rows):
 
 
 def params(agent):
-    return torch.cat([p.detach().flatten() for net in (agent.actor, agent.critic, agent.actor_target,
-                                                       agent.critic_target) for p in net.parameters()])
+    return torch.cat(
+        [
+            p.detach().flatten()
+            for net in (agent.actor, agent.critic, agent.actor_target, agent.critic_target)
+            for p in net.parameters()
+        ]
+    )
 
 
 @pytest.fixture(scope="module")
@@ -105,16 +121,21 @@ def uninterrupted(finished_run, tmp_path_factory):
 
 def learned_tensors(agent):
     """Every learned tensor of a DDPG or SAC agent: its networks and targets, and SAC's temperature."""
-    tensors = [p.detach().flatten() for _, net in sorted(vars(agent).items()) if isinstance(net, torch.nn.Module)
-               for p in net.parameters()]
+    tensors = [
+        p.detach().flatten()
+        for _, net in sorted(vars(agent).items())
+        if isinstance(net, torch.nn.Module)
+        for p in net.parameters()
+    ]
     alpha = getattr(agent, "log_alpha", None)
     return torch.cat(tensors + ([alpha.detach().reshape(1)] if alpha is not None else []))
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("algo, agent_class", [("ddpg", FastDDPG), ("sac", SAC)])  # DDPG on its default update
-def test_crash_mid_epoch_then_resume_gives_the_same_log_and_agent(algo, agent_class, tmp_path, uninterrupted,
-                                                                   monkeypatch):
+def test_crash_mid_epoch_then_resume_gives_the_same_log_and_agent(
+    algo, agent_class, tmp_path, uninterrupted, monkeypatch
+):
     reference = uninterrupted[algo]
     calls = {"n": 0}
     original_update = agent_class.update
@@ -161,11 +182,11 @@ def test_terminated_transitions_are_stored_as_terminal_truncated_ones_are_not():
 
     env.step = step_with_terminations
     trainer.collect(260, learn=False, desc="")
-    flags = trainer.agent.replay.terminated[:trainer.agent.replay.size]
+    flags = trainer.agent.replay.terminated[: trainer.agent.replay.size]
     assert np.flatnonzero(flags).tolist() == [49, 99, 149, 199, 249]  # every episode terminates at step 50...
     trainer2 = Trainer(RunSpec(preset_config("test", warmup=0)))
     trainer2.collect(horizon + 5, learn=False, desc="")
-    assert trainer2.agent.replay.terminated[:horizon + 5].sum() == 0  # ...a time limit is not terminal
+    assert trainer2.agent.replay.terminated[: horizon + 5].sum() == 0  # ...a time limit is not terminal
 
 
 def test_latest_state_skips_a_corrupt_last_checkpoint(finished_run, tmp_path):
@@ -191,6 +212,7 @@ def test_sigkill_mid_run_and_the_same_command_resumes_with_an_identical_log(tmp_
 
     def epoch_1_logged():  # its resume state and its log row are written (the row last)
         return log.exists() and len(log.read_text().splitlines()) >= 2
+
     while not epoch_1_logged() and proc.poll() is None and time.time() < deadline:
         time.sleep(0.01)
     time.sleep(0.3)  # into epoch 2's training steps
@@ -207,13 +229,15 @@ def test_sigkill_mid_run_and_the_same_command_resumes_with_an_identical_log(tmp_
     drop = [COLUMNS.index(c) for c in VOLATILE_COLUMNS]
     with open(out / "log.csv") as a, open(ref / "log.csv") as b:
         rows_a, rows_b = list(csv.reader(a)), list(csv.reader(b))
-    assert [[c for i, c in enumerate(r) if i not in drop] for r in rows_a] == \
-           [[c for i, c in enumerate(r) if i not in drop] for r in rows_b]
+    assert [[c for i, c in enumerate(r) if i not in drop] for r in rows_a] == [
+        [c for i, c in enumerate(r) if i not in drop] for r in rows_b
+    ]
 
 
 # ---------------------------------------------------------------------- issue 19: resume that never throws work away
 def _copy_run(out, to):
     import shutil
+
     shutil.copytree(out, to, ignore=shutil.ignore_patterns(".lock"))
     return to
 
@@ -223,8 +247,7 @@ def _truncate(path):
 
 
 @pytest.mark.slow
-def test_an_unreadable_newest_state_falls_back_to_the_newest_readable_one(tmp_path, finished_run, monkeypatch,
-                                                                          capsys):
+def test_an_unreadable_newest_state_falls_back_to_the_newest_readable_one(tmp_path, finished_run, monkeypatch, capsys):
     """§1: a truncated last_epoch_0002.pt used to restart the run at epoch 0 (log 0 1 2 0 1 2)."""
     _, reference = finished_run
     out = tmp_path / "run"
@@ -254,6 +277,7 @@ def test_with_no_readable_state_the_run_is_refused_naming_the_file(tmp_path, fin
 
 def test_a_log_with_epochs_and_no_resume_state_is_never_appended_to(tmp_path, finished_run):
     import shutil
+
     out = _copy_run(finished_run[0], tmp_path / "run")
     shutil.rmtree(out / "checkpoints")
     with pytest.raises(ValueError, match=r"log\.jsonl already holds epochs"):
@@ -263,6 +287,7 @@ def test_a_log_with_epochs_and_no_resume_state_is_never_appended_to(tmp_path, fi
 
 def test_a_new_state_that_does_not_read_back_keeps_the_older_one(tmp_path, monkeypatch):
     import importlib
+
     train_module = importlib.import_module("trikaya_lite.experiment.train")
     original = train_module.load_checkpoint
 
@@ -270,6 +295,7 @@ def test_a_new_state_that_does_not_read_back_keeps_the_older_one(tmp_path, monke
         if str(stem).endswith("last_epoch_0001"):
             raise ValueError(f"checkpoint {stem}.pt cannot be read safely: simulated")
         return original(stem, *args)
+
     monkeypatch.setattr(train_module, "load_checkpoint", unreadable_epoch_1)
     with pytest.raises(ValueError, match="simulated"):
         train(preset_config("test", epochs=1), tmp_path / "run", seed=0, quiet=True)
@@ -281,6 +307,7 @@ def test_a_locked_run_folder_is_refused_and_pipeline_and_sweep_folders_too(tmp_p
     from trikaya_lite.experiment.folders import FolderInUse, locked
     from trikaya_lite.experiment.pipeline import PipelineSpec, run_pipeline
     from trikaya_lite.experiment.sweep import load_sweep, run_sweep
+
     out = tmp_path / "run"
     out.mkdir()
     with locked(out):
@@ -324,10 +351,14 @@ def test_a_checkpoint_from_another_run_is_refused_naming_both(tmp_path, finished
     train(preset_config("test", epochs=0, hidden=(5, 5)), small, seed=0, quiet=True)
     for suffix in (".pt", ".json"):
         (out / "checkpoints" / f"best{suffix}").write_bytes((small / "checkpoints" / f"best{suffix}").read_bytes())
-    with pytest.raises(ValueError, match=r"best\.json does not belong to the run in .*run\.json: hidden \[5, 5\] "
-                                         r"there, \[100, 100\] in run\.json"):
+    with pytest.raises(
+        ValueError,
+        match=r"best\.json does not belong to the run in .*run\.json: hidden \[5, 5\] "
+        r"there, \[100, 100\] in run\.json",
+    ):
         load_run_agent(out, "best")
     from trikaya_lite.experiment.train import _check_belongs_to_run
+
     agent = load_run_agent(out, 1)
     with pytest.raises(ValueError, match=r"task 'planar_hit' there, 'circular_track' in run\.json"):
         _check_belongs_to_run(out, out / "checkpoints" / "epoch_001", agent, {"run": {"task": "planar_hit"}})
@@ -335,6 +366,9 @@ def test_a_checkpoint_from_another_run_is_refused_naming_both(tmp_path, finished
 
 def test_a_diverging_run_says_so(tmp_path):
     """§12: --lr 1e9 reported 'action must be finite' from inside the environment."""
-    with pytest.raises(ValueError, match=r"training diverged at epoch 1 \(non-finite parameters\); lower the "
-                                         r"learning rate"):
+    with pytest.raises(
+        ValueError,
+        match=r"training diverged at epoch 1 \(non-finite parameters\); lower the "
+        r"learning rate",
+    ):
         train(preset_config("test", epochs=2, actor_lr=1e9, critic_lr=1e9), tmp_path / "run", seed=0, quiet=True)

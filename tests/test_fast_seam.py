@@ -1,5 +1,6 @@
 """The seam between the reference code and the fast paths: the reference imports nothing compiled, the fast
 paths attach from outside (``trikaya_lite.fast``), and the default update is the fast one."""
+
 import ast
 import copy
 import inspect
@@ -15,8 +16,12 @@ from trikaya_lite.agents.sac import SAC, SACConfig
 from trikaya_lite.fast import FastDDPG, accelerate
 
 PACKAGE = Path(trikaya_lite.__file__).parent
-REFERENCE = [*sorted((PACKAGE / "agents").glob("*.py")), *sorted((PACKAGE / "tasks").rglob("*.py")),
-             PACKAGE / "atacom.py", PACKAGE / "constraints.py"]
+REFERENCE = [
+    *sorted((PACKAGE / "agents").glob("*.py")),
+    *sorted((PACKAGE / "tasks").rglob("*.py")),
+    PACKAGE / "atacom.py",
+    PACKAGE / "constraints.py",
+]
 
 
 def imported_modules(path: Path) -> set[str]:
@@ -27,7 +32,7 @@ def imported_modules(path: Path) -> set[str]:
         if isinstance(node, ast.Import):
             names.update(alias.name for alias in node.names)
         elif isinstance(node, ast.ImportFrom):
-            base = ".".join(parts[:len(parts) - node.level]) if node.level else ""
+            base = ".".join(parts[: len(parts) - node.level]) if node.level else ""
             module = ".".join(p for p in (base, node.module) if p)
             names.add(module)
             names.update(f"{module}.{alias.name}" for alias in node.names)
@@ -36,8 +41,9 @@ def imported_modules(path: Path) -> set[str]:
 
 @pytest.mark.parametrize("path", REFERENCE, ids=lambda p: str(p.relative_to(PACKAGE)))
 def test_the_reference_code_imports_neither_numba_nor_the_fast_paths(path):
-    bad = sorted(name for name in imported_modules(path)
-                 if name == "numba" or name.startswith(("numba.", "trikaya_lite.fast")))
+    bad = sorted(
+        name for name in imported_modules(path) if name == "numba" or name.startswith(("numba.", "trikaya_lite.fast"))
+    )
     assert not bad, f"{path.relative_to(PACKAGE)} imports {bad}"
 
 

@@ -1,4 +1,5 @@
 """The numpy and compiled updates attached to DDPG (``trikaya_lite.fast.accelerate``) and wired into training."""
+
 import copy
 import json
 import pickle
@@ -25,13 +26,27 @@ LOGGED = ("J", "R", "C_avg", "C_max", "critic_loss", "actor_loss")
 
 
 def filled(backend, hidden=(8, 6), seed=0, **options):
-    config = DDPGConfig(hidden=hidden, warmup=64, batch_size=32, replay_capacity=500, actor_lr=5e-3,
-                        critic_lr=5e-3, tau=0.05, update_backend=backend, **options)
+    config = DDPGConfig(
+        hidden=hidden,
+        warmup=64,
+        batch_size=32,
+        replay_capacity=500,
+        actor_lr=5e-3,
+        critic_lr=5e-3,
+        tau=0.05,
+        update_backend=backend,
+        **options,
+    )
     agent = accelerate(DDPG(4, 2, -2 * np.ones(4), 2 * np.ones(4), config, seed=seed))
     rng = np.random.default_rng(seed)
     for _ in range(300):
-        agent.store(rng.uniform(-2, 2, 4), rng.uniform(-1, 1, 2), float(rng.normal()), rng.uniform(-2, 2, 4),
-                    bool(rng.random() < 0.1))
+        agent.store(
+            rng.uniform(-2, 2, 4),
+            rng.uniform(-1, 1, 2),
+            float(rng.normal()),
+            rng.uniform(-2, 2, 4),
+            bool(rng.random() < 0.1),
+        )
     return agent
 
 
@@ -99,7 +114,9 @@ def test_deepcopy_and_pickle_give_independent_agents_that_continue_identically()
         # the copy's parameters are views of its own numpy buffers, not of the original's
         assert twin.actor.l1.weight.data_ptr() == twin._numpy_update.actor.flat.ctypes.data
         assert twin.actor.l1.weight.data_ptr() != fast.actor.l1.weight.data_ptr()
-        assert twin._numpy_update.critic.step == 3 and np.array_equal(twin._numpy_update.critic.adam_v, fast._numpy_update.critic.adam_v)
+        assert twin._numpy_update.critic.step == 3 and np.array_equal(
+            twin._numpy_update.critic.adam_v, fast._numpy_update.critic.adam_v
+        )
     twin, before = copy.deepcopy(fast), params(fast)
     for _ in range(4):
         twin.update()
@@ -114,7 +131,7 @@ def test_load_state_dict_keeps_parameters_views_of_the_numpy_buffer():
     for _ in range(2):
         other.update()
     fast.load_state_dict(other.state_dict())
-    assert np.array_equal(fast._numpy_update.actor.flat[0], params(other)[:fast._numpy_update.actor.flat.size].numpy())
+    assert np.array_equal(fast._numpy_update.actor.flat[0], params(other)[: fast._numpy_update.actor.flat.size].numpy())
     fast.update()  # the update moves the torch parameters: they are still the buffer
     assert not torch.equal(fast.actor.l3.weight, other.actor.l3.weight)
     assert np.array_equal(fast._numpy_update.actor.params[4][0], fast.actor.l3.weight.detach().numpy())
@@ -128,8 +145,12 @@ def test_set_networks_rebuilds_the_numpy_update(how, backend):
     for agent in agents.values():
         if how == "slice":
             keep = ([0, 3, 4], [1, 2, 5, 9])
-            agent.set_networks(agent.actor.sliced(*keep), agent.critic.sliced(*keep),
-                               agent.actor_target.sliced(*keep), agent.critic_target.sliced(*keep))
+            agent.set_networks(
+                agent.actor.sliced(*keep),
+                agent.critic.sliced(*keep),
+                agent.actor_target.sliced(*keep),
+                agent.critic_target.sliced(*keep),
+            )
         else:
             agent.actor.set_row_masks([1, 0] * 5, [0, 1] * 5)
             pruning.enforce_masks(agent)
@@ -204,12 +225,14 @@ def test_numpy_backend_runs_blas_on_one_thread():
     from threadpoolctl import threadpool_info
 
     from trikaya_lite.fast.numpy_update import single_threaded_blas
+
     assert single_threaded_blas() is True
     assert all(pool["num_threads"] == 1 for pool in threadpool_info() if pool["user_api"] == "blas")
 
 
-@pytest.mark.parametrize("source, target", [("torch", "numpy"), ("numpy", "torch"), ("numpy", "compiled"),
-                                            ("compiled", "torch")])
+@pytest.mark.parametrize(
+    "source, target", [("torch", "numpy"), ("numpy", "torch"), ("numpy", "compiled"), ("compiled", "torch")]
+)
 def test_a_checkpoint_of_one_backend_continues_on_the_other(source, target):
     saved, loaded = filled(source), filled(target, seed=5)
     for _ in range(5):
@@ -252,8 +275,15 @@ def test_masks_set_after_the_agent_is_built_hold_in_the_numpy_update(backend):
     assert (agent.actor.l1.weight.detach() != before).any(dim=1).tolist() == [True, False, True, True, False, True]
 
 
-@pytest.mark.parametrize("hidden, critic_hidden, kernel", [((1, 1), (100, 100), "compiled"), ((9, 9), (9, 9), "compiled"),
-                                                           ((100, 100), (100, 100), "numpy"), ((64, 64), (33, 40), "numpy")])
+@pytest.mark.parametrize(
+    "hidden, critic_hidden, kernel",
+    [
+        ((1, 1), (100, 100), "compiled"),
+        ((9, 9), (9, 9), "compiled"),
+        ((100, 100), (100, 100), "numpy"),
+        ((64, 64), (33, 40), "numpy"),
+    ],
+)
 def test_auto_backend_is_the_compiled_update_for_small_networks_and_numpy_for_large(hidden, critic_hidden, kernel):
     """update_backend='auto' resolves by the networks' widths (AUTO_COMPILED_WIDTH) and then is that update, bit for
     bit: the same parameters after the same updates as an agent configured with the resolved backend."""

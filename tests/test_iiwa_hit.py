@@ -1,4 +1,5 @@
 """IIWA Hit (Section 5.6, Table 5.11): the iiwa14 on the air-hockey table, in MuJoCo and on the pymunk table."""
+
 import warnings
 
 import numpy as np
@@ -46,7 +47,7 @@ def test_passes_the_gymnasium_checker_without_warnings(backend, csm):
 
 def test_timing_gains_and_bad_input():
     task = IiwaHit()
-    assert (task.dt, task.substeps, task.horizon, task.gamma) == (0.02, 10, 150, 0.99)   # Table 5.3
+    assert (task.dt, task.substeps, task.horizon, task.gamma) == (0.02, 10, 150, 0.99)  # Table 5.3
     assert IiwaHit(sim_dt=1 / 1000).substeps == 20
     g = task.gains
     v_max = np.deg2rad([85, 85, 100, 75, 130, 135])
@@ -61,12 +62,16 @@ def test_timing_gains_and_bad_input():
     assert low.shape == high.shape == (18,) and (low < high).all()
     np.testing.assert_allclose(high[6:12], IIWA14().q_max[:6])
     np.testing.assert_allclose(high[12:18], v_max)
-    memory = IiwaHit(observe_memory=True)   # 18 physical + (has_hit, r_hit, v_x,hit)
+    memory = IiwaHit(observe_memory=True)  # 18 physical + (has_hit, r_hit, v_x,hit)
     assert memory.observation_low.shape == (21,)
     np.testing.assert_allclose([memory.observation_low[18:], memory.observation_high[18:]], [[0, 0, -3], [1, 1, 3]])
     np.testing.assert_allclose(memory.observation_high[:18], high)
-    for bad, match in (({"K_f": -0.1}, "K_f"), ({"K_height": 0.0}, "K_height"), ({"sim_dt": 0.003}, "sim_dt"),
-                       ({"K_c": np.nan}, "K_c")):
+    for bad, match in (
+        ({"K_f": -0.1}, "K_f"),
+        ({"K_height": 0.0}, "K_height"),
+        ({"sim_dt": 0.003}, "sim_dt"),
+        ({"K_c": np.nan}, "K_c"),
+    ):
         with pytest.raises(ValueError, match=match):
             IiwaHit(**bad)
     with pytest.raises(ValueError, match="backend"):
@@ -90,8 +95,7 @@ def test_constraints_are_table_5_11_measured_on_the_mujoco_scene():
         tip, elbow, wrist = sites["tip"], sites["elbow"] - BASE, sites["wrist"] - BASE
         f, g = task.constraints.values(q)
         assert f[0] == pytest.approx(tip[2] + 0.1 - 0.1505, abs=1e-9)
-        expected = [-tip[0] - 0.93, -tip[1] - 0.46, tip[1] - 0.46, 0.36 - elbow[2], 0.25 - wrist[2],
-                    *(q ** 2 - q_max ** 2)]
+        expected = [-tip[0] - 0.93, -tip[1] - 0.46, tip[1] - 0.46, 0.36 - elbow[2], 0.25 - wrist[2], *(q**2 - q_max**2)]
         np.testing.assert_allclose(g, expected, atol=1e-9)
         J = task.constraints.evaluate(q, np.zeros(6))
         values = lambda x: np.concatenate(task.constraints.values(x))  # noqa: E731
@@ -110,7 +114,7 @@ def test_inverse_kinematics_puts_the_mallet_on_the_table_at_the_reference_start(
     np.testing.assert_allclose(axis, [0, 0, -1], atol=1e-9)
     assert sites["mallet"][2] == pytest.approx(IIWA_HIT.puck_centre_height, abs=1e-4)  # on the table
     f, g = task.constraints.values(task.Q0)
-    assert abs(f[0]) < 1e-4 and g.max() < -0.05   # feasible with a margin
+    assert abs(f[0]) < 1e-4 and g.max() < -0.05  # feasible with a margin
     np.testing.assert_allclose(inverse_kinematics([0.65, 0.0, 0.1505], q_start=q), q, atol=1e-6)
 
 
@@ -180,6 +184,7 @@ def test_atacom_keeps_the_mallet_on_the_table_for_random_alpha_and_raw_actions_d
 
 def test_the_start_pose_has_a_well_defined_tangent_basis():
     """A 1e-6 rad change of q0 stays small over 60 steps with the task's T_0, not with the first joint axes."""
+
     def divergence(default_T0):
         envs = [tl.make("iiwa_hit") for _ in range(2)]
         for env, dq0 in zip(envs, (0.0, 1e-6)):
@@ -193,11 +198,13 @@ def test_the_start_pose_has_a_well_defined_tangent_basis():
             obs = [env.step(action)[0] for env in envs]
             worst = max(worst, np.abs(obs[0][6:12] - obs[1][6:12]).max())
         return worst
+
     assert divergence(default_T0=False) < 1e-4 and divergence(default_T0=True) > 1e-3
 
     class Broken(IiwaHit):
         def tangent_reference(self):
             return np.zeros((3, 3))
+
     with pytest.raises(ValueError, match="reference_basis must be a finite array"):
         ManifoldEnv(Broken())
 
@@ -241,12 +248,14 @@ def test_the_mujoco_mallet_stays_flat_on_the_table_under_atacom():
 # ---------------------------------------------------------------------- puck physics
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_the_puck_bounces_off_mallet_and_rim_with_the_reference_restitution(backend):
-    for puck, vel, axis, bit, e in (((-0.6, 0.0), (-1.0, 0.0), 0, CONTACT_MALLET, 1.0),
-                                    ((0.0, 0.3), (0.0, 1.0), 1, CONTACT_SIDE, HOCKEY.restitution_side_rim)):
+    for puck, vel, axis, bit, e in (
+        ((-0.6, 0.0), (-1.0, 0.0), 0, CONTACT_MALLET, 1.0),
+        ((0.0, 0.3), (0.0, 1.0), 1, CONTACT_SIDE, HOCKEY.restitution_side_rim),
+    ):
         seen, state = free_flight("iiwa_hit", backend, puck, vel, max_steps=100)
         assert seen == bit
         assert abs(-state.extra["puck_vel"][axis] / vel[axis] - e) <= 0.05 * e
-        assert abs(state.extra["puck_z"]) < 1e-4   # the puck stays on the table
+        assert abs(state.extra["puck_z"]) < 1e-4  # the puck stays on the table
 
 
 def test_a_lifted_mallet_passes_over_the_puck_in_both_engines():
@@ -261,7 +270,7 @@ def test_a_lifted_mallet_passes_over_the_puck_in_both_engines():
         for _ in range(25):
             state = env.physics.step(np.zeros(6))
             assert not state.extra["contacts"] & CONTACT_MALLET
-        assert state.extra["puck"][0] < mallet_x - 0.05   # it went on under the mallet
+        assert state.extra["puck"][0] < mallet_x - 0.05  # it went on under the mallet
 
 
 # ---------------------------------------------------------------------- rewards and terminations
@@ -285,7 +294,7 @@ def test_the_reference_extra_terminations_puck_lifted_and_mallet_off_the_table()
     task.on_reset(start)
     task.after_step(start)
     assert not task.terminated(start)
-    assert task.reward(start, np.zeros(5)) == pytest.approx(task.shaped_reward(start))   # Planar Hit's r_hit
+    assert task.reward(start, np.zeros(5)) == pytest.approx(task.shaped_reward(start))  # Planar Hit's r_hit
     lifted = synthetic(task, task.Q0, puck_z=0.11)
     task.after_step(lifted)
     assert task.terminated(lifted) and task.episode_info()["puck_lifted"] == 1.0
@@ -346,7 +355,7 @@ def test_after_the_hit_the_reward_is_a_function_of_the_observation(backend):
         hits += memory[-1, 0] == 1
         for t, (obs, action, reward) in enumerate(zip(observations[1:], actions, rewards)):
             if terminated and t == len(rewards) - 1:
-                continue   # the last step pays the goal bonus (or 0) instead
+                continue  # the last step pays the goal bonus (or 0) instead
             penalty = 1e-3 * 10 * np.linalg.norm(action)
             if obs[18] == 1:
                 assert reward == pytest.approx(1 + obs[19] + 0.1 * obs[20] - penalty, abs=1e-9)

@@ -1,4 +1,5 @@
 """The iiwa14 chain: CasADi forward kinematics against MuJoCo, and the damped-least-squares IK."""
+
 import casadi as ca
 import mujoco
 import numpy as np
@@ -33,8 +34,15 @@ def test_casadi_kinematics_match_mujoco_at_random_configurations(fk):
 
 def test_straight_up_pose_has_the_published_heights(fk):
     positions = np.asarray(fk(np.zeros(7))[0])
-    np.testing.assert_allclose(positions[2], [0.1575 + 0.2025 + 0.2045 + 0.2155,   # elbow = joint 4
-                                              1.261, 1.306, 1.261 + 0.585])
+    np.testing.assert_allclose(
+        positions[2],
+        [
+            0.1575 + 0.2025 + 0.2045 + 0.2155,  # elbow = joint 4
+            1.261,
+            1.306,
+            1.261 + 0.585,
+        ],
+    )
 
 
 def test_inverse_kinematics_reaches_the_reference_start_pose(fk):

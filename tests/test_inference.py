@@ -1,5 +1,6 @@
 """The protocol's inference (experiment/stats.py, analysis.decide): each statistic against scipy on fixed inputs,
 rliable's aggregates against rliable 1.2.0's numbers, and the coverage of the intervals on simulated normal data."""
+
 import numpy as np
 import pytest
 from scipy import stats as sps
@@ -30,6 +31,7 @@ def test_welch_and_permutation_two_sample():
     # exact over the C(7, 4) = 35 relabellings; two-sided as scipy defines it: twice the smaller tail
     x = np.array(a + b)
     from itertools import combinations
+
     observed = np.mean(a) - np.mean(b)
     diffs = np.array([np.mean(x[list(i)]) - np.mean(np.delete(x, list(i))) for i in combinations(range(7), 4)])
     tails = min(np.mean(diffs >= observed - 1e-12), np.mean(diffs <= observed + 1e-12))
@@ -57,7 +59,7 @@ def test_tost_and_noninferiority_are_shifted_one_sided_t_tests():
     t = stats.tost(d, 1.0)
     assert t["p_lower"] == pytest.approx(sps.ttest_1samp(d, -1.0, alternative="greater").pvalue)
     assert t["p_upper"] == pytest.approx(sps.ttest_1samp(d, 1.0, alternative="less").pvalue)
-    assert t["p"] < 0.05 and -1.0 < t["ci"][0] < t["ci"][1] < 1.0    # equivalence <=> the 90 % CI inside
+    assert t["p"] < 0.05 and -1.0 < t["ci"][0] < t["ci"][1] < 1.0  # equivalence <=> the 90 % CI inside
     wide = stats.tost(d * 20, 1.0)
     assert wide["p"] > 0.05 and (wide["ci"][0] < -1.0 or wide["ci"][1] > 1.0)
     assert stats.noninferiority_p(d, 1.0) == pytest.approx(t["p_upper"])
@@ -69,7 +71,7 @@ def test_holm_step_down():
     p = [0.01, 0.04, 0.03, 0.5]
     # sorted 0.01, 0.03, 0.04, 0.5 times 4, 3, 2, 1 = 0.04, 0.09, 0.08 -> monotone 0.09, 0.5
     assert stats.holm(p).tolist() == pytest.approx([0.04, 0.09, 0.09, 0.5])
-    assert stats.holm([0.5, 0.9]).tolist() == [1.0, 1.0]   # 2 x 0.5, then monotone
+    assert stats.holm([0.5, 0.9]).tolist() == [1.0, 1.0]  # 2 x 0.5, then monotone
     with pytest.raises(ValueError, match="p-values"):
         stats.holm([0.1, 1.5])
 
@@ -89,8 +91,13 @@ def test_power_and_sample_size_against_textbook_values():
     assert stats.seeds_needed(0.0, 1.0) is None or stats.seeds_needed(0.0, 1.0, n_max=50) is None
     # TOST at truth 0 and margin = sd: simulated power vs the bound
     y = np.random.default_rng(4).normal(0.0, 1.0, (20_000, 20))
-    ok = np.maximum(sps.ttest_1samp(y, -1.0, axis=1, alternative="greater").pvalue,
-                    sps.ttest_1samp(y, 1.0, axis=1, alternative="less").pvalue) < 0.05
+    ok = (
+        np.maximum(
+            sps.ttest_1samp(y, -1.0, axis=1, alternative="greater").pvalue,
+            sps.ttest_1samp(y, 1.0, axis=1, alternative="less").pvalue,
+        )
+        < 0.05
+    )
     assert stats.t_power(0.0, 1.0, 20, kind="parity", margin=1.0) == pytest.approx(ok.mean(), abs=0.02)
 
 
@@ -141,7 +148,7 @@ def test_stratified_bootstrap_resamples_within_tasks():
 # ---------------------------------------------------------------------- the protocol's verdicts
 P = load_protocol()
 CLAIMS = P.claims
-REFERENCE = {"zero": {"J": 0.0}, "tracker": {"J": 10.0}}   # margin 10 % of 10 = 1
+REFERENCE = {"zero": {"J": 0.0}, "tracker": {"J": 10.0}}  # margin 10 % of 10 = 1
 
 
 def test_decide_greater_uses_the_t_test_and_flags_the_thesis_sized_effect():
@@ -150,18 +157,21 @@ def test_decide_greater_uses_the_t_test_and_flags_the_thesis_sized_effect():
     assert d["p"] == pytest.approx(sps.ttest_rel(a, b).pvalue) and d["p_exact"] == pytest.approx(2 / 32)
     assert d["ci95"][1] < 3.2 and d["thesis_excluded"]
     [v] = analysis.decide_family([d], P)
-    assert v["verdict"] == "reproduced" and v["exact_agrees"] is False   # t decides; the exact p cannot at n = 5
+    assert v["verdict"] == "reproduced" and v["exact_agrees"] is False  # t decides; the exact p cannot at n = 5
 
 
 def test_decide_parity_is_tost_against_ten_percent_of_the_task_range():
     claim = CLAIMS["ticket_on_par_with_full"]
-    close = analysis.decide([5.0, 6.1, 7.0, 8.05, 9.0], [5.1, 6.0, 7.0, 8.0, 9.1], claim, "circular_track", P,
-                            reference=REFERENCE)
+    close = analysis.decide(
+        [5.0, 6.1, 7.0, 8.05, 9.0], [5.1, 6.0, 7.0, 8.0, 9.1], claim, "circular_track", P, reference=REFERENCE
+    )
     assert close["margin"] == pytest.approx(1.0)
-    far = analysis.decide([8.0, 9.1, 10.0, 11.05, 12.0], [5.1, 6.0, 7.0, 8.0, 9.1], claim, "circular_track", P,
-                          reference=REFERENCE)
-    noisy = analysis.decide([5.0, 9.0, 3.0, 8.0, 6.0], [6.0, 5.0, 7.0, 4.0, 9.0], claim, "circular_track", P,
-                            reference=REFERENCE)
+    far = analysis.decide(
+        [8.0, 9.1, 10.0, 11.05, 12.0], [5.1, 6.0, 7.0, 8.0, 9.1], claim, "circular_track", P, reference=REFERENCE
+    )
+    noisy = analysis.decide(
+        [5.0, 9.0, 3.0, 8.0, 6.0], [6.0, 5.0, 7.0, 4.0, 9.0], claim, "circular_track", P, reference=REFERENCE
+    )
     verdicts = [v["verdict"] for v in analysis.decide_family([close, far, noisy], P)]
     assert verdicts == ["equivalent", "not equivalent", "undecided"]
 
@@ -171,8 +181,10 @@ def test_holm_within_the_family_can_undo_a_single_significant_claim():
     b = np.linspace(10.0, 20.0, 8)
     barely = analysis.decide(b + [0.5, 1.5, -0.4, 1.8, 0.9, 1.1, -0.6, 1.2], b, claim, "planar_hit", P)
     assert barely["p"] == pytest.approx(0.0437, abs=1e-4)
-    noise = [analysis.decide(b + np.roll([1.0, -1.0, 0.5, -0.5, 0.2, -0.3, 0.1, 0.0], k), b, claim, "planar_hit", P)
-             for k in range(5)]
+    noise = [
+        analysis.decide(b + np.roll([1.0, -1.0, 0.5, -0.5, 0.2, -0.3, 0.1, 0.0], k), b, claim, "planar_hit", P)
+        for k in range(5)
+    ]
     family = analysis.decide_family([barely, *noise], P)
     assert family[0]["p_adjusted"] > barely["p"]
     assert analysis.decide_family([barely], P)[0]["verdict"] == "reproduced"
@@ -193,23 +205,33 @@ def test_noninferiority_of_c_max():
 
 
 def test_last_k_mean_is_the_mean_of_the_last_trained_evaluations():
-    rows = [{"epoch": e, "J": float(e * e)} for e in range(8)]        # epoch 0 is the untrained evaluation
+    rows = [{"epoch": e, "J": float(e * e)} for e in range(8)]  # epoch 0 is the untrained evaluation
     assert analysis.last_k_mean(rows, "J", 3) == pytest.approx(np.mean([25, 36, 49]))
-    assert analysis.last_k_mean(rows[:3], "J", 5) == pytest.approx(np.mean([1, 4]))   # fewer epochs than k
+    assert analysis.last_k_mean(rows[:3], "J", 5) == pytest.approx(np.mean([1, 4]))  # fewer epochs than k
     with pytest.raises(ValueError, match="trained epoch"):
         analysis.last_k_mean(rows[:1], "J", 3)
 
 
 def test_aggregates_normalise_each_task_by_its_own_reference_policies():
     import matplotlib
+
     matplotlib.use("Agg")
     from trikaya_lite.experiment import aggregates
-    cells = {"circular_track": {"reference": {"zero": {"J": 40.0}, "tracker": {"J": 60.0}},
-                                "full": {"score_J": [60.0, 50.0, 55.0]}, "ticket": {"score_J": [50.0, 45.0, 60.0]},
-                                "random_short": {"score_J": [40.0, 42.0, 44.0]}},
-             "planar_hit": {"reference": {"zero": {"J": 0.0}, "striker": {"J": 80.0}},
-                            "full": {"score_J": [40.0, 80.0, 20.0]}, "ticket": {"score_J": [60.0, 20.0, 40.0]},
-                            "random_short": {"score_J": [0.0, 8.0, 16.0]}}}
+
+    cells = {
+        "circular_track": {
+            "reference": {"zero": {"J": 40.0}, "tracker": {"J": 60.0}},
+            "full": {"score_J": [60.0, 50.0, 55.0]},
+            "ticket": {"score_J": [50.0, 45.0, 60.0]},
+            "random_short": {"score_J": [40.0, 42.0, 44.0]},
+        },
+        "planar_hit": {
+            "reference": {"zero": {"J": 0.0}, "striker": {"J": 80.0}},
+            "full": {"score_J": [40.0, 80.0, 20.0]},
+            "ticket": {"score_J": [60.0, 20.0, 40.0]},
+            "random_short": {"score_J": [0.0, 8.0, 16.0]},
+        },
+    }
     scores = aggregates.normalised_scores(cells, protocol=P)
     assert scores["full"]["circular_track"].tolist() == [1.0, 0.5, 0.75]
     assert scores["ticket"]["planar_hit"].tolist() == [0.75, 0.25, 0.5]
@@ -222,4 +244,5 @@ def test_aggregates_normalise_each_task_by_its_own_reference_policies():
     assert len(fig.axes) == 3
     no_reference = {**cells, "planar_defend": {**cells["planar_hit"], "reference": {}}}
     assert "Left out (no reference policies to normalise by): planar_defend" in "\n".join(
-        aggregates.aggregate_table(no_reference, protocol=P))
+        aggregates.aggregate_table(no_reference, protocol=P)
+    )

@@ -1,14 +1,24 @@
 """The J-scale study (trikaya_lite/experiment/j_scale.py, docs/j_scale.md): its readings of Algorithm 4.2."""
+
 import numpy as np
 import pytest
 
 from trikaya_lite import make
 from trikaya_lite.experiment.evaluate import rollout
-from trikaya_lite.experiment.j_scale import (POLICIES, as_printed_return, held, j_scale_rows, markdown_table,
-                                             per_period_returns, period_rewards, record, shifted_returns)
+from trikaya_lite.experiment.j_scale import (
+    POLICIES,
+    as_printed_return,
+    held,
+    j_scale_rows,
+    markdown_table,
+    per_period_returns,
+    period_rewards,
+    record,
+    shifted_returns,
+)
 from trikaya_lite.metrics import EpisodeRecord, compute_metrics
 
-FAST = dict(episodes=2, duration=0.1)   # 2 episodes of 25 steps: seconds in all
+FAST = dict(episodes=2, duration=0.1)  # 2 episodes of 25 steps: seconds in all
 
 
 def _episodes(*rewards):
@@ -23,7 +33,7 @@ def rows():
 def test_reading_a_is_compute_metrics_on_the_same_episodes_exactly(rows):
     env = make("circular_track", backend="pymunk", duration=0.1)
     for name in POLICIES:
-        policy = env.task.reference_policies(env)[name]   # fresh, as the study builds it: same random draws
+        policy = env.task.reference_policies(env)[name]  # fresh, as the study builds it: same random draws
         expected = compute_metrics(rollout(env, policy, FAST["episodes"], seed=54321), env.task.gamma).J
         assert rows[0][name] == expected, name
 
@@ -36,9 +46,9 @@ def test_a_control_period_of_one_step_is_reading_a(rows):
 
 def test_a_longer_control_period_changes_j_and_its_ceiling(rows):
     period_5 = next(r for r in rows if r["reading"].startswith("control period 5 steps (1/50 s)"))
-    assert period_5["max_J"] == pytest.approx((1 - 0.99 ** 5) / 0.01)   # 25 steps = 5 periods
+    assert period_5["max_J"] == pytest.approx((1 - 0.99**5) / 0.01)  # 25 steps = 5 periods
     assert all(0 < period_5[n] <= period_5["max_J"] for n in POLICIES)
-    assert all(period_5[n] < rows[0][n] for n in POLICIES)   # 5 terms instead of 25, each at most 1
+    assert all(period_5[n] < rows[0][n] for n in POLICIES)  # 5 terms instead of 25, each at most 1
 
 
 def test_the_scale_row_puts_random_at_17_8_and_the_table_prints(rows):
@@ -79,8 +89,9 @@ def test_j_is_monotone_and_linear_in_the_reward_scale():
         assert np.all(J[lo] < J[hi])
     # linear up to rounding: scaling before or after the sum differs by a few ulps (measured < 1e-15 relative)
     np.testing.assert_allclose(J[2.0], 2.0 * J[1.0], rtol=1e-12)
-    np.testing.assert_allclose(shifted_returns(episodes, 0.5, offset=1.0) - shifted_returns(episodes, 0.5),
-                               [1 + 0.5 + 0.25 + 0.125, 1.5])
+    np.testing.assert_allclose(
+        shifted_returns(episodes, 0.5, offset=1.0) - shifted_returns(episodes, 0.5), [1 + 0.5 + 0.25 + 0.125, 1.5]
+    )
 
 
 def test_algorithm_4_2_as_printed_runs_one_return_over_all_episodes():
@@ -95,18 +106,21 @@ def test_the_reference_start_keeps_the_zero_policy_at_minus_one():
         np.testing.assert_allclose(e.rewards, np.exp(-2.0), rtol=1e-9)
 
 
-@pytest.mark.parametrize("call, message", [
-    (lambda: held(lambda o: o, 0), "period must be an integer of at least 1, got 0"),
-    (lambda: period_rewards(np.ones(4), -2), "period must be an integer of at least 1, got -2"),
-    (lambda: period_rewards(np.ones(5), 2), "an episode of 5 steps is not a whole number of periods of 2"),
-    (lambda: period_rewards(np.ones(4), 2, "mean"), "how must be 'end' or 'sum', got 'mean'"),
-    (lambda: record(episodes=0, duration=0.1), "episodes must be an integer of at least 1, got 0"),
-    (lambda: record(episodes=1, period=7, duration=0.1), "period 7 does not divide the horizon of 25 steps"),
-    (lambda: record(episodes=1, start="left", duration=0.1), "start must be 'random' or 'reference', got 'left'"),
-    (lambda: j_scale_rows(episodes=0), "episodes must be an integer of at least 1, got 0"),
-    (lambda: j_scale_rows(episodes=1, periods=(0,)), "period must be an integer of at least 1, got 0"),
-    (lambda: shifted_returns(_episodes([1.0]), 0.9, scale=float("nan")), "scale and offset must be finite"),
-])
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        (lambda: held(lambda o: o, 0), "period must be an integer of at least 1, got 0"),
+        (lambda: period_rewards(np.ones(4), -2), "period must be an integer of at least 1, got -2"),
+        (lambda: period_rewards(np.ones(5), 2), "an episode of 5 steps is not a whole number of periods of 2"),
+        (lambda: period_rewards(np.ones(4), 2, "mean"), "how must be 'end' or 'sum', got 'mean'"),
+        (lambda: record(episodes=0, duration=0.1), "episodes must be an integer of at least 1, got 0"),
+        (lambda: record(episodes=1, period=7, duration=0.1), "period 7 does not divide the horizon of 25 steps"),
+        (lambda: record(episodes=1, start="left", duration=0.1), "start must be 'random' or 'reference', got 'left'"),
+        (lambda: j_scale_rows(episodes=0), "episodes must be an integer of at least 1, got 0"),
+        (lambda: j_scale_rows(episodes=1, periods=(0,)), "period must be an integer of at least 1, got 0"),
+        (lambda: shifted_returns(_episodes([1.0]), 0.9, scale=float("nan")), "scale and offset must be finite"),
+    ],
+)
 def test_bad_arguments_raise_naming_the_value(call, message):
     with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)")):
         call()
@@ -114,6 +128,7 @@ def test_bad_arguments_raise_naming_the_value(call, message):
 
 def test_the_out_file_keeps_its_text_around_the_measured_block(tmp_path):
     from trikaya_lite.experiment.j_scale import BEGIN, END, _write_block
+
     page = tmp_path / "page.md"
     page.write_text(f"intro\n{BEGIN}\nold table\n{END}\nconclusion\n")
     _write_block(page, "new table")

@@ -7,6 +7,7 @@ the margin measured on this seed (docs/learning_hockey.md, "Development runs"): 
 0.5 x (measured score - zero J). Outcomes move between machines (the last bit of the update changes
 the trajectory), so the half margin is the tolerance, not a bit-for-bit figure. About 1.5-2 min of CPU each.
 """
+
 import numpy as np
 import pytest
 
@@ -24,10 +25,17 @@ MEASURED = {"planar_hit": (0, 69.4), "planar_defend": (0, 42.8), "iiwa_hit": (1,
 @pytest.mark.parametrize("task", sorted(MEASURED))
 def test_full_learns_at_the_classroom_budget(task, tmp_path):
     seed, measured = MEASURED[task]
-    train(preset_config("classroom", update_backend="auto"), tmp_path / "run", task=task, seed=seed, quiet=True,
-          keep_last_actors=5)
+    train(
+        preset_config("classroom", update_backend="auto"),
+        tmp_path / "run",
+        task=task,
+        seed=seed,
+        quiet=True,
+        keep_last_actors=5,
+    )
     env = tl.make(task)
     zero = evaluate(env, lambda obs: np.zeros(env.action_space.shape), 30, seed=777).J
-    score = np.mean([evaluate(env, agent.frozen_policy(), 30, seed=777).J
-                     for agent in kept_actors(tmp_path / "run").values()])
+    score = np.mean(
+        [evaluate(env, agent.frozen_policy(), 30, seed=777).J for agent in kept_actors(tmp_path / "run").values()]
+    )
     assert score >= zero + 0.5 * (measured - zero), f"{task}: score {score:.1f}, zero {zero:.1f}, measured {measured}"

@@ -10,6 +10,7 @@ different shapes use PARAM_ATOL and LOG_RTOL/LOG_ATOL (about 20x the measured sp
 and files stay exact. Where both sides take the same shapes in one process (a resumed run against an
 uninterrupted one, see test_experiment_train.py) the suite still asserts equality bit for bit.
 """
+
 import json
 import math
 
@@ -28,8 +29,8 @@ CONFIG = preset_config("test", steps_per_epoch=150, update_backend="numpy")  # 2
 SEEDS = (0, 3, 5)
 
 
-PARAM_ATOL = 1e-4            # measured 5.6e-6 after 300 updates on AMD EPYC, 0 on Intel Xeon
-LOG_RTOL, LOG_ATOL = 1e-6, 1e-6   # measured 7e-8 absolute on R (|R| ~ 10-100), 3e-8 on the losses
+PARAM_ATOL = 1e-4  # measured 5.6e-6 after 300 updates on AMD EPYC, 0 on Intel Xeon
+LOG_RTOL, LOG_ATOL = 1e-6, 1e-6  # measured 7e-8 absolute on R (|R| ~ 10-100), 3e-8 on the losses
 
 
 def stable(rows):
@@ -44,8 +45,13 @@ def assert_logs_close(ours, theirs, what=""):
         for key, value in a.items():
             other = b[key]
             if isinstance(value, float) and isinstance(other, float):
-                assert math.isclose(value, other, rel_tol=LOG_RTOL, abs_tol=LOG_ATOL), (what, a["epoch"], key,
-                                                                                         value, other)
+                assert math.isclose(value, other, rel_tol=LOG_RTOL, abs_tol=LOG_ATOL), (
+                    what,
+                    a["epoch"],
+                    key,
+                    value,
+                    other,
+                )
             else:
                 assert value == other, (what, a["epoch"], key, value, other)
 
@@ -60,8 +66,12 @@ def params(agent):
 
 def adam_state(agent):
     state = agent.state_dict()
-    return [t for name in ("actor_optim", "critic_optim") for entry in state[name]["state"].values()
-            for t in (entry["exp_avg"], entry["exp_avg_sq"], entry["step"])]
+    return [
+        t
+        for name in ("actor_optim", "critic_optim")
+        for entry in state[name]["state"].values()
+        for t in (entry["exp_avg"], entry["exp_avg_sq"], entry["step"])
+    ]
 
 
 def files(out):
@@ -91,7 +101,7 @@ def test_each_seed_in_lockstep_follows_its_own_plain_run(runs):
     for seed in SEEDS:
         assert_params_close(lockstep[seed].agent, plain[seed].agent, f"seed {seed}")
         for a, b in zip(adam_state(lockstep[seed].agent), adam_state(plain[seed].agent)):
-            torch.testing.assert_close(a, b, atol=PARAM_ATOL ** 2, rtol=1e-3)  # moments of gradients that differ so
+            torch.testing.assert_close(a, b, atol=PARAM_ATOL**2, rtol=1e-3)  # moments of gradients that differ so
         assert_logs_close(lockstep[seed].history, plain[seed].history, f"seed {seed}")
         assert lockstep[seed].best["epoch"] == plain[seed].best["epoch"]
     finals = [params(lockstep[seed].agent) for seed in SEEDS]
@@ -176,12 +186,15 @@ def test_seeds_left_behind_by_a_crash_between_checkpoints_catch_up_exactly(tmp_p
         assert_params_close(resumed[seed].agent, reference[seed].agent, f"seed {seed}")
 
 
-@pytest.mark.parametrize("seeds, fragment", [
-    ([], "seeds is empty"),
-    ([0, 1, 1], "distinct, got [1]"),
-    ([0, -2], "integers >= 0, got [-2]"),
-    (3, "list of integers"),
-])
+@pytest.mark.parametrize(
+    "seeds, fragment",
+    [
+        ([], "seeds is empty"),
+        ([0, 1, 1], "distinct, got [1]"),
+        ([0, -2], "integers >= 0, got [-2]"),
+        (3, "list of integers"),
+    ],
+)
 def test_bad_seeds_are_refused_by_name(seeds, fragment):
     with pytest.raises(ValueError) as error:
         train_lockstep(CONFIG, None, seeds, quiet=True)
@@ -221,9 +234,11 @@ def test_cli_lockstep_trains_the_seeds_and_needs_them(tmp_path, capsys):
     assert main(argv[:-1] + [str(tmp_path / "plain"), "--seeds", "2", "4"]) == 0
     capsys.readouterr()
     assert_logs_close(read_log(tmp_path / "plain" / "seed_4"), read_log(out / "seed_4"))
-    for extra, fragment in ((["--lockstep"], "--lockstep needs --seeds"),
-                            (["--lockstep", "--seeds", "1", "--update-backend", "torch"], "got 'torch'"),
-                            (["--lockstep", "--seeds", "1", "1"], "distinct")):
+    for extra, fragment in (
+        (["--lockstep"], "--lockstep needs --seeds"),
+        (["--lockstep", "--seeds", "1", "--update-backend", "torch"], "got 'torch'"),
+        (["--lockstep", "--seeds", "1", "1"], "distinct"),
+    ):
         assert main(argv + extra) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and fragment in err, err
@@ -235,8 +250,9 @@ def test_planar_hit_in_lockstep_is_its_plain_runs(tmp_path, monkeypatch, vectori
     without a vectorised version, forced here), gives each seed its plain run."""
     if not vectorised:
         monkeypatch.setattr(lockstep, "supports_vector", lambda task, backend: False)
-    config = preset_config("test", epochs=1, steps_per_epoch=80, warmup=64, batch_size=32, update_backend="numpy",
-                           hidden=[9, 9])
+    config = preset_config(
+        "test", epochs=1, steps_per_epoch=80, warmup=64, batch_size=32, update_backend="numpy", hidden=[9, 9]
+    )
     ours = train_lockstep(config, None, [1, 2], task="planar_hit", quiet=True)
     for seed in (1, 2):
         plain = train(config, None, seed=seed, task="planar_hit", quiet=True)
@@ -244,7 +260,9 @@ def test_planar_hit_in_lockstep_is_its_plain_runs(tmp_path, monkeypatch, vectori
         assert_logs_close(ours[seed].history, plain.history, f"seed {seed}")
 
 
-@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning", "ignore:invalid value encountered:RuntimeWarning")
+@pytest.mark.filterwarnings(
+    "ignore:overflow encountered:RuntimeWarning", "ignore:invalid value encountered:RuntimeWarning"
+)
 def test_a_diverging_seed_in_lockstep_is_named():
     """A learning rate of 1e9 makes the actors non-finite: the error says training diverged, not 'actions must be finite'."""
     config = preset_config("test", actor_lr=1e9, critic_lr=1e9, update_backend="numpy")
@@ -257,8 +275,9 @@ def test_compiled_kernel_in_lockstep_is_its_plain_runs(backend):
     """With update_backend='compiled' (or 'auto', which takes it for [9, 9] networks) each seed's update is its own
     loop iteration (no stacked BLAS product), so seeds trained together equal their plain runs: parameters, Adam
     moments and logs exactly."""
-    config = preset_config("test", epochs=1, steps_per_epoch=80, warmup=64, batch_size=32,
-                           update_backend=backend, hidden=[9, 9])
+    config = preset_config(
+        "test", epochs=1, steps_per_epoch=80, warmup=64, batch_size=32, update_backend=backend, hidden=[9, 9]
+    )
     ours = train_lockstep(config, None, [1, 2], task="planar_hit", quiet=True)
     for seed in (1, 2):
         plain = train(config, None, seed=seed, task="planar_hit", quiet=True)
@@ -273,6 +292,7 @@ def test_jobs_in_lockstep_share_every_epoch_and_finish_cleanly():
     """300 times over: a job that finishes right after its last epoch must not break the others' release
     (breaking the barrier on finishing failed 300 of 300 such runs, and 1 in ~7 real IMP runs under load)."""
     from trikaya_lite.experiment.lockstep import run_jobs_in_lockstep
+
     for _ in range(300):
         epochs = []
 
@@ -280,8 +300,10 @@ def test_jobs_in_lockstep_share_every_epoch_and_finish_cleanly():
             for _ in range(3):
                 wait()
             return name
-        results = run_jobs_in_lockstep({k: (lambda wait, k=k: job(wait, k)) for k in range(3)},
-                                       lambda: epochs.append(1))
+
+        results = run_jobs_in_lockstep(
+            {k: (lambda wait, k=k: job(wait, k)) for k in range(3)}, lambda: epochs.append(1)
+        )
         assert results == {0: 0, 1: 1, 2: 2} and len(epochs) == 3
 
 
@@ -291,6 +313,7 @@ def test_a_job_that_wants_more_epochs_than_the_others_is_named_not_left_waiting(
     def job(wait, epochs):
         for _ in range(epochs):
             wait()
+
     with pytest.raises(RuntimeError, match=r"jobs \['long'\] waited for another epoch after jobs \['short'\]"):
         run_jobs_in_lockstep({"short": lambda wait: job(wait, 1), "long": lambda wait: job(wait, 2)}, lambda: None)
 
@@ -305,5 +328,6 @@ def test_a_failing_job_raises_its_own_error_and_releases_the_others():
     def waiting(wait):
         for _ in range(3):
             wait()
+
     with pytest.raises(ValueError, match="job 'bad' failed"):
         run_jobs_in_lockstep({"bad": failing, "good": waiting}, lambda: None)

@@ -1,4 +1,5 @@
 """Metrics J, R, C_avg, C_max, C_q_dot_max (Algorithm 4.2, Section 5.1.3)."""
+
 import numpy as np
 import pytest
 
@@ -6,8 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from trikaya_lite.metrics import (EpisodeRecord, compute_metrics, episode_returns, step_violations,
-                                  step_violations_rows)
+from trikaya_lite.metrics import EpisodeRecord, compute_metrics, episode_returns, step_violations, step_violations_rows
 
 
 def test_returns_restart_at_every_episode_end():
@@ -23,18 +23,23 @@ def test_an_unfinished_last_episode_still_counts_and_empty_gives_zero():
     np.testing.assert_allclose(episode_returns([], [], 0.9), [0.0])
 
 
-@pytest.mark.parametrize("args, message", [
-    (([1, 2], [True], 0.9), "must be 1-D of equal length"),
-    (([1], [True], 1.5), r"gamma must lie in \[0, 1\]"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (([1, 2], [True], 0.9), "must be 1-D of equal length"),
+        (([1], [True], 1.5), r"gamma must lie in \[0, 1\]"),
+    ],
+)
 def test_bad_inputs_raise(args, message):
     with pytest.raises(ValueError, match=message):
         episode_returns(*args)
 
 
 def test_compute_metrics_on_a_hand_made_dataset():
-    episodes = [EpisodeRecord(np.array([1.0, 1.0]), np.array([0.1, -0.2]), np.array([-0.5, 0.3])),
-                EpisodeRecord(np.array([2.0]), np.array([0.4]), np.array([-1.0]))]
+    episodes = [
+        EpisodeRecord(np.array([1.0, 1.0]), np.array([0.1, -0.2]), np.array([-0.5, 0.3])),
+        EpisodeRecord(np.array([2.0]), np.array([0.4]), np.array([-1.0])),
+    ]
     m = compute_metrics(episodes, gamma=0.5)
     assert m.J == pytest.approx((1.5 + 2.0) / 2)
     assert m.R == pytest.approx((2.0 + 2.0) / 2)
@@ -53,11 +58,13 @@ def test_compute_metrics_needs_episodes():
 
 def test_outcome_means_give_rates_skip_undefined_values_and_keys_some_episode_lacks():
     from trikaya_lite.metrics import EpisodeRecord, outcome_means
+
     step = dict(rewards=np.ones(2), c=np.zeros(2), c_dq=np.zeros(2))
-    episodes = [EpisodeRecord(**step, outcome={"hit": 1.0, "goal": True, "time_to_hit": 0.5, "only_here": 1.0,
-                                               "name": "a"}),
-                EpisodeRecord(**step, outcome={"hit": 0.0, "goal": False, "time_to_hit": float("nan"), "name": "b"}),
-                EpisodeRecord(**step, outcome={"hit": 1.0, "goal": False, "time_to_hit": 1.5, "name": "c"})]
+    episodes = [
+        EpisodeRecord(**step, outcome={"hit": 1.0, "goal": True, "time_to_hit": 0.5, "only_here": 1.0, "name": "a"}),
+        EpisodeRecord(**step, outcome={"hit": 0.0, "goal": False, "time_to_hit": float("nan"), "name": "b"}),
+        EpisodeRecord(**step, outcome={"hit": 1.0, "goal": False, "time_to_hit": 1.5, "name": "c"}),
+    ]
     means = outcome_means(episodes)
     assert means == {"hit": pytest.approx(2 / 3), "goal": pytest.approx(1 / 3), "time_to_hit": 1.0}
     assert compute_metrics(episodes, 0.99).outcomes == means
@@ -75,14 +82,21 @@ finite = st.floats(-1e6, 1e6, allow_nan=False)
 
 
 @settings(max_examples=200, deadline=None)
-@given(arrays(np.float64, st.integers(0, 2), elements=finite), arrays(np.float64, st.integers(0, 12), elements=finite),
-       arrays(np.float64, 7, elements=finite), arrays(np.float64, 7, elements=st.floats(0.1, 10)))
+@given(
+    arrays(np.float64, st.integers(0, 2), elements=finite),
+    arrays(np.float64, st.integers(0, 12), elements=finite),
+    arrays(np.float64, 7, elements=finite),
+    arrays(np.float64, 7, elements=st.floats(0.1, 10)),
+)
 def test_step_violations_equal_the_numpy_reductions_bit_for_bit(f, g, dq, v_max):
     """max, abs and a subtraction are exact: the compiled loop must give numpy's values, not approximately."""
     c, c_dq = step_violations(f, g, dq, v_max)
     got, expected = np.array([c, c_dq]), np.array(_numpy_violations(f, g, dq, v_max))
     same_bits = got.view(np.int64) == expected.view(np.int64)
-    assert (same_bits | ((got == 0.0) & (expected == 0.0))).all(), (got, expected)  # a max of +0.0 and -0.0 may pick either
+    assert (same_bits | ((got == 0.0) & (expected == 0.0))).all(), (
+        got,
+        expected,
+    )  # a max of +0.0 and -0.0 may pick either
     rows = step_violations_rows(np.stack([f, f]), np.stack([g, -g]), np.stack([dq, dq]), v_max)
     assert rows[0][0] == c and rows[1].tolist() == [c_dq, c_dq]
     assert rows[0][1] == _numpy_violations(f, -g, dq, v_max)[0]

@@ -1,5 +1,6 @@
 """benchmarks/peer_sb3.py runs end to end on a tiny budget: every algorithm gets the preset's env steps and updates,
 is scored on the held-out states, and its records give the same table again with --report."""
+
 import json
 import subprocess
 import sys
@@ -13,13 +14,15 @@ SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "peer_sb3.py"
 
 
 def run(*args, check=True):
-    return subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True, check=check,
-                          cwd=SCRIPT.parents[1])
+    return subprocess.run(
+        [sys.executable, str(SCRIPT), *args], capture_output=True, text=True, check=check, cwd=SCRIPT.parents[1]
+    )
 
 
 @pytest.mark.slow
 def test_tiny_budget_end_to_end(tmp_path):
     from trikaya_lite.experiment import preset_config
+
     out = tmp_path / "runs.jsonl"
     result = run("--test", "--tasks", "circular_track", "--seeds", "3", "--out", str(out))
     items = [json.loads(line) for line in out.read_text().splitlines()]

@@ -1,4 +1,5 @@
 """The three-branch pipeline end to end with the tiny 'test' budget (shapes and files, not outcomes)."""
+
 import json
 
 import numpy as np
@@ -44,8 +45,9 @@ def test_ticket_is_the_rewind_agent_sliced_to_the_osmp_survivors(osmp_run):
     ticket_start = load_run_agent(out / "seed_0" / "ticket", 0)
     expected = pruning.slice_ticket(rewind.actor, found["actor_survivors"])
     for name in ("l1", "l2", "l3"):
-        np.testing.assert_allclose(getattr(ticket_start.actor, name).weight.detach(),
-                                   getattr(expected, name).weight.detach(), atol=1e-6)
+        np.testing.assert_allclose(
+            getattr(ticket_start.actor, name).weight.detach(), getattr(expected, name).weight.detach(), atol=1e-6
+        )
     assert summary["branches"]["full"]["parameters"] > 50 * summary["branches"]["ticket"]["actor_flops"] / 2 / 10
 
 
@@ -90,11 +92,22 @@ def test_a_different_pipeline_in_the_same_folder_is_refused(osmp_run):
 
 def test_imp_pipeline_prunes_in_rounds_and_can_prune_the_critic(tmp_path, monkeypatch):
     from trikaya_lite.experiment.train import Trainer
-    spec = PipelineSpec(task="circular_track", preset="test", method="imp", sparsity=0.9, rounds=2,
-                        epochs_between=1, prune_critic=True, hidden=(20, 20), seeds=(1,))
+
+    spec = PipelineSpec(
+        task="circular_track",
+        preset="test",
+        method="imp",
+        sparsity=0.9,
+        rounds=2,
+        epochs_between=1,
+        prune_critic=True,
+        hidden=(20, 20),
+        seeds=(1,),
+    )
     bars, collect = [], Trainer.collect
-    monkeypatch.setattr(Trainer, "collect", lambda self, steps, learn, desc: (bars.append(desc),
-                                                                              collect(self, steps, learn, desc)))
+    monkeypatch.setattr(
+        Trainer, "collect", lambda self, steps, learn, desc: (bars.append(desc), collect(self, steps, learn, desc))
+    )
     summary = run_pipeline(spec, tmp_path, quiet=True)
     # the IMP epochs' bars name their pruning round (Algorithm 4.4, lines 9-24)
     assert [d for d in bars if "pruning round" in d] == ["seed 1: pruning round 1", "seed 1: pruning round 2"]
@@ -117,6 +130,7 @@ def test_defaults_follow_tables_5_1_and_5_4():
 def test_cli_pipeline_without_csm_uses_table_5_4_and_compares_with_csm_on(osmp_run, tmp_path, capsys):
     from trikaya_lite.cli import main
     from trikaya_lite.experiment.analysis import branch_logs, hypothesis_1
+
     off = tmp_path / "off"
     assert main(["pipeline", "--preset", "test", "--no-csm", "--out", str(off), "--quiet"]) == 0
     assert "Random Short" in capsys.readouterr().out
@@ -127,12 +141,13 @@ def test_cli_pipeline_without_csm_uses_table_5_4_and_compares_with_csm_on(osmp_r
     for side, folder in (("on", osmp_run[0]), ("off", off)):
         logs = branch_logs(folder, json.loads((folder / "pipeline.json").read_text())["seeds"])
         gaps[side] = [logs["full"][s][-1]["J"] - logs["ticket"][s][-1]["J"] for s in logs["full"]]
-    h = hypothesis_1(gaps["on"], gaps["off"])   # Section 5.7's comparison of the two folders
+    h = hypothesis_1(gaps["on"], gaps["off"])  # Section 5.7's comparison of the two folders
     assert h["D"] == pytest.approx(gaps["off"][0] - gaps["on"][0]) and h["verdict"] == "too few seeds"
 
 
 def test_cli_pipeline_can_use_the_numpy_update(tmp_path):
     from trikaya_lite.cli import main
+
     out = tmp_path / "numpy"
     assert main(["pipeline", "--preset", "test", "--update-backend", "numpy", "--out", str(out), "--quiet"]) == 0
     spec = json.loads((out / "pipeline.json").read_text())
@@ -143,6 +158,7 @@ def test_cli_pipeline_can_use_the_numpy_update(tmp_path):
 
 def test_the_progress_bars_name_the_branch_or_pruning_round_they_train():
     from trikaya_lite.experiment.pipeline import progress_label
+
     assert progress_label(0, branch="full") == "seed 0: Full"
     assert progress_label(3, branch="ticket") == "seed 3: Ticket (LTH)"
     assert progress_label(1, branch="random_short") == "seed 1: Random Short"
@@ -156,6 +172,7 @@ def test_the_progress_bars_name_the_branch_or_pruning_round_they_train():
 def test_run_seed_gives_each_branch_bar_its_name(tmp_path, monkeypatch):
     """The bar of each training run of one seed, in order: Full, Ticket, Random Short (Section 5.1.1)."""
     from trikaya_lite.experiment import pipeline
+
     labels = []
     monkeypatch.setattr(pipeline, "train", lambda *args, desc, **kwargs: labels.append(desc))
     monkeypatch.setattr(pipeline, "load_run_agent", lambda *args: None)
@@ -174,8 +191,9 @@ def test_run_seed_gives_each_branch_bar_its_name(tmp_path, monkeypatch):
 # the top rows by score, which a ~1e-6 difference would change only for a near tie at the cut.
 from test_lockstep import assert_logs_close, assert_params_close, files  # noqa: E402
 
-LOCKSTEP_SPEC = PipelineSpec(task="circular_track", preset="test", seeds=(0, 1),
-                             overrides={"update_backend": "numpy", "steps_per_epoch": 100})
+LOCKSTEP_SPEC = PipelineSpec(
+    task="circular_track", preset="test", seeds=(0, 1), overrides={"update_backend": "numpy", "steps_per_epoch": 100}
+)
 BRANCHES = ("full", "ticket", "random_short")
 
 
@@ -183,6 +201,7 @@ BRANCHES = ("full", "ticket", "random_short")
 def lockstep_runs(tmp_path_factory):
     """Two seeds through run_pipeline(lockstep=True), and the same seeds through the plain run_seed."""
     from trikaya_lite.experiment.pipeline import run_seed
+
     root = tmp_path_factory.mktemp("pipeline_lockstep")
     run_pipeline(LOCKSTEP_SPEC, root / "lockstep", quiet=True, lockstep=True)
     for seed in LOCKSTEP_SPEC.seeds:
@@ -195,8 +214,11 @@ def _assert_seed_like(ours, theirs, seed, branches=BRANCHES):
     for branch in branches:
         assert_logs_close(read_log(ours / branch), read_log(theirs / branch), f"seed {seed} {branch}")
         for which in ("best", "last", 0):
-            assert_params_close(load_run_agent(ours / branch, which), load_run_agent(theirs / branch, which),
-                                f"seed {seed} {branch} {which}")
+            assert_params_close(
+                load_run_agent(ours / branch, which),
+                load_run_agent(theirs / branch, which),
+                f"seed {seed} {branch} {which}",
+            )
 
 
 def test_the_lockstep_pipeline_is_the_plain_pipeline(lockstep_runs):
@@ -205,8 +227,9 @@ def test_the_lockstep_pipeline_is_the_plain_pipeline(lockstep_runs):
         ours, theirs = lock / f"seed_{seed}", plain / f"seed_{seed}"
         assert files(ours) == files(theirs)  # the layout: branches, checkpoints, logs, pruning.json
         for branch in BRANCHES:
-            assert (json.loads((ours / branch / "run.json").read_text())
-                    == json.loads((theirs / branch / "run.json").read_text()))
+            assert json.loads((ours / branch / "run.json").read_text()) == json.loads(
+                (theirs / branch / "run.json").read_text()
+            )
         _assert_seed_like(ours, theirs, seed)
     found = [json.loads((lock / f"seed_{s}" / "pruning.json").read_text()) for s in LOCKSTEP_SPEC.seeds]
     assert found[0]["actor_hidden"] == [1, 1] and found[0]["actor_survivors"] != found[1]["actor_survivors"]
@@ -221,6 +244,7 @@ def test_an_interrupted_lockstep_pipeline_resumes(lockstep_runs, tmp_path, monke
     from trikaya_lite.experiment.pipeline import run_lockstep
     from trikaya_lite.experiment.sweep import run_is_complete
     from trikaya_lite.experiment.train import Trainer
+
     lock, _ = lockstep_runs
     out = tmp_path / "out"
     shutil.copytree(lock, out)
@@ -252,25 +276,37 @@ def test_a_lockstep_sweep_runs_a_cell_as_one_job_and_commits_each_seed(lockstep_
     import shutil
 
     from trikaya_lite.experiment import sweep as sweep_module
+
     lock, _ = lockstep_runs
     out = tmp_path / "sweep"
     cell = out / "circular_track_csm-on_z0.99"
     for seed in LOCKSTEP_SPEC.seeds:
         shutil.copytree(lock / f"seed_{seed}", cell / f"seed_{seed}")
-    shutil.rmtree(cell / "seed_0" / "random_short")   # both seeds incomplete: one job for the two
+    shutil.rmtree(cell / "seed_0" / "random_short")  # both seeds incomplete: one job for the two
     shutil.rmtree(cell / "seed_1" / "ticket")
     jobs, commits = [], []
     run_lockstep = sweep_module.run_lockstep
-    monkeypatch.setattr(sweep_module, "run_lockstep",
-                        lambda spec, cell_dir, seeds, quiet: (jobs.append(list(seeds)),
-                                                              run_lockstep(spec, cell_dir, seeds, quiet)))
+    monkeypatch.setattr(
+        sweep_module,
+        "run_lockstep",
+        lambda spec, cell_dir, seeds, quiet: (jobs.append(list(seeds)), run_lockstep(spec, cell_dir, seeds, quiet)),
+    )
     monkeypatch.setattr(sweep_module, "run_seed", lambda *args, **kwargs: pytest.fail("a per-seed job ran"))
     from trikaya_lite.experiment import sweep_records
+
     monkeypatch.setattr(sweep_records, "git_commit", lambda paths, message, log: commits.append(message))
-    monkeypatch.setattr(sweep_module, "git_repository", lambda out: out)   # tmp_path is no git repository
-    sweep = sweep_module.load_sweep({"preset": "test", "tasks": ["circular_track"], "seeds": [0, 1],
-                                     "overrides": dict(LOCKSTEP_SPEC.overrides), "out": str(out),
-                                     "cell_reports": False, "lockstep": True})
+    monkeypatch.setattr(sweep_module, "git_repository", lambda out: out)  # tmp_path is no git repository
+    sweep = sweep_module.load_sweep(
+        {
+            "preset": "test",
+            "tasks": ["circular_track"],
+            "seeds": [0, 1],
+            "overrides": dict(LOCKSTEP_SPEC.overrides),
+            "out": str(out),
+            "cell_reports": False,
+            "lockstep": True,
+        }
+    )
     summary = sweep_module.run_sweep(sweep, workers=1, quiet=True, commit=True)
     assert jobs == [[0, 1]]
     assert summary["runs"] == {"skipped": 0, "ran": 2, "failed": 0}
@@ -288,12 +324,23 @@ def test_imp_in_lockstep_prunes_each_seed_as_its_plain_run(tmp_path, monkeypatch
     Exactly: the unit scores would have to nearly tie at the cut for a ~1e-6 difference to matter.
     """
     from trikaya_lite.experiment import pipeline
-    spec = PipelineSpec(task="circular_track", preset="test", method="imp", sparsity=0.9, rounds=2,
-                        epochs_between=1, prune_critic=True, hidden=(20, 20), seeds=(1, 2),
-                        overrides={"update_backend": "numpy", "steps_per_epoch": 100})
+
+    spec = PipelineSpec(
+        task="circular_track",
+        preset="test",
+        method="imp",
+        sparsity=0.9,
+        rounds=2,
+        epochs_between=1,
+        prune_critic=True,
+        hidden=(20, 20),
+        seeds=(1, 2),
+        overrides={"update_backend": "numpy", "steps_per_epoch": 100},
+    )
     groups, imp_together = [], pipeline._imp_together
-    monkeypatch.setattr(pipeline, "_imp_together",
-                        lambda spec, agents: (groups.append(list(agents)), imp_together(spec, agents))[1])
+    monkeypatch.setattr(
+        pipeline, "_imp_together", lambda spec, agents: (groups.append(list(agents)), imp_together(spec, agents))[1]
+    )
     pipeline.run_lockstep(spec, tmp_path, spec.seeds, quiet=True)
     assert groups == [[1, 2]]
     for seed in spec.seeds:
@@ -309,8 +356,16 @@ def test_a_failing_imp_epoch_in_lockstep_raises_its_own_error(monkeypatch):
     from trikaya_lite.experiment import pipeline
     from trikaya_lite.experiment.lockstep import Lockstep
     from trikaya_lite.experiment.train import RunSpec, Trainer
-    spec = PipelineSpec(preset="test", method="imp", sparsity=0.9, rounds=2, hidden=(20, 20), seeds=(0, 1),
-                        overrides={"update_backend": "numpy"})
+
+    spec = PipelineSpec(
+        preset="test",
+        method="imp",
+        sparsity=0.9,
+        rounds=2,
+        hidden=(20, 20),
+        seeds=(0, 1),
+        overrides={"update_backend": "numpy"},
+    )
     agents = {seed: Trainer(RunSpec(spec.full_config(), seed=seed)).agent for seed in spec.seeds}
     collect = Lockstep.collect
 
@@ -318,6 +373,7 @@ def test_a_failing_imp_epoch_in_lockstep_raises_its_own_error(monkeypatch):
         if learn:
             raise RuntimeError("simulated crash in round 1")
         return collect(self, steps, learn, desc)
+
     monkeypatch.setattr(Lockstep, "collect", crashing)
     with pytest.raises(RuntimeError, match="simulated crash in round 1"):
         pipeline._imp_together(spec, agents)
@@ -326,24 +382,36 @@ def test_a_failing_imp_epoch_in_lockstep_raises_its_own_error(monkeypatch):
 def test_lockstep_groups_the_seeds_by_ticket_shape(tmp_path, monkeypatch):
     """Seeds whose tickets differ in size cannot be stacked: each shape trains as its own lockstep group."""
     from trikaya_lite.experiment import pipeline
+
     calls = []
-    monkeypatch.setattr(pipeline, "_train_together", lambda spec, config, out, seeds, branch, quiet, initialize=None:
-                        calls.append((branch, list(seeds), config.hidden)))
+    monkeypatch.setattr(
+        pipeline,
+        "_train_together",
+        lambda spec, config, out, seeds, branch, quiet, initialize=None: calls.append(
+            (branch, list(seeds), config.hidden)
+        ),
+    )
     monkeypatch.setattr(pipeline, "load_run_agent", lambda *args: None)
     for seed, hidden in ((0, [1, 1]), (1, [2, 1]), (2, [1, 1])):
         (tmp_path / f"seed_{seed}").mkdir()
         (tmp_path / f"seed_{seed}" / "pruning.json").write_text(
-            json.dumps({"actor_hidden": hidden, "critic_hidden": [100, 100]}))
+            json.dumps({"actor_hidden": hidden, "critic_hidden": [100, 100]})
+        )
     spec = PipelineSpec(preset="test", seeds=(0, 1, 2), overrides={"update_backend": "numpy"})
     pipeline.run_lockstep(spec, tmp_path, spec.seeds, quiet=True)
-    assert calls == [("full", [0, 1, 2], (100, 100)),
-                     ("ticket", [0, 2], (1, 1)), ("random_short", [0, 2], (1, 1)),
-                     ("ticket", [1], (2, 1)), ("random_short", [1], (2, 1))]
+    assert calls == [
+        ("full", [0, 1, 2], (100, 100)),
+        ("ticket", [0, 2], (1, 1)),
+        ("random_short", [0, 2], (1, 1)),
+        ("ticket", [1], (2, 1)),
+        ("random_short", [1], (2, 1)),
+    ]
 
 
 def test_lockstep_needs_ddpg_with_the_numpy_update_and_says_which_setting(tmp_path, capsys):
     from trikaya_lite.cli import main
     from trikaya_lite.experiment.sweep import load_sweep
+
     torch_update = {"update_backend": "torch"}
     with pytest.raises(ValueError, match="update_backend='numpy'.*got update_backend='torch'"):
         run_pipeline(PipelineSpec(preset="test", overrides=torch_update), tmp_path / "torch", quiet=True, lockstep=True)
@@ -351,8 +419,10 @@ def test_lockstep_needs_ddpg_with_the_numpy_update_and_says_which_setting(tmp_pa
         run_pipeline(PipelineSpec(preset="test", algo="sac"), tmp_path / "sac", quiet=True, lockstep=True)
     assert not (tmp_path / "torch").exists() and not (tmp_path / "sac").exists()  # refused before writing
     argv = ["pipeline", "--preset", "test", "--lockstep", "--quiet"]
-    for extra, fragment in ((["--update-backend", "torch"], "got update_backend='torch'"),
-                            (["--algo", "sac"], "algo='sac'")):
+    for extra, fragment in (
+        (["--update-backend", "torch"], "got update_backend='torch'"),
+        (["--algo", "sac"], "algo='sac'"),
+    ):
         assert main(argv + extra + ["--out", str(tmp_path / "cli")]) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and fragment in err, err
@@ -370,9 +440,11 @@ def test_lockstep_needs_ddpg_with_the_numpy_update_and_says_which_setting(tmp_pa
 def test_cli_pipeline_lockstep_keeps_the_default_update(tmp_path, monkeypatch, capsys):
     from trikaya_lite.cli import main
     from trikaya_lite.experiment import pipeline
+
     calls = []
-    monkeypatch.setattr(pipeline, "run_pipeline",
-                        lambda spec, out, quiet, lockstep: calls.append((spec, lockstep)) or {"verdict": "ok"})
+    monkeypatch.setattr(
+        pipeline, "run_pipeline", lambda spec, out, quiet, lockstep: calls.append((spec, lockstep)) or {"verdict": "ok"}
+    )
     assert main(["pipeline", "--preset", "test", "--seeds", "0", "1", "--lockstep", "--out", str(tmp_path)]) == 0
     assert main(["pipeline", "--preset", "test", "--out", str(tmp_path)]) == 0
     capsys.readouterr()

@@ -1,4 +1,5 @@
 """Planar Hit and Defend (Sections 5.4-5.5, Tables 5.7, 5.9) on pymunk and MuJoCo."""
+
 import warnings
 
 import numpy as np
@@ -9,8 +10,16 @@ import trikaya_lite as tl
 from trikaya_lite.experiment import evaluate, rollout
 from trikaya_lite.render_animation import animate_states, episode_animation
 from trikaya_lite.tasks.physics.mujoco_joints import mujoco  # chooses the headless GL backend first
-from trikaya_lite.tasks.planar_hockey import (CONTACT_FAR_END, CONTACT_MALLET, CONTACT_OWN_END, CONTACT_SIDE, HOCKEY,
-                                              PlanarDefend, PlanarHit, apply_table_friction)
+from trikaya_lite.tasks.planar_hockey import (
+    CONTACT_FAR_END,
+    CONTACT_MALLET,
+    CONTACT_OWN_END,
+    CONTACT_SIDE,
+    HOCKEY,
+    PlanarDefend,
+    PlanarHit,
+    apply_table_friction,
+)
 
 from episodes import free_flight, run, start_from
 
@@ -40,7 +49,7 @@ def test_passes_the_gymnasium_checker_without_warnings(task, backend, csm):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         check_env(env, skip_render_check=True)
-    dim = 14 if task == "planar_defend" else 12   # Defend observes (has_hit, has_bounce)
+    dim = 14 if task == "planar_defend" else 12  # Defend observes (has_hit, has_bounce)
     assert env.action_space.shape == (3,) and env.observation_space.shape == (dim,)
 
 
@@ -75,11 +84,12 @@ def test_constraints_are_table_5_7_from_the_kinematics():
         q = rng.uniform(-2, 2, 3)
         ee = numpy_fk(q)[3]
         _, g = task.constraints.values(q)
-        expected = [-ee[0] - 0.93, -ee[1] - 0.46, ee[1] - 0.46, *(q ** 2 - np.array(HOCKEY.joint_limits) ** 2)]
+        expected = [-ee[0] - 0.93, -ee[1] - 0.46, ee[1] - 0.46, *(q**2 - np.array(HOCKEY.joint_limits) ** 2)]
         np.testing.assert_allclose(g, expected, atol=1e-12)
         J = task.constraints.evaluate(q, np.zeros(3)).J_g
-        fd = np.array([(task.constraints.values(q + e)[1] - task.constraints.values(q - e)[1]) / 2e-6
-                       for e in 1e-6 * np.eye(3)]).T
+        fd = np.array(
+            [(task.constraints.values(q + e)[1] - task.constraints.values(q - e)[1]) / 2e-6 for e in 1e-6 * np.eye(3)]
+        ).T
         np.testing.assert_allclose(J, fd, atol=1e-6)
     # the reference's starts: Hit's mallet at (0.70, 0) in the robot frame
     np.testing.assert_allclose(task.arm.ee_position(PlanarHit.Q0), [0.70 - 1.51, 0.0], atol=1e-4)
@@ -206,7 +216,8 @@ def test_the_puck_bounces_with_the_reference_restitution(backend, case):
         "side": ((0.0, 0.3), (0.0, 1.0), 1, CONTACT_SIDE, HOCKEY.restitution_side_rim),
         "far_end": ((0.6, -0.38), (1.0, 0.0), 0, CONTACT_FAR_END, HOCKEY.restitution_end_rim),
         "own_end": ((-0.6, 0.38), (-1.0, 0.0), 0, CONTACT_OWN_END, HOCKEY.restitution_end_rim),
-        "mallet": ((-0.6, 0.0), (-1.0, 0.0), 0, CONTACT_MALLET, HOCKEY.restitution_mallet)}[case]
+        "mallet": ((-0.6, 0.0), (-1.0, 0.0), 0, CONTACT_MALLET, HOCKEY.restitution_mallet),
+    }[case]
     seen, state = free_flight("planar_hit", backend, puck, vel)
     after = state.extra["puck_vel"]
     assert seen == bit
@@ -231,7 +242,7 @@ def test_table_friction_is_a_coulomb_deceleration_of_speed_and_spin():
     v, w = apply_table_friction(np.array([0.6, 0.8]), 2.0, h)
     assert np.hypot(*v) == pytest.approx(1.0 - 0.000296 * 9.81 * h)
     np.testing.assert_allclose(v / np.hypot(*v), [0.6, 0.8])
-    assert w == pytest.approx(2.0 - 0.0021 * 9.81 / (0.5 * 0.03165 ** 2) * h)
+    assert w == pytest.approx(2.0 - 0.0021 * 9.81 / (0.5 * 0.03165**2) * h)
     v, w = apply_table_friction(np.array([1e-6, 0.0]), -0.01, h)
     assert np.hypot(*v) == 0.0 and w == 0.0  # never reverses
     for backend in BACKENDS:  # one second of free flight in each engine
@@ -333,7 +344,7 @@ def test_defend_rewards_before_the_hit_and_zero_after_a_bounce_off_our_end():
             assert r == pytest.approx(np.exp(-3 * (np.hypot(-0.6 - ee[0], o[1] - ee[1]) - 0.08)))
         else:
             assert r == 0.0
-    assert (x[1:bounce + 1] <= -0.8).any()
+    assert (x[1 : bounce + 1] <= -0.8).any()
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -344,7 +355,7 @@ def test_defend_reward_after_the_hit_and_goalkeeper_outcomes(backend):
     assert not terminated and len(rewards) == 150 and info["hit"] == 1.0 and info["goal_conceded"] == 0.0
     hit_step = round(info["time_to_hit"] / 0.02)
     checked = 0
-    for o, a, r in zip(obs[hit_step:], actions[hit_step - 1:], rewards[hit_step - 1:]):
+    for o, a, r in zip(obs[hit_step:], actions[hit_step - 1 :], rewards[hit_step - 1 :]):
         x, speed = o[0] - 1.51, np.hypot(o[3], o[4])
         if x > -0.8:
             expected = np.exp(-5 * abs(x + 0.6)) + 5 * np.exp(-5 * speed) + 1 - 1e-3 * 10 * np.linalg.norm(a)
@@ -394,8 +405,9 @@ def test_episode_animation_as_html_and_gif(tmp_path):
     path = tmp_path / "defend.gif"
     animation.save_gif(path)
     assert path.read_bytes()[:6] in (b"GIF87a", b"GIF89a")
-    engine = episode_animation(tl.make("planar_hit", backend="mujoco", render_mode="rgb_array"), zero,
-                               engine=True, every=3, max_steps=3)
+    engine = episode_animation(
+        tl.make("planar_hit", backend="mujoco", render_mode="rgb_array"), zero, engine=True, every=3, max_steps=3
+    )
     assert "<script" in engine.to_html()
     with pytest.raises(ValueError, match="states"):
         animate_states(env.unwrapped.task, [])
@@ -442,9 +454,9 @@ def test_defend_reward_is_a_function_of_the_observation(backend):
             events["bounce"] += observations[-1, 13] == 1
             events["steps"] += len(rewards)
             assert set(np.unique(observations[:, 12:])) <= {0.0, 1.0}
-            assert (np.diff(observations[:, 12:], axis=0) >= 0).all()   # events are remembered, never forgotten
+            assert (np.diff(observations[:, 12:], axis=0) >= 0).all()  # events are remembered, never forgotten
             assert (observations[0, 12:] == 0).all()
-    assert events["hit"] >= 4 and events["bounce"] >= 2   # both branches of the reward were exercised
+    assert events["hit"] >= 4 and events["bounce"] >= 2  # both branches of the reward were exercised
     lean = tl.make("planar_defend", backend=backend, observe_memory=False)
     assert lean.observation_space.shape == (12,) and lean.unwrapped.observation_low.shape == (12,)
 
@@ -456,10 +468,10 @@ def test_without_the_memory_one_observation_has_two_rewards():
     task = env.unwrapped.task
     start_from(env, puck=(-0.5, 0.0, 0.0), puck_vel=(0.5, 0.0, 0.0))
     env.reset(seed=0)
-    task.has_hit = True      # the mallet returned it
+    task.has_hit = True  # the mallet returned it
     returned, r_returned, _, _, _ = env.step(np.zeros(3))
     env.reset(seed=0)
-    task.has_bounce = True   # it bounced off our end
+    task.has_bounce = True  # it bounced off our end
     bounced, r_bounced, _, _, _ = env.step(np.zeros(3))
     np.testing.assert_allclose(returned[:12], bounced[:12])
     assert r_returned > 1.0 and r_bounced == pytest.approx(0.0, abs=1e-9)

@@ -1,4 +1,5 @@
 """The shipped pretrained agents (issue 8 §1): provenance, integrity, and that they still play as recorded."""
+
 import json
 import shutil
 
@@ -18,8 +19,8 @@ from trikaya_lite.tasks import TASKS
 # 29.86 against 30.96 (-3.5 %): a contact (the hit) is a discontinuity, a last-bit difference can
 # move it by a step, and one of three episodes then returns a few percent less. Hence a tolerance
 # per kind of task, about 1.4x the worst spread measured where there are contacts.
-J_TOLERANCE = {"circular_track": 1e-3}      # smooth dynamics
-CONTACT_J_TOLERANCE = 5e-2                  # planar_hit, planar_defend, iiwa_hit: puck contacts
+J_TOLERANCE = {"circular_track": 1e-3}  # smooth dynamics
+CONTACT_J_TOLERANCE = 5e-2  # planar_hit, planar_defend, iiwa_hit: puck contacts
 
 
 @pytest.fixture(autouse=True)
@@ -110,8 +111,9 @@ def test_unknown_names_and_missing_data_are_clear_errors(tmp_path, monkeypatch):
 
 @pytest.mark.slow
 def test_build_packages_a_sweep_and_records_what_it_measured(tmp_path):
-    sweep = load_sweep({"preset": "test", "tasks": ["circular_track"], "seeds": [0], "out": str(tmp_path / "s"),
-                        "cell_reports": False})
+    sweep = load_sweep(
+        {"preset": "test", "tasks": ["circular_track"], "seeds": [0], "out": str(tmp_path / "s"), "cell_reports": False}
+    )
     run_sweep(sweep, workers=1, quiet=True)
     manifest = build(tmp_path / "s", sparsity=tmp_path / "s", out=tmp_path / "data")
     entry = manifest["agents"]["circular_track"]["ticket"]
@@ -124,13 +126,14 @@ def test_build_packages_a_sweep_and_records_what_it_measured(tmp_path):
 
 @pytest.mark.slow
 def test_a_partial_rebuild_carries_the_other_sweeps_over_and_says_where_they_came_from(tmp_path, monkeypatch):
-    sweep = load_sweep({"preset": "test", "tasks": ["circular_track"], "seeds": [0], "out": str(tmp_path / "s"),
-                        "cell_reports": False})
+    sweep = load_sweep(
+        {"preset": "test", "tasks": ["circular_track"], "seeds": [0], "out": str(tmp_path / "s"), "cell_reports": False}
+    )
     run_sweep(sweep, workers=1, quiet=True)
     first = build(tmp_path / "s", sparsity=tmp_path / "s", out=tmp_path / "data")
     assert first["carried_over"] == {}
     shipped = (tmp_path / "data" / "sparsity_sweep.json").read_text()
-    second = build(tmp_path / "s", out=tmp_path / "data")   # the sparsity sweep not given this time
+    second = build(tmp_path / "s", out=tmp_path / "data")  # the sparsity sweep not given this time
     assert (tmp_path / "data" / "sparsity_sweep.json").read_text() == shipped
     assert "sparsity_sweep.json" in second["files"] and "csm_comparison.json" not in second["files"]
     kept = second["carried_over"]["sparsity_sweep.json"]
@@ -151,13 +154,21 @@ def test_a_partial_rebuild_carries_the_other_sweeps_over_and_says_where_they_cam
 @pytest.mark.slow
 def test_keep_agents_rewrites_only_the_sweep_file_and_its_hash(tmp_path, monkeypatch):
     """``--keep-agents``: the CSM comparison rebuilt from logs alone, the agents and their records untouched."""
-    sweep = load_sweep({"preset": "test", "tasks": ["circular_track"], "seeds": [0], "csm": [True, False],
-                        "out": str(tmp_path / "s"), "cell_reports": False})
+    sweep = load_sweep(
+        {
+            "preset": "test",
+            "tasks": ["circular_track"],
+            "seeds": [0],
+            "csm": [True, False],
+            "out": str(tmp_path / "s"),
+            "cell_reports": False,
+        }
+    )
     run_sweep(sweep, workers=1, quiet=True)
     first = build(tmp_path / "s", sparsity=tmp_path / "s", out=tmp_path / "data")
     assert "csm_comparison.json" not in first["files"]
     agent_file = (tmp_path / "data" / "circular_track" / "ticket.pt").read_bytes()
-    for checkpoints in (tmp_path / "s").rglob("checkpoints"):   # as on a machine that did not train them
+    for checkpoints in (tmp_path / "s").rglob("checkpoints"):  # as on a machine that did not train them
         shutil.rmtree(checkpoints)
     refreshed = refresh(tmp_path / "s", csm_off=tmp_path / "s", out=tmp_path / "data")
     assert refreshed["agents"] == first["agents"]
@@ -167,7 +178,7 @@ def test_keep_agents_rewrites_only_the_sweep_file_and_its_hash(tmp_path, monkeyp
     monkeypatch.setattr(pretrained, "DATA", tmp_path / "data")
     pretrained.manifest.cache_clear()
     try:
-        sides = pretrained.load_csm_comparison("circular_track")   # checks the renewed sha256
+        sides = pretrained.load_csm_comparison("circular_track")  # checks the renewed sha256
         assert set(sides) == {"on", "off"} and set(sides["off"]["logs"]["ticket"]) == {0}
     finally:
         pretrained.manifest.cache_clear()

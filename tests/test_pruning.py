@@ -1,4 +1,5 @@
 """Structured pruning, OSMP, IMP and ticket slicing (Sections 3.3-3.4, 4.3; Eqs. 3.58-3.60, 4.9, 4.11)."""
+
 import math
 
 import numpy as np
@@ -46,9 +47,14 @@ def test_per_round_fraction_reaches_the_target_after_R_rounds(zeta, rounds):
     assert (1 - q) ** rounds == pytest.approx(1 - zeta)
 
 
-@pytest.mark.parametrize("zeta, rounds, message", [(0.0, 3, r"zeta must lie in \(0, 1\)"),
-                                                   (1.0, 3, r"zeta must lie in \(0, 1\)"),
-                                                   (0.5, 0, "R must be an integer >= 1")])
+@pytest.mark.parametrize(
+    "zeta, rounds, message",
+    [
+        (0.0, 3, r"zeta must lie in \(0, 1\)"),
+        (1.0, 3, r"zeta must lie in \(0, 1\)"),
+        (0.5, 0, "R must be an integer >= 1"),
+    ],
+)
 def test_bad_schedules_raise(zeta, rounds, message):
     with pytest.raises(ValueError, match=message):
         pruning.per_round_fraction(zeta, rounds)
@@ -81,8 +87,13 @@ def test_osmp_reaches_the_table_5_1_shapes():
 
 
 @settings(max_examples=40, deadline=None)
-@given(kind=st.sampled_from(["actor", "critic1", "critic2"]), n1=st.integers(1, 12), n2=st.integers(1, 12),
-       seed=st.integers(0, 10_000), reproject=st.booleans())
+@given(
+    kind=st.sampled_from(["actor", "critic1", "critic2"]),
+    n1=st.integers(1, 12),
+    n2=st.integers(1, 12),
+    seed=st.integers(0, 10_000),
+    reproject=st.booleans(),
+)
 def test_a_masked_network_and_its_sliced_ticket_compute_the_same_function(kind, n1, n2, seed, reproject):
     """max |masked(x) - ticket(x)| <= 1e-6 for random masks and shapes (Eq. 4.11)."""
     net = random_net(kind, n1, n2, seed)

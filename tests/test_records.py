@@ -3,6 +3,7 @@ loaders that read regular files only, a full disk that names the file, messages 
 
 The sweep's cases (records committed, unique cells, YAML keys and alias bombs) are in tests/test_sweep.py.
 """
+
 import contextlib
 import hashlib
 import json
@@ -39,8 +40,10 @@ def _copy(run, to):
 @contextlib.contextmanager
 def no_hang(seconds=60):
     """Fail (instead of hanging the suite) if the block takes longer than ``seconds``."""
+
     def expire(signum, frame):
         raise TimeoutError(f"hung for {seconds} s")
+
     previous = signal.signal(signal.SIGALRM, expire)
     signal.alarm(seconds)
     try:
@@ -51,17 +54,24 @@ def no_hang(seconds=60):
 
 
 # ---------------------------------------------------------------------- case 3: a run knows what it is
-@pytest.mark.parametrize("change, fragment", [({"seed": 3}, "seed: 0 there, 3 now"),
-                                              ({"config": preset_config("test", epochs=2, actor_lr=0.05)},
-                                               "config.actor_lr: 0.001 there, 0.05 now")])
+@pytest.mark.parametrize(
+    "change, fragment",
+    [
+        ({"seed": 3}, "seed: 0 there, 3 now"),
+        ({"config": preset_config("test", epochs=2, actor_lr=0.05)}, "config.actor_lr: 0.001 there, 0.05 now"),
+    ],
+)
 def test_a_run_that_lost_its_run_json_refuses_another_command(finished_run, tmp_path, change, fragment):
     """Issue 36 §3: delete run.json, then `train --seed 3` (or --lr 0.05) took the seed-0 state as its own."""
     out = _copy(finished_run, tmp_path / "run")
     (out / "run.json").unlink()
     log = (out / "log.jsonl").read_text()
     options = {"config": preset_config("test", epochs=2), "seed": 0} | change
-    with pytest.raises(ValueError, match=rf"holds a different run: its resume state last_epoch_0002\.json "
-                                         rf"records .*{fragment}"):
+    with pytest.raises(
+        ValueError,
+        match=rf"holds a different run: its resume state last_epoch_0002\.json "
+        rf"records .*{fragment}",
+    ):
         train(options["config"], out, seed=options["seed"], quiet=True)
     assert not (out / "run.json").exists() and (out / "log.jsonl").read_text() == log
     # the command that made the run resumes it and writes its run.json back
@@ -94,6 +104,7 @@ def test_a_failed_write_of_run_json_leaves_no_file_simulated(tmp_path, monkeypat
 
     def full(fd):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
     monkeypatch.setattr(folders.os, "fsync", full)
     out = tmp_path / "run"
     with pytest.raises(ValueError, match=r"cannot write .*run\.json: No space left on device"):
@@ -160,6 +171,7 @@ def test_a_disk_full_at_a_checkpoint_names_it_and_the_same_command_finishes_afte
 def test_folders_of_one_kind_refuse_output_of_another(finished_run, tmp_path):
     """Issue 36 §6: train into a pipeline folder, pipeline into a run or a sweep folder, all succeeded and mixed."""
     from trikaya_lite.experiment.sweep import load_sweep, run_sweep
+
     run = _copy(finished_run, tmp_path / "run")
     pipe = tmp_path / "pipe"
     pipe.mkdir()
@@ -167,8 +179,11 @@ def test_folders_of_one_kind_refuse_output_of_another(finished_run, tmp_path):
     sweep_dir = tmp_path / "sweep"
     sweep_dir.mkdir()
     (sweep_dir / "sweep.json").write_text(json.dumps({"tasks": ["circular_track"], "seeds": [0], "out": "x"}))
-    with pytest.raises(ValueError, match=r"pipe' is a pipeline folder \(it holds pipeline\.json\), not a run folder"
-                                         r".*seed_N/<branch>"):
+    with pytest.raises(
+        ValueError,
+        match=r"pipe' is a pipeline folder \(it holds pipeline\.json\), not a run folder"
+        r".*seed_N/<branch>",
+    ):
         train("test", pipe, seed=0, quiet=True)
     with pytest.raises(ValueError, match=r"sweep' is a sweep folder \(it holds sweep\.json\), not a run folder"):
         train("test", sweep_dir, seed=0, quiet=True)
@@ -232,11 +247,14 @@ def data(tmp_path, monkeypatch):
     pretrained.manifest.cache_clear()
 
 
-@pytest.mark.parametrize("relative, kind, call", [
-    ("circular_track/ticket.pt", "zero", lambda: pretrained.load_agent("circular_track", "ticket")),
-    ("circular_track/logs.json", "fifo", lambda: pretrained.load_logs("circular_track")),
-    ("manifest.json", "zero", lambda: pretrained.load_agent("circular_track", "ticket")),
-])
+@pytest.mark.parametrize(
+    "relative, kind, call",
+    [
+        ("circular_track/ticket.pt", "zero", lambda: pretrained.load_agent("circular_track", "ticket")),
+        ("circular_track/logs.json", "fifo", lambda: pretrained.load_logs("circular_track")),
+        ("manifest.json", "zero", lambda: pretrained.load_agent("circular_track", "ticket")),
+    ],
+)
 def test_the_pretrained_loader_refuses_special_files(data, relative, kind, call):
     """Issue 36 §7 and §8: ticket.pt -> /dev/zero and a logs.json named pipe hung; manifest.json -> /dev/zero
     was a bare MemoryError."""
@@ -260,8 +278,11 @@ def test_an_edited_stem_does_not_load_another_agent(data):
     full_actor = pretrained.load_agent("circular_track", "full").actor.hidden
     assert pretrained.load_agent("circular_track", "ticket").actor.hidden != full_actor
     _edit_manifest(data, lambda m: m["agents"]["circular_track"]["ticket"].update(stem="circular_track/full"))
-    with pytest.raises(ValueError, match=r"the entry of circular_track/ticket names the stem 'circular_track/full', "
-                                         r"but its hashed files are"):
+    with pytest.raises(
+        ValueError,
+        match=r"the entry of circular_track/ticket names the stem 'circular_track/full', "
+        r"but its hashed files are",
+    ):
         pretrained.load_agent("circular_track", "ticket")
 
 
@@ -277,6 +298,7 @@ def test_an_agent_outside_data_is_refused(data, tmp_path):
         m["agents"]["circular_track"]["ticket"].update(stem="../elsewhere/agent", files=files)
         for name, suffix in zip(files, (".pt", ".json")):
             m["files"][name] = {"sha256": hashlib.sha256((elsewhere / f"agent{suffix}").read_bytes()).hexdigest()}
+
     _edit_manifest(data, outside)
     with pytest.raises(ValueError, match=r"'\.\./elsewhere/agent' lies outside .*data; refusing it"):
         pretrained.load_agent("circular_track", "ticket")
@@ -285,15 +307,21 @@ def test_an_agent_outside_data_is_refused(data, tmp_path):
 def test_a_manifest_entry_whose_files_is_a_string_is_named(data):
     """Issue 36 §9: 'c is not listed in the manifest'."""
     _edit_manifest(data, lambda m: m["agents"]["circular_track"]["ticket"].update(files="circular_track/ticket.pt"))
-    with pytest.raises(ValueError, match=r"the entry of circular_track/ticket must list its files as a list of "
-                                         r"names, got 'files': 'circular_track/ticket\.pt'"):
+    with pytest.raises(
+        ValueError,
+        match=r"the entry of circular_track/ticket must list its files as a list of "
+        r"names, got 'files': 'circular_track/ticket\.pt'",
+    ):
         pretrained.load_agent("circular_track", "ticket")
 
 
 # ---------------------------------------------------------------------- case 9: messages naming file, task, choices
 def test_an_unknown_task_for_the_logs_names_the_choices():
-    with pytest.raises(ValueError, match=r"unknown task 'cartpole' for pretrained logs\.json; choose one of "
-                                         r"\['circular_track', "):
+    with pytest.raises(
+        ValueError,
+        match=r"unknown task 'cartpole' for pretrained logs\.json; choose one of "
+        r"\['circular_track', ",
+    ):
         pretrained.load_logs("cartpole")
     with pytest.raises(ValueError, match=r"unknown task 'cartpole' for pretrained summary\.json; choose one of"):
         pretrained.load_summary("cartpole")
@@ -304,12 +332,16 @@ def test_a_checkpoint_of_another_size_names_the_file_and_the_task(finished_run):
     from trikaya_lite import make
     from trikaya_lite.agents import DDPG
     from trikaya_lite.experiment.checkpoints import load_agent
+
     other = DDPG.for_env(make("planar_hit"), preset_config("test", hidden=(5, 5)), seed=0)
     stem = finished_run / "checkpoints" / "best"
-    with pytest.raises(ValueError, match=rf"checkpoint {stem}\.pt holds an agent of task 'circular_track' "
-                                         rf"\(observation size 4, actor hidden \[100, 100\]\); the agent to load it "
-                                         rf"into has observation size \d+, actor hidden \[5, 5\].*architecture "
-                                         rf"mismatch"):
+    with pytest.raises(
+        ValueError,
+        match=rf"checkpoint {stem}\.pt holds an agent of task 'circular_track' "
+        rf"\(observation size 4, actor hidden \[100, 100\]\); the agent to load it "
+        rf"into has observation size \d+, actor hidden \[5, 5\].*architecture "
+        rf"mismatch",
+    ):
         load_agent(stem, other)
 
 

@@ -1,5 +1,6 @@
 """Rendering, one specification for the hockey tasks: ``render()`` gives the engine's view where it has
 one (MuJoCo) and the top-down matplotlib drawing otherwise (pymunk), and the picture follows the arm."""
+
 import numpy as np
 import pytest
 

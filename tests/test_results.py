@@ -1,4 +1,5 @@
 """docs/RESULTS.md generator: the verdict rule of the analysis layer and a page rendered from a real (tiny) sweep."""
+
 import json
 
 import numpy as np
@@ -50,8 +51,11 @@ def test_judge_pairs_by_seed():
 @pytest.mark.slow
 def test_page_is_rendered_from_the_sweep_logs(tmp_path):
     out = tmp_path / "main"
-    run_sweep(load_sweep({"preset": "test", "tasks": ["circular_track"], "seeds": [0, 1], "out": str(out)}),
-              workers=1, quiet=True)
+    run_sweep(
+        load_sweep({"preset": "test", "tasks": ["circular_track"], "seeds": [0, 1], "out": str(out)}),
+        workers=1,
+        quiet=True,
+    )
     data = analysis.cell_data(out / "circular_track_csm-on_z0.99", [0, 1])
     page = results.render(out, sparsity=out, machine="test machine")
     assert "### Circular Track" in page and "test machine" in page
@@ -59,13 +63,14 @@ def test_page_is_rendered_from_the_sweep_logs(tmp_path):
     # the measured final J of the ticket appears as computed from the logs
     median = sorted(data["ticket"]["final_J"])
     assert f"{(median[0] + median[1]) / 2:.1f} (mean" in page
-    assert "median J 21.0 vs 17.8" in page     # the thesis's Fig. 5.2 medians, quoted
+    assert "median J 21.0 vs 17.8" in page  # the thesis's Fig. 5.2 medians, quoted
     assert set(data["reference"]) >= {"zero", "random"}
     # the further claims of Chapter 5 (issue 18 §3), each from the analysis layer
     for title in ("## Learning dynamics", "## Resources", "## Behaviour", "## The thesis's budget", "## Which engine"):
         assert title in page
-    dynamics = next(line for line in page.splitlines()
-                    if line.startswith("| Circular Track | ") and "(Full − Ticket)" in line)
+    dynamics = next(
+        line for line in page.splitlines() if line.startswith("| Circular Track | ") and "(Full − Ticket)" in line
+    )
     plateau = " / ".join(f"{np.median(data[b]['plateau_epoch']):.0f}" for b in analysis.BRANCHES)
     assert dynamics.startswith(f"| Circular Track | {plateau} | ")
     # whole agents: actor + critic of the report (the live networks' count) and their two targets
@@ -73,8 +78,9 @@ def test_page_is_rendered_from_the_sweep_logs(tmp_path):
     full = 2 * summary["branches"]["full"]["parameters"]
     assert f"| {full:,} | 100.0 % |" in page and "Chapter 6's claim on whole agents" in page
     # Circular Track's final distance per branch: the last evaluation's outcome means
-    distance = " / ".join(f"{np.mean([o['distance'] for o in data[b]['final_outcomes']]):.2f}"
-                          for b in analysis.BRANCHES)
+    distance = " / ".join(
+        f"{np.mean([o['distance'] for o in data[b]['final_outcomes']]):.2f}" for b in analysis.BRANCHES
+    )
     assert f"final distance to the goal: {distance}" in page
     assert "No run is complete yet; the page gives no thesis-budget verdict." in page
     assert "mujoco.yaml --commit`. Until then the backends' agreement on learning is assumed" in page
@@ -82,8 +88,10 @@ def test_page_is_rendered_from_the_sweep_logs(tmp_path):
 
 def _rows(J, start=0.0, wall=2.0, cpu=50.0, rss=100.0):
     """Log rows of one run: the untrained evaluation (epoch 0, J = start), then one row per J."""
-    return [{"epoch": e, "J": j, "wall_time_s": wall, "cpu_percent": cpu, "peak_rss_mb": rss + e}
-            for e, j in enumerate([start, *J])]
+    return [
+        {"epoch": e, "J": j, "wall_time_s": wall, "cpu_percent": cpu, "peak_rss_mb": rss + e}
+        for e, j in enumerate([start, *J])
+    ]
 
 
 def test_plateau_epoch_is_the_first_epoch_90_percent_of_the_way_to_the_late_level():
@@ -116,7 +124,7 @@ def test_late_std_and_the_gap_between_two_trajectories():
 
 def test_run_resources_sum_the_log_and_weight_the_cpu_load_by_wall_time():
     rows = _rows([1, 2, 3], wall=2.0, cpu=50.0)
-    rows[0]["wall_time_s"], rows[0]["cpu_percent"] = 4.0, 100.0   # a long warm-up at full load
+    rows[0]["wall_time_s"], rows[0]["cpu_percent"] = 4.0, 100.0  # a long warm-up at full load
     r = analysis.run_resources(rows)
     assert r["total_time_s"] == 10.0 and r["cpu_time_s"] == 7.0 and r["cpu_percent"] == pytest.approx(70.0)
     assert r["peak_rss_mb"] == 103.0
@@ -126,19 +134,29 @@ def test_run_resources_sum_the_log_and_weight_the_cpu_load_by_wall_time():
 FULL = [50.0, 52.0, 54.0, 56.0, 58.0]
 KEPT = {"full": FULL, "ticket": [j + 2 for j in FULL], "random_short": [j - 2 for j in FULL]}
 # the critic-pruned ticket loses ~5 J per seed, its random short moves by noise only
-PRUNED = {"full": FULL, "ticket": [j - 3 + e for j, e in zip(FULL, [0, 0.5, -0.5, 0, 0])],
-          "random_short": [j - 2 + e for j, e in zip(FULL, [0.3, -0.3, 0.1, 0, 0])]}
+PRUNED = {
+    "full": FULL,
+    "ticket": [j - 3 + e for j, e in zip(FULL, [0, 0.5, -0.5, 0, 0])],
+    "random_short": [j - 2 + e for j, e in zip(FULL, [0.3, -0.3, 0.1, 0, 0])],
+}
 SECONDS = {"full": 4.0, "ticket": 2.0, "random_short": 1.8}
 
 
-def fake_sweep(root, finals, sizes, seconds, incomplete=(), prune_critic=False, tasks=("circular_track",),
-               csm=(True,)):
+def fake_sweep(root, finals, sizes, seconds, incomplete=(), prune_critic=False, tasks=("circular_track",), csm=(True,)):
     """A sweep folder laid out as run_sweep leaves it, whose seed k of branch b ends at J finals[b][k]; no training.
 
     Only circular_track cells get seeds; seeds in ``incomplete`` stop one epoch short of the budget.
     """
-    sweep = load_sweep({"preset": "test", "tasks": list(tasks), "seeds": [0, 1, 2, 3, 4], "out": str(root),
-                        "prune_critic": prune_critic, "csm": list(csm)})
+    sweep = load_sweep(
+        {
+            "preset": "test",
+            "tasks": list(tasks),
+            "seeds": [0, 1, 2, 3, 4],
+            "out": str(root),
+            "prune_critic": prune_critic,
+            "csm": list(csm),
+        }
+    )
     root.mkdir(parents=True)
     (root / "sweep.json").write_text(json.dumps(sweep.to_dict()))
     last = preset_config("test").epochs
@@ -148,10 +166,20 @@ def fake_sweep(root, finals, sizes, seconds, incomplete=(), prune_critic=False, 
         for seed in spec.seeds:
             seed_dir = root / name / f"seed_{seed}"
             for branch, per_seed in finals.items():
-                rows = [{"epoch": e, "J": per_seed[seed] - 10.0 * (e < last), "R": 0.0, "C_max": 0.0,
-                         "train_time_s": seconds[branch], "eval_time_s": 0.0, "wall_time_s": seconds[branch],
-                         "cpu_percent": 50.0, "peak_rss_mb": 300.0 + seed}
-                        for e in range(last + (seed not in incomplete))]
+                rows = [
+                    {
+                        "epoch": e,
+                        "J": per_seed[seed] - 10.0 * (e < last),
+                        "R": 0.0,
+                        "C_max": 0.0,
+                        "train_time_s": seconds[branch],
+                        "eval_time_s": 0.0,
+                        "wall_time_s": seconds[branch],
+                        "cpu_percent": 50.0,
+                        "peak_rss_mb": 300.0 + seed,
+                    }
+                    for e in range(last + (seed not in incomplete))
+                ]
                 (seed_dir / branch).mkdir(parents=True)
                 (seed_dir / branch / "log.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
             (seed_dir / "pruning.json").write_text(json.dumps({"actor_hidden": sizes[0], "critic_hidden": sizes[1]}))
@@ -162,8 +190,15 @@ def fake_sweep(root, finals, sizes, seconds, incomplete=(), prune_critic=False, 
 def sweeps(tmp_path):
     """Main sweep: seeds 0-3 complete, critic kept; critic-pruned sweep: seeds 0, 1, 2 and 4 complete."""
     main = fake_sweep(tmp_path / "main", KEPT, ([2, 1], [100, 100]), SECONDS, incomplete=(4,))
-    pruned = fake_sweep(tmp_path / "prune_critic", PRUNED, ([2, 1], [2, 1]), {**SECONDS, "ticket": 1.5},
-                        incomplete=(3,), prune_critic=True, tasks=("circular_track", "planar_hit"))
+    pruned = fake_sweep(
+        tmp_path / "prune_critic",
+        PRUNED,
+        ([2, 1], [2, 1]),
+        {**SECONDS, "ticket": 1.5},
+        incomplete=(3,),
+        prune_critic=True,
+        tasks=("circular_track", "planar_hit"),
+    )
     return main, pruned
 
 
@@ -171,10 +206,10 @@ def test_the_page_says_only_the_actor_is_pruned_with_the_sizes_of_pruning_json(s
     main, _ = sweeps
     page = results.render(main)
     # near the top (before the first table) and in the task section's first line
-    top = page[:page.index("## At a glance")]
+    top = page[: page.index("## At a glance")]
     assert "In the main sweep only the actor is pruned" in top
     assert "Circular Track actor [2, 1], critic [100, 100]" in top
-    section = page[page.index("### Circular Track"):].split("\n")[2]
+    section = page[page.index("### Circular Track") :].split("\n")[2]
     assert section.startswith("Only the actor is pruned: Ticket and Random Short have actor [2, 1], critic [100, 100]")
     assert results.CRITIC_TITLE not in page and "`--prune-critic` adds a section" in top
     # a critic of another size in pruning.json is reported as pruned, not assumed kept
@@ -187,8 +222,8 @@ def test_the_page_says_only_the_actor_is_pruned_with_the_sizes_of_pruning_json(s
 def test_critic_pruned_section_pairs_the_seeds_complete_in_both_sweeps(sweeps):
     main, pruned = sweeps
     page = results.render(main, prune_critic=pruned)
-    section = page[page.index(results.CRITIC_TITLE):]
-    both = [0, 1, 2]      # seed 3 is incomplete in the critic-pruned sweep, seed 4 in the main sweep
+    section = page[page.index(results.CRITIC_TITLE) :]
+    both = [0, 1, 2]  # seed 3 is incomplete in the critic-pruned sweep, seed 4 in the main sweep
     row = next(line for line in section.splitlines() if line.startswith("| Circular Track | [0, 1, 2] |"))
     ticket = analysis.judge([PRUNED["ticket"][s] for s in both], [KEPT["ticket"][s] for s in both], "parity")
     short = analysis.judge([PRUNED["random_short"][s] for s in both], [KEPT["random_short"][s] for s in both], "parity")
@@ -200,9 +235,11 @@ def test_critic_pruned_section_pairs_the_seeds_complete_in_both_sweeps(sweeps):
     # per-branch rows: sizes from pruning.json, Ticket − Short judged 'greater' over the same seeds
     pruned_row = next(line for line in section.splitlines() if "| pruned (this sweep) |" in line)
     gap = analysis.judge([PRUNED["ticket"][s] for s in both], [PRUNED["random_short"][s] for s in both], "greater")
-    assert gap[0] == "inconclusive"   # three seeds: the t interval (4.30 x se) holds 0
-    assert (f"| [2, 1] / [2, 1] | {results._ci([FULL[s] for s in both])} | "
-            f"{results._ci([PRUNED['ticket'][s] for s in both])} |") in pruned_row
+    assert gap[0] == "inconclusive"  # three seeds: the t interval (4.30 x se) holds 0
+    assert (
+        f"| [2, 1] / [2, 1] | {results._ci([FULL[s] for s in both])} | "
+        f"{results._ci([PRUNED['ticket'][s] for s in both])} |"
+    ) in pruned_row
     assert pruned_row.endswith(f"| {results._diff(*gap)} |")
     assert "| kept (main sweep) | [0, 1, 2] | [2, 1] / [100, 100] |" in section
     assert "seed(s) [4] complete here but not in the main sweep, left out" in section
@@ -211,8 +248,10 @@ def test_critic_pruned_section_pairs_the_seeds_complete_in_both_sweeps(sweeps):
     # the at-a-glance line carries the same verdicts
     glance = next(line for line in page.splitlines() if line.startswith("**Critic pruned too**"))
     assert page.index(glance) < page.index("## Table 5.1 branches")
-    assert ("Circular Track (seeds [0, 1, 2]): Ticket > Short inconclusive; critic pruned vs kept: Ticket "
-            "contradicted (lower), Short not contradicted") in glance
+    assert (
+        "Circular Track (seeds [0, 1, 2]): Ticket > Short inconclusive; critic pruned vs kept: Ticket "
+        "contradicted (lower), Short not contradicted"
+    ) in glance
     assert "order" not in glance  # the order of medians is described in the section, not given as a verdict
 
 
@@ -223,8 +262,9 @@ def test_critic_pruned_section_withholds_the_order_verdict_below_three_seeds(tmp
     assert "→ Full > Random Short > Ticket (LTH): too few seeds (2)" in page and ": different" not in page
     assert "Circular Track (seeds [0, 1]): too few seeds (2) for a verdict" in page
     # a retrained Full (final J off the main sweep's) is named
-    retrained = fake_sweep(tmp_path / "pc2", {**PRUNED, "full": [j + 1 for j in FULL]}, ([2, 1], [2, 1]), SECONDS,
-                           prune_critic=True)
+    retrained = fake_sweep(
+        tmp_path / "pc2", {**PRUNED, "full": [j + 1 for j in FULL]}, ([2, 1], [2, 1]), SECONDS, prune_critic=True
+    )
     assert "Circular Track: Full's final J differs" in results.render(main, prune_critic=retrained)
 
 
@@ -232,8 +272,9 @@ def test_critic_pruned_section_of_a_missing_or_empty_folder_says_no_seed_is_comp
     main, _ = sweeps
     page = results.render(main, prune_critic=tmp_path / "not_started")
     assert results.CRITIC_TITLE in page and "No seed is complete yet in" in page and "no sweep.json" in page
-    empty = fake_sweep(tmp_path / "empty", PRUNED, ([2, 1], [2, 1]), SECONDS, incomplete=(0, 1, 2, 3, 4),
-                       prune_critic=True)
+    empty = fake_sweep(
+        tmp_path / "empty", PRUNED, ([2, 1], [2, 1]), SECONDS, incomplete=(0, 1, 2, 3, 4), prune_critic=True
+    )
     page = results.render(main, prune_critic=empty)
     assert f"**Critic pruned too:** No seed is complete yet in `{empty}`." in page
     assert "| pruned (this sweep) |" not in page
@@ -255,27 +296,35 @@ def test_cli_takes_the_critic_pruned_folder(sweeps, tmp_path):
 def test_hypothesis_1_pairs_each_csm_off_cell_with_its_task_in_the_main_sweep(tmp_path):
     """Section 5.7 per task: the ticket gap with CSM (main sweep) against the gap without (the csm_off sweep)."""
     main = fake_sweep(tmp_path / "main", KEPT, ([2, 1], [100, 100]), SECONDS)
-    behind = {"full": FULL, "ticket": [j - 6 + e for j, e in zip(FULL, [0, 1, -1, 0.5, 0])],
-              "random_short": [j - 7 for j in FULL]}   # without CSM the ticket falls ~6 behind Full
+    behind = {
+        "full": FULL,
+        "ticket": [j - 6 + e for j, e in zip(FULL, [0, 1, -1, 0.5, 0])],
+        "random_short": [j - 7 for j in FULL],
+    }  # without CSM the ticket falls ~6 behind Full
     off = fake_sweep(tmp_path / "csm_off", behind, ([20, 20], [200, 200]), SECONDS, csm=(False,))
     page = results.render(main, csm_off=off)
-    section = page[page.index("## Section 5.7"):]
+    section = page[page.index("## Section 5.7") :]
     h = analysis.hypothesis_1(np.subtract(KEPT["full"], KEPT["ticket"]), np.subtract(behind["full"], behind["ticket"]))
     assert h["verdict"] == "supported"
     line = next(line for line in section.splitlines() if line.startswith("- Circular Track: Gap Full − Ticket"))
-    assert (f"D = {h['D']:+.1f}, Welch t 95 % CI [{h['ci'][0]:+.1f}, {h['ci'][1]:+.1f}], p = {h['p']:.3f} "
-            f"(permutation p = {h['p_permutation']:.3f}) → **supported**") in line
+    assert (
+        f"D = {h['D']:+.1f}, Welch t 95 % CI [{h['ci'][0]:+.1f}, {h['ci'][1]:+.1f}], p = {h['p']:.3f} "
+        f"(permutation p = {h['p_permutation']:.3f}) → **supported**"
+    ) in line
     assert "| Circular Track, CSM off, [200, 200], ζ 0.9 |" in section
     assert "| Circular Track, ATACOM on, [100, 100] → Table 5.1 ticket |" in section
-    assert "csm_off.yaml --commit" not in page   # not listed as missing once it has runs
+    assert "csm_off.yaml --commit" not in page  # not listed as missing once it has runs
 
 
 def test_engine_section_pairs_mujoco_and_pymunk_by_seed_over_the_seeds_both_completed(tmp_path):
     """MuJoCo cells beside pymunk's: medians over the seeds both sweeps completed, each branch's MuJoCo − pymunk
     difference judged as parity, and Ticket > Short judged on each engine over those seeds."""
     main = fake_sweep(tmp_path / "main", KEPT, ([2, 1], [100, 100]), SECONDS, incomplete=(4,))  # seeds 0-3
-    moved = {"full": [j + 1.0 for j in KEPT["full"]], "ticket": KEPT["ticket"],
-             "random_short": [j + 5.0 for j in KEPT["random_short"]]}
+    moved = {
+        "full": [j + 1.0 for j in KEPT["full"]],
+        "ticket": KEPT["ticket"],
+        "random_short": [j + 5.0 for j in KEPT["random_short"]],
+    }
     mujoco = fake_sweep(tmp_path / "mujoco", moved, ([2, 1], [100, 100]), SECONDS, incomplete=(3, 4))  # 0-2
     page = results.render(main, mujoco=mujoco)
     # medians over seeds 0-2 only: Full 51, 53, 55 on MuJoCo; 50, 52, 54 on pymunk
@@ -296,12 +345,15 @@ def test_arithmetic_section_names_identical_runs_and_counts_the_differences_roun
     """main_auto beside main: Full is the same run (identical, not judged as a difference); a branch that moves by
     the same amount on every seed is counted as a difference the rounding made; one that moves by noise is not."""
     main = fake_sweep(tmp_path / "main", KEPT, ([2, 1], [100, 100]), SECONDS)
-    moved = {"full": KEPT["full"], "ticket": [j + e for j, e in zip(KEPT["ticket"], [0.5, -0.5, 0.3, -0.3, 0.0])],
-             "random_short": [j + 3.0 for j in KEPT["random_short"]]}
+    moved = {
+        "full": KEPT["full"],
+        "ticket": [j + e for j, e in zip(KEPT["ticket"], [0.5, -0.5, 0.3, -0.3, 0.0])],
+        "random_short": [j + 3.0 for j in KEPT["random_short"]],
+    }
     auto = fake_sweep(tmp_path / "main_auto", moved, ([2, 1], [100, 100]), SECONDS)
     assert "## How robust the verdicts are to arithmetic" not in results.render(main)
     page = results.render(main, main_auto=auto)
-    section = page[page.index("## How robust the verdicts are to arithmetic"):]
+    section = page[page.index("## How robust the verdicts are to arithmetic") :]
     row = next(line for line in section.splitlines() if line.startswith("| Circular Track | identical"))
     full, ticket, short, on_auto, on_numpy = row.split(" | ")[1:6]
     assert full == "identical on all 5 seeds → **not contradicted**"
@@ -318,9 +370,9 @@ def test_thesis_budget_rows_stand_beside_the_classroom_rows_and_name_their_seeds
     budget = fake_sweep(tmp_path / "thesis_budget", KEPT, ([2, 1], [100, 100]), SECONDS, incomplete=(2, 3, 4))
     assert "No run is complete yet" in results.render(main, thesis_budget=tmp_path / "not_started")
     page = results.render(main, thesis_budget=budget)
-    section = page[page.index("## The thesis's budget"):page.index("## Which engine")]
+    section = page[page.index("## The thesis's budget") : page.index("## Which engine")]
     classroom = next(line for line in section.splitlines() if line.startswith("| Circular Track, classroom |"))
-    assert classroom.split(" | ")[1] == "reproduced"   # Ticket = Full + 2 > Short = Full − 2 on all five seeds
+    assert classroom.split(" | ")[1] == "reproduced"  # Ticket = Full + 2 > Short = Full − 2 on all five seeds
     thesis = next(line for line in section.splitlines() if line.startswith("| Circular Track, thesis budget (seeds"))
     assert thesis.startswith("| Circular Track, thesis budget (seeds [0, 1]) | too few seeds (2) |")
     assert "| Circular Track, classroom budget | 5 |" in section
@@ -331,19 +383,30 @@ def test_thesis_budget_rows_stand_beside_the_classroom_rows_and_name_their_seeds
 def test_the_protocol_section_corrects_the_claims_and_says_the_re_runs_are_pending(sweeps):
     """The section applies the protocol's rule (analysis.decide + decide_family) to the logs' last-k scores."""
     from trikaya_lite.experiment.protocol import load_protocol
+
     main, _ = sweeps
     protocol = load_protocol()
     page = results.render(main)
-    section = page[page.index("## Under the protocol"):page.index("### Across tasks")]
+    section = page[page.index("## Under the protocol") : page.index("### Across tasks")]
     assert "**The final re-runs under the protocol are pending.**" in section
     assert f"version {protocol.version}, fixed in commit `" in section
     seeds = [0, 1, 2, 3]
     data = analysis.cell_data(main / "circular_track_csm-on_z0.99", seeds)
-    claims = [c for c in protocol.family("chapter_5") if c.kind == "greater"]   # parity needs reference policies
-    decided = analysis.decide_family([analysis.decide(analysis._claim_values(data, c.a, c.metric),
-                                                      analysis._claim_values(data, c.b, c.metric), c,
-                                                      "circular_track", protocol) for c in claims], protocol)
+    claims = [c for c in protocol.family("chapter_5") if c.kind == "greater"]  # parity needs reference policies
+    decided = analysis.decide_family(
+        [
+            analysis.decide(
+                analysis._claim_values(data, c.a, c.metric),
+                analysis._claim_values(data, c.b, c.metric),
+                c,
+                "circular_track",
+                protocol,
+            )
+            for c in claims
+        ],
+        protocol,
+    )
     for claim, d in zip(claims, decided):
         row = next(line for line in section.splitlines() if line.startswith(f"| {claim.label} | Circular Track |"))
         assert f"| {d['p']:.3f} → {d['p_adjusted']:.3f} |" in row and f"**{d['verdict']}**" in row
-    assert "no CSM-off cell committed" in section      # Hypothesis 1 without a csm_off sweep
+    assert "no CSM-off cell committed" in section  # Hypothesis 1 without a csm_off sweep

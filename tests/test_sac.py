@@ -1,4 +1,5 @@
 """SAC (thesis Appendix A): the squashed Gaussian, Eq. A.4's target, the temperature, training, pruning, CLI."""
+
 import copy
 import csv
 import itertools
@@ -30,8 +31,10 @@ def stable(rows):
 
 
 def params(agent):
-    return torch.cat([p.detach().flatten() for name in NETWORKS for p in getattr(agent, name).parameters()]
-                     + [agent.log_alpha.detach().reshape(1)])
+    return torch.cat(
+        [p.detach().flatten() for name in NETWORKS for p in getattr(agent, name).parameters()]
+        + [agent.log_alpha.detach().reshape(1)]
+    )
 
 
 def tiny_agent(config=None, seed=0, obs_dim=3, action_dim=2, action_scale=1.0):
@@ -42,8 +45,13 @@ def tiny_agent(config=None, seed=0, obs_dim=3, action_dim=2, action_scale=1.0):
 def fill_replay(agent, n=64, seed=0):
     rng = np.random.default_rng(seed)
     for _ in range(n):
-        agent.store(rng.uniform(-1, 1, agent.obs_dim), rng.uniform(-1, 1, agent.action_dim), rng.normal(),
-                    rng.uniform(-1, 1, agent.obs_dim), bool(rng.random() < 0.1))
+        agent.store(
+            rng.uniform(-1, 1, agent.obs_dim),
+            rng.uniform(-1, 1, agent.action_dim),
+            rng.normal(),
+            rng.uniform(-1, 1, agent.obs_dim),
+            bool(rng.random() < 0.1),
+        )
 
 
 @pytest.fixture(scope="module")
@@ -54,15 +62,34 @@ def env():
 # ---------------------------------------------------------------------- config
 def test_config_shares_ddpg_defaults_and_rejects_bad_values():
     sac, ddpg = SACConfig(), DDPGConfig()
-    shared = ("hidden", "critic_hidden", "actor_lr", "critic_lr", "batch_size", "gamma", "tau", "replay_capacity",
-              "warmup", "epochs", "steps_per_epoch", "steps_per_fit", "episodes_per_test", "critic_action_layer")
+    shared = (
+        "hidden",
+        "critic_hidden",
+        "actor_lr",
+        "critic_lr",
+        "batch_size",
+        "gamma",
+        "tau",
+        "replay_capacity",
+        "warmup",
+        "epochs",
+        "steps_per_epoch",
+        "steps_per_fit",
+        "episodes_per_test",
+        "critic_action_layer",
+    )
     assert {k: getattr(sac, k) for k in shared} == {k: getattr(ddpg, k) for k in shared}
     assert SACConfig.from_dict(sac.to_dict()) == sac
-    for bad, fragment in [({"alpha": 0.0}, "alpha must be"), ({"alpha_lr": -1.0}, "alpha_lr must be"),
-                          ({"log_std_min": 2.0, "log_std_max": -1.0}, "log_std_min"),
-                          ({"target_entropy": float("nan")}, "target_entropy"), ({"learn_alpha": 1}, "learn_alpha"),
-                          ({"hidden": (0, 3)}, "hidden"), ({"tau": 0.0}, "tau"),
-                          ({"update_backend": "numpy"}, "torch update only")]:
+    for bad, fragment in [
+        ({"alpha": 0.0}, "alpha must be"),
+        ({"alpha_lr": -1.0}, "alpha_lr must be"),
+        ({"log_std_min": 2.0, "log_std_max": -1.0}, "log_std_min"),
+        ({"target_entropy": float("nan")}, "target_entropy"),
+        ({"learn_alpha": 1}, "learn_alpha"),
+        ({"hidden": (0, 3)}, "hidden"),
+        ({"tau": 0.0}, "tau"),
+        ({"update_backend": "numpy"}, "torch update only"),
+    ]:
         with pytest.raises(ValueError, match=fragment):
             SACConfig(**bad)
     with pytest.raises(ValueError, match="unknown SACConfig fields"):
@@ -73,8 +100,12 @@ def test_presets_carry_over_except_ddpg_only_entries():
     classroom = config_for("sac", "classroom")
     assert isinstance(classroom, SACConfig)
     ddpg = preset_config("classroom")
-    assert (classroom.epochs, classroom.steps_per_epoch, classroom.tau, classroom.warmup) == \
-           (ddpg.epochs, ddpg.steps_per_epoch, ddpg.tau, ddpg.warmup)
+    assert (classroom.epochs, classroom.steps_per_epoch, classroom.tau, classroom.warmup) == (
+        ddpg.epochs,
+        ddpg.steps_per_epoch,
+        ddpg.tau,
+        ddpg.warmup,
+    )
     assert config_for("sac", "test", hidden=(4, 4), noise=None).hidden == (4, 4)
     with pytest.raises(ValueError, match="DDPG options"):
         config_for("sac", "test", noise_sigma=0.3)
@@ -87,6 +118,7 @@ def test_presets_carry_over_except_ddpg_only_entries():
 # ---------------------------------------------------------------------- the squashed Gaussian
 def test_log_prob_agrees_with_a_numeric_change_of_variables():
     """log pi(a) against log of d/da P(A <= a), P(A <= a) = Phi((atanh(a / sc) - mu) / sigma), per dimension."""
+
     def cdf(a, mu, sigma, scale):
         return 0.5 * (1.0 + math.erf((math.atanh(a / scale) - mu) / sigma / math.sqrt(2.0)))
 
@@ -181,14 +213,19 @@ def test_clipped_double_q_target_by_hand_on_a_tiny_batch():
     picked = set()
     for i in range(n):
         with torch.no_grad():
-            mean, log_std = agent.actor.mean_log_std(next_obs_n[i:i + 1])
+            mean, log_std = agent.actor.mean_log_std(next_obs_n[i : i + 1])
         u = [float(mean[0, j]) + math.exp(float(log_std[0, j])) * float(eps[i, j]) for j in range(2)]
         a = torch.tensor([[math.tanh(uj) for uj in u]])
-        log_pi = sum(-0.5 * float(eps[i, j]) ** 2 - float(log_std[0, j]) - 0.5 * math.log(2 * math.pi)
-                     - math.log(1.0 - math.tanh(u[j]) ** 2) for j in range(2))
+        log_pi = sum(
+            -0.5 * float(eps[i, j]) ** 2
+            - float(log_std[0, j])
+            - 0.5 * math.log(2 * math.pi)
+            - math.log(1.0 - math.tanh(u[j]) ** 2)
+            for j in range(2)
+        )
         with torch.no_grad():
-            q1 = float(agent.critic_target(next_obs_n[i:i + 1], a))
-            q2 = float(agent.critic2_target(next_obs_n[i:i + 1], a))
+            q1 = float(agent.critic_target(next_obs_n[i : i + 1], a))
+            q2 = float(agent.critic2_target(next_obs_n[i : i + 1], a))
         picked.add(q1 < q2)
         expected = float(reward[i]) + (0.0 if terminated[i] else 0.9 * (min(q1, q2) - 0.37 * log_pi))
         assert float(y[i]) == pytest.approx(expected, rel=1e-4, abs=1e-4), i
@@ -320,8 +357,7 @@ def test_run_specs_without_algo_are_ddpg_and_algorithms_do_not_mix(sac_run):
 # ---------------------------------------------------------------------- pipeline, CLI, sweep
 @pytest.mark.slow
 def test_sac_pipeline_ticket_is_the_masked_rewind_agent_sliced(tmp_path):
-    spec = PipelineSpec(task="circular_track", preset="test", seeds=(0,), algo="sac", prune_critic=True,
-                        sparsity=0.9)
+    spec = PipelineSpec(task="circular_track", preset="test", seeds=(0,), algo="sac", prune_critic=True, sparsity=0.9)
     summary = run_pipeline(spec, tmp_path, quiet=True)
     assert json.loads((tmp_path / "pipeline.json").read_text())["algo"] == "sac"
     found = json.loads((tmp_path / "seed_0" / "pruning.json").read_text())
@@ -345,10 +381,14 @@ def test_sac_pipeline_ticket_is_the_masked_rewind_agent_sliced(tmp_path):
         full_actor = masked(rewind.actor, found["actor_survivors"])
         for got, want in zip(ticket.actor.mean_log_std(s), full_actor.mean_log_std(s)):
             torch.testing.assert_close(got, want, atol=1e-6, rtol=1e-5)
-        for name, sets in (("critic", found["critic_survivors"]), ("critic2", found["critic2_survivors"]),
-                           ("critic2_target", found["critic2_survivors"])):
-            torch.testing.assert_close(getattr(ticket, name)(s, a), masked(getattr(rewind, name), sets)(s, a),
-                                       atol=1e-5, rtol=1e-5)
+        for name, sets in (
+            ("critic", found["critic_survivors"]),
+            ("critic2", found["critic2_survivors"]),
+            ("critic2_target", found["critic2_survivors"]),
+        ):
+            torch.testing.assert_close(
+                getattr(ticket, name)(s, a), masked(getattr(rewind, name), sets)(s, a), atol=1e-5, rtol=1e-5
+            )
     for branch in ("full", "ticket", "random_short"):
         rows = read_log(tmp_path / "seed_0" / branch)
         assert [r["epoch"] for r in rows] == [0, 1, 2] and all(math.isfinite(r["E"]) for r in rows)
@@ -357,8 +397,26 @@ def test_sac_pipeline_ticket_is_the_masked_rewind_agent_sliced(tmp_path):
 
 def test_cli_algo_sac_trains_and_bad_combinations_are_one_line_errors(tmp_path, capsys):
     out = str(tmp_path / "run")
-    assert main(["train", "--algo", "sac", "--preset", "test", "--epochs", "1", "--hidden", "6", "6",
-                 "--quiet", "--out", out]) == 0
+    assert (
+        main(
+            [
+                "train",
+                "--algo",
+                "sac",
+                "--preset",
+                "test",
+                "--epochs",
+                "1",
+                "--hidden",
+                "6",
+                "6",
+                "--quiet",
+                "--out",
+                out,
+            ]
+        )
+        == 0
+    )
     assert "done: 1 epochs" in capsys.readouterr().out
     assert isinstance(load_run_agent(out, "last"), SAC) and "E" in read_log(out)[-1]
     for extra, fragment in ((["--update-backend", "numpy"], "torch update only"), (["--sigma", "0.3"], "DDPG options")):
@@ -371,8 +429,15 @@ def test_cli_algo_sac_trains_and_bad_combinations_are_one_line_errors(tmp_path, 
 
 
 def test_sweep_algorithm_key_names_sac_cells_and_keeps_ddpg_names(tmp_path):
-    sweep = load_sweep({"preset": "test", "tasks": ["circular_track"], "seeds": [0], "out": str(tmp_path),
-                        "algorithm": ["ddpg", "sac"]})
+    sweep = load_sweep(
+        {
+            "preset": "test",
+            "tasks": ["circular_track"],
+            "seeds": [0],
+            "out": str(tmp_path),
+            "algorithm": ["ddpg", "sac"],
+        }
+    )
     cells = sweep.cells()
     assert list(cells) == ["circular_track_csm-on_z0.99", "circular_track_csm-on_z0.99_sac"]
     assert [spec.algo for spec in cells.values()] == ["ddpg", "sac"]

@@ -4,6 +4,7 @@ SB3's ``check_env`` is stricter than gymnasium's: ``terminated`` and ``truncated
 numpy bool is refused) and the reward a Python float. Its checks cover the first steps; the rollout test
 also looks at every step of whole episodes, the last one included, where ``terminated`` comes from the task.
 """
+
 import warnings
 
 import numpy as np
@@ -13,8 +14,9 @@ from gymnasium.utils.env_checker import check_env as gymnasium_check_env
 import trikaya_lite as tl
 from trikaya_lite.tasks import TASKS
 
-env_checker = pytest.importorskip("stable_baselines3.common.env_checker",
-                                  reason="stable-baselines3 is not installed (pip install -r environment.txt)")
+env_checker = pytest.importorskip(
+    "stable_baselines3.common.env_checker", reason="stable-baselines3 is not installed (pip install -r environment.txt)"
+)
 
 CASES = [(task, backend, csm) for task in sorted(TASKS) for backend in ("pymunk", "mujoco") for csm in (True, False)]
 
@@ -39,8 +41,11 @@ def test_every_step_returns_python_types(task, backend, csm):
         assert obs.dtype == space.dtype and obs.shape == space.shape
         while True:
             obs, reward, terminated, truncated, _ = env.step(rng.uniform(-1, 1, env.action_space.shape))
-            assert type(reward) is float and type(terminated) is bool and type(truncated) is bool, \
-                (type(reward), type(terminated), type(truncated))
+            assert type(reward) is float and type(terminated) is bool and type(truncated) is bool, (
+                type(reward),
+                type(terminated),
+                type(truncated),
+            )
             assert obs.dtype == space.dtype and obs.shape == space.shape
             if terminated or truncated:
                 ends.append(terminated)

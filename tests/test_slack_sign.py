@@ -11,6 +11,7 @@ steps, 26-204 times on Planar Hit, 18-211 on Planar Defend and 67-261 on IIWA Hi
 never (smallest cosine between consecutive q-parts: 1.0 on the Circular Track, 0.55 Planar Hit, 0.56 Planar
 Defend, 0.41 IIWA Hit). Script: the loop of :func:`q_parts_and_slacks` over those policies and seeds 0-2.
 """
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -19,9 +20,9 @@ from hypothesis import strategies as st
 import trikaya_lite as tl
 from trikaya_lite.atacom import integrate_slack
 
-TASKS = ["circular_track", "planar_hit", "planar_defend", "iiwa_hit"]   # all have inequality constraints
-FLIP_COSINE = -0.5   # a turn by more than 120 degrees in one control step is a flip, not a rotation
-MAX_STEPS = 300      # per episode: the hockey tasks' whole episodes, the Circular Track's first 1.2 s
+TASKS = ["circular_track", "planar_hit", "planar_defend", "iiwa_hit"]  # all have inequality constraints
+FLIP_COSINE = -0.5  # a turn by more than 120 degrees in one control step is a flip, not a rotation
+MAX_STEPS = 300  # per episode: the hockey tasks' whole episodes, the Circular Track's first 1.2 s
 
 
 def q_parts_and_slacks(env, policy, seed: int, steps: int = MAX_STEPS):
@@ -30,7 +31,7 @@ def q_parts_and_slacks(env, policy, seed: int, steps: int = MAX_STEPS):
     parts, slacks = [], []
     for _ in range(steps):
         obs, _, terminated, truncated, _ = env.step(policy(obs))
-        parts.append(env.controller.last_basis[:env.controller.n].copy())
+        parts.append(env.controller.last_basis[: env.controller.n].copy())
         slacks.append(env.controller.mu.copy())
         if terminated or truncated:
             break
@@ -48,8 +49,7 @@ def smallest_cosine(parts: np.ndarray) -> float:
 
 @pytest.mark.parametrize("backend", ["pymunk", "mujoco"])
 @pytest.mark.parametrize("task", TASKS)
-@settings(max_examples=4, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=4, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(level=st.floats(-1.0, 1.0), random=st.booleans(), seed=st.integers(0, 10_000))
 def test_slack_stays_non_negative_and_alpha_never_flips(task, backend, level, random, seed):
     """Derandomised, so every run draws the same examples: a random draw found the counterexample pinned in
@@ -102,7 +102,7 @@ def test_integrate_slack_is_euler_then_reflection(mu, dmu):
     euler = mu + dmu * 0.02
     assert np.array_equal(integrate_slack(mu, np.full_like(mu, dmu), 0.02, "signed"), euler)
     canonical = integrate_slack(mu, np.full_like(mu, dmu), 0.02)
-    assert (canonical >= 0).all() and np.array_equal(canonical ** 2, euler ** 2)
+    assert (canonical >= 0).all() and np.array_equal(canonical**2, euler**2)
 
 
 def test_an_unknown_slack_rule_is_refused_naming_it():
@@ -110,8 +110,11 @@ def test_an_unknown_slack_rule_is_refused_naming_it():
         tl.make("circular_track", slack="positive")
 
 
-@pytest.mark.xfail(strict=True, reason="known defect (docs/learning_hockey.md, section 1): where a slack reaches "
-                   "zero the canonical slack's basis can still turn by ~170 degrees in one control step")
+@pytest.mark.xfail(
+    strict=True,
+    reason="known defect (docs/learning_hockey.md, section 1): where a slack reaches "
+    "zero the canonical slack's basis can still turn by ~170 degrees in one control step",
+)
 def test_a_slack_that_reaches_zero_can_still_flip_alpha():
     """The counterexample a random draw of the property test above found (IIWA Hit, pymunk, the default
     compiled ATACOM step, constant alpha 0.9513 from reset(seed=0)): the smallest slack falls to 3e-4 and one

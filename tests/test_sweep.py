@@ -1,4 +1,5 @@
 """Sweeps (issue 10 §1): a tiny grid on the process pool, resuming, the statistics, bad sweep files."""
+
 import json
 from pathlib import Path
 
@@ -17,9 +18,20 @@ CELL = "circular_track_csm-on_z0.99"
 def tiny_sweep(tmp_path_factory):
     root = tmp_path_factory.mktemp("sweep")
     path = root / "sweep.json"
-    path.write_text(json.dumps({"preset": "test", "tasks": ["circular_track"], "seeds": [0, 1],
-                                "sparsities": [0.99], "csm": [True], "backend": "pymunk",
-                                "out": str(root / "out"), "n_boot": 2000}))
+    path.write_text(
+        json.dumps(
+            {
+                "preset": "test",
+                "tasks": ["circular_track"],
+                "seeds": [0, 1],
+                "sparsities": [0.99],
+                "csm": [True],
+                "backend": "pymunk",
+                "out": str(root / "out"),
+                "n_boot": 2000,
+            }
+        )
+    )
     sweep = load_sweep(path)
     return path, sweep, run_sweep(sweep, workers=2, quiet=True)
 
@@ -65,6 +77,7 @@ def test_rerunning_the_sweep_skips_everything(tiny_sweep, capsys):
 def test_an_interrupted_run_is_resumed_in_process(tiny_sweep, tmp_path):
     """A run cut after its full branch: only the missing stages run (workers=1, in this process)."""
     import shutil
+
     _, sweep, _ = tiny_sweep
     out = tmp_path / "out"
     shutil.copytree(f"{sweep.out}/{CELL}/seed_0/full", out / CELL / "seed_0" / "full")
@@ -80,6 +93,7 @@ def test_an_interrupted_run_is_resumed_in_process(tiny_sweep, tmp_path):
 def test_report_only_runs_nothing_and_reports_the_complete_seeds(tiny_sweep, tmp_path):
     """A stopped sweep: --report-only writes the cell report over the seeds that are complete, and runs none."""
     import shutil
+
     _, sweep, _ = tiny_sweep
     out = tmp_path / "out"
     shutil.copytree(f"{sweep.out}/{CELL}/seed_0", out / CELL / "seed_0")
@@ -95,6 +109,7 @@ def test_a_fresh_machine_reports_from_the_seed_whose_checkpoints_are_here(tiny_s
     """Committed runs carry logs only: the report describes the first seed with checkpoints; with none, the
     sweep says which cell it could not report and why, and still writes its summary."""
     import shutil
+
     _, sweep, _ = tiny_sweep
     out = tmp_path / "out"
     shutil.copytree(f"{sweep.out}/{CELL}", out / CELL)
@@ -118,6 +133,7 @@ def test_a_fresh_machine_reports_from_the_seed_whose_checkpoints_are_here(tiny_s
 
 def _git(repo, *args) -> str:
     import subprocess
+
     return subprocess.run(["git", *args], cwd=repo, check=True, capture_output=True, text=True).stdout
 
 
@@ -125,6 +141,7 @@ def _git(repo, *args) -> str:
 def test_commit_records_each_finished_run_compactly_and_a_fresh_clone_resumes_from_it(tiny_sweep, tmp_path):
     """--commit: a finished run's logs and pruning.json are committed as it completes; checkpoints stay out."""
     import shutil
+
     _, sweep, _ = tiny_sweep
     repo = tmp_path / "repo"
     repo.mkdir()
@@ -143,7 +160,7 @@ def test_commit_records_each_finished_run_compactly_and_a_fresh_clone_resumes_fr
     assert summary["runs"] == {"skipped": 1, "ran": 1, "failed": 0}
     subjects = _git(repo, "log", "--format=%s").splitlines()
     assert subjects[:3] == ["sweep results: summary", f"sweep results: {CELL} report", f"sweep results: {CELL} seed 1"]
-    tracked = _git(repo, "ls-tree", "-r", "--name-only", "HEAD").split()   # committed, not just staged
+    tracked = _git(repo, "ls-tree", "-r", "--name-only", "HEAD").split()  # committed, not just staged
     seed_1 = [f for f in tracked if f.startswith(f"results/{CELL}/seed_1/")]
     assert f"results/{CELL}/seed_1/pruning.json" in seed_1
     # the first run's commit alone holds what complete_cells needs (the sweep's and the cell's specs)
@@ -178,6 +195,7 @@ def _killing_git(folder: Path, trigger: str) -> dict:
     import os
     import shutil
     import sys
+
     real = shutil.which("git")
     folder.mkdir()
     fake = folder / "git"
@@ -193,14 +211,14 @@ os.execv({real!r}, [{real!r}, *sys.argv[1:]])
 
 
 @pytest.mark.parametrize("trigger", [f"{CELL} seed 1", f"{CELL} report"])
-def test_a_sweep_killed_before_a_commit_has_that_record_committed_by_the_next_commit_run(tiny_sweep, tmp_path,
-                                                                                          trigger):
+def test_a_sweep_killed_before_a_commit_has_that_record_committed_by_the_next_commit_run(tiny_sweep, tmp_path, trigger):
     """Issue 36 §2: a run complete on disk but killed (SIGKILL, a real second process) just before its commit,
     or before its cell report's commit, was never committed by a later --commit run."""
     import shutil
     import signal
     import subprocess
     import sys
+
     path, sweep, _ = tiny_sweep
     repo = _repo(tmp_path / "repo")
     out = repo / "results"
@@ -210,8 +228,9 @@ def test_a_sweep_killed_before_a_commit_has_that_record_committed_by_the_next_co
     sweep_file = tmp_path / "s.json"
     sweep_file.write_text(json.dumps({**sweep.to_dict(), "seeds": [1], "out": str(out)}))
     command = [sys.executable, "-m", "trikaya_lite", "sweep", str(sweep_file), "--commit", "--workers", "1", "--quiet"]
-    killed = subprocess.run(command, env=_killing_git(tmp_path / "bin", trigger), capture_output=True, text=True,
-                            timeout=600)
+    killed = subprocess.run(
+        command, env=_killing_git(tmp_path / "bin", trigger), capture_output=True, text=True, timeout=600
+    )
     assert killed.returncode == -signal.SIGKILL, killed.stderr
     spec = load_sweep(sweep_file).cells()[CELL]
     assert run_is_complete(spec, out / CELL, 1)
@@ -221,18 +240,33 @@ def test_a_sweep_killed_before_a_commit_has_that_record_committed_by_the_next_co
     again = subprocess.run(command, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0, again.stderr
     tracked = _git(repo, "ls-tree", "-r", "--name-only", "HEAD").split()
-    assert {record, f"results/{CELL}/seed_1/pruning.json", f"results/{CELL}/summary.json",
-            "results/sweep_summary.json"} <= set(tracked)
-    assert _git(repo, "status", "--porcelain", "--", "results/sweep.json", f"results/{CELL}/seed_1/pruning.json",
-                record, f"results/{CELL}/summary.json") == ""
+    assert {
+        record,
+        f"results/{CELL}/seed_1/pruning.json",
+        f"results/{CELL}/summary.json",
+        "results/sweep_summary.json",
+    } <= set(tracked)
+    assert (
+        _git(
+            repo,
+            "status",
+            "--porcelain",
+            "--",
+            "results/sweep.json",
+            f"results/{CELL}/seed_1/pruning.json",
+            record,
+            f"results/{CELL}/summary.json",
+        )
+        == ""
+    )
     subjects = _git(repo, "log", "--format=%s").splitlines()
-    assert len(subjects) == len(set(subjects))   # no record committed twice
+    assert len(subjects) == len(set(subjects))  # no record committed twice
 
 
-def test_a_stale_index_lock_fails_the_sweep_loudly_quiet_or_not_and_the_next_run_commits(tiny_sweep, tmp_path,
-                                                                                         capsys):
+def test_a_stale_index_lock_fails_the_sweep_loudly_quiet_or_not_and_the_next_run_commits(tiny_sweep, tmp_path, capsys):
     """Issue 36 §2: with a stale .git/index.lock every commit failed; --quiet said nothing and exited 0."""
     import shutil
+
     path, sweep, _ = tiny_sweep
     repo = _repo(tmp_path / "repo")
     out = repo / "results"
@@ -269,12 +303,14 @@ def test_a_failing_run_is_reported_and_the_others_still_count(tiny_sweep, tmp_pa
     import shutil
 
     from trikaya_lite.experiment import sweep as sweep_module
+
     _, sweep, _ = tiny_sweep
     out = tmp_path / "out"
     shutil.copytree(f"{sweep.out}/{CELL}/seed_0", out / CELL / "seed_0")  # seed 0 complete, seed 2 not
 
     def crash(spec, out, seed, quiet=False):
         raise RuntimeError(f"worker died on seed {seed}")
+
     monkeypatch.setattr(sweep_module, "run_seed", crash)
     path = tmp_path / "s.json"
     path.write_text(json.dumps({**sweep.to_dict(), "seeds": [0, 2], "out": str(out)}))
@@ -293,10 +329,10 @@ def test_a_failing_run_is_reported_and_the_others_still_count(tiny_sweep, tmp_pa
 def test_median_iqr_and_iqm_by_hand():
     x = [8, 1, 7, 2, 6, 3, 5, 4]
     assert stats.median(x) == 4.5
-    assert stats.iqr(x) == pytest.approx(6.25 - 2.75)    # numpy linear percentiles of 1..8
-    assert stats.iqm(x) == 4.5                            # mean of 3, 4, 5, 6
-    assert stats.iqm([0, 0, 1, 2, 100]) == 1.0           # cut one from each end: mean(0, 1, 2)
-    assert stats.iqm([3, 5]) == 4.0                       # nothing cut below four values
+    assert stats.iqr(x) == pytest.approx(6.25 - 2.75)  # numpy linear percentiles of 1..8
+    assert stats.iqm(x) == 4.5  # mean of 3, 4, 5, 6
+    assert stats.iqm([0, 0, 1, 2, 100]) == 1.0  # cut one from each end: mean(0, 1, 2)
+    assert stats.iqm([3, 5]) == 4.0  # nothing cut below four values
     assert stats.iqm([1, 2, 3, 4, 5, 6, 7, 8, 9, 1000]) == pytest.approx(np.mean([3, 4, 5, 6, 7, 8]))
 
 
@@ -304,7 +340,7 @@ def test_bootstrap_ci_contains_the_mean_of_a_normal_sample_and_is_reproducible()
     sample = np.random.default_rng(42).normal(loc=3.0, scale=1.0, size=50)
     lo, hi = stats.bootstrap_ci(sample, seed=7)
     assert lo < sample.mean() < hi and lo < 3.0 < hi
-    assert 0.3 < hi - lo < 0.8                            # about 2 * 1.96 / sqrt(50) = 0.55
+    assert 0.3 < hi - lo < 0.8  # about 2 * 1.96 / sqrt(50) = 0.55
     assert stats.bootstrap_ci(sample, seed=7) == (lo, hi)
     assert stats.bootstrap_ci([2.5], seed=0) == (2.5, 2.5)
     lo_m, hi_m = stats.bootstrap_ci(sample, statistic=np.median, seed=7)
@@ -331,7 +367,7 @@ def test_bootstrap_coverage_falls_short_of_its_nominal_level_with_few_values():
 def test_probability_that_ticket_beats_short_on_constructed_data():
     assert stats.prob_greater([3, 4], [1, 2]) == 1.0
     assert stats.prob_greater([1, 2], [3, 4]) == 0.0
-    assert stats.prob_greater([1, 3], [2, 2]) == 0.5      # pairs: 1<2, 1<2, 3>2, 3>2
+    assert stats.prob_greater([1, 3], [2, 2]) == 0.5  # pairs: 1<2, 1<2, 3>2, 3>2
     assert stats.prob_greater([2, 5], [2, 3, 4]) == pytest.approx((0.5 + 3) / 6)
     assert stats.paired_prob_greater([5, 1, 3], [4, 2, 3]) == pytest.approx((1 + 0 + 0.5) / 3)
     assert stats.bootstrap_prob_greater([10, 11, 12], [0, 1, 2], seed=1) == 1.0
@@ -340,41 +376,54 @@ def test_probability_that_ticket_beats_short_on_constructed_data():
     assert 0.1 < p < 0.5
 
 
-@pytest.mark.parametrize("call, fragment", [
-    (lambda: stats.iqm([]), "values is empty"),
-    (lambda: stats.median([1, float("nan")]), "non-finite"),
-    (lambda: stats.prob_greater([1], []), "b is empty"),
-    (lambda: stats.paired_prob_greater([1, 2], [1]), "equal lengths"),
-    (lambda: stats.bootstrap_ci([1, 2], n_boot=0), "n_boot"),
-    (lambda: stats.bootstrap_ci([1, 2], confidence=1.5), "confidence"),
-    (lambda: stats.iqr([[1, 2], [3, 4]]), "one-dimensional"),
-])
+@pytest.mark.parametrize(
+    "call, fragment",
+    [
+        (lambda: stats.iqm([]), "values is empty"),
+        (lambda: stats.median([1, float("nan")]), "non-finite"),
+        (lambda: stats.prob_greater([1], []), "b is empty"),
+        (lambda: stats.paired_prob_greater([1, 2], [1]), "equal lengths"),
+        (lambda: stats.bootstrap_ci([1, 2], n_boot=0), "n_boot"),
+        (lambda: stats.bootstrap_ci([1, 2], confidence=1.5), "confidence"),
+        (lambda: stats.iqr([[1, 2], [3, 4]]), "one-dimensional"),
+    ],
+)
 def test_statistics_reject_bad_input(call, fragment):
     with pytest.raises(ValueError, match=fragment):
         call()
 
 
 # ---------------------------------------------------------------------- sweep files
-GOOD = {"preset": "test", "tasks": ["circular_track"], "seeds": [0, 1], "sparsities": [0.99], "csm": [True],
-        "backend": "pymunk", "out": "runs/sweep"}
+GOOD = {
+    "preset": "test",
+    "tasks": ["circular_track"],
+    "seeds": [0, 1],
+    "sparsities": [0.99],
+    "csm": [True],
+    "backend": "pymunk",
+    "out": "runs/sweep",
+}
 
 
-@pytest.mark.parametrize("change, fragment", [
-    ({"colour": "red"}, "unknown sweep key 'colour'"),
-    ({"out": None}, "sweep key 'out' must be a str"),
-    ({"seeds": [0, -1]}, "'seeds'.*-1"),
-    ({"seeds": []}, "'seeds' must be a non-empty list"),
-    ({"seeds": [1, 1]}, "'seeds' has repeated entries"),
-    ({"tasks": ["flying"]}, "unknown task 'flying'"),
-    ({"sparsities": [1.5]}, "'sparsities'.*1.5"),
-    ({"csm": ["maybe"]}, "'csm'.*'maybe'"),
-    ({"backend": "bullet"}, "'backend'.*'bullet'"),
-    ({"preset": "huge"}, "unknown preset 'huge'"),
-    ({"csm": [False], "tasks": ["planar_defend"]}, "csm=False.*Table 5.4"),
-    ({"prune_critic": "yes"}, "'prune_critic'"),
-    ({"overrides": {"hidden": [0, 5]}}, r"'overrides' may not set 'hidden' \(got \[0, 5\]\): the pipeline sets it"),
-    ({"out": ""}, "sweep key 'out' must name a folder"),
-])
+@pytest.mark.parametrize(
+    "change, fragment",
+    [
+        ({"colour": "red"}, "unknown sweep key 'colour'"),
+        ({"out": None}, "sweep key 'out' must be a str"),
+        ({"seeds": [0, -1]}, "'seeds'.*-1"),
+        ({"seeds": []}, "'seeds' must be a non-empty list"),
+        ({"seeds": [1, 1]}, "'seeds' has repeated entries"),
+        ({"tasks": ["flying"]}, "unknown task 'flying'"),
+        ({"sparsities": [1.5]}, "'sparsities'.*1.5"),
+        ({"csm": ["maybe"]}, "'csm'.*'maybe'"),
+        ({"backend": "bullet"}, "'backend'.*'bullet'"),
+        ({"preset": "huge"}, "unknown preset 'huge'"),
+        ({"csm": [False], "tasks": ["planar_defend"]}, "csm=False.*Table 5.4"),
+        ({"prune_critic": "yes"}, "'prune_critic'"),
+        ({"overrides": {"hidden": [0, 5]}}, r"'overrides' may not set 'hidden' \(got \[0, 5\]\): the pipeline sets it"),
+        ({"out": ""}, "sweep key 'out' must name a folder"),
+    ],
+)
 def test_bad_sweep_values_name_the_key(change, fragment):
     with pytest.raises(ValueError, match=fragment):
         load_sweep({**GOOD, **change})
@@ -404,20 +453,32 @@ def test_yaml_sweep_file(tmp_path):
         load_sweep(path)
 
 
-@pytest.mark.parametrize("sparsities, first, second", [([0.9, 0.9000001], "0.9", "0.9000001"),
-                                                       ([0.3, 0.30000000000000004], "0.3", "0.30000000000000004"),
-                                                       ([None, 0.99], "None", "0.99")])
+@pytest.mark.parametrize(
+    "sparsities, first, second",
+    [
+        ([0.9, 0.9000001], "0.9", "0.9000001"),
+        ([0.3, 0.30000000000000004], "0.3", "0.30000000000000004"),
+        ([None, 0.99], "None", "0.99"),
+    ],
+)
 def test_cells_that_would_share_a_folder_are_refused_naming_both(sparsities, first, second):
     """Issue 36 §4: both made the folder ..._z0.9, so one requested cell silently disappeared."""
-    with pytest.raises(ValueError, match=rf"sparsity={first}, .* and .*sparsity={second}, .* would share the "
-                                         rf"folder 'circular_track_csm-on_z"):
+    with pytest.raises(
+        ValueError,
+        match=rf"sparsity={first}, .* and .*sparsity={second}, .* would share the "
+        rf"folder 'circular_track_csm-on_z",
+    ):
         load_sweep({**GOOD, "sparsities": sparsities})
 
 
-@pytest.mark.parametrize("name, text", [("s.yaml", "tasks: [circular_track]\nseeds: [0]\nout: o\nseeds: [1]\n"),
-                                        ("f.yaml", "{tasks: [circular_track], seeds: [0], out: o, seeds: [1]}"),
-                                        ("s.json", '{"tasks": ["circular_track"], "seeds": [0], "out": "o", '
-                                                   '"seeds": [1]}')])
+@pytest.mark.parametrize(
+    "name, text",
+    [
+        ("s.yaml", "tasks: [circular_track]\nseeds: [0]\nout: o\nseeds: [1]\n"),
+        ("f.yaml", "{tasks: [circular_track], seeds: [0], out: o, seeds: [1]}"),
+        ("s.json", '{"tasks": ["circular_track"], "seeds": [0], "out": "o", "seeds": [1]}'),
+    ],
+)
 def test_a_key_given_twice_is_refused(tmp_path, name, text):
     """Issue 36 §4: YAML (and JSON) kept the last `seeds:` without a word."""
     pytest.importorskip("yaml")
@@ -438,6 +499,7 @@ def _bomb(levels: int = 9) -> str:
 def test_a_yaml_alias_bomb_is_refused_by_size_at_once(tmp_path, text):
     """Issue 36 §4 and §8: a billion-laughs file under `tasks` was a MemoryError after 27 s."""
     import time
+
     pytest.importorskip("yaml")
     (tmp_path / "bomb.yaml").write_text(text)
     t0 = time.perf_counter()
@@ -449,6 +511,7 @@ def test_a_yaml_alias_bomb_is_refused_by_size_at_once(tmp_path, text):
 def test_a_sweep_file_that_is_a_folder_or_a_pipe_is_named(tmp_path):
     """Issue 36 §9: a folder "does not exist"; a named pipe would hang the read."""
     import os
+
     (tmp_path / "d.yaml").mkdir()
     with pytest.raises(ValueError, match=r"d\.yaml' is a folder; name the \.yaml or \.json file of the sweep"):
         load_sweep(tmp_path / "d.yaml")
@@ -473,7 +536,7 @@ def test_ray_without_ray_installed_is_a_clear_error(tmp_path, capsys):
         path.write_text(json.dumps({**GOOD, "out": str(tmp_path / "out")}))
         assert main(["sweep", str(path), "--ray", "auto"]) == 2
         assert "Ray, which is not installed" in capsys.readouterr().err
-        assert not (tmp_path / "out").exists()                 # nothing started
+        assert not (tmp_path / "out").exists()  # nothing started
     else:
         pytest.skip("Ray is installed; test_ray_sweep covers it")
 
@@ -521,6 +584,7 @@ def test_pool_workers_end_when_the_sweep_process_is_killed(tmp_path):
     import subprocess
     import sys
     import time
+
     script = tmp_path / "parent.py"
     pid_file = tmp_path / "worker.pid"
     script.write_text(f"""

@@ -1,4 +1,5 @@
 """The vectorised env: K copies stepping on arrays compute what K plain envs compute, bit for bit, on every task."""
+
 import numpy as np
 import pytest
 
@@ -101,8 +102,14 @@ def _ddpg_policy(env, hidden):
     return DDPG.for_env(env, DDPGConfig(hidden=hidden), seed=3).frozen_policy()
 
 
-@pytest.mark.parametrize("make_policy", [lambda env: _ddpg_policy(env, [9, 9]), lambda env: _ddpg_policy(env, [100, 100]),
-                                         lambda env: SAC.for_env(env, SACConfig(hidden=[16, 16]), seed=1).frozen_policy()])
+@pytest.mark.parametrize(
+    "make_policy",
+    [
+        lambda env: _ddpg_policy(env, [9, 9]),
+        lambda env: _ddpg_policy(env, [100, 100]),
+        lambda env: SAC.for_env(env, SACConfig(hidden=[16, 16]), seed=1).frozen_policy(),
+    ],
+)
 def test_batched_frozen_policy_rows_equal_single_calls(make_policy):
     policy = make_policy(make("circular_track"))
     obs = np.random.default_rng(0).normal(size=(12, 4))
@@ -118,6 +125,7 @@ def test_rollout_vector_equals_rollout():
     def recording(obs):
         visited_plain.append(obs)
         return policy(obs)
+
     plain = rollout(env, recording, 5, seed=40)
     visited = []
     vector = rollout_vector(venv, policy, seed=40, visited=visited)
@@ -251,20 +259,26 @@ def test_hockey_vector_env_equals_plain_envs(task, actions):
 @pytest.mark.parametrize("task", HOCKEY_TASKS)
 def test_hockey_vector_env_takes_makes_options(task, option):
     """The keyword arguments of ``make``: without ATACOM, the printed (signed) slack, the reward's memory."""
-    options = {"csm off": {"csm": False}, "signed slack": {"slack": "signed"},
-               "memory not as default": {"observe_memory": not TASKS[task].OBSERVE_MEMORY}}[option]
+    options = {
+        "csm off": {"csm": False},
+        "signed slack": {"slack": "signed"},
+        "memory not as default": {"observe_memory": not TASKS[task].OBSERVE_MEMORY},
+    }[option]
     _step_side_by_side(task, 30, _random(1), K=2, duration=0.4, **options)
 
 
-@pytest.mark.parametrize("task, scripted", [("planar_hit", "striker"), ("planar_defend", "goalkeeper"),
-                                            ("iiwa_hit", "striker")])
+@pytest.mark.parametrize(
+    "task, scripted", [("planar_hit", "striker"), ("planar_defend", "goalkeeper"), ("iiwa_hit", "striker")]
+)
 def test_scripted_play_hits_and_terminates_alike(task, scripted):
     """The scripted strikes and saves: hits, the frozen r_hit and v_x,hit, goals and terminations, row by row."""
+
     def play(envs, obs):
         return np.stack([env.task.reference_policies(env)[scripted](o) for env, o in zip(envs, obs)])
+
     ended, terminations, hits = _step_side_by_side(task, 150, play, K=2, observe_memory=True)
     assert hits >= 2 and ended >= 2
-    if task != "planar_defend":   # a strike that ends with the puck out of the table or stopped
+    if task != "planar_defend":  # a strike that ends with the puck out of the table or stopped
         assert terminations >= 1
 
 
@@ -307,6 +321,7 @@ def test_training_evaluates_every_task_side_by_side(task):
     """``Trainer.evaluate`` takes the side-by-side path (``rollout_vector``) on every task, plain and lockstep."""
     from trikaya_lite.experiment import preset_config
     from trikaya_lite.experiment.train import RunSpec, vector_eval_env
+
     spec = RunSpec(config=preset_config("test"), task=task)
     venv = vector_eval_env(spec, copies=2)
     assert isinstance(venv, VectorManifoldEnv) and venv.num_envs == 2 * spec.config.episodes_per_test

@@ -5,6 +5,7 @@ off-policy RL (:mod:`.agents`) and lottery tickets (:mod:`.pruning`), plus the t
 (:mod:`.tasks`), metrics and experiments, and the course layer. The fast paths (:mod:`.fast`) attach
 to the reference code from outside; :func:`make` is :func:`trikaya_lite.fast.make` (ATACOM's step compiled).
 """
+
 from .atacom import Atacom
 from .constraints import ConstraintSet
 from .fast import make

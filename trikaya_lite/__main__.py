@@ -1,4 +1,5 @@
 """``python -m trikaya_lite train ...``: see :mod:`trikaya_lite.cli`."""
+
 import sys
 
 from .cli import main

@@ -3,6 +3,7 @@
 Each turns a bad value into an ``argparse.ArgumentTypeError`` that names it, so the command line
 says what was wrong instead of a traceback.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -12,6 +13,7 @@ __all__ = ["number_between"]
 
 def number_between(what: str, low: float, high: float):
     """A converter to float for values in the open interval (low, high); ``what`` names the quantity."""
+
     def convert(text: str) -> float:
         try:
             value = float(text)
@@ -20,5 +22,6 @@ def number_between(what: str, low: float, high: float):
         if value is None or not low < value < high:
             raise argparse.ArgumentTypeError(f"{what} must be a number in ({low:g}, {high:g}), got {text!r}")
         return value
+
     convert.__name__ = what.replace(" ", "_")  # argparse names the type in its own messages
     return convert

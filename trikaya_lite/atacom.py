@@ -9,19 +9,30 @@ then truncates q_ddot so joint speeds stay within v_max (line 9) and integrates 
 (line 10), keeping it canonical (mu >= 0, see :func:`integrate_slack`). ``csm=False`` is the unconstrained variant of Section 5.7: the action is the ambient
 acceleration itself, scaled by a_max, with no projection and no truncation.
 """
+
 from __future__ import annotations
 
 import numpy as np
 
 from .constraints import ConstraintSet, check_vector
 
-__all__ = ["Atacom", "BASES", "FLAT", "RANK_EPS", "SLACK_RULES", "integrate_slack", "oriented_procrustes", "rcef",
-           "state_slack", "truncate_acceleration"]
+__all__ = [
+    "Atacom",
+    "BASES",
+    "FLAT",
+    "RANK_EPS",
+    "SLACK_RULES",
+    "integrate_slack",
+    "oriented_procrustes",
+    "rcef",
+    "state_slack",
+    "truncate_acceleration",
+]
 
 SLACK_RULES = ("canonical", "signed", "state")
 BASES = ("svd", "rcef", "oriented")
 RANK_EPS = float(np.finfo(np.float64).eps)  # the rank tolerance's unit (numpy's matrix_rank rule)
-FLAT = 1e-9                                 # below it the Procrustes alignment with T_0 is undefined
+FLAT = 1e-9  # below it the Procrustes alignment with T_0 is undefined
 
 try:  # the LAPACK gufuncs behind np.linalg.svd and np.linalg.det (numpy >= 2.0)
     from numpy.linalg._umath_linalg import det as _det_gufunc, svd_f as _svd_full, svd_s as _svd_thin
@@ -80,8 +91,9 @@ def rcef(N: np.ndarray, tol: float = 0.05) -> np.ndarray:
     return R.T
 
 
-def truncate_acceleration(ddq: np.ndarray, dq: np.ndarray, a_max: np.ndarray, v_max: np.ndarray,
-                          K_q: np.ndarray) -> np.ndarray:
+def truncate_acceleration(
+    ddq: np.ndarray, dq: np.ndarray, a_max: np.ndarray, v_max: np.ndarray, K_q: np.ndarray
+) -> np.ndarray:
     """Clip q_ddot to [a_l, a_u] so that |q_dot| stays below v_max (Algorithm 2.1, line 9).
 
     a_u = max(min(a_max, -K_q (q_dot - v_max)), -a_max),
@@ -146,15 +158,15 @@ def oriented_procrustes(null: np.ndarray, reference: np.ndarray, J_c: np.ndarray
     """
     w, k = null.shape
     square = np.empty((w, w))
-    square[:J_c.shape[0]] = J_c
-    square[J_c.shape[0]:] = null.T
+    square[: J_c.shape[0]] = J_c
+    square[J_c.shape[0] :] = null.T
     if det(square) < 0:
         null = null.copy()
         null[:, -1] *= -1.0
     if k == 1:
         return null
     W, s, Vh = svd(null.T @ reference, full_matrices=False)
-    if s[-2] <= FLAT:   # two directions of T_0 orthogonal to the tangent space: no unique closest basis
+    if s[-2] <= FLAT:  # two directions of T_0 orthogonal to the tangent space: no unique closest basis
         return null
     W = W.copy()
     W[:, -1] *= np.sign(det(W @ Vh)) or 1.0
@@ -186,9 +198,22 @@ class Atacom:
     step as one compiled call (the default of ``trikaya_lite.make``); they agree to rounding.
     """
 
-    def __init__(self, constraints: ConstraintSet, dt: float, acc_max, vel_max, K_c, K_q,
-                 K_f=1.0, K_g=1.0, basis: str = "svd", csm: bool = True, rcef_tol: float = 0.05,
-                 reference_basis=None, slack: str = "canonical"):
+    def __init__(
+        self,
+        constraints: ConstraintSet,
+        dt: float,
+        acc_max,
+        vel_max,
+        K_c,
+        K_q,
+        K_f=1.0,
+        K_g=1.0,
+        basis: str = "svd",
+        csm: bool = True,
+        rcef_tol: float = 0.05,
+        reference_basis=None,
+        slack: str = "canonical",
+    ):
         if basis not in BASES:
             raise ValueError(f"basis must be one of {BASES}, got {basis!r}")
         if slack not in SLACK_RULES:
@@ -217,9 +242,10 @@ class Atacom:
             reference_basis = np.eye(*shape)  # T_0: the first joint axes
         self.reference_basis = np.asarray(reference_basis, dtype=np.float64)
         if self.reference_basis.shape != shape or not np.isfinite(self.reference_basis).all():
-            raise ValueError(f"reference_basis must be a finite array of shape {shape}, "
-                             f"got shape {self.reference_basis.shape}")
-        self.last_basis: np.ndarray | None = None     # N_c of the last step, (n+G, n-F)
+            raise ValueError(
+                f"reference_basis must be a finite array of shape {shape}, got shape {self.reference_basis.shape}"
+            )
+        self.last_basis: np.ndarray | None = None  # N_c of the last step, (n+G, n-F)
         self.last_ddq_untruncated: np.ndarray | None = None
         self.last_dmu: np.ndarray | None = None
         self._batched_viability: dict = {}  # K -> the viability function mapped over K states
@@ -230,7 +256,7 @@ class Atacom:
         q = check_vector("q", q, self.n)
         dq = check_vector("dq", dq, self.n)
         self.viability(q, dq, np.zeros(self.G))
-        self.mu = state_slack(self.viability.c[self.F:])
+        self.mu = state_slack(self.viability.c[self.F :])
         return self.mu.copy()
 
     # ------------------------------------------------------------------ the projection
@@ -245,15 +271,16 @@ class Atacom:
         J_pinv, N = self._pinv_and_null_space(v.J_c)
         drift = -J_pinv @ (self.K_c * v.c + v.psi)
         out = drift + N @ (self.alpha_scale * alpha)
-        return out[:self.n], out[self.n:], N
+        return out[: self.n], out[self.n :], N
 
     def acceleration(self, q, dq, alpha) -> np.ndarray:
         """One control step: alpha -> q_ddot, integrating mu (Algorithm 2.1, lines 6-10).
 
         With ``csm=False`` the action is the ambient acceleration, a_max * clip(alpha, -1, 1).
         """
-        return self.step(check_vector("q", q, self.n), check_vector("dq", dq, self.n),
-                         check_vector("alpha", alpha, self.action_dim))
+        return self.step(
+            check_vector("q", q, self.n), check_vector("dq", dq, self.n), check_vector("alpha", alpha, self.action_dim)
+        )
 
     def step(self, q: np.ndarray, dq: np.ndarray, alpha: np.ndarray) -> np.ndarray:
         """:meth:`acceleration` without the input checks, for callers that validated already."""
@@ -262,7 +289,7 @@ class Atacom:
             return self.a_max * alpha
         if self.slack == "state":
             self.viability(q, dq, np.zeros(self.G))
-            self.mu = state_slack(self.viability.c[self.F:])
+            self.mu = state_slack(self.viability.c[self.F :])
         ddq, dmu, N = self.project(q, dq, alpha)
         self.last_basis, self.last_ddq_untruncated, self.last_dmu = N, ddq, dmu
         self.mu = integrate_slack(self.mu, dmu, self.dt, self.slack)  # on the untruncated mu_dot, as the reference
@@ -273,7 +300,7 @@ class Atacom:
         """mu_0 of Algorithm 2.1, line 2, for K states q, q_dot [K, n]: [K, G], row k as :meth:`reset`."""
         v = self._viability_for(q.shape[0])
         v(q, dq, np.zeros((q.shape[0], self.G)))
-        return state_slack(v.c[:, self.F:])
+        return state_slack(v.c[:, self.F :])
 
     def step_batch(self, q: np.ndarray, dq: np.ndarray, alpha: np.ndarray, mu: np.ndarray):
         """Algorithm 2.1, lines 6-10, for K states at once: (q_ddot [K, n], mu_next [K, G]).
@@ -293,9 +320,11 @@ class Atacom:
         J_pinv, N = self._pinv_and_null_space_batch(v.J_c)
         drift = -J_pinv @ (self.K_c * v.c + v.psi)[:, :, None]
         out = (drift + N @ (self.alpha_scale * alpha)[:, :, None])[:, :, 0]
-        ddq, dmu = out[:, :self.n], out[:, self.n:]
-        return (truncate_acceleration(ddq, dq, self.a_max, self.v_max, self.K_q),
-                integrate_slack(mu, dmu, self.dt, self.slack))
+        ddq, dmu = out[:, : self.n], out[:, self.n :]
+        return (
+            truncate_acceleration(ddq, dq, self.a_max, self.v_max, self.K_q),
+            integrate_slack(mu, dmu, self.dt, self.slack),
+        )
 
     def _viability_for(self, K: int):
         batched = self._batched_viability.get(K)
@@ -346,7 +375,7 @@ class Atacom:
         if not self.csm:
             return np.clip(ddq_desired / self.a_max, -1.0, 1.0)
         drift, _, N = self.project(q, dq, np.zeros(self.action_dim))
-        alpha = np.linalg.lstsq(N[:self.n] * self.alpha_scale, ddq_desired - drift, rcond=None)[0]
+        alpha = np.linalg.lstsq(N[: self.n] * self.alpha_scale, ddq_desired - drift, rcond=None)[0]
         return np.clip(alpha, -1.0, 1.0)
 
     # ------------------------------------------------------------------ linear algebra
@@ -393,8 +422,8 @@ class Atacom:
             N = null @ (W @ Vh) if s.size and s[-1] > FLAT else null[:, :k]
         if d == k:
             square = self._square
-            square[:J_c.shape[0]] = J_c
-            square[J_c.shape[0]:] = N.T
+            square[: J_c.shape[0]] = J_c
+            square[J_c.shape[0] :] = N.T
             if det(square) < 0:
                 N = N.copy()
                 N[:, -1] *= -1.0

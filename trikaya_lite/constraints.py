@@ -10,6 +10,7 @@ Eq. 3.31). The derivatives are compiled once into :class:`casadi.Function` objec
 through CasADi's copy-free buffer interface, so one call per control step costs well under a
 microsecond plus the Python around it.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -33,7 +34,7 @@ def check_vector(name: str, value, size: int) -> np.ndarray:
     return array
 
 
-_NO_SPEEDS = np.zeros(0)   # violation() asks for c alone
+_NO_SPEEDS = np.zeros(0)  # violation() asks for c alone
 
 
 def _as_column(name: str, expressions) -> ca.SX:
@@ -123,8 +124,8 @@ class RowwiseFunction:
 class ConstraintValues:
     """Everything a control step needs from the constraints at one state (q, q_dot)."""
 
-    f: np.ndarray    # (F,)   equality values, f(q) = 0 on the manifold
-    g: np.ndarray    # (G,)   inequality values, g(q) <= 0 when feasible
+    f: np.ndarray  # (F,)   equality values, f(q) = 0 on the manifold
+    g: np.ndarray  # (G,)   inequality values, g(q) <= 0 when feasible
     J_f: np.ndarray  # (F, n) df/dq
     J_g: np.ndarray  # (G, n) dg/dq
     b_f: np.ndarray  # (F,)   q_dot^T H_f q_dot (Eq. 3.31)
@@ -145,8 +146,9 @@ class ConstraintSet:
     f_names, g_names : names of the rows, used in ``info`` dictionaries and plots.
     """
 
-    def __init__(self, q: ca.SX, f=None, g=None, f_names: Sequence[str] | None = None,
-                 g_names: Sequence[str] | None = None):
+    def __init__(
+        self, q: ca.SX, f=None, g=None, f_names: Sequence[str] | None = None, g_names: Sequence[str] | None = None
+    ):
         if not isinstance(q, ca.SX) or not q.is_valid_input() or q.size2() != 1:
             raise ValueError(f"q must be a column of pure CasADi SX symbols (ca.SX.sym('q', n)), got {q!r}")
         self.q = q
@@ -162,17 +164,27 @@ class ConstraintSet:
         self.f_names = list(f_names) if f_names is not None else [f"f{i + 1}" for i in range(self.F)]
         self.g_names = list(g_names) if g_names is not None else [f"g{i + 1}" for i in range(self.G)]
         if len(self.f_names) != self.F or len(self.g_names) != self.G:
-            raise ValueError(f"got {len(self.f_names)} f_names for F={self.F} and "
-                             f"{len(self.g_names)} g_names for G={self.G}")
+            raise ValueError(
+                f"got {len(self.f_names)} f_names for F={self.F} and {len(self.g_names)} g_names for G={self.G}"
+            )
 
         self.dq = ca.SX.sym("dq", self.n)
         self.J_f_expr = ca.jacobian(self.f_expr, q)
         self.J_g_expr = ca.jacobian(self.g_expr, q)
         self.b_f_expr = self._curvature(self.J_f_expr)
         self.b_g_expr = self._curvature(self.J_g_expr)
-        self._all = CompiledFunction("constraint_values", ca.vertcat(q, self.dq), ca.vertcat(
-            self.f_expr, self.g_expr, _row_major(self.J_f_expr), _row_major(self.J_g_expr),
-            self.b_f_expr, self.b_g_expr))
+        self._all = CompiledFunction(
+            "constraint_values",
+            ca.vertcat(q, self.dq),
+            ca.vertcat(
+                self.f_expr,
+                self.g_expr,
+                _row_major(self.J_f_expr),
+                _row_major(self.J_g_expr),
+                self.b_f_expr,
+                self.b_g_expr,
+            ),
+        )
         self._values = CompiledFunction("constraint_f_g", q, ca.vertcat(self.f_expr, self.g_expr))
         self._values_rows = RowwiseFunction("constraint_f_g", self.q, ca.vertcat(self.f_expr, self.g_expr))
 
@@ -196,15 +208,20 @@ class ConstraintSet:
         self._all.input[n:] = check_vector("dq", dq, n)
         out = self._all().copy()
         i = np.cumsum([F, G, F * n, G * n, F])
-        return ConstraintValues(f=out[:i[0]], g=out[i[0]:i[1]],
-                                J_f=out[i[1]:i[2]].reshape(F, n), J_g=out[i[2]:i[3]].reshape(G, n),
-                                b_f=out[i[3]:i[4]], b_g=out[i[4]:])
+        return ConstraintValues(
+            f=out[: i[0]],
+            g=out[i[0] : i[1]],
+            J_f=out[i[1] : i[2]].reshape(F, n),
+            J_g=out[i[2] : i[3]].reshape(G, n),
+            b_f=out[i[3] : i[4]],
+            b_g=out[i[4] :],
+        )
 
     def values(self, q) -> tuple[np.ndarray, np.ndarray]:
         """(f(q), g(q)) only, e.g. for logging violations (copies)."""
         self._values.input[:] = check_vector("q", q, self.n)
         out = self._values().copy()
-        return out[:self.F], out[self.F:]
+        return out[: self.F], out[self.F :]
 
     def violation(self, q) -> float:
         """max(|f(q)|, g(q)) over all rows: the per-step constraint violation c_i of Section 5.1.3."""
@@ -214,7 +231,7 @@ class ConstraintSet:
     def values_batch(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(f, g) of K configurations q [K, n] at once: [K, F], [K, G] (copies; trusted input, the hot path)."""
         out = self._values_rows(q)
-        return out[:, :self.F], out[:, self.F:]
+        return out[:, : self.F], out[:, self.F :]
 
     def viability_function(self, K_f, K_g, batch: int | None = None) -> "ViabilityFunction":
         """Compile c, J_c and psi of the viability constraints (Eqs. 3.28, 3.30, 3.31) for ATACOM.
@@ -256,19 +273,19 @@ class ViabilityFunction:
         mu = ca.SX.sym("mu", cs.G)
         Kf, Kg = ca.diag(ca.DM(self.K_f)), ca.diag(ca.DM(self.K_g))
         dq = cs.dq
-        c = ca.vertcat(cs.f_expr + Kf @ cs.J_f_expr @ dq,
-                       cs.g_expr + Kg @ cs.J_g_expr @ dq + 0.5 * mu ** 2)
-        J_c = ca.blockcat([[Kf @ cs.J_f_expr, ca.SX(cs.F, cs.G)],
-                           [Kg @ cs.J_g_expr, ca.diag(mu) if cs.G else ca.SX(0, 0)]])
-        psi = ca.vertcat(cs.J_f_expr @ dq + Kf @ cs.b_f_expr,
-                         cs.J_g_expr @ dq + Kg @ cs.b_g_expr)
-        self._fn = CompiledFunction("viability", ca.vertcat(cs.q, dq, mu), ca.vertcat(c, _row_major(J_c), psi),
-                                    batch=batch)
+        c = ca.vertcat(cs.f_expr + Kf @ cs.J_f_expr @ dq, cs.g_expr + Kg @ cs.J_g_expr @ dq + 0.5 * mu**2)
+        J_c = ca.blockcat(
+            [[Kf @ cs.J_f_expr, ca.SX(cs.F, cs.G)], [Kg @ cs.J_g_expr, ca.diag(mu) if cs.G else ca.SX(0, 0)]]
+        )
+        psi = ca.vertcat(cs.J_f_expr @ dq + Kf @ cs.b_f_expr, cs.J_g_expr @ dq + Kg @ cs.b_g_expr)
+        self._fn = CompiledFunction(
+            "viability", ca.vertcat(cs.q, dq, mu), ca.vertcat(c, _row_major(J_c), psi), batch=batch
+        )
         m, width = cs.F + cs.G, cs.n + cs.G
         out = self._fn.output
         self.c = out[..., :m]
-        self.J_c = out[..., m:m + m * width].reshape(*out.shape[:-1], m, width)
-        self.psi = out[..., m + m * width:]
+        self.J_c = out[..., m : m + m * width].reshape(*out.shape[:-1], m, width)
+        self.psi = out[..., m + m * width :]
         self._input = self._fn.input
 
     def __call__(self, q: np.ndarray, dq: np.ndarray, mu: np.ndarray) -> None:
@@ -278,6 +295,6 @@ class ViabilityFunction:
         """
         n = self.n
         self._input[..., :n] = q
-        self._input[..., n:2 * n] = dq
-        self._input[..., 2 * n:] = mu
+        self._input[..., n : 2 * n] = dq
+        self._input[..., 2 * n :] = mu
         self._fn()

@@ -14,6 +14,7 @@ costs; :func:`standalone_script` writes a policy program that needs numpy alone 
 
     python -m trikaya_lite export runs/circ_ticket --out ticket.npz [--which best|last|0|1|2]
 """
+
 from __future__ import annotations
 
 import json
@@ -21,8 +22,18 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["FORMAT", "deployment_costs", "export_actor", "export_run", "forward", "load_arrays", "load_policy",
-           "one_step_policy", "run_standalone", "standalone_script"]
+__all__ = [
+    "FORMAT",
+    "deployment_costs",
+    "export_actor",
+    "export_run",
+    "forward",
+    "load_arrays",
+    "load_policy",
+    "one_step_policy",
+    "run_standalone",
+    "standalone_script",
+]
 
 FORMAT = "trikaya-actor-npz-1"
 ARRAYS = ("W1", "b1", "W2", "b2", "W3", "b3", "centre", "half_range", "action_scale")
@@ -46,8 +57,10 @@ def export_actor(agent, path: str | Path, **metadata) -> Path:
     DDPG agents only: a SAC agent (a Gaussian policy, Appendix A) is refused before anything is written.
     """
     if getattr(agent, "ALGO", None) == "sac":
-        raise ValueError("export writes the deterministic DDPG actor of Eq. 4.10; a SAC agent's actor is a Gaussian "
-                         "policy (Appendix A): nothing was written")
+        raise ValueError(
+            "export writes the deterministic DDPG actor of Eq. 4.10; a SAC agent's actor is a Gaussian "
+            "policy (Appendix A): nothing was written"
+        )
     actor = agent.actor
     keep1, keep2 = actor.alive()
     if keep1 and keep2 and (len(keep1), len(keep2)) != tuple(actor.hidden):
@@ -57,12 +70,21 @@ def export_actor(agent, path: str | Path, **metadata) -> Path:
     layers = (actor.l1, actor.l2, actor.l3)
     arrays = {f"W{i + 1}": layer.weight.detach().numpy().astype(np.float32) for i, layer in enumerate(layers)}
     arrays.update({f"b{i + 1}": layer.bias.detach().numpy().astype(np.float32) for i, layer in enumerate(layers)})
-    arrays.update(centre=agent._centre.numpy().astype(np.float32),
-                  half_range=agent._half_range.numpy().astype(np.float32),
-                  action_scale=np.float32(actor.action_scale))
-    meta = {"format": FORMAT, "obs_dim": agent.obs_dim, "action_dim": agent.action_dim,
-            "hidden": list(actor.hidden), "full_hidden": list(agent.actor.hidden), **metadata}
+    arrays.update(
+        centre=agent._centre.numpy().astype(np.float32),
+        half_range=agent._half_range.numpy().astype(np.float32),
+        action_scale=np.float32(actor.action_scale),
+    )
+    meta = {
+        "format": FORMAT,
+        "obs_dim": agent.obs_dim,
+        "action_dim": agent.action_dim,
+        "hidden": list(actor.hidden),
+        "full_hidden": list(agent.actor.hidden),
+        **metadata,
+    }
     from .experiment.folders import checked_dir
+
     path = Path(path)
     if not path.name or path.is_dir():
         raise ValueError(f"export --out {str(path)!r} is a folder; name the .npz file to write")
@@ -88,18 +110,23 @@ def export_run(run_dir: str | Path, out: str | Path, which: str | int = "best") 
     """
     from .experiment.folders import folder_kinds
     from .experiment.train import load_run_agent, read_run_spec
+
     run_dir = Path(run_dir)
     kinds = folder_kinds(run_dir)
     if "run" not in kinds and ("pipeline" in kinds or "sweep" in kinds):
         runs = sorted(str(p.parent.relative_to(run_dir)) for p in run_dir.glob("**/run.json"))
         example = f"e.g. {run_dir / runs[0]}" if runs else "none has started yet"
         where = "seed_N/<branch>" if "pipeline" in kinds else "<cell>/seed_N/<branch>"
-        raise ValueError(f"{run_dir} is a {'pipeline' if 'pipeline' in kinds else 'sweep'} folder, not a training "
-                         f"run: export one of its runs, {run_dir / where} (branches full, ticket, random_short), "
-                         f"{example}")
+        raise ValueError(
+            f"{run_dir} is a {'pipeline' if 'pipeline' in kinds else 'sweep'} folder, not a training "
+            f"run: export one of its runs, {run_dir / where} (branches full, ticket, random_short), "
+            f"{example}"
+        )
     if read_run_spec(run_dir).get("algo", "ddpg") != "ddpg":
-        raise ValueError(f"{run_dir} is a SAC run: its actor is a Gaussian policy (Appendix A), and export writes "
-                         f"the deterministic DDPG actor of Eq. 4.10; nothing was written")
+        raise ValueError(
+            f"{run_dir} is a SAC run: its actor is a Gaussian policy (Appendix A), and export writes "
+            f"the deterministic DDPG actor of Eq. 4.10; nothing was written"
+        )
     agent = load_run_agent(run_dir, which)
     return export_actor(agent, out, run=str(run_dir), which=which)
 
@@ -127,10 +154,20 @@ def load_arrays(path: str | Path) -> tuple[dict, dict]:
     p = {key: np.asarray(contents[key], dtype=np.float32) for key in ARRAYS}
     d, a = int(meta["obs_dim"]), int(meta["action_dim"])
     n1, n2 = p["W1"].shape[0], p["W2"].shape[0]
-    expected = {"W1": (n1, d), "b1": (n1,), "W2": (n2, n1), "b2": (n2,), "W3": (a, n2), "b3": (a,),
-                "centre": (d,), "half_range": (d,), "action_scale": ()}
-    wrong = [f"{key} has shape {p[key].shape}, expected {shape}" for key, shape in expected.items()
-             if p[key].shape != shape]
+    expected = {
+        "W1": (n1, d),
+        "b1": (n1,),
+        "W2": (n2, n1),
+        "b2": (n2,),
+        "W3": (a, n2),
+        "b3": (a,),
+        "centre": (d,),
+        "half_range": (d,),
+        "action_scale": (),
+    }
+    wrong = [
+        f"{key} has shape {p[key].shape}, expected {shape}" for key, shape in expected.items() if p[key].shape != shape
+    ]
     if wrong:
         raise ValueError(f"{path}: inconsistent arrays: " + "; ".join(wrong))
     bad = [key for key in ARRAYS if not np.isfinite(p[key]).all()]
@@ -157,6 +194,7 @@ def load_policy(path: str | Path):
         if obs.shape[-1:] != (obs_dim,) or obs.ndim > 2:
             raise ValueError(f"observation must have shape ({obs_dim},) or (n, {obs_dim}), got {obs.shape}")
         return forward(p, obs).astype(np.float64)
+
     policy.meta = meta
     return policy
 
@@ -189,12 +227,14 @@ def one_step_policy(p: dict):
         dot(layers[2], h2, out=z)
         tanh(z, out=z)
         return multiply(z, scale, dtype=np.float64)
+
     return policy
 
 
 def export_onnx(agent, path: str | Path) -> Path:
     """The actor with its normalisation as ONNX (obs -> alpha); needs the ``onnx`` package."""
     import importlib.util
+
     if importlib.util.find_spec("onnx") is None:
         raise ImportError("the onnx package is not installed: ONNX export skipped (pip install onnx)")
     import torch
@@ -206,8 +246,15 @@ def export_onnx(agent, path: str | Path) -> Path:
 
         def forward(self, obs):
             return self.actor(agent.normalize(obs))
-    torch.onnx.export(Policy(), (torch.zeros(1, agent.obs_dim),), str(path), input_names=["obs"],
-                      output_names=["alpha"], dynamic_axes={"obs": {0: "batch"}, "alpha": {0: "batch"}})
+
+    torch.onnx.export(
+        Policy(),
+        (torch.zeros(1, agent.obs_dim),),
+        str(path),
+        input_names=["obs"],
+        output_names=["alpha"],
+        dynamic_axes={"obs": {0: "batch"}, "alpha": {0: "batch"}},
+    )
     return Path(path)
 
 
@@ -215,6 +262,7 @@ def _masks_folded(actor):
     import copy
 
     from .pruning import apply_masks
+
     actor = copy.deepcopy(actor)
     apply_masks(actor)  # pruned rows and biases become 0: relu(0) = 0 is the masked output
     return actor
@@ -232,13 +280,17 @@ def deployment_costs(agent, path: str | Path) -> dict:
     path = export_actor(agent, path)
     p, meta = load_arrays(path)
     weights = [p[k] for k in ("W1", "b1", "W2", "b2", "W3", "b3")]
-    return {"hidden": tuple(meta["hidden"]), "full_hidden": tuple(meta["full_hidden"]),
-            "parameters": int(sum(w.size for w in weights)),
-            "flops": int(2 * sum(p[k].size for k in ("W1", "W2", "W3"))),
-            "weight_bytes": int(sum(w.nbytes for w in weights)),
-            "normalisation_bytes": int(sum(p[k].nbytes for k in ("centre", "half_range", "action_scale"))),
-            "activation_floats": int(p["b1"].size + p["b2"].size + p["b3"].size),
-            "file_bytes": int(Path(path).stat().st_size), "path": Path(path)}
+    return {
+        "hidden": tuple(meta["hidden"]),
+        "full_hidden": tuple(meta["full_hidden"]),
+        "parameters": int(sum(w.size for w in weights)),
+        "flops": int(2 * sum(p[k].size for k in ("W1", "W2", "W3"))),
+        "weight_bytes": int(sum(w.nbytes for w in weights)),
+        "normalisation_bytes": int(sum(p[k].nbytes for k in ("centre", "half_range", "action_scale"))),
+        "activation_floats": int(p["b1"].size + p["b2"].size + p["b3"].size),
+        "file_bytes": int(Path(path).stat().st_size),
+        "path": Path(path),
+    }
 
 
 def standalone_script(npz_name: str = "policy.npz") -> str:
@@ -250,15 +302,33 @@ def standalone_script(npz_name: str = "policy.npz") -> str:
     .npz beside it.
     """
     import inspect
-    return "\n".join([
-        '"""A Trikaya actor with numpy only: python policy.py \'[obs...]\' prints the action (Eq. 4.10)."""',
-        "import json", "import sys", "from pathlib import Path", "", "import numpy as np", "",
-        f"FORMAT = {FORMAT!r}", f"ARRAYS = {ARRAYS!r}", "", "",
-        inspect.getsource(forward).rstrip(), "", "", inspect.getsource(load_arrays).rstrip(), "", "",
-        "if __name__ == '__main__':",
-        f"    p, meta = load_arrays(Path(__file__).with_name({npz_name!r}))",
-        "    obs = np.array(json.loads(sys.argv[1]), dtype=np.float32)",
-        "    print(json.dumps(forward(p, obs).tolist()))", ""])
+
+    return "\n".join(
+        [
+            '"""A Trikaya actor with numpy only: python policy.py \'[obs...]\' prints the action (Eq. 4.10)."""',
+            "import json",
+            "import sys",
+            "from pathlib import Path",
+            "",
+            "import numpy as np",
+            "",
+            f"FORMAT = {FORMAT!r}",
+            f"ARRAYS = {ARRAYS!r}",
+            "",
+            "",
+            inspect.getsource(forward).rstrip(),
+            "",
+            "",
+            inspect.getsource(load_arrays).rstrip(),
+            "",
+            "",
+            "if __name__ == '__main__':",
+            f"    p, meta = load_arrays(Path(__file__).with_name({npz_name!r}))",
+            "    obs = np.array(json.loads(sys.argv[1]), dtype=np.float32)",
+            "    print(json.dumps(forward(p, obs).tolist()))",
+            "",
+        ]
+    )
 
 
 def run_standalone(folder: str | Path, obs, blocked=("torch", "trikaya_lite")) -> np.ndarray:
@@ -269,14 +339,19 @@ def run_standalone(folder: str | Path, obs, blocked=("torch", "trikaya_lite")) -
     """
     import subprocess
     import sys
+
     folder = Path(folder)
     if not (folder / "policy.py").exists():
         raise ValueError(f"no policy.py in {folder}: write standalone_script() there first")
-    code = ("import runpy, sys\n" + "".join(f"sys.modules[{name!r}] = None\n" for name in blocked)
-            + f"sys.argv = ['policy.py', {json.dumps(np.asarray(obs, dtype=float).tolist())!r}]\n"
-            + "runpy.run_path('policy.py', run_name='__main__')\n")
-    done = subprocess.run([sys.executable, "-I", "-c", code], cwd=folder, capture_output=True, text=True,
-                          timeout=60, check=False)
+    code = (
+        "import runpy, sys\n"
+        + "".join(f"sys.modules[{name!r}] = None\n" for name in blocked)
+        + f"sys.argv = ['policy.py', {json.dumps(np.asarray(obs, dtype=float).tolist())!r}]\n"
+        + "runpy.run_path('policy.py', run_name='__main__')\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-I", "-c", code], cwd=folder, capture_output=True, text=True, timeout=60, check=False
+    )
     if done.returncode != 0:
         raise RuntimeError(f"policy.py failed in {folder}: {done.stderr.strip()[-800:]}")
     return np.array(json.loads(done.stdout), dtype=float)

@@ -5,6 +5,7 @@ slip (it would sum all episodes into one). Here every episode's return restarts 
 Constraint violations follow the ATACOM reference: per step c_i = max(|f(q)|, g(q)) over the
 original constraints (no slack, no viability terms) and c_dq_i = max(|q_dot| - v_max).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -12,8 +13,15 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-__all__ = ["EpisodeRecord", "Metrics", "episode_returns", "compute_metrics", "outcome_means", "step_violations",
-           "step_violations_rows"]
+__all__ = [
+    "EpisodeRecord",
+    "Metrics",
+    "episode_returns",
+    "compute_metrics",
+    "outcome_means",
+    "step_violations",
+    "step_violations_rows",
+]
 
 
 # ---------------------------------------------------------------------- the per-step violations
@@ -59,8 +67,8 @@ class EpisodeRecord:
     """What one evaluation episode produced, step by step, plus its outcome measures."""
 
     rewards: np.ndarray
-    c: np.ndarray       # per-step constraint violation max(|f|, g)
-    c_dq: np.ndarray    # per-step speed violation max(|q_dot| - v_max)
+    c: np.ndarray  # per-step constraint violation max(|f|, g)
+    c_dq: np.ndarray  # per-step speed violation max(|q_dot| - v_max)
     outcome: dict = field(default_factory=dict)
 
 
@@ -74,7 +82,7 @@ class Metrics:
     C_max: float
     C_dq_max: float
     per_episode: dict[str, np.ndarray]
-    outcomes: dict[str, float] = field(default_factory=dict)   # :func:`outcome_means`, e.g. the hit rate
+    outcomes: dict[str, float] = field(default_factory=dict)  # :func:`outcome_means`, e.g. the hit rate
 
     def summary(self) -> dict[str, float]:
         return {"J": self.J, "R": self.R, "C_avg": self.C_avg, "C_max": self.C_max, "C_dq_max": self.C_dq_max}
@@ -112,14 +120,23 @@ def compute_metrics(episodes: list[EpisodeRecord], gamma: float) -> Metrics:
     J = np.array([episode_returns(e.rewards, _last_only(e.rewards), gamma)[0] for e in episodes])
     R = np.array([float(np.sum(e.rewards)) for e in episodes])
     c_all = np.concatenate([e.c for e in episodes])
-    per_episode = {"J": J, "R": R,
-                   "C_avg": np.array([np.mean(e.c) for e in episodes]),
-                   "C_max": np.array([np.max(e.c) for e in episodes]),
-                   "C_dq_max": np.array([np.max(e.c_dq) for e in episodes]),
-                   "length": np.array([len(e.rewards) for e in episodes])}
-    return Metrics(J=float(J.mean()), R=float(R.mean()), C_avg=float(c_all.mean()), C_max=float(c_all.max()),
-                   C_dq_max=float(np.max(per_episode["C_dq_max"])), per_episode=per_episode,
-                   outcomes=outcome_means(episodes))
+    per_episode = {
+        "J": J,
+        "R": R,
+        "C_avg": np.array([np.mean(e.c) for e in episodes]),
+        "C_max": np.array([np.max(e.c) for e in episodes]),
+        "C_dq_max": np.array([np.max(e.c_dq) for e in episodes]),
+        "length": np.array([len(e.rewards) for e in episodes]),
+    }
+    return Metrics(
+        J=float(J.mean()),
+        R=float(R.mean()),
+        C_avg=float(c_all.mean()),
+        C_max=float(c_all.max()),
+        C_dq_max=float(np.max(per_episode["C_dq_max"])),
+        per_episode=per_episode,
+        outcomes=outcome_means(episodes),
+    )
 
 
 def outcome_means(episodes: list[EpisodeRecord]) -> dict[str, float]:

@@ -10,6 +10,7 @@ The networks are :class:`~trikaya_lite.agents.networks.Actor` / ``Critic``: laye
 ``l3`` and buffers ``mask1``, ``mask2`` that multiply the hidden outputs, so a masked unit emits
 exactly 0 whatever its bias (the bias trap of ``torch.nn.utils.prune``, which masks weights only).
 """
+
 from __future__ import annotations
 
 import copy
@@ -20,10 +21,28 @@ from typing import Callable, Sequence
 import torch
 from torch import nn
 
-__all__ = ["row_scores", "per_round_fraction", "prune_count", "target_size", "prune_rows", "alive_fraction",
-           "survivors", "apply_masks", "register_gradient_masks", "prune_round", "osmp", "imp", "IMPResult",
-           "enforce_masks", "slice_ticket", "short_hidden", "unstructured_prune", "parameter_count", "flops",
-           "sparsity_report"]
+__all__ = [
+    "row_scores",
+    "per_round_fraction",
+    "prune_count",
+    "target_size",
+    "prune_rows",
+    "alive_fraction",
+    "survivors",
+    "apply_masks",
+    "register_gradient_masks",
+    "prune_round",
+    "osmp",
+    "imp",
+    "IMPResult",
+    "enforce_masks",
+    "slice_ticket",
+    "short_hidden",
+    "unstructured_prune",
+    "parameter_count",
+    "flops",
+    "sparsity_report",
+]
 
 HIDDEN = (("l1", "mask1"), ("l2", "mask2"))
 
@@ -36,7 +55,7 @@ def row_scores(layer: nn.Linear, p: float = 2.0, include_bias: bool = False) -> 
     with torch.no_grad():
         scores = torch.linalg.vector_norm(layer.weight, ord=p, dim=1)
         if include_bias and layer.bias is not None:
-            scores = torch.sqrt(scores ** 2 + layer.bias ** 2)
+            scores = torch.sqrt(scores**2 + layer.bias**2)
     return scores
 
 
@@ -173,8 +192,16 @@ class IMPResult:
     rounds_run: int
 
 
-def imp(agent, zeta: float, rounds: int, epochs_between: int, train_epoch: Callable[[], None],
-        prune_critic: bool = False, p: float = 2.0, include_bias: bool = True) -> IMPResult:
+def imp(
+    agent,
+    zeta: float,
+    rounds: int,
+    epochs_between: int,
+    train_epoch: Callable[[], None],
+    prune_critic: bool = False,
+    p: float = 2.0,
+    include_bias: bool = True,
+) -> IMPResult:
     """Iterative magnitude pruning of a trained agent (Algorithm 4.4, lines 9-24).
 
     For r = 1..R: train K = ``epochs_between`` epochs (``train_epoch()``), prune a fraction q
@@ -202,8 +229,9 @@ def imp(agent, zeta: float, rounds: int, epochs_between: int, train_epoch: Calla
 
 
 # ---------------------------------------------------------------------- tickets
-def slice_ticket(rewind_net: nn.Module, survivor_sets: Sequence[Sequence[int]],
-                 fold_pruned_bias: bool = False) -> nn.Module:
+def slice_ticket(
+    rewind_net: nn.Module, survivor_sets: Sequence[Sequence[int]], fold_pruned_bias: bool = False
+) -> nn.Module:
     """The ticket: late-rewind parameters sliced to the survivors (Eq. 4.11a-c).
 
     W'_1 = W_1[S_1, :], b'_1 = b_1[S_1]; W'_2 = W_2[S_2, :][:, S_1], b'_2 = b_2[S_2];
@@ -232,7 +260,7 @@ def _fold_dead_biases(net: nn.Module, keep1: list[int], keep2: list[int]) -> Non
             dead = torch.ones(linear.out_features, dtype=torch.bool)
             dead[keep] = False
             constant = torch.relu(linear.bias[dead])
-            nxt.bias += nxt.weight[:, :linear.out_features][:, dead] @ constant
+            nxt.bias += nxt.weight[:, : linear.out_features][:, dead] @ constant
             linear.bias[dead] = 0.0
 
 
@@ -273,8 +301,12 @@ def flops(net: nn.Module) -> int:
 
 def sparsity_report(full: nn.Module, ticket: nn.Module) -> dict:
     """Sparsity three ways: neurons removed per layer, parameters removed, FLOPs per forward."""
-    report = {"neurons": {f"layer{i + 1}": {"full": int(a), "ticket": int(b), "removed": 1 - b / a}
-                          for i, (a, b) in enumerate(zip(full.hidden, ticket.hidden))}}
+    report = {
+        "neurons": {
+            f"layer{i + 1}": {"full": int(a), "ticket": int(b), "removed": 1 - b / a}
+            for i, (a, b) in enumerate(zip(full.hidden, ticket.hidden))
+        }
+    }
     for key, count in (("parameters", parameter_count), ("flops", flops)):
         a, b = count(full), count(ticket)
         report[key] = {"full": a, "ticket": b, "removed": 1 - b / a}

@@ -1,4 +1,5 @@
 """Matplotlib drawings of the tasks (always available, no display needed) and RGB frames of them."""
+
 from __future__ import annotations
 
 import numpy as np

@@ -9,6 +9,7 @@ the engine's own renderer (``env.render()`` with ``render_mode="rgb_array"``, e.
 offscreen). The HTML is matplotlib's JavaScript player (``FuncAnimation.to_jshtml``): PNG frames
 embedded in the page, so it needs neither ffmpeg nor a display.
 """
+
 from __future__ import annotations
 
 import copy
@@ -16,12 +17,23 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-__all__ = ["record_episode", "Animation", "animate_states", "animate_frames", "animate_side_by_side",
-           "episode_animation"]
+__all__ = [
+    "record_episode",
+    "Animation",
+    "animate_states",
+    "animate_frames",
+    "animate_side_by_side",
+    "episode_animation",
+]
 
 
-def record_episode(env, policy: Callable[[np.ndarray], np.ndarray], seed: int | None = None,
-                   max_steps: int | None = None, rgb: bool = False) -> tuple[list, float]:
+def record_episode(
+    env,
+    policy: Callable[[np.ndarray], np.ndarray],
+    seed: int | None = None,
+    max_steps: int | None = None,
+    rgb: bool = False,
+) -> tuple[list, float]:
     """Run one episode; return (the states or RGB frames from reset to the end, undiscounted return).
 
     With ``rgb=True`` the frames are ``env.render()`` (the env must have ``render_mode="rgb_array"``).
@@ -62,12 +74,14 @@ class Animation:
     def save_gif(self, path, fps: float | None = None) -> None:
         """Write the animation as a GIF (Pillow, shipped with matplotlib)."""
         from matplotlib.animation import PillowWriter
+
         self.animation.save(str(path), writer=PillowWriter(fps=fps or self.fps))
 
 
 def _figure(size: tuple[int, int]):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
+
     width, height = size
     fig = Figure(figsize=(width / 100, height / 100), dpi=100)
     FigureCanvasAgg(fig)
@@ -79,10 +93,12 @@ def _check_items(name: str, items: Sequence) -> None:
         raise ValueError(f"{name} is empty: nothing to animate")
 
 
-def animate_states(task, states: Sequence, fps: float = 25.0, size: tuple[int, int] = (520, 300),
-                   every: int = 1) -> Animation:
+def animate_states(
+    task, states: Sequence, fps: float = 25.0, size: tuple[int, int] = (520, 300), every: int = 1
+) -> Animation:
     """Animate a sequence of :class:`~trikaya_lite.tasks.base.State` with ``task.draw``."""
     from matplotlib.animation import FuncAnimation
+
     _check_items("states", states)
     if every < 1:
         raise ValueError(f"every must be a positive integer, got {every!r}")
@@ -102,6 +118,7 @@ def animate_states(task, states: Sequence, fps: float = 25.0, size: tuple[int, i
 def animate_frames(frames: Sequence[np.ndarray], fps: float = 25.0, every: int = 1) -> Animation:
     """Animate RGB frames (e.g. MuJoCo offscreen renders) as they are."""
     from matplotlib.animation import FuncAnimation
+
     _check_items("frames", frames)
     frames = list(frames)[::every]
     height, width = frames[0].shape[:2]
@@ -116,9 +133,17 @@ def animate_frames(frames: Sequence[np.ndarray], fps: float = 25.0, every: int =
     return Animation(FuncAnimation(fig, draw, frames=len(frames), interval=1000.0 / fps, blit=False), fig, fps)
 
 
-def animate_side_by_side(task, episodes: dict, dt: float, traces: dict | None = None, trace_label: str = "",
-                         max_frames: int = 60, size: tuple[int, int] = (260, 240), colours: dict | None = None,
-                         marks: dict | None = None) -> Animation:
+def animate_side_by_side(
+    task,
+    episodes: dict,
+    dt: float,
+    traces: dict | None = None,
+    trace_label: str = "",
+    max_frames: int = 60,
+    size: tuple[int, int] = (260, 240),
+    colours: dict | None = None,
+    marks: dict | None = None,
+) -> Animation:
     """Several episodes of ``task`` side by side (``task.draw``), with a time series of each beside them.
 
     ``episodes`` maps a title to its states (one per control step, ``dt`` apart); ``traces`` maps the
@@ -129,6 +154,7 @@ def animate_side_by_side(task, episodes: dict, dt: float, traces: dict | None = 
     from matplotlib.animation import FuncAnimation
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
+
     if not episodes:
         raise ValueError("episodes is empty: nothing to animate")
     for title, states in episodes.items():
@@ -141,7 +167,7 @@ def animate_side_by_side(task, episodes: dict, dt: float, traces: dict | None = 
     fig = Figure(figsize=(panels * width / 100, (height + 40) / 100), dpi=100)
     FigureCanvasAgg(fig)
     axes = fig.subplots(1, panels, squeeze=False)[0]
-    fig.subplots_adjust(left=0.02, right=0.98, bottom=0.14, top=0.86, wspace=0.12)   # fixed: no layout per frame
+    fig.subplots_adjust(left=0.02, right=0.98, bottom=0.14, top=0.86, wspace=0.12)  # fixed: no layout per frame
     colours = colours or {}
     cursor = None
     if traces:
@@ -149,7 +175,7 @@ def animate_side_by_side(task, episodes: dict, dt: float, traces: dict | None = 
         t = np.arange(length) * dt
         for title in titles:
             values = np.asarray(traces[title], float)
-            trace_ax.plot(t[:len(values)], values, color=colours.get(title), lw=1.5, label=title)
+            trace_ax.plot(t[: len(values)], values, color=colours.get(title), lw=1.5, label=title)
             for k in (marks or {}).get(title, []):
                 trace_ax.axvline(k * dt, color=colours.get(title), ls="--", lw=0.8)
         trace_ax.axhline(0, color="k", lw=0.5)
@@ -159,8 +185,8 @@ def animate_side_by_side(task, episodes: dict, dt: float, traces: dict | None = 
         trace_ax.legend(fontsize=7, loc="best")
         cursor = trace_ax.axvline(0.0, color="0.3", lw=1)
 
-    drawn: dict = {}          # the artists task.draw added to each panel last frame (cheaper than ax.clear())
-    for ax in axes[:len(titles)]:
+    drawn: dict = {}  # the artists task.draw added to each panel last frame (cheaper than ax.clear())
+    for ax in axes[: len(titles)]:
         ax.set_aspect("equal")
         ax.set_xticks([])
         ax.set_yticks([])
@@ -180,13 +206,22 @@ def animate_side_by_side(task, episodes: dict, dt: float, traces: dict | None = 
         return []
 
     stride = frames[1] - frames[0] if len(frames) > 1 else 1
-    return Animation(FuncAnimation(fig, draw, frames=len(frames), interval=1000.0 * dt * stride, blit=False), fig,
-                     1.0 / (dt * stride))
+    return Animation(
+        FuncAnimation(fig, draw, frames=len(frames), interval=1000.0 * dt * stride, blit=False),
+        fig,
+        1.0 / (dt * stride),
+    )
 
 
-def episode_animation(env, policy: Callable[[np.ndarray], np.ndarray], seed: int | None = 0,
-                      engine: bool = False, every: int = 2, size: tuple[int, int] = (520, 300),
-                      max_steps: int | None = None) -> Animation:
+def episode_animation(
+    env,
+    policy: Callable[[np.ndarray], np.ndarray],
+    seed: int | None = 0,
+    engine: bool = False,
+    every: int = 2,
+    size: tuple[int, int] = (520, 300),
+    max_steps: int | None = None,
+) -> Animation:
     """One episode of ``policy`` as an animation, played at real time.
 
     ``engine=True`` uses the engine's frames (``env.render()``; the env needs

@@ -4,6 +4,7 @@ It lives at the package root because every layer reads it: the experiment layer 
 preset and hides progress bars under it, the course layer shrinks its notebooks' budgets
 (``course.budget``).
 """
+
 from __future__ import annotations
 
 import os

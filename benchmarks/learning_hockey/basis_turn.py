@@ -11,6 +11,7 @@ smallest singular value s_min of the Procrustes matrix null^T T_0, the length of
 whether the orientation rule flipped column k. Prints the distribution and what the > 30 deg steps
 have in common.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -71,19 +72,31 @@ def record(task_name, policy_name, episodes, options, agent=None):
             done = term or trunc
             N = ctrl.last_basis.copy()
             Jee = ee_jacobian(task, q)
-            cur = {"N": N, "ee": Jee @ N[:n], "mu": mu, "argmin": int(np.argmin(mu)), "s_min": diagnostics(ctrl, q, dq, mu),
-                   "sat": float(np.mean(np.abs(a) > 0.99))}
+            cur = {
+                "N": N,
+                "ee": Jee @ N[:n],
+                "mu": mu,
+                "argmin": int(np.argmin(mu)),
+                "s_min": diagnostics(ctrl, q, dq, mu),
+                "sat": float(np.mean(np.abs(a) > 0.99)),
+            }
             if prev is not None:
                 k = N.shape[1]
-                rows.append({
-                    "ep": ep, "t": t,
-                    "q_turn": [angle(prev["N"][:n, j], N[:n, j]) for j in range(k)],
-                    "col_turn": [angle(prev["N"][:, j], N[:, j]) for j in range(k)],
-                    "ee_turn": [angle(prev["ee"][:, j], cur["ee"][:, j]) for j in range(k)],
-                    "q_len": [float(np.linalg.norm(N[:n, j])) for j in range(k)],
-                    "mu_min": float(mu.min()), "mu_argmin": cur["argmin"], "argmin_changed": cur["argmin"] != prev["argmin"],
-                    "s_min": cur["s_min"], "sat": cur["sat"],
-                })
+                rows.append(
+                    {
+                        "ep": ep,
+                        "t": t,
+                        "q_turn": [angle(prev["N"][:n, j], N[:n, j]) for j in range(k)],
+                        "col_turn": [angle(prev["N"][:, j], N[:, j]) for j in range(k)],
+                        "ee_turn": [angle(prev["ee"][:, j], cur["ee"][:, j]) for j in range(k)],
+                        "q_len": [float(np.linalg.norm(N[:n, j])) for j in range(k)],
+                        "mu_min": float(mu.min()),
+                        "mu_argmin": cur["argmin"],
+                        "argmin_changed": cur["argmin"] != prev["argmin"],
+                        "s_min": cur["s_min"],
+                        "sat": cur["sat"],
+                    }
+                )
             prev = cur
             t += 1
     return rows, ctrl.constraints.g_names
@@ -95,12 +108,14 @@ def summarise(rows, names):
     ee = np.array([r["ee_turn"] for r in rows], dtype=float)
     qlen = np.array([r["q_len"] for r in rows])
     big = np.nanmax(q, axis=1) > 30
-    out = {"steps": len(rows),
-           "q_turn_p50_p99_max": [round(float(x), 2) for x in np.nanpercentile(q, [50, 99, 100])],
-           "col_turn_p50_p99_max": [round(float(x), 2) for x in np.nanpercentile(col, [50, 99, 100])],
-           "ee_turn_p50_p99_max": [round(float(x), 2) for x in np.nanpercentile(ee, [50, 99, 100])],
-           "frac_q_turn_gt30": round(float(big.mean()), 4),
-           "saturated_share": round(float(np.mean([r["sat"] for r in rows])), 3)}
+    out = {
+        "steps": len(rows),
+        "q_turn_p50_p99_max": [round(float(x), 2) for x in np.nanpercentile(q, [50, 99, 100])],
+        "col_turn_p50_p99_max": [round(float(x), 2) for x in np.nanpercentile(col, [50, 99, 100])],
+        "ee_turn_p50_p99_max": [round(float(x), 2) for x in np.nanpercentile(ee, [50, 99, 100])],
+        "frac_q_turn_gt30": round(float(big.mean()), 4),
+        "saturated_share": round(float(np.mean([r["sat"] for r in rows])), 3),
+    }
     if big.any():
         j_big = np.nanargmax(q[big], axis=1)
         out["big_steps"] = {
@@ -111,8 +126,10 @@ def summarise(rows, names):
             "ee_turn_median": round(float(np.nanmedian(ee[big][np.arange(big.sum()), j_big])), 2),
             "mu_min_median": float(np.median([r["mu_min"] for r, b in zip(rows, big) if b])),
             "mu_min_median_all": float(np.median([r["mu_min"] for r in rows])),
-            "argmin_row": {names[i]: int(c) for i, c in zip(*np.unique([r["mu_argmin"] for r, b in zip(rows, big) if b],
-                                                                       return_counts=True))},
+            "argmin_row": {
+                names[i]: int(c)
+                for i, c in zip(*np.unique([r["mu_argmin"] for r, b in zip(rows, big) if b], return_counts=True))
+            },
             "argmin_changed_frac": round(float(np.mean([r["argmin_changed"] for r, b in zip(rows, big) if b])), 3),
             "s_min_median": float(np.median([r["s_min"] for r, b in zip(rows, big) if b])),
             "s_min_median_all": float(np.median([r["s_min"] for r in rows])),
@@ -131,17 +148,33 @@ def main(argv=None):
     a = p.parse_args(argv)
     for run in a.agent:
         from trikaya_lite.experiment.train import load_run_agent, read_run_spec
+
         task = read_run_spec(run)["task"]
         rows, names = record(task, None, a.episodes, {"basis": a.basis, "slack": a.slack}, load_run_agent(run, "last"))
-        print(json.dumps({"task": task, "policy": f"final agent of {run}", "basis": a.basis, "slack": a.slack,
-                          **summarise(rows, names)}), flush=True)
+        print(
+            json.dumps(
+                {
+                    "task": task,
+                    "policy": f"final agent of {run}",
+                    "basis": a.basis,
+                    "slack": a.slack,
+                    **summarise(rows, names),
+                }
+            ),
+            flush=True,
+        )
     if a.agent:
         return
     for task in a.tasks:
         for pol in a.policies:
             name = TASKS[task] if pol == "scripted" else pol
             rows, names = record(task, name, a.episodes, {"basis": a.basis, "slack": a.slack})
-            print(json.dumps({"task": task, "policy": name, "basis": a.basis, "slack": a.slack, **summarise(rows, names)}), flush=True)
+            print(
+                json.dumps(
+                    {"task": task, "policy": name, "basis": a.basis, "slack": a.slack, **summarise(rows, names)}
+                ),
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

@@ -7,6 +7,7 @@ episodes that bounce, the mean number of steps after the bounce, their share of 
 conceded after a bounce (the only reward those steps can still carry), and J with and without
 ``end_at_bounce``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -39,9 +40,15 @@ def tail(policy_name: str, episodes: int) -> dict:
     for end in (False, True):
         e = trikaya_lite.make("planar_defend", end_at_bounce=end)
         J[end] = evaluate(e, e.unwrapped.task.reference_policies(e)[policy_name], episodes, 777).J
-    return {"policy": policy_name, "bounced": bounced / episodes, "steps_after_bounce_mean": float(np.mean(after)),
-            "share_of_steps": sum(after) / total, "goals_after_bounce": late_goals,
-            "J_literal": round(J[False], 2), "J_end_at_bounce": round(J[True], 2)}
+    return {
+        "policy": policy_name,
+        "bounced": bounced / episodes,
+        "steps_after_bounce_mean": float(np.mean(after)),
+        "share_of_steps": sum(after) / total,
+        "goals_after_bounce": late_goals,
+        "J_literal": round(J[False], 2),
+        "J_end_at_bounce": round(J[True], 2),
+    }
 
 
 def main(argv=None):

@@ -9,6 +9,7 @@ training and scoring; ``--config`` overrides the classroom preset (``steps_per_e
 development states reset(seed=777 + i), i < 30, 'heldout' the protocol's (heldout.yaml), read only by the
 final check.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -20,14 +21,16 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-import trikaya_lite
 import importlib
-train_module = importlib.import_module("trikaya_lite.experiment.train")
+
+import trikaya_lite
 from trikaya_lite.experiment.evaluate import rollout_vector
+from trikaya_lite.experiment.presets import preset_config
+from trikaya_lite.fast.vector import VectorManifoldEnv
 from trikaya_lite.metrics import compute_metrics
 from trikaya_lite.tasks import TASKS
-from trikaya_lite.fast.vector import VectorManifoldEnv
-from trikaya_lite.experiment.presets import preset_config
+
+train_module = importlib.import_module("trikaya_lite.experiment.train")
 
 HERE = Path(__file__).parent
 PROTOCOL = yaml.safe_load((HERE / "heldout.yaml").read_text())
@@ -39,7 +42,7 @@ def states(which: str) -> tuple[int, int]:
     return ev["episodes"], ev["first_seed"]
 
 
-ENV_KEYS = ("basis", "slack")   # make's ATACOM options; the others go to the task
+ENV_KEYS = ("basis", "slack")  # make's ATACOM options; the others go to the task
 
 
 def vector_env(task: str, episodes: int, options: dict) -> VectorManifoldEnv:
@@ -52,22 +55,27 @@ def vector_env(task: str, episodes: int, options: dict) -> VectorManifoldEnv:
 def with_env_options(options: dict):
     """Make training build its envs (and its vectorised evaluation env) with ``options``."""
     train_module.make = functools.partial(trikaya_lite.make, **options)
-    train_module.vector_eval_env = lambda spec, copies=1: vector_env(spec.task, spec.config.episodes_per_test,
-                                                                     options)
+    train_module.vector_eval_env = lambda spec, copies=1: vector_env(spec.task, spec.config.episodes_per_test, options)
 
 
 def violation_bound(task) -> float:
     """The C_max bound stated for a task: a_max Delta T^2, what one control period's zero-order hold of the
     largest acceleration moves a point by (twice the a Delta T^2 / 2 of one step): ATACOM keeps c = 0 only at
     the instants it computes, so this is the discretisation error the manifold allows."""
-    return float(np.max(task.gains.acc_max)) * task.dt ** 2
+    return float(np.max(task.gains.acc_max)) * task.dt**2
 
 
 def summary(m, task) -> dict:
     """J, R, C_max, outcome means, and the fraction of episodes whose C_max exceeds :func:`violation_bound`."""
     bound = violation_bound(task)
-    return {"J": m.J, "R": m.R, "C_max": m.C_max, "outcomes": m.outcomes, "bound": bound,
-            "violating": float(np.mean(m.per_episode["C_max"] > bound))}
+    return {
+        "J": m.J,
+        "R": m.R,
+        "C_max": m.C_max,
+        "outcomes": m.outcomes,
+        "bound": bound,
+        "violating": float(np.mean(m.per_episode["C_max"] > bound)),
+    }
 
 
 def score_run(out: Path, task: str, options: dict, which: str) -> dict:
@@ -80,9 +88,13 @@ def score_run(out: Path, task: str, options: dict, which: str) -> dict:
         m = compute_metrics(rollout_vector(venv, agent.frozen_policy(), seed=seed), gamma)
         per_epoch[epoch] = summary(m, venv.task)
     log = [json.loads(line) for line in (out / "log.jsonl").read_text().splitlines()]
-    result = {"which": which, "score": float(np.mean([e["J"] for e in per_epoch.values()])),
-              "per_epoch": per_epoch, "best_train_J": max(r["J"] for r in log),
-              "train_J": [r["J"] for r in log]}
+    result = {
+        "which": which,
+        "score": float(np.mean([e["J"] for e in per_epoch.values()])),
+        "per_epoch": per_epoch,
+        "best_train_J": max(r["J"] for r in log),
+        "train_J": [r["J"] for r in log],
+    }
     (out / f"score_{which}.json").write_text(json.dumps(result, indent=1, default=float))
     return result
 
@@ -100,21 +112,34 @@ def main(argv=None):
     a = p.parse_args(argv)
     if a.seed in PROTOCOL["training_seeds"] and a.score == "dev":
         raise SystemExit(f"seed {a.seed} is a held-out training seed (heldout.yaml); develop on others")
-    cfg = preset_config("classroom", steps_per_epoch=a.steps // a.epochs, epochs=a.epochs,
-                        **{"update_backend": "auto", **a.config})
+    cfg = preset_config(
+        "classroom", steps_per_epoch=a.steps // a.epochs, epochs=a.epochs, **{"update_backend": "auto", **a.config}
+    )
     with_env_options(a.env)
     t0 = time.perf_counter()
     train_module.train(cfg, a.out, task=a.task, seed=a.seed, quiet=True, keep_last_actors=5)
     wall = time.perf_counter() - t0
-    if a.score == "heldout":   # written to OUT/score_heldout.json, not printed: read by final_check.py only
+    if a.score == "heldout":  # written to OUT/score_heldout.json, not printed: read by final_check.py only
         score_run(a.out, a.task, a.env, a.score)
     elif a.score == "dev":
         r = score_run(a.out, a.task, a.env, a.score)
-        print(json.dumps({"task": a.task, "seed": a.seed, "env": a.env, "config": a.config, "steps": a.steps,
-                          "train_wall_s": round(wall, 1), "score": round(r["score"], 2),
-                          "best_train_J": round(r["best_train_J"], 2),
-                          "kept_J": [round(e["J"], 1) for e in r["per_epoch"].values()],
-                          "C_max": max(e["C_max"] for e in r["per_epoch"].values())}), flush=True)
+        print(
+            json.dumps(
+                {
+                    "task": a.task,
+                    "seed": a.seed,
+                    "env": a.env,
+                    "config": a.config,
+                    "steps": a.steps,
+                    "train_wall_s": round(wall, 1),
+                    "score": round(r["score"], 2),
+                    "best_train_J": round(r["best_train_J"], 2),
+                    "kept_J": [round(e["J"], 1) for e in r["per_epoch"].values()],
+                    "C_max": max(e["C_max"] for e in r["per_epoch"].values()),
+                }
+            ),
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -1,4 +1,5 @@
 """Score runs on 25 held-out start states (seed 777) next to the reference policies."""
+
 import sys
 import json
 import numpy as np
@@ -7,19 +8,25 @@ from trikaya_lite.experiment.evaluate import rollout
 from trikaya_lite.metrics import compute_metrics
 from trikaya_lite.experiment.train import load_run_agent
 
+
 def outcome_means(records, keys):
     return {k: float(np.mean([r.outcome.get(k, np.nan) for r in records])) for k in keys}
+
 
 def score(env, policy, keys, n=25, seed=777):
     recs = rollout(env, policy, n, seed)
     m = compute_metrics(recs, env.unwrapped.task.gamma)
     return {"J": m.J, "R": m.R, "C_max": m.C_max, **outcome_means(recs, keys)}
 
+
 def main():
     task = sys.argv[1]
     outs = sys.argv[2:]
-    keys = {"planar_defend": ["goal_conceded", "hit", "stopped", "returned", "bounced"],
-            "planar_hit": ["hit", "goal"], "iiwa_hit": ["hit", "goal", "mallet_out"]}[task]
+    keys = {
+        "planar_defend": ["goal_conceded", "hit", "stopped", "returned", "bounced"],
+        "planar_hit": ["hit", "goal"],
+        "iiwa_hit": ["hit", "goal", "mallet_out"],
+    }[task]
     env = tl.make(task, backend="pymunk")
     res = {}
     if outs == ["refs"]:
@@ -33,4 +40,6 @@ def main():
     for k, v in res.items():
         print(k, " ".join(f"{a}={b:.3f}" for a, b in v.items()))
     print("JSON", json.dumps(res))
+
+
 main()

@@ -1,7 +1,8 @@
 """score.py with the hockey tasks' reference observation (observe_memory off), for runs trained on it.
 
-    python benchmarks/learning_hockey_iiwa/score_without_memory.py planar_defend runs/def_base/seed_1 ...
+python benchmarks/learning_hockey_iiwa/score_without_memory.py planar_defend runs/def_base/seed_1 ...
 """
+
 import runpy
 from pathlib import Path
 

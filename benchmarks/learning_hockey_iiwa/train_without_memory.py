@@ -1,7 +1,8 @@
 """`python -m trikaya_lite train ...` with the hockey tasks' reference observation (observe_memory off).
 
-    python benchmarks/learning_hockey_iiwa/train_without_memory.py train --task iiwa_hit --preset classroom ...
+python benchmarks/learning_hockey_iiwa/train_without_memory.py train --task iiwa_hit --preset classroom ...
 """
+
 import sys
 
 from trikaya_lite.cli import main

@@ -1,10 +1,11 @@
 """Mutants of notebook 01: discounted returns, the Bellman backup, the horizon in seconds."""
+
 import numpy as np
 
 
 def returns_never_reset(rewards, episode_ends, gamma):
     """Algorithm 4.2 as printed: the running return is reset only at the dataset's last index."""
-    total = sum(gamma ** t * r for t, r in enumerate(rewards))
+    total = sum(gamma**t * r for t, r in enumerate(rewards))
     return np.array([total])
 
 
@@ -12,7 +13,7 @@ def returns_discount_not_reset(rewards, episode_ends, gamma):
     """Resets the running sum per episode but keeps counting the discount exponent across episodes."""
     returns, total = [], 0.0
     for t, (r, last) in enumerate(zip(rewards, episode_ends)):
-        total += gamma ** t * r
+        total += gamma**t * r
         if last:
             returns.append(total)
             total = 0.0
@@ -96,9 +97,18 @@ def horizon_gamma_not_one_minus(gamma, dt):
 
 
 MUTANTS = {
-    "check_discounted_returns": [returns_never_reset, returns_discount_not_reset, returns_exponent_off_by_one,
-                                 returns_undiscounted, returns_drop_unfinished],
-    "check_bellman_backup": [backup_max_over_actions, backup_current_state, backup_policy_of_current_state,
-                             backup_no_discount],
+    "check_discounted_returns": [
+        returns_never_reset,
+        returns_discount_not_reset,
+        returns_exponent_off_by_one,
+        returns_undiscounted,
+        returns_drop_unfinished,
+    ],
+    "check_bellman_backup": [
+        backup_max_over_actions,
+        backup_current_state,
+        backup_policy_of_current_state,
+        backup_no_discount,
+    ],
     "check_horizon_seconds": [horizon_in_steps, horizon_divides_by_dt, horizon_gamma_not_one_minus],
 }

@@ -1,4 +1,5 @@
 """Mutants of notebook 02: the Bellman target, the soft (Polyak) update, the actor loss."""
+
 import torch
 
 
@@ -50,7 +51,7 @@ def soft_update_hard_copy(target, source, tau):
 def soft_update_not_in_place(target, source, tau):
     """Rebinds the loop variable, so the network never changes."""
     for t, s in zip(target.parameters(), source.parameters()):
-        t = tau * s.detach() + (1.0 - tau) * t.detach()   # the mistake: a new local, not the parameter
+        t = tau * s.detach() + (1.0 - tau) * t.detach()  # the mistake: a new local, not the parameter
 
 
 def soft_update_weights_only(target, source, tau):
@@ -90,9 +91,19 @@ def actor_loss_per_state(actor, critic, obs_n):
 
 
 MUTANTS = {
-    "check_bellman_target": [target_without_terminal_mask, target_truncated_as_terminal, target_masks_the_reward,
-                             target_inverted_mask, target_without_gamma],
-    "check_soft_update": [soft_update_tau_wrong_side, soft_update_hard_copy, soft_update_not_in_place,
-                          soft_update_weights_only, soft_update_moves_the_source],
+    "check_bellman_target": [
+        target_without_terminal_mask,
+        target_truncated_as_terminal,
+        target_masks_the_reward,
+        target_inverted_mask,
+        target_without_gamma,
+    ],
+    "check_soft_update": [
+        soft_update_tau_wrong_side,
+        soft_update_hard_copy,
+        soft_update_not_in_place,
+        soft_update_weights_only,
+        soft_update_moves_the_source,
+    ],
     "check_actor_loss": [actor_loss_without_minus, actor_loss_detached_action, actor_loss_sum, actor_loss_per_state],
 }

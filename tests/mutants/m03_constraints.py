@@ -1,4 +1,5 @@
 """Mutants of notebook 03: the circle's J and J_dot q_dot, the planar arm's Jacobian."""
+
 import numpy as np
 
 LENGTHS = np.array([0.5, 0.4, 0.4])
@@ -69,6 +70,10 @@ def _arm_jacobian(q):
 MUTANTS = {
     "check_circle_jacobian": [circle_jacobian_transposed, circle_jacobian_missing_two, circle_jacobian_flat],
     "check_circle_curvature": [circle_curvature_is_velocity, circle_curvature_missing_two, circle_curvature_sign],
-    "check_planar_arm_jacobian": [arm_jacobian_transposed, arm_jacobian_absolute_angles, arm_jacobian_sign,
-                                  arm_jacobian_only_own_link],
+    "check_planar_arm_jacobian": [
+        arm_jacobian_transposed,
+        arm_jacobian_absolute_angles,
+        arm_jacobian_sign,
+        arm_jacobian_only_own_link,
+    ],
 }

@@ -1,4 +1,5 @@
 """Mutants of notebook 04: J_c, the null-space basis, the tangent-space acceleration, the canonical slack."""
+
 import numpy as np
 
 
@@ -11,7 +12,7 @@ def jacobian_without_gains(J_f, J_g, mu, K_f, K_g):
 def jacobian_slack_squared(J_f, J_g, mu, K_f, K_g):
     """Differentiates mu^2 / 2 to mu^2 / 2."""
     F, G = len(K_f), len(K_g)
-    return np.block([[np.diag(K_f) @ J_f, np.zeros((F, G))], [np.diag(K_g) @ J_g, np.diag(mu ** 2 / 2)]])
+    return np.block([[np.diag(K_f) @ J_f, np.zeros((F, G))], [np.diag(K_g) @ J_g, np.diag(mu**2 / 2)]])
 
 
 def jacobian_slack_on_equalities(J_f, J_g, mu, K_f, K_g):
@@ -39,13 +40,13 @@ def null_space_row_space(J_c):
 def null_space_not_transposed(J_c):
     """Returns the rows of V^T as they are: basis vectors as rows."""
     U, s, Vh = np.linalg.svd(J_c)
-    return Vh[np.linalg.matrix_rank(J_c):]
+    return Vh[np.linalg.matrix_rank(J_c) :]
 
 
 def null_space_unnormalised(J_c):
     """A null-space basis that is not orthonormal (columns scaled by 2)."""
     U, s, Vh = np.linalg.svd(J_c)
-    return 2.0 * Vh[np.linalg.matrix_rank(J_c):].T
+    return 2.0 * Vh[np.linalg.matrix_rank(J_c) :].T
 
 
 def acceleration_drift_sign(J_c, c, psi, N_c, alpha, K_c, a_max):
@@ -89,10 +90,18 @@ def slack_without_dt(mu, mu_dot, dt):
 
 
 MUTANTS = {
-    "check_constraint_jacobian": [jacobian_without_gains, jacobian_slack_squared, jacobian_slack_on_equalities,
-                                  jacobian_gains_on_columns],
+    "check_constraint_jacobian": [
+        jacobian_without_gains,
+        jacobian_slack_squared,
+        jacobian_slack_on_equalities,
+        jacobian_gains_on_columns,
+    ],
     "check_null_space": [null_space_row_space, null_space_not_transposed, null_space_unnormalised],
-    "check_tangent_acceleration": [acceleration_drift_sign, acceleration_no_error_correction,
-                                   acceleration_transpose_not_pinv, acceleration_unscaled_alpha],
+    "check_tangent_acceleration": [
+        acceleration_drift_sign,
+        acceleration_no_error_correction,
+        acceleration_transpose_not_pinv,
+        acceleration_unscaled_alpha,
+    ],
     "check_canonical_slack_step": [slack_signed, slack_clamped, slack_reflected_before_the_step, slack_without_dt],
 }

@@ -1,4 +1,5 @@
 """Mutants of notebook 05: the IMP per-round fraction, row scores, the mask of a round, slicing a ticket."""
+
 import math
 
 import torch
@@ -38,7 +39,7 @@ def scores_without_bias(weight, bias):
 
 def scores_squared(weight, bias):
     """The squared norm (no square root)."""
-    return (weight ** 2).sum(dim=1) + bias ** 2
+    return (weight**2).sum(dim=1) + bias**2
 
 
 def scores_bias_added(weight, bias):
@@ -114,15 +115,31 @@ def slice_forgets_the_bias(W1, b1, W2, b2, W3, b3, keep1, keep2):
 
 def slice_drops_the_biases(W1, b1, W2, b2, W3, b3, keep1, keep2):
     """Builds the ticket with zero biases."""
-    return (W1[keep1], torch.zeros(len(keep1)), W2[keep2][:, keep1], torch.zeros(len(keep2)), W3[:, keep2],
-            torch.zeros_like(b3))
+    return (
+        W1[keep1],
+        torch.zeros(len(keep1)),
+        W2[keep2][:, keep1],
+        torch.zeros(len(keep2)),
+        W3[:, keep2],
+        torch.zeros_like(b3),
+    )
 
 
 MUTANTS = {
     "check_per_round_fraction": [fraction_exponent_R, fraction_linear, fraction_survivors, fraction_root_of_zeta],
     "check_row_scores": [scores_over_columns, scores_without_bias, scores_squared, scores_bias_added, scores_l1],
-    "check_prune_mask": [mask_floor, mask_count_from_all_units, mask_prunes_highest, mask_ignores_dead_rows,
-                         mask_removes_the_last_unit],
-    "check_slice_ticket": [slice_rows_only, slice_next_layer_rows, slice_swapped, slice_forgets_the_bias,
-                           slice_drops_the_biases],
+    "check_prune_mask": [
+        mask_floor,
+        mask_count_from_all_units,
+        mask_prunes_highest,
+        mask_ignores_dead_rows,
+        mask_removes_the_last_unit,
+    ],
+    "check_slice_ticket": [
+        slice_rows_only,
+        slice_next_layer_rows,
+        slice_swapped,
+        slice_forgets_the_bias,
+        slice_drops_the_biases,
+    ],
 }

@@ -1,4 +1,5 @@
 """Mutants of notebook 06: the relative speed-up, the parameter reduction, reading a box plot."""
+
 import numpy as np
 
 
@@ -24,8 +25,10 @@ def speed_up_time_saved(logs, branch):
 
 def speed_up_training_only(logs, branch):
     """Counts only train_time_s, forgetting the evaluation that ends each epoch."""
+
     def seconds(seeds):
         return _seconds(seeds, key=lambda r: r["train_time_s"])
+
     return 100 * (seconds(logs["full"]) / seconds(logs[branch]) - 1)
 
 
@@ -112,9 +115,20 @@ def box_signed_gap(values):
 
 
 MUTANTS = {
-    "check_relative_speed_up": [speed_up_inverted, speed_up_ratio, speed_up_time_saved, speed_up_training_only,
-                                speed_up_with_epoch_zero, speed_up_fraction],
-    "check_parameter_reduction": [reduction_actor_only, reduction_hidden_units, reduction_weights_only,
-                                  reduction_kept_share, reduction_inverted],
+    "check_relative_speed_up": [
+        speed_up_inverted,
+        speed_up_ratio,
+        speed_up_time_saved,
+        speed_up_training_only,
+        speed_up_with_epoch_zero,
+        speed_up_fraction,
+    ],
+    "check_parameter_reduction": [
+        reduction_actor_only,
+        reduction_hidden_units,
+        reduction_weights_only,
+        reduction_kept_share,
+        reduction_inverted,
+    ],
     "check_read_box_plot": [box_means, box_gap_reversed, box_smaller_iqr, box_whisker_span, box_signed_gap],
 }

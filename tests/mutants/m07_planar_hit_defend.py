@@ -1,4 +1,5 @@
 """Mutants of practice 07: the before-the-hit reward, hit detection from the sub-steps, a scripted policy's alpha."""
+
 import numpy as np
 
 

@@ -1,4 +1,5 @@
 """Mutants of practice 08: the rod tip's forward kinematics, the on-table J_f and b_f from CasADi."""
+
 import casadi as ca
 import numpy as np
 

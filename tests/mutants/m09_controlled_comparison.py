@@ -1,4 +1,5 @@
 """Mutants of practice 09: the controlled design, the paired differences, the bootstrap CI."""
+
 import copy
 from dataclasses import replace
 
@@ -56,8 +57,9 @@ def design_changes_the_shared_config(base, factor, value_a, value_b, seeds):
 
 def design_one_seed_per_arm(base, factor, value_a, value_b, seeds):
     """Runs only the first seed in each arm."""
-    return [replace(_with(base, factor, value_a), seed=seeds[0])], [replace(_with(base, factor, value_b),
-                                                                            seed=seeds[0])]
+    return [replace(_with(base, factor, value_a), seed=seeds[0])], [
+        replace(_with(base, factor, value_b), seed=seeds[0])
+    ]
 
 
 # ---------------------------------------------------------------------- the paired differences
@@ -130,10 +132,25 @@ def ci_of_the_data(differences, n_boot, confidence, seed):
 
 
 MUTANTS = {
-    "check_design_comparison": [design_fresh_seeds_for_b, design_eval_seed_per_arm, design_csm_with_table_5_4_sizes,
-                                design_changes_the_shared_config, design_one_seed_per_arm],
-    "check_paired_differences": [differences_by_position, differences_a_minus_b, differences_of_common_seeds,
-                                 differences_in_insertion_order, differences_mean_only],
-    "check_bootstrap_ci": [ci_normal_approximation, ci_one_sided_percentiles, ci_without_replacement,
-                           ci_legacy_random, ci_of_the_data],
+    "check_design_comparison": [
+        design_fresh_seeds_for_b,
+        design_eval_seed_per_arm,
+        design_csm_with_table_5_4_sizes,
+        design_changes_the_shared_config,
+        design_one_seed_per_arm,
+    ],
+    "check_paired_differences": [
+        differences_by_position,
+        differences_a_minus_b,
+        differences_of_common_seeds,
+        differences_in_insertion_order,
+        differences_mean_only,
+    ],
+    "check_bootstrap_ci": [
+        ci_normal_approximation,
+        ci_one_sided_percentiles,
+        ci_without_replacement,
+        ci_legacy_random,
+        ci_of_the_data,
+    ],
 }

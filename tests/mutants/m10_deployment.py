@@ -1,4 +1,5 @@
 """Mutants of practice 10: the numpy forward pass of an export, its FLOPs, its parameters and bytes."""
+
 import numpy as np
 
 

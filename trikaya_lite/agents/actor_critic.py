@@ -7,6 +7,7 @@ agent's (target, source) pairs, and the random-stream state for exact resume. :c
 both share (Table 5.2's networks, optimisation, replay and budget) and their validation. Each algorithm, its losses and its update order, still
 reads top to bottom in its own file (:mod:`.ddpg`, :mod:`.sac`).
 """
+
 from __future__ import annotations
 
 import math
@@ -17,8 +18,7 @@ import torch
 
 from .networks import check_hidden
 
-__all__ = ["ActorCriticAgent", "ActorCriticConfig", "UPDATE_BACKENDS", "check_bounds", "check_positive",
-           "check_shapes"]
+__all__ = ["ActorCriticAgent", "ActorCriticConfig", "UPDATE_BACKENDS", "check_bounds", "check_positive", "check_shapes"]
 
 UPDATE_BACKENDS = ("torch", "numpy", "compiled", "auto")  # the values of ``update_backend`` (trikaya_lite.fast)
 
@@ -66,8 +66,14 @@ class ActorCriticConfig:
             self.critic_hidden = check_hidden(self.critic_hidden, "critic_hidden")
         for name in ("actor_lr", "critic_lr"):
             check_positive(name, getattr(self, name))
-        for name in ("batch_size", "replay_capacity", "epochs", "steps_per_epoch", "steps_per_fit",
-                     "episodes_per_test"):
+        for name in (
+            "batch_size",
+            "replay_capacity",
+            "epochs",
+            "steps_per_epoch",
+            "steps_per_fit",
+            "episodes_per_test",
+        ):
             _check_int(name, getattr(self, name), minimum=0 if name == "epochs" else 1)
         _check_int("warmup", self.warmup, minimum=0)
         _check_int("actor_delay", self.actor_delay, minimum=0)
@@ -123,8 +129,11 @@ def check_shapes(name: str, loaded: dict, expected: dict) -> None:
     missing, extra = sorted(set(expected) - set(loaded)), sorted(set(loaded) - set(expected))
     if missing or extra:
         raise ValueError(f"architecture mismatch in {name}: missing {missing}, unexpected {extra}")
-    wrong = [f"{name}.{key} has shape {tuple(loaded[key].shape)} in the checkpoint but {tuple(t.shape)} in the agent"
-             for key, t in expected.items() if tuple(loaded[key].shape) != tuple(t.shape)]
+    wrong = [
+        f"{name}.{key} has shape {tuple(loaded[key].shape)} in the checkpoint but {tuple(t.shape)} in the agent"
+        for key, t in expected.items()
+        if tuple(loaded[key].shape) != tuple(t.shape)
+    ]
     if wrong:
         raise ValueError("architecture mismatch: " + "; ".join(sorted(wrong, key=lambda w: "mask" in w)))
 
@@ -151,8 +160,15 @@ class ActorCriticAgent:
     def for_env(cls, env, config=None, seed: int = 0):
         """An agent sized for a :class:`~trikaya_lite.tasks.ManifoldEnv` (its finite observation bounds)."""
         env = env.unwrapped
-        return cls(env.observation_space.shape[0], env.action_space.shape[0], env.observation_low,
-                   env.observation_high, config, seed, action_scale=float(env.action_space.high.max()))
+        return cls(
+            env.observation_space.shape[0],
+            env.action_space.shape[0],
+            env.observation_low,
+            env.observation_high,
+            config,
+            seed,
+            action_scale=float(env.action_space.high.max()),
+        )
 
     def normalize(self, obs: torch.Tensor) -> torch.Tensor:
         """Min-max preprocessing P_minmax of Algorithm 4.1, line 4: the bounds map to [-1, 1]."""

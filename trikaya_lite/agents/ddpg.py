@@ -15,6 +15,7 @@ they enter either network (Algorithm 4.1, line 4); the replay buffer keeps them 
 Every hyper-parameter lives in :class:`DDPGConfig`, whose defaults are Table 5.2 (the budget
 fields there are read by :func:`trikaya_lite.experiment.train`).
 """
+
 from __future__ import annotations
 
 import copy
@@ -24,8 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from .actor_critic import (ActorCriticAgent, ActorCriticConfig, check_bounds, check_positive,
-                           check_shapes)
+from .actor_critic import ActorCriticAgent, ActorCriticConfig, check_bounds, check_positive, check_shapes
 from .networks import Actor, Critic, numpy_policy
 from .noise import make_noise
 from .replay import ReplayBuffer
@@ -67,8 +67,11 @@ class DDPGConfig(ActorCriticConfig):
             value = getattr(self, name)
             if not (name == "noise_sigma" and value == 0):
                 check_positive(name, value)
-        if not (isinstance(self.preactivation_penalty, (int, float)) and math.isfinite(self.preactivation_penalty)
-                and self.preactivation_penalty >= 0):
+        if not (
+            isinstance(self.preactivation_penalty, (int, float))
+            and math.isfinite(self.preactivation_penalty)
+            and self.preactivation_penalty >= 0
+        ):
             raise ValueError(f"preactivation_penalty must be a finite number >= 0, got {self.preactivation_penalty!r}")
         if self.noise not in ("gaussian", "ou"):
             raise ValueError(f"noise must be 'gaussian' or 'ou', got {self.noise!r}")
@@ -87,8 +90,16 @@ class DDPG(ActorCriticAgent):
     ``rng_state``/``set_rng_state``.
     """
 
-    def __init__(self, obs_dim: int, action_dim: int, obs_low, obs_high, config: DDPGConfig | None = None,
-                 seed: int = 0, action_scale: float = 1.0):
+    def __init__(
+        self,
+        obs_dim: int,
+        action_dim: int,
+        obs_low,
+        obs_high,
+        config: DDPGConfig | None = None,
+        seed: int = 0,
+        action_scale: float = 1.0,
+    ):
         self.config = cfg = config if config is not None else DDPGConfig()
         self.obs_dim, self.action_dim, self.seed = int(obs_dim), int(action_dim), int(seed)
         self.action_scale = float(action_scale)
@@ -103,13 +114,19 @@ class DDPG(ActorCriticAgent):
             self.critic = Critic(obs_dim, action_dim, cfg.critic_sizes, cfg.critic_action_layer)
         self.set_networks(self.actor, self.critic)
         self.replay = ReplayBuffer(cfg.replay_capacity, obs_dim, action_dim, seed=replay_seed)
-        self.noise = make_noise(cfg.noise, action_dim, cfg.noise_sigma, seed=noise_seed,
-                                **({"theta": cfg.ou_theta, "dt": cfg.ou_dt} if cfg.noise == "ou" else {}))
+        self.noise = make_noise(
+            cfg.noise,
+            action_dim,
+            cfg.noise_sigma,
+            seed=noise_seed,
+            **({"theta": cfg.ou_theta, "dt": cfg.ou_dt} if cfg.noise == "ou" else {}),
+        )
         self.updates = 0
         self.last_losses: dict[str, torch.Tensor | float] = {}
 
-    def set_networks(self, actor: Actor, critic: Critic, actor_target: Actor | None = None,
-                     critic_target: Critic | None = None) -> None:
+    def set_networks(
+        self, actor: Actor, critic: Critic, actor_target: Actor | None = None, critic_target: Critic | None = None
+    ) -> None:
         """Install (new) networks, e.g. a sliced ticket: targets default to copies, Adam starts fresh."""
         cfg = self.config
         self.actor, self.critic = actor, critic
@@ -122,14 +139,27 @@ class DDPG(ActorCriticAgent):
 
     def spec(self) -> dict:
         """Everything needed to rebuild this agent (JSON-able)."""
-        return {"obs_dim": self.obs_dim, "action_dim": self.action_dim, "obs_low": self.obs_low.tolist(),
-                "obs_high": self.obs_high.tolist(), "config": self.config.to_dict(), "seed": self.seed,
-                "action_scale": self.action_scale}
+        return {
+            "obs_dim": self.obs_dim,
+            "action_dim": self.action_dim,
+            "obs_low": self.obs_low.tolist(),
+            "obs_high": self.obs_high.tolist(),
+            "config": self.config.to_dict(),
+            "seed": self.seed,
+            "action_scale": self.action_scale,
+        }
 
     @classmethod
     def from_spec(cls, spec: dict) -> "DDPG":
-        return cls(spec["obs_dim"], spec["action_dim"], spec["obs_low"], spec["obs_high"],
-                   DDPGConfig.from_dict(spec["config"]), spec["seed"], spec["action_scale"])
+        return cls(
+            spec["obs_dim"],
+            spec["action_dim"],
+            spec["obs_low"],
+            spec["obs_high"],
+            DDPGConfig.from_dict(spec["config"]),
+            spec["seed"],
+            spec["action_scale"],
+        )
 
     # ------------------------------------------------------------------ acting
     def act(self, obs) -> np.ndarray:
@@ -146,10 +176,15 @@ class DDPG(ActorCriticAgent):
         observation [d] or a batch [B, d] (row b bit for bit the policy of obs[b]).
         """
         a = self.actor
-        return numpy_policy([layer.weight.detach().numpy() for layer in (a.l1, a.l2, a.l3)],
-                            [layer.bias.detach().numpy() for layer in (a.l1, a.l2, a.l3)],
-                            a.mask1.numpy(), a.mask2.numpy(), self._centre.numpy(), self._half_range.numpy(),
-                            a.action_scale)
+        return numpy_policy(
+            [layer.weight.detach().numpy() for layer in (a.l1, a.l2, a.l3)],
+            [layer.bias.detach().numpy() for layer in (a.l1, a.l2, a.l3)],
+            a.mask1.numpy(),
+            a.mask2.numpy(),
+            self._centre.numpy(),
+            self._half_range.numpy(),
+            a.action_scale,
+        )
 
     def explore(self, obs) -> np.ndarray:
         """Behaviour action alpha_k = clip(pi(s_k) + eps_k) (Algorithm 4.3, line 9)."""
@@ -179,7 +214,7 @@ class DDPG(ActorCriticAgent):
         z = self.actor.pre_activation(obs_n)
         loss = -torch.mean(self.critic(obs_n, self.actor.squash(z)))
         penalty = self.config.preactivation_penalty
-        return loss + penalty * torch.mean(z ** 2) if penalty else loss
+        return loss + penalty * torch.mean(z**2) if penalty else loss
 
     def update(self, batch: dict[str, torch.Tensor] | None = None) -> None:
         """One DDPG update on a minibatch from D: critic, then actor, then targets.
@@ -194,12 +229,15 @@ class DDPG(ActorCriticAgent):
         actor_loss = self.update_actor(obs_n) if self.updates >= self.config.actor_delay else None
         self.polyak_update()
         self.updates += 1
-        self.last_losses = {"critic": critic_loss} if actor_loss is None else {"critic": critic_loss, "actor": actor_loss}
+        self.last_losses = (
+            {"critic": critic_loss} if actor_loss is None else {"critic": critic_loss, "actor": actor_loss}
+        )
 
     def update_critic(self, obs_n, action, reward, next_obs_n, terminated) -> torch.Tensor:
         """One Adam step on L_critic (Eqs. 3.44-3.45); returns the loss before the step."""
-        return self.optimize(self.critic_optim,
-                             self.critic_loss(obs_n, action, self.bellman_target(reward, next_obs_n, terminated)))
+        return self.optimize(
+            self.critic_optim, self.critic_loss(obs_n, action, self.bellman_target(reward, next_obs_n, terminated))
+        )
 
     def update_actor(self, obs_n) -> torch.Tensor:
         """One Adam step on L_actor (Eq. 3.42) with the gradient of Eq. 3.43, actor parameters only."""

@@ -24,6 +24,7 @@ Layout of the weights, which pruning relies on:
 Initialisation: hidden layers keep PyTorch's default U(+-1/sqrt(fan_in)) (the fan-in rule of the
 original DDPG paper); the output layer is U(+-3e-3), as the reference (atacom facts, Section 3).
 """
+
 from __future__ import annotations
 
 from typing import Sequence
@@ -79,8 +80,10 @@ class _TwoHiddenLayers(nn.Module):
 
     def alive(self) -> tuple[list[int], list[int]]:
         """Indices of the unmasked units of layers 1 and 2 (the survivor sets S_1, S_2)."""
-        return ([int(i) for i in torch.nonzero(self.mask1).flatten()],
-                [int(i) for i in torch.nonzero(self.mask2).flatten()])
+        return (
+            [int(i) for i in torch.nonzero(self.mask1).flatten()],
+            [int(i) for i in torch.nonzero(self.mask2).flatten()],
+        )
 
     def parameter_count(self) -> int:
         return sum(p.numel() for p in self.parameters())
@@ -117,8 +120,7 @@ class Actor(_TwoHiddenLayers):
     sc_a (1 for the ManifoldEnv, whose action space is [-1, 1]^k).
     """
 
-    def __init__(self, obs_dim: int, action_dim: int, hidden: Sequence[int] = (100, 100),
-                 action_scale: float = 1.0):
+    def __init__(self, obs_dim: int, action_dim: int, hidden: Sequence[int] = (100, 100), action_scale: float = 1.0):
         super().__init__()
         self.obs_dim, self.action_dim, self.action_scale = int(obs_dim), int(action_dim), float(action_scale)
         self._build(self.obs_dim, 0, self.action_dim, hidden)
@@ -205,4 +207,5 @@ def numpy_policy(W: list, b: list, m1, m2, centre, half_range, scale):
 
     def policy(obs) -> np.ndarray:
         return actor_forward((np.asarray(obs, dtype=np.float32) - centre) / half_range, W, b, m1, m2, scale)
+
     return policy

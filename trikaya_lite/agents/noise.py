@@ -7,6 +7,7 @@
 Each owns a ``numpy.random.Generator``; :meth:`get_state` / :meth:`set_state` capture everything
 (RNG and the OU process value) as JSON-able data for checkpoints.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -39,8 +40,9 @@ class GaussianNoise:
 class OrnsteinUhlenbeckNoise(GaussianNoise):
     """Temporally correlated noise, reset to ``mu`` at the start of every episode."""
 
-    def __init__(self, action_dim: int, sigma: float = 0.2, theta: float = 0.15, dt: float = 0.01,
-                 mu: float = 0.0, seed=None):
+    def __init__(
+        self, action_dim: int, sigma: float = 0.2, theta: float = 0.15, dt: float = 0.01, mu: float = 0.0, seed=None
+    ):
         super().__init__(action_dim, sigma, seed)
         if not (theta >= 0 and dt > 0):
             raise ValueError(f"OU noise needs theta >= 0 and dt > 0, got theta={theta!r}, dt={dt!r}")
@@ -51,8 +53,11 @@ class OrnsteinUhlenbeckNoise(GaussianNoise):
         self.x = np.full(self.action_dim, self.mu)
 
     def __call__(self) -> np.ndarray:
-        self.x = (self.x + self.theta * (self.mu - self.x) * self.dt
-                  + self.sigma * np.sqrt(self.dt) * self.rng.standard_normal(self.action_dim))
+        self.x = (
+            self.x
+            + self.theta * (self.mu - self.x) * self.dt
+            + self.sigma * np.sqrt(self.dt) * self.rng.standard_normal(self.action_dim)
+        )
         return self.x.copy()
 
     def get_state(self) -> dict:

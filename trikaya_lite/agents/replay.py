@@ -5,6 +5,7 @@ truncated episode still bootstraps, see :meth:`DDPG.bellman_target`). Sampling i
 replacement from the filled part, with the buffer's own ``numpy.random.Generator`` so that a
 checkpoint can save and restore it exactly.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -28,8 +29,8 @@ class ReplayBuffer:
         self.reward = np.zeros(self.capacity, np.float32)
         self.next_obs = np.zeros((self.capacity, self.obs_dim), np.float32)
         self.terminated = np.zeros(self.capacity, np.float32)
-        self.position = 0   # where the next transition goes
-        self.size = 0       # how many slots are filled
+        self.position = 0  # where the next transition goes
+        self.size = 0  # how many slots are filled
         self.rng = np.random.default_rng(seed)
 
     def __len__(self) -> int:
@@ -60,8 +61,12 @@ class ReplayBuffer:
     def state_dict(self) -> dict:
         """Filled part as tensors plus position and size; the RNG state goes separately (JSON)."""
         n = self.size
-        return {**{name: torch.from_numpy(getattr(self, name)[:n].copy()) for name in FIELDS},
-                "position": self.position, "size": n, "capacity": self.capacity}
+        return {
+            **{name: torch.from_numpy(getattr(self, name)[:n].copy()) for name in FIELDS},
+            "position": self.position,
+            "size": n,
+            "capacity": self.capacity,
+        }
 
     def load_state_dict(self, state: dict) -> None:
         if int(state["capacity"]) != self.capacity:
@@ -71,8 +76,10 @@ class ReplayBuffer:
             array = state[name].numpy()
             target = getattr(self, name)
             if array.shape[1:] != target.shape[1:] or array.shape[0] != n:
-                raise ValueError(f"replay field {name!r} has shape {tuple(array.shape)} in the checkpoint, "
-                                 f"expected ({n}, {', '.join(map(str, target.shape[1:]))})")
+                raise ValueError(
+                    f"replay field {name!r} has shape {tuple(array.shape)} in the checkpoint, "
+                    f"expected ({n}, {', '.join(map(str, target.shape[1:]))})"
+                )
             target[:n] = array
         self.size, self.position = n, int(state["position"])
 

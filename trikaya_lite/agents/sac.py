@@ -26,6 +26,7 @@ learned alpha starting at 1 with Adam lr 3e-4 and target entropy -dim(A). The ac
 actor's two masked hidden layers l1, l2 (Eq. 4.10a-b), so row pruning, OSMP/IMP and ticket slicing
 work unchanged; only its head l3 outputs 2 dim(A) values: the mean mu and the log-std log sigma.
 """
+
 from __future__ import annotations
 
 import copy
@@ -80,17 +81,27 @@ class SACConfig(ActorCriticConfig):
             check_positive(name, getattr(self, name))
         if not isinstance(self.learn_alpha, bool):
             raise ValueError(f"learn_alpha must be True or False, got {self.learn_alpha!r}")
-        if self.target_entropy is not None and (isinstance(self.target_entropy, bool) or not isinstance(
-                self.target_entropy, (int, float)) or not math.isfinite(self.target_entropy)):
+        if self.target_entropy is not None and (
+            isinstance(self.target_entropy, bool)
+            or not isinstance(self.target_entropy, (int, float))
+            or not math.isfinite(self.target_entropy)
+        ):
             raise ValueError(f"target_entropy must be a finite number or None (-dim A), got {self.target_entropy!r}")
-        if not (isinstance(self.log_std_min, (int, float)) and isinstance(self.log_std_max, (int, float))
-                and math.isfinite(self.log_std_min) and math.isfinite(self.log_std_max)
-                and self.log_std_min < self.log_std_max):
-            raise ValueError(f"log_std_min < log_std_max must be finite numbers, got {self.log_std_min!r} "
-                             f"and {self.log_std_max!r}")
+        if not (
+            isinstance(self.log_std_min, (int, float))
+            and isinstance(self.log_std_max, (int, float))
+            and math.isfinite(self.log_std_min)
+            and math.isfinite(self.log_std_max)
+            and self.log_std_min < self.log_std_max
+        ):
+            raise ValueError(
+                f"log_std_min < log_std_max must be finite numbers, got {self.log_std_min!r} and {self.log_std_max!r}"
+            )
         if self.update_backend != "torch":
-            raise ValueError(f"SAC has the torch update only; update_backend must be 'torch', "
-                             f"got {self.update_backend!r} (the numpy backend is DDPG's)")
+            raise ValueError(
+                f"SAC has the torch update only; update_backend must be 'torch', "
+                f"got {self.update_backend!r} (the numpy backend is DDPG's)"
+            )
 
     @classmethod
     def from_preset(cls, preset: dict, **overrides) -> SACConfig:
@@ -113,8 +124,9 @@ class SACConfig(ActorCriticConfig):
 
 
 # ---------------------------------------------------------------------- the squashed Gaussian policy
-def squashed_gaussian_log_prob(u: torch.Tensor, mean: torch.Tensor, log_std: torch.Tensor,
-                               action_scale: float = 1.0) -> torch.Tensor:
+def squashed_gaussian_log_prob(
+    u: torch.Tensor, mean: torch.Tensor, log_std: torch.Tensor, action_scale: float = 1.0
+) -> torch.Tensor:
     """log pi(a|s) of a = sc_a tanh(u), u ~ N(mean, exp(log_std)^2), summed over action dimensions.
 
     Change of variables (the tanh correction of Eq. A.2's squashed Gaussian):
@@ -122,7 +134,7 @@ def squashed_gaussian_log_prob(u: torch.Tensor, mean: torch.Tensor, log_std: tor
     overflow-free identity log(1 - tanh(u)^2) = 2 (log 2 - u - softplus(-2u)).
     """
     z = (u - mean) * torch.exp(-log_std)
-    gaussian = -0.5 * z ** 2 - log_std - HALF_LOG_2PI
+    gaussian = -0.5 * z**2 - log_std - HALF_LOG_2PI
     log_jacobian = math.log(action_scale) + 2.0 * (LOG_2 - u - F.softplus(-2.0 * u))
     return torch.sum(gaussian - log_jacobian, dim=-1)
 
@@ -136,8 +148,15 @@ class SquashedGaussianActor(Actor):
     (evaluation, dead-unit reports) sees the policy Algorithm 4.1 evaluates.
     """
 
-    def __init__(self, obs_dim: int, action_dim: int, hidden: Sequence[int] = (100, 100),
-                 action_scale: float = 1.0, log_std_min: float = -20.0, log_std_max: float = 2.0):
+    def __init__(
+        self,
+        obs_dim: int,
+        action_dim: int,
+        hidden: Sequence[int] = (100, 100),
+        action_scale: float = 1.0,
+        log_std_min: float = -20.0,
+        log_std_max: float = 2.0,
+    ):
         nn.Module.__init__(self)
         self.obs_dim, self.action_dim, self.action_scale = int(obs_dim), int(action_dim), float(action_scale)
         self.log_std_min, self.log_std_max = float(log_std_min), float(log_std_max)
@@ -146,7 +165,7 @@ class SquashedGaussianActor(Actor):
     def mean_log_std(self, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(mu_theta(s), log sigma_theta(s)) from the one head ``l3``."""
         head = self._output(self._hidden(s))
-        mean, log_std = head[..., :self.action_dim], head[..., self.action_dim:]
+        mean, log_std = head[..., : self.action_dim], head[..., self.action_dim :]
         return mean, torch.clamp(log_std, self.log_std_min, self.log_std_max)
 
     def pre_activation(self, s: torch.Tensor) -> torch.Tensor:
@@ -161,8 +180,14 @@ class SquashedGaussianActor(Actor):
 
     def sliced(self, keep1: Sequence[int], keep2: Sequence[int]) -> SquashedGaussianActor:
         """A dense actor with only units ``keep1`` of layer 1 and ``keep2`` of layer 2 (Eq. 4.11)."""
-        small = SquashedGaussianActor(self.obs_dim, self.action_dim, (len(keep1), len(keep2)), self.action_scale,
-                                      self.log_std_min, self.log_std_max)
+        small = SquashedGaussianActor(
+            self.obs_dim,
+            self.action_dim,
+            (len(keep1), len(keep2)),
+            self.action_scale,
+            self.log_std_min,
+            self.log_std_max,
+        )
         self._sliced_into(small, keep1, keep2)
         return small
 
@@ -186,8 +211,16 @@ class SAC(ActorCriticAgent):
     NETWORKS = ("actor", "critic", "critic2", "critic_target", "critic2_target")
     ALGO = "sac"
 
-    def __init__(self, obs_dim: int, action_dim: int, obs_low, obs_high, config: SACConfig | None = None,
-                 seed: int = 0, action_scale: float = 1.0):
+    def __init__(
+        self,
+        obs_dim: int,
+        action_dim: int,
+        obs_low,
+        obs_high,
+        config: SACConfig | None = None,
+        seed: int = 0,
+        action_scale: float = 1.0,
+    ):
         self.config = cfg = config if config is not None else SACConfig()
         if not isinstance(cfg, SACConfig):
             raise ValueError(f"SAC needs a SACConfig, got {type(cfg).__name__}")
@@ -200,8 +233,9 @@ class SAC(ActorCriticAgent):
         self._half_range = torch.as_tensor((self.obs_high - self.obs_low) / 2, dtype=torch.float32)
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(int(init_seed.generate_state(1)[0]))
-            actor = SquashedGaussianActor(obs_dim, action_dim, cfg.hidden, action_scale, cfg.log_std_min,
-                                          cfg.log_std_max)
+            actor = SquashedGaussianActor(
+                obs_dim, action_dim, cfg.hidden, action_scale, cfg.log_std_min, cfg.log_std_max
+            )
             critic = Critic(obs_dim, action_dim, cfg.critic_sizes, cfg.critic_action_layer)
             critic2 = Critic(obs_dim, action_dim, cfg.critic_sizes, cfg.critic_action_layer)
         # log alpha is the learned variable, so alpha = exp(log alpha) stays positive
@@ -213,8 +247,14 @@ class SAC(ActorCriticAgent):
         self.updates = 0
         self.last_losses: dict[str, torch.Tensor | float] = {}
 
-    def set_networks(self, actor: SquashedGaussianActor, critic: Critic, critic2: Critic,
-                     critic_target: Critic | None = None, critic2_target: Critic | None = None) -> None:
+    def set_networks(
+        self,
+        actor: SquashedGaussianActor,
+        critic: Critic,
+        critic2: Critic,
+        critic_target: Critic | None = None,
+        critic2_target: Critic | None = None,
+    ) -> None:
         """Install (new) networks, e.g. a sliced ticket: targets default to copies, Adam starts fresh.
 
         The temperature and its optimiser are kept.
@@ -222,11 +262,13 @@ class SAC(ActorCriticAgent):
         cfg = self.config
         self.actor, self.critic, self.critic2 = actor, critic, critic2
         self.critic_target = (copy.deepcopy(critic) if critic_target is None else critic_target).requires_grad_(False)
-        self.critic2_target = (copy.deepcopy(critic2) if critic2_target is None
-                               else critic2_target).requires_grad_(False)
+        self.critic2_target = (copy.deepcopy(critic2) if critic2_target is None else critic2_target).requires_grad_(
+            False
+        )
         self.actor_optim = torch.optim.Adam(actor.parameters(), lr=cfg.actor_lr, fused=True)
-        self.critic_optim = torch.optim.Adam([*critic.parameters(), *critic2.parameters()], lr=cfg.critic_lr,
-                                             fused=True)
+        self.critic_optim = torch.optim.Adam(
+            [*critic.parameters(), *critic2.parameters()], lr=cfg.critic_lr, fused=True
+        )
         self._actor_params = list(actor.parameters())
         targets = [*self.critic_target.parameters(), *self.critic2_target.parameters()]
         self._polyak_pairs = (targets, [*critic.parameters(), *critic2.parameters()])
@@ -244,6 +286,7 @@ class SAC(ActorCriticAgent):
         online networks after every step. (SAC has no target actor.)
         """
         from ..pruning import apply_masks
+
         for online, target in ((self.critic, self.critic_target), (self.critic2, self.critic2_target)):
             target.set_row_masks(online.mask1, online.mask2)
         for name in self.NETWORKS:
@@ -254,16 +297,30 @@ class SAC(ActorCriticAgent):
 
     def spec(self) -> dict:
         """Everything needed to rebuild this agent (JSON-able); ``algo`` tells it from a DDPG spec."""
-        return {"algo": self.ALGO, "obs_dim": self.obs_dim, "action_dim": self.action_dim,
-                "obs_low": self.obs_low.tolist(), "obs_high": self.obs_high.tolist(),
-                "config": self.config.to_dict(), "seed": self.seed, "action_scale": self.action_scale}
+        return {
+            "algo": self.ALGO,
+            "obs_dim": self.obs_dim,
+            "action_dim": self.action_dim,
+            "obs_low": self.obs_low.tolist(),
+            "obs_high": self.obs_high.tolist(),
+            "config": self.config.to_dict(),
+            "seed": self.seed,
+            "action_scale": self.action_scale,
+        }
 
     @classmethod
     def from_spec(cls, spec: dict) -> SAC:
         if spec.get("algo") != cls.ALGO:
             raise ValueError(f"not a SAC agent spec (algo {spec.get('algo')!r})")
-        return cls(spec["obs_dim"], spec["action_dim"], spec["obs_low"], spec["obs_high"],
-                   SACConfig.from_dict(spec["config"]), spec["seed"], spec["action_scale"])
+        return cls(
+            spec["obs_dim"],
+            spec["action_dim"],
+            spec["obs_low"],
+            spec["obs_high"],
+            SACConfig.from_dict(spec["config"]),
+            spec["seed"],
+            spec["action_scale"],
+        )
 
     # ------------------------------------------------------------------ acting
     @property
@@ -282,9 +339,15 @@ class SAC(ActorCriticAgent):
         a, k = self.actor, self.action_dim
         W = [layer.weight.detach().numpy() for layer in (a.l1, a.l2, a.l3)]
         b = [layer.bias.detach().numpy() for layer in (a.l1, a.l2, a.l3)]
-        return numpy_policy(W[:2] + [W[2][:k]], b[:2] + [b[2][:k]],
-                            a.mask1.numpy(), a.mask2.numpy(), self._centre.numpy(), self._half_range.numpy(),
-                            a.action_scale)
+        return numpy_policy(
+            W[:2] + [W[2][:k]],
+            b[:2] + [b[2][:k]],
+            a.mask1.numpy(),
+            a.mask2.numpy(),
+            self._centre.numpy(),
+            self._half_range.numpy(),
+            a.action_scale,
+        )
 
     def explore(self, obs) -> np.ndarray:
         """Behaviour action a ~ pi_theta(.|s) (Eq. A.2), with eps from ``noise``."""
@@ -302,8 +365,9 @@ class SAC(ActorCriticAgent):
         """
         obs = np.asarray(observations, dtype=np.float32)
         if obs.ndim != 2 or obs.shape[1] != self.obs_dim or len(obs) == 0 or not np.isfinite(obs).all():
-            raise ValueError(f"observations must be a non-empty finite (n, {self.obs_dim}) array, got shape "
-                             f"{obs.shape}")
+            raise ValueError(
+                f"observations must be a non-empty finite (n, {self.obs_dim}) array, got shape {obs.shape}"
+            )
         eps = torch.from_numpy(rng.standard_normal((len(obs), self.action_dim), dtype=np.float32))
         with torch.inference_mode():
             _, log_prob = self.actor.sample(self.normalize(torch.from_numpy(obs)), eps)
@@ -323,14 +387,16 @@ class SAC(ActorCriticAgent):
         eps = self.sample_eps(len(next_obs_n)) if eps is None else eps
         with torch.no_grad():
             next_action, next_log_prob = self.actor.sample(next_obs_n, eps)
-            next_q = torch.minimum(self.critic_target(next_obs_n, next_action),
-                                   self.critic2_target(next_obs_n, next_action))
+            next_q = torch.minimum(
+                self.critic_target(next_obs_n, next_action), self.critic2_target(next_obs_n, next_action)
+            )
             return reward + self.config.gamma * (1.0 - terminated) * (next_q - self.alpha * next_log_prob)
 
     def critic_loss(self, obs_n, action, target) -> torch.Tensor:
         """L(phi_1) + L(phi_2), each mean (Q_phi_i(s, a) - y)^2 against the target of Eq. A.4."""
-        return (torch.mean((self.critic(obs_n, action) - target) ** 2)
-                + torch.mean((self.critic2(obs_n, action) - target) ** 2))
+        return torch.mean((self.critic(obs_n, action) - target) ** 2) + torch.mean(
+            (self.critic2(obs_n, action) - target) ** 2
+        )
 
     def actor_loss(self, obs_n, eps: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
         """L_actor(theta) = mean(alpha log pi(a|s) - min_i Q_phi_i(s, a)), a reparameterised (Eq. A.5).
@@ -359,8 +425,9 @@ class SAC(ActorCriticAgent):
         """
         batch = self.replay.sample(self.config.batch_size) if batch is None else batch
         obs_n, next_obs_n = self.normalize(batch["obs"]), self.normalize(batch["next_obs"])
-        losses = {"critic": self.update_critics(obs_n, batch["action"], batch["reward"], next_obs_n,
-                                                batch["terminated"])}
+        losses = {
+            "critic": self.update_critics(obs_n, batch["action"], batch["reward"], next_obs_n, batch["terminated"])
+        }
         if self.updates >= self.config.actor_delay:
             losses["actor"], log_prob = self.update_actor(obs_n)
             if self.alpha_optim is not None:
@@ -371,8 +438,9 @@ class SAC(ActorCriticAgent):
 
     def update_critics(self, obs_n, action, reward, next_obs_n, terminated) -> torch.Tensor:
         """One Adam step on L(phi_1) + L(phi_2) with the target of Eq. A.4; returns the loss before the step."""
-        return self.optimize(self.critic_optim,
-                             self.critic_loss(obs_n, action, self.soft_bellman_target(reward, next_obs_n, terminated)))
+        return self.optimize(
+            self.critic_optim, self.critic_loss(obs_n, action, self.soft_bellman_target(reward, next_obs_n, terminated))
+        )
 
     def update_actor(self, obs_n) -> tuple[torch.Tensor, torch.Tensor]:
         """One Adam step on L_actor (Eq. A.5), actor parameters only; returns the loss and log pi."""
@@ -417,4 +485,5 @@ class SAC(ActorCriticAgent):
 
     def parameters_finite(self) -> bool:
         return bool(torch.isfinite(self.log_alpha).all()) and all(
-            torch.isfinite(p).all() for name in self.NETWORKS for p in getattr(self, name).parameters())
+            torch.isfinite(p).all() for name in self.NETWORKS for p in getattr(self, name).parameters()
+        )

@@ -7,6 +7,7 @@
 * :mod:`.setup_check` — versions, MuJoCo rendering backends, every task rendered.
 * :mod:`.build`, :mod:`.grade` — ``python -m trikaya_lite.course build | grade | clean``.
 """
+
 from .testing import TEST_MODE_VARIABLE, budget, running_as_test
 
 __all__ = ["TEST_MODE_VARIABLE", "budget", "running_as_test"]

@@ -1,13 +1,14 @@
 """``python -m trikaya_lite.course build | grade | clean``: the instructors' and students' commands.
 
-    build [--check]            exercises/NN_name.ipynb from solutions/NN_name.ipynb
-    build --nbgrader OUT/      the practice notebooks as nbgrader source assignments in OUT/source/
-    grade NOTEBOOK...          run notebooks with nbval in test mode, print a table of exercises
-                               (a one-line reason per failure, the full messages below it)
-    grade SUBMISSIONS/ --gradebook grades.csv [--jobs N]
-                               grade one folder per student into one CSV, and a summary per student
-    clean NOTEBOOK...          remove outputs and execution counts in place (before committing)
+build [--check]            exercises/NN_name.ipynb from solutions/NN_name.ipynb
+build --nbgrader OUT/      the practice notebooks as nbgrader source assignments in OUT/source/
+grade NOTEBOOK...          run notebooks with nbval in test mode, print a table of exercises
+                           (a one-line reason per failure, the full messages below it)
+grade SUBMISSIONS/ --gradebook grades.csv [--jobs N]
+                           grade one folder per student into one CSV, and a summary per student
+clean NOTEBOOK...          remove outputs and execution counts in place (before committing)
 """
+
 from __future__ import annotations
 
 import argparse
@@ -19,6 +20,7 @@ from ..argtypes import number_between
 
 def _build(args) -> int:
     from .build import SolutionMarkerError, build
+
     if args.nbgrader:
         return _build_nbgrader(args)
     try:
@@ -50,6 +52,7 @@ def _build(args) -> int:
 def _build_nbgrader(args) -> int:
     from .build import SolutionMarkerError
     from .nbgrader_bridge import write_nbgrader_course
+
     if args.check:
         print("error: --check compares exercises/ with solutions/; it does not go with --nbgrader", file=sys.stderr)
         return 2
@@ -63,9 +66,11 @@ def _build_nbgrader(args) -> int:
         return 2
     for path in report.written:
         print(f"wrote {path}")
-    print(f"{len(report.points)} nbgrader source assignments in {args.nbgrader}/source/ "
-          f"({sum(report.points.values())} autograded points); next, in {args.nbgrader}: "
-          f"nbgrader generate_assignment NN_name")
+    print(
+        f"{len(report.points)} nbgrader source assignments in {args.nbgrader}/source/ "
+        f"({sum(report.points.values())} autograded points); next, in {args.nbgrader}: "
+        f"nbgrader generate_assignment NN_name"
+    )
     return 0
 
 
@@ -105,6 +110,7 @@ def _write(path, text: str) -> str | None:
 
 def _grade(args) -> int:
     from .grade import format_report, grade
+
     if args.assignments and not Path(args.assignments).is_dir():
         print(f"error: no folder of assignments at {args.assignments} (--assignments)", file=sys.stderr)
         return 2
@@ -115,8 +121,10 @@ def _grade(args) -> int:
         return 2
     folders = [n for n in args.notebooks if Path(n).is_dir()]
     if folders:
-        print(f"error: {folders[0]} is a folder: to grade a class (one folder per student), add --gradebook "
-              f"FILE.csv", file=sys.stderr)
+        print(
+            f"error: {folders[0]} is a folder: to grade a class (one folder per student), add --gradebook FILE.csv",
+            file=sys.stderr,
+        )
         return 2
     problem = _unwritable(args.output) if args.output else None
     if problem:
@@ -126,8 +134,12 @@ def _grade(args) -> int:
     for notebook in args.notebooks:
         try:
             chosen = {"assignment": args.assignment, "assignments": args.assignments}
-            report = grade(notebook, timeout=args.timeout, test_mode=not args.classroom,
-                           **{key: value for key, value in chosen.items() if value is not None})
+            report = grade(
+                notebook,
+                timeout=args.timeout,
+                test_mode=not args.classroom,
+                **{key: value for key, value in chosen.items() if value is not None},
+            )
         except (FileNotFoundError, ValueError) as error:  # missing, corrupt or not a notebook
             print(f"error: {error}", file=sys.stderr)
             return 2
@@ -147,13 +159,20 @@ def _grade(args) -> int:
 
 def _gradebook(args) -> int:
     from .gradebook import format_summary, grade_class, summarise, summary_path, write_gradebook, write_summary
+
     if len(args.notebooks) != 1 or not Path(args.notebooks[0]).is_dir():
-        print(f"error: --gradebook grades one folder of submissions (one folder per student), got "
-              f"{' '.join(args.notebooks)}", file=sys.stderr)
+        print(
+            f"error: --gradebook grades one folder of submissions (one folder per student), got "
+            f"{' '.join(args.notebooks)}",
+            file=sys.stderr,
+        )
         return 2
     if args.assignment:
-        print("error: --assignment names the assignment of one notebook; a gradebook finds each notebook's by its "
-              "name in --assignments", file=sys.stderr)
+        print(
+            "error: --assignment names the assignment of one notebook; a gradebook finds each notebook's by its "
+            "name in --assignments",
+            file=sys.stderr,
+        )
         return 2
     summary_file = summary_path(args.gradebook)
     for target in (args.gradebook, summary_file):
@@ -162,8 +181,13 @@ def _gradebook(args) -> int:
             print(f"error: {problem}", file=sys.stderr)
             return 2
     try:
-        rows = grade_class(args.notebooks[0], jobs=args.jobs, timeout=args.timeout, assignments=args.assignments,
-                           test_mode=not args.classroom)
+        rows = grade_class(
+            args.notebooks[0],
+            jobs=args.jobs,
+            timeout=args.timeout,
+            assignments=args.assignments,
+            test_mode=not args.classroom,
+        )
     except (FileNotFoundError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
@@ -184,6 +208,7 @@ def _clean(args) -> int:
     import nbformat
 
     from .build import clean_notebook, render
+
     for path in map(Path, args.notebooks):
         before = path.read_text(encoding="utf-8")
         after = render(clean_notebook(nbformat.reads(before, as_version=4)))
@@ -195,35 +220,61 @@ def _clean(args) -> int:
 
 def main(argv=None) -> int:
     from .grade import TIMEOUT_HELP
-    parser = argparse.ArgumentParser(prog="python -m trikaya_lite.course", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+
+    parser = argparse.ArgumentParser(
+        prog="python -m trikaya_lite.course", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     commands = parser.add_subparsers(dest="command", required=True)
     b = commands.add_parser("build", help="generate exercises/ from solutions/")
     b.add_argument("--solutions", default="solutions", help="directory of solution notebooks (default: solutions)")
     b.add_argument("--exercises", default="exercises", help="directory to write (default: exercises)")
     b.add_argument("--check", action="store_true", help="write nothing; exit 1 if exercises/ is out of date")
-    b.add_argument("--nbgrader", metavar="OUT",
-                   help="instead, write the practice notebooks as nbgrader source assignments into OUT/source/ "
-                        "(solution cells, autograder test cells calling the checkers) and OUT/nbgrader_config.py")
+    b.add_argument(
+        "--nbgrader",
+        metavar="OUT",
+        help="instead, write the practice notebooks as nbgrader source assignments into OUT/source/ "
+        "(solution cells, autograder test cells calling the checkers) and OUT/nbgrader_config.py",
+    )
     b.set_defaults(run=_build)
     g = commands.add_parser("grade", help="run exercise notebooks and print which exercises pass")
     g.add_argument("notebooks", nargs="+")
-    g.add_argument("--details", action="store_true",
-                   help="kept for compatibility: the table and the checkers' full messages are always printed")
+    g.add_argument(
+        "--details",
+        action="store_true",
+        help="kept for compatibility: the table and the checkers' full messages are always printed",
+    )
     g.add_argument("--output", metavar="FILE", help="also write the report (table and full messages) to FILE")
     g.add_argument("--classroom", action="store_true", help="run with the classroom budgets, not test mode")
-    g.add_argument("--timeout", type=number_between("timeout in seconds", 0.0, float("inf")), metavar="SECONDS",
-                   help=TIMEOUT_HELP + "; with --gradebook, per notebook")
-    g.add_argument("--assignment", metavar="NOTEBOOK",
-                   help="the pristine exercise notebook whose graded cells are run (default: the notebook of the "
-                        "same name in --assignments)")
-    g.add_argument("--assignments", metavar="FOLDER",
-                   help="folder of the pristine exercise notebooks (default: the course's exercises/)")
-    g.add_argument("--gradebook", metavar="FILE.csv",
-                   help="grade a folder of submissions (one folder per student) into FILE.csv, one row per "
-                        "(student, notebook, exercise), and a summary per student into FILE_summary.csv")
-    g.add_argument("--jobs", type=_jobs, default=1, metavar="N",
-                   help="with --gradebook: notebooks graded at once, each in a kernel of its own (default 1)")
+    g.add_argument(
+        "--timeout",
+        type=number_between("timeout in seconds", 0.0, float("inf")),
+        metavar="SECONDS",
+        help=TIMEOUT_HELP + "; with --gradebook, per notebook",
+    )
+    g.add_argument(
+        "--assignment",
+        metavar="NOTEBOOK",
+        help="the pristine exercise notebook whose graded cells are run (default: the notebook of the "
+        "same name in --assignments)",
+    )
+    g.add_argument(
+        "--assignments",
+        metavar="FOLDER",
+        help="folder of the pristine exercise notebooks (default: the course's exercises/)",
+    )
+    g.add_argument(
+        "--gradebook",
+        metavar="FILE.csv",
+        help="grade a folder of submissions (one folder per student) into FILE.csv, one row per "
+        "(student, notebook, exercise), and a summary per student into FILE_summary.csv",
+    )
+    g.add_argument(
+        "--jobs",
+        type=_jobs,
+        default=1,
+        metavar="N",
+        help="with --gradebook: notebooks graded at once, each in a kernel of its own (default 1)",
+    )
     g.set_defaults(run=_grade)
     c = commands.add_parser("clean", help="strip outputs and execution counts from notebooks in place")
     c.add_argument("notebooks", nargs="+")

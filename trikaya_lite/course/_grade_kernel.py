@@ -3,6 +3,7 @@
 Kept free of heavy imports (no nbformat): the first cell of every graded copy imports it.
 :mod:`trikaya_lite.course.grade` explains what it guards against.
 """
+
 from __future__ import annotations
 
 import sys
@@ -19,6 +20,7 @@ def snapshot_numpy() -> None:
 
     import numpy
     import numpy.linalg
+
     for module in (numpy, numpy.linalg, math):
         _NUMPY_SNAPSHOT[module.__name__] = (module, {k: v for k, v in vars(module).items() if not k.startswith("__")})
 
@@ -45,13 +47,15 @@ def fresh_checks():
     copy survives, and the copy's comparisons bind numpy's own functions.
     """
     import importlib.util
+
     _restore_numpy()
     name = "trikaya_lite.course._checks_for_grading"
     for stale in [key for key in sys.modules if key == name or key.startswith(name + ".")]:
         del sys.modules[stale]
     package = Path(__file__).with_name("checks")
-    spec = importlib.util.spec_from_file_location(name, package / "__init__.py",
-                                                  submodule_search_locations=[str(package)])
+    spec = importlib.util.spec_from_file_location(
+        name, package / "__init__.py", submodule_search_locations=[str(package)]
+    )
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module  # the relative imports of its submodules resolve to this copy
     try:

@@ -20,6 +20,7 @@ loads the plugin): a failed graded cell is reported as its exercise, with the on
 session ends with the table ``grade`` prints. That run executes the cells as they are: it is
 feedback, not a grade.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -35,7 +36,7 @@ import pytest
 from nbval.kernel import RunningKernel
 
 _ANSI = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")
-_POLL = 0.5   # seconds between two looks at whether the kernel still lives
+_POLL = 0.5  # seconds between two looks at whether the kernel still lives
 _state: dict = {"cells": [], "running": None, "stopped": None, "kernel_pid": None}
 _nonces: dict[int, str] = {}
 
@@ -59,6 +60,7 @@ class KernelDied(RuntimeError):
 def _get_message(self, stream, timeout=None, _original=RunningKernel.get_message):
     """nbval's wait for a kernel message, in short slices that check the kernel is still alive."""
     from queue import Empty
+
     end = None if timeout is None else time.monotonic() + timeout
     while True:
         left = _POLL if end is None else min(_POLL, end - time.monotonic())
@@ -66,8 +68,9 @@ def _get_message(self, stream, timeout=None, _original=RunningKernel.get_message
             return _original(self, stream, timeout=max(left, 0.0))
         except Empty:
             if not self.is_alive():
-                raise KernelDied("the kernel died while running this cell (os._exit, a crash or out of "
-                                 "memory)") from None
+                raise KernelDied(
+                    "the kernel died while running this cell (os._exit, a crash or out of memory)"
+                ) from None
             if end is not None and time.monotonic() >= end:
                 raise
 
@@ -98,7 +101,7 @@ def _error_text(excinfo) -> str:
         return str(error)
     text = _ANSI.sub("", inner).rstrip()
     match = list(re.finditer(r"^(\w+(?:\.\w+)*(?:Error|Exception|Interrupt)\b.*)$", text, re.MULTILINE))
-    return text[match[-1].start():] if match else text.splitlines()[-1]
+    return text[match[-1].start() :] if match else text.splitlines()[-1]
 
 
 def _planned(item) -> dict | None:
@@ -108,9 +111,12 @@ def _planned(item) -> dict | None:
 def _confirmed(item, checker: str) -> bool:
     """Whether the cell printed the confirmation line with its nonce (the checker returned)."""
     from .grade import CONFIRMATION
+
     line = CONFIRMATION.format(nonce=_nonces.get(item.cell_num, ""), checker=checker)
-    return any(out.get("output_type") == "stream" and line in out.get("text", "")
-               for out in (getattr(item, "test_outputs", None) or []))
+    return any(
+        out.get("output_type") == "stream" and line in out.get("text", "")
+        for out in (getattr(item, "test_outputs", None) or [])
+    )
 
 
 @pytest.hookimpl(trylast=True)  # after pytest's own setup, which starts the kernel for the first cell
@@ -122,6 +128,7 @@ def pytest_runtest_setup(item):
     planned = _planned(item)
     if planned is not None:
         from .grade import NONCE_PLACEHOLDER
+
         _nonces[item.cell_num] = secrets.token_hex(16)
         item.cell.source = planned["source"].replace(NONCE_PLACEHOLDER, _nonces[item.cell_num])
         item.options = defaultdict(bool, check=False)
@@ -152,12 +159,16 @@ def pytest_runtest_makereport(item, call):
         result = "timed out"
     planned = _planned(item)
     if planned is not None and result == "passed" and not _confirmed(item, planned["checker"]):
-        result, error = "failed", (f"{planned['checker']} did not confirm that it returned (the cell's "
-                                   f"confirmation line is missing), so the exercise does not count")
+        result, error = (
+            "failed",
+            (
+                f"{planned['checker']} did not confirm that it returned (the cell's "
+                f"confirmation line is missing), so the exercise does not count"
+            ),
+        )
     if result in ("kernel died", "timed out"):
         _state["stopped"] = [item.cell_num, result]
-    _state["cells"].append({"notebook": str(item.path), "cell_num": item.cell_num, "outcome": result,
-                            "error": error})
+    _state["cells"].append({"notebook": str(item.path), "cell_num": item.cell_num, "outcome": result, "error": error})
     _state["running"] = None
     _write()
 
@@ -188,6 +199,7 @@ class ExerciseFailure:
 def pytest_collection_modifyitems(session, config, items):
     """Number the graded cells of each notebook as ``grade`` does (the exercises of the table)."""
     from .build import checker_name
+
     graded: dict = defaultdict(list)
     for item in items:
         if hasattr(item, "cell_num") and getattr(item, "cell", None) is not None:
@@ -195,7 +207,7 @@ def pytest_collection_modifyitems(session, config, items):
             if checker:
                 graded[item.parent].append((item, checker))
     for cells in graded.values():
-        width = max(max(len(_title(checker)) for _, checker in cells) + 6, 85)   # as wide as grade's table
+        width = max(max(len(_title(checker)) for _, checker in cells) + 6, 85)  # as wide as grade's table
         for number, (item, checker) in enumerate(cells, start=1):
             item.stash_exercise = (number, checker, width)
 
@@ -203,6 +215,7 @@ def pytest_collection_modifyitems(session, config, items):
 def _title(checker: str) -> str:
     try:
         from .checks import CHECKERS
+
         return getattr(CHECKERS.get(checker), "title", checker).removeprefix("Exercise: ")
     except Exception:  # noqa: BLE001 - a broken checks package: the checker's name
         return checker
@@ -213,11 +226,22 @@ def _shape_report(item, report, error: str) -> None:
     if exercise is None:
         return
     from .grade import reason
+
     number, checker, width = exercise
     title = f"Exercise {number} \u00b7 {_title(checker)}"
-    report.user_properties.append((_EXERCISE, {"notebook": str(item.path), "number": number, "checker": checker,
-                                               "cell": item.cell_num, "outcome": report.outcome,
-                                               "error": error if report.failed else ""}))
+    report.user_properties.append(
+        (
+            _EXERCISE,
+            {
+                "notebook": str(item.path),
+                "number": number,
+                "checker": checker,
+                "cell": item.cell_num,
+                "outcome": report.outcome,
+                "error": error if report.failed else "",
+            },
+        )
+    )
     if report.failed:
         report.longrepr = ExerciseFailure(title, reason(error, width), error.removeprefix("AssertionError: "))
 
@@ -237,11 +261,16 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config):
     from pathlib import Path
 
     from .grade import ExerciseResult, format_table
+
     for notebook, found in _seen.items():
-        exercises = [ExerciseResult(v["number"], _title(v["checker"]), v["cell"], v["outcome"], v["error"],
-                                    v["checker"]) for _, v in sorted(found.items())]
+        exercises = [
+            ExerciseResult(v["number"], _title(v["checker"]), v["cell"], v["outcome"], v["error"], v["checker"])
+            for _, v in sorted(found.items())
+        ]
         terminalreporter.write_sep("=", f"exercises of {Path(notebook).name}")
         for row in format_table(exercises):
             terminalreporter.write_line(row)
-    terminalreporter.write_line("  (this run executes the cells as they are; the grade comes from "
-                                "`python -m trikaya_lite.course grade NOTEBOOK`)")
+    terminalreporter.write_line(
+        "  (this run executes the cells as they are; the grade comes from "
+        "`python -m trikaya_lite.course grade NOTEBOOK`)"
+    )

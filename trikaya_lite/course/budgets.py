@@ -9,6 +9,7 @@ speed-up fails :func:`budget_problems` (``tests/test_lecture_claims.py``). The f
 :func:`write_budgets` (``benchmarks/notebook_times.py --write-budgets``) rewrites them from the record,
 rounded by :func:`stated_seconds`.
 """
+
 from __future__ import annotations
 
 import math
@@ -16,9 +17,9 @@ import re
 
 __all__ = ["BAND", "budget_problems", "cell_seconds_of", "stated_seconds", "write_budgets"]
 
-BAND = (1.0, 1.3)          # stated / recorded
-MARGIN = 1.1               # the written figure: the record plus 10 %, then rounded up
-_GAP = r"[\s>]+"           # a budget may wrap inside the first cell's blockquote
+BAND = (1.0, 1.3)  # stated / recorded
+MARGIN = 1.1  # the written figure: the record plus 10 %, then rounded up
+_GAP = r"[\s>]+"  # a budget may wrap inside the first cell's blockquote
 BUDGET = re.compile(rf"(about{_GAP})([\d,]+)([\s>]*s{_GAP}in{_GAP})(classroom|test)({_GAP}mode)")
 CELL_NOTE = re.compile(r"(takes about\s+)([\d,]+)(\s*s\b)")
 TIME_BUDGET = re.compile(r"\*\*Time budget\*\*\s*\([^)]*\)")
@@ -63,8 +64,10 @@ def budget_problems(nb, record: dict) -> list[str]:
             problems.append(f"no {mode}-mode record to check 'about {stated[mode]:.0f} s in {mode} mode' by")
         elif not _in_band(stated[mode], record[mode]["seconds"]):
             r = record[mode]
-            problems.append(f"states about {stated[mode]:.0f} s in {mode} mode, recorded {r['seconds']} s (load "
-                            f"{r.get('load_before')}, commit {r.get('commit')}): outside {BAND[0]}-{BAND[1]} x")
+            problems.append(
+                f"states about {stated[mode]:.0f} s in {mode} mode, recorded {r['seconds']} s (load "
+                f"{r.get('load_before')}, commit {r.get('commit')}): outside {BAND[0]}-{BAND[1]} x"
+            )
     cells = cell_seconds_of(record.get("classroom", {}))
     for index, cell in enumerate(nb.cells):
         if cell.cell_type != "markdown":
@@ -76,11 +79,15 @@ def budget_problems(nb, record: dict) -> list[str]:
                 continue
             seconds = cells.get(below.get("id"))
             if seconds is None:
-                problems.append(f"cell {index}: {match.group(0)!r}, but no classroom time is recorded for the cell "
-                                f"below ({below.get('id')}): re-measure, or drop the note")
+                problems.append(
+                    f"cell {index}: {match.group(0)!r}, but no classroom time is recorded for the cell "
+                    f"below ({below.get('id')}): re-measure, or drop the note"
+                )
             elif not _in_band(_value(match.group(2)), seconds):
-                problems.append(f"cell {index}: {match.group(0)!r}, recorded {seconds:.0f} s for {below.get('id')}: "
-                                f"outside {BAND[0]}-{BAND[1]} x")
+                problems.append(
+                    f"cell {index}: {match.group(0)!r}, recorded {seconds:.0f} s for {below.get('id')}: "
+                    f"outside {BAND[0]}-{BAND[1]} x"
+                )
     return problems
 
 
@@ -112,8 +119,10 @@ def write_budgets(nb, record: dict) -> list[str]:
         return match.group(1) + new + match.group(3) + mode + match.group(5)
 
     source = BUDGET.sub(budget, first.source)
-    where = (f"**Time budget** (measured headless through nbclient, kernel start included, on {machine}, at "
-             f"{_load_range(record)}, `docs/notebook_times.json`)")
+    where = (
+        f"**Time budget** (measured headless through nbclient, kernel start included, on {machine}, at "
+        f"{_load_range(record)}, `docs/notebook_times.json`)"
+    )
     source = TIME_BUDGET.sub(lambda match: where, source, count=1)
     if TIME_BUDGET.search(first.source) and TIME_BUDGET.search(first.source).group(0) != where:
         changed.append("the machine and load of the measurement")
@@ -125,7 +134,9 @@ def write_budgets(nb, record: dict) -> list[str]:
         if cell.cell_type != "markdown" or below.cell_type != "code" or seconds is None:
             continue
 
-        def note(match, seconds=seconds, cell_id=below.get("id")):
+        cell_id = below.get("id")
+
+        def note(match, seconds=seconds, cell_id=cell_id):
             new = str(stated_seconds(seconds))
             if new != match.group(2):
                 changed.append(f"above {cell_id}: {match.group(2)} s -> {new} s")

@@ -16,6 +16,7 @@ for byte, so ``build --check`` (and a test) can tell whether ``exercises/`` is u
 A *graded cell* is a code cell that calls a checker, ``checks.check_<name>(...)``; the grade
 command and the tests find them with :func:`graded_cells`.
 """
+
 from __future__ import annotations
 
 import copy
@@ -25,9 +26,22 @@ from pathlib import Path
 
 import nbformat
 
-__all__ = ["BEGIN_SOLUTION", "END_SOLUTION", "SolutionMarkerError", "strip_solutions", "has_solution",
-           "is_graded", "graded_cells", "checker_name", "clean_notebook", "build_notebook", "render",
-           "has_outputs", "BuildReport", "build"]
+__all__ = [
+    "BEGIN_SOLUTION",
+    "END_SOLUTION",
+    "SolutionMarkerError",
+    "strip_solutions",
+    "has_solution",
+    "is_graded",
+    "graded_cells",
+    "checker_name",
+    "clean_notebook",
+    "build_notebook",
+    "render",
+    "has_outputs",
+    "BuildReport",
+    "build",
+]
 
 BEGIN_SOLUTION = "### BEGIN SOLUTION"
 END_SOLUTION = "### END SOLUTION"
@@ -51,10 +65,11 @@ def strip_solutions(source: str, cell_type: str = "code", where: str = "cell") -
         marker = line.strip()
         if marker == BEGIN_SOLUTION:
             if inside:
-                raise SolutionMarkerError(f"{where}, line {number}: {BEGIN_SOLUTION} inside the region opened "
-                                          f"at line {begin_line}")
+                raise SolutionMarkerError(
+                    f"{where}, line {number}: {BEGIN_SOLUTION} inside the region opened at line {begin_line}"
+                )
             inside, begin_line = True, number
-            indent = line[:len(line) - len(line.lstrip())]
+            indent = line[: len(line) - len(line.lstrip())]
             out.extend(indent + s for s in stub)
         elif marker == END_SOLUTION:
             if not inside:
@@ -100,8 +115,11 @@ def graded_cells(nb) -> list[tuple[int, int, str]]:
 
 def has_outputs(nb) -> list[int]:
     """Indices of the code cells that carry outputs or an execution count (committed notebooks must not)."""
-    return [i for i, cell in enumerate(nb.cells)
-            if cell.cell_type == "code" and (cell.get("outputs") or cell.get("execution_count") is not None)]
+    return [
+        i
+        for i, cell in enumerate(nb.cells)
+        if cell.cell_type == "code" and (cell.get("outputs") or cell.get("execution_count") is not None)
+    ]
 
 
 def clean_notebook(nb):
@@ -124,8 +142,10 @@ def build_notebook(solution, source_name: str = "solutions"):
     for index, cell in enumerate(nb.cells):
         if cell.cell_type in ("code", "markdown"):
             cell.source = strip_solutions(cell.source, cell.cell_type, where=f"{source_name}, cell {index}")
-    nb.metadata["trikaya"] = {"generated_from": source_name,
-                              "generator": "python -m trikaya_lite.course build (do not edit by hand)"}
+    nb.metadata["trikaya"] = {
+        "generated_from": source_name,
+        "generator": "python -m trikaya_lite.course build (do not edit by hand)",
+    }
     return nb
 
 
@@ -138,11 +158,11 @@ def render(nb) -> str:
 class BuildReport:
     """What :func:`build` found or did: paths relative to the directories it was given."""
 
-    written: list[Path] = field(default_factory=list)    # (re)generated, or out of date in check mode
+    written: list[Path] = field(default_factory=list)  # (re)generated, or out of date in check mode
     up_to_date: list[Path] = field(default_factory=list)
-    stale: list[Path] = field(default_factory=list)      # exercises without a solution (removed unless check)
+    stale: list[Path] = field(default_factory=list)  # exercises without a solution (removed unless check)
     dirty_solutions: list[Path] = field(default_factory=list)  # solutions committed with outputs
-    graded: dict[Path, int] = field(default_factory=dict)      # graded exercises of each solution notebook
+    graded: dict[Path, int] = field(default_factory=dict)  # graded exercises of each solution notebook
 
     @property
     def ok(self) -> bool:
@@ -157,8 +177,9 @@ def build(solutions_dir="solutions", exercises_dir="exercises", check: bool = Fa
     """
     solutions_dir, exercises_dir = Path(solutions_dir), Path(exercises_dir)
     if not solutions_dir.is_dir():
-        raise FileNotFoundError(f"no solutions directory at {solutions_dir.resolve()}: run from the repository "
-                                f"root or pass --solutions")
+        raise FileNotFoundError(
+            f"no solutions directory at {solutions_dir.resolve()}: run from the repository root or pass --solutions"
+        )
     report = BuildReport()
     sources = sorted(solutions_dir.glob(NOTEBOOK_PATTERN))
     if not check:

@@ -6,6 +6,7 @@ sentence (:func:`hypothesis_1_verdict` / :func:`csm_verdict`, the results page's
 the two sides differ (:func:`differing_factors`), how often a five-seed interval holds the truth
 (:func:`plot_bootstrap_coverage`), and the controlled comparison of practice 09 (:func:`run_design`).
 """
+
 from __future__ import annotations
 
 import json
@@ -16,13 +17,22 @@ from ..experiment import stats
 from ..experiment.analysis import BRANCH_COLOURS, BRANCH_LABELS, BRANCHES, MIN_SEEDS, hypothesis_1
 from .sweeps import _band, _check_metric, _curves, _dims, _dots_and_boxes, _figure, _sizes_text, actor_parameters
 
-__all__ = ["SIDE_LABELS", "TABLE_5_4", "csm_tasks", "csm_toggle_data", "csm_verdict", "differing_factors",
-           "hypothesis_1_verdict", "plot_bootstrap_coverage", "plot_csm_curves", "plot_csm_toggle",
-           "run_design"]
+__all__ = [
+    "SIDE_LABELS",
+    "TABLE_5_4",
+    "csm_tasks",
+    "csm_toggle_data",
+    "csm_verdict",
+    "differing_factors",
+    "hypothesis_1_verdict",
+    "plot_bootstrap_coverage",
+    "plot_csm_curves",
+    "plot_csm_toggle",
+    "run_design",
+]
 
 
-
-TABLE_5_4 = {   # Table 5.4: (full actor, ticket actor) hidden sizes of the CSM toggle models
+TABLE_5_4 = {  # Table 5.4: (full actor, ticket actor) hidden sizes of the CSM toggle models
     "circular_track": {"on": ((100, 100), (4, 4)), "off": ((200, 200), (20, 20))},
     "planar_hit": {"on": ((100, 100), (3, 3)), "off": ((1024, 1024), (102, 102))},
 }
@@ -32,6 +42,7 @@ TABLE_5_4 = {   # Table 5.4: (full actor, ticket actor) hidden sizes of the CSM 
 def csm_tasks() -> list[str]:
     """The tasks whose CSM-on and CSM-off runs are shipped."""
     from .. import pretrained
+
     found = []
     for task in pretrained.tasks():
         try:
@@ -54,6 +65,7 @@ def csm_toggle_data(task: str = "circular_track", metric: str = "J") -> dict:
     """
     from .. import pretrained
     from ..pruning import short_hidden
+
     _check_metric(metric)
     comparison = pretrained.load_csm_comparison(task)
     sides = {}
@@ -72,17 +84,35 @@ def csm_toggle_data(task: str = "circular_track", metric: str = "J") -> dict:
         short = short_hidden(full, zeta)
         table = TABLE_5_4.get(task, {}).get(side)
         sides[side] = {
-            "csm": side == "on", "hidden": full, "zeta": zeta, "seeds": seeds, "epochs": epochs, "curves": curves,
-            "final": final, "gap": final["full"] - final["ticket"], "ticket_hidden": ticket_hidden,
-            "short_hidden": short, "sizes_text": _sizes_text(ticket_hidden), "obs_dim": obs_dim,
+            "csm": side == "on",
+            "hidden": full,
+            "zeta": zeta,
+            "seeds": seeds,
+            "epochs": epochs,
+            "curves": curves,
+            "final": final,
+            "gap": final["full"] - final["ticket"],
+            "ticket_hidden": ticket_hidden,
+            "short_hidden": short,
+            "sizes_text": _sizes_text(ticket_hidden),
+            "obs_dim": obs_dim,
             "action_dim": action_dim,
-            "parameters": {"full": actor_parameters(obs_dim, action_dim, full),
-                           "ticket": {s: actor_parameters(obs_dim, action_dim, h) for s, h in ticket_hidden.items()},
-                           "random_short": actor_parameters(obs_dim, action_dim, short)},
-            "table_5_4": None if table is None else {
-                "full": table[0], "ticket": table[1],
-                "parameters": {"full": actor_parameters(obs_dim, action_dim, table[0]),
-                               "ticket": actor_parameters(obs_dim, action_dim, table[1])}}}
+            "parameters": {
+                "full": actor_parameters(obs_dim, action_dim, full),
+                "ticket": {s: actor_parameters(obs_dim, action_dim, h) for s, h in ticket_hidden.items()},
+                "random_short": actor_parameters(obs_dim, action_dim, short),
+            },
+            "table_5_4": None
+            if table is None
+            else {
+                "full": table[0],
+                "ticket": table[1],
+                "parameters": {
+                    "full": actor_parameters(obs_dim, action_dim, table[0]),
+                    "ticket": actor_parameters(obs_dim, action_dim, table[1]),
+                },
+            },
+        }
     return {"task": task, "metric": metric, "sides": sides}
 
 
@@ -94,15 +124,21 @@ def plot_csm_curves(task: str = "circular_track", metric: str = "J"):
     d = csm_toggle_data(task, metric)
     fig, axes = _figure(1, 2, width=5.2, height=3.6)
     for ax, (side, s) in zip(axes[0], d["sides"].items()):
-        sizes = {"full": str(list(s["hidden"])), "random_short": str(list(s["short_hidden"])),
-                 "ticket": ", ".join(str(list(h)) for h in sorted(set(s["ticket_hidden"].values())))}
+        sizes = {
+            "full": str(list(s["hidden"])),
+            "random_short": str(list(s["short_hidden"])),
+            "ticket": ", ".join(str(list(h)) for h in sorted(set(s["ticket_hidden"].values()))),
+        }
         for b in BRANCHES:
             _band(ax, s["epochs"], s["curves"][b], BRANCH_COLOURS[b], f"{BRANCH_LABELS[b]} {sizes[b]}")
         ax.set_xlabel("epoch")
         ax.set_ylabel(metric)
         n = len(s["seeds"])
-        ax.set_title(f"{SIDE_LABELS[side]}: full {list(s['hidden'])}, zeta = {s['zeta']:g}\nmedian, band = range "
-                     f"over {n} seed{'s' if n > 1 else ''}", fontsize=9)
+        ax.set_title(
+            f"{SIDE_LABELS[side]}: full {list(s['hidden'])}, zeta = {s['zeta']:g}\nmedian, band = range "
+            f"over {n} seed{'s' if n > 1 else ''}",
+            fontsize=9,
+        )
         ax.legend(fontsize=7)
     fig.set_label(f"{task}: {metric} per epoch with CSM on and off (Section 5.7)")
     return fig
@@ -181,14 +217,18 @@ def hypothesis_1_verdict(gap_on, gap_off, min_seeds: int = MIN_SEEDS) -> dict:
     """
     result = hypothesis_1(gap_on, gap_off, min_seeds)
     lo, hi = result["ci"]
-    why = {"too few seeds": f"fewer than {min_seeds} seeds on a side",
-           "supported": "the tickets fall further behind their full networks without the manifold",
-           "not supported (the opposite)": "the tickets fall further behind their full networks with the manifold",
-           "inconclusive": "the 95% interval of D contains 0"}[result["verdict"]]
+    why = {
+        "too few seeds": f"fewer than {min_seeds} seeds on a side",
+        "supported": "the tickets fall further behind their full networks without the manifold",
+        "not supported (the opposite)": "the tickets fall further behind their full networks with the manifold",
+        "inconclusive": "the 95% interval of D contains 0",
+    }[result["verdict"]]
     n_on, n_off = result["n_on"], result["n_off"]
     seeds = f"{n_on} seed{'s' if n_on > 1 else ''} with CSM, {n_off} without"
-    sentence = (f"Hypothesis 1 is {result['verdict']}: D = mean gap off - mean gap on = {result['D']:.3g}, 95% "
-                f"Welch t interval [{lo:.3g}, {hi:.3g}] ({seeds}); {why}.")
+    sentence = (
+        f"Hypothesis 1 is {result['verdict']}: D = mean gap off - mean gap on = {result['D']:.3g}, 95% "
+        f"Welch t interval [{lo:.3g}, {hi:.3g}] ({seeds}); {why}."
+    )
     return {**result, "sentence": sentence, "confidence": 0.95}
 
 
@@ -196,18 +236,27 @@ def csm_verdict(task: str = "circular_track", metric: str = "J", **options) -> d
     """:func:`hypothesis_1_verdict` on the shipped CSM toggle of ``task`` (``options`` go to it)."""
     d = csm_toggle_data(task, metric)
     result = hypothesis_1_verdict(d["sides"]["on"]["gap"], d["sides"]["off"]["gap"], **options)
-    return {**result, "task": task, "metric": metric,
-            "gaps": {side: dict(zip(s["seeds"], s["gap"].tolist())) for side, s in d["sides"].items()}}
+    return {
+        **result,
+        "task": task,
+        "metric": metric,
+        "gaps": {side: dict(zip(s["seeds"], s["gap"].tolist())) for side, s in d["sides"].items()},
+    }
 
 
 def differing_factors(task: str = "circular_track") -> dict:
     """What differs between the shipped CSM-on and CSM-off runs, besides the CSM itself: {factor: (on, off)}."""
     d = csm_toggle_data(task)
     on, off = d["sides"]["on"], d["sides"]["off"]
-    candidates = {"csm": (True, False), "full hidden": (on["hidden"], off["hidden"]), "zeta": (on["zeta"], off["zeta"]),
-                  "action dimension": (on["action_dim"], off["action_dim"]),
-                  "ticket hidden": (on["sizes_text"], off["sizes_text"]), "seeds": (on["seeds"], off["seeds"]),
-                  "epochs": (int(on["epochs"][-1]), int(off["epochs"][-1]))}
+    candidates = {
+        "csm": (True, False),
+        "full hidden": (on["hidden"], off["hidden"]),
+        "zeta": (on["zeta"], off["zeta"]),
+        "action dimension": (on["action_dim"], off["action_dim"]),
+        "ticket hidden": (on["sizes_text"], off["sizes_text"]),
+        "seeds": (on["seeds"], off["seeds"]),
+        "epochs": (int(on["epochs"][-1]), int(off["epochs"][-1])),
+    }
     return {name: pair for name, pair in candidates.items() if pair[0] != pair[1]}
 
 
@@ -221,9 +270,10 @@ def plot_bootstrap_coverage(ns=(3, 4, 5, 6, 8, 10), trials: int = 1000, confiden
     ax.plot(ns, [100 * c for c in coverage], "o-", color="C0", label="percentile bootstrap (simulated)")
     ax.axhline(100 * confidence, color="0.4", ls="--", label=f"nominal {100 * confidence:.0f} %")
     for n, c in zip(ns, coverage):
-        ax.annotate(f"{100 * c:.0f} %", (n, 100 * c), textcoords="offset points", xytext=(0, -12), ha="center",
-                    fontsize=7)
-    ax.set_ylim(100 * min(coverage) - 5, 100)   # room for the labels under the points
+        ax.annotate(
+            f"{100 * c:.0f} %", (n, 100 * c), textcoords="offset points", xytext=(0, -12), ha="center", fontsize=7
+        )
+    ax.set_ylim(100 * min(coverage) - 5, 100)  # room for the labels under the points
     ax.set_xlabel("seeds n")
     ax.set_ylabel("intervals that hold the true mean (%)")
     ax.set_xticks(ns)
@@ -248,6 +298,7 @@ def run_design(arms: dict, metric: str = "J") -> dict:
     already run in this process is not run again (the grader and the notebook share the runs).
     """
     from ..experiment import RunSpec, train
+
     _check_metric(metric)
     finals: dict = {}
     for name, specs in arms.items():
@@ -257,8 +308,16 @@ def run_design(arms: dict, metric: str = "J") -> dict:
         for spec in specs:
             key = f"{metric}:{_spec_key(spec)}"
             if key not in _RUNS:
-                result = train(spec.config, task=spec.task, backend=spec.backend, csm=spec.csm, seed=spec.seed,
-                               eval_seed=spec.eval_seed, quiet=True, algo=spec.algo)
+                result = train(
+                    spec.config,
+                    task=spec.task,
+                    backend=spec.backend,
+                    csm=spec.csm,
+                    seed=spec.seed,
+                    eval_seed=spec.eval_seed,
+                    quiet=True,
+                    algo=spec.algo,
+                )
                 _RUNS[key] = float(result.final[metric])
             finals[name][spec.seed] = _RUNS[key]
     return finals

@@ -7,17 +7,27 @@
 * :func:`planar_arm_points` — forward kinematics of the planar 3-link arm of the air-hockey tasks
   (link lengths 0.5, 0.4, 0.4), used to draw it and to check Jacobians by finite differences.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["RingMDP", "ring_mdp", "bellman_backup", "evaluate_policy", "ring_policies",
-           "ARM_LENGTHS", "planar_arm_points", "planar_arm_end_effector", "finite_difference_jacobian"]
+__all__ = [
+    "RingMDP",
+    "ring_mdp",
+    "bellman_backup",
+    "evaluate_policy",
+    "ring_policies",
+    "ARM_LENGTHS",
+    "planar_arm_points",
+    "planar_arm_end_effector",
+    "finite_difference_jacobian",
+]
 
 ARM_LENGTHS = (0.5, 0.4, 0.4)
-ACTIONS = (-1, 0, +1)   # clockwise, stay, counter-clockwise
+ACTIONS = (-1, 0, +1)  # clockwise, stay, counter-clockwise
 
 
 @dataclass(frozen=True)
@@ -28,8 +38,8 @@ class RingMDP:
     (the reward of the state it leads to, as the environment scores it after the step).
     """
 
-    P: np.ndarray          # (S, A, S)
-    R: np.ndarray          # (S, A)
+    P: np.ndarray  # (S, A, S)
+    R: np.ndarray  # (S, A)
     gamma: float
     positions: np.ndarray  # (S, 2) points on the unit circle, state 0 at the goal (1, 0)
 
@@ -75,9 +85,9 @@ def ring_policies(mdp: RingMDP) -> dict[str, np.ndarray]:
 def bellman_backup(Q: np.ndarray, P: np.ndarray, R: np.ndarray, policy: np.ndarray, gamma: float) -> np.ndarray:
     """One application of the right-hand side of Eq. 3.9 to every (s, a):
 
-        Q_new(s, a) = R(s, a) + gamma * sum_{s_k} P(s_k | s, a) Q(s_k, pi(s_k)).
+    Q_new(s, a) = R(s, a) + gamma * sum_{s_k} P(s_k | s, a) Q(s_k, pi(s_k)).
     """
-    next_value = Q[np.arange(Q.shape[0]), policy]          # Q(s_k, pi(s_k)) for every s_k
+    next_value = Q[np.arange(Q.shape[0]), policy]  # Q(s_k, pi(s_k)) for every s_k
     return R + gamma * P @ next_value
 
 

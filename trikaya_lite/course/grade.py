@@ -36,6 +36,7 @@ It is not a sandbox: a student's code runs with the student's rights, in the ker
 checker runs, and can read ``solutions/``, import the reference implementations or subvert the
 kernel, the grader's modules or the installation on purpose.
 """
+
 from __future__ import annotations
 
 import ast
@@ -77,10 +78,14 @@ __all__ = [
     "snapshot_numpy",
 ]
 
-TIMEOUT_HELP = ("seconds allowed for the whole notebook, kernel start included (default: 5 times the budget "
-                "its first cell states for the mode, at least 60 s; 600 s if it states none)")
-_BUDGET = {True: re.compile(r"about (\d+(?:\.\d+)?) s in test mode"),
-           False: re.compile(r"about (\d+(?:\.\d+)?) s to run in classroom mode")}
+TIMEOUT_HELP = (
+    "seconds allowed for the whole notebook, kernel start included (default: 5 times the budget "
+    "its first cell states for the mode, at least 60 s; 600 s if it states none)"
+)
+_BUDGET = {
+    True: re.compile(r"about (\d+(?:\.\d+)?) s in test mode"),
+    False: re.compile(r"about (\d+(?:\.\d+)?) s to run in classroom mode"),
+}
 COURSE_EXERCISES = Path(__file__).resolve().parents[2] / "exercises"
 """The pristine assignments of the course (the generated exercise notebooks), when the package runs from the repository."""
 NONCE_PLACEHOLDER = "__TRIKAYA_GRADE_NONCE__"
@@ -89,13 +94,17 @@ CONFIRMATION = "trikaya-grade: {nonce} {checker} returned"
 _FRESH = '__import__("trikaya_lite.course._grade_kernel", fromlist=["fresh_checks"]).fresh_checks()'
 # the first lines of the copy: load the kernel helpers from their file (not the whole package, which is slow to
 # import) under their module name, and remember numpy before any student code runs
-_SNAPSHOT = ("import importlib.util as _u, sys as _s\n"
-             "_p = _u.spec_from_file_location('trikaya_lite.course._grade_kernel', "
-             f"{str(Path(__file__).with_name('_grade_kernel.py'))!r})\n"
-             "_s.modules[_p.name] = _m = _u.module_from_spec(_p); _p.loader.exec_module(_m); _m.snapshot_numpy()\n"
-             "del _u, _s, _p, _m\n")
+_SNAPSHOT = (
+    "import importlib.util as _u, sys as _s\n"
+    "_p = _u.spec_from_file_location('trikaya_lite.course._grade_kernel', "
+    f"{str(Path(__file__).with_name('_grade_kernel.py'))!r})\n"
+    "_s.modules[_p.name] = _m = _u.module_from_spec(_p); _p.loader.exec_module(_m); _m.snapshot_numpy()\n"
+    "del _u, _s, _p, _m\n"
+)
 # seconds past the deadline before the grader kills pytest and the kernel itself (nbval could not stop the cell)
 _KILL_GRACE = 20.0
+
+
 def default_timeout(nb, test_mode: bool = True) -> float:
     """Five times the notebook's stated budget for the mode (first cell: "about N s in test mode"), >= 60 s.
 
@@ -127,20 +136,25 @@ def owned_source(source: str, checker: str) -> str | None:
         tree = ast.parse(source)
     except SyntaxError:
         return None
-    data = source.encode("utf-8")   # ast's column offsets count UTF-8 bytes
+    data = source.encode("utf-8")  # ast's column offsets count UTF-8 bytes
     starts = [0]
     for line in data.split(b"\n"):
         starts.append(starts[-1] + len(line) + 1)
     for statement in tree.body:
         call = statement.value if isinstance(statement, ast.Expr) else None
         function = call.func if isinstance(call, ast.Call) else None
-        if (isinstance(function, ast.Attribute) and function.attr == checker
-                and isinstance(function.value, ast.Name) and function.value.id == "checks"):
+        if (
+            isinstance(function, ast.Attribute)
+            and function.attr == checker
+            and isinstance(function.value, ast.Name)
+            and function.value.id == "checks"
+        ):
             begin = starts[statement.lineno - 1] + statement.col_offset
             end = starts[statement.end_lineno - 1] + statement.end_col_offset
             confirmation = CONFIRMATION.format(nonce=NONCE_PLACEHOLDER, checker=checker)
-            owned = (f"checks = {_FRESH}\n{data[begin:end].decode('utf-8')}\n"
-                     f"__import__('builtins').print({confirmation!r})")
+            owned = (
+                f"checks = {_FRESH}\n{data[begin:end].decode('utf-8')}\n__import__('builtins').print({confirmation!r})"
+            )
             return data[:begin].decode("utf-8") + owned + data[end:].decode("utf-8")
     return None
 
@@ -164,13 +178,14 @@ def find_assignment(notebook: Path, assignments: Path | None = None, nb=None) ->
 @dataclass
 class _Exercise:
     checker: str
-    cell: int | None     # code cell of the copy that runs it, None when the notebook lost it
-    problem: str = ""    # why it cannot pass, found before running
+    cell: int | None  # code cell of the copy that runs it, None when the notebook lost it
+    problem: str = ""  # why it cannot pass, found before running
 
 
 def _plan(nb, pristine, original_dir: Path):
     """The copy to run, its exercises, and the source of every graded cell (keyed by code cell) for the plugin."""
     import copy
+
     nb = copy.deepcopy(nb)
     code = [cell for cell in nb.cells if cell.cell_type == "code"]
     exercises: list[_Exercise] = []
@@ -181,14 +196,22 @@ def _plan(nb, pristine, original_dir: Path):
         for _, pristine_index, checker in graded_cells(pristine):
             source = pristine_code[pristine_index].source
             cell_id = pristine_code[pristine_index].get("id")
-            match = next((i for i, cell in enumerate(code) if cell_id and cell.get("id") == cell_id and i not in used),
-                         None)
+            match = next(
+                (i for i, cell in enumerate(code) if cell_id and cell.get("id") == cell_id and i not in used), None
+            )
             if match is None:
-                match = next((i for i, cell in enumerate(code) if checker_name(cell) == checker and i not in used),
-                             None)
+                match = next(
+                    (i for i, cell in enumerate(code) if checker_name(cell) == checker and i not in used), None
+                )
             if match is None:
-                exercises.append(_Exercise(checker, None, f"the graded cell `{source.strip()}` is missing from the "
-                                                          f"notebook (the assignment has it after the exercise)"))
+                exercises.append(
+                    _Exercise(
+                        checker,
+                        None,
+                        f"the graded cell `{source.strip()}` is missing from the "
+                        f"notebook (the assignment has it after the exercise)",
+                    )
+                )
                 continue
             used.add(match)
             owned[match] = owned_source(source, checker)
@@ -202,17 +225,23 @@ def _plan(nb, pristine, original_dir: Path):
                 continue
             source = owned_source(cell.source, checker)
             if source is None:
-                exercises.append(_Exercise(checker, i, f"this graded cell does not call checks.{checker}(...) as a "
-                                                       f"statement of its own (it was changed), so nothing is graded"))
+                exercises.append(
+                    _Exercise(
+                        checker,
+                        i,
+                        f"this graded cell does not call checks.{checker}(...) as a "
+                        f"statement of its own (it was changed), so nothing is graded",
+                    )
+                )
             else:
                 owned[i] = source
                 exercises.append(_Exercise(checker, i))
     for i, source in owned.items():
         code[i].source = source
-        code[i].metadata = nbformat.from_dict({})   # no nbval tags (raises-exception, skip) on a graded cell
+        code[i].metadata = nbformat.from_dict({})  # no nbval tags (raises-exception, skip) on a graded cell
         code[i].outputs, code[i].execution_count = [], None
     if code:  # the copy lives in a scratch folder; relative paths must mean what they mean beside the original
-        code[0].source = (f"import os as _os; _os.chdir({str(original_dir)!r}); del _os\n" + _SNAPSHOT + code[0].source)
+        code[0].source = f"import os as _os; _os.chdir({str(original_dir)!r}); del _os\n" + _SNAPSHOT + code[0].source
         if 0 in owned:
             owned[0] = code[0].source
     return nb, exercises, owned
@@ -222,7 +251,9 @@ def graders_digest() -> str:
     """A hash of the graders' files (the checks package and the grading modules), to notice a run that edits them."""
     digest = hashlib.sha256()
     folder = Path(__file__).parent
-    for path in sorted(folder.joinpath("checks").glob("*.py")) + [folder / name for name in ("grade.py", "_grade_plugin.py", "_grade_kernel.py")]:
+    for path in sorted(folder.joinpath("checks").glob("*.py")) + [
+        folder / name for name in ("grade.py", "_grade_plugin.py", "_grade_kernel.py")
+    ]:
         digest.update(path.name.encode())
         try:
             digest.update(path.read_bytes())
@@ -244,8 +275,8 @@ def _titles() -> dict[str, str]:
 class ExerciseResult:
     number: int
     title: str
-    cell: int | None   # index among code cells ("Cell N" in nbval's report); None: the graded cell is missing
-    outcome: str       # "passed", "failed", "not run", "timed out" or "kernel died"
+    cell: int | None  # index among code cells ("Cell N" in nbval's report); None: the graded cell is missing
+    outcome: str  # "passed", "failed", "not run", "timed out" or "kernel died"
     error: str = ""
     checker: str = ""
 
@@ -259,10 +290,10 @@ class GradeReport:
     seconds: float = 0.0
     pytest_output: str = ""
     returncode: int = 0
-    stopped: tuple[int, str] | None = None   # (code cell, "timed out" | "kernel died"): grading ended there
+    stopped: tuple[int, str] | None = None  # (code cell, "timed out" | "kernel died"): grading ended there
     timeout: float = 0.0
-    assignment: Path | None = None           # the pristine assignment whose graded cells were run
-    void: str = ""                           # why no exercise counts (a forged record, a killed pytest, ...)
+    assignment: Path | None = None  # the pristine assignment whose graded cells were run
+    void: str = ""  # why no exercise counts (a forged record, a killed pytest, ...)
 
     @property
     def passed(self) -> int:
@@ -288,8 +319,9 @@ def _read_record(path: Path, key: str) -> tuple[dict, str]:
     return json.loads(payload), ""
 
 
-def grade(notebook, timeout: float | None = None, test_mode: bool = True, assignment=None,
-          assignments=None) -> GradeReport:
+def grade(
+    notebook, timeout: float | None = None, test_mode: bool = True, assignment=None, assignments=None
+) -> GradeReport:
     """Run ``notebook`` through ``pytest --nbval-lax`` in a subprocess and collect each exercise's outcome.
 
     ``timeout``: seconds for the whole notebook (None: :func:`default_timeout`). ``assignment``:
@@ -314,28 +346,59 @@ def grade(notebook, timeout: float | None = None, test_mode: bool = True, assign
         nbformat.write(copy_nb, copy_path)
         start = time.perf_counter()
         # explicit either way: the repository's conftest.py only sets the variable when it is unset
-        env = {**os.environ, "TRIKAYA_GRADE_REPORT": str(report_path), "MPLBACKEND": "Agg",
-               "TRIKAYA_GRADE_DEADLINE": repr(time.time() + timeout), TEST_MODE_VARIABLE: "1" if test_mode else "0"}
-        command = [sys.executable, "-m", "pytest", str(copy_path), "--nbval-lax", "--nbval-current-env",
-                   "--nbval-cell-timeout", str(timeout), "-p", "trikaya_lite.course._grade_plugin",
-                   "-p", "no:cacheprovider", "-o", "addopts=", "-q", "--no-header", "-rN"]
-        plan = {"key": key, "cells": {str(i): {"source": source, "checker": next(e.checker for e in planned
-                                                                                  if e.cell == i)}
-                                      for i, source in owned.items()}}
-        done = _run(command, env, notebook.resolve().parent, timeout + _KILL_GRACE, report_path, key,
-                    json.dumps(plan))
+        env = {
+            **os.environ,
+            "TRIKAYA_GRADE_REPORT": str(report_path),
+            "MPLBACKEND": "Agg",
+            "TRIKAYA_GRADE_DEADLINE": repr(time.time() + timeout),
+            TEST_MODE_VARIABLE: "1" if test_mode else "0",
+        }
+        command = [
+            sys.executable,
+            "-m",
+            "pytest",
+            str(copy_path),
+            "--nbval-lax",
+            "--nbval-current-env",
+            "--nbval-cell-timeout",
+            str(timeout),
+            "-p",
+            "trikaya_lite.course._grade_plugin",
+            "-p",
+            "no:cacheprovider",
+            "-o",
+            "addopts=",
+            "-q",
+            "--no-header",
+            "-rN",
+        ]
+        plan = {
+            "key": key,
+            "cells": {
+                str(i): {"source": source, "checker": next(e.checker for e in planned if e.cell == i)}
+                for i, source in owned.items()
+            },
+        }
+        done = _run(command, env, notebook.resolve().parent, timeout + _KILL_GRACE, report_path, key, json.dumps(plan))
         seconds = time.perf_counter() - start
         state, void = _read_record(report_path, key)
-    if not void and done.returncode not in (0, 1, None):   # None: the grader itself stopped a run past its time
-        void = (f"pytest ended with exit status {done.returncode} (killed or interrupted, not 0 or 1), "
-                f"so no exercise counts")
+    if not void and done.returncode not in (0, 1, None):  # None: the grader itself stopped a run past its time
+        void = (
+            f"pytest ended with exit status {done.returncode} (killed or interrupted, not 0 or 1), "
+            f"so no exercise counts"
+        )
     if not void and graders_digest() != digest:
         void = "the graders' files changed while the notebook ran, so no exercise counts"
     cells, stopped = state.get("cells", []), state.get("stopped")
     if stopped is None and state.get("running") is not None and done.returncode is None:  # killed by _run
         stopped = [state["running"], "timed out"]
-        cells.append({"cell_num": state["running"], "outcome": "timed out",
-                      "error": f"grading was stopped after {timeout:g} s (--timeout)"})
+        cells.append(
+            {
+                "cell_num": state["running"],
+                "outcome": "timed out",
+                "error": f"grading was stopped after {timeout:g} s (--timeout)",
+            }
+        )
     by_cell = {c["cell_num"]: c for c in cells}
     exercises = []
     for number, exercise in enumerate(planned, start=1):
@@ -343,7 +406,7 @@ def grade(notebook, timeout: float | None = None, test_mode: bool = True, assign
         outcome, error = (cell["outcome"], cell["error"]) if cell else ("not run", "")
         if outcome == "skipped":
             outcome = "not run"
-        elif outcome == "timed out":   # nbval's KeyboardInterrupt says nothing to a student
+        elif outcome == "timed out":  # nbval's KeyboardInterrupt says nothing to a student
             error = f"the notebook's {timeout:g} s (--timeout) ran out while this cell ran"
         elif outcome == "kernel died":
             error = "the kernel died while this cell ran (os._exit, a crash or out of memory)"
@@ -351,18 +414,40 @@ def grade(notebook, timeout: float | None = None, test_mode: bool = True, assign
             outcome, error = "failed", exercise.problem
         elif void:
             outcome, error = "failed", void
-        exercises.append(ExerciseResult(number, titles.get(exercise.checker, exercise.checker), exercise.cell,
-                                        outcome, error if outcome != "passed" else "", exercise.checker))
+        exercises.append(
+            ExerciseResult(
+                number,
+                titles.get(exercise.checker, exercise.checker),
+                exercise.cell,
+                outcome,
+                error if outcome != "passed" else "",
+                exercise.checker,
+            )
+        )
     graded_indices = {e.cell for e in planned}
-    others = [(c["cell_num"], c["error"]) for c in cells
-              if c["outcome"] not in ("passed", "skipped") and c["cell_num"] not in graded_indices]
-    return GradeReport(notebook, exercises, others, len(cells), seconds, done.stdout + done.stderr,
-                       done.returncode if done.returncode is not None else -signal.SIGKILL,
-                       tuple(stopped) if stopped else None, timeout, assignment, void)
+    others = [
+        (c["cell_num"], c["error"])
+        for c in cells
+        if c["outcome"] not in ("passed", "skipped") and c["cell_num"] not in graded_indices
+    ]
+    return GradeReport(
+        notebook,
+        exercises,
+        others,
+        len(cells),
+        seconds,
+        done.stdout + done.stderr,
+        done.returncode if done.returncode is not None else -signal.SIGKILL,
+        tuple(stopped) if stopped else None,
+        timeout,
+        assignment,
+        void,
+    )
 
 
-def _run(command: list, env: dict, cwd: Path, limit: float, report_path: Path, key: str,
-         plan: str) -> subprocess.CompletedProcess:
+def _run(
+    command: list, env: dict, cwd: Path, limit: float, report_path: Path, key: str, plan: str
+) -> subprocess.CompletedProcess:
     """Run pytest with the plan on a pipe of its own; past ``limit`` seconds kill it and its kernel (returncode None).
 
     The plugin reads the pipe to its end and closes it before any kernel starts. The kernel runs
@@ -372,8 +457,16 @@ def _run(command: list, env: dict, cwd: Path, limit: float, report_path: Path, k
     read_end, write_end = os.pipe()
     env = {**env, "TRIKAYA_GRADE_PLAN_FD": str(read_end)}
     try:
-        proc = subprocess.Popen(command, env=env, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                text=True, start_new_session=True, pass_fds=(read_end,))
+        proc = subprocess.Popen(
+            command,
+            env=env,
+            cwd=cwd,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            start_new_session=True,
+            pass_fds=(read_end,),
+        )
     finally:
         os.close(read_end)
 
@@ -383,6 +476,7 @@ def _run(command: list, env: dict, cwd: Path, limit: float, report_path: Path, k
                 pipe.write(plan)
         except OSError:  # pytest ended before reading it: its output says why
             pass
+
     writer = threading.Thread(target=send, daemon=True)
     writer.start()
     try:
@@ -392,7 +486,7 @@ def _run(command: list, env: dict, cwd: Path, limit: float, report_path: Path, k
         _kill(proc, report_path, key)
         stdout, stderr = proc.communicate()
         return subprocess.CompletedProcess(command, None, stdout, stderr)
-    except BaseException:   # interrupted (Ctrl-C): leave no pytest and no kernel behind
+    except BaseException:  # interrupted (Ctrl-C): leave no pytest and no kernel behind
         _kill(proc, report_path, key)
         raise
     finally:
@@ -422,7 +516,7 @@ def shorten(text: str, width: int = 96) -> str:
     text = " ".join(text.split())
     if len(text) <= width:
         return text
-    cut = text.rfind(" ", 0, width)   # the space before the word that does not fit, leaving room for "…"
+    cut = text.rfind(" ", 0, width)  # the space before the word that does not fit, leaving room for "…"
     if cut <= 0:
         return text.split(" ", 1)[0] + "\u2026"
     return text[:cut].rstrip(",;:-\u2013 ") + "\u2026"
@@ -447,8 +541,10 @@ def reason(error: str, width: int = 96) -> str:
     lines = _message(error)
     if not lines:
         return ""
-    found = {key: next((line for line in lines if line.startswith(key)), None)
-             for key in ("hint:", "differ", "expected", "got")}
+    found = {
+        key: next((line for line in lines if line.startswith(key)), None)
+        for key in ("hint:", "differ", "expected", "got")
+    }
     if found["hint:"]:
         return shorten(found["hint:"], width)
     if found["differ"]:
@@ -457,13 +553,20 @@ def reason(error: str, width: int = 96) -> str:
             expected = found["expected"].removeprefix("expected").strip()
             got = found["got"].removeprefix("got").strip()
             short = f"expected {expected}, got {got}; "
-        return shorten(short + found["differ"], width) if len(short) < 2 * width // 3 else shorten(found["differ"], width)
+        return (
+            shorten(short + found["differ"], width) if len(short) < 2 * width // 3 else shorten(found["differ"], width)
+        )
     shape = next((line for line in lines if line.startswith("expected an array of shape")), None)
     return shorten(shape or lines[0], width)
 
 
-_MARKS = {"passed": "passed", "failed": "FAILED", "not run": "not run", "timed out": "TIMED OUT",
-          "kernel died": "KERNEL DIED"}
+_MARKS = {
+    "passed": "passed",
+    "failed": "FAILED",
+    "not run": "not run",
+    "timed out": "TIMED OUT",
+    "kernel died": "KERNEL DIED",
+}
 
 
 def format_table(exercises: list[ExerciseResult]) -> list[str]:
@@ -496,9 +599,14 @@ def format_report(report: GradeReport, details: bool = True) -> str:
         rows.append(f"  Not counted: {report.void}.")
     if report.stopped:
         cell, what = report.stopped
-        rows.append(f"  Grading stopped at cell {cell}: " + (
-            f"it timed out ({report.timeout:g} s allowed for the notebook; --timeout changes it)."
-            if what == "timed out" else "the kernel died (os._exit, a crash or out of memory) while it ran."))
+        rows.append(
+            f"  Grading stopped at cell {cell}: "
+            + (
+                f"it timed out ({report.timeout:g} s allowed for the notebook; --timeout changes it)."
+                if what == "timed out"
+                else "the kernel died (os._exit, a crash or out of memory) while it ran."
+            )
+        )
     for cell, error in report.other_failures:
         rows.append(f"  Cell {cell} (not graded) failed: {shorten((_message(error) or [''])[0], 90)}")
     if report.other_failures:

@@ -14,6 +14,7 @@ is rows of that student, never a stop: the grader itself runs outside the studen
 exercises of a notebook are those of its pristine assignment (``exercises/`` unless
 ``--assignments`` names another folder), so every student is graded on the same exercises.
 """
+
 from __future__ import annotations
 
 import csv
@@ -36,15 +37,15 @@ __all__ = [
     "write_summary",
 ]
 
-_WIDTH = 160   # characters of a reason in the CSV
+_WIDTH = 160  # characters of a reason in the CSV
 
 
 @dataclass
 class Row:
     student: str
-    notebook: str         # the student's file (its path in the student's folder when two share a name)
-    assignment: str       # the pristine assignment it was graded against ("" for none: its own graded cells)
-    exercise: int | str   # the exercise's number in the notebook; "" when the notebook has none to show
+    notebook: str  # the student's file (its path in the student's folder when two share a name)
+    assignment: str  # the pristine assignment it was graded against ("" for none: its own graded cells)
+    exercise: int | str  # the exercise's number in the notebook; "" when the notebook has none to show
     title: str
     checker: str
     result: str
@@ -58,11 +59,11 @@ def find_submissions(folder) -> dict[str, list[Path]]:
         raise FileNotFoundError(f"no folder of submissions at {folder}")
     students = {}
     for student in sorted(p for p in folder.iterdir() if p.is_dir() and not p.name.startswith(".")):
-        students[student.name] = sorted(p for p in student.rglob("*.ipynb")
-                                        if ".ipynb_checkpoints" not in p.parts and p.is_file())
+        students[student.name] = sorted(
+            p for p in student.rglob("*.ipynb") if ".ipynb_checkpoints" not in p.parts and p.is_file()
+        )
     if not students:
-        raise ValueError(f"{folder} has no student folders (expected one folder per student, each with its "
-                         f"notebooks)")
+        raise ValueError(f"{folder} has no student folders (expected one folder per student, each with its notebooks)")
     return students
 
 
@@ -71,10 +72,21 @@ def _assignment_rows(student: str, name: str, assignment: Path | None, result: s
     if assignment is not None:
         try:
             from .checks import CHECKERS
+
             graded = graded_cells(read_notebook(assignment))
-            return [Row(student, name, assignment.name, number, getattr(CHECKERS.get(checker), "title", checker)
-                        .removeprefix("Exercise: "), checker, result, why)
-                    for number, (_, _, checker) in enumerate(graded, start=1)]
+            return [
+                Row(
+                    student,
+                    name,
+                    assignment.name,
+                    number,
+                    getattr(CHECKERS.get(checker), "title", checker).removeprefix("Exercise: "),
+                    checker,
+                    result,
+                    why,
+                )
+                for number, (_, _, checker) in enumerate(graded, start=1)
+            ]
         except Exception:  # noqa: BLE001, S110 - an unreadable assignment: one row still says what happened
             pass
     return [Row(student, name, "" if assignment is None else assignment.name, "", "", "", result, why)]
@@ -88,15 +100,22 @@ def _names(student: Path, notebooks: list[Path]) -> dict[Path, str]:
     return {n: n.name if counts[n.name] == 1 else n.relative_to(student).as_posix() for n in notebooks}
 
 
-def _grade_one(student: str, notebook: Path, name: str, root: Path, timeout, assignments, test_mode,
-               digest: str) -> list[Row]:
+def _grade_one(
+    student: str, notebook: Path, name: str, root: Path, timeout, assignments, test_mode, digest: str
+) -> list[Row]:
     assignment = find_assignment(notebook, assignments)
-    if graders_digest() != digest:   # an earlier notebook edited the installation: nothing graded now is fair
-        return _assignment_rows(student, name, assignment, "error", "the graders' files changed since this "
-                                "gradebook started (a submission edited the installation): restore it, grade again")
+    if graders_digest() != digest:  # an earlier notebook edited the installation: nothing graded now is fair
+        return _assignment_rows(
+            student,
+            name,
+            assignment,
+            "error",
+            "the graders' files changed since this "
+            "gradebook started (a submission edited the installation): restore it, grade again",
+        )
     try:
         report = grade(notebook, timeout=timeout, test_mode=test_mode, assignments=assignments)
-    except ValueError as error:   # corrupt or not a notebook
+    except ValueError as error:  # corrupt or not a notebook
         return _assignment_rows(student, name, assignment, "unreadable", str(error).replace(str(root) + "/", ""))
     except Exception as error:  # noqa: BLE001 - whatever went wrong grading one notebook is that notebook's row
         return _assignment_rows(student, name, assignment, "error", f"{type(error).__name__}: {error}")
@@ -115,8 +134,9 @@ def _grade_one(student: str, notebook: Path, name: str, root: Path, timeout, ass
     return rows
 
 
-def grade_class(folder, jobs: int = 1, timeout: float | None = None, assignments=None, test_mode: bool = True,
-                progress=print) -> list[Row]:
+def grade_class(
+    folder, jobs: int = 1, timeout: float | None = None, assignments=None, test_mode: bool = True, progress=print
+) -> list[Row]:
     """Grade every student's notebooks, ``jobs`` at a time; rows sorted by student, notebook and exercise.
 
     An assignment that some students submitted (a notebook graded against it) and another did not is
@@ -133,22 +153,24 @@ def grade_class(folder, jobs: int = 1, timeout: float | None = None, assignments
     def run(task):
         student, notebook = task
         start = time.perf_counter()
-        rows = _grade_one(student, notebook, names[student][notebook], root, timeout, assignments, test_mode,
-                          digest)
+        rows = _grade_one(student, notebook, names[student][notebook], root, timeout, assignments, test_mode, digest)
         if progress is not None:
             passed = sum(r.result == "passed" for r in rows)
-            progress(f"{student}/{rows[0].notebook}: {passed} of {len(rows)} passed "
-                     f"({time.perf_counter() - start:.1f} s)")
+            progress(
+                f"{student}/{rows[0].notebook}: {passed} of {len(rows)} passed ({time.perf_counter() - start:.1f} s)"
+            )
         return rows
 
-    with ThreadPoolExecutor(max_workers=jobs) as pool:   # each task is a pytest process of its own
+    with ThreadPoolExecutor(max_workers=jobs) as pool:  # each task is a pytest process of its own
         rows = [row for result in pool.map(run, tasks) for row in result]
-    covered = {student: {row.assignment for row in rows if row.student == student and row.assignment}
-               for student in students}
+    covered = {
+        student: {row.assignment for row in rows if row.student == student and row.assignment} for student in students
+    }
     for student in students:
         for name in sorted(set().union(*covered.values()) - covered[student]):
-            rows += _assignment_rows(student, name, find_assignment(Path(name), assignments), "missing",
-                                     "not submitted")
+            rows += _assignment_rows(
+                student, name, find_assignment(Path(name), assignments), "missing", "not submitted"
+            )
     rows.sort(key=lambda r: (r.student, r.notebook, r.exercise if isinstance(r.exercise, int) else 0))
     return rows
 
@@ -165,14 +187,18 @@ def summarise(rows: list[Row]) -> list[dict]:
     """One entry per student: notebooks, exercises passed, exercises in all, and the share passed in percent."""
     out = {}
     for row in rows:
-        entry = out.setdefault(row.student, {"student": row.student, "notebooks": set(), "passed": 0,
-                                             "exercises": 0})
+        entry = out.setdefault(row.student, {"student": row.student, "notebooks": set(), "passed": 0, "exercises": 0})
         entry["notebooks"].add(row.notebook)
         entry["passed"] += row.result == "passed"
         entry["exercises"] += 1
-    return [{**e, "notebooks": len(e["notebooks"]),
-             "percent": round(100.0 * e["passed"] / e["exercises"], 1) if e["exercises"] else 0.0}
-            for e in out.values()]
+    return [
+        {
+            **e,
+            "notebooks": len(e["notebooks"]),
+            "percent": round(100.0 * e["passed"] / e["exercises"], 1) if e["exercises"] else 0.0,
+        }
+        for e in out.values()
+    ]
 
 
 def summary_path(gradebook) -> Path:
@@ -191,6 +217,8 @@ def write_summary(summary: list[dict], path) -> None:
 def format_summary(summary: list[dict]) -> str:
     width = max([len(s["student"]) for s in summary] + [7])
     lines = [f"  {'student':<{width}}  notebooks  passed"]
-    lines += [f"  {s['student']:<{width}}  {s['notebooks']:>9}  {s['passed']:>3} of {s['exercises']:<3} "
-              f"({s['percent']:g} %)" for s in summary]
+    lines += [
+        f"  {s['student']:<{width}}  {s['notebooks']:>9}  {s['passed']:>3} of {s['exercises']:<3} ({s['percent']:g} %)"
+        for s in summary
+    ]
     return "\n".join(lines)

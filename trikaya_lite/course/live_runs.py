@@ -4,6 +4,7 @@ A study module by theme (see :mod:`.returns` for the split): :func:`live_spec` a
 the three-branch pipeline of Chapter 5 from Python, :func:`read_pipeline_logs` reads a pipeline folder and
 :func:`plot_run_comparison` draws the live run beside the shipped one.
 """
+
 from __future__ import annotations
 
 import tempfile
@@ -17,7 +18,6 @@ from .testing import budget, running_as_test
 from .returns import COLOURS, LABELS, _figure, draw_references
 
 __all__ = ["LiveRun", "live_pipeline", "live_spec", "plot_run_comparison", "read_pipeline_logs"]
-
 
 
 # ---------------------------------------------------------------------------------- live pipeline runs
@@ -38,6 +38,7 @@ def live_spec(task: str, seed: int = 0, preset: str | None = None):
     """
     from .. import pretrained
     from ..experiment.pipeline import PipelineSpec
+
     spec = dict(pretrained.load_summary(task)["spec"])
     spec.update(preset=budget(test="test", classroom="classroom") if preset is None else preset, seeds=(int(seed),))
     return PipelineSpec(**spec)
@@ -46,6 +47,7 @@ def live_spec(task: str, seed: int = 0, preset: str | None = None):
 def read_pipeline_logs(out) -> dict:
     """``{branch: {seed: rows}}`` of a pipeline folder, like ``pretrained.load_logs``."""
     import json
+
     out = Path(out)
     spec_file = out / "pipeline.json"
     if not spec_file.exists():
@@ -62,6 +64,7 @@ def live_pipeline(task: str, seed: int = 0, preset: str | None = None, out=None,
     import torch
 
     from ..experiment.pipeline import run_pipeline
+
     spec = live_spec(task, seed, preset)
     out = Path(tempfile.mkdtemp(prefix=f"trikaya_{task}_") if out is None else out)
     torch.set_num_threads(1)
@@ -79,24 +82,40 @@ def plot_run_comparison(shipped: dict, live: dict, names: tuple[str, str] = ("sh
         seeds = b["full"]["seeds"]
         offset = (k - 0.5) * 0.3
         label = f"{name} ({summary['spec']['preset']} preset, {seeds} seed{'s' if seeds != 1 else ''})"
-        returns.scatter(x + offset, [b[r]["final_J_median"] for r in BRANCHES], s=60, marker=marker,
-                        c=[COLOURS[r] for r in BRANCHES], edgecolor="black", zorder=3)
-        returns.scatter([], [], s=60, marker=marker, c="0.7", edgecolor="black", label=label)   # legend entry
-        times.bar(x + offset, [b[r]["time_per_epoch_s"] for r in BRANCHES], 0.3, hatch="" if k == 0 else "//",
-                  color=[COLOURS[r] for r in BRANCHES], alpha=0.6, edgecolor="black")
+        returns.scatter(
+            x + offset,
+            [b[r]["final_J_median"] for r in BRANCHES],
+            s=60,
+            marker=marker,
+            c=[COLOURS[r] for r in BRANCHES],
+            edgecolor="black",
+            zorder=3,
+        )
+        returns.scatter([], [], s=60, marker=marker, c="0.7", edgecolor="black", label=label)  # legend entry
+        times.bar(
+            x + offset,
+            [b[r]["time_per_epoch_s"] for r in BRANCHES],
+            0.3,
+            hatch="" if k == 0 else "//",
+            color=[COLOURS[r] for r in BRANCHES],
+            alpha=0.6,
+            edgecolor="black",
+        )
         times.bar([0], [0], 0, hatch="" if k == 0 else "//", color="0.85", edgecolor="black", label=label)
     first, second = shipped.get("reference_policies", {}), live.get("reference_policies", {})
     draw_references(returns, first)
     differ = any(abs(first[k]["J"] - second[k]["J"]) > 1e-9 for k in first.keys() & second.keys())
-    if differ:   # another preset evaluates on another number of start states: its own reference values
+    if differ:  # another preset evaluates on another number of start states: its own reference values
         draw_references(returns, second, ls=":", suffix=f" ({names[1]})")
     for ax in (returns, times):
         ax.set_xticks(x, [LABELS[b] for b in BRANCHES], fontsize=8)
         ax.legend(fontsize=7, loc="best")
     returns.set_ylabel("median final J over seeds")
-    returns.set_title("final J; dashed: the reference policies" + (
-        f" ({names[0]}); dotted: {names[1]}'s (other start states)" if differ else " on the same start states"),
-        fontsize=9)
+    returns.set_title(
+        "final J; dashed: the reference policies"
+        + (f" ({names[0]}); dotted: {names[1]}'s (other start states)" if differ else " on the same start states"),
+        fontsize=9,
+    )
     times.set_ylabel("seconds per epoch (training + evaluation)")
     times.set_title("time per epoch, on the machine that ran each", fontsize=9)
     return fig

@@ -18,6 +18,7 @@ Then ``nbgrader generate_assignment NN_name`` (in ``OUT``) writes the student ve
 ``nbgrader autograde NN_name`` grades ``OUT/submitted/<student>/NN_name/``; the kernel that runs
 them must have this package installed.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -35,15 +36,22 @@ c = get_config()  # noqa: F821 - nbgrader's config loader defines it
 c.CourseDirectory.course_id = "trikaya"
 c.ExecutePreprocessor.timeout = 600
 '''
-_HIDDEN = ("### BEGIN HIDDEN TESTS\n"
-           'checks = __import__("trikaya_lite.course._grade_kernel", fromlist=["fresh_checks"]).fresh_checks()\n'
-           "{call}\n"
-           "### END HIDDEN TESTS")
+_HIDDEN = (
+    "### BEGIN HIDDEN TESTS\n"
+    'checks = __import__("trikaya_lite.course._grade_kernel", fromlist=["fresh_checks"]).fresh_checks()\n'
+    "{call}\n"
+    "### END HIDDEN TESTS"
+)
 
 
 def _metadata(grade_id: str, *, grade: bool, solution: bool, locked: bool, points: float | None = None) -> dict:
-    meta = {"grade": grade, "solution": solution, "locked": locked, "grade_id": grade_id,
-            "schema_version": SCHEMA_VERSION}
+    meta = {
+        "grade": grade,
+        "solution": solution,
+        "locked": locked,
+        "grade_id": grade_id,
+        "schema_version": SCHEMA_VERSION,
+    }
     if points is not None:
         meta["points"] = points
     return meta
@@ -59,30 +67,33 @@ def nbgrader_notebook(solution, name: str):
             if cell.cell_type == "code":
                 cell.metadata["nbgrader"] = _metadata(f"solution-{cell_id}", grade=False, solution=True, locked=False)
             else:
-                cell.metadata["nbgrader"] = _metadata(f"answer-{cell_id}", grade=True, solution=True, locked=False,
-                                                      points=0)
+                cell.metadata["nbgrader"] = _metadata(
+                    f"answer-{cell_id}", grade=True, solution=True, locked=False, points=0
+                )
         elif checker is not None:
             call = cell.source.strip()
             cell.source = call + "\n" + _HIDDEN.format(call=call)
-            cell.metadata["nbgrader"] = _metadata(f"test-{cell_id}", grade=True, solution=False, locked=True,
-                                                  points=1)
-    nb.metadata["trikaya"] = {"generated_from": name,
-                              "generator": "python -m trikaya_lite.course build --nbgrader (do not edit by hand)"}
+            cell.metadata["nbgrader"] = _metadata(f"test-{cell_id}", grade=True, solution=False, locked=True, points=1)
+    nb.metadata["trikaya"] = {
+        "generated_from": name,
+        "generator": "python -m trikaya_lite.course build --nbgrader (do not edit by hand)",
+    }
     return nb
 
 
 @dataclass
 class NbgraderReport:
     written: list[Path] = field(default_factory=list)
-    points: dict[str, int] = field(default_factory=dict)   # autograded points of each assignment
+    points: dict[str, int] = field(default_factory=dict)  # autograded points of each assignment
 
 
 def write_nbgrader_course(solutions_dir, out) -> NbgraderReport:
     """Write ``out/nbgrader_config.py`` and ``out/source/<stem>/<stem>.ipynb`` for every solution notebook."""
     solutions_dir, out = Path(solutions_dir), Path(out)
     if not solutions_dir.is_dir():
-        raise FileNotFoundError(f"no solutions directory at {solutions_dir.resolve()}: run from the repository "
-                                f"root or pass --solutions")
+        raise FileNotFoundError(
+            f"no solutions directory at {solutions_dir.resolve()}: run from the repository root or pass --solutions"
+        )
     if out.exists() and not out.is_dir():
         raise FileExistsError(f"{out} exists and is not a folder")
     report = NbgraderReport()

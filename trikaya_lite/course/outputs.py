@@ -7,6 +7,7 @@ absolute path of the machine that ran it (a home, ``/tmp``, ``/work``, ``/usr``,
 own folder); :func:`notebook_problems` does so for every code cell of an executed notebook. The root
 ``conftest.py`` fails a lecture's nbval cell that has any.
 """
+
 from __future__ import annotations
 
 import re
@@ -40,7 +41,7 @@ def _texts(output) -> list[tuple[str, str]]:
 def _line(text: str, start: int) -> str:
     begin = text.rfind("\n", 0, start) + 1
     end = text.find("\n", start)
-    return " ".join(text[begin:end if end >= 0 else None].split())[:160]
+    return " ".join(text[begin : end if end >= 0 else None].split())[:160]
 
 
 def output_problems(outputs) -> list[str]:
@@ -63,5 +64,9 @@ def output_problems(outputs) -> list[str]:
 
 def notebook_problems(nb) -> list[str]:
     """:func:`output_problems` of every code cell of an executed notebook, each prefixed with the cell's index and id."""
-    return [f"cell {index} ({cell.get('id')}): {problem}" for index, cell in enumerate(nb.cells)
-            if cell.cell_type == "code" for problem in output_problems(cell.get("outputs", []))]
+    return [
+        f"cell {index} ({cell.get('id')}): {problem}"
+        for index, cell in enumerate(nb.cells)
+        if cell.cell_type == "code"
+        for problem in output_problems(cell.get("outputs", []))
+    ]

@@ -11,6 +11,7 @@ manifest (``tests/test_lecture_claims.py`` fails on one). A notebook calls these
 * :func:`regenerate_commands`: the commands that rebuild the data, with paths relative to the
   repository (the manifest records the paths of the machine that built it).
 """
+
 from __future__ import annotations
 
 import re
@@ -19,7 +20,7 @@ from .. import pretrained
 
 __all__ = ["controller_sentence", "regenerate_commands", "shipped_provenance"]
 
-_MACHINE_PATH = re.compile(r"(?<![\w.])/(?:[^\s/]+/)*?(?=trikaya_lite/)")   # "/work/sweep/" before trikaya_lite/...
+_MACHINE_PATH = re.compile(r"(?<![\w.])/(?:[^\s/]+/)*?(?=trikaya_lite/)")  # "/work/sweep/" before trikaya_lite/...
 
 
 def regenerate_commands() -> list[str]:
@@ -61,8 +62,10 @@ def controller_sentence(tasks=None) -> str:
         return "None of these shipped agents acts through ATACOM (all were trained with the CSM off)."
     if len(by_rule) == 1:
         rule, names = next(iter(by_rule.items()))
-        return (f"All {len(names)} shipped ATACOM agents were trained and checked with the **{rule}** slack "
-                f"(the manifest's `check.slack` of each agent).")
+        return (
+            f"All {len(names)} shipped ATACOM agents were trained and checked with the **{rule}** slack "
+            f"(the manifest's `check.slack` of each agent)."
+        )
     parts = "; ".join(f"the **{rule}** slack: {', '.join(names)}" for rule, names in sorted(by_rule.items()))
     return f"The shipped ATACOM agents were not all trained with one slack rule ({parts})."
 
@@ -75,17 +78,23 @@ def shipped_provenance(tasks=None) -> str:
     seeds = {task: m.get("seeds_in_logs", {}).get(task, []) for task in names}
     budgets = {(e["config"]["epochs"], e["config"]["steps_per_epoch"]) for _, _, e in entries if "config" in e}
     budget = "; ".join(f"{epochs} epochs x {steps:,} steps" for epochs, steps in sorted(budgets)) or "unrecorded"
-    lines = [f"**Where the shipped data come from** (read from `trikaya_lite/pretrained/data/manifest.json`): "
-             f"the agents and logs of {', '.join(f'`{t}`' for t in names)} were built on {_day(m.get('built'))} at "
-             f"commit `{_commit(m.get('git_commit'))}`, preset {_listed(e.get('preset') for _, _, e in entries)}, "
-             f"engine {_listed(e.get('backend') for _, _, e in entries)}, {budget} per run; logs of seeds "
-             + (f"{list(next(iter(seeds.values())))}" + (" for each" if len(seeds) > 1 else "")
-                if len({tuple(s) for s in seeds.values()}) == 1 else "; ".join(f"{list(s)} ({t})" for t, s in seeds.items()))
-             + f"; the agent shipped per branch is seed {m.get('shipped_seed', 0)}'s "
-             f"`{_listed(e.get('checkpoint') for _, _, e in entries).strip('`')}` checkpoint. "
-             + controller_sentence(names)]
+    lines = [
+        f"**Where the shipped data come from** (read from `trikaya_lite/pretrained/data/manifest.json`): "
+        f"the agents and logs of {', '.join(f'`{t}`' for t in names)} were built on {_day(m.get('built'))} at "
+        f"commit `{_commit(m.get('git_commit'))}`, preset {_listed(e.get('preset') for _, _, e in entries)}, "
+        f"engine {_listed(e.get('backend') for _, _, e in entries)}, {budget} per run; logs of seeds "
+        + (
+            f"{list(next(iter(seeds.values())))}" + (" for each" if len(seeds) > 1 else "")
+            if len({tuple(s) for s in seeds.values()}) == 1
+            else "; ".join(f"{list(s)} ({t})" for t, s in seeds.items())
+        )
+        + f"; the agent shipped per branch is seed {m.get('shipped_seed', 0)}'s "
+        f"`{_listed(e.get('checkpoint') for _, _, e in entries).strip('`')}` checkpoint. " + controller_sentence(names)
+    ]
     for name, info in sorted(m.get("refreshed", {}).items()):
-        lines.append(f"`{name}` was refreshed on {_day(info.get('built'))} at commit `{_commit(info.get('git_commit'))}`.")
+        lines.append(
+            f"`{name}` was refreshed on {_day(info.get('built'))} at commit `{_commit(info.get('git_commit'))}`."
+        )
     for name in sorted(m.get("carried_over", {})):
         lines.append(pretrained.provenance_note(name))
     commands = regenerate_commands()

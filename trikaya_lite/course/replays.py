@@ -9,6 +9,7 @@ A study module by theme (see :mod:`.returns` for the split):
 * notebook 08: the constraint values along an episode (:func:`constraint_trace`, :func:`plot_constraint_traces`;
   why a trained agent leaves the manifold is :mod:`.violations`).
 """
+
 from __future__ import annotations
 
 import copy
@@ -22,9 +23,16 @@ from ..pretrained import make_for
 from .testing import budget
 from .returns import LABELS, _figure
 
-__all__ = ["Episode", "backend_comparison", "branch_animation", "constraint_trace", "mujoco_frames",
-           "plot_backend_comparison", "plot_constraint_traces", "record_branches"]
-
+__all__ = [
+    "Episode",
+    "backend_comparison",
+    "branch_animation",
+    "constraint_trace",
+    "mujoco_frames",
+    "plot_backend_comparison",
+    "plot_constraint_traces",
+    "record_branches",
+]
 
 
 # ---------------------------------------------------------------------------------- episodes and animations
@@ -36,7 +44,7 @@ class Episode:
     states: list
     ret: float
     steps: int
-    finished: bool          # False when max_steps cut it short
+    finished: bool  # False when max_steps cut it short
 
 
 def _policy(agent) -> Callable:
@@ -60,15 +68,20 @@ def mujoco_frames(env, size: tuple[int, int]) -> tuple[bool, str]:
         return False, f"MuJoCo's offscreen renderer failed: {type(error).__name__}: {error}"
     if frame is None:
         import os
-        return False, (f"MuJoCo's offscreen renderer gave no frame with MUJOCO_GL={os.environ.get('MUJOCO_GL', 'unset')}"
-                       f" (no working OpenGL backend in this process; notebook 00 tries each one)")
+
+        return False, (
+            f"MuJoCo's offscreen renderer gave no frame with MUJOCO_GL={os.environ.get('MUJOCO_GL', 'unset')}"
+            f" (no working OpenGL backend in this process; notebook 00 tries each one)"
+        )
     return True, ""
 
 
-def record_branches(task: str, agents: dict, seed: int = 0, backend: str = "pymunk", max_steps: int | None = None,
-                    csm: bool = True) -> dict[str, Episode]:
+def record_branches(
+    task: str, agents: dict, seed: int = 0, backend: str = "pymunk", max_steps: int | None = None, csm: bool = True
+) -> dict[str, Episode]:
     """One evaluation episode per branch, every one from the same start state (``env.reset(seed=seed)``)."""
     from ..render_animation import record_episode
+
     if not agents:
         raise ValueError("agents must map at least one branch name to an agent or a policy")
     episodes = {}
@@ -97,6 +110,7 @@ def _mujoco_renders(task: str, episodes: dict, indices: list[int], size: tuple[i
     """MuJoCo frames of the recorded states at ``indices`` (each state put into a MuJoCo model and drawn),
     or None, with the reason printed, when MuJoCo cannot render here."""
     from .. import make
+
     env = make(task, backend="mujoco")
     works, reason = mujoco_frames(env, size)
     if not works:
@@ -113,8 +127,15 @@ def _mujoco_renders(task: str, episodes: dict, indices: list[int], size: tuple[i
     return frames
 
 
-def branch_animation(task: str, agents: dict, seed: int = 0, backend: str = "pymunk", max_frames: int | None = None,
-                     max_steps: int | None = None, size: tuple[int, int] = (320, 260)):
+def branch_animation(
+    task: str,
+    agents: dict,
+    seed: int = 0,
+    backend: str = "pymunk",
+    max_frames: int | None = None,
+    max_steps: int | None = None,
+    size: tuple[int, int] = (320, 260),
+):
     """Fig. 5.3 / Table 5.13: one evaluation episode per branch from the same start state, side by side.
 
     The bodies move in ``backend``. With ``backend="mujoco"`` the frames are MuJoCo's offscreen renders when
@@ -129,6 +150,7 @@ def branch_animation(task: str, agents: dict, seed: int = 0, backend: str = "pym
 
     from ..render_animation import Animation
     from ..tasks import TASKS
+
     max_frames = budget(test=6, classroom=60) if max_frames is None else max_frames
     episodes = record_branches(task, agents, seed, backend, max_steps)
     length = max(len(e.states) for e in episodes.values())
@@ -201,14 +223,28 @@ def _run(env, policy, seed: int, max_steps: int | None) -> dict:
     rewards = np.array(rewards)
     gamma = base.task.gamma
     outcome = {k: v for k, v in info.items() if k not in ("f", "g", "c", "c_dq", "has_hit")}
-    return {"start": start, "q": np.array(q), "effector": np.array(effector),
-            "puck": None if puck[0] is None else np.array(puck), "rewards": rewards, "R": float(rewards.sum()),
-            "J": float(np.sum(gamma ** np.arange(rewards.size) * rewards)), "steps": int(rewards.size),
-            "terminated": bool(terminated), "outcome": outcome}
+    return {
+        "start": start,
+        "q": np.array(q),
+        "effector": np.array(effector),
+        "puck": None if puck[0] is None else np.array(puck),
+        "rewards": rewards,
+        "R": float(rewards.sum()),
+        "J": float(np.sum(gamma ** np.arange(rewards.size) * rewards)),
+        "steps": int(rewards.size),
+        "terminated": bool(terminated),
+        "outcome": outcome,
+    }
 
 
-def backend_comparison(task: str, agent, seed: int = 0, backends: tuple[str, str] = ("pymunk", "mujoco"),
-                       max_steps: int | None = None, csm: bool = True) -> dict:
+def backend_comparison(
+    task: str,
+    agent,
+    seed: int = 0,
+    backends: tuple[str, str] = ("pymunk", "mujoco"),
+    max_steps: int | None = None,
+    csm: bool = True,
+) -> dict:
     """The same policy from the same start state in two engines: trajectories, outcomes, per-step gaps.
 
     Both envs are the same :class:`~trikaya_lite.tasks.Task` (constraints, reward, reset) moved by a different
@@ -226,14 +262,23 @@ def backend_comparison(task: str, agent, seed: int = 0, backends: tuple[str, str
         env.close()
     a, b = (runs[k] for k in backends)
     common = min(len(a["q"]), len(b["q"]))
-    difference = {"t": np.arange(common) * task_object.dt,
-                  "q": np.linalg.norm(a["q"][:common] - b["q"][:common], axis=1),
-                  "effector": np.linalg.norm(a["effector"][:common] - b["effector"][:common], axis=1)}
+    difference = {
+        "t": np.arange(common) * task_object.dt,
+        "q": np.linalg.norm(a["q"][:common] - b["q"][:common], axis=1),
+        "effector": np.linalg.norm(a["effector"][:common] - b["effector"][:common], axis=1),
+    }
     if a["puck"] is not None and b["puck"] is not None:
         difference["puck"] = np.linalg.norm(a["puck"][:common] - b["puck"][:common], axis=1)
     start_gap = float(np.abs(a["start"].q - b["start"].q).max())
-    return {"task": task, "task_object": task_object, "backends": tuple(backends), "seed": seed, "runs": runs,
-            "difference": difference, "start_gap": start_gap}
+    return {
+        "task": task,
+        "task_object": task_object,
+        "backends": tuple(backends),
+        "seed": seed,
+        "runs": runs,
+        "difference": difference,
+        "start_gap": start_gap,
+    }
 
 
 def plot_backend_comparison(result: dict):
@@ -247,8 +292,15 @@ def plot_backend_comparison(result: dict):
     for backend, run in runs.items():
         handles += scene.plot(*run["effector"].T, lw=2, label=f"end effector, {backend}", **styles[backend], zorder=8)
         if run["puck"] is not None:
-            handles += scene.plot(*run["puck"].T, lw=1.5, alpha=0.9, label=f"puck, {backend}", zorder=8,
-                                  color="black" if backend == first else "dimgray", ls=styles[backend]["ls"])
+            handles += scene.plot(
+                *run["puck"].T,
+                lw=1.5,
+                alpha=0.9,
+                label=f"puck, {backend}",
+                zorder=8,
+                color="black" if backend == first else "dimgray",
+                ls=styles[backend]["ls"],
+            )
         scene.plot(*run["effector"][-1], "x", ms=8, mew=2, color=styles[backend]["color"], zorder=9)
     scene.set_aspect("equal")
     scene.set_axis_off()
@@ -256,9 +308,16 @@ def plot_backend_comparison(result: dict):
     scene.set_title(f"{result['task']}, start state seed {result['seed']} (x: where each engine ended)", fontsize=9)
     for key, colour in (("q", "tab:red"), ("effector", "tab:purple"), ("puck", "black")):
         if key in result["difference"]:
-            gaps.plot(result["difference"]["t"], np.maximum(result["difference"][key], 1e-12), color=colour,
-                      label={"q": "|q_pymunk - q_mujoco| (joint space)", "effector": "end effector (m)",
-                             "puck": "puck (m)"}[key].replace("pymunk", first).replace("mujoco", second))
+            gaps.plot(
+                result["difference"]["t"],
+                np.maximum(result["difference"][key], 1e-12),
+                color=colour,
+                label={"q": "|q_pymunk - q_mujoco| (joint space)", "effector": "end effector (m)", "puck": "puck (m)"}[
+                    key
+                ]
+                .replace("pymunk", first)
+                .replace("mujoco", second),
+            )
     gaps.set_yscale("log")
     gaps.set_xlabel("time (s)")
     gaps.set_ylabel("distance between the engines' states (0 drawn at 1e-12)")
@@ -287,10 +346,17 @@ def constraint_trace(env, policy, seed: int = 0, max_steps: int | None = None) -
         if terminated or truncated or (max_steps is not None and len(rewards) >= max_steps):
             break
     constraints = base.task.constraints
-    return {"t": np.arange(len(c)) * base.task.dt, "f": np.array(f, dtype=float).reshape(len(c), -1),
-            "g": np.array(g, dtype=float).reshape(len(c), -1), "c": np.array(c), "c_dq": np.array(c_dq),
-            "rewards": np.array(rewards), "f_names": list(constraints.f_names), "g_names": list(constraints.g_names),
-            "csm": base.csm}
+    return {
+        "t": np.arange(len(c)) * base.task.dt,
+        "f": np.array(f, dtype=float).reshape(len(c), -1),
+        "g": np.array(g, dtype=float).reshape(len(c), -1),
+        "c": np.array(c),
+        "c_dq": np.array(c_dq),
+        "rewards": np.array(rewards),
+        "f_names": list(constraints.f_names),
+        "g_names": list(constraints.g_names),
+        "csm": base.csm,
+    }
 
 
 def plot_constraint_traces(traces: dict, title: str | None = None):

@@ -5,6 +5,7 @@ A study module by theme (see :mod:`.returns` for the split): the resource column
 evaluation episodes (:func:`outcomes`, :func:`outcome_table`, :func:`format_outcome`: "no hit" where a
 hit-only measure is undefined), shown as a pandas-free :class:`Table`.
 """
+
 from __future__ import annotations
 
 import html
@@ -18,9 +19,16 @@ from ..pretrained import make_for
 from .replays import _policy
 from .returns import LABELS
 
-__all__ = ["NO_HIT", "RESOURCE_COLUMNS", "Table", "format_outcome", "outcome_table", "outcomes",
-           "resource_rows", "resource_table"]
-
+__all__ = [
+    "NO_HIT",
+    "RESOURCE_COLUMNS",
+    "Table",
+    "format_outcome",
+    "outcome_table",
+    "outcomes",
+    "resource_rows",
+    "resource_table",
+]
 
 
 # ---------------------------------------------------------------------------------- resource table
@@ -50,13 +58,22 @@ def resource_rows(summary: dict) -> list[dict]:
             continue
         r = branches[b]
         layer = reduction_percent(sum(r["actor_hidden"]), sum(full["actor_hidden"]))
-        rows.append({"branch": b, "label": LABELS[b], "actor_hidden": list(r["actor_hidden"]),
-                     "critic_hidden": list(r["critic_hidden"]), "parameters": int(r["parameters"]),
-                     "total_time_s": float(r["total_time_s"]), "time_per_epoch_s": float(r["time_per_epoch_s"]),
-                     "cpu_percent": r.get("cpu_percent"), "peak_rss_mb": r.get("peak_rss_mb"),
-                     "speed_up_percent": relative_speed_up(full["time_per_epoch_s"], r["time_per_epoch_s"]),
-                     "parameter_reduction_percent": reduction_percent(r["parameters"], full["parameters"]),
-                     "layer_size_reduction_percent": layer})
+        rows.append(
+            {
+                "branch": b,
+                "label": LABELS[b],
+                "actor_hidden": list(r["actor_hidden"]),
+                "critic_hidden": list(r["critic_hidden"]),
+                "parameters": int(r["parameters"]),
+                "total_time_s": float(r["total_time_s"]),
+                "time_per_epoch_s": float(r["time_per_epoch_s"]),
+                "cpu_percent": r.get("cpu_percent"),
+                "peak_rss_mb": r.get("peak_rss_mb"),
+                "speed_up_percent": relative_speed_up(full["time_per_epoch_s"], r["time_per_epoch_s"]),
+                "parameter_reduction_percent": reduction_percent(r["parameters"], full["parameters"]),
+                "layer_size_reduction_percent": layer,
+            }
+        )
     return rows
 
 
@@ -80,29 +97,49 @@ class Table:
         return "\n".join(([self.caption] if self.caption else []) + lines)
 
 
-RESOURCE_COLUMNS = ["branch", "hidden (actor / critic)", "parameters", "total training time", "time per epoch",
-                    "CPU load", "peak memory", "relative speed-up", "parameter reduction", "layer-size reduction"]
+RESOURCE_COLUMNS = [
+    "branch",
+    "hidden (actor / critic)",
+    "parameters",
+    "total training time",
+    "time per epoch",
+    "CPU load",
+    "peak memory",
+    "relative speed-up",
+    "parameter reduction",
+    "layer-size reduction",
+]
 
 
 def _resource_cells(r: dict) -> list[str]:
     reference = r["branch"] == "full"
     cpu = "–" if r["cpu_percent"] is None else f"{r['cpu_percent']:.0f} %"
     memory = "–" if r["peak_rss_mb"] is None else f"{r['peak_rss_mb']:.0f} MB"
-    return [r["label"], f"{r['actor_hidden']} / {r['critic_hidden']}", f"{r['parameters']:,}",
-            _duration(r["total_time_s"]), _duration(r["time_per_epoch_s"]), cpu, memory,
-            "(reference)" if reference else f"{r['speed_up_percent']:+.0f} %",
-            "(reference)" if reference else f"{r['parameter_reduction_percent']:.1f} %",
-            "(reference)" if reference else f"{r['layer_size_reduction_percent']:.0f} %"]
+    return [
+        r["label"],
+        f"{r['actor_hidden']} / {r['critic_hidden']}",
+        f"{r['parameters']:,}",
+        _duration(r["total_time_s"]),
+        _duration(r["time_per_epoch_s"]),
+        cpu,
+        memory,
+        "(reference)" if reference else f"{r['speed_up_percent']:+.0f} %",
+        "(reference)" if reference else f"{r['parameter_reduction_percent']:.1f} %",
+        "(reference)" if reference else f"{r['layer_size_reduction_percent']:.0f} %",
+    ]
 
 
 def resource_table(summary: dict, caption: str | None = None) -> Table:
     """The resource comparison of Tables 5.6-5.12 for a pipeline summary (the columns of :func:`resource_rows`)."""
     spec = summary.get("spec", {})
     seeds = len(spec.get("seeds", [])) or summary["branches"]["full"].get("seeds", "?")
-    default = (f"{spec.get('task', '?')}: preset {spec.get('preset', '?')}, {seeds} seed(s), backend "
-               f"{spec.get('backend', '?')}; total time per seed, on the machine that ran it")
-    return Table(RESOURCE_COLUMNS, [_resource_cells(r) for r in resource_rows(summary)],
-                 default if caption is None else caption)
+    default = (
+        f"{spec.get('task', '?')}: preset {spec.get('preset', '?')}, {seeds} seed(s), backend "
+        f"{spec.get('backend', '?')}; total time per seed, on the machine that ran it"
+    )
+    return Table(
+        RESOURCE_COLUMNS, [_resource_cells(r) for r in resource_rows(summary)], default if caption is None else caption
+    )
 
 
 def outcome_table(table: dict[str, dict], keys: list[str] | None = None, caption: str = "") -> Table:
@@ -110,12 +147,14 @@ def outcome_table(table: dict[str, dict], keys: list[str] | None = None, caption
     if not table:
         raise ValueError("outcome_table needs at least one row")
     keys = list(next(iter(table.values()))) if keys is None else keys
-    rows = [[LABELS.get(name, name)] + [format_outcome(k, values.get(k, float("nan"))) for k in keys]
-            for name, values in table.items()]
+    rows = [
+        [LABELS.get(name, name)] + [format_outcome(k, values.get(k, float("nan"))) for k in keys]
+        for name, values in table.items()
+    ]
     return Table(["policy"] + keys, rows, caption)
 
 
-NO_HIT = ("time_to_hit",)    # outcome measures defined only for an episode with a hit (NaN otherwise)
+NO_HIT = ("time_to_hit",)  # outcome measures defined only for an episode with a hit (NaN otherwise)
 
 
 def format_outcome(key: str, value) -> str:
@@ -133,8 +172,15 @@ def _nan_mean(values) -> float:
     return float(np.mean(finite)) if finite else float("nan")
 
 
-def outcomes(task: str, agents: dict, episodes: int, seed: int = 12345, backend: str = "pymunk", csm: bool = True,
-             references: bool = True) -> dict[str, dict]:
+def outcomes(
+    task: str,
+    agents: dict,
+    episodes: int,
+    seed: int = 12345,
+    backend: str = "pymunk",
+    csm: bool = True,
+    references: bool = True,
+) -> dict[str, dict]:
     """J, R and the task's outcome measures (hits, goals, ...: ``Task.episode_info``) of every agent and, with
     ``references``, of the task's reference policies, averaged over ``episodes`` evaluation episodes from the
     start states ``seed, seed + 1, ...`` (as the pipeline evaluates). Each policy gets an env of its own (a
@@ -146,12 +192,15 @@ def outcomes(task: str, agents: dict, episodes: int, seed: int = 12345, backend:
     def score(env, policy) -> dict:
         records = rollout(env, policy, episodes, seed=seed)
         metrics = compute_metrics(records, env.unwrapped.task.gamma)
-        keys = [k for k, v in records[0].outcome.items()
-                if k != "has_hit" and isinstance(v, (int, float, np.floating))]   # has_hit: a per-step flag
+        keys = [
+            k for k, v in records[0].outcome.items() if k != "has_hit" and isinstance(v, (int, float, np.floating))
+        ]  # has_hit: a per-step flag
         env.close()
         return {"J": metrics.J, "R": metrics.R, **{k: _nan_mean([r.outcome[k] for r in records]) for k in keys}}
 
-    table = {name: score(make_for(task, agent, backend=backend, csm=csm), _policy(agent)) for name, agent in agents.items()}
+    table = {
+        name: score(make_for(task, agent, backend=backend, csm=csm), _policy(agent)) for name, agent in agents.items()
+    }
     if references:
         probe = make(task, backend=backend, csm=csm)
         for name in probe.task.reference_policies(probe):

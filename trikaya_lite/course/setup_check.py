@@ -3,6 +3,7 @@
 MuJoCo chooses its OpenGL backend once per process, from ``MUJOCO_GL`` at import time, so
 :func:`mujoco_backends` tries each backend in a short subprocess of its own.
 """
+
 from __future__ import annotations
 
 import os
@@ -16,8 +17,20 @@ import numpy as np
 
 __all__ = ["versions", "compile_kernels", "mujoco_backends", "TaskFrame", "task_frames", "plot_task_frames"]
 
-PACKAGES = ("trikaya_lite", "numpy", "torch", "casadi", "mujoco", "pymunk", "gymnasium", "matplotlib",
-            "ipywidgets", "tqdm", "nbval", "pytest")
+PACKAGES = (
+    "trikaya_lite",
+    "numpy",
+    "torch",
+    "casadi",
+    "mujoco",
+    "pymunk",
+    "gymnasium",
+    "matplotlib",
+    "ipywidgets",
+    "tqdm",
+    "nbval",
+    "pytest",
+)
 MUJOCO_GL_BACKENDS = ("egl", "osmesa", "glfw")
 
 _PROBE = """
@@ -37,6 +50,7 @@ def versions() -> dict[str, str]:
     would fix its OpenGL backend before the package could choose one.
     """
     from importlib.metadata import PackageNotFoundError, version
+
     found = {"python": platform.python_version(), "platform": platform.platform(terse=True)}
     for name in PACKAGES:
         try:
@@ -61,6 +75,7 @@ def compile_kernels() -> dict[str, float]:
 
     from ..fast import make, make_vector
     from ..fast.compiled_update import compile_elementwise, compile_kernel
+
     seconds = {}
     start = time.perf_counter()
     env = make("circular_track", seed=0)
@@ -88,8 +103,14 @@ def mujoco_backends(backends=MUJOCO_GL_BACKENDS, timeout: float = 30.0) -> dict[
             env["PYOPENGL_PLATFORM"] = backend
         try:
             with tempfile.TemporaryDirectory() as scratch:  # MuJoCo may write MUJOCO_LOG.TXT into its cwd
-                done = subprocess.run([sys.executable, "-c", _PROBE], env=env, capture_output=True, text=True,
-                                      timeout=timeout, cwd=scratch)
+                done = subprocess.run(
+                    [sys.executable, "-c", _PROBE],
+                    env=env,
+                    capture_output=True,
+                    text=True,
+                    timeout=timeout,
+                    cwd=scratch,
+                )
         except subprocess.TimeoutExpired:
             results[backend] = f"timed out after {timeout:g} s"
             continue
@@ -120,9 +141,10 @@ def task_frames(tasks=None, backends=None, size: tuple[int, int] = (320, 320), s
     """
     from .. import make
     from ..tasks import BACKENDS, TASKS
+
     frames = []
-    for name in (sorted(TASKS) if tasks is None else tasks):
-        for backend in (BACKENDS if backends is None else backends):
+    for name in sorted(TASKS) if tasks is None else tasks:
+        for backend in BACKENDS if backends is None else backends:
             env = None
             try:
                 env = make(name, backend=backend, seed=seed, render_mode="rgb_array")
@@ -144,6 +166,7 @@ def task_frames(tasks=None, backends=None, size: tuple[int, int] = (320, 320), s
 def plot_task_frames(frames: list[TaskFrame]):
     """A grid with one row per task and one column per backend."""
     from matplotlib.figure import Figure
+
     tasks = list(dict.fromkeys(f.task for f in frames))
     backends = list(dict.fromkeys(f.backend for f in frames))
     fig = Figure(figsize=(3.2 * len(backends), 3.4 * len(tasks)), layout="constrained")

@@ -8,6 +8,7 @@ analysis layer's CIs, and the learning curves as context), :func:`zeta_slider` a
 over the shipped zetas for ``course.widgets.interact``, and :func:`sweep_comparison` the verdicts per zeta.
 Nothing here knows a result: everything is read from :mod:`trikaya_lite.pretrained`.
 """
+
 from __future__ import annotations
 
 import math
@@ -17,21 +18,33 @@ import numpy as np
 from ..experiment.analysis import BRANCH_COLOURS, BRANCH_LABELS, BRANCHES
 from .sweeps import _band, _check_metric, _curves, _dims, _figure, _sizes_text, actor_parameters
 
-__all__ = ["BRANCHES", "BRANCH_COLOURS", "BRANCH_LABELS", "COMPARISONS", "SWEEP_VERDICTS", "default_zeta",
-           "plot_sparsity_sweep", "sparsity_sweep_data", "sweep_comparison", "sweep_zetas", "zeta_slider"]
-
+__all__ = [
+    "BRANCHES",
+    "BRANCH_COLOURS",
+    "BRANCH_LABELS",
+    "COMPARISONS",
+    "SWEEP_VERDICTS",
+    "default_zeta",
+    "plot_sparsity_sweep",
+    "sparsity_sweep_data",
+    "sweep_comparison",
+    "sweep_zetas",
+    "zeta_slider",
+]
 
 
 # ---------------------------------------------------------------------------------- the sparsity slider
 def sweep_zetas(task: str = "circular_track") -> list[float]:
     """The sparsities zeta of the shipped sweep of ``task``, increasing."""
     from .. import pretrained
+
     return sorted(pretrained.load_sparsity_sweep(task))
 
 
 def default_zeta(task: str = "circular_track") -> float:
     """Table 5.1's zeta of ``task`` if the sweep has it, else the sweep's largest zeta."""
     from ..experiment.pipeline import TABLE_5_1
+
     zetas = sweep_zetas(task)
     table = TABLE_5_1.get(task)
     return next((z for z in zetas if table is not None and math.isclose(z, table)), zetas[-1])
@@ -39,6 +52,7 @@ def default_zeta(task: str = "circular_track") -> float:
 
 def _full_hidden(task: str) -> tuple[int, int]:
     from .. import pretrained
+
     return tuple(pretrained.manifest()["agents"][task]["full"]["actor_hidden"])
 
 
@@ -56,6 +70,7 @@ def sparsity_sweep_data(task: str = "circular_track", zeta: float | None = None,
     """
     from .. import pretrained
     from ..pruning import short_hidden
+
     _check_metric(metric)
     sweep = pretrained.load_sparsity_sweep(task)
     zetas = sorted(sweep)
@@ -74,37 +89,65 @@ def sparsity_sweep_data(task: str = "circular_track", zeta: float | None = None,
     obs_dim, action_dim = _dims(task, True)
     ticket_hidden = {s: tuple(cell["ticket_hidden"][s]) for s in seeds}
     short = short_hidden(full_hidden, found[0])
-    overview = {b: np.array([np.median([sweep[z][b][s][-1][metric] for s in sweep[z][b]]) for z in zetas])
-                for b in ("ticket", "random_short")}
+    overview = {
+        b: np.array([np.median([sweep[z][b][s][-1][metric] for s in sweep[z][b]]) for z in zetas])
+        for b in ("ticket", "random_short")
+    }
     from .returns import PAIRED_CLAIMS, paired_difference
-    differences = {name: paired_difference(final["ticket"], final[other], PAIRED_CLAIMS[other][1])
-                   for name, other in COMPARISONS.items() if other in final}
-    over_zeta = {name: [paired_difference(*_finals(sweep[z], other, metric), PAIRED_CLAIMS[other][1]) for z in zetas]
-                 for name, other in COMPARISONS.items() if all(other in sweep[z] for z in zetas)}
-    return {"task": task, "zeta": found[0], "zetas": zetas, "metric": metric, "seeds": seeds, "epochs": epochs,
-            "differences": differences,
-            "differences_over_zeta": {name: {"mean": np.array([r["mean"] for r in rows]),
-                                             "ci": np.array([r["ci"] for r in rows]),
-                                             "verdict": [r["verdict"] for r in rows]}
-                                      for name, rows in over_zeta.items()},
-            "curves": curves, "final": final, "full_hidden": full_hidden, "ticket_hidden": ticket_hidden,
-            "short_hidden": short, "sizes_text": _sizes_text(ticket_hidden),
-            "parameters": {"full": actor_parameters(obs_dim, action_dim, full_hidden),
-                           "ticket": {s: actor_parameters(obs_dim, action_dim, h) for s, h in ticket_hidden.items()},
-                           "random_short": actor_parameters(obs_dim, action_dim, short)},
-            "overview": overview,
-            "references": _shipped_references(task, metric)}
+
+    differences = {
+        name: paired_difference(final["ticket"], final[other], PAIRED_CLAIMS[other][1])
+        for name, other in COMPARISONS.items()
+        if other in final
+    }
+    over_zeta = {
+        name: [paired_difference(*_finals(sweep[z], other, metric), PAIRED_CLAIMS[other][1]) for z in zetas]
+        for name, other in COMPARISONS.items()
+        if all(other in sweep[z] for z in zetas)
+    }
+    return {
+        "task": task,
+        "zeta": found[0],
+        "zetas": zetas,
+        "metric": metric,
+        "seeds": seeds,
+        "epochs": epochs,
+        "differences": differences,
+        "differences_over_zeta": {
+            name: {
+                "mean": np.array([r["mean"] for r in rows]),
+                "ci": np.array([r["ci"] for r in rows]),
+                "verdict": [r["verdict"] for r in rows],
+            }
+            for name, rows in over_zeta.items()
+        },
+        "curves": curves,
+        "final": final,
+        "full_hidden": full_hidden,
+        "ticket_hidden": ticket_hidden,
+        "short_hidden": short,
+        "sizes_text": _sizes_text(ticket_hidden),
+        "parameters": {
+            "full": actor_parameters(obs_dim, action_dim, full_hidden),
+            "ticket": {s: actor_parameters(obs_dim, action_dim, h) for s, h in ticket_hidden.items()},
+            "random_short": actor_parameters(obs_dim, action_dim, short),
+        },
+        "overview": overview,
+        "references": _shipped_references(task, metric),
+    }
 
 
-COMPARISONS = {"ticket_vs_full": "full", "ticket_vs_short": "random_short"}   # Ticket - X: returns.PAIRED_CLAIMS
+COMPARISONS = {"ticket_vs_full": "full", "ticket_vs_short": "random_short"}  # Ticket - X: returns.PAIRED_CLAIMS
 COMPARISON_COLOURS = {"ticket_vs_full": BRANCH_COLOURS["full"], "ticket_vs_short": BRANCH_COLOURS["random_short"]}
 
 
 def _finals(cell: dict, other: str, metric: str) -> tuple[np.ndarray, np.ndarray]:
     """(final ticket, final ``other``) of one sweep cell over the seeds both have, paired by seed."""
     seeds = sorted(set(cell["ticket"]) & set(cell[other]))
-    return (np.array([cell["ticket"][s][-1][metric] for s in seeds], dtype=float),
-            np.array([cell[other][s][-1][metric] for s in seeds], dtype=float))
+    return (
+        np.array([cell["ticket"][s][-1][metric] for s in seeds], dtype=float),
+        np.array([cell[other][s][-1][metric] for s in seeds], dtype=float),
+    )
 
 
 def _shipped_references(task: str, metric: str) -> dict:
@@ -114,6 +157,7 @@ def _shipped_references(task: str, metric: str) -> dict:
     states. {} if the task has no shipped summary.
     """
     from .. import pretrained
+
     try:
         references = pretrained.load_summary(task)["reference_policies"]
     except ValueError:
@@ -141,27 +185,44 @@ def plot_sparsity_sweep(task: str = "circular_track", zeta: float | None = None,
     above it by ``widgets.show``) names the layer sizes at this zeta.
     """
     from .returns import PAIRED_CLAIMS, draw_paired_differences, draw_references
+
     d = sparsity_sweep_data(task, zeta, metric)
     fig, ((left, middle, right),) = _figure(1, 3, width=4.3, height=3.9)
     n = len(d["seeds"])
-    fig.set_label(f"zeta = {d['zeta']:g}: ticket {d['sizes_text']}, random short {list(d['short_hidden'])}, "
-                  f"of the full {list(d['full_hidden'])}; {n} seed{'s' if n > 1 else ''}")
+    fig.set_label(
+        f"zeta = {d['zeta']:g}: ticket {d['sizes_text']}, random short {list(d['short_hidden'])}, "
+        f"of the full {list(d['full_hidden'])}; {n} seed{'s' if n > 1 else ''}"
+    )
     draw_paired_differences(left, {COMPARISONS[name]: diff for name, diff in d["differences"].items()}, metric)
     left.set_title(f"zeta = {d['zeta']:g}: per seed (dots), mean and 95 % CI", fontsize=9)
     for k, (name, over) in enumerate(d["differences_over_zeta"].items()):
-        shift = (k - 0.5) * 0.004   # the two comparisons side by side at each zeta
+        shift = (k - 0.5) * 0.004  # the two comparisons side by side at each zeta
         mean, ci = over["mean"], over["ci"]
-        middle.errorbar(np.array(d["zetas"]) + shift, mean, yerr=[mean - ci[:, 0], ci[:, 1] - mean], fmt="-o",
-                        color=COMPARISON_COLOURS[name], lw=1.5, ms=4, capsize=3,
-                        label=f"{PAIRED_CLAIMS[COMPARISONS[name]][0]}: mean, 95 % CI")
+        middle.errorbar(
+            np.array(d["zetas"]) + shift,
+            mean,
+            yerr=[mean - ci[:, 0], ci[:, 1] - mean],
+            fmt="-o",
+            color=COMPARISON_COLOURS[name],
+            lw=1.5,
+            ms=4,
+            capsize=3,
+            label=f"{PAIRED_CLAIMS[COMPARISONS[name]][0]}: mean, 95 % CI",
+        )
     middle.axhline(0.0, color="black", lw=0.8)
     middle.axvline(d["zeta"], color="0.4", ls=":", lw=1)
     middle.set_xlabel(r"sparsity $\zeta$")
     middle.set_title(f"the same differences at every zeta ({n} seeds)", fontsize=9)
     middle.legend(fontsize=7, loc="best")
     if "full" in d["curves"]:
-        right.plot(d["epochs"], np.median(d["curves"]["full"], axis=0), color=BRANCH_COLOURS["full"], lw=1, ls="--",
-                   label=f"{BRANCH_LABELS['full']} {list(d['full_hidden'])}")
+        right.plot(
+            d["epochs"],
+            np.median(d["curves"]["full"], axis=0),
+            color=BRANCH_COLOURS["full"],
+            lw=1,
+            ls="--",
+            label=f"{BRANCH_LABELS['full']} {list(d['full_hidden'])}",
+        )
     for b in ("ticket", "random_short"):
         if b in d["curves"]:
             _band(right, d["epochs"], d["curves"][b], BRANCH_COLOURS[b], f"{BRANCH_LABELS[b]} {_short_sizes(d, b)}")
@@ -199,19 +260,26 @@ def sweep_comparison(task: str = "circular_track", metric: str = "J") -> dict:
     for zeta in sweep_zetas(task):
         d = sparsity_sweep_data(task, zeta, metric)
         short, full = d["differences"]["ticket_vs_short"], d["differences"].get("ticket_vs_full")
-        out[zeta] = {"n": short["n"], "mean": short["mean"], "ci": short["ci"],
-                     "verdict": SWEEP_VERDICTS.get(short["verdict"], f"no difference shown at {short['n']} seeds"),
-                     "ticket_hidden": d["sizes_text"], "short_hidden": d["short_hidden"],
-                     "vs_full": None if full is None else {k: full[k] for k in ("n", "mean", "ci", "verdict")}}
+        out[zeta] = {
+            "n": short["n"],
+            "mean": short["mean"],
+            "ci": short["ci"],
+            "verdict": SWEEP_VERDICTS.get(short["verdict"], f"no difference shown at {short['n']} seeds"),
+            "ticket_hidden": d["sizes_text"],
+            "short_hidden": d["short_hidden"],
+            "vs_full": None if full is None else {k: full[k] for k in ("n", "mean", "ci", "verdict")},
+        }
     return out
 
 
 def zeta_slider(task: str = "circular_track", value: float | None = None):
     """An ``ipywidgets.SelectionSlider`` over the shipped zetas of ``task`` (value: :func:`default_zeta`)."""
     import ipywidgets as W
+
     zetas = sweep_zetas(task)
     value = default_zeta(task) if value is None else value
     if value not in zetas:
         raise ValueError(f"zeta {value!r} is not in the shipped sweep of {task!r}; shipped: {zetas}")
-    return W.SelectionSlider(options=[(f"{z:g}", z) for z in zetas], value=value, description="zeta",
-                             continuous_update=False)
+    return W.SelectionSlider(
+        options=[(f"{z:g}", z) for z in zetas], value=value, description="zeta", continuous_update=False
+    )

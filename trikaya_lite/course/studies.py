@@ -7,6 +7,7 @@ constraint violations and the ticket's paired differences from logs: Figs. 5.2 a
 along an episode) and :mod:`.live_runs` (a live pipeline run). Import from there in new code; this module
 re-exports their public names, and the analysis layer's ``box_stats``.
 """
+
 from __future__ import annotations
 
 from ..experiment.analysis import box_stats  # noqa: F401 - re-exported

@@ -3,6 +3,7 @@
 The metric check, per-seed curves and their median-and-range band, box plots with every seed drawn, the
 layer sizes in words, and the actor's parameter count (Section 4.3) for a task's dimensions.
 """
+
 from __future__ import annotations
 
 from functools import cache
@@ -12,13 +13,13 @@ import numpy as np
 __all__ = ["METRICS", "actor_parameters"]
 
 
-
-
 METRICS = ("J", "R")
+
 
 # ---------------------------------------------------------------------------------- shared
 def _figure(nrows: int = 1, ncols: int = 1, width: float = 5.0, height: float = 4.0):
     from matplotlib.figure import Figure
+
     fig = Figure(figsize=(width * ncols, height * nrows), layout="constrained")
     return fig, fig.subplots(nrows, ncols, squeeze=False)
 
@@ -35,6 +36,7 @@ def actor_parameters(obs_dim: int, action_dim: int, hidden) -> int:
 def _dims(task: str, csm: bool) -> tuple[int, int]:
     """(obs_dim, action_dim) of a task with CSM on or off (off: the ambient acceleration is the action)."""
     from .. import make
+
     env = make(task, csm=csm)
     dims = (int(env.observation_space.shape[0]), int(env.action_space.shape[0]))
     env.close()
@@ -57,6 +59,7 @@ def _curves(per_seed: dict, seeds: list[int], metric: str) -> tuple[np.ndarray, 
 def _band(ax, epochs, values, colour: str, label: str) -> None:
     """The median over seeds as a line, their range as a shaded band."""
     from matplotlib.ticker import MaxNLocator
+
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.plot(epochs, np.median(values, axis=0), color=colour, lw=2, label=label)
     if len(values) > 1:
@@ -65,13 +68,15 @@ def _band(ax, epochs, values, colour: str, label: str) -> None:
 
 def _dots_and_boxes(ax, samples: list[np.ndarray], positions, colours, width: float = 0.6) -> None:
     """A box plot per sample with every seed drawn on top (with two or three seeds the dots are the data)."""
-    boxes = ax.boxplot(samples, positions=positions, widths=width, showfliers=False, patch_artist=True,
-                       medianprops={"color": "k"})
+    boxes = ax.boxplot(
+        samples, positions=positions, widths=width, showfliers=False, patch_artist=True, medianprops={"color": "k"}
+    )
     jitter = np.random.default_rng(0)
     for box, x, sample, colour in zip(boxes["boxes"], positions, samples, colours):
         box.set(facecolor=colour, alpha=0.25)
-        ax.scatter(x + jitter.uniform(-0.12, 0.12, len(sample)), sample, color=colour, edgecolor="k", lw=0.5,
-                   s=28, zorder=3)
+        ax.scatter(
+            x + jitter.uniform(-0.12, 0.12, len(sample)), sample, color=colour, edgecolor="k", lw=0.5, s=28, zorder=3
+        )
 
 
 def _sizes_text(hidden_per_seed: dict) -> str:
@@ -79,5 +84,6 @@ def _sizes_text(hidden_per_seed: dict) -> str:
     groups: dict = {}
     for seed in sorted(hidden_per_seed):
         groups.setdefault(tuple(int(n) for n in hidden_per_seed[seed]), []).append(seed)
-    return ", ".join(f"{list(size)} (seed{'s' if len(s) > 1 else ''} {', '.join(map(str, s))})"
-                     for size, s in groups.items())
+    return ", ".join(
+        f"{list(size)} (seed{'s' if len(s) > 1 else ''} {', '.join(map(str, s))})" for size, s in groups.items()
+    )

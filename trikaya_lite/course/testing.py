@@ -1,4 +1,5 @@
 """Budgets of the course's notebooks: small under test mode (``trikaya_lite.run_mode``), full in class."""
+
 from __future__ import annotations
 
 from typing import TypeVar

@@ -5,6 +5,7 @@ The code lives in one module per view: :mod:`.sparsity_sweep` (the sparsity slid
 practice 09's controlled comparison) and :mod:`.deployment` (notebook 10), with shared helpers in
 :mod:`.sweeps`. Import from there in new code; this module re-exports their public names.
 """
+
 from __future__ import annotations
 
 from . import csm_toggle, deployment, sparsity_sweep, sweeps

@@ -16,6 +16,7 @@ manifold; velocity truncation (line 9) and saturated tangent coordinates alpha c
 :func:`violation_trace` records one such episode step by step (every g_i, whether alpha was
 saturated, whether truncation changed q_ddot); :func:`plot_violation_causes` draws the result.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -25,7 +26,7 @@ from .replays import _policy
 
 __all__ = ["VARIANTS", "describe_causes", "plot_violation_causes", "violation_causes", "violation_trace"]
 
-SATURATED = 0.999       # |alpha_i| at or above this counts as saturated
+SATURATED = 0.999  # |alpha_i| at or above this counts as saturated
 NO_TRUNCATION_SCALE = 100.0
 VARIANTS = ("as trained", "ATACOM faster", "no velocity truncation")
 VARIANT_COLOURS = {"as trained": "tab:red", "ATACOM faster": "tab:blue", "no velocity truncation": "tab:purple"}
@@ -62,23 +63,38 @@ def violation_trace(env, policy, seed: int = 0, hold: int = 1, max_steps: int | 
         if terminated or truncated_episode or (max_steps is not None and len(saturated) >= max_steps):
             break
     steps = len(saturated)
-    return {"t": np.arange(steps + 1) * base.task.dt, "g": np.array(g, dtype=float).reshape(steps + 1, -1),
-            "g_names": list(base.task.constraints.g_names), "saturated": np.array(saturated),
-            "truncated": np.array(truncated), "decisions": decisions,
-            "ended_early": steps < base.task.horizon and (max_steps is None or steps < max_steps)}
+    return {
+        "t": np.arange(steps + 1) * base.task.dt,
+        "g": np.array(g, dtype=float).reshape(steps + 1, -1),
+        "g_names": list(base.task.constraints.g_names),
+        "saturated": np.array(saturated),
+        "truncated": np.array(truncated),
+        "decisions": decisions,
+        "ended_early": steps < base.task.horizon and (max_steps is None or steps < max_steps),
+    }
 
 
 def _summary(trace: dict) -> dict:
     worst = trace["g"].max(axis=0)
     violated = np.flatnonzero(trace["g"].max(axis=1) > 0)
-    return {"max_g": float(worst.max()), "worst": trace["g_names"][int(np.argmax(worst))],
-            "first_violation_s": float(trace["t"][violated[0]]) if violated.size else None,
-            "saturated": float(trace["saturated"].mean()), "truncated": float(trace["truncated"].mean()),
-            "ended_early": bool(trace["ended_early"])}
+    return {
+        "max_g": float(worst.max()),
+        "worst": trace["g_names"][int(np.argmax(worst))],
+        "first_violation_s": float(trace["t"][violated[0]]) if violated.size else None,
+        "saturated": float(trace["saturated"].mean()),
+        "truncated": float(trace["truncated"].mean()),
+        "ended_early": bool(trace["ended_early"]),
+    }
 
 
-def violation_causes(agent, task: str = "iiwa_hit", seeds=(0, 1, 2), faster: int = 5, backend: str = "pymunk",
-                     max_steps: int | None = None) -> dict:
+def violation_causes(
+    agent,
+    task: str = "iiwa_hit",
+    seeds=(0, 1, 2),
+    faster: int = 5,
+    backend: str = "pymunk",
+    max_steps: int | None = None,
+) -> dict:
     """The same agent and start states under the three variants of the module docstring.
 
     ``faster`` (k) divides the control period for ATACOM; Delta T / k must stay a whole multiple of the
@@ -87,6 +103,7 @@ def violation_causes(agent, task: str = "iiwa_hit", seeds=(0, 1, 2), faster: int
     ``max_steps`` (control periods of the trained rate) shortens every episode alike.
     """
     from ..pretrained import make_for
+
     if int(faster) != faster or faster < 2:
         raise ValueError(f"faster must be a whole number >= 2 (ATACOM steps per policy decision), got {faster!r}")
     seeds = [int(s) for s in seeds]
@@ -98,10 +115,15 @@ def violation_causes(agent, task: str = "iiwa_hit", seeds=(0, 1, 2), faster: int
     probe.close()
     atacom_dt = dt / faster
     if abs(round(atacom_dt / sim_dt) * sim_dt - atacom_dt) > 1e-12 or atacom_dt < sim_dt - 1e-12:
-        raise ValueError(f"faster={faster}: Delta T / k = {atacom_dt:g} s is not a whole multiple of {task}'s "
-                         f"physics step {sim_dt:g} s; choose k dividing {round(dt / sim_dt)}")
-    settings = {"as trained": ({}, 1, 1.0), "ATACOM faster": ({"dt": atacom_dt, "sim_dt": sim_dt}, faster, 1.0),
-                "no velocity truncation": ({}, 1, NO_TRUNCATION_SCALE)}
+        raise ValueError(
+            f"faster={faster}: Delta T / k = {atacom_dt:g} s is not a whole multiple of {task}'s "
+            f"physics step {sim_dt:g} s; choose k dividing {round(dt / sim_dt)}"
+        )
+    settings = {
+        "as trained": ({}, 1, 1.0),
+        "ATACOM faster": ({"dt": atacom_dt, "sim_dt": sim_dt}, faster, 1.0),
+        "no velocity truncation": ({}, 1, NO_TRUNCATION_SCALE),
+    }
     traces: dict = {}
     for name, (kwargs, hold, v_scale) in settings.items():
         traces[name] = {}
@@ -111,14 +133,19 @@ def violation_causes(agent, task: str = "iiwa_hit", seeds=(0, 1, 2), faster: int
             steps = None if max_steps is None else max_steps * hold
             traces[name][seed] = violation_trace(env, policy, seed=seed, hold=hold, max_steps=steps)
             env.close()
-    return {"task": task, "dt": dt, "atacom_dt": atacom_dt, "faster": faster, "traces": traces,
-            "summary": {name: {s: _summary(t) for s, t in per_seed.items()} for name, per_seed in traces.items()}}
+    return {
+        "task": task,
+        "dt": dt,
+        "atacom_dt": atacom_dt,
+        "faster": faster,
+        "traces": traces,
+        "summary": {name: {s: _summary(t) for s, t in per_seed.items()} for name, per_seed in traces.items()},
+    }
 
 
 def _label(result: dict, name: str) -> str:
     if name == "ATACOM faster":
-        return (f"ATACOM every {result['atacom_dt'] * 1e3:g} ms, the policy's alpha held "
-                f"{result['faster']} steps")
+        return f"ATACOM every {result['atacom_dt'] * 1e3:g} ms, the policy's alpha held {result['faster']} steps"
     if name == "as trained":
         return f"as trained: ATACOM every {result['dt'] * 1e3:g} ms"
     return f"no velocity truncation (v_max x {NO_TRUNCATION_SCALE:g})"
@@ -127,6 +154,7 @@ def _label(result: dict, name: str) -> str:
 def plot_violation_causes(result: dict, seed: int | None = None):
     """Left: max_i g_i(q) along one episode per variant; right: the episode's largest g per seed and variant."""
     from matplotlib.figure import Figure
+
     seeds = sorted(next(iter(result["traces"].values())))
     seed = seeds[0] if seed is None else seed
     if seed not in seeds:
@@ -144,8 +172,13 @@ def plot_violation_causes(result: dict, seed: int | None = None):
     width = 0.8 / len(result["summary"])
     for k, (name, per_seed) in enumerate(result["summary"].items()):
         values = [per_seed[s]["max_g"] for s in seeds]
-        right.bar(np.arange(len(seeds)) + (k - (len(result["summary"]) - 1) / 2) * width, values, width,
-                  color=VARIANT_COLOURS[name], label=name)
+        right.bar(
+            np.arange(len(seeds)) + (k - (len(result["summary"]) - 1) / 2) * width,
+            values,
+            width,
+            color=VARIANT_COLOURS[name],
+            label=name,
+        )
     right.axhline(0.0, color="black", lw=0.8)
     right.set_xticks(range(len(seeds)), [f"start {s}" for s in seeds])
     right.set_ylabel("largest g over the episode")
@@ -169,19 +202,24 @@ def describe_causes(result: dict) -> str:
         bad = violated(name)
         worst = max(seeds, key=lambda s: summary[name][s]["max_g"])
         w = summary[name][worst]
-        lines.append(f"- **{_label(result, name)}**: a constraint violated in {len(bad)} of {n} episodes; largest g "
-                     f"{w['max_g']:+.3f} ({w['worst']}, start state {worst}).")
+        lines.append(
+            f"- **{_label(result, name)}**: a constraint violated in {len(bad)} of {n} episodes; largest g "
+            f"{w['max_g']:+.3f} ({w['worst']}, start state {worst})."
+        )
     trained = summary["as trained"]
     sat = np.mean([trained[s]["saturated"] for s in seeds])
     trunc = np.mean([trained[s]["truncated"] for s in seeds])
-    lines.append(f"\nAs trained, alpha is saturated (some |alpha_i| >= {SATURATED}) in {100 * sat:.0f} % of the "
-                 f"steps and velocity truncation changes q_ddot in {100 * trunc:.0f} %.")
+    lines.append(
+        f"\nAs trained, alpha is saturated (some |alpha_i| >= {SATURATED}) in {100 * sat:.0f} % of the "
+        f"steps and velocity truncation changes q_ddot in {100 * trunc:.0f} %."
+    )
     bad_trained, bad_faster = violated("as trained"), violated("ATACOM faster")
-    bad_free = violated("no velocity truncation")
     if bad_trained and not bad_faster:
-        lines.append(f"The same decisions, re-projected every {result['atacom_dt'] * 1e3:g} ms, violate nothing: "
-                     "the violation comes from holding one ATACOM acceleration for a whole control period while "
-                     "the constraints curve under a fast-moving arm, not from the manifold itself.")
+        lines.append(
+            f"The same decisions, re-projected every {result['atacom_dt'] * 1e3:g} ms, violate nothing: "
+            "the violation comes from holding one ATACOM acceleration for a whole control period while "
+            "the constraints curve under a fast-moving arm, not from the manifold itself."
+        )
     elif bad_trained and len(bad_faster) < len(bad_trained):
         lines.append("Re-projecting more often removes some of the violations, not all: the hold is part of the cause.")
     elif bad_trained:
@@ -190,8 +228,14 @@ def describe_causes(result: dict) -> str:
         lines.append("On these start states the trained agent violates nothing.")
     if bad_trained:
         lower = sum(summary["no velocity truncation"][s]["max_g"] < trained[s]["max_g"] for s in seeds)
-        role = ("adds to it" if lower == n else "is not what drives it" if lower == 0 else
-                "adds to it in some episodes and not in others")
-        lines.append(f"Without velocity truncation the largest g is lower in {lower} of {n} episodes: truncation "
-                     f"{role}.")
+        role = (
+            "adds to it"
+            if lower == n
+            else "is not what drives it"
+            if lower == 0
+            else "adds to it in some episodes and not in others"
+        )
+        lines.append(
+            f"Without velocity truncation the largest g is lower in {lower} of {n} episodes: truncation {role}."
+        )
     return "\n".join(lines)

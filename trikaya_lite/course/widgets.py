@@ -17,6 +17,7 @@ first figure is a plain output, drawn while the cell runs (errors propagate, so 
 fails the notebook), and a slider move replaces it through its display id
 (``update_display_data``): no ``Output`` widget, no message from the client back to the kernel.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -28,10 +29,28 @@ from typing import Any, Callable
 import numpy as np
 
 
-__all__ = ["interact", "Interactive", "show", "discount_weights_data", "plot_discount_weights", "arm_jacobian_data",
-           "plot_arm_jacobian", "error_correction_data", "plot_error_correction", "truncation_data",
-           "plot_truncation", "csm_comparison_data", "plot_csm_comparison", "polyak_data", "plot_polyak",
-           "sparsity_data", "plot_sparsity", "reversal_steps", "slack_sign_data", "plot_slack_sign"]
+__all__ = [
+    "interact",
+    "Interactive",
+    "show",
+    "discount_weights_data",
+    "plot_discount_weights",
+    "arm_jacobian_data",
+    "plot_arm_jacobian",
+    "error_correction_data",
+    "plot_error_correction",
+    "truncation_data",
+    "plot_truncation",
+    "csm_comparison_data",
+    "plot_csm_comparison",
+    "polyak_data",
+    "plot_polyak",
+    "sparsity_data",
+    "plot_sparsity",
+    "reversal_steps",
+    "slack_sign_data",
+    "plot_slack_sign",
+]
 
 
 # ---------------------------------------------------------------------------------- interact
@@ -60,6 +79,7 @@ def show(result) -> None:
         return
     from IPython.display import Image, display
     from matplotlib.figure import Figure
+
     if isinstance(result, Figure):
         if result.get_label():
             print(result.get_label())
@@ -72,6 +92,7 @@ def _rendered(result, printed: str) -> tuple[str, Any]:
     """(caption text, displayable) for what a plot function printed and returned."""
     from IPython.display import Image
     from matplotlib.figure import Figure
+
     if isinstance(result, Figure):
         label = result.get_label()
         return printed + (label + "\n" if label else ""), Image(data=_png(result), format="png")
@@ -85,9 +106,10 @@ class Interactive:
 
     def __init__(self, function: Callable, controls: dict, fixed: dict):
         import ipywidgets
+
         self.function, self.controls, self.fixed = function, controls, fixed
         self.widget = ipywidgets.VBox(list(controls.values()))
-        self.widget.add_class("widget-interact")      # the class ipywidgets.interact gives its box
+        self.widget.add_class("widget-interact")  # the class ipywidgets.interact gives its box
         self.widget.add_class("trikaya-interact")
         self.values: dict = {}
         self.text, self.result, self.error = "", None, None
@@ -113,6 +135,7 @@ class Interactive:
     def display(self) -> None:
         """Show the controls, then the first drawing as plain outputs (errors propagate)."""
         from IPython.display import DisplayHandle, display
+
         display(self.widget)
         text, result = self._draw()
         self._text_handle, self._figure_handle = DisplayHandle(), DisplayHandle()
@@ -131,7 +154,7 @@ class Interactive:
         try:
             text, result = self._draw()
             self.error = None
-        except Exception:                       # noqa: BLE001  (shown to the reader instead)
+        except Exception:  # noqa: BLE001  (shown to the reader instead)
             self.error = traceback.format_exc()
             text, result = self.error, None
         if self._text_handle is not None:
@@ -152,6 +175,7 @@ def interact(function: Callable, **controls) -> Interactive:
     id. Nothing is captured by an ``Output`` widget (see the module docstring for why).
     """
     import ipywidgets
+
     widgets, fixed = {}, {}
     for name, control in controls.items():
         if isinstance(control, ipywidgets.fixed):
@@ -173,6 +197,7 @@ def interact(function: Callable, **controls) -> Interactive:
 
 def _figure(ncols: int = 1, width: float = 5.0, height: float = 4.0):
     from matplotlib.figure import Figure
+
     fig = Figure(figsize=(width * ncols, height), layout="constrained")
     axes = fig.subplots(1, ncols)
     return fig, axes
@@ -192,26 +217,43 @@ def discount_weights_data(gamma: float = 0.99, rate_hz: float = 250.0, duration:
     dt = 1.0 / rate_hz
     steps = max(1, int(round(duration * rate_hz)))
     k = np.arange(steps)
-    weights = gamma ** k
+    weights = gamma**k
     horizon_steps = 1.0 / (1.0 - gamma)
     within = k < horizon_steps
-    return {"t": k * dt, "weights": weights, "dt": dt, "horizon_steps": horizon_steps,
-            "horizon_seconds": horizon_steps * dt, "weight_within_horizon": float(weights[within].sum() / weights.sum()),
-            "episode_weight": float(weights.sum()), "max_weight": horizon_steps}
+    return {
+        "t": k * dt,
+        "weights": weights,
+        "dt": dt,
+        "horizon_steps": horizon_steps,
+        "horizon_seconds": horizon_steps * dt,
+        "weight_within_horizon": float(weights[within].sum() / weights.sum()),
+        "episode_weight": float(weights.sum()),
+        "max_weight": horizon_steps,
+    }
 
 
 def plot_discount_weights(gamma: float = 0.99, rate_hz: float = 250.0, duration: float = 4.0):
     """gamma^k against time, with the effective horizon dt / (1 - gamma) shaded."""
     d = discount_weights_data(gamma, rate_hz, duration)
     fig, ax = _figure(width=7.0, height=3.2)
-    ax.plot(d["t"], d["weights"], color="tab:blue", lw=2, label=r"weight $\gamma^k$ of the reward at time $k\,\Delta T$")
-    ax.axvspan(0.0, min(d["horizon_seconds"], d["t"][-1]), color="tab:orange", alpha=0.2,
-               label=fr"effective horizon $\Delta T/(1-\gamma)$ = {d['horizon_seconds']:.3g} s")
+    ax.plot(
+        d["t"], d["weights"], color="tab:blue", lw=2, label=r"weight $\gamma^k$ of the reward at time $k\,\Delta T$"
+    )
+    ax.axvspan(
+        0.0,
+        min(d["horizon_seconds"], d["t"][-1]),
+        color="tab:orange",
+        alpha=0.2,
+        label=rf"effective horizon $\Delta T/(1-\gamma)$ = {d['horizon_seconds']:.3g} s",
+    )
     ax.set_xlabel("time in the episode (s)")
     ax.set_ylabel("weight")
     ax.set_ylim(0, 1.05)
-    ax.set_title(fr"$\gamma$ = {gamma:.4g} at {rate_hz:.4g} Hz: {100 * d['weight_within_horizon']:.0f} % of J's "
-                 f"weight lies in the first {d['horizon_seconds']:.3g} s of a {duration:.3g} s episode", fontsize=9)
+    ax.set_title(
+        rf"$\gamma$ = {gamma:.4g} at {rate_hz:.4g} Hz: {100 * d['weight_within_horizon']:.0f} % of J's "
+        f"weight lies in the first {d['horizon_seconds']:.3g} s of a {duration:.3g} s episode",
+        fontsize=9,
+    )
     ax.legend(loc="upper right", fontsize=8)
     return fig
 
@@ -224,6 +266,7 @@ def arm_jacobian_data(q1: float = 0.4, q2: float = 0.8, q3: float = -0.6) -> dic
     velocity ellipse (radii) and tell how close the arm is to a singular configuration.
     """
     from .examples import finite_difference_jacobian, planar_arm_end_effector, planar_arm_points
+
     q = np.array([q1, q2, q3], dtype=float)
     J = finite_difference_jacobian(planar_arm_end_effector, q)
     U, s, _ = np.linalg.svd(J)
@@ -239,8 +282,9 @@ def plot_arm_jacobian(q1: float = 0.4, q2: float = 0.8, q3: float = -0.6):
     ee = p[-1]
     colors = ("tab:red", "tab:green", "tab:purple")
     for i in range(3):
-        ax.arrow(*ee, *(0.25 * d["J"][:, i]), width=0.008, color=colors[i],
-                 label=fr"$0.25\,\partial p/\partial q_{i + 1}$")
+        ax.arrow(
+            *ee, *(0.25 * d["J"][:, i]), width=0.008, color=colors[i], label=rf"$0.25\,\partial p/\partial q_{i + 1}$"
+        )
     theta = np.linspace(0, 2 * np.pi, 100)
     ellipse = ee[:, None] + 0.25 * d["ellipse_axes"] @ np.stack((np.cos(theta), np.sin(theta)))
     ax.plot(*ellipse, "--", color="tab:blue", lw=1, label=r"$0.25\,J\dot q$, $\|\dot q\| = 1$")
@@ -254,8 +298,9 @@ def plot_arm_jacobian(q1: float = 0.4, q2: float = 0.8, q3: float = -0.6):
 
 
 # ---------------------------------------------------------------------------------- 04: ATACOM
-def error_correction_data(K_c: float = 100.0, alpha: float = 0.5, offset: float = 0.05, seconds: float = 2.0,
-                          basis: str = "svd") -> dict:
+def error_correction_data(
+    K_c: float = 100.0, alpha: float = 0.5, offset: float = 0.05, seconds: float = 2.0, basis: str = "svd"
+) -> dict:
     """The Circular Track started ``offset`` off the circle, driven by a constant alpha.
 
     The task, the ATACOM controller (with this K_c) and the pymunk engine of the package, composed
@@ -266,6 +311,7 @@ def error_correction_data(K_c: float = 100.0, alpha: float = 0.5, offset: float 
     """
     from ..tasks.base import State, make_controller
     from ..tasks.circular_track import CircularTrack
+
     if K_c <= 0:
         raise ValueError(f"K_c must be positive, got {K_c}")
     task = CircularTrack(K_c=K_c)
@@ -284,10 +330,19 @@ def error_correction_data(K_c: float = 100.0, alpha: float = 0.5, offset: float 
         q[k + 1], dq[k + 1] = state.q, state.dq
     values = [task.constraints.evaluate(x, v) for x, v in zip(q, dq)]
     f = np.array([v.f[0] for v in values])
-    c_f = f + float(g.K_f) * np.array([v.J_f[0] @ x for v, x in zip(values, dq)])   # Eq. 3.26
-    return {"t": np.arange(steps + 1) * task.dt, "q": q, "dq": dq, "abs_f": np.abs(f), "abs_c_f": np.abs(c_f),
-            "g": np.array([v.g[0] for v in values]), "speed": np.abs(dq).max(axis=1), "K_c": K_c,
-            "K_f": float(g.K_f), "dt": task.dt}
+    c_f = f + float(g.K_f) * np.array([v.J_f[0] @ x for v, x in zip(values, dq)])  # Eq. 3.26
+    return {
+        "t": np.arange(steps + 1) * task.dt,
+        "q": q,
+        "dq": dq,
+        "abs_f": np.abs(f),
+        "abs_c_f": np.abs(c_f),
+        "g": np.array([v.g[0] for v in values]),
+        "speed": np.abs(dq).max(axis=1),
+        "K_c": K_c,
+        "K_f": float(g.K_f),
+        "dt": task.dt,
+    }
 
 
 def _draw_track(ax):
@@ -308,10 +363,11 @@ def plot_error_correction(K_c: float = 100.0, alpha: float = 0.5, offset: float 
     left.plot(d["q"][:, 0], d["q"][:, 1], color="red", lw=1.5, label="path")
     left.plot(*d["q"][0], "o", color="red", ms=5)
     left.legend(loc="lower left", fontsize=7)
-    left.set_title(fr"$K_c$ = {K_c:.3g}, $\alpha$ = {alpha:.2f}", fontsize=9)
+    left.set_title(rf"$K_c$ = {K_c:.3g}, $\alpha$ = {alpha:.2f}", fontsize=9)
     right.semilogy(d["t"], np.maximum(d["abs_f"], 1e-12), color="tab:blue", label="|f(q)|")
-    right.semilogy(d["t"], np.maximum(d["abs_c_f"], 1e-12), color="tab:orange", lw=1,
-                   label=r"$|f + K_f J_f \dot q|$ (Eq. 3.26)")
+    right.semilogy(
+        d["t"], np.maximum(d["abs_c_f"], 1e-12), color="tab:orange", lw=1, label=r"$|f + K_f J_f \dot q|$ (Eq. 3.26)"
+    )
     right.axvline(1.0 / K_c, color="tab:orange", ls=":", label=r"$1/K_c$")
     right.axvline(d["K_f"], color="tab:blue", ls=":", label=r"$K_f$")
     right.set_xlabel("time (s)")
@@ -324,6 +380,7 @@ def plot_error_correction(K_c: float = 100.0, alpha: float = 0.5, offset: float 
 def truncation_data(v_max: float = 1.0, a_max: float = 10.0, K_q: float = 20.0) -> dict:
     """The admissible band [a_l, a_u] of Algorithm 2.1, line 9, as a function of the joint speed."""
     from ..atacom import truncate_acceleration
+
     dq = np.linspace(-2 * v_max, 2 * v_max, 201)
     ones = np.ones_like(dq)
     upper = truncate_acceleration(np.full_like(dq, np.inf), dq, a_max * ones, v_max * ones, K_q * ones)
@@ -343,18 +400,18 @@ def plot_truncation(v_max: float = 1.0, a_max: float = 10.0, K_q: float = 20.0):
     ax.set_xlabel(r"joint speed $\dot q$")
     ax.set_ylabel(r"$\ddot q$ after truncation")
     ax.legend(fontsize=8, loc="upper right")
-    ax.set_title(fr"$v_{{max}}$ = {v_max:.3g}, $a_{{max}}$ = {a_max:.3g}, $K_q$ = {K_q:.3g}", fontsize=9)
+    ax.set_title(rf"$v_{{max}}$ = {v_max:.3g}, $a_{{max}}$ = {a_max:.3g}, $K_q$ = {K_q:.3g}", fontsize=9)
     return fig
 
 
-def csm_comparison_data(policy: str = "random", seconds: float = 4.0, seed: int = 0,
-                        backend: str = "pymunk") -> dict:
+def csm_comparison_data(policy: str = "random", seconds: float = 4.0, seed: int = 0, backend: str = "pymunk") -> dict:
     """The same reference policy on the Circular Track with CSM (ATACOM) on and off (Section 5.7).
 
     Both runs start from the same seeded state. Returns, per mode, the path and the per-step
     violations |f| and g that ``info`` reports.
     """
     from .. import make
+
     runs = {}
     for csm in (True, False):
         env = make("circular_track", backend=backend, csm=csm, duration=seconds)
@@ -373,8 +430,12 @@ def csm_comparison_data(policy: str = "random", seconds: float = 4.0, seed: int 
             rewards.append(reward)
             done = terminated or truncated
         env.close()
-        runs["on" if csm else "off"] = {"q": np.array(path), "abs_f": np.array(abs_f), "g": np.array(g),
-                                        "R": float(np.sum(rewards))}
+        runs["on" if csm else "off"] = {
+            "q": np.array(path),
+            "abs_f": np.array(abs_f),
+            "g": np.array(g),
+            "R": float(np.sum(rewards)),
+        }
     runs["t"] = np.arange(len(runs["on"]["abs_f"])) * env.task.dt
     return runs
 
@@ -432,6 +493,7 @@ def slack_sign_data(alpha: float = 1.0, seed: int = 0, steps: int | None = None,
     import copy
 
     from .. import make
+
     runs = {}
     for rule in SLACK_RULES_SHOWN:
         env = make("circular_track", backend=backend, slack=rule)
@@ -444,8 +506,12 @@ def slack_sign_data(alpha: float = 1.0, seed: int = 0, steps: int | None = None,
             _, _, terminated, truncated, _ = env.step(action)
             states.append(copy.deepcopy(base.state))
             mu.append(controller.mu.copy())
-            tangential.append(float((controller.last_basis[:2] @ (controller.alpha_scale * action))
-                                    @ np.array([-states[-2].q[1], states[-2].q[0]])))
+            tangential.append(
+                float(
+                    (controller.last_basis[:2] @ (controller.alpha_scale * action))
+                    @ np.array([-states[-2].q[1], states[-2].q[0]])
+                )
+            )
             if terminated or truncated:
                 break
         env.close()
@@ -453,8 +519,16 @@ def slack_sign_data(alpha: float = 1.0, seed: int = 0, steps: int | None = None,
         dq = np.array([s.dq for s in states])
         omega = q[:, 0] * dq[:, 1] - q[:, 1] * dq[:, 0]
         turns = reversal_steps(omega)
-        runs[rule] = {"states": states, "q": q, "dq": dq, "mu": np.array(mu)[:, 0], "omega": omega,
-                      "tangential": np.array(tangential), "reversals": turns, "at": [q[k] for k in turns]}
+        runs[rule] = {
+            "states": states,
+            "q": q,
+            "dq": dq,
+            "mu": np.array(mu)[:, 0],
+            "omega": omega,
+            "tangential": np.array(tangential),
+            "reversals": turns,
+            "at": [q[k] for k in turns],
+        }
     dt = base.task.dt
     runs["t"] = np.arange(len(runs["signed"]["mu"])) * dt
     runs["dt"], runs["alpha"], runs["seed"] = dt, float(alpha), seed
@@ -516,8 +590,15 @@ def polyak_data(tau: float = 1e-3, rate_hz: float = 250.0, seconds: float = 8.0,
     target[0] = online[0]
     for k in range(steps):
         target[k + 1] = tau * online[k + 1] + (1.0 - tau) * target[k]
-    return {"t": t, "online": online, "target": target, "time_constant_updates": 1.0 / tau,
-            "time_constant_seconds": 1.0 / (tau * rate_hz), "jump_at": jump_at, "tau": tau}
+    return {
+        "t": t,
+        "online": online,
+        "target": target,
+        "time_constant_updates": 1.0 / tau,
+        "time_constant_seconds": 1.0 / (tau * rate_hz),
+        "jump_at": jump_at,
+        "tau": tau,
+    }
 
 
 def plot_polyak(tau: float = 1e-3, rate_hz: float = 250.0, seconds: float = 8.0):
@@ -528,11 +609,14 @@ def plot_polyak(tau: float = 1e-3, rate_hz: float = 250.0, seconds: float = 8.0)
     ax.plot(d["t"], d["target"], color="tab:red", lw=2, label=r"target $\theta'$ (Eq. 3.10)")
     end = d["jump_at"] + d["time_constant_seconds"]
     if end <= d["t"][-1]:
-        ax.axvline(end, color="tab:red", ls=":", label=fr"jump + $1/(\tau f)$ = {d['time_constant_seconds']:.3g} s")
+        ax.axvline(end, color="tab:red", ls=":", label=rf"jump + $1/(\tau f)$ = {d['time_constant_seconds']:.3g} s")
     ax.set_xlabel("time (s), one update per control step")
     ax.set_ylabel("parameter value")
-    ax.set_title(fr"$\tau$ = {tau:.3g} at {rate_hz:.4g} updates/s: the target averages over about "
-                 f"{d['time_constant_updates']:.0f} updates = {d['time_constant_seconds']:.3g} s", fontsize=9)
+    ax.set_title(
+        rf"$\tau$ = {tau:.3g} at {rate_hz:.4g} updates/s: the target averages over about "
+        f"{d['time_constant_updates']:.0f} updates = {d['time_constant_seconds']:.3g} s",
+        fontsize=9,
+    )
     ax.legend(fontsize=8, loc="lower right")
     return fig
 
@@ -542,9 +626,10 @@ def _default_actor(hidden=(100, 100), seed: int = 0):
     import torch
 
     from ..agents.networks import Actor
+
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
-        return Actor(4, 1, hidden)   # the Circular Track's actor: state (x, y, x_dot, y_dot) -> alpha
+        return Actor(4, 1, hidden)  # the Circular Track's actor: state (x, y, x_dot, y_dot) -> alpha
 
 
 def sparsity_data(zeta: float = 0.99, rounds: int = 3, net=None, include_bias: bool = True) -> dict:
@@ -566,7 +651,8 @@ def sparsity_data(zeta: float = 0.99, rounds: int = 3, net=None, include_bias: b
     import torch
 
     from .. import pruning
-    q = pruning.per_round_fraction(zeta, rounds)   # validates zeta and R
+
+    q = pruning.per_round_fraction(zeta, rounds)  # validates zeta and R
     net = _default_actor() if net is None else copy.deepcopy(net)
     net.set_row_masks(torch.ones(net.hidden[0]), torch.ones(net.hidden[1]))
     n = np.array(net.hidden)
@@ -587,36 +673,62 @@ def sparsity_data(zeta: float = 0.99, rounds: int = 3, net=None, include_bias: b
     keep = pruning.survivors(net)
     ticket = pruning.slice_ticket(net, keep)
     report = pruning.sparsity_report(net, ticket)
-    return {"zeta": zeta, "rounds": rounds, "q": q, "rounds_run": rounds_run, "hidden": tuple(int(v) for v in n),
-            "alive": np.array(alive), "ideal": n[None, :] * (1.0 - q) ** np.arange(rounds + 1)[:, None],
-            "target": np.array(pruning.short_hidden(tuple(int(v) for v in n), zeta)), "scores": scores,
-            "survivors": keep, "removed_in": removed_in, "ticket_hidden": ticket.hidden,
-            "short_hidden": pruning.short_hidden(tuple(int(v) for v in n), zeta), "report": report,
-            "obs_dim": net.obs_dim, "action_dim": net.action_dim}
+    return {
+        "zeta": zeta,
+        "rounds": rounds,
+        "q": q,
+        "rounds_run": rounds_run,
+        "hidden": tuple(int(v) for v in n),
+        "alive": np.array(alive),
+        "ideal": n[None, :] * (1.0 - q) ** np.arange(rounds + 1)[:, None],
+        "target": np.array(pruning.short_hidden(tuple(int(v) for v in n), zeta)),
+        "scores": scores,
+        "survivors": keep,
+        "removed_in": removed_in,
+        "ticket_hidden": ticket.hidden,
+        "short_hidden": pruning.short_hidden(tuple(int(v) for v in n), zeta),
+        "report": report,
+        "obs_dim": net.obs_dim,
+        "action_dim": net.action_dim,
+    }
 
 
 def plot_sparsity(zeta: float = 0.99, rounds: int = 3, net=None):
     """The schedule (left), what the ticket saves (middle) and which neurons survive (right)."""
     from matplotlib import colormaps
+
     d = sparsity_data(zeta, rounds, net)
     fig, (left, middle, right) = _figure(ncols=3, width=4.2, height=4.2)
     parameters = d["report"]["parameters"]
-    fig.set_label(f"zeta = {zeta:.3g}, R = {rounds}: ticket {list(d['ticket_hidden'])} of the full "
-                  f"{list(d['hidden'])}, parameters {parameters['full']:,} -> {parameters['ticket']:,}")
+    fig.set_label(
+        f"zeta = {zeta:.3g}, R = {rounds}: ticket {list(d['ticket_hidden'])} of the full "
+        f"{list(d['hidden'])}, parameters {parameters['full']:,} -> {parameters['ticket']:,}"
+    )
     # the schedule
     r = np.arange(len(d["alive"]))
     for layer, color, style, size in ((0, "tab:blue", "-", 9), (1, "tab:orange", "--", 5)):
-        left.plot(r, d["alive"][:, layer], style, color=color, lw=2, marker="o", ms=size,
-                  label=f"layer {layer + 1}: alive units")
+        left.plot(
+            r,
+            d["alive"][:, layer],
+            style,
+            color=color,
+            lw=2,
+            marker="o",
+            ms=size,
+            label=f"layer {layer + 1}: alive units",
+        )
     ideal_r = np.arange(rounds + 1)
     left.plot(ideal_r, d["ideal"][:, 0], ls="--", color="0.4", lw=1, label=r"$(1-q)^r\,n_1$ (Eq. 3.60)")
-    left.axhline(d["target"][0], color="tab:red", ls=":", lw=1, label=fr"target $(1-\zeta)\,n$ = {d['target'][0]}")
+    left.axhline(d["target"][0], color="tab:red", ls=":", lw=1, label=rf"target $(1-\zeta)\,n$ = {d['target'][0]}")
     left.set_yscale("log")
     left.set_xlabel("pruning round r")
     left.set_ylabel("alive units")
     left.set_xticks(ideal_r)
-    left.set_title(fr"$\zeta$ = {zeta:.3g}, R = {rounds}: q = {d['q']:.3f} per round; stops after round "
-                   f"{d['rounds_run']}", fontsize=9)
+    left.set_title(
+        rf"$\zeta$ = {zeta:.3g}, R = {rounds}: q = {d['q']:.3f} per round; stops after round "
+        f"{d['rounds_run']}",
+        fontsize=9,
+    )
     left.legend(fontsize=7)
     # the savings
     rep = d["report"]
@@ -627,13 +739,14 @@ def plot_sparsity(zeta: float = 0.99, rounds: int = 3, net=None):
     middle.bar(x - 0.2, full, 0.4, color="0.6", label=f"full {list(d['hidden'])}")
     middle.bar(x + 0.2, small, 0.4, color="tab:green", label=f"ticket {list(d['ticket_hidden'])}")
     for i in range(3):
-        middle.text(x[i] + 0.2, small[i], f"-{100 * (1 - small[i] / full[i]):.1f} %", ha="center", va="bottom",
-                    fontsize=8)
+        middle.text(
+            x[i] + 0.2, small[i], f"-{100 * (1 - small[i] / full[i]):.1f} %", ha="center", va="bottom", fontsize=8
+        )
     middle.set_yscale("log")
     middle.set_xticks(x, kinds)
     middle.set_title("actor: hidden neurons, parameters, FLOPs per forward", fontsize=9)
     low = min(small) / 3.0
-    middle.set_ylim(low, max(full) * (max(full) / low) ** 0.4)   # the top 30 % of the log axis free for the legend
+    middle.set_ylim(low, max(full) * (max(full) / low) ** 0.4)  # the top 30 % of the log axis free for the legend
     middle.legend(fontsize=7, loc="upper left")
     # which neurons survive
     cmap = colormaps["viridis"]
@@ -653,14 +766,23 @@ def plot_sparsity(zeta: float = 0.99, rounds: int = 3, net=None):
             continue
         removed = d["removed_in"][layer]
         dead = removed > 0
-        right.scatter(np.full(dead.sum(), column), ys[column][dead], s=6,
-                      color=cmap(0.15 + 0.7 * (removed[dead] - 1) / max(d["rounds_run"] - 1, 1)), zorder=3)
-        right.scatter(np.full((~dead).sum(), column), ys[column][~dead], s=big, color="tab:red", edgecolor="k",
-                      lw=0.5, zorder=4)
-    right.set_xticks(range(4), ["state", f"layer 1\n{len(keep1)}/{d['hidden'][0]}", f"layer 2\n{len(keep2)}/{d['hidden'][1]}",
-                                "action"])
+        right.scatter(
+            np.full(dead.sum(), column),
+            ys[column][dead],
+            s=6,
+            color=cmap(0.15 + 0.7 * (removed[dead] - 1) / max(d["rounds_run"] - 1, 1)),
+            zorder=3,
+        )
+        right.scatter(
+            np.full((~dead).sum(), column), ys[column][~dead], s=big, color="tab:red", edgecolor="k", lw=0.5, zorder=4
+        )
+    right.set_xticks(
+        range(4),
+        ["state", f"layer 1\n{len(keep1)}/{d['hidden'][0]}", f"layer 2\n{len(keep2)}/{d['hidden'][1]}", "action"],
+    )
     right.set_yticks([])
     right.set_xlim(-0.4, 3.4)
-    right.set_title("survivors (red) and their connections; small dots: pruned,\ncoloured by round "
-                    "(dark = first)", fontsize=9)
+    right.set_title(
+        "survivors (red) and their connections; small dots: pruned,\ncoloured by round (dark = first)", fontsize=9
+    )
     return fig

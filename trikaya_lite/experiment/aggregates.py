@@ -7,6 +7,7 @@ the run-score distribution (:func:`.stats.performance_profile`), and the probabi
 beats a run of another on the same task (:func:`.stats.probability_of_improvement`). :func:`plot_aggregates`
 draws the three; the results page prints :func:`aggregate_table`.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -22,6 +23,7 @@ PAIRS = (("ticket", "random_short"), ("ticket", "full"), ("full", "random_short"
 def normalised_scores(cells: dict, metric: str = "score_J", protocol=None) -> dict:
     """``{branch: {task: normalised per-seed values}}`` from ``cells`` (task -> :func:`.analysis.cell_data`)."""
     from .protocol import load_protocol
+
     protocol = protocol or load_protocol()
     out = {b: {} for b in BRANCHES}
     for task, data in cells.items():
@@ -36,8 +38,10 @@ def summary(cells: dict, metric: str = "score_J", n_boot: int = 2000, seed: int 
     scores = normalised_scores(cells, metric, protocol)
     tasks = sorted(next(iter(scores.values())))
     iqm = {b: stats.aggregate_iqm([scores[b][t] for t in tasks], n_boot=n_boot, seed=seed) for b in BRANCHES}
-    poi = {(a, b): stats.probability_of_improvement([scores[a][t] for t in tasks], [scores[b][t] for t in tasks])
-           for a, b in PAIRS}
+    poi = {
+        (a, b): stats.probability_of_improvement([scores[a][t] for t in tasks], [scores[b][t] for t in tasks])
+        for a, b in PAIRS
+    }
     return {"tasks": tasks, "iqm": iqm, "poi": poi, "scores": scores}
 
 
@@ -45,6 +49,7 @@ def aggregate_table(cells: dict, metric: str = "score_J", protocol=None) -> list
     """The aggregates as markdown lines: IQM per branch and the probabilities of improvement. Tasks whose
     reference policies are missing (a cell without its report) cannot be normalised and are left out, by name."""
     from .protocol import load_protocol
+
     protocol = protocol or load_protocol()
     usable = {t: d for t, d in cells.items() if {"zero", protocol.scripted[t]} <= set(d["reference"])}
     left_out = [t for t in cells if t not in usable]
@@ -54,17 +59,24 @@ def aggregate_table(cells: dict, metric: str = "score_J", protocol=None) -> list
     s = summary(usable, metric, protocol=protocol)
     n = sum(len(v) for v in s["scores"]["full"].values())
     lines = ["| branch | IQM of the normalised score, 95 % stratified bootstrap CI |", "|---|---|"]
-    lines += [f"| {BRANCH_LABELS[b]} | {s['iqm'][b][0]:.2f} [{s['iqm'][b][1]:.2f}, {s['iqm'][b][2]:.2f}] |"
-              for b in BRANCHES]
+    lines += [
+        f"| {BRANCH_LABELS[b]} | {s['iqm'][b][0]:.2f} [{s['iqm'][b][1]:.2f}, {s['iqm'][b][2]:.2f}] |" for b in BRANCHES
+    ]
     poi = "; ".join(f"P({BRANCH_LABELS[a]} > {BRANCH_LABELS[b]}) = {p:.2f}" for (a, b), p in s["poi"].items())
-    return [*lines, "", f"Over {n} runs per branch on {len(s['tasks'])} tasks. Probability of improvement (a run "
-            f"of the first beats a run of the second on the same task, averaged over tasks): {poi}.{note}", ""]
+    return [
+        *lines,
+        "",
+        f"Over {n} runs per branch on {len(s['tasks'])} tasks. Probability of improvement (a run "
+        f"of the first beats a run of the second on the same task, averaged over tasks): {poi}.{note}",
+        "",
+    ]
 
 
 def plot_aggregates(cells: dict, metric: str = "score_J", taus=None, protocol=None):
     """Three panels: IQM with its stratified bootstrap interval per branch, the performance profiles (fraction
     of runs above each normalised score tau), and the probabilities of improvement. Returns the figure."""
     import matplotlib.pyplot as plt
+
     s = summary(cells, metric, protocol=protocol)
     taus = np.linspace(-0.25, 1.25, 61) if taus is None else np.asarray(taus, dtype=float)
     fig, (ax_iqm, ax_prof, ax_poi) = plt.subplots(1, 3, figsize=(12.0, 3.6))

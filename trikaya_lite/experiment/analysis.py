@@ -21,6 +21,7 @@ One home per number. The results page (:mod:`.results`), the pipeline and sweep 
   constraint manifold, both on t intervals (:mod:`.stats`); :func:`decide` and :func:`decide_family` for the
   claims of the protocol (docs/protocol.md), corrected within their family.
 """
+
 from __future__ import annotations
 
 import json
@@ -31,22 +32,49 @@ import numpy as np
 from . import stats
 from .logs import read_log
 
-__all__ = ["BRANCHES", "BRANCH_COLOURS", "BRANCH_LABELS", "COINCIDE_FROM", "LATE_EPOCHS", "MIN_SEEDS", "N_BOOT",
-           "PLATEAU_FRACTION", "TIE_RELATIVE", "WHISKER", "box_stats", "branch_logs", "cell_data", "compare_boxes",
-           "csm_off_full_gain", "decide", "decide_family", "epoch_cpu_seconds", "epoch_seconds", "hypothesis_1",
-           "judge", "last_k_mean", "late_std", "late_window", "plateau_epoch", "reduction_percent",
-           "relative_speed_up", "run_resources", "trained_rows", "trajectory_gap"]
+__all__ = [
+    "BRANCHES",
+    "BRANCH_COLOURS",
+    "BRANCH_LABELS",
+    "COINCIDE_FROM",
+    "LATE_EPOCHS",
+    "MIN_SEEDS",
+    "N_BOOT",
+    "PLATEAU_FRACTION",
+    "TIE_RELATIVE",
+    "WHISKER",
+    "box_stats",
+    "branch_logs",
+    "cell_data",
+    "compare_boxes",
+    "csm_off_full_gain",
+    "decide",
+    "decide_family",
+    "epoch_cpu_seconds",
+    "epoch_seconds",
+    "hypothesis_1",
+    "judge",
+    "last_k_mean",
+    "late_std",
+    "late_window",
+    "plateau_epoch",
+    "reduction_percent",
+    "relative_speed_up",
+    "run_resources",
+    "trained_rows",
+    "trajectory_gap",
+]
 
 BRANCHES = ("full", "ticket", "random_short")
 BRANCH_LABELS = {"full": "Full", "ticket": "Ticket (LTH)", "random_short": "Random Short"}
-BRANCH_COLOURS = {"full": "tab:green", "ticket": "tab:blue", "random_short": "tab:orange"}   # the thesis's colours
+BRANCH_COLOURS = {"full": "tab:green", "ticket": "tab:blue", "random_short": "tab:orange"}  # the thesis's colours
 N_BOOT = 10_000
 MIN_SEEDS = 3
-TIE_RELATIVE = 1e-3      # A and B within 0.1 % of their size on every seed: a tie (judge)
-WHISKER = 1.5   # matplotlib's default: whiskers reach the furthest point within 1.5 IQR of the box
-PLATEAU_FRACTION = 0.9   # "reaches its plateau": 90 % of the way from the untrained J to the late level
-LATE_EPOCHS = 10         # the late window of convergence stability: the thesis's 10-epoch moving window
-COINCIDE_FROM = 11       # Section 5.3: "after about 11 epochs, the Baseline (Full) and Ticket branches" coincide
+TIE_RELATIVE = 1e-3  # A and B within 0.1 % of their size on every seed: a tie (judge)
+WHISKER = 1.5  # matplotlib's default: whiskers reach the furthest point within 1.5 IQR of the box
+PLATEAU_FRACTION = 0.9  # "reaches its plateau": 90 % of the way from the untrained J to the late level
+LATE_EPOCHS = 10  # the late window of convergence stability: the thesis's 10-epoch moving window
+COINCIDE_FROM = 11  # Section 5.3: "after about 11 epochs, the Baseline (Full) and Ticket branches" coincide
 
 
 def trained_rows(rows: list[dict]) -> list[dict]:
@@ -120,7 +148,7 @@ def plateau_epoch(rows: list[dict], fraction: float = PLATEAU_FRACTION) -> int:
     if not start:
         raise ValueError("plateau_epoch needs the untrained evaluation (epoch 0) in the rows")
     J = np.array([row["J"] for row in trained])
-    plateau = J[-late_window(len(J)):].mean()
+    plateau = J[-late_window(len(J)) :].mean()
     target = start[0] + fraction * (plateau - start[0])
     return int(trained[int(np.argmax(J >= target))]["epoch"]) if (J >= target).any() else int(trained[-1]["epoch"])
 
@@ -128,7 +156,7 @@ def plateau_epoch(rows: list[dict], fraction: float = PLATEAU_FRACTION) -> int:
 def late_std(rows: list[dict]) -> float:
     """Convergence stability (Section 5.2.1.1): the standard deviation of J over the late window."""
     J = np.array([row["J"] for row in trained_rows(rows)])
-    return float(J[-late_window(len(J)):].std())
+    return float(J[-late_window(len(J)) :].std())
 
 
 def trajectory_gap(rows_a: list[dict], rows_b: list[dict], start: int = COINCIDE_FROM) -> float:
@@ -142,7 +170,7 @@ def trajectory_gap(rows_a: list[dict], rows_b: list[dict], start: int = COINCIDE
     common = sorted(set(a) & set(b))
     if not common:
         raise ValueError("the two runs share no trained epoch")
-    epochs = [e for e in common if e >= start] or common[len(common) // 2:]
+    epochs = [e for e in common if e >= start] or common[len(common) // 2 :]
     return float(np.mean([abs(a[e] - b[e]) for e in epochs]))
 
 
@@ -155,9 +183,12 @@ def run_resources(rows: list[dict]) -> dict:
     """
     wall = np.array([row["wall_time_s"] for row in rows])
     cpu = wall * np.array([row["cpu_percent"] for row in rows]) / 100.0
-    return {"total_time_s": float(wall.sum()), "cpu_time_s": float(cpu.sum()),
-            "cpu_percent": float(100.0 * cpu.sum() / wall.sum()) if wall.sum() > 0 else 0.0,
-            "peak_rss_mb": float(max(row["peak_rss_mb"] for row in rows))}
+    return {
+        "total_time_s": float(wall.sum()),
+        "cpu_time_s": float(cpu.sum()),
+        "cpu_percent": float(100.0 * cpu.sum() / wall.sum()) if wall.sum() > 0 else 0.0,
+        "peak_rss_mb": float(max(row["peak_rss_mb"] for row in rows)),
+    }
 
 
 def branch_logs(folder: str | Path, seeds) -> dict:
@@ -180,9 +211,17 @@ def box_stats(values) -> dict:
     q1, median, q3 = np.percentile(v, [25, 50, 75])
     iqr = q3 - q1
     inside = v[(v >= q1 - WHISKER * iqr) & (v <= q3 + WHISKER * iqr)]
-    return {"n": int(v.size), "q1": float(q1), "median": float(median), "q3": float(q3), "iqr": float(iqr),
-            "whisker_low": float(inside.min()), "whisker_high": float(inside.max()), "mean": float(v.mean()),
-            "outliers": v[(v < inside.min()) | (v > inside.max())].tolist()}
+    return {
+        "n": int(v.size),
+        "q1": float(q1),
+        "median": float(median),
+        "q3": float(q3),
+        "iqr": float(iqr),
+        "whisker_low": float(inside.min()),
+        "whisker_high": float(inside.max()),
+        "mean": float(v.mean()),
+        "outliers": v[(v < inside.min()) | (v > inside.max())].tolist(),
+    }
 
 
 def compare_boxes(values: dict, a: str = "ticket", b: str = "random_short") -> dict:
@@ -198,10 +237,20 @@ def compare_boxes(values: dict, a: str = "ticket", b: str = "random_short") -> d
     gap = sa["median"] - sb["median"]
     paired = len(values[a]) == len(values[b])
     wins = int(np.sum(np.asarray(values[a]) > np.asarray(values[b]))) if paired else None
-    return {"a": a, "b": b, "median_a": sa["median"], "median_b": sb["median"], "gap": gap,
-            "iqr_a": sa["iqr"], "iqr_b": sb["iqr"], "larger_iqr": max(sa["iqr"], sb["iqr"]),
-            "exceeds_iqr": bool(abs(gap) > max(sa["iqr"], sb["iqr"])), "n_a": sa["n"], "n_b": sb["n"],
-            "wins": wins}
+    return {
+        "a": a,
+        "b": b,
+        "median_a": sa["median"],
+        "median_b": sb["median"],
+        "gap": gap,
+        "iqr_a": sa["iqr"],
+        "iqr_b": sb["iqr"],
+        "larger_iqr": max(sa["iqr"], sb["iqr"]),
+        "exceeds_iqr": bool(abs(gap) > max(sa["iqr"], sb["iqr"])),
+        "n_a": sa["n"],
+        "n_b": sb["n"],
+        "wins": wins,
+    }
 
 
 def judge(a, b, claim: str, confidence: float = 0.95) -> tuple[str, dict]:
@@ -225,9 +274,14 @@ def judge(a, b, claim: str, confidence: float = 0.95) -> tuple[str, dict]:
     diff = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
     scale = max(1.0, float(np.max(np.abs(a), initial=0.0)), float(np.max(np.abs(b), initial=0.0)))
     tie = diff.size > 0 and bool(np.all(np.abs(diff) <= TIE_RELATIVE * scale))
-    detail = {"mean_diff": float(diff.mean()) if diff.size else float("nan"), "n": int(diff.size),
-              "p_paired": stats.paired_prob_greater(a, b), "ci95": [float("nan"), float("nan")], "p": float("nan"),
-              "p_sign_flip": float("nan")}
+    detail = {
+        "mean_diff": float(diff.mean()) if diff.size else float("nan"),
+        "n": int(diff.size),
+        "p_paired": stats.paired_prob_greater(a, b),
+        "ci95": [float("nan"), float("nan")],
+        "p": float("nan"),
+        "p_sign_flip": float("nan"),
+    }
     if diff.size < MIN_SEEDS:
         return f"too few seeds ({diff.size})", detail
     t = stats.t_test(diff, confidence)
@@ -238,8 +292,7 @@ def judge(a, b, claim: str, confidence: float = 0.95) -> tuple[str, dict]:
     elif claim == "greater":
         verdict = "reproduced" if lo > 0 else "contradicted" if hi < 0 else "inconclusive"
     else:
-        verdict = ("contradicted (lower)" if hi < 0 else "contradicted (higher)" if lo > 0
-                   else "not contradicted")
+        verdict = "contradicted (lower)" if hi < 0 else "contradicted (higher)" if lo > 0 else "not contradicted"
     return verdict, detail
 
 
@@ -260,11 +313,21 @@ def hypothesis_1(gap_on, gap_off, min_seeds: int = MIN_SEEDS, confidence: float 
     on, off = stats.as_sample(gap_on, "gap_on"), stats.as_sample(gap_off, "gap_off")
     if not (isinstance(min_seeds, int) and min_seeds >= 2):
         raise ValueError(f"min_seeds must be an integer >= 2, got {min_seeds!r}")
-    out = {"D": float(off.mean() - on.mean()), "n_on": int(on.size), "n_off": int(off.size),
-           "mean_gap_on": float(on.mean()), "mean_gap_off": float(off.mean())}
+    out = {
+        "D": float(off.mean() - on.mean()),
+        "n_on": int(on.size),
+        "n_off": int(off.size),
+        "mean_gap_on": float(on.mean()),
+        "mean_gap_off": float(off.mean()),
+    }
     if min(on.size, off.size) < min_seeds:
-        return {**out, "verdict": "too few seeds", "ci": (float("nan"), float("nan")), "p": float("nan"),
-                "p_permutation": float("nan")}
+        return {
+            **out,
+            "verdict": "too few seeds",
+            "ci": (float("nan"), float("nan")),
+            "p": float("nan"),
+            "p_permutation": float("nan"),
+        }
     w = stats.welch_test(off, on, confidence)
     lo, hi = w["ci"]
     verdict = "supported" if lo > 0 else "not supported (the opposite)" if hi < 0 else "inconclusive"
@@ -278,6 +341,7 @@ def last_k_mean(rows: list[dict], key: str = "J", k: int | None = None) -> float
     stand-in. A run of fewer than ``k`` trained epochs (the test preset's two) scores over all of them."""
     if k is None:
         from .protocol import load_protocol
+
         k = load_protocol().last_k
     trained = trained_rows(rows)
     if not trained or k < 1:
@@ -296,8 +360,16 @@ def _claim_values(data: dict, arm: str, metric: str) -> list:
     return data[arm][f"score_{metric}" if metric in ("J", "R", "C_max") else metric]
 
 
-def decide(a, b, claim, task: str, protocol=None, reference: dict | None = None, thesis_delta: float | None = None,
-           paired: bool = True) -> dict:
+def decide(
+    a,
+    b,
+    claim,
+    task: str,
+    protocol=None,
+    reference: dict | None = None,
+    thesis_delta: float | None = None,
+    paired: bool = True,
+) -> dict:
     """One claim of the protocol (:class:`.protocol.Claim`) on one task, before the family's correction.
 
     ``a``, ``b``: per-seed values of the claim's two arms (paired by seed, or two independent groups if
@@ -311,6 +383,7 @@ def decide(a, b, claim, task: str, protocol=None, reference: dict | None = None,
     into verdicts.
     """
     from .protocol import load_protocol
+
     protocol = protocol or load_protocol()
     x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     if paired and x.size != y.size:
@@ -318,11 +391,27 @@ def decide(a, b, claim, task: str, protocol=None, reference: dict | None = None,
     n = int(min(x.size, y.size))
     delta = protocol.thesis_delta(claim, task) if thesis_delta is None else thesis_delta
     margin = protocol.margin(claim, task, reference)
-    out = {"claim": claim.name, "task": task, "kind": claim.kind, "n": n, "margin": margin, "thesis_delta": delta,
-           "paired": paired, "mean": float(x.mean() - y.mean()) if n else float("nan")}
+    out = {
+        "claim": claim.name,
+        "task": task,
+        "kind": claim.kind,
+        "n": n,
+        "margin": margin,
+        "thesis_delta": delta,
+        "paired": paired,
+        "mean": float(x.mean() - y.mean()) if n else float("nan"),
+    }
     if n < protocol.min_seeds:
-        return {**out, "p": float("nan"), "ci": (float("nan"), float("nan")), "ci95": (float("nan"), float("nan")),
-                "p_exact": float("nan"), "bca": None, "thesis_excluded": False, "tie": False}
+        return {
+            **out,
+            "p": float("nan"),
+            "ci": (float("nan"), float("nan")),
+            "ci95": (float("nan"), float("nan")),
+            "p_exact": float("nan"),
+            "bca": None,
+            "thesis_excluded": False,
+            "tie": False,
+        }
     alpha = protocol.alpha
     if paired:
         d = x - y
@@ -346,8 +435,17 @@ def decide(a, b, claim, task: str, protocol=None, reference: dict | None = None,
     else:
         p, ci = stats.noninferiority_p(d, margin), t2a["ci"]
     excluded = delta is not None and (ci95[1] < delta if delta > 0 else ci95[0] > delta)
-    return {**out, "p": float(p), "ci": tuple(ci), "ci95": tuple(ci95), "p_exact": p_exact, "bca": bca,
-            "thesis_excluded": bool(excluded), "tie": tie, "sd": sd}
+    return {
+        **out,
+        "p": float(p),
+        "ci": tuple(ci),
+        "ci95": tuple(ci95),
+        "p_exact": p_exact,
+        "bca": bca,
+        "thesis_excluded": bool(excluded),
+        "tie": tie,
+        "sd": sd,
+    }
 
 
 def decide_family(decisions: list[dict], protocol=None) -> list[dict]:
@@ -363,6 +461,7 @@ def decide_family(decisions: list[dict], protocol=None) -> list[dict]:
     ``exact_agrees``.
     """
     from .protocol import load_protocol
+
     protocol = protocol or load_protocol()
     alpha = protocol.alpha
     judged = [i for i, d in enumerate(decisions) if d["n"] >= protocol.min_seeds]
@@ -377,8 +476,15 @@ def decide_family(decisions: list[dict], protocol=None) -> list[dict]:
         q = float(adjusted[judged.index(i)])
         lo, hi = d["ci"]
         if d["kind"] == "greater":
-            verdict = ("contradicted (a tie)" if d["tie"] else "inconclusive" if q >= alpha else
-                       "reproduced" if d["mean"] > 0 else "contradicted")
+            verdict = (
+                "contradicted (a tie)"
+                if d["tie"]
+                else "inconclusive"
+                if q >= alpha
+                else "reproduced"
+                if d["mean"] > 0
+                else "contradicted"
+            )
         elif d["kind"] == "parity":
             m = d["margin"]
             verdict = "equivalent" if q < alpha else "not equivalent" if (lo > m or hi < -m) else "undecided"
@@ -401,6 +507,7 @@ def cell_data(cell_dir: Path, seeds: list[int]) -> dict:
     ``reference``: the cell's reference policies (its ``summary.json``), if the cell has a report.
     """
     from .protocol import load_protocol
+
     cell_dir = Path(cell_dir)
     data = {}
     k = load_protocol().last_k
@@ -410,16 +517,21 @@ def cell_data(cell_dir: Path, seeds: list[int]) -> dict:
         logs = list(per_seed.values())
         trained = [trained_rows(rows) for rows in logs]
         data[branch] = {
-            "final_J": [rows[-1]["J"] for rows in logs], "best_J": [max(r["J"] for r in t) for t in trained],
-            "final_R": [rows[-1]["R"] for rows in logs], "final_C_max": [rows[-1]["C_max"] for rows in logs],
-            "all_J": [r["J"] for t in trained for r in t], "epoch_s": epoch_seconds(logs),
+            "final_J": [rows[-1]["J"] for rows in logs],
+            "best_J": [max(r["J"] for r in t) for t in trained],
+            "final_R": [rows[-1]["R"] for rows in logs],
+            "final_C_max": [rows[-1]["C_max"] for rows in logs],
+            "all_J": [r["J"] for t in trained for r in t],
+            "epoch_s": epoch_seconds(logs),
             "epoch_cpu_s": epoch_cpu_seconds(logs),
-            "plateau_epoch": [plateau_epoch(rows) for rows in logs], "late_std": [late_std(rows) for rows in logs],
+            "plateau_epoch": [plateau_epoch(rows) for rows in logs],
+            "late_std": [late_std(rows) for rows in logs],
             "gap_to_full": [trajectory_gap(rows, full) for rows, full in zip(logs, full_logs)],
             "resources": [run_resources(rows) for rows in logs],
             "final_outcomes": [rows[-1].get("outcomes", {}) for rows in logs],
             "initial_J": [rows[0]["J"] for rows in logs],
-            **{f"score_{key}": [last_k_mean(rows, key, k) for rows in logs] for key in ("J", "R", "C_max")}}
+            **{f"score_{key}": [last_k_mean(rows, key, k) for rows in logs] for key in ("J", "R", "C_max")},
+        }
     found = {s: json.loads((cell_dir / f"seed_{s}" / "pruning.json").read_text()) for s in seeds}
     data["hidden"] = {s: found[s]["actor_hidden"] for s in seeds}
     data["critic_hidden"] = {s: found[s]["critic_hidden"] for s in seeds}

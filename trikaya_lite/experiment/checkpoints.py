@@ -18,6 +18,7 @@ pipe or a link to ``/dev/zero`` in their place is refused by name instead of han
 Agent checkpoints (Algorithm 4.1, lines 7, 14 and 16) hold the four networks and both Adam
 states; :func:`load_agent` rebuilds the agent from the JSON and checks the architecture.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -36,12 +37,22 @@ from ..agents.sac import SAC
 from ..fast import accelerate
 from .folders import read_regular, write_atomic
 
-__all__ = ["save_checkpoint", "load_checkpoint", "save_agent", "load_agent", "load_agent_with_metadata",
-           "checkpoint_exists", "metadata_digest", "package_versions", "sha256_of", "FORMAT_VERSION"]
+__all__ = [
+    "save_checkpoint",
+    "load_checkpoint",
+    "save_agent",
+    "load_agent",
+    "load_agent_with_metadata",
+    "checkpoint_exists",
+    "metadata_digest",
+    "package_versions",
+    "sha256_of",
+    "FORMAT_VERSION",
+]
 
 FORMAT_VERSION = 2  # 2: metadata_sha256 (docs/reliability.md); 1: the .pt hash only
-JSON_LIMIT = 256 * 1024 * 1024        # a checkpoint's metadata (a resume state's history included)
-PT_LIMIT = 4 * 1024 * 1024 * 1024     # its tensors (a resume state's replay buffer included)
+JSON_LIMIT = 256 * 1024 * 1024  # a checkpoint's metadata (a resume state's history included)
+PT_LIMIT = 4 * 1024 * 1024 * 1024  # its tensors (a resume state's replay buffer included)
 PACKAGES = ("trikaya-lite", "torch", "numpy", "gymnasium", "casadi", "pymunk", "mujoco")
 
 
@@ -82,13 +93,20 @@ def save_checkpoint(stem: str | Path, tensors: dict, metadata: dict) -> Path:
     """Write ``tensors`` to ``<stem>.pt`` and ``metadata`` (+ sha256, versions) to ``<stem>.json``."""
     pt, js = _paths(stem)
     pt.parent.mkdir(parents=True, exist_ok=True)
+
     def write(f):
         buffer = io.BytesIO()
         torch.save(tensors, buffer)  # in memory first: a full disk is then the write's ENOSPC, not 'unexpected pos'
         f.write(buffer.getbuffer())
+
     write_atomic(pt, b"", write)
-    meta = {"format": FORMAT_VERSION, **metadata, "weights_file": pt.name, "sha256": sha256_of(pt),
-            "versions": package_versions()}
+    meta = {
+        "format": FORMAT_VERSION,
+        **metadata,
+        "weights_file": pt.name,
+        "sha256": sha256_of(pt),
+        "versions": package_versions(),
+    }
     meta = json.loads(json.dumps(meta))  # the digest is of what a reader gets back (tuples become lists)
     meta["metadata_sha256"] = metadata_digest(meta)
     text = json.dumps(meta, indent=1, sort_keys=True)
@@ -113,16 +131,23 @@ def load_checkpoint(stem: str | Path, vouched: bool = False) -> tuple[dict, dict
         raise ValueError(f"checkpoint metadata {js} has no sha256 entry")
     if "metadata_sha256" in meta or meta.get("format") != 1:
         if meta.get("metadata_sha256") != metadata_digest(meta):
-            raise ValueError(f"checkpoint metadata {js} was edited or is corrupt: its content does not match "
-                             f"its metadata_sha256 (an edited obs_low or action_scale would change the policy)")
+            raise ValueError(
+                f"checkpoint metadata {js} was edited or is corrupt: its content does not match "
+                f"its metadata_sha256 (an edited obs_low or action_scale would change the policy)"
+            )
     elif not vouched:
-        warnings.warn(f"{js} is a format-1 checkpoint (written before metadata hashing): its .pt is verified, "
-                      f"its metadata is not", stacklevel=2)
+        warnings.warn(
+            f"{js} is a format-1 checkpoint (written before metadata hashing): its .pt is verified, "
+            f"its metadata is not",
+            stacklevel=2,
+        )
     weights = read_regular(pt, PT_LIMIT, "checkpoint")
     actual = hashlib.sha256(weights).hexdigest()
     if actual != meta["sha256"]:
-        raise ValueError(f"checkpoint {pt} is corrupt or was replaced: sha256 {actual[:16]}... does not match "
-                         f"{meta['sha256'][:16]}... recorded in {js.name}")
+        raise ValueError(
+            f"checkpoint {pt} is corrupt or was replaced: sha256 {actual[:16]}... does not match "
+            f"{meta['sha256'][:16]}... recorded in {js.name}"
+        )
     try:
         tensors = torch.load(io.BytesIO(weights), map_location="cpu", weights_only=True)
     except Exception as error:  # noqa: BLE001 - any unpickling failure means a bad file
@@ -132,9 +157,11 @@ def load_checkpoint(stem: str | Path, vouched: bool = False) -> tuple[dict, dict
 
 def save_agent(stem: str | Path, agent: DDPG | SAC, optimizers: bool = True, **metadata) -> Path:
     """An agent checkpoint: networks (+ Adam states) and the agent's spec in the JSON."""
-    return save_checkpoint(stem, {"agent": agent.state_dict(optimizers)},
-                           {"kind": "agent", "agent": agent.spec(), "architecture": architecture(agent),
-                            **metadata})
+    return save_checkpoint(
+        stem,
+        {"agent": agent.state_dict(optimizers)},
+        {"kind": "agent", "agent": agent.spec(), "architecture": architecture(agent), **metadata},
+    )
 
 
 def load_agent(stem: str | Path, agent: DDPG | SAC | None = None, vouched: bool = False) -> DDPG | SAC:
@@ -146,8 +173,9 @@ def load_agent(stem: str | Path, agent: DDPG | SAC | None = None, vouched: bool 
     return load_agent_with_metadata(stem, agent, vouched)[0]
 
 
-def load_agent_with_metadata(stem: str | Path, agent: DDPG | SAC | None = None,
-                             vouched: bool = False) -> tuple[DDPG | SAC, dict]:
+def load_agent_with_metadata(
+    stem: str | Path, agent: DDPG | SAC | None = None, vouched: bool = False
+) -> tuple[DDPG | SAC, dict]:
     """:func:`load_agent` and the checkpoint's (verified) metadata."""
     tensors, meta = load_checkpoint(stem, vouched)
     if "agent" not in tensors or "agent" not in meta:
@@ -157,9 +185,11 @@ def load_agent_with_metadata(stem: str | Path, agent: DDPG | SAC | None = None,
     try:
         agent.load_state_dict(tensors["agent"])
     except ValueError as error:  # another task or size: say which checkpoint holds what, and what was asked for
-        raise ValueError(f"checkpoint {_paths(stem)[0]} holds {_described(meta)}; the agent to load it into has "
-                         f"observation size {agent.obs_dim}, actor hidden {list(agent.actor.hidden)}, critic hidden "
-                         f"{list(agent.critic.hidden)} ({error})") from None
+        raise ValueError(
+            f"checkpoint {_paths(stem)[0]} holds {_described(meta)}; the agent to load it into has "
+            f"observation size {agent.obs_dim}, actor hidden {list(agent.actor.hidden)}, critic hidden "
+            f"{list(agent.critic.hidden)} ({error})"
+        ) from None
     return agent, meta
 
 
@@ -168,8 +198,10 @@ def _described(meta: dict) -> str:
     run = meta.get("run") if isinstance(meta.get("run"), dict) else {}
     spec = meta.get("agent") if isinstance(meta.get("agent"), dict) else {}
     config = spec.get("config") if isinstance(spec.get("config"), dict) else {}
-    return (f"an agent of task {run.get('task', meta.get('task', 'unknown'))!r} (observation size "
-            f"{spec.get('obs_dim')}, actor hidden {config.get('hidden')})")
+    return (
+        f"an agent of task {run.get('task', meta.get('task', 'unknown'))!r} (observation size "
+        f"{spec.get('obs_dim')}, actor hidden {config.get('hidden')})"
+    )
 
 
 def architecture(agent: DDPG | SAC) -> dict:

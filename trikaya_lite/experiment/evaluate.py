@@ -1,4 +1,5 @@
 """Run a policy for whole episodes and score it (the evaluation of Algorithms 4.1-4.3)."""
+
 from __future__ import annotations
 
 from typing import Callable
@@ -36,8 +37,9 @@ def rollout(env, policy: Policy, episodes: int, seed: int = 12345) -> list[Episo
     return records
 
 
-def rollout_vector(venv, policy: Policy, seed: int = 12345, visited: list | None = None,
-                   episodes: int | None = None) -> list[EpisodeRecord]:
+def rollout_vector(
+    venv, policy: Policy, seed: int = 12345, visited: list | None = None, episodes: int | None = None
+) -> list[EpisodeRecord]:
     """:func:`rollout` (the evaluation of Algorithm 4.2) with the episodes side by side: episode i is copy i of a
     ``VectorManifoldEnv``.
 
@@ -70,9 +72,11 @@ def rollout_vector(venv, policy: Policy, seed: int = 12345, visited: list | None
     if seen is not None:
         seen = np.stack(seen, axis=1)  # [E, T, d]
         for i in range(E):
-            visited.extend(seen[i, :lengths[i]])
-    return [EpisodeRecord(rewards[i, :n].copy(), c[i, :n].copy(), c_dq[i, :n].copy(), outcomes[i])
-            for i, n in enumerate(lengths)]
+            visited.extend(seen[i, : lengths[i]])
+    return [
+        EpisodeRecord(rewards[i, :n].copy(), c[i, :n].copy(), c_dq[i, :n].copy(), outcomes[i])
+        for i, n in enumerate(lengths)
+    ]
 
 
 def _outcome(info: dict, i: int) -> dict:

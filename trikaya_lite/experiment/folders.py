@@ -16,6 +16,7 @@ folder in place of a file is refused by name instead of hanging or filling the m
 :func:`write_atomic` writes a file whole or not at all (temporary file, ``fsync``, ``os.replace``;
 a full disk leaves the old file, names the new one and removes the temporary file).
 """
+
 from __future__ import annotations
 
 import os
@@ -28,17 +29,27 @@ try:
 except ImportError:  # Windows
     fcntl = None
 
-__all__ = ["KIND_FILES", "LOCK_NAME", "FolderInUse", "check_kind", "checked_dir", "folder_kinds", "locked",
-           "read_regular", "write_atomic"]
+__all__ = [
+    "KIND_FILES",
+    "LOCK_NAME",
+    "FolderInUse",
+    "check_kind",
+    "checked_dir",
+    "folder_kinds",
+    "locked",
+    "read_regular",
+    "write_atomic",
+]
 
 LOCK_NAME = ".lock"
 # kind -> the spec file it writes first; a run is also known by its log and checkpoints (its run.json may be lost)
 KIND_FILES = {"run": "run.json", "pipeline": "pipeline.json", "sweep": "sweep.json"}
 RUN_TRACES = ("log.jsonl", "log.csv", "checkpoints")
-KIND_HINTS = {"pipeline": "a pipeline's training runs are its seed_N/<branch> folders (branches full, ticket, "
-                          "random_short)",
-              "sweep": "a sweep's pipelines are its cell folders",
-              "run": "give it a folder of its own"}
+KIND_HINTS = {
+    "pipeline": "a pipeline's training runs are its seed_N/<branch> folders (branches full, ticket, random_short)",
+    "sweep": "a sweep's pipelines are its cell folders",
+    "run": "give it a folder of its own",
+}
 
 
 class FolderInUse(ValueError):
@@ -83,8 +94,10 @@ def locked(folder, what: str = "folder"):
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            raise FolderInUse(f"{what} {str(folder)!r} is in use by another process (it holds {path}); "
-                              f"wait for it to finish, or use another folder") from None
+            raise FolderInUse(
+                f"{what} {str(folder)!r} is in use by another process (it holds {path}); "
+                f"wait for it to finish, or use another folder"
+            ) from None
         yield path
     finally:
         os.close(fd)  # closing the descriptor releases the lock
@@ -108,13 +121,20 @@ def check_kind(folder, kind: str, what: str = "--out") -> None:
     other = {k: name for k, name in folder_kinds(folder).items() if k != kind}
     if other:
         found, name = next(iter(other.items()))
-        raise ValueError(f"{what} {str(folder)!r} is a {found} folder (it holds {name}), not a {kind} folder; "
-                         f"write the {kind} elsewhere ({KIND_HINTS[found]})")
+        raise ValueError(
+            f"{what} {str(folder)!r} is a {found} folder (it holds {name}), not a {kind} folder; "
+            f"write the {kind} elsewhere ({KIND_HINTS[found]})"
+        )
 
 
 def _file_type(mode: int) -> str:
-    for test, name in ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a named pipe"), (stat.S_ISCHR, "a character "
-                       "device"), (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket")):
+    for test, name in (
+        (stat.S_ISDIR, "a folder"),
+        (stat.S_ISFIFO, "a named pipe"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISSOCK, "a socket"),
+    ):
         if test(mode):
             return name
     return "not a regular file"
@@ -132,6 +152,7 @@ def read_regular(path, limit: int, what: str = "file") -> bytes:
 
     def refuse(mode):
         raise ValueError(f"{what} {path} is {_file_type(mode)}, not a regular file; refusing to read it")
+
     if not stat.S_ISREG(mode):
         refuse(mode)
     fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))  # replaced by a pipe meanwhile: no blocking

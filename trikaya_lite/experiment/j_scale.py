@@ -23,6 +23,7 @@ the same start states under candidate readings of the thesis's setting and says 
 Every reading but (b) and (e) is computed from the rewards recorded once for (a); (b) and (e) change what the
 policies do, so they are new rollouts. :func:`j_scale_rows` returns the table as plain dicts.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -43,14 +44,26 @@ from ..tasks import CircularTrack, ManifoldEnv, State
 from .evaluate import rollout
 from .learning import HELD_OUT_SEED
 
-__all__ = ["THESIS_MEDIANS", "NEAR", "POLICIES", "held", "period_rewards", "per_period_returns",
-           "shifted_returns", "as_printed_return", "record", "j_scale_rows", "markdown_table", "main"]
+__all__ = [
+    "THESIS_MEDIANS",
+    "NEAR",
+    "POLICIES",
+    "held",
+    "period_rewards",
+    "per_period_returns",
+    "shifted_returns",
+    "as_printed_return",
+    "record",
+    "j_scale_rows",
+    "markdown_table",
+    "main",
+]
 
-THESIS_MEDIANS = {"ticket": 21.0, "random_short": 17.8}   # Fig. 5.2's box plots, as Section 5.3 reads them
-NEAR = 0.10             # "near": within 10 % of the thesis figure, which is itself read off a box plot
+THESIS_MEDIANS = {"ticket": 21.0, "random_short": 17.8}  # Fig. 5.2's box plots, as Section 5.3 reads them
+NEAR = 0.10  # "near": within 10 % of the thesis figure, which is itself read off a box plot
 POLICIES = ("zero", "random", "constant", "tracker")
-DEFAULT_PERIODS = (5, 10, 20, 25, 50)   # 1/50, 1/25, 1/12.5, 1/10 and 1/5 s at the 1/250 s step
-REFERENCE_START = State(q=np.array([-1.0, 0.0]), dq=np.zeros(2))   # rl_on_manifold's CircularMotion default
+DEFAULT_PERIODS = (5, 10, 20, 25, 50)  # 1/50, 1/25, 1/12.5, 1/10 and 1/5 s at the 1/250 s step
+REFERENCE_START = State(q=np.array([-1.0, 0.0]), dq=np.zeros(2))  # rl_on_manifold's CircularMotion default
 
 Policy = Callable[[np.ndarray], np.ndarray]
 
@@ -75,6 +88,7 @@ def held(policy: Policy, period: int) -> Policy:
             last[0] = np.array(policy(obs), dtype=np.float64)
         calls[0] += 1
         return last[0].copy()
+
     return policy_held
 
 
@@ -89,7 +103,7 @@ def period_rewards(rewards: np.ndarray, period: int, how: str = "end") -> np.nda
     if rewards.ndim != 1 or rewards.size % period:
         raise ValueError(f"an episode of {rewards.size} steps is not a whole number of periods of {period} steps")
     if how == "end":
-        return rewards[period - 1::period]
+        return rewards[period - 1 :: period]
     if how == "sum":
         return rewards.reshape(-1, period).sum(axis=1)
     raise ValueError(f"how must be 'end' or 'sum', got {how!r}")
@@ -104,8 +118,7 @@ def per_period_returns(episodes: list[EpisodeRecord], gamma: float, period: int,
     return np.array([_return(period_rewards(e.rewards, period, how), gamma) for e in episodes])
 
 
-def shifted_returns(episodes: list[EpisodeRecord], gamma: float, scale: float = 1.0,
-                    offset: float = 0.0) -> np.ndarray:
+def shifted_returns(episodes: list[EpisodeRecord], gamma: float, scale: float = 1.0, offset: float = 0.0) -> np.ndarray:
     """Each episode's discounted return (Algorithm 4.2) of the rewards ``scale * r + offset``."""
     if not (math.isfinite(scale) and math.isfinite(offset)):
         raise ValueError(f"scale and offset must be finite, got {scale!r} and {offset!r}")
@@ -129,7 +142,7 @@ def _return(rewards: np.ndarray, gamma: float) -> float:
 
 def _weights(gamma: float, steps: int) -> float:
     """sum_{k < steps} gamma^k: the largest J a reward of at most 1 can give over ``steps`` steps."""
-    return float(steps) if gamma == 1.0 else (1.0 - gamma ** steps) / (1.0 - gamma)
+    return float(steps) if gamma == 1.0 else (1.0 - gamma**steps) / (1.0 - gamma)
 
 
 class _ReferenceStart(CircularTrack):
@@ -147,8 +160,14 @@ def _env(start: str, backend: str, **task_config) -> ManifoldEnv:
     raise ValueError(f"start must be 'random' or 'reference', got {start!r}")
 
 
-def record(episodes: int = 25, seed: int = HELD_OUT_SEED, period: int = 1, start: str = "random",
-           backend: str = "pymunk", **task_config) -> tuple[dict[str, list[EpisodeRecord]], CircularTrack]:
+def record(
+    episodes: int = 25,
+    seed: int = HELD_OUT_SEED,
+    period: int = 1,
+    start: str = "random",
+    backend: str = "pymunk",
+    **task_config,
+) -> tuple[dict[str, list[EpisodeRecord]], CircularTrack]:
     """Every reference policy's episodes from ``reset(seed=seed + i)``, acting once per ``period`` steps.
 
     Each policy is built afresh for its rollout, so the random policy draws the same actions whatever ran
@@ -169,13 +188,25 @@ def record(episodes: int = 25, seed: int = HELD_OUT_SEED, period: int = 1, start
 def _row(group: str, reading: str, J: dict[str, float], max_J: float) -> dict:
     def near(value, target):
         return bool(abs(value - target) <= NEAR * target)
-    return {"group": group, "reading": reading, **{name: float(J[name]) for name in POLICIES}, "max_J": max_J,
-            "random_near_17_8": near(J["random"], THESIS_MEDIANS["random_short"]),
-            "tracker_near_21": near(J["tracker"], THESIS_MEDIANS["ticket"])}
+
+    return {
+        "group": group,
+        "reading": reading,
+        **{name: float(J[name]) for name in POLICIES},
+        "max_J": max_J,
+        "random_near_17_8": near(J["random"], THESIS_MEDIANS["random_short"]),
+        "tracker_near_21": near(J["tracker"], THESIS_MEDIANS["ticket"]),
+    }
 
 
-def j_scale_rows(episodes: int = 25, seed: int = HELD_OUT_SEED, periods=DEFAULT_PERIODS, backend: str = "pymunk",
-                 duration: float = 4.0, reference_rows: bool = True) -> list[dict]:
+def j_scale_rows(
+    episodes: int = 25,
+    seed: int = HELD_OUT_SEED,
+    periods=DEFAULT_PERIODS,
+    backend: str = "pymunk",
+    duration: float = 4.0,
+    reference_rows: bool = True,
+) -> list[dict]:
     """The study's table: one plain dict per reading of the thesis's J (Algorithm 4.2), for the reference policies.
 
     Keys: ``group`` (a-e, as the module docstring), ``reading``, the mean J of ``zero``, ``random``,
@@ -196,67 +227,138 @@ def j_scale_rows(episodes: int = 25, seed: int = HELD_OUT_SEED, periods=DEFAULT_
         return {name: float(np.mean(fn(recorded[name]))) for name in POLICIES}
 
     # (a) this project's J; a period N = 1 in (b) gives the same numbers by another path (tests)
-    rows.append(_row("a", f"this project: gamma {gamma} per {step} step, {T} steps, mean over episodes",
-                     {n: compute_metrics(base[n], gamma).J for n in POLICIES}, _weights(gamma, T)))
+    rows.append(
+        _row(
+            "a",
+            f"this project: gamma {gamma} per {step} step, {T} steps, mean over episodes",
+            {n: compute_metrics(base[n], gamma).J for n in POLICIES},
+            _weights(gamma, T),
+        )
+    )
     # (b) control periods of N simulation steps
     for N in periods:
         recorded = base if N == 1 else record(episodes, seed, N, "random", backend, duration=duration)[0]
         hz = 1 / (task.dt * N)
-        rows.append(_row("b", f"control period {N} steps (1/{hz:g} s): action held, reward at period end, "
-                              f"gamma per period, {T // N} periods",
-                         mean_J(recorded, lambda e: per_period_returns(e, gamma, N)), _weights(gamma, T // N)))
+        rows.append(
+            _row(
+                "b",
+                f"control period {N} steps (1/{hz:g} s): action held, reward at period end, "
+                f"gamma per period, {T // N} periods",
+                mean_J(recorded, lambda e: per_period_returns(e, gamma, N)),
+                _weights(gamma, T // N),
+            )
+        )
         if N == periods[0]:
-            rows.append(_row("b", f"control period {N} steps: as above but the period's rewards summed",
-                             mean_J(recorded, lambda e: per_period_returns(e, gamma, N, "sum")),
-                             N * _weights(gamma, T // N)))
+            rows.append(
+                _row(
+                    "b",
+                    f"control period {N} steps: as above but the period's rewards summed",
+                    mean_J(recorded, lambda e: per_period_returns(e, gamma, N, "sum")),
+                    N * _weights(gamma, T // N),
+                )
+            )
     # (c) the same rewards, other normalisations
     rows.append(_row("c", "undiscounted R (gamma = 1)", mean_J(base, lambda e: shifted_returns(e, 1.0)), float(T)))
-    rows.append(_row("c", f"mean reward x 1/(1 - gamma) = R / {T} x {1 / (1 - gamma):g}",
-                     mean_J(base, lambda e: shifted_returns(e, 1.0) / T / (1.0 - gamma)), 1.0 / (1.0 - gamma)))
-    rows.append(_row("c", "median over episodes of J (a box plot of per-episode J)",
-                     {n: float(np.median(shifted_returns(base[n], gamma))) for n in POLICIES}, _weights(gamma, T)))
-    rows.append(_row("c", "Algorithm 4.2 as printed: one return over all episodes (about the first episode's J)",
-                     {n: as_printed_return(base[n], gamma) for n in POLICIES}, _weights(gamma, T * episodes)))
+    rows.append(
+        _row(
+            "c",
+            f"mean reward x 1/(1 - gamma) = R / {T} x {1 / (1 - gamma):g}",
+            mean_J(base, lambda e: shifted_returns(e, 1.0) / T / (1.0 - gamma)),
+            1.0 / (1.0 - gamma),
+        )
+    )
+    rows.append(
+        _row(
+            "c",
+            "median over episodes of J (a box plot of per-episode J)",
+            {n: float(np.median(shifted_returns(base[n], gamma))) for n in POLICIES},
+            _weights(gamma, T),
+        )
+    )
+    rows.append(
+        _row(
+            "c",
+            "Algorithm 4.2 as printed: one return over all episodes (about the first episode's J)",
+            {n: as_printed_return(base[n], gamma) for n in POLICIES},
+            _weights(gamma, T * episodes),
+        )
+    )
     # (d) the reward scale or offset that maps random onto 17.8
     J_random = rows[0]["random"]
     scale = THESIS_MEDIANS["random_short"] / J_random
     offset = (THESIS_MEDIANS["random_short"] - J_random) / _weights(gamma, T)
-    rows.append(_row("d", f"reward scaled: r x {scale:.3f} (chosen so random = 17.8)",
-                     mean_J(base, lambda e: shifted_returns(e, gamma, scale=scale)), scale * _weights(gamma, T)))
-    rows.append(_row("d", f"reward offset: r {offset:+.3f} (chosen so random = 17.8)",
-                     mean_J(base, lambda e: shifted_returns(e, gamma, offset=offset)),
-                     (1 + offset) * _weights(gamma, T)))
+    rows.append(
+        _row(
+            "d",
+            f"reward scaled: r x {scale:.3f} (chosen so random = 17.8)",
+            mean_J(base, lambda e: shifted_returns(e, gamma, scale=scale)),
+            scale * _weights(gamma, T),
+        )
+    )
+    rows.append(
+        _row(
+            "d",
+            f"reward offset: r {offset:+.3f} (chosen so random = 17.8)",
+            mean_J(base, lambda e: shifted_returns(e, gamma, offset=offset)),
+            (1 + offset) * _weights(gamma, T),
+        )
+    )
     # (e) start states and the reference code's timing (not the thesis's setting)
     if reference_rows:
         fixed = record(episodes, seed, 1, "reference", backend, duration=duration)[0]
-        rows.append(_row("e", "reference code's start (-1, 0) at rest (thesis: 'varies randomly'), as (a)",
-                         mean_J(fixed, lambda e: shifted_returns(e, gamma)), _weights(gamma, T)))
+        rows.append(
+            _row(
+                "e",
+                "reference code's start (-1, 0) at rest (thesis: 'varies randomly'), as (a)",
+                mean_J(fixed, lambda e: shifted_returns(e, gamma)),
+                _weights(gamma, T),
+            )
+        )
         ref_T = round(5.0 * duration / 4.0 / 0.01)
         for start, what in (("random", "random starts"), ("reference", "start (-1, 0) at rest")):
             ref, _ = record(episodes, seed, 1, start, backend, dt=0.01, duration=5.0 * duration / 4.0)
-            rows.append(_row("e", f"reference code's timing (1/100 s steps, {ref_T} steps, gamma {gamma}), {what}",
-                             mean_J(ref, lambda e: shifted_returns(e, gamma)), _weights(gamma, ref_T)))
+            rows.append(
+                _row(
+                    "e",
+                    f"reference code's timing (1/100 s steps, {ref_T} steps, gamma {gamma}), {what}",
+                    mean_J(ref, lambda e: shifted_returns(e, gamma)),
+                    _weights(gamma, ref_T),
+                )
+            )
     return rows
 
 
 def markdown_table(rows: list[dict]) -> str:
     """The rows of :func:`j_scale_rows` as a markdown table."""
-    lines = ["| | reading | zero | random | constant | tracker | max J | random ≈ 17.8? | tracker ≈ 21? |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| | reading | zero | random | constant | tracker | max J | random ≈ 17.8? | tracker ≈ 21? |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
-        lines.append(f"| {r['group']} | {r['reading']} | " + " | ".join(f"{r[n]:.1f}" for n in POLICIES)
-                     + f" | {r['max_J']:.1f} | {'yes' if r['random_near_17_8'] else 'no'} "
-                       f"| {'yes' if r['tracker_near_21'] else 'no'} |")
+        lines.append(
+            f"| {r['group']} | {r['reading']} | "
+            + " | ".join(f"{r[n]:.1f}" for n in POLICIES)
+            + f" | {r['max_J']:.1f} | {'yes' if r['random_near_17_8'] else 'no'} "
+            f"| {'yes' if r['tracker_near_21'] else 'no'} |"
+        )
     return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m trikaya_lite.experiment.j_scale", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="python -m trikaya_lite.experiment.j_scale",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     parser.add_argument("--episodes", type=int, default=25, help="start states reset(seed=SEED + i)")
     parser.add_argument("--seed", type=int, default=HELD_OUT_SEED)
-    parser.add_argument("--periods", type=int, nargs="+", default=list(DEFAULT_PERIODS),
-                        help="control periods N, in 1/250 s simulation steps")
+    parser.add_argument(
+        "--periods",
+        type=int,
+        nargs="+",
+        default=list(DEFAULT_PERIODS),
+        help="control periods N, in 1/250 s simulation steps",
+    )
     parser.add_argument("--backend", default="pymunk")
     parser.add_argument("--out", type=Path, help="also write the table into this markdown file's measured block")
     parser.add_argument("--json", type=Path, help='also write {"j_scale": {"command", "rows"}} to this file')
@@ -264,9 +366,11 @@ def main(argv: list[str] | None = None) -> int:
     start = time.time()
     rows = j_scale_rows(args.episodes, args.seed, tuple(args.periods), args.backend)
     table = markdown_table(rows)
-    stamp = (f"Measured by `python -m trikaya_lite.experiment.j_scale --episodes {args.episodes} --seed {args.seed}"
-             f" --periods {' '.join(map(str, args.periods))}` ({args.backend}; {_machine()}, "
-             f"Python {platform.python_version()}, numpy {np.__version__}; {time.time() - start:.0f} s).")
+    stamp = (
+        f"Measured by `python -m trikaya_lite.experiment.j_scale --episodes {args.episodes} --seed {args.seed}"
+        f" --periods {' '.join(map(str, args.periods))}` ({args.backend}; {_machine()}, "
+        f"Python {platform.python_version()}, numpy {np.__version__}; {time.time() - start:.0f} s)."
+    )
     print(table)
     print()
     print(stamp)
@@ -280,8 +384,11 @@ def main(argv: list[str] | None = None) -> int:
 def _machine() -> str:
     """The CPU's model name and core count, for the table's stamp."""
     try:
-        names = [line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
-                 if line.startswith("model name")]
+        names = [
+            line.split(":", 1)[1].strip()
+            for line in Path("/proc/cpuinfo").read_text().splitlines()
+            if line.startswith("model name")
+        ]
     except OSError:
         names = []
     return f"{names[0] if names else platform.processor() or platform.machine()}, {os.cpu_count()} cores"

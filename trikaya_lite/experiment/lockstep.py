@@ -39,6 +39,7 @@ interruption while the K checkpoints of an epoch were being written) run alone i
 they catch up, which gives the same numbers (to the same proviso) because a seed's arithmetic does
 not depend on K.
 """
+
 from __future__ import annotations
 
 import json
@@ -59,8 +60,15 @@ from .folders import checked_dir, locked
 from .logs import ResourceMeter
 from .train import RunSpec, Trainer, TrainResult, _progress, diverged, epoch_row, fit, learn_phase, vector_eval_env
 
-__all__ = ["BatchedDDPG", "Lockstep", "check_alike", "check_seeds", "lockstep_config", "run_jobs_in_lockstep",
-           "train_lockstep"]
+__all__ = [
+    "BatchedDDPG",
+    "Lockstep",
+    "check_alike",
+    "check_seeds",
+    "lockstep_config",
+    "run_jobs_in_lockstep",
+    "train_lockstep",
+]
 
 REPLAY_FIELDS = ("obs", "action", "reward", "next_obs", "terminated")
 LOCKSTEP_BACKENDS = (*KERNELS, "auto")  # backends whose K-agent update lockstep can stack: NumpyDDPGUpdate's kernels
@@ -85,12 +93,16 @@ def check_alike(agents: list[DDPG]) -> None:
     first = agents[0]
     for k, agent in enumerate(agents[1:], start=1):
         if _shapes(agent) != _shapes(first):
-            raise ValueError(f"lockstep needs agents of one shape: agent #{k} (seed {agent.seed}) has actor "
-                             f"{_shapes(agent)['actor']}, agent #0 (seed {first.seed}) {_shapes(first)['actor']}; "
-                             f"critics {_shapes(agent)['critic']} and {_shapes(first)['critic']}")
+            raise ValueError(
+                f"lockstep needs agents of one shape: agent #{k} (seed {agent.seed}) has actor "
+                f"{_shapes(agent)['actor']}, agent #0 (seed {first.seed}) {_shapes(first)['actor']}; "
+                f"critics {_shapes(agent)['critic']} and {_shapes(first)['critic']}"
+            )
         if _spec_without_seed(agent) != _spec_without_seed(first):
-            raise ValueError(f"lockstep needs agents of one config: agent #{k} (seed {agent.seed}) has "
-                             f"{_spec_without_seed(agent)}, agent #0 (seed {first.seed}) {_spec_without_seed(first)}")
+            raise ValueError(
+                f"lockstep needs agents of one config: agent #{k} (seed {agent.seed}) has "
+                f"{_spec_without_seed(agent)}, agent #0 (seed {first.seed}) {_spec_without_seed(first)}"
+            )
 
 
 class BatchedDDPG:
@@ -151,6 +163,7 @@ class BatchedDDPG:
 
         def policy(obs):
             return actor_forward(update.normalize(np.asarray(obs, dtype=np.float32)), *arrays)
+
         return policy
 
     def explore(self, obs: np.ndarray) -> np.ndarray:
@@ -169,8 +182,9 @@ class BatchedDDPG:
                 bad = ~np.isfinite(np.reshape(value, (self.size, -1))).all(axis=1)
                 if bad.any():
                     k = int(np.argmax(bad))
-                    raise ValueError(f"transition {name} of seed {self.agents[k].seed} must be finite, "
-                                     f"got {value[k]!r}")
+                    raise ValueError(
+                        f"transition {name} of seed {self.agents[k].seed} must be finite, got {value[k]!r}"
+                    )
         i = self.replays[0].position
         self.obs[:, i], self.action[:, i], self.reward[:, i] = obs, action, reward
         self.next_obs[:, i], self.terminated[:, i] = next_obs, terminated
@@ -201,7 +215,8 @@ class BatchedDDPG:
             for name in DDPG.NETWORKS:
                 state[name] = nets[name].network_state(k, state[name])
             state["actor_optim"], state["critic_optim"] = self.numpy_update.optimizer_states(
-                k, agent.actor_optim.state_dict(), agent.critic_optim.state_dict())
+                k, agent.actor_optim.state_dict(), agent.critic_optim.state_dict()
+            )
             state["updates"] = self.updates
             agent.load_state_dict(state)
             agent.last_losses = dict(self.last_losses[k])
@@ -233,8 +248,9 @@ class Lockstep:
         spec, task = self.trainers[0].spec, self.trainers[0].env.task
         self.train_vector = self.eval_vector = None
         if len(self.trainers) > 1 and supports_vector(task, spec.backend):  # one copy: a plain env is faster
-            self.train_vector = VectorManifoldEnv(task, len(self.trainers), spec.backend, spec.csm,
-                                                  generators=[t.env.np_random for t in self.trainers])
+            self.train_vector = VectorManifoldEnv(
+                task, len(self.trainers), spec.backend, spec.csm, generators=[t.env.np_random for t in self.trainers]
+            )
             self.eval_vector = vector_eval_env(spec, copies=len(self.trainers))
 
     def collect(self, steps: int, learn: bool, desc: str) -> None:
@@ -292,7 +308,7 @@ class Lockstep:
         if self.eval_vector is not None:  # every seed's episodes side by side
             E = self.config.episodes_per_test
             records = rollout_vector(self.eval_vector, self.batched.frozen_policy(repeats=E), seed, episodes=E)
-            return [compute_metrics(records[k * E:(k + 1) * E], gamma) for k in range(len(self.trainers))]
+            return [compute_metrics(records[k * E : (k + 1) * E], gamma) for k in range(len(self.trainers))]
         envs = [t.eval_env for t in self.trainers]
         records = [[] for _ in envs]
         for i in range(self.config.episodes_per_test):
@@ -333,8 +349,9 @@ class Lockstep:
         metrics = self.evaluate()
         t2 = time.perf_counter()
         machine = self.meter.stop()
-        return [epoch_row(epoch, result, trainer, machine, (t0, t1, t2))
-                for trainer, result in zip(self.trainers, metrics)]
+        return [
+            epoch_row(epoch, result, trainer, machine, (t0, t1, t2)) for trainer, result in zip(self.trainers, metrics)
+        ]
 
 
 class _EnvLoop:
@@ -345,8 +362,9 @@ class _EnvLoop:
 
     def reset(self, options: dict | None = None):
         mask = np.ones(len(self.envs), bool) if options is None else options["reset_mask"]
-        obs = np.stack([env.reset()[0] if reset else np.zeros(env.observation_space.shape)
-                        for env, reset in zip(self.envs, mask)])
+        obs = np.stack(
+            [env.reset()[0] if reset else np.zeros(env.observation_space.shape) for env, reset in zip(self.envs, mask)]
+        )
         return obs, {}
 
     def step(self, actions: np.ndarray):
@@ -363,15 +381,18 @@ def lockstep_config(config: DDPGConfig | str | None = None) -> DDPGConfig:
     agents at once, and a torch-backend run's rounding differs.
     """
     from .presets import default_preset, preset_config
+
     if config is None or isinstance(config, str):
         return preset_config(config or default_preset())
     if not isinstance(config, DDPGConfig):
         what = f"config must be a DDPGConfig or a preset name, got {type(config).__name__}"
         raise ValueError(f"lockstep supports DDPG only: {what}")  # noqa: TRY004 - the CLI reports ValueErrors
     if config.update_backend not in LOCKSTEP_BACKENDS:
-        raise ValueError(f"lockstep trains with the numpy update (fast/numpy_update.py) batched over seeds, so "
-                         f"config.update_backend must be one of {LOCKSTEP_BACKENDS}, got {config.update_backend!r}; "
-                         f"the torch update rounds differently and a lockstep run could not reproduce it")
+        raise ValueError(
+            f"lockstep trains with the numpy update (fast/numpy_update.py) batched over seeds, so "
+            f"config.update_backend must be one of {LOCKSTEP_BACKENDS}, got {config.update_backend!r}; "
+            f"the torch update rounds differently and a lockstep run could not reproduce it"
+        )
     return config
 
 
@@ -388,6 +409,7 @@ def run_jobs_in_lockstep(jobs: dict, epoch: Callable[[], None]) -> dict:
     may not have woken yet, and breaking the barrier then would fail it. This thread watches instead.
     """
     import threading
+
     barrier = threading.Barrier(len(jobs), action=epoch)
     results, errors, finished = {}, {}, []
 
@@ -398,6 +420,7 @@ def run_jobs_in_lockstep(jobs: dict, epoch: Callable[[], None]) -> dict:
         except BaseException as error:  # noqa: BLE001 - re-raised below, in the caller's thread
             errors[key] = error
             barrier.abort()  # the others must not wait for a job that has failed
+
     threads = {key: threading.Thread(target=run, args=(key, job), daemon=True) for key, job in jobs.items()}
     for thread in threads.values():
         thread.start()
@@ -414,8 +437,10 @@ def run_jobs_in_lockstep(jobs: dict, epoch: Callable[[], None]) -> dict:
     if own:
         raise own[0]
     if stranded:
-        raise RuntimeError(f"jobs {stranded} waited for another epoch after jobs {finished} had finished: "
-                           f"they called wait() unequally often")
+        raise RuntimeError(
+            f"jobs {stranded} waited for another epoch after jobs {finished} had finished: "
+            f"they called wait() unequally often"
+        )
     if errors:
         raise next(iter(errors.values()))
     return results
@@ -438,11 +463,22 @@ def check_seeds(seeds) -> list[int]:
     return [int(s) for s in seeds]
 
 
-def train_lockstep(config: DDPGConfig | str | None = None, out: str | Path | None = None,
-                   seeds=(0,), *, task: str = "circular_track", backend: str = "pymunk", csm: bool = True,
-                   eval_seed: int = 12345, quiet: bool | None = None, overwrite: bool = False,
-                   resume: bool = True, initialize: Callable[[int, DDPG], None] | None = None,
-                   folder: str = "seed_{seed}", desc: str | None = None) -> dict[int, TrainResult]:
+def train_lockstep(
+    config: DDPGConfig | str | None = None,
+    out: str | Path | None = None,
+    seeds=(0,),
+    *,
+    task: str = "circular_track",
+    backend: str = "pymunk",
+    csm: bool = True,
+    eval_seed: int = 12345,
+    quiet: bool | None = None,
+    overwrite: bool = False,
+    resume: bool = True,
+    initialize: Callable[[int, DDPG], None] | None = None,
+    folder: str = "seed_{seed}",
+    desc: str | None = None,
+) -> dict[int, TrainResult]:
     """Train DDPG with ATACOM for several seeds in lockstep: Algorithm 4.1 (LEARN: Algorithm 4.3), resumable.
 
     Seed k's run is ``train(config, out / f"seed_{k}", seed=k, ...)``: the same files and, bit for
@@ -455,6 +491,7 @@ def train_lockstep(config: DDPGConfig | str | None = None, out: str | Path | Non
     Returns {seed: TrainResult}.
     """
     from ..run_mode import running_as_test
+
     seeds = check_seeds(seeds)
     config = lockstep_config(config)
     quiet = running_as_test() if quiet is None else quiet
@@ -471,8 +508,9 @@ def train_lockstep(config: DDPGConfig | str | None = None, out: str | Path | Non
             if trainer.out is not None:
                 stack.enter_context(locked(checked_dir(trainer.out, "out"), "run folder"))
         starts = [trainer.start(overwrite, resume) for trainer in trainers]
-        bar = _progress(config.epochs + 1, desc or f"epochs, {len(seeds)} seeds in lockstep", quiet,
-                        initial=min(starts))
+        bar = _progress(
+            config.epochs + 1, desc or f"epochs, {len(seeds)} seeds in lockstep", quiet, initial=min(starts)
+        )
         group = None
         for epoch in range(min(starts), config.epochs + 1):
             active = [trainer for trainer, start in zip(trainers, starts) if start <= epoch]

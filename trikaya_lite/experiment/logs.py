@@ -6,6 +6,7 @@ and the last losses (all reproducible), then the machine columns listed in ``VOL
 with ``repr`` so they read back bit-exactly. A row that cannot be written whole (a full disk) is taken back
 from both files, and the error names the file.
 """
+
 from __future__ import annotations
 
 import json
@@ -26,14 +27,39 @@ except ImportError:  # Windows
 __all__ = ["COLUMNS", "SAC_COLUMNS", "VOLATILE_COLUMNS", "EpochLog", "ResourceMeter", "read_log"]
 
 METRIC_COLUMNS = ("J", "R", "C_avg", "C_max", "C_dq_max")
-COLUMNS = ("epoch", *METRIC_COLUMNS, "env_steps", "updates", "critic_loss", "actor_loss",
-           "wall_time_s", "train_time_s", "eval_time_s", "cpu_percent", "system_cpu_percent", "peak_rss_mb")
+COLUMNS = (
+    "epoch",
+    *METRIC_COLUMNS,
+    "env_steps",
+    "updates",
+    "critic_loss",
+    "actor_loss",
+    "wall_time_s",
+    "train_time_s",
+    "eval_time_s",
+    "cpu_percent",
+    "system_cpu_percent",
+    "peak_rss_mb",
+)
 # SAC runs add the entropy metric E (Section 5.1.3, absent for DDPG) and the temperature alpha (Appendix A)
-SAC_COLUMNS = ("epoch", *METRIC_COLUMNS, "E", "env_steps", "updates", "critic_loss", "actor_loss", "alpha",
-               "wall_time_s", "train_time_s", "eval_time_s", "cpu_percent", "system_cpu_percent", "peak_rss_mb")
+SAC_COLUMNS = (
+    "epoch",
+    *METRIC_COLUMNS,
+    "E",
+    "env_steps",
+    "updates",
+    "critic_loss",
+    "actor_loss",
+    "alpha",
+    "wall_time_s",
+    "train_time_s",
+    "eval_time_s",
+    "cpu_percent",
+    "system_cpu_percent",
+    "peak_rss_mb",
+)
 LOG_LIMIT = 256 * 1024 * 1024
-VOLATILE_COLUMNS = ("wall_time_s", "train_time_s", "eval_time_s", "cpu_percent", "system_cpu_percent",
-                    "peak_rss_mb")
+VOLATILE_COLUMNS = ("wall_time_s", "train_time_s", "eval_time_s", "cpu_percent", "system_cpu_percent", "peak_rss_mb")
 
 
 def _cell(value) -> str:
@@ -55,8 +81,10 @@ class EpochLog:
         A file that already holds exactly these rows is left alone (its mtime too).
         """
         self.out.mkdir(parents=True, exist_ok=True)
-        for path, text in ((self.csv_path, self._csv_header() + "".join(map(self._csv_line, rows))),
-                           (self.jsonl_path, "".join(map(self._json_line, rows)))):
+        for path, text in (
+            (self.csv_path, self._csv_header() + "".join(map(self._csv_line, rows))),
+            (self.jsonl_path, "".join(map(self._json_line, rows))),
+        ):
             if path.exists() and path.read_text() == text:
                 continue
             write_atomic(path, text)
@@ -117,8 +145,12 @@ class ResourceMeter:
         wall = time.perf_counter() - self.t0
         times = self.process.cpu_times()
         cpu = times.user + times.system - self.cpu0
-        return {"wall_time_s": wall, "cpu_percent": 100.0 * cpu / wall if wall > 0 else 0.0,
-                "system_cpu_percent": psutil.cpu_percent(interval=None), "peak_rss_mb": peak_rss_mb()}
+        return {
+            "wall_time_s": wall,
+            "cpu_percent": 100.0 * cpu / wall if wall > 0 else 0.0,
+            "system_cpu_percent": psutil.cpu_percent(interval=None),
+            "peak_rss_mb": peak_rss_mb(),
+        }
 
 
 def peak_rss_mb() -> float:

@@ -34,6 +34,7 @@ of :mod:`~trikaya_lite.experiment.lockstep` (bit for bit where BLAS takes one ke
 and single products, ~1e-6 otherwise). Lockstep needs DDPG with ``update_backend`` 'auto' (the default),
 'numpy' or 'compiled'.
 """
+
 from __future__ import annotations
 
 import functools
@@ -50,10 +51,18 @@ from ..agents.sac import SAC, SACConfig
 from .analysis import BRANCH_LABELS
 from .train import ALGORITHMS, REWIND_EPOCHS, Trainer, RunSpec, config_for, load_run_agent, train
 
-__all__ = ["PipelineSpec", "check_lockstep", "default_sparsity", "default_method", "progress_label", "run_lockstep",
-           "run_pipeline", "RANDOM_SHORT_CRITICS"]
+__all__ = [
+    "PipelineSpec",
+    "check_lockstep",
+    "default_sparsity",
+    "default_method",
+    "progress_label",
+    "run_lockstep",
+    "run_pipeline",
+    "RANDOM_SHORT_CRITICS",
+]
 
-RANDOM_SHORT_CRITICS = ("ticket", "fresh")   # Random Short's critic: the ticket's (default) or its own fresh one
+RANDOM_SHORT_CRITICS = ("ticket", "fresh")  # Random Short's critic: the ticket's (default) or its own fresh one
 
 # Table 5.1 (CSM on) and Table 5.4 (CSM off): full sizes and target sparsities
 TABLE_5_1 = {"circular_track": 0.99, "planar_hit": 0.97, "planar_defend": 0.95, "iiwa_hit": 0.91}
@@ -82,24 +91,25 @@ class PipelineSpec:
     backend: str = "pymunk"
     csm: bool = True
     preset: str = "classroom"
-    hidden: tuple[int, int] | None = None     # None: Table 5.1 / 5.4
-    sparsity: float | None = None             # zeta; None: Table 5.1 / 5.4
-    method: str | None = None                 # 'osmp' | 'imp'; None: default_method(task)
-    rounds: int = 3                           # R (IMP)
-    epochs_between: int = 1                   # K (IMP)
+    hidden: tuple[int, int] | None = None  # None: Table 5.1 / 5.4
+    sparsity: float | None = None  # zeta; None: Table 5.1 / 5.4
+    method: str | None = None  # 'osmp' | 'imp'; None: default_method(task)
+    rounds: int = 3  # R (IMP)
+    epochs_between: int = 1  # K (IMP)
     prune_critic: bool = False
-    include_bias: bool = True                 # fold the bias into the row score (Algorithm 4.4 line 17)
-    rewind_epoch: int = 1                     # late rewinding to epoch 1 (Eq. 4.8)
+    include_bias: bool = True  # fold the bias into the row score (Algorithm 4.4 line 17)
+    rewind_epoch: int = 1  # late rewinding to epoch 1 (Eq. 4.8)
     seeds: tuple[int, ...] = (0,)
     eval_seed: int = 12345
-    overrides: dict = field(default_factory=dict)   # DDPGConfig fields, e.g. {"actor_lr": 5e-4}
-    algo: str = "ddpg"                        # 'ddpg' | 'sac' (Appendix A; overrides are then SACConfig fields)
-    random_short_critic: str = "ticket"       # 'ticket': the ticket's starting critic; 'fresh': its own
+    overrides: dict = field(default_factory=dict)  # DDPGConfig fields, e.g. {"actor_lr": 5e-4}
+    algo: str = "ddpg"  # 'ddpg' | 'sac' (Appendix A; overrides are then SACConfig fields)
+    random_short_critic: str = "ticket"  # 'ticket': the ticket's starting critic; 'fresh': its own
 
     def __post_init__(self):
         if self.random_short_critic not in RANDOM_SHORT_CRITICS:
-            raise ValueError(f"random_short_critic must be one of {RANDOM_SHORT_CRITICS}, "
-                             f"got {self.random_short_critic!r}")
+            raise ValueError(
+                f"random_short_critic must be one of {RANDOM_SHORT_CRITICS}, got {self.random_short_critic!r}"
+            )
         if self.algo not in ALGORITHMS:
             raise ValueError(f"algo must be one of {sorted(ALGORITHMS)}, got {self.algo!r}")
         full_hidden, zeta = default_sparsity(self.task, self.csm)
@@ -141,9 +151,18 @@ def progress_label(seed: int, branch: str | None = None, pruning_round: int | No
 
 
 def _train(spec: PipelineSpec, config: DDPGConfig | SACConfig, out: Path, seed: int, quiet: bool, initialize=None):
-    return train(config, out, task=spec.task, backend=spec.backend, csm=spec.csm, seed=seed,
-                 eval_seed=spec.eval_seed, quiet=quiet, initialize=initialize,
-                 desc=progress_label(seed, branch=out.name))
+    return train(
+        config,
+        out,
+        task=spec.task,
+        backend=spec.backend,
+        csm=spec.csm,
+        seed=seed,
+        eval_seed=spec.eval_seed,
+        quiet=quiet,
+        initialize=initialize,
+        desc=progress_label(seed, branch=out.name),
+    )
 
 
 def find_survivors(spec: PipelineSpec, full_dir: Path, seed: int, quiet: bool) -> dict:
@@ -164,11 +183,19 @@ def find_survivors(spec: PipelineSpec, full_dir: Path, seed: int, quiet: bool) -
         trainer.collect(agent.config.warmup, learn=False, desc=f"seed {seed}: IMP warm-up")  # no replay loaded
         epochs = itertools.count()
 
-        def train_epoch():   # Algorithm 4.4, lines 9-24: K epochs of training before each pruning round
+        def train_epoch():  # Algorithm 4.4, lines 9-24: K epochs of training before each pruning round
             label = progress_label(seed, pruning_round=next(epochs) // spec.epochs_between + 1)
             trainer.collect(agent.config.steps_per_epoch, learn=True, desc=label)
-        result = pruning.imp(agent, spec.sparsity, spec.rounds, spec.epochs_between, train_epoch,
-                             prune_critic=spec.prune_critic, include_bias=spec.include_bias)
+
+        result = pruning.imp(
+            agent,
+            spec.sparsity,
+            spec.rounds,
+            spec.epochs_between,
+            train_epoch,
+            prune_critic=spec.prune_critic,
+            include_bias=spec.include_bias,
+        )
         history, rounds = result.rho_history, result.rounds_run
     return _found(spec, agent, history, rounds)
 
@@ -177,10 +204,16 @@ def _found(spec: PipelineSpec, agent: DDPG | SAC, history: list, rounds: int) ->
     """What ``pruning.json`` records of a pruned agent: its survivor sets, sizes and the rho history."""
     actor = pruning.survivors(agent.actor)
     critic = pruning.survivors(agent.critic) if spec.prune_critic else None
-    found = {"method": spec.method, "sparsity": spec.sparsity, "rounds_run": rounds, "rho_history": history,
-             "actor_survivors": actor, "critic_survivors": critic,
-             "actor_hidden": [len(s) for s in actor],
-             "critic_hidden": [len(s) for s in critic] if critic else list(agent.critic.hidden)}
+    found = {
+        "method": spec.method,
+        "sparsity": spec.sparsity,
+        "rounds_run": rounds,
+        "rho_history": history,
+        "actor_survivors": actor,
+        "critic_survivors": critic,
+        "actor_hidden": [len(s) for s in actor],
+        "critic_hidden": [len(s) for s in critic] if critic else list(agent.critic.hidden),
+    }
     if isinstance(agent, SAC):
         found["critic2_survivors"] = pruning.survivors(agent.critic2) if spec.prune_critic else None
     return found
@@ -195,22 +228,30 @@ def install_ticket(agent: DDPG | SAC, rewind: DDPG | SAC, found: dict, actor: bo
     ``actor=False`` installs only the critics and keeps the agent's own fresh actor: Random Short
     starting from the ticket's critic (Algorithm 4.5 with the actor as the one difference).
     """
+
     def sliced(net, survivor_sets):
         return pruning.slice_ticket(net, survivor_sets) if survivor_sets else _copy(net)
+
     actor_sets, critic_sets = found["actor_survivors"], found["critic_survivors"]
     if isinstance(agent, SAC):
         critic2_sets = found.get("critic2_survivors")
-        agent.set_networks(sliced(rewind.actor, actor_sets) if actor else agent.actor,
-                           sliced(rewind.critic, critic_sets), sliced(rewind.critic2, critic2_sets),
-                           sliced(rewind.critic_target, critic_sets), sliced(rewind.critic2_target, critic2_sets))
+        agent.set_networks(
+            sliced(rewind.actor, actor_sets) if actor else agent.actor,
+            sliced(rewind.critic, critic_sets),
+            sliced(rewind.critic2, critic2_sets),
+            sliced(rewind.critic_target, critic_sets),
+            sliced(rewind.critic2_target, critic2_sets),
+        )
         return
-    pi, pi_target = ((sliced(rewind.actor, actor_sets), sliced(rewind.actor_target, actor_sets)) if actor
-                     else (agent.actor, None))  # None: the fresh actor's own copy as its target
+    pi, pi_target = (
+        (sliced(rewind.actor, actor_sets), sliced(rewind.actor_target, actor_sets)) if actor else (agent.actor, None)
+    )  # None: the fresh actor's own copy as its target
     agent.set_networks(pi, sliced(rewind.critic, critic_sets), pi_target, sliced(rewind.critic_target, critic_sets))
 
 
 def _copy(net):
     import copy
+
     return copy.deepcopy(net)
 
 
@@ -233,9 +274,16 @@ def run_seed(spec: PipelineSpec, out: Path, seed: int, quiet: bool = False) -> N
     small = spec.small_config(found["actor_hidden"], found["critic_hidden"])
     rewind = load_run_agent(full_dir, spec.rewind_epoch)
     _train(spec, small, seed_dir / "ticket", seed, quiet, initialize=lambda agent: install_ticket(agent, rewind, found))
-    _train(spec, small, seed_dir / "random_short", seed, quiet,
-           initialize=(lambda agent: install_ticket(agent, rewind, found, actor=False))
-           if spec.random_short_critic == "ticket" else None)
+    _train(
+        spec,
+        small,
+        seed_dir / "random_short",
+        seed,
+        quiet,
+        initialize=(lambda agent: install_ticket(agent, rewind, found, actor=False))
+        if spec.random_short_critic == "ticket"
+        else None,
+    )
 
 
 def check_lockstep(spec: PipelineSpec) -> None:
@@ -245,22 +293,39 @@ def check_lockstep(spec: PipelineSpec) -> None:
     a torch-backend run rounds differently, so lockstep could not reproduce the plain pipeline's numbers.
     """
     if spec.algo != "ddpg":
-        raise ValueError(f"lockstep trains DDPG only (stacked numpy DDPG updates), got algo={spec.algo!r}; "
-                         f"run this pipeline without --lockstep")
+        raise ValueError(
+            f"lockstep trains DDPG only (stacked numpy DDPG updates), got algo={spec.algo!r}; "
+            f"run this pipeline without --lockstep"
+        )
     from .lockstep import LOCKSTEP_BACKENDS
+
     backend = spec.full_config().update_backend
     if backend not in LOCKSTEP_BACKENDS:
-        raise ValueError(f"lockstep needs update_backend={' or '.join(map(repr, LOCKSTEP_BACKENDS))} (overrides {{'update_backend': "
-                         f"'numpy'}}, --update-backend numpy), got update_backend={backend!r}: the torch update "
-                         f"rounds differently, so lockstep could not reproduce it")
+        raise ValueError(
+            f"lockstep needs update_backend={' or '.join(map(repr, LOCKSTEP_BACKENDS))} (overrides {{'update_backend': "
+            f"'numpy'}}, --update-backend numpy), got update_backend={backend!r}: the torch update "
+            f"rounds differently, so lockstep could not reproduce it"
+        )
 
 
-def _train_together(spec: PipelineSpec, config: DDPGConfig, out: Path, seeds: list[int], branch: str,
-                    quiet: bool, initialize=None) -> None:
+def _train_together(
+    spec: PipelineSpec, config: DDPGConfig, out: Path, seeds: list[int], branch: str, quiet: bool, initialize=None
+) -> None:
     from .lockstep import train_lockstep
-    train_lockstep(config, out, seeds, task=spec.task, backend=spec.backend, csm=spec.csm, eval_seed=spec.eval_seed,
-                   quiet=quiet, initialize=initialize, folder=f"seed_{{seed}}/{branch}",
-                   desc=f"seeds {', '.join(map(str, seeds))}: {BRANCH_LABELS[branch]}, in lockstep")
+
+    train_lockstep(
+        config,
+        out,
+        seeds,
+        task=spec.task,
+        backend=spec.backend,
+        csm=spec.csm,
+        eval_seed=spec.eval_seed,
+        quiet=quiet,
+        initialize=initialize,
+        folder=f"seed_{{seed}}/{branch}",
+        desc=f"seeds {', '.join(map(str, seeds))}: {BRANCH_LABELS[branch]}, in lockstep",
+    )
 
 
 def _imp_together(spec: PipelineSpec, agents: dict) -> dict[int, dict]:
@@ -274,6 +339,7 @@ def _imp_together(spec: PipelineSpec, agents: dict) -> dict[int, dict]:
     same round. Returns {seed: pruning.json's dict}.
     """
     from .lockstep import BatchedDDPG, Lockstep, run_jobs_in_lockstep
+
     seeds = list(agents)
     trainers = []
     for seed, agent in agents.items():
@@ -293,11 +359,18 @@ def _imp_together(spec: PipelineSpec, agents: dict) -> dict[int, dict]:
         group.batched.write_back()
 
     def prune(agent, wait_for_epoch):
-        result = pruning.imp(agent, spec.sparsity, spec.rounds, spec.epochs_between, wait_for_epoch,
-                             prune_critic=spec.prune_critic, include_bias=spec.include_bias)
+        result = pruning.imp(
+            agent,
+            spec.sparsity,
+            spec.rounds,
+            spec.epochs_between,
+            wait_for_epoch,
+            prune_critic=spec.prune_critic,
+            include_bias=spec.include_bias,
+        )
         return _found(spec, agent, result.rho_history, result.rounds_run)
-    return run_jobs_in_lockstep({seed: functools.partial(prune, agent) for seed, agent in agents.items()},
-                                train_epoch)
+
+    return run_jobs_in_lockstep({seed: functools.partial(prune, agent) for seed, agent in agents.items()}, train_epoch)
 
 
 def run_lockstep(spec: PipelineSpec, out: Path, seeds, quiet: bool = False) -> None:
@@ -314,6 +387,7 @@ def run_lockstep(spec: PipelineSpec, out: Path, seeds, quiet: bool = False) -> N
     seeds whose best epochs differ form separate groups.
     """
     from .lockstep import check_seeds
+
     check_lockstep(spec)
     seeds = check_seeds(seeds)
     _train_together(spec, spec.full_config(), out, seeds, "full", quiet)
@@ -334,11 +408,26 @@ def run_lockstep(spec: PipelineSpec, out: Path, seeds, quiet: bool = False) -> N
     for (actor_hidden, critic_hidden), group in shapes.items():
         small = spec.small_config(actor_hidden, critic_hidden)
         rewind = {seed: load_run_agent(out / f"seed_{seed}" / "full", spec.rewind_epoch) for seed in group}
-        _train_together(spec, small, out, group, "ticket", quiet,
-                        initialize=lambda seed, agent: install_ticket(agent, rewind[seed], found[seed]))
-        _train_together(spec, small, out, group, "random_short", quiet,
-                        initialize=(lambda seed, agent: install_ticket(agent, rewind[seed], found[seed], actor=False))
-                        if spec.random_short_critic == "ticket" else None)
+        _train_together(
+            spec,
+            small,
+            out,
+            group,
+            "ticket",
+            quiet,
+            initialize=lambda seed, agent: install_ticket(agent, rewind[seed], found[seed]),
+        )
+        _train_together(
+            spec,
+            small,
+            out,
+            group,
+            "random_short",
+            quiet,
+            initialize=(lambda seed, agent: install_ticket(agent, rewind[seed], found[seed], actor=False))
+            if spec.random_short_critic == "ticket"
+            else None,
+        )
 
 
 def run_pipeline(spec: PipelineSpec, out: str | Path, quiet: bool = False, lockstep: bool = False) -> dict:
@@ -350,6 +439,7 @@ def run_pipeline(spec: PipelineSpec, out: str | Path, quiet: bool = False, locks
         check_lockstep(spec)  # before anything is written
     from .folders import check_kind, checked_dir, locked
     from .report import write_report
+
     out = checked_dir(out)
     with locked(out, "pipeline folder"):  # one writer per pipeline folder (and none while a sweep holds it)
         check_kind(out, "pipeline")  # not into a training run or a sweep folder
@@ -367,6 +457,7 @@ def run_pipeline(spec: PipelineSpec, out: str | Path, quiet: bool = False, locks
 
 def _write_json(path: Path, data) -> None:
     from .folders import write_atomic
+
     write_atomic(path, json.dumps(data, indent=1, default=_jsonable))  # whole or not at all; a failure names path
 
 

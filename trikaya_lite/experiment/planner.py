@@ -15,6 +15,7 @@ The runs still to do (the sweep resumes: complete runs are skipped) go to ``work
 (the LPT rule); with more workers than cores each run slows by workers / cores. The committed runs were timed two
 at a time on two shared cores, which is what the estimate assumes.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -67,10 +68,10 @@ def per_seed_cost(spec, cell_dir: Path, seed: int) -> float:
 
 @dataclass
 class Measured:
-    seconds: float      # mean wall seconds per seed
-    seeds: int          # how many committed runs it rests on
-    source: str         # the sweep folder and cell it comes from
-    steps: int          # the cell's environment steps per branch (for scaling)
+    seconds: float  # mean wall seconds per seed
+    seeds: int  # how many committed runs it rests on
+    source: str  # the sweep folder and cell it comes from
+    steps: int  # the cell's environment steps per branch (for scaling)
 
 
 @functools.lru_cache(maxsize=4)
@@ -110,8 +111,8 @@ def cost_of(spec, results_dir: str | Path = RESULTS_DIR) -> tuple[float | None, 
 @dataclass
 class CellPlan:
     name: str
-    seeds: int          # seeds in the sweep
-    to_run: int         # seeds not yet complete
+    seeds: int  # seeds in the sweep
+    to_run: int  # seeds not yet complete
     per_seed_s: float | None
     source: str
 
@@ -128,8 +129,13 @@ def _makespan(jobs: list[float], workers: int) -> float:
     return float(loads.max()) if jobs else 0.0
 
 
-def plan(sweep: SweepSpec | str | Path, workers: int | None = None, cores: int | None = None,
-         results_dir: str | Path = RESULTS_DIR, seeds: int | None = None) -> dict:
+def plan(
+    sweep: SweepSpec | str | Path,
+    workers: int | None = None,
+    cores: int | None = None,
+    results_dir: str | Path = RESULTS_DIR,
+    seeds: int | None = None,
+) -> dict:
     """Per cell of ``sweep`` its seconds per seed, seeds to run and the runs' total; and the sweep's expected
     wall time on ``workers`` processes (default: one per core) of ``cores``. ``seeds``: plan that many seeds per
     cell instead of the file's (0..seeds-1, the committed ones counted as done)."""
@@ -145,14 +151,21 @@ def plan(sweep: SweepSpec | str | Path, workers: int | None = None, cores: int |
         cells.append(CellPlan(name, len(wanted), len(todo), seconds, source))
         if seconds is not None:
             if sweep.lockstep and todo:
-                jobs.append(seconds * len(todo))   # one job per cell; lockstep's saving is not counted
+                jobs.append(seconds * len(todo))  # one job per cell; lockstep's saving is not counted
             else:
                 jobs += [seconds] * len(todo)
     slowdown = max(1.0, workers / cores)
     wall = _makespan([j * slowdown for j in jobs], workers)
     unmeasured = [c.name for c in cells if c.per_seed_s is None and c.to_run]
-    return {"cells": cells, "workers": workers, "cores": cores, "wall_s": wall, "unmeasured": unmeasured,
-            "runs": sum(c.to_run for c in cells), "cpu_s": float(sum(c.cpu_s or 0.0 for c in cells))}
+    return {
+        "cells": cells,
+        "workers": workers,
+        "cores": cores,
+        "wall_s": wall,
+        "unmeasured": unmeasured,
+        "runs": sum(c.to_run for c in cells),
+        "cpu_s": float(sum(c.cpu_s or 0.0 for c in cells)),
+    }
 
 
 def _duration(seconds: float | None) -> str:
@@ -163,14 +176,23 @@ def _duration(seconds: float | None) -> str:
 
 def format_plan(p: dict, title: str = "") -> str:
     """The plan as a markdown table and a closing line."""
-    lines = [f"Plan{f' of {title}' if title else ''}: {p['runs']} run(s) to do on {p['workers']} worker(s), "
-             f"{p['cores']} core(s)", "",
-             "| cell | seeds | to run | per seed | runs' total | measured on |", "|---|---|---|---|---|---|"]
+    lines = [
+        f"Plan{f' of {title}' if title else ''}: {p['runs']} run(s) to do on {p['workers']} worker(s), "
+        f"{p['cores']} core(s)",
+        "",
+        "| cell | seeds | to run | per seed | runs' total | measured on |",
+        "|---|---|---|---|---|---|",
+    ]
     for c in p["cells"]:
-        lines.append(f"| {c.name} | {c.seeds} | {c.to_run} | {_duration(c.per_seed_s)} | {_duration(c.cpu_s)} | "
-                     f"{c.source} |")
-    lines += ["", f"Expected wall time: {_duration(p['wall_s'])}"
-              + (f" (without the unmeasured cells: {', '.join(p['unmeasured'])})" if p["unmeasured"] else "") + "."]
+        lines.append(
+            f"| {c.name} | {c.seeds} | {c.to_run} | {_duration(c.per_seed_s)} | {_duration(c.cpu_s)} | {c.source} |"
+        )
+    lines += [
+        "",
+        f"Expected wall time: {_duration(p['wall_s'])}"
+        + (f" (without the unmeasured cells: {', '.join(p['unmeasured'])})" if p["unmeasured"] else "")
+        + ".",
+    ]
     return "\n".join(lines)
 
 
@@ -181,8 +203,9 @@ def print_plan(sweep_file: str | Path, workers: int | None = None, seeds: int | 
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m trikaya_lite.experiment.planner",
-                                     description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m trikaya_lite.experiment.planner", description=__doc__.split("\n")[0]
+    )
     parser.add_argument("sweep_file", nargs="+", help="one or more sweep files (YAML or JSON)")
     parser.add_argument("--workers", type=int, default=None, help="worker processes (default: one per core)")
     parser.add_argument("--seeds", type=int, default=None, help="plan this many seeds per cell instead of the file's")

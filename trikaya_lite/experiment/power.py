@@ -13,6 +13,7 @@ the margin and half of it when the truth is 0 (parity, non-inferiority); and wha
 the protocol's workers, from the committed runs' costs (:mod:`.planner`). A count whose runs exceed the protocol's
 budget gets the largest affordable n instead and the minimum detectable effect (or margin) at that n.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -30,8 +31,12 @@ from .sweep import complete_cells
 __all__ = ["PowerRow", "power_rows", "format_rows", "main"]
 
 RESULTS_DIR = Path(__file__).resolve().parent.parent / "pretrained" / "results"
-LABEL = {"circular_track": "Circular Track", "planar_hit": "Planar Hit", "planar_defend": "Planar Defend",
-         "iiwa_hit": "IIWA Hit"}
+LABEL = {
+    "circular_track": "Circular Track",
+    "planar_hit": "Planar Hit",
+    "planar_defend": "Planar Defend",
+    "iiwa_hit": "IIWA Hit",
+}
 
 
 @dataclass
@@ -42,13 +47,13 @@ class PowerRow:
     n_pilot: int
     sd: float
     sd_bound: float
-    effect: float | None          # the thesis's effect ('greater') or the margin (parity, non-inferiority)
+    effect: float | None  # the thesis's effect ('greater') or the margin (parity, non-inferiority)
     effect_label: str
-    needed: dict                  # {"full": n, "half": n} at effect and effect / 2 (None: not reached)
+    needed: dict  # {"full": n, "half": n} at effect and effect / 2 (None: not reached)
     seconds_per_seed: float | None
-    cost_s: dict                  # {"full": s, "half": s}: the runs' wall time on the protocol's workers
-    affordable_n: int | None      # the largest n within the budget, when a count exceeds it
-    mde: float | None             # the minimum detectable effect / margin at affordable_n
+    cost_s: dict  # {"full": s, "half": s}: the runs' wall time on the protocol's workers
+    affordable_n: int | None  # the largest n within the budget, when a count exceeds it
+    mde: float | None  # the minimum detectable effect / margin at affordable_n
     two_sample: bool
 
 
@@ -56,8 +61,11 @@ def _cells(folder: Path) -> dict:
     """{(task, csm): (spec, cell data)} of a sweep folder's cells with at least one complete seed."""
     if folder is None or not (Path(folder) / "sweep.json").is_file():
         return {}
-    return {(spec.task, spec.csm): (spec, cell_data(cell_dir, seeds))
-            for _, spec, cell_dir, seeds in complete_cells(folder) if seeds}
+    return {
+        (spec.task, spec.csm): (spec, cell_data(cell_dir, seeds))
+        for _, spec, cell_dir, seeds in complete_cells(folder)
+        if seeds
+    }
 
 
 def _values(data: dict, arm: str, metric: str) -> np.ndarray:
@@ -76,8 +84,18 @@ def _affordable(per_seed: list[float], budget_s: float, workers: int, limit: int
     return n
 
 
-def _row(protocol: Protocol, claim: Claim, task: str, diffs: np.ndarray | None, sd: float, n_pilot: int,
-         per_seed: list[float | None], effect: float | None, effect_label: str, two_sample: bool) -> PowerRow:
+def _row(
+    protocol: Protocol,
+    claim: Claim,
+    task: str,
+    diffs: np.ndarray | None,
+    sd: float,
+    n_pilot: int,
+    per_seed: list[float | None],
+    effect: float | None,
+    effect_label: str,
+    two_sample: bool,
+) -> PowerRow:
     bound = stats.sd_upper_bound(sd, n_pilot, protocol.sd_confidence) if sd > 0 else 0.0
     workers, budget = protocol.budget_workers, protocol.budget_hours * 3600
     measured = all(s is not None for s in per_seed)
@@ -87,22 +105,42 @@ def _row(protocol: Protocol, claim: Claim, task: str, diffs: np.ndarray | None, 
         if effect is None or bound == 0:
             needed[key] = None
         elif claim.kind == "greater":
-            needed[key] = stats.seeds_needed(abs(effect) * scale, bound, protocol.alpha, protocol.power, "greater",
-                                             two_sample=two_sample)
+            needed[key] = stats.seeds_needed(
+                abs(effect) * scale, bound, protocol.alpha, protocol.power, "greater", two_sample=two_sample
+            )
         else:
-            needed[key] = stats.seeds_needed(0.0, bound, protocol.alpha, protocol.power, claim.kind,
-                                             margin=effect * scale, two_sample=two_sample)
+            needed[key] = stats.seeds_needed(
+                0.0, bound, protocol.alpha, protocol.power, claim.kind, margin=effect * scale, two_sample=two_sample
+            )
         cost[key] = _wall(list(per_seed) * needed[key], workers) if (measured and needed[key]) else None
     over = measured and any(c is None or c > budget for c in cost.values()) and bound > 0
     affordable = _affordable(list(per_seed), budget, workers) if over else None
-    mde = (stats.min_detectable_effect(affordable, bound, protocol.alpha, protocol.power, claim.kind, two_sample)
-           if affordable and affordable >= 2 else None)
-    return PowerRow(claim.name, task, claim.kind, n_pilot, sd, bound, effect, effect_label, needed, seconds, cost,
-                    affordable, mde, two_sample)
+    mde = (
+        stats.min_detectable_effect(affordable, bound, protocol.alpha, protocol.power, claim.kind, two_sample)
+        if affordable and affordable >= 2
+        else None
+    )
+    return PowerRow(
+        claim.name,
+        task,
+        claim.kind,
+        n_pilot,
+        sd,
+        bound,
+        effect,
+        effect_label,
+        needed,
+        seconds,
+        cost,
+        affordable,
+        mde,
+        two_sample,
+    )
 
 
-def power_rows(main: Path = RESULTS_DIR / "main", csm_off: Path | None = RESULTS_DIR / "csm_off",
-               protocol: Protocol | None = None) -> list[PowerRow]:
+def power_rows(
+    main: Path = RESULTS_DIR / "main", csm_off: Path | None = RESULTS_DIR / "csm_off", protocol: Protocol | None = None
+) -> list[PowerRow]:
     """One :class:`PowerRow` per claim and task that the pilot sweeps (``main``, ``csm_off``) can size."""
     protocol = protocol or load_protocol()
     on, off = _cells(main), _cells(csm_off)
@@ -113,14 +151,15 @@ def power_rows(main: Path = RESULTS_DIR / "main", csm_off: Path | None = RESULTS
                 if (task, True) not in on or (task, False) not in off:
                     continue
                 (spec_on, d_on), (spec_off, d_off) = on[(task, True)], off[(task, False)]
-                gaps = {side: _values(d, "full", claim.metric) - _values(d, "ticket", claim.metric)
-                        for side, d in (("on", d_on), ("off", d_off))}
+                gaps = {
+                    side: _values(d, "full", claim.metric) - _values(d, "ticket", claim.metric)
+                    for side, d in (("on", d_on), ("off", d_off))
+                }
                 n = min(gaps["on"].size, gaps["off"].size)
                 sd = float(np.sqrt(gaps["on"].var(ddof=1) + gaps["off"].var(ddof=1)))
                 effect = csm_off_full_gain(d_off) if claim.thesis_delta == "csm_off_full_gain" else None
                 per_seed = [cost_of(spec_on)[0], cost_of(spec_off)[0]]
-                rows.append(_row(protocol, claim, task, None, sd, n, per_seed, effect,
-                                 "Full's gain without CSM", True))
+                rows.append(_row(protocol, claim, task, None, sd, n, per_seed, effect, "Full's gain without CSM", True))
                 continue
             if (task, True) not in on:
                 continue
@@ -129,12 +168,15 @@ def power_rows(main: Path = RESULTS_DIR / "main", csm_off: Path | None = RESULTS
             sd = float(diffs.std(ddof=1))
             if claim.kind == "greater":
                 effect = protocol.thesis_delta(claim, task)
-                label = (f"thesis {protocol.thesis_delta_source(claim, task)}" if effect is not None
-                         else "no number in the thesis")
+                label = (
+                    f"thesis {protocol.thesis_delta_source(claim, task)}"
+                    if effect is not None
+                    else "no number in the thesis"
+                )
             else:
                 try:
                     effect = protocol.margin(claim, task, data["reference"])
-                except ValueError:   # a cell without reference policies has no J range for a margin
+                except ValueError:  # a cell without reference policies has no J range for a margin
                     effect = None
                 label = "margin" if effect is not None else "no reference policies for the margin"
             rows.append(_row(protocol, claim, task, diffs, sd, diffs.size, [cost_of(spec)[0]], effect, label, False))
@@ -149,32 +191,59 @@ def format_rows(rows: list[PowerRow], protocol: Protocol | None = None) -> str:
     """The power analysis as a markdown table and the per-task seed counts the main sweep needs."""
     protocol = protocol or load_protocol()
     limit = f"{protocol.budget_hours:g} h on {protocol.budget_workers} workers"
-    lines = [(f"Seeds for {protocol.power:.0%} power at alpha {protocol.alpha:g} (protocol v{protocol.version}); SD: "
-              f"the pilot's, bound: its {protocol.sd_confidence:.0%} chi-square upper bound, which the counts use; "
-              f"wall time of the runs on the protocol's budget ({limit}) at the committed runs' measured speed."), "",
-             "| claim | task | pilot n | SD (bound) | effect sized for | n at it / at half | wall time at it / at "
-             "half | within the budget: largest n → minimum detectable effect |", "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        (
+            f"Seeds for {protocol.power:.0%} power at alpha {protocol.alpha:g} (protocol v{protocol.version}); SD: "
+            f"the pilot's, bound: its {protocol.sd_confidence:.0%} chi-square upper bound, which the counts use; "
+            f"wall time of the runs on the protocol's budget ({limit}) at the committed runs' measured speed."
+        ),
+        "",
+        "| claim | task | pilot n | SD (bound) | effect sized for | n at it / at half | wall time at it / at "
+        "half | within the budget: largest n → minimum detectable effect |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
         effect = "—" if r.effect is None else f"{r.effect:.3g} ({r.effect_label})"
         if r.effect is None:
             effect = f"— ({r.effect_label})"
-        budget = ("fits" if r.affordable_n is None and r.needed["full"] is not None else
-                  f"n = {r.affordable_n} → {r.mde:.3g}" if r.mde is not None else
-                  f"n = {r.affordable_n}" if r.affordable_n is not None else "—")
-        lines.append(f"| {protocol.claims[r.claim].label} | {LABEL.get(r.task, r.task)} | {r.n_pilot} | "
-                     f"{r.sd:.3g} ({r.sd_bound:.3g}) | {effect} | {_n(r.needed['full'])} / {_n(r.needed['half'])} "
-                     f"| {_duration(r.cost_s['full'])} / {_duration(r.cost_s['half'])} | {budget} |")
-    for claim in protocol.claims.values():   # the whole main sweep at the counts of each claim sized on the thesis
-        sized = [r for r in rows if r.claim == claim.name and isinstance(claim.thesis_delta, tuple)
-                 and r.seconds_per_seed is not None and None not in r.needed.values()]
+        budget = (
+            "fits"
+            if r.affordable_n is None and r.needed["full"] is not None
+            else f"n = {r.affordable_n} → {r.mde:.3g}"
+            if r.mde is not None
+            else f"n = {r.affordable_n}"
+            if r.affordable_n is not None
+            else "—"
+        )
+        lines.append(
+            f"| {protocol.claims[r.claim].label} | {LABEL.get(r.task, r.task)} | {r.n_pilot} | "
+            f"{r.sd:.3g} ({r.sd_bound:.3g}) | {effect} | {_n(r.needed['full'])} / {_n(r.needed['half'])} "
+            f"| {_duration(r.cost_s['full'])} / {_duration(r.cost_s['half'])} | {budget} |"
+        )
+    for claim in protocol.claims.values():  # the whole main sweep at the counts of each claim sized on the thesis
+        sized = [
+            r
+            for r in rows
+            if r.claim == claim.name
+            and isinstance(claim.thesis_delta, tuple)
+            and r.seconds_per_seed is not None
+            and None not in r.needed.values()
+        ]
         if not sized:
             continue
-        walls = {key: _wall([r.seconds_per_seed for r in sized for _ in range(r.needed[key])],
-                            protocol.budget_workers) for key in ("full", "half")}
+        walls = {
+            key: _wall([r.seconds_per_seed for r in sized for _ in range(r.needed[key])], protocol.budget_workers)
+            for key in ("full", "half")
+        }
         counts = {key: ", ".join(f"{LABEL.get(r.task, r.task)} {r.needed[key]}" for r in sized) for key in walls}
-        lines += ["", (f"The main sweep at the seeds that size '{claim.label}' at the thesis's effect ({counts['full']}) "
-                       f"takes {_duration(walls['full'])} on {protocol.budget_workers} workers; at half of it "
-                       f"({counts['half']}) {_duration(walls['half'])}.")]
+        lines += [
+            "",
+            (
+                f"The main sweep at the seeds that size '{claim.label}' at the thesis's effect ({counts['full']}) "
+                f"takes {_duration(walls['full'])} on {protocol.budget_workers} workers; at half of it "
+                f"({counts['half']}) {_duration(walls['half'])}."
+            ),
+        ]
     return "\n".join(lines)
 
 

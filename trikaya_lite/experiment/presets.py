@@ -9,6 +9,7 @@
   propagate ten times faster (the tracker's J by epoch 4-12 instead of 9 to not within 15).
 * ``test``: tiny, for the test suite and for notebooks in test mode (about a second).
 """
+
 from __future__ import annotations
 
 from dataclasses import fields, replace
@@ -19,10 +20,15 @@ __all__ = ["PRESETS", "preset_config", "default_preset"]
 
 PRESETS: dict[str, dict] = {
     "thesis": {},
-    "classroom": {"epochs": 15, "steps_per_epoch": 2000, "episodes_per_test": 10, "warmup": 5000,
-                  "tau": 1e-2, "preactivation_penalty": 1e-3},
-    "test": {"epochs": 2, "steps_per_epoch": 200, "episodes_per_test": 1, "warmup": 100,
-             "replay_capacity": 10_000},
+    "classroom": {
+        "epochs": 15,
+        "steps_per_epoch": 2000,
+        "episodes_per_test": 10,
+        "warmup": 5000,
+        "tau": 1e-2,
+        "preactivation_penalty": 1e-3,
+    },
+    "test": {"epochs": 2, "steps_per_epoch": 200, "episodes_per_test": 1, "warmup": 100, "replay_capacity": 10_000},
 }
 
 
@@ -41,4 +47,5 @@ def preset_config(name: str, **overrides) -> DDPGConfig:
 def default_preset() -> str:
     """'test' when the test suite runs (notebooks in test mode), else 'classroom'."""
     from ..run_mode import running_as_test
+
     return "test" if running_as_test() else "classroom"

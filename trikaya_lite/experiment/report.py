@@ -5,6 +5,7 @@ J alone says little on the Circular Track (gamma = 0.99 per 1/250 s step looks 0
 every summary also shows R, the task's reference policies on the same start states and a
 dead-unit diagnostic of the small networks.
 """
+
 from __future__ import annotations
 
 import json
@@ -14,18 +15,29 @@ import numpy as np
 import torch
 
 from .. import make, pruning
-from .analysis import (BRANCH_COLOURS, BRANCH_LABELS, BRANCHES, box_stats, branch_logs, epoch_seconds,
-                       reduction_percent, relative_speed_up, run_resources, trained_rows)
+from .analysis import (
+    BRANCH_COLOURS,
+    BRANCH_LABELS,
+    BRANCHES,
+    box_stats,
+    branch_logs,
+    epoch_seconds,
+    reduction_percent,
+    relative_speed_up,
+    run_resources,
+    trained_rows,
+)
 from .evaluate import evaluate
 from .train import latest_state, load_run_agent
 
 __all__ = ["branch_summary", "dead_units", "reference_table", "write_report", "moving_average"]
 # The branches, their labels and every statistic of a branch's logs live in .analysis; this module lays them out.
 
+
 def moving_average(values, window: int = 10) -> np.ndarray:
     """The trailing moving mean over ``window`` epochs (shorter at the start), as in Section 5.2.1.1."""
     values = np.asarray(values, dtype=float)
-    return np.array([values[max(0, i - window + 1):i + 1].mean() for i in range(len(values))])
+    return np.array([values[max(0, i - window + 1) : i + 1].mean() for i in range(len(values))])
 
 
 def _quartiles(values) -> dict:
@@ -38,18 +50,24 @@ def branch_summary(rows_per_seed: list[list[dict]], agent) -> dict:
     trained = [row for rows in rows_per_seed for row in trained_rows(rows)]
     final = [rows[-1] for rows in rows_per_seed]
     costs = [run_resources(rows) for rows in rows_per_seed]
-    return {"J": _quartiles([r["J"] for r in trained]), "R": _quartiles([r["R"] for r in trained]),
-            "final_J_median": float(np.median([r["J"] for r in final])),
-            "final_R_median": float(np.median([r["R"] for r in final])),
-            "C_max_median": float(np.median([r["C_max"] for r in trained])),
-            "time_per_epoch_s": epoch_seconds(rows_per_seed), "train_time_per_epoch_s":
-                float(np.mean([r["train_time_s"] for r in trained])),
-            "total_time_s": float(np.mean([r["total_time_s"] for r in costs])),
-            "cpu_percent": float(np.mean([r["cpu_percent"] for r in costs])),
-            "peak_rss_mb": float(max(r["peak_rss_mb"] for r in costs)),
-            "actor_hidden": list(agent.actor.hidden), "critic_hidden": list(agent.critic.hidden),
-            "parameters": pruning.parameter_count(agent.actor) + pruning.parameter_count(agent.critic),
-            "actor_flops": pruning.flops(agent.actor), "seeds": len(rows_per_seed), "epochs": len(rows_per_seed[0]) - 1}
+    return {
+        "J": _quartiles([r["J"] for r in trained]),
+        "R": _quartiles([r["R"] for r in trained]),
+        "final_J_median": float(np.median([r["J"] for r in final])),
+        "final_R_median": float(np.median([r["R"] for r in final])),
+        "C_max_median": float(np.median([r["C_max"] for r in trained])),
+        "time_per_epoch_s": epoch_seconds(rows_per_seed),
+        "train_time_per_epoch_s": float(np.mean([r["train_time_s"] for r in trained])),
+        "total_time_s": float(np.mean([r["total_time_s"] for r in costs])),
+        "cpu_percent": float(np.mean([r["cpu_percent"] for r in costs])),
+        "peak_rss_mb": float(max(r["peak_rss_mb"] for r in costs)),
+        "actor_hidden": list(agent.actor.hidden),
+        "critic_hidden": list(agent.critic.hidden),
+        "parameters": pruning.parameter_count(agent.actor) + pruning.parameter_count(agent.critic),
+        "actor_flops": pruning.flops(agent.actor),
+        "seeds": len(rows_per_seed),
+        "epochs": len(rows_per_seed[0]) - 1,
+    }
 
 
 def dead_units(agent, env, episodes: int = 2, seed: int = 777) -> dict:
@@ -79,20 +97,32 @@ def dead_units(agent, env, episodes: int = 2, seed: int = 777) -> dict:
         critic_h1 = torch.relu(critic.l1(critic_in)) * critic.mask1
         h1_in = critic_h1 if critic.action_layer == 1 else torch.cat((critic_h1, a), -1)
         critic_h2 = torch.relu(critic.l2(h1_in)) * critic.mask2
-    active = {name: (h > 0).float().mean(0).tolist() for name, h in
-              (("actor_l1", actor_h1), ("actor_l2", actor_h2), ("critic_l1", critic_h1), ("critic_l2", critic_h2))}
+    active = {
+        name: (h > 0).float().mean(0).tolist()
+        for name, h in (
+            ("actor_l1", actor_h1),
+            ("actor_l2", actor_h2),
+            ("critic_l1", critic_h1),
+            ("critic_l2", critic_h2),
+        )
+    }
     actions = np.array(actions)
-    return {"active_fraction": active,
-            "dead_units": {k: int(sum(f == 0.0 for f in v)) for k, v in active.items()},
-            "action_std": float(actions.std(axis=0).max()), "constant_policy": bool(actions.std(axis=0).max() < 1e-6),
-            "saturated_fraction": float((np.abs(actions) > 0.999).mean())}
+    return {
+        "active_fraction": active,
+        "dead_units": {k: int(sum(f == 0.0 for f in v)) for k, v in active.items()},
+        "action_std": float(actions.std(axis=0).max()),
+        "constant_policy": bool(actions.std(axis=0).max() < 1e-6),
+        "saturated_fraction": float((np.abs(actions) > 0.999).mean()),
+    }
 
 
 def reference_table(task: str, backend: str, csm: bool, episodes: int, seed: int) -> dict:
     """The task's reference policies on the evaluation start states of the branches."""
     env = make(task, backend=backend, csm=csm)
-    return {name: evaluate(env, policy, episodes, seed=seed).summary()
-            for name, policy in env.task.reference_policies(env).items()}
+    return {
+        name: evaluate(env, policy, episodes, seed=seed).summary()
+        for name, policy in env.task.reference_policies(env).items()
+    }
 
 
 def seed_with_agents(out: Path, seeds, branches) -> int:
@@ -105,9 +135,11 @@ def seed_with_agents(out: Path, seeds, branches) -> int:
     for seed in seeds:
         if all(latest_state(out / f"seed_{seed}" / b) is not None for b in branches):
             return seed
-    raise ValueError(f"no seed {list(seeds)} of {out} has the checkpoints of every branch on this machine (a "
-                     f"committed run carries its logs only): the report's sizes and dead units need one seed's "
-                     f"agents; train one seed here, or keep the report written where they were trained")
+    raise ValueError(
+        f"no seed {list(seeds)} of {out} has the checkpoints of every branch on this machine (a "
+        f"committed run carries its logs only): the report's sizes and dead units need one seed's "
+        f"agents; train one seed here, or keep the report written where they were trained"
+    )
 
 
 def write_report(out: str | Path, spec) -> dict:
@@ -120,19 +152,24 @@ def write_report(out: str | Path, spec) -> dict:
     logs = {b: list(per_seed.values()) for b, per_seed in branch_logs(out, spec.seeds).items()}
     agent_seed = seed_with_agents(out, spec.seeds, logs)
     agents = {b: load_run_agent(out / f"seed_{agent_seed}" / b, "last") for b in logs}
-    summary = {"spec": spec.to_dict(), "agent_seed": agent_seed,
-               "branches": {b: branch_summary(logs[b], agents[b]) for b in logs}}
+    summary = {
+        "spec": spec.to_dict(),
+        "agent_seed": agent_seed,
+        "branches": {b: branch_summary(logs[b], agents[b]) for b in logs},
+    }
     full_time = summary["branches"]["full"]["time_per_epoch_s"]
     for b in logs:
         row = summary["branches"][b]
         row["relative_speed_up_percent"] = relative_speed_up(full_time, row["time_per_epoch_s"])
-        row["parameter_reduction_percent"] = reduction_percent(row["parameters"],
-                                                               summary["branches"]["full"]["parameters"])
+        row["parameter_reduction_percent"] = reduction_percent(
+            row["parameters"], summary["branches"]["full"]["parameters"]
+        )
     env = make(spec.task, backend=spec.backend, csm=spec.csm)
     summary["dead_units"] = {b: dead_units(agents[b], env) for b in ("ticket", "random_short")}
     config = spec.full_config()
-    summary["reference_policies"] = reference_table(spec.task, spec.backend, spec.csm, config.episodes_per_test,
-                                                    spec.eval_seed)
+    summary["reference_policies"] = reference_table(
+        spec.task, spec.backend, spec.csm, config.episodes_per_test, spec.eval_seed
+    )
     summary["pruning"] = [json.loads((out / f"seed_{s}" / "pruning.json").read_text()) for s in spec.seeds]
     summary["verdict"] = verdict(summary)
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
@@ -151,44 +188,65 @@ def verdict(summary: dict) -> str:
         head = f"The ticket ended above Random Short (median final J {ticket:.2f} vs {short:.2f})"
     else:
         head = f"The ticket did NOT beat Random Short (median final J {ticket:.2f} vs {short:.2f})"
-    return (f"{head}; Full ended at {full:.2f} and a random policy scores {random_J:.2f} on the same start "
-            f"states ({seeds} seed{'s' if seeds != 1 else ''}; with this few seeds, differences of a few J "
-            f"are within epoch-to-epoch noise).")
+    return (
+        f"{head}; Full ended at {full:.2f} and a random policy scores {random_J:.2f} on the same start "
+        f"states ({seeds} seed{'s' if seeds != 1 else ''}; with this few seeds, differences of a few J "
+        f"are within epoch-to-epoch noise)."
+    )
 
 
 def random_short_start(spec: dict) -> str:
     """Which critic Random Short started from (a pipeline.json written before Random Short shared the ticket's critic has no field: 'fresh'; docs/learning.md)."""
     if spec.get("random_short_critic", "fresh") == "ticket":
-        return ("Random Short started from the ticket's critic (Full's late-rewind critic and target), so the "
-                "actor's initialisation is the one difference between the two small branches.")
-    return ("Random Short started from a fresh critic of its own, the ticket from Full's late-rewind critic: "
-            "a gap between them mixes the actor's initialisation with the critic's head start.")
+        return (
+            "Random Short started from the ticket's critic (Full's late-rewind critic and target), so the "
+            "actor's initialisation is the one difference between the two small branches."
+        )
+    return (
+        "Random Short started from a fresh critic of its own, the ticket from Full's late-rewind critic: "
+        "a gap between them mixes the actor's initialisation with the critic's head start."
+    )
 
 
 def markdown(summary: dict) -> str:
     b = summary["branches"]
-    lines = [f"# Pipeline summary: {summary['spec']['task']} ({summary['spec']['backend']}, "
-             f"CSM {'on' if summary['spec']['csm'] else 'off'})", "", summary["verdict"], "",
-             random_short_start(summary["spec"]), "",
-             "| branch | hidden (actor / critic) | J median [IQR] | J max | final J | R median | C_max median | "
-             "s / epoch | CPU % | peak MB | params | speed-up | param. reduction |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        f"# Pipeline summary: {summary['spec']['task']} ({summary['spec']['backend']}, "
+        f"CSM {'on' if summary['spec']['csm'] else 'off'})",
+        "",
+        summary["verdict"],
+        "",
+        random_short_start(summary["spec"]),
+        "",
+        "| branch | hidden (actor / critic) | J median [IQR] | J max | final J | R median | C_max median | "
+        "s / epoch | CPU % | peak MB | params | speed-up | param. reduction |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for key in BRANCHES:
         r, label = b[key], BRANCH_LABELS[key]
-        lines.append(f"| {label} | {r['actor_hidden']} / {r['critic_hidden']} | {r['J']['median']:.2f} "
-                     f"[{r['J']['iqr']:.2f}] | {r['J']['max']:.2f} | {r['final_J_median']:.2f} | "
-                     f"{r['R']['median']:.1f} | {r['C_max_median']:.2e} | {r['time_per_epoch_s']:.2f} | "
-                     f"{r['cpu_percent']:.0f} | {r['peak_rss_mb']:.0f} | {r['parameters']} | "
-                     f"{r['relative_speed_up_percent']:+.0f}% | {r['parameter_reduction_percent']:.1f}% |")
+        lines.append(
+            f"| {label} | {r['actor_hidden']} / {r['critic_hidden']} | {r['J']['median']:.2f} "
+            f"[{r['J']['iqr']:.2f}] | {r['J']['max']:.2f} | {r['final_J_median']:.2f} | "
+            f"{r['R']['median']:.1f} | {r['C_max_median']:.2e} | {r['time_per_epoch_s']:.2f} | "
+            f"{r['cpu_percent']:.0f} | {r['peak_rss_mb']:.0f} | {r['parameters']} | "
+            f"{r['relative_speed_up_percent']:+.0f}% | {r['parameter_reduction_percent']:.1f}% |"
+        )
     lines += ["", "Reference policies on the same start states:", "", "| policy | J | R | C_max |", "|---|---|---|---|"]
     for name, m in summary["reference_policies"].items():
         lines.append(f"| {name} | {m['J']:.2f} | {m['R']:.1f} | {m['C_max']:.2e} |")
     seed = summary.get("agent_seed", summary["spec"]["seeds"][0])
-    lines += ["", f"Hidden sizes, parameters and this diagnostic describe the agents of seed {seed}.", "",
-              "Dead-unit diagnostic of the small networks (units never active on visited states):", ""]
+    lines += [
+        "",
+        f"Hidden sizes, parameters and this diagnostic describe the agents of seed {seed}.",
+        "",
+        "Dead-unit diagnostic of the small networks (units never active on visited states):",
+        "",
+    ]
     for key, d in summary["dead_units"].items():
-        lines.append(f"- {BRANCH_LABELS[key]}: dead units {d['dead_units']}, action std {d['action_std']:.3g}, "
-                     f"constant policy: {d['constant_policy']}, saturated {100 * d['saturated_fraction']:.0f}%")
+        lines.append(
+            f"- {BRANCH_LABELS[key]}: dead units {d['dead_units']}, action std {d['action_std']:.3g}, "
+            f"constant policy: {d['constant_policy']}, saturated {100 * d['saturated_fraction']:.0f}%"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -199,13 +257,17 @@ def plot_figures(out: Path, logs: dict, references: dict | None = None) -> None:
     whether a branch's J means anything.
     """
     from matplotlib.figure import Figure
+
     figures = out / "figures"
     figures.mkdir(exist_ok=True)
     colours = BRANCH_COLOURS
     fig = Figure(figsize=(11, 4))
     box, curve = fig.subplots(1, 2)
-    parts = box.boxplot([[r["J"] for rows in logs[b] for r in rows if r["epoch"] >= 1] for b in logs],
-                        tick_labels=[BRANCH_LABELS[b] for b in logs], patch_artist=True)
+    parts = box.boxplot(
+        [[r["J"] for rows in logs[b] for r in rows if r["epoch"] >= 1] for b in logs],
+        tick_labels=[BRANCH_LABELS[b] for b in logs],
+        patch_artist=True,
+    )
     for patch, b in zip(parts["boxes"], logs):
         patch.set_facecolor(colours[b])
         patch.set_alpha(0.5)
@@ -229,8 +291,10 @@ def plot_figures(out: Path, logs: dict, references: dict | None = None) -> None:
     fig.savefig(figures / "returns.png", dpi=110)
     fig = Figure(figsize=(6, 4))
     ax = fig.subplots()
-    ax.boxplot([[r["C_max"] for rows in logs[b] for r in rows if r["epoch"] >= 1] for b in logs],
-               tick_labels=[BRANCH_LABELS[b] for b in logs])
+    ax.boxplot(
+        [[r["C_max"] for rows in logs[b] for r in rows if r["epoch"] >= 1] for b in logs],
+        tick_labels=[BRANCH_LABELS[b] for b in logs],
+    )
     ax.set_ylabel("C_max per epoch")
     fig.tight_layout()
     fig.savefig(figures / "constraint_violation.png", dpi=110)

@@ -17,6 +17,7 @@ thesis's box plots). Comparisons are paired by seed (branches of one seed share 
 evaluation start states) and judged by one rule, :func:`.analysis.judge`; every statistic comes from
 :mod:`.analysis`, this module only lays the page out.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -27,9 +28,23 @@ from pathlib import Path
 import numpy as np
 
 from . import stats
-from .analysis import (BRANCH_LABELS, BRANCHES, MIN_SEEDS, N_BOOT, PLATEAU_FRACTION, _claim_values, cell_data,
-                       csm_off_full_gain, decide, decide_family, hypothesis_1, judge, late_window, reduction_percent,
-                       relative_speed_up)
+from .analysis import (
+    BRANCH_LABELS,
+    BRANCHES,
+    MIN_SEEDS,
+    N_BOOT,
+    PLATEAU_FRACTION,
+    _claim_values,
+    cell_data,
+    csm_off_full_gain,
+    decide,
+    decide_family,
+    hypothesis_1,
+    judge,
+    late_window,
+    reduction_percent,
+    relative_speed_up,
+)
 from .presets import preset_config
 from .protocol import PROTOCOL_FILE, load_protocol
 from .sweep import complete_cells, load_sweep, run_is_complete
@@ -38,43 +53,63 @@ __all__ = ["THESIS", "main", "render"]
 
 # where trikaya_lite/pretrained/sweeps/*.yaml write, and git keeps each finished run (docs/sweeps.md)
 RESULTS_DIR = Path(__file__).resolve().parent.parent / "pretrained" / "results"
-SWEEP_FILES = RESULTS_DIR.parent / "sweeps"   # the grids the results were (or are to be) run on
-TASK_LABEL = {"circular_track": "Circular Track", "planar_hit": "Planar Hit", "planar_defend": "Planar Defend",
-              "iiwa_hit": "IIWA Hit"}
+SWEEP_FILES = RESULTS_DIR.parent / "sweeps"  # the grids the results were (or are to be) run on
+TASK_LABEL = {
+    "circular_track": "Circular Track",
+    "planar_hit": "Planar Hit",
+    "planar_defend": "Planar Defend",
+    "iiwa_hit": "IIWA Hit",
+}
 # The thesis's numbers (Chapter 5): box-plot medians of J, maxima, minutes per epoch (Tables 5.6-5.12).
 THESIS = {
-    "circular_track": {"median_J": {"ticket": 21.0, "random_short": 17.8}, "max_J": {},
-                       "minutes_per_epoch": {"full": 7.4, "random_short": 2.5, "ticket": 2.6},
-                       "speed_up": {"random_short": 197, "ticket": 186}, "size_reduction": 99,
-                       "total_time": {"full": "6 h 12 m", "random_short": "2 h 05 m", "ticket": "2 h 10 m"},
-                       "cpu_load": {"full": 86, "random_short": 78, "ticket": 79},
-                       "where": "Sec. 5.3, Fig. 5.2, Table 5.6"},
-    "planar_hit": {"median_J": {"ticket": 40.0, "random_short": 9.0}, "max_J": {"ticket": 77.2, "random_short": 35.0},
-                   "minutes_per_epoch": {"full": 12.9, "random_short": 4.4, "ticket": 4.8},
-                   "speed_up": {"random_short": 190, "ticket": 180}, "size_reduction": 97,
-                   "total_time": {"full": "10 h 48 m", "random_short": "3 h 45 m", "ticket": "4 h 05 m"},
-                   "cpu_load": {"full": 88, "random_short": 82, "ticket": 83},
-                   "where": "Sec. 5.4, Fig. 5.5, Table 5.8"},
-    "planar_defend": {"median_J": {"ticket": 52.0, "random_short": 30.0},
-                      "max_J": {"ticket": 74.68, "full": 79.99, "random_short": 39.91},
-                      "minutes_per_epoch": {"full": 14.0, "random_short": 4.9, "ticket": 5.1},
-                      "speed_up": {"random_short": 204, "ticket": 196}, "size_reduction": 95,
-                      "total_time": {"full": "11 h 45 m", "random_short": "4 h 15 m", "ticket": "4 h 30 m"},
-                      "cpu_load": {"full": 85, "random_short": 78, "ticket": 79},
-                      "where": "Sec. 5.5, Fig. 5.8, Table 5.10"},
-    "iiwa_hit": {"median_J": {"random_short": 38.0}, "max_J": {"ticket": 89.57, "full": 89.48, "random_short": 40.79},
-                 "minutes_per_epoch": {"full": 26.4, "random_short": 9.0, "ticket": 9.2},
-                 "speed_up": {"random_short": 192, "ticket": 184}, "size_reduction": 91,
-                 "total_time": {"full": "22 h 07 m", "random_short": "7 h 30 m", "ticket": "7 h 45 m"},
-                 "cpu_load": {"full": 89, "random_short": 82, "ticket": 83},
-                 "where": "Sec. 5.6, Fig. 5.11, Table 5.12"},
+    "circular_track": {
+        "median_J": {"ticket": 21.0, "random_short": 17.8},
+        "max_J": {},
+        "minutes_per_epoch": {"full": 7.4, "random_short": 2.5, "ticket": 2.6},
+        "speed_up": {"random_short": 197, "ticket": 186},
+        "size_reduction": 99,
+        "total_time": {"full": "6 h 12 m", "random_short": "2 h 05 m", "ticket": "2 h 10 m"},
+        "cpu_load": {"full": 86, "random_short": 78, "ticket": 79},
+        "where": "Sec. 5.3, Fig. 5.2, Table 5.6",
+    },
+    "planar_hit": {
+        "median_J": {"ticket": 40.0, "random_short": 9.0},
+        "max_J": {"ticket": 77.2, "random_short": 35.0},
+        "minutes_per_epoch": {"full": 12.9, "random_short": 4.4, "ticket": 4.8},
+        "speed_up": {"random_short": 190, "ticket": 180},
+        "size_reduction": 97,
+        "total_time": {"full": "10 h 48 m", "random_short": "3 h 45 m", "ticket": "4 h 05 m"},
+        "cpu_load": {"full": 88, "random_short": 82, "ticket": 83},
+        "where": "Sec. 5.4, Fig. 5.5, Table 5.8",
+    },
+    "planar_defend": {
+        "median_J": {"ticket": 52.0, "random_short": 30.0},
+        "max_J": {"ticket": 74.68, "full": 79.99, "random_short": 39.91},
+        "minutes_per_epoch": {"full": 14.0, "random_short": 4.9, "ticket": 5.1},
+        "speed_up": {"random_short": 204, "ticket": 196},
+        "size_reduction": 95,
+        "total_time": {"full": "11 h 45 m", "random_short": "4 h 15 m", "ticket": "4 h 30 m"},
+        "cpu_load": {"full": 85, "random_short": 78, "ticket": 79},
+        "where": "Sec. 5.5, Fig. 5.8, Table 5.10",
+    },
+    "iiwa_hit": {
+        "median_J": {"random_short": 38.0},
+        "max_J": {"ticket": 89.57, "full": 89.48, "random_short": 40.79},
+        "minutes_per_epoch": {"full": 26.4, "random_short": 9.0, "ticket": 9.2},
+        "speed_up": {"random_short": 192, "ticket": 184},
+        "size_reduction": 91,
+        "total_time": {"full": "22 h 07 m", "random_short": "7 h 30 m", "ticket": "7 h 45 m"},
+        "cpu_load": {"full": 89, "random_short": 82, "ticket": 83},
+        "where": "Sec. 5.6, Fig. 5.11, Table 5.12",
+    },
 }
 
 
 def _cells(sweep_dir: Path) -> list[tuple]:
     """(spec, :func:`cell_data`, complete seeds) of the cells of a sweep folder with at least one complete seed."""
-    return [(spec, cell_data(cell_dir, seeds), seeds)
-            for _, spec, cell_dir, seeds in complete_cells(sweep_dir) if seeds]
+    return [
+        (spec, cell_data(cell_dir, seeds), seeds) for _, spec, cell_dir, seeds in complete_cells(sweep_dir) if seeds
+    ]
 
 
 # ---------------------------------------------------------------------- rendering
@@ -85,8 +120,10 @@ def _ci(values) -> str:
 
 def _diff(verdict: str, detail: dict, fmt: str = "+.1f") -> str:
     lo, hi = detail["ci95"]
-    return (f"{detail['mean_diff']:{fmt}} [{lo:{fmt}}, {hi:{fmt}}], wins {detail['p_paired'] * detail['n']:.0f}/"
-            f"{detail['n']} → **{verdict}**")
+    return (
+        f"{detail['mean_diff']:{fmt}} [{lo:{fmt}}, {hi:{fmt}}], wins {detail['p_paired'] * detail['n']:.0f}/"
+        f"{detail['n']} → **{verdict}**"
+    )
 
 
 def _reference(ref: dict) -> str:
@@ -117,73 +154,118 @@ def _pruning_note(cells: list[tuple], critic_section: bool) -> str:
     if not cells:
         return "**What is pruned.** (no complete seed in the main sweep yet)"
     kept = [_critic_kept(spec, data) for spec, data, _ in cells]
-    lead = ("only the actor is pruned: Ticket and Random Short keep Full's critic size" if all(kept) else
-            "actor and critic are pruned" if not any(kept) else "the critic is pruned in some tasks only")
-    sizes = "; ".join(f"{TASK_LABEL[spec.task]} actor {_sizes(data, 'hidden')}, critic {_sizes(data, 'critic_hidden')}"
-                      for spec, data, _ in cells)
-    then = (f"The section *{CRITIC_TITLE[3:]}* trains that reading." if critic_section else
-            f"`--prune-critic` adds a section that trains that reading (`{CRITIC_SWEEP}`).")
-    return (f"**What is pruned.** In the main sweep {lead} (each seed's `pruning.json`: {sizes}). The thesis's "
-            "Table 5.1 gives one hidden size per agent, and Algorithm 4.4 (line 3) builds the ticket agent Ω(π, Q) "
-            f"at that size, its critic included. {then}")
+    lead = (
+        "only the actor is pruned: Ticket and Random Short keep Full's critic size"
+        if all(kept)
+        else "actor and critic are pruned"
+        if not any(kept)
+        else "the critic is pruned in some tasks only"
+    )
+    sizes = "; ".join(
+        f"{TASK_LABEL[spec.task]} actor {_sizes(data, 'hidden')}, critic {_sizes(data, 'critic_hidden')}"
+        for spec, data, _ in cells
+    )
+    then = (
+        f"The section *{CRITIC_TITLE[3:]}* trains that reading."
+        if critic_section
+        else f"`--prune-critic` adds a section that trains that reading (`{CRITIC_SWEEP}`)."
+    )
+    return (
+        f"**What is pruned.** In the main sweep {lead} (each seed's `pruning.json`: {sizes}). The thesis's "
+        "Table 5.1 gives one hidden size per agent, and Algorithm 4.4 (line 3) builds the ticket agent Ω(π, Q) "
+        f"at that size, its critic included. {then}"
+    )
 
 
 def _task_section(spec, data: dict, seeds: list[int], command: str) -> list[str]:
     thesis = THESIS[spec.task]
     t, f, s = data["ticket"], data["full"], data["random_short"]
     sizes = sorted({tuple(v) for v in data["hidden"].values()})
-    lines = [f"### {TASK_LABEL[spec.task]} ({thesis['where']})", "",
-             (f"{_what_is_pruned(spec, data)}. Full {list(spec.hidden)} (ζ = {spec.sparsity:g}, "
-              f"{spec.method.upper()}); seeds {seeds}; reference policies on the same "
-              f"start states: {_reference(data['reference'])}. Regenerate: `{command}`."), "",
-             "| claim | thesis | measured | paired difference, 95 % CI → verdict |", "|---|---|---|---|"]
+    lines = [
+        f"### {TASK_LABEL[spec.task]} ({thesis['where']})",
+        "",
+        (
+            f"{_what_is_pruned(spec, data)}. Full {list(spec.hidden)} (ζ = {spec.sparsity:g}, "
+            f"{spec.method.upper()}); seeds {seeds}; reference policies on the same "
+            f"start states: {_reference(data['reference'])}. Regenerate: `{command}`."
+        ),
+        "",
+        "| claim | thesis | measured | paired difference, 95 % CI → verdict |",
+        "|---|---|---|---|",
+    ]
     med = thesis["median_J"]
-    lines.append(f"| Ticket beats Random Short (final J) | median J {med.get('ticket', '—')} vs "
-                 f"{med.get('random_short', '—')} | {_ci(t['final_J'])} vs {_ci(s['final_J'])} | "
-                 f"{_diff(*judge(t['final_J'], s['final_J'], 'greater'))} |")
+    lines.append(
+        f"| Ticket beats Random Short (final J) | median J {med.get('ticket', '—')} vs "
+        f"{med.get('random_short', '—')} | {_ci(t['final_J'])} vs {_ci(s['final_J'])} | "
+        f"{_diff(*judge(t['final_J'], s['final_J'], 'greater'))} |"
+    )
     best = judge(t["best_J"], s["best_J"], "greater")[1]
-    lines.append(f"| Ticket beats Random Short (best J) | max {thesis['max_J'].get('ticket', '—')} vs "
-                 f"{thesis['max_J'].get('random_short', '—')} | {_ci(t['best_J'])} vs {_ci(s['best_J'])} | "
-                 f"{_diff('not judged', best).replace('**not judged**', 'not judged')}: best J is picked on the "
-                 "evaluation states it is scored on, a learning-curve statistic (docs/protocol.md) |")
-    lines.append(f"| Ticket on par with Full (final J) | on par | {_ci(t['final_J'])} vs {_ci(f['final_J'])} | "
-                 f"{_diff(*judge(t['final_J'], f['final_J'], 'parity'))} |")
-    lines.append(f"| Ticket C_max not above Full's (final epoch) | lower or similar | "
-                 f"{np.median(t['final_C_max']):.2e} vs {np.median(f['final_C_max']):.2e} (medians) | "
-                 f"{_diff(*judge(f['final_C_max'], t['final_C_max'], 'greater'), fmt='+.1e')} (Full − Ticket) |")
+    lines.append(
+        f"| Ticket beats Random Short (best J) | max {thesis['max_J'].get('ticket', '—')} vs "
+        f"{thesis['max_J'].get('random_short', '—')} | {_ci(t['best_J'])} vs {_ci(s['best_J'])} | "
+        f"{_diff('not judged', best).replace('**not judged**', 'not judged')}: best J is picked on the "
+        "evaluation states it is scored on, a learning-curve statistic (docs/protocol.md) |"
+    )
+    lines.append(
+        f"| Ticket on par with Full (final J) | on par | {_ci(t['final_J'])} vs {_ci(f['final_J'])} | "
+        f"{_diff(*judge(t['final_J'], f['final_J'], 'parity'))} |"
+    )
+    lines.append(
+        f"| Ticket C_max not above Full's (final epoch) | lower or similar | "
+        f"{np.median(t['final_C_max']):.2e} vs {np.median(f['final_C_max']):.2e} (medians) | "
+        f"{_diff(*judge(f['final_C_max'], t['final_C_max'], 'greater'), fmt='+.1e')} (Full − Ticket) |"
+    )
     speed = {b: relative_speed_up(f["epoch_s"], data[b]["epoch_s"]) for b in ("ticket", "random_short")}
     cpu = {b: relative_speed_up(f["epoch_cpu_s"], data[b]["epoch_cpu_s"]) for b in ("ticket", "random_short")}
-    lines.append(f"| Relative speed-up per epoch vs Full | Ticket +{thesis['speed_up']['ticket']} %, Short "
-                 f"+{thesis['speed_up']['random_short']} % ({thesis['minutes_per_epoch']['full']} min/epoch Full) | "
-                 f"CPU time: Ticket {cpu['ticket']:+.0f} %, Short {cpu['random_short']:+.0f} % "
-                 f"({f['epoch_cpu_s']:.1f} CPU s/epoch Full); wall time: Ticket {speed['ticket']:+.0f} %, Short "
-                 f"{speed['random_short']:+.0f} % ({f['epoch_s']:.1f} s/epoch Full) | measured, not judged: wall "
-                 "times on shared cores measure the neighbours too |")
-    lines.append(f"| Layer-size reduction | −{thesis['size_reduction']} % | "
-                 f"−{reduction_percent(sum(sizes[0]), sum(spec.hidden)):.0f} % | by construction |")
-    lines += ["", "J over all trained epochs and seeds (the thesis's box plots): " + "; ".join(
-        f"{BRANCH_LABELS[b]} median {np.median(data[b]['all_J']):.1f}, IQR "
-        f"{np.subtract(*np.percentile(data[b]['all_J'], [75, 25])):.1f}" for b in BRANCHES) + ".", ""]
+    lines.append(
+        f"| Relative speed-up per epoch vs Full | Ticket +{thesis['speed_up']['ticket']} %, Short "
+        f"+{thesis['speed_up']['random_short']} % ({thesis['minutes_per_epoch']['full']} min/epoch Full) | "
+        f"CPU time: Ticket {cpu['ticket']:+.0f} %, Short {cpu['random_short']:+.0f} % "
+        f"({f['epoch_cpu_s']:.1f} CPU s/epoch Full); wall time: Ticket {speed['ticket']:+.0f} %, Short "
+        f"{speed['random_short']:+.0f} % ({f['epoch_s']:.1f} s/epoch Full) | measured, not judged: wall "
+        "times on shared cores measure the neighbours too |"
+    )
+    lines.append(
+        f"| Layer-size reduction | −{thesis['size_reduction']} % | "
+        f"−{reduction_percent(sum(sizes[0]), sum(spec.hidden)):.0f} % | by construction |"
+    )
+    lines += [
+        "",
+        "J over all trained epochs and seeds (the thesis's box plots): "
+        + "; ".join(
+            f"{BRANCH_LABELS[b]} median {np.median(data[b]['all_J']):.1f}, IQR "
+            f"{np.subtract(*np.percentile(data[b]['all_J'], [75, 25])):.1f}"
+            for b in BRANCHES
+        )
+        + ".",
+        "",
+    ]
     return lines
 
 
 def _two_cells(title: str, rows: list[tuple[str, dict]], note: str) -> list[str]:
     """A table of final J per branch for a few cells, plus Ticket − Short and Ticket − Full verdicts."""
-    header = ("| setting | seeds | Full | Ticket | Random Short | Ticket − Short | Ticket − Full | "
-              "reference policies (J, same start states) |")
+    header = (
+        "| setting | seeds | Full | Ticket | Random Short | Ticket − Short | Ticket − Full | "
+        "reference policies (J, same start states) |"
+    )
     lines = [title, "", note, "", header, "|---|---|---|---|---|---|---|---|"]
     for label, data in rows:
         t, f, s = (data[b]["final_J"] for b in ("ticket", "full", "random_short"))
-        lines.append(f"| {label} | {len(t)} | {_ci(f)} | {_ci(t)} | {_ci(s)} | {_diff(*judge(t, s, 'greater'))} | "
-                     f"{_diff(*judge(t, f, 'parity'))} | {_reference(data['reference'])} |")
+        lines.append(
+            f"| {label} | {len(t)} | {_ci(f)} | {_ci(t)} | {_ci(s)} | {_diff(*judge(t, s, 'greater'))} | "
+            f"{_diff(*judge(t, f, 'parity'))} | {_reference(data['reference'])} |"
+        )
     return [*lines, ""]
 
 
-CLAIMS = (("Ticket > Random Short, final J", "ticket", "random_short", "final_J", "greater"),
-          ("Ticket on par with Full, final J", "ticket", "full", "final_J", "parity"),
-          ("Ticket C_max ≤ Full's", "full", "ticket", "final_C_max", "greater"),
-          ("Ticket plateaus before Full", "full", "ticket", "plateau_epoch", "greater"),
-          ("Ticket steadier late than Full", "full", "ticket", "late_std", "greater"))
+CLAIMS = (
+    ("Ticket > Random Short, final J", "ticket", "random_short", "final_J", "greater"),
+    ("Ticket on par with Full, final J", "ticket", "full", "final_J", "parity"),
+    ("Ticket C_max ≤ Full's", "full", "ticket", "final_C_max", "greater"),
+    ("Ticket plateaus before Full", "full", "ticket", "plateau_epoch", "greater"),
+    ("Ticket steadier late than Full", "full", "ticket", "late_std", "greater"),
+)
 
 
 def _glance(rows: dict) -> list[str]:
@@ -201,10 +283,12 @@ def _gap_difference(on: dict, off: dict) -> str:
     gaps = {side: np.subtract(d["full"]["final_J"], d["ticket"]["final_J"]) for side, d in (("on", on), ("off", off))}
     h = hypothesis_1(gaps["on"], gaps["off"])
     lo, hi = h["ci"]
-    return (f"Gap Full − Ticket (final J): with CSM {h['mean_gap_on']:+.1f}, without {h['mean_gap_off']:+.1f}; "
-            f"Hypothesis 1 predicts a larger gap without: D = {h['D']:+.1f}, Welch t 95 % CI [{lo:+.1f}, {hi:+.1f}], "
-            f"p = {h['p']:.3f} (permutation p = {h['p_permutation']:.3f}) → **{h['verdict']}** ({h['n_on']} and "
-            f"{h['n_off']} seeds).")
+    return (
+        f"Gap Full − Ticket (final J): with CSM {h['mean_gap_on']:+.1f}, without {h['mean_gap_off']:+.1f}; "
+        f"Hypothesis 1 predicts a larger gap without: D = {h['D']:+.1f}, Welch t 95 % CI [{lo:+.1f}, {hi:+.1f}], "
+        f"p = {h['p']:.3f} (permutation p = {h['p_permutation']:.3f}) → **{h['verdict']}** ({h['n_on']} and "
+        f"{h['n_off']} seeds)."
+    )
 
 
 CRITIC_TITLE = "## Table 5.1 read literally: the critic pruned too"
@@ -221,13 +305,18 @@ CRITIC_INTRO = (
     f"sweep {CRITIC_SWEEP}` (it resumes); the Full branch is the main sweep's (same seeds, budget and backend): "
     "copy `trikaya_lite/pretrained/results/main/<cell>/seed_k/full` to "
     "`trikaya_lite/pretrained/results/prune_critic/<cell>_critic-pruned/seed_k/full` first to skip "
-    "retraining it.")
+    "retraining it."
+)
 
-CRITIC_ROWS_HEADER = ("| task | critic | seeds | Ticket & Short: actor / critic | Full | Ticket | Random Short | "
-                      "Ticket − Short, 95 % CI → verdict |")
-CRITIC_PAIRS_HEADER = ("| task | seeds | Ticket: critic pruned − kept | Random Short: critic pruned − kept | "
-                       "order of the medians, critic kept → pruned (descriptive: medians a point apart swap with "
-                       "noise) | s/epoch (indicative): Full; critic kept → pruned |")
+CRITIC_ROWS_HEADER = (
+    "| task | critic | seeds | Ticket & Short: actor / critic | Full | Ticket | Random Short | "
+    "Ticket − Short, 95 % CI → verdict |"
+)
+CRITIC_PAIRS_HEADER = (
+    "| task | seeds | Ticket: critic pruned − kept | Random Short: critic pruned − kept | "
+    "order of the medians, critic kept → pruned (descriptive: medians a point apart swap with "
+    "noise) | s/epoch (indicative): Full; critic kept → pruned |"
+)
 
 
 def _twin_key(spec) -> str:
@@ -242,8 +331,10 @@ def _order(data: dict) -> str:
 
 def _critic_row(task: str, critic: str, data: dict, seeds: list[int]) -> str:
     t, f, s = (data[b]["final_J"] for b in ("ticket", "full", "random_short"))
-    return (f"| {task} | {critic} | {seeds} | {_sizes(data, 'hidden')} / {_sizes(data, 'critic_hidden')} | {_ci(f)} | "
-            f"{_ci(t)} | {_ci(s)} | {_diff(*judge(t, s, 'greater'))} |")
+    return (
+        f"| {task} | {critic} | {seeds} | {_sizes(data, 'hidden')} / {_sizes(data, 'critic_hidden')} | {_ci(f)} | "
+        f"{_ci(t)} | {_ci(s)} | {_diff(*judge(t, s, 'greater'))} |"
+    )
 
 
 def _critic_pruned(folder: Path, main: Path) -> tuple[list[str], str]:
@@ -276,8 +367,10 @@ def _critic_pruned(folder: Path, main: Path) -> tuple[list[str], str]:
             share = 100 * params["ticket"] / params["full"]
             shares.append(f"{task} {share:.1f} % ({'within' if share <= 10 else 'above'} 10 %)")
         if len(both) < len(seeds):
-            notes.append(f"{task}: seed(s) {[s for s in seeds if s not in both]} complete here but not in the main "
-                         f"sweep{', left out' if both else ''}.")
+            notes.append(
+                f"{task}: seed(s) {[s for s in seeds if s not in both]} complete here but not in the main "
+                f"sweep{', left out' if both else ''}."
+            )
         if not both:
             glance.append(f"{task}: nothing paired yet")
             continue
@@ -286,59 +379,103 @@ def _critic_pruned(folder: Path, main: Path) -> tuple[list[str], str]:
         if pruned["full"]["final_J"] != kept["full"]["final_J"]:
             notes.append(f"{task}: Full's final J differs from the main sweep's in the same seeds: Full was retrained.")
         verdict = {b: judge(pruned[b]["final_J"], kept[b]["final_J"], "parity") for b in ("ticket", "random_short")}
-        order = (f"too few seeds ({len(both)})" if len(both) < MIN_SEEDS else
-                 "same" if _order(kept) == _order(pruned) else "different")  # medians: descriptive, not judged
-        seconds = (f"Full {kept['full']['epoch_s']:.1f}; Ticket {kept['ticket']['epoch_s']:.1f} → "
-                   f"{pruned['ticket']['epoch_s']:.1f}; Short {kept['random_short']['epoch_s']:.1f} → "
-                   f"{pruned['random_short']['epoch_s']:.1f}")
-        pairs.append(f"| {task} | {both} | {_diff(*verdict['ticket'])} | {_diff(*verdict['random_short'])} | "
-                     f"{_order(kept)} → {_order(pruned)}: {order} | {seconds} |")
+        order = (
+            f"too few seeds ({len(both)})"
+            if len(both) < MIN_SEEDS
+            else "same"
+            if _order(kept) == _order(pruned)
+            else "different"
+        )  # medians: descriptive, not judged
+        seconds = (
+            f"Full {kept['full']['epoch_s']:.1f}; Ticket {kept['ticket']['epoch_s']:.1f} → "
+            f"{pruned['ticket']['epoch_s']:.1f}; Short {kept['random_short']['epoch_s']:.1f} → "
+            f"{pruned['random_short']['epoch_s']:.1f}"
+        )
+        pairs.append(
+            f"| {task} | {both} | {_diff(*verdict['ticket'])} | {_diff(*verdict['random_short'])} | "
+            f"{_order(kept)} → {_order(pruned)}: {order} | {seconds} |"
+        )
         beats = judge(pruned["ticket"]["final_J"], pruned["random_short"]["final_J"], "greater")[0]
-        outcome = (f"too few seeds ({len(both)}) for a verdict" if len(both) < MIN_SEEDS
-                   else f"Ticket > Short {beats}; critic pruned vs kept: Ticket {verdict['ticket'][0]}, Short "
-                        f"{verdict['random_short'][0]}")
+        outcome = (
+            f"too few seeds ({len(both)}) for a verdict"
+            if len(both) < MIN_SEEDS
+            else f"Ticket > Short {beats}; critic pruned vs kept: Ticket {verdict['ticket'][0]}, Short "
+            f"{verdict['random_short'][0]}"
+        )
         glance.append(f"{task} (seeds {both}): {outcome}")
     waiting = [TASK_LABEL[spec.task] for _, spec, _, seeds in cells if not seeds]
     if waiting:
         notes.append(f"No complete seed yet: {', '.join(waiting)}.")
         glance.append(f"no complete seed yet: {', '.join(waiting)}")
-    sizes_note = ("Final J per branch over the seeds listed (Ticket and Random Short share their actor and critic "
-                  "sizes, read from each seed's `pruning.json`):")
-    pairs_note = ("Pruning the critic, paired by seed over the seeds complete in both sweeps (critic pruned − critic "
-                  "kept, final J; the claim is 'on par'), and whether it changes the branches' order:")
-    lines += [sizes_note, "", CRITIC_ROWS_HEADER, "|---" * 8 + "|", *rows, "",
-              pairs_note, "", CRITIC_PAIRS_HEADER, "|---" * 6 + "|", *pairs, "", *(f"- {note}" for note in notes)]
+    sizes_note = (
+        "Final J per branch over the seeds listed (Ticket and Random Short share their actor and critic "
+        "sizes, read from each seed's `pruning.json`):"
+    )
+    pairs_note = (
+        "Pruning the critic, paired by seed over the seeds complete in both sweeps (critic pruned − critic "
+        "kept, final J; the claim is 'on par'), and whether it changes the branches' order:"
+    )
+    lines += [
+        sizes_note,
+        "",
+        CRITIC_ROWS_HEADER,
+        "|---" * 8 + "|",
+        *rows,
+        "",
+        pairs_note,
+        "",
+        CRITIC_PAIRS_HEADER,
+        "|---" * 6 + "|",
+        *pairs,
+        "",
+        *(f"- {note}" for note in notes),
+    ]
     if shares:
-        lines += ["", "Chapter 6's \"5–10 % of the original parameter count\" on these whole agents (actor, critic, both "
-                  "targets; the Ticket's share of Full's): " + "; ".join(shares) + "."]
+        lines += [
+            "",
+            'Chapter 6\'s "5–10 % of the original parameter count" on these whole agents (actor, critic, both '
+            "targets; the Ticket's share of Full's): " + "; ".join(shares) + ".",
+        ]
     return [*lines, ""], "**Critic pruned too** (Table 5.1 read literally): " + "; ".join(glance) + "."
 
 
 # ---------------------------------------------------------------------- Chapter 5's further claims (Sections 5.2-5.7)
 DYNAMICS_INTRO = (
     "Section 5.2.1.1 reads the learning curves for *sample efficiency* (the ticket reaches its plateau earlier: "
-    "\"well before epoch 20\" on the Circular Track, Full later) and *convergence stability* (a steadier late "
+    '"well before epoch 20" on the Circular Track, Full later) and *convergence stability* (a steadier late '
     "plateau), and Section 5.3 sees Full's and the Ticket's curves coincide \"after about 11 epochs\". Measured per "
     "seed (`trikaya_lite.experiment.analysis`): the **plateau epoch**, the first trained epoch whose J gets "
     f"{PLATEAU_FRACTION:.0%} of the way from the untrained J to the mean J of the late window; the **late std**, the "
     "standard deviation of J over the late window (the last 10 trained epochs, at most half of training: "
     "{window} here); the **gap to Full**, the mean |J − J_Full| over the epochs from 11 on (the last half of "
-    "training when the budget is shorter). Each claim is judged paired by seed, as above.")
+    "training when the budget is shorter). Each claim is judged paired by seed, as above."
+)
 
 OUTCOMES = {  # the outcome means shown per task: (key in the log, label, scale); save = 1 - goal conceded
     "circular_track": (("distance", "final distance to the goal", 1.0), ("time_near_goal", "s near the goal", 1.0)),
     "planar_hit": (("hit", "hit rate", 100.0), ("goal", "goal rate", 100.0), ("puck_out", "puck off the table", 100.0)),
     "planar_defend": (("save", "save rate", 100.0), ("hit", "hit rate", 100.0), ("stopped", "stopped", 100.0)),
-    "iiwa_hit": (("hit", "hit rate", 100.0), ("goal", "goal rate", 100.0), ("mallet_out", "mallet off the table",
-                                                                            100.0)),
+    "iiwa_hit": (
+        ("hit", "hit rate", 100.0),
+        ("goal", "goal rate", 100.0),
+        ("mallet_out", "mallet off the table", 100.0),
+    ),
 }
 BEHAVIOUR_CLAIMS = {  # (the thesis's qualitative claim, outcome key, branch a, branch b): judged "a > b"
-    "circular_track": ("Random Short \"struggles to develop a sufficiently adequate policy to accomplish the target "
-                       "task\" (Sec. 5.3): it ends farther from the goal than the Ticket", "distance", "random_short",
-                       "ticket"),
-    "iiwa_hit": ("Random Short reward-hacks, \"occasionally contacting the puck\", while Ticket and Full \"even "
-                 "successfully [score] goals\" (Sec. 5.6): the Ticket's goal rate above Random Short's", "goal",
-                 "ticket", "random_short"),
+    "circular_track": (
+        'Random Short "struggles to develop a sufficiently adequate policy to accomplish the target '
+        'task" (Sec. 5.3): it ends farther from the goal than the Ticket',
+        "distance",
+        "random_short",
+        "ticket",
+    ),
+    "iiwa_hit": (
+        'Random Short reward-hacks, "occasionally contacting the puck", while Ticket and Full "even '
+        "successfully [score] goals\" (Sec. 5.6): the Ticket's goal rate above Random Short's",
+        "goal",
+        "ticket",
+        "random_short",
+    ),
 }
 
 
@@ -355,20 +492,29 @@ def _dynamics(main_cells: list[tuple]) -> list[str]:
     if not main_cells:
         return []
     n_trained = len(main_cells[0][1]["full"]["all_J"]) // len(main_cells[0][2])
-    lines = ["## Learning dynamics: sample efficiency, stability, coinciding curves", "",
-             DYNAMICS_INTRO.format(window=late_window(n_trained)), "",
-             ("| task | plateau epoch, median: Full / Ticket / Short | Ticket plateaus before Full | late std of J, "
-              "median: Full / Ticket / Short | Ticket steadier than Full | gap to Full: Ticket / Short | "
-              "Ticket's curve closer to Full's than Short's |"), "|---" * 7 + "|"]
+    lines = [
+        "## Learning dynamics: sample efficiency, stability, coinciding curves",
+        "",
+        DYNAMICS_INTRO.format(window=late_window(n_trained)),
+        "",
+        (
+            "| task | plateau epoch, median: Full / Ticket / Short | Ticket plateaus before Full | late std of J, "
+            "median: Full / Ticket / Short | Ticket steadier than Full | gap to Full: Ticket / Short | "
+            "Ticket's curve closer to Full's than Short's |"
+        ),
+        "|---" * 7 + "|",
+    ]
     for spec, data, _ in main_cells:
         f, t, r = (data[b] for b in BRANCHES)
         med = lambda key, fmt: " / ".join(f"{np.median(x[key]):{fmt}}" for x in (f, t, r))  # noqa: E731
         gaps = f"{np.median(t['gap_to_full']):.2f} / {np.median(r['gap_to_full']):.2f}"
-        lines.append(f"| {TASK_LABEL[spec.task]} | {med('plateau_epoch', '.0f')} | "
-                     f"{_diff(*judge(f['plateau_epoch'], t['plateau_epoch'], 'greater'))} (Full − Ticket) | "
-                     f"{med('late_std', '.2f')} | "
-                     f"{_diff(*judge(f['late_std'], t['late_std'], 'greater'), fmt='+.2f')} (Full − Ticket) | {gaps} | "
-                     f"{_diff(*judge(r['gap_to_full'], t['gap_to_full'], 'greater'), fmt='+.2f')} (Short − Ticket) |")
+        lines.append(
+            f"| {TASK_LABEL[spec.task]} | {med('plateau_epoch', '.0f')} | "
+            f"{_diff(*judge(f['plateau_epoch'], t['plateau_epoch'], 'greater'))} (Full − Ticket) | "
+            f"{med('late_std', '.2f')} | "
+            f"{_diff(*judge(f['late_std'], t['late_std'], 'greater'), fmt='+.2f')} (Full − Ticket) | {gaps} | "
+            f"{_diff(*judge(r['gap_to_full'], t['gap_to_full'], 'greater'), fmt='+.2f')} (Short − Ticket) |"
+        )
     return [*lines, ""]
 
 
@@ -385,15 +531,24 @@ def _resources(main_cells: list[tuple]) -> list[str]:
     """Tables 5.6-5.12 side by side: costs per branch, whole-agent parameters, and Chapter 6's "5-10 %" claim."""
     if not main_cells:
         return []
-    lines = ["## Resources (Tables 5.6, 5.8, 5.10, 5.12)", "",
-             ("Per branch, median over seeds of each run's log (`analysis.run_resources`): total training time (all "
-              "epochs, the warm-up's included), CPU time and its ratio to the wall time (the process's share of one "
-              "core, the tables' \"Avg. CPU Load\"), peak memory. The sweep ran two runs at a time on two shared "
-              "cores, so times are indicative. *Parameters* count the whole agent: actor, critic and both target "
-              "networks (Algorithm 4.1 keeps the targets in memory and updates them every step). Chapter 6 says "
-              "the sub-networks \"operate with as little as 5–10% of the original parameter count\"."), "",
-             ("| task | branch | total training time (thesis) | s per epoch (thesis) | CPU time | CPU load % (thesis) | "
-              "peak memory MB | parameters, whole agent | % of Full |"), "|---" * 9 + "|"]
+    lines = [
+        "## Resources (Tables 5.6, 5.8, 5.10, 5.12)",
+        "",
+        (
+            "Per branch, median over seeds of each run's log (`analysis.run_resources`): total training time (all "
+            "epochs, the warm-up's included), CPU time and its ratio to the wall time (the process's share of one "
+            'core, the tables\' "Avg. CPU Load"), peak memory. The sweep ran two runs at a time on two shared '
+            "cores, so times are indicative. *Parameters* count the whole agent: actor, critic and both target "
+            "networks (Algorithm 4.1 keeps the targets in memory and updates them every step). Chapter 6 says "
+            'the sub-networks "operate with as little as 5–10% of the original parameter count".'
+        ),
+        "",
+        (
+            "| task | branch | total training time (thesis) | s per epoch (thesis) | CPU time | CPU load % (thesis) | "
+            "peak memory MB | parameters, whole agent | % of Full |"
+        ),
+        "|---" * 9 + "|",
+    ]
     claims = []
     for spec, data, _ in main_cells:
         thesis, params = THESIS[spec.task], _parameters(data)
@@ -401,19 +556,25 @@ def _resources(main_cells: list[tuple]) -> list[str]:
             res = data[b]["resources"]
             median = lambda key: float(np.median([r[key] for r in res]))  # noqa: E731
             count = f"{params[b]:,} | {100 * params[b] / params['full']:.1f} %" if params else "— | —"
-            lines.append(f"| {TASK_LABEL[spec.task] if b == 'full' else ''} | {BRANCH_LABELS[b]} | "
-                         f"{_hours(median('total_time_s'))} ({thesis['total_time'][b]}) | {data[b]['epoch_s']:.1f} "
-                         f"({thesis['minutes_per_epoch'][b] * 60:.0f}) | {_hours(median('cpu_time_s'))} | "
-                         f"{median('cpu_percent'):.0f} ({thesis['cpu_load'][b]}) | {median('peak_rss_mb'):.0f} | "
-                         f"{count} |")
+            lines.append(
+                f"| {TASK_LABEL[spec.task] if b == 'full' else ''} | {BRANCH_LABELS[b]} | "
+                f"{_hours(median('total_time_s'))} ({thesis['total_time'][b]}) | {data[b]['epoch_s']:.1f} "
+                f"({thesis['minutes_per_epoch'][b] * 60:.0f}) | {_hours(median('cpu_time_s'))} | "
+                f"{median('cpu_percent'):.0f} ({thesis['cpu_load'][b]}) | {median('peak_rss_mb'):.0f} | "
+                f"{count} |"
+            )
         if params:
             share = 100 * params["ticket"] / params["full"]
             claims.append(f"{TASK_LABEL[spec.task]} {share:.1f} % ({'within' if share <= 10 else 'above'} 10 %)")
     if claims:
-        lines += ["", "Chapter 6's claim on whole agents (the Ticket's parameters as a share of Full's): "
-                  + "; ".join(claims) + ". With the critic kept at Full's size the claim cannot hold: the critic "
-                  "carries most of the parameters; the critic-pruned sweep (`prune_critic.yaml`) trains agents "
-                  "pruned whole."]
+        lines += [
+            "",
+            "Chapter 6's claim on whole agents (the Ticket's parameters as a share of Full's): "
+            + "; ".join(claims)
+            + ". With the critic kept at Full's size the claim cannot hold: the critic "
+            "carries most of the parameters; the critic-pruned sweep (`prune_critic.yaml`) trains agents "
+            "pruned whole.",
+        ]
     return [*lines, ""]
 
 
@@ -433,48 +594,72 @@ def _behaviour(main_cells: list[tuple]) -> list[str]:
             text, key, a, b = BEHAVIOUR_CLAIMS[spec.task]
             va, vb = _outcome(data, a, key), _outcome(data, b, key)
             if va and len(va) == len(vb):
-                claims.append(f"- {TASK_LABEL[spec.task]}: {text}: {_diff(*judge(va, vb, 'greater'), fmt='+.2f')} "
-                              f"({BRANCH_LABELS[a]} − {BRANCH_LABELS[b]}).")
+                claims.append(
+                    f"- {TASK_LABEL[spec.task]}: {text}: {_diff(*judge(va, vb, 'greater'), fmt='+.2f')} "
+                    f"({BRANCH_LABELS[a]} − {BRANCH_LABELS[b]})."
+                )
     if not rows:
         return []
-    return ["## Behaviour: what the agents do", "",
-            ("The last evaluation's outcome means per branch (mean over seeds; per seed, the mean over its evaluation "
-             "episodes, `metrics.outcome_means`): rates in % of episodes, the Circular Track's final distance in "
-             "the task's units. The thesis's qualitative claims, where a number can test them, are judged paired "
-             "by seed."), "", "| task | Full / Ticket / Random Short |", "|---|---|", *rows, "", *claims, ""]
+    return [
+        "## Behaviour: what the agents do",
+        "",
+        (
+            "The last evaluation's outcome means per branch (mean over seeds; per seed, the mean over its evaluation "
+            "episodes, `metrics.outcome_means`): rates in % of episodes, the Circular Track's final distance in "
+            "the task's units. The thesis's qualitative claims, where a number can test them, are judged paired "
+            "by seed."
+        ),
+        "",
+        "| task | Full / Ticket / Random Short |",
+        "|---|---|",
+        *rows,
+        "",
+        *claims,
+        "",
+    ]
 
 
 def _j_scale(main_cells: list[tuple]) -> list[str]:
     """Why the Circular Track's J here and the thesis's 21 vs 17.8 are not on one scale (docs/j_scale.md)."""
     from ..tasks import TASKS
+
     data = next((d for spec, d, _ in main_cells if spec.task == "circular_track"), None)
     if data is None:
         return []
     task = TASKS["circular_track"]()
-    ceiling = float(np.sum(task.gamma ** np.arange(task.horizon)))   # r = 1 at every step (Algorithm 4.2)
-    floor = float(np.exp(-2.0)) * ceiling                            # r = exp(-2): the point at (-1, 0) throughout
+    ceiling = float(np.sum(task.gamma ** np.arange(task.horizon)))  # r = 1 at every step (Algorithm 4.2)
+    floor = float(np.exp(-2.0)) * ceiling  # r = exp(-2): the point at (-1, 0) throughout
     zero = data["reference"].get("zero", {}).get("J")
     standing = f"; standing still scores {zero:.1f} on this page's start states" if zero is not None else ""
-    return ["## The J scale (Circular Track)", "",
-            (f"The thesis's Circular Track medians (Ticket {THESIS['circular_track']['median_J']['ticket']}, Random "
-             f"Short {THESIS['circular_track']['median_J']['random_short']}) and this page's J are **not on one "
-             f"scale**. Under Tables 5.3 and 5.5 as printed (γ = {task.gamma:g} per 1/{round(1 / task.dt)} s step, "
-             f"{task.horizon} steps, r = exp(−‖q − (1, 0)‖) ≥ e⁻² on the track), every policy's J lies between "
-             f"{floor:.1f} (the point parked opposite the goal) and {ceiling:.1f}{standing}, so both thesis medians "
-             "sit near the floor, below what doing nothing scores. `docs/j_scale.md` "
-             "(`python -m trikaya_lite.experiment.j_scale`) scores the reference policies under each reading of "
-             "the thesis's setting it can name (control periods, normalisations, Algorithm 4.2 as printed, start "
-             "states): none that the text supports puts random near the one median and a loop-completing policy "
-             "near the other; only a reward rescaled to fit does, a fit rather than an explanation. Compare a branch here "
-             "with the reference policies of its own row, not with the thesis's number.")]
+    return [
+        "## The J scale (Circular Track)",
+        "",
+        (
+            f"The thesis's Circular Track medians (Ticket {THESIS['circular_track']['median_J']['ticket']}, Random "
+            f"Short {THESIS['circular_track']['median_J']['random_short']}) and this page's J are **not on one "
+            f"scale**. Under Tables 5.3 and 5.5 as printed (γ = {task.gamma:g} per 1/{round(1 / task.dt)} s step, "
+            f"{task.horizon} steps, r = exp(−‖q − (1, 0)‖) ≥ e⁻² on the track), every policy's J lies between "
+            f"{floor:.1f} (the point parked opposite the goal) and {ceiling:.1f}{standing}, so both thesis medians "
+            "sit near the floor, below what doing nothing scores. `docs/j_scale.md` "
+            "(`python -m trikaya_lite.experiment.j_scale`) scores the reference policies under each reading of "
+            "the thesis's setting it can name (control periods, normalisations, Algorithm 4.2 as printed, start "
+            "states): none that the text supports puts random near the one median and a loop-completing policy "
+            "near the other; only a reward rescaled to fit does, a fit rather than an explanation. Compare a branch here "
+            "with the reference policies of its own row, not with the thesis's number."
+        ),
+    ]
 
 
-ENGINES = {"circular_track": "pymunk: a point mass in 2-D, the plane of Table 5.5",
-           "planar_hit": "pymunk: the 3-link planar arm and the puck in 2-D (Table 5.7)",
-           "planar_defend": "pymunk: the 3-link planar arm and the puck in 2-D (Table 5.9)",
-           "iiwa_hit": ("pymunk's projected mallet: the iiwa14's 7 joints by CasADi kinematics, the mallet's "
-                        "contact with the puck in the table's plane (docs/iiwa_hit.md); MuJoCo runs the full 3-D "
-                        "robot")}
+ENGINES = {
+    "circular_track": "pymunk: a point mass in 2-D, the plane of Table 5.5",
+    "planar_hit": "pymunk: the 3-link planar arm and the puck in 2-D (Table 5.7)",
+    "planar_defend": "pymunk: the 3-link planar arm and the puck in 2-D (Table 5.9)",
+    "iiwa_hit": (
+        "pymunk's projected mallet: the iiwa14's 7 joints by CasADi kinematics, the mallet's "
+        "contact with the puck in the table's plane (docs/iiwa_hit.md); MuJoCo runs the full 3-D "
+        "robot"
+    ),
+}
 
 
 def _engines(main: Path, mujoco: Path | None, main_cells: list[tuple]) -> list[str]:
@@ -485,14 +670,28 @@ def _engines(main: Path, mujoco: Path | None, main_cells: list[tuple]) -> list[s
     command = "python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/mujoco.yaml --commit"
     done = _cells(mujoco) if mujoco is not None and (mujoco / "sweep.json").is_file() else []
     if not done:
-        return [*lines, "", (f"The same cells on MuJoCo (three seeds per task) are not run yet: `{command}`. Until "
-                             "then the backends' agreement on learning is assumed, not measured (their agreement "
-                             "on single steps is tested: `tests/test_vector_env.py`, `tests/test_iiwa_hit.py`)."), ""]
-    table, _ = _side_by_side(done, main_cells, ("MuJoCo", "pymunk"), command, (
-        "Do the engines agree on learning? Per branch, MuJoCo − pymunk final J paired by seed (the same "
-        "seed gives both engines the same initial networks, noise and start states, so a difference is "
-        "the engine's), judged as a parity claim; and the page's main claim, Ticket > Random Short, "
-        "judged on each engine over the same seeds:"))
+        return [
+            *lines,
+            "",
+            (
+                f"The same cells on MuJoCo (three seeds per task) are not run yet: `{command}`. Until "
+                "then the backends' agreement on learning is assumed, not measured (their agreement "
+                "on single steps is tested: `tests/test_vector_env.py`, `tests/test_iiwa_hit.py`)."
+            ),
+            "",
+        ]
+    table, _ = _side_by_side(
+        done,
+        main_cells,
+        ("MuJoCo", "pymunk"),
+        command,
+        (
+            "Do the engines agree on learning? Per branch, MuJoCo − pymunk final J paired by seed (the same "
+            "seed gives both engines the same initial networks, noise and start states, so a difference is "
+            "the engine's), judged as a parity claim; and the page's main claim, Ticket > Random Short, "
+            "judged on each engine over the same seeds:"
+        ),
+    )
     return [*lines, "", *table]
 
 
@@ -502,21 +701,38 @@ def _arithmetic(auto: Path | None, main_cells: list[tuple]) -> list[str]:
     done = _cells(auto) if auto is not None and (auto / "sweep.json").is_file() else []
     if not done:
         return []
-    table, verdicts = _side_by_side(done, main_cells, ("auto", "numpy"), command, (
-        "Per branch, auto − numpy final J paired by seed, judged as a parity claim; and Ticket > Random "
-        "Short judged on each over the same seeds:"))
+    table, verdicts = _side_by_side(
+        done,
+        main_cells,
+        ("auto", "numpy"),
+        command,
+        (
+            "Per branch, auto − numpy final J paired by seed, judged as a parity claim; and Ticket > Random "
+            "Short judged on each over the same seeds:"
+        ),
+    )
     moved = sum(v.startswith("contradicted") for v in verdicts)
-    return ["## How robust the verdicts are to arithmetic", "",
-            ("The main sweep ran a second time with `update_backend='auto'`: Full and IMP's rounds on numpy as "
-             "above (so Full is the same run), Ticket and Random Short on the compiled update "
-             "(`fast/compiled_update.py`), which computes the same equations and differs from numpy's only in "
-             "float32 rounding (≈ 1e-7 per update, tested to 1e-6 against torch). Over thousands of updates a "
-             "last-bit difference grows into a different trajectory, as a different seed would. A verdict that "
-             "changes between the two is one that five seeds do not settle."), "", *table,
-            (f"Of the {len(verdicts)} branch comparisons whose runs differ, {moved} "
-             f"{'finds' if moved == 1 else 'find'} a difference (a 95 % t interval that excludes 0) that only the "
-             f"rounding made; with the coverage of the t interval at five seeds (*How much a verdict says*, above) "
-             f"about {len(verdicts) * (1 - _coverage('t', 5)):.1f} would come out so by chance alone."), ""]
+    return [
+        "## How robust the verdicts are to arithmetic",
+        "",
+        (
+            "The main sweep ran a second time with `update_backend='auto'`: Full and IMP's rounds on numpy as "
+            "above (so Full is the same run), Ticket and Random Short on the compiled update "
+            "(`fast/compiled_update.py`), which computes the same equations and differs from numpy's only in "
+            "float32 rounding (≈ 1e-7 per update, tested to 1e-6 against torch). Over thousands of updates a "
+            "last-bit difference grows into a different trajectory, as a different seed would. A verdict that "
+            "changes between the two is one that five seeds do not settle."
+        ),
+        "",
+        *table,
+        (
+            f"Of the {len(verdicts)} branch comparisons whose runs differ, {moved} "
+            f"{'finds' if moved == 1 else 'find'} a difference (a 95 % t interval that excludes 0) that only the "
+            f"rounding made; with the coverage of the t interval at five seeds (*How much a verdict says*, above) "
+            f"about {len(verdicts) * (1 - _coverage('t', 5)):.1f} would come out so by chance alone."
+        ),
+        "",
+    ]
 
 
 def _cell_key(spec) -> tuple:
@@ -524,16 +740,21 @@ def _cell_key(spec) -> tuple:
     return spec.task, spec.sparsity, spec.csm
 
 
-def _side_by_side(done: list[tuple], reference: list[tuple], names: tuple[str, str], command: str,
-                  question: str) -> tuple[list[str], list[str]]:
+def _side_by_side(
+    done: list[tuple], reference: list[tuple], names: tuple[str, str], command: str, question: str
+) -> tuple[list[str], list[str]]:
     """The cells of one sweep (``done``) beside the same cells of another (``reference``), over the seeds both
     completed: medians per branch; each branch's difference paired by seed, judged as parity; Ticket > Short
     on each side. ``names`` labels the two sides, e.g. ("MuJoCo", "pymunk"). Returns the lines and the parity
     verdicts of the branches whose runs are not identical on every seed."""
     a, b = names
     ref = {_cell_key(spec): (data, seeds) for spec, data, seeds in reference}
-    lines = [f"Final J on {a} beside {b}, median over the same seeds (`{command}`):", "",
-             f"| task | seeds | {a}: Full / Ticket / Short | {b}: Full / Ticket / Short |", "|---|---|---|---|"]
+    lines = [
+        f"Final J on {a} beside {b}, median over the same seeds (`{command}`):",
+        "",
+        f"| task | seeds | {a}: Full / Ticket / Short | {b}: Full / Ticket / Short |",
+        "|---|---|---|---|",
+    ]
     judged, verdicts = [], []
     for spec, data, seeds in done:
         ref_data, ref_seeds = ref.get(_cell_key(spec), (None, []))
@@ -555,22 +776,35 @@ def _side_by_side(done: list[tuple], reference: list[tuple], names: tuple[str, s
                 verdicts.append(verdict)
         cells += [_diff(*judge(side["ticket"], side["random_short"], "greater")) for side in (ours, theirs)]
         judged.append(f"| {TASK_LABEL[spec.task]} | " + " | ".join(cells) + " |")
-    return [*lines, "", question, "",
-            f"| task | Full: {a} − {b} | Ticket: {a} − {b} | Short: {a} − {b} | Ticket > Short on {a} | on {b} |",
-            "|---|---|---|---|---|---|", *judged, ""], verdicts
+    return [
+        *lines,
+        "",
+        question,
+        "",
+        f"| task | Full: {a} − {b} | Ticket: {a} − {b} | Short: {a} − {b} | Ticket > Short on {a} | on {b} |",
+        "|---|---|---|---|---|---|",
+        *judged,
+        "",
+    ], verdicts
 
 
 def _thesis_budget(folder: Path | None, classroom: dict) -> list[str]:
     """The thesis-budget cells (Table 5.2 as printed) beside the classroom cells of the same tasks (``classroom``:
     task to cell data), judged as the main rows, with the seeds each rests on."""
     command = "python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/thesis_budget.yaml --commit"
-    lines = ["## The thesis's budget (Table 5.2 as printed)", "",
-             ("50 epochs × 5,000 steps, 25 test episodes, on the Circular Track and Planar Hit, all three branches, "
-              "Full and IMP on numpy, Ticket and Random Short on the compiled update (`update_backend='auto'`). "
-              "Table 5.2 as printed also means τ = 0.001 and no pre-tanh penalty, the two settings the classroom "
-              "preset changes (τ 0.01, penalty 1e-3; `experiment/presets.py`, measured in docs/learning.md), so "
-              "the two budgets differ in those too, not only in length. "
-              f"Hours per run: it is committed run by run as it finishes (`{command}` resumes)."), ""]
+    lines = [
+        "## The thesis's budget (Table 5.2 as printed)",
+        "",
+        (
+            "50 epochs × 5,000 steps, 25 test episodes, on the Circular Track and Planar Hit, all three branches, "
+            "Full and IMP on numpy, Ticket and Random Short on the compiled update (`update_backend='auto'`). "
+            "Table 5.2 as printed also means τ = 0.001 and no pre-tanh penalty, the two settings the classroom "
+            "preset changes (τ 0.01, penalty 1e-3; `experiment/presets.py`, measured in docs/learning.md), so "
+            "the two budgets differ in those too, not only in length. "
+            f"Hours per run: it is committed run by run as it finishes (`{command}` resumes)."
+        ),
+        "",
+    ]
     started = folder is not None and (folder / "sweep.json").is_file()
     done = _cells(folder) if started else []
     if not done:
@@ -585,14 +819,21 @@ def _thesis_budget(folder: Path | None, classroom: dict) -> list[str]:
         glance[f"{label}, thesis budget (seeds {seeds})"] = data
         rows.append((f"{label}, thesis budget ({budget.epochs} × {budget.steps_per_epoch:,})", data))
     lines += [f"Below {MIN_SEEDS} seeds no verdict is given; each row names its seeds.", "", *_glance(glance)]
-    return [*lines, *_two_cells("### Final J per branch, both budgets", rows,
-                                "Each row's reference policies are scored on its own evaluation episodes (25 at "
-                                "the thesis budget, 10 at the classroom's).")]
+    return [
+        *lines,
+        *_two_cells(
+            "### Final J per branch, both budgets",
+            rows,
+            "Each row's reference policies are scored on its own evaluation episodes (25 at "
+            "the thesis budget, 10 at the classroom's).",
+        ),
+    ]
 
 
 def _protocol_commit() -> str:
     """The commit that last changed the protocol file, as git knows it ("uncommitted" if it has changes)."""
     import subprocess
+
     where = {"cwd": PROTOCOL_FILE.parent, "capture_output": True, "text": True}
     try:
         dirty = subprocess.run(["git", "status", "--porcelain", "--", PROTOCOL_FILE.name], **where).stdout.strip()
@@ -617,19 +858,26 @@ def _protocol_row(protocol, d: dict, label: str, task: str, fmt: str) -> str:
         return f"| {label} | {TASK_LABEL[task]} | {d['n']} | — | — | — | — | {d['verdict']} |"
     lo, hi = d["ci"]
     level = "95 %" if claim.kind == "greater" else f"{100 * (1 - 2 * protocol.alpha):.0f} %"
-    margin = f", margin ±{d['margin']:{fmt}}" if claim.kind == "parity" else (
-        f", margin {d['margin']:{fmt}}" if claim.kind == "noninferior" else "")
+    margin = (
+        f", margin ±{d['margin']:{fmt}}"
+        if claim.kind == "parity"
+        else (f", margin {d['margin']:{fmt}}" if claim.kind == "noninferior" else "")
+    )
     delta = "—" if d["thesis_delta"] is None else f"{d['thesis_delta']:+{fmt}}"
-    exact = (f"{d['p_exact']:.3f} ({'sign-flip' if d['paired'] else 'permutation'})" if claim.kind == "greater"
-             else "—")   # the exact tests test a zero difference, not a margin
-    return (f"| {label} | {TASK_LABEL[task]} | {d['n']} | {d['mean']:+{fmt}} [{lo:+{fmt}}, {hi:+{fmt}}] ({level}"
-            f"{margin}) | {delta} | {d['p']:.3f} → {d['p_adjusted']:.3f} | {exact} | {_verdict_text(d)} |")
+    exact = (
+        f"{d['p_exact']:.3f} ({'sign-flip' if d['paired'] else 'permutation'})" if claim.kind == "greater" else "—"
+    )  # the exact tests test a zero difference, not a margin
+    return (
+        f"| {label} | {TASK_LABEL[task]} | {d['n']} | {d['mean']:+{fmt}} [{lo:+{fmt}}, {hi:+{fmt}}] ({level}"
+        f"{margin}) | {delta} | {d['p']:.3f} → {d['p_adjusted']:.3f} | {exact} | {_verdict_text(d)} |"
+    )
 
 
 def _protocol_section(main: Path, by_task: dict, off_cells: dict, csm_off: Path | None) -> list[str]:
     """The claims of the protocol (docs/protocol.md) on the committed runs: t / TOST / non-inferiority with the
     exact p, Holm within each family, the thesis-effect exclusion; the cross-task aggregates; the seeds needed."""
     from . import aggregates, power
+
     protocol = load_protocol()
     if not by_task:
         return []
@@ -637,23 +885,32 @@ def _protocol_section(main: Path, by_task: dict, off_cells: dict, csm_off: Path 
     config = preset_config(sweep["preset"])
     n_seeds = sorted({len(d["full"]["final_J"]) for d in by_task.values()})
     under = sweep.get("protocol") == protocol.version
-    status = ("These are the runs under the protocol." if under else
-              f"**The final re-runs under the protocol are pending.** Below, its inference is applied to the "
-              f"committed pilot runs ({', '.join(map(str, n_seeds))} seeds per task), each scored by the mean of "
-              f"its last {protocol.last_k} logged evaluations on the training's own {config.episodes_per_test} "
-              f"start states, not by its last {protocol.last_k} agents on the protocol's {protocol.episodes} "
-              "held-out states, which the pilot did not keep.")
-    lines = ["## Under the protocol", "",
-             (f"The protocol (`trikaya_lite/pretrained/sweeps/protocol.yaml`, version {protocol.version}, fixed in "
-              f"commit `{_protocol_commit()}`; docs/protocol.md) scores a run by its last-k mean, never by best J. "
-              "It tests each claim as it states it: paired t for 'A beats B', TOST against ± "
-              f"{100 * protocol.parity_margin:.0f} % of the task's zero-to-scripted J range for 'on par', a "
-              f"one-sided t against {protocol.c_max_margin:g} for C_max, Welch t for Hypothesis 1, each at "
-              f"alpha = {protocol.alpha:g} with Holm's correction within its family. The exact p (sign-flip, "
-              f"permutation) is shown beside; at five paired seeds it cannot fall below 2/32 = 0.0625. "
-              f"{status}"), "",
-             "| claim | task | n | a − b [t interval] | thesis Δ | p → Holm | exact p | verdict |",
-             "|---|---|---|---|---|---|---|---|"]
+    status = (
+        "These are the runs under the protocol."
+        if under
+        else f"**The final re-runs under the protocol are pending.** Below, its inference is applied to the "
+        f"committed pilot runs ({', '.join(map(str, n_seeds))} seeds per task), each scored by the mean of "
+        f"its last {protocol.last_k} logged evaluations on the training's own {config.episodes_per_test} "
+        f"start states, not by its last {protocol.last_k} agents on the protocol's {protocol.episodes} "
+        "held-out states, which the pilot did not keep."
+    )
+    lines = [
+        "## Under the protocol",
+        "",
+        (
+            f"The protocol (`trikaya_lite/pretrained/sweeps/protocol.yaml`, version {protocol.version}, fixed in "
+            f"commit `{_protocol_commit()}`; docs/protocol.md) scores a run by its last-k mean, never by best J. "
+            "It tests each claim as it states it: paired t for 'A beats B', TOST against ± "
+            f"{100 * protocol.parity_margin:.0f} % of the task's zero-to-scripted J range for 'on par', a "
+            f"one-sided t against {protocol.c_max_margin:g} for C_max, Welch t for Hypothesis 1, each at "
+            f"alpha = {protocol.alpha:g} with Holm's correction within its family. The exact p (sign-flip, "
+            f"permutation) is shown beside; at five paired seeds it cannot fall below 2/32 = 0.0625. "
+            f"{status}"
+        ),
+        "",
+        "| claim | task | n | a − b [t interval] | thesis Δ | p → Holm | exact p | verdict |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for family in dict.fromkeys(c.family for c in protocol.claims.values()):
         decided, labels, missing = [], [], []
         for claim in protocol.family(family):
@@ -662,10 +919,19 @@ def _protocol_section(main: Path, by_task: dict, off_cells: dict, csm_off: Path 
                     if task not in by_task or task not in off_cells:
                         missing.append(f"{claim.label} on {TASK_LABEL[task]}: no CSM-off cell committed")
                         continue
-                    gaps = {side: np.subtract(d["full"][f"score_{claim.metric}"], d["ticket"][f"score_{claim.metric}"])
-                            for side, d in (("on", by_task[task]), ("off", off_cells[task]))}
-                    d = decide(gaps["off"], gaps["on"], claim, task, protocol, paired=False,
-                               thesis_delta=csm_off_full_gain(off_cells[task]))
+                    gaps = {
+                        side: np.subtract(d["full"][f"score_{claim.metric}"], d["ticket"][f"score_{claim.metric}"])
+                        for side, d in (("on", by_task[task]), ("off", off_cells[task]))
+                    }
+                    d = decide(
+                        gaps["off"],
+                        gaps["on"],
+                        claim,
+                        task,
+                        protocol,
+                        paired=False,
+                        thesis_delta=csm_off_full_gain(off_cells[task]),
+                    )
                 elif task in by_task:
                     data = by_task[task]
                     try:
@@ -673,8 +939,14 @@ def _protocol_section(main: Path, by_task: dict, off_cells: dict, csm_off: Path 
                     except ValueError as error:
                         missing.append(f"{claim.label} on {TASK_LABEL[task]}: {error}")
                         continue
-                    d = decide(_claim_values(data, claim.a, claim.metric), _claim_values(data, claim.b, claim.metric),
-                               claim, task, protocol, reference=data["reference"])
+                    d = decide(
+                        _claim_values(data, claim.a, claim.metric),
+                        _claim_values(data, claim.b, claim.metric),
+                        claim,
+                        task,
+                        protocol,
+                        reference=data["reference"],
+                    )
                 else:
                     continue
                 decided.append(d)
@@ -682,22 +954,48 @@ def _protocol_section(main: Path, by_task: dict, off_cells: dict, csm_off: Path 
         for d, (label, task, fmt) in zip(decide_family(decided, protocol), labels):
             lines.append(_protocol_row(protocol, d, label, task, fmt))
         lines += [f"| {m} | | | | | | | |" for m in missing]
-    sources = [f"{TASK_LABEL[t]} {protocol.thesis_delta_source(c, t)}" for c in protocol.claims.values()
-               if isinstance(c.thesis_delta, tuple) for t in c.tasks if t in by_task]
-    lines += ["", (f"Thesis Δ read from the thesis's numbers ({', '.join(sources)}): `max_J` where it gives no median, a "
-                   "larger effect than the medians', so the seeds it asks for are a floor. On the Circular Track the "
-                   "thesis's J is not on this page's scale (*The J scale*, below), so there its Δ, and whether an "
-                   "interval excludes it, compare numbers from two scales.")]
-    lines += ["", ("Hypothesis 1's tasks: Table 5.4 lists the Circular Track and Planar Hit, while the thesis's Figs. "
-                   "5.14–5.15 show it on the Circular Track and Planar Defend; the protocol names all three. Its "
-                   "thesis Δ is Full's gain without CSM (the thesis: the ticket stays at its initial return while "
-                   "Full learns), measured on the CSM-off runs."), ""]
-    lines += ["### Across tasks (rliable's aggregates)", "",
-              (f"Each run's last-{protocol.last_k} score normalised to zero policy = 0 and scripted policy = 1 "
-               "(`experiment/aggregates.py`; the figure: `aggregates.plot_aggregates`)."), "",
-              *aggregates.aggregate_table(by_task, protocol=protocol)]
-    lines += ["### How many seeds (`python -m trikaya_lite.experiment.power`)", "",
-              power.format_rows(power.power_rows(main, csm_off, protocol), protocol), ""]
+    sources = [
+        f"{TASK_LABEL[t]} {protocol.thesis_delta_source(c, t)}"
+        for c in protocol.claims.values()
+        if isinstance(c.thesis_delta, tuple)
+        for t in c.tasks
+        if t in by_task
+    ]
+    lines += [
+        "",
+        (
+            f"Thesis Δ read from the thesis's numbers ({', '.join(sources)}): `max_J` where it gives no median, a "
+            "larger effect than the medians', so the seeds it asks for are a floor. On the Circular Track the "
+            "thesis's J is not on this page's scale (*The J scale*, below), so there its Δ, and whether an "
+            "interval excludes it, compare numbers from two scales."
+        ),
+    ]
+    lines += [
+        "",
+        (
+            "Hypothesis 1's tasks: Table 5.4 lists the Circular Track and Planar Hit, while the thesis's Figs. "
+            "5.14–5.15 show it on the Circular Track and Planar Defend; the protocol names all three. Its "
+            "thesis Δ is Full's gain without CSM (the thesis: the ticket stays at its initial return while "
+            "Full learns), measured on the CSM-off runs."
+        ),
+        "",
+    ]
+    lines += [
+        "### Across tasks (rliable's aggregates)",
+        "",
+        (
+            f"Each run's last-{protocol.last_k} score normalised to zero policy = 0 and scripted policy = 1 "
+            "(`experiment/aggregates.py`; the figure: `aggregates.plot_aggregates`)."
+        ),
+        "",
+        *aggregates.aggregate_table(by_task, protocol=protocol),
+    ]
+    lines += [
+        "### How many seeds (`python -m trikaya_lite.experiment.power`)",
+        "",
+        power.format_rows(power.power_rows(main, csm_off, protocol), protocol),
+        "",
+    ]
     return lines
 
 
@@ -712,120 +1010,206 @@ COVERAGE_TRIALS = 4000
 def _coverage_note() -> str:
     """How often 95 % intervals hold the truth at few seeds (:func:`.stats.interval_coverage`), and why t decides."""
     cov = {(m, n): 100 * _coverage(m, n) for m in ("t", "percentile", "bca") for n in (5, 20)}
-    return (f"**How much a verdict says.** On normally distributed values a nominal 95 % interval of the mean holds "
-            f"the true mean in this share of samples ({COVERAGE_TRIALS:,} simulated samples each, "
-            f"`stats.interval_coverage`): the paired Student t interval {cov['t', 5]:.0f} % at five seeds and "
-            f"{cov['t', 20]:.0f} % at twenty; the percentile bootstrap {cov['percentile', 5]:.0f} % and "
-            f"{cov['percentile', 20]:.0f} %; BCa {cov['bca', 5]:.0f} % and {cov['bca', 20]:.0f} %. So the page "
-            "judges with t intervals: with a bootstrap over five seeds a claim 'A beats B' between two equal "
-            f"branches would come out reproduced about {(100 - cov['percentile', 5]) / 2:.0f} % of the time instead "
-            "of 2.5 %. Five seeds still decide little: the section *Under the protocol* says how many each claim "
-            "needs, and *How robust the verdicts are to arithmetic* how much five seeds move.")
+    return (
+        f"**How much a verdict says.** On normally distributed values a nominal 95 % interval of the mean holds "
+        f"the true mean in this share of samples ({COVERAGE_TRIALS:,} simulated samples each, "
+        f"`stats.interval_coverage`): the paired Student t interval {cov['t', 5]:.0f} % at five seeds and "
+        f"{cov['t', 20]:.0f} % at twenty; the percentile bootstrap {cov['percentile', 5]:.0f} % and "
+        f"{cov['percentile', 20]:.0f} %; BCa {cov['bca', 5]:.0f} % and {cov['bca', 20]:.0f} %. So the page "
+        "judges with t intervals: with a bootstrap over five seeds a claim 'A beats B' between two equal "
+        f"branches would come out reproduced about {(100 - cov['percentile', 5]) / 2:.0f} % of the time instead "
+        "of 2.5 %. Five seeds still decide little: the section *Under the protocol* says how many each claim "
+        "needs, and *How robust the verdicts are to arithmetic* how much five seeds move."
+    )
 
 
-def render(main: Path, csm_off: Path | None = None, gamma: Path | None = None, sparsity: Path | None = None,
-           sac: Path | None = None, prune_critic: Path | None = None, thesis_budget: Path | None = None,
-           mujoco: Path | None = None, main_auto: Path | None = None, machine: str = "") -> str:
+def render(
+    main: Path,
+    csm_off: Path | None = None,
+    gamma: Path | None = None,
+    sparsity: Path | None = None,
+    sac: Path | None = None,
+    prune_critic: Path | None = None,
+    thesis_budget: Path | None = None,
+    mujoco: Path | None = None,
+    main_auto: Path | None = None,
+    machine: str = "",
+) -> str:
     """The whole page as markdown."""
     main_cells = _cells(main)
     critic_lines, critic_glance = _critic_pruned(prune_critic, main) if prune_critic is not None else ([], "")
     sweep = json.loads((main / "sweep.json").read_text())
     budget = preset_config(sweep["preset"])
-    lines = ["# Results: the thesis side by side with what this project measures", "",
-             "Generated by `python -m trikaya_lite.experiment.results` from finished sweeps; do not edit by hand.",
-             (f"Machine: {machine or 'see docs/speed.md'}. Budget: preset `{sweep['preset']}` "
-              f"({budget.epochs} epochs × {budget.steps_per_epoch:,} steps, {budget.episodes_per_test} evaluation "
-              "episodes; the thesis used 50 × 5,000 and 25) with the numpy update path (equal to the torch update "
-              "to 1e-6). Two runs shared the two cores with other work, so seconds per epoch are indicative only."),
-             "", _pruning_note([c for c in main_cells if c[0].csm], prune_critic is not None), "",
-             ("**How to read a row.** Per seed, *final J* is the last epoch's evaluation and *best J* the highest "
-             "one. `median (mean [95 % CI])` over seeds; the CI is a percentile bootstrap of the mean (descriptive). "
-             "The paired difference is over seeds (each seed's branches share their seed and evaluation start "
-             "states), with its paired Student t 95 % interval and how many seeds the first branch won. Verdicts "
-             "(uncorrected; the section *Under the protocol* corrects them): a claim "
-             "'A beats B' is **reproduced** when the interval lies above 0, **contradicted** below 0, "
-             "**inconclusive** otherwise; 'A on par with B' is **not contradicted** when the interval holds 0 — five "
-             "seeds cannot prove equality, only fail to find a difference. Branches that agree on every seed "
-             "to 0.1 % (tiny networks ending at the same saturated policy) are a **tie**: 'A beats B' is then "
-             "**contradicted (a tie)** however narrow the CI. Below three seeds no verdict is "
-             "given. J uses the task's γ = 0.99 per step, so on the Circular Track it looks only 0.4 s "
-             "ahead: compare every J with the reference policies of the same row."), "", _coverage_note(), ""]
+    lines = [
+        "# Results: the thesis side by side with what this project measures",
+        "",
+        "Generated by `python -m trikaya_lite.experiment.results` from finished sweeps; do not edit by hand.",
+        (
+            f"Machine: {machine or 'see docs/speed.md'}. Budget: preset `{sweep['preset']}` "
+            f"({budget.epochs} epochs × {budget.steps_per_epoch:,} steps, {budget.episodes_per_test} evaluation "
+            "episodes; the thesis used 50 × 5,000 and 25) with the numpy update path (equal to the torch update "
+            "to 1e-6). Two runs shared the two cores with other work, so seconds per epoch are indicative only."
+        ),
+        "",
+        _pruning_note([c for c in main_cells if c[0].csm], prune_critic is not None),
+        "",
+        (
+            "**How to read a row.** Per seed, *final J* is the last epoch's evaluation and *best J* the highest "
+            "one. `median (mean [95 % CI])` over seeds; the CI is a percentile bootstrap of the mean (descriptive). "
+            "The paired difference is over seeds (each seed's branches share their seed and evaluation start "
+            "states), with its paired Student t 95 % interval and how many seeds the first branch won. Verdicts "
+            "(uncorrected; the section *Under the protocol* corrects them): a claim "
+            "'A beats B' is **reproduced** when the interval lies above 0, **contradicted** below 0, "
+            "**inconclusive** otherwise; 'A on par with B' is **not contradicted** when the interval holds 0 — five "
+            "seeds cannot prove equality, only fail to find a difference. Branches that agree on every seed "
+            "to 0.1 % (tiny networks ending at the same saturated policy) are a **tie**: 'A beats B' is then "
+            "**contradicted (a tie)** however narrow the CI. Below three seeds no verdict is "
+            "given. J uses the task's γ = 0.99 per step, so on the Circular Track it looks only 0.4 s "
+            "ahead: compare every J with the reference policies of the same row."
+        ),
+        "",
+        _coverage_note(),
+        "",
+    ]
     by_task = {spec.task: data for spec, data, _ in main_cells if spec.csm}
-    off_cells = ({spec.task: data for spec, data, _ in _cells(csm_off) if not spec.csm}
-                 if csm_off is not None and (csm_off / "sweep.json").is_file() else {})
-    lines += ["## At a glance", "", *_glance(by_task), *([critic_glance, ""] if critic_glance else []),
-              *_protocol_section(main, by_task, off_cells, csm_off),
-              "## Table 5.1 branches on the four tasks (ATACOM on)", ""]
+    off_cells = (
+        {spec.task: data for spec, data, _ in _cells(csm_off) if not spec.csm}
+        if csm_off is not None and (csm_off / "sweep.json").is_file()
+        else {}
+    )
+    lines += [
+        "## At a glance",
+        "",
+        *_glance(by_task),
+        *([critic_glance, ""] if critic_glance else []),
+        *_protocol_section(main, by_task, off_cells, csm_off),
+        "## Table 5.1 branches on the four tasks (ATACOM on)",
+        "",
+    ]
     for spec, data, seeds in main_cells:
         if spec.csm:
-            lines += _task_section(spec, data, seeds, "python -m trikaya_lite sweep "
-                                   "trikaya_lite/pretrained/sweeps/main.yaml")
+            lines += _task_section(
+                spec, data, seeds, "python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/main.yaml"
+            )
     on_cells = [c for c in main_cells if c[0].csm]
     on_specs = {spec.task: spec for spec, _, _ in on_cells}
-    lines += [*_j_scale(on_cells), "", *_dynamics(on_cells), *_resources(on_cells), *_behaviour(on_cells),
-              *critic_lines]
+    lines += [
+        *_j_scale(on_cells),
+        "",
+        *_dynamics(on_cells),
+        *_resources(on_cells),
+        *_behaviour(on_cells),
+        *critic_lines,
+    ]
     off = [(spec, data) for spec, data, _ in _cells(csm_off) if not spec.csm] if csm_off is not None else []
     off = [(spec, data) for spec, data in off if spec.task in by_task]
     if off:
         rows = []
         for spec, data in off:
-            rows += [(f"{TASK_LABEL[spec.task]}, ATACOM on, {list(on_specs[spec.task].hidden)} → Table 5.1 ticket",
-                      by_task[spec.task]),
-                     (f"{TASK_LABEL[spec.task]}, CSM off, {list(spec.hidden)}, ζ {spec.sparsity:g}", data)]
-        lines += ["## Section 5.7: does the manifold make tickets? (Hypothesis 1)", "",
-                  *(f"- {TASK_LABEL[spec.task]}: {_gap_difference(by_task[spec.task], data)}" for spec, data in off),
-                  ""]
-        lines += _two_cells("### CSM on and off, per branch", rows,
-                            "The thesis: without CSM the ticket fails to learn (stays near its initial return) while "
-                            "Full converges; with CSM the ticket matches Full. Regenerate: `python -m trikaya_lite "
-                            "sweep trikaya_lite/pretrained/sweeps/csm_off.yaml`. Table 5.4 lists the CSM-on ticket "
-                            "as [4, 4], Table 5.1 as [1, 1]; the CSM-on row uses Table 5.1's.")
+            rows += [
+                (
+                    f"{TASK_LABEL[spec.task]}, ATACOM on, {list(on_specs[spec.task].hidden)} → Table 5.1 ticket",
+                    by_task[spec.task],
+                ),
+                (f"{TASK_LABEL[spec.task]}, CSM off, {list(spec.hidden)}, ζ {spec.sparsity:g}", data),
+            ]
+        lines += [
+            "## Section 5.7: does the manifold make tickets? (Hypothesis 1)",
+            "",
+            *(f"- {TASK_LABEL[spec.task]}: {_gap_difference(by_task[spec.task], data)}" for spec, data in off),
+            "",
+        ]
+        lines += _two_cells(
+            "### CSM on and off, per branch",
+            rows,
+            "The thesis: without CSM the ticket fails to learn (stays near its initial return) while "
+            "Full converges; with CSM the ticket matches Full. Regenerate: `python -m trikaya_lite "
+            "sweep trikaya_lite/pretrained/sweeps/csm_off.yaml`. Table 5.4 lists the CSM-on ticket "
+            "as [4, 4], Table 5.1 as [1, 1]; the CSM-on row uses Table 5.1's.",
+        )
     if gamma is not None and "circular_track" in by_task:
         rows = [("γ = 0.99 per 1/250 s step (thesis; 0.4 s horizon)", by_task["circular_track"])]
-        rows += [(f"γ = {spec.full_config().gamma:g} per step (critic)", data) for spec, data, _ in _cells(gamma)
-                 if spec.task == "circular_track"]
-        lines += _two_cells("## Discount study (Circular Track)", rows,
-                            "The critic's γ changes; J is still scored with the task's γ = 0.99 per step so the "
-                            "columns stay comparable. Does the branch ranking change? Regenerate: "
-                            "`python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/gamma.yaml`.")
-        lines += ["Final R (undiscounted return, the task's own score), median over seeds: " + "; ".join(
-            f"{label.split(' (')[0]}: " + ", ".join(f"{BRANCH_LABELS[b]} {np.median(data[b]['final_R']):.0f}" for b in BRANCHES)
-            for label, data in rows) + ".", ""]
+        rows += [
+            (f"γ = {spec.full_config().gamma:g} per step (critic)", data)
+            for spec, data, _ in _cells(gamma)
+            if spec.task == "circular_track"
+        ]
+        lines += _two_cells(
+            "## Discount study (Circular Track)",
+            rows,
+            "The critic's γ changes; J is still scored with the task's γ = 0.99 per step so the "
+            "columns stay comparable. Does the branch ranking change? Regenerate: "
+            "`python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/gamma.yaml`.",
+        )
+        lines += [
+            "Final R (undiscounted return, the task's own score), median over seeds: "
+            + "; ".join(
+                f"{label.split(' (')[0]}: "
+                + ", ".join(f"{BRANCH_LABELS[b]} {np.median(data[b]['final_R']):.0f}" for b in BRANCHES)
+                for label, data in rows
+            )
+            + ".",
+            "",
+        ]
     if sparsity is not None:
-        cells = [(spec.sparsity, data) for spec, data, _ in _cells(sparsity)
-                 if spec.csm and spec.task == "circular_track"]
+        cells = [
+            (spec.sparsity, data) for spec, data, _ in _cells(sparsity) if spec.csm and spec.task == "circular_track"
+        ]
         cells += [(spec.sparsity, data) for spec, data, _ in main_cells if spec.csm and spec.task == "circular_track"]
         rows = [(f"Circular Track, ζ = {zeta:g}", data) for zeta, data in sorted(cells, key=lambda c: c[0])]
-        lines += _two_cells("## Sparsity sweep (Circular Track, the notebooks' slider)", rows,
-                            "Full is the same run at every ζ (same seed and budget). Regenerate: `python -m "
-                            "trikaya_lite sweep trikaya_lite/pretrained/sweeps/sparsity.yaml`.")
+        lines += _two_cells(
+            "## Sparsity sweep (Circular Track, the notebooks' slider)",
+            rows,
+            "Full is the same run at every ζ (same seed and budget). Regenerate: `python -m "
+            "trikaya_lite sweep trikaya_lite/pretrained/sweeps/sparsity.yaml`.",
+        )
     if sac is not None:
         rows = [(f"{TASK_LABEL[spec.task]}, SAC", data) for spec, data, _ in _cells(sac)]
-        rows += [(f"{TASK_LABEL[t]}, DDPG", by_task[t]) for t in ("circular_track", "planar_hit", "iiwa_hit")
-                 if t in by_task]
-        lines += _two_cells("## Appendix A: SAC instead of DDPG", rows,
-                            "The thesis: SAC tickets track the full SAC agent as DDPG's do, at a higher cost. SAC and "
-                            "DDPG rows of a task share the evaluation start states, so the DDPG row's reference "
-                            "policies hold for the SAC row. Regenerate: `python -m trikaya_lite sweep "
-                            "trikaya_lite/pretrained/sweeps/sac.yaml` (it resumes).")
-    lines += [*_thesis_budget(thesis_budget, by_task), *_engines(main, mujoco, main_cells),
-              *_arithmetic(main_auto, main_cells)]
+        rows += [
+            (f"{TASK_LABEL[t]}, DDPG", by_task[t]) for t in ("circular_track", "planar_hit", "iiwa_hit") if t in by_task
+        ]
+        lines += _two_cells(
+            "## Appendix A: SAC instead of DDPG",
+            rows,
+            "The thesis: SAC tickets track the full SAC agent as DDPG's do, at a higher cost. SAC and "
+            "DDPG rows of a task share the evaluation start states, so the DDPG row's reference "
+            "policies hold for the SAC row. Regenerate: `python -m trikaya_lite sweep "
+            "trikaya_lite/pretrained/sweeps/sac.yaml` (it resumes).",
+        )
+    lines += [
+        *_thesis_budget(thesis_budget, by_task),
+        *_engines(main, mujoco, main_cells),
+        *_arithmetic(main_auto, main_cells),
+    ]
     given = {"csm_off": csm_off, "gamma": gamma, "sparsity": sparsity, "sac": sac, "prune_critic": prune_critic}
     missing = [name for name, folder in given.items() if folder is None or not (folder / "sweep.json").is_file()]
-    partial = _partial_cells({"main": main, **given, "mujoco": mujoco, "thesis_budget": thesis_budget,
-                              "main_auto": main_auto})
+    partial = _partial_cells(
+        {"main": main, **given, "mujoco": mujoco, "thesis_budget": thesis_budget, "main_auto": main_auto}
+    )
     if missing or partial:
         lines += ["## Not yet measured with the fixed controller", ""]
     if missing:
-        lines += [("These sweeps have no committed runs yet, so the page has no section for them. Their earlier "
-                   "figures came from the controller whose slack flipped α's meaning (docs/learning.md) and were "
-                   "removed rather than shown beside the new ones; git history keeps them. Each resumes where it "
-                   "stops:"), "",
-                  *(f"- `python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/{name}.yaml --commit`"
-                    for name in missing), ""]
+        lines += [
+            (
+                "These sweeps have no committed runs yet, so the page has no section for them. Their earlier "
+                "figures came from the controller whose slack flipped α's meaning (docs/learning.md) and were "
+                "removed rather than shown beside the new ones; git history keeps them. Each resumes where it "
+                "stops:"
+            ),
+            "",
+            *(
+                f"- `python -m trikaya_lite sweep trikaya_lite/pretrained/sweeps/{name}.yaml --commit`"
+                for name in missing
+            ),
+            "",
+        ]
     if partial:
-        lines += ["Started sweeps whose cells are not all complete (the sections above use the complete seeds):", "",
-                  *partial, ""]
+        lines += [
+            "Started sweeps whose cells are not all complete (the sections above use the complete seeds):",
+            "",
+            *partial,
+            "",
+        ]
     return "\n".join(lines) + "\n"
 
 
@@ -843,29 +1227,47 @@ def _partial_cells(folders: dict) -> list[str]:
         recorded = load_sweep(json.loads((folder / "sweep.json").read_text()) | {"out": str(folder)})
         grid = SWEEP_FILES / f"{name}.yaml"
         wanted = load_sweep(grid) if grid.is_file() else None
-        cells = {**(wanted.cells() if wanted is not None and wanted.preset == recorded.preset else {}),
-                 **recorded.cells()}
+        cells = {
+            **(wanted.cells() if wanted is not None and wanted.preset == recorded.preset else {}),
+            **recorded.cells(),
+        }
         for cell, spec in cells.items():
             seeds = [s for s in spec.seeds if run_is_complete(spec, folder / cell, s)]
             if len(seeds) < len(spec.seeds):
-                lines.append(f"- `{name}`, {cell}: {len(seeds)} of {len(spec.seeds)} seeds complete "
-                             f"(`{name}.yaml` resumes it)")
+                lines.append(
+                    f"- `{name}`, {cell}: {len(seeds)} of {len(spec.seeds)} seeds complete (`{name}.yaml` resumes it)"
+                )
     return lines
 
 
-SWEEPS = ("csm-off", "gamma", "sparsity", "sac", "prune-critic", "thesis-budget", "mujoco",   # besides main
-          "main-auto")
+SWEEPS = (
+    "csm-off",
+    "gamma",
+    "sparsity",
+    "sac",
+    "prune-critic",
+    "thesis-budget",
+    "mujoco",  # besides main
+    "main-auto",
+)
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m trikaya_lite.experiment.results",
-                                     description=__doc__.split("\n")[0])
-    parser.add_argument("--main", default=str(RESULTS_DIR / "main"),
-                        help="the main sweep folder (four tasks, Table 5.1; default: the committed one)")
+    parser = argparse.ArgumentParser(
+        prog="python -m trikaya_lite.experiment.results", description=__doc__.split("\n")[0]
+    )
+    parser.add_argument(
+        "--main",
+        default=str(RESULTS_DIR / "main"),
+        help="the main sweep folder (four tasks, Table 5.1; default: the committed one)",
+    )
     for name in SWEEPS:
         default = RESULTS_DIR / name.replace("-", "_")
-        parser.add_argument(f"--{name}", default=str(default) if (default / "sweep.json").exists() else None,
-                            help=f"the {name} sweep folder (default: the committed one, if any)")
+        parser.add_argument(
+            f"--{name}",
+            default=str(default) if (default / "sweep.json").exists() else None,
+            help=f"the {name} sweep folder (default: the committed one, if any)",
+        )
     parser.add_argument("--machine", default="", help="machine description for the header")
     parser.add_argument("--out", default="docs/RESULTS.md")
     args = parser.parse_args(argv)

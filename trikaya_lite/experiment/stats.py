@@ -38,6 +38,7 @@ statistic has one home; what scipy lacks is written out:
 
 All functions are pure: they take array-likes and return floats; bad input raises ValueError.
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -111,7 +112,7 @@ def iqm(values) -> float:
     """
     x = np.sort(as_sample(values))
     cut = x.size // 4
-    return float(x[cut:x.size - cut].mean())
+    return float(x[cut : x.size - cut].mean())
 
 
 def _check_bootstrap(n_boot: int, confidence: float = 0.95) -> None:
@@ -126,8 +127,9 @@ def _resample(x: np.ndarray, n_boot: int, rng: np.random.Generator) -> np.ndarra
     return x[rng.integers(0, x.size, size=(n_boot, x.size))]
 
 
-def bootstrap_ci(values, statistic: Callable = np.mean, confidence: float = 0.95, n_boot: int = 10_000,
-                 seed: int = 0) -> tuple[float, float]:
+def bootstrap_ci(
+    values, statistic: Callable = np.mean, confidence: float = 0.95, n_boot: int = 10_000, seed: int = 0
+) -> tuple[float, float]:
     """Percentile bootstrap confidence interval of ``statistic`` (default: the mean).
 
     Draws ``n_boot`` resamples with replacement from ``numpy.random.default_rng(seed)``, applies
@@ -147,8 +149,9 @@ def bootstrap_ci(values, statistic: Callable = np.mean, confidence: float = 0.95
     return float(lo), float(hi)
 
 
-def bootstrap_coverage(n: int, trials: int = 2000, confidence: float = 0.95, n_boot: int = 2000,
-                       seed: int = 0) -> float:
+def bootstrap_coverage(
+    n: int, trials: int = 2000, confidence: float = 0.95, n_boot: int = 2000, seed: int = 0
+) -> float:
     """The fraction of ``trials`` samples of ``n`` standard-normal values whose :func:`bootstrap_ci` of the
     mean holds the true mean 0: the interval's actual coverage, against its nominal ``confidence``.
 
@@ -169,8 +172,7 @@ def bootstrap_coverage(n: int, trials: int = 2000, confidence: float = 0.95, n_b
     return held / trials
 
 
-def bootstrap_difference_ci(a, b, confidence: float = 0.95, n_boot: int = 10_000,
-                            seed: int = 0) -> tuple[float, float]:
+def bootstrap_difference_ci(a, b, confidence: float = 0.95, n_boot: int = 10_000, seed: int = 0) -> tuple[float, float]:
     """Percentile bootstrap confidence interval of mean(A) - mean(B) for two independent samples.
 
     Each of the ``n_boot`` rounds draws a resample of A, then one of B (``Generator.choice`` with
@@ -215,8 +217,15 @@ def describe(values, n_boot: int = 10_000, seed: int = 0) -> dict:
     """n, mean, median, IQR, IQM and the bootstrap 95 % CI of the mean of ``values``, as a dict."""
     x = as_sample(values)
     lo, hi = bootstrap_ci(x, np.mean, 0.95, n_boot, seed)
-    return {"n": int(x.size), "mean": float(x.mean()), "median": median(x), "iqr": iqr(x), "iqm": iqm(x),
-            "ci95_mean": [lo, hi], "values": x.tolist()}
+    return {
+        "n": int(x.size),
+        "mean": float(x.mean()),
+        "median": median(x),
+        "iqr": iqr(x),
+        "iqm": iqm(x),
+        "ci95_mean": [lo, hi],
+        "values": x.tolist(),
+    }
 
 
 # ---------------------------------------------------------------------- inference for the claims (docs/protocol.md)
@@ -275,8 +284,15 @@ def sign_flip_p(values, n_resamples: int = 100_000, seed: int = 0) -> float:
     ``permutation_type='samples'``): exact, over all 2^n sign patterns, while 2^n <= ``n_resamples``; else
     ``n_resamples`` random ones from ``seed``. With n paired seeds it is never below 2 / 2^n (0.0625 at n = 5)."""
     x = as_sample(values)
-    res = sps.permutation_test((x,), _mean_last, permutation_type="samples", vectorized=True,
-                               n_resamples=n_resamples, alternative="two-sided", rng=seed)
+    res = sps.permutation_test(
+        (x,),
+        _mean_last,
+        permutation_type="samples",
+        vectorized=True,
+        n_resamples=n_resamples,
+        alternative="two-sided",
+        rng=seed,
+    )
     return float(res.pvalue)
 
 
@@ -284,8 +300,15 @@ def permutation_p(a, b, n_resamples: int = 100_000, seed: int = 0) -> float:
     """The two-sided permutation p-value of mean(A) = mean(B) for independent samples (``scipy.stats.
     permutation_test``, ``permutation_type='independent'``; exact while the relabellings fit in ``n_resamples``)."""
     x, y = as_sample(a, "a"), as_sample(b, "b")
-    res = sps.permutation_test((x, y), _diff_of_means, permutation_type="independent", vectorized=True,
-                               n_resamples=n_resamples, alternative="two-sided", rng=seed)
+    res = sps.permutation_test(
+        (x, y),
+        _diff_of_means,
+        permutation_type="independent",
+        vectorized=True,
+        n_resamples=n_resamples,
+        alternative="two-sided",
+        rng=seed,
+    )
     return float(res.pvalue)
 
 
@@ -300,8 +323,9 @@ def bca_ci(values, confidence: float = 0.95, n_resamples: int = 9999, seed: int 
     _check_confidence(confidence)
     if np.ptp(x) == 0.0:
         return float(x[0]), float(x[0])
-    ci = sps.bootstrap((x,), _mean_last, vectorized=True, method="BCa", confidence_level=confidence,
-                       n_resamples=n_resamples, rng=seed).confidence_interval
+    ci = sps.bootstrap(
+        (x,), _mean_last, vectorized=True, method="BCa", confidence_level=confidence, n_resamples=n_resamples, rng=seed
+    ).confidence_interval
     return float(ci.low), float(ci.high)
 
 
@@ -323,8 +347,13 @@ def tost(values, margin: float, alpha: float = 0.05) -> dict:
     if not 0.0 < alpha < 0.5:
         raise ValueError(f"alpha must lie in (0, 0.5), got {alpha!r}")
     lower, upper = _shifted_p(x, -margin, "greater"), _shifted_p(x, margin, "less")
-    return {"p_lower": lower, "p_upper": upper, "p": max(lower, upper), "ci": t_test(x, 1 - 2 * alpha)["ci"],
-            "margin": float(margin)}
+    return {
+        "p_lower": lower,
+        "p_upper": upper,
+        "p": max(lower, upper),
+        "ci": t_test(x, 1 - 2 * alpha)["ci"],
+        "margin": float(margin),
+    }
 
 
 def noninferiority_p(values, margin: float) -> float:
@@ -360,8 +389,15 @@ def _nct_sf(x, df, ncp):
     return np.where(np.isnan(value), sps.norm.sf(np.asarray(x) - np.asarray(ncp)), value)
 
 
-def t_power(effect: float, sd: float, n, alpha: float = 0.05, kind: str = "greater", margin: float | None = None,
-            two_sample: bool = False):
+def t_power(
+    effect: float,
+    sd: float,
+    n,
+    alpha: float = 0.05,
+    kind: str = "greater",
+    margin: float | None = None,
+    two_sample: bool = False,
+):
     """The power of the protocol's t tests at ``n`` seeds (an int or an array), from the noncentral t.
 
     ``kind`` 'greater': the two-sided paired t test at ``alpha`` when the true mean difference is ``effect``
@@ -394,14 +430,22 @@ def t_power(effect: float, sd: float, n, alpha: float = 0.05, kind: str = "great
     return float(power) if power.ndim == 0 else power
 
 
-def seeds_needed(effect: float, sd: float, alpha: float = 0.05, power: float = 0.8, kind: str = "greater",
-                 margin: float | None = None, two_sample: bool = False, n_max: int = 100_000) -> int | None:
+def seeds_needed(
+    effect: float,
+    sd: float,
+    alpha: float = 0.05,
+    power: float = 0.8,
+    kind: str = "greater",
+    margin: float | None = None,
+    two_sample: bool = False,
+    n_max: int = 100_000,
+) -> int | None:
     """The smallest n >= 2 (per group if ``two_sample``) whose :func:`t_power` reaches ``power``; None if even
     ``n_max`` does not (an effect of 0 on a 'greater' claim never does)."""
     if not 0.0 < power < 1.0:
         raise ValueError(f"power must lie in (0, 1), got {power!r}")
     lo = 2
-    while lo <= n_max:   # scan in blocks so that typical answers cost one vectorised call
+    while lo <= n_max:  # scan in blocks so that typical answers cost one vectorised call
         ns = np.arange(lo, min(n_max, 4 * lo + 200) + 1)
         reached = np.flatnonzero(np.atleast_1d(t_power(effect, sd, ns, alpha, kind, margin, two_sample)) >= power)
         if reached.size:
@@ -410,15 +454,22 @@ def seeds_needed(effect: float, sd: float, alpha: float = 0.05, power: float = 0
     return None
 
 
-def min_detectable_effect(n: int, sd: float, alpha: float = 0.05, power: float = 0.8, kind: str = "greater",
-                          two_sample: bool = False) -> float:
+def min_detectable_effect(
+    n: int, sd: float, alpha: float = 0.05, power: float = 0.8, kind: str = "greater", two_sample: bool = False
+) -> float:
     """What ``n`` seeds can decide with ``power``: for 'greater' the smallest true effect the test detects, for
     'parity' / 'noninferior' the smallest margin it can show when the truth is 0 (``scipy.optimize.brentq``)."""
     from scipy.optimize import brentq
+
     high = sd * 1.0
-    def gap(x):   # noqa: E306
-        return (t_power(x, sd, n, alpha, "greater", None, two_sample) if kind == "greater" else
-                t_power(0.0, sd, n, alpha, kind, x, two_sample)) - power
+
+    def gap(x):  # noqa: E306
+        return (
+            t_power(x, sd, n, alpha, "greater", None, two_sample)
+            if kind == "greater"
+            else t_power(0.0, sd, n, alpha, kind, x, two_sample)
+        ) - power
+
     while gap(high) < 0:
         high *= 2
     return float(brentq(gap, 1e-12 * sd, high, xtol=1e-9 * sd))
@@ -433,8 +484,9 @@ def sd_upper_bound(sd: float, n: int, confidence: float = 0.95) -> float:
     return float(sd * np.sqrt((n - 1) / sps.chi2.ppf(1 - confidence, n - 1)))
 
 
-def interval_coverage(method: str, n: int, trials: int = 4000, confidence: float = 0.95, seed: int = 0,
-                      n_resamples: int = 2000) -> float:
+def interval_coverage(
+    method: str, n: int, trials: int = 4000, confidence: float = 0.95, seed: int = 0, n_resamples: int = 2000
+) -> float:
     """The fraction of ``trials`` samples of ``n`` standard-normal values whose interval of the mean holds 0.
 
     ``method``: 't' (:func:`t_test`), 'bca' or 'percentile' (``scipy.stats.bootstrap``, all trials in one
@@ -448,9 +500,17 @@ def interval_coverage(method: str, n: int, trials: int = 4000, confidence: float
     if method == "t":
         ci = sps.ttest_1samp(x, 0.0, axis=-1).confidence_interval(confidence)
     elif method in ("bca", "percentile"):
-        ci = sps.bootstrap((x,), _mean_last, vectorized=True, axis=-1, method="BCa" if method == "bca" else method,
-                           confidence_level=confidence, n_resamples=n_resamples, batch=500,
-                           rng=seed + 1).confidence_interval
+        ci = sps.bootstrap(
+            (x,),
+            _mean_last,
+            vectorized=True,
+            axis=-1,
+            method="BCa" if method == "bca" else method,
+            confidence_level=confidence,
+            n_resamples=n_resamples,
+            batch=500,
+            rng=seed + 1,
+        ).confidence_interval
     else:
         raise ValueError(f"method must be 't', 'bca' or 'percentile', got {method!r}")
     return float(np.mean((ci.low <= 0.0) & (0.0 <= ci.high)))

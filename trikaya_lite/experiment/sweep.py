@@ -23,6 +23,7 @@ With ``commit``, every complete run's record that git does not hold yet is commi
 an earlier invocation (a kill before its commit, a stale ``.git/index.lock``); a commit that fails is
 reported on stderr, quiet or not, and makes ``summary['commit_failed']`` (the command exits 1).
 """
+
 from __future__ import annotations
 
 import json
@@ -36,14 +37,39 @@ from pathlib import Path
 from .folders import check_kind, checked_dir, locked
 from .pipeline import PipelineSpec, _write_json, run_lockstep, run_seed
 from .sweep_aggregate import aggregate
-from .sweep_records import (CELL_RECORD, RUN_RECORD, SWEEP_RECORD, Records, commit_paths, complete_cells, git_commit,
-                            git_repository, run_is_complete)
+from .sweep_records import (
+    CELL_RECORD,
+    RUN_RECORD,
+    SWEEP_RECORD,
+    Records,
+    commit_paths,
+    complete_cells,
+    git_commit,
+    git_repository,
+    run_is_complete,
+)
 from .sweep_report import markdown, write_cell_reports, write_summary
 from .sweep_spec import MAX_FILE_BYTES, MAX_VALUES, SWEEP_KEYS, SweepSpec, cell_name, load_sweep
 
-__all__ = ["CELL_RECORD", "MAX_FILE_BYTES", "MAX_VALUES", "RUN_RECORD", "SWEEP_KEYS", "SWEEP_RECORD", "SweepSpec",
-           "aggregate", "cell_name", "commit_paths", "complete_cells", "git_commit", "git_repository", "load_sweep",
-           "markdown", "run_is_complete", "run_sweep"]
+__all__ = [
+    "CELL_RECORD",
+    "MAX_FILE_BYTES",
+    "MAX_VALUES",
+    "RUN_RECORD",
+    "SWEEP_KEYS",
+    "SWEEP_RECORD",
+    "SweepSpec",
+    "aggregate",
+    "cell_name",
+    "commit_paths",
+    "complete_cells",
+    "git_commit",
+    "git_repository",
+    "load_sweep",
+    "markdown",
+    "run_is_complete",
+    "run_sweep",
+]
 
 
 def _exit_with_parent(parent_pid: int, period_s: float = 1.0) -> None:
@@ -59,6 +85,7 @@ def _exit_with_parent(parent_pid: int, period_s: float = 1.0) -> None:
         while os.getppid() == parent_pid:
             time.sleep(period_s)
         os._exit(1)
+
     threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
 
 
@@ -68,6 +95,7 @@ def _run_one(spec_dict: dict, cell_dir: str, seed: int | list[int]) -> float:
     Returns its wall time.
     """
     import torch
+
     torch.set_num_threads(1)
     t0 = time.perf_counter()
     if isinstance(seed, list):  # sweep key lockstep: the cell's seeds together
@@ -112,8 +140,10 @@ def _import_ray():
     try:
         import ray
     except ImportError:
-        raise ValueError("--ray needs Ray, which is not installed (pip install 'ray[default]'); "
-                         "without --ray the sweep runs on a local process pool") from None
+        raise ValueError(
+            "--ray needs Ray, which is not installed (pip install 'ray[default]'); "
+            "without --ray the sweep runs on a local process pool"
+        ) from None
     return ray
 
 
@@ -134,8 +164,14 @@ def _submit_ray(jobs: list, ray_address: str, log, done=lambda name, seed: None)
     return failures
 
 
-def run_sweep(sweep: SweepSpec, workers: int | None = None, ray: str | None = None, quiet: bool = False,
-              commit: bool = False, report_only: bool = False) -> dict:
+def run_sweep(
+    sweep: SweepSpec,
+    workers: int | None = None,
+    ray: str | None = None,
+    quiet: bool = False,
+    commit: bool = False,
+    report_only: bool = False,
+) -> dict:
     """Run every incomplete (cell, seed) of ``sweep``, then write and return the aggregate summary.
 
     ``workers`` processes (default: one per core, at most the number of runs) each run one
@@ -168,8 +204,16 @@ def run_sweep(sweep: SweepSpec, workers: int | None = None, ray: str | None = No
         return _run_locked(sweep, out, cells, workers, ray, log, commit, report_only)
 
 
-def _run_locked(sweep: SweepSpec, out: Path, cells: dict, workers: int | None, ray: str | None, log,
-                commit: bool = False, report_only: bool = False) -> dict:
+def _run_locked(
+    sweep: SweepSpec,
+    out: Path,
+    cells: dict,
+    workers: int | None,
+    ray: str | None,
+    log,
+    commit: bool = False,
+    report_only: bool = False,
+) -> dict:
     """:func:`run_sweep` once the sweep folder and its cells are locked."""
     records = Records(commit, log)
 
@@ -191,11 +235,13 @@ def _run_locked(sweep: SweepSpec, out: Path, cells: dict, workers: int | None, r
             by_cell.setdefault(name, (name, spec, cell_dir, []))[3].append(seed)
         jobs = list(by_cell.values())
     _write_json(out / "sweep.json", sweep.to_dict())
-    for name, spec, _, seed in skipped:  # complete records that a stopped invocation may have left uncommitted
+    for name, _spec, _, seed in skipped:  # complete records that a stopped invocation may have left uncommitted
         done(name, seed)
-    log(f"{len(cells)} cell(s) x {len(sweep.seeds)} seed(s): {len(skipped)} complete, {runs} to run"
+    log(
+        f"{len(cells)} cell(s) x {len(sweep.seeds)} seed(s): {len(skipped)} complete, {runs} to run"
         + (f" in {len(jobs)} lockstep job(s)" if sweep.lockstep else "")
-        + (" (report only: none runs)" if report_only and jobs else ""))
+        + (" (report only: none runs)" if report_only and jobs else "")
+    )
     if report_only:
         jobs, runs = [], 0
     failures: dict[str, str] = {}
@@ -205,12 +251,12 @@ def _run_locked(sweep: SweepSpec, out: Path, cells: dict, workers: int | None, r
         workers = min(workers or os.cpu_count() or 1, len(jobs))
         if workers == 1:
             import torch
+
             threads = torch.get_num_threads()
             try:
                 for name, spec, cell_dir, seed in jobs:
                     try:
-                        log(f"done {name} {_job_label(seed)} in "
-                            f"{_run_one(spec.to_dict(), str(cell_dir), seed):.1f} s")
+                        log(f"done {name} {_job_label(seed)} in {_run_one(spec.to_dict(), str(cell_dir), seed):.1f} s")
                         for s in _job_seeds(seed):
                             done(name, s)
                     except Exception as error:  # noqa: BLE001
@@ -219,12 +265,19 @@ def _run_locked(sweep: SweepSpec, out: Path, cells: dict, workers: int | None, r
                 torch.set_num_threads(threads)
         else:
             import multiprocessing
+
             # spawn: a fresh interpreter per worker; forking a process that already ran torch's
             # thread pool can deadlock
-            with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
-                                     initializer=_exit_with_parent, initargs=(os.getpid(),)) as pool:
-                futures = {pool.submit(_run_one, spec.to_dict(), str(cell_dir), seed): (name, seed)
-                           for name, spec, cell_dir, seed in jobs}
+            with ProcessPoolExecutor(
+                workers,
+                mp_context=multiprocessing.get_context("spawn"),
+                initializer=_exit_with_parent,
+                initargs=(os.getpid(),),
+            ) as pool:
+                futures = {
+                    pool.submit(_run_one, spec.to_dict(), str(cell_dir), seed): (name, seed)
+                    for name, spec, cell_dir, seed in jobs
+                }
                 for future in as_completed(futures):
                     name, seed = futures[future]
                     try:

@@ -3,6 +3,7 @@
 Median, IQR, IQM and the bootstrap 95 % CI of the mean (:mod:`~trikaya_lite.experiment.stats`), and the
 probability that the Ticket beats Random Short, over all seed pairs, paired seeds and by bootstrap.
 """
+
 from __future__ import annotations
 
 import json
@@ -28,8 +29,17 @@ def aggregate(sweep: SweepSpec, failures: dict | None = None) -> dict:
     result = {"sweep": sweep.to_dict(), "cells": {}, "failed": dict(failures or {})}
     for name, spec in sweep.cells().items():
         done = [s for s in spec.seeds if run_is_complete(spec, out / name, s)]
-        cell = {"task": spec.task, "csm": spec.csm, "sparsity": spec.sparsity, "method": spec.method, "algo": spec.algo,
-                "hidden": list(spec.hidden), "seeds": list(spec.seeds), "complete_seeds": done, "branches": {}}
+        cell = {
+            "task": spec.task,
+            "csm": spec.csm,
+            "sparsity": spec.sparsity,
+            "method": spec.method,
+            "algo": spec.algo,
+            "hidden": list(spec.hidden),
+            "seeds": list(spec.seeds),
+            "complete_seeds": done,
+            "branches": {},
+        }
         if done:
             finals = {}
             for branch in BRANCHES:
@@ -46,6 +56,7 @@ def aggregate(sweep: SweepSpec, failures: dict | None = None) -> dict:
             cell["p_ticket_beats_short"] = {
                 "pairs": stats.prob_greater(ticket, short),
                 "paired_seeds": stats.paired_prob_greater(ticket, short),
-                "bootstrap": stats.bootstrap_prob_greater(ticket, short, sweep.n_boot, seed=0)}
+                "bootstrap": stats.bootstrap_prob_greater(ticket, short, sweep.n_boot, seed=0),
+            }
         result["cells"][name] = cell
     return result

@@ -7,6 +7,7 @@ git does not hold yet, whatever stopped an earlier invocation (a kill before its
 ``.git/index.lock``); a commit that fails is printed on stderr, quiet or not, and remembered, so that the
 sweep can say so and exit 1.
 """
+
 from __future__ import annotations
 
 import json
@@ -18,8 +19,17 @@ from .logs import read_log
 from .pipeline import PipelineSpec
 from .sweep_spec import load_sweep
 
-__all__ = ["CELL_RECORD", "RUN_RECORD", "SWEEP_RECORD", "Records", "commit_paths", "complete_cells", "git_commit",
-           "git_repository", "run_is_complete"]
+__all__ = [
+    "CELL_RECORD",
+    "RUN_RECORD",
+    "SWEEP_RECORD",
+    "Records",
+    "commit_paths",
+    "complete_cells",
+    "git_commit",
+    "git_repository",
+    "run_is_complete",
+]
 
 
 def run_is_complete(spec: PipelineSpec, cell_dir: Path, seed: int) -> bool:
@@ -42,11 +52,13 @@ def complete_cells(sweep_dir: str | Path) -> list[tuple[str, PipelineSpec, Path,
     """(cell name, spec, folder, complete seeds) of every cell of a (finished or partly finished) sweep folder."""
     sweep_dir = Path(sweep_dir)
     sweep = load_sweep(json.loads((sweep_dir / "sweep.json").read_text()) | {"out": str(sweep_dir)})
-    return [(name, spec, sweep_dir / name, [s for s in spec.seeds if run_is_complete(spec, sweep_dir / name, s)])
-            for name, spec in sweep.cells().items()]
+    return [
+        (name, spec, sweep_dir / name, [s for s in spec.seeds if run_is_complete(spec, sweep_dir / name, s)])
+        for name, spec in sweep.cells().items()
+    ]
 
 
-RUN_RECORD = ("pruning.json", "*/log.jsonl", "*/log.csv", "*/run.json")   # a run's compact record, no checkpoints
+RUN_RECORD = ("pruning.json", "*/log.jsonl", "*/log.csv", "*/run.json")  # a run's compact record, no checkpoints
 CELL_RECORD = ("pipeline.json", "summary.json", "summary.md")
 SWEEP_RECORD = ("sweep.json", "sweep_summary.json", "sweep_summary.md")
 
@@ -71,6 +83,7 @@ def commit_paths(out: Path, name: str | None = None, seed: int | None = None) ->
 
 def _git(args: list[str], where: Path):
     import subprocess
+
     return subprocess.run(["git", *args], cwd=where, capture_output=True, text=True)
 
 
@@ -83,9 +96,11 @@ def git_repository(out: str | Path) -> Path:
     except OSError as error:
         raise ValueError(f"--commit needs git, which cannot be run: {error.strerror or error}") from None
     if found.returncode != 0:
-        raise ValueError(f"--commit: sweep key 'out' {str(out)!r} is not inside a git repository "
-                         f"({found.stderr.strip() or 'git rev-parse failed'}); run `git init` above it or leave "
-                         f"out --commit")
+        raise ValueError(
+            f"--commit: sweep key 'out' {str(out)!r} is not inside a git repository "
+            f"({found.stderr.strip() or 'git rev-parse failed'}); run `git init` above it or leave "
+            f"out --commit"
+        )
     return Path(found.stdout.strip())
 
 
@@ -108,8 +123,7 @@ def git_commit(paths: list[Path], message: str, log) -> str | None:
             return None  # already committed as it is
         done = _git(["commit", "--quiet", "-m", message, "--", *names], where)
         if done.returncode != 0:
-            return (done.stderr.strip() or done.stdout.strip()
-                    or f"git commit exited with status {done.returncode}")
+            return done.stderr.strip() or done.stdout.strip() or f"git commit exited with status {done.returncode}"
     except OSError as error:
         return f"git cannot be run: {error.strerror or error}"
     log(f"committed: {message}")

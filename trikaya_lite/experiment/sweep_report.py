@@ -4,6 +4,7 @@ A cell report (:func:`~trikaya_lite.experiment.report.write_report`) covers the 
 rewritten when more are complete; with ``commit``, every report on disk is committed if git does not hold it
 as it is (rewritten now, or left uncommitted by a stopped invocation).
 """
+
 from __future__ import annotations
 
 import json
@@ -27,6 +28,7 @@ def write_summary(out: Path, summary: dict) -> None:
 def write_cell_reports(out: Path, cells: dict, records, log) -> None:
     """Each cell's pipeline report over its complete seeds, if stale; then committed through ``records``."""
     from .report import write_report
+
     for name, spec in cells.items():
         done_seeds = tuple(s for s in spec.seeds if run_is_complete(spec, out / name, s))
         if done_seeds and _report_stale(out / name, done_seeds):
@@ -45,30 +47,46 @@ def _report_stale(cell_dir: Path, seeds: tuple = ()) -> bool:
     if not report.exists():
         return True
     if seeds and tuple(json.loads(report.read_text())["spec"]["seeds"]) != tuple(seeds):
-        return True   # written for other seeds (e.g. before more of them completed, or on another machine)
+        return True  # written for other seeds (e.g. before more of them completed, or on another machine)
     inputs = [cell_dir / "pipeline.json", *cell_dir.glob("seed_*/*/log.jsonl")]
     return report.stat().st_mtime_ns < max(p.stat().st_mtime_ns for p in inputs)
 
 
 def markdown(summary: dict) -> str:
     """``sweep_summary.md``: one table of final J per cell and branch, then P(Ticket > Short)."""
-    lines = ["# Sweep summary", "",
-             (f"Preset `{summary['sweep']['preset']}`, backend `{summary['sweep']['backend']}`, seeds "
-             f"{summary['sweep']['seeds']}. Final J = J of the last epoch's evaluation, over the complete seeds; "
-             "CI = percentile bootstrap 95 % interval of the mean (too narrow below about five seeds; "
-             "see docs/sweeps.md)."), "",
-             ("| cell | branch | seeds | final J median [IQR] | IQM | mean | 95 % CI of mean | final R median | "
-              "C_max median |"), "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "# Sweep summary",
+        "",
+        (
+            f"Preset `{summary['sweep']['preset']}`, backend `{summary['sweep']['backend']}`, seeds "
+            f"{summary['sweep']['seeds']}. Final J = J of the last epoch's evaluation, over the complete seeds; "
+            "CI = percentile bootstrap 95 % interval of the mean (too narrow below about five seeds; "
+            "see docs/sweeps.md)."
+        ),
+        "",
+        (
+            "| cell | branch | seeds | final J median [IQR] | IQM | mean | 95 % CI of mean | final R median | "
+            "C_max median |"
+        ),
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for name, cell in summary["cells"].items():
         if not cell["branches"]:
             lines.append(f"| {name} | (no complete seed) | 0 | | | | | | |")
         for branch, r in cell["branches"].items():
             lo, hi = r["ci95_mean"]
-            lines.append(f"| {name} | {BRANCH_LABELS[branch]} | {r['n']} | {r['median']:.2f} [{r['iqr']:.2f}] | "
-                         f"{r['iqm']:.2f} | {r['mean']:.2f} | [{lo:.2f}, {hi:.2f}] | {r['final_R_median']:.1f} | "
-                         f"{r['final_C_max_median']:.2e} |")
-    lines += ["", "Probability that the Ticket beats Random Short (final J):", "",
-              "| cell | all seed pairs | paired seeds | bootstrap of the mean |", "|---|---|---|---|"]
+            lines.append(
+                f"| {name} | {BRANCH_LABELS[branch]} | {r['n']} | {r['median']:.2f} [{r['iqr']:.2f}] | "
+                f"{r['iqm']:.2f} | {r['mean']:.2f} | [{lo:.2f}, {hi:.2f}] | {r['final_R_median']:.1f} | "
+                f"{r['final_C_max_median']:.2e} |"
+            )
+    lines += [
+        "",
+        "Probability that the Ticket beats Random Short (final J):",
+        "",
+        "| cell | all seed pairs | paired seeds | bootstrap of the mean |",
+        "|---|---|---|---|",
+    ]
     for name, cell in summary["cells"].items():
         p = cell.get("p_ticket_beats_short")
         if p:

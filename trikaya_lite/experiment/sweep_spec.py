@@ -14,6 +14,7 @@ Cell folder names are unique by construction: a grid whose cells would share a f
 read only if it is a regular file of at most ``MAX_FILE_BYTES``; a key given twice is refused, and so is a
 file that expands (YAML aliases) to more than ``MAX_VALUES`` values.
 """
+
 from __future__ import annotations
 
 import json
@@ -26,13 +27,26 @@ from .pipeline import PipelineSpec, check_lockstep
 __all__ = ["MAX_FILE_BYTES", "MAX_VALUES", "SWEEP_KEYS", "SweepSpec", "cell_name", "load_sweep"]
 
 
-SWEEP_KEYS = {"preset": str, "tasks": list, "seeds": list, "sparsities": list, "csm": list, "backend": str,
-              "out": str, "method": str, "n_boot": int, "cell_reports": bool, "overrides": dict, "algorithm": list,
-              "prune_critic": bool, "lockstep": bool}
+SWEEP_KEYS = {
+    "preset": str,
+    "tasks": list,
+    "seeds": list,
+    "sparsities": list,
+    "csm": list,
+    "backend": str,
+    "out": str,
+    "method": str,
+    "n_boot": int,
+    "cell_reports": bool,
+    "overrides": dict,
+    "algorithm": list,
+    "prune_critic": bool,
+    "lockstep": bool,
+}
 REQUIRED_KEYS = ("tasks", "seeds", "out")
-MAX_FILE_BYTES = 1024 * 1024   # a sweep file is a few hundred bytes
-MAX_VALUES = 100_000            # values in a sweep once YAML aliases are expanded (an alias bomb has billions)
-PIPELINE_SETS = {"hidden"}   # DDPGConfig fields the pipeline passes itself, so not allowed in 'overrides'
+MAX_FILE_BYTES = 1024 * 1024  # a sweep file is a few hundred bytes
+MAX_VALUES = 100_000  # values in a sweep once YAML aliases are expanded (an alias bomb has billions)
+PIPELINE_SETS = {"hidden"}  # DDPGConfig fields the pipeline passes itself, so not allowed in 'overrides'
 
 
 @dataclass
@@ -53,10 +67,10 @@ class SweepSpec:
     method: str | None = None
     n_boot: int = 10_000
     cell_reports: bool = True
-    overrides: dict = field(default_factory=dict)   # DDPGConfig fields for every run, e.g. {"gamma": 0.95}
-    algorithm: list = field(default_factory=lambda: ["ddpg"])   # 'ddpg' and/or 'sac' (Appendix A)
-    prune_critic: bool = False   # the critic pruned to the ticket's size too (Algorithm 4.4 builds Agent(pi, Q) at it)
-    lockstep: bool = False       # one job per cell, its seeds in lockstep (run_lockstep), not one per (cell, seed)
+    overrides: dict = field(default_factory=dict)  # DDPGConfig fields for every run, e.g. {"gamma": 0.95}
+    algorithm: list = field(default_factory=lambda: ["ddpg"])  # 'ddpg' and/or 'sac' (Appendix A)
+    prune_critic: bool = False  # the critic pruned to the ticket's size too (Algorithm 4.4 builds Agent(pi, Q) at it)
+    lockstep: bool = False  # one job per cell, its seeds in lockstep (run_lockstep), not one per (cell, seed)
 
     def __post_init__(self):
         for key in ("tasks", "seeds", "sparsities", "csm", "algorithm"):
@@ -78,8 +92,9 @@ class SweepSpec:
             if not isinstance(task, str):
                 raise ValueError(f"sweep key 'tasks': entries must be task names, got {task!r}")
         for zeta in self.sparsities:
-            if zeta is not None and (isinstance(zeta, bool) or not isinstance(zeta, (int, float))
-                                     or not 0.0 < zeta < 1.0):
+            if zeta is not None and (
+                isinstance(zeta, bool) or not isinstance(zeta, (int, float)) or not 0.0 < zeta < 1.0
+            ):
                 raise ValueError(f"sweep key 'sparsities': entries must lie in (0, 1) or be null, got {zeta!r}")
         if not isinstance(self.prune_critic, bool):
             raise ValueError(f"sweep key 'prune_critic' must be true or false, got {self.prune_critic!r}")
@@ -91,12 +106,15 @@ class SweepSpec:
         clash = sorted(set(self.overrides) & PIPELINE_SETS)
         if clash:
             key = clash[0]
-            raise ValueError(f"sweep key 'overrides' may not set {key!r} (got {self.overrides[key]!r}): the "
-                             f"pipeline sets it (Table 5.1 / 5.4 for Full, the ticket's sizes after pruning); "
-                             f"run `python -m trikaya_lite pipeline --hidden N1 N2` for other full sizes")
+            raise ValueError(
+                f"sweep key 'overrides' may not set {key!r} (got {self.overrides[key]!r}): the "
+                f"pipeline sets it (Table 5.1 / 5.4 for Full, the ticket's sizes after pruning); "
+                f"run `python -m trikaya_lite pipeline --hidden N1 N2` for other full sizes"
+            )
         if not isinstance(self.n_boot, int) or self.n_boot < 1:
             raise ValueError(f"sweep key 'n_boot' must be a positive integer, got {self.n_boot!r}")
         from ..tasks import BACKENDS, TASKS
+
         bad = [t for t in self.tasks if t not in TASKS]
         if bad:
             raise ValueError(f"sweep key 'tasks': unknown task {bad[0]!r}; choose from {sorted(TASKS)}")
@@ -113,21 +131,32 @@ class SweepSpec:
                 for zeta in self.sparsities:
                     for algo in self.algorithm:
                         try:
-                            spec = PipelineSpec(task=task, backend=self.backend, csm=csm, preset=self.preset,
-                                                sparsity=zeta, method=self.method, seeds=tuple(self.seeds),
-                                                overrides=dict(self.overrides), algo=algo,
-                                                prune_critic=self.prune_critic)
+                            spec = PipelineSpec(
+                                task=task,
+                                backend=self.backend,
+                                csm=csm,
+                                preset=self.preset,
+                                sparsity=zeta,
+                                method=self.method,
+                                seeds=tuple(self.seeds),
+                                overrides=dict(self.overrides),
+                                algo=algo,
+                                prune_critic=self.prune_critic,
+                            )
                             if self.lockstep:
                                 check_lockstep(spec)
                         except ValueError as error:
-                            raise ValueError(f"sweep cell (task={task!r}, csm={csm}, sparsity={zeta}, "
-                                             f"algorithm={algo!r}): {error}") from None
+                            raise ValueError(
+                                f"sweep cell (task={task!r}, csm={csm}, sparsity={zeta}, algorithm={algo!r}): {error}"
+                            ) from None
                         name = cell_name(spec)
                         if name in made_by:
-                            raise ValueError(f"sweep cells {made_by[name]} and {_cell_label(task, csm, zeta, algo)} "
-                                             f"would share the folder {name!r}: sparsities must differ in their "
-                                             f"first 6 significant digits (and null stands for the task's "
-                                             f"default, {spec.sparsity:g} here)")
+                            raise ValueError(
+                                f"sweep cells {made_by[name]} and {_cell_label(task, csm, zeta, algo)} "
+                                f"would share the folder {name!r}: sparsities must differ in their "
+                                f"first 6 significant digits (and null stands for the task's "
+                                f"default, {spec.sparsity:g} here)"
+                            )
                         cells[name], made_by[name] = spec, _cell_label(task, csm, zeta, algo)
         return cells
 
@@ -165,6 +194,7 @@ def _unique_keys(pairs: list, where: str) -> dict:
 
 def _yaml_load(yaml, text: str, where: str):
     """``yaml.safe_load`` refusing a mapping key given twice (PyYAML keeps the last silently)."""
+
     class UniqueKeyLoader(yaml.SafeLoader):
         def construct_mapping(self, node, deep=False):
             seen = {}
@@ -174,12 +204,15 @@ def _yaml_load(yaml, text: str, where: str):
                 key, line = self.construct_object(key_node, deep=deep), key_node.start_mark.line + 1
                 try:
                     if key in seen:
-                        raise ValueError(f"{where}: sweep key {key!r} is given twice (lines {seen[key]} and "
-                                         f"{line}); give each key once")
+                        raise ValueError(
+                            f"{where}: sweep key {key!r} is given twice (lines {seen[key]} and "
+                            f"{line}); give each key once"
+                        )
                     seen[key] = line
                 except TypeError:  # an unhashable key: SafeLoader names it
                     continue
             return super().construct_mapping(node, deep)
+
     return yaml.load(text, Loader=UniqueKeyLoader)
 
 
@@ -193,8 +226,10 @@ def _check_size(data, where: str) -> None:
         item = stack.pop()
         count += 1
         if count > MAX_VALUES:
-            raise ValueError(f"{where}: the sweep expands to more than {MAX_VALUES:,} values (YAML aliases "
-                             f"repeated?); a sweep names a few dozen")
+            raise ValueError(
+                f"{where}: the sweep expands to more than {MAX_VALUES:,} values (YAML aliases "
+                f"repeated?); a sweep names a few dozen"
+            )
         if isinstance(item, dict):
             stack.extend(item.keys())
             stack.extend(item.values())

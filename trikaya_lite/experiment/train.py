@@ -32,6 +32,7 @@ Files in ``out``::
     checkpoints/last_epoch_NNNN    agent + replay + RNG states + history: resume point
     actors/epoch_NNNN.pt           with ``keep_last_actors=K``: the actor state_dicts of the last K epochs
 """
+
 from __future__ import annotations
 
 import json
@@ -58,8 +59,21 @@ from .folders import check_kind, checked_dir, locked, read_regular, write_atomic
 from .logs import COLUMNS, SAC_COLUMNS, EpochLog, ResourceMeter
 from .presets import PRESETS, preset_config
 
-__all__ = ["RunSpec", "TrainResult", "Trainer", "train", "latest_state", "resume_point", "load_run_agent",
-           "read_run_spec", "diverged", "REWIND_EPOCHS", "ALGORITHMS", "config_for", "kept_actors"]
+__all__ = [
+    "RunSpec",
+    "TrainResult",
+    "Trainer",
+    "train",
+    "latest_state",
+    "resume_point",
+    "load_run_agent",
+    "read_run_spec",
+    "diverged",
+    "REWIND_EPOCHS",
+    "ALGORITHMS",
+    "config_for",
+    "kept_actors",
+]
 
 REWIND_EPOCHS = (0, 1, 2)
 RUN_JSON_LIMIT = 16 * 1024 * 1024
@@ -114,15 +128,26 @@ def learn_phase(runner, epoch: int, config) -> None:
         runner.collect(config.steps_per_epoch, learn=True, desc=f"epoch {epoch}")
 
 
-def epoch_row(epoch: int, metrics, trainer: "Trainer", machine: dict, times: tuple[float, float, float],
-              extra: dict | None = None) -> dict:
+def epoch_row(
+    epoch: int, metrics, trainer: "Trainer", machine: dict, times: tuple[float, float, float], extra: dict | None = None
+) -> dict:
     """One row of ``log.csv``/``log.jsonl``: the evaluation's metrics (Algorithm 4.2), the counters and losses
     of ``trainer``'s agent, the machine columns and the seconds spent training (t0..t1) and evaluating (t1..t2)."""
     t0, t1, t2 = times
     losses = {k: float(v) for k, v in trainer.agent.last_losses.items()}
-    return {"epoch": epoch, **metrics.summary(), **(extra or {}), "env_steps": trainer.env_steps,
-            "updates": trainer.agent.updates, "critic_loss": losses.get("critic"), "actor_loss": losses.get("actor"),
-            **machine, "train_time_s": t1 - t0, "eval_time_s": t2 - t1, "outcomes": metrics.outcomes}
+    return {
+        "epoch": epoch,
+        **metrics.summary(),
+        **(extra or {}),
+        "env_steps": trainer.env_steps,
+        "updates": trainer.agent.updates,
+        "critic_loss": losses.get("critic"),
+        "actor_loss": losses.get("actor"),
+        **machine,
+        "train_time_s": t1 - t0,
+        "eval_time_s": t2 - t1,
+        "outcomes": metrics.outcomes,
+    }
 
 
 def _algo_of(config) -> str:
@@ -139,15 +164,17 @@ class RunSpec:
     csm: bool = True
     seed: int = 0
     eval_seed: int = 12345
-    algo: str | None = None     # 'ddpg' | 'sac'; None: the config's
+    algo: str | None = None  # 'ddpg' | 'sac'; None: the config's
 
     def __post_init__(self):
         from ..tasks.base import check_flag
+
         check_flag("csm", self.csm)
         self.algo = _algo_of(self.config) if self.algo is None else _check_algo(self.algo)
         if not isinstance(self.config, ALGORITHMS[self.algo][1]):
-            raise ValueError(f"algo {self.algo!r} needs a {ALGORITHMS[self.algo][1].__name__}, "
-                             f"got a {type(self.config).__name__}")
+            raise ValueError(
+                f"algo {self.algo!r} needs a {ALGORITHMS[self.algo][1].__name__}, got a {type(self.config).__name__}"
+            )
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -256,6 +283,7 @@ class Trainer:
         def recording(obs):
             visited.append(obs)
             return frozen(obs)
+
         policy = frozen if visited is None else recording
         return evaluate(self.eval_env, policy, self.spec.config.episodes_per_test, seed=self.spec.eval_seed)
 
@@ -309,7 +337,7 @@ class Trainer:
         folder = self.out / "actors"
         folder.mkdir(exist_ok=True)
         torch.save(self.agent.actor.state_dict(), folder / f"epoch_{epoch:04d}.pt")
-        for old in sorted(folder.glob("epoch_*.pt"))[:-self.keep_last_actors]:
+        for old in sorted(folder.glob("epoch_*.pt"))[: -self.keep_last_actors]:
             old.unlink()
 
     # ------------------------------------------------------------------ resume
@@ -319,12 +347,25 @@ class Trainer:
         Until the new state has been verified, the older one stays the resume point.
         """
         ckpt = self.out / "checkpoints"
-        tensors = {"agent": self.agent.state_dict(), "replay": self.agent.replay.state_dict(),
-                   "torch_rng": torch.get_rng_state()}
-        meta = {"kind": "resume", "epoch": epoch, "run": self.spec.to_dict(), "agent": self.agent.spec(),
-                "history": self.history, "best": self.best, "env_steps": self.env_steps,
-                "rng": {"agent": self.agent.rng_state(), "env": self.env.np_random.bit_generator.state,
-                        "warmup": self.warmup_rng.bit_generator.state}}
+        tensors = {
+            "agent": self.agent.state_dict(),
+            "replay": self.agent.replay.state_dict(),
+            "torch_rng": torch.get_rng_state(),
+        }
+        meta = {
+            "kind": "resume",
+            "epoch": epoch,
+            "run": self.spec.to_dict(),
+            "agent": self.agent.spec(),
+            "history": self.history,
+            "best": self.best,
+            "env_steps": self.env_steps,
+            "rng": {
+                "agent": self.agent.rng_state(),
+                "env": self.env.np_random.bit_generator.state,
+                "warmup": self.warmup_rng.bit_generator.state,
+            },
+        }
         save_checkpoint(ckpt / f"last_epoch_{epoch:04d}", tensors, meta)
         load_checkpoint(ckpt / f"last_epoch_{epoch:04d}")  # raises (older states kept) if it does not read back
         self.remove_older_states(epoch)
@@ -370,13 +411,15 @@ class Trainer:
         if state is None:
             logged = self.log.jsonl_path.exists() and self.log.jsonl_path.read_text().strip()
             if logged:
-                raise ValueError(f"{self.log.jsonl_path} already holds epochs but {self.out / 'checkpoints'} has no "
-                                 f"resume state to continue them; pass overwrite=True (--overwrite) to start afresh")
+                raise ValueError(
+                    f"{self.log.jsonl_path} already holds epochs but {self.out / 'checkpoints'} has no "
+                    f"resume state to continue them; pass overwrite=True (--overwrite) to start afresh"
+                )
             start = 0
         elif not resume:
             raise ValueError(f"{self.out} already holds a run; pass resume=True or overwrite=True")
         else:
-            start = self.restore(state) + 1   # refuses a state of another run
+            start = self.restore(state) + 1  # refuses a state of another run
         if missing_spec:
             write_atomic(self.out / "run.json", json.dumps(self.spec.to_dict(), indent=1, sort_keys=True))
         return start
@@ -409,13 +452,18 @@ def resume_point(out: str | Path) -> Path | None:
     for stem, error in _states(out):
         if error is None:
             if problems:
-                print(f"trikaya: resuming {out} from {stem.name}, the newest readable resume state; skipped "
-                      f"{'; '.join(problems)}", file=sys.stderr)
+                print(
+                    f"trikaya: resuming {out} from {stem.name}, the newest readable resume state; skipped "
+                    f"{'; '.join(problems)}",
+                    file=sys.stderr,
+                )
             return stem
         problems.append(error)
     if problems:
-        raise ValueError(f"cannot resume {out}: no readable resume state ({'; '.join(problems)}); move the "
-                         f"checkpoints away or pass overwrite=True (--overwrite) to start afresh")
+        raise ValueError(
+            f"cannot resume {out}: no readable resume state ({'; '.join(problems)}); move the "
+            f"checkpoints away or pass overwrite=True (--overwrite) to start afresh"
+        )
     return None
 
 
@@ -450,8 +498,10 @@ def _prepare_out(out: Path, spec: RunSpec, overwrite: bool) -> bool:
         except (TypeError, ValueError, KeyError):
             pass
         if saved != spec.to_dict():
-            raise ValueError(f"{out} holds a different run ({_differences(saved, spec.to_dict())}); "
-                             f"use another out directory or overwrite=True (--overwrite)")
+            raise ValueError(
+                f"{out} holds a different run ({_differences(saved, spec.to_dict())}); "
+                f"use another out directory or overwrite=True (--overwrite)"
+            )
         return False
     out.mkdir(parents=True, exist_ok=True)
     return True
@@ -467,8 +517,10 @@ def _check_state_spec(stem: Path, meta: dict, spec: RunSpec) -> None:
     wanted = spec.to_dict()
     if saved != wanted:
         what = _differences(saved, wanted) if isinstance(saved, dict) else f"no run spec: {saved!r}"
-        raise ValueError(f"{stem.parent.parent} holds a different run: its resume state {stem.name}.json records "
-                         f"{what}; use another out directory or overwrite=True (--overwrite)")
+        raise ValueError(
+            f"{stem.parent.parent} holds a different run: its resume state {stem.name}.json records "
+            f"{what}; use another out directory or overwrite=True (--overwrite)"
+        )
 
 
 def _differences(saved: dict, wanted: dict, prefix: str = "") -> str:
@@ -486,14 +538,27 @@ def _differences(saved: dict, wanted: dict, prefix: str = "") -> str:
 
 def _progress(total: int, desc: str, quiet: bool, leave: bool = True, initial: int = 0):
     from tqdm.auto import tqdm
+
     return tqdm(total=total, desc=desc, disable=quiet, leave=leave, initial=initial, dynamic_ncols=True)
 
 
-def train(config: DDPGConfig | SACConfig | str | None = None, out: str | Path | None = None, *,
-          task: str = "circular_track", backend: str = "pymunk", csm: bool = True, seed: int = 0,
-          eval_seed: int = 12345, quiet: bool | None = None, overwrite: bool = False, resume: bool = True,
-          initialize: Callable[[DDPG | SAC], None] | None = None, algo: str | None = None,
-          desc: str = "epochs", keep_last_actors: int = 0) -> TrainResult:
+def train(
+    config: DDPGConfig | SACConfig | str | None = None,
+    out: str | Path | None = None,
+    *,
+    task: str = "circular_track",
+    backend: str = "pymunk",
+    csm: bool = True,
+    seed: int = 0,
+    eval_seed: int = 12345,
+    quiet: bool | None = None,
+    overwrite: bool = False,
+    resume: bool = True,
+    initialize: Callable[[DDPG | SAC], None] | None = None,
+    algo: str | None = None,
+    desc: str = "epochs",
+    keep_last_actors: int = 0,
+) -> TrainResult:
     """Train DDPG (or SAC, Appendix A) with ATACOM: Algorithm 4.1 (with Algorithm 4.3 as LEARN), resumable.
 
     ``config`` is a :class:`DDPGConfig` / :class:`SACConfig` or a preset name ('thesis',
@@ -509,6 +574,7 @@ def train(config: DDPGConfig | SACConfig | str | None = None, out: str | Path | 
     """
     from ..run_mode import running_as_test
     from .presets import default_preset
+
     if config is None or isinstance(config, str):
         config = config_for(_check_algo(algo or "ddpg"), config or default_preset())
     if not isinstance(config, (DDPGConfig, SACConfig)):
@@ -528,7 +594,7 @@ def train(config: DDPGConfig | SACConfig | str | None = None, out: str | Path | 
         if initialize is not None:
             initialize(trainer.agent)
         start = trainer.start(overwrite, resume)
-        bar = _progress(config.epochs + 1, desc, quiet, initial=start)   # desc: what the bar trains
+        bar = _progress(config.epochs + 1, desc, quiet, initial=start)  # desc: what the bar trains
         for epoch in range(start, config.epochs + 1):
             row = trainer.run_epoch(epoch)
             trainer.end_epoch(row)
@@ -584,21 +650,30 @@ def _check_belongs_to_run(out: str | Path, stem: Path, agent: DDPG | SAC, meta: 
     saved = read_run_spec(out)
     config = saved.get("config", {}) if isinstance(saved.get("config"), dict) else {}
     task = saved.get("task")
-    expected = {"task": task, "hidden": config.get("hidden"),
-                "critic hidden": config.get("critic_hidden") or config.get("hidden")}
-    found = {"task": meta.get("run", {}).get("task", task), "hidden": list(agent.actor.hidden),
-             "critic hidden": list(agent.critic.hidden)}
+    expected = {
+        "task": task,
+        "hidden": config.get("hidden"),
+        "critic hidden": config.get("critic_hidden") or config.get("hidden"),
+    }
+    found = {
+        "task": meta.get("run", {}).get("task", task),
+        "hidden": list(agent.actor.hidden),
+        "critic hidden": list(agent.critic.hidden),
+    }
     if task in TASKS:
         expected["observation size"] = len(TASKS[task]().observation_low)
         found["observation size"] = agent.obs_dim
-    wrong = [f"{key} {found[key]!r} there, {expected[key]!r} in run.json" for key in expected
-             if expected[key] is not None and _comparable(found[key]) != _comparable(expected[key])]
+    wrong = [
+        f"{key} {found[key]!r} there, {expected[key]!r} in run.json"
+        for key in expected
+        if expected[key] is not None and _comparable(found[key]) != _comparable(expected[key])
+    ]
     if wrong:
-        raise ValueError(f"checkpoint {stem}.json does not belong to the run in {Path(out) / 'run.json'}: "
-                         + "; ".join(wrong))
+        raise ValueError(
+            f"checkpoint {stem}.json does not belong to the run in {Path(out) / 'run.json'}: " + "; ".join(wrong)
+        )
 
 
 def _comparable(value):
     """Tuples and lists compare alike (JSON has only lists)."""
     return list(value) if isinstance(value, (list, tuple)) else value
-

@@ -10,18 +10,36 @@
 The training harness (:mod:`trikaya_lite.experiment`) uses them; docs/equations.md lists each
 equation with its reference function, its fast twin here and the test that holds them equal.
 """
+
 from importlib import import_module
 
 from .atacom_kernel import ATACOM_KERNELS, CompiledAtacom
 from .envs import make
 from .vector import VectorManifoldEnv, make_vector, supports_vector
 
-__all__ = ["ATACOM_KERNELS", "AUTO_COMPILED_WIDTH", "CompiledAtacom", "FastDDPG", "UPDATE_BACKENDS",
-           "VectorManifoldEnv", "accelerate", "check_update_backend", "make", "make_vector",
-           "resolve_update_backend", "supports_vector"]
+__all__ = [
+    "ATACOM_KERNELS",
+    "AUTO_COMPILED_WIDTH",
+    "CompiledAtacom",
+    "FastDDPG",
+    "UPDATE_BACKENDS",
+    "VectorManifoldEnv",
+    "accelerate",
+    "check_update_backend",
+    "make",
+    "make_vector",
+    "resolve_update_backend",
+    "supports_vector",
+]
 
-_AGENTS = ("AUTO_COMPILED_WIDTH", "FastDDPG", "UPDATE_BACKENDS", "accelerate", "check_update_backend",
-           "resolve_update_backend")
+_AGENTS = (
+    "AUTO_COMPILED_WIDTH",
+    "FastDDPG",
+    "UPDATE_BACKENDS",
+    "accelerate",
+    "check_update_backend",
+    "resolve_update_backend",
+)
 
 
 def __getattr__(name: str):

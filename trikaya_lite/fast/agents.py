@@ -19,6 +19,7 @@ DDPG's own; checkpoints have the same format on every backend.
 The harness (:mod:`trikaya_lite.experiment`) accelerates every DDPG it builds by its config's
 ``update_backend``; a DDPG built by hand runs the torch update until :func:`accelerate` is called.
 """
+
 from __future__ import annotations
 
 from dataclasses import replace
@@ -27,8 +28,14 @@ from ..agents.actor_critic import UPDATE_BACKENDS
 from ..agents.ddpg import DDPG
 from .numpy_update import NumpyDDPGUpdate
 
-__all__ = ["AUTO_COMPILED_WIDTH", "FastDDPG", "UPDATE_BACKENDS", "accelerate", "check_update_backend",
-           "resolve_update_backend"]
+__all__ = [
+    "AUTO_COMPILED_WIDTH",
+    "FastDDPG",
+    "UPDATE_BACKENDS",
+    "accelerate",
+    "check_update_backend",
+    "resolve_update_backend",
+]
 
 # 'auto' takes the compiled kernel when the actor or the critic is at most this wide (docs/speed.md: from [1, 1] to
 # [9, 9] it is 5-7x cheaper than numpy's, and with a [100, 100] critic beside a small actor still cheaper), numpy's
@@ -67,8 +74,10 @@ def accelerate(agent, backend: str | None = None):
     backend = check_update_backend(agent.config.update_backend if backend is None else backend)
     if not isinstance(agent, DDPG):
         if backend != "torch":
-            raise ValueError(f"{type(agent).__name__} has the torch update only; update_backend must be 'torch', "
-                             f"got {backend!r} (the numpy and compiled updates are DDPG's)")
+            raise ValueError(
+                f"{type(agent).__name__} has the torch update only; update_backend must be 'torch', "
+                f"got {backend!r} (the numpy and compiled updates are DDPG's)"
+            )
         return agent
     if isinstance(agent, FastDDPG):
         agent._detach()
@@ -108,8 +117,9 @@ class FastDDPG(DDPG):
 
     def _sync_optimizers(self) -> None:
         """Write the numpy update's Adam moments and step counts into the torch optimisers' state."""
-        actor, critic = self._numpy_update.optimizer_states(0, self.actor_optim.state_dict(),
-                                                            self.critic_optim.state_dict())
+        actor, critic = self._numpy_update.optimizer_states(
+            0, self.actor_optim.state_dict(), self.critic_optim.state_dict()
+        )
         self.actor_optim.load_state_dict(actor)
         self.critic_optim.load_state_dict(critic)
 

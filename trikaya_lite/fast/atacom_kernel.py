@@ -16,6 +16,7 @@ measured in tests/test_atacom_kernel.py), and a trajectory to what its dynamics 
 Rank-deficient Jacobians (degenerate states) and the RCEF basis are not handled here: the kernel
 says so and :class:`CompiledAtacom` takes :class:`Atacom`'s numpy path for that state.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -48,15 +49,32 @@ class CompiledAtacom(Atacom):
             alpha = np.minimum(np.maximum(alpha, -1.0), 1.0)
             if self.slack == "state":  # line 2 instead of line 10, as Atacom.step
                 self.viability(q, dq, np.zeros(self.G))
-                self.mu = state_slack(self.viability.c[self.F:])
+                self.mu = state_slack(self.viability.c[self.F :])
             v = self.viability
             v(q, dq, self.mu)
             ddq, mu_next = np.empty(self.n), np.empty(self.G)
             N, raw = np.empty((self.n + self.G, self.action_dim)), np.empty(self.n + self.G)
-            if tangent_step(v.J_c, v.c, v.psi, alpha, dq, self.mu, self.K_c, self.alpha_scale, self.a_max,
-                            self.v_max, self.K_q, self.reference_basis, self.dt, self.slack == "canonical",
-                            ddq, mu_next, N, raw):
-                self.last_basis, self.last_ddq_untruncated, self.last_dmu = N, raw[:self.n], raw[self.n:]
+            if tangent_step(
+                v.J_c,
+                v.c,
+                v.psi,
+                alpha,
+                dq,
+                self.mu,
+                self.K_c,
+                self.alpha_scale,
+                self.a_max,
+                self.v_max,
+                self.K_q,
+                self.reference_basis,
+                self.dt,
+                self.slack == "canonical",
+                ddq,
+                mu_next,
+                N,
+                raw,
+            ):
+                self.last_basis, self.last_ddq_untruncated, self.last_dmu = N, raw[: self.n], raw[self.n :]
                 self.mu = mu_next
                 return ddq
         return super().step(q, dq, alpha)  # a rank-deficient state: the numpy path (clipping twice changes nothing)
@@ -74,9 +92,27 @@ class CompiledAtacom(Atacom):
         ddq, mu_next = np.empty((K, self.n)), np.empty((K, self.G))
         N, raw = np.empty((K, self.n + self.G, self.action_dim)), np.empty((K, self.n + self.G))
         ok = np.empty(K, dtype=np.bool_)
-        tangent_step_rows(v.J_c, v.c, v.psi, alpha, dq, mu, self.K_c, self.alpha_scale, self.a_max, self.v_max,
-                          self.K_q, self.reference_basis, self.dt, self.slack == "canonical", ddq, mu_next, N,
-                          raw, ok)
+        tangent_step_rows(
+            v.J_c,
+            v.c,
+            v.psi,
+            alpha,
+            dq,
+            mu,
+            self.K_c,
+            self.alpha_scale,
+            self.a_max,
+            self.v_max,
+            self.K_q,
+            self.reference_basis,
+            self.dt,
+            self.slack == "canonical",
+            ddq,
+            mu_next,
+            N,
+            raw,
+            ok,
+        )
         for k in np.flatnonzero(~ok):  # rank-deficient rows: the numpy path, as step takes it
             ddq_k, dmu_k, _ = self.project(q[k], dq[k], alpha[k], mu[k])
             mu_next[k] = integrate_slack(mu[k], dmu_k, self.dt, self.slack)
@@ -85,8 +121,9 @@ class CompiledAtacom(Atacom):
 
 
 @njit(cache=True)
-def tangent_step(J_c, c, psi, alpha, dq, mu, K_c, alpha_scale, a_max, v_max, K_q, T0, dt, canonical,
-                 ddq, mu_next, N, raw):
+def tangent_step(
+    J_c, c, psi, alpha, dq, mu, K_c, alpha_scale, a_max, v_max, K_q, T0, dt, canonical, ddq, mu_next, N, raw
+):
     """One ATACOM control step from the viability terms of one state (Algorithm 2.1, lines 7-10).
 
     In:  J_c [m, w], c [m], psi [m] (Eqs. 3.28-3.31, m = F + G, w = n + G), alpha [n - F] clipped to [-1, 1]
@@ -154,12 +191,31 @@ def tangent_step(J_c, c, psi, alpha, dq, mu, K_c, alpha_scale, a_max, v_max, K_q
 
 
 @njit(cache=True)
-def tangent_step_rows(J_c, c, psi, alpha, dq, mu, K_c, alpha_scale, a_max, v_max, K_q, T0, dt, canonical,
-                      ddq, mu_next, N, raw, ok):
+def tangent_step_rows(
+    J_c, c, psi, alpha, dq, mu, K_c, alpha_scale, a_max, v_max, K_q, T0, dt, canonical, ddq, mu_next, N, raw, ok
+):
     """:func:`tangent_step` for K states: J_c [K, m, w], ...; out ddq [K, n], mu_next [K, G], N [K, w, k], raw [K, w].
 
     ``ok[k]`` is False for a rank-deficient row, which is left for the caller's numpy path.
     """
     for row in range(J_c.shape[0]):
-        ok[row] = tangent_step(J_c[row], c[row], psi[row], alpha[row], dq[row], mu[row], K_c, alpha_scale,
-                               a_max, v_max, K_q, T0, dt, canonical, ddq[row], mu_next[row], N[row], raw[row])
+        ok[row] = tangent_step(
+            J_c[row],
+            c[row],
+            psi[row],
+            alpha[row],
+            dq[row],
+            mu[row],
+            K_c,
+            alpha_scale,
+            a_max,
+            v_max,
+            K_q,
+            T0,
+            dt,
+            canonical,
+            ddq[row],
+            mu_next[row],
+            N[row],
+            raw[row],
+        )

@@ -25,6 +25,7 @@ or on the other agents, so lockstep with this backend is bit for bit the plain r
 The first call compiles the kernels (a few seconds); numba caches the machine code beside this
 file (``cache=True``), so later processes load it in well under a second.
 """
+
 from __future__ import annotations
 
 import time
@@ -32,25 +33,33 @@ import time
 import numpy as np
 from numba import njit
 
-__all__ = ["adam_elementwise", "adam_rows", "compile_elementwise", "compile_kernel", "ddpg_update_kernel",
-           "explore_kernel", "polyak_rows", "update_compiled"]
+__all__ = [
+    "adam_elementwise",
+    "adam_rows",
+    "compile_elementwise",
+    "compile_kernel",
+    "ddpg_update_kernel",
+    "explore_kernel",
+    "polyak_rows",
+    "update_compiled",
+]
 
 
 @njit(cache=True)
 def _views(p, n_in1, n1, n_in2, n2, n_out):
     """The six layer views (W1, b1, W2, b2, W3, b3) of one network's flat parameters (torch's layout)."""
     o = 0
-    W1 = p[o:o + n1 * n_in1].reshape(n1, n_in1)
+    W1 = p[o : o + n1 * n_in1].reshape(n1, n_in1)
     o += n1 * n_in1
-    b1 = p[o:o + n1]
+    b1 = p[o : o + n1]
     o += n1
-    W2 = p[o:o + n2 * n_in2].reshape(n2, n_in2)
+    W2 = p[o : o + n2 * n_in2].reshape(n2, n_in2)
     o += n2 * n_in2
-    b2 = p[o:o + n2]
+    b2 = p[o : o + n2]
     o += n2
-    W3 = p[o:o + n_out * n2].reshape(n_out, n2)
+    W3 = p[o : o + n_out * n2].reshape(n_out, n2)
     o += n_out * n2
-    return W1, b1, W2, b2, W3, p[o:o + n_out]
+    return W1, b1, W2, b2, W3, p[o : o + n_out]
 
 
 @njit(cache=True)
@@ -118,7 +127,7 @@ def _policy(p, s, no_extra, m1, m2, n2, z1, x2, z2, h2, pre, squashed, alpha, sc
 def _q_value(p, s_state, s_joint, action, action_layer, no_extra, m1, m2, n2, z1, x2, z2, h2, q):
     """Q_phi(s, alpha) of Eq. 4.10 on a batch: the action joins layer 1 (``s_joint`` = [s, alpha]) or layer 2."""
     if action_layer == 1:
-        s_joint[:, s_state.shape[1]:] = action
+        s_joint[:, s_state.shape[1] :] = action
         _forward(p, s_joint, no_extra, m1, m2, n2, 1, z1, x2, z2, h2, q)
     else:
         _forward(p, s_state, action, m1, m2, n2, 1, z1, x2, z2, h2, q)
@@ -200,9 +209,20 @@ def _adam(p, g, m, v, step, lr, beta1, beta2, eps):
     The bias corrections are computed here, in compiled code (numba's ``beta ** step`` can differ from
     Python's in the last bit: the numpy update computes them in Python).
     """
-    bias1, bias2 = 1.0 - beta1 ** step, 1.0 - beta2 ** step
-    adam_elementwise(p, g, m, v, np.float32(beta1), np.float32(beta2), np.float32(1.0 - beta1),
-                     np.float32(1.0 - beta2), 1.0 / np.sqrt(bias2), np.float32(lr / bias1), np.float32(eps))
+    bias1, bias2 = 1.0 - beta1**step, 1.0 - beta2**step
+    adam_elementwise(
+        p,
+        g,
+        m,
+        v,
+        np.float32(beta1),
+        np.float32(beta2),
+        np.float32(1.0 - beta1),
+        np.float32(1.0 - beta2),
+        1.0 / np.sqrt(bias2),
+        np.float32(lr / bias1),
+        np.float32(eps),
+    )
 
 
 @njit(cache=True, error_model="numpy")
@@ -235,9 +255,33 @@ def _normalise(x, centre, half_range, out, col0):
 
 
 @njit(cache=True)
-def ddpg_update_kernel(online, targets, actor_grad, critic_grad, actor_m, actor_v, critic_m, critic_v,
-                       actor_m1, actor_m2, critic_m1, critic_m2, obs_src, action_src, reward_src, next_obs_src,
-                       terminated_src, idx, centre, half_range, shape, critic_step, actor_step, hyper, losses):
+def ddpg_update_kernel(
+    online,
+    targets,
+    actor_grad,
+    critic_grad,
+    actor_m,
+    actor_v,
+    critic_m,
+    critic_v,
+    actor_m1,
+    actor_m2,
+    critic_m1,
+    critic_m2,
+    obs_src,
+    action_src,
+    reward_src,
+    next_obs_src,
+    terminated_src,
+    idx,
+    centre,
+    half_range,
+    shape,
+    critic_step,
+    actor_step,
+    hyper,
+    losses,
+):
     """One DDPG update of each of K agents (Algorithm 4.3, lines 20-24) on rows ``idx[k]`` of its replay.
 
     ``online`` / ``targets`` [K, P]: each agent's actor parameters then its critic's (flat, torch's
@@ -258,14 +302,22 @@ def ddpg_update_kernel(online, targets, actor_grad, critic_grad, actor_m, actor_
     next_obs, reward, terminated = np.empty((B, d), np.float32), np.empty(B, np.float32), np.empty(B, np.float32)
     n_actor = actor_grad.shape[1]
     layer1 = critic_action_layer == 1
-    cx1 = d + a if layer1 else d                  # the critic's first and second layer inputs
+    cx1 = d + a if layer1 else d  # the critic's first and second layer inputs
     cx2 = nc1 if layer1 else nc1 + a
     s, s_next = np.empty((B, cx1), np.float32), np.empty((B, cx1), np.float32)  # the critic's x1 with layer 1
     s_actor, s_next_actor = np.empty((B, d), np.float32), np.empty((B, d), np.float32)
-    az1, ax2, az2, ah2 = (np.empty((B, na1), np.float32), np.empty((B, na1), np.float32),
-                          np.empty((B, na2), np.float32), np.empty((B, na2), np.float32))
-    cz1, cx2_buf, cz2, ch2 = (np.empty((B, nc1), np.float32), np.empty((B, cx2), np.float32),
-                              np.empty((B, nc2), np.float32), np.empty((B, nc2), np.float32))
+    az1, ax2, az2, ah2 = (
+        np.empty((B, na1), np.float32),
+        np.empty((B, na1), np.float32),
+        np.empty((B, na2), np.float32),
+        np.empty((B, na2), np.float32),
+    )
+    cz1, cx2_buf, cz2, ch2 = (
+        np.empty((B, nc1), np.float32),
+        np.empty((B, cx2), np.float32),
+        np.empty((B, nc2), np.float32),
+        np.empty((B, nc2), np.float32),
+    )
     pre, squashed, alpha = np.empty((B, a), np.float32), np.empty((B, a), np.float32), np.empty((B, a), np.float32)
     q = np.empty((B, 1), np.float32)
     d_q, d_alpha_out = np.empty((B, 1), np.float32), np.empty((B, a), np.float32)
@@ -288,10 +340,25 @@ def ddpg_update_kernel(online, targets, actor_grad, critic_grad, actor_m, actor_
             _normalise(next_obs, centre, half_range, s_next, 0)
         cm1, cm2 = critic_m1[k], critic_m2[k]
         # Eq. 3.45: y = r + gamma (1 - d) Q'(s', pi'(s'))
-        _policy(actor_t, s_next_actor, no_extra, actor_m1[k], actor_m2[k], na2, az1, ax2, az2, ah2, pre, squashed,
-                alpha, sc)
-        _q_value(critic_t, s_next_actor, s_next, alpha, critic_action_layer, no_extra, cm1, cm2, nc2, cz1, cx2_buf,
-                 cz2, ch2, q)
+        _policy(
+            actor_t, s_next_actor, no_extra, actor_m1[k], actor_m2[k], na2, az1, ax2, az2, ah2, pre, squashed, alpha, sc
+        )
+        _q_value(
+            critic_t,
+            s_next_actor,
+            s_next,
+            alpha,
+            critic_action_layer,
+            no_extra,
+            cm1,
+            cm2,
+            nc2,
+            cz1,
+            cx2_buf,
+            cz2,
+            ch2,
+            q,
+        )
         y = np.empty(B, np.float32)
         for r in range(B):
             y[r] = reward[r] + gamma * (np.float32(1.0) - terminated[r]) * q[r, 0]
@@ -303,21 +370,51 @@ def ddpg_update_kernel(online, targets, actor_grad, critic_grad, actor_m, actor_
             loss += diff * diff
             d_q[r, 0] = np.float32(2.0) * diff / np.float32(B)
         losses[k, 0] = loss / B
-        _backward(critic_p, critic_grad[k], s if layer1 else s_actor, cz1, cx2_buf, cz2, ch2, d_q, cm1, cm2, dx2, dx1,
-                  True, False)
+        _backward(
+            critic_p,
+            critic_grad[k],
+            s if layer1 else s_actor,
+            cz1,
+            cx2_buf,
+            cz2,
+            ch2,
+            d_q,
+            cm1,
+            cm2,
+            dx2,
+            dx1,
+            True,
+            False,
+        )
         _adam(critic_p, critic_grad[k], critic_m[k], critic_v[k], critic_step, critic_lr, 0.9, 0.999, 1e-8)
         # Eqs. 3.42-3.43: one Adam step on -mean Q(s, pi(s)) through the updated critic
         if actor_step > 0:
-            _policy(actor_p, s_actor, no_extra, actor_m1[k], actor_m2[k], na2, az1, ax2, az2, ah2, pre, squashed,
-                    alpha, sc)
-            _q_value(critic_p, s_actor, s, alpha, critic_action_layer, no_extra, cm1, cm2, nc2, cz1, cx2_buf, cz2,
-                     ch2, q)
+            _policy(
+                actor_p, s_actor, no_extra, actor_m1[k], actor_m2[k], na2, az1, ax2, az2, ah2, pre, squashed, alpha, sc
+            )
+            _q_value(
+                critic_p, s_actor, s, alpha, critic_action_layer, no_extra, cm1, cm2, nc2, cz1, cx2_buf, cz2, ch2, q
+            )
             q_sum, pre_sq = 0.0, 0.0
             for r in range(B):
                 q_sum += q[r, 0]
                 d_q[r, 0] = -inv_b
-            _backward(critic_p, critic_grad[k], s if layer1 else s_actor, cz1, cx2_buf, cz2, ch2, d_q, cm1, cm2, dx2,
-                      dx1, False, layer1)
+            _backward(
+                critic_p,
+                critic_grad[k],
+                s if layer1 else s_actor,
+                cz1,
+                cx2_buf,
+                cz2,
+                ch2,
+                d_q,
+                cm1,
+                cm2,
+                dx2,
+                dx1,
+                False,
+                layer1,
+            )
             pen = np.float32(2.0 * penalty / (B * a))
             for r in range(B):
                 for j in range(a):
@@ -327,8 +424,22 @@ def ddpg_update_kernel(online, targets, actor_grad, critic_grad, actor_m, actor_
                     if penalty:
                         d_alpha_out[r, j] += pen * pre[r, j]
                         pre_sq += pre[r, j] * pre[r, j]
-            _backward(actor_p, actor_grad[k], s_actor, az1, ax2, az2, ah2, d_alpha_out,
-                      actor_m1[k], actor_m2[k], adx2, dx1, True, False)
+            _backward(
+                actor_p,
+                actor_grad[k],
+                s_actor,
+                az1,
+                ax2,
+                az2,
+                ah2,
+                d_alpha_out,
+                actor_m1[k],
+                actor_m2[k],
+                adx2,
+                dx1,
+                True,
+                False,
+            )
             _adam(actor_p, actor_grad[k], actor_m[k], actor_v[k], actor_step, actor_lr, 0.9, 0.999, 1e-8)
             losses[k, 1] = -q_sum / B + penalty * pre_sq / (B * a)
         # Eq. 3.10: the targets follow, every update
@@ -355,9 +466,10 @@ def explore_kernel(online, actor_m1, actor_m2, obs, noise, centre, half_range, s
     no_extra = np.empty((1, 0), np.float32)
     sc = np.float32(scale)
     for k in range(K):
-        _normalise(obs[k:k + 1], centre, half_range, s, 0)
-        _policy(online[k, :n_actor], s, no_extra, actor_m1[k], actor_m2[k], na2, z1, x2, z2, h2, pre, squashed,
-                alpha, sc)
+        _normalise(obs[k : k + 1], centre, half_range, s, 0)
+        _policy(
+            online[k, :n_actor], s, no_extra, actor_m1[k], actor_m2[k], na2, z1, x2, z2, h2, pre, squashed, alpha, sc
+        )
         for j in range(a):
             v = np.float64(alpha[0, j]) + noise[k, j]
             out[k, j] = min(max(v, -scale), scale)
@@ -377,17 +489,42 @@ def compile_kernel() -> float:
     K, B, N, d, a = 1, 2, 3, 1, 1
     n_actor, n_critic = 6, 7  # [1, 1] actor: 2 + 2 + 2 parameters; critic with the action at layer 2: 2 + 3 + 2
     f32 = np.float32
-    ddpg_update_kernel(np.zeros((K, n_actor + n_critic), f32), np.zeros((K, n_actor + n_critic), f32),
-                       np.zeros((K, n_actor), f32), np.zeros((K, n_critic), f32), np.zeros((K, n_actor), f32),
-                       np.zeros((K, n_actor), f32), np.zeros((K, n_critic), f32), np.zeros((K, n_critic), f32),
-                       *(np.ones((K, 1), f32) for _ in range(4)), np.zeros((K, N, d), f32), np.zeros((K, N, a), f32),
-                       np.zeros((K, N), f32), np.zeros((K, N, d), f32), np.zeros((K, N), f32),
-                       np.zeros((K, B), np.int64), np.zeros(d, f32), np.ones(d, f32),
-                       np.array([d, a, 1, 1, 1, 1, 2], np.int64), 1, 1, np.array([0.99, 1e-3, 1e-3, 1e-3, 0.0, 1.0]),
-                       np.zeros((K, 2)))
-    explore_kernel(np.zeros((K, n_actor + n_critic), f32), np.ones((K, 1), f32), np.ones((K, 1), f32),
-                   np.zeros((K, d), f32), np.zeros((K, a)), np.zeros(d, f32), np.ones(d, f32),
-                   np.array([d, a, 1, 1, 1, 1, 2], np.int64), 1.0, np.zeros((K, a)))
+    ddpg_update_kernel(
+        np.zeros((K, n_actor + n_critic), f32),
+        np.zeros((K, n_actor + n_critic), f32),
+        np.zeros((K, n_actor), f32),
+        np.zeros((K, n_critic), f32),
+        np.zeros((K, n_actor), f32),
+        np.zeros((K, n_actor), f32),
+        np.zeros((K, n_critic), f32),
+        np.zeros((K, n_critic), f32),
+        *(np.ones((K, 1), f32) for _ in range(4)),
+        np.zeros((K, N, d), f32),
+        np.zeros((K, N, a), f32),
+        np.zeros((K, N), f32),
+        np.zeros((K, N, d), f32),
+        np.zeros((K, N), f32),
+        np.zeros((K, B), np.int64),
+        np.zeros(d, f32),
+        np.ones(d, f32),
+        np.array([d, a, 1, 1, 1, 1, 2], np.int64),
+        1,
+        1,
+        np.array([0.99, 1e-3, 1e-3, 1e-3, 0.0, 1.0]),
+        np.zeros((K, 2)),
+    )
+    explore_kernel(
+        np.zeros((K, n_actor + n_critic), f32),
+        np.ones((K, 1), f32),
+        np.ones((K, 1), f32),
+        np.zeros((K, d), f32),
+        np.zeros((K, a)),
+        np.zeros(d, f32),
+        np.ones(d, f32),
+        np.array([d, a, 1, 1, 1, 1, 2], np.int64),
+        1.0,
+        np.zeros((K, a)),
+    )
     return time.perf_counter() - start
 
 
@@ -397,8 +534,19 @@ def compile_elementwise() -> None:
     f32 = np.float32
     for wide in (np.zeros((1, 2), f32), np.zeros((2, 3), f32)):  # a [1, 2] slice is C-contiguous, a [2, 2] one not
         view = wide[:, :2]
-        adam_rows(view, np.zeros((len(wide), 2), f32), np.zeros((len(wide), 2), f32), np.zeros((len(wide), 2), f32),
-                  f32(0.9), f32(0.999), f32(0.1), f32(0.001), 1.0, f32(0.0), f32(1e-8))
+        adam_rows(
+            view,
+            np.zeros((len(wide), 2), f32),
+            np.zeros((len(wide), 2), f32),
+            np.zeros((len(wide), 2), f32),
+            f32(0.9),
+            f32(0.999),
+            f32(0.1),
+            f32(0.001),
+            1.0,
+            f32(0.0),
+            f32(1e-8),
+        )
         polyak_rows(wide, np.zeros_like(wide), f32(0.0))
 
 
@@ -413,11 +561,33 @@ def update_compiled(update, sources: dict, idx: np.ndarray, updates: int) -> lis
     if do_actor:
         actor.step += 1
     losses = np.zeros((update.size, 2), np.float64)
-    ddpg_update_kernel(update._online, update._targets, actor.flat_grad, critic.flat_grad, actor.adam_m,
-                       actor.adam_v, critic.adam_m, critic.adam_v, actor.m1[:, 0], actor.m2[:, 0],
-                       critic.m1[:, 0], critic.m2[:, 0], sources["obs"], sources["action"], sources["reward"],
-                       sources["next_obs"], sources["terminated"], idx, update.centre, update.half_range,
-                       update.shape, critic.step, actor.step if do_actor else 0, update.hyper, losses)
+    ddpg_update_kernel(
+        update._online,
+        update._targets,
+        actor.flat_grad,
+        critic.flat_grad,
+        actor.adam_m,
+        actor.adam_v,
+        critic.adam_m,
+        critic.adam_v,
+        actor.m1[:, 0],
+        actor.m2[:, 0],
+        critic.m1[:, 0],
+        critic.m2[:, 0],
+        sources["obs"],
+        sources["action"],
+        sources["reward"],
+        sources["next_obs"],
+        sources["terminated"],
+        idx,
+        update.centre,
+        update.half_range,
+        update.shape,
+        critic.step,
+        actor.step if do_actor else 0,
+        update.hyper,
+        losses,
+    )
     if not do_actor:
         return [{"critic": float(c)} for c in losses[:, 0]]
     return [{"critic": float(c), "actor": float(x)} for c, x in losses]

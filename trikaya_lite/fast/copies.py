@@ -7,6 +7,7 @@ so copy k moves, bit for bit, as a plain env's engine. What the vectorised env g
 around the engine: ATACOM (``Atacom.step_batch``), observation, reward, termination and the constraint
 values run once for all K copies on arrays.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -19,8 +20,11 @@ __all__ = ["EngineCopies", "PymunkHockeyCopies", "engine_copies", "stack_states"
 def stack_states(states: list[State]) -> State:
     """One State of K copies from K States: q, q_dot [K, n] and every extra all copies report, [K, ...]."""
     common = set(states[0].extra).intersection(*(s.extra for s in states[1:]))
-    return State(q=np.stack([s.q for s in states]), dq=np.stack([s.dq for s in states]),
-                 extra={key: np.stack([np.asarray(s.extra[key]) for s in states]) for key in sorted(common)})
+    return State(
+        q=np.stack([s.q for s in states]),
+        dq=np.stack([s.dq for s in states]),
+        extra={key: np.stack([np.asarray(s.extra[key]) for s in states]) for key in sorted(common)},
+    )
 
 
 class EngineCopies:
@@ -67,6 +71,7 @@ class PymunkHockeyCopies(EngineCopies):
 
     def __init__(self, engines: list[Physics]):
         from ..tasks.physics.pymunk_hockey import arm_path
+
         super().__init__(engines)
         self._arm_path = arm_path
 
@@ -83,6 +88,7 @@ class PymunkHockeyCopies(EngineCopies):
 def engine_copies(engines: list[Physics]) -> EngineCopies:
     """K engines side by side: :class:`PymunkHockeyCopies` for the pymunk hockey tables, else :class:`EngineCopies`."""
     from ..tasks.physics.pymunk_hockey import PymunkHockey  # pymunk only where a hockey table is asked for
+
     if engines and all(isinstance(engine, PymunkHockey) for engine in engines):
         return PymunkHockeyCopies(engines)
     return EngineCopies(engines)

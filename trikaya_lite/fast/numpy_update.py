@@ -25,6 +25,7 @@ Forward pass of both networks (Eq. 4.10), with row masks m1, m2:
     actor: x1 = s, x2 = h1, alpha = sc_a tanh(out);  critic: x1 = s, x2 = [h1, alpha] (action at
     layer 2, the reference) or x1 = [s, alpha], x2 = h1 (action at layer 1); Q = out.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -32,8 +33,16 @@ import torch
 
 from ..agents.networks import actor_forward, numpy_policy
 
-__all__ = ["LAYERS", "NumpyDDPGUpdate", "StackedNetworks", "actor_forward", "adam_step", "adam_step_as_numpy_calls",
-           "numpy_policy", "single_threaded_blas"]
+__all__ = [
+    "LAYERS",
+    "NumpyDDPGUpdate",
+    "StackedNetworks",
+    "actor_forward",
+    "adam_step",
+    "adam_step_as_numpy_calls",
+    "numpy_policy",
+    "single_threaded_blas",
+]
 
 LAYERS = ("l1.weight", "l1.bias", "l2.weight", "l2.bias", "l3.weight", "l3.bias")
 REPLAY_FIELDS = ("obs", "action", "reward", "next_obs", "terminated")
@@ -48,12 +57,14 @@ def single_threaded_blas() -> bool:
     Uses threadpoolctl; returns False when no BLAS pool was found to limit.
     """
     from threadpoolctl import threadpool_info, threadpool_limits
+
     threadpool_limits(limits=1, user_api="blas")
     return any(info["user_api"] == "blas" for info in threadpool_info())
 
 
-def adam_step(flat, grad, m, v, step: int, lr: float, beta1: float = 0.9, beta2: float = 0.999,
-              eps: float = 1e-8) -> None:
+def adam_step(
+    flat, grad, m, v, step: int, lr: float, beta1: float = 0.9, beta2: float = 0.999, eps: float = 1e-8
+) -> None:
     """``torch.optim.Adam``'s update, elementwise and in place on [K, P] float32 arrays (K networks).
 
     m <- b1 m + (1 - b1) g,  v <- b2 v + (1 - b2) g^2,
@@ -65,21 +76,34 @@ def adam_step(flat, grad, m, v, step: int, lr: float, beta1: float = 0.9, beta2:
     fraction of their cost (docs/speed.md).
     """
     from .compiled_update import adam_rows
-    bias1, bias2 = 1.0 - beta1 ** step, 1.0 - beta2 ** step
+
+    bias1, bias2 = 1.0 - beta1**step, 1.0 - beta2**step
     f32 = np.float32
-    adam_rows(flat, grad, m, v, f32(beta1), f32(beta2), f32(1.0 - beta1), f32(1.0 - beta2), 1.0 / np.sqrt(bias2),
-              f32(lr / bias1), f32(eps))
+    adam_rows(
+        flat,
+        grad,
+        m,
+        v,
+        f32(beta1),
+        f32(beta2),
+        f32(1.0 - beta1),
+        f32(1.0 - beta2),
+        1.0 / np.sqrt(bias2),
+        f32(lr / bias1),
+        f32(eps),
+    )
 
 
-def adam_step_as_numpy_calls(flat, grad, m, v, step: int, lr: float, beta1: float = 0.9, beta2: float = 0.999,
-                             eps: float = 1e-8) -> None:
+def adam_step_as_numpy_calls(
+    flat, grad, m, v, step: int, lr: float, beta1: float = 0.9, beta2: float = 0.999, eps: float = 1e-8
+) -> None:
     """:func:`adam_step` as nine whole-array numpy calls: the specification of the compiled pass's rounding.
 
     tests/test_agents_fast.py checks the compiled pass against it bit for bit, and
     benchmarks/elementwise_passes.py times the two side by side.
     """
     scratch = np.empty_like(flat)
-    bias1, bias2 = 1.0 - beta1 ** step, 1.0 - beta2 ** step
+    bias1, bias2 = 1.0 - beta1**step, 1.0 - beta2**step
     m *= beta1
     m += (1.0 - beta1) * grad
     v *= beta2
@@ -118,12 +142,14 @@ class StackedNetworks:
         self.scale = np.float32(getattr(first, "action_scale", 1.0))
         self.n1 = first.l1.out_features
         K = len(nets)
-        values = np.stack([np.concatenate([_layer(net, name).detach().numpy().ravel() for name in LAYERS])
-                           for net in nets]).astype(np.float32)
+        values = np.stack(
+            [np.concatenate([_layer(net, name).detach().numpy().ravel() for name in LAYERS]) for net in nets]
+        ).astype(np.float32)
         if buffer is not None:
             if buffer.shape != values.shape or buffer.dtype != np.float32:
-                raise ValueError(f"the {kind} buffer must be float32 of shape {values.shape}, got "
-                                 f"{buffer.dtype} {buffer.shape}")
+                raise ValueError(
+                    f"the {kind} buffer must be float32 of shape {values.shape}, got {buffer.dtype} {buffer.shape}"
+                )
             buffer[:] = values
         self.flat = values if buffer is None else buffer
         self.flat_grad = np.zeros_like(self.flat)
@@ -132,8 +158,8 @@ class StackedNetworks:
         for i, name in enumerate(LAYERS):
             shape = tuple(_layer(first, name).shape)
             size = int(np.prod(shape))
-            self.params.append(self.flat[:, offset:offset + size].reshape(K, *shape))
-            self.grads.append(self.flat_grad[:, offset:offset + size].reshape(K, *shape))
+            self.params.append(self.flat[:, offset : offset + size].reshape(K, *shape))
+            self.grads.append(self.flat_grad[:, offset : offset + size].reshape(K, *shape))
             if share:
                 self.tensors[i].data = torch.from_numpy(self.params[i][0])
             offset += size
@@ -173,8 +199,9 @@ class StackedNetworks:
             return self.scale * squashed, (x1, z1, x2, z2, h2, squashed, out)
         return out[:, :, 0], (x1, z1, x2, z2, h2, None, out)
 
-    def backward(self, d_out: np.ndarray, cache, want_input_grad: bool = False, penalty: float = 0.0,
-                 param_grads: bool = True) -> np.ndarray | None:
+    def backward(
+        self, d_out: np.ndarray, cache, want_input_grad: bool = False, penalty: float = 0.0, param_grads: bool = True
+    ) -> np.ndarray | None:
         """Gradients of sum(d_out * output) [+ penalty mean(u^2), u pre-tanh], per network, into ``grads``.
 
         Optionally returns d/d alpha (critics); ``param_grads=False`` computes only that.
@@ -199,8 +226,8 @@ class StackedNetworks:
             np.sum(dz2, axis=1, out=g[3])
         dx2 = dz2 @ W2
         if not param_grads and self.action_layer == 2:
-            return dx2[:, :, self.n1:]
-        dz1 = dx2[:, :, :self.n1] * (z1 > 0)
+            return dx2[:, :, self.n1 :]
+        dz1 = dx2[:, :, : self.n1] * (z1 > 0)
         dz1 *= self.m1
         if param_grads:
             np.matmul(dz1.transpose(0, 2, 1), x1, out=g[0])
@@ -208,8 +235,8 @@ class StackedNetworks:
         if not want_input_grad:
             return None
         if self.action_layer == 2:
-            return dx2[:, :, self.n1:]
-        return (dz1 @ W1)[:, :, -self.action_dim:]  # x1 = [s, alpha]: the last columns
+            return dx2[:, :, self.n1 :]
+        return (dz1 @ W1)[:, :, -self.action_dim :]  # x1 = [s, alpha]: the last columns
 
     def adam(self, beta1: float = 0.9, beta2: float = 0.999, eps: float = 1e-8) -> None:
         """One ``torch.optim.Adam`` step (default betas, no weight decay) per network, on the flat gradients."""
@@ -245,9 +272,11 @@ class StackedNetworks:
         state, offset = {}, 0
         for i, view in enumerate(self.params):
             n = view[k].size
-            state[i] = {"step": torch.tensor(float(self.step), dtype=torch.float32),
-                        "exp_avg": torch.from_numpy(self.adam_m[k, offset:offset + n].reshape(view[k].shape).copy()),
-                        "exp_avg_sq": torch.from_numpy(self.adam_v[k, offset:offset + n].reshape(view[k].shape).copy())}
+            state[i] = {
+                "step": torch.tensor(float(self.step), dtype=torch.float32),
+                "exp_avg": torch.from_numpy(self.adam_m[k, offset : offset + n].reshape(view[k].shape).copy()),
+                "exp_avg_sq": torch.from_numpy(self.adam_v[k, offset : offset + n].reshape(view[k].shape).copy()),
+            }
             offset += n
         return {"state": state, "param_groups": template["param_groups"]}
 
@@ -279,6 +308,7 @@ class NumpyDDPGUpdate:
             raise ValueError(f"kernel must be one of {KERNELS}, got {kernel!r}")
         self.kernel = kernel
         from .compiled_update import compile_elementwise, compile_kernel
+
         compile_elementwise()  # Adam's and Polyak's passes: compile (or load) now, never inside a timed epoch
         if kernel == "compiled":
             compile_kernel()
@@ -296,23 +326,49 @@ class NumpyDDPGUpdate:
         n_total = n_actor + sum(p.numel() for p in first.critic.parameters())
         self._online = np.empty((len(agents), n_total), np.float32)
         self._targets = np.empty_like(self._online)
-        buffers = {"actor": self._online[:, :n_actor], "critic": self._online[:, n_actor:],
-                   "actor_target": self._targets[:, :n_actor], "critic_target": self._targets[:, n_actor:]}
-        self.nets = {name: StackedNetworks([getattr(a, name) for a in agents], "critic" if "critic" in name else "actor",
-                                           lrs.get(name, 0.0), share, buffers[name]) for name in NETWORKS}
+        buffers = {
+            "actor": self._online[:, :n_actor],
+            "critic": self._online[:, n_actor:],
+            "actor_target": self._targets[:, :n_actor],
+            "critic_target": self._targets[:, n_actor:],
+        }
+        self.nets = {
+            name: StackedNetworks(
+                [getattr(a, name) for a in agents],
+                "critic" if "critic" in name else "actor",
+                lrs.get(name, 0.0),
+                share,
+                buffers[name],
+            )
+            for name in NETWORKS
+        }
         self.actor, self.critic = self.nets["actor"], self.nets["critic"]
         # what the compiled kernel needs: (d, a, actor n1, n2, critic n1, n2, action layer), (gamma, tau, lrs, lambda, sc_a)
-        self.shape = np.array([first.actor.obs_dim, first.actor.action_dim, first.actor.l1.out_features,
-                               first.actor.l2.out_features, first.critic.l1.out_features,
-                               first.critic.l2.out_features, first.critic.action_layer], np.int64)
+        self.shape = np.array(
+            [
+                first.actor.obs_dim,
+                first.actor.action_dim,
+                first.actor.l1.out_features,
+                first.actor.l2.out_features,
+                first.critic.l1.out_features,
+                first.critic.l2.out_features,
+                first.critic.action_layer,
+            ],
+            np.int64,
+        )
         self.hyper = np.array([cfg.gamma, cfg.tau, cfg.critic_lr, cfg.actor_lr, self.penalty, self.actor.scale])
         self.actor_target, self.critic_target = self.nets["actor_target"], self.nets["critic_target"]
         if kernel == "compiled":  # what explore() hands the kernel: views, so they follow updates and masks
             from .compiled_update import explore_kernel
+
             self._explore_kernel, self._actor_masks = explore_kernel, (self.actor.m1[:, 0], self.actor.m2[:, 0])
         self.agent = first if share else None
-        states = [(a.actor_optim.state_dict(), a.critic_optim.state_dict()) if share else
-                  (lambda s: (s["actor_optim"], s["critic_optim"]))(a.state_dict()) for a in agents]
+        states = [
+            (a.actor_optim.state_dict(), a.critic_optim.state_dict())
+            if share
+            else (lambda s: (s["actor_optim"], s["critic_optim"]))(a.state_dict())
+            for a in agents
+        ]
         self.load_optimizer_states([s[0] for s in states], [s[1] for s in states])
 
     @property
@@ -337,13 +393,13 @@ class NumpyDDPGUpdate:
         """K = 1: one update of the shared agent on ``batch`` ([B, ...]; None: drawn from its replay buffer)."""
         agent = self.agent
         if agent is None:
-            raise ValueError(f"update() is the one-agent update; this one holds {self.size} agents: "
-                             f"use update_stacked")
+            raise ValueError(f"update() is the one-agent update; this one holds {self.size} agents: use update_stacked")
         if batch is None:
             replay = agent.replay
             idx = replay.sample_indices(self.config.batch_size)[None]  # [1, B]: the stack of one agent
-            losses = self.update_indexed({name: getattr(replay, name)[None] for name in REPLAY_FIELDS}, idx,
-                                         agent.updates)[0]
+            losses = self.update_indexed(
+                {name: getattr(replay, name)[None] for name in REPLAY_FIELDS}, idx, agent.updates
+            )[0]
         else:
             batch = {k: (v.numpy() if isinstance(v, torch.Tensor) else np.asarray(v))[None] for k, v in batch.items()}
             losses = self.update_stacked(batch, agent.updates)[0]
@@ -357,6 +413,7 @@ class NumpyDDPGUpdate:
         """
         if self.kernel == "compiled":
             from .compiled_update import update_compiled
+
             return update_compiled(self, sources, idx, updates)
         rows = np.arange(idx.shape[0])[:, None]
         return self.update_stacked({name: sources[name][rows, idx] for name in REPLAY_FIELDS}, updates)
@@ -370,8 +427,11 @@ class NumpyDDPGUpdate:
         """
         if self.kernel == "compiled":  # the same steps as one compiled loop (compiled_update.py)
             K, B = batch["reward"].shape
-            return self.update_indexed({name: np.ascontiguousarray(batch[name], np.float32) for name in REPLAY_FIELDS},
-                                       np.tile(np.arange(B), (K, 1)), updates)
+            return self.update_indexed(
+                {name: np.ascontiguousarray(batch[name], np.float32) for name in REPLAY_FIELDS},
+                np.tile(np.arange(B), (K, 1)),
+                updates,
+            )
         s, s_next = self.normalize(batch["obs"]), self.normalize(batch["next_obs"])
         y = self.bellman_target(batch["reward"], s_next, batch["terminated"])
         critic_losses = self.critic_step(s, batch["action"], y)
@@ -410,8 +470,9 @@ class NumpyDDPGUpdate:
         size = np.float32(s.shape[1])
         alpha, actor_cache = self.actor.forward(s)
         q_pi, critic_cache = self.critic.forward(s, alpha)
-        d_alpha = self.critic.backward(np.full_like(q_pi, -1.0 / size), critic_cache, want_input_grad=True,
-                                       param_grads=False)
+        d_alpha = self.critic.backward(
+            np.full_like(q_pi, -1.0 / size), critic_cache, want_input_grad=True, param_grads=False
+        )
         self.actor.backward(d_alpha, actor_cache, penalty=self.penalty)
         self.actor.adam()
         q_mean = np.mean(q_pi, axis=1)
@@ -423,6 +484,7 @@ class NumpyDDPGUpdate:
     def polyak_step(self) -> None:
         """phi' <- phi' + tau (phi - phi') and theta' likewise, for every agent (Eq. 3.10)."""
         from .compiled_update import polyak_rows
+
         polyak_rows(self._online, self._targets, self.tau)  # actor and critic in one array, the targets in another
 
     # ------------------------------------------------------------------ acting
@@ -445,8 +507,17 @@ class NumpyDDPGUpdate:
         """
         if self.kernel == "compiled":
             noise = np.asarray(noise, dtype=np.float64)
-            return self._explore_kernel(self._online, *self._actor_masks, np.asarray(obs, dtype=np.float32), noise,
-                                        self.centre, self.half_range, self.shape, float(bound), np.empty(noise.shape))
+            return self._explore_kernel(
+                self._online,
+                *self._actor_masks,
+                np.asarray(obs, dtype=np.float32),
+                noise,
+                self.centre,
+                self.half_range,
+                self.shape,
+                float(bound),
+                np.empty(noise.shape),
+            )
         return np.clip(self.policy(obs) + noise, -bound, bound)
 
     def policy(self, obs: np.ndarray, repeats: int = 1) -> np.ndarray:

@@ -16,6 +16,7 @@ Autoreset is ``DISABLED`` (gymnasium 1.x): a finished copy is restarted with
 Only tasks that implement the batch hooks of :class:`~trikaya_lite.tasks.base.Task` can be
 vectorised (the course's four tasks, both backends); :func:`supports_vector` tells.
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -51,22 +52,39 @@ def vector_physics(task: Task, backend: str, num_envs: int):
     return physics
 
 
-def make_vector(name: str, num_envs: int, backend: str = "pymunk", csm: bool = True, generators=None,
-                slack: str = "canonical", basis: str = "svd", atacom_kernel: str = "compiled",
-                **task_kwargs) -> "VectorManifoldEnv":
+def make_vector(
+    name: str,
+    num_envs: int,
+    backend: str = "pymunk",
+    csm: bool = True,
+    generators=None,
+    slack: str = "canonical",
+    basis: str = "svd",
+    atacom_kernel: str = "compiled",
+    **task_kwargs,
+) -> "VectorManifoldEnv":
     """``num_envs`` copies of ``make(name, backend, csm, slack=..., **task_kwargs)`` as one :class:`VectorManifoldEnv`.
 
     ``task_kwargs`` go to the task as in ``make`` (``dt``, ``duration``, ``observe_memory``, gains);
     ``atacom_kernel`` as in :func:`trikaya_lite.fast.make`.
     """
     from ..tasks import BACKENDS, TASKS, check_task_config
+
     if name not in TASKS:
         raise ValueError(f"unknown task {name!r}; choose one of {sorted(TASKS)}")
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
     check_task_config(task_kwargs)
-    return VectorManifoldEnv(TASKS[name](**task_kwargs), num_envs, backend=backend, csm=csm, basis=basis,
-                             generators=generators, slack=slack, atacom_kernel=atacom_kernel)
+    return VectorManifoldEnv(
+        TASKS[name](**task_kwargs),
+        num_envs,
+        backend=backend,
+        csm=csm,
+        basis=basis,
+        generators=generators,
+        slack=slack,
+        atacom_kernel=atacom_kernel,
+    )
 
 
 class VectorManifoldEnv(gym.vector.VectorEnv):
@@ -87,8 +105,17 @@ class VectorManifoldEnv(gym.vector.VectorEnv):
 
     metadata = {"autoreset_mode": AutoresetMode.DISABLED}
 
-    def __init__(self, task: Task, num_envs: int, backend: str = "pymunk", csm: bool = True,
-                 basis: str = "svd", generators=None, slack: str = "canonical", atacom_kernel: str = "compiled"):
+    def __init__(
+        self,
+        task: Task,
+        num_envs: int,
+        backend: str = "pymunk",
+        csm: bool = True,
+        basis: str = "svd",
+        generators=None,
+        slack: str = "canonical",
+        atacom_kernel: str = "compiled",
+    ):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         self.task, self.num_envs, self.backend, self.csm = task, int(num_envs), backend, check_flag("csm", csm)
@@ -103,7 +130,7 @@ class VectorManifoldEnv(gym.vector.VectorEnv):
         if len(self.generators) != self.num_envs:
             raise ValueError(f"need one generator per copy: {len(self.generators)} for num_envs={self.num_envs}")
         K = self.num_envs
-        self.state: State | None = None   # the K copies' current State (q, q_dot [K, n], extras [K, ...])
+        self.state: State | None = None  # the K copies' current State (q, q_dot [K, n], extras [K, ...])
         self.mu = np.zeros((K, self.controller.G))
         self.steps = np.zeros(K, dtype=np.int64)
         self.counters = task.new_counters(K)
@@ -117,8 +144,11 @@ class VectorManifoldEnv(gym.vector.VectorEnv):
         ``seed``: None, an int (copy k is seeded with seed + k, as gymnasium's vector envs do) or
         a list with one int or None per copy; a seeded copy draws as ``env.reset(seed=...)`` would.
         """
-        mask = np.ones(self.num_envs, bool) if not options or "reset_mask" not in options else \
-            np.asarray(options["reset_mask"], dtype=bool)
+        mask = (
+            np.ones(self.num_envs, bool)
+            if not options or "reset_mask" not in options
+            else np.asarray(options["reset_mask"], dtype=bool)
+        )
         if mask.shape != (self.num_envs,):
             raise ValueError(f"reset_mask must have shape ({self.num_envs},), got {mask.shape}")
         seeds = self._seeds(seed)

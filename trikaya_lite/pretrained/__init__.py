@@ -18,6 +18,7 @@ only from inside ``data/``. Every file is read only if it is a regular file unde
 Which agent is shipped: the ``best`` checkpoint (highest J at an evaluation epoch) of seed 0 of each
 branch, whatever its rank among the seeds; the logs of every seed are shipped beside it.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -29,13 +30,24 @@ from ..experiment.analysis import BRANCHES
 from ..experiment.checkpoints import load_agent as _load_checkpoint_agent
 from ..experiment.folders import read_regular
 
-__all__ = ["DATA", "BRANCHES", "manifest", "tasks", "load_agent", "load_logs", "load_summary",
-           "load_sparsity_sweep", "load_csm_comparison", "provenance_note", "verify"]
+__all__ = [
+    "DATA",
+    "BRANCHES",
+    "manifest",
+    "tasks",
+    "load_agent",
+    "load_logs",
+    "load_summary",
+    "load_sparsity_sweep",
+    "load_csm_comparison",
+    "provenance_note",
+    "verify",
+]
 
 DATA = Path(__file__).with_name("data")
-MANIFEST_KEYS = ("agents", "files")   # what loading needs: the entries and the sha256 of every file
-MANIFEST_LIMIT = 16 * 1024 * 1024     # bytes of manifest.json (a few hundred kB)
-FILE_LIMIT = 64 * 1024 * 1024         # bytes of one data file (docs/pretrained.md: 20 MB in all)
+MANIFEST_KEYS = ("agents", "files")  # what loading needs: the entries and the sha256 of every file
+MANIFEST_LIMIT = 16 * 1024 * 1024  # bytes of manifest.json (a few hundred kB)
+FILE_LIMIT = 64 * 1024 * 1024  # bytes of one data file (docs/pretrained.md: 20 MB in all)
 
 
 @lru_cache(maxsize=1)
@@ -50,8 +62,9 @@ def manifest() -> dict:
         raise ValueError(f"{path} is corrupt: {error}") from None
     missing = [key for key in MANIFEST_KEYS if not isinstance(data, dict) or not isinstance(data.get(key), dict)]
     if missing:
-        raise ValueError(f"{path} is incomplete: no {missing[0]!r} mapping (rebuild it with "
-                         f"python -m trikaya_lite.pretrained)")
+        raise ValueError(
+            f"{path} is incomplete: no {missing[0]!r} mapping (rebuild it with python -m trikaya_lite.pretrained)"
+        )
     return data
 
 
@@ -88,13 +101,15 @@ def _stem(task: str, branch: str, entry: dict) -> str:
     files = entry.get("files")
     if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
         raise ValueError(f"{where} must list its files as a list of names, got 'files': {files!r}")
-    stems = {f[:-len(suffix)] for f in files for suffix in (".pt", ".json") if f.endswith(suffix)}
+    stems = {f[: -len(suffix)] for f in files for suffix in (".pt", ".json") if f.endswith(suffix)}
     if len(files) != 2 or len(stems) != 1:
         raise ValueError(f"{where} must list exactly the pair X.pt, X.json of one checkpoint, got 'files': {files!r}")
     stem = stems.pop()
     if entry.get("stem", stem) != stem:
-        raise ValueError(f"{where} names the stem {entry['stem']!r}, but its hashed files are {files!r}; the "
-                         f"manifest was edited (rebuild it with python -m trikaya_lite.pretrained)")
+        raise ValueError(
+            f"{where} names the stem {entry['stem']!r}, but its hashed files are {files!r}; the "
+            f"manifest was edited (rebuild it with python -m trikaya_lite.pretrained)"
+        )
     _inside(stem, "an agent's stem")
     return stem
 
@@ -111,8 +126,10 @@ def _checked(relative: str) -> bytes:
     actual = hashlib.sha256(data).hexdigest()
     expected = files[relative].get("sha256") if isinstance(files[relative], dict) else None
     if actual != expected:
-        raise ValueError(f"pretrained file {path} is corrupt or was replaced: sha256 {actual[:16]}... differs from "
-                         f"the manifest's {str(expected)[:16]}...")
+        raise ValueError(
+            f"pretrained file {path} is corrupt or was replaced: sha256 {actual[:16]}... differs from "
+            f"the manifest's {str(expected)[:16]}..."
+        )
     return data
 
 
@@ -154,8 +171,10 @@ def load_sparsity_sweep(task: str) -> dict:
     sweep = _json("sparsity_sweep.json")
     if task not in sweep:
         raise ValueError(f"no sparsity sweep for task {task!r}; shipped: {sorted(sweep)}")
-    return {float(z): {key: {int(s): v for s, v in per_seed.items()} for key, per_seed in cell.items()}
-            for z, cell in sweep[task].items()}
+    return {
+        float(z): {key: {int(s): v for s, v in per_seed.items()} for key, per_seed in cell.items()}
+        for z, cell in sweep[task].items()
+    }
 
 
 def load_csm_comparison(task: str) -> dict:
@@ -163,9 +182,14 @@ def load_csm_comparison(task: str) -> dict:
     comparison = _json("csm_comparison.json")
     if task not in comparison:
         raise ValueError(f"no CSM comparison for task {task!r}; shipped: {sorted(comparison)}")
-    return {side: {**cell, "ticket_hidden": {int(s): v for s, v in cell["ticket_hidden"].items()},
-                   "logs": {b: {int(s): rows for s, rows in seeds.items()} for b, seeds in cell["logs"].items()}}
-            for side, cell in comparison[task].items()}
+    return {
+        side: {
+            **cell,
+            "ticket_hidden": {int(s): v for s, v in cell["ticket_hidden"].items()},
+            "logs": {b: {int(s): rows for s, rows in seeds.items()} for b, seeds in cell["logs"].items()},
+        }
+        for side, cell in comparison[task].items()
+    }
 
 
 def provenance_note(name: str) -> str:
@@ -179,11 +203,17 @@ def provenance_note(name: str) -> str:
         return ""
     commit = (earlier.get("git_commit") or "unknown")[:10]
     again = "; ".join(f"`{c}`" for c in earlier.get("regenerate", [])) or "its sweep"
-    flipped = (" with the controller whose signed slack flipped α's meaning (docs/learning.md); read its numbers "
-               "as a record of that controller" if earlier.get("slack") == "signed" else "")
-    return (f"**Earlier data.** `{name}` was not rebuilt with the agents: it comes from the build of "
-            f"{earlier.get('built', 'an earlier date')} (commit {commit}){flipped}. Renew it with {again}, then "
-            f"`python -m trikaya_lite.pretrained`.")
+    flipped = (
+        " with the controller whose signed slack flipped α's meaning (docs/learning.md); read its numbers "
+        "as a record of that controller"
+        if earlier.get("slack") == "signed"
+        else ""
+    )
+    return (
+        f"**Earlier data.** `{name}` was not rebuilt with the agents: it comes from the build of "
+        f"{earlier.get('built', 'an earlier date')} (commit {commit}){flipped}. Renew it with {again}, then "
+        f"`python -m trikaya_lite.pretrained`."
+    )
 
 
 def make_for(task: str, agent, **kwargs):
@@ -194,6 +224,7 @@ def make_for(task: str, agent, **kwargs):
     an ``obs_dim`` (a plain policy) gets the default env.
     """
     from .. import make
+
     env = make(task, **kwargs)
     dim = getattr(agent, "obs_dim", None)
     if dim is not None and dim != env.observation_space.shape[0] and hasattr(env.unwrapped.task, "observe_memory"):
@@ -205,6 +236,7 @@ def make_for(task: str, agent, **kwargs):
 def verify(task: str, branch: str) -> tuple[float, float]:
     """Re-evaluate a shipped agent on the manifest's start states: (J now, J recorded at build time)."""
     from ..experiment import evaluate
+
     entry = _entry(task, branch)
     check = entry["check"]
     # Agents built before the canonical slack (docs/learning.md) were trained and recorded with the signed one,

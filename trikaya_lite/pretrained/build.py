@@ -18,6 +18,7 @@ no optimiser state) is re-saved with :func:`~trikaya_lite.experiment.checkpoints
 re-evaluated on a few fixed start states; that J goes into the manifest so a test can check that the
 shipped file still plays the way it did. Logs are trimmed to the metric and time columns.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -38,12 +39,26 @@ from . import BRANCHES, DATA
 
 __all__ = ["build", "refresh", "LOG_COLUMNS", "MAX_BYTES"]
 
-LOG_COLUMNS = ("epoch", "J", "R", "C_avg", "C_max", "C_dq_max", "env_steps", "updates", "critic_loss", "actor_loss",
-               "wall_time_s", "train_time_s", "eval_time_s", "peak_rss_mb")
-MAX_BYTES = 20 * 1024 * 1024     # docs/pretrained.md: at most 20 MB in all
+LOG_COLUMNS = (
+    "epoch",
+    "J",
+    "R",
+    "C_avg",
+    "C_max",
+    "C_dq_max",
+    "env_steps",
+    "updates",
+    "critic_loss",
+    "actor_loss",
+    "wall_time_s",
+    "train_time_s",
+    "eval_time_s",
+    "peak_rss_mb",
+)
+MAX_BYTES = 20 * 1024 * 1024  # docs/pretrained.md: at most 20 MB in all
 CHECK_EPISODES = 3
 SWEEPS = "trikaya_lite/pretrained/sweeps"
-RESULTS = Path(__file__).with_name("results") / "main"   # where sweeps/main.yaml writes (and git keeps its runs)
+RESULTS = Path(__file__).with_name("results") / "main"  # where sweeps/main.yaml writes (and git keeps its runs)
 
 
 def _trim(rows: list[dict]) -> list[dict]:
@@ -61,20 +76,49 @@ def _ship_agent(task: str, branch: str, spec: PipelineSpec, cell_dir: Path, seed
     rows = read_log(run_dir)
     best = json.loads((run_dir / "checkpoints" / "best.json").read_text())
     stem = out / task / branch
-    save_agent(stem, agent, optimizers=False, task=task, branch=branch, seed=seed, preset=spec.preset,
-               best_epoch=best.get("epoch"))
+    save_agent(
+        stem,
+        agent,
+        optimizers=False,
+        task=task,
+        branch=branch,
+        seed=seed,
+        preset=spec.preset,
+        best_epoch=best.get("epoch"),
+    )
     env = make(task, backend=spec.backend, csm=spec.csm)
     check = evaluate(env, agent.frozen_policy(), CHECK_EPISODES, seed=spec.eval_seed)
     final = rows[-1]
-    return {"stem": f"{task}/{branch}", "files": [f"{task}/{branch}.pt", f"{task}/{branch}.json"],
-            "seed": seed, "preset": spec.preset, "backend": spec.backend, "csm": spec.csm,
-            "checkpoint": "best", "best_epoch": best.get("epoch"),
-            "actor_hidden": list(agent.actor.hidden), "critic_hidden": list(agent.critic.hidden),
-            "config": best["run"]["config"],
-            "run_metrics": {"best_J": best["metrics"]["J"], "final_J": final["J"], "final_R": final["R"],
-                            "final_C_max": final["C_max"], "epochs": final["epoch"]},
-            "check": {"episodes": CHECK_EPISODES, "eval_seed": spec.eval_seed, "backend": spec.backend,
-                      "csm": spec.csm, "slack": env.controller.slack, "J": float(check.J), "R": float(check.R), "C_max": float(check.C_max)}}
+    return {
+        "stem": f"{task}/{branch}",
+        "files": [f"{task}/{branch}.pt", f"{task}/{branch}.json"],
+        "seed": seed,
+        "preset": spec.preset,
+        "backend": spec.backend,
+        "csm": spec.csm,
+        "checkpoint": "best",
+        "best_epoch": best.get("epoch"),
+        "actor_hidden": list(agent.actor.hidden),
+        "critic_hidden": list(agent.critic.hidden),
+        "config": best["run"]["config"],
+        "run_metrics": {
+            "best_J": best["metrics"]["J"],
+            "final_J": final["J"],
+            "final_R": final["R"],
+            "final_C_max": final["C_max"],
+            "epochs": final["epoch"],
+        },
+        "check": {
+            "episodes": CHECK_EPISODES,
+            "eval_seed": spec.eval_seed,
+            "backend": spec.backend,
+            "csm": spec.csm,
+            "slack": env.controller.slack,
+            "J": float(check.J),
+            "R": float(check.R),
+            "C_max": float(check.C_max),
+        },
+    }
 
 
 def _sparsity_sweep(sweep_dir: Path, main_cells: list) -> dict:
@@ -84,8 +128,9 @@ def _sparsity_sweep(sweep_dir: Path, main_cells: list) -> dict:
         if not seeds or not spec.csm:
             continue
         cell = _branch_logs(cell_dir, seeds)
-        cell["ticket_hidden"] = {str(s): json.loads((cell_dir / f"seed_{s}" / "pruning.json").read_text())
-                                 ["actor_hidden"] for s in seeds}
+        cell["ticket_hidden"] = {
+            str(s): json.loads((cell_dir / f"seed_{s}" / "pruning.json").read_text())["actor_hidden"] for s in seeds
+        }
         result.setdefault(spec.task, {})[f"{spec.sparsity:g}"] = cell
     return result
 
@@ -96,9 +141,14 @@ def _csm_comparison(sweep_dir: Path, main_cells: list) -> dict:
     for _, spec, cell_dir, seeds in [*main_cells, *complete_cells(sweep_dir)]:
         if not seeds:
             continue
-        side = {"hidden": list(spec.hidden), "sparsity": spec.sparsity, "logs": _branch_logs(cell_dir, seeds),
-                "ticket_hidden": {str(s): json.loads((cell_dir / f"seed_{s}" / "pruning.json").read_text())
-                                  ["actor_hidden"] for s in seeds}}
+        side = {
+            "hidden": list(spec.hidden),
+            "sparsity": spec.sparsity,
+            "logs": _branch_logs(cell_dir, seeds),
+            "ticket_hidden": {
+                str(s): json.loads((cell_dir / f"seed_{s}" / "pruning.json").read_text())["actor_hidden"] for s in seeds
+            },
+        }
         result.setdefault(spec.task, {})["on" if spec.csm else "off"] = side
     return {task: sides for task, sides in result.items() if len(sides) == 2}
 
@@ -117,29 +167,36 @@ def _carry_over(out: Path, rebuilt: dict) -> dict:
     carried = {}
     for name, source in rebuilt.items():
         if source is None and (out / name).exists():
-            slacks = {e["check"].get("slack") for branches in earlier.get("agents", {}).values()
-                      for e in branches.values()}
+            slacks = {
+                e["check"].get("slack") for branches in earlier.get("agents", {}).values() for e in branches.values()
+            }
             provenance = earlier.get("carried_over", {}).get(name) or {
-                "built": earlier.get("built"), "git_commit": earlier.get("git_commit"),
+                "built": earlier.get("built"),
+                "git_commit": earlier.get("git_commit"),
                 # builds before the slack option existed ran the thesis-literal signed slack
                 "slack": ", ".join(sorted(str(x) for x in slacks if x)) or "signed",
-                "regenerate": [c for c in earlier.get("regenerate", []) if "sweep" in c]}
+                "regenerate": [c for c in earlier.get("regenerate", []) if "sweep" in c],
+            }
             carried[name] = ((out / name).read_text(), provenance)
     return carried
 
 
 def _git_commit() -> str:
     try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
-                              cwd=Path(__file__).parent).stdout.strip()
+        return subprocess.run(
+            ["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True, cwd=Path(__file__).parent
+        ).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
 
 
 def _file_table(out: Path) -> tuple[dict, int]:
     """``({relative path: {"sha256", "bytes"}}, total bytes)`` of every data file but the manifest, within MAX_BYTES."""
-    files = {str(p.relative_to(out)): {"sha256": sha256_of(p), "bytes": p.stat().st_size}
-             for p in sorted(out.rglob("*")) if p.is_file() and p.name != "manifest.json"}
+    files = {
+        str(p.relative_to(out)): {"sha256": sha256_of(p), "bytes": p.stat().st_size}
+        for p in sorted(out.rglob("*"))
+        if p.is_file() and p.name != "manifest.json"
+    }
     total = sum(f["bytes"] for f in files.values())
     if total > MAX_BYTES:
         raise ValueError(f"pretrained data is {total / 2**20:.1f} MB, over the {MAX_BYTES / 2**20:.0f} MB limit")
@@ -151,8 +208,13 @@ def _write(path: Path, data) -> None:
     path.write_text(json.dumps(data, indent=1, sort_keys=True))
 
 
-def build(main: str | Path, sparsity: str | Path | None = None, csm_off: str | Path | None = None,
-          out: str | Path = DATA, seed: int = 0) -> dict:
+def build(
+    main: str | Path,
+    sparsity: str | Path | None = None,
+    csm_off: str | Path | None = None,
+    out: str | Path = DATA,
+    seed: int = 0,
+) -> dict:
     """Write agents, logs, summaries, the sparsity sweep, the CSM comparison and ``manifest.json`` to ``out``."""
     main, out = Path(main), Path(out)
     carried = _carry_over(out, {"sparsity_sweep.json": sparsity, "csm_comparison.json": csm_off})
@@ -176,22 +238,34 @@ def build(main: str | Path, sparsity: str | Path | None = None, csm_off: str | P
     if csm_off is not None:
         _write(out / "csm_comparison.json", _csm_comparison(Path(csm_off), cells))
     files, total = _file_table(out)
-    regenerate = [f"python -m trikaya_lite sweep {SWEEPS}/main.yaml",
-                  *([f"python -m trikaya_lite sweep {SWEEPS}/sparsity.yaml"] if sparsity is not None else []),
-                  *([f"python -m trikaya_lite sweep {SWEEPS}/csm_off.yaml"] if csm_off is not None else []),
-                  "python -m trikaya_lite.pretrained " + str(main) + (f" --sparsity {sparsity}" if sparsity else "")
-                  + (f" --csm-off {csm_off}" if csm_off else "")]
-    manifest = {"built": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-                "git_commit": _git_commit(), "versions": package_versions(), "regenerate": regenerate,
-                "carried_over": {name: provenance for name, (_, provenance) in carried.items()},
-                "shipped_seed": seed, "seeds_in_logs": tasks_seeds, "total_bytes": total,
-                "agents": agents, "files": files}
+    regenerate = [
+        f"python -m trikaya_lite sweep {SWEEPS}/main.yaml",
+        *([f"python -m trikaya_lite sweep {SWEEPS}/sparsity.yaml"] if sparsity is not None else []),
+        *([f"python -m trikaya_lite sweep {SWEEPS}/csm_off.yaml"] if csm_off is not None else []),
+        "python -m trikaya_lite.pretrained "
+        + str(main)
+        + (f" --sparsity {sparsity}" if sparsity else "")
+        + (f" --csm-off {csm_off}" if csm_off else ""),
+    ]
+    manifest = {
+        "built": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "git_commit": _git_commit(),
+        "versions": package_versions(),
+        "regenerate": regenerate,
+        "carried_over": {name: provenance for name, (_, provenance) in carried.items()},
+        "shipped_seed": seed,
+        "seeds_in_logs": tasks_seeds,
+        "total_bytes": total,
+        "agents": agents,
+        "files": files,
+    }
     _write(out / "manifest.json", manifest)
     return manifest
 
 
-def refresh(main: str | Path, sparsity: str | Path | None = None, csm_off: str | Path | None = None,
-            out: str | Path = DATA) -> dict:
+def refresh(
+    main: str | Path, sparsity: str | Path | None = None, csm_off: str | Path | None = None, out: str | Path = DATA
+) -> dict:
     """Rewrite only the sweep files given (sparsity sweep, CSM comparison) in ``out``; keep the shipped agents.
 
     What :func:`build` would write for them, from the committed logs of ``main`` (the CSM-on sides and the
@@ -209,8 +283,10 @@ def refresh(main: str | Path, sparsity: str | Path | None = None, csm_off: str |
     manifest = json.loads(manifest_path.read_text())
     cells = [c for c in complete_cells(main) if c[1].csm]
     now = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
-    for name, source, make_file in (("sparsity_sweep.json", sparsity, _sparsity_sweep),
-                                    ("csm_comparison.json", csm_off, _csm_comparison)):
+    for name, source, make_file in (
+        ("sparsity_sweep.json", sparsity, _sparsity_sweep),
+        ("csm_comparison.json", csm_off, _csm_comparison),
+    ):
         if source is None:
             continue
         _write(out / name, make_file(Path(source), cells))
@@ -223,14 +299,23 @@ def refresh(main: str | Path, sparsity: str | Path | None = None, csm_off: str |
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m trikaya_lite.pretrained", description=__doc__.split("\n")[0])
-    parser.add_argument("main", nargs="?", default=str(RESULTS), help="folder of the finished main sweep (all four "
-                        "tasks; default: the committed one, trikaya_lite/pretrained/results/main)")
+    parser.add_argument(
+        "main",
+        nargs="?",
+        default=str(RESULTS),
+        help="folder of the finished main sweep (all four "
+        "tasks; default: the committed one, trikaya_lite/pretrained/results/main)",
+    )
     parser.add_argument("--sparsity", help="folder of the finished sparsity sweep")
     parser.add_argument("--csm-off", help="folder of the finished CSM-off sweep (Section 5.7)")
     parser.add_argument("--out", default=str(DATA), help="where to write (default: the package's data folder)")
     parser.add_argument("--seed", type=int, default=0, help="the seed whose agents are shipped (default 0)")
-    parser.add_argument("--keep-agents", action="store_true", help="rewrite only the sweep files given, from "
-                        "committed logs, and keep the shipped agents (no checkpoints needed)")
+    parser.add_argument(
+        "--keep-agents",
+        action="store_true",
+        help="rewrite only the sweep files given, from "
+        "committed logs, and keep the shipped agents (no checkpoints needed)",
+    )
     args = parser.parse_args(argv)
     try:
         if args.keep_agents:

@@ -1,4 +1,5 @@
 """The course's tasks and :func:`make`, which composes a Task, an engine and ATACOM into an env."""
+
 from __future__ import annotations
 
 import math
@@ -11,12 +12,30 @@ from .circular_track import CircularTrack
 from .iiwa_hit import IiwaHit
 from .planar_hockey import PlanarDefend, PlanarHit
 
-__all__ = ["TASKS", "BACKENDS", "make", "register_task", "check_task_config", "ManifoldEnv", "Task", "Physics", "State",
-           "AtacomGains", "CircularTrack", "PlanarHit", "PlanarDefend", "IiwaHit"]
+__all__ = [
+    "TASKS",
+    "BACKENDS",
+    "make",
+    "register_task",
+    "check_task_config",
+    "ManifoldEnv",
+    "Task",
+    "Physics",
+    "State",
+    "AtacomGains",
+    "CircularTrack",
+    "PlanarHit",
+    "PlanarDefend",
+    "IiwaHit",
+]
 
 BACKENDS = ("pymunk", "mujoco")
-TASKS: dict[str, Callable[..., Task]] = {"circular_track": CircularTrack, "planar_hit": PlanarHit,
-                                        "planar_defend": PlanarDefend, "iiwa_hit": IiwaHit}
+TASKS: dict[str, Callable[..., Task]] = {
+    "circular_track": CircularTrack,
+    "planar_hit": PlanarHit,
+    "planar_defend": PlanarDefend,
+    "iiwa_hit": IiwaHit,
+}
 
 
 def register_task(name: str, factory: Callable[..., Task]) -> None:
@@ -32,9 +51,17 @@ def check_task_config(config: dict) -> None:
             raise ValueError(f"dt (the control period in seconds) must be a positive finite number, got {dt!r}")
 
 
-def make(task: str, backend: str = "pymunk", csm: bool = True, seed: int | None = None,
-         render_mode: str | None = None, basis: str = "svd", slack: str = "canonical",
-         controller_class: type[Atacom] = Atacom, **config) -> ManifoldEnv:
+def make(
+    task: str,
+    backend: str = "pymunk",
+    csm: bool = True,
+    seed: int | None = None,
+    render_mode: str | None = None,
+    basis: str = "svd",
+    slack: str = "canonical",
+    controller_class: type[Atacom] = Atacom,
+    **config,
+) -> ManifoldEnv:
     """Build a task as a ``gymnasium.Env``: ``make("circular_track", backend="mujoco", csm=True)``.
 
     ``config`` goes to the task (e.g. ``dt``, ``duration``, gains); ``seed`` seeds the first reset;
@@ -48,8 +75,15 @@ def make(task: str, backend: str = "pymunk", csm: bool = True, seed: int | None 
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
     check_task_config(config)
-    env = ManifoldEnv(TASKS[task](**config), backend=backend, csm=csm, render_mode=render_mode, basis=basis,
-                     slack=slack, controller_class=controller_class)
+    env = ManifoldEnv(
+        TASKS[task](**config),
+        backend=backend,
+        csm=csm,
+        render_mode=render_mode,
+        basis=basis,
+        slack=slack,
+        controller_class=controller_class,
+    )
     if seed is not None:
         env.reset(seed=seed)
     return env

@@ -7,6 +7,7 @@ control step and reports the state back. :class:`ManifoldEnv` is the one place w
 
     step(alpha) -> Atacom.acceleration(q, q_dot, alpha) -> Physics.step(q_ddot) -> Task.observe/reward/done
 """
+
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
@@ -21,8 +22,7 @@ from ..atacom import Atacom
 from ..constraints import ConstraintSet
 from ..metrics import step_violations
 
-__all__ = ["State", "AtacomGains", "Task", "Physics", "ManifoldEnv", "make_controller", "check_flag",
-           "EpisodeOver"]
+__all__ = ["State", "AtacomGains", "Task", "Physics", "ManifoldEnv", "make_controller", "check_flag", "EpisodeOver"]
 
 
 def check_flag(name: str, value) -> bool:
@@ -87,12 +87,12 @@ class Task(ABC):
     """Everything a task means, independent of the engine that moves its bodies."""
 
     name: str
-    dt: float            # control period (s)
-    horizon: int         # control steps per episode
-    gamma: float         # discount factor per control step
+    dt: float  # control period (s)
+    horizon: int  # control steps per episode
+    gamma: float  # discount factor per control step
     constraints: ConstraintSet
     gains: AtacomGains
-    observation_low: np.ndarray   # bounds of the states near the manifold, for min-max normalisation
+    observation_low: np.ndarray  # bounds of the states near the manifold, for min-max normalisation
     observation_high: np.ndarray  # (Algorithm 4.1, line 4); see normalisation_bounds
 
     @property
@@ -209,12 +209,12 @@ class Task(ABC):
         """Baseline policies obs -> action for this env: at least 'zero' and 'random'."""
         rng = np.random.default_rng(0)
         shape = env.action_space.shape
-        return {"zero": lambda obs: np.zeros(shape),
-                "random": lambda obs: rng.uniform(-1.0, 1.0, size=shape)}
+        return {"zero": lambda obs: np.zeros(shape), "random": lambda obs: rng.uniform(-1.0, 1.0, size=shape)}
 
 
-def make_controller(task: Task, csm: bool = True, basis: str = "svd", slack: str = "canonical",
-                    controller_class: type[Atacom] = Atacom) -> Atacom:
+def make_controller(
+    task: Task, csm: bool = True, basis: str = "svd", slack: str = "canonical", controller_class: type[Atacom] = Atacom
+) -> Atacom:
     """The task's ATACOM controller (Algorithm 2.1) with its gains; ``csm=False``: the raw acceleration.
 
     ``slack``: "canonical" (mu >= 0) or "signed" (Algorithm 2.1 line 10 as printed), see
@@ -222,9 +222,20 @@ def make_controller(task: Task, csm: bool = True, basis: str = "svd", slack: str
     or a subclass with the same arithmetic (``trikaya_lite.fast.atacom_kernel.CompiledAtacom``).
     """
     g = task.gains
-    return controller_class(task.constraints, dt=task.dt, acc_max=g.acc_max, vel_max=g.vel_max, K_c=g.K_c,
-                            K_q=g.K_q, K_f=g.K_f, K_g=g.K_g, basis=basis, csm=csm,
-                            reference_basis=task.tangent_reference(), slack=slack)
+    return controller_class(
+        task.constraints,
+        dt=task.dt,
+        acc_max=g.acc_max,
+        vel_max=g.vel_max,
+        K_c=g.K_c,
+        K_q=g.K_q,
+        K_f=g.K_f,
+        K_g=g.K_g,
+        basis=basis,
+        csm=csm,
+        reference_basis=task.tangent_reference(),
+        slack=slack,
+    )
 
 
 class ManifoldEnv(gym.Env):
@@ -243,9 +254,17 @@ class ManifoldEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
 
-    def __init__(self, task: Task, backend: str = "pymunk", csm: bool = True, render_mode: str | None = None,
-                 basis: str = "svd", render_size: tuple[int, int] = (480, 480), slack: str = "canonical",
-                 controller_class: type[Atacom] = Atacom):
+    def __init__(
+        self,
+        task: Task,
+        backend: str = "pymunk",
+        csm: bool = True,
+        render_mode: str | None = None,
+        basis: str = "svd",
+        render_size: tuple[int, int] = (480, 480),
+        slack: str = "canonical",
+        controller_class: type[Atacom] = Atacom,
+    ):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.task = task
@@ -263,7 +282,7 @@ class ManifoldEnv(gym.Env):
         self._v_max = self.controller.v_max
         self.state: State | None = None
         self.steps = 0
-        self._ended = False   # the episode terminated or was truncated: step needs a reset first
+        self._ended = False  # the episode terminated or was truncated: step needs a reset first
         self._figure = None
 
     # ------------------------------------------------------------------ gymnasium API
@@ -281,8 +300,9 @@ class ManifoldEnv(gym.Env):
         if self.state is None:
             raise EpisodeOver("call reset() before step()")
         if self._ended:
-            raise EpisodeOver(f"the episode ended after {self.steps} steps (terminated or truncated); "
-                              f"call reset() before step()")
+            raise EpisodeOver(
+                f"the episode ended after {self.steps} steps (terminated or truncated); call reset() before step()"
+            )
         action = self._checked_action(action)
         state = self.state
         ddq = self.controller.step(state.q, state.dq, action)
@@ -290,7 +310,7 @@ class ManifoldEnv(gym.Env):
         self.steps += 1
         self.task.after_step(state)
         reward = float(self.task.reward(state, action))  # Python float and bools, as gymnasium's API
-        terminated = bool(self.task.terminated(state))   # and SB3's check_env require (not numpy scalars)
+        terminated = bool(self.task.terminated(state))  # and SB3's check_env require (not numpy scalars)
         truncated = not terminated and self.steps >= self.task.horizon
         info = self._info(state)
         if terminated or truncated:
@@ -334,6 +354,7 @@ class ManifoldEnv(gym.Env):
     def render_matplotlib(self) -> np.ndarray:
         """The task drawn with matplotlib (always available, no display needed)."""
         from ..render import draw_frame
+
         self._figure, frame = draw_frame(self.task, self.state, self.render_size, self._figure)
         return frame
 
@@ -341,5 +362,6 @@ class ManifoldEnv(gym.Env):
         self.physics.close()
         if self._figure is not None:
             import matplotlib.pyplot as plt
+
             plt.close(self._figure)
             self._figure = None

@@ -7,6 +7,7 @@
     r     = exp(-||p - (1, 0)||)
 Episodes last 4 s at 1/250 s per step (Table 5.3) and end by truncation only.
 """
+
 from __future__ import annotations
 
 import casadi as ca
@@ -16,7 +17,7 @@ from ..constraints import ConstraintSet
 from .base import AtacomGains, ManifoldEnv, Physics, State, Task
 
 GOAL = np.array([1.0, 0.0])
-NEAR_GOAL = 0.05   # radius for the "time near the goal" outcome measure
+NEAR_GOAL = 0.05  # radius for the "time near the goal" outcome measure
 HEIGHT_LINE = -0.5
 
 
@@ -24,8 +25,7 @@ def circular_track_constraints() -> ConstraintSet:
     """f = x^2 + y^2 - 1 and g1 = -y - 0.5 as CasADi expressions (Table 5.5)."""
     q = ca.SX.sym("q", 2)
     x, y = q[0], q[1]
-    return ConstraintSet(q, f=[x ** 2 + y ** 2 - 1], g=[-y + HEIGHT_LINE], f_names=["circle"],
-                         g_names=["height"])
+    return ConstraintSet(q, f=[x**2 + y**2 - 1], g=[-y + HEIGHT_LINE], f_names=["circle"], g_names=["height"])
 
 
 def distance_to_goal(q: np.ndarray) -> np.ndarray:
@@ -45,9 +45,18 @@ class CircularTrack(Task):
 
     name = "circular_track"
 
-    def __init__(self, dt: float = 1 / 250, duration: float = 4.0, gamma: float = 0.99, K_f: float = 0.1,
-                 K_g: float = 2.0, K_c: float = 100.0, K_q: float = 20.0, acc_max: float = 10.0,
-                 vel_max: float = 1.0):
+    def __init__(
+        self,
+        dt: float = 1 / 250,
+        duration: float = 4.0,
+        gamma: float = 0.99,
+        K_f: float = 0.1,
+        K_g: float = 2.0,
+        K_c: float = 100.0,
+        K_q: float = 20.0,
+        acc_max: float = 10.0,
+        vel_max: float = 1.0,
+    ):
         self.dt = dt
         self.horizon = round(duration / dt)
         self.gamma = gamma
@@ -146,15 +155,18 @@ class CircularTrack(Task):
         """pymunk: K point masses as arrays, bit for bit the pymunk engine; MuJoCo: None (K engines side by side)."""
         if backend == "pymunk":
             from .physics.pymunk_point import PymunkPointMasses
+
             return PymunkPointMasses(self.dt, num_envs)
         return None
 
     def pymunk_physics(self) -> Physics:
         from .physics.pymunk_point import PymunkPointMass
+
         return PymunkPointMass(self.dt)
 
     def mujoco_physics(self) -> Physics:
         from .physics.mujoco_joints import MujocoJoints, load_asset
+
         model = load_asset("circular_track.xml")
         model.opt.timestep = self.dt
         return MujocoJoints(model, self.dt, n=2, camera="top")
@@ -162,6 +174,7 @@ class CircularTrack(Task):
     def draw(self, ax, state: State) -> None:
         """Track, height line, goal, point and its velocity arrows, as Fig. 5.1(a)."""
         from matplotlib.patches import Circle, Rectangle
+
         theta = np.linspace(0.0, 2 * np.pi, 200)
         ax.plot(np.cos(theta), np.sin(theta), color="tab:blue", lw=2, label="track")
         ax.axhline(HEIGHT_LINE, color="hotpink", lw=2, label="height line")
@@ -198,6 +211,7 @@ class CircularTrack(Task):
         space allows; without CSM, the ambient acceleration points straight outward (or down).
         Used to test that ATACOM keeps f and g satisfied whatever the policy does.
         """
+
         def push(direction_of):
             def policy(obs):
                 q, dq = obs[:2], obs[2:]
@@ -205,11 +219,15 @@ class CircularTrack(Task):
                     return direction_of(q)
                 _, _, N = env.controller.project(q, dq, np.zeros(1))
                 return np.sign(N[:2, 0] @ direction_of(q)) * np.ones(1)
+
             return policy
+
         rng = np.random.default_rng(seed)
-        return {"random": lambda obs: rng.uniform(-1, 1, env.action_space.shape),
-                "outward": push(lambda q: q / np.linalg.norm(q)),
-                "down": push(lambda q: np.array([0.0, -1.0]))}
+        return {
+            "random": lambda obs: rng.uniform(-1, 1, env.action_space.shape),
+            "outward": push(lambda q: q / np.linalg.norm(q)),
+            "down": push(lambda q: np.array([0.0, -1.0])),
+        }
 
     @staticmethod
     def _tracker(env: ManifoldEnv, obs: np.ndarray, k_p: float = 3.0, k_v: float = 10.0) -> np.ndarray:
@@ -221,7 +239,7 @@ class CircularTrack(Task):
         tangent = np.array([-radial[1], radial[0]])  # direction of increasing theta
         speed = float(dq @ tangent)
         target_speed = -np.clip(k_p * theta, -0.9, 0.9)
-        ddq = k_v * (target_speed - speed) * tangent - speed ** 2 * radial
+        ddq = k_v * (target_speed - speed) * tangent - speed**2 * radial
         if not env.csm:  # no manifold to lean on: hold the radius with a PD term as well
             ddq -= (40.0 * (np.linalg.norm(q) - 1.0) + 10.0 * float(dq @ radial)) * radial
         return env.controller.alpha_for(q, dq, ddq)

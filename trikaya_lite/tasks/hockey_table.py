@@ -7,6 +7,7 @@ ones) need to know of the table, and nothing of a task: the dimensions and conta
 (:func:`table_friction`). The tasks (``planar_hockey.py``, ``iiwa_hit.py``) import it too, so
 the engines never import a task.
 """
+
 from __future__ import annotations
 
 import math
@@ -14,14 +15,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["HockeyModel", "HOCKEY", "apply_table_friction", "table_friction", "GRAVITY", "CONTACT_MALLET",
-           "CONTACT_OWN_END", "CONTACT_FAR_END", "CONTACT_SIDE"]
+__all__ = [
+    "HockeyModel",
+    "HOCKEY",
+    "apply_table_friction",
+    "table_friction",
+    "GRAVITY",
+    "CONTACT_MALLET",
+    "CONTACT_OWN_END",
+    "CONTACT_FAR_END",
+    "CONTACT_SIDE",
+]
 
 # Contact events a physics adapter reports per control step, as bits of ``State.extra["contacts"]``.
-CONTACT_MALLET = 1    # the puck touched the mallet
-CONTACT_OWN_END = 2   # ... the end rim beside our goal (x = -0.98)
-CONTACT_FAR_END = 4   # ... the end rim beside the opponent's goal (x = +0.98)
-CONTACT_SIDE = 8      # ... a long side rim (y = +-0.51)
+CONTACT_MALLET = 1  # the puck touched the mallet
+CONTACT_OWN_END = 2  # ... the end rim beside our goal (x = -0.98)
+CONTACT_FAR_END = 4  # ... the end rim beside the opponent's goal (x = +0.98)
+CONTACT_SIDE = 8  # ... a long side rim (y = +-0.51)
 
 GRAVITY = 9.81
 
@@ -71,7 +81,7 @@ class HockeyModel:
     @property
     def puck_inertia(self) -> float:
         """Moment of inertia of the puck (a disc) about its axis, m r^2 / 2."""
-        return 0.5 * self.puck_mass * self.puck_radius ** 2
+        return 0.5 * self.puck_mass * self.puck_radius**2
 
     @property
     def linear_deceleration(self) -> float:

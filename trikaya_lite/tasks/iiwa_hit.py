@@ -44,6 +44,7 @@ Observation (18): puck x, y, yaw (robot frame), puck vx, vy, omega, q1..6, q_dot
 depends on (off by default: measured, it made DDPG learn worse here; docs/learning_hockey_iiwa.md).
 Episode 3 s, control at 50 Hz, physics at 1/500 s (Table 5.3; 1/1000 s also allowed).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -58,24 +59,23 @@ from .iiwa_kinematics import IIWA14, iiwa_forward_kinematics, inverse_kinematics
 from .hockey_table import HOCKEY, HockeyModel
 from .planar_hockey import MalletPosition, PlanarHit
 
-__all__ = ["IiwaHitModel", "IIWA_HIT", "IiwaHit", "iiwa_hit_kinematics", "iiwa_hit_constraints",
-           "start_configuration"]
+__all__ = ["IiwaHitModel", "IIWA_HIT", "IiwaHit", "iiwa_hit_kinematics", "iiwa_hit_constraints", "start_configuration"]
 
 
 @dataclass(frozen=True)
 class IiwaHitModel:
     """The iiwa14 on the air-hockey table (reference facts §1d); heights in the robot frame."""
 
-    base: tuple[float, float, float] = (-1.51, 0.0, -0.1)   # robot base in the world (table) frame
-    universal_height: float = 0.1505      # rod tip = universal joint, robot frame (table surface at 0.1)
-    start_tip: tuple[float, float, float] = (0.65, 0.0, 0.1505)   # robot frame
-    start_rotation: tuple = ((-1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, -1.0))   # rod straight down
-    elbow_min: float = 0.36               # z of joint 4 (link_4), robot frame
-    wrist_min: float = 0.25               # z of joint 7 (link_7), robot frame
-    puck_thickness: float = 0.0049        # puck.urdf
-    mallet_mass: float = 0.1              # the striker body below the universal joint (kg)
-    lift_limit: float = 0.1               # extra termination: the puck more than 0.1 off the table
-    outside_margin: float = 0.02          # extra termination: the mallet more than 0.02 outside the table
+    base: tuple[float, float, float] = (-1.51, 0.0, -0.1)  # robot base in the world (table) frame
+    universal_height: float = 0.1505  # rod tip = universal joint, robot frame (table surface at 0.1)
+    start_tip: tuple[float, float, float] = (0.65, 0.0, 0.1505)  # robot frame
+    start_rotation: tuple = ((-1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, -1.0))  # rod straight down
+    elbow_min: float = 0.36  # z of joint 4 (link_4), robot frame
+    wrist_min: float = 0.25  # z of joint 7 (link_7), robot frame
+    puck_thickness: float = 0.0049  # puck.urdf
+    mallet_mass: float = 0.1  # the striker body below the universal joint (kg)
+    lift_limit: float = 0.1  # extra termination: the puck more than 0.1 off the table
+    outside_margin: float = 0.02  # extra termination: the mallet more than 0.02 outside the table
 
     @property
     def table_height(self) -> float:
@@ -109,16 +109,25 @@ def iiwa_hit_kinematics(q7: float, model: IiwaHitModel = IIWA_HIT, robot: IIWA14
     frames = iiwa_forward_kinematics(ca.vertcat(q, float(q7)), robot)
     u = striker_angles(frames["R7"])
     R_mallet = striker_rotation(frames["R7"], u)
-    out = {name: frames[key] for name, key in (("tip", "tip"), ("elbow", "elbow"), ("wrist", "wrist"),
-                                              ("shoulder", "joint2"), ("joint6", "joint6"))}
+    out = {
+        name: frames[key]
+        for name, key in (
+            ("tip", "tip"),
+            ("elbow", "elbow"),
+            ("wrist", "wrist"),
+            ("shoulder", "joint2"),
+            ("joint6", "joint6"),
+        )
+    }
     out["tip_world"] = frames["tip"] + ca.DM(model.base)
     out["u"] = u
     out["heading"] = ca.atan2(R_mallet[1, 0], R_mallet[0, 0])
     return q, out
 
 
-def iiwa_hit_constraints(q7: float, hockey: HockeyModel = HOCKEY, model: IiwaHitModel = IIWA_HIT,
-                         robot: IIWA14 = IIWA14()) -> ConstraintSet:
+def iiwa_hit_constraints(
+    q7: float, hockey: HockeyModel = HOCKEY, model: IiwaHitModel = IIWA_HIT, robot: IIWA14 = IIWA14()
+) -> ConstraintSet:
     """The equality f and the inequalities g1..g11 of Table 5.11 from the CasADi kinematics.
 
     f keeps the rod tip (the universal joint) at the reference's height 0.1505 (robot frame), which
@@ -131,12 +140,21 @@ def iiwa_hit_constraints(q7: float, hockey: HockeyModel = HOCKEY, model: IiwaHit
     tip, world = frames["tip"], frames["tip_world"]
     r = hockey.mallet_radius
     f = [tip[2] - model.universal_height]
-    g = [-world[0] - (hockey.x_end - r), -world[1] - (hockey.y_side - r), world[1] - (hockey.y_side - r),
-         -frames["elbow"][2] + model.elbow_min, -frames["wrist"][2] + model.wrist_min]
+    g = [
+        -world[0] - (hockey.x_end - r),
+        -world[1] - (hockey.y_side - r),
+        world[1] - (hockey.y_side - r),
+        -frames["elbow"][2] + model.elbow_min,
+        -frames["wrist"][2] + model.wrist_min,
+    ]
     g += [q[i] ** 2 - robot.q_max[i] ** 2 for i in range(6)]
-    return ConstraintSet(q, f=f, g=g, f_names=["tip_height"],
-                         g_names=["x_low", "y_low", "y_high", "elbow_z", "wrist_z"]
-                         + [f"q{i + 1}_limit" for i in range(6)])
+    return ConstraintSet(
+        q,
+        f=f,
+        g=g,
+        f_names=["tip_height"],
+        g_names=["x_low", "y_low", "y_high", "elbow_z", "wrist_z"] + [f"q{i + 1}_limit" for i in range(6)],
+    )
 
 
 @lru_cache(maxsize=4)
@@ -162,20 +180,26 @@ class _IiwaArm(MalletPosition):
         tip = fr["tip_world"]
         J = ca.jacobian(tip, q)
         base = ca.DM(model.base)
-        points = ca.horzcat(base, fr["shoulder"] + base, fr["elbow"] + base, fr["joint6"] + base,
-                            fr["wrist"] + base, tip)
+        points = ca.horzcat(
+            base, fr["shoulder"] + base, fr["elbow"] + base, fr["joint6"] + base, fr["wrist"] + base, tip
+        )
         self._compile_ee("iiwa_ee", q, tip[:2])
-        self.ee_motion = CompiledFunction("iiwa_ee_motion", ca.vertcat(q, dq),
-                                          ca.vertcat(tip, ca.vec(J.T), ca.jtimes(J @ dq, q, dq)))
+        self.ee_motion = CompiledFunction(
+            "iiwa_ee_motion", ca.vertcat(q, dq), ca.vertcat(tip, ca.vec(J.T), ca.jtimes(J @ dq, q, dq))
+        )
         self.points = CompiledFunction("iiwa_points", q, ca.vec(points))
         # (x, y, heading, height error f) of the mallet at K states [K, 6]: [K, 4], for the planar engine
-        self.mallet_poses = RowwiseFunction("iiwa_mallet_pose", q, ca.vertcat(
-            tip[:2], fr["heading"], fr["tip"][2] - model.universal_height))
+        self.mallet_poses = RowwiseFunction(
+            "iiwa_mallet_pose", q, ca.vertcat(tip[:2], fr["heading"], fr["tip"][2] - model.universal_height)
+        )
         u = fr["u"]
         J_u = ca.jacobian(u, q)
         zero = ca.SX.zeros(1)
-        self.dof_reference = CompiledFunction("iiwa_dof_reference", ca.vertcat(q, dq, ddq), ca.vertcat(
-            q, float(q7), u, dq, zero, J_u @ dq, ddq, zero, J_u @ ddq + ca.jtimes(J_u @ dq, q, dq)))
+        self.dof_reference = CompiledFunction(
+            "iiwa_dof_reference",
+            ca.vertcat(q, dq, ddq),
+            ca.vertcat(q, float(q7), u, dq, zero, J_u @ dq, ddq, zero, J_u @ ddq + ca.jtimes(J_u @ dq, q, dq)),
+        )
 
     def motion(self, q, dq) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(p, J (2x6), J_dot q_dot) of the mallet's (x, y) at (q, q_dot), world frame."""
@@ -222,7 +246,7 @@ class IiwaHit(PlanarHit):
     """
 
     name = "iiwa_hit"
-    dim_observation = 18   # the physical part; + 3 (has_hit, r_hit, v_x,hit) with observe_memory
+    dim_observation = 18  # the physical part; + 3 (has_hit, r_hit, v_x,hit) with observe_memory
     GOAL_BONUS = 80.0
     # Off by default although the after-the-hit reward depends on r_hit and v_x,hit: measured at the
     # classroom budget (3 seeds each, docs/learning_hockey_iiwa.md) DDPG learned worse with them
@@ -231,8 +255,15 @@ class IiwaHit(PlanarHit):
     iiwa: IiwaHitModel = IIWA_HIT
     robot: IIWA14 = IIWA14()
 
-    def __init__(self, dt: float = 1 / 50, sim_dt: float = 1 / 500, duration: float = 3.0, K_f: float = 0.1,
-                 K_height: float = 0.5, **config):
+    def __init__(
+        self,
+        dt: float = 1 / 50,
+        sim_dt: float = 1 / 500,
+        duration: float = 3.0,
+        K_f: float = 0.1,
+        K_height: float = 0.5,
+        **config,
+    ):
         for name, value in (("K_f", K_f), ("K_height", K_height)):
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
@@ -247,17 +278,38 @@ class IiwaHit(PlanarHit):
         self.Q0 = q_start[:6].copy()
         self.constraints = iiwa_hit_constraints(self.q7, m, self.iiwa, robot)
         v_max = np.array(robot.v_max[:6])
-        self.gains = AtacomGains(K_f=self.K_f, K_g=[K_cart] * 3 + [self.K_height] * 2 + [K_joint] * 6, K_c=K_c,
-                                 K_q=4.0 * acc_max / v_max, acc_max=acc_max, vel_max=v_max)
+        self.gains = AtacomGains(
+            K_f=self.K_f,
+            K_g=[K_cart] * 3 + [self.K_height] * 2 + [K_joint] * 6,
+            K_c=K_c,
+            K_q=4.0 * acc_max / v_max,
+            acc_max=acc_max,
+            vel_max=v_max,
+        )
         self.arm = _IiwaArm(self.q7, self.iiwa, robot)
         limits = np.array(robot.q_max[:6])
         x0 = -m.base[0]
-        self.observation_low = np.concatenate((
-            [x0 - m.x_end, -m.y_side, -np.pi, -self.PUCK_SPEED_BOUND, -self.PUCK_SPEED_BOUND, -self.PUCK_SPIN_BOUND],
-            -limits, -v_max))
-        self.observation_high = np.concatenate((
-            [x0 + m.x_end, m.y_side, np.pi, self.PUCK_SPEED_BOUND, self.PUCK_SPEED_BOUND, self.PUCK_SPIN_BOUND],
-            limits, v_max))
+        self.observation_low = np.concatenate(
+            (
+                [
+                    x0 - m.x_end,
+                    -m.y_side,
+                    -np.pi,
+                    -self.PUCK_SPEED_BOUND,
+                    -self.PUCK_SPEED_BOUND,
+                    -self.PUCK_SPIN_BOUND,
+                ],
+                -limits,
+                -v_max,
+            )
+        )
+        self.observation_high = np.concatenate(
+            (
+                [x0 + m.x_end, m.y_side, np.pi, self.PUCK_SPEED_BOUND, self.PUCK_SPEED_BOUND, self.PUCK_SPIN_BOUND],
+                limits,
+                v_max,
+            )
+        )
 
     def tangent_reference(self) -> np.ndarray:
         """T_0 orienting ATACOM's tangent basis: the joint axes, made tangent to f at the start pose.
@@ -302,10 +354,12 @@ class IiwaHit(PlanarHit):
         beyond = puck_speed * self.dt
         q_max = np.abs(self.Q0) + dq_max * T
         x0 = -m.base[0]
-        low = np.concatenate(([x0 - m.x_end - beyond, -m.y_side - beyond, -np.pi, -puck_speed, -puck_speed, -spin],
-                              -q_max, -dq_max))
-        high = np.concatenate(([x0 + m.x_end + beyond, m.y_side + beyond, np.pi, puck_speed, puck_speed, spin],
-                               q_max, dq_max))
+        low = np.concatenate(
+            ([x0 - m.x_end - beyond, -m.y_side - beyond, -np.pi, -puck_speed, -puck_speed, -spin], -q_max, -dq_max)
+        )
+        high = np.concatenate(
+            ([x0 + m.x_end + beyond, m.y_side + beyond, np.pi, puck_speed, puck_speed, spin], q_max, dq_max)
+        )
         return low, high
 
     # ------------------------------------------------------------------ terminations and outcomes
@@ -343,16 +397,21 @@ class IiwaHit(PlanarHit):
         c["absorbing"] = c["absorbing"] | c["puck_lifted"] | c["mallet_out"]
 
     def episode_info_of(self, counters: dict[str, np.ndarray], k=()) -> dict:
-        return {**super().episode_info_of(counters, k), "puck_lifted": float(counters["puck_lifted"][k]),
-                "mallet_out": float(counters["mallet_out"][k])}
+        return {
+            **super().episode_info_of(counters, k),
+            "puck_lifted": float(counters["puck_lifted"][k]),
+            "mallet_out": float(counters["mallet_out"][k]),
+        }
 
     # ------------------------------------------------------------------ engines
     def pymunk_physics(self) -> Physics:
         from .physics.pymunk_iiwa import PymunkIiwa
+
         return PymunkIiwa(self.model, self.dt, self.substeps, self.arm)
 
     def mujoco_physics(self) -> Physics:
         from .physics.mujoco_iiwa import MujocoIiwa
+
         return MujocoIiwa(self.model, self.iiwa, self.robot, self.dt, self.sim_dt, self.arm)
 
     # ------------------------------------------------------------------ drawing
@@ -363,6 +422,7 @@ class IiwaHit(PlanarHit):
     def draw_arm(self, ax, state: State) -> None:
         """The arm projected on the table (base, shoulder, elbow, joint 6, wrist, rod tip) and the mallet."""
         from matplotlib.patches import Circle
+
         points = self.arm.joint_positions(state.q)
         ax.add_patch(Circle(points[0, :2], 0.1, color="#455a64", zorder=3))
         ax.plot(points[:5, 0], points[:5, 1], color="#ef6c00", lw=9, solid_capstyle="round", zorder=3, alpha=0.8)
@@ -371,8 +431,9 @@ class IiwaHit(PlanarHit):
         ax.add_patch(Circle(points[5, :2], self.model.mallet_radius, color="tab:red", zorder=5))
 
     # ------------------------------------------------------------------ scripted control helpers
-    def cartesian_acceleration(self, env: ManifoldEnv, obs: np.ndarray, ddx: np.ndarray, joint_damping: float = 2.0,
-                               omega_z: float = 20.0) -> np.ndarray:
+    def cartesian_acceleration(
+        self, env: ManifoldEnv, obs: np.ndarray, ddx: np.ndarray, joint_damping: float = 2.0, omega_z: float = 20.0
+    ) -> np.ndarray:
         """alpha whose joint acceleration best realises a mallet acceleration ddx on the table.
 
         The mallet's height is held by a critically damped correction of f (omega_z), so the 3-D task
@@ -382,12 +443,13 @@ class IiwaHit(PlanarHit):
         q, dq = self.joints_from_observation(obs)
         p, J, Jdq = self.arm.motion3(q, dq)
         height = p[2] - (self.iiwa.universal_height - self.iiwa.table_height)
-        task = np.array([ddx[0], ddx[1], -omega_z ** 2 * height - 2.0 * omega_z * float(J[2] @ dq)])
+        task = np.array([ddx[0], ddx[1], -(omega_z**2) * height - 2.0 * omega_z * float(J[2] @ dq)])
         J_pinv = np.linalg.pinv(J, rcond=1e-3)
         ddq = J_pinv @ (task - Jdq) - joint_damping * (np.eye(6) - J_pinv @ J) @ dq
         return env.controller.alpha_for(q, dq, ddq)
 
-    def striker(self, env: ManifoldEnv, obs: np.ndarray, strike_speed: float = 1.2, k_p: float = 6.0,
-                k_v: float = 10.0) -> np.ndarray:
+    def striker(
+        self, env: ManifoldEnv, obs: np.ndarray, strike_speed: float = 1.2, k_p: float = 6.0, k_v: float = 10.0
+    ) -> np.ndarray:
         """Planar Hit's scripted strike (line up behind the puck, drive through it), at the iiwa's pace."""
         return super().striker(env, obs, strike_speed=strike_speed, k_p=k_p, k_v=k_v)

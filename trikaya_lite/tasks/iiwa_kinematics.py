@@ -18,6 +18,7 @@ flat (its axis along the world's -z) whenever the rod points downwards, and :fun
 the mallet's orientation; the rod tip itself does not depend on q7 (joint 7 turns the rod about its
 own axis).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -25,8 +26,14 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-__all__ = ["IIWA14", "iiwa_forward_kinematics", "inverse_kinematics", "rotation_error", "striker_angles",
-           "striker_rotation"]
+__all__ = [
+    "IIWA14",
+    "iiwa_forward_kinematics",
+    "inverse_kinematics",
+    "rotation_error",
+    "striker_angles",
+    "striker_rotation",
+]
 
 
 @dataclass(frozen=True)
@@ -36,11 +43,11 @@ class IIWA14:
     offsets: tuple = (0.1575, 0.2025, 0.2045, 0.2155, 0.1845, 0.2155, 0.081)
     axes: tuple = ("z", "y", "z", "-y", "z", "y", "z")
     flange: float = 0.045
-    rod: float = 0.585                      # striker rod tip, along joint 7's axis from joint 7
+    rod: float = 0.585  # striker rod tip, along joint 7's axis from joint 7
     q_max: tuple = tuple(np.deg2rad([170, 120, 170, 120, 170, 120, 175]))
     v_max: tuple = tuple(np.deg2rad([85, 85, 100, 75, 130, 135, 135]))
     torque_max: tuple = (320, 320, 176, 176, 110, 40, 40)
-    masses: tuple = (4.0, 4.0, 3.0, 2.7, 1.7, 1.8, 0.3)   # approximate link masses (kg)
+    masses: tuple = (4.0, 4.0, 3.0, 2.7, 1.7, 1.8, 0.3)  # approximate link masses (kg)
 
 
 def _rotation(axis: str, angle) -> ca.SX:
@@ -100,8 +107,15 @@ def rotation_error(R: ca.SX, R_target) -> ca.SX:
     return 0.5 * sum(ca.cross(R[:, i], R_target[:, i]) for i in range(3))
 
 
-def inverse_kinematics(position, rotation=None, q_start=None, robot: IIWA14 = IIWA14(),
-                       damping: float = 1e-3, tolerance: float = 1e-9, max_iterations: int = 500) -> np.ndarray:
+def inverse_kinematics(
+    position,
+    rotation=None,
+    q_start=None,
+    robot: IIWA14 = IIWA14(),
+    damping: float = 1e-3,
+    tolerance: float = 1e-9,
+    max_iterations: int = 500,
+) -> np.ndarray:
     """Joint angles putting the rod tip at ``position`` with link 7 at ``rotation`` (damped least squares).
 
     Damped least squares (Levenberg-Marquardt style): dq = J^T (J J^T + lambda^2 I)^-1 e on the
@@ -122,10 +136,10 @@ def inverse_kinematics(position, rotation=None, q_start=None, robot: IIWA14 = II
     for _ in range(max_iterations):
         e, J = (np.asarray(v, dtype=float) for v in fn(x))
         e = e.ravel()
-        if e @ e < tolerance ** 2:
+        if e @ e < tolerance**2:
             return x
         J = -J  # d(error)/dq = -d(pose)/dq
-        x = np.clip(x + J.T @ np.linalg.solve(J @ J.T + damping ** 2 * np.eye(6), e), -q_max, q_max)
+        x = np.clip(x + J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(6), e), -q_max, q_max)
     residual = float(np.linalg.norm(np.asarray(fn(x)[0]).ravel()))
     if residual > 1e-6:
         raise ValueError(f"inverse kinematics did not reach {target.tolist()} (residual {residual:.2e})")

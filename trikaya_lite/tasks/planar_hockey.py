@@ -24,6 +24,7 @@ for 5 physics sub-steps. Everything an engine needs to know of the table is in `
 (:class:`~trikaya_lite.tasks.hockey_table.HockeyModel`, the contact codes, the table friction); the
 engines only move bodies (``physics/pymunk_hockey.py``, ``physics/mujoco_hockey.py``).
 """
+
 from __future__ import annotations
 
 from typing import Callable
@@ -33,12 +34,19 @@ import numpy as np
 
 from ..constraints import CompiledFunction, ConstraintSet, RowwiseFunction, check_vector
 from .base import AtacomGains, ManifoldEnv, Physics, State, Task
-from .hockey_table import (HOCKEY, CONTACT_MALLET, CONTACT_OWN_END, HockeyModel,
-                           # re-exported: the tests import these from here ("X as X" keeps the formatter and F401 apart)
-                           CONTACT_FAR_END as CONTACT_FAR_END, CONTACT_SIDE as CONTACT_SIDE,
-                           apply_table_friction as apply_table_friction)
+from .hockey_table import (
+    HOCKEY,
+    CONTACT_MALLET,
+    CONTACT_OWN_END,
+    HockeyModel,
+    # re-exported: the tests import these from here ("X as X" keeps the formatter and F401 apart)
+    CONTACT_FAR_END as CONTACT_FAR_END,
+    CONTACT_SIDE as CONTACT_SIDE,
+    apply_table_friction as apply_table_friction,
+)
 
 __all__ = ["PlanarHockey", "PlanarHit", "PlanarDefend", "planar_arm_kinematics", "planar_hockey_constraints"]
+
 
 # ---------------------------------------------------------------------- kinematics, written once
 def planar_arm_kinematics(model: HockeyModel = HOCKEY):
@@ -98,11 +106,11 @@ class _ArmFunctions(MalletPosition):
         dq = ca.SX.sym("dq", 3)
         ee = joints[:, 3]
         J = ca.jacobian(ee, q)
-        self.joints = CompiledFunction("arm_joints", q, ca.vec(joints))        # (8,) column-major
+        self.joints = CompiledFunction("arm_joints", q, ca.vec(joints))  # (8,) column-major
         self._compile_ee("arm_ee", q, ee)
-        self.ee_motion = CompiledFunction(                                    # p, J (row-major), J_dot q_dot
-            "arm_ee_motion", ca.vertcat(q, dq),
-            ca.vertcat(ee, ca.vec(J.T), ca.jtimes(J @ dq, q, dq)))
+        self.ee_motion = CompiledFunction(  # p, J (row-major), J_dot q_dot
+            "arm_ee_motion", ca.vertcat(q, dq), ca.vertcat(ee, ca.vec(J.T), ca.jtimes(J @ dq, q, dq))
+        )
 
     def joint_positions(self, q) -> np.ndarray:
         """(4, 2): base, elbow, wrist, mallet."""
@@ -150,7 +158,7 @@ class PlanarHockey(Task):
         ``number_flags``); docs/learning_hockey_iiwa.md has the measurements.
     """
 
-    dim_observation = 12   # the physical part; an instance adds len(memory_features()) when observe_memory
+    dim_observation = 12  # the physical part; an instance adds len(memory_features()) when observe_memory
     OBSERVE_MEMORY = True
     MEMORY_LOW = np.zeros(0)
     MEMORY_HIGH = np.zeros(0)
@@ -160,15 +168,33 @@ class PlanarHockey(Task):
     # Bounds of the puck's velocities used for min-max normalisation (not limits: a hard strike may
     # exceed them). They cover what the scripted striker, goalkeeper and random play produce: at
     # most 2.2 m/s and 26 rad/s in pymunk, 2.1 m/s and 7 rad/s in MuJoCo (docs/planar_hockey.md).
-    PUCK_SPEED_BOUND = 3.0   # m/s
-    PUCK_SPIN_BOUND = 30.0   # rad/s
+    PUCK_SPEED_BOUND = 3.0  # m/s
+    PUCK_SPIN_BOUND = 30.0  # rad/s
 
-    def __init__(self, dt: float = 1 / 50, sim_dt: float = 1 / 250, duration: float = 2.0, gamma: float = 0.99,
-                 acc_max: float = 10.0, K_c: float | None = None, K_cart: float = 0.5, K_joint: float = 1.0,
-                 action_penalty: float = 1e-3, random_init: bool = True, observe_memory: bool | None = None):
+    def __init__(
+        self,
+        dt: float = 1 / 50,
+        sim_dt: float = 1 / 250,
+        duration: float = 2.0,
+        gamma: float = 0.99,
+        acc_max: float = 10.0,
+        K_c: float | None = None,
+        K_cart: float = 0.5,
+        K_joint: float = 1.0,
+        action_penalty: float = 1e-3,
+        random_init: bool = True,
+        observe_memory: bool | None = None,
+    ):
         K_c = 1.0 / dt if K_c is None else K_c
-        for name, value in (("dt", dt), ("sim_dt", sim_dt), ("duration", duration), ("acc_max", acc_max),
-                            ("K_c", K_c), ("K_cart", K_cart), ("K_joint", K_joint)):
+        for name, value in (
+            ("dt", dt),
+            ("sim_dt", sim_dt),
+            ("duration", duration),
+            ("acc_max", acc_max),
+            ("K_c", K_c),
+            ("K_cart", K_cart),
+            ("K_joint", K_joint),
+        ):
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
         substeps = round(dt / sim_dt)
@@ -200,17 +226,38 @@ class PlanarHockey(Task):
         m = self.model
         self.constraints = planar_hockey_constraints(m)
         v_max = m.velocity_limit
-        self.gains = AtacomGains(K_f=1.0, K_g=[K_cart] * 3 + [K_joint] * 3, K_c=K_c, K_q=2.0 * acc_max / v_max,
-                                 acc_max=acc_max, vel_max=v_max)
+        self.gains = AtacomGains(
+            K_f=1.0,
+            K_g=[K_cart] * 3 + [K_joint] * 3,
+            K_c=K_c,
+            K_q=2.0 * acc_max / v_max,
+            acc_max=acc_max,
+            vel_max=v_max,
+        )
         self.arm = _ArmFunctions(m)
         limits = np.array(m.joint_limits)
         x0 = -m.base[0]  # world -> robot frame
-        self.observation_low = np.concatenate((
-            [x0 - m.x_end, -m.y_side, -np.pi, -self.PUCK_SPEED_BOUND, -self.PUCK_SPEED_BOUND, -self.PUCK_SPIN_BOUND],
-            -limits, np.full(3, -v_max)))
-        self.observation_high = np.concatenate((
-            [x0 + m.x_end, m.y_side, np.pi, self.PUCK_SPEED_BOUND, self.PUCK_SPEED_BOUND, self.PUCK_SPIN_BOUND],
-            limits, np.full(3, v_max)))
+        self.observation_low = np.concatenate(
+            (
+                [
+                    x0 - m.x_end,
+                    -m.y_side,
+                    -np.pi,
+                    -self.PUCK_SPEED_BOUND,
+                    -self.PUCK_SPEED_BOUND,
+                    -self.PUCK_SPIN_BOUND,
+                ],
+                -limits,
+                np.full(3, -v_max),
+            )
+        )
+        self.observation_high = np.concatenate(
+            (
+                [x0 + m.x_end, m.y_side, np.pi, self.PUCK_SPEED_BOUND, self.PUCK_SPEED_BOUND, self.PUCK_SPIN_BOUND],
+                limits,
+                np.full(3, v_max),
+            )
+        )
 
     def observation_limits(self, csm: bool) -> tuple[np.ndarray, np.ndarray]:
         """Worst-case bounds of every observation (the gymnasium space): the physical part's, then the memory's."""
@@ -238,10 +285,20 @@ class PlanarHockey(Task):
         beyond = puck_speed * self.dt
         q_max = float(np.max(np.abs(self.Q0))) + dq_max * T
         x0 = -m.base[0]
-        low = np.concatenate(([x0 - m.x_end - beyond, -m.y_side - beyond, -np.pi, -puck_speed, -puck_speed, -spin],
-                              np.full(3, -q_max), np.full(3, -dq_max)))
-        high = np.concatenate(([x0 + m.x_end + beyond, m.y_side + beyond, np.pi, puck_speed, puck_speed, spin],
-                               np.full(3, q_max), np.full(3, dq_max)))
+        low = np.concatenate(
+            (
+                [x0 - m.x_end - beyond, -m.y_side - beyond, -np.pi, -puck_speed, -puck_speed, -spin],
+                np.full(3, -q_max),
+                np.full(3, -dq_max),
+            )
+        )
+        high = np.concatenate(
+            (
+                [x0 + m.x_end + beyond, m.y_side + beyond, np.pi, puck_speed, puck_speed, spin],
+                np.full(3, q_max),
+                np.full(3, dq_max),
+            )
+        )
         return low, high
 
     # ------------------------------------------------------------------ state and observation
@@ -251,8 +308,11 @@ class PlanarHockey(Task):
         World frame.
         """
         n = self.n
-        return State(q=check_vector("q", q, n), dq=check_vector("dq", np.zeros(n) if dq is None else dq, n),
-                     extra={"puck": check_vector("puck", puck, 3), "puck_vel": check_vector("puck_vel", puck_vel, 3)})
+        return State(
+            q=check_vector("q", q, n),
+            dq=check_vector("dq", np.zeros(n) if dq is None else dq, n),
+            extra={"puck": check_vector("puck", puck, 3), "puck_vel": check_vector("puck_vel", puck_vel, 3)},
+        )
 
     def observe(self, state: State) -> np.ndarray:
         """The 6 + 2n observations of the reference (puck pose and velocity in the robot frame, q, q_dot),
@@ -264,8 +324,8 @@ class PlanarHockey(Task):
         obs[1] = puck[1] - self.model.base[1]
         obs[2] = _wrap(puck[2])
         obs[3:6] = vel
-        obs[6:6 + n] = state.q
-        obs[6 + n:] = state.dq
+        obs[6 : 6 + n] = state.q
+        obs[6 + n :] = state.dq
         if self.observe_memory:
             return np.concatenate((obs, self.memory_features()))
         return obs
@@ -277,7 +337,7 @@ class PlanarHockey(Task):
     def joints_from_observation(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(q, q_dot) of the arm from an observation."""
         n = self.n
-        return obs[6:6 + n], obs[6 + n:6 + 2 * n]
+        return obs[6 : 6 + n], obs[6 + n : 6 + 2 * n]
 
     def puck_from_observation(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(puck position, puck velocity) in the world frame from an observation."""
@@ -319,10 +379,26 @@ class PlanarHockey(Task):
     # The bookkeeping of _reset_bookkeeping / after_step as [K] arrays, and the rules of observe, reward and
     # termination on them: each is the single-state method's arithmetic, operation for operation, on rows
     # (tests/test_vector_env.py steps K plain envs beside the vectorised one and compares every value).
-    COUNTERS = {"steps": np.int64, "hit_step": np.int64, "has_hit": bool, "has_bounce": bool, "touched": bool,
-                "strike_open": bool, "crossed_centre": bool, "left_table": bool, "goal": bool, "own_goal": bool,
-                "stopped": bool, "conceded": bool, "scored": bool, "absorbing": bool, "r_hit": float,
-                "vel_hit_x": float, "max_speed_to_goal": float, "speed": float}   # hit_step 0: no hit yet
+    COUNTERS = {
+        "steps": np.int64,
+        "hit_step": np.int64,
+        "has_hit": bool,
+        "has_bounce": bool,
+        "touched": bool,
+        "strike_open": bool,
+        "crossed_centre": bool,
+        "left_table": bool,
+        "goal": bool,
+        "own_goal": bool,
+        "stopped": bool,
+        "conceded": bool,
+        "scored": bool,
+        "absorbing": bool,
+        "r_hit": float,
+        "vel_hit_x": float,
+        "max_speed_to_goal": float,
+        "speed": float,
+    }  # hit_step 0: no hit yet
 
     def make_vector_physics(self, backend: str, num_envs: int):
         """None: K engines side by side, one space (or ``MjData``) each (the vectorised env's engine copies)."""
@@ -340,8 +416,8 @@ class PlanarHockey(Task):
         obs[:, 1] = puck[:, 1] - self.model.base[1]
         obs[:, 2] = _wrap(puck[:, 2])
         obs[:, 3:6] = vel
-        obs[:, 6:6 + n] = state.q
-        obs[:, 6 + n:] = state.dq
+        obs[:, 6 : 6 + n] = state.q
+        obs[:, 6 + n :] = state.dq
         if self.observe_memory:
             return np.concatenate((obs, self.memory_features_batch(counters)), axis=1)
         return obs
@@ -371,10 +447,12 @@ class PlanarHockey(Task):
     # ------------------------------------------------------------------ engines
     def pymunk_physics(self) -> Physics:
         from .physics.pymunk_hockey import PymunkHockey
+
         return PymunkHockey(self.model, self.dt, self.substeps, self.arm.ee_positions)
 
     def mujoco_physics(self) -> Physics:
         from .physics.mujoco_hockey import MujocoHockey
+
         return MujocoHockey(self.model, self.dt, self.sim_dt)
 
     # ------------------------------------------------------------------ drawing
@@ -393,6 +471,7 @@ class PlanarHockey(Task):
     def draw_table(self, ax) -> None:
         """The table, its rims, both goals and the mallet's bounds (dashed), top-down, world frame."""
         from matplotlib.patches import Circle, Rectangle
+
         m = self.model
         X, Y, G = m.x_end, m.y_side, m.goal_half_width
         ax.add_patch(Rectangle((-X, -Y), 2 * X, 2 * Y, color="#dfeef7", zorder=0))
@@ -407,12 +486,24 @@ class PlanarHockey(Task):
         ax.plot([X, X], [-G, G], color="tab:green", lw=5, zorder=2, label="opponent's goal")
         ax.plot([-X, -X], [-G, G], color="tab:orange", lw=5, zorder=2, label="our goal")
         r = m.mallet_radius
-        ax.add_patch(Rectangle((-X + r, -Y + r), 2 * X - r, 2 * Y - 2 * r, fill=False, ls="--", lw=0.8,
-                               color="hotpink", zorder=2, label="mallet bounds"))
+        ax.add_patch(
+            Rectangle(
+                (-X + r, -Y + r),
+                2 * X - r,
+                2 * Y - 2 * r,
+                fill=False,
+                ls="--",
+                lw=0.8,
+                color="hotpink",
+                zorder=2,
+                label="mallet bounds",
+            )
+        )
 
     def draw_arm(self, ax, state: State) -> None:
         """The 3-link arm and its mallet, top-down."""
         from matplotlib.patches import Circle
+
         points = self.arm.joint_positions(state.q)
         ax.plot(points[:, 0], points[:, 1], color="#546e7a", lw=6, solid_capstyle="round", zorder=3, alpha=0.85)
         ax.plot(points[:3, 0], points[:3, 1], "o", color="#263238", ms=6, zorder=4)
@@ -421,6 +512,7 @@ class PlanarHockey(Task):
     def draw_puck(self, ax, state: State) -> None:
         """The puck with its yaw tick and, when it moves, its velocity arrow."""
         from matplotlib.patches import Circle
+
         m = self.model
         puck = state.extra["puck"]
         ax.add_patch(Circle(puck[:2], m.puck_radius, color="black", zorder=6))
@@ -431,8 +523,9 @@ class PlanarHockey(Task):
             ax.arrow(puck[0], puck[1], 0.15 * v[0], 0.15 * v[1], width=0.006, color="dimgray", zorder=6)
 
     # ------------------------------------------------------------------ scripted control helpers
-    def cartesian_acceleration(self, env: ManifoldEnv, obs: np.ndarray, ddx: np.ndarray,
-                               joint_damping: float = 0.5) -> np.ndarray:
+    def cartesian_acceleration(
+        self, env: ManifoldEnv, obs: np.ndarray, ddx: np.ndarray, joint_damping: float = 0.5
+    ) -> np.ndarray:
         """alpha whose joint acceleration best realises a mallet acceleration ddx.
 
         q_ddot = J^+ (ddx - J_dot q_dot) - k (I - J^+ J) q_dot  (the redundant direction is damped),
@@ -566,16 +659,23 @@ class PlanarHit(PlanarHockey):
 
     def episode_info(self) -> dict:
         """Outcome measures: puck hit, goal scored, own goal, speed towards the goal, time of the hit."""
-        return {"hit": float(self.has_hit), "goal": float(self.goal), "own_goal": float(self.own_goal),
-                "puck_out": float(self.left_table and not self.goal), "hit_vx": self.vel_hit_x,
-                "puck_speed_to_goal": self.max_speed_to_goal,
-                "time_to_hit": self.hit_step * self.dt if self.hit_step is not None else float("nan")}
+        return {
+            "hit": float(self.has_hit),
+            "goal": float(self.goal),
+            "own_goal": float(self.own_goal),
+            "puck_out": float(self.left_table and not self.goal),
+            "hit_vx": self.vel_hit_x,
+            "puck_speed_to_goal": self.max_speed_to_goal,
+            "time_to_hit": self.hit_step * self.dt if self.hit_step is not None else float("nan"),
+        }
 
     # ------------------------------------------------------------------ K copies at once
     def memory_features_batch(self, counters: dict[str, np.ndarray]) -> np.ndarray:
         hit = counters["has_hit"]
-        return np.stack((hit.astype(float), np.where(hit, counters["r_hit"], 0.0),
-                         np.where(hit, counters["vel_hit_x"], 0.0)), axis=1)
+        return np.stack(
+            (hit.astype(float), np.where(hit, counters["r_hit"], 0.0), np.where(hit, counters["vel_hit_x"], 0.0)),
+            axis=1,
+        )
 
     def shaped_reward_batch(self, state: State) -> np.ndarray:
         """:meth:`shaped_reward` of K copies."""
@@ -594,7 +694,7 @@ class PlanarHit(PlanarHockey):
         mallet = (extra["contacts"] & CONTACT_MALLET) != 0
         c["touched"] |= mallet
         before = ~c["has_hit"]
-        substeps = extra["puck_vel_substeps"]                        # [K, substeps, 2]
+        substeps = extra["puck_vel_substeps"]  # [K, substeps, 2]
         fast = np.hypot(substeps[:, :, 0], substeps[:, :, 1]) > self.HIT_SPEED
         new = before & fast.any(axis=1)
         rows = np.flatnonzero(new)
@@ -630,10 +730,15 @@ class PlanarHit(PlanarHockey):
     def episode_info_of(self, counters: dict[str, np.ndarray], k=()) -> dict:
         """:meth:`episode_info` of copy k."""
         c = {name: value[k] for name, value in counters.items()}
-        return {"hit": float(c["has_hit"]), "goal": float(c["goal"]), "own_goal": float(c["own_goal"]),
-                "puck_out": float(c["left_table"] and not c["goal"]), "hit_vx": float(c["vel_hit_x"]),
-                "puck_speed_to_goal": float(c["max_speed_to_goal"]),
-                "time_to_hit": int(c["hit_step"]) * self.dt if c["hit_step"] else float("nan")}
+        return {
+            "hit": float(c["has_hit"]),
+            "goal": float(c["goal"]),
+            "own_goal": float(c["own_goal"]),
+            "puck_out": float(c["left_table"] and not c["goal"]),
+            "hit_vx": float(c["vel_hit_x"]),
+            "puck_speed_to_goal": float(c["max_speed_to_goal"]),
+            "time_to_hit": int(c["hit_step"]) * self.dt if c["hit_step"] else float("nan"),
+        }
 
     def reference_policies(self, env: ManifoldEnv) -> dict:
         """'zero', 'random' and 'striker', a scripted strike through the puck towards the goal."""
@@ -641,8 +746,9 @@ class PlanarHit(PlanarHockey):
         policies["striker"] = lambda obs: self.striker(env, obs)
         return policies
 
-    def striker(self, env: ManifoldEnv, obs: np.ndarray, strike_speed: float = 1.6, k_p: float = 8.0,
-                k_v: float = 12.0) -> np.ndarray:
+    def striker(
+        self, env: ManifoldEnv, obs: np.ndarray, strike_speed: float = 1.6, k_p: float = 8.0, k_v: float = 12.0
+    ) -> np.ndarray:
         """Line up behind the puck on the puck-goal line, then drive the mallet through it.
 
         Stateless (the phase follows from the observation): once the puck moves, brake the arm.
@@ -708,12 +814,13 @@ class PlanarDefend(PlanarHockey):
     DEFEND_X = -0.6
     ACTIVE_X = -0.8
     CONCEDE_PENALTY = -50.0
-    STOPPED_SPEED = 0.1   # outcome measure: the puck counts as stopped below this speed
+    STOPPED_SPEED = 0.1  # outcome measure: the puck counts as stopped below this speed
     MEMORY_LOW = np.zeros(2)
     MEMORY_HIGH = np.ones(2)
 
     def __init__(self, duration: float = 3.0, end_at_bounce: bool = False, **config):
         from .base import check_flag
+
         self.end_at_bounce = check_flag("end_at_bounce", end_at_bounce)
         super().__init__(duration=duration, **config)
 
@@ -777,12 +884,15 @@ class PlanarDefend(PlanarHockey):
         sent across the centre line (or into the opponent's goal); bounced: touched our end rim.
         """
         held = self.has_hit and not self.conceded and not self.left_table
-        return {"goal_conceded": float(self.conceded), "hit": float(self.has_hit),
-                "stopped": float(held and self.speed < self.STOPPED_SPEED),
-                "returned": float(self.has_hit and (self.crossed_centre or self.scored)),
-                "bounced": float(self.has_bounce),
-                "final_puck_speed": self.speed,
-                "time_to_hit": self.hit_step * self.dt if self.hit_step is not None else float("nan")}
+        return {
+            "goal_conceded": float(self.conceded),
+            "hit": float(self.has_hit),
+            "stopped": float(held and self.speed < self.STOPPED_SPEED),
+            "returned": float(self.has_hit and (self.crossed_centre or self.scored)),
+            "bounced": float(self.has_bounce),
+            "final_puck_speed": self.speed,
+            "time_to_hit": self.hit_step * self.dt if self.hit_step is not None else float("nan"),
+        }
 
     # ------------------------------------------------------------------ K copies at once
     def memory_features_batch(self, counters: dict[str, np.ndarray]) -> np.ndarray:
@@ -821,11 +931,15 @@ class PlanarDefend(PlanarHockey):
         """:meth:`episode_info` of copy k."""
         c = {name: value[k] for name, value in counters.items()}
         held = c["has_hit"] and not c["conceded"] and not c["left_table"]
-        return {"goal_conceded": float(c["conceded"]), "hit": float(c["has_hit"]),
-                "stopped": float(held and c["speed"] < self.STOPPED_SPEED),
-                "returned": float(c["has_hit"] and (c["crossed_centre"] or c["scored"])),
-                "bounced": float(c["has_bounce"]), "final_puck_speed": float(c["speed"]),
-                "time_to_hit": int(c["hit_step"]) * self.dt if c["hit_step"] else float("nan")}
+        return {
+            "goal_conceded": float(c["conceded"]),
+            "hit": float(c["has_hit"]),
+            "stopped": float(held and c["speed"] < self.STOPPED_SPEED),
+            "returned": float(c["has_hit"] and (c["crossed_centre"] or c["scored"])),
+            "bounced": float(c["has_bounce"]),
+            "final_puck_speed": float(c["speed"]),
+            "time_to_hit": int(c["hit_step"]) * self.dt if c["hit_step"] else float("nan"),
+        }
 
     def reference_policies(self, env: ManifoldEnv) -> dict:
         """'zero', 'random' and 'goalkeeper', a scripted intercept-and-cushion defence."""

@@ -25,11 +25,21 @@ module is imported; this package imports them all, so ``checks.check_x`` and ``c
 name every grader. ``grade`` executes a fresh copy of this package per graded cell
 (:func:`trikaya_lite.course._grade_kernel.fresh_checks`), so the imports below are relative.
 """
+
 from __future__ import annotations
 
-from . import (nb01_returns_bellman, nb02_ddpg, nb03_constraint_manifolds, nb04_atacom, nb05_pruning,
-               nb06_circular_track_study, nb07_planar_hit_defend, nb08_iiwa_hit, nb09_controlled_comparison,
-               nb10_deployment)
+from . import (
+    nb01_returns_bellman,
+    nb02_ddpg,
+    nb03_constraint_manifolds,
+    nb04_atacom,
+    nb05_pruning,
+    nb06_circular_track_study,
+    nb07_planar_hit_defend,
+    nb08_iiwa_hit,
+    nb09_controlled_comparison,
+    nb10_deployment,
+)
 from .framework import CHECKERS, checker, last_failure
 from .nb01_returns_bellman import *  # noqa: F401,F403
 from .nb02_ddpg import *  # noqa: F401,F403
@@ -42,7 +52,16 @@ from .nb08_iiwa_hit import *  # noqa: F401,F403
 from .nb09_controlled_comparison import *  # noqa: F401,F403
 from .nb10_deployment import *  # noqa: F401,F403
 
-_MODULES = (nb01_returns_bellman, nb02_ddpg, nb03_constraint_manifolds, nb04_atacom, nb05_pruning,
-            nb06_circular_track_study, nb07_planar_hit_defend, nb08_iiwa_hit, nb09_controlled_comparison,
-            nb10_deployment)
+_MODULES = (
+    nb01_returns_bellman,
+    nb02_ddpg,
+    nb03_constraint_manifolds,
+    nb04_atacom,
+    nb05_pruning,
+    nb06_circular_track_study,
+    nb07_planar_hit_defend,
+    nb08_iiwa_hit,
+    nb09_controlled_comparison,
+    nb10_deployment,
+)
 __all__ = ["CHECKERS", "checker", "last_failure"] + [name for module in _MODULES for name in module.__all__]

@@ -11,6 +11,7 @@ and converted), Jacobians have one row per constraint and one column per coordin
 1-D. The checkers of notebooks 02 (DDPG) and 05 (pruning) pass torch tensors and networks and
 import ``torch`` inside the checker, so that importing this module stays cheap.
 """
+
 from __future__ import annotations
 
 import functools
@@ -42,18 +43,23 @@ Hint = tuple[Callable[[np.ndarray], bool], str]
 
 def checker(title: str):
     """Register a checker under its function name, with a human title for the grade table."""
+
     def register(function):
         @functools.wraps(function)
         def wrapped(student_function, *args, **kwargs):
             if not callable(student_function):
-                raise AssertionError(f"{title}: pass your function itself (without calling it), "
-                                     f"got {type(student_function).__name__} {student_function!r}")
+                raise AssertionError(
+                    f"{title}: pass your function itself (without calling it), "
+                    f"got {type(student_function).__name__} {student_function!r}"
+                )
             cases = function(student_function, *args, **kwargs)
             last_failure.clear()
             print(f"\u2714 {title}: passed ({cases} cases)")
+
         wrapped.title = title
         CHECKERS[function.__name__] = wrapped
         return wrapped
+
     return register
 
 
@@ -98,13 +104,17 @@ def _call(student, name: str, args: dict):
     """Call the student's function positionally; turn every failure into a readable AssertionError."""
     last_failure.clear()
     last_failure.update(function=name, args=args)
-    copies = [_array(v, copy=True) if isinstance(v, np.ndarray) else v.detach().clone() if _is_tensor(v) else v
-              for v in args.values()]
+    copies = [
+        _array(v, copy=True) if isinstance(v, np.ndarray) else v.detach().clone() if _is_tensor(v) else v
+        for v in args.values()
+    ]
     try:
         return student(*copies)
     except NotImplementedError:
-        raise AssertionError(f"{name} is not implemented yet (it still raises NotImplementedError): replace "
-                             f"that line with your code, run its cell, then this one again.") from None
+        raise AssertionError(
+            f"{name} is not implemented yet (it still raises NotImplementedError): replace "
+            f"that line with your code, run its cell, then this one again."
+        ) from None
     except Exception as error:
         raise AssertionError(f"{_describe(name, args)} raised {type(error).__name__}: {error}") from error
 
@@ -115,13 +125,22 @@ def _as_array(value, call: str) -> np.ndarray:
     try:
         array = _array(value, dtype=_float)  # also takes casadi.DM, lists and numpy scalars
     except (TypeError, ValueError):
-        raise AssertionError(f"{call} returned {type(value).__name__} {value!r}, "
-                             f"which is not an array of numbers") from None
+        raise AssertionError(
+            f"{call} returned {type(value).__name__} {value!r}, which is not an array of numbers"
+        ) from None
     return array
 
 
-def _expect(call: str, got, expected: np.ndarray, *, atol: float = 1e-8, rtol: float = 1e-6,
-            vector: bool = False, hints: Iterable[Hint] = ()) -> None:
+def _expect(
+    call: str,
+    got,
+    expected: np.ndarray,
+    *,
+    atol: float = 1e-8,
+    rtol: float = 1e-6,
+    vector: bool = False,
+    hints: Iterable[Hint] = (),
+) -> None:
     """Compare shapes, then values; on a mismatch say what came back and, if recognised, why.
 
     ``vector=True`` accepts a scalar for a one-entry vector (shape () for (1,)); matrices must have
@@ -134,16 +153,20 @@ def _expect(call: str, got, expected: np.ndarray, *, atol: float = 1e-8, rtol: f
     if got.shape != expected.shape:
         message = f"{call}\n  expected an array of shape {expected.shape}, got shape {got.shape}: {_fmt(got)}"
         if got.ndim == 2 and got.shape == expected.shape[::-1]:
-            message += ("\n  hint: it looks transposed. Rows are constraints (or outputs), "
-                        "columns are coordinates (or inputs).")
+            message += (
+                "\n  hint: it looks transposed. Rows are constraints (or outputs), columns are coordinates (or inputs)."
+            )
         else:
             message += _first_hint(hints, got)
         raise AssertionError(message)
     if not _isfinite(got).all():
         raise AssertionError(f"{call}\n  expected {_fmt(expected)}\n  got      {_fmt(got)} (not finite)")
     if not _allclose(got, expected, atol, rtol):
-        raise AssertionError(f"{call}\n  expected {_fmt(expected)}\n  got      {_fmt(got)}"
-                             + _difference(got, expected, atol, rtol) + _first_hint(hints, got))
+        raise AssertionError(
+            f"{call}\n  expected {_fmt(expected)}\n  got      {_fmt(got)}"
+            + _difference(got, expected, atol, rtol)
+            + _first_hint(hints, got)
+        )
 
 
 def _difference(got: np.ndarray, expected: np.ndarray, atol: float, rtol: float) -> str:
@@ -152,8 +175,9 @@ def _difference(got: np.ndarray, expected: np.ndarray, atol: float, rtol: float)
     gap = float(_absolute(got - expected).max())
     if expected.ndim == 0 or expected.size == 1:
         return f"\n  differs by {gap:.3g}"
-    where = [str(tuple(int(i) for i in index)) if expected.ndim > 1 else str(int(index[0]))
-             for index in _argwhere(wrong)[:4]]
+    where = [
+        str(tuple(int(i) for i in index)) if expected.ndim > 1 else str(int(index[0])) for index in _argwhere(wrong)[:4]
+    ]
     more = ", ..." if wrong.sum() > 4 else ""
     return f"\n  differs at {int(wrong.sum())} of {wrong.size} entries ({', '.join(where)}{more}), by up to {gap:.3g}"
 
@@ -174,15 +198,16 @@ def _close(a, b, atol=1e-8, rtol=1e-6) -> bool:
     return a.shape == b.shape and _allclose(a, b, atol, rtol)
 
 
-
 def _fmt_network(net) -> str:
     """A one-line description of an Actor or Critic (their parameters are not printed)."""
     hidden, name = getattr(net, "hidden", None), type(net).__name__
     if hidden is None:
         return f"<{name}>"
     if hasattr(net, "action_layer"):
-        return (f"<{name}: state {net.obs_dim} + action {net.action_dim} (joins layer {net.action_layer}) "
-                f"-> hidden {list(hidden)} -> Q>")
+        return (
+            f"<{name}: state {net.obs_dim} + action {net.action_dim} (joins layer {net.action_layer}) "
+            f"-> hidden {list(hidden)} -> Q>"
+        )
     return f"<{name}: state {net.obs_dim} -> hidden {list(hidden)} -> action {net.action_dim}>"
 
 
@@ -190,8 +215,15 @@ def _numpy(tensor) -> np.ndarray:
     return tensor.detach().cpu().numpy().astype(float)
 
 
-def _ddpg_case(seed: int, action_dim: int = 1, hidden=(8, 6), gamma: float = 0.99, critic_action_layer: int = 2,
-               action_scale: float = 1.0, obs_dim: int = 4):
+def _ddpg_case(
+    seed: int,
+    action_dim: int = 1,
+    hidden=(8, 6),
+    gamma: float = 0.99,
+    critic_action_layer: int = 2,
+    action_scale: float = 1.0,
+    obs_dim: int = 4,
+):
     """A small DDPG agent whose four networks all differ and whose outputs are of order 1.
 
     A fresh agent's targets are copies of its networks and its output layers are U(+-3e-3), which
@@ -200,10 +232,11 @@ def _ddpg_case(seed: int, action_dim: int = 1, hidden=(8, 6), gamma: float = 0.9
     import torch
 
     from ...agents import DDPG, DDPGConfig
-    config = DDPGConfig(hidden=hidden, gamma=gamma, warmup=0, batch_size=8, replay_capacity=64,
-                        critic_action_layer=critic_action_layer)
-    agent = DDPG(obs_dim, action_dim, -np.ones(obs_dim), np.ones(obs_dim), config, seed=seed,
-                 action_scale=action_scale)
+
+    config = DDPGConfig(
+        hidden=hidden, gamma=gamma, warmup=0, batch_size=8, replay_capacity=64, critic_action_layer=critic_action_layer
+    )
+    agent = DDPG(obs_dim, action_dim, -np.ones(obs_dim), np.ones(obs_dim), config, seed=seed, action_scale=action_scale)
     generator = torch.Generator().manual_seed(1000 + seed)
     with torch.no_grad():
         for net in (agent.actor, agent.critic, agent.actor_target, agent.critic_target):

@@ -1,6 +1,7 @@
 """Graders of practice 01: discounted returns (Algorithm 4.2), a Bellman backup (Eq. 3.9), the horizon in
 seconds.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -32,18 +33,30 @@ def check_discounted_returns(discounted_returns) -> int:
         call = _describe("discounted_returns", args)
         expected = episode_returns(rewards, ends, gamma)
         hints = [
-            (lambda got: _close(got, [episode_returns(rewards, np.r_[np.zeros(ends.size - 1, bool), True], gamma)[0]])
-             and expected.size > 1,
-             "you returned one sum for the whole dataset: the running return and the discount restart at the "
-             "first step of every episode (Algorithm 4.2, line 8, applied at each episode's end)."),
-            (lambda got: _close(got, expected * gamma),
-             "every return is gamma times too small: the first reward of an episode is weighted by gamma^0 = 1."),
-            (lambda got: _close(got, episode_returns(rewards, ends, 1.0)),
-             "these are the undiscounted returns R: weight the reward of step t by gamma^t."),
-            (lambda got: expected.size > 1 and _close(got, expected[:-1]),
-             "the last episode is missing: a dataset that ends mid-episode still counts that episode."),
-            (lambda got: got.size == 0 or (rewards.size == 0 and not _close(got, [0.0])),
-             "an empty dataset has no episodes; Algorithm 4.2 (lines 9-10) returns [0] then."),
+            (
+                lambda got: (
+                    _close(got, [episode_returns(rewards, np.r_[np.zeros(ends.size - 1, bool), True], gamma)[0]])
+                    and expected.size > 1
+                ),
+                "you returned one sum for the whole dataset: the running return and the discount restart at the "
+                "first step of every episode (Algorithm 4.2, line 8, applied at each episode's end).",
+            ),
+            (
+                lambda got: _close(got, expected * gamma),
+                "every return is gamma times too small: the first reward of an episode is weighted by gamma^0 = 1.",
+            ),
+            (
+                lambda got: _close(got, episode_returns(rewards, ends, 1.0)),
+                "these are the undiscounted returns R: weight the reward of step t by gamma^t.",
+            ),
+            (
+                lambda got: expected.size > 1 and _close(got, expected[:-1]),
+                "the last episode is missing: a dataset that ends mid-episode still counts that episode.",
+            ),
+            (
+                lambda got: got.size == 0 or (rewards.size == 0 and not _close(got, [0.0])),
+                "an empty dataset has no episodes; Algorithm 4.2 (lines 9-10) returns [0] then.",
+            ),
         ]
         _expect(call, _call(discounted_returns, "discounted_returns", args), expected, vector=True, hints=hints)
     return len(cases)
@@ -69,18 +82,22 @@ def check_bellman_backup(bellman_backup) -> int:
         expected = reference(Q, P, R, policy, gamma)
         states = np.arange(Q.shape[0])
         hints = [
-            (lambda got: _close(got, R + gamma * P @ Q.max(axis=1)),
-             "you took max_a Q(s_k, a): that is the optimality backup of Q-learning. Eq. 3.9 follows the "
-             "policy: use Q(s_k, pi(s_k))."),
-            (lambda got: _close(got, R + gamma * Q[states, policy][:, None]),
-             "the bootstrap must be the value of the next state s_k, averaged over P(s_k | s, a), "
-             "not of the current state s."),
-            (lambda got: _close(got, R + gamma * np.einsum("sat,ts->sa", P, Q[:, policy])),
-             "the action at the next state is pi(s_k), the policy's action there, not pi(s)."),
-            (lambda got: _close(got, R + P @ Q[states, policy]),
-             "the discount factor gamma is missing."),
-            (lambda got: _close(got, gamma * P @ Q[states, policy]),
-             "the reward r(s, a) is missing."),
+            (
+                lambda got: _close(got, R + gamma * P @ Q.max(axis=1)),
+                "you took max_a Q(s_k, a): that is the optimality backup of Q-learning. Eq. 3.9 follows the "
+                "policy: use Q(s_k, pi(s_k)).",
+            ),
+            (
+                lambda got: _close(got, R + gamma * Q[states, policy][:, None]),
+                "the bootstrap must be the value of the next state s_k, averaged over P(s_k | s, a), "
+                "not of the current state s.",
+            ),
+            (
+                lambda got: _close(got, R + gamma * np.einsum("sat,ts->sa", P, Q[:, policy])),
+                "the action at the next state is pi(s_k), the policy's action there, not pi(s).",
+            ),
+            (lambda got: _close(got, R + P @ Q[states, policy]), "the discount factor gamma is missing."),
+            (lambda got: _close(got, gamma * P @ Q[states, policy]), "the reward r(s, a) is missing."),
         ]
         _expect(call, _call(bellman_backup, "bellman_backup", args), expected, hints=hints)
     return len(cases)
@@ -95,13 +112,18 @@ def check_horizon_seconds(horizon_seconds) -> int:
         call = _describe("horizon_seconds", args)
         expected = dt / (1.0 - gamma)
         hints = [
-            (lambda got: np.isclose(got, 1.0 / (1.0 - gamma)),
-             "that is the horizon in control steps: convert steps to seconds with the control period dt."),
-            (lambda got: np.isclose(got, 1.0 / ((1.0 - gamma) * dt)),
-             "dt is the period in seconds per step; dividing by it goes the wrong way."),
-            (lambda got: np.isclose(got, dt / gamma) or np.isclose(got, dt * (1.0 - gamma)),
-             "the horizon grows as gamma approaches 1: it is 1 / (1 - gamma) steps."),
+            (
+                lambda got: np.isclose(got, 1.0 / (1.0 - gamma)),
+                "that is the horizon in control steps: convert steps to seconds with the control period dt.",
+            ),
+            (
+                lambda got: np.isclose(got, 1.0 / ((1.0 - gamma) * dt)),
+                "dt is the period in seconds per step; dividing by it goes the wrong way.",
+            ),
+            (
+                lambda got: np.isclose(got, dt / gamma) or np.isclose(got, dt * (1.0 - gamma)),
+                "the horizon grows as gamma approaches 1: it is 1 / (1 - gamma) steps.",
+            ),
         ]
-        _expect(call, _call(horizon_seconds, "horizon_seconds", args), np.array(expected), vector=True,
-                hints=hints)
+        _expect(call, _call(horizon_seconds, "horizon_seconds", args), np.array(expected), vector=True, hints=hints)
     return len(cases)

@@ -1,6 +1,7 @@
 """Graders of practice 04: J_c (Eq. 3.30), a null-space basis, the tangent-space acceleration (Eq. 3.32), the
 canonical slack step (Algorithm 2.1).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -19,16 +20,29 @@ def _atacom_cases():
 
     circle = circular_track_constraints()
     q = ca.SX.sym("q", 3)
-    arm_like = ConstraintSet(q, f=[q[0] + 0.5 * ca.sin(q[1]) - 0.2 * q[2] ** 2],
-                             g=[q[1] ** 2 + q[2] - 1.0, -q[0] - 0.3 * q[2]])
+    arm_like = ConstraintSet(
+        q, f=[q[0] + 0.5 * ca.sin(q[1]) - 0.2 * q[2] ** 2], g=[q[1] ** 2 + q[2] - 1.0, -q[0] - 0.3 * q[2]]
+    )
     no_inequality = ConstraintSet(q, f=[q[0] ** 2 + q[1] ** 2 + q[2] ** 2 - 1.0])
     return [
         (circle, np.array([0.6, 0.8]), np.array([-0.4, 0.3]), np.array([0.9]), np.array([0.1]), np.array([2.0])),
         (circle, np.array([1.05, -0.2]), np.array([0.3, 0.5]), np.array([0.4]), np.array([0.1]), np.array([2.0])),
-        (arm_like, np.array([0.2, 0.5, -0.3]), np.array([0.1, -0.4, 0.6]), np.array([0.7, 1.3]),
-         np.array([0.5]), np.array([0.25, 3.0])),
-        (no_inequality, np.array([0.6, 0.0, 0.8]), np.array([0.0, 1.0, 0.0]), np.zeros(0), np.array([0.3]),
-         np.zeros(0)),
+        (
+            arm_like,
+            np.array([0.2, 0.5, -0.3]),
+            np.array([0.1, -0.4, 0.6]),
+            np.array([0.7, 1.3]),
+            np.array([0.5]),
+            np.array([0.25, 3.0]),
+        ),
+        (
+            no_inequality,
+            np.array([0.6, 0.0, 0.8]),
+            np.array([0.0, 1.0, 0.0]),
+            np.zeros(0),
+            np.array([0.3]),
+            np.zeros(0),
+        ),
     ]
 
 
@@ -46,14 +60,24 @@ def check_constraint_jacobian(constraint_jacobian) -> int:
         call = _describe("constraint_jacobian", args)
         F, G, n = cs.F, cs.G, cs.n
         plain = np.block([[J_f, np.zeros((F, G))], [J_g, np.diag(mu)]])
-        hints = [(lambda got: _close(got, plain),
-                  "that is J_c of the position-level constraint (Eq. 3.21). The viability constraint (Eq. 3.28) "
-                  "scales J_f by K_f and J_g by K_g."),
-                 (lambda got: _close(got[:, n:], np.vstack((np.zeros((F, G)), np.diag(mu ** 2 / 2)))) or
-                  _close(got[:, n:], np.vstack((np.zeros((F, G)), np.diag(mu ** 2)))),
-                  "the slack block is the derivative of mu^2 / 2 with respect to mu: diag(mu)."),
-                 (lambda got: got.shape == expected.shape and _close(got[:F, n:], np.diag(mu)[:F]) and G > 0,
-                  "the slack block belongs to the inequality rows (bottom right); equality rows have no slack.")]
+        hints = [
+            (
+                lambda got: _close(got, plain),
+                "that is J_c of the position-level constraint (Eq. 3.21). The viability constraint (Eq. 3.28) "
+                "scales J_f by K_f and J_g by K_g.",
+            ),
+            (
+                lambda got: (
+                    _close(got[:, n:], np.vstack((np.zeros((F, G)), np.diag(mu**2 / 2))))
+                    or _close(got[:, n:], np.vstack((np.zeros((F, G)), np.diag(mu**2))))
+                ),
+                "the slack block is the derivative of mu^2 / 2 with respect to mu: diag(mu).",
+            ),
+            (
+                lambda got: got.shape == expected.shape and _close(got[:F, n:], np.diag(mu)[:F]) and G > 0,
+                "the slack block belongs to the inequality rows (bottom right); equality rows have no slack.",
+            ),
+        ]
         _expect(call, _call(constraint_jacobian, "constraint_jacobian", args), expected, hints=hints)
     return len(cases)
 
@@ -62,8 +86,12 @@ def check_constraint_jacobian(constraint_jacobian) -> int:
 def check_null_space(null_space) -> int:
     """``null_space(J_c)`` -> N (width, width - rank) with J_c N = 0 and N^T N = I. Any such basis passes."""
     rng = np.random.default_rng(11)
-    matrices = [np.array([[0.12, 0.16, 0.0], [0.0, -2.0, 0.9]]), rng.normal(size=(3, 5)),
-                np.array([[1.0, 2.0, 2.0]]), rng.normal(size=(2, 6))]
+    matrices = [
+        np.array([[0.12, 0.16, 0.0], [0.0, -2.0, 0.9]]),
+        rng.normal(size=(3, 5)),
+        np.array([[1.0, 2.0, 2.0]]),
+        rng.normal(size=(2, 6)),
+    ]
     for J_c in matrices:
         args = {"J_c": J_c}
         call = _describe("null_space", args)
@@ -71,8 +99,10 @@ def check_null_space(null_space) -> int:
         got = _as_array(_call(null_space, "null_space", args), call)
         k = width - np.linalg.matrix_rank(J_c)
         if got.shape != (width, k):
-            message = (f"{call}\n  expected shape ({width}, {k}): one column per free direction "
-                       f"(width {width} - rank {width - k}), got shape {got.shape}")
+            message = (
+                f"{call}\n  expected shape ({width}, {k}): one column per free direction "
+                f"(width {width} - rank {width - k}), got shape {got.shape}"
+            )
             if got.shape == (k, width):
                 message += "\n  hint: it looks transposed: the basis vectors are the columns of N."
             elif got.ndim == 2 and got.shape[0] == m:
@@ -80,9 +110,11 @@ def check_null_space(null_space) -> int:
             raise AssertionError(message)
         residual = np.abs(J_c @ got).max()
         if residual > 1e-8:
-            raise AssertionError(f"{call}\n  expected J_c @ N = 0, got max |J_c @ N| = {residual:.3g}"
-                                 "\n  hint: the null space is spanned by the right-singular vectors whose singular "
-                                 "values are zero: the rows of V^T after the first rank(J_c).")
+            raise AssertionError(
+                f"{call}\n  expected J_c @ N = 0, got max |J_c @ N| = {residual:.3g}"
+                "\n  hint: the null space is spanned by the right-singular vectors whose singular "
+                "values are zero: the rows of V^T after the first rank(J_c)."
+            )
         gram = got.T @ got
         if not _close(gram, np.eye(k), atol=1e-8, rtol=0.0):
             raise AssertionError(f"{call}\n  expected orthonormal columns, N^T N = I, got N^T N =\n{_fmt(gram)}")
@@ -108,17 +140,26 @@ def check_tangent_acceleration(tangent_acceleration) -> int:
         call = _describe("tangent_acceleration", args)
         J_pinv = np.linalg.pinv(J_c)
         tangent = N @ (a_max * alpha)
-        hints = [(lambda got: _close(got, J_pinv @ (K_c * c + psi) + tangent),
-                  "the drift term has the wrong sign: it must cancel K_c c + psi, so it is -J_c^+ (K_c c + psi)."),
-                 (lambda got: _close(got, -J_pinv @ psi + tangent),
-                  "the error correction K_c c is missing (Eq. 3.32 alone does not pull the state back "
-                  "onto the manifold)."),
-                 (lambda got: _close(got, -J_c.T @ (K_c * c + psi) + tangent),
-                  "J_c^T is not the pseudo-inverse: use the Moore-Penrose pseudo-inverse J_c^+."),
-                 (lambda got: _close(got, -J_pinv @ (K_c * c + psi) + N @ alpha),
-                  "alpha lies in [-1, 1]: scale it by a_max before mapping it through N_c."),
-                 (lambda got: _close(got, -J_pinv @ (K_c * c + psi)),
-                  "the learned part N_c (a_max alpha) is missing.")]
+        hints = [
+            (
+                lambda got: _close(got, J_pinv @ (K_c * c + psi) + tangent),
+                "the drift term has the wrong sign: it must cancel K_c c + psi, so it is -J_c^+ (K_c c + psi).",
+            ),
+            (
+                lambda got: _close(got, -J_pinv @ psi + tangent),
+                "the error correction K_c c is missing (Eq. 3.32 alone does not pull the state back "
+                "onto the manifold).",
+            ),
+            (
+                lambda got: _close(got, -J_c.T @ (K_c * c + psi) + tangent),
+                "J_c^T is not the pseudo-inverse: use the Moore-Penrose pseudo-inverse J_c^+.",
+            ),
+            (
+                lambda got: _close(got, -J_pinv @ (K_c * c + psi) + N @ alpha),
+                "alpha lies in [-1, 1]: scale it by a_max before mapping it through N_c.",
+            ),
+            (lambda got: _close(got, -J_pinv @ (K_c * c + psi)), "the learned part N_c (a_max alpha) is missing."),
+        ]
         _expect(call, _call(tangent_acceleration, "tangent_acceleration", args), expected, atol=1e-7, hints=hints)
     return len(cases)
 
@@ -134,29 +175,37 @@ def check_canonical_slack_step(canonical_slack_step) -> int:
     from ...atacom import integrate_slack
 
     cases = [
-        (np.array([0.5]), np.array([-1.0]), 0.1),             # stays positive: the plain Euler step
-        (np.array([0.05]), np.array([-2.0]), 0.1),            # crosses zero: reflected to 0.15
+        (np.array([0.5]), np.array([-1.0]), 0.1),  # stays positive: the plain Euler step
+        (np.array([0.05]), np.array([-2.0]), 0.1),  # crosses zero: reflected to 0.15
         (np.array([0.3, 0.02, 1.2]), np.array([0.5, -0.9, -20.0]), 0.1),
-        (np.array([0.0]), np.array([-3.0]), 0.004),           # starts on the boundary
+        (np.array([0.0]), np.array([-3.0]), 0.004),  # starts on the boundary
         (np.array([0.0, 0.4]), np.array([2.0, -150.0]), 0.004),
-        (np.zeros(0), np.zeros(0), 0.004),                    # no inequality constraints
+        (np.zeros(0), np.zeros(0), 0.004),  # no inequality constraints
     ]
     for mu, dmu, dt in cases:
         args = {"mu": mu, "mu_dot": dmu, "dt": dt}
         call = _describe("canonical_slack_step", args)
         expected = integrate_slack(mu, dmu, dt, "canonical")
         euler = mu + dmu * dt
-        hints = [(lambda got: (euler < 0).any() and _close(got, euler),
-                  "this is line 10 as printed: mu crossed zero and stayed negative. Only mu^2 / 2 enters c, so "
-                  "reflect it to |mu|: the same constraint state, with the sign the reset (line 2) chose."),
-                 (lambda got: (euler < 0).any() and _close(got, np.maximum(euler, 0.0)),
-                  "clamping at 0 is not reflecting: mu^2 / 2 changes, so c jumps (Eq. 3.28). Take |mu| instead."),
-                 (lambda got: _close(got, np.abs(mu) + dmu * dt),
-                  "the absolute value goes on the new slack, after the Euler step, not on the old one."),
-                 (lambda got: _close(got, np.abs(mu - dmu * dt)),
-                  "the Euler step adds mu_dot dt (the slack moves with its rate)."),
-                 (lambda got: _close(got, np.abs(mu + dmu)),
-                  "mu_dot is a rate: multiply it by the control period dt.")]
-        _expect(call, _call(canonical_slack_step, "canonical_slack_step", args), expected, vector=True,
-                hints=hints)
+        hints = [
+            (
+                lambda got: (euler < 0).any() and _close(got, euler),
+                "this is line 10 as printed: mu crossed zero and stayed negative. Only mu^2 / 2 enters c, so "
+                "reflect it to |mu|: the same constraint state, with the sign the reset (line 2) chose.",
+            ),
+            (
+                lambda got: (euler < 0).any() and _close(got, np.maximum(euler, 0.0)),
+                "clamping at 0 is not reflecting: mu^2 / 2 changes, so c jumps (Eq. 3.28). Take |mu| instead.",
+            ),
+            (
+                lambda got: _close(got, np.abs(mu) + dmu * dt),
+                "the absolute value goes on the new slack, after the Euler step, not on the old one.",
+            ),
+            (
+                lambda got: _close(got, np.abs(mu - dmu * dt)),
+                "the Euler step adds mu_dot dt (the slack moves with its rate).",
+            ),
+            (lambda got: _close(got, np.abs(mu + dmu)), "mu_dot is a rate: multiply it by the control period dt."),
+        ]
+        _expect(call, _call(canonical_slack_step, "canonical_slack_step", args), expected, vector=True, hints=hints)
     return len(cases)

@@ -6,6 +6,7 @@ The kinematics checker compares with ``tasks.iiwa_kinematics.iiwa_forward_kinema
 with CasADi); the constraint checkers with the ``ConstraintSet`` of ``tasks.iiwa_hit.iiwa_hit_constraints``
 (its ``evaluate``), at the start pose and at random poses.
 """
+
 from __future__ import annotations
 
 import functools
@@ -24,6 +25,7 @@ def _robot():
 
     from ...tasks.iiwa_hit import start_configuration
     from ...tasks.iiwa_kinematics import IIWA14, iiwa_forward_kinematics
+
     robot = IIWA14()
     q = ca.SX.sym("q", 7)
     frames = iiwa_forward_kinematics(q, robot)
@@ -49,16 +51,23 @@ def check_rod_tip(rod_tip) -> int:
         expected = np.asarray(tip(q)).ravel()
         flipped = np.where([a.startswith("-") for a in robot.axes], -q, q)
         hints = [
-            (lambda got: _close(got, np.asarray(tip(flipped)).ravel(), atol=1e-9),
-             "the axis '-y' turns the other way: Rot(-y, q) = Rot(y, -q)."),
-            (lambda got: _close(got, expected - robot.rod * np.asarray(R7(q))[:, 2], atol=1e-9),
-             "the rod: the tip lies rod metres along joint 7's z axis beyond the last joint, tip = p_7 + R_7 [0, 0, rod]."),
-            (lambda got: np.isclose(got[2], sum(robot.offsets) + robot.rod) and not np.isclose(expected[2], got[2]),
-             "every offset is added along the z axis of the frame before it (R_{i-1} [0, 0, d_i]), not along the "
-             "base's z axis."),
+            (
+                lambda got: _close(got, np.asarray(tip(flipped)).ravel(), atol=1e-9),
+                "the axis '-y' turns the other way: Rot(-y, q) = Rot(y, -q).",
+            ),
+            (
+                lambda got: _close(got, expected - robot.rod * np.asarray(R7(q))[:, 2], atol=1e-9),
+                "the rod: the tip lies rod metres along joint 7's z axis beyond the last joint, tip = p_7 + R_7 [0, 0, rod].",
+            ),
+            (
+                lambda got: np.isclose(got[2], sum(robot.offsets) + robot.rod) and not np.isclose(expected[2], got[2]),
+                "every offset is added along the z axis of the frame before it (R_{i-1} [0, 0, d_i]), not along the "
+                "base's z axis.",
+            ),
         ]
-        _expect(_describe("rod_tip", args), _call(rod_tip, "rod_tip", args), expected, atol=1e-9, vector=True,
-                hints=hints)
+        _expect(
+            _describe("rod_tip", args), _call(rod_tip, "rod_tip", args), expected, atol=1e-9, vector=True, hints=hints
+        )
     return len(poses)
 
 
@@ -66,6 +75,7 @@ def check_rod_tip(rod_tip) -> int:
 def _constraints(q7: float):
     """The ConstraintSet of Table 5.11 with joint 7 held at ``q7``."""
     from ...tasks.iiwa_hit import iiwa_hit_constraints
+
     return iiwa_hit_constraints(q7)
 
 
@@ -74,8 +84,10 @@ def _table_cases(seed: int) -> list[tuple[np.ndarray, np.ndarray, float]]:
     robot, _, _, q0 = _robot()
     rng = np.random.default_rng(seed)
     v_max = np.asarray(robot.v_max)[:6]
-    cases = [(q0[:6].copy(), np.zeros(6), float(q0[6])), (q0[:6].copy(), 0.5 * v_max * np.sign(np.arange(6) - 2.5),
-                                                         float(q0[6]))]
+    cases = [
+        (q0[:6].copy(), np.zeros(6), float(q0[6])),
+        (q0[:6].copy(), 0.5 * v_max * np.sign(np.arange(6) - 2.5), float(q0[6])),
+    ]
     for q7 in (float(q0[6]), 0.4):
         q = q0[:6] + rng.uniform(-0.4, 0.4, 6)
         cases.append((q, rng.uniform(-1, 1, 6) * v_max, q7))
@@ -91,15 +103,26 @@ def check_on_table_jacobian(on_table_jacobian) -> int:
         expected = _constraints(q7).evaluate(q, np.zeros(6)).J_f
         args = {"q": q, "q7": q7}
         hints = [
-            (lambda got: got.shape == (1, 7) or got.shape == (7,),
-             "differentiate with respect to the six controlled joints q1..q6 only: joint 7 is held at q7."),
-            (lambda got: got.shape == (3, 6),
-             "that is the Jacobian of the whole tip position; f is its height (the z row) minus 0.1505."),
-            (lambda got: got.size == 6 and _close(got.reshape(1, 6), expected, atol=1e-4),
-             "close but not exact: a finite difference? ca.jacobian gives the exact derivative."),
+            (
+                lambda got: got.shape == (1, 7) or got.shape == (7,),
+                "differentiate with respect to the six controlled joints q1..q6 only: joint 7 is held at q7.",
+            ),
+            (
+                lambda got: got.shape == (3, 6),
+                "that is the Jacobian of the whole tip position; f is its height (the z row) minus 0.1505.",
+            ),
+            (
+                lambda got: got.size == 6 and _close(got.reshape(1, 6), expected, atol=1e-4),
+                "close but not exact: a finite difference? ca.jacobian gives the exact derivative.",
+            ),
         ]
-        _expect(_describe("on_table_jacobian", args), _call(on_table_jacobian, "on_table_jacobian", args),
-                expected, atol=1e-9, hints=hints)
+        _expect(
+            _describe("on_table_jacobian", args),
+            _call(on_table_jacobian, "on_table_jacobian", args),
+            expected,
+            atol=1e-9,
+            hints=hints,
+        )
     return len(cases)
 
 
@@ -113,14 +136,26 @@ def check_on_table_curvature(on_table_curvature) -> int:
         expected = values.b_f
         args = {"q": q, "dq": dq, "q7": q7}
         hints = [
-            (lambda got: np.any(dq) and _close(got, expected / 2, atol=1e-9),
-             "that is half of it: d^2 f / dt^2 = J_f q_ddot + q_dot^T H_f q_dot, without the 1/2 of a Taylor series."),
-            (lambda got: np.any(dq) and _close(got, values.J_f @ dq, atol=1e-9),
-             "that is df/dt = J_f q_dot, the first derivative; b_f is the part of the second that q_ddot does not "
-             "multiply."),
-            (lambda got: got.shape == (6, 6) or got.shape == (1, 6, 6),
-             "that is the Hessian H_f itself; b_f = q_dot^T H_f q_dot is one number per equality."),
+            (
+                lambda got: np.any(dq) and _close(got, expected / 2, atol=1e-9),
+                "that is half of it: d^2 f / dt^2 = J_f q_ddot + q_dot^T H_f q_dot, without the 1/2 of a Taylor series.",
+            ),
+            (
+                lambda got: np.any(dq) and _close(got, values.J_f @ dq, atol=1e-9),
+                "that is df/dt = J_f q_dot, the first derivative; b_f is the part of the second that q_ddot does not "
+                "multiply.",
+            ),
+            (
+                lambda got: got.shape == (6, 6) or got.shape == (1, 6, 6),
+                "that is the Hessian H_f itself; b_f = q_dot^T H_f q_dot is one number per equality.",
+            ),
         ]
-        _expect(_describe("on_table_curvature", args), _call(on_table_curvature, "on_table_curvature", args),
-                expected, atol=1e-8, vector=True, hints=hints)
+        _expect(
+            _describe("on_table_curvature", args),
+            _call(on_table_curvature, "on_table_curvature", args),
+            expected,
+            atol=1e-8,
+            vector=True,
+            hints=hints,
+        )
     return len(cases)

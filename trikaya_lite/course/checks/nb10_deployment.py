@@ -7,6 +7,7 @@ half_range, action_scale``) at full and ticket sizes: random numpy arrays for th
 (compared with ``deploy.forward``), and the package's ``Actor`` of that size for the counts (compared
 with ``pruning.flops`` and ``pruning.parameter_count``; those checkers import ``torch`` inside).
 """
+
 from __future__ import annotations
 
 import functools
@@ -46,6 +47,7 @@ def _exports() -> tuple:
     import torch
 
     from ...agents.networks import Actor
+
     torch.manual_seed(0)
     rng = np.random.default_rng(0)
     out = []
@@ -53,7 +55,7 @@ def _exports() -> tuple:
         actor = Actor(obs_dim, action_dim, hidden, action_scale=1.0 if action_dim != 2 else 0.5)
         with torch.no_grad():
             for parameter in actor.parameters():
-                parameter.add_(0.3 * torch.randn(parameter.shape))   # order-1 outputs, not U(+-3e-3)
+                parameter.add_(0.3 * torch.randn(parameter.shape))  # order-1 outputs, not U(+-3e-3)
         p = {}
         for i, layer in enumerate((actor.l1, actor.l2, actor.l3), start=1):
             p[f"W{i}"] = layer.weight.detach().numpy().astype(np.float32).copy()
@@ -85,23 +87,34 @@ def check_numpy_forward(numpy_forward) -> int:
     rng = np.random.default_rng(1)
     count = 0
     for p, low, high in _arrays():
-        for obs in (low + (high - low) * rng.uniform(-0.25, 1.25, low.size),
-                    low + (high - low) * rng.uniform(-0.25, 1.25, (6, low.size))):
+        for obs in (
+            low + (high - low) * rng.uniform(-0.25, 1.25, low.size),
+            low + (high - low) * rng.uniform(-0.25, 1.25, (6, low.size)),
+        ):
             args = {"p": _copy(p), "obs": obs}
-            call = (f"numpy_forward(p={_describe_export(p)}, obs={_fmt(obs)})\n  (the full inputs are in "
-                    f"trikaya_lite.course.checks.last_failure['args'])")
+            call = (
+                f"numpy_forward(p={_describe_export(p)}, obs={_fmt(obs)})\n  (the full inputs are in "
+                f"trikaya_lite.course.checks.last_failure['args'])"
+            )
             expected = forward(p, obs)
             s = (obs - p["centre"]) / p["half_range"]
 
             def layers(s, act=lambda x: np.maximum(x, 0.0)):
                 return np.tanh(act(act(s @ p["W1"].T + p["b1"]) @ p["W2"].T + p["b2"]) @ p["W3"].T + p["b3"])
+
             hints = [
-                (lambda got: _close(got, p["action_scale"] * layers(obs), atol=1e-5),
-                 "normalise the observation first: s = (obs - centre) / half_range (Algorithm 4.1, line 4)."),
-                (lambda got: _close(got, layers(s), atol=1e-5) and p["action_scale"] != 1,
-                 "multiply by action_scale (sc_a of Eq. 4.10c)."),
-                (lambda got: _close(got, p["action_scale"] * layers(s, np.tanh), atol=1e-5),
-                 "the hidden layers use ReLU, max(x, 0); only the output layer is squashed by tanh."),
+                (
+                    lambda got: _close(got, p["action_scale"] * layers(obs), atol=1e-5),
+                    "normalise the observation first: s = (obs - centre) / half_range (Algorithm 4.1, line 4).",
+                ),
+                (
+                    lambda got: _close(got, layers(s), atol=1e-5) and p["action_scale"] != 1,
+                    "multiply by action_scale (sc_a of Eq. 4.10c).",
+                ),
+                (
+                    lambda got: _close(got, p["action_scale"] * layers(s, np.tanh), atol=1e-5),
+                    "the hidden layers use ReLU, max(x, 0); only the output layer is squashed by tanh.",
+                ),
             ]
             _expect(call, _call(numpy_forward, "numpy_forward", args), expected, atol=1e-5, rtol=1e-4, hints=hints)
             count += 1
@@ -122,14 +135,25 @@ def check_forward_flops(forward_flops) -> int:
         biases = sum(p[k].size for k in ("b1", "b2", "b3"))
         hints = [
             (lambda got: np.isclose(got, weights), "count a multiply and an add per weight: 2 FLOPs."),
-            (lambda got: np.isclose(got, 2 * (weights + biases)),
-             "the biases are added in the same add as the last product (2 in out per layer, as pruning.flops); "
-             "do not count them again."),
-            (lambda got: np.isclose(got, 2 * p["W1"].size + 2 * p["W2"].size),
-             "count all three layers, the output layer W3 too."),
+            (
+                lambda got: np.isclose(got, 2 * (weights + biases)),
+                "the biases are added in the same add as the last product (2 in out per layer, as pruning.flops); "
+                "do not count them again.",
+            ),
+            (
+                lambda got: np.isclose(got, 2 * p["W1"].size + 2 * p["W2"].size),
+                "count all three layers, the output layer W3 too.",
+            ),
         ]
-        _expect(f"forward_flops(p={_describe_export(p)})", _call(forward_flops, "forward_flops", args),
-                np.array([expected]), vector=True, atol=0.5, rtol=0, hints=hints)
+        _expect(
+            f"forward_flops(p={_describe_export(p)})",
+            _call(forward_flops, "forward_flops", args),
+            np.array([expected]),
+            vector=True,
+            atol=0.5,
+            rtol=0,
+            hints=hints,
+        )
     return len(cases)
 
 
@@ -151,14 +175,22 @@ def check_actor_memory(actor_memory) -> int:
         if not isinstance(got, (tuple, list)) or len(got) != 2:
             raise AssertionError(f"{call}\n  expected a tuple (parameters, bytes), got {type(got).__name__} {got!r}")
         hints = [
-            (lambda g: np.isclose(g[0], weights), "count the biases too: |theta_A| = (d_s + 1) n_1 + (n_1 + 1) n_2 "
-                                                  "+ (n_2 + 1) d_a."),
-            (lambda g: np.isclose(g[0], everything),
-             "centre, half_range and action_scale are the normalisation, not the network's parameters."),
-            (lambda g: np.isclose(g[0], count) and np.isclose(g[1], count),
-             "bytes, not parameters: a float32 takes 4 bytes (numpy: array.nbytes)."),
-            (lambda g: np.isclose(g[0], count) and np.isclose(g[1], 8 * count),
-             "the export stores float32 (4 bytes each), not float64."),
+            (
+                lambda g: np.isclose(g[0], weights),
+                "count the biases too: |theta_A| = (d_s + 1) n_1 + (n_1 + 1) n_2 + (n_2 + 1) d_a.",
+            ),
+            (
+                lambda g: np.isclose(g[0], everything),
+                "centre, half_range and action_scale are the normalisation, not the network's parameters.",
+            ),
+            (
+                lambda g: np.isclose(g[0], count) and np.isclose(g[1], count),
+                "bytes, not parameters: a float32 takes 4 bytes (numpy: array.nbytes).",
+            ),
+            (
+                lambda g: np.isclose(g[0], count) and np.isclose(g[1], 8 * count),
+                "the export stores float32 (4 bytes each), not float64.",
+            ),
         ]
         _expect(call, _as_array(list(got), call), expected, atol=0.5, rtol=0, hints=hints)
     return len(cases)

@@ -1,4 +1,5 @@
 """Engine adapters: each receives q_ddot per control step and reports the state back."""
+
 from .mujoco_hockey import MujocoHockey
 from .mujoco_joints import MujocoJoints
 from .pymunk_hockey import PymunkHockey

@@ -13,25 +13,38 @@ The puck moves under contact forces only, with the table friction applied after 
 same function as in pymunk. Contact events (puck-mallet, puck-rims) are read from
 ``data.contact`` after every step.
 """
+
 from __future__ import annotations
 
 
 import numpy as np
 
 from ..base import State
-from ..hockey_table import (CONTACT_FAR_END, CONTACT_MALLET, CONTACT_OWN_END, CONTACT_SIDE, HockeyModel,
-                            apply_table_friction)
+from ..hockey_table import (
+    CONTACT_FAR_END,
+    CONTACT_MALLET,
+    CONTACT_OWN_END,
+    CONTACT_SIDE,
+    HockeyModel,
+    apply_table_friction,
+)
 from .mujoco_joints import MujocoJoints, load_asset, mujoco  # mujoco_joints picks the headless GL first
 
-_GEOM_BITS = {"mallet": CONTACT_MALLET, "rim_own_left": CONTACT_OWN_END, "rim_own_right": CONTACT_OWN_END,
-              "rim_far_left": CONTACT_FAR_END, "rim_far_right": CONTACT_FAR_END,
-              "rim_side_left": CONTACT_SIDE, "rim_side_right": CONTACT_SIDE}
+_GEOM_BITS = {
+    "mallet": CONTACT_MALLET,
+    "rim_own_left": CONTACT_OWN_END,
+    "rim_own_right": CONTACT_OWN_END,
+    "rim_far_left": CONTACT_FAR_END,
+    "rim_far_right": CONTACT_FAR_END,
+    "rim_side_left": CONTACT_SIDE,
+    "rim_side_right": CONTACT_SIDE,
+}
 
 
 class MujocoHockey(MujocoJoints):
     """MuJoCo adapter of the planar hockey tasks: state in, q_ddot in, state out."""
 
-    K_P = 2500.0   # tracking gains of the computed torque: omega^2 and 2 omega with omega = 50 rad/s
+    K_P = 2500.0  # tracking gains of the computed torque: omega^2 and 2 omega with omega = 50 rad/s
     K_D = 100.0
 
     def __init__(self, model: HockeyModel, dt: float, sim_dt: float, asset: str = "planar_hockey.xml"):
@@ -61,8 +74,8 @@ class MujocoHockey(MujocoJoints):
         d.qpos[:3] = state.q
         d.qvel[:3] = state.dq
         p, v = self._puck_qpos, self._puck_dof
-        d.qpos[p:p + 3] = state.extra["puck"]
-        d.qvel[v:v + 3] = state.extra["puck_vel"]
+        d.qpos[p : p + 3] = state.extra["puck"]
+        d.qvel[v : v + 3] = state.extra["puck_vel"]
         self._q_ref[:] = state.q
         self._dq_ref[:] = state.dq
         mujoco.mj_forward(m, d)
@@ -85,12 +98,19 @@ class MujocoHockey(MujocoJoints):
             if d.ncon:
                 geoms = d.contact.geom
                 contacts |= int(np.bitwise_or.reduce(bits[geoms[:, 0]] | bits[geoms[:, 1]]))
-            vel = d.qvel[v0:v0 + 3]
+            vel = d.qvel[v0 : v0 + 3]
             lin, spin = apply_table_friction(vel[:2].copy(), float(vel[2]), h, self.hockey)
             vel[:2] = lin
             vel[2] = spin
             self._puck_vel[i] = lin
         p = self._puck_qpos
-        return State(q=d.qpos[:3].copy(), dq=d.qvel[:3].copy(), extra={
-            "puck": d.qpos[p:p + 3].copy(), "puck_vel": d.qvel[v0:v0 + 3].copy(),
-            "puck_vel_substeps": self._puck_vel.copy(), "contacts": contacts})
+        return State(
+            q=d.qpos[:3].copy(),
+            dq=d.qvel[:3].copy(),
+            extra={
+                "puck": d.qpos[p : p + 3].copy(),
+                "puck_vel": d.qvel[v0 : v0 + 3].copy(),
+                "puck_vel_substeps": self._puck_vel.copy(),
+                "contacts": contacts,
+            },
+        )

@@ -36,6 +36,7 @@ is a time constant of 0.8 ms, under RK4's stable step at 2 ms (the striker's hin
 within two seconds with it). The puck-mallet contact damping is 1 (planar scene: 1e-4), which
 brings this stiffer-tracked mallet's restitution back to 1.00 +- 0.004.
 """
+
 from __future__ import annotations
 
 import math
@@ -45,13 +46,25 @@ import numpy as np
 
 from ..base import State
 from ..iiwa_kinematics import IIWA14
-from ..hockey_table import (CONTACT_FAR_END, CONTACT_MALLET, CONTACT_OWN_END, CONTACT_SIDE, HockeyModel,
-                            apply_table_friction)
+from ..hockey_table import (
+    CONTACT_FAR_END,
+    CONTACT_MALLET,
+    CONTACT_OWN_END,
+    CONTACT_SIDE,
+    HockeyModel,
+    apply_table_friction,
+)
 from .mujoco_joints import MujocoJoints, mujoco  # mujoco_joints picks the headless GL first
 
-_GEOM_BITS = {"iiwa/mallet": CONTACT_MALLET, "rim_own_left": CONTACT_OWN_END, "rim_own_right": CONTACT_OWN_END,
-              "rim_far_left": CONTACT_FAR_END, "rim_far_right": CONTACT_FAR_END,
-              "rim_side_left": CONTACT_SIDE, "rim_side_right": CONTACT_SIDE}
+_GEOM_BITS = {
+    "iiwa/mallet": CONTACT_MALLET,
+    "rim_own_left": CONTACT_OWN_END,
+    "rim_own_right": CONTACT_OWN_END,
+    "rim_far_left": CONTACT_FAR_END,
+    "rim_far_right": CONTACT_FAR_END,
+    "rim_side_left": CONTACT_SIDE,
+    "rim_side_right": CONTACT_SIDE,
+}
 ARM_JOINTS = [f"iiwa/joint{i}" for i in range(1, 8)] + ["iiwa/striker_1", "iiwa/striker_2"]
 PUCK_JOINTS = ["puck_x", "puck_y", "puck_z", "puck_yaw"]
 
@@ -73,26 +86,48 @@ def iiwa_hit_model(hockey: HockeyModel, iiwa, sim_dt: float, robot: IIWA14 = IIW
     for geom in arm.geoms:
         geom.contype = geom.conaffinity = 0
     for joint in arm.joints:
-        joint.damping = [0.0, 0.0, 0.0]   # see the module doc: computed torque needs none, and RK4 cannot take it
-        joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE   # the limits are the task's constraints, never enforced
+        joint.damping = [0.0, 0.0, 0.0]  # see the module doc: computed torque needs none, and RK4 cannot take it
+        joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE  # the limits are the task's constraints, never enforced
     striker = arm.body("link7").add_body(name="striker", pos=[0.0, 0.0, robot.rod])
     striker.add_joint(name="striker_1", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[1.0, 0.0, 0.0])
     striker.add_joint(name="striker_2", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0.0, 1.0, 0.0])
     r, drop, mass = hockey.mallet_radius, iiwa.mallet_drop, iiwa.mallet_mass
-    table = drop + iiwa.puck_centre_height   # the table surface, along the mallet's axis (down when flat)
-    disc = 0.01                              # half-height of the visual disc, which stands on the table
+    table = drop + iiwa.puck_centre_height  # the table surface, along the mallet's axis (down when flat)
+    disc = 0.01  # half-height of the visual disc, which stands on the table
     striker.explicitinertial = True
     striker.mass = mass
     striker.ipos = [0.0, 0.0, table - disc]
     striker.inertia = [mass * (3 * r * r + 4 * disc * disc) / 12] * 2 + [mass * r * r / 2]
     cylinder = mujoco.mjtGeom.mjGEOM_CYLINDER
     handle = 0.5 * (table - 2 * disc)
-    striker.add_geom(name="handle", type=cylinder, size=[0.012, handle, 0.0], pos=[0.0, 0.0, handle],
-                     rgba=[0.3, 0.3, 0.3, 1.0], contype=0, conaffinity=0)
-    striker.add_geom(name="mallet_visual", type=cylinder, size=[r, disc, 0.0], pos=[0.0, 0.0, table - disc],
-                     rgba=[0.84, 0.15, 0.16, 1.0], contype=0, conaffinity=0)
-    striker.add_geom(name="mallet", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[r, 0.0, 0.0], pos=[0.0, 0.0, drop],
-                     group=3, rgba=[1.0, 1.0, 1.0, 0.2], contype=0, conaffinity=0)
+    striker.add_geom(
+        name="handle",
+        type=cylinder,
+        size=[0.012, handle, 0.0],
+        pos=[0.0, 0.0, handle],
+        rgba=[0.3, 0.3, 0.3, 1.0],
+        contype=0,
+        conaffinity=0,
+    )
+    striker.add_geom(
+        name="mallet_visual",
+        type=cylinder,
+        size=[r, disc, 0.0],
+        pos=[0.0, 0.0, table - disc],
+        rgba=[0.84, 0.15, 0.16, 1.0],
+        contype=0,
+        conaffinity=0,
+    )
+    striker.add_geom(
+        name="mallet",
+        type=mujoco.mjtGeom.mjGEOM_SPHERE,
+        size=[r, 0.0, 0.0],
+        pos=[0.0, 0.0, drop],
+        group=3,
+        rgba=[1.0, 1.0, 1.0, 0.2],
+        contype=0,
+        conaffinity=0,
+    )
     striker.add_site(name="mallet", pos=[0.0, 0.0, drop], size=[0.005, 0.0, 0.0])
     scene.attach(arm, prefix="iiwa/", frame=scene.frame("robot_base"))
     return scene.compile()
@@ -105,7 +140,7 @@ class MujocoIiwa(MujocoJoints):
     motion of the nine arm DoFs). Renders the "view" camera (Fig. 5.1(d)); "top" is the planar one.
     """
 
-    K_P = 40000.0   # tracking gains of the computed torque: omega^2 and 2 omega with omega = 200 rad/s
+    K_P = 40000.0  # tracking gains of the computed torque: omega^2 and 2 omega with omega = 200 rad/s
     K_D = 400.0
 
     def __init__(self, hockey: HockeyModel, iiwa, robot: IIWA14, dt: float, sim_dt: float, arm):
@@ -122,15 +157,15 @@ class MujocoIiwa(MujocoJoints):
             if addresses != list(range(addresses[0], addresses[0] + len(addresses))):
                 raise ValueError("the arm's and the puck's joints must be consecutive in the model")
         a, p = arm_dofs[0], puck_dofs[0]
-        self._arm_v = slice(a, a + 9)                      # dofs (= qpos, all hinges) of joints 1-7 + striker
+        self._arm_v = slice(a, a + 9)  # dofs (= qpos, all hinges) of joints 1-7 + striker
         self._arm_q = slice(arm_qpos[0], arm_qpos[0] + 9)
-        self._puck_v, self._puck_q = p, puck_qpos[0]       # x, y, z, yaw
+        self._puck_v, self._puck_q = p, puck_qpos[0]  # x, y, z, yaw
         self._bits = np.zeros(m.ngeom, dtype=np.int64)
         for name, bit in _GEOM_BITS.items():
             self._bits[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, name)] = bit
         self._acc = np.zeros(m.nv)
         self._puck_vel = np.zeros((self.substeps, 2))
-        self._q = np.zeros(6)      # the commanded motion of joints 1-6, integrated exactly
+        self._q = np.zeros(6)  # the commanded motion of joints 1-6, integrated exactly
         self._dq = np.zeros(6)
 
     def reset(self, state: State) -> None:
@@ -143,8 +178,8 @@ class MujocoIiwa(MujocoJoints):
         d.qvel[self._arm_v] = reference[9:18]
         p, v = self._puck_q, self._puck_v
         puck, vel = state.extra["puck"], state.extra["puck_vel"]
-        d.qpos[p:p + 4] = (puck[0], puck[1], float(state.extra.get("puck_z", 0.0)), puck[2])
-        d.qvel[v:v + 4] = (vel[0], vel[1], 0.0, vel[2])
+        d.qpos[p : p + 4] = (puck[0], puck[1], float(state.extra.get("puck_z", 0.0)), puck[2])
+        d.qvel[v : v + 4] = (vel[0], vel[1], 0.0, vel[2])
         mujoco.mj_forward(m, d)
 
     def step(self, ddq: np.ndarray) -> State:
@@ -155,7 +190,7 @@ class MujocoIiwa(MujocoJoints):
         qpos, qvel = d.qpos, d.qvel
         h = m.opt.timestep
         q_ref, dq_ref = self._q, self._dq
-        reference = self.arm.dof_reference     # compiled CasADi: (q, q_dot, q_ddot) -> x*, x_dot*, a* (9 each)
+        reference = self.arm.dof_reference  # compiled CasADi: (q, q_dot, q_ddot) -> x*, x_dot*, a* (9 each)
         reference.input[12:] = ddq
         x_ref, v_ref, a_ref = reference.output[:9], reference.output[9:18], reference.output[18:]
         K_P, K_D = self.K_P, self.K_D
@@ -178,7 +213,7 @@ class MujocoIiwa(MujocoJoints):
             if d.ncon:
                 geoms = d.contact.geom
                 contacts |= int(np.bitwise_or.reduce(bits[geoms[:, 0]] | bits[geoms[:, 1]]))
-            vel = qvel[v0:v0 + 4]
+            vel = qvel[v0 : v0 + 4]
             if vel[0] or vel[1] or vel[3]:
                 lin, spin = apply_table_friction(vel[:2].copy(), float(vel[3]), h, self.hockey)
                 vel[:2] = lin
@@ -186,8 +221,14 @@ class MujocoIiwa(MujocoJoints):
             self._puck_vel[i] = vel[:2]
         self._q, self._dq = q_ref, dq_ref
         p, v = self._puck_q, v0
-        return State(q=qpos[arm_q][:6].copy(), dq=qvel[arm_v][:6].copy(), extra={
-            "puck": np.array((qpos[p], qpos[p + 1], qpos[p + 3])),
-            "puck_vel": np.array((qvel[v], qvel[v + 1], qvel[v + 3])),
-            "puck_z": float(qpos[p + 2]),
-            "puck_vel_substeps": self._puck_vel.copy(), "contacts": contacts})
+        return State(
+            q=qpos[arm_q][:6].copy(),
+            dq=qvel[arm_v][:6].copy(),
+            extra={
+                "puck": np.array((qpos[p], qpos[p + 1], qpos[p + 3])),
+                "puck_vel": np.array((qvel[v], qvel[v + 1], qvel[v + 3])),
+                "puck_z": float(qpos[p + 2]),
+                "puck_vel_substeps": self._puck_vel.copy(),
+                "contacts": contacts,
+            },
+        )

@@ -1,4 +1,5 @@
 """A MuJoCo model whose first n degrees of freedom are the task's q, driven through M(q) q_ddot."""
+
 from __future__ import annotations
 
 import os
@@ -16,8 +17,11 @@ import mujoco  # noqa: E402
 # MuJoCo picks its GL backend once, when it is first imported. If something imported it before
 # this module could set MUJOCO_GL=egl, a headless Linux process is left with GLFW, whose context
 # creation aborts the whole process (not an exception): then render() returns None instead.
-_HEADLESS_GLFW = (sys.platform.startswith("linux") and not os.environ.get("DISPLAY")
-                  and getattr(mujoco, "GLContext", object).__module__.endswith("glfw"))
+_HEADLESS_GLFW = (
+    sys.platform.startswith("linux")
+    and not os.environ.get("DISPLAY")
+    and getattr(mujoco, "GLContext", object).__module__.endswith("glfw")
+)
 
 
 def load_asset(name: str) -> mujoco.MjModel:
@@ -33,8 +37,9 @@ class MujocoJoints(Physics):
     the arm tracks the commanded acceleration; the point mass of the Circular Track has none.
     """
 
-    def __init__(self, model: mujoco.MjModel, dt: float, n: int, camera: str | None = None,
-                 inverse_dynamics: bool = False):
+    def __init__(
+        self, model: mujoco.MjModel, dt: float, n: int, camera: str | None = None, inverse_dynamics: bool = False
+    ):
         self.model = model
         self.substeps = max(1, round(dt / model.opt.timestep))
         if abs(self.substeps * model.opt.timestep - dt) > 1e-12:
@@ -49,8 +54,8 @@ class MujocoJoints(Physics):
 
     def reset(self, state: State) -> None:
         mujoco.mj_resetData(self.model, self.data)
-        self.data.qpos[:self.n] = state.q
-        self.data.qvel[:self.n] = state.dq
+        self.data.qpos[: self.n] = state.q
+        self.data.qvel[: self.n] = state.dq
         mujoco.mj_forward(self.model, self.data)
 
     def step(self, ddq: np.ndarray) -> State:

@@ -12,6 +12,7 @@ PyBullet does, so the puck-rim restitution is the reference's 0.9698 (ends) and 
 Table friction is applied to the puck after every step as velocity damping
 (:func:`~trikaya_lite.tasks.hockey_table.table_friction`), the same code as in MuJoCo.
 """
+
 from __future__ import annotations
 
 import math
@@ -21,8 +22,7 @@ import numpy as np
 import pymunk
 
 from ..base import Physics, State
-from ..hockey_table import (CONTACT_FAR_END, CONTACT_MALLET, CONTACT_OWN_END, CONTACT_SIDE, HockeyModel,
-                            table_friction)
+from ..hockey_table import CONTACT_FAR_END, CONTACT_MALLET, CONTACT_OWN_END, CONTACT_SIDE, HockeyModel, table_friction
 
 _PUCK, _MALLET, _OWN_END, _FAR_END, _SIDE = 1, 2, 3, 4, 5
 _BITS = {_MALLET: CONTACT_MALLET, _OWN_END: CONTACT_OWN_END, _FAR_END: CONTACT_FAR_END, _SIDE: CONTACT_SIDE}
@@ -44,8 +44,9 @@ class PymunkHockey(Physics):
     :meth:`advance`, which drives the kinematic mallet along it through pymunk's substeps.
     """
 
-    def __init__(self, model: HockeyModel, dt: float, substeps: int,
-                 mallet_positions: Callable[[np.ndarray], np.ndarray]):
+    def __init__(
+        self, model: HockeyModel, dt: float, substeps: int, mallet_positions: Callable[[np.ndarray], np.ndarray]
+    ):
         if substeps < 1:
             raise ValueError(f"substeps must be at least 1, got {substeps}")
         self.model = model
@@ -65,7 +66,7 @@ class PymunkHockey(Physics):
         space = pymunk.Space()
         space.gravity = (0.0, 0.0)
         space.damping = 1.0
-        space.collision_slop = 1e-4   # default 0.1 is in metres here: far too much overlap
+        space.collision_slop = 1e-4  # default 0.1 is in metres here: far too much overlap
         space.iterations = 20
         puck = pymunk.Body(m.puck_mass, m.puck_inertia)
         puck_shape = pymunk.Circle(puck, m.puck_radius)
@@ -147,11 +148,16 @@ class PymunkHockey(Physics):
         mallet.position = (poses[-1][0], poses[-1][1])
         self.q, self.dq = q, dq  # never written in place: arm_path makes new arrays
         pos, vel = puck.position, puck.velocity
-        return State(q=q.copy(), dq=dq.copy(), extra={
-            "puck": np.array((pos.x, pos.y, puck.angle)),
-            "puck_vel": np.array((vel.x, vel.y, puck.angular_velocity)),
-            "puck_vel_substeps": puck_vel.copy(),
-            "contacts": self._contacts})
+        return State(
+            q=q.copy(),
+            dq=dq.copy(),
+            extra={
+                "puck": np.array((pos.x, pos.y, puck.angle)),
+                "puck_vel": np.array((vel.x, vel.y, puck.angular_velocity)),
+                "puck_vel_substeps": puck_vel.copy(),
+                "contacts": self._contacts,
+            },
+        )
 
 
 def arm_path(q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, h: float, substeps: int):

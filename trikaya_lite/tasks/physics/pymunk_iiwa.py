@@ -15,6 +15,7 @@ typically 1e-4 (at most 4e-3 in 40 random-alpha episodes), so the radius is 0.05
 without it (csm=False) the mallet can leave the table and the puck no longer feels it, as in MuJoCo.
 The puck never leaves the table here (``puck_z`` = 0).
 """
+
 from __future__ import annotations
 
 import math
@@ -57,8 +58,8 @@ class PymunkIiwa(PymunkHockey):
         """Move the kinematic mallet (chord velocity) and size its contact circle by its height (module doc)."""
         super().drive_mallet(pose, pose_next, h)
         r_p = self.model.puck_radius
-        horizontal = self._reach ** 2 - pose[3] ** 2
-        radius = math.sqrt(horizontal) - r_p if horizontal > r_p ** 2 else 0.0
+        horizontal = self._reach**2 - pose[3] ** 2
+        radius = math.sqrt(horizontal) - r_p if horizontal > r_p**2 else 0.0
         if radius <= 0.0:
             if self._active:
                 self._mallet_shape.filter = _NONE

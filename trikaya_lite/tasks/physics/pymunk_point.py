@@ -1,4 +1,5 @@
 """A point mass in a pymunk space, driven by the ATACOM acceleration as a force (F = m q_ddot)."""
+
 from __future__ import annotations
 
 import numpy as np
