@@ -20,6 +20,7 @@
   "0.4": {value: "trikaya_lite.tasks.circular_track: CircularTrack().dt / (1 - CircularTrack().gamma)", rel: 0.001}
   "3.15": {convention: "equation label (Eq. 3.15) in the summary table"}
   "3.43": {convention: "equation label (Eq. 3.43) in the summary table"}
+  "32": {value: "trikaya_lite.fast.agents: AUTO_COMPILED_WIDTH"}
 
 04_atacom:
   "11": {convention: "Algorithm 2.1 line numbers in the summary table"}
