@@ -56,3 +56,12 @@ def test_a_notebook_lists_its_cells_by_index_and_id():
     nb.cells[2].outputs = [stream("mean nan")]
     found = notebook_problems(nb)
     assert len(found) == 1 and found[0].startswith(f"cell 2 ({nb.cells[2].id}): nan")
+
+
+def test_an_embedded_animation_is_not_read_as_text():
+    """An animation's frames are base64 in the HTML (08's, measured): "/nan/" or "/tmp/" there is chance, not output;
+    a nan the page shows beside them is still named."""
+    frames = 'frames[0] = "data:image/png;base64,XHoQDDx09lG+gYg1Vjcu/zb6Dh/nan/w+b77\\\n/tmp/4foeDRD3=";'
+    assert output_problems([display(f"<script>{frames}</script>", "text/html")]) == []
+    problems = output_problems([display(f"<script>{frames}</script><p>J = nan</p>", "text/html")])
+    assert len(problems) == 1 and problems[0].startswith("nan"), problems

@@ -21,6 +21,8 @@ _ROOTS = ("home", "work", "root", "tmp", "usr", "opt", "Users", "var", "mnt", "s
 _PATH = re.compile(r"(?<![\w.~:/])/(?:" + "|".join(_ROOTS) + r")/[^\s'\"`),;]+")
 _REPOSITORY = str(Path(__file__).resolve().parents[2])
 _TEXT_TYPES = ("text/plain", "text/markdown", "text/html")
+# an embedded image or video (an animation's frames, its mp4): base64 that may spell "nan" or "/tmp/" by chance
+_DATA_URI = re.compile(r"data:[\w/+.-]+;base64,[A-Za-z0-9+/=\\\s]*")
 
 
 def _texts(output) -> list[tuple[str, str]]:
@@ -34,7 +36,8 @@ def _texts(output) -> list[tuple[str, str]]:
     for mime in _TEXT_TYPES:
         if mime in data:
             text = data[mime]
-            found.append((mime, "".join(text) if isinstance(text, list) else text))
+            text = "".join(text) if isinstance(text, list) else text
+            found.append((mime, _DATA_URI.sub("data:", text)))
     return found
 
 
