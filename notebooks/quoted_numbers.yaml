@@ -79,4 +79,3 @@
   "102": {thesis: "Table 5.4: Planar Hit's [102, 102] CSM-off ticket"}
   "0.4": {value: "trikaya_lite.tasks.circular_track: CircularTrack().dt / (1 - CircularTrack().gamma)", rel: 0.001}
   "95": {value: "trikaya_lite.experiment.stats: 100 * inspect.signature(bootstrap_ci).parameters['confidence'].default"}
-  "10,000": {value: "trikaya_lite.experiment.stats: inspect.signature(bootstrap_ci).parameters['n_boot'].default"}
