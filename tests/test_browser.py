@@ -24,6 +24,7 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 import urllib.error
 import urllib.request
@@ -150,12 +151,17 @@ def jupyterlab(chromium, tmp_path_factory) -> Server:
         path.parent.mkdir(parents=True)
         path.write_text(json.dumps(settings))
     port, token = _free_port(), secrets.token_hex(16)
+    # The kernels talk to the server over Unix sockets in a short folder of their own, not TCP: a TCP kernel's
+    # ports are picked free and bound later, and a notebook kernel of another pytest worker can take one in
+    # between (CI, 2026-12-24: "ZMQError: Address already in use", the kernel never became ready). A socket's
+    # path must stay under ~107 characters, hence a folder directly in the temporary directory.
+    runtime = Path(tempfile.mkdtemp(prefix="tk-jr-"))
     env = {
         **os.environ,
         "TRIKAYA_TEST_MODE": "1",
         "MPLBACKEND": "module://matplotlib_inline.backend_inline",  # the root conftest sets Agg
         "JUPYTER_CONFIG_DIR": str(home / "config"),
-        "JUPYTER_RUNTIME_DIR": str(home / "runtime"),
+        "JUPYTER_RUNTIME_DIR": str(runtime),
         "IPYTHONDIR": str(home / "ipython"),
     }
     command = [
@@ -171,6 +177,7 @@ def jupyterlab(chromium, tmp_path_factory) -> Server:
         f"--LabApp.user_settings_dir={home / 'lab-settings'}",
         f"--LabApp.workspaces_dir={home / 'workspaces'}",
         "--LabApp.extension_manager=readonly",
+        "--KernelManager.transport=ipc",
     ]
     if os.geteuid() == 0:  # CI and these machines run as root; JupyterLab refuses without it
         command.append("--allow-root")
@@ -192,6 +199,7 @@ def jupyterlab(chromium, tmp_path_factory) -> Server:
         yield server
     finally:
         _stop(server)
+        shutil.rmtree(runtime, ignore_errors=True)
 
 
 @pytest.fixture(autouse=True)
