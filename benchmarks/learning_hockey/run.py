@@ -42,7 +42,7 @@ def states(which: str) -> tuple[int, int]:
     return ev["episodes"], ev["first_seed"]
 
 
-ENV_KEYS = ("basis", "slack")  # make's ATACOM options; the others go to the task
+ENV_KEYS = ("basis", "slack", "atacom_rate")  # make's ATACOM options; the others go to the task
 
 
 def vector_env(task: str, episodes: int, options: dict) -> VectorManifoldEnv:

@@ -70,16 +70,16 @@ class PymunkHockeyCopies(EngineCopies):
     """
 
     def __init__(self, engines: list[Physics]):
-        from ..tasks.physics.pymunk_hockey import arm_path
+        from ..tasks.physics.pymunk_hockey import arm_motion
 
         super().__init__(engines)
-        self._arm_path = arm_path
+        self._arm_motion = arm_motion
 
     def step(self, ddq: np.ndarray) -> State:
         engines = self.engines
         first = engines[0]
         q, dq = np.stack([e.q for e in engines]), np.stack([e.dq for e in engines])
-        qs, dq = self._arm_path(q, dq, np.asarray(ddq, dtype=float), first.h, first.substeps)
+        qs, dq = self._arm_motion(q, dq, np.asarray(ddq, dtype=float), first.h, first.substeps)
         poses = first.mallet_poses(qs).tolist()
         self._states = [engine.advance(poses[k], qs[k, -1], dq[k]) for k, engine in enumerate(engines)]
         return stack_states(self._states)

@@ -18,6 +18,7 @@ def make(
     basis: str = "svd",
     slack: str = "canonical",
     atacom_kernel: str = "compiled",
+    atacom_rate: str = "control",
     **config,
 ) -> ManifoldEnv:
     """:func:`trikaya_lite.tasks.make` with ATACOM's step on ``atacom_kernel``: ``make("circular_track")``.
@@ -35,5 +36,6 @@ def make(
         basis=basis,
         slack=slack,
         controller_class=controller_class(atacom_kernel),
+        atacom_rate=atacom_rate,
         **config,
     )

@@ -28,7 +28,7 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from ..metrics import step_violations_rows
-from ..tasks.base import State, Task, check_flag, make_controller
+from ..tasks.base import State, Task, atacom_substeps, check_flag, ddq_per_substep, make_controller
 from .atacom_kernel import controller_class
 from .copies import engine_copies
 
@@ -61,6 +61,7 @@ def make_vector(
     slack: str = "canonical",
     basis: str = "svd",
     atacom_kernel: str = "compiled",
+    atacom_rate: str = "control",
     **task_kwargs,
 ) -> "VectorManifoldEnv":
     """``num_envs`` copies of ``make(name, backend, csm, slack=..., **task_kwargs)`` as one :class:`VectorManifoldEnv`.
@@ -84,6 +85,7 @@ def make_vector(
         generators=generators,
         slack=slack,
         atacom_kernel=atacom_kernel,
+        atacom_rate=atacom_rate,
     )
 
 
@@ -115,12 +117,14 @@ class VectorManifoldEnv(gym.vector.VectorEnv):
         generators=None,
         slack: str = "canonical",
         atacom_kernel: str = "compiled",
+        atacom_rate: str = "control",
     ):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         self.task, self.num_envs, self.backend, self.csm = task, int(num_envs), backend, check_flag("csm", csm)
         self.physics = vector_physics(task, backend, self.num_envs)
-        self.controller = make_controller(task, csm, basis, slack, controller_class(atacom_kernel))
+        self.controller = make_controller(task, csm, basis, slack, controller_class(atacom_kernel), atacom_rate)
+        self.atacom_substeps = atacom_substeps(task, atacom_rate)
         k = self.controller.action_dim
         self.single_action_space = gym.spaces.Box(-1.0, 1.0, shape=(k,), dtype=np.float32)
         self.single_observation_space = gym.spaces.Box(*task.observation_limits(csm), dtype=np.float64)
@@ -170,7 +174,16 @@ class VectorManifoldEnv(gym.vector.VectorEnv):
         if actions is None:
             raise ValueError(f"actions must be an array of shape {self.action_space.shape}, got None")
         actions = self._checked_actions(actions)
-        ddq, self.mu = self.controller.step_batch(self.state.q, self.state.dq, actions, self.mu)
+        q, dq = self.state.q, self.state.dq
+        if self.atacom_substeps == 1:
+            ddq, self.mu = self.controller.step_batch(q, dq, actions, self.mu)
+        else:  # ATACOM at the physics rate, as in ManifoldEnv.step: [K, S, n]
+
+            def step(q, dq):
+                ddq, self.mu = self.controller.step_batch(q, dq, actions, self.mu)
+                return ddq
+
+            ddq = ddq_per_substep(step, q, dq, self.atacom_substeps, self.controller.dt)
         self.state = state = self.physics.step(ddq)
         self.steps += 1
         task, counters = self.task, self.counters

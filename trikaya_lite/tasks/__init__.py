@@ -60,6 +60,7 @@ def make(
     basis: str = "svd",
     slack: str = "canonical",
     controller_class: type[Atacom] = Atacom,
+    atacom_rate: str = "control",
     **config,
 ) -> ManifoldEnv:
     """Build a task as a ``gymnasium.Env``: ``make("circular_track", backend="mujoco", csm=True)``.
@@ -67,7 +68,8 @@ def make(
     ``config`` goes to the task (e.g. ``dt``, ``duration``, gains); ``seed`` seeds the first reset;
     ``slack="signed"`` integrates ATACOM's slack as Algorithm 2.1 prints it (see ``atacom.integrate_slack``);
     ``controller_class`` is :class:`~trikaya_lite.atacom.Atacom` (Algorithm 2.1 in numpy) or a subclass
-    with the same arithmetic. ``trikaya_lite.make`` is this function with ATACOM's compiled step
+    with the same arithmetic. ``atacom_rate="physics"`` (hockey tasks) re-projects the held alpha at every physics
+    substep, as the reference code does (``tasks.base.atacom_substeps``). ``trikaya_lite.make`` is this function with ATACOM's compiled step
     (:func:`trikaya_lite.fast.make`).
     """
     if task not in TASKS:
@@ -83,6 +85,7 @@ def make(
         basis=basis,
         slack=slack,
         controller_class=controller_class,
+        atacom_rate=atacom_rate,
     )
     if seed is not None:
         env.reset(seed=seed)

@@ -10,6 +10,7 @@ control step and reports the state back. :class:`ManifoldEnv` is the one place w
 
 from __future__ import annotations
 
+import functools
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Any, Callable
@@ -22,7 +23,21 @@ from ..atacom import Atacom
 from ..constraints import ConstraintSet
 from ..metrics import step_violations
 
-__all__ = ["State", "AtacomGains", "Task", "Physics", "ManifoldEnv", "make_controller", "check_flag", "EpisodeOver"]
+__all__ = [
+    "State",
+    "AtacomGains",
+    "Task",
+    "Physics",
+    "ManifoldEnv",
+    "make_controller",
+    "check_flag",
+    "EpisodeOver",
+    "ATACOM_RATES",
+    "atacom_substeps",
+    "held_motion",
+    "ddq_per_substep",
+    "check_substeps",
+]
 
 
 def check_flag(name: str, value) -> bool:
@@ -65,6 +80,38 @@ class AtacomGains:
     vel_max: Any
 
 
+ATACOM_RATES = ("control", "physics")
+
+
+def check_substeps(ddq: np.ndarray, substeps: int) -> np.ndarray:
+    """``ddq`` [..., S, n], one q_ddot per physics substep, refused unless S is the engine's ``substeps``."""
+    if ddq.shape[-2] != substeps:
+        raise ValueError(
+            f"one q_ddot per physics substep needs {substeps} rows, got shape {ddq.shape} "
+            "(a single q_ddot [n] is held over the whole control period)"
+        )
+    return ddq
+
+
+def held_motion(q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """(q, q_dot) after h with q_ddot held: q + q_dot h + q_ddot h^2 / 2, q_dot + q_ddot h.
+
+    The reference motion every hockey engine drives its arm along within a control period (pymunk's kinematic
+    arm exactly, MuJoCo's PD-tracked arm up to its tracking error), in the same arithmetic as the engines."""
+    return q + dq * h + (0.5 * h * h) * ddq, dq + ddq * h
+
+
+def ddq_per_substep(atacom_step: Callable, q: np.ndarray, dq: np.ndarray, substeps: int, h: float) -> np.ndarray:
+    """ATACOM at the physics rate: alpha held for the control period, ``atacom_step(q, q_dot) -> q_ddot`` called at
+    each physics substep's state along the arm's reference motion (:func:`held_motion`); [..., S, n]."""
+    rows = []
+    for _ in range(substeps):
+        ddq = atacom_step(q, dq)
+        rows.append(ddq)
+        q, dq = held_motion(q, dq, ddq, h)
+    return np.stack(rows, axis=-2)
+
+
 class Physics(ABC):
     """One engine adapter: state in, q_ddot in, state out. Knows nothing about rewards."""
 
@@ -73,7 +120,10 @@ class Physics(ABC):
 
     @abstractmethod
     def step(self, ddq: np.ndarray) -> State:
-        """Advance one control period with the joint acceleration held at ``ddq``."""
+        """Advance one control period with the joint acceleration held at ``ddq`` [n].
+
+        The hockey engines also take ``ddq`` [S, n], one q_ddot per physics substep (``atacom_rate="physics"``).
+        """
 
     def render(self, width: int, height: int) -> np.ndarray | None:
         """An RGB frame from the engine's own renderer, or None when it has none."""
@@ -212,22 +262,44 @@ class Task(ABC):
         return {"zero": lambda obs: np.zeros(shape), "random": lambda obs: rng.uniform(-1.0, 1.0, size=shape)}
 
 
+def atacom_substeps(task: Task, atacom_rate: str) -> int:
+    """How many times ATACOM runs per control period: 1 at ``"control"`` (Algorithm 2.1 once per Delta T, the
+    thesis), the task's physics substeps at ``"physics"`` (as the reference code R runs its ATACOM step in every
+    1/240 s sub-step; a deviation from the thesis, measured in docs/learning_hockey.md, section 8)."""
+    if atacom_rate not in ATACOM_RATES:
+        raise ValueError(f"atacom_rate must be one of {ATACOM_RATES}, got {atacom_rate!r}")
+    if atacom_rate == "control":
+        return 1
+    substeps = getattr(task, "substeps", None)
+    if substeps is None:
+        raise ValueError(f"atacom_rate='physics' needs a task with physics substeps; {task.name} has none")
+    return int(substeps)
+
+
 def make_controller(
-    task: Task, csm: bool = True, basis: str = "svd", slack: str = "canonical", controller_class: type[Atacom] = Atacom
+    task: Task,
+    csm: bool = True,
+    basis: str = "svd",
+    slack: str = "canonical",
+    controller_class: type[Atacom] = Atacom,
+    atacom_rate: str = "control",
 ) -> Atacom:
     """The task's ATACOM controller (Algorithm 2.1) with its gains; ``csm=False``: the raw acceleration.
 
     ``slack``: "canonical" (mu >= 0) or "signed" (Algorithm 2.1 line 10 as printed), see
     :func:`~trikaya_lite.atacom.integrate_slack`. ``controller_class``: :class:`~trikaya_lite.atacom.Atacom`
     or a subclass with the same arithmetic (``trikaya_lite.fast.atacom_kernel.CompiledAtacom``).
+    ``atacom_rate="physics"``: the controller's period is the physics step Delta T / S and K_c is S times the
+    task's, so the one-step correction K_c Delta T of each ATACOM step stays the task's (:func:`atacom_substeps`).
     """
     g = task.gains
+    substeps = atacom_substeps(task, atacom_rate)
     return controller_class(
         task.constraints,
-        dt=task.dt,
+        dt=task.dt / substeps if substeps > 1 else task.dt,
         acc_max=g.acc_max,
         vel_max=g.vel_max,
-        K_c=g.K_c,
+        K_c=np.asarray(g.K_c, dtype=float) * substeps if substeps > 1 else g.K_c,
         K_q=g.K_q,
         K_f=g.K_f,
         K_g=g.K_g,
@@ -264,6 +336,7 @@ class ManifoldEnv(gym.Env):
         render_size: tuple[int, int] = (480, 480),
         slack: str = "canonical",
         controller_class: type[Atacom] = Atacom,
+        atacom_rate: str = "control",
     ):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
@@ -272,7 +345,8 @@ class ManifoldEnv(gym.Env):
         self.render_mode = render_mode
         self.render_size = render_size
         self.csm = check_flag("csm", csm)
-        self.controller = make_controller(task, csm, basis, slack, controller_class)
+        self.controller = make_controller(task, csm, basis, slack, controller_class, atacom_rate)
+        self.atacom_rate, self.atacom_substeps = atacom_rate, atacom_substeps(task, atacom_rate)
         self.physics = task.make_physics(backend)
         k = self.controller.action_dim
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(k,), dtype=np.float32)
@@ -305,7 +379,11 @@ class ManifoldEnv(gym.Env):
             )
         action = self._checked_action(action)
         state = self.state
-        ddq = self.controller.step(state.q, state.dq, action)
+        if self.atacom_substeps == 1:
+            ddq = self.controller.step(state.q, state.dq, action)
+        else:
+            step = functools.partial(self.controller.step, alpha=action)
+            ddq = ddq_per_substep(step, state.q, state.dq, self.atacom_substeps, self.controller.dt)
         self.state = state = self.physics.step(ddq)
         self.steps += 1
         self.task.after_step(state)

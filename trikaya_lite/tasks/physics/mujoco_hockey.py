@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..base import State
+from ..base import State, check_substeps
 from ..hockey_table import (
     CONTACT_FAR_END,
     CONTACT_MALLET,
@@ -84,11 +84,14 @@ class MujocoHockey(MujocoJoints):
         m, d = self.model, self.data
         acc, force, bits = self._acc, self._force, self._bits
         ddq = np.asarray(ddq, dtype=float)
+        per_substep = check_substeps(ddq, self.substeps) if ddq.ndim == 2 else None  # ATACOM at the physics rate
         v0 = self._puck_dof
         h = m.opt.timestep
         q_ref, dq_ref = self._q_ref, self._dq_ref
         contacts = 0
         for i in range(self.substeps):
+            if per_substep is not None:
+                ddq = per_substep[i]
             acc[:3] = ddq + self.K_P * (q_ref - d.qpos[:3]) + self.K_D * (dq_ref - d.qvel[:3])
             q_ref += dq_ref * h + (0.5 * h * h) * ddq
             dq_ref += ddq * h

@@ -44,7 +44,7 @@ from importlib import resources
 
 import numpy as np
 
-from ..base import State
+from ..base import State, check_substeps
 from ..iiwa_kinematics import IIWA14
 from ..hockey_table import (
     CONTACT_FAR_END,
@@ -186,17 +186,22 @@ class MujocoIiwa(MujocoJoints):
         m, d = self.model, self.data
         acc, force, bits = self._acc, self._force, self._bits
         ddq = np.asarray(ddq, dtype=float)
+        per_substep = check_substeps(ddq, self.substeps) if ddq.ndim == 2 else None  # ATACOM at the physics rate
         arm_q, arm_v, v0 = self._arm_q, self._arm_v, self._puck_v
         qpos, qvel = d.qpos, d.qvel
         h = m.opt.timestep
         q_ref, dq_ref = self._q, self._dq
         reference = self.arm.dof_reference  # compiled CasADi: (q, q_dot, q_ddot) -> x*, x_dot*, a* (9 each)
-        reference.input[12:] = ddq
+        if per_substep is None:
+            reference.input[12:] = ddq
         x_ref, v_ref, a_ref = reference.output[:9], reference.output[9:18], reference.output[18:]
         K_P, K_D = self.K_P, self.K_D
         striker = (arm_q.start + 7, arm_q.start + 8)
         contacts = 0
         for i in range(self.substeps):
+            if per_substep is not None:
+                ddq = per_substep[i]
+                reference.input[12:] = ddq
             reference.input[:6] = q_ref
             reference.input[6:12] = dq_ref
             reference()

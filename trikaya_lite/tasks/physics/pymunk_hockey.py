@@ -21,7 +21,7 @@ from typing import Callable
 import numpy as np
 import pymunk
 
-from ..base import Physics, State
+from ..base import Physics, State, check_substeps
 from ..hockey_table import CONTACT_FAR_END, CONTACT_MALLET, CONTACT_OWN_END, CONTACT_SIDE, HockeyModel, table_friction
 
 _PUCK, _MALLET, _OWN_END, _FAR_END, _SIDE = 1, 2, 3, 4, 5
@@ -130,7 +130,8 @@ class PymunkHockey(Physics):
         mallet.angular_velocity = math.remainder(pose_next[2] - pose[2], 2.0 * math.pi) / h
 
     def step(self, ddq: np.ndarray) -> State:
-        qs, dq = arm_path(self.q, self.dq, np.asarray(ddq, dtype=float), self.h, self.substeps)
+        """One control period: q_ddot [n] held, or [S, n] one per physics substep (ATACOM at the physics rate)."""
+        qs, dq = arm_motion(self.q, self.dq, np.asarray(ddq, dtype=float), self.h, self.substeps)
         return self.advance(self.mallet_poses(qs).tolist(), qs[-1], dq)
 
     def advance(self, poses: list, q: np.ndarray, dq: np.ndarray) -> State:
@@ -171,5 +172,25 @@ def arm_path(q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, h: float, substeps:
     for _ in range(substeps):
         q = q + dq * h + ddq_hh
         dq = dq + ddq_h
+        path.append(q)
+    return np.stack(path, axis=-2), dq
+
+
+def arm_motion(q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, h: float, substeps: int):
+    """The arm's path over a control period: :func:`arm_path` for q_ddot [..., n] held, or
+    :func:`arm_path_per_substep` for q_ddot [..., S, n] (one axis more than q: ATACOM at the physics rate)."""
+    if ddq.ndim == q.ndim + 1:
+        return arm_path_per_substep(q, dq, check_substeps(ddq, substeps), h)
+    return arm_path(q, dq, ddq, h, substeps)
+
+
+def arm_path_per_substep(q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, h: float):
+    """:func:`arm_path` with one q_ddot per substep, ddq [..., S, n]: each held for its substep h (its arithmetic,
+    so a constant sequence gives :func:`arm_path`'s path bit for bit)."""
+    path = [q]
+    for i in range(ddq.shape[-2]):
+        a = ddq[..., i, :]
+        q = q + dq * h + (0.5 * h * h) * a
+        dq = dq + a * h
         path.append(q)
     return np.stack(path, axis=-2), dq
