@@ -69,7 +69,7 @@ def test_versions_lists_every_package_without_importing_mujoco():
 def test_compile_kernels_compiles_atacom_and_the_update_and_times_each():
     from trikaya_lite.fast.compiled_update import ddpg_update_kernel
     from trikaya_lite.fast.atacom_kernel import tangent_step, tangent_step_rows
-    from trikaya_lite.metrics import step_violations, step_violations_rows
+    from trikaya_lite.fast.violations import step_violations, step_violations_rows
 
     seconds = setup_check.compile_kernels()
     assert len(seconds) == 3 and all(s >= 0.0 for s in seconds.values())

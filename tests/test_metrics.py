@@ -7,7 +7,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from trikaya_lite.metrics import EpisodeRecord, compute_metrics, episode_returns, step_violations, step_violations_rows
+from trikaya_lite import metrics
+from trikaya_lite.fast import violations as compiled
+from trikaya_lite.metrics import EpisodeRecord, compute_metrics, episode_returns
+
+# the numpy reference and its compiled twin (trikaya_lite.fast.violations): both held to the same definitions
+VIOLATIONS = pytest.mark.parametrize("impl", [metrics, compiled], ids=["numpy", "compiled"])
 
 
 def test_returns_restart_at_every_episode_end():
@@ -73,7 +78,7 @@ def test_outcome_means_give_rates_skip_undefined_values_and_keys_some_episode_la
 
 
 def _numpy_violations(f, g, dq, v_max):
-    """The definitions as numpy reductions (what ManifoldEnv._info computed before the compiled loop)."""
+    """The definitions written out with Python's max over numpy reductions, an independent third form."""
     c = max(np.abs(f).max(initial=-np.inf), g.max(initial=-np.inf))
     return float(c), float((np.abs(dq) - v_max).max())
 
@@ -81,6 +86,7 @@ def _numpy_violations(f, g, dq, v_max):
 finite = st.floats(-1e6, 1e6, allow_nan=False)
 
 
+@VIOLATIONS
 @settings(max_examples=200, deadline=None)
 @given(
     arrays(np.float64, st.integers(0, 2), elements=finite),
@@ -88,8 +94,9 @@ finite = st.floats(-1e6, 1e6, allow_nan=False)
     arrays(np.float64, 7, elements=finite),
     arrays(np.float64, 7, elements=st.floats(0.1, 10)),
 )
-def test_step_violations_equal_the_numpy_reductions_bit_for_bit(f, g, dq, v_max):
+def test_step_violations_equal_the_numpy_reductions_bit_for_bit(impl, f, g, dq, v_max):
     """max, abs and a subtraction are exact: the compiled loop must give numpy's values, not approximately."""
+    step_violations, step_violations_rows = impl.step_violations, impl.step_violations_rows
     c, c_dq = step_violations(f, g, dq, v_max)
     got, expected = np.array([c, c_dq]), np.array(_numpy_violations(f, g, dq, v_max))
     same_bits = got.view(np.int64) == expected.view(np.int64)
@@ -102,15 +109,29 @@ def test_step_violations_equal_the_numpy_reductions_bit_for_bit(f, g, dq, v_max)
     assert rows[0][1] == _numpy_violations(f, -g, dq, v_max)[0]
 
 
+@VIOLATIONS
 @pytest.mark.parametrize("where", ["f", "g", "dq"])
-def test_a_nan_anywhere_makes_the_violation_nan_as_numpy_max_does(where):
+def test_a_nan_anywhere_makes_the_violation_nan_as_numpy_max_does(impl, where):
     """Python's max and C's fmax would drop a NaN and report a diverged state as feasible."""
     f, g, dq, v_max = np.array([0.1]), np.array([-0.5, 0.2, -0.1]), np.array([0.3, -2.0]), np.ones(2)
     {"f": f, "g": g, "dq": dq}[where][-1] = np.nan
-    c, c_dq = step_violations(f, g, dq, v_max)
+    c, c_dq = impl.step_violations(f, g, dq, v_max)
     assert np.isnan(c) == (where != "dq") and np.isnan(c_dq) == (where == "dq")
 
 
-def test_no_constraints_of_a_kind_gives_minus_infinity():
-    assert step_violations(np.zeros(0), np.zeros(0), np.zeros(1), np.ones(1))[0] == -np.inf
-    assert step_violations(np.zeros(0), np.array([-0.3]), np.zeros(1), np.ones(1)) == (-0.3, -1.0)
+@VIOLATIONS
+def test_no_constraints_of_a_kind_gives_minus_infinity(impl):
+    assert impl.step_violations(np.zeros(0), np.zeros(0), np.zeros(1), np.ones(1))[0] == -np.inf
+    assert impl.step_violations(np.zeros(0), np.array([-0.3]), np.zeros(1), np.ones(1)) == (-0.3, -1.0)
+
+
+def test_the_reference_env_and_the_fast_env_report_the_same_violations():
+    """tasks.make uses the numpy reference, trikaya_lite.make the compiled twin: the same info, bit for bit."""
+    from trikaya_lite import make, tasks
+
+    reference = tasks.make("planar_hit", controller_class=make("planar_hit").controller.__class__, seed=2)
+    fast = make("planar_hit", seed=2)
+    assert reference._violations is metrics.step_violations and fast._violations is compiled.step_violations
+    for action in np.random.default_rng(0).uniform(-1, 1, (40,) + fast.action_space.shape):
+        a, b = reference.step(action)[4], fast.step(action)[4]
+        assert (a["c"], a["c_dq"]) == (b["c"], b["c_dq"])

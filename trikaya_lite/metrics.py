@@ -11,7 +11,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
 __all__ = [
     "EpisodeRecord",
@@ -25,41 +24,24 @@ __all__ = [
 
 
 # ---------------------------------------------------------------------- the per-step violations
-# Compiled because every env step reports them: four numpy reductions on arrays of 1-12 entries cost
-# about 15 µs of dispatch, these loops about 1 µs. max, abs and one subtraction are exact, so the
-# values are numpy's bit for bit; a NaN anywhere makes the result NaN, as numpy's max does.
-@njit(cache=True, inline="always")
-def _larger(a, b):
-    """max(a, b), NaN if either is NaN (numpy's max; Python's and C's fmax drop a NaN)."""
-    return a if (a >= b or a != a) else b
-
-
-@njit(cache=True)
-def step_violations(f, g, dq, v_max):
+def step_violations(f, g, dq, v_max) -> tuple[float, float]:
     """``(c, c_dq)`` of one step: c = max(|f(q)|, g(q)) and c_dq = max(|q_dot| - v_max) (Section 5.1.3).
 
-    The definitions of this module's docstring; -inf for an empty max (no constraints of a kind).
-    :func:`step_violations_rows` is the same for K states.
+    The definitions of this module's docstring; -inf for an empty max (no constraints of a kind); a NaN
+    anywhere makes the result NaN, as numpy's max does (Python's max would drop it and report a diverged state
+    as feasible). :func:`step_violations_rows` is the same for K states. Every env step reports these, so the
+    envs of ``trikaya_lite.make`` take the compiled twin (:mod:`trikaya_lite.fast.violations`, ~1 µs instead
+    of ~15 µs), equal bit for bit: max, abs and one subtraction are exact.
     """
-    c = -np.inf
-    for x in f:
-        c = _larger(c, abs(x))
-    for x in g:
-        c = _larger(c, x)
-    c_dq = -np.inf
-    for i in range(dq.shape[0]):
-        c_dq = _larger(c_dq, abs(dq[i]) - v_max[i])
-    return c, c_dq
+    c = np.maximum(np.max(np.abs(f), initial=-np.inf), np.max(g, initial=-np.inf))
+    c_dq = np.max(np.abs(dq) - v_max, initial=-np.inf)
+    return float(c), float(c_dq)
 
 
-@njit(cache=True)
-def step_violations_rows(f, g, dq, v_max):
+def step_violations_rows(f, g, dq, v_max) -> tuple[np.ndarray, np.ndarray]:
     """:func:`step_violations` of K states, row by row: f [K, F], g [K, G], dq [K, n] -> c [K], c_dq [K]."""
-    K = dq.shape[0]
-    c, c_dq = np.empty(K), np.empty(K)
-    for k in range(K):
-        c[k], c_dq[k] = step_violations(f[k], g[k], dq[k], v_max)
-    return c, c_dq
+    c = np.maximum(np.max(np.abs(f), axis=-1, initial=-np.inf), np.max(g, axis=-1, initial=-np.inf))
+    return c, np.max(np.abs(dq) - v_max, axis=-1, initial=-np.inf)
 
 
 @dataclass

@@ -65,7 +65,7 @@ def compile_kernels() -> dict[str, float]:
 
     ATACOM's step (:mod:`trikaya_lite.fast.atacom_kernel`, compiled on the first ``env.step`` of a task with
     CSM, and for K copies on the first step of a vector env), with the step's constraint violations
-    (:func:`trikaya_lite.metrics.step_violations`, every env), and the compiled DDPG update with its Adam and
+    (:mod:`trikaya_lite.fast.violations`, every env of ``trikaya_lite.make``), and the compiled DDPG update with its Adam and
     Polyak passes (:mod:`trikaya_lite.fast.compiled_update`). numba keeps the machine code beside the
     package (or in its user cache), so the first run on a machine compiles for tens of seconds and every
     later process loads it in about a second. Stepping a real env and vector env compiles exactly the

@@ -39,6 +39,7 @@ import numpy as np
 
 from .. import make
 from ..fast import CompiledAtacom
+from ..fast.violations import step_violations
 from ..metrics import EpisodeRecord, compute_metrics, episode_returns
 from ..tasks import CircularTrack, ManifoldEnv, State
 from .evaluate import rollout
@@ -156,7 +157,12 @@ def _env(start: str, backend: str, **task_config) -> ManifoldEnv:
     if start == "random":
         return make("circular_track", backend=backend, **task_config)
     if start == "reference":
-        return ManifoldEnv(_ReferenceStart(**task_config), backend=backend, controller_class=CompiledAtacom)
+        return ManifoldEnv(
+            _ReferenceStart(**task_config),
+            backend=backend,
+            controller_class=CompiledAtacom,
+            violations=step_violations,
+        )
     raise ValueError(f"start must be 'random' or 'reference', got {start!r}")
 
 

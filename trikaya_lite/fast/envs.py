@@ -5,6 +5,7 @@ from __future__ import annotations
 from ..tasks import ManifoldEnv
 from ..tasks import make as make_reference
 from .atacom_kernel import controller_class
+from .violations import step_violations
 
 __all__ = ["make"]
 
@@ -25,7 +26,8 @@ def make(
 
     'compiled' (the default): :class:`~trikaya_lite.fast.atacom_kernel.CompiledAtacom`, lines 7-10 of
     Algorithm 2.1 as one compiled call; 'numpy': :class:`~trikaya_lite.atacom.Atacom`'s numpy calls. The
-    two agree to rounding (tests/test_atacom_kernel.py). Every other argument is ``tasks.make``'s.
+    two agree to rounding (tests/test_atacom_kernel.py). The step's violations are compiled too
+    (:mod:`.violations`, equal bit for bit). Every other argument is ``tasks.make``'s.
     """
     return make_reference(
         task,
@@ -37,5 +39,6 @@ def make(
         slack=slack,
         controller_class=controller_class(atacom_kernel),
         atacom_rate=atacom_rate,
+        violations=step_violations,
         **config,
     )

@@ -27,9 +27,9 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
-from ..metrics import step_violations_rows
 from ..tasks.base import State, Task, atacom_substeps, check_flag, ddq_per_substep, make_controller
 from .atacom_kernel import controller_class
+from .violations import step_violations_rows
 from .copies import engine_copies
 
 __all__ = ["VectorManifoldEnv", "make_vector", "supports_vector", "vector_physics"]

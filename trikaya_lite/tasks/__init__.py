@@ -7,6 +7,7 @@ import numbers
 from typing import Callable
 
 from ..atacom import Atacom
+from ..metrics import step_violations
 from .base import AtacomGains, ManifoldEnv, Physics, State, Task
 from .circular_track import CircularTrack
 from .iiwa_hit import IiwaHit
@@ -61,6 +62,7 @@ def make(
     slack: str = "canonical",
     controller_class: type[Atacom] = Atacom,
     atacom_rate: str = "control",
+    violations: Callable = step_violations,
     **config,
 ) -> ManifoldEnv:
     """Build a task as a ``gymnasium.Env``: ``make("circular_track", backend="mujoco", csm=True)``.
@@ -86,6 +88,7 @@ def make(
         slack=slack,
         controller_class=controller_class,
         atacom_rate=atacom_rate,
+        violations=violations,
     )
     if seed is not None:
         env.reset(seed=seed)

@@ -337,6 +337,7 @@ class ManifoldEnv(gym.Env):
         slack: str = "canonical",
         controller_class: type[Atacom] = Atacom,
         atacom_rate: str = "control",
+        violations: Callable = step_violations,
     ):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
@@ -354,6 +355,7 @@ class ManifoldEnv(gym.Env):
         self.observation_low, self.observation_high = task.normalisation_bounds(self.csm)  # for the agent
         self.metadata = {**self.metadata, "render_fps": round(1.0 / task.dt)}
         self._v_max = self.controller.v_max
+        self._violations = violations  # metrics.step_violations, or its compiled twin (trikaya_lite.fast)
         self.state: State | None = None
         self.steps = 0
         self._ended = False  # the episode terminated or was truncated: step needs a reset first
@@ -416,7 +418,7 @@ class ManifoldEnv(gym.Env):
 
     def _info(self, state: State) -> dict[str, Any]:
         f, g = self.task.constraints.values(state.q)
-        c, c_dq = step_violations(f, g, state.dq, self._v_max)
+        c, c_dq = self._violations(f, g, state.dq, self._v_max)
         return {"f": f, "g": g, "c": c, "c_dq": c_dq, **self.task.step_info(state)}
 
     # ------------------------------------------------------------------ rendering
