@@ -15,7 +15,7 @@ core with one torch thread and one BLAS thread:
     (fast/vector.py) and the other tasks' episode by episode, as every training run does;
   * inference microseconds per step: torch actor (DDPG.act), DDPG.frozen_policy, the numpy export;
   * the ratios against Full, next to the thesis's Full/Ticket and Full/Random-Short epoch ratios
-    (``trikaya_lite.experiment.results.THESIS``: Tables 5.6, 5.8, 5.10, 5.12).
+    (``trikaya_lite.experiment.thesis_numbers.THESIS``: Tables 5.6, 5.8, 5.10, 5.12).
 
 The ticket's hidden sizes come from the pipeline's own rule: zeta of Table 5.1
 (``pipeline.default_sparsity``) turned into surviving units per layer by ``pruning.short_hidden``
@@ -46,7 +46,7 @@ from trikaya_lite import deploy, pruning
 from trikaya_lite.fast.numpy_update import single_threaded_blas
 from trikaya_lite.experiment import RunSpec, Trainer, preset_config
 from trikaya_lite.experiment.pipeline import TABLE_5_1, PipelineSpec, default_sparsity
-from trikaya_lite.experiment.results import THESIS
+from trikaya_lite.experiment.thesis_numbers import THESIS
 from trikaya_lite.tasks import TASKS as TASK_CLASSES
 from trikaya_lite.fast.vector import supports_vector
 

@@ -8,7 +8,7 @@ import yaml
 
 from trikaya_lite.experiment import planner, power, stats
 from trikaya_lite.experiment.protocol import PROTOCOL_FILE, load_protocol
-from trikaya_lite.experiment.results import THESIS
+from trikaya_lite.experiment.thesis_numbers import THESIS
 from trikaya_lite.experiment.sweep import complete_cells
 
 RESULTS = Path(__file__).resolve().parent.parent / "trikaya_lite" / "pretrained" / "results"
@@ -39,7 +39,7 @@ def test_the_committed_protocol_loads_and_states_every_claim_of_chapter_5():
     }
     training = range(12345, 12345 + 25)
     assert not set(training) & set(p.held_out_seeds())
-    # the thesis's effect is read from results.THESIS, not typed again
+    # the thesis's effect is read from thesis_numbers.THESIS, not typed again
     claim = p.claims["ticket_beats_short"]
     assert p.thesis_delta(claim, "planar_hit") == THESIS["planar_hit"]["median_J"]["ticket"] - 9.0
     assert p.thesis_delta_source(claim, "iiwa_hit") == "max_J"  # IIWA Hit has no ticket median

@@ -18,6 +18,8 @@ import functools
 from dataclasses import dataclass
 from pathlib import Path
 
+from .thesis_numbers import THESIS
+
 __all__ = ["CLAIM_KINDS", "PROTOCOL_FILE", "Claim", "Protocol", "load_protocol", "main"]
 
 PROTOCOL_FILE = Path(__file__).resolve().parent.parent / "pretrained" / "sweeps" / "protocol.yaml"
@@ -112,12 +114,10 @@ class Protocol:
         return self.parity_margin * abs(scripted - zero)
 
     def thesis_delta(self, claim: Claim, task: str) -> float | None:
-        """The thesis's effect a - b of ``claim`` on ``task`` read from :data:`.results.THESIS` (the first of the
-        claim's sources that names both arms), or None (no number in the thesis, or a data-derived rule)."""
+        """The thesis's effect a - b of ``claim`` on ``task`` read from :data:`.thesis_numbers.THESIS` (the first of
+        the claim's sources that names both arms), or None (no number in the thesis, or a data-derived rule)."""
         if not isinstance(claim.thesis_delta, tuple):
             return None
-        from .results import THESIS
-
         for source in claim.thesis_delta:
             values = THESIS[task][source]
             if claim.a in values and claim.b in values:
@@ -128,8 +128,6 @@ class Protocol:
         """Which THESIS entry :meth:`thesis_delta` read (e.g. ``median_J``), or None."""
         if not isinstance(claim.thesis_delta, tuple):
             return None
-        from .results import THESIS
-
         return next((s for s in claim.thesis_delta if {claim.a, claim.b} <= set(THESIS[task][s])), None)
 
     def family(self, name: str) -> list[Claim]:
@@ -168,8 +166,6 @@ def _claim(path, name: str, d, tasks: tuple) -> Claim:
         _fail(path, f"claim {name!r}: a and b are both {d['a']!r}")
     delta = d.get("thesis_delta")
     if isinstance(delta, list):
-        from .results import THESIS
-
         known = set().union(*(set(v) for v in THESIS.values()))
         bad = [s for s in delta if s not in known]
         if bad or not delta:
