@@ -214,3 +214,30 @@ def test_preactivation_penalty_adds_lambda_mean_z_squared():
     torch.testing.assert_close(penalised.actor_loss(obs_n), expected)
     with pytest.raises(ValueError, match="preactivation_penalty"):
         DDPGConfig(preactivation_penalty=-1.0)
+
+
+def test_reward_scale_multiplies_what_the_replay_stores_and_nothing_else():
+    plain, scaled = make_agent(), make_agent(reward_scale=0.1)
+    fill(plain), fill(scaled)
+    n = plain.replay.size
+    np.testing.assert_allclose(scaled.replay.reward[:n], 0.1 * plain.replay.reward[:n], rtol=1e-6)
+    for name in ("obs", "action", "next_obs", "terminated"):
+        assert np.array_equal(getattr(scaled.replay, name)[:n], getattr(plain.replay, name)[:n])
+    assert np.array_equal(make_agent(reward_scale=1.0).replay.reward, make_agent().replay.reward)
+
+
+@pytest.mark.parametrize("value", [0.0, -1.0, float("nan"), True])
+def test_a_reward_scale_that_is_not_positive_is_refused_by_name(value):
+    with pytest.raises(ValueError, match="reward_scale must be a positive finite number"):
+        DDPGConfig(reward_scale=value)
+
+
+def test_lockstep_stores_the_scaled_reward_as_the_plain_agent_does():
+    from trikaya_lite.experiment.lockstep import BatchedDDPG
+
+    from trikaya_lite.fast import accelerate
+
+    config = {"hidden": (8, 8), "warmup": 10, "replay_capacity": 1000, "reward_scale": 0.25, "update_backend": "numpy"}
+    batched = BatchedDDPG([accelerate(DDPG(4, 1, LOW, HIGH, DDPGConfig(**config), seed=s)) for s in (0, 1)])
+    batched.store(np.zeros((2, 4)), np.zeros((2, 1)), np.array([2.0, -4.0]), np.zeros((2, 4)), np.zeros(2, bool))
+    assert np.asarray(batched.reward)[:, 0].tolist() == [0.5, -1.0]

@@ -133,6 +133,12 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
         metavar="UPDATES",
         help="critic-only updates before the actor's first step (not in Table 5.2; default 0)",
     )
+    p.add_argument(
+        "--reward-scale",
+        type=_positive_float,
+        metavar="S",
+        help="multiply the rewards stored in the replay buffer by S (not in Table 5.2; default 1); J is unscaled",
+    )
     p.add_argument("--noise", choices=("gaussian", "ou"), help="exploration noise (default gaussian, sigma 0.2)")
     p.add_argument("--sigma", type=float, help="exploration noise sigma (Table 5.2: 0.2)")
     p.add_argument(
@@ -171,6 +177,7 @@ def run_train(args: argparse.Namespace) -> int:
         noise_sigma=args.sigma,
         preactivation_penalty=args.preactivation_penalty,
         actor_delay=args.actor_delay,
+        reward_scale=args.reward_scale,
         update_backend=args.update_backend,
     )
     if args.seeds or args.lockstep:

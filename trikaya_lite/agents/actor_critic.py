@@ -32,7 +32,10 @@ class ActorCriticConfig:
     actions or the untrained 'policy'. ``steps_per_fit`` env steps are followed by
     ``steps_per_fit`` gradient steps, so there is always one update per environment step.
     ``actor_delay`` (not in Table 5.2; 0 there) lets the critic make that many updates before the
-    actor's first step. ``update_backend`` names the update's implementation, which the training
+    actor's first step. ``reward_scale`` (not in Table 5.2; 1 there) multiplies every reward as it is stored in D
+    (Algorithm 4.3, line 19), so the critic learns Q in those units: on the hockey tasks a goal's +150 makes Q reach
+    ~100-250, far from a fresh critic's outputs; J, R and every metric still use the env's own reward.
+    ``update_backend`` names the update's implementation, which the training
     harness attaches (:func:`trikaya_lite.fast.accelerate`); each algorithm says which it has. :class:`~trikaya_lite.agents.DDPGConfig` and
     :class:`~trikaya_lite.agents.sac.SACConfig` add their own fields after these.
     """
@@ -48,6 +51,7 @@ class ActorCriticConfig:
     gamma: float = 0.99
     tau: float = 1e-3
     actor_delay: int = 0
+    reward_scale: float = 1.0
     # replay
     replay_capacity: int = 200_000
     warmup: int = 5000
@@ -77,6 +81,7 @@ class ActorCriticConfig:
             _check_int(name, getattr(self, name), minimum=0 if name == "epochs" else 1)
         _check_int("warmup", self.warmup, minimum=0)
         _check_int("actor_delay", self.actor_delay, minimum=0)
+        check_positive("reward_scale", self.reward_scale)
         if not (isinstance(self.gamma, (int, float)) and 0.0 <= self.gamma <= 1.0):
             raise ValueError(f"gamma must lie in [0, 1], got {self.gamma!r}")
         if not (isinstance(self.tau, (int, float)) and 0.0 < self.tau <= 1.0):
@@ -185,7 +190,7 @@ class ActorCriticAgent:
         for name, value in (("obs", obs), ("action", action), ("reward", reward), ("next_obs", next_obs)):
             if not np.isfinite(value).all():
                 raise ValueError(f"transition {name} must be finite, got {value!r}")
-        self.replay.add(obs, action, reward, next_obs, terminated)
+        self.replay.add(obs, action, reward * self.config.reward_scale, next_obs, terminated)
 
     def ready(self) -> bool:
         """True once D holds the warm-up (and at least one batch): updates may start."""

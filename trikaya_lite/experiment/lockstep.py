@@ -186,7 +186,8 @@ class BatchedDDPG:
                         f"transition {name} of seed {self.agents[k].seed} must be finite, got {value[k]!r}"
                     )
         i = self.replays[0].position
-        self.obs[:, i], self.action[:, i], self.reward[:, i] = obs, action, reward
+        self.obs[:, i], self.action[:, i] = obs, action
+        self.reward[:, i] = np.asarray(reward) * self.agents[0].config.reward_scale  # one config for all seeds
         self.next_obs[:, i], self.terminated[:, i] = next_obs, terminated
         for r in self.replays:
             r.position = (i + 1) % r.capacity
