@@ -156,9 +156,9 @@ def test_exercises_are_up_to_date_with_solutions():
 
 
 def test_build_counts_the_graded_exercises(capsys):
-    """Issue 20 §4: the course has at least 33 graded exercises, and `build` says how many."""
+    """Issue 20 §4: the course has at least 34 graded exercises, and `build` says how many."""
     report = build(ROOT / "solutions", ROOT / "exercises", check=True)
-    assert sum(report.graded.values()) >= 33 and len(report.graded) == 10
+    assert sum(report.graded.values()) >= 34 and len(report.graded) == 10
     assert (
         main(["build", "--check", "--solutions", str(ROOT / "solutions"), "--exercises", str(ROOT / "exercises")]) == 0
     )

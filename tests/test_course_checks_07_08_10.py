@@ -43,10 +43,10 @@ def test_each_new_practice_grades_its_exercises_once_and_each_has_mutants():
         assert all(len(module.MUTANTS[checker]) >= 2 for checker in graded), name
 
 
-def test_the_course_has_at_least_33_graded_exercises():
+def test_the_course_has_at_least_34_graded_exercises():
     """Issue 20 §4: 07, 08 and 10 gain practice; every lecture 01-10 but none of 00 has a practice notebook."""
     count = sum(len(exercises_of(path)) for path in SOLUTIONS)
-    assert count >= 33, count
+    assert count >= 34, count
     assert sorted(p.name[:2] for p in SOLUTIONS) == [f"{i:02d}" for i in range(1, 11)]
 
 

@@ -15,7 +15,7 @@ from trikaya_lite.experiment import stats
 
 SOLUTION = ROOT / "solutions" / "09_does_the_manifold_make_tickets.ipynb"
 EXERCISE = ROOT / "exercises" / "09_does_the_manifold_make_tickets.ipynb"
-CHECKERS_09 = ("check_design_comparison", "check_paired_differences", "check_bootstrap_ci")
+CHECKERS_09 = ("check_design_comparison", "check_paired_differences", "check_bootstrap_ci", "check_paired_t_power")
 
 
 @pytest.fixture(scope="module")
@@ -23,7 +23,7 @@ def solution():
     return namespace_of(SOLUTION)
 
 
-def test_the_practice_notebook_grades_with_the_three_checkers_in_order():
+def test_the_practice_notebook_grades_with_the_four_checkers_in_order():
     assert [checker for checker, _, _ in exercises_of(SOLUTION)] == list(CHECKERS_09)
     assert [checker for checker, _, _ in exercises_of(EXERCISE)] == list(CHECKERS_09)
 
@@ -34,6 +34,7 @@ def test_the_practice_notebook_grades_with_the_three_checkers_in_order():
         ("check_design_comparison", "design_comparison"),
         ("check_paired_differences", "paired_differences"),
         ("check_bootstrap_ci", "bootstrap_ci"),
+        ("check_paired_t_power", "paired_t_power"),
     ],
 )
 def test_each_checker_accepts_the_solution(solution, checker, function, capsys):
@@ -65,6 +66,10 @@ HINTS = [
     (m09.ci_without_replacement, "resample with replacement"),
     (m09.ci_legacy_random, "comes from other draws"),
     (m09.ci_of_the_data, "percentiles of the differences themselves"),
+    (m09.power_normal_approximation, "normal approximation"),
+    (m09.power_one_sided_critical_value, "the test is two-sided"),
+    (m09.power_noncentrality_without_n, "the noncentrality grows with the seeds"),
+    (m09.power_upper_tail_only, "add the other tail"),
 ]
 
 
@@ -151,3 +156,28 @@ def test_the_checkers_keep_the_inputs_of_the_last_failure():
         checks.check_bootstrap_ci(m09.ci_of_the_data)
     assert checks.last_failure["function"] == "bootstrap_ci"
     assert set(checks.last_failure["args"]) == {"differences", "n_boot", "confidence", "seed"}
+
+
+def test_a_power_by_monte_carlo_is_not_mistaken_for_a_right_answer():
+    """A simulated power is close but not within the checker's 1e-6: the exercise asks for the exact formula."""
+
+    def simulated(effect, sd, n, alpha):
+        from scipy import stats as sps
+
+        d = np.random.default_rng(0).normal(effect, sd, size=(4000, n))
+        t = d.mean(1) / (d.std(1, ddof=1) / np.sqrt(n))
+        return float(np.mean(np.abs(t) > sps.t.ppf(1 - alpha / 2, n - 1)))
+
+    with pytest.raises(AssertionError):
+        checks.check_paired_t_power(simulated)
+
+
+def test_the_power_reference_is_the_noncentral_t_and_matches_a_simulation():
+    """The grader's reference (stats.t_power) against 20,000 simulated paired experiments: within 0.01."""
+    from scipy import stats as sps
+
+    effect, sd, n, alpha = 31.0, 27.7, 5, 0.05
+    d = np.random.default_rng(1).normal(effect, sd, size=(20_000, n))
+    t = d.mean(1) / (d.std(1, ddof=1) / np.sqrt(n))
+    simulated = np.mean(np.abs(t) > sps.t.ppf(1 - alpha / 2, n - 1))
+    assert stats.t_power(effect, sd, n, alpha, "greater") == pytest.approx(simulated, abs=0.01)

@@ -1,4 +1,4 @@
-"""Mutants of practice 09: the controlled design, the paired differences, the bootstrap CI."""
+"""Mutants of practice 09: the controlled design, the paired differences, the bootstrap CI, the t test's power."""
 
 import copy
 from dataclasses import replace
@@ -131,6 +131,37 @@ def ci_of_the_data(differences, n_boot, confidence, seed):
     return tuple(np.percentile(np.asarray(differences, dtype=float), [tail, 100 - tail]))
 
 
+# ---------------------------------------------------------------------- the power of the paired t test
+def power_normal_approximation(effect, sd, n, alpha):
+    """The z test's power: right for many seeds, too optimistic for few."""
+    from scipy import stats
+
+    z, ncp = stats.norm.ppf(1 - alpha / 2), effect * np.sqrt(n) / sd
+    return stats.norm.sf(z - ncp) + stats.norm.cdf(-z - ncp)
+
+
+def power_one_sided_critical_value(effect, sd, n, alpha):
+    """t_{1 - alpha} as the critical value of a two-sided test."""
+    from scipy import stats
+
+    crit, ncp = stats.t.ppf(1 - alpha, n - 1), effect * np.sqrt(n) / sd
+    return stats.nct.sf(crit, n - 1, ncp)
+
+
+def power_noncentrality_without_n(effect, sd, n, alpha):
+    """effect / sd as the noncentrality: the power no longer grows with the seeds."""
+    from scipy import stats
+
+    return stats.nct.sf(stats.t.ppf(1 - alpha / 2, n - 1), n - 1, effect / sd)
+
+
+def power_upper_tail_only(effect, sd, n, alpha):
+    """P(T > crit) alone: misses the lower rejection region (visible for small effects)."""
+    from scipy import stats
+
+    return stats.nct.sf(stats.t.ppf(1 - alpha / 2, n - 1), n - 1, effect * np.sqrt(n) / sd)
+
+
 MUTANTS = {
     "check_design_comparison": [
         design_fresh_seeds_for_b,
@@ -152,5 +183,11 @@ MUTANTS = {
         ci_without_replacement,
         ci_legacy_random,
         ci_of_the_data,
+    ],
+    "check_paired_t_power": [
+        power_normal_approximation,
+        power_one_sided_critical_value,
+        power_noncentrality_without_n,
+        power_upper_tail_only,
     ],
 }

@@ -16,7 +16,7 @@ module                                    practice notebook
 :mod:`.nb06_circular_track_study`         06: speed-up, parameter reduction, reading a box plot
 :mod:`.nb07_planar_hit_defend`            07: the before-the-hit reward, hit detection, a scripted alpha
 :mod:`.nb08_iiwa_hit`                     08: the iiwa14's rod tip, the on-table J_f and b_f (CasADi)
-:mod:`.nb09_controlled_comparison`        09: a controlled comparison and its bootstrap CI
+:mod:`.nb09_controlled_comparison`        09: a controlled comparison, its bootstrap CI, the t test's power
 :mod:`.nb10_deployment`                   10: an exported actor's numpy forward pass, FLOPs, memory
 ========================================  ==============================================================
 

@@ -1,5 +1,6 @@
 """Graders of practice 09. A controlled comparison (practice 09, Section 5.7): the design of two arms that differ
-in exactly one factor, the paired differences of their final J, and the percentile bootstrap CI of their mean.
+in exactly one factor, the paired differences of their final J, the percentile bootstrap CI of their mean, and the
+power of the paired t test (how many seeds a verdict needs; ``experiment.stats.t_power``).
 The design checker compares every run with the base it was made from; the statistics are recomputed here
 (``experiment.stats.bootstrap_ci``) from the same inputs.
 """
@@ -10,7 +11,7 @@ import numpy as np
 
 from .framework import _call, checker, _close, _describe, _expect, _fmt
 
-__all__ = ["check_design_comparison", "check_paired_differences", "check_bootstrap_ci"]
+__all__ = ["check_design_comparison", "check_paired_differences", "check_bootstrap_ci", "check_paired_t_power"]
 
 
 _RUN_FACTORS = ("task", "backend", "csm")
@@ -268,4 +269,50 @@ def check_bootstrap_ci(bootstrap_ci) -> int:
             ),
         ]
         _expect(call, _call(bootstrap_ci, "bootstrap_ci", args), expected, atol=1e-9, rtol=1e-9, hints=hints)
+    return len(cases)
+
+
+@checker("Exercise: the power of the paired t test at n seeds")
+def check_paired_t_power(paired_t_power) -> int:
+    """``paired_t_power(effect, sd, n, alpha)`` -> the probability that the two-sided paired t test at level alpha
+    rejects when the true mean difference is ``effect`` and one seed's difference has SD ``sd``; compared with
+    ``experiment.stats.t_power(effect, sd, n, alpha, "greater")`` (the noncentral t, exact)."""
+    from scipy import stats as sps
+
+    from ...experiment.stats import t_power as reference
+
+    cases = [
+        (31.0, 27.7, 5, 0.05),
+        (15.5, 27.7, 27, 0.05),
+        (3.2, 2.25, 7, 0.05),
+        (1.0, 4.0, 12, 0.1),
+        (0.0, 1.0, 8, 0.05),
+    ]
+    for effect, sd, n, alpha in cases:
+        args = {"effect": effect, "sd": sd, "n": n, "alpha": alpha}
+        call = _describe("paired_t_power", args)
+        expected = reference(effect, sd, n, alpha, "greater")
+        ncp, df = effect * np.sqrt(n) / sd, n - 1
+        crit = sps.t.ppf(1 - alpha / 2, df)
+        z = sps.norm.ppf(1 - alpha / 2)
+        hints = [
+            (
+                lambda got, ncp=ncp, z=z: _close(got, sps.norm.sf(z - ncp) + sps.norm.cdf(-z - ncp), atol=1e-6),
+                "that is the normal approximation; with few seeds the statistic follows the t distribution with "
+                "n - 1 degrees of freedom (scipy.stats.t for the critical value, scipy.stats.nct for the power).",
+            ),
+            (
+                lambda got, ncp=ncp, df=df: _close(got, sps.nct.sf(sps.t.ppf(1 - alpha, df), df, ncp), atol=1e-6),
+                "the test is two-sided: its critical value is t_{1 - alpha/2, n - 1}, not t_{1 - alpha, n - 1}.",
+            ),
+            (
+                lambda got, df=df, crit=crit: _close(got, sps.nct.sf(crit, df, effect / sd), atol=1e-6),
+                "the noncentrality grows with the seeds: effect sqrt(n) / sd, not effect / sd.",
+            ),
+            (
+                lambda got, df=df, crit=crit: effect > 0 and _close(got, sps.nct.sf(crit, df, ncp), atol=1e-6),
+                "add the other tail, P(T < -crit): a two-sided test also rejects there (it matters for small effects).",
+            ),
+        ]
+        _expect(call, _call(paired_t_power, "paired_t_power", args), expected, atol=1e-6, rtol=1e-6, hints=hints)
     return len(cases)

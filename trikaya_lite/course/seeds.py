@@ -1,0 +1,111 @@
+"""How many seeds a verdict needs (notebook 09), on the course's own pilot runs.
+
+The protocol's power analysis (:mod:`trikaya_lite.experiment.power`, docs/protocol.md) sizes each claim from the
+committed five-seed pilot: the SD of the paired difference, its 95 % upper confidence bound, and the power of the
+protocol's t test (:func:`trikaya_lite.experiment.stats.t_power`) at the thesis's effect and at half of it.
+:func:`plot_power_curves` draws that power against the number of seeds; :func:`plot_cross_task_aggregates` draws the
+pilot's rliable-style aggregates (:func:`trikaya_lite.experiment.aggregates.plot_aggregates`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..experiment import stats
+from ..experiment.power import LABEL, power_rows
+from ..experiment.protocol import load_protocol
+
+__all__ = ["power_curves", "plot_power_curves", "plot_cross_task_aggregates"]
+
+PILOT_SEEDS = 5  # the committed main sweep's seeds per cell
+
+
+def power_curves(claim: str = "ticket_beats_short", n_max: int = 80, rows=None) -> dict:
+    """``{task: {n, power_full, power_half, effect, sd, sd_bound, needed}}`` for a 'greater' claim of the protocol.
+
+    The power of the protocol's two-sided paired t test at n = 2 ... ``n_max`` seeds when the truth is the thesis's
+    effect (``power_full``) or half of it (``power_half``), with the SD at its upper bound from the pilot, as the
+    power analysis sizes the re-runs; ``needed`` is the analysis's own count (the first n reaching the power)."""
+    protocol = load_protocol()
+    kinds = {c.name: c.kind for c in protocol.claims.values()}
+    if claim not in kinds:
+        raise ValueError(f"unknown claim {claim!r}; the protocol's claims: {sorted(kinds)}")
+    if kinds[claim] != "greater":
+        raise ValueError(f"power_curves draws 'greater' claims; {claim!r} is a {kinds[claim]} claim")
+    if not (isinstance(n_max, (int, np.integer)) and n_max >= 3):
+        raise ValueError(f"n_max must be an integer of at least 3, got {n_max!r}")
+    n = np.arange(2, n_max + 1)
+    curves = {}
+    for row in power_rows() if rows is None else rows:
+        if row.claim != claim or row.effect is None or row.sd_bound <= 0:
+            continue
+        effect = abs(row.effect)
+        curves[row.task] = {
+            "n": n,
+            "power_full": stats.t_power(effect, row.sd_bound, n, protocol.alpha, "greater", two_sample=row.two_sample),
+            "power_half": stats.t_power(
+                effect / 2, row.sd_bound, n, protocol.alpha, "greater", two_sample=row.two_sample
+            ),
+            "effect": effect,
+            "sd": row.sd,
+            "sd_bound": row.sd_bound,
+            "needed": row.needed,
+        }
+    return curves
+
+
+def plot_power_curves(claim: str = "ticket_beats_short", n_max: int = 80, rows=None):
+    """Power against seeds, one panel per task: at the thesis's effect (solid) and half of it (dashed); the pilot's
+    five seeds and the protocol's 80 % marked. Returns the figure."""
+    import matplotlib.pyplot as plt
+
+    protocol = load_protocol()
+    curves = power_curves(claim, n_max, rows)
+    fig, axes = plt.subplots(1, len(curves), figsize=(3.2 * len(curves), 3.2), sharey=True, squeeze=False)
+    for ax, (task, c) in zip(axes[0], curves.items()):
+        ax.plot(c["n"], c["power_full"], color="tab:blue", label="at the thesis's Δ")
+        ax.plot(c["n"], c["power_half"], color="tab:blue", ls="--", label="at half of it")
+        ax.axhline(protocol.power, color="0.4", lw=1)
+        ax.axvline(PILOT_SEEDS, color="tab:red", lw=1, ls=":", label="the pilot's 5 seeds")
+        for key, marker, offset in (("full", "o", (-6, 8)), ("half", "s", (4, -14))):
+            needed = c["needed"].get(key)
+            if needed is not None and needed <= n_max:
+                ax.plot(needed, protocol.power, marker, color="tab:blue", ms=6)
+                ax.annotate(
+                    f"n = {needed}", (needed, protocol.power), textcoords="offset points", xytext=offset, fontsize=8
+                )
+        ax.set_title(
+            f"{LABEL.get(task, task)}: Δ = {c['effect']:.3g}\nσ ≤ {c['sd_bound']:.3g} (pilot's SD {c['sd']:.3g})",
+            fontsize=9,
+        )
+        ax.set_xscale("log")
+        ticks = [t for t in (2, 5, 10, 20, 50, 100, 200) if t <= n_max]
+        ax.set_xticks(ticks, [str(t) for t in ticks])
+        ax.minorticks_off()
+        ax.set_xlabel("seeds n (log scale)")
+        ax.set_ylim(0, 1.02)
+    axes[0][0].set_ylabel(f"power of the paired t test (α = {protocol.alpha:g})")
+    axes[0][0].legend(fontsize=7, loc="lower right")
+    fig.suptitle(f"claim {claim!r}: how often n seeds would detect the effect", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def plot_cross_task_aggregates(metric: str = "score_J"):
+    """The committed main sweep's runs pooled over the tasks with reference policies (zero = 0, scripted = 1):
+    :func:`trikaya_lite.experiment.aggregates.plot_aggregates`. Returns the figure."""
+    from ..experiment.aggregates import plot_aggregates
+    from ..experiment.analysis import cell_data
+    from ..experiment.results import RESULTS_DIR
+    from ..experiment.sweep import complete_cells
+
+    protocol = load_protocol()
+    cells = {
+        spec.task: cell_data(cell_dir, seeds)
+        for _, spec, cell_dir, seeds in complete_cells(RESULTS_DIR / "main")
+        if seeds and spec.csm
+    }
+    usable = {t: d for t, d in cells.items() if {"zero", protocol.scripted[t]} <= set(d["reference"])}
+    if not usable:
+        raise ValueError("no task of the main sweep has the reference policies to normalise by")
+    return plot_aggregates(usable, metric, protocol=protocol)
