@@ -1,0 +1,63 @@
+"""Notebook 09's "how many seeds" helpers: the power curves agree with the power analysis they draw."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from trikaya_lite.course import seeds
+from trikaya_lite.experiment import power, stats
+from trikaya_lite.experiment.protocol import load_protocol
+
+
+@pytest.fixture(scope="module")
+def rows():
+    return power.power_rows()
+
+
+def test_each_curve_crosses_the_protocols_power_at_the_analysis_seed_count(rows):
+    target = load_protocol().power
+    curves = seeds.power_curves("ticket_beats_short", n_max=80, rows=rows)
+    assert curves, "the shipped pilot sizes Ticket > Random Short on at least one task"
+    for task, c in curves.items():
+        for key in ("full", "half"):
+            needed, curve = c["needed"][key], c[f"power_{key}"]
+            if needed is None or needed > 80:
+                assert (curve < target).all(), task
+                continue
+            i = int(np.flatnonzero(c["n"] == needed)[0])
+            assert curve[i] >= target and (i == 0 or curve[i - 1] < target), (task, key, needed)
+        assert np.all(np.diff(c["power_full"]) >= -1e-12), f"{task}: power must not fall with more seeds"
+        assert (c["power_half"] <= c["power_full"] + 1e-12).all()
+
+
+def test_the_curves_use_the_sd_bound_not_the_pilots_sd(rows):
+    row = next(r for r in rows if r.claim == "ticket_beats_short" and r.effect is not None)
+    c = seeds.power_curves("ticket_beats_short", rows=[row])[row.task]
+    assert c["sd_bound"] > c["sd"]
+    at_5 = c["power_full"][c["n"] == 5][0]
+    assert at_5 == pytest.approx(stats.t_power(abs(row.effect), row.sd_bound, 5, load_protocol().alpha, "greater"))
+
+
+@pytest.mark.parametrize(
+    "claim, n_max, message",
+    [
+        ("no_such_claim", 80, "unknown claim 'no_such_claim'"),
+        ("ticket_on_par_with_full", 80, "is a parity claim"),
+        ("ticket_beats_short", 2, "n_max must be an integer of at least 3"),
+    ],
+)
+def test_bad_arguments_are_named(rows, claim, n_max, message):
+    with pytest.raises(ValueError, match=message):
+        seeds.power_curves(claim, n_max=n_max, rows=rows)
+
+
+def test_the_figures_draw_one_panel_per_task_and_the_three_aggregate_panels(rows):
+    import matplotlib.pyplot as plt
+
+    fig = seeds.plot_power_curves("ticket_beats_short", rows=rows)
+    assert len(fig.axes) == len(seeds.power_curves("ticket_beats_short", rows=rows))
+    plt.close(fig)
+    fig = seeds.plot_cross_task_aggregates()
+    assert len(fig.axes) == 3
+    plt.close(fig)
