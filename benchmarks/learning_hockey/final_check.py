@@ -1,15 +1,16 @@
 """Issue 32's final check: score the held-out runs and write the tables of docs/learning_hockey.md.
 
-Also writes the budget block (training J against env steps of ``RUNS/base100k_*``).
+    python benchmarks/learning_hockey/final_check.py [--variant NAME] [--runs runs] [--doc docs/learning_hockey.md]
 
-    python benchmarks/learning_hockey/final_check.py [--runs runs] [--doc docs/learning_hockey.md]
-
-Reads every ``RUNS/heldout_<task>_s<seed>/score_heldout.json`` (written by ``run.py ... --score heldout``),
-evaluates the scripted and the zero policy on the same held-out start states (heldout.yaml), and
-replaces the block between ``<!-- heldout:begin -->`` and ``<!-- heldout:end -->`` of the doc with the
-tables, naming the machine and the commit. Regenerating the runs themselves:
-``python benchmarks/learning_hockey/run.py TASK SEED runs/heldout_TASK_sSEED --score heldout`` for each
-training seed of heldout.yaml (about 10 min each on the shared 2-core machine, 2-3 min on a free core).
+With ``--runs``: every ``RUNS/heldout_[NAME_]<task>_s<seed>/`` (written by ``run.py ... --score heldout``) is first
+kept in compact form under ``records/NAME/<task>_s<seed>/`` (run.json, options.json, log.jsonl, score_heldout.json and
+the best-J checkpoint re-scored on the held-out states; no weights), so that the table can be rebuilt from the
+repository alone. Then the scripted and the zero policy are evaluated on the same held-out start states (heldout.yaml)
+and the block ``<!-- heldout[-NAME]:begin -->`` ... ``<!-- heldout[-NAME]:end -->`` of the doc is replaced with the
+tables, naming the machine and the commit. The variant ``default`` (the default ATACOM and classroom preset) also
+rewrites the budget block (training J against env steps of ``RUNS/base100k_*``). Regenerating a run:
+``python benchmarks/learning_hockey/run.py TASK SEED runs/heldout_[NAME_]TASK_sSEED --score heldout [--env ...]
+[--config ...]`` for each training seed of heldout.yaml (1.5-4 min each on a free core).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 sys.path.insert(0, str(Path(__file__).parent.parent))
-from run import PROTOCOL, states, summary, vector_env  # noqa: E402
+from run import HERE, PROTOCOL, states, summary, vector_env  # noqa: E402
 from _common import machine  # noqa: E402
 
 import trikaya_lite  # noqa: E402
@@ -52,23 +53,41 @@ def reference(task: str, cache: Path) -> dict:
     return data[task]
 
 
-def best_rescored(run: Path, task: str) -> float | None:
-    """J of the run's best-J checkpoint (chosen on the 10-episode training evaluation) on the held-out states.
-
-    The held-out runs use the default ATACOM and task (run.py without --env)."""
+def best_rescored(run: Path, task: str, options: dict) -> float | None:
+    """J of the run's best-J checkpoint (chosen on the 10-episode training evaluation) on the held-out states."""
     if not (run / "checkpoints" / "best.json").exists():
         return None
     episodes, seed = states("heldout")
-    venv = vector_env(task, episodes, {})
+    venv = vector_env(task, episodes, options)
     return compute_metrics(
         rollout_vector(venv, load_run_agent(run, "best").frozen_policy(), seed=seed), venv.task.gamma
     ).J
 
 
-def table(runs: Path) -> str:
+def keep_records(runs: Path, variant: str) -> Path:
+    """Copy the compact part of each held-out run of ``variant`` into ``records/<variant>/<task>_s<seed>/``."""
+    prefix = "heldout_" if variant == "default" else f"heldout_{variant}_"
+    kept = HERE / "records" / variant
+    for task in SCRIPTED:
+        for run in sorted(runs.glob(f"{prefix}{task}_s*")):
+            if not (run / "score_heldout.json").exists():
+                continue
+            out = kept / f"{task}_s{run.name.rsplit('_s', 1)[1]}"
+            out.mkdir(parents=True, exist_ok=True)
+            options_file = run / "options.json"
+            options = json.loads(options_file.read_text()) if options_file.exists() else {"env": {}, "config": {}}
+            (out / "options.json").write_text(json.dumps(options, indent=1) + "\n")
+            for name in ("run.json", "log.jsonl", "score_heldout.json"):
+                (out / name).write_text((run / name).read_text())
+            rescored = best_rescored(run, task, options["env"])
+            (out / "best_rescored.json").write_text(json.dumps({"J": rescored}) + "\n")
+    return kept
+
+
+def table(records: Path) -> str:
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     lines = [
-        f"Machine: {machine()}; commit {commit}. Held-out protocol: `benchmarks/learning_hockey/heldout.yaml` "
+        f"Machine: {machine()}; table written at commit {commit}. Held-out protocol: `benchmarks/learning_hockey/heldout.yaml` "
         f"(training seeds {PROTOCOL['training_seeds']}, {PROTOCOL['evaluation']['episodes']} start states "
         f"`reset(seed={PROTOCOL['evaluation']['first_seed']} + i)`); a run's score is the mean J of its last 5 "
         f"epochs' actors on them. Steady: score >= 0.8 x the run's best training-evaluation J (10 episodes, biased up "
@@ -77,9 +96,17 @@ def table(runs: Path) -> str:
         f"leaving the table or the puck lifting.",
         "",
     ]
+    options = sorted(
+        {(records / p.parent.name / "options.json").read_text() for p in records.glob("*/score_heldout.json")}
+    )
+    if len(options) == 1:
+        lines += [
+            f"Options of every run (`run.py --env ... --config ...`): `{json.dumps(json.loads(options[0]))}`.",
+            "",
+        ]
     for task in SCRIPTED:
-        scores = sorted(runs.glob(f"heldout_{task}_s*/score_heldout.json"))
-        ref = reference(task, runs / "heldout_reference.json")
+        scores = sorted(records.glob(f"{task}_s*/score_heldout.json"))
+        ref = reference(task, HERE / "records" / "heldout_reference.json")
         s_ref, z_ref = ref[SCRIPTED[task]], ref["zero"]
         goal = TARGET[task] * s_ref["J"]
         lines += [
@@ -104,7 +131,7 @@ def table(runs: Path) -> str:
                 f", {k} {100 * np.mean([e['outcomes'].get(k, 0) for e in epochs]):.0f} %" for k in UNSAFE.get(task, ())
             )
             per_epoch = " / ".join(f"{e['J']:.0f}" for e in epochs)
-            rescored = best_rescored(path.parent, task)
+            rescored = json.loads((path.parent / "best_rescored.json").read_text())["J"]
             rescored = "—" if rescored is None else f"{rescored:.1f}"
             lines.append(
                 f"| {seed} | **{r['score']:.1f}** | {per_epoch} | "
@@ -153,12 +180,19 @@ def replace_block(text: str, name: str, body: str) -> str:
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--runs", type=Path, default=Path("runs"))
+    p.add_argument("--variant", default="default", help="which held-out runs: 'default' or a run-name prefix")
+    p.add_argument("--runs", type=Path, help="keep the compact records of the runs in RUNS first")
     p.add_argument("--doc", type=Path, default=Path("docs/learning_hockey.md"))
     a = p.parse_args(argv)
-    text = replace_block(a.doc.read_text(), "budget100k", budget(a.runs))
-    a.doc.write_text(replace_block(text, "heldout", table(a.runs)))
-    print(f"wrote the budget and held-out tables into {a.doc}")
+    records = keep_records(a.runs, a.variant) if a.runs else HERE / "records" / a.variant
+    if not any(records.glob("*/score_heldout.json")):
+        raise SystemExit(f"no held-out records in {records}: pass --runs with the run folders")
+    text = a.doc.read_text()
+    if a.variant == "default" and a.runs:
+        text = replace_block(text, "budget100k", budget(a.runs))
+    block = "heldout" if a.variant == "default" else f"heldout-{a.variant}"
+    a.doc.write_text(replace_block(text, block, table(records)))
+    print(f"wrote the {block} table into {a.doc} from {records}")
 
 
 if __name__ == "__main__":

@@ -116,6 +116,8 @@ def main(argv=None):
         "classroom", steps_per_epoch=a.steps // a.epochs, epochs=a.epochs, **{"update_backend": "auto", **a.config}
     )
     with_env_options(a.env)
+    a.out.mkdir(parents=True, exist_ok=True)  # what the run was trained with beyond run.json (final_check reads it)
+    (a.out / "options.json").write_text(json.dumps({"env": a.env, "config": a.config, "steps": a.steps}, indent=1))
     t0 = time.perf_counter()
     train_module.train(cfg, a.out, task=a.task, seed=a.seed, quiet=True, keep_last_actors=5)
     wall = time.perf_counter() - t0
