@@ -109,3 +109,45 @@ def test_bad_rates_and_shapes_are_refused_by_name():
     env = trikaya_lite.make("planar_hit", seed=0)
     with pytest.raises(ValueError, match="needs 5 rows, got shape \\(4, 3\\)"):
         env.physics.step(np.zeros((4, 3)))
+
+
+# ---------------------------------------------------------------------------------- the rate in a run's spec
+def test_a_run_at_the_physics_rate_says_so_in_run_json_and_a_control_run_stays_as_before(tmp_path):
+    from trikaya_lite.experiment import RunSpec, preset_config, train
+
+    config = preset_config("test")
+    assert "atacom_rate" not in RunSpec(config, task="planar_hit").to_dict()
+    result = train(config, tmp_path / "run", task="planar_hit", atacom_rate="physics", quiet=True)
+    assert result.history and "physics" in (tmp_path / "run" / "run.json").read_text()
+    with pytest.raises(ValueError, match="holds a different run .*atacom_rate"):
+        train(config, tmp_path / "run", task="planar_hit", quiet=True)
+    assert train(config, tmp_path / "run", task="planar_hit", atacom_rate="physics", quiet=True).history
+
+
+def test_lockstep_at_the_physics_rate_gives_each_seeds_plain_run(tmp_path):
+    from trikaya_lite.experiment import preset_config, train
+    from trikaya_lite.experiment.lockstep import train_lockstep
+
+    config = preset_config("test", update_backend="numpy")
+    together = train_lockstep(config, None, [0, 1], task="planar_hit", atacom_rate="physics", quiet=True)
+    for seed in (0, 1):
+        alone = train(config, None, task="planar_hit", seed=seed, atacom_rate="physics", quiet=True)
+        # the numpy update batched over seeds rounds as the single one to ~1e-6 (tests/test_lockstep.py's tolerance)
+        for a, b in zip(together[seed].history, alone.history):
+            assert a["env_steps"] == b["env_steps"]
+            assert a["J"] == pytest.approx(b["J"], rel=1e-4, abs=1e-4)
+
+
+def test_a_pipeline_and_a_sweep_take_the_rate_and_refuse_a_task_without_substeps():
+    from trikaya_lite.experiment.pipeline import PipelineSpec
+    from trikaya_lite.experiment.sweep_spec import SweepSpec
+
+    spec = PipelineSpec(task="planar_hit", preset="test", atacom_rate="physics")
+    assert spec.to_dict()["atacom_rate"] == "physics" and "atacom_rate" not in PipelineSpec(task="planar_hit").to_dict()
+    with pytest.raises(ValueError, match="needs a task with physics substeps; circular_track"):
+        PipelineSpec(task="circular_track", atacom_rate="physics")
+    with pytest.raises(ValueError, match="atacom_rate must be one of .*'every_step'"):
+        PipelineSpec(task="planar_hit", atacom_rate="every_step")
+    sweep = SweepSpec(tasks=["planar_hit"], seeds=[0], out="x", preset="test", atacom_rate="physics")
+    assert all(cell.atacom_rate == "physics" for cell in sweep.cells().values())
+    assert "atacom_rate" not in SweepSpec(tasks=["planar_hit"], seeds=[0], out="x").to_dict()

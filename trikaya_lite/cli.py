@@ -62,6 +62,13 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--task", default="circular_track", choices=sorted(TASKS), help="task (default: %(default)s)")
     p.add_argument("--backend", default="pymunk", choices=BACKENDS, help="physics engine (default: %(default)s)")
     p.add_argument(
+        "--atacom-rate",
+        default="control",
+        choices=("control", "physics"),
+        help="ATACOM once per control period (default, the thesis) or at every physics substep with alpha held "
+        "(hockey tasks; as the reference code; docs/learning_hockey.md section 8)",
+    )
+    p.add_argument(
         "--algo",
         default="ddpg",
         choices=("ddpg", "sac"),
@@ -192,6 +199,7 @@ def run_train(args: argparse.Namespace) -> int:
         eval_seed=args.eval_seed,
         quiet=args.quiet,
         overwrite=args.overwrite,
+        atacom_rate=args.atacom_rate,
     )
     best, final = result.best, result.final
     print(
@@ -218,6 +226,7 @@ def _train_seeds(args: argparse.Namespace, config) -> int:
         "eval_seed": args.eval_seed,
         "quiet": args.quiet,
         "overwrite": args.overwrite,
+        "atacom_rate": args.atacom_rate,
     }
     if args.lockstep:
         if getattr(args, "algo", "ddpg") != "ddpg":
@@ -241,6 +250,13 @@ def add_pipeline_arguments(p: argparse.ArgumentParser) -> None:
 
     p.add_argument("--task", default="circular_track", choices=sorted(TASKS), help="task (default: %(default)s)")
     p.add_argument("--backend", default="pymunk", choices=BACKENDS, help="physics engine (default: %(default)s)")
+    p.add_argument(
+        "--atacom-rate",
+        default="control",
+        choices=("control", "physics"),
+        help="ATACOM once per control period (default, the thesis) or at every physics substep with alpha held "
+        "(hockey tasks; as the reference code; docs/learning_hockey.md section 8)",
+    )
     p.add_argument(
         "--no-csm",
         dest="csm",
@@ -310,6 +326,7 @@ def run_pipeline_command(args: argparse.Namespace) -> int:
         seeds=tuple(args.seeds),
         algo=args.algo,
         overrides={"update_backend": backend} if backend else {},
+        atacom_rate=args.atacom_rate,
     )
     summary = run_pipeline(spec, args.out, quiet=args.quiet, lockstep=args.lockstep)
     print(summary["verdict"])

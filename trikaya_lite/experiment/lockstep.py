@@ -250,7 +250,12 @@ class Lockstep:
         self.train_vector = self.eval_vector = None
         if len(self.trainers) > 1 and supports_vector(task, spec.backend):  # one copy: a plain env is faster
             self.train_vector = VectorManifoldEnv(
-                task, len(self.trainers), spec.backend, spec.csm, generators=[t.env.np_random for t in self.trainers]
+                task,
+                len(self.trainers),
+                spec.backend,
+                spec.csm,
+                generators=[t.env.np_random for t in self.trainers],
+                atacom_rate=spec.atacom_rate,
             )
             self.eval_vector = vector_eval_env(spec, copies=len(self.trainers))
 
@@ -479,6 +484,7 @@ def train_lockstep(
     initialize: Callable[[int, DDPG], None] | None = None,
     folder: str = "seed_{seed}",
     desc: str | None = None,
+    atacom_rate: str = "control",
 ) -> dict[int, TrainResult]:
     """Train DDPG with ATACOM for several seeds in lockstep: Algorithm 4.1 (LEARN: Algorithm 4.3), resumable.
 
@@ -498,7 +504,15 @@ def train_lockstep(
     quiet = running_as_test() if quiet is None else quiet
     trainers = []
     for seed in seeds:
-        spec = RunSpec(config=config, task=task, backend=backend, csm=csm, seed=seed, eval_seed=int(eval_seed))
+        spec = RunSpec(
+            config=config,
+            task=task,
+            backend=backend,
+            csm=csm,
+            seed=seed,
+            eval_seed=int(eval_seed),
+            atacom_rate=atacom_rate,
+        )
         trainer = Trainer(spec, None if out is None else Path(out) / folder.format(seed=seed), quiet)
         if initialize is not None:
             initialize(seed, trainer.agent)

@@ -48,6 +48,8 @@ import numpy as np
 from .. import pruning
 from ..agents import DDPG, DDPGConfig
 from ..agents.sac import SAC, SACConfig
+from ..tasks import TASKS
+from ..tasks.base import ATACOM_RATES, atacom_substeps
 from .analysis import BRANCH_LABELS
 from .train import ALGORITHMS, REWIND_EPOCHS, Trainer, RunSpec, config_for, load_run_agent, train
 
@@ -104,6 +106,7 @@ class PipelineSpec:
     overrides: dict = field(default_factory=dict)  # DDPGConfig fields, e.g. {"actor_lr": 5e-4}
     algo: str = "ddpg"  # 'ddpg' | 'sac' (Appendix A; overrides are then SACConfig fields)
     random_short_critic: str = "ticket"  # 'ticket': the ticket's starting critic; 'fresh': its own
+    atacom_rate: str = "control"  # 'physics': ATACOM at every physics substep (train's atacom_rate)
 
     def __post_init__(self):
         if self.random_short_critic not in RANDOM_SHORT_CRITICS:
@@ -112,6 +115,10 @@ class PipelineSpec:
             )
         if self.algo not in ALGORITHMS:
             raise ValueError(f"algo must be one of {sorted(ALGORITHMS)}, got {self.algo!r}")
+        if self.atacom_rate not in ATACOM_RATES:
+            raise ValueError(f"atacom_rate must be one of {ATACOM_RATES}, got {self.atacom_rate!r}")
+        if self.atacom_rate != "control" and self.task in TASKS:  # a task without physics substeps: say so now
+            atacom_substeps(TASKS[self.task](), self.atacom_rate)
         full_hidden, zeta = default_sparsity(self.task, self.csm)
         self.hidden = tuple(self.hidden) if self.hidden is not None else full_hidden
         self.sparsity = float(self.sparsity) if self.sparsity is not None else zeta
@@ -137,6 +144,8 @@ class PipelineSpec:
         d["hidden"], d["seeds"] = list(self.hidden), list(self.seeds)
         if self.algo == "ddpg":  # a DDPG pipeline.json stays as it was before SAC existed
             del d["algo"]
+        if self.atacom_rate == "control":  # and as it was before the physics rate existed
+            del d["atacom_rate"]
         return d
 
 
@@ -162,6 +171,7 @@ def _train(spec: PipelineSpec, config: DDPGConfig | SACConfig, out: Path, seed: 
         quiet=quiet,
         initialize=initialize,
         desc=progress_label(seed, branch=out.name),
+        atacom_rate=spec.atacom_rate,
     )
 
 
@@ -178,7 +188,12 @@ def find_survivors(spec: PipelineSpec, full_dir: Path, seed: int, quiet: bool) -
                 pruning.osmp(critic, spec.sparsity, include_bias=spec.include_bias)
         history, rounds = [pruning.alive_fraction(agent.actor)], 1
     else:
-        trainer = Trainer(RunSpec(agent.config, spec.task, spec.backend, spec.csm, seed, spec.eval_seed), quiet=True)
+        trainer = Trainer(
+            RunSpec(
+                agent.config, spec.task, spec.backend, spec.csm, seed, spec.eval_seed, atacom_rate=spec.atacom_rate
+            ),
+            quiet=True,
+        )
         trainer.agent = agent
         trainer.collect(agent.config.warmup, learn=False, desc=f"seed {seed}: IMP warm-up")  # no replay loaded
         epochs = itertools.count()
@@ -325,6 +340,7 @@ def _train_together(
         initialize=initialize,
         folder=f"seed_{{seed}}/{branch}",
         desc=f"seeds {', '.join(map(str, seeds))}: {BRANCH_LABELS[branch]}, in lockstep",
+        atacom_rate=spec.atacom_rate,
     )
 
 
@@ -343,7 +359,12 @@ def _imp_together(spec: PipelineSpec, agents: dict) -> dict[int, dict]:
     seeds = list(agents)
     trainers = []
     for seed, agent in agents.items():
-        trainer = Trainer(RunSpec(agent.config, spec.task, spec.backend, spec.csm, seed, spec.eval_seed), quiet=True)
+        trainer = Trainer(
+            RunSpec(
+                agent.config, spec.task, spec.backend, spec.csm, seed, spec.eval_seed, atacom_rate=spec.atacom_rate
+            ),
+            quiet=True,
+        )
         trainer.agent = agent
         trainers.append(trainer)
     group = Lockstep(trainers)

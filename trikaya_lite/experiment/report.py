@@ -116,9 +116,9 @@ def dead_units(agent, env, episodes: int = 2, seed: int = 777) -> dict:
     }
 
 
-def reference_table(task: str, backend: str, csm: bool, episodes: int, seed: int) -> dict:
-    """The task's reference policies on the evaluation start states of the branches."""
-    env = make(task, backend=backend, csm=csm)
+def reference_table(task: str, backend: str, csm: bool, episodes: int, seed: int, atacom_rate: str = "control") -> dict:
+    """The task's reference policies on the evaluation start states of the branches (and their ATACOM rate)."""
+    env = make(task, backend=backend, csm=csm, atacom_rate=atacom_rate)
     return {
         name: evaluate(env, policy, episodes, seed=seed).summary()
         for name, policy in env.task.reference_policies(env).items()
@@ -164,11 +164,11 @@ def write_report(out: str | Path, spec) -> dict:
         row["parameter_reduction_percent"] = reduction_percent(
             row["parameters"], summary["branches"]["full"]["parameters"]
         )
-    env = make(spec.task, backend=spec.backend, csm=spec.csm)
+    env = make(spec.task, backend=spec.backend, csm=spec.csm, atacom_rate=spec.atacom_rate)
     summary["dead_units"] = {b: dead_units(agents[b], env) for b in ("ticket", "random_short")}
     config = spec.full_config()
     summary["reference_policies"] = reference_table(
-        spec.task, spec.backend, spec.csm, config.episodes_per_test, spec.eval_seed
+        spec.task, spec.backend, spec.csm, config.episodes_per_test, spec.eval_seed, spec.atacom_rate
     )
     summary["pruning"] = [json.loads((out / f"seed_{s}" / "pruning.json").read_text()) for s in spec.seeds]
     summary["verdict"] = verdict(summary)

@@ -42,6 +42,7 @@ SWEEP_KEYS = {
     "algorithm": list,
     "prune_critic": bool,
     "lockstep": bool,
+    "atacom_rate": str,
 }
 REQUIRED_KEYS = ("tasks", "seeds", "out")
 MAX_FILE_BYTES = 1024 * 1024  # a sweep file is a few hundred bytes
@@ -71,6 +72,7 @@ class SweepSpec:
     algorithm: list = field(default_factory=lambda: ["ddpg"])  # 'ddpg' and/or 'sac' (Appendix A)
     prune_critic: bool = False  # the critic pruned to the ticket's size too (Algorithm 4.4 builds Agent(pi, Q) at it)
     lockstep: bool = False  # one job per cell, its seeds in lockstep (run_lockstep), not one per (cell, seed)
+    atacom_rate: str = "control"  # 'physics': ATACOM at every physics substep in every run (hockey tasks)
 
     def __post_init__(self):
         for key in ("tasks", "seeds", "sparsities", "csm", "algorithm"):
@@ -142,6 +144,7 @@ class SweepSpec:
                                 overrides=dict(self.overrides),
                                 algo=algo,
                                 prune_critic=self.prune_critic,
+                                atacom_rate=self.atacom_rate,
                             )
                             if self.lockstep:
                                 check_lockstep(spec)
@@ -164,6 +167,8 @@ class SweepSpec:
         d = {k: getattr(self, k) for k in SWEEP_KEYS}
         if not self.lockstep:  # a sweep.json without lockstep stays as it was before the key existed
             del d["lockstep"]
+        if self.atacom_rate == "control":  # and without atacom_rate as before that key
+            del d["atacom_rate"]
         return d
 
 

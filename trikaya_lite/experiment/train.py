@@ -165,11 +165,14 @@ class RunSpec:
     seed: int = 0
     eval_seed: int = 12345
     algo: str | None = None  # 'ddpg' | 'sac'; None: the config's
+    atacom_rate: str = "control"  # 'physics': ATACOM re-projects at every physics substep (tasks.base.atacom_substeps)
 
     def __post_init__(self):
-        from ..tasks.base import check_flag
+        from ..tasks.base import ATACOM_RATES, check_flag
 
         check_flag("csm", self.csm)
+        if self.atacom_rate not in ATACOM_RATES:
+            raise ValueError(f"atacom_rate must be one of {ATACOM_RATES}, got {self.atacom_rate!r}")
         self.algo = _algo_of(self.config) if self.algo is None else _check_algo(self.algo)
         if not isinstance(self.config, ALGORITHMS[self.algo][1]):
             raise ValueError(
@@ -181,7 +184,13 @@ class RunSpec:
         d["config"] = self.config.to_dict()
         if self.algo == "ddpg":  # DDPG's run.json stays as it was before SAC existed
             del d["algo"]
+        if self.atacom_rate == "control":  # and as it was before the physics rate existed
+            del d["atacom_rate"]
         return d
+
+    def make_env(self):
+        """The env this run trains and evaluates on: ``make(task, backend, csm, atacom_rate)``."""
+        return make(self.task, backend=self.backend, csm=self.csm, atacom_rate=self.atacom_rate)
 
     @classmethod
     def from_dict(cls, d: dict) -> "RunSpec":
@@ -209,7 +218,9 @@ def vector_eval_env(spec: RunSpec, copies: int = 1) -> VectorManifoldEnv | None:
     task = TASKS[spec.task]()
     if copies * spec.config.episodes_per_test < 2 or not supports_vector(task, spec.backend):
         return None
-    return VectorManifoldEnv(task, copies * spec.config.episodes_per_test, backend=spec.backend, csm=spec.csm)
+    return VectorManifoldEnv(
+        task, copies * spec.config.episodes_per_test, backend=spec.backend, csm=spec.csm, atacom_rate=spec.atacom_rate
+    )
 
 
 class Trainer:
@@ -218,8 +229,8 @@ class Trainer:
     def __init__(self, spec: RunSpec, out: str | Path | None = None, quiet: bool = False):
         self.spec, self.quiet = spec, quiet
         self.out = Path(out) if out is not None else None
-        self.env = make(spec.task, backend=spec.backend, csm=spec.csm)
-        self.eval_env = make(spec.task, backend=spec.backend, csm=spec.csm)
+        self.env = spec.make_env()
+        self.eval_env = spec.make_env()
         self.eval_vector = vector_eval_env(spec)
         agent_class, _, columns = ALGORITHMS[spec.algo]
         # the config's update_backend: the numpy or compiled update attached (trikaya_lite.fast), or torch's
@@ -558,6 +569,7 @@ def train(
     algo: str | None = None,
     desc: str = "epochs",
     keep_last_actors: int = 0,
+    atacom_rate: str = "control",
 ) -> TrainResult:
     """Train DDPG (or SAC, Appendix A) with ATACOM: Algorithm 4.1 (with Algorithm 4.3 as LEARN), resumable.
 
@@ -570,7 +582,8 @@ def train(
     ticket); it runs on resume too, before the checkpoint's state is loaded over it.
     ``keep_last_actors=K`` (with ``out``) also keeps the actor state_dicts of the last K epochs in
     ``out/actors`` (:func:`kept_actors` reads them back), e.g. to score a run by its last epochs' agents.
-    Returns the agent of the last epoch, the per-epoch history and the best-J row.
+    ``atacom_rate="physics"`` (hockey tasks) trains and evaluates with ATACOM re-projected at every physics substep
+    (a deviation from the thesis, docs/learning_hockey.md section 8). Returns the agent of the last epoch, the per-epoch history and the best-J row.
     """
     from ..run_mode import running_as_test
     from .presets import default_preset
@@ -580,7 +593,7 @@ def train(
     if not isinstance(config, (DDPGConfig, SACConfig)):
         raise ValueError(f"config must be a DDPGConfig, a SACConfig or a preset name, got {type(config).__name__}")
     quiet = running_as_test() if quiet is None else quiet
-    spec = RunSpec(config, task, backend, csm, int(seed), int(eval_seed), algo)
+    spec = RunSpec(config, task, backend, csm, int(seed), int(eval_seed), algo, atacom_rate)
     with ExitStack() as stack:
         if out is not None:
             out = checked_dir(out, "out")
