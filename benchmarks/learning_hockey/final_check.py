@@ -38,19 +38,22 @@ TARGET = {"planar_hit": 0.6, "planar_defend": 0.5, "iiwa_hit": 0.5}
 UNSAFE = {"iiwa_hit": ("mallet_out", "puck_lifted")}  # outcomes that end an episode unsafely
 
 
-def reference(task: str, cache: Path) -> dict:
-    """The scripted and the zero policy on the held-out states (cached in ``cache``)."""
+def reference(task: str, cache: Path, env_options: dict | None = None) -> dict:
+    """The scripted and the zero policy on the held-out states, in the env the runs trained in (``env_options``,
+    e.g. the ATACOM rate), cached in ``cache`` under the task (and its options when there are any)."""
+    env_options = env_options or {}
+    key = task if not env_options else f"{task} {json.dumps(env_options, sort_keys=True)}"
     data = json.loads(cache.read_text()) if cache.exists() else {}
-    if task not in data:
+    if key not in data:
         episodes, seed = states("heldout")
-        env = trikaya_lite.make(task)
+        env = trikaya_lite.make(task, **env_options)
         policies = env.unwrapped.task.reference_policies(env)
-        data[task] = {
+        data[key] = {
             name: summary(evaluate(env, policies[name], episodes, seed=seed), env.unwrapped.task)
             for name in (SCRIPTED[task], "zero")
         }
         cache.write_text(json.dumps(data, indent=1, default=float))
-    return data[task]
+    return data[key]
 
 
 def best_rescored(run: Path, task: str, options: dict) -> float | None:
@@ -96,17 +99,19 @@ def table(records: Path) -> str:
         f"leaving the table or the puck lifting.",
         "",
     ]
-    options = sorted(
-        {(records / p.parent.name / "options.json").read_text() for p in records.glob("*/score_heldout.json")}
-    )
-    if len(options) == 1:
-        lines += [
-            f"Options of every run (`run.py --env ... --config ...`): `{json.dumps(json.loads(options[0]))}`.",
-            "",
-        ]
     for task in SCRIPTED:
+        options = sorted(
+            {(p.parent / "options.json").read_text() for p in records.glob(f"{task}_s*/score_heldout.json")}
+        )
+        if options:
+            shown = "; ".join(f"`{json.dumps(json.loads(o))}`" for o in options)
+            lines += [f"{task}: options of its runs (run.py's options and the commit it trained at): {shown}.", ""]
+        envs = {json.dumps(json.loads(o)["env"], sort_keys=True) for o in options}
+        if len(envs) > 1:
+            raise SystemExit(f"{task}: its runs trained in different envs {sorted(envs)}; one variant per table")
+        env_options = json.loads(envs.pop()) if envs else {}
         scores = sorted(records.glob(f"{task}_s*/score_heldout.json"))
-        ref = reference(task, HERE / "records" / "heldout_reference.json")
+        ref = reference(task, HERE / "records" / "heldout_reference.json", env_options)
         s_ref, z_ref = ref[SCRIPTED[task]], ref["zero"]
         goal = TARGET[task] * s_ref["J"]
         lines += [

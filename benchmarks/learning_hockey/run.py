@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import functools
 import json
+import subprocess
 import time
 from pathlib import Path
 
@@ -117,7 +118,9 @@ def main(argv=None):
     )
     with_env_options(a.env)
     a.out.mkdir(parents=True, exist_ok=True)  # what the run was trained with beyond run.json (final_check reads it)
-    (a.out / "options.json").write_text(json.dumps({"env": a.env, "config": a.config, "steps": a.steps}, indent=1))
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=HERE)
+    options = {"env": a.env, "config": a.config, "steps": a.steps, "commit": commit.stdout.strip() or None}
+    (a.out / "options.json").write_text(json.dumps(options, indent=1))
     t0 = time.perf_counter()
     train_module.train(cfg, a.out, task=a.task, seed=a.seed, quiet=True, keep_last_actors=5)
     wall = time.perf_counter() - t0
