@@ -410,3 +410,22 @@ def test_the_protocol_section_corrects_the_claims_and_says_the_re_runs_are_pendi
         row = next(line for line in section.splitlines() if line.startswith(f"| {claim.label} | Circular Track |"))
         assert f"| {d['p']:.3f} → {d['p_adjusted']:.3f} |" in row and f"**{d['verdict']}**" in row
     assert "no CSM-off cell committed" in section  # Hypothesis 1 without a csm_off sweep
+
+
+def test_the_readme_results_summary_is_the_one_rendered_from_the_committed_sweeps():
+    """The README's verdict bullets are generated (results.readme_summary), so they cannot go stale by hand."""
+    begin, end = results.SUMMARY_BLOCK
+    block = results.README.read_text().split(begin, 1)[1].split(end, 1)[0].strip()
+    assert block == results.readme_summary().strip(), (
+        "the README's results summary is stale: run python -m trikaya_lite.experiment.results"
+    )
+
+
+def test_a_readme_without_the_summary_block_is_refused_by_name():
+    with pytest.raises(ValueError, match="no <!-- results-summary:begin -->"):
+        results.replace_summary("# a README\n", "- a bullet")
+    text = "a\n<!-- results-summary:begin -->\nold\n<!-- results-summary:end -->\nb\n"
+    assert (
+        results.replace_summary(text, "new")
+        == "a\n<!-- results-summary:begin -->\nnew\n<!-- results-summary:end -->\nb\n"
+    )

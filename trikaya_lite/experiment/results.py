@@ -831,46 +831,14 @@ def _protocol_row(protocol, d: dict, label: str, task: str, fmt: str) -> str:
     )
 
 
-def _protocol_section(main: Path, by_task: dict, off_cells: dict, csm_off: Path | None) -> list[str]:
-    """The claims of the protocol (docs/protocol.md) on the committed runs: t / TOST / non-inferiority with the
-    exact p, Holm within each family, the thesis-effect exclusion; the cross-task aggregates; the seeds needed."""
-    from . import aggregates, power
-
-    protocol = load_protocol()
-    if not by_task:
-        return []
-    sweep = json.loads((main / "sweep.json").read_text())
-    config = preset_config(sweep["preset"])
-    n_seeds = sorted({len(d["full"]["final_J"]) for d in by_task.values()})
-    under = sweep.get("protocol") == protocol.version
-    status = (
-        "These are the runs under the protocol."
-        if under
-        else f"**The final re-runs under the protocol are pending.** Below, its inference is applied to the "
-        f"committed pilot runs ({', '.join(map(str, n_seeds))} seeds per task), each scored by the mean of "
-        f"its last {protocol.last_k} logged evaluations on the training's own {config.episodes_per_test} "
-        f"start states, not by its last {protocol.last_k} agents on the protocol's {protocol.episodes} "
-        "held-out states, which the pilot did not keep."
-    )
-    lines = [
-        "## Under the protocol",
-        "",
-        (
-            f"The protocol (`trikaya_lite/pretrained/sweeps/protocol.yaml`, version {protocol.version}, fixed in "
-            f"commit `{_protocol_commit()}`; docs/protocol.md) scores a run by its last-k mean, never by best J. "
-            "It tests each claim as it states it: paired t for 'A beats B', TOST against ± "
-            f"{100 * protocol.parity_margin:.0f} % of the task's zero-to-scripted J range for 'on par', a "
-            f"one-sided t against {protocol.c_max_margin:g} for C_max, Welch t for Hypothesis 1, each at "
-            f"alpha = {protocol.alpha:g} with Holm's correction within its family. The exact p (sign-flip, "
-            f"permutation) is shown beside; at five paired seeds it cannot fall below 2/32 = 0.0625. "
-            f"{status}"
-        ),
-        "",
-        "| claim | task | n | a − b [t interval] | thesis Δ | p → Holm | exact p | verdict |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
+def protocol_decisions(by_task: dict, off_cells: dict, protocol=None) -> tuple[list[tuple], list[str]]:
+    """Every claim of the protocol decided on the committed cells, Holm-corrected within its family: a list of
+    (claim label, task, decision of :func:`.analysis.decide_family`, number format) and the claims that could not be
+    decided, each as a sentence. The results page's protocol table and the README's summary both read this."""
+    protocol = protocol or load_protocol()
+    rows, missing = [], []
     for family in dict.fromkeys(c.family for c in protocol.claims.values()):
-        decided, labels, missing = [], [], []
+        decided, labels = [], []
         for claim in protocol.family(family):
             for task in claim.tasks:
                 if claim.a.startswith("csm_"):
@@ -909,9 +877,51 @@ def _protocol_section(main: Path, by_task: dict, off_cells: dict, csm_off: Path 
                     continue
                 decided.append(d)
                 labels.append((claim.label, task, ".1e" if claim.metric == "C_max" else ".1f"))
-        for d, (label, task, fmt) in zip(decide_family(decided, protocol), labels):
-            lines.append(_protocol_row(protocol, d, label, task, fmt))
-        lines += [f"| {m} | | | | | | | |" for m in missing]
+        rows += [(label, task, d, fmt) for d, (label, task, fmt) in zip(decide_family(decided, protocol), labels)]
+    return rows, missing
+
+
+def _protocol_section(main: Path, by_task: dict, off_cells: dict, csm_off: Path | None) -> list[str]:
+    """The claims of the protocol (docs/protocol.md) on the committed runs: t / TOST / non-inferiority with the
+    exact p, Holm within each family, the thesis-effect exclusion; the cross-task aggregates; the seeds needed."""
+    from . import aggregates, power
+
+    protocol = load_protocol()
+    if not by_task:
+        return []
+    sweep = json.loads((main / "sweep.json").read_text())
+    config = preset_config(sweep["preset"])
+    n_seeds = sorted({len(d["full"]["final_J"]) for d in by_task.values()})
+    under = sweep.get("protocol") == protocol.version
+    status = (
+        "These are the runs under the protocol."
+        if under
+        else f"**The final re-runs under the protocol are pending.** Below, its inference is applied to the "
+        f"committed pilot runs ({', '.join(map(str, n_seeds))} seeds per task), each scored by the mean of "
+        f"its last {protocol.last_k} logged evaluations on the training's own {config.episodes_per_test} "
+        f"start states, not by its last {protocol.last_k} agents on the protocol's {protocol.episodes} "
+        "held-out states, which the pilot did not keep."
+    )
+    lines = [
+        "## Under the protocol",
+        "",
+        (
+            f"The protocol (`trikaya_lite/pretrained/sweeps/protocol.yaml`, version {protocol.version}, fixed in "
+            f"commit `{_protocol_commit()}`; docs/protocol.md) scores a run by its last-k mean, never by best J. "
+            "It tests each claim as it states it: paired t for 'A beats B', TOST against ± "
+            f"{100 * protocol.parity_margin:.0f} % of the task's zero-to-scripted J range for 'on par', a "
+            f"one-sided t against {protocol.c_max_margin:g} for C_max, Welch t for Hypothesis 1, each at "
+            f"alpha = {protocol.alpha:g} with Holm's correction within its family. The exact p (sign-flip, "
+            f"permutation) is shown beside; at five paired seeds it cannot fall below 2/32 = 0.0625. "
+            f"{status}"
+        ),
+        "",
+        "| claim | task | n | a − b [t interval] | thesis Δ | p → Holm | exact p | verdict |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    rows, missing = protocol_decisions(by_task, off_cells, protocol)
+    lines += [_protocol_row(protocol, d, label, task, fmt) for label, task, d, fmt in rows]
+    lines += [f"| {m} | | | | | | | |" for m in missing]
     sources = [
         f"{TASK_LABEL[t]} {protocol.thesis_delta_source(c, t)}"
         for c in protocol.claims.values()
@@ -1210,6 +1220,61 @@ SWEEPS = (
 )
 
 
+README = Path(__file__).resolve().parents[2] / "README.md"
+SUMMARY_BLOCK = ("<!-- results-summary:begin -->", "<!-- results-summary:end -->")
+
+
+def readme_summary(main: Path = RESULTS_DIR / "main", csm_off: Path | None = RESULTS_DIR / "csm_off") -> str:
+    """The README's two bullets on the verdicts, rendered from the committed sweeps as the results page is: what the
+    protocol decides on them (Holm within each family), where a thesis-sized effect is excluded, and the seeds that
+    Ticket > Random Short needs for 80 % power (:func:`.power.power_rows`)."""
+    from . import power
+
+    protocol = load_protocol()
+    by_task = {spec.task: data for spec, data, _ in _cells(main) if spec.csm}
+    off_cells = (
+        {spec.task: data for spec, data, _ in _cells(csm_off) if not spec.csm}
+        if csm_off is not None and (Path(csm_off) / "sweep.json").is_file()
+        else {}
+    )
+    rows, _ = protocol_decisions(by_task, off_cells, protocol)
+    undecided = ("inconclusive", "undecided", "not enough seeds")
+    decided = [
+        f"{label} on {TASK_LABEL[task]}: {d['verdict']}" for label, task, d, _ in rows if d["verdict"] not in undecided
+    ]
+    excluded: dict[str, list[str]] = {}
+    for label, task, d, _ in rows:
+        if d["thesis_excluded"]:
+            excluded.setdefault(label, []).append(TASK_LABEL[task])
+    n = sorted({d["n"] for _, _, d, _ in rows})
+    seeds = {r.task: r.needed for r in power.power_rows(main, csm_off, protocol) if r.claim == "ticket_beats_short"}
+    tasks = [t for t in TASK_LABEL if t in seeds]
+    return "\n".join(
+        [
+            f"- **At {'/'.join(map(str, n))} seeds little is decided.** Under the protocol (paired t, TOST parity, "
+            f"Holm within each family) the committed pilot decides {len(decided)} of {len(rows)} claims"
+            + (f" ({'; '.join(decided)})" if decided else "")
+            + "; a thesis-sized effect is excluded for "
+            + ("; ".join(f"{label} on {', '.join(t)}" for label, t in excluded.items()) or "no claim")
+            + ". Everything else is undecided at this n.",
+            "- **How many seeds** (`python -m trikaya_lite.experiment.power`): for 80 % power on Ticket > Random Short, "
+            + " / ".join(str(seeds[t]["full"]) for t in tasks)
+            + f" seeds ({' / '.join(TASK_LABEL[t] for t in tasks)}) at the thesis's effect, "
+            + " / ".join(str(seeds[t]["half"]) for t in tasks)
+            + " at half of it; `python -m trikaya_lite sweep FILE --dry-run` prints any sweep's plan and wall time.",
+        ]
+    )
+
+
+def replace_summary(text: str, summary: str) -> str:
+    """``text`` (the README) with its results-summary block replaced by ``summary``; a README without it is refused."""
+    begin, end = SUMMARY_BLOCK
+    if begin not in text or end not in text:
+        raise ValueError(f"the README has no {begin} ... {end} block for the results summary")
+    head, rest = text.split(begin, 1)
+    return head + begin + "\n" + summary + "\n" + end + rest.split(end, 1)[1]
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m trikaya_lite.experiment.results", description=__doc__.split("\n")[0]
@@ -1228,10 +1293,13 @@ def main(argv: list[str] | None = None) -> int:
         )
     parser.add_argument("--machine", default="", help="machine description for the header")
     parser.add_argument("--out", default="docs/RESULTS.md")
+    parser.add_argument("--readme", default=str(README), help="the README whose results summary is rewritten too")
     args = parser.parse_args(argv)
     folders = {k: Path(getattr(args, k)) if getattr(args, k) else None for k in (n.replace("-", "_") for n in SWEEPS)}
     Path(args.out).write_text(render(Path(args.main), machine=args.machine, **folders))
-    print(f"wrote {args.out}")
+    readme = Path(args.readme)
+    readme.write_text(replace_summary(readme.read_text(), readme_summary(Path(args.main), folders.get("csm_off"))))
+    print(f"wrote {args.out} and the results summary of {readme}")
     return 0
 
 
