@@ -100,6 +100,8 @@ def table(records: Path) -> str:
         "",
     ]
     for task in SCRIPTED:
+        if not any(records.glob(f"{task}_s*/score_heldout.json")):
+            continue  # a variant may hold some tasks only
         options = sorted(
             {(p.parent / "options.json").read_text() for p in records.glob(f"{task}_s*/score_heldout.json")}
         )
