@@ -79,3 +79,8 @@
   "102": {thesis: "Table 5.4: Planar Hit's [102, 102] CSM-off ticket"}
   "0.4": {value: "trikaya_lite.tasks.circular_track: CircularTrack().dt / (1 - CircularTrack().gamma)", rel: 0.001}
   "95": {value: "trikaya_lite.experiment.stats: 100 * inspect.signature(bootstrap_ci).parameters['confidence'].default"}
+  "80": {value: "trikaya_lite.experiment.protocol: 100 * load_protocol().power"}
+  "0.8": {value: "trikaya_lite.experiment.protocol: load_protocol().power"}
+  "2.4": {value: "trikaya_lite.experiment.stats: sd_upper_bound(1.0, 5, 0.95)", rel: 0.02}
+  "2021": {convention: "the year of the rliable paper cited (Agarwal et al., 2021)"}
+  "0.5": {convention: "the probability of improvement between two branches that do not differ"}
