@@ -102,8 +102,9 @@ def held_motion(q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, h: float) -> tup
 
 
 def ddq_per_substep(atacom_step: Callable, q: np.ndarray, dq: np.ndarray, substeps: int, h: float) -> np.ndarray:
-    """ATACOM at the physics rate: alpha held for the control period, ``atacom_step(q, q_dot) -> q_ddot`` called at
-    each physics substep's state along the arm's reference motion (:func:`held_motion`); [..., S, n]."""
+    """ATACOM at the physics rate: Algorithm 2.1, lines 6-10, once per physics substep with alpha held for the
+    control period; ``atacom_step(q, q_dot) -> q_ddot`` is called at each substep's state along the arm's reference
+    motion (:func:`held_motion`); returns [..., S, n]."""
     rows = []
     for _ in range(substeps):
         ddq = atacom_step(q, dq)
@@ -318,6 +319,9 @@ class ManifoldEnv(gym.Env):
     Actions outside [-1, 1] are clipped; NaN, inf, None or a wrong shape raise ``ValueError``. After
     an episode ended (``terminated`` or ``truncated``), ``step`` raises :class:`EpisodeOver`
     until ``reset()``, as it does before the first reset.
+
+    ``atacom_rate="physics"`` re-projects the held alpha at every physics substep (:func:`atacom_substeps`;
+    hockey tasks; a deviation from the thesis). ``violations`` computes the per-step ``c``, ``c_dq``.
 
     ``info`` at every step holds ``f`` and ``g`` (the constraint values), ``c`` = max(|f|, g)
     and ``c_dq`` = max(|q_dot| - v_max), the per-step violations the metrics use, and the task's
