@@ -429,3 +429,20 @@ def test_a_readme_without_the_summary_block_is_refused_by_name():
         results.replace_summary(text, "new")
         == "a\n<!-- results-summary:begin -->\nnew\n<!-- results-summary:end -->\nb\n"
     )
+
+
+def test_the_results_command_leaves_the_readme_alone_for_another_sweep(tmp_path):
+    """Only the page of the committed main sweep rewrites the README's summary (a test's tiny sweep must not)."""
+    before = results.README.read_text()
+    out = tmp_path / "main"
+    run_sweep(
+        load_sweep({"preset": "test", "tasks": ["circular_track"], "seeds": [0], "out": str(out)}),
+        workers=1,
+        quiet=True,
+    )
+    assert results.main(["--main", str(out), "--out", str(tmp_path / "RESULTS.md")]) == 0
+    assert results.README.read_text() == before
+    readme = tmp_path / "README.md"
+    readme.write_text("# x\n<!-- results-summary:begin -->\n<!-- results-summary:end -->\n")
+    assert results.main(["--main", str(out), "--out", str(tmp_path / "RESULTS.md"), "--readme", str(readme)]) == 0
+    assert "little is decided" in readme.read_text()

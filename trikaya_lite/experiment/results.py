@@ -1293,11 +1293,24 @@ def main(argv: list[str] | None = None) -> int:
         )
     parser.add_argument("--machine", default="", help="machine description for the header")
     parser.add_argument("--out", default="docs/RESULTS.md")
-    parser.add_argument("--readme", default=str(README), help="the README whose results summary is rewritten too")
+    parser.add_argument(
+        "--readme",
+        default=None,
+        help="the README whose results summary is rewritten too (default: the repository's README, but only when "
+        "the page is rendered from the committed main sweep; 'none': never)",
+    )
     args = parser.parse_args(argv)
     folders = {k: Path(getattr(args, k)) if getattr(args, k) else None for k in (n.replace("-", "_") for n in SWEEPS)}
     Path(args.out).write_text(render(Path(args.main), machine=args.machine, **folders))
-    readme = Path(args.readme)
+    committed = Path(args.main).resolve() == (RESULTS_DIR / "main").resolve()
+    readme = (
+        Path(args.readme)
+        if args.readme not in (None, "none")
+        else (README if committed and args.readme is None else None)
+    )
+    if readme is None:
+        print(f"wrote {args.out}")
+        return 0
     readme.write_text(replace_summary(readme.read_text(), readme_summary(Path(args.main), folders.get("csm_off"))))
     print(f"wrote {args.out} and the results summary of {readme}")
     return 0
