@@ -223,7 +223,9 @@ def test_reward_scale_multiplies_what_the_replay_stores_and_nothing_else():
     np.testing.assert_allclose(scaled.replay.reward[:n], 0.1 * plain.replay.reward[:n], rtol=1e-6)
     for name in ("obs", "action", "next_obs", "terminated"):
         assert np.array_equal(getattr(scaled.replay, name)[:n], getattr(plain.replay, name)[:n])
-    assert np.array_equal(make_agent(reward_scale=1.0).replay.reward, make_agent().replay.reward)
+    unscaled = make_agent(reward_scale=1.0)
+    fill(unscaled)
+    assert np.array_equal(unscaled.replay.reward[:n], plain.replay.reward[:n])  # the default stores the reward as is
 
 
 @pytest.mark.parametrize("value", [0.0, -1.0, float("nan"), True])

@@ -132,10 +132,10 @@ def test_lockstep_at_the_physics_rate_gives_each_seeds_plain_run(tmp_path):
     together = train_lockstep(config, None, [0, 1], task="planar_hit", atacom_rate="physics", quiet=True)
     for seed in (0, 1):
         alone = train(config, None, task="planar_hit", seed=seed, atacom_rate="physics", quiet=True)
-        # the numpy update batched over seeds rounds as the single one to ~1e-6 (tests/test_lockstep.py's tolerance)
+        # the numpy update batched over seeds rounds as the single one: tests/test_lockstep.py's LOG_RTOL, LOG_ATOL
         for a, b in zip(together[seed].history, alone.history):
             assert a["env_steps"] == b["env_steps"]
-            assert a["J"] == pytest.approx(b["J"], rel=1e-4, abs=1e-4)
+            assert a["J"] == pytest.approx(b["J"], rel=1e-6, abs=1e-6)
 
 
 def test_a_pipeline_and_a_sweep_take_the_rate_and_refuse_a_task_without_substeps():

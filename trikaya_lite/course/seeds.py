@@ -17,11 +17,10 @@ from ..experiment.protocol import load_protocol
 
 __all__ = ["power_curves", "plot_power_curves", "plot_cross_task_aggregates"]
 
-PILOT_SEEDS = 5  # the committed main sweep's seeds per cell
-
 
 def power_curves(claim: str = "ticket_beats_short", n_max: int = 80, rows=None) -> dict:
-    """``{task: {n, power_full, power_half, effect, sd, sd_bound, needed}}`` for a 'greater' claim of the protocol.
+    """``{task: {n, power_full, power_half, effect, sd, sd_bound, needed, n_pilot}}`` for a 'greater' claim of the
+    protocol (``n_pilot``: the pilot's seeds the SD was estimated from).
 
     The power of the protocol's two-sided paired t test at n = 2 ... ``n_max`` seeds when the truth is the thesis's
     effect (``power_full``) or half of it (``power_half``), with the SD at its upper bound from the pilot, as the
@@ -50,13 +49,14 @@ def power_curves(claim: str = "ticket_beats_short", n_max: int = 80, rows=None) 
             "sd": row.sd,
             "sd_bound": row.sd_bound,
             "needed": row.needed,
+            "n_pilot": row.n_pilot,
         }
     return curves
 
 
 def plot_power_curves(claim: str = "ticket_beats_short", n_max: int = 80, rows=None):
     """Power against seeds, one panel per task: at the thesis's effect (solid) and half of it (dashed); the pilot's
-    five seeds and the protocol's 80 % marked. Returns the figure."""
+    seeds and the protocol's power marked. Returns the figure."""
     import matplotlib.pyplot as plt
 
     protocol = load_protocol()
@@ -66,7 +66,7 @@ def plot_power_curves(claim: str = "ticket_beats_short", n_max: int = 80, rows=N
         ax.plot(c["n"], c["power_full"], color="tab:blue", label="at the thesis's Δ")
         ax.plot(c["n"], c["power_half"], color="tab:blue", ls="--", label="at half of it")
         ax.axhline(protocol.power, color="0.4", lw=1)
-        ax.axvline(PILOT_SEEDS, color="tab:red", lw=1, ls=":", label="the pilot's 5 seeds")
+        ax.axvline(c["n_pilot"], color="tab:red", lw=1, ls=":", label=f"the pilot's {c['n_pilot']} seeds")
         for key, marker, offset in (("full", "o", (-6, 8)), ("half", "s", (4, -14))):
             needed = c["needed"].get(key)
             if needed is not None and needed <= n_max:

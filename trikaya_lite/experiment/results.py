@@ -1302,12 +1302,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     folders = {k: Path(getattr(args, k)) if getattr(args, k) else None for k in (n.replace("-", "_") for n in SWEEPS)}
     Path(args.out).write_text(render(Path(args.main), machine=args.machine, **folders))
-    committed = Path(args.main).resolve() == (RESULTS_DIR / "main").resolve()
-    readme = (
-        Path(args.readme)
-        if args.readme not in (None, "none")
-        else (README if committed and args.readme is None else None)
-    )
+    if args.readme is None:  # by default only the committed main sweep's page rewrites the README
+        readme = README if Path(args.main).resolve() == (RESULTS_DIR / "main").resolve() else None
+    else:
+        readme = None if args.readme == "none" else Path(args.readme)
     if readme is None:
         print(f"wrote {args.out}")
         return 0
