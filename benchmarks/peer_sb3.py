@@ -72,12 +72,20 @@ class Scorer:
     """The evaluations every algorithm gets (the module docstring): per-epoch J and the last epochs' held-out J."""
 
     def __init__(
-        self, task: str, backend: str, csm: bool, plan: dict, heldout_seed: int, heldout_episodes: int, label: str = ""
+        self,
+        task: str,
+        backend: str,
+        csm: bool,
+        plan: dict,
+        heldout_seed: int,
+        heldout_episodes: int,
+        label: str = "",
+        env_options: dict | None = None,
     ):
         import trikaya_lite as tl
 
         self.label = label
-        self.env = tl.make(task, backend=backend, csm=csm)
+        self.env = tl.make(task, backend=backend, csm=csm, **(env_options or {}))
         self.plan, self.heldout_seed, self.heldout_episodes = plan, heldout_seed, heldout_episodes
         self.curve: list[float] = []
         self.heldout: list[float] = []
@@ -124,13 +132,30 @@ class Clock:
         self.cpu += times.user + times.system - self._cpu
 
 
-def run_ddpg(task: str, backend: str, csm: bool, seed: int, plan: dict, scorer: Scorer, update_backend: str | None):
-    """This project's DDPG: the preset's config through ``Trainer`` (Algorithm 4.1), scored by ``scorer``."""
+def run_ddpg(
+    task: str,
+    backend: str,
+    csm: bool,
+    seed: int,
+    plan: dict,
+    scorer: Scorer,
+    update_backend: str | None,
+    env_options: dict | None = None,
+):
+    """This project's DDPG: the preset's config through ``Trainer`` (Algorithm 4.1), scored by ``scorer``.
+
+    Of the env options only ``atacom_rate`` reaches training (it is a :class:`RunSpec` field); others are refused.
+    """
     from trikaya_lite.experiment import RunSpec, Trainer
     from trikaya_lite.experiment.train import config_for, learn_phase
 
+    options = dict(env_options or {})
+    atacom_rate = options.pop("atacom_rate", "control")
+    if options:
+        raise ValueError(f"ddpg takes only atacom_rate of the --env options, got {sorted(options)}")
     config = config_for("ddpg", plan["preset"], epochs=plan["epochs"], update_backend=update_backend)
-    trainer = Trainer(RunSpec(config, task, backend, csm, seed), out=None, quiet=True)
+    spec = RunSpec(config, task, backend, csm, seed, atacom_rate=atacom_rate)
+    trainer = Trainer(spec, out=None, quiet=True)
     clock = Clock()
     for epoch in range(plan["epochs"] + 1):
         with clock:
@@ -141,7 +166,15 @@ def run_ddpg(task: str, backend: str, csm: bool, seed: int, plan: dict, scorer: 
 
 
 def run_sb3(
-    algo: str, task: str, backend: str, csm: bool, seed: int, plan: dict, scorer: Scorer, td3_noise: float | None
+    algo: str,
+    task: str,
+    backend: str,
+    csm: bool,
+    seed: int,
+    plan: dict,
+    scorer: Scorer,
+    td3_noise: float | None,
+    env_options: dict | None = None,
 ):
     """SB3's ``algo`` with its defaults on the same env and budget: E ``learn`` calls of S steps (W in front)."""
     import stable_baselines3 as sb3
@@ -149,7 +182,7 @@ def run_sb3(
 
     import trikaya_lite as tl
 
-    env = tl.make(task, backend=backend, csm=csm)
+    env = tl.make(task, backend=backend, csm=csm, **(env_options or {}))
     kwargs = {"learning_starts": plan["warmup"], "seed": seed, "device": "cpu"}
     if algo == "sb3-td3" and td3_noise is not None:
         k = env.action_space.shape[0]
@@ -167,12 +200,14 @@ def run_sb3(
     return clock, model.num_timesteps, model._n_updates
 
 
-def scripted(task: str, backend: str, csm: bool, heldout_seed: int, episodes: int) -> dict:
+def scripted(
+    task: str, backend: str, csm: bool, heldout_seed: int, episodes: int, env_options: dict | None = None
+) -> dict:
     """J of the task's reference policies on the held-out start states."""
     import trikaya_lite as tl
     from trikaya_lite.experiment import evaluate
 
-    env = tl.make(task, backend=backend, csm=csm)
+    env = tl.make(task, backend=backend, csm=csm, **(env_options or {}))
     return {
         name: evaluate(env, policy, episodes, seed=heldout_seed).J
         for name, policy in env.unwrapped.task.reference_policies(env).items()
@@ -181,19 +216,31 @@ def scripted(task: str, backend: str, csm: bool, heldout_seed: int, episodes: in
 
 def one_run(algo: str, task: str, seed: int, plan: dict, args) -> dict:
     scorer = Scorer(
-        task, args.backend, args.csm, plan, args.heldout_seed, args.heldout_episodes, label=f"{task} {algo} seed {seed}"
+        task,
+        args.backend,
+        args.csm,
+        plan,
+        args.heldout_seed,
+        args.heldout_episodes,
+        label=f"{task} {algo} seed {seed}",
+        env_options=args.env,
     )
     load = os.getloadavg()
     if algo == "ddpg":
-        clock, env_steps, updates = run_ddpg(task, args.backend, args.csm, seed, plan, scorer, args.ddpg_update_backend)
+        clock, env_steps, updates = run_ddpg(
+            task, args.backend, args.csm, seed, plan, scorer, args.ddpg_update_backend, args.env
+        )
     else:
-        clock, env_steps, updates = run_sb3(algo, task, args.backend, args.csm, seed, plan, scorer, args.td3_noise)
+        clock, env_steps, updates = run_sb3(
+            algo, task, args.backend, args.csm, seed, plan, scorer, args.td3_noise, args.env
+        )
     return {
         "task": task,
         "algo": algo,
         "seed": seed,
         "backend": args.backend,
         "csm": args.csm,
+        "env": args.env,
         **plan,
         "heldout_seed": args.heldout_seed,
         "heldout_episodes": args.heldout_episodes,
@@ -361,6 +408,13 @@ def main(argv=None) -> None:
     )
     parser.add_argument("--backend", default="pymunk", choices=("pymunk", "mujoco"))
     parser.add_argument("--no-csm", dest="csm", action="store_false", help="ATACOM off (the raw acceleration)")
+    parser.add_argument(
+        "--env",
+        type=json.loads,
+        default={},
+        metavar="JSON",
+        help='make() options for every algorithm\'s env, e.g. \'{"atacom_rate": "physics"}\' (ddpg: atacom_rate only)',
+    )
     parser.add_argument("--heldout-seed", type=int, default=424242, help="held-out states reset(seed=this + i)")
     parser.add_argument("--heldout-episodes", type=int, default=30, help="number of held-out start states")
     parser.add_argument(
@@ -404,7 +458,7 @@ def main(argv=None) -> None:
     save("context", info)
     records, refs = [], {}
     for task in args.tasks:
-        refs[task] = scripted(task, args.backend, args.csm, args.heldout_seed, args.heldout_episodes)
+        refs[task] = scripted(task, args.backend, args.csm, args.heldout_seed, args.heldout_episodes, args.env)
         save("reference", {"task": task, "J": refs[task]})
         for seed in args.seeds:
             for algo in args.algos:
