@@ -340,7 +340,7 @@ def report(records: list[dict], refs: dict, info: dict) -> str:
         out.append(
             f"budget: preset {r['preset']!r}, warm-up {r['warmup']} + {r['epochs']} x {r['steps_per_epoch']} "
             f"env steps; held-out states reset(seed={r['heldout_seed']} + i), i < {r['heldout_episodes']}; "
-            f"{r['backend']}, CSM {'on' if r['csm'] else 'off'}"
+            f"{r['backend']}, CSM {'on' if r['csm'] else 'off'}, env options {json.dumps(r.get('env') or {})}"
         )
     out.append(
         f"machine: {info.get('machine')}; load average (1 min) during the runs "
@@ -349,6 +349,82 @@ def report(records: list[dict], refs: dict, info: dict) -> str:
         f"SB3 {info.get('sb3')}"
     )
     return "\n".join(out)
+
+
+def hockey_records(folders) -> list[dict]:
+    """This project's DDPG runs kept by ``benchmarks/learning_hockey/final_check.py`` as peer records.
+
+    Each ``<task>_s<seed>/`` of a records folder (e.g. ``records/preset``) holds the run's run.json, options,
+    log and its score on the hockey protocol's held-out states (``heldout.yaml``): the same score as this
+    script's (mean J of the last five epochs' agents), so SB3 run with ``--heldout-seed`` and
+    ``--heldout-episodes`` of that protocol, the same seeds, ``--steps`` and ``--env`` sits beside them without
+    training DDPG again. Training time is the log's ``train_time_s`` (evaluations excluded, as here).
+    """
+    import yaml
+
+    protocol = yaml.safe_load((Path(__file__).parent / "learning_hockey" / "heldout.yaml").read_text())
+    records = []
+    for folder in folders:
+        runs = sorted(Path(folder).glob("*_s*/score_heldout.json"))
+        if not runs:
+            raise ValueError(f"{folder}: no <task>_s<seed>/score_heldout.json (a final_check.py records folder?)")
+        for path in runs:
+            run = path.parent
+            spec = json.loads((run / "run.json").read_text())
+            options = json.loads((run / "options.json").read_text())
+            score = json.loads(path.read_text())
+            log = [json.loads(line) for line in (run / "log.jsonl").read_text().splitlines() if line.strip()]
+            wall = sum(e["train_time_s"] for e in log)
+            cpu = sum(e["train_time_s"] * e["cpu_percent"] / 100 for e in log)
+            env_steps = log[-1]["env_steps"]
+            curve = [e["J"] for e in log if e["epoch"] > 0]
+            best = int(np.argmax(curve))
+            kept = [e["J"] for e in score["per_epoch"].values()]
+            records.append(
+                {
+                    "task": spec["task"],
+                    "algo": "ddpg",
+                    "seed": spec["seed"],
+                    "backend": spec["backend"],
+                    "csm": spec["csm"],
+                    "env": options["env"],
+                    "preset": f"{folder} (run.py, commit {options.get('commit')})",
+                    "warmup": spec["config"]["warmup"],
+                    "epochs": spec["config"]["epochs"],
+                    "steps_per_epoch": spec["config"]["steps_per_epoch"],
+                    "episodes_per_test": spec["config"]["episodes_per_test"],
+                    "heldout_seed": protocol["evaluation"]["first_seed"],
+                    "heldout_episodes": protocol["evaluation"]["episodes"],
+                    "td3_noise": None,
+                    "ddpg_update_backend": spec["config"]["update_backend"],
+                    "env_steps": env_steps,
+                    "updates": log[-1]["updates"],
+                    "train_s": wall,
+                    "us_per_step": 1e6 * wall / env_steps,
+                    "cpu_us_per_step": 1e6 * cpu / env_steps,
+                    "cpu_share": cpu / wall,
+                    "load_before": float("nan"),
+                    "load_after": float("nan"),
+                    "score": score["score"],
+                    "last": kept[-1],
+                    "best_epoch_J": curve[best],
+                    "best_epoch": best + 1,
+                    "steady": score["score"] / curve[best] if curve[best] > 0 else float("nan"),
+                    "curve": curve,
+                    "heldout_J": kept,
+                }
+            )
+    return records
+
+
+def check_comparable(records: list[dict]) -> None:
+    """Refuse a table whose rows of one task differ in budget, env, held-out states, backend or CSM."""
+    keys = ("warmup", "epochs", "steps_per_epoch", "heldout_seed", "heldout_episodes", "backend", "csm")
+    for task in sorted({r["task"] for r in records}):
+        rows = [r for r in records if r["task"] == task]
+        setups = {json.dumps([r.get(k) for k in keys] + [r.get("env", {})], sort_keys=True) for r in rows}
+        if len(setups) > 1:
+            raise ValueError(f"{task}: the records differ in {keys + ('env',)}: {sorted(setups)}")
 
 
 def read_records(paths) -> tuple[list[dict], dict, dict]:
@@ -427,10 +503,24 @@ def main(argv=None) -> None:
     )
     parser.add_argument("--out", type=Path, help="append the records here (JSON lines)")
     parser.add_argument("--report", nargs="+", type=Path, metavar="JSONL", help="print the table of these records")
+    parser.add_argument(
+        "--hockey-records",
+        nargs="+",
+        type=Path,
+        metavar="DIR",
+        help="with --report: add this project's DDPG runs kept by benchmarks/learning_hockey/final_check.py "
+        "(e.g. benchmarks/learning_hockey/records/preset)",
+    )
     parser.add_argument("--test", action="store_true", help="tiny budget (preset 'test', 2 held-out states)")
     args = parser.parse_args(argv)
-    if args.report:
-        print(report(*read_records(args.report)))
+    if args.report or args.hockey_records:
+        try:
+            records, refs, info = read_records(args.report or [])
+            records += hockey_records(args.hockey_records or [])
+            check_comparable(records)
+        except ValueError as error:
+            parser.error(str(error))
+        print(report(records, refs, info))
         return
     if args.test:
         args.preset, args.heldout_episodes = "test", 2

@@ -49,3 +49,38 @@ def test_bad_budget_is_refused_naming_it():
     result = run("--steps", "1234", "--tasks", "circular_track", check=False)
     assert result.returncode != 0
     assert "1234" in result.stderr and "steps_per_epoch 2000" in result.stderr
+
+
+@pytest.mark.slow
+def test_env_options_reach_every_algorithm_and_the_record(tmp_path):
+    out = tmp_path / "runs.jsonl"
+    options = '{"atacom_rate": "physics"}'
+    run("--test", "--tasks", "planar_defend", "--algos", "ddpg", "sb3-td3", "--env", options, "--out", str(out))
+    runs = [json.loads(line) for line in out.read_text().splitlines() if '"kind": "run"' in line]
+    assert [r["env"] for r in runs] == [{"atacom_rate": "physics"}] * 2
+
+
+def test_ddpg_refuses_env_options_training_would_not_see():
+    sys.path.insert(0, str(SCRIPT.parent))
+    try:
+        import peer_sb3
+    finally:
+        sys.path.remove(str(SCRIPT.parent))
+    with pytest.raises(ValueError, match="end_at_bounce"):
+        peer_sb3.run_ddpg("planar_defend", "pymunk", True, 0, {}, None, None, {"end_at_bounce": True})
+
+
+def test_the_hockey_records_sit_beside_sb3_only_with_the_same_setup(tmp_path):
+    """The committed final-check records become DDPG rows; a record of another budget is refused, naming the task."""
+    records = SCRIPT.parent / "learning_hockey" / "records" / "preset"
+    table = run("--hockey-records", str(records)).stdout
+    score = json.loads((records / "planar_hit_s101" / "score_heldout.json").read_text())["score"]
+    assert f"| planar_hit (100,000 steps) | ddpg | 101 102 103 104 105 | {score:.1f} / " in table
+    assert "held-out states reset(seed=9000000 + i), i < 100" in table
+    other = tmp_path / "other.jsonl"
+    other.write_text(
+        json.dumps({"kind": "run", "task": "planar_hit", "algo": "sb3-td3", "seed": 101, "warmup": 5000, "epochs": 15})
+        + "\n"
+    )
+    result = run("--report", str(other), "--hockey-records", str(records), check=False)
+    assert result.returncode != 0 and "planar_hit: the records differ" in result.stderr
