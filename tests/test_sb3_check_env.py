@@ -51,3 +51,12 @@ def test_every_step_returns_python_types(task, backend, csm):
                 ends.append(terminated)
                 break
     assert len(ends) == 3
+
+
+@pytest.mark.parametrize("task", ["planar_hit", "planar_defend", "iiwa_hit"])
+def test_the_physics_rate_envs_pass_sb3s_checker(task):
+    """The hockey presets train with ATACOM at the physics rate (docs/learning_hockey.md, section 10): SB3 gets
+    those envs in benchmarks/peer_sb3.py, so they must pass its checker too."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("error", module="stable_baselines3")
+        env_checker.check_env(tl.make(task, atacom_rate="physics"), warn=True)
