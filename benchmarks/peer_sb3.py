@@ -175,8 +175,14 @@ def run_sb3(
     scorer: Scorer,
     td3_noise: float | None,
     env_options: dict | None = None,
+    network: str = "sb3",
 ):
-    """SB3's ``algo`` with its defaults on the same env and budget: E ``learn`` calls of S steps (W in front)."""
+    """SB3's ``algo`` with its defaults on the same env and budget: E ``learn`` calls of S steps (W in front).
+
+    ``network="ddpg"`` gives SB3 this project's hidden layers and batch size (Table 5.2: [100, 100], 64) instead of
+    its own ([400, 300] and 256 for TD3, [256, 256] and 256 for SAC), all else SB3's default: the same function
+    class and data per update, and ~10x less arithmetic per update.
+    """
     import stable_baselines3 as sb3
     from stable_baselines3.common.noise import NormalActionNoise
 
@@ -184,6 +190,11 @@ def run_sb3(
 
     env = tl.make(task, backend=backend, csm=csm, **(env_options or {}))
     kwargs = {"learning_starts": plan["warmup"], "seed": seed, "device": "cpu"}
+    if network == "ddpg":
+        from trikaya_lite.experiment.train import config_for
+
+        config = config_for("ddpg", plan["preset"])
+        kwargs |= {"batch_size": config.batch_size, "policy_kwargs": {"net_arch": list(config.hidden)}}
     if algo == "sb3-td3" and td3_noise is not None:
         k = env.action_space.shape[0]
         kwargs["action_noise"] = NormalActionNoise(np.zeros(k), td3_noise * np.ones(k))
@@ -232,7 +243,7 @@ def one_run(algo: str, task: str, seed: int, plan: dict, args) -> dict:
         )
     else:
         clock, env_steps, updates = run_sb3(
-            algo, task, args.backend, args.csm, seed, plan, scorer, args.td3_noise, args.env
+            algo, task, args.backend, args.csm, seed, plan, scorer, args.td3_noise, args.env, args.sb3_network
         )
     return {
         "task": task,
@@ -245,6 +256,7 @@ def one_run(algo: str, task: str, seed: int, plan: dict, args) -> dict:
         "heldout_seed": args.heldout_seed,
         "heldout_episodes": args.heldout_episodes,
         "td3_noise": args.td3_noise if algo == "sb3-td3" else None,
+        "sb3_network": args.sb3_network if algo != "ddpg" else None,
         "ddpg_update_backend": args.ddpg_update_backend if algo == "ddpg" else None,
         "env_steps": int(env_steps),
         "updates": int(updates),
@@ -306,11 +318,14 @@ def table(records: list[dict]) -> str:
     ]
     groups: dict[tuple, list[dict]] = {}
     for r in records:
-        groups.setdefault((r["task"], r["algo"]), []).append(r)
+        groups.setdefault((r["task"], r["algo"], r.get("sb3_network")), []).append(r)
     order = {a: i for i, a in enumerate(ALGOS)}
-    for (task, algo), rows in sorted(groups.items(), key=lambda kv: (kv[0][0], order.get(kv[0][1], 99))):
+    for (task, algo, _), rows in sorted(
+        groups.items(), key=lambda kv: (kv[0][0], order.get(kv[0][1], 99), kv[0][2] or "")
+    ):
         rows = sorted(rows, key=lambda r: r["seed"])
         name = algo + (f" (noise {rows[0]['td3_noise']})" if rows[0].get("td3_noise") else "")
+        name += " (DDPG's network and batch)" if rows[0].get("sb3_network") == "ddpg" else ""
         steps = rows[0]["epochs"] * rows[0]["steps_per_epoch"]
 
         def each(key, fmt="{:.1f}", rows=rows):
@@ -495,6 +510,12 @@ def main(argv=None) -> None:
     parser.add_argument("--heldout-episodes", type=int, default=30, help="number of held-out start states")
     parser.add_argument(
         "--td3-noise", type=float, metavar="SIGMA", help="SB3 TD3: Gaussian action noise (default: none, SB3's default)"
+    )
+    parser.add_argument(
+        "--sb3-network",
+        choices=("sb3", "ddpg"),
+        default="sb3",
+        help="SB3's networks and batch: its defaults (sb3) or this project's hidden layers and batch size (ddpg)",
     )
     parser.add_argument(
         "--ddpg-update-backend",
