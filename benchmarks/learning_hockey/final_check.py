@@ -177,6 +177,56 @@ def budget(runs: Path) -> str:
     return "\n".join(lines)
 
 
+SUMMARY = Path(trikaya_lite.__file__).parent / "pretrained" / "results" / "learning_hockey" / "heldout.json"
+
+
+def course_summary(records_root: Path) -> dict:
+    """Every variant's held-out runs in compact form, for notebook 07 (``trikaya_lite.course.hockey_learning``).
+
+    Per variant, task and seed: the score, the kept epochs' largest C_max, the share of episodes whose C_max is above
+    the bound a_max dT^2, and the outcome rates (IIWA Hit's mallet_out and puck_lifted among them); per
+    variant and task the scripted and the zero policy in the same env, and the target."""
+    variants = {}
+    cache = records_root / "heldout_reference.json"
+    for folder in sorted(p for p in records_root.iterdir() if p.is_dir() and p.name != "dev"):
+        tasks = {}
+        for task in SCRIPTED:
+            scores = sorted(folder.glob(f"{task}_s*/score_heldout.json"))
+            if not scores:
+                continue
+            options = json.loads((scores[0].parent / "options.json").read_text())
+            ref = reference(task, cache, options["env"])
+            seeds = {}
+            for path in scores:
+                r = json.loads(path.read_text())
+                epochs = list(r["per_epoch"].values())
+                outcomes = sorted({k for e in epochs for k in e["outcomes"]})
+                seeds[path.parent.name.rsplit("_s", 1)[1]] = {
+                    "score": r["score"],
+                    "C_max": max(e["C_max"] for e in epochs),
+                    "above_bound": float(np.mean([e["violating"] for e in epochs])),
+                    "outcomes": {k: float(np.mean([e["outcomes"].get(k, 0) for e in epochs])) for k in outcomes},
+                }
+            tasks[task] = {
+                "options": options,
+                "scripted": {"name": SCRIPTED[task], "J": ref[SCRIPTED[task]]["J"]},
+                "zero_J": ref["zero"]["J"],
+                "target": TARGET[task] * ref[SCRIPTED[task]]["J"],
+                "target_share": TARGET[task],
+                "seeds": seeds,
+            }
+        variants[folder.name] = tasks
+    return {
+        "protocol": {
+            "training_seeds": PROTOCOL["training_seeds"],
+            "episodes": PROTOCOL["evaluation"]["episodes"],
+            "first_seed": PROTOCOL["evaluation"]["first_seed"],
+        },
+        "written_by": "python benchmarks/learning_hockey/final_check.py (from benchmarks/learning_hockey/records)",
+        "variants": variants,
+    }
+
+
 def replace_block(text: str, name: str, body: str) -> str:
     begin, end = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
     if begin not in text or end not in text:
@@ -200,6 +250,9 @@ def main(argv=None):
     block = "heldout" if a.variant == "default" else f"heldout-{a.variant}"
     a.doc.write_text(replace_block(text, block, table(records)))
     print(f"wrote the {block} table into {a.doc} from {records}")
+    SUMMARY.parent.mkdir(parents=True, exist_ok=True)
+    SUMMARY.write_text(json.dumps(course_summary(HERE / "records"), indent=1, sort_keys=True) + "\n")
+    print(f"wrote every variant's summary into {SUMMARY}")
 
 
 if __name__ == "__main__":

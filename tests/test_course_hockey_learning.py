@@ -1,0 +1,83 @@
+"""course.hockey_learning: notebook 07's drawing of the hockey tasks' held-out check (docs/learning_hockey.md)."""
+
+import json
+
+import pytest
+
+from trikaya_lite.course import hockey_learning
+
+
+def cell(rate, steps, scores, target=50.0, above=0.0):
+    return {
+        "options": {"env": {"atacom_rate": rate} if rate != "control" else {}, "steps": steps},
+        "scripted": {"name": "striker", "J": 2 * target},
+        "zero_J": 3.0,
+        "target": target,
+        "target_share": 0.5,
+        "seeds": {
+            str(101 + i): {"score": s, "C_max": 0.0, "above_bound": above, "outcomes": {}} for i, s in enumerate(scores)
+        },
+    }
+
+
+def summary(**tasks_by_variant):
+    return {
+        "protocol": {"training_seeds": [101, 102, 103], "episodes": 100, "first_seed": 9_000_000},
+        "variants": tasks_by_variant,
+    }
+
+
+def test_target_counts_count_the_scores_at_or_above_the_target():
+    assert hockey_learning.target_counts(cell("physics", 100_000, [49.9, 50.0, 70.0])) == (2, 3)
+    assert hockey_learning.target_counts(cell("control", 30_000, [10.0, 20.0, 30.0])) == (0, 3)
+
+
+def test_the_description_orders_the_thesis_form_first_and_says_what_each_variant_reached():
+    data = summary(
+        preset={"planar_hit": cell("physics", 100_000, [60.0, 70.0, 40.0], above=0.02)},
+        default={"planar_hit": cell("control", 30_000, [30.0, 35.0, 40.0], above=0.25)},
+    )
+    lines = hockey_learning.describe_heldout_check(data).splitlines()
+    assert lines[0].startswith("- **Planar Hit**, Alg. 2.1 once per ΔT (thesis), 30k steps: 0 of 3 seeds")
+    assert "scores 30.0–40.0; 25–25 % of episodes above the bound" in lines[0]
+    assert lines[1].startswith("- **Planar Hit**, ATACOM at the physics rate, 100k steps: 2 of 3 seeds")
+    assert "(50.0 = 0.5 × the striker's 100.0)" in lines[1]
+
+
+def test_the_figure_has_a_score_and_a_safety_panel_per_task():
+    data = summary(
+        default={"planar_hit": cell("control", 30_000, [30.0, 35.0]), "iiwa_hit": cell("control", 30_000, [20.0])}
+    )
+    fig = hockey_learning.plot_heldout_check(data)
+    assert len(fig.axes) == 4
+    assert [ax.get_title() for ax in fig.axes[:2]] == ["Planar Hit", "IIWA Hit"]
+
+
+def test_the_shipped_summary_loads_and_holds_every_task(tmp_path):
+    data = hockey_learning.load_heldout_check()
+    tasks = {task for variant in data["variants"].values() for task in variant}
+    assert tasks == set(hockey_learning.TASK_NAMES)
+    assert hockey_learning.describe_heldout_check(data).count("\n") >= 5
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"runs": []}))
+    with pytest.raises(ValueError, match="bad.json: not a held-out summary"):
+        hockey_learning.load_heldout_check(bad)
+
+
+def test_the_shipped_summary_is_the_one_the_committed_records_give():
+    """final_check.py rebuilds the summary from benchmarks/learning_hockey/records; a record added or changed
+    without re-running it leaves the notebook's figure stale, and this fails."""
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    folder = Path(__file__).resolve().parents[1] / "benchmarks" / "learning_hockey"
+    sys.path[:0] = [str(folder), str(folder.parent)]
+    try:
+        spec = importlib.util.spec_from_file_location("final_check", folder / "final_check.py")
+        final_check = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(final_check)
+    finally:
+        del sys.path[:2]
+    rebuilt = json.loads(json.dumps(final_check.course_summary(folder / "records"), sort_keys=True))
+    assert rebuilt == hockey_learning.load_heldout_check(), "run python benchmarks/learning_hockey/final_check.py"

@@ -1,0 +1,124 @@
+"""What learning the hockey tasks took (notebook 07): the held-out check of docs/learning_hockey.md, drawn.
+
+The data is ``pretrained/results/learning_hockey/heldout.json``, written by
+``python benchmarks/learning_hockey/final_check.py`` from the committed records of every variant: training seeds
+101-105 and 100 start states ``reset(seed=9_000_000 + i)`` that no development run used; a run's score is the mean
+J of its last five epochs' actors on them (issue 32's protocol, ``benchmarks/learning_hockey/heldout.yaml``).
+Each variant is one way of training Full (DDPG + ATACOM): the thesis's Algorithm 2.1 once per control period at the
+classroom budget, or ATACOM at the physics rate (``atacom_rate="physics"``) with a per-task budget.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["load_heldout_check", "variant_label", "target_counts", "plot_heldout_check", "describe_heldout_check"]
+
+DATA = Path(__file__).parents[1] / "pretrained" / "results" / "learning_hockey" / "heldout.json"
+TASK_NAMES = {"planar_hit": "Planar Hit", "planar_defend": "Planar Defend", "iiwa_hit": "IIWA Hit"}
+
+
+def load_heldout_check(path: Path | str = DATA) -> dict:
+    """The shipped summary: ``{"protocol", "variants": {variant: {task: {options, scripted, zero_J, target,
+    seeds: {seed: {score, C_max, above_bound, outcomes}}}}}}``."""
+    data = json.loads(Path(path).read_text())
+    if not isinstance(data, dict) or not isinstance(data.get("variants"), dict):
+        raise ValueError(f"{path}: not a held-out summary (no 'variants' mapping); rebuild it with final_check.py")
+    return data
+
+
+def variant_label(cell: dict) -> str:
+    """How a variant trained, from its recorded options: the ATACOM rate and the env steps after the warm-up."""
+    rate = cell["options"]["env"].get("atacom_rate", "control")
+    where = "ATACOM at the physics rate" if rate == "physics" else "Alg. 2.1 once per ΔT (thesis)"
+    return f"{where}, {cell['options']['steps'] // 1000}k steps"
+
+
+def target_counts(cell: dict) -> tuple[int, int]:
+    """(seeds whose score reaches the task's target, seeds) of one variant's task."""
+    scores = [s["score"] for s in cell["seeds"].values()]
+    return sum(score >= cell["target"] for score in scores), len(scores)
+
+
+def _short_label(cell: dict) -> str:
+    rate = cell["options"]["env"].get("atacom_rate", "control")
+    return f"{'physics rate' if rate == 'physics' else 'once per ΔT'}\n{cell['options']['steps'] // 1000}k"
+
+
+def _cells(data: dict, task: str) -> list[tuple[str, dict]]:
+    """(variant, cell) of every variant that ran ``task``, the thesis's form first, then by budget."""
+    cells = [(name, tasks[task]) for name, tasks in data["variants"].items() if task in tasks]
+    return sorted(
+        cells,
+        key=lambda c: (c[1]["options"]["env"].get("atacom_rate", "control") != "control", c[1]["options"]["steps"]),
+    )
+
+
+def plot_heldout_check(data: dict):
+    """Top: each run's held-out score (one dot per training seed) per variant, against the scripted policy, the
+    target and the zero policy in the same env. Bottom: the share of evaluation episodes whose largest constraint
+    value is above the bound a_max ΔT². Returns the figure."""
+    from matplotlib.figure import Figure
+
+    tasks = [t for t in TASK_NAMES if any(t in v for v in data["variants"].values())]
+    if not tasks:
+        raise ValueError("the summary holds no hockey task")
+    fig = Figure(figsize=(4.2 * len(tasks), 6.4), layout="constrained")
+    axes = fig.subplots(2, len(tasks), squeeze=False, sharex="col")
+    for col, task in enumerate(tasks):
+        cells = _cells(data, task)
+        top, bottom = axes[0, col], axes[1, col]
+        for x, (_, cell) in enumerate(cells):
+            scores = np.array([s["score"] for s in cell["seeds"].values()])
+            above = 100 * np.array([s["above_bound"] for s in cell["seeds"].values()])
+            jitter = np.linspace(-0.12, 0.12, len(scores))
+            reached = scores >= cell["target"]
+            top.scatter(x + jitter[reached], scores[reached], color="tab:green", zorder=3)
+            top.scatter(x + jitter[~reached], scores[~reached], color="tab:red", zorder=3)
+            for y, style, color in (
+                (cell["scripted"]["J"], "-", "black"),
+                (cell["target"], "--", "tab:green"),
+                (cell["zero_J"], ":", "grey"),
+            ):
+                top.hlines(y, x - 0.3, x + 0.3, linestyles=style, colors=color)
+            bottom.bar(x + jitter, above, width=0.05, color="tab:purple")
+        labels = [_short_label(cell) for _, cell in cells]
+        top.set_title(TASK_NAMES[task])
+        top.set_ylabel("held-out score (J)" if col == 0 else "")
+        bottom.set_ylabel("episodes above the bound (%)" if col == 0 else "")
+        bottom.set_xticks(range(len(cells)), labels, fontsize=7)
+        bottom.set_ylim(0, 100)
+        top.set_ylim(0, None)
+    legend = axes[0, 0]
+    legend.plot([], [], "k-", label="scripted policy")
+    legend.plot([], [], "--", color="tab:green", label="target")
+    legend.plot([], [], ":", color="grey", label="zero policy")
+    legend.scatter([], [], color="tab:green", label="a run at the target")
+    legend.scatter([], [], color="tab:red", label="a run below it")
+    fig.legend(loc="outside lower center", ncols=5, fontsize=8)
+    fig.suptitle(
+        f"Full on {len(data['protocol']['training_seeds'])} held-out training seeds, "
+        f"{data['protocol']['episodes']} held-out start states (x axis: the ATACOM rate, the env steps)",
+        fontsize=10,
+    )
+    return fig
+
+
+def describe_heldout_check(data: dict) -> str:
+    """One markdown line per task and variant: seeds at the target, the score range, the episodes above the bound."""
+    lines = []
+    for task, name in TASK_NAMES.items():
+        for _, cell in _cells(data, task):
+            reached, n = target_counts(cell)
+            scores = [s["score"] for s in cell["seeds"].values()]
+            above = [100 * s["above_bound"] for s in cell["seeds"].values()]
+            lines.append(
+                f"- **{name}**, {variant_label(cell)}: {reached} of {n} seeds reach the target "
+                f"({cell['target']:.1f} = {cell['target_share']} × the {cell['scripted']['name']}'s {cell['scripted']['J']:.1f}); "
+                f"scores {min(scores):.1f}–{max(scores):.1f}; {min(above):.0f}–{max(above):.0f} % of episodes "
+                "above the bound."
+            )
+    return "\n".join(lines)
