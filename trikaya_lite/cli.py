@@ -299,6 +299,12 @@ def add_pipeline_arguments(p: argparse.ArgumentParser) -> None:
         help="train each branch's seeds together in one process (DDPG, numpy or compiled update); "
         "the same folders and numbers as without",
     )
+    p.add_argument(
+        "--heldout-score",
+        action="store_true",
+        help="also score each branch by the protocol (docs/protocol.md): its last k epochs' actors on the "
+        "held-out start states, in <branch>/score.json (not with --lockstep)",
+    )
     p.add_argument("--preset", default="classroom", choices=sorted(PRESETS), help="budget (default %(default)s)")
     p.add_argument("--threads", type=_positive_int, default=1, help="torch threads (default %(default)s)")
     p.add_argument("--out", required=True, type=_path, help="results folder; an interrupted pipeline there resumes")
@@ -327,6 +333,7 @@ def run_pipeline_command(args: argparse.Namespace) -> int:
         algo=args.algo,
         overrides={"update_backend": backend} if backend else {},
         atacom_rate=args.atacom_rate,
+        heldout_score=args.heldout_score,
     )
     summary = run_pipeline(spec, args.out, quiet=args.quiet, lockstep=args.lockstep)
     print(summary["verdict"])

@@ -496,6 +496,26 @@ def decide_family(decisions: list[dict], protocol=None) -> list[dict]:
     return out
 
 
+def _scores(cell_dir: Path, branch: str, seeds: list[int], logs: list, k: int) -> dict:
+    """``score_J``, ``score_R``, ``score_C_max`` per seed and ``score_source``: the protocol's held-out score
+    (each run's ``score.json``, :mod:`.heldout`) when the cell's runs have one, else :func:`last_k_mean` of the
+    logs, the pilot's stand-in. A cell where some runs have it and others not is a ValueError naming them."""
+    from .heldout import read_score
+
+    held = {seed: read_score(cell_dir / f"seed_{seed}" / branch) for seed in seeds}
+    missing = [seed for seed, score in held.items() if score is None]
+    if missing and len(missing) < len(seeds):
+        raise ValueError(
+            f"{cell_dir}: {branch} has a held-out score.json for seeds {[s for s in seeds if s not in missing]} "
+            f"but not for {missing}; score them all (rerun the sweep) or none"
+        )
+    if not missing:
+        scores = {f"score_{key}": [held[seed][key] for seed in seeds] for key in ("J", "R", "C_max")}
+        return {**scores, "score_source": "held-out"}
+    scores = {f"score_{key}": [last_k_mean(rows, key, k) for rows in logs] for key in ("J", "R", "C_max")}
+    return {**scores, "score_source": "training evaluations"}
+
+
 def cell_data(cell_dir: Path, seeds: list[int]) -> dict:
     """Per branch: per-seed final J, best J, final R and C_max, the protocol's last-k score of J, R and C_max
     (``score_J`` ..., :func:`last_k_mean`), the untrained J, all trained-epoch J, mean seconds per epoch,
@@ -530,7 +550,7 @@ def cell_data(cell_dir: Path, seeds: list[int]) -> dict:
             "resources": [run_resources(rows) for rows in logs],
             "final_outcomes": [rows[-1].get("outcomes", {}) for rows in logs],
             "initial_J": [rows[0]["J"] for rows in logs],
-            **{f"score_{key}": [last_k_mean(rows, key, k) for rows in logs] for key in ("J", "R", "C_max")},
+            **_scores(cell_dir, branch, list(per_seed), logs, k),
         }
     found = {s: json.loads((cell_dir / f"seed_{s}" / "pruning.json").read_text()) for s in seeds}
     data["hidden"] = {s: found[s]["actor_hidden"] for s in seeds}

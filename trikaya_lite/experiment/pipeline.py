@@ -51,6 +51,8 @@ from ..agents.sac import SAC, SACConfig
 from ..tasks import TASKS
 from ..tasks.base import ATACOM_RATES, atacom_substeps
 from .analysis import BRANCH_LABELS
+from .heldout import SCORE_FILE, score_run
+from .protocol import load_protocol
 from .train import ALGORITHMS, REWIND_EPOCHS, Trainer, RunSpec, config_for, load_run_agent, train
 
 __all__ = [
@@ -107,6 +109,7 @@ class PipelineSpec:
     algo: str = "ddpg"  # 'ddpg' | 'sac' (Appendix A; overrides are then SACConfig fields)
     random_short_critic: str = "ticket"  # 'ticket': the ticket's starting critic; 'fresh': its own
     atacom_rate: str = "control"  # 'physics': ATACOM at every physics substep (train's atacom_rate)
+    heldout_score: bool = False  # each branch also scored by the protocol (experiment.heldout): <branch>/score.json
 
     def __post_init__(self):
         if self.random_short_critic not in RANDOM_SHORT_CRITICS:
@@ -146,6 +149,8 @@ class PipelineSpec:
             del d["algo"]
         if self.atacom_rate == "control":  # and as it was before the physics rate existed
             del d["atacom_rate"]
+        if not self.heldout_score:  # and before the protocol's held-out score existed
+            del d["heldout_score"]
         return d
 
 
@@ -160,7 +165,10 @@ def progress_label(seed: int, branch: str | None = None, pruning_round: int | No
 
 
 def _train(spec: PipelineSpec, config: DDPGConfig | SACConfig, out: Path, seed: int, quiet: bool, initialize=None):
-    return train(
+    """One branch's run (Algorithm 4.1); with ``heldout_score`` it keeps its last k actors and is then scored on the
+    protocol's held-out states (:func:`~.heldout.score_run`), once: a resumed, finished run is only scored."""
+    last_k = load_protocol().last_k if spec.heldout_score else 0
+    result = train(
         config,
         out,
         task=spec.task,
@@ -172,7 +180,12 @@ def _train(spec: PipelineSpec, config: DDPGConfig | SACConfig, out: Path, seed: 
         initialize=initialize,
         desc=progress_label(seed, branch=out.name),
         atacom_rate=spec.atacom_rate,
+        keep_last_actors=last_k,
     )
+    if spec.heldout_score and not (out / SCORE_FILE).exists():
+        run = RunSpec(config, spec.task, spec.backend, spec.csm, seed, spec.eval_seed, spec.algo, spec.atacom_rate)
+        score_run(out, run)
+    return result
 
 
 def find_survivors(spec: PipelineSpec, full_dir: Path, seed: int, quiet: bool) -> dict:
@@ -311,6 +324,11 @@ def check_lockstep(spec: PipelineSpec) -> None:
         raise ValueError(
             f"lockstep trains DDPG only (stacked numpy DDPG updates), got algo={spec.algo!r}; "
             f"run this pipeline without --lockstep"
+        )
+    if spec.heldout_score:
+        raise ValueError(
+            "lockstep does not keep the last epochs' actors that heldout_score evaluates; "
+            "run this pipeline without --lockstep or without the held-out score"
         )
     from .lockstep import LOCKSTEP_BACKENDS
 

@@ -33,7 +33,8 @@ __all__ = [
 
 
 def run_is_complete(spec: PipelineSpec, cell_dir: Path, seed: int) -> bool:
-    """True if the pruning result exists and all three branch logs of ``seed`` reach the last epoch."""
+    """True if the pruning result exists and all three branch logs of ``seed`` reach the last epoch (and, with
+    ``heldout_score``, each branch has its held-out ``score.json``)."""
     seed_dir = Path(cell_dir) / f"seed_{seed}"
     if not (seed_dir / "pruning.json").exists():
         return False
@@ -44,6 +45,8 @@ def run_is_complete(spec: PipelineSpec, cell_dir: Path, seed: int) -> bool:
         except (FileNotFoundError, ValueError):  # unreadable, corrupt, not a regular file
             return False
         if not rows or rows[-1]["epoch"] < last:
+            return False
+        if spec.heldout_score and not (seed_dir / branch / "score.json").exists():
             return False
     return True
 
@@ -58,7 +61,7 @@ def complete_cells(sweep_dir: str | Path) -> list[tuple[str, PipelineSpec, Path,
     ]
 
 
-RUN_RECORD = ("pruning.json", "*/log.jsonl", "*/log.csv", "*/run.json")  # a run's compact record, no checkpoints
+RUN_RECORD = ("pruning.json", "*/log.jsonl", "*/log.csv", "*/run.json", "*/score.json")  # compact, no checkpoints
 CELL_RECORD = ("pipeline.json", "summary.json", "summary.md")
 SWEEP_RECORD = ("sweep.json", "sweep_summary.json", "sweep_summary.md")
 

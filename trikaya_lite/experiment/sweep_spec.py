@@ -43,6 +43,7 @@ SWEEP_KEYS = {
     "prune_critic": bool,
     "lockstep": bool,
     "atacom_rate": str,
+    "heldout_score": bool,
 }
 REQUIRED_KEYS = ("tasks", "seeds", "out")
 MAX_FILE_BYTES = 1024 * 1024  # a sweep file is a few hundred bytes
@@ -73,6 +74,7 @@ class SweepSpec:
     prune_critic: bool = False  # the critic pruned to the ticket's size too (Algorithm 4.4 builds Agent(pi, Q) at it)
     lockstep: bool = False  # one job per cell, its seeds in lockstep (run_lockstep), not one per (cell, seed)
     atacom_rate: str = "control"  # 'physics': ATACOM at every physics substep in every run (hockey tasks)
+    heldout_score: bool = False  # every run scored by the protocol on held-out states (PipelineSpec.heldout_score)
 
     def __post_init__(self):
         for key in ("tasks", "seeds", "sparsities", "csm", "algorithm"):
@@ -145,6 +147,7 @@ class SweepSpec:
                                 algo=algo,
                                 prune_critic=self.prune_critic,
                                 atacom_rate=self.atacom_rate,
+                                heldout_score=self.heldout_score,
                             )
                             if self.lockstep:
                                 check_lockstep(spec)
@@ -169,6 +172,8 @@ class SweepSpec:
             del d["lockstep"]
         if self.atacom_rate == "control":  # and without atacom_rate as before that key
             del d["atacom_rate"]
+        if not self.heldout_score:  # and without heldout_score as before that key
+            del d["heldout_score"]
         return d
 
 
