@@ -350,10 +350,10 @@ def report(records: list[dict], refs: dict, info: dict) -> str:
             f"reference policies on the same held-out states, {task}: "
             + ", ".join(f"{name} {J:.1f}" for name, J in ref.items())
         )
-    if records:
-        r = records[0]
+    for task in sorted({r["task"] for r in records}):
+        r = next(r for r in records if r["task"] == task)  # check_comparable: one setup per task
         out.append(
-            f"budget: preset {r['preset']!r}, warm-up {r['warmup']} + {r['epochs']} x {r['steps_per_epoch']} "
+            f"budget, {task}: preset {r['preset']!r}, warm-up {r['warmup']} + {r['epochs']} x {r['steps_per_epoch']} "
             f"env steps; held-out states reset(seed={r['heldout_seed']} + i), i < {r['heldout_episodes']}; "
             f"{r['backend']}, CSM {'on' if r['csm'] else 'off'}, env options {json.dumps(r.get('env') or {})}"
         )
