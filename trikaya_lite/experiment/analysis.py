@@ -518,7 +518,8 @@ def _scores(cell_dir: Path, branch: str, seeds: list[int], logs: list, k: int) -
 
 def cell_data(cell_dir: Path, seeds: list[int]) -> dict:
     """Per branch: per-seed final J, best J, final R and C_max, the protocol's last-k score of J, R and C_max
-    (``score_J`` ..., :func:`last_k_mean`), the untrained J, all trained-epoch J, mean seconds per epoch,
+    (``score_J`` ...: the runs' held-out ``score.json`` when they have one, else :func:`last_k_mean` of the logs;
+    ``score_source`` says which, :func:`_scores`), the untrained J, all trained-epoch J, mean seconds per epoch,
     the learning dynamics (:func:`plateau_epoch`, :func:`late_std`, :func:`trajectory_gap` to Full), the
     run's costs (:func:`run_resources`) and the last evaluation's outcome means (``final_outcomes``).
 
