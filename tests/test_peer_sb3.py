@@ -84,3 +84,15 @@ def test_the_hockey_records_sit_beside_sb3_only_with_the_same_setup(tmp_path):
     )
     result = run("--report", str(other), "--hockey-records", str(records), check=False)
     assert result.returncode != 0 and "planar_hit: the records differ" in result.stderr
+
+
+def test_the_docs_table_is_the_report_of_the_committed_records():
+    """docs/peer_sb3.md's per-task table is the script's report of benchmarks/peer_sb3_records and the hockey
+    records; a record added or changed without pasting the report again fails here."""
+    root = SCRIPT.parents[1]
+    records = sorted(str(p) for p in (root / "benchmarks" / "peer_sb3_records").glob("*.jsonl"))
+    hockey = root / "benchmarks" / "learning_hockey" / "records" / "preset"
+    report = run("--report", *records, "--hockey-records", str(hockey)).stdout.strip()
+    doc = (root / "docs" / "peer_sb3.md").read_text()
+    block = doc.split("<!-- peer-presets:begin -->\n", 1)[1].split("\n<!-- peer-presets:end -->", 1)[0]
+    assert block.strip() == report, "paste the report of `python benchmarks/peer_sb3.py --report ...` into the doc"

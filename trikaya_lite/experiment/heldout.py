@@ -29,17 +29,24 @@ __all__ = ["SCORE_FILE", "score_run", "read_score"]
 SCORE_FILE = "score.json"
 
 
-def _evaluate(spec, policy, episodes: int, start_seed: int) -> dict:
-    """J, R, C_max and the outcome means of ``policy`` over the held-out start states, side by side if the task can."""
+def _evaluator(spec, episodes: int, start_seed: int):
+    """A function of a policy giving its J, R, C_max and outcome means over the held-out start states (the
+    evaluation of Algorithm 4.2), the ``episodes`` side by side where the task can; the env is built once, for
+    every kept actor."""
     task = TASKS[spec.task]()
     if episodes > 1 and supports_vector(task, spec.backend):
         venv = VectorManifoldEnv(task, episodes, backend=spec.backend, csm=spec.csm, atacom_rate=spec.atacom_rate)
-        records, gamma = rollout_vector(venv, policy, seed=start_seed), venv.task.gamma
+        run, gamma = (lambda policy: rollout_vector(venv, policy, seed=start_seed)), venv.task.gamma
     else:
         env = spec.make_env()
-        records, gamma = rollout(env, policy, episodes, start_seed), env.unwrapped.task.gamma
-    m = compute_metrics(records, gamma)
-    return {"J": m.J, "R": m.R, "C_max": m.C_max, "outcomes": outcome_means(records)}
+        run, gamma = (lambda policy: rollout(env, policy, episodes, start_seed)), env.unwrapped.task.gamma
+
+    def evaluate(policy) -> dict:
+        records = run(policy)
+        m = compute_metrics(records, gamma)
+        return {"J": m.J, "R": m.R, "C_max": m.C_max, "outcomes": outcome_means(records)}
+
+    return evaluate
 
 
 def score_run(out: str | Path, spec, protocol=None) -> dict:
@@ -54,10 +61,8 @@ def score_run(out: str | Path, spec, protocol=None) -> dict:
     wanted = min(protocol.last_k, spec.config.epochs)
     if len(agents) < wanted:
         raise ValueError(f"{out}: {len(agents)} kept actors, the protocol's score needs the last {wanted}")
-    per_epoch = {
-        str(epoch): _evaluate(spec, agent.frozen_policy(), protocol.episodes, protocol.start_seed)
-        for epoch, agent in sorted(agents.items())[-wanted:]
-    }
+    evaluate = _evaluator(spec, protocol.episodes, protocol.start_seed)
+    per_epoch = {str(epoch): evaluate(agent.frozen_policy()) for epoch, agent in sorted(agents.items())[-wanted:]}
     rows = list(per_epoch.values())
     outcome_keys = sorted(set.intersection(*(set(r["outcomes"]) for r in rows)))
     result = {
