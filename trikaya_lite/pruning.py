@@ -139,7 +139,7 @@ def register_gradient_masks(net: nn.Module) -> list:
 
 
 def enforce_masks(agent) -> None:
-    """Make an agent's four networks consistent with its online networks' masks and reset Adam.
+    """Make an agent's networks (four; six with TD3's twin critic) consistent with its online networks' masks and reset Adam.
 
     Targets take the masks of their online networks; all four are re-projected; the optimisers
     are rebuilt (optimizer hygiene: no stale momentum on zeroed rows, Algorithm 4.4 line 21) and
@@ -149,13 +149,17 @@ def enforce_masks(agent) -> None:
     if hasattr(agent, "enforce_masks"):
         agent.enforce_masks()
         return
-    for online, target in ((agent.actor, agent.actor_target), (agent.critic, agent.critic_target)):
+    critic2 = getattr(agent, "critic2", None)  # DDPG's twin critic (TD3), when it has one
+    pairs = [(agent.actor, agent.actor_target), (agent.critic, agent.critic_target)]
+    pairs += [(critic2, agent.critic2_target)] if critic2 is not None else []
+    for online, target in pairs:
         target.set_row_masks(online.mask1, online.mask2)
         for net in (online, target):
             apply_masks(net)
-    agent.set_networks(agent.actor, agent.critic, agent.actor_target, agent.critic_target)
+    twin = {"critic2": critic2, "critic2_target": agent.critic2_target} if critic2 is not None else {}
+    agent.set_networks(agent.actor, agent.critic, agent.actor_target, agent.critic_target, **twin)
     agent.actor_optim.register_step_post_hook(lambda *_: apply_masks(agent.actor))
-    agent.critic_optim.register_step_post_hook(lambda *_: apply_masks(agent.critic))
+    agent.critic_optim.register_step_post_hook(lambda *_: [apply_masks(critic) for critic in agent.critics])
 
 
 def prune_round(net: nn.Module, q: float, zeta: float, p: float = 2.0, include_bias: bool = True) -> None:

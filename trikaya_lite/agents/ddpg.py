@@ -9,6 +9,11 @@ part of the dynamics and DDPG is unchanged:
     actor:   L(theta) = -E[Q_phi(s, pi_theta(s))]                                  (Eqs. 3.42-3.43)
     targets: phi' <- tau phi + (1 - tau) phi',  theta' <- tau theta + (1 - tau) theta'   (Eq. 3.10)
 
+Three options, off by default, turn it into TD3 (Fujimoto et al. 2018; not in the thesis): a twin critic
+whose smaller target value enters y (``twin_critics``), a clipped Gaussian on the target action
+(``target_noise``, ``target_noise_clip``: target policy smoothing) and an actor and target update only
+every ``policy_delay``-th critic update. They have the torch update only.
+
 Observations are min-max normalised to [-1, 1] with the environment's finite bounds before
 they enter either network (Algorithm 4.1, line 4); the replay buffer keeps them raw.
 
@@ -45,6 +50,10 @@ class DDPGConfig(ActorCriticConfig):
     or 'ou' with ``ou_theta``, ``ou_dt``) and ``preactivation_penalty`` lambda (not in Table 5.2, 0
     there), which adds lambda * mean(z^2) on the actor's pre-tanh output z to L_actor and keeps tanh
     out of its float32 saturation (where its gradient is exactly 0); docs/ddpg_and_experiments.md says why.
+    TD3's options (not in the thesis; off by default): ``twin_critics`` learns Q_phi_1 and Q_phi_2 and takes the
+    smaller target value in y, ``target_noise`` sigma' > 0 adds clip(eps', -c, c), eps' ~ N(0, sigma'^2), with
+    c = ``target_noise_clip``, to the target action, and ``policy_delay`` d makes the actor and target step
+    on every d-th update only; any of them needs ``update_backend='torch'``.
     ``update_backend`` names the implementation of the update (Eqs. 3.10, 3.42-3.45) that the training
     harness attaches (:func:`trikaya_lite.fast.accelerate`): 'auto' (the default: the tested-equal numpy
     or compiled update, whichever is cheaper for the networks' size), 'numpy', 'compiled', or 'torch',
@@ -58,6 +67,11 @@ class DDPGConfig(ActorCriticConfig):
     noise_sigma: float = 0.2
     ou_theta: float = 0.15
     ou_dt: float = 0.01
+    # TD3 (Fujimoto et al. 2018; not in the thesis): all off is DDPG
+    twin_critics: bool = False
+    target_noise: float = 0.0
+    target_noise_clip: float = 0.5
+    policy_delay: int = 1
     # implementation (not in the thesis): the fastest tested update, which the harness attaches
     update_backend: str = "auto"
 
@@ -75,6 +89,27 @@ class DDPGConfig(ActorCriticConfig):
             raise ValueError(f"preactivation_penalty must be a finite number >= 0, got {self.preactivation_penalty!r}")
         if self.noise not in ("gaussian", "ou"):
             raise ValueError(f"noise must be 'gaussian' or 'ou', got {self.noise!r}")
+        if not isinstance(self.twin_critics, bool):
+            raise ValueError(f"twin_critics must be True or False, got {self.twin_critics!r}")
+        if not (isinstance(self.target_noise, (int, float)) and math.isfinite(self.target_noise)):
+            raise ValueError(f"target_noise must be a finite number >= 0, got {self.target_noise!r}")
+        if self.target_noise:
+            check_positive("target_noise", self.target_noise)
+        check_positive("target_noise_clip", self.target_noise_clip)
+        if not (
+            isinstance(self.policy_delay, int) and not isinstance(self.policy_delay, bool) and self.policy_delay >= 1
+        ):
+            raise ValueError(f"policy_delay must be an integer >= 1, got {self.policy_delay!r}")
+        if self.td3 and self.update_backend != "torch":
+            raise ValueError(
+                f"twin_critics, target_noise and policy_delay (TD3) have the torch update only; update_backend "
+                f"must be 'torch', got {self.update_backend!r}"
+            )
+
+    @property
+    def td3(self) -> bool:
+        """True when any of TD3's three options is on."""
+        return self.twin_critics or self.target_noise > 0 or self.policy_delay > 1
 
 
 class DDPG(ActorCriticAgent):
@@ -104,7 +139,8 @@ class DDPG(ActorCriticAgent):
         self.obs_dim, self.action_dim, self.seed = int(obs_dim), int(action_dim), int(seed)
         self.action_scale = float(action_scale)
         self.obs_low, self.obs_high = check_bounds(obs_low, obs_high, self.obs_dim)
-        init_seed, replay_seed, noise_seed = np.random.SeedSequence(self.seed).spawn(3)
+        # a fourth child for TD3's target noise: spawn(4)'s first three are spawn(3)'s, so DDPG's streams stay
+        init_seed, replay_seed, noise_seed, target_noise_seed = np.random.SeedSequence(self.seed).spawn(4)
         # Algorithm 4.1, line 4: s_norm = (s - centre) / half_range lies in [-1, 1] on the bounds
         self._centre = torch.as_tensor((self.obs_high + self.obs_low) / 2, dtype=torch.float32)
         self._half_range = torch.as_tensor((self.obs_high - self.obs_low) / 2, dtype=torch.float32)
@@ -112,7 +148,12 @@ class DDPG(ActorCriticAgent):
             torch.manual_seed(int(init_seed.generate_state(1)[0]))
             self.actor = Actor(obs_dim, action_dim, cfg.hidden, action_scale)
             self.critic = Critic(obs_dim, action_dim, cfg.critic_sizes, cfg.critic_action_layer)
-        self.set_networks(self.actor, self.critic)
+            # drawn after the DDPG networks, so that a twin-critic agent's actor and Q_phi_1 are DDPG's
+            critic2 = (
+                Critic(obs_dim, action_dim, cfg.critic_sizes, cfg.critic_action_layer) if cfg.twin_critics else None
+            )
+        self.set_networks(self.actor, self.critic, critic2=critic2)
+        self.target_rng = np.random.default_rng(target_noise_seed)
         self.replay = ReplayBuffer(cfg.replay_capacity, obs_dim, action_dim, seed=replay_seed)
         self.noise = make_noise(
             cfg.noise,
@@ -125,17 +166,40 @@ class DDPG(ActorCriticAgent):
         self.last_losses: dict[str, torch.Tensor | float] = {}
 
     def set_networks(
-        self, actor: Actor, critic: Critic, actor_target: Actor | None = None, critic_target: Critic | None = None
+        self,
+        actor: Actor,
+        critic: Critic,
+        actor_target: Actor | None = None,
+        critic_target: Critic | None = None,
+        critic2: Critic | None = None,
+        critic2_target: Critic | None = None,
     ) -> None:
-        """Install (new) networks, e.g. a sliced ticket: targets default to copies, Adam starts fresh."""
+        """Install (new) networks, e.g. a sliced ticket: targets default to copies, Adam starts fresh.
+
+        ``critic2`` (and its target) is Q_phi_2 of ``twin_critics``: required then, refused otherwise.
+        """
         cfg = self.config
-        self.actor, self.critic = actor, critic
+        if (critic2 is not None) != cfg.twin_critics:
+            raise ValueError(f"critic2 is needed exactly when twin_critics is on (twin_critics={cfg.twin_critics})")
+        self.actor, self.critic, self.critic2 = actor, critic, critic2
         self.actor_target = (copy.deepcopy(actor) if actor_target is None else actor_target).requires_grad_(False)
         self.critic_target = (copy.deepcopy(critic) if critic_target is None else critic_target).requires_grad_(False)
+        self.critic2_target = (
+            None
+            if critic2 is None
+            else (copy.deepcopy(critic2) if critic2_target is None else critic2_target).requires_grad_(False)
+        )
         self.actor_optim = torch.optim.Adam(actor.parameters(), lr=cfg.actor_lr, fused=True)
-        self.critic_optim = torch.optim.Adam(critic.parameters(), lr=cfg.critic_lr, fused=True)
+        # one Adam over both critics is two: its state is per parameter
+        critic_params = [*critic.parameters(), *(critic2.parameters() if critic2 is not None else ())]
+        self.critic_optim = torch.optim.Adam(critic_params, lr=cfg.critic_lr, fused=True)
         self._actor_params = list(actor.parameters())
         self._polyak_pairs = self._parameter_pairs()
+
+    @property
+    def critics(self) -> tuple[Critic, ...]:
+        """(Q_phi,), or (Q_phi_1, Q_phi_2) with ``twin_critics``: pruning treats them alike, as SAC's."""
+        return (self.critic,) if self.critic2 is None else (self.critic, self.critic2)
 
     def spec(self) -> dict:
         """Everything needed to rebuild this agent (JSON-able)."""
@@ -195,15 +259,32 @@ class DDPG(ActorCriticAgent):
         """y = r + gamma (1 - terminated) Q_phi'(s_k, pi_theta'(s_k)) (Eqs. 3.12 and 3.45).
 
         A terminated transition has no successor value; a truncated one (time limit) keeps it.
-        ``next_obs_n`` is normalised.
+        ``next_obs_n`` is normalised. TD3's options: the target action gets clipped noise
+        (``target_noise``) and, with ``twin_critics``, Q_phi' is min(Q_phi_1', Q_phi_2').
         """
         with torch.no_grad():
-            next_q = self.critic_target(next_obs_n, self.actor_target(next_obs_n))
+            next_action = self.target_action(next_obs_n)
+            next_q = self.critic_target(next_obs_n, next_action)
+            if self.critic2_target is not None:
+                next_q = torch.minimum(next_q, self.critic2_target(next_obs_n, next_action))
             return reward + self.config.gamma * (1.0 - terminated) * next_q
 
+    def target_action(self, next_obs_n) -> torch.Tensor:
+        """pi_theta'(s_k), with ``target_noise`` sigma' > 0 TD3's smoothed clip(pi_theta'(s_k) + clip(eps', -c, c))."""
+        action = self.actor_target(next_obs_n)
+        cfg = self.config
+        if not cfg.target_noise:
+            return action
+        eps = self.target_rng.standard_normal(action.shape, dtype=np.float32) * np.float32(cfg.target_noise)
+        eps = np.clip(eps, -cfg.target_noise_clip, cfg.target_noise_clip)
+        return torch.clamp(action + torch.from_numpy(eps), -self.action_scale, self.action_scale)
+
     def critic_loss(self, obs_n, action, target) -> torch.Tensor:
-        """L_critic(phi) = mean (Q_phi(s, alpha) - y)^2 (Eqs. 3.11 and 3.44)."""
-        return torch.mean((self.critic(obs_n, action) - target) ** 2)
+        """L_critic(phi) = mean (Q_phi(s, alpha) - y)^2 (Eqs. 3.11 and 3.44); twin critics: the sum of both."""
+        loss = torch.mean((self.critic(obs_n, action) - target) ** 2)
+        if self.critic2 is not None:
+            loss = loss + torch.mean((self.critic2(obs_n, action) - target) ** 2)
+        return loss
 
     def actor_loss(self, obs_n) -> torch.Tensor:
         """L_actor(theta) = -mean Q_phi(s, pi_theta(s)) (Eqs. 3.14 and 3.42) [+ lambda mean z^2].
@@ -221,17 +302,22 @@ class DDPG(ActorCriticAgent):
 
         Critic step on Eq. 3.44 with the target of Eq. 3.45, actor step on Eq. 3.42 (its gradient
         is Eq. 3.43) following the freshly updated critic, then the Polyak step of Eq. 3.10.
-        During the first ``actor_delay`` updates only the critic learns.
+        During the first ``actor_delay`` updates only the critic learns. With ``policy_delay`` d > 1
+        (TD3) the actor and the targets step on every d-th update only (the actor's Q is Q_phi_1's).
         """
-        batch = self.replay.sample(self.config.batch_size) if batch is None else batch
+        cfg = self.config
+        batch = self.replay.sample(cfg.batch_size) if batch is None else batch
         obs_n, next_obs_n = self.normalize(batch["obs"]), self.normalize(batch["next_obs"])
         critic_loss = self.update_critic(obs_n, batch["action"], batch["reward"], next_obs_n, batch["terminated"])
-        actor_loss = self.update_actor(obs_n) if self.updates >= self.config.actor_delay else None
-        self.polyak_update()
+        losses = {"critic": critic_loss}
+        if self.updates % cfg.policy_delay == 0:
+            if self.updates >= cfg.actor_delay:
+                losses["actor"] = self.update_actor(obs_n)
+            self.polyak_update()
+        elif "actor" in self.last_losses:  # a delayed update keeps the actor's last loss in the log
+            losses["actor"] = self.last_losses["actor"]
         self.updates += 1
-        self.last_losses = (
-            {"critic": critic_loss} if actor_loss is None else {"critic": critic_loss, "actor": actor_loss}
-        )
+        self.last_losses = losses
 
     def update_critic(self, obs_n, action, reward, next_obs_n, terminated) -> torch.Tensor:
         """One Adam step on L_critic (Eqs. 3.44-3.45); returns the loss before the step."""
@@ -246,16 +332,38 @@ class DDPG(ActorCriticAgent):
         return loss.detach()
 
     def _parameter_pairs(self) -> tuple[list[torch.Tensor], list[torch.Tensor]]:
-        targets = list(self.actor_target.parameters()) + list(self.critic_target.parameters())
-        sources = list(self.actor.parameters()) + list(self.critic.parameters())
+        pairs = [(getattr(self, f"{name}_target"), getattr(self, name)) for name in ("actor", "critic", "critic2")]
+        pairs = [(target, source) for target, source in pairs if source is not None]
+        targets = [p for target, _ in pairs for p in target.parameters()]
+        sources = [p for _, source in pairs for p in source.parameters()]
         return targets, sources
 
     # ------------------------------------------------------------------ state
     NETWORKS = ("actor", "critic", "actor_target", "critic_target")
+    TWIN_NETWORKS = (*NETWORKS, "critic2", "critic2_target")
+
+    @property
+    def network_names(self) -> tuple[str, ...]:
+        """The networks a checkpoint holds: DDPG's four, and Q_phi_2 and its target with ``twin_critics``."""
+        return self.TWIN_NETWORKS if self.config.twin_critics else self.NETWORKS
+
+    def rng_state(self) -> dict:
+        """Replay, exploration noise and (with ``target_noise``) the target-noise stream, JSON-able."""
+        state = super().rng_state()
+        if self.config.target_noise:
+            state["target_noise"] = self.target_rng.bit_generator.state
+        return state
+
+    def set_rng_state(self, state: dict) -> None:
+        super().set_rng_state(state)
+        if self.config.target_noise:
+            if "target_noise" not in state:
+                raise ValueError("rng state has no 'target_noise' stream, but target_noise is on")
+            self.target_rng.bit_generator.state = state["target_noise"]
 
     def state_dict(self, optimizers: bool = True) -> dict:
         """Network (and optionally optimiser) state as tensors: safe for ``torch.load(weights_only=True)``."""
-        state = {name: getattr(self, name).state_dict() for name in self.NETWORKS}
+        state = {name: getattr(self, name).state_dict() for name in self.network_names}
         state["updates"] = self.updates
         if optimizers:
             state["actor_optim"] = self.actor_optim.state_dict()
@@ -264,11 +372,11 @@ class DDPG(ActorCriticAgent):
 
     def load_state_dict(self, state: dict) -> None:
         """Load :meth:`state_dict` output; a different architecture raises a ValueError naming the shapes."""
-        for name in self.NETWORKS:
+        for name in self.network_names:
             if name not in state:
                 raise ValueError(f"checkpoint has no {name!r} state (keys: {sorted(state)})")
             check_shapes(name, state[name], getattr(self, name).state_dict())
-        for name in self.NETWORKS:
+        for name in self.network_names:
             getattr(self, name).load_state_dict(state[name])
         if "actor_optim" in state:
             self.actor_optim.load_state_dict(state["actor_optim"])
@@ -276,4 +384,4 @@ class DDPG(ActorCriticAgent):
         self.updates = int(state.get("updates", 0))
 
     def parameters_finite(self) -> bool:
-        return all(torch.isfinite(p).all() for name in self.NETWORKS for p in getattr(self, name).parameters())
+        return all(torch.isfinite(p).all() for name in self.network_names for p in getattr(self, name).parameters())

@@ -206,7 +206,7 @@ def _described(meta: dict) -> str:
 
 def architecture(agent: DDPG | SAC) -> dict:
     """Layer shapes of every network, for humans reading the JSON."""
-    names = ("actor", "critic", "critic2") if isinstance(agent, SAC) else ("actor", "critic")
+    names = ("actor", "critic", "critic2") if getattr(agent, "critic2", None) is not None else ("actor", "critic")
     return {name: {key: list(t.shape) for key, t in getattr(agent, name).state_dict().items()} for name in names}
 
 

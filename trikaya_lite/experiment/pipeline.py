@@ -242,7 +242,7 @@ def _found(spec: PipelineSpec, agent: DDPG | SAC, history: list, rounds: int) ->
         "actor_hidden": [len(s) for s in actor],
         "critic_hidden": [len(s) for s in critic] if critic else list(agent.critic.hidden),
     }
-    if isinstance(agent, SAC):
+    if getattr(agent, "critic2", None) is not None:  # SAC's, or DDPG's with twin_critics (TD3)
         found["critic2_survivors"] = pruning.survivors(agent.critic2) if spec.prune_critic else None
     return found
 
@@ -251,7 +251,8 @@ def install_ticket(agent: DDPG | SAC, rewind: DDPG | SAC, found: dict, actor: bo
     """Overwrite a fresh agent of the ticket's shape with the sliced rewind networks (Alg. 4.4 lines 26-28).
 
     Actor, critic and both targets are sliced from the late-rewind agent with the same survivor
-    sets (Eq. 4.11); the optimisers start fresh. SAC: the actor, both critics and their targets
+    sets (Eq. 4.11); the optimisers start fresh. A twin-critic DDPG (TD3) also gets Q_phi_2 and its target.
+    SAC: the actor, both critics and their targets
     (each critic pair with its own survivors); its temperature starts afresh, as Random Short's.
     ``actor=False`` installs only the critics and keeps the agent's own fresh actor: Random Short
     starting from the ticket's critic (Algorithm 4.5 with the actor as the one difference).
@@ -274,7 +275,16 @@ def install_ticket(agent: DDPG | SAC, rewind: DDPG | SAC, found: dict, actor: bo
     pi, pi_target = (
         (sliced(rewind.actor, actor_sets), sliced(rewind.actor_target, actor_sets)) if actor else (agent.actor, None)
     )  # None: the fresh actor's own copy as its target
-    agent.set_networks(pi, sliced(rewind.critic, critic_sets), pi_target, sliced(rewind.critic_target, critic_sets))
+    twin = {}
+    if agent.config.twin_critics:  # TD3's Q_phi_2, sliced with its own survivors as SAC's
+        critic2_sets = found.get("critic2_survivors")
+        twin = {
+            "critic2": sliced(rewind.critic2, critic2_sets),
+            "critic2_target": sliced(rewind.critic2_target, critic2_sets),
+        }
+    agent.set_networks(
+        pi, sliced(rewind.critic, critic_sets), pi_target, sliced(rewind.critic_target, critic_sets), **twin
+    )
 
 
 def _copy(net):

@@ -1,0 +1,156 @@
+"""DDPG's TD3 options (Fujimoto et al. 2018; not in the thesis): twin critics with the smaller target, target
+policy smoothing, the delayed actor; their refusals; exact resume; a TD3 pipeline's ticket keeps Q_phi_2."""
+
+import copy
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from trikaya_lite.agents import DDPG, DDPGConfig
+from trikaya_lite.fast import accelerate
+
+from test_agents_ddpg import ConstantActor, LinearCritic, fill, make_agent
+
+TD3 = {"twin_critics": True, "target_noise": 0.2, "policy_delay": 2, "update_backend": "torch"}
+
+
+def test_td3_options_default_off_so_ddpg_is_unchanged():
+    c = DDPGConfig()
+    assert (c.twin_critics, c.target_noise, c.policy_delay, c.td3) == (False, 0.0, 1, False)
+    # the same seed gives the same actor and Q_phi_1 with or without the twin (Q_phi_2 is drawn after them)
+    plain, twin = make_agent(seed=3), make_agent(seed=3, twin_critics=True, update_backend="torch")
+    for name in ("actor", "critic"):
+        for a, b in zip(getattr(plain, name).parameters(), getattr(twin, name).parameters()):
+            assert torch.equal(a, b)
+    assert plain.critic2 is None and twin.critic2 is not None
+    assert not torch.equal(twin.critic.l1.weight, twin.critic2.l1.weight)
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("target_noise", -0.1),
+        ("target_noise", float("nan")),
+        ("target_noise_clip", 0.0),
+        ("policy_delay", 0),
+        ("policy_delay", 1.5),
+        ("twin_critics", 1),
+    ],
+)
+def test_bad_td3_values_are_refused_by_name(field, value):
+    with pytest.raises(ValueError, match=field):
+        DDPGConfig(**{field: value, "update_backend": "torch"})
+
+
+@pytest.mark.parametrize("backend", ["auto", "numpy", "compiled"])
+def test_td3_needs_the_torch_update_and_says_so(backend):
+    with pytest.raises(ValueError, match=f"torch update only; update_backend must be 'torch', got '{backend}'"):
+        DDPGConfig(twin_critics=True, update_backend=backend)
+    agent = make_agent(**TD3)
+    with pytest.raises(ValueError, match="torch update only"):
+        accelerate(agent, backend)
+
+
+def test_twin_target_is_the_smaller_of_the_two_target_critics():
+    """y = r + gamma (1 - terminated) min_i Q_phi_i'(s_k, pi'(s_k)) (TD3's clipped double Q)."""
+    agent = make_agent(gamma=0.9, twin_critics=True, update_backend="torch")
+    agent.actor_target, agent.critic_target = ConstantActor(), LinearCritic()
+
+    class Shifted(LinearCritic):
+        def forward(self, s, a):
+            return super().forward(s, a) - 1.0 + 2.0 * (s[:, 1] > 0.5)  # below Q_1' unless s_1 > 0.5
+
+    agent.critic2_target = Shifted()
+    next_obs = torch.tensor([[0.2, 0.0, 0.0, 0.0], [1.0, 1.0, 1.0, 1.0], [-0.4, 0.1, 0.1, 0.0]])
+    reward, terminated = torch.tensor([1.0, 0.5, -2.0]), torch.tensor([0.0, 0.0, 0.0])
+    q1 = torch.tensor([0.4, 5.0, -0.6])  # sum(s_k) + s_k0, as in test_bellman_target_on_a_hand_computed_batch
+    q2 = torch.tensor([-0.6, 6.0, -1.6])
+    expected = reward + 0.9 * torch.minimum(q1, q2)
+    torch.testing.assert_close(agent.bellman_target(reward, next_obs, terminated), expected)
+
+
+def test_target_noise_is_clipped_and_the_action_stays_in_range():
+    agent = make_agent(target_noise=0.3, target_noise_clip=0.1, update_backend="torch")
+    agent.actor_target = ConstantActor()
+    next_obs = torch.tensor([[0.2, 0, 0, 0], [1.9, 0, 0, 0]], dtype=torch.float32).repeat(500, 1)
+    action = agent.target_action(next_obs)
+    clean = ConstantActor()(next_obs)
+    assert (action - clean).abs().max() <= 0.1 + 1e-7 and (action - clean).abs().max() > 0.09  # the clip binds
+    assert action.abs().max() <= agent.action_scale  # pi'(s) = 0.95 plus noise is clipped to the action range
+    assert not torch.equal(agent.target_action(next_obs), action)  # a fresh draw each call
+
+
+def test_policy_delay_steps_the_actor_and_the_targets_every_second_update():
+    agent = make_agent(policy_delay=2, update_backend="torch")
+    fill(agent)
+    snapshots = []
+    for _ in range(4):
+        snapshots.append([p.clone() for p in (*agent.actor.parameters(), *agent.actor_target.parameters())])
+        critic_before = [p.clone() for p in agent.critic.parameters()]
+        agent.update()
+        assert not all(torch.equal(a, b) for a, b in zip(agent.critic.parameters(), critic_before))
+    now = [p.clone() for p in (*agent.actor.parameters(), *agent.actor_target.parameters())]
+    moved = [not all(torch.equal(a, b) for a, b in zip(snapshots[i], (snapshots + [now])[i + 1])) for i in range(4)]
+    assert moved == [True, False, True, False]  # updates 0 and 2 step the actor and the targets; 1 and 3 do not
+    assert "actor" in agent.last_losses  # a delayed update still logs the actor's last loss
+
+
+def test_td3_checkpoint_and_rng_state_resume_exactly():
+    agent = make_agent(seed=5, **TD3)
+    fill(agent)
+    for _ in range(3):
+        agent.update()
+    # deep copies, as a checkpoint on disk is: torch's Adam.load_state_dict would share the moment tensors
+    state, rng = copy.deepcopy(agent.state_dict()), json.loads(json.dumps(agent.rng_state()))
+    assert {"critic2", "critic2_target"} <= set(state) and "target_noise" in rng
+    resumed = DDPG.from_spec(agent.spec())
+    resumed.replay = copy.deepcopy(agent.replay)  # the buffer's content (its sampling stream comes with rng_state)
+    resumed.load_state_dict(state)
+    resumed.set_rng_state(rng)
+    for _ in range(4):
+        agent.update()
+        resumed.update()
+    for name in DDPG.TWIN_NETWORKS:
+        for a, b in zip(getattr(agent, name).parameters(), getattr(resumed, name).parameters()):
+            assert torch.equal(a, b), name
+    with pytest.raises(ValueError, match="'critic2'"):
+        make_agent(**TD3).load_state_dict(make_agent().state_dict())
+    with pytest.raises(ValueError, match="target_noise"):
+        make_agent(**TD3).set_rng_state(make_agent().rng_state())
+
+
+def test_set_networks_needs_critic2_exactly_with_twin_critics():
+    plain, twin = make_agent(), make_agent(**TD3)
+    with pytest.raises(ValueError, match="twin_critics"):
+        twin.set_networks(twin.actor, twin.critic)
+    with pytest.raises(ValueError, match="twin_critics"):
+        plain.set_networks(plain.actor, plain.critic, critic2=twin.critic2)
+
+
+def test_twin_critics_learn_on_one_optimiser_and_stay_apart():
+    agent = make_agent(seed=1, **TD3)
+    fill(agent)
+    before = [p.clone() for p in agent.critic2.parameters()]
+    agent.update()
+    assert not all(torch.equal(a, b) for a, b in zip(agent.critic2.parameters(), before))
+    assert len(agent._polyak_pairs[0]) == 18  # actor, Q_phi_1 and Q_phi_2: 3 weights + 3 biases each
+    assert np.isfinite(float(agent.last_losses["critic"]))
+
+
+@pytest.mark.slow
+def test_a_td3_pipeline_prunes_both_critics_and_its_ticket_keeps_q2(tmp_path):
+    from trikaya_lite.experiment.pipeline import PipelineSpec, run_pipeline
+    from trikaya_lite.experiment.train import load_run_agent
+
+    spec = PipelineSpec(
+        task="circular_track", preset="test", seeds=(0,), prune_critic=True, hidden=(20, 20), overrides=TD3
+    )
+    run_pipeline(spec, tmp_path, quiet=True)
+    found = json.loads((tmp_path / "seed_0" / "pruning.json").read_text())
+    assert found["critic2_survivors"] is not None
+    ticket = load_run_agent(tmp_path / "seed_0" / "ticket", "best")
+    assert ticket.config.twin_critics and ticket.critic2 is not None
+    assert list(ticket.critic2.hidden) == [len(s) for s in found["critic2_survivors"]]
+    assert list(ticket.critic.hidden) == [len(s) for s in found["critic_survivors"]]
