@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import torch
 import yaml
 
 import importlib
@@ -111,6 +112,9 @@ def main(argv=None):
     p.add_argument("--config", type=json.loads, default={})
     p.add_argument("--score", choices=("dev", "heldout", "none"), default="dev")
     a = p.parse_args(argv)
+    # one thread per run: two torch-update runs with torch's default two threads each on the two cores took
+    # 80-105 s per IIWA Hit epoch instead of 7-10 s (the numpy update is single-threaded by itself)
+    torch.set_num_threads(1)
     if a.seed in PROTOCOL["training_seeds"] and a.score == "dev":
         raise SystemExit(f"seed {a.seed} is a held-out training seed (heldout.yaml); develop on others")
     cfg = preset_config(

@@ -30,11 +30,22 @@ def load_heldout_check(path: Path | str = DATA) -> dict:
     return data
 
 
+TD3_OPTIONS = ("twin_critics", "target_noise", "policy_delay")  # DDPGConfig's TD3 options
+
+
+def _learner(cell: dict) -> str:
+    """'TD3' when a variant's config turned on any of TD3's options, else '' (the thesis's DDPG)."""
+    config = cell["options"].get("config", {})
+    return "TD3" if any(config.get(k) not in (None, False, 0, 1) for k in TD3_OPTIONS) else ""
+
+
 def variant_label(cell: dict) -> str:
-    """How a variant trained, from its recorded options: the ATACOM rate and the env steps after the warm-up."""
+    """How a variant trained, from its recorded options: the ATACOM rate, the env steps after the warm-up, and
+    TD3 when its options were on."""
     rate = cell["options"]["env"].get("atacom_rate", "control")
     where = "ATACOM at the physics rate" if rate == "physics" else "Alg. 2.1 once per ΔT (thesis)"
-    return f"{where}, {cell['options']['steps'] // 1000}k steps"
+    learner = _learner(cell)
+    return f"{where}, {cell['options']['steps'] // 1000}k steps" + (f", {learner}" if learner else "")
 
 
 def target_counts(cell: dict) -> tuple[int, int]:
@@ -45,7 +56,10 @@ def target_counts(cell: dict) -> tuple[int, int]:
 
 def _short_label(cell: dict) -> str:
     rate = cell["options"]["env"].get("atacom_rate", "control")
-    return f"{'physics rate' if rate == 'physics' else 'once per ΔT'}\n{cell['options']['steps'] // 1000}k"
+    learner = _learner(cell)
+    return f"{'physics rate' if rate == 'physics' else 'once per ΔT'}\n{cell['options']['steps'] // 1000}k" + (
+        f" {learner}" if learner else ""
+    )
 
 
 def _cells(data: dict, task: str) -> list[tuple[str, dict]]:
@@ -53,7 +67,11 @@ def _cells(data: dict, task: str) -> list[tuple[str, dict]]:
     cells = [(name, tasks[task]) for name, tasks in data["variants"].items() if task in tasks]
     return sorted(
         cells,
-        key=lambda c: (c[1]["options"]["env"].get("atacom_rate", "control") != "control", c[1]["options"]["steps"]),
+        key=lambda c: (
+            c[1]["options"]["env"].get("atacom_rate", "control") != "control",
+            c[1]["options"]["steps"],
+            _learner(c[1]),
+        ),
     )
 
 
