@@ -90,15 +90,15 @@ def reference_gain_at_50_hz(task: str) -> None:
         print(f"  K_c = {K_c:5.0f} (K_c dt = {product:.1f}): C_max {c_max:+.4g}, max |mu| {mu_max:.3g}{note}")
 
 
-def filled_agent(env, hidden, update_backend: str = "torch", n: int = 2000, critic_hidden=None):
-    """A DDPG agent (thesis preset, given sizes; critic_hidden None: the actor's) on ``update_backend``
-    (``trikaya_lite.fast.accelerate``) whose replay holds n random transitions of env."""
+def filled_agent(env, hidden, update_backend: str = "torch", n: int = 2000, critic_hidden=None, **options):
+    """A DDPG agent (thesis preset, given sizes; critic_hidden None: the actor's; ``options``: more DDPGConfig
+    fields) on ``update_backend`` (``trikaya_lite.fast.accelerate``) whose replay holds n random transitions of env."""
     from trikaya_lite.agents import DDPG
     from trikaya_lite.experiment import preset_config
     from trikaya_lite.fast import accelerate
 
     config = preset_config(
-        "thesis", hidden=hidden, critic_hidden=critic_hidden, warmup=1000, update_backend=update_backend
+        "thesis", hidden=hidden, critic_hidden=critic_hidden, warmup=1000, update_backend=update_backend, **options
     )
     agent = accelerate(DDPG.for_env(env, config, seed=0))
     obs, _ = env.reset(seed=0)

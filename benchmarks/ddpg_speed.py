@@ -8,6 +8,7 @@ Prints, in one process and with ``torch.set_num_threads(1)``, for each ``--updat
 (default: torch, the reference, and auto, the default of training, pipelines and sweeps):
   * microseconds per DDPG update (batch 64: critic + actor step + Polyak) for hidden [100,100],
     [9,9], [1,1], with parameter counts;
+  * the same for TD3's options (twin critics, target noise, policy delay 2) on numpy and torch, [100, 100];
   * environment steps per second end to end (Circular Track, pymunk, ATACOM) for a zero action,
     for evaluation (frozen deterministic policy) and for training (noisy action + store + update);
   * seconds per ``thesis`` epoch: 5,000 training steps + 25 evaluation episodes (the thesis reports
@@ -108,6 +109,24 @@ def main() -> None:
             + "".join(f"{per_update[b]:>20.0f}" for b in backends)
             + f" {per_act:>8.1f} {per_frozen:>14.1f}"
         )
+
+    print("\nTD3's options (twin critics, target noise 0.2, policy delay 2) against DDPG, [100, 100], us per update")
+    td3 = {"twin_critics": True, "target_noise": 0.2, "policy_delay": 2}
+    row = {}
+    for label, backend, options in (
+        ("DDPG numpy", "numpy", {}),
+        ("TD3 numpy", "numpy", td3),
+        ("DDPG torch", "torch", {}),
+        ("TD3 torch", "torch", td3),
+    ):
+        agent = filled_agent(env, (100, 100), backend, **options)
+        agent.update()
+        row[label] = timed(agent.update, updates) * 1e6
+    print("".join(f"{label:>14}: {us:6.0f}" for label, us in row.items()))
+    print(
+        f"TD3 numpy / DDPG numpy: {row['TD3 numpy'] / row['DDPG numpy']:.2f}; TD3 torch / TD3 numpy: "
+        f"{row['TD3 torch'] / row['TD3 numpy']:.2f}"
+    )
 
     print("\nenvironment steps per second, Circular Track, pymunk, ATACOM")
     agent = filled_agent(env, (100, 100))

@@ -44,13 +44,90 @@ def test_bad_td3_values_are_refused_by_name(field, value):
         DDPGConfig(**{field: value, "update_backend": "torch"})
 
 
-@pytest.mark.parametrize("backend", ["auto", "numpy", "compiled"])
-def test_td3_needs_the_torch_update_and_says_so(backend):
-    with pytest.raises(ValueError, match=f"torch update only; update_backend must be 'torch', got '{backend}'"):
-        DDPGConfig(twin_critics=True, update_backend=backend)
-    agent = make_agent(**TD3)
-    with pytest.raises(ValueError, match="torch update only"):
-        accelerate(agent, backend)
+def test_td3_has_no_compiled_kernel_and_says_so():
+    with pytest.raises(ValueError, match="update_backend must be one of .* got 'compiled'"):
+        DDPGConfig(twin_critics=True, update_backend="compiled")
+    with pytest.raises(ValueError, match="got 'compiled'"):
+        accelerate(make_agent(**TD3), "compiled")
+    # 'auto' takes the numpy update whatever the size (the compiled kernel would take a small ticket)
+    small = accelerate(make_agent(hidden=(3, 3), **{**TD3, "update_backend": "auto"}))
+    assert small.update_kernel == "numpy"
+
+
+def test_lockstep_refuses_td3_by_name():
+    from trikaya_lite.experiment.lockstep import lockstep_config
+    from trikaya_lite.experiment.pipeline import PipelineSpec, check_lockstep
+
+    with pytest.raises(ValueError, match="TD3's options"):
+        lockstep_config(DDPGConfig(policy_delay=2, update_backend="numpy"))
+    spec = PipelineSpec(
+        task="circular_track", preset="test", overrides={"twin_critics": True, "update_backend": "numpy"}
+    )
+    with pytest.raises(ValueError, match="TD3's options"):
+        check_lockstep(spec)
+
+
+def batches(agent, n, seed=1):
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        idx = rng.integers(0, len(agent.replay), 32)
+        yield {
+            k: torch.from_numpy(getattr(agent.replay, k)[idx].copy())
+            for k in ("obs", "action", "reward", "next_obs", "terminated")
+        }
+
+
+@pytest.mark.parametrize("hidden", [(9, 9), (100, 100)])
+@pytest.mark.parametrize(
+    "options",
+    [
+        TD3,
+        {"twin_critics": True},
+        {"target_noise": 0.3, "target_noise_clip": 0.2},
+        {"policy_delay": 3, "actor_delay": 2},
+    ],
+)
+def test_the_numpy_td3_update_matches_the_torch_one(hidden, options):
+    """Seven updates on the same batches and the same target-noise draws: all six networks agree to 1e-6
+    (the tolerance of tests/test_agents_fast.py: the same float32 equations, rounded in another order)."""
+    torch.set_num_threads(1)
+    options = {**options, "update_backend": "torch"}
+    reference = make_agent(seed=4, hidden=hidden, batch_size=32, tau=0.05, actor_lr=5e-3, critic_lr=5e-3, **options)
+    fill(reference, 300)
+    fast = accelerate(copy.deepcopy(reference), "numpy")
+    for batch in batches(reference, 7):
+        reference.update(batch)
+        fast.update({k: v.clone() for k, v in batch.items()})
+        assert float(fast.last_losses["critic"]) == pytest.approx(float(reference.last_losses["critic"]), rel=1e-5)
+        assert set(fast.last_losses) == set(reference.last_losses)
+    for name in reference.network_names:
+        for (key, a), b in zip(getattr(reference, name).named_parameters(), getattr(fast, name).parameters()):
+            torch.testing.assert_close(b, a, atol=1e-6, rtol=1e-5, msg=f"{name}.{key}")
+    # the numpy update's Adam state, written back in torch's format, is the torch optimisers' (both critics')
+    expected, got = reference.state_dict(), fast.state_dict()
+    for optim in ("actor_optim", "critic_optim"):
+        assert sorted(got[optim]["state"]) == sorted(expected[optim]["state"])
+        for i, entry in expected[optim]["state"].items():
+            for key in ("exp_avg", "exp_avg_sq"):
+                torch.testing.assert_close(got[optim]["state"][i][key], entry[key], atol=1e-6, rtol=1e-4)
+
+
+def test_a_numpy_td3_agent_resumes_exactly_from_its_checkpoint():
+    agent = accelerate(make_agent(seed=6, **{**TD3, "update_backend": "numpy"}))
+    fill(agent)
+    for _ in range(3):
+        agent.update()
+    state, rng = copy.deepcopy(agent.state_dict()), json.loads(json.dumps(agent.rng_state()))
+    resumed = accelerate(DDPG.from_spec(agent.spec()))
+    resumed.replay = copy.deepcopy(agent.replay)
+    resumed.load_state_dict(state)
+    resumed.set_rng_state(rng)
+    for _ in range(4):
+        agent.update()
+        resumed.update()
+    for name in DDPG.TWIN_NETWORKS:
+        for a, b in zip(getattr(agent, name).parameters(), getattr(resumed, name).parameters()):
+            assert torch.equal(a, b), name
 
 
 def test_twin_target_is_the_smaller_of_the_two_target_critics():
@@ -145,7 +222,12 @@ def test_a_td3_pipeline_prunes_both_critics_and_its_ticket_keeps_q2(tmp_path):
     from trikaya_lite.experiment.train import load_run_agent
 
     spec = PipelineSpec(
-        task="circular_track", preset="test", seeds=(0,), prune_critic=True, hidden=(20, 20), overrides=TD3
+        task="circular_track",
+        preset="test",
+        seeds=(0,),
+        prune_critic=True,
+        hidden=(20, 20),
+        overrides={**TD3, "update_backend": "auto"},  # numpy for every branch, the tiny ticket's included
     )
     run_pipeline(spec, tmp_path, quiet=True)
     found = json.loads((tmp_path / "seed_0" / "pruning.json").read_text())

@@ -79,6 +79,22 @@ def test_the_planner_costs_a_cell_from_its_committed_runs():
     assert planner.per_seed_cost(spec, cell, 0) >= logs
 
 
+def test_a_held_out_scored_cell_costs_its_unscored_twin_plus_the_estimated_scoring():
+    from dataclasses import replace
+
+    spec = next(iter(planner.load_sweep(RESULTS.parent / "sweeps" / "main.yaml").cells().values()))
+    scored = replace(spec, heldout_score=True)
+    plain_s, _ = planner.cost_of(spec)
+    scored_s, source = planner.cost_of(scored)
+    assert source.endswith("+ the held-out score") and planner.cell_key(scored) == planner.cell_key(spec)
+    cell = RESULTS / "main" / complete_cells(RESULTS / "main")[0][0]
+    evaluation = np.mean([planner.evaluation_s(spec, cell, s) for s in range(5)])
+    # three branches' last 5 actors on 100 held-out episodes, at the training evaluation's cost per episode
+    per_test = spec.full_config().episodes_per_test
+    assert scored_s - plain_s == pytest.approx(evaluation * 5 * 100 / per_test)
+    assert planner.scoring_cost(spec, evaluation) == 0.0
+
+
 def test_the_plan_skips_complete_runs_and_spreads_the_rest_over_the_workers():
     sweep = RESULTS.parent / "sweeps" / "main.yaml"
     done = planner.plan(sweep, workers=2, cores=2)

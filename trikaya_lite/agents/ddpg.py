@@ -12,7 +12,8 @@ part of the dynamics and DDPG is unchanged:
 Three options, off by default, turn it into TD3 (Fujimoto et al. 2018; not in the thesis): a twin critic
 whose smaller target value enters y (``twin_critics``), a clipped Gaussian on the target action
 (``target_noise``, ``target_noise_clip``: target policy smoothing) and an actor and target update only
-every ``policy_delay``-th critic update. They have the torch update only.
+every ``policy_delay``-th critic update. They have the torch update here and the numpy one
+(:mod:`trikaya_lite.fast.numpy_update`), not the compiled kernel.
 
 Observations are min-max normalised to [-1, 1] with the environment's finite bounds before
 they enter either network (Algorithm 4.1, line 4); the replay buffer keeps them raw.
@@ -38,6 +39,7 @@ from .replay import ReplayBuffer
 __all__ = ["DDPGConfig", "DDPG"]
 
 LEARNING_RATES = (5e-3, 1e-3, 5e-4)  # the set of Table 5.2
+TD3_BACKENDS = ("auto", "numpy", "torch")  # the updates TD3's options have (not the compiled kernel)
 
 
 @dataclass
@@ -53,7 +55,8 @@ class DDPGConfig(ActorCriticConfig):
     TD3's options (not in the thesis; off by default): ``twin_critics`` learns Q_phi_1 and Q_phi_2 and takes the
     smaller target value in y, ``target_noise`` sigma' > 0 adds clip(eps', -c, c), eps' ~ N(0, sigma'^2), with
     c = ``target_noise_clip``, to the target action, and ``policy_delay`` d makes the actor and target step
-    on every d-th update only; any of them needs ``update_backend='torch'``.
+    on every d-th update only; they have the torch and the numpy update (``update_backend`` 'torch', 'numpy' or
+    'auto', which then takes numpy), not the compiled kernel.
     ``update_backend`` names the implementation of the update (Eqs. 3.10, 3.42-3.45) that the training
     harness attaches (:func:`trikaya_lite.fast.accelerate`): 'auto' (the default: the tested-equal numpy
     or compiled update, whichever is cheaper for the networks' size), 'numpy', 'compiled', or 'torch',
@@ -100,10 +103,10 @@ class DDPGConfig(ActorCriticConfig):
             isinstance(self.policy_delay, int) and not isinstance(self.policy_delay, bool) and self.policy_delay >= 1
         ):
             raise ValueError(f"policy_delay must be an integer >= 1, got {self.policy_delay!r}")
-        if self.td3 and self.update_backend != "torch":
+        if self.td3 and self.update_backend not in TD3_BACKENDS:
             raise ValueError(
-                f"twin_critics, target_noise and policy_delay (TD3) have the torch update only; update_backend "
-                f"must be 'torch', got {self.update_backend!r}"
+                f"twin_critics, target_noise and policy_delay (TD3) have the torch and the numpy update; "
+                f"update_backend must be one of {TD3_BACKENDS} ('auto' takes numpy), got {self.update_backend!r}"
             )
 
     @property

@@ -393,6 +393,11 @@ def lockstep_config(config: DDPGConfig | str | None = None) -> DDPGConfig:
     if not isinstance(config, DDPGConfig):
         what = f"config must be a DDPGConfig or a preset name, got {type(config).__name__}"
         raise ValueError(f"lockstep supports DDPG only: {what}")  # noqa: TRY004 - the CLI reports ValueErrors
+    if config.td3:
+        raise ValueError(
+            "lockstep batches DDPG's update over seeds; TD3's options (twin_critics, target_noise, policy_delay) "
+            "have the one-agent update only: run without lockstep"
+        )
     if config.update_backend not in LOCKSTEP_BACKENDS:
         raise ValueError(
             f"lockstep trains with the numpy update (fast/numpy_update.py) batched over seeds, so "

@@ -342,6 +342,11 @@ def check_lockstep(spec: PipelineSpec) -> None:
         )
     from .lockstep import LOCKSTEP_BACKENDS
 
+    if spec.full_config().td3:
+        raise ValueError(
+            "lockstep batches DDPG's update over seeds; TD3's options (twin_critics, target_noise, policy_delay) "
+            "have the one-agent update only: run this pipeline without --lockstep"
+        )
     backend = spec.full_config().update_backend
     if backend not in LOCKSTEP_BACKENDS:
         raise ValueError(

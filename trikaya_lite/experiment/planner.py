@@ -11,6 +11,9 @@ which IMP spends training Full for ``rounds_run x epochs_between`` epochs (estim
 seconds per epoch; OSMP prunes in one step and costs nothing here). A cell is "the same" when everything but its
 seeds matches (:func:`cell_key`); without such a cell, one of the same network and task at another budget is scaled
 by the ratio of environment steps (epochs x steps per epoch + warm-up), and said so; else the cell is "not measured".
+A cell scored by the protocol (``heldout_score``) costs what the same cell unscored costs, plus the scoring: each
+branch's last k actors on the protocol's held-out episodes, estimated from the branch's own per-epoch evaluation
+time (``episodes_per_test`` episodes) scaled by k x episodes / episodes_per_test.
 The runs still to do (the sweep resumes: complete runs are skipped) go to ``workers`` processes longest first
 (the LPT rule); with more workers than cores each run slows by workers / cores. The committed runs were timed two
 at a time on two shared cores, which is what the estimate assumes.
@@ -29,6 +32,7 @@ import numpy as np
 
 from .analysis import BRANCHES, run_resources, trained_rows
 from .logs import read_log
+from .protocol import load_protocol
 from .sweep import SweepSpec, complete_cells, load_sweep, run_is_complete
 
 __all__ = ["CellPlan", "cell_key", "measured_costs", "per_seed_cost", "plan", "print_plan", "main"]
@@ -37,14 +41,15 @@ RESULTS_DIR = Path(__file__).resolve().parent.parent / "pretrained" / "results"
 
 
 def cell_key(spec) -> str:
-    """What makes two cells the same experiment for their cost: the spec without its seeds."""
-    return json.dumps({k: v for k, v in spec.to_dict().items() if k != "seeds"}, sort_keys=True)
+    """What makes two cells the same experiment for their cost: the spec without its seeds (and without the
+    held-out score, whose cost is added on its own: :func:`scoring_cost`)."""
+    return json.dumps({k: v for k, v in spec.to_dict().items() if k not in ("seeds", "heldout_score")}, sort_keys=True)
 
 
 def _shape_key(spec) -> str:
     """The same network on the same task, at any budget: the spec without seeds, preset and budget overrides."""
     budget = {"epochs", "steps_per_epoch", "warmup", "episodes_per_test"}
-    d = {k: v for k, v in spec.to_dict().items() if k not in ("seeds", "preset")}
+    d = {k: v for k, v in spec.to_dict().items() if k not in ("seeds", "preset", "heldout_score")}
     d["overrides"] = {k: v for k, v in d.get("overrides", {}).items() if k not in budget}
     return json.dumps(d, sort_keys=True)
 
@@ -59,6 +64,8 @@ def per_seed_cost(spec, cell_dir: Path, seed: int) -> float:
     seed_dir = Path(cell_dir) / f"seed_{seed}"
     logs = {b: read_log(seed_dir / b) for b in BRANCHES}
     total = sum(run_resources(rows)["total_time_s"] for rows in logs.values())
+    if spec.heldout_score:  # measured without it: the scoring is estimated for every cell alike (scoring_cost)
+        total -= scoring_cost(spec, evaluation_s(spec, cell_dir, seed))
     found = json.loads((seed_dir / "pruning.json").read_text())
     if found.get("method") == "imp":
         train = [row["train_time_s"] for row in trained_rows(logs["full"])]
@@ -66,12 +73,29 @@ def per_seed_cost(spec, cell_dir: Path, seed: int) -> float:
     return float(total)
 
 
+def evaluation_s(spec, cell_dir: Path, seed: int) -> float:
+    """Wall seconds of one training evaluation (``episodes_per_test`` episodes) per branch, summed over the branches."""
+    seed_dir = Path(cell_dir) / f"seed_{seed}"
+    return float(sum(np.mean([row["eval_time_s"] for row in trained_rows(read_log(seed_dir / b))]) for b in BRANCHES))
+
+
+def scoring_cost(spec, evaluation_seconds: float) -> float:
+    """Estimated wall seconds of the protocol's score of one seed's branches (0 for a cell without it): each
+    branch's last k actors on the held-out episodes, at its training evaluation's cost per episode."""
+    if not spec.heldout_score:
+        return 0.0
+    protocol = load_protocol()
+    per_test = spec.full_config().episodes_per_test
+    return evaluation_seconds * min(protocol.last_k, spec.full_config().epochs) * protocol.episodes / per_test
+
+
 @dataclass
 class Measured:
-    seconds: float  # mean wall seconds per seed
+    seconds: float  # mean wall seconds per seed (without a held-out score)
     seeds: int  # how many committed runs it rests on
     source: str  # the sweep folder and cell it comes from
     steps: int  # the cell's environment steps per branch (for scaling)
+    evaluation_s: float  # mean wall seconds of one training evaluation, summed over the branches
 
 
 @functools.lru_cache(maxsize=4)
@@ -83,7 +107,10 @@ def _measured(results_dir: str) -> tuple[dict, dict]:
             if not seeds:
                 continue
             seconds = [per_seed_cost(spec, cell_dir, s) for s in seeds]
-            m = Measured(float(np.mean(seconds)), len(seeds), f"{folder.name}/{name}", _steps(spec))
+            evaluations = [evaluation_s(spec, cell_dir, s) for s in seeds]
+            m = Measured(
+                float(np.mean(seconds)), len(seeds), f"{folder.name}/{name}", _steps(spec), float(np.mean(evaluations))
+            )
             for table, key in ((exact, cell_key(spec)), (shape, _shape_key(spec))):
                 if key not in table or table[key].seeds < m.seeds:
                     table[key] = m
@@ -98,13 +125,15 @@ def measured_costs(results_dir: str | Path = RESULTS_DIR) -> tuple[dict, dict]:
 def cost_of(spec, results_dir: str | Path = RESULTS_DIR) -> tuple[float | None, str]:
     """(wall seconds per seed, where the number comes from) for a cell's PipelineSpec; (None, why) if unmeasured."""
     exact, shape = measured_costs(results_dir)
+    scored = " + the held-out score" if spec.heldout_score else ""
     if cell_key(spec) in exact:
         m = exact[cell_key(spec)]
-        return m.seconds, f"{m.source} ({m.seeds} runs)"
+        return m.seconds + scoring_cost(spec, m.evaluation_s), f"{m.source} ({m.seeds} runs){scored}"
     if _shape_key(spec) in shape:
         m = shape[_shape_key(spec)]
         factor = _steps(spec) / m.steps
-        return m.seconds * factor, f"{m.source} ({m.seeds} runs) x {factor:.2f} (environment steps)"
+        seconds = m.seconds * factor + scoring_cost(spec, m.evaluation_s)
+        return seconds, f"{m.source} ({m.seeds} runs) x {factor:.2f} (environment steps){scored}"
     return None, "not measured: no committed cell of this task and network"
 
 

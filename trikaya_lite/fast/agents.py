@@ -50,15 +50,18 @@ def check_update_backend(backend: str) -> str:
     return backend
 
 
-def resolve_update_backend(backend: str, actor_hidden, critic_hidden) -> str:
+def resolve_update_backend(backend: str, actor_hidden, critic_hidden, td3: bool = False) -> str:
     """The update a config's ``update_backend`` selects for networks of these hidden sizes.
 
     'auto' is 'compiled' when the actor's or the critic's widest layer has at most
     ``AUTO_COMPILED_WIDTH`` units (a ticket, a random short network), else 'numpy' (Full, IMP's
-    masked rounds: masks do not shrink the arrays); every other value is itself.
+    masked rounds: masks do not shrink the arrays); with TD3's options (``td3``, which the compiled
+    kernel does not have) always 'numpy'. Every other value is itself.
     """
     if check_update_backend(backend) != "auto":
         return backend
+    if td3:
+        return "numpy"
     return "compiled" if min(max(actor_hidden), max(critic_hidden)) <= AUTO_COMPILED_WIDTH else "numpy"
 
 
@@ -103,7 +106,9 @@ class FastDDPG(DDPG):
     @property
     def update_kernel(self) -> str:
         """The update this agent's networks get: 'numpy' or 'compiled' (``update_backend`` resolved)."""
-        return resolve_update_backend(self.config.update_backend, self.actor.hidden, self.critic.hidden)
+        return resolve_update_backend(
+            self.config.update_backend, self.actor.hidden, self.critic.hidden, self.config.td3
+        )
 
     def _attach(self) -> None:
         """The numpy update (K = 1) on the current networks, its Adam state read from the torch optimisers."""
@@ -123,8 +128,8 @@ class FastDDPG(DDPG):
         self.actor_optim.load_state_dict(actor)
         self.critic_optim.load_state_dict(critic)
 
-    def set_networks(self, actor, critic, actor_target=None, critic_target=None) -> None:
-        super().set_networks(actor, critic, actor_target, critic_target)
+    def set_networks(self, actor, critic, actor_target=None, critic_target=None, critic2=None, critic2_target=None):
+        super().set_networks(actor, critic, actor_target, critic_target, critic2, critic2_target)
         self._attach()
 
     def __getstate__(self) -> dict:
@@ -147,7 +152,11 @@ class FastDDPG(DDPG):
 
     def update(self, batch=None) -> None:
         """One DDPG update (Eqs. 3.10, 3.42-3.45) by :meth:`NumpyDDPGUpdate.update`, the order of :meth:`DDPG.update`."""
-        self.last_losses = self._numpy_update.update(batch)
+        delayed = self.updates % self.config.policy_delay  # TD3: no actor step; the log keeps its last loss
+        losses = self._numpy_update.update(batch)
+        if delayed and "actor" in self.last_losses:
+            losses["actor"] = self.last_losses["actor"]
+        self.last_losses = losses
 
     def state_dict(self, optimizers: bool = True) -> dict:
         if optimizers:

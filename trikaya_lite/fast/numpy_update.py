@@ -244,11 +244,14 @@ class StackedNetworks:
         adam_step(self.flat, self.flat_grad, self.adam_m, self.adam_v, self.step, self.lr, beta1, beta2, eps)
 
     # ------------------------------------------------------------------ Adam state in torch's format
-    def load_adam(self, optimizers: list[dict]) -> None:
-        """Adam moments and the step count from K ``torch.optim.Adam.state_dict()`` (no state: step 0)."""
+    def load_adam(self, optimizers: list[dict], first: int = 0) -> None:
+        """Adam moments and the step count from K ``torch.optim.Adam.state_dict()`` (no state: step 0).
+
+        ``first``: the index of this network's first parameter in the optimiser (6 for TD3's Q_phi_2, whose
+        parameters follow Q_phi_1's in one optimiser)."""
         steps = set()
         for k, state in enumerate(optimizers):
-            entries = [state["state"].get(i) for i in range(len(LAYERS))]
+            entries = [state["state"].get(first + i) for i in range(len(LAYERS))]
             if not any(entries):
                 self.adam_m[k], self.adam_v[k] = 0.0, 0.0
                 steps.add(0)
@@ -262,8 +265,9 @@ class StackedNetworks:
             raise ValueError(f"the {self.kind}s need one Adam step count, got {sorted(steps)}")
         self.step = steps.pop()
 
-    def adam_state(self, k: int, template: dict) -> dict:
-        """Network k's Adam state in ``torch.optim.Adam.state_dict()`` format (``template``: its param_groups).
+    def adam_state(self, k: int, template: dict, first: int = 0) -> dict:
+        """Network k's Adam state in ``torch.optim.Adam.state_dict()`` format (``template``: its param_groups),
+        its parameters numbered from ``first`` (as :meth:`load_adam`).
 
         No state at all before the first step, as in torch.
         """
@@ -272,7 +276,7 @@ class StackedNetworks:
         state, offset = {}, 0
         for i, view in enumerate(self.params):
             n = view[k].size
-            state[i] = {
+            state[first + i] = {
                 "step": torch.tensor(float(self.step), dtype=torch.float32),
                 "exp_avg": torch.from_numpy(self.adam_m[k, offset : offset + n].reshape(view[k].shape).copy()),
                 "exp_avg_sq": torch.from_numpy(self.adam_v[k, offset : offset + n].reshape(view[k].shape).copy()),
@@ -287,6 +291,7 @@ class StackedNetworks:
 
 # ---------------------------------------------------------------------------------------------- the update
 NETWORKS = ("actor", "critic", "actor_target", "critic_target")
+TWIN_NETWORKS = (*NETWORKS, "critic2", "critic2_target")  # TD3's twin critic and its target
 
 
 class NumpyDDPGUpdate:
@@ -317,20 +322,30 @@ class NumpyDDPGUpdate:
         agents = [agents] if share else list(agents)
         first = agents[0]
         cfg = self.config = first.config
+        if cfg.td3 and (kernel != "numpy" or not share):
+            raise ValueError(
+                "TD3's options (twin_critics, target_noise, policy_delay) have the numpy update of one agent only, "
+                f"not the compiled kernel nor K > 1 agents in lockstep (kernel {kernel!r}, {len(agents)} agent(s))"
+            )
         self.gamma, self.tau = np.float32(cfg.gamma), np.float32(cfg.tau)
         self.penalty, self.actor_delay = float(cfg.preactivation_penalty), int(cfg.actor_delay)
+        self.policy_delay, self.twin = int(cfg.policy_delay), bool(cfg.twin_critics)
+        self.target_noise, self.target_noise_clip = np.float32(cfg.target_noise), float(cfg.target_noise_clip)
         self.centre, self.half_range = first._centre.numpy(), first._half_range.numpy()
-        lrs = {"actor": cfg.actor_lr, "critic": cfg.critic_lr}
-        # actor and critic side by side in one [K, P_actor + P_critic] array, the targets in another
+        lrs = {"actor": cfg.actor_lr, "critic": cfg.critic_lr, "critic2": cfg.critic_lr}
+        # actor and critic (and TD3's Q_phi_2) side by side in one [K, P] array, the targets in another
         n_actor = sum(p.numel() for p in first.actor.parameters())
         n_total = n_actor + sum(p.numel() for p in first.critic.parameters())
-        self._online = np.empty((len(agents), n_total), np.float32)
+        n_twin = n_total + (sum(p.numel() for p in first.critic2.parameters()) if self.twin else 0)
+        self._online = np.empty((len(agents), n_twin), np.float32)
         self._targets = np.empty_like(self._online)
         buffers = {
             "actor": self._online[:, :n_actor],
-            "critic": self._online[:, n_actor:],
+            "critic": self._online[:, n_actor:n_total],
+            "critic2": self._online[:, n_total:],
             "actor_target": self._targets[:, :n_actor],
-            "critic_target": self._targets[:, n_actor:],
+            "critic_target": self._targets[:, n_actor:n_total],
+            "critic2_target": self._targets[:, n_total:],
         }
         self.nets = {
             name: StackedNetworks(
@@ -340,9 +355,10 @@ class NumpyDDPGUpdate:
                 share,
                 buffers[name],
             )
-            for name in NETWORKS
+            for name in (TWIN_NETWORKS if self.twin else NETWORKS)
         }
         self.actor, self.critic = self.nets["actor"], self.nets["critic"]
+        self.critic2, self.critic2_target = self.nets.get("critic2"), self.nets.get("critic2_target")
         # what the compiled kernel needs: (d, a, actor n1, n2, critic n1, n2, action layer), (gamma, tau, lrs, lambda, sc_a)
         self.shape = np.array(
             [
@@ -376,13 +392,19 @@ class NumpyDDPGUpdate:
         return self.actor.size
 
     def load_optimizer_states(self, actor_states: list[dict], critic_states: list[dict]) -> None:
-        """Adam moments and steps from the K actor and K critic ``torch.optim.Adam.state_dict()``."""
+        """Adam moments and steps from the K actor and K critic ``torch.optim.Adam.state_dict()`` (with TD3's
+        twin critics the critic optimiser holds Q_phi_1's parameters, then Q_phi_2's)."""
         self.actor.load_adam(actor_states)
         self.critic.load_adam(critic_states)
+        if self.twin:
+            self.critic2.load_adam(critic_states, first=len(LAYERS))
 
     def optimizer_states(self, k: int, actor_template: dict, critic_template: dict) -> tuple[dict, dict]:
         """Agent k's actor and critic Adam ``state_dict()`` (templates: the agent's own, for param_groups)."""
-        return self.actor.adam_state(k, actor_template), self.critic.adam_state(k, critic_template)
+        critic = self.critic.adam_state(k, critic_template)
+        if self.twin:
+            critic["state"].update(self.critic2.adam_state(k, critic_template, first=len(LAYERS))["state"])
+        return self.actor.adam_state(k, actor_template), critic
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
         """P_minmax of Algorithm 4.1, line 4, as :meth:`DDPG.normalize`."""
@@ -435,8 +457,10 @@ class NumpyDDPGUpdate:
         s, s_next = self.normalize(batch["obs"]), self.normalize(batch["next_obs"])
         y = self.bellman_target(batch["reward"], s_next, batch["terminated"])
         critic_losses = self.critic_step(s, batch["action"], y)
-        actor_losses = self.actor_step(s) if updates >= self.actor_delay else None
-        self.polyak_step()
+        actor_losses = None
+        if updates % self.policy_delay == 0:  # TD3's delayed actor and targets (policy_delay 1: every update)
+            actor_losses = self.actor_step(s) if updates >= self.actor_delay else None
+            self.polyak_step()
         if actor_losses is None:
             return [{"critic": float(c)} for c in critic_losses]
         return [{"critic": float(c), "actor": float(a)} for c, a in zip(critic_losses, actor_losses)]
@@ -445,19 +469,30 @@ class NumpyDDPGUpdate:
         """y = r + gamma (1 - terminated) Q_phi'(s', pi_theta'(s')) (Eqs. 3.12 and 3.45), [K, B].
 
         A terminated transition has no successor value; a truncated one (time limit) keeps it.
-        ``s_next`` is normalised.
+        ``s_next`` is normalised. TD3's options as :meth:`DDPG.bellman_target`: the target action smoothed with
+        clipped noise from the agent's own ``target_rng`` (the same draws), the smaller of the two target critics.
         """
         next_alpha, _ = self.actor_target.forward(s_next)
+        if self.target_noise:
+            eps = self.agent.target_rng.standard_normal(next_alpha.shape[1:], dtype=np.float32) * self.target_noise
+            eps = np.clip(eps, -self.target_noise_clip, self.target_noise_clip)
+            next_alpha = np.clip(next_alpha + eps, -self.actor.scale, self.actor.scale)
         next_q, _ = self.critic_target.forward(s_next, next_alpha)
+        if self.twin:
+            next_q = np.minimum(next_q, self.critic2_target.forward(s_next, next_alpha)[0])
         return reward + self.gamma * (1.0 - terminated) * next_q
 
     def critic_step(self, s, action, y) -> np.ndarray:
-        """One Adam step on L_critic(phi) = mean (Q_phi(s, alpha) - y)^2 (Eqs. 3.11 and 3.44); losses [K] before it."""
+        """One Adam step on L_critic(phi) = mean (Q_phi(s, alpha) - y)^2 (Eqs. 3.11 and 3.44); losses [K] before it.
+
+        With TD3's twin critics both learn on the same y; the loss is the sum of theirs."""
         size = np.float32(s.shape[1])
-        q, cache = self.critic.forward(s, action)
-        losses = np.mean((q - y) ** 2, axis=1)
-        self.critic.backward(2.0 * (q - y) / size, cache)
-        self.critic.adam()
+        losses = 0.0
+        for critic in (self.critic, self.critic2) if self.twin else (self.critic,):  # TD3: the sum of both losses
+            q, cache = critic.forward(s, action)
+            losses = losses + np.mean((q - y) ** 2, axis=1)
+            critic.backward(2.0 * (q - y) / size, cache)
+            critic.adam()
         return losses
 
     def actor_step(self, s) -> np.ndarray:
