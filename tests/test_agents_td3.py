@@ -236,3 +236,15 @@ def test_a_td3_pipeline_prunes_both_critics_and_its_ticket_keeps_q2(tmp_path):
     assert ticket.config.twin_critics and ticket.critic2 is not None
     assert list(ticket.critic2.hidden) == [len(s) for s in found["critic2_survivors"]]
     assert list(ticket.critic.hidden) == [len(s) for s in found["critic_survivors"]]
+
+
+def test_the_cli_td3_flag_trains_with_td3s_settings_and_refuses_sac(tmp_path, capsys):
+    from trikaya_lite.agents.ddpg import TD3_OPTIONS
+    from trikaya_lite.cli import main
+
+    out = tmp_path / "run"
+    assert main(["train", "--task", "circular_track", "--preset", "test", "--td3", "--out", str(out), "--quiet"]) == 0
+    config = json.loads((out / "run.json").read_text())["config"]
+    assert {k: config[k] for k in TD3_OPTIONS} == TD3_OPTIONS and config["update_backend"] == "auto"
+    assert main(["train", "--algo", "sac", "--td3", "--preset", "test", "--out", str(tmp_path / "sac")]) == 2
+    assert "--td3 changes DDPG" in capsys.readouterr().err

@@ -146,6 +146,13 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
         metavar="S",
         help="multiply the rewards stored in the replay buffer by S (not in Table 5.2; default 1); J is unscaled",
     )
+    p.add_argument(
+        "--td3",
+        action="store_true",
+        help="DDPG with TD3's three changes (Fujimoto et al. 2018; not in the thesis): twin critics, target "
+        "noise 0.2 clipped at 0.5, the actor every second update (torch or numpy update; "
+        "docs/learning_hockey.md section 13)",
+    )
     p.add_argument("--noise", choices=("gaussian", "ou"), help="exploration noise (default gaussian, sigma 0.2)")
     p.add_argument("--sigma", type=float, help="exploration noise sigma (Table 5.2: 0.2)")
     p.add_argument(
@@ -159,6 +166,17 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--threads", type=_positive_int, default=1, help="torch threads (default %(default)s)")
     p.add_argument("--overwrite", action="store_true", help="delete an existing run in --out and start afresh")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+
+
+def _td3_options(args: argparse.Namespace) -> dict:
+    """``--td3``: TD3's settings (:data:`~trikaya_lite.agents.ddpg.TD3_OPTIONS`) as config overrides; DDPG's only."""
+    if not getattr(args, "td3", False):
+        return {}
+    if args.algo != "ddpg":
+        raise ValueError(f"--td3 changes DDPG; it does not apply to --algo {args.algo}")
+    from .agents.ddpg import TD3_OPTIONS
+
+    return dict(TD3_OPTIONS)
 
 
 def run_train(args: argparse.Namespace) -> int:
@@ -186,6 +204,7 @@ def run_train(args: argparse.Namespace) -> int:
         actor_delay=args.actor_delay,
         reward_scale=args.reward_scale,
         update_backend=args.update_backend,
+        **_td3_options(args),
     )
     if args.seeds or args.lockstep:
         return _train_seeds(args, config)
@@ -292,6 +311,13 @@ def add_pipeline_arguments(p: argparse.ArgumentParser) -> None:
         help="DDPG update: auto (default: compiled for tickets, numpy for Full), torch (the reference), "
         "numpy (much cheaper for tiny tickets) or compiled (one numba loop: cheaper still)",
     )
+    p.add_argument(
+        "--td3",
+        action="store_true",
+        help="DDPG with TD3's three changes (Fujimoto et al. 2018; not in the thesis): twin critics, target "
+        "noise 0.2 clipped at 0.5, the actor every second update (torch or numpy update; "
+        "docs/learning_hockey.md section 13)",
+    )
     p.add_argument("--seeds", nargs="+", type=_non_negative_int, default=[0], help="seeds (default 0)")
     p.add_argument(
         "--lockstep",
@@ -331,7 +357,7 @@ def run_pipeline_command(args: argparse.Namespace) -> int:
         prune_critic=args.prune_critic,
         seeds=tuple(args.seeds),
         algo=args.algo,
-        overrides={"update_backend": backend} if backend else {},
+        overrides={**({"update_backend": backend} if backend else {}), **_td3_options(args)},
         atacom_rate=args.atacom_rate,
         heldout_score=args.heldout_score,
     )

@@ -36,10 +36,12 @@ from .networks import Actor, Critic, numpy_policy
 from .noise import make_noise
 from .replay import ReplayBuffer
 
-__all__ = ["DDPGConfig", "DDPG"]
+__all__ = ["DDPGConfig", "DDPG", "TD3_OPTIONS"]
 
 LEARNING_RATES = (5e-3, 1e-3, 5e-4)  # the set of Table 5.2
 TD3_BACKENDS = ("auto", "numpy", "torch")  # the updates TD3's options have (not the compiled kernel)
+# TD3's settings in Fujimoto et al. (2018), for actions in [-1, 1]: what `--td3` turns on
+TD3_OPTIONS = {"twin_critics": True, "target_noise": 0.2, "target_noise_clip": 0.5, "policy_delay": 2}
 
 
 @dataclass
