@@ -34,9 +34,13 @@ TD3_OPTIONS = ("twin_critics", "target_noise", "policy_delay")  # DDPGConfig's T
 
 
 def _learner(cell: dict) -> str:
-    """'TD3' when a variant's config turned on any of TD3's options, else '' (the thesis's DDPG)."""
+    """'TD3' when a variant's config turned on any of TD3's options, else '' (the thesis's DDPG); 'torch update'
+    added when it ran the reference update instead of the default one (the arithmetic differs in the last bit)."""
     config = cell["options"].get("config", {})
-    return "TD3" if any(config.get(k) not in (None, False, 0, 1) for k in TD3_OPTIONS) else ""
+    learner = "TD3" if any(config.get(k) not in (None, False, 0, 1) for k in TD3_OPTIONS) else ""
+    if config.get("update_backend") == "torch":
+        learner = f"{learner}, torch update" if learner else "torch update"
+    return learner
 
 
 def variant_label(cell: dict) -> str:
