@@ -60,12 +60,12 @@ def _steps(spec) -> int:
 
 
 def per_seed_cost(spec, cell_dir: Path, seed: int) -> float:
-    """Wall seconds of one complete run of a cell: its three branch logs plus IMP's training rounds (estimated)."""
+    """Wall seconds of one complete run of a cell: its three branch logs plus IMP's training rounds (estimated).
+
+    A held-out score's evaluation is not in the logs (it runs after training): :func:`cost_of` adds its estimate."""
     seed_dir = Path(cell_dir) / f"seed_{seed}"
     logs = {b: read_log(seed_dir / b) for b in BRANCHES}
     total = sum(run_resources(rows)["total_time_s"] for rows in logs.values())
-    if spec.heldout_score:  # measured without it: the scoring is estimated for every cell alike (scoring_cost)
-        total -= scoring_cost(spec, evaluation_s(spec, cell_dir, seed))
     found = json.loads((seed_dir / "pruning.json").read_text())
     if found.get("method") == "imp":
         train = [row["train_time_s"] for row in trained_rows(logs["full"])]
