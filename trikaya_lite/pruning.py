@@ -141,7 +141,7 @@ def register_gradient_masks(net: nn.Module) -> list:
 def enforce_masks(agent) -> None:
     """Make an agent's networks (four; six with TD3's twin critic) consistent with its online networks' masks and reset Adam.
 
-    Targets take the masks of their online networks; all four are re-projected; the optimisers
+    Targets take the masks of their online networks; all are re-projected; the optimisers
     are rebuilt (optimizer hygiene: no stale momentum on zeroed rows, Algorithm 4.4 line 21) and
     re-project the online networks after every step (``register_step_post_hook``). An agent with
     other networks (SAC: twin critics, no target actor) does the same in its own ``enforce_masks``.
