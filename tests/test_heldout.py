@@ -10,6 +10,7 @@ from trikaya_lite.experiment import heldout
 from trikaya_lite.experiment.evaluate import evaluate
 from trikaya_lite.experiment.pipeline import PipelineSpec, check_lockstep, run_pipeline
 from trikaya_lite.experiment.protocol import load_protocol
+from trikaya_lite.experiment.report import reference_table
 from trikaya_lite.experiment.sweep_records import RUN_RECORD, commit_paths, run_is_complete
 from trikaya_lite.experiment.train import RunSpec, kept_actors, train
 
@@ -73,5 +74,15 @@ def test_a_pipeline_with_the_held_out_score_keeps_one_per_branch_and_the_results
     assert {f"{tmp_path.name}/seed_0/{b}/score.json" for b in scores} <= recorded and "*/score.json" in RUN_RECORD
     data = cell_data(tmp_path, [0])
     assert data["full"]["score_source"] == "held-out" and data["full"]["score_J"] == [scores["full"]["J"]]
+    # margins and normalised scores use the reference policies on the same held-out states
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    protocol = load_protocol()
+    expected = reference_table("circular_track", "pymunk", True, protocol.episodes, protocol.start_seed)
+    assert summary["reference_policies_heldout"]["zero"]["J"] == pytest.approx(expected["zero"]["J"], abs=1e-9)
+    assert data["reference"] == summary["reference_policies_heldout"] != summary["reference_policies"]
+    del summary["reference_policies_heldout"]
+    (tmp_path / "summary.json").write_text(json.dumps(summary))
+    with pytest.raises(ValueError, match="no reference policies there"):
+        cell_data(tmp_path, [0])
     (tmp_path / "seed_0" / "ticket" / "score.json").unlink()
     assert not run_is_complete(spec, tmp_path, 0)  # a run is complete only with its score

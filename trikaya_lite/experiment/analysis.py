@@ -525,7 +525,8 @@ def cell_data(cell_dir: Path, seeds: list[int]) -> dict:
 
     Per seed, from its ``pruning.json``: the small branches' actor (``hidden``) and critic
     (``critic_hidden``) sizes; Ticket and Random Short share both (``PipelineSpec.small_config``).
-    ``reference``: the cell's reference policies (its ``summary.json``), if the cell has a report.
+    ``reference``: the cell's reference policies (its ``summary.json``), if the cell has a report: on the
+    protocol's held-out states when the runs' scores are (``reference_policies_heldout``), else on the training's.
     """
     from .protocol import load_protocol
 
@@ -557,7 +558,15 @@ def cell_data(cell_dir: Path, seeds: list[int]) -> dict:
     data["hidden"] = {s: found[s]["actor_hidden"] for s in seeds}
     data["critic_hidden"] = {s: found[s]["critic_hidden"] for s in seeds}
     summary = json.loads((cell_dir / "summary.json").read_text()) if (cell_dir / "summary.json").exists() else {}
-    data["reference"] = summary.get("reference_policies", {})
+    # margins and normalised scores compare a run's score with the references on the same start states
+    held_out = all(data[b]["score_source"] == "held-out" for b in all_logs)
+    if held_out and summary and "reference_policies_heldout" not in summary:
+        raise ValueError(
+            f"{cell_dir}: its runs are scored on the protocol's held-out states but its summary.json has no "
+            f"reference policies there; rewrite the cell report (sweep FILE --report-only, where one seed's "
+            f"agents are)"
+        )
+    data["reference"] = summary.get("reference_policies_heldout" if held_out else "reference_policies", {})
     # actor + critic of the report's agents (report.branch_summary counts the live networks' tensors)
     data["parameters"] = {b: row["parameters"] for b, row in summary.get("branches", {}).items()}
     return data

@@ -170,6 +170,13 @@ def write_report(out: str | Path, spec) -> dict:
     summary["reference_policies"] = reference_table(
         spec.task, spec.backend, spec.csm, config.episodes_per_test, spec.eval_seed, spec.atacom_rate
     )
+    if spec.heldout_score:  # the runs' scores are on the protocol's held-out states: the references too
+        from .protocol import load_protocol
+
+        protocol = load_protocol()
+        summary["reference_policies_heldout"] = reference_table(
+            spec.task, spec.backend, spec.csm, protocol.episodes, protocol.start_seed, spec.atacom_rate
+        )
     summary["pruning"] = [json.loads((out / f"seed_{s}" / "pruning.json").read_text()) for s in spec.seeds]
     summary["verdict"] = verdict(summary)
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
