@@ -8,4 +8,4 @@ tasks: [circular_track]
 seeds: [1000, 1001, 1002, 1003, 1004, 1005, 1006, 1007, 1008, 1009, 1010, 1011, 1012, 1013, 1014, 1015, 1016, 1017]
 overrides: {update_backend: auto}
 heldout_score: true
-out: trikaya_lite/pretrained/results/verdicts
+out: trikaya_lite/pretrained/results/verdicts_circular_track

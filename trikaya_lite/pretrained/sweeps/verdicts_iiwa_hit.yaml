@@ -11,4 +11,4 @@ overrides: {update_backend: auto, epochs: 50, twin_critics: true, target_noise: 
             policy_delay: 2}
 atacom_rate: physics
 heldout_score: true
-out: trikaya_lite/pretrained/results/verdicts
+out: trikaya_lite/pretrained/results/verdicts_iiwa_hit

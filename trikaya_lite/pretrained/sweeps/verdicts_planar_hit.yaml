@@ -10,4 +10,4 @@ seeds: [1000, 1001, 1002, 1003, 1004, 1005, 1006, 1007, 1008, 1009, 1010, 1011, 
 overrides: {update_backend: auto, epochs: 50}
 atacom_rate: physics
 heldout_score: true
-out: trikaya_lite/pretrained/results/verdicts
+out: trikaya_lite/pretrained/results/verdicts_planar_hit
