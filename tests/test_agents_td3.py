@@ -112,24 +112,6 @@ def test_the_numpy_td3_update_matches_the_torch_one(hidden, options):
                 torch.testing.assert_close(got[optim]["state"][i][key], entry[key], atol=1e-6, rtol=1e-4)
 
 
-def test_a_numpy_td3_agent_resumes_exactly_from_its_checkpoint():
-    agent = accelerate(make_agent(seed=6, **{**TD3, "update_backend": "numpy"}))
-    fill(agent)
-    for _ in range(3):
-        agent.update()
-    state, rng = copy.deepcopy(agent.state_dict()), json.loads(json.dumps(agent.rng_state()))
-    resumed = accelerate(DDPG.from_spec(agent.spec()))
-    resumed.replay = copy.deepcopy(agent.replay)
-    resumed.load_state_dict(state)
-    resumed.set_rng_state(rng)
-    for _ in range(4):
-        agent.update()
-        resumed.update()
-    for name in DDPG.TWIN_NETWORKS:
-        for a, b in zip(getattr(agent, name).parameters(), getattr(resumed, name).parameters()):
-            assert torch.equal(a, b), name
-
-
 def test_twin_target_is_the_smaller_of_the_two_target_critics():
     """y = r + gamma (1 - terminated) min_i Q_phi_i'(s_k, pi'(s_k)) (TD3's clipped double Q)."""
     agent = make_agent(gamma=0.9, twin_critics=True, update_backend="torch")
@@ -174,15 +156,16 @@ def test_policy_delay_steps_the_actor_and_the_targets_every_second_update():
     assert "actor" in agent.last_losses  # a delayed update still logs the actor's last loss
 
 
-def test_td3_checkpoint_and_rng_state_resume_exactly():
-    agent = make_agent(seed=5, **TD3)
+@pytest.mark.parametrize("backend", ["torch", "numpy"])
+def test_td3_checkpoint_and_rng_state_resume_exactly(backend):
+    agent = accelerate(make_agent(seed=5, **{**TD3, "update_backend": backend}))
     fill(agent)
     for _ in range(3):
         agent.update()
     # deep copies, as a checkpoint on disk is: torch's Adam.load_state_dict would share the moment tensors
     state, rng = copy.deepcopy(agent.state_dict()), json.loads(json.dumps(agent.rng_state()))
     assert {"critic2", "critic2_target"} <= set(state) and "target_noise" in rng
-    resumed = DDPG.from_spec(agent.spec())
+    resumed = accelerate(DDPG.from_spec(agent.spec()))
     resumed.replay = copy.deepcopy(agent.replay)  # the buffer's content (its sampling stream comes with rng_state)
     resumed.load_state_dict(state)
     resumed.set_rng_state(rng)

@@ -146,13 +146,7 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
         metavar="S",
         help="multiply the rewards stored in the replay buffer by S (not in Table 5.2; default 1); J is unscaled",
     )
-    p.add_argument(
-        "--td3",
-        action="store_true",
-        help="DDPG with TD3's three changes (Fujimoto et al. 2018; not in the thesis): twin critics, target "
-        "noise 0.2 clipped at 0.5, the actor every second update (torch or numpy update; "
-        "docs/learning_hockey.md section 13)",
-    )
+    _add_td3_argument(p)
     p.add_argument("--noise", choices=("gaussian", "ou"), help="exploration noise (default gaussian, sigma 0.2)")
     p.add_argument("--sigma", type=float, help="exploration noise sigma (Table 5.2: 0.2)")
     p.add_argument(
@@ -166,6 +160,17 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--threads", type=_positive_int, default=1, help="torch threads (default %(default)s)")
     p.add_argument("--overwrite", action="store_true", help="delete an existing run in --out and start afresh")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+
+
+def _add_td3_argument(p: argparse.ArgumentParser) -> None:
+    """``--td3`` of ``train`` and ``pipeline`` (:func:`_td3_options` reads it)."""
+    p.add_argument(
+        "--td3",
+        action="store_true",
+        help="DDPG with TD3's three changes (Fujimoto et al. 2018; not in the thesis): twin critics, target "
+        "noise 0.2 clipped at 0.5, the actor every second update (torch or numpy update; "
+        "docs/learning_hockey.md section 13)",
+    )
 
 
 def _td3_options(args: argparse.Namespace) -> dict:
@@ -311,13 +316,7 @@ def add_pipeline_arguments(p: argparse.ArgumentParser) -> None:
         help="DDPG update: auto (default: compiled for tickets, numpy for Full), torch (the reference), "
         "numpy (much cheaper for tiny tickets) or compiled (one numba loop: cheaper still)",
     )
-    p.add_argument(
-        "--td3",
-        action="store_true",
-        help="DDPG with TD3's three changes (Fujimoto et al. 2018; not in the thesis): twin critics, target "
-        "noise 0.2 clipped at 0.5, the actor every second update (torch or numpy update; "
-        "docs/learning_hockey.md section 13)",
-    )
+    _add_td3_argument(p)
     p.add_argument("--seeds", nargs="+", type=_non_negative_int, default=[0], help="seeds (default 0)")
     p.add_argument(
         "--lockstep",
