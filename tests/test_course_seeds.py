@@ -61,3 +61,40 @@ def test_the_figures_draw_one_panel_per_task_and_the_three_aggregate_panels(rows
     fig = seeds.plot_cross_task_aggregates()
     assert len(fig.axes) == 3
     plt.close(fig)
+
+
+def test_the_re_run_gaps_are_the_seeds_and_decisions_of_the_results_page():
+    """Notebook 09's pilot-beside-re-run figure reads what the results page decides (results.protocol_decisions)."""
+    from trikaya_lite.experiment import results
+    from trikaya_lite.experiment.analysis import claim_values
+
+    gaps = seeds.rerun_gaps("ticket_beats_short")
+    reruns = results.rerun_cells()
+    assert set(gaps) == {t for t, r in reruns.items() if "data" in r}
+    pilot = results.csm_on_cells(results.RESULTS_DIR / "main")
+    cells = {**pilot, **{t: r["data"] for t, r in reruns.items() if "data" in r}}
+    rows, _ = results.protocol_decisions(cells, results.csm_off_cells(results.RESULTS_DIR / "csm_off"), csm_on=pilot)
+    for task, sides in gaps.items():
+        rerun = sides["re-run"]
+        assert len(rerun["diffs"]) == reruns[task]["planned"] == rerun["decision"]["n"]
+        assert len(sides["pilot"]["diffs"]) == len(pilot[task]["full"]["final_J"])
+        data = reruns[task]["data"]
+        want = np.subtract(claim_values(data, "ticket", "J"), claim_values(data, "random_short", "J"))
+        assert np.array_equal(rerun["diffs"], want)
+        row = next(d for _, t, d, _ in rows if t == task and d["claim"] == "ticket_beats_short")
+        assert rerun["decision"] == row
+        assert rerun["decision"]["mean"] == pytest.approx(float(np.mean(want)), abs=1e-12)
+
+
+def test_the_re_run_gaps_refuse_hypothesis_1_and_unknown_claims_by_name():
+    for claim in ("hypothesis_1", "ticket_beats_ful"):
+        with pytest.raises(ValueError, match=claim):
+            seeds.rerun_gaps(claim)
+
+
+def test_the_re_run_figure_has_one_panel_per_finished_re_run():
+    import matplotlib.pyplot as plt
+
+    fig = seeds.plot_rerun_gaps("ticket_on_par_with_full")
+    assert len(fig.axes) == len(seeds.rerun_gaps("ticket_on_par_with_full"))
+    plt.close(fig)

@@ -388,7 +388,7 @@ def test_the_protocol_section_corrects_the_claims_and_says_the_re_runs_are_pendi
     protocol = load_protocol()
     page = results.render(main)
     section = page[page.index("## Under the protocol") : page.index("### Across tasks")]
-    assert "**The final re-runs under the protocol are pending.**" in section
+    assert "- **Circular Track**: the committed pilot run (4 seeds)" in section  # no re-run beside main
     assert f"version {protocol.version}, fixed in commit `" in section
     seeds = [0, 1, 2, 3]
     data = analysis.cell_data(main / "circular_track_csm-on_z0.99", seeds)
@@ -396,8 +396,8 @@ def test_the_protocol_section_corrects_the_claims_and_says_the_re_runs_are_pendi
     decided = analysis.decide_family(
         [
             analysis.decide(
-                analysis._claim_values(data, c.a, c.metric),
-                analysis._claim_values(data, c.b, c.metric),
+                analysis.claim_values(data, c.a, c.metric),
+                analysis.claim_values(data, c.b, c.metric),
                 c,
                 "circular_track",
                 protocol,
@@ -410,6 +410,50 @@ def test_the_protocol_section_corrects_the_claims_and_says_the_re_runs_are_pendi
         row = next(line for line in section.splitlines() if line.startswith(f"| {claim.label} | Circular Track |"))
         assert f"| {d['p']:.3f} → {d['p_adjusted']:.3f} |" in row and f"**{d['verdict']}**" in row
     assert "no CSM-off cell committed" in section  # Hypothesis 1 without a csm_off sweep
+
+
+def _rerun(tmp_path, monkeypatch, incomplete=()):
+    """A finished (or, with ``incomplete``, unfinished) re-run of the Circular Track beside the fixture's main sweep:
+    its sweep file in a sweeps folder of its own, its folder ``verdicts_circular_track``, other J than the pilot."""
+    sweeps_dir = tmp_path / "sweeps"
+    sweeps_dir.mkdir()
+    folder = tmp_path / "verdicts_circular_track"
+    (sweeps_dir / "verdicts_circular_track.yaml").write_text(
+        f"preset: test\ntasks: [circular_track]\nseeds: [0, 1, 2, 3, 4]\nout: {folder}\n"
+    )
+    monkeypatch.setattr(results, "SWEEP_FILES", sweeps_dir)
+    finals = {b: [j + 3 * (b == "ticket") for j in v] for b, v in KEPT.items()}
+    return fake_sweep(folder, finals, ([2, 1], [100, 100]), SECONDS, incomplete=incomplete)
+
+
+def test_a_finished_re_run_decides_its_task_and_hypothesis_1_keeps_the_pilots_cells(sweeps, tmp_path, monkeypatch):
+    main, _ = sweeps
+    rerun = _rerun(tmp_path, monkeypatch)
+    cell = "circular_track_csm-on_z0.99"
+    assert results.rerun_cells(tmp_path)["circular_track"]["complete"] == 5
+    off = fake_sweep(tmp_path / "csm_off", KEPT, ([20, 20], [200, 200]), SECONDS, csm=(False,))
+    page = results.render(main, csm_off=off)
+    section = page[page.index("## Under the protocol") : page.index("### Across tasks")]
+    assert "- **Circular Track**: its decisive re-run (`verdicts_circular_track`, 5 seeds)" in section
+    rows, _ = results.protocol_decisions(
+        {"circular_track": analysis.cell_data(rerun / cell, [0, 1, 2, 3, 4])},
+        {"circular_track": analysis.cell_data(off / "circular_track_csm-off_z0.9", [0, 1, 2, 3, 4])},
+        csm_on={"circular_track": analysis.cell_data(main / cell, [0, 1, 2, 3])},
+    )
+    for label, _, d, fmt in rows:
+        row = next(line for line in section.splitlines() if line.startswith(f"| {label} | Circular Track |"))
+        assert f"| {d['n']} | {d['mean']:+{fmt}}" in row and f"**{d['verdict']}**" in row
+        assert d["n"] == (4 if label.startswith("Hypothesis 1") else 5)  # H1: the pilot's 4 seeds on both sides
+
+
+def test_an_unfinished_re_run_leaves_its_task_to_the_pilot_and_says_how_far_it_is(sweeps, tmp_path, monkeypatch):
+    main, _ = sweeps
+    _rerun(tmp_path, monkeypatch, incomplete=(3,))
+    assert "data" not in results.rerun_cells(tmp_path)["circular_track"]
+    section = results.render(main).split("## Under the protocol", 1)[1].split("### Across tasks", 1)[0]
+    assert "- **Circular Track**: the committed pilot run (4 seeds)" in section
+    assert "Its re-run has 4 of 5 seeds committed; its verdicts wait for all of them" in section
+    assert "| Ticket > Random Short | Circular Track | 4 |" in section
 
 
 def test_the_readme_results_summary_is_the_one_rendered_from_the_committed_sweeps():

@@ -356,7 +356,9 @@ def csm_off_full_gain(off: dict) -> float:
     return float(np.mean(np.subtract(off["full"]["score_J"], off["full"]["initial_J"])))
 
 
-def _claim_values(data: dict, arm: str, metric: str) -> list:
+def claim_values(data: dict, arm: str, metric: str) -> list:
+    """One branch's per-seed values of a claim's metric in a cell (:func:`cell_data`): the run's score for J, R
+    and C_max (the protocol's last-k mean, held-out where the runs have it), else the named statistic."""
     return data[arm][f"score_{metric}" if metric in ("J", "R", "C_max") else metric]
 
 

@@ -34,7 +34,7 @@ from .analysis import (
     MIN_SEEDS,
     N_BOOT,
     PLATEAU_FRACTION,
-    _claim_values,
+    claim_values,
     cell_data,
     csm_off_full_gain,
     decide,
@@ -68,6 +68,46 @@ def _cells(sweep_dir: Path) -> list[tuple]:
     return [
         (spec, cell_data(cell_dir, seeds), seeds) for _, spec, cell_dir, seeds in complete_cells(sweep_dir) if seeds
     ]
+
+
+def csm_on_cells(folder: Path) -> dict:
+    """``{task: cell_data}`` of the CSM-on cells of a sweep folder (the pilot's main sweep) with a complete seed."""
+    return {spec.task: data for spec, data, _ in _cells(folder) if spec.csm}
+
+
+def csm_off_cells(folder: Path | None) -> dict:
+    """``{task: cell_data}`` of the CSM-off cells of a sweep folder; ``{}`` for no folder or an unstarted sweep."""
+    if folder is None or not (Path(folder) / "sweep.json").is_file():
+        return {}
+    return {spec.task: data for spec, data, _ in _cells(Path(folder)) if not spec.csm}
+
+
+def rerun_cells(results_dir: Path = RESULTS_DIR) -> dict[str, dict]:
+    """Per task, the state of its decisive re-run (docs/protocol.md, *The re-runs*): the sweep file
+    ``pretrained/sweeps/verdicts_<task>.yaml`` and its folder ``verdicts_<task>`` beside the pilot's ``main``.
+
+    Each entry has ``planned`` and ``complete`` (seed counts) and, once every planned seed is complete, ``data``
+    (:func:`cell_data` of the cell). A re-run's verdicts wait for all its seeds: the protocol fixed n before the
+    runs, and deciding on the seeds that happen to be done would be optional stopping."""
+    reruns = {}
+    for task in TASK_LABEL:
+        grid, folder = SWEEP_FILES / f"verdicts_{task}.yaml", results_dir / f"verdicts_{task}"
+        if not grid.is_file() or not (folder / "sweep.json").is_file():
+            continue
+        (cell, spec), *others = load_sweep(grid).cells().items()
+        if others or spec.task != task:
+            raise ValueError(f"{grid} must hold exactly one cell, of {task}")
+        seeds = [s for s in spec.seeds if run_is_complete(spec, folder / cell, s)]
+        entry = {"planned": len(spec.seeds), "complete": len(seeds), "folder": folder}
+        if len(seeds) == len(spec.seeds):
+            entry["data"] = cell_data(folder / cell, seeds)
+        reruns[task] = entry
+    return reruns
+
+
+def _protocol_cells(by_task: dict, reruns: dict) -> dict:
+    """The cells the protocol's chapter-5 claims are decided on: each task's finished re-run, else its pilot cell."""
+    return {**by_task, **{t: r["data"] for t, r in reruns.items() if "data" in r}}
 
 
 # ---------------------------------------------------------------------- rendering
@@ -831,23 +871,29 @@ def _protocol_row(protocol, d: dict, label: str, task: str, fmt: str) -> str:
     )
 
 
-def protocol_decisions(by_task: dict, off_cells: dict, protocol=None) -> tuple[list[tuple], list[str]]:
+def protocol_decisions(
+    by_task: dict, off_cells: dict, protocol=None, csm_on: dict | None = None
+) -> tuple[list[tuple], list[str]]:
     """Every claim of the protocol decided on the committed cells, Holm-corrected within its family: a list of
     (claim label, task, decision of :func:`.analysis.decide_family`, number format) and the claims that could not be
-    decided, each as a sentence. The results page's protocol table and the README's summary both read this."""
+    decided, each as a sentence. The results page's protocol table and the README's summary both read this.
+
+    ``csm_on`` (default ``by_task``): the CSM-on cells Hypothesis 1 sets against ``off_cells``. Its gap
+    difference needs both sides scored alike, so with re-runs in ``by_task`` it stays the pilot's CSM-on cells."""
     protocol = protocol or load_protocol()
+    csm_on = by_task if csm_on is None else csm_on
     rows, missing = [], []
     for family in dict.fromkeys(c.family for c in protocol.claims.values()):
         decided, labels = [], []
         for claim in protocol.family(family):
             for task in claim.tasks:
                 if claim.a.startswith("csm_"):
-                    if task not in by_task or task not in off_cells:
+                    if task not in csm_on or task not in off_cells:
                         missing.append(f"{claim.label} on {TASK_LABEL[task]}: no CSM-off cell committed")
                         continue
                     gaps = {
                         side: np.subtract(d["full"][f"score_{claim.metric}"], d["ticket"][f"score_{claim.metric}"])
-                        for side, d in (("on", by_task[task]), ("off", off_cells[task]))
+                        for side, d in (("on", csm_on[task]), ("off", off_cells[task]))
                     }
                     d = decide(
                         gaps["off"],
@@ -866,8 +912,8 @@ def protocol_decisions(by_task: dict, off_cells: dict, protocol=None) -> tuple[l
                         missing.append(f"{claim.label} on {TASK_LABEL[task]}: {error}")
                         continue
                     d = decide(
-                        _claim_values(data, claim.a, claim.metric),
-                        _claim_values(data, claim.b, claim.metric),
+                        claim_values(data, claim.a, claim.metric),
+                        claim_values(data, claim.b, claim.metric),
                         claim,
                         task,
                         protocol,
@@ -881,6 +927,37 @@ def protocol_decisions(by_task: dict, off_cells: dict, protocol=None) -> tuple[l
     return rows, missing
 
 
+def _protocol_sources(main: Path, by_task: dict, reruns: dict, protocol) -> list[str]:
+    """Which cells the protocol's table decides on, per task: the finished re-run (held-out score) or the pilot
+    (its logs' stand-in score), with the re-runs still under way and how far they are."""
+    config = preset_config(json.loads((main / "sweep.json").read_text())["preset"])
+    pilot = (
+        f"the committed pilot run ({{n}} seeds), each run scored by the mean of its last {protocol.last_k} "
+        f"logged evaluations on the training's own {config.episodes_per_test} start states (the pilot did not "
+        "keep its agents)"
+    )
+    heldout = (
+        f"its decisive re-run (`verdicts_{{task}}`, {{n}} seeds), each run scored by its last {protocol.last_k} "
+        f"agents on the protocol's {protocol.episodes} held-out start states"
+    )
+    lines = ["Each task's claims are decided on:", ""]
+    for task in TASK_LABEL:
+        rerun = reruns.get(task, {})
+        if "data" in rerun:
+            source = heldout.format(task=task, n=rerun["complete"])
+        elif task in by_task:
+            source = pilot.format(n=len(by_task[task]["full"]["final_J"]))
+            if rerun:
+                source += (
+                    f". Its re-run has {rerun['complete']} of {rerun['planned']} seeds committed; its verdicts "
+                    "wait for all of them (n was fixed before the runs)"
+                )
+        else:
+            continue
+        lines.append(f"- **{TASK_LABEL[task]}**: {source}.")
+    return lines
+
+
 def _protocol_section(main: Path, by_task: dict, off_cells: dict, csm_off: Path | None) -> list[str]:
     """The claims of the protocol (docs/protocol.md) on the committed runs: t / TOST / non-inferiority with the
     exact p, Holm within each family, the thesis-effect exclusion; the cross-task aggregates; the seeds needed."""
@@ -889,19 +966,9 @@ def _protocol_section(main: Path, by_task: dict, off_cells: dict, csm_off: Path 
     protocol = load_protocol()
     if not by_task:
         return []
-    sweep = json.loads((main / "sweep.json").read_text())
-    config = preset_config(sweep["preset"])
-    n_seeds = sorted({len(d["full"]["final_J"]) for d in by_task.values()})
-    under = sweep.get("protocol") == protocol.version
-    status = (
-        "These are the runs under the protocol."
-        if under
-        else f"**The final re-runs under the protocol are pending.** Below, its inference is applied to the "
-        f"committed pilot runs ({', '.join(map(str, n_seeds))} seeds per task), each scored by the mean of "
-        f"its last {protocol.last_k} logged evaluations on the training's own {config.episodes_per_test} "
-        f"start states, not by its last {protocol.last_k} agents on the protocol's {protocol.episodes} "
-        "held-out states, which the pilot did not keep."
-    )
+    reruns = rerun_cells(main.parent)
+    cells = _protocol_cells(by_task, reruns)
+    all_rerun = all("data" in reruns.get(t, {}) for t in by_task)  # else the aggregates stay on the pilot
     lines = [
         "## Under the protocol",
         "",
@@ -912,14 +979,15 @@ def _protocol_section(main: Path, by_task: dict, off_cells: dict, csm_off: Path 
             f"{100 * protocol.parity_margin:.0f} % of the task's zero-to-scripted J range for 'on par', a "
             f"one-sided t against {protocol.c_max_margin:g} for C_max, Welch t for Hypothesis 1, each at "
             f"alpha = {protocol.alpha:g} with Holm's correction within its family. The exact p (sign-flip, "
-            f"permutation) is shown beside; at five paired seeds it cannot fall below 2/32 = 0.0625. "
-            f"{status}"
+            f"permutation) is shown beside; at five paired seeds it cannot fall below 2/32 = 0.0625."
         ),
+        "",
+        *_protocol_sources(main, by_task, reruns, protocol),
         "",
         "| claim | task | n | a − b [t interval] | thesis Δ | p → Holm | exact p | verdict |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    rows, missing = protocol_decisions(by_task, off_cells, protocol)
+    rows, missing = protocol_decisions(cells, off_cells, protocol, csm_on=by_task)
     lines += [_protocol_row(protocol, d, label, task, fmt) for label, task, d, fmt in rows]
     lines += [f"| {m} | | | | | | | |" for m in missing]
     sources = [
@@ -927,7 +995,7 @@ def _protocol_section(main: Path, by_task: dict, off_cells: dict, csm_off: Path 
         for c in protocol.claims.values()
         if isinstance(c.thesis_delta, tuple)
         for t in c.tasks
-        if t in by_task
+        if t in cells
     ]
     lines += [
         "",
@@ -944,7 +1012,9 @@ def _protocol_section(main: Path, by_task: dict, off_cells: dict, csm_off: Path 
             "Hypothesis 1's tasks: Table 5.4 lists the Circular Track and Planar Hit, while the thesis's Figs. "
             "5.14–5.15 show it on the Circular Track and Planar Defend; the protocol names all three. Its "
             "thesis Δ is Full's gain without CSM (the thesis: the ticket stays at its initial return while "
-            "Full learns), measured on the CSM-off runs."
+            "Full learns), measured on the CSM-off runs. The pilot's CSM-off runs are scored on the training's "
+            "states, so Hypothesis 1 sets them against the pilot's CSM-on cells, scored alike, even where a "
+            "task's re-run has finished."
         ),
         "",
     ]
@@ -953,10 +1023,16 @@ def _protocol_section(main: Path, by_task: dict, off_cells: dict, csm_off: Path 
         "",
         (
             f"Each run's last-{protocol.last_k} score normalised to zero policy = 0 and scripted policy = 1 "
-            "(`experiment/aggregates.py`; the figure: `aggregates.plot_aggregates`)."
+            "(`experiment/aggregates.py`; the figure: `aggregates.plot_aggregates`). "
+            + (
+                "On the re-runs of every task."
+                if all_rerun
+                else "On the pilot's cells, scored alike on every task: the re-runs join once all four have "
+                "finished (one task's many seeds would outweigh the others' few, scored on other states)."
+            )
         ),
         "",
-        *aggregates.aggregate_table(by_task, protocol=protocol),
+        *aggregates.aggregate_table(cells if all_rerun else by_task, protocol=protocol),
     ]
     lines += [
         "### How many seeds (`python -m trikaya_lite.experiment.power`)",
@@ -1040,11 +1116,7 @@ def render(
         "",
     ]
     by_task = {spec.task: data for spec, data, _ in main_cells if spec.csm}
-    off_cells = (
-        {spec.task: data for spec, data, _ in _cells(csm_off) if not spec.csm}
-        if csm_off is not None and (csm_off / "sweep.json").is_file()
-        else {}
-    )
+    off_cells = csm_off_cells(csm_off)
     lines += [
         "## At a glance",
         "",
@@ -1231,13 +1303,12 @@ def readme_summary(main: Path = RESULTS_DIR / "main", csm_off: Path | None = RES
     from . import power
 
     protocol = load_protocol()
-    by_task = {spec.task: data for spec, data, _ in _cells(main) if spec.csm}
-    off_cells = (
-        {spec.task: data for spec, data, _ in _cells(csm_off) if not spec.csm}
-        if csm_off is not None and (Path(csm_off) / "sweep.json").is_file()
-        else {}
-    )
-    rows, _ = protocol_decisions(by_task, off_cells, protocol)
+    by_task = csm_on_cells(Path(main))
+    off_cells = csm_off_cells(csm_off)
+    reruns = rerun_cells(Path(main).parent)
+    rows, _ = protocol_decisions(_protocol_cells(by_task, reruns), off_cells, protocol, csm_on=by_task)
+    finished = [f"{TASK_LABEL[t]}'s {r['complete']}-seed re-run" for t, r in reruns.items() if "data" in r]
+    sources = f"the committed pilot{' and ' + ', '.join(finished) if finished else ''}"
     undecided = ("inconclusive", "undecided", "not enough seeds")
     decided = [
         f"{label} on {TASK_LABEL[task]}: {d['verdict']}" for label, task, d, _ in rows if d["verdict"] not in undecided
@@ -1252,7 +1323,7 @@ def readme_summary(main: Path = RESULTS_DIR / "main", csm_off: Path | None = RES
     return "\n".join(
         [
             f"- **At {'/'.join(map(str, n))} seeds little is decided.** Under the protocol (paired t, TOST parity, "
-            f"Holm within each family) the committed pilot decides {len(decided)} of {len(rows)} claims"
+            f"Holm within each family) {sources} decide {len(decided)} of {len(rows)} claims"
             + (f" ({'; '.join(decided)})" if decided else "")
             + "; a thesis-sized effect is excluded for "
             + ("; ".join(f"{label} on {', '.join(t)}" for label, t in excluded.items()) or "no claim")
