@@ -54,17 +54,33 @@ def test_td3_has_no_compiled_kernel_and_says_so():
     assert small.update_kernel == "numpy"
 
 
-def test_lockstep_refuses_td3_by_name():
-    from trikaya_lite.experiment.lockstep import lockstep_config
+@pytest.mark.slow
+def test_td3_in_lockstep_is_each_seeds_plain_td3_run(tmp_path):
+    """The stacked numpy update draws seed k's target noise from seed k's target_rng, so K TD3 seeds in lockstep
+    are their plain runs: every network (Q_phi_2 and its target too), the logs and the noise stream's state. Within
+    test_lockstep.py's tolerances (a stacked matmul may take another BLAS kernel, measured there)."""
+    from test_lockstep import assert_logs_close
+
+    from trikaya_lite.agents.ddpg import TD3_OPTIONS
+    from trikaya_lite.experiment import preset_config, train
+    from trikaya_lite.experiment.lockstep import train_lockstep
     from trikaya_lite.experiment.pipeline import PipelineSpec, check_lockstep
 
-    with pytest.raises(ValueError, match="TD3's options"):
-        lockstep_config(DDPGConfig(policy_delay=2, update_backend="numpy"))
-    spec = PipelineSpec(
-        task="circular_track", preset="test", overrides={"twin_critics": True, "update_backend": "numpy"}
-    )
-    with pytest.raises(ValueError, match="TD3's options"):
-        check_lockstep(spec)
+    config = preset_config("test", steps_per_epoch=150, update_backend="auto", **TD3_OPTIONS)  # auto: numpy for TD3
+    check_lockstep(PipelineSpec(task="circular_track", preset="test", overrides={**TD3_OPTIONS}))
+    seeds = (0, 3)
+    lockstep = train_lockstep(config, tmp_path / "lockstep", seeds, quiet=True)
+    for seed in seeds:
+        plain = train(config, tmp_path / "plain" / f"seed_{seed}", seed=seed, quiet=True)
+        ours = lockstep[seed].agent
+        assert ours.updates == plain.agent.updates == 300 and ours.network_names == plain.agent.network_names
+        for name in ours.network_names:
+            for a, b in zip(getattr(ours, name).parameters(), getattr(plain.agent, name).parameters()):
+                torch.testing.assert_close(a, b, atol=1e-4, rtol=0, msg=lambda m, n=name: f"seed {seed} {n}: {m}")
+        assert ours.target_rng.bit_generator.state == plain.agent.target_rng.bit_generator.state
+        assert_logs_close(lockstep[seed].history, plain.history, f"seed {seed}")
+    a, b = (lockstep[seed].agent.critic2.l1.weight for seed in seeds)
+    assert not torch.equal(a, b)  # the seeds do differ
 
 
 def batches(agent, n, seed=1):

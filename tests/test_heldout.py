@@ -50,10 +50,39 @@ def test_a_run_without_its_kept_actors_or_with_a_corrupt_score_is_refused(run, t
     assert heldout.read_score(tmp_path / "nowhere") is None
 
 
-def test_lockstep_refuses_a_held_out_score_naming_it():
-    spec = PipelineSpec(task="circular_track", preset="test", overrides={"update_backend": "numpy"}, heldout_score=True)
-    with pytest.raises(ValueError, match="heldout_score"):
-        check_lockstep(spec)
+@pytest.mark.slow
+def test_a_lockstep_pipeline_keeps_and_scores_the_actors_its_plain_runs_keep(tmp_path, monkeypatch):
+    """heldout_score in lockstep: each seed's branches keep the same last-k actors and get the same score.json as
+    plain run_seed (lockstep's numbers are the plain run's, tests/test_pipeline.py), so a sweep may run either."""
+    import torch
+
+    from trikaya_lite.experiment import pipeline
+    from trikaya_lite.experiment.pipeline import run_seed
+
+    monkeypatch.setattr(heldout, "load_protocol", lambda: SMALL)  # 4 held-out states: seconds
+    spec = PipelineSpec(
+        task="circular_track",
+        preset="test",
+        seeds=(0, 1),
+        overrides={"update_backend": "numpy", "steps_per_epoch": 100},
+        heldout_score=True,
+    )
+    check_lockstep(spec)  # no longer refused
+    run_pipeline(spec, tmp_path / "lockstep", quiet=True, lockstep=True)
+    for seed in spec.seeds:
+        run_seed(spec, tmp_path / "plain", seed, quiet=True)
+    for seed in spec.seeds:
+        assert run_is_complete(spec, tmp_path / "lockstep", seed)
+        for branch in ("full", "ticket", "random_short"):
+            ours, theirs = (tmp_path / side / f"seed_{seed}" / branch for side in ("lockstep", "plain"))
+            kept = sorted(p.name for p in (ours / "actors").glob("*.pt"))
+            assert kept == sorted(p.name for p in (theirs / "actors").glob("*.pt")) and kept
+            assert len(kept) == min(pipeline._last_k(spec), spec.full_config().epochs + 1)
+            for name in kept:
+                a, b = (torch.load(d / "actors" / name, weights_only=True) for d in (ours, theirs))
+                assert all(torch.equal(a[k], b[k]) for k in a), (seed, branch, name)
+            # the same actors scored by the same call (heldout.score_run) on the same states: the same file
+            assert (ours / heldout.SCORE_FILE).read_text() == (theirs / heldout.SCORE_FILE).read_text(), (seed, branch)
 
 
 def test_pipeline_json_names_the_held_out_score_only_when_on():

@@ -58,7 +58,18 @@ from ..metrics import EpisodeRecord, compute_metrics
 from .evaluate import rollout_vector
 from .folders import checked_dir, locked
 from .logs import ResourceMeter
-from .train import RunSpec, Trainer, TrainResult, _progress, diverged, epoch_row, fit, learn_phase, vector_eval_env
+from .train import (
+    RunSpec,
+    Trainer,
+    TrainResult,
+    _progress,
+    check_keep_last_actors,
+    diverged,
+    epoch_row,
+    fit,
+    learn_phase,
+    vector_eval_env,
+)
 
 __all__ = [
     "BatchedDDPG",
@@ -125,7 +136,9 @@ class BatchedDDPG:
         if len(updates) != 1:
             raise ValueError(f"lockstep needs agents with one update count, got {sorted(updates)}")
         # reads each agent's (synchronised) Adam state; the kernel is the config's (numpy, compiled, auto resolved)
-        kernel = resolve_update_backend(self.config.update_backend, first.actor.hidden, first.critic.hidden)
+        kernel = resolve_update_backend(
+            self.config.update_backend, first.actor.hidden, first.critic.hidden, self.config.td3
+        )
         self.numpy_update = NumpyDDPGUpdate(self.agents, kernel=kernel)
         self.updates = updates.pop()
         self.last_losses = [{k: float(v) for k, v in agent.last_losses.items()} for agent in agents]
@@ -205,7 +218,12 @@ class BatchedDDPG:
         """
         idx = np.stack([r.sample_indices(self.config.batch_size) for r in self.replays])
         sources = {name: getattr(self, name) for name in REPLAY_FIELDS}
-        self.last_losses = self.numpy_update.update_indexed(sources, idx, self.updates)
+        losses = self.numpy_update.update_indexed(sources, idx, self.updates)
+        if self.updates % self.config.policy_delay:  # TD3: no actor step; the log keeps its last loss, as DDPG's
+            for new, old in zip(losses, self.last_losses):
+                if "actor" in old:
+                    new["actor"] = old["actor"]
+        self.last_losses = losses
         self.updates += 1
 
     def write_back(self) -> None:
@@ -213,7 +231,7 @@ class BatchedDDPG:
         nets = self.numpy_update.nets
         for k, agent in enumerate(self.agents):
             state = agent.state_dict(optimizers=False)
-            for name in DDPG.NETWORKS:
+            for name in agent.network_names:  # with TD3's twin critics also Q_phi_2 and its target
                 state[name] = nets[name].network_state(k, state[name])
             state["actor_optim"], state["critic_optim"] = self.numpy_update.optimizer_states(
                 k, agent.actor_optim.state_dict(), agent.critic_optim.state_dict()
@@ -393,11 +411,6 @@ def lockstep_config(config: DDPGConfig | str | None = None) -> DDPGConfig:
     if not isinstance(config, DDPGConfig):
         what = f"config must be a DDPGConfig or a preset name, got {type(config).__name__}"
         raise ValueError(f"lockstep supports DDPG only: {what}")  # noqa: TRY004 - the CLI reports ValueErrors
-    if config.td3:
-        raise ValueError(
-            "lockstep batches DDPG's update over seeds; TD3's options (twin_critics, target_noise, policy_delay) "
-            "have the one-agent update only: run without lockstep"
-        )
     if config.update_backend not in LOCKSTEP_BACKENDS:
         raise ValueError(
             f"lockstep trains with the numpy update (fast/numpy_update.py) batched over seeds, so "
@@ -490,6 +503,7 @@ def train_lockstep(
     folder: str = "seed_{seed}",
     desc: str | None = None,
     atacom_rate: str = "control",
+    keep_last_actors: int = 0,
 ) -> dict[int, TrainResult]:
     """Train DDPG with ATACOM for several seeds in lockstep: Algorithm 4.1 (LEARN: Algorithm 4.3), resumable.
 
@@ -500,12 +514,14 @@ def train_lockstep(
     seed's ticket), also on resume; all agents must end up with one shape. Every seed resumes
     from its own last complete epoch. ``folder`` names seed k's run folder inside ``out``
     (``folder.format(seed=k)``; the pipeline's ``"seed_{seed}/ticket"``), ``desc`` the progress bar.
+    ``keep_last_actors=K`` keeps each seed's last K actors as :func:`~.train.train` does (the protocol's score).
     Returns {seed: TrainResult}.
     """
     from ..run_mode import running_as_test
 
     seeds = check_seeds(seeds)
     config = lockstep_config(config)
+    keep_last_actors = check_keep_last_actors(keep_last_actors, out)
     quiet = running_as_test() if quiet is None else quiet
     trainers = []
     for seed in seeds:
@@ -519,6 +535,7 @@ def train_lockstep(
             atacom_rate=atacom_rate,
         )
         trainer = Trainer(spec, None if out is None else Path(out) / folder.format(seed=seed), quiet)
+        trainer.keep_last_actors = keep_last_actors
         if initialize is not None:
             initialize(seed, trainer.agent)
         trainers.append(trainer)

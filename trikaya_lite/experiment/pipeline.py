@@ -167,7 +167,6 @@ def progress_label(seed: int, branch: str | None = None, pruning_round: int | No
 def _train(spec: PipelineSpec, config: DDPGConfig | SACConfig, out: Path, seed: int, quiet: bool, initialize=None):
     """One branch's run (Algorithm 4.1); with ``heldout_score`` it keeps its last k actors and is then scored on the
     protocol's held-out states (:func:`~.heldout.score_run`), once: a resumed, finished run is only scored."""
-    last_k = load_protocol().last_k if spec.heldout_score else 0
     result = train(
         config,
         out,
@@ -180,12 +179,23 @@ def _train(spec: PipelineSpec, config: DDPGConfig | SACConfig, out: Path, seed: 
         initialize=initialize,
         desc=progress_label(seed, branch=out.name),
         atacom_rate=spec.atacom_rate,
-        keep_last_actors=last_k,
+        keep_last_actors=_last_k(spec),
     )
+    _score(spec, config, out, seed)
+    return result
+
+
+def _last_k(spec: PipelineSpec) -> int:
+    """How many of a branch's last actors its run keeps: the protocol's k with ``heldout_score``, else none."""
+    return load_protocol().last_k if spec.heldout_score else 0
+
+
+def _score(spec: PipelineSpec, config: DDPGConfig | SACConfig, out: Path, seed: int) -> None:
+    """With ``heldout_score``, score a trained branch on the protocol's held-out states (:func:`~.heldout.score_run`),
+    once: a resumed branch that has its score.json is not scored again."""
     if spec.heldout_score and not (out / SCORE_FILE).exists():
         run = RunSpec(config, spec.task, spec.backend, spec.csm, seed, spec.eval_seed, spec.algo, spec.atacom_rate)
         score_run(out, run)
-    return result
 
 
 def find_survivors(spec: PipelineSpec, full_dir: Path, seed: int, quiet: bool) -> dict:
@@ -335,18 +345,8 @@ def check_lockstep(spec: PipelineSpec) -> None:
             f"lockstep trains DDPG only (stacked numpy DDPG updates), got algo={spec.algo!r}; "
             f"run this pipeline without --lockstep"
         )
-    if spec.heldout_score:
-        raise ValueError(
-            "lockstep does not keep the last epochs' actors that heldout_score evaluates; "
-            "run this pipeline without --lockstep or without the held-out score"
-        )
     from .lockstep import LOCKSTEP_BACKENDS
 
-    if spec.full_config().td3:
-        raise ValueError(
-            "lockstep batches DDPG's update over seeds; TD3's options (twin_critics, target_noise, policy_delay) "
-            "have the one-agent update only: run this pipeline without --lockstep"
-        )
     backend = spec.full_config().update_backend
     if backend not in LOCKSTEP_BACKENDS:
         raise ValueError(
@@ -374,7 +374,10 @@ def _train_together(
         folder=f"seed_{{seed}}/{branch}",
         desc=f"seeds {', '.join(map(str, seeds))}: {BRANCH_LABELS[branch]}, in lockstep",
         atacom_rate=spec.atacom_rate,
+        keep_last_actors=_last_k(spec),
     )
+    for seed in seeds:  # the held-out score is evaluation only: one seed after another, as the plain runs
+        _score(spec, config, out / f"seed_{seed}" / branch, seed)
 
 
 def _imp_together(spec: PipelineSpec, agents: dict) -> dict[int, dict]:

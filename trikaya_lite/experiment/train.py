@@ -599,11 +599,7 @@ def train(
             out = checked_dir(out, "out")
             stack.enter_context(locked(out, "run folder"))  # one writer per run, until training ends
         trainer = Trainer(spec, out, quiet)
-        if isinstance(keep_last_actors, bool) or not isinstance(keep_last_actors, int) or keep_last_actors < 0:
-            raise ValueError(f"keep_last_actors must be an integer >= 0, got {keep_last_actors!r}")
-        if keep_last_actors and out is None:
-            raise ValueError("keep_last_actors needs a run folder: pass out")
-        trainer.keep_last_actors = keep_last_actors
+        trainer.keep_last_actors = check_keep_last_actors(keep_last_actors, out)
         if initialize is not None:
             initialize(trainer.agent)
         start = trainer.start(overwrite, resume)
@@ -615,6 +611,16 @@ def train(
             bar.update(1)
         bar.close()
     return TrainResult(trainer.agent, trainer.history, trainer.best, out)
+
+
+def check_keep_last_actors(keep_last_actors, out) -> int:
+    """``keep_last_actors`` if it is an integer >= 0 that has a run folder to keep the actors in, else a ValueError
+    naming it (:func:`train` and :func:`~.lockstep.train_lockstep` take it alike)."""
+    if isinstance(keep_last_actors, bool) or not isinstance(keep_last_actors, int) or keep_last_actors < 0:
+        raise ValueError(f"keep_last_actors must be an integer >= 0, got {keep_last_actors!r}")
+    if keep_last_actors and out is None:
+        raise ValueError("keep_last_actors needs a run folder: pass out")
+    return keep_last_actors
 
 
 def kept_actors(out: str | Path) -> dict[int, DDPG | SAC]:

@@ -322,11 +322,12 @@ class NumpyDDPGUpdate:
         agents = [agents] if share else list(agents)
         first = agents[0]
         cfg = self.config = first.config
-        if cfg.td3 and (kernel != "numpy" or not share):
+        if cfg.td3 and kernel != "numpy":
             raise ValueError(
-                "TD3's options (twin_critics, target_noise, policy_delay) have the numpy update of one agent only, "
-                f"not the compiled kernel nor K > 1 agents in lockstep (kernel {kernel!r}, {len(agents)} agent(s))"
+                "TD3's options (twin_critics, target_noise, policy_delay) have the numpy update, not the compiled "
+                f"kernel (kernel {kernel!r})"
             )
+        self.agents = agents  # TD3's target noise: agent k's own target_rng, in place
         self.gamma, self.tau = np.float32(cfg.gamma), np.float32(cfg.tau)
         self.penalty, self.actor_delay = float(cfg.preactivation_penalty), int(cfg.actor_delay)
         self.policy_delay, self.twin = int(cfg.policy_delay), bool(cfg.twin_critics)
@@ -473,8 +474,9 @@ class NumpyDDPGUpdate:
         clipped noise from the agent's own ``target_rng`` (the same draws), the smaller of the two target critics.
         """
         next_alpha, _ = self.actor_target.forward(s_next)
-        if self.target_noise:
-            eps = self.agent.target_rng.standard_normal(next_alpha.shape[1:], dtype=np.float32) * self.target_noise
+        if self.target_noise:  # agent k's draws, as its one-agent update draws them
+            eps = np.stack([a.target_rng.standard_normal(next_alpha.shape[1:], dtype=np.float32) for a in self.agents])
+            eps = eps * self.target_noise
             eps = np.clip(eps, -self.target_noise_clip, self.target_noise_clip)
             next_alpha = np.clip(next_alpha + eps, -self.actor.scale, self.actor.scale)
         next_q, _ = self.critic_target.forward(s_next, next_alpha)
