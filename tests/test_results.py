@@ -434,7 +434,7 @@ def test_a_finished_re_run_decides_its_task_and_hypothesis_1_keeps_the_pilots_ce
     off = fake_sweep(tmp_path / "csm_off", KEPT, ([20, 20], [200, 200]), SECONDS, csm=(False,))
     page = results.render(main, csm_off=off)
     section = page[page.index("## Under the protocol") : page.index("### Across tasks")]
-    assert "- **Circular Track**: its decisive re-run (`verdicts_circular_track`, 5 seeds)" in section
+    assert "- **Circular Track**: its decisive re-run (`verdicts_circular_track`, 5 seeds at the task's own" in section
     rows, _ = results.protocol_decisions(
         {"circular_track": analysis.cell_data(rerun / cell, [0, 1, 2, 3, 4])},
         {"circular_track": analysis.cell_data(off / "circular_track_csm-off_z0.9", [0, 1, 2, 3, 4])},

@@ -937,8 +937,9 @@ def _protocol_sources(main: Path, by_task: dict, reruns: dict, protocol) -> list
         "keep its agents)"
     )
     heldout = (
-        f"its decisive re-run (`verdicts_{{task}}`, {{n}} seeds), each run scored by its last {protocol.last_k} "
-        f"agents on the protocol's {protocol.episodes} held-out start states"
+        f"its decisive re-run (`verdicts_{{task}}`, {{n}} seeds at the task's own preset, "
+        f"`pretrained/sweeps/verdicts_{{task}}.yaml`), each run scored by its last {protocol.last_k} agents on the "
+        f"protocol's {protocol.episodes} held-out start states"
     )
     lines = ["Each task's claims are decided on:", ""]
     for task in TASK_LABEL:
