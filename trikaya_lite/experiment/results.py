@@ -1308,8 +1308,12 @@ def readme_summary(main: Path = RESULTS_DIR / "main", csm_off: Path | None = RES
     off_cells = csm_off_cells(csm_off)
     reruns = rerun_cells(Path(main).parent)
     rows, _ = protocol_decisions(_protocol_cells(by_task, reruns), off_cells, protocol, csm_on=by_task)
-    finished = [f"{TASK_LABEL[t]}'s {r['complete']}-seed re-run" for t, r in reruns.items() if "data" in r]
-    sources = f"the committed pilot{' and ' + ', '.join(finished) if finished else ''}"
+    finished = [f"{TASK_LABEL[t]} ({r['complete']} seeds)" for t, r in reruns.items() if "data" in r]
+    sources = (
+        f"the re-runs of {' and '.join(finished)} and the committed pilot on the other tasks"
+        if finished
+        else "the committed pilot"
+    )
     undecided = ("inconclusive", "undecided", "not enough seeds")
     decided = [
         f"{label} on {TASK_LABEL[task]}: {d['verdict']}" for label, task, d, _ in rows if d["verdict"] not in undecided
