@@ -380,7 +380,7 @@ def test_thesis_budget_rows_stand_beside_the_classroom_rows_and_name_their_seeds
     assert "- `thesis_budget`, circular_track_csm-on_z0.99: 2 of 5 seeds complete" in page
 
 
-def test_the_protocol_section_corrects_the_claims_and_says_the_re_runs_are_pending(sweeps):
+def test_the_protocol_section_corrects_the_claims_and_names_the_pilot_without_a_re_run(sweeps):
     """The section applies the protocol's rule (analysis.decide + decide_family) to the logs' last-k scores."""
     from trikaya_lite.experiment.protocol import load_protocol
 
