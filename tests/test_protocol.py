@@ -95,6 +95,23 @@ def test_a_held_out_scored_cell_costs_its_unscored_twin_plus_the_estimated_scori
     assert planner.scoring_cost(spec, evaluation) == 0.0
 
 
+def test_a_cell_without_a_committed_twin_is_costed_roughly_from_its_nearest_kin_and_says_how_it_differs():
+    from dataclasses import replace
+
+    main_auto = planner.load_sweep(RESULTS.parent / "sweeps" / "main_auto.yaml").cells()
+    spec = next(s for s in main_auto.values() if s.task == "planar_defend")
+    # a setting no committed cell has, at twice the epochs: no exact twin, no same-shape cell
+    unseen = replace(spec, rewind_epoch=0, overrides={**spec.overrides, "epochs": 2 * spec.full_config().epochs})
+    seconds, source = planner.cost_of(unseen)
+    assert source.startswith("rough: ") and source.endswith("differs in rewind_epoch")
+    measured, _ = planner.cost_of(spec)  # the kin with no difference but the budget: main_auto's own cell
+    c = spec.full_config()
+    factor = (2 * c.epochs * c.steps_per_epoch + c.warmup) / (c.epochs * c.steps_per_epoch + c.warmup)
+    assert seconds == pytest.approx(measured * factor)  # scaled by the environment steps; the warm-up is not doubled
+    other_net = replace(unseen, hidden=[7, 7])
+    assert planner.cost_of(other_net) == (None, "not measured: no committed cell of this task and network")
+
+
 def test_the_plan_skips_complete_runs_and_spreads_the_rest_over_the_workers():
     sweep = RESULTS.parent / "sweeps" / "main.yaml"
     done = planner.plan(sweep, workers=2, cores=2)

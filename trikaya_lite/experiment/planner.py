@@ -10,7 +10,10 @@ cost: per seed, the wall time of its three branch logs (every epoch, the warm-up
 which IMP spends training Full for ``rounds_run x epochs_between`` epochs (estimated at Full's mean training
 seconds per epoch; OSMP prunes in one step and costs nothing here). A cell is "the same" when everything but its
 seeds matches (:func:`cell_key`); without such a cell, one of the same network and task at another budget is scaled
-by the ratio of environment steps (epochs x steps per epoch + warm-up), and said so; else the cell is "not measured".
+by the ratio of environment steps (epochs x steps per epoch + warm-up), and said so; without that, the committed cell
+of the same task, engine, manifold and network that differs from it in the fewest settings is scaled the same way,
+and the plan names the settings it differs in (a rough estimate: an ATACOM rate or TD3's twin critics change the cost
+per step; the cell's own first committed seed replaces it); else the cell is "not measured".
 A cell scored by the protocol (``heldout_score``) costs what the same cell unscored costs, plus the scoring: each
 branch's last k actors on the protocol's held-out episodes, estimated from the branch's own per-epoch evaluation
 time (``episodes_per_test`` episodes) scaled by k x episodes / episodes_per_test.
@@ -98,9 +101,25 @@ class Measured:
     evaluation_s: float  # mean wall seconds of one training evaluation, summed over the branches
 
 
+def _kin_key(spec) -> tuple:
+    """The same task, engine, manifold and network: cells whose cost per step is comparable at all."""
+    return spec.task, spec.backend, spec.csm, tuple(spec.hidden)
+
+
+def _differences(a: dict, b: dict) -> list[str]:
+    """The settings (``overrides.<key>`` for an override) in which two cells' dicts differ, seeds and budget aside."""
+    skip = {"seeds", "preset", "heldout_score"}
+    budget = {"epochs", "steps_per_epoch", "warmup", "episodes_per_test"}
+    keys = sorted((set(a) | set(b)) - skip - {"overrides"})
+    out = [k for k in keys if a.get(k) != b.get(k)]
+    oa, ob = a.get("overrides", {}), b.get("overrides", {})
+    out += [f"overrides.{k}" for k in sorted((set(oa) | set(ob)) - budget) if oa.get(k) != ob.get(k)]
+    return out
+
+
 @functools.lru_cache(maxsize=4)
-def _measured(results_dir: str) -> tuple[dict, dict]:
-    exact, shape = {}, {}
+def _measured(results_dir: str) -> tuple[dict, dict, dict]:
+    exact, shape, kin = {}, {}, {}
     for sweep_json in sorted(Path(results_dir).glob("*/sweep.json")):
         folder = sweep_json.parent
         for name, spec, cell_dir, seeds in complete_cells(folder):
@@ -114,17 +133,19 @@ def _measured(results_dir: str) -> tuple[dict, dict]:
             for table, key in ((exact, cell_key(spec)), (shape, _shape_key(spec))):
                 if key not in table or table[key].seeds < m.seeds:
                     table[key] = m
-    return exact, shape
+            kin.setdefault(_kin_key(spec), []).append((spec.to_dict(), m))
+    return exact, shape, kin
 
 
-def measured_costs(results_dir: str | Path = RESULTS_DIR) -> tuple[dict, dict]:
-    """The committed runs' costs: ({cell_key: Measured}, {shape key: Measured}), the cell with most seeds kept."""
+def measured_costs(results_dir: str | Path = RESULTS_DIR) -> tuple[dict, dict, dict]:
+    """The committed runs' costs: ({cell_key: Measured}, {shape key: Measured}), the cell with most seeds kept, and
+    {(task, backend, csm, hidden): [(cell dict, Measured), ...]} for the rough estimate."""
     return _measured(str(Path(results_dir).resolve()))
 
 
 def cost_of(spec, results_dir: str | Path = RESULTS_DIR) -> tuple[float | None, str]:
     """(wall seconds per seed, where the number comes from) for a cell's PipelineSpec; (None, why) if unmeasured."""
-    exact, shape = measured_costs(results_dir)
+    exact, shape, kin = measured_costs(results_dir)
     scored = " + the held-out score" if spec.heldout_score else ""
     if cell_key(spec) in exact:
         m = exact[cell_key(spec)]
@@ -134,6 +155,16 @@ def cost_of(spec, results_dir: str | Path = RESULTS_DIR) -> tuple[float | None, 
         factor = _steps(spec) / m.steps
         seconds = m.seconds * factor + scoring_cost(spec, m.evaluation_s)
         return seconds, f"{m.source} ({m.seeds} runs) x {factor:.2f} (environment steps){scored}"
+    if _kin_key(spec) in kin:
+        mine = spec.to_dict()
+        # fewest differing settings first, then the most seeds, then the folder's name (a stable choice)
+        d, m = min(kin[_kin_key(spec)], key=lambda dm: (len(_differences(mine, dm[0])), -dm[1].seeds, dm[1].source))
+        factor = _steps(spec) / m.steps
+        seconds = m.seconds * factor + scoring_cost(spec, m.evaluation_s)
+        differs = ", ".join(_differences(mine, d))
+        return seconds, (
+            f"rough: {m.source} ({m.seeds} runs) x {factor:.2f} (environment steps){scored}; differs in {differs}"
+        )
     return None, "not measured: no committed cell of this task and network"
 
 
