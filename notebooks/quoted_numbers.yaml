@@ -30,6 +30,8 @@
   "0.97": {convention: "a sparsity to try on the slider"}
 
 06_trikaya_circular_track:
+  "95": {value: "trikaya_lite.experiment.protocol: 100 * (1 - load_protocol().alpha)"}
+  "90": {value: "trikaya_lite.experiment.protocol: 100 * (1 - 2 * load_protocol().alpha)"}
   "10": {value: "trikaya_lite.experiment.report: inspect.signature(moving_average).parameters['window'].default"}
   "1.5": {value: "trikaya_lite.course.returns: WHISKER"}
   "250": {value: "trikaya_lite.tasks.circular_track: 1 / CircularTrack().dt", rel: 1e-9}
@@ -44,6 +46,7 @@
   "2,000": {value: "trikaya_lite.experiment.presets: PRESETS['classroom']['steps_per_epoch']"}
 
 07_planar_hit_defend:
+  "90": {value: "trikaya_lite.experiment.protocol: 100 * (1 - 2 * load_protocol().alpha)"}
   "3": {convention: "3-link planar arm, [3, 3] ticket (Table 5.1), 3 s Defend episodes (Table 5.9)"}
   "5": {thesis: "Table 5.1: Planar Defend's [5, 5] ticket"}
   "50": {value: "trikaya_lite.tasks.planar_hockey: -PlanarDefend.CONCEDE_PENALTY"}

@@ -98,3 +98,42 @@ def test_the_re_run_figure_has_one_panel_per_finished_re_run():
     fig = seeds.plot_rerun_gaps("ticket_on_par_with_full")
     assert len(fig.axes) == len(seeds.rerun_gaps("ticket_on_par_with_full"))
     plt.close(fig)
+
+
+def test_one_task_s_re_run_view_covers_every_paired_claim_with_the_page_s_decisions():
+    from trikaya_lite.experiment import results
+
+    finished = [t for t, r in results.rerun_cells().items() if "data" in r]
+    assert finished, "the committed Circular Track and Planar Hit re-runs are finished"
+    paired = [n for n, c in load_protocol().claims.items() if not c.a.startswith("csm_")]
+    for task in finished:
+        claims = seeds.task_reruns(task)
+        assert list(claims) == paired
+        for claim, sides in claims.items():
+            gap = seeds.rerun_gaps(claim)[task]
+            for side in ("pilot", "re-run"):
+                assert sides[side]["decision"] == gap[side]["decision"]
+                assert np.array_equal(sides[side]["diffs"], gap[side]["diffs"])
+        table = seeds.describe_task_reruns(task).splitlines()
+        assert table[0].startswith("| claim | run |") and len(table) == 2 + 2 * len(paired)
+        n = results.rerun_cells()[task]["planned"]
+        assert sum(f"| re-run | {n} |" in row for row in table) == len(paired)
+
+
+def test_an_unfinished_re_run_reports_its_progress_and_draws_nothing(tmp_path):
+    import json
+
+    from trikaya_lite.experiment import results
+    from trikaya_lite.experiment.sweep import load_sweep
+
+    spec = load_sweep(results.SWEEP_FILES / "verdicts_iiwa_hit.yaml")
+    folder = tmp_path / "verdicts_iiwa_hit"
+    folder.mkdir()
+    (folder / "sweep.json").write_text(json.dumps(spec.to_dict()))
+    planned = len(spec.seeds)
+    assert f"has 0 of its {planned} seeds committed" in seeds.rerun_progress("iiwa_hit", tmp_path)
+    assert "has not started" in seeds.rerun_progress("planar_defend", tmp_path)
+    with pytest.raises(ValueError, match="wait for all"):
+        seeds.plot_task_reruns("iiwa_hit", tmp_path)
+    with pytest.raises(ValueError, match="'ice_hockey'"):
+        seeds.task_reruns("ice_hockey")

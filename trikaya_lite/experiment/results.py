@@ -850,10 +850,20 @@ def _verdict_text(d: dict) -> str:
     return text
 
 
-def _protocol_row(protocol, d: dict, label: str, task: str, fmt: str) -> str:
+def protocol_header(where: str = "task") -> tuple[str, str]:
+    """The protocol table's header (``where``: the second column's name) and rule, above :func:`protocol_row`s."""
+    return (
+        f"| claim | {where} | n | a − b [t interval] | thesis Δ | p → Holm | exact p | verdict |",
+        "|---|---|---|---|---|---|---|---|",
+    )
+
+
+def protocol_row(protocol, d: dict, label: str, task: str, fmt: str, where: str | None = None) -> str:
+    """One decision as a row under :func:`protocol_header`; ``where`` replaces the task column's text."""
     claim = protocol.claims[d["claim"]]
+    where = TASK_LABEL[task] if where is None else where
     if d["n"] < protocol.min_seeds:
-        return f"| {label} | {TASK_LABEL[task]} | {d['n']} | — | — | — | — | {d['verdict']} |"
+        return f"| {label} | {where} | {d['n']} | — | — | — | — | {d['verdict']} |"
     lo, hi = d["ci"]
     level = "95 %" if claim.kind == "greater" else f"{100 * (1 - 2 * protocol.alpha):.0f} %"
     margin = (
@@ -866,7 +876,7 @@ def _protocol_row(protocol, d: dict, label: str, task: str, fmt: str) -> str:
         f"{d['p_exact']:.3f} ({'sign-flip' if d['paired'] else 'permutation'})" if claim.kind == "greater" else "—"
     )  # the exact tests test a zero difference, not a margin
     return (
-        f"| {label} | {TASK_LABEL[task]} | {d['n']} | {d['mean']:+{fmt}} [{lo:+{fmt}}, {hi:+{fmt}}] ({level}"
+        f"| {label} | {where} | {d['n']} | {d['mean']:+{fmt}} [{lo:+{fmt}}, {hi:+{fmt}}] ({level}"
         f"{margin}) | {delta} | {d['p']:.3f} → {d['p_adjusted']:.3f} | {exact} | {_verdict_text(d)} |"
     )
 
@@ -985,11 +995,10 @@ def _protocol_section(main: Path, by_task: dict, off_cells: dict, csm_off: Path 
         "",
         *_protocol_sources(main, by_task, reruns, protocol),
         "",
-        "| claim | task | n | a − b [t interval] | thesis Δ | p → Holm | exact p | verdict |",
-        "|---|---|---|---|---|---|---|---|",
+        *protocol_header(),
     ]
     rows, missing = protocol_decisions(cells, off_cells, protocol, csm_on=by_task)
-    lines += [_protocol_row(protocol, d, label, task, fmt) for label, task, d, fmt in rows]
+    lines += [protocol_row(protocol, d, label, task, fmt) for label, task, d, fmt in rows]
     lines += [f"| {m} | | | | | | | |" for m in missing]
     sources = [
         f"{TASK_LABEL[t]} {protocol.thesis_delta_source(c, t)}"
