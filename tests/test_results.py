@@ -1,6 +1,7 @@
 """docs/RESULTS.md generator: the verdict rule of the analysis layer and a page rendered from a real (tiny) sweep."""
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -454,6 +455,60 @@ def test_an_unfinished_re_run_leaves_its_task_to_the_pilot_and_says_how_far_it_i
     assert "- **Circular Track**: the committed pilot run (4 seeds)" in section
     assert "Its re-run has 4 of 5 seeds committed; its verdicts wait for all of them" in section
     assert "| Ticket > Random Short | Circular Track | 4 |" in section
+
+
+def _arithmetic_check(tmp_path, finals, incomplete=()):
+    """The re-run's arithmetic check beside ``_rerun``'s: the same cell and seeds on update_backend numpy."""
+    folder = tmp_path / "arithmetic_circular_track"
+    (tmp_path / "sweeps" / "arithmetic_circular_track.yaml").write_text(
+        "preset: test\ntasks: [circular_track]\nseeds: [0, 1, 2, 3, 4]\noverrides: {update_backend: numpy}\n"
+        f"out: {folder}\n"
+    )
+    fake_sweep(folder, finals, ([2, 1], [100, 100]), SECONDS, incomplete=incomplete)
+    spec = json.loads((folder / "sweep.json").read_text())
+    (folder / "sweep.json").write_text(json.dumps({**spec, "overrides": {"update_backend": "numpy"}}))
+    return folder
+
+
+def _check_section(main) -> str:
+    page = results.render(main)
+    return page[page.index("### The arithmetic check") : page.index("### Across tasks")]
+
+
+def test_the_arithmetic_check_sets_both_paths_verdicts_side_by_side_and_names_those_that_differ(
+    sweeps, tmp_path, monkeypatch
+):
+    main, _ = sweeps
+    _rerun(tmp_path, monkeypatch)  # Ticket − Random Short = +7 on every seed
+    same = {b: [j + 3 * (b == "ticket") for j in v] for b, v in KEPT.items()}
+    _arithmetic_check(tmp_path, same)
+    section = _check_section(main)
+    row = next(line for line in section.splitlines() if line.startswith("| Ticket > Random Short | Circular Track |"))
+    assert "(auto, n = 5)" in row and "(numpy, n = 5)" in row and row.endswith("| yes |")
+    assert "The two paths give the same verdict on every claim of Circular Track." in section
+
+    # on the other path the ticket's lead is gone: the same claim now differs, and the page says so
+    shutil.rmtree(tmp_path / "arithmetic_circular_track")
+    noise = [0.5, -0.5, 0.3, -0.3, 0.0]
+    gone = {**KEPT, "ticket": [j - 2 + e for j, e in zip(FULL, noise)]}
+    _arithmetic_check(tmp_path, gone)
+    section = _check_section(main)
+    row = next(line for line in section.splitlines() if line.startswith("| Ticket > Random Short | Circular Track |"))
+    assert row.endswith("| **no** |")
+    assert (
+        "The verdicts differ between the paths on: " in section and "Ticket > Random Short on Circular Track" in section
+    )
+
+
+def test_an_unfinished_arithmetic_check_compares_nothing_and_says_how_far_it_is(sweeps, tmp_path, monkeypatch):
+    main, _ = sweeps
+    _rerun(tmp_path, monkeypatch)
+    _arithmetic_check(tmp_path, KEPT, incomplete=(2, 4))
+    section = _check_section(main)
+    assert "- **Circular Track**: the check has 3 of 5 seeds committed; no verdict is compared before all are in." in (
+        section
+    )
+    assert "| same verdict |" not in section
 
 
 def test_the_readme_results_summary_is_the_one_rendered_from_the_committed_sweeps():

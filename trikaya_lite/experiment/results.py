@@ -82,16 +82,17 @@ def csm_off_cells(folder: Path | None) -> dict:
     return {spec.task: data for spec, data, _ in _cells(Path(folder)) if not spec.csm}
 
 
-def rerun_cells(results_dir: Path = RESULTS_DIR) -> dict[str, dict]:
+def rerun_cells(results_dir: Path = RESULTS_DIR, kind: str = "verdicts") -> dict[str, dict]:
     """Per task, the state of its decisive re-run (docs/protocol.md, *The re-runs*): the sweep file
-    ``pretrained/sweeps/verdicts_<task>.yaml`` and its folder ``verdicts_<task>`` beside the pilot's ``main``.
+    ``pretrained/sweeps/verdicts_<task>.yaml`` and its folder ``verdicts_<task>`` beside the pilot's ``main``;
+    ``kind="arithmetic"``: the re-run's arithmetic check, ``arithmetic_<task>.yaml`` into ``arithmetic_<task>``.
 
     Each entry has ``planned`` and ``complete`` (seed counts) and, once every planned seed is complete, ``data``
     (:func:`cell_data` of the cell). A re-run's verdicts wait for all its seeds: the protocol fixed n before the
     runs, and deciding on the seeds that happen to be done would be optional stopping."""
     reruns = {}
     for task in TASK_LABEL:
-        grid, folder = SWEEP_FILES / f"verdicts_{task}.yaml", results_dir / f"verdicts_{task}"
+        grid, folder = SWEEP_FILES / f"{kind}_{task}.yaml", results_dir / f"{kind}_{task}"
         if not grid.is_file() or not (folder / "sweep.json").is_file():
             continue
         (cell, spec), *others = load_sweep(grid).cells().items()
@@ -1028,6 +1029,7 @@ def _protocol_section(main: Path, by_task: dict, off_cells: dict, csm_off: Path 
         ),
         "",
     ]
+    lines += _arithmetic_check(by_task, off_cells, main.parent)
     lines += [
         "### Across tasks (rliable's aggregates)",
         "",
@@ -1054,6 +1056,82 @@ def _protocol_section(main: Path, by_task: dict, off_cells: dict, csm_off: Path 
 
 
 @functools.lru_cache(maxsize=None)
+def _update_path(folder: Path) -> str:
+    """The ``update_backend`` a one-cell sweep folder ran with ('auto' when its overrides do not set it)."""
+    return json.loads((folder / "sweep.json").read_text()).get("overrides", {}).get("update_backend", "auto")
+
+
+def _arithmetic_check(by_task: dict, off_cells: dict, results_dir: Path) -> list[str]:
+    """Issue 35's arithmetic check: each finished re-run's verdicts beside those of the same seeds on the other
+    update path (``arithmetic_<task>``), every claim decided as the protocol section decides it (Holm within the
+    family, the other tasks' cells unchanged); the claims whose verdicts differ are named. While a check is
+    unfinished, its progress."""
+    reruns, checks = rerun_cells(results_dir), rerun_cells(results_dir, "arithmetic")
+    if not checks:
+        return []
+    protocol = load_protocol()
+    recommended = _protocol_cells(by_task, reruns)
+    lines = [
+        "### The arithmetic check",
+        "",
+        (
+            "The re-runs train on the update path the project recommends (`auto`); the check trains the same "
+            "seeds of the same cell on the other path (`pretrained/sweeps/arithmetic_<task>.yaml`), which computes "
+            "the same equations and rounds differently in the last bit. A verdict that both paths give is one "
+            "the seeds settle; one that differs, the arithmetic decided."
+        ),
+        "",
+    ]
+    finished = [t for t in TASK_LABEL if "data" in checks.get(t, {}) and "data" in reruns.get(t, {})]
+    for task in TASK_LABEL:
+        if task in checks and task not in finished:
+            c = checks[task]
+            waits = "" if "data" in reruns.get(task, {}) else " (and its re-run is not finished)"
+            lines.append(
+                f"- **{TASK_LABEL[task]}**: the check has {c['complete']} of {c['planned']} seeds committed{waits}; "
+                "no verdict is compared before all are in."
+            )
+    if not finished:
+        return [*lines, ""]
+    decided = {}
+    for path, cells in (
+        ("re-run", recommended),
+        ("check", {**recommended, **{t: checks[t]["data"] for t in finished}}),
+    ):
+        rows, _ = protocol_decisions(cells, off_cells, protocol, csm_on=by_task)
+        decided[path] = {(d["claim"], t): (label, d, fmt) for label, t, d, fmt in rows if t in finished}
+    lines += [
+        "",
+        "| claim | task | re-run (path) | check (path) | same verdict |",
+        "|---|---|---|---|---|",
+    ]
+    differ = []
+    for key, (label, d, fmt) in decided["re-run"].items():
+        if protocol.claims[d["claim"]].a.startswith("csm_"):
+            continue  # Hypothesis 1 stays on the pilot's cells: the check does not touch it
+        task = key[1]
+        e = decided["check"][key][1]
+        paths = (_update_path(reruns[task]["folder"]), _update_path(checks[task]["folder"]))
+        same = d["verdict"] == e["verdict"]
+        if not same:
+            differ.append(f"{label} on {TASK_LABEL[task]}")
+        lines.append(
+            f"| {label} | {TASK_LABEL[task]} | {d['mean']:+{fmt}} → {d['verdict']} ({paths[0]}, n = {d['n']}) | "
+            f"{e['mean']:+{fmt}} → {e['verdict']} ({paths[1]}, n = {e['n']}) | {'yes' if same else '**no**'} |"
+        )
+    lines += [
+        "",
+        (
+            "The two paths give the same verdict on every claim of " + ", ".join(TASK_LABEL[t] for t in finished) + "."
+            if not differ
+            else "The verdicts differ between the paths on: " + "; ".join(differ) + ". There the arithmetic, not the "
+            "seeds, decided, and the page's verdict (on the recommended path) should be read as undecided."
+        ),
+        "",
+    ]
+    return lines
+
+
 def _coverage(method: str, n: int) -> float:
     return stats.interval_coverage(method, n, trials=COVERAGE_TRIALS)
 
