@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pytest
 
 from trikaya_lite.course import hockey_learning
@@ -81,3 +82,24 @@ def test_the_shipped_summary_is_the_one_the_committed_records_give():
         del sys.path[:2]
     rebuilt = json.loads(json.dumps(final_check.course_summary(folder / "records"), sort_keys=True))
     assert rebuilt == hockey_learning.load_heldout_check(), "run python benchmarks/learning_hockey/final_check.py"
+
+
+def test_the_re_run_targets_read_each_full_run_s_held_out_score_from_its_own_files(tmp_path):
+    from trikaya_lite.experiment.results import RESULTS_DIR
+
+    found = hockey_learning.rerun_targets("planar_hit")
+    assert found["complete"] == found["planned"] == len(found["seeds"])
+    cell = next((RESULTS_DIR / "verdicts_planar_hit").glob("planar_hit_*"))
+    summary = json.loads((cell / "summary.json").read_text())
+    assert found["scripted_J"] == summary["reference_policies_heldout"]["striker"]["J"]  # the held-out states'
+    for seed, row in found["seeds"].items():
+        score = json.loads((cell / f"seed_{seed}" / "full" / "score.json").read_text())
+        assert row["score"] == pytest.approx(np.mean([e["J"] for e in score["per_epoch"].values()]), abs=1e-9)
+        logged = [json.loads(line)["J"] for line in (cell / f"seed_{seed}" / "full" / "log.jsonl").open()]
+        assert row["best_training_J"] == max(logged[1:])  # epoch 0 is the untrained agent
+        assert row["reached"] == (row["score"] >= 0.6 * found["scripted_J"])
+        assert row["steady"] == (row["score"] >= 0.8 * row["best_training_J"])
+    assert hockey_learning.rerun_targets("planar_defend", tmp_path) is None  # no re-run folder there
+    assert "no seed of its decisive re-run" in hockey_learning.describe_rerun_targets("planar_defend", tmp_path)
+    with pytest.raises(ValueError, match="'circular_track'"):
+        hockey_learning.rerun_targets("circular_track")

@@ -33,8 +33,9 @@ from trikaya_lite.experiment.evaluate import evaluate, rollout_vector  # noqa: E
 from trikaya_lite.experiment.train import load_run_agent  # noqa: E402
 from trikaya_lite.metrics import compute_metrics  # noqa: E402
 
-SCRIPTED = {"planar_hit": "striker", "planar_defend": "goalkeeper", "iiwa_hit": "striker"}
-TARGET = {"planar_hit": 0.6, "planar_defend": 0.5, "iiwa_hit": 0.5}
+from trikaya_lite.course.hockey_learning import SCRIPTED, STEADY_SHARE  # noqa: E402
+from trikaya_lite.course.hockey_learning import TARGET_SHARE as TARGET  # noqa: E402
+
 UNSAFE = {"iiwa_hit": ("mallet_out", "puck_lifted")}  # outcomes that end an episode unsafely
 
 
@@ -93,7 +94,7 @@ def table(records: Path) -> str:
         f"Machine: {machine()}; table written at commit {commit}. Held-out protocol: `benchmarks/learning_hockey/heldout.yaml` "
         f"(training seeds {PROTOCOL['training_seeds']}, {PROTOCOL['evaluation']['episodes']} start states "
         f"`reset(seed={PROTOCOL['evaluation']['first_seed']} + i)`); a run's score is the mean J of its last 5 "
-        f"epochs' actors on them. Steady: score >= 0.8 x the run's best training-evaluation J (10 episodes, biased up "
+        f"epochs' actors on them. Steady: score >= {STEADY_SHARE} x the run's best training-evaluation J (10 episodes, biased up "
         f"by the maximum over epochs; 'best re-scored' is that checkpoint on the held-out states). Unsafe: episodes "
         f"whose C_max exceeds the bound a_max dT^2 (per cent), and for IIWA Hit the episodes ended by the mallet "
         f"leaving the table or the puck lifting.",
@@ -131,7 +132,7 @@ def table(records: Path) -> str:
             r = json.loads(path.read_text())
             seed = path.parent.name.rsplit("_s", 1)[1]
             epochs = list(r["per_epoch"].values())
-            steady, ok = r["score"] >= 0.8 * r["best_train_J"], r["score"] >= goal
+            steady, ok = r["score"] >= STEADY_SHARE * r["best_train_J"], r["score"] >= goal
             n_goal, n_steady = n_goal + ok, n_steady + steady
             unsafe = np.mean([e["violating"] for e in epochs]) * 100
             extra = "".join(

@@ -15,10 +15,23 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["load_heldout_check", "variant_label", "target_counts", "plot_heldout_check", "describe_heldout_check"]
+__all__ = [
+    "load_heldout_check",
+    "variant_label",
+    "target_counts",
+    "plot_heldout_check",
+    "describe_heldout_check",
+    "rerun_targets",
+    "describe_rerun_targets",
+]
 
 DATA = Path(__file__).parents[1] / "pretrained" / "results" / "learning_hockey" / "heldout.json"
 TASK_NAMES = {"planar_hit": "Planar Hit", "planar_defend": "Planar Defend", "iiwa_hit": "IIWA Hit"}
+# issue 32's targets (benchmarks/learning_hockey/heldout.yaml): Full's score against the scripted policy's J on the
+# same states, and 'steady', the score against the run's best training-evaluation J
+SCRIPTED = {"planar_hit": "striker", "planar_defend": "goalkeeper", "iiwa_hit": "striker"}
+TARGET_SHARE = {"planar_hit": 0.6, "planar_defend": 0.5, "iiwa_hit": 0.5}
+STEADY_SHARE = 0.8
 
 
 def load_heldout_check(path: Path | str = DATA) -> dict:
@@ -144,3 +157,61 @@ def describe_heldout_check(data: dict) -> str:
                 "above the bound."
             )
     return "\n".join(lines)
+
+
+def rerun_targets(task: str, results_dir=None) -> dict | None:
+    """Issue 32's targets on a hockey task's decisive re-run (``verdicts_<task>``, docs/protocol.md): fresh training
+    seeds that no development run used, each Full run scored by the protocol (its last k actors on the held-out
+    start states), the scripted policy on the same states. ``None`` until the re-run's folder exists.
+
+    ``{"seeds": {seed: {"score", "best_training_J", "steady", "reached"}}, "scripted_J", "target", "complete",
+    "planned"}``, over the seeds complete so far (a count, not a verdict: the protocol's claims wait for all)."""
+    from ..experiment.analysis import cell_data
+    from ..experiment.results import RESULTS_DIR, rerun_cells
+    from ..experiment.sweep import complete_cells
+
+    if task not in TASK_NAMES:
+        raise ValueError(f"rerun_targets takes a hockey task, one of {sorted(TASK_NAMES)}; got {task!r}")
+    entry = rerun_cells(Path(RESULTS_DIR if results_dir is None else results_dir)).get(task)
+    if entry is None:
+        return None
+    ((_, _, cell_dir, seeds),) = complete_cells(entry["folder"])
+    if not seeds:
+        return {"seeds": {}, "complete": 0, "planned": entry["planned"]}
+    data = entry.get("data") or cell_data(cell_dir, seeds)
+    scripted_J = data["reference"][SCRIPTED[task]]["J"]
+    target = TARGET_SHARE[task] * scripted_J
+    full = data["full"]
+    rows = {
+        seed: {
+            "score": score,
+            "best_training_J": best,
+            "steady": score >= STEADY_SHARE * best,
+            "reached": score >= target,
+        }
+        for seed, score, best in zip(seeds, full["score_J"], full["best_J"])
+    }
+    return {
+        "seeds": rows,
+        "scripted_J": scripted_J,
+        "target": target,
+        "complete": len(seeds),
+        "planned": entry["planned"],
+    }
+
+
+def describe_rerun_targets(task: str, results_dir=None) -> str:
+    """One markdown line: how many of the re-run's fresh seeds reach issue 32's target and are steady."""
+    found = rerun_targets(task, results_dir)
+    name = TASK_NAMES[task]
+    if found is None or not found["seeds"]:
+        return f"- **{name}**: no seed of its decisive re-run is committed yet."
+    rows = found["seeds"].values()
+    scores = [r["score"] for r in rows]
+    so_far = "" if found["complete"] == found["planned"] else f" (of {found['planned']} planned)"
+    return (
+        f"- **{name}**, {found['complete']} fresh seeds{so_far}: {sum(r['reached'] for r in rows)} reach the target "
+        f"({found['target']:.1f} = {TARGET_SHARE[task]} × the {SCRIPTED[task]}'s {found['scripted_J']:.1f} on the "
+        f"protocol's held-out states), {sum(r['steady'] for r in rows)} are steady (score ≥ {STEADY_SHARE} × the "
+        f"run's best training J); scores {min(scores):.1f}–{max(scores):.1f}, median {np.median(scores):.1f}."
+    )
