@@ -511,6 +511,21 @@ def test_an_unfinished_arithmetic_check_compares_nothing_and_says_how_far_it_is(
     assert "| same verdict |" not in section
 
 
+def test_a_secondary_sweep_is_re_scored_with_the_protocol_as_an_exploratory_table_of_its_own(sweeps, tmp_path):
+    main, _ = sweeps
+    sac = fake_sweep(tmp_path / "sac", PRUNED, ([2, 1], [100, 100]), SECONDS)
+    page = results.render(main, sac=sac)
+    section = page.split("#### SAC, under the protocol", 1)[1].split("\n## ", 1)[0]
+    assert "Exploratory: Holm's correction runs over this table's own tests" in section
+    rows, _ = results.protocol_decisions(results.csm_on_cells(sac), {})
+    assert rows and all(d["n"] == 5 for _, _, d, _ in rows)  # all five seeds of the fake SAC sweep
+    protocol = results.load_protocol()
+    for label, task, d, fmt in rows:
+        assert results.protocol_row(protocol, d, label, task, fmt) in section
+    assert "Hypothesis 1" not in section  # it needs CSM-off cells, which a secondary sweep does not have
+    assert "#### SAC, under the protocol" not in results.render(main)  # no SAC sweep, no table
+
+
 def test_the_readme_results_summary_is_the_one_rendered_from_the_committed_sweeps():
     """The README's verdict bullets are generated (results.readme_summary), so they cannot go stale by hand."""
     begin, end = results.SUMMARY_BLOCK

@@ -826,6 +826,36 @@ def _thesis_budget(folder: Path | None, classroom: dict) -> list[str]:
             "Each row's reference policies are scored on its own evaluation episodes (25 at "
             "the thesis budget, 10 at the classroom's).",
         ),
+        *_rescored(folder, "The thesis's budget"),
+    ]
+
+
+def _rescored(folder: Path | None, what: str) -> list[str]:
+    """A secondary sweep's cells (SAC, the thesis's budget) re-scored with the protocol from their committed logs:
+    each chapter-5 claim tested as the protocol section tests it (:func:`protocol_decisions`), on the logged
+    stand-in score (the mean of the last k logged evaluations: these sweeps did not keep their agents). Exploratory:
+    Holm runs over this table's own tests, not the page's chapter-5 family, and nothing here decides a claim."""
+    if folder is None or not (folder / "sweep.json").is_file():
+        return []
+    cells = csm_on_cells(folder)
+    if not cells:
+        return []
+    protocol = load_protocol()
+    rows, _ = protocol_decisions(cells, {}, protocol)  # no CSM-off cells: Hypothesis 1 is not asked here
+    return [
+        f"#### {what}, under the protocol",
+        "",
+        (
+            f"The same runs, scored as the protocol scores the pilot (the mean of each run's last {protocol.last_k} "
+            "logged evaluations, on the training's own start states: these runs did not keep their agents) and "
+            "tested as *Under the protocol* tests the chapter-5 claims (t / TOST / non-inferiority, the thesis-Δ "
+            "exclusion). Exploratory: Holm's correction runs over this table's own tests, and no verdict here "
+            "enters the at-a-glance claims."
+        ),
+        "",
+        *protocol_header(),
+        *(protocol_row(protocol, d, label, task, fmt) for label, task, d, fmt in rows),
+        "",
     ]
 
 
@@ -1304,6 +1334,7 @@ def render(
             "policies hold for the SAC row. Regenerate: `python -m trikaya_lite sweep "
             "trikaya_lite/pretrained/sweeps/sac.yaml` (it resumes).",
         )
+        lines += _rescored(sac, "SAC")
     lines += [
         *_thesis_budget(thesis_budget, by_task),
         *_engines(main, mujoco, main_cells),
