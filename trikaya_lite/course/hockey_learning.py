@@ -165,7 +165,8 @@ def rerun_targets(task: str, results_dir=None) -> dict | None:
     start states), the scripted policy on the same states. ``None`` until the re-run's folder exists.
 
     ``{"seeds": {seed: {"score", "best_training_J", "steady", "reached"}}, "scripted_J", "target", "complete",
-    "planned"}``, over the seeds complete so far (a count, not a verdict: the protocol's claims wait for all)."""
+    "planned"}``, over the seeds complete so far (a count, not a verdict: the protocol's claims wait for all);
+    without the cell's report yet (no scripted policy on the held-out states), no seeds and ``"no_reference"``."""
     from ..experiment.analysis import cell_data
     from ..experiment.results import RESULTS_DIR, rerun_cells
     from ..experiment.sweep import complete_cells
@@ -179,6 +180,8 @@ def rerun_targets(task: str, results_dir=None) -> dict | None:
     if not seeds:
         return {"seeds": {}, "complete": 0, "planned": entry["planned"]}
     data = entry.get("data") or cell_data(cell_dir, seeds)
+    if SCRIPTED[task] not in data["reference"]:  # the cell's report scores it on the held-out states at the end
+        return {"seeds": {}, "complete": len(seeds), "planned": entry["planned"], "no_reference": True}
     scripted_J = data["reference"][SCRIPTED[task]]["J"]
     target = TARGET_SHARE[task] * scripted_J
     full = data["full"]
@@ -204,8 +207,13 @@ def describe_rerun_targets(task: str, results_dir=None) -> str:
     """One markdown line: how many of the re-run's fresh seeds reach issue 32's target and are steady."""
     found = rerun_targets(task, results_dir)
     name = TASK_NAMES[task]
-    if found is None or not found["seeds"]:
+    if found is None or not found["complete"]:
         return f"- **{name}**: no seed of its decisive re-run is committed yet."
+    if found.get("no_reference"):
+        return (
+            f"- **{name}**: {found['complete']} of {found['planned']} seeds of its decisive re-run committed; the "
+            f"target waits for the cell's report, which scores the {SCRIPTED[task]} on the held-out states."
+        )
     rows = found["seeds"].values()
     scores = [r["score"] for r in rows]
     so_far = "" if found["complete"] == found["planned"] else f" (of {found['planned']} planned)"
