@@ -1,6 +1,10 @@
-"""Sweeps (issue 10 §1): a tiny grid on the process pool, resuming, the statistics, bad sweep files."""
+"""Sweeps (issue 10 §1): a tiny grid on the process pool, resuming, the statistics, bad sweep files; on Ray (issue 34
+§4), two nodes that share no folder."""
 
 import json
+import os
+import re
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -541,11 +545,163 @@ def test_ray_without_ray_installed_is_a_clear_error(tmp_path, capsys):
         pytest.skip("Ray is installed; test_ray_sweep covers it")
 
 
-def test_ray_sweep(tmp_path):
+def test_ray_sweep(tmp_path, monkeypatch):
+    """A local Ray instance (its workers inherit this environment): the run trains in the work root, comes back."""
     pytest.importorskip("ray", reason="Ray is not installed (optional extra); the local process pool is the default")
+    from trikaya_lite.experiment.sweep import RAY_WORKDIR_VAR
+
+    monkeypatch.setenv(RAY_WORKDIR_VAR, str(tmp_path / "work"))
     data = {**GOOD, "seeds": [0], "out": str(tmp_path / "out"), "cell_reports": False}
     summary = run_sweep(load_sweep(data), ray="local", quiet=True)
     assert summary["runs"] == {"skipped": 0, "ran": 1, "failed": 0}
+    assert run_is_complete(load_sweep(data).cells()[CELL], tmp_path / "out" / CELL, 0)
+    assert not list((tmp_path / "work").iterdir())  # trained there, removed once the driver wrote the record
+
+
+def test_records_handed_back_are_written_into_the_cell_and_paths_out_of_it_are_refused(tmp_path):
+    """The driver's side of a Ray sweep (no Ray needed): a worker's files land in the cell folder, whole, and
+    nothing else of the job's seed folder stays; a path that is absolute or leaves the cell is refused by name."""
+    from trikaya_lite.experiment.sweep import _write_job, write_record
+
+    cell = tmp_path / "out" / CELL
+    stale = cell / "seed_0" / "ticket" / "checkpoints" / "epoch_1.pt"  # an earlier local attempt's
+    stale.parent.mkdir(parents=True)
+    stale.write_bytes(b"old agent")
+    files = {"seed_0/pruning.json": b'{"rounds_run": 1}', "seed_0/ticket/log.jsonl": b'{"epoch": 0}\n'}
+    _write_job(cell, 0, files)
+    assert {p.relative_to(cell).as_posix() for p in cell.rglob("*") if p.is_file()} == set(files)
+    assert all((cell / name).read_bytes() == data for name, data in files.items())
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    (cell / "seed_2").symlink_to(outside)
+    for bad in ("../escaped.json", "seed_1/../../escaped.json", str(outside / "abs.json"), "", "."):
+        with pytest.raises(ValueError, match=re.escape(repr(bad))):
+            write_record(cell, {"seed_1/pruning.json": b"{}", bad: b"{}"})
+    with pytest.raises(ValueError, match="'seed_2/pruning.json': it leads out of the cell folder"):
+        write_record(cell, {"seed_2/pruning.json": b"{}"})
+    assert not (cell / "seed_1").exists()  # refused before anything was written
+    assert not list(outside.iterdir()) and not (tmp_path / "out" / "escaped.json").exists()
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def two_ray_nodes(tmp_path):
+    """A Ray cluster of two nodes on this machine, one CPU each, each with its own TRIKAYA_RAY_WORKDIR.
+
+    Each node is a ``ray start --block`` process of this test's, ended by its pid at the end (``ray stop --force``
+    would stop every Ray on the machine). The nodes import this checkout (PYTHONPATH), as the driver does.
+    """
+    ray = pytest.importorskip(
+        "ray", reason="Ray is not installed (optional extra); the local process pool is the default"
+    )
+    import socket
+    import subprocess
+    import time
+
+    import trikaya_lite
+    from trikaya_lite.experiment.sweep import RAY_WORKDIR_VAR
+
+    ray.shutdown()  # a connection left by another test would take the jobs
+    ray_cli = str(Path(sys.executable).with_name("ray"))
+    # Ray 2.61 starts no node without a token (docs/sweeps.md); nodes and driver read ~/.ray/auth_token, which
+    # this process may have cached already (a local ray.init makes one), so a token of the test's own would not do
+    subprocess.run([ray_cli, "get-auth-token", "--generate"], check=True, capture_output=True)
+    checkout = str(Path(trikaya_lite.__file__).parents[1])
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [checkout, os.environ.get("PYTHONPATH")]))}
+    port = _free_port()
+    address = f"127.0.0.1:{port}"
+    roots = [tmp_path / "node_a", tmp_path / "node_b"]
+    common = ["--block", "--num-cpus", "1", "--node-ip-address", "127.0.0.1", "--disable-usage-stats"]
+    commands = [
+        ["start", "--head", "--port", str(port), "--include-dashboard", "false", *common],
+        ["start", "--address", address, *common],
+    ]
+    nodes = []
+
+    def start_node(command, root):
+        env_node = {**env, RAY_WORKDIR_VAR: str(root)}
+        nodes.append(
+            subprocess.Popen([ray_cli, *command], env=env_node, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        )
+
+    try:
+        start_node(commands[0], roots[0])
+        deadline = time.time() + 120
+        while True:  # the head's GCS port answers before a second node can join
+            try:
+                socket.create_connection(("127.0.0.1", port), timeout=1).close()
+                break
+            except OSError:
+                assert time.time() < deadline and nodes[0].poll() is None, "the Ray head node did not start"
+                time.sleep(0.5)
+        start_node(commands[1], roots[1])
+        ray.init(address=address)
+        deadline = time.time() + 120
+        while sum(node["Alive"] for node in ray.nodes()) < 2:
+            assert time.time() < deadline, "the second Ray node did not join"
+            time.sleep(0.5)
+        ray.shutdown()  # run_sweep connects by itself
+        yield address, roots
+    finally:
+        ray.shutdown()
+        for node in nodes:
+            node.terminate()  # `ray start --block` stops its node's processes on SIGTERM
+        for node in nodes:
+            try:
+                node.wait(60)
+            except subprocess.TimeoutExpired:
+                node.kill()
+
+
+@pytest.mark.slow
+def test_a_ray_sweep_on_two_nodes_hands_its_records_to_the_driver(tiny_sweep, two_ray_nodes, tmp_path, capsys):
+    """Issue 34 §4: no shared filesystem. Each node trains in its own work root; the driver alone writes the sweep
+    folder, which ends with the same runs as the local pool's and nothing but their records."""
+    import time
+
+    from trikaya_lite.experiment import VOLATILE_COLUMNS
+    from trikaya_lite.experiment.sweep import SWEEP_RECORD, run_record
+
+    address, roots = two_ray_nodes
+    _, pooled, _ = tiny_sweep
+    out = tmp_path / "out"
+    sweep = load_sweep({**pooled.to_dict(), "out": str(out), "cell_reports": False})
+    t0 = time.perf_counter()
+    summary = run_sweep(sweep, ray=address)
+    seconds = time.perf_counter() - t0
+    logged = capsys.readouterr().out
+    with capsys.disabled():
+        print(f"\ntwo-node Ray sweep: {seconds:.1f} s\n{logged}")
+    assert summary["runs"] == {"skipped": 0, "ran": 2, "failed": 0}
+    for root in roots:  # each node trained one run in its own root, and removed its folder after
+        assert f"(ray, in {root}{os.sep}{CELL}_seed_" in logged
+        assert root.is_dir() and not list(root.iterdir())
+
+    def learning(rows):
+        return [{k: v for k, v in row.items() if k not in VOLATILE_COLUMNS} for row in rows]
+
+    spec = sweep.cells()[CELL]
+    records = set()
+    for seed in (0, 1):
+        assert run_is_complete(spec, out / CELL, seed)
+        ours, theirs = out / CELL / f"seed_{seed}", Path(pooled.out) / CELL / f"seed_{seed}"
+        assert (ours / "pruning.json").read_text() == (theirs / "pruning.json").read_text()
+        for branch in ("full", "ticket", "random_short"):
+            assert learning(read_log(ours / branch)) == learning(read_log(theirs / branch))
+        records |= set(run_record(out / CELL, seed))
+    written = {p for p in out.rglob("*") if p.is_file() and p.name != ".lock"}
+    assert written == records | {out / name for name in SWEEP_RECORD} | {out / CELL / "pipeline.json"}
+    assert (
+        summary["cells"][CELL]["branches"]
+        == json.loads((Path(pooled.out) / "sweep_summary.json").read_text())["cells"][CELL]["branches"]
+    )
 
 
 def test_prune_critic_reaches_every_cell_and_names_it():

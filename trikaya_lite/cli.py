@@ -382,7 +382,8 @@ def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--ray",
         metavar="auto|ADDRESS",
-        help="submit the runs as Ray tasks to a Ray cluster instead (needs Ray installed)",
+        help="submit the runs as Ray tasks to a Ray cluster instead; each node trains on its own disk and hands "
+        "the records back (needs Ray installed; docs/sweeps.md)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.add_argument(

@@ -10,7 +10,9 @@ lays it out (so ``python -m trikaya_lite pipeline`` can finish or inspect it), a
 run: :func:`~trikaya_lite.experiment.pipeline.run_seed`, which trains the three branches (Full, Ticket,
 Random Short; Section 5.1.1). The runs go to a ``concurrent.futures.ProcessPoolExecutor`` (one
 worker per core by default, each with ``torch.set_num_threads(1)``; no service to start), or, with
-``ray="auto"`` or an address, to a Ray cluster as Ray tasks.
+``ray="auto"`` or an address, to a Ray cluster as Ray tasks. A Ray task trains in a folder on its own node's
+disk and hands its runs' compact records back; this process alone writes the sweep folder, so the nodes
+share no filesystem (:func:`_submit_ray` says what does not travel).
 
 Resumable: a run whose three branch logs reach the last epoch is complete and is not submitted
 again; any other run is handed to ``run_seed``, which skips its finished stages and resumes an
@@ -26,8 +28,11 @@ reported on stderr, quiet or not, and makes ``summary['commit_failed']`` (the co
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
+import shutil
+import tempfile
 import time
 import traceback
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -47,6 +52,8 @@ from .sweep_records import (
     git_commit,
     git_repository,
     run_is_complete,
+    run_record,
+    write_record,
 )
 from .sweep_report import markdown, write_cell_reports, write_summary
 from .sweep_spec import MAX_FILE_BYTES, MAX_VALUES, SWEEP_KEYS, SweepSpec, cell_name, load_sweep
@@ -55,6 +62,7 @@ __all__ = [
     "CELL_RECORD",
     "MAX_FILE_BYTES",
     "MAX_VALUES",
+    "RAY_WORKDIR_VAR",
     "RUN_RECORD",
     "SWEEP_KEYS",
     "SWEEP_RECORD",
@@ -67,8 +75,11 @@ __all__ = [
     "git_repository",
     "load_sweep",
     "markdown",
+    "ray_work_root",
     "run_is_complete",
+    "run_record",
     "run_sweep",
+    "write_record",
 ]
 
 
@@ -147,21 +158,114 @@ def _import_ray():
     return ray
 
 
+RAY_WORKDIR_VAR = "TRIKAYA_RAY_WORKDIR"  # per node, in the environment of its `ray start`
+
+
+def ray_work_root() -> Path:
+    """This node's root for the working folders of Ray jobs: ``$TRIKAYA_RAY_WORKDIR``, else ``<temp dir>/trikaya_ray``."""
+    return Path(os.environ.get(RAY_WORKDIR_VAR) or Path(tempfile.gettempdir()) / "trikaya_ray")
+
+
+def _work_folder(cell_dir: str, spec_dict: dict, seeds: list[int]) -> Path:
+    """A Ray job's working folder on this node, stable per (driver's cell folder, cell settings, job seeds).
+
+    Stable, so that a task retried on this node (or the job of the next invocation, placed here) resumes from the
+    checkpoints there. The settings are in the key because a cell's name does not hold them all (the preset, the
+    overrides): a folder left by another sweep into the same ``out`` is never resumed as this one.
+    """
+    settings = {k: v for k, v in spec_dict.items() if k != "seeds"}  # the cell's seeds grow as seeds are added
+    key = json.dumps([cell_dir, settings, seeds], sort_keys=True)
+    digest = hashlib.sha256(key.encode()).hexdigest()[:12]
+    return ray_work_root() / f"{Path(cell_dir).name}_seed_{'-'.join(map(str, seeds))}_{digest}"
+
+
+def _run_on_node(spec_dict: dict, cell_dir: str, seed: int | list[int]) -> dict:
+    """A Ray task: the job (:func:`_run_one`) in this node's working folder, its runs' records returned as data.
+
+    ``cell_dir`` (the driver's) only names the job: nothing is read or written there. Returns ``seconds`` (the
+    wall time), ``node`` (the Ray node id), ``work`` (the working folder) and ``files``: {path relative to the cell
+    folder: bytes} of each run's compact record (:func:`run_record`). The folder stays until the driver has
+    written the record (:func:`_remove_work`); a job that raises leaves it to resume from.
+    """
+    import ray
+
+    work = _work_folder(cell_dir, spec_dict, _job_seeds(seed))
+    _prepare_cell(PipelineSpec(**spec_dict), work)  # run_seed reads no pipeline.json; it makes work a pipeline folder
+    seconds = _run_one(spec_dict, str(work), seed)
+    files = {
+        path.relative_to(work).as_posix(): path.read_bytes() for s in _job_seeds(seed) for path in run_record(work, s)
+    }
+    return {"seconds": seconds, "node": ray.get_runtime_context().get_node_id(), "work": str(work), "files": files}
+
+
+def _remove_work(work: str) -> None:
+    """A Ray task on the job's node: remove its working folder once the driver holds the record."""
+    shutil.rmtree(work, ignore_errors=True)
+
+
+def _write_job(cell_dir: Path, seed: int | list[int], files: dict[str, bytes]) -> None:
+    """Make the job's seed folders in the driver's cell folder hold exactly the records a Ray task handed back.
+
+    Whatever an earlier local attempt left there (its checkpoints, a partial log) is removed after the record is
+    written: it would not match the logs beside it, and a cell report would read its agents.
+    """
+    written = set(write_record(cell_dir, files))
+    for s in _job_seeds(seed):
+        for path in sorted((cell_dir / f"seed_{s}").rglob("*"), reverse=True):  # a folder's files before it
+            if path.is_dir() and not path.is_symlink():
+                if not any(path.iterdir()):
+                    path.rmdir()
+            elif path not in written:
+                path.unlink()
+
+
 def _submit_ray(jobs: list, ray_address: str, log, done=lambda name, seed: None) -> dict:
-    """Run the jobs as Ray tasks (one CPU each) on the cluster at ``ray_address`` ('auto' or host:port)."""
+    """Run the jobs as Ray tasks (one CPU each) on the cluster at ``ray_address`` ('auto', 'local' or host:port).
+
+    No shared filesystem: each task trains in a working folder of its own node (:func:`_run_on_node`) and hands
+    the compact records back; this process alone writes them into the cell folders (:func:`_write_job`), calls
+    ``done`` (which commits), then has the node remove its folder. Lost on the way: a run partly done in the
+    driver's folder (by a local run) is not shipped, so its Ray job starts from the worker node's own folder;
+    checkpoints stay on the workers until the record is written, then go, so no cell report can describe a seed
+    trained on Ray. A job that raises keeps its folder on its node: it resumes there if it is placed there again.
+    """
     ray = _import_ray()
-    ray.init(address=ray_address, ignore_reinit_error=True)
-    remote = ray.remote(num_cpus=1)(_run_one)
-    futures = {remote.remote(spec.to_dict(), str(cell_dir), seed): (name, seed) for name, spec, cell_dir, seed in jobs}
-    failures = {}
-    for future, (name, seed) in futures.items():
-        try:
-            log(f"done {name} {_job_label(seed)} in {ray.get(future):.1f} s (ray)")
+    from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
+
+    started = not ray.is_initialized()  # a caller's own connection is used and left open
+    if started:
+        ray.init(address=ray_address)
+    try:
+        remote = ray.remote(num_cpus=1)(_run_on_node)
+        remove = ray.remote(num_cpus=0)(_remove_work)
+        futures = {
+            remote.remote(spec.to_dict(), str(Path(cell_dir).resolve()), seed): (name, cell_dir, seed)
+            for name, spec, cell_dir, seed in jobs
+        }
+        failures, removals, pending = {}, [], list(futures)
+        while pending:  # as they finish, so that each run is written and committed at once
+            [future], pending = ray.wait(pending, num_returns=1)
+            name, cell_dir, seed = futures[future]
+            try:
+                result = ray.get(future)
+                _write_job(cell_dir, seed, result["files"])
+            except Exception as error:  # noqa: BLE001 - a failed run is reported, the others still count
+                _job_failed(failures, name, seed, repr(error))
+                continue
+            log(f"done {name} {_job_label(seed)} in {result['seconds']:.1f} s (ray, in {result['work']})")
             for s in _job_seeds(seed):
                 done(name, s)
-        except Exception as error:  # noqa: BLE001 - a failed run is reported, the others still count
-            _job_failed(failures, name, seed, repr(error))
-    return failures
+            on_its_node = NodeAffinitySchedulingStrategy(result["node"], soft=False)
+            removals.append((remove.options(scheduling_strategy=on_its_node).remote(result["work"]), result["work"]))
+        for removal, work in removals:
+            try:
+                ray.get(removal)
+            except Exception as error:  # noqa: BLE001 - e.g. the node is gone, and its folder with it
+                log(f"could not remove the Ray working folder {work}: {error!r}")
+        return failures
+    finally:
+        if started:
+            ray.shutdown()
 
 
 def run_sweep(

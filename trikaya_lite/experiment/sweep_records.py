@@ -2,7 +2,8 @@
 
 A run is complete when its ``pruning.json`` exists and its three branch logs reach the last epoch. Its
 compact record (:func:`commit_paths`: logs, ``pruning.json``, the cell's and the sweep's spec; no
-checkpoints) is what a clone needs to skip it. :class:`Records` commits them: every complete record that
+checkpoints) is what a clone needs to skip it, and what a Ray worker hands back to the driver
+(:func:`run_record`, written by :func:`write_record`). :class:`Records` commits them: every complete record that
 git does not hold yet, whatever stopped an earlier invocation (a kill before its commit, a stale
 ``.git/index.lock``); a commit that fails is printed on stderr, quiet or not, and remembered, so that the
 sweep can say so and exit 1.
@@ -12,9 +13,10 @@ from __future__ import annotations
 
 import json
 import sys
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 
 from .analysis import BRANCHES
+from .folders import write_atomic
 from .logs import read_log
 from .pipeline import PipelineSpec
 from .sweep_spec import load_sweep
@@ -29,6 +31,8 @@ __all__ = [
     "git_commit",
     "git_repository",
     "run_is_complete",
+    "run_record",
+    "write_record",
 ]
 
 
@@ -75,13 +79,44 @@ def commit_paths(out: Path, name: str | None = None, seed: int | None = None) ->
     """
     out = Path(out)
     if name is None:
-        where = [(out, SWEEP_RECORD)]
-    elif seed is None:
-        where = [(out / name, CELL_RECORD)]
-    else:
-        # with the sweep's and the cell's spec, so that a sweep stopped before its summary still reads back
-        where = [(out, SWEEP_RECORD[:1]), (out / name, CELL_RECORD[:1]), (out / name / f"seed_{seed}", RUN_RECORD)]
+        return _globbed([(out, SWEEP_RECORD)])
+    if seed is None:
+        return _globbed([(out / name, CELL_RECORD)])
+    # with the sweep's and the cell's spec, so that a sweep stopped before its summary still reads back
+    return _globbed([(out, SWEEP_RECORD[:1]), (out / name, CELL_RECORD[:1])]) + run_record(out / name, seed)
+
+
+def _globbed(where: list[tuple[Path, tuple[str, ...]]]) -> list[Path]:
     return [path for folder, patterns in where for pattern in patterns for path in sorted(folder.glob(pattern))]
+
+
+def run_record(cell_dir: Path, seed: int) -> list[Path]:
+    """The compact record of one run: the files of ``RUN_RECORD`` in ``cell_dir/seed_<seed>``."""
+    return _globbed([(Path(cell_dir) / f"seed_{seed}", RUN_RECORD)])
+
+
+def write_record(cell_dir: Path, files: dict[str, bytes]) -> list[Path]:
+    """Write files handed back by a Ray worker, ``{path relative to the cell folder: bytes}``, into ``cell_dir``.
+
+    Each file whole or not at all (:func:`~.folders.write_atomic`: a temporary name, then ``os.replace``). A path
+    that is absolute or leaves the cell folder (``..``, a symlink out of it) is a ValueError naming it, raised
+    before anything is written. Returns the files written.
+    """
+    cell_dir = Path(cell_dir)
+    inside = cell_dir.resolve()
+    targets = []
+    for name, data in files.items():
+        relative = PurePosixPath(name)  # the worker sends POSIX paths
+        target = cell_dir / relative
+        if relative.is_absolute() or ".." in relative.parts or not relative.parts or target.resolve() == inside:
+            raise ValueError(f"refusing record file {name!r}: not a file path inside the cell folder {cell_dir}")
+        if not target.resolve().is_relative_to(inside):
+            raise ValueError(f"refusing record file {name!r}: it leads out of the cell folder {cell_dir}")
+        targets.append((target, data))
+    for target, data in targets:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        write_atomic(target, data)
+    return [target for target, _ in targets]
 
 
 def _git(args: list[str], where: Path):
