@@ -663,16 +663,21 @@ def two_ray_nodes(tmp_path):
 @pytest.mark.slow
 def test_a_ray_sweep_on_two_nodes_hands_its_records_to_the_driver(tiny_sweep, two_ray_nodes, tmp_path, capsys):
     """Issue 34 §4: no shared filesystem. Each node trains in its own work root; the driver alone writes the sweep
-    folder, which ends with the same runs as the local pool's and nothing but their records."""
+    folder, which ends with the same runs as the local pool's and nothing but their records. A job begun on a
+    node (here: seed 0's full branch, copied into node B's work root) goes back there and resumes."""
+    import shutil
     import time
 
     from trikaya_lite.experiment import VOLATILE_COLUMNS
-    from trikaya_lite.experiment.sweep import SWEEP_RECORD, run_record
+    from trikaya_lite.experiment.sweep import SWEEP_RECORD, _work_name, run_record
 
     address, roots = two_ray_nodes
     _, pooled, _ = tiny_sweep
     out = tmp_path / "out"
     sweep = load_sweep({**pooled.to_dict(), "out": str(out), "cell_reports": False})
+    spec = sweep.cells()[CELL]
+    begun = roots[1] / _work_name(str((out / CELL).resolve()), spec.to_dict(), [0])
+    shutil.copytree(Path(pooled.out) / CELL / "seed_0" / "full", begun / "seed_0" / "full")
     t0 = time.perf_counter()
     summary = run_sweep(sweep, ray=address)
     seconds = time.perf_counter() - t0
@@ -680,14 +685,13 @@ def test_a_ray_sweep_on_two_nodes_hands_its_records_to_the_driver(tiny_sweep, tw
     with capsys.disabled():
         print(f"\ntwo-node Ray sweep: {seconds:.1f} s\n{logged}")
     assert summary["runs"] == {"skipped": 0, "ran": 2, "failed": 0}
-    for root in roots:  # each node trained one run in its own root, and removed its folder after
-        assert f"(ray, in {root}{os.sep}{CELL}_seed_" in logged
-        assert root.is_dir() and not list(root.iterdir())
+    worked_in = dict(re.findall(rf"done {CELL} seed (\d) in [0-9.]+ s \(ray, in (.+)\)", logged))
+    assert worked_in["0"] == str(begun) and Path(worked_in["1"]).parent == roots[0]  # each node its own root
+    assert all(root.is_dir() and not list(root.iterdir()) for root in roots)  # removed once written here
 
     def learning(rows):
         return [{k: v for k, v in row.items() if k not in VOLATILE_COLUMNS} for row in rows]
 
-    spec = sweep.cells()[CELL]
     records = set()
     for seed in (0, 1):
         assert run_is_complete(spec, out / CELL, seed)
@@ -696,6 +700,8 @@ def test_a_ray_sweep_on_two_nodes_hands_its_records_to_the_driver(tiny_sweep, tw
         for branch in ("full", "ticket", "random_short"):
             assert learning(read_log(ours / branch)) == learning(read_log(theirs / branch))
         records |= set(run_record(out / CELL, seed))
+    resumed = out / CELL / "seed_0" / "full"  # not trained again: its wall times are the pool's
+    assert read_log(resumed) == read_log(Path(pooled.out) / CELL / "seed_0" / "full")
     written = {p for p in out.rglob("*") if p.is_file() and p.name != ".lock"}
     assert written == records | {out / name for name in SWEEP_RECORD} | {out / CELL / "pipeline.json"}
     assert (

@@ -166,17 +166,24 @@ def ray_work_root() -> Path:
     return Path(os.environ.get(RAY_WORKDIR_VAR) or Path(tempfile.gettempdir()) / "trikaya_ray")
 
 
-def _work_folder(cell_dir: str, spec_dict: dict, seeds: list[int]) -> Path:
-    """A Ray job's working folder on this node, stable per (driver's cell folder, cell settings, job seeds).
+def _work_name(cell_dir: str, spec_dict: dict, seeds: list[int]) -> str:
+    """The name of a Ray job's working folder in a node's work root, stable per (driver's cell folder, cell
+    settings, job seeds).
 
-    Stable, so that a task retried on this node (or the job of the next invocation, placed here) resumes from the
-    checkpoints there. The settings are in the key because a cell's name does not hold them all (the preset, the
-    overrides): a folder left by another sweep into the same ``out`` is never resumed as this one.
+    Stable, so that a task retried on that node, or the job of the next invocation sent back there
+    (:func:`_submit_ray`), resumes from the checkpoints in it. The settings are in the key because a cell's name
+    does not hold them all (the preset, the overrides): a folder left by another sweep into the same ``out`` is
+    never resumed as this one.
     """
     settings = {k: v for k, v in spec_dict.items() if k != "seeds"}  # the cell's seeds grow as seeds are added
-    key = json.dumps([cell_dir, settings, seeds], sort_keys=True)
-    digest = hashlib.sha256(key.encode()).hexdigest()[:12]
-    return ray_work_root() / f"{Path(cell_dir).name}_seed_{'-'.join(map(str, seeds))}_{digest}"
+    digest = hashlib.sha256(json.dumps([cell_dir, settings, seeds], sort_keys=True).encode()).hexdigest()[:12]
+    return f"{Path(cell_dir).name}_seed_{'-'.join(map(str, seeds))}_{digest}"
+
+
+def _held_work() -> list[str]:
+    """A Ray task on one node: the working folders in its work root (jobs begun there)."""
+    root = ray_work_root()
+    return sorted(path.name for path in root.iterdir()) if root.is_dir() else []
 
 
 def _run_on_node(spec_dict: dict, cell_dir: str, seed: int | list[int]) -> dict:
@@ -189,7 +196,7 @@ def _run_on_node(spec_dict: dict, cell_dir: str, seed: int | list[int]) -> dict:
     """
     import ray
 
-    work = _work_folder(cell_dir, spec_dict, _job_seeds(seed))
+    work = ray_work_root() / _work_name(cell_dir, spec_dict, _job_seeds(seed))
     _prepare_cell(PipelineSpec(**spec_dict), work)  # run_seed reads no pipeline.json; it makes work a pipeline folder
     seconds = _run_one(spec_dict, str(work), seed)
     files = {
@@ -224,10 +231,12 @@ def _submit_ray(jobs: list, ray_address: str, log, done=lambda name, seed: None)
 
     No shared filesystem: each task trains in a working folder of its own node (:func:`_run_on_node`) and hands
     the compact records back; this process alone writes them into the cell folders (:func:`_write_job`), calls
-    ``done`` (which commits), then has the node remove its folder. Lost on the way: a run partly done in the
-    driver's folder (by a local run) is not shipped, so its Ray job starts from the worker node's own folder;
-    checkpoints stay on the workers until the record is written, then go, so no cell report can describe a seed
-    trained on Ray. A job that raises keeps its folder on its node: it resumes there if it is placed there again.
+    ``done`` (which commits), then has the node remove its folder. A job begun on a node that is still in the
+    cluster (an interrupted invocation, a failed job) goes back to that node (soft affinity: it waits there for a
+    free CPU, elsewhere only if the node is gone) and resumes from its folder. Lost on the way: a run partly done
+    in the driver's folder (by a local run) is not shipped, so its Ray job starts from the worker node's own
+    folder; a job whose node has left starts again elsewhere; checkpoints stay on the workers until the record
+    is written, then go, so no cell report can describe a seed trained on Ray.
     """
     ray = _import_ray()
     from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
@@ -236,12 +245,27 @@ def _submit_ray(jobs: list, ray_address: str, log, done=lambda name, seed: None)
     if started:
         ray.init(address=ray_address)
     try:
+
+        def on(node: str, soft: bool = False):  # soft: there while the node is in the cluster, else anywhere
+            return NodeAffinitySchedulingStrategy(node, soft=soft)
+
+        listing = ray.remote(num_cpus=0)(_held_work)
+        nodes = [node["NodeID"] for node in ray.nodes() if node["Alive"]]
+        listings = {node: listing.options(scheduling_strategy=on(node)).remote() for node in nodes}
+        held = {}  # working folder -> the node that holds it
+        for node, names in listings.items():
+            try:
+                held.update(dict.fromkeys(ray.get(names), node))
+            except Exception as error:  # noqa: BLE001 - a node that left meanwhile holds nothing to resume
+                log(f"could not list the Ray working folders of node {node}: {error!r}")
         remote = ray.remote(num_cpus=1)(_run_on_node)
         remove = ray.remote(num_cpus=0)(_remove_work)
-        futures = {
-            remote.remote(spec.to_dict(), str(Path(cell_dir).resolve()), seed): (name, cell_dir, seed)
-            for name, spec, cell_dir, seed in jobs
-        }
+        futures = {}
+        for name, spec, cell_dir, seed in jobs:
+            spec_dict, where = spec.to_dict(), str(Path(cell_dir).resolve())
+            node = held.get(_work_name(where, spec_dict, _job_seeds(seed)))
+            back = on(node, soft=True) if node else "DEFAULT"
+            futures[remote.options(scheduling_strategy=back).remote(spec_dict, where, seed)] = (name, cell_dir, seed)
         failures, removals, pending = {}, [], list(futures)
         while pending:  # as they finish, so that each run is written and committed at once
             [future], pending = ray.wait(pending, num_returns=1)
@@ -255,8 +279,8 @@ def _submit_ray(jobs: list, ray_address: str, log, done=lambda name, seed: None)
             log(f"done {name} {_job_label(seed)} in {result['seconds']:.1f} s (ray, in {result['work']})")
             for s in _job_seeds(seed):
                 done(name, s)
-            on_its_node = NodeAffinitySchedulingStrategy(result["node"], soft=False)
-            removals.append((remove.options(scheduling_strategy=on_its_node).remote(result["work"]), result["work"]))
+            removal = remove.options(scheduling_strategy=on(result["node"])).remote(result["work"])
+            removals.append((removal, result["work"]))
         for removal, work in removals:
             try:
                 ray.get(removal)
