@@ -1,6 +1,7 @@
 """Sweeps (issue 10 §1): a tiny grid on the process pool, resuming, the statistics, bad sweep files; on Ray (issue 34
 §4), two nodes that share no folder."""
 
+import importlib.util
 import json
 import os
 import re
@@ -660,7 +661,8 @@ def two_ray_nodes(tmp_path):
                 node.kill()
 
 
-@pytest.mark.slow
+@pytest.mark.slow  # skipped at collection: the fixture's importorskip would come after the module's pool sweep
+@pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="Ray is not installed (optional extra)")
 def test_a_ray_sweep_on_two_nodes_hands_its_records_to_the_driver(tiny_sweep, two_ray_nodes, tmp_path, capsys):
     """Issue 34 §4: no shared filesystem. Each node trains in its own work root; the driver alone writes the sweep
     folder, which ends with the same runs as the local pool's and nothing but their records. A job begun on a
