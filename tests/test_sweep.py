@@ -584,6 +584,21 @@ def test_records_handed_back_are_written_into_the_cell_and_paths_out_of_it_are_r
     assert not list(outside.iterdir()) and not (tmp_path / "out" / "escaped.json").exists()
 
 
+def test_a_ray_work_folder_is_named_by_cell_folder_settings_and_seeds(monkeypatch):
+    """Stable, so that a job resumes in it; another cell folder, setting or seed set gets another folder."""
+    from trikaya_lite.experiment.sweep import RAY_WORKDIR_VAR, _work_name, ray_work_root
+
+    spec, cell = load_sweep(GOOD).cells()[CELL].to_dict(), f"/runs/sweep/{CELL}"
+    name = _work_name(cell, spec, [0])
+    assert name.startswith(f"{CELL}_seed_0_") and name == _work_name(cell, spec, [0])
+    assert name == _work_name(cell, {**spec, "seeds": [0, 1, 2]}, [0])  # seeds added to the cell
+    for other in [(f"/runs/other/{CELL}", spec, [0]), (cell, {**spec, "eval_seed": 7}, [0]), (cell, spec, [0, 1])]:
+        assert _work_name(*other) != name
+    monkeypatch.setenv(RAY_WORKDIR_VAR, "relative/work")
+    with pytest.raises(ValueError, match="TRIKAYA_RAY_WORKDIR must be an absolute path, got 'relative/work'"):
+        ray_work_root()
+
+
 def _free_port() -> int:
     import socket
 

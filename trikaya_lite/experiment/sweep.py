@@ -163,7 +163,10 @@ RAY_WORKDIR_VAR = "TRIKAYA_RAY_WORKDIR"  # per node, in the environment of its `
 
 def ray_work_root() -> Path:
     """This node's root for the working folders of Ray jobs: ``$TRIKAYA_RAY_WORKDIR``, else ``<temp dir>/trikaya_ray``."""
-    return Path(os.environ.get(RAY_WORKDIR_VAR) or Path(tempfile.gettempdir()) / "trikaya_ray")
+    root = Path(os.environ.get(RAY_WORKDIR_VAR) or Path(tempfile.gettempdir()) / "trikaya_ray")
+    if not root.is_absolute():  # a Ray worker's current folder is not this node's to choose
+        raise ValueError(f"{RAY_WORKDIR_VAR} must be an absolute path, got {str(root)!r}")
+    return root
 
 
 def _work_name(cell_dir: str, spec_dict: dict, seeds: list[int]) -> str:
@@ -218,6 +221,8 @@ def _write_job(cell_dir: Path, seed: int | list[int], files: dict[str, bytes]) -
     """
     written = set(write_record(cell_dir, files))
     for s in _job_seeds(seed):
+        if not any(name.startswith(f"seed_{s}/") for name in files):
+            continue  # no record of this run came back: leave what is here
         for path in sorted((cell_dir / f"seed_{s}").rglob("*"), reverse=True):  # a folder's files before it
             if path.is_dir() and not path.is_symlink():
                 if not any(path.iterdir()):
