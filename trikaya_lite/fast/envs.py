@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
-from ..tasks import ManifoldEnv
+from ..tasks import BACKENDS, TASKS, ManifoldEnv, check_task_config
 from ..tasks import make as make_reference
 from .atacom_kernel import controller_class
 from .violations import step_violations
 
-__all__ = ["make"]
+__all__ = ["STEP_KERNELS", "make"]
+
+STEP_KERNELS = ("reference", "compiled")  # ManifoldEnv.step, or the Circular Track's step as one compiled call
 
 
 def make(
@@ -20,6 +22,7 @@ def make(
     slack: str = "canonical",
     atacom_kernel: str = "compiled",
     atacom_rate: str = "control",
+    step_kernel: str = "reference",
     **config,
 ) -> ManifoldEnv:
     """:func:`trikaya_lite.tasks.make` with ATACOM's step on ``atacom_kernel``: ``make("circular_track")``.
@@ -28,7 +31,15 @@ def make(
     Algorithm 2.1 as one compiled call; 'numpy': :class:`~trikaya_lite.atacom.Atacom`'s numpy calls. The
     two agree to rounding (tests/test_atacom_kernel.py). The step's violations are compiled too
     (:mod:`.violations`, equal bit for bit). Every other argument is ``tasks.make``'s.
+
+    ``step_kernel='compiled'``: the Circular Track's whole control step (ATACOM, the engine, the rules) as one
+    compiled call (:class:`~trikaya_lite.fast.circular_track_step.CompiledCircularTrackEnv`), equal to the
+    default env bit for bit; CSM on pymunk only, not a default (no committed run used it).
     """
+    if step_kernel not in STEP_KERNELS:
+        raise ValueError(f"step_kernel must be one of {STEP_KERNELS}, got {step_kernel!r}")
+    if step_kernel == "compiled":
+        return _make_compiled(task, backend, csm, seed, render_mode, basis, slack, atacom_kernel, atacom_rate, config)
     return make_reference(
         task,
         backend=backend,
@@ -42,3 +53,30 @@ def make(
         violations=step_violations,
         **config,
     )
+
+
+def _make_compiled(task, backend, csm, seed, render_mode, basis, slack, atacom_kernel, atacom_rate, config):
+    """``tasks.make``'s checks, then the Circular Track on its compiled step (which refuses what it lacks)."""
+    from .circular_track_step import CompiledCircularTrackEnv
+
+    if task not in TASKS:
+        raise ValueError(f"unknown task {task!r}; choose one of {sorted(TASKS)}")
+    if task != "circular_track":
+        raise ValueError(f"step_kernel='compiled' is the Circular Track's only, got task={task!r}")
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    check_task_config(config)
+    env = CompiledCircularTrackEnv(
+        TASKS[task](**config),
+        backend=backend,
+        csm=csm,
+        render_mode=render_mode,
+        basis=basis,
+        slack=slack,
+        controller_class=controller_class(atacom_kernel),
+        atacom_rate=atacom_rate,
+        violations=step_violations,
+    )
+    if seed is not None:
+        env.reset(seed=seed)
+    return env
