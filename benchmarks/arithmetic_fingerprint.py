@@ -5,6 +5,7 @@
     diff old.txt new.txt                                                       # empty: the same numbers
     ... --pipeline                                                             # also train (a few minutes)
     ... --atacom-kernel numpy                                                  # rollouts on ATACOM's numpy path
+    ... --step-kernel compiled                                                 # the Circular Track's compiled step
 
 A change that is meant to make a step cheaper without changing its numbers (docs/speed.md, "How the fast paths
 keep the numbers") must leave every line equal on one machine. Rollouts: every task, both engines, CSM on
@@ -12,6 +13,8 @@ and off, random actions in [-1.2, 1.2] (so clipping is exercised) with resets, h
 and every numeric ``info`` entry; for the tasks with a vectorised env also 3 copies with masked resets.
 ``--pipeline`` adds the test-preset pipeline per task, plain (``update_backend='auto'``) and two seeds in lockstep
 (numpy), hashing each log's learning columns (epoch ... actor_loss; the wall-time columns differ run to run).
+``--step-kernel compiled`` rolls the Circular Track with CSM on pymunk out on its compiled step
+(``make(..., step_kernel="compiled")``, not a default); it equals the reference bit for bit, so every line stays.
 Hashes are of one machine's floating point: compare checkouts on the same machine, not across machines.
 """
 
@@ -42,7 +45,7 @@ def _feed(digest, *values) -> None:
             digest.update(np.asarray(value, dtype=np.float64).tobytes())
 
 
-def rollout_fingerprints(steps: int, env_kwargs: dict) -> None:
+def rollout_fingerprints(steps: int, env_kwargs: dict, step_kernel: str = "reference") -> None:
     import trikaya_lite as tl
     from trikaya_lite.tasks import TASKS
     from trikaya_lite.fast.vector import make_vector, supports_vector
@@ -50,7 +53,9 @@ def rollout_fingerprints(steps: int, env_kwargs: dict) -> None:
     for task in sorted(TASKS):
         for backend in ("pymunk", "mujoco"):
             for csm in (True, False):
-                env = tl.make(task, backend=backend, csm=csm, **env_kwargs)
+                compiled = step_kernel == "compiled" and (task, backend, csm) == ("circular_track", "pymunk", True)
+                kernel = {"step_kernel": "compiled"} if compiled else {}  # the only env the compiled step has
+                env = tl.make(task, backend=backend, csm=csm, **env_kwargs, **kernel)
                 rng = np.random.default_rng(1)
                 digest = hashlib.sha256()
                 _feed(digest, *env.reset(seed=3))
@@ -129,11 +134,19 @@ def main() -> None:
         help="the rollouts' ATACOM kernel (default: make()'s; a checkout older than the kernel "
         "has only the numpy path, so compare it against --atacom-kernel numpy)",
     )
+    parser.add_argument(
+        "--step-kernel",
+        choices=("reference", "compiled"),
+        default="reference",
+        help="the Circular Track's CSM rollout on its compiled step (the other rollouts have the reference only)",
+    )
     args = parser.parse_args()
     import trikaya_lite
 
     print(f"trikaya_lite from {Path(trikaya_lite.__file__).parent}", file=sys.stderr)  # not in the diffed output
-    rollout_fingerprints(args.steps, {"atacom_kernel": args.atacom_kernel} if args.atacom_kernel else {})
+    rollout_fingerprints(
+        args.steps, {"atacom_kernel": args.atacom_kernel} if args.atacom_kernel else {}, args.step_kernel
+    )
     if args.pipeline:
         pipeline_fingerprints()
 

@@ -1,19 +1,22 @@
 """Control steps per second and microseconds per ATACOM projection, per task, backend and CSM.
 
     python benchmarks/env_throughput.py [--steps 20000] [--tasks circular_track ...] [--copies 1 8 25 200]
-                                        [--backends pymunk] [--cpu-time]
+                                        [--backends pymunk] [--cpu-time] [--rounds 5]
 
 Runs on one core. Steps/s is end to end: ``env.step`` with random actions, resets included. For tasks
 with a vectorised version (``trikaya_lite.fast.vector``) a second table gives copy-steps per second
 of K copies in one ``VectorManifoldEnv`` next to the plain env, in the same process. ``--cpu-time``
 counts this thread's CPU seconds instead of wall seconds, which other processes on a shared machine
-inflate less. Two checkouts compare by running this file with each on ``PYTHONPATH`` in turn
+inflate less. A last table times the Circular Track's step on the reference env and on its compiled step
+(``make("circular_track", step_kernel="compiled")``), alternating rounds in this process, best of ``--rounds``.
+Two checkouts compare by running this file with each on ``PYTHONPATH`` in turn
 (docs/speed.md, "The environment step").
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from pathlib import Path
 
@@ -87,6 +90,24 @@ def vector_table(tasks, copies, steps: int) -> None:
                 print(f"{task:<16} {str(csm):<5} {k:>6} {rate:>13.0f} {rate / plain:>11.1f}x")
 
 
+def compiled_step_table(steps: int, rounds: int) -> None:
+    """µs per Circular Track step (CSM, pymunk, random actions, resets included): reference env vs compiled step.
+
+    The two envs alternate round by round in this process, so load moves both alike; best of ``rounds``."""
+    import trikaya_lite as tl
+
+    envs = {kernel: tl.make("circular_track", step_kernel=kernel) for kernel in ("reference", "compiled")}
+    best = dict.fromkeys(envs, float("inf"))
+    for _ in range(rounds):
+        for kernel, env in envs.items():
+            best[kernel] = min(best[kernel], 1e6 / steps_per_second(env, steps))
+    print(f"\nCircular Track step, CSM, pymunk: best of {rounds} rounds of {steps} steps, alternating")
+    print(f"{'step_kernel':<12} {'µs/step':>8}")
+    for kernel, us in best.items():
+        print(f"{kernel:<12} {us:>8.1f}")
+    print(f"ratio {best['reference'] / best['compiled']:.1f}x; load average {os.getloadavg()[0]:.2f}")
+
+
 def main() -> None:
     import trikaya_lite as tl
     from trikaya_lite.tasks import TASKS
@@ -103,6 +124,7 @@ def main() -> None:
     )
     parser.add_argument("--backends", nargs="*", default=["pymunk", "mujoco"], choices=["pymunk", "mujoco"])
     parser.add_argument("--cpu-time", action="store_true", help="time this thread's CPU seconds, not wall seconds")
+    parser.add_argument("--rounds", type=int, default=5, help="rounds of the compiled-step table (default %(default)s)")
     args = parser.parse_args()
     global clock
     clock = time.thread_time if args.cpu_time else time.perf_counter
@@ -120,6 +142,8 @@ def main() -> None:
                 print(f"{task:<16} {backend:<8} {str(csm):<5} {rate:>9.0f} {project:>14.1f} {step:>14.1f}")
                 env.close()
     vector_table(args.tasks, args.copies, args.steps)
+    if "circular_track" in args.tasks and "pymunk" in args.backends:
+        compiled_step_table(args.steps, args.rounds)
 
 
 if __name__ == "__main__":

@@ -5,6 +5,8 @@ checkpoints, logging (issue 17, section 1).
     python benchmarks/epoch_profile.py --quick                # 500 steps + 3 episodes (a smoke run)
     python benchmarks/epoch_profile.py --tasks circular_track --update-backend torch
     python benchmarks/epoch_profile.py --update-backend numpy compiled   # before / after, side by side
+    python benchmarks/epoch_profile.py --tasks circular_track --update-backend compiled --critic pruned \
+        --step-kernel reference compiled                                 # the Circular Track's compiled step
 
 One epoch as every training run has it: ``Trainer.run_epoch`` (LEARN: ``steps_per_epoch`` env steps,
 one update each, then ``episodes_per_test`` evaluation episodes) followed by ``Trainer.end_epoch`` (log
@@ -20,7 +22,8 @@ by wrapping the calls it makes (exclusive times: a wrapped call inside another i
     exploration noise  the noise draw + clip (rest of DDPG.explore)
     env physics        Physics.step (pymunk)
     ATACOM             controller.step (Eq. 3.40 and the slack dynamics)
-    env other          the rest of ManifoldEnv.step and reset: observation, reward, step_info, checks
+    env other          the rest of ManifoldEnv.step and reset: observation, reward, step_info, checks; with
+                       ``--step-kernel compiled`` the whole step (ATACOM and physics are inside its one call)
     loop               what is left of Trainer.collect: Python loop, progress bar, ready()
     evaluation         Trainer.evaluate (its own physics and ATACOM included)
     checkpoint write   end_epoch's save_agent (best) and save_state (resume state: agent + replay, read back)
@@ -34,6 +37,8 @@ write with the replay buffer full (200,000 transitions, Table 5.2), the size it 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import itertools
 import os
 import sys
 import tempfile
@@ -45,6 +50,8 @@ import torch
 from _common import pin_to_one_core
 from branch_costs import TASKS, branches
 
+from trikaya_lite.fast import make
+from trikaya_lite.fast.envs import STEP_KERNELS
 from trikaya_lite.fast.numpy_update import single_threaded_blas
 from trikaya_lite.experiment import RunSpec, Trainer, preset_config
 
@@ -62,6 +69,10 @@ PARTS = (
     "checkpoint write",
     "logging",
 )
+
+
+# exploration + environment + ATACOM of a training step (docs/speed.md's target: <= 60 µs on the Circular Track)
+STEP_PARTS = ("exploration fwd", "exploration noise", "env physics", "ATACOM", "env other")
 
 
 class Profile:
@@ -98,7 +109,27 @@ class Profile:
                 setattr(obj, method, original)
 
 
-def profile_epoch(task: str, hidden, critic_hidden, backend: str, steps: int, episodes: int, out: Path) -> dict:
+@contextlib.contextmanager
+def training_env(step_kernel: str):
+    """The Trainer's envs on ``step_kernel`` (``make(..., step_kernel=...)``), for this benchmark only: no run
+    option selects the compiled step. The evaluation's vectorised env is unchanged."""
+    original = RunSpec.make_env
+
+    def make_env(spec):
+        return make(
+            spec.task, backend=spec.backend, csm=spec.csm, atacom_rate=spec.atacom_rate, step_kernel=step_kernel
+        )
+
+    RunSpec.make_env = make_env
+    try:
+        yield
+    finally:
+        RunSpec.make_env = original
+
+
+def profile_epoch(
+    task: str, hidden, critic_hidden, backend: str, steps: int, episodes: int, out: Path, step_kernel: str = "reference"
+) -> dict:
     """Seconds per part of one epoch (and the wall time) for one branch, as in the module docstring."""
     config = preset_config(
         "thesis",
@@ -109,7 +140,8 @@ def profile_epoch(task: str, hidden, critic_hidden, backend: str, steps: int, ep
         episodes_per_test=episodes,
         update_backend=backend,
     )
-    trainer = Trainer(RunSpec(config, task=task, backend="pymunk", csm=True), out, quiet=True)
+    with training_env(step_kernel):
+        trainer = Trainer(RunSpec(config, task=task, backend="pymunk", csm=True), out, quiet=True)
     trainer.start(overwrite=True)
     trainer.collect(config.warmup, learn=False, desc="")
     agent, env = trainer.agent, trainer.env.unwrapped
@@ -171,6 +203,13 @@ def main() -> None:
         help="one or more: each branch is profiled with each, side by side in this process",
     )
     parser.add_argument("--critic", choices=("kept", "pruned", "both"), default="both")
+    parser.add_argument(
+        "--step-kernel",
+        nargs="+",
+        choices=STEP_KERNELS,
+        default=["reference"],
+        help="the training env's step (the Circular Track only for 'compiled'), each side by side",
+    )
     args = parser.parse_args()
     described = pin_to_one_core()
     torch.set_num_threads(1)
@@ -187,7 +226,9 @@ def main() -> None:
         f"seconds; speed-ups against Full with the same update"
     )
     short = ("upd", "smpl", "store", "x-fwd", "noise", "phys", "ATAC", "env+", "loop", "eval", "ckpt", "log")
-    header = f"{'task':<15}{'branch':<8}{'actor':<11}{'critic':<11}{'update':<9}" + "".join(f"{s:>7}" for s in short)
+    header = f"{'task':<15}{'branch':<8}{'actor':<11}{'critic':<11}{'update':<9}"
+    header += f"{'step':<10}" if len(args.step_kernel) > 1 else ""
+    header += "".join(f"{s:>7}" for s in short)
     print(header + f"{'sum':>7}{'wall':>7}{'resid':>7}")
     root = Path(tempfile.mkdtemp())
     if "compiled" in args.update_backend:  # compile (or load) the kernel before anything is timed
@@ -198,7 +239,7 @@ def main() -> None:
         full_rows = {}
         for label, hidden, critic_hidden in branches(task, args.critic):
             name = "Full" if label == "Full" else "ticket"
-            for backend in args.update_backend:
+            for backend, kernel in itertools.product(args.update_backend, args.step_kernel):
                 r = profile_epoch(
                     task,
                     hidden,
@@ -206,14 +247,18 @@ def main() -> None:
                     backend,
                     steps,
                     episodes,
-                    root / f"{task}_{name}_{critic_hidden[0]}_{backend}",
+                    root / f"{task}_{name}_{critic_hidden[0]}_{backend}_{kernel}",
+                    kernel,
                 )
                 parts = sum(r[k] for k in PARTS)
-                full = full_rows.setdefault(backend, r)
+                full = full_rows.setdefault((backend, kernel), r)
+                per_step = sum(r[k] for k in STEP_PARTS) / steps * 1e6
                 print(
                     f"{task:<15}{name:<8}{str(list(hidden)):<11}{str(list(critic_hidden)):<11}{backend:<9}"
+                    + (f"{kernel:<10}" if len(args.step_kernel) > 1 else "")
                     + "".join(f"{r[k]:>7.2f}" for k in PARTS)
                     + f"{parts:>7.2f}{r['wall']:>7.2f}{100 * (r['wall'] - parts) / r['wall']:>6.1f}%"
+                    + f"  x+env+ATACOM {per_step:.0f} µs/step"
                     + ("" if r is full else f"  {full['wall'] / r['wall']:.2f}x faster than Full"),
                     flush=True,
                 )
