@@ -234,3 +234,62 @@ def test_task_options_and_the_default_env():
     for action in np.random.default_rng(0).uniform(-1, 1, (50, 1)):
         _same_step(ref.step(action), env.step(action))
     assert type(tl.make("circular_track")) is ManifoldEnv
+
+
+# ---------------------------------------------------------------------- K copies (fast/vector.py)
+def _vector_pair(K, **config):
+    from trikaya_lite.fast import make_vector
+
+    return make_vector("circular_track", K, **config), make_vector(
+        "circular_track", K, step_kernel="compiled", **config
+    )
+
+
+def _same_vector_step(a, b) -> None:
+    for x, y in zip(a[:4], b[:4]):
+        assert x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes()
+    assert a[4].keys() == b[4].keys()
+    for key in a[4]:
+        assert a[4][key].dtype == b[4][key].dtype and a[4][key].tobytes() == b[4][key].tobytes(), key
+
+
+@pytest.mark.parametrize("actions", ["random", "constant"])
+def test_vector_env_equals_the_reference_vector_env(actions):
+    """K = 4 copies, finished copies restarted by reset_mask (their episodes then end at different steps)."""
+    venvs = _vector_pair(4, duration=0.4)
+    rng = np.random.default_rng(7)
+    starts = [venv.reset(seed=5) for venv in venvs]
+    assert starts[0][0].tobytes() == starts[1][0].tobytes()
+    for t in range(350):
+        if actions == "random":
+            action = rng.uniform(-1.3, 1.3, (4, 1))
+        else:
+            action = np.array([[1.0], [-1.0], [0.5], [-0.2]])
+        results = [venv.step(action) for venv in venvs]
+        _same_vector_step(*results)
+        done = results[0][2] | results[0][3]
+        if t % 37 == 0:
+            done[t % 4] = True  # a copy restarted mid-episode
+        if done.any():
+            for venv in venvs:
+                venv.reset(options={"reset_mask": done})
+    assert venvs[0].mu.tobytes() == venvs[1].mu.tobytes()
+    assert venvs[0].counters["near_goal_steps"].tobytes() == venvs[1].counters["near_goal_steps"].tobytes()
+
+
+def test_vector_env_rank_deficient_row_and_bad_input():
+    venvs = _vector_pair(3)
+    assert _error(lambda: venvs[0].step(np.zeros((3, 1)))) == _error(lambda: venvs[1].step(np.zeros((3, 1))))
+    for venv in venvs:
+        venv.reset(seed=1)
+        venv.physics.q[1] = 0.0  # copy 1 off the track at q = 0: its J_c loses a row
+        venv.state = venv.physics.state
+    for action in ([[0.3], [0.5], [-1.0]], [[0.1], [0.2], [0.3]]):
+        _same_vector_step(*(venv.step(np.array(action)) for venv in venvs))
+    for bad in (None, np.zeros((3, 2)), np.array([[0.0], [np.nan], [0.0]])):
+        errors = [_error(lambda: venv.step(bad)) for venv in venvs]
+        assert errors[0] is not None and errors[0] == errors[1], bad
+    with pytest.raises(ValueError, match="Circular Track"):
+        from trikaya_lite.fast import make_vector
+
+        make_vector("planar_hit", 2, step_kernel="compiled")

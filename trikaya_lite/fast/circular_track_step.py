@@ -26,10 +26,22 @@ from numba import njit
 
 from ..tasks.base import ManifoldEnv, State, check_flag
 from ..tasks.circular_track import GOAL, HEIGHT_LINE, NEAR_GOAL, CircularTrack
-from .atacom_kernel import CompiledAtacom, tangent_step
+from .atacom_kernel import CompiledAtacom, controller_class, tangent_step
+from .vector import VectorManifoldEnv
 from .violations import step_violations
 
-__all__ = ["CompiledCircularTrackEnv", "control_step", "constraint_values", "double_integrator", "viability_terms"]
+__all__ = [
+    "CompiledCircularTrackEnv",
+    "CompiledCircularTrackVectorEnv",
+    "atacom_rows",
+    "atacom_stage",
+    "constraint_values",
+    "control_step",
+    "double_integrator",
+    "rules_rows",
+    "rules_stage",
+    "viability_terms",
+]
 
 OK, NOT_FINITE, RANK_DEFICIENT = 0, 1, 2  # control_step's status
 
@@ -84,6 +96,38 @@ def double_integrator(q, dq, ddq, dt, substeps, mass, q_next, dq_next):
 
 
 @njit(cache=True)
+def atacom_stage(q, dq, mu, alpha, K_c, a_max, v_max, K_q, T0, scalars, ddq, mu_next, N, raw):
+    """Algorithm 2.1, lines 6-10 at one state: alpha clipped, c, J_c, psi (:func:`viability_terms`), then
+    ``tangent_step`` (lines 7-10) into q_ddot, mu_{k+1}, N_c and the raw step. False: J_c is rank deficient."""
+    K_f, K_g, height, alpha_scale, dt = scalars[0], scalars[1], scalars[2], scalars[3], scalars[4]
+    clipped = np.empty(1)
+    clipped[0] = min(max(alpha[0], -1.0), 1.0)  # ManifoldEnv._checked_action's clip
+    c, J_c, psi = np.empty(2), np.empty((2, 3)), np.empty(2)
+    viability_terms(q, dq, mu, K_f, K_g, height, c, J_c, psi)
+    return tangent_step(
+        J_c, c, psi, clipped, dq, mu, K_c, alpha_scale, a_max, v_max, K_q, T0, dt, True, ddq, mu_next, N, raw
+    )
+
+
+@njit(cache=True)
+def rules_stage(q, dq, ddq, v_max, scalars, goal, near_goal_steps, q_next, dq_next, obs, f, g):
+    """After q_ddot: the engine (:func:`double_integrator`), the observation, the reward r = exp(-||p - goal||)
+    (Table 5.5), the near-goal count, f and g of the new state and the violations (Section 5.1.3).
+
+    Writes q, q_dot, obs, f, g in place, adds the step to ``near_goal_steps`` [1] if the point ends within the
+    radius; returns (reward, c, c_dq, distance)."""
+    height, dt, substeps, mass, radius = scalars[2], scalars[4], int(scalars[5]), scalars[6], scalars[7]
+    double_integrator(q, dq, ddq, dt, substeps, mass, q_next, dq_next)
+    obs[0], obs[1], obs[2], obs[3] = q_next[0], q_next[1], dq_next[0], dq_next[1]
+    distance = np.hypot(q_next[0] - goal[0], q_next[1] - goal[1])  # circular_track.distance_to_goal
+    if distance < radius:
+        near_goal_steps[0] += 1
+    constraint_values(q_next, height, f, g)
+    c_max, c_dq = step_violations(f, g, dq_next, v_max)
+    return np.exp(-distance), c_max, c_dq, distance
+
+
+@njit(cache=True)
 def control_step(
     q,
     dq,
@@ -118,26 +162,90 @@ def control_step(
     """
     if not np.isfinite(alpha[0]):
         return NOT_FINITE, 0.0, 0.0, 0.0, 0.0
-    K_f, K_g, height, alpha_scale, dt = scalars[0], scalars[1], scalars[2], scalars[3], scalars[4]
-    substeps, mass, radius = int(scalars[5]), scalars[6], scalars[7]
-    clipped = np.empty(1)
-    clipped[0] = min(max(alpha[0], -1.0), 1.0)  # ManifoldEnv._checked_action's clip
-    c, J_c, psi = np.empty(2), np.empty((2, 3)), np.empty(2)
-    viability_terms(q, dq, mu, K_f, K_g, height, c, J_c, psi)
     ddq, mu_next = np.empty(2), np.empty(1)
-    if not tangent_step(
-        J_c, c, psi, clipped, dq, mu, K_c, alpha_scale, a_max, v_max, K_q, T0, dt, True, ddq, mu_next, N, raw
-    ):
+    if not atacom_stage(q, dq, mu, alpha, K_c, a_max, v_max, K_q, T0, scalars, ddq, mu_next, N, raw):
         return RANK_DEFICIENT, 0.0, 0.0, 0.0, 0.0
     mu[0] = mu_next[0]
-    double_integrator(q, dq, ddq, dt, substeps, mass, q_next, dq_next)
-    obs[0], obs[1], obs[2], obs[3] = q_next[0], q_next[1], dq_next[0], dq_next[1]
-    distance = np.hypot(q_next[0] - goal[0], q_next[1] - goal[1])  # circular_track.distance_to_goal
-    if distance < radius:
-        near_goal_steps[0] += 1
-    constraint_values(q_next, height, f, g)
-    c_max, c_dq = step_violations(f, g, dq_next, v_max)
-    return OK, np.exp(-distance), c_max, c_dq, distance
+    reward, c, c_dq, distance = rules_stage(
+        q, dq, ddq, v_max, scalars, goal, near_goal_steps, q_next, dq_next, obs, f, g
+    )
+    return OK, reward, c, c_dq, distance
+
+
+@njit(cache=True)
+def atacom_rows(q, dq, mu, alpha, K_c, a_max, v_max, K_q, T0, scalars, ddq):
+    """:func:`atacom_stage` for K copies (alpha [K, 1] checked by the caller): q_ddot [K, 2] in place, and mu [K, 1]
+    updated in place, if every J_c has full rank; else False with mu untouched (the caller's ``step_batch``)."""
+    K = q.shape[0]
+    mu_next, N, raw = np.empty((K, 1)), np.empty((3, 1)), np.empty(3)
+    for k in range(K):
+        if not atacom_stage(
+            q[k], dq[k], mu[k], alpha[k], K_c, a_max, v_max, K_q, T0, scalars, ddq[k], mu_next[k], N, raw
+        ):
+            return False
+    mu[:] = mu_next
+    return True
+
+
+@njit(cache=True)
+def rules_rows(
+    q, dq, ddq, v_max, scalars, goal, near_goal_steps, q_next, dq_next, obs, f, g, reward, c, c_dq, distance
+):
+    """:func:`rules_stage` for K copies: [K, ...] arrays in place, ``near_goal_steps`` [K] (the task's counter)."""
+    for k in range(q.shape[0]):
+        reward[k], c[k], c_dq[k], distance[k] = rules_stage(
+            q[k],
+            dq[k],
+            ddq[k],
+            v_max,
+            scalars,
+            goal,
+            near_goal_steps[k : k + 1],
+            q_next[k],
+            dq_next[k],
+            obs[k],
+            f[k],
+            g[k],
+        )
+
+
+def refuse_unsupported(task, backend, csm, basis="svd", slack="canonical", atacom_rate="control", **kwargs) -> None:
+    """A ValueError naming what the compiled step lacks: another task or engine, CSM off, another basis, slack
+    rule, ATACOM rate or kernel (``controller_class``, from ``atacom_kernel``)."""
+    if not isinstance(task, CircularTrack):
+        raise ValueError(f"step_kernel='compiled' is the Circular Track's only, got the task {task.name!r}")
+    if backend != "pymunk":
+        raise ValueError(
+            f"step_kernel='compiled' integrates as the pymunk engine does: backend 'pymunk', got {backend!r}"
+        )
+    if not check_flag("csm", csm):
+        raise ValueError(f"step_kernel='compiled' needs csm=True (ATACOM on), got csm={csm!r}")
+    for name, value, supported in (
+        ("basis", basis, "svd"),
+        ("slack", slack, "canonical"),
+        ("atacom_rate", atacom_rate, "control"),
+    ):
+        if value != supported:
+            raise ValueError(f"step_kernel='compiled' supports {name}={supported!r} only, got {value!r}")
+    if kwargs.get("controller_class", CompiledAtacom) is not CompiledAtacom:
+        raise ValueError("step_kernel='compiled' uses the compiled ATACOM kernel: atacom_kernel='compiled'")
+
+
+def step_scalars(controller, physics) -> np.ndarray:
+    """:func:`control_step`'s ``scalars`` from the env's own controller and engine (and the task's constants)."""
+    v = controller.viability
+    return np.array(
+        [
+            v.K_f[0],
+            v.K_g[0],
+            HEIGHT_LINE,
+            controller.alpha_scale,
+            controller.dt,
+            physics.substeps,
+            physics.mass,
+            NEAR_GOAL,
+        ]
+    )
 
 
 class CompiledCircularTrackEnv(ManifoldEnv):
@@ -153,37 +261,10 @@ class CompiledCircularTrackEnv(ManifoldEnv):
     """
 
     def __init__(self, task: CircularTrack, backend: str = "pymunk", csm: bool = True, **kwargs):
-        if not isinstance(task, CircularTrack):
-            raise ValueError(f"step_kernel='compiled' is the Circular Track's only, got the task {task.name!r}")
-        if backend != "pymunk":
-            raise ValueError(
-                f"step_kernel='compiled' integrates as the pymunk engine does: backend 'pymunk', got {backend!r}"
-            )
-        if not check_flag("csm", csm):
-            raise ValueError(f"step_kernel='compiled' needs csm=True (ATACOM on), got csm={csm!r}")
-        for name, value, supported in (
-            ("basis", kwargs.get("basis", "svd"), "svd"),
-            ("slack", kwargs.get("slack", "canonical"), "canonical"),
-            ("atacom_rate", kwargs.get("atacom_rate", "control"), "control"),
-        ):
-            if value != supported:
-                raise ValueError(f"step_kernel='compiled' supports {name}={supported!r} only, got {value!r}")
-        if kwargs.get("controller_class", CompiledAtacom) is not CompiledAtacom:
-            raise ValueError("step_kernel='compiled' uses the compiled ATACOM kernel: atacom_kernel='compiled'")
+        refuse_unsupported(task, backend, csm, **kwargs)
         super().__init__(task, backend=backend, csm=csm, **{"controller_class": CompiledAtacom, **kwargs})
-        ctrl, physics = self.controller, self.physics
-        self._scalars = np.array(
-            [
-                ctrl.viability.K_f[0],
-                ctrl.viability.K_g[0],
-                HEIGHT_LINE,
-                ctrl.alpha_scale,
-                ctrl.dt,
-                physics.substeps,
-                physics.mass,
-                NEAR_GOAL,
-            ]
-        )
+        ctrl = self.controller
+        self._scalars = step_scalars(ctrl, self.physics)
         self._N, self._raw = np.zeros((ctrl.n + ctrl.G, ctrl.action_dim)), np.zeros(ctrl.n + ctrl.G)
         self._shape = self.action_space.shape
 
@@ -241,3 +322,75 @@ class CompiledCircularTrackEnv(ManifoldEnv):
             self._ended = True
             info.update(self.task.episode_info())
         return obs, reward, False, truncated, info
+
+
+class CompiledCircularTrackVectorEnv(VectorManifoldEnv):
+    """K copies of the Circular Track with CSM on :func:`atacom_rows` and :func:`rules_rows`: two compiled calls a step.
+
+    :class:`~trikaya_lite.fast.vector.VectorManifoldEnv` (``make_vector("circular_track", K)``), which it is apart
+    from ``step``, bit for bit: the same actions check, the slack [K, 1], the counters and the point masses' arrays
+    updated as its step leaves them. A rank-deficient J_c in any row hands ATACOM's step of all rows to the
+    controller's ``step_batch`` (``CompiledAtacom``'s, as the reference). The same refusals as the plain env.
+    """
+
+    def __init__(self, task: CircularTrack, num_envs: int, backend: str = "pymunk", csm: bool = True, **kwargs):
+        atacom_kernel = kwargs.get("atacom_kernel", "compiled")
+        refuse_unsupported(task, backend, csm, controller_class=controller_class(atacom_kernel), **kwargs)
+        super().__init__(task, num_envs, backend=backend, csm=csm, **kwargs)
+        self._scalars = step_scalars(self.controller, self.physics)
+
+    def step(self, actions):
+        if not self._started or actions is None:
+            return super().step(actions)  # raises the reference's error
+        actions = self._checked_actions(actions)
+        ctrl, K, q, dq = self.controller, self.num_envs, self.state.q, self.state.dq
+        ddq = np.empty((K, 2))
+        if not atacom_rows(
+            q,
+            dq,
+            self.mu,
+            actions,
+            ctrl.K_c,
+            ctrl.a_max,
+            ctrl.v_max,
+            ctrl.K_q,
+            ctrl.reference_basis,
+            self._scalars,
+            ddq,
+        ):
+            ddq, self.mu = ctrl.step_batch(q, dq, actions, self.mu)
+        q_next, dq_next, obs, f, g = (
+            np.empty((K, 2)),
+            np.empty((K, 2)),
+            np.empty((K, 4)),
+            np.empty((K, 1)),
+            np.empty((K, 1)),
+        )
+        reward, c, c_dq, distance = np.empty(K), np.empty(K), np.empty(K), np.empty(K)
+        near_goal_steps = self.counters["near_goal_steps"]  # count_batch's counter, in place
+        rules_rows(
+            q,
+            dq,
+            ddq,
+            ctrl.v_max,
+            self._scalars,
+            GOAL,
+            near_goal_steps,
+            q_next,
+            dq_next,
+            obs,
+            f,
+            g,
+            reward,
+            c,
+            c_dq,
+            distance,
+        )
+        self.physics.q, self.physics.dq = q_next, dq_next  # as PymunkPointMasses.step leaves its bodies
+        self.state = state = self.physics.state
+        self.steps += 1
+        terminated = self.task.terminated_batch(state, self.counters)
+        truncated = ~terminated & (self.steps >= self.task.horizon)
+        info = {"f": f, "g": g, "c": c, "c_dq": c_dq, "distance": distance}
+        self._add_outcomes(info, terminated | truncated)
+        return obs, reward, terminated, truncated, info

@@ -62,21 +62,30 @@ def make_vector(
     basis: str = "svd",
     atacom_kernel: str = "compiled",
     atacom_rate: str = "control",
+    step_kernel: str = "reference",
     **task_kwargs,
 ) -> "VectorManifoldEnv":
     """``num_envs`` copies of ``make(name, backend, csm, slack=..., **task_kwargs)`` as one :class:`VectorManifoldEnv`.
 
     ``task_kwargs`` go to the task as in ``make`` (``dt``, ``duration``, ``observe_memory``, gains);
-    ``atacom_kernel`` as in :func:`trikaya_lite.fast.make`.
+    ``atacom_kernel`` and ``step_kernel`` as in :func:`trikaya_lite.fast.make` ('compiled': the Circular Track's
+    :class:`~trikaya_lite.fast.circular_track_step.CompiledCircularTrackVectorEnv`, not a default).
     """
     from ..tasks import BACKENDS, TASKS, check_task_config
+    from .envs import STEP_KERNELS
+
+    if step_kernel not in STEP_KERNELS:
+        raise ValueError(f"step_kernel must be one of {STEP_KERNELS}, got {step_kernel!r}")
+    vector_class = VectorManifoldEnv
+    if step_kernel == "compiled":
+        from .circular_track_step import CompiledCircularTrackVectorEnv as vector_class
 
     if name not in TASKS:
         raise ValueError(f"unknown task {name!r}; choose one of {sorted(TASKS)}")
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
     check_task_config(task_kwargs)
-    return VectorManifoldEnv(
+    return vector_class(
         TASKS[name](**task_kwargs),
         num_envs,
         backend=backend,
@@ -192,12 +201,7 @@ class VectorManifoldEnv(gym.vector.VectorEnv):
         terminated = task.terminated_batch(state, counters)
         truncated = ~terminated & (self.steps >= task.horizon)
         info = self._info(state)
-        ended = np.flatnonzero(terminated | truncated)
-        if ended.size:
-            for e in ended:
-                for name, value in task.episode_info_of(counters, e).items():
-                    info.setdefault(name, np.zeros(self.num_envs, dtype=type(value)))[e] = value
-                    info.setdefault(f"_{name}", np.zeros(self.num_envs, dtype=bool))[e] = True
+        self._add_outcomes(info, terminated | truncated)
         return task.observe_batch(state, counters), reward, terminated, truncated, info
 
     def state_of(self, k: int) -> State:
@@ -242,6 +246,13 @@ class VectorManifoldEnv(gym.vector.VectorEnv):
             k = int(np.argmax(bad))
             raise ValueError(f"actions must be finite, got {actions[k]} for copy {k}")
         return np.minimum(np.maximum(actions, -1.0), 1.0)
+
+    def _add_outcomes(self, info: dict[str, Any], ended: np.ndarray) -> None:
+        """The outcome measures of the copies whose episode ended at this step, with gymnasium's ``_name`` masks."""
+        for e in np.flatnonzero(ended):
+            for name, value in self.task.episode_info_of(self.counters, e).items():
+                info.setdefault(name, np.zeros(self.num_envs, dtype=type(value)))[e] = value
+                info.setdefault(f"_{name}", np.zeros(self.num_envs, dtype=bool))[e] = True
 
     def _info(self, state: State) -> dict[str, Any]:
         """What ``ManifoldEnv._info`` reports, one row per copy."""
