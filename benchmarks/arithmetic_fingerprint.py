@@ -13,7 +13,7 @@ and off, random actions in [-1.2, 1.2] (so clipping is exercised) with resets, h
 and every numeric ``info`` entry; for the tasks with a vectorised env also 3 copies with masked resets.
 ``--pipeline`` adds the test-preset pipeline per task, plain (``update_backend='auto'``) and two seeds in lockstep
 (numpy), hashing each log's learning columns (epoch ... actor_loss; the wall-time columns differ run to run).
-``--step-kernel compiled`` rolls the Circular Track with CSM on pymunk out on its compiled step
+``--step-kernel compiled`` rolls the Circular Track with CSM on pymunk out on its compiled step, plain and 3 copies
 (``make(..., step_kernel="compiled")``, not a default); it equals the reference bit for bit, so every line stays.
 Hashes are of one machine's floating point: compare checkouts on the same machine, not across machines.
 """
@@ -68,7 +68,7 @@ def rollout_fingerprints(steps: int, env_kwargs: dict, step_kernel: str = "refer
                     f"rollout  {task:<15} {backend:<7} csm={csm!s:<5} plain     {digest.hexdigest()[:16]}", flush=True
                 )
                 if backend == "pymunk" and supports_vector(env.task):
-                    venv = make_vector(task, 3, csm=csm, **env_kwargs)
+                    venv = make_vector(task, 3, csm=csm, **env_kwargs, **kernel)
                     digest = hashlib.sha256()
                     _feed(digest, venv.reset(seed=3)[0])
                     for action in rng.uniform(-1.2, 1.2, (steps // 3,) + venv.action_space.shape):

@@ -8,7 +8,8 @@ with a vectorised version (``trikaya_lite.fast.vector``) a second table gives co
 of K copies in one ``VectorManifoldEnv`` next to the plain env, in the same process. ``--cpu-time``
 counts this thread's CPU seconds instead of wall seconds, which other processes on a shared machine
 inflate less. A last table times the Circular Track's step on the reference env and on its compiled step
-(``make("circular_track", step_kernel="compiled")``), alternating rounds in this process, best of ``--rounds``.
+(``make("circular_track", step_kernel="compiled")``, and K copies of each vectorised env), alternating rounds
+in this process, best of ``--rounds``.
 Two checkouts compare by running this file with each on ``PYTHONPATH`` in turn
 (docs/speed.md, "The environment step").
 """
@@ -90,22 +91,34 @@ def vector_table(tasks, copies, steps: int) -> None:
                 print(f"{task:<16} {str(csm):<5} {k:>6} {rate:>13.0f} {rate / plain:>11.1f}x")
 
 
-def compiled_step_table(steps: int, rounds: int) -> None:
-    """µs per Circular Track step (CSM, pymunk, random actions, resets included): reference env vs compiled step.
+def compiled_step_table(steps: int, rounds: int, copies) -> None:
+    """µs per Circular Track step (CSM, pymunk, random actions, resets included): reference vs compiled step.
 
-    The two envs alternate round by round in this process, so load moves both alike; best of ``rounds``."""
+    The plain env and K copies of the vectorised env (µs per copy-step), on ``step_kernel`` 'reference' and
+    'compiled', alternating round by round in this process, so load moves both alike; best of ``rounds``."""
     import trikaya_lite as tl
+    from trikaya_lite.fast.vector import make_vector
 
-    envs = {kernel: tl.make("circular_track", step_kernel=kernel) for kernel in ("reference", "compiled")}
-    best = dict.fromkeys(envs, float("inf"))
+    kernels = ("reference", "compiled")
+    cases = {("plain", kernel): tl.make("circular_track", step_kernel=kernel) for kernel in kernels}
+    for k in copies:
+        cases.update(
+            {(f"{k} copies", kernel): make_vector("circular_track", k, step_kernel=kernel) for kernel in kernels}
+        )
+    best = dict.fromkeys(cases, float("inf"))
     for _ in range(rounds):
-        for kernel, env in envs.items():
-            best[kernel] = min(best[kernel], 1e6 / steps_per_second(env, steps))
-    print(f"\nCircular Track step, CSM, pymunk: best of {rounds} rounds of {steps} steps, alternating")
-    print(f"{'step_kernel':<12} {'µs/step':>8}")
-    for kernel, us in best.items():
-        print(f"{kernel:<12} {us:>8.1f}")
-    print(f"ratio {best['reference'] / best['compiled']:.1f}x; load average {os.getloadavg()[0]:.2f}")
+        for (env_name, kernel), env in cases.items():
+            if env_name == "plain":
+                us = 1e6 / steps_per_second(env, steps)
+            else:
+                us = 1e6 / copy_steps_per_second(env, max(steps // env.num_envs, 200))
+            best[env_name, kernel] = min(best[env_name, kernel], us)
+    print(f"\nCircular Track, CSM, pymunk: µs per (copy-)step, best of {rounds} rounds of {steps} steps, alternating")
+    print(f"{'env':<12} {'reference':>10} {'compiled':>10} {'ratio':>7}")
+    for env_name in dict.fromkeys(name for name, _ in cases):
+        ref, fast = best[env_name, "reference"], best[env_name, "compiled"]
+        print(f"{env_name:<12} {ref:>10.1f} {fast:>10.1f} {ref / fast:>6.1f}x")
+    print(f"load average {os.getloadavg()[0]:.2f}")
 
 
 def main() -> None:
@@ -143,7 +156,7 @@ def main() -> None:
                 env.close()
     vector_table(args.tasks, args.copies, args.steps)
     if "circular_track" in args.tasks and "pymunk" in args.backends:
-        compiled_step_table(args.steps, args.rounds)
+        compiled_step_table(args.steps, args.rounds, args.copies)
 
 
 if __name__ == "__main__":
