@@ -29,6 +29,8 @@ by wrapping the calls it makes (exclusive times: a wrapped call inside another i
     checkpoint write   end_epoch's save_agent (best) and save_state (resume state: agent + replay, read back)
     logging            EpochLog.append (log.csv and log.jsonl)
 
+``--cpu-time`` times this thread's CPU seconds instead of wall seconds (parts and total), which other processes on
+a shared machine inflate less; a clock read then costs ~2 µs instead of ~0.1 µs (EPYC), which the wrapped parts absorb.
 The parts are measured independently of the wall time (perf_counter around run_epoch + end_epoch); the
 residual (wall - sum) is printed and must stay within 5 %. A last line per task times one resume-state
 write with the replay buffer full (200,000 transitions, Table 5.2), the size it reaches from epoch 40 on.
@@ -75,6 +77,9 @@ PARTS = (
 STEP_PARTS = ("exploration fwd", "exploration noise", "env physics", "ATACOM", "env other")
 
 
+clock = time.perf_counter  # --cpu-time: time.thread_time
+
+
 class Profile:
     """Exclusive seconds per part: a stack of running parts, each call's time minus its wrapped children's."""
 
@@ -88,13 +93,13 @@ class Profile:
         profile = self
 
         def timed(*args, **kwargs):
-            entry = [part, time.perf_counter(), 0.0]
+            entry = [part, clock(), 0.0]
             profile._stack.append(entry)
             try:
                 return inner(*args, **kwargs)
             finally:
                 profile._stack.pop()
-                total = time.perf_counter() - entry[1]
+                total = clock() - entry[1]
                 profile.seconds[part] += total - entry[2]
                 if profile._stack:
                     profile._stack[-1][2] += total
@@ -167,10 +172,10 @@ def profile_epoch(
     p.wrap(train_module, "save_agent", "checkpoint write")
     p.wrap(trainer, "save_state", "checkpoint write")
     p.wrap(trainer.log, "append", "logging")
-    t0 = time.perf_counter()
+    t0 = clock()
     row = trainer.run_epoch(3)  # a training epoch (not a rewind epoch: those also write epoch_00k)
     trainer.end_epoch(row)
-    wall = time.perf_counter() - t0
+    wall = clock() - t0
     p.unwrap()
     return {"wall": wall, **p.seconds}
 
@@ -210,7 +215,10 @@ def main() -> None:
         default=["reference"],
         help="the training env's step (the Circular Track only for 'compiled'), each side by side",
     )
+    parser.add_argument("--cpu-time", action="store_true", help="time this thread's CPU seconds, not wall seconds")
     args = parser.parse_args()
+    global clock
+    clock = time.thread_time if args.cpu_time else time.perf_counter
     described = pin_to_one_core()
     torch.set_num_threads(1)
     single_threaded_blas()
@@ -223,7 +231,7 @@ def main() -> None:
     print(
         f"epoch = {steps} training steps (1 update each, batch 64) + {episodes} evaluation episodes + "
         f"end_epoch (log, best, resume state); pymunk, ATACOM, {' / '.join(args.update_backend)} update; "
-        f"seconds; speed-ups against Full with the same update"
+        f"{'thread CPU' if args.cpu_time else 'wall'} seconds; speed-ups against Full with the same update"
     )
     short = ("upd", "smpl", "store", "x-fwd", "noise", "phys", "ATAC", "env+", "loop", "eval", "ckpt", "log")
     header = f"{'task':<15}{'branch':<8}{'actor':<11}{'critic':<11}{'update':<9}"
