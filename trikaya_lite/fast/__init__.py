@@ -3,7 +3,8 @@
 
 * :func:`accelerate` (:mod:`.agents`): a DDPG on the numpy or the compiled update
   (:mod:`.numpy_update`, :mod:`.compiled_update`), equal to its torch update to ~1e-6 per update;
-* :func:`make` (:mod:`.envs`): an env whose ATACOM step is compiled (:mod:`.atacom_kernel`);
+* :func:`make` (:mod:`.envs`): an env whose ATACOM step is compiled (:mod:`.atacom_kernel`); with
+  ``step_kernel="compiled"`` the Circular Track's whole step, one call (:mod:`.circular_track_step`, not a default);
 * :func:`make_vector` (:mod:`.vector`): K copies of an env on arrays, bit for bit K plain envs,
   their engines side by side where the task has no engine of its own for K copies (:mod:`.copies`).
 

@@ -314,14 +314,15 @@ class CompiledCircularTrackEnv(ManifoldEnv):
             out = super().step(action)
             self._link()
             return out
-        self.state = State(q=q, dq=dq)
+        self.state = state = State(q=q, dq=dq)
         self.steps += 1
-        truncated = self.steps >= self.task.horizon  # the Circular Track never terminates
+        terminated = bool(self.task.terminated(state))  # as ManifoldEnv.step (the Circular Track: never)
+        truncated = not terminated and self.steps >= self.task.horizon
         info = {"f": f, "g": g, "c": c, "c_dq": c_dq, "distance": distance}
-        if truncated:
+        if terminated or truncated:
             self._ended = True
             info.update(self.task.episode_info())
-        return obs, reward, False, truncated, info
+        return obs, reward, terminated, truncated, info
 
 
 class CompiledCircularTrackVectorEnv(VectorManifoldEnv):
