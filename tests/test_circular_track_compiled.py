@@ -293,3 +293,30 @@ def test_vector_env_rank_deficient_row_and_bad_input():
         from trikaya_lite.fast import make_vector
 
         make_vector("planar_hit", 2, step_kernel="compiled")
+
+
+@pytest.mark.slow
+def test_a_training_run_on_the_compiled_step_logs_the_same_numbers(monkeypatch):
+    """The `test` preset trained on the default env and on the compiled step: every logged number equal.
+
+    No run option selects the compiled step, so the Trainer's env is swapped here (as benchmarks/epoch_profile.py
+    --step-kernel does); the evaluation's vectorised env is the default one in both runs."""
+    from trikaya_lite.experiment import RunSpec, preset_config, train
+
+    config = preset_config("test", update_backend="compiled")
+    reference = train(config, None, seed=0, quiet=True)
+    made = []
+
+    def make_env(spec):
+        made.append(tl.make(spec.task, backend=spec.backend, csm=spec.csm, step_kernel="compiled"))
+        return made[-1]
+
+    monkeypatch.setattr(RunSpec, "make_env", make_env)
+    compiled = train(config, None, seed=0, quiet=True)
+    assert made and all(type(env) is CompiledCircularTrackEnv for env in made)
+    assert made[0].steps > 0  # the training env stepped on the compiled kernel
+    assert type(compiled.agent) is type(reference.agent)
+    columns = ("epoch", "J", "R", "C_avg", "C_max", "C_dq_max", "env_steps", "updates", "critic_loss", "actor_loss")
+    assert [[row[k] for k in columns] for row in compiled.history] == [
+        [row[k] for k in columns] for row in reference.history
+    ]
