@@ -627,8 +627,10 @@ def two_ray_nodes(tmp_path):
     ray.shutdown()  # a connection left by another test would take the jobs
     ray_cli = str(Path(sys.executable).with_name("ray"))
     # Ray 2.61 starts no node without a token (docs/sweeps.md); nodes and driver read ~/.ray/auth_token, which
-    # this process may have cached already (a local ray.init makes one), so a token of the test's own would not do
-    subprocess.run([ray_cli, "get-auth-token", "--generate"], check=True, capture_output=True)
+    # this process may have cached already (a local ray.init makes one), so a token of the test's own would not do;
+    # an existing token (perhaps a user's cluster's) is read, never replaced
+    if not (Path.home() / ".ray" / "auth_token").is_file():
+        subprocess.run([ray_cli, "get-auth-token", "--generate"], check=True, capture_output=True)
     checkout = str(Path(trikaya_lite.__file__).parents[1])
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [checkout, os.environ.get("PYTHONPATH")]))}
     port = _free_port()
