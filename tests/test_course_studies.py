@@ -11,6 +11,7 @@ from matplotlib.figure import Figure
 
 from trikaya_lite import make, pretrained
 from trikaya_lite.course import replays, studies
+from trikaya_lite.course.live_runs import BUDGET_KEYS, budget_sentence, run_budget
 from trikaya_lite.experiment.report import moving_average
 
 TASKS = ("circular_track", "planar_hit", "planar_defend", "iiwa_hit")
@@ -294,6 +295,24 @@ def test_a_live_spec_is_the_shipped_one_with_one_seed_and_the_test_preset():
     for key in ("task", "backend", "csm", "sparsity", "method", "overrides", "prune_critic"):
         assert getattr(spec, key) == shipped[key], key
     assert studies.live_spec("planar_defend", preset="classroom").preset == "classroom"
+
+
+def test_a_live_spec_takes_its_budget_from_its_preset_and_keeps_the_shipped_settings():
+    """A reshipped task's run (a decisive re-run: 50 epochs, held-out score, ATACOM at the physics rate) is
+    replayed live at the preset's budget, without the protocol's score, with everything else as shipped."""
+    shipped = pretrained.load_summary("planar_hit")["spec"]
+    spec = studies.live_spec("planar_hit", preset="classroom")
+    assert not set(spec.overrides) & set(BUDGET_KEYS) and spec.heldout_score is False
+    assert spec.overrides == {k: v for k, v in shipped.get("overrides", {}).items() if k not in BUDGET_KEYS}
+    assert spec.atacom_rate == shipped.get("atacom_rate", "control") and spec.sparsity == shipped["sparsity"]
+    live = {"spec": spec.to_dict()}
+    assert run_budget(live) == "15 epochs x 2,000 steps"  # the classroom preset (Table 5.2's budget, shortened)
+    assert (
+        budget_sentence(live, live)
+        == "Per run: the shipped run trained 15 epochs x 2,000 steps, yours 15 epochs x 2,000 steps."
+    )
+    epochs = {**shipped, "overrides": {"epochs": 50}, "seeds": [0]}
+    assert run_budget({"spec": epochs}).startswith("50 epochs")
 
 
 def test_a_live_run_runs_the_pipeline_into_a_folder_and_reads_its_logs(tmp_path, monkeypatch):

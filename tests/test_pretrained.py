@@ -8,7 +8,7 @@ import pytest
 from trikaya_lite import pretrained
 from trikaya_lite.experiment.checkpoints import sha256_of
 from trikaya_lite.experiment.sweep import load_sweep, run_sweep
-from trikaya_lite.pretrained.build import MAX_BYTES, build, refresh
+from trikaya_lite.pretrained.build import MAX_BYTES, build, refresh, representative_seed, reship
 from trikaya_lite.tasks import TASKS
 
 # Re-evaluation runs the same code on the same start states, but on another CPU (another OpenBLAS
@@ -35,10 +35,12 @@ def test_manifest_covers_every_task_and_branch_with_provenance():
     assert sorted(manifest["agents"]) == sorted(TASKS)
     assert manifest["total_bytes"] <= MAX_BYTES
     assert any("trikaya_lite sweep" in command for command in manifest["regenerate"])
+    reshipped = manifest.get("reshipped", {})
     for task, branches in manifest["agents"].items():
         assert sorted(branches) == sorted(pretrained.BRANCHES)
+        seed = reshipped[task]["seed"] if task in reshipped else manifest["shipped_seed"]
         for entry in branches.values():
-            assert entry["seed"] == manifest["shipped_seed"] and entry["preset"]
+            assert entry["seed"] == seed and entry["preset"]
             assert {"best_J", "final_J"} <= set(entry["run_metrics"])
         assert len(manifest["seeds_in_logs"][task]) >= 1
 
@@ -197,3 +199,90 @@ def test_a_manifest_without_files_is_a_clear_error(tmp_path, monkeypatch):
     pretrained.manifest.cache_clear()
     with pytest.raises(ValueError, match=r"manifest\.json is incomplete: no 'files' mapping"):
         pretrained.load_agent("circular_track", "ticket")
+
+
+def _fake_cell(root, scores: dict, with_checkpoints) -> object:
+    """A cell folder with a held-out score.json per seed and branch (``scores[seed] = (full, ticket, rs)``) and
+    empty checkpoint folders for the seeds in ``with_checkpoints``: what representative_seed reads."""
+    for seed, row in scores.items():
+        for branch, value in zip(pretrained.BRANCHES, row):
+            run = root / f"seed_{seed}" / branch
+            run.mkdir(parents=True)
+            (run / "score.json").write_text(json.dumps({"score": {"J": value}}))
+            if seed in with_checkpoints:
+                (run / "checkpoints").mkdir()
+    return root
+
+
+def test_the_shipped_seed_of_a_reshipped_cell_is_the_middle_one_on_every_branch(tmp_path):
+    scores = {1: (10, 90, 50), 2: (50, 50, 40), 3: (90, 10, 60), 4: (40, 60, 50), 5: (60, 40, 30)}
+    cell = _fake_cell(tmp_path, scores, with_checkpoints={1, 2, 3, 4, 5})
+    seed, choice = representative_seed(cell, sorted(scores))
+    assert seed == 2  # ranks (3, 3, 2): at most 1 from the middle rank 3, 1 in sum; seed 4 (2, 4, 3.5): 1, but 2.5
+    assert choice["seed_J"] == {"full": 50.0, "ticket": 50.0, "random_short": 40.0}
+    assert choice["median_J"]["full"] == 50.0 and choice["seeds"] == 5 and choice["candidates"] == 5
+    # the ranks use every seed; the choice is among the seeds whose checkpoints are here
+    seed, choice = representative_seed(_fake_cell(tmp_path / "b", scores, {1, 4, 5}), sorted(scores))
+    assert seed == 4 and choice["candidates"] == 3
+
+
+def test_reshipping_refuses_a_cell_it_cannot_ship_naming_why(tmp_path, monkeypatch):
+    scores = {1: (10, 20, 30), 2: (30, 20, 10)}
+    with pytest.raises(ValueError, match="no seed has its checkpoints here"):
+        representative_seed(_fake_cell(tmp_path / "a", scores, set()), [1, 2])
+    cell = _fake_cell(tmp_path / "b", scores, {1, 2})
+    (cell / "seed_2" / "ticket" / "score.json").unlink()
+    with pytest.raises(ValueError, match="seed_2/ticket has no held-out score.json"):
+        representative_seed(cell, [1, 2])
+    with pytest.raises(ValueError, match="manifest.json is missing"):
+        reship(tmp_path / "s", out=tmp_path / "nowhere")
+
+
+def test_make_for_builds_the_env_a_shipped_agent_trained_in():
+    class Agent:  # a shipped agent carries the settings of its run (load_agent sets them from the manifest)
+        env_settings = {"atacom_rate": "physics"}
+
+    env = pretrained.make_for("planar_hit", Agent())
+    assert env.unwrapped.atacom_substeps == env.unwrapped.task.substeps > 1
+    assert pretrained.make_for("planar_hit", Agent(), atacom_rate="control").unwrapped.atacom_substeps == 1
+    for task, branches in pretrained.manifest()["agents"].items():
+        for branch, entry in branches.items():
+            assert pretrained.load_agent(task, branch).env_settings == entry.get("env", {})
+
+
+@pytest.mark.slow
+def test_reship_replaces_one_task_by_a_protocol_cell_with_its_env_settings(tmp_path, monkeypatch):
+    """``--reship``: one hockey task's agents, logs and summary from a held-out-scored cell trained at the physics
+    rate; the shipped agents replay their check in that env, the other tasks stay as they were."""
+    from dataclasses import replace
+
+    from trikaya_lite.experiment import heldout
+    from trikaya_lite.experiment.protocol import load_protocol
+
+    monkeypatch.setattr(heldout, "load_protocol", lambda: replace(load_protocol(), episodes=2))  # seconds
+    sweep = load_sweep(
+        {
+            "preset": "test",
+            "tasks": ["planar_hit"],
+            "seeds": [0, 1],
+            "out": str(tmp_path / "s"),
+            "atacom_rate": "physics",
+            "heldout_score": True,
+            "n_boot": 100,
+        }
+    )
+    run_sweep(sweep, workers=1, quiet=True)
+    data = _copy_data(tmp_path, monkeypatch)
+    before = json.loads((data / "manifest.json").read_text())
+    manifest = reship(tmp_path / "s", out=data)
+    shipped = manifest["reshipped"]["planar_hit"]
+    assert shipped["seed"] in (0, 1) and shipped["checkpoint"] == "last" and shipped["choice"]["seeds"] == 2
+    assert manifest["seeds_in_logs"]["planar_hit"] == [0, 1]
+    for branch, entry in manifest["agents"]["planar_hit"].items():
+        assert entry["env"] == {"atacom_rate": "physics"} and entry["seed"] == shipped["seed"]
+        now, recorded = pretrained.verify("planar_hit", branch)
+        assert now == pytest.approx(recorded, rel=1e-9)  # same machine, same arithmetic
+    assert manifest["agents"]["iiwa_hit"] == before["agents"]["iiwa_hit"]
+    assert sorted(pretrained.load_logs("planar_hit")["full"]) == [0, 1]
+    for relative, meta in manifest["files"].items():
+        assert sha256_of(data / relative) == meta["sha256"], relative

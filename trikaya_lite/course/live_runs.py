@@ -17,7 +17,16 @@ from ..experiment.analysis import BRANCHES, branch_logs
 from .testing import budget, running_as_test
 from .returns import COLOURS, LABELS, _figure, draw_references
 
-__all__ = ["LiveRun", "live_pipeline", "live_spec", "plot_run_comparison", "read_pipeline_logs"]
+__all__ = [
+    "BUDGET_KEYS",
+    "LiveRun",
+    "budget_sentence",
+    "live_pipeline",
+    "run_budget",
+    "live_spec",
+    "plot_run_comparison",
+    "read_pipeline_logs",
+]
 
 
 # ---------------------------------------------------------------------------------- live pipeline runs
@@ -30,18 +39,41 @@ class LiveRun:
     logs: dict = field(repr=False)
 
 
+BUDGET_KEYS = ("epochs", "steps_per_epoch", "warmup")  # a preset's budget: a live run takes its own preset's
+
+
 def live_spec(task: str, seed: int = 0, preset: str | None = None):
     """The shipped run's :class:`~trikaya_lite.experiment.pipeline.PipelineSpec` with one seed and ``preset``.
 
-    ``preset`` defaults to ``budget(test="test", classroom="classroom")``; everything else (backend, CSM,
-    sizes, sparsity, pruning method, overrides) is the shipped run's, so the two summaries compare.
+    ``preset`` defaults to ``budget(test="test", classroom="classroom")`` and sets the budget: the shipped run's
+    budget overrides (``BUDGET_KEYS``, e.g. the 50 epochs of a decisive re-run) are dropped, and so is its
+    held-out score (the protocol's hundreds of episodes per branch belong to the results page). Everything else
+    (backend, CSM, sizes, sparsity, pruning method, ATACOM's rate, the other overrides) is the shipped run's, so
+    the two summaries compare at the live run's budget.
     """
     from .. import pretrained
     from ..experiment.pipeline import PipelineSpec
 
     spec = dict(pretrained.load_summary(task)["spec"])
+    spec["overrides"] = {k: v for k, v in spec.get("overrides", {}).items() if k not in BUDGET_KEYS}
+    spec.pop("heldout_score", None)
     spec.update(preset=budget(test="test", classroom="classroom") if preset is None else preset, seeds=(int(seed),))
     return PipelineSpec(**spec)
+
+
+def run_budget(summary: dict) -> str:
+    """What each run of a pipeline summary trained (its spec's preset and overrides): "E epochs x S steps"."""
+    from ..experiment.pipeline import PipelineSpec
+
+    spec = dict(summary["spec"])
+    spec["seeds"] = tuple(spec.get("seeds", (0,)))
+    config = PipelineSpec(**spec).full_config()
+    return f"{config.epochs} epochs x {config.steps_per_epoch:,} steps"
+
+
+def budget_sentence(shipped: dict, live: dict) -> str:
+    """What the shipped and the live run each trained per run, from their summaries' specs."""
+    return f"Per run: the shipped run trained {run_budget(shipped)}, yours {run_budget(live)}."
 
 
 def read_pipeline_logs(out) -> dict:

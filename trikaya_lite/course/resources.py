@@ -201,9 +201,10 @@ def outcomes(
     table = {
         name: score(make_for(task, agent, backend=backend, csm=csm), _policy(agent)) for name, agent in agents.items()
     }
-    if references:
-        probe = make(task, backend=backend, csm=csm)
+    if references:  # in the env the agents trained in (shipped agents carry its settings, pretrained.make_for)
+        settings = next((getattr(agent, "env_settings", {}) for agent in agents.values()), {})
+        probe = make(task, backend=backend, csm=csm, **settings)
         for name in probe.task.reference_policies(probe):
-            env = make(task, backend=backend, csm=csm)
+            env = make(task, backend=backend, csm=csm, **settings)
             table[name] = score(env, env.task.reference_policies(env)[name])
     return table

@@ -24,12 +24,12 @@ from ..tasks import TASKS
 from .evaluate import rollout, rollout_vector
 from .protocol import load_protocol
 
-__all__ = ["SCORE_FILE", "score_run", "read_score"]
+__all__ = ["SCORE_FILE", "heldout_evaluator", "score_run", "read_score"]
 
 SCORE_FILE = "score.json"
 
 
-def _evaluator(spec, episodes: int, start_seed: int):
+def heldout_evaluator(spec, episodes: int, start_seed: int):
     """A function of a policy giving its J, R, C_max and outcome means over the held-out start states (the
     evaluation of Algorithm 4.2), the ``episodes`` side by side where the task can; the env is built once, for
     every kept actor."""
@@ -61,7 +61,7 @@ def score_run(out: str | Path, spec, protocol=None) -> dict:
     wanted = min(protocol.last_k, spec.config.epochs)
     if len(agents) < wanted:
         raise ValueError(f"{out}: {len(agents)} kept actors, the protocol's score needs the last {wanted}")
-    evaluate = _evaluator(spec, protocol.episodes, protocol.start_seed)
+    evaluate = heldout_evaluator(spec, protocol.episodes, protocol.start_seed)
     per_epoch = {str(epoch): evaluate(agent.frozen_policy()) for epoch, agent in sorted(agents.items())[-wanted:]}
     rows = list(per_epoch.values())
     outcome_keys = sorted(set.intersection(*(set(r["outcomes"]) for r in rows)))

@@ -15,8 +15,10 @@ The manifest's sha256 covers every data file; an agent is loaded from the files 
 ``<stem>.pt``, ``<stem>.json``, whose ``stem`` must agree), never from a path the manifest names elsewhere, and
 only from inside ``data/``. Every file is read only if it is a regular file under a size cap.
 
-Which agent is shipped: the ``best`` checkpoint (highest J at an evaluation epoch) of seed 0 of each
-branch, whatever its rank among the seeds; the logs of every seed are shipped beside it.
+Which agent is shipped: by ``python -m trikaya_lite.pretrained`` (the main sweep), the ``best`` checkpoint
+(highest J at an evaluation epoch) of seed 0 of each branch, whatever its rank among the seeds; by ``--reship``
+(a task replaced from its decisive re-run, ``manifest["reshipped"]``), the ``last`` agent of the seed whose Full
+score is nearest the cell's median. The logs of every seed of the same runs are shipped beside them.
 """
 
 from __future__ import annotations
@@ -140,7 +142,14 @@ def load_agent(task: str, branch: str):
     for relative in entry["files"]:
         _checked(relative)
     # vouched: the manifest's sha256 covers the .json too, so a format-1 file needs no metadata hash
-    return _load_checkpoint_agent(DATA / stem, vouched=True)
+    agent = _load_checkpoint_agent(DATA / stem, vouched=True)
+    settings = entry.get("env", {})
+    if not isinstance(settings, dict):
+        raise ValueError(
+            f"{DATA / 'manifest.json'}: the entry of {task}/{branch} has 'env' {settings!r}, not a mapping"
+        )
+    agent.env_settings = dict(settings)  # what make_for builds its env with (e.g. atacom_rate='physics')
+    return agent
 
 
 def _json(relative: str):
@@ -217,14 +226,17 @@ def provenance_note(name: str) -> str:
 
 
 def make_for(task: str, agent, **kwargs):
-    """``make(task, **kwargs)`` with the observation ``agent`` was trained on.
+    """``make(task, **kwargs)`` as ``agent`` was trained: its env settings and the observation it takes.
 
-    Agents shipped before Planar Defend observed its reward's memory (docs/learning_hockey_iiwa.md) take
-    the reference's 12 values: for them the env is made with ``observe_memory=False``. Anything without
-    an ``obs_dim`` (a plain policy) gets the default env.
+    A shipped agent carries the settings besides backend and csm that its run trained with
+    (``agent.env_settings``, from the manifest's ``env``; e.g. ``atacom_rate='physics'`` for the hockey
+    presets); ``kwargs`` override them. Agents shipped before Planar Defend observed its reward's memory
+    (docs/learning_hockey_iiwa.md) take the reference's 12 values: for them the env is made with
+    ``observe_memory=False``. Anything without an ``obs_dim`` (a plain policy) gets the default env.
     """
     from .. import make
 
+    kwargs = {**getattr(agent, "env_settings", {}), **kwargs}
     env = make(task, **kwargs)
     dim = getattr(agent, "obs_dim", None)
     if dim is not None and dim != env.observation_space.shape[0] and hasattr(env.unwrapped.task, "observe_memory"):

@@ -28,16 +28,20 @@ import shutil
 import subprocess
 from pathlib import Path
 
+import numpy as np
+from scipy.stats import rankdata
+
 from .. import make
 from ..experiment.checkpoints import package_versions, save_agent, sha256_of
 from ..experiment.evaluate import evaluate
 from ..experiment.logs import read_log
 from ..experiment.pipeline import PipelineSpec
 from ..experiment.sweep import complete_cells
-from ..experiment.train import load_run_agent
+from ..experiment.heldout import read_score
+from ..experiment.train import load_run_agent, read_run_spec
 from . import BRANCHES, DATA
 
-__all__ = ["build", "refresh", "LOG_COLUMNS", "MAX_BYTES"]
+__all__ = ["build", "refresh", "reship", "env_settings", "representative_seed", "LOG_COLUMNS", "MAX_BYTES"]
 
 LOG_COLUMNS = (
     "epoch",
@@ -69,12 +73,27 @@ def _branch_logs(cell_dir: Path, seeds: list[int]) -> dict:
     return {b: {str(s): _trim(read_log(cell_dir / f"seed_{s}" / b)) for s in seeds} for b in BRANCHES}
 
 
-def _ship_agent(task: str, branch: str, spec: PipelineSpec, cell_dir: Path, seed: int, out: Path) -> dict:
-    """Re-save seed ``seed``'s best agent of ``branch`` under ``out/task/`` and describe it."""
+def env_settings(run: dict) -> dict:
+    """The ``make`` settings besides backend and csm that a run (its ``run.json``) trained with.
+
+    Today ``atacom_rate`` when it is not the thesis's ``"control"`` (the hockey presets re-project at every
+    physics step, docs/learning_hockey.md section 8); a shipped agent is replayed and shown in that env.
+    """
+    rate = run.get("atacom_rate", "control")
+    return {} if rate == "control" else {"atacom_rate": rate}
+
+
+def _ship_agent(
+    task: str, branch: str, spec: PipelineSpec, cell_dir: Path, seed: int, out: Path, checkpoint: str = "best"
+) -> dict:
+    """Re-save seed ``seed``'s ``checkpoint`` ('best' or 'last') agent of ``branch`` under ``out/task/``, described."""
     run_dir = cell_dir / f"seed_{seed}" / branch
-    agent = load_run_agent(run_dir, "best")
+    agent = load_run_agent(run_dir, checkpoint)
     rows = read_log(run_dir)
+    run = read_run_spec(run_dir)
     best = json.loads((run_dir / "checkpoints" / "best.json").read_text())
+    epoch = best.get("epoch") if checkpoint == "best" else rows[-1]["epoch"]
+    settings = env_settings(run)
     stem = out / task / branch
     save_agent(
         stem,
@@ -85,8 +104,11 @@ def _ship_agent(task: str, branch: str, spec: PipelineSpec, cell_dir: Path, seed
         seed=seed,
         preset=spec.preset,
         best_epoch=best.get("epoch"),
+        checkpoint=checkpoint,
+        epoch=epoch,
+        env=settings,
     )
-    env = make(task, backend=spec.backend, csm=spec.csm)
+    env = make(task, backend=spec.backend, csm=spec.csm, **settings)
     check = evaluate(env, agent.frozen_policy(), CHECK_EPISODES, seed=spec.eval_seed)
     final = rows[-1]
     return {
@@ -96,11 +118,13 @@ def _ship_agent(task: str, branch: str, spec: PipelineSpec, cell_dir: Path, seed
         "preset": spec.preset,
         "backend": spec.backend,
         "csm": spec.csm,
-        "checkpoint": "best",
+        "env": settings,
+        "checkpoint": checkpoint,
+        "epoch": epoch,
         "best_epoch": best.get("epoch"),
         "actor_hidden": list(agent.actor.hidden),
         "critic_hidden": list(agent.critic.hidden),
-        "config": best["run"]["config"],
+        "config": run["config"],
         "run_metrics": {
             "best_J": best["metrics"]["J"],
             "final_J": final["J"],
@@ -297,6 +321,106 @@ def refresh(
     return manifest
 
 
+def representative_seed(cell_dir: Path, seeds: list[int]) -> tuple[int, dict]:
+    """The seed to ship from a cell scored by the protocol: the one nearest the middle on every branch at once.
+
+    Each branch's held-out scores (docs/protocol.md) are ranked over every complete seed; a seed's distance
+    is its largest |rank - middle rank| over the three branches (then their sum, then the lower seed).
+    Only seeds whose runs still have their checkpoints on this machine can be shipped (the committed
+    records keep none), so the ranks use every seed and the choice is among those present. Picking the
+    middle rather than the best seed ships agents that play as typical runs of the cell do, the ticket and
+    Random-Short beside Full from the same seed. Returns ``(seed, {"rule", "seeds", "candidates",
+    "median_J", "seed_J"})`` (per branch), what the manifest records of the choice.
+    """
+    scores: dict[str, dict[int, float]] = {b: {} for b in BRANCHES}
+    for s in seeds:
+        for b in BRANCHES:
+            score = read_score(cell_dir / f"seed_{s}" / b)
+            if score is None:
+                raise ValueError(
+                    f"{cell_dir}/seed_{s}/{b} has no held-out score.json: only a protocol cell can be reshipped"
+                )
+            scores[b][s] = float(score["J"])
+    present = [s for s in seeds if all((cell_dir / f"seed_{s}" / b / "checkpoints").is_dir() for b in BRANCHES)]
+    if not present:
+        raise ValueError(
+            f"{cell_dir}: no seed has its checkpoints here (the committed records keep none); "
+            "point at the folder the sweep trained in"
+        )
+    middle = (len(seeds) + 1) / 2
+    ranks = {b: dict(zip(seeds, rankdata([scores[b][s] for s in seeds]))) for b in BRANCHES}
+
+    def distance(s: int) -> tuple:
+        gaps = [abs(ranks[b][s] - middle) for b in BRANCHES]
+        return max(gaps), sum(gaps), s
+
+    seed = min(present, key=distance)
+    return seed, {
+        "rule": "held-out scores (docs/protocol.md) ranked per branch; the seed with checkpoints whose largest "
+        "distance from the middle rank over the branches is smallest",
+        "seeds": len(seeds),
+        "candidates": len(present),
+        "median_J": {b: float(np.median(list(scores[b].values()))) for b in BRANCHES},
+        "seed_J": {b: scores[b][seed] for b in BRANCHES},
+    }
+
+
+def _repository_path(path: Path) -> str:
+    """``path`` from its ``trikaya_lite/`` folder on, so the manifest names no machine's directories."""
+    parts = path.resolve().parts
+    return str(Path(*parts[parts.index("trikaya_lite") :])) if "trikaya_lite" in parts else str(path)
+
+
+def reship(sweep_dir: str | Path, out: str | Path = DATA, seed: int | None = None, checkpoint: str = "last") -> dict:
+    """Replace one task's shipped agents, logs and summary by those of a finished protocol cell (issue 32, item 6).
+
+    ``sweep_dir`` holds one cell of one task (a ``verdicts_<task>`` re-run, in the folder it trained in, with
+    checkpoints). Each branch's ``checkpoint`` agent (default ``last``: the protocol scores the last agents and
+    never the best) of ``seed`` (default :func:`representative_seed`) is shipped with the env settings it trained
+    with (``entry["env"]``, which :func:`trikaya_lite.pretrained.make_for` applies), the cell's logs of every seed
+    and its summary replace the task's, and ``manifest["reshipped"][task]`` records from where, when, which
+    commit and why that seed. The other tasks and the sweep files stay as they are.
+    """
+    sweep_dir, out = Path(sweep_dir), Path(out)
+    manifest_path = out / "manifest.json"
+    if not manifest_path.exists():
+        raise ValueError(f"{manifest_path} is missing: build the data first (python -m trikaya_lite.pretrained)")
+    cells = [c for c in complete_cells(sweep_dir) if c[3]]
+    if len(cells) != 1:
+        raise ValueError(f"{sweep_dir}: reshipping takes a sweep of one cell with finished seeds, found {len(cells)}")
+    _, spec, cell_dir, seeds = cells[0]
+    if seed is None:
+        seed, choice = representative_seed(cell_dir, seeds)
+    elif seed not in seeds:
+        raise ValueError(f"{cell_dir}: seed {seed} is not complete; complete seeds: {seeds}")
+    else:
+        choice = {"rule": "given", "seeds": len(seeds)}
+    manifest = json.loads(manifest_path.read_text())
+    task = spec.task
+    if task not in manifest["agents"]:
+        raise ValueError(f"{task!r} has no shipped agents to replace; shipped: {sorted(manifest['agents'])}")
+    manifest["agents"][task] = {b: _ship_agent(task, b, spec, cell_dir, seed, out, checkpoint) for b in BRANCHES}
+    _write(out / task / "logs.json", _branch_logs(cell_dir, seeds))
+    shutil.copy(cell_dir / "summary.json", out / task / "summary.json")
+    manifest["seeds_in_logs"][task] = seeds
+    sweep_file = Path(__file__).with_name("sweeps") / f"{sweep_dir.name}.yaml"
+    manifest.setdefault("reshipped", {})[task] = {
+        "built": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "git_commit": _git_commit(),
+        "from": _repository_path(cell_dir),
+        "seed": seed,
+        "checkpoint": checkpoint,
+        "choice": choice,
+        "regenerate": [
+            *([f"python -m trikaya_lite sweep {SWEEPS}/{sweep_dir.name}.yaml"] if sweep_file.exists() else []),
+            f"python -m trikaya_lite.pretrained --reship {_repository_path(sweep_dir)}",
+        ],
+    }
+    manifest["files"], manifest["total_bytes"] = _file_table(out)
+    _write(manifest_path, manifest)
+    return manifest
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m trikaya_lite.pretrained", description=__doc__.split("\n")[0])
     parser.add_argument(
@@ -309,19 +433,29 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sparsity", help="folder of the finished sparsity sweep")
     parser.add_argument("--csm-off", help="folder of the finished CSM-off sweep (Section 5.7)")
     parser.add_argument("--out", default=str(DATA), help="where to write (default: the package's data folder)")
-    parser.add_argument("--seed", type=int, default=0, help="the seed whose agents are shipped (default 0)")
+    parser.add_argument(
+        "--seed", type=int, help="the seed whose agents are shipped (default 0; with --reship, the median one)"
+    )
     parser.add_argument(
         "--keep-agents",
         action="store_true",
         help="rewrite only the sweep files given, from "
         "committed logs, and keep the shipped agents (no checkpoints needed)",
     )
+    parser.add_argument(
+        "--reship",
+        metavar="SWEEP",
+        help="replace one task's agents, logs and summary by a finished protocol sweep's (its training folder, "
+        "with checkpoints); --seed picks the seed, else the one nearest the cell's median score",
+    )
     args = parser.parse_args(argv)
     try:
-        if args.keep_agents:
+        if args.reship:
+            manifest = reship(args.reship, args.out, args.seed)
+        elif args.keep_agents:
             manifest = refresh(args.main, args.sparsity, args.csm_off, args.out)
         else:
-            manifest = build(args.main, args.sparsity, args.csm_off, args.out, args.seed)
+            manifest = build(args.main, args.sparsity, args.csm_off, args.out, 0 if args.seed is None else args.seed)
     except ValueError as error:
         parser.exit(2, f"error: {error}\n")
     for task, branches in manifest["agents"].items():
