@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..tasks import BACKENDS, TASKS, ManifoldEnv, check_task_config
+from ..tasks import TASKS, ManifoldEnv
 from ..tasks import make as make_reference
 from .atacom_kernel import controller_class
 from .violations import step_violations
@@ -38,8 +38,13 @@ def make(
     """
     if step_kernel not in STEP_KERNELS:
         raise ValueError(f"step_kernel must be one of {STEP_KERNELS}, got {step_kernel!r}")
+    env_class = ManifoldEnv
     if step_kernel == "compiled":
-        return _make_compiled(task, backend, csm, seed, render_mode, basis, slack, atacom_kernel, atacom_rate, config)
+        from .circular_track_step import CompiledCircularTrackEnv  # it refuses the settings it lacks
+
+        if task in TASKS and task != "circular_track":
+            raise ValueError(f"step_kernel='compiled' is the Circular Track's only, got task={task!r}")
+        env_class = CompiledCircularTrackEnv
     return make_reference(
         task,
         backend=backend,
@@ -51,32 +56,6 @@ def make(
         controller_class=controller_class(atacom_kernel),
         atacom_rate=atacom_rate,
         violations=step_violations,
+        env_class=env_class,
         **config,
     )
-
-
-def _make_compiled(task, backend, csm, seed, render_mode, basis, slack, atacom_kernel, atacom_rate, config):
-    """``tasks.make``'s checks, then the Circular Track on its compiled step (which refuses what it lacks)."""
-    from .circular_track_step import CompiledCircularTrackEnv
-
-    if task not in TASKS:
-        raise ValueError(f"unknown task {task!r}; choose one of {sorted(TASKS)}")
-    if task != "circular_track":
-        raise ValueError(f"step_kernel='compiled' is the Circular Track's only, got task={task!r}")
-    if backend not in BACKENDS:
-        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
-    check_task_config(config)
-    env = CompiledCircularTrackEnv(
-        TASKS[task](**config),
-        backend=backend,
-        csm=csm,
-        render_mode=render_mode,
-        basis=basis,
-        slack=slack,
-        controller_class=controller_class(atacom_kernel),
-        atacom_rate=atacom_rate,
-        violations=step_violations,
-    )
-    if seed is not None:
-        env.reset(seed=seed)
-    return env

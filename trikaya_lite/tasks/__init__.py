@@ -63,6 +63,7 @@ def make(
     controller_class: type[Atacom] = Atacom,
     atacom_rate: str = "control",
     violations: Callable = step_violations,
+    env_class: type[ManifoldEnv] = ManifoldEnv,
     **config,
 ) -> ManifoldEnv:
     """Build a task as a ``gymnasium.Env``: ``make("circular_track", backend="mujoco", csm=True)``.
@@ -71,15 +72,16 @@ def make(
     ``slack="signed"`` integrates ATACOM's slack as Algorithm 2.1 prints it (see ``atacom.integrate_slack``);
     ``controller_class`` is :class:`~trikaya_lite.atacom.Atacom` (Algorithm 2.1 in numpy) or a subclass
     with the same arithmetic. ``atacom_rate="physics"`` (hockey tasks) re-projects the held alpha at every physics
-    substep, as the reference code does (``tasks.base.atacom_substeps``). ``trikaya_lite.make`` is this function with ATACOM's compiled step
-    (:func:`trikaya_lite.fast.make`).
+    substep, as the reference code does (``tasks.base.atacom_substeps``). ``env_class`` is :class:`ManifoldEnv` or a
+    subclass taking the same arguments (the Circular Track's compiled step). ``trikaya_lite.make`` is this function with
+    ATACOM's compiled step (:func:`trikaya_lite.fast.make`).
     """
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; choose one of {sorted(TASKS)}")
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
     check_task_config(config)
-    env = ManifoldEnv(
+    env = env_class(
         TASKS[task](**config),
         backend=backend,
         csm=csm,
