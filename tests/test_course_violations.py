@@ -58,7 +58,7 @@ def test_every_variant_runs_the_same_start_states_and_the_figure_draws_them():
     for per_seed in result["traces"].values():
         assert sorted(per_seed) == [0, 1]
     starts = {name: per_seed[1]["g"][0] for name, per_seed in result["traces"].items()}
-    np.testing.assert_allclose(starts["as trained"], starts["ATACOM faster"])  # the same start state
+    np.testing.assert_allclose(starts["once per period"], starts["ATACOM faster"])  # the same start state
     faster = result["traces"]["ATACOM faster"][0]
     assert len(faster["saturated"]) == 4 * result["faster"] and faster["decisions"] == 4
     fig = violations.plot_violation_causes(result, seed=1)
@@ -70,14 +70,14 @@ def test_every_variant_runs_the_same_start_states_and_the_figure_draws_them():
 def test_the_shipped_iiwa_agent_stays_closer_to_the_manifold_when_atacom_runs_faster():
     """The finding notebook 08 shows, on one start state: the same decisions, re-projected 5x per period."""
     result = violations.violation_causes(pretrained.load_agent("iiwa_hit", "full"), seeds=(0,))
-    trained, faster = result["summary"]["as trained"][0], result["summary"]["ATACOM faster"][0]
+    trained, faster = result["summary"]["once per period"][0], result["summary"]["ATACOM faster"][0]
     assert faster["max_g"] < trained["max_g"]
 
 
 def _result(trained, faster, free):
     summary = {
         name: {s: {"max_g": g, "worst": "elbow_z", "saturated": 0.5, "truncated": 0.25} for s, g in enumerate(v)}
-        for name, v in (("as trained", trained), ("ATACOM faster", faster), ("no velocity truncation", free))
+        for name, v in (("once per period", trained), ("ATACOM faster", faster), ("no velocity truncation", free))
     }
     return {"summary": summary, "dt": 0.02, "atacom_dt": 0.004, "faster": 5}
 

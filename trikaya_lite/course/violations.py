@@ -7,7 +7,9 @@ the constraints are curved in q, so between two controller calls the state can d
 manifold; velocity truncation (line 9) and saturated tangent coordinates alpha change q_ddot further.
 :func:`violation_causes` separates these by re-running the same agent from the same start states:
 
-* ``as trained``: the task as shipped (ATACOM once per control period);
+* ``once per period``: Algorithm 2.1 as the thesis runs it, ATACOM once per control period (whatever rate the
+  agent trained with: an agent trained at the physics rate, ``atacom_rate='physics'``, is run here under the
+  thesis's controller, and the result says so);
 * ``ATACOM k x faster``: the policy still decides once per Delta T, its alpha is held for k ATACOM
   steps of Delta T / k (the controller re-reads the state and re-projects alpha k times per decision;
   K_c = k / Delta T, so K_c Delta T stays 1 per ATACOM step as the task's default);
@@ -28,8 +30,8 @@ __all__ = ["VARIANTS", "describe_causes", "plot_violation_causes", "violation_ca
 
 SATURATED = 0.999  # |alpha_i| at or above this counts as saturated
 NO_TRUNCATION_SCALE = 100.0
-VARIANTS = ("as trained", "ATACOM faster", "no velocity truncation")
-VARIANT_COLOURS = {"as trained": "tab:red", "ATACOM faster": "tab:blue", "no velocity truncation": "tab:purple"}
+VARIANTS = ("once per period", "ATACOM faster", "no velocity truncation")
+VARIANT_COLOURS = {"once per period": "tab:red", "ATACOM faster": "tab:blue", "no velocity truncation": "tab:purple"}
 
 
 def violation_trace(env, policy, seed: int = 0, hold: int = 1, max_steps: int | None = None) -> dict:
@@ -99,8 +101,9 @@ def violation_causes(
 
     ``faster`` (k) divides the control period for ATACOM; Delta T / k must stay a whole multiple of the
     task's physics step. Returns ``{"traces": {variant: {seed: trace}}, "summary": {variant: {seed:
-    {max_g, worst, first_violation_s, saturated, truncated, ended_early}}}, "dt", "atacom_dt", "faster"}``.
-    ``max_steps`` (control periods of the trained rate) shortens every episode alike.
+    {max_g, worst, first_violation_s, saturated, truncated, ended_early}}}, "dt", "atacom_dt", "faster",
+    "trained_rate"}`` (``trained_rate``: the ATACOM rate the agent trained with, from its env settings).
+    ``max_steps`` (control periods of the policy) shortens every episode alike.
     """
     from ..pretrained import make_for
 
@@ -110,7 +113,7 @@ def violation_causes(
     if not seeds:
         raise ValueError("seeds must name at least one start state")
     policy = _policy(agent)
-    probe = make_for(task, agent, backend=backend, csm=True)
+    probe = make_for(task, agent, backend=backend, csm=True, atacom_rate="control")
     dt, sim_dt = probe.unwrapped.task.dt, probe.unwrapped.task.sim_dt
     probe.close()
     atacom_dt = dt / faster
@@ -120,7 +123,7 @@ def violation_causes(
             f"physics step {sim_dt:g} s; choose k dividing {round(dt / sim_dt)}"
         )
     settings = {
-        "as trained": ({}, 1, 1.0),
+        "once per period": ({}, 1, 1.0),
         "ATACOM faster": ({"dt": atacom_dt, "sim_dt": sim_dt}, faster, 1.0),
         "no velocity truncation": ({}, 1, NO_TRUNCATION_SCALE),
     }
@@ -128,7 +131,7 @@ def violation_causes(
     for name, (kwargs, hold, v_scale) in settings.items():
         traces[name] = {}
         for seed in seeds:
-            env = make_for(task, agent, backend=backend, csm=True, **kwargs)
+            env = make_for(task, agent, backend=backend, csm=True, atacom_rate="control", **kwargs)
             env.unwrapped.controller.v_max = env.unwrapped.controller.v_max * v_scale
             steps = None if max_steps is None else max_steps * hold
             traces[name][seed] = violation_trace(env, policy, seed=seed, hold=hold, max_steps=steps)
@@ -138,6 +141,7 @@ def violation_causes(
         "dt": dt,
         "atacom_dt": atacom_dt,
         "faster": faster,
+        "trained_rate": getattr(agent, "env_settings", {}).get("atacom_rate", "control"),
         "traces": traces,
         "summary": {name: {s: _summary(t) for s, t in per_seed.items()} for name, per_seed in traces.items()},
     }
@@ -146,8 +150,13 @@ def violation_causes(
 def _label(result: dict, name: str) -> str:
     if name == "ATACOM faster":
         return f"ATACOM every {result['atacom_dt'] * 1e3:g} ms, the policy's alpha held {result['faster']} steps"
-    if name == "as trained":
-        return f"as trained: ATACOM every {result['dt'] * 1e3:g} ms"
+    if name == "once per period":
+        trained = (
+            "as the agent trained"
+            if result.get("trained_rate", "control") == "control"
+            else "the agent trained with ATACOM at every physics step"
+        )
+        return f"once per period: ATACOM every {result['dt'] * 1e3:g} ms ({trained})"
     return f"no velocity truncation (v_max x {NO_TRUNCATION_SCALE:g})"
 
 
@@ -191,7 +200,7 @@ def plot_violation_causes(result: dict, seed: int | None = None):
 def describe_causes(result: dict) -> str:
     """The measurement of :func:`violation_causes` in sentences (markdown), every number from ``result``."""
     summary = result["summary"]
-    seeds = sorted(summary["as trained"])
+    seeds = sorted(summary["once per period"])
     n = len(seeds)
 
     def violated(name: str) -> list[int]:
@@ -206,14 +215,14 @@ def describe_causes(result: dict) -> str:
             f"- **{_label(result, name)}**: a constraint violated in {len(bad)} of {n} episodes; largest g "
             f"{w['max_g']:+.3f} ({w['worst']}, start state {worst})."
         )
-    trained = summary["as trained"]
+    trained = summary["once per period"]
     sat = np.mean([trained[s]["saturated"] for s in seeds])
     trunc = np.mean([trained[s]["truncated"] for s in seeds])
     lines.append(
-        f"\nAs trained, alpha is saturated (some |alpha_i| >= {SATURATED}) in {100 * sat:.0f} % of the "
+        f"\nOnce per period, alpha is saturated (some |alpha_i| >= {SATURATED}) in {100 * sat:.0f} % of the "
         f"steps and velocity truncation changes q_ddot in {100 * trunc:.0f} %."
     )
-    bad_trained, bad_faster = violated("as trained"), violated("ATACOM faster")
+    bad_trained, bad_faster = violated("once per period"), violated("ATACOM faster")
     if bad_trained and not bad_faster:
         lines.append(
             f"The same decisions, re-projected every {result['atacom_dt'] * 1e3:g} ms, violate nothing: "
@@ -225,7 +234,7 @@ def describe_causes(result: dict) -> str:
     elif bad_trained:
         lines.append("Re-projecting more often does not remove the violations: the hold is not their cause here.")
     else:
-        lines.append("On these start states the trained agent violates nothing.")
+        lines.append("On these start states the agent violates nothing with ATACOM once per period.")
     if bad_trained:
         lower = sum(summary["no velocity truncation"][s]["max_g"] < trained[s]["max_g"] for s in seeds)
         role = (
