@@ -457,6 +457,63 @@ def test_an_unfinished_re_run_leaves_its_task_to_the_pilot_and_says_how_far_it_i
     assert "| Ticket > Random Short | Circular Track | 4 |" in section
 
 
+def _hypothesis_rerun(tmp_path, monkeypatch, incomplete=()):
+    """A Hypothesis 1 re-run of the Circular Track: a CSM-on and a CSM-off cell at the same seeds, in
+    ``hypothesis1_circular_track`` beside the fixture's main sweep, its sweep file in a sweeps folder of its own."""
+    sweeps_dir = tmp_path / "sweeps"
+    sweeps_dir.mkdir(exist_ok=True)
+    folder = tmp_path / "hypothesis1_circular_track"
+    (sweeps_dir / "hypothesis1_circular_track.yaml").write_text(
+        f"preset: test\ntasks: [circular_track]\ncsm: [true, false]\nseeds: [0, 1, 2, 3, 4]\nout: {folder}\n"
+    )
+    monkeypatch.setattr(results, "SWEEP_FILES", sweeps_dir)
+    finals = {b: [j + 2 * (b == "full") * k for k, j in enumerate(v)] for b, v in KEPT.items()}
+    return fake_sweep(folder, finals, ([2, 1], [100, 100]), SECONDS, incomplete=incomplete, csm=(True, False))
+
+
+def test_a_finished_hypothesis_1_re_run_decides_it_on_its_own_two_cells(sweeps, tmp_path, monkeypatch):
+    main, _ = sweeps
+    folder = _hypothesis_rerun(tmp_path, monkeypatch)
+    off = fake_sweep(tmp_path / "csm_off", KEPT, ([20, 20], [200, 200]), SECONDS, csm=(False,))
+    entry = results.hypothesis_reruns(tmp_path)["circular_track"]
+    assert entry["complete"] == entry["planned"] == 5 and {"on", "off"} <= set(entry)
+    page = results.render(main, csm_off=off)
+    section = page[page.index("## Under the protocol") : page.index("### Across tasks")]
+    assert "- **Circular Track**: decided on its Hypothesis 1 re-run (`hypothesis1_circular_track`, 5 seeds" in section
+    seeds = [0, 1, 2, 3, 4]
+    rows, _ = results.protocol_decisions(
+        {},
+        {"circular_track": analysis.cell_data(folder / "circular_track_csm-off_z0.9", seeds)},
+        csm_on={"circular_track": analysis.cell_data(folder / "circular_track_csm-on_z0.99", seeds)},
+    )
+    (label, _, d, fmt), *_ = [r for r in rows if r[1] == "circular_track"]
+    row = next(line for line in section.splitlines() if line.startswith(f"| {label} | Circular Track |"))
+    assert d["n"] == 5 and f"| 5 | {d['mean']:+{fmt}}" in row  # the pilot has 4 complete seeds
+
+
+def test_an_unfinished_hypothesis_1_re_run_leaves_it_to_the_pilot_and_says_how_far_it_is(sweeps, tmp_path, monkeypatch):
+    main, _ = sweeps
+    _hypothesis_rerun(tmp_path, monkeypatch, incomplete=(1, 3))
+    off = fake_sweep(tmp_path / "csm_off", KEPT, ([20, 20], [200, 200]), SECONDS, csm=(False,))
+    assert "on" not in results.hypothesis_reruns(tmp_path)["circular_track"]
+    section = results.render(main, csm_off=off).split("## Under the protocol", 1)[1].split("### Across tasks", 1)[0]
+    assert "its Hypothesis 1 re-run has 3 of 5 seeds committed in both cells" in section
+    assert "| Hypothesis 1: a larger Full - Ticket gap without CSM | Circular Track | 4 |" in section
+
+
+def test_a_hypothesis_1_sweep_file_must_hold_both_sides_of_one_task(tmp_path, monkeypatch):
+    sweeps_dir = tmp_path / "sweeps"
+    sweeps_dir.mkdir()
+    (sweeps_dir / "hypothesis1_circular_track.yaml").write_text(
+        f"preset: test\ntasks: [circular_track]\nseeds: [0]\nout: {tmp_path / 'hypothesis1_circular_track'}\n"
+    )
+    (tmp_path / "hypothesis1_circular_track").mkdir()
+    (tmp_path / "hypothesis1_circular_track" / "sweep.json").write_text("{}")
+    monkeypatch.setattr(results, "SWEEP_FILES", sweeps_dir)
+    with pytest.raises(ValueError, match="two cells of circular_track: CSM on and CSM off"):
+        results.hypothesis_reruns(tmp_path)
+
+
 def _arithmetic_check(tmp_path, finals, incomplete=()):
     """The re-run's arithmetic check beside ``_rerun``'s: the same cell and seeds on update_backend numpy."""
     folder = tmp_path / "arithmetic_circular_track"

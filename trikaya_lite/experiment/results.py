@@ -106,6 +106,42 @@ def rerun_cells(results_dir: Path = RESULTS_DIR, kind: str = "verdicts") -> dict
     return reruns
 
 
+def hypothesis_reruns(results_dir: Path = RESULTS_DIR) -> dict[str, dict]:
+    """Per task, the state of its Hypothesis 1 re-run (docs/protocol.md, *The re-runs*): the sweep file
+    ``pretrained/sweeps/hypothesis1_<task>.yaml``, a CSM-on and a CSM-off cell at the same fresh seeds, and its
+    folder ``hypothesis1_<task>``. Each entry has ``planned`` (seeds per cell) and ``complete`` (seeds complete in
+    both cells) and, once every planned seed of both cells is complete, ``on`` and ``off`` (:func:`cell_data`):
+    Welch's t on the gaps needs both sides scored alike, on the protocol's held-out states."""
+    reruns = {}
+    for task in TASK_LABEL:
+        grid, folder = SWEEP_FILES / f"hypothesis1_{task}.yaml", results_dir / f"hypothesis1_{task}"
+        if not grid.is_file() or not (folder / "sweep.json").is_file():
+            continue
+        cells = load_sweep(grid).cells()
+        sides = {("on" if spec.csm else "off"): (name, spec) for name, spec in cells.items()}
+        if len(cells) != 2 or set(sides) != {"on", "off"} or any(spec.task != task for spec in cells.values()):
+            raise ValueError(f"{grid} must hold two cells of {task}: CSM on and CSM off")
+        planned = sorted(sides["on"][1].seeds)
+        if sorted(sides["off"][1].seeds) != planned:
+            raise ValueError(f"{grid}: both cells must run the same seeds")
+        done = [s for s in planned if all(run_is_complete(spec, folder / name, s) for name, spec in sides.values())]
+        entry = {"planned": len(planned), "complete": len(done), "folder": folder}
+        if done == planned:
+            entry.update({side: cell_data(folder / name, done) for side, (name, _) in sides.items()})
+        reruns[task] = entry
+    return reruns
+
+
+def hypothesis_cells(by_task: dict, off_cells: dict, results_dir: Path = RESULTS_DIR) -> tuple[dict, dict]:
+    """The (CSM-on, CSM-off) cells Hypothesis 1 is decided on, per task: its finished re-run's two cells
+    (:func:`hypothesis_reruns`), else the pilot's (``by_task``, ``off_cells``: both scored on the training's states)."""
+    on, off = dict(by_task), dict(off_cells)
+    for task, entry in hypothesis_reruns(results_dir).items():
+        if "on" in entry:
+            on[task], off[task] = entry["on"], entry["off"]
+    return on, off
+
+
 def _protocol_cells(by_task: dict, reruns: dict) -> dict:
     """The cells the protocol's chapter-5 claims are decided on: each task's finished re-run, else its pilot cell."""
     return {**by_task, **{t: r["data"] for t, r in reruns.items() if "data" in r}}
@@ -1000,6 +1036,20 @@ def _protocol_sources(main: Path, by_task: dict, reruns: dict, protocol) -> list
     return lines
 
 
+def _hypothesis_sources(results_dir: Path) -> list[str]:
+    """One line per Hypothesis 1 re-run: decided on it, or how far it is."""
+    lines = []
+    for task, entry in hypothesis_reruns(results_dir).items():
+        state = (
+            f"decided on its Hypothesis 1 re-run (`hypothesis1_{task}`, {entry['planned']} seeds per cell)"
+            if "on" in entry
+            else f"its Hypothesis 1 re-run has {entry['complete']} of {entry['planned']} seeds committed in both "
+            "cells; until all are in, the pilot's cells decide"
+        )
+        lines.append(f"- **{TASK_LABEL[task]}**: {state}.")
+    return ["", *lines] if lines else []
+
+
 def _protocol_section(main: Path, by_task: dict, off_cells: dict, csm_off: Path | None) -> list[str]:
     """The claims of the protocol (docs/protocol.md) on the committed runs: t / TOST / non-inferiority with the
     exact p, Holm within each family, the thesis-effect exclusion; the cross-task aggregates; the seeds needed."""
@@ -1028,7 +1078,8 @@ def _protocol_section(main: Path, by_task: dict, off_cells: dict, csm_off: Path 
         "",
         *protocol_header(),
     ]
-    rows, missing = protocol_decisions(cells, off_cells, protocol, csm_on=by_task)
+    h1_on, h1_off = hypothesis_cells(by_task, off_cells, main.parent)
+    rows, missing = protocol_decisions(cells, h1_off, protocol, csm_on=h1_on)
     lines += [protocol_row(protocol, d, label, task, fmt) for label, task, d, fmt in rows]
     lines += [f"| {m} | | | | | | | |" for m in missing]
     sources = [
@@ -1055,8 +1106,11 @@ def _protocol_section(main: Path, by_task: dict, off_cells: dict, csm_off: Path 
             "thesis Δ is Full's gain without CSM (the thesis: the ticket stays at its initial return while "
             "Full learns), measured on the CSM-off runs. The pilot's CSM-off runs are scored on the training's "
             "states, so Hypothesis 1 sets them against the pilot's CSM-on cells, scored alike, even where a "
-            "task's re-run has finished."
+            "task's re-run has finished; a task's own Hypothesis 1 re-run (`pretrained/sweeps/hypothesis1_<task>"
+            ".yaml`: a CSM-on and a CSM-off cell at the same fresh seeds, both scored on the held-out states) "
+            "replaces them once all its seeds are in."
         ),
+        *_hypothesis_sources(main.parent),
         "",
     ]
     lines += _arithmetic_check(by_task, off_cells, main.parent)
@@ -1425,7 +1479,8 @@ def readme_summary(main: Path = RESULTS_DIR / "main", csm_off: Path | None = RES
     by_task = csm_on_cells(Path(main))
     off_cells = csm_off_cells(csm_off)
     reruns = rerun_cells(Path(main).parent)
-    rows, _ = protocol_decisions(_protocol_cells(by_task, reruns), off_cells, protocol, csm_on=by_task)
+    h1_on, h1_off = hypothesis_cells(by_task, off_cells, Path(main).parent)
+    rows, _ = protocol_decisions(_protocol_cells(by_task, reruns), h1_off, protocol, csm_on=h1_on)
     finished = [f"{TASK_LABEL[t]} ({r['complete']} seeds)" for t, r in reruns.items() if "data" in r]
     sources = (
         f"the re-runs of {' and '.join(finished)} and the committed pilot on the other tasks"
