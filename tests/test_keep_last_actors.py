@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from trikaya_lite.experiment.train import kept_actors, load_run_agent, train
+from trikaya_lite.experiment.train import config_for, kept_actors, load_run_agent, train, weight_averaged_actor
 
 
 def test_the_last_k_actors_are_kept_and_the_newest_is_the_final_agent(tmp_path):
@@ -29,3 +29,23 @@ def test_a_bad_count_is_refused(tmp_path, bad):
 def test_keeping_actors_needs_a_folder():
     with pytest.raises(ValueError, match="run folder"):
         train("test", None, quiet=True, keep_last_actors=1)
+
+
+def test_the_weight_averaged_actor_is_the_mean_of_the_kept_actors_weights(tmp_path):
+    train("test", tmp_path / "run", task="circular_track", seed=3, quiet=True, keep_last_actors=2)
+    agents = kept_actors(tmp_path / "run")
+    averaged = weight_averaged_actor(agents.values())
+    for key, value in averaged.actor.state_dict().items():
+        expected = (agents[1].actor.state_dict()[key] + agents[2].actor.state_dict()[key]) / 2
+        torch.testing.assert_close(value, expected if value.is_floating_point() else value, rtol=0, atol=1e-7)
+    assert averaged is not agents[1]  # a copy: the kept agents keep their own actors
+    # a single agent averages to itself; mismatched sizes are refused naming the agent
+    only = weight_averaged_actor([agents[2]])
+    assert all(
+        torch.equal(a, b) for a, b in zip(only.actor.state_dict().values(), agents[2].actor.state_dict().values())
+    )
+    other = train(config_for("ddpg", "test", hidden=(3, 3)), tmp_path / "other", seed=4, quiet=True).agent
+    with pytest.raises(ValueError, match="agent 1's actor has other sizes"):
+        weight_averaged_actor([agents[2], other])
+    with pytest.raises(ValueError, match="at least one agent"):
+        weight_averaged_actor([])

@@ -35,6 +35,8 @@ Files in ``out``::
 
 from __future__ import annotations
 
+import copy
+
 import json
 import shutil
 import sys
@@ -73,6 +75,7 @@ __all__ = [
     "ALGORITHMS",
     "config_for",
     "kept_actors",
+    "weight_averaged_actor",
 ]
 
 REWIND_EPOCHS = (0, 1, 2)
@@ -638,6 +641,34 @@ def kept_actors(out: str | Path) -> dict[int, DDPG | SAC]:
         agent.actor.load_state_dict(torch.load(path, weights_only=True))
         agents[int(path.stem.split("_")[1])] = agent
     return agents
+
+
+def weight_averaged_actor(agents) -> DDPG | SAC:
+    """An agent whose actor's weights are the mean of ``agents``' actors' (same sizes and masks): the first agent,
+    its actor replaced. Not in the thesis: averaging the kept actors of a run's last epochs (stochastic weight
+    averaging, Izmailov et al. 2018, applied once after training) is a candidate remedy for the epoch-to-epoch swing
+    of the hockey tasks, measured in docs/learning_hockey.md, section 14. The averaged policy is not the mean of the
+    policies: it is one network, evaluated like any other."""
+    agents = list(agents)
+    if not agents:
+        raise ValueError("weight_averaged_actor needs at least one agent")
+    states = [agent.actor.state_dict() for agent in agents]
+    first = states[0]
+    for k, state in enumerate(states[1:], 1):
+        if set(state) != set(first) or any(state[key].shape != first[key].shape for key in first):
+            raise ValueError(f"agent {k}'s actor has other sizes than agent 0's: weights cannot be averaged")
+        masks = [key for key in first if not first[key].is_floating_point() or key.startswith("mask")]
+        if any(not torch.equal(state[key], first[key]) for key in masks):
+            raise ValueError(f"agent {k}'s actor has other surviving units than agent 0's: weights cannot be averaged")
+    mean = {
+        key: torch.stack([state[key] for state in states]).mean(0)
+        if value.is_floating_point() and not key.startswith("mask")
+        else value
+        for key, value in first.items()
+    }
+    averaged = copy.deepcopy(agents[0])
+    averaged.actor.load_state_dict(mean)
+    return averaged
 
 
 def load_run_agent(out: str | Path, which: str | int = "best") -> DDPG | SAC:
