@@ -12,7 +12,7 @@ remedy is measured beside it at no training cost: the actor whose weights are th
 (the agents the score averages in J), on the same states. Since that remedy was looked at on the protocol's
 states, ``--confirm-seed S`` evaluates it again, beside the last k actors' mean J and the scripted policy, on 100
 start states ``reset(seed=S + i)`` that no run, development or check has used. Written to
-``records/reruns/best_<task>.json`` with the machine and commit; the docs quote that file.
+``reruns/best_<task>.json`` with the machine and commit; the docs quote that file.
 """
 
 from __future__ import annotations
@@ -108,7 +108,7 @@ def main() -> None:
     result = rescored(args.sweep, args.branch, args.confirm_seed)
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     result.update(machine=machine(), commit=commit, cpu_s=round(time.process_time() - start, 1))
-    out = HERE / "records" / "reruns" / f"best_{result['task']}.json"
+    out = HERE / "reruns" / f"best_{result['task']}.json"
     out.write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")
     rows = result["seeds"].values()
     n = len(result["seeds"])
