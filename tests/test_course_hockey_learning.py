@@ -103,3 +103,30 @@ def test_the_re_run_targets_read_each_full_run_s_held_out_score_from_its_own_fil
     assert "no seed of its decisive re-run" in hockey_learning.describe_rerun_targets("planar_defend", tmp_path)
     with pytest.raises(ValueError, match="'circular_track'"):
         hockey_learning.rerun_targets("circular_track")
+
+
+def test_the_weight_averaging_line_is_computed_from_its_record(tmp_path):
+    record = {
+        "protocol": {"episodes": 3},
+        "seeds": {"1": {}, "2": {}, "3": {}},
+        "confirm": {
+            "episodes": 3,
+            "scripted_J": 50.0,
+            "seeds": {
+                "1": {"averaged_J": 60.0, "last_k_mean_J": 40.0},
+                "2": {"averaged_J": 30.0, "last_k_mean_J": 35.0},
+                "3": {"averaged_J": 45.0, "last_k_mean_J": 42.0},
+            },
+        },
+    }
+    (tmp_path / "best_planar_hit.json").write_text(json.dumps(record))
+    line = hockey_learning.describe_weight_averaging("planar_hit", tmp_path)
+    assert "3 re-run seeds, 3 fresh start states: the averaged actor 45.0 against 40.0" in line
+    assert "+6.0 J on average, higher on 2 of 3 seeds; above the striker's 50.0 on 1." in line
+    assert "not measured" in hockey_learning.describe_weight_averaging("planar_defend", tmp_path)
+    (tmp_path / "best_iiwa_hit.json").write_text(json.dumps({"confirm": {}}))
+    with pytest.raises(ValueError, match="no 'seeds' mapping"):
+        hockey_learning.load_rerun_rescore("iiwa_hit", tmp_path)
+    # the committed records read, with what the docs quote
+    shipped = hockey_learning.load_rerun_rescore("planar_hit")
+    assert shipped is not None and len(shipped["confirm"]["seeds"]) == len(shipped["seeds"])

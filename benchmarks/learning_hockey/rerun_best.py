@@ -12,7 +12,8 @@ remedy is measured beside it at no training cost: the actor whose weights are th
 (the agents the score averages in J), on the same states. Since that remedy was looked at on the protocol's
 states, ``--confirm-seed S`` evaluates it again, beside the last k actors' mean J and the scripted policy, on 100
 start states ``reset(seed=S + i)`` that no run, development or check has used. Written to
-``reruns/best_<task>.json`` with the machine and commit; the docs quote that file.
+``trikaya_lite/pretrained/results/learning_hockey/reruns/best_<task>.json`` with the machine and commit; the docs
+quote that file and notebook 07 reads it (``course.hockey_learning.describe_weight_averaging``).
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent.parent))
 from _common import machine  # noqa: E402
 
-from trikaya_lite.course.hockey_learning import SCRIPTED, STEADY_SHARE  # noqa: E402
+from trikaya_lite.course.hockey_learning import RERUNS, SCRIPTED, STEADY_SHARE  # noqa: E402
 from trikaya_lite.experiment.report import reference_table  # noqa: E402
 from trikaya_lite.experiment.heldout import heldout_evaluator, read_score  # noqa: E402
 from trikaya_lite.experiment.protocol import load_protocol  # noqa: E402
@@ -41,8 +42,6 @@ from trikaya_lite.experiment.train import (  # noqa: E402
     read_run_spec,
     weight_averaged_actor,
 )
-
-HERE = Path(__file__).parent
 
 
 def rescored(sweep: Path, branch: str, confirm_seed: int | None = None) -> dict:
@@ -108,7 +107,7 @@ def main() -> None:
     result = rescored(args.sweep, args.branch, args.confirm_seed)
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     result.update(machine=machine(), commit=commit, cpu_s=round(time.process_time() - start, 1))
-    out = HERE / "reruns" / f"best_{result['task']}.json"
+    out = RERUNS / f"best_{result['task']}.json"
     out.write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")
     rows = result["seeds"].values()
     n = len(result["seeds"])

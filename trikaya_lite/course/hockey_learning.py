@@ -23,9 +23,12 @@ __all__ = [
     "describe_heldout_check",
     "rerun_targets",
     "describe_rerun_targets",
+    "load_rerun_rescore",
+    "describe_weight_averaging",
 ]
 
 DATA = Path(__file__).parents[1] / "pretrained" / "results" / "learning_hockey" / "heldout.json"
+RERUNS = DATA.parent / "reruns"  # best_<task>.json, written by benchmarks/learning_hockey/rerun_best.py
 TASK_NAMES = {"planar_hit": "Planar Hit", "planar_defend": "Planar Defend", "iiwa_hit": "IIWA Hit"}
 # issue 32's targets (benchmarks/learning_hockey/heldout.yaml): Full's score against the scripted policy's J on the
 # same states, and 'steady', the score against the run's best training-evaluation J
@@ -222,4 +225,36 @@ def describe_rerun_targets(task: str, results_dir=None) -> str:
         f"({found['target']:.1f} = {TARGET_SHARE[task]} × the {SCRIPTED[task]}'s {found['scripted_J']:.1f} on the "
         f"protocol's held-out states), {sum(r['steady'] for r in rows)} are steady (score ≥ {STEADY_SHARE} × the "
         f"run's best training J); scores {min(scores):.1f}–{max(scores):.1f}, median {np.median(scores):.1f}."
+    )
+
+
+def load_rerun_rescore(task: str, folder=None) -> dict | None:
+    """``reruns/best_<task>.json`` (``benchmarks/learning_hockey/rerun_best.py``): per re-run seed with checkpoints,
+    the best epoch re-scored and the weight-averaged last actors, on the protocol's states and on fresh ones
+    (``confirm``). None when it was not measured for ``task``."""
+    path = Path(RERUNS if folder is None else folder) / f"best_{task}.json"
+    if not path.exists():
+        return None
+    data = json.loads(path.read_text())
+    if not isinstance(data, dict) or not isinstance(data.get("seeds"), dict):
+        raise ValueError(f"{path}: not a re-run re-score (no 'seeds' mapping); rebuild it with rerun_best.py")
+    return data
+
+
+def describe_weight_averaging(task: str, folder=None) -> str:
+    """One markdown line: the weight-averaged last actors (``experiment.train.weight_averaged_actor``, not in the
+    thesis) against the mean J of the same actors, on fresh start states, from :func:`load_rerun_rescore`."""
+    name = TASK_NAMES[task]
+    data = load_rerun_rescore(task, folder)
+    if data is None or "confirm" not in data:
+        return f"- **{name}**: the averaged actors were not measured."
+    confirm = data["confirm"]
+    pairs = list(confirm["seeds"].values())
+    averaged = np.array([p["averaged_J"] for p in pairs])
+    mean = np.array([p["last_k_mean_J"] for p in pairs])
+    return (
+        f"- **{name}**, {len(pairs)} re-run seeds, {confirm['episodes']} fresh start states: the averaged actor "
+        f"{np.median(averaged):.1f} against {np.median(mean):.1f} for the mean J of the same last actors (medians), {np.mean(averaged - mean):+.1f} J on average, higher on {int(np.sum(averaged > mean))} of "
+        f"{len(pairs)} seeds; above the {SCRIPTED[task]}'s {confirm['scripted_J']:.1f} on "
+        f"{int(np.sum(averaged > confirm['scripted_J']))}."
     )
