@@ -286,3 +286,21 @@ def test_reship_replaces_one_task_by_a_protocol_cell_with_its_env_settings(tmp_p
     assert sorted(pretrained.load_logs("planar_hit")["full"]) == [0, 1]
     for relative, meta in manifest["files"].items():
         assert sha256_of(data / relative) == meta["sha256"], relative
+
+
+def test_the_provenance_sentences_say_which_tasks_were_reshipped_and_from_where():
+    from trikaya_lite.course import provenance
+
+    manifest = pretrained.manifest()
+    reshipped = manifest.get("reshipped", {})
+    for task in pretrained.tasks():
+        text = provenance.shipped_provenance(task)
+        if task in reshipped:
+            info = reshipped[task]
+            assert f"`{task}`'s agents and logs come from its decisive re-run (`{info['from']}`)" in text
+            assert f"seed {info['seed']}'s `{info['checkpoint']}` agent" in text
+            assert "ATACOM at every physics step" in text  # the hockey presets' rate, from the entries' env
+        else:
+            assert f"the agents and logs of `{task}` were built on {manifest['built'][:10]}" in text
+    commands = provenance.regenerate_commands()
+    assert all(any(c in commands for c in info["regenerate"]) for info in reshipped.values())
