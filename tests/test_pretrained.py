@@ -286,6 +286,23 @@ def test_reship_replaces_one_task_by_a_protocol_cell_with_its_env_settings(tmp_p
     assert sorted(pretrained.load_logs("planar_hit")["full"]) == [0, 1]
     for relative, meta in manifest["files"].items():
         assert sha256_of(data / relative) == meta["sha256"], relative
+    # a later rebuild from the main sweep keeps the reshipped task instead of reverting it to the main sweep's agents
+    main = load_sweep(
+        {"preset": "test", "tasks": ["circular_track"], "seeds": [0], "out": str(tmp_path / "m"), "cell_reports": False}
+    )
+    run_sweep(main, workers=1, quiet=True)
+    rebuilt = build(tmp_path / "m", out=data)
+    assert (
+        rebuilt["reshipped"] == manifest["reshipped"]
+        and rebuilt["agents"]["planar_hit"] == manifest["agents"]["planar_hit"]
+    )
+    assert rebuilt["seeds_in_logs"]["planar_hit"] == [0, 1]
+    pretrained.manifest.cache_clear()
+    for branch in pretrained.BRANCHES:
+        now, recorded = pretrained.verify("planar_hit", branch)
+        assert now == pytest.approx(recorded, rel=1e-9)
+    for relative, meta in rebuilt["files"].items():
+        assert sha256_of(data / relative) == meta["sha256"], relative
 
 
 def test_the_provenance_sentences_say_which_tasks_were_reshipped_and_from_where():

@@ -654,17 +654,14 @@ def weight_averaged_actor(agents) -> DDPG | SAC:
         raise ValueError("weight_averaged_actor needs at least one agent")
     states = [agent.actor.state_dict() for agent in agents]
     first = states[0]
+    masks = [key for key in first if not first[key].is_floating_point() or key.startswith("mask")]
     for k, state in enumerate(states[1:], 1):
         if set(state) != set(first) or any(state[key].shape != first[key].shape for key in first):
             raise ValueError(f"agent {k}'s actor has other sizes than agent 0's: weights cannot be averaged")
-        masks = [key for key in first if not first[key].is_floating_point() or key.startswith("mask")]
         if any(not torch.equal(state[key], first[key]) for key in masks):
             raise ValueError(f"agent {k}'s actor has other surviving units than agent 0's: weights cannot be averaged")
     mean = {
-        key: torch.stack([state[key] for state in states]).mean(0)
-        if value.is_floating_point() and not key.startswith("mask")
-        else value
-        for key, value in first.items()
+        key: value if key in masks else torch.stack([s[key] for s in states]).mean(0) for key, value in first.items()
     }
     averaged = copy.deepcopy(agents[0])
     averaged.actor.load_state_dict(mean)

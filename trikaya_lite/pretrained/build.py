@@ -242,14 +242,20 @@ def build(
     """Write agents, logs, summaries, the sparsity sweep, the CSM comparison and ``manifest.json`` to ``out``."""
     main, out = Path(main), Path(out)
     carried = _carry_over(out, {"sparsity_sweep.json": sparsity, "csm_comparison.json": csm_off})
+    kept = _reshipped_tasks(out)
     if out.exists():
         shutil.rmtree(out)
     for name, (text, _provenance) in carried.items():
         out.mkdir(parents=True, exist_ok=True)
         (out / name).write_text(text)
+    for relative, blob in kept["files"].items():
+        (out / relative).parent.mkdir(parents=True, exist_ok=True)
+        (out / relative).write_bytes(blob)
     cells = [c for c in complete_cells(main) if c[1].csm]
-    agents, tasks_seeds = {}, {}
+    agents, tasks_seeds = dict(kept["agents"]), dict(kept["seeds_in_logs"])
     for _, spec, cell_dir, seeds in cells:
+        if spec.task in kept["reshipped"]:  # shipped from its decisive re-run: not reverted to the main sweep's
+            continue
         if seed not in seeds:
             raise ValueError(f"{cell_dir}: seed {seed} is not complete; finish the sweep first")
         agents[spec.task] = {b: _ship_agent(spec.task, b, spec, cell_dir, seed, out) for b in BRANCHES}
@@ -282,9 +288,28 @@ def build(
         "total_bytes": total,
         "agents": agents,
         "files": files,
+        **({"reshipped": kept["reshipped"]} if kept["reshipped"] else {}),
     }
     _write(out / "manifest.json", manifest)
     return manifest
+
+
+def _reshipped_tasks(out: Path) -> dict:
+    """What a rebuild keeps of the tasks :func:`reship` replaced: their files (bytes), entries, seeds and records.
+
+    Their agents come from checkpoints that stay on the machine that trained the re-run, so rebuilding from the
+    main sweep must not throw them away; ``reship`` again (or delete the task's ``reshipped`` record) to change them.
+    """
+    kept = {"files": {}, "agents": {}, "seeds_in_logs": {}, "reshipped": {}}
+    if not (out / "manifest.json").exists():
+        return kept
+    earlier = json.loads((out / "manifest.json").read_text())
+    for task, info in earlier.get("reshipped", {}).items():
+        kept["reshipped"][task] = info
+        kept["agents"][task] = earlier["agents"][task]
+        kept["seeds_in_logs"][task] = earlier["seeds_in_logs"][task]
+        kept["files"].update({f: (out / f).read_bytes() for f in earlier["files"] if f.startswith(f"{task}/")})
+    return kept
 
 
 def refresh(
