@@ -35,6 +35,10 @@ class ActorCriticConfig:
     actor's first step. ``reward_scale`` (not in Table 5.2; 1 there) multiplies every reward as it is stored in D
     (Algorithm 4.3, line 19), so the critic learns Q in those units: on the hockey tasks a goal's +150 makes Q reach
     ~100-250, far from a fresh critic's outputs; J, R and every metric still use the env's own reward.
+    ``policy_average_epochs`` W (not in the thesis; 1 there) makes the policy that Algorithm 4.1 evaluates, saves as
+    the best agent and keeps (``keep_last_actors``) the weight mean of the actors at the ends of the last W epochs
+    (a running stochastic weight average, Izmailov et al. 2018) instead of the epoch's own actor; learning is
+    untouched (:meth:`~trikaya_lite.experiment.train.Trainer.evaluated_policy`, docs/learning_hockey.md section 15).
     ``update_backend`` names the update's implementation, which the training
     harness attaches (:func:`trikaya_lite.fast.accelerate`); each algorithm says which it has. :class:`~trikaya_lite.agents.DDPGConfig` and
     :class:`~trikaya_lite.agents.sac.SACConfig` add their own fields after these.
@@ -61,6 +65,8 @@ class ActorCriticConfig:
     steps_per_epoch: int = 5000
     steps_per_fit: int = 1
     episodes_per_test: int = 25
+    # evaluation (not in the thesis; 1 there): the evaluated policy is the weight mean of the last W epochs' actors
+    policy_average_epochs: int = 1
     # implementation (not in the thesis)
     update_backend: str = "torch"
 
@@ -77,6 +83,7 @@ class ActorCriticConfig:
             "steps_per_epoch",
             "steps_per_fit",
             "episodes_per_test",
+            "policy_average_epochs",
         ):
             _check_int(name, getattr(self, name), minimum=0 if name == "epochs" else 1)
         _check_int("warmup", self.warmup, minimum=0)

@@ -417,7 +417,17 @@ def lockstep_config(config: DDPGConfig | str | None = None) -> DDPGConfig:
             f"config.update_backend must be one of {LOCKSTEP_BACKENDS}, got {config.update_backend!r}; "
             f"the torch update rounds differently and a lockstep run could not reproduce it"
         )
+    check_own_actor(config)
     return config
+
+
+def check_own_actor(config: DDPGConfig) -> None:
+    """A ValueError unless ``config`` evaluates each epoch's own actor: lockstep has no ``policy_average_epochs``."""
+    if config.policy_average_epochs != 1:
+        raise ValueError(
+            f"lockstep evaluates each seed's own actor; policy_average_epochs={config.policy_average_epochs} "
+            f"(the weight mean of the last epochs' actors) has the plain path only: run without lockstep"
+        )
 
 
 def run_jobs_in_lockstep(jobs: dict, epoch: Callable[[], None]) -> dict:

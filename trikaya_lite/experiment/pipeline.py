@@ -345,8 +345,9 @@ def check_lockstep(spec: PipelineSpec) -> None:
             f"lockstep trains DDPG only (stacked numpy DDPG updates), got algo={spec.algo!r}; "
             f"run this pipeline without --lockstep"
         )
-    from .lockstep import LOCKSTEP_BACKENDS
+    from .lockstep import LOCKSTEP_BACKENDS, check_own_actor
 
+    check_own_actor(spec.full_config())
     backend = spec.full_config().update_backend
     if backend not in LOCKSTEP_BACKENDS:
         raise ValueError(

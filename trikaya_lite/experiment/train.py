@@ -36,12 +36,12 @@ Files in ``out``::
 from __future__ import annotations
 
 import copy
-
 import json
 import shutil
 import sys
 import time
-from contextlib import ExitStack
+from collections import deque
+from contextlib import ExitStack, contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -76,6 +76,7 @@ __all__ = [
     "config_for",
     "kept_actors",
     "weight_averaged_actor",
+    "average_actor_states",
 ]
 
 REWIND_EPOCHS = (0, 1, 2)
@@ -248,6 +249,9 @@ class Trainer:
         self.meter = ResourceMeter()
         self.epoch = 0  # the epoch being run, for error messages
         self.keep_last_actors = 0  # > 0: keep the actors of the last K epochs in out/actors (:meth:`keep_actor`)
+        # policy_average_epochs W > 1: the actors at the ends of the last W epochs, and their weight mean
+        self.recent_actors: deque = deque(maxlen=spec.config.policy_average_epochs)
+        self.averaged_actor: dict | None = None
 
     # ------------------------------------------------------------------ Algorithm 4.3
     def collect(self, steps: int, learn: bool, desc: str) -> None:
@@ -319,10 +323,12 @@ class Trainer:
         learn_phase(self, epoch, cfg)
         if epoch > 0 and not self.agent.parameters_finite():
             raise diverged(epoch)
+        self.remember_actor()
         t1 = time.perf_counter()
         visited = [] if self.spec.algo == "sac" else None
-        metrics = self.evaluate(visited)
-        extra = self.entropy_metrics(visited) if visited is not None else {}
+        with self.evaluated_policy():
+            metrics = self.evaluate(visited)
+            extra = self.entropy_metrics(visited) if visited is not None else {}
         t2 = time.perf_counter()
         return epoch_row(epoch, metrics, self, self.meter.stop(), (t0, t1, t2), extra)
 
@@ -337,14 +343,41 @@ class Trainer:
             return
         ckpt = self.out / "checkpoints"
         meta = {"epoch": epoch, "metrics": row, "run": self.spec.to_dict()}
-        if epoch in REWIND_EPOCHS:
+        if epoch in REWIND_EPOCHS:  # late rewinding goes back to the trained weights, never to an average
             save_agent(ckpt / f"epoch_{epoch:03d}", self.agent, **meta)
         if improved:
-            save_agent(ckpt / "best", self.agent, **meta)
+            with self.evaluated_policy() as agent:  # the best agent is the policy the row's J was measured on
+                save_agent(ckpt / "best", agent, **meta)
         self.save_state(epoch)
         self.log.append(row)
         if self.keep_last_actors:
-            self.keep_actor(epoch)
+            with self.evaluated_policy():
+                self.keep_actor(epoch)
+
+    def remember_actor(self) -> None:
+        """With ``policy_average_epochs`` W > 1: add the epoch's actor to the last W epochs' and form their weight mean,
+        the policy the epoch evaluates (:meth:`evaluated_policy`). Not in the thesis (docs/learning_hockey.md section 15)."""
+        if self.spec.config.policy_average_epochs == 1:
+            return
+        self.recent_actors.append({key: value.clone() for key, value in self.agent.actor.state_dict().items()})
+        self.averaged_actor = average_actor_states(list(self.recent_actors))
+
+    @contextmanager
+    def evaluated_policy(self):
+        """The agent with the actor Algorithm 4.1 evaluates, saves as best and keeps: the epoch's own (W = 1, the
+        thesis) or, with ``policy_average_epochs`` W > 1, the weight mean of the last W epochs' actors, swapped in for
+        the duration. The swap copies in place (the fast update's views of the weights see it) and puts the trained
+        weights back bit for bit, so learning never sees the average."""
+        if self.averaged_actor is None:
+            yield self.agent
+            return
+        actor = self.agent.actor
+        trained = {key: value.clone() for key, value in actor.state_dict().items()}
+        actor.load_state_dict(self.averaged_actor)
+        try:
+            yield self.agent
+        finally:
+            actor.load_state_dict(trained)
 
     def keep_actor(self, epoch: int) -> None:
         """Write the actor's state_dict to ``actors/epoch_NNNN.pt``; keep only the newest ``keep_last_actors``."""
@@ -366,6 +399,8 @@ class Trainer:
             "replay": self.agent.replay.state_dict(),
             "torch_rng": torch.get_rng_state(),
         }
+        if self.spec.config.policy_average_epochs > 1:  # the window the next epochs' averages continue
+            tensors["recent_actors"] = list(self.recent_actors)
         meta = {
             "kind": "resume",
             "epoch": epoch,
@@ -402,6 +437,9 @@ class Trainer:
         self.agent.load_state_dict(tensors["agent"])
         self.agent.replay.load_state_dict(tensors["replay"])
         torch.set_rng_state(tensors["torch_rng"])
+        if self.spec.config.policy_average_epochs > 1:
+            self.recent_actors.extend(tensors["recent_actors"])
+            self.averaged_actor = average_actor_states(list(self.recent_actors))
         rng = meta["rng"]
         self.agent.set_rng_state(rng["agent"])
         self.env.np_random.bit_generator.state = rng["env"]
@@ -643,16 +681,12 @@ def kept_actors(out: str | Path) -> dict[int, DDPG | SAC]:
     return agents
 
 
-def weight_averaged_actor(agents) -> DDPG | SAC:
-    """An agent whose actor's weights are the mean of ``agents``' actors' (same sizes and masks): the first agent,
-    its actor replaced. Not in the thesis: averaging the kept actors of a run's last epochs (stochastic weight
-    averaging, Izmailov et al. 2018, applied once after training) is a candidate remedy for the epoch-to-epoch swing
-    of the hockey tasks, measured in docs/learning_hockey.md, section 14. The averaged policy is not the mean of the
-    policies: it is one network, evaluated like any other."""
-    agents = list(agents)
-    if not agents:
-        raise ValueError("weight_averaged_actor needs at least one agent")
-    states = [agent.actor.state_dict() for agent in agents]
+def average_actor_states(states: list[dict]) -> dict:
+    """The weight mean of actor state_dicts of the same sizes and masks (the masks and integer buffers as they are),
+    or a ValueError naming the first that differs from ``states[0]``. Not in the thesis: stochastic weight averaging
+    (Izmailov et al. 2018), docs/learning_hockey.md sections 14-15."""
+    if not states:
+        raise ValueError("averaging actors needs at least one")
     first = states[0]
     masks = [key for key in first if not first[key].is_floating_point() or key.startswith("mask")]
     for k, state in enumerate(states[1:], 1):
@@ -660,9 +694,22 @@ def weight_averaged_actor(agents) -> DDPG | SAC:
             raise ValueError(f"agent {k}'s actor has other sizes than agent 0's: weights cannot be averaged")
         if any(not torch.equal(state[key], first[key]) for key in masks):
             raise ValueError(f"agent {k}'s actor has other surviving units than agent 0's: weights cannot be averaged")
-    mean = {
+    return {
         key: value if key in masks else torch.stack([s[key] for s in states]).mean(0) for key, value in first.items()
     }
+
+
+def weight_averaged_actor(agents) -> DDPG | SAC:
+    """An agent whose actor's weights are the mean of ``agents``' actors' (same sizes and masks): the first agent,
+    its actor replaced. Not in the thesis: averaging the kept actors of a run's last epochs (stochastic weight
+    averaging, Izmailov et al. 2018, applied once after training) is a candidate remedy for the epoch-to-epoch swing
+    of the hockey tasks, measured in docs/learning_hockey.md, section 14 (``policy_average_epochs`` averages during
+    training, section 15). The averaged policy is not the mean of the policies: it is one network, evaluated like any
+    other."""
+    agents = list(agents)
+    if not agents:
+        raise ValueError("weight_averaged_actor needs at least one agent")
+    mean = average_actor_states([agent.actor.state_dict() for agent in agents])
     averaged = copy.deepcopy(agents[0])
     averaged.actor.load_state_dict(mean)
     return averaged
