@@ -16,7 +16,14 @@ def cell(rate, steps, scores, target=50.0, above=0.0):
         "target": target,
         "target_share": 0.5,
         "seeds": {
-            str(101 + i): {"score": s, "C_max": 0.0, "above_bound": above, "outcomes": {}} for i, s in enumerate(scores)
+            str(101 + i): {
+                "score": s,
+                "best_train_J": 1.2 * s + 2 * i,
+                "C_max": 0.0,
+                "above_bound": above,
+                "outcomes": {},
+            }
+            for i, s in enumerate(scores)
         },
     }
 
@@ -42,7 +49,15 @@ def test_the_description_orders_the_thesis_form_first_and_says_what_each_variant
     assert lines[0].startswith("- **Planar Hit**, Alg. 2.1 once per ΔT (thesis), 30k steps: 0 of 3 seeds")
     assert "scores 30.0–40.0; 25–25 % of episodes above the bound" in lines[0]
     assert lines[1].startswith("- **Planar Hit**, ATACOM at the physics rate, 100k steps: 2 of 3 seeds")
-    assert "(50.0 = 0.5 × the striker's 100.0)" in lines[1]
+    assert "(50.0 = 0.5 × the striker's 100.0), 2 of 3 are steady" in lines[1]  # 40 < 0.8 x (1.2 x 40 + 4)
+
+
+def test_a_variant_that_averaged_its_actors_says_so():
+    averaged = cell("physics", 100_000, [60.0])
+    averaged["options"]["config"] = {"twin_critics": True, "policy_average_epochs": 5}
+    assert hockey_learning.variant_label(averaged) == "ATACOM at the physics rate, 100k steps, TD3, mean of 5 actors"
+    averaged["options"]["config"] = {"policy_average_epochs": 1}
+    assert hockey_learning.variant_label(averaged) == "ATACOM at the physics rate, 100k steps"
 
 
 def test_the_figure_has_a_score_and_a_safety_panel_per_task():

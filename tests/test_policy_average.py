@@ -121,3 +121,14 @@ def test_a_run_json_from_before_the_field_resumes_as_w_1(runs, tmp_path):
     saved = read_run_spec(runs[1][0])["config"]
     saved.pop("policy_average_epochs")
     assert DDPGConfig.from_dict(saved).policy_average_epochs == 1
+
+
+def test_the_train_command_takes_the_window_and_records_it(tmp_path, capsys):
+    from trikaya_lite.cli import main
+
+    out = tmp_path / "cli"
+    assert main(["train", "--preset", "test", "--average-actors", "3", "--out", str(out), "--quiet"]) == 0
+    assert read_run_spec(out)["config"]["policy_average_epochs"] == 3
+    with pytest.raises(SystemExit):
+        main(["train", "--preset", "test", "--average-actors", "0", "--out", str(tmp_path / "bad")])
+    assert "expected a positive integer, got '0'" in capsys.readouterr().err

@@ -147,6 +147,13 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
         help="multiply the rewards stored in the replay buffer by S (not in Table 5.2; default 1); J is unscaled",
     )
     _add_td3_argument(p)
+    p.add_argument(
+        "--average-actors",
+        type=_positive_int,
+        metavar="W",
+        help="evaluate, save as best and keep the weight mean of the last W epochs' actors instead of the epoch's "
+        "own (not in the thesis; default 1; learning is unchanged; docs/learning_hockey.md section 15)",
+    )
     p.add_argument("--noise", choices=("gaussian", "ou"), help="exploration noise (default gaussian, sigma 0.2)")
     p.add_argument("--sigma", type=float, help="exploration noise sigma (Table 5.2: 0.2)")
     p.add_argument(
@@ -208,6 +215,7 @@ def run_train(args: argparse.Namespace) -> int:
         preactivation_penalty=args.preactivation_penalty,
         actor_delay=args.actor_delay,
         reward_scale=args.reward_scale,
+        policy_average_epochs=args.average_actors,
         update_backend=args.update_backend,
         **_td3_options(args),
     )

@@ -184,7 +184,7 @@ SUMMARY = Path(trikaya_lite.__file__).parent / "pretrained" / "results" / "learn
 def course_summary(records_root: Path) -> dict:
     """Every variant's held-out runs in compact form, for notebook 07 (``trikaya_lite.course.hockey_learning``).
 
-    Per variant, task and seed: the score, the kept epochs' largest C_max, the share of episodes whose C_max is above
+    Per variant, task and seed: the score, the best training-evaluation J (for "steady"), the kept epochs' largest C_max, the share of episodes whose C_max is above
     the bound a_max dT^2, and the outcome rates (IIWA Hit's mallet_out and puck_lifted among them); per
     variant and task the scripted and the zero policy in the same env, and the target."""
     variants = {}
@@ -204,6 +204,7 @@ def course_summary(records_root: Path) -> dict:
                 outcomes = sorted({k for e in epochs for k in e["outcomes"]})
                 seeds[path.parent.name.rsplit("_s", 1)[1]] = {
                     "score": r["score"],
+                    "best_train_J": r["best_train_J"],
                     "C_max": max(e["C_max"] for e in epochs),
                     "above_bound": float(np.mean([e["violating"] for e in epochs])),
                     "outcomes": {k: float(np.mean([e["outcomes"].get(k, 0) for e in epochs])) for k in outcomes},

@@ -46,16 +46,18 @@ def load_heldout_check(path: Path | str = DATA) -> dict:
     return data
 
 
-TD3_OPTIONS = ("twin_critics", "target_noise", "policy_delay")  # DDPGConfig's TD3 options
-
-
 def _learner(cell: dict) -> str:
     """'TD3' when a variant's config turned on any of TD3's options, else '' (the thesis's DDPG); 'torch update'
-    added when it ran the reference update instead of the default one (the arithmetic differs in the last bit)."""
+    added when it ran the reference update instead of the default one (the arithmetic differs in the last bit), and
+    'mean of W actors' when it evaluated the weight mean of the last W epochs' actors (``policy_average_epochs``)."""
     config = cell["options"].get("config", {})
-    learner = "TD3" if any(config.get(k) not in (None, False, 0, 1) for k in TD3_OPTIONS) else ""
+    td3 = config.get("twin_critics") is True or config.get("target_noise", 0) > 0 or config.get("policy_delay", 1) > 1
+    learner = "TD3" if td3 else ""
     if config.get("update_backend") == "torch":
         learner = f"{learner}, torch update" if learner else "torch update"
+    window = config.get("policy_average_epochs", 1)
+    if window > 1:  # the evaluated policy is the weight mean of the last W epochs' actors
+        learner = f"{learner}, mean of {window} actors" if learner else f"mean of {window} actors"
     return learner
 
 
@@ -72,6 +74,12 @@ def target_counts(cell: dict) -> tuple[int, int]:
     """(seeds whose score reaches the task's target, seeds) of one variant's task."""
     scores = [s["score"] for s in cell["seeds"].values()]
     return sum(score >= cell["target"] for score in scores), len(scores)
+
+
+def steady_counts(cell: dict) -> tuple[int, int]:
+    """(seeds whose score is at least STEADY_SHARE x their best training-evaluation J, seeds) of one variant's task."""
+    seeds = cell["seeds"].values()
+    return sum(s["score"] >= STEADY_SHARE * s["best_train_J"] for s in seeds), len(seeds)
 
 
 def _short_label(cell: dict) -> str:
@@ -146,16 +154,19 @@ def plot_heldout_check(data: dict):
 
 
 def describe_heldout_check(data: dict) -> str:
-    """One markdown line per task and variant: seeds at the target, the score range, the episodes above the bound."""
+    """One markdown line per task and variant: seeds at the target, steady seeds (score >= STEADY_SHARE x the run's best
+    training J), the score range, the episodes above the bound."""
     lines = []
     for task, name in TASK_NAMES.items():
         for _, cell in _cells(data, task):
             reached, n = target_counts(cell)
             scores = [s["score"] for s in cell["seeds"].values()]
             above = [100 * s["above_bound"] for s in cell["seeds"].values()]
+            steady, _ = steady_counts(cell)
             lines.append(
                 f"- **{name}**, {variant_label(cell)}: {reached} of {n} seeds reach the target "
-                f"({cell['target']:.1f} = {cell['target_share']} × the {cell['scripted']['name']}'s {cell['scripted']['J']:.1f}); "
+                f"({cell['target']:.1f} = {cell['target_share']} × the {cell['scripted']['name']}'s {cell['scripted']['J']:.1f}), "
+                f"{steady} of {n} are steady; "
                 f"scores {min(scores):.1f}–{max(scores):.1f}; {min(above):.0f}–{max(above):.0f} % of episodes "
                 "above the bound."
             )
