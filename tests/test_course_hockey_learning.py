@@ -145,3 +145,28 @@ def test_the_weight_averaging_line_is_computed_from_its_record(tmp_path):
     # the committed records read, with what the docs quote
     shipped = hockey_learning.load_rerun_rescore("planar_hit")
     assert shipped is not None and len(shipped["confirm"]["seeds"]) == len(shipped["seeds"])
+
+
+def test_the_averaged_training_line_counts_both_sides_of_each_pair(tmp_path):
+    def side(score, best):
+        return {"score_J": score, "C_max": 0.0, "best_training_J": best, "steady": score >= 0.8 * best}
+
+    record = {
+        "task": "planar_hit",
+        "window": 5,
+        "target": 50.0,
+        "scripted_J": 83.3,
+        "seeds": {
+            "1006": {"own": side(55.0, 72.0), "averaged": side(71.0, 78.0), "learning_identical": True},
+            "1007": {"own": side(45.0, 50.0), "averaged": side(49.0, 70.0), "learning_identical": False},
+        },
+    }
+    (tmp_path / "averaged_planar_hit.json").write_text(json.dumps(record))
+    line = hockey_learning.describe_averaged_training("planar_hit", tmp_path)
+    assert "2 re-run seeds" in line and "the re-run's on 1 of 2" in line
+    assert "steady on 1 of 2 against 1 of 2" in line  # 71 >= 62.4 and 45 >= 40; 49 < 56 and 55 < 57.6
+    assert "the target (50.0) on 1 against 1" in line and "median score 60.0 against 50.0" in line
+    assert "not measured" in hockey_learning.describe_averaged_training("iiwa_hit", tmp_path)
+    (tmp_path / "averaged_iiwa_hit.json").write_text(json.dumps({"seeds": []}))
+    with pytest.raises(ValueError, match="averaged_iiwa_hit.json: not a record of averaged_pairs.py"):
+        hockey_learning.load_averaged_pairs("iiwa_hit", tmp_path)

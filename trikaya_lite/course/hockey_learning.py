@@ -25,10 +25,13 @@ __all__ = [
     "describe_rerun_targets",
     "load_rerun_rescore",
     "describe_weight_averaging",
+    "steady_counts",
+    "load_averaged_pairs",
+    "describe_averaged_training",
 ]
 
 DATA = Path(__file__).parents[1] / "pretrained" / "results" / "learning_hockey" / "heldout.json"
-RERUNS = DATA.parent / "reruns"  # best_<task>.json, written by benchmarks/learning_hockey/rerun_best.py
+RERUNS = DATA.parent / "reruns"  # best_<task>.json (rerun_best.py), averaged_<task>.json (averaged_pairs.py)
 TASK_NAMES = {"planar_hit": "Planar Hit", "planar_defend": "Planar Defend", "iiwa_hit": "IIWA Hit"}
 # issue 32's targets (benchmarks/learning_hockey/heldout.yaml): Full's score against the scripted policy's J on the
 # same states, and 'steady', the score against the run's best training-evaluation J
@@ -39,7 +42,7 @@ STEADY_SHARE = 0.8
 
 def load_heldout_check(path: Path | str = DATA) -> dict:
     """The shipped summary: ``{"protocol", "variants": {variant: {task: {options, scripted, zero_J, target,
-    seeds: {seed: {score, C_max, above_bound, outcomes}}}}}}``."""
+    seeds: {seed: {score, best_train_J, C_max, above_bound, outcomes}}}}}}``."""
     data = json.loads(Path(path).read_text())
     if not isinstance(data, dict) or not isinstance(data.get("variants"), dict):
         raise ValueError(f"{path}: not a held-out summary (no 'variants' mapping); rebuild it with final_check.py")
@@ -250,6 +253,44 @@ def load_rerun_rescore(task: str, folder=None) -> dict | None:
     if not isinstance(data, dict) or not isinstance(data.get("seeds"), dict):
         raise ValueError(f"{path}: not a re-run re-score (no 'seeds' mapping); rebuild it with rerun_best.py")
     return data
+
+
+def load_averaged_pairs(task: str, folder=None) -> dict | None:
+    """``reruns/averaged_<task>.json`` (``benchmarks/learning_hockey/averaged_pairs.py``): re-run seeds trained again
+    with ``policy_average_epochs`` W, per seed both sides of the pair (the epochs' own actors, ``own``, and their running
+    weight means, ``averaged``) and whether the learning was the re-run's. None when it was not measured for ``task``."""
+    path = Path(RERUNS if folder is None else folder) / f"averaged_{task}.json"
+    if not path.exists():
+        return None
+    data = json.loads(path.read_text())
+    if not isinstance(data, dict) or not isinstance(data.get("seeds"), dict) or "window" not in data:
+        raise ValueError(f"{path}: not a record of averaged_pairs.py (no 'seeds' or 'window'); rebuild it")
+    return data
+
+
+def describe_averaged_training(task: str, folder=None) -> str:
+    """One markdown line: the same runs evaluated on their own actors and on the running weight mean of the last W
+    (``policy_average_epochs``, not in the thesis), steady and target counts and median scores, from
+    :func:`load_averaged_pairs`."""
+    name = TASK_NAMES[task]
+    data = load_averaged_pairs(task, folder)
+    if data is None or not data["seeds"]:
+        return f"- **{name}**: training with the averaged actor evaluated was not measured."
+    rows = list(data["seeds"].values())
+    n, identical = len(rows), sum(r["learning_identical"] for r in rows)
+
+    def side(key: str) -> tuple[int, int, float]:
+        scores = [r[key]["score_J"] for r in rows]
+        return sum(r[key]["steady"] for r in rows), sum(x >= data["target"] for x in scores), float(np.median(scores))
+
+    (steady_own, reached_own, median_own), (steady_avg, reached_avg, median_avg) = side("own"), side("averaged")
+    return (
+        f"- **{name}**, {n} re-run seeds trained again evaluating the mean of the last {data['window']} epochs' actors "
+        f"(the same learning as the re-run's on {identical} of {n}): steady on {steady_avg} of {n} against "
+        f"{steady_own} of {n} with the epochs' own actors, the target ({data['target']:.1f}) on {reached_avg} against "
+        f"{reached_own}; median score {median_avg:.1f} against {median_own:.1f} (the {SCRIPTED[task]} "
+        f"{data['scripted_J']:.1f})."
+    )
 
 
 def describe_weight_averaging(task: str, folder=None) -> str:
