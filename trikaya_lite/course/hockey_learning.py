@@ -283,13 +283,19 @@ def describe_averaged_training(task: str, folder=None) -> str:
         scores = [r[key]["score_J"] for r in rows]
         return sum(r[key]["steady"] for r in rows), sum(x >= data["target"] for x in scores), float(np.median(scores))
 
+    from ..experiment.stats import t_test
+
     (steady_own, reached_own, median_own), (steady_avg, reached_avg, median_avg) = side("own"), side("averaged")
+    gains = [r["averaged"]["score_J"] - r["own"]["score_J"] for r in rows]
+    paired = f", paired t p = {t_test(gains)['p']:.2g}" if n >= 2 else ""
+    above = sum(r["averaged"]["score_J"] > data["scripted_J"] for r in rows)
     return (
         f"- **{name}**, {n} re-run seeds trained again evaluating the mean of the last {data['window']} epochs' actors "
         f"(the same learning as the re-run's on {identical} of {n}): steady on {steady_avg} of {n} against "
         f"{steady_own} of {n} with the epochs' own actors, the target ({data['target']:.1f}) on {reached_avg} against "
-        f"{reached_own}; median score {median_avg:.1f} against {median_own:.1f} (the {SCRIPTED[task]} "
-        f"{data['scripted_J']:.1f})."
+        f"{reached_own}; median score {median_avg:.1f} against {median_own:.1f}, {np.mean(gains):+.1f} J on average, "
+        f"higher on {sum(g > 0 for g in gains)} of {n}{paired}; above the {SCRIPTED[task]}'s "
+        f"{data['scripted_J']:.1f} on {above}."
     )
 
 
