@@ -166,7 +166,9 @@ def test_the_averaged_training_line_counts_both_sides_of_each_pair(tmp_path):
     assert "2 re-run seeds" in line and "the re-run's on 1 of 2" in line
     assert "steady on 1 of 2 against 1 of 2" in line  # 71 >= 62.4 and 45 >= 40; 49 < 56 and 55 < 57.6
     assert "the target (50.0) on 1 against 1" in line and "median score 60.0 against 50.0, +10.0 J on average" in line
-    assert "higher on 2 of 2, paired t p = 0.34; above the striker's 83.3 on 0." in line  # gains 16, 4: t = 10 / 6, df 1
+    assert (
+        "higher on 2 of 2, paired t p = 0.34; above the striker's 83.3 on 0." in line
+    )  # gains 16, 4: t = 10 / 6, df 1
     assert "not measured" in hockey_learning.describe_averaged_training("iiwa_hit", tmp_path)
     (tmp_path / "averaged_iiwa_hit.json").write_text(json.dumps({"seeds": []}))
     with pytest.raises(ValueError, match="averaged_iiwa_hit.json: not a record of averaged_pairs.py"):
