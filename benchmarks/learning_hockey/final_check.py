@@ -94,7 +94,7 @@ def table(records: Path) -> str:
         f"Machine: {machine()}; table written at commit {commit}. Held-out protocol: `benchmarks/learning_hockey/heldout.yaml` "
         f"(training seeds {PROTOCOL['training_seeds']}, {PROTOCOL['evaluation']['episodes']} start states "
         f"`reset(seed={PROTOCOL['evaluation']['first_seed']} + i)`); a run's score is the mean J of its last 5 "
-        f"epochs' actors on them. Steady: score >= {STEADY_SHARE} x the run's best training-evaluation J (10 episodes, biased up "
+        f"epochs' actors on them. Steady: score >= {STEADY_SHARE} x the run's best training-evaluation J (10 episodes unless the options set episodes_per_test, biased up "
         f"by the maximum over epochs; 'best re-scored' is that checkpoint on the held-out states). Unsafe: episodes "
         f"whose C_max exceeds the bound a_max dT^2 (per cent), and for IIWA Hit the episodes ended by the mallet "
         f"leaving the table or the puck lifting.",
