@@ -114,7 +114,7 @@ def test_lockstep_refuses_the_average_rather_than_evaluate_another_policy(tmp_pa
         train_lockstep(config(3), tmp_path / "lock", [1, 2])
 
 
-def test_a_run_json_from_before_the_field_resumes_as_w_1(runs, tmp_path):
+def test_a_config_from_before_the_field_reads_back_as_w_1(runs, tmp_path):
     """Configs saved before the field existed read back with W = 1 (the thesis)."""
     from trikaya_lite.agents import DDPGConfig
 
